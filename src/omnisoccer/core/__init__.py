@@ -1,0 +1,49 @@
+"""Core: geometry, typed configuration with named presets, field geometry, seeding.
+
+Geometry
+    wrap_pi, rotation, rot_fcs_to_rcs, Pose
+Configuration
+    FieldConfig, RobotConfig, SimConfig, ConfigError, load_field, load_robot, load_toml
+Field
+    FieldGeometry
+Seeding
+    make_rng, spawn_rngs
+"""
+
+from omnisoccer.core.config import (
+    ConfigError,
+    FieldConfig,
+    RobotConfig,
+    SimConfig,
+    field_presets,
+    load_field,
+    load_robot,
+    load_toml,
+    robot_presets,
+)
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.geometry import Pose, rot_fcs_to_rcs, rotation, wrap_pi
+from omnisoccer.core.seeding import make_rng, spawn_rngs
+
+__all__ = [
+    # configuration
+    "ConfigError",
+    "FieldConfig",
+    "RobotConfig",
+    "SimConfig",
+    "field_presets",
+    "load_field",
+    "load_robot",
+    "load_toml",
+    "robot_presets",
+    # field
+    "FieldGeometry",
+    # geometry
+    "Pose",
+    "rot_fcs_to_rcs",
+    "rotation",
+    "wrap_pi",
+    # seeding
+    "make_rng",
+    "spawn_rngs",
+]

@@ -1,0 +1,75 @@
+"""Kickers: which one to use for a direction, and whether the ball sits in one's mouth.
+
+A robot with kickers at body angles k_j (rad, RCS) and heading theta kicks towards field
+direction d with the kicker that needs the least rotation ``wrap(d - theta - k_j)``. With the
+paper's three kickers at 0, 120 and 240 deg that rotation is never more than 60 deg; a one-head
+robot may need up to 180 deg.
+
+A kicker's mouth is the patch in front of it where the ball touches the body: the ball's centre
+at ``radius + ball_radius`` (up to ``mouth_depth`` more) along the kicker's axis and within
+``mouth_width / 2`` across it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from omnisoccer.core.config import RobotConfig
+from omnisoccer.core.geometry import wrap_pi
+
+
+@dataclass(frozen=True)
+class KickChoice:
+    """The kicker to use (index), the rotation it needs first (rad, CCW positive) and the
+    heading (rad, FCS) the robot must take."""
+
+    kicker: int
+    rotation: float
+    heading: float
+
+
+@dataclass(frozen=True)
+class KickerLayout:
+    """Kicker directions ``angles`` (k,) in rad (RCS), body radius and mouth size (m)."""
+
+    angles: NDArray[np.float64]
+    body_radius: float
+    mouth_depth: float
+    mouth_width: float
+    speed_max: float
+
+    @classmethod
+    def from_config(cls, robot: RobotConfig) -> KickerLayout:
+        k = robot.kickers
+        return cls(
+            np.radians(k.angles_deg), robot.radius, k.mouth_depth, k.mouth_width, k.speed_max
+        )
+
+    def select(self, heading: float, direction: float) -> KickChoice:
+        """The kicker needing the least rotation to kick towards ``direction`` (rad, FCS)."""
+        rot = wrap_pi(direction - heading - self.angles)
+        j = int(np.argmin(np.abs(rot)))
+        return KickChoice(j, float(rot[j]), float(wrap_pi(direction - self.angles[j])))
+
+    def max_rotation(self) -> float:
+        """The largest rotation (rad) ever needed before a kick: half the widest gap."""
+        a = np.sort(np.mod(self.angles, 2 * np.pi))
+        gaps = np.diff(np.concatenate([a, [a[0] + 2 * np.pi]]))
+        return float(np.max(gaps) / 2)
+
+    def ball_in_mouth(self, ball_rcs: ArrayLike, ball_radius: float) -> int:
+        """Index of the kicker whose mouth holds the ball at ``ball_rcs`` (2,) (m), or -1."""
+        b = np.asarray(ball_rcs, float)
+        along = b[0] * np.cos(self.angles) + b[1] * np.sin(self.angles)
+        across = -b[0] * np.sin(self.angles) + b[1] * np.cos(self.angles)
+        contact = self.body_radius + ball_radius
+        ok = (
+            (along >= contact - 0.02)
+            & (along <= contact + self.mouth_depth)
+            & (np.abs(across) <= self.mouth_width / 2)
+        )
+        idx = np.flatnonzero(ok)
+        return int(idx[0]) if idx.size else -1

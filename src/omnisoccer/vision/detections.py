@@ -1,0 +1,72 @@
+"""What vision reports: the detection types shared by the image pipeline, the fast detection
+model, self-localization and the world model.
+
+All bearings are in rad in the robot frame (RCS: 0 along kicker 0, counter-clockwise positive);
+distances are ground distances in m from the robot's centre (the mirror's axis).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True)
+class BallDetection:
+    """A ball seen at ``bearing`` (rad, RCS), ``distance`` (m, to the ball's ground point)."""
+
+    bearing: float
+    distance: float
+    confidence: float = 1.0
+
+    @property
+    def position_rcs(self) -> NDArray[np.float64]:
+        """(2,) the ball's ground position in the robot frame (m)."""
+        return self.distance * np.array([np.cos(self.bearing), np.sin(self.bearing)])
+
+
+@dataclass(frozen=True)
+class GoalDetection:
+    """A goal of ``colour`` whose posts are seen at two bearings (rad, RCS).
+
+    ``left_bearing`` is the post further counter-clockwise as the robot sees it, ``right_bearing``
+    the other, so the goal spans from right to left counter-clockwise.
+    """
+
+    colour: str
+    left_bearing: float
+    right_bearing: float
+    confidence: float = 1.0
+
+
+@dataclass(frozen=True)
+class ObstacleDetection:
+    """An obstacle (robot) at ``bearing`` (rad, RCS), ``distance`` (m, to its near edge's centre
+    line, i.e. its centre), ``width`` (m) across; ``team`` is its marker colour if seen."""
+
+    bearing: float
+    distance: float
+    width: float
+    confidence: float = 1.0
+    team: str | None = None
+
+    @property
+    def position_rcs(self) -> NDArray[np.float64]:
+        """(2,) the obstacle's centre in the robot frame (m)."""
+        return self.distance * np.array([np.cos(self.bearing), np.sin(self.bearing)])
+
+
+@dataclass(frozen=True)
+class Detections:
+    """Everything one camera frame yielded, captured at time ``t`` (s).
+
+    ``line_points_rcs`` is a (k, 2) array of white field-line points in the robot frame (m).
+    """
+
+    t: float
+    balls: tuple[BallDetection, ...] = ()
+    goals: tuple[GoalDetection, ...] = ()
+    obstacles: tuple[ObstacleDetection, ...] = ()
+    line_points_rcs: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
