@@ -29,21 +29,21 @@ __all__ = [
     # configuration
     "ConfigError",
     "FieldConfig",
+    # field
+    "FieldGeometry",
+    # geometry
+    "Pose",
     "RobotConfig",
     "SimConfig",
     "field_presets",
     "load_field",
     "load_robot",
     "load_toml",
-    "robot_presets",
-    # field
-    "FieldGeometry",
-    # geometry
-    "Pose",
-    "rot_fcs_to_rcs",
-    "rotation",
-    "wrap_pi",
     # seeding
     "make_rng",
+    "robot_presets",
+    "rot_fcs_to_rcs",
+    "rotation",
     "spawn_rngs",
+    "wrap_pi",
 ]

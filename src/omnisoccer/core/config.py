@@ -113,7 +113,7 @@ class WheelsConfig(_Model):
     inertia: float = Field(ge=0, description="wheel itself, about its axle (kg m^2)")
     lateral: Literal["rollers", "fixed"] = "rollers"
     friction: float = Field(gt=0, le=2, description="traction coefficient mu")
-    roller_resistance: float = Field(default=0.02, ge=0, description="share of normal load")
+    roller_resistance: float = Field(default=0.005, ge=0, description="share of normal load")
     slip_stiffness: float = Field(default=3000.0, gt=0, description="N per m/s of slip")
     encoder_cpr: int = Field(default=2048, ge=16, description="counts per wheel revolution")
 
@@ -152,14 +152,18 @@ class PidConfig(_Model):
     ki: float = Field(default=0.0, ge=0)
     kd: float = Field(default=0.0, ge=0)
     integral_max: float = Field(default=1.0, ge=0, description="anti-windup clamp")
+    integral_zone: float = Field(
+        default=0.1, gt=0, description="integrate only while |error| is below this"
+    )
 
 
 class ControllerConfig(_Model):
-    """The paper's two PID controllers and the scaling step.
+    """The paper's two PID controllers and the scaling step (see ``robot/control.py``).
 
-    ``position`` maps position error (m) to a velocity command (m/s); ``heading`` maps heading
-    error (rad) to a turn-rate command (rad/s). ``heading_share`` is the largest share of the
-    motor voltage the heading controller may take; the position controller gets the rest.
+    ``position`` maps position error (m) to a reference velocity (m/s) with ``kp`` (1/s) and
+    ``ki`` (1/s^2); its ``kd`` (dimensionless) feeds back the measured velocity. ``heading`` does
+    the same for the heading (rad -> rad/s). ``heading_share`` is the largest share of the motor
+    voltage the heading controller may take; the position controller gets the rest.
     """
 
     position: PidConfig
@@ -168,6 +172,7 @@ class ControllerConfig(_Model):
     accel_max: float = Field(default=3.0, gt=0, description="m/s^2 slew limit on the command")
     speed_max: float = Field(default=3.0, gt=0, description="m/s")
     turn_rate_max: float = Field(default=8.0, gt=0, description="rad/s")
+    turn_accel_max: float = Field(default=25.0, gt=0, description="rad/s^2")
 
 
 class RobotConfig(_Model):
@@ -276,7 +281,9 @@ def robot_presets() -> list[str]:
 def _deep_merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     out = dict(base)
     for k, v in over.items():
-        out[k] = _deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        out[k] = (
+            _deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        )
     return out
 
 

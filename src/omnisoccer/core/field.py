@@ -70,7 +70,11 @@ class FieldGeometry:
                 Arc(hx, hy, r, -np.pi, -np.pi / 2),
                 Arc(-hx, hy, r, -np.pi / 2, 0.0),
             ]
-        marks = [[0.0, 0.0], [-hx + c.penalty_mark_distance, 0.0], [hx - c.penalty_mark_distance, 0.0]]
+        marks = [
+            [0.0, 0.0],
+            [-hx + c.penalty_mark_distance, 0.0],
+            [hx - c.penalty_mark_distance, 0.0],
+        ]
         object.__setattr__(self, "segments", np.array(segs, dtype=float))
         object.__setattr__(self, "arcs", tuple(arcs))
         object.__setattr__(self, "marks", np.array(marks, dtype=float))
@@ -134,7 +138,9 @@ class FieldGeometry:
         for arc in self.arcs:
             n = max(2, int(arc.radius * (arc.end - arc.start) / spacing) + 1)
             ang = np.linspace(arc.start, arc.end, n)
-            pts.append(np.stack([arc.cx + arc.radius * np.cos(ang), arc.cy + arc.radius * np.sin(ang)], 1))
+            pts.append(
+                np.stack([arc.cx + arc.radius * np.cos(ang), arc.cy + arc.radius * np.sin(ang)], 1)
+            )
         return np.concatenate(pts)
 
 

@@ -1,6 +1,6 @@
 """Hardware abstraction: sensor frames in, actuator commands out.
 
-    SensorFrame, ActuatorCommand
+SensorFrame, ActuatorCommand
 """
 
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame

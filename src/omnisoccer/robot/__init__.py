@@ -37,31 +37,31 @@ from omnisoccer.robot.kinematics import (
 from omnisoccer.robot.motor import DcMotor
 
 __all__ = [
+    # motor and body
+    "BodyModel",
+    # control
+    "ControlOutput",
+    "DcMotor",
+    # kickers
+    "KickChoice",
+    "KickerLayout",
+    "LinearModel",
+    "PoseController",
+    "ScaledVoltages",
+    "Trajectory",
     # kinematics
     "WheelGeometry",
+    "derivatives",
     "diff_twist",
     "diff_wheel_speeds",
+    "scale_voltages",
+    "simulate",
+    "state_space",
+    "steady_twist",
     "twist_fcs_from_wheel_speeds",
     "twist_fcs_to_rcs",
     "twist_from_wheel_speeds",
     "twist_rcs_to_fcs",
     "wheel_speeds_from_twist",
     "wheel_speeds_from_twist_fcs",
-    # motor and body
-    "BodyModel",
-    "DcMotor",
-    "LinearModel",
-    "Trajectory",
-    "derivatives",
-    "simulate",
-    "state_space",
-    "steady_twist",
-    # control
-    "ControlOutput",
-    "PoseController",
-    "ScaledVoltages",
-    "scale_voltages",
-    # kickers
-    "KickChoice",
-    "KickerLayout",
 ]

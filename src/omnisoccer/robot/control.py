@@ -2,19 +2,30 @@
 
 Per control tick, for a batch of robots of one preset (arrays lead with the robot index):
 
-1. **Position PID** (field frame): ``v = v_ff + kp e + ki I + kd (v_ff - v_meas)`` with
-   ``e`` the position error (m); limited in speed (direction kept) and slewed by ``accel_max``;
-   then rotated into the robot frame.
-2. **Heading PID**: ``omega = omega_ff + kp e_h + ki I_h + kd (omega_ff - omega_meas)`` with
-   ``e_h`` the wrapped heading error (rad), clipped to ``turn_rate_max``.
-3. **To voltages**: each twist to rim speeds by the kinematics, to voltages by the motor's
-   steady-state relation ``U = (b/a) v``.
+1. **Position PID** (field frame). A reference velocity from the position error ``e`` (m)::
+
+       v_ref = v_ff + kp e + ki I
+
+   limited to ``speed_max`` (direction kept) and to the braking profile ``sqrt(2 accel_max |e|)``
+   so the robot can always stop in time, then slewed by ``accel_max``. The motor lag is
+   compensated by feeding forward the reference's acceleration over the body's time constant
+   ``tau`` (from the rigid-body model), and the derivative term acts on the measured velocity::
+
+       v_cmd = v_ref + tau dv_ref/dt + kd (v_ref - v_meas)
+
+   The result is rotated into the robot frame.
+2. **Heading PID**, the same on the wrapped heading error ``e_h`` (rad) with ``turn_rate_max``
+   and ``turn_accel_max``.
+3. **To voltages**: each command to rim speeds by the kinematics, to voltages by the motor's
+   steady-state relation ``U = (b/a) v``. (With ``kd`` the loop is a PD on position in voltage
+   terms: ``U ~ (1 + kd) kp e - kd v``.)
 4. **Scaling**: if any position voltage exceeds the motor limit, the whole position vector is
-   scaled so its direction is kept; the heading voltages are clipped to ``heading_share`` of the
-   limit; the two are added with the largest factor ``k <= 1`` on the position part for which no
-   motor exceeds the limit. Because only the position part is scaled, the direction of travel
-   is that of the unsaturated command.
-5. **Anti-windup**: the integrators hold while the output is scaled down.
+   scaled so its direction is kept; the heading voltages are limited to ``heading_share`` of
+   the limit; the two are added with the largest factor ``k <= 1`` on the position part for
+   which no motor exceeds the limit. Because only the position part is scaled, the direction of
+   travel is that of the unsaturated command.
+5. **Anti-windup**: the integrators run only near the target (``integral_zone``) and hold
+   while the reference is limited or the output scaled.
 
 Differential-drive robots cannot move sideways: while far from the target they face the way
 they must go (forward or backward, whichever needs less turning) and drive forward at the share
@@ -30,8 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.geometry import wrap_pi
-from omnisoccer.robot.kinematics import WheelGeometry
-from omnisoccer.robot.motor import DcMotor
+from omnisoccer.robot.dynamics import BodyModel, state_space
 
 
 @dataclass(frozen=True)
@@ -78,11 +88,14 @@ class ControllerState:
 
     integral_xy: NDArray[np.float64]  # (r, 2) m s
     integral_heading: NDArray[np.float64]  # (r,) rad s
-    command_xy: NDArray[np.float64]  # (r, 2) m/s, last velocity command (for the slew limit)
+    command_xy: NDArray[np.float64]  # (r, 2) m/s, last reference velocity (slew limit)
+    command_omega: NDArray[np.float64]  # (r,) rad/s, last reference turn rate
 
     @classmethod
     def zeros(cls, n_robots: int) -> ControllerState:
-        return cls(np.zeros((n_robots, 2)), np.zeros(n_robots), np.zeros((n_robots, 2)))
+        return cls(
+            np.zeros((n_robots, 2)), np.zeros(n_robots), np.zeros((n_robots, 2)), np.zeros(n_robots)
+        )
 
 
 @dataclass(frozen=True)
@@ -107,11 +120,14 @@ class PoseController:
 
     def __init__(self, robot: RobotConfig, n_robots: int, dt: float) -> None:
         self.cfg = robot.controller
-        self.wheels = WheelGeometry.from_config(robot.wheels)
-        self.motor = DcMotor.from_config(robot.motor, robot.wheels.radius, robot.wheels.inertia)
+        body = BodyModel.from_config(robot)
+        self.wheels, self.motor = body.wheels, body.motor
         self.holonomic = robot.drive == "omni"
         self.dt = dt
         self.state = ControllerState.zeros(n_robots)
+        # Time constants (s) of the translation and rotation responses to voltage.
+        a = np.diag(state_space(body).A)
+        self.tau_xy, self.tau_omega = -1.0 / a[0], -1.0 / a[2]
         # Voltage per unit twist: U = (b/a) W twist_rcs.
         self._volt_per_twist = (self.motor.b / self.motor.a) * self.wheels.jacobian
 
@@ -121,6 +137,7 @@ class PoseController:
         self.state.integral_xy[m] = 0.0
         self.state.integral_heading[m] = 0.0
         self.state.command_xy[m] = 0.0
+        self.state.command_omega[m] = 0.0
 
     def step(
         self,
@@ -148,34 +165,54 @@ class PoseController:
         # 1. position PID in the field frame
         err = target[:, :2] - pose[:, :2]
         p = cfg.position
-        v_cmd = ff[:, :2] + p.kp * err + p.ki * st.integral_xy + p.kd * (ff[:, :2] - vel[:, :2])
-        v_cmd = _limit_norm(v_cmd, cfg.speed_max)
-        v_cmd = st.command_xy + _limit_norm(v_cmd - st.command_xy, cfg.accel_max * dt)
+        v_raw = ff[:, :2] + p.kp * err + p.ki * st.integral_xy
+        brake = np.sqrt(2.0 * cfg.accel_max * np.linalg.norm(err, axis=1))
+        speed_lim = np.minimum(cfg.speed_max, brake + np.linalg.norm(ff[:, :2], axis=1))
+        v_ref = st.command_xy + _limit_norm(
+            _limit_norm(v_raw, speed_lim) - st.command_xy, cfg.accel_max * dt
+        )
+        limited_xy = np.linalg.norm(v_ref - v_raw, axis=1) > 1e-6
 
         # 2. heading PID
         h = cfg.heading
         target_heading = target[:, 2]
         if not self.holonomic:
-            target_heading, v_cmd = _unicycle(theta, target_heading, err, v_cmd)
+            target_heading, v_ref = _unicycle(theta, target_heading, err, v_raw, v_ref)
         e_h = wrap_pi(target_heading - theta)
-        w_cmd = ff[:, 2] + h.kp * e_h + h.ki * st.integral_heading + h.kd * (ff[:, 2] - vel[:, 2])
-        w_cmd = np.clip(w_cmd, -cfg.turn_rate_max, cfg.turn_rate_max)
+        w_raw = ff[:, 2] + h.kp * e_h + h.ki * st.integral_heading
+        w_lim = np.minimum(cfg.turn_rate_max, np.sqrt(2.0 * cfg.turn_accel_max * np.abs(e_h)))
+        w_lim = w_lim + np.abs(ff[:, 2])
+        w_ref = np.clip(w_raw, -w_lim, w_lim)
+        w_ref = st.command_omega + np.clip(
+            w_ref - st.command_omega, -cfg.turn_accel_max * dt, cfg.turn_accel_max * dt
+        )
+        limited_h = np.abs(w_ref - w_raw) > 1e-6
+        accel_xy = (v_ref - st.command_xy) / dt
+        accel_w = (w_ref - st.command_omega) / dt
+        v_cmd = v_ref + self.tau_xy * accel_xy + p.kd * (v_ref - vel[:, :2])
+        w_cmd = w_ref + self.tau_omega * accel_w + h.kd * (w_ref - vel[:, 2])
 
         # 3. to voltages, in the robot frame
         c, s = np.cos(theta), np.sin(theta)
-        v_rcs = np.column_stack([c * v_cmd[:, 0] + s * v_cmd[:, 1], -s * v_cmd[:, 0] + c * v_cmd[:, 1]])
+        v_rcs = np.column_stack(
+            [c * v_cmd[:, 0] + s * v_cmd[:, 1], -s * v_cmd[:, 0] + c * v_cmd[:, 1]]
+        )
         u_pos = v_rcs @ self._volt_per_twist[:, :2].T
         u_head = w_cmd[:, None] * self._volt_per_twist[:, 2][None, :]
 
         # 4. scaling
         out = scale_voltages(u_pos, u_head, self.motor.voltage_max, cfg.heading_share)
 
-        # 5. anti-windup: integrate only where the position part was not scaled down
-        free = ~out.saturated
+        # 5. anti-windup: integrate only where nothing was limited or scaled down
+        free = ~(out.saturated | limited_xy) & (np.linalg.norm(err, axis=1) < p.integral_zone)
         st.integral_xy[free] = _limit_norm(st.integral_xy[free] + err[free] * dt, p.integral_max)
-        st.integral_heading = np.clip(st.integral_heading + e_h * dt, -h.integral_max, h.integral_max)
-        st.command_xy = v_cmd * out.scale[:, None]
-        return ControlOutput(out.voltages, v_cmd * out.scale[:, None], w_cmd, out.scale)
+        free_h = ~(out.saturated | limited_h) & (np.abs(e_h) < h.integral_zone)
+        st.integral_heading[free_h] = np.clip(
+            st.integral_heading[free_h] + e_h[free_h] * dt, -h.integral_max, h.integral_max
+        )
+        st.command_xy = v_ref
+        st.command_omega = w_ref
+        return ControlOutput(out.voltages, v_ref, w_ref, out.scale)
 
 
 def _limit_norm(v: NDArray[np.float64], limit: float) -> NDArray[np.float64]:
@@ -184,7 +221,7 @@ def _limit_norm(v: NDArray[np.float64], limit: float) -> NDArray[np.float64]:
     return v * np.minimum(1.0, limit / np.maximum(n, 1e-12))
 
 
-# Beyond this distance (m) a differential robot turns to face its path instead of the target heading.
+# Beyond this distance (m) a differential robot faces its path rather than the target heading.
 _UNICYCLE_FACE_PATH_M = 0.15
 
 
@@ -192,11 +229,16 @@ def _unicycle(
     theta: NDArray[np.float64],
     target_heading: NDArray[np.float64],
     err: NDArray[np.float64],
+    v_wanted: NDArray[np.float64],
     v_cmd: NDArray[np.float64],
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Heading to hold and velocity to command for a robot that can only drive along its x."""
+    """Heading to hold and velocity to command for a robot that can only drive along its x.
+
+    ``v_wanted`` (r, 2) is the unlimited PID output, whose direction is the path to face;
+    ``v_cmd`` (r, 2) the limited reference, of which only the part along the heading is driven.
+    """
     far = np.linalg.norm(err, axis=1) > _UNICYCLE_FACE_PATH_M
-    path = np.arctan2(v_cmd[:, 1], v_cmd[:, 0])
+    path = np.arctan2(v_wanted[:, 1], v_wanted[:, 0])
     # Drive backwards when that needs less turning.
     back = np.abs(wrap_pi(path - theta)) > np.pi / 2
     path = np.where(back, path + np.pi, path)

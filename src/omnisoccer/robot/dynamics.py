@@ -69,7 +69,7 @@ class BodyModel:
 
 @dataclass(frozen=True)
 class LinearModel:
-    """``nu' = A nu + B U``: the twist dynamics without the Coriolis term (state (3,), input (n,))."""
+    """``nu' = A nu + B U``: twist dynamics without the Coriolis term (state (3,), input (n,))."""
 
     A: NDArray[np.float64]
     B: NDArray[np.float64]
@@ -113,9 +113,7 @@ class Trajectory:
     x: NDArray[np.float64]
 
 
-def simulate(
-    model: BodyModel, x0: ArrayLike, voltages: ArrayLike, t_eval: ArrayLike
-) -> Trajectory:
+def simulate(model: BodyModel, x0: ArrayLike, voltages: ArrayLike, t_eval: ArrayLike) -> Trajectory:
     """Integrate the model under constant ``voltages`` (n,) from ``x0`` (6,) over ``t_eval`` (s)."""
     t_eval = np.asarray(t_eval, float)
     sol = solve_ivp(

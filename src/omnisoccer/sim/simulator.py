@@ -1,0 +1,317 @@
+"""The simulator: MuJoCo rigid bodies stepped with the wheel-traction model, sensors, kickers.
+
+One object owns the physics state; everything else talks to it through the HAL messages
+(:class:`~omnisoccer.hal.frames.ActuatorCommand` in, :class:`~omnisoccer.hal.frames.SensorFrame`
+out) or, for tests, the referee and the monitor only, through :meth:`Simulator.truth`.
+
+Timing: physics at ``SimConfig.physics_hz`` (600 Hz), commands held for a control period
+(``control_hz``, 200 Hz), i.e. :meth:`step_control` runs three physics steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from omnisoccer.core.config import FieldConfig, RobotConfig, SimConfig, load_field, load_robot
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.core.seeding import make_rng
+from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+from omnisoccer.robot.kickers import KickerLayout
+from omnisoccer.sim.formation import kickoff_formation
+from omnisoccer.sim.traction import TractionState, traction_step
+from omnisoccer.sim.world import build_mjcf
+
+
+@dataclass(frozen=True)
+class Truth:
+    """Ground truth at time ``t`` (s): for the referee, the monitor and tests only.
+
+    Attributes:
+        robot_poses: (N, 3) ``[x, y, theta]`` (m, rad, FCS).
+        robot_twists_fcs: (N, 3) ``[vx, vy, omega]`` (m/s, rad/s, FCS).
+        ball_pos: (3,) ball centre (m, FCS, z up).
+        ball_vel: (3,) ball velocity (m/s).
+        slipping: (N,) whether any drive wheel of each robot slipped in the last step.
+    """
+
+    t: float
+    robot_poses: NDArray[np.float64]
+    robot_twists_fcs: NDArray[np.float64]
+    ball_pos: NDArray[np.float64]
+    ball_vel: NDArray[np.float64]
+    slipping: NDArray[np.bool_]
+
+
+class Simulator:
+    """A match world: N robots of any presets, one ball, one field.
+
+    Args:
+        field: field preset.
+        robots: one robot preset per robot.
+        teams: team per robot, 0 (home, attacks +x) or 1 (away).
+        sim: rates and ball model.
+        seed: seed of every random draw (encoder noise, kick spread, timing jitter).
+    """
+
+    def __init__(
+        self,
+        field: FieldConfig,
+        robots: list[RobotConfig],
+        teams: list[int],
+        sim: SimConfig | None = None,
+        seed: int | np.random.Generator | None = 0,
+    ) -> None:
+        if len(robots) != len(teams):
+            raise ValueError(f"{len(robots)} robots but {len(teams)} team entries")
+        self.sim_config = sim or SimConfig()
+        self.field_config = field
+        self.field = FieldGeometry(field)
+        self.robot_configs = list(robots)
+        self.team_of = np.asarray(teams, dtype=np.int64)
+        self.n_robots = len(robots)
+        xml, self.names = build_mjcf(field, self.robot_configs, list(teams), self.sim_config)
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.data = mujoco.MjData(self.model)
+        self.dt = float(self.model.opt.timestep)
+        self.steps_per_control = self.sim_config.physics_hz // self.sim_config.control_hz
+        self.control_dt = self.dt * self.steps_per_control
+
+        jid = [
+            mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, f"r{i}_x")
+            for i in range(self.n_robots)
+        ]
+        self._qadr = np.array([self.model.jnt_qposadr[j] for j in jid], dtype=np.int64)
+        self._dadr = np.array([self.model.jnt_dofadr[j] for j in jid], dtype=np.int64)
+        bj = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, "ball_free")
+        self._ball_q = int(self.model.jnt_qposadr[bj])
+        self._ball_d = int(self.model.jnt_dofadr[bj])
+        self.ball_radius = field.ball.diameter / 2
+        # Views into MuJoCo's buffers, fetched once: the arrays do not move.
+        self._qpos, self._qvel, self._qfrc = self.data.qpos, self.data.qvel, self.data.qfrc_applied
+
+        self.wheels = TractionState.from_robots(self.robot_configs)
+        self.kickers = [KickerLayout.from_config(r) for r in self.robot_configs]
+        self._kick_ready_at = [np.zeros(len(k.angles)) for k in self.kickers]
+        self._pending_kick: list[tuple[int, float]] = [(-1, 0.0)] * self.n_robots
+        self.kicks_fired = np.zeros(self.n_robots, dtype=np.int64)
+        self.kicks_hit = np.zeros(self.n_robots, dtype=np.int64)
+        self._cpr_drive = np.array([r.wheels.encoder_cpr for r in self.robot_configs], float)
+        self._cpr_free = np.array(
+            [r.free_wheels.encoder_cpr if r.free_wheels else 1 for r in self.robot_configs], float
+        )
+        self._free_sigma = np.array(
+            [r.free_wheels.noise if r.free_wheels else 0.0 for r in self.robot_configs]
+        )
+        self.rng = make_rng(seed)
+        self.reset()
+
+    # ------------------------------------------------------------ construction
+    @classmethod
+    def from_presets(
+        cls,
+        field: str = "persia2003",
+        teams: tuple[tuple[str, int], ...] = (("omni3", 4), ("omni3", 4)),
+        sim: SimConfig | None = None,
+        seed: int | np.random.Generator | None = 0,
+    ) -> Simulator:
+        """A world from preset names, e.g. ``teams=(("omni3", 4), ("omni3-onehead", 4))``."""
+        fcfg = load_field(field)
+        robots, team_ids = [], []
+        for t, (name, n) in enumerate(teams):
+            cfg = load_robot(name)
+            robots += [cfg] * n
+            team_ids += [t] * n
+        return cls(fcfg, robots, team_ids, sim, seed)
+
+    # ------------------------------------------------------------ state
+    @property
+    def t(self) -> float:
+        """Simulation time (s)."""
+        return float(self.data.time)
+
+    def reset(self, poses: ArrayLike | None = None, ball: ArrayLike = (0.0, 0.0)) -> None:
+        """Robots at ``poses`` (N, 3) (default: kick-off formation), ball at rest at ``ball``."""
+        mujoco.mj_resetData(self.model, self.data)
+        if poses is None:
+            poses = kickoff_formation(self.field, self.team_of)
+        poses = np.asarray(poses, float)
+        if poses.shape != (self.n_robots, 3):
+            raise ValueError(f"poses must be ({self.n_robots}, 3), got {poses.shape}")
+        for i in range(self.n_robots):
+            self._qpos[self._qadr[i] : self._qadr[i] + 3] = poses[i]
+        self.wheels.reset()
+        for k in self._kick_ready_at:
+            k[:] = 0.0
+        self._pending_kick = [(-1, 0.0)] * self.n_robots
+        self.place_ball(ball)
+
+    def place_ball(self, xy: ArrayLike, vel: ArrayLike = (0.0, 0.0)) -> None:
+        """Put the ball on the carpet at ``xy`` (m) with planar velocity ``vel`` (m/s)."""
+        q, d = self._ball_q, self._ball_d
+        self._qpos[q : q + 3] = [*np.asarray(xy, float)[:2], self.ball_radius]
+        self._qpos[q + 3 : q + 7] = [1.0, 0.0, 0.0, 0.0]
+        self._qvel[d : d + 6] = 0.0
+        self._qvel[d : d + 2] = np.asarray(vel, float)[:2]
+        mujoco.mj_forward(self.model, self.data)
+
+    def teleport(self, i: int, pose: ArrayLike) -> None:
+        """Move robot ``i`` to ``pose`` (3,) at rest (e.g. a kidnapping, or a referee placement).
+
+        Its encoders do not see the move: that is the point of a kidnapping.
+        """
+        a, d = self._qadr[i], self._dadr[i]
+        self._qpos[a : a + 3] = np.asarray(pose, float)
+        self._qvel[d : d + 3] = 0.0
+        self.wheels.rim_speed[i] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    # ------------------------------------------------------------ HAL
+    def apply(self, i: int, command: ActuatorCommand) -> None:
+        """Hold ``command`` for robot ``i`` until the next one; a kick fires at the next step."""
+        n = int(self.wheels.n_wheels[i])
+        volts = np.asarray(command.voltages, float)
+        if volts.shape != (n,) or not np.all(np.isfinite(volts)):
+            raise ValueError(f"robot {i}: voltages must be {n} finite numbers, got {volts!r}")
+        self.wheels.voltage[i, :n] = volts
+        if command.kick >= 0:
+            if command.kick >= len(self.kickers[i].angles):
+                raise ValueError(f"robot {i} has no kicker {command.kick}")
+            self._pending_kick[i] = (int(command.kick), float(command.kick_speed))
+
+    def sensor_frame(self, i: int) -> SensorFrame:
+        """Robot ``i``'s encoders and kicker state now.
+
+        With ``SimConfig.encoder_jitter_s`` the encoders are latched a little off the nominal time
+        (the wheels' motion over that offset is added) while the stamp stays nominal.
+        """
+        w = self.wheels
+        n, f = int(w.n_wheels[i]), int(w.n_free[i])
+        jitter = self.sim_config.encoder_jitter_s
+        dt_latch = self.rng.normal(0.0, jitter) if jitter > 0 else 0.0
+        drive_angle = w.wheel_angle[i, :n] + dt_latch * w.rim_speed[i, :n] / w.params[i, 9]
+        drive = np.floor(drive_angle / (2 * np.pi) * self._cpr_drive[i]).astype(np.int64)
+        if f:
+            free_rate = self._free_wheel_rates(i)
+            free_angle = w.free_angle[i, :f] + dt_latch * free_rate
+            free = np.floor(free_angle / (2 * np.pi) * self._cpr_free[i]).astype(np.int64)
+        else:
+            free = np.zeros(0, np.int64)
+        return SensorFrame(
+            t=self.t,
+            robot=i,
+            drive_ticks=drive,
+            free_ticks=free,
+            kicker_ready=self._kick_ready_at[i] <= self.t,
+            ball_in_mouth=self.ball_in_mouth(i),
+        )
+
+    def _free_wheel_rates(self, i: int) -> NDArray[np.float64]:
+        w = self.wheels
+        f = int(w.n_free[i])
+        d = self._dadr[i]
+        th = self._qpos[self._qadr[i] + 2]
+        c, s = np.cos(th), np.sin(th)
+        vx, vy, om = self._qvel[d : d + 3]
+        u, v = c * vx + s * vy, -s * vx + c * vy
+        pos, dirs = w.free_pos[i, :f], w.free_dir[i, :f]
+        vg = dirs[:, 0] * (u - om * pos[:, 1]) + dirs[:, 1] * (v + om * pos[:, 0])
+        return vg / w.params[i, 10]
+
+    def ball_in_mouth(self, i: int) -> int:
+        """Index of robot ``i``'s kicker whose mouth holds the ball, or -1."""
+        a = self._qadr[i]
+        x, y, th = self._qpos[a : a + 3]
+        b = self._qpos[self._ball_q : self._ball_q + 2]
+        c, s = np.cos(th), np.sin(th)
+        rel = np.array([c * (b[0] - x) + s * (b[1] - y), -s * (b[0] - x) + c * (b[1] - y)])
+        return self.kickers[i].ball_in_mouth(rel, self.ball_radius)
+
+    # ------------------------------------------------------------ stepping
+    def step_control(self) -> None:
+        """One control period: fire pending kicks, then the physics steps with commands held."""
+        self._fire_kicks()
+        w = self.wheels
+        w.free_noise[:] = self.rng.normal(size=w.free_noise.shape) * self._free_sigma[:, None]
+        self.step_physics(self.steps_per_control)
+
+    def step_physics(self, n: int = 1) -> None:
+        """``n`` physics steps with the current commands."""
+        w, m, d = self.wheels, self.model, self.data
+        qpos, qvel, qfrc, qadr, dadr, dt = (
+            self._qpos,
+            self._qvel,
+            self._qfrc,
+            self._qadr,
+            self._dadr,
+            self.dt,
+        )
+        args = (
+            w.params,
+            w.n_wheels,
+            w.n_free,
+            w.wheel_pos,
+            w.wheel_dir,
+            w.free_pos,
+            w.free_dir,
+            w.voltage,
+            w.rim_speed,
+            w.wheel_angle,
+            w.free_angle,
+            w.free_noise,
+            w.slipping,
+        )
+        for _ in range(n):
+            traction_step(qpos, qvel, qfrc, qadr, dadr, dt, *args)
+            mujoco.mj_step(m, d)
+
+    def _fire_kicks(self) -> None:
+        for i, (k, speed) in enumerate(self._pending_kick):
+            if k < 0:
+                continue
+            self._pending_kick[i] = (-1, 0.0)
+            if self._kick_ready_at[i][k] > self.t:
+                continue
+            layout = self.kickers[i]
+            self.kicks_fired[i] += 1
+            self._kick_ready_at[i][k] = self.t + self.robot_configs[i].kickers.recharge_s
+            if self.ball_in_mouth(i) != k:
+                continue
+            self.kicks_hit[i] += 1
+            th = self._qpos[self._qadr[i] + 2]
+            direction = th + layout.angles[k]
+            spread = self.robot_configs[i].kickers.speed_noise
+            v = min(max(speed, 0.0), layout.speed_max) * (1.0 + spread * self.rng.normal())
+            robot_v = self._qvel[self._dadr[i] : self._dadr[i] + 2]
+            bd = self._ball_d
+            ball_v = robot_v + v * np.array([np.cos(direction), np.sin(direction)])
+            self._qvel[bd : bd + 2] = ball_v
+            self._qvel[bd + 2] = 0.0
+            # The kicker strikes above the ball's centre: it leaves rolling (spin = v / r about
+            # the horizontal axis across its path), so it does not lose speed to sliding.
+            self._qvel[bd + 3 : bd + 6] = [
+                -ball_v[1] / self.ball_radius,
+                ball_v[0] / self.ball_radius,
+                0.0,
+            ]
+
+    # ------------------------------------------------------------ truth
+    def truth(self) -> Truth:
+        """Ground truth now (for the referee, the monitor and tests; never for the robots)."""
+        idx = self._qadr[:, None] + np.arange(3)
+        poses = self._qpos[idx].copy()
+        poses[:, 2] = wrap_pi(poses[:, 2])
+        twists = self._qvel[self._dadr[:, None] + np.arange(3)].copy()
+        q, d = self._ball_q, self._ball_d
+        return Truth(
+            t=self.t,
+            robot_poses=poses,
+            robot_twists_fcs=twists,
+            ball_pos=self._qpos[q : q + 3].copy(),
+            ball_vel=self._qvel[d : d + 3].copy(),
+            slipping=self.wheels.slipping.any(axis=1),
+        )
