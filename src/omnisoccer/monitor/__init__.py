@@ -1,0 +1,58 @@
+"""Web game monitor: live view of a match (belief beside truth), protected controls.
+
+Frames
+    MonitorFrame, RobotView, CameraView, FieldView, FrameError, robots_from_arrays
+Controls
+    Control, ControlQueue, ControlError, REFEREE_COMMANDS, CONTROL_KINDS
+Server
+    MonitorServer, MonitorError, MonitorStats, AccessPolicy, new_token
+Synthetic match (tests, benchmark, demos)
+    SyntheticMatch, feed
+"""
+
+from omnisoccer.monitor.controls import (
+    CONTROL_KINDS,
+    REFEREE_COMMANDS,
+    Control,
+    ControlError,
+    ControlQueue,
+)
+from omnisoccer.monitor.frames import (
+    CameraView,
+    FieldView,
+    FrameError,
+    MonitorFrame,
+    RobotView,
+    robots_from_arrays,
+)
+from omnisoccer.monitor.security import AccessPolicy, new_token
+from omnisoccer.monitor.server import MonitorError, MonitorServer, MonitorStats
+from omnisoccer.monitor.synthetic import SyntheticMatch, feed
+
+# Grouped exports; one sorted list per group (ruff RUF022).
+__all__ = [  # frames
+    "CameraView",
+    "FieldView",
+    "FrameError",
+    "MonitorFrame",
+    "RobotView",
+    "robots_from_arrays",
+]
+__all__ += [  # controls
+    "CONTROL_KINDS",
+    "REFEREE_COMMANDS",
+    "Control",
+    "ControlError",
+    "ControlQueue",
+]
+__all__ += [  # server
+    "AccessPolicy",
+    "MonitorError",
+    "MonitorServer",
+    "MonitorStats",
+    "new_token",
+]
+__all__ += [  # synthetic match
+    "SyntheticMatch",
+    "feed",
+]

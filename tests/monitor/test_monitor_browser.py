@@ -1,0 +1,129 @@
+"""The monitor in real headless Chromium (issue 7): loads, moves, obeys a control, refuses
+requests without the token, and is not blank."""
+
+from __future__ import annotations
+
+import time
+
+import cv2
+import numpy as np
+
+REPO_DOCS = __import__("pathlib").Path(__file__).resolve().parents[2] / "docs"
+
+
+def _decode(png: bytes) -> np.ndarray:
+    img = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
+    assert img is not None, "screenshot is not a PNG"
+    return img
+
+
+def _canvas_box(browser) -> tuple[int, int, int, int]:
+    r = browser.js("const r = document.getElementById('field').getBoundingClientRect();"
+                   "return [r.left, r.top, r.width, r.height];")
+    return tuple(int(v) for v in r)
+
+
+def _load(browser, live) -> None:
+    browser.get(live.server.url)
+    browser.wait_for("return window.monitor && window.monitor.field && "
+                     "window.monitor.frames > 5;", timeout=15)
+
+
+def test_page_loads_and_draws_every_robot(browser, live):
+    _load(browser, live)
+    title = browser.js("return document.title;")
+    assert "omnisoccer" in title
+    n_robots = browser.js("return window.monitor.frame.robots.length;")
+    assert n_robots == 8
+    rows = browser.js("return document.querySelectorAll('#robots tbody tr').length;")
+    assert rows == 8
+    assert browser.js("return document.getElementById('status').textContent;") == "live"
+
+
+def test_robots_move_between_two_screenshots(browser, live):
+    _load(browser, live)
+    x, y, w, h = _canvas_box(browser)
+    pos0 = browser.js("return window.monitor.frame.robots.map(r => r.truth);")
+    a = _decode(browser.screenshot())[y:y + h, x:x + w]
+    time.sleep(1.0)
+    b = _decode(browser.screenshot())[y:y + h, x:x + w]
+    pos1 = browser.js("return window.monitor.frame.robots.map(r => r.truth);")
+    changed = np.any(np.abs(a.astype(int) - b.astype(int)) > 30, axis=2)
+    # Robots drive 0.4-1.5 m/s: in 1 s each moves tens of pixels; 8 robots, ball and trails
+    # change well over 1000 canvas pixels.
+    assert changed.sum() > 1000, f"only {changed.sum()} canvas pixels changed"
+    moved = np.hypot(*(np.array(pos1)[:, :2] - np.array(pos0)[:, :2]).T)
+    assert np.all(moved > 0.2), f"robots moved {moved} m in 1 s"
+
+
+def test_screenshot_is_not_blank(browser, live):
+    _load(browser, live)
+    x, y, w, h = _canvas_box(browser)
+    img = _decode(browser.screenshot())
+    REPO_DOCS.mkdir(exist_ok=True)
+    cv2.imwrite(str(REPO_DOCS / "monitor-screenshot.png"), img)
+    canvas = img[y:y + h, x:x + w]
+    assert canvas.std() > 20.0
+    # grass green, white lines, two team colours and the orange ball are all present
+    b, g, r = (canvas[..., i].astype(int) for i in range(3))
+    white = (b > 220) & (g > 220) & (r > 220)
+    home = (b > 200) & (r < 120) & (g > 120)           # #4fa3ff
+    away = (r > 220) & (g < 140) & (b < 120)            # #ff6b5e
+    orange = (r > 220) & (g > 130) & (g < 200) & (b < 60)
+    grass = (g > 90) & (r < 60) & (b < 70)
+    for name, mask, least in (("white lines", white, 2000), ("home robots", home, 300),
+                              ("away robots", away, 300), ("ball", orange, 20),
+                              ("grass", grass, 100_000)):
+        assert mask.sum() >= least, f"{name}: {mask.sum()} pixels < {least}"
+
+
+def test_pause_control_changes_the_match(browser, live):
+    _load(browser, live)
+    assert not live.match.paused
+    browser.click("#btn-pause")
+    browser.wait_for("return window.monitor.frame.paused === true;", timeout=5)
+    assert live.match.paused
+    t0 = browser.js("return window.monitor.frame.t;")
+    time.sleep(0.6)
+    t1 = browser.js("return window.monitor.frame.t;")
+    assert t1 == t0, "simulated time advanced while paused"
+    assert browser.js("return document.getElementById('btn-pause').textContent;") == "resume"
+    browser.click("#btn-pause")
+    browser.wait_for("return window.monitor.frame.paused === false;", timeout=5)
+    time.sleep(0.5)
+    assert browser.js("return window.monitor.frame.t;") > t1 + 0.2
+
+
+def test_referee_command_and_speed_reach_the_match(browser, live):
+    _load(browser, live)
+    browser.js("document.getElementById('sel-referee').value = 'FREEKICK_AWAY';")
+    browser.click("#btn-referee")
+    browser.wait_for("return window.monitor.frame.referee === 'FREEKICK_AWAY';", timeout=5)
+    assert live.match.referee == "FREEKICK_AWAY"
+    assert browser.js("return document.getElementById('referee').textContent;") == "FREEKICK_AWAY"
+    browser.js("const s = document.getElementById('sel-speed'); s.value = '5';"
+               "s.dispatchEvent(new Event('change'));")
+    browser.wait_for("return window.monitor.frame.speed === 5;", timeout=5)
+    t0 = browser.js("return window.monitor.frame.t;")
+    time.sleep(1.0)
+    dt = browser.js("return window.monitor.frame.t;") - t0
+    assert 3.0 < dt < 7.0, f"at speed 5, 1 s wall advanced {dt} s"
+    browser.js("const s = document.getElementById('sel-speed'); s.value = '1';"
+               "s.dispatchEvent(new Event('change'));")
+    browser.wait_for("return window.monitor.frame.speed === 1;", timeout=5)
+
+
+def test_browser_without_token_is_refused(browser, live):
+    url = live.server.url.split("?")[0]
+    for bad in (url, url + "?token=wrong", url + "monitor.js", url + "api/state"):
+        browser.get(bad)
+        text = browser.js("return document.body.innerText;")
+        assert "403" in text, f"{bad}: {text[:80]!r}"
+        assert browser.js("return typeof window.monitor;") == "undefined"
+
+
+def test_camera_image_is_shown(browser, live):
+    _load(browser, live)
+    browser.wait_for("return window.monitor.images > 2;", timeout=5)
+    w = browser.js("return document.getElementById('camera').naturalWidth;")
+    assert w == 120
