@@ -1,0 +1,48 @@
+"""World model: ball and opponent trackers, ground-station fusion, each robot's local model.
+
+Trackers
+    BallTracker, CvParams, BALL_PARAMS, cambada_sigma, ObstacleTracker, TrackParams
+Sightings
+    observation_from_detections, sighting_sigma
+Fusion
+    StationFusion, FusionParams, ball_owner
+Local model
+    LocalWorldModel, LocalParams
+Errors
+    TrackerError, FusionError
+"""
+
+from omnisoccer.worldmodel.fusion import FusionError, FusionParams, StationFusion, ball_owner
+from omnisoccer.worldmodel.kalman import (
+    BALL_PARAMS,
+    BallTracker,
+    CvParams,
+    TrackerError,
+    cambada_sigma,
+)
+from omnisoccer.worldmodel.local import LocalParams, LocalWorldModel
+from omnisoccer.worldmodel.sightings import observation_from_detections, sighting_sigma
+from omnisoccer.worldmodel.tracks import ObstacleTracker, TrackParams
+
+__all__ = [  # noqa: RUF022 - grouped by topic (STYLE.md)
+    # trackers
+    "BALL_PARAMS",
+    "BallTracker",
+    "CvParams",
+    "ObstacleTracker",
+    "TrackParams",
+    "cambada_sigma",
+    # sightings
+    "observation_from_detections",
+    "sighting_sigma",
+    # fusion
+    "FusionParams",
+    "StationFusion",
+    "ball_owner",
+    # local model
+    "LocalParams",
+    "LocalWorldModel",
+    # errors
+    "FusionError",
+    "TrackerError",
+]

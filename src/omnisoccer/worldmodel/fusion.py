@@ -1,0 +1,267 @@
+"""Ground-station fusion: every robot's :class:`Observation` into one team :class:`WorldModel`.
+
+The paper's rules (section 6.2.2) as a pipeline of small named steps, run once per station
+cycle by :meth:`StationFusion.step`:
+
+1. ``_update_teammates``: teammates are known from their own pose reports (never from being
+   seen); confidence = pose confidence x age decay; dropped after ``teammate_timeout``.
+2. ``_admissible``: a sighting is used only if it is within range of its robot (closer objects
+   are more accurate: each carries its distance-dependent sigma; beyond ``*_range_max`` it is
+   ignored), inside the field (plus a margin), and confident enough; a robot with a poor pose
+   has its sightings' sigma grown by ``1 / sqrt(pose_confidence)``.
+3. ``_fuse_ball``: all admissible ball sightings, in time order, into one constant-velocity
+   Kalman filter with a 3-sigma gate and a speed limit (the filter is the low-pass).
+4. ``_drop_teammates``: obstacle sightings that are teammates are removed by assignment
+   (Hungarian) between the teammates' reported poses and each robot's sightings.
+5. ``_track_opponents``: the rest go to the multi-target tracker, robot by robot (duplicates
+   merge by assignment), which decays confidence with age and low-passes velocities;
+   ``_exclude_teammates`` drops any track standing on a teammate.
+6. ``_ball_owner``: which team has the ball (an engaged kicker, else the nearest robot within
+   ``owner_distance``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from omnisoccer.net.messages import Observation, RobotState, TrackedObject, WorldModel
+from omnisoccer.worldmodel.kalman import BALL_PARAMS, BallTracker, CvParams
+from omnisoccer.worldmodel.tracks import ObstacleTracker, TrackParams
+
+
+class FusionError(ValueError):
+    """An observation the station cannot use (wrong team, bad time); says which and why."""
+
+
+@dataclass(frozen=True)
+class FusionParams:
+    """Ground-station fusion parameters (m, s).
+
+    Attributes:
+        field_half: (half length, half width) of the field (m), for the in-field check.
+        field_margin: sightings further than this outside the lines are ignored (m).
+        ball_range_max: ball sightings further from their robot are ignored (m).
+        obstacle_range_max: obstacle sightings further from their robot are ignored (m).
+        min_confidence: sightings below this detector confidence are ignored.
+        teammate_timeout: a teammate silent this long is dropped (s; Falcons: 7 s).
+        teammate_tau: teammate confidence decays as ``exp(-age / tau)`` (s).
+        ball_timeout: a ball not seen this long is lost (s; Falcons: 2 s).
+        ball_tau: ball confidence decays as ``exp(-age / tau)`` (s).
+        teammate_gate: extra position slack (m, 1 sigma) when matching sightings to teammates.
+        exclusion_radius: opponent tracks this close to a teammate are dropped (m).
+        owner_distance: a robot whose centre is this close to the ball owns it (m).
+        robots_per_team: opponents to expect at most.
+        ball: ball filter parameters.
+        tracks: opponent tracker parameters.
+    """
+
+    field_half: tuple[float, float] = (6.0, 4.0)
+    field_margin: float = 1.0
+    ball_range_max: float = 6.0
+    obstacle_range_max: float = 5.0
+    min_confidence: float = 0.3
+    teammate_timeout: float = 7.0
+    teammate_tau: float = 2.0
+    ball_timeout: float = 2.0
+    ball_tau: float = 0.8
+    teammate_gate: float = 0.1
+    exclusion_radius: float = 0.35
+    owner_distance: float = 0.5
+    robots_per_team: int = 4
+    ball: CvParams = BALL_PARAMS
+    tracks: TrackParams = field(default_factory=TrackParams)
+
+    @classmethod
+    def for_field(cls, half_length: float, half_width: float, robots_per_team: int,
+                  **kw: object) -> FusionParams:
+        """Parameters for a field of the given half sizes (m) and team size."""
+        tracks = TrackParams(max_tracks=robots_per_team)
+        return cls(field_half=(half_length, half_width), robots_per_team=robots_per_team,
+                   tracks=tracks, **kw)  # type: ignore[arg-type]
+
+
+@dataclass
+class _Mate:
+    obs: Observation
+    role: str = ""
+
+
+class StationFusion:
+    """The ground station's world model for one team.
+
+    Usage per cycle: :meth:`add` every observation that arrived, then :meth:`step`.
+
+    Args:
+        team: the team whose robots report here (0 home, 1 away).
+        params: fusion parameters.
+    """
+
+    def __init__(self, team: int, params: FusionParams = FusionParams()) -> None:
+        if team not in (0, 1):
+            raise FusionError(f"StationFusion: team {team} must be 0 or 1")
+        self.team = team
+        self.params = params
+        self.ball = BallTracker(params.ball)
+        self.opponents = ObstacleTracker(params.tracks)
+        self.mates: dict[int, _Mate] = {}
+        self._pending: list[Observation] = []
+        self.t = -math.inf
+
+    def add(self, obs: Observation) -> None:
+        """Queue one robot's observation for the next :meth:`step`."""
+        if obs.team != self.team:
+            raise FusionError(
+                f"StationFusion(team={self.team}): observation from robot {obs.robot} "
+                f"of team {obs.team}")
+        self._pending.append(obs)
+
+    def step(self, t: float, roles: dict[int, str] | None = None) -> WorldModel:
+        """Fold in the queued observations and return the team's model at ``t`` (s).
+
+        Args:
+            t: station time (s); observations newer than ``t`` are kept for later.
+            roles: current role per robot id, copied into the teammates' states.
+        """
+        ready = sorted((o for o in self._pending if o.t <= t), key=lambda o: (o.t, o.robot))
+        self._pending = [o for o in self._pending if o.t > t]
+        self.t = t
+        self._update_teammates(ready, t, roles or {})
+        for obs in ready:
+            self._fuse_ball(obs)
+            self._track_opponents(obs, self._drop_teammates(obs))
+        self._exclude_teammates(t)
+        self.opponents.prune(t)
+        self.ball.predict(t)
+        return self.world(t)
+
+    # ------------------------------------------------------------ output
+    def world(self, t: float) -> WorldModel:
+        """The current model at ``t`` (s) without folding in anything new."""
+        p = self.params
+        mates = self.teammates(t)
+        opps = self.opponents.objects(t)
+        if self.ball.initialised and self.ball.age(t) <= p.ball_timeout:
+            bpos = np.array(self.ball.position_at(t))
+            bvel = np.array(self.ball.vel_smooth)
+            bconf = math.exp(-max(0.0, self.ball.age(t)) / p.ball_tau)
+            bsig = self.ball.sigma
+        else:
+            bpos, bvel, bconf, bsig = np.zeros(2), np.zeros(2), 0.0, 10.0
+        owner = ball_owner(bpos, mates, opps, self.team, p.owner_distance) if bconf > 0 else -1
+        return WorldModel(team=self.team, t=t, ball_pos_fcs=bpos, ball_vel_fcs=bvel,
+                          ball_sigma=bsig, ball_confidence=min(1.0, bconf), ball_owner=owner,
+                          teammates=mates, opponents=opps, source="fused")
+
+    def teammates(self, t: float) -> tuple[RobotState, ...]:
+        """Teammates predicted to ``t`` (s), by robot id."""
+        out = []
+        for rid in sorted(self.mates):
+            m = self.mates[rid]
+            age = max(0.0, t - m.obs.t)
+            pose = m.obs.pose_fcs.copy()
+            pose[:2] += m.obs.velocity_fcs[:2] * min(age, 0.3)
+            conf = m.obs.pose_confidence * math.exp(-age / self.params.teammate_tau)
+            out.append(RobotState(rid, pose, m.obs.velocity_fcs, min(1.0, conf),
+                                  m.obs.ball_engaged, m.role))
+        return tuple(out)
+
+    # ------------------------------------------------------------ steps
+    def _update_teammates(self, ready: list[Observation], t: float, roles: dict[int, str]) -> None:
+        for obs in ready:
+            old = self.mates.get(obs.robot)
+            if old is None or obs.t >= old.obs.t:
+                self.mates[obs.robot] = _Mate(obs)
+        for rid in [r for r, m in self.mates.items() if t - m.obs.t > self.params.teammate_timeout]:
+            del self.mates[rid]
+        for rid, m in self.mates.items():
+            m.role = roles.get(rid, m.role)
+
+    def _sigma_scale(self, obs: Observation) -> float:
+        return 1.0 / math.sqrt(max(obs.pose_confidence, 0.05))
+
+    def _in_field(self, x: float, y: float) -> bool:
+        hx, hy = self.params.field_half
+        m = self.params.field_margin
+        return abs(x) <= hx + m and abs(y) <= hy + m
+
+    def _fuse_ball(self, obs: Observation) -> None:
+        p = self.params
+        best = None
+        for b in obs.balls:
+            if b.distance > p.ball_range_max or b.confidence < p.min_confidence:
+                continue
+            if not self._in_field(b.pos_fcs[0], b.pos_fcs[1]):
+                continue
+            if best is None or b.sigma < best.sigma:
+                best = b
+        if best is None:
+            return
+        z = (float(best.pos_fcs[0]), float(best.pos_fcs[1]))
+        self.ball.update(obs.t, z, best.sigma * self._sigma_scale(obs), source="fused")
+
+    def _drop_teammates(self, obs: Observation) -> list[tuple[np.ndarray, float]]:
+        """The observer's obstacle sightings that are not teammates, as (pos, sigma)."""
+        p = self.params
+        cand = [o for o in obs.obstacles
+                if o.distance <= p.obstacle_range_max and o.confidence >= p.min_confidence
+                and self._in_field(o.pos_fcs[0], o.pos_fcs[1]) and o.team != self.team]
+        if not cand:
+            return []
+        scale = self._sigma_scale(obs)
+        unknown = [i for i, o in enumerate(cand) if o.team == -1]
+        others = [m for rid, m in self.mates.items() if rid != obs.robot]
+        drop: set[int] = set()
+        if unknown and others:
+            # One assignment of the sightings to teammates *and* opponent tracks, so that an
+            # opponent next to an unseen teammate still goes to its own track.
+            z = np.array([cand[i].pos_fcs for i in unknown])
+            sig = np.array([cand[i].sigma * scale for i in unknown])
+            mpos = np.array([m.obs.pose_fcs[:2] + m.obs.velocity_fcs[:2]
+                             * float(np.clip(obs.t - m.obs.t, -0.3, 0.3)) for m in others])
+            mvar = np.array([m.obs.pose_sigma_xy**2 + p.teammate_gate**2 for m in others])
+            trk = self.opponents
+            dt = 0.0 if trk.t is None else max(0.0, obs.t - trk.t)
+            tpos = trk.pos + dt * trk.vel
+            rows_pos = np.concatenate([mpos, tpos])
+            rows_var = np.concatenate([mvar, trk.p[:, 0]])
+            d = rows_pos[:, None] - z[None]
+            m2 = np.einsum("rkc,rkc->rk", d, d) / (rows_var[:, None] + (sig * sig)[None, :])
+            cost = np.where(m2 <= trk.params.gate, m2, 1e6)
+            rows, cols = linear_sum_assignment(cost)
+            drop = {unknown[c] for r, c in zip(rows, cols, strict=True)
+                    if cost[r, c] < 1e6 and r < len(others)}
+        return [(o.pos_fcs, o.sigma * scale) for i, o in enumerate(cand) if i not in drop]
+
+    def _exclude_teammates(self, t: float) -> None:
+        """No opponent can stand where a teammate stands: drop tracks on top of one."""
+        if self.mates:
+            pts = [m.pose_fcs[:2] for m in self.teammates(t)]
+            self.opponents.exclude(pts, self.params.exclusion_radius)
+
+    def _track_opponents(self, obs: Observation, sightings: list[tuple[np.ndarray, float]]) -> None:
+        if sightings:
+            z = np.array([s[0] for s in sightings])
+            sig = np.array([s[1] for s in sightings])
+            self.opponents.update(obs.t, z, sig)
+        else:
+            self.opponents.predict(obs.t)
+
+
+def ball_owner(ball: np.ndarray, mates: tuple[RobotState, ...],
+               opponents: tuple[TrackedObject, ...], team: int, owner_distance: float) -> int:
+    """Team (0/1) in possession of the ball at ``ball`` (2,) (m), or -1 if loose.
+
+    A teammate with the ball in a kicker's mouth owns it; otherwise the nearer of the two
+    teams' nearest robots owns it if it is within ``owner_distance`` (m) of the ball.
+    """
+    if any(m.ball_engaged >= 0 for m in mates):
+        return team
+    dm = min((math.hypot(*(m.pose_fcs[:2] - ball)) for m in mates), default=math.inf)
+    do = min((math.hypot(*(o.pos_fcs - ball)) for o in opponents), default=math.inf)
+    if min(dm, do) > owner_distance:
+        return -1
+    return team if dm <= do else 1 - team

@@ -1,0 +1,144 @@
+"""A robot's own world model, used when the ground station's fused model is stale.
+
+Each robot tracks the ball from its own camera (source ``"own"``) and, while it does not see
+the ball, from the fused ball the station last sent (source ``"team"``); the tracker re-starts
+whenever that source changes (CAMBADA). Opponents are tracked from its own obstacle sightings,
+minus the teammates the last fused model placed (teammates are never counted as opponents).
+
+:meth:`LocalWorldModel.current` picks the model to act on:
+
+* fused model fresh (age <= ``stale_after``): the fused model, except that the robot's own
+  ball replaces the fused one when it saw the ball within ``own_ball_range`` (Falcons: 5 m)
+  in the last ``own_ball_fresh`` seconds;
+* otherwise: the local model (own ball, own pose, stale teammates with decayed confidence,
+  own opponent tracks), with ``source="local"``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from omnisoccer.net.messages import Observation, RobotState, WorldModel
+from omnisoccer.worldmodel.fusion import FusionParams, StationFusion, _Mate, ball_owner
+
+
+@dataclass(frozen=True)
+class LocalParams:
+    """Local world model parameters (s, m).
+
+    Attributes:
+        stale_after: a fused model older than this is stale (s).
+        own_ball_range: own ball sightings this close are preferred to the fused ball (m).
+        own_ball_fresh: own ball seen at most this long ago counts as seen (s).
+        fusion: rules for the robot's own sightings (same as the station's).
+    """
+
+    stale_after: float = 0.5
+    own_ball_range: float = 5.0
+    own_ball_fresh: float = 0.2
+    fusion: FusionParams = field(default_factory=FusionParams)
+
+
+class LocalWorldModel:
+    """One robot's fallback world model.
+
+    Args:
+        robot: the robot's id.
+        team: its team (0 home, 1 away).
+        params: parameters.
+    """
+
+    def __init__(self, robot: int, team: int, params: LocalParams = LocalParams()) -> None:
+        self.robot = robot
+        self.team = team
+        self.params = params
+        # The robot's own sightings go through the same rules as at the station; only this
+        # robot reports to it, and the fused teammates are injected as known robots.
+        self._own = StationFusion(team, params.fusion)
+        self.fused: WorldModel | None = None
+        self.last_obs: Observation | None = None
+        self._own_ball_t = -math.inf
+
+    def receive(self, world: WorldModel) -> None:
+        """Store a fused model from the ground station (newer ones only)."""
+        if world.team != self.team:
+            raise ValueError(f"LocalWorldModel(team={self.team}): got team {world.team}'s model")
+        if self.fused is None or world.t >= self.fused.t:
+            self.fused = world
+
+    def observe(self, obs: Observation) -> None:
+        """Fold in this robot's own observation of one camera frame."""
+        if obs.robot != self.robot:
+            raise ValueError(f"LocalWorldModel(robot={self.robot}): got robot {obs.robot}'s data")
+        self.last_obs = obs
+        f = self._own
+        f._update_teammates([obs], obs.t, {})
+        seen = [b for b in obs.balls if b.distance <= f.params.ball_range_max
+                and b.confidence >= f.params.min_confidence]
+        if seen:
+            b = min(seen, key=lambda b: b.sigma)
+            f.ball.update(obs.t, (float(b.pos_fcs[0]), float(b.pos_fcs[1])), b.sigma, "own")
+            if b.distance <= self.params.own_ball_range:
+                self._own_ball_t = obs.t
+        elif self.fused is not None and self.fused.ball_confidence > 0.3:
+            fb = self.fused
+            f.ball.update(fb.t, (float(fb.ball_pos_fcs[0]), float(fb.ball_pos_fcs[1])),
+                          max(fb.ball_sigma, 0.02), "team")
+        f.mates = {obs.robot: f.mates[obs.robot]}
+        if self.fused is not None:  # known teammates from the fused model, for exclusion
+            for m in self.fused.teammates:
+                if m.robot != obs.robot:
+                    f.mates[m.robot] = _mate_from_state(m, self.team, self.fused.t)
+        f._track_opponents(obs, f._drop_teammates(obs))
+        f.opponents.prune(obs.t)
+
+    def is_stale(self, t: float) -> bool:
+        """Whether the fused model is missing or older than ``stale_after`` at ``t`` (s)."""
+        return self.fused is None or t - self.fused.t > self.params.stale_after
+
+    def current(self, t: float) -> WorldModel:
+        """The model to act on at ``t`` (s): fused if fresh, else local (see module doc)."""
+        own_ball = (self._own.ball.initialised and self._own.ball.source == "own"
+                    and t - self._own_ball_t <= self.params.own_ball_fresh)
+        if not self.is_stale(t):
+            w = self.fused
+            assert w is not None
+            if own_ball:
+                b = self._own.ball
+                pos = np.array(b.position_at(t))
+                mates = w.teammates
+                owner = ball_owner(pos, mates, w.opponents, self.team,
+                                   self._own.params.owner_distance)
+                w = dataclasses.replace(w, ball_pos_fcs=pos, ball_vel_fcs=np.array(b.vel_smooth),
+                                        ball_sigma=b.sigma, ball_confidence=1.0,
+                                        ball_owner=owner)
+            return w
+        local = self._own.world(t)
+        mates = self._merge_mates(local.teammates, t)
+        owner = ball_owner(local.ball_pos_fcs, mates, local.opponents, self.team,
+                           self._own.params.owner_distance) if local.ball_confidence > 0 else -1
+        play = self.fused.play_state if self.fused is not None else ""
+        return dataclasses.replace(local, teammates=mates, ball_owner=owner, play_state=play,
+                                   source="local")
+
+    def _merge_mates(self, own: tuple[RobotState, ...], t: float) -> tuple[RobotState, ...]:
+        """Self from the own pose; the others from the last fused model, confidence decayed."""
+        me = [m for m in own if m.robot == self.robot]
+        others: list[RobotState] = []
+        if self.fused is not None:
+            decay = math.exp(-max(0.0, t - self.fused.t) / self._own.params.teammate_tau)
+            others = [dataclasses.replace(m, confidence=m.confidence * decay)
+                      for m in self.fused.teammates if m.robot != self.robot]
+        return tuple(sorted(me + others, key=lambda m: m.robot))
+
+
+def _mate_from_state(m: RobotState, team: int, t: float) -> _Mate:
+    cov = np.eye(3) * 0.01
+    obs = Observation(robot=m.robot, team=team, t=t, pose_fcs=m.pose_fcs, pose_cov=cov,
+                      pose_confidence=m.confidence, velocity_fcs=m.vel_fcs,
+                      ball_engaged=m.ball_engaged)
+    return _Mate(obs, m.role)

@@ -1,0 +1,89 @@
+"""From a robot's detections (RCS) and pose estimate to an :class:`Observation` (FCS).
+
+The sigma of each sighting combines the camera's distance-dependent error (CAMBADA,
+``cambada_sigma``) with the robot's own pose error: a heading error ``sigma_theta`` moves a
+point ``d`` metres away by ``d * sigma_theta`` across the line of sight.
+
+    sigma^2 = sigma_vision(d)^2 + sigma_xy^2 + (d * sigma_theta)^2
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from omnisoccer.net.messages import BallSighting, Observation, ObstacleSighting
+from omnisoccer.vision.detections import Detections
+from omnisoccer.worldmodel.kalman import cambada_sigma
+
+#: Obstacles are wider and their centre is less certain than the ball's (factor on cambada).
+OBSTACLE_SIGMA_FACTOR = 1.5
+
+
+def sighting_sigma(distance: float, pose_cov: ArrayLike, factor: float = 1.0) -> float:
+    """1-sigma error (m) of a point seen at ``distance`` (m) by a robot with ``pose_cov`` (3, 3)."""
+    c = np.asarray(pose_cov, float)
+    s_vis = factor * float(cambada_sigma(distance))
+    s_xy2 = 0.5 * (c[0, 0] + c[1, 1])
+    return math.sqrt(s_vis * s_vis + max(s_xy2, 0.0) + distance * distance * max(c[2, 2], 0.0))
+
+
+def observation_from_detections(
+    robot: int,
+    team: int,
+    detections: Detections,
+    pose_fcs: ArrayLike,
+    pose_cov: ArrayLike,
+    pose_confidence: float = 1.0,
+    velocity_fcs: ArrayLike = (0.0, 0.0, 0.0),
+    ball_engaged: int = -1,
+    kicker_ready: tuple[bool, ...] = (),
+    team_colours: tuple[str, str] = ("cyan", "magenta"),
+) -> Observation:
+    """Build the message a robot sends for one camera frame.
+
+    Args:
+        robot: the robot's id.
+        team: its team (0 home, 1 away).
+        detections: the frame's detections (RCS, time ``detections.t``).
+        pose_fcs: (3,) own pose estimate at the frame's time (m, rad).
+        pose_cov: (3, 3) its covariance.
+        pose_confidence: localization confidence in [0, 1].
+        velocity_fcs: (3,) own velocity (m/s, rad/s).
+        ball_engaged: kicker holding the ball, -1 none.
+        kicker_ready: per kicker, charged.
+        team_colours: marker colour of team 0 and team 1, to turn an obstacle's ``team``
+            colour into a team index.
+
+    Returns:
+        The :class:`Observation`, sightings in FCS with their sigmas.
+    """
+    pose = np.asarray(pose_fcs, float)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    x0, y0 = float(pose[0]), float(pose[1])
+
+    def to_fcs(p: np.ndarray) -> np.ndarray:
+        return np.array([x0 + c * p[0] - s * p[1], y0 + s * p[0] + c * p[1]])
+
+    balls = tuple(
+        BallSighting(to_fcs(b.position_rcs), b.distance, sighting_sigma(b.distance, pose_cov),
+                     float(np.clip(b.confidence, 0.0, 1.0)))
+        for b in detections.balls
+    )
+    obstacles = tuple(
+        ObstacleSighting(
+            to_fcs(o.position_rcs), o.distance,
+            sighting_sigma(o.distance, pose_cov, OBSTACLE_SIGMA_FACTOR),
+            radius=max(o.width / 2, 0.05), confidence=float(np.clip(o.confidence, 0.0, 1.0)),
+            team=team_colours.index(o.team) if o.team in team_colours else -1,
+        )
+        for o in detections.obstacles
+    )
+    return Observation(
+        robot=robot, team=team, t=detections.t, pose_fcs=pose, pose_cov=np.asarray(pose_cov),
+        pose_confidence=float(np.clip(pose_confidence, 0.0, 1.0)),
+        velocity_fcs=np.asarray(velocity_fcs, float), balls=balls, obstacles=obstacles,
+        ball_engaged=ball_engaged, kicker_ready=tuple(bool(k) for k in kicker_ready),
+    )

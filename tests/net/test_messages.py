@@ -1,0 +1,64 @@
+"""Message types: fields, shapes, validation (net/messages.py)."""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+
+import numpy as np
+import pytest
+
+from omnisoccer.net import messages as m
+
+ALLOWED = {int, float, str, bool, type(None), np.ndarray}
+
+
+def _ok(tp: object) -> bool:
+    origin = typing.get_origin(tp)
+    if origin is None:
+        return tp in ALLOWED or (dataclasses.is_dataclass(tp) and tp in m.MESSAGE_TYPES)
+    if origin is tuple:
+        return all(_ok(a) for a in typing.get_args(tp) if a is not Ellipsis)
+    if origin in (typing.Union, __import__("types").UnionType):
+        return all(_ok(a) for a in typing.get_args(tp))
+    return origin is np.ndarray
+
+
+@pytest.mark.parametrize("cls", m.MESSAGE_TYPES, ids=lambda c: c.__name__)
+def test_fields_are_plain_and_documented(cls):
+    hints = typing.get_type_hints(cls, vars(m) | {"NDArray": np.ndarray})
+    assert dataclasses.is_dataclass(cls) and cls.__dataclass_params__.frozen
+    for f in dataclasses.fields(cls):
+        assert _ok(hints[f.name]), (cls.__name__, f.name, hints[f.name])
+        assert f"| {f.name} |" in cls.__doc__, f"{cls.__name__}.{f.name} missing from its table"
+
+
+def test_arrays_copied_readonly_and_shape_checked():
+    pose = np.array([1.0, 2.0, 0.5])
+    obs = m.Observation(robot=1, team=0, t=0.0, pose_fcs=pose)
+    pose[0] = 9.0
+    assert obs.pose_fcs[0] == 1.0
+    with pytest.raises(ValueError):
+        obs.pose_fcs[0] = 3.0
+    with pytest.raises(m.MessageError, match=r"Observation.pose_fcs: shape \(2,\)"):
+        m.Observation(robot=1, team=0, t=0.0, pose_fcs=np.zeros(2))
+    with pytest.raises(m.MessageError, match="not finite"):
+        m.BallSighting(np.array([np.nan, 0.0]), 1.0, 0.1)
+
+
+def test_value_checks():
+    with pytest.raises(m.MessageError, match="team"):
+        m.Observation(robot=1, team=2, t=0.0, pose_fcs=np.zeros(3))
+    with pytest.raises(m.MessageError, match="confidence"):
+        m.BallSighting(np.zeros(2), 1.0, 0.1, confidence=1.5)
+    with pytest.raises(m.MessageError, match="RefBox"):
+        m.GameState(t=0.0, command="DANCE")
+    with pytest.raises(m.MessageError, match="play state"):
+        m.WorldModel(team=0, t=0.0, play_state="panic")
+    assert m.GameState(t=0.0, command="START").running
+
+
+def test_nested_world_model():
+    mate = m.RobotState(2, np.zeros(3), np.zeros(3), 0.9)
+    w = m.WorldModel(team=0, t=1.0, teammates=(mate,), play_state="attack")
+    assert w.teammate(2) is mate and w.teammate(5) is None

@@ -1,0 +1,108 @@
+"""Ground-station fusion on synthetic noisy multi-robot observations (issue 5)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from omnisoccer.net.messages import BallSighting, Observation, ObstacleSighting
+from omnisoccer.worldmodel import FusionError, FusionParams, StationFusion
+from tests.worldmodel.synthetic import make_scene, observe
+
+WARMUP = 15  # cycles (0.5 s) before scoring
+
+
+def _run(seed: int, seconds: float = 12.0):
+    rng = np.random.default_rng(seed)
+    scene = make_scene(rng, seconds)
+    fusion = StationFusion(0, FusionParams.for_field(6.0, 4.0, 4))
+    fused_err, single_err, counts, mate_as_opp = [], {r: [] for r in range(4)}, [], 0
+    for i, t in enumerate(scene.t):
+        obs = observe(scene, i, rng)
+        for o in obs:
+            fusion.add(o)
+            for b in o.balls:
+                single_err[o.robot].append(float(np.hypot(*(b.pos_fcs - scene.ball[i]))))
+        w = fusion.step(float(t))
+        if i < WARMUP:
+            continue
+        fused_err.append(float(np.hypot(*(w.ball_pos_fcs - scene.ball[i]))))
+        counts.append(len(w.opponents))
+        for o in w.opponents:
+            if np.min(np.linalg.norm(scene.mates[i, :, :2] - o.pos_fcs, axis=1)) < 0.3:
+                mate_as_opp += 1
+    return scene, np.array(fused_err), single_err, np.array(counts), mate_as_opp
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3], ids=["seed1", "seed2", "seed3"])
+def test_fused_ball_beats_best_single_robot(seed):
+    _, fused, single, _, _ = _run(seed)
+    best = min(np.median(v) for v in single.values() if len(v) > 50)
+    # gh-5: fused error at most 0.8x the best single robot's median error
+    assert np.median(fused) <= 0.8 * best, (np.median(fused), best)
+    assert np.percentile(fused, 95) < 0.5  # metres: no lost track
+
+
+@pytest.mark.parametrize("seed", [4, 5, 6], ids=["seed4", "seed5", "seed6"])
+def test_opponent_count_right(seed):
+    scene, _, _, counts, mate_as_opp = _run(seed)
+    n_opp = scene.opps.shape[1]
+    # cycles in which every opponent is within sight range (5 m) of at least two robots
+    d = np.linalg.norm(scene.mates[WARMUP:, :, None, :2] - scene.opps[WARMUP:, None], axis=-1)
+    all_seen = ((d <= 5.0).sum(axis=1) >= 2).all(axis=1)
+    assert all_seen.sum() >= 60
+    # gh-5: the number of opponents right in at least 95% of cycles
+    assert np.mean(counts[all_seen] == n_opp) >= 0.95, np.bincount(counts[all_seen])
+    assert mate_as_opp == 0  # teammates never counted as opponents
+
+
+def test_ignored_beyond_range_and_outside_field():
+    f = StationFusion(0)
+    far = BallSighting(np.array([5.0, 0.0]), 7.0, 0.3)
+    outside = BallSighting(np.array([9.0, 0.0]), 2.0, 0.05)
+    f.add(Observation(0, 0, 0.0, np.zeros(3), balls=(far,)))
+    f.add(Observation(1, 0, 0.0, np.array([8.0, 0.0, 0.0]), balls=(outside,)))
+    w = f.step(0.0)
+    assert w.ball_confidence == 0.0
+
+
+def test_confidence_decays_with_age_and_ball_times_out():
+    f = StationFusion(0)
+    ball = BallSighting(np.array([1.0, 1.0]), 1.0, 0.05)
+    f.add(Observation(0, 0, 0.0, np.zeros(3), balls=(ball,)))
+    c0 = f.step(0.0).ball_confidence
+    c1 = f.step(0.5).ball_confidence
+    c2 = f.step(1.0).ball_confidence
+    assert c0 == pytest.approx(1.0)
+    assert c0 > c1 > c2 > 0.0
+    assert f.step(2.5).ball_confidence == 0.0  # 2 s time-out (Falcons)
+
+
+def test_teammate_with_marker_never_opponent_and_owner():
+    f = StationFusion(0)
+    me = Observation(0, 0, 0.0, np.zeros(3))
+    mate_seen = ObstacleSighting(np.array([1.0, 0.0]), 1.0, 0.05, team=0)
+    opp_seen = ObstacleSighting(np.array([-1.0, 0.0]), 1.0, 0.05, team=1)
+    ball = BallSighting(np.array([-0.7, 0.0]), 0.7, 0.04)
+    for k in range(5):
+        f.add(Observation(0, 0, k / 30, np.zeros(3), obstacles=(mate_seen, opp_seen),
+                          balls=(ball,)))
+        f.add(Observation(1, 0, k / 30, np.array([1.0, 0.0, 0.0])))
+        w = f.step(k / 30)
+    assert len(w.opponents) == 1
+    assert np.allclose(w.opponents[0].pos_fcs, [-1.0, 0.0], atol=0.05)
+    assert [m.robot for m in w.teammates] == [0, 1]
+    assert w.ball_owner == 1  # the opponent is nearer the ball
+    del me
+
+
+def test_wrong_team_rejected():
+    f = StationFusion(1)
+    with pytest.raises(FusionError, match="team 0"):
+        f.add(Observation(3, 0, 0.0, np.zeros(3)))
+
+
+def test_deterministic_for_seed():
+    a = _run(11, 3.0)[1]
+    b = _run(11, 3.0)[1]
+    assert np.array_equal(a, b)

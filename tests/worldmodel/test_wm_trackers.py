@@ -1,0 +1,140 @@
+"""Ball Kalman filter and local world model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from omnisoccer.net.messages import BallSighting, Observation, WorldModel
+from omnisoccer.vision.detections import BallDetection, Detections, ObstacleDetection
+from omnisoccer.worldmodel import (
+    BallTracker,
+    LocalWorldModel,
+    TrackerError,
+    cambada_sigma,
+    observation_from_detections,
+)
+
+
+def test_cambada_sigma_values():
+    # REFERENCES.md: about 4 cm at 1 m, 10 cm at 3 m, 24 cm at 5 m
+    assert cambada_sigma(1.0) == pytest.approx(0.039, abs=1e-9)
+    assert cambada_sigma(3.0) == pytest.approx(0.099, abs=1e-9)
+    assert cambada_sigma(5.0) == pytest.approx(0.239, abs=1e-9)
+
+
+def _rolling(seed: int, n: int = 300, sigma: float = 0.1):
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / 30
+    truth = np.column_stack([-3 + 2.0 * t, 1 - 0.5 * t])
+    z = truth + rng.normal(0, sigma, truth.shape)
+    return t, truth, z
+
+
+def test_cv_filter_beats_raw_and_estimates_velocity():
+    t, truth, z = _rolling(1)
+    f = BallTracker()
+    est = []
+    for ti, zi in zip(t, z, strict=True):
+        f.update(float(ti), (zi[0], zi[1]), 0.1)
+        est.append(f.pos)
+    err = np.linalg.norm(np.array(est) - truth, axis=1)[30:]
+    raw = np.linalg.norm(z - truth, axis=1)[30:]
+    assert np.median(err) < 0.7 * np.median(raw)  # tuned to follow kicks (4 m/s^2)
+    assert np.allclose(f.vel_smooth, [2.0, -0.5], atol=0.3)
+
+
+def test_cv_filter_matches_4x4_kalman():
+    """The shared-covariance filter equals a textbook 4-state Kalman filter."""
+    t, _, z = _rolling(2, 60)
+    f = BallTracker()
+    q = f.params.accel_sigma ** 2
+    x = P = None
+    for ti, zi in zip(t, z, strict=True):
+        f.update(float(ti), (zi[0], zi[1]), 0.1)
+        if x is None:
+            x = np.array([zi[0], zi[1], 0.0, 0.0])
+            P = np.diag([0.01, 0.01, f.params.init_vel_sigma**2, f.params.init_vel_sigma**2])
+            last = ti
+            continue
+        dt = ti - last
+        last = ti
+        F = np.eye(4)
+        F[0, 2] = F[1, 3] = dt
+        Q1 = q * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+        Q = np.zeros((4, 4))
+        Q[np.ix_([0, 2], [0, 2])] = Q1
+        Q[np.ix_([1, 3], [1, 3])] = Q1
+        x, P = F @ x, F @ P @ F.T + Q
+        H = np.eye(2, 4)
+        S = H @ P @ H.T + 0.01 * np.eye(2)
+        K = P @ H.T @ np.linalg.inv(S)
+        x, P = x + K @ (zi - H @ x), (np.eye(4) - K @ H) @ P
+    assert np.allclose(f.x, x, atol=1e-9)
+    assert np.isclose(f.P[0, 0], P[0, 0]) and np.isclose(f.P[1, 1], P[2, 2])
+
+
+def test_gate_rejects_single_outlier_and_restarts_after_kick():
+    f = BallTracker()
+    for k in range(30):
+        f.update(k / 30, (0.0, 0.0), 0.05)
+    assert not f.update(30 / 30, (3.0, 0.0), 0.05)  # 3 m jump in one frame: outlier
+    assert np.hypot(*f.pos) < 0.05
+    # a kick: the ball leaves at 6 m/s; two consistent outliers restart the filter
+    accepted = [f.update((31 + k) / 30, (0.2 * (k + 1), 0.0), 0.05) for k in range(4)]
+    assert any(accepted)
+    assert f.vel[0] == pytest.approx(6.0, abs=1.5)
+
+
+def test_source_change_resets():
+    f = BallTracker()
+    for k in range(10):
+        f.update(k / 30, (float(k) * 0.1, 0.0), 0.05, "own")
+    f.update(10 / 30, (2.0, 2.0), 0.2, "team")
+    assert f.source == "team" and f.pos == [2.0, 2.0] and f.vel == [0.0, 0.0]
+
+
+def test_bad_measurement_raises():
+    with pytest.raises(TrackerError, match="sigma"):
+        BallTracker().update(0.0, (0.0, 0.0), -1.0)
+
+
+def test_observation_from_detections_frames():
+    det = Detections(t=1.0, balls=(BallDetection(bearing=0.0, distance=1.0),),
+                     obstacles=(ObstacleDetection(np.pi / 2, 2.0, 0.5, team="magenta"),))
+    obs = observation_from_detections(3, 0, det, [1.0, 2.0, np.pi / 2], np.eye(3) * 1e-4)
+    assert np.allclose(obs.balls[0].pos_fcs, [1.0, 3.0])  # 1 m ahead, facing +y
+    assert np.allclose(obs.obstacles[0].pos_fcs, [-1.0, 2.0])
+    assert obs.obstacles[0].team == 1
+    assert obs.balls[0].sigma > cambada_sigma(1.0)
+
+
+def _world(t: float, ball=(1.0, 0.0)) -> WorldModel:
+    return WorldModel(team=0, t=t, ball_pos_fcs=np.array(ball), ball_confidence=1.0,
+                      ball_sigma=0.05, source="fused")
+
+
+def test_local_model_uses_fused_when_fresh_and_local_when_stale():
+    lw = LocalWorldModel(robot=0, team=0)
+    lw.receive(_world(0.0, ball=(1.0, 0.0)))
+    obs = Observation(0, 0, 0.1, np.zeros(3))
+    lw.observe(obs)
+    w = lw.current(0.2)
+    assert w.source == "fused" and np.allclose(w.ball_pos_fcs, [1.0, 0.0])
+    # the station falls silent; the robot keeps tracking the ball itself
+    for k in range(10):
+        b = BallSighting(np.array([-2.0, 1.0]), 2.2, 0.06)
+        lw.observe(Observation(0, 0, 1.0 + k / 30, np.zeros(3), balls=(b,)))
+    w = lw.current(1.3)
+    assert w.source == "local"
+    assert np.allclose(w.ball_pos_fcs, [-2.0, 1.0], atol=0.05)
+    assert [m.robot for m in w.teammates] == [0]
+
+
+def test_local_model_prefers_own_ball_within_5m():
+    lw = LocalWorldModel(robot=0, team=0)
+    lw.receive(_world(1.0, ball=(3.0, 0.0)))
+    b = BallSighting(np.array([2.0, 0.0]), 2.0, 0.05)
+    lw.observe(Observation(0, 0, 1.0, np.zeros(3), balls=(b,)))
+    w = lw.current(1.05)
+    assert w.source == "fused" and np.allclose(w.ball_pos_fcs, [2.0, 0.0], atol=0.01)
