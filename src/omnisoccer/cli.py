@@ -20,5 +20,33 @@ def presets() -> None:
     typer.echo("robots: " + ", ".join(robot_presets()))
 
 
+@app.command()
+def play(
+    preset: str = typer.Option("omni3", help="robot preset"),
+    field: str = typer.Option("persia2003", help="field preset"),
+    seconds: float = typer.Option(24.0, help="simulated seconds"),
+    seed: int = typer.Option(0),
+) -> None:
+    """The main job: a robot drives a figure-eight under its PID + scaling controllers in the
+    MuJoCo simulator; prints how closely it tracked the path."""
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from omnisoccer.sim.scenarios import run_figure_eight
+
+    console = Console()
+    with Progress(console=console, transient=True) as bar:
+        task = bar.add_task(f"{preset} figure-eight on {field}", total=1.0)
+        res = run_figure_eight(
+            preset, field, seconds, seed, progress=lambda f: bar.update(task, completed=f)
+        )
+    console.print(
+        f"[bold]{preset}[/] tracked a figure-eight for {res.seconds:.0f} s: "
+        f"position RMSE {res.rmse_m * 100:.1f} cm, worst {res.max_error_m * 100:.1f} cm, "
+        f"heading RMSE {res.heading_rmse_deg:.2f} deg "
+        f"({res.seconds / res.wall_s:.0f}x real time)"
+    )
+
+
 if __name__ == "__main__":
     app()

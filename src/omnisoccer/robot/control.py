@@ -27,6 +27,9 @@ Per control tick, for a batch of robots of one preset (arrays lead with the robo
 5. **Anti-windup**: the integrators run only near the target (``integral_zone``) and hold
    while the reference is limited or the output scaled.
 
+The per-robot arithmetic is one compiled loop (numba): it runs for every robot 200 times a
+simulated second, and a NumPy version's ~60 small array operations cost ~20x more.
+
 Differential-drive robots cannot move sideways: while far from the target they face the way
 they must go (forward or backward, whichever needs less turning) and drive forward at the share
 of the command that lies along their heading.
@@ -36,12 +39,39 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.config import RobotConfig
-from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.robot.dynamics import BodyModel, state_space
+
+# Beyond this distance (m) a differential robot faces its path rather than the target heading.
+UNICYCLE_FACE_PATH_M = 0.15
+
+# Layout of the gain vector handed to the kernel.
+(
+    _KP,
+    _KI,
+    _KD,
+    _IMAX,
+    _IZONE,
+    _HKP,
+    _HKI,
+    _HKD,
+    _HIMAX,
+    _HIZONE,
+    _SHARE,
+    _ACC,
+    _SPEED,
+    _WMAX,
+    _WACC,
+    _TAU_XY,
+    _TAU_W,
+    _VOLT,
+    _DT,
+    _HOLO,
+) = range(20)
 
 
 @dataclass(frozen=True)
@@ -54,6 +84,27 @@ class ScaledVoltages:
     saturated: NDArray[np.bool_]
 
 
+@numba.njit(cache=True)
+def _scale_row(up, uh, voltage_max, heading_share, out):
+    """Scaling for one robot (see :func:`scale_voltages`); writes ``out`` (n,), returns k."""
+    n = up.shape[0]
+    peak_h = 0.0
+    for i in range(n):
+        peak_h = max(peak_h, abs(uh[i]))
+    shrink = 1.0 if peak_h <= heading_share * voltage_max else heading_share * voltage_max / peak_h
+    k = 1.0
+    for i in range(n):
+        h = uh[i] * shrink
+        # Largest k with |k up_i + h_i| <= V:  k <= (V - sign(up_i) h_i) / |up_i|.
+        if abs(up[i]) > 1e-12:
+            room = voltage_max - (h if up[i] > 0 else -h)
+            k = min(k, room / abs(up[i]))
+    k = max(k, 0.0)
+    for i in range(n):
+        out[i] = k * up[i] + uh[i] * shrink
+    return k
+
+
 def scale_voltages(
     u_position: ArrayLike, u_heading: ArrayLike, voltage_max: float, heading_share: float
 ) -> ScaledVoltages:
@@ -63,23 +114,107 @@ def scale_voltages(
         u_position: (r, n) voltages of the position controller (V).
         u_heading: (r, n) voltages of the heading controller (V).
         voltage_max: the motor limit (V).
-        heading_share: the heading part is clipped to this share of the limit.
+        heading_share: the heading part is shrunk to at most this share of the limit.
 
     Returns:
-        ``k u_position + clip(u_heading)`` with the largest ``k`` in [0, 1] that keeps every
-        motor within the limit.
+        ``k u_position + u_heading'`` with the largest ``k`` in [0, 1] that keeps every motor
+        within the limit.
     """
     up = np.atleast_2d(np.asarray(u_position, float))
-    head_max = heading_share * voltage_max
     uh = np.atleast_2d(np.asarray(u_heading, float))
-    peak_h = np.max(np.abs(uh), axis=1, keepdims=True)
-    uh = uh * np.minimum(1.0, head_max / np.maximum(peak_h, 1e-12))
-    # Largest k with |k up_i + uh_i| <= V for every wheel i:  k <= (V - sign(up_i) uh_i) / |up_i|.
-    room = voltage_max - np.sign(up) * uh
-    with np.errstate(divide="ignore", invalid="ignore"):
-        k_wheel = np.where(np.abs(up) > 1e-12, room / np.abs(up), np.inf)
-    k = np.clip(np.min(k_wheel, axis=1), 0.0, 1.0)
-    return ScaledVoltages(voltages=k[:, None] * up + uh, scale=k, saturated=k < 1.0 - 1e-9)
+    out = np.empty_like(up)
+    k = np.array(
+        [_scale_row(up[r], uh[r], voltage_max, heading_share, out[r]) for r in range(len(up))]
+    )
+    return ScaledVoltages(voltages=out, scale=k, saturated=k < 1.0 - 1e-9)
+
+
+@numba.njit(cache=True)
+def _limit(x, y, lim):
+    n = np.hypot(x, y)
+    if n > lim and n > 1e-12:
+        return x * lim / n, y * lim / n
+    return x, y
+
+
+@numba.njit(cache=True)
+def _wrap(a):
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+@numba.njit(cache=True)
+def _control_kernel(
+    pose,
+    vel,
+    target,
+    ff,
+    g,
+    vpt,
+    integ_xy,
+    integ_h,
+    cmd_xy,
+    cmd_w,
+    out_v,
+    out_cmd_xy,
+    out_cmd_w,
+    out_scale,
+):
+    dt = g[_DT]
+    n = vpt.shape[0]
+    up = np.empty(n)
+    uh = np.empty(n)
+    for r in range(pose.shape[0]):
+        th = pose[r, 2]
+        # 1. position PID, field frame: reference velocity, limited, braked, slewed
+        ex, ey = target[r, 0] - pose[r, 0], target[r, 1] - pose[r, 1]
+        dist = np.hypot(ex, ey)
+        rx = ff[r, 0] + g[_KP] * ex + g[_KI] * integ_xy[r, 0]
+        ry = ff[r, 1] + g[_KP] * ey + g[_KI] * integ_xy[r, 1]
+        lim = min(g[_SPEED], np.sqrt(2.0 * g[_ACC] * dist) + np.hypot(ff[r, 0], ff[r, 1]))
+        lx, ly = _limit(rx, ry, lim)
+        dx, dy = _limit(lx - cmd_xy[r, 0], ly - cmd_xy[r, 1], g[_ACC] * dt)
+        vx, vy = cmd_xy[r, 0] + dx, cmd_xy[r, 1] + dy
+        limited_xy = np.hypot(vx - rx, vy - ry) > 1e-6
+        target_heading = target[r, 2]
+        if g[_HOLO] < 0.5 and dist > UNICYCLE_FACE_PATH_M:
+            # Differential drive: face the path (or its reverse, whichever is nearer) ...
+            path = np.arctan2(ry, rx)
+            if abs(_wrap(path - th)) > np.pi / 2:
+                path += np.pi
+            target_heading = path
+        if g[_HOLO] < 0.5:
+            # ... and drive only the part of the reference along the heading.
+            c0, s0 = np.cos(th), np.sin(th)
+            along = (vx * c0 + vy * s0) * max(np.cos(_wrap(target_heading - th)), 0.0)
+            vx, vy = along * c0, along * s0
+        # 2. heading PID
+        eh = _wrap(target_heading - th)
+        wraw = ff[r, 2] + g[_HKP] * eh + g[_HKI] * integ_h[r]
+        wlim = min(g[_WMAX], np.sqrt(2.0 * g[_WACC] * abs(eh))) + abs(ff[r, 2])
+        w = min(max(wraw, -wlim), wlim)
+        w = cmd_w[r] + min(max(w - cmd_w[r], -g[_WACC] * dt), g[_WACC] * dt)
+        limited_h = abs(w - wraw) > 1e-6
+        # lag feed-forward and derivative on the measurement
+        cx = vx + g[_TAU_XY] * (vx - cmd_xy[r, 0]) / dt + g[_KD] * (vx - vel[r, 0])
+        cy = vy + g[_TAU_XY] * (vy - cmd_xy[r, 1]) / dt + g[_KD] * (vy - vel[r, 1])
+        cw = w + g[_TAU_W] * (w - cmd_w[r]) / dt + g[_HKD] * (w - vel[r, 2])
+        # 3. to voltages in the robot frame
+        c, s = np.cos(th), np.sin(th)
+        bx, by = c * cx + s * cy, -s * cx + c * cy
+        for i in range(n):
+            up[i] = vpt[i, 0] * bx + vpt[i, 1] * by
+            uh[i] = vpt[i, 2] * cw
+        # 4. scaling
+        k = _scale_row(up, uh, g[_VOLT], g[_SHARE], out_v[r])
+        saturated = k < 1.0 - 1e-9
+        # 5. anti-windup
+        if not (saturated or limited_xy) and dist < g[_IZONE]:
+            ix, iy = _limit(integ_xy[r, 0] + ex * dt, integ_xy[r, 1] + ey * dt, g[_IMAX])
+            integ_xy[r, 0], integ_xy[r, 1] = ix, iy
+        if not (saturated or limited_h) and abs(eh) < g[_HIZONE]:
+            integ_h[r] = min(max(integ_h[r] + eh * dt, -g[_HIMAX]), g[_HIMAX])
+        cmd_xy[r, 0], cmd_xy[r, 1], cmd_w[r] = vx, vy, w
+        out_cmd_xy[r, 0], out_cmd_xy[r, 1], out_cmd_w[r], out_scale[r] = vx, vy, w, k
 
 
 @dataclass
@@ -100,7 +235,7 @@ class ControllerState:
 
 @dataclass(frozen=True)
 class ControlOutput:
-    """One tick's result: wheel ``voltages`` (r, n) in V, the commanded field-frame velocity
+    """One tick's result: wheel ``voltages`` (r, n) in V, the reference field-frame velocity
     ``command_xy`` (r, 2) in m/s, turn rate ``command_omega`` (r,) in rad/s, and ``scale`` (r,)."""
 
     voltages: NDArray[np.float64]
@@ -119,17 +254,26 @@ class PoseController:
     """
 
     def __init__(self, robot: RobotConfig, n_robots: int, dt: float) -> None:
-        self.cfg = robot.controller
+        cfg = self.cfg = robot.controller
         body = BodyModel.from_config(robot)
         self.wheels, self.motor = body.wheels, body.motor
         self.holonomic = robot.drive == "omni"
         self.dt = dt
+        self.n_robots = n_robots
         self.state = ControllerState.zeros(n_robots)
         # Time constants (s) of the translation and rotation responses to voltage.
         a = np.diag(state_space(body).A)
         self.tau_xy, self.tau_omega = -1.0 / a[0], -1.0 / a[2]
+        p, h = cfg.position, cfg.heading
+        self._gains = np.array([
+            p.kp, p.ki, p.kd, p.integral_max, p.integral_zone,
+            h.kp, h.ki, h.kd, h.integral_max, h.integral_zone,
+            cfg.heading_share, cfg.accel_max, cfg.speed_max, cfg.turn_rate_max, cfg.turn_accel_max,
+            self.tau_xy, self.tau_omega, self.motor.voltage_max, dt, 1.0 if self.holonomic else 0.0,
+        ])  # fmt: skip
         # Voltage per unit twist: U = (b/a) W twist_rcs.
         self._volt_per_twist = (self.motor.b / self.motor.a) * self.wheels.jacobian
+        self._zero_ff = np.zeros((n_robots, 3))
 
     def reset(self, mask: ArrayLike | None = None) -> None:
         """Clear the integrators and slew memory (of the robots in ``mask``, default all)."""
@@ -157,95 +301,17 @@ class PoseController:
         Returns:
             The wheel voltages and the commands behind them.
         """
-        cfg, st, dt = self.cfg, self.state, self.dt
-        pose, vel, target = (np.atleast_2d(np.asarray(a, float)) for a in (pose, twist_fcs, target))
-        ff = np.zeros_like(target) if target_twist_fcs is None else np.atleast_2d(target_twist_fcs)
-        theta = pose[:, 2]
-
-        # 1. position PID in the field frame
-        err = target[:, :2] - pose[:, :2]
-        p = cfg.position
-        v_raw = ff[:, :2] + p.kp * err + p.ki * st.integral_xy
-        brake = np.sqrt(2.0 * cfg.accel_max * np.linalg.norm(err, axis=1))
-        speed_lim = np.minimum(cfg.speed_max, brake + np.linalg.norm(ff[:, :2], axis=1))
-        v_ref = st.command_xy + _limit_norm(
-            _limit_norm(v_raw, speed_lim) - st.command_xy, cfg.accel_max * dt
+        r = self.n_robots
+        arrays = [np.asarray(a, dtype=np.float64).reshape(r, 3) for a in (pose, twist_fcs, target)]
+        ff = (
+            self._zero_ff
+            if target_twist_fcs is None
+            else np.asarray(target_twist_fcs, float).reshape(r, 3)
         )
-        limited_xy = np.linalg.norm(v_ref - v_raw, axis=1) > 1e-6
-
-        # 2. heading PID
-        h = cfg.heading
-        target_heading = target[:, 2]
-        if not self.holonomic:
-            target_heading, v_ref = _unicycle(theta, target_heading, err, v_raw, v_ref)
-        e_h = wrap_pi(target_heading - theta)
-        w_raw = ff[:, 2] + h.kp * e_h + h.ki * st.integral_heading
-        w_lim = np.minimum(cfg.turn_rate_max, np.sqrt(2.0 * cfg.turn_accel_max * np.abs(e_h)))
-        w_lim = w_lim + np.abs(ff[:, 2])
-        w_ref = np.clip(w_raw, -w_lim, w_lim)
-        w_ref = st.command_omega + np.clip(
-            w_ref - st.command_omega, -cfg.turn_accel_max * dt, cfg.turn_accel_max * dt
-        )
-        limited_h = np.abs(w_ref - w_raw) > 1e-6
-        accel_xy = (v_ref - st.command_xy) / dt
-        accel_w = (w_ref - st.command_omega) / dt
-        v_cmd = v_ref + self.tau_xy * accel_xy + p.kd * (v_ref - vel[:, :2])
-        w_cmd = w_ref + self.tau_omega * accel_w + h.kd * (w_ref - vel[:, 2])
-
-        # 3. to voltages, in the robot frame
-        c, s = np.cos(theta), np.sin(theta)
-        v_rcs = np.column_stack(
-            [c * v_cmd[:, 0] + s * v_cmd[:, 1], -s * v_cmd[:, 0] + c * v_cmd[:, 1]]
-        )
-        u_pos = v_rcs @ self._volt_per_twist[:, :2].T
-        u_head = w_cmd[:, None] * self._volt_per_twist[:, 2][None, :]
-
-        # 4. scaling
-        out = scale_voltages(u_pos, u_head, self.motor.voltage_max, cfg.heading_share)
-
-        # 5. anti-windup: integrate only where nothing was limited or scaled down
-        free = ~(out.saturated | limited_xy) & (np.linalg.norm(err, axis=1) < p.integral_zone)
-        st.integral_xy[free] = _limit_norm(st.integral_xy[free] + err[free] * dt, p.integral_max)
-        free_h = ~(out.saturated | limited_h) & (np.abs(e_h) < h.integral_zone)
-        st.integral_heading[free_h] = np.clip(
-            st.integral_heading[free_h] + e_h[free_h] * dt, -h.integral_max, h.integral_max
-        )
-        st.command_xy = v_ref
-        st.command_omega = w_ref
-        return ControlOutput(out.voltages, v_ref, w_ref, out.scale)
-
-
-def _limit_norm(v: NDArray[np.float64], limit: float) -> NDArray[np.float64]:
-    """Scale rows of ``v`` (r, 2) down to at most ``limit`` in length, keeping their direction."""
-    n = np.linalg.norm(v, axis=1, keepdims=True)
-    return v * np.minimum(1.0, limit / np.maximum(n, 1e-12))
-
-
-# Beyond this distance (m) a differential robot faces its path rather than the target heading.
-_UNICYCLE_FACE_PATH_M = 0.15
-
-
-def _unicycle(
-    theta: NDArray[np.float64],
-    target_heading: NDArray[np.float64],
-    err: NDArray[np.float64],
-    v_wanted: NDArray[np.float64],
-    v_cmd: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Heading to hold and velocity to command for a robot that can only drive along its x.
-
-    ``v_wanted`` (r, 2) is the unlimited PID output, whose direction is the path to face;
-    ``v_cmd`` (r, 2) the limited reference, of which only the part along the heading is driven.
-    """
-    far = np.linalg.norm(err, axis=1) > _UNICYCLE_FACE_PATH_M
-    path = np.arctan2(v_wanted[:, 1], v_wanted[:, 0])
-    # Drive backwards when that needs less turning.
-    back = np.abs(wrap_pi(path - theta)) > np.pi / 2
-    path = np.where(back, path + np.pi, path)
-    heading = np.where(far, path, target_heading)
-    along = np.column_stack([np.cos(theta), np.sin(theta)])
-    speed = np.einsum("rk,rk->r", v_cmd, along)
-    # Only the part of the command along the current heading can be driven; none while facing away.
-    misalign = np.abs(wrap_pi(heading - theta))
-    speed = speed * np.clip(np.cos(misalign), 0.0, 1.0)
-    return heading, along * speed[:, None]
+        st = self.state
+        volts = np.empty((r, self.wheels.n))
+        cmd_xy, cmd_w, scale = np.empty((r, 2)), np.empty(r), np.empty(r)
+        _control_kernel(*arrays, ff, self._gains, self._volt_per_twist, st.integral_xy,
+                        st.integral_heading, st.command_xy, st.command_omega,
+                        volts, cmd_xy, cmd_w, scale)  # fmt: skip
+        return ControlOutput(volts, cmd_xy, cmd_w, scale)

@@ -105,6 +105,8 @@ def _goal_xml(geom: FieldGeometry, goal: int) -> list[str]:
     back_x = gx + sign * (g.depth + t / 2)
     mid_x = gx + sign * g.depth / 2
     s = _STATIC, _BALL | _ROBOT
+    # The net swallows the ball: a soft, over-damped contact that wins over the ball's own.
+    net = {"priority": "1", "solref": "0.03 3"}
     out = []
     for k, y in enumerate((-half_in - pw / 2, half_in + pw / 2)):
         out.append(
@@ -125,6 +127,7 @@ def _goal_xml(geom: FieldGeometry, goal: int) -> list[str]:
                 f"{mid_x} {y} {g.height / 2}",
                 rgba,
                 *s,
+                **net,
             )
         )
     out.append(
@@ -145,6 +148,7 @@ def _goal_xml(geom: FieldGeometry, goal: int) -> list[str]:
             f"{back_x} 0 {g.height / 2}",
             rgba,
             *s,
+            **net,
         )
     )
     return out
