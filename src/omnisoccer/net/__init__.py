@@ -1,0 +1,83 @@
+"""Networking: codec and signing, transports and faults, the MSL RefBox client and emulator.
+
+Message types live in ``omnisoccer.net.messages`` (import it directly).
+
+    codec:      Codec, CodecError, CodecLimits, codec_for, wire
+    signing:    Signer, Verifier, FrameHeader, SigningError, REJECT_REASONS
+    channel:    Channel, Received
+    transports: InProcessNetwork, InProcessEndpoint, UdpEndpoint, Endpoint, TransportError
+    faults:     FaultConfig, FaultInjector, FaultConfigError
+    refbox:     RefBoxClient, RefBoxClientConfig, RefBoxCommand, Command, RefereeState,
+                NulFramer, parse_command, parse_legacy, apply_command, game_state_message,
+                RefBoxEmulator, WorldState, WsRobot, WsBall, WsObstacle, WorldStateValidator
+"""
+
+from omnisoccer.net.channel import Channel, Received
+from omnisoccer.net.codec import Codec, CodecError, CodecLimits, codec_for, wire
+from omnisoccer.net.faults import FaultConfig, FaultConfigError, FaultInjector
+from omnisoccer.net.refbox import (
+    RefBoxClient,
+    RefBoxClientConfig,
+    RefBoxConfigError,
+    game_state_message,
+)
+from omnisoccer.net.refbox_emulator import RefBoxEmulator, ScriptStep, parse_script
+from omnisoccer.net.refbox_protocol import (
+    Command,
+    NulFramer,
+    Phase,
+    Play,
+    RefBoxCommand,
+    RefBoxProtocolError,
+    RefereeState,
+    apply_command,
+    parse_command,
+    parse_legacy,
+)
+from omnisoccer.net.signing import (
+    REJECT_REASONS,
+    FrameHeader,
+    Signer,
+    SigningError,
+    Verifier,
+    seconds_to_ticks,
+    wall_clock_ticks,
+)
+from omnisoccer.net.transport import (
+    Endpoint,
+    InProcessEndpoint,
+    InProcessNetwork,
+    TransportError,
+    UdpEndpoint,
+)
+from omnisoccer.net.worldstate import (
+    WorldState,
+    WorldStateError,
+    WorldStateValidator,
+    WsBall,
+    WsObstacle,
+    WsRobot,
+    encode_worldstate,
+    world_state_from_model,
+)
+
+__all__ = [  # noqa: RUF022 - grouped, not sorted
+    # codec
+    "Codec", "CodecError", "CodecLimits", "codec_for", "wire",
+    # signing
+    "REJECT_REASONS", "FrameHeader", "Signer", "SigningError", "Verifier",
+    "seconds_to_ticks", "wall_clock_ticks",
+    # channel and transports
+    "Channel", "Received",
+    "Endpoint", "InProcessEndpoint", "InProcessNetwork", "TransportError", "UdpEndpoint",
+    # faults
+    "FaultConfig", "FaultConfigError", "FaultInjector",
+    # refbox protocol and game state
+    "Command", "NulFramer", "Phase", "Play", "RefBoxCommand", "RefBoxProtocolError",
+    "RefereeState", "apply_command", "parse_command", "parse_legacy",
+    # refbox client, emulator, world state
+    "RefBoxClient", "RefBoxClientConfig", "RefBoxConfigError", "game_state_message",
+    "RefBoxEmulator", "ScriptStep", "parse_script",
+    "WorldState", "WorldStateError", "WorldStateValidator", "WsBall", "WsObstacle", "WsRobot",
+    "encode_worldstate", "world_state_from_model",
+]  # fmt: skip

@@ -1,0 +1,89 @@
+"""The receive path: codec + signing in one object that never raises on network bytes.
+
+``Channel.seal(msg)`` encodes a registered message and signs it; ``Channel.open(frame)`` verifies
+the frame (tag first, then freshness, then replay state; see ``net.signing``), decodes and
+validates the body (``net.codec``) and returns a :class:`Received`, or None with the reason
+counted in :attr:`Channel.rejected`. Both transports carry exactly these bytes.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any
+
+from omnisoccer.net.codec import Codec, CodecError
+from omnisoccer.net.signing import FrameHeader, Signer, Verifier
+
+
+@dataclass(frozen=True)
+class Received:
+    """One accepted message.
+
+    Attributes:
+        msg: the decoded message dataclass.
+        header: the authenticated frame header (sender, link, sequence number, time stamp).
+        source: where it came from (``(host, port)`` for UDP, the address string in-process).
+    """
+
+    msg: Any
+    header: FrameHeader
+    source: Any = None
+
+
+class Channel:
+    """Seals outgoing messages and opens incoming frames for one endpoint.
+
+    Args:
+        codec: the message registry/codec shared by every process of the team.
+        signer: this endpoint's signer (its sender id, link and clock).
+        verifier: checks other endpoints' frames (same team key, same clock base).
+
+    Attributes:
+        rejected: Counter of every rejection reason; signing reasons by name (``"bad_tag"``,
+            ``"replay"``, ...), codec reasons as ``"codec:<reason>"``, and ``"internal"`` for any
+            unexpected error (which would be a bug, but is still not allowed to propagate).
+        accepted: number of messages returned by :meth:`open`.
+    """
+
+    def __init__(self, codec: Codec, signer: Signer, verifier: Verifier) -> None:
+        self.codec = codec
+        self.signer = signer
+        self.verifier = verifier
+        self._codec_rejected: Counter[str] = Counter()
+        self.accepted = 0
+
+    def seal(self, msg: Any) -> bytes:
+        """Encode and sign one message.
+
+        Raises:
+            CodecError: the message is not registered or does not fit its declared types.
+        """
+        return self.signer.sign(self.codec.encode(msg))
+
+    def open(self, frame: bytes, source: Any = None) -> Received | None:
+        """Verify, decode and validate one frame; None if rejected (never raises)."""
+        try:
+            ok = self.verifier.verify(frame)
+            if ok is None:
+                return None
+            header, body = ok
+            msg = self.codec.decode(body)
+        except CodecError as e:
+            self._codec_rejected["codec:" + e.reason] += 1
+            return None
+        except Exception:  # the receive path must never raise
+            self._codec_rejected["internal"] += 1
+            return None
+        self.accepted += 1
+        return Received(msg, header, source)
+
+    @property
+    def rejected(self) -> Counter[str]:
+        """All rejection counts (signing + codec + internal)."""
+        return self.verifier.rejected + self._codec_rejected
+
+    @property
+    def rejected_total(self) -> int:
+        """Total number of rejected frames."""
+        return sum(self.verifier.rejected.values()) + sum(self._codec_rejected.values())

@@ -1,0 +1,205 @@
+"""msgpack encoding of message dataclasses, driven by their type hints.
+
+A message type is a frozen dataclass registered under a 16-bit type id and an 8-bit version.
+Its fields may be ``int``, ``float``, ``str``, ``bool``, ``None``, ``X | None``, ``tuple[X, ...]``,
+``tuple[X, Y, ...]``, ``list[X]``, ``dict[str|int, X]``, ``enum.Enum`` subclasses (int or str
+values), numpy arrays (``NDArray[np.float64]``, ``NDArray[np.float32]``, ``NDArray[np.int64]``,
+``NDArray[np.int32]``, ``NDArray[np.bool_]``) and nested dataclasses built from the same.
+
+Wire layout of one encoded message (the *body*; ``net.signing`` wraps it in a signed frame):
+
+| position | field | Type (Unit) |
+|---|---|---|
+| 0 | type id | msgpack uint (0..65535) |
+| 1 | version | msgpack uint (0..255) |
+| 2 | fields | msgpack array, one item per dataclass field, in declaration order |
+
+Inside ``fields``: numbers, strings, booleans and nil are msgpack scalars; tuples/lists are
+arrays; dicts are maps; enums travel as their value; a nested dataclass is an array of its
+fields; a numpy array is ``[shape (array of uint), data (bin, little-endian, C order)]``.
+
+Constraints per field (``dataclasses.field(metadata=wire(...))``): ``shape`` (``-1`` = any
+length on that axis), ``finite`` (reject NaN/inf), ``min``/``max`` (numbers, inclusive) and
+``max_len`` (strings, sequences, maps). Decoding is strict: a wrong type, a wrong length, a bad
+shape, a number out of range or a non-finite value where ``finite`` is declared raises
+:class:`CodecError` with a reason code and the field path. Decoding uses a fresh
+``msgpack.Unpacker`` per packet with explicit ``max_buffer_size`` and length limits, no ext
+types and no pickling of any kind.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass
+from typing import Any
+
+import msgpack
+
+from omnisoccer.net.wire_schema import CodecError, Dec, Enc, compile_dataclass, wire
+
+__all__ = ["Codec", "CodecError", "CodecLimits", "MessageType", "codec_for", "wire"]
+
+
+@dataclass(frozen=True)
+class CodecLimits:
+    """Hard limits applied while decoding (and checked while encoding).
+
+    Attributes:
+        max_packet_bytes: largest body accepted (bytes); 65,507 is the UDP/IPv4 payload limit.
+        max_str_len: longest string (characters).
+        max_bin_len: largest numpy array payload (bytes).
+        max_array_len: longest msgpack array (items).
+        max_map_len: largest msgpack map (pairs).
+        max_depth: deepest nesting of a registered type (containers and dataclasses).
+    """
+
+    max_packet_bytes: int = 65_507
+    max_str_len: int = 4_096
+    max_bin_len: int = 32_768
+    max_array_len: int = 4_096
+    max_map_len: int = 256
+    max_depth: int = 16
+
+
+@dataclass(frozen=True)
+class MessageType:
+    """One registered message type: its class, wire id, version and compiled encoder/decoder."""
+
+    cls: type
+    type_id: int
+    version: int
+    encode: Enc
+    decode: Dec
+
+
+class Codec:
+    """Encoder/decoder for a set of registered message dataclasses.
+
+    Args:
+        limits: decoding limits (sizes, lengths, depth).
+
+    Example:
+        >>> codec = Codec()
+        >>> codec.register(Heartbeat, type_id=1)          # doctest: +SKIP
+        >>> codec.decode(codec.encode(Heartbeat(t=1.0)))  # doctest: +SKIP
+    """
+
+    def __init__(self, limits: CodecLimits | None = None) -> None:
+        self.limits = limits or CodecLimits()
+        self._by_id: dict[int, MessageType] = {}
+        self._by_cls: dict[type, MessageType] = {}
+
+    def register(self, cls: type, type_id: int, version: int = 1) -> type:
+        """Register a frozen dataclass under ``type_id`` (0..65535) and ``version`` (0..255).
+
+        Returns the class, so it can be used as a decorator via :meth:`message`.
+
+        Raises:
+            CodecError: the class is not a frozen dataclass, a field type is unsupported, or the
+                id/class is already registered.
+        """
+        name = getattr(cls, "__name__", repr(cls))
+        if not (isinstance(cls, type) and dataclasses.is_dataclass(cls)):
+            raise CodecError("bad_type_hint", f"{name} is not a dataclass", name)
+        if not cls.__dataclass_params__.frozen:  # type: ignore[attr-defined]
+            raise CodecError("bad_type_hint", f"{name} must be frozen", name)
+        if not (0 <= type_id <= 0xFFFF and 0 <= version <= 0xFF):
+            raise CodecError("out_of_range", "type_id must fit 16 bits, version 8 bits", name)
+        if type_id in self._by_id or cls in self._by_cls:
+            raise CodecError("schema", f"type id {type_id} or {name} already registered", name)
+        enc, dec = compile_dataclass(cls, name, 1, self.limits.max_depth)
+        mt = MessageType(cls, type_id, version, enc, dec)
+        self._by_id[type_id] = mt
+        self._by_cls[cls] = mt
+        return cls
+
+    def message(self, type_id: int, version: int = 1) -> typing.Callable[[type], type]:
+        """Decorator form of :meth:`register`."""
+        return lambda cls: self.register(cls, type_id, version)
+
+    def types(self) -> tuple[MessageType, ...]:
+        """Every registered type, by type id."""
+        return tuple(self._by_id[k] for k in sorted(self._by_id))
+
+    def type_id_of(self, cls: type) -> int:
+        """Wire type id of a registered class."""
+        return self._by_cls[cls].type_id
+
+    def encode(self, msg: Any) -> bytes:
+        """Encode a registered message instance to its msgpack body.
+
+        Raises:
+            CodecError: unregistered type, a value that does not fit its declared type, or a
+                body larger than ``limits.max_packet_bytes``.
+        """
+        mt = self._by_cls.get(type(msg))
+        if mt is None:
+            raise CodecError("unregistered", f"{type(msg).__name__} is not registered")
+        try:
+            body = msgpack.packb(
+                [mt.type_id, mt.version, mt.encode(msg)],
+                use_bin_type=True,
+            )
+        except (TypeError, AttributeError, OverflowError) as e:
+            raise CodecError("schema", str(e), mt.cls.__name__) from None
+        if len(body) > self.limits.max_packet_bytes:
+            raise CodecError("oversized", f"{len(body)} bytes > {self.limits.max_packet_bytes}")
+        return body
+
+    def decode(self, body: bytes) -> Any:
+        """Decode and validate one msgpack body.
+
+        Raises:
+            CodecError: on anything but a complete, valid message of a registered type/version.
+        """
+        lim = self.limits
+        if len(body) > lim.max_packet_bytes:
+            raise CodecError("oversized", f"{len(body)} bytes > {lim.max_packet_bytes}")
+        unpacker = msgpack.Unpacker(  # fresh per packet: never reused after an error
+            max_buffer_size=lim.max_packet_bytes,
+            max_str_len=lim.max_str_len,
+            max_bin_len=lim.max_bin_len,
+            max_array_len=lim.max_array_len,
+            max_map_len=lim.max_map_len,
+            max_ext_len=0,
+            raw=False,
+            strict_map_key=False,
+            use_list=True,
+        )
+        try:
+            unpacker.feed(body)
+            obj = unpacker.unpack()
+        except msgpack.OutOfData:
+            raise CodecError("truncated", "body ends inside a msgpack object") from None
+        except (ValueError, TypeError, msgpack.ExtraData, msgpack.FormatError,
+                msgpack.StackError, UnicodeDecodeError, OverflowError) as e:  # fmt: skip
+            raise CodecError("malformed", f"{type(e).__name__}: {e}") from None
+        if unpacker.tell() != len(body):
+            raise CodecError("malformed", f"{len(body) - unpacker.tell()} trailing bytes")
+        if type(obj) is not list or len(obj) != 3 or type(obj[0]) is not int:
+            raise CodecError("malformed", "envelope must be [type_id, version, fields]")
+        mt = self._by_id.get(obj[0])
+        if mt is None:
+            raise CodecError("unknown_type", f"type id {obj[0]!r}")
+        if obj[1] != mt.version or type(obj[1]) is not int:
+            raise CodecError("bad_version", f"{mt.cls.__name__} v{obj[1]!r}, want {mt.version}")
+        return mt.decode(obj[2])
+
+
+def codec_for(
+    types_: typing.Sequence[type],
+    version: int = 1,
+    first_id: int = 1,
+    limits: CodecLimits | None = None,
+) -> Codec:
+    """A codec with ``types_`` registered under consecutive ids from ``first_id``.
+
+    The order of ``types_`` is part of the wire format (append new types at the end; bump
+    ``version`` when a type changes). Example: ``codec_for(messages.MESSAGE_TYPES,
+    version=messages.MESSAGE_VERSION)``.
+    """
+    codec = Codec(limits)
+    for i, cls in enumerate(types_):
+        codec.register(cls, first_id + i, version)
+    return codec

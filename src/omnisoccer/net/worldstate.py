@@ -1,0 +1,239 @@
+"""The world state a base station sends the RefBox (>= 10 Hz), and its schema check.
+
+The league's JSON Schema (draft-4, ``schemas/worldstate-schema.json``, a verbatim copy of
+``/work/shared/msl/worldstate-schema.json``) requires ``type``, ``teamName``, ``intention``,
+``robots``, ``balls``, ``obstacles`` and ``ageMs``. Units: m, rad, m/s, rad/s; ``pose`` is
+``[x, y, heading]`` in the field frame. JSON has no NaN: a non-finite number is sent as
+``null`` (the schema allows ``null`` in every array).
+
+| key | Type (Unit) | from |
+|---|---|---|
+| robots[].id | number | robot id |
+| robots[].pose | [x (m), y (m), heading (rad)] | ``RobotState.pose_fcs`` |
+| robots[].targetPose | [x (m), y (m), heading (rad)] | the assignment's ``target_fcs`` |
+| robots[].velocity | [vx (m/s), vy (m/s), omega (rad/s)] | ``RobotState.vel_fcs`` |
+| robots[].ballEngaged | 0 or 1 | ``ball_engaged >= 0`` |
+| balls[].position | [x, y, z] (m) | ``WorldModel.ball_pos_fcs`` and z = 0 |
+| balls[].velocity | [vx, vy, vz] (m/s) | ``WorldModel.ball_vel_fcs`` and 0 |
+| obstacles[].position | [x, y] (m) | ``TrackedObject.pos_fcs`` |
+| ageMs | number (ms) | age of the information |
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import resources
+from typing import Any
+
+SCHEMA_RESOURCE = "schemas/worldstate-schema.json"
+
+
+class WorldStateError(ValueError):
+    """A world state that cannot be encoded as JSON."""
+
+
+def _num(x: float) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _vec(v: Sequence[float], n: int, what: str) -> list[float | None]:
+    out = [_num(x) for x in v]
+    if len(out) != n:
+        raise WorldStateError(f"world state {what}: {len(out)} numbers, expected {n}")
+    return out
+
+
+@dataclass(frozen=True)
+class WsRobot:
+    """One of our robots in the world state (field frame; m, rad, m/s, rad/s)."""
+
+    id: int
+    pose: tuple[float, float, float]
+    target_pose: tuple[float, float, float] | None = None
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    intention: str = ""
+    battery_level: float = 100.0
+    ball_engaged: bool = False
+
+    def to_json(self) -> dict[str, Any]:
+        """The schema's robot object."""
+        tp = self.pose if self.target_pose is None else self.target_pose
+        return {
+            "id": int(self.id),
+            "pose": _vec(self.pose, 3, f"robot {self.id} pose"),
+            "targetPose": _vec(tp, 3, f"robot {self.id} targetPose"),
+            "velocity": _vec(self.velocity, 3, f"robot {self.id} velocity"),
+            "intention": self.intention,
+            "batteryLevel": _num(self.battery_level) or 0.0,
+            "ballEngaged": int(bool(self.ball_engaged)),
+        }
+
+
+@dataclass(frozen=True)
+class WsBall:
+    """A ball in the world state (m, m/s; confidence in [0, 1])."""
+
+    position: tuple[float, float, float]
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    confidence: float = 1.0
+
+    def to_json(self) -> dict[str, Any]:
+        """The schema's ball object."""
+        return {
+            "position": _vec(self.position, 3, "ball position"),
+            "velocity": _vec(self.velocity, 3, "ball velocity"),
+            "confidence": _num(self.confidence) or 0.0,
+        }
+
+
+@dataclass(frozen=True)
+class WsObstacle:
+    """An obstacle in the world state (m, m/s; confidence in [0, 1])."""
+
+    position: tuple[float, float]
+    velocity: tuple[float, float] = (0.0, 0.0)
+    radius: float = 0.25
+    confidence: float = 1.0
+
+    def to_json(self) -> dict[str, Any]:
+        """The schema's obstacle object."""
+        return {
+            "position": _vec(self.position, 2, "obstacle position"),
+            "velocity": _vec(self.velocity, 2, "obstacle velocity"),
+            "radius": _num(self.radius) or 0.0,
+            "confidence": _num(self.confidence) or 0.0,
+        }
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """Everything one world-state message carries."""
+
+    team_name: str
+    intention: str = ""
+    robots: tuple[WsRobot, ...] = ()
+    balls: tuple[WsBall, ...] = ()
+    obstacles: tuple[WsObstacle, ...] = field(default=())
+    age_ms: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        """The schema's top-level object."""
+        return {
+            "type": "worldstate",
+            "teamName": self.team_name,
+            "intention": self.intention,
+            "robots": [r.to_json() for r in self.robots],
+            "balls": [b.to_json() for b in self.balls],
+            "obstacles": [o.to_json() for o in self.obstacles],
+            "ageMs": _num(self.age_ms) or 0.0,
+        }
+
+
+def encode_worldstate(obj: Mapping[str, Any] | WorldState) -> bytes:
+    """JSON + NUL, ready for the RefBox socket.
+
+    Raises:
+        WorldStateError: the object holds NaN/inf or something JSON cannot carry.
+    """
+    if isinstance(obj, WorldState):
+        obj = obj.to_json()
+    try:
+        return json.dumps(obj, allow_nan=False, separators=(",", ":")).encode() + b"\0"
+    except (ValueError, TypeError) as e:
+        raise WorldStateError(f"world state is not JSON-serialisable: {e}") from None
+
+
+def world_state_from_model(
+    wm: Any,
+    team_name: str,
+    intention: str = "",
+    age_ms: float = 0.0,
+    targets: Mapping[int, Sequence[float]] | None = None,
+    intentions: Mapping[int, str] | None = None,
+    mirror: bool = False,
+) -> WorldState:
+    """A world state from a ``net.messages.WorldModel``.
+
+    Args:
+        wm: the fused world model (``teammates``, ``ball_*``, ``opponents``).
+        team_name: our team name.
+        intention: team intention, e.g. ``"attack"``.
+        age_ms: age of the model (ms).
+        targets: robot id -> target pose ``[x, y, heading]`` (from the assignments).
+        intentions: robot id -> intention text (e.g. the behaviour name).
+        mirror: rotate everything by pi (for the away team, whose own frame is the RefBox's).
+    """
+    s = -1.0 if mirror else 1.0
+    dth = math.pi if mirror else 0.0
+    targets = targets or {}
+    intentions = intentions or {}
+
+    def pose(p: Sequence[float]) -> tuple[float, float, float]:
+        th = math.remainder(float(p[2]) + dth, 2 * math.pi)
+        return (s * float(p[0]), s * float(p[1]), th)
+
+    robots = tuple(
+        WsRobot(
+            id=m.robot,
+            pose=pose(m.pose_fcs),
+            target_pose=pose(targets[m.robot]) if m.robot in targets else None,
+            velocity=(s * float(m.vel_fcs[0]), s * float(m.vel_fcs[1]), float(m.vel_fcs[2])),
+            intention=intentions.get(m.robot, getattr(m, "role", "")),
+            ball_engaged=m.ball_engaged >= 0,
+        )
+        for m in wm.teammates
+    )
+    balls: tuple[WsBall, ...] = ()
+    if wm.ball_confidence > 0.0:
+        bp, bv = wm.ball_pos_fcs, wm.ball_vel_fcs
+        balls = (
+            WsBall(
+                (s * float(bp[0]), s * float(bp[1]), 0.0),
+                (s * float(bv[0]), s * float(bv[1]), 0.0),
+                float(wm.ball_confidence),
+            ),
+        )
+    obstacles = tuple(
+        WsObstacle(
+            (s * float(o.pos_fcs[0]), s * float(o.pos_fcs[1])),
+            (s * float(o.vel_fcs[0]), s * float(o.vel_fcs[1])),
+            confidence=float(o.confidence),
+        )
+        for o in wm.opponents
+    )
+    return WorldState(team_name, intention, robots, balls, obstacles, age_ms)
+
+
+@lru_cache(maxsize=1)
+def worldstate_schema() -> dict[str, Any]:
+    """The league's world-state JSON Schema (draft-4), loaded from the package data."""
+    text = resources.files("omnisoccer.net").joinpath(SCHEMA_RESOURCE).read_text("utf-8")
+    return json.loads(text)
+
+
+class WorldStateValidator:
+    """Checks world-state objects against the league's schema (``jsonschema`` Draft 4).
+
+    Args:
+        schema: the schema; defaults to :func:`worldstate_schema`.
+    """
+
+    def __init__(self, schema: Mapping[str, Any] | None = None) -> None:
+        import jsonschema  # local: only the station and the emulator need it
+
+        s = dict(schema if schema is not None else worldstate_schema())
+        jsonschema.Draft4Validator.check_schema(s)
+        self._v = jsonschema.Draft4Validator(s)
+
+    def errors(self, obj: Any) -> list[str]:
+        """Every schema violation, as ``"<json path>: <message>"``; empty if valid."""
+        return [f"{e.json_path}: {e.message}" for e in self._v.iter_errors(obj)]
+
+    def is_valid(self, obj: Any) -> bool:
+        """True if ``obj`` satisfies the schema."""
+        return self._v.is_valid(obj)

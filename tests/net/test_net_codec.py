@@ -1,0 +1,250 @@
+"""Codec: round trips of every supported field type and strict rejection of bad bodies."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import msgpack
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from omnisoccer.net import messages as m
+from omnisoccer.net.codec import Codec, CodecError, CodecLimits, codec_for, wire
+
+
+class Mode(enum.IntEnum):
+    IDLE = 0
+    PLAY = 3
+
+
+@dataclass(frozen=True)
+class Point:
+    xy: NDArray[np.float64] = field(metadata=wire(shape=(2,), finite=True))
+    conf: float = field(default=1.0, metadata=wire(min=0.0, max=1.0))
+
+
+@dataclass(frozen=True)
+class Everything:
+    i: int
+    f: float
+    s: str
+    b: bool
+    n: None
+    opt: int | None
+    mode: Mode
+    pts: tuple[Point, ...]
+    pair: tuple[int, str]
+    names: list[str]
+    table: dict[str, float]
+    ticks: NDArray[np.int64]
+    flags: NDArray[np.bool_]
+    grid: NDArray[np.float64] = field(metadata=wire(shape=(-1, 3)))
+    inner: Point | None = None
+
+
+@dataclass(frozen=True)
+class Small:
+    t: float
+    robot: int = field(metadata=wire(min=0, max=255))
+    label: str = field(default="", metadata=wire(max_len=8))
+
+
+def everything(seed: int = 0) -> Everything:
+    rng = np.random.default_rng(seed)
+    return Everything(
+        i=-(2**40), f=1.25, s="héllo", b=True, n=None, opt=None, mode=Mode.PLAY,
+        pts=(Point(np.array([1.0, 2.0])), Point(np.array([-3.0, 0.5]), 0.25)),
+        pair=(7, "x"), names=["a", "bb"], table={"k": 2.5},
+        ticks=rng.integers(-(10**9), 10**9, 3), flags=np.array([True, False, True]),
+        grid=rng.normal(size=(4, 3)), inner=Point(np.zeros(2)),
+    )  # fmt: skip
+
+
+@pytest.fixture
+def codec() -> Codec:
+    c = Codec()
+    c.register(Everything, 1)
+    c.register(Small, 2, version=3)
+    c.register(Point, 3)
+    return c
+
+
+def assert_same(a: object, b: object) -> None:
+    assert type(a) is type(b)
+    for k, v in vars(a).items():
+        w = getattr(b, k)
+        if isinstance(v, np.ndarray):
+            assert v.dtype == w.dtype and np.array_equal(v, w), k
+        elif isinstance(v, tuple) and v and hasattr(v[0], "__dataclass_fields__"):
+            for x, y in zip(v, w, strict=True):
+                assert_same(x, y)
+        elif hasattr(v, "__dataclass_fields__"):
+            assert_same(v, w)
+        else:
+            assert v == w and type(v) is type(w), k
+
+
+def test_round_trip_every_field_kind(codec: Codec) -> None:
+    msg = everything()
+    body = codec.encode(msg)
+    assert_same(codec.decode(body), msg)
+    assert codec.encode(codec.decode(body)) == body  # encoding is deterministic
+
+
+@pytest.mark.parametrize(
+    "msg",
+    [
+        m.Observation(
+            robot=2, team=1, t=3.5, pose_fcs=np.array([1.0, -2.0, 0.3]),
+            balls=(m.BallSighting(np.array([0.5, 0.5]), 1.2, 0.05, 0.9),),
+            obstacles=tuple(m.ObstacleSighting(np.array([i, 1.0]), 2.0, 0.1) for i in range(5)),
+            kicker_ready=(True, False, True),
+        ),
+        m.WorldModel(
+            team=0, t=1.0, ball_confidence=0.7,
+            teammates=tuple(m.RobotState(i, np.ones(3) * i, np.zeros(3), 0.9) for i in range(4)),
+            opponents=(m.TrackedObject(1, np.ones(2), np.zeros(2), 0.2, 0.5),),
+            play_state="attack",
+        ),
+        m.Assignment(robot=1, t=2.0, role="attacker", behaviour="go_to_ball",
+                     target_fcs=np.array([1.0, 2.0, 0.0]), kick_kicker=2, kick_speed=6.0),
+        m.Heartbeat(sender=-1, team=0, t=9.0, seq=12, status="ok"),
+        m.GameState(t=4.0, command="KICKOFF", target_team=1, phase="first_half", score_home=2),
+    ],
+    ids=["observation", "world_model", "assignment", "heartbeat", "game_state"],
+)
+def test_round_trip_team_messages(msg: object) -> None:
+    codec = codec_for(m.MESSAGE_TYPES, version=m.MESSAGE_VERSION)
+    assert_same(codec.decode(codec.encode(msg)), msg)
+
+
+def _body(type_id: int, version: int, fields: object) -> bytes:
+    return msgpack.packb([type_id, version, fields], use_bin_type=True)
+
+
+def _small_fields(**kw: object) -> list:
+    base = {"t": 1.0, "robot": 3, "label": "ab"}
+    base.update(kw)
+    return [base["t"], base["robot"], base["label"]]
+
+
+@pytest.mark.parametrize(
+    ("body", "reason"),
+    [
+        (_body(2, 3, _small_fields(robot=True)), "schema"),  # bool is not an int
+        (_body(2, 3, _small_fields(robot=1.0)), "schema"),
+        (_body(2, 3, _small_fields(t="1")), "schema"),
+        (_body(2, 3, _small_fields(robot=256)), "out_of_range"),
+        (_body(2, 3, _small_fields(robot=-1)), "out_of_range"),
+        (_body(2, 3, _small_fields(label="x" * 9)), "oversized"),
+        (_body(2, 3, _small_fields()[:2]), "schema"),  # a field missing
+        (_body(2, 3, [*_small_fields(), 1]), "schema"),  # one field too many
+        (_body(2, 2, _small_fields()), "bad_version"),
+        (_body(99, 3, _small_fields()), "unknown_type"),
+        (_body(3, 1, [[[2], np.array([1.0, np.nan]).tobytes()], 1.0]), "not_finite"),
+        (_body(3, 1, [[[3], np.zeros(3).tobytes()], 1.0]), "schema"),  # shape (3,) not (2,)
+        (_body(3, 1, [[[2], np.zeros(3).tobytes()], 1.0]), "schema"),  # 24 bytes for 2 floats
+        (_body(3, 1, [[[2], np.zeros(2).tobytes()], 1.5]), "out_of_range"),
+        (_body(3, 1, [[[2], "not bytes"], 1.0]), "schema"),
+        (_body(2, 3, _small_fields()) + b"\x00", "malformed"),  # trailing byte
+        (msgpack.packb({"type": 2}), "malformed"),
+        (b"\xc1", "malformed"),  # never-used msgpack byte
+        (msgpack.packb(msgpack.ExtType(1, b"x")), "malformed"),  # ext types are refused
+        (b"\xdd\x7f\xff\xff\xff", "malformed"),  # array32 claiming 2**31-1 items
+        (b"\x91" * 5000 + b"\xc0", "malformed"),  # 5000 nested arrays
+        (b"\xc6" + (40_000).to_bytes(4, "big") + bytes(40_000), "malformed"),  # bin > 32 KiB
+        (b"\xc6\x00\x01\x00\x00" + bytes(10), "truncated"),  # bin32 header, data missing
+    ],
+    ids=[
+        "bool_for_int", "float_for_int", "str_for_float", "int_above_max", "int_below_min",
+        "string_too_long", "missing_field", "extra_field", "wrong_version", "unknown_type",
+        "nan_where_finite", "wrong_shape", "wrong_byte_count", "conf_above_1", "array_not_bin",
+        "trailing_byte", "map_envelope", "reserved_byte", "ext_type", "huge_array_header",
+        "deep_nesting", "oversized_bin", "bin_cut_short",
+    ],
+)  # fmt: skip
+def test_bad_bodies_are_rejected_with_reason(codec: Codec, body: bytes, reason: str) -> None:
+    with pytest.raises(CodecError) as e:
+        codec.decode(body)
+    assert e.value.reason == reason, str(e.value)
+
+
+def test_every_truncation_is_rejected(codec: Codec) -> None:
+    body = codec.encode(everything())
+    reasons = set()
+    for n in range(len(body)):
+        with pytest.raises(CodecError) as e:
+            codec.decode(body[:n])
+        reasons.add(e.value.reason)
+    assert len(body) > 200
+    assert reasons <= {"truncated", "malformed", "schema"}
+
+
+def test_oversized_body_rejected_before_parsing() -> None:
+    c = Codec(CodecLimits(max_packet_bytes=100))
+    c.register(Small, 1)
+    with pytest.raises(CodecError) as e:
+        c.decode(b"\x00" * 101)
+    assert e.value.reason == "oversized"
+    with pytest.raises(CodecError) as e:
+        c.encode(Small(1.0, 1, "x" * 200))
+    assert e.value.reason == "oversized"
+
+
+def test_decoded_arrays_are_read_only(codec: Codec) -> None:
+    out = codec.decode(codec.encode(everything()))
+    with pytest.raises(ValueError, match="read-only"):
+        out.grid[0, 0] = 1.0
+
+
+def test_error_names_the_field_path(codec: Codec) -> None:
+    bad = [[[2], np.array([np.inf, 0.0]).tobytes()], 1.0]
+    fields = list(codec.types()[0].encode(everything()))
+    fields[7] = [bad]
+    with pytest.raises(CodecError) as e:
+        codec.decode(_body(1, 1, fields))
+    assert e.value.path == "Everything.pts[].xy"
+
+
+@dataclass
+class NotFrozen:
+    x: int
+
+
+@dataclass(frozen=True)
+class Unsupported:
+    x: set[int]
+
+
+@dataclass(frozen=True)
+class Deep:
+    x: list[list[list[list[int]]]]
+
+
+@pytest.mark.parametrize(
+    ("cls", "reason"),
+    [(NotFrozen, "bad_type_hint"), (Unsupported, "bad_type_hint"), (Deep, "too_deep")],
+    ids=["not_frozen", "set_field", "too_deep"],
+)
+def test_registration_refuses_bad_types(cls: type, reason: str) -> None:
+    c = Codec(CodecLimits(max_depth=3))
+    with pytest.raises(CodecError) as e:
+        c.register(cls, 1)
+    assert e.value.reason == reason
+
+
+def test_duplicate_registration_refused(codec: Codec) -> None:
+    with pytest.raises(CodecError):
+        codec.register(Small, 9)
+    with pytest.raises(CodecError):
+        codec.register(NotFrozen, 1)
+
+
+def test_encode_refuses_unregistered_and_wrong_values(codec: Codec) -> None:
+    with pytest.raises(CodecError) as e:
+        codec.encode(NotFrozen(1))
+    assert e.value.reason == "unregistered"
+    with pytest.raises(CodecError):
+        codec.encode(Point(np.array([1.0, 2.0, 3.0])))  # declared shape (2,)
