@@ -1,0 +1,339 @@
+"""The scripted aggressive course that scores every estimator against ground truth.
+
+One ``omni3`` robot drives in the simulator, controlled by :class:`PoseController` on ground
+truth (the estimators are scored, never used to drive), through legs whose targets jump
+abruptly (hard starts and stops), with large heading changes on the way (turns while
+translating) and, every cycle, a leg straight through a parked robot (a collision that makes
+the drive wheels slip and shoves both robots). Targets are fractions of the field's half
+length and width, so the same course runs on ``persia2003`` and ``msl2024``.
+
+Sensors: the simulator's encoder frames every control period (200 Hz), their stamps jittered
+by ``stamp_jitter_s`` (the robot's clock; the simulator also latches the counters off-time by
+``SimConfig.encoder_jitter_s``), and 30 Hz camera detections from the geometric model in
+:mod:`omnisoccer.localization.synthetic`, delivered ``latency_s`` after capture.
+
+Estimators, each fed the same frames:
+    ``odometry_drive``              direct method on the drive-wheel encoders
+    ``odometry_free_differential``  differential method on the free wheels
+    ``odometry_free_direct``        direct method on the free wheels
+    ``vision``                      each frame's vision pose (scored at its capture time)
+    ``fused``                       :class:`Localizer` (free wheels, direct, + vision)
+
+A second :class:`Localizer` receives the same frames except that ``outlier_share`` of the
+camera frames are rendered from a pose displaced 0.5-3 m (a mis-detection consistent with a
+wrong place); ``outlier_shift_max_m`` is how far its estimate ever strays from the clean one.
+After the course the robot is kidnapped (teleported ``kidnap_m`` or more, heading kept within
+0.1 rad, as when a referee carries it) and ``relocalization_s`` is the time until the fused
+error falls below 0.2 m and stays there for 0.5 s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from omnisoccer.core.config import SimConfig, load_robot
+from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.hal.frames import ActuatorCommand
+from omnisoccer.localization.localizer import Localizer, LocalizerParams
+from omnisoccer.localization.odometry import EncoderWheels, Odometry
+from omnisoccer.localization.synthetic import DetectionNoise, SyntheticDetector
+from omnisoccer.robot.control import PoseController
+
+# Course legs: (x / half_length, y / half_width, heading rad, seconds). The fifth leg drives
+# through the parked robot at PARKED.
+LEGS: tuple[tuple[float, float, float, float], ...] = (
+    (0.45, 0.55, np.pi / 2, 2.4),
+    (-0.45, 0.6, -np.pi, 2.4),
+    (-0.6, -0.55, np.pi / 3, 2.4),
+    (0.05, -0.45, -np.pi / 2, 2.2),
+    (0.15, 0.0, 0.0, 1.6),
+    (0.75, 0.0, 0.4, 2.2),
+    (0.2, 0.3, np.pi, 2.0),
+)
+PARKED = (0.45, 0.0, 0.0)
+COLLISION_LEG = 5
+ESTIMATORS = (
+    "odometry_drive",
+    "odometry_free_differential",
+    "odometry_free_direct",
+    "vision",
+    "fused",
+)
+
+
+@dataclass(frozen=True)
+class CourseParams:
+    """Settings of a course run.
+
+    Attributes:
+        preset: field preset.
+        seconds: length of the scored course (s).
+        seed: seed of every random draw.
+        stamp_jitter_s: jitter of the encoder frames' time stamps, 1 sigma (s).
+        latch_jitter_s: the simulator's encoder latch jitter, 1 sigma (s).
+        camera_hz: camera rate.
+        latency_s: capture-to-delivery delay of the detections (s).
+        outlier_share: share of camera frames rendered from a wrong pose (second localizer).
+        kidnap_m: least distance of the kidnapping (m).
+        kidnap_seconds: how long the kidnap phase runs (s).
+    """
+
+    preset: str = "persia2003"
+    seconds: float = 60.0
+    seed: int = 1
+    stamp_jitter_s: float = 0.0005
+    latch_jitter_s: float = 0.0005
+    camera_hz: float = 30.0
+    latency_s: float = 0.1
+    outlier_share: float = 0.2
+    kidnap_m: float = 3.0
+    kidnap_seconds: float = 4.0
+
+
+@dataclass(frozen=True)
+class EstimatorScore:
+    """Errors of one estimator: RMS position (m) and heading (deg) error, worst position error
+    (m), and worst position error outside collisions (m)."""
+
+    rmse_m: float
+    heading_rmse_deg: float
+    max_error_m: float
+    max_error_outside_collisions_m: float
+
+    def as_dict(self) -> dict[str, float]:
+        return {k: round(v, 5) for k, v in self.__dict__.items()}
+
+
+@dataclass(frozen=True)
+class CourseResult:
+    """Scores per estimator, plus the kidnapping and outlier figures and the error traces.
+
+    Attributes:
+        scores: estimator name -> score.
+        relocalization_s: time to relocalize after the kidnapping (s; inf if never).
+        kidnap_distance_m: how far the robot was carried (m).
+        outlier_shift_max_m: worst distance between the outlier-fed and the clean estimate (m).
+        outlier_frames: camera frames that were outliers.
+        collisions_s: total time in contact with the parked robot (s).
+        slip_share: share of control periods with a slipping drive wheel.
+        rejected_outliers: outlier fixes the gate rejected / outlier fixes offered.
+        t: (k,) sample times of the traces (s).
+        errors: estimator name -> (k,) position error traces (m); vision is NaN between frames.
+        collision: (k,) whether each sample lies in a collision window.
+    """
+
+    scores: dict[str, EstimatorScore]
+    relocalization_s: float
+    kidnap_distance_m: float
+    outlier_shift_max_m: float
+    outlier_frames: int
+    collisions_s: float
+    slip_share: float
+    rejected_outliers: float
+    t: NDArray[np.float64]
+    errors: dict[str, NDArray[np.float64]]
+    collision: NDArray[np.bool_]
+
+    def as_dict(self) -> dict:
+        """The JSON object ``omnisoccer localize --json`` prints."""
+        out: dict = {name: s.as_dict() for name, s in self.scores.items()}
+        out.update(
+            relocalization_s=round(self.relocalization_s, 4),
+            kidnap_distance_m=round(self.kidnap_distance_m, 3),
+            outlier_shift_max_m=round(self.outlier_shift_max_m, 4),
+            outlier_frames=self.outlier_frames,
+            outliers_rejected_share=round(self.rejected_outliers, 4),
+            collisions_s=round(self.collisions_s, 3),
+            slip_share=round(self.slip_share, 4),
+        )
+        return out
+
+
+def _score(err_p: NDArray, err_h: NDArray, outside: NDArray) -> EstimatorScore:
+    ok = np.isfinite(err_p)
+    p, h, o = err_p[ok], err_h[ok], outside[ok]
+    return EstimatorScore(
+        float(np.sqrt(np.mean(p * p))),
+        float(np.degrees(np.sqrt(np.mean(h * h)))),
+        float(p.max()),
+        float(p[o].max()) if o.any() else float("nan"),
+    )
+
+
+def _kidnap_target(
+    pose: NDArray, half: NDArray, distance: float, rng: np.random.Generator
+) -> NDArray:
+    for _ in range(1000):
+        xy = rng.uniform(-0.8, 0.8, 2) * half
+        if np.hypot(*(xy - pose[:2])) >= distance:
+            return np.array([xy[0], xy[1], wrap_pi(pose[2] + rng.uniform(-0.1, 0.1))])
+    raise ValueError(f"no kidnap target {distance} m away from {pose[:2]} on this field")
+
+
+def run_course(params: CourseParams = CourseParams()) -> CourseResult:
+    """Drive the course and score every estimator (see module docs)."""
+    from omnisoccer.sim import Simulator  # the simulator is heavy; import it only here
+
+    rng = np.random.default_rng(params.seed)
+    r_sim, r_det, r_out, r_loc, r_kid, r_jit = rng.spawn(6)
+    sim = Simulator.from_presets(
+        field=params.preset,
+        teams=(("omni3", 1), ("omni3", 1)),
+        sim=SimConfig(encoder_jitter_s=params.latch_jitter_s),
+        seed=r_sim,
+    )
+    field = sim.field
+    half = np.array([field.half_length, field.half_width])
+    start = np.array([-0.3 * half[0], -0.2 * half[1], 0.0])
+    parked = np.array([PARKED[0] * half[0], PARKED[1] * half[1], PARKED[2]])
+    sim.reset(np.array([start, parked]))
+    robot = load_robot("omni3")
+    ctrl = PoseController(robot, 1, sim.control_dt)
+    detector = SyntheticDetector(field, r_det, DetectionNoise())
+    bad_detector = SyntheticDetector(field, r_out, DetectionNoise())
+
+    odo = {
+        "odometry_drive": Odometry(EncoderWheels.from_robot(robot, "drive"), "direct", start),
+        "odometry_free_differential": Odometry(
+            EncoderWheels.from_robot(robot, "free"), "differential", start, sim.control_dt
+        ),
+        "odometry_free_direct": Odometry(EncoderWheels.from_robot(robot, "free"), "direct", start),
+    }
+    loc_rngs = r_loc.spawn(2)
+    lp = LocalizerParams()
+    fused = Localizer(field, robot, loc_rngs[0], start, sim.t, lp)
+    noisy = Localizer(field, robot, loc_rngs[1], start, sim.t, lp)
+
+    legs = [(np.array([a * half[0], b * half[1], h]), s, k) for k, (a, b, h, s) in enumerate(LEGS)]
+    n_steps = round(params.seconds / sim.control_dt)
+    n_kid = round(params.kidnap_seconds / sim.control_dt)
+    ts, truth_p, est = [], [], {k: [] for k in (*odo, "fused")}
+    noisy_shift, collision, slip = [], [], []
+    vision_err: list[tuple[int, float, float]] = []
+    queue: list[tuple[float, object, object, bool]] = []
+    truth_at_capture: dict[float, NDArray] = {}
+    next_cam = 0.0
+    leg_i, leg_end = 0, legs[0][1]
+    outlier_frames = outlier_rejected = 0
+    kidnap_dist, t_kidnap = 0.0, np.inf
+    contact_r = 2 * robot.radius + 0.03
+    for step in range(n_steps + n_kid):
+        t = sim.t
+        if step == n_steps:  # the kidnapping
+            tr = sim.truth()
+            target = _kidnap_target(tr.robot_poses[0], half, params.kidnap_m, r_kid)
+            kidnap_dist = float(np.hypot(*(target[:2] - tr.robot_poses[0, :2])))
+            sim.teleport(0, target)
+            ctrl.reset()
+            t_kidnap = t
+        if t >= leg_end:
+            if legs[leg_i][2] == COLLISION_LEG:
+                sim.teleport(1, parked)  # put the shoved robot back
+            leg_i = (leg_i + 1) % len(legs)
+            leg_end = t + legs[leg_i][1]
+        tr = sim.truth()
+        pose = tr.robot_poses[0]
+        out = ctrl.step(pose[None], tr.robot_twists_fcs[0][None], legs[leg_i][0][None])
+        sim.apply(0, ActuatorCommand(out.voltages[0]))
+        sim.step_control()
+        t = sim.t
+        tr = sim.truth()
+        pose = tr.robot_poses[0]
+        frame = sim.sensor_frame(0)
+        frame = replace(frame, t=frame.t + (r_jit.normal(0, params.stamp_jitter_s) if step else 0))
+        for o in odo.values():
+            o.update(frame)
+        fused.on_sensor_frame(frame, now=t)
+        noisy.on_sensor_frame(frame, now=t)
+        if t >= next_cam:
+            next_cam += 1.0 / params.camera_hz
+            obst = tr.robot_poses[1:, :2]
+            det = detector.detect(pose, t, obst)
+            bad = r_out.random() < params.outlier_share
+            if bad:
+                ang, dist = r_out.uniform(-np.pi, np.pi), r_out.uniform(0.5, 3.0)
+                wrong = pose + np.array([dist * np.cos(ang), dist * np.sin(ang), 0.0])
+                det_noisy = bad_detector.detect(wrong, t, obst)
+            else:
+                det_noisy = det
+            queue.append((t + params.latency_s, det, det_noisy, bad))
+            truth_at_capture[t] = pose.copy()
+        while queue and queue[0][0] <= t + 1e-9:
+            _, det, det_noisy, bad = queue.pop(0)
+            rep = fused.on_detections(det, now=t)
+            rep_n = noisy.on_detections(det_noisy, now=t)
+            if bad and step < n_steps:
+                outlier_frames += 1
+                outlier_rejected += not any(r.accepted for r in rep_n.results.values())
+            if rep.vision_pose is not None and step < n_steps:
+                tp = truth_at_capture.pop(det.t)
+                vision_err.append(
+                    (
+                        len(ts),
+                        float(np.hypot(*(rep.vision_pose[:2] - tp[:2]))),
+                        float(wrap_pi(rep.vision_pose[2] - tp[2])),
+                    )
+                )
+        ts.append(t)
+        truth_p.append(pose.copy())
+        for k, o in odo.items():
+            est[k].append(o.pose)
+        est["fused"].append(fused.estimate().pose)
+        noisy_shift.append(float(np.hypot(*(noisy.estimate().pose[:2] - est["fused"][-1][:2]))))
+        collision.append(float(np.hypot(*(tr.robot_poses[1, :2] - pose[:2]))) < contact_r)
+        slip.append(bool(tr.slipping[0]))
+
+    t_arr, truth_arr = np.array(ts), np.array(truth_p)
+    course = np.arange(len(ts)) < n_steps
+    coll = np.array(collision)
+    # Collision windows: from 0.2 s before contact until 1 s after it ends.
+    window = np.zeros_like(coll)
+    for k in np.flatnonzero(coll):
+        window |= (t_arr >= t_arr[k] - 0.2) & (t_arr <= t_arr[k] + 1.0)
+    outside = ~window[course]
+    scores, errors = {}, {}
+    for k, e in est.items():
+        e = np.array(e)
+        ep = np.hypot(*(e[:, :2] - truth_arr[:, :2]).T)
+        eh = np.abs(wrap_pi(e[:, 2] - truth_arr[:, 2]))
+        scores[k] = _score(ep[course], eh[course], outside)
+        errors[k] = ep
+    ve = np.full(len(ts), np.nan)
+    vh = np.full(len(ts), np.nan)
+    for idx, ep_v, eh_v in vision_err:
+        ve[min(idx, len(ts) - 1)], vh[min(idx, len(ts) - 1)] = ep_v, abs(eh_v)
+    scores["vision"] = _score(ve[course], vh[course], outside)
+    errors["vision"] = ve
+    scores = {k: scores[k] for k in ESTIMATORS}
+    errors = {k: errors[k] for k in ESTIMATORS}
+    reloc = _relocalization_time(t_arr, errors["fused"], t_kidnap)
+    return CourseResult(
+        scores,
+        reloc,
+        kidnap_dist,
+        float(np.max(np.array(noisy_shift)[course])),
+        outlier_frames,
+        float(coll[course].sum() * sim.control_dt),
+        float(np.mean(np.array(slip)[course])),
+        outlier_rejected / max(outlier_frames, 1),
+        t_arr,
+        errors,
+        window,
+    )
+
+
+def _relocalization_time(
+    t: NDArray, err: NDArray, t_kidnap: float, tol_m: float = 0.2, hold_s: float = 0.5
+) -> float:
+    """Seconds from ``t_kidnap`` until ``err`` drops below ``tol_m`` and stays for ``hold_s``."""
+    after = t >= t_kidnap
+    tt, ee = t[after], err[after]
+    good = ee < tol_m
+    for k in np.flatnonzero(good):
+        held = (tt >= tt[k]) & (tt <= tt[k] + hold_s)
+        if tt[k] + hold_s <= tt[-1] and good[held].all():
+            return float(tt[k] - t_kidnap)
+    return float("inf")

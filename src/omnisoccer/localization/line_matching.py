@@ -1,0 +1,334 @@
+"""Field-line matching after Lauer, Lange and Riedmiller, "Calculating the perfect match"
+(RoboCup 2005, LNAI 4020).
+
+The camera reports white line points ``q_i`` (m, RCS). A pose ``(x, y, phi)`` maps them to the
+field, ``p_i = (x, y) + R(phi) q_i``, and the fit error is::
+
+    E(x, y, phi) = sum_i w_i (1 - c^2 / (c^2 + d_i^2)),     d_i = D(p_i)
+
+with ``D`` the distance to the nearest line centre, precomputed once per field on a grid
+(:class:`DistanceMap`, values from :meth:`FieldGeometry.distance_to_lines`, bilinear in between)
+and ``c`` ~ 0.25 m ("2c is about the largest usual error"): points far from every line saturate
+at ``w_i`` and cannot drag the fit. The gradient is analytic (chain rule through the bilinear
+map)::
+
+    dE/dd_i = w_i 2 c^2 d_i / (c^2 + d_i^2)^2
+    dp_i/dphi = R'(phi) q_i
+
+and ``E`` is minimised by RPROP: each coordinate has its own step (initially 40 mm, 40 mm,
+0.1 rad), grown x1.2 while its gradient keeps its sign and halved when it flips; the move is
+``-sign(g) step`` (iRPROP-, the gradient is forgotten after a flip). 10 iterations, 20 with
+few points.
+
+*Variance from curvature.* Near the optimum ``rho(d) ~ d^2 / c^2``, so for line points with
+noise ``sigma_p`` the negative log-likelihood is ``E c^2 / (2 sigma_p^2)`` and the covariance
+of the fit is ``(2 sigma_p^2 / c^2) H^-1`` with ``H`` the Hessian of ``E`` (central differences
+of the gradient). Eigenvalues of ``H`` are floored, so a direction the lines do not constrain
+(only parallel lines seen) gets a large variance instead of a singular matrix.
+
+The inner loops are compiled with numba (one call per fit).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from omnisoccer.core.config import FieldConfig
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.localization.validation import check_points
+
+
+@dataclass(frozen=True)
+class DistanceMap:
+    """Distance (m) to the nearest field line on a regular grid over the field and its border.
+
+    Attributes:
+        grid: (ny, nx) distances (m); ``grid[j, i]`` is at ``(x0 + i res, y0 + j res)``.
+        x0: x of column 0 (m, FCS).
+        y0: y of row 0 (m, FCS).
+        resolution: cell size (m).
+    """
+
+    grid: NDArray[np.float64] = field(repr=False)
+    x0: float
+    y0: float
+    resolution: float
+
+    @classmethod
+    def from_field(
+        cls, geometry: FieldGeometry, resolution: float = 0.04, margin: float = 1.5
+    ) -> DistanceMap:
+        """Sample ``geometry.distance_to_lines`` every ``resolution`` m out to ``margin`` m
+        beyond the outer lines."""
+        if not resolution > 0:
+            raise ValueError(f"distance map resolution must be > 0 m, got {resolution}")
+        hx, hy = geometry.half_length + margin, geometry.half_width + margin
+        xs = np.arange(-hx, hx + resolution / 2, resolution)
+        ys = np.arange(-hy, hy + resolution / 2, resolution)
+        grid = np.empty((len(ys), len(xs)))
+        gx, gy = np.meshgrid(xs, np.zeros(1))
+        rows = max(1, 20000 // len(xs))
+        for j0 in range(0, len(ys), rows):
+            yy = ys[j0 : j0 + rows]
+            pts = np.stack(np.broadcast_arrays(xs[None, :], yy[:, None]), axis=-1)
+            grid[j0 : j0 + rows] = geometry.distance_to_lines(pts)
+        del gx, gy
+        return cls(np.ascontiguousarray(grid), float(xs[0]), float(ys[0]), float(resolution))
+
+    def distance(self, points_fcs: ArrayLike) -> NDArray[np.float64]:
+        """Interpolated distance (m) at field points (k, 2)."""
+        p = np.asarray(points_fcs, dtype=float).reshape(-1, 2)
+        out = np.empty(len(p))
+        _distances(self.grid, self.x0, self.y0, 1.0 / self.resolution, p, out)
+        return out
+
+
+@functools.lru_cache(maxsize=4)
+def distance_map_for(config: FieldConfig, resolution: float = 0.04) -> DistanceMap:
+    """The (cached) distance map of a field preset."""
+    return DistanceMap.from_field(FieldGeometry(config), resolution)
+
+
+@dataclass(frozen=True)
+class LineMatchParams:
+    """Settings of the matcher (defaults from Lauer et al. 2005).
+
+    Attributes:
+        c: width of the error kernel (m).
+        steps: initial RPROP steps (m, m, rad).
+        max_steps: largest RPROP steps (m, m, rad).
+        iterations: RPROP iterations with many points.
+        iterations_few: with fewer than ``few_points`` points.
+        few_points: see ``iterations_few``.
+        max_points: at most this many points are used (evenly subsampled).
+        point_sigma: line-point noise, 1 sigma (m), for the covariance.
+        cov_inflation: factor on the covariance for correlated errors (camera tilt, mirror).
+        max_std: (m, m, rad) largest standard deviation reported along any direction.
+    """
+
+    c: float = 0.25
+    steps: tuple[float, float, float] = (0.04, 0.04, 0.1)
+    max_steps: tuple[float, float, float] = (0.5, 0.5, 0.4)
+    iterations: int = 10
+    iterations_few: int = 20
+    few_points: int = 30
+    max_points: int = 100
+    point_sigma: float = 0.06
+    cov_inflation: float = 3.0
+    max_std: tuple[float, float, float] = (2.0, 2.0, 0.5)
+
+
+@dataclass(frozen=True)
+class LineMatch:
+    """A line-matching fix.
+
+    Attributes:
+        pose: (3,) ``[x, y, theta]`` (m, rad, FCS).
+        cov: (3, 3) covariance from the curvature (m^2, rad^2).
+        error: ``E / sum(w)``, the mean kernel error in [0, 1).
+        inlier_fraction: share of points within ``c`` of a line at the fit.
+        n_points: points used.
+    """
+
+    pose: NDArray[np.float64]
+    cov: NDArray[np.float64]
+    error: float
+    inlier_fraction: float
+    n_points: int
+
+
+# ------------------------------------------------------------------ compiled kernels
+@numba.njit(cache=True)
+def _lookup(grid, x0, y0, inv_res, wx, wy):  # pragma: no cover - compiled
+    ny, nx = grid.shape
+    gx = (wx - x0) * inv_res
+    gy = (wy - y0) * inv_res
+    i = int(np.floor(gx))
+    j = int(np.floor(gy))
+    i = min(max(i, 0), nx - 2)
+    j = min(max(j, 0), ny - 2)
+    fx = min(max(gx - i, 0.0), 1.0)
+    fy = min(max(gy - j, 0.0), 1.0)
+    d00, d10 = grid[j, i], grid[j, i + 1]
+    d01, d11 = grid[j + 1, i], grid[j + 1, i + 1]
+    d = (d00 * (1 - fx) + d10 * fx) * (1 - fy) + (d01 * (1 - fx) + d11 * fx) * fy
+    ddx = ((d10 - d00) * (1 - fy) + (d11 - d01) * fy) * inv_res
+    ddy = ((d01 - d00) * (1 - fx) + (d11 - d10) * fx) * inv_res
+    return d, ddx, ddy
+
+
+@numba.njit(cache=True)
+def _distances(grid, x0, y0, inv_res, pts, out):  # pragma: no cover - compiled
+    for k in range(pts.shape[0]):
+        out[k] = _lookup(grid, x0, y0, inv_res, pts[k, 0], pts[k, 1])[0]
+
+
+@numba.njit(cache=True)
+def _error_grad(grid, x0, y0, inv_res, q, w, x, y, phi, c2, grad):  # pragma: no cover
+    cs, sn = np.cos(phi), np.sin(phi)
+    e = 0.0
+    grad[0] = 0.0
+    grad[1] = 0.0
+    grad[2] = 0.0
+    for k in range(q.shape[0]):
+        qx, qy = q[k, 0], q[k, 1]
+        wx = x + cs * qx - sn * qy
+        wy = y + sn * qx + cs * qy
+        d, ddx, ddy = _lookup(grid, x0, y0, inv_res, wx, wy)
+        den = c2 + d * d
+        e += w[k] * d * d / den
+        de = w[k] * 2.0 * c2 * d / (den * den)
+        grad[0] += de * ddx
+        grad[1] += de * ddy
+        grad[2] += de * (ddx * (-sn * qx - cs * qy) + ddy * (cs * qx - sn * qy))
+    return e
+
+
+@numba.njit(cache=True)
+def _rprop(grid, x0, y0, inv_res, q, w, pose, c2, steps0, max_steps, iters):  # pragma: no cover
+    p = pose.copy()
+    step = steps0.copy()
+    g = np.zeros(3)
+    g_prev = np.zeros(3)
+    for _ in range(iters):
+        _error_grad(grid, x0, y0, inv_res, q, w, p[0], p[1], p[2], c2, g)
+        for a in range(3):
+            s = g[a] * g_prev[a]
+            if s > 0:
+                step[a] = min(step[a] * 1.2, max_steps[a])
+            elif s < 0:
+                step[a] = max(step[a] * 0.5, 1e-5)
+                g[a] = 0.0
+            if g[a] > 0:
+                p[a] -= step[a]
+            elif g[a] < 0:
+                p[a] += step[a]
+            g_prev[a] = g[a]
+    e = _error_grad(grid, x0, y0, inv_res, q, w, p[0], p[1], p[2], c2, g)
+    return p, e
+
+
+@numba.njit(cache=True)
+def _hessian(grid, x0, y0, inv_res, q, w, pose, c2, h):  # pragma: no cover - compiled
+    hess = np.zeros((3, 3))
+    gp = np.zeros(3)
+    gm = np.zeros(3)
+    for a in range(3):
+        pp = pose.copy()
+        pm = pose.copy()
+        pp[a] += h[a]
+        pm[a] -= h[a]
+        _error_grad(grid, x0, y0, inv_res, q, w, pp[0], pp[1], pp[2], c2, gp)
+        _error_grad(grid, x0, y0, inv_res, q, w, pm[0], pm[1], pm[2], c2, gm)
+        for b in range(3):
+            hess[a, b] = (gp[b] - gm[b]) / (2.0 * h[a])
+    return 0.5 * (hess + hess.T)
+
+
+@numba.njit(cache=True)
+def batch_errors(grid, x0, y0, inv_res, q, w, poses, c2):  # pragma: no cover - compiled
+    """Mean kernel error (m,) of points ``q`` (k, 2) at each of ``poses`` (m, 3)."""
+    out = np.empty(poses.shape[0])
+    wsum = w.sum()
+    for m in range(poses.shape[0]):
+        cs, sn = np.cos(poses[m, 2]), np.sin(poses[m, 2])
+        e = 0.0
+        for k in range(q.shape[0]):
+            wx = poses[m, 0] + cs * q[k, 0] - sn * q[k, 1]
+            wy = poses[m, 1] + sn * q[k, 0] + cs * q[k, 1]
+            d = _lookup(grid, x0, y0, inv_res, wx, wy)[0]
+            e += w[k] * d * d / (c2 + d * d)
+        out[m] = e / wsum
+    return out
+
+
+# ------------------------------------------------------------------ public functions
+def subsample(points_rcs: NDArray[np.float64], max_points: int) -> NDArray[np.float64]:
+    """At most ``max_points`` of ``points_rcs`` (k, 2), evenly spread over the input order."""
+    if len(points_rcs) <= max_points:
+        return np.ascontiguousarray(points_rcs)
+    idx = np.linspace(0, len(points_rcs) - 1, max_points).round().astype(np.int64)
+    return np.ascontiguousarray(points_rcs[idx])
+
+
+def _weights(q: NDArray[np.float64], weights: ArrayLike | None) -> NDArray[np.float64]:
+    if weights is None:
+        return np.ones(len(q))
+    w = np.asarray(weights, dtype=float)
+    if w.shape != (len(q),) or not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ValueError(f"line-point weights must be {len(q)} finite numbers >= 0")
+    return np.ascontiguousarray(w)
+
+
+def match_lines(
+    points_rcs: ArrayLike,
+    initial_pose: ArrayLike,
+    dmap: DistanceMap,
+    params: LineMatchParams = LineMatchParams(),
+    weights: ArrayLike | None = None,
+    iterations: int | None = None,
+) -> LineMatch:
+    """Fit a pose to line points by RPROP, starting at ``initial_pose``.
+
+    Args:
+        points_rcs: (k, 2) line points in the robot frame (m), k >= 3.
+        initial_pose: (3,) start ``[x, y, theta]`` (m, rad, FCS), e.g. the predicted pose.
+        dmap: the field's distance map.
+        params: matcher settings.
+        weights: (k,) per-point weights (default 1).
+        iterations: override the RPROP iteration count.
+
+    Returns:
+        The fit, with its curvature covariance.
+
+    Raises:
+        LocalizationInputError: malformed points (NaN, wrong shape).
+        ValueError: fewer than 3 points, or bad weights.
+    """
+    q = check_points(points_rcs, "line matching", "line points")
+    if len(q) < 3:
+        raise ValueError(f"line matching needs at least 3 points, got {len(q)}")
+    w_all = _weights(q, weights)
+    if len(q) > params.max_points:
+        idx = np.linspace(0, len(q) - 1, params.max_points).round().astype(np.int64)
+        q, w_all = np.ascontiguousarray(q[idx]), np.ascontiguousarray(w_all[idx])
+    else:
+        q = np.ascontiguousarray(q)
+    p0 = np.asarray(initial_pose, dtype=float).copy()
+    n_it = iterations or (
+        params.iterations if len(q) >= params.few_points else params.iterations_few
+    )
+    c2 = params.c * params.c
+    inv_res = 1.0 / dmap.resolution
+    args = (dmap.grid, dmap.x0, dmap.y0, inv_res, q, w_all)
+    pose, e = _rprop(*args, p0, c2, np.array(params.steps), np.array(params.max_steps), n_it)
+    hess = _hessian(*args, pose, c2, np.array([0.01, 0.01, 0.005]))
+    cov = covariance_from_hessian(hess, params)
+    d = np.empty(len(q))
+    cs, sn = np.cos(pose[2]), np.sin(pose[2])
+    world = np.column_stack(
+        [pose[0] + cs * q[:, 0] - sn * q[:, 1], pose[1] + sn * q[:, 0] + cs * q[:, 1]]
+    )
+    _distances(dmap.grid, dmap.x0, dmap.y0, inv_res, world, d)
+    pose[2] = np.arctan2(np.sin(pose[2]), np.cos(pose[2]))
+    inliers = float(np.mean(d < params.c))
+    return LineMatch(pose, cov, float(e / w_all.sum()), inliers, len(q))
+
+
+def covariance_from_hessian(
+    hess: NDArray[np.float64], params: LineMatchParams
+) -> NDArray[np.float64]:
+    """``(2 sigma_p^2 / c^2) H^-1`` with the eigenvalues of ``H`` floored (see module docs)."""
+    k = params.cov_inflation * 2.0 * params.point_sigma**2 / params.c**2
+    # Scale to make the three coordinates comparable before the eigen floor.
+    scale = np.array(params.max_std)
+    hs = hess * np.outer(scale, scale)
+    vals, vecs = np.linalg.eigh(0.5 * (hs + hs.T))
+    vals = np.maximum(vals, k)  # at most max_std along any direction
+    cov_s = (vecs / vals) @ vecs.T * k
+    return cov_s * np.outer(scale, scale)

@@ -1,0 +1,309 @@
+"""The robot's self-localization: odometry, vision fixes, fusion and relocalization in one
+component, fed through two calls, one per sensor.
+
+    on_sensor_frame(frame)   # 200 Hz: odometry increment -> filter predict
+    on_detections(det)       # 30 Hz: goal triangulation and/or line matching -> filter update
+    estimate()               # pose, covariance, confidence
+
+Per camera frame (captured at ``det.t``, older than the newest odometry):
+
+1. the filter's state at ``det.t`` is the prior;
+2. *goal triangulation* if both coloured goals are seen (global, no symmetry problem);
+3. *line matching* started at the prior (Lauer et al.: the predicted pose is the start);
+4. each fix goes through the filter's gate and latency replay (:class:`PoseEkf`);
+5. if ``lost_after`` frames in a row bring fixes but none passes, the robot is *lost*
+   (kidnapped, or the filter diverged): from then on every frame generates global hypotheses
+   (triangulation, or :func:`global_hypotheses` with the odometry heading as hint), each
+   hypothesis is carried forward by odometry and re-found in later frames, and the first one
+   found in ``confirm_frames`` frames in a row re-initialises the filter.
+
+The *vision* pose (for scoring vision alone) is the triangulation refined by line matching
+on fields with coloured goals, and the line-matching fix otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from omnisoccer.core.config import RobotConfig
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.hal.frames import SensorFrame
+from omnisoccer.localization.fusion import EkfParams, PoseEkf, UpdateResult, compose
+from omnisoccer.localization.line_matching import (
+    LineMatch,
+    LineMatchParams,
+    distance_map_for,
+    match_lines,
+)
+from omnisoccer.localization.odometry import EncoderWheels, Method, Odometry, WheelSet
+from omnisoccer.localization.relocalization import RelocalizationParams, global_hypotheses
+from omnisoccer.localization.synthetic import line_point_weights
+from omnisoccer.localization.triangulation import TriangulationFix, triangulate_goals
+from omnisoccer.localization.validation import LocalizationInputError, check_points, check_time
+from omnisoccer.vision.detections import Detections
+
+
+@dataclass(frozen=True)
+class LocalizerParams:
+    """Settings of the whole component.
+
+    Attributes:
+        wheels: encoder set for odometry (``"free"`` or ``"drive"``).
+        method: odometry method (``"direct"`` or ``"differential"``).
+        period_s: odometry loop period (s).
+        use_goals: triangulate when both coloured goals are seen.
+        use_lines: match field lines.
+        sigma_bearing: goal-post bearing noise (rad).
+        max_triangulation_residual_rad: triangulations fitting the bearings worse are dropped.
+        min_line_points: fewer points are not matched.
+        min_inliers: line fits with a smaller inlier share are failures.
+        lost_after: frames in a row with fixes but no accepted fix before the robot is lost.
+        confirm_frames: frames in a row a hypothesis must be re-found to be accepted.
+        future_tolerance_s: input stamped up to this after ``now`` is still accepted (s).
+        init_std: (m, m, rad) standard deviations after a (re)initialisation.
+        ekf, lines, reloc: the parts' settings.
+    """
+
+    wheels: WheelSet = "free"
+    method: Method = "direct"
+    period_s: float = 0.005
+    use_goals: bool = True
+    use_lines: bool = True
+    sigma_bearing: float = 0.0087
+    max_triangulation_residual_rad: float = 0.05
+    min_line_points: int = 10
+    min_inliers: float = 0.55
+    lost_after: int = 8
+    confirm_frames: int = 3
+    future_tolerance_s: float = 0.01
+    init_std: tuple[float, float, float] = (0.1, 0.1, 0.05)
+    ekf: EkfParams = field(default_factory=EkfParams)
+    lines: LineMatchParams = field(
+        default_factory=lambda: LineMatchParams(iterations=20, iterations_few=30)
+    )
+    reloc: RelocalizationParams = field(default_factory=RelocalizationParams)
+
+
+@dataclass(frozen=True)
+class LocalizationEstimate:
+    """The output the world model uses.
+
+    Attributes:
+        t: time of the estimate (s).
+        pose: (3,) ``[x, y, theta]`` (m, rad, FCS).
+        cov: (3, 3) covariance.
+        confidence: in [0, 1]; 0 while lost.
+        lost: the component is relocalizing.
+    """
+
+    t: float
+    pose: NDArray[np.float64]
+    cov: NDArray[np.float64]
+    confidence: float
+    lost: bool
+
+
+@dataclass(frozen=True)
+class VisionReport:
+    """What one camera frame did: the ``vision_pose`` (3,) or None, the filter's results per fix
+    (``"goals"``, ``"lines"``), and ``rejected`` with a reason for a malformed frame."""
+
+    vision_pose: NDArray[np.float64] | None
+    results: dict[str, UpdateResult]
+    rejected: str = ""
+    relocalized: bool = False
+
+
+@dataclass
+class _Candidate:
+    pose: NDArray[np.float64]
+    t: float
+    streak: int
+
+
+class Localizer:
+    """Self-localization of one robot (see module docs).
+
+    Args:
+        geometry: the field.
+        robot: the robot preset (encoder wheels).
+        rng: generator for the random restarts of relocalization.
+        pose: starting pose (3,), or None to start lost (global localization).
+        t0: starting time (s).
+        params: settings.
+        heading_hint: heading (rad) to resolve the field symmetry when starting lost.
+    """
+
+    def __init__(
+        self,
+        geometry: FieldGeometry,
+        robot: RobotConfig,
+        rng: np.random.Generator,
+        pose: ArrayLike | None = None,
+        t0: float = 0.0,
+        params: LocalizerParams = LocalizerParams(),
+        heading_hint: float | None = None,
+    ) -> None:
+        self.field = geometry
+        self.params = params
+        self.rng = rng
+        self.dmap = distance_map_for(geometry.config)
+        start = np.zeros(3) if pose is None else np.asarray(pose, dtype=float)
+        if heading_hint is not None:
+            start[2] = heading_hint
+        wheels = EncoderWheels.from_robot(robot, params.wheels)
+        self.odometry = Odometry(wheels, params.method, start, params.period_s)
+        p0 = np.diag(np.square(params.init_std)) if pose is not None else np.diag([25.0, 25.0, 4.0])
+        self.ekf = PoseEkf(start, p0, t0, params.ekf)
+        self.lost = pose is None
+        self._heading_trusted = pose is not None or heading_hint is not None
+        self._misses = 0
+        self._candidates: list[_Candidate] = []
+        self._started = False
+        self.rejected_sensor_frames = 0
+        self.rejected_detections = 0
+        self.last_rejection = ""
+        self.relocalizations = 0
+
+    # ------------------------------------------------------------ odometry
+    def on_sensor_frame(self, frame: SensorFrame, now: float | None = None) -> bool:
+        """Predict with one encoder frame; False (and nothing changes) if it is malformed.
+
+        Args:
+            frame: the frame.
+            now: the agent's clock (s); a frame stamped after it (plus tolerance) is rejected.
+        """
+        try:
+            if now is not None:
+                check_time(
+                    frame.t,
+                    f"sensor frame of robot {frame.robot}",
+                    now=now,
+                    future_tolerance_s=self.params.future_tolerance_s,
+                )
+            step = self.odometry.update(frame)
+            if not self._started:
+                self.ekf.reset(self.ekf.x, self.ekf.P, frame.t)
+                self._started = True
+            else:
+                self.ekf.predict(frame.t, step.delta_rcs, step.cov, dt=step.dt)
+        except LocalizationInputError as err:
+            self.rejected_sensor_frames += 1
+            self.last_rejection = str(err)
+            return False
+        return True
+
+    # ------------------------------------------------------------ vision
+    def on_detections(self, det: Detections, now: float | None = None) -> VisionReport:
+        """Correct with one camera frame's detections (see module docs)."""
+        try:
+            check_time(
+                det.t, "detections", now=now, future_tolerance_s=self.params.future_tolerance_s
+            )
+            pts = check_points(det.line_points_rcs, f"detections at t={det.t}", "line points")
+            if not self._started or det.t > self.ekf.t + self.params.ekf.future_tolerance_s:
+                raise LocalizationInputError(
+                    f"detections at t={det.t}: newer than the odometry (t={self.ekf.t})"
+                )
+        except LocalizationInputError as err:
+            self.rejected_detections += 1
+            self.last_rejection = str(err)
+            return VisionReport(None, {}, rejected=str(err))
+        x_ref, _ = self.ekf.state_at(det.t)
+        p = self.params
+        tri = None
+        if p.use_goals:
+            tri = triangulate_goals(det.goals, self.field, x_ref, p.sigma_bearing)
+            if tri is not None and tri.residual_rad > p.max_triangulation_residual_rad:
+                tri = None
+        use_pts = p.use_lines and len(pts) >= p.min_line_points
+        weights = line_point_weights(pts) if use_pts else None
+        if self.lost:
+            return self._relocalize(det.t, tri, pts if use_pts else None, weights, x_ref)
+        fixes: dict[str, tuple[NDArray, NDArray]] = {}
+        vision_pose = None
+        if tri is not None:
+            fixes["goals"] = (tri.pose, tri.cov)
+            vision_pose = tri.pose
+            if use_pts:
+                refined = match_lines(pts, tri.pose, self.dmap, p.lines, weights)
+                if refined.inlier_fraction >= p.min_inliers:
+                    vision_pose = refined.pose
+        lm = None
+        if use_pts:
+            lm = match_lines(pts, x_ref, self.dmap, p.lines, weights)
+            if lm.inlier_fraction >= p.min_inliers:
+                fixes["lines"] = (lm.pose, lm.cov)
+                if tri is None:
+                    vision_pose = lm.pose
+        results = {k: self.ekf.update(z, r, det.t) for k, (z, r) in fixes.items()}
+        tried = bool(fixes) or (lm is not None)
+        if any(r.accepted for r in results.values()):
+            self._misses = 0
+        elif tried:
+            self._misses += 1
+            if self._misses >= p.lost_after:
+                self.lost = True
+                self._candidates = []
+        return VisionReport(vision_pose, results)
+
+    def _relocalize(
+        self,
+        t: float,
+        tri: TriangulationFix | None,
+        pts: NDArray | None,
+        weights: NDArray | None,
+        x_ref: NDArray,
+    ) -> VisionReport:
+        p = self.params
+        hyps: list[NDArray] = []
+        if tri is not None:
+            pose = tri.pose
+            if pts is not None:
+                fit = match_lines(pts, pose, self.dmap, p.lines, weights)
+                if fit.inlier_fraction >= p.min_inliers:
+                    pose = fit.pose
+            hyps.append(pose)
+        elif pts is not None:
+            hint = float(x_ref[2]) if self._heading_trusted else None
+            fits: list[LineMatch] = global_hypotheses(
+                pts, self.field, self.dmap, self.rng, hint, p.reloc, p.lines
+            )
+            hyps += [f.pose for f in fits[:4] if f.inlier_fraction >= p.min_inliers]
+        # Carry the candidates forward by odometry and look for them among the new hypotheses.
+        kept: list[_Candidate] = []
+        used = [False] * len(hyps)
+        for c in self._candidates:
+            pred = compose(c.pose, self.ekf.motion_between(c.t, t))
+            for k, h in enumerate(hyps):
+                if (
+                    not used[k]
+                    and np.hypot(*(h[:2] - pred[:2])) < 0.3
+                    and abs(wrap_pi(h[2] - pred[2])) < 0.2
+                ):
+                    used[k] = True
+                    kept.append(_Candidate(h, t, c.streak + 1))
+                    break
+        kept += [_Candidate(h, t, 1) for k, h in enumerate(hyps) if not used[k]]
+        self._candidates = kept
+        best = max(kept, key=lambda c: c.streak, default=None)
+        if best is None or best.streak < p.confirm_frames:
+            return VisionReport(hyps[0] if hyps else None, {})
+        now_pose = compose(best.pose, self.ekf.motion_between(t, self.ekf.t))
+        self.ekf.reset(now_pose, np.diag(np.square(p.init_std)), self.ekf.t)
+        self.lost, self._misses, self._candidates = False, 0, []
+        self._heading_trusted = True
+        self.relocalizations += 1
+        return VisionReport(best.pose, {}, relocalized=True)
+
+    # ------------------------------------------------------------ output
+    def estimate(self) -> LocalizationEstimate:
+        """The current pose estimate, covariance and confidence."""
+        conf = 0.0 if self.lost else self.ekf.confidence
+        return LocalizationEstimate(
+            self.ekf.t, self.ekf.x.copy(), self.ekf.P.copy(), conf, self.lost
+        )

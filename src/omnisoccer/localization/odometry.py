@@ -1,0 +1,329 @@
+"""Odometry from encoder ticks (paper section 6.1): the differential and the direct method.
+
+Either set of encoder wheels can be used: the free, spring-loaded odometry wheels (which do not
+slip) or, for comparison, the drive wheels (which slip under hard acceleration).
+
+Wheel i with radius r and ``cpr`` counts per revolution has rolled the rim distance
+``s_i = 2 pi r ticks_i / cpr`` (m). The kinematics (``omnisoccer.robot.kinematics``) relate rim
+speeds to the body twist, ``v = W twist_rcs``; its pseudo-inverse ``W+`` (3, n) goes back.
+
+*Differential method.* Differentiate over the measured step, then integrate::
+
+    s_dot = (s_k - s_{k-1}) / (t_k - t_{k-1})          # wheel speeds from the stamped interval
+    twist = W+ s_dot                                    # (vx, vy, omega), RCS
+    theta += omega T ;  p += R(theta_mid) (vx, vy) T    # integrated on the loop period T
+
+The loop integrates on its own period ``T`` (a whole number of periods if frames were dropped),
+as a velocity-based odometry does. When the stamp of a sample interval jitters, ``s_dot T`` is
+not the rolled distance: heading and position take a random walk, and since
+``E[T / (T + e)] > 1`` a small scale bias too.
+
+*Direct method.* No differentiation in time. The heading comes straight from the total encoder
+angles, and the position from the increments rotated by that heading::
+
+    theta_k = theta_0 + W+[2] . (s_k - s_0)             # = theta_0 + r sum(phi_i) / (3 L)
+    dp_k    = R(theta_mid) W+[:2] (s_k - s_{k-1})        # for three symmetric wheels
+
+so quantisation of the counts bounds the heading error instead of accumulating, and timing
+jitter does not enter at all.
+
+Each step also returns the increment ``delta_rcs`` (3,) in the frame of the previous pose and
+its covariance, which the fusion filter uses to predict.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from omnisoccer.core.config import RobotConfig
+from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.hal.frames import SensorFrame
+from omnisoccer.localization.validation import (
+    LocalizationInputError,
+    check_time,
+    check_vector,
+)
+from omnisoccer.robot.kinematics import WheelGeometry
+
+WheelSet = Literal["free", "drive"]
+Method = Literal["differential", "direct"]
+
+
+@dataclass(frozen=True)
+class EncoderWheels:
+    """A set of encoder wheels as odometry sees them.
+
+    Attributes:
+        geometry: positions and rolling directions (RCS) and radius (m).
+        cpr: counts per wheel revolution.
+        source: which ticks of a :class:`SensorFrame` they are (``"free"`` or ``"drive"``).
+        rel_noise: relative rolling-distance noise, 1 sigma (slip for drive wheels).
+        max_rim_speed: rim speeds above this (m/s) are an encoder glitch, not motion.
+    """
+
+    geometry: WheelGeometry
+    cpr: int
+    source: WheelSet
+    rel_noise: float = 0.002
+    max_rim_speed: float = 12.0
+
+    @classmethod
+    def from_robot(cls, robot: RobotConfig, source: WheelSet = "free") -> EncoderWheels:
+        """The free odometry wheels or the drive wheels of a robot preset.
+
+        Raises:
+            LocalizationInputError: ``source="free"`` for a robot without free wheels.
+        """
+        if source == "free":
+            if robot.free_wheels is None:
+                raise LocalizationInputError(f"robot {robot.name!r} has no free encoder wheels")
+            fw = robot.free_wheels
+            return cls(WheelGeometry.from_config(fw), fw.encoder_cpr, "free", max(fw.noise, 1e-4))
+        # Drive wheels slip: a few per cent of the rolled distance is a fair 1-sigma guess.
+        return cls(WheelGeometry.from_config(robot.wheels), robot.wheels.encoder_cpr, "drive", 0.03)
+
+    @property
+    def n(self) -> int:
+        """Number of wheels."""
+        return self.geometry.n
+
+    @property
+    def metres_per_tick(self) -> float:
+        """Rim distance of one count (m)."""
+        return 2.0 * np.pi * self.geometry.radius / self.cpr
+
+    def rim_distances(self, frame: SensorFrame) -> NDArray[np.float64]:
+        """(n,) total rim distances (m) of this wheel set in ``frame``.
+
+        Raises:
+            LocalizationInputError: missing, mis-shaped or non-finite ticks.
+        """
+        ticks = frame.free_ticks if self.source == "free" else frame.drive_ticks
+        where = f"sensor frame of robot {frame.robot} at t={frame.t}"
+        return check_vector(ticks, self.n, where, f"{self.source}_ticks") * self.metres_per_tick
+
+
+@dataclass(frozen=True)
+class OdometryState:
+    """Odometry memory (explicit, so a run can be replayed).
+
+    Attributes:
+        t: stamp of the last accepted frame (s), or NaN before the first.
+        pose: (3,) integrated pose ``[x, y, theta]`` (m, rad, FCS).
+        rim: (n,) rim distances at the last accepted frame (m).
+        rim0: (n,) rim distances when the heading was ``theta0`` (direct method).
+        theta0: heading at ``rim0`` (rad).
+    """
+
+    t: float
+    pose: NDArray[np.float64]
+    rim: NDArray[np.float64]
+    rim0: NDArray[np.float64]
+    theta0: float
+
+
+@dataclass(frozen=True)
+class OdometryStep:
+    """One accepted frame's result.
+
+    Attributes:
+        state: the new state.
+        delta_rcs: (3,) motion ``[dx, dy, dtheta]`` since the previous frame, in the robot
+            frame of the previous pose (m, rad).
+        cov: (3, 3) covariance of ``delta_rcs``.
+        dt: stamped interval to the previous frame (s); 0 for the first frame.
+    """
+
+    state: OdometryState
+    delta_rcs: NDArray[np.float64]
+    cov: NDArray[np.float64]
+    dt: float
+
+
+def initial_state(pose: ArrayLike = (0.0, 0.0, 0.0)) -> OdometryState:
+    """The state before the first frame, at ``pose`` (3,) (m, rad, FCS)."""
+    p = np.asarray(pose, dtype=float).copy()
+    p[2] = wrap_pi(p[2])
+    nan = np.full(0, np.nan)
+    return OdometryState(np.nan, p, nan, nan, float(p[2]))
+
+
+def _increment_cov(
+    ds: NDArray[np.float64], wheels: EncoderWheels, half_turn: float, scale: float = 1.0
+) -> NDArray[np.float64]:
+    """Covariance (3, 3) of an increment from per-wheel rolling noise and quantisation."""
+    q = wheels.metres_per_tick
+    var_s = (wheels.rel_noise * np.abs(ds)) ** 2 + q * q / 6.0
+    inv = wheels.geometry.inverse * scale
+    c, s = np.cos(half_turn), np.sin(half_turn)
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    j = rot @ inv
+    return (j * var_s) @ j.T
+
+
+def _first(state: OdometryState, rim: NDArray[np.float64], t: float) -> OdometryStep:
+    new = OdometryState(t, state.pose, rim, rim, float(state.pose[2]))
+    return OdometryStep(new, np.zeros(3), np.zeros((3, 3)), 0.0)
+
+
+def _check(
+    state: OdometryState, frame: SensorFrame, wheels: EncoderWheels
+) -> tuple[float, NDArray]:
+    where = f"sensor frame of robot {frame.robot}"
+    prev = None if np.isnan(state.t) else state.t
+    t = check_time(frame.t, where, after=prev)
+    rim = wheels.rim_distances(frame)
+    if prev is not None:
+        speed = np.abs(rim - state.rim) / (t - prev)
+        if np.any(speed > wheels.max_rim_speed):
+            raise LocalizationInputError(
+                f"{where} at t={t}: {wheels.source} encoders jumped "
+                f"({np.max(speed):.1f} m/s > {wheels.max_rim_speed} m/s): glitch, not motion"
+            )
+    return t, rim
+
+
+def direct_step(state: OdometryState, frame: SensorFrame, wheels: EncoderWheels) -> OdometryStep:
+    """Advance odometry by one frame with the direct method (no time derivative).
+
+    Args:
+        state: the previous state.
+        frame: the new sensor frame.
+        wheels: which encoders to use and their geometry.
+
+    Returns:
+        The new state and the increment.
+
+    Raises:
+        LocalizationInputError: malformed frame (the state is not changed).
+    """
+    t, rim = _check(state, frame, wheels)
+    if np.isnan(state.t):
+        return _first(state, rim, t)
+    inv = wheels.geometry.inverse
+    # theta_k = theta_0 + W+[2] . (s_k - s_0): totals, so quantisation does not accumulate.
+    theta = wrap_pi(state.theta0 + float(inv[2] @ (rim - state.rim0)))
+    dtheta = wrap_pi(theta - state.pose[2])
+    ds = rim - state.rim
+    d_rcs = inv[:2] @ ds
+    # Rotate the increment by half the turn: exact for a constant-curvature arc to O(dtheta^3).
+    c, s = np.cos(dtheta / 2), np.sin(dtheta / 2)
+    delta = np.array([c * d_rcs[0] - s * d_rcs[1], s * d_rcs[0] + c * d_rcs[1], dtheta])
+    pose = _compose(state.pose, delta)
+    pose[2] = theta
+    new = OdometryState(t, pose, rim, state.rim0, state.theta0)
+    return OdometryStep(new, delta, _increment_cov(ds, wheels, dtheta / 2), t - state.t)
+
+
+def differential_step(
+    state: OdometryState, frame: SensorFrame, wheels: EncoderWheels, period_s: float
+) -> OdometryStep:
+    """Advance odometry by one frame with the differential method.
+
+    Args:
+        state: the previous state.
+        frame: the new sensor frame.
+        wheels: which encoders to use and their geometry.
+        period_s: the loop period ``T`` the velocity is integrated over (s).
+
+    Returns:
+        The new state and the increment.
+
+    Raises:
+        LocalizationInputError: malformed frame (the state is not changed).
+    """
+    t, rim = _check(state, frame, wheels)
+    if np.isnan(state.t):
+        return _first(state, rim, t)
+    dt_meas = t - state.t
+    ds = rim - state.rim
+    # s_dot = ds / dt_meas ; twist = W+ s_dot ; integrated over whole loop periods.
+    twist = wheels.geometry.inverse @ (ds / dt_meas)
+    n_periods = max(1, round(dt_meas / period_s))
+    dt_int = n_periods * period_s
+    dtheta = twist[2] * dt_int
+    c, s = np.cos(dtheta / 2), np.sin(dtheta / 2)
+    v = twist[:2] * dt_int
+    delta = np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], dtheta])
+    pose = _compose(state.pose, delta)
+    new = OdometryState(t, pose, rim, state.rim0, state.theta0)
+    cov = _increment_cov(ds, wheels, dtheta / 2, dt_int / dt_meas)
+    return OdometryStep(new, delta, cov, dt_meas)
+
+
+def _compose(pose: NDArray[np.float64], delta_rcs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``pose`` (3,) moved by ``delta_rcs`` (3,) given in its own robot frame."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    return np.array(
+        [
+            pose[0] + c * delta_rcs[0] - s * delta_rcs[1],
+            pose[1] + s * delta_rcs[0] + c * delta_rcs[1],
+            wrap_pi(pose[2] + delta_rcs[2]),
+        ]
+    )
+
+
+compose_pose = _compose
+
+
+class Odometry:
+    """A running odometry: one wheel set, one method, the state kept between frames.
+
+    Args:
+        wheels: the encoder wheels to use.
+        method: ``"direct"`` or ``"differential"``.
+        pose: starting pose (3,) (m, rad, FCS).
+        period_s: loop period for the differential method's integration (s).
+
+    Example:
+        >>> odo = Odometry(EncoderWheels.from_robot(load_robot("omni3")), "direct")
+        >>> step = odo.update(frame)  # raises LocalizationInputError on a bad frame
+        >>> odo.pose                   # (3,) [x, y, theta]
+    """
+
+    def __init__(
+        self,
+        wheels: EncoderWheels,
+        method: Method = "direct",
+        pose: ArrayLike = (0.0, 0.0, 0.0),
+        period_s: float = 0.005,
+    ) -> None:
+        if method not in ("direct", "differential"):
+            raise ValueError(f"odometry method must be 'direct' or 'differential', got {method!r}")
+        if not period_s > 0:
+            raise ValueError(f"odometry period_s must be > 0, got {period_s}")
+        self.wheels = wheels
+        self.method: Method = method
+        self.period_s = float(period_s)
+        self.state = initial_state(pose)
+        self.rejected = 0
+
+    @property
+    def pose(self) -> NDArray[np.float64]:
+        """(3,) current pose estimate ``[x, y, theta]`` (m, rad, FCS)."""
+        return self.state.pose.copy()
+
+    def reset(self, pose: ArrayLike) -> None:
+        """Restart from ``pose`` (3,); the next frame becomes the new reference."""
+        self.state = initial_state(pose)
+
+    def update(self, frame: SensorFrame) -> OdometryStep:
+        """Fuse one sensor frame.
+
+        Raises:
+            LocalizationInputError: malformed frame; it is counted in ``rejected`` and ignored.
+        """
+        try:
+            if self.method == "direct":
+                step = direct_step(self.state, frame, self.wheels)
+            else:
+                step = differential_step(self.state, frame, self.wheels, self.period_s)
+        except LocalizationInputError:
+            self.rejected += 1
+            raise
+        self.state = step.state
+        return step
