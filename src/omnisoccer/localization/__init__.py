@@ -52,7 +52,7 @@ from omnisoccer.localization.synthetic import DetectionNoise, SyntheticDetector
 from omnisoccer.localization.triangulation import TriangulationFix, triangulate, triangulate_goals
 from omnisoccer.localization.validation import LocalizationInputError
 
-__all__ = [
+__all__ = [  # noqa: RUF022 - grouped by topic as STYLE.md asks, sorted within each group
     # component
     "LocalizationEstimate",
     "Localizer",
