@@ -107,6 +107,14 @@ class Simulator:
         self._free_sigma = np.array(
             [r.free_wheels.noise if r.free_wheels else 0.0 for r in self.robot_configs]
         )
+        # Which robot each geom belongs to (-1: none), to see who touches the ball.
+        self._geom_robot = np.full(self.model.ngeom, -1, dtype=np.int64)
+        for i in range(self.n_robots):
+            gid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"r{i}_body")
+            self._geom_robot[gid] = i
+        self._ball_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "ball_geom")
+        self.last_touch = -1  # robot that touched or kicked the ball last
+        self.last_touch_t = -np.inf
         self.rng = make_rng(seed)
         self.reset()
 
@@ -148,6 +156,7 @@ class Simulator:
         for k in self._kick_ready_at:
             k[:] = 0.0
         self._pending_kick = [(-1, 0.0)] * self.n_robots
+        self.last_touch, self.last_touch_t = -1, -np.inf
         self.place_ball(ball)
 
     def place_ball(self, xy: ArrayLike, vel: ArrayLike = (0.0, 0.0)) -> None:
@@ -169,6 +178,17 @@ class Simulator:
         self._qvel[d : d + 3] = 0.0
         self.wheels.rim_speed[i] = 0.0
         mujoco.mj_forward(self.model, self.data)
+
+    def reset_robots(self, poses: ArrayLike, only_moved: bool = False) -> None:
+        """Place robots at ``poses`` (N, 3) at rest (a referee's placement), keeping the ball.
+
+        With ``only_moved`` only robots whose pose differs are touched.
+        """
+        poses = np.asarray(poses, float)
+        current = self.truth().robot_poses
+        for i in range(self.n_robots):
+            if not only_moved or not np.allclose(poses[i], current[i]):
+                self.teleport(i, poses[i])
 
     # ------------------------------------------------------------ HAL
     def apply(self, i: int, command: ActuatorCommand) -> None:
@@ -238,6 +258,22 @@ class Simulator:
         w = self.wheels
         w.free_noise[:] = self.rng.normal(size=w.free_noise.shape) * self._free_sigma[:, None]
         self.step_physics(self.steps_per_control)
+        self._track_touch()
+
+    def _track_touch(self) -> None:
+        """Note the robot whose body is in contact with the ball (at the end of the tick)."""
+        n = self.data.ncon
+        if n == 0:
+            return
+        g = self.data.contact.geom[:n]
+        with_ball = (g[:, 0] == self._ball_geom) | (g[:, 1] == self._ball_geom)
+        if not with_ball.any():
+            return
+        other = np.where(g[with_ball, 0] == self._ball_geom, g[with_ball, 1], g[with_ball, 0])
+        robots = self._geom_robot[other]
+        robots = robots[robots >= 0]
+        if robots.size:
+            self.last_touch, self.last_touch_t = int(robots[0]), self.t
 
     def step_physics(self, n: int = 1) -> None:
         """``n`` physics steps with the current commands."""
@@ -282,6 +318,7 @@ class Simulator:
             if self.ball_in_mouth(i) != k:
                 continue
             self.kicks_hit[i] += 1
+            self.last_touch, self.last_touch_t = i, self.t
             th = self._qpos[self._qadr[i] + 2]
             direction = th + layout.angles[k]
             spread = self.robot_configs[i].kickers.speed_noise
