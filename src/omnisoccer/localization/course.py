@@ -29,7 +29,7 @@ error falls below 0.2 m and stays there for 0.5 s.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -79,6 +79,7 @@ class CourseParams:
         outlier_share: share of camera frames rendered from a wrong pose (second localizer).
         kidnap_m: least distance of the kidnapping (m).
         kidnap_seconds: how long the kidnap phase runs (s).
+        localizer: settings of the two localizers (e.g. goals only: ``use_lines=False``).
     """
 
     preset: str = "persia2003"
@@ -91,6 +92,7 @@ class CourseParams:
     outlier_share: float = 0.2
     kidnap_m: float = 3.0
     kidnap_seconds: float = 4.0
+    localizer: LocalizerParams = field(default_factory=LocalizerParams)
 
 
 @dataclass(frozen=True)
@@ -185,15 +187,15 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
         sim=SimConfig(encoder_jitter_s=params.latch_jitter_s),
         seed=r_sim,
     )
-    field = sim.field
-    half = np.array([field.half_length, field.half_width])
+    geo = sim.field
+    half = np.array([geo.half_length, geo.half_width])
     start = np.array([-0.3 * half[0], -0.2 * half[1], 0.0])
     parked = np.array([PARKED[0] * half[0], PARKED[1] * half[1], PARKED[2]])
     sim.reset(np.array([start, parked]))
     robot = load_robot("omni3")
     ctrl = PoseController(robot, 1, sim.control_dt)
-    detector = SyntheticDetector(field, r_det, DetectionNoise())
-    bad_detector = SyntheticDetector(field, r_out, DetectionNoise())
+    detector = SyntheticDetector(geo, r_det, DetectionNoise())
+    bad_detector = SyntheticDetector(geo, r_out, DetectionNoise())
 
     odo = {
         "odometry_drive": Odometry(EncoderWheels.from_robot(robot, "drive"), "direct", start),
@@ -203,9 +205,9 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
         "odometry_free_direct": Odometry(EncoderWheels.from_robot(robot, "free"), "direct", start),
     }
     loc_rngs = r_loc.spawn(2)
-    lp = LocalizerParams()
-    fused = Localizer(field, robot, loc_rngs[0], start, sim.t, lp)
-    noisy = Localizer(field, robot, loc_rngs[1], start, sim.t, lp)
+    lp = params.localizer
+    fused = Localizer(geo, robot, loc_rngs[0], start, sim.t, lp)
+    noisy = Localizer(geo, robot, loc_rngs[1], start, sim.t, lp)
 
     legs = [(np.array([a * half[0], b * half[1], h]), s, k) for k, (a, b, h, s) in enumerate(LEGS)]
     n_steps = round(params.seconds / sim.control_dt)

@@ -18,9 +18,12 @@ bearing residual wins; when the two are equally good (robot near the line throug
 centres, where the circles become tangent and the problem ill-conditioned) the prior pose
 decides.
 
-The covariance of the fix is ``J diag(sigma_b^2) J^T`` with ``J`` the (3, 4) Jacobian of the
-solution with respect to the four bearings (central differences); it becomes large exactly in
-the ill-conditioned cases, so the filter then leans on odometry.
+Both candidates are then refined by Gauss-Newton on the four bearing residuals (the
+closed form uses only the two subtended angles; the refinement uses all four bearings, which is
+the maximum-likelihood pose for Gaussian bearing noise). The covariance of the fix is
+``sigma_b^2 (J^T J)^-1`` with ``J`` (4, 3) the Jacobian of the predicted bearings
+``atan2(post - p) - theta``; it becomes large exactly in the ill-conditioned cases, so the
+filter then leans on odometry.
 """
 
 from __future__ import annotations
@@ -105,7 +108,8 @@ def _candidates(bearings: NDArray, posts: NDArray) -> tuple[NDArray, NDArray]:
 
 
 def _pick(poses: NDArray, res: NDArray, prior: NDArray | None) -> tuple[int, bool]:
-    ambiguous = abs(res[0] - res[1]) < _AMBIGUOUS_RMS_RAD
+    apart = np.hypot(*(poses[0, :2] - poses[1, :2])) > 0.1
+    ambiguous = bool(apart and abs(res[0] - res[1]) < _AMBIGUOUS_RMS_RAD)
     if ambiguous and prior is not None:
         dist = np.hypot(poses[:, 0] - prior[0], poses[:, 1] - prior[1])
         dist = dist + 0.5 * np.abs(wrap_pi(poses[:, 2] - prior[2]))
@@ -113,11 +117,30 @@ def _pick(poses: NDArray, res: NDArray, prior: NDArray | None) -> tuple[int, boo
     return int(np.argmin(res)), bool(ambiguous)
 
 
-def _solve_branch(bearings: NDArray, posts: NDArray, ref: NDArray) -> NDArray[np.float64]:
-    """The candidate nearest ``ref`` (3,): keeps the branch fixed for the Jacobian."""
-    poses, _ = _candidates(bearings, posts)
-    k = int(np.argmin(np.hypot(poses[:, 0] - ref[0], poses[:, 1] - ref[1])))
-    return poses[k]
+def _bearing_jacobian(pose: NDArray, posts: NDArray) -> tuple[NDArray, NDArray]:
+    """Predicted bearings (4,) from ``pose`` and their Jacobian (4, 3) w.r.t. (x, y, theta)."""
+    d = posts - pose[:2]
+    r2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-6)
+    pred = np.arctan2(d[:, 1], d[:, 0]) - pose[2]
+    jac = np.column_stack([d[:, 1] / r2, -d[:, 0] / r2, -np.ones(len(d))])
+    return pred, jac
+
+
+def _refine(
+    pose: NDArray, bearings: NDArray, posts: NDArray, iters: int = 4
+) -> tuple[NDArray, float]:
+    """Gauss-Newton on the four bearing residuals; returns the pose and the RMS residual (rad)."""
+    p = pose.copy()
+    for _ in range(iters):
+        pred, jac = _bearing_jacobian(p, posts)
+        res = wrap_pi(bearings - pred)
+        step, *_ = np.linalg.lstsq(jac, res, rcond=1e-9)
+        if not np.all(np.isfinite(step)) or np.hypot(step[0], step[1]) > 3.0:
+            break
+        p = p + step
+        p[2] = wrap_pi(p[2])
+    res = wrap_pi(bearings - _bearing_jacobian(p, posts)[0])
+    return p, float(np.sqrt(np.mean(res * res)))
 
 
 def goal_posts_seen(field: FieldGeometry) -> NDArray[np.float64]:
@@ -150,21 +173,17 @@ def triangulate(
     b = np.asarray(bearings, dtype=float)
     posts = goal_posts_seen(field)
     pr = None if prior is None else np.asarray(prior, dtype=float)
-    poses, res = _candidates(b, posts)
+    cands, _ = _candidates(b, posts)
+    refined = [_refine(c, b, posts) for c in cands]
+    poses = np.array([r[0] for r in refined])
+    res = np.array([r[1] for r in refined])
     k, ambiguous = _pick(poses, res, pr)
     pose = poses[k]
-    # J = d pose / d bearings by central differences on the chosen branch.
-    eps = 1e-4
-    jac = np.zeros((3, 4))
-    for i in range(4):
-        db = np.zeros(4)
-        db[i] = eps
-        hi, lo = _solve_branch(b + db, posts, pose), _solve_branch(b - db, posts, pose)
-        diff = hi - lo
-        diff[2] = wrap_pi(diff[2])
-        jac[:, i] = diff / (2 * eps)
-    cov = sigma_bearing**2 * (jac @ jac.T) + np.diag([1e-6, 1e-6, 1e-7])
-    return TriangulationFix(pose, cov, float(res[k]), ambiguous)
+    # Gauss-Newton covariance: sigma_b^2 (J^T J)^-1, large where the geometry is ill-conditioned.
+    _, jac = _bearing_jacobian(pose, posts)
+    jtj = jac.T @ jac + np.diag([1e-8, 1e-8, 1e-8])
+    cov = sigma_bearing**2 * np.linalg.inv(jtj) + np.diag([1e-6, 1e-6, 1e-7])
+    return TriangulationFix(pose, 0.5 * (cov + cov.T), float(res[k]), ambiguous)
 
 
 def bearings_from_goals(goals: Sequence[GoalDetection], field: FieldGeometry) -> NDArray | None:
