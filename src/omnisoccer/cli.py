@@ -48,5 +48,10 @@ def play(
     )
 
 
+from omnisoccer.net.refbox_emulator import refbox_cli  # noqa: E402 - `omnisoccer refbox`
+
+app.command("refbox")(refbox_cli)
+app.command("replay")(__import__("omnisoccer.logs.cli", fromlist=["replay"]).replay)
+
 if __name__ == "__main__":
     app()
