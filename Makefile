@@ -15,6 +15,7 @@ play: $(BIN)/omnisoccer
 	$(BIN)/omnisoccer play
 
 test: $(BIN)/omnisoccer
+	@bash scripts/ensure-chromium.sh
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q -n 2
 

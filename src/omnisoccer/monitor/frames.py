@@ -64,7 +64,11 @@ def _vec(value: ArrayLike | None, shape: tuple[int, ...], where: str, optional: 
 
 
 def _round(arr: NDArray[np.float64] | None, digits: int = 4) -> list | None:
-    return None if arr is None else np.round(arr, digits).tolist()
+    if arr is None:
+        return None
+    if arr.ndim == 1:  # the common (3,) case: plain floats are faster than np.round here
+        return [round(v, digits) for v in arr.tolist()]
+    return np.round(arr, digits).tolist()
 
 
 @dataclass(frozen=True, eq=False)
