@@ -63,6 +63,7 @@ class LocalizerParams:
         min_inliers: line fits with a smaller inlier share are failures.
         lost_after: frames in a row with fixes but no accepted fix before the robot is lost.
         confirm_frames: frames in a row a hypothesis must be re-found to be accepted.
+        hint_frames: lost frames during which the odometry heading restricts the search.
         future_tolerance_s: input stamped up to this after ``now`` is still accepted (s).
         init_std: (m, m, rad) standard deviations after a (re)initialisation.
         ekf, lines, reloc: the parts' settings.
@@ -79,6 +80,7 @@ class LocalizerParams:
     min_inliers: float = 0.55
     lost_after: int = 8
     confirm_frames: int = 3
+    hint_frames: int = 30
     future_tolerance_s: float = 0.01
     init_std: tuple[float, float, float] = (0.1, 0.1, 0.05)
     ekf: EkfParams = field(default_factory=EkfParams)
@@ -162,6 +164,7 @@ class Localizer:
         self.lost = pose is None
         self._heading_trusted = pose is not None or heading_hint is not None
         self._misses = 0
+        self._lost_frames = 0
         self._candidates: list[_Candidate] = []
         self._started = False
         self.rejected_sensor_frames = 0
@@ -260,6 +263,7 @@ class Localizer:
         x_ref: NDArray,
     ) -> VisionReport:
         p = self.params
+        self._lost_frames += 1
         hyps: list[NDArray] = []
         if tri is not None:
             pose = tri.pose
@@ -269,7 +273,11 @@ class Localizer:
                     pose = fit.pose
             hyps.append(pose)
         elif pts is not None:
-            hint = float(x_ref[2]) if self._heading_trusted else None
+            # Trust the odometry heading for a while; if no hypothesis is confirmed with it (the
+            # robot was turned while carried), search all headings (the mirror tie is then a
+            # coin toss on a symmetric field).
+            hinted = self._heading_trusted and self._lost_frames < p.hint_frames
+            hint = float(x_ref[2]) if hinted else None
             fits: list[LineMatch] = global_hypotheses(
                 pts, self.field, self.dmap, self.rng, hint, p.reloc, p.lines
             )
@@ -295,7 +303,7 @@ class Localizer:
             return VisionReport(hyps[0] if hyps else None, {})
         now_pose = compose(best.pose, self.ekf.motion_between(t, self.ekf.t))
         self.ekf.reset(now_pose, np.diag(np.square(p.init_std)), self.ekf.t)
-        self.lost, self._misses, self._candidates = False, 0, []
+        self.lost, self._misses, self._candidates, self._lost_frames = False, 0, [], 0
         self._heading_trusted = True
         self.relocalizations += 1
         return VisionReport(best.pose, {}, relocalized=True)
