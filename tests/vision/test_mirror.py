@@ -64,8 +64,10 @@ def test_agrees_with_cv2_omnidir_project_points(camera: OmniCamera, dist: tuple)
     cam = replace(camera, dist=dist, skew=0.3, fy=camera.fy * 1.01)
     rng = np.random.default_rng(3)
     pts = np.concatenate(
-        [np.c_[_floor_points(rng, 300, 0.4, 10.0), np.zeros(300)],
-         np.c_[_floor_points(rng, 100, 2.0, 10.0), np.full(100, 0.9)]]
+        [
+            np.c_[_floor_points(rng, 300, 0.4, 10.0), np.zeros(300)],
+            np.c_[_floor_points(rng, 100, 2.0, 10.0), np.full(100, 0.9)],
+        ]
     )
     ours = cam.points_rcs_to_pixels(pts)
     rvec, _ = cv2.Rodrigues(R_C_FROM_RCS)

@@ -1,0 +1,203 @@
+"""Scoring detections against ground truth: what the camera *should* see, and how far off it was.
+
+:func:`truth_view` says, from the scene alone, where the ball, goal posts and robots are in the
+robot frame and whether another robot hides them (angular intervals, nearer robots first).
+:func:`evaluate_pipeline` renders random scenes, runs the pipeline and collects the errors:
+the numbers the tests assert and the detection model is calibrated from. Tests and calibration
+only: nothing here may feed a robot's belief.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.vision.detections import Detections
+from omnisoccer.vision.scene import Scene
+
+OCCLUSION_MARGIN = np.radians(1.0)  # rad, added to both angular half widths
+
+
+@dataclass(frozen=True)
+class Seen:
+    """Something at ``bearing`` (rad, RCS), ground ``distance`` (m) of angular half-width
+    ``half_width`` (rad); ``visible`` is False when a nearer robot hides it."""
+
+    bearing: float
+    distance: float
+    half_width: float
+    visible: bool
+
+
+@dataclass(frozen=True)
+class TruthView:
+    """Ground truth in the robot frame: ball, posts per goal colour (left, right), robots."""
+
+    ball: Seen | None
+    posts: dict[str, tuple[Seen, Seen]]
+    robots: tuple[Seen, ...]
+
+
+def _rcs(scene: Scene, xy: NDArray) -> tuple[NDArray, NDArray]:
+    x, y, th = scene.camera_pose
+    rel = np.atleast_2d(xy)[:, :2] - [x, y]
+    return wrap_pi(np.arctan2(rel[:, 1], rel[:, 0]) - th), np.hypot(rel[:, 0], rel[:, 1])
+
+
+def truth_view(scene: Scene, geometry: FieldGeometry, body_mask_distance: float = 0.3) -> TruthView:
+    """Where everything is, as the robot of ``scene`` would see it (RCS)."""
+    rb, rd = _rcs(scene, scene.robots) if len(scene.robots) else (np.zeros(0), np.zeros(0))
+    rw = np.arcsin(np.clip(scene.robot_radius / np.maximum(rd, 1e-6), 0, 1))
+
+    def seen(b: float, d: float, w: float, skip: int = -1) -> Seen:
+        near = rd - scene.robot_radius < d
+        if skip >= 0:
+            near[skip] = False
+        overlap = np.abs(wrap_pi(rb - b)) < rw + w + OCCLUSION_MARGIN
+        vis = not bool(np.any(near & overlap)) and d > body_mask_distance
+        return Seen(float(b), float(d), float(w), vis)
+
+    ball = None
+    if scene.ball_pos is not None:
+        b, d = _rcs(scene, scene.ball_pos)
+        ball = seen(b[0], d[0], float(np.arcsin(min(scene.ball_radius / max(d[0], 1e-6), 1.0))))
+    posts = {}
+    post_r = geometry.config.goal.post_width / 2
+    for goal in (0, 1):
+        pb, pd = _rcs(scene, geometry.goal_posts(goal))
+        s = [seen(pb[i], pd[i], float(np.arcsin(min(post_r / pd[i], 1.0)))) for i in (0, 1)]
+        left, right = (s[1], s[0]) if wrap_pi(pb[1] - pb[0]) > 0 else (s[0], s[1])
+        posts[geometry.goal_colour(goal)] = (left, right)
+    robots = tuple(seen(rb[k], rd[k], rw[k], skip=k) for k in range(len(rb)))
+    return TruthView(ball, posts, robots)
+
+
+@dataclass
+class PipelineErrors:
+    """Errors collected over frames (SI units; bearings rad).
+
+    Ball rows are visible true balls: ``ball_dist`` true distance, ``ball_found``, and for found
+    ones ``ball_dist_err``, ``ball_bearing_err`` (NaN if not found). ``false_balls`` counts, per
+    frame, detections matching no true ball, ``false_balls_in_field`` those left after
+    :func:`reject_outside_field` with the true pose.
+    """
+
+    frames: int = 0
+    ball_dist: list[float] = field(default_factory=list)
+    ball_found: list[bool] = field(default_factory=list)
+    ball_dist_err: list[float] = field(default_factory=list)
+    ball_bearing_err: list[float] = field(default_factory=list)
+    ball_occluded_found: list[bool] = field(default_factory=list)
+    false_balls: list[int] = field(default_factory=list)
+    false_balls_in_field: list[int] = field(default_factory=list)
+    post_dist: list[float] = field(default_factory=list)
+    post_found: list[bool] = field(default_factory=list)
+    post_err: list[float] = field(default_factory=list)
+    robot_dist: list[float] = field(default_factory=list)
+    robot_found: list[bool] = field(default_factory=list)
+    robot_dist_err: list[float] = field(default_factory=list)
+    robot_bearing_err: list[float] = field(default_factory=list)
+    robot_occluded: int = 0
+    robot_false: list[int] = field(default_factory=list)
+    line_range: list[float] = field(default_factory=list)
+    line_err: list[float] = field(default_factory=list)
+    line_counts: list[int] = field(default_factory=list)
+
+    def arrays(self) -> dict[str, NDArray]:
+        """Every list as a numpy array."""
+        return {k: np.asarray(v) for k, v in vars(self).items() if isinstance(v, list)}
+
+
+def score_frame(
+    errors: PipelineErrors,
+    det: Detections,
+    scene: Scene,
+    geometry: FieldGeometry,
+    body_mask_distance: float = 0.3,
+) -> None:
+    """Add one frame's errors to ``errors`` (in place)."""
+    from omnisoccer.vision.filters import reject_outside_field
+
+    tv = truth_view(scene, geometry, body_mask_distance)
+    errors.frames += 1
+    x, y, th = scene.camera_pose
+    # Ball: a detection within max(0.3 m, 15 %) of the true ball matches it.
+    matched = set()
+    if tv.ball is not None:
+        true = tv.ball.distance * np.array([np.cos(tv.ball.bearing), np.sin(tv.ball.bearing)])
+        gate = max(0.3, 0.15 * tv.ball.distance)
+        cands = [(np.linalg.norm(b.position_rcs - true), i) for i, b in enumerate(det.balls)]
+        cands = [c for c in cands if c[0] <= gate]
+        best = min(cands)[1] if cands else None
+        if best is not None:
+            matched.add(best)
+        if tv.ball.visible:
+            errors.ball_dist.append(tv.ball.distance)
+            errors.ball_found.append(best is not None)
+            b = det.balls[best] if best is not None else None
+            errors.ball_dist_err.append(b.distance - tv.ball.distance if b else np.nan)
+            errors.ball_bearing_err.append(
+                float(wrap_pi(b.bearing - tv.ball.bearing)) if b else np.nan
+            )
+        else:
+            errors.ball_occluded_found.append(best is not None)
+    false = [b for i, b in enumerate(det.balls) if i not in matched]
+    errors.false_balls.append(len(false))
+    kept = reject_outside_field(
+        Detections(det.t, balls=tuple(false)), scene.camera_pose, geometry, 0.25
+    )
+    errors.false_balls_in_field.append(len(kept.balls))
+    # Goal posts.
+    for colour, (left, right) in tv.posts.items():
+        g = next((gd for gd in det.goals if gd.colour == colour), None)
+        for post, bearing in (
+            (left, g.left_bearing if g else None),
+            (right, g.right_bearing if g else None),
+        ):
+            if not post.visible:
+                continue
+            errors.post_dist.append(post.distance)
+            errors.post_found.append(bearing is not None)
+            errors.post_err.append(
+                float(wrap_pi(bearing - post.bearing)) if bearing is not None else np.nan
+            )
+    # Robots: nearest detection within max(0.4 m, 20 %).
+    used = set()
+    for r in tv.robots:
+        if not r.visible:
+            errors.robot_occluded += 1
+            continue
+        true = r.distance * np.array([np.cos(r.bearing), np.sin(r.bearing)])
+        gate = max(0.4, 0.2 * r.distance)
+        cands = [
+            (np.linalg.norm(o.position_rcs - true), i)
+            for i, o in enumerate(det.obstacles)
+            if i not in used
+        ]
+        cands = [c for c in cands if c[0] <= gate]
+        errors.robot_dist.append(r.distance)
+        errors.robot_found.append(bool(cands))
+        if cands:
+            i = min(cands)[1]
+            used.add(i)
+            errors.robot_dist_err.append(det.obstacles[i].distance - r.distance)
+            errors.robot_bearing_err.append(float(wrap_pi(det.obstacles[i].bearing - r.bearing)))
+    in_field = reject_outside_field(
+        Detections(det.t, obstacles=tuple(o for i, o in enumerate(det.obstacles) if i not in used)),
+        scene.camera_pose,
+        geometry,
+        0.25,
+    )
+    errors.robot_false.append(len(in_field.obstacles))
+    # Line points: distance of each to the nearest true line (FCS, with the true pose).
+    p = det.line_points_rcs
+    errors.line_counts.append(len(p))
+    if len(p):
+        c, s = np.cos(th), np.sin(th)
+        fcs = np.stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]], 1)
+        errors.line_err.extend(geometry.distance_to_lines(fcs).tolist())
+        errors.line_range.extend(np.hypot(p[:, 0], p[:, 1]).tolist())

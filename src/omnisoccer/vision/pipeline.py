@@ -1,0 +1,390 @@
+"""The vision pipeline: any RGB omni image (synthetic or from ``cv2.VideoCapture``) to detections.
+
+Steps, in this order (:meth:`VisionPipeline.process`):
+
+1. ``check``     the image is (H, W, 3) uint8 of the camera's size, else :class:`ImageError`;
+2. ``scan``      sample ``n_scan_lines`` radial scan lines (1 px steps, from the body mask to the
+                 rim) and classify the samples with the colour table (one table read each);
+3. ``ball``      orange blobs on the scan grid; each is refined in a small full-resolution window:
+                 the ball's centre ray is the solid-angle-weighted mean of its pixels' rays (the
+                 centroid of a spherical cap lies on its axis), its ground distance is where that
+                 ray meets the plane ``z = ball radius``; blobs whose apparent size does not fit
+                 a ball at that distance, or that lie above the horizon, are dropped;
+4. ``goals``     per goal colour, the blob's two azimuth edges, each refined by area in the
+                 ``(r, phi)`` plane (``span = sum 1/(r_i (r2 - r1))`` over a radial band), then
+                 moved inward by the post's half angle ``asin(post_radius / distance)``;
+5. ``obstacles`` black blobs: bearing, near-edge ground distance, width, team marker;
+6. ``lines``     white runs flanked by green along each scan line, where the floor resolution is
+                 better than ``line_resolution_max`` m/px: their centres as RCS floor points.
+
+All outputs are in the robot frame (bearings rad, distances m), in :class:`Detections`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from omnisoccer.core.config import FieldConfig
+from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.vision.colour import ColourTable, check_image
+from omnisoccer.vision.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
+from omnisoccer.vision.materials import ColourClass as C
+from omnisoccer.vision.mirror import OmniCamera
+
+GOAL_CLASSES = {"yellow": C.YELLOW, "blue": C.BLUE}
+
+
+@dataclass(frozen=True)
+class PipelineParams:
+    """Tuning of the pipeline.
+
+    Attributes:
+        n_scan_lines: radial scan lines around the circle.
+        line_resolution_max: white line points only where 1 px of image radius spans at most
+            this much floor (m/px).
+        max_line_points: at most this many line points per frame (evenly thinned).
+        ball_min_samples: scan samples an orange blob needs.
+        ball_size_ratio: (min, max) of apparent over expected ball size (angular radius).
+        goal_min_samples: scan samples a goal blob needs.
+        obstacle_min_samples: scan samples a black blob needs.
+    """
+
+    n_scan_lines: int = 240
+    line_resolution_max: float = 0.08
+    max_line_points: int = 300
+    ball_min_samples: int = 1
+    ball_size_ratio: tuple[float, float] = (0.45, 1.8)
+    goal_min_samples: int = 4
+    obstacle_min_samples: int = 6
+
+
+@dataclass(frozen=True)
+class PipelineDebug:
+    """Intermediate results, for annotating images: scan-sample classes (lines, samples)."""
+
+    scan_classes: NDArray[np.uint8]
+
+
+class VisionPipeline:
+    """Turns images of one camera into :class:`Detections` (see the module docstring)."""
+
+    def __init__(
+        self,
+        camera: OmniCamera,
+        colours: ColourTable,
+        field: FieldConfig,
+        params: PipelineParams | None = None,
+    ) -> None:
+        self.camera = camera
+        self.colours = colours
+        self.field = field
+        self.params = p = params or PipelineParams()
+        H, W = camera.height, camera.width
+        self.shape = (H, W)
+        v, u = np.mgrid[0:H, 0:W].astype(float)
+        px = np.stack([u, v], axis=-1)
+        rays = camera.pixels_to_rays(px)
+        self.rays = rays.astype(np.float32)
+        # Solid angle of each pixel: |dr/du x dr/dv| (sr), for the ball's cap centroid.
+        hu, hv = np.array([0.5, 0.0]), np.array([0.0, 0.5])
+        du = camera.pixels_to_rays(px + hu) - camera.pixels_to_rays(px - hu)
+        dv = camera.pixels_to_rays(px + hv) - camera.pixels_to_rays(px - hv)
+        self.solid_angle = np.linalg.norm(np.cross(du, dv), axis=-1).astype(np.float32)
+        self.azimuth = np.arctan2(rays[..., 1], rays[..., 0]).astype(np.float32)
+        self.radius_px = camera.pixel_radius(px).astype(np.float32)
+        floor = camera.pixels_to_floor(px)
+        self.floor = floor.astype(np.float32)  # (H, W, 2) RCS, NaN above the horizon
+        self.floor_dist = np.hypot(floor[..., 0], floor[..., 1]).astype(np.float32)
+
+        # Scan lines: straight radial lines from the image centre, 1 px steps.
+        n = p.n_scan_lines
+        self.scan_bearing = np.arange(n) * (2 * np.pi / n)
+        r_body = self._body_radius_px()
+        radii = np.arange(np.ceil(r_body) + 1.0, camera.rim_radius_px - 1.0)
+        dirs = camera.floor_to_pixels(
+            np.stack([np.cos(self.scan_bearing), np.sin(self.scan_bearing)], 1)
+        )
+        dirs = dirs - [camera.cx, camera.cy]
+        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        su = np.rint(camera.cx + dirs[:, None, 0] * radii[None]).astype(np.intp)
+        sv = np.rint(camera.cy + dirs[:, None, 1] * radii[None]).astype(np.intp)
+        su, sv = np.clip(su, 0, W - 1), np.clip(sv, 0, H - 1)
+        self.scan_u, self.scan_v = su, sv
+        self.scan_flat = sv * W + su
+        self._scan_take = ((sv * W + su)[..., None] * 3 + np.arange(3)).ravel()
+        self.scan_floor = self.floor[sv, su]  # (n, m, 2)
+        self.scan_dist = self.floor_dist[sv, su]  # (n, m), NaN above the horizon
+        # Floor resolution (m per px of radius) along the lines; lines only where it is fine.
+        res = np.gradient(self.scan_dist, axis=1)
+        self.line_ok = np.isfinite(res) & (res > 0) & (res <= p.line_resolution_max)
+
+    def _body_radius_px(self) -> float:
+        cam = self.camera
+        ring = cam.body_mask_distance * np.stack(
+            [np.cos(np.arange(64) * np.pi / 32), np.sin(np.arange(64) * np.pi / 32)], 1
+        )
+        return float(cam.pixel_radius(cam.floor_to_pixels(ring)).max())
+
+    # ------------------------------------------------------------------ API
+    def process(self, image: NDArray[np.uint8], t: float = 0.0) -> Detections:
+        """Detections (RCS) in one RGB image (H, W, 3) uint8 taken at time ``t`` (s)."""
+        return self.process_debug(image, t)[0]
+
+    def process_debug(
+        self, image: NDArray[np.uint8], t: float = 0.0
+    ) -> tuple[Detections, PipelineDebug]:
+        """:meth:`process`, also returning the intermediate scan classes."""
+        check_image(image, self.shape)
+        samples = np.take(image.reshape(-1), self._scan_take).reshape(*self.scan_flat.shape, 3)
+        cls = self.colours.classify_pixels(samples)
+        balls = self._balls(image, cls)
+        goals = self._goals(image, cls)
+        obstacles = self._obstacles(cls)
+        lines = self._line_points(cls)
+        det = Detections(t=t, balls=balls, goals=goals, obstacles=obstacles, line_points_rcs=lines)
+        return det, PipelineDebug(cls)
+
+    # ------------------------------------------------------------------ helpers
+    def _blobs(self, mask: NDArray[np.bool_], min_samples: int) -> list[NDArray[np.intp]]:
+        """Connected blobs on the (lines, samples) grid, wrapping around the circle.
+
+        Returns a list of (k, 2) ``[line, sample]`` index arrays, lines unwrapped (may exceed n).
+        """
+        if not mask.any():
+            return []
+        empty = np.flatnonzero(~mask.any(axis=1))
+        shift = int(empty[0]) if empty.size else 0
+        rolled = np.roll(mask, -shift, axis=0).astype(np.uint8)
+        count, lab = cv2.connectedComponents(rolled, connectivity=8)
+        li, sj = np.nonzero(rolled)
+        k = lab[li, sj]
+        order = np.argsort(k, kind="stable")
+        li, sj, k = li[order], sj[order], k[order]
+        bounds = np.searchsorted(k, np.arange(1, count + 1))
+        out = []
+        for c in range(1, count):
+            a, b = bounds[c - 1], bounds[c]
+            if b - a >= min_samples:
+                out.append(np.stack([li[a:b] + shift, sj[a:b]], axis=1))
+        return out
+
+    def _window(self, lines: NDArray, samples: NDArray, pad: int) -> tuple[slice, slice]:
+        n = self.params.n_scan_lines
+        u = self.scan_u[lines % n, samples]
+        v = self.scan_v[lines % n, samples]
+        H, W = self.shape
+        return (
+            slice(max(int(v.min()) - pad, 0), min(int(v.max()) + pad + 1, H)),
+            slice(max(int(u.min()) - pad, 0), min(int(u.max()) + pad + 1, W)),
+        )
+
+    # ------------------------------------------------------------------ ball
+    def _balls(self, image: NDArray, cls: NDArray) -> tuple[BallDetection, ...]:
+        p = self.params
+        radius = self.field.ball.diameter / 2
+        h = self.camera.viewpoint_height
+        found = []
+        n = p.n_scan_lines
+        for blob in self._blobs(cls == C.ORANGE, p.ball_min_samples):
+            if not np.isfinite(self.scan_dist[blob[:, 0] % n, blob[:, 1]]).any():
+                continue  # wholly above the horizon: higher than the camera, not a ball
+            ys, xs = self._window(blob[:, 0], blob[:, 1], pad=6)
+            win = self.colours.classify_pixels(image[ys, xs]) == C.ORANGE
+            if not win.any():
+                continue
+            w = self.solid_angle[ys, xs][win]
+            r = self.rays[ys, xs][win]
+            centre = (w[:, None] * r).sum(axis=0)
+            centre /= np.linalg.norm(centre)
+            if centre[2] >= -1e-3:  # at or above the horizon: no ball centre there
+                continue
+            depression = np.arcsin(-centre[2])
+            dist = (h - radius) / np.tan(depression)
+            omega = float(w.sum())
+            alpha = np.arccos(max(1.0 - omega / (2 * np.pi), -1.0))
+            alpha_exp = np.arcsin(min(radius / np.hypot(dist, h - radius), 1.0))
+            ratio = alpha / alpha_exp
+            lo, hi = p.ball_size_ratio
+            if not lo <= ratio <= hi:
+                continue
+            conf = float(np.clip(min(ratio, 1 / ratio) * 1.2, 0.0, 1.0))
+            found.append(BallDetection(float(np.arctan2(centre[1], centre[0])), float(dist), conf))
+        return tuple(sorted(found, key=lambda b: -b.confidence))
+
+    # ------------------------------------------------------------------ goals
+    def _goals(self, image: NDArray, cls: NDArray) -> tuple[GoalDetection, ...]:
+        p = self.params
+        n = p.n_scan_lines
+        out = []
+        for colour in self.field.goal.colours:
+            klass = GOAL_CLASSES.get(colour)
+            if klass is None:
+                continue
+            mask = cls == klass
+            run = _largest_circular_run(mask.sum(axis=1), max_gap=2)
+            if run is None or run[2] < p.goal_min_samples:
+                continue
+            lo, hi, _ = run
+            az0 = float(self.scan_bearing[0] + (lo + hi) / 2 * (2 * np.pi / n))
+            span = (hi - lo + 1) * 2 * np.pi / n
+            edges = []
+            for side, line in ((-1, lo), (+1, hi)):
+                ls = np.arange(line - 3, line + 4) % n
+                js = np.flatnonzero(mask[ls].any(axis=0))
+                if js.size == 0:
+                    break
+                lines_w = np.repeat(ls, js.size)
+                ys, xs = self._window(lines_w, np.tile(js, ls.size), pad=3)
+                win = self.colours.classify_pixels(image[ys, xs]) == klass
+                if win.sum() < 3:
+                    break
+                az = wrap_pi(self.azimuth[ys, xs][win] - az0)
+                e = self._edge(
+                    az, self.radius_px[ys, xs][win], self.floor_dist[ys, xs][win], side, span
+                )
+                if e is None:
+                    break
+                edges.append(e)
+            if len(edges) != 2 or edges[1] <= edges[0]:
+                continue
+            occluded = self._touches_robot(cls, lo, hi, mask)
+            out.append(
+                GoalDetection(
+                    colour,
+                    float(wrap_pi(edges[1] + az0)),
+                    float(wrap_pi(edges[0] + az0)),
+                    0.5 if occluded else 1.0,
+                )
+            )
+        return tuple(out)
+
+    def _edge(self, az: NDArray, r: NDArray, dist: NDArray, side: int, span: float) -> float | None:
+        """Bearing (rad, relative) of the post centre at the blob's ``side`` (-1 right, +1 left).
+
+        ``az``, ``r``, ``dist``: azimuth (rad, relative), image radius (px) and floor distance
+        (m) of the goal-coloured pixels near that edge; ``span`` the goal's angular width (rad).
+        """
+        r_mid = float(np.median(r))
+        px = 1.0 / r_mid  # one pixel of azimuth (rad)
+        edge0 = float(az.max() if side > 0 else az.min())
+        inner = min(4 * px, span / 3)
+        strip = np.abs(az - edge0) <= 4 * px
+        r_lo, r_hi = float(r[strip].min()) + 1.5, float(r[strip].max()) - 1.5
+        if r_hi - r_lo < 2.0:
+            return None
+        if side > 0:
+            a, b = edge0 - inner, edge0 + 3 * px
+        else:
+            a, b = edge0 - 3 * px, edge0 + inner
+        sel = (az >= a) & (az <= b) & (r >= r_lo) & (r <= r_hi)
+        covered = float(np.sum(1.0 / r[sel]) / (r_hi - r_lo))
+        edge = a + covered if side > 0 else b - covered
+        d_post = dist[strip]
+        d_post = d_post[np.isfinite(d_post)]
+        if d_post.size == 0:
+            return None
+        post_r = self.field.goal.post_width / 2
+        half = np.arcsin(min(post_r / float(d_post.min()), 1.0))
+        return edge - side * half
+
+    def _touches_robot(self, cls: NDArray, lo: int, hi: int, mask: NDArray) -> bool:
+        """Whether a robot (black or its marker) borders the goal's first or last line."""
+        n = self.params.n_scan_lines
+        robot = (cls == C.BLACK) | (cls == C.MAGENTA) | (cls == C.CYAN)
+        for edge, outside in ((lo, (lo - 1, lo - 2)), (hi, (hi + 1, hi + 2))):
+            js = np.flatnonzero(mask[edge % n])
+            for line in outside:
+                if robot[line % n, js].any():
+                    return True
+        return False
+
+    # ------------------------------------------------------------------ obstacles
+    def _obstacles(self, cls: NDArray) -> tuple[ObstacleDetection, ...]:
+        p = self.params
+        n = p.n_scan_lines
+        step = 2 * np.pi / n
+        out = []
+        magenta, cyan = cls == C.MAGENTA, cls == C.CYAN
+        for blob in self._blobs(cls == C.BLACK, p.obstacle_min_samples):
+            lines, samples = blob[:, 0], blob[:, 1]
+            d = self.scan_dist[lines % n, samples]
+            if not np.isfinite(d).any():
+                continue
+            d_near = float(np.nanmin(d))
+            lo, hi = int(lines.min()), int(lines.max())
+            half = min((hi - lo + 1) * step / 2, 1.2)
+            s = np.sin(half)
+            rho = d_near / (1 - s)
+            width = 2 * rho * s
+            bearing = float(wrap_pi(self.scan_bearing[0] + (lo + hi) / 2 * step))
+            ls = np.arange(lo, hi + 1) % n
+            j0 = int(samples.min())
+            n_mag = int(magenta[ls, j0:].sum())
+            n_cyan = int(cyan[ls, j0:].sum())
+            team = None
+            if max(n_mag, n_cyan) >= 2:
+                team = "magenta" if n_mag > n_cyan else "cyan"
+            conf = float(min(1.0, len(blob) / 40))
+            out.append(ObstacleDetection(bearing, float(rho), float(width), conf, team))
+        return tuple(out)
+
+    # ------------------------------------------------------------------ lines
+    def _line_points(self, cls: NDArray) -> NDArray[np.float64]:
+        white = (cls == C.WHITE) & self.line_ok
+        green = cls == C.GREEN
+        m = white.shape[1]
+        pad = np.zeros((white.shape[0], 1), bool)
+        w = np.concatenate([pad, white, pad], axis=1)
+        starts = np.argwhere(w[:, 1:-1] & ~w[:, :-2])
+        ends = np.argwhere(w[:, 1:-1] & ~w[:, 2:])
+        if starts.size == 0:
+            return np.zeros((0, 2))
+        # argwhere is row-major, so the k-th start and k-th end belong to the same run.
+        li, j0, j1 = starts[:, 0], starts[:, 1], ends[:, 1]
+        g_before = np.zeros(li.shape, bool)
+        g_after = np.zeros(li.shape, bool)
+        for k in (1, 2):
+            g_before |= green[li, np.clip(j0 - k, 0, m - 1)] & (j0 - k >= 0)
+            g_after |= green[li, np.clip(j1 + k, 0, m - 1)] & (j1 + k < m)
+        keep = g_before & g_after
+        li, j0, j1 = li[keep], j0[keep], j1[keep]
+        mid = (j0 + j1) / 2.0
+        ja = np.floor(mid).astype(np.intp)
+        jb = np.minimum(ja + 1, m - 1)
+        f = (mid - ja)[:, None]
+        pts = (1 - f) * self.scan_floor[li, ja] + f * self.scan_floor[li, jb]
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if len(pts) > self.params.max_line_points:
+            pts = pts[np.linspace(0, len(pts) - 1, self.params.max_line_points).astype(np.intp)]
+        return pts.astype(np.float64)
+
+
+def _largest_circular_run(counts: NDArray, max_gap: int) -> tuple[int, int, int] | None:
+    """The circular run of lines with ``counts > 0`` (gaps of up to ``max_gap`` lines bridged)
+    holding the most samples: ``(first, last, samples)``, ``last`` may exceed ``len(counts)``."""
+    n = counts.size
+    on = np.flatnonzero(counts > 0)
+    if on.size == 0:
+        return None
+    if on.size == n:
+        return 0, n - 1, int(counts.sum())
+    gaps = np.diff(np.concatenate([on, [on[0] + n]]))  # gap after each on-line (1 = adjacent)
+    breaks = np.flatnonzero(gaps > max_gap + 1)
+    if breaks.size == 0:
+        start = int(on[np.argmax(gaps)] + gaps.max()) % n if gaps.max() > 1 else 0
+        return start, start + n - 1, int(counts.sum())
+    best = None
+    for i, b in enumerate(breaks):
+        first_idx = (b + 1) % on.size
+        last_idx = breaks[(i + 1) % breaks.size]
+        first, last = int(on[first_idx]), int(on[last_idx])
+        if last < first:
+            last += n
+        total = int(counts[np.arange(first, last + 1) % n].sum())
+        if best is None or total > best[2]:
+            best = (first, last, total)
+    return best

@@ -1,0 +1,59 @@
+"""Training the colour table on rendered frames (whose every pixel's material is known).
+
+The default table (:func:`default_colour_table`) is trained on frames of the default field and
+camera under varied lighting (brightness 0.75-1.25, a colour cast up to 8 %), sensor noise and
+blur, with spectators around the field; it is deterministic (seed 2003) and memoised. Train and
+save your own with ``omnisoccer vision train-colours``; for a real camera, label regions of real
+images and call :meth:`ColourTable.train`.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+from omnisoccer.core.config import load_field
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.vision.colour import ColourTable
+from omnisoccer.vision.mirror import load_camera
+from omnisoccer.vision.render import Frame, OmniRenderer, RenderOptions
+from omnisoccer.vision.scene import make_clutter, random_scene
+
+
+def varied_options(rng: np.random.Generator) -> RenderOptions:
+    """Random lighting, noise and blur, as seen across a day in a hall."""
+    return RenderOptions(
+        noise_sigma=float(rng.uniform(0.0, 5.0)),
+        blur_sigma_px=float(rng.choice([0.0, 0.5, 0.8])),
+        brightness=float(rng.uniform(0.75, 1.25)),
+        colour_gain=tuple(float(g) for g in rng.uniform(0.92, 1.08, size=3)),
+    )
+
+
+def training_frames(
+    renderer: OmniRenderer, rng: np.random.Generator, n_frames: int = 10
+) -> list[Frame]:
+    """``n_frames`` random scenes rendered under :func:`varied_options`."""
+    frames = []
+    for _ in range(n_frames):
+        scene = random_scene(renderer.geometry, rng, n_robots=int(rng.integers(3, 8)))
+        frames.append(renderer.render(scene, varied_options(rng), rng))
+    return frames
+
+
+def train_colour_table(
+    renderer: OmniRenderer, rng: np.random.Generator, n_frames: int = 10
+) -> ColourTable:
+    """A colour table trained on ``n_frames`` rendered frames of ``renderer``."""
+    frames = training_frames(renderer, rng, n_frames)
+    return ColourTable.train_from_frames([f.image for f in frames], [f.labels for f in frames], rng)
+
+
+@lru_cache(maxsize=2)
+def default_colour_table(field: str = "persia2003", camera: str = "omni3") -> ColourTable:
+    """The colour table trained on the default synthetic world (seed 2003, memoised)."""
+    geometry = FieldGeometry(load_field(field))
+    rng = np.random.default_rng(2003)
+    renderer = OmniRenderer(load_camera(camera), geometry, make_clutter(geometry, rng))
+    return train_colour_table(renderer, rng)
