@@ -1,0 +1,138 @@
+"""The robot agent: everything one robot runs, wired together.
+
+    sensor frame (200 Hz)  -> localization predict, own velocity
+    detections   (30 Hz)   -> localization correct -> Observation for the ground station
+                              and the local world model
+    plan         (30 Hz)   -> the assigned behaviour on the freshest world model
+                              (fused when fresh, local when the station is silent)
+                              -> potential-field target
+    control      (200 Hz)  -> PID + scaling -> ActuatorCommand (voltages, kick)
+
+It sees the robot only through the HAL messages and the team only through the message types.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from omnisoccer.agent.twist import TwistEstimator
+from omnisoccer.core.config import RobotConfig
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+from omnisoccer.localization.localizer import Localizer, LocalizerParams
+from omnisoccer.localization.odometry import EncoderWheels
+from omnisoccer.net.messages import Assignment, GameState, Observation, WorldModel
+from omnisoccer.robot.control import PoseController
+from omnisoccer.strategy.brain import BehaviourRunner, MotionCommand
+from omnisoccer.vision.detections import Detections
+from omnisoccer.vision.scene import TEAM_MARKERS
+from omnisoccer.worldmodel.local import LocalWorldModel
+from omnisoccer.worldmodel.sightings import observation_from_detections
+
+
+@dataclass(frozen=True)
+class AgentParams:
+    """Agent settings: the control period (s) and the localization's settings."""
+
+    control_dt: float = 0.005
+    localizer: LocalizerParams = LocalizerParams()
+
+
+class RobotAgent:
+    """One robot's software.
+
+    Args:
+        robot: match-wide robot id.
+        team: 0 home, 1 away.
+        config: the robot's preset.
+        field: the field.
+        start_pose: where the robot is put down (3,) FCS; localization starts there.
+        attack_direction: +1 if its team attacks +x.
+        rng: generator for localization's random restarts.
+        params: settings.
+    """
+
+    def __init__(
+        self,
+        robot: int,
+        team: int,
+        config: RobotConfig,
+        field: FieldGeometry,
+        start_pose: np.ndarray,
+        attack_direction: int,
+        rng: np.random.Generator,
+        params: AgentParams = AgentParams(),
+    ) -> None:
+        self.robot, self.team, self.config = robot, team, config
+        wheels = "free" if config.free_wheels is not None else "drive"
+        loc_params = params.localizer
+        if loc_params.wheels != wheels or loc_params.period_s != params.control_dt:
+            loc_params = LocalizerParams(
+                **{**loc_params.__dict__, "wheels": wheels, "period_s": params.control_dt}
+            )
+        self.localizer = Localizer(field, config, rng, pose=start_pose, params=loc_params)
+        self.twist = TwistEstimator(EncoderWheels.from_robot(config, wheels))
+        self.local = LocalWorldModel(robot, team)
+        self.runner = BehaviourRunner(field, config, robot, team, attack_direction)
+        self.controller = PoseController(config, 1, params.control_dt)
+        self.assignment = Assignment(
+            robot=robot, t=0.0, role="", behaviour="hold", target_fcs=np.asarray(start_pose, float)
+        )
+        self.game = GameState(t=0.0)
+        self.motion = MotionCommand(np.asarray(start_pose, float), np.zeros(3), None)
+        self.ball_in_mouth = -1
+        self.kicker_ready: tuple[bool, ...] = ()
+
+    # ------------------------------------------------------------ inputs
+    def on_sensor_frame(self, frame: SensorFrame) -> None:
+        """Encoders: predict the pose, update the own velocity."""
+        if self.localizer.on_sensor_frame(frame):
+            self.twist.update(frame, float(self.localizer.estimate().pose[2]))
+        self.ball_in_mouth = frame.ball_in_mouth
+        self.kicker_ready = tuple(bool(k) for k in frame.kicker_ready)
+
+    def on_detections(self, det: Detections) -> Observation | None:
+        """A camera frame: correct the pose, and report what was seen (None if rejected)."""
+        report = self.localizer.on_detections(det)
+        if report.rejected:
+            return None
+        est = self.localizer.estimate()
+        obs = observation_from_detections(
+            self.robot, self.team, det, est.pose, est.cov, est.confidence,
+            self.twist.twist_fcs, self.ball_in_mouth, self.kicker_ready, TEAM_MARKERS,
+        )  # fmt: skip
+        self.local.observe(obs)
+        return obs
+
+    def on_world_model(self, world: WorldModel) -> None:
+        self.local.receive(world)
+
+    def on_assignment(self, assignment: Assignment) -> None:
+        if assignment.robot == self.robot:
+            self.assignment = assignment
+
+    def on_game_state(self, game: GameState) -> None:
+        self.game = game
+
+    # ------------------------------------------------------------ outputs
+    def plan(self, t: float) -> MotionCommand:
+        """Re-run the assigned behaviour on the freshest model (the 30 Hz cycle)."""
+        world = self.local.current(t)
+        pose = self.localizer.estimate().pose
+        self.motion = self.runner.step(self.assignment, pose, world, self.game, self.ball_in_mouth)
+        return self.motion
+
+    def control(self) -> ActuatorCommand:
+        """Voltages (and a kick when the planned kicker holds the ball) for this control tick."""
+        est = self.localizer.estimate()
+        m = self.motion
+        out = self.controller.step(est.pose, self.twist.twist_fcs, m.target, m.target_twist)
+        kick, speed = -1, 0.0
+        if m.kick is not None and m.kick[0] == self.ball_in_mouth and self.game.running:
+            kick, speed = m.kick
+            ready = self.kicker_ready
+            if kick < len(ready) and not ready[kick]:
+                kick, speed = -1, 0.0
+        return ActuatorCommand(out.voltages[0], kick=int(kick), kick_speed=float(speed))

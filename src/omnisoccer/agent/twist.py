@@ -1,0 +1,46 @@
+"""The robot's own velocity from its free-wheel encoders, for the controllers' derivative term.
+
+Per sensor frame: rim distances (m) since the last frame over the frame interval give rim
+speeds, the kinematics give the body twist (RCS), the heading estimate rotates it into the
+field frame, and a first-order low-pass with time constant ``tau`` (s) smooths quantisation::
+
+    twist_fcs <- twist_fcs + (dt / (tau + dt)) (R(theta) W^+ (d_rim / dt) - twist_fcs)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from omnisoccer.hal.frames import SensorFrame
+from omnisoccer.localization.odometry import EncoderWheels
+from omnisoccer.robot.kinematics import twist_from_wheel_speeds
+
+
+class TwistEstimator:
+    """Low-passed body velocity in the field frame from encoder frames.
+
+    Args:
+        wheels: the encoder set to use (free wheels on omni3).
+        tau: low-pass time constant (s).
+    """
+
+    def __init__(self, wheels: EncoderWheels, tau: float = 0.02) -> None:
+        self.wheels = wheels
+        self.tau = tau
+        self.twist_fcs = np.zeros(3)
+        self._last: tuple[float, NDArray[np.float64]] | None = None
+
+    def update(self, frame: SensorFrame, heading: float) -> NDArray[np.float64]:
+        """Fold in one frame (already validated by localization); returns (3,) twist, FCS."""
+        rim = self.wheels.rim_distances(frame)
+        if self._last is not None:
+            t0, rim0 = self._last
+            dt = frame.t - t0
+            if dt > 1e-6:
+                tw = twist_from_wheel_speeds((rim - rim0) / dt, self.wheels.geometry)
+                c, s = np.cos(heading), np.sin(heading)
+                raw = np.array([c * tw[0] - s * tw[1], s * tw[0] + c * tw[1], tw[2]])
+                self.twist_fcs = self.twist_fcs + dt / (self.tau + dt) * (raw - self.twist_fcs)
+        self._last = (frame.t, rim)
+        return self.twist_fcs

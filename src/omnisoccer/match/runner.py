@@ -1,0 +1,270 @@
+"""A whole match in one process, stepped in lock-step and deterministic for a seed.
+
+Per control tick (200 Hz) the loop runs, in this order:
+
+1. physics (``Simulator.step_control``) and the automatic referee;
+2. every agent's sensor frame (encoders);
+3. camera frames at 30 Hz: what each robot's camera sees at that instant (the fast detection
+   model by default), delivered ``camera_latency_s`` later, stamped with the capture time;
+   each agent localizes and sends its observation to its team's ground station;
+4. ground-station cycles at 30 Hz: fusion, AI Core, Role Engine; the world model and the
+   assignments go back to the team's agents;
+5. each agent plans at 30 Hz (behaviour + potential field) and controls at 200 Hz.
+
+Ground truth is read by the simulator, the referee and the statistics only.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from omnisoccer.agent.agent import AgentParams, RobotAgent
+from omnisoccer.core.seeding import make_rng, spawn_rngs
+from omnisoccer.match.stats import MatchStats
+from omnisoccer.net.messages import GameState
+from omnisoccer.sim.referee import Referee, RefereeRules
+from omnisoccer.sim.simulator import Simulator
+from omnisoccer.station.station import GroundStation
+from omnisoccer.vision.detections import Detections
+from omnisoccer.vision.scene import Scene
+
+Sensor = Callable[[Scene, np.random.Generator], Detections]
+
+
+@dataclass(frozen=True)
+class MatchConfig:
+    """What to play: presets, length, seed and timing (s)."""
+
+    field: str = "persia2003"
+    home: str = "omni3"
+    away: str = "omni3-onehead"
+    robots_per_team: int | None = None  # default: the field preset's
+    half_minutes: float = 5.0
+    seed: int = 0
+    camera_hz: float = 30.0
+    camera_latency_s: float = 0.04
+    station_hz: float = 30.0
+    rules: RefereeRules | None = None
+
+
+class Match:
+    """A match: simulator, referee, one agent per robot, one ground station per team.
+
+    Args:
+        config: what to play.
+        sensor: camera model ``(scene, rng) -> Detections``; default the fast detection model.
+    """
+
+    def __init__(self, config: MatchConfig = MatchConfig(), sensor: Sensor | None = None) -> None:
+        self.config = config
+        rng = make_rng(config.seed)
+        sim_rng, sensor_rng, *agent_rngs = spawn_rngs(rng, 2 + 64)
+        from omnisoccer.core.config import load_field
+
+        n = config.robots_per_team or load_field(config.field).robots_per_team
+        self.sim = Simulator.from_presets(
+            config.field, ((config.home, n), (config.away, n)), seed=sim_rng
+        )
+        rules = config.rules or RefereeRules(half_seconds=config.half_minutes * 60.0)
+        self.referee = Referee(self.sim, rules)
+        self.sensor = sensor or _default_sensor(self.sim)
+        self.sensor_rng = sensor_rng
+        sim, field_geom = self.sim, self.sim.field
+        poses = sim.truth().robot_poses
+        self.attack = [1, -1]
+        params = AgentParams(control_dt=sim.control_dt)
+        self.agents = [
+            RobotAgent(
+                i,
+                int(sim.team_of[i]),
+                sim.robot_configs[i],
+                field_geom,
+                poses[i],
+                self.attack[sim.team_of[i]],
+                agent_rngs[i],
+                params,
+            )
+            for i in range(sim.n_robots)
+        ]
+        self.stations = [
+            GroundStation(
+                t,
+                field_geom,
+                {i: sim.robot_configs[i] for i in np.flatnonzero(sim.team_of == t)},
+                self.attack[t],
+            )
+            for t in (0, 1)
+        ]
+        self.stats = MatchStats(sim.n_robots, sim.team_of, [c.name for c in sim.robot_configs])
+        self._radius = np.array([c.radius for c in sim.robot_configs])
+        self._height = np.array([c.height for c in sim.robot_configs])
+        self._in_flight: deque[tuple[float, int, Detections]] = deque()
+        self._next_camera = 0.0
+        self._next_station = 0.0
+        self._kicks_hit = self.sim.kicks_hit.copy()
+        self.timing = {
+            k: 0.0 for k in ("physics", "sensing", "localization", "world_model", "ai", "control")
+        }
+        self.listeners: list[Callable[[Match], None]] = []
+
+    # ------------------------------------------------------------ stepping
+    def start(self) -> None:
+        self.referee.start()
+
+    def step(self) -> None:
+        """One control tick (see module docs)."""
+        sim, tm, clock = self.sim, self.timing, time.perf_counter
+        t0 = clock()
+        sim.step_control()
+        self.referee.step()
+        t1 = clock()
+        tm["physics"] += t1 - t0
+        t = sim.t
+        game = self.referee.game_state()
+        truth = sim.truth()
+        for i, agent in enumerate(self.agents):
+            agent.on_sensor_frame(sim.sensor_frame(i))
+            agent.on_game_state(game)
+        t2 = clock()
+        tm["localization"] += t2 - t1
+        if t >= self._next_camera:
+            self._next_camera += 1.0 / self.config.camera_hz
+            for i in range(sim.n_robots):
+                scene = Scene.from_truth(
+                    truth, i, sim.team_of, self._radius, self._height, sim.ball_radius
+                )
+                self._in_flight.append(
+                    (t + self.config.camera_latency_s, i, self.sensor(scene, self.sensor_rng))
+                )
+        t3 = clock()
+        tm["sensing"] += t3 - t2
+        while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
+            _, i, det = self._in_flight.popleft()
+            obs = self.agents[i].on_detections(det)
+            self._score_observation(i, det, obs)
+            if obs is not None:
+                self.stations[int(sim.team_of[i])].on_observation(obs)
+        t4 = clock()
+        tm["localization"] += t4 - t3
+        if t >= self._next_station:
+            self._next_station += 1.0 / self.config.station_hz
+            self._station_cycle(t, game, truth)
+        t5 = clock()
+        for agent in self.agents:
+            agent.plan(t) if self._plan_due else None
+        self._plan_due = False
+        t6 = clock()
+        tm["ai"] += t6 - t5
+        for i, agent in enumerate(self.agents):
+            sim.apply(i, agent.control())
+        tm["control"] += clock() - t6
+        self.stats.on_tick(t, sim.control_dt, truth.robot_poses, truth.ball_pos)
+        self._note_kicks(truth)
+        for listener in self.listeners:
+            listener(self)
+
+    _plan_due = True
+
+    def _station_cycle(self, t: float, game: GameState, truth) -> None:
+        c0 = time.perf_counter()
+        worlds = []
+        for st in self.stations:
+            world, assignments = st.cycle(t, game)
+            worlds.append((world, assignments))
+        c1 = time.perf_counter()
+        self.timing["world_model"] += c1 - c0  # fusion and decision are timed together here
+        for team, (world, assignments) in enumerate(worlds):
+            for agent in self.agents:
+                if agent.team == team:
+                    agent.on_world_model(world)
+                    for a in assignments:
+                        agent.on_assignment(a)
+            if world.ball_confidence > 0.3:
+                self.stats.ball_fused_err.append(
+                    float(np.hypot(*(world.ball_pos_fcs - truth.ball_pos[:2])))
+                )
+            n_opp = sum(1 for o in world.opponents if o.confidence > 0.3)
+            self.stats.opponents_right.append(n_opp == int(np.sum(self.sim.team_of != team)))
+        self._plan_due = True
+
+    def _score_observation(self, i: int, det: Detections, obs) -> None:
+        truth = self.sim.truth()
+        est = self.agents[i].localizer.estimate().pose
+        self.stats.loc_err[i].append(float(np.hypot(*(est[:2] - truth.robot_poses[i, :2]))))
+        if obs is not None and obs.balls:
+            # The sighting was made at capture time; the ball has moved since by its velocity.
+            lag = truth.t - det.t
+            ball_then = truth.ball_pos[:2] - truth.ball_vel[:2] * lag
+            self.stats.ball_single_err[i].append(
+                float(np.hypot(*(obs.balls[0].pos_fcs - ball_then)))
+            )
+
+    def _note_kicks(self, truth) -> None:
+        hit = self.sim.kicks_hit
+        for i in np.flatnonzero(hit != self._kicks_hit):
+            goal_x = self.sim.field.goal_x(1 if self.sim.team_of[i] == 0 else 0)
+            self.stats.on_kick(
+                int(i),
+                truth.ball_pos,
+                truth.ball_vel,
+                goal_x,
+                self.sim.field.config.goal.inner_width / 2,
+            )
+        self._kicks_hit = hit.copy()
+
+    # ------------------------------------------------------------ running
+    def run(
+        self, seconds: float | None = None, progress: Callable[[float], None] | None = None
+    ) -> dict:
+        """Play ``seconds`` (default: the whole match) and return the statistics summary."""
+        if self.referee.phase == "pre_game":
+            self.start()
+        total = seconds if seconds is not None else 2 * self.referee.rules.half_seconds
+        n = round(total / self.sim.control_dt)
+        wall0 = time.perf_counter()
+        per_second = round(1.0 / self.sim.control_dt)
+        for k in range(n):
+            self.step()
+            if self.referee.ended:
+                break
+            if progress is not None and (k + 1) % per_second == 0:
+                progress((k + 1) / n)
+        wall = time.perf_counter() - wall0
+        out = self.stats.summary(tuple(self.referee.stats.goals))
+        out["rtf"] = round(self.stats.seconds / max(wall, 1e-9), 2)
+        spent = sum(self.timing.values())
+        out["share"] = {k: round(v / max(spent, 1e-9), 3) for k, v in self.timing.items()}
+        out["seed"] = self.config.seed
+        out["field"], out["home"], out["away"] = (
+            self.config.field,
+            self.config.home,
+            self.config.away,
+        )
+        out["calls"] = dict(self.referee.stats.calls)
+        return out
+
+
+def _default_sensor(sim: Simulator) -> Sensor:
+    from omnisoccer.vision import DetectionModel
+
+    model = DetectionModel(sim.field)
+    return model.detect
+
+
+def load_match(
+    field: str = "persia2003",
+    home: str = "omni3",
+    away: str = "omni3-onehead",
+    seed: int = 0,
+    half_minutes: float = 5.0,
+    **kw,
+) -> Match:
+    """The ready-made match factory, e.g. ``load_match("persia2003", "omni3", "diff2", seed=1)``."""
+    return Match(
+        MatchConfig(field=field, home=home, away=away, seed=seed, half_minutes=half_minutes, **kw)
+    )

@@ -1,0 +1,118 @@
+"""Match statistics, gathered from ground truth beside the robots' beliefs.
+
+Rotations: the heading of every robot sampled at 10 Hz, |change| summed; one rotation is 2 pi.
+(Sampling at 10 Hz keeps controller jitter of a few milliradians from adding up.)
+Possession: per tick, the team of the robot nearest the ball if it is within 0.5 m.
+Shots: kicks that hit the ball and send it towards the opponent goal's mouth (+-0.5 m).
+Localization error: each robot's estimate against truth at every camera frame.
+Ball error: the fused model against truth at every station cycle, and each robot's own
+sightings against truth at their capture time (``best_single`` is the best robot's median).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+POSSESSION_RADIUS_M = 0.5
+ROTATION_SAMPLE_S = 0.1
+
+
+@dataclass
+class MatchStats:
+    """Accumulators; :meth:`summary` turns them into the figures a user reads."""
+
+    n_robots: int
+    team_of: NDArray[np.int64]
+    presets: list[str]
+    rotation_rad: NDArray[np.float64] = field(init=False)
+    possession_s: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    shots: NDArray[np.int64] = field(default_factory=lambda: np.zeros(2, np.int64))
+    kicks: NDArray[np.int64] = field(default_factory=lambda: np.zeros(2, np.int64))
+    loc_err: list[list[float]] = field(init=False)
+    ball_fused_err: list[float] = field(default_factory=list)
+    ball_single_err: list[list[float]] = field(init=False)
+    opponents_right: list[bool] = field(default_factory=list)
+    seconds: float = 0.0
+    _last_heading: NDArray[np.float64] | None = None
+    _next_sample: float = 0.0
+
+    def __post_init__(self) -> None:
+        self.rotation_rad = np.zeros(self.n_robots)
+        self.loc_err = [[] for _ in range(self.n_robots)]
+        self.ball_single_err = [[] for _ in range(self.n_robots)]
+
+    def on_tick(
+        self, t: float, dt: float, poses: NDArray[np.float64], ball: NDArray[np.float64]
+    ) -> None:
+        """Per control tick: rotation and possession."""
+        self.seconds += dt
+        if t >= self._next_sample:
+            if self._last_heading is not None:
+                d = np.angle(np.exp(1j * (poses[:, 2] - self._last_heading)))
+                self.rotation_rad += np.abs(d)
+            self._last_heading = poses[:, 2].copy()
+            self._next_sample = t + ROTATION_SAMPLE_S
+        dist = np.hypot(poses[:, 0] - ball[0], poses[:, 1] - ball[1])
+        i = int(np.argmin(dist))
+        if dist[i] < POSSESSION_RADIUS_M:
+            self.possession_s[self.team_of[i]] += dt
+
+    def on_kick(
+        self,
+        robot: int,
+        ball_pos: NDArray[np.float64],
+        ball_vel: NDArray[np.float64],
+        goal_x: float,
+        goal_half_width: float,
+    ) -> None:
+        """A kick that hit the ball: is it a shot at the goal at ``goal_x``?"""
+        team = int(self.team_of[robot])
+        self.kicks[team] += 1
+        vx = ball_vel[0]
+        if abs(vx) < 1e-6 or np.sign(vx) != np.sign(goal_x - ball_pos[0]):
+            return
+        y_at_goal = ball_pos[1] + ball_vel[1] * (goal_x - ball_pos[0]) / vx
+        if abs(y_at_goal) < goal_half_width + 0.5:
+            self.shots[team] += 1
+
+    def summary(self, score: tuple[int, int]) -> dict:
+        """The figures as one JSON-able dict."""
+        minutes = max(self.seconds / 60.0, 1e-9)
+        rpm = self.rotation_rad / (2 * np.pi) / minutes
+        loc = (
+            np.concatenate([np.asarray(e) for e in self.loc_err if e])
+            if any(self.loc_err)
+            else np.zeros(1)
+        )
+        singles = [float(np.median(e)) for e in self.ball_single_err if len(e) >= 10]
+        total_pos = max(self.possession_s.sum(), 1e-9)
+        per_team = {
+            name: float(rpm[self.team_of == t].mean()) for t, name in enumerate(("home", "away"))
+        }
+        return {
+            "minutes": round(self.seconds / 60.0, 3),
+            "score": {"home": score[0], "away": score[1]},
+            "possession": {
+                "home": round(self.possession_s[0] / total_pos, 3),
+                "away": round(self.possession_s[1] / total_pos, 3),
+            },
+            "shots": {"home": int(self.shots[0]), "away": int(self.shots[1])},
+            "kicks": {"home": int(self.kicks[0]), "away": int(self.kicks[1])},
+            "rotations_per_minute": {k: round(v, 3) for k, v in per_team.items()},
+            "rotations_per_minute_per_robot": [round(float(r), 3) for r in rpm],
+            "presets": self.presets,
+            "localization_rmse_m": round(float(np.sqrt(np.mean(loc**2))), 4),
+            "localization_max_m": round(float(loc.max()), 3),
+            "ball_error_m": {
+                "fused": round(float(np.median(self.ball_fused_err)), 4)
+                if self.ball_fused_err
+                else None,
+                "best_single": round(min(singles), 4) if singles else None,
+            },
+            "opponents_right_fraction": round(float(np.mean(self.opponents_right)), 3)
+            if self.opponents_right
+            else None,
+        }
