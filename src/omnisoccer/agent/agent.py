@@ -13,7 +13,7 @@ It sees the robot only through the HAL messages and the team only through the me
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,7 +37,7 @@ class AgentParams:
     """Agent settings: the control period (s) and the localization's settings."""
 
     control_dt: float = 0.005
-    localizer: LocalizerParams = LocalizerParams()
+    localizer: LocalizerParams = field(default_factory=LocalizerParams)
 
 
 class RobotAgent:
