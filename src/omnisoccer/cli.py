@@ -52,6 +52,8 @@ from omnisoccer.net.refbox_emulator import refbox_cli  # noqa: E402 - `omnisocce
 
 app.command("refbox")(refbox_cli)
 app.command("replay")(__import__("omnisoccer.logs.cli", fromlist=["replay"]).replay)
+app.command("match")(__import__("omnisoccer.match.cli", fromlist=["match"]).match)
+app.command("localize")(__import__("omnisoccer.localization.cli", fromlist=["x"]).localize)
 
 if __name__ == "__main__":
     app()

@@ -125,6 +125,9 @@ class CourseResult:
         t: (k,) sample times of the traces (s).
         errors: estimator name -> (k,) position error traces (m); vision is NaN between frames.
         collision: (k,) whether each sample lies in a collision window.
+        t_kidnap: when the robot was kidnapped (s).
+        outlier_shift_converged_m: as ``outlier_shift_max_m`` after the first second (before,
+            the start-up uncertainty of 10 cm lets a 0.5 m outlier through the gate).
     """
 
     scores: dict[str, EstimatorScore]
@@ -138,6 +141,8 @@ class CourseResult:
     t: NDArray[np.float64]
     errors: dict[str, NDArray[np.float64]]
     collision: NDArray[np.bool_]
+    t_kidnap: float
+    outlier_shift_converged_m: float
 
     def as_dict(self) -> dict:
         """The JSON object ``omnisoccer localize --json`` prints."""
@@ -146,6 +151,7 @@ class CourseResult:
             relocalization_s=round(self.relocalization_s, 4),
             kidnap_distance_m=round(self.kidnap_distance_m, 3),
             outlier_shift_max_m=round(self.outlier_shift_max_m, 4),
+            outlier_shift_converged_m=round(self.outlier_shift_converged_m, 4),
             outlier_frames=self.outlier_frames,
             outliers_rejected_share=round(self.rejected_outliers, 4),
             collisions_s=round(self.collisions_s, 3),
@@ -324,6 +330,8 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
         t_arr,
         errors,
         window,
+        t_kidnap,
+        float(np.max(np.array(noisy_shift)[course & (t_arr >= 1.0)])),
     )
 
 
