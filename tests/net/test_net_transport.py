@@ -178,3 +178,23 @@ def test_udp_random_datagrams_are_counted_and_harmless() -> None:
     assert ok == 1  # the genuine heartbeat still arrives
     assert sum(rejected.values()) == n - 1 >= 1900  # loopback UDP may drop a few under load
     assert set(rejected) <= {"truncated", "bad_magic"}
+
+
+def test_sim_time_channels_give_identical_bytes_for_a_seed() -> None:
+    """In lock-step matches signing follows simulation time: runs are byte-for-byte equal."""
+    from omnisoccer.net.channel import team_channel
+    from omnisoccer.net.signing import clock_from_seconds
+
+    def run() -> list[bytes]:
+        clock = SimClock()
+        tick = clock_from_seconds(clock)
+        a, b = team_channel(KEY, 1, tick), team_channel(KEY, 0xFFFF, tick)
+        out = []
+        for i in range(50):
+            clock.t = i / 30.0
+            f = a.seal(hb(i, clock.t))
+            assert b.open(f).header.timestamp == round(i / 30.0 * 1e5)
+            out.append(f)
+        return out
+
+    assert run() == run()

@@ -3,8 +3,8 @@
 Message types live in ``omnisoccer.net.messages`` (import it directly).
 
     codec:      Codec, CodecError, CodecLimits, codec_for, wire
-    signing:    Signer, Verifier, FrameHeader, SigningError, REJECT_REASONS
-    channel:    Channel, Received
+    signing:    Signer, Verifier, FrameHeader, SigningError, REJECT_REASONS, clock_from_seconds
+    channel:    Channel, Received, team_channel, team_codec
     transports: InProcessNetwork, InProcessEndpoint, UdpEndpoint, Endpoint, TransportError
     faults:     FaultConfig, FaultInjector, FaultConfigError
     refbox:     RefBoxClient, RefBoxClientConfig, RefBoxCommand, Command, RefereeState,
@@ -12,7 +12,7 @@ Message types live in ``omnisoccer.net.messages`` (import it directly).
                 RefBoxEmulator, WorldState, WsRobot, WsBall, WsObstacle, WorldStateValidator
 """
 
-from omnisoccer.net.channel import Channel, Received
+from omnisoccer.net.channel import Channel, Received, team_channel, team_codec
 from omnisoccer.net.codec import Codec, CodecError, CodecLimits, codec_for, wire
 from omnisoccer.net.faults import FaultConfig, FaultConfigError, FaultInjector
 from omnisoccer.net.refbox import (
@@ -40,6 +40,7 @@ from omnisoccer.net.signing import (
     Signer,
     SigningError,
     Verifier,
+    clock_from_seconds,
     seconds_to_ticks,
     wall_clock_ticks,
 )
@@ -66,9 +67,9 @@ __all__ = [  # noqa: RUF022 - grouped, not sorted
     "Codec", "CodecError", "CodecLimits", "codec_for", "wire",
     # signing
     "REJECT_REASONS", "FrameHeader", "Signer", "SigningError", "Verifier",
-    "seconds_to_ticks", "wall_clock_ticks",
+    "clock_from_seconds", "seconds_to_ticks", "wall_clock_ticks",
     # channel and transports
-    "Channel", "Received",
+    "Channel", "Received", "team_channel", "team_codec",
     "Endpoint", "InProcessEndpoint", "InProcessNetwork", "TransportError", "UdpEndpoint",
     # faults
     "FaultConfig", "FaultConfigError", "FaultInjector",

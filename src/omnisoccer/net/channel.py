@@ -9,11 +9,13 @@ counted in :attr:`Channel.rejected`. Both transports carry exactly these bytes.
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
-from omnisoccer.net.codec import Codec, CodecError
-from omnisoccer.net.signing import FrameHeader, Signer, Verifier
+from omnisoccer.net.codec import Codec, CodecError, codec_for
+from omnisoccer.net.signing import FrameHeader, Signer, Verifier, wall_clock_ticks
 
 
 @dataclass(frozen=True)
@@ -87,3 +89,35 @@ class Channel:
     def rejected_total(self) -> int:
         """Total number of rejected frames."""
         return sum(self.verifier.rejected.values()) + sum(self._codec_rejected.values())
+
+
+@lru_cache(maxsize=1)
+def team_codec() -> Codec:
+    """The codec of every ``net.messages`` type (ids 1.. in ``MESSAGE_TYPES`` order)."""
+    from omnisoccer.net import messages  # local: the message module is a sibling
+
+    return codec_for(messages.MESSAGE_TYPES, version=messages.MESSAGE_VERSION)
+
+
+def team_channel(
+    key: bytes,
+    sender: int,
+    clock: Callable[[], int] = wall_clock_ticks,
+    link: int = 0,
+    **verifier_kwargs: Any,
+) -> Channel:
+    """A channel for one process of the team: the team codec, its signer, a verifier.
+
+    Args:
+        key: the team key (>= 16 bytes), shared by every process of the team.
+        sender: this process's sender id (robot id; the station uses its own, e.g. 0xFFFF).
+        clock: tick clock for both signing and freshness (see ``signing.clock_from_seconds``).
+        link: link id.
+        verifier_kwargs: passed to :class:`~omnisoccer.net.signing.Verifier` (``max_age_s``,
+            ``reorder_window_s``, ...).
+    """
+    return Channel(
+        team_codec(),
+        Signer(key, sender, link=link, clock=clock),
+        Verifier({0: key}, clock=clock, **verifier_kwargs),
+    )

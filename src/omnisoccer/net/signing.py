@@ -73,6 +73,15 @@ def seconds_to_ticks(s: float) -> int:
     return round(s * 1e9 / TICK_NS)
 
 
+def clock_from_seconds(seconds: Callable[[], float]) -> Callable[[], int]:
+    """A tick clock (for :class:`Signer`/:class:`Verifier`) from a clock in seconds.
+
+    In-process matches pass the simulation clock, so signing is deterministic and freshness is
+    judged in simulation time: ``Signer(key, 3, clock=clock_from_seconds(lambda: sim.t))``.
+    """
+    return lambda: seconds_to_ticks(seconds())
+
+
 @dataclass(frozen=True)
 class FrameHeader:
     """The authenticated header of a verified frame.

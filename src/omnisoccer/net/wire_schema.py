@@ -32,6 +32,7 @@ _DTYPES: dict[Any, np.dtype] = {
     np.bool_: np.dtype("?"),
 }
 
+_INT_LISTS = [[int] * n for n in range(9)]
 Enc = Callable[[Any], Any]
 Dec = Callable[[Any], Any]
 
@@ -183,19 +184,33 @@ def _compile_array(dtype: np.dtype, c: Constraint, path: str) -> tuple[Enc, Dec]
         c.check_array(a, path)
         return [list(a.shape), a.tobytes()]
 
+    plain = not c.finite and c.min is None and c.max is None and kind != "b"
+    fixed = list(c.shape) if c.shape is not None and -1 not in c.shape else None
+    unconstrained = c == Constraint()
+
     def dec(v: Any) -> np.ndarray:
-        if type(v) is not list or len(v) != 2 or type(v[0]) is not list or type(v[1]) is not bytes:
+        if type(v) is not list or len(v) != 2:
             raise CodecError("schema", "array must be [shape, bin]", path)
         shape, data = v
-        if len(shape) > 8 or any(type(s) is not int or s < 0 for s in shape):
+        if type(data) is not bytes:
+            raise CodecError("schema", "array data must be bin", path)
+        if type(shape) is not list or len(shape) > 8:
             raise CodecError("schema", f"bad array shape {shape!r}", path)
+        types_ok = list(map(type, shape)) == _INT_LISTS[len(shape)]
+        if not types_ok or (shape and min(shape) < 0):
+            raise CodecError("schema", f"bad array shape {shape!r}", path)
+        exact = shape == fixed
         if math.prod(shape) * size != len(data):
             raise CodecError("schema", f"{len(data)} data bytes for shape {shape}", path)
         a = np.frombuffer(data, dtype=dtype).reshape(shape)  # read-only view: frozen data
+        if not dtype.isnative:
+            a = a.astype(native)
         if kind == "b" and a.size and a.view(np.uint8).max() > 1:
             raise CodecError("schema", "bool array holds bytes other than 0/1", path)
+        if unconstrained or (plain and exact):
+            return a  # nothing (more) declared to check
         c.check_array(a, path)
-        return a if dtype.isnative else a.astype(native)
+        return a
 
     return enc, dec
 
@@ -330,6 +345,9 @@ def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple
     encs, decs, n = [p[0] for p in parts], [p[1] for p in parts], len(parts)
     keywords = any(f.kw_only for f in fields)
 
+    def build(values: list) -> Any:
+        return cls(**dict(zip(names, values, strict=True))) if keywords else cls(*values)
+
     def enc(v: Any) -> list:
         if type(v) is not cls:
             raise CodecError("schema", f"expected {cls.__name__}, got {type(v).__name__}", path)
@@ -338,9 +356,9 @@ def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple
     def dec(v: Any) -> Any:
         if type(v) is not list or len(v) != n:
             raise CodecError("schema", f"expected an array of {n} fields", path)
-        values = [d(x) for d, x in zip(decs, v, strict=True)]
+        values = [d(x) for d, x in zip(decs, v, strict=False)]  # lengths checked above
         try:
-            return cls(**dict(zip(names, values, strict=True))) if keywords else cls(*values)
+            return build(values)
         except (ValueError, TypeError) as e:  # the dataclass's own __post_init__ checks
             raise CodecError("schema", f"rejected by {cls.__name__}: {e}", path) from None
 

@@ -1,0 +1,189 @@
+"""Runtime benchmark: loopback UDP latency of a signed observation -> assignment, codec/signing
+throughput, and the ground-station cycle time with 10 robots.
+
+Usage: ``.venv/bin/python benchmarks/runtime.py [--quick]``. The last line printed is one JSON
+object. Keys:
+
+- ``latency_ms_p50`` / ``latency_ms_p99`` / ``latency_ms_max``: robot process sends a sealed
+  ``Observation`` over loopback UDP to a station *process*, which opens it (verify + decode) and
+  answers with a sealed ``Assignment``; the robot opens that. Round trip, ping-pong, wall clock.
+  ``latency_scope`` says what the station did in between.
+- ``station_cycle_ms_median`` / ``station_cycle_ms_p99``: if ``omnisoccer.station`` provides
+  ``bench_station_cycle(n_robots, n_cycles, seed) -> list[float]`` (ms per 30 Hz cycle), its
+  numbers; otherwise the network share of a cycle only: open (verify + decode) 10 robots'
+  observations and seal 10 assignments. ``station_cycle_source`` says which.
+- ``seal_us_median`` / ``open_us_median`` and ``*_per_s``: codec + signing throughput.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import importlib
+import json
+import multiprocessing as mp
+import time
+
+import numpy as np
+
+from omnisoccer.net import messages as m
+from omnisoccer.net.channel import Channel
+from omnisoccer.net.codec import codec_for
+from omnisoccer.net.signing import Signer, Verifier
+from omnisoccer.net.transport import UdpEndpoint
+
+KEY = b"benchmark-team-key-0123456789abc"
+N_ROBOTS = 10
+
+
+def make_channel(sender: int) -> Channel:
+    codec = codec_for(m.MESSAGE_TYPES, version=m.MESSAGE_VERSION)
+    return Channel(codec, Signer(KEY, sender), Verifier({0: KEY}))
+
+
+def observation(robot: int, t: float, rng: np.random.Generator) -> m.Observation:
+    """A typical observation: one ball and five obstacles."""
+    return m.Observation(
+        robot=robot, team=0, t=t, pose_fcs=rng.normal(size=3),
+        balls=(m.BallSighting(rng.normal(size=2), 2.0, 0.05, 0.9),),
+        obstacles=tuple(m.ObstacleSighting(rng.normal(size=2), 3.0, 0.1) for _ in range(5)),
+        kicker_ready=(True, True, False),
+    )  # fmt: skip
+
+
+def assignment(robot: int, t: float) -> m.Assignment:
+    return m.Assignment(
+        robot=robot, t=t, role="attacker", behaviour="dribble",
+        target_fcs=np.array([1.0, 2.0, 0.5]), kick_kicker=1, kick_speed=5.0,
+    )  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- latency
+def _station_main(port_q: mp.Queue) -> None:
+    async def serve() -> None:
+        ep = await UdpEndpoint.open(make_channel(0))
+        port_q.put(ep.address[1])
+        while True:
+            r = await ep.recv(timeout=30.0)
+            if r is None or isinstance(r.msg, m.Heartbeat):
+                break
+            ep.send(assignment(r.msg.robot, r.msg.t), r.source)
+        ep.close()
+
+    asyncio.run(serve())
+
+
+async def _robot(port: int, n: int, warmup: int) -> tuple[list[float], int]:
+    ep = await UdpEndpoint.open(make_channel(1))
+    rng = np.random.default_rng(0)
+    station = ("127.0.0.1", port)
+    rtts, lost = [], 0
+    for i in range(n + warmup):
+        t0 = time.perf_counter()
+        ep.send(observation(1, t0, rng), station)
+        r = await ep.recv(timeout=1.0)
+        dt = time.perf_counter() - t0
+        if r is None:
+            lost += 1
+            continue
+        if i >= warmup:
+            rtts.append(dt * 1e3)
+    ep.send(m.Heartbeat(sender=1, team=0, t=0.0, seq=0, status="stop"), station)
+    await asyncio.sleep(0.05)
+    ep.close()
+    return rtts, lost
+
+
+def bench_latency(n: int) -> dict:
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    proc = ctx.Process(target=_station_main, args=(q,), daemon=True)
+    proc.start()
+    try:
+        port = q.get(timeout=30.0)
+        rtts, lost = asyncio.run(_robot(port, n, warmup=50))
+    finally:
+        proc.join(timeout=5.0)
+        if proc.is_alive():
+            proc.terminate()
+            proc.join()
+    a = np.array(rtts)
+    return {
+        "latency_ms_p50": round(float(np.percentile(a, 50)), 3),
+        "latency_ms_p99": round(float(np.percentile(a, 99)), 3),
+        "latency_ms_max": round(float(a.max()), 3),
+        "latency_samples": int(a.size),
+        "latency_lost": lost,
+        "latency_scope": "round trip robot->station->robot over loopback UDP, two processes; "
+        "station = open(observation) + seal(assignment), no world-model logic",
+    }
+
+
+# ----------------------------------------------------------------------------- throughput
+def bench_codec(reps: int) -> dict:
+    rng = np.random.default_rng(1)
+    tx, rx = make_channel(1), make_channel(0)
+    obs = [observation(1, i * 0.033, rng) for i in range(reps)]
+    t0 = time.perf_counter()
+    frames = [tx.seal(o) for o in obs]
+    t1 = time.perf_counter()
+    opened = [rx.open(f) for f in frames]
+    t2 = time.perf_counter()
+    assert all(o is not None for o in opened)
+    seal_us = (t1 - t0) / reps * 1e6
+    open_us = (t2 - t1) / reps * 1e6
+    return {
+        "observation_bytes": len(frames[0]),
+        "seal_us_median": round(seal_us, 2),
+        "open_us_median": round(open_us, 2),
+        "seal_per_s": round(1e6 / seal_us),
+        "open_per_s": round(1e6 / open_us),
+    }
+
+
+def bench_station_cycle(n_cycles: int) -> dict:
+    try:
+        station = importlib.import_module("omnisoccer.station")
+        fn = getattr(station, "bench_station_cycle", None)
+    except Exception:  # the station package may be half-written while others work
+        fn = None
+    if fn is not None:
+        times = np.asarray(fn(N_ROBOTS, n_cycles, 0), dtype=float)
+        source = "omnisoccer.station.bench_station_cycle (10 robots, 30 Hz cycles)"
+    else:
+        rng = np.random.default_rng(2)
+        robots = [make_channel(r + 1) for r in range(N_ROBOTS)]
+        st = make_channel(0)
+        times = np.empty(n_cycles)
+        for c in range(n_cycles):
+            frames = [ch.seal(observation(i + 1, c / 30.0, rng)) for i, ch in enumerate(robots)]
+            t0 = time.perf_counter()
+            got = [st.open(f) for f in frames]
+            replies = [st.seal(assignment(r.msg.robot, r.msg.t)) for r in got if r is not None]
+            times[c] = (time.perf_counter() - t0) * 1e3
+            assert len(replies) == N_ROBOTS
+        source = (
+            "net-only: open (verify+decode) 10 observations + seal 10 assignments per cycle; "
+            "omnisoccer.station.bench_station_cycle not available"
+        )
+    return {
+        "station_cycle_ms_median": round(float(np.median(times)), 3),
+        "station_cycle_ms_p99": round(float(np.percentile(times, 99)), 3),
+        "station_cycle_source": source,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small sample, well under a minute")
+    args = ap.parse_args()
+    n_rt, n_codec, n_cycles = (300, 2000, 200) if args.quick else (3000, 20000, 2000)
+    out = {"quick": args.quick}
+    out.update(bench_latency(n_rt))
+    out.update(bench_codec(n_codec))
+    out.update(bench_station_cycle(n_cycles))
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
