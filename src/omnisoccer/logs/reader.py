@@ -108,7 +108,7 @@ class LogReader:
     def _image_before(self, t_ns: int) -> bytes | None:
         if not self.has_images:
             return None
-        for _, _, msg in self._reader.iter_messages(topics=[IMAGE_TOPIC], end_time=t_ns + 1,
+        for _, _, msg in self._reader.iter_messages(topics=[IMAGE_TOPIC], ending_at=t_ns,
                                                     reverse=True):
             return base64.b64decode(json.loads(msg.data)["data"])
         return None
@@ -130,8 +130,8 @@ class LogReader:
         end_ns = None if end is None else round(end * 1e9)
         image = None if start_ns is None else self._image_before(start_ns)
         topics = [FRAME_TOPIC, IMAGE_TOPIC] if self.has_images else [FRAME_TOPIC]
-        for _, channel, msg in self._reader.iter_messages(topics=topics, start_time=start_ns,
-                                                          end_time=end_ns):
+        for _, channel, msg in self._reader.iter_messages(topics=topics, starting_at=start_ns,
+                                                          ending_before=end_ns):
             if channel.topic == IMAGE_TOPIC:
                 image = base64.b64decode(json.loads(msg.data)["data"])
                 continue

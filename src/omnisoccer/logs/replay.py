@@ -46,6 +46,7 @@ class ReplayPlayer:
         self._thread: threading.Thread | None = None
         self._it: Iterator[LoggedFrame] | None = None
         self._next: LoggedFrame | None = None
+        self._shown: LoggedFrame | None = None
         self._clock: tuple[float, float] = (0.0, 0.0)  # (wall, log) anchor
 
     # ---------------------------------------------------------------- control
@@ -66,7 +67,18 @@ class ReplayPlayer:
         return lf
 
     def apply(self, control: Control) -> None:
-        """Obey one monitor control."""
+        """Obey one monitor control (the shown frame is re-sent, so the page sees the new
+        paused/speed state at once)."""
+        if control.kind in ("pause", "resume", "speed"):
+            self._apply_state(control)
+            if self._shown is not None:
+                self._publish(self._shown)
+        elif control.kind == "restart":
+            self.seek(self.reader.start)
+        elif control.kind == "seek":
+            self.seek(float(control.value))  # type: ignore[arg-type]
+
+    def _apply_state(self, control: Control) -> None:
         if control.kind == "pause":
             self.paused = True
         elif control.kind == "resume":
@@ -75,14 +87,11 @@ class ReplayPlayer:
         elif control.kind == "speed":
             self.speed = float(control.value)  # type: ignore[arg-type]
             self._clock = (time.monotonic(), self.position)
-        elif control.kind == "restart":
-            self.seek(self.reader.start)
-        elif control.kind == "seek":
-            self.seek(float(control.value))  # type: ignore[arg-type]
 
     def _publish(self, lf: LoggedFrame) -> None:
         frame = dataclasses.replace(lf.frame, paused=self.paused, speed=self.speed)
         self.server.publish(frame)
+        self._shown = lf
         self.published += 1
 
     # ---------------------------------------------------------------- loop

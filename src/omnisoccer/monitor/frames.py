@@ -258,7 +258,7 @@ class MonitorFrame:
             if include_image:
                 cam["data"] = base64.b64encode(self.camera.image).decode("ascii")
         return {
-            "t": round(float(self.t), 4),
+            "t": float(self.t),  # exact: it is the log's time key
             "score": list(self.score),
             "clock": round(float(self.clock), 3),
             "half": int(self.half),
