@@ -141,43 +141,118 @@ def bench_codec(reps: int) -> dict:
     }
 
 
+def _synthetic_observations(
+    rng: np.random.Generator, t: float, poses: np.ndarray, opponents: np.ndarray, ball: np.ndarray
+) -> list[m.Observation]:
+    """Each of our robots sees the ball and five opponents, with noise."""
+    out = []
+    for i, pose in enumerate(poses):
+        seen = opponents[rng.choice(len(opponents), 5, replace=False)]
+        seen = seen + rng.normal(0.0, 0.05, seen.shape)
+        out.append(
+            m.Observation(
+                robot=i, team=0, t=t, pose_fcs=pose,
+                balls=(m.BallSighting(ball + rng.normal(0.0, 0.03, 2),
+                                      float(np.hypot(*(ball - pose[:2]))), 0.05),),
+                obstacles=tuple(m.ObstacleSighting(p, float(np.hypot(*(p - pose[:2]))), 0.1)
+                                for p in seen),
+            )
+        )  # fmt: skip
+    return out
+
+
+def _ground_station_cycles(n_cycles: int, warmup: int = 30) -> np.ndarray:
+    """Full station cycles: open 10 observations, fuse, decide, seal model + 10 assignments."""
+    from omnisoccer.core.config import load_field, load_robot
+    from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.station import GroundStation
+
+    fc = load_field("msl2024").model_copy(update={"robots_per_team": N_ROBOTS})
+    configs = {i: load_robot("omni3") for i in range(N_ROBOTS)}
+    station = GroundStation(0, FieldGeometry(fc), configs, 1)
+    rng = np.random.default_rng(3)
+    hx, hy = fc.length / 2, fc.width / 2
+    poses = np.c_[rng.uniform(-hx, hx, N_ROBOTS), rng.uniform(-hy, hy, N_ROBOTS),
+                  rng.uniform(-3, 3, N_ROBOTS)]  # fmt: skip
+    opponents = np.c_[rng.uniform(-hx, hx, N_ROBOTS), rng.uniform(-hy, hy, N_ROBOTS)]
+    robots = [make_channel(i + 1) for i in range(N_ROBOTS)]
+    ch = make_channel(0)
+    ball = np.array([0.0, 0.0])
+    times = []
+    for c in range(n_cycles + warmup):
+        t = c / 30.0
+        ball = ball + np.array([0.03, 0.01])
+        frames = [
+            r.seal(o) for r, o in zip(robots, _synthetic_observations(rng, t, poses, opponents,
+                                                                      ball), strict=True)
+        ]  # fmt: skip
+        t0 = time.perf_counter()
+        for f in frames:
+            got = ch.open(f)
+            if got is not None:
+                station.on_observation(got.msg)
+        world, assignments = station.cycle(t, m.GameState(t=t, command="START"))
+        replies = [ch.seal(world)] + [ch.seal(a) for a in assignments]
+        dt = (time.perf_counter() - t0) * 1e3
+        if c >= warmup:
+            times.append(dt)
+        assert len(replies) == 1 + N_ROBOTS
+    return np.array(times)
+
+
+def _net_only_cycles(n_cycles: int) -> np.ndarray:
+    rng = np.random.default_rng(2)
+    robots = [make_channel(r + 1) for r in range(N_ROBOTS)]
+    st = make_channel(0)
+    times = np.empty(n_cycles)
+    for c in range(n_cycles):
+        frames = [ch.seal(observation(i + 1, c / 30.0, rng)) for i, ch in enumerate(robots)]
+        t0 = time.perf_counter()
+        got = [st.open(f) for f in frames]
+        replies = [st.seal(assignment(r.msg.robot, r.msg.t)) for r in got if r is not None]
+        times[c] = (time.perf_counter() - t0) * 1e3
+        assert len(replies) == N_ROBOTS
+    return times
+
+
 def bench_station_cycle(n_cycles: int) -> dict:
+    """The station cycle with 10 robots: the lead's hook, else GroundStation, else net only."""
+    net = _net_only_cycles(n_cycles)
+    out = {
+        "station_net_ms_median": round(float(np.median(net)), 3),
+        "station_net_scope": "open (verify+decode) 10 observations + seal 10 assignments",
+    }
     try:
         station = importlib.import_module("omnisoccer.station")
-        fn = getattr(station, "bench_station_cycle", None)
+        hook = getattr(station, "bench_station_cycle", None)
     except Exception:  # the station package may be half-written while others work
-        fn = None
-    if fn is not None:
-        times = np.asarray(fn(N_ROBOTS, n_cycles, 0), dtype=float)
-        source = "omnisoccer.station.bench_station_cycle (10 robots, 30 Hz cycles)"
-    else:
-        rng = np.random.default_rng(2)
-        robots = [make_channel(r + 1) for r in range(N_ROBOTS)]
-        st = make_channel(0)
-        times = np.empty(n_cycles)
-        for c in range(n_cycles):
-            frames = [ch.seal(observation(i + 1, c / 30.0, rng)) for i, ch in enumerate(robots)]
-            t0 = time.perf_counter()
-            got = [st.open(f) for f in frames]
-            replies = [st.seal(assignment(r.msg.robot, r.msg.t)) for r in got if r is not None]
-            times[c] = (time.perf_counter() - t0) * 1e3
-            assert len(replies) == N_ROBOTS
-        source = (
-            "net-only: open (verify+decode) 10 observations + seal 10 assignments per cycle; "
-            "omnisoccer.station.bench_station_cycle not available"
-        )
-    return {
-        "station_cycle_ms_median": round(float(np.median(times)), 3),
-        "station_cycle_ms_p99": round(float(np.percentile(times, 99)), 3),
-        "station_cycle_source": source,
-    }
+        station, hook = None, None
+    times, source = net, "net-only: " + out["station_net_scope"] + " (no station importable)"
+    if hook is not None:
+        times = np.asarray(hook(N_ROBOTS, n_cycles, 0), dtype=float)
+        source = "omnisoccer.station.bench_station_cycle(10 robots, 30 Hz cycles)"
+    elif station is not None:
+        try:
+            times = _ground_station_cycles(n_cycles)
+            source = (
+                "omnisoccer.station.GroundStation, one team of 10 robots on msl2024: open 10 "
+                "observations (ball + 5 obstacles each), fuse, decide, seal model + 10 assignments"
+            )
+        except Exception as e:  # report, do not hide, a station that does not run here
+            source += f"; GroundStation harness failed: {type(e).__name__}: {e}"
+    out.update(
+        station_cycle_ms_median=round(float(np.median(times)), 3),
+        station_cycle_ms_p99=round(float(np.percentile(times, 99)), 3),
+        station_cycle_source=source,
+    )
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sample, well under a minute")
     args = ap.parse_args()
-    n_rt, n_codec, n_cycles = (300, 2000, 200) if args.quick else (3000, 20000, 2000)
+    n_rt, n_codec, n_cycles = (300, 2000, 150) if args.quick else (3000, 20000, 1500)
     out = {"quick": args.quick}
     out.update(bench_latency(n_rt))
     out.update(bench_codec(n_codec))
