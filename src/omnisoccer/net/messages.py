@@ -57,7 +57,7 @@ def _arr(value: object, shape: tuple[int, ...], owner: str, name: str) -> NDArra
     a = np.array(value, dtype=np.float64)  # copy: a message never aliases its producer's arrays
     if a.shape != shape:
         raise MessageError(f"{owner}.{name}: shape {a.shape}, expected {shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise MessageError(f"{owner}.{name}: not finite: {a.tolist()}")
     a.setflags(write=False)
     return a

@@ -1,0 +1,74 @@
+"""Strategy: AI Core (fuzzy play state), Role Engine, Behaviour Engine, potential fields.
+
+Entry points
+    TeamBrain, BehaviourRunner, TeamRunner, MotionCommand, run_batch, BrainParams, StrategyError
+AI Core
+    AiCore, AiCoreParams, PlayStateResult, ownership
+Role Engine
+    RoleEngine, RoleParams, ROLES, ROLE_TABLE, field_roles, role_positions
+Behaviours
+    BEHAVIOURS, Intent, BehaviourArgs, goal_aim
+Trajectory
+    plan, FieldParams, PlanOutput, EscapeState
+Frames
+    Situation, to_attack, from_attack
+"""
+
+from omnisoccer.strategy.behaviours import BEHAVIOURS, BehaviourArgs, Intent, goal_aim
+from omnisoccer.strategy.brain import (
+    BehaviourRunner,
+    BrainParams,
+    MotionCommand,
+    StrategyError,
+    TeamBrain,
+    TeamRunner,
+    run_batch,
+)
+from omnisoccer.strategy.playstate import AiCore, AiCoreParams, PlayStateResult, ownership
+from omnisoccer.strategy.potential import EscapeState, FieldParams, PlanOutput, plan
+from omnisoccer.strategy.roles import (
+    ROLE_TABLE,
+    ROLES,
+    RoleEngine,
+    RoleParams,
+    field_roles,
+    role_positions,
+)
+from omnisoccer.strategy.situation import Situation, from_attack, to_attack
+
+__all__ = [  # noqa: RUF022 - grouped by topic (STYLE.md)
+    # entry points
+    "BehaviourRunner",
+    "BrainParams",
+    "MotionCommand",
+    "StrategyError",
+    "TeamBrain",
+    "TeamRunner",
+    "run_batch",
+    # AI Core
+    "AiCore",
+    "AiCoreParams",
+    "PlayStateResult",
+    "ownership",
+    # Role Engine
+    "ROLES",
+    "ROLE_TABLE",
+    "RoleEngine",
+    "RoleParams",
+    "field_roles",
+    "role_positions",
+    # behaviours
+    "BEHAVIOURS",
+    "BehaviourArgs",
+    "Intent",
+    "goal_aim",
+    # trajectory
+    "EscapeState",
+    "FieldParams",
+    "PlanOutput",
+    "plan",
+    # frames
+    "Situation",
+    "from_attack",
+    "to_attack",
+]

@@ -1,0 +1,285 @@
+"""Behaviour Engine: what one robot does next, as a target pose and an optional kick.
+
+Every behaviour is a pure function ``f(sit, pose, kickers, args) -> Intent`` in the team's
+attack frame (see ``situation.py``; the team attacks +x). ``pose`` is the robot's own
+``[x, y, theta]``, ``kickers`` its :class:`~omnisoccer.robot.kickers.KickerLayout`: on omni3
+every ball-handling behaviour faces the ball with the kicker that needs the least rotation
+(``KickerLayout.select``), so the robot turns at most 60 degrees; a one-head robot may need 180.
+
+Behaviours (:data:`BEHAVIOURS`): ``go_to_ball``, ``dribble`` (push the ball towards the aim),
+``shoot``, ``pass``, ``intercept``, ``block``, ``mark``, ``keep_goal``, ``take_position``,
+``set_piece`` (position given by the brain) and ``hold`` (stand still, e.g. after STOP).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from omnisoccer.robot.kickers import KickerLayout
+from omnisoccer.strategy.situation import Situation
+
+BALL_RADIUS = 0.11  # m, FIFA size 5
+
+
+@dataclass(frozen=True)
+class Intent:
+    """A behaviour's output, attack frame.
+
+    Attributes:
+        target: (3,) target pose ``[x, y, theta]`` (m, rad).
+        target_vel: (3,) feed-forward velocity of the target (m/s, rad/s).
+        kick: ``(kicker index, ball speed m/s)`` to fire now, or None.
+        avoid_ball: whether the path planner must walk around the ball.
+        aim: (2,) where the ball is meant to go (m).
+        kicker: the kicker the behaviour lines up (-1 none).
+    """
+
+    target: NDArray[np.float64]
+    target_vel: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    kick: tuple[int, float] | None = None
+    avoid_ball: bool = False
+    aim: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    kicker: int = -1
+
+
+@dataclass(frozen=True)
+class BehaviourArgs:
+    """Arguments a behaviour may use.
+
+    Attributes:
+        aim: (2,) aim point (m) for shoot/pass/dribble, None for the default (goal).
+        target: (3,) pose for take_position / set_piece / hold.
+        mark: opponent track id to mark, -1 the most dangerous one.
+        engaged: kicker holding the ball now (-1 none).
+        kick_speed: ball speed (m/s) for a pass or shot, 0 for the kicker's maximum.
+        kick_allowed: False when the station forbids kicking (e.g. before START).
+        shoot_range: distance (m) to the goal within which a shot is taken.
+        ball_radius: (m).
+    """
+
+    aim: NDArray[np.float64] | None = None
+    target: NDArray[np.float64] | None = None
+    mark: int = -1
+    engaged: int = -1
+    kick_speed: float = 0.0
+    kick_allowed: bool = True
+    shoot_range: float = 4.5
+    ball_radius: float = BALL_RADIUS
+
+
+Behaviour = Callable[[Situation, NDArray[np.float64], KickerLayout, BehaviourArgs], Intent]
+
+_ALIGN_TOL = math.radians(12.0)  # rad: heading error at which a kick is still straight
+
+
+def _unit(dx: float, dy: float) -> tuple[float, float, float]:
+    n = math.hypot(dx, dy)
+    return (dx / n, dy / n, n) if n > 1e-9 else (1.0, 0.0, 0.0)
+
+
+def _pose(x: float, y: float, th: float) -> NDArray[np.float64]:
+    return np.array([x, y, th])
+
+
+def face_ball(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout) -> float:
+    """Heading (rad) that points the nearest kicker at the ball."""
+    bearing = math.atan2(sit.ball[1] - pose[1], sit.ball[0] - pose[0])
+    return kl.select(float(pose[2]), bearing).heading
+
+
+def goal_aim(sit: Situation) -> NDArray[np.float64]:
+    """Aim point (m) in the opponents' goal: the half further from their nearest defender."""
+    gx, half = sit.hx, sit.goal_half * 0.6
+    if len(sit.opp_pos):
+        d = np.hypot(sit.opp_pos[:, 0] - gx, sit.opp_pos[:, 1])
+        keeper = sit.opp_pos[int(np.argmin(d))]
+        if d.min() < 1.5:
+            return np.array([gx, -half if keeper[1] > 0 else half])
+    return np.array([gx, 0.0])
+
+
+# ------------------------------------------------------------------ ball handling
+def go_to_ball(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
+               args: BehaviourArgs) -> Intent:
+    """Get behind the ball on the line from the aim, the right kicker facing the aim."""
+    aim = goal_aim(sit) if args.aim is None else args.aim
+    bx, by = float(sit.ball[0]), float(sit.ball[1])
+    ux, uy, _ = _unit(aim[0] - bx, aim[1] - by)
+    contact = kl.body_radius + args.ball_radius
+    choice = kl.select(float(pose[2]), math.atan2(uy, ux))
+    rx, ry = float(pose[0]) - bx, float(pose[1]) - by
+    along = rx * ux + ry * uy
+    across = abs(-rx * uy + ry * ux)
+    wrong_side = along > -0.5 * contact or (along < 0 and across > 0.7 * abs(along) + contact)
+    if wrong_side:  # a waypoint behind the ball, beside it: walk round, not through it
+        back = contact + 0.35
+        target = _pose(bx - ux * back, by - uy * back, choice.heading)
+    else:
+        target = _pose(bx - ux * (contact + 0.02), by - uy * (contact + 0.02), choice.heading)
+    vel = np.array([sit.ball_vel[0], sit.ball_vel[1], 0.0])
+    return Intent(target, vel, None, wrong_side, np.asarray(aim, float), choice.kicker)
+
+
+def dribble(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
+            args: BehaviourArgs) -> Intent:
+    """Push the ball towards the aim once behind it, else go to the ball."""
+    g = go_to_ball(sit, pose, kl, args)
+    if g.avoid_ball or math.hypot(g.target[0] - pose[0], g.target[1] - pose[1]) > 0.12:
+        return g
+    ux, uy, _ = _unit(g.aim[0] - sit.ball[0], g.aim[1] - sit.ball[1])
+    target = _pose(float(pose[0]) + 0.5 * ux, float(pose[1]) + 0.5 * uy, float(g.target[2]))
+    return Intent(target, np.array([1.2 * ux, 1.2 * uy, 0.0]), None, False, g.aim, g.kicker)
+
+
+def _kick_ready(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs,
+                kicker: int, heading: float) -> bool:
+    """Ball in the mouth of ``kicker`` and the robot within the alignment tolerance."""
+    if abs(math.remainder(heading - float(pose[2]), 2 * math.pi)) > _ALIGN_TOL:
+        return False
+    if args.engaged >= 0:
+        return args.engaged == kicker
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    dx, dy = sit.ball[0] - pose[0], sit.ball[1] - pose[1]
+    rcs = (c * dx + s * dy, -s * dx + c * dy)
+    return kl.ball_in_mouth(rcs, args.ball_radius) == kicker
+
+
+def _kick_at(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs,
+             speed: float) -> Intent:
+    g = dribble(sit, pose, kl, args)
+    if args.kick_allowed and _kick_ready(sit, pose, kl, args, g.kicker, float(g.target[2])):
+        return Intent(g.target, g.target_vel, (g.kicker, min(speed, kl.speed_max)), False,
+                      g.aim, g.kicker)
+    return g
+
+
+def shoot(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
+          args: BehaviourArgs) -> Intent:
+    """Line up on the goal with the least-rotation kicker and kick when the ball is in its
+    mouth; out of range, dribble towards the goal."""
+    aim = goal_aim(sit) if args.aim is None else args.aim
+    a = BehaviourArgs(aim, args.target, args.mark, args.engaged, args.kick_speed,
+                      args.kick_allowed, args.shoot_range, args.ball_radius)
+    if math.hypot(aim[0] - sit.ball[0], aim[1] - sit.ball[1]) > args.shoot_range:
+        return dribble(sit, pose, kl, a)
+    return _kick_at(sit, pose, kl, a, args.kick_speed or kl.speed_max)
+
+
+def pass_ball(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
+              args: BehaviourArgs) -> Intent:
+    """Kick to ``args.aim`` (a teammate) at a speed that grows with the distance."""
+    if args.aim is None:
+        return shoot(sit, pose, kl, args)
+    dist = math.hypot(args.aim[0] - sit.ball[0], args.aim[1] - sit.ball[1])
+    speed = args.kick_speed or min(6.0, max(2.0, 1.5 + 0.8 * dist))
+    return _kick_at(sit, pose, kl, args, speed)
+
+
+def intercept(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
+              args: BehaviourArgs, speed: float = 2.5) -> Intent:
+    """Meet a moving ball where the robot gets first (``speed`` m/s), facing it."""
+    bx, by = float(sit.ball[0]), float(sit.ball[1])
+    vx, vy = float(sit.ball_vel[0]), float(sit.ball_vel[1])
+    px, py = float(pose[0]), float(pose[1])
+    tx, ty = bx, by
+    for k in range(1, 31):  # 0.1 s steps, up to 3 s ahead
+        tau = 0.1 * k
+        tx = float(np.clip(bx + vx * tau, -sit.hx, sit.hx))
+        ty = float(np.clip(by + vy * tau, -sit.hy, sit.hy))
+        if math.hypot(tx - px, ty - py) <= speed * tau:
+            break
+    dx, dy = bx - tx, by - ty  # face where the ball comes from
+    if math.hypot(dx, dy) < 1e-6:
+        dx, dy = (-vx, -vy) if math.hypot(vx, vy) > 1e-6 else (bx - px, by - py)
+    th = kl.select(float(pose[2]), math.atan2(dy, dx)).heading
+    return Intent(_pose(tx, ty, th), np.zeros(3), None, False, sit.ball.copy())
+
+
+# ------------------------------------------------------------------ defence
+def block(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
+          args: BehaviourArgs, distance: float = 1.2) -> Intent:
+    """Stand on the line from the ball to our goal, ``distance`` (m) from the ball."""
+    gx, gy = -sit.hx, 0.0
+    ux, uy, n = _unit(gx - sit.ball[0], gy - sit.ball[1])
+    d = min(distance, max(0.0, n - sit.penalty_depth - 0.3))
+    x, y = sit.ball[0] + ux * d, sit.ball[1] + uy * d
+    x = max(x, -sit.hx + sit.penalty_depth + 0.3)
+    return Intent(_pose(x, y, face_ball(sit, pose, kl)), aim=sit.ball.copy())
+
+
+def mark(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
+         args: BehaviourArgs, distance: float = 0.7) -> Intent:
+    """Stand between an opponent and our goal, ``distance`` (m) from it (goal side)."""
+    if not len(sit.opp_pos):
+        return block(sit, pose, kl, args)
+    idx = np.flatnonzero(sit.opp_ids == args.mark)
+    if idx.size:
+        i = int(idx[0])
+    else:
+        i = int(np.argmin(np.hypot(sit.opp_pos[:, 0] + sit.hx, sit.opp_pos[:, 1])))
+    ox, oy = sit.opp_pos[i]
+    ux, uy, _ = _unit(-sit.hx - ox, -oy)
+    x = max(ox + ux * distance, -sit.hx + sit.penalty_depth + 0.3)
+    vel = np.array([sit.opp_vel[i, 0], sit.opp_vel[i, 1], 0.0])
+    return Intent(_pose(x, oy + uy * distance, face_ball(sit, pose, kl)), vel,
+                  aim=np.array([ox, oy]))
+
+
+def keep_goal(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
+              args: BehaviourArgs) -> Intent:
+    """Stay on the goal line where the ball would cross it; clear a slow ball close by."""
+    gx = -sit.hx + 0.35
+    bx, by = float(sit.ball[0]), float(sit.ball[1])
+    vx, vy = float(sit.ball_vel[0]), float(sit.ball_vel[1])
+    y = by * 0.4
+    if vx < -0.5:  # coming at us: where it crosses our line
+        y = by + vy * (gx - bx) / vx
+    lim = sit.goal_half - 0.15
+    y = float(np.clip(y, -lim, lim))
+    near = bx < -sit.hx + sit.penalty_depth and abs(by) < sit.penalty_half
+    if near and math.hypot(vx, vy) < 1.0 and math.hypot(bx - pose[0], by - pose[1]) < 1.2:
+        clear = BehaviourArgs(np.array([0.0, 3.0 if by > 0 else -3.0]), engaged=args.engaged,
+                              kick_allowed=args.kick_allowed, ball_radius=args.ball_radius)
+        return _kick_at(sit, pose, kl, clear, 6.0)
+    return Intent(_pose(gx, y, face_ball(sit, pose, kl)), aim=sit.ball.copy())
+
+
+def take_position(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
+                  args: BehaviourArgs) -> Intent:
+    """Go to ``args.target``'s position facing the ball with the nearest kicker."""
+    t = pose if args.target is None else args.target
+    return Intent(_pose(float(t[0]), float(t[1]), face_ball(sit, t, kl)), aim=sit.ball.copy())
+
+
+def set_piece(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
+              args: BehaviourArgs) -> Intent:
+    """Go to the set-piece pose ``args.target`` exactly (heading included); never kick."""
+    t = pose if args.target is None else args.target
+    return Intent(np.array(t, float), avoid_ball=True, aim=sit.ball.copy())
+
+
+def hold(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
+         args: BehaviourArgs) -> Intent:
+    """Stand still where the robot is (after STOP)."""
+    t = pose if args.target is None else args.target
+    return Intent(np.array(t, float), avoid_ball=True, aim=sit.ball.copy())
+
+
+BEHAVIOURS: dict[str, Behaviour] = {
+    "go_to_ball": go_to_ball,
+    "dribble": dribble,
+    "shoot": shoot,
+    "pass": pass_ball,
+    "intercept": intercept,
+    "block": block,
+    "mark": mark,
+    "keep_goal": keep_goal,
+    "take_position": take_position,
+    "set_piece": set_piece,
+    "hold": hold,
+}

@@ -1,0 +1,410 @@
+"""The two entry points: :class:`TeamBrain` on the ground station, :class:`BehaviourRunner`
+on each robot.
+
+Per 30 Hz cycle the station calls ``TeamBrain.decide(world, game) -> list[Assignment]``:
+
+1. ``Situation.build``: the world in the team's attack frame (the team attacks +x there);
+2. AI Core: fuzzy play state from the ball's region and ownership;
+3. Role Engine: goalkeeper fixed, field roles by Hungarian cost with hysteresis;
+4. ``_choose``: a behaviour (and its aim / mark) per robot from its role and the referee state;
+5. the behaviour gives the target pose and kick request, turned back into FCS.
+
+Each robot calls ``BehaviourRunner.step(assignment, pose, world) -> MotionCommand``: it re-runs
+the assigned behaviour with its freshest pose and world model (so the kick fires when the ball
+is in the mouth *now*), then the potential field gives ``target`` and ``target_twist`` for
+``robot.control.PoseController.step``. :func:`run_batch` does the same for many robots in one
+vectorised planning step (the in-process match).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from omnisoccer.core.config import RobotConfig
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.net.messages import Assignment, GameState, WorldModel
+from omnisoccer.robot.kickers import KickerLayout
+from omnisoccer.strategy.behaviours import BEHAVIOURS, BehaviourArgs, Intent, goal_aim
+from omnisoccer.strategy.playstate import AiCore, AiCoreParams, PlayStateResult, ownership
+from omnisoccer.strategy.potential import EscapeState, FieldParams, plan
+from omnisoccer.strategy.roles import RoleEngine, RoleParams, role_positions
+from omnisoccer.strategy.situation import Situation, from_attack, to_attack
+
+SET_PIECES = ("KICKOFF", "FREEKICK", "GOALKICK", "THROWIN", "CORNER", "PENALTY")
+
+
+class StrategyError(ValueError):
+    """Bad input to the brain or runner (unknown robot, wrong team, bad attack direction)."""
+
+
+@dataclass(frozen=True)
+class BrainParams:
+    """Team-level parameters.
+
+    Attributes:
+        set_piece_distance: opponents of a set piece keep this far from the ball (m).
+        drop_ball_distance: everyone keeps this far from a dropped ball before START (m).
+        taker_window: after START, our set-piece taker passes within this time (s).
+        pass_pressure: the attacker passes when an opponent is this close (m).
+    """
+
+    set_piece_distance: float = 2.0
+    drop_ball_distance: float = 1.0
+    taker_window: float = 5.0
+    pass_pressure: float = 1.0
+
+
+@dataclass(frozen=True)
+class MotionCommand:
+    """What a robot's controller gets: ``target`` (3,) and ``target_twist`` (3,) in FCS
+    (m, rad, m/s, rad/s) and ``kick`` = (kicker index, ball speed m/s) or None."""
+
+    target: NDArray[np.float64]
+    target_twist: NDArray[np.float64]
+    kick: tuple[int, float] | None
+
+
+def _check_direction(d: int) -> int:
+    if d not in (1, -1):
+        raise StrategyError(f"attack_direction = {d}: must be +1 (towards +x) or -1")
+    return d
+
+
+class TeamBrain:
+    """The ground station's AI for one team.
+
+    Args:
+        field: the field's geometry.
+        robot_configs: robot id -> preset of every robot in the team.
+        team: 0 home, 1 away.
+        attack_direction: +1 if the team attacks +x (FCS), -1 if it attacks -x.
+        goalkeeper: the goalkeeper's robot id (default: the lowest id).
+        params: team-level parameters.
+        ai_params: AI Core parameters.
+        role_params: Role Engine parameters.
+    """
+
+    def __init__(self, field: FieldGeometry, robot_configs: Mapping[int, RobotConfig],
+                 team: int, attack_direction: int = 1, goalkeeper: int | None = None,
+                 params: BrainParams = BrainParams(), ai_params: AiCoreParams | None = None,
+                 role_params: RoleParams | None = None) -> None:
+        if not robot_configs:
+            raise StrategyError("TeamBrain: robot_configs is empty")
+        self.field = field
+        self.team = team
+        self.d = _check_direction(attack_direction)
+        self.configs = dict(robot_configs)
+        self.kickers = {r: KickerLayout.from_config(c) for r, c in self.configs.items()}
+        self.goalkeeper = min(self.configs) if goalkeeper is None else goalkeeper
+        if self.goalkeeper not in self.configs:
+            raise StrategyError(f"TeamBrain: goalkeeper {self.goalkeeper} not in the team")
+        self.params = params
+        self.ai = AiCore(ai_params or AiCoreParams())
+        self.roles = RoleEngine(role_params or RoleParams())
+        self.play: PlayStateResult | None = None
+        self.role_of: dict[int, str] = {}
+        self._piece: tuple[str, bool, float] | None = None  # (command, ours, t)
+
+    @property
+    def play_state(self) -> str:
+        """The current play state name ("" before the first cycle)."""
+        return "" if self.play is None else self.play.state
+
+    def decide(self, world: WorldModel, game: GameState) -> list[Assignment]:
+        """One station cycle: an :class:`Assignment` per teammate in ``world`` (by robot id)."""
+        if world.team != self.team:
+            raise StrategyError(f"TeamBrain(team={self.team}): got team {world.team}'s model")
+        sit = Situation.build(self.field, world, game, self.team, self.d)
+        if game.command in SET_PIECES:
+            self._piece = (game.command, sit.ours, world.t)
+        ids = [int(r) for r in sit.mate_ids if int(r) in self.configs]
+        own = ownership((float(sit.ball[0]), float(sit.ball[1])), sit.mate_pose[:, :2],
+                        sit.opp_pos, world.ball_owner, self.team)
+        self.play = self.ai.tick(world.t, float(sit.ball[0]) / sit.hx, own)
+        field_ids = [r for r in ids if r != self.goalkeeper]
+        rows = [sit.mate_index(r) for r in field_ids]
+        roles = self.roles.tick(world.t, np.array(field_ids, int), sit.mate_pose[rows, :2],
+                                self.play.state, sit.ball, sit.hx, sit.hy, sit.penalty_depth)
+        if self.goalkeeper in ids:
+            roles[self.goalkeeper] = "goalkeeper"
+        self.role_of = roles
+        out = []
+        marked: set[int] = set()
+        for r in sorted(ids):
+            name, args = self._choose(sit, r, roles, marked)
+            pose = sit.mate_pose[sit.mate_index(r)]
+            intent = BEHAVIOURS[name](sit, pose, self.kickers[r], args)
+            kk, ks = intent.kick if intent.kick is not None else (-1, 0.0)
+            if name in ("shoot", "pass") and kk < 0 and args.kick_allowed:
+                kk, ks = intent.kicker, args.kick_speed  # permission to kick when lined up
+            out.append(Assignment(
+                robot=r, t=world.t, role=roles[r], behaviour=name,
+                target_fcs=from_attack(intent.target, self.d),
+                aim_fcs=from_attack(intent.aim, self.d), kick_kicker=kk, kick_speed=ks,
+                mark=args.mark))
+        return out
+
+    # ------------------------------------------------------------ behaviour choice
+    def _choose(self, sit: Situation, r: int, roles: dict[int, str], marked: set[int]
+                ) -> tuple[str, BehaviourArgs]:
+        role = roles[r]
+        i = sit.mate_index(r)
+        pose = sit.mate_pose[i]
+        engaged = int(sit.mate_engaged[i])
+        cmd = sit.command
+        if cmd in ("STOP", "PARK", "END_PART", "HALF_TIME", "END_GAME"):
+            return "hold", BehaviourArgs(target=pose.copy(), kick_allowed=False)
+        if cmd in SET_PIECES or cmd == "DROP_BALL":
+            return "set_piece", BehaviourArgs(target=self._set_piece_pose(sit, r, role, roles),
+                                              kick_allowed=False)
+        if role == "goalkeeper":
+            return "keep_goal", BehaviourArgs(engaged=engaged)
+        if role == "attacker":
+            return self._attack(sit, r, pose, engaged)
+        if role == "supporter":
+            target = self._slot(sit, r, roles, "supporter")
+            return "take_position", BehaviourArgs(target=target)
+        # defender: mark the most dangerous unmarked opponent in our half, else block
+        cand = [j for j in np.argsort(np.hypot(sit.opp_pos[:, 0] + sit.hx, sit.opp_pos[:, 1]))
+                if sit.opp_pos[j, 0] < 0 and int(sit.opp_ids[j]) not in marked
+                and math.hypot(*(sit.opp_pos[j] - sit.ball)) > 1.0]
+        if cand and self.play_state in ("defend", "contain"):
+            tid = int(sit.opp_ids[cand[0]])
+            marked.add(tid)
+            return "mark", BehaviourArgs(mark=tid, engaged=engaged)
+        return "block", BehaviourArgs(engaged=engaged)
+
+    def _attack(self, sit: Situation, r: int, pose: NDArray[np.float64], engaged: int
+                ) -> tuple[str, BehaviourArgs]:
+        bx, by = float(sit.ball[0]), float(sit.ball[1])
+        dist = math.hypot(bx - pose[0], by - pose[1])
+        speed = math.hypot(*sit.ball_vel)
+        taker = (self._piece is not None and self._piece[1] and sit.command == "START"
+                 and sit.t - self._piece[2] <= self.params.taker_window
+                 and self._piece[0] != "PENALTY")
+        if speed > 1.0 and dist > 0.8:
+            return "intercept", BehaviourArgs(engaged=engaged)
+        mate = self._pass_target(sit, r, pose)
+        near_opp = (float(np.min(np.hypot(sit.opp_pos[:, 0] - bx, sit.opp_pos[:, 1] - by)))
+                    if len(sit.opp_pos) else 9.0)
+        if mate is not None and (taker or near_opp < self.params.pass_pressure):
+            return "pass", BehaviourArgs(aim=mate, engaged=engaged)
+        aim = goal_aim(sit)
+        if math.hypot(aim[0] - bx, aim[1] - by) <= BehaviourArgs().shoot_range:
+            return "shoot", BehaviourArgs(aim=aim, engaged=engaged)
+        return "dribble", BehaviourArgs(aim=aim, engaged=engaged)
+
+    def _pass_target(self, sit: Situation, r: int, pose: NDArray[np.float64]
+                     ) -> NDArray[np.float64] | None:
+        """The free teammate furthest up the field, ahead of the ball or beside it."""
+        best, best_x = None, -math.inf
+        for j, rid in enumerate(sit.mate_ids):
+            if int(rid) in (r, self.goalkeeper):
+                continue
+            m = sit.mate_pose[j, :2]
+            if m[0] < sit.ball[0] - 1.0 or math.hypot(*(m - sit.ball)) < 1.0:
+                continue
+            if len(sit.opp_pos) and _line_clearance(sit.ball, m, sit.opp_pos) < 0.6:
+                continue
+            if m[0] > best_x:
+                best, best_x = m.copy(), float(m[0])
+        return best
+
+    def _slot(self, sit: Situation, r: int, roles: dict[int, str], role: str
+              ) -> NDArray[np.float64]:
+        same = sorted(k for k, v in roles.items() if v == role)
+        names = tuple([role] * len(same))
+        pos = role_positions(names, sit.ball, sit.hx, sit.hy, sit.penalty_depth)[same.index(r)]
+        return np.array([pos[0], pos[1], 0.0])
+
+    def _set_piece_pose(self, sit: Situation, r: int, role: str, roles: dict[int, str]
+                        ) -> NDArray[np.float64]:
+        """Where robot ``r`` stands before the referee's START (attack frame)."""
+        cmd, ours, spot = sit.command, sit.ours, sit.spot
+        kl = self.kickers[r]
+        if role == "goalkeeper":
+            return np.array([-sit.hx + 0.35, 0.0, 0.0])
+        if cmd == "DROP_BALL":
+            ours = False
+        if role == "attacker" and ours:
+            aim = goal_aim(sit) if cmd == "PENALTY" else np.array([spot[0] - 2.0, spot[1] * 0.5])
+            if cmd != "PENALTY":
+                mate = self._pass_target(sit, r, sit.mate_pose[sit.mate_index(r)])
+                aim = aim if mate is None else mate
+            ux, uy = aim[0] - spot[0], aim[1] - spot[1]
+            n = math.hypot(ux, uy) or 1.0
+            back = kl.body_radius + 0.11 + 0.15
+            choice = kl.select(0.0, math.atan2(uy, ux))
+            return np.array([spot[0] - ux / n * back, spot[1] - uy / n * back, choice.heading])
+        base = self._slot(sit, r, roles, role) if role != "attacker" else np.array(
+            [spot[0] - 1.0, spot[1], 0.0])
+        x, y = float(base[0]), float(base[1])
+        keep = self.params.drop_ball_distance if cmd == "DROP_BALL" else (
+            0.5 if ours else self.params.set_piece_distance)
+        if cmd == "KICKOFF":
+            x = min(x, -0.3)
+            if not ours:
+                keep = self.field.config.centre_circle_radius + 0.3
+        if cmd == "PENALTY":
+            x = min(x, spot[0] - 1.5) if ours else max(x, -0.5)
+        dx, dy = x - spot[0], y - spot[1]
+        n = math.hypot(dx, dy)
+        if n < keep:  # push out of the exclusion circle round the ball, on our side of it
+            if n < 1e-6:
+                dx, dy, n = -1.0, 0.0, 1.0
+            x, y = spot[0] + dx / n * keep, spot[1] + dy / n * keep
+        x = float(np.clip(x, -sit.hx + 0.3, sit.hx - 0.3))
+        y = float(np.clip(y, -sit.hy + 0.3, sit.hy - 0.3))
+        if math.hypot(x - spot[0], y - spot[1]) < keep:  # clipped back in: go towards the centre
+            ux, uy = -spot[0], -spot[1]
+            n = math.hypot(ux, uy) or 1.0
+            x, y = spot[0] + ux / n * keep, spot[1] + uy / n * keep
+        th = kl.select(0.0, math.atan2(spot[1] - y, spot[0] - x)).heading
+        return np.array([x, y, th])
+
+
+def _line_clearance(a: NDArray[np.float64], b: NDArray[np.float64], pts: NDArray[np.float64]
+                    ) -> float:
+    """Smallest distance (m) from ``pts`` (k, 2) to the segment ``a``-``b``."""
+    ab = b - a
+    t = np.clip(((pts - a) @ ab) / max(float(ab @ ab), 1e-9), 0.0, 1.0)
+    return float(np.min(np.hypot(*(a + t[:, None] * ab - pts).T)))
+
+
+# ------------------------------------------------------------------ robot side
+class BehaviourRunner:
+    """Robot-side execution of an :class:`Assignment`.
+
+    Args:
+        field: the field's geometry.
+        robot_config: this robot's preset.
+        robot: its id.
+        team: its team.
+        attack_direction: +1 / -1 (see :class:`TeamBrain`).
+        params: potential-field parameters (``speed_max`` defaults to the preset's).
+    """
+
+    def __init__(self, field: FieldGeometry, robot_config: RobotConfig, robot: int, team: int,
+                 attack_direction: int = 1, params: FieldParams | None = None) -> None:
+        self.field = field
+        self.robot = robot
+        self.team = team
+        self.d = _check_direction(attack_direction)
+        self.config = robot_config
+        self.kickers = KickerLayout.from_config(robot_config)
+        self.params = params or FieldParams(speed_max=robot_config.controller.speed_max)
+        self.escape = EscapeState.zeros(1)
+        self.ball_radius = field.config.ball.diameter / 2
+
+    def intent(self, assignment: Assignment, pose: ArrayLike, world: WorldModel,
+               game: GameState | None = None, engaged: int = -1,
+               situation: Situation | None = None) -> tuple[Intent, Situation]:
+        """The assigned behaviour re-run on the robot's own pose (FCS) and world model."""
+        if assignment.robot != self.robot:
+            raise StrategyError(f"BehaviourRunner({self.robot}): assignment for "
+                                f"{assignment.robot}")
+        sit = situation
+        if sit is None:
+            g = game or GameState(t=world.t, command="START")
+            sit = Situation.build(self.field, world, g, self.team, self.d)
+        p = to_attack(np.asarray(pose, float), self.d)
+        fn = BEHAVIOURS.get(assignment.behaviour)
+        if fn is None:
+            raise StrategyError(f"unknown behaviour {assignment.behaviour!r}")
+        args = BehaviourArgs(
+            aim=to_attack(assignment.aim_fcs, self.d),
+            target=to_attack(assignment.target_fcs, self.d), mark=assignment.mark,
+            engaged=engaged, kick_speed=assignment.kick_speed,
+            kick_allowed=assignment.kick_kicker >= 0 or assignment.behaviour == "keep_goal",
+            ball_radius=self.ball_radius)
+        if assignment.behaviour in ("go_to_ball", "dribble", "intercept", "block", "keep_goal"):
+            args = BehaviourArgs(None if assignment.behaviour != "dribble" else args.aim,
+                                 args.target, args.mark, engaged, 0.0, args.kick_allowed,
+                                 ball_radius=self.ball_radius)
+        return fn(sit, p, self.kickers, args), sit
+
+    def step(self, assignment: Assignment, pose: ArrayLike, world: WorldModel,
+             game: GameState | None = None, engaged: int = -1) -> MotionCommand:
+        """Target, feed-forward and kick for this control cycle (all FCS)."""
+        intent, sit = self.intent(assignment, pose, world, game, engaged)
+        p = to_attack(np.asarray(pose, float), self.d)
+        out = run_batch([intent], p[None], [sit], [self.robot], [self.config.radius],
+                        self.params, self.escape, self.ball_radius)[0]
+        return MotionCommand(from_attack(out[0], self.d), out[1] * np.array([self.d, self.d, 1.0]),
+                             intent.kick)
+
+
+class TeamRunner:
+    """All robots of one team executed together (in-process matches): one
+    :class:`Situation` and one vectorised planning step per cycle.
+
+    Args:
+        runners: one :class:`BehaviourRunner` per robot, all of one team and direction.
+    """
+
+    def __init__(self, runners: Sequence[BehaviourRunner]) -> None:
+        if not runners or len({(r.team, r.d) for r in runners}) != 1:
+            raise StrategyError("TeamRunner: needs runners of one team and attack direction")
+        self.runners = {r.robot: r for r in runners}
+        first = runners[0]
+        self.field, self.team, self.d = first.field, first.team, first.d
+        self.params = first.params
+        self.escape = EscapeState.zeros(len(runners))
+        self.ball_radius = first.ball_radius
+
+    def step(self, assignments: Sequence[Assignment], poses: Mapping[int, ArrayLike],
+             world: WorldModel, game: GameState | None = None,
+             engaged: Mapping[int, int] | None = None) -> dict[int, MotionCommand]:
+        """Motion commands (FCS) for every assigned robot, from its own pose ``poses[id]``."""
+        g = game or GameState(t=world.t, command="START")
+        sit = Situation.build(self.field, world, g, self.team, self.d)
+        engaged = engaged or {}
+        intents, ps, ids, radii = [], [], [], []
+        for a in assignments:
+            run = self.runners.get(a.robot)
+            if run is None:
+                raise StrategyError(f"TeamRunner: no runner for robot {a.robot}")
+            it, _ = run.intent(a, poses[a.robot], world, g, engaged.get(a.robot, -1), sit)
+            intents.append(it)
+            ps.append(to_attack(np.asarray(poses[a.robot], float), self.d))
+            ids.append(a.robot)
+            radii.append(run.config.radius)
+        if len(self.escape.side) != len(ids):
+            self.escape = EscapeState.zeros(len(ids))
+        out = run_batch(intents, np.array(ps), [sit], ids, radii, self.params, self.escape,
+                        self.ball_radius)
+        flip = np.array([self.d, self.d, 1.0])
+        return {rid: MotionCommand(from_attack(tg, self.d), tw * flip, it.kick)
+                for rid, it, (tg, tw) in zip(ids, intents, out, strict=True)}
+
+
+def run_batch(intents: Sequence[Intent], poses: NDArray[np.float64],
+              situations: Sequence[Situation], robots: Sequence[int],
+              radii: Sequence[float], params: FieldParams, escape: EscapeState,
+              ball_radius: float = 0.11) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """Plan several robots of one team at once (attack frame). Obstacles: the other
+    teammates, the opponents (with predicted motion) and the ball where an intent says so.
+
+    Returns:
+        per robot ``(target (3,), target_twist (3,))`` in the attack frame.
+    """
+    sit = situations[0]
+    mates = sit.mate_pose[:, :2]
+    obs = np.concatenate([mates, sit.opp_pos, sit.ball[None]])
+    vel = np.concatenate([sit.mate_vel[:, :2], sit.opp_vel, np.zeros((1, 2))])
+    rad = np.concatenate([np.full(len(mates), 0.25), np.full(len(sit.opp_pos), 0.25),
+                          [ball_radius]])
+    ignore = np.zeros((len(intents), len(obs)), bool)
+    for i, (it, rid) in enumerate(zip(intents, robots, strict=True)):
+        ignore[i, : len(mates)] = sit.mate_ids == rid
+        ignore[i, -1] = not it.avoid_ball
+    goals = np.array([it.target for it in intents])
+    gvel = np.array([it.target_vel for it in intents])
+    res = plan(poses, goals, obs, rad, np.asarray(radii, float), (sit.hx, sit.hy), gvel, vel,
+               ignore, params, escape)
+    return [(res.target[i], res.target_twist[i]) for i in range(len(intents))]

@@ -1,0 +1,166 @@
+"""AI Core: the team's play state from the ball's region and its ownership, by fuzzy logic.
+
+Inputs, in the team's attack frame (the team attacks +x):
+
+* ``region`` in [-1, 1]: the ball's x over half the field length (-1 own goal line, +1 the
+  opponent's);
+* ``ownership`` in [-1, 1]: -1 the opponents have the ball, +1 we do (:func:`ownership`).
+
+Mamdani inference: three membership functions per input (own / middle / opponent half;
+theirs / loose / ours), nine rules, four output sets over an "aggression" universe [0, 1] for
+the play states ``defend < contain < build < attack`` (``net.messages.PLAY_STATES``), min for
+AND, max aggregation, centroid defuzzification (scikit-fuzzy membership shapes).
+
+Smoothness: the crisp aggression is low-passed (time constant ``tau``); the state follows the
+band it falls in with a hysteresis ``margin``, moves **one neighbouring state at a time**,
+and stays at least ``dwell`` seconds in a state, so defence never jumps straight to attack.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import skfuzzy
+
+from omnisoccer.net.messages import PLAY_STATES
+
+#: Rules: (region set, ownership set) -> output set, region/ownership sets 0, 1, 2.
+_RULES: tuple[tuple[int, int, int], ...] = (
+    (0, 0, 0), (1, 0, 1), (2, 0, 1),   # they have it: defend deep, contain higher up
+    (0, 1, 0), (1, 1, 1), (2, 1, 2),   # loose ball
+    (0, 2, 2), (1, 2, 2), (2, 2, 3),   # ours: build up, attack in their half
+)
+
+
+def _trap(x: float, a: float, b: float, c: float, d: float) -> float:
+    """Trapezoid membership of scalar ``x`` (a <= b <= c <= d; a == b or c == d allowed)."""
+    if x < a or x > d:
+        return 0.0
+    if x < b:
+        return (x - a) / (b - a)
+    if x <= c:
+        return 1.0
+    return (d - x) / (d - c)
+
+
+_REGION = ((-2.0, -2.0, -0.6, 0.0), (-0.6, 0.0, 0.0, 0.6), (0.0, 0.6, 2.0, 2.0))
+_OWNERSHIP = ((-2.0, -2.0, -0.5, 0.0), (-0.5, 0.0, 0.0, 0.5), (0.0, 0.5, 2.0, 2.0))
+
+
+@dataclass(frozen=True)
+class AiCoreParams:
+    """AI Core parameters.
+
+    Attributes:
+        tau: time constant (s) of the low-pass on the defuzzified aggression.
+        margin: hysteresis (aggression units) beyond a band edge before a state change.
+        dwell: minimum time (s) in a state.
+        resolution: points of the output universe.
+    """
+
+    tau: float = 0.6
+    margin: float = 0.06
+    dwell: float = 1.0
+    resolution: int = 101
+
+
+@dataclass(frozen=True)
+class PlayStateResult:
+    """One AI Core tick: ``state`` (name), ``index`` into PLAY_STATES, smoothed ``value`` and
+    raw defuzzified ``raw`` aggression in [0, 1]."""
+
+    state: str
+    index: int
+    value: float
+    raw: float
+
+
+def ownership(ball_xy: tuple[float, float], mates_xy: np.ndarray, opps_xy: np.ndarray,
+              owner: int, team: int, scale: float = 0.75) -> float:
+    """Ball ownership in [-1, 1] from who is nearer the ball (m) and the model's owner.
+
+    ``tanh((d_opponent - d_mate) / scale)``, pushed to at least +-0.8 when the world model
+    names an owner team.
+    """
+    bx, by = ball_xy
+    dm = float(np.min(np.hypot(mates_xy[:, 0] - bx, mates_xy[:, 1] - by))) if len(mates_xy) else 9.0
+    do = float(np.min(np.hypot(opps_xy[:, 0] - bx, opps_xy[:, 1] - by))) if len(opps_xy) else 9.0
+    o = math.tanh((do - dm) / scale)
+    if owner == team:
+        o = max(o, 0.8)
+    elif owner == 1 - team:
+        o = min(o, -0.8)
+    return o
+
+
+class AiCore:
+    """Fuzzy play-state decision with smoothing and neighbour-only transitions.
+
+    Args:
+        params: AI Core parameters.
+    """
+
+    def __init__(self, params: AiCoreParams = AiCoreParams()) -> None:
+        self.params = params
+        u = np.linspace(0.0, 1.0, params.resolution)
+        self._u = u
+        self._out = np.stack([
+            skfuzzy.trimf(u, [0.0, 0.0, 1 / 3]),
+            skfuzzy.trimf(u, [0.0, 1 / 3, 2 / 3]),
+            skfuzzy.trimf(u, [1 / 3, 2 / 3, 1.0]),
+            skfuzzy.trimf(u, [2 / 3, 1.0, 1.0]),
+        ])
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history (the next tick starts from its own crisp value)."""
+        self.t: float | None = None
+        self.value = 0.5
+        self.index = 1
+        self.t_change = -math.inf
+
+    def infer(self, region: float, owner: float) -> float:
+        """The crisp aggression in [0, 1] for ``region`` and ``owner`` in [-1, 1] (no memory)."""
+        mr = [_trap(region, *s) for s in _REGION]
+        mo = [_trap(owner, *s) for s in _OWNERSHIP]
+        strength = np.zeros(4)
+        for r, o, out in _RULES:
+            strength[out] = max(strength[out], min(mr[r], mo[o]))
+        agg = np.max(np.minimum(strength[:, None], self._out), axis=0)
+        total = float(agg.sum())
+        return float(agg @ self._u / total) if total > 0 else 0.5
+
+    def tick(self, t: float, region: float, owner: float) -> PlayStateResult:
+        """Advance to ``t`` (s) with the current ball region and ownership in [-1, 1]."""
+        if not (math.isfinite(region) and math.isfinite(owner)):
+            raise ValueError(f"AiCore.tick: region={region}, ownership={owner} must be finite")
+        p = self.params
+        raw = self.infer(min(1.0, max(-1.0, region)), min(1.0, max(-1.0, owner)))
+        if self.t is None:
+            self.value, self.index = raw, _band(raw)
+            self.t_change = t
+        else:
+            a = 1.0 - math.exp(-max(0.0, t - self.t) / p.tau)
+            self.value += a * (raw - self.value)
+            if t - self.t_change >= p.dwell:
+                step = _hysteresis_step(self.value, self.index, p.margin)
+                if step:
+                    self.index += step
+                    self.t_change = t
+        self.t = t
+        return PlayStateResult(PLAY_STATES[self.index], self.index, self.value, raw)
+
+
+def _band(v: float) -> int:
+    return min(3, max(0, int(v * 4)))
+
+
+def _hysteresis_step(v: float, index: int, margin: float) -> int:
+    """+1 / -1 to move one state up / down, 0 to stay (band edges at 0.25, 0.5, 0.75)."""
+    if index < 3 and v > (index + 1) / 4 + margin:
+        return 1
+    if index > 0 and v < index / 4 - margin:
+        return -1
+    return 0

@@ -1,0 +1,217 @@
+"""Role Engine: roles per play state, assignment by cost (Hungarian), per-robot hysteresis.
+
+Roles: ``goalkeeper`` (one fixed robot), ``attacker`` (goes for the ball), ``supporter``
+(offers a pass ahead of the ball), ``defender`` (covers the goal). :data:`ROLE_TABLE` lists,
+per play state, the field roles in priority order; a team of ``n`` uses the first ``n - 1``.
+
+Each cycle (in the attack frame, positions in m):
+
+1. ``role_positions``: where each role slot would stand now;
+2. ``propose``: ``scipy.optimize.linear_sum_assignment`` on the cost
+   ``w * distance(robot, slot) + change_cost * (slot's role != robot's role)`` (Falcons
+   charge for every change, REFERENCES.md); the attacker slot is the ball, with weight
+   ``attacker_weight``, the others weight 1;
+3. ``_table``: the play state's role table is used only once that state has lasted
+   ``table_hold`` s, so a short excursion of the play state does not reshuffle the team;
+4. ``hysteresis``: each robot's queue of the last ``queue_len`` proposals; a new role is taken
+   only when it fills ``queue_share`` of the queue **and** the robot has held its role for
+   ``min_hold`` s (NuBot's minimum time); changes that would leave the team with more
+   attackers than the table asks for are held back, so swaps happen together.
+"""
+
+from __future__ import annotations
+
+from collections import Counter, deque
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
+
+from omnisoccer.net.messages import PLAY_STATES
+
+ROLES: tuple[str, ...] = ("goalkeeper", "attacker", "supporter", "defender")
+
+ROLE_TABLE: dict[str, tuple[str, ...]] = {
+    "defend": ("attacker", "defender", "defender", "supporter", "defender"),
+    "contain": ("attacker", "defender", "supporter", "defender", "supporter"),
+    "build": ("attacker", "supporter", "defender", "supporter", "defender"),
+    "attack": ("attacker", "supporter", "supporter", "defender", "supporter"),
+}
+
+
+class RoleError(ValueError):
+    """Bad input to the Role Engine (unknown play state, mismatched arrays)."""
+
+
+@dataclass(frozen=True)
+class RoleParams:
+    """Role Engine parameters.
+
+    Attributes:
+        change_cost: cost (m) added for a slot whose role differs from the robot's current one.
+        queue_len: proposals remembered per robot (cycles).
+        queue_share: share of the queue a new role must hold to be taken.
+        min_hold: minimum time (s) between two role changes of one robot.
+        table_hold: a new play state must last this long (s) before its role table is used.
+        attacker_weight: weight of the distance to the ball in the attacker slot's cost
+            (getting to the ball first matters more than any other slot's position).
+    """
+
+    change_cost: float = 2.0
+    queue_len: int = 45
+    queue_share: float = 0.8
+    min_hold: float = 4.0
+    table_hold: float = 3.0
+    attacker_weight: float = 3.0
+
+
+def field_roles(play_state: str, n_field: int) -> tuple[str, ...]:
+    """The ``n_field`` field-player roles of ``play_state``."""
+    if play_state not in ROLE_TABLE:
+        raise RoleError(f"field_roles: play state {play_state!r} not in {PLAY_STATES}")
+    table = ROLE_TABLE[play_state]
+    return tuple(table[i % len(table)] for i in range(n_field))
+
+
+def role_positions(roles: tuple[str, ...], ball: NDArray[np.float64], hx: float, hy: float,
+                   penalty_depth: float) -> NDArray[np.float64]:
+    """(k, 2) where each role slot stands (attack frame, m); same-named slots spread out."""
+    bx, by = float(ball[0]), float(ball[1])
+    out = np.zeros((len(roles), 2))
+    seen: Counter[str] = Counter()
+    for i, role in enumerate(roles):
+        k = seen[role]
+        seen[role] += 1
+        if role == "attacker":
+            out[i] = (bx, by)
+        elif role == "supporter":
+            side = -1.0 if by > 0 else 1.0
+            side = side if k % 2 == 0 else -side
+            out[i] = (min(bx + 1.5, hx - 1.0), float(np.clip(by + side * 2.0, -hy + 0.7, hy - 0.7)))
+        elif role == "defender":
+            gx = -hx
+            f = 0.4
+            x = max(gx + penalty_depth + 0.5, gx + f * (bx - gx))
+            y = f * by + (0.0 if k == 0 else (0.9 if k % 2 else -0.9))
+            out[i] = (min(x, bx - 0.8), y)
+        else:
+            out[i] = (-hx + 0.3, 0.0)
+    return out
+
+
+class RoleEngine:
+    """Assigns field roles to robots every cycle with a hysteresis per robot.
+
+    Args:
+        params: parameters.
+    """
+
+    def __init__(self, params: RoleParams = RoleParams()) -> None:
+        self.params = params
+        self.current: dict[int, str] = {}
+        self.t_change: dict[int, float] = {}
+        self.queues: dict[int, deque[str]] = {}
+        self.changes: dict[int, list[float]] = {}
+        self.table_state = ""
+        self._pending: tuple[str, float] = ("", 0.0)
+
+    def propose(self, robots: NDArray[np.int64], xy: NDArray[np.float64], roles: tuple[str, ...],
+                slots: NDArray[np.float64], ball: NDArray[np.float64]) -> dict[int, str]:
+        """The cost-optimal role per robot (no hysteresis)."""
+        d = np.linalg.norm(xy[:, None, :] - slots[None, :, :], axis=-1)
+        cur = np.array([[self.current.get(int(r), "") != role for role in roles] for r in robots])
+        w = np.array([self.params.attacker_weight if role == "attacker" else 1.0
+                      for role in roles])
+        cost = d * w[None, :] + self.params.change_cost * cur
+        rows, cols = linear_sum_assignment(cost)
+        return {int(robots[r]): roles[c] for r, c in zip(rows, cols, strict=True)}
+
+    def tick(self, t: float, robots: NDArray[np.int64], xy: NDArray[np.float64],
+             play_state: str, ball: NDArray[np.float64], hx: float, hy: float,
+             penalty_depth: float) -> dict[int, str]:
+        """Roles of the field players ``robots`` (n,) at positions ``xy`` (n, 2), attack frame.
+
+        Returns:
+            robot id -> role for every robot in ``robots``.
+        """
+        robots = np.asarray(robots, int)
+        xy = np.asarray(xy, float).reshape(-1, 2)
+        if len(robots) != len(xy):
+            raise RoleError(f"RoleEngine.tick: {len(robots)} robots but {len(xy)} positions")
+        for r in [r for r in self.current if r not in set(robots.tolist())]:
+            self._forget(r)
+        if not len(robots):
+            return {}
+        roles = field_roles(self._table(t, play_state), len(robots))
+        slots = role_positions(roles, ball, hx, hy, penalty_depth)
+        proposal = self.propose(robots, xy, roles, slots, ball)
+        p = self.params
+        wanted: dict[int, str] = {}
+        for r, role in proposal.items():
+            q = self.queues.setdefault(r, deque(maxlen=p.queue_len))
+            q.append(role)
+            if r not in self.current:  # a new robot takes its proposal at once
+                self._set(r, role, t)
+                continue
+            best, count = Counter(q).most_common(1)[0]
+            if (best != self.current[r] and count >= p.queue_share * p.queue_len
+                    and t - self.t_change[r] >= p.min_hold):
+                wanted[r] = best
+        if wanted:
+            self._apply(wanted, roles, t)
+        return {int(r): self.current[int(r)] for r in robots}
+
+    # ------------------------------------------------------------ internals
+    def _table(self, t: float, play_state: str) -> str:
+        """The play state whose role table applies: a new state only once it has lasted."""
+        field_roles(play_state, 1)  # validates the name
+        if not self.table_state:
+            self.table_state = play_state
+        if play_state == self.table_state:
+            self._pending = ("", t)
+        elif play_state != self._pending[0]:
+            self._pending = (play_state, t)
+        elif t - self._pending[1] >= self.params.table_hold:
+            self.table_state = play_state
+        return self.table_state
+
+    def _apply(self, wanted: dict[int, str], roles: tuple[str, ...], t: float) -> None:
+        """Take the wanted changes that do not leave the team worse off than the table asks."""
+        target = Counter(roles)
+
+        def mismatch(assign: dict[int, str]) -> int:
+            c = Counter(assign.values())
+            return sum(abs(c[k] - target[k]) for k in set(c) | set(target))
+
+        def attackers_ok(assign: dict[int, str]) -> bool:
+            return Counter(assign.values())["attacker"] <= max(1, target["attacker"])
+
+        base = mismatch(self.current)
+        trial = {**self.current, **wanted}
+        if mismatch(trial) <= base and attackers_ok(trial):
+            chosen = wanted
+        else:
+            chosen = {}
+            for r, role in sorted(wanted.items()):
+                trial = {**self.current, **chosen, r: role}
+                if mismatch(trial) <= base and attackers_ok(trial):
+                    chosen[r] = role
+        for r, role in chosen.items():
+            self._set(r, role, t)
+
+    def _set(self, r: int, role: str, t: float) -> None:
+        if self.current.get(r) != role:
+            if r in self.current:
+                self.changes.setdefault(r, []).append(t)
+            self.current[r] = role
+            self.t_change[r] = t
+
+    def _forget(self, r: int) -> None:
+        for d in (self.current, self.t_change, self.queues):
+            d.pop(r, None)
+
+    def change_times(self, robot: int) -> list[float]:
+        """Times (s) at which ``robot`` changed role (its first role not counted)."""
+        return list(self.changes.get(robot, []))
+

@@ -1,0 +1,131 @@
+"""The team's view of one cycle, in its **attack frame**.
+
+Messages use one global field frame (FCS: the home team attacks +x). The strategy reasons in
+the attack frame of the team it plays for, where that team always attacks +x:
+
+    p_attack = attack_direction * p_fcs,   theta_attack = theta_fcs (+ pi if attack_direction < 0)
+
+i.e. the identity for the home team and a half turn about the centre spot for the away team.
+Every decision is made in this frame and turned back with the same map, so mirroring the
+world for the other team mirrors the decisions exactly (the symmetry test).
+
+Worked example: for the away team (``attack_direction = -1``) a ball at FCS (2, 1) is at
+(-2, -1) in its attack frame: in its own half, on its right.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.net.messages import GameState, WorldModel
+
+
+def to_attack(p: ArrayLike, d: int) -> NDArray[np.float64]:
+    """Points (..., 2) or poses (..., 3) from FCS to the attack frame of direction ``d``."""
+    a = np.array(p, dtype=float)
+    if d < 0:
+        a[..., :2] = -a[..., :2]
+        if a.shape[-1] == 3:
+            a[..., 2] = _wrap(a[..., 2] + math.pi)
+    return a
+
+
+def from_attack(p: ArrayLike, d: int) -> NDArray[np.float64]:
+    """Inverse of :func:`to_attack` (the map is its own inverse)."""
+    return to_attack(p, d)
+
+
+def _wrap(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+@dataclass(frozen=True)
+class Situation:
+    """One cycle's facts in the attack frame (m, m/s, rad).
+
+    Attributes:
+        t: time (s).
+        hx, hy: half length and half width of the field (m).
+        goal_half: half the goal's inner width (m).
+        penalty_depth, penalty_half: penalty area depth (m) and half width (m).
+        ball, ball_vel: (2,) ball position and velocity.
+        ball_conf: ball confidence in [0, 1].
+        owner: +1 we have the ball, -1 they do, 0 loose.
+        mate_ids: (n,) teammate robot ids; mate_pose (n, 3) and mate_vel (n, 3) their states.
+        mate_engaged: (n,) kicker holding the ball, -1 none.
+        opp_ids: (m,) opponent track ids; opp_pos, opp_vel (m, 2).
+        command: RefBox command; ``ours`` whether a set piece is for this team.
+        command_age: seconds since the command.
+        spot: (2,) set-piece ball placement.
+        mate_rows: robot id -> row in the mate arrays.
+    """
+
+    t: float
+    hx: float
+    hy: float
+    goal_half: float
+    penalty_depth: float
+    penalty_half: float
+    ball: NDArray[np.float64]
+    ball_vel: NDArray[np.float64]
+    ball_conf: float
+    owner: int
+    mate_ids: NDArray[np.int64]
+    mate_pose: NDArray[np.float64]
+    mate_vel: NDArray[np.float64]
+    mate_engaged: NDArray[np.int64]
+    opp_ids: NDArray[np.int64]
+    opp_pos: NDArray[np.float64]
+    opp_vel: NDArray[np.float64]
+    command: str
+    ours: bool
+    command_age: float
+    spot: NDArray[np.float64]
+    mate_rows: dict[int, int]
+
+    @classmethod
+    def build(cls, field: FieldGeometry, world: WorldModel, game: GameState, team: int,
+              d: int) -> Situation:
+        """The attack-frame view of ``world`` and ``game`` for ``team`` attacking ``d`` (+-1)."""
+        c = field.config
+        mates = world.teammates
+        opps = world.opponents
+        mp = to_attack(np.array([m.pose_fcs for m in mates]).reshape(-1, 3), d)
+        mv = np.array([m.vel_fcs for m in mates]).reshape(-1, 3) * np.array([d, d, 1.0])
+        op = to_attack(np.array([o.pos_fcs for o in opps]).reshape(-1, 2), d)
+        ov = np.array([o.vel_fcs for o in opps]).reshape(-1, 2) * d
+        owner = 0 if world.ball_owner < 0 else (1 if world.ball_owner == team else -1)
+        return cls(
+            t=world.t, hx=field.half_length, hy=field.half_width,
+            goal_half=c.goal.inner_width / 2, penalty_depth=c.penalty_area.depth,
+            penalty_half=c.penalty_area.width / 2,
+            ball=to_attack(world.ball_pos_fcs, d), ball_vel=world.ball_vel_fcs * d,
+            ball_conf=world.ball_confidence, owner=owner,
+            mate_ids=np.array([m.robot for m in mates], int),
+            mate_pose=mp, mate_vel=mv,
+            mate_engaged=np.array([m.ball_engaged for m in mates], int),
+            opp_ids=np.array([o.track for o in opps], int), opp_pos=op, opp_vel=ov,
+            command=game.command, ours=game.target_team in (team, -1) and game.command != "STOP",
+            command_age=max(0.0, world.t - game.command_t),
+            spot=to_attack(game.ball_pos_fcs, d),
+            mate_rows={m.robot: i for i, m in enumerate(mates)},
+        )
+
+    @property
+    def own_goal(self) -> NDArray[np.float64]:
+        """(2,) centre of our goal line."""
+        return np.array([-self.hx, 0.0])
+
+    @property
+    def opp_goal(self) -> NDArray[np.float64]:
+        """(2,) centre of the opponents' goal line."""
+        return np.array([self.hx, 0.0])
+
+    def mate_index(self, robot: int) -> int:
+        """Row of teammate ``robot`` in the mate arrays, -1 if unknown."""
+        return self.mate_rows.get(robot, -1)

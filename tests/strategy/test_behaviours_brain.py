@@ -1,0 +1,224 @@
+"""Behaviours, potential field, symmetry and cost of the team brain (issue 5)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from omnisoccer.robot.control import PoseController
+from omnisoccer.robot.kickers import KickerLayout
+from omnisoccer.strategy import (
+    BEHAVIOURS,
+    BehaviourArgs,
+    BehaviourRunner,
+    EscapeState,
+    Situation,
+    StrategyError,
+    TeamBrain,
+    TeamRunner,
+    plan,
+)
+from tests.strategy.worlds import FIELD, OMNI3, ONEHEAD, game, mirror_world, world
+
+MATES = [[-5.5, 0.2, 0.0], [0.5, 0.3, 2.0], [-2.0, -1.5, 1.0], [2.0, 2.0, -0.5]]
+OPPS = [[3.0, 0.4], [1.2, 1.4], [-1.0, -2.5], [5.6, 0.1]]
+
+
+def _sit(ball, mates=MATES, opps=OPPS, ball_vel=(0.0, 0.0), command="START", team=0, d=1,
+         target_team=-1, spot=(0.0, 0.0)):
+    w = world(team, 1.0, ball, mates, opps, ball_vel=ball_vel)
+    return Situation.build(FIELD, w, game(1.0, command, target_team, spot), team, d)
+
+
+@pytest.mark.parametrize("robot", [OMNI3, ONEHEAD], ids=["omni3", "onehead"])
+def test_shoot_uses_least_rotation_kicker(robot):
+    kl = KickerLayout.from_config(robot)
+    sit = _sit((3.0, 0.0), opps=[[-3.0, 3.0]])
+    pose = np.array([2.5, 0.0, math.radians(100.0)])  # behind the ball, kicker 0 turned away
+    it = BEHAVIOURS["shoot"](sit, pose, kl, BehaviourArgs())
+    choice = kl.select(pose[2], 0.0)
+    assert it.kicker == choice.kicker
+    rot = abs(math.remainder(it.target[2] - pose[2], 2 * math.pi))
+    if robot is OMNI3:
+        assert it.kicker == 2 and math.degrees(rot) == pytest.approx(20.0, abs=1e-6)
+    else:
+        assert it.kicker == 0 and math.degrees(rot) == pytest.approx(100.0, abs=1e-6)
+
+
+def test_shoot_kicks_when_ball_in_mouth_and_aligned():
+    kl = KickerLayout.from_config(OMNI3)
+    sit = _sit((3.0, 0.0), opps=[[-3.0, 3.0]])
+    contact = kl.body_radius + 0.11 + 0.01
+    # kicker 1 (120 deg) faces +x: heading -120 deg, robot just behind the ball
+    pose = np.array([3.0 - contact, 0.0, math.radians(-120.0)])
+    it = BEHAVIOURS["shoot"](sit, pose, kl, BehaviourArgs())
+    assert it.kick == (1, kl.speed_max)
+    it = BEHAVIOURS["shoot"](sit, pose, kl, BehaviourArgs(kick_allowed=False))
+    assert it.kick is None
+
+
+def test_go_to_ball_walks_round_from_the_wrong_side():
+    kl = KickerLayout.from_config(OMNI3)
+    sit = _sit((1.0, 0.0), opps=[[-3.0, 3.0]])
+    it = BEHAVIOURS["go_to_ball"](sit, np.array([1.8, 0.1, 0.0]), kl, BehaviourArgs())
+    assert it.avoid_ball and it.target[0] < 1.0 - 0.3
+
+
+def test_keep_goal_stays_in_goal_and_intercept_on_path():
+    kl = KickerLayout.from_config(OMNI3)
+    sit = _sit((-3.0, 2.0), ball_vel=(-3.0, -1.0))
+    it = BEHAVIOURS["keep_goal"](sit, np.array([-5.6, 0.0, 0.0]), kl, BehaviourArgs())
+    assert it.target[0] == pytest.approx(-5.65) and abs(it.target[1]) <= 0.85
+    it = BEHAVIOURS["intercept"](sit, np.array([-4.0, 0.0, 0.0]), kl, BehaviourArgs())
+    # on the ball's line: y - 2 = (x + 3) / 3
+    assert it.target[1] - 2.0 == pytest.approx((it.target[0] + 3.0) / 3.0, abs=1e-6)
+
+
+def _brain(team=0, d=1, configs=None):
+    ids = range(4) if team == 0 else range(4, 8)
+    return TeamBrain(FIELD, configs or {r: OMNI3 for r in ids}, team=team, attack_direction=d)
+
+
+@pytest.mark.parametrize("command", ["KICKOFF", "FREEKICK", "CORNER", "PENALTY", "DROP_BALL"])
+def test_set_piece_distances(command):
+    spot = {"KICKOFF": (0.0, 0.0), "FREEKICK": (1.0, 1.0), "CORNER": (-5.8, 3.8),
+            "PENALTY": (-3.0, 0.0), "DROP_BALL": (0.5, -1.0)}[command]
+    brain = _brain()
+    w = world(0, 1.0, spot, MATES, OPPS)
+    asg = brain.decide(w, game(1.0, command, target_team=1, spot=spot))  # theirs
+    keep = {"KICKOFF": 1.3, "DROP_BALL": 1.0}.get(command, 2.0)
+    for a in asg:
+        assert a.behaviour == "set_piece" and a.kick_kicker == -1
+        if a.role != "goalkeeper":
+            assert np.hypot(*(a.target_fcs[:2] - spot)) >= keep - 1e-9
+        if command == "KICKOFF":
+            assert a.target_fcs[0] <= -0.3 + 1e-9
+    mine = _brain().decide(w, game(1.0, command, target_team=0, spot=spot))
+    taker = next(a for a in mine if a.role == "attacker")
+    if command != "DROP_BALL":
+        assert np.hypot(*(taker.target_fcs[:2] - spot)) < 0.6
+
+
+def test_stop_holds_position():
+    asg = _brain().decide(world(0, 1.0, (0.0, 0.0), MATES, OPPS), game(1.0, "STOP"))
+    for a in asg:
+        assert a.behaviour == "hold"
+        assert np.allclose(a.target_fcs, MATES[a.robot])
+
+
+def test_symmetry_mirrored_world_gives_mirrored_decisions():
+    """gh-5: the away team (attacking -x) in the point-reflected world decides the same."""
+    home, away = _brain(0, 1), TeamBrain(FIELD, {r: OMNI3 for r in range(4)}, 1, -1)
+    rng = np.random.default_rng(5)
+    for k in range(60):
+        t = k / 30
+        ball = rng.uniform([-5, -3], [5, 3])
+        mates = np.column_stack([rng.uniform(-5, 5, 4), rng.uniform(-3.5, 3.5, 4),
+                                 rng.uniform(-3, 3, 4)])
+        opps = rng.uniform([-5, -3.5], [5, 3.5], (4, 2))
+        w = world(0, t, ball, mates, opps, ball_vel=rng.normal(0, 1, 2))
+        a_home = home.decide(w, game(t))
+        a_away = away.decide(mirror_world(w, 1), game(t))
+        for h, a in zip(a_home, a_away, strict=True):
+            assert (h.role, h.behaviour, h.kick_kicker) == (a.role, a.behaviour, a.kick_kicker)
+            assert np.allclose(h.target_fcs[:2], -a.target_fcs[:2], atol=1e-9)
+            dth = math.remainder(h.target_fcs[2] + math.pi - a.target_fcs[2], 2 * math.pi)
+            assert abs(dth) < 1e-9
+        assert home.play_state == away.play_state
+
+
+def test_potential_field_avoids_obstacle_on_the_line():
+    """A robot drives past an obstacle sitting exactly on its path (a local minimum) and
+    never touches it."""
+    pose = np.array([[-2.0, 0.0, 0.0]])
+    goal = np.array([[2.0, 0.0, 0.0]])
+    obs = np.array([[0.0, 0.0]])
+    esc = EscapeState.zeros(1)
+    closest = np.inf
+    for _ in range(300):
+        out = plan(pose, goal, obs, 0.25, 0.25, (6.0, 4.0), escape=esc)
+        v = out.target_twist[0, :2] + 3.0 * (out.target[0, :2] - pose[0, :2])
+        pose[0, :2] += v / max(1.0, np.hypot(*v) / 2.5) / 30
+        closest = min(closest, float(np.hypot(*pose[0, :2])))
+    assert np.hypot(*(pose[0, :2] - goal[0, :2])) < 0.1
+    assert closest > 0.5  # two radii: no contact
+
+
+def test_potential_field_keeps_inside_limits_and_predicts_motion():
+    pose = np.array([[5.0, 0.0, 0.0]])
+    for _ in range(150):  # a goal outside the field: the virtual wall 0.6 m out stops it
+        out = plan(pose, [[9.0, 0.0, 0.0]], np.zeros((0, 2)), [], 0.25, (6.0, 4.0))
+        v = out.target_twist[0, :2] + 3.0 * (out.target[0, :2] - pose[0, :2])
+        pose[0, :2] += v / max(1.0, np.hypot(*v) / 2.5) / 30
+    assert 5.7 < pose[0, 0] < 6.6 - 0.25
+    # an opponent on the path that is leaving it: predicted clear, so little repulsion
+    still = plan([[0.0, 0.0, 0.0]], [[2.0, 0.0, 0.0]], [[0.8, 0.1]], 0.25, 0.25, (6.0, 4.0))
+    leaving = plan([[0.0, 0.0, 0.0]], [[2.0, 0.0, 0.0]], [[0.8, 0.1]], 0.25, 0.25, (6.0, 4.0),
+                   obstacle_vel=[[0.0, 3.0]])
+    push = [float(np.hypot(*(o.force[0] - [1.0, 0.0]))) for o in (still, leaving)]
+    assert push[1] < 0.1 * push[0]
+
+
+def test_runner_closed_loop_reaches_ball_and_shoots():
+    """Station brain + robot runner + PoseController on a kinematic robot: it gets behind
+    the ball and fires the kicker that needs least rotation, within 8 s."""
+    brain = _brain()
+    runner = BehaviourRunner(FIELD, OMNI3, 1, 0, 1)
+    ctl = PoseController(OMNI3, 1, 1 / 30)
+    pose = np.array([1.0, 1.5, 0.3])
+    vel = np.zeros(3)
+    ball = np.array([3.0, 0.5])
+    opps = [[-4.0, 3.0], [-4.0, -3.0], [-5.0, 0.0], [-3.0, 0.0]]
+    kick = None
+    for k in range(240):
+        t = k / 30
+        mates = [MATES[0], pose.tolist(), MATES[2], [-3.0, 2.0, 0.0]]
+        w = world(0, t, ball, mates, opps)
+        a = brain.decide(w, game(t))[1]
+        cmd = runner.step(a, pose, w)
+        if cmd.kick is not None:
+            kick = cmd.kick
+            break
+        out = ctl.step(pose[None], vel[None], cmd.target[None], cmd.target_twist[None])
+        vel = np.array([*out.command_xy[0], out.command_omega[0]])
+        pose = pose + vel / 30
+    assert kick is not None, (pose, a.behaviour)
+    assert kick[1] == pytest.approx(8.0)
+
+
+def test_errors():
+    with pytest.raises(StrategyError, match="attack_direction"):
+        TeamBrain(FIELD, {0: OMNI3}, 0, attack_direction=0)
+    brain = _brain()
+    with pytest.raises(StrategyError, match="team 1"):
+        brain.decide(world(1, 0.0, (0, 0), MATES, OPPS), game(0.0))
+
+
+def _cycle_8(brains, runners, worlds, g):
+    for b, tr, w in zip(brains, runners, worlds, strict=True):
+        asg = b.decide(w, g)
+        tr.step(asg, {m.robot: m.pose_fcs for m in w.teammates}, w, g)
+
+
+def test_full_ai_cycle_cost_for_8_robots():
+    """Both teams' brains and runners (4 + 4 robots): report the cost; the target is 1 ms."""
+    brains = [_brain(0, 1), _brain(1, -1)]
+    runners = [TeamRunner([BehaviourRunner(FIELD, OMNI3, r, 0, 1) for r in range(4)]),
+               TeamRunner([BehaviourRunner(FIELD, OMNI3, r, 1, -1) for r in range(4, 8)])]
+    w0 = world(0, 1.0, (1.0, 0.5), MATES, OPPS)
+    w1 = world(1, 1.0, (1.0, 0.5), [[-o[0] * 0 + o[0], o[1], 0.0] for o in OPPS],
+               [m[:2] for m in MATES], mate_ids=range(4, 8))
+    g = game(1.0)
+    for _ in range(20):
+        _cycle_8(brains, runners, [w0, w1], g)
+    times = []
+    for _ in range(200):
+        t0 = time.perf_counter()
+        _cycle_8(brains, runners, [w0, w1], g)
+        times.append(time.perf_counter() - t0)
+    med = float(np.median(times))
+    print(f"full AI cycle, 8 robots: median {med * 1e3:.3f} ms")
+    assert med < 3e-3  # generous on a shared 2-core machine; benchmarks/teamplay.py reports
