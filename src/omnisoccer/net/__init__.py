@@ -7,6 +7,7 @@ Message types live in ``omnisoccer.net.messages`` (import it directly).
     channel:    Channel, Received, team_channel, team_codec
     transports: InProcessNetwork, InProcessEndpoint, UdpEndpoint, Endpoint, TransportError
     faults:     FaultConfig, FaultInjector, FaultConfigError
+    liveness:   PeerTable, PeerEvent, LivenessError
     refbox:     RefBoxClient, RefBoxClientConfig, RefBoxCommand, Command, RefereeState,
                 NulFramer, parse_command, parse_legacy, apply_command, game_state_message,
                 RefBoxEmulator, WorldState, WsRobot, WsBall, WsObstacle, WorldStateValidator
@@ -15,6 +16,7 @@ Message types live in ``omnisoccer.net.messages`` (import it directly).
 from omnisoccer.net.channel import Channel, Received, team_channel, team_codec
 from omnisoccer.net.codec import Codec, CodecError, CodecLimits, codec_for, wire
 from omnisoccer.net.faults import FaultConfig, FaultConfigError, FaultInjector
+from omnisoccer.net.liveness import LivenessError, PeerEvent, PeerTable
 from omnisoccer.net.refbox import (
     RefBoxClient,
     RefBoxClientConfig,
@@ -71,8 +73,9 @@ __all__ = [  # noqa: RUF022 - grouped, not sorted
     # channel and transports
     "Channel", "Received", "team_channel", "team_codec",
     "Endpoint", "InProcessEndpoint", "InProcessNetwork", "TransportError", "UdpEndpoint",
-    # faults
+    # faults and liveness
     "FaultConfig", "FaultConfigError", "FaultInjector",
+    "LivenessError", "PeerEvent", "PeerTable",
     # refbox protocol and game state
     "Command", "NulFramer", "Phase", "Play", "RefBoxCommand", "RefBoxProtocolError",
     "RefereeState", "apply_command", "parse_command", "parse_legacy",
