@@ -46,7 +46,8 @@ class CodecLimits:
     """Hard limits applied while decoding (and checked while encoding).
 
     Attributes:
-        max_packet_bytes: largest body accepted (bytes); 65,507 is the UDP/IPv4 payload limit.
+        max_packet_bytes: largest body accepted (bytes): the 65,507-byte UDP/IPv4 payload limit
+            less the 49 bytes of a signed frame's header and tag.
         max_str_len: longest string (characters).
         max_bin_len: largest numpy array payload (bytes).
         max_array_len: longest msgpack array (items).
@@ -54,7 +55,7 @@ class CodecLimits:
         max_depth: deepest nesting of a registered type (containers and dataclasses).
     """
 
-    max_packet_bytes: int = 65_507
+    max_packet_bytes: int = 65_458
     max_str_len: int = 4_096
     max_bin_len: int = 32_768
     max_array_len: int = 4_096
