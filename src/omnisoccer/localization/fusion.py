@@ -36,6 +36,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -93,17 +94,29 @@ def compose(x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float6
     return np.array([x[0] + c * u[0] - s * u[1], x[1] + s * u[0] + c * u[1], wrap_pi(x[2] + u[2])])
 
 
-def _predict(x, p, u, q, dt, q_t, p_max):
+@numba.njit(cache=True)
+def _predict(x, p, u, q, dt, q_t, p_max):  # pragma: no cover - compiled
+    """One EKF prediction (see module docs); compiled, as the latency replay runs it ~20x."""
     c, s = np.cos(x[2]), np.sin(x[2])
-    f = np.array(
-        [[1.0, 0.0, -s * u[0] - c * u[1]], [0.0, 1.0, c * u[0] - s * u[1]], [0.0, 0.0, 1.0]]
-    )
-    g = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    f = np.eye(3)
+    f[0, 2] = -s * u[0] - c * u[1]
+    f[1, 2] = c * u[0] - s * u[1]
+    g = np.zeros((3, 3))
+    g[0, 0], g[0, 1], g[1, 0], g[1, 1], g[2, 2] = c, -s, s, c, 1.0
     # P' = F P F^T + G Q_u G^T + Q_t dt
-    p_new = f @ p @ f.T + g @ q @ g.T + np.diag(q_t * dt)
-    d = np.sqrt(np.minimum(np.diag(p_new), p_max) / np.maximum(np.diag(p_new), 1e-300))
-    p_new = p_new * np.outer(d, d)
-    return compose(x, u), p_new
+    p_new = f @ p @ f.T + g @ q @ g.T
+    for i in range(3):
+        p_new[i, i] += q_t[i] * dt
+    d = np.empty(3)
+    for i in range(3):
+        d[i] = np.sqrt(min(p_new[i, i], p_max[i]) / max(p_new[i, i], 1e-300))
+    for i in range(3):
+        for j in range(3):
+            p_new[i, j] *= d[i] * d[j]
+    th = x[2] + u[2]
+    th = np.pi - np.mod(np.pi - th, 2.0 * np.pi)
+    x_new = np.array([x[0] + c * u[0] - s * u[1], x[1] + s * u[0] + c * u[1], th])
+    return x_new, p_new
 
 
 class PoseEkf:

@@ -71,13 +71,11 @@ class DistanceMap:
         xs = np.arange(-hx, hx + resolution / 2, resolution)
         ys = np.arange(-hy, hy + resolution / 2, resolution)
         grid = np.empty((len(ys), len(xs)))
-        gx, gy = np.meshgrid(xs, np.zeros(1))
-        rows = max(1, 20000 // len(xs))
+        rows = max(1, 20000 // len(xs))  # chunks of ~20k points keep the temporaries small
         for j0 in range(0, len(ys), rows):
             yy = ys[j0 : j0 + rows]
             pts = np.stack(np.broadcast_arrays(xs[None, :], yy[:, None]), axis=-1)
             grid[j0 : j0 + rows] = geometry.distance_to_lines(pts)
-        del gx, gy
         return cls(np.ascontiguousarray(grid), float(xs[0]), float(ys[0]), float(resolution))
 
     def distance(self, points_fcs: ArrayLike) -> NDArray[np.float64]:

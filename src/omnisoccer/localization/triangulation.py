@@ -31,6 +31,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -126,21 +127,32 @@ def _bearing_jacobian(pose: NDArray, posts: NDArray) -> tuple[NDArray, NDArray]:
     return pred, jac
 
 
-def _refine(
-    pose: NDArray, bearings: NDArray, posts: NDArray, iters: int = 4
-) -> tuple[NDArray, float]:
-    """Gauss-Newton on the four bearing residuals; returns the pose and the RMS residual (rad)."""
+@numba.njit(cache=True)
+def _refine(pose, bearings, posts, iters=4):  # pragma: no cover - compiled
+    """Gauss-Newton on the four bearing residuals; returns the pose and the RMS residual (rad).
+
+    Compiled: it runs twice per camera frame (once per candidate).
+    """
     p = pose.copy()
-    for _ in range(iters):
-        pred, jac = _bearing_jacobian(p, posts)
-        res = wrap_pi(bearings - pred)
-        step, *_ = np.linalg.lstsq(jac, res, rcond=1e-9)
+    n = posts.shape[0]
+    jac = np.empty((n, 3))
+    res = np.empty(n)
+    for it in range(iters + 1):
+        for i in range(n):
+            dx, dy = posts[i, 0] - p[0], posts[i, 1] - p[1]
+            r2 = max(dx * dx + dy * dy, 1e-6)
+            e = bearings[i] - (np.arctan2(dy, dx) - p[2])
+            res[i] = np.pi - np.mod(np.pi - e, 2.0 * np.pi)
+            jac[i, 0], jac[i, 1], jac[i, 2] = dy / r2, -dx / r2, -1.0
+        if it == iters:
+            break
+        jtj = jac.T @ jac + np.eye(3) * 1e-9
+        step = np.linalg.solve(jtj, jac.T @ res)
         if not np.all(np.isfinite(step)) or np.hypot(step[0], step[1]) > 3.0:
             break
-        p = p + step
-        p[2] = wrap_pi(p[2])
-    res = wrap_pi(bearings - _bearing_jacobian(p, posts)[0])
-    return p, float(np.sqrt(np.mean(res * res)))
+        p += step
+        p[2] = np.pi - np.mod(np.pi - p[2], 2.0 * np.pi)
+    return p, np.sqrt(np.mean(res * res))
 
 
 def goal_posts_seen(field: FieldGeometry) -> NDArray[np.float64]:
@@ -175,6 +187,7 @@ def triangulate(
     pr = None if prior is None else np.asarray(prior, dtype=float)
     cands, _ = _candidates(b, posts)
     refined = [_refine(c, b, posts) for c in cands]
+    refined = [(r[0], float(r[1])) for r in refined]
     poses = np.array([r[0] for r in refined])
     res = np.array([r[1] for r in refined])
     k, ambiguous = _pick(poses, res, pr)

@@ -1,0 +1,80 @@
+"""The scripted course in the simulator: the issue's numbers (issue 4).
+
+A 15 s course runs by default (one collision, one kidnapping); the full 60 s course runs with
+``pytest -m slow``.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from omnisoccer.localization import CourseParams, run_course
+from omnisoccer.localization.course import ESTIMATORS
+
+
+@pytest.fixture(scope="module", params=["persia2003", "msl2024"])
+def short(request):
+    return run_course(CourseParams(preset=request.param, seconds=15.0, seed=1))
+
+
+def _check(res):
+    s = res.scores
+    assert res.collisions_s > 0.1 and res.slip_share > 0.02  # the course is aggressive
+    # free wheels drift at least 3x less than the slipping drive wheels
+    assert 3 * s["odometry_free_direct"].rmse_m <= s["odometry_drive"].rmse_m
+    # direct heading beats the differential one
+    assert (
+        s["odometry_free_direct"].heading_rmse_deg
+        < s["odometry_free_differential"].heading_rmse_deg
+    )
+    # fused: <= 5 cm and 1.5 deg RMS, never more than 25 cm outside collisions
+    assert s["fused"].rmse_m <= 0.05
+    assert s["fused"].heading_rmse_deg <= 1.5
+    assert s["fused"].max_error_outside_collisions_m <= 0.25
+    # kidnapped 3 m or more, relocalized within 2 s
+    assert res.kidnap_distance_m >= 3.0
+    assert res.relocalization_s <= 2.0
+    # 20 % of camera frames 0.5-3 m off move the (converged) estimate less than 10 cm
+    assert res.outlier_frames >= 0.1 * 30 * 15 * 0.5
+    assert res.outlier_shift_converged_m < 0.10
+    assert res.rejected_outliers > 0.9
+
+
+def test_short_course_meets_the_issue_numbers(short):
+    _check(short)
+
+
+def test_json_keys(short):
+    d = short.as_dict()
+    for name in ESTIMATORS:
+        assert set(d[name]) >= {"rmse_m", "heading_rmse_deg", "max_error_m"}
+        assert np.isfinite(d[name]["rmse_m"])
+    assert "relocalization_s" in d
+    json.dumps(d)
+
+
+def test_command_prints_one_json_object():
+    from omnisoccer.cli import app
+
+    out = CliRunner().invoke(app, ["localize", "--seconds", "3", "--seed", "2", "--json"])
+    assert out.exit_code == 0, out.output
+    d = json.loads(out.output.strip().splitlines()[-1])
+    assert set(ESTIMATORS) <= set(d) and "relocalization_s" in d
+    bad = CliRunner().invoke(app, ["localize", "--preset", "nowhere", "--seconds", "3"])
+    assert bad.exit_code != 0 and "nowhere" in bad.output
+
+
+def test_same_seed_same_result():
+    a = run_course(CourseParams(preset="persia2003", seconds=2.0, seed=7, kidnap_seconds=1.0))
+    b = run_course(CourseParams(preset="persia2003", seconds=2.0, seed=7, kidnap_seconds=1.0))
+    assert a.as_dict() == b.as_dict()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", ["persia2003", "msl2024"])
+def test_full_60_s_course(preset):
+    _check(run_course(CourseParams(preset=preset, seconds=60.0, seed=1)))
