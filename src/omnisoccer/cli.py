@@ -54,6 +54,7 @@ app.command("refbox")(refbox_cli)
 app.command("replay")(__import__("omnisoccer.logs.cli", fromlist=["replay"]).replay)
 app.command("match")(__import__("omnisoccer.match.cli", fromlist=["match"]).match)
 app.command("localize")(__import__("omnisoccer.localization.cli", fromlist=["x"]).localize)
+app.add_typer(__import__("omnisoccer.vision.cli", fromlist=["x"]).vision_app, name="vision")
 
 if __name__ == "__main__":
     app()

@@ -151,15 +151,15 @@ def score_frame(
         Detections(det.t, balls=tuple(false)), scene.camera_pose, geometry, 0.25
     )
     errors.false_balls_in_field.append(len(kept.balls))
-    # Goal posts.
+    # Goal posts: coloured goals with both posts in sight.
     for colour, (left, right) in tv.posts.items():
+        if colour not in ("yellow", "blue") or not (left.visible and right.visible):
+            continue
         g = next((gd for gd in det.goals if gd.colour == colour), None)
         for post, bearing in (
             (left, g.left_bearing if g else None),
             (right, g.right_bearing if g else None),
         ):
-            if not post.visible:
-                continue
             errors.post_dist.append(post.distance)
             errors.post_found.append(bearing is not None)
             errors.post_err.append(

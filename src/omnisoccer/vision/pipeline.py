@@ -193,27 +193,35 @@ class VisionPipeline:
             if not np.isfinite(self.scan_dist[blob[:, 0] % n, blob[:, 1]]).any():
                 continue  # wholly above the horizon: higher than the camera, not a ball
             ys, xs = self._window(blob[:, 0], blob[:, 1], pad=6)
-            win = self.colours.classify_pixels(image[ys, xs]) == C.ORANGE
-            if not win.any():
-                continue
-            w = self.solid_angle[ys, xs][win]
-            r = self.rays[ys, xs][win]
-            centre = (w[:, None] * r).sum(axis=0)
-            centre /= np.linalg.norm(centre)
-            if centre[2] >= -1e-3:  # at or above the horizon: no ball centre there
-                continue
-            depression = np.arcsin(-centre[2])
-            dist = (h - radius) / np.tan(depression)
-            omega = float(w.sum())
-            alpha = np.arccos(max(1.0 - omega / (2 * np.pi), -1.0))
-            alpha_exp = np.arcsin(min(radius / np.hypot(dist, h - radius), 1.0))
-            ratio = alpha / alpha_exp
-            lo, hi = p.ball_size_ratio
-            if not lo <= ratio <= hi:
-                continue
-            conf = float(np.clip(min(ratio, 1 / ratio) * 1.2, 0.0, 1.0))
-            found.append(BallDetection(float(np.arctan2(centre[1], centre[0])), float(dist), conf))
+            win = (self.colours.classify_pixels(image[ys, xs]) == C.ORANGE).astype(np.uint8)
+            count, lab = cv2.connectedComponents(win, connectivity=8)
+            for k in range(1, count):  # a ball and an orange thing behind it may share a blob
+                ball = self._ball_from_pixels(lab == k, ys, xs, radius, h)
+                if ball is not None:
+                    found.append(ball)
         return tuple(sorted(found, key=lambda b: -b.confidence))
+
+    def _ball_from_pixels(
+        self, win: NDArray, ys: slice, xs: slice, radius: float, h: float
+    ) -> BallDetection | None:
+        """A ball from one connected set of orange pixels, or None if it cannot be one."""
+        w = self.solid_angle[ys, xs][win]
+        r = self.rays[ys, xs][win]
+        centre = (w[:, None] * r).sum(axis=0)
+        centre /= np.linalg.norm(centre)
+        if centre[2] >= -1e-3:  # at or above the horizon: no ball centre there
+            return None
+        depression = np.arcsin(-centre[2])
+        dist = (h - radius) / np.tan(depression)
+        omega = float(w.sum())
+        alpha = np.arccos(max(1.0 - omega / (2 * np.pi), -1.0))
+        alpha_exp = np.arcsin(min(radius / np.hypot(dist, h - radius), 1.0))
+        ratio = alpha / alpha_exp
+        lo, hi = self.params.ball_size_ratio
+        if not lo <= ratio <= hi:
+            return None
+        conf = float(np.clip(min(ratio, 1 / ratio) * 1.2, 0.0, 1.0))
+        return BallDetection(float(np.arctan2(centre[1], centre[0])), float(dist), conf)
 
     # ------------------------------------------------------------------ goals
     def _goals(self, image: NDArray, cls: NDArray) -> tuple[GoalDetection, ...]:

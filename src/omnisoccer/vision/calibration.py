@@ -1,0 +1,291 @@
+"""The detection model's noise, measured on the real pipeline running on rendered frames.
+
+:func:`measure_calibration` renders random scenes (with spectators and orange clutter, sensor
+noise and blur), runs :class:`VisionPipeline` on them, scores it against truth
+(:mod:`omnisoccer.vision.evaluation`) and fits:
+
+* ball: distance sigma ``c0 + c1 d + c2 d^2`` (m), bearing sigma (rad), miss rate per distance,
+  the largest distance it is seen at, detection rate when partly hidden, false balls per frame
+  inside and outside the field;
+* goal posts: bearing sigma ``a0 + a1 d`` (rad), miss rate;
+* robots: distance sigma ``c0 + c1 d`` (m), bearing sigma (rad), miss rate, false ones per frame;
+* line points: error sigma ``c0 + c1 d`` (m), range, and the share of visible line points found.
+
+The result is data (:class:`NoiseCalibration`, JSON in ``detection-calibration.json`` beside this
+module); ``omnisoccer vision calibrate`` re-measures it.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, fields
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from omnisoccer.core.config import load_field
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.vision.evaluation import PipelineErrors, score_frame
+from omnisoccer.vision.mirror import load_camera
+from omnisoccer.vision.pipeline import VisionPipeline
+from omnisoccer.vision.render import OmniRenderer, RenderOptions
+from omnisoccer.vision.scene import make_clutter, random_scene
+from omnisoccer.vision.training import default_colour_table
+
+CALIBRATION_FILE = "detection-calibration.json"
+
+
+class CalibrationError(ValueError):
+    """A calibration file that is missing, malformed or has out-of-range values."""
+
+
+@dataclass(frozen=True)
+class NoiseCalibration:
+    """Measured detection noise (SI units, bearings rad). See the module docstring.
+
+    Distance-dependent quantities are tables: ``*_d`` bin centres (m) and the value per bin,
+    interpolated linearly and held flat beyond the ends. Sigmas are robust (1.4826 MAD).
+    """
+
+    ball_sigma_d: tuple[float, ...]
+    ball_sigma_m: tuple[float, ...]
+    ball_miss_d: tuple[float, ...]
+    ball_miss_p: tuple[float, ...]
+    ball_bearing_sigma: float
+    ball_range_max: float
+    ball_occluded_detect: float
+    ball_false_in_field: float
+    ball_false_outside: float
+    post_sigma_d: tuple[float, ...]
+    post_sigma_rad: tuple[float, ...]
+    post_miss: float
+    robot_sigma_d: tuple[float, ...]
+    robot_sigma_m: tuple[float, ...]
+    robot_bearing_sigma: float
+    robot_miss: float
+    robot_false: float
+    line_sigma_d: tuple[float, ...]
+    line_sigma_m: tuple[float, ...]
+    line_range_max: float
+    line_keep: float
+    line_points_max: int
+    frames: int
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name == "source":
+                continue
+            v = getattr(self, f.name)
+            vals = v if isinstance(v, tuple) else (v,)
+            if not all(isinstance(x, int | float) and np.isfinite(x) for x in vals):
+                raise CalibrationError(f"NoiseCalibration.{f.name} = {v!r}: must be finite numbers")
+        for d, y in (
+            ("ball_sigma_d", "ball_sigma_m"),
+            ("ball_miss_d", "ball_miss_p"),
+            ("post_sigma_d", "post_sigma_rad"),
+            ("robot_sigma_d", "robot_sigma_m"),
+            ("line_sigma_d", "line_sigma_m"),
+        ):
+            if len(getattr(self, d)) != len(getattr(self, y)) or not getattr(self, d):
+                raise CalibrationError(
+                    f"NoiseCalibration.{d} and .{y}: need equal, non-empty tables"
+                )
+
+    @staticmethod
+    def _table(d: NDArray | float, xs: tuple, ys: tuple) -> NDArray:
+        return np.interp(np.asarray(d, dtype=float), xs, ys)
+
+    def ball_sigma(self, d: NDArray | float) -> NDArray:
+        """Ball ground-distance sigma (m) at distance ``d`` (m)."""
+        return np.maximum(self._table(d, self.ball_sigma_d, self.ball_sigma_m), 1e-3)
+
+    def ball_miss_rate(self, d: NDArray | float) -> NDArray:
+        """Probability (0-1) that a visible ball at ``d`` (m) is not reported."""
+        return np.clip(self._table(d, self.ball_miss_d, self.ball_miss_p), 0.0, 1.0)
+
+    def post_sigma(self, d: NDArray | float) -> NDArray:
+        """Goal-post bearing sigma (rad) at distance ``d`` (m)."""
+        return np.maximum(self._table(d, self.post_sigma_d, self.post_sigma_rad), 1e-5)
+
+    def robot_sigma(self, d: NDArray | float) -> NDArray:
+        """Robot distance sigma (m) at distance ``d`` (m)."""
+        return np.maximum(self._table(d, self.robot_sigma_d, self.robot_sigma_m), 1e-3)
+
+    def line_sigma(self, d: NDArray | float) -> NDArray:
+        """Line-point error sigma (m) at range ``d`` (m)."""
+        return np.maximum(self._table(d, self.line_sigma_d, self.line_sigma_m), 1e-3)
+
+    def save(self, path: str | Path) -> None:
+        """Write as JSON."""
+        Path(path).write_text(json.dumps(asdict(self), indent=2) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> NoiseCalibration:
+        """Read a calibration (default: the one shipped with the package)."""
+        if path is None:
+            res = resources.files("omnisoccer.vision").joinpath(CALIBRATION_FILE)
+            text, source = res.read_text(), CALIBRATION_FILE
+        else:
+            try:
+                text, source = Path(path).read_text(), str(path)
+            except OSError as err:
+                raise CalibrationError(f"{path}: cannot read: {err.strerror}") from None
+        try:
+            data = json.loads(text)
+            kw = {f.name: data[f.name] for f in fields(cls) if f.name in data}
+            kw = {k: tuple(v) if isinstance(v, list) else v for k, v in kw.items()}
+            return cls(**kw)
+        except json.JSONDecodeError as err:
+            raise CalibrationError(f"{source}: not valid JSON: {err}") from None
+        except TypeError as err:
+            raise CalibrationError(f"{source}: missing or unknown key: {err}") from None
+
+
+def _binned_sigma(
+    x: NDArray, err: NDArray, edges: NDArray, signed: bool = True
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Robust sigma (1.4826 MAD; for unsigned errors 1.4826 median) per bin of ``x``."""
+    idx = np.digitize(x, edges) - 1
+    xs, ys = [], []
+    for k in range(len(edges) - 1):
+        e = err[(idx == k) & np.isfinite(err)]
+        if e.size >= 5:
+            mad = np.median(np.abs(e - np.median(e))) if signed else np.median(np.abs(e))
+            xs.append(float(np.mean(x[idx == k])))
+            ys.append(float(1.4826 * mad))
+    return (tuple(xs), tuple(ys)) if xs else ((1.0,), (0.01,))
+
+
+def _binned_rate(
+    x: NDArray, hit: NDArray, edges: NDArray
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    idx = np.digitize(x, edges) - 1
+    xs, ys = [], []
+    for k in range(len(edges) - 1):
+        m = idx == k
+        if m.sum() >= 5:
+            xs.append(float(np.mean(x[m])))
+            ys.append(float(np.mean(hit[m])))
+    return (tuple(xs), tuple(ys)) if xs else ((1.0,), (0.0,))
+
+
+def _robust_sigma(e: NDArray) -> float:
+    e = e[np.isfinite(e)]
+    return float(1.4826 * np.median(np.abs(e - np.median(e)))) if e.size else 0.01
+
+
+EDGES = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.5, 8.0, 10.0, 14.0])
+
+
+def fit_calibration(
+    errors: PipelineErrors, line_candidates: int, line_points_max: int, source: str = ""
+) -> NoiseCalibration:
+    """Fit a :class:`NoiseCalibration` to collected pipeline errors.
+
+    Args:
+        errors: errors of the pipeline on rendered frames.
+        line_candidates: how many true line points the frames held within line range
+            (visible ones), so ``line_keep`` = found / candidates.
+        line_points_max: the pipeline's per-frame line point cap.
+        source: a note on how it was measured.
+    """
+    a = errors.arrays()
+    found = a["ball_found"].astype(bool)
+    d_found = a["ball_dist"][found]
+    ball_sd, ball_sm = _binned_sigma(d_found, a["ball_dist_err"][found], EDGES)
+    miss_d, miss_p = _binned_rate(a["ball_dist"], (~found).astype(float), EDGES)
+    be = a["ball_bearing_err"][found]
+    occl = a["ball_occluded_found"]
+    pf = a["post_found"].astype(bool)
+    post_d, post_s = _binned_sigma(a["post_dist"][pf], a["post_err"][pf], EDGES)
+    rf = a["robot_found"].astype(bool)
+    rob_d, rob_s = _binned_sigma(a["robot_dist"][rf], a["robot_dist_err"], EDGES)
+    rbe = a["robot_bearing_err"]
+    line_d, line_s = _binned_sigma(
+        a["line_range"], a["line_err"], np.arange(0.0, 6.01, 0.5), signed=False
+    )
+    n_lines = int(a["line_counts"].sum())
+    return NoiseCalibration(
+        ball_sigma_d=ball_sd,
+        ball_sigma_m=ball_sm,
+        ball_miss_d=miss_d,
+        ball_miss_p=miss_p,
+        ball_bearing_sigma=_robust_sigma(be),
+        ball_range_max=float(np.percentile(d_found, 99)) if d_found.size else 0.0,
+        ball_occluded_detect=float(occl.mean()) if occl.size else 0.0,
+        ball_false_in_field=float(a["false_balls_in_field"].mean()),
+        ball_false_outside=float(a["false_balls"].mean() - a["false_balls_in_field"].mean()),
+        post_sigma_d=post_d,
+        post_sigma_rad=post_s,
+        post_miss=float((~pf).mean()) if pf.size else 0.0,
+        robot_sigma_d=rob_d,
+        robot_sigma_m=rob_s,
+        robot_bearing_sigma=_robust_sigma(rbe),
+        robot_miss=float((~rf).mean()) if rf.size else 0.0,
+        robot_false=float(a["robot_false"].mean()),
+        line_sigma_d=line_d,
+        line_sigma_m=line_s,
+        line_range_max=float(np.percentile(a["line_range"], 99)) if n_lines else 0.0,
+        line_keep=float(min(1.0, n_lines / max(line_candidates, 1))),
+        line_points_max=int(line_points_max),
+        frames=int(errors.frames),
+        source=source,
+    )
+
+
+def measure_calibration(
+    rng: np.random.Generator,
+    n_frames: int = 300,
+    field: str = "persia2003",
+    camera: str = "omni3",
+    options: RenderOptions | None = None,
+) -> tuple[NoiseCalibration, PipelineErrors]:
+    """Render ``n_frames`` random scenes, run the pipeline, fit the detection noise.
+
+    Args:
+        rng: random generator (scenes, clutter, image noise).
+        n_frames: frames to render.
+        field, camera: presets.
+        options: image degradations (default: noise 3, blur 0.5 px).
+
+    Returns:
+        The fitted calibration and the raw errors.
+    """
+    from omnisoccer.vision.model import visible_line_points
+
+    cfg = load_field(field)
+    geometry = FieldGeometry(cfg)
+    cam = load_camera(camera)
+    renderer = OmniRenderer(cam, geometry, make_clutter(geometry, rng))
+    pipeline = VisionPipeline(cam, default_colour_table(field, camera), cfg)
+    opts = options or RenderOptions(noise_sigma=3.0, blur_sigma_px=0.5)
+    errors = PipelineErrors()
+    line_range = _line_range(pipeline)
+    candidates = 0
+    for i in range(n_frames):
+        scene = random_scene(
+            geometry, rng, n_robots=int(rng.integers(2, 8)), ball_range=(0.5, 11.0)
+        )
+        frame = renderer.render(scene, opts, rng)
+        score_frame(
+            errors,
+            pipeline.process(frame.image, t=float(i)),
+            scene,
+            geometry,
+            cam.body_mask_distance,
+        )
+        candidates += len(visible_line_points(scene, geometry, line_range, cam.body_mask_distance))
+    note = (
+        f"{n_frames} frames, {field}/{camera}, "
+        f"noise {opts.noise_sigma}, blur {opts.blur_sigma_px} px"
+    )
+    return fit_calibration(errors, candidates, pipeline.params.max_line_points, note), errors
+
+
+def _line_range(pipeline: VisionPipeline) -> float:
+    """The largest floor distance (m) at which the pipeline looks for line points."""
+    d = np.where(pipeline.line_ok, pipeline.scan_dist, np.nan)
+    return float(np.nanmax(d))

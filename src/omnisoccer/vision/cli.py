@@ -1,0 +1,173 @@
+"""``omnisoccer vision ...``: render a frame, run the pipeline on an image, train, calibrate."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+vision_app = typer.Typer(
+    help="Omni-vision: synthetic camera, pipeline, detection model.", no_args_is_help=True
+)
+
+
+def _pose(text: str | None) -> np.ndarray | None:
+    if text is None:
+        return None
+    try:
+        pose = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise typer.BadParameter(f"pose {text!r}: expected x,y,theta (m, m, rad)") from None
+    if pose.shape != (3,):
+        raise typer.BadParameter(f"pose {text!r}: expected x,y,theta (m, m, rad)")
+    return pose
+
+
+@vision_app.command()
+def render(
+    preset: Annotated[str, typer.Option(help="field preset")] = "persia2003",
+    camera: Annotated[str, typer.Option(help="camera preset")] = "omni3",
+    out: Annotated[Path, typer.Option(help="output image")] = Path("frame.png"),
+    seed: Annotated[int, typer.Option(help="random seed of the scene and the noise")] = 1,
+    pose: Annotated[
+        str | None, typer.Option(help="camera robot pose x,y,theta (m, m, rad)")
+    ] = None,
+    noise: Annotated[float, typer.Option(help="sensor noise sigma (0-255 units)")] = 3.0,
+    blur: Annotated[float, typer.Option(help="blur sigma (px)")] = 0.5,
+    brightness: Annotated[float, typer.Option(help="lighting gain")] = 1.0,
+    clutter: Annotated[
+        bool, typer.Option(help="spectators and orange things outside the field")
+    ] = True,
+    annotate_out: Annotated[
+        Path | None, typer.Option("--annotate", help="also run the pipeline, draw here")
+    ] = None,
+) -> None:
+    """Render one synthetic omni frame of a random scene."""
+    from dataclasses import replace
+
+    from omnisoccer.core.config import load_field
+    from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.vision.annotate import annotate, save_image
+    from omnisoccer.vision.mirror import load_camera
+    from omnisoccer.vision.render import OmniRenderer, RenderOptions
+    from omnisoccer.vision.scene import make_clutter, random_scene
+
+    rng = np.random.default_rng(seed)
+    cfg = load_field(preset)
+    geometry = FieldGeometry(cfg)
+    cam = load_camera(camera)
+    items = make_clutter(geometry, rng) if clutter else ()
+    scene = random_scene(geometry, rng, ball_range=(0.8, 5.0))
+    p = _pose(pose)
+    if p is not None:
+        scene = replace(scene, camera_pose=p)
+    frame = OmniRenderer(cam, geometry, items).render(
+        scene, RenderOptions(noise_sigma=noise, blur_sigma_px=blur, brightness=brightness), rng
+    )
+    save_image(out, frame.image)
+    typer.echo(f"wrote {out} (camera at {np.round(scene.camera_pose, 2).tolist()})")
+    if annotate_out is not None:
+        from omnisoccer.vision.filters import reject_outside_field
+        from omnisoccer.vision.pipeline import VisionPipeline
+        from omnisoccer.vision.training import default_colour_table
+
+        det = VisionPipeline(cam, default_colour_table(preset, camera), cfg).process(frame.image)
+        det = reject_outside_field(det, scene.camera_pose, geometry)
+        save_image(annotate_out, annotate(frame.image, det, cam))
+        typer.echo(f"wrote {annotate_out}")
+
+
+@vision_app.command()
+def detect(
+    image: Annotated[Path, typer.Argument(help="RGB omni image (png, jpg, ...)")],
+    annotate_out: Annotated[
+        Path | None, typer.Option("--annotate", help="draw what was found here")
+    ] = None,
+    preset: Annotated[str, typer.Option(help="field preset")] = "persia2003",
+    camera: Annotated[str, typer.Option(help="camera preset")] = "omni3",
+    colours: Annotated[
+        Path | None, typer.Option(help="colour table (.npz); default: the trained one")
+    ] = None,
+    pose: Annotated[
+        str | None, typer.Option(help="known pose x,y,theta: drop detections outside")
+    ] = None,
+) -> None:
+    """Run the vision pipeline on an image; print the detections as JSON."""
+    from omnisoccer.core.config import load_field
+    from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.vision.annotate import annotate, load_image, save_image
+    from omnisoccer.vision.colour import ColourTable
+    from omnisoccer.vision.filters import reject_outside_field
+    from omnisoccer.vision.mirror import load_camera
+    from omnisoccer.vision.pipeline import VisionPipeline
+    from omnisoccer.vision.training import default_colour_table
+
+    cfg = load_field(preset)
+    cam = load_camera(camera)
+    table = ColourTable.load(colours) if colours else default_colour_table(preset, camera)
+    img = load_image(image)
+    det = VisionPipeline(cam, table, cfg).process(img)
+    p = _pose(pose)
+    if p is not None:
+        det = reject_outside_field(det, p, FieldGeometry(cfg))
+    summary = {
+        "balls": [asdict(b) for b in det.balls],
+        "goals": [asdict(g) for g in det.goals],
+        "obstacles": [asdict(o) for o in det.obstacles],
+        "line_points": len(det.line_points_rcs),
+    }
+    typer.echo(json.dumps(summary, indent=1))
+    if annotate_out is not None:
+        save_image(annotate_out, annotate(img, det, cam))
+        typer.echo(f"wrote {annotate_out}")
+
+
+@vision_app.command("train-colours")
+def train_colours(
+    out: Annotated[Path, typer.Option(help="output colour table")] = Path("colours.npz"),
+    preset: Annotated[str, typer.Option(help="field preset")] = "persia2003",
+    camera: Annotated[str, typer.Option(help="camera preset")] = "omni3",
+    frames: Annotated[int, typer.Option(min=1, help="rendered frames to train on")] = 10,
+    seed: Annotated[int, typer.Option()] = 2003,
+) -> None:
+    """Train a colour table on rendered frames and save it."""
+    from omnisoccer.core.config import load_field
+    from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.vision.mirror import load_camera
+    from omnisoccer.vision.render import OmniRenderer
+    from omnisoccer.vision.scene import make_clutter
+    from omnisoccer.vision.training import train_colour_table
+
+    rng = np.random.default_rng(seed)
+    geometry = FieldGeometry(load_field(preset))
+    renderer = OmniRenderer(load_camera(camera), geometry, make_clutter(geometry, rng))
+    train_colour_table(renderer, rng, frames).save(out)
+    typer.echo(f"wrote {out}")
+
+
+@vision_app.command()
+def calibrate(
+    out: Annotated[Path, typer.Option(help="output calibration")] = Path(
+        "detection-calibration.json"
+    ),
+    frames: Annotated[int, typer.Option(min=10, help="rendered frames to measure on")] = 300,
+    preset: Annotated[str, typer.Option(help="field preset")] = "persia2003",
+    camera: Annotated[str, typer.Option(help="camera preset")] = "omni3",
+    noise: Annotated[float, typer.Option(help="sensor noise sigma")] = 3.0,
+    blur: Annotated[float, typer.Option(help="blur sigma (px)")] = 0.5,
+    seed: Annotated[int, typer.Option()] = 2026,
+) -> None:
+    """Re-measure the detection model's noise from the pipeline on rendered frames."""
+    from omnisoccer.vision.calibration import measure_calibration
+    from omnisoccer.vision.render import RenderOptions
+
+    cal, _ = measure_calibration(
+        np.random.default_rng(seed), frames, preset, camera, RenderOptions(noise, blur)
+    )
+    cal.save(out)
+    typer.echo(json.dumps(asdict(cal)))
+    typer.echo(f"wrote {out}")
