@@ -24,6 +24,7 @@ import numpy as np
 
 INT64_MIN = -(2**63)
 INT64_MAX = 2**63 - 1
+MAX_DIM = 1 << 20  # largest array dimension accepted (items)
 _DTYPES: dict[Any, np.dtype] = {
     np.float64: np.dtype("<f8"),
     np.float32: np.dtype("<f4"),
@@ -197,12 +198,15 @@ def _compile_array(dtype: np.dtype, c: Constraint, path: str) -> tuple[Enc, Dec]
         if type(shape) is not list or len(shape) > 8:
             raise CodecError("schema", f"bad array shape {shape!r}", path)
         types_ok = list(map(type, shape)) == _INT_LISTS[len(shape)]
-        if not types_ok or (shape and min(shape) < 0):
+        if not types_ok or (shape and not 0 <= min(shape) <= max(shape) <= MAX_DIM):
             raise CodecError("schema", f"bad array shape {shape!r}", path)
         exact = shape == fixed
         if math.prod(shape) * size != len(data):
             raise CodecError("schema", f"{len(data)} data bytes for shape {shape}", path)
-        a = np.frombuffer(data, dtype=dtype).reshape(shape)  # read-only view: frozen data
+        try:
+            a = np.frombuffer(data, dtype=dtype).reshape(shape)  # read-only view: frozen data
+        except ValueError as e:  # e.g. zero-size arrays with absurd dimensions
+            raise CodecError("schema", f"cannot shape data as {shape}: {e}", path) from None
         if not dtype.isnative:
             a = a.astype(native)
         if kind == "b" and a.size and a.view(np.uint8).max() > 1:
