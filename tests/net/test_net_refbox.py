@@ -315,3 +315,32 @@ def test_emulator_main_runs_a_script_against_a_client(tmp_path) -> None:
     (c,) = summary["clients"]
     assert c["invalid"] == 0 and c["valid"] >= 8 and c["rate_hz"] >= 11.0
     assert state.phase is Phase.FIRST_HALF and state.last is Command.STOP and state.welcomed
+
+
+def test_legacy_client_and_a_failing_world_state_provider() -> None:
+    def broken() -> WorldState:
+        raise RuntimeError("world model not ready")
+
+    async def run() -> tuple[RefBoxClient, RefBoxClient]:
+        emu = RefBoxEmulator(port=0, welcome_team="")
+        port = await emu.start()
+        legacy = RefBoxClient(RefBoxClientConfig(port=port, legacy=True, legacy_cyan=False))
+        flaky = RefBoxClient(RefBoxClientConfig(port=port, worldstate_hz=20.0), broken)
+        tasks = [asyncio.create_task(c.run()) for c in (legacy, flaky)]
+        assert await emu.wait_for_clients(2, 3.0)
+        await emu.send_raw(b"1kKsa?")  # first half, kick-off magenta (us), cyan, start, goal
+        await asyncio.sleep(0.4)
+        for c in (legacy, flaky):
+            c.stop()
+        for t in tasks:
+            await t
+        await emu.close()
+        return legacy, flaky
+
+    legacy, flaky = asyncio.run(run())
+    assert [c.command.value for c in legacy.drain()] == [
+        "FIRST_HALF", "KICKOFF", "KICKOFF", "START", "GOAL"]  # fmt: skip
+    assert legacy.state.us.goals == 1 and legacy.state.play is Play.RUNNING
+    assert legacy.stats["legacy_unknown"] == 1
+    assert flaky.stats["worldstate_errors"] >= 4 and flaky.stats["disconnects"] == 0
+    assert flaky.connected is False and "world model not ready" in flaky.last_errors[0]

@@ -111,7 +111,8 @@ class RefBoxClient:
         state: the referee state after every command received so far.
         stats: counts: ``connects``, ``connect_failures``, ``disconnects``, ``commands``,
             ``bad_messages``, ``overflows``, ``queue_dropped``, ``worldstates_sent``,
-            ``worldstates_invalid``, ``legacy_unknown``.
+            ``worldstates_invalid``, ``worldstate_errors`` (the provider raised),
+            ``legacy_unknown``.
         last_errors: the schema errors of the last invalid world state.
     """
 
@@ -269,10 +270,15 @@ class RefBoxClient:
             await asyncio.sleep(max(0.0, next_t - now))
 
     def _send_world_state(self, writer: asyncio.StreamWriter) -> None:
-        ws = self._world_state() if self._world_state is not None else None
-        if ws is None:
+        try:
+            ws = self._world_state() if self._world_state is not None else None
+            if ws is None:
+                return
+            obj = ws.to_json() if isinstance(ws, WorldState) else dict(ws)
+        except Exception as e:  # a broken provider must not take the RefBox link down
+            self.stats["worldstate_errors"] += 1
+            self.last_errors = [f"world_state(): {type(e).__name__}: {e}"]
             return
-        obj = ws.to_json() if isinstance(ws, WorldState) else dict(ws)
         errors = self._validator.errors(obj)
         try:
             data = encode_worldstate(obj)
