@@ -60,8 +60,8 @@ class RefBoxClientConfig:
         host: RefBox address.
         port: RefBox TCP port (28097).
         team: our multicast address, the ``targetTeam`` value that means us.
-        team_name: ``teamName`` in the world state.
-        worldstate_hz: world-state rate (Hz), at least 10 as the league asks.
+        worldstate_hz: world-state rate (Hz), at least 10 as the league asks; the default 12.5
+            leaves a margin for scheduling jitter on a busy base station.
         backoff_initial_s: first reconnect delay (s).
         backoff_max_s: largest reconnect delay (s).
         connect_timeout_s: give up one connection attempt after this (s).
@@ -74,8 +74,7 @@ class RefBoxClientConfig:
     host: str = "127.0.0.1"
     port: int = REFBOX_PORT
     team: str = LOCALHOST_MULTICAST
-    team_name: str = "OMNI"
-    worldstate_hz: float = 10.0
+    worldstate_hz: float = 12.5
     backoff_initial_s: float = 0.1
     backoff_max_s: float = 5.0
     connect_timeout_s: float = 2.0
