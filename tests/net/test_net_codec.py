@@ -248,3 +248,23 @@ def test_encode_refuses_unregistered_and_wrong_values(codec: Codec) -> None:
     assert e.value.reason == "unregistered"
     with pytest.raises(CodecError):
         codec.encode(Point(np.array([1.0, 2.0, 3.0])))  # declared shape (2,)
+
+
+def test_hal_and_vision_types_travel_too() -> None:
+    """The simulator's network HAL can carry sensor frames, commands and detections as they are."""
+    from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+    from omnisoccer.vision.detections import BallDetection, Detections, GoalDetection
+
+    c = codec_for((SensorFrame, ActuatorCommand, Detections), first_id=100)
+    sf = SensorFrame(t=1.5, robot=2, drive_ticks=np.array([1, -2, 3]), free_ticks=np.arange(3),
+                     kicker_ready=np.array([True, False, True]), ball_in_mouth=-1)  # fmt: skip
+    cmd = ActuatorCommand(np.array([1.0, -2.5, 12.0]), kick=1, kick_speed=5.0)
+    det = Detections(t=1.4, balls=(BallDetection(0.3, 2.0),),
+                     goals=(GoalDetection("yellow", 0.1, 0.4),),
+                     line_points_rcs=np.arange(10.0).reshape(5, 2))  # fmt: skip
+    for msg in (sf, cmd, det):
+        out = c.decode(c.encode(msg))
+        assert type(out) is type(msg)
+    out = c.decode(c.encode(sf))
+    assert out.drive_ticks.dtype == np.int64 and out.kicker_ready.tolist() == [True, False, True]
+    assert c.decode(c.encode(det)).line_points_rcs.shape == (5, 2)
