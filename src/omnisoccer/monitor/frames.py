@@ -49,7 +49,7 @@ def _vec(value: ArrayLike | None, shape: tuple[int, ...], where: str, optional: 
             return None
         raise FrameError(f"{where}: required, got None")
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = np.array(value, dtype=float)  # a private, read-only copy
     except (TypeError, ValueError) as exc:
         raise FrameError(f"{where}: not numeric ({exc})") from None
     if len(shape) == 2 and shape[0] == -1 and arr.size == 0:
@@ -57,7 +57,9 @@ def _vec(value: ArrayLike | None, shape: tuple[int, ...], where: str, optional: 
     ok = arr.ndim == len(shape) and all(s in (-1, a) for s, a in zip(shape, arr.shape, strict=True))
     if not ok:
         raise FrameError(f"{where}: expected shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    finite = (all(map(math.isfinite, arr.tolist())) if arr.ndim == 1
+              else bool(np.isfinite(arr).all()))
+    if not finite:
         raise FrameError(f"{where}: contains NaN or inf")
     arr.setflags(write=False)
     return arr

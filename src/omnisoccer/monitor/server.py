@@ -169,10 +169,15 @@ class MonitorServer:
         self._last_publish = time.monotonic()
 
     def wants_frame(self) -> bool:
-        """Whether publishing now would reach anyone: a client is connected and at least one
-        client interval (1 / rate_hz) has passed since the last publish. Lets the loop skip
-        building frames nobody will see."""
-        return bool(self._clients) and time.monotonic() - self._last_publish >= 0.5 / self.rate_hz
+        """Whether publishing now would reach anyone: a client is connected, the server has
+        taken the last published frame, and half a client interval has passed since it was
+        published. Lets the loop skip building frames nobody will see (about one frame built
+        per frame sent; a frame waits at most one interval before it is sent)."""
+        if not self._clients:
+            return False
+        latest, enc = self._latest, self._encoded
+        taken = latest is None or (enc is not None and enc[0] == latest[0])
+        return taken and time.monotonic() - self._last_publish >= 0.5 / self.rate_hz
 
     def latest(self) -> MonitorFrame | None:
         """The last published frame."""
@@ -254,9 +259,12 @@ class MonitorServer:
     async def _broadcast(self) -> None:
         """Encode the newest frame once per tick and wake the clients."""
         image_seq, last_camera = 0, None
+        next_tick = time.monotonic()
         while not self._stopping:
             interval = min((c.interval for c in self._clients), default=1.0 / self.rate_hz)
-            await asyncio.sleep(interval)
+            # a fixed schedule (not sleep(interval) after the work) keeps the mean rate exact
+            next_tick = max(next_tick + interval, time.monotonic() - interval)
+            await asyncio.sleep(max(0.0, next_tick - time.monotonic()))
             latest = self._latest
             if not self._clients or latest is None:
                 continue
@@ -419,4 +427,5 @@ class MonitorServer:
             await ws.send_text(text)
             self.stats.sent += 1
             sent_seq = seq
-            next_at = time.monotonic() + client.interval * 0.9
+            # per-client schedule: at most 1/interval on average, jitter absorbed
+            next_at = max(next_at + client.interval, time.monotonic() - 0.5 * client.interval)

@@ -1,0 +1,116 @@
+"""Feed the monitor (and a log) from an in-process :class:`omnisoccer.match.Match`.
+
+Usage::
+
+    match = load_match(...)
+    mon = MonitorServer(field=FieldView.from_geometry(match.sim.field)).start()
+    with MatchRecorder("match.mcap", FieldView.from_geometry(match.sim.field)) as rec:
+        match.listeners.append(MatchMonitor(server=mon, recorder=rec))
+        match.run()
+
+:class:`MatchMonitor` is a match listener (called once per control tick). It builds a frame
+only when one is due: every ``1 / record_hz`` s of simulated time for the recorder, and when
+the server :meth:`~omnisoccer.monitor.MonitorServer.wants_frame` (a client connected and due).
+The match loop's own controls (pause, speed, restart, referee) stay with the loop that owns
+the match: it drains ``server.controls``.
+
+Truth (simulator) and belief (each agent's localizer, each team's fused world model) are read
+here side by side; nothing flows back into the match.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from omnisoccer.monitor.frames import MonitorFrame, RobotView
+
+_TEAM = ("home", "away")
+
+
+def frame_from_match(match: Any, *, paused: bool = False, speed: float = 1.0) -> MonitorFrame:
+    """The monitor frame of ``match`` now (world frame = home FCS, the simulator's frame).
+
+    Args:
+        match: an :class:`omnisoccer.match.Match` (duck-typed: ``sim``, ``referee``,
+            ``agents``, ``stations``).
+        paused / speed: the loop's state, shown on the page.
+    """
+    sim = match.sim
+    truth = sim.truth()
+    game = match.referee.game_state()
+    robots = []
+    counters = [0, 0]
+    for i, agent in enumerate(match.agents):
+        team = int(sim.team_of[i])
+        counters[team] += 1
+        cfg = sim.robot_configs[i]
+        a = agent.assignment
+        robots.append(RobotView(
+            robot_id=counters[team], team=_TEAM[team], preset=cfg.name,
+            kicker_angles_rcs=tuple(math.radians(d) for d in cfg.kickers.angles_deg),
+            pose_truth=truth.robot_poses[i], pose_belief=agent.localizer.estimate().pose,
+            role=getattr(a, "role", "") or "", behaviour=getattr(a, "behaviour", "") or "",
+            target=agent.motion.target, radius=float(cfg.radius),
+        ))
+    home_world = match.stations[0].world
+    ball_fused, conf, opponents = None, 0.0, np.zeros((0, 2))
+    if home_world is not None:
+        conf = float(np.clip(home_world.ball_confidence, 0.0, 1.0))
+        if conf > 0:
+            ball_fused = home_world.ball_pos_fcs
+        opp = [o.pos_fcs for o in home_world.opponents if o.confidence > 0.3]
+        if opp:
+            opponents = np.array(opp, dtype=float)
+    play_state = {
+        _TEAM[k]: (st.world.play_state if st.world is not None else "")
+        for k, st in enumerate(match.stations)
+    }
+    clock = max(0.0, match.referee.rules.half_seconds - float(game.time_remaining))
+    half = 2 if game.phase in ("second_half", "ended") else 1
+    referee = game.command
+    if game.target_team in (0, 1):
+        referee = f"{game.command}_{_TEAM[game.target_team].upper()}"
+    return MonitorFrame(
+        t=float(sim.t), score=(game.score_home, game.score_away), clock=clock, half=half,
+        referee=referee, play_state=play_state, field=sim.field.config.name,
+        robots=tuple(robots), ball_truth=truth.ball_pos, ball_fused=ball_fused,
+        ball_confidence=conf, opponents_fused=opponents, paused=paused, speed=speed,
+    )
+
+
+class MatchMonitor:
+    """A match listener that publishes to a monitor server and/or records to a log.
+
+    Args:
+        server: a started MonitorServer, or None.
+        recorder: a MatchRecorder, or None.
+        record_hz: frames per simulated second written to the recorder.
+    """
+
+    def __init__(self, server: Any = None, recorder: Any = None, record_hz: float = 30.0) -> None:
+        if not record_hz > 0:
+            raise ValueError(f"MatchMonitor.record_hz: expected > 0 Hz, got {record_hz}")
+        self.server = server
+        self.recorder = recorder
+        self.record_dt = 1.0 / record_hz
+        self._next_record = 0.0
+        self.frames_built = 0
+        self.paused = False
+        self.speed = 1.0
+
+    def __call__(self, match: Any) -> None:
+        t = float(match.sim.t)
+        record = self.recorder is not None and t >= self._next_record - 1e-9
+        show = self.server is not None and self.server.wants_frame()
+        if not (record or show):
+            return
+        frame = frame_from_match(match, paused=self.paused, speed=self.speed)
+        self.frames_built += 1
+        if record:
+            self.recorder.write(frame)
+            self._next_record = max(self._next_record + self.record_dt, t)
+        if show:
+            self.server.publish(frame)
