@@ -8,6 +8,7 @@ Message types live in ``omnisoccer.net.messages`` (import it directly).
     transports: InProcessNetwork, InProcessEndpoint, UdpEndpoint, Endpoint, TransportError
     faults:     FaultConfig, FaultInjector, FaultConfigError
     liveness:   PeerTable, PeerEvent, LivenessError
+    links:      StationLink, RobotLink, STATION_ID
     refbox:     RefBoxClient, RefBoxClientConfig, RefBoxCommand, Command, RefereeState,
                 NulFramer, parse_command, parse_legacy, apply_command, game_state_message,
                 RefBoxEmulator, WorldState, WsRobot, WsBall, WsObstacle, WorldStateValidator
@@ -16,6 +17,7 @@ Message types live in ``omnisoccer.net.messages`` (import it directly).
 from omnisoccer.net.channel import Channel, Received, team_channel, team_codec
 from omnisoccer.net.codec import Codec, CodecError, CodecLimits, codec_for, wire
 from omnisoccer.net.faults import FaultConfig, FaultConfigError, FaultInjector
+from omnisoccer.net.links import STATION_ID, RobotLink, StationLink
 from omnisoccer.net.liveness import LivenessError, PeerEvent, PeerTable
 from omnisoccer.net.refbox import (
     RefBoxClient,
@@ -76,6 +78,8 @@ __all__ = [  # noqa: RUF022 - grouped, not sorted
     # faults and liveness
     "FaultConfig", "FaultConfigError", "FaultInjector",
     "LivenessError", "PeerEvent", "PeerTable",
+    # links
+    "STATION_ID", "RobotLink", "StationLink",
     # refbox protocol and game state
     "Command", "NulFramer", "Phase", "Play", "RefBoxCommand", "RefBoxProtocolError",
     "RefereeState", "apply_command", "parse_command", "parse_legacy",
