@@ -18,7 +18,7 @@ module); ``omnisoccer vision calibrate`` re-measures it.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from importlib import resources
 from pathlib import Path
 
@@ -263,8 +263,7 @@ def measure_calibration(
     pipeline = VisionPipeline(cam, default_colour_table(field, camera), cfg)
     opts = options or RenderOptions(noise_sigma=3.0, blur_sigma_px=0.5)
     errors = PipelineErrors()
-    line_range = _line_range(pipeline)
-    candidates = 0
+    scenes = []
     for i in range(n_frames):
         scene = random_scene(
             geometry, rng, n_robots=int(rng.integers(2, 8)), ball_range=(0.5, 11.0)
@@ -277,15 +276,16 @@ def measure_calibration(
             geometry,
             cam.body_mask_distance,
         )
-        candidates += len(visible_line_points(scene, geometry, line_range, cam.body_mask_distance))
+        scenes.append(scene)
     note = (
         f"{n_frames} frames, {field}/{camera}, "
         f"noise {opts.noise_sigma}, blur {opts.blur_sigma_px} px"
     )
-    return fit_calibration(errors, candidates, pipeline.params.max_line_points, note), errors
-
-
-def _line_range(pipeline: VisionPipeline) -> float:
-    """The largest floor distance (m) at which the pipeline looks for line points."""
-    d = np.where(pipeline.line_ok, pipeline.scan_dist, np.nan)
-    return float(np.nanmax(d))
+    cal = fit_calibration(errors, 1, pipeline.params.max_line_points, note)
+    # line_keep: found line points per visible true line point within the fitted range.
+    candidates = sum(
+        len(visible_line_points(s, geometry, cal.line_range_max, cam.body_mask_distance))
+        for s in scenes
+    )
+    found = int(errors.arrays()["line_counts"].sum())
+    return replace(cal, line_keep=float(min(1.0, found / max(candidates, 1)))), errors

@@ -70,7 +70,7 @@ PALETTE = {
     Material.MARKER_MAGENTA: (215, 40, 175),
     Material.MARKER_CYAN: (40, 200, 215),
     Material.OWN_BODY: (60, 55, 50),
-    Material.BACKGROUND: (170, 170, 180),
+    Material.BACKGROUND: (105, 100, 118),  # hall walls and seats
     Material.SHIRT_ORANGE: (245, 115, 25),
     Material.SHIRT_RED: (190, 30, 35),
     Material.SHIRT_GREY: (110, 110, 110),

@@ -220,19 +220,22 @@ class OmniRenderer:
         t = ray_sphere(o, d, centre, scene.ball_radius)
         t = np.where(np.isfinite(t), t, 0.0)
         nz = np.clip((o[2] + t * d[:, 2] - centre[2]) / scene.ball_radius, -1, 1)
-        shade = 0.72 + 0.28 * nz  # lit from above: 0.44 at the bottom, 1.0 at the top
+        shade = 0.8 + 0.2 * nz  # lit from above: 0.6 at the bottom, 1.0 at the top
         sub = image[box.y0 : box.y1, box.x0 : box.x1]
         sub[m] = np.clip(sub[m] * shade[:, None], 0, 255).astype(np.uint8)
 
     def _add_noise(self, image: NDArray, sigma: float, rng: np.random.Generator) -> NDArray:
         H, W = image.shape[:2]
         if self._noise_tile is None:
-            # One 1-sigma noise field, reused at a random offset per frame (cheap per frame).
-            tile_rng = np.random.default_rng(rng.integers(2**63))
-            self._noise_tile = (tile_rng.standard_normal((H + 64, W + 64, 3)) * 64).astype(np.int16)
+            # One fixed 1-sigma noise field (x64), read at a random offset and sign per frame:
+            # cheap per frame, and the frame depends on ``rng`` alone.
+            tile = np.random.default_rng(0).standard_normal((H + 64, W + 64, 3)) * 64
+            self._noise_tile = tile.astype(np.int16)
         oy, ox = rng.integers(0, 64, size=2)
+        sign = 1 if rng.uniform() < 0.5 else -1
         noise = self._noise_tile[oy : oy + H, ox : ox + W]
-        noisy = image.astype(np.int16) + ((noise * round(sigma * 16)) >> 10).astype(np.int16)
+        scaled = ((noise * (sign * round(sigma * 16))) >> 10).astype(np.int16)
+        noisy = image.astype(np.int16) + scaled
         return np.clip(noisy, 0, 255).astype(np.uint8)
 
 

@@ -1,0 +1,36 @@
+"""Shared, session-scoped vision fixtures: one camera, field, renderer, pipeline."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from omnisoccer.core.config import FieldConfig, load_field
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.vision.mirror import OmniCamera, load_camera
+from omnisoccer.vision.pipeline import VisionPipeline
+from omnisoccer.vision.render import OmniRenderer
+from omnisoccer.vision.scene import make_clutter
+from omnisoccer.vision.training import default_colour_table
+
+
+@dataclass(frozen=True)
+class World:
+    config: FieldConfig
+    geometry: FieldGeometry
+    camera: OmniCamera
+    renderer: OmniRenderer
+    pipeline: VisionPipeline
+
+
+@pytest.fixture(scope="session")
+def world() -> World:
+    cfg = load_field("persia2003")
+    geometry = FieldGeometry(cfg)
+    cam = load_camera("omni3")
+    clutter = make_clutter(geometry, np.random.default_rng(11), n_people=30, orange_fraction=0.4)
+    renderer = OmniRenderer(cam, geometry, clutter)
+    pipeline = VisionPipeline(cam, default_colour_table(), cfg)
+    return World(cfg, geometry, cam, renderer, pipeline)

@@ -1,0 +1,143 @@
+"""The vision pipeline on rendered frames: the issue's numbers, false balls, bad images."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from omnisoccer.vision.colour import ImageError
+from omnisoccer.vision.evaluation import PipelineErrors, score_frame
+from omnisoccer.vision.filters import reject_outside_field
+from omnisoccer.vision.render import RenderOptions
+from omnisoccer.vision.scene import random_scene
+
+N_FRAMES = 150
+
+
+@pytest.fixture(scope="module")
+def errors(world) -> PipelineErrors:
+    """150 random scenes, ball within 0.5-6 m, sensor noise and blur, 30 spectators around
+    (40 % in orange) and 3 orange balls beside the field."""
+    rng = np.random.default_rng(4)
+    opts = RenderOptions(noise_sigma=3.0, blur_sigma_px=0.5)
+    err = PipelineErrors()
+    for i in range(N_FRAMES):
+        scene = random_scene(
+            world.geometry, rng, n_robots=int(rng.integers(2, 8)), ball_range=(0.5, 6.0)
+        )
+        frame = world.renderer.render(scene, opts, rng)
+        score_frame(err, world.pipeline.process(frame.image, t=i / 30), scene, world.geometry)
+    return err
+
+
+def test_ball_distance_within_3_percent_and_bearing_within_1_degree_up_to_4m(errors) -> None:
+    a = errors.arrays()
+    near = a["ball_dist"] <= 4.0
+    assert near.sum() >= 60
+    assert a["ball_found"][near].mean() >= 0.98
+    ok = near & a["ball_found"].astype(bool)
+    rel = np.abs(a["ball_dist_err"][ok] / a["ball_dist"][ok])
+    assert rel.max() < 0.03
+    assert np.degrees(np.abs(a["ball_bearing_err"][ok])).max() < 1.0
+
+
+def test_goal_post_bearings_within_half_a_degree(errors) -> None:
+    a = errors.arrays()
+    assert a["post_found"].size >= 100
+    assert a["post_found"].mean() >= 0.95
+    found = a["post_found"].astype(bool)
+    assert np.degrees(np.abs(a["post_err"][found])).max() < 0.5
+
+
+def test_95_percent_of_line_points_within_5cm(errors) -> None:
+    a = errors.arrays()
+    assert a["line_counts"].mean() > 100  # points per frame
+    assert np.mean(a["line_err"] <= 0.05) >= 0.95
+
+
+def test_orange_clutter_gives_false_balls_only_without_the_pose(errors) -> None:
+    a = errors.arrays()
+    assert np.mean(a["false_balls"] > 0) > 0.5  # the orange things outside are seen...
+    assert np.mean(a["false_balls_in_field"] > 0) < 0.01  # ...and dropped once the pose is known
+
+
+def test_robots_found_with_distance_and_bearing(errors) -> None:
+    a = errors.arrays()
+    assert a["robot_found"].mean() > 0.95
+    near = a["robot_dist"][a["robot_found"].astype(bool)] < 4.0
+    assert np.percentile(np.abs(a["robot_dist_err"][near]), 90) < 0.15  # m
+    assert np.degrees(np.percentile(np.abs(a["robot_bearing_err"]), 90)) < 2.0
+
+
+def test_team_markers_are_read(world) -> None:
+    from omnisoccer.vision.scene import Scene
+
+    scene = Scene(
+        camera_pose=[0.0, 0.0, 0.0],
+        ball_pos=None,
+        robots=[[2.0, 0.0, 0.0], [0.0, -2.5, 0.0]],
+        robot_teams=[0, 1],
+        robot_radius=[0.25, 0.25],
+        robot_height=[0.75, 0.75],
+    )
+    det = world.pipeline.process(world.renderer.render(scene).image)
+    by_bearing = sorted(det.obstacles, key=lambda o: o.bearing)
+    assert [o.team for o in by_bearing] == ["cyan", "magenta"]
+    assert [round(float(np.degrees(o.bearing))) for o in by_bearing] == pytest.approx(
+        [-90, 0], abs=2
+    )
+    assert [o.distance for o in by_bearing] == pytest.approx([2.5, 2.0], rel=0.05)
+    assert [o.width for o in by_bearing] == pytest.approx([0.5, 0.5], rel=0.25)
+
+
+def test_pipeline_is_deterministic(world) -> None:
+    rng = np.random.default_rng(8)
+    frame = world.renderer.render(
+        random_scene(world.geometry, rng), RenderOptions(noise_sigma=3), rng
+    )
+    a, b = world.pipeline.process(frame.image), world.pipeline.process(frame.image.copy())
+    assert a.balls == b.balls and a.goals == b.goals and a.obstacles == b.obstacles
+    assert np.array_equal(a.line_points_rcs, b.line_points_rcs)
+
+
+def test_images_through_a_video_file(world, tmp_path) -> None:
+    """Frames written to an MJPG video and read back with cv2.VideoCapture (JPEG artefacts)."""
+    import cv2
+
+    rng = np.random.default_rng(12)
+    scenes = [random_scene(world.geometry, rng, ball_range=(0.8, 3.0)) for _ in range(5)]
+    path = str(tmp_path / "clip.avi")
+    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (640, 480))
+    if not writer.isOpened():
+        pytest.skip("no MJPG encoder in this OpenCV build")
+    for s in scenes:
+        writer.write(cv2.cvtColor(world.renderer.render(s).image, cv2.COLOR_RGB2BGR))
+    writer.release()
+    cap = cv2.VideoCapture(path)
+    hits = 0
+    for s in scenes:
+        ok, bgr = cap.read()
+        assert ok
+        det = world.pipeline.process(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+        det = reject_outside_field(det, s.camera_pose, world.geometry)
+        x, y, _ = s.camera_pose
+        d_true = float(np.hypot(*(s.ball_pos[:2] - [x, y])))
+        hits += any(abs(b.distance - d_true) < 0.05 * d_true for b in det.balls)
+    cap.release()
+    assert hits >= 4
+
+
+@pytest.mark.parametrize(
+    ("image", "match"),
+    [
+        (np.zeros((480, 640), np.uint8), "shape"),
+        (np.zeros((480, 640, 3), np.float64), "dtype"),
+        (np.full((480, 640, 3), np.nan, np.float32), "NaN"),
+        (np.zeros((0, 0, 3), np.uint8), "empty"),
+        (np.zeros((480, 641, 3), np.uint8), "does not match"),
+    ],
+    ids=["grey", "float", "nan", "empty", "wrong-size"],
+)
+def test_malformed_image_gives_a_clear_error(world, image, match) -> None:
+    with pytest.raises(ImageError, match=match):
+        world.pipeline.process(image)

@@ -1,0 +1,142 @@
+"""Synthetic omni camera: geometry of what is drawn, occlusion, determinism, bad scenes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from omnisoccer.vision.materials import Material
+from omnisoccer.vision.render import RenderOptions
+from omnisoccer.vision.scene import Scene, SceneError, random_scene
+
+
+def _scene(**kw) -> Scene:
+    base = dict(
+        camera_pose=[0.0, 0.0, 0.0],
+        ball_pos=[2.0, 1.0, 0.11],
+        robots=np.zeros((0, 3)),
+        robot_teams=np.zeros(0, int),
+        robot_radius=np.zeros(0),
+        robot_height=np.zeros(0),
+    )
+    base.update(kw)
+    return Scene(**base)
+
+
+def test_ball_drawn_where_the_model_projects_it(world) -> None:
+    for pose, ball in (([0, 0, 0], [2.0, 1.0]), ([1, -2, 2.0], [-1.0, 1.5]), ([3, 3, -1], [5, 1])):
+        scene = _scene(camera_pose=pose, ball_pos=[*ball, 0.11])
+        frame = world.renderer.render(scene)
+        v, u = np.nonzero(frame.labels == Material.BALL)
+        assert u.size > 10
+        x, y, th = pose
+        rel = np.array(ball) - [x, y]
+        rcs = [
+            np.cos(th) * rel[0] + np.sin(th) * rel[1],
+            -np.sin(th) * rel[0] + np.cos(th) * rel[1],
+        ]
+        centre = world.camera.floor_to_pixels(np.array(rcs), 0.11)
+        assert np.hypot(u.mean() - centre[0], v.mean() - centre[1]) < 1.0  # px
+
+
+def test_line_pixels_lie_on_field_lines(world) -> None:
+    rng = np.random.default_rng(3)
+    r = world.renderer
+    for _ in range(3):
+        scene = random_scene(world.geometry, rng, n_robots=0)
+        frame = r.render(scene)
+        idx = np.flatnonzero(frame.labels.ravel() == Material.LINE)
+        assert idx.size > 100
+        floor = world.camera.pixels_to_floor(np.stack([idx % 640, idx // 640], 1).astype(float))
+        x, y, th = scene.camera_pose
+        c, s = np.cos(th), np.sin(th)
+        fcs = np.stack(
+            [x + c * floor[:, 0] - s * floor[:, 1], y + s * floor[:, 0] + c * floor[:, 1]], 1
+        )
+        d = world.geometry.distance_to_lines(fcs)
+        # Half the 5 cm line plus one 1 cm raster cell (marks are discs of 5 cm radius).
+        assert np.mean(d <= 0.025 + 0.015) > 0.98
+
+
+def test_robot_hides_the_ball_behind_it(world) -> None:
+    seen = world.renderer.render(_scene(ball_pos=[3.0, 0.0, 0.11]))
+    hidden = world.renderer.render(
+        _scene(
+            ball_pos=[3.0, 0.0, 0.11],
+            robots=[[1.5, 0.0, 0.0]],
+            robot_teams=[1],
+            robot_radius=[0.25],
+            robot_height=[0.75],
+        )
+    )
+    assert (seen.labels == Material.BALL).sum() > 20
+    assert (hidden.labels == Material.BALL).sum() == 0
+    assert (hidden.labels == Material.ROBOT).sum() > 500
+    assert (hidden.labels == Material.MARKER_CYAN).sum() > 50
+
+
+def test_goal_colours_and_own_body(world) -> None:
+    frame = world.renderer.render(_scene(camera_pose=[0.0, 0.0, 0.0]))
+    lab = frame.labels
+    # From the centre spot facing +x: blue goal (+x) at the image top, yellow at the bottom.
+    v_blue = np.nonzero(lab == Material.GOAL_BLUE)[0]
+    v_yellow = np.nonzero(lab == Material.GOAL_YELLOW)[0]
+    assert v_blue.size > 50 and v_yellow.size > 50
+    assert v_blue.mean() < world.camera.cy < v_yellow.mean()
+    assert lab[240, 320] == Material.OWN_BODY
+    assert lab[0, 0] == Material.NONE
+
+
+def test_render_is_deterministic_for_a_seed(world) -> None:
+    opts = RenderOptions(noise_sigma=4.0, blur_sigma_px=0.7, brightness=0.9)
+    scene = random_scene(world.geometry, np.random.default_rng(5))
+    a = world.renderer.render(scene, opts, np.random.default_rng(9)).image
+    b = world.renderer.render(scene, opts, np.random.default_rng(9)).image
+    c = world.renderer.render(scene, opts, np.random.default_rng(10)).image
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert a.shape == (480, 640, 3) and a.dtype == np.uint8
+
+
+def test_lighting_changes_brightness(world) -> None:
+    scene = random_scene(world.geometry, np.random.default_rng(6))
+    dark = world.renderer.render(scene, RenderOptions(brightness=0.6)).image
+    ref = world.renderer.render(scene).image
+    valid = world.renderer.valid_mask
+    assert dark[valid].mean() == pytest.approx(0.6 * ref[valid].mean(), rel=0.03)
+
+
+def test_noise_needs_an_rng(world) -> None:
+    with pytest.raises(ValueError, match="needs an rng"):
+        world.renderer.render(_scene(), RenderOptions(noise_sigma=2.0))
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"camera_pose": [0.0, 0.0]}, "camera_pose"),
+        ({"ball_pos": [np.nan, 0, 0.11]}, "NaN"),
+        (
+            {
+                "robots": [[0, 0, 0]],
+                "robot_teams": [2],
+                "robot_radius": [0.25],
+                "robot_height": [0.7],
+            },
+            "robot_teams",
+        ),
+        (
+            {
+                "robots": [[0, 0, 0]],
+                "robot_teams": [0],
+                "robot_radius": [-1],
+                "robot_height": [0.7],
+            },
+            "robot_radius",
+        ),
+    ],
+    ids=["short-pose", "nan-ball", "bad-team", "negative-radius"],
+)
+def test_bad_scenes_are_named(kw, match) -> None:
+    with pytest.raises(SceneError, match=match):
+        _scene(**kw)
