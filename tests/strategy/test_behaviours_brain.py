@@ -75,6 +75,9 @@ def test_keep_goal_stays_in_goal_and_intercept_on_path():
     it = BEHAVIOURS["intercept"](sit, np.array([-4.0, 0.0, 0.0]), kl, BehaviourArgs())
     # on the ball's line: y - 2 = (x + 3) / 3
     assert it.target[1] - 2.0 == pytest.approx((it.target[0] + 3.0) / 3.0, abs=1e-6)
+    # ... where robot (2.5 m/s) and ball (|v| = 3.16 m/s) arrive at the same time
+    tau = np.hypot(it.target[0] + 3.0, it.target[1] - 2.0) / np.hypot(3.0, 1.0)
+    assert np.hypot(it.target[0] + 4.0, it.target[1]) == pytest.approx(2.5 * tau, abs=1e-6)
 
 
 def _brain(team=0, d=1, configs=None):
@@ -187,6 +190,21 @@ def test_runner_closed_loop_reaches_ball_and_shoots():
         pose = pose + vel / 30
     assert kick is not None, (pose, a.behaviour)
     assert kick[1] == pytest.approx(8.0)
+
+
+def test_brain_deterministic():
+    """The same inputs give the same assignments (no hidden randomness or clock)."""
+    def run():
+        brain = _brain()
+        out = []
+        for k in range(90):
+            t = k / 30
+            w = world(0, t, (2.0 - 0.05 * k, 0.3), MATES, OPPS, ball_vel=(-1.5, 0.0))
+            asg = brain.decide(w, game(t))
+            out += [(a.role, a.behaviour, *a.target_fcs.round(12)) for a in asg]
+        return out
+
+    assert run() == run()
 
 
 def test_errors():

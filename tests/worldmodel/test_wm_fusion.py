@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from omnisoccer.net.messages import BallSighting, Observation, ObstacleSighting
-from omnisoccer.worldmodel import FusionError, FusionParams, StationFusion
+from omnisoccer.worldmodel import BallTracker, FusionError, FusionParams, StationFusion
 from tests.worldmodel.synthetic import make_scene, observe
 
 WARMUP = 15  # cycles (0.5 s) before scoring
@@ -17,12 +17,19 @@ def _run(seed: int, seconds: float = 12.0):
     scene = make_scene(rng, seconds)
     fusion = StationFusion(0, FusionParams.for_field(6.0, 4.0, 4))
     fused_err, single_err, counts, mate_as_opp = [], {r: [] for r in range(4)}, [], 0
+    own = [BallTracker() for _ in range(4)]  # each robot's own filter, for comparison
+    own_err: dict[int, list[float]] = {r: [] for r in range(4)}
     for i, t in enumerate(scene.t):
         obs = observe(scene, i, rng)
         for o in obs:
             fusion.add(o)
             for b in o.balls:
                 single_err[o.robot].append(float(np.hypot(*(b.pos_fcs - scene.ball[i]))))
+            b = o.balls[0] if o.balls else None
+            own[o.robot].update(o.t, None if b is None else tuple(b.pos_fcs),
+                                b.sigma if b else 0.1)
+            if i >= WARMUP and own[o.robot].initialised:
+                own_err[o.robot].append(float(np.hypot(*(own[o.robot].pos - scene.ball[i]))))
         w = fusion.step(float(t))
         if i < WARMUP:
             continue
@@ -31,15 +38,18 @@ def _run(seed: int, seconds: float = 12.0):
         for o in w.opponents:
             if np.min(np.linalg.norm(scene.mates[i, :, :2] - o.pos_fcs, axis=1)) < 0.3:
                 mate_as_opp += 1
-    return scene, np.array(fused_err), single_err, np.array(counts), mate_as_opp
+    return scene, np.array(fused_err), (single_err, own_err), np.array(counts), mate_as_opp
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3], ids=["seed1", "seed2", "seed3"])
 def test_fused_ball_beats_best_single_robot(seed):
-    _, fused, single, _, _ = _run(seed)
+    _, fused, (single, own_err), _, _ = _run(seed)
     best = min(np.median(v) for v in single.values() if len(v) > 50)
-    # gh-5: fused error at most 0.8x the best single robot's median error
+    # gh-5: fused error at most 0.8x the best single robot's median error (raw sightings)
     assert np.median(fused) <= 0.8 * best, (np.median(fused), best)
+    # ... and also against the best robot's own Kalman-filtered ball
+    best_filtered = min(np.median(v) for v in own_err.values())
+    assert np.median(fused) <= 0.8 * best_filtered, (np.median(fused), best_filtered)
     assert np.percentile(fused, 95) < 0.5  # metres: no lost track
 
 

@@ -20,6 +20,7 @@ Version history: v1, first version.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -57,7 +58,8 @@ def _arr(value: object, shape: tuple[int, ...], owner: str, name: str) -> NDArra
     a = np.array(value, dtype=np.float64)  # copy: a message never aliases its producer's arrays
     if a.shape != shape:
         raise MessageError(f"{owner}.{name}: shape {a.shape}, expected {shape}")
-    if not np.isfinite(a).all():
+    # the sum is finite iff every element is (barring overflow, which the full check catches)
+    if not math.isfinite(a.sum()) and not np.isfinite(a).all():
         raise MessageError(f"{owner}.{name}: not finite: {a.tolist()}")
     a.setflags(write=False)
     return a
@@ -303,8 +305,8 @@ class Assignment:
     | behaviour | str | behaviour name (see ``strategy.behaviours.BEHAVIOURS``) |
     | target_fcs | float64 (3,) (m, m, rad) | target pose the behaviour chose |
     | aim_fcs | float64 (2,) (m) | point the behaviour aims the ball at (goal, teammate) |
-    | kick_kicker | int | kicker to fire, -1 no kick request |
-    | kick_speed | float (m/s) | ball speed of the requested kick |
+    | kick_kicker | int | kicker lined up for a shot/pass: permission to kick; -1 none |
+    | kick_speed | float (m/s) | ball speed of the kick, 0 for the kicker's maximum |
     | mark | int | opponent track id to mark, -1 none |
     """
 

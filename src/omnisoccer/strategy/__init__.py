@@ -9,7 +9,7 @@ Role Engine
 Behaviours
     BEHAVIOURS, Intent, BehaviourArgs, goal_aim
 Trajectory
-    plan, FieldParams, PlanOutput, EscapeState
+    plan, plan_arrays, FieldParams, PlanOutput, EscapeState
 Frames
     Situation, to_attack, from_attack
 """
@@ -25,7 +25,7 @@ from omnisoccer.strategy.brain import (
     run_batch,
 )
 from omnisoccer.strategy.playstate import AiCore, AiCoreParams, PlayStateResult, ownership
-from omnisoccer.strategy.potential import EscapeState, FieldParams, PlanOutput, plan
+from omnisoccer.strategy.potential import EscapeState, FieldParams, PlanOutput, plan, plan_arrays
 from omnisoccer.strategy.roles import (
     ROLE_TABLE,
     ROLES,
@@ -67,6 +67,7 @@ __all__ = [  # noqa: RUF022 - grouped by topic (STYLE.md)
     "FieldParams",
     "PlanOutput",
     "plan",
+    "plan_arrays",
     # frames
     "Situation",
     "from_attack",

@@ -182,17 +182,31 @@ def pass_ball(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
 
 def intercept(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
               args: BehaviourArgs, speed: float = 2.5) -> Intent:
-    """Meet a moving ball where the robot gets first (``speed`` m/s), facing it."""
+    """Meet a moving ball where the robot, at ``speed`` m/s, first gets to its path (solved
+    in closed form; at most 3 s ahead, inside the field), facing where it comes from."""
     bx, by = float(sit.ball[0]), float(sit.ball[1])
     vx, vy = float(sit.ball_vel[0]), float(sit.ball_vel[1])
     px, py = float(pose[0]), float(pose[1])
-    tx, ty = bx, by
-    for k in range(1, 31):  # 0.1 s steps, up to 3 s ahead
-        tau = 0.1 * k
-        tx = float(np.clip(bx + vx * tau, -sit.hx, sit.hx))
-        ty = float(np.clip(by + vy * tau, -sit.hy, sit.hy))
-        if math.hypot(tx - px, ty - py) <= speed * tau:
-            break
+    # earliest tau >= 0 with |b + v tau - p| = speed tau:
+    #   (v.v - s^2) tau^2 + 2 (b - p).v tau + |b - p|^2 = 0
+    ex, ey = bx - px, by - py
+    qa = vx * vx + vy * vy - speed * speed
+    qb = 2.0 * (ex * vx + ey * vy)
+    qc = ex * ex + ey * ey
+    tau = 3.0  # s: the horizon when the ball cannot be caught
+    if abs(qa) < 1e-9:
+        if qb < 0:
+            tau = min(tau, -qc / qb)
+    else:
+        disc = qb * qb - 4 * qa * qc
+        if disc >= 0:
+            roots = [(-qb - math.sqrt(disc)) / (2 * qa), (-qb + math.sqrt(disc)) / (2 * qa)]
+            pos = [x for x in roots if x >= 0]
+            if pos:
+                tau = min(tau, min(pos))
+    hx, hy = sit.hx, sit.hy
+    tx = min(hx, max(-hx, bx + vx * tau))
+    ty = min(hy, max(-hy, by + vy * tau))
     dx, dy = bx - tx, by - ty  # face where the ball comes from
     if math.hypot(dx, dy) < 1e-6:
         dx, dy = (-vx, -vy) if math.hypot(vx, vy) > 1e-6 else (bx - px, by - py)

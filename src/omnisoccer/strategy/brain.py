@@ -31,9 +31,11 @@ from omnisoccer.net.messages import Assignment, GameState, WorldModel
 from omnisoccer.robot.kickers import KickerLayout
 from omnisoccer.strategy.behaviours import BEHAVIOURS, BehaviourArgs, Intent, goal_aim
 from omnisoccer.strategy.playstate import AiCore, AiCoreParams, PlayStateResult, ownership
-from omnisoccer.strategy.potential import EscapeState, FieldParams, plan
+from omnisoccer.strategy.potential import EscapeState, FieldParams, plan_arrays
 from omnisoccer.strategy.roles import RoleEngine, RoleParams, role_positions
 from omnisoccer.strategy.situation import Situation, from_attack, to_attack
+
+_OBSTACLE_RADIUS = 0.25  # m: other robots, when their size is not known
 
 SET_PIECES = ("KICKOFF", "FREEKICK", "GOALKICK", "THROWIN", "CORNER", "PENALTY")
 
@@ -286,7 +288,7 @@ class BehaviourRunner:
         robot: its id.
         team: its team.
         attack_direction: +1 / -1 (see :class:`TeamBrain`).
-        params: potential-field parameters (``speed_max`` defaults to the preset's).
+        params: potential-field parameters (``speed_max`` and ``kp`` default to the preset's).
     """
 
     def __init__(self, field: FieldGeometry, robot_config: RobotConfig, robot: int, team: int,
@@ -297,7 +299,8 @@ class BehaviourRunner:
         self.d = _check_direction(attack_direction)
         self.config = robot_config
         self.kickers = KickerLayout.from_config(robot_config)
-        self.params = params or FieldParams(speed_max=robot_config.controller.speed_max)
+        ctl = robot_config.controller
+        self.params = params or FieldParams(speed_max=ctl.speed_max, kp=ctl.position.kp)
         self.escape = EscapeState.zeros(1)
         self.ball_radius = field.config.ball.diameter / 2
 
@@ -394,17 +397,28 @@ def run_batch(intents: Sequence[Intent], poses: NDArray[np.float64],
         per robot ``(target (3,), target_twist (3,))`` in the attack frame.
     """
     sit = situations[0]
-    mates = sit.mate_pose[:, :2]
-    obs = np.concatenate([mates, sit.opp_pos, sit.ball[None]])
-    vel = np.concatenate([sit.mate_vel[:, :2], sit.opp_vel, np.zeros((1, 2))])
-    rad = np.concatenate([np.full(len(mates), 0.25), np.full(len(sit.opp_pos), 0.25),
-                          [ball_radius]])
-    ignore = np.zeros((len(intents), len(obs)), bool)
+    n_m, n_o, r = len(sit.mate_ids), len(sit.opp_ids), len(intents)
+    k = n_m + n_o + 1
+    obs = np.empty((k, 2))
+    obs[:n_m] = sit.mate_pose[:, :2]
+    obs[n_m:-1] = sit.opp_pos
+    obs[-1] = sit.ball
+    vel = np.zeros((k, 2))
+    vel[:n_m] = sit.mate_vel[:, :2]
+    vel[n_m:-1] = sit.opp_vel
+    rad = np.full(k, _OBSTACLE_RADIUS)
+    rad[-1] = ball_radius
+    ignore = np.zeros((r, k), np.bool_)
+    goals = np.empty((r, 3))
+    gvel = np.empty((r, 3))
+    rows = sit.mate_rows
     for i, (it, rid) in enumerate(zip(intents, robots, strict=True)):
-        ignore[i, : len(mates)] = sit.mate_ids == rid
+        j = rows.get(rid, -1)
+        if j >= 0:
+            ignore[i, j] = True
         ignore[i, -1] = not it.avoid_ball
-    goals = np.array([it.target for it in intents])
-    gvel = np.array([it.target_vel for it in intents])
-    res = plan(poses, goals, obs, rad, np.asarray(radii, float), (sit.hx, sit.hy), gvel, vel,
-               ignore, params, escape)
-    return [(res.target[i], res.target_twist[i]) for i in range(len(intents))]
+        goals[i] = it.target
+        gvel[i] = it.target_vel
+    res = plan_arrays(np.ascontiguousarray(poses, float), goals, gvel, obs, vel, rad,
+                      np.asarray(radii, float), ignore, (sit.hx, sit.hy), params, escape)
+    return [(res.target[i], res.target_twist[i]) for i in range(r)]

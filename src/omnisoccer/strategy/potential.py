@@ -14,8 +14,15 @@ frame (FCS or attack frame; the maths does not care), per robot ``i``:
   on the side away from the obstacles (kept per robot in :class:`EscapeState` so it does not
   dither), which circulates the robot round an obstacle that sits on its path.
 
-The force's direction ``u`` gives the target ``p + u * min(|e|, lookahead)`` and the feed-forward
-``u * min(v_max, sqrt(2 a |e|))`` plus the goal's own velocity near the goal.
+The force's direction ``u`` gives the target and the feed-forward so that the pose
+controller's reference ``v_ff + kp (target - p)`` is the wanted speed
+``v_des = min(v_max, sqrt(2 a |e|))`` along ``u``::
+
+    step = min(|e|, lookahead, v_des / kp);  target = p + u step
+    v_ff = u (v_des - kp step) + v_goal
+
+Within ``arrive`` of the goal the goal itself is the target and only its own velocity is fed
+forward, leaving the last centimetres to the controller's braking profile.
 """
 
 from __future__ import annotations
@@ -42,6 +49,7 @@ class FieldParams:
         accel: deceleration used for the speed profile (m/s^2).
         predict_max: opponents are predicted at most this far ahead (s).
         arrive: within this distance (m) the goal itself is the target.
+        kp: the pose controller's position gain (1/s), to split speed into target and feed-forward.
     """
 
     d_slow: float = 0.5
@@ -53,6 +61,7 @@ class FieldParams:
     accel: float = 2.0
     predict_max: float = 1.0
     arrive: float = 0.25
+    kp: float = 3.0
 
 
 @dataclass
@@ -118,16 +127,29 @@ def plan(
     gv = np.zeros((r, 3)) if goal_vel is None else np.atleast_2d(np.asarray(goal_vel, float))
     ov = np.zeros((k, 2)) if obstacle_vel is None else np.asarray(obstacle_vel, float)
     ign = np.zeros((r, k), np.bool_) if ignore is None else np.asarray(ignore, np.bool_)
+    return plan_arrays(p, g, np.ascontiguousarray(gv, float), obs,
+                       np.ascontiguousarray(ov, float), orad, rrad, np.ascontiguousarray(ign),
+                       (float(half_size[0]), float(half_size[1])), params, escape)
+
+
+def plan_arrays(pose: NDArray[np.float64], goal: NDArray[np.float64],
+                goal_vel: NDArray[np.float64], obstacles: NDArray[np.float64],
+                obstacle_vel: NDArray[np.float64], obstacle_radius: NDArray[np.float64],
+                robot_radius: NDArray[np.float64], ignore: NDArray[np.bool_],
+                half_size: tuple[float, float], params: FieldParams,
+                escape: EscapeState | None) -> PlanOutput:
+    """:func:`plan` without argument conversion: every array C-contiguous, float64 (``ignore``
+    bool), shapes as in :func:`plan`, none optional. For callers that build them anyway."""
+    r = pose.shape[0]
     side = np.zeros(r) if escape is None else escape.side
     pr = params
     target = np.empty((r, 3))
     twist = np.empty((r, 3))
     force = np.empty((r, 2))
-    _plan_kernel(p, g, np.ascontiguousarray(gv, float), obs, np.ascontiguousarray(ov, float),
-                 orad, rrad, np.ascontiguousarray(ign), float(half_size[0]),
-                 float(half_size[1]), pr.d_slow, pr.k_rep, pr.influence, pr.limit, pr.lookahead,
-                 pr.speed_max, pr.accel, pr.predict_max, pr.arrive, side, escape is not None,
-                 target, twist, force)
+    _plan_kernel(pose, goal, goal_vel, obstacles, obstacle_vel, obstacle_radius, robot_radius,
+                 ignore, half_size[0], half_size[1], pr.d_slow, pr.k_rep, pr.influence,
+                 pr.limit, pr.lookahead, pr.speed_max, pr.accel, pr.predict_max, pr.arrive,
+                 pr.kp, side, escape is not None, target, twist, force)
     return PlanOutput(target, twist, force)
 
 
@@ -141,7 +163,7 @@ def _khatib(s: float, k_rep: float, influence: float) -> float:
 
 @njit(cache=True)
 def _plan_kernel(p, g, gv, obs, ov, orad, rrad, ign, hx0, hy0, d_slow, k_rep, influence, limit,
-                 lookahead, speed_max, accel, predict_max, arrive, side, keep_side,
+                 lookahead, speed_max, accel, predict_max, arrive, kp, side, keep_side,
                  target, twist, force):  # pragma: no cover - compiled
     """The per-robot loop of :func:`plan` (see the module doc for the terms)."""
     r, k = p.shape[0], obs.shape[0]
@@ -200,8 +222,9 @@ def _plan_kernel(p, g, gv, obs, ov, orad, rrad, ign, hx0, hy0, d_slow, k_rep, in
             target[i, 0], target[i, 1] = g[i, 0], g[i, 1]
             twist[i, 0], twist[i, 1] = gv[i, 0], gv[i, 1]
         else:
-            step = min(dist, lookahead)
-            speed = min(speed_max, math.sqrt(2.0 * accel * dist))
+            v_des = min(speed_max, math.sqrt(2.0 * accel * dist))
+            step = min(dist, lookahead, v_des / kp)
+            speed = max(0.0, v_des - kp * step)
             target[i, 0] = p[i, 0] + Fx / fn * step
             target[i, 1] = p[i, 1] + Fy / fn * step
             twist[i, 0] = Fx / fn * speed + gv[i, 0]

@@ -112,6 +112,7 @@ class RoleEngine:
         self.current: dict[int, str] = {}
         self.t_change: dict[int, float] = {}
         self.queues: dict[int, deque[str]] = {}
+        self.counts: dict[int, Counter[str]] = {}
         self.changes: dict[int, list[float]] = {}
         self.table_state = ""
         self._pending: tuple[str, float] = ("", 0.0)
@@ -119,10 +120,11 @@ class RoleEngine:
     def propose(self, robots: NDArray[np.int64], xy: NDArray[np.float64], roles: tuple[str, ...],
                 slots: NDArray[np.float64], ball: NDArray[np.float64]) -> dict[int, str]:
         """The cost-optimal role per robot (no hysteresis)."""
-        d = np.linalg.norm(xy[:, None, :] - slots[None, :, :], axis=-1)
-        cur = np.array([[self.current.get(int(r), "") != role for role in roles] for r in robots])
-        w = np.array([self.params.attacker_weight if role == "attacker" else 1.0
-                      for role in roles])
+        diff = xy[:, None, :] - slots[None, :, :]
+        d = np.sqrt(diff[..., 0] ** 2 + diff[..., 1] ** 2)
+        names = np.array(roles)
+        cur = np.array([self.current.get(int(r), "") for r in robots])[:, None] != names[None, :]
+        w = np.where(names == "attacker", self.params.attacker_weight, 1.0)
         cost = d * w[None, :] + self.params.change_cost * cur
         rows, cols = linear_sum_assignment(cost)
         return {int(robots[r]): roles[c] for r, c in zip(rows, cols, strict=True)}
@@ -139,7 +141,8 @@ class RoleEngine:
         xy = np.asarray(xy, float).reshape(-1, 2)
         if len(robots) != len(xy):
             raise RoleError(f"RoleEngine.tick: {len(robots)} robots but {len(xy)} positions")
-        for r in [r for r in self.current if r not in set(robots.tolist())]:
+        present = set(robots.tolist())
+        for r in [r for r in self.current if r not in present]:
             self._forget(r)
         if not len(robots):
             return {}
@@ -149,12 +152,17 @@ class RoleEngine:
         p = self.params
         wanted: dict[int, str] = {}
         for r, role in proposal.items():
-            q = self.queues.setdefault(r, deque(maxlen=p.queue_len))
+            q = self.queues.setdefault(r, deque())
+            counts = self.counts.setdefault(r, Counter())
             q.append(role)
+            counts[role] += 1
+            if len(q) > p.queue_len:
+                counts[q.popleft()] -= 1
             if r not in self.current:  # a new robot takes its proposal at once
                 self._set(r, role, t)
                 continue
-            best, count = Counter(q).most_common(1)[0]
+            best = max(counts, key=counts.__getitem__)
+            count = counts[best]
             if (best != self.current[r] and count >= p.queue_share * p.queue_len
                     and t - self.t_change[r] >= p.min_hold):
                 wanted[r] = best
@@ -208,7 +216,7 @@ class RoleEngine:
             self.t_change[r] = t
 
     def _forget(self, r: int) -> None:
-        for d in (self.current, self.t_change, self.queues):
+        for d in (self.current, self.t_change, self.queues, self.counts):
             d.pop(r, None)
 
     def change_times(self, robot: int) -> list[float]:

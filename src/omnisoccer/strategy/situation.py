@@ -29,6 +29,9 @@ def to_attack(p: ArrayLike, d: int) -> NDArray[np.float64]:
     """Points (..., 2) or poses (..., 3) from FCS to the attack frame of direction ``d``."""
     a = np.array(p, dtype=float)
     if d < 0:
+        if a.ndim == 1 and a.shape[0] == 3:  # the common case, without array calls
+            x, y, th = float(a[0]), float(a[1]), float(a[2]) + math.pi
+            return np.array([-x, -y, math.pi - (math.pi - th) % (2.0 * math.pi)])
         a[..., :2] = -a[..., :2]
         if a.shape[-1] == 3:
             a[..., 2] = _wrap(a[..., 2] + math.pi)

@@ -127,7 +127,9 @@ class ObstacleTracker:
         if len(rows):
             self._kalman_update(rows, z[cols], sigma[cols], t)
             out[cols] = self.ids[rows]
-        new = np.setdiff1d(np.arange(len(z)), cols)
+        free = np.ones(len(z), bool)
+        free[cols] = False
+        new = np.flatnonzero(free)
         if len(new):
             out[new] = self._spawn(z[new], sigma[new], t)
         return out
