@@ -115,7 +115,7 @@ def main() -> None:
         client_main(args.client[0], float(args.client[1]))
         return
     seg_ticks = 100 if args.quick else 200
-    n_pairs = 20 if args.quick else 60
+    n_pairs = 14 if args.quick else 60
     rate_s = 4.0 if args.quick else 10.0
 
     loop, field, label, synthetic = _build()

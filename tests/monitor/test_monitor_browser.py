@@ -8,8 +8,6 @@ import time
 import cv2
 import numpy as np
 
-REPO_DOCS = __import__("pathlib").Path(__file__).resolve().parents[2] / "docs"
-
 
 def _decode(png: bytes) -> np.ndarray:
     img = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
@@ -56,12 +54,12 @@ def test_robots_move_between_two_screenshots(browser, live):
     assert np.all(moved > 0.2), f"robots moved {moved} m in 1 s"
 
 
-def test_screenshot_is_not_blank(browser, live):
+def test_screenshot_is_not_blank(browser, live, tmp_path):
     _load(browser, live)
     x, y, w, h = _canvas_box(browser)
-    img = _decode(browser.screenshot())
-    REPO_DOCS.mkdir(exist_ok=True)
-    cv2.imwrite(str(REPO_DOCS / "monitor-screenshot.png"), img)
+    png = browser.screenshot()
+    (tmp_path / "monitor.png").write_bytes(png)
+    img = _decode(png)
     canvas = img[y:y + h, x:x + w]
     assert canvas.std() > 20.0
     # grass green, white lines, two team colours and the orange ball are all present

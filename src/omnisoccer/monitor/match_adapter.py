@@ -111,6 +111,7 @@ class MatchMonitor:
         self.frames_built += 1
         if record:
             self.recorder.write(frame)
-            self._next_record = max(self._next_record + self.record_dt, t)
+            nxt = self._next_record + self.record_dt
+            self._next_record = nxt if nxt > t else t + self.record_dt  # first or late frame
         if show:
             self.server.publish(frame)

@@ -64,6 +64,7 @@
       imageUrl = URL.createObjectURL(pendingImage); pendingImage = null; state.images++;
       $("camera").src = imageUrl; $("camera").style.display = "block";
     }
+    $("camera-section").style.display = f.camera ? "block" : "none";
     if (!f.camera) $("camera").style.display = "none";
     else $("camera-label").textContent = `${f.camera.team}/${f.camera.robot}` + detText(f.camera.detections);
     panel(f); draw();
@@ -80,13 +81,13 @@
     $("score-home").textContent = f.score[0]; $("score-away").textContent = f.score[1];
     $("half").textContent = f.half; $("clock").textContent = fmtClock(f.clock);
     $("simtime").textContent = f.t.toFixed(1); $("referee").textContent = f.referee;
-    const ps = Object.entries(f.play_state).map(([k, v]) => `${k}: ${v}`).join(" · ");
+    const ps = Object.entries(f.play_state).map(([k, v]) => `${k}: ${v || "-"}`).join(" · ");
     $("state").textContent = (f.paused ? "PAUSED · " : "") + `x${f.speed} · ` + ps;
     $("btn-pause").textContent = f.paused ? "resume" : "pause";
     if (state.timeline && document.activeElement !== $("seek")) { $("seek").value = f.t; }
     if (state.timeline) $("seek-label").textContent = `${f.t.toFixed(1)} / ${state.timeline.end.toFixed(1)} s`;
     const rows = f.robots.map((r) => {
-      const err = r.belief ? (100 * Math.hypot(r.belief[0] - r.truth[0], r.belief[1] - r.truth[1])).toFixed(0) : "-";
+      const err = r.belief ? (100 * Math.hypot(r.belief[0] - r.truth[0], r.belief[1] - r.truth[1])).toFixed(1) : "-";
       return `<tr><td class="${r.team}">${r.team}</td><td>${r.id}</td><td>${r.role}</td><td>${r.behaviour}</td><td>${err}</td></tr>`;
     });
     $("robots").tBodies[0].innerHTML = rows.join("");
