@@ -78,3 +78,29 @@ def test_same_seed_same_result():
 @pytest.mark.parametrize("preset", ["persia2003", "msl2024"])
 def test_full_60_s_course(preset):
     _check(run_course(CourseParams(preset=preset, seconds=60.0, seed=1)))
+
+
+@pytest.mark.parametrize(("preset", "seed"), [("persia2003", 3), ("msl2024", 1)])
+def test_course_with_the_vision_packages_detection_model(preset, seed):
+    """The same numbers with the vision package's calibrated fast detection model."""
+    pytest.importorskip("omnisoccer.vision.model")
+    _check(run_course(CourseParams(preset=preset, seconds=12.5, seed=seed, detector="vision")))
+
+
+def test_no_false_relocalization_where_only_one_line_is_in_view():
+    """Known limit: the vision model sees lines only within 3.35 m; this seed's kidnapping
+    lands where only the side line is in view, which fixes y but not x. The robot must then
+    stay lost (no wrong fix) until distinctive lines come into view, and be right after."""
+    pytest.importorskip("omnisoccer.vision.model")
+    res = run_course(
+        CourseParams(preset="msl2024", seconds=12.5, seed=3, detector="vision", kidnap_seconds=6.0)
+    )
+    assert 2.0 < res.relocalization_s < 5.0
+    err = res.errors["fused"]
+    after = res.t >= res.t_kidnap + res.relocalization_s
+    assert err[after].max() < 0.25
+
+
+def test_unknown_detector_is_a_clear_error():
+    with pytest.raises(ValueError, match="detector"):
+        run_course(CourseParams(seconds=2.0, detector="sonar"))

@@ -16,6 +16,7 @@ def localize(
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
     plot: Annotated[Path | None, typer.Option(help="write a plot of the errors here (PNG)")] = None,
     outliers: float = typer.Option(0.2, min=0.0, max=1.0, help="share of wrong camera frames"),
+    detector: str = typer.Option("geometric", help="camera model: geometric or vision"),
 ) -> None:
     """Drive a robot through an aggressive course (hard starts, stops, turns, a collision),
     then kidnap it; print the errors of each estimator against ground truth."""
@@ -29,9 +30,11 @@ def localize(
         )
     try:
         result = run_course(
-            CourseParams(preset=preset, seconds=seconds, seed=seed, outlier_share=outliers)
+            CourseParams(
+                preset=preset, seconds=seconds, seed=seed, outlier_share=outliers, detector=detector
+            )
         )
-    except ConfigError as err:
+    except (ConfigError, ValueError, ImportError) as err:
         raise typer.BadParameter(str(err)) from None
     if plot is not None:
         from omnisoccer.localization.plot import plot_errors

@@ -9,8 +9,9 @@ length and width, so the same course runs on ``persia2003`` and ``msl2024``.
 
 Sensors: the simulator's encoder frames every control period (200 Hz), their stamps jittered
 by ``stamp_jitter_s`` (the robot's clock; the simulator also latches the counters off-time by
-``SimConfig.encoder_jitter_s``), and 30 Hz camera detections from the geometric model in
-:mod:`omnisoccer.localization.synthetic`, delivered ``latency_s`` after capture.
+``SimConfig.encoder_jitter_s``), and 30 Hz camera detections delivered ``latency_s`` after
+capture, from the geometric model in :mod:`omnisoccer.localization.synthetic` (default) or the
+vision package's fast detection model (``detector="vision"``).
 
 Estimators, each fed the same frames:
     ``odometry_drive``              direct method on the drive-wheel encoders
@@ -80,6 +81,9 @@ class CourseParams:
         kidnap_m: least distance of the kidnapping (m).
         kidnap_seconds: how long the kidnap phase runs (s).
         localizer: settings of the two localizers (e.g. goals only: ``use_lines=False``).
+        detector: camera model: ``"geometric"`` (:mod:`.synthetic`, the default) or
+            ``"vision"`` (the vision package's fast :class:`DetectionModel`, calibrated on its
+            image pipeline).
     """
 
     preset: str = "persia2003"
@@ -93,6 +97,7 @@ class CourseParams:
     kidnap_m: float = 3.0
     kidnap_seconds: float = 4.0
     localizer: LocalizerParams = field(default_factory=LocalizerParams)
+    detector: str = "geometric"
 
 
 @dataclass(frozen=True)
@@ -181,6 +186,36 @@ def _kidnap_target(
     raise ValueError(f"no kidnap target {distance} m away from {pose[:2]} on this field")
 
 
+def _detector(kind: str, sim, rng: np.random.Generator):
+    """``detect(camera_pose, t, obstacles_xy) -> Detections`` of the chosen camera model."""
+    if kind == "geometric":
+        return SyntheticDetector(sim.field, rng, DetectionNoise()).detect
+    if kind != "vision":
+        raise ValueError(f"detector must be 'geometric' or 'vision', got {kind!r}")
+    from omnisoccer.vision.model import DetectionModel
+    from omnisoccer.vision.scene import Scene
+
+    model = DetectionModel(sim.field)
+    robot = sim.robot_configs[1]
+
+    def detect(pose: NDArray, t: float, obstacles: NDArray) -> object:
+        tr = sim.truth()
+        others = np.column_stack([obstacles, tr.robot_poses[1:, 2]])
+        scene = Scene(
+            pose,
+            tr.ball_pos,
+            others,
+            sim.team_of[1:],
+            robot.radius,
+            robot.height,
+            sim.ball_radius,
+            t,
+        )
+        return model.detect(scene, rng)
+
+    return detect
+
+
 def run_course(params: CourseParams = CourseParams()) -> CourseResult:
     """Drive the course and score every estimator (see module docs)."""
     from omnisoccer.sim import Simulator  # the simulator is heavy; import it only here
@@ -200,8 +235,8 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
     sim.reset(np.array([start, parked]))
     robot = load_robot("omni3")
     ctrl = PoseController(robot, 1, sim.control_dt)
-    detector = SyntheticDetector(geo, r_det, DetectionNoise())
-    bad_detector = SyntheticDetector(geo, r_out, DetectionNoise())
+    detect = _detector(params.detector, sim, r_det)
+    detect_bad = _detector(params.detector, sim, r_out)
 
     odo = {
         "odometry_drive": Odometry(EncoderWheels.from_robot(robot, "drive"), "direct", start),
@@ -259,12 +294,12 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
         if t >= next_cam:
             next_cam += 1.0 / params.camera_hz
             obst = tr.robot_poses[1:, :2]
-            det = detector.detect(pose, t, obst)
+            det = detect(pose, t, obst)
             bad = r_out.random() < params.outlier_share
             if bad:
                 ang, dist = r_out.uniform(-np.pi, np.pi), r_out.uniform(0.5, 3.0)
                 wrong = pose + np.array([dist * np.cos(ang), dist * np.sin(ang), 0.0])
-                det_noisy = bad_detector.detect(wrong, t, obst)
+                det_noisy = detect_bad(wrong, t, obst)
             else:
                 det_noisy = det
             queue.append((t + params.latency_s, det, det_noisy, bad))

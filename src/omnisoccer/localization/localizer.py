@@ -64,6 +64,8 @@ class LocalizerParams:
         lost_after: frames in a row with fixes but no accepted fix before the robot is lost.
         confirm_frames: frames in a row a hypothesis must be re-found to be accepted.
         hint_frames: lost frames during which the odometry heading restricts the search.
+        reloc_max_std_m: a line hypothesis counts only if its position is this well fixed (m).
+        reloc_error_margin: ... and the runner-up's mean kernel error is this much higher.
         future_tolerance_s: input stamped up to this after ``now`` is still accepted (s).
         init_std: (m, m, rad) standard deviations after a (re)initialisation.
         ekf, lines, reloc: the parts' settings.
@@ -80,7 +82,9 @@ class LocalizerParams:
     min_inliers: float = 0.55
     lost_after: int = 8
     confirm_frames: int = 3
-    hint_frames: int = 30
+    hint_frames: int = 150
+    reloc_max_std_m: float = 0.15
+    reloc_error_margin: float = 0.05
     future_tolerance_s: float = 0.01
     init_std: tuple[float, float, float] = (0.1, 0.1, 0.05)
     ekf: EkfParams = field(default_factory=EkfParams)
@@ -265,6 +269,7 @@ class Localizer:
         p = self.params
         self._lost_frames += 1
         hyps: list[NDArray] = []
+        distinct = False  # does hyps[0] stand out (well constrained, clearly the best)?
         if tri is not None:
             pose = tri.pose
             if pts is not None:
@@ -272,6 +277,7 @@ class Localizer:
                 if fit.inlier_fraction >= p.min_inliers:
                     pose = fit.pose
             hyps.append(pose)
+            distinct = True
         elif pts is not None:
             # Trust the odometry heading for a while; if no hypothesis is confirmed with it (the
             # robot was turned while carried), search all headings (the mirror tie is then a
@@ -281,8 +287,15 @@ class Localizer:
             fits: list[LineMatch] = global_hypotheses(
                 pts, self.field, self.dmap, self.rng, hint, p.reloc, p.lines
             )
-            hyps += [f.pose for f in fits[:4] if f.inlier_fraction >= p.min_inliers]
+            fits = [f for f in fits if f.inlier_fraction >= p.min_inliers]
+            hyps += [f.pose for f in fits[:4]]
+            if fits:
+                std = float(np.sqrt(np.max(np.linalg.eigvalsh(fits[0].cov[:2, :2]))))
+                margin = fits[1].error - fits[0].error if len(fits) > 1 else np.inf
+                distinct = std <= p.reloc_max_std_m and margin >= p.reloc_error_margin
         # Carry the candidates forward by odometry and look for them among the new hypotheses.
+        # Only a frame in which a candidate is the distinct best counts towards confirming it:
+        # seeing a single straight line, a pose slides along it consistently with odometry.
         kept: list[_Candidate] = []
         used = [False] * len(hyps)
         for c in self._candidates:
@@ -294,9 +307,11 @@ class Localizer:
                     and abs(wrap_pi(h[2] - pred[2])) < 0.2
                 ):
                     used[k] = True
-                    kept.append(_Candidate(h, t, c.streak + 1))
+                    kept.append(_Candidate(h, t, c.streak + int(k == 0 and distinct)))
                     break
-        kept += [_Candidate(h, t, 1) for k, h in enumerate(hyps) if not used[k]]
+        kept += [
+            _Candidate(h, t, int(k == 0 and distinct)) for k, h in enumerate(hyps) if not used[k]
+        ]
         self._candidates = kept
         best = max(kept, key=lambda c: c.streak, default=None)
         if best is None or best.streak < p.confirm_frames:
