@@ -125,3 +125,37 @@ def test_camera_image_is_shown(browser, live):
     browser.wait_for("return window.monitor.images > 2;", timeout=5)
     w = browser.js("return document.getElementById('camera').naturalWidth;")
     assert w == 120
+
+
+def test_replay_seek_bar_in_the_browser(browser, tmp_path):
+    from omnisoccer.logs import LogReader, MatchRecorder, ReplayPlayer
+    from omnisoccer.monitor import MonitorServer, SyntheticMatch
+
+    match = SyntheticMatch(np.random.default_rng(11), dt=1 / 15)
+    path = tmp_path / "replay.mcap"
+    with MatchRecorder(path, match.field_view, foxglove_channels=False) as rec:
+        for _ in range(15 * 120):  # two minutes
+            rec.write(match.step())
+    with LogReader(path) as log:
+        server = MonitorServer(field=log.field(), title="replay")
+        server.set_timeline(log.start, log.end)
+        server.start(announce=False)
+        player = ReplayPlayer(log, server)
+        player.start()
+        try:
+            browser.get(server.url)
+            browser.wait_for("return window.monitor && window.monitor.timeline && "
+                             "window.monitor.frames > 3;", timeout=15)
+            assert browser.js("return getComputedStyle("
+                              "document.getElementById('seek-row')).display;") == "flex"
+            assert browser.js("return +document.getElementById('seek').max;") > 119.0
+            t0 = time.perf_counter()
+            browser.js("const s = document.getElementById('seek'); s.value = '95';"
+                       "s.dispatchEvent(new Event('change'));")
+            browser.wait_for("return Math.abs(window.monitor.frame.t - 95) < 0.5;", timeout=3)
+            assert time.perf_counter() - t0 < 1.0, "seek in the browser took over 1 s"
+            label = browser.js("return document.getElementById('seek-label').textContent;")
+            assert label.startswith("95.") and label.endswith("120.0 s")
+        finally:
+            player.stop()
+            server.stop()

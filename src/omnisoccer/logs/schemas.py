@@ -33,11 +33,15 @@ _BOOL = {"type": "boolean"}
 
 
 def _obj(title: str, props: dict[str, Any], **extra: Any) -> dict[str, Any]:
+    """An object schema; Foxglove's own types require every field, as Foxglove's do."""
+    if title.startswith("foxglove.") or title in ("time", "duration"):
+        extra.setdefault("required", list(props))
     return {"title": title, "type": "object", "properties": props, **extra}
 
 
-TIME = _obj("time", {"sec": _INT, "nsec": _INT})
-DURATION = _obj("duration", {"sec": _INT, "nsec": _INT})
+_NSEC = {"type": "integer", "minimum": 0, "maximum": 999_999_999}
+TIME = _obj("time", {"sec": {"type": "integer", "minimum": 0}, "nsec": _NSEC})
+DURATION = _obj("duration", {"sec": _INT, "nsec": _NSEC})
 VECTOR3 = _obj("foxglove.Vector3", {"x": _NUM, "y": _NUM, "z": _NUM})
 POINT3 = _obj("foxglove.Point3", {"x": _NUM, "y": _NUM, "z": _NUM})
 QUATERNION = _obj("foxglove.Quaternion", {"x": _NUM, "y": _NUM, "z": _NUM, "w": _NUM})
