@@ -18,7 +18,7 @@ fi
 echo "ensure-chromium: installing chromium and chromium-driver (Debian packages)" >&2
 export DEBIAN_FRONTEND=noninteractive
 if apt-get update -qq >/dev/null && \
-   apt-get install -y -qq --no-install-recommends chromium chromium-driver >/dev/null; then
+   apt-get install -y -qq chromium chromium-driver >/dev/null; then
     echo "ensure-chromium: installed $(chromium --version 2>/dev/null)" >&2
 else
     echo "ensure-chromium: apt-get install failed; browser tests will skip" >&2
