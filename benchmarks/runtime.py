@@ -12,7 +12,8 @@ object. Keys:
   ``bench_station_cycle(n_robots, n_cycles, seed) -> list[float]`` (ms per 30 Hz cycle), its
   numbers; otherwise the network share of a cycle only: open (verify + decode) 10 robots'
   observations and seal 10 assignments. ``station_cycle_source`` says which.
-- ``seal_us_median`` / ``open_us_median`` and ``*_per_s``: codec + signing throughput.
+- ``seal_us_median`` / ``open_us_median`` (and p99) over blocks of 100 observations, and
+  ``*_per_s``: codec + signing throughput (one observation: one ball, five obstacles).
 """
 
 from __future__ import annotations
@@ -120,24 +121,31 @@ def bench_latency(n: int) -> dict:
 
 
 # ----------------------------------------------------------------------------- throughput
-def bench_codec(reps: int) -> dict:
+def bench_codec(reps: int, block: int = 100) -> dict:
+    """Seal and open times per observation: the median (and p99) over blocks of ``block``."""
     rng = np.random.default_rng(1)
     tx, rx = make_channel(1), make_channel(0)
     obs = [observation(1, i * 0.033, rng) for i in range(reps)]
-    t0 = time.perf_counter()
-    frames = [tx.seal(o) for o in obs]
-    t1 = time.perf_counter()
-    opened = [rx.open(f) for f in frames]
-    t2 = time.perf_counter()
-    assert all(o is not None for o in opened)
-    seal_us = (t1 - t0) / reps * 1e6
-    open_us = (t2 - t1) / reps * 1e6
+    seal_us, open_us = [], []
+    for i in range(0, reps, block):
+        chunk = obs[i : i + block]
+        t0 = time.perf_counter()
+        frames = [tx.seal(o) for o in chunk]
+        t1 = time.perf_counter()
+        opened = [rx.open(f) for f in frames]
+        t2 = time.perf_counter()
+        assert all(o is not None for o in opened)
+        seal_us.append((t1 - t0) / len(chunk) * 1e6)
+        open_us.append((t2 - t1) / len(chunk) * 1e6)
+    s50, o50 = float(np.median(seal_us)), float(np.median(open_us))
     return {
         "observation_bytes": len(frames[0]),
-        "seal_us_median": round(seal_us, 2),
-        "open_us_median": round(open_us, 2),
-        "seal_per_s": round(1e6 / seal_us),
-        "open_per_s": round(1e6 / open_us),
+        "seal_us_median": round(s50, 2),
+        "seal_us_p99": round(float(np.percentile(seal_us, 99)), 2),
+        "open_us_median": round(o50, 2),
+        "open_us_p99": round(float(np.percentile(open_us, 99)), 2),
+        "seal_per_s": round(1e6 / s50),
+        "open_per_s": round(1e6 / o50),
     }
 
 
