@@ -80,7 +80,8 @@ def test_fuzz_100k_packets_all_rejected_and_counted() -> None:
         "forged": [forger.sign(f[17:-32]) for f in valid],
         "signed_garbage": [
             raw_signer.sign(c) for c in chunks(rng, N_EACH - len(msgpack_junk), 0, 60)
-        ] + [raw_signer.sign(j) for j in msgpack_junk],
+        ]
+        + [raw_signer.sign(j) for j in msgpack_junk],
     }
     n_total = sum(len(v) for v in categories.values())
     assert n_total >= 100_000

@@ -78,8 +78,7 @@ def test_kill_a_robot_then_the_station_over_faulty_udp() -> None:
     port = _free_port()
     station = ctx.Process(target=_station_main, args=(port, 1, q), daemon=True)
     robots = {
-        i: ctx.Process(target=_robot_main, args=(i, port, 10 + i, q), daemon=True)
-        for i in range(3)
+        i: ctx.Process(target=_robot_main, args=(i, port, 10 + i, q), daemon=True) for i in range(3)
     }
     procs = [station, *robots.values()]
     events: list[tuple[str, int, float]] = []
@@ -130,8 +129,9 @@ def test_kill_a_robot_then_the_station_over_faulty_udp() -> None:
     # the restarted station learns the surviving robots again (robot 2 stays dead)
     assert times("robot_join", 0, t_restart) and times("robot_join", 1, t_restart), events
     assert not times("robot_join", 2, t_robot_kill)
-    down_s = [round(times("station_down", i, t_station_kill)[0] - t_station_kill, 2)
-               for i in (0, 1)]
+    down_s = [
+        round(times("station_down", i, t_station_kill)[0] - t_station_kill, 2) for i in (0, 1)
+    ]
     up_s = [round(times("station_up", i, t_restart)[0] - ready[0], 2) for i in (0, 1)]
     print(f"robot death seen after {leave[0] - t_robot_kill:.2f} s; station death after {down_s} s;"
           f" rejoin {up_s} s after the new station was ready")  # fmt: skip

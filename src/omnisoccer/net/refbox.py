@@ -317,8 +317,10 @@ def game_state_message(
     else:
         command = "STOP"
     other = 1 - our_team
-    target = -1 if state.ours is None or state.set_piece in (None, Command.DROP_BALL) else (
-        our_team if state.ours else other
+    target = (
+        -1
+        if state.ours is None or state.set_piece in (None, Command.DROP_BALL)
+        else (our_team if state.ours else other)
     )
     phase = {
         Phase.FIRST_HALF_OVERTIME: "first_half",
