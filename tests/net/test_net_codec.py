@@ -280,3 +280,32 @@ def test_hal_and_vision_types_travel_too() -> None:
     out = c.decode(c.encode(sf))
     assert out.drive_ticks.dtype == np.int64 and out.kicker_ready.tolist() == [True, False, True]
     assert c.decode(c.encode(det)).line_points_rcs.shape == (5, 2)
+
+
+def test_every_team_message_type_is_registered_in_order() -> None:
+    codec = codec_for(m.MESSAGE_TYPES, version=m.MESSAGE_VERSION)
+    assert [t.cls for t in codec.types()] == list(m.MESSAGE_TYPES)
+    assert [t.type_id for t in codec.types()] == list(range(1, len(m.MESSAGE_TYPES) + 1))
+    small = [
+        m.BallSighting(np.array([1.0, 2.0]), 1.0, 0.1),
+        m.ObstacleSighting(np.array([1.0, 2.0]), 1.0, 0.1, team=1),
+        m.TrackedObject(3, np.zeros(2), np.ones(2), 0.2, 0.4),
+        m.RobotState(2, np.zeros(3), np.ones(3), 0.9, ball_engaged=1, role="goalkeeper"),
+    ]
+    for msg in small:
+        assert_same(codec.decode(codec.encode(msg)), msg)
+
+
+def test_public_net_api_is_documented() -> None:
+    """Meta-test: every public class and function exported by omnisoccer.net has a docstring."""
+    import inspect
+
+    import omnisoccer.net as net
+
+    missing = [
+        name
+        for name in net.__all__
+        if (inspect.isclass(obj := getattr(net, name)) or inspect.isfunction(obj))
+        and not (obj.__doc__ or "").strip()
+    ]
+    assert missing == []
