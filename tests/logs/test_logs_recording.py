@@ -276,3 +276,17 @@ def test_replay_command_runs(short_log):
     assert "?token=" in result.output and f"{N_FRAMES} frames" in result.output
     bad = CliRunner().invoke(app, ["replay", str(path) + ".missing", "--port", "0"])
     assert bad.exit_code == 2 and "cannot open" in bad.output
+
+
+def test_foxglove_every_thins_only_the_foxglove_channels(tmp_path):
+    path = tmp_path / "thin.mcap"
+    _record(path, 90, foxglove_every=3)
+    with open(path, "rb") as f:
+        counts: dict[str, int] = {}
+        for _, channel, _ in make_reader(f).iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    assert counts["/monitor/frame"] == 90
+    assert counts["/scene"] == counts["/errors"] == 30 and counts["/tf"] == 8 * 30
+    with pytest.raises(RecorderError, match="foxglove_every"):
+        MatchRecorder(tmp_path / "z.mcap", SyntheticMatch(np.random.default_rng(0)).field_view,
+                      foxglove_every=0)

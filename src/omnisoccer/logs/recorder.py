@@ -51,6 +51,8 @@ class MatchRecorder:
         foxglove_channels: also write ``/field``, ``/scene``, ``/tf``, ``/errors`` (needed
             to view the log in Foxglove; the replay reads ``/monitor/*`` and
             ``/camera/image``, which are always written).
+        foxglove_every: write the Foxglove channels for every k-th frame only (cuts the cost
+            of recording, ~0.6 ms a frame for 10 robots, when frames come fast).
         compression: ``"zstd"`` (default), ``"lz4"`` or ``"none"``.
         chunk_size: MCAP chunk size (bytes); smaller chunks make seeks cheaper.
         metadata: extra key/value strings stored in an MCAP metadata record ("match").
@@ -58,12 +60,15 @@ class MatchRecorder:
 
     def __init__(
         self, path: str | Path | IO[bytes], field: FieldView, *, foxglove_channels: bool = True,
-        compression: str = "zstd", chunk_size: int = 512 * 1024,
+        foxglove_every: int = 1, compression: str = "zstd", chunk_size: int = 512 * 1024,
         metadata: dict[str, str] | None = None,
     ) -> None:
         if compression not in _COMPRESSION:
             raise RecorderError(f"MatchRecorder.compression: expected one of "
                                 f"{tuple(_COMPRESSION)}, got {compression!r}")
+        if not (isinstance(foxglove_every, int) and foxglove_every >= 1):
+            raise RecorderError(f"MatchRecorder.foxglove_every: expected an int >= 1, got "
+                                f"{foxglove_every!r}")
         if not isinstance(field, FieldView):
             raise RecorderError(f"MatchRecorder.field: expected FieldView, got "
                                 f"{type(field).__name__}")
@@ -73,6 +78,7 @@ class MatchRecorder:
                               compression=_COMPRESSION[compression])
         self._writer.start(profile=LOG_PROFILE, library="omnisoccer")
         self._foxglove = foxglove_channels
+        self._every = foxglove_every
         schema_ids = {name: self._writer.register_schema(name, "jsonschema", schema_bytes(name))
                       for name in sorted(set(TOPICS.values()))}
         self._channels = {
@@ -127,7 +133,7 @@ class MatchRecorder:
             self._add("/camera/image", t_ns, _dumps(foxglove.camera_image(frame, t_ns)))
             self._last_camera = frame.camera
         self._add("/monitor/frame", t_ns, frame.to_json().encode())
-        if self._foxglove:
+        if self._foxglove and self.frames_written % self._every == 0:
             key = tuple((r.team, r.robot_id, r.preset, r.role, r.behaviour, r.radius,
                          r.kicker_angles_rcs) for r in frame.robots)
             if key != self._robots_key or t_ns - self._robots_ns >= ROBOTS_RESEND_NS:

@@ -6,6 +6,8 @@ Controls
     Control, ControlQueue, ControlError, REFEREE_COMMANDS, CONTROL_KINDS
 Server
     MonitorServer, MonitorError, MonitorStats, AccessPolicy, new_token
+Match adapter (in-process omnisoccer.match)
+    MatchMonitor, frame_from_match
 Synthetic match (tests, benchmark, demos)
     SyntheticMatch, feed
 """
@@ -25,6 +27,7 @@ from omnisoccer.monitor.frames import (
     RobotView,
     robots_from_arrays,
 )
+from omnisoccer.monitor.match_adapter import MatchMonitor, frame_from_match
 from omnisoccer.monitor.security import AccessPolicy, new_token
 from omnisoccer.monitor.server import MonitorError, MonitorServer, MonitorStats
 from omnisoccer.monitor.synthetic import SyntheticMatch, feed
@@ -51,6 +54,10 @@ __all__ += [  # server
     "MonitorServer",
     "MonitorStats",
     "new_token",
+]
+__all__ += [  # match adapter
+    "MatchMonitor",
+    "frame_from_match",
 ]
 __all__ += [  # synthetic match
     "SyntheticMatch",

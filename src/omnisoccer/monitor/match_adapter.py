@@ -21,22 +21,26 @@ here side by side; nothing flows back into the match.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from omnisoccer.monitor.frames import MonitorFrame, RobotView
+from omnisoccer.monitor.frames import CameraView, MonitorFrame, RobotView
 
 _TEAM = ("home", "away")
 
 
-def frame_from_match(match: Any, *, paused: bool = False, speed: float = 1.0) -> MonitorFrame:
+def frame_from_match(
+    match: Any, *, paused: bool = False, speed: float = 1.0, camera: CameraView | None = None
+) -> MonitorFrame:
     """The monitor frame of ``match`` now (world frame = home FCS, the simulator's frame).
 
     Args:
         match: an :class:`omnisoccer.match.Match` (duck-typed: ``sim``, ``referee``,
             ``agents``, ``stations``).
         paused / speed: the loop's state, shown on the page.
+        camera: one robot's rendered camera image with its detections, when vision renders.
     """
     sim = match.sim
     truth = sim.truth()
@@ -77,7 +81,8 @@ def frame_from_match(match: Any, *, paused: bool = False, speed: float = 1.0) ->
         t=float(sim.t), score=(game.score_home, game.score_away), clock=clock, half=half,
         referee=referee, play_state=play_state, field=sim.field.config.name,
         robots=tuple(robots), ball_truth=truth.ball_pos, ball_fused=ball_fused,
-        ball_confidence=conf, opponents_fused=opponents, paused=paused, speed=speed,
+        ball_confidence=conf, opponents_fused=opponents, camera=camera, paused=paused,
+        speed=speed,
     )
 
 
@@ -88,14 +93,21 @@ class MatchMonitor:
         server: a started MonitorServer, or None.
         recorder: a MatchRecorder, or None.
         record_hz: frames per simulated second written to the recorder.
+        camera: optional ``(match) -> CameraView | None`` giving a rendered camera image.
+
+    The loop may set ``paused`` / ``speed`` on the listener so frames show them.
     """
 
-    def __init__(self, server: Any = None, recorder: Any = None, record_hz: float = 30.0) -> None:
+    def __init__(
+        self, server: Any = None, recorder: Any = None, record_hz: float = 30.0,
+        camera: Callable[[Any], CameraView | None] | None = None,
+    ) -> None:
         if not record_hz > 0:
             raise ValueError(f"MatchMonitor.record_hz: expected > 0 Hz, got {record_hz}")
         self.server = server
         self.recorder = recorder
         self.record_dt = 1.0 / record_hz
+        self.camera = camera
         self._next_record = 0.0
         self.frames_built = 0
         self.paused = False
@@ -107,7 +119,8 @@ class MatchMonitor:
         show = self.server is not None and self.server.wants_frame()
         if not (record or show):
             return
-        frame = frame_from_match(match, paused=self.paused, speed=self.speed)
+        cam = self.camera(match) if self.camera is not None else None
+        frame = frame_from_match(match, paused=self.paused, speed=self.speed, camera=cam)
         self.frames_built += 1
         if record:
             self.recorder.write(frame)
