@@ -265,9 +265,11 @@ def test_encode_refuses_unregistered_and_wrong_values(codec: Codec) -> None:
 def test_hal_and_vision_types_travel_too() -> None:
     """The simulator's network HAL can carry sensor frames, commands and detections as they are."""
     from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+    from omnisoccer.net.channel import hal_codec
     from omnisoccer.vision.detections import BallDetection, Detections, GoalDetection
 
-    c = codec_for((SensorFrame, ActuatorCommand, Detections), first_id=100)
+    c = hal_codec()
+    assert [t.type_id for t in c.types()] == [100, 101, 102]
     sf = SensorFrame(t=1.5, robot=2, drive_ticks=np.array([1, -2, 3]), free_ticks=np.arange(3),
                      kicker_ready=np.array([True, False, True]), ball_in_mouth=-1)  # fmt: skip
     cmd = ActuatorCommand(np.array([1.0, -2.5, 12.0]), kick=1, kick_speed=5.0)
