@@ -13,6 +13,7 @@ It sees the robot only through the HAL messages and the team only through the me
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,9 +35,18 @@ from omnisoccer.worldmodel.sightings import observation_from_detections
 
 @dataclass(frozen=True)
 class AgentParams:
-    """Agent settings: the control period (s) and the localization's settings."""
+    """Agent settings.
+
+    Attributes:
+        control_dt: control period (s); every sensor frame drives the controller.
+        odometry_every: every how many sensor frames localization predicts. The direct
+            odometry method integrates total encoder angles, so 50 Hz loses next to nothing
+            against 200 Hz and costs a quarter.
+        localizer: localization settings (its wheel set and period are set from the robot).
+    """
 
     control_dt: float = 0.005
+    odometry_every: int = 4
     localizer: LocalizerParams = field(default_factory=LocalizerParams)
 
 
@@ -68,10 +78,11 @@ class RobotAgent:
         self.robot, self.team, self.config = robot, team, config
         wheels = "free" if config.free_wheels is not None else "drive"
         loc_params = params.localizer
-        if loc_params.wheels != wheels or loc_params.period_s != params.control_dt:
-            loc_params = LocalizerParams(
-                **{**loc_params.__dict__, "wheels": wheels, "period_s": params.control_dt}
-            )
+        period = params.control_dt * params.odometry_every
+        if loc_params.wheels != wheels or loc_params.period_s != period:
+            loc_params = dataclasses.replace(loc_params, wheels=wheels, period_s=period)
+        self.odometry_every = params.odometry_every
+        self._frames = 0
         self.localizer = Localizer(field, config, rng, pose=start_pose, params=loc_params)
         self.twist = TwistEstimator(EncoderWheels.from_robot(config, wheels))
         self.local = LocalWorldModel(robot, team)
@@ -88,7 +99,10 @@ class RobotAgent:
     # ------------------------------------------------------------ inputs
     def on_sensor_frame(self, frame: SensorFrame) -> None:
         """Encoders: predict the pose, update the own velocity."""
-        if self.localizer.on_sensor_frame(frame):
+        self._frames += 1
+        if self._frames % self.odometry_every == 0 and not self.localizer.on_sensor_frame(frame):
+            return  # malformed: rejected and counted by localization
+        if np.all(np.isfinite(frame.free_ticks)) and np.all(np.isfinite(frame.drive_ticks)):
             self.twist.update(frame, float(self.localizer.estimate().pose[2]))
         self.ball_in_mouth = frame.ball_in_mouth
         self.kicker_ready = tuple(bool(k) for k in frame.kicker_ready)

@@ -14,7 +14,6 @@ from numpy.typing import NDArray
 
 from omnisoccer.hal.frames import SensorFrame
 from omnisoccer.localization.odometry import EncoderWheels
-from omnisoccer.robot.kinematics import twist_from_wheel_speeds
 
 
 class TwistEstimator:
@@ -30,15 +29,17 @@ class TwistEstimator:
         self.tau = tau
         self.twist_fcs = np.zeros(3)
         self._last: tuple[float, NDArray[np.float64]] | None = None
+        self._inverse = wheels.geometry.inverse  # rim speeds -> twist_rcs (kinematics)
 
     def update(self, frame: SensorFrame, heading: float) -> NDArray[np.float64]:
         """Fold in one frame (already validated by localization); returns (3,) twist, FCS."""
-        rim = self.wheels.rim_distances(frame)
+        ticks = frame.free_ticks if self.wheels.source == "free" else frame.drive_ticks
+        rim = ticks * self.wheels.metres_per_tick
         if self._last is not None:
             t0, rim0 = self._last
             dt = frame.t - t0
             if dt > 1e-6:
-                tw = twist_from_wheel_speeds((rim - rim0) / dt, self.wheels.geometry)
+                tw = self._inverse @ ((rim - rim0) / dt)
                 c, s = np.cos(heading), np.sin(heading)
                 raw = np.array([c * tw[0] - s * tw[1], s * tw[0] + c * tw[1], tw[2]])
                 self.twist_fcs = self.twist_fcs + dt / (self.tau + dt) * (raw - self.twist_fcs)

@@ -11,6 +11,7 @@ Worked example: a robot at (1, 2) with heading pi/2 faces +y of the field; a poi
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,8 @@ def wrap_pi(angle: ArrayLike) -> NDArray[np.float64] | float:
     Returns:
         The wrapped angle(s), same shape; a Python float for scalar input.
     """
+    if isinstance(angle, float | int):  # scalar fast path: called ~10^5 times a match-second
+        return math.pi - (math.pi - angle) % math.tau
     a = np.asarray(angle, dtype=float)
     w = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
     return float(w) if w.ndim == 0 else w

@@ -211,16 +211,16 @@ class Simulator:
         """
         w = self.wheels
         n, f = int(w.n_wheels[i]), int(w.n_free[i])
+        drive_angle = w.wheel_angle[i, :n]
+        free_angle = w.free_angle[i, :f]
         jitter = self.sim_config.encoder_jitter_s
-        dt_latch = self.rng.normal(0.0, jitter) if jitter > 0 else 0.0
-        drive_angle = w.wheel_angle[i, :n] + dt_latch * w.rim_speed[i, :n] / w.params[i, 9]
-        drive = np.floor(drive_angle / (2 * np.pi) * self._cpr_drive[i]).astype(np.int64)
-        if f:
-            free_rate = self._free_wheel_rates(i)
-            free_angle = w.free_angle[i, :f] + dt_latch * free_rate
-            free = np.floor(free_angle / (2 * np.pi) * self._cpr_free[i]).astype(np.int64)
-        else:
-            free = np.zeros(0, np.int64)
+        if jitter > 0:
+            dt_latch = self.rng.normal(0.0, jitter)
+            drive_angle = drive_angle + dt_latch * w.rim_speed[i, :n] / w.params[i, 9]
+            if f:
+                free_angle = free_angle + dt_latch * self._free_wheel_rates(i)
+        drive = np.floor(drive_angle * (self._cpr_drive[i] / (2 * np.pi))).astype(np.int64)
+        free = np.floor(free_angle * (self._cpr_free[i] / (2 * np.pi))).astype(np.int64)
         return SensorFrame(
             t=self.t,
             robot=i,
@@ -247,6 +247,10 @@ class Simulator:
         a = self._qadr[i]
         x, y, th = self._qpos[a : a + 3]
         b = self._qpos[self._ball_q : self._ball_q + 2]
+        k = self.kickers[i]
+        reach = k.body_radius + self.ball_radius + k.mouth_depth + k.mouth_width
+        if (b[0] - x) ** 2 + (b[1] - y) ** 2 > reach * reach:  # far away: the usual case
+            return -1
         c, s = np.cos(th), np.sin(th)
         rel = np.array([c * (b[0] - x) + s * (b[1] - y), -s * (b[0] - x) + c * (b[1] - y)])
         return self.kickers[i].ball_in_mouth(rel, self.ball_radius)
