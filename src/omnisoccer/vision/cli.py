@@ -36,6 +36,7 @@ def render(
     pose: Annotated[
         str | None, typer.Option(help="camera robot pose x,y,theta (m, m, rad)")
     ] = None,
+    ball: Annotated[str | None, typer.Option(help="ball position x,y (m, FCS)")] = None,
     noise: Annotated[float, typer.Option(help="sensor noise sigma (0-255 units)")] = 3.0,
     blur: Annotated[float, typer.Option(help="blur sigma (px)")] = 0.5,
     brightness: Annotated[float, typer.Option(help="lighting gain")] = 1.0,
@@ -65,6 +66,12 @@ def render(
     p = _pose(pose)
     if p is not None:
         scene = replace(scene, camera_pose=p)
+    if ball is not None:
+        try:
+            bx, by = (float(v) for v in ball.split(","))
+        except ValueError:
+            raise typer.BadParameter(f"ball {ball!r}: expected x,y (m)") from None
+        scene = replace(scene, ball_pos=np.array([bx, by, cfg.ball.diameter / 2]))
     frame = OmniRenderer(cam, geometry, items).render(
         scene, RenderOptions(noise_sigma=noise, blur_sigma_px=blur, brightness=brightness), rng
     )

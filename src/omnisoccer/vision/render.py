@@ -110,7 +110,21 @@ class OmniRenderer:
         self._floor_y = floor_xy[..., 1].ravel()[self._floor_idx].astype(np.float32)
         self.own_mask = own
         self.valid_mask = valid
+        # Polar index of the mirror's pixels: sorted by azimuth bin (RCS), so the pixels of a
+        # wedge of azimuths are one contiguous slice.
+        vflat = np.flatnonzero(valid & ~own)
+        az = np.arctan2(rays[..., 1], rays[..., 0]).ravel()[vflat]
+        bins = ((az + np.pi) * (_AZ_BINS / (2 * np.pi))).astype(np.int64) % _AZ_BINS
+        order = np.argsort(bins, kind="stable")
+        self._polar_idx = vflat[order]
+        self._polar_start = np.searchsorted(bins[order], np.arange(_AZ_BINS + 1))
         self._noise_tile: NDArray[np.int16] | None = None
+        self._noise_scaled: dict[int, NDArray[np.int16]] = {}
+        people = [c for c in self.clutter if c.kind == "person"]
+        self._people = (
+            np.array([[c.x, c.y, c.radius] for c in people]).reshape(-1, 3),
+            np.array([SHIRT_MATERIAL[c.colour] for c in people], np.uint8),
+        )
 
     # ------------------------------------------------------------------ frame
     def render(
@@ -159,10 +173,9 @@ class OmniRenderer:
             rx, ry, _ = scene.robots[k]
             marker = MARKER_MATERIAL[TEAM_MARKERS[int(scene.robot_teams[k])]]
             ctx.robot(rx, ry, scene.robot_radius[k], scene.robot_height[k], marker)
+        ctx.people(self._people)
         for item in self.clutter:
-            if item.kind == "person":
-                ctx.person(item)
-            else:
+            if item.kind != "person":
                 ctx.sphere(
                     np.array([item.x, item.y, item.radius]),
                     item.radius,
@@ -227,18 +240,22 @@ class OmniRenderer:
     def _add_noise(self, image: NDArray, sigma: float, rng: np.random.Generator) -> NDArray:
         H, W = image.shape[:2]
         if self._noise_tile is None:
-            # One fixed 1-sigma noise field (x64), read at a random offset and sign per frame:
+            # One fixed 1-sigma noise field, read at a random offset and sign per frame:
             # cheap per frame, and the frame depends on ``rng`` alone.
-            tile = np.random.default_rng(0).standard_normal((H + 64, W + 64, 3)) * 64
-            self._noise_tile = tile.astype(np.int16)
-        oy, ox = rng.integers(0, 64, size=2)
-        sign = 1 if rng.uniform() < 0.5 else -1
-        noise = self._noise_tile[oy : oy + H, ox : ox + W]
-        scaled = ((noise * (sign * round(sigma * 16))) >> 10).astype(np.int16)
-        noisy = image.astype(np.int16) + scaled
-        return np.clip(noisy, 0, 255).astype(np.uint8)
+            tile = np.random.default_rng(0).standard_normal((H + 64, W + 64, 3))
+            self._noise_tile = (tile * 64).astype(np.int16)
+        key = round(sigma * 64)
+        scaled = self._noise_scaled.get(key)
+        if scaled is None:
+            scaled = ((self._noise_tile.astype(np.int32) * key) >> 12).astype(np.int16)
+            self._noise_scaled = {key: scaled}
+        oy, ox = (int(v) for v in rng.integers(0, 64, size=2))
+        noise = scaled[oy : oy + H, ox : ox + W]
+        op = cv2.add if rng.uniform() < 0.5 else cv2.subtract
+        return op(image, noise, dtype=cv2.CV_8U)
 
 
+_AZ_BINS = 720  # azimuth bins of the polar pixel index (0.5 deg)
 _RING = np.stack([np.cos(np.arange(16) * np.pi / 8), np.sin(np.arange(16) * np.pi / 8)], 1)
 
 
@@ -324,20 +341,59 @@ class _Ctx:
         band = (z >= height - MARKER_BAND[0]) & (z <= height - MARKER_BAND[1]) | (z == height)
         self._paint(b, t, np.where(band, marker, Material.ROBOT).astype(np.uint8))
 
-    def person(self, item: Clutter) -> None:
-        """A spectator: legs, shirt and head, three stacked cylinders in one bounding box."""
-        b = self.bbox(_cylinder_points(item.x, item.y, item.radius, 0.0, 1.7))
-        if b is None:
+    def people(self, people: tuple[NDArray, NDArray]) -> None:
+        """Spectators, all in one vectorised pass: cylinders of 1.7 m (legs to 0.85 m, shirt
+        to 1.45 m, head above), drawn over the union of their bounding boxes."""
+        xyr, shirts = people
+        if len(xyr) == 0:
             return
-        d = self.rays_fcs(b)
-        parts = (
-            (item.radius * 0.75, 0.0, 0.85, Material.TROUSERS),
-            (item.radius, 0.85, 1.45, SHIRT_MATERIAL[item.colour]),
-            (0.1, 1.45, 1.7, Material.SKIN),
-        )
-        for radius, z0, z1, mat in parts:
-            t, _ = ray_vertical_cylinder(self.origin, d, item.x, item.y, radius, z0, z1)
-            self._paint(b, t, mat)
+        r = self.r
+        # Each person's wedge of azimuths (RCS), padded by 0.5 deg, from the polar index.
+        rel = xyr[:, :2] - [self.x, self.y]
+        dist = np.hypot(rel[:, 0], rel[:, 1])
+        bearing = np.arctan2(rel[:, 1], rel[:, 0]) - np.arctan2(self.s, self.c)
+        half = np.arcsin(np.clip(xyr[:, 2] / np.maximum(dist, 1e-6), 0, 1)) + np.radians(0.5)
+        scale = _AZ_BINS / (2 * np.pi)
+        b0 = np.floor((bearing - half + np.pi) * scale).astype(np.int64)
+        b1 = np.floor((bearing + half + np.pi) * scale).astype(np.int64) + 1
+        idx_parts, owner_parts = [], []
+        start = r._polar_start
+        for k in range(len(xyr)):
+            lo, hi = int(b0[k]), int(b1[k])
+            spans = [(lo % _AZ_BINS, hi % _AZ_BINS)]
+            if hi - lo >= _AZ_BINS:
+                spans = [(0, _AZ_BINS)]
+            elif spans[0][1] < spans[0][0]:
+                spans = [(spans[0][0], _AZ_BINS), (0, spans[0][1])]
+            for a, b in spans:
+                part = r._polar_idx[start[a] : start[b]]
+                idx_parts.append(part)
+                owner_parts.append(np.full(part.size, k, np.intp))
+        idx = np.concatenate(idx_parts)
+        own = np.concatenate(owner_parts)
+        depth = self.depth.reshape(-1)
+        # Not behind something nearer than the person's near side.
+        seen = depth[idx] > dist[own] - xyr[own, 2] - 0.05
+        idx, own = idx[seen], own[seen]
+        d = self.r.rays.reshape(-1, 3)[idx]
+        dx = self.c * d[:, 0] - self.s * d[:, 1]
+        dy = self.s * d[:, 0] + self.c * d[:, 1]
+        dz = d[:, 2]
+        ox, oy = self.origin[0] - xyr[own, 0], self.origin[1] - xyr[own, 1]
+        rad = xyr[own, 2]
+        a = dx * dx + dy * dy
+        bq = dx * ox + dy * oy
+        disc = bq * bq - a * (ox * ox + oy * oy - rad * rad)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = (-bq - np.sqrt(disc)) / a
+        z = self.origin[2] + t * dz
+        hit = (disc >= 0) & (t > 0) & (z >= 0.0) & (z <= 1.7)
+        hit &= t < depth[idx]
+        idx, t, z, own = idx[hit], t[hit].astype(np.float32), z[hit], own[hit]
+        np.minimum.at(depth, idx, t)
+        win = t <= depth[idx]
+        mat = np.where(z < 0.85, Material.TROUSERS, np.where(z < 1.45, shirts[own], Material.SKIN))
+        self.labels.reshape(-1)[idx[win]] = mat[win]
 
     def sphere(self, centre: NDArray, radius: float, mat: int) -> _Box | None:
         corners = centre + radius * np.array(
