@@ -141,3 +141,38 @@ def test_images_through_a_video_file(world, tmp_path) -> None:
 def test_malformed_image_gives_a_clear_error(world, image, match) -> None:
     with pytest.raises(ImageError, match=match):
         world.pipeline.process(image)
+
+
+@pytest.mark.parametrize(
+    "opts",
+    [
+        RenderOptions(noise_sigma=3.0, blur_sigma_px=0.5, brightness=0.8),
+        RenderOptions(noise_sigma=3.0, blur_sigma_px=0.5, brightness=1.2),
+        RenderOptions(noise_sigma=3.0, blur_sigma_px=0.5, colour_gain=(1.06, 1.0, 0.93)),
+        RenderOptions(noise_sigma=8.0, blur_sigma_px=1.0),
+    ],
+    ids=["dim-0.8", "bright-1.2", "warm-cast", "noise-8-blur-1"],
+)
+def test_numbers_hold_under_lighting_changes_and_noise(world, opts) -> None:
+    rng = np.random.default_rng(5)
+    err = PipelineErrors()
+    for i in range(40):
+        scene = random_scene(
+            world.geometry, rng, n_robots=int(rng.integers(2, 8)), ball_range=(0.5, 4.0)
+        )
+        score_frame(
+            err,
+            world.pipeline.process(world.renderer.render(scene, opts, rng).image, i),
+            scene,
+            world.geometry,
+        )
+    a = err.arrays()
+    ok = a["ball_found"].astype(bool)
+    assert ok.mean() >= 0.95
+    assert np.abs(a["ball_dist_err"][ok] / a["ball_dist"][ok]).max() < 0.03
+    assert np.degrees(np.abs(a["ball_bearing_err"][ok])).max() < 1.0
+    found = a["post_found"].astype(bool)
+    assert found.mean() >= 0.9
+    assert np.degrees(np.abs(a["post_err"][found])).max() < 0.5
+    assert np.mean(a["line_err"] <= 0.05) >= 0.95
+    assert np.mean(a["false_balls_in_field"] > 0) < 0.03

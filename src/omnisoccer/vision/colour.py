@@ -146,20 +146,26 @@ class ColourTable:
         images: list[NDArray[np.uint8]],
         material_labels: list[NDArray[np.uint8]],
         rng: np.random.Generator,
-        samples_per_frame: int = 40000,
+        samples_per_material: int = 4000,
     ) -> ColourTable:
         """Train from rendered frames, labelling pixels by their material's colour class.
 
-        Pixels outside the mirror and on the robot's own body are not used.
+        Up to ``samples_per_material`` pixels of each material per frame (so a ball of a few
+        hundred pixels counts as much as the carpet). Pixels outside the mirror and on the
+        robot's own body are not used.
         """
         m2c = material_to_class()
         px_all, lab_all = [], []
         for img, mat in zip(images, material_labels, strict=True):
             check_image(img, mat.shape, "train_from_frames image")
-            use = np.flatnonzero((mat != Material.NONE) & (mat != Material.OWN_BODY))
-            pick = rng.choice(use, size=min(samples_per_frame, use.size), replace=False)
-            px_all.append(img.reshape(-1, 3)[pick])
-            lab_all.append(m2c[mat.ravel()[pick]])
+            flat = mat.ravel()
+            for m in np.unique(flat):
+                if m in (Material.NONE, Material.OWN_BODY):
+                    continue
+                where = np.flatnonzero(flat == m)
+                pick = rng.choice(where, size=min(samples_per_material, where.size), replace=False)
+                px_all.append(img.reshape(-1, 3)[pick])
+                lab_all.append(m2c[flat[pick]])
         return cls.train(np.concatenate(px_all), np.concatenate(lab_all))
 
     # ------------------------------------------------------------ files
