@@ -128,3 +128,22 @@ def test_heading_residual_wraps():
     res = ekf.update(np.array([0.0, 0.0, -np.pi + 0.01]), np.diag([0.01, 0.01, 0.01]), 0.0)
     assert res.accepted and res.d2 < 0.1
     assert abs(wrap_pi(ekf.x[2] - np.pi)) < 0.011
+
+
+def test_inflation_lets_a_slipped_filter_accept_the_truth_but_not_outliers():
+    """Odometry 15 cm off with a 1 cm covariance: the true fix fails the gate until the
+    covariance is inflated; a 2 m outlier still fails after the same inflation."""
+    ekf = PoseEkf([0.15, 0.0, 0.0], np.diag([1e-4, 1e-4, 1e-5]), 0.0)
+    _drive(ekf, 5, u=(0.0, 0.0, 0.0))
+    r = np.diag([0.02**2, 0.02**2, 0.005**2])
+    truth = np.zeros(3)
+    assert not ekf.update(truth, r, ekf.t).accepted
+    p_before = ekf.P.copy()
+    ekf.inflate(4.0)
+    ekf.inflate(4.0)
+    assert np.allclose(ekf.P, 16 * p_before)
+    assert not ekf.update(np.array([2.15, 0.0, 0.0]), r, ekf.t).accepted
+    assert ekf.update(truth, r, ekf.t).accepted
+    assert abs(ekf.x[0]) < 0.05
+    with pytest.raises(ValueError, match=">= 1"):
+        ekf.inflate(0.5)

@@ -119,6 +119,12 @@ def _predict(x, p, u, q, dt, q_t, p_max):  # pragma: no cover - compiled
     return x_new, p_new
 
 
+def _cap(p: NDArray[np.float64], p_max: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``p`` with each variance capped at ``p_max``, correlations kept."""
+    d = np.sqrt(np.minimum(np.diag(p), p_max) / np.maximum(np.diag(p), 1e-300))
+    return p * np.outer(d, d)
+
+
 class PoseEkf:
     """EKF on ``[x, y, theta]`` with gating and latency compensation (see module docs).
 
@@ -268,6 +274,16 @@ class PoseEkf:
             x, p = _predict(x, p, e.u, e.q, e.dt, self._q_t, self._p_max)
             e.x, e.p = x.copy(), p.copy()
         self.x, self.P = x, p
+
+    def inflate(self, factor: float) -> None:
+        """Scale the covariance, now and in the replay history, by ``factor`` (>= 1), capped at
+        ``p_max``: for when fixes keep failing the gate because the odometry was worse than its
+        covariance said (wheel slip), before the robot is declared lost."""
+        if not factor >= 1.0:
+            raise ValueError(f"covariance inflation factor must be >= 1, got {factor}")
+        for e in (self._base, *self._hist):
+            e.p = _cap(e.p * factor, self._p_max)
+        self.P = _cap(self.P * factor, self._p_max)
 
     def state_at(self, t_z: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Estimate (3,) and covariance (3, 3) as they were at time ``t_z`` (nearest in history)."""

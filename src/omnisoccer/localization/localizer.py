@@ -11,7 +11,9 @@ Per camera frame (captured at ``det.t``, older than the newest odometry):
 2. *goal triangulation* if both coloured goals are seen (global, no symmetry problem);
 3. *line matching* started at the prior (Lauer et al.: the predicted pose is the start);
 4. each fix goes through the filter's gate and latency replay (:class:`PoseEkf`);
-5. if ``lost_after`` frames in a row bring fixes but none passes, the robot is *lost*
+5. from the ``inflate_after``-th frame in a row with fixes but none passing, the covariance is
+   inflated (x4 per frame: wheel slip can make odometry worse than its covariance says);
+6. if ``lost_after`` frames in a row bring fixes but none passes, the robot is *lost*
    (kidnapped, or the filter diverged): from then on every frame generates global hypotheses
    (triangulation, or :func:`global_hypotheses` with the odometry heading as hint), each
    hypothesis is carried forward by odometry and re-found in later frames, and the first one
@@ -61,6 +63,9 @@ class LocalizerParams:
         max_triangulation_residual_rad: triangulations fitting the bearings worse are dropped.
         min_line_points: fewer points are not matched.
         min_inliers: line fits with a smaller inlier share are failures.
+        inflate_after: frames in a row with fixes but none accepted before the covariance is
+            inflated by ``inflate_factor`` (per further such frame).
+        inflate_factor: see ``inflate_after``.
         lost_after: frames in a row with fixes but no accepted fix before the robot is lost.
         confirm_frames: frames in a row a hypothesis must be re-found to be accepted.
         hint_frames: lost frames during which the odometry heading restricts the search.
@@ -80,6 +85,8 @@ class LocalizerParams:
     max_triangulation_residual_rad: float = 0.05
     min_line_points: int = 10
     min_inliers: float = 0.55
+    inflate_after: int = 3
+    inflate_factor: float = 4.0
     lost_after: int = 8
     confirm_frames: int = 3
     hint_frames: int = 150
@@ -253,6 +260,10 @@ class Localizer:
             self._misses = 0
         elif tried:
             self._misses += 1
+            if self._misses >= p.inflate_after:
+                # Several good-looking fixes in a row disagree: the odometry may have slipped
+                # more than its covariance admits. Widen the filter before giving up on it.
+                self.ekf.inflate(p.inflate_factor)
             if self._misses >= p.lost_after:
                 self.lost = True
                 self._candidates = []
