@@ -5,6 +5,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from omnisoccer.vision.mirror import (
     R_C_FROM_RCS,
@@ -148,3 +150,19 @@ def test_bad_camera_parameters_are_named() -> None:
         load_camera("nonexistent")
     with pytest.raises(CameraError, match=r"need \(\.\.\., 2\)"):
         load_camera().floor_to_pixels(np.zeros((3, 3)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    xi=st.floats(0.0, 1.0),
+    f=st.floats(80.0, 400.0),
+    u=st.floats(0.0, 639.0),
+    v=st.floats(0.0, 479.0),
+)
+def test_pixel_ray_pixel_round_trip_for_any_camera(xi: float, f: float, u: float, v: float) -> None:
+    cam = OmniCamera(xi=xi, fx=f, fy=f * 1.02, cx=319.5, cy=239.5, skew=0.1)
+    ray = cam.pixels_to_rays_c(np.array([u, v]))
+    assert np.linalg.norm(ray) == pytest.approx(1.0)
+    if ray[2] + xi > 1e-6:  # imageable (always, unless xi = 0 and the ray is sideways)
+        back = cam.rays_c_to_pixels(ray)
+        np.testing.assert_allclose(back, [u, v], atol=1e-6)

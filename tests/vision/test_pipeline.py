@@ -176,3 +176,35 @@ def test_numbers_hold_under_lighting_changes_and_noise(world, opts) -> None:
     assert np.degrees(np.abs(a["post_err"][found])).max() < 0.5
     assert np.mean(a["line_err"] <= 0.05) >= 0.95
     assert np.mean(a["false_balls_in_field"] > 0) < 0.03
+
+
+def test_msl2024_white_goals_and_wide_lines() -> None:
+    """Today's field: white goals (not reported as goals), 12.5 cm lines, 5 a side."""
+    from omnisoccer.core.config import load_field
+    from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.vision.mirror import load_camera
+    from omnisoccer.vision.pipeline import VisionPipeline
+    from omnisoccer.vision.render import OmniRenderer
+    from omnisoccer.vision.scene import make_clutter
+    from omnisoccer.vision.training import default_colour_table
+
+    cfg = load_field("msl2024")
+    geometry = FieldGeometry(cfg)
+    cam = load_camera("omni3")
+    renderer = OmniRenderer(cam, geometry, make_clutter(geometry, np.random.default_rng(1)))
+    pipeline = VisionPipeline(cam, default_colour_table("msl2024"), cfg)
+    rng = np.random.default_rng(3)
+    err = PipelineErrors()
+    goals = 0
+    for i in range(30):
+        scene = random_scene(geometry, rng, n_robots=8, ball_range=(0.5, 4.0))
+        det = pipeline.process(renderer.render(scene, RenderOptions(3.0, 0.5), rng).image, i)
+        goals += len(det.goals)
+        score_frame(err, det, scene, geometry)
+    a = err.arrays()
+    ok = a["ball_found"].astype(bool)
+    assert ok.mean() >= 0.95
+    assert np.abs(a["ball_dist_err"][ok] / a["ball_dist"][ok]).max() < 0.03
+    assert np.mean(a["line_err"] <= 0.05) >= 0.95
+    assert a["robot_found"].mean() > 0.9
+    assert goals == 0

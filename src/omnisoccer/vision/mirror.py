@@ -27,7 +27,7 @@ inverse, never with ``cv2.omnidir.undistortPoints`` (which returns x/z and folds
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
@@ -222,21 +222,6 @@ class OmniCamera:
         """Distance (px) of pixels (..., 2) from the image centre."""
         px = np.asarray(pixels, dtype=float)
         return np.hypot(px[..., 0] - self.cx, px[..., 1] - self.cy)
-
-    def with_size(self, width: int, height: int) -> OmniCamera:
-        """The same camera scaled to another image size (all pixel quantities scale)."""
-        s = width / self.width
-        return replace(
-            self,
-            fx=self.fx * s,
-            fy=self.fy * s,
-            cx=self.cx * s,
-            cy=self.cy * height / self.height,
-            skew=self.skew * s,
-            width=int(width),
-            height=int(height),
-            rim_radius_px=self.rim_radius_px * s,
-        )
 
 
 def hyperbolic_camera(
