@@ -129,6 +129,7 @@ class CourseResult:
         rejected_outliers: outlier fixes the gate rejected / outlier fixes offered.
         t: (k,) sample times of the traces (s).
         errors: estimator name -> (k,) position error traces (m); vision is NaN between frames.
+        heading_errors: estimator name -> (k,) absolute heading error traces (rad).
         collision: (k,) whether each sample lies in a collision window.
         t_kidnap: when the robot was kidnapped (s).
         outlier_shift_converged_m: as ``outlier_shift_max_m`` after the first second (before,
@@ -145,6 +146,7 @@ class CourseResult:
     rejected_outliers: float
     t: NDArray[np.float64]
     errors: dict[str, NDArray[np.float64]]
+    heading_errors: dict[str, NDArray[np.float64]]
     collision: NDArray[np.bool_]
     t_kidnap: float
     outlier_shift_converged_m: float
@@ -337,21 +339,24 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
     for k in np.flatnonzero(coll):
         window |= (t_arr >= t_arr[k] - 0.2) & (t_arr <= t_arr[k] + 1.0)
     outside = ~window[course]
-    scores, errors = {}, {}
+    scores, errors, heading_errors = {}, {}, {}
     for k, e in est.items():
         e = np.array(e)
         ep = np.hypot(*(e[:, :2] - truth_arr[:, :2]).T)
         eh = np.abs(wrap_pi(e[:, 2] - truth_arr[:, 2]))
         scores[k] = _score(ep[course], eh[course], outside)
         errors[k] = ep
+        heading_errors[k] = eh
     ve = np.full(len(ts), np.nan)
     vh = np.full(len(ts), np.nan)
     for idx, ep_v, eh_v in vision_err:
         ve[min(idx, len(ts) - 1)], vh[min(idx, len(ts) - 1)] = ep_v, abs(eh_v)
     scores["vision"] = _score(ve[course], vh[course], outside)
     errors["vision"] = ve
+    heading_errors["vision"] = vh
     scores = {k: scores[k] for k in ESTIMATORS}
     errors = {k: errors[k] for k in ESTIMATORS}
+    heading_errors = {k: heading_errors[k] for k in ESTIMATORS}
     reloc = _relocalization_time(t_arr, errors["fused"], t_kidnap)
     return CourseResult(
         scores,
@@ -364,6 +369,7 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
         outlier_rejected / max(outlier_frames, 1),
         t_arr,
         errors,
+        heading_errors,
         window,
         t_kidnap,
         float(np.max(np.array(noisy_shift)[course & (t_arr >= 1.0)])),

@@ -83,9 +83,9 @@ class EncoderWheels:
                 raise LocalizationInputError(f"robot {robot.name!r} has no free encoder wheels")
             fw = robot.free_wheels
             return cls(WheelGeometry.from_config(fw), fw.encoder_cpr, "free", max(fw.noise, 1e-4))
-        # Drive wheels slip: in the simulator they lose up to ~10 % of the rolled distance under
-        # hard acceleration and in collisions; that is the 1-sigma the filter assumes.
-        return cls(WheelGeometry.from_config(robot.wheels), robot.wheels.encoder_cpr, "drive", 0.1)
+        # Drive wheels slip under hard acceleration and in collisions, and the error is biased,
+        # not white: 30 % of each increment as 1 sigma keeps the filter from trusting them.
+        return cls(WheelGeometry.from_config(robot.wheels), robot.wheels.encoder_cpr, "drive", 0.3)
 
     @property
     def n(self) -> int:
