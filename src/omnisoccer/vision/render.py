@@ -122,7 +122,7 @@ class OmniRenderer:
         self._noise_scaled: dict[int, NDArray[np.int16]] = {}
         people = [c for c in self.clutter if c.kind == "person"]
         self._people = (
-            np.array([[c.x, c.y, c.radius] for c in people]).reshape(-1, 3),
+            np.array([[c.x, c.y, c.radius, c.height] for c in people]).reshape(-1, 4),
             np.array([SHIRT_MATERIAL[c.colour] for c in people], np.uint8),
         )
 
@@ -342,8 +342,8 @@ class _Ctx:
         self._paint(b, t, np.where(band, marker, Material.ROBOT).astype(np.uint8))
 
     def people(self, people: tuple[NDArray, NDArray]) -> None:
-        """Spectators, all in one vectorised pass: cylinders of 1.7 m (legs to 0.85 m, shirt
-        to 1.45 m, head above), drawn over the union of their bounding boxes."""
+        """Spectators, all in one vectorised pass: cylinders of their height (legs to half of
+        it, shirt to 85 %, head above), each drawn over its wedge of azimuths."""
         xyr, shirts = people
         if len(xyr) == 0:
             return
@@ -387,12 +387,16 @@ class _Ctx:
         with np.errstate(invalid="ignore", divide="ignore"):
             t = (-bq - np.sqrt(disc)) / a
         z = self.origin[2] + t * dz
-        hit = (disc >= 0) & (t > 0) & (z >= 0.0) & (z <= 1.7)
+        tall = xyr[own, 3]
+        hit = (disc >= 0) & (t > 0) & (z >= 0.0) & (z <= tall)
         hit &= t < depth[idx]
-        idx, t, z, own = idx[hit], t[hit].astype(np.float32), z[hit], own[hit]
+        idx, t, own = idx[hit], t[hit].astype(np.float32), own[hit]
+        zrel = z[hit] / tall[hit]
         np.minimum.at(depth, idx, t)
         win = t <= depth[idx]
-        mat = np.where(z < 0.85, Material.TROUSERS, np.where(z < 1.45, shirts[own], Material.SKIN))
+        mat = np.where(
+            zrel < 0.5, Material.TROUSERS, np.where(zrel < 0.85, shirts[own], Material.SKIN)
+        )
         self.labels.reshape(-1)[idx[win]] = mat[win]
 
     def sphere(self, centre: NDArray, radius: float, mat: int) -> _Box | None:

@@ -117,8 +117,10 @@ class Scene:
 class Clutter:
     """A static thing outside the field (FCS, m).
 
-    ``kind`` "person": a standing spectator (legs, shirt of ``colour``, head), ``radius`` across
-    the shirt; "ball": a sphere of ``radius`` lying on the floor (a spare ball, a bag).
+    ``kind`` "person": a spectator ``height`` m tall (legs to half the height, shirt of
+    ``colour`` to 85 %, head above; 1.7 m standing, about 1.0 m sitting on the floor, when the
+    shirt comes down to the camera's height), ``radius`` across the shirt; "ball": a sphere of
+    ``radius`` lying on the floor (a spare ball, a bag).
     """
 
     kind: Literal["person", "ball"]
@@ -126,6 +128,7 @@ class Clutter:
     y: float
     colour: str
     radius: float = 0.22
+    height: float = 1.7
 
 
 SHIRT_COLOURS = ("red", "grey", "white", "dark", "orange")
@@ -137,6 +140,7 @@ def make_clutter(
     n_people: int = 24,
     orange_fraction: float = 0.25,
     n_orange_balls: int = 3,
+    sitting_fraction: float = 0.3,
 ) -> tuple[Clutter, ...]:
     """Spectators around the field beyond its border, some in orange, and orange balls/bags.
 
@@ -146,6 +150,7 @@ def make_clutter(
         n_people: number of spectators.
         orange_fraction: share of spectators in orange shirts (the paper's false ball).
         n_orange_balls: orange ball-sized things lying just outside the border.
+        sitting_fraction: share of spectators sitting on the floor (1.0 m tall).
     """
     hx = geometry.half_length + geometry.config.border
     hy = geometry.half_width + geometry.config.border
@@ -168,7 +173,9 @@ def make_clutter(
     for _ in range(n_people):
         x, y = around(0.4, 1.5)
         colour = "orange" if rng.uniform() < orange_fraction else str(rng.choice(SHIRT_COLOURS[:4]))
-        items.append(Clutter("person", float(x), float(y), colour, float(rng.uniform(0.18, 0.25))))
+        height = 1.0 if rng.uniform() < sitting_fraction else float(rng.uniform(1.6, 1.85))
+        radius = float(rng.uniform(0.18, 0.25))
+        items.append(Clutter("person", float(x), float(y), colour, radius, height))
     for _ in range(n_orange_balls):
         x, y = around(0.2, 0.6)
         items.append(Clutter("ball", float(x), float(y), "orange", float(rng.uniform(0.1, 0.15))))
