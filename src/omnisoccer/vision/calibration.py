@@ -31,7 +31,7 @@ from omnisoccer.vision.evaluation import PipelineErrors, score_frame
 from omnisoccer.vision.mirror import load_camera
 from omnisoccer.vision.pipeline import VisionPipeline
 from omnisoccer.vision.render import OmniRenderer, RenderOptions
-from omnisoccer.vision.scene import make_clutter, random_scene
+from omnisoccer.vision.scene import Clutter, make_clutter, random_scene
 from omnisoccer.vision.training import default_colour_table
 
 CALIBRATION_FILE = "detection-calibration.json"
@@ -242,6 +242,7 @@ def measure_calibration(
     field: str = "persia2003",
     camera: str = "omni3",
     options: RenderOptions | None = None,
+    clutter: tuple[Clutter, ...] | None = None,
 ) -> tuple[NoiseCalibration, PipelineErrors]:
     """Render ``n_frames`` random scenes, run the pipeline, fit the detection noise.
 
@@ -250,6 +251,8 @@ def measure_calibration(
         n_frames: frames to render.
         field, camera: presets.
         options: image degradations (default: noise 3, blur 0.5 px).
+        clutter: things outside the field (default: :func:`make_clutter` with seed 2003); the
+            false-ball rate outside the field depends on this layout.
 
     Returns:
         The fitted calibration and the raw errors.
@@ -259,7 +262,9 @@ def measure_calibration(
     cfg = load_field(field)
     geometry = FieldGeometry(cfg)
     cam = load_camera(camera)
-    renderer = OmniRenderer(cam, geometry, make_clutter(geometry, rng))
+    if clutter is None:
+        clutter = make_clutter(geometry, np.random.default_rng(2003))
+    renderer = OmniRenderer(cam, geometry, clutter)
     pipeline = VisionPipeline(cam, default_colour_table(field, camera), cfg)
     opts = options or RenderOptions(noise_sigma=3.0, blur_sigma_px=0.5)
     errors = PipelineErrors()

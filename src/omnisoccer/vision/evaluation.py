@@ -76,6 +76,17 @@ def truth_view(scene: Scene, geometry: FieldGeometry, body_mask_distance: float 
     return TruthView(ball, posts, robots)
 
 
+def distance_to_paint(geometry: FieldGeometry, points_fcs: NDArray) -> NDArray[np.float64]:
+    """Distance (m) of FCS points (k, 2) to the nearest line centre or to the edge of the
+    nearest spot mark (a disc of one line width's radius, as the renderer paints them)."""
+    d = geometry.distance_to_lines(points_fcs)
+    marks = geometry.marks
+    if len(marks):
+        dm = np.linalg.norm(points_fcs[:, None, :] - marks[None], axis=-1).min(axis=1)
+        d = np.minimum(d, np.maximum(dm - geometry.config.line_width, 0.0))
+    return d
+
+
 @dataclass
 class PipelineErrors:
     """Errors collected over frames (SI units; bearings rad).
@@ -199,5 +210,5 @@ def score_frame(
     if len(p):
         c, s = np.cos(th), np.sin(th)
         fcs = np.stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]], 1)
-        errors.line_err.extend(geometry.distance_to_lines(fcs).tolist())
+        errors.line_err.extend(distance_to_paint(geometry, fcs).tolist())
         errors.line_range.extend(np.hypot(p[:, 0], p[:, 1]).tolist())

@@ -78,7 +78,7 @@ def build_field_raster(geometry: FieldGeometry, resolution: float = 0.01) -> Fie
     cells = np.full((ny, nx), Material.CARPET, np.uint8)
     on = d <= geometry.config.line_width / 2
     cells[iy[on], ix[on]] = Material.LINE
-    # Centre and penalty marks: discs of twice the line width.
+    # Centre and penalty marks: discs of one line width's radius.
     mark_r = geometry.config.line_width
     for mx, my in geometry.marks:
         near = np.hypot(centres[:, 0] - mx, centres[:, 1] - my) <= mark_r
