@@ -11,8 +11,9 @@ Per camera frame (captured at ``det.t``, older than the newest odometry):
 2. *goal triangulation* if both coloured goals are seen (global, no symmetry problem);
 3. *line matching* started at the prior (Lauer et al.: the predicted pose is the start);
 4. each fix goes through the filter's gate and latency replay (:class:`PoseEkf`);
-5. from the ``inflate_after``-th frame in a row with fixes but none passing, the covariance is
-   inflated (x4 per frame: wheel slip can make odometry worse than its covariance says);
+5. from the ``inflate_after``-th frame in a row with fixes but none passing, if the rejected
+   fixes agree with each other (wheel slip shifts them alike, outliers scatter), the covariance
+   is inflated (x4 per frame: slip can make odometry worse than its covariance says);
 6. if ``lost_after`` frames in a row bring fixes but none passes, the robot is *lost*
    (kidnapped, or the filter diverged): from then on every frame generates global hypotheses
    (triangulation, or :func:`global_hypotheses` with the odometry heading as hint), each
@@ -25,6 +26,7 @@ on fields with coloured goals, and the line-matching fix otherwise.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -66,6 +68,8 @@ class LocalizerParams:
         inflate_after: frames in a row with fixes but none accepted before the covariance is
             inflated by ``inflate_factor`` (per further such frame).
         inflate_factor: see ``inflate_after``.
+        inflate_spread_m: ... provided the rejected fixes' innovations agree within this (m)
+            and 0.1 rad (slip shifts them alike; outliers scatter).
         lost_after: frames in a row with fixes but no accepted fix before the robot is lost.
         confirm_frames: frames in a row a hypothesis must be re-found to be accepted.
         hint_frames: lost frames during which the odometry heading restricts the search.
@@ -87,6 +91,7 @@ class LocalizerParams:
     min_inliers: float = 0.55
     inflate_after: int = 3
     inflate_factor: float = 4.0
+    inflate_spread_m: float = 0.15
     lost_after: int = 8
     confirm_frames: int = 3
     hint_frames: int = 150
@@ -176,6 +181,7 @@ class Localizer:
         self._heading_trusted = pose is not None or heading_hint is not None
         self._misses = 0
         self._lost_frames = 0
+        self._rejected_innovations: deque[NDArray[np.float64]] = deque(maxlen=8)
         self._candidates: list[_Candidate] = []
         self._started = False
         self.rejected_sensor_frames = 0
@@ -258,11 +264,18 @@ class Localizer:
         tried = bool(fixes) or (lm is not None)
         if any(r.accepted for r in results.values()):
             self._misses = 0
+            self._rejected_innovations.clear()
         elif tried:
             self._misses += 1
-            if self._misses >= p.inflate_after:
-                # Several good-looking fixes in a row disagree: the odometry may have slipped
-                # more than its covariance admits. Widen the filter before giving up on it.
+            if fixes:
+                best = min(fixes, key=lambda k: results[k].d2)
+                y = fixes[best][0] - x_ref
+                y[2] = wrap_pi(y[2])
+                self._rejected_innovations.append(y)
+            if self._misses >= p.inflate_after and self._consistent_rejections():
+                # Fixes keep failing the gate and agree with each other: the odometry has
+                # slipped more than its covariance admits. Widen the filter before giving up.
+                # (Outliers scatter, so they do not trigger this.)
                 self.ekf.inflate(p.inflate_factor)
             if self._misses >= p.lost_after:
                 self.lost = True
@@ -333,6 +346,16 @@ class Localizer:
         self._heading_trusted = True
         self.relocalizations += 1
         return VisionReport(best.pose, {}, relocalized=True)
+
+    def _consistent_rejections(self) -> bool:
+        """Whether the last ``inflate_after`` rejected innovations agree with each other."""
+        n = self.params.inflate_after
+        if len(self._rejected_innovations) < n:
+            return False
+        ys = np.array(list(self._rejected_innovations)[-n:])
+        spread_xy = np.max(np.hypot(*(ys[:, None, :2] - ys[None, :, :2]).transpose(2, 0, 1)))
+        spread_h = np.max(np.abs(wrap_pi(ys[:, None, 2] - ys[None, :, 2])))
+        return bool(spread_xy <= self.params.inflate_spread_m and spread_h <= 0.1)
 
     # ------------------------------------------------------------ output
     def estimate(self) -> LocalizationEstimate:
