@@ -9,6 +9,7 @@ every ball-handling behaviour faces the ball with the kicker that needs the leas
 Behaviours (:data:`BEHAVIOURS`): ``go_to_ball``, ``dribble`` (push the ball towards the aim),
 ``shoot``, ``pass``, ``intercept``, ``block``, ``mark``, ``keep_goal``, ``take_position``,
 ``set_piece`` (position given by the brain) and ``hold`` (stand still, e.g. after STOP).
+Robots that are not playing the ball (block, mark, take_position, set pieces) walk round it.
 """
 
 from __future__ import annotations
@@ -74,7 +75,9 @@ class BehaviourArgs:
 
 Behaviour = Callable[[Situation, NDArray[np.float64], KickerLayout, BehaviourArgs], Intent]
 
-_ALIGN_TOL = math.radians(12.0)  # rad: heading error at which a kick is still straight
+_ALIGN_TOL = math.radians(12.0)  # rad: the widest heading error at which a kick is taken
+_ALIGN_MIN = math.radians(3.0)  # rad: the tolerance never gets tighter than this
+_AIM_SLACK = 0.35  # m: how far beside the aim point the ball may arrive
 
 
 def _unit(dx: float, dy: float) -> tuple[float, float, float]:
@@ -136,10 +139,16 @@ def dribble(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
     return Intent(target, np.array([1.2 * ux, 1.2 * uy, 0.0]), None, False, g.aim, g.kicker)
 
 
+def align_tolerance(distance: float) -> float:
+    """Heading error (rad) allowed for a kick over ``distance`` (m): the ball may arrive
+    ``_AIM_SLACK`` beside the aim, between 3 and 12 degrees."""
+    return min(_ALIGN_TOL, max(_ALIGN_MIN, math.atan2(_AIM_SLACK, max(distance, 1e-6))))
+
+
 def _kick_ready(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs,
-                kicker: int, heading: float) -> bool:
-    """Ball in the mouth of ``kicker`` and the robot within the alignment tolerance."""
-    if abs(math.remainder(heading - float(pose[2]), 2 * math.pi)) > _ALIGN_TOL:
+                kicker: int, heading: float, tol: float = _ALIGN_TOL) -> bool:
+    """Ball in the mouth of ``kicker`` and the robot within ``tol`` (rad) of ``heading``."""
+    if abs(math.remainder(heading - float(pose[2]), 2 * math.pi)) > tol:
         return False
     if args.engaged >= 0:
         return args.engaged == kicker
@@ -152,7 +161,8 @@ def _kick_ready(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, arg
 def _kick_at(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs,
              speed: float) -> Intent:
     g = dribble(sit, pose, kl, args)
-    if args.kick_allowed and _kick_ready(sit, pose, kl, args, g.kicker, float(g.target[2])):
+    tol = align_tolerance(math.hypot(g.aim[0] - sit.ball[0], g.aim[1] - sit.ball[1]))
+    if args.kick_allowed and _kick_ready(sit, pose, kl, args, g.kicker, float(g.target[2]), tol):
         return Intent(g.target, g.target_vel, (g.kicker, min(speed, kl.speed_max)), False,
                       g.aim, g.kicker)
     return g
@@ -223,7 +233,7 @@ def block(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
     d = min(distance, max(0.0, n - sit.penalty_depth - 0.3))
     x, y = sit.ball[0] + ux * d, sit.ball[1] + uy * d
     x = max(x, -sit.hx + sit.penalty_depth + 0.3)
-    return Intent(_pose(x, y, face_ball(sit, pose, kl)), aim=sit.ball.copy())
+    return Intent(_pose(x, y, face_ball(sit, pose, kl)), avoid_ball=True, aim=sit.ball.copy())
 
 
 def mark(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
@@ -241,7 +251,7 @@ def mark(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
     x = max(ox + ux * distance, -sit.hx + sit.penalty_depth + 0.3)
     vel = np.array([sit.opp_vel[i, 0], sit.opp_vel[i, 1], 0.0])
     return Intent(_pose(x, oy + uy * distance, face_ball(sit, pose, kl)), vel,
-                  aim=np.array([ox, oy]))
+                  avoid_ball=True, aim=np.array([ox, oy]))
 
 
 def keep_goal(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
@@ -267,7 +277,8 @@ def take_position(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
                   args: BehaviourArgs) -> Intent:
     """Go to ``args.target``'s position facing the ball with the nearest kicker."""
     t = pose if args.target is None else args.target
-    return Intent(_pose(float(t[0]), float(t[1]), face_ball(sit, t, kl)), aim=sit.ball.copy())
+    return Intent(_pose(float(t[0]), float(t[1]), face_ball(sit, t, kl)), avoid_ball=True,
+                  aim=sit.ball.copy())
 
 
 def set_piece(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,

@@ -61,8 +61,8 @@ class FusionParams:
 
     field_half: tuple[float, float] = (6.0, 4.0)
     field_margin: float = 1.0
-    ball_range_max: float = 6.0
-    obstacle_range_max: float = 5.0
+    ball_range_max: float = 9.0
+    obstacle_range_max: float = 10.0
     min_confidence: float = 0.3
     teammate_timeout: float = 7.0
     teammate_tau: float = 2.0

@@ -47,8 +47,8 @@ class TrackParams:
     speed_max: float = 5.0
     gate: float = 16.0
     init_vel_sigma: float = 1.5
-    timeout: float = 1.0
-    confidence_tau: float = 0.6
+    timeout: float = 3.0
+    confidence_tau: float = 2.0
     confirm_hits: int = 3
     merge_distance: float = 0.35
     max_tracks: int = 8
