@@ -32,6 +32,7 @@ from omnisoccer.core.config import FieldConfig
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.vision.colour import ColourTable, check_image
 from omnisoccer.vision.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
+from omnisoccer.vision.kernels import classify_samples, white_runs
 from omnisoccer.vision.materials import ColourClass as C
 from omnisoccer.vision.mirror import OmniCamera
 
@@ -103,6 +104,7 @@ class VisionPipeline:
         # Scan lines: straight radial lines from the image centre, 1 px steps.
         n = p.n_scan_lines
         self.scan_bearing = np.arange(n) * (2 * np.pi / n)
+        self._line_step = 2 * np.pi / n
         r_body = self._body_radius_px()
         radii = np.arange(np.ceil(r_body) + 1.0, camera.rim_radius_px - 1.0)
         dirs = camera.floor_to_pixels(
@@ -115,7 +117,7 @@ class VisionPipeline:
         su, sv = np.clip(su, 0, W - 1), np.clip(sv, 0, H - 1)
         self.scan_u, self.scan_v = su, sv
         self.scan_flat = sv * W + su
-        self._scan_take = ((sv * W + su)[..., None] * 3 + np.arange(3)).ravel()
+        self._scan_offsets = ((sv * W + su) * 3).ravel().astype(np.int64)
         self.scan_floor = self.floor[sv, su]  # (n, m, 2)
         self.scan_dist = self.floor_dist[sv, su]  # (n, m), NaN above the horizon
         # Floor resolution (m per px of radius) along the lines; lines only where it is fine.
@@ -139,8 +141,10 @@ class VisionPipeline:
     ) -> tuple[Detections, PipelineDebug]:
         """:meth:`process`, also returning the intermediate scan classes."""
         check_image(image, self.shape)
-        samples = np.take(image.reshape(-1), self._scan_take).reshape(*self.scan_flat.shape, 3)
-        cls = self.colours.classify_pixels(samples)
+        flat = np.ascontiguousarray(image).reshape(-1)
+        cls = classify_samples(flat, self._scan_offsets, self.colours.table).reshape(
+            self.scan_flat.shape
+        )
         balls = self._balls(image, cls)
         goals = self._goals(image, cls)
         obstacles = self._obstacles(cls)
@@ -190,8 +194,15 @@ class VisionPipeline:
         found = []
         n = p.n_scan_lines
         for blob in self._blobs(cls == C.ORANGE, p.ball_min_samples):
-            if not np.isfinite(self.scan_dist[blob[:, 0] % n, blob[:, 1]]).any():
+            d = self.scan_dist[blob[:, 0] % n, blob[:, 1]]
+            if not np.isfinite(d).any():
                 continue  # wholly above the horizon: higher than the camera, not a ball
+            # Far too wide for a ball at its nearest point's distance: skip the refinement.
+            d_near = float(np.nanmin(d))
+            lines = int(blob[:, 0].max() - blob[:, 0].min()) + 1
+            expected = 2 * np.arcsin(min(radius / max(d_near, radius), 1.0)) / self._line_step
+            if lines > 2.5 * expected + 3:
+                continue
             ys, xs = self._window(blob[:, 0], blob[:, 1], pad=6)
             win = (self.colours.classify_pixels(image[ys, xs]) == C.ORANGE).astype(np.uint8)
             count, lab = cv2.connectedComponents(win, connectivity=8)
@@ -228,6 +239,7 @@ class VisionPipeline:
         p = self.params
         n = p.n_scan_lines
         out = []
+        robot = None
         for colour in self.field.goal.colours:
             klass = GOAL_CLASSES.get(colour)
             if klass is None:
@@ -259,7 +271,9 @@ class VisionPipeline:
                 edges.append(e)
             if len(edges) != 2 or edges[1] <= edges[0]:
                 continue
-            occluded = self._touches_robot(cls, lo, hi, mask)
+            if robot is None:
+                robot = (cls == C.BLACK) | (cls == C.MAGENTA) | (cls == C.CYAN)
+            occluded = self._touches_robot(cls, lo, hi, mask, robot)
             out.append(
                 GoalDetection(
                     colour,
@@ -299,10 +313,13 @@ class VisionPipeline:
         half = np.arcsin(min(post_r / float(d_post.min()), 1.0))
         return edge - side * half
 
-    def _touches_robot(self, cls: NDArray, lo: int, hi: int, mask: NDArray) -> bool:
+    def _touches_robot(
+        self, cls: NDArray, lo: int, hi: int, mask: NDArray, robot: NDArray | None = None
+    ) -> bool:
         """Whether a robot (black or its marker) borders the goal's first or last line."""
         n = self.params.n_scan_lines
-        robot = (cls == C.BLACK) | (cls == C.MAGENTA) | (cls == C.CYAN)
+        if robot is None:
+            robot = (cls == C.BLACK) | (cls == C.MAGENTA) | (cls == C.CYAN)
         for edge, outside in ((lo, (lo - 1, lo - 2)), (hi, (hi + 1, hi + 2))):
             js = np.flatnonzero(mask[edge % n])
             for line in outside:
@@ -342,25 +359,10 @@ class VisionPipeline:
 
     # ------------------------------------------------------------------ lines
     def _line_points(self, cls: NDArray) -> NDArray[np.float64]:
-        white = (cls == C.WHITE) & self.line_ok
-        green = cls == C.GREEN
-        m = white.shape[1]
-        pad = np.zeros((white.shape[0], 1), bool)
-        w = np.concatenate([pad, white, pad], axis=1)
-        starts = np.argwhere(w[:, 1:-1] & ~w[:, :-2])
-        ends = np.argwhere(w[:, 1:-1] & ~w[:, 2:])
-        if starts.size == 0:
+        m = cls.shape[1]
+        li, mid = white_runs(cls, self.line_ok, int(C.WHITE), int(C.GREEN), 2)
+        if li.size == 0:
             return np.zeros((0, 2))
-        # argwhere is row-major, so the k-th start and k-th end belong to the same run.
-        li, j0, j1 = starts[:, 0], starts[:, 1], ends[:, 1]
-        g_before = np.zeros(li.shape, bool)
-        g_after = np.zeros(li.shape, bool)
-        for k in (1, 2):
-            g_before |= green[li, np.clip(j0 - k, 0, m - 1)] & (j0 - k >= 0)
-            g_after |= green[li, np.clip(j1 + k, 0, m - 1)] & (j1 + k < m)
-        keep = g_before & g_after
-        li, j0, j1 = li[keep], j0[keep], j1[keep]
-        mid = (j0 + j1) / 2.0
         ja = np.floor(mid).astype(np.intp)
         jb = np.minimum(ja + 1, m - 1)
         f = (mid - ja)[:, None]

@@ -1,0 +1,68 @@
+"""Compiled inner loops of the pipeline (numba): per-sample work that numpy would spread over
+many passes. Each has a plain-numpy twin in the tests (``tests/vision/test_kernels.py``).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+
+@numba.njit(cache=True, nogil=True)
+def classify_samples(
+    image_flat: NDArray[np.uint8], offsets: NDArray[np.int64], table: NDArray[np.uint8]
+) -> NDArray[np.uint8]:
+    """Colour class of the pixels at byte ``offsets`` of a flat RGB image (5-bit RGB table).
+
+    Args:
+        image_flat: the image's bytes, (H * W * 3,) uint8, RGB interleaved.
+        offsets: (k,) offset of each sample's R byte.
+        table: (32768,) class per ``(R >> 3) << 10 | (G >> 3) << 5 | B >> 3``.
+    """
+    out = np.empty(offsets.size, np.uint8)
+    for k in range(offsets.size):
+        o = offsets[k]
+        idx = (
+            ((image_flat[o] >> 3) << 10)
+            | ((image_flat[o + 1] >> 3) << 5)
+            | (image_flat[o + 2] >> 3)
+        )
+        out[k] = table[idx]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def white_runs(
+    cls: NDArray[np.uint8], ok: NDArray[np.bool_], white: int, green: int, flank: int
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Runs of ``white`` samples (where ``ok``) along each scan line with ``green`` within
+    ``flank`` samples before and after: their line index and mid sample index (fractional)."""
+    n, m = cls.shape
+    lines = np.empty(n * m // 2 + 1, np.int64)
+    mids = np.empty(n * m // 2 + 1, np.float64)
+    count = 0
+    for i in range(n):
+        j = 0
+        while j < m:
+            if cls[i, j] != white or not ok[i, j]:
+                j += 1
+                continue
+            j0 = j
+            while j + 1 < m and cls[i, j + 1] == white and ok[i, j + 1]:
+                j += 1
+            j1 = j
+            before = False
+            for k in range(1, flank + 1):
+                if j0 - k >= 0 and cls[i, j0 - k] == green:
+                    before = True
+            after = False
+            for k in range(1, flank + 1):
+                if j1 + k < m and cls[i, j1 + k] == green:
+                    after = True
+            if before and after:
+                lines[count] = i
+                mids[count] = 0.5 * (j0 + j1)
+                count += 1
+            j += 1
+    return lines[:count], mids[:count]

@@ -1,0 +1,45 @@
+"""Compiled kernels against plain numpy twins."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from omnisoccer.vision.colour import cell_index
+from omnisoccer.vision.kernels import classify_samples, white_runs
+
+
+def test_classify_samples_matches_numpy() -> None:
+    rng = np.random.default_rng(0)
+    image = rng.integers(0, 256, (48, 64, 3), dtype=np.uint8)
+    table = rng.integers(0, 9, 32768, dtype=np.uint8)
+    pix = rng.integers(0, 48 * 64, 500)
+    got = classify_samples(image.reshape(-1), (pix * 3).astype(np.int64), table)
+    want = table[cell_index(image.reshape(-1, 3)[pix])]
+    assert np.array_equal(got, want)
+
+
+def _runs_numpy(cls, ok, white, green, flank):
+    out = []
+    n, m = cls.shape
+    for i in range(n):
+        j = 0
+        while j < m:
+            if cls[i, j] == white and ok[i, j]:
+                j0 = j
+                while j + 1 < m and cls[i, j + 1] == white and ok[i, j + 1]:
+                    j += 1
+                before = any(j0 - k >= 0 and cls[i, j0 - k] == green for k in range(1, flank + 1))
+                after = any(j + k < m and cls[i, j + k] == green for k in range(1, flank + 1))
+                if before and after:
+                    out.append((i, (j0 + j) / 2))
+            j += 1
+    return out
+
+
+def test_white_runs_matches_a_reference() -> None:
+    rng = np.random.default_rng(1)
+    cls = rng.choice([0, 1, 2], size=(40, 60), p=[0.1, 0.6, 0.3]).astype(np.uint8)
+    ok = rng.uniform(size=cls.shape) < 0.9
+    li, mid = white_runs(cls, ok, 2, 1, 2)
+    assert list(zip(li.tolist(), mid.tolist(), strict=True)) == _runs_numpy(cls, ok, 2, 1, 2)
+    assert len(li) > 50
