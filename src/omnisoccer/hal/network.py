@@ -1,0 +1,251 @@
+"""The simulator HAL backend over the network: both ends of the simulator <-> robot link.
+
+The simulator serves every robot's hardware interface on one UDP socket; each robot agent
+talks to it through :class:`NetworkHal`, exactly as it would talk to a motor board:
+
+| direction | message | rate | meaning |
+|---|---|---|---|
+| sim -> robot | ``SensorFrame`` | 200 Hz (every tick) | encoders, kickers, ball in mouth |
+| sim -> robot | ``vision.Detections`` | 30 Hz, camera latency late | what the camera saw at ``t`` |
+| robot -> sim | ``ActuatorCommand`` | one per batch of frames | wheel voltages, kick |
+
+Frames are sealed with ``net.hal_codec`` and HMAC-signed under the HAL key (one key for the
+simulator and all robots; the robot's signer id is its robot index, the simulator's
+:data:`HAL_SERVER_ID`). The server learns each robot's address from its authenticated
+packets, holds the last command, and treats a robot silent for more than ``timeout_s``
+(simulation seconds) as gone: zero voltage, no more frames until it speaks again.
+
+Clocks: :class:`HalServer` takes simulation time from the caller; :class:`NetworkHal` reports
+the time of the newest sensor frame (:attr:`NetworkHal.t`), which is the robot's clock.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+from omnisoccer.net.channel import hal_codec, team_channel
+from omnisoccer.net.liveness import PeerTable
+from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
+from omnisoccer.vision.detections import Detections
+
+#: Signer id of the simulator on the HAL link (robots sign with their robot index).
+HAL_SERVER_ID = 0xFFFE
+
+
+class HalLinkError(ValueError):
+    """Bad use of the network HAL: unknown robot, wrong command shape, closed link."""
+
+
+@dataclass
+class HalServerStats:
+    """What the server saw (counts).
+
+    Attributes:
+        commands: actuator commands accepted.
+        bad_commands: commands refused (wrong voltage count, not finite, unknown kicker,
+            unknown robot, wrong message type), by reason.
+        frames_sent: sensor frames sent.
+        detections_sent: detection sets sent.
+        timeouts: robots that went silent for longer than the time-out.
+    """
+
+    commands: int = 0
+    bad_commands: Counter[str] = field(default_factory=Counter)
+    frames_sent: int = 0
+    detections_sent: int = 0
+    timeouts: int = 0
+
+
+class HalServer:
+    """The simulator's side: one UDP socket serving every robot's HAL.
+
+    Create it with :meth:`open`.
+
+    Args:
+        endpoint: the open UDP endpoint (HAL codec, HAL key, signer :data:`HAL_SERVER_ID`).
+        n_wheels: (n_robots,) drive wheels per robot; commands must carry that many voltages.
+        n_kickers: (n_robots,) kickers per robot.
+        timeout_s: a robot silent this long (simulation s) gets zero voltage.
+    """
+
+    def __init__(
+        self,
+        endpoint: UdpEndpoint,
+        n_wheels: list[int],
+        n_kickers: list[int],
+        timeout_s: float = 0.5,
+    ) -> None:
+        if len(n_wheels) != len(n_kickers):
+            raise HalLinkError("HalServer: n_wheels and n_kickers differ in length")
+        self.endpoint = endpoint
+        self.n_wheels = list(n_wheels)
+        self.n_kickers = list(n_kickers)
+        self.peers = PeerTable(timeout_s)
+        self.stats = HalServerStats()
+        self._zero = [ActuatorCommand(np.zeros(n)) for n in self.n_wheels]
+        self.commands: list[ActuatorCommand] = list(self._zero)
+
+    @classmethod
+    async def open(
+        cls,
+        key: bytes,
+        n_wheels: list[int],
+        n_kickers: list[int],
+        host: str = LOOPBACK,
+        port: int = 0,
+        timeout_s: float = 0.5,
+    ) -> HalServer:
+        """Bind the server's socket on ``host:port`` (0: any free port)."""
+        channel = team_channel(key, HAL_SERVER_ID, codec=hal_codec())
+        ep = await UdpEndpoint.open(channel, (host, port))
+        return cls(ep, n_wheels, n_kickers, timeout_s)
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """The bound (host, port)."""
+        return self.endpoint.address
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.n_wheels)
+
+    def _valid(self, robot: int, msg: Any) -> str | None:
+        if not 0 <= robot < self.n_robots:
+            return "unknown_robot"
+        if not isinstance(msg, ActuatorCommand):
+            return "not_a_command"
+        v = np.asarray(msg.voltages)
+        if v.shape != (self.n_wheels[robot],) or not np.all(np.isfinite(v)):
+            return "bad_voltages"
+        if not -1 <= msg.kick < self.n_kickers[robot] or not np.isfinite(msg.kick_speed):
+            return "bad_kick"
+        return None
+
+    def poll(self, t: float) -> list[int]:
+        """Take every command received so far (newest wins per robot) at simulation time ``t``.
+
+        Returns:
+            robots that timed out at this poll (their command is now zero voltage).
+        """
+        for r in self.endpoint.receive():
+            robot = r.header.sender
+            reason = self._valid(robot, r.msg)
+            if reason is not None:
+                self.stats.bad_commands[reason] += 1
+                continue
+            self.peers.heard(robot, t, r.source)
+            self.commands[robot] = r.msg
+            self.stats.commands += 1
+        gone = self.peers.update(t)
+        for robot in gone:
+            self.commands[robot] = self._zero[robot]
+            self.stats.timeouts += 1
+        return gone
+
+    def take_command(self, robot: int) -> ActuatorCommand:
+        """The command to hold for ``robot`` this tick; a kick is handed out only once."""
+        cmd = self.commands[robot]
+        if cmd.kick >= 0:
+            self.commands[robot] = ActuatorCommand(cmd.voltages)
+        return cmd
+
+    def alive(self) -> list[int]:
+        """Robots heard within the time-out."""
+        return self.peers.alive()
+
+    def send_frame(self, frame: SensorFrame) -> bool:
+        """Send a sensor frame to its robot if it is alive; False if not sent."""
+        if not self.peers.is_alive(frame.robot):
+            return False
+        self.endpoint.send(frame, self.peers.address_of(frame.robot))
+        self.stats.frames_sent += 1
+        return True
+
+    def send_detections(self, robot: int, det: Detections) -> bool:
+        """Send one camera frame's detections to ``robot`` if it is alive."""
+        if not self.peers.is_alive(robot):
+            return False
+        self.endpoint.send(det, self.peers.address_of(robot))
+        self.stats.detections_sent += 1
+        return True
+
+    def close(self) -> None:
+        self.endpoint.close()
+
+
+class NetworkHal:
+    """A robot's HAL backed by a simulator over the network. Create it with :meth:`open`.
+
+    Args:
+        endpoint: the robot's UDP endpoint (HAL codec, HAL key, signer = robot id).
+        robot: the robot index.
+        server: the simulator's HAL address ``(host, port)``.
+
+    Attributes:
+        t: time stamp of the newest sensor frame (s), the robot's clock; -inf before any.
+        dropped: packets refused, by reason (``"not_server"``, ``"not_mine"``).
+    """
+
+    def __init__(self, endpoint: UdpEndpoint, robot: int, server: tuple[str, int]) -> None:
+        self.endpoint = endpoint
+        self.robot = robot
+        self.server = server
+        self.t = -float("inf")
+        self.dropped: Counter[str] = Counter()
+        self.frames = 0
+        self.detections = 0
+        self._early: list = []
+
+    @classmethod
+    async def open(
+        cls, key: bytes, robot: int, server: tuple[str, int], host: str = LOOPBACK
+    ) -> NetworkHal:
+        """Bind an ephemeral port on ``host`` and point at the simulator's ``server``."""
+        if not 0 <= robot < HAL_SERVER_ID:
+            raise HalLinkError(f"NetworkHal: robot id {robot} out of range")
+        ep = await UdpEndpoint.open(team_channel(key, robot, codec=hal_codec()), (host, 0))
+        return cls(ep, robot, server)
+
+    def receive(self) -> tuple[list[SensorFrame], list[Detections]]:
+        """Sensor frames (oldest first) and detections that arrived since the last call."""
+        frames: list[SensorFrame] = []
+        dets: list[Detections] = []
+        got, self._early = self._early + self.endpoint.receive(), []
+        for r in got:
+            if r.header.sender != HAL_SERVER_ID:
+                self.dropped["not_server"] += 1
+            elif isinstance(r.msg, SensorFrame):
+                if r.msg.robot != self.robot:
+                    self.dropped["not_mine"] += 1
+                    continue
+                frames.append(r.msg)
+            elif isinstance(r.msg, Detections):
+                dets.append(r.msg)
+            else:
+                self.dropped["unexpected"] += 1
+        frames.sort(key=lambda f: f.t)
+        if frames:
+            self.t = max(self.t, frames[-1].t)
+        self.frames += len(frames)
+        self.detections += len(dets)
+        return frames, dets
+
+    async def wait(self, timeout: float) -> bool:
+        """Wait until a packet arrives (True) or ``timeout`` s pass (False); nothing is lost."""
+        r = await self.endpoint.recv(timeout)
+        if r is None:
+            return False
+        self._early.append(r)  # handed out by the next receive(), in order
+        return True
+
+    def send(self, command: ActuatorCommand) -> None:
+        """Send one actuator command to the simulator (it holds it until the next)."""
+        self.endpoint.send(command, self.server)
+
+    def close(self) -> None:
+        self.endpoint.close()

@@ -1,0 +1,164 @@
+"""The runtime's commands: ``omnisoccer simulator | station | robot | up``.
+
+Keys come from the environment (``OMNISOCCER_TEAM_KEY``, ``OMNISOCCER_HAL_KEY``, hex), never
+from the command line; ``omnisoccer up`` makes fresh ones and hands them to its children.
+This module is also runnable (``python -m omnisoccer.runtime.cli``), which is how ``up``
+starts its children without loading every other subsystem's command.
+"""
+
+from __future__ import annotations
+
+import typer
+
+from omnisoccer.net.transport import LOOPBACK
+
+app = typer.Typer(help="omnisoccer runtime processes", no_args_is_help=True, add_completion=False)
+
+_FIELD = typer.Option("persia2003", "--preset", "--field", help="field preset")
+_HOME = typer.Option("omni3", help="home team's robot preset")
+_AWAY = typer.Option("omni3-onehead", help="away team's robot preset")
+_N = typer.Option(None, "--robots", help="robots per team (default: the field preset's)")
+_SPEED = typer.Option(1.0, help="simulation seconds per wall second")
+_HOST = typer.Option(LOOPBACK, help="address to bind")
+_SEED = typer.Option(0, help="match seed")
+_LOSS = typer.Option(0.0, help="team network: packet loss probability (0..1)")
+_DELAY = typer.Option(0.0, "--delay-ms", help="team network: mean one-way delay (ms)")
+_JITTER = typer.Option(None, "--jitter-ms", help="delay spread +- (ms); default delay/2")
+
+
+def _faults(loss: float, delay_ms: float, jitter_ms: float | None):
+    from omnisoccer.runtime.netfaults import TeamNetFaults
+
+    return TeamNetFaults(loss, delay_ms, delay_ms / 2 if jitter_ms is None else jitter_ms)
+
+
+def simulator(
+    preset: str = _FIELD,
+    home: str = _HOME,
+    away: str = _AWAY,
+    robots: int | None = _N,
+    minutes: float = typer.Option(2.0, help="match length, both halves (simulation min)"),
+    seed: int = _SEED,
+    speed: float = _SPEED,
+    host: str = _HOST,
+    hal_port: int = typer.Option(0, help="HAL UDP port (0: any free one)"),
+    refbox_port: int = typer.Option(28097, help="RefBox TCP port (0: any free one)"),
+    wait: float = typer.Option(60.0, help="wall s to wait for robots and stations"),
+) -> None:
+    """The simulator: physics, referee, cameras; serves each robot's HAL and the RefBox."""
+    from omnisoccer.runtime.keys import HAL_KEY_ENV, key_from_env
+    from omnisoccer.runtime.process import serve
+    from omnisoccer.runtime.simulator_service import SimulatorService, SimulatorSettings
+
+    def make(events):
+        settings = SimulatorSettings(
+            field=preset, home=home, away=away, robots_per_team=robots, minutes=minutes,
+            seed=seed, speed=speed, host=host, hal_port=hal_port, refbox_port=refbox_port,
+            wait_s=wait,
+        )  # fmt: skip
+        return SimulatorService(settings, key_from_env(HAL_KEY_ENV), events).run
+
+    raise typer.Exit(serve("simulator", make))
+
+
+def station(
+    team: int = typer.Option(..., help="0 home, 1 away"),
+    preset: str = _FIELD,
+    home: str = _HOME,
+    away: str = _AWAY,
+    robots: int | None = _N,
+    speed: float = _SPEED,
+    host: str = _HOST,
+    port: int = typer.Option(0, help="UDP port for the robots (0: any free one)"),
+    refbox_host: str = typer.Option(LOOPBACK, help="RefBox address"),
+    refbox_port: int = typer.Option(28097, help="RefBox TCP port"),
+    seed: int = _SEED,
+    loss: float = _LOSS,
+    delay_ms: float = _DELAY,
+    jitter_ms: float | None = _JITTER,
+) -> None:
+    """One team's ground station: fusion, AI Core, Role Engine; RefBox client."""
+    from omnisoccer.runtime.keys import TEAM_KEY_ENV, key_from_env
+    from omnisoccer.runtime.process import serve
+    from omnisoccer.runtime.station_service import StationService, StationSettings
+
+    def make(events):
+        settings = StationSettings(
+            team=team, field=preset, home=home, away=away, robots_per_team=robots,
+            speed=speed, host=host, port=port, refbox_host=refbox_host,
+            refbox_port=refbox_port, seed=seed, faults=_faults(loss, delay_ms, jitter_ms),
+        )  # fmt: skip
+        return StationService(settings, key_from_env(TEAM_KEY_ENV), events).run
+
+    raise typer.Exit(serve(f"station{team}", make))
+
+
+def robot(
+    robot_id: int = typer.Option(..., "--id", help="match-wide robot id (home 0.., away n..)"),
+    preset: str = _FIELD,
+    home: str = _HOME,
+    away: str = _AWAY,
+    robots: int | None = _N,
+    seed: int = _SEED,
+    host: str = _HOST,
+    sim_host: str = typer.Option(LOOPBACK, help="simulator address"),
+    sim_port: int = typer.Option(..., help="simulator HAL UDP port"),
+    station_host: str = typer.Option(LOOPBACK, help="station address"),
+    station_port: int = typer.Option(..., help="station UDP port"),
+    loss: float = _LOSS,
+    delay_ms: float = _DELAY,
+    jitter_ms: float | None = _JITTER,
+) -> None:
+    """One robot's agent, on the simulator's HAL and its team's station."""
+    from omnisoccer.runtime.keys import HAL_KEY_ENV, TEAM_KEY_ENV, key_from_env
+    from omnisoccer.runtime.process import serve
+    from omnisoccer.runtime.robot_service import RobotService, RobotSettings
+
+    def make(events):
+        settings = RobotSettings(
+            robot=robot_id, field=preset, home=home, away=away, robots_per_team=robots,
+            seed=seed, host=host, sim_host=sim_host, sim_port=sim_port,
+            station_host=station_host, station_port=station_port,
+            faults=_faults(loss, delay_ms, jitter_ms),
+        )  # fmt: skip
+        keys = key_from_env(TEAM_KEY_ENV), key_from_env(HAL_KEY_ENV)
+        return RobotService(settings, *keys, events).run
+
+    raise typer.Exit(serve(f"robot{robot_id}", make))
+
+
+def up(
+    preset: str = _FIELD,
+    home: str = _HOME,
+    away: str = _AWAY,
+    robots: int | None = _N,
+    minutes: float = typer.Option(2.0, help="match length, both halves (simulation min)"),
+    seed: int = _SEED,
+    speed: float = _SPEED,
+    loss: float = _LOSS,
+    delay_ms: float = _DELAY,
+    jitter_ms: float | None = _JITTER,
+    host: str = _HOST,
+    log_dir: str | None = typer.Option(None, help="write every child's stdout/stderr here"),
+    quiet: bool = typer.Option(False, help="no progress lines, only the summary"),
+) -> None:
+    """A whole match over loopback: simulator, two stations, every robot as processes."""
+    from pathlib import Path
+
+    from omnisoccer.runtime.up import UpSettings, run_up
+
+    settings = UpSettings(
+        field=preset, home=home, away=away, robots_per_team=robots, minutes=minutes,
+        seed=seed, speed=speed, faults=_faults(loss, delay_ms, jitter_ms), host=host,
+    )  # fmt: skip
+    code = run_up(settings, Path(log_dir) if log_dir else None, quiet=quiet)
+    raise typer.Exit(code)
+
+
+app.command("simulator")(simulator)
+app.command("station")(station)
+app.command("robot")(robot)
+app.command("up")(up)
+
+if __name__ == "__main__":
+    app()

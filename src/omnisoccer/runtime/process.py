@@ -1,0 +1,44 @@
+"""Running one service as a process: signal handling, the event log, exit codes.
+
+SIGINT and SIGTERM set the service's stop event (never a ``KeyboardInterrupt`` half-way
+through a tick); the service finishes its loop, closes its sockets, writes a ``stopped``
+event with its counts and the process exits with code 0. A service that fails prints its
+traceback to stderr and exits with 1. A bad setting or a missing key exits with 2 and one line
+on stderr that names it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import signal
+import sys
+import traceback
+from collections.abc import Awaitable, Callable
+
+from omnisoccer.runtime.events import EventLog
+
+
+def serve(proc: str, make: Callable[[EventLog], Callable[[asyncio.Event], Awaitable[dict]]]) -> int:
+    """Build a service with ``make(events)`` and run ``service(stop)`` until it returns or a
+    signal arrives; returns the exit code."""
+    events = EventLog(proc)
+    try:
+        run = make(events)
+    except ValueError as e:
+        sys.stderr.write(f"{proc}: {e}\n")
+        return 2
+
+    async def main() -> dict:
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        return await run(stop)
+
+    try:
+        summary = asyncio.run(main())
+    except Exception:
+        traceback.print_exc()
+        return 1
+    events.emit("stopped", **(summary or {}))
+    return 0

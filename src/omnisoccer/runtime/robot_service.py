@@ -1,0 +1,228 @@
+"""``omnisoccer robot --id N``: one robot's agent as a process.
+
+``agent.RobotAgent`` between two links:
+
+- the HAL (``hal.network.NetworkHal``, to the simulator): every sensor frame drives
+  localization's prediction and the controller, and one ``ActuatorCommand`` goes back per
+  batch of frames; every camera frame's detections drive localization's correction and make an
+  ``Observation`` for the station;
+- the team link (``net.RobotLink``, to the station): observations (and a heartbeat when
+  nothing else was sent for 0.5 s) out; ``WorldModel``, ``Assignment`` and ``GameState`` in.
+
+Plans at 30 Hz of simulation time (the robot's clock is its newest sensor frame). When the
+station falls silent the fused model goes stale after ``stale_after_s`` and the agent plans on
+its local world model (``worldmodel.LocalWorldModel``); it switches back as soon as fresh
+models arrive again. Each switch is reported as a ``source`` event, and the station link's
+liveness as ``station`` events.
+
+Before the first sensor frame (the simulator waits for every robot before kick-off) and
+whenever frames stop, the robot sends a zero-voltage command every ``hello_s`` so the
+simulator learns its address.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from omnisoccer.agent.agent import AgentParams, RobotAgent
+from omnisoccer.core.config import SimConfig, load_field, load_robot
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.seeding import make_rng, spawn_rngs
+from omnisoccer.hal.frames import ActuatorCommand
+from omnisoccer.hal.network import NetworkHal
+from omnisoccer.net.channel import team_channel
+from omnisoccer.net.links import RobotLink
+from omnisoccer.net.messages import Assignment, GameState, Heartbeat, WorldModel
+from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
+from omnisoccer.runtime.events import EventLog
+from omnisoccer.runtime.netfaults import TeamNetFaults
+from omnisoccer.sim.formation import kickoff_formation
+from omnisoccer.worldmodel.local import LocalParams, LocalWorldModel
+
+
+class RobotSettingsError(ValueError):
+    """A robot setting is out of range."""
+
+
+@dataclass(frozen=True)
+class RobotSettings:
+    """One robot process's settings.
+
+    Attributes:
+        robot: match-wide robot id (home 0..n-1, away n..2n-1).
+        field, home, away, robots_per_team: the match (to know the robot's preset and team).
+        seed: match seed; the agent's generator is the one ``Match`` would give this robot.
+        host: address the robot's sockets bind.
+        sim_host, sim_port: the simulator's HAL address.
+        station_host, station_port: the team's station.
+        plan_hz: planning rate (Hz of simulation time).
+        station_timeout_s: the station counts as down after this much silence (s).
+        stale_after_s: a fused model older than this is not used (s).
+        hello_s: wall seconds between hellos while no sensor frames arrive.
+        faults: faults on the team network (what this robot sends).
+    """
+
+    robot: int = 0
+    field: str = "persia2003"
+    home: str = "omni3"
+    away: str = "omni3-onehead"
+    robots_per_team: int | None = None
+    seed: int = 0
+    host: str = LOOPBACK
+    sim_host: str = LOOPBACK
+    sim_port: int = 0
+    station_host: str = LOOPBACK
+    station_port: int = 0
+    plan_hz: float = 30.0
+    station_timeout_s: float = 0.3
+    stale_after_s: float = 0.35
+    hello_s: float = 0.1
+    faults: TeamNetFaults = dataclasses.field(default_factory=TeamNetFaults)
+
+    def __post_init__(self) -> None:
+        if not 1.0 <= self.plan_hz <= 200.0:
+            raise RobotSettingsError(f"RobotSettings.plan_hz = {self.plan_hz}: 1..200 Hz")
+        if not 0 < self.sim_port < 65536 or not 0 < self.station_port < 65536:
+            raise RobotSettingsError(
+                f"RobotSettings: sim_port {self.sim_port} / station_port {self.station_port}"
+                " must be UDP ports"
+            )
+
+
+def build_agent(s: RobotSettings) -> RobotAgent:
+    """The agent ``Match`` would build for robot ``s.robot`` (same preset, pose, generator).
+
+    Raises:
+        RobotSettingsError: the robot id is not in the match.
+    """
+    fcfg = load_field(s.field)
+    n = s.robots_per_team or fcfg.robots_per_team
+    if not 0 <= s.robot < 2 * n:
+        raise RobotSettingsError(f"robot id {s.robot}: the match has robots 0..{2 * n - 1}")
+    team = s.robot // n
+    field = FieldGeometry(fcfg)
+    teams = np.repeat([0, 1], n)
+    start = kickoff_formation(field, teams)[s.robot]
+    _, _, *agent_rngs = spawn_rngs(make_rng(s.seed), 2 + 64)
+    sim_cfg = SimConfig()
+    control_dt = (sim_cfg.physics_hz // sim_cfg.control_hz) / sim_cfg.physics_hz
+    agent = RobotAgent(
+        s.robot, team, load_robot(s.home if team == 0 else s.away), field, start,
+        1 if team == 0 else -1, agent_rngs[s.robot], AgentParams(control_dt=control_dt),
+    )  # fmt: skip
+    agent.local = LocalWorldModel(s.robot, team, LocalParams(stale_after=s.stale_after_s))
+    return agent
+
+
+class RobotService:
+    """The robot process. ``await service.run(stop)``.
+
+    Args:
+        settings: its settings.
+        team_key: the team key (station link).
+        hal_key: the HAL key (simulator link).
+        events: where events go.
+    """
+
+    def __init__(
+        self, settings: RobotSettings, team_key: bytes, hal_key: bytes, events: EventLog
+    ) -> None:
+        self.settings = settings
+        self.team_key, self.hal_key = team_key, hal_key
+        self.events = events
+        self.agent = build_agent(settings)
+        self.counts = {"frames": 0, "detections": 0, "observations": 0, "plans": 0,
+                       "commands": 0, "to_local": 0, "to_fused": 0, "bad_world": 0}  # fmt: skip
+        self._source = ""
+        self._hb = 0
+
+    def _from_station(self, msg: object) -> None:
+        a = self.agent
+        if isinstance(msg, WorldModel):
+            if msg.team != a.team:
+                self.counts["bad_world"] += 1
+                return
+            a.on_world_model(msg)
+        elif isinstance(msg, Assignment):
+            a.on_assignment(msg)
+        elif isinstance(msg, GameState) and msg.t >= a.game.t:
+            a.on_game_state(msg)
+
+    def step(self, hal: NetworkHal, link: RobotLink) -> bool:
+        """Handle everything that arrived; returns True if sensor frames came (and a command
+        went out)."""
+        a, c = self.agent, self.counts
+        frames, dets = hal.receive()
+        for f in frames:
+            a.on_sensor_frame(f)
+        c["frames"] += len(frames)
+        if hal.t == -float("inf"):
+            return False
+        t = hal.t
+        for r in link.poll(t):
+            self._from_station(r.msg)
+        for e in link.take_events():
+            self.events.emit("station", t=round(t, 3), up=e.joined)
+        for det in dets:
+            c["detections"] += 1
+            obs = a.on_detections(det)
+            if obs is not None:
+                link.send(obs, t)
+                c["observations"] += 1
+        if link.heartbeat_due(t):
+            link.send(Heartbeat(sender=a.robot, team=a.team, t=t, seq=self._hb), t)
+            self._hb += 1
+        if t >= self._next_plan:
+            period = 1.0 / self.settings.plan_hz
+            self._next_plan = max(self._next_plan + period, t - period)
+            a.plan(t)
+            c["plans"] += 1
+            source = "local" if a.local.is_stale(t) else "fused"
+            if source != self._source:
+                if self._source:
+                    c["to_" + source] += 1
+                self._source = source
+                self.events.emit("source", t=round(t, 3), source=source)
+        if frames:
+            hal.send(a.control())
+            c["commands"] += 1
+        return bool(frames)
+
+    _next_plan = -float("inf")
+
+    async def run(self, stop: asyncio.Event) -> dict:
+        """Serve until ``stop`` is set; returns counts."""
+        s = self.settings
+        hal = await NetworkHal.open(self.hal_key, s.robot, (s.sim_host, s.sim_port), s.host)
+        faults = s.faults.injector(s.seed, s.robot)
+        ep = await UdpEndpoint.open(team_channel(self.team_key, s.robot), (s.host, 0), faults)
+        link = RobotLink(ep, s.robot, (s.station_host, s.station_port), s.station_timeout_s)
+        zero = ActuatorCommand(np.zeros(len(self.agent.config.wheels.angles_deg)))
+        self.events.emit("ready", robot=s.robot, team=self.agent.team)
+        loop = asyncio.get_running_loop()
+        last_frame = -float("inf")
+        last_hello = -float("inf")
+        try:
+            while not stop.is_set():
+                await hal.wait(s.hello_s)
+                now = loop.time()
+                if self.step(hal, link):
+                    last_frame = now
+                elif now - last_frame > s.hello_s and now - last_hello > s.hello_s:
+                    hal.send(zero)
+                    last_hello = now
+        finally:
+            hal.close()
+            ep.close()
+        return {
+            "robot": s.robot,
+            **self.counts,
+            "hal_rejected": dict(hal.endpoint.channel.rejected),
+            "rejected": dict(ep.channel.rejected),
+            "link_dropped": dict(link.dropped),
+            "hal_dropped": dict(hal.dropped),
+        }

@@ -1,0 +1,317 @@
+"""``omnisoccer simulator``: the physics, the automatic referee and the cameras as one process,
+serving every robot's HAL over UDP and playing the RefBox for the two ground stations.
+
+Per control tick (200 Hz simulation time, paced to ``speed`` x real time), in this order:
+
+1. take the newest actuator command of every robot (held until the next; a robot silent for
+   more than ``robot_timeout_s`` gets zero voltage);
+2. physics (``Simulator.step_control``) and the automatic referee;
+3. a sensor frame to every live robot;
+4. camera frames at 30 Hz (``vision.DetectionModel``), each sent ``camera_latency_s`` after
+   its capture time;
+5. every new referee call goes out as a RefBox 2.0 command (TCP, NUL-delimited JSON) to the
+   stations; each station's ``RefBoxClient`` maps it to its game state and sends its world state
+   back, which the emulator checks against the league's schema.
+
+The components are exactly those of ``match.runner.Match``, seeded the same way; only the
+agents and the stations live in other processes.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from omnisoccer.core.config import load_field
+from omnisoccer.core.seeding import make_rng, spawn_rngs
+from omnisoccer.hal.network import HalServer
+from omnisoccer.net.refbox_emulator import RefBoxEmulator
+from omnisoccer.net.refbox_protocol import Command, RefBoxCommand
+from omnisoccer.net.transport import LOOPBACK
+from omnisoccer.runtime.events import EventLog
+from omnisoccer.sim.referee import Referee, RefereeRules
+from omnisoccer.sim.simulator import Simulator
+from omnisoccer.vision.detections import Detections
+from omnisoccer.vision.scene import Scene
+
+#: RefBox ``targetTeam`` addresses of the home and the away team.
+TEAM_ADDRESSES = ("224.16.32.201", "224.16.32.202")
+
+
+class SimulatorSettingsError(ValueError):
+    """A simulator setting is out of range."""
+
+
+@dataclass(frozen=True)
+class SimulatorSettings:
+    """What the simulator process plays and how.
+
+    Attributes:
+        field: field preset.
+        home, away: robot presets of the two teams.
+        robots_per_team: robots a side (None: the field preset's).
+        minutes: match length (both halves, simulation minutes).
+        seed: seed of every random draw (same split as ``Match``).
+        speed: simulation seconds per wall second.
+        host: address the HAL socket and the RefBox server bind.
+        hal_port: UDP port of the HAL (0: any free one, reported in the ``ready`` event).
+        refbox_port: TCP port of the RefBox (0: any free one).
+        camera_hz: camera rate (Hz); camera_latency_s: capture-to-delivery delay (s).
+        robot_timeout_s: a robot silent this long (simulation s) gets zero voltage.
+        wait_s: wall seconds to wait for every robot and both stations before kick-off.
+        progress_s: simulation seconds between ``progress`` events.
+    """
+
+    field: str = "persia2003"
+    home: str = "omni3"
+    away: str = "omni3-onehead"
+    robots_per_team: int | None = None
+    minutes: float = 2.0
+    seed: int = 0
+    speed: float = 1.0
+    host: str = LOOPBACK
+    hal_port: int = 0
+    refbox_port: int = 0
+    camera_hz: float = 30.0
+    camera_latency_s: float = 0.04
+    robot_timeout_s: float = 0.5
+    wait_s: float = 60.0
+    progress_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not self.minutes > 0:
+            raise SimulatorSettingsError(f"SimulatorSettings.minutes = {self.minutes}: must be > 0")
+        if not self.speed > 0:
+            raise SimulatorSettingsError(f"SimulatorSettings.speed = {self.speed}: must be > 0")
+        if not 0 < self.camera_hz <= 200:
+            raise SimulatorSettingsError(f"SimulatorSettings.camera_hz = {self.camera_hz}")
+
+
+class MatchRefBox(RefBoxEmulator):
+    """The RefBox emulator with a resync for late (re)connecting stations.
+
+    A station that (re)connects mid-match is first sent the commands that rebuild the game
+    state (half, goals so far, the current command), then everything that follows.
+    """
+
+    def __init__(self, host: str, port: int, referee: Referee) -> None:
+        super().__init__(host, port, welcome_team="")
+        self.referee = referee
+        self.resyncs = 0
+
+    def resync_commands(self) -> list[RefBoxCommand]:
+        """The commands that bring a fresh client to the referee's current state."""
+        ref, out = self.referee, []
+        if ref.phase in ("first_half", "second_half"):
+            first = ref.phase == "first_half"
+            out.append(RefBoxCommand(Command.FIRST_HALF if first else Command.SECOND_HALF))
+        elif ref.phase == "ended":
+            return [RefBoxCommand(Command.END_GAME)]
+        for team, goals in enumerate(ref.stats.goals):
+            out += [RefBoxCommand(Command.GOAL, TEAM_ADDRESSES[team])] * goals
+        out.append(RefBoxCommand(Command.STOP))
+        if ref.command != "STOP":
+            target = TEAM_ADDRESSES[ref.target_team] if ref.target_team >= 0 else ""
+            out.append(RefBoxCommand(Command(ref.command), target))
+        return out
+
+    async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        if self.referee.phase != "pre_game":
+            self.resyncs += 1
+            for cmd in self.resync_commands():
+                writer.write(cmd.encode())
+        await super()._serve(reader, writer)
+
+
+def _refbox_command(command: str, team: int) -> RefBoxCommand:
+    return RefBoxCommand(Command(command), TEAM_ADDRESSES[team] if team >= 0 else "")
+
+
+class SimulatorService:
+    """The simulator process. ``await service.run(stop)``; returns the final summary.
+
+    Args:
+        settings: what to play.
+        hal_key: key of the HAL link (shared with the robots).
+        events: where events go.
+    """
+
+    def __init__(self, settings: SimulatorSettings, hal_key: bytes, events: EventLog) -> None:
+        self.settings = s = settings
+        self.hal_key = hal_key
+        self.events = events
+        rng = make_rng(s.seed)
+        sim_rng, self.sensor_rng, *_ = spawn_rngs(rng, 2 + 64)
+        n = s.robots_per_team or load_field(s.field).robots_per_team
+        self.sim = Simulator.from_presets(s.field, ((s.home, n), (s.away, n)), seed=sim_rng)
+        self.referee = Referee(self.sim, RefereeRules(half_seconds=s.minutes * 30.0))
+        from omnisoccer.vision import DetectionModel
+
+        self.sensor = DetectionModel(self.sim.field).detect
+        cfgs = self.sim.robot_configs
+        self._radius = np.array([c.radius for c in cfgs])
+        self._height = np.array([c.height for c in cfgs])
+        self._in_flight: deque[tuple[float, int, Detections]] = deque()
+        self._next_camera = 0.0
+        self._calls_sent = 0
+        self.hal: HalServer | None = None
+        self.refbox: MatchRefBox | None = None
+        self._commands: asyncio.Queue[RefBoxCommand] = asyncio.Queue()
+
+    # ------------------------------------------------------------ set-up
+    async def open(self) -> None:
+        """Bind the HAL socket and the RefBox server, and announce the ports."""
+        s, sim = self.settings, self.sim
+        self.hal = await HalServer.open(
+            self.hal_key,
+            [int(n) for n in sim.wheels.n_wheels],
+            [len(k.angles) for k in sim.kickers],
+            s.host,
+            s.hal_port,
+            s.robot_timeout_s,
+        )
+        self.refbox = MatchRefBox(s.host, s.refbox_port, self.referee)
+        refbox_port = await self.refbox.start()
+        self.events.emit(
+            "ready", hal_port=self.hal.address[1], refbox_port=refbox_port,
+            robots=sim.n_robots, teams=sim.team_of.tolist(), t=sim.t,
+        )  # fmt: skip
+
+    async def _wait_for_players(self, stop: asyncio.Event) -> None:
+        assert self.hal is not None and self.refbox is not None
+        end = time.monotonic() + self.settings.wait_s
+        while not stop.is_set() and time.monotonic() < end:
+            self.hal.poll(self.sim.t)
+            if len(self.hal.alive()) == self.sim.n_robots and self.refbox.n_connected >= 2:
+                break
+            await asyncio.sleep(0.02)
+        self.events.emit(
+            "kickoff", t=self.sim.t, robots=self.hal.alive(), stations=self.refbox.n_connected
+        )
+
+    async def _send_commands(self) -> None:
+        assert self.refbox is not None
+        while True:
+            cmd = await self._commands.get()
+            await self.refbox.send(cmd)
+
+    # ------------------------------------------------------------ one tick
+    def tick(self) -> None:
+        """One control tick (see the module docs)."""
+        sim, hal, s = self.sim, self.hal, self.settings
+        assert hal is not None
+        hal.poll(sim.t)
+        for i in range(sim.n_robots):
+            try:
+                sim.apply(i, hal.take_command(i))
+            except ValueError:  # validated on receipt; kept as a last line of defence
+                hal.stats.bad_commands["rejected_by_sim"] += 1
+        sim.step_control()
+        self.referee.step()
+        t = sim.t
+        alive = set(hal.alive())
+        for i in range(sim.n_robots):
+            frame = sim.sensor_frame(i)  # every robot, as in Match: same random draws
+            if i in alive:
+                hal.send_frame(frame)
+        if t >= self._next_camera:
+            self._next_camera += 1.0 / s.camera_hz
+            truth = sim.truth()
+            for i in range(sim.n_robots):
+                scene = Scene.from_truth(
+                    truth, i, sim.team_of, self._radius, self._height, sim.ball_radius
+                )
+                det = self.sensor(scene, self.sensor_rng)
+                self._in_flight.append((t + s.camera_latency_s, i, det))
+        while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
+            _, i, det = self._in_flight.popleft()
+            if i in alive:
+                hal.send_detections(i, det)
+        calls = self.referee.calls
+        while self._calls_sent < len(calls):
+            c = calls[self._calls_sent]
+            self._calls_sent += 1
+            self._commands.put_nowait(_refbox_command(c.command, c.team))
+
+    # ------------------------------------------------------------ the loop
+    async def run(self, stop: asyncio.Event) -> dict:
+        """Serve until the match ends or ``stop`` is set; returns the final summary."""
+        from omnisoccer.runtime.clock import Pacer
+
+        if self.hal is None:
+            await self.open()
+        sender = asyncio.create_task(self._send_commands())
+        try:
+            await self._wait_for_players(stop)
+            self.referee.start()
+            pacer = Pacer(self.settings.speed)
+            pacer.start(self.sim.t)
+            wall0 = time.monotonic()
+            next_progress = self.settings.progress_s
+            last = (self.sim.t, wall0)
+            goals = list(self.referee.stats.goals)
+            while not stop.is_set() and not self.referee.ended:
+                self.tick()
+                t = self.sim.t
+                if self.referee.stats.goals != goals:
+                    goals = list(self.referee.stats.goals)
+                    self.events.emit("goal", t=round(t, 3), score=goals)
+                if t >= next_progress:
+                    next_progress += self.settings.progress_s
+                    now = time.monotonic()
+                    speed = (t - last[0]) / max(now - last[1], 1e-9)
+                    last = (t, now)
+                    self.events.emit(
+                        "progress", t=round(t, 3), score=goals, speed=round(speed, 3),
+                        alive=self.hal.alive(), command=self.referee.command,
+                    )  # fmt: skip
+                await asyncio.sleep(pacer.delay(t))
+            # let the last commands (END_GAME) reach the stations
+            for _ in range(50):
+                if self._commands.empty():
+                    break
+                await asyncio.sleep(0.01)
+            await asyncio.sleep(0.05)
+            return self._summary(time.monotonic() - wall0, pacer.resyncs)
+        finally:
+            sender.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await sender
+            await self.close()
+
+    def _summary(self, wall_s: float, resyncs: int) -> dict:
+        hal, refbox, t = self.hal, self.refbox, self.sim.t
+        assert hal is not None and refbox is not None
+        return {
+            "t": round(t, 3),
+            "ended": self.referee.ended,
+            "score": list(self.referee.stats.goals),
+            "wall_s": round(wall_s, 2),
+            "speed": round(t / max(wall_s, 1e-9), 3),
+            "pacer_resyncs": resyncs,
+            "calls": dict(self.referee.stats.calls),
+            "hal": {
+                "commands": hal.stats.commands,
+                "bad_commands": dict(hal.stats.bad_commands),
+                "frames_sent": hal.stats.frames_sent,
+                "detections_sent": hal.stats.detections_sent,
+                "timeouts": hal.stats.timeouts,
+                "rejected": dict(hal.endpoint.channel.rejected),
+            },
+            "refbox": {
+                "clients": [c.summary() for c in refbox.clients],
+                "resyncs": refbox.resyncs,
+                "commands_sent": len(refbox.sent),
+            },
+        }
+
+    async def close(self) -> None:
+        if self.refbox is not None:
+            await self.refbox.close()
+        if self.hal is not None:
+            self.hal.close()

@@ -1,0 +1,265 @@
+"""``omnisoccer station --team 0|1``: one team's ground station as a process.
+
+``station.GroundStation`` (fusion + AI Core + Role Engine) behind a ``StationLink`` on UDP, with
+a ``RefBoxClient`` to the RefBox (the simulator plays it):
+
+- observations from the robots arrive any time and are queued for the next cycle;
+- a cycle every 1/30 s of simulation time: fuse, decide, then send the ``WorldModel`` and the
+  ``GameState`` to every live robot and each robot its ``Assignment``;
+- the RefBox client maps the league's commands to the game state and sends our world state
+  (``net.worldstate.world_state_from_model``) at 12.5 Hz, checked against the schema.
+
+Simulation time is read off the robots' observations (:class:`~omnisoccer.runtime.clock.SimClock`),
+so the station needs no link to the simulator besides the RefBox. A robot that dies is dropped by
+the link after ``robot_timeout_s`` and by fusion after ``teammate_timeout_s`` (0.5 s instead of
+the league-style 7 s default), so the Role Engine hands its role to a robot still present well
+within 1 s. The RefBox does not say where a set piece is taken; the station uses the fused ball
+while a set piece is pending (the referee has placed the ball there).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from omnisoccer.core.config import RobotConfig, load_field, load_robot
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.net.channel import team_channel
+from omnisoccer.net.links import STATION_ID, StationLink
+from omnisoccer.net.messages import GameState, Observation, WorldModel
+from omnisoccer.net.refbox import RefBoxClient, RefBoxClientConfig, game_state_message
+from omnisoccer.net.refbox_protocol import REFBOX_PORT
+from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
+from omnisoccer.net.worldstate import world_state_from_model
+from omnisoccer.runtime.clock import SimClock
+from omnisoccer.runtime.events import EventLog
+from omnisoccer.runtime.netfaults import TeamNetFaults
+from omnisoccer.runtime.simulator_service import TEAM_ADDRESSES
+from omnisoccer.station.station import GroundStation
+from omnisoccer.worldmodel.fusion import FusionParams, StationFusion
+
+TEAM_NAMES = ("omnisoccer-home", "omnisoccer-away")
+
+
+class StationSettingsError(ValueError):
+    """A station setting is out of range."""
+
+
+@dataclass(frozen=True)
+class StationSettings:
+    """One station process's settings.
+
+    Attributes:
+        team: 0 home, 1 away.
+        field, home, away, robots_per_team: the match (to know the team's robots).
+        speed: nominal simulation seconds per wall second (until measured from messages).
+        host, port: UDP address the station listens on (port 0: any, see ``ready``).
+        refbox_host, refbox_port: the RefBox's TCP address.
+        cycle_hz: station cycle rate (Hz of simulation time).
+        robot_timeout_s: the link drops a robot silent this long (simulation s).
+        teammate_timeout_s: fusion drops a teammate whose newest observation is this old (s).
+        seed: seed of the RefBox client's back-off spread and the fault plan.
+        faults: faults on the team network (what this station sends).
+    """
+
+    team: int = 0
+    field: str = "persia2003"
+    home: str = "omni3"
+    away: str = "omni3-onehead"
+    robots_per_team: int | None = None
+    speed: float = 1.0
+    host: str = LOOPBACK
+    port: int = 0
+    refbox_host: str = LOOPBACK
+    refbox_port: int = REFBOX_PORT
+    cycle_hz: float = 30.0
+    robot_timeout_s: float = 0.5
+    teammate_timeout_s: float = 0.5
+    seed: int = 0
+    faults: TeamNetFaults = dataclasses.field(default_factory=TeamNetFaults)
+
+    def __post_init__(self) -> None:
+        if self.team not in (0, 1):
+            raise StationSettingsError(f"StationSettings.team = {self.team}: must be 0 or 1")
+        if not 1.0 <= self.cycle_hz <= 200.0:
+            raise StationSettingsError(f"StationSettings.cycle_hz = {self.cycle_hz}: 1..200 Hz")
+        if not self.speed > 0:
+            raise StationSettingsError(f"StationSettings.speed = {self.speed}: must be > 0")
+
+
+def team_robots(
+    field: str, home: str, away: str, n: int | None, team: int
+) -> dict[int, RobotConfig]:
+    """Robot id -> preset for ``team``, numbered as the simulator does (home 0..n-1, away n..)."""
+    n = n or load_field(field).robots_per_team
+    cfg = load_robot(home if team == 0 else away)
+    return {team * n + k: cfg for k in range(n)}
+
+
+class RuntimeStation(GroundStation):
+    """``GroundStation`` with a fusion time-out for teammates suited to live dropouts (s)."""
+
+    def __init__(
+        self,
+        team: int,
+        field: FieldGeometry,
+        robot_configs: Mapping[int, RobotConfig],
+        attack_direction: int,
+        teammate_timeout_s: float,
+    ) -> None:
+        super().__init__(team, field, robot_configs, attack_direction)
+        params = FusionParams.for_field(
+            field.half_length, field.half_width, field.config.robots_per_team,
+            teammate_timeout=teammate_timeout_s,
+        )  # fmt: skip
+        self.fusion = StationFusion(team, params)
+
+
+class StationService:
+    """The station process. ``await service.run(stop)``.
+
+    Args:
+        settings: its settings.
+        key: the team key.
+        events: where events go.
+    """
+
+    def __init__(self, settings: StationSettings, key: bytes, events: EventLog) -> None:
+        s = self.settings = settings
+        self.key = key
+        self.events = events
+        fcfg = load_field(s.field)
+        self.field = FieldGeometry(fcfg)
+        self.robots = team_robots(s.field, s.home, s.away, s.robots_per_team, s.team)
+        attack = 1 if s.team == 0 else -1
+        self.station = RuntimeStation(s.team, self.field, self.robots, attack, s.teammate_timeout_s)
+        self.clock = SimClock(s.speed)
+        self.refbox = RefBoxClient(
+            RefBoxClientConfig(host=s.refbox_host, port=s.refbox_port, team=TEAM_ADDRESSES[s.team]),
+            self._world_state,
+            np.random.default_rng(s.seed + 101 * s.team),
+        )
+        self.link: StationLink | None = None
+        self.cycles = 0
+        self.command_t = 0.0
+        self._last_command: tuple[str, int] = ("STOP", -1)
+        self._roles: dict[int, str] = {}
+        self._alive: list[int] = []
+        self.foreign = 0  # observations of robots not in the team
+
+    # ------------------------------------------------------------ RefBox
+    def _world_state(self):
+        world = self.station.world
+        if world is None:
+            return None
+        targets = {a.robot: a.target_fcs for a in getattr(self, "_assignments", ())}
+        intentions = {a.robot: a.behaviour for a in getattr(self, "_assignments", ())}
+        age_ms = max(0.0, (self.clock.now() - world.t) * 1000.0)
+        return world_state_from_model(
+            world, TEAM_NAMES[self.settings.team], world.play_state,
+            age_ms if math.isfinite(age_ms) else 0.0, targets, intentions,
+            mirror=self.settings.team == 1,
+        )  # fmt: skip
+
+    def game_state(self, t: float) -> GameState:
+        """The game state at ``t`` from the RefBox client's state."""
+        self.refbox.drain()
+        g = game_state_message(self.refbox.state, t, self.settings.team, self.command_t)
+        if (g.command, g.target_team) != self._last_command:
+            self._last_command = (g.command, g.target_team)
+            self.command_t = t
+        spot = np.zeros(2)
+        world = self.station.world
+        pending = g.command not in ("START", "STOP", "KICKOFF")
+        if pending and world is not None and world.ball_confidence > 0.3:
+            spot = np.array(world.ball_pos_fcs)
+        return GameState(
+            t=t, command=g.command, target_team=g.target_team, phase=g.phase,
+            score_home=g.score_home, score_away=g.score_away, command_t=self.command_t,
+            ball_pos_fcs=spot,
+        )  # fmt: skip
+
+    # ------------------------------------------------------------ one cycle
+    def receive(self) -> None:
+        """Take every packet that arrived: observations into fusion, liveness into the link."""
+        assert self.link is not None
+        t = self.clock.now()
+        for r in self.link.poll(t if math.isfinite(t) else 0.0):
+            msg = r.msg
+            if isinstance(msg, Observation):
+                if msg.robot not in self.robots or msg.team != self.settings.team:
+                    self.foreign += 1
+                    continue
+                self.clock.heard(msg.t)
+                self.station.on_observation(msg)
+
+    def cycle(self, t: float) -> tuple[WorldModel, list]:
+        """Fuse, decide, send; returns the model and the assignments."""
+        assert self.link is not None
+        game = self.game_state(t)
+        world, assignments = self.station.cycle(t, game)
+        self._assignments = assignments
+        self.link.broadcast(world)
+        self.link.broadcast(game)
+        for a in assignments:
+            self.link.send(a.robot, a)
+        self.cycles += 1
+        roles = dict(self.station.brain.role_of)
+        alive = self.link.alive()
+        if roles != self._roles or alive != self._alive:
+            self._roles, self._alive = roles, alive
+            self.events.emit(
+                "roles", t=round(t, 3), roles={str(k): v for k, v in sorted(roles.items())},
+                alive=alive, mates=[m.robot for m in world.teammates],
+            )  # fmt: skip
+        return world, assignments
+
+    # ------------------------------------------------------------ the loop
+    async def run(self, stop: asyncio.Event) -> dict:
+        """Serve until ``stop`` is set; returns counts."""
+        s = self.settings
+        faults = s.faults.injector(s.seed, 1000 + s.team)
+        ep = await UdpEndpoint.open(
+            team_channel(self.key, STATION_ID), (s.host, s.port), faults=faults
+        )
+        self.link = StationLink(ep, timeout_s=s.robot_timeout_s)
+        self.events.emit("ready", port=ep.address[1], team=s.team, robots=sorted(self.robots))
+        refbox_task = asyncio.create_task(self.refbox.run())
+        period = 1.0 / s.cycle_hz
+        next_cycle = -math.inf
+        try:
+            while not stop.is_set():
+                self.receive()
+                if self.clock.started:
+                    t = self.clock.now()
+                    if t >= next_cycle:
+                        next_cycle = max(next_cycle + period, t - period)
+                        self.cycle(t)
+                    wait = self.clock.wall_until(next_cycle)
+                else:
+                    wait = period / s.speed
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(stop.wait(), max(wait, 0.001))
+        finally:
+            self.refbox.stop()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await asyncio.wait_for(refbox_task, 2.0)
+            ep.close()
+        return {
+            "team": s.team,
+            "cycles": self.cycles,
+            "observations": self.station.observations,
+            "rejected_observations": self.station.rejected,
+            "foreign": self.foreign,
+            "rejected": dict(ep.channel.rejected),
+            "link_dropped": dict(self.link.dropped),
+            "refbox": dict(self.refbox.stats),
+            "refbox_last_errors": self.refbox.last_errors[:3],
+            "score": [self.refbox.state.us.goals, self.refbox.state.them.goals][:: 1 - 2 * s.team],
+        }
