@@ -55,6 +55,8 @@ app.command("replay")(__import__("omnisoccer.logs.cli", fromlist=["replay"]).rep
 app.command("match")(__import__("omnisoccer.match.cli", fromlist=["match"]).match)
 app.command("localize")(__import__("omnisoccer.localization.cli", fromlist=["x"]).localize)
 app.add_typer(__import__("omnisoccer.vision.cli", fromlist=["x"]).vision_app, name="vision")
+for _cmd in ("simulator", "station", "robot", "up"):  # the deployment runtime's processes
+    app.command(_cmd)(getattr(__import__("omnisoccer.runtime.cli", fromlist=["x"]), _cmd))
 
 if __name__ == "__main__":
     app()
