@@ -146,15 +146,16 @@ def main() -> None:
 
     # ---- overhead: alternate off / on segments, same loop
     client = start_client(server, 3600.0)
-    off, on, off_wall, on_wall = [], [], [], []
+    off, on, off_wall, on_wall, off_main, on_main = [], [], [], [], [], []
     for k in range(2 * n_pairs):
         monitor_on = k % 2 == 1
         if monitor_on:
             loop.listeners.append(listener)
-        c0, t0 = time.process_time(), time.perf_counter()
+        c0, m0, t0 = time.process_time(), time.thread_time(), time.perf_counter()
         for _ in range(seg_ticks):
             loop.step()
         (on if monitor_on else off).append((time.process_time() - c0) / seg_ticks)
+        (on_main if monitor_on else off_main).append((time.thread_time() - m0) / seg_ticks)
         (on_wall if monitor_on else off_wall).append((time.perf_counter() - t0) / seg_ticks)
         if monitor_on:
             loop.listeners.remove(listener)
@@ -172,6 +173,15 @@ def main() -> None:
         "overhead_fraction": round(med_on / med_off - 1.0, 4),
         "overhead_fraction_wall": round(
             statistics.median(on_wall) / statistics.median(off_wall) - 1.0, 4),
+        "overhead_fraction_main_thread": round(
+            statistics.median(on_main) / statistics.median(off_main) - 1.0, 4),
+        "other_threads_cpu_ms_per_tick": round(
+            (statistics.fmean(on) - statistics.fmean(on_main)) * 1e3, 4),
+        # The monitor's CPU per wall second as a share of one core: what the overhead would be
+        # with the loop on a core of its own (this machine is shared, so the loop gets less
+        # than a core and each of its ticks spans more of the monitor's 30 Hz work).
+        "monitor_core_share": round(
+            (statistics.fmean(on) - statistics.fmean(off)) / statistics.fmean(on_wall), 4),
         "tick_cpu_ms_median_off": round(med_off * 1e3, 3),
         "tick_cpu_ms_median_on": round(med_on * 1e3, 3),
         "tick_ms_p99_off": round(float(np.percentile(off_wall, 99)) * 1e3, 3),
