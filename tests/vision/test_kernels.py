@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from omnisoccer.vision.colour import cell_index
-from omnisoccer.vision.kernels import classify_samples, white_runs
+from omnisoccer.vision.kernels import blob_stats, classify_samples, white_runs
 
 
 def test_classify_samples_matches_numpy() -> None:
@@ -43,3 +43,33 @@ def test_white_runs_matches_a_reference() -> None:
     li, mid = white_runs(cls, ok, 2, 1, 2)
     assert list(zip(li.tolist(), mid.tolist(), strict=True)) == _runs_numpy(cls, ok, 2, 1, 2)
     assert len(li) > 50
+
+
+def test_blob_stats_matches_numpy() -> None:
+    import cv2
+
+    rng = np.random.default_rng(2)
+    mask = (rng.uniform(size=(30, 50)) < 0.15).astype(np.uint8)
+    count, lab = cv2.connectedComponents(mask, connectivity=8)
+    su = rng.integers(0, 640, (30, 50))
+    sv = rng.integers(0, 480, (30, 50))
+    dist = rng.uniform(0.5, 9.0, (30, 50)).astype(np.float32)
+    dist[rng.uniform(size=dist.shape) < 0.3] = np.nan
+    shift = 7
+    st = blob_stats(lab, count, shift, su, sv, dist)
+    for k in range(1, count):
+        li, sj = np.nonzero(lab == k)
+        orig = (li + shift) % 30
+        d = dist[orig, sj]
+        want = [
+            li.size,
+            li.min() + shift,
+            li.max() + shift,
+            sj.min(),
+            su[orig, sj].min(),
+            su[orig, sj].max(),
+            sv[orig, sj].min(),
+            sv[orig, sj].max(),
+            np.nanmin(d) if np.isfinite(d).any() else np.inf,
+        ]
+        np.testing.assert_allclose(st[k], want, rtol=1e-6)

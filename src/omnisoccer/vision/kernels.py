@@ -66,3 +66,52 @@ def white_runs(
                 count += 1
             j += 1
     return lines[:count], mids[:count]
+
+
+@numba.njit(cache=True, nogil=True)
+def blob_stats(
+    labels: NDArray[np.int32],
+    count: int,
+    shift: int,
+    scan_u: NDArray[np.int64],
+    scan_v: NDArray[np.int64],
+    scan_dist: NDArray[np.float32],
+) -> NDArray[np.float64]:
+    """Per-label statistics of a labelled scan grid whose lines were rolled by ``shift``.
+
+    Returns:
+        (count, 9): samples, first line, last line (unrolled, may exceed n), first sample,
+        u min, u max, v min, v max (px), nearest floor distance (m, inf if none below the
+        horizon). Row 0 is the background.
+    """
+    n, m = labels.shape
+    st = np.zeros((count, 9))
+    for k in range(count):
+        st[k, 1] = 1e9
+        st[k, 3] = 1e9
+        st[k, 4] = 1e9
+        st[k, 6] = 1e9
+        st[k, 8] = np.inf
+        st[k, 2] = -1e9
+        st[k, 5] = -1e9
+        st[k, 7] = -1e9
+    for i in range(n):
+        line = i + shift
+        orig = line % n
+        for j in range(m):
+            k = labels[i, j]
+            if k == 0:
+                continue
+            st[k, 0] += 1
+            st[k, 1] = min(st[k, 1], line)
+            st[k, 2] = max(st[k, 2], line)
+            st[k, 3] = min(st[k, 3], j)
+            u, v = scan_u[orig, j], scan_v[orig, j]
+            st[k, 4] = min(st[k, 4], u)
+            st[k, 5] = max(st[k, 5], u)
+            st[k, 6] = min(st[k, 6], v)
+            st[k, 7] = max(st[k, 7], v)
+            d = scan_dist[orig, j]
+            if d == d and d < st[k, 8]:  # not NaN
+                st[k, 8] = d
+    return st

@@ -32,7 +32,7 @@ from omnisoccer.core.config import FieldConfig
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.vision.colour import ColourTable, check_image
 from omnisoccer.vision.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
-from omnisoccer.vision.kernels import classify_samples, white_runs
+from omnisoccer.vision.kernels import blob_stats, classify_samples, white_runs
 from omnisoccer.vision.materials import ColourClass as C
 from omnisoccer.vision.mirror import OmniCamera
 
@@ -153,28 +153,24 @@ class VisionPipeline:
         return det, PipelineDebug(cls)
 
     # ------------------------------------------------------------------ helpers
-    def _blobs(self, mask: NDArray[np.bool_], min_samples: int) -> list[NDArray[np.intp]]:
-        """Connected blobs on the (lines, samples) grid, wrapping around the circle.
-
-        Returns a list of (k, 2) ``[line, sample]`` index arrays, lines unwrapped (may exceed n).
-        """
+    def _blob_stats(self, mask: NDArray[np.bool_], min_samples: int) -> NDArray[np.float64]:
+        """Statistics (rows as in :func:`blob_stats`) of the connected blobs of ``mask`` on the
+        (lines, samples) grid, wrapping around the circle, with at least ``min_samples``."""
         if not mask.any():
-            return []
+            return np.zeros((0, 9))
         empty = np.flatnonzero(~mask.any(axis=1))
         shift = int(empty[0]) if empty.size else 0
         rolled = np.roll(mask, -shift, axis=0).astype(np.uint8)
         count, lab = cv2.connectedComponents(rolled, connectivity=8)
-        li, sj = np.nonzero(rolled)
-        k = lab[li, sj]
-        order = np.argsort(k, kind="stable")
-        li, sj, k = li[order], sj[order], k[order]
-        bounds = np.searchsorted(k, np.arange(1, count + 1))
-        out = []
-        for c in range(1, count):
-            a, b = bounds[c - 1], bounds[c]
-            if b - a >= min_samples:
-                out.append(np.stack([li[a:b] + shift, sj[a:b]], axis=1))
-        return out
+        st = blob_stats(lab, count, shift, self.scan_u, self.scan_v, self.scan_dist)[1:]
+        return st[st[:, 0] >= min_samples]
+
+    def _stat_window(self, row: NDArray, pad: int) -> tuple[slice, slice]:
+        H, W = self.shape
+        return (
+            slice(max(int(row[6]) - pad, 0), min(int(row[7]) + pad + 1, H)),
+            slice(max(int(row[4]) - pad, 0), min(int(row[5]) + pad + 1, W)),
+        )
 
     def _window(self, lines: NDArray, samples: NDArray, pad: int) -> tuple[slice, slice]:
         n = self.params.n_scan_lines
@@ -192,18 +188,16 @@ class VisionPipeline:
         radius = self.field.ball.diameter / 2
         h = self.camera.viewpoint_height
         found = []
-        n = p.n_scan_lines
-        for blob in self._blobs(cls == C.ORANGE, p.ball_min_samples):
-            d = self.scan_dist[blob[:, 0] % n, blob[:, 1]]
-            if not np.isfinite(d).any():
+        for row in self._blob_stats(cls == C.ORANGE, p.ball_min_samples):
+            d_near = float(row[8])
+            if not np.isfinite(d_near):
                 continue  # wholly above the horizon: higher than the camera, not a ball
             # Far too wide for a ball at its nearest point's distance: skip the refinement.
-            d_near = float(np.nanmin(d))
-            lines = int(blob[:, 0].max() - blob[:, 0].min()) + 1
+            lines = int(row[2] - row[1]) + 1
             expected = 2 * np.arcsin(min(radius / max(d_near, radius), 1.0)) / self._line_step
             if lines > 2.5 * expected + 3:
                 continue
-            ys, xs = self._window(blob[:, 0], blob[:, 1], pad=6)
+            ys, xs = self._stat_window(row, pad=6)
             win = (self.colours.classify_pixels(image[ys, xs]) == C.ORANGE).astype(np.uint8)
             count, lab = cv2.connectedComponents(win, connectivity=8)
             for k in range(1, count):  # a ball and an orange thing behind it may share a blob
@@ -334,26 +328,24 @@ class VisionPipeline:
         step = 2 * np.pi / n
         out = []
         magenta, cyan = cls == C.MAGENTA, cls == C.CYAN
-        for blob in self._blobs(cls == C.BLACK, p.obstacle_min_samples):
-            lines, samples = blob[:, 0], blob[:, 1]
-            d = self.scan_dist[lines % n, samples]
-            if not np.isfinite(d).any():
+        for row in self._blob_stats(cls == C.BLACK, p.obstacle_min_samples):
+            d_near = float(row[8])
+            if not np.isfinite(d_near):
                 continue
-            d_near = float(np.nanmin(d))
-            lo, hi = int(lines.min()), int(lines.max())
+            lo, hi = int(row[1]), int(row[2])
             half = min((hi - lo + 1) * step / 2, 1.2)
             s = np.sin(half)
             rho = d_near / (1 - s)
             width = 2 * rho * s
             bearing = float(wrap_pi(self.scan_bearing[0] + (lo + hi) / 2 * step))
             ls = np.arange(lo, hi + 1) % n
-            j0 = int(samples.min())
+            j0 = int(row[3])
             n_mag = int(magenta[ls, j0:].sum())
             n_cyan = int(cyan[ls, j0:].sum())
             team = None
             if max(n_mag, n_cyan) >= 2:
                 team = "magenta" if n_mag > n_cyan else "cyan"
-            conf = float(min(1.0, len(blob) / 40))
+            conf = float(min(1.0, row[0] / 40))
             out.append(ObstacleDetection(bearing, float(rho), float(width), conf, team))
         return tuple(out)
 
