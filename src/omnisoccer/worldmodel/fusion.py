@@ -11,11 +11,11 @@ cycle by :meth:`StationFusion.step`:
    has its sightings' sigma grown by ``1 / sqrt(pose_confidence)``.
 3. ``_fuse_ball``: all admissible ball sightings, in time order, into one constant-velocity
    Kalman filter with a 3-sigma gate and a speed limit (the filter is the low-pass).
-4. ``_drop_teammates``: obstacle sightings that are teammates are removed by assignment
-   (Hungarian) between the teammates' reported poses and each robot's sightings.
-5. ``_track_opponents``: the rest go to the multi-target tracker, robot by robot (duplicates
-   merge by assignment), which decays confidence with age and low-passes velocities;
-   ``_exclude_teammates`` drops any track standing on a teammate.
+4. ``_track_obstacles``: each robot's obstacle sightings, in one assignment (Hungarian)
+   against the other teammates' reported poses and the opponent tracks: those taken by a
+   teammate are dropped, the rest update tracks or start new ones (robot by robot, so
+   duplicates merge by assignment); the tracker decays confidence with age and low-passes
+   velocities; ``_exclude_teammates`` drops any track standing on a teammate.
 6. ``_ball_owner``: which team has the ball (an engaged kicker, else the nearest robot within
    ``owner_distance``).
 """
@@ -26,7 +26,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from omnisoccer.net.messages import Observation, RobotState, TrackedObject, WorldModel
 from omnisoccer.worldmodel.kalman import BALL_PARAMS, BallTracker, CvParams
@@ -132,7 +131,7 @@ class StationFusion:
         self._update_teammates(ready, t, roles or {})
         for obs in ready:
             self._fuse_ball(obs)
-            self._track_opponents(obs, self._drop_teammates(obs))
+            self._track_obstacles(obs)
         self._exclude_teammates(t)
         self.opponents.prune(t)
         self.ball.predict(t)
@@ -203,52 +202,35 @@ class StationFusion:
         z = (float(best.pos_fcs[0]), float(best.pos_fcs[1]))
         self.ball.update(obs.t, z, best.sigma * self._sigma_scale(obs), source="fused")
 
-    def _drop_teammates(self, obs: Observation) -> list[tuple[np.ndarray, float]]:
-        """The observer's obstacle sightings that are not teammates, as (pos, sigma)."""
+    def _track_obstacles(self, obs: Observation) -> None:
+        """The observer's admissible obstacle sightings, assigned jointly to the other
+        teammates (consumed) and to the opponent tracks (updated, or new tracks)."""
         p = self.params
         cand = [o for o in obs.obstacles
                 if o.distance <= p.obstacle_range_max and o.confidence >= p.min_confidence
                 and self._in_field(o.pos_fcs[0], o.pos_fcs[1]) and o.team != self.team]
         if not cand:
-            return []
+            self.opponents.predict(obs.t)
+            return
         scale = self._sigma_scale(obs)
-        unknown = [i for i, o in enumerate(cand) if o.team == -1]
-        others = [m for rid, m in self.mates.items() if rid != obs.robot]
-        drop: set[int] = set()
-        if unknown and others:
-            # One assignment of the sightings to teammates *and* opponent tracks, so that an
-            # opponent next to an unseen teammate still goes to its own track.
-            z = np.array([cand[i].pos_fcs for i in unknown])
-            sig = np.array([cand[i].sigma * scale for i in unknown])
-            mpos = np.array([m.obs.pose_fcs[:2] + m.obs.velocity_fcs[:2]
-                             * float(np.clip(obs.t - m.obs.t, -0.3, 0.3)) for m in others])
-            mvar = np.array([m.obs.pose_sigma_xy**2 + p.teammate_gate**2 for m in others])
-            trk = self.opponents
-            dt = 0.0 if trk.t is None else max(0.0, obs.t - trk.t)
-            tpos = trk.pos + dt * trk.vel
-            rows_pos = np.concatenate([mpos, tpos])
-            rows_var = np.concatenate([mvar, trk.p[:, 0]])
-            d = rows_pos[:, None] - z[None]
-            m2 = np.einsum("rkc,rkc->rk", d, d) / (rows_var[:, None] + (sig * sig)[None, :])
-            cost = np.where(m2 <= trk.params.gate, m2, 1e6)
-            rows, cols = linear_sum_assignment(cost)
-            drop = {unknown[c] for r, c in zip(rows, cols, strict=True)
-                    if cost[r, c] < 1e6 and r < len(others)}
-        return [(o.pos_fcs, o.sigma * scale) for i, o in enumerate(cand) if i not in drop]
+        z = np.array([o.pos_fcs for o in cand])
+        sig = np.array([o.sigma for o in cand]) * scale
+        others = [m.obs for rid, m in self.mates.items() if rid != obs.robot]
+        known = kvar = None
+        if others:
+            lag = np.clip([obs.t - o.t for o in others], -0.3, 0.3)
+            known = (np.array([o.pose_fcs[:2] for o in others])
+                     + np.array([o.velocity_fcs[:2] for o in others]) * lag[:, None])
+            kvar = np.array([o.pose_sigma_xy**2 for o in others]) + p.teammate_gate**2
+        self.opponents.update(obs.t, z, sig, known, kvar,
+                              np.array([o.team == -1 for o in cand]))
 
     def _exclude_teammates(self, t: float) -> None:
         """No opponent can stand where a teammate stands: drop tracks on top of one."""
         if self.mates:
-            pts = [m.pose_fcs[:2] for m in self.teammates(t)]
+            pts = [m.obs.pose_fcs[:2] + m.obs.velocity_fcs[:2] * min(max(0.0, t - m.obs.t), 0.3)
+                   for m in self.mates.values()]
             self.opponents.exclude(pts, self.params.exclusion_radius)
-
-    def _track_opponents(self, obs: Observation, sightings: list[tuple[np.ndarray, float]]) -> None:
-        if sightings:
-            z = np.array([s[0] for s in sightings])
-            sig = np.array([s[1] for s in sightings])
-            self.opponents.update(obs.t, z, sig)
-        else:
-            self.opponents.predict(obs.t)
 
 
 def ball_owner(ball: np.ndarray, mates: tuple[RobotState, ...],

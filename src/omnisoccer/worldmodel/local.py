@@ -93,7 +93,7 @@ class LocalWorldModel:
             for m in self.fused.teammates:
                 if m.robot != obs.robot:
                     f.mates[m.robot] = _mate_from_state(m, self.team, self.fused.t)
-        f._track_opponents(obs, f._drop_teammates(obs))
+        f._track_obstacles(obs)
         f.opponents.prune(obs.t)
 
     def is_stale(self, t: float) -> bool:

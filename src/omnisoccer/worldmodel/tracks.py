@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 
@@ -96,40 +97,61 @@ class ObstacleTracker:
         ])
         self.t = t
 
-    def update(self, t: float, z: ArrayLike, sigma: ArrayLike) -> NDArray[np.int64]:
+    def update(self, t: float, z: ArrayLike, sigma: ArrayLike, known: ArrayLike | None = None,
+               known_var: ArrayLike | None = None, may_be_known: ArrayLike | None = None
+               ) -> NDArray[np.int64]:
         """Fold in one robot's sightings of one frame.
+
+        ``known`` objects (teammates, from their own reports) compete with the tracks in the
+        same assignment; a sighting assigned to one is consumed and tracks nothing, so an
+        opponent beside an unseen teammate still goes to its own track.
 
         Args:
             t: capture time (s).
             z: (k, 2) positions (m, FCS).
             sigma: (k,) isotropic 1-sigma errors (m).
+            known: (q, 2) positions of known non-track objects at ``t``, default none.
+            known_var: (q,) their position variances (m^2).
+            may_be_known: (k,) False for sightings that cannot be a known object (e.g. an
+                opponent's marker was seen), default all True.
 
         Returns:
-            (k,) the track id each sighting went to (new tracks included).
+            (k,) the track id each sighting went to (new tracks included), -2 if consumed by
+            a known object.
         """
         z = np.asarray(z, float).reshape(-1, 2)
         sigma = np.broadcast_to(np.asarray(sigma, float), (len(z),))
-        if not (np.all(np.isfinite(z)) and np.all(sigma > 0)):
+        if not (np.isfinite(z).all() and (sigma > 0).all()):
             raise TrackerError("ObstacleTracker.update: non-finite positions or sigma <= 0")
         self.predict(t)
         out = np.full(len(z), -1, int)
         if len(z) == 0:
             return out
+        kp = np.zeros((0, 2)) if known is None else np.asarray(known, float).reshape(-1, 2)
+        kv = np.zeros(0) if known is None else np.asarray(known_var, float).reshape(-1)
+        q = len(kp)
+        n_rows = q + len(self)
         rows = cols = np.zeros(0, int)
-        if len(self):
-            d = self.pos[:, None, :] - z[None, :, :]
-            s = self.p[:, 0][:, None] + (sigma * sigma)[None, :]
-            m2 = np.einsum("tkc,tkc->tk", d, d) / s
+        if n_rows:
+            rp = np.concatenate([kp, self.pos]) if q else self.pos
+            rv = np.concatenate([kv, self.p[:, 0]]) if q else self.p[:, 0]
+            dx = rp[:, 0][:, None] - z[:, 0][None, :]
+            dy = rp[:, 1][:, None] - z[:, 1][None, :]
+            m2 = (dx * dx + dy * dy) / (rv[:, None] + (sigma * sigma)[None, :])
             cost = np.where(m2 <= self.params.gate, m2, 1e6)
+            if q and may_be_known is not None:
+                cost[:q, ~np.asarray(may_be_known, bool)] = 1e6
             rows, cols = linear_sum_assignment(cost)
             ok = cost[rows, cols] < 1e6
             rows, cols = rows[ok], cols[ok]
+        consumed = cols[rows < q]
+        out[consumed] = -2
+        trk = rows >= q
+        rows, cols = rows[trk] - q, cols[trk]
         if len(rows):
             self._kalman_update(rows, z[cols], sigma[cols], t)
             out[cols] = self.ids[rows]
-        free = np.ones(len(z), bool)
-        free[cols] = False
-        new = np.flatnonzero(free)
+        new = np.flatnonzero(out == -1)
         if len(new):
             out[new] = self._spawn(z[new], sigma[new], t)
         return out
@@ -193,20 +215,10 @@ class ObstacleTracker:
     # ------------------------------------------------------------ internals
     def _kalman_update(self, rows: NDArray[np.int64], z: NDArray[np.float64],
                        sigma: NDArray[np.float64], t: float) -> None:
-        p00, p01, p11 = self.p[rows, 0], self.p[rows, 1], self.p[rows, 2]
-        s = p00 + sigma * sigma
-        k0, k1 = p00 / s, p01 / s
-        innov = z - self.pos[rows]
-        self.pos[rows] += k0[:, None] * innov
-        vel = self.vel[rows] + k1[:, None] * innov
-        speed = np.linalg.norm(vel, axis=1, keepdims=True)
-        vel *= np.minimum(1.0, self.params.speed_max / np.maximum(speed, 1e-12))
-        self.vel[rows] = vel
-        a = self.params.velocity_lowpass
-        self.vel_smooth[rows] = (1 - a) * self.vel_smooth[rows] + a * vel
-        self.p[rows] = np.column_stack([(1 - k0) * p00, (1 - k0) * p01, p11 - k1 * p01])
-        self.hits[rows] += 1
-        self.t_seen[rows] = np.maximum(self.t_seen[rows], t)
+        _kf_rows(self.pos, self.vel, self.vel_smooth, self.p, self.hits, self.t_seen,
+                 np.ascontiguousarray(rows, np.int64), np.ascontiguousarray(z, float),
+                 np.ascontiguousarray(sigma, float), float(t), self.params.speed_max,
+                 self.params.velocity_lowpass)
 
     def _spawn(self, z: NDArray[np.float64], sigma: NDArray[np.float64], t: float
                ) -> NDArray[np.int64]:
@@ -227,3 +239,32 @@ class ObstacleTracker:
     def _select(self, keep: NDArray[np.bool_]) -> None:
         for name in ("ids", "pos", "vel", "vel_smooth", "p", "hits", "t_seen"):
             setattr(self, name, getattr(self, name)[keep])
+
+
+@njit(cache=True)
+def _kf_rows(pos, vel, vel_smooth, p, hits, t_seen, rows, z, sigma, t, speed_max,
+             lowpass):  # pragma: no cover - compiled
+    """In place, per matched track ``rows[i]`` and sighting ``z[i]`` (m, sigma m):
+
+    S = p00 + r;  K = [p00, p01] / S;  x += K (z - p);  P = (I - K H) P;  |v| <= speed_max;
+    the reported velocity is low-passed with weight ``lowpass``.
+    """
+    for i in range(rows.shape[0]):
+        j = rows[i]
+        p00, p01, p11 = p[j, 0], p[j, 1], p[j, 2]
+        s = p00 + sigma[i] * sigma[i]
+        k0, k1 = p00 / s, p01 / s
+        ix, iy = z[i, 0] - pos[j, 0], z[i, 1] - pos[j, 1]
+        pos[j, 0] += k0 * ix
+        pos[j, 1] += k0 * iy
+        vx, vy = vel[j, 0] + k1 * ix, vel[j, 1] + k1 * iy
+        sp = math.sqrt(vx * vx + vy * vy)
+        if sp > speed_max:
+            vx, vy = vx * speed_max / sp, vy * speed_max / sp
+        vel[j, 0], vel[j, 1] = vx, vy
+        vel_smooth[j, 0] = (1 - lowpass) * vel_smooth[j, 0] + lowpass * vx
+        vel_smooth[j, 1] = (1 - lowpass) * vel_smooth[j, 1] + lowpass * vy
+        p[j, 0], p[j, 1], p[j, 2] = (1 - k0) * p00, (1 - k0) * p01, p11 - k1 * p01
+        hits[j] += 1
+        if t > t_seen[j]:
+            t_seen[j] = t
