@@ -31,6 +31,16 @@ from omnisoccer.monitor.frames import CameraView, MonitorFrame, RobotView
 _TEAM = ("home", "away")
 
 
+def _belief(localizer: Any) -> np.ndarray:
+    """The localizer's pose estimate (3,). Reads the filter state directly when there is one:
+    ``estimate()`` also computes the lost/confidence test, ~35 us a robot, not needed here."""
+    ekf = getattr(localizer, "ekf", None)
+    x = getattr(ekf, "x", None)
+    if isinstance(x, np.ndarray) and x.shape == (3,):
+        return x
+    return localizer.estimate().pose
+
+
 def frame_from_match(
     match: Any, *, paused: bool = False, speed: float = 1.0, camera: CameraView | None = None
 ) -> MonitorFrame:
@@ -55,7 +65,7 @@ def frame_from_match(
         robots.append(RobotView(
             robot_id=counters[team], team=_TEAM[team], preset=cfg.name,
             kicker_angles_rcs=tuple(math.radians(d) for d in cfg.kickers.angles_deg),
-            pose_truth=truth.robot_poses[i], pose_belief=agent.localizer.estimate().pose,
+            pose_truth=truth.robot_poses[i], pose_belief=_belief(agent.localizer),
             role=getattr(a, "role", "") or "", behaviour=getattr(a, "behaviour", "") or "",
             target=agent.motion.target, radius=float(cfg.radius),
         ))
