@@ -18,30 +18,6 @@ class Run:
     frames: list[SensorFrame]
 
 
-def trajectory(
-    seconds: float, start=(0.0, 0.0, 0.0), sub: int = 5, dt: float = 0.005, scale: float = 1.0
-):
-    """True poses (k, 3) and robot twists (k, 3) every ``dt`` s, integrated at ``dt/sub``."""
-    n = round(seconds / dt) + 1
-    h = dt / sub
-    pose = np.array(start, float)
-    poses, twists = np.zeros((n, 3)), np.zeros((n, 3))
-    rim_integrals = []
-    tt = 0.0
-    for k in range(n):
-        poses[k] = pose
-        for _ in range(sub if k < n - 1 else 0):
-            tw = scale * np.array(
-                [1.5 * np.sin(0.7 * tt), 1.0 * np.cos(0.5 * tt) - 0.5, 2.0 * np.sin(0.9 * tt)]
-            )
-            c, s = np.cos(pose[2]), np.sin(pose[2])
-            pose = pose + h * np.array([c * tw[0] - s * tw[1], s * tw[0] + c * tw[1], tw[2]])
-            twists[k] = tw
-            tt += h
-    del rim_integrals
-    return poses, twists
-
-
 def sensor_run(
     robot: RobotConfig,
     seconds: float,

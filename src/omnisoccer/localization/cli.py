@@ -54,7 +54,8 @@ def localize(
         "max (cm)",
         "max outside collisions (cm)",
     ):
-        table.add_column(col, justify="right" if col != "estimator" else "left")
+        first = col == "estimator"
+        table.add_column(col, justify="left" if first else "right", no_wrap=first)
     for name, s in result.scores.items():
         table.add_row(
             name,

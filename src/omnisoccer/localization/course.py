@@ -30,7 +30,9 @@ error falls below 0.2 m and stays there for 0.5 s.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +44,10 @@ from omnisoccer.localization.localizer import Localizer, LocalizerParams
 from omnisoccer.localization.odometry import EncoderWheels, Odometry
 from omnisoccer.localization.synthetic import DetectionNoise, SyntheticDetector
 from omnisoccer.robot.control import PoseController
+from omnisoccer.vision.detections import Detections
+
+if TYPE_CHECKING:
+    from omnisoccer.sim import Simulator
 
 # Course legs: (x / half_length, y / half_width, heading rad, seconds). The fifth leg drives
 # through the parked robot at PARKED.
@@ -188,7 +194,9 @@ def _kidnap_target(
     raise ValueError(f"no kidnap target {distance} m away from {pose[:2]} on this field")
 
 
-def _detector(kind: str, sim, rng: np.random.Generator):
+def _detector(
+    kind: str, sim: Simulator, rng: np.random.Generator
+) -> Callable[[NDArray, float, NDArray], Detections]:
     """``detect(camera_pose, t, obstacles_xy) -> Detections`` of the chosen camera model."""
     if kind == "geometric":
         return SyntheticDetector(sim.field, rng, DetectionNoise()).detect
@@ -200,7 +208,7 @@ def _detector(kind: str, sim, rng: np.random.Generator):
     model = DetectionModel(sim.field)
     robot = sim.robot_configs[1]
 
-    def detect(pose: NDArray, t: float, obstacles: NDArray) -> object:
+    def detect(pose: NDArray, t: float, obstacles: NDArray) -> Detections:
         tr = sim.truth()
         others = np.column_stack([obstacles, tr.robot_poses[1:, 2]])
         scene = Scene(
