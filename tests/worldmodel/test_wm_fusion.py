@@ -116,3 +116,31 @@ def test_deterministic_for_seed():
     a = _run(11, 3.0)[1]
     b = _run(11, 3.0)[1]
     assert np.array_equal(a, b)
+
+
+def _mirror(o: Observation, team: int) -> Observation:
+    """The point reflection of an observation about the centre spot, sent by ``team``."""
+    pose = o.pose_fcs * [-1, -1, 1] + [0, 0, np.pi]
+    pose[2] = np.pi - np.mod(np.pi - pose[2], 2 * np.pi)
+    return Observation(
+        o.robot, team, o.t, pose, o.pose_cov, o.pose_confidence, o.velocity_fcs * [-1, -1, 1],
+        tuple(BallSighting(-b.pos_fcs, b.distance, b.sigma, b.confidence) for b in o.balls),
+        tuple(ObstacleSighting(-s.pos_fcs, s.distance, s.sigma, s.radius, s.confidence, s.team)
+              for s in o.obstacles))
+
+
+def test_field_flip_symmetry():
+    """Mirrored observations from the other team give the mirrored world model."""
+    rng = np.random.default_rng(21)
+    scene = make_scene(rng, 3.0)
+    a, b = StationFusion(0), StationFusion(1)
+    for i, t in enumerate(scene.t):
+        for o in observe(scene, i, rng):
+            a.add(o)
+            b.add(_mirror(o, 1))
+        wa, wb = a.step(float(t)), b.step(float(t))
+        assert np.allclose(wa.ball_pos_fcs, -wb.ball_pos_fcs, atol=1e-9)
+        assert np.allclose(wa.ball_vel_fcs, -wb.ball_vel_fcs, atol=1e-9)
+        pa = np.array(sorted(tuple(o.pos_fcs) for o in wa.opponents)).reshape(-1, 2)
+        pb = np.array(sorted(tuple(-o.pos_fcs) for o in wb.opponents)).reshape(-1, 2)
+        assert pa.shape == pb.shape and np.allclose(pa, pb, atol=1e-9)
