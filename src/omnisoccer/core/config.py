@@ -172,7 +172,7 @@ class ControllerConfig(_Model):
     accel_max: float = Field(default=3.0, gt=0, description="m/s^2 slew limit on the command")
     speed_max: float = Field(default=3.0, gt=0, description="m/s")
     turn_rate_max: float = Field(default=8.0, gt=0, description="rad/s")
-    turn_accel_max: float = Field(default=25.0, gt=0, description="rad/s^2")
+    turn_accel_max: float = Field(default=12.0, gt=0, description="rad/s^2")
 
 
 class RobotConfig(_Model):

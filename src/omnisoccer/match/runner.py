@@ -188,8 +188,10 @@ class Match:
                 self.stats.ball_fused_err.append(
                     float(np.hypot(*(world.ball_pos_fcs - truth.ball_pos[:2])))
                 )
-            n_opp = sum(1 for o in world.opponents if o.confidence > 0.3)
-            self.stats.opponents_right.append(n_opp == int(np.sum(self.sim.team_of != team)))
+            opp = [o.pos_fcs for o in world.opponents if o.confidence > 0.3]
+            true_opp = truth.robot_poses[self.sim.team_of != team, :2]
+            self.stats.opponents_right.append(len(opp) == len(true_opp))
+            self.stats.opp_fused_err += _nearest_errors(np.reshape(opp, (-1, 2)), true_opp)
         self._plan_due = True
 
     def _score_observation(self, i: int, det: Detections, obs) -> None:
@@ -203,6 +205,11 @@ class Match:
             self.stats.ball_single_err[i].append(
                 float(np.hypot(*(obs.balls[0].pos_fcs - ball_then)))
             )
+        if obs is not None:
+            team = self.sim.team_of[i]
+            seen = [o.pos_fcs for o in obs.obstacles if o.team == 1 - team]
+            true_opp = truth.robot_poses[self.sim.team_of != team, :2]
+            self.stats.opp_single_err[i] += _nearest_errors(np.reshape(seen, (-1, 2)), true_opp)
 
     def _note_kicks(self, truth) -> None:
         hit = self.sim.kicks_hit
@@ -247,6 +254,14 @@ class Match:
         )
         out["calls"] = dict(self.referee.stats.calls)
         return out
+
+
+def _nearest_errors(points: np.ndarray, truth: np.ndarray) -> list[float]:
+    """Distance (m) from each of ``points`` (k, 2) to the nearest of ``truth`` (m, 2)."""
+    if len(points) == 0 or len(truth) == 0:
+        return []
+    d = np.linalg.norm(points[:, None, :] - truth[None, :, :], axis=-1)
+    return [float(v) for v in d.min(axis=1)]
 
 
 def _default_sensor(sim: Simulator) -> Sensor:

@@ -7,6 +7,8 @@ Shots: kicks that hit the ball and send it towards the opponent goal's mouth (+-
 Localization error: each robot's estimate against truth at every camera frame.
 Ball error: the fused model against truth at every station cycle, and each robot's own
 sightings against truth at their capture time (``best_single`` is the best robot's median).
+Opponent error: each fused opponent, and each opponent a robot sees itself, against the nearest
+true opponent.
 """
 
 from __future__ import annotations
@@ -35,6 +37,8 @@ class MatchStats:
     ball_fused_err: list[float] = field(default_factory=list)
     ball_single_err: list[list[float]] = field(init=False)
     opponents_right: list[bool] = field(default_factory=list)
+    opp_fused_err: list[float] = field(default_factory=list)
+    opp_single_err: list[list[float]] = field(init=False)
     seconds: float = 0.0
     _last_heading: NDArray[np.float64] | None = None
     _next_sample: float = 0.0
@@ -43,6 +47,7 @@ class MatchStats:
         self.rotation_rad = np.zeros(self.n_robots)
         self.loc_err = [[] for _ in range(self.n_robots)]
         self.ball_single_err = [[] for _ in range(self.n_robots)]
+        self.opp_single_err = [[] for _ in range(self.n_robots)]
 
     def on_tick(
         self, t: float, dt: float, poses: NDArray[np.float64], ball: NDArray[np.float64]
@@ -82,12 +87,9 @@ class MatchStats:
         """The figures as one JSON-able dict."""
         minutes = max(self.seconds / 60.0, 1e-9)
         rpm = self.rotation_rad / (2 * np.pi) / minutes
-        loc = (
-            np.concatenate([np.asarray(e) for e in self.loc_err if e])
-            if any(self.loc_err)
-            else np.zeros(1)
-        )
-        singles = [float(np.median(e)) for e in self.ball_single_err if len(e) >= 10]
+        loc = np.concatenate([np.asarray(e) for e in self.loc_err if e] or [np.zeros(1)])
+        singles = [_median(e) for e in self.ball_single_err]
+        opp_singles = [_median(e) for e in self.opp_single_err]
         total_pos = max(self.possession_s.sum(), 1e-9)
         per_team = {
             name: float(rpm[self.team_of == t].mean()) for t, name in enumerate(("home", "away"))
@@ -107,12 +109,27 @@ class MatchStats:
             "localization_rmse_m": round(float(np.sqrt(np.mean(loc**2))), 4),
             "localization_max_m": round(float(loc.max()), 3),
             "ball_error_m": {
-                "fused": round(float(np.median(self.ball_fused_err)), 4)
-                if self.ball_fused_err
-                else None,
-                "best_single": round(min(singles), 4) if singles else None,
+                "fused": _median(self.ball_fused_err, 1),
+                "best_single": _min(singles),
             },
-            "opponents_right_fraction": round(float(np.mean(self.opponents_right)), 3)
-            if self.opponents_right
-            else None,
+            "ball_error_single_m": singles,
+            "opponent_error_m": {
+                "fused": _median(self.opp_fused_err, 1),
+                "best_single": _min(opp_singles),
+            },
+            "opponents_right_fraction": _mean(self.opponents_right),
         }
+
+
+def _median(values: list[float], least: int = 10) -> float | None:
+    """Median (rounded) of ``values``, or None with fewer than ``least`` of them."""
+    return round(float(np.median(values)), 4) if len(values) >= least else None
+
+
+def _min(values: list[float | None]) -> float | None:
+    vals = [v for v in values if v is not None]
+    return min(vals) if vals else None
+
+
+def _mean(values: list[bool]) -> float | None:
+    return round(float(np.mean(values)), 3) if values else None

@@ -1,0 +1,80 @@
+"""Running many matches or courses in parallel, with a progress bar, and writing results.
+
+Each experiment is a list of independent, seeded jobs (a match or a localization course); they
+run in a process pool (one worker per core by default) and come back in job order, so the
+figures do not depend on the scheduling. Every experiment writes ``DIR/NAME.json`` and its PNG
+plots into the same folder.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+
+@dataclass(frozen=True)
+class MatchJob:
+    """One match to play: presets, seed and length (minutes, both halves)."""
+
+    field: str
+    home: str
+    away: str
+    seed: int
+    minutes: float
+
+
+def play(job: MatchJob) -> dict:
+    """Play one match to the end and return its statistics (see ``match.stats``)."""
+    from omnisoccer.match.runner import load_match
+
+    out = load_match(
+        job.field, job.home, job.away, seed=job.seed, half_minutes=job.minutes / 2
+    ).run()
+    out["job"] = asdict(job)
+    return out
+
+
+def run_jobs(
+    fn: Callable[[Any], dict], jobs: Sequence[Any], description: str, workers: int | None = None
+) -> list[dict]:
+    """Run ``fn`` over ``jobs`` in a process pool (``workers=1``: in this process).
+
+    Returns:
+        The results in the order of ``jobs``.
+    """
+    workers = workers or min(len(jobs), os.cpu_count() or 1)
+    results: list[dict | None] = [None] * len(jobs)
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
+    with Progress(*columns, transient=True) as bar:
+        task = bar.add_task(description, total=len(jobs))
+        if workers <= 1:
+            for i, job in enumerate(jobs):
+                results[i] = fn(job)
+                bar.advance(task)
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
+                for fut in as_completed(futures):
+                    results[futures[fut]] = fut.result()
+                    bar.advance(task)
+    return [r for r in results if r is not None]
+
+
+def write_result(out_dir: Path, name: str, figures: dict) -> Path:
+    """Write ``DIR/NAME.json`` (the figures) and return its path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / f"{name}.json"
+    path.write_text(json.dumps(figures, indent=2, default=float) + "\n")
+    return path
