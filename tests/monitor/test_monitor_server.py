@@ -25,7 +25,7 @@ def _request(server, path, method="GET", body=None, headers=None):
     return resp.status, data
 
 
-@pytest.fixture()
+@pytest.fixture(scope="module")
 def server():
     match = SyntheticMatch(np.random.default_rng(5))
     srv = MonitorServer(field=match.field_view)
@@ -100,7 +100,11 @@ def test_controls_over_http_and_websocket_reach_the_queue(server):
         while not {"ack", "error"} <= set(kinds):
             kinds.append(json.loads(ws.recv(timeout=5))["type"])
     assert kinds.count("ack") == 1 and kinds.count("error") == 1
-    got = [(c.kind, c.value) for c in server.controls.drain()]
+    deadline = time.monotonic() + 3.0
+    got: list = []
+    while len(got) < 2 and time.monotonic() < deadline:     # controls cross a pipe
+        got += [(c.kind, c.value) for c in server.controls.drain()]
+        time.sleep(0.02)
     assert got == [("referee", "KICKOFF_HOME"), ("pause", None)]
 
 
@@ -136,6 +140,10 @@ def test_fast_publisher_is_downsampled_to_the_client_rate(server):
 
 def test_publish_is_cheap_and_wants_frame_needs_a_client(server):
     frame = SyntheticMatch(np.random.default_rng(8)).step()
+    deadline = time.monotonic() + 3.0
+    while server.client_count and time.monotonic() < deadline:  # earlier tests' clients
+        time.sleep(0.05)
+    assert server.client_count == 0
     assert not server.wants_frame()
     n = 20000
     t0 = time.perf_counter()
@@ -167,3 +175,22 @@ def test_access_policy_rules():
     assert p.token_ok({"token": "t" * 43}, {})
     assert not p.token_ok({"token": "t" * 43}, {"x-monitor-token": "bad"})
     assert not p.token_ok({}, {})
+
+
+def test_web_process_holds_no_token_on_its_command_line_and_its_death_is_survived():
+    srv = MonitorServer()
+    srv.start(announce=False)
+    try:
+        pid = srv._proc.pid
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            cmdline = f.read()
+        assert srv.token.encode() not in cmdline       # ps must not show it
+        frame = SyntheticMatch(np.random.default_rng(9)).step()
+        srv._proc.kill()
+        srv._proc.wait(5)
+        srv._clients = 1                                # pretend a client: force a send
+        srv._next_due = 0.0
+        srv.publish(frame)                              # the pipe is broken: no exception
+        assert srv.latest() is frame
+    finally:
+        srv.stop()
