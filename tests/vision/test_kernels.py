@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from omnisoccer.vision.colour import cell_index
 from omnisoccer.vision.kernels import blob_stats, classify_samples, white_runs
@@ -73,3 +74,37 @@ def test_blob_stats_matches_numpy() -> None:
             np.nanmin(d) if np.isfinite(d).any() else np.inf,
         ]
         np.testing.assert_allclose(st[k], want, rtol=1e-6)
+
+
+def _goal_edge_numpy(image, ys, xs, table, klass, azimuth, radius, dist, az0, side, span, post_r):
+    win = table[cell_index(image[ys, xs])] == klass
+    az = azimuth[ys, xs][win] - az0
+    az = az - 2 * np.pi * np.floor((az + np.pi) / (2 * np.pi))
+    r, d = radius[ys, xs][win], dist[ys, xs][win]
+    px = 1.0 / r.mean()
+    edge0 = az.max() if side > 0 else az.min()
+    inner = min(4 * px, span / 3)
+    strip = np.abs(az - edge0) <= 4 * px
+    r_lo, r_hi = r[strip].min() + 1.5, r[strip].max() - 1.5
+    a, b = (edge0 - inner, edge0 + 3 * px) if side > 0 else (edge0 - 3 * px, edge0 + inner)
+    sel = (az >= a) & (az <= b) & (r >= r_lo) & (r <= r_hi)
+    covered = np.sum(1.0 / r[sel]) / (r_hi - r_lo)
+    edge = a + covered if side > 0 else b - covered
+    return edge - side * np.arcsin(post_r / np.nanmin(d[strip]))
+
+
+def test_goal_edge_matches_numpy(world) -> None:
+    from omnisoccer.vision.kernels import goal_edge
+    from omnisoccer.vision.materials import ColourClass
+    from omnisoccer.vision.scene import Scene
+
+    scene = Scene(camera_pose=[-1.0, 0.5, 0.2], ball_pos=None)
+    image = world.renderer.render(scene).image
+    p = world.pipeline
+    # A window around the blue goal's right edge (blue goal at +x, seen near bearing -0.2).
+    ys, xs = slice(0, 240), slice(200, 440)
+    args = (p.colours.table, int(ColourClass.BLUE), p.azimuth, p.radius_px, p.floor_dist)
+    for side in (-1, 1):
+        got = goal_edge(image, 0, 240, 200, 440, *args, -0.2, side, 0.3, 0.05)
+        want = _goal_edge_numpy(image, ys, xs, *args, -0.2, side, 0.3, 0.05)
+        assert got == pytest.approx(want, abs=1e-6)  # rad; float32 tables summed in float64

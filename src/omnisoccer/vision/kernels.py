@@ -115,3 +115,79 @@ def blob_stats(
             if d == d and d < st[k, 8]:  # not NaN
                 st[k, 8] = d
     return st
+
+
+@numba.njit(cache=True, nogil=True)
+def goal_edge(
+    image: NDArray[np.uint8],
+    y0: int,
+    y1: int,
+    x0: int,
+    x1: int,
+    table: NDArray[np.uint8],
+    klass: int,
+    azimuth: NDArray[np.float32],
+    radius_px: NDArray[np.float32],
+    floor_dist: NDArray[np.float32],
+    az0: float,
+    side: int,
+    span: float,
+    post_radius: float,
+) -> float:
+    """Bearing (rad, relative to ``az0``) of the post centre at a goal's ``side`` edge (-1 right,
+    +1 left), from the goal-coloured pixels of the window ``[y0:y1, x0:x1]``; NaN if it fails.
+
+    The edge is found by area in the (r, phi) plane: over a radial band, the coloured azimuth
+    span of a window reaching 3 px outside the edge is ``sum(1 / r_i) / (r_hi - r_lo)``; the post
+    centre is then ``asin(post_radius / distance)`` inside it.
+    """
+    nmax = (y1 - y0) * (x1 - x0)
+    az = np.empty(nmax)
+    rr = np.empty(nmax)
+    dd = np.empty(nmax)
+    k = 0
+    for y in range(y0, y1):
+        for x in range(x0, x1):
+            idx = (
+                ((image[y, x, 0] >> 3) << 10) | ((image[y, x, 1] >> 3) << 5) | (image[y, x, 2] >> 3)
+            )
+            if table[idx] != klass:
+                continue
+            a = azimuth[y, x] - az0
+            a = a - 2 * np.pi * np.floor((a + np.pi) / (2 * np.pi))
+            az[k] = a
+            rr[k] = radius_px[y, x]
+            dd[k] = floor_dist[y, x]
+            k += 1
+    if k < 3:
+        return np.nan
+    r_mean = 0.0
+    edge0 = -1e9 if side > 0 else 1e9
+    for i in range(k):
+        r_mean += rr[i]
+        edge0 = max(edge0, az[i]) if side > 0 else min(edge0, az[i])
+    r_mean /= k
+    px = 1.0 / r_mean
+    inner = min(4 * px, span / 3)
+    r_lo, r_hi, d_min = 1e9, -1e9, np.inf
+    for i in range(k):
+        if abs(az[i] - edge0) <= 4 * px:
+            r_lo = min(r_lo, rr[i])
+            r_hi = max(r_hi, rr[i])
+            if dd[i] == dd[i] and dd[i] < d_min:
+                d_min = dd[i]
+    r_lo += 1.5
+    r_hi -= 1.5
+    if r_hi - r_lo < 2.0 or not np.isfinite(d_min):
+        return np.nan
+    if side > 0:
+        a, b = edge0 - inner, edge0 + 3 * px
+    else:
+        a, b = edge0 - 3 * px, edge0 + inner
+    covered = 0.0
+    for i in range(k):
+        if a <= az[i] <= b and r_lo <= rr[i] <= r_hi:
+            covered += 1.0 / rr[i]
+    covered /= r_hi - r_lo
+    edge = a + covered if side > 0 else b - covered
+    return edge - side * np.arcsin(min(post_radius / d_min, 1.0))

@@ -32,7 +32,7 @@ from omnisoccer.core.config import FieldConfig
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.vision.colour import ColourTable, check_image
 from omnisoccer.vision.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
-from omnisoccer.vision.kernels import blob_stats, classify_samples, white_runs
+from omnisoccer.vision.kernels import blob_stats, classify_samples, goal_edge, white_runs
 from omnisoccer.vision.materials import ColourClass as C
 from omnisoccer.vision.mirror import OmniCamera
 
@@ -251,16 +251,26 @@ class VisionPipeline:
                 js = np.flatnonzero(mask[ls].any(axis=0))
                 if js.size == 0:
                     break
-                lines_w = np.repeat(ls, js.size)
-                ys, xs = self._window(lines_w, np.tile(js, ls.size), pad=3)
-                win = self.colours.classify_pixels(image[ys, xs]) == klass
-                if win.sum() < 3:
-                    break
-                az = wrap_pi(self.azimuth[ys, xs][win] - az0)
-                e = self._edge(
-                    az, self.radius_px[ys, xs][win], self.floor_dist[ys, xs][win], side, span
+                su = self.scan_u[ls[:, None], js[None, :]]
+                sv = self.scan_v[ls[:, None], js[None, :]]
+                H, W = self.shape
+                e = goal_edge(
+                    image,
+                    max(int(sv.min()) - 3, 0),
+                    min(int(sv.max()) + 4, H),
+                    max(int(su.min()) - 3, 0),
+                    min(int(su.max()) + 4, W),
+                    self.colours.table,
+                    int(klass),
+                    self.azimuth,
+                    self.radius_px,
+                    self.floor_dist,
+                    az0,
+                    side,
+                    span,
+                    self.field.goal.post_width / 2,
                 )
-                if e is None:
+                if not np.isfinite(e):
                     break
                 edges.append(e)
             if len(edges) != 2 or edges[1] <= edges[0]:
@@ -277,35 +287,6 @@ class VisionPipeline:
                 )
             )
         return tuple(out)
-
-    def _edge(self, az: NDArray, r: NDArray, dist: NDArray, side: int, span: float) -> float | None:
-        """Bearing (rad, relative) of the post centre at the blob's ``side`` (-1 right, +1 left).
-
-        ``az``, ``r``, ``dist``: azimuth (rad, relative), image radius (px) and floor distance
-        (m) of the goal-coloured pixels near that edge; ``span`` the goal's angular width (rad).
-        """
-        r_mid = float(np.median(r))
-        px = 1.0 / r_mid  # one pixel of azimuth (rad)
-        edge0 = float(az.max() if side > 0 else az.min())
-        inner = min(4 * px, span / 3)
-        strip = np.abs(az - edge0) <= 4 * px
-        r_lo, r_hi = float(r[strip].min()) + 1.5, float(r[strip].max()) - 1.5
-        if r_hi - r_lo < 2.0:
-            return None
-        if side > 0:
-            a, b = edge0 - inner, edge0 + 3 * px
-        else:
-            a, b = edge0 - 3 * px, edge0 + inner
-        sel = (az >= a) & (az <= b) & (r >= r_lo) & (r <= r_hi)
-        covered = float(np.sum(1.0 / r[sel]) / (r_hi - r_lo))
-        edge = a + covered if side > 0 else b - covered
-        d_post = dist[strip]
-        d_post = d_post[np.isfinite(d_post)]
-        if d_post.size == 0:
-            return None
-        post_r = self.field.goal.post_width / 2
-        half = np.arcsin(min(post_r / float(d_post.min()), 1.0))
-        return edge - side * half
 
     def _touches_robot(
         self, cls: NDArray, lo: int, hi: int, mask: NDArray, robot: NDArray | None = None
