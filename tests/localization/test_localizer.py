@@ -121,6 +121,22 @@ def test_malformed_sensor_frames_are_rejected_not_fused(name, corrupt):
     assert loc.on_sensor_frame(frame, now=frame.t)  # the real frame still goes in
 
 
+def test_a_future_frame_without_a_clock_is_dropped_but_a_real_pause_is_accepted():
+    _, run, loc = _started()
+    frames = run.frames
+    assert not loc.on_sensor_frame(replace(frames[150], t=frames[150].t + 100.0))
+    assert "held" in loc.last_rejection
+    for f in frames[150:160]:  # the stream goes on as if nothing happened
+        assert loc.on_sensor_frame(f)
+    assert loc.estimate().t == frames[159].t
+    # A real 2 s pause: the first frame after it is held, the second confirms it.
+    later = [replace(f, t=f.t + 2.0) for f in frames[160:170]]
+    assert not loc.on_sensor_frame(later[0])
+    assert loc.on_sensor_frame(later[1])
+    assert loc.estimate().t == later[1].t
+    assert all(loc.on_sensor_frame(f) for f in later[2:])
+
+
 def test_malformed_detections_are_rejected_not_fused():
     geo, run, loc = _started()
     det = SyntheticDetector(geo, np.random.default_rng(2)).detect(run.poses[140], run.t[140])

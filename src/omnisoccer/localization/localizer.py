@@ -76,6 +76,7 @@ class LocalizerParams:
         reloc_max_std_m: a line hypothesis counts only if its position is this well fixed (m).
         reloc_error_margin: ... and the runner-up's mean kernel error is this much higher.
         future_tolerance_s: input stamped up to this after ``now`` is still accepted (s).
+        max_gap_s: a sensor frame this much after the previous one needs a second to confirm.
         init_std: (m, m, rad) standard deviations after a (re)initialisation.
         ekf, lines, reloc: the parts' settings.
     """
@@ -98,6 +99,7 @@ class LocalizerParams:
     reloc_max_std_m: float = 0.15
     reloc_error_margin: float = 0.05
     future_tolerance_s: float = 0.01
+    max_gap_s: float = 0.5
     init_std: tuple[float, float, float] = (0.1, 0.1, 0.05)
     ekf: EkfParams = field(default_factory=EkfParams)
     lines: LineMatchParams = field(
@@ -184,6 +186,7 @@ class Localizer:
         self._rejected_innovations: deque[NDArray[np.float64]] = deque(maxlen=8)
         self._candidates: list[_Candidate] = []
         self._started = False
+        self._held_frame: SensorFrame | None = None
         self.rejected_sensor_frames = 0
         self.rejected_detections = 0
         self.last_rejection = ""
@@ -193,29 +196,43 @@ class Localizer:
     def on_sensor_frame(self, frame: SensorFrame, now: float | None = None) -> bool:
         """Predict with one encoder frame; False (and nothing changes) if it is malformed.
 
+        A frame stamped more than ``max_gap_s`` after the previous one is held back until the
+        next frame confirms the new time (a real pause): a single frame from the future is then
+        dropped instead of poisoning the time base. With ``now`` such frames are caught at once.
+
         Args:
             frame: the frame.
             now: the agent's clock (s); a frame stamped after it (plus tolerance) is rejected.
         """
+        p = self.params
         try:
+            where = f"sensor frame of robot {frame.robot}"
             if now is not None:
-                check_time(
-                    frame.t,
-                    f"sensor frame of robot {frame.robot}",
-                    now=now,
-                    future_tolerance_s=self.params.future_tolerance_s,
-                )
-            step = self.odometry.update(frame)
-            if not self._started:
-                self.ekf.reset(self.ekf.x, self.ekf.P, frame.t)
-                self._started = True
-            else:
-                self.ekf.predict(frame.t, step.delta_rcs, step.cov, dt=step.dt)
+                check_time(frame.t, where, now=now, future_tolerance_s=p.future_tolerance_s)
+            held, self._held_frame = self._held_frame, None
+            gap = float(frame.t) - self.ekf.t if self._started else 0.0
+            if gap > p.max_gap_s:
+                if held is None or not 0.0 < float(frame.t) - held.t <= p.max_gap_s:
+                    self._held_frame = frame
+                    raise LocalizationInputError(
+                        f"{where}: stamped {gap:.3f} s after the previous frame; held until the "
+                        "next frame confirms the new time"
+                    )
+                self._fuse_frame(held)  # two frames agree: the stream really paused
+            self._fuse_frame(frame)
         except LocalizationInputError as err:
             self.rejected_sensor_frames += 1
             self.last_rejection = str(err)
             return False
         return True
+
+    def _fuse_frame(self, frame: SensorFrame) -> None:
+        step = self.odometry.update(frame)
+        if not self._started:
+            self.ekf.reset(self.ekf.x, self.ekf.P, frame.t)
+            self._started = True
+        else:
+            self.ekf.predict(frame.t, step.delta_rcs, step.cov, dt=step.dt)
 
     # ------------------------------------------------------------ vision
     def on_detections(self, det: Detections, now: float | None = None) -> VisionReport:
