@@ -140,3 +140,38 @@ def test_noise_needs_an_rng(world) -> None:
 def test_bad_scenes_are_named(kw, match) -> None:
     with pytest.raises(SceneError, match=match):
         _scene(**kw)
+
+
+def test_spectators_drawn_where_their_cylinders_are(world) -> None:
+    """Every shirt pixel's ray meets that person's cylinder between 50 % and 85 % of height
+    (the compiled painter against the numpy ray-cylinder intersection)."""
+    from omnisoccer.vision.render import OmniRenderer
+    from omnisoccer.vision.scene import Clutter
+    from omnisoccer.vision.shapes import ray_vertical_cylinder
+
+    people = (
+        Clutter("person", 7.5, 1.0, "red", 0.22, 1.7),
+        Clutter("person", 2.0, -5.6, "orange", 0.2, 1.0),
+    )
+    r = OmniRenderer(world.camera, world.geometry, people)
+    scene = _scene(camera_pose=[3.0, 0.5, 0.4])
+    labels = r.render(scene).labels
+    th = 0.4
+    for person, mat in zip(people, (Material.SHIRT_RED, Material.SHIRT_ORANGE), strict=True):
+        v, u = np.nonzero(labels == mat)
+        assert u.size > 30
+        d = r.rays[v, u].astype(float)
+        d_fcs = np.stack(
+            [
+                np.cos(th) * d[:, 0] - np.sin(th) * d[:, 1],
+                np.sin(th) * d[:, 0] + np.cos(th) * d[:, 1],
+                d[:, 2],
+            ],
+            1,
+        )
+        origin = np.array([3.0, 0.5, world.camera.viewpoint_height])
+        t, z = ray_vertical_cylinder(
+            origin, d_fcs, person.x, person.y, person.radius, 0.0, person.height
+        )
+        assert np.all(np.isfinite(t))
+        assert np.all((z >= 0.5 * person.height - 1e-6) & (z <= 0.85 * person.height + 1e-6))

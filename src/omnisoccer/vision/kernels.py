@@ -191,3 +191,102 @@ def goal_edge(
     covered /= r_hi - r_lo
     edge = a + covered if side > 0 else b - covered
     return edge - side * np.arcsin(min(post_radius / d_min, 1.0))
+
+
+@numba.njit(cache=True, nogil=True)
+def paint_floor(
+    labels_flat: NDArray[np.uint8],
+    pixel_idx: NDArray[np.int64],
+    floor_x: NDArray[np.float32],
+    floor_y: NDArray[np.float32],
+    cells: NDArray[np.uint8],
+    a: float,
+    b: float,
+    c: float,
+    d: float,
+    e: float,
+    f: float,
+    outside: int,
+) -> None:
+    """Write the raster cell under each floor pixel into ``labels_flat`` (in place).
+
+    Cell coordinates are the affine map ``col = a + b x + c y``, ``row = d + e x + f y`` of the
+    pixel's floor point (x, y); cells off the raster get ``outside``.
+    """
+    ny, nx = cells.shape
+    for k in range(pixel_idx.size):
+        px, py = floor_x[k], floor_y[k]
+        col = a + b * px + c * py
+        row = d + e * px + f * py
+        if col >= 0 and row >= 0 and col < nx and row < ny:
+            labels_flat[pixel_idx[k]] = cells[int(row), int(col)]
+        else:
+            labels_flat[pixel_idx[k]] = outside
+
+
+@numba.njit(cache=True, nogil=True)
+def paint_people(
+    labels_flat: NDArray[np.uint8],
+    depth_flat: NDArray[np.float32],
+    rays_flat: NDArray[np.float32],
+    polar_idx: NDArray[np.int64],
+    polar_start: NDArray[np.int64],
+    people: NDArray[np.float64],
+    shirts: NDArray[np.uint8],
+    pose: NDArray[np.float64],
+    origin_z: float,
+    trousers: int,
+    skin: int,
+    margin: float,
+) -> None:
+    """Spectators as vertical cylinders, painted with a depth test (in place).
+
+    Args:
+        labels_flat, depth_flat: (H * W,) material ids and ray distances (m) so far.
+        rays_flat: (H * W, 3) unit rays (RCS, z up).
+        polar_idx, polar_start: pixels sorted by azimuth bin and each bin's start (n_bins + 1).
+        people: (P, 4) ``x, y, radius, height`` (m, FCS).
+        shirts: (P,) shirt material ids.
+        pose: (3,) camera robot pose (m, rad, FCS).
+        origin_z: viewpoint height (m).
+        trousers, skin: material ids of legs (below half height) and head (above 85 %).
+        margin: extra half-width (rad) of each person's wedge of azimuths.
+    """
+    n_bins = polar_start.size - 1
+    scale = n_bins / (2 * np.pi)
+    cx, cy, th = pose[0], pose[1], pose[2]
+    c, s = np.cos(th), np.sin(th)
+    for k in range(people.shape[0]):
+        px, py, rad, tall = people[k, 0], people[k, 1], people[k, 2], people[k, 3]
+        relx, rely = px - cx, py - cy
+        dist = np.hypot(relx, rely)
+        bearing = np.arctan2(rely, relx) - th
+        half = np.arcsin(min(rad / max(dist, 1e-6), 1.0)) + margin
+        b0 = int(np.floor((bearing - half + np.pi) * scale))
+        b1 = int(np.floor((bearing + half + np.pi) * scale)) + 1
+        if b1 - b0 >= n_bins:
+            b0, b1 = 0, n_bins
+        ox, oy = cx - px, cy - py
+        for bb in range(b0, b1):
+            b = bb % n_bins
+            for q in range(polar_start[b], polar_start[b + 1]):
+                idx = polar_idx[q]
+                d0, d1, dz = rays_flat[idx, 0], rays_flat[idx, 1], rays_flat[idx, 2]
+                dx = c * d0 - s * d1
+                dy = s * d0 + c * d1
+                a = dx * dx + dy * dy
+                if a <= 1e-12:
+                    continue
+                bq = dx * ox + dy * oy
+                disc = bq * bq - a * (ox * ox + oy * oy - rad * rad)
+                if disc < 0:
+                    continue
+                t = (-bq - np.sqrt(disc)) / a
+                if t <= 0 or t >= depth_flat[idx]:
+                    continue
+                z = origin_z + t * dz
+                if z < 0 or z > tall:
+                    continue
+                depth_flat[idx] = t
+                zr = z / tall
+                labels_flat[idx] = trousers if zr < 0.5 else (shirts[k] if zr < 0.85 else skin)

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.vision.kernels import paint_floor, paint_people
 from omnisoccer.vision.materials import SHIRT_MATERIAL, Material, palette_lut
 from omnisoccer.vision.mirror import OmniCamera
 from omnisoccer.vision.raster import cached_field_raster
@@ -150,22 +151,21 @@ class OmniRenderer:
         depth = self._base_depth.copy()
         # Floor: RCS floor points -> FCS -> raster cell.
         r = self.raster
-        fx = (
-            (x - r.x0) / r.resolution
-            + (c / r.resolution) * self._floor_x
-            - (s / r.resolution) * self._floor_y
+        k = 1.0 / r.resolution
+        paint_floor(
+            labels.reshape(-1),
+            self._floor_idx,
+            self._floor_x,
+            self._floor_y,
+            r.cells,
+            (x - r.x0) * k,
+            c * k,
+            -s * k,
+            (y - r.y0) * k,
+            s * k,
+            c * k,
+            int(Material.OUTSIDE_FLOOR),
         )
-        fy = (
-            (y - r.y0) / r.resolution
-            + (s / r.resolution) * self._floor_x
-            + (c / r.resolution) * self._floor_y
-        )
-        ix, iy = fx.astype(np.int32), fy.astype(np.int32)
-        ny, nx = r.cells.shape
-        inside = (fx >= 0) & (ix < nx) & (fy >= 0) & (iy < ny)
-        mats = np.full(ix.shape, Material.OUTSIDE_FLOOR, np.uint8)
-        mats[inside] = r.cells[iy[inside], ix[inside]]
-        labels.ravel()[self._floor_idx] = mats
 
         ctx = _Ctx(self, x, y, c, s, labels, depth)
         self._draw_goals(ctx)
@@ -342,62 +342,26 @@ class _Ctx:
         self._paint(b, t, np.where(band, marker, Material.ROBOT).astype(np.uint8))
 
     def people(self, people: tuple[NDArray, NDArray]) -> None:
-        """Spectators, all in one vectorised pass: cylinders of their height (legs to half of
-        it, shirt to 85 %, head above), each drawn over its wedge of azimuths."""
+        """Spectators, each a cylinder of its height (legs to half of it, shirt to 85 %, head
+        above), drawn over its wedge of azimuths from the polar pixel index (compiled)."""
         xyr, shirts = people
         if len(xyr) == 0:
             return
         r = self.r
-        # Each person's wedge of azimuths (RCS), padded by 0.5 deg, from the polar index.
-        rel = xyr[:, :2] - [self.x, self.y]
-        dist = np.hypot(rel[:, 0], rel[:, 1])
-        bearing = np.arctan2(rel[:, 1], rel[:, 0]) - np.arctan2(self.s, self.c)
-        half = np.arcsin(np.clip(xyr[:, 2] / np.maximum(dist, 1e-6), 0, 1)) + np.radians(0.5)
-        scale = _AZ_BINS / (2 * np.pi)
-        b0 = np.floor((bearing - half + np.pi) * scale).astype(np.int64)
-        b1 = np.floor((bearing + half + np.pi) * scale).astype(np.int64) + 1
-        idx_parts, owner_parts = [], []
-        start = r._polar_start
-        for k in range(len(xyr)):
-            lo, hi = int(b0[k]), int(b1[k])
-            spans = [(lo % _AZ_BINS, hi % _AZ_BINS)]
-            if hi - lo >= _AZ_BINS:
-                spans = [(0, _AZ_BINS)]
-            elif spans[0][1] < spans[0][0]:
-                spans = [(spans[0][0], _AZ_BINS), (0, spans[0][1])]
-            for a, b in spans:
-                part = r._polar_idx[start[a] : start[b]]
-                idx_parts.append(part)
-                owner_parts.append(np.full(part.size, k, np.intp))
-        idx = np.concatenate(idx_parts)
-        own = np.concatenate(owner_parts)
-        depth = self.depth.reshape(-1)
-        # Not behind something nearer than the person's near side.
-        seen = depth[idx] > dist[own] - xyr[own, 2] - 0.05
-        idx, own = idx[seen], own[seen]
-        d = self.r.rays.reshape(-1, 3)[idx]
-        dx = self.c * d[:, 0] - self.s * d[:, 1]
-        dy = self.s * d[:, 0] + self.c * d[:, 1]
-        dz = d[:, 2]
-        ox, oy = self.origin[0] - xyr[own, 0], self.origin[1] - xyr[own, 1]
-        rad = xyr[own, 2]
-        a = dx * dx + dy * dy
-        bq = dx * ox + dy * oy
-        disc = bq * bq - a * (ox * ox + oy * oy - rad * rad)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            t = (-bq - np.sqrt(disc)) / a
-        z = self.origin[2] + t * dz
-        tall = xyr[own, 3]
-        hit = (disc >= 0) & (t > 0) & (z >= 0.0) & (z <= tall)
-        hit &= t < depth[idx]
-        idx, t, own = idx[hit], t[hit].astype(np.float32), own[hit]
-        zrel = z[hit] / tall[hit]
-        np.minimum.at(depth, idx, t)
-        win = t <= depth[idx]
-        mat = np.where(
-            zrel < 0.5, Material.TROUSERS, np.where(zrel < 0.85, shirts[own], Material.SKIN)
+        paint_people(
+            self.labels.reshape(-1),
+            self.depth.reshape(-1),
+            r.rays.reshape(-1, 3),
+            r._polar_idx,
+            r._polar_start,
+            xyr,
+            shirts,
+            np.array([self.x, self.y, np.arctan2(self.s, self.c)]),
+            float(self.origin[2]),
+            int(Material.TROUSERS),
+            int(Material.SKIN),
+            float(np.radians(0.5)),
         )
-        self.labels.reshape(-1)[idx[win]] = mat[win]
 
     def sphere(self, centre: NDArray, radius: float, mat: int) -> _Box | None:
         corners = centre + radius * np.array(
