@@ -125,6 +125,10 @@ def test_camera_image_is_shown(browser, live):
     browser.wait_for("return window.monitor.images > 2;", timeout=5)
     w = browser.js("return document.getElementById('camera').naturalWidth;")
     assert w == 120
+    label = browser.js("return document.getElementById('camera-label').textContent;")
+    assert label.startswith("home/1") and "1 ball" in label
+    n_lines = browser.js("return window.monitor.frame.camera.detections.lines.length;")
+    assert n_lines > 5
 
 
 def test_replay_seek_bar_in_the_browser(browser, tmp_path):

@@ -18,6 +18,7 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.monitor.controls import Control
 from omnisoccer.monitor.frames import CameraView, FieldView, MonitorFrame, RobotView
+from omnisoccer.vision.detections import BallDetection, Detections
 
 KICKERS_OMNI3 = (0.0, 2 * np.pi / 3, 4 * np.pi / 3)
 
@@ -58,6 +59,7 @@ class SyntheticMatch:
         self._omega = rng.choice([-1.0, 1.0], n) * rng.uniform(0.4, 1.0, n)  # rad/s on circle
         self._phase = rng.uniform(-np.pi, np.pi, n)
         self._belief_noise = (0.05, 0.05, 0.03)  # m, m, rad (1 sigma)
+        self._line_points = self.geometry.line_points(spacing=0.1)
         self.restart()
 
     # ---------------------------------------------------------------- control
@@ -119,7 +121,9 @@ class SyntheticMatch:
             for i in range(truth.shape[0])
         )
         away = truth[self._team == "away", :2]
-        camera = CameraView(1, "home", self._camera_png(t)) if self.camera else None
+        camera = None
+        if self.camera:
+            camera = CameraView(1, "home", self._camera_png(t), self._detections(t, truth[0], ball))
         return MonitorFrame(
             t=t, score=(self.score[0], self.score[1]), clock=t % 600.0, half=1 + int(t // 600.0),
             referee=self.referee, play_state={"home": "attack", "away": "defend"},
@@ -128,6 +132,17 @@ class SyntheticMatch:
             opponents_fused=away + self.rng.normal(0.0, 0.08, away.shape), camera=camera,
             paused=self.paused, speed=self.speed,
         )
+
+    def _detections(self, t: float, pose: np.ndarray, ball: np.ndarray) -> Detections:
+        """What robot home/1 would see from its true pose: the ball and lines within 3 m."""
+        rel = ball[:2] - pose[:2]
+        bearing = float(wrap_pi(np.arctan2(rel[1], rel[0]) - pose[2]))
+        pts = self._line_points - pose[:2]
+        near = pts[np.hypot(pts[:, 0], pts[:, 1]) < 3.0][::3]
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        rcs = np.column_stack([c * near[:, 0] + s * near[:, 1], -s * near[:, 0] + c * near[:, 1]])
+        return Detections(t=t, balls=(BallDetection(bearing, float(np.hypot(*rel)), 0.9),),
+                          line_points_rcs=rcs)
 
     def _camera_png(self, t: float) -> bytes:
         import cv2

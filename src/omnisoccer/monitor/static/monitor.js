@@ -158,9 +158,40 @@
     ctx.fillText(`${r.role}${r.behaviour ? " · " + r.behaviour : ""}`, X(x), Y(y) + R + 9);
   }
 
+  // The camera robot's detections, placed from its true pose: where they would land if its
+  // localization were perfect (line points white, ball orange, obstacles red, goal rays).
+  function drawDetections(f) {
+    const cam = f.camera, d = cam && cam.detections;
+    if (!d) return;
+    const r = f.robots.find((q) => q.team === cam.team && q.id === cam.robot);
+    if (!r) return;
+    const [x, y, th] = r.truth, c = Math.cos(th), s = Math.sin(th);
+    const W = (px, py) => [x + c * px - s * py, y + s * px + c * py];
+    ctx.fillStyle = "rgba(255,255,255,0.8)";
+    for (const [px, py] of d.lines) { const [a, b] = W(px, py); ctx.fillRect(X(a) - 1, Y(b) - 1, 2, 2); }
+    const ray = (bearing, dist, colour) => {
+      const [a, b] = W(dist * Math.cos(bearing), dist * Math.sin(bearing));
+      ctx.strokeStyle = colour; ctx.setLineDash([3, 3]); ctx.lineWidth = 1.2; ctx.beginPath();
+      ctx.moveTo(X(x), Y(y)); ctx.lineTo(X(a), Y(b)); ctx.stroke(); ctx.setLineDash([]);
+      return [a, b];
+    };
+    for (const [bearing, dist] of d.balls) {
+      const [a, b] = ray(bearing, dist, "#ffa500");
+      ctx.strokeStyle = "#ffa500"; ctx.beginPath(); ctx.arc(X(a), Y(b), 6, 0, 2 * Math.PI); ctx.stroke();
+    }
+    for (const [bearing, dist] of d.obstacles) {
+      const [a, b] = ray(bearing, dist, "#ff6b5e");
+      ctx.fillStyle = "#ff6b5e"; ctx.fillRect(X(a) - 3, Y(b) - 3, 6, 6);
+    }
+    for (const [colour, left, right] of d.goals) {
+      for (const bearing of [left, right]) ray(bearing, 2.0, colour);
+    }
+  }
+
   function draw() {
     layout(); drawField();
     const f = state.frame; if (!f) return;
+    drawDetections(f);
     if (state.ball.length > 1) {
       ctx.strokeStyle = "#ffa500"; ctx.globalAlpha = 0.4; ctx.lineWidth = 1.5; ctx.beginPath();
       state.ball.forEach(([a, b], i) => (i ? ctx.lineTo(X(a), Y(b)) : ctx.moveTo(X(a), Y(b)))); ctx.stroke();
