@@ -254,7 +254,7 @@ class MonitorServer:
         conn = self._from_web
         while conn is not None and not self._stopping:
             try:
-                ready = conn.poll(self._interval)
+                ready = conn.poll(self._interval if self._clients else 0.5)
                 msg = conn.recv_bytes() if ready else b""
             except (EOFError, OSError):
                 break
