@@ -167,6 +167,7 @@ class PoseEkf:
         self._base = _Entry(self.t, np.zeros(3), np.zeros((3, 3)), 0.0, x.copy(), p.copy())
         self._hist: deque[_Entry] = deque()
         self._recent: deque[bool] = deque(maxlen=self.params.confidence_window)
+        self._n_recent_accepted = 0
 
     # ------------------------------------------------------------ predict
     def predict(self, t: float, u: ArrayLike, q: ArrayLike, dt: float | None = None) -> None:
@@ -240,7 +241,7 @@ class PoseEkf:
         lag = self.t - t_z
         self.x_prior, self.P_prior = x.copy(), p.copy()
         if not d2 <= self.params.gate_chi2:
-            self._recent.append(False)
+            self._record(False)
             return UpdateResult(False, d2, f"outlier: d2={d2:.1f} > {self.params.gate_chi2}", lag)
         gain = np.linalg.solve(s.T, p.T).T  # K = P S^-1
         x_new = x + gain @ y
@@ -249,7 +250,7 @@ class PoseEkf:
         p_new = ik @ p @ ik.T + gain @ r @ gain.T
         self.x_post, self.P_post = x_new.copy(), p_new.copy()
         self._replay(k, x_new, p_new)
-        self._recent.append(True)
+        self._record(True)
         return UpdateResult(True, d2, "", lag)
 
     def _state_at(self, t_z: float) -> tuple[NDArray, NDArray, int]:
@@ -299,11 +300,19 @@ class PoseEkf:
                 m = compose(m, e.u)
         return m
 
+    def _record(self, accepted: bool) -> None:
+        """Remember one gate decision for ``acceptance`` (a running count: read every tick)."""
+        if len(self._recent) == self._recent.maxlen:
+            self._n_recent_accepted -= self._recent[0]
+        self._recent.append(accepted)
+        self._n_recent_accepted += accepted
+
     # ------------------------------------------------------------ outputs
     @property
     def acceptance(self) -> float:
         """Share of the recent fixes that passed the gate (1 before any)."""
-        return float(np.mean(self._recent)) if self._recent else 1.0
+        n = len(self._recent)
+        return self._n_recent_accepted / n if n else 1.0
 
     @property
     def confidence(self) -> float:
