@@ -210,3 +210,38 @@ def test_msl2024_white_goals_and_wide_lines() -> None:
     assert np.mean(a["line_err"] <= 0.05) >= 0.9
     assert a["robot_found"].mean() > 0.9
     assert goals == 0
+
+
+@pytest.mark.parametrize("kind", ["black", "white", "noise", "orange"])
+def test_junk_images_give_no_crash_and_no_goals(world, kind) -> None:
+    rng = np.random.default_rng(0)
+    image = {
+        "black": np.zeros((480, 640, 3), np.uint8),
+        "white": np.full((480, 640, 3), 255, np.uint8),
+        "noise": rng.integers(0, 256, (480, 640, 3), dtype=np.uint8),
+        "orange": np.broadcast_to(np.array([250, 110, 20], np.uint8), (480, 640, 3)).copy(),
+    }[kind]
+    det = world.pipeline.process(image)
+    assert det.goals == ()
+    assert len(det.balls) <= 3  # a wall of orange is not a ball-sized blob
+    assert np.all(np.isfinite(det.line_points_rcs))
+
+
+def test_robot_touching_the_camera_robot(world) -> None:
+    from omnisoccer.vision.scene import Scene
+
+    scene = Scene(
+        camera_pose=[0.0, 0.0, 0.0],
+        ball_pos=[1.5, -1.0, 0.11],
+        robots=[[0.52, 0.0, 0.0]],
+        robot_teams=[1],
+        robot_radius=[0.25],
+        robot_height=[0.75],
+    )
+    det = world.pipeline.process(world.renderer.render(scene).image)
+    det = reject_outside_field(det, scene.camera_pose, world.geometry)
+    assert len(det.obstacles) == 1
+    o = det.obstacles[0]
+    assert abs(o.bearing) < np.radians(3)
+    assert o.team == "cyan"
+    assert det.balls[0].distance == pytest.approx(np.hypot(1.5, 1.0), rel=0.03)

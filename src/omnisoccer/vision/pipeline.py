@@ -50,6 +50,7 @@ class PipelineParams:
         max_line_points: at most this many line points per frame (evenly thinned).
         ball_min_samples: scan samples an orange blob needs.
         ball_size_ratio: (min, max) of apparent over expected ball size (angular radius).
+        ball_min_pixels: connected orange pixels a ball needs (a ball at 14 m has about 8).
         goal_min_samples: scan samples a goal blob needs.
         obstacle_min_samples: scan samples a black blob needs.
     """
@@ -59,6 +60,7 @@ class PipelineParams:
     max_line_points: int = 300
     ball_min_samples: int = 1
     ball_size_ratio: tuple[float, float] = (0.45, 1.8)
+    ball_min_pixels: int = 4
     goal_min_samples: int = 4
     obstacle_min_samples: int = 6
 
@@ -105,6 +107,9 @@ class VisionPipeline:
         n = p.n_scan_lines
         self.scan_bearing = np.arange(n) * (2 * np.pi / n)
         self._line_step = 2 * np.pi / n
+        # Nothing seen on the floor can be further than the field's diagonal plus its border.
+        b = field.border
+        self._max_range = float(np.hypot(field.length + 2 * b, field.width + 2 * b))
         r_body = self._body_radius_px()
         radii = np.arange(np.ceil(r_body) + 1.0, camera.rim_radius_px - 1.0)
         dirs = camera.floor_to_pixels(
@@ -211,6 +216,8 @@ class VisionPipeline:
     ) -> BallDetection | None:
         """A ball from one connected set of orange pixels, or None if it cannot be one."""
         w = self.solid_angle[ys, xs][win]
+        if w.size < self.params.ball_min_pixels:
+            return None
         r = self.rays[ys, xs][win]
         centre = (w[:, None] * r).sum(axis=0)
         centre /= np.linalg.norm(centre)
@@ -218,6 +225,8 @@ class VisionPipeline:
             return None
         depression = np.arcsin(-centre[2])
         dist = (h - radius) / np.tan(depression)
+        if dist > self._max_range:  # further than anything on or around the field
+            return None
         omega = float(w.sum())
         alpha = np.arccos(max(1.0 - omega / (2 * np.pi), -1.0))
         alpha_exp = np.arcsin(min(radius / np.hypot(dist, h - radius), 1.0))
@@ -242,9 +251,13 @@ class VisionPipeline:
             run = _largest_circular_run(mask.sum(axis=1), max_gap=2)
             if run is None or run[2] < p.goal_min_samples:
                 continue
-            lo, hi, _ = run
+            lo, hi, total = run
             az0 = float(self.scan_bearing[0] + (lo + hi) / 2 * (2 * np.pi / n))
             span = (hi - lo + 1) * 2 * np.pi / n
+            # A goal subtends less than 150 deg (about 130 deg from half a metre in front)
+            # and is a solid patch: at least 3 samples per line on average.
+            if span > np.radians(150) or total < 3 * (hi - lo + 1):
+                continue
             edges = []
             for side, line in ((-1, lo), (+1, hi)):
                 ls = np.arange(line - 3, line + 4) % n
