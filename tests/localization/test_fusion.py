@@ -147,3 +147,19 @@ def test_inflation_lets_a_slipped_filter_accept_the_truth_but_not_outliers():
     assert abs(ekf.x[0]) < 0.05
     with pytest.raises(ValueError, match=">= 1"):
         ekf.inflate(0.5)
+
+
+def test_update_all_equals_sequential_updates():
+    fixes = [
+        (np.array([0.21, 0.03, 0.05]), np.diag([0.05**2, 0.05**2, 0.02**2])),
+        (np.array([0.19, 0.05, 0.04]), np.diag([0.02**2, 0.2**2, 0.01**2])),
+        (np.array([3.0, 0.0, 0.0]), np.diag([0.02**2, 0.02**2, 0.01**2])),  # an outlier
+    ]
+    one = PoseEkf([0.0, 0.0, 0.0], np.diag([0.04, 0.04, 0.01]), 0.0)
+    many = PoseEkf([0.0, 0.0, 0.0], np.diag([0.04, 0.04, 0.01]), 0.0)
+    for f in (one, many):
+        _drive(f, 60)
+    seq = [one.update(z, r, 40 * 0.005) for z, r in fixes]
+    batch = many.update_all(fixes, 40 * 0.005)
+    assert [r.accepted for r in batch] == [r.accepted for r in seq] == [True, True, False]
+    assert np.allclose(one.x, many.x, atol=1e-12) and np.allclose(one.P, many.P, atol=1e-12)

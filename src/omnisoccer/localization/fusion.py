@@ -34,6 +34,7 @@ robot's reports.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numba
@@ -214,44 +215,62 @@ class PoseEkf:
             self.x_prior, self.P_prior = self.x.copy(), self.P.copy()
             self.x_post, self.P_post = self.x.copy(), self.P.copy()
             return UpdateResult(False, np.nan, "no measurement", 0.0)
+        return self.update_all([(z, r)], t_z)[0]
+
+    def update_all(
+        self, fixes: Sequence[tuple[ArrayLike, ArrayLike | None]], t_z: float | None = None
+    ) -> list[UpdateResult]:
+        """Several fixes ``(z, r)`` of one camera frame captured at ``t_z`` (s), applied one
+        after the other at that time (each gated against the state the previous left) with a
+        single replay of the later odometry. Same results as calling :meth:`update` for each."""
         t_z = self.t if t_z is None else t_z
         try:
             t_z = check_time(
                 t_z, "vision fix", now=self.t, future_tolerance_s=self.params.future_tolerance_s
             )
-            z = np.asarray(z, dtype=float)
-            r = np.asarray(r, dtype=float)
-            if z.shape != (3,) or r.shape != (3, 3):
-                raise LocalizationInputError(
-                    f"vision fix: need z (3,), R (3, 3), got {z.shape}, {r.shape}"
-                )
-            if not (np.all(np.isfinite(z)) and np.all(np.isfinite(r))):
-                raise LocalizationInputError(f"vision fix at t={t_z}: NaN or inf in z or R")
         except LocalizationInputError as err:
-            return UpdateResult(False, np.nan, str(err), 0.0)
+            return [UpdateResult(False, np.nan, str(err), 0.0) for _ in fixes]
         if t_z < self._base.t:
-            return UpdateResult(
-                False, np.nan, f"vision fix at t={t_z}: older than the history", 0.0
-            )
+            msg = f"vision fix at t={t_z}: older than the history"
+            return [UpdateResult(False, np.nan, msg, 0.0) for _ in fixes]
         x, p, k = self._state_at(t_z)
-        y = z - x
-        y[2] = wrap_pi(y[2])
-        s = p + r
-        d2 = float(y @ np.linalg.solve(s, y))
         lag = self.t - t_z
-        self.x_prior, self.P_prior = x.copy(), p.copy()
-        if not d2 <= self.params.gate_chi2:
-            self._record(False)
-            return UpdateResult(False, d2, f"outlier: d2={d2:.1f} > {self.params.gate_chi2}", lag)
-        gain = np.linalg.solve(s.T, p.T).T  # K = P S^-1
-        x_new = x + gain @ y
-        x_new[2] = wrap_pi(x_new[2])
-        ik = np.eye(3) - gain
-        p_new = ik @ p @ ik.T + gain @ r @ gain.T
-        self.x_post, self.P_post = x_new.copy(), p_new.copy()
-        self._replay(k, x_new, p_new)
-        self._record(True)
-        return UpdateResult(True, d2, "", lag)
+        out, changed = [], False
+        for z, r in fixes:
+            try:
+                z = np.asarray(z, dtype=float)
+                r = np.asarray(r, dtype=float)
+                if z.shape != (3,) or r.shape != (3, 3):
+                    raise LocalizationInputError(
+                        f"vision fix: need z (3,), R (3, 3), got {z.shape}, {r.shape}"
+                    )
+                if not (np.all(np.isfinite(z)) and np.all(np.isfinite(r))):
+                    raise LocalizationInputError(f"vision fix at t={t_z}: NaN or inf in z or R")
+            except LocalizationInputError as err:
+                out.append(UpdateResult(False, np.nan, str(err), 0.0))
+                continue
+            y = z - x
+            y[2] = wrap_pi(y[2])
+            s = p + r
+            d2 = float(y @ np.linalg.solve(s, y))
+            self.x_prior, self.P_prior = x.copy(), p.copy()
+            if not d2 <= self.params.gate_chi2:
+                self._record(False)
+                msg = f"outlier: d2={d2:.1f} > {self.params.gate_chi2}"
+                out.append(UpdateResult(False, d2, msg, lag))
+                continue
+            gain = np.linalg.solve(s.T, p.T).T  # K = P S^-1
+            x = x + gain @ y
+            x[2] = wrap_pi(x[2])
+            ik = np.eye(3) - gain
+            p = ik @ p @ ik.T + gain @ r @ gain.T
+            self.x_post, self.P_post = x.copy(), p.copy()
+            self._record(True)
+            changed = True
+            out.append(UpdateResult(True, d2, "", lag))
+        if changed:
+            self._replay(k, x, p)
+        return out
 
     def _state_at(self, t_z: float) -> tuple[NDArray, NDArray, int]:
         """State nearest ``t_z`` in the history: (x, P, index; -1 for the base)."""

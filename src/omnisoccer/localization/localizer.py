@@ -277,7 +277,7 @@ class Localizer:
                 fixes["lines"] = (lm.pose, lm.cov)
                 if tri is None:
                     vision_pose = lm.pose
-        results = {k: self.ekf.update(z, r, det.t) for k, (z, r) in fixes.items()}
+        results = dict(zip(fixes, self.ekf.update_all(list(fixes.values()), det.t), strict=True))
         tried = bool(fixes) or (lm is not None)
         if any(r.accepted for r in results.values()):
             self._misses = 0
