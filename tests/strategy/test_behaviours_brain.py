@@ -64,12 +64,12 @@ def test_kick_alignment_tightens_with_distance():
     from omnisoccer.strategy.behaviours import align_tolerance
 
     assert math.degrees(align_tolerance(1.0)) == pytest.approx(12.0)
-    assert math.degrees(align_tolerance(4.0)) == pytest.approx(5.0, abs=0.01)
-    assert math.degrees(align_tolerance(30.0)) == pytest.approx(3.0)
+    assert math.degrees(align_tolerance(4.0)) == pytest.approx(7.13, abs=0.01)
+    assert math.degrees(align_tolerance(30.0)) == pytest.approx(4.0)
     kl = KickerLayout.from_config(OMNI3)
     sit = _sit((3.0, 0.0), opps=[[-3.0, 3.0]])
     contact = kl.body_radius + 0.11 + 0.01
-    off = math.radians(-120.0 + 8.0)  # 8 deg off over 3 m: the ball would miss by 0.4 m
+    off = math.radians(-120.0 + 11.0)  # 11 deg off over 3 m: the ball would miss by 0.6 m
     pose = np.array([3.0 - contact, 0.0, off])
     assert BEHAVIOURS["shoot"](sit, pose, kl, BehaviourArgs()).kick is None
 

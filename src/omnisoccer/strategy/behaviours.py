@@ -76,8 +76,8 @@ class BehaviourArgs:
 Behaviour = Callable[[Situation, NDArray[np.float64], KickerLayout, BehaviourArgs], Intent]
 
 _ALIGN_TOL = math.radians(12.0)  # rad: the widest heading error at which a kick is taken
-_ALIGN_MIN = math.radians(3.0)  # rad: the tolerance never gets tighter than this
-_AIM_SLACK = 0.35  # m: how far beside the aim point the ball may arrive
+_ALIGN_MIN = math.radians(4.0)  # rad: the tolerance never gets tighter than this
+_AIM_SLACK = 0.5  # m: how far beside the aim point the ball may arrive
 
 
 def _unit(dx: float, dy: float) -> tuple[float, float, float]:
@@ -141,7 +141,7 @@ def dribble(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
 
 def align_tolerance(distance: float) -> float:
     """Heading error (rad) allowed for a kick over ``distance`` (m): the ball may arrive
-    ``_AIM_SLACK`` beside the aim, between 3 and 12 degrees."""
+    ``_AIM_SLACK`` beside the aim, between 4 and 12 degrees."""
     return min(_ALIGN_TOL, max(_ALIGN_MIN, math.atan2(_AIM_SLACK, max(distance, 1e-6))))
 
 
