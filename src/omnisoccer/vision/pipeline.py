@@ -206,10 +206,20 @@ class VisionPipeline:
             win = (self.colours.classify_pixels(image[ys, xs]) == C.ORANGE).astype(np.uint8)
             count, lab = cv2.connectedComponents(win, connectivity=8)
             for k in range(1, count):  # a ball and an orange thing behind it may share a blob
-                ball = self._ball_from_pixels(lab == k, ys, xs, radius, h)
+                comp = lab == k
+                ball = self._ball_from_pixels(comp, ys, xs, radius, h)
                 if ball is not None:
-                    found.append(ball)
-        return tuple(sorted(found, key=lambda b: -b.confidence))
+                    found.append((int(comp.sum()), ball))
+        # One ball seen through several blobs (split by an occluder, or windows that overlap)
+        # is one detection: keep the largest piece within max(0.3 m, 10 %) of each other.
+        kept: list[BallDetection] = []
+        for _, ball in sorted(found, key=lambda f: -f[0]):
+            if all(
+                np.linalg.norm(ball.position_rcs - k.position_rcs) > max(0.3, 0.1 * k.distance)
+                for k in kept
+            ):
+                kept.append(ball)
+        return tuple(sorted(kept, key=lambda b: -b.confidence))
 
     def _ball_from_pixels(
         self, win: NDArray, ys: slice, xs: slice, radius: float, h: float
