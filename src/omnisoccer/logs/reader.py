@@ -8,7 +8,6 @@ time, whatever the log's length.
 from __future__ import annotations
 
 import base64
-import bisect
 import json
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -72,8 +71,6 @@ class LogReader:
         self.has_images = counts.get(topics.get(IMAGE_TOPIC, -1), 0) > 0
         frame_chunks = [c for c in summary.chunk_indexes
                         if topics[FRAME_TOPIC] in c.message_index_offsets]
-        frame_chunks.sort(key=lambda c: c.message_start_time)
-        self._chunk_starts = [c.message_start_time for c in frame_chunks]
         self.start_ns = frame_chunks[0].message_start_time if frame_chunks else 0
         self.end_ns = max((c.message_end_time for c in frame_chunks), default=0)
         self._field: FieldView | None = None
@@ -147,10 +144,6 @@ class LogReader:
         for lf in self.frames(t_ns / 1e9):
             return lf
         raise LogError(f"{self.path}: no frame at or after {t} s")
-
-    def chunk_of(self, t: float) -> int:
-        """Index of the chunk holding log time ``t`` (s) among those with frames."""
-        return max(0, bisect.bisect_right(self._chunk_starts, round(t * 1e9)) - 1)
 
     def close(self) -> None:
         """Close the file."""
