@@ -7,7 +7,7 @@ Controls
 Server
     MonitorServer, MonitorError, MonitorStats, AccessPolicy, new_token
 Match adapter (in-process omnisoccer.match)
-    MatchMonitor, frame_from_match
+    MatchMonitor, frame_from_match, play_with_monitor, default_referee
 Synthetic match (tests, benchmark, demos)
     SyntheticMatch, feed
 """
@@ -27,6 +27,7 @@ from omnisoccer.monitor.frames import (
     RobotView,
     robots_from_arrays,
 )
+from omnisoccer.monitor.live import default_referee, play_with_monitor
 from omnisoccer.monitor.match_adapter import MatchMonitor, frame_from_match
 from omnisoccer.monitor.security import AccessPolicy, new_token
 from omnisoccer.monitor.server import MonitorError, MonitorServer, MonitorStats
@@ -57,7 +58,9 @@ __all__ += [  # server
 ]
 __all__ += [  # match adapter
     "MatchMonitor",
+    "default_referee",
     "frame_from_match",
+    "play_with_monitor",
 ]
 __all__ += [  # synthetic match
     "SyntheticMatch",

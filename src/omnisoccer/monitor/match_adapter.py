@@ -123,6 +123,10 @@ class MatchMonitor:
         self.paused = False
         self.speed = 1.0
 
+    def reset(self) -> None:
+        """Start the recording schedule over (after a restart: simulated time went back)."""
+        self._next_record = 0.0
+
     def __call__(self, match: Any) -> None:
         t = float(match.sim.t)
         record = self.recorder is not None and t >= self._next_record - 1e-9
