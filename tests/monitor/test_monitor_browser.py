@@ -163,3 +163,36 @@ def test_replay_seek_bar_in_the_browser(browser, tmp_path):
         finally:
             player.stop()
             server.stop()
+
+
+def test_real_match_in_the_browser_pauses_on_click(browser):
+    import threading
+
+    from omnisoccer.match import load_match
+    from omnisoccer.monitor import FieldView, MonitorServer, play_with_monitor
+
+    def make():
+        return load_match("persia2003", "omni3", "omni3-onehead", seed=9)
+
+    server = MonitorServer(field=FieldView.from_geometry(make().sim.field))
+    server.start(announce=False)
+    stop = threading.Event()
+    th = threading.Thread(target=play_with_monitor, args=(make, server), daemon=True,
+                          kwargs={"speed": 1.0, "stop": stop})
+    th.start()
+    try:
+        browser.get(server.url)
+        browser.wait_for("return window.monitor && window.monitor.frame && "
+                         "window.monitor.frame.t > 0.5;", timeout=30)
+        assert browser.js("return window.monitor.frame.robots.length;") == 8
+        browser.click("#btn-pause")
+        browser.wait_for("return window.monitor.frame.paused === true;", timeout=5)
+        t0 = browser.js("return window.monitor.frame.t;")
+        time.sleep(0.5)
+        assert browser.js("return window.monitor.frame.t;") == t0
+        browser.click("#btn-pause")
+        browser.wait_for(f"return window.monitor.frame.t > {t0} + 0.1;", timeout=5)
+    finally:
+        stop.set()
+        th.join(10)
+        server.stop()
