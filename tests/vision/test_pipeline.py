@@ -245,3 +245,25 @@ def test_robot_touching_the_camera_robot(world) -> None:
     assert abs(o.bearing) < np.radians(3)
     assert o.team == "cyan"
     assert det.balls[0].distance == pytest.approx(np.hypot(1.5, 1.0), rel=0.03)
+
+
+def test_ball_partly_behind_a_robot_has_low_confidence(world) -> None:
+    from omnisoccer.vision.scene import Scene
+
+    def scene(ball_y: float) -> Scene:
+        return Scene(
+            camera_pose=[0.0, 0.0, 0.0],
+            ball_pos=[3.0, ball_y, 0.11],
+            robots=[[2.0, 0.0, 0.0]],
+            robot_teams=[0],
+            robot_radius=[0.25],
+            robot_height=[0.75],
+        )
+
+    def near_ball(det, y):
+        return [b for b in det.balls if np.linalg.norm(b.position_rcs - [3.0, y]) < 0.6]
+
+    clear = near_ball(world.pipeline.process(world.renderer.render(scene(1.0)).image), 1.0)
+    part = near_ball(world.pipeline.process(world.renderer.render(scene(0.45)).image), 0.45)
+    assert len(clear) == 1 and clear[0].confidence > 0.8
+    assert len(part) == 1 and part[0].confidence <= 0.5

@@ -92,9 +92,10 @@ class PipelineErrors:
     """Errors collected over frames (SI units; bearings rad).
 
     Ball rows are visible true balls: ``ball_dist`` true distance, ``ball_found``, and for found
-    ones ``ball_dist_err``, ``ball_bearing_err`` (NaN if not found). ``false_balls`` counts, per
-    frame, detections matching no true ball, ``false_balls_in_field`` those left after
-    :func:`reject_outside_field` with the true pose.
+    ones ``ball_dist_err``, ``ball_bearing_err`` (NaN if not found); a detection matches the
+    ball within max(0.3 m, 15 %) (max(0.5 m, 30 %) when a robot partly hides it).
+    ``false_balls`` counts, per frame, detections matching no true ball, and
+    ``false_balls_in_field`` those left after :func:`reject_outside_field` with the true pose.
     """
 
     frames: int = 0
@@ -140,7 +141,9 @@ def score_frame(
     matched = set()
     if tv.ball is not None:
         true = tv.ball.distance * np.array([np.cos(tv.ball.bearing), np.sin(tv.ball.bearing)])
-        gate = max(0.3, 0.15 * tv.ball.distance)
+        # A partly hidden ball is measured worse, but it is still the ball, not a false one.
+        d = tv.ball.distance
+        gate = max(0.3, 0.15 * d) if tv.ball.visible else max(0.5, 0.3 * d)
         cands = [(np.linalg.norm(b.position_rcs - true), i) for i, b in enumerate(det.balls)]
         cands = [c for c in cands if c[0] <= gate]
         best = min(cands)[1] if cands else None

@@ -37,6 +37,7 @@ from omnisoccer.vision.materials import ColourClass as C
 from omnisoccer.vision.mirror import OmniCamera
 
 GOAL_CLASSES = {"yellow": C.YELLOW, "blue": C.BLUE}
+_CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 
 
 @dataclass(frozen=True)
@@ -203,13 +204,19 @@ class VisionPipeline:
             if lines > 2.5 * expected + 3:
                 continue
             ys, xs = self._stat_window(row, pad=6)
-            win = (self.colours.classify_pixels(image[ys, xs]) == C.ORANGE).astype(np.uint8)
+            wcls = self.colours.classify_pixels(image[ys, xs])
+            win = (wcls == C.ORANGE).astype(np.uint8)
+            robot = (wcls == C.BLACK) | (wcls == C.MAGENTA) | (wcls == C.CYAN)
             count, lab = cv2.connectedComponents(win, connectivity=8)
             for k in range(1, count):  # a ball and an orange thing behind it may share a blob
                 comp = lab == k
                 ball = self._ball_from_pixels(comp, ys, xs, radius, h)
-                if ball is not None:
-                    found.append((int(comp.sum()), ball))
+                if ball is None:
+                    continue
+                ring = cv2.dilate(comp.astype(np.uint8), _CROSS, iterations=2).astype(bool)
+                if (ring & robot).any():  # partly behind a robot: its centre is biased
+                    ball = BallDetection(ball.bearing, ball.distance, 0.5 * ball.confidence)
+                found.append((int(comp.sum()), ball))
         # One ball seen through several blobs (split by an occluder, or windows that overlap)
         # is one detection: keep the largest piece within max(0.3 m, 10 %) of each other.
         kept: list[BallDetection] = []
