@@ -4,12 +4,12 @@
 noise and blur), runs :class:`VisionPipeline` on them, scores it against truth
 (:mod:`omnisoccer.vision.evaluation`) and fits:
 
-* ball: distance sigma ``c0 + c1 d + c2 d^2`` (m), bearing sigma (rad), miss rate per distance,
-  the largest distance it is seen at, detection rate when partly hidden, false balls per frame
-  inside and outside the field;
-* goal posts: bearing sigma ``a0 + a1 d`` (rad), miss rate;
-* robots: distance sigma ``c0 + c1 d`` (m), bearing sigma (rad), miss rate, false ones per frame;
-* line points: error sigma ``c0 + c1 d`` (m), range, and the share of visible line points found.
+* ball: distance sigma per distance (m), bearing sigma (rad), miss rate per distance, the
+  largest distance it is seen at, detection rate and relative distance sigma when partly
+  hidden, false balls per frame inside and outside the field;
+* goal posts: bearing sigma per distance (rad), miss rate;
+* robots: distance sigma per distance (m), bearing sigma (rad), miss rate, false ones per frame;
+* line points: error sigma per range (m), range, and the share of visible line points found.
 
 The result is data (:class:`NoiseCalibration`, JSON in ``detection-calibration.json`` beside this
 module); ``omnisoccer vision calibrate`` re-measures it.
@@ -56,6 +56,7 @@ class NoiseCalibration:
     ball_bearing_sigma: float
     ball_range_max: float
     ball_occluded_detect: float
+    ball_occluded_rel_sigma: float
     ball_false_in_field: float
     ball_false_outside: float
     post_sigma_d: tuple[float, ...]
@@ -216,6 +217,7 @@ def fit_calibration(
         ball_bearing_sigma=_robust_sigma(be),
         ball_range_max=float(np.percentile(d_found, 99)) if d_found.size else 0.0,
         ball_occluded_detect=float(occl.mean()) if occl.size else 0.0,
+        ball_occluded_rel_sigma=_robust_sigma(a["ball_occluded_rel_err"]),
         ball_false_in_field=float(a["false_balls_in_field"].mean()),
         ball_false_outside=float(a["false_balls"].mean() - a["false_balls_in_field"].mean()),
         post_sigma_d=post_d,

@@ -104,6 +104,7 @@ class PipelineErrors:
     ball_dist_err: list[float] = field(default_factory=list)
     ball_bearing_err: list[float] = field(default_factory=list)
     ball_occluded_found: list[bool] = field(default_factory=list)
+    ball_occluded_rel_err: list[float] = field(default_factory=list)
     false_balls: list[int] = field(default_factory=list)
     false_balls_in_field: list[int] = field(default_factory=list)
     post_dist: list[float] = field(default_factory=list)
@@ -159,6 +160,8 @@ def score_frame(
             )
         else:
             errors.ball_occluded_found.append(best is not None)
+            if best is not None:
+                errors.ball_occluded_rel_err.append(det.balls[best].distance / d - 1.0)
     false = [b for i, b in enumerate(det.balls) if i not in matched]
     errors.false_balls.append(len(false))
     kept = reject_outside_field(

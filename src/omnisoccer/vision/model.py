@@ -7,8 +7,9 @@ obstacle noise, and line points sampled on the true lines within the pipeline's 
 
 Occlusion is decided on angular intervals (:func:`truth_view`): something is hidden when a
 nearer robot's angular extent overlaps its own (plus 1 deg). A ball partly hidden is still
-reported with the measured probability ``ball_occluded_detect``; a goal with a hidden post is
-not reported (the pipeline flags such goals with confidence 0.5 and a wrong edge).
+reported with the measured probability ``ball_occluded_detect``, relative distance noise
+``ball_occluded_rel_sigma`` and confidence 0.45 (the pipeline halves it); a goal with a hidden
+post is not reported (the pipeline then reports it rarely, at confidence 0.5).
 """
 
 from __future__ import annotations
@@ -93,9 +94,13 @@ class DetectionModel:
                 1.0 if tv.ball.visible else cal.ball_occluded_detect
             )
             if rng.uniform() < p_seen:
-                d = tv.ball.distance + rng.normal(0.0, float(cal.ball_sigma(tv.ball.distance)))
+                d0 = tv.ball.distance
+                if tv.ball.visible:
+                    d, conf = d0 + rng.normal(0.0, float(cal.ball_sigma(d0))), 0.9
+                else:  # partly hidden: the pipeline's estimate is worse and flagged
+                    d, conf = d0 * (1.0 + rng.normal(0.0, cal.ball_occluded_rel_sigma)), 0.45
                 b = tv.ball.bearing + rng.normal(0.0, cal.ball_bearing_sigma)
-                balls.append(BallDetection(float(wrap_pi(b)), float(max(d, 0.05)), 0.9))
+                balls.append(BallDetection(float(wrap_pi(b)), float(max(d, 0.05)), conf))
         balls += self._false_balls(scene, rng)
         goals = []
         for colour, (left, right) in tv.posts.items():
