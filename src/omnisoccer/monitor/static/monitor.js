@@ -45,6 +45,7 @@
 
   function onTimeline(msg) {
     state.timeline = msg;
+    $("status").textContent = "replay";
     $("seek-row").style.display = "flex";
     $("seek").min = msg.start; $("seek").max = msg.end;
   }
