@@ -1,8 +1,14 @@
-"""``omnisoccer match``: play a whole match in one process and print its statistics."""
+"""``omnisoccer match``: play a whole match in one process and print its statistics.
+
+With ``--monitor`` the match is paced (``--speed`` x real time) and shown live in the web
+monitor (loopback only; the printed URL carries the access token); ``--record FILE.mcap`` logs
+it for Foxglove and ``omnisoccer replay``.
+"""
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import typer
 
@@ -14,29 +20,85 @@ def match(
     seed: int = typer.Option(0, help="seed of every random draw"),
     minutes: float = typer.Option(10.0, help="match length (two halves)"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+    monitor: bool = typer.Option(False, help="show the match live in the web monitor"),
+    speed: float = typer.Option(1.0, help="with --monitor: simulated seconds per wall second"),
+    port: int = typer.Option(8765, help="with --monitor: the monitor's port (0: any free one)"),
+    host: str = typer.Option("127.0.0.1", help="with --monitor: bind address (default loopback)"),
+    record: Path | None = typer.Option(None, help="log the match to this .mcap file"),
 ) -> None:
     """Play a match (both teams' full stacks, fast detection model) and print the result."""
     from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-    from rich.table import Table
 
     from omnisoccer.match.runner import load_match
 
     console = Console(stderr=as_json)
-    m = load_match(preset, home, away, seed=seed, half_minutes=minutes / 2)
-    columns = (TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=console, transient=True) as bar:
-        task = bar.add_task(f"{home} v {away} on {preset}", total=1.0)
-        out = m.run(progress=lambda f: bar.update(task, completed=f))
+
+    def make():
+        return load_match(preset, home, away, seed=seed, half_minutes=minutes / 2)
+
+    recorder = None
+    if record is not None:
+        from omnisoccer.logs.recorder import MatchRecorder
+        from omnisoccer.monitor.frames import FieldView
+
+        recorder = MatchRecorder(record, field=FieldView.from_geometry(make().sim.field))
+    try:
+        m = _watch(make, console, speed, host, port, recorder) if monitor else _run(make, recorder)
+    finally:
+        if recorder is not None:
+            recorder.close()
+    out = m.summary()
     if as_json:
         typer.echo(json.dumps(out))
         return
+    _print(console, out)
+    if record is not None:
+        console.print(f"log: {record} (open in Foxglove, or: omnisoccer replay {record})")
+
+
+def _run(make, recorder):
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    m = make()
+    if recorder is not None:
+        from omnisoccer.monitor.match_adapter import MatchMonitor
+
+        m.listeners.append(MatchMonitor(server=None, recorder=recorder))
+    columns = (TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn())
+    with Progress(*columns, transient=True) as bar:
+        task = bar.add_task(f"{m.config.home} v {m.config.away} on {m.config.field}", total=1.0)
+        m.run(progress=lambda f: bar.update(task, completed=f))
+    return m
+
+
+def _watch(make, console, speed, host, port, recorder):
+    from omnisoccer.monitor.frames import FieldView
+    from omnisoccer.monitor.live import play_with_monitor
+    from omnisoccer.monitor.server import MonitorServer
+
+    first = make()
+    server = MonitorServer(host, port, field=FieldView.from_geometry(first.sim.field))
+    url = server.start(announce=False)
+    console.print(f"[bold]monitor:[/] open {url}  (Ctrl-C ends the match)")
+    try:
+        return play_with_monitor(make, server, speed=speed, recorder=recorder)
+    except KeyboardInterrupt:
+        console.print("stopped")
+        raise typer.Exit(0) from None
+    finally:
+        server.stop()
+
+
+def _print(console, out: dict) -> None:
+    from rich.table import Table
+
     s = out["score"]
     console.print(
-        f"[bold]{home} {s['home']} - {s['away']} {away}[/]  ({preset}, seed {seed}, "
-        f"{out['minutes']:.1f} min, {out['rtf']:.1f}x real time)"
+        f"[bold]{out['home']} {s['home']} - {s['away']} {out['away']}[/]  "
+        f"({out['field']}, seed {out['seed']}, {out['minutes']:.1f} min, "
+        f"{out['rtf']:.1f}x real time)"
     )
-    t = Table("", home, away)
+    t = Table("", out["home"], out["away"])
     for key, label in (
         ("possession", "possession"),
         ("shots", "shots"),

@@ -107,9 +107,9 @@ class Match:
         self._next_camera = 0.0
         self._next_station = 0.0
         self._kicks_hit = self.sim.kicks_hit.copy()
-        self.timing = {
-            k: 0.0 for k in ("physics", "sensing", "localization", "world_model", "ai", "control")
-        }
+        self.timing = dict.fromkeys(
+            ("physics", "sensing", "localization", "world_model", "ai", "control", "other"), 0.0
+        )
         self.listeners: list[Callable[[Match], None]] = []
 
     # ------------------------------------------------------------ stepping
@@ -117,7 +117,7 @@ class Match:
         self.referee.start()
 
     def step(self) -> None:
-        """One control tick (see module docs)."""
+        """One control tick (see module docs); each layer's wall time goes to ``timing``."""
         sim, tm, clock = self.sim, self.timing, time.perf_counter
         t0 = clock()
         sim.step_control()
@@ -134,13 +134,11 @@ class Match:
         tm["localization"] += t2 - t1
         if t >= self._next_camera:
             self._next_camera += 1.0 / self.config.camera_hz
+            due = t + self.config.camera_latency_s
             for i in range(sim.n_robots):
-                scene = Scene.from_truth(
-                    truth, i, sim.team_of, self._radius, self._height, sim.ball_radius
-                )
-                self._in_flight.append(
-                    (t + self.config.camera_latency_s, i, self.sensor(scene, self.sensor_rng))
-                )
+                scene = Scene.from_truth(truth, i, sim.team_of, self._radius, self._height,
+                                         sim.ball_radius)  # fmt: skip
+                self._in_flight.append((due, i, self.sensor(scene, self.sensor_rng)))
         t3 = clock()
         tm["sensing"] += t3 - t2
         while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
@@ -154,31 +152,30 @@ class Match:
         if t >= self._next_station:
             self._next_station += 1.0 / self.config.station_hz
             self._station_cycle(t, game, truth)
-        t5 = clock()
-        for agent in self.agents:
-            agent.plan(t) if self._plan_due else None
-        self._plan_due = False
+            t5 = clock()
+            for agent in self.agents:
+                agent.plan(t)
+            tm["ai"] += clock() - t5
         t6 = clock()
-        tm["ai"] += t6 - t5
         for i, agent in enumerate(self.agents):
             sim.apply(i, agent.control())
-        tm["control"] += clock() - t6
+        t7 = clock()
+        tm["control"] += t7 - t6
         self.stats.on_tick(t, sim.control_dt, truth.robot_poses, truth.ball_pos)
         self._note_kicks(truth)
         for listener in self.listeners:
             listener(self)
-
-    _plan_due = True
+        tm["other"] += clock() - t7
 
     def _station_cycle(self, t: float, game: GameState, truth) -> None:
-        c0 = time.perf_counter()
-        worlds = []
-        for st in self.stations:
-            world, assignments = st.cycle(t, game)
-            worlds.append((world, assignments))
-        c1 = time.perf_counter()
-        self.timing["world_model"] += c1 - c0  # fusion and decision are timed together here
-        for team, (world, assignments) in enumerate(worlds):
+        """Both ground stations fuse and decide; models and assignments go to their robots."""
+        for team, st in enumerate(self.stations):
+            c0 = time.perf_counter()
+            world = st.fuse(t)
+            c1 = time.perf_counter()
+            assignments = st.decide(world, game)
+            self.timing["world_model"] += c1 - c0
+            self.timing["ai"] += time.perf_counter() - c1
             for agent in self.agents:
                 if agent.team == team:
                     agent.on_world_model(world)
@@ -192,7 +189,6 @@ class Match:
             true_opp = truth.robot_poses[self.sim.team_of != team, :2]
             self.stats.opponents_right.append(len(opp) == len(true_opp))
             self.stats.opp_fused_err += _nearest_errors(np.reshape(opp, (-1, 2)), true_opp)
-        self._plan_due = True
 
     def _score_observation(self, i: int, det: Detections, obs) -> None:
         truth = self.sim.truth()
@@ -228,12 +224,11 @@ class Match:
     def run(
         self, seconds: float | None = None, progress: Callable[[float], None] | None = None
     ) -> dict:
-        """Play ``seconds`` (default: the whole match) and return the statistics summary."""
+        """Play ``seconds`` (default: the whole match) and return :meth:`summary`."""
         if self.referee.phase == "pre_game":
             self.start()
         total = seconds if seconds is not None else 2 * self.referee.rules.half_seconds
         n = round(total / self.sim.control_dt)
-        wall0 = time.perf_counter()
         per_second = round(1.0 / self.sim.control_dt)
         for k in range(n):
             self.step()
@@ -241,10 +236,14 @@ class Match:
                 break
             if progress is not None and (k + 1) % per_second == 0:
                 progress((k + 1) / n)
-        wall = time.perf_counter() - wall0
+        return self.summary()
+
+    def summary(self) -> dict:
+        """Score and statistics so far (``match.stats``), the real-time factor and where the
+        time went (``share``: layer -> fraction)."""
         out = self.stats.summary(tuple(self.referee.stats.goals))
-        out["rtf"] = round(self.stats.seconds / max(wall, 1e-9), 2)
         spent = sum(self.timing.values())
+        out["rtf"] = round(self.stats.seconds / max(spent, 1e-9), 2)
         out["share"] = {k: round(v / max(spent, 1e-9), 3) for k, v in self.timing.items()}
         out["seed"] = self.config.seed
         out["field"], out["home"], out["away"] = (

@@ -51,7 +51,16 @@ class GroundStation:
         except ValueError:
             self.rejected += 1
 
-    def cycle(self, t: float, game: GameState) -> tuple[WorldModel, list[Assignment]]:
-        """Fuse what arrived, decide, and return the model and the assignments."""
+    def fuse(self, t: float) -> WorldModel:
+        """Fuse what arrived into the team's world model at ``t`` (s)."""
         self.world = self.fusion.step(t, roles=self.brain.role_of)
-        return self.world, self.brain.decide(self.world, game)
+        return self.world
+
+    def decide(self, world: WorldModel, game: GameState) -> list[Assignment]:
+        """AI Core and Role Engine: an assignment per robot."""
+        return self.brain.decide(world, game)
+
+    def cycle(self, t: float, game: GameState) -> tuple[WorldModel, list[Assignment]]:
+        """One 30 Hz cycle: :meth:`fuse` then :meth:`decide`."""
+        world = self.fuse(t)
+        return world, self.decide(world, game)

@@ -1,0 +1,50 @@
+"""Whole matches in one process: they run, they are deterministic, and the team sees better
+than any one robot."""
+
+import numpy as np
+import pytest
+
+from omnisoccer.match import load_match
+
+
+def _strip(summary: dict) -> dict:
+    return {k: v for k, v in summary.items() if k not in ("rtf", "share")}
+
+
+def test_same_seed_same_match_other_seed_differs():
+    a = load_match(seed=3, half_minutes=1.0).run(6.0)
+    b = load_match(seed=3, half_minutes=1.0).run(6.0)
+    c = load_match(seed=4, half_minutes=1.0).run(6.0)
+    assert _strip(a) == _strip(b)
+    assert _strip(a) != _strip(c)
+
+
+@pytest.fixture(scope="module")
+def half_minute():
+    m = load_match(seed=1, half_minutes=2.0)
+    return m, m.run(30.0)
+
+
+def test_a_match_is_played_with_referee_calls(half_minute):
+    m, out = half_minute
+    assert out["calls"]["KICKOFF"] >= 1 and out["calls"]["START"] >= 1
+    assert out["minutes"] == pytest.approx(0.5, abs=0.01)
+    assert sum(out["kicks"].values()) >= 1  # someone played the ball
+    assert m.stations[0].observations > 8 * 0.5 * 30 * 30 * 0.8  # ~30 Hz from every robot
+
+
+def test_localization_and_fusion_in_play(half_minute):
+    _, out = half_minute
+    assert out["localization_rmse_m"] < 0.25
+    be = out["ball_error_m"]
+    assert be["fused"] is not None and be["best_single"] is not None
+    assert be["fused"] < be["best_single"]  # the ground station beats any one robot
+    assert out["opponents_right_fraction"] > 0.6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(20))
+def test_ten_minute_match_runs_without_error(seed):
+    out = load_match(seed=seed, half_minutes=5.0).run()
+    assert out["minutes"] == pytest.approx(10.0, abs=0.05)
+    assert np.isfinite(out["localization_rmse_m"])
