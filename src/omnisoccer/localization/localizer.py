@@ -61,6 +61,9 @@ class LocalizerParams:
         period_s: odometry loop period (s).
         use_goals: triangulate when both coloured goals are seen.
         use_lines: match field lines.
+        refine_vision_pose: with coloured goals, refine the triangulation by line matching for
+            ``VisionReport.vision_pose`` (scoring only; the filter never uses it: off saves one
+            line match per frame).
         sigma_bearing: goal-post bearing noise (rad).
         max_triangulation_residual_rad: triangulations fitting the bearings worse are dropped.
         min_line_points: fewer points are not matched.
@@ -86,6 +89,7 @@ class LocalizerParams:
     period_s: float = 0.005
     use_goals: bool = True
     use_lines: bool = True
+    refine_vision_pose: bool = True
     sigma_bearing: float = 0.0087
     max_triangulation_residual_rad: float = 0.05
     min_line_points: int = 10
@@ -266,7 +270,7 @@ class Localizer:
         if tri is not None:
             fixes["goals"] = (tri.pose, tri.cov)
             vision_pose = tri.pose
-            if use_pts:
+            if use_pts and p.refine_vision_pose:
                 refined = match_lines(pts, tri.pose, self.dmap, p.lines, weights)
                 if refined.inlier_fraction >= p.min_inliers:
                     vision_pose = refined.pose
