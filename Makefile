@@ -11,16 +11,18 @@ $(BIN)/omnisoccer: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[dev]'
 	touch $@
 
+# A 10-minute 4 v 4 match on the default preset at real time, shown in the web monitor.
 play: $(BIN)/omnisoccer
-	$(BIN)/omnisoccer play
+	$(BIN)/omnisoccer match --monitor
 
 test: $(BIN)/omnisoccer
 	@bash scripts/ensure-chromium.sh
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q -n 2
 
+# Every benchmark, one JSON summary in out/bench.json (QUICK=1 for the short runs).
 bench: $(BIN)/omnisoccer
-	@for b in benchmarks/*.py; do echo "== $$b"; $(BIN)/python $$b --quick || exit 1; done
+	$(BIN)/python benchmarks/run_all.py $(if $(QUICK),--quick)
 
 lint: $(BIN)/omnisoccer
 	$(BIN)/ruff check .

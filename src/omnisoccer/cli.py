@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+
 import typer
 
 app = typer.Typer(
@@ -21,14 +23,14 @@ def presets() -> None:
 
 
 @app.command()
-def play(
+def drive(
     preset: str = typer.Option("omni3", help="robot preset"),
     field: str = typer.Option("persia2003", help="field preset"),
     seconds: float = typer.Option(24.0, help="simulated seconds"),
     seed: int = typer.Option(0),
 ) -> None:
-    """The main job: a robot drives a figure-eight under its PID + scaling controllers in the
-    MuJoCo simulator; prints how closely it tracked the path."""
+    """A robot drives a figure-eight under its PID + scaling controllers in the MuJoCo
+    simulator; prints how closely it tracked the path."""
     from rich.console import Console
     from rich.progress import Progress
 
@@ -48,15 +50,24 @@ def play(
     )
 
 
-from omnisoccer.net.refbox_emulator import refbox_cli  # noqa: E402 - `omnisoccer refbox`
-
-app.command("refbox")(refbox_cli)
-app.command("replay")(__import__("omnisoccer.logs.cli", fromlist=["replay"]).replay)
-app.command("match")(__import__("omnisoccer.match.cli", fromlist=["match"]).match)
-app.command("localize")(__import__("omnisoccer.localization.cli", fromlist=["x"]).localize)
-app.add_typer(__import__("omnisoccer.vision.cli", fromlist=["x"]).vision_app, name="vision")
-for _cmd in ("simulator", "station", "robot", "up"):  # the deployment runtime's processes
-    app.command(_cmd)(getattr(__import__("omnisoccer.runtime.cli", fromlist=["x"]), _cmd))
+# Each subsystem's commands. The modules named here keep their heavy imports inside the
+# command functions, so `omnisoccer --help` stays fast.
+_COMMANDS = {
+    "match": "omnisoccer.match.cli:match",
+    "experiment": "omnisoccer.experiments.cli:experiment",
+    "report": "omnisoccer.experiments.cli:report",
+    "localize": "omnisoccer.localization.cli:localize",
+    "replay": "omnisoccer.logs.cli:replay",
+    "refbox": "omnisoccer.net.refbox_emulator:refbox_cli",
+    "simulator": "omnisoccer.runtime.cli:simulator",
+    "station": "omnisoccer.runtime.cli:station",
+    "robot": "omnisoccer.runtime.cli:robot",
+    "up": "omnisoccer.runtime.cli:up",
+}
+for _name, _target in _COMMANDS.items():
+    _module, _attr = _target.split(":")
+    app.command(_name)(getattr(importlib.import_module(_module), _attr))
+app.add_typer(importlib.import_module("omnisoccer.vision.cli").vision_app, name="vision")
 
 if __name__ == "__main__":
     app()
