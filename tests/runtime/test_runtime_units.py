@@ -105,7 +105,7 @@ def test_fault_settings_make_seeded_injectors_only_when_needed() -> None:
     lost = sum(1 for p in plans_a if not p) / 200
     assert 0.2 < lost < 0.4
     delays = [d for p in plans_a for d in p]
-    assert 0.05 - 1e-9 <= min(delays) and max(delays) <= 0.15 + 1e-9
+    assert min(delays) >= 0.05 - 1e-9 and max(delays) <= 0.15 + 1e-9
 
 
 # ----------------------------------------------------------------------------- network HAL
@@ -131,8 +131,9 @@ def test_network_hal_round_trip_hold_and_timeout() -> None:
         frame = SensorFrame(0.005, 1, np.array([1, 2]), np.zeros(0, np.int64),
                             np.array([True]), -1)  # fmt: skip
         assert server.send_frame(frame)
-        assert not server.send_frame(SensorFrame(0.005, 0, frame.drive_ticks,
-                                                 frame.free_ticks, frame.kicker_ready, -1))
+        assert not server.send_frame(
+            SensorFrame(0.005, 0, frame.drive_ticks, frame.free_ticks, frame.kicker_ready, -1)
+        )
         server.send_detections(1, Detections(t=0.0))
         assert await robot.wait(1.0)
         await asyncio.sleep(0.05)
@@ -161,7 +162,7 @@ def test_robot_agent_is_the_one_match_builds() -> None:
         np.testing.assert_allclose(agent.localizer.estimate().pose,
                                    ref.localizer.estimate().pose)  # fmt: skip
         assert agent.local.params.stale_after == 0.35
-    with pytest.raises(RobotSettingsError, match="robots 0..7"):
+    with pytest.raises(RobotSettingsError, match=r"robots 0\.\.7"):
         build_agent(RobotSettings(robot=8, sim_port=1, station_port=2))
     with pytest.raises(RobotSettingsError, match="UDP ports"):
         RobotSettings(robot=0)

@@ -141,15 +141,23 @@ def up(
     host: str = _HOST,
     log_dir: str | None = typer.Option(None, help="write every child's stdout/stderr here"),
     quiet: bool = typer.Option(False, help="no progress lines, only the summary"),
+    drill: bool = typer.Option(
+        False, help="dropout drill: kill the home attacker, kill and restart the away station"
+    ),
+    kill_robot_at: float = typer.Option(10.0, help="drill: robot kill time (simulation s)"),
+    kill_station_at: float = typer.Option(20.0, help="drill: station kill time (simulation s)"),
+    station_down: float = typer.Option(5.0, help="drill: station down time (simulation s)"),
 ) -> None:
     """A whole match over loopback: simulator, two stations, every robot as processes."""
     from pathlib import Path
 
+    from omnisoccer.runtime.drill import Drill
     from omnisoccer.runtime.up import UpSettings, run_up
 
     settings = UpSettings(
         field=preset, home=home, away=away, robots_per_team=robots, minutes=minutes,
         seed=seed, speed=speed, faults=_faults(loss, delay_ms, jitter_ms), host=host,
+        drill=Drill(kill_robot_at, kill_station_at, station_down) if drill else None,
     )  # fmt: skip
     code = run_up(settings, Path(log_dir) if log_dir else None, quiet=quiet)
     raise typer.Exit(code)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import signal
 import sys
+import time
 import traceback
 from collections.abc import Awaitable, Callable
 
@@ -40,5 +41,5 @@ def serve(proc: str, make: Callable[[EventLog], Callable[[asyncio.Event], Awaita
     except Exception:
         traceback.print_exc()
         return 1
-    events.emit("stopped", **(summary or {}))
+    events.emit("stopped", cpu_s=round(time.process_time(), 2), **(summary or {}))
     return 0

@@ -295,6 +295,8 @@ class SimulatorService:
             "speed": round(t / max(wall_s, 1e-9), 3),
             "pacer_resyncs": resyncs,
             "calls": dict(self.referee.stats.calls),
+            "kicks_fired": self.sim.kicks_fired.tolist(),
+            "kicks_hit": self.sim.kicks_hit.tolist(),
             "hal": {
                 "commands": hal.stats.commands,
                 "bad_commands": dict(hal.stats.bad_commands),

@@ -42,6 +42,7 @@ from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.netfaults import TeamNetFaults
 from omnisoccer.runtime.simulator_service import TEAM_ADDRESSES
 from omnisoccer.station.station import GroundStation
+from omnisoccer.strategy.roles import RoleEngine
 from omnisoccer.worldmodel.fusion import FusionParams, StationFusion
 
 TEAM_NAMES = ("omnisoccer-home", "omnisoccer-away")
@@ -64,6 +65,8 @@ class StationSettings:
         cycle_hz: station cycle rate (Hz of simulation time).
         robot_timeout_s: the link drops a robot silent this long (simulation s).
         teammate_timeout_s: fusion drops a teammate whose newest observation is this old (s).
+        camera_latency_s: an observation reaches the station at least this long after its
+            capture time (s); added when reading the clock off it.
         seed: seed of the RefBox client's back-off spread and the fault plan.
         faults: faults on the team network (what this station sends).
     """
@@ -81,6 +84,7 @@ class StationSettings:
     cycle_hz: float = 30.0
     robot_timeout_s: float = 0.5
     teammate_timeout_s: float = 0.5
+    camera_latency_s: float = 0.04
     seed: int = 0
     faults: TeamNetFaults = dataclasses.field(default_factory=TeamNetFaults)
 
@@ -103,7 +107,17 @@ def team_robots(
 
 
 class RuntimeStation(GroundStation):
-    """``GroundStation`` with a fusion time-out for teammates suited to live dropouts (s)."""
+    """``GroundStation`` for live dropouts.
+
+    Two changes, both about robots that die: fusion drops a silent teammate after
+    ``teammate_timeout_s`` (instead of 7 s), and when a teammate leaves the fused model the
+    Role Engine starts afresh, so the robots still present take the cost-optimal roles at once
+    instead of after the engine's hysteresis (0.8 of a 45-cycle queue, i.e. 1.2 s, and a 4 s
+    minimum hold), and the dead robot's role is taken over within a cycle of its time-out.
+
+    Attributes:
+        role_resets: how often a departure reset the Role Engine.
+    """
 
     def __init__(
         self,
@@ -119,6 +133,18 @@ class RuntimeStation(GroundStation):
             teammate_timeout=teammate_timeout_s,
         )  # fmt: skip
         self.fusion = StationFusion(team, params)
+        self._present: set[int] = set()
+        self.role_resets = 0
+
+    def cycle(self, t: float, game: GameState) -> tuple[WorldModel, list]:
+        """Fuse, reset the roles if a teammate left, decide (see the class docs)."""
+        self.world = self.fusion.step(t, roles=self.brain.role_of)
+        present = {m.robot for m in self.world.teammates}
+        if self._present - present:
+            self.brain.roles = RoleEngine(self.brain.roles.params)
+            self.role_resets += 1
+        self._present = present
+        return self.world, self.brain.decide(self.world, game)
 
 
 class StationService:
@@ -196,7 +222,7 @@ class StationService:
                 if msg.robot not in self.robots or msg.team != self.settings.team:
                     self.foreign += 1
                     continue
-                self.clock.heard(msg.t)
+                self.clock.heard(msg.t + self.settings.camera_latency_s)
                 self.station.on_observation(msg)
 
     def cycle(self, t: float) -> tuple[WorldModel, list]:
@@ -257,6 +283,7 @@ class StationService:
             "observations": self.station.observations,
             "rejected_observations": self.station.rejected,
             "foreign": self.foreign,
+            "role_resets": self.station.role_resets,
             "rejected": dict(ep.channel.rejected),
             "link_dropped": dict(self.link.dropped),
             "refbox": dict(self.refbox.stats),

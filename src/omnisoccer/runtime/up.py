@@ -31,6 +31,7 @@ from typing import Any
 
 from omnisoccer.core.config import load_field
 from omnisoccer.net.transport import LOOPBACK
+from omnisoccer.runtime.drill import Drill, DrillMarks, measure_drill, run_drill
 from omnisoccer.runtime.events import parse_event
 from omnisoccer.runtime.keys import MatchKeys, child_env, generate_keys
 from omnisoccer.runtime.netfaults import TeamNetFaults
@@ -54,6 +55,7 @@ class UpSettings:
     faults: TeamNetFaults = dataclasses.field(default_factory=TeamNetFaults)
     host: str = LOOPBACK
     wait_s: float = 90.0
+    drill: Drill | None = None
 
     @property
     def n_per_team(self) -> int:
@@ -310,7 +312,12 @@ def _tracebacks(children: dict[str, Child]) -> dict[str, int]:
             if any("Traceback" in ln for ln in c.stderr)}  # fmt: skip
 
 
-def summarize(launcher: Launcher, codes: dict[str, int | None], interrupted: bool) -> dict:
+def summarize(
+    launcher: Launcher,
+    codes: dict[str, int | None],
+    interrupted: bool,
+    marks: DrillMarks | None = None,
+) -> dict:
     """The JSON summary ``up`` prints last."""
     final = launcher.sim_event("stopped") or {}
     stations = {n: c.last("stopped") or {} for n, c in launcher.children.items()
@@ -330,14 +337,25 @@ def summarize(launcher: Launcher, codes: dict[str, int | None], interrupted: boo
         "wall_s": final.get("wall_s"),
         "interrupted": interrupted,
         "exit_codes": codes,
-        "killed": sorted(n for n, c in launcher.children.items() if c.killed),
+        "killed": sorted(n for n, c in launcher.children.items() if c.killed and c.stopped_by_us),
         "tracebacks": _tracebacks(launcher.children),
         "worldstates_valid": sum(c["valid"] for c in clients),
         "worldstates_invalid": sum(c["invalid"] for c in clients),
         "team_rejected": rejected,
         "hal": final.get("hal", {}),
         "observations": {n: e.get("observations") for n, e in stations.items()},
+        "observations_sent": [
+            sum(
+                e.get("observations", 0)
+                for n, e in robots.items()
+                if int(n[5:]) // launcher.settings.n_per_team == team
+            )
+            for team in (0, 1)
+        ],
         "to_local": sum(e.get("to_local", 0) for e in robots.values()),
+        "drill": None
+        if marks is None
+        else {"killed": marks.killed, **measure_drill(launcher, marks)},
     }
 
 
@@ -361,6 +379,8 @@ async def up_async(settings: UpSettings, log_dir: Path | None, quiet: bool = Fal
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
     interrupted = False
+    marks: DrillMarks | None = None
+    drill: asyncio.Task | None = None
     try:
         starting = asyncio.create_task(launcher.start_all())
         stopper = asyncio.create_task(stop.wait())
@@ -372,6 +392,9 @@ async def up_async(settings: UpSettings, log_dir: Path | None, quiet: bool = Fal
                 await starting
         else:
             starting.result()
+            if settings.drill is not None:
+                marks = DrillMarks()
+                drill = asyncio.create_task(run_drill(launcher, settings.drill, marks))
             sim = launcher.children["simulator"]
             assert sim.proc is not None
             ended = asyncio.create_task(sim.proc.wait())
@@ -380,8 +403,14 @@ async def up_async(settings: UpSettings, log_dir: Path | None, quiet: bool = Fal
             ended.cancel()
         stopper.cancel()
     finally:
+        if drill is not None and not drill.done():
+            drill.cancel()
+            with contextlib.suppress(asyncio.CancelledError, LaunchError):
+                await drill
         codes = await launcher.stop_all()
-    return summarize(launcher, codes, interrupted)
+    if drill is not None and drill.done() and not drill.cancelled() and drill.exception():
+        print(f"up: the drill failed: {drill.exception()}", file=sys.stderr)
+    return summarize(launcher, codes, interrupted, marks)
 
 
 def run_up(settings: UpSettings, log_dir: Path | None = None, quiet: bool = False) -> int:
@@ -396,5 +425,7 @@ def run_up(settings: UpSettings, log_dir: Path | None = None, quiet: bool = Fals
     print(f"final score {score[0]}:{score[1]} after {summary['t']} s "
           f"(speed {summary['speed']}x)", flush=True)  # fmt: skip
     print(json.dumps(summary, separators=(",", ":")), flush=True)
-    clean = all(c == 0 for c in summary["exit_codes"].values()) and not summary["killed"]
+    victims = set(summary["drill"]["killed"]) if summary["drill"] else set()
+    codes = [c for n, c in summary["exit_codes"].items() if n not in victims]
+    clean = all(c == 0 for c in codes) and not summary["killed"]
     return 0 if clean else 1

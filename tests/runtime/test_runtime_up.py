@@ -1,0 +1,83 @@
+"""``omnisoccer up`` from the command line: Ctrl-C stops every process cleanly (exit code 0, no
+orphans); a short match plays to the end with goals (slow: the full 2-minute match)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from omnisoccer.runtime.keys import HAL_KEY_ENV, TEAM_KEY_ENV
+
+
+def _up(*args: str) -> subprocess.Popen:
+    env = {k: v for k, v in os.environ.items() if k not in (HAL_KEY_ENV, TEAM_KEY_ENV)}
+    return subprocess.Popen(
+        [sys.executable, "-m", "omnisoccer.cli", "up", *args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        start_new_session=True,  # its own process group, as a terminal would give it
+    )  # fmt: skip
+
+
+def _group_gone(pgid: int, timeout: float = 5.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def _summary(stdout: str) -> dict:
+    return json.loads(stdout.strip().splitlines()[-1])
+
+
+def test_ctrl_c_stops_every_process_cleanly() -> None:
+    p = _up("--minutes", "2", "--speed", "0.5", "--seed", "2")
+    lines = []
+    assert p.stdout is not None
+    for line in p.stdout:  # wait for the kick-off, then a few seconds of play
+        lines.append(line)
+        if line.startswith("kick-off"):
+            break
+    time.sleep(4.0)
+    os.killpg(p.pid, signal.SIGINT)  # Ctrl-C: SIGINT to the whole group
+    out, err = p.communicate(timeout=60)
+    summary = _summary(out)
+    assert p.returncode == 0, err
+    assert summary["interrupted"] is True
+    assert len(summary["exit_codes"]) == 11  # simulator, 2 stations, 8 robots
+    assert all(c == 0 for c in summary["exit_codes"].values()), summary["exit_codes"]
+    assert summary["killed"] == [] and summary["tracebacks"] == {}
+    assert "Traceback" not in err
+    assert _group_gone(p.pid), "processes of the match outlived `up`"
+    # keys never on a command line or in the output
+    assert TEAM_KEY_ENV not in out and HAL_KEY_ENV not in out
+
+
+def _play(minutes: str, speed: str) -> dict:
+    p = _up("--minutes", minutes, "--speed", speed, "--seed", "1", "--quiet")
+    out, err = p.communicate(timeout=1200)
+    summary = _summary(out)
+    assert p.returncode == 0, err[-3000:]
+    assert summary["ended"] and not summary["interrupted"]
+    assert all(c == 0 for c in summary["exit_codes"].values())
+    assert summary["tracebacks"] == {}
+    assert summary["worldstates_valid"] > 0 and summary["worldstates_invalid"] == 0
+    assert _group_gone(p.pid)
+    print(json.dumps({k: summary[k] for k in ("score", "t", "speed", "wall_s")}))
+    return summary
+
+
+@pytest.mark.slow
+def test_up_plays_a_two_minute_match_to_the_end_with_goals() -> None:
+    summary = _play("2", "0.5")
+    assert summary["t"] >= 120.0
+    assert sum(summary["score"]) >= 1
