@@ -267,3 +267,25 @@ def test_ball_partly_behind_a_robot_has_low_confidence(world) -> None:
     part = near_ball(world.pipeline.process(world.renderer.render(scene(0.45)).image), 0.45)
     assert len(clear) == 1 and clear[0].confidence > 0.8
     assert len(part) == 1 and part[0].confidence <= 0.5
+
+
+def test_robot_partly_behind_another_is_its_own_obstacle(world) -> None:
+    from omnisoccer.vision.scene import Scene
+
+    b = np.radians(9.0)
+    scene = Scene(
+        camera_pose=[0.0, 0.0, 0.0],
+        ball_pos=None,
+        robots=[[2.0, 0.0, 0.0], [3.5 * np.cos(b), 3.5 * np.sin(b), 0.0]],
+        robot_teams=[0, 1],
+        robot_radius=[0.25, 0.25],
+        robot_height=[0.75, 0.75],
+    )
+    obs = sorted(
+        world.pipeline.process(world.renderer.render(scene).image).obstacles,
+        key=lambda o: o.distance,
+    )
+    assert len(obs) == 2
+    assert obs[0].distance == pytest.approx(2.0, rel=0.05) and obs[0].team == "magenta"
+    assert obs[1].distance == pytest.approx(3.5, rel=0.05) and obs[1].team == "cyan"
+    assert np.degrees(obs[1].bearing) == pytest.approx(9.0, abs=2.0)

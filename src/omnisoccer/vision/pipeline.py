@@ -128,6 +128,7 @@ class VisionPipeline:
         self.scan_dist = self.floor_dist[sv, su]  # (n, m), NaN above the horizon
         # Floor resolution (m per px of radius) along the lines; lines only where it is fine.
         res = np.gradient(self.scan_dist, axis=1)
+        self.scan_res = np.where(np.isfinite(res), np.abs(res), np.inf).astype(np.float32)
         self.line_ok = np.isfinite(res) & (res > 0) & (res <= p.line_resolution_max)
 
     def _body_radius_px(self) -> float:
@@ -336,29 +337,57 @@ class VisionPipeline:
     def _obstacles(self, cls: NDArray) -> tuple[ObstacleDetection, ...]:
         p = self.params
         n = p.n_scan_lines
-        step = 2 * np.pi / n
         out = []
+        black = cls == C.BLACK
         magenta, cyan = cls == C.MAGENTA, cls == C.CYAN
-        for row in self._blob_stats(cls == C.BLACK, p.obstacle_min_samples):
-            d_near = float(row[8])
-            if not np.isfinite(d_near):
+        for row in self._blob_stats(black, p.obstacle_min_samples):
+            if not np.isfinite(row[8]):
                 continue
-            lo, hi = int(row[1]), int(row[2])
-            half = min((hi - lo + 1) * step / 2, 1.2)
-            s = np.sin(half)
-            rho = d_near / (1 - s)
-            width = 2 * rho * s
-            bearing = float(wrap_pi(self.scan_bearing[0] + (lo + hi) / 2 * step))
-            ls = np.arange(lo, hi + 1) % n
-            j0 = int(row[3])
-            n_mag = int(magenta[ls, j0:].sum())
-            n_cyan = int(cyan[ls, j0:].sum())
-            team = None
-            if max(n_mag, n_cyan) >= 2:
-                team = "magenta" if n_mag > n_cyan else "cyan"
-            conf = float(min(1.0, row[0] / 40))
-            out.append(ObstacleDetection(bearing, float(rho), float(width), conf, team))
+            lo, hi, j0 = int(row[1]), int(row[2]), int(row[3])
+            lines = np.arange(lo, hi + 1)
+            sub = black[lines % n, j0:]
+            has = sub.any(axis=1)
+            jn = np.argmax(sub, axis=1) + j0
+            dn = np.where(has, self.scan_dist[lines % n, jn], np.nan)
+            rn = self.scan_res[lines % n, jn]
+            # Robots behind one another merge into one blob: split where the near edge jumps
+            # by more than 0.3 m, 15 % and three pixels' worth of floor.
+            tol = np.maximum(
+                np.maximum(0.3, 0.15 * np.fmin(dn[1:], dn[:-1])), 3 * np.fmax(rn[1:], rn[:-1])
+            )
+            jump = np.abs(np.diff(dn)) > tol
+            cuts = np.flatnonzero(jump | ~np.isfinite(np.diff(dn))) + 1
+            for seg in np.split(np.arange(lines.size), cuts):
+                d_seg = dn[seg]
+                if (seg.size < 2 and cuts.size) or not np.isfinite(d_seg).any():
+                    continue
+                ls = lines[seg] % n
+                out.append(
+                    self._obstacle(
+                        int(lines[seg[0]]),
+                        int(lines[seg[-1]]),
+                        float(np.nanmin(d_seg)),
+                        int(magenta[ls, j0:].sum()),
+                        int(cyan[ls, j0:].sum()),
+                        float(sub[seg].sum()),
+                    )
+                )
         return tuple(out)
+
+    def _obstacle(
+        self, lo: int, hi: int, d_near: float, n_mag: int, n_cyan: int, samples: float
+    ) -> ObstacleDetection:
+        """A cylinder seen over lines ``lo..hi`` whose near edge is ``d_near`` (m) away."""
+        step = self._line_step
+        half = min((hi - lo + 1) * step / 2, 1.2)
+        s = np.sin(half)
+        rho = d_near / (1 - s)  # centre distance: near edge = rho - R, R = rho sin(half)
+        bearing = float(wrap_pi(self.scan_bearing[0] + (lo + hi) / 2 * step))
+        team = None
+        if max(n_mag, n_cyan) >= 2:
+            team = "magenta" if n_mag > n_cyan else "cyan"
+        conf = float(min(1.0, samples / 40))
+        return ObstacleDetection(bearing, float(rho), float(2 * rho * s), conf, team)
 
     # ------------------------------------------------------------------ lines
     def _line_points(self, cls: NDArray) -> NDArray[np.float64]:
