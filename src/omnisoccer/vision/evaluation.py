@@ -42,38 +42,50 @@ class TruthView:
     robots: tuple[Seen, ...]
 
 
-def _rcs(scene: Scene, xy: NDArray) -> tuple[NDArray, NDArray]:
-    x, y, th = scene.camera_pose
-    rel = np.atleast_2d(xy)[:, :2] - [x, y]
-    return wrap_pi(np.arctan2(rel[:, 1], rel[:, 0]) - th), np.hypot(rel[:, 0], rel[:, 1])
+def _wrap(a: NDArray) -> NDArray:
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
 def truth_view(scene: Scene, geometry: FieldGeometry, body_mask_distance: float = 0.3) -> TruthView:
-    """Where everything is, as the robot of ``scene`` would see it (RCS)."""
-    rb, rd = _rcs(scene, scene.robots) if len(scene.robots) else (np.zeros(0), np.zeros(0))
-    rw = np.arcsin(np.clip(scene.robot_radius / np.maximum(rd, 1e-6), 0, 1))
+    """Where everything is, as the robot of ``scene`` would see it (RCS).
 
-    def seen(b: float, d: float, w: float, skip: int = -1) -> Seen:
-        near = rd - scene.robot_radius < d
-        if skip >= 0:
-            near[skip] = False
-        overlap = np.abs(wrap_pi(rb - b)) < rw + w + OCCLUSION_MARGIN
-        vis = not bool(np.any(near & overlap)) and d > body_mask_distance
-        return Seen(float(b), float(d), float(w), vis)
-
-    ball = None
-    if scene.ball_pos is not None:
-        b, d = _rcs(scene, scene.ball_pos)
-        ball = seen(b[0], d[0], float(np.arcsin(min(scene.ball_radius / max(d[0], 1e-6), 1.0))))
-    posts = {}
-    post_r = geometry.config.goal.post_width / 2
+    Vectorised: ball, the four posts and the k robots as one set of angular intervals, each
+    hidden when a nearer robot's interval overlaps it (robots never hide themselves).
+    """
+    x, y, th = scene.camera_pose
+    k = len(scene.robots)
+    posts = np.concatenate([geometry.goal_posts(0), geometry.goal_posts(1)])  # (4, 2)
+    has_ball = scene.ball_pos is not None
+    xy = [posts, scene.robots[:, :2]]
+    radii = [np.full(4, geometry.config.goal.post_width / 2), scene.robot_radius]
+    if has_ball:
+        xy.append(scene.ball_pos[None, :2])
+        radii.append(np.array([scene.ball_radius]))
+    xy_all = np.concatenate(xy)
+    rad = np.concatenate(radii)
+    rel = xy_all - [x, y]
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    bearing = _wrap(np.arctan2(rel[:, 1], rel[:, 0]) - th)
+    half = np.arcsin(np.clip(rad / np.maximum(dist, 1e-6), 0.0, 1.0))
+    rb, rd, rr, rw = bearing[4 : 4 + k], dist[4 : 4 + k], scene.robot_radius, half[4 : 4 + k]
+    near = (rd - rr)[None, :] < dist[:, None]  # (objects, robots)
+    overlap = (
+        np.abs(_wrap(rb[None, :] - bearing[:, None]))
+        < rw[None, :] + half[:, None] + OCCLUSION_MARGIN
+    )
+    hides = near & overlap
+    hides[4 + np.arange(k), np.arange(k)] = False
+    visible = ~hides.any(axis=1) & (dist > body_mask_distance)
+    seen = [
+        Seen(float(bearing[i]), float(dist[i]), float(half[i]), bool(visible[i]))
+        for i in range(len(dist))
+    ]
+    out_posts = {}
     for goal in (0, 1):
-        pb, pd = _rcs(scene, geometry.goal_posts(goal))
-        s = [seen(pb[i], pd[i], float(np.arcsin(min(post_r / pd[i], 1.0)))) for i in (0, 1)]
-        left, right = (s[1], s[0]) if wrap_pi(pb[1] - pb[0]) > 0 else (s[0], s[1])
-        posts[geometry.goal_colour(goal)] = (left, right)
-    robots = tuple(seen(rb[k], rd[k], rw[k], skip=k) for k in range(len(rb)))
-    return TruthView(ball, posts, robots)
+        a, b = seen[2 * goal], seen[2 * goal + 1]
+        left, right = (b, a) if _wrap(b.bearing - a.bearing) > 0 else (a, b)
+        out_posts[geometry.goal_colour(goal)] = (left, right)
+    return TruthView(seen[-1] if has_ball else None, out_posts, tuple(seen[4 : 4 + k]))
 
 
 def distance_to_paint(geometry: FieldGeometry, points_fcs: NDArray) -> NDArray[np.float64]:

@@ -14,11 +14,12 @@ post is not reported (the pipeline then reports it rarely, at confidence 0.5).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.vision.calibration import NoiseCalibration
 from omnisoccer.vision.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
 from omnisoccer.vision.evaluation import truth_view
@@ -41,21 +42,29 @@ def visible_line_points(
         if _cache is not None:
             _cache[key] = pts
     x, y, th = scene.camera_pose
-    rel = pts - [x, y]
+    box = (np.abs(pts[:, 0] - x) <= range_max) & (np.abs(pts[:, 1] - y) <= range_max)
+    rel = pts[box] - [x, y]
     d = np.hypot(rel[:, 0], rel[:, 1])
     near = (d <= range_max) & (d > body_mask_distance)
     rel, d = rel[near], d[near]
-    b = np.arctan2(rel[:, 1], rel[:, 0]) - th
     keep = np.ones(len(d), bool)
-    for k in range(len(scene.robots)):
-        rr = scene.robots[k, :2] - [x, y]
-        rd = float(np.hypot(*rr))
-        half = np.arcsin(min(scene.robot_radius[k] / max(rd, 1e-6), 1.0))
-        rb = np.arctan2(rr[1], rr[0]) - th
-        keep &= ~((np.abs(wrap_pi(b - rb)) < half) & (d > rd - scene.robot_radius[k]))
+    if len(scene.robots) and len(d):
+        b = np.arctan2(rel[:, 1], rel[:, 0])
+        rr = scene.robots[:, :2] - [x, y]
+        rd = np.hypot(rr[:, 0], rr[:, 1])
+        half = np.arcsin(np.clip(scene.robot_radius / np.maximum(rd, 1e-6), 0.0, 1.0))
+        rb = np.arctan2(rr[:, 1], rr[:, 0])
+        diff = np.abs(np.pi - np.mod(np.pi - (b[:, None] - rb[None, :]), 2 * np.pi))
+        behind = d[:, None] > (rd - scene.robot_radius)[None, :]
+        keep = ~((diff < half[None, :]) & behind).any(axis=1)
     c, s = np.cos(th), np.sin(th)
     rel = rel[keep]
     return np.stack([c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1]], axis=1)
+
+
+def _wrap(a: float) -> float:
+    """An angle (rad) wrapped to (-pi, pi] (scalar ``wrap_pi`` without numpy overhead)."""
+    return math.pi - (math.pi - a) % (2.0 * math.pi)
 
 
 class DetectionModel:
@@ -100,7 +109,7 @@ class DetectionModel:
                 else:  # partly hidden: the pipeline's estimate is worse and flagged
                     d, conf = d0 * (1.0 + rng.normal(0.0, cal.ball_occluded_rel_sigma)), 0.45
                 b = tv.ball.bearing + rng.normal(0.0, cal.ball_bearing_sigma)
-                balls.append(BallDetection(float(wrap_pi(b)), float(max(d, 0.05)), conf))
+                balls.append(BallDetection(_wrap(float(b)), float(max(d, 0.05)), conf))
         balls += self._false_balls(scene, rng)
         goals = []
         for colour, (left, right) in tv.posts.items():
@@ -113,8 +122,8 @@ class DetectionModel:
             goals.append(
                 GoalDetection(
                     colour,
-                    float(wrap_pi(left.bearing + rng.normal(0, max(sl, 1e-4)))),
-                    float(wrap_pi(right.bearing + rng.normal(0, max(sr, 1e-4)))),
+                    _wrap(float(left.bearing + rng.normal(0, max(sl, 1e-4)))),
+                    _wrap(float(right.bearing + rng.normal(0, max(sr, 1e-4)))),
                     1.0,
                 )
             )
@@ -126,7 +135,7 @@ class DetectionModel:
             team = TEAM_MARKERS[int(scene.robot_teams[k])]
             obstacles.append(
                 ObstacleDetection(
-                    float(wrap_pi(r.bearing + rng.normal(0, cal.robot_bearing_sigma))),
+                    _wrap(float(r.bearing + rng.normal(0, cal.robot_bearing_sigma))),
                     float(max(r.distance + rng.normal(0, sd), 0.1)),
                     float(2 * scene.robot_radius[k]),
                     1.0,
@@ -171,7 +180,7 @@ class DetectionModel:
     def _ball_at(p: NDArray, x: float, y: float, th: float, conf: float) -> BallDetection:
         rel = p - [x, y]
         return BallDetection(
-            float(wrap_pi(np.arctan2(rel[1], rel[0]) - th)), float(np.hypot(*rel)), conf
+            _wrap(float(np.arctan2(rel[1], rel[0]) - th)), float(np.hypot(*rel)), conf
         )
 
     def _line_points(self, scene: Scene, rng: np.random.Generator) -> NDArray[np.float64]:
