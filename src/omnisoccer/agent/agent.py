@@ -47,7 +47,10 @@ class AgentParams:
 
     control_dt: float = 0.005
     odometry_every: int = 4
-    localizer: LocalizerParams = field(default_factory=LocalizerParams)
+    # The vision-only pose is a score for experiments, never used by the filter: skip it here.
+    localizer: LocalizerParams = field(
+        default_factory=lambda: LocalizerParams(refine_vision_pose=False)
+    )
 
 
 class RobotAgent:
@@ -100,16 +103,19 @@ class RobotAgent:
     def on_sensor_frame(self, frame: SensorFrame) -> None:
         """Encoders: predict the pose, update the own velocity."""
         self._frames += 1
-        if self._frames % self.odometry_every == 0 and not self.localizer.on_sensor_frame(frame):
+        if self._frames % self.odometry_every == 0 and not self.localizer.on_sensor_frame(
+            frame, now=frame.t
+        ):
             return  # malformed: rejected and counted by localization
         if np.all(np.isfinite(frame.free_ticks)) and np.all(np.isfinite(frame.drive_ticks)):
             self.twist.update(frame, float(self.localizer.estimate().pose[2]))
         self.ball_in_mouth = frame.ball_in_mouth
         self.kicker_ready = tuple(bool(k) for k in frame.kicker_ready)
 
-    def on_detections(self, det: Detections) -> Observation | None:
-        """A camera frame: correct the pose, and report what was seen (None if rejected)."""
-        report = self.localizer.on_detections(det)
+    def on_detections(self, det: Detections, now: float | None = None) -> Observation | None:
+        """A camera frame delivered at ``now`` (s, default: the last sensor frame's time):
+        correct the pose, and report what was seen (None if the frame was rejected)."""
+        report = self.localizer.on_detections(det, now=now)
         if report.rejected:
             return None
         est = self.localizer.estimate()

@@ -143,7 +143,7 @@ class Match:
         tm["sensing"] += t3 - t2
         while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
             _, i, det = self._in_flight.popleft()
-            obs = self.agents[i].on_detections(det)
+            obs = self.agents[i].on_detections(det, now=t)
             self._score_observation(i, det, obs)
             if obs is not None:
                 self.stations[int(sim.team_of[i])].on_observation(obs)

@@ -1,7 +1,8 @@
 """Match statistics, gathered from ground truth beside the robots' beliefs.
 
-Rotations: the heading of every robot sampled at 10 Hz, |change| summed; one rotation is 2 pi.
-(Sampling at 10 Hz keeps controller jitter of a few milliradians from adding up.)
+Rotations: every robot's heading change summed with a 5 degree dead band (a turn counts once it
+has moved 5 degrees from where the last counted turn left it), one rotation per 2 pi. The dead
+band keeps the control jitter of a few milliradians per tick from adding up to whole turns.
 Possession: per tick, the team of the robot nearest the ball if it is within 0.5 m.
 Shots: kicks that hit the ball and send it towards the opponent goal's mouth (+-0.5 m).
 Localization error: each robot's estimate against truth at every camera frame.
@@ -19,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 POSSESSION_RADIUS_M = 0.5
-ROTATION_SAMPLE_S = 0.1
+ROTATION_DEADBAND_RAD = np.radians(5.0)
 
 
 @dataclass
@@ -40,8 +41,7 @@ class MatchStats:
     opp_fused_err: list[float] = field(default_factory=list)
     opp_single_err: list[list[float]] = field(init=False)
     seconds: float = 0.0
-    _last_heading: NDArray[np.float64] | None = None
-    _next_sample: float = 0.0
+    _anchor: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         self.rotation_rad = np.zeros(self.n_robots)
@@ -54,12 +54,12 @@ class MatchStats:
     ) -> None:
         """Per control tick: rotation and possession."""
         self.seconds += dt
-        if t >= self._next_sample:
-            if self._last_heading is not None:
-                d = np.angle(np.exp(1j * (poses[:, 2] - self._last_heading)))
-                self.rotation_rad += np.abs(d)
-            self._last_heading = poses[:, 2].copy()
-            self._next_sample = t + ROTATION_SAMPLE_S
+        if self._anchor is None:
+            self._anchor = poses[:, 2].copy()
+        d = np.pi - np.mod(np.pi - (poses[:, 2] - self._anchor), 2 * np.pi)
+        turned = np.abs(d) >= ROTATION_DEADBAND_RAD
+        self.rotation_rad[turned] += np.abs(d[turned])
+        self._anchor[turned] = poses[turned, 2]
         dist = np.hypot(poses[:, 0] - ball[0], poses[:, 1] - ball[1])
         i = int(np.argmin(dist))
         if dist[i] < POSSESSION_RADIUS_M:
