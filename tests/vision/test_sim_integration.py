@@ -42,3 +42,7 @@ def test_simulated_robots_see_the_ball(world) -> None:
         assert fast.balls[0].distance == pytest.approx(true_d, rel=0.05)
         checked += 1
     assert checked >= 3
+    everyone = model.detect_all(truth, sim.team_of, radius, height, rng)
+    assert len(everyone) == sim.n_robots
+    assert all(d.t == truth.t for d in everyone)
+    assert sum(len(d.obstacles) for d in everyone) >= sim.n_robots  # they see each other

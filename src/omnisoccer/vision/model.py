@@ -15,9 +15,10 @@ post is not reported (the pipeline then reports it rarely, at confidence 0.5).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.vision.calibration import NoiseCalibration
@@ -150,6 +151,33 @@ class DetectionModel:
             obstacles=tuple(obstacles),
             line_points_rcs=lines,
         )
+
+    def detect_all(
+        self,
+        truth: Any,
+        team_of: ArrayLike,
+        robot_radius: ArrayLike,
+        robot_height: ArrayLike,
+        rng: np.random.Generator,
+    ) -> list[Detections]:
+        """Every robot's detections of one simulator instant.
+
+        Args:
+            truth: anything with ``t``, ``robot_poses`` (N, 3) and ``ball_pos`` (3,) (FCS).
+            team_of: (N,) team of each robot (0 home, 1 away).
+            robot_radius, robot_height: (N,) or scalar sizes (m).
+            rng: random generator.
+
+        Returns:
+            N :class:`Detections`, robot i's in RCS of robot i.
+        """
+        ball_r = self.geometry.config.ball.diameter / 2
+        return [
+            self.detect(
+                Scene.from_truth(truth, i, team_of, robot_radius, robot_height, ball_r), rng
+            )
+            for i in range(len(truth.robot_poses))
+        ]
 
     def _false_balls(self, scene: Scene, rng: np.random.Generator) -> list[BallDetection]:
         """False balls: inside the field at the measured rate, and in the crowd outside."""
