@@ -78,6 +78,7 @@ Behaviour = Callable[[Situation, NDArray[np.float64], KickerLayout, BehaviourArg
 _ALIGN_TOL = math.radians(12.0)  # rad: the widest heading error at which a kick is taken
 _ALIGN_MIN = math.radians(4.0)  # rad: the tolerance never gets tighter than this
 _AIM_SLACK = 0.5  # m: how far beside the aim point the ball may arrive
+_CLEAR_CONE = math.radians(70.0)  # rad: a keeper's clearance may go this far off straight upfield
 
 
 def _unit(dx: float, dy: float) -> tuple[float, float, float]:
@@ -145,39 +146,72 @@ def align_tolerance(distance: float) -> float:
     return min(_ALIGN_TOL, max(_ALIGN_MIN, math.atan2(_AIM_SLACK, max(distance, 1e-6))))
 
 
-def _kick_ready(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs,
-                kicker: int, heading: float, tol: float = _ALIGN_TOL) -> bool:
-    """Ball in the mouth of ``kicker`` and the robot within ``tol`` (rad) of ``heading``."""
-    if abs(math.remainder(heading - float(pose[2]), 2 * math.pi)) > tol:
-        return False
+def _mouth_kicker(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
+                  args: BehaviourArgs) -> int:
+    """The kicker holding the ball: the robot's own sensor if it says so, else geometry."""
     if args.engaged >= 0:
-        return args.engaged == kicker
+        return args.engaged if args.engaged < len(kl.angles) else -1
     c, s = math.cos(pose[2]), math.sin(pose[2])
     dx, dy = sit.ball[0] - pose[0], sit.ball[1] - pose[1]
-    rcs = (c * dx + s * dy, -s * dx + c * dy)
-    return kl.ball_in_mouth(rcs, args.ball_radius) == kicker
+    return kl.ball_in_mouth((c * dx + s * dy, -s * dx + c * dy), args.ball_radius)
+
+
+def ready_kicker(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
+                 args: BehaviourArgs, accept: Callable[[float], bool]) -> int:
+    """The kicker that holds the ball now and whose direction (rad, attack frame) ``accept``
+    takes, or -1.
+
+    Any kicker counts, not only the one being lined up: a ball arriving in another kicker's
+    mouth that happens to face the goal is shot at once (three kickers, three chances)."""
+    j = _mouth_kicker(sit, pose, kl, args)
+    if j < 0:
+        return -1
+    return j if accept(float(pose[2]) + float(kl.angles[j])) else -1
+
+
+def towards(sit: Situation, aim: NDArray[np.float64], tol: float) -> Callable[[float], bool]:
+    """Accept kick directions within ``tol`` (rad) of the line from the ball to ``aim``."""
+    want = math.atan2(aim[1] - sit.ball[1], aim[0] - sit.ball[0])
+    return lambda d: abs(math.remainder(d - want, 2 * math.pi)) <= tol
+
+
+def into_goal(sit: Situation, margin: float = 0.15) -> Callable[[float], bool]:
+    """Accept kick directions whose line crosses the opponents' goal line between the posts
+    (``margin`` m inside them)."""
+    bx, by = float(sit.ball[0]), float(sit.ball[1])
+    lim = sit.goal_half - margin
+
+    def ok(d: float) -> bool:
+        c = math.cos(d)
+        if c <= 1e-6:
+            return False
+        return abs(by + math.sin(d) / c * (sit.hx - bx)) <= lim
+
+    return ok
 
 
 def _kick_at(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs,
-             speed: float) -> Intent:
+             speed: float, accept: Callable[[float], bool] | None = None) -> Intent:
     g = dribble(sit, pose, kl, args)
-    tol = align_tolerance(math.hypot(g.aim[0] - sit.ball[0], g.aim[1] - sit.ball[1]))
-    if args.kick_allowed and _kick_ready(sit, pose, kl, args, g.kicker, float(g.target[2]), tol):
-        return Intent(g.target, g.target_vel, (g.kicker, min(speed, kl.speed_max)), False,
-                      g.aim, g.kicker)
+    if accept is None:
+        tol = align_tolerance(math.hypot(g.aim[0] - sit.ball[0], g.aim[1] - sit.ball[1]))
+        accept = towards(sit, g.aim, tol)
+    j = ready_kicker(sit, pose, kl, args, accept) if args.kick_allowed else -1
+    if j >= 0:
+        return Intent(g.target, g.target_vel, (j, min(speed, kl.speed_max)), False, g.aim, j)
     return g
 
 
 def shoot(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
           args: BehaviourArgs) -> Intent:
-    """Line up on the goal with the least-rotation kicker and kick when the ball is in its
-    mouth; out of range, dribble towards the goal."""
+    """Line up on the goal with the least-rotation kicker; kick as soon as the ball is in the
+    mouth of any kicker whose line crosses the goal mouth. Out of range, dribble."""
     aim = goal_aim(sit) if args.aim is None else args.aim
     a = BehaviourArgs(aim, args.target, args.mark, args.engaged, args.kick_speed,
                       args.kick_allowed, args.shoot_range, args.ball_radius)
     if math.hypot(aim[0] - sit.ball[0], aim[1] - sit.ball[1]) > args.shoot_range:
         return dribble(sit, pose, kl, a)
-    return _kick_at(sit, pose, kl, a, args.kick_speed or kl.speed_max)
+    return _kick_at(sit, pose, kl, a, args.kick_speed or kl.speed_max, into_goal(sit))
 
 
 def pass_ball(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
@@ -256,7 +290,8 @@ def mark(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
 
 def keep_goal(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
               args: BehaviourArgs) -> Intent:
-    """Stay on the goal line where the ball would cross it; clear a slow ball close by."""
+    """Stay on the goal line where the ball would cross it; clear a slow ball close by, and
+    kick at once a ball that lands in any kicker pointing upfield (within 70 degrees)."""
     gx = -sit.hx + 0.35
     bx, by = float(sit.ball[0]), float(sit.ball[1])
     vx, vy = float(sit.ball_vel[0]), float(sit.ball_vel[1])
@@ -265,11 +300,19 @@ def keep_goal(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
         y = by + vy * (gx - bx) / vx
     lim = sit.goal_half - 0.15
     y = float(np.clip(y, -lim, lim))
+    upfield = _CLEAR_CONE
+    if args.kick_allowed:  # the ball in any kicker facing upfield: clear it at once
+        j = ready_kicker(sit, pose, kl, args, lambda d: abs(math.remainder(d, 2 * math.pi))
+                         <= upfield)
+        if j >= 0:
+            return Intent(_pose(float(pose[0]), float(pose[1]), float(pose[2])),
+                          kick=(j, min(6.0, kl.speed_max)), aim=np.array([0.0, by]), kicker=j)
     near = bx < -sit.hx + sit.penalty_depth and abs(by) < sit.penalty_half
     if near and math.hypot(vx, vy) < 1.0 and math.hypot(bx - pose[0], by - pose[1]) < 1.2:
         clear = BehaviourArgs(np.array([0.0, 3.0 if by > 0 else -3.0]), engaged=args.engaged,
                               kick_allowed=args.kick_allowed, ball_radius=args.ball_radius)
-        return _kick_at(sit, pose, kl, clear, 6.0)
+        return _kick_at(sit, pose, kl, clear, 6.0,
+                        lambda d: abs(math.remainder(d, 2 * math.pi)) <= upfield)
     return Intent(_pose(gx, y, face_ball(sit, pose, kl)), aim=sit.ball.copy())
 
 
