@@ -74,6 +74,32 @@ def test_kick_alignment_tightens_with_distance():
     assert BEHAVIOURS["shoot"](sit, pose, kl, BehaviourArgs()).kick is None
 
 
+def _ball_in_mouth_of(pose, kicker, kl):
+    a = pose[2] + kl.angles[kicker]
+    contact = kl.body_radius + 0.11 + 0.02
+    return (pose[0] + contact * math.cos(a), pose[1] + contact * math.sin(a))
+
+
+def test_first_touch_shot_with_any_kicker_facing_the_goal():
+    kl = KickerLayout.from_config(OMNI3)
+    pose = np.array([2.0, 0.3, math.radians(120.0 + 5.0)])  # kicker 2 points 5 deg left
+    sit = _sit(_ball_in_mouth_of(pose, 2, kl), opps=[[-3.0, 3.0]])
+    it = BEHAVIOURS["shoot"](sit, pose, kl, BehaviourArgs())
+    assert it.kick == (2, kl.speed_max)  # its line crosses the goal mouth: shoot now
+    pose = np.array([2.0, 0.3, math.radians(120.0 + 25.0)])  # 25 deg off: wide of the post
+    sit = _sit(_ball_in_mouth_of(pose, 2, kl), opps=[[-3.0, 3.0]])
+    assert BEHAVIOURS["shoot"](sit, pose, kl, BehaviourArgs()).kick is None
+
+
+def test_keeper_clears_a_ball_in_any_upfield_kicker():
+    kl = KickerLayout.from_config(OMNI3)
+    pose = np.array([-5.65, 0.0, math.radians(-120.0 + 30.0)])  # kicker 1 points 30 deg left
+    sit = _sit(_ball_in_mouth_of(pose, 1, kl))
+    it = BEHAVIOURS["keep_goal"](sit, pose, kl, BehaviourArgs())
+    assert it.kick is not None and it.kick[0] == 1
+    assert BEHAVIOURS["keep_goal"](sit, pose, kl, BehaviourArgs(kick_allowed=False)).kick is None
+
+
 def test_go_to_ball_walks_round_from_the_wrong_side():
     kl = KickerLayout.from_config(OMNI3)
     sit = _sit((1.0, 0.0), opps=[[-3.0, 3.0]])
