@@ -25,7 +25,7 @@ import numpy as np
 
 from omnisoccer.agent.agent import AgentParams, RobotAgent
 from omnisoccer.core.seeding import make_rng, spawn_rngs
-from omnisoccer.match.stats import MatchStats
+from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import GameState
 from omnisoccer.sim.referee import Referee, RefereeRules
 from omnisoccer.sim.simulator import Simulator
@@ -193,7 +193,11 @@ class Match:
     def _score_observation(self, i: int, det: Detections, obs) -> None:
         truth = self.sim.truth()
         est = self.agents[i].localizer.estimate().pose
-        self.stats.loc_err[i].append(float(np.hypot(*(est[:2] - truth.robot_poses[i, :2]))))
+        err = float(np.hypot(*(est[:2] - truth.robot_poses[i, :2])))
+        if truth.t - self.sim.placed_at[i] < PLACEMENT_GRACE_S:
+            self.stats.loc_err_placed.append(err)
+        else:
+            self.stats.loc_err[i].append(err)
         if obs is not None and obs.balls:
             # The sighting was made at capture time; the ball has moved since by its velocity.
             lag = truth.t - det.t

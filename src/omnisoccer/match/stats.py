@@ -5,7 +5,9 @@ has moved 5 degrees from where the last counted turn left it), one rotation per 
 band keeps the control jitter of a few milliradians per tick from adding up to whole turns.
 Possession: per tick, the team of the robot nearest the ball if it is within 0.5 m.
 Shots: kicks that hit the ball and send it towards the opponent goal's mouth (+-0.5 m).
-Localization error: each robot's estimate against truth at every camera frame.
+Localization error: each robot's estimate against truth at every camera frame; frames within
+``PLACEMENT_GRACE_S`` of the referee carrying the robot (a kidnapping as far as its odometry
+knows) are counted apart, in ``localization_rmse_all_m`` only.
 Ball error: the fused model against truth at every station cycle, and each robot's own
 sightings against truth at their capture time (``best_single`` is the best robot's median).
 Opponent error: each fused opponent, and each opponent a robot sees itself, against the nearest
@@ -21,6 +23,7 @@ from numpy.typing import NDArray
 
 POSSESSION_RADIUS_M = 0.5
 ROTATION_DEADBAND_RAD = np.radians(5.0)
+PLACEMENT_GRACE_S = 2.0
 
 
 @dataclass
@@ -35,6 +38,7 @@ class MatchStats:
     shots: NDArray[np.int64] = field(default_factory=lambda: np.zeros(2, np.int64))
     kicks: NDArray[np.int64] = field(default_factory=lambda: np.zeros(2, np.int64))
     loc_err: list[list[float]] = field(init=False)
+    loc_err_placed: list[float] = field(default_factory=list)
     ball_fused_err: list[float] = field(default_factory=list)
     ball_single_err: list[list[float]] = field(init=False)
     opponents_right: list[bool] = field(default_factory=list)
@@ -88,6 +92,7 @@ class MatchStats:
         minutes = max(self.seconds / 60.0, 1e-9)
         rpm = self.rotation_rad / (2 * np.pi) / minutes
         loc = np.concatenate([np.asarray(e) for e in self.loc_err if e] or [np.zeros(1)])
+        loc_all = np.concatenate([loc, np.asarray(self.loc_err_placed)])
         singles = [_median(e) for e in self.ball_single_err]
         opp_singles = [_median(e) for e in self.opp_single_err]
         total_pos = max(self.possession_s.sum(), 1e-9)
@@ -108,6 +113,7 @@ class MatchStats:
             "presets": self.presets,
             "localization_rmse_m": round(float(np.sqrt(np.mean(loc**2))), 4),
             "localization_max_m": round(float(loc.max()), 3),
+            "localization_rmse_all_m": round(float(np.sqrt(np.mean(loc_all**2))), 4),
             "ball_error_m": {
                 "fused": _median(self.ball_fused_err, 1),
                 "best_single": _min(singles),

@@ -233,15 +233,18 @@ class Referee:
             rel = p[:2] - spot
             dist = float(np.hypot(*rel))
             if piece == "KICKOFF":
+                # The nearest legal place: in the own half, and for the defending team outside
+                # the centre circle.
                 side = -1.0 if own == 0 else 1.0
+                q = p[:2].copy()
+                if q[0] * side < 0.3:
+                    q[0] = side * 0.3
                 radius = self.field.config.centre_circle_radius + 0.3
-                if (own != team and dist < radius) or p[0] * side < 0:
-                    direction = np.array([side, 0.0]) if dist < 1e-6 else rel / dist
-                    if direction[0] * side < 0:
-                        direction = np.array([side, direction[1]])
-                        direction /= np.hypot(*direction)
-                    p[:2] = spot + direction * max(radius, dist)
-                    p[0] = side * max(abs(p[0]), 0.3)
+                r = float(np.hypot(*(q - spot)))
+                if own != team and r < radius:
+                    q = spot + (q - spot) * (radius / max(r, 1e-6))
+                if np.hypot(*(q - p[:2])) > 1e-6:
+                    p[:2] = q
                     moved = True
             elif (piece == "DROP_BALL" or own != team) and dist < d_min:
                 direction = np.array([1.0, 0.0]) if dist < 1e-6 else rel / dist

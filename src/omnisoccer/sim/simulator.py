@@ -114,6 +114,7 @@ class Simulator:
             self._geom_robot[gid] = i
         self._ball_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "ball_geom")
         self.last_touch = -1  # robot that touched or kicked the ball last
+        self.placed_at = np.full(self.n_robots, -np.inf)  # when each robot was last carried
         self.last_touch_t = -np.inf
         self.rng = make_rng(seed)
         self.reset()
@@ -157,6 +158,7 @@ class Simulator:
             k[:] = 0.0
         self._pending_kick = [(-1, 0.0)] * self.n_robots
         self.last_touch, self.last_touch_t = -1, -np.inf
+        self.placed_at = np.full(self.n_robots, -np.inf)
         self.place_ball(ball)
 
     def place_ball(self, xy: ArrayLike, vel: ArrayLike = (0.0, 0.0)) -> None:
@@ -174,6 +176,7 @@ class Simulator:
         Its encoders do not see the move: that is the point of a kidnapping.
         """
         a, d = self._qadr[i], self._dadr[i]
+        self.placed_at[i] = self.t
         self._qpos[a : a + 3] = np.asarray(pose, float)
         self._qvel[d : d + 3] = 0.0
         self.wheels.rim_speed[i] = 0.0
