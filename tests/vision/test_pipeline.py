@@ -289,3 +289,26 @@ def test_robot_partly_behind_another_is_its_own_obstacle(world) -> None:
     assert obs[0].distance == pytest.approx(2.0, rel=0.05) and obs[0].team == "magenta"
     assert obs[1].distance == pytest.approx(3.5, rel=0.05) and obs[1].team == "cyan"
     assert np.degrees(obs[1].bearing) == pytest.approx(9.0, abs=2.0)
+
+
+@pytest.mark.parametrize("offset", [-0.3, 0.3], ids=["beside-the-post", "inside-the-mouth"])
+def test_post_behind_a_robot_is_flagged(world, offset) -> None:
+    from omnisoccer.vision.scene import Scene
+
+    # From (3, 0) facing +x, the blue goal's right post (y = -1.05) is at about -19 deg; a robot
+    # half way to it, shifted sideways, hides part of the post or of the mouth next to it.
+    post = np.array([6.0, -1.05])
+    robot = np.array([3.0, 0.0]) + 0.5 * (post - [3.0, 0.0]) + [0.0, offset]
+
+    def blue(s: Scene):
+        det = world.pipeline.process(world.renderer.render(s).image)
+        return [g for g in det.goals if g.colour == "blue"]
+
+    clear = blue(Scene([3.0, 0.0, 0.0], None))
+    assert len(clear) == 1 and not clear[0].right_occluded and not clear[0].left_occluded
+    assert clear[0].confidence == 1.0
+    hidden = blue(Scene([3.0, 0.0, 0.0], None, [[*robot, 0.0]], [1], [0.25], [0.75]))
+    assert len(hidden) == 1
+    assert hidden[0].right_occluded and not hidden[0].left_occluded
+    assert hidden[0].confidence == 0.5
+    assert hidden[0].left_bearing == pytest.approx(clear[0].left_bearing, abs=np.radians(0.1))

@@ -7,7 +7,8 @@ noise and blur), runs :class:`VisionPipeline` on them, scores it against truth
 * ball: distance sigma per distance (m), bearing sigma (rad), miss rate per distance, the
   largest distance it is seen at, detection rate and relative distance sigma when partly
   hidden, false balls per frame inside and outside the field;
-* goal posts: bearing sigma per distance (rad), miss rate;
+* goal posts: bearing sigma per distance (rad), miss rate; with one post hidden by a robot,
+  how often the goal is still reported and the hidden post's bearing sigma (rad);
 * robots: distance sigma per distance (m), bearing sigma (rad), miss rate, false ones per frame;
 * line points: error sigma per range (m), range, and the share of visible line points found.
 
@@ -62,6 +63,8 @@ class NoiseCalibration:
     post_sigma_d: tuple[float, ...]
     post_sigma_rad: tuple[float, ...]
     post_miss: float
+    post_occluded_report: float
+    post_occluded_sigma: float
     robot_sigma_d: tuple[float, ...]
     robot_sigma_m: tuple[float, ...]
     robot_bearing_sigma: float
@@ -223,6 +226,10 @@ def fit_calibration(
         post_sigma_d=post_d,
         post_sigma_rad=post_s,
         post_miss=float((~pf).mean()) if pf.size else 0.0,
+        post_occluded_report=float(np.mean(a["post_occluded_found"]))
+        if a["post_occluded_found"].size
+        else 0.0,
+        post_occluded_sigma=_robust_sigma(a["post_occluded_err"]),
         robot_sigma_d=rob_d,
         robot_sigma_m=rob_s,
         robot_bearing_sigma=_robust_sigma(rbe),

@@ -32,13 +32,17 @@ class GoalDetection:
     """A goal of ``colour`` whose posts are seen at two bearings (rad, RCS).
 
     ``left_bearing`` is the post further counter-clockwise as the robot sees it, ``right_bearing``
-    the other, so the goal spans from right to left counter-clockwise.
+    the other, so the goal spans from right to left counter-clockwise. ``left_occluded`` /
+    ``right_occluded`` say that a robot borders that side of the goal in the image, so that
+    bearing may be the robot's edge rather than the post's (do not triangulate with it).
     """
 
     colour: str
     left_bearing: float
     right_bearing: float
     confidence: float = 1.0
+    left_occluded: bool = False
+    right_occluded: bool = False
 
 
 @dataclass(frozen=True)

@@ -122,6 +122,8 @@ class PipelineErrors:
     post_dist: list[float] = field(default_factory=list)
     post_found: list[bool] = field(default_factory=list)
     post_err: list[float] = field(default_factory=list)
+    post_occluded_found: list[bool] = field(default_factory=list)
+    post_occluded_err: list[float] = field(default_factory=list)
     robot_dist: list[float] = field(default_factory=list)
     robot_found: list[bool] = field(default_factory=list)
     robot_dist_err: list[float] = field(default_factory=list)
@@ -180,11 +182,17 @@ def score_frame(
         Detections(det.t, balls=tuple(false)), scene.camera_pose, geometry, 0.25
     )
     errors.false_balls_in_field.append(len(kept.balls))
-    # Goal posts: coloured goals with both posts in sight.
+    # Goal posts: coloured goals with both posts in sight; and with exactly one hidden.
     for colour, (left, right) in tv.posts.items():
-        if colour not in ("yellow", "blue") or not (left.visible and right.visible):
+        if colour not in ("yellow", "blue") or not (left.visible or right.visible):
             continue
         g = next((gd for gd in det.goals if gd.colour == colour), None)
+        if not (left.visible and right.visible):
+            errors.post_occluded_found.append(g is not None)
+            if g is not None:
+                hidden, b = (left, g.left_bearing) if not left.visible else (right, g.right_bearing)
+                errors.post_occluded_err.append(float(wrap_pi(b - hidden.bearing)))
+            continue
         for post, bearing in (
             (left, g.left_bearing if g else None),
             (right, g.right_bearing if g else None),

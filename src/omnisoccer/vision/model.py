@@ -8,8 +8,9 @@ obstacle noise, and line points sampled on the true lines within the pipeline's 
 Occlusion is decided on angular intervals (:func:`truth_view`): something is hidden when a
 nearer robot's angular extent overlaps its own (plus 1 deg). A ball partly hidden is still
 reported with the measured probability ``ball_occluded_detect``, relative distance noise
-``ball_occluded_rel_sigma`` and confidence 0.45 (the pipeline halves it); a goal with a hidden
-post is not reported (the pipeline then reports it rarely, at confidence 0.5).
+``ball_occluded_rel_sigma`` and confidence 0.45 (the pipeline halves it); a goal with one
+post hidden is reported at the measured rate, that post flagged (``*_occluded``) with the
+measured wide bearing noise, confidence 0.5.
 """
 
 from __future__ import annotations
@@ -114,18 +115,22 @@ class DetectionModel:
         balls += self._false_balls(scene, rng)
         goals = []
         for colour, (left, right) in tv.posts.items():
-            if colour not in ("yellow", "blue") or not (left.visible and right.visible):
+            if colour not in ("yellow", "blue") or not (left.visible or right.visible):
                 continue
-            if rng.uniform() < cal.post_miss:
+            both = left.visible and right.visible
+            if rng.uniform() < (cal.post_miss if both else 1.0 - cal.post_occluded_report):
                 continue
-            sl = float(cal.post_sigma(left.distance))
-            sr = float(cal.post_sigma(right.distance))
+            # A hidden post's bearing is the occluder's edge: the measured, much wider noise.
+            sl = float(cal.post_sigma(left.distance)) if left.visible else cal.post_occluded_sigma
+            sr = float(cal.post_sigma(right.distance)) if right.visible else cal.post_occluded_sigma
             goals.append(
                 GoalDetection(
                     colour,
                     _wrap(float(left.bearing + rng.normal(0, max(sl, 1e-4)))),
                     _wrap(float(right.bearing + rng.normal(0, max(sr, 1e-4)))),
-                    1.0,
+                    1.0 if both else 0.5,
+                    left_occluded=not left.visible,
+                    right_occluded=not right.visible,
                 )
             )
         obstacles = []

@@ -308,30 +308,37 @@ class VisionPipeline:
                 continue
             if robot is None:
                 robot = (cls == C.BLACK) | (cls == C.MAGENTA) | (cls == C.CYAN)
-            occluded = self._touches_robot(cls, lo, hi, mask, robot)
+            right_occ, left_occ = self._touches_robot(cls, lo, hi, mask, robot)
             out.append(
                 GoalDetection(
                     colour,
                     float(wrap_pi(edges[1] + az0)),
                     float(wrap_pi(edges[0] + az0)),
-                    0.5 if occluded else 1.0,
+                    0.5 if (right_occ or left_occ) else 1.0,
+                    left_occluded=left_occ,
+                    right_occluded=right_occ,
                 )
             )
         return tuple(out)
 
     def _touches_robot(
         self, cls: NDArray, lo: int, hi: int, mask: NDArray, robot: NDArray | None = None
-    ) -> bool:
-        """Whether a robot (black or its marker) borders the goal's first or last line."""
+    ) -> tuple[bool, bool]:
+        """Whether a robot (black or its marker) is next to, or in front of, the goal's first
+        (right, clockwise) and last (left) line: ``(right, left)``."""
         n = self.params.n_scan_lines
         if robot is None:
             robot = (cls == C.BLACK) | (cls == C.MAGENTA) | (cls == C.CYAN)
-        for edge, outside in ((lo, (lo - 1, lo - 2)), (hi, (hi + 1, hi + 2))):
-            js = np.flatnonzero(mask[edge % n])
-            for line in outside:
-                if robot[line % n, js].any():
-                    return True
-        return False
+        out = []
+        # Two lines outside the edge, and three inside it (a robot in front of the post).
+        for near in (np.arange(lo - 2, lo + 4) % n, np.arange(hi - 3, hi + 3) % n):
+            js = np.flatnonzero(mask[near].any(axis=0))
+            if js.size == 0:
+                out.append(False)
+                continue
+            j0, j1 = max(int(js[0]) - 3, 0), int(js[-1]) + 1  # the goal's radial extent
+            out.append(bool(robot[near, j0:j1].any()))
+        return out[0], out[1]
 
     # ------------------------------------------------------------------ obstacles
     def _obstacles(self, cls: NDArray) -> tuple[ObstacleDetection, ...]:
