@@ -1,7 +1,7 @@
 """Drawing detections onto an omni image, and reading/writing RGB image files.
 
 Colours drawn: ball red circle with its distance, goal posts as radial lines in the goal's
-colour, obstacles as white-outlined boxes at their near edge, line points as small white-on-red
+colour (grey when flagged as hidden by a robot), obstacles as white-outlined boxes at their near edge, line points as small white-on-red
 dots, all placed with the camera model (RCS -> pixel).
 """
 
@@ -56,10 +56,10 @@ def annotate(image: NDArray[np.uint8], det: Detections, camera: OmniCamera) -> N
             cv2.circle(out, q, 1, (255, 255, 255), -1, cv2.LINE_AA)
     for g in det.goals:
         colour = DRAW_GOAL.get(g.colour, (255, 255, 255))
-        for b in (g.left_bearing, g.right_bearing):
+        for b, hidden in ((g.left_bearing, g.left_occluded), (g.right_bearing, g.right_occluded)):
             far = _px(camera, 30.0 * np.array([np.cos(b), np.sin(b)]))
-            if far is not None:
-                cv2.line(out, centre, far, colour, 1, cv2.LINE_AA)
+            if far is not None:  # a post flagged as hidden by a robot is drawn grey
+                cv2.line(out, centre, far, (128, 128, 128) if hidden else colour, 1, cv2.LINE_AA)
         mid = _px(camera, 6.0 * np.array([np.cos(g.left_bearing), np.sin(g.left_bearing)]))
         if mid is not None:
             cv2.putText(out, g.colour, mid, cv2.FONT_HERSHEY_SIMPLEX, 0.4, colour, 1, cv2.LINE_AA)
