@@ -1,8 +1,9 @@
 """Drawing detections onto an omni image, and reading/writing RGB image files.
 
 Colours drawn: ball red circle with its distance, goal posts as radial lines in the goal's
-colour (grey when flagged as hidden by a robot), obstacles as white-outlined boxes at their near edge, line points as small white-on-red
-dots, all placed with the camera model (RCS -> pixel).
+colour (grey when flagged as hidden by a robot), obstacles as white-outlined boxes at their
+near edge, line points as small white-on-red dots, all placed with the camera model
+(RCS -> pixel).
 """
 
 from __future__ import annotations
