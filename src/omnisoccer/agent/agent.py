@@ -28,6 +28,7 @@ from omnisoccer.net.messages import Assignment, GameState, Observation, WorldMod
 from omnisoccer.robot.control import PoseController
 from omnisoccer.strategy.brain import BehaviourRunner, MotionCommand
 from omnisoccer.vision.detections import Detections
+from omnisoccer.vision.filters import reject_outside_field
 from omnisoccer.vision.scene import TEAM_MARKERS
 from omnisoccer.worldmodel.local import LocalWorldModel
 from omnisoccer.worldmodel.sightings import observation_from_detections
@@ -78,7 +79,7 @@ class RobotAgent:
         rng: np.random.Generator,
         params: AgentParams = AgentParams(),
     ) -> None:
-        self.robot, self.team, self.config = robot, team, config
+        self.robot, self.team, self.config, self.field = robot, team, config, field
         wheels = "free" if config.free_wheels is not None else "drive"
         loc_params = params.localizer
         period = params.control_dt * params.odometry_every
@@ -119,6 +120,9 @@ class RobotAgent:
         if report.rejected:
             return None
         est = self.localizer.estimate()
+        if not est.lost:
+            # With the pose known, a "ball" outside the field is an orange shirt in the crowd.
+            det = reject_outside_field(det, est.pose, self.field)
         obs = observation_from_detections(
             self.robot, self.team, det, est.pose, est.cov, est.confidence,
             self.twist.twist_fcs, self.ball_in_mouth, self.kicker_ready, TEAM_MARKERS,
