@@ -280,3 +280,28 @@ def test_full_ai_cycle_cost_for_8_robots():
     med = float(np.median(times))
     print(f"full AI cycle, 8 robots: median {med * 1e3:.3f} ms")
     assert med < 3e-3  # generous on a shared 2-core machine; benchmarks/teamplay.py reports
+
+
+@pytest.mark.parametrize(("field_name", "preset", "n"), [
+    ("persia2003", "diff2", 4), ("msl2024", "omni3", 5), ("msl2024", "omni3-onehead", 5)],
+    ids=["persia-diff2", "msl-omni3", "msl-onehead"])
+def test_other_fields_and_robot_types(field_name, preset, n):
+    """The same AI runs any team size, field and robot type (issue 5)."""
+    from omnisoccer.core.config import load_field, load_robot
+    from omnisoccer.core.field import FieldGeometry
+
+    field = FieldGeometry(load_field(field_name))
+    cfg = load_robot(preset)
+    rng = np.random.default_rng(0)
+    hx, hy = field.half_length, field.half_width
+    mates = np.column_stack([rng.uniform(-hx, hx, n), rng.uniform(-hy, hy, n), np.zeros(n)])
+    opps = np.column_stack([rng.uniform(-hx, hx, n), rng.uniform(-hy, hy, n)])
+    brain = TeamBrain(field, {r: cfg for r in range(n)}, 0, 1)
+    team = TeamRunner([BehaviourRunner(field, cfg, r, 0, 1) for r in range(n)])
+    for k in range(30):
+        w = world(0, k / 30, (1.0, 0.5), mates, opps)
+        asg = brain.decide(w, game(k / 30))
+        cmds = team.step(asg, {r: mates[r] for r in range(n)}, w)
+    roles = [a.role for a in asg]
+    assert roles.count("goalkeeper") == 1 and roles.count("attacker") == 1
+    assert len(cmds) == n and all(np.all(np.isfinite(c.target)) for c in cmds.values())
