@@ -2,7 +2,9 @@
 100 +- 50 ms delay on the team network; mid-match the home attacker is SIGKILLed and the away
 station is SIGKILLed and restarted (issue 6).
 
-Asserted (simulation time): the match plays to the end with goals; the dead robot's role is
+Asserted (simulation time): the match plays to the end (with goals: in the slow 2-minute
+version; the default one is 30 s, too short for the strategy's ~1 goal per minute, see the
+README); the dead robot's role is
 taken over within 1 s; every away robot plans on its local world model within 0.5 s of the
 station's death and on the fused model again after its restart; every world state the
 stations sent to the RefBox validates against the league's schema; no other process crashes
@@ -21,7 +23,7 @@ FAULTS = ("--loss", "0.3", "--delay-ms", "100", "--jitter-ms", "50")
 
 
 def _drill(minutes: float, speed: float, robot_at: float, station_at: float, down: float,
-           log_dir) -> dict:  # fmt: skip
+           log_dir, min_goals: int) -> dict:  # fmt: skip
     p = _up(
         "--minutes", str(minutes), "--speed", str(speed), "--seed", "1", "--quiet", *FAULTS,
         "--drill", "--kill-robot-at", str(robot_at), "--kill-station-at", str(station_at),
@@ -30,7 +32,8 @@ def _drill(minutes: float, speed: float, robot_at: float, station_at: float, dow
     out, err = p.communicate(timeout=1800)
     s = _summary(out)
     d = s["drill"]
-    print(json.dumps({k: s[k] for k in ("score", "t", "speed", "wall_s", "team_rejected")}))
+    keys = ("score", "t", "speed", "wall_s", "kicks", "observations", "observations_sent")
+    print(json.dumps({k: s[k] for k in keys}))
     print(json.dumps(d))
     assert p.returncode == 0, err[-3000:]
     assert _group_gone(p.pid)
@@ -44,7 +47,7 @@ def _drill(minutes: float, speed: float, robot_at: float, station_at: float, dow
     assert "Traceback" not in err
     # the match
     assert s["ended"] and s["t"] >= minutes * 60
-    assert sum(s["score"]) >= 1, s["score"]
+    assert sum(s["score"]) >= min_goals, s["score"]
     # role reassignment, local models, rejoin
     assert d["victim_role"] == "attacker" and d["attacker_after"] != d["victim"]
     assert d["reassign_s"] is not None and d["reassign_s"] <= 1.0, d
@@ -52,14 +55,16 @@ def _drill(minutes: float, speed: float, robot_at: float, station_at: float, dow
     assert None not in d["rejoin_s"], d
     # the RefBox: both stations and the restarted one; world states all valid
     assert s["worldstates_valid"] > 0 and s["worldstates_invalid"] == 0
-    # the faults were real: the robots saw less than they were sent (30% loss)
+    # the faults were real: the home station got ~70% of what its robots sent
+    got, sent = s["observations"]["station0"], s["observations_sent"][0]
+    assert 0.6 < got / sent < 0.8, (got, sent)
     return s
 
 
-def test_up_drill_over_faulty_udp_to_the_end_with_goals(tmp_path) -> None:
-    _drill(1.0, 0.5, 12.0, 24.0, 4.0, tmp_path)
+def test_up_drill_over_faulty_udp_to_the_end(tmp_path) -> None:
+    _drill(0.5, 0.5, 6.0, 18.0, 4.0, tmp_path, min_goals=0)
 
 
 @pytest.mark.slow
-def test_up_drill_full_two_minute_match(tmp_path) -> None:
-    _drill(2.0, 0.5, 30.0, 60.0, 10.0, tmp_path)
+def test_up_drill_full_two_minute_match_with_goals(tmp_path) -> None:
+    _drill(2.0, 0.5, 30.0, 60.0, 10.0, tmp_path, min_goals=1)

@@ -51,7 +51,7 @@ def test_ctrl_c_stops_every_process_cleanly() -> None:
     os.killpg(p.pid, signal.SIGINT)  # Ctrl-C: SIGINT to the whole group
     out, err = p.communicate(timeout=60)
     summary = _summary(out)
-    assert p.returncode == 0, err
+    assert p.returncode == 0, (summary, err[-2000:])
     assert summary["interrupted"] is True
     assert len(summary["exit_codes"]) == 11  # simulator, 2 stations, 8 robots
     assert all(c == 0 for c in summary["exit_codes"].values()), summary["exit_codes"]

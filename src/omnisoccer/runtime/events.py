@@ -8,7 +8,8 @@ read these lines; a person can too.
 |---|---|---|
 | ready | every process | ports it listens on (``hal_port``, ``refbox_port``, ``port``) |
 | progress | simulator | ``t``, ``score``, ``speed`` (sim s per wall s), ``alive`` |
-| kickoff / goal / final | simulator | ``t``, ``score``; final adds counts |
+| kickoff / goal | simulator | ``t``, robots and stations present / ``score`` |
+| robot_timeout | simulator | ``t``, ``robot``: silent too long, now at zero voltage |
 | roles | station | ``t``, ``roles`` (robot -> role), ``alive`` robots |
 | source | robot | ``t``, ``source`` (``"fused"`` / ``"local"``): the model it plans on |
 | station | robot | ``t``, ``up`` (bool): the station link's liveness changed |

@@ -10,6 +10,7 @@ on stderr that names it.
 from __future__ import annotations
 
 import asyncio
+import os
 import signal
 import sys
 import time
@@ -17,6 +18,9 @@ import traceback
 from collections.abc import Awaitable, Callable
 
 from omnisoccer.runtime.events import EventLog
+
+#: Set to a directory to write a cProfile of each service there (``<proc>.prof``).
+PROFILE_ENV = "OMNISOCCER_PROFILE_DIR"
 
 
 def serve(proc: str, make: Callable[[EventLog], Callable[[asyncio.Event], Awaitable[dict]]]) -> int:
@@ -36,8 +40,16 @@ def serve(proc: str, make: Callable[[EventLog], Callable[[asyncio.Event], Awaita
             loop.add_signal_handler(sig, stop.set)
         return await run(stop)
 
+    profile_dir = os.environ.get(PROFILE_ENV, "")
     try:
-        summary = asyncio.run(main())
+        if profile_dir:  # development aid: cProfile the whole service
+            import cProfile
+
+            prof = cProfile.Profile()
+            summary = prof.runcall(asyncio.run, main())
+            prof.dump_stats(os.path.join(profile_dir, f"{proc}.prof"))
+        else:
+            summary = asyncio.run(main())
     except Exception:
         traceback.print_exc()
         return 1

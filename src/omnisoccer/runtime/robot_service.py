@@ -32,7 +32,7 @@ from omnisoccer.agent.agent import AgentParams, RobotAgent
 from omnisoccer.core.config import SimConfig, load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.seeding import make_rng, spawn_rngs
-from omnisoccer.hal.frames import ActuatorCommand
+from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.network import NetworkHal
 from omnisoccer.net.channel import team_channel
 from omnisoccer.net.links import RobotLink
@@ -41,6 +41,7 @@ from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
 from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.netfaults import TeamNetFaults
 from omnisoccer.sim.formation import kickoff_formation
+from omnisoccer.vision.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.worldmodel.local import LocalParams, LocalWorldModel
 
 
@@ -116,6 +117,35 @@ def build_agent(s: RobotSettings) -> RobotAgent:
     )  # fmt: skip
     agent.local = LocalWorldModel(s.robot, team, LocalParams(stale_after=s.stale_after_s))
     return agent
+
+
+def warm_up(s: RobotSettings) -> int:
+    """Run a throw-away agent through sensor frames, a camera frame, plans and control, so the
+    compiled (numba) kernels are loaded before kick-off and not during the first seconds of
+    play (loading them takes ~3 s of CPU on a busy machine). Returns the plans made."""
+    agent = build_agent(s)
+    n = len(agent.config.wheels.angles_deg)
+    n_free = len(agent.config.free_wheels.angles_deg) if agent.config.free_wheels else 0
+    n_kick = len(agent.config.kickers.angles_deg)
+    ang = np.linspace(-np.pi, np.pi, 24, endpoint=False)
+    det = Detections(
+        t=0.02,
+        balls=(BallDetection(0.3, 2.0),),
+        obstacles=(ObstacleDetection(-0.5, 3.0, 0.5, team="cyan"),),
+        line_points_rcs=np.c_[2.0 * np.cos(ang), 2.0 * np.sin(ang)],
+    )
+    plans = 0
+    drive, free, ready = np.zeros(n, np.int64), np.zeros(n_free, np.int64), np.ones(n_kick, bool)
+    for k in range(1, 9):
+        t = 0.005 * k
+        agent.on_sensor_frame(SensorFrame(t, s.robot, drive, free, ready, -1))
+        if k == 4:
+            agent.on_detections(det)
+        if k % 4 == 0:
+            agent.plan(t)
+            plans += 1
+        agent.control()
+    return plans
 
 
 class RobotService:
@@ -202,6 +232,7 @@ class RobotService:
         ep = await UdpEndpoint.open(team_channel(self.team_key, s.robot), (s.host, 0), faults)
         link = RobotLink(ep, s.robot, (s.station_host, s.station_port), s.station_timeout_s)
         zero = ActuatorCommand(np.zeros(len(self.agent.config.wheels.angles_deg)))
+        warm_up(s)
         self.events.emit("ready", robot=s.robot, team=self.agent.team)
         loop = asyncio.get_running_loop()
         last_frame = -float("inf")

@@ -96,13 +96,27 @@ class MatchRefBox(RefBoxEmulator):
     """The RefBox emulator with a resync for late (re)connecting stations.
 
     A station that (re)connects mid-match is first sent the commands that rebuild the game
-    state (half, goals so far, the current command), then everything that follows.
+    state (half, goals so far, the current command), then everything that follows. Every
+    ``check_every``-th world state (and each client's first) is checked against the schema.
     """
 
-    def __init__(self, host: str, port: int, referee: Referee) -> None:
+    def __init__(self, host: str, port: int, referee: Referee, check_every: int = 10) -> None:
         super().__init__(host, port, welcome_team="")
         self.referee = referee
         self.resyncs = 0
+        self.check_every = check_every
+        self.unchecked = 0
+        self._seen = 0
+
+    def _check(self, stats, text: str) -> None:
+        """Validate every ``check_every``-th message against the schema (all of them cost a
+        quarter of the simulator's CPU: ``jsonschema`` takes ~1 ms per world state); the
+        stations' clients validate every one before sending anyway."""
+        self._seen += 1
+        if self._seen % self.check_every == 0 or stats.valid == 0:
+            super()._check(stats, text)
+        else:
+            self.unchecked += 1
 
     def resync_commands(self) -> list[RefBoxCommand]:
         """The commands that bring a fresh client to the referee's current state."""
@@ -175,6 +189,11 @@ class SimulatorService:
             s.hal_port,
             s.robot_timeout_s,
         )
+        truth = sim.truth()  # warm the camera model up (compiled kernels) on its own draws
+        self.sensor(
+            Scene.from_truth(truth, 0, sim.team_of, self._radius, self._height, sim.ball_radius),
+            np.random.default_rng(0),
+        )
         self.refbox = MatchRefBox(s.host, s.refbox_port, self.referee)
         refbox_port = await self.refbox.start()
         self.events.emit(
@@ -205,7 +224,8 @@ class SimulatorService:
         """One control tick (see the module docs)."""
         sim, hal, s = self.sim, self.hal, self.settings
         assert hal is not None
-        hal.poll(sim.t)
+        for robot in hal.poll(sim.t):
+            self.events.emit("robot_timeout", t=round(sim.t, 3), robot=robot)
         for i in range(sim.n_robots):
             try:
                 sim.apply(i, hal.take_command(i))
@@ -308,6 +328,7 @@ class SimulatorService:
             "refbox": {
                 "clients": [c.summary() for c in refbox.clients],
                 "resyncs": refbox.resyncs,
+                "unchecked": refbox.unchecked,
                 "commands_sent": len(refbox.sent),
             },
         }

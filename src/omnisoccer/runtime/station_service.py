@@ -32,7 +32,13 @@ from omnisoccer.core.config import RobotConfig, load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.channel import team_channel
 from omnisoccer.net.links import STATION_ID, StationLink
-from omnisoccer.net.messages import GameState, Observation, WorldModel
+from omnisoccer.net.messages import (
+    BallSighting,
+    GameState,
+    Observation,
+    ObstacleSighting,
+    WorldModel,
+)
 from omnisoccer.net.refbox import RefBoxClient, RefBoxClientConfig, game_state_message
 from omnisoccer.net.refbox_protocol import REFBOX_PORT
 from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
@@ -147,6 +153,25 @@ class RuntimeStation(GroundStation):
         return self.world, self.brain.decide(self.world, game)
 
 
+def warm_up_station(s: StationSettings) -> int:
+    """Run a throw-away station through two cycles with one synthetic observation, so the
+    compiled (numba) kernels are loaded before the first real cycle. Returns the assignments."""
+    field = FieldGeometry(load_field(s.field))
+    robots = team_robots(s.field, s.home, s.away, s.robots_per_team, s.team)
+    st = RuntimeStation(s.team, field, robots, 1 if s.team == 0 else -1, s.teammate_timeout_s)
+    first = min(robots)
+    n = 0
+    for k in range(2):
+        t = k / s.cycle_hz
+        st.on_observation(Observation(
+            robot=first, team=s.team, t=t, pose_fcs=np.array([-3.0, 0.0, 0.0]),
+            balls=(BallSighting(np.array([-1.0, 0.5]), 2.1, 0.1),),
+            obstacles=(ObstacleSighting(np.array([0.0, 1.0]), 3.2, 0.2),),
+        ))  # fmt: skip
+        n += len(st.cycle(t, GameState(t=t, command="START"))[1])
+    return n
+
+
 class StationService:
     """The station process. ``await service.run(stop)``.
 
@@ -255,6 +280,7 @@ class StationService:
             team_channel(self.key, STATION_ID), (s.host, s.port), faults=faults
         )
         self.link = StationLink(ep, timeout_s=s.robot_timeout_s)
+        warm_up_station(s)
         self.events.emit("ready", port=ep.address[1], team=s.team, robots=sorted(self.robots))
         refbox_task = asyncio.create_task(self.refbox.run())
         period = 1.0 / s.cycle_hz

@@ -342,6 +342,8 @@ def summarize(
         "worldstates_valid": sum(c["valid"] for c in clients),
         "worldstates_invalid": sum(c["invalid"] for c in clients),
         "team_rejected": rejected,
+        "kicks": sum(final.get("kicks_fired", [])),
+        "calls": final.get("calls", {}),
         "hal": final.get("hal", {}),
         "observations": {n: e.get("observations") for n, e in stations.items()},
         "observations_sent": [
