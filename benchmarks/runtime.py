@@ -8,6 +8,9 @@ object. Keys:
   ``Observation`` over loopback UDP to a station *process*, which opens it (verify + decode) and
   answers with a sealed ``Assignment``; the robot opens that. Round trip, ping-pong, wall clock.
   ``latency_scope`` says what the station did in between.
+- ``latency_station_ms_p50`` / ``latency_station_ms_p99``: the same observation -> assignment
+  trip, but the station process runs a full cycle (fusion, AI Core, Role Engine) per
+  observation, as the deployed station (``runtime.RuntimeStation``) would.
 - ``station_cycle_ms_median`` / ``station_cycle_ms_p99``: if ``omnisoccer.station`` provides
   ``bench_station_cycle(n_robots, n_cycles, seed) -> list[float]`` (ms per 30 Hz cycle), its
   numbers; otherwise the network share of a cycle only: open (verify + decode) 10 robots'
@@ -117,6 +120,89 @@ def bench_latency(n: int) -> dict:
         "latency_lost": lost,
         "latency_scope": "round trip robot->station->robot over loopback UDP, two processes; "
         "station = open(observation) + seal(assignment), no world-model logic",
+    }
+
+
+def _station_cycle_main(port_q: mp.Queue) -> None:
+    """A station process that runs a real cycle per observation (the runtime's station)."""
+    from omnisoccer.core.config import load_field
+    from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.runtime.station_service import RuntimeStation, StationSettings, team_robots
+
+    s = StationSettings(team=0)
+    field = FieldGeometry(load_field(s.field))
+    station = RuntimeStation(0, field, team_robots(s.field, s.home, s.away, None, 0), 1, 0.5)
+
+    async def serve() -> None:
+        ep = await UdpEndpoint.open(make_channel(0))
+        port_q.put(ep.address[1])
+        while True:
+            r = await ep.recv(timeout=30.0)
+            if r is None or isinstance(r.msg, m.Heartbeat):
+                break
+            station.on_observation(r.msg)
+            world, assignments = station.cycle(r.msg.t, m.GameState(t=r.msg.t, command="START"))
+            ep.send(world, r.source)
+            for a in assignments:
+                if a.robot == r.msg.robot:
+                    ep.send(a, r.source)
+        ep.close()
+
+    asyncio.run(serve())
+
+
+async def _robot_cycle(port: int, n: int, warmup: int) -> tuple[list[float], int]:
+    ep = await UdpEndpoint.open(make_channel(1))
+    rng = np.random.default_rng(0)
+    station = ("127.0.0.1", port)
+    rtts, lost = [], 0
+    for i in range(n + warmup):
+        t_sim = i / 30.0
+        obs = observation(i % 4, t_sim, rng)
+        obs = m.Observation(robot=i % 4, team=0, t=t_sim, pose_fcs=np.array([-2.0, 0.5, 0.0]),
+                            balls=obs.balls, obstacles=obs.obstacles)  # fmt: skip
+        t0 = time.perf_counter()
+        ep.send(obs, station)
+        got = None
+        while True:
+            r = await ep.recv(timeout=1.0)
+            if r is None or isinstance(r.msg, m.Assignment):
+                got = r
+                break
+        dt = time.perf_counter() - t0
+        if got is None:
+            lost += 1
+            continue
+        if i >= warmup:
+            rtts.append(dt * 1e3)
+    ep.send(m.Heartbeat(sender=1, team=0, t=0.0, seq=0, status="stop"), station)
+    await asyncio.sleep(0.05)
+    ep.close()
+    return rtts, lost
+
+
+def bench_latency_station(n: int) -> dict:
+    """Observation -> assignment through a station process that runs a full cycle (fusion, AI
+    Core, Role Engine; persia2003, 4 robots) for every observation it receives."""
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    proc = ctx.Process(target=_station_cycle_main, args=(q,), daemon=True)
+    proc.start()
+    try:
+        port = q.get(timeout=60.0)
+        rtts, lost = asyncio.run(_robot_cycle(port, n, warmup=30))
+    finally:
+        proc.join(timeout=5.0)
+        if proc.is_alive():
+            proc.terminate()
+            proc.join()
+    a = np.array(rtts)
+    return {
+        "latency_station_ms_p50": round(float(np.percentile(a, 50)), 3),
+        "latency_station_ms_p99": round(float(np.percentile(a, 99)), 3),
+        "latency_station_lost": lost,
+        "latency_station_scope": "observation -> assignment over loopback UDP, two processes; "
+        "the station (runtime.RuntimeStation, 4 robots) fuses and decides on every observation",
     }
 
 
@@ -263,6 +349,7 @@ def main() -> None:
     n_rt, n_codec, n_cycles = (300, 2000, 150) if args.quick else (3000, 20000, 1500)
     out = {"quick": args.quick}
     out.update(bench_latency(n_rt))
+    out.update(bench_latency_station(n_rt // 2))
     out.update(bench_codec(n_codec))
     out.update(bench_station_cycle(n_cycles))
     print(json.dumps(out))
