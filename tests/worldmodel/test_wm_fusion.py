@@ -85,7 +85,9 @@ def test_confidence_decays_with_age_and_ball_times_out():
     c2 = f.step(1.0).ball_confidence
     assert c0 == pytest.approx(1.0)
     assert c0 > c1 > c2 > 0.0
-    assert f.step(2.5).ball_confidence == 0.0  # 2 s time-out (Falcons)
+    lost = f.step(2.5)
+    assert lost.ball_confidence == 0.0  # 2 s time-out (Falcons)
+    assert np.allclose(lost.ball_pos_fcs, [1.0, 1.0]) and lost.ball_owner == -1  # last seen
 
 
 def test_teammate_with_marker_never_opponent_and_owner():

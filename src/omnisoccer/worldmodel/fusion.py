@@ -134,7 +134,8 @@ class StationFusion:
             self._track_obstacles(obs)
         self._exclude_teammates(t)
         self.opponents.prune(t)
-        self.ball.predict(t)
+        if self.ball.age(t) <= self.params.ball_timeout:  # a lost ball stays where last seen
+            self.ball.predict(t)
         return self.world(t)
 
     # ------------------------------------------------------------ output
@@ -148,6 +149,8 @@ class StationFusion:
             bvel = np.array(self.ball.vel_smooth)
             bconf = math.exp(-max(0.0, self.ball.age(t)) / p.ball_tau)
             bsig = self.ball.sigma
+        elif self.ball.initialised:  # lost: its last estimate, with zero confidence
+            bpos, bvel, bconf, bsig = np.array(self.ball.pos), np.zeros(2), 0.0, 10.0
         else:
             bpos, bvel, bconf, bsig = np.zeros(2), np.zeros(2), 0.0, 10.0
         owner = ball_owner(bpos, mates, opps, self.team, p.owner_distance) if bconf > 0 else -1
