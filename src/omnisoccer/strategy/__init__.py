@@ -15,15 +15,7 @@ Frames
 """
 
 from omnisoccer.strategy.behaviours import BEHAVIOURS, BehaviourArgs, Intent, goal_aim
-from omnisoccer.strategy.brain import (
-    BehaviourRunner,
-    BrainParams,
-    MotionCommand,
-    StrategyError,
-    TeamBrain,
-    TeamRunner,
-    run_batch,
-)
+from omnisoccer.strategy.brain import BrainParams, TeamBrain
 from omnisoccer.strategy.playstate import AiCore, AiCoreParams, PlayStateResult, ownership
 from omnisoccer.strategy.potential import EscapeState, FieldParams, PlanOutput, plan, plan_arrays
 from omnisoccer.strategy.roles import (
@@ -33,6 +25,13 @@ from omnisoccer.strategy.roles import (
     RoleParams,
     field_roles,
     role_positions,
+)
+from omnisoccer.strategy.runner import (
+    BehaviourRunner,
+    MotionCommand,
+    StrategyError,
+    TeamRunner,
+    run_batch,
 )
 from omnisoccer.strategy.situation import Situation, from_attack, to_attack
 

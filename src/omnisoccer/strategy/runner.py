@@ -1,0 +1,194 @@
+"""Robot-side execution: :class:`BehaviourRunner` turns an :class:`Assignment`, the robot's
+own pose and its world model into a :class:`MotionCommand` (target, feed-forward, kick) for
+``robot.control.PoseController.step``; :class:`TeamRunner` does a whole team in one
+vectorised planning step (in-process matches).
+
+The assigned behaviour is re-run with the freshest pose and world model (so the kick fires
+when the ball is in the mouth *now*), then the potential field (``potential.py``) gives the
+next target and feed-forward velocity. Everything is computed in the attack frame
+(``situation.py``) and turned back into FCS.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from omnisoccer.core.config import RobotConfig
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.net.messages import Assignment, GameState, WorldModel
+from omnisoccer.robot.kickers import KickerLayout
+from omnisoccer.strategy.behaviours import BEHAVIOURS, BehaviourArgs, Intent
+from omnisoccer.strategy.potential import EscapeState, FieldParams, plan_arrays
+from omnisoccer.strategy.situation import Situation, from_attack, to_attack
+
+_OBSTACLE_RADIUS = 0.25  # m: other robots, when their size is not known
+
+
+class StrategyError(ValueError):
+    """Bad input to the brain or runner (unknown robot, wrong team, bad attack direction)."""
+
+
+@dataclass(frozen=True)
+class MotionCommand:
+    """What a robot's controller gets: ``target`` (3,) and ``target_twist`` (3,) in FCS
+    (m, rad, m/s, rad/s) and ``kick`` = (kicker index, ball speed m/s) or None."""
+
+    target: NDArray[np.float64]
+    target_twist: NDArray[np.float64]
+    kick: tuple[int, float] | None
+
+
+def _check_direction(d: int) -> int:
+    if d not in (1, -1):
+        raise StrategyError(f"attack_direction = {d}: must be +1 (towards +x) or -1")
+    return d
+
+
+
+class BehaviourRunner:
+    """Robot-side execution of an :class:`Assignment`.
+
+    Args:
+        field: the field's geometry.
+        robot_config: this robot's preset.
+        robot: its id.
+        team: its team.
+        attack_direction: +1 / -1 (see :class:`TeamBrain`).
+        params: potential-field parameters (``speed_max`` and ``kp`` default to the preset's).
+    """
+
+    def __init__(self, field: FieldGeometry, robot_config: RobotConfig, robot: int, team: int,
+                 attack_direction: int = 1, params: FieldParams | None = None) -> None:
+        self.field = field
+        self.robot = robot
+        self.team = team
+        self.d = _check_direction(attack_direction)
+        self.config = robot_config
+        self.kickers = KickerLayout.from_config(robot_config)
+        ctl = robot_config.controller
+        self.params = params or FieldParams(speed_max=ctl.speed_max, kp=ctl.position.kp)
+        self.escape = EscapeState.zeros(1)
+        self.ball_radius = field.config.ball.diameter / 2
+
+    def intent(self, assignment: Assignment, pose: ArrayLike, world: WorldModel,
+               game: GameState | None = None, engaged: int = -1,
+               situation: Situation | None = None) -> tuple[Intent, Situation]:
+        """The assigned behaviour re-run on the robot's own pose (FCS) and world model."""
+        if assignment.robot != self.robot:
+            raise StrategyError(f"BehaviourRunner({self.robot}): assignment for "
+                                f"{assignment.robot}")
+        sit = situation
+        if sit is None:
+            g = game or GameState(t=world.t, command="START")
+            sit = Situation.build(self.field, world, g, self.team, self.d)
+        p = to_attack(np.asarray(pose, float), self.d)
+        fn = BEHAVIOURS.get(assignment.behaviour)
+        if fn is None:
+            raise StrategyError(f"unknown behaviour {assignment.behaviour!r}")
+        args = BehaviourArgs(
+            aim=to_attack(assignment.aim_fcs, self.d),
+            target=to_attack(assignment.target_fcs, self.d), mark=assignment.mark,
+            engaged=engaged, kick_speed=assignment.kick_speed,
+            kick_allowed=assignment.kick_kicker >= 0 or assignment.behaviour == "keep_goal",
+            ball_radius=self.ball_radius)
+        if assignment.behaviour in ("go_to_ball", "dribble", "intercept", "block", "keep_goal"):
+            args = BehaviourArgs(None if assignment.behaviour != "dribble" else args.aim,
+                                 args.target, args.mark, engaged, 0.0, args.kick_allowed,
+                                 ball_radius=self.ball_radius)
+        return fn(sit, p, self.kickers, args), sit
+
+    def step(self, assignment: Assignment, pose: ArrayLike, world: WorldModel,
+             game: GameState | None = None, engaged: int = -1) -> MotionCommand:
+        """Target, feed-forward and kick for this control cycle (all FCS)."""
+        intent, sit = self.intent(assignment, pose, world, game, engaged)
+        p = to_attack(np.asarray(pose, float), self.d)
+        out = run_batch([intent], p[None], [sit], [self.robot], [self.config.radius],
+                        self.params, self.escape, self.ball_radius)[0]
+        return MotionCommand(from_attack(out[0], self.d), out[1] * np.array([self.d, self.d, 1.0]),
+                             intent.kick)
+
+
+class TeamRunner:
+    """All robots of one team executed together (in-process matches): one
+    :class:`Situation` and one vectorised planning step per cycle.
+
+    Args:
+        runners: one :class:`BehaviourRunner` per robot, all of one team and direction.
+    """
+
+    def __init__(self, runners: Sequence[BehaviourRunner]) -> None:
+        if not runners or len({(r.team, r.d) for r in runners}) != 1:
+            raise StrategyError("TeamRunner: needs runners of one team and attack direction")
+        self.runners = {r.robot: r for r in runners}
+        first = runners[0]
+        self.field, self.team, self.d = first.field, first.team, first.d
+        self.params = first.params
+        self.escape = EscapeState.zeros(len(runners))
+        self.ball_radius = first.ball_radius
+
+    def step(self, assignments: Sequence[Assignment], poses: Mapping[int, ArrayLike],
+             world: WorldModel, game: GameState | None = None,
+             engaged: Mapping[int, int] | None = None) -> dict[int, MotionCommand]:
+        """Motion commands (FCS) for every assigned robot, from its own pose ``poses[id]``."""
+        g = game or GameState(t=world.t, command="START")
+        sit = Situation.build(self.field, world, g, self.team, self.d)
+        engaged = engaged or {}
+        intents, ps, ids, radii = [], [], [], []
+        for a in assignments:
+            run = self.runners.get(a.robot)
+            if run is None:
+                raise StrategyError(f"TeamRunner: no runner for robot {a.robot}")
+            it, _ = run.intent(a, poses[a.robot], world, g, engaged.get(a.robot, -1), sit)
+            intents.append(it)
+            ps.append(to_attack(np.asarray(poses[a.robot], float), self.d))
+            ids.append(a.robot)
+            radii.append(run.config.radius)
+        if len(self.escape.side) != len(ids):
+            self.escape = EscapeState.zeros(len(ids))
+        out = run_batch(intents, np.array(ps), [sit], ids, radii, self.params, self.escape,
+                        self.ball_radius)
+        flip = np.array([self.d, self.d, 1.0])
+        return {rid: MotionCommand(from_attack(tg, self.d), tw * flip, it.kick)
+                for rid, it, (tg, tw) in zip(ids, intents, out, strict=True)}
+
+
+def run_batch(intents: Sequence[Intent], poses: NDArray[np.float64],
+              situations: Sequence[Situation], robots: Sequence[int],
+              radii: Sequence[float], params: FieldParams, escape: EscapeState,
+              ball_radius: float = 0.11) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """Plan several robots of one team at once (attack frame). Obstacles: the other
+    teammates, the opponents (with predicted motion) and the ball where an intent says so.
+
+    Returns:
+        per robot ``(target (3,), target_twist (3,))`` in the attack frame.
+    """
+    sit = situations[0]
+    n_m, n_o, r = len(sit.mate_ids), len(sit.opp_ids), len(intents)
+    k = n_m + n_o + 1
+    obs = np.empty((k, 2))
+    obs[:n_m] = sit.mate_pose[:, :2]
+    obs[n_m:-1] = sit.opp_pos
+    obs[-1] = sit.ball
+    vel = np.zeros((k, 2))
+    vel[:n_m] = sit.mate_vel[:, :2]
+    vel[n_m:-1] = sit.opp_vel
+    rad = np.full(k, _OBSTACLE_RADIUS)
+    rad[-1] = ball_radius
+    ignore = np.zeros((r, k), np.bool_)
+    goals = np.empty((r, 3))
+    gvel = np.empty((r, 3))
+    rows = sit.mate_rows
+    for i, (it, rid) in enumerate(zip(intents, robots, strict=True)):
+        j = rows.get(rid, -1)
+        if j >= 0:
+            ignore[i, j] = True
+        ignore[i, -1] = not it.avoid_ball
+        goals[i] = it.target
+        gvel[i] = it.target_vel
+    res = plan_arrays(np.ascontiguousarray(poses, float), goals, gvel, obs, vel, rad,
+                      np.asarray(radii, float), ignore, (sit.hx, sit.hy), params, escape)
+    return [(res.target[i], res.target_twist[i]) for i in range(r)]
