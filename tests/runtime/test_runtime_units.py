@@ -184,3 +184,34 @@ def test_refbox_resync_rebuilds_the_game_state_for_a_late_station() -> None:
     assert (state.us.goals, state.them.goals) == (1, 2)
     assert state.set_piece is not None and state.set_piece.value == "THROWIN" and state.ours
     assert state.phase.value == "first_half"
+
+
+def test_station_game_state_from_refbox_commands() -> None:
+    from omnisoccer.net.messages import WorldModel
+    from omnisoccer.net.refbox_protocol import Command, RefBoxCommand, apply_command
+    from omnisoccer.runtime.simulator_service import TEAM_ADDRESSES
+    from omnisoccer.runtime.station_service import StationService, StationSettings
+
+    svc = StationService(StationSettings(team=1), generate_keys().team[1], EventLog("st"))
+    away, home = TEAM_ADDRESSES[1], TEAM_ADDRESSES[0]
+
+    def send(cmd: Command, target: str = "") -> None:
+        svc.refbox.state = apply_command(svc.refbox.state, RefBoxCommand(cmd, target), away)
+
+    send(Command.FIRST_HALF)
+    send(Command.KICKOFF, home)
+    g = svc.game_state(1.0)
+    assert (g.command, g.target_team, g.phase, g.command_t) == ("KICKOFF", 0, "first_half", 1.0)
+    assert list(g.ball_pos_fcs) == [0.0, 0.0]
+    send(Command.START)
+    assert svc.game_state(7.0).command == "START" and svc.game_state(7.5).command_t == 7.0
+    send(Command.GOAL, away)
+    send(Command.STOP)
+    send(Command.THROWIN, away)
+    svc.station.world = WorldModel(team=1, t=9.0, ball_pos_fcs=np.array([2.0, 3.9]),
+                                   ball_confidence=0.9)  # fmt: skip
+    g = svc.game_state(9.0)
+    assert (g.command, g.target_team, g.score_home, g.score_away) == ("THROWIN", 1, 0, 1)
+    assert list(g.ball_pos_fcs) == [2.0, 3.9]  # the placed ball, as the team sees it
+    ws = svc._world_state()
+    assert ws is not None and ws.to_json()["type"] == "worldstate"

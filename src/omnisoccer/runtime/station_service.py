@@ -33,6 +33,7 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.channel import team_channel
 from omnisoccer.net.links import STATION_ID, StationLink
 from omnisoccer.net.messages import (
+    Assignment,
     BallSighting,
     GameState,
     Observation,
@@ -203,14 +204,15 @@ class StationService:
         self._roles: dict[int, str] = {}
         self._alive: list[int] = []
         self.foreign = 0  # observations of robots not in the team
+        self._assignments: list[Assignment] = []
 
     # ------------------------------------------------------------ RefBox
     def _world_state(self):
         world = self.station.world
         if world is None:
             return None
-        targets = {a.robot: a.target_fcs for a in getattr(self, "_assignments", ())}
-        intentions = {a.robot: a.behaviour for a in getattr(self, "_assignments", ())}
+        targets = {a.robot: a.target_fcs for a in self._assignments}
+        intentions = {a.robot: a.behaviour for a in self._assignments}
         age_ms = max(0.0, (self.clock.now() - world.t) * 1000.0)
         return world_state_from_model(
             world, TEAM_NAMES[self.settings.team], world.play_state,
