@@ -10,7 +10,8 @@ cycle by :meth:`StationFusion.step`:
    ignored), inside the field (plus a margin), and confident enough; a robot with a poor pose
    has its sightings' sigma grown by ``1 / sqrt(pose_confidence)``.
 3. ``_fuse_ball``: all admissible ball sightings, in time order, into one constant-velocity
-   Kalman filter with a 3-sigma gate and a speed limit (the filter is the low-pass).
+   Kalman filter with a 3-sigma gate and a speed limit (the filter is the low-pass); each
+   robot's reported sigma is scaled by its own innovation statistics (``_calibrated_sigma``).
 4. ``_track_obstacles``: each robot's obstacle sightings, in one assignment (Hungarian)
    against the other teammates' reported poses and the opponent tracks: those taken by a
    teammate are dropped, the rest update tracks or start new ones (robot by robot, so
@@ -54,6 +55,9 @@ class FusionParams:
         exclusion_radius: opponent tracks this close to a teammate are dropped (m).
         owner_distance: a robot whose centre is this close to the ball owns it (m).
         robots_per_team: opponents to expect at most.
+        noise_alpha: weight of each sample in a robot's ball-noise calibration, 0 to disable.
+        noise_min_samples: gated sightings before a robot's calibration is used.
+        noise_floor: smallest calibrated ball sigma (m).
         ball: ball filter parameters.
         tracks: opponent tracker parameters.
     """
@@ -71,6 +75,9 @@ class FusionParams:
     exclusion_radius: float = 0.35
     owner_distance: float = 0.5
     robots_per_team: int = 4
+    noise_alpha: float = 0.05
+    noise_min_samples: int = 15
+    noise_floor: float = 0.005
     ball: CvParams = BALL_PARAMS
     tracks: TrackParams = field(default_factory=TrackParams)
 
@@ -108,6 +115,7 @@ class StationFusion:
         self.opponents = ObstacleTracker(params.tracks)
         self.mates: dict[int, _Mate] = {}
         self._pending: list[Observation] = []
+        self._noise: dict[int, tuple[float, int]] = {}  # robot -> (sigma scale^2, samples)
         self.t = -math.inf
 
     def add(self, obs: Observation) -> None:
@@ -134,8 +142,9 @@ class StationFusion:
             self._track_obstacles(obs)
         self._exclude_teammates(t)
         self.opponents.prune(t)
-        if self.ball.age(t) <= self.params.ball_timeout:  # a lost ball stays where last seen
-            self.ball.predict(t)
+        # The filters stay at their last measurement's time: observations still in flight
+        # (camera latency) are older than t and must not arrive "out of sequence". The model
+        # is extrapolated to t only for output (world()).
         return self.world(t)
 
     # ------------------------------------------------------------ output
@@ -203,7 +212,34 @@ class StationFusion:
         if best is None:
             return
         z = (float(best.pos_fcs[0]), float(best.pos_fcs[1]))
-        self.ball.update(obs.t, z, best.sigma * self._sigma_scale(obs), source="fused")
+        sigma = best.sigma * self._sigma_scale(obs)
+        if p.noise_alpha > 0:
+            sigma = self._calibrated_sigma(obs.robot, obs.t, z, sigma)
+        self.ball.update(obs.t, z, sigma, source="fused")
+
+    def _calibrated_sigma(self, robot: int, t: float, z: tuple[float, float],
+                          sigma: float) -> float:
+        """Scale a robot's reported sigma by how well its past sightings agreed with the
+        fused ball: ``k^2 = EWMA(max(e^2 / 2 - P, 0) / sigma^2)`` over gated innovations
+        ``e`` (innovation-based noise estimation). Distance still orders one robot's
+        sightings; the scale corrects robots whose errors are not what they report (e.g. a
+        goalkeeper standing still sees a far ball better than CAMBADA's sigma(d) says)."""
+        b, p = self.ball, self.params
+        if not b.initialised or t < (b.t or t):
+            return sigma
+        dt = t - b.t
+        q = b.params.accel_sigma ** 2
+        p00 = b.p00 + 2 * dt * b.p01 + dt * dt * b.p11 + q * dt ** 3 / 3
+        px, py = b.position_at(t)
+        e2 = 0.5 * ((z[0] - px) ** 2 + (z[1] - py) ** 2)
+        k2, n = self._noise.get(robot, (1.0, 0))
+        if 2 * e2 <= b.params.gate * (p00 + sigma * sigma):
+            k2 = (1 - p.noise_alpha) * k2 + p.noise_alpha * max(e2 - p00, 0.0) / (sigma * sigma)
+            n += 1
+        self._noise[robot] = (k2, n)
+        if n < p.noise_min_samples:
+            return sigma
+        return max(sigma * math.sqrt(min(max(k2, 1e-4), 4.0)), p.noise_floor)
 
     def _track_obstacles(self, obs: Observation) -> None:
         """The observer's admissible obstacle sightings, assigned jointly to the other
