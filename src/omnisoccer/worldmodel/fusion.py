@@ -58,6 +58,8 @@ class FusionParams:
         noise_alpha: weight of each sample in a robot's ball-noise calibration, 0 to disable.
         noise_min_samples: gated sightings before a robot's calibration is used.
         noise_floor: smallest calibrated ball sigma (m).
+        extrapolate_min_speed: a ball slower than this (m/s) is reported where it was last
+            measured, a faster one moved on by its low-passed velocity to the output time.
         ball: ball filter parameters.
         tracks: opponent tracker parameters.
     """
@@ -78,6 +80,7 @@ class FusionParams:
     noise_alpha: float = 0.05
     noise_min_samples: int = 15
     noise_floor: float = 0.005
+    extrapolate_min_speed: float = 0.3
     ball: CvParams = BALL_PARAMS
     tracks: TrackParams = field(default_factory=TrackParams)
 
@@ -154,7 +157,7 @@ class StationFusion:
         mates = self.teammates(t)
         opps = self.opponents.objects(t)
         if self.ball.initialised and self.ball.age(t) <= p.ball_timeout:
-            bpos = np.array(self.ball.position_at(t))
+            bpos = np.array(self.ball.extrapolate(t, p.extrapolate_min_speed))
             bvel = np.array(self.ball.vel_smooth)
             bconf = math.exp(-max(0.0, self.ball.age(t)) / p.ball_tau)
             bsig = self.ball.sigma

@@ -179,6 +179,16 @@ class BallTracker:
         self._keep("post")
         return True
 
+    def extrapolate(self, t: float, min_speed: float = 0.0) -> tuple[float, float]:
+        """Position (m) to report at ``t``: moved on by the low-passed velocity, or not at all
+        when that is slower than ``min_speed`` (m/s) — a resting ball's velocity estimate is
+        noise, and extrapolating it over the camera latency only adds error."""
+        dt = 0.0 if self.t is None else max(0.0, t - self.t)
+        vx, vy = self.vel_smooth
+        if math.hypot(vx, vy) < min_speed:
+            return self.pos[0], self.pos[1]
+        return self.pos[0] + dt * vx, self.pos[1] + dt * vy
+
     def position_at(self, t: float) -> tuple[float, float]:
         """Predicted position (m) at ``t`` without changing the filter."""
         dt = 0.0 if self.t is None else max(0.0, t - self.t)

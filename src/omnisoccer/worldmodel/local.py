@@ -109,7 +109,7 @@ class LocalWorldModel:
             assert w is not None
             if own_ball:
                 b = self._own.ball
-                pos = np.array(b.position_at(t))
+                pos = np.array(b.extrapolate(t, self._own.params.extrapolate_min_speed))
                 mates = w.teammates
                 owner = ball_owner(pos, mates, w.opponents, self.team,
                                    self._own.params.owner_distance)
