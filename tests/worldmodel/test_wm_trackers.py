@@ -109,6 +109,20 @@ def test_observation_from_detections_frames():
     assert obs.balls[0].sigma > cambada_sigma(1.0)
 
 
+def test_observation_pose_moved_back_to_capture_time():
+    """A frame captured at t = 1.0 and placed with the pose of t = 1.04: the robot drove
+    +x at 2 m/s and turned at 2 rad/s meanwhile."""
+    det = Detections(t=1.0, balls=(BallDetection(bearing=0.0, distance=3.0),))
+    vel = (2.0, 0.0, 2.0)
+    now = observation_from_detections(0, 0, det, [0.08, 0.0, 0.08], np.eye(3) * 1e-4,
+                                      velocity_fcs=vel)
+    fixed = observation_from_detections(0, 0, det, [0.08, 0.0, 0.08], np.eye(3) * 1e-4,
+                                        velocity_fcs=vel, pose_t=1.04)
+    assert np.allclose(fixed.balls[0].pos_fcs, [3.0, 0.0], atol=1e-9)  # where it really was
+    assert np.hypot(*(now.balls[0].pos_fcs - [3.0, 0.0])) > 0.24  # 8 cm along, 24 cm across
+    assert np.allclose(fixed.pose_fcs, [0.0, 0.0, 0.0], atol=1e-9)
+
+
 def _world(t: float, ball=(1.0, 0.0)) -> WorldModel:
     return WorldModel(team=0, t=t, ball_pos_fcs=np.array(ball), ball_confidence=1.0,
                       ball_sigma=0.05, source="fused")

@@ -41,6 +41,7 @@ def observation_from_detections(
     ball_engaged: int = -1,
     kicker_ready: tuple[bool, ...] = (),
     team_colours: tuple[str, str] = ("cyan", "magenta"),
+    pose_t: float | None = None,
 ) -> Observation:
     """Build the message a robot sends for one camera frame.
 
@@ -56,11 +57,19 @@ def observation_from_detections(
         kicker_ready: per kicker, charged.
         team_colours: marker colour of team 0 and team 1, to turn an obstacle's ``team``
             colour into a team index.
+        pose_t: time (s) ``pose_fcs`` refers to, if not the frame's capture time: the pose is
+            moved back by ``velocity_fcs`` to ``detections.t`` before the detections are
+            placed with it. A frame delivered 40 ms late to a robot driving 2 m/s and turning
+            2 rad/s is otherwise misplaced by 8 cm plus 8 cm per metre of distance.
 
     Returns:
         The :class:`Observation`, sightings in FCS with their sigmas.
     """
-    pose = np.asarray(pose_fcs, float)
+    pose = np.array(pose_fcs, dtype=float)
+    if pose_t is not None and pose_t != detections.t:
+        lag = pose_t - detections.t
+        pose = pose - np.asarray(velocity_fcs, float) * lag  # the pose at capture time
+        pose[2] = math.remainder(pose[2], 2 * math.pi)
     c, s = math.cos(pose[2]), math.sin(pose[2])
     x0, y0 = float(pose[0]), float(pose[1])
 
