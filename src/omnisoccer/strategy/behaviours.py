@@ -90,10 +90,18 @@ def _pose(x: float, y: float, th: float) -> NDArray[np.float64]:
     return np.array([x, y, th])
 
 
+# While waiting, a robot turns only once no kicker is within this of the ball (rad). A robot
+# with no head direction then hardly turns at all: omni3's kickers are never more than 60 deg
+# from the ball, a one-head robot's may be 180 deg (the paper's 2 vs 5 rotations per minute).
+FACE_TOLERANCE = math.radians(40.0)
+
+
 def face_ball(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout) -> float:
-    """Heading (rad) that points the nearest kicker at the ball."""
+    """Heading (rad) to hold while waiting at ``pose``: the current one while a kicker is within
+    :data:`FACE_TOLERANCE` of the ball, else the one that points the nearest kicker at it."""
     bearing = math.atan2(sit.ball[1] - pose[1], sit.ball[0] - pose[0])
-    return kl.select(float(pose[2]), bearing).heading
+    choice = kl.select(float(pose[2]), bearing)
+    return float(pose[2]) if abs(choice.rotation) <= FACE_TOLERANCE else choice.heading
 
 
 def goal_aim(sit: Situation) -> NDArray[np.float64]:
@@ -320,7 +328,8 @@ def take_position(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
                   args: BehaviourArgs) -> Intent:
     """Go to ``args.target``'s position facing the ball with the nearest kicker."""
     t = pose if args.target is None else args.target
-    return Intent(_pose(float(t[0]), float(t[1]), face_ball(sit, t, kl)), avoid_ball=True,
+    at = np.array([float(t[0]), float(t[1]), float(pose[2])])  # there, with today's heading
+    return Intent(_pose(at[0], at[1], face_ball(sit, at, kl)), avoid_ball=True,
                   aim=sit.ball.copy())
 
 

@@ -1,0 +1,71 @@
+"""Reduced forms of every experiment, their figures asserted inside stated bands.
+
+The full-size runs are `omnisoccer experiment NAME` (and `pytest -m slow`)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from omnisoccer.experiments import localization, odometry, rotation, team, worldmodel
+from omnisoccer.experiments.report import build_report
+from omnisoccer.experiments.runner import play, run_jobs, write_result
+
+
+@pytest.fixture(scope="module")
+def matches():
+    """One round of every pairing of the three robot types, one minute each."""
+    return run_jobs(play, rotation.jobs(seeds=1, minutes=1.0), "matches", workers=1)
+
+
+def test_rotation_three_heads_turn_less(matches, tmp_path):
+    figures = rotation.summarise(matches)
+    rpm = figures["rotations_per_minute"]
+    assert set(rpm) == {"diff2", "omni3-onehead", "omni3"}
+    assert figures["ratio_three_head_to_one_head"] <= 0.6  # full size: <= 0.5 (paper 0.4)
+    assert rpm["diff2"] > rpm["omni3-onehead"]
+    rotation.plot(figures, tmp_path / "rotation.png")
+    assert (tmp_path / "rotation.png").stat().st_size > 10_000
+
+
+def test_team_summary_counts_every_pairing(matches):
+    figures = team.summarise(matches)
+    assert sum(p["n"] for p in figures["pairings"].values()) == len(matches) == 3
+    for p in figures["pairings"].values():
+        assert p["wins"] + p["draws"] + p["losses"] == p["n"]
+
+
+def test_worldmodel_fused_beats_single(matches):
+    figures = worldmodel.summarise(matches)
+    b = figures["ball_error_m"]
+    assert b["fused_median"] < b["best_single_median"]
+    assert 0.005 < b["fused_median"] < 0.3  # m
+
+
+def test_odometry_free_wheels_and_direct_method_win():
+    r = odometry.drive(odometry.OdometryJob(seed=0, seconds=10.0))
+    f = r["final"]
+    assert r["slip_share"] > 0.05  # the course really slips
+    assert f["drive_direct"]["position_error_m"] > 3 * f["free_direct"]["position_error_m"]
+    assert f["free_direct"]["heading_error_deg"] < f["free_differential"]["heading_error_deg"]
+    assert f["free_direct"]["drift_percent_of_distance"] < 0.5
+
+
+def test_localization_course_figures():
+    r = localization.course(localization.CourseJob("persia2003", seed=0, seconds=8.0))
+    figures = localization.summarise([r])["persia2003"]
+    assert figures["fused"]["rmse_m"] < 0.1
+    assert figures["fused"]["rmse_m"] < figures["odometry_drive"]["rmse_m"]
+    assert np.isfinite(figures["relocalization_s"]) and figures["relocalization_s"] < 4.0
+
+
+def test_report_gathers_every_experiment(matches, tmp_path):
+    write_result(tmp_path, "rotation", rotation.summarise(matches))
+    write_result(tmp_path, "team", team.summarise(matches))
+    rotation.plot(rotation.summarise(matches), tmp_path / "rotation.png")
+    md, page = build_report(tmp_path)
+    text = md.read_text()
+    assert "Rotations per minute" in text and "Team strength" in text
+    assert "![Rotations per minute (paper figure 5)](rotation.png)" in text
+    assert '<img src="rotation.png"' in page.read_text()
+    assert json.loads((tmp_path / "rotation.json").read_text())["matches"] == 3
