@@ -1,8 +1,9 @@
 """Running one service as a process: signal handling, the event log, exit codes.
 
 SIGINT and SIGTERM set the service's stop event (never a ``KeyboardInterrupt`` half-way
-through a tick); the service finishes its loop, closes its sockets, writes a ``stopped``
-event with its counts and the process exits with code 0. A service that fails prints its
+through a tick; once stopping, further ones are ignored); the service finishes its loop,
+closes its sockets, writes a ``stopped`` event with its counts and the process exits with
+code 0. A service that fails prints its
 traceback to stderr and exits with 1. A bad setting or a missing key exits with 2 and one line
 on stderr that names it.
 """
@@ -38,7 +39,15 @@ def serve(proc: str, make: Callable[[EventLog], Callable[[asyncio.Event], Awaita
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, stop.set)
-        return await run(stop)
+        try:
+            return await run(stop)
+        finally:
+            # A second SIGINT (the terminal's and ``up``'s forwarded one) may still arrive
+            # while we shut down; once the loop is gone it would be a KeyboardInterrupt (and
+            # exit code 130), so from here on both signals are ignored.
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                loop.remove_signal_handler(sig)
+                signal.signal(sig, signal.SIG_IGN)
 
     profile_dir = os.environ.get(PROFILE_ENV, "")
     try:
