@@ -38,10 +38,12 @@ def test_localization_and_fusion_in_play(half_minute):
     assert out["localization_rmse_m"] < 0.25
     be = out["ball_error_m"]
     assert be["fused"] is not None and be["best_single"] is not None
-    # The fast detection model is calibrated on the synthetic pipeline, whose errors are well
-    # under real cameras' (a few cm): here fusion matches the best robot rather than beating
-    # it; the 0.8x of issue 5 is shown on CAMBADA-noise observations in tests/worldmodel.
+    # The fast detection model is calibrated on the synthetic pipeline, whose errors are far
+    # under real cameras': here fusion beats the typical robot and matches the best one; the
+    # 0.8x of issue 5 is shown on CAMBADA-noise observations in tests/worldmodel.
+    singles = [v for v in out["ball_error_single_m"] if v is not None]
     assert be["fused"] < 0.05 and be["fused"] < 1.5 * be["best_single"]
+    assert be["fused"] < np.median(singles)
     assert out["opponents_right_fraction"] > 0.6
 
 

@@ -123,9 +123,12 @@ class RobotAgent:
         if not est.lost:
             # With the pose known, a "ball" outside the field is an orange shirt in the crowd.
             det = reject_outside_field(det, est.pose, self.field)
+        # The estimate is at est.t, the frame was captured earlier: sightings are placed with
+        # the pose moved back to the capture time.
         obs = observation_from_detections(
             self.robot, self.team, det, est.pose, est.cov, est.confidence,
             self.twist.twist_fcs, self.ball_in_mouth, self.kicker_ready, TEAM_MARKERS,
+            pose_t=est.t,
         )  # fmt: skip
         self.local.observe(obs)
         return obs

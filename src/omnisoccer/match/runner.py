@@ -173,7 +173,7 @@ class Match:
             c0 = time.perf_counter()
             world = st.fuse(t)
             c1 = time.perf_counter()
-            assignments = st.decide(world, game)
+            world, assignments = st.decide(world, game)
             self.timing["world_model"] += c1 - c0
             self.timing["ai"] += time.perf_counter() - c1
             for agent in self.agents:
@@ -185,6 +185,11 @@ class Match:
                 self.stats.ball_fused_err.append(
                     float(np.hypot(*(world.ball_pos_fcs - truth.ball_pos[:2])))
                 )
+            for i, agent in enumerate(self.agents):
+                own = agent.local.own_ball(t) if agent.team == team else None
+                if own is not None:  # what this robot alone would believe now
+                    err = float(np.hypot(*(np.asarray(own) - truth.ball_pos[:2])))
+                    self.stats.ball_single_err[i].append(err)
             opp = [o.pos_fcs for o in world.opponents if o.confidence > 0.3]
             true_opp = truth.robot_poses[self.sim.team_of != team, :2]
             self.stats.opponents_right.append(len(opp) == len(true_opp))
@@ -198,13 +203,6 @@ class Match:
             self.stats.loc_err_placed.append(err)
         else:
             self.stats.loc_err[i].append(err)
-        if obs is not None and obs.balls:
-            # The sighting was made at capture time; the ball has moved since by its velocity.
-            lag = truth.t - det.t
-            ball_then = truth.ball_pos[:2] - truth.ball_vel[:2] * lag
-            self.stats.ball_single_err[i].append(
-                float(np.hypot(*(obs.balls[0].pos_fcs - ball_then)))
-            )
         if obs is not None:
             team = self.sim.team_of[i]
             seen = [o.pos_fcs for o in obs.obstacles if o.team == 1 - team]

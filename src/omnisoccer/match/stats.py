@@ -8,8 +8,9 @@ Shots: kicks that hit the ball and send it towards the opponent goal's mouth (+-
 Localization error: each robot's estimate against truth at every camera frame; frames within
 ``PLACEMENT_GRACE_S`` of the referee carrying the robot (a kidnapping as far as its odometry
 knows) are counted apart, in ``localization_rmse_all_m`` only.
-Ball error: the fused model against truth at every station cycle, and each robot's own
-sightings against truth at their capture time (``best_single`` is the best robot's median).
+Ball error: at every station cycle, the fused model against truth, and each robot's own ball
+filter (its own sightings only, predicted to the same time) against truth; ``best_single`` is
+the best robot's median.
 Opponent error: each fused opponent, and each opponent a robot sees itself, against the nearest
 true opponent.
 """

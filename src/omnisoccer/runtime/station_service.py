@@ -151,7 +151,7 @@ class RuntimeStation(GroundStation):
             self.brain.roles = RoleEngine(self.brain.roles.params)
             self.role_resets += 1
         self._present = present
-        return self.world, self.brain.decide(self.world, game)
+        return self.decide(self.world, game)
 
 
 def warm_up_station(s: StationSettings) -> int:

@@ -7,6 +7,7 @@ the AI Core and the Role Engine, and send the model and the assignments back.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 
 from omnisoccer.core.config import RobotConfig
@@ -56,11 +57,13 @@ class GroundStation:
         self.world = self.fusion.step(t, roles=self.brain.role_of)
         return self.world
 
-    def decide(self, world: WorldModel, game: GameState) -> list[Assignment]:
-        """AI Core and Role Engine: an assignment per robot."""
-        return self.brain.decide(world, game)
+    def decide(self, world: WorldModel, game: GameState) -> tuple[WorldModel, list[Assignment]]:
+        """AI Core and Role Engine: an assignment per robot, and the model to send back
+        (with the play state the AI Core chose)."""
+        assignments = self.brain.decide(world, game)
+        self.world = dataclasses.replace(world, play_state=self.brain.play_state)
+        return self.world, assignments
 
     def cycle(self, t: float, game: GameState) -> tuple[WorldModel, list[Assignment]]:
         """One 30 Hz cycle: :meth:`fuse` then :meth:`decide`."""
-        world = self.fuse(t)
-        return world, self.decide(world, game)
+        return self.decide(self.fuse(t), game)

@@ -96,6 +96,14 @@ class LocalWorldModel:
         f._track_obstacles(obs)
         f.opponents.prune(obs.t)
 
+    def own_ball(self, t: float) -> tuple[float, float] | None:
+        """Where this robot's own sightings alone put the ball at ``t`` (s), or None if it has
+        not seen it within ``own_ball_fresh`` (for scoring the fusion against one robot)."""
+        b = self._own.ball
+        if not (b.initialised and b.source == "own" and t - self._own_ball_t <= 1.0):
+            return None
+        return b.position_at(t)
+
     def is_stale(self, t: float) -> bool:
         """Whether the fused model is missing or older than ``stale_after`` at ``t`` (s)."""
         return self.fused is None or t - self.fused.t > self.params.stale_after
