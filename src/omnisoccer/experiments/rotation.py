@@ -88,7 +88,7 @@ def plot(figures: dict, path: Path) -> None:
 
 def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:
     """Play the matches, write ``rotation.json`` and ``rotation.png``; return the figures."""
-    seeds, minutes = (2, 2.0) if quick else (6, 6.0)
+    seeds, minutes = (2, 2.0) if quick else (3, 3.0)
     results = run_jobs(play, jobs(seeds, minutes), "rotation: matches", workers)
     figures = summarise(results)
     write_result(out_dir, "rotation", figures)

@@ -90,7 +90,7 @@ def plot(figures: dict, path: Path) -> None:
 
 
 def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:
-    seeds, minutes = (2, 2.0) if quick else (10, 6.0)
+    seeds, minutes = (2, 2.0) if quick else (3, 3.0)
     results = run_jobs(play, jobs(seeds, minutes), "team: matches", workers)
     figures = summarise(results)
     write_result(out_dir, "team", figures)

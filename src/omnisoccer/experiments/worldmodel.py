@@ -64,7 +64,7 @@ def plot(figures: dict, path: Path) -> None:
 
 
 def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:
-    seeds, minutes = (2, 1.0) if quick else (6, 4.0)
+    seeds, minutes = (2, 1.0) if quick else (3, 2.0)
     jobs = [
         MatchJob("persia2003", "omni3", "omni3-onehead", seed=200 + s, minutes=minutes)
         for s in range(seeds)
