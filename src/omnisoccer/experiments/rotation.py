@@ -13,20 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from omnisoccer.experiments.runner import MatchJob, play, run_jobs, write_result
+from omnisoccer.experiments.runner import MatchJob, play, round_robin, run_jobs, write_result
 
 TYPES = ("diff2", "omni3-onehead", "omni3")
 PAPER_RPM = {"omni3-onehead": 5.0, "omni3": 2.0}  # the paper's measurement
 
 
 def jobs(seeds: int, minutes: float, field: str = "persia2003") -> list[MatchJob]:
-    """Every pairing of :data:`TYPES`, each side home once, over ``seeds`` seeds."""
-    out = []
-    for s in range(seeds):
-        for a, b in combinations(TYPES, 2):
-            home, away = (a, b) if s % 2 == 0 else (b, a)
-            out.append(MatchJob(field, home, away, seed=s, minutes=minutes))
-    return out
+    """Every pairing of :data:`TYPES` over ``seeds`` seeds (sides swapped every other seed)."""
+    return round_robin(combinations(TYPES, 2), seeds, minutes, field=field)
 
 
 def summarise(results: list[dict]) -> dict:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -28,6 +28,22 @@ class MatchJob:
     away: str
     seed: int
     minutes: float
+
+
+def round_robin(
+    pairings: Iterable[tuple[str, str]],
+    seeds: int,
+    minutes: float,
+    first_seed: int = 0,
+    field: str = "persia2003",
+) -> list[MatchJob]:
+    """Every pairing once per seed, the sides swapped on every other seed."""
+    pairings = list(pairings)
+    return [
+        MatchJob(field, *(pair if s % 2 == 0 else pair[::-1]), seed=first_seed + s, minutes=minutes)
+        for s in range(seeds)
+        for pair in pairings
+    ]
 
 
 def play(job: MatchJob) -> dict:

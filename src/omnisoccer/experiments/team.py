@@ -14,7 +14,7 @@ import numpy as np
 from scipy import stats
 
 from omnisoccer.experiments.rotation import TYPES
-from omnisoccer.experiments.runner import MatchJob, play, run_jobs, write_result
+from omnisoccer.experiments.runner import MatchJob, play, round_robin, run_jobs, write_result
 
 PAIRINGS = tuple(
     combinations(reversed(TYPES), 2)
@@ -22,12 +22,8 @@ PAIRINGS = tuple(
 
 
 def jobs(seeds: int, minutes: float, field: str = "persia2003") -> list[MatchJob]:
-    out = []
-    for s in range(seeds):
-        for a, b in PAIRINGS:
-            home, away = (a, b) if s % 2 == 0 else (b, a)
-            out.append(MatchJob(field, home, away, seed=100 + s, minutes=minutes))
-    return out
+    """Every pairing over ``seeds`` seeds from 100 (not the rotation experiment's matches)."""
+    return round_robin(PAIRINGS, seeds, minutes, first_seed=100, field=field)
 
 
 def summarise(results: list[dict]) -> dict:
