@@ -98,19 +98,25 @@ async def _robot(port: int, n: int, warmup: int) -> tuple[list[float], int]:
     return rtts, lost
 
 
-def bench_latency(n: int) -> dict:
+def _round_trips(station_main, robot, n: int, warmup: int, start_timeout: float):
+    """Start ``station_main`` in a spawned process, run ``robot(port, n, warmup)`` against it,
+    and return its ``(rtts, lost)``; the station process is always reaped."""
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
-    proc = ctx.Process(target=_station_main, args=(q,), daemon=True)
+    proc = ctx.Process(target=station_main, args=(q,), daemon=True)
     proc.start()
     try:
-        port = q.get(timeout=30.0)
-        rtts, lost = asyncio.run(_robot(port, n, warmup=50))
+        port = q.get(timeout=start_timeout)
+        return asyncio.run(robot(port, n, warmup=warmup))
     finally:
         proc.join(timeout=5.0)
         if proc.is_alive():
             proc.terminate()
             proc.join()
+
+
+def bench_latency(n: int) -> dict:
+    rtts, lost = _round_trips(_station_main, _robot, n, warmup=50, start_timeout=30.0)
     a = np.array(rtts)
     return {
         "latency_ms_p50": round(float(np.percentile(a, 50)), 3),
@@ -184,18 +190,7 @@ async def _robot_cycle(port: int, n: int, warmup: int) -> tuple[list[float], int
 def bench_latency_station(n: int) -> dict:
     """Observation -> assignment through a station process that runs a full cycle (fusion, AI
     Core, Role Engine; persia2003, 4 robots) for every observation it receives."""
-    ctx = mp.get_context("spawn")
-    q = ctx.Queue()
-    proc = ctx.Process(target=_station_cycle_main, args=(q,), daemon=True)
-    proc.start()
-    try:
-        port = q.get(timeout=60.0)
-        rtts, lost = asyncio.run(_robot_cycle(port, n, warmup=30))
-    finally:
-        proc.join(timeout=5.0)
-        if proc.is_alive():
-            proc.terminate()
-            proc.join()
+    rtts, lost = _round_trips(_station_cycle_main, _robot_cycle, n, warmup=30, start_timeout=60.0)
     a = np.array(rtts)
     return {
         "latency_station_ms_p50": round(float(np.percentile(a, 50)), 3),
