@@ -62,7 +62,10 @@ def _drill(minutes: float, speed: float, robot_at: float, station_at: float, dow
 
 
 def test_up_drill_over_faulty_udp_to_the_end(tmp_path) -> None:
-    _drill(0.5, 0.5, 6.0, 18.0, 4.0, tmp_path, min_goals=0)
+    # Paced at 0.35x: with the rest of the suite on the other core the processes must keep up
+    # with simulation time, or the measured reaction times grow with the lag (1.2 s seen at 0.5x
+    # under overload).
+    _drill(0.5, 0.35, 6.0, 18.0, 4.0, tmp_path, min_goals=0)
 
 
 @pytest.mark.slow
