@@ -77,15 +77,21 @@ def _station_main(port_q: mp.Queue) -> None:
     asyncio.run(serve())
 
 
-async def _robot(port: int, n: int, warmup: int) -> tuple[list[float], int]:
+async def _trips(port: int, n: int, warmup: int, make_obs) -> tuple[list[float], int]:
+    """Send ``make_obs(i, rng)`` to the station ``n + warmup`` times, each time waiting for the
+    Assignment it answers with; returns the round trips after the warm-up (ms) and the losses."""
     ep = await UdpEndpoint.open(make_channel(1))
     rng = np.random.default_rng(0)
     station = ("127.0.0.1", port)
     rtts, lost = [], 0
     for i in range(n + warmup):
+        obs = make_obs(i, rng)
         t0 = time.perf_counter()
-        ep.send(observation(1, t0, rng), station)
-        r = await ep.recv(timeout=1.0)
+        ep.send(obs, station)
+        while True:
+            r = await ep.recv(timeout=1.0)
+            if r is None or isinstance(r.msg, m.Assignment):
+                break
         dt = time.perf_counter() - t0
         if r is None:
             lost += 1
@@ -96,6 +102,10 @@ async def _robot(port: int, n: int, warmup: int) -> tuple[list[float], int]:
     await asyncio.sleep(0.05)
     ep.close()
     return rtts, lost
+
+
+async def _robot(port: int, n: int, warmup: int) -> tuple[list[float], int]:
+    return await _trips(port, n, warmup, lambda i, rng: observation(1, time.perf_counter(), rng))
 
 
 def _round_trips(station_main, robot, n: int, warmup: int, start_timeout: float):
@@ -157,34 +167,16 @@ def _station_cycle_main(port_q: mp.Queue) -> None:
     asyncio.run(serve())
 
 
+def _cycle_observation(i: int, rng: np.random.Generator) -> m.Observation:
+    """Robot ``i % 4``'s observation at 30 Hz simulation time, as the station cycle wants it."""
+    t_sim = i / 30.0
+    obs = observation(i % 4, t_sim, rng)
+    return m.Observation(robot=i % 4, team=0, t=t_sim, pose_fcs=np.array([-2.0, 0.5, 0.0]),
+                         balls=obs.balls, obstacles=obs.obstacles)
+
+
 async def _robot_cycle(port: int, n: int, warmup: int) -> tuple[list[float], int]:
-    ep = await UdpEndpoint.open(make_channel(1))
-    rng = np.random.default_rng(0)
-    station = ("127.0.0.1", port)
-    rtts, lost = [], 0
-    for i in range(n + warmup):
-        t_sim = i / 30.0
-        obs = observation(i % 4, t_sim, rng)
-        obs = m.Observation(robot=i % 4, team=0, t=t_sim, pose_fcs=np.array([-2.0, 0.5, 0.0]),
-                            balls=obs.balls, obstacles=obs.obstacles)  # fmt: skip
-        t0 = time.perf_counter()
-        ep.send(obs, station)
-        got = None
-        while True:
-            r = await ep.recv(timeout=1.0)
-            if r is None or isinstance(r.msg, m.Assignment):
-                got = r
-                break
-        dt = time.perf_counter() - t0
-        if got is None:
-            lost += 1
-            continue
-        if i >= warmup:
-            rtts.append(dt * 1e3)
-    ep.send(m.Heartbeat(sender=1, team=0, t=0.0, seq=0, status="stop"), station)
-    await asyncio.sleep(0.05)
-    ep.close()
-    return rtts, lost
+    return await _trips(port, n, warmup, _cycle_observation)
 
 
 def bench_latency_station(n: int) -> dict:
