@@ -192,3 +192,22 @@ def test_bad_commands_are_rejected_with_a_clear_message():
         sim.apply(0, ActuatorCommand(np.zeros(2)))
     with pytest.raises(ValueError, match="no kicker 5"):
         sim.apply(0, ActuatorCommand(np.zeros(3), kick=5))
+
+
+def test_sensor_frames_equal_the_per_robot_frames():
+    """The vectorised all-robot frames are the per-robot ones (mixed wheel counts: diff2)."""
+    sim = Simulator.from_presets(teams=(("omni3", 2), ("diff2", 2)), seed=3)
+    for i in range(sim.n_robots):
+        sim.apply(i, ActuatorCommand(np.full(int(sim.wheels.n_wheels[i]), 6.0 + i)))
+    for _ in range(40):
+        sim.step_control()
+    frames = sim.sensor_frames()
+    assert [f.robot for f in frames] == list(range(sim.n_robots))
+    for i, f in enumerate(frames):
+        one = sim.sensor_frame(i)
+        assert f.t == one.t and f.ball_in_mouth == one.ball_in_mouth
+        assert np.array_equal(f.drive_ticks, one.drive_ticks) and f.drive_ticks.dtype == np.int64
+        assert np.array_equal(f.free_ticks, one.free_ticks)
+        assert np.array_equal(f.kicker_ready, one.kicker_ready)
+    assert np.abs(frames[0].drive_ticks).max() > 100  # the wheels really turned
+    assert len(frames[0].drive_ticks) == 3 and len(frames[2].drive_ticks) == 2

@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from omnisoccer.vision.colour import cell_index
-from omnisoccer.vision.kernels import blob_stats, classify_samples, white_runs
+from omnisoccer.vision.kernels import (
+    blob_stats,
+    classify_samples,
+    visible_floor_points,
+    white_runs,
+)
 
 
 def test_classify_samples_matches_numpy() -> None:
@@ -108,3 +113,36 @@ def test_goal_edge_matches_numpy(world) -> None:
         got = goal_edge(image, 0, 240, 200, 440, *args, -0.2, side, 0.3, 0.05)
         want = _goal_edge_numpy(image, ys, xs, *args, -0.2, side, 0.3, 0.05)
         assert got == pytest.approx(want, abs=1e-6)  # rad; float32 tables summed in float64
+
+
+def _visible_numpy(pts, pose, r_min, r_max, robots, radius):
+    x, y, th = pose
+    rel = pts - [x, y]
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    near = (d <= r_max) & (d > r_min)
+    rel, d = rel[near], d[near]
+    b = np.arctan2(rel[:, 1], rel[:, 0])
+    rr = robots - [x, y]
+    rd = np.hypot(rr[:, 0], rr[:, 1])
+    half = np.arcsin(np.clip(radius / rd, 0.0, 1.0))
+    diff = np.abs(np.pi - np.mod(np.pi - (b[:, None] - np.arctan2(rr[:, 1], rr[:, 0])), 2 * np.pi))
+    hidden = ((diff < half) & (d[:, None] > rd - radius)).any(axis=1)
+    rel = rel[~hidden]
+    c, s = np.cos(th), np.sin(th)
+    return np.stack([c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1]], axis=1)
+
+
+def test_visible_floor_points_matches_numpy() -> None:
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-6, 6, (3000, 2))
+    for _ in range(20):
+        pose = np.array([*rng.uniform(-4, 4, 2), rng.uniform(-np.pi, np.pi)])
+        robots = rng.uniform(-5, 5, (6, 2))
+        radius = np.full(6, 0.25)
+        got = visible_floor_points(pts, pose, 0.3, 3.5, robots, radius)
+        want = _visible_numpy(pts, pose, 0.3, 3.5, robots, radius)
+        assert got.shape == want.shape and len(got) > 100
+        assert np.allclose(got, want, atol=1e-12)
+    # Robots hide something: fewer points than with an empty field.
+    empty = visible_floor_points(pts, pose, 0.3, 3.5, np.zeros((0, 2)), np.zeros(0))
+    assert len(empty) > len(got)

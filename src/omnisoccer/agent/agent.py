@@ -14,6 +14,7 @@ It sees the robot only through the HAL messages and the team only through the me
 from __future__ import annotations
 
 import dataclasses
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,6 +55,11 @@ class AgentParams:
     )
 
 
+def _finite(ticks: np.ndarray) -> bool:
+    """Whether encoder counts are all finite (integer counts always are: the simulator's)."""
+    return ticks.dtype.kind in "iu" or bool(np.isfinite(ticks).all())
+
+
 class RobotAgent:
     """One robot's software.
 
@@ -87,6 +93,7 @@ class RobotAgent:
             loc_params = dataclasses.replace(loc_params, wheels=wheels, period_s=period)
         self.odometry_every = params.odometry_every
         self._frames = 0
+        self.world_model_seconds = 0.0  # wall time spent on sightings and the local model
         self.localizer = Localizer(field, config, rng, pose=start_pose, params=loc_params)
         self.twist = TwistEstimator(EncoderWheels.from_robot(config, wheels))
         self.local = LocalWorldModel(robot, team)
@@ -108,10 +115,10 @@ class RobotAgent:
             frame, now=frame.t
         ):
             return  # malformed: rejected and counted by localization
-        if np.all(np.isfinite(frame.free_ticks)) and np.all(np.isfinite(frame.drive_ticks)):
+        if _finite(frame.free_ticks) and _finite(frame.drive_ticks):
             self.twist.update(frame, float(self.localizer.estimate().pose[2]))
         self.ball_in_mouth = frame.ball_in_mouth
-        self.kicker_ready = tuple(bool(k) for k in frame.kicker_ready)
+        self.kicker_ready = tuple(np.asarray(frame.kicker_ready, bool).tolist())
 
     def on_detections(self, det: Detections, now: float | None = None) -> Observation | None:
         """A camera frame delivered at ``now`` (s, default: the last sensor frame's time):
@@ -123,6 +130,7 @@ class RobotAgent:
         if not est.lost:
             # With the pose known, a "ball" outside the field is an orange shirt in the crowd.
             det = reject_outside_field(det, est.pose, self.field)
+        t1 = time.perf_counter()
         # The estimate is at est.t, the frame was captured earlier: sightings are placed with
         # the pose moved back to the capture time.
         obs = observation_from_detections(
@@ -131,6 +139,7 @@ class RobotAgent:
             pose_t=est.t,
         )  # fmt: skip
         self.local.observe(obs)
+        self.world_model_seconds += time.perf_counter() - t1
         return obs
 
     def on_world_model(self, world: WorldModel) -> None:

@@ -9,6 +9,8 @@ field frame, and a first-order low-pass with time constant ``tau`` (s) smooths q
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -39,9 +41,13 @@ class TwistEstimator:
             t0, rim0 = self._last
             dt = frame.t - t0
             if dt > 1e-6:
-                tw = self._inverse @ ((rim - rim0) / dt)
-                c, s = np.cos(heading), np.sin(heading)
-                raw = np.array([c * tw[0] - s * tw[1], s * tw[0] + c * tw[1], tw[2]])
-                self.twist_fcs = self.twist_fcs + dt / (self.tau + dt) * (raw - self.twist_fcs)
+                u, v, w = (self._inverse @ ((rim - rim0) / dt)).tolist()
+                c, s = math.cos(heading), math.sin(heading)
+                a = dt / (self.tau + dt)
+                vx, vy, om = self.twist_fcs.tolist()
+                # Scalars, not 3-vectors: this runs per robot per control tick.
+                self.twist_fcs = np.array([
+                    vx + a * (c * u - s * v - vx), vy + a * (s * u + c * v - vy), om + a * (w - om)
+                ])  # fmt: skip
         self._last = (frame.t, rim)
         return self.twist_fcs

@@ -127,11 +127,14 @@ class Match:
         t = sim.t
         game = self.referee.game_state()
         truth = sim.truth()
-        for i, agent in enumerate(self.agents):
-            agent.on_sensor_frame(sim.sensor_frame(i))
+        frames = sim.sensor_frames()
+        t15 = clock()
+        tm["sensing"] += t15 - t1
+        for agent, frame in zip(self.agents, frames, strict=True):
+            agent.on_sensor_frame(frame)
             agent.on_game_state(game)
         t2 = clock()
-        tm["localization"] += t2 - t1
+        tm["localization"] += t2 - t15
         if t >= self._next_camera:
             self._next_camera += 1.0 / self.config.camera_hz
             due = t + self.config.camera_latency_s
@@ -141,14 +144,17 @@ class Match:
                 self._in_flight.append((due, i, self.sensor(scene, self.sensor_rng)))
         t3 = clock()
         tm["sensing"] += t3 - t2
+        wm0 = sum(a.world_model_seconds for a in self.agents)
         while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
             _, i, det = self._in_flight.popleft()
             obs = self.agents[i].on_detections(det, now=t)
-            self._score_observation(i, det, obs)
+            self._score_observation(i, obs, truth)
             if obs is not None:
                 self.stations[int(sim.team_of[i])].on_observation(obs)
         t4 = clock()
-        tm["localization"] += t4 - t3
+        wm = sum(a.world_model_seconds for a in self.agents) - wm0
+        tm["localization"] += t4 - t3 - wm
+        tm["world_model"] += wm
         if t >= self._next_station:
             self._next_station += 1.0 / self.config.station_hz
             self._station_cycle(t, game, truth)
@@ -195,8 +201,7 @@ class Match:
             self.stats.opponents_right.append(len(opp) == len(true_opp))
             self.stats.opp_fused_err += _nearest_errors(np.reshape(opp, (-1, 2)), true_opp)
 
-    def _score_observation(self, i: int, det: Detections, obs) -> None:
-        truth = self.sim.truth()
+    def _score_observation(self, i: int, obs, truth) -> None:
         est = self.agents[i].localizer.estimate().pose
         err = float(np.hypot(*(est[:2] - truth.robot_poses[i, :2])))
         if truth.t - self.sim.placed_at[i] < PLACEMENT_GRACE_S:

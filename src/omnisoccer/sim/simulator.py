@@ -10,6 +10,7 @@ Timing: physics at ``SimConfig.physics_hz`` (600 Hz), commands held for a contro
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -198,7 +199,7 @@ class Simulator:
         """Hold ``command`` for robot ``i`` until the next one; a kick fires at the next step."""
         n = int(self.wheels.n_wheels[i])
         volts = np.asarray(command.voltages, float)
-        if volts.shape != (n,) or not np.all(np.isfinite(volts)):
+        if volts.shape != (n,) or not math.isfinite(volts.sum()):
             raise ValueError(f"robot {i}: voltages must be {n} finite numbers, got {volts!r}")
         self.wheels.voltage[i, :n] = volts
         if command.kick >= 0:
@@ -233,6 +234,27 @@ class Simulator:
             ball_in_mouth=self.ball_in_mouth(i),
         )
 
+    def sensor_frames(self) -> list[SensorFrame]:
+        """Every robot's :meth:`sensor_frame` now, in robot order: one vectorised pass (the same
+        frames and random draws as calling :meth:`sensor_frame` for each robot in turn)."""
+        if self.sim_config.encoder_jitter_s > 0:
+            return [self.sensor_frame(i) for i in range(self.n_robots)]
+        w, t = self.wheels, self.t
+        drive = np.floor(w.wheel_angle * (self._cpr_drive / (2 * np.pi))[:, None])
+        free = np.floor(w.free_angle * (self._cpr_free / (2 * np.pi))[:, None])
+        drive, free = drive.astype(np.int64), free.astype(np.int64)
+        return [
+            SensorFrame(
+                t=t,
+                robot=i,
+                drive_ticks=drive[i, : w.n_wheels[i]],
+                free_ticks=free[i, : w.n_free[i]],
+                kicker_ready=self._kick_ready_at[i] <= t,
+                ball_in_mouth=self.ball_in_mouth(i),
+            )
+            for i in range(self.n_robots)
+        ]
+
     def _free_wheel_rates(self, i: int) -> NDArray[np.float64]:
         w = self.wheels
         f = int(w.n_free[i])
@@ -247,15 +269,16 @@ class Simulator:
 
     def ball_in_mouth(self, i: int) -> int:
         """Index of robot ``i``'s kicker whose mouth holds the ball, or -1."""
-        a = self._qadr[i]
-        x, y, th = self._qpos[a : a + 3]
-        b = self._qpos[self._ball_q : self._ball_q + 2]
+        a, q = int(self._qadr[i]), self._ball_q
+        x, y, th = self._qpos[a : a + 3].tolist()
+        bx, by = self._qpos[q : q + 2].tolist()
         k = self.kickers[i]
         reach = k.body_radius + self.ball_radius + k.mouth_depth + k.mouth_width
-        if (b[0] - x) ** 2 + (b[1] - y) ** 2 > reach * reach:  # far away: the usual case
+        dx, dy = bx - x, by - y
+        if dx * dx + dy * dy > reach * reach:  # far away: the usual case
             return -1
-        c, s = np.cos(th), np.sin(th)
-        rel = np.array([c * (b[0] - x) + s * (b[1] - y), -s * (b[0] - x) + c * (b[1] - y)])
+        c, s = math.cos(th), math.sin(th)
+        rel = np.array([c * dx + s * dy, -s * dx + c * dy])
         return self.kickers[i].ball_in_mouth(rel, self.ball_radius)
 
     # ------------------------------------------------------------ stepping

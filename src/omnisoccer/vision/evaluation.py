@@ -46,24 +46,24 @@ def _wrap(a: NDArray) -> NDArray:
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
-def truth_view(scene: Scene, geometry: FieldGeometry, body_mask_distance: float = 0.3) -> TruthView:
-    """Where everything is, as the robot of ``scene`` would see it (RCS).
+def view_arrays(
+    scene: Scene, geometry: FieldGeometry, body_mask_distance: float = 0.3
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """:func:`truth_view` as arrays ``(bearing, distance, half_width, visible)`` (rad, m, rad),
+    each (4 + k [+ 1],): goal 0's two posts, goal 1's two posts, the k robots, the ball if any.
 
     Vectorised: ball, the four posts and the k robots as one set of angular intervals, each
     hidden when a nearer robot's interval overlaps it (robots never hide themselves).
     """
     x, y, th = scene.camera_pose
     k = len(scene.robots)
-    posts = np.concatenate([geometry.goal_posts(0), geometry.goal_posts(1)])  # (4, 2)
-    has_ball = scene.ball_pos is not None
-    xy = [posts, scene.robots[:, :2]]
+    xy = [geometry.goal_posts(0), geometry.goal_posts(1), scene.robots[:, :2]]
     radii = [np.full(4, geometry.config.goal.post_width / 2), scene.robot_radius]
-    if has_ball:
+    if scene.ball_pos is not None:
         xy.append(scene.ball_pos[None, :2])
         radii.append(np.array([scene.ball_radius]))
-    xy_all = np.concatenate(xy)
+    rel = np.concatenate(xy) - [x, y]
     rad = np.concatenate(radii)
-    rel = xy_all - [x, y]
     dist = np.hypot(rel[:, 0], rel[:, 1])
     bearing = _wrap(np.arctan2(rel[:, 1], rel[:, 0]) - th)
     half = np.arcsin(np.clip(rad / np.maximum(dist, 1e-6), 0.0, 1.0))
@@ -76,16 +76,25 @@ def truth_view(scene: Scene, geometry: FieldGeometry, body_mask_distance: float 
     hides = near & overlap
     hides[4 + np.arange(k), np.arange(k)] = False
     visible = ~hides.any(axis=1) & (dist > body_mask_distance)
+    return bearing, dist, half, visible
+
+
+def truth_view(scene: Scene, geometry: FieldGeometry, body_mask_distance: float = 0.3) -> TruthView:
+    """Where everything is, as the robot of ``scene`` would see it (RCS): :func:`view_arrays`."""
+    k = len(scene.robots)
+    bearing, dist, half, visible = view_arrays(scene, geometry, body_mask_distance)
     seen = [
-        Seen(float(bearing[i]), float(dist[i]), float(half[i]), bool(visible[i]))
-        for i in range(len(dist))
+        Seen(float(b), float(d), float(h), bool(v))
+        for b, d, h, v in zip(bearing, dist, half, visible, strict=True)
     ]
     out_posts = {}
     for goal in (0, 1):
         a, b = seen[2 * goal], seen[2 * goal + 1]
         left, right = (b, a) if _wrap(b.bearing - a.bearing) > 0 else (a, b)
         out_posts[geometry.goal_colour(goal)] = (left, right)
-    return TruthView(seen[-1] if has_ball else None, out_posts, tuple(seen[4 : 4 + k]))
+    return TruthView(
+        seen[-1] if scene.ball_pos is not None else None, out_posts, tuple(seen[4 : 4 + k])
+    )
 
 
 def distance_to_paint(geometry: FieldGeometry, points_fcs: NDArray) -> NDArray[np.float64]:

@@ -7,6 +7,7 @@ line (the paper's failure case; REFERENCES.md notes white things outside the fie
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -43,7 +44,7 @@ def reject_outside_field(
         The same detections without those outside the field grown by ``margin``; goals stay.
     """
     p = np.asarray(pose, dtype=float)
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
+    if p.shape != (3,) or not math.isfinite(p.sum()):
         raise PoseError(
             f"reject_outside_field: pose must be a finite (3,) [x, y, theta], got {p!r}"
         )
@@ -53,8 +54,11 @@ def reject_outside_field(
     def inside(objs: tuple) -> tuple:
         if not objs:
             return objs
-        fcs = _to_fcs(np.array([o.position_rcs for o in objs]), p)
-        ok = geometry.in_field(fcs, margin)
+        # Balls and obstacles are (bearing, distance) in the robot frame: straight to FCS.
+        a = p[2] + np.array([o.bearing for o in objs])
+        d = np.array([o.distance for o in objs])
+        fcs = np.stack([p[0] + d * np.cos(a), p[1] + d * np.sin(a)], axis=1)
+        ok = geometry.in_field(fcs, margin).tolist()
         return tuple(o for o, k in zip(objs, ok, strict=True) if k)
 
     lines = detections.line_points_rcs

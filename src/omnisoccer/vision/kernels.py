@@ -290,3 +290,56 @@ def paint_people(
                 depth_flat[idx] = t
                 zr = z / tall
                 labels_flat[idx] = trousers if zr < 0.5 else (shirts[k] if zr < 0.85 else skin)
+
+
+@numba.njit(cache=True, nogil=True)
+def visible_floor_points(
+    points_fcs: NDArray[np.float64],
+    camera_pose: NDArray[np.float64],
+    range_min: float,
+    range_max: float,
+    robots_xy: NDArray[np.float64],
+    robot_radius: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Floor points (FCS, (k, 2), m) seen from ``camera_pose`` ``[x, y, theta]``, in RCS.
+
+    A point is kept when its distance from the camera lies in ``(range_min, range_max]`` and no
+    robot (centres ``robots_xy`` (r, 2), footprint radii ``robot_radius`` (r,)) stands in front
+    of it: a robot hides the angular interval ``bearing +- asin(radius / distance)`` beyond its
+    near edge ``distance - radius``.
+    """
+    x, y, th = camera_pose[0], camera_pose[1], camera_pose[2]
+    c, s = np.cos(th), np.sin(th)
+    nr = robots_xy.shape[0]
+    rb = np.empty(nr)
+    near_edge = np.empty(nr)
+    half = np.empty(nr)
+    for j in range(nr):
+        dx, dy = robots_xy[j, 0] - x, robots_xy[j, 1] - y
+        d = np.hypot(dx, dy)
+        rb[j] = np.arctan2(dy, dx)
+        near_edge[j] = d - robot_radius[j]
+        half[j] = np.arcsin(min(max(robot_radius[j] / max(d, 1e-6), 0.0), 1.0))
+    out = np.empty((points_fcs.shape[0], 2))
+    k = 0
+    for i in range(points_fcs.shape[0]):
+        dx, dy = points_fcs[i, 0] - x, points_fcs[i, 1] - y
+        if abs(dx) > range_max or abs(dy) > range_max:
+            continue
+        d = np.hypot(dx, dy)
+        if d > range_max or d <= range_min:
+            continue
+        hidden = False
+        if nr:
+            b = np.arctan2(dy, dx)
+            for j in range(nr):
+                if d > near_edge[j]:
+                    diff = abs(np.pi - (np.pi - (b - rb[j])) % (2 * np.pi))
+                    if diff < half[j]:
+                        hidden = True
+                        break
+        if not hidden:
+            out[k, 0] = c * dx + s * dy
+            out[k, 1] = -s * dx + c * dy
+            k += 1
+    return out[:k]

@@ -5,11 +5,11 @@ For batch matches. Same output types as the image pipeline, with its measured be
 false balls inside and outside the field (so the pose filter matters), post bearing noise,
 obstacle noise, and line points sampled on the true lines within the pipeline's range.
 
-Occlusion is decided on angular intervals (:func:`truth_view`): something is hidden when a
-nearer robot's angular extent overlaps its own (plus 1 deg). A ball partly hidden is still
-reported with the measured probability ``ball_occluded_detect``, relative distance noise
-``ball_occluded_rel_sigma`` and confidence 0.45 (the pipeline halves it); a goal with one
-post hidden is reported at the measured rate, that post flagged (``*_occluded``) with the
+Occlusion is decided on angular intervals (``vision.evaluation.view_arrays``): something is
+hidden when a nearer robot's angular extent overlaps its own (plus 1 deg). A ball partly
+hidden is still reported with the measured probability ``ball_occluded_detect``, relative
+distance noise ``ball_occluded_rel_sigma`` and confidence 0.45 (the pipeline halves it); a goal
+with one post hidden is reported at the measured rate, that post flagged (``*_occluded``) with the
 measured wide bearing noise, confidence 0.5.
 """
 
@@ -24,7 +24,8 @@ from numpy.typing import ArrayLike, NDArray
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.vision.calibration import NoiseCalibration
 from omnisoccer.vision.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
-from omnisoccer.vision.evaluation import truth_view
+from omnisoccer.vision.evaluation import view_arrays
+from omnisoccer.vision.kernels import visible_floor_points
 from omnisoccer.vision.scene import TEAM_MARKERS, Scene
 
 
@@ -43,25 +44,10 @@ def visible_line_points(
         pts = geometry.line_points(spacing)
         if _cache is not None:
             _cache[key] = pts
-    x, y, th = scene.camera_pose
-    box = (np.abs(pts[:, 0] - x) <= range_max) & (np.abs(pts[:, 1] - y) <= range_max)
-    rel = pts[box] - [x, y]
-    d = np.hypot(rel[:, 0], rel[:, 1])
-    near = (d <= range_max) & (d > body_mask_distance)
-    rel, d = rel[near], d[near]
-    keep = np.ones(len(d), bool)
-    if len(scene.robots) and len(d):
-        b = np.arctan2(rel[:, 1], rel[:, 0])
-        rr = scene.robots[:, :2] - [x, y]
-        rd = np.hypot(rr[:, 0], rr[:, 1])
-        half = np.arcsin(np.clip(scene.robot_radius / np.maximum(rd, 1e-6), 0.0, 1.0))
-        rb = np.arctan2(rr[:, 1], rr[:, 0])
-        diff = np.abs(np.pi - np.mod(np.pi - (b[:, None] - rb[None, :]), 2 * np.pi))
-        behind = d[:, None] > (rd - scene.robot_radius)[None, :]
-        keep = ~((diff < half[None, :]) & behind).any(axis=1)
-    c, s = np.cos(th), np.sin(th)
-    rel = rel[keep]
-    return np.stack([c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1]], axis=1)
+    return visible_floor_points(
+        pts, scene.camera_pose, body_mask_distance, range_max, scene.robots[:, :2].copy(),
+        scene.robot_radius,
+    )  # fmt: skip
 
 
 def _wrap(a: float) -> float:
@@ -98,56 +84,69 @@ class DetectionModel:
     def detect(self, scene: Scene, rng: np.random.Generator) -> Detections:
         """One frame's detections of ``scene`` (RCS), drawn with ``rng``."""
         cal = self.cal
-        tv = truth_view(scene, self.geometry, self.body_mask_distance)
+        bearing, dist, _, visible = view_arrays(scene, self.geometry, self.body_mask_distance)
+        k = len(scene.robots)
+        # One block of draws per frame (this runs per robot per camera frame): uniforms for
+        # the ball, the two goals and the k robots; normals for ball distance and bearing,
+        # the four posts, and each robot's bearing and distance.
+        u = rng.random(3 + k).tolist()
+        z = rng.standard_normal(6 + 2 * k).tolist()
         balls: list[BallDetection] = []
-        if tv.ball is not None and tv.ball.distance <= cal.ball_range_max:
-            p_seen = (1.0 - float(cal.ball_miss_rate(tv.ball.distance))) * (
-                1.0 if tv.ball.visible else cal.ball_occluded_detect
+        if scene.ball_pos is not None and dist[-1] <= cal.ball_range_max:
+            d0, seen = float(dist[-1]), bool(visible[-1])
+            p_seen = (1.0 - float(cal.ball_miss_rate(d0))) * (
+                1.0 if seen else cal.ball_occluded_detect
             )
-            if rng.uniform() < p_seen:
-                d0 = tv.ball.distance
-                if tv.ball.visible:
-                    d, conf = d0 + rng.normal(0.0, float(cal.ball_sigma(d0))), 0.9
+            if u[0] < p_seen:
+                if seen:
+                    d, conf = d0 + z[0] * float(cal.ball_sigma(d0)), 0.9
                 else:  # partly hidden: the pipeline's estimate is worse and flagged
-                    d, conf = d0 * (1.0 + rng.normal(0.0, cal.ball_occluded_rel_sigma)), 0.45
-                b = tv.ball.bearing + rng.normal(0.0, cal.ball_bearing_sigma)
-                balls.append(BallDetection(_wrap(float(b)), float(max(d, 0.05)), conf))
+                    d, conf = d0 * (1.0 + z[0] * cal.ball_occluded_rel_sigma), 0.45
+                b = float(bearing[-1]) + z[1] * cal.ball_bearing_sigma
+                balls.append(BallDetection(_wrap(b), max(d, 0.05), conf))
         balls += self._false_balls(scene, rng)
+        post_sigma = np.maximum(cal.post_sigma(dist[:4]), 1e-4).tolist()
         goals = []
-        for colour, (left, right) in tv.posts.items():
-            if colour not in ("yellow", "blue") or not (left.visible or right.visible):
+        for goal in (0, 1):
+            i, j = 2 * goal, 2 * goal + 1
+            if _wrap(float(bearing[j] - bearing[i])) > 0:  # j further counter-clockwise: left
+                i, j = j, i
+            colour = self.geometry.goal_colour(goal)
+            left, right = bool(visible[i]), bool(visible[j])
+            if colour not in ("yellow", "blue") or not (left or right):
                 continue
-            both = left.visible and right.visible
-            if rng.uniform() < (cal.post_miss if both else 1.0 - cal.post_occluded_report):
+            both = left and right
+            if u[1 + goal] < (cal.post_miss if both else 1.0 - cal.post_occluded_report):
                 continue
             # A hidden post's bearing is the occluder's edge: the measured, much wider noise.
-            sl = float(cal.post_sigma(left.distance)) if left.visible else cal.post_occluded_sigma
-            sr = float(cal.post_sigma(right.distance)) if right.visible else cal.post_occluded_sigma
+            sl = post_sigma[i] if left else cal.post_occluded_sigma
+            sr = post_sigma[j] if right else cal.post_occluded_sigma
             goals.append(
                 GoalDetection(
                     colour,
-                    _wrap(float(left.bearing + rng.normal(0, max(sl, 1e-4)))),
-                    _wrap(float(right.bearing + rng.normal(0, max(sr, 1e-4)))),
+                    _wrap(float(bearing[i]) + z[2 + i] * sl),
+                    _wrap(float(bearing[j]) + z[2 + j] * sr),
                     1.0 if both else 0.5,
-                    left_occluded=not left.visible,
-                    right_occluded=not right.visible,
+                    left_occluded=not left,
+                    right_occluded=not right,
                 )
             )
         obstacles = []
-        for k, r in enumerate(tv.robots):
-            if not r.visible or rng.uniform() < cal.robot_miss:
-                continue
-            sd = float(cal.robot_sigma(r.distance))
-            team = TEAM_MARKERS[int(scene.robot_teams[k])]
-            obstacles.append(
-                ObstacleDetection(
-                    _wrap(float(r.bearing + rng.normal(0, cal.robot_bearing_sigma))),
-                    float(max(r.distance + rng.normal(0, sd), 0.1)),
-                    float(2 * scene.robot_radius[k]),
-                    1.0,
-                    team,
+        if k:
+            rb, rd = bearing[4 : 4 + k].tolist(), dist[4 : 4 + k].tolist()
+            rs = cal.robot_sigma(dist[4 : 4 + k]).tolist()
+            for n in range(k):
+                if not visible[4 + n] or u[3 + n] < cal.robot_miss:
+                    continue
+                obstacles.append(
+                    ObstacleDetection(
+                        _wrap(rb[n] + z[6 + 2 * n] * cal.robot_bearing_sigma),
+                        max(rd[n] + z[7 + 2 * n] * rs[n], 0.1),
+                        float(2 * scene.robot_radius[n]),
+                        1.0,
+                        TEAM_MARKERS[int(scene.robot_teams[n])],
+                    )
                 )
-            )
         lines = self._line_points(scene, rng)
         return Detections(
             t=scene.t,
@@ -186,35 +185,30 @@ class DetectionModel:
 
     def _false_balls(self, scene: Scene, rng: np.random.Generator) -> list[BallDetection]:
         """False balls: inside the field at the measured rate, and in the crowd outside."""
-        cal = self.cal
-        g = self.geometry
+        cal, g = self.cal, self.geometry
+        n_in, n_out = rng.poisson([cal.ball_false_in_field, max(cal.ball_false_outside, 0.0)])
+        if n_in + n_out == 0:
+            return []
+        hx, hy, border = g.half_length, g.half_width, g.config.border
+        inside = rng.uniform([-hx, -hy], [hx, hy], (n_in, 2))
+        # Outside: a side (0/1 the -y/+y touch lines, 2/3 the -x/+x goal lines), a place
+        # along it and 0.2-1.5 m beyond the safety border.
+        side = rng.integers(4, size=n_out)
+        off = rng.uniform(0.2, 1.5, n_out) + border
+        along = rng.uniform(-1.0, 1.0, n_out)
+        sign = np.where(side % 2 == 1, 1.0, -1.0)
+        lengthwise = side < 2
+        outside = np.stack([
+            np.where(lengthwise, along * (hx + border), sign * (hx + off)),
+            np.where(lengthwise, sign * (hy + off), along * (hy + border)),
+        ], axis=1)  # fmt: skip
+        p = np.concatenate([inside, outside])
         x, y, th = scene.camera_pose
-        out = []
-        hx, hy = g.half_length, g.half_width
-        for _ in range(rng.poisson(cal.ball_false_in_field)):
-            p = np.array([rng.uniform(-hx, hx), rng.uniform(-hy, hy)])
-            out.append(self._ball_at(p, x, y, th, 0.3))
-        border = g.config.border
-        for _ in range(rng.poisson(max(cal.ball_false_outside, 0.0))):
-            side = rng.integers(4)
-            off = rng.uniform(0.2, 1.5) + border
-            if side < 2:
-                p = np.array(
-                    [rng.uniform(-hx - border, hx + border), (hy + off) * (1 if side else -1)]
-                )
-            else:
-                p = np.array(
-                    [(hx + off) * (1 if side == 3 else -1), rng.uniform(-hy - border, hy + border)]
-                )
-            out.append(self._ball_at(p, x, y, th, 0.5))
-        return out
-
-    @staticmethod
-    def _ball_at(p: NDArray, x: float, y: float, th: float, conf: float) -> BallDetection:
-        rel = p - [x, y]
-        return BallDetection(
-            _wrap(float(np.arctan2(rel[1], rel[0]) - th)), float(np.hypot(*rel)), conf
-        )
+        rel_x, rel_y = p[:, 0] - x, p[:, 1] - y
+        bearing = (np.arctan2(rel_y, rel_x) - th).tolist()
+        dist = np.hypot(rel_x, rel_y).tolist()
+        conf = [0.3] * n_in + [0.5] * n_out
+        return [BallDetection(_wrap(b), d, c) for b, d, c in zip(bearing, dist, conf, strict=True)]
 
     def _line_points(self, scene: Scene, rng: np.random.Generator) -> NDArray[np.float64]:
         cal = self.cal

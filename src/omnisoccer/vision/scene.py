@@ -8,6 +8,7 @@ tuple of :class:`Clutter` items, made once per field by :func:`make_clutter`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -95,22 +96,36 @@ class Scene:
             ball_radius: ball radius (m).
         """
         poses = np.asarray(truth.robot_poses, dtype=float)
+        ball = np.asarray(truth.ball_pos, dtype=float)
         n = poses.shape[0]
         if not 0 <= observer < n:
             raise SceneError(f"Scene.from_truth: observer {observer} not in 0..{n - 1}")
         others = np.arange(n) != observer
         rad = np.broadcast_to(np.asarray(robot_radius, dtype=float), (n,))
         hgt = np.broadcast_to(np.asarray(robot_height, dtype=float), (n,))
-        return cls(
-            camera_pose=poses[observer],
-            ball_pos=np.asarray(truth.ball_pos, dtype=float),
-            robots=poses[others],
-            robot_teams=np.asarray(team_of, dtype=int)[others],
-            robot_radius=rad[others],
-            robot_height=hgt[others],
-            ball_radius=ball_radius,
-            t=float(truth.t),
-        )
+        fields = {
+            "camera_pose": poses[observer],
+            "ball_pos": ball,
+            "robots": poses[others],
+            "robot_teams": np.asarray(team_of, dtype=int)[others],
+            "robot_radius": rad[others],
+            "robot_height": hgt[others],
+            "ball_radius": float(ball_radius),
+            "t": float(truth.t),
+        }
+        # Called per robot per camera frame: a simulator truth of the right shapes, finite
+        # sizes and teams needs only the one finiteness check, not the full validation.
+        ok = (
+            poses.shape == (n, 3) and ball.shape == (3,) and fields["robot_teams"].shape == (n - 1,)
+            and math.isfinite(poses.sum() + ball.sum() + rad.sum() + hgt.sum())
+            and ball_radius > 0 and rad.min() > 0 and hgt.min() > 0
+        )  # fmt: skip
+        if not ok:
+            return cls(**fields)  # the full validation says what is wrong
+        scene = object.__new__(cls)
+        for name, value in fields.items():
+            object.__setattr__(scene, name, value)
+        return scene
 
 
 @dataclass(frozen=True)
