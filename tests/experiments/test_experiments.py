@@ -73,3 +73,19 @@ def test_report_gathers_every_experiment(matches, tmp_path):
     assert "![Rotations per minute (paper figure 5)](rotation.png)" in text
     assert '<img src="rotation.png"' in page.read_text()
     assert json.loads((tmp_path / "rotation.json").read_text())["matches"] == 3
+
+
+_CALLS: list[int] = []
+
+
+def _square(job: int) -> dict:
+    _CALLS.append(job)
+    return {"job": job, "value": job * job}
+
+
+def test_run_jobs_plays_each_seeded_job_once_per_process():
+    first = run_jobs(_square, [3, 4], "squares", workers=1)
+    first[0]["value"] = -1  # a caller changing its copy does not change what is remembered
+    again = run_jobs(_square, [4, 3, 5], "squares", workers=1)
+    assert [r["value"] for r in again] == [16, 9, 25]
+    assert _CALLS == [3, 4, 5]

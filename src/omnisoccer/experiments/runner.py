@@ -8,6 +8,7 @@ plots into the same folder.
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 from collections.abc import Callable, Iterable, Sequence
@@ -62,11 +63,17 @@ def run_jobs(
 ) -> list[dict]:
     """Run ``fn`` over ``jobs`` in a process pool (``workers=1``: in this process).
 
+    Jobs are seeded, so a job already run in this process (``experiment all`` runs the same
+    round robin for the rotation and team experiments) is not played again: its result is
+    remembered and handed out as a copy.
+
     Returns:
         The results in the order of ``jobs``.
     """
-    workers = workers or min(len(jobs), os.cpu_count() or 1)
-    results: list[dict | None] = [None] * len(jobs)
+    keys = [(fn.__module__, fn.__qualname__, job) for job in jobs]
+    results: list[dict | None] = [copy.deepcopy(_DONE.get(k)) for k in keys]
+    todo = [i for i, r in enumerate(results) if r is None]
+    workers = workers or min(len(todo), os.cpu_count() or 1)
     columns = (
         TextColumn("{task.description}"),
         BarColumn(),
@@ -74,18 +81,24 @@ def run_jobs(
         TimeElapsedColumn(),
     )
     with Progress(*columns, transient=True) as bar:
-        task = bar.add_task(description, total=len(jobs))
+        task = bar.add_task(description, total=len(jobs), completed=len(jobs) - len(todo))
         if workers <= 1:
-            for i, job in enumerate(jobs):
-                results[i] = fn(job)
+            for i in todo:
+                results[i] = fn(jobs[i])
                 bar.advance(task)
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
+                futures = {pool.submit(fn, jobs[i]): i for i in todo}
                 for fut in as_completed(futures):
                     results[futures[fut]] = fut.result()
                     bar.advance(task)
+    for i in todo:
+        _DONE[keys[i]] = copy.deepcopy(results[i])
     return [r for r in results if r is not None]
+
+
+# Results of the seeded jobs run in this process, by (function, job); see run_jobs.
+_DONE: dict[tuple[str, str, Any], dict] = {}
 
 
 def write_result(out_dir: Path, name: str, figures: dict) -> Path:
