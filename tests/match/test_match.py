@@ -4,6 +4,7 @@ than any one robot."""
 import numpy as np
 import pytest
 
+from omnisoccer.experiments.runner import play, round_robin, run_jobs
 from omnisoccer.match import load_match
 
 
@@ -48,8 +49,26 @@ def test_localization_and_fusion_in_play(half_minute):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", range(20))
-def test_ten_minute_match_runs_without_error(seed):
-    out = load_match(seed=seed, half_minutes=5.0).run()
-    assert out["minutes"] == pytest.approx(10.0, abs=0.05)
-    assert np.isfinite(out["localization_rmse_m"])
+def test_twenty_ten_minute_matches_three_heads_against_one_head():
+    """Issue 5 over 20 seeds of 10-minute 4 v 4 matches (omni3 against omni3-onehead, sides
+    swapped on every other seed; a process pool, about 20 x 10 min / speed / cores)."""
+    jobs = round_robin([("omni3", "omni3-onehead")], seeds=20, minutes=10.0)
+    results = run_jobs(play, jobs, "20 ten-minute matches")
+    assert len(results) == 20
+    goals = {"omni3": 0, "omni3-onehead": 0}
+    diff, rpm = [], {"omni3": [], "omni3-onehead": []}
+    for r in results:
+        assert r["minutes"] == pytest.approx(10.0, abs=0.05)
+        assert np.isfinite(r["localization_rmse_m"])
+        home, away = r["job"]["home"], r["job"]["away"]
+        goals[home] += r["score"]["home"]
+        goals[away] += r["score"]["away"]
+        sign = 1 if home == "omni3" else -1
+        diff.append(sign * (r["score"]["home"] - r["score"]["away"]))
+        rpm[home].append(r["rotations_per_minute"]["home"])
+        rpm[away].append(r["rotations_per_minute"]["away"])
+    print({"goals": goals, "goal_difference_mean": np.mean(diff), "rpm": {
+        k: float(np.mean(v)) for k, v in rpm.items()}})  # fmt: skip
+    assert goals["omni3"] > 0 and goals["omni3-onehead"] > 0  # both sides score
+    assert np.mean(diff) > 0  # the three-head team wins on average
+    assert np.mean(rpm["omni3"]) < np.mean(rpm["omni3-onehead"])
