@@ -27,6 +27,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
+from numpy.typing import NDArray
 
 from omnisoccer.net.messages import Observation, RobotState, TrackedObject, WorldModel
 from omnisoccer.worldmodel.kalman import BALL_PARAMS, BallTracker, CvParams
@@ -85,18 +87,71 @@ class FusionParams:
     tracks: TrackParams = field(default_factory=TrackParams)
 
     @classmethod
-    def for_field(cls, half_length: float, half_width: float, robots_per_team: int,
-                  **kw: object) -> FusionParams:
+    def for_field(
+        cls, half_length: float, half_width: float, robots_per_team: int, **kw: object
+    ) -> FusionParams:
         """Parameters for a field of the given half sizes (m) and team size."""
         tracks = TrackParams(max_tracks=robots_per_team)
-        return cls(field_half=(half_length, half_width), robots_per_team=robots_per_team,
-                   tracks=tracks, **kw)  # type: ignore[arg-type]
+        return cls(
+            field_half=(half_length, half_width),
+            robots_per_team=robots_per_team,
+            tracks=tracks,
+            **kw,
+        )  # type: ignore[arg-type]
 
 
 @dataclass
 class _Mate:
     obs: Observation
     role: str = ""
+
+
+@dataclass(frozen=True)
+class KnownRobots:
+    """Teammates' last reported positions, for the obstacle assignment (FCS).
+
+    Attributes:
+        rows: (q, 7) per robot ``[id, t, x, y, vx, vy, var]``: robot id, time of its report
+            (s), reported position (m) and velocity (m/s), and the position variance for
+            matching a sighting to it (m^2).
+    """
+
+    rows: NDArray[np.float64]
+
+    @classmethod
+    def build(cls, rows: list[tuple[float, ...]]) -> KnownRobots:
+        """From ``(id, t, x, y, vx, vy, var)`` tuples."""
+        return cls(np.array(rows, float).reshape(-1, 7))
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def at(
+        self, t: float, exclude: int = -1, lag_min: float = -0.3, lag_max: float = 0.3
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Positions (q', 2) (m) at ``t`` (s), moved by their velocity over ``t`` minus their
+        report time clipped to ``[lag_min, lag_max]`` (s), and variances (q',) (m^2), of all
+        robots but ``exclude``."""
+        return _known_at(self.rows, float(t), float(exclude), lag_min, lag_max)
+
+
+@njit(cache=True)
+def _known_at(rows, t, exclude, lag_min, lag_max):  # pragma: no cover - compiled
+    m = 0
+    for i in range(rows.shape[0]):
+        if rows[i, 0] != exclude:
+            m += 1
+    pos = np.empty((m, 2))
+    var = np.empty(m)
+    r = 0
+    for i in range(rows.shape[0]):
+        if rows[i, 0] != exclude:
+            lag = min(max(t - rows[i, 1], lag_min), lag_max)
+            pos[r, 0] = rows[i, 2] + rows[i, 4] * lag
+            pos[r, 1] = rows[i, 3] + rows[i, 5] * lag
+            var[r] = rows[i, 6]
+            r += 1
+    return pos, var
 
 
 class StationFusion:
@@ -119,6 +174,7 @@ class StationFusion:
         self.mates: dict[int, _Mate] = {}
         self._pending: list[Observation] = []
         self._noise: dict[int, tuple[float, int]] = {}  # robot -> (sigma scale^2, samples)
+        self.known = KnownRobots.build([])  # the teammates the obstacle sightings may be
         self.t = -math.inf
 
     def add(self, obs: Observation) -> None:
@@ -126,7 +182,8 @@ class StationFusion:
         if obs.team != self.team:
             raise FusionError(
                 f"StationFusion(team={self.team}): observation from robot {obs.robot} "
-                f"of team {obs.team}")
+                f"of team {obs.team}"
+            )
         self._pending.append(obs)
 
     def step(self, t: float, roles: dict[int, str] | None = None) -> WorldModel:
@@ -140,6 +197,7 @@ class StationFusion:
         self._pending = [o for o in self._pending if o.t > t]
         self.t = t
         self._update_teammates(ready, t, roles or {})
+        self.known = self.known_from_mates()
         for obs in ready:
             self._fuse_ball(obs)
             self._track_obstacles(obs)
@@ -166,9 +224,18 @@ class StationFusion:
         else:
             bpos, bvel, bconf, bsig = np.zeros(2), np.zeros(2), 0.0, 10.0
         owner = ball_owner(bpos, mates, opps, self.team, p.owner_distance) if bconf > 0 else -1
-        return WorldModel(team=self.team, t=t, ball_pos_fcs=bpos, ball_vel_fcs=bvel,
-                          ball_sigma=bsig, ball_confidence=min(1.0, bconf), ball_owner=owner,
-                          teammates=mates, opponents=opps, source="fused")
+        return WorldModel(
+            team=self.team,
+            t=t,
+            ball_pos_fcs=bpos,
+            ball_vel_fcs=bvel,
+            ball_sigma=bsig,
+            ball_confidence=min(1.0, bconf),
+            ball_owner=owner,
+            teammates=mates,
+            opponents=opps,
+            source="fused",
+        )
 
     def teammates(self, t: float) -> tuple[RobotState, ...]:
         """Teammates predicted to ``t`` (s), by robot id."""
@@ -176,11 +243,20 @@ class StationFusion:
         for rid in sorted(self.mates):
             m = self.mates[rid]
             age = max(0.0, t - m.obs.t)
-            pose = m.obs.pose_fcs.copy()
-            pose[:2] += m.obs.velocity_fcs[:2] * min(age, 0.3)
+            x, y, th = m.obs.pose_fcs.tolist()
+            vx, vy, _ = m.obs.velocity_fcs.tolist()
+            lag = min(age, 0.3)
             conf = m.obs.pose_confidence * math.exp(-age / self.params.teammate_tau)
-            out.append(RobotState(rid, pose, m.obs.velocity_fcs, min(1.0, conf),
-                                  m.obs.ball_engaged, m.role))
+            out.append(
+                RobotState(
+                    rid,
+                    (x + vx * lag, y + vy * lag, th),
+                    m.obs.velocity_fcs,
+                    min(1.0, conf),
+                    m.obs.ball_engaged,
+                    m.role,
+                )
+            )
         return tuple(out)
 
     # ------------------------------------------------------------ steps
@@ -193,6 +269,28 @@ class StationFusion:
             del self.mates[rid]
         for rid, m in self.mates.items():
             m.role = roles.get(rid, m.role)
+
+    def known_from_mates(self) -> KnownRobots:
+        """The teammates' latest reports as :class:`KnownRobots` (variance: pose variance plus
+        ``teammate_gate`` squared)."""
+        g2 = self.params.teammate_gate**2
+        rows = []
+        for rid, m in self.mates.items():
+            o = m.obs
+            c = o.pose_cov
+            var = max(0.5 * (float(c[0, 0]) + float(c[1, 1])), 0.0) + g2
+            rows.append(
+                (
+                    rid,
+                    o.t,
+                    float(o.pose_fcs[0]),
+                    float(o.pose_fcs[1]),
+                    float(o.velocity_fcs[0]),
+                    float(o.velocity_fcs[1]),
+                    var,
+                )
+            )
+        return KnownRobots.build(rows)
 
     def _sigma_scale(self, obs: Observation) -> float:
         return 1.0 / math.sqrt(max(obs.pose_confidence, 0.05))
@@ -220,8 +318,9 @@ class StationFusion:
             sigma = self._calibrated_sigma(obs.robot, obs.t, z, sigma)
         self.ball.update(obs.t, z, sigma, source="fused")
 
-    def _calibrated_sigma(self, robot: int, t: float, z: tuple[float, float],
-                          sigma: float) -> float:
+    def _calibrated_sigma(
+        self, robot: int, t: float, z: tuple[float, float], sigma: float
+    ) -> float:
         """Scale a robot's reported sigma by how well its past sightings agreed with the
         fused ball: ``k^2 = EWMA(max(e^2 / 2 - P, 0) / sigma^2)`` over gated innovations
         ``e`` (innovation-based noise estimation). Distance still orders one robot's
@@ -231,8 +330,8 @@ class StationFusion:
         if not b.initialised or t < (b.t or t):
             return sigma
         dt = t - b.t
-        q = b.params.accel_sigma ** 2
-        p00 = b.p00 + 2 * dt * b.p01 + dt * dt * b.p11 + q * dt ** 3 / 3
+        q = b.params.accel_sigma**2
+        p00 = b.p00 + 2 * dt * b.p01 + dt * dt * b.p11 + q * dt**3 / 3
         px, py = b.position_at(t)
         e2 = 0.5 * ((z[0] - px) ** 2 + (z[1] - py) ** 2)
         k2, n = self._noise.get(robot, (1.0, 0))
@@ -246,37 +345,46 @@ class StationFusion:
 
     def _track_obstacles(self, obs: Observation) -> None:
         """The observer's admissible obstacle sightings, assigned jointly to the other
-        teammates (consumed) and to the opponent tracks (updated, or new tracks)."""
+        teammates (``self.known``: consumed) and to the opponent tracks (updated, or new
+        tracks)."""
         p = self.params
-        cand = [o for o in obs.obstacles
-                if o.distance <= p.obstacle_range_max and o.confidence >= p.min_confidence
-                and self._in_field(o.pos_fcs[0], o.pos_fcs[1]) and o.team != self.team]
-        if not cand:
+        hx, hy = p.field_half[0] + p.field_margin, p.field_half[1] + p.field_margin
+        z, sig, may_be_mate = [], [], []
+        for o in obs.obstacles:
+            x, y = o.pos_fcs.tolist()
+            if (
+                o.distance <= p.obstacle_range_max
+                and o.confidence >= p.min_confidence
+                and abs(x) <= hx
+                and abs(y) <= hy
+                and o.team != self.team
+            ):
+                z.append((x, y))
+                sig.append(o.sigma)
+                may_be_mate.append(o.team == -1)
+        if not z:
             self.opponents.predict(obs.t)
             return
         scale = self._sigma_scale(obs)
-        z = np.array([o.pos_fcs for o in cand])
-        sig = np.array([o.sigma for o in cand]) * scale
-        others = [m.obs for rid, m in self.mates.items() if rid != obs.robot]
-        known = kvar = None
-        if others:
-            lag = np.clip([obs.t - o.t for o in others], -0.3, 0.3)
-            known = (np.array([o.pose_fcs[:2] for o in others])
-                     + np.array([o.velocity_fcs[:2] for o in others]) * lag[:, None])
-            kvar = np.array([o.pose_sigma_xy**2 for o in others]) + p.teammate_gate**2
-        self.opponents.update(obs.t, z, sig, known, kvar,
-                              np.array([o.team == -1 for o in cand]))
+        known, kvar = self.known.at(obs.t, exclude=obs.robot)
+        self.opponents.update(
+            obs.t, np.array(z), np.array(sig) * scale, known, kvar, np.array(may_be_mate)
+        )
 
     def _exclude_teammates(self, t: float) -> None:
         """No opponent can stand where a teammate stands: drop tracks on top of one."""
         if self.mates:
-            pts = [m.obs.pose_fcs[:2] + m.obs.velocity_fcs[:2] * min(max(0.0, t - m.obs.t), 0.3)
-                   for m in self.mates.values()]
+            pts, _ = self.known.at(t, lag_min=0.0)
             self.opponents.exclude(pts, self.params.exclusion_radius)
 
 
-def ball_owner(ball: np.ndarray, mates: tuple[RobotState, ...],
-               opponents: tuple[TrackedObject, ...], team: int, owner_distance: float) -> int:
+def ball_owner(
+    ball: np.ndarray,
+    mates: tuple[RobotState, ...],
+    opponents: tuple[TrackedObject, ...],
+    team: int,
+    owner_distance: float,
+) -> int:
     """Team (0/1) in possession of the ball at ``ball`` (2,) (m), or -1 if loose.
 
     A teammate with the ball in a kicker's mouth owns it; otherwise the nearer of the two

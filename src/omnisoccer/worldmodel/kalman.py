@@ -76,8 +76,9 @@ class BallTracker:
         self.vel_smooth = [0.0, 0.0]
         self.p00 = self.p01 = self.p11 = 0.0
         self._outliers: list[tuple[float, float, float, float]] = []
-        self.x_prior = self.x_post = np.zeros(4)
-        self.P_prior = self.P_post = np.zeros((2, 2))
+        # (px, py, vx, vy, p00, p01, p11) before / after the last update, as plain floats:
+        # arrays are built only when the monitor asks (x_prior, P_prior, x_post, P_post)
+        self._prior = self._post = (0.0,) * 7
 
     # ------------------------------------------------------------ state
     @property
@@ -93,6 +94,26 @@ class BallTracker:
         return np.array([[self.p00, self.p01], [self.p01, self.p11]])
 
     @property
+    def x_prior(self) -> NDArray[np.float64]:
+        """(4,) state before the last update (m, m/s)."""
+        return np.array(self._prior[:4])
+
+    @property
+    def P_prior(self) -> NDArray[np.float64]:  # noqa: N802 - filterpy's name
+        """(2, 2) per-axis covariance before the last update."""
+        return _cov(self._prior)
+
+    @property
+    def x_post(self) -> NDArray[np.float64]:
+        """(4,) state after the last update (m, m/s)."""
+        return np.array(self._post[:4])
+
+    @property
+    def P_post(self) -> NDArray[np.float64]:  # noqa: N802 - filterpy's name
+        """(2, 2) per-axis covariance after the last update."""
+        return _cov(self._post)
+
+    @property
     def sigma(self) -> float:
         """1-sigma position error (m) per axis."""
         return math.sqrt(max(self.p00, 0.0))
@@ -101,8 +122,15 @@ class BallTracker:
         """Seconds since the last accepted measurement (inf if none)."""
         return t - self.t_update
 
-    def reset(self, t: float, z: tuple[float, float], sigma: float, source: str,
-              vel: tuple[float, float] = (0.0, 0.0), vel_sigma: float | None = None) -> None:
+    def reset(
+        self,
+        t: float,
+        z: tuple[float, float],
+        sigma: float,
+        source: str,
+        vel: tuple[float, float] = (0.0, 0.0),
+        vel_sigma: float | None = None,
+    ) -> None:
         """(Re-)start the filter at measurement ``z`` (m) with ``sigma`` (m) at time ``t`` (s)."""
         vs = self.params.init_vel_sigma if vel_sigma is None else vel_sigma
         self.t, self.t_update, self.source = t, t, source
@@ -119,12 +147,12 @@ class BallTracker:
         if self.t is None or t <= self.t:
             return
         dt = t - self.t
-        q = self.params.accel_sigma ** 2
+        q = self.params.accel_sigma**2
         # x = F x,   F = [[1, dt], [0, 1]]
         self.pos = [self.pos[0] + dt * self.vel[0], self.pos[1] + dt * self.vel[1]]
         # P = F P F' + Q,   Q = q [[dt^3/3, dt^2/2], [dt^2/2, dt]]
         p00, p01, p11 = self.p00, self.p01, self.p11
-        self.p00 = p00 + 2 * dt * p01 + dt * dt * p11 + q * dt ** 3 / 3
+        self.p00 = p00 + 2 * dt * p01 + dt * dt * p11 + q * dt**3 / 3
         self.p01 = p01 + dt * p11 + q * dt * dt / 2
         self.p11 = p11 + q * dt
         self.t = t
@@ -135,8 +163,9 @@ class BallTracker:
         dx, dy = z[0] - self.pos[0], z[1] - self.pos[1]
         return (dx * dx + dy * dy) / (self.p00 + sigma * sigma)
 
-    def update(self, t: float, z: tuple[float, float] | None, sigma: float = 0.1,
-               source: str = "own") -> bool:
+    def update(
+        self, t: float, z: tuple[float, float] | None, sigma: float = 0.1, source: str = "own"
+    ) -> bool:
         """Fold in measurement ``z`` (m, FCS) taken at ``t`` (s) with isotropic ``sigma`` (m).
 
         ``z=None`` only predicts. A measurement from a new ``source`` re-starts the filter.
@@ -167,11 +196,14 @@ class BallTracker:
         k0, k1 = self.p00 / s, self.p01 / s
         dx, dy = z[0] - self.pos[0], z[1] - self.pos[1]
         self.pos = [self.pos[0] + k0 * dx, self.pos[1] + k0 * dy]
-        self.vel = list(_clip_speed(self.vel[0] + k1 * dx, self.vel[1] + k1 * dy,
-                                    self.params.speed_max))
+        self.vel = list(
+            _clip_speed(self.vel[0] + k1 * dx, self.vel[1] + k1 * dy, self.params.speed_max)
+        )
         a = self.params.velocity_lowpass  # low-pass of the reported velocity
-        self.vel_smooth = [(1 - a) * self.vel_smooth[0] + a * self.vel[0],
-                           (1 - a) * self.vel_smooth[1] + a * self.vel[1]]
+        self.vel_smooth = [
+            (1 - a) * self.vel_smooth[0] + a * self.vel[0],
+            (1 - a) * self.vel_smooth[1] + a * self.vel[1],
+        ]
         # P = (I - K H) P
         p00, p01, p11 = self.p00, self.p01, self.p11
         self.p00, self.p01, self.p11 = (1 - k0) * p00, (1 - k0) * p01, p11 - k1 * p01
@@ -213,16 +245,22 @@ class BallTracker:
             vx, vy = (x2 - x1) / dt, (y2 - y1) / dt
             slack = 3 * math.hypot(s1, s2) / dt
             if math.hypot(vx, vy) <= self.params.speed_max + slack:
-                self.reset(t, (x2, y2), s2, source, (vx, vy),
-                           vel_sigma=min(math.hypot(s1, s2) / dt, 5.0))
+                self.reset(
+                    t, (x2, y2), s2, source, (vx, vy), vel_sigma=min(math.hypot(s1, s2) / dt, 5.0)
+                )
                 return True
         return False
 
     def _keep(self, which: str) -> None:
+        snap = (*self.pos, *self.vel, self.p00, self.p01, self.p11)
         if which == "prior":
-            self.x_prior, self.P_prior = self.x, self.P
+            self._prior = snap
         else:
-            self.x_post, self.P_post = self.x, self.P
+            self._post = snap
+
+
+def _cov(snap: tuple[float, ...]) -> NDArray[np.float64]:
+    return np.array([[snap[4], snap[5]], [snap[5], snap[6]]])
 
 
 def _clip_speed(vx: float, vy: float, vmax: float) -> tuple[float, float]:

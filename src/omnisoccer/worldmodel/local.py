@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from omnisoccer.net.messages import Observation, RobotState, WorldModel
-from omnisoccer.worldmodel.fusion import FusionParams, StationFusion, _Mate, ball_owner
+from omnisoccer.worldmodel.fusion import FusionParams, KnownRobots, StationFusion, ball_owner
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,10 @@ class LocalParams:
     own_ball_range: float = 5.0
     own_ball_fresh: float = 0.2
     fusion: FusionParams = field(default_factory=FusionParams)
+
+
+#: Position variance (m^2) of a teammate placed from the fused model.
+_MATE_VAR = 0.01
 
 
 class LocalWorldModel:
@@ -62,6 +66,7 @@ class LocalWorldModel:
         self.fused: WorldModel | None = None
         self.last_obs: Observation | None = None
         self._own_ball_t = -math.inf
+        self._known_of: WorldModel | None = None  # the fused model self._own.known is from
 
     def receive(self, world: WorldModel) -> None:
         """Store a fused model from the ground station (newer ones only)."""
@@ -77,8 +82,11 @@ class LocalWorldModel:
         self.last_obs = obs
         f = self._own
         f._update_teammates([obs], obs.t, {})
-        seen = [b for b in obs.balls if b.distance <= f.params.ball_range_max
-                and b.confidence >= f.params.min_confidence]
+        seen = [
+            b
+            for b in obs.balls
+            if b.distance <= f.params.ball_range_max and b.confidence >= f.params.min_confidence
+        ]
         if seen:
             b = min(seen, key=lambda b: b.sigma)
             f.ball.update(obs.t, (float(b.pos_fcs[0]), float(b.pos_fcs[1])), b.sigma, "own")
@@ -86,13 +94,15 @@ class LocalWorldModel:
                 self._own_ball_t = obs.t
         elif self.fused is not None and self.fused.ball_confidence > 0.3:
             fb = self.fused
-            f.ball.update(fb.t, (float(fb.ball_pos_fcs[0]), float(fb.ball_pos_fcs[1])),
-                          max(fb.ball_sigma, 0.02), "team")
-        f.mates = {obs.robot: f.mates[obs.robot]}
-        if self.fused is not None:  # known teammates from the fused model, for exclusion
-            for m in self.fused.teammates:
-                if m.robot != obs.robot:
-                    f.mates[m.robot] = _mate_from_state(m, self.team, self.fused.t)
+            f.ball.update(
+                fb.t,
+                (float(fb.ball_pos_fcs[0]), float(fb.ball_pos_fcs[1])),
+                max(fb.ball_sigma, 0.02),
+                "team",
+            )
+        if self.fused is not self._known_of:
+            self._known_of = self.fused
+            f.known = _other_teammates(self.fused, self.robot, f.params.teammate_gate)
         f._track_obstacles(obs)
         f.opponents.prune(obs.t)
 
@@ -110,8 +120,11 @@ class LocalWorldModel:
 
     def current(self, t: float) -> WorldModel:
         """The model to act on at ``t`` (s): fused if fresh, else local (see module doc)."""
-        own_ball = (self._own.ball.initialised and self._own.ball.source == "own"
-                    and t - self._own_ball_t <= self.params.own_ball_fresh)
+        own_ball = (
+            self._own.ball.initialised
+            and self._own.ball.source == "own"
+            and t - self._own_ball_t <= self.params.own_ball_fresh
+        )
         if not self.is_stale(t):
             w = self.fused
             assert w is not None
@@ -119,19 +132,35 @@ class LocalWorldModel:
                 b = self._own.ball
                 pos = np.array(b.extrapolate(t, self._own.params.extrapolate_min_speed))
                 mates = w.teammates
-                owner = ball_owner(pos, mates, w.opponents, self.team,
-                                   self._own.params.owner_distance)
-                w = dataclasses.replace(w, ball_pos_fcs=pos, ball_vel_fcs=np.array(b.vel_smooth),
-                                        ball_sigma=b.sigma, ball_confidence=1.0,
-                                        ball_owner=owner)
+                owner = ball_owner(
+                    pos, mates, w.opponents, self.team, self._own.params.owner_distance
+                )
+                w = dataclasses.replace(
+                    w,
+                    ball_pos_fcs=pos,
+                    ball_vel_fcs=np.array(b.vel_smooth),
+                    ball_sigma=b.sigma,
+                    ball_confidence=1.0,
+                    ball_owner=owner,
+                )
             return w
         local = self._own.world(t)
         mates = self._merge_mates(local.teammates, t)
-        owner = ball_owner(local.ball_pos_fcs, mates, local.opponents, self.team,
-                           self._own.params.owner_distance) if local.ball_confidence > 0 else -1
+        owner = (
+            ball_owner(
+                local.ball_pos_fcs,
+                mates,
+                local.opponents,
+                self.team,
+                self._own.params.owner_distance,
+            )
+            if local.ball_confidence > 0
+            else -1
+        )
         play = self.fused.play_state if self.fused is not None else ""
-        return dataclasses.replace(local, teammates=mates, ball_owner=owner, play_state=play,
-                                   source="local")
+        return dataclasses.replace(
+            local, teammates=mates, ball_owner=owner, play_state=play, source="local"
+        )
 
     def _merge_mates(self, own: tuple[RobotState, ...], t: float) -> tuple[RobotState, ...]:
         """Self from the own pose; the others from the last fused model, confidence decayed."""
@@ -139,14 +168,21 @@ class LocalWorldModel:
         others: list[RobotState] = []
         if self.fused is not None:
             decay = math.exp(-max(0.0, t - self.fused.t) / self._own.params.teammate_tau)
-            others = [dataclasses.replace(m, confidence=m.confidence * decay)
-                      for m in self.fused.teammates if m.robot != self.robot]
+            others = [
+                dataclasses.replace(m, confidence=m.confidence * decay)
+                for m in self.fused.teammates
+                if m.robot != self.robot
+            ]
         return tuple(sorted(me + others, key=lambda m: m.robot))
 
 
-def _mate_from_state(m: RobotState, team: int, t: float) -> _Mate:
-    cov = np.eye(3) * 0.01
-    obs = Observation(robot=m.robot, team=team, t=t, pose_fcs=m.pose_fcs, pose_cov=cov,
-                      pose_confidence=m.confidence, velocity_fcs=m.vel_fcs,
-                      ball_engaged=m.ball_engaged)
-    return _Mate(obs, m.role)
+def _other_teammates(world: WorldModel | None, robot: int, gate: float) -> KnownRobots:
+    """The fused model's teammates but ``robot``, for telling them from opponents in its own
+    sightings (the fused pose carries a confidence, not a covariance: ``_MATE_VAR``)."""
+    if world is None:
+        return KnownRobots.build([])
+    var = _MATE_VAR + gate**2
+    return KnownRobots.build([
+        (m.robot, world.t, *m.pose_fcs[:2].tolist(), *m.vel_fcs[:2].tolist(), var)
+        for m in world.teammates if m.robot != robot
+    ])  # fmt: skip

@@ -16,7 +16,6 @@ from numpy.typing import ArrayLike
 
 from omnisoccer.net.messages import BallSighting, Observation, ObstacleSighting
 from omnisoccer.vision.detections import Detections
-from omnisoccer.worldmodel.kalman import cambada_sigma
 
 #: Obstacles are wider and their centre is less certain than the ball's (factor on cambada).
 OBSTACLE_SIGMA_FACTOR = 1.5
@@ -25,9 +24,14 @@ OBSTACLE_SIGMA_FACTOR = 1.5
 def sighting_sigma(distance: float, pose_cov: ArrayLike, factor: float = 1.0) -> float:
     """1-sigma error (m) of a point seen at ``distance`` (m) by a robot with ``pose_cov`` (3, 3)."""
     c = np.asarray(pose_cov, float)
-    s_vis = factor * float(cambada_sigma(distance))
-    s_xy2 = 0.5 * (c[0, 0] + c[1, 1])
-    return math.sqrt(s_vis * s_vis + max(s_xy2, 0.0) + distance * distance * max(c[2, 2], 0.0))
+    return _sigma(distance, 0.5 * (float(c[0, 0]) + float(c[1, 1])), float(c[2, 2]), factor)
+
+
+def _sigma(d: float, var_xy: float, var_theta: float, factor: float) -> float:
+    """``sighting_sigma`` from the pose's mean position variance (m^2) and heading variance
+    (rad^2), in scalar arithmetic (one call per sighting)."""
+    s_vis = factor * (0.01 * d * d - 0.01 * d + 0.039)  # cambada_sigma(d)
+    return math.sqrt(s_vis * s_vis + max(var_xy, 0.0) + d * d * max(var_theta, 0.0))
 
 
 def observation_from_detections(
@@ -66,33 +70,49 @@ def observation_from_detections(
         The :class:`Observation`, sightings in FCS with their sigmas.
     """
     pose = np.array(pose_fcs, dtype=float)
+    vel = np.asarray(velocity_fcs, float)
     if pose_t is not None and pose_t != detections.t:
-        lag = pose_t - detections.t
-        pose = pose - np.asarray(velocity_fcs, float) * lag  # the pose at capture time
+        pose = pose - vel * (pose_t - detections.t)  # the pose at capture time
         pose[2] = math.remainder(pose[2], 2 * math.pi)
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    x0, y0 = float(pose[0]), float(pose[1])
+    x0, y0, th = float(pose[0]), float(pose[1]), float(pose[2])
+    cov = np.asarray(pose_cov, float)
+    var_xy, var_th = 0.5 * (float(cov[0, 0]) + float(cov[1, 1])), float(cov[2, 2])
 
-    def to_fcs(p: np.ndarray) -> np.ndarray:
-        return np.array([x0 + c * p[0] - s * p[1], y0 + s * p[0] + c * p[1]])
+    def to_fcs(bearing: float, d: float) -> tuple[float, float]:
+        # the RCS point d (cos b, sin b) rotated by the heading and moved to the robot
+        return x0 + d * math.cos(th + bearing), y0 + d * math.sin(th + bearing)
 
     balls = tuple(
-        BallSighting(to_fcs(b.position_rcs), b.distance, sighting_sigma(b.distance, pose_cov),
-                     float(np.clip(b.confidence, 0.0, 1.0)))
+        BallSighting(to_fcs(b.bearing, b.distance), b.distance,
+                     _sigma(b.distance, var_xy, var_th, 1.0), _unit(b.confidence))
         for b in detections.balls
-    )
+    )  # fmt: skip
     obstacles = tuple(
         ObstacleSighting(
-            to_fcs(o.position_rcs), o.distance,
-            sighting_sigma(o.distance, pose_cov, OBSTACLE_SIGMA_FACTOR),
-            radius=max(o.width / 2, 0.05), confidence=float(np.clip(o.confidence, 0.0, 1.0)),
+            to_fcs(o.bearing, o.distance),
+            o.distance,
+            _sigma(o.distance, var_xy, var_th, OBSTACLE_SIGMA_FACTOR),
+            radius=max(o.width / 2, 0.05),
+            confidence=_unit(o.confidence),
             team=team_colours.index(o.team) if o.team in team_colours else -1,
         )
         for o in detections.obstacles
     )
     return Observation(
-        robot=robot, team=team, t=detections.t, pose_fcs=pose, pose_cov=np.asarray(pose_cov),
-        pose_confidence=float(np.clip(pose_confidence, 0.0, 1.0)),
-        velocity_fcs=np.asarray(velocity_fcs, float), balls=balls, obstacles=obstacles,
-        ball_engaged=ball_engaged, kicker_ready=tuple(bool(k) for k in kicker_ready),
+        robot=robot,
+        team=team,
+        t=detections.t,
+        pose_fcs=pose,
+        pose_cov=cov,
+        pose_confidence=_unit(pose_confidence),
+        velocity_fcs=vel,
+        balls=balls,
+        obstacles=obstacles,
+        ball_engaged=ball_engaged,
+        kicker_ready=tuple(bool(k) for k in kicker_ready),
     )
+
+
+def _unit(x: float) -> float:
+    """``x`` clipped to [0, 1]."""
+    return min(max(float(x), 0.0), 1.0)

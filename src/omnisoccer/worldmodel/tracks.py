@@ -2,10 +2,13 @@
 the Hungarian method, confidence that decays with age, merging of duplicates.
 
 Each track is an isotropic constant-velocity Kalman filter (see ``kalman.py``), stored as rows
-of arrays so that prediction and gating of all tracks are single numpy expressions.
+of preallocated arrays; predicting, gating, assigning and updating one robot frame is one
+compiled (numba) call, and so is pruning: a station cycle folds in ~10 frames of ~5 sightings,
+where numpy's per-call overhead on 2-vectors, not arithmetic, was the cost.
 
 Association: the sightings of **one** robot in one frame show each object at most once, so
-they are matched to the tracks by ``scipy.optimize.linear_sum_assignment`` on the squared
+they are matched to the tracks by a linear sum assignment (``assignment.assign``, the method of
+``scipy.optimize.linear_sum_assignment``) on the squared
 Mahalanobis distance, gated at 4 sigma (Falcons, REFERENCES.md). Sightings of several robots
 are folded in one robot after another, which merges their duplicates by assignment rather
 than by a bare distance threshold. Tracks closer than ``merge_distance`` (two robots cannot
@@ -21,9 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import linear_sum_assignment
 
 from omnisoccer.net.messages import TrackedObject
+from omnisoccer.worldmodel.assignment import assign
 from omnisoccer.worldmodel.kalman import TrackerError
 
 
@@ -56,8 +59,16 @@ class TrackParams:
     velocity_lowpass: float = 0.3
 
 
+_FIELDS = ("ids", "pos", "vel", "vel_smooth", "p", "hits", "t_seen")
+_BIG = 1e6  # cost of a gated-out pair (finite: the assignment needs finite costs)
+
+
 class ObstacleTracker:
     """Tracks of point obstacles in the field frame.
+
+    ``ids`` (n,), ``pos`` / ``vel`` / ``vel_smooth`` (n, 2) (m, m/s, FCS), ``p`` (n, 3) per-axis
+    covariance ``[p00, p01, p11]``, ``hits`` (n,) and ``t_seen`` (n,) (s) are views of the live
+    rows of preallocated buffers (read them, do not keep them across updates).
 
     Args:
         params: tracker parameters.
@@ -67,16 +78,40 @@ class ObstacleTracker:
         self.params = params
         self.t: float | None = None
         self._next_id = 0
-        self.ids = np.zeros(0, int)
-        self.pos = np.zeros((0, 2))
-        self.vel = np.zeros((0, 2))
-        self.vel_smooth = np.zeros((0, 2))
-        self.p = np.zeros((0, 3))  # per track [p00, p01, p11]
-        self.hits = np.zeros(0, int)
-        self.t_seen = np.zeros(0)
+        self._n = 0
+        self._alloc(max(16, 2 * params.max_tracks))
 
     def __len__(self) -> int:
-        return len(self.ids)
+        return self._n
+
+    # ------------------------------------------------------------ state (views)
+    @property
+    def ids(self) -> NDArray[np.int64]:
+        return self._ids[: self._n]
+
+    @property
+    def pos(self) -> NDArray[np.float64]:
+        return self._pos[: self._n]
+
+    @property
+    def vel(self) -> NDArray[np.float64]:
+        return self._vel[: self._n]
+
+    @property
+    def vel_smooth(self) -> NDArray[np.float64]:
+        return self._vel_smooth[: self._n]
+
+    @property
+    def p(self) -> NDArray[np.float64]:
+        return self._p[: self._n]
+
+    @property
+    def hits(self) -> NDArray[np.int64]:
+        return self._hits[: self._n]
+
+    @property
+    def t_seen(self) -> NDArray[np.float64]:
+        return self._t_seen[: self._n]
 
     # ------------------------------------------------------------ verbs
     def predict(self, t: float) -> None:
@@ -87,19 +122,18 @@ class ObstacleTracker:
         dt = t - self.t
         if dt <= 0:
             return
-        q = self.params.accel_sigma ** 2
-        self.pos = self.pos + dt * self.vel
-        p00, p01, p11 = self.p[:, 0], self.p[:, 1], self.p[:, 2]
-        self.p = np.column_stack([
-            p00 + 2 * dt * p01 + dt * dt * p11 + q * dt ** 3 / 3,
-            p01 + dt * p11 + q * dt * dt / 2,
-            p11 + q * dt,
-        ])
+        _predict(self._pos, self._vel, self._p, self._n, dt, self.params.accel_sigma**2)
         self.t = t
 
-    def update(self, t: float, z: ArrayLike, sigma: ArrayLike, known: ArrayLike | None = None,
-               known_var: ArrayLike | None = None, may_be_known: ArrayLike | None = None
-               ) -> NDArray[np.int64]:
+    def update(
+        self,
+        t: float,
+        z: ArrayLike,
+        sigma: ArrayLike,
+        known: ArrayLike | None = None,
+        known_var: ArrayLike | None = None,
+        may_be_known: ArrayLike | None = None,
+    ) -> NDArray[np.int64]:
         """Fold in one robot's sightings of one frame.
 
         ``known`` objects (teammates, from their own reports) compete with the tracks in the
@@ -119,77 +153,102 @@ class ObstacleTracker:
             (k,) the track id each sighting went to (new tracks included), -2 if consumed by
             a known object.
         """
-        z = np.asarray(z, float).reshape(-1, 2)
-        sigma = np.broadcast_to(np.asarray(sigma, float), (len(z),))
-        if not (np.isfinite(z).all() and (sigma > 0).all()):
+        z = np.ascontiguousarray(z, float).reshape(-1, 2)
+        k = len(z)
+        sigma = np.asarray(sigma, float)
+        if sigma.ndim == 0:
+            sigma = np.full(k, float(sigma))
+        elif sigma.shape == (k,):
+            sigma = np.ascontiguousarray(sigma)
+        else:
+            raise TrackerError(f"ObstacleTracker.update: {sigma.shape} sigmas for {k} sightings")
+        if known is None:
+            kp, kv = np.zeros((0, 2)), np.zeros(0)
+        else:
+            kp = np.ascontiguousarray(known, float).reshape(-1, 2)
+            kv = np.ascontiguousarray(known_var, float).reshape(-1)
+        mk = (
+            np.ones(k, np.bool_)
+            if may_be_known is None
+            else np.ascontiguousarray(may_be_known, np.bool_)
+        )
+        if self._n + k > len(self._ids):
+            self._grow(self._n + k)
+        dt = 0.0 if self.t is None or t <= self.t else t - self.t
+        out = np.empty(k, np.int64)
+        pr = self.params
+        n = _assign_update(
+            self._ids,
+            self._pos,
+            self._vel,
+            self._vel_smooth,
+            self._p,
+            self._hits,
+            self._t_seen,
+            self._n,
+            self._next_id,
+            dt,
+            pr.accel_sigma**2,
+            kp,
+            kv,
+            mk,
+            z,
+            sigma,
+            float(t),
+            pr.gate,
+            pr.speed_max,
+            pr.velocity_lowpass,
+            pr.init_vel_sigma**2,
+            out,
+        )
+        if n < 0:
             raise TrackerError("ObstacleTracker.update: non-finite positions or sigma <= 0")
-        self.predict(t)
-        out = np.full(len(z), -1, int)
-        if len(z) == 0:
-            return out
-        kp = np.zeros((0, 2)) if known is None else np.asarray(known, float).reshape(-1, 2)
-        kv = np.zeros(0) if known is None else np.asarray(known_var, float).reshape(-1)
-        q = len(kp)
-        n_rows = q + len(self)
-        rows = cols = np.zeros(0, int)
-        if n_rows:
-            rp = np.concatenate([kp, self.pos]) if q else self.pos
-            rv = np.concatenate([kv, self.p[:, 0]]) if q else self.p[:, 0]
-            dx = rp[:, 0][:, None] - z[:, 0][None, :]
-            dy = rp[:, 1][:, None] - z[:, 1][None, :]
-            m2 = (dx * dx + dy * dy) / (rv[:, None] + (sigma * sigma)[None, :])
-            cost = np.where(m2 <= self.params.gate, m2, 1e6)
-            if q and may_be_known is not None:
-                cost[:q, ~np.asarray(may_be_known, bool)] = 1e6
-            rows, cols = linear_sum_assignment(cost)
-            ok = cost[rows, cols] < 1e6
-            rows, cols = rows[ok], cols[ok]
-        consumed = cols[rows < q]
-        out[consumed] = -2
-        trk = rows >= q
-        rows, cols = rows[trk] - q, cols[trk]
-        if len(rows):
-            self._kalman_update(rows, z[cols], sigma[cols], t)
-            out[cols] = self.ids[rows]
-        new = np.flatnonzero(out == -1)
-        if len(new):
-            out[new] = self._spawn(z[new], sigma[new], t)
+        if self.t is None or t > self.t:
+            self.t = t
+        self._next_id += n - self._n
+        self._n = n
         return out
 
     def prune(self, t: float) -> None:
-        """Drop timed-out tracks, merge duplicates and keep at most ``max_tracks`` confirmed."""
+        """Drop timed-out tracks, merge duplicates and keep at most ``max_tracks`` confirmed.
+
+        Of each pair closer than ``merge_distance`` the one with fewer hits is merged into the
+        other (hits summed, latest sighting time kept)."""
         pr = self.params
-        keep = (t - self.t_seen) <= pr.timeout
-        self._select(keep)
-        if len(self) > 1:
-            d = np.linalg.norm(self.pos[:, None] - self.pos[None], axis=-1)
-            np.fill_diagonal(d, np.inf)
-            keep = np.ones(len(self), bool)
-            # merge the younger of each close pair into the older one (fewer hits -> dropped)
-            for i, j in zip(*np.nonzero(np.triu(d < pr.merge_distance)), strict=True):
-                if keep[i] and keep[j]:
-                    drop = j if self.hits[i] >= self.hits[j] else i
-                    stay = i + j - drop
-                    self.hits[stay] = self.hits[stay] + self.hits[drop]
-                    self.t_seen[stay] = max(self.t_seen[stay], self.t_seen[drop])
-                    keep[drop] = False
-            self._select(keep)
-        conf = self.confidence(t)
-        confirmed = self.hits >= pr.confirm_hits
-        if confirmed.sum() > pr.max_tracks:
-            order = np.argsort(-(conf * confirmed))
-            keep = np.zeros(len(self), bool)
-            keep[order[: pr.max_tracks]] = True
-            keep |= ~confirmed
-            self._select(keep)
+        self._n = _prune(
+            self._ids,
+            self._pos,
+            self._vel,
+            self._vel_smooth,
+            self._p,
+            self._hits,
+            self._t_seen,
+            self._n,
+            float(t),
+            pr.timeout,
+            pr.merge_distance,
+            pr.confirm_hits,
+            pr.max_tracks,
+            pr.confidence_tau,
+        )
 
     def exclude(self, points: ArrayLike, radius: float) -> None:
         """Drop tracks within ``radius`` (m) of any of ``points`` (k, 2): places known to be
         taken by something else (a teammate), where no obstacle of this kind can be."""
-        pts = np.asarray(points, float).reshape(-1, 2)
-        if len(self) and len(pts):
-            d = np.linalg.norm(self.pos[:, None] - pts[None], axis=-1)
-            self._select(np.min(d, axis=1) > radius)
+        pts = np.ascontiguousarray(points, float).reshape(-1, 2)
+        if self._n and len(pts):
+            self._n = _exclude(
+                self._ids,
+                self._pos,
+                self._vel,
+                self._vel_smooth,
+                self._p,
+                self._hits,
+                self._t_seen,
+                self._n,
+                pts,
+                float(radius),
+            )
 
     def confidence(self, t: float) -> NDArray[np.float64]:
         """(n,) confidence in [0, 1]: grows with hits, decays with age since the last sighting."""
@@ -198,73 +257,235 @@ class ObstacleTracker:
 
     def objects(self, t: float, min_confidence: float = 0.2) -> tuple[TrackedObject, ...]:
         """Confirmed tracks predicted to ``t`` (s) as messages, most confident first."""
-        conf = self.confidence(t)
-        ok = (self.hits >= self.params.confirm_hits) & (conf >= min_confidence)
+        pr = self.params
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
+        rows = []
+        for i in range(self._n):
+            hits = int(self._hits[i])
+            if hits < pr.confirm_hits:
+                continue
+            age = max(0.0, t - float(self._t_seen[i]))
+            conf = min(1.0, hits / (2.0 * pr.confirm_hits)) * math.exp(-age / pr.confidence_tau)
+            if conf >= min_confidence:
+                rows.append((-conf, i))
         out = []
-        for i in np.flatnonzero(ok)[np.argsort(-conf[ok])]:
+        for negc, i in sorted(rows):
+            x, y = self._pos[i]
+            vx, vy = self._vel[i]
             out.append(TrackedObject(
-                track=int(self.ids[i]),
-                pos_fcs=self.pos[i] + dt * self.vel[i],
-                vel_fcs=self.vel_smooth[i],
-                sigma=math.sqrt(self.p[i, 0]),
-                confidence=float(min(1.0, conf[i])),
-            ))
+                track=int(self._ids[i]), pos_fcs=(x + dt * vx, y + dt * vy),
+                vel_fcs=self._vel_smooth[i], sigma=math.sqrt(self._p[i, 0]),
+                confidence=min(1.0, -negc),
+            ))  # fmt: skip
         return tuple(out)
 
     # ------------------------------------------------------------ internals
-    def _kalman_update(self, rows: NDArray[np.int64], z: NDArray[np.float64],
-                       sigma: NDArray[np.float64], t: float) -> None:
-        _kf_rows(self.pos, self.vel, self.vel_smooth, self.p, self.hits, self.t_seen,
-                 np.ascontiguousarray(rows, np.int64), np.ascontiguousarray(z, float),
-                 np.ascontiguousarray(sigma, float), float(t), self.params.speed_max,
-                 self.params.velocity_lowpass)
+    def _alloc(self, cap: int) -> None:
+        self._ids = np.zeros(cap, np.int64)
+        self._pos = np.zeros((cap, 2))
+        self._vel = np.zeros((cap, 2))
+        self._vel_smooth = np.zeros((cap, 2))
+        self._p = np.zeros((cap, 3))
+        self._hits = np.zeros(cap, np.int64)
+        self._t_seen = np.zeros(cap)
 
-    def _spawn(self, z: NDArray[np.float64], sigma: NDArray[np.float64], t: float
-               ) -> NDArray[np.int64]:
-        n = len(z)
-        ids = np.arange(self._next_id, self._next_id + n)
-        self._next_id += n
-        vs = self.params.init_vel_sigma ** 2
-        self.ids = np.concatenate([self.ids, ids])
-        self.pos = np.concatenate([self.pos, z])
-        self.vel = np.concatenate([self.vel, np.zeros((n, 2))])
-        self.vel_smooth = np.concatenate([self.vel_smooth, np.zeros((n, 2))])
-        p_new = np.column_stack([sigma**2, np.zeros(n), np.full(n, vs)])
-        self.p = np.concatenate([self.p, p_new])
-        self.hits = np.concatenate([self.hits, np.ones(n, int)])
-        self.t_seen = np.concatenate([self.t_seen, np.full(n, t)])
-        return ids
-
-    def _select(self, keep: NDArray[np.bool_]) -> None:
-        for name in ("ids", "pos", "vel", "vel_smooth", "p", "hits", "t_seen"):
-            setattr(self, name, getattr(self, name)[keep])
+    def _grow(self, need: int) -> None:
+        old = {name: getattr(self, name).copy() for name in _FIELDS}
+        self._alloc(max(need, 2 * len(self._ids)))
+        for name, a in old.items():
+            getattr(self, "_" + name)[: len(a)] = a
 
 
 @njit(cache=True)
-def _kf_rows(pos, vel, vel_smooth, p, hits, t_seen, rows, z, sigma, t, speed_max,
-             lowpass):  # pragma: no cover - compiled
-    """In place, per matched track ``rows[i]`` and sighting ``z[i]`` (m, sigma m):
-
-    S = p00 + r;  K = [p00, p01] / S;  x += K (z - p);  P = (I - K H) P;  |v| <= speed_max;
-    the reported velocity is low-passed with weight ``lowpass``.
-    """
-    for i in range(rows.shape[0]):
-        j = rows[i]
+def _predict(pos, vel, p, n, dt, q):  # pragma: no cover - compiled
+    """x = F x;  P = F P F' + Q,  F = [[1, dt], [0, 1]],  Q = q [[dt^3/3, dt^2/2], [dt^2/2, dt]]."""
+    for j in range(n):
+        pos[j, 0] += dt * vel[j, 0]
+        pos[j, 1] += dt * vel[j, 1]
         p00, p01, p11 = p[j, 0], p[j, 1], p[j, 2]
-        s = p00 + sigma[i] * sigma[i]
-        k0, k1 = p00 / s, p01 / s
-        ix, iy = z[i, 0] - pos[j, 0], z[i, 1] - pos[j, 1]
-        pos[j, 0] += k0 * ix
-        pos[j, 1] += k0 * iy
-        vx, vy = vel[j, 0] + k1 * ix, vel[j, 1] + k1 * iy
-        sp = math.sqrt(vx * vx + vy * vy)
-        if sp > speed_max:
-            vx, vy = vx * speed_max / sp, vy * speed_max / sp
-        vel[j, 0], vel[j, 1] = vx, vy
-        vel_smooth[j, 0] = (1 - lowpass) * vel_smooth[j, 0] + lowpass * vx
-        vel_smooth[j, 1] = (1 - lowpass) * vel_smooth[j, 1] + lowpass * vy
-        p[j, 0], p[j, 1], p[j, 2] = (1 - k0) * p00, (1 - k0) * p01, p11 - k1 * p01
-        hits[j] += 1
-        if t > t_seen[j]:
-            t_seen[j] = t
+        p[j, 0] = p00 + 2 * dt * p01 + dt * dt * p11 + q * dt**3 / 3
+        p[j, 1] = p01 + dt * p11 + q * dt * dt / 2
+        p[j, 2] = p11 + q * dt
+
+
+@njit(cache=True)
+def _assign_update(
+    ids,
+    pos,
+    vel,
+    vel_smooth,
+    p,
+    hits,
+    t_seen,
+    n,
+    next_id,
+    dt,
+    q,
+    kp,
+    kv,
+    mk,
+    z,
+    sigma,
+    t,
+    gate,
+    speed_max,
+    lowpass,
+    init_vs,
+    out,
+):  # pragma: no cover - compiled
+    """One frame: predict by ``dt``, assign sightings ``z`` jointly to the known objects (rows
+    ``0..q-1``) and the tracks (rows ``q..q+n-1``) on the gated squared Mahalanobis distance,
+    update the matched tracks, spawn tracks for the rest. Fills ``out`` (see ``update``);
+    returns the new track count, or -1 for non-finite input (nothing changed)."""
+    k = z.shape[0]
+    for c in range(k):
+        if not (np.isfinite(z[c, 0]) and np.isfinite(z[c, 1]) and sigma[c] > 0):
+            return -1
+    if dt > 0:
+        _predict(pos, vel, p, n, dt, q)
+    nq = kp.shape[0]
+    out[:] = -1
+    if k == 0:
+        return n
+    if nq + n:
+        cost = np.empty((nq + n, k))
+        for r in range(nq + n):
+            if r < nq:
+                rx, ry, rv = kp[r, 0], kp[r, 1], kv[r]
+            else:
+                rx, ry, rv = pos[r - nq, 0], pos[r - nq, 1], p[r - nq, 0]
+            for c in range(k):
+                dx, dy = rx - z[c, 0], ry - z[c, 1]
+                m2 = (dx * dx + dy * dy) / (rv + sigma[c] * sigma[c])
+                ok = m2 <= gate and (r >= nq or mk[c])
+                cost[r, c] = m2 if ok else _BIG
+        col = assign(cost)
+        for r in range(nq + n):
+            c = col[r]
+            if c < 0 or cost[r, c] >= _BIG:
+                continue
+            if r < nq:
+                out[c] = -2
+                continue
+            j = r - nq
+            out[c] = ids[j]
+            # S = p00 + r;  K = [p00, p01] / S;  x += K (z - x);  P = (I - K H) P
+            p00, p01, p11 = p[j, 0], p[j, 1], p[j, 2]
+            s = p00 + sigma[c] * sigma[c]
+            k0, k1 = p00 / s, p01 / s
+            ix, iy = z[c, 0] - pos[j, 0], z[c, 1] - pos[j, 1]
+            pos[j, 0] += k0 * ix
+            pos[j, 1] += k0 * iy
+            vx, vy = vel[j, 0] + k1 * ix, vel[j, 1] + k1 * iy
+            sp = math.sqrt(vx * vx + vy * vy)
+            if sp > speed_max:  # |v| <= speed_max
+                vx, vy = vx * speed_max / sp, vy * speed_max / sp
+            vel[j, 0], vel[j, 1] = vx, vy
+            vel_smooth[j, 0] = (1 - lowpass) * vel_smooth[j, 0] + lowpass * vx
+            vel_smooth[j, 1] = (1 - lowpass) * vel_smooth[j, 1] + lowpass * vy
+            p[j, 0], p[j, 1], p[j, 2] = (1 - k0) * p00, (1 - k0) * p01, p11 - k1 * p01
+            hits[j] += 1
+            if t > t_seen[j]:
+                t_seen[j] = t
+    for c in range(k):  # unmatched sightings start tentative tracks
+        if out[c] != -1:
+            continue
+        ids[n] = next_id
+        out[c] = next_id
+        next_id += 1
+        pos[n, 0], pos[n, 1] = z[c, 0], z[c, 1]
+        vel[n, 0] = vel[n, 1] = vel_smooth[n, 0] = vel_smooth[n, 1] = 0.0
+        p[n, 0], p[n, 1], p[n, 2] = sigma[c] * sigma[c], 0.0, init_vs
+        hits[n] = 1
+        t_seen[n] = t
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def _compact(ids, pos, vel, vel_smooth, p, hits, t_seen, n, keep):  # pragma: no cover
+    """Move the kept rows to the front, in order; returns their count."""
+    m = 0
+    for j in range(n):
+        if not keep[j]:
+            continue
+        if m != j:
+            ids[m], hits[m], t_seen[m] = ids[j], hits[j], t_seen[j]
+            pos[m, :] = pos[j, :]
+            vel[m, :] = vel[j, :]
+            vel_smooth[m, :] = vel_smooth[j, :]
+            p[m, :] = p[j, :]
+        m += 1
+    return m
+
+
+@njit(cache=True)
+def _prune(
+    ids,
+    pos,
+    vel,
+    vel_smooth,
+    p,
+    hits,
+    t_seen,
+    n,
+    t,
+    timeout,
+    merge_distance,
+    confirm_hits,
+    max_tracks,
+    tau,
+):  # pragma: no cover - compiled
+    keep = np.empty(n, np.bool_)
+    for j in range(n):
+        keep[j] = (t - t_seen[j]) <= timeout
+    n = _compact(ids, pos, vel, vel_smooth, p, hits, t_seen, n, keep)
+    # merge the younger of each close pair into the older one (fewer hits -> dropped)
+    keep[:n] = True
+    merged = False
+    md2 = merge_distance * merge_distance
+    for i in range(n):
+        for j in range(i + 1, n):
+            dx, dy = pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1]
+            if dx * dx + dy * dy < md2 and keep[i] and keep[j]:
+                drop = j if hits[i] >= hits[j] else i
+                stay = i + j - drop
+                hits[stay] += hits[drop]
+                t_seen[stay] = max(t_seen[stay], t_seen[drop])
+                keep[drop] = False
+                merged = True
+    if merged:
+        n = _compact(ids, pos, vel, vel_smooth, p, hits, t_seen, n, keep)
+    n_conf = 0
+    for j in range(n):
+        if hits[j] >= confirm_hits:
+            n_conf += 1
+    if n_conf <= max_tracks:
+        return n
+    # keep the max_tracks most confident confirmed tracks, and every tentative one
+    score = np.empty(n)
+    for j in range(n):
+        if hits[j] >= confirm_hits:
+            grow = min(1.0, hits[j] / (2.0 * confirm_hits))
+            score[j] = -grow * math.exp(-max(0.0, t - t_seen[j]) / tau)
+        else:
+            score[j] = 0.0
+    order = np.argsort(score, kind="mergesort")
+    keep[:n] = False
+    for r in range(n):
+        j = order[r]
+        keep[j] = r < max_tracks or hits[j] < confirm_hits
+    return _compact(ids, pos, vel, vel_smooth, p, hits, t_seen, n, keep)
+
+
+@njit(cache=True)
+def _exclude(ids, pos, vel, vel_smooth, p, hits, t_seen, n, pts, radius):  # pragma: no cover
+    keep = np.ones(n, np.bool_)
+    r2 = radius * radius
+    for j in range(n):
+        for i in range(pts.shape[0]):
+            dx, dy = pos[j, 0] - pts[i, 0], pos[j, 1] - pts[i, 1]
+            if dx * dx + dy * dy <= r2:
+                keep[j] = False
+                break
+    return _compact(ids, pos, vel, vel_smooth, p, hits, t_seen, n, keep)
