@@ -46,6 +46,8 @@ def test_localization_and_fusion_in_play(half_minute):
     assert be["fused"] < 0.05 and be["fused"] < 1.5 * be["best_single"]
     assert be["fused"] < np.median(singles)
     assert out["opponents_right_fraction"] > 0.6
+    # Issue 5: right in >= 95 % of the cycles in which several robots see all the opponents.
+    assert out["opponents_right_fraction_when_seen"] >= 0.95
 
 
 @pytest.mark.slow

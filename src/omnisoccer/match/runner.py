@@ -34,6 +34,10 @@ from omnisoccer.vision.detections import Detections
 from omnisoccer.vision.scene import Scene
 
 Sensor = Callable[[Scene, np.random.Generator], Detections]
+# A robot "sees all opponents" when its camera frame has a sighting within this distance (m) of
+# every one of them, and it still counts for this long (s) after that frame.
+SAW_ALL_RADIUS_M = 0.5
+SAW_ALL_WINDOW_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -107,6 +111,8 @@ class Match:
         self._next_camera = 0.0
         self._next_station = 0.0
         self._kicks_hit = self.sim.kicks_hit.copy()
+        # When each robot's last camera frame showed every opponent (s; for the statistics).
+        self._saw_all_at = np.full(sim.n_robots, -np.inf)
         self.timing = dict.fromkeys(
             ("physics", "sensing", "localization", "world_model", "ai", "control", "other"), 0.0
         )
@@ -199,6 +205,9 @@ class Match:
             opp = [o.pos_fcs for o in world.opponents if o.confidence > 0.3]
             true_opp = truth.robot_poses[self.sim.team_of != team, :2]
             self.stats.opponents_right.append(len(opp) == len(true_opp))
+            watching = (self.sim.team_of == team) & (t - self._saw_all_at <= SAW_ALL_WINDOW_S)
+            if watching.sum() >= 2:  # several robots see all of them: the condition
+                self.stats.opponents_right_seen.append(len(opp) == len(true_opp))
             self.stats.opp_fused_err += _nearest_errors(np.reshape(opp, (-1, 2)), true_opp)
 
     def _score_observation(self, i: int, obs, truth) -> None:
@@ -210,9 +219,13 @@ class Match:
             self.stats.loc_err[i].append(err)
         if obs is not None:
             team = self.sim.team_of[i]
-            seen = [o.pos_fcs for o in obs.obstacles if o.team == 1 - team]
+            seen = np.reshape([o.pos_fcs for o in obs.obstacles if o.team == 1 - team], (-1, 2))
             true_opp = truth.robot_poses[self.sim.team_of != team, :2]
-            self.stats.opp_single_err[i] += _nearest_errors(np.reshape(seen, (-1, 2)), true_opp)
+            self.stats.opp_single_err[i] += _nearest_errors(seen, true_opp)
+            if len(seen) and len(true_opp):
+                d = np.linalg.norm(true_opp[:, None, :] - seen[None, :, :], axis=-1)
+                if d.min(axis=1).max() < SAW_ALL_RADIUS_M:
+                    self._saw_all_at[i] = truth.t
 
     def _note_kicks(self, truth) -> None:
         hit = self.sim.kicks_hit

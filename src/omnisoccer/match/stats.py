@@ -12,7 +12,9 @@ Ball error: at every station cycle, the fused model against truth, and each robo
 filter (its own sightings only, predicted to the same time) against truth; ``best_single`` is
 the best robot's median.
 Opponent error: each fused opponent, and each opponent a robot sees itself, against the nearest
-true opponent.
+true opponent. Opponents right: the share of station cycles whose fused model (confidence > 0.3)
+holds as many opponents as there are; ``..._when_seen`` only over the cycles in which at least
+two robots of the team saw every opponent in their last camera frame (issue 5's condition).
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ class MatchStats:
     ball_fused_err: list[float] = field(default_factory=list)
     ball_single_err: list[list[float]] = field(init=False)
     opponents_right: list[bool] = field(default_factory=list)
+    opponents_right_seen: list[bool] = field(default_factory=list)  # several robots see all
     opp_fused_err: list[float] = field(default_factory=list)
     opp_single_err: list[list[float]] = field(init=False)
     seconds: float = 0.0
@@ -125,6 +128,7 @@ class MatchStats:
                 "best_single": _min(opp_singles),
             },
             "opponents_right_fraction": _mean(self.opponents_right),
+            "opponents_right_fraction_when_seen": _mean(self.opponents_right_seen),
         }
 
 
