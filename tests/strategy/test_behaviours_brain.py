@@ -120,6 +120,55 @@ def test_keep_goal_stays_in_goal_and_intercept_on_path():
     assert np.hypot(it.target[0] + 4.0, it.target[1]) == pytest.approx(2.5 * tau, abs=1e-6)
 
 
+@pytest.mark.parametrize("robot", [OMNI3, ONEHEAD], ids=["omni3", "onehead"])
+def test_waiting_robot_turns_by_kicker_layout(robot):
+    """gh-8: omni3 (no kicker ever more than 60 deg from the ball) never turns while waiting;
+    a one-head robot keeps its kicker within the mouth's half-angle (11.2 deg) of the ball."""
+    from omnisoccer.strategy.behaviours import face_tolerance
+
+    kl = KickerLayout.from_config(robot)
+    want = 60.0 if robot is OMNI3 else math.degrees(math.asin(0.07 / (0.25 + 0.11)))
+    assert math.degrees(face_tolerance(kl)) == pytest.approx(want, abs=1e-3)
+    target = np.array([0.0, 0.0, 0.0])
+    for off in (5.0, 10.0, 15.0, 59.0, 100.0, 179.0):
+        ball = (2.0 * math.cos(math.radians(off)), 2.0 * math.sin(math.radians(off)))
+        sit = _sit(ball, opps=[[-3.0, 3.0]])
+        th = BEHAVIOURS["take_position"](sit, np.zeros(3), kl, BehaviourArgs(target=target))
+        th = math.degrees(th.target[2])
+        if robot is OMNI3 or off <= want:  # a kicker is within the tolerance: hold on
+            assert th == 0.0
+        else:  # turn the one kicker onto the ball
+            assert th == pytest.approx(off, abs=1e-6)
+
+
+@pytest.mark.parametrize("robot", [OMNI3, ONEHEAD], ids=["omni3", "onehead"])
+def test_set_piece_headings_start_from_the_robots_heading(robot):
+    """gh-8: the taker lines up the kicker nearest its heading now (omni3 <= 60 deg of turn),
+    the others watch the spot like waiting robots (omni3 keeps its heading)."""
+    kl = KickerLayout.from_config(robot)
+    spot = (1.0, 1.0)
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        mates = [[x, y, th] for (x, y), th in zip(
+            [(-5.5, 0.2), (0.5, 0.3), (-2.0, -1.5), (2.0, 2.0)], rng.uniform(-3, 3, 4),
+            strict=True)]
+        w = world(0, 1.0, spot, mates, OPPS)
+        brain = _brain(configs={r: robot for r in range(4)})
+        for a in brain.decide(w, game(1.0, "FREEKICK", target_team=0, spot=spot)):
+            th = mates[a.robot][2]
+            turn = abs(math.remainder(a.target_fcs[2] - th, 2 * math.pi))
+            x, y = a.target_fcs[:2]
+            if a.role == "attacker":  # the taker faces its aim with one kicker
+                assert math.degrees(turn) <= (60.0 if robot is OMNI3 else 180.0) + 1e-6
+                continue
+            bearing = math.atan2(spot[1] - y, spot[0] - x)
+            off = kl.select(a.target_fcs[2], bearing).rotation
+            if robot is OMNI3:
+                assert turn == 0.0
+            else:  # one kicker on the spot, within the mouth's half-angle
+                assert math.degrees(abs(off)) <= 11.3
+
+
 def _brain(team=0, d=1, configs=None):
     ids = range(4) if team == 0 else range(4, 8)
     return TeamBrain(FIELD, configs or {r: OMNI3 for r in ids}, team=team, attack_direction=d)

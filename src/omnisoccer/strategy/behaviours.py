@@ -90,18 +90,43 @@ def _pose(x: float, y: float, th: float) -> NDArray[np.float64]:
     return np.array([x, y, th])
 
 
-# While waiting, a robot turns only once no kicker is within this of the ball (rad). A robot
-# with no head direction then hardly turns at all: omni3's kickers are never more than 60 deg
-# from the ball, a one-head robot's may be 180 deg (the paper's 2 vs 5 rotations per minute).
-FACE_TOLERANCE = math.radians(40.0)
+# While waiting, a robot turns only once no kicker is within its face tolerance of the ball.
+# A layout whose nearest kicker is never more than READY_TURN from any direction (omni3: 60 deg,
+# the paper's argument) is ready to receive wherever the ball comes from, so it never turns
+# while waiting. A robot with a wider gap (one head: 180 deg) keeps its kicker on the ball, as
+# one-head robots do to be ready to receive: within the angle at which a ball rolling straight
+# at it still lands in the mouth, asin(mouth_width / 2 / (radius + ball radius)) (11 deg).
+READY_TURN = math.radians(60.0)  # rad
+
+
+def face_tolerance(kl: KickerLayout) -> float:
+    """How far (rad) the nearest kicker may point from the ball before a waiting robot turns:
+    the layout's largest needed rotation if that is within :data:`READY_TURN` (it never turns),
+    else the half-angle of a kicker's mouth seen from the robot's centre."""
+    key = (kl.angles.tobytes(), kl.body_radius, kl.mouth_width)
+    tol = _FACE_TOL.get(key)
+    if tol is None:  # once per layout: this runs 30 times a second per robot
+        widest = kl.max_rotation()
+        mouth = math.asin(min(1.0, kl.mouth_width / 2 / (kl.body_radius + BALL_RADIUS)))
+        tol = _FACE_TOL[key] = widest + 1e-6 if widest <= READY_TURN + 1e-9 else mouth
+    return tol
+
+
+_FACE_TOL: dict[tuple[bytes, float, float], float] = {}  # layout -> face tolerance (rad)
+
+
+def face_point(point: NDArray[np.float64], pose: NDArray[np.float64], kl: KickerLayout) -> float:
+    """Heading (rad) to hold while waiting at ``pose`` and watching ``point`` (2,) (m): the
+    current one while a kicker is within :func:`face_tolerance` of it, else the one that points
+    the nearest kicker at it."""
+    bearing = math.atan2(point[1] - pose[1], point[0] - pose[0])
+    choice = kl.select(float(pose[2]), bearing)
+    return float(pose[2]) if abs(choice.rotation) <= face_tolerance(kl) else choice.heading
 
 
 def face_ball(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout) -> float:
-    """Heading (rad) to hold while waiting at ``pose``: the current one while a kicker is within
-    :data:`FACE_TOLERANCE` of the ball, else the one that points the nearest kicker at it."""
-    bearing = math.atan2(sit.ball[1] - pose[1], sit.ball[0] - pose[0])
-    choice = kl.select(float(pose[2]), bearing)
-    return float(pose[2]) if abs(choice.rotation) <= FACE_TOLERANCE else choice.heading
+    """:func:`face_point` on the ball."""
+    return face_point(sit.ball, pose, kl)
 
 
 def goal_aim(sit: Situation) -> NDArray[np.float64]:

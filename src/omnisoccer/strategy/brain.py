@@ -23,7 +23,7 @@ from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.messages import Assignment, GameState, WorldModel
 from omnisoccer.robot.kickers import KickerLayout
-from omnisoccer.strategy.behaviours import BEHAVIOURS, BehaviourArgs, goal_aim
+from omnisoccer.strategy.behaviours import BEHAVIOURS, BehaviourArgs, face_point, goal_aim
 from omnisoccer.strategy.playstate import AiCore, AiCoreParams, PlayStateResult, ownership
 from omnisoccer.strategy.roles import RoleEngine, RoleParams, role_positions
 from omnisoccer.strategy.runner import (  # re-exported: the robot side lives in runner.py
@@ -205,11 +205,15 @@ class TeamBrain:
 
     def _set_piece_pose(self, sit: Situation, r: int, role: str, roles: dict[int, str]
                         ) -> NDArray[np.float64]:
-        """Where robot ``r`` stands before the referee's START (attack frame)."""
+        """Where robot ``r`` stands before the referee's START (attack frame). The taker lines
+        up the kicker needing the least rotation from its heading now; the others watch the
+        spot like any waiting robot (``face_point``)."""
         cmd, ours, spot = sit.command, sit.ours, sit.spot
         kl = self.kickers[r]
+        heading = float(sit.mate_pose[sit.mate_index(r), 2])
         if role == "goalkeeper":
-            return np.array([-sit.hx + 0.35, 0.0, 0.0])
+            x = -sit.hx + 0.35
+            return np.array([x, 0.0, face_point(spot, np.array([x, 0.0, heading]), kl)])
         if cmd == "DROP_BALL":
             ours = False
         if role == "attacker" and ours:
@@ -220,7 +224,7 @@ class TeamBrain:
             ux, uy = aim[0] - spot[0], aim[1] - spot[1]
             n = math.hypot(ux, uy) or 1.0
             back = kl.body_radius + 0.11 + 0.15
-            choice = kl.select(0.0, math.atan2(uy, ux))
+            choice = kl.select(heading, math.atan2(uy, ux))
             return np.array([spot[0] - ux / n * back, spot[1] - uy / n * back, choice.heading])
         base = self._slot(sit, r, roles, role) if role != "attacker" else np.array(
             [spot[0] - 1.0, spot[1], 0.0])
@@ -245,8 +249,7 @@ class TeamBrain:
             ux, uy = -spot[0], -spot[1]
             n = math.hypot(ux, uy) or 1.0
             x, y = spot[0] + ux / n * keep, spot[1] + uy / n * keep
-        th = kl.select(0.0, math.atan2(spot[1] - y, spot[0] - x)).heading
-        return np.array([x, y, th])
+        return np.array([x, y, face_point(spot, np.array([x, y, heading]), kl)])
 
 
 def _line_clearance(a: NDArray[np.float64], b: NDArray[np.float64], pts: NDArray[np.float64]
