@@ -7,6 +7,7 @@ import pytest
 
 from omnisoccer.vision.colour import cell_index
 from omnisoccer.vision.kernels import (
+    angular_view,
     blob_stats,
     classify_samples,
     visible_floor_points,
@@ -146,3 +147,37 @@ def test_visible_floor_points_matches_numpy() -> None:
     # Robots hide something: fewer points than with an empty field.
     empty = visible_floor_points(pts, pose, 0.3, 3.5, np.zeros((0, 2)), np.zeros(0))
     assert len(empty) > len(got)
+
+
+def _view_numpy(pose, xy, rad, first, k, mask, margin):
+    def wrap(a):
+        return np.pi - np.mod(np.pi - a, 2 * np.pi)
+
+    rel = xy - pose[:2]
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    bearing = wrap(np.arctan2(rel[:, 1], rel[:, 0]) - pose[2])
+    half = np.arcsin(np.clip(rad / np.maximum(dist, 1e-6), 0.0, 1.0))
+    r = slice(first, first + k)
+    near = (dist[r] - rad[r])[None, :] < dist[:, None]
+    overlap = np.abs(wrap(bearing[r][None, :] - bearing[:, None])) < (
+        half[r][None, :] + half[:, None] + margin
+    )
+    hides = near & overlap
+    hides[first + np.arange(k), np.arange(k)] = False
+    return bearing, dist, half, ~hides.any(axis=1) & (dist > mask)
+
+
+def test_angular_view_matches_numpy() -> None:
+    rng = np.random.default_rng(5)
+    hidden = 0
+    for _ in range(200):
+        k = int(rng.integers(0, 8))
+        xy = rng.uniform(-4, 4, (5 + k, 2))
+        rad = np.concatenate([np.full(4, 0.05), np.full(k, 0.26), [0.11]])
+        pose = np.array([*rng.uniform(-3, 3, 2), rng.uniform(-np.pi, np.pi)])
+        got = angular_view(pose, xy, rad, 4, k, 0.3, np.radians(1.0))
+        want = _view_numpy(pose, xy, rad, 4, k, 0.3, np.radians(1.0))
+        for g, w in zip(got, want, strict=True):
+            assert np.allclose(g, w, atol=1e-12) if g.dtype != bool else np.array_equal(g, w)
+        hidden += int((~got[3]).sum())
+    assert hidden > 50  # occlusion really happened

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.vision.detections import Detections
+from omnisoccer.vision.kernels import angular_view
 from omnisoccer.vision.scene import Scene
 
 OCCLUSION_MARGIN = np.radians(1.0)  # rad, added to both angular half widths
@@ -52,31 +53,18 @@ def view_arrays(
     """:func:`truth_view` as arrays ``(bearing, distance, half_width, visible)`` (rad, m, rad),
     each (4 + k [+ 1],): goal 0's two posts, goal 1's two posts, the k robots, the ball if any.
 
-    Vectorised: ball, the four posts and the k robots as one set of angular intervals, each
-    hidden when a nearer robot's interval overlaps it (robots never hide themselves).
+    Ball, the four posts and the k robots are one set of angular intervals, each hidden when a
+    nearer robot's interval overlaps it (robots never hide themselves): ``kernels.angular_view``.
     """
-    x, y, th = scene.camera_pose
-    k = len(scene.robots)
     xy = [geometry.goal_posts(0), geometry.goal_posts(1), scene.robots[:, :2]]
     radii = [np.full(4, geometry.config.goal.post_width / 2), scene.robot_radius]
     if scene.ball_pos is not None:
         xy.append(scene.ball_pos[None, :2])
         radii.append(np.array([scene.ball_radius]))
-    rel = np.concatenate(xy) - [x, y]
-    rad = np.concatenate(radii)
-    dist = np.hypot(rel[:, 0], rel[:, 1])
-    bearing = _wrap(np.arctan2(rel[:, 1], rel[:, 0]) - th)
-    half = np.arcsin(np.clip(rad / np.maximum(dist, 1e-6), 0.0, 1.0))
-    rb, rd, rr, rw = bearing[4 : 4 + k], dist[4 : 4 + k], scene.robot_radius, half[4 : 4 + k]
-    near = (rd - rr)[None, :] < dist[:, None]  # (objects, robots)
-    overlap = (
-        np.abs(_wrap(rb[None, :] - bearing[:, None]))
-        < rw[None, :] + half[:, None] + OCCLUSION_MARGIN
-    )
-    hides = near & overlap
-    hides[4 + np.arange(k), np.arange(k)] = False
-    visible = ~hides.any(axis=1) & (dist > body_mask_distance)
-    return bearing, dist, half, visible
+    return angular_view(
+        scene.camera_pose, np.concatenate(xy), np.concatenate(radii), 4, len(scene.robots),
+        body_mask_distance, OCCLUSION_MARGIN,
+    )  # fmt: skip
 
 
 def truth_view(scene: Scene, geometry: FieldGeometry, body_mask_distance: float = 0.3) -> TruthView:

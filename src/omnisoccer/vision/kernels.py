@@ -343,3 +343,45 @@ def visible_floor_points(
             out[k, 1] = -s * dx + c * dy
             k += 1
     return out[:k]
+
+
+@numba.njit(cache=True, nogil=True)
+def angular_view(
+    camera_pose: NDArray[np.float64],
+    centres: NDArray[np.float64],
+    radii: NDArray[np.float64],
+    first_robot: int,
+    n_robots: int,
+    body_mask_distance: float,
+    margin: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """Bearing (rad, RCS), distance (m), angular half width (rad) and visibility of round
+    things (centres (m, 2) FCS, radii (m,)) seen from ``camera_pose`` ``[x, y, theta]``.
+
+    Rows ``first_robot .. first_robot + n_robots`` are robots, which hide what lies beyond
+    their near edge within their angular interval (both half widths plus ``margin``); nothing
+    hides itself, and nothing within ``body_mask_distance`` (m) of the camera is visible.
+    """
+    x, y, th = camera_pose[0], camera_pose[1], camera_pose[2]
+    n = centres.shape[0]
+    bearing, dist, half = np.empty(n), np.empty(n), np.empty(n)
+    visible = np.empty(n, np.bool_)
+    for i in range(n):
+        dx, dy = centres[i, 0] - x, centres[i, 1] - y
+        d = np.hypot(dx, dy)
+        b = np.arctan2(dy, dx) - th
+        bearing[i] = np.pi - (np.pi - b) % (2 * np.pi)
+        dist[i] = d
+        half[i] = np.arcsin(min(max(radii[i] / max(d, 1e-6), 0.0), 1.0))
+    for i in range(n):
+        seen = dist[i] > body_mask_distance
+        for j in range(first_robot, first_robot + n_robots):
+            if not seen:
+                break
+            if j == i or dist[j] - radii[j] >= dist[i]:
+                continue
+            gap = abs(np.pi - (np.pi - (bearing[j] - bearing[i])) % (2 * np.pi))
+            if gap < half[j] + half[i] + margin:
+                seen = False
+        visible[i] = seen
+    return bearing, dist, half, visible

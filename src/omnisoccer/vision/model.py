@@ -189,26 +189,24 @@ class DetectionModel:
         n_in, n_out = rng.poisson([cal.ball_false_in_field, max(cal.ball_false_outside, 0.0)])
         if n_in + n_out == 0:
             return []
+        # A frame has one or two: plain floats from one block of uniforms beat array maths.
+        u = iter(rng.random(2 * n_in + 3 * n_out).tolist())
         hx, hy, border = g.half_length, g.half_width, g.config.border
-        inside = rng.uniform([-hx, -hy], [hx, hy], (n_in, 2))
-        # Outside: a side (0/1 the -y/+y touch lines, 2/3 the -x/+x goal lines), a place
-        # along it and 0.2-1.5 m beyond the safety border.
-        side = rng.integers(4, size=n_out)
-        off = rng.uniform(0.2, 1.5, n_out) + border
-        along = rng.uniform(-1.0, 1.0, n_out)
-        sign = np.where(side % 2 == 1, 1.0, -1.0)
-        lengthwise = side < 2
-        outside = np.stack([
-            np.where(lengthwise, along * (hx + border), sign * (hx + off)),
-            np.where(lengthwise, sign * (hy + off), along * (hy + border)),
-        ], axis=1)  # fmt: skip
-        p = np.concatenate([inside, outside])
-        x, y, th = scene.camera_pose
-        rel_x, rel_y = p[:, 0] - x, p[:, 1] - y
-        bearing = (np.arctan2(rel_y, rel_x) - th).tolist()
-        dist = np.hypot(rel_x, rel_y).tolist()
-        conf = [0.3] * n_in + [0.5] * n_out
-        return [BallDetection(_wrap(b), d, c) for b, d, c in zip(bearing, dist, conf, strict=True)]
+        places = [((2 * next(u) - 1) * hx, (2 * next(u) - 1) * hy, 0.3) for _ in range(n_in)]
+        for _ in range(n_out):
+            # A side (0/1 the -y/+y touch lines, 2/3 the -x/+x goal lines), a place along
+            # it and 0.2-1.5 m beyond the safety border.
+            side, along, off = int(4 * next(u)), 2 * next(u) - 1, 0.2 + 1.3 * next(u) + border
+            sign = 1.0 if side % 2 else -1.0
+            if side < 2:
+                places.append((along * (hx + border), sign * (hy + off), 0.5))
+            else:
+                places.append((sign * (hx + off), along * (hy + border), 0.5))
+        x, y, th = scene.camera_pose.tolist()
+        return [
+            BallDetection(_wrap(math.atan2(py - y, px - x) - th), math.hypot(px - x, py - y), c)
+            for px, py, c in places
+        ]
 
     def _line_points(self, scene: Scene, rng: np.random.Generator) -> NDArray[np.float64]:
         cal = self.cal
