@@ -22,8 +22,9 @@ def test_rotation_three_heads_turn_less(matches, tmp_path):
     figures = rotation.summarise(matches)
     rpm = figures["rotations_per_minute"]
     assert set(rpm) == {"diff2", "omni3-onehead", "omni3"}
-    # Three one-minute matches are noisy (0.50-0.62 seen); the full-size run: <= 0.5 (paper 0.4).
-    assert figures["ratio_three_head_to_one_head"] <= 0.75
+    # These three one-minute matches: 0.28 (diff2 7.6, one-head 4.0, omni3 1.1 rpm); the band
+    # leaves room for changes elsewhere (physics, vision). Full size: <= 0.5 (paper 0.4).
+    assert figures["ratio_three_head_to_one_head"] <= 0.45
     assert rpm["diff2"] > rpm["omni3-onehead"]
     rotation.plot(figures, tmp_path / "rotation.png")
     assert (tmp_path / "rotation.png").stat().st_size > 10_000
