@@ -16,6 +16,7 @@ Ground truth is read by the simulator, the referee and the statistics only.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 from collections.abc import Callable
@@ -211,8 +212,9 @@ class Match:
             self.stats.opp_fused_err += _nearest_errors(np.reshape(opp, (-1, 2)), true_opp)
 
     def _score_observation(self, i: int, obs, truth) -> None:
-        est = self.agents[i].localizer.estimate().pose
-        err = float(np.hypot(*(est[:2] - truth.robot_poses[i, :2])))
+        ex, ey = self.agents[i].localizer.estimate().pose[:2].tolist()
+        tx, ty = truth.robot_poses[i, :2].tolist()
+        err = math.hypot(ex - tx, ey - ty)
         if truth.t - self.sim.placed_at[i] < PLACEMENT_GRACE_S:
             self.stats.loc_err_placed.append(err)
         else:
@@ -221,10 +223,10 @@ class Match:
             team = self.sim.team_of[i]
             seen = np.reshape([o.pos_fcs for o in obs.obstacles if o.team == 1 - team], (-1, 2))
             true_opp = truth.robot_poses[self.sim.team_of != team, :2]
-            self.stats.opp_single_err[i] += _nearest_errors(seen, true_opp)
             if len(seen) and len(true_opp):
-                d = np.linalg.norm(true_opp[:, None, :] - seen[None, :, :], axis=-1)
-                if d.min(axis=1).max() < SAW_ALL_RADIUS_M:
+                d = _distances(seen, true_opp)
+                self.stats.opp_single_err[i] += d.min(axis=1).tolist()
+                if d.min(axis=0).max() < SAW_ALL_RADIUS_M:
                     self._saw_all_at[i] = truth.t
 
     def _note_kicks(self, truth) -> None:
@@ -275,12 +277,18 @@ class Match:
         return out
 
 
+def _distances(points: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """(k, m) distances (m) between ``points`` (k, 2) and ``truth`` (m, 2)."""
+    return np.hypot(
+        points[:, None, 0] - truth[None, :, 0], points[:, None, 1] - truth[None, :, 1]
+    )  # fmt: skip
+
+
 def _nearest_errors(points: np.ndarray, truth: np.ndarray) -> list[float]:
     """Distance (m) from each of ``points`` (k, 2) to the nearest of ``truth`` (m, 2)."""
     if len(points) == 0 or len(truth) == 0:
         return []
-    d = np.linalg.norm(points[:, None, :] - truth[None, :, :], axis=-1)
-    return [float(v) for v in d.min(axis=1)]
+    return _distances(points, truth).min(axis=1).tolist()
 
 
 def _default_sensor(sim: Simulator) -> Sensor:

@@ -8,7 +8,6 @@ line (the paper's failure case; REFERENCES.md notes white things outside the fie
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -51,22 +50,18 @@ def reject_outside_field(
     if not np.isfinite(margin) or margin < 0:
         raise PoseError(f"reject_outside_field: margin = {margin!r} must be >= 0 (m)")
 
-    def inside(objs: tuple) -> tuple:
-        if not objs:
-            return objs
-        # Balls and obstacles are (bearing, distance) in the robot frame: straight to FCS.
-        a = p[2] + np.array([o.bearing for o in objs])
-        d = np.array([o.distance for o in objs])
-        fcs = np.stack([p[0] + d * np.cos(a), p[1] + d * np.sin(a)], axis=1)
-        ok = geometry.in_field(fcs, margin).tolist()
-        return tuple(o for o, k in zip(objs, ok, strict=True) if k)
-
-    lines = detections.line_points_rcs
-    if len(lines):
-        lines = lines[geometry.in_field(_to_fcs(lines, p), margin)]
-    return replace(
-        detections,
-        balls=inside(detections.balls),
-        obstacles=inside(detections.obstacles),
-        line_points_rcs=lines,
+    # Balls, obstacles and line points in one array, one transform and one test.
+    objs = detections.balls + detections.obstacles
+    polar = [(o.distance * math.cos(o.bearing), o.distance * math.sin(o.bearing)) for o in objs]
+    lines = np.reshape(detections.line_points_rcs, (-1, 2))
+    points = np.concatenate([np.reshape(polar, (-1, 2)), lines])
+    ok = geometry.in_field(_to_fcs(points, p), margin)
+    n_balls, n_objs = len(detections.balls), len(objs)
+    keep = ok[:n_objs].tolist()
+    return Detections(
+        t=detections.t,
+        balls=tuple(o for o, k in zip(detections.balls, keep[:n_balls], strict=True) if k),
+        goals=detections.goals,
+        obstacles=tuple(o for o, k in zip(detections.obstacles, keep[n_balls:], strict=True) if k),
+        line_points_rcs=lines[ok[n_objs:]],
     )
