@@ -33,6 +33,7 @@ robot's reports.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -42,7 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.geometry import wrap_pi
-from omnisoccer.localization.validation import LocalizationInputError, check_time
+from omnisoccer.localization.validation import LocalizationInputError, all_finite, check_time
 
 
 @dataclass(frozen=True)
@@ -79,51 +80,180 @@ class UpdateResult:
     lag_s: float
 
 
-@dataclass
-class _Entry:
-    t: float
-    u: NDArray[np.float64]
-    q: NDArray[np.float64]
-    dt: float
-    x: NDArray[np.float64]
-    p: NDArray[np.float64]
-
-
 def compose(x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
     """``x (+) u``: pose (3,) moved by the robot-frame increment ``u`` (3,)."""
-    c, s = np.cos(x[2]), np.sin(x[2])
-    return np.array([x[0] + c * u[0] - s * u[1], x[1] + s * u[0] + c * u[1], wrap_pi(x[2] + u[2])])
+    th = float(x[2])
+    c, s = math.cos(th), math.sin(th)
+    u0, u1 = float(u[0]), float(u[1])
+    return np.array([x[0] + c * u0 - s * u1, x[1] + s * u0 + c * u1, wrap_pi(th + float(u[2]))])
+
+
+@numba.njit(cache=True)
+def _wrap(a):  # pragma: no cover - compiled
+    """``wrap_pi`` for the compiled kernels: angle (rad) to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
 @numba.njit(cache=True)
 def _predict(x, p, u, q, dt, q_t, p_max):  # pragma: no cover - compiled
-    """One EKF prediction (see module docs); compiled, as the latency replay runs it ~20x."""
+    """One EKF prediction (see module docs); compiled, as the latency replay runs it ~20x, and
+    written out for 3 x 3 (no BLAS call, few temporaries)."""
     c, s = np.cos(x[2]), np.sin(x[2])
     f = np.eye(3)
     f[0, 2] = -s * u[0] - c * u[1]
     f[1, 2] = c * u[0] - s * u[1]
     g = np.zeros((3, 3))
     g[0, 0], g[0, 1], g[1, 0], g[1, 1], g[2, 2] = c, -s, s, c, 1.0
-    # P' = F P F^T + G Q_u G^T + Q_t dt
-    p_new = f @ p @ f.T + g @ q @ g.T
+    # P' = F P F^T + G Q_u G^T + Q_t dt ; A = F P and B = G Q first.
+    a = np.empty((3, 3))
+    b = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            a[i, j] = f[i, 0] * p[0, j] + f[i, 1] * p[1, j] + f[i, 2] * p[2, j]
+            b[i, j] = g[i, 0] * q[0, j] + g[i, 1] * q[1, j] + g[i, 2] * q[2, j]
+    p_new = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            p_new[i, j] = (a[i, 0] * f[j, 0] + a[i, 1] * f[j, 1] + a[i, 2] * f[j, 2]) + (
+                b[i, 0] * g[j, 0] + b[i, 1] * g[j, 1] + b[i, 2] * g[j, 2]
+            )
     for i in range(3):
         p_new[i, i] += q_t[i] * dt
+    # Cap each variance at p_max, keeping the correlations.
     d = np.empty(3)
     for i in range(3):
         d[i] = np.sqrt(min(p_new[i, i], p_max[i]) / max(p_new[i, i], 1e-300))
     for i in range(3):
         for j in range(3):
             p_new[i, j] *= d[i] * d[j]
-    th = x[2] + u[2]
-    th = np.pi - np.mod(np.pi - th, 2.0 * np.pi)
+    th = _wrap(x[2] + u[2])
     x_new = np.array([x[0] + c * u[0] - s * u[1], x[1] + s * u[0] + c * u[1], th])
     return x_new, p_new
 
 
-def _cap(p: NDArray[np.float64], p_max: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``p`` with each variance capped at ``p_max``, correlations kept."""
-    d = np.sqrt(np.minimum(np.diag(p), p_max) / np.maximum(np.diag(p), 1e-300))
-    return p * np.outer(d, d)
+@numba.njit(cache=True)
+def _correct(x, p, z, r, gate_chi2):  # pragma: no cover - compiled
+    """One gated fix (see module docs): ``(d2, x', P')``, or ``(d2, x, P)`` if it is gated.
+
+    Written out for 3 x 3 (S^-1 by its adjugate; NaN, hence gated, if S is singular): a
+    LAPACK solve and a dozen temporaries cost far more than the arithmetic.
+    """
+    y0, y1 = z[0] - x[0], z[1] - x[1]
+    y2 = _wrap(z[2] - x[2])
+    s = p + r
+    c00 = s[1, 1] * s[2, 2] - s[1, 2] * s[2, 1]
+    c01 = s[1, 2] * s[2, 0] - s[1, 0] * s[2, 2]
+    c02 = s[1, 0] * s[2, 1] - s[1, 1] * s[2, 0]
+    det = s[0, 0] * c00 + s[0, 1] * c01 + s[0, 2] * c02
+    si = np.empty((3, 3))  # S^-1
+    si[0, 0], si[1, 0], si[2, 0] = c00 / det, c01 / det, c02 / det
+    si[0, 1] = (s[0, 2] * s[2, 1] - s[0, 1] * s[2, 2]) / det
+    si[0, 2] = (s[0, 1] * s[1, 2] - s[0, 2] * s[1, 1]) / det
+    si[1, 1] = (s[0, 0] * s[2, 2] - s[0, 2] * s[2, 0]) / det
+    si[1, 2] = (s[0, 2] * s[1, 0] - s[0, 0] * s[1, 2]) / det
+    si[2, 1] = (s[0, 1] * s[2, 0] - s[0, 0] * s[2, 1]) / det
+    si[2, 2] = (s[0, 0] * s[1, 1] - s[0, 1] * s[1, 0]) / det
+    # d2 = y^T S^-1 y
+    d2 = (
+        y0 * (si[0, 0] * y0 + si[0, 1] * y1 + si[0, 2] * y2)
+        + y1 * (si[1, 0] * y0 + si[1, 1] * y1 + si[1, 2] * y2)
+        + y2 * (si[2, 0] * y0 + si[2, 1] * y1 + si[2, 2] * y2)
+    )
+    if not d2 <= gate_chi2:
+        return d2, x, p
+    # K = P S^-1 ;  x = x + K y
+    k = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            k[i, j] = p[i, 0] * si[0, j] + p[i, 1] * si[1, j] + p[i, 2] * si[2, j]
+    x_new = np.empty(3)
+    for i in range(3):
+        x_new[i] = x[i] + (k[i, 0] * y0 + k[i, 1] * y1 + k[i, 2] * y2)
+    x_new[2] = _wrap(x_new[2])
+    # Joseph form: P = (I - K) P (I - K)^T + K R K^T ; A = (I - K) P and B = K R in ``s``, ``si``.
+    for i in range(3):
+        for j in range(3):
+            s[i, j] = p[i, j] - (k[i, 0] * p[0, j] + k[i, 1] * p[1, j] + k[i, 2] * p[2, j])
+            si[i, j] = k[i, 0] * r[0, j] + k[i, 1] * r[1, j] + k[i, 2] * r[2, j]
+    p_new = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            # (A (I - K)^T)_ij = A_ij - sum_m A_im K_jm
+            p_new[i, j] = (
+                s[i, j]
+                - (s[i, 0] * k[j, 0] + s[i, 1] * k[j, 1] + s[i, 2] * k[j, 2])
+                + (si[i, 0] * k[j, 0] + si[i, 1] * k[j, 1] + si[i, 2] * k[j, 2])
+            )
+    return d2, x_new, p_new
+
+
+@numba.njit(cache=True)
+def _predict_push(x, p, u, q, dt, t, q_t, p_max, hist, lo, hi, cutoff):  # pragma: no cover
+    """:func:`_predict`, stored in history row ``hi``; rows stamped before ``cutoff`` are
+    dropped (the last dropped becomes the base). Returns (x', P', new ``lo``)."""
+    ht, hu, hq, hdt, hx, hp = hist
+    x_new, p_new = _predict(x, p, u, q, dt, q_t, p_max)
+    ht[hi], hdt[hi] = t, dt
+    hu[hi], hq[hi], hx[hi], hp[hi] = u, q, x_new, p_new
+    while lo <= hi and ht[lo] < cutoff:
+        lo += 1
+    return x_new, p_new, lo
+
+
+@numba.njit(cache=True)
+def _replay(hx, hp, hu, hq, hdt, k, hi, x, p, q_t, p_max):  # pragma: no cover - compiled
+    """Store the corrected state in history row ``k`` and re-predict rows ``k+1 .. hi-1`` on
+    top; returns the newest state."""
+    hx[k] = x
+    hp[k] = p
+    for j in range(k + 1, hi):
+        x, p = _predict(x, p, hu[j], hq[j], hdt[j], q_t, p_max)
+        hx[j] = x
+        hp[j] = p
+    return x.copy(), p.copy()
+
+
+@numba.njit(cache=True)
+def _nearest(ts, lo, hi, t_z):  # pragma: no cover - compiled
+    """History row nearest ``t_z`` among the base ``lo - 1`` and rows ``lo .. hi-1``, searched
+    from the newest (the camera latency is short)."""
+    best, k_best = abs(ts[lo - 1] - t_z), lo - 1
+    for k in range(hi - 1, lo - 1, -1):
+        e = abs(ts[k] - t_z)
+        if e < best:
+            best, k_best = e, k
+        elif ts[k] < t_z:
+            break
+    return k_best
+
+
+@numba.njit(cache=True)
+def _motion(ts, hu, lo, hi, t_a, t_b):  # pragma: no cover - compiled
+    """Composition of the increments of rows ``lo .. hi-1`` stamped in ``(t_a, t_b]``."""
+    m0, m1, m2 = 0.0, 0.0, 0.0
+    for j in range(lo, hi):
+        if t_a < ts[j] <= t_b:
+            c, s = np.cos(m2), np.sin(m2)
+            m0, m1, m2 = (
+                m0 + c * hu[j, 0] - s * hu[j, 1],
+                m1 + s * hu[j, 0] + c * hu[j, 1],
+                _wrap(m2 + hu[j, 2]),
+            )
+    return np.array([m0, m1, m2])
+
+
+@numba.njit(cache=True)
+def _cap_rows(hp, lo, hi, factor, p_max):  # pragma: no cover - compiled
+    """Scale covariances ``hp[lo:hi]`` by ``factor``, each variance capped at ``p_max``,
+    correlations kept."""
+    d = np.empty(3)
+    for k in range(lo, hi):
+        for i in range(3):
+            v = hp[k, i, i] * factor
+            d[i] = np.sqrt(min(v, p_max[i]) / max(v, 1e-300))
+        for i in range(3):
+            for j in range(3):
+                hp[k, i, j] = hp[k, i, j] * factor * (d[i] * d[j])
 
 
 class PoseEkf:
@@ -139,7 +269,12 @@ class PoseEkf:
         x, P: the current estimate and covariance (after the newest odometry).
         x_prior, P_prior: before the last fix (at the fix's time).
         x_post, P_post: after the last fix (at the fix's time).
+        revision: incremented whenever ``x``, ``P``, ``t`` or the acceptance record change
+            through a method, so a caller can cache what it derives from them.
     """
+
+    # Rows of the replay history allocated at a time: 0.6 s of 200 Hz odometry is 120.
+    _CHUNK = 256
 
     def __init__(
         self, x0: ArrayLike, p0: ArrayLike, t0: float = 0.0, params: EkfParams = EkfParams()
@@ -147,28 +282,48 @@ class PoseEkf:
         self.params = params
         self._q_t = np.asarray(params.q_per_s, dtype=float)
         self._p_max = np.asarray(params.p_max, dtype=float)
+        self.revision = 0
         self.reset(x0, p0, t0)
 
     def reset(self, x0: ArrayLike, p0: ArrayLike, t0: float) -> None:
         """Restart at ``x0`` (3,) with covariance ``p0`` (3, 3) at time ``t0`` (s)."""
-        x = np.asarray(x0, dtype=float).copy()
-        p = np.asarray(p0, dtype=float).copy()
-        if (
-            x.shape != (3,)
-            or p.shape != (3, 3)
-            or not (np.all(np.isfinite(x)) and np.all(np.isfinite(p)))
-        ):
+        x = np.array(x0, dtype=float)
+        p = np.array(p0, dtype=float)
+        if x.shape != (3,) or p.shape != (3, 3) or not (all_finite(x) and all_finite(p)):
             raise LocalizationInputError(
                 f"filter reset: need finite x (3,) and P (3, 3), got {x}, {p}"
             )
-        x[2] = wrap_pi(x[2])
+        x[2] = wrap_pi(float(x[2]))
         self.x, self.P, self.t = x, p, float(t0)
         self.x_prior, self.P_prior = x.copy(), p.copy()
         self.x_post, self.P_post = x.copy(), p.copy()
-        self._base = _Entry(self.t, np.zeros(3), np.zeros((3, 3)), 0.0, x.copy(), p.copy())
-        self._hist: deque[_Entry] = deque()
+        # The replay history as arrays: row ``_lo - 1`` is the base (the state just before the
+        # remembered increments), rows ``_lo .. _hi - 1`` the increments with the state after
+        # each. Kept as arrays so the replay is one compiled loop.
+        n = self._CHUNK
+        self._ht, self._hdt = np.zeros(n), np.zeros(n)
+        self._hu, self._hx = np.zeros((n, 3)), np.zeros((n, 3))
+        self._hq, self._hp = np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
+        self._ht[0], self._hx[0], self._hp[0] = self.t, x, p
+        self._lo = self._hi = 1
+        self._hist = (self._ht, self._hu, self._hq, self._hdt, self._hx, self._hp)
         self._recent: deque[bool] = deque(maxlen=self.params.confidence_window)
         self._n_recent_accepted = 0
+        self.revision += 1
+
+    def _make_room(self) -> None:
+        """Move the live rows (base included) to the front, growing the arrays if they are
+        more than half full."""
+        lo, hi = self._lo - 1, self._hi
+        live = hi - lo
+        size = len(self._ht) * (2 if live > len(self._ht) // 2 else 1)
+        for name in ("_ht", "_hdt", "_hu", "_hx", "_hq", "_hp"):
+            old = getattr(self, name)
+            new = np.zeros((size, *old.shape[1:]))
+            new[:live] = old[lo:hi]
+            setattr(self, name, new)
+        self._lo, self._hi = 1, live
+        self._hist = (self._ht, self._hu, self._hq, self._hdt, self._hx, self._hp)
 
     # ------------------------------------------------------------ predict
     def predict(self, t: float, u: ArrayLike, q: ArrayLike, dt: float | None = None) -> None:
@@ -180,27 +335,27 @@ class PoseEkf:
         t = check_time(t, "odometry increment", after=self.t)
         u = np.asarray(u, dtype=float)
         q = np.asarray(q, dtype=float)
-        if (
-            u.shape != (3,)
-            or q.shape != (3, 3)
-            or not (np.all(np.isfinite(u)) and np.all(np.isfinite(q)))
-        ):
+        if u.shape != (3,) or q.shape != (3, 3) or not (all_finite(u) and all_finite(q)):
             raise LocalizationInputError(
                 f"odometry increment at t={t}: need finite u (3,), Q (3, 3)"
             )
         step = t - self.t if dt is None else float(dt)
-        self.x, self.P = _predict(self.x, self.P, u, q, step, self._q_t, self._p_max)
+        if self._hi == len(self._ht):
+            self._make_room()
+        self.x, self.P, self._lo = _predict_push(
+            self.x, self.P, u, q, step, t, self._q_t, self._p_max, self._hist, self._lo,
+            self._hi, t - self.params.history_s,
+        )  # fmt: skip
+        self._hi += 1
         self.t = t
-        self._hist.append(_Entry(t, u, q, step, self.x.copy(), self.P.copy()))
-        while self._hist and self._hist[0].t < t - self.params.history_s:
-            self._base = self._hist.popleft()
+        self.revision += 1
 
     # ------------------------------------------------------------ update
     def gate(self, z: ArrayLike, r: ArrayLike, t_z: float | None = None) -> float:
         """Mahalanobis distance squared of fix ``z`` against the state at ``t_z`` (no update)."""
         x, p, _ = self._state_at(self.t if t_z is None else t_z)
         y = np.asarray(z, float) - x
-        y[2] = wrap_pi(y[2])
+        y[2] = wrap_pi(float(y[2]))
         return float(y @ np.linalg.solve(p + np.asarray(r, float), y))
 
     def update(
@@ -230,11 +385,12 @@ class PoseEkf:
             )
         except LocalizationInputError as err:
             return [UpdateResult(False, np.nan, str(err), 0.0) for _ in fixes]
-        if t_z < self._base.t:
+        if t_z < self._ht[self._lo - 1]:
             msg = f"vision fix at t={t_z}: older than the history"
             return [UpdateResult(False, np.nan, msg, 0.0) for _ in fixes]
         x, p, k = self._state_at(t_z)
         lag = self.t - t_z
+        gate_chi2 = self.params.gate_chi2
         out, changed = [], False
         for z, r in fixes:
             try:
@@ -244,56 +400,34 @@ class PoseEkf:
                     raise LocalizationInputError(
                         f"vision fix: need z (3,), R (3, 3), got {z.shape}, {r.shape}"
                     )
-                if not (np.all(np.isfinite(z)) and np.all(np.isfinite(r))):
+                if not (all_finite(z) and all_finite(r)):
                     raise LocalizationInputError(f"vision fix at t={t_z}: NaN or inf in z or R")
             except LocalizationInputError as err:
                 out.append(UpdateResult(False, np.nan, str(err), 0.0))
                 continue
-            y = z - x
-            y[2] = wrap_pi(y[2])
-            s = p + r
-            d2 = float(y @ np.linalg.solve(s, y))
             self.x_prior, self.P_prior = x.copy(), p.copy()
-            if not d2 <= self.params.gate_chi2:
+            d2, x, p = _correct(x, p, z, r, gate_chi2)
+            d2 = float(d2)
+            self.revision += 1
+            if not d2 <= gate_chi2:
                 self._record(False)
-                msg = f"outlier: d2={d2:.1f} > {self.params.gate_chi2}"
-                out.append(UpdateResult(False, d2, msg, lag))
+                out.append(UpdateResult(False, d2, f"outlier: d2={d2:.1f} > {gate_chi2}", lag))
                 continue
-            gain = np.linalg.solve(s.T, p.T).T  # K = P S^-1
-            x = x + gain @ y
-            x[2] = wrap_pi(x[2])
-            ik = np.eye(3) - gain
-            p = ik @ p @ ik.T + gain @ r @ gain.T
             self.x_post, self.P_post = x.copy(), p.copy()
             self._record(True)
             changed = True
             out.append(UpdateResult(True, d2, "", lag))
         if changed:
-            self._replay(k, x, p)
+            self.x, self.P = _replay(
+                self._hx, self._hp, self._hu, self._hq, self._hdt, k, self._hi, x, p,
+                self._q_t, self._p_max,
+            )  # fmt: skip
         return out
 
     def _state_at(self, t_z: float) -> tuple[NDArray, NDArray, int]:
-        """State nearest ``t_z`` in the history: (x, P, index; -1 for the base)."""
-        best, k_best = abs(self._base.t - t_z), -1
-        for k in range(len(self._hist) - 1, -1, -1):
-            e = abs(self._hist[k].t - t_z)
-            if e < best:
-                best, k_best = e, k
-            elif self._hist[k].t < t_z:
-                break
-        e = self._base if k_best < 0 else self._hist[k_best]
-        return e.x.copy(), e.p.copy(), k_best
-
-    def _replay(self, k: int, x: NDArray, p: NDArray) -> None:
-        if k < 0:
-            self._base.x, self._base.p = x.copy(), p.copy()
-        else:
-            self._hist[k].x, self._hist[k].p = x.copy(), p.copy()
-        for j in range(k + 1, len(self._hist)):
-            e = self._hist[j]
-            x, p = _predict(x, p, e.u, e.q, e.dt, self._q_t, self._p_max)
-            e.x, e.p = x.copy(), p.copy()
-        self.x, self.P = x, p
+        """State nearest ``t_z`` in the history: (x, P, history row)."""
+        k = _nearest(self._ht, self._lo, self._hi, float(t_z))
+        return self._hx[k].copy(), self._hp[k].copy(), k
 
     def inflate(self, factor: float) -> None:
         """Scale the covariance, now and in the replay history, by ``factor`` (>= 1), capped at
@@ -301,9 +435,11 @@ class PoseEkf:
         covariance said (wheel slip), before the robot is declared lost."""
         if not factor >= 1.0:
             raise ValueError(f"covariance inflation factor must be >= 1, got {factor}")
-        for e in (self._base, *self._hist):
-            e.p = _cap(e.p * factor, self._p_max)
-        self.P = _cap(self.P * factor, self._p_max)
+        _cap_rows(self._hp, self._lo - 1, self._hi, float(factor), self._p_max)
+        p = self.P[None].copy()
+        _cap_rows(p, 0, 1, float(factor), self._p_max)
+        self.P = p[0]
+        self.revision += 1
 
     def state_at(self, t_z: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Estimate (3,) and covariance (3, 3) as they were at time ``t_z`` (nearest in history)."""
@@ -313,11 +449,7 @@ class PoseEkf:
     def motion_between(self, t_a: float, t_b: float) -> NDArray[np.float64]:
         """Odometry motion (3,) from ``t_a`` to ``t_b`` (s), in the robot frame at ``t_a``:
         the composition of the remembered increments stamped in ``(t_a, t_b]``."""
-        m = np.zeros(3)
-        for e in self._hist:
-            if t_a < e.t <= t_b:
-                m = compose(m, e.u)
-        return m
+        return _motion(self._ht, self._hu, self._lo, self._hi, float(t_a), float(t_b))
 
     def _record(self, accepted: bool) -> None:
         """Remember one gate decision for ``acceptance`` (a running count: read every tick)."""

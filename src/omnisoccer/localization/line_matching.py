@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.config import FieldConfig
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.localization.validation import check_points
+from omnisoccer.localization.validation import all_finite, check_points
 
 
 @dataclass(frozen=True)
@@ -245,20 +245,92 @@ def batch_errors(grid, x0, y0, inv_res, q, w, poses, c2):  # pragma: no cover - 
     return out
 
 
+@numba.njit(cache=True)
+def _cov_from_hessian(hess, k, scale):  # pragma: no cover - compiled
+    """``(2 sigma_p^2 / c^2) H^-1`` with eigenvalues floored at ``k`` after scaling the
+    coordinates by ``scale`` (3,) (see :func:`covariance_from_hessian`)."""
+    hs = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            hs[a, b] = hess[a, b] * (scale[a] * scale[b])
+    vals, vecs = np.linalg.eigh(0.5 * (hs + hs.T))
+    vals = np.maximum(vals, k)  # at most max_std along any direction
+    cov_s = (vecs / vals) @ vecs.T * k
+    cov = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            cov[a, b] = cov_s[a, b] * (scale[a] * scale[b])
+    return cov
+
+
+@numba.njit(cache=True)
+def _fit(
+    grid, x0, y0, inv_res, q_all, w_all, max_points, pose0, c, steps0, max_steps, iters, h, k, scale
+):  # pragma: no cover
+    """One whole fit: at most ``max_points`` of the points (evenly subsampled), RPROP from
+    ``pose0``, the curvature covariance and the inlier share.
+
+    Returns (pose (3,), cov (3, 3), mean kernel error, inlier fraction, points used).
+    """
+    if q_all.shape[0] > max_points:
+        idx = _subsample_index(q_all.shape[0], max_points)
+        q, w = np.empty((max_points, 2)), np.empty(max_points)
+        for j in range(max_points):
+            q[j, 0], q[j, 1], w[j] = q_all[idx[j], 0], q_all[idx[j], 1], w_all[idx[j]]
+    else:
+        q, w = np.ascontiguousarray(q_all), np.ascontiguousarray(w_all)
+    c2 = c * c
+    pose, e = _rprop(grid, x0, y0, inv_res, q, w, pose0, c2, steps0, max_steps, iters)
+    cov = _cov_from_hessian(_hessian(grid, x0, y0, inv_res, q, w, pose, c2, h), k, scale)
+    cs, sn = np.cos(pose[2]), np.sin(pose[2])
+    n_in = 0
+    for j in range(q.shape[0]):
+        wx = pose[0] + cs * q[j, 0] - sn * q[j, 1]
+        wy = pose[1] + sn * q[j, 0] + cs * q[j, 1]
+        n_in += _lookup(grid, x0, y0, inv_res, wx, wy)[0] < c
+    pose[2] = np.arctan2(np.sin(pose[2]), np.cos(pose[2]))
+    return pose, cov, e / w.sum(), n_in / q.shape[0], q.shape[0]
+
+
 # ------------------------------------------------------------------ public functions
 def subsample(points_rcs: NDArray[np.float64], max_points: int) -> NDArray[np.float64]:
     """At most ``max_points`` of ``points_rcs`` (k, 2), evenly spread over the input order."""
     if len(points_rcs) <= max_points:
         return np.ascontiguousarray(points_rcs)
-    idx = np.linspace(0, len(points_rcs) - 1, max_points).round().astype(np.int64)
-    return np.ascontiguousarray(points_rcs[idx])
+    return points_rcs[_subsample_index(len(points_rcs), max_points)]
+
+
+@numba.njit(cache=True)
+def _subsample_index(n, m):  # pragma: no cover - compiled
+    """Indices (m,) of ``m`` of ``n`` points evenly spread over the input order:
+    ``np.linspace(0, n - 1, m).round()``, with the same arithmetic."""
+    idx = np.empty(m, dtype=np.int64)
+    if m == 1:
+        idx[0] = 0
+        return idx
+    step = (n - 1) / (m - 1)
+    for i in range(m - 1):
+        idx[i] = np.int64(np.rint(i * step))
+    idx[m - 1] = n - 1
+    return idx
+
+
+@functools.lru_cache(maxsize=16)
+def _kernel_constants(params: LineMatchParams) -> tuple[NDArray, NDArray, NDArray, float]:
+    """The arrays and the eigenvalue floor :func:`_fit` needs, made once per settings."""
+    k = params.cov_inflation * 2.0 * params.point_sigma**2 / params.c**2
+    steps, max_steps = np.array(params.steps, float), np.array(params.max_steps, float)
+    return steps, max_steps, np.array(params.max_std, float), k
+
+
+_HESSIAN_STEPS = np.array([0.01, 0.01, 0.005])  # central-difference steps (m, m, rad)
 
 
 def _weights(q: NDArray[np.float64], weights: ArrayLike | None) -> NDArray[np.float64]:
     if weights is None:
         return np.ones(len(q))
     w = np.asarray(weights, dtype=float)
-    if w.shape != (len(q),) or not np.all(np.isfinite(w)) or np.any(w < 0):
+    if w.shape != (len(q),) or not all_finite(w) or np.any(w < 0):
         raise ValueError(f"line-point weights must be {len(q)} finite numbers >= 0")
     return np.ascontiguousarray(w)
 
@@ -291,42 +363,39 @@ def match_lines(
     q = check_points(points_rcs, "line matching", "line points")
     if len(q) < 3:
         raise ValueError(f"line matching needs at least 3 points, got {len(q)}")
-    w_all = _weights(q, weights)
-    if len(q) > params.max_points:
-        idx = np.linspace(0, len(q) - 1, params.max_points).round().astype(np.int64)
-        q, w_all = np.ascontiguousarray(q[idx]), np.ascontiguousarray(w_all[idx])
-    else:
-        q = np.ascontiguousarray(q)
-    p0 = np.asarray(initial_pose, dtype=float).copy()
+    return match_checked(q, _weights(q, weights), initial_pose, dmap, params, iterations)
+
+
+def match_checked(
+    q: NDArray[np.float64],
+    w: NDArray[np.float64],
+    initial_pose: ArrayLike,
+    dmap: DistanceMap,
+    params: LineMatchParams = LineMatchParams(),
+    iterations: int | None = None,
+) -> LineMatch:
+    """:func:`match_lines` for points (k, 2), k >= 3, and weights (k,) the caller has already
+    checked (finite, weights >= 0): the per-frame path of the :class:`Localizer`."""
+    n_used = min(len(q), params.max_points)
     n_it = iterations or (
-        params.iterations if len(q) >= params.few_points else params.iterations_few
+        params.iterations if n_used >= params.few_points else params.iterations_few
     )
-    c2 = params.c * params.c
-    inv_res = 1.0 / dmap.resolution
-    args = (dmap.grid, dmap.x0, dmap.y0, inv_res, q, w_all)
-    pose, e = _rprop(*args, p0, c2, np.array(params.steps), np.array(params.max_steps), n_it)
-    hess = _hessian(*args, pose, c2, np.array([0.01, 0.01, 0.005]))
-    cov = covariance_from_hessian(hess, params)
-    d = np.empty(len(q))
-    cs, sn = np.cos(pose[2]), np.sin(pose[2])
-    world = np.column_stack(
-        [pose[0] + cs * q[:, 0] - sn * q[:, 1], pose[1] + sn * q[:, 0] + cs * q[:, 1]]
-    )
-    _distances(dmap.grid, dmap.x0, dmap.y0, inv_res, world, d)
-    pose[2] = np.arctan2(np.sin(pose[2]), np.cos(pose[2]))
-    inliers = float(np.mean(d < params.c))
-    return LineMatch(pose, cov, float(e / w_all.sum()), inliers, len(q))
+    steps, max_steps, scale, k = _kernel_constants(params)
+    pose, cov, error, inliers, n = _fit(
+        dmap.grid, dmap.x0, dmap.y0, 1.0 / dmap.resolution, q, w, params.max_points,
+        np.asarray(initial_pose, dtype=float), params.c, steps, max_steps, n_it, _HESSIAN_STEPS,
+        k, scale,
+    )  # fmt: skip
+    return LineMatch(pose, cov, float(error), float(inliers), n)
 
 
 def covariance_from_hessian(
     hess: NDArray[np.float64], params: LineMatchParams
 ) -> NDArray[np.float64]:
-    """``(2 sigma_p^2 / c^2) H^-1`` with the eigenvalues of ``H`` floored (see module docs)."""
-    k = params.cov_inflation * 2.0 * params.point_sigma**2 / params.c**2
-    # Scale to make the three coordinates comparable before the eigen floor.
-    scale = np.array(params.max_std)
-    hs = hess * np.outer(scale, scale)
-    vals, vecs = np.linalg.eigh(0.5 * (hs + hs.T))
-    vals = np.maximum(vals, k)  # at most max_std along any direction
-    cov_s = (vecs / vals) @ vecs.T * k
-    return cov_s * np.outer(scale, scale)
+    """``(2 sigma_p^2 / c^2) H^-1`` with the eigenvalues of ``H`` floored (see module docs).
+
+    The coordinates are scaled by ``max_std`` before the floor to make them comparable, so no
+    direction gets a standard deviation above ``max_std``.
+    """
+    _, _, scale, k = _kernel_constants(params)
+    return _cov_from_hessian(np.ascontiguousarray(hess, dtype=float), k, scale)

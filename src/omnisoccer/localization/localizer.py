@@ -41,7 +41,7 @@ from omnisoccer.localization.line_matching import (
     LineMatch,
     LineMatchParams,
     distance_map_for,
-    match_lines,
+    match_checked,
 )
 from omnisoccer.localization.odometry import EncoderWheels, Method, Odometry, WheelSet
 from omnisoccer.localization.relocalization import RelocalizationParams, global_hypotheses
@@ -195,6 +195,8 @@ class Localizer:
         self.rejected_detections = 0
         self.last_rejection = ""
         self.relocalizations = 0
+        self._estimate: LocalizationEstimate | None = None  # see estimate()
+        self._estimate_revision = -1
 
     # ------------------------------------------------------------ odometry
     def on_sensor_frame(self, frame: SensorFrame, now: float | None = None) -> bool:
@@ -261,7 +263,7 @@ class Localizer:
             tri = triangulate_goals(det.goals, self.field, x_ref, p.sigma_bearing)
             if tri is not None and tri.residual_rad > p.max_triangulation_residual_rad:
                 tri = None
-        use_pts = p.use_lines and len(pts) >= p.min_line_points
+        use_pts = p.use_lines and len(pts) >= max(p.min_line_points, 3)  # a fit needs 3
         weights = line_point_weights(pts) if use_pts else None
         if self.lost:
             return self._relocalize(det.t, tri, pts if use_pts else None, weights, x_ref)
@@ -271,19 +273,26 @@ class Localizer:
             fixes["goals"] = (tri.pose, tri.cov)
             vision_pose = tri.pose
             if use_pts and p.refine_vision_pose:
-                refined = match_lines(pts, tri.pose, self.dmap, p.lines, weights)
+                refined = match_checked(pts, weights, tri.pose, self.dmap, p.lines)
                 if refined.inlier_fraction >= p.min_inliers:
                     vision_pose = refined.pose
         lm = None
         if use_pts:
-            lm = match_lines(pts, x_ref, self.dmap, p.lines, weights)
+            lm = match_checked(pts, weights, x_ref, self.dmap, p.lines)
             if lm.inlier_fraction >= p.min_inliers:
                 fixes["lines"] = (lm.pose, lm.cov)
                 if tri is None:
                     vision_pose = lm.pose
-        results = dict(zip(fixes, self.ekf.update_all(list(fixes.values()), det.t), strict=True))
+        results: dict[str, UpdateResult] = {}
+        accepted = False
+        if fixes:
+            for name, r in zip(
+                fixes, self.ekf.update_all(list(fixes.values()), det.t), strict=True
+            ):
+                results[name] = r
+                accepted = accepted or r.accepted
         tried = bool(fixes) or (lm is not None)
-        if any(r.accepted for r in results.values()):
+        if accepted:
             self._misses = 0
             self._rejected_innovations.clear()
         elif tried:
@@ -318,7 +327,7 @@ class Localizer:
         if tri is not None:
             pose = tri.pose
             if pts is not None:
-                fit = match_lines(pts, pose, self.dmap, p.lines, weights)
+                fit = match_checked(pts, weights, pose, self.dmap, p.lines)
                 if fit.inlier_fraction >= p.min_inliers:
                     pose = fit.pose
             hyps.append(pose)
@@ -380,8 +389,18 @@ class Localizer:
 
     # ------------------------------------------------------------ output
     def estimate(self) -> LocalizationEstimate:
-        """The current pose estimate, covariance and confidence."""
-        conf = 0.0 if self.lost else self.ekf.confidence
-        return LocalizationEstimate(
-            self.ekf.t, self.ekf.x.copy(), self.ekf.P.copy(), conf, self.lost
-        )
+        """The current pose estimate, covariance and confidence.
+
+        The agent asks every control tick, far more often than the state changes: the estimate
+        is made once per change of the filter (its ``revision``) or of ``lost``, and the same
+        object, with read-only arrays, is returned until then.
+        """
+        est, ekf = self._estimate, self.ekf
+        if est is None or self._estimate_revision != ekf.revision or est.lost != self.lost:
+            pose, cov = ekf.x.copy(), ekf.P.copy()
+            pose.setflags(write=False)
+            cov.setflags(write=False)
+            conf = 0.0 if self.lost else ekf.confidence
+            est = LocalizationEstimate(ekf.t, pose, cov, conf, self.lost)
+            self._estimate, self._estimate_revision = est, ekf.revision
+        return est

@@ -33,9 +33,12 @@ its covariance, which the fusion filter uses to predict.
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 from typing import Literal
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -44,6 +47,7 @@ from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.hal.frames import SensorFrame
 from omnisoccer.localization.validation import (
     LocalizationInputError,
+    all_finite,
     check_time,
     check_vector,
 )
@@ -87,12 +91,12 @@ class EncoderWheels:
         # not white: 30 % of each increment as 1 sigma keeps the filter from trusting them.
         return cls(WheelGeometry.from_config(robot.wheels), robot.wheels.encoder_cpr, "drive", 0.3)
 
-    @property
+    @functools.cached_property
     def n(self) -> int:
         """Number of wheels."""
         return self.geometry.n
 
-    @property
+    @functools.cached_property
     def metres_per_tick(self) -> float:
         """Rim distance of one count (m)."""
         return 2.0 * np.pi * self.geometry.radius / self.cpr
@@ -104,8 +108,15 @@ class EncoderWheels:
             LocalizationInputError: missing, mis-shaped or non-finite ticks.
         """
         ticks = frame.free_ticks if self.source == "free" else frame.drive_ticks
-        where = f"sensor frame of robot {frame.robot} at t={frame.t}"
-        return check_vector(ticks, self.n, where, f"{self.source}_ticks") * self.metres_per_tick
+        try:
+            a = np.asarray(ticks, dtype=np.float64)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or a.shape != (self.n,) or not all_finite(a):
+            # Malformed: let check_vector say what is wrong (the message is only built then).
+            where = f"sensor frame of robot {frame.robot} at t={frame.t}"
+            check_vector(ticks, self.n, where, f"{self.source}_ticks")
+        return a * self.metres_per_tick
 
 
 @dataclass(frozen=True)
@@ -171,19 +182,68 @@ def _first(state: OdometryState, rim: NDArray[np.float64], t: float) -> Odometry
     return OdometryStep(new, np.zeros(3), np.zeros((3, 3)), 0.0)
 
 
+@numba.njit(cache=True)
+def _max_speed(rim, prev_rim, dt):  # pragma: no cover - compiled
+    """Largest rim speed (m/s) of any wheel over the interval ``dt`` (s)."""
+    v = 0.0
+    for i in range(rim.shape[0]):
+        v = max(v, abs(rim[i] - prev_rim[i]) / dt)
+    return v
+
+
+@numba.njit(cache=True)
+def _direct(rim, prev_rim, rim0, theta0, pose, inv, rel_noise, q_tick):  # pragma: no cover
+    """The direct method's arithmetic (see module docs): new pose, increment and its covariance.
+
+    Compiled: it runs for every sensor frame of every robot, on 3-vectors.
+    """
+    n = rim.shape[0]
+    # theta_k = theta_0 + W+[2] . (s_k - s_0): totals, so quantisation does not accumulate.
+    turned = 0.0
+    for i in range(n):
+        turned += inv[2, i] * (rim[i] - rim0[i])
+    theta = np.pi - np.mod(np.pi - (theta0 + turned), 2.0 * np.pi)
+    dtheta = np.pi - np.mod(np.pi - (theta - pose[2]), 2.0 * np.pi)
+    ds = rim - prev_rim
+    dx, dy = 0.0, 0.0
+    for i in range(n):
+        dx += inv[0, i] * ds[i]
+        dy += inv[1, i] * ds[i]
+    # Rotate the increment by half the turn: exact for a constant-curvature arc to O(dtheta^3).
+    c, s = np.cos(dtheta / 2), np.sin(dtheta / 2)
+    delta = np.array([c * dx - s * dy, s * dx + c * dy, dtheta])
+    cp, sp = np.cos(pose[2]), np.sin(pose[2])
+    new_pose = np.array(
+        [pose[0] + cp * delta[0] - sp * delta[1], pose[1] + sp * delta[0] + cp * delta[1], theta]
+    )
+    # Covariance J diag(var_s) J^T with J = R(dtheta / 2) W+ (see _increment_cov).
+    j = np.empty((3, n))
+    for i in range(n):
+        j[0, i] = c * inv[0, i] - s * inv[1, i]
+        j[1, i] = s * inv[0, i] + c * inv[1, i]
+        j[2, i] = inv[2, i]
+    cov = np.zeros((3, 3))
+    for i in range(n):
+        var = (rel_noise * abs(ds[i])) ** 2 + q_tick * q_tick / 6.0
+        for a in range(3):
+            for b in range(3):
+                cov[a, b] += j[a, i] * var * j[b, i]
+    return new_pose, delta, cov
+
+
 def _check(
     state: OdometryState, frame: SensorFrame, wheels: EncoderWheels
 ) -> tuple[float, NDArray]:
     where = f"sensor frame of robot {frame.robot}"
-    prev = None if np.isnan(state.t) else state.t
+    prev = None if math.isnan(state.t) else state.t
     t = check_time(frame.t, where, after=prev)
     rim = wheels.rim_distances(frame)
     if prev is not None:
-        speed = np.abs(rim - state.rim) / (t - prev)
-        if np.any(speed > wheels.max_rim_speed):
+        speed = _max_speed(rim, state.rim, t - prev)
+        if speed > wheels.max_rim_speed:
             raise LocalizationInputError(
                 f"{where} at t={t}: {wheels.source} encoders jumped "
-                f"({np.max(speed):.1f} m/s > {wheels.max_rim_speed} m/s): glitch, not motion"
+                f"({speed:.1f} m/s > {wheels.max_rim_speed} m/s): glitch, not motion"
             )
     return t, rim
 
@@ -203,21 +263,14 @@ def direct_step(state: OdometryState, frame: SensorFrame, wheels: EncoderWheels)
         LocalizationInputError: malformed frame (the state is not changed).
     """
     t, rim = _check(state, frame, wheels)
-    if np.isnan(state.t):
+    if math.isnan(state.t):
         return _first(state, rim, t)
-    inv = wheels.geometry.inverse
-    # theta_k = theta_0 + W+[2] . (s_k - s_0): totals, so quantisation does not accumulate.
-    theta = wrap_pi(state.theta0 + float(inv[2] @ (rim - state.rim0)))
-    dtheta = wrap_pi(theta - state.pose[2])
-    ds = rim - state.rim
-    d_rcs = inv[:2] @ ds
-    # Rotate the increment by half the turn: exact for a constant-curvature arc to O(dtheta^3).
-    c, s = np.cos(dtheta / 2), np.sin(dtheta / 2)
-    delta = np.array([c * d_rcs[0] - s * d_rcs[1], s * d_rcs[0] + c * d_rcs[1], dtheta])
-    pose = _compose(state.pose, delta)
-    pose[2] = theta
+    pose, delta, cov = _direct(
+        rim, state.rim, state.rim0, state.theta0, state.pose, wheels.geometry.inverse,
+        wheels.rel_noise, wheels.metres_per_tick,
+    )  # fmt: skip
     new = OdometryState(t, pose, rim, state.rim0, state.theta0)
-    return OdometryStep(new, delta, _increment_cov(ds, wheels, dtheta / 2), t - state.t)
+    return OdometryStep(new, delta, cov, t - state.t)
 
 
 def differential_step(

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -34,9 +35,24 @@ def line_point_sigma(distance_m: ArrayLike) -> NDArray[np.float64]:
 
 
 def line_point_weights(points_rcs: ArrayLike) -> NDArray[np.float64]:
-    """Matching weights (k,) for line points: ``sigma(0.5 m) / sigma(d)``, at most 1."""
+    """Matching weights (k,) for line points (k, 2) (m, RCS): ``sigma(0.5 m) / sigma(d)``,
+    at most 1, with ``d`` the point's distance."""
     p = np.asarray(points_rcs, dtype=float)
-    return np.minimum(1.0, line_point_sigma(0.5) / line_point_sigma(np.hypot(p[:, 0], p[:, 1])))
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise ValueError(f"line points must have shape (k, 2), got {p.shape}")
+    return _weights(p, _SIGMA_REF)
+
+
+_SIGMA_REF = float(line_point_sigma(0.5))  # (m) the noise of a point 0.5 m away: weight 1
+
+
+@numba.njit(cache=True)
+def _weights(p, sigma_ref):  # pragma: no cover - compiled: once per camera frame
+    out = np.empty(p.shape[0])
+    for k in range(p.shape[0]):
+        d = np.hypot(p[k, 0], p[k, 1])
+        out[k] = min(1.0, sigma_ref / (0.01 * d * d - 0.01 * d + 0.039))
+    return out
 
 
 @dataclass(frozen=True)

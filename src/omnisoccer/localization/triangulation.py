@@ -28,6 +28,7 @@ filter then leans on odometry.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -35,8 +36,9 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from omnisoccer.core.config import FieldConfig
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.localization.validation import all_finite
 from omnisoccer.vision.detections import GoalDetection
 
 # Bearing residual (rad, RMS over the four posts) below which two candidates count as equally good.
@@ -58,73 +60,6 @@ class TriangulationFix:
     cov: NDArray[np.float64]
     residual_rad: float
     ambiguous: bool
-
-
-def _circle(right: NDArray, left: NDArray, alpha: float) -> tuple[NDArray, float]:
-    """Centre (2,) and radius (m) of the circle on which chord right->left subtends ``alpha``."""
-    chord = left - right
-    w = float(np.hypot(*chord))
-    normal = np.array([-chord[1], chord[0]]) / w
-    centre = (right + left) / 2 + normal * (w / (2.0 * np.tan(alpha)))
-    return centre, w / (2.0 * abs(np.sin(alpha)))
-
-
-def _intersections(c0: NDArray, r0: float, c1: NDArray, r1: float) -> NDArray[np.float64]:
-    """(2, 2) the two intersections of two circles; the closest-approach point twice if none."""
-    d_vec = c1 - c0
-    d = float(np.hypot(*d_vec))
-    u = d_vec / d
-    a = (r0 * r0 - r1 * r1 + d * d) / (2.0 * d)
-    h2 = r0 * r0 - a * a
-    h = np.sqrt(h2) if h2 > 0 else 0.0
-    base = c0 + a * u
-    perp = np.array([-u[1], u[0]])
-    return np.array([base + h * perp, base - h * perp])
-
-
-def _heading_and_residual(p: NDArray, posts: NDArray, bearings: NDArray) -> tuple[float, float]:
-    """Heading (rad) best explaining ``bearings`` (4,) of ``posts`` (4, 2) from ``p``, and the
-    RMS bearing residual (rad)."""
-    d = posts - p
-    diff = np.arctan2(d[:, 1], d[:, 0]) - bearings
-    theta = float(np.arctan2(np.sin(diff).sum(), np.cos(diff).sum()))
-    res = wrap_pi(diff - theta)
-    return theta, float(np.sqrt(np.mean(res * res)))
-
-
-def _candidates(bearings: NDArray, posts: NDArray) -> tuple[NDArray, NDArray]:
-    """Both candidate poses (2, 3) and their residuals (2,) for bearings ``[r0, l0, r1, l1]``."""
-    circles = []
-    for g in range(2):
-        right, left = posts[2 * g], posts[2 * g + 1]
-        alpha = float(wrap_pi(bearings[2 * g + 1] - bearings[2 * g]))
-        alpha = float(np.clip(alpha, 1e-4, np.pi - 1e-4))
-        circles.append(_circle(right, left, alpha))
-    pts = _intersections(circles[0][0], circles[0][1], circles[1][0], circles[1][1])
-    poses, res = np.zeros((2, 3)), np.zeros(2)
-    for k in range(2):
-        theta, res[k] = _heading_and_residual(pts[k], posts, bearings)
-        poses[k] = (pts[k, 0], pts[k, 1], theta)
-    return poses, res
-
-
-def _pick(poses: NDArray, res: NDArray, prior: NDArray | None) -> tuple[int, bool]:
-    apart = np.hypot(*(poses[0, :2] - poses[1, :2])) > 0.1
-    ambiguous = bool(apart and abs(res[0] - res[1]) < _AMBIGUOUS_RMS_RAD)
-    if ambiguous and prior is not None:
-        dist = np.hypot(poses[:, 0] - prior[0], poses[:, 1] - prior[1])
-        dist = dist + 0.5 * np.abs(wrap_pi(poses[:, 2] - prior[2]))
-        return int(np.argmin(dist)), True
-    return int(np.argmin(res)), bool(ambiguous)
-
-
-def _bearing_jacobian(pose: NDArray, posts: NDArray) -> tuple[NDArray, NDArray]:
-    """Predicted bearings (4,) from ``pose`` and their Jacobian (4, 3) w.r.t. (x, y, theta)."""
-    d = posts - pose[:2]
-    r2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-6)
-    pred = np.arctan2(d[:, 1], d[:, 0]) - pose[2]
-    jac = np.column_stack([d[:, 1] / r2, -d[:, 0] / r2, -np.ones(len(d))])
-    return pred, jac
 
 
 @numba.njit(cache=True)
@@ -164,6 +99,90 @@ def goal_posts_seen(field: FieldGeometry) -> NDArray[np.float64]:
     return np.concatenate([field.goal_posts(0), field.goal_posts(1)])
 
 
+@numba.njit(cache=True)
+def _triangulate(b, posts, prior, has_prior):  # pragma: no cover - compiled
+    """:func:`triangulate` without the covariance's scaling, in one compiled call (it runs
+    for every camera frame that sees both goals): the closed form (two circles and their
+    intersections, see module docs), :func:`_refine` of both candidates, the choice between
+    them, and ``(J^T J)^-1`` at the winner.
+
+    Returns (pose (3,), (J^T J + 1e-8 I)^-1 (3, 3), RMS residual (rad), ambiguous).
+    """
+    # Circles on which each goal's chord subtends its measured angle.
+    cen = np.empty((2, 2))
+    rad = np.empty(2)
+    for g in range(2):
+        rx, ry = posts[2 * g, 0], posts[2 * g, 1]
+        lx, ly = posts[2 * g + 1, 0], posts[2 * g + 1, 1]
+        alpha = np.pi - np.mod(np.pi - (b[2 * g + 1] - b[2 * g]), 2.0 * np.pi)
+        alpha = min(max(alpha, 1e-4), np.pi - 1e-4)
+        chx, chy = lx - rx, ly - ry
+        w = np.hypot(chx, chy)
+        off = w / (2.0 * np.tan(alpha))
+        cen[g, 0] = (rx + lx) / 2 + (-chy / w) * off
+        cen[g, 1] = (ry + ly) / 2 + (chx / w) * off
+        rad[g] = w / (2.0 * abs(np.sin(alpha)))
+    # Their two intersections (the closest-approach point twice if they miss).
+    dvx, dvy = cen[1, 0] - cen[0, 0], cen[1, 1] - cen[0, 1]
+    d = np.hypot(dvx, dvy)
+    ux, uy = dvx / d, dvy / d
+    a = (rad[0] * rad[0] - rad[1] * rad[1] + d * d) / (2.0 * d)
+    h2 = rad[0] * rad[0] - a * a
+    h = np.sqrt(h2) if h2 > 0 else 0.0
+    bx, by = cen[0, 0] + a * ux, cen[0, 1] + a * uy
+    n = posts.shape[0]
+    poses = np.empty((2, 3))
+    res = np.empty(2)
+    diff = np.empty(n)
+    for k in range(2):
+        sign = 1.0 if k == 0 else -1.0
+        px, py = bx + sign * h * (-uy), by + sign * h * ux
+        # Heading: circular mean of atan2(post - p) - bearing.
+        ss, cc = 0.0, 0.0
+        for i in range(n):
+            diff[i] = np.arctan2(posts[i, 1] - py, posts[i, 0] - px) - b[i]
+            ss += np.sin(diff[i])
+            cc += np.cos(diff[i])
+        poses[k, 0], poses[k, 1], poses[k, 2] = px, py, np.arctan2(ss, cc)
+        p, r = _refine(poses[k], b, posts)
+        poses[k] = p
+        res[k] = r
+    # The mirror solution: the smaller residual wins, or the prior when both fit alike.
+    apart = np.hypot(poses[0, 0] - poses[1, 0], poses[0, 1] - poses[1, 1]) > 0.1
+    ambiguous = apart and abs(res[0] - res[1]) < _AMBIGUOUS_RMS_RAD
+    if ambiguous and has_prior:
+        dist = np.empty(2)
+        for k in range(2):
+            dh = np.pi - np.mod(np.pi - (poses[k, 2] - prior[2]), 2.0 * np.pi)
+            dist[k] = np.hypot(poses[k, 0] - prior[0], poses[k, 1] - prior[1]) + 0.5 * abs(dh)
+        best = 0 if dist[0] <= dist[1] else 1
+    else:
+        best = 0 if res[0] <= res[1] else 1
+    pose = poses[best].copy()
+    # J^T J of the bearings atan2(post - p) - theta at the winner.
+    jac = np.empty((n, 3))
+    for i in range(n):
+        dx, dy = posts[i, 0] - pose[0], posts[i, 1] - pose[1]
+        r2 = max(dx * dx + dy * dy, 1e-6)
+        jac[i, 0], jac[i, 1], jac[i, 2] = dy / r2, -dx / r2, -1.0
+    jtj = np.zeros((3, 3))
+    for a_ in range(3):
+        for b_ in range(3):
+            acc = 0.0
+            for i in range(n):
+                acc += jac[i, a_] * jac[i, b_]
+            jtj[a_, b_] = acc + (1e-8 if a_ == b_ else 0.0)
+    return pose, np.linalg.inv(jtj), res[best], ambiguous
+
+
+@functools.lru_cache(maxsize=8)
+def _posts_for(config: FieldConfig) -> NDArray[np.float64]:
+    """:func:`goal_posts_seen` of a field preset, made once (read-only)."""
+    posts = goal_posts_seen(FieldGeometry(config))
+    posts.setflags(write=False)
+    return posts
+
+
 def triangulate(
     bearings: ArrayLike,
     field: FieldGeometry,
@@ -183,20 +202,15 @@ def triangulate(
         The fix with its covariance.
     """
     b = np.asarray(bearings, dtype=float)
-    posts = goal_posts_seen(field)
-    pr = None if prior is None else np.asarray(prior, dtype=float)
-    cands, _ = _candidates(b, posts)
-    refined = [_refine(c, b, posts) for c in cands]
-    refined = [(r[0], float(r[1])) for r in refined]
-    poses = np.array([r[0] for r in refined])
-    res = np.array([r[1] for r in refined])
-    k, ambiguous = _pick(poses, res, pr)
-    pose = poses[k]
+    pr = _NO_PRIOR if prior is None else np.asarray(prior, dtype=float)
+    pose, inv_jtj, res, ambiguous = _triangulate(b, _posts_for(field.config), pr, prior is not None)
     # Gauss-Newton covariance: sigma_b^2 (J^T J)^-1, large where the geometry is ill-conditioned.
-    _, jac = _bearing_jacobian(pose, posts)
-    jtj = jac.T @ jac + np.diag([1e-8, 1e-8, 1e-8])
-    cov = sigma_bearing**2 * np.linalg.inv(jtj) + np.diag([1e-6, 1e-6, 1e-7])
-    return TriangulationFix(pose, 0.5 * (cov + cov.T), float(res[k]), ambiguous)
+    cov = sigma_bearing**2 * inv_jtj + _COV_FLOOR
+    return TriangulationFix(pose, 0.5 * (cov + cov.T), float(res), bool(ambiguous))
+
+
+_NO_PRIOR = np.zeros(3)
+_COV_FLOOR = np.diag([1e-6, 1e-6, 1e-7])  # (m^2, m^2, rad^2) added to every fix's covariance
 
 
 def bearings_from_goals(goals: Sequence[GoalDetection], field: FieldGeometry) -> NDArray | None:
@@ -235,6 +249,6 @@ def triangulate_goals(
     Non-finite bearings give None too (a malformed detection is not fused).
     """
     b = bearings_from_goals(goals, field)
-    if b is None or not np.all(np.isfinite(b)):
+    if b is None or not all_finite(b):
         return None
     return triangulate(b, field, prior, sigma_bearing)

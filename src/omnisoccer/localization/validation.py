@@ -11,12 +11,26 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 
 class LocalizationInputError(ValueError):
     """Sensor or vision input that must not be fused; the message says what and where."""
+
+
+@numba.njit(cache=True)
+def all_finite(a):  # pragma: no cover - compiled
+    """Whether every entry of the float array ``a`` (any shape) is finite.
+
+    Compiled: it guards every sensor frame and fix, where ``np.all(np.isfinite(a))`` on a
+    3-vector costs more than the arithmetic it protects.
+    """
+    for v in a.flat:  # noqa: SIM110 - numba compiles the loop, not a generator
+        if not np.isfinite(v):
+            return False
+    return True
 
 
 def check_time(
@@ -80,8 +94,8 @@ def check_vector(values: ArrayLike, n: int, where: str, what: str) -> NDArray[np
         raise LocalizationInputError(f"{where}: {what} is not numeric: {values!r}") from None
     if a.shape != (n,):
         raise LocalizationInputError(f"{where}: {what} must have shape ({n},), got {a.shape}")
-    bad = ~np.isfinite(a)
-    if bad.any():
+    if not all_finite(a):
+        bad = ~np.isfinite(a)
         raise LocalizationInputError(
             f"{where}: {what} has non-finite entries at {np.flatnonzero(bad).tolist()}: "
             f"{a.tolist()}"
@@ -101,6 +115,6 @@ def check_points(points: ArrayLike, where: str, what: str = "points") -> NDArray
         raise LocalizationInputError(f"{where}: {what} are not numeric") from None
     if a.ndim != 2 or a.shape[1] != 2:
         raise LocalizationInputError(f"{where}: {what} must have shape (k, 2), got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not all_finite(a):
         raise LocalizationInputError(f"{where}: {what} contain NaN or inf")
     return a
