@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from omnisoccer.core.geometry import wrap_pi
-from omnisoccer.localization import PoseEkf
+from omnisoccer.localization import EkfParams, PoseEkf
 from omnisoccer.localization.fusion import compose
 
 Q = np.diag([1e-6, 1e-6, 1e-7])
@@ -163,3 +163,99 @@ def test_update_all_equals_sequential_updates():
     batch = many.update_all(fixes, 40 * 0.005)
     assert [r.accepted for r in batch] == [r.accepted for r in seq] == [True, True, False]
     assert np.allclose(one.x, many.x, atol=1e-12) and np.allclose(one.P, many.P, atol=1e-12)
+
+
+def _numpy_update(x, p, z, r):
+    """The update of the module docs in plain NumPy (LAPACK solves), for comparison."""
+    y = z - x
+    y[2] = wrap_pi(y[2])
+    s = p + r
+    d2 = float(y @ np.linalg.solve(s, y))
+    gain = np.linalg.solve(s.T, p.T).T
+    ik = np.eye(3) - gain
+    x_new = x + gain @ y
+    x_new[2] = wrap_pi(x_new[2])
+    return d2, x_new, ik @ p @ ik.T + gain @ r @ gain.T
+
+
+def test_compiled_update_matches_the_numpy_formulas():
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        a, b = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
+        p = a @ a.T * 0.01 + np.eye(3) * 1e-4
+        r = b @ b.T * 0.001 + np.eye(3) * 1e-5
+        x = rng.uniform([-5, -3, -np.pi], [5, 3, np.pi])
+        z = x + rng.normal(0, [0.1, 0.1, 0.05])
+        ekf = PoseEkf(x, p, 0.0, EkfParams(gate_chi2=np.inf))
+        res = ekf.update(z, r, 0.0)
+        d2, x_ref, p_ref = _numpy_update(x, p, z, r)
+        assert res.accepted and res.d2 == pytest.approx(d2, rel=1e-9)
+        assert np.allclose(ekf.x, x_ref, rtol=0, atol=1e-12)
+        assert np.allclose(ekf.P, p_ref, rtol=1e-9, atol=1e-15)
+
+
+def test_compiled_predict_matches_the_numpy_formulas():
+    rng = np.random.default_rng(12)
+    params = EkfParams()
+    for _ in range(200):
+        a = rng.normal(size=(3, 3))
+        p = a @ a.T * 0.01
+        q = np.diag(rng.uniform(1e-8, 1e-5, 3))
+        x = rng.uniform([-5, -3, -np.pi], [5, 3, np.pi])
+        u = rng.normal(0, [0.02, 0.02, 0.01])
+        ekf = PoseEkf(x, p, 0.0, params)
+        ekf.predict(0.005, u, q)
+        c, s = np.cos(x[2]), np.sin(x[2])
+        f = np.array([[1, 0, -s * u[0] - c * u[1]], [0, 1, c * u[0] - s * u[1]], [0, 0, 1]])
+        g = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+        p_ref = f @ p @ f.T + g @ q @ g.T + np.diag(params.q_per_s) * 0.005
+        assert np.allclose(ekf.x, compose(x, u), rtol=0, atol=1e-12)
+        assert np.allclose(ekf.P, p_ref, rtol=1e-9, atol=1e-15)  # p_max far away
+
+
+@pytest.mark.parametrize("history_s", [0.6, 3.0])  # 3 s at 200 Hz outgrows the first arrays
+def test_replay_over_a_long_stream_equals_fusing_in_time_order(history_s):
+    """Thousands of predictions (the history arrays are compacted and, for the long history,
+    grown) and fixes delivered 0.25 s late: the same as fusing each when it was captured."""
+    params = EkfParams(history_s=history_s)
+    r = np.diag([0.05**2, 0.05**2, 0.02**2])
+    late = PoseEkf([0.0, 0.0, 0.0], np.diag([0.04, 0.04, 0.01]), 0.0, params)
+    ontime = PoseEkf([0.0, 0.0, 0.0], np.diag([0.04, 0.04, 0.01]), 0.0, params)
+    rng = np.random.default_rng(13)
+    pending, truth = [], np.zeros(3)
+    for k in range(1, 2001):
+        u = np.array([0.01, 0.002, 0.003])
+        truth = compose(truth, u)
+        late.predict(k * 0.005, u, Q)
+        ontime.predict(k * 0.005, u, Q)
+        if k % 20 == 0:
+            z = truth + rng.normal(0, [0.05, 0.05, 0.02])
+            pending.append((k, z, ontime.update(z, r, k * 0.005).accepted))
+        if pending and pending[0][0] + 50 == k:
+            k_z, z, accepted = pending.pop(0)
+            res = late.update(z, r, k_z * 0.005)
+            assert res.accepted == accepted and res.lag_s == pytest.approx(0.25)
+    assert len(pending) <= 3
+    for k_z, z, accepted in pending:
+        assert late.update(z, r, k_z * 0.005).accepted == accepted
+    assert late.acceptance == ontime.acceptance > 0.8
+    assert np.allclose(late.x, ontime.x, atol=1e-9)
+    assert np.allclose(late.P, ontime.P, atol=1e-12)
+    # Motion over the last 0.5 s: 100 increments composed.
+    m = np.zeros(3)
+    for _ in range(100):
+        m = compose(m, np.array([0.01, 0.002, 0.003]))
+    assert np.allclose(late.motion_between(9.5, 10.0), m, atol=1e-12)
+
+
+def test_revision_counts_every_change():
+    ekf = PoseEkf([0.0, 0.0, 0.0], np.diag([0.01, 0.01, 0.001]), 0.0)
+    r0 = ekf.revision
+    ekf.predict(0.005, np.zeros(3), Q)
+    r1 = ekf.revision
+    ekf.update(np.array([5.0, 0.0, 0.0]), np.eye(3) * 1e-4, 0.005)  # gated: acceptance changes
+    r2 = ekf.revision
+    ekf.inflate(2.0)
+    r3 = ekf.revision
+    ekf.gate(np.zeros(3), np.eye(3), 0.005)  # a query changes nothing
+    assert r0 < r1 < r2 < r3 == ekf.revision

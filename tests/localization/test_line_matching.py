@@ -8,7 +8,14 @@ import pytest
 from omnisoccer.core.config import load_field
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import Pose, wrap_pi
-from omnisoccer.localization import LocalizationInputError, distance_map_for, match_lines
+from omnisoccer.localization import (
+    DetectionNoise,
+    LineMatchParams,
+    LocalizationInputError,
+    distance_map_for,
+    match_lines,
+)
+from omnisoccer.localization.line_matching import covariance_from_hessian, subsample
 from omnisoccer.localization.synthetic import SyntheticDetector, line_point_weights
 
 FIELDS = {n: FieldGeometry(load_field(n)) for n in ("persia2003", "msl2024")}
@@ -83,3 +90,38 @@ def test_malformed_points_are_rejected():
         match_lines(np.zeros((5, 3)), [0, 0, 0], dmap)
     with pytest.raises(ValueError, match="at least 3"):
         match_lines(np.zeros((2, 2)), [0, 0, 0], dmap)
+
+
+@pytest.mark.parametrize("n", [101, 137, 250, 1000])
+def test_more_points_than_max_points_are_subsampled_evenly(n):
+    """The compiled subsampling keeps the same points as ``np.linspace(...).round()``, and a
+    fit of many points is the fit of those 100."""
+    geo = FieldGeometry(load_field("msl2024"))
+    det = SyntheticDetector(geo, np.random.default_rng(n), DetectionNoise(n_line_points=n))
+    pose = np.array([2.0, -1.0, 0.4])
+    pts = det.detect(pose, 0.0).line_points_rcs
+    idx = np.linspace(0, len(pts) - 1, 100).round().astype(np.int64)
+    assert np.array_equal(subsample(pts, 100), pts[idx])
+    w = line_point_weights(pts)
+    dmap = distance_map_for(geo.config)
+    start = pose + np.array([0.05, -0.03, 0.02])
+    many = match_lines(pts, start, dmap, weights=w)
+    few = match_lines(pts[idx], start, dmap, weights=w[idx])
+    assert many.n_points == few.n_points == 100
+    assert np.array_equal(many.pose, few.pose) and np.array_equal(many.cov, few.cov)
+    assert many.error == few.error and many.inlier_fraction == few.inlier_fraction
+    assert np.hypot(*(many.pose[:2] - pose[:2])) < 0.05
+
+
+def test_covariance_from_hessian_matches_the_numpy_formula():
+    rng = np.random.default_rng(3)
+    params = LineMatchParams()
+    k = params.cov_inflation * 2.0 * params.point_sigma**2 / params.c**2
+    scale = np.array(params.max_std)
+    for _ in range(50):
+        a = rng.normal(size=(3, 3))
+        hess = a @ a.T * rng.uniform(0.01, 100.0)
+        hs = hess * np.outer(scale, scale)
+        vals, vecs = np.linalg.eigh(hs)
+        ref = (vecs / np.maximum(vals, k)) @ vecs.T * k * np.outer(scale, scale)
+        assert np.allclose(covariance_from_hessian(hess, params), ref, rtol=1e-9, atol=1e-15)

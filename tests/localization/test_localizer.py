@@ -166,3 +166,23 @@ def test_global_localization_from_an_unknown_start():
     assert not est.lost
     assert np.hypot(*(est.pose[:2] - run.poses[-1, :2])) < 0.1
     assert compose(np.zeros(3), np.zeros(3)).shape == (3,)
+
+
+def test_estimate_is_made_once_per_change_and_read_only():
+    geo, run, loc = _started()
+    first = loc.estimate()
+    assert loc.estimate() is first  # nothing changed: the same object
+    assert np.array_equal(first.pose, loc.ekf.x) and np.array_equal(first.cov, loc.ekf.P)
+    with pytest.raises(ValueError, match="read-only"):
+        first.pose[0] = 1.0
+    assert loc.on_sensor_frame(run.frames[150], now=run.t[150])
+    second = loc.estimate()
+    assert second is not first and second.t == run.t[150] and first.t == run.t[149]
+    assert np.array_equal(second.pose, loc.ekf.x)
+    assert second.confidence == pytest.approx(loc.ekf.confidence)
+    det = SyntheticDetector(geo, np.random.default_rng(2)).detect(run.poses[145], run.t[145])
+    assert any(r.accepted for r in loc.on_detections(det, now=run.t[150]).results.values())
+    third = loc.estimate()
+    assert third is not second and not np.array_equal(third.pose, second.pose)
+    loc.lost = True  # the lost flag alone changes the estimate too
+    assert loc.estimate().lost and loc.estimate().confidence == 0.0

@@ -133,11 +133,18 @@ def _predict(x, p, u, q, dt, q_t, p_max):  # pragma: no cover - compiled
 
 @numba.njit(cache=True)
 def _correct(x, p, z, r, gate_chi2):  # pragma: no cover - compiled
-    """One gated fix (see module docs): ``(d2, x', P')``, or ``(d2, x, P)`` if it is gated.
+    """One gated fix (see module docs): ``(True, d2, x', P')``, or ``(True, d2, x, P)`` if it
+    is gated, or ``(False, NaN, x, P)`` if ``z`` or ``r`` is not finite.
 
     Written out for 3 x 3 (S^-1 by its adjugate; NaN, hence gated, if S is singular): a
     LAPACK solve and a dozen temporaries cost far more than the arithmetic.
     """
+    for v in z:
+        if not np.isfinite(v):
+            return False, np.nan, x, p
+    for v in r.flat:
+        if not np.isfinite(v):
+            return False, np.nan, x, p
     y0, y1 = z[0] - x[0], z[1] - x[1]
     y2 = _wrap(z[2] - x[2])
     s = p + r
@@ -160,7 +167,7 @@ def _correct(x, p, z, r, gate_chi2):  # pragma: no cover - compiled
         + y2 * (si[2, 0] * y0 + si[2, 1] * y1 + si[2, 2] * y2)
     )
     if not d2 <= gate_chi2:
-        return d2, x, p
+        return True, d2, x, p
     # K = P S^-1 ;  x = x + K y
     k = np.empty((3, 3))
     for i in range(3):
@@ -184,76 +191,89 @@ def _correct(x, p, z, r, gate_chi2):  # pragma: no cover - compiled
                 - (s[i, 0] * k[j, 0] + s[i, 1] * k[j, 1] + s[i, 2] * k[j, 2])
                 + (si[i, 0] * k[j, 0] + si[i, 1] * k[j, 1] + si[i, 2] * k[j, 2])
             )
-    return d2, x_new, p_new
+    return True, d2, x_new, p_new
+
+
+# The replay history is three arrays, row k one remembered odometry step:
+#   hs[k] = (t, dt)   stamp (s) and integration interval (s)
+#   hv[k] = (u, x)    increment (3,) (RCS of the previous pose) and the state after it (3,)
+#   hm[k] = (Q, P)    their covariances (3, 3)
+# Row ``lo - 1`` is the base (the state before the remembered steps), rows ``lo .. hi - 1``
+# the steps. Arrays, so that the replay is one compiled loop.
 
 
 @numba.njit(cache=True)
-def _predict_push(x, p, u, q, dt, t, q_t, p_max, hist, lo, hi, cutoff):  # pragma: no cover
-    """:func:`_predict`, stored in history row ``hi``; rows stamped before ``cutoff`` are
-    dropped (the last dropped becomes the base). Returns (x', P', new ``lo``)."""
-    ht, hu, hq, hdt, hx, hp = hist
-    x_new, p_new = _predict(x, p, u, q, dt, q_t, p_max)
-    ht[hi], hdt[hi] = t, dt
-    hu[hi], hq[hi], hx[hi], hp[hi] = u, q, x_new, p_new
-    while lo <= hi and ht[lo] < cutoff:
+def _predict_push(x, p, u, q, dt, t, consts, hs, hv, hm, lo, hi):  # pragma: no cover
+    """:func:`_predict` stored in history row ``hi``; the rows older than ``history_s`` are
+    dropped (the last dropped becomes the base). ``consts`` = (q_t (3,), p_max (3,),
+    history_s). Returns (ok, x', P', new ``lo``); not ok, and nothing written, if ``u`` or
+    ``q`` is not finite."""
+    for v in u:
+        if not np.isfinite(v):
+            return False, x, p, lo
+    for v in q.flat:
+        if not np.isfinite(v):
+            return False, x, p, lo
+    x_new, p_new = _predict(x, p, u, q, dt, consts[0:3], consts[3:6])
+    hs[hi, 0], hs[hi, 1] = t, dt
+    hv[hi, 0], hv[hi, 1], hm[hi, 0], hm[hi, 1] = u, x_new, q, p_new
+    cutoff = t - consts[6]
+    while lo <= hi and hs[lo, 0] < cutoff:
         lo += 1
-    return x_new, p_new, lo
+    return True, x_new, p_new, lo
 
 
 @numba.njit(cache=True)
-def _replay(hx, hp, hu, hq, hdt, k, hi, x, p, q_t, p_max):  # pragma: no cover - compiled
+def _replay(hs, hv, hm, k, hi, x, p, consts):  # pragma: no cover - compiled
     """Store the corrected state in history row ``k`` and re-predict rows ``k+1 .. hi-1`` on
     top; returns the newest state."""
-    hx[k] = x
-    hp[k] = p
+    hv[k, 1] = x
+    hm[k, 1] = p
     for j in range(k + 1, hi):
-        x, p = _predict(x, p, hu[j], hq[j], hdt[j], q_t, p_max)
-        hx[j] = x
-        hp[j] = p
+        x, p = _predict(x, p, hv[j, 0], hm[j, 0], hs[j, 1], consts[0:3], consts[3:6])
+        hv[j, 1] = x
+        hm[j, 1] = p
     return x.copy(), p.copy()
 
 
 @numba.njit(cache=True)
-def _nearest(ts, lo, hi, t_z):  # pragma: no cover - compiled
+def _nearest(hs, lo, hi, t_z):  # pragma: no cover - compiled
     """History row nearest ``t_z`` among the base ``lo - 1`` and rows ``lo .. hi-1``, searched
     from the newest (the camera latency is short)."""
-    best, k_best = abs(ts[lo - 1] - t_z), lo - 1
+    best, k_best = abs(hs[lo - 1, 0] - t_z), lo - 1
     for k in range(hi - 1, lo - 1, -1):
-        e = abs(ts[k] - t_z)
+        e = abs(hs[k, 0] - t_z)
         if e < best:
             best, k_best = e, k
-        elif ts[k] < t_z:
+        elif hs[k, 0] < t_z:
             break
     return k_best
 
 
 @numba.njit(cache=True)
-def _motion(ts, hu, lo, hi, t_a, t_b):  # pragma: no cover - compiled
+def _motion(hs, hv, lo, hi, t_a, t_b):  # pragma: no cover - compiled
     """Composition of the increments of rows ``lo .. hi-1`` stamped in ``(t_a, t_b]``."""
     m0, m1, m2 = 0.0, 0.0, 0.0
     for j in range(lo, hi):
-        if t_a < ts[j] <= t_b:
+        if t_a < hs[j, 0] <= t_b:
+            u = hv[j, 0]
             c, s = np.cos(m2), np.sin(m2)
-            m0, m1, m2 = (
-                m0 + c * hu[j, 0] - s * hu[j, 1],
-                m1 + s * hu[j, 0] + c * hu[j, 1],
-                _wrap(m2 + hu[j, 2]),
-            )
+            m0, m1, m2 = m0 + c * u[0] - s * u[1], m1 + s * u[0] + c * u[1], _wrap(m2 + u[2])
     return np.array([m0, m1, m2])
 
 
 @numba.njit(cache=True)
-def _cap_rows(hp, lo, hi, factor, p_max):  # pragma: no cover - compiled
-    """Scale covariances ``hp[lo:hi]`` by ``factor``, each variance capped at ``p_max``,
-    correlations kept."""
+def _cap_rows(ps, lo, hi, factor, p_max):  # pragma: no cover - compiled
+    """Scale covariances ``ps[lo:hi]`` (3, 3) by ``factor``, each variance capped at
+    ``p_max``, correlations kept."""
     d = np.empty(3)
     for k in range(lo, hi):
         for i in range(3):
-            v = hp[k, i, i] * factor
+            v = ps[k, i, i] * factor
             d[i] = np.sqrt(min(v, p_max[i]) / max(v, 1e-300))
         for i in range(3):
             for j in range(3):
-                hp[k, i, j] = hp[k, i, j] * factor * (d[i] * d[j])
+                ps[k, i, j] = ps[k, i, j] * factor * (d[i] * d[j])
 
 
 class PoseEkf:
@@ -280,8 +300,8 @@ class PoseEkf:
         self, x0: ArrayLike, p0: ArrayLike, t0: float = 0.0, params: EkfParams = EkfParams()
     ) -> None:
         self.params = params
-        self._q_t = np.asarray(params.q_per_s, dtype=float)
         self._p_max = np.asarray(params.p_max, dtype=float)
+        self._consts = np.array([*params.q_per_s, *params.p_max, params.history_s], dtype=float)
         self.revision = 0
         self.reset(x0, p0, t0)
 
@@ -297,16 +317,10 @@ class PoseEkf:
         self.x, self.P, self.t = x, p, float(t0)
         self.x_prior, self.P_prior = x.copy(), p.copy()
         self.x_post, self.P_post = x.copy(), p.copy()
-        # The replay history as arrays: row ``_lo - 1`` is the base (the state just before the
-        # remembered increments), rows ``_lo .. _hi - 1`` the increments with the state after
-        # each. Kept as arrays so the replay is one compiled loop.
-        n = self._CHUNK
-        self._ht, self._hdt = np.zeros(n), np.zeros(n)
-        self._hu, self._hx = np.zeros((n, 3)), np.zeros((n, 3))
-        self._hq, self._hp = np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
-        self._ht[0], self._hx[0], self._hp[0] = self.t, x, p
+        n = self._CHUNK  # the replay history, see _predict_push
+        self._hs, self._hv, self._hm = np.zeros((n, 2)), np.zeros((n, 2, 3)), np.zeros((n, 2, 3, 3))
+        self._hs[0, 0], self._hv[0, 1], self._hm[0, 1] = self.t, x, p
         self._lo = self._hi = 1
-        self._hist = (self._ht, self._hu, self._hq, self._hdt, self._hx, self._hp)
         self._recent: deque[bool] = deque(maxlen=self.params.confidence_window)
         self._n_recent_accepted = 0
         self.revision += 1
@@ -316,14 +330,13 @@ class PoseEkf:
         more than half full."""
         lo, hi = self._lo - 1, self._hi
         live = hi - lo
-        size = len(self._ht) * (2 if live > len(self._ht) // 2 else 1)
-        for name in ("_ht", "_hdt", "_hu", "_hx", "_hq", "_hp"):
+        size = len(self._hs) * (2 if live > len(self._hs) // 2 else 1)
+        for name in ("_hs", "_hv", "_hm"):
             old = getattr(self, name)
             new = np.zeros((size, *old.shape[1:]))
             new[:live] = old[lo:hi]
             setattr(self, name, new)
         self._lo, self._hi = 1, live
-        self._hist = (self._ht, self._hu, self._hq, self._hdt, self._hx, self._hp)
 
     # ------------------------------------------------------------ predict
     def predict(self, t: float, u: ArrayLike, q: ArrayLike, dt: float | None = None) -> None:
@@ -335,17 +348,19 @@ class PoseEkf:
         t = check_time(t, "odometry increment", after=self.t)
         u = np.asarray(u, dtype=float)
         q = np.asarray(q, dtype=float)
-        if u.shape != (3,) or q.shape != (3, 3) or not (all_finite(u) and all_finite(q)):
+        step = t - self.t if dt is None else float(dt)
+        if self._hi == len(self._hs):
+            self._make_room()
+        ok = u.shape == (3,) and q.shape == (3, 3)
+        if ok:
+            ok, self.x, self.P, self._lo = _predict_push(
+                self.x, self.P, u, q, step, t, self._consts, self._hs, self._hv, self._hm,
+                self._lo, self._hi,
+            )  # fmt: skip
+        if not ok:
             raise LocalizationInputError(
                 f"odometry increment at t={t}: need finite u (3,), Q (3, 3)"
             )
-        step = t - self.t if dt is None else float(dt)
-        if self._hi == len(self._ht):
-            self._make_room()
-        self.x, self.P, self._lo = _predict_push(
-            self.x, self.P, u, q, step, t, self._q_t, self._p_max, self._hist, self._lo,
-            self._hi, t - self.params.history_s,
-        )  # fmt: skip
         self._hi += 1
         self.t = t
         self.revision += 1
@@ -385,7 +400,7 @@ class PoseEkf:
             )
         except LocalizationInputError as err:
             return [UpdateResult(False, np.nan, str(err), 0.0) for _ in fixes]
-        if t_z < self._ht[self._lo - 1]:
+        if t_z < self._hs[self._lo - 1, 0]:
             msg = f"vision fix at t={t_z}: older than the history"
             return [UpdateResult(False, np.nan, msg, 0.0) for _ in fixes]
         x, p, k = self._state_at(t_z)
@@ -400,14 +415,14 @@ class PoseEkf:
                     raise LocalizationInputError(
                         f"vision fix: need z (3,), R (3, 3), got {z.shape}, {r.shape}"
                     )
-                if not (all_finite(z) and all_finite(r)):
+                finite, d2, x_new, p_new = _correct(x, p, z, r, gate_chi2)
+                if not finite:
                     raise LocalizationInputError(f"vision fix at t={t_z}: NaN or inf in z or R")
             except LocalizationInputError as err:
                 out.append(UpdateResult(False, np.nan, str(err), 0.0))
                 continue
             self.x_prior, self.P_prior = x.copy(), p.copy()
-            d2, x, p = _correct(x, p, z, r, gate_chi2)
-            d2 = float(d2)
+            x, p = x_new, p_new
             self.revision += 1
             if not d2 <= gate_chi2:
                 self._record(False)
@@ -418,16 +433,13 @@ class PoseEkf:
             changed = True
             out.append(UpdateResult(True, d2, "", lag))
         if changed:
-            self.x, self.P = _replay(
-                self._hx, self._hp, self._hu, self._hq, self._hdt, k, self._hi, x, p,
-                self._q_t, self._p_max,
-            )  # fmt: skip
+            self.x, self.P = _replay(self._hs, self._hv, self._hm, k, self._hi, x, p, self._consts)
         return out
 
     def _state_at(self, t_z: float) -> tuple[NDArray, NDArray, int]:
         """State nearest ``t_z`` in the history: (x, P, history row)."""
-        k = _nearest(self._ht, self._lo, self._hi, float(t_z))
-        return self._hx[k].copy(), self._hp[k].copy(), k
+        k = _nearest(self._hs, self._lo, self._hi, float(t_z))
+        return self._hv[k, 1].copy(), self._hm[k, 1].copy(), k
 
     def inflate(self, factor: float) -> None:
         """Scale the covariance, now and in the replay history, by ``factor`` (>= 1), capped at
@@ -435,7 +447,7 @@ class PoseEkf:
         covariance said (wheel slip), before the robot is declared lost."""
         if not factor >= 1.0:
             raise ValueError(f"covariance inflation factor must be >= 1, got {factor}")
-        _cap_rows(self._hp, self._lo - 1, self._hi, float(factor), self._p_max)
+        _cap_rows(self._hm[:, 1], self._lo - 1, self._hi, float(factor), self._p_max)
         p = self.P[None].copy()
         _cap_rows(p, 0, 1, float(factor), self._p_max)
         self.P = p[0]
@@ -449,7 +461,7 @@ class PoseEkf:
     def motion_between(self, t_a: float, t_b: float) -> NDArray[np.float64]:
         """Odometry motion (3,) from ``t_a`` to ``t_b`` (s), in the robot frame at ``t_a``:
         the composition of the remembered increments stamped in ``(t_a, t_b]``."""
-        return _motion(self._ht, self._hu, self._lo, self._hi, float(t_a), float(t_b))
+        return _motion(self._hs, self._hv, self._lo, self._hi, float(t_a), float(t_b))
 
     def _record(self, accepted: bool) -> None:
         """Remember one gate decision for ``acceptance`` (a running count: read every tick)."""

@@ -192,8 +192,9 @@ def _max_speed(rim, prev_rim, dt):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _direct(rim, prev_rim, rim0, theta0, pose, inv, rel_noise, q_tick):  # pragma: no cover
-    """The direct method's arithmetic (see module docs): new pose, increment and its covariance.
+def _direct(rim, prev_rim, rim0, theta0, pose, inv, rel_noise, q_tick, dt):  # pragma: no cover
+    """The direct method's arithmetic (see module docs): new pose, increment, its covariance,
+    and the fastest rim speed (m/s) over ``dt`` (s) for the glitch check.
 
     Compiled: it runs for every sensor frame of every robot, on 3-vectors.
     """
@@ -228,24 +229,26 @@ def _direct(rim, prev_rim, rim0, theta0, pose, inv, rel_noise, q_tick):  # pragm
         for a in range(3):
             for b in range(3):
                 cov[a, b] += j[a, i] * var * j[b, i]
-    return new_pose, delta, cov
+    return new_pose, delta, cov, _max_speed(rim, prev_rim, dt)
 
 
 def _check(
     state: OdometryState, frame: SensorFrame, wheels: EncoderWheels
 ) -> tuple[float, NDArray]:
-    where = f"sensor frame of robot {frame.robot}"
+    """The frame's time (s) and rim distances (n,) (m), checked (the speed is checked by the
+    caller, see :func:`_check_speed`)."""
     prev = None if math.isnan(state.t) else state.t
-    t = check_time(frame.t, where, after=prev)
-    rim = wheels.rim_distances(frame)
-    if prev is not None:
-        speed = _max_speed(rim, state.rim, t - prev)
-        if speed > wheels.max_rim_speed:
-            raise LocalizationInputError(
-                f"{where} at t={t}: {wheels.source} encoders jumped "
-                f"({speed:.1f} m/s > {wheels.max_rim_speed} m/s): glitch, not motion"
-            )
-    return t, rim
+    t = check_time(frame.t, f"sensor frame of robot {frame.robot}", after=prev)
+    return t, wheels.rim_distances(frame)
+
+
+def _check_speed(speed: float, frame: SensorFrame, t: float, wheels: EncoderWheels) -> None:
+    """Raise if the fastest rim speed (m/s) since the previous frame is an encoder glitch."""
+    if speed > wheels.max_rim_speed:
+        raise LocalizationInputError(
+            f"sensor frame of robot {frame.robot} at t={t}: {wheels.source} encoders jumped "
+            f"({speed:.1f} m/s > {wheels.max_rim_speed} m/s): glitch, not motion"
+        )
 
 
 def direct_step(state: OdometryState, frame: SensorFrame, wheels: EncoderWheels) -> OdometryStep:
@@ -265,10 +268,11 @@ def direct_step(state: OdometryState, frame: SensorFrame, wheels: EncoderWheels)
     t, rim = _check(state, frame, wheels)
     if math.isnan(state.t):
         return _first(state, rim, t)
-    pose, delta, cov = _direct(
+    pose, delta, cov, speed = _direct(
         rim, state.rim, state.rim0, state.theta0, state.pose, wheels.geometry.inverse,
-        wheels.rel_noise, wheels.metres_per_tick,
+        wheels.rel_noise, wheels.metres_per_tick, t - state.t,
     )  # fmt: skip
+    _check_speed(speed, frame, t, wheels)
     new = OdometryState(t, pose, rim, state.rim0, state.theta0)
     return OdometryStep(new, delta, cov, t - state.t)
 
@@ -291,8 +295,9 @@ def differential_step(
         LocalizationInputError: malformed frame (the state is not changed).
     """
     t, rim = _check(state, frame, wheels)
-    if np.isnan(state.t):
+    if math.isnan(state.t):
         return _first(state, rim, t)
+    _check_speed(_max_speed(rim, state.rim, t - state.t), frame, t, wheels)
     dt_meas = t - state.t
     ds = rim - state.rim
     # s_dot = ds / dt_meas ; twist = W+ s_dot ; integrated over whole loop periods.
