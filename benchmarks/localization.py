@@ -1,5 +1,13 @@
 """Benchmark of self-localization: one camera update (line matching with 100 points plus the
-filter, with a 0.1 s latency replay), goal triangulation, and the pieces.
+filter, with a 0.1 s latency replay), goal triangulation, the pieces, and one robot's load in
+a match.
+
+The *match* figures replay what the agent asks of its Localizer (``agent/agent.py`` with the
+default ``AgentParams``): a 200 Hz control loop that predicts on every 4th encoder frame and
+reads ``estimate()`` on every tick (twice: own velocity and control) and once per camera frame,
+30 Hz camera frames delivered 0.1 s after capture, no ``refine_vision_pose``. The time of all
+those calls is summed per camera-frame interval (``match_frame_ms``) and per simulated second
+(``match_ms_per_sim_s``; a 4 v 4 match needs 8 of them per simulated second).
 
 Run: ``.venv/bin/python benchmarks/localization.py [--quick]``; the last line is one JSON
 object (times in ms, medians and p99 over the timed calls, single thread).
@@ -16,7 +24,13 @@ import numpy as np
 from omnisoccer.core.config import load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.hal.frames import SensorFrame
-from omnisoccer.localization import Localizer, SyntheticDetector, match_lines, triangulate_goals
+from omnisoccer.localization import (
+    Localizer,
+    LocalizerParams,
+    SyntheticDetector,
+    match_lines,
+    triangulate_goals,
+)
 from omnisoccer.localization.relocalization import global_hypotheses
 from omnisoccer.robot.kinematics import WheelGeometry
 
@@ -74,6 +88,46 @@ def bench_updates(preset: str, n: int, rng: np.random.Generator) -> dict[str, tu
     return {"update": _stats(upd[5:]), "predict": _stats(pred[50:])}
 
 
+def bench_match(preset: str, seconds: float, rng: np.random.Generator) -> dict[str, float]:
+    """One robot's localization calls as in a match (see module docs), timed per camera-frame
+    interval; the detections are made beforehand so only the Localizer is timed."""
+    geo = FieldGeometry(load_field(preset))
+    robot = load_robot("omni3")
+    stream = _Stream(robot, (1.0, 0.5, 0.0))
+    det = SyntheticDetector(geo, rng)
+    params = LocalizerParams(refine_vision_pose=False, period_s=0.02)  # as the agent sets it
+    loc = Localizer(geo, robot, rng, stream.pose.copy(), 0.0, params)
+    n_ticks = round(seconds / 0.005)
+    frames, cams, next_cam = [], {}, 0.0
+    for k in range(n_ticks):
+        frames.append(stream.next())
+        if frames[-1].t >= next_cam - 1e-9:
+            cams[k] = det.detect(stream.pose, frames[-1].t)
+            next_cam += 1 / 30
+    pending, per_frame, spent, used, n_det = [], [], 0.0, 0, 0
+    for k, frame in enumerate(frames):
+        t0 = time.perf_counter()
+        if (k + 1) % 4 == 0:
+            loc.on_sensor_frame(frame, now=frame.t)
+        loc.estimate()  # the agent's own-velocity update
+        if k in cams:
+            pending.append(cams[k])
+        if pending and pending[0].t <= frame.t - 0.1 + 1e-9:
+            rep = loc.on_detections(pending.pop(0), now=frame.t)
+            loc.estimate()  # the observation for the station
+            used += any(r.accepted for r in rep.results.values())
+            n_det += 1
+        loc.estimate()  # control
+        spent += time.perf_counter() - t0
+        if k in cams and k:  # a camera-frame interval ends
+            per_frame.append(spent)
+            spent = 0.0
+    total = sum(per_frame) + spent
+    assert used > 0.8 * n_det, f"{preset}: only {used}/{n_det} camera frames accepted"
+    med, p99 = _stats(per_frame[10:])
+    return {"frame_median": med, "frame_p99": p99, "per_sim_s": total * 1e3 / seconds}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="fewer repetitions (well under 1 min)")
@@ -83,6 +137,7 @@ def main() -> None:
 
     msl = bench_updates("msl2024", n, rng)
     persia = bench_updates("persia2003", n // 3, rng)
+    match = bench_match("persia2003", 10.0 if args.quick else 60.0, rng)
 
     geo = FieldGeometry(load_field("persia2003"))
     det = SyntheticDetector(geo, rng)
@@ -127,6 +182,9 @@ def main() -> None:
         "odometry_predict_ms_median": round(msl["predict"][0], 4),
         "odometry_predict_ms_p99": round(msl["predict"][1], 4),
         "relocalization_ms_median": round(_stats(rel[1:])[0], 3),
+        "match_frame_ms_median": round(match["frame_median"], 4),
+        "match_frame_ms_p99": round(match["frame_p99"], 4),
+        "match_ms_per_sim_s": round(match["per_sim_s"], 2),
         "target_update_ms_median": 1.0,
         "repetitions": n,
     }
