@@ -26,8 +26,7 @@ def _run(seed: int, seconds: float = 12.0):
             for b in o.balls:
                 single_err[o.robot].append(float(np.hypot(*(b.pos_fcs - scene.ball[i]))))
             b = o.balls[0] if o.balls else None
-            own[o.robot].update(o.t, None if b is None else tuple(b.pos_fcs),
-                                b.sigma if b else 0.1)
+            own[o.robot].update(o.t, None if b is None else tuple(b.pos_fcs), b.sigma if b else 0.1)
             if i >= WARMUP and own[o.robot].initialised:
                 own_err[o.robot].append(float(np.hypot(*(own[o.robot].pos - scene.ball[i]))))
         w = fusion.step(float(t))
@@ -97,8 +96,9 @@ def test_teammate_with_marker_never_opponent_and_owner():
     opp_seen = ObstacleSighting(np.array([-1.0, 0.0]), 1.0, 0.05, team=1)
     ball = BallSighting(np.array([-0.7, 0.0]), 0.7, 0.04)
     for k in range(5):
-        f.add(Observation(0, 0, k / 30, np.zeros(3), obstacles=(mate_seen, opp_seen),
-                          balls=(ball,)))
+        f.add(
+            Observation(0, 0, k / 30, np.zeros(3), obstacles=(mate_seen, opp_seen), balls=(ball,))
+        )
         f.add(Observation(1, 0, k / 30, np.array([1.0, 0.0, 0.0])))
         w = f.step(k / 30)
     assert len(w.opponents) == 1
@@ -125,10 +125,19 @@ def _mirror(o: Observation, team: int) -> Observation:
     pose = o.pose_fcs * [-1, -1, 1] + [0, 0, np.pi]
     pose[2] = np.pi - np.mod(np.pi - pose[2], 2 * np.pi)
     return Observation(
-        o.robot, team, o.t, pose, o.pose_cov, o.pose_confidence, o.velocity_fcs * [-1, -1, 1],
+        o.robot,
+        team,
+        o.t,
+        pose,
+        o.pose_cov,
+        o.pose_confidence,
+        o.velocity_fcs * [-1, -1, 1],
         tuple(BallSighting(-b.pos_fcs, b.distance, b.sigma, b.confidence) for b in o.balls),
-        tuple(ObstacleSighting(-s.pos_fcs, s.distance, s.sigma, s.radius, s.confidence, s.team)
-              for s in o.obstacles))
+        tuple(
+            ObstacleSighting(-s.pos_fcs, s.distance, s.sigma, s.radius, s.confidence, s.team)
+            for s in o.obstacles
+        ),
+    )
 
 
 def test_field_flip_symmetry():
@@ -146,3 +155,33 @@ def test_field_flip_symmetry():
         pa = np.array(sorted(tuple(o.pos_fcs) for o in wa.opponents)).reshape(-1, 2)
         pb = np.array(sorted(tuple(-o.pos_fcs) for o in wb.opponents)).reshape(-1, 2)
         assert pa.shape == pb.shape and np.allclose(pa, pb, atol=1e-9)
+
+
+def test_slow_ball_predicted_to_the_cycle_time():
+    """Sightings arrive 2 cycles (67 ms) after capture; a ball rolling at 0.2 m/s must be
+    reported where it is at the cycle, not where it was seen (1.3 cm behind)."""
+    rng = np.random.default_rng(4)
+    f = StationFusion(0, FusionParams.for_field(6.0, 4.0, 4))
+    v = np.array([0.2, -0.1])
+    errs = []
+    for k in range(120):
+        t = k / 30
+        if k >= 2:  # the frames captured two cycles ago arrive now
+            tc = (k - 2) / 30
+            for r, pos in enumerate(([-1.0, 0.0], [1.0, 1.0], [0.0, -1.5])):
+                ball = np.array([0.5, 0.2]) + v * tc
+                d = float(np.hypot(*(ball - pos)))
+                z = ball + rng.normal(0, 0.003, 2)
+                f.add(
+                    Observation(
+                        r,
+                        0,
+                        tc,
+                        np.array([*pos, 0.0]),
+                        balls=(BallSighting(z, d, 0.04 + 0.01 * d),),
+                    )
+                )
+        w = f.step(t)
+        if k >= 60:
+            errs.append(float(np.hypot(*(w.ball_pos_fcs - (np.array([0.5, 0.2]) + v * t)))))
+    assert np.median(errs) < 0.004  # metres; without the prediction 0.2 * 0.067 * 1.1 = 1.5 cm

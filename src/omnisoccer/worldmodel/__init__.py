@@ -5,14 +5,21 @@ Trackers
 Sightings
     observation_from_detections, sighting_sigma
 Fusion
-    StationFusion, FusionParams, ball_owner
+    StationFusion, FusionParams, KnownRobots, STATION_BALL_PARAMS, ball_owner
 Local model
     LocalWorldModel, LocalParams
 Errors
     TrackerError, FusionError
 """
 
-from omnisoccer.worldmodel.fusion import FusionError, FusionParams, StationFusion, ball_owner
+from omnisoccer.worldmodel.fusion import (
+    STATION_BALL_PARAMS,
+    FusionError,
+    FusionParams,
+    KnownRobots,
+    StationFusion,
+    ball_owner,
+)
 from omnisoccer.worldmodel.kalman import (
     BALL_PARAMS,
     BallTracker,
@@ -36,7 +43,9 @@ __all__ = [  # noqa: RUF022 - grouped by topic (STYLE.md)
     "observation_from_detections",
     "sighting_sigma",
     # fusion
+    "STATION_BALL_PARAMS",
     "FusionParams",
+    "KnownRobots",
     "StationFusion",
     "ball_owner",
     # local model

@@ -31,8 +31,16 @@ from numba import njit
 from numpy.typing import NDArray
 
 from omnisoccer.net.messages import Observation, RobotState, TrackedObject, WorldModel
-from omnisoccer.worldmodel.kalman import BALL_PARAMS, BallTracker, CvParams
+from omnisoccer.worldmodel.kalman import BallTracker, CvParams
 from omnisoccer.worldmodel.tracks import ObstacleTracker, TrackParams
+
+#: The station's ball filter. Its sightings are calibrated to their true spread (millimetres
+#: to a centimetre in the simulator, see ``_calibrated_sigma``), so the process noise must be
+#: what the ball really does between frames: it rests or rolls slowly most of the time (median
+#: 0.01-0.13 m/s in 1-minute matches). With a robot's 4 m/s^2 the velocity followed the
+#: sightings' noise, and predicting it over the ~65 ms from the newest capture to the cycle
+#: doubled the error; kicks are caught by the gate and the two-outlier re-start instead.
+STATION_BALL_PARAMS = CvParams(accel_sigma=0.5)
 
 
 class FusionError(ValueError):
@@ -60,9 +68,7 @@ class FusionParams:
         noise_alpha: weight of each sample in a robot's ball-noise calibration, 0 to disable.
         noise_min_samples: gated sightings before a robot's calibration is used.
         noise_floor: smallest calibrated ball sigma (m).
-        extrapolate_min_speed: a ball slower than this (m/s) is reported where it was last
-            measured, a faster one moved on by its low-passed velocity to the output time.
-        ball: ball filter parameters.
+        ball: ball filter parameters (``STATION_BALL_PARAMS``).
         tracks: opponent tracker parameters.
     """
 
@@ -81,9 +87,8 @@ class FusionParams:
     robots_per_team: int = 4
     noise_alpha: float = 0.05
     noise_min_samples: int = 15
-    noise_floor: float = 0.005
-    extrapolate_min_speed: float = 0.3
-    ball: CvParams = BALL_PARAMS
+    noise_floor: float = 0.002
+    ball: CvParams = STATION_BALL_PARAMS
     tracks: TrackParams = field(default_factory=TrackParams)
 
     @classmethod
@@ -215,7 +220,7 @@ class StationFusion:
         mates = self.teammates(t)
         opps = self.opponents.objects(t)
         if self.ball.initialised and self.ball.age(t) <= p.ball_timeout:
-            bpos = np.array(self.ball.extrapolate(t, p.extrapolate_min_speed))
+            bpos = np.array(self.ball.position_at(t))  # the filter's prediction to t
             bvel = np.array(self.ball.vel_smooth)
             bconf = math.exp(-max(0.0, self.ball.age(t)) / p.ball_tau)
             bsig = self.ball.sigma

@@ -24,6 +24,7 @@ import numpy as np
 
 from omnisoccer.net.messages import Observation, RobotState, WorldModel
 from omnisoccer.worldmodel.fusion import FusionParams, KnownRobots, StationFusion, ball_owner
+from omnisoccer.worldmodel.kalman import BALL_PARAMS
 
 
 @dataclass(frozen=True)
@@ -34,13 +35,17 @@ class LocalParams:
         stale_after: a fused model older than this is stale (s).
         own_ball_range: own ball sightings this close are preferred to the fused ball (m).
         own_ball_fresh: own ball seen at most this long ago counts as seen (s).
-        fusion: rules for the robot's own sightings (same as the station's).
+        extrapolate_min_speed: an own ball slower than this (m/s) is acted on where it was
+            last measured, a faster one moved on by its low-passed velocity.
+        fusion: rules for the robot's own sightings (the station's, with the robot's ball
+            filter ``BALL_PARAMS``: its sightings carry their uncalibrated sigma).
     """
 
     stale_after: float = 0.5
     own_ball_range: float = 5.0
     own_ball_fresh: float = 0.2
-    fusion: FusionParams = field(default_factory=FusionParams)
+    extrapolate_min_speed: float = 0.3
+    fusion: FusionParams = field(default_factory=lambda: FusionParams(ball=BALL_PARAMS))
 
 
 #: Position variance (m^2) of a teammate placed from the fused model.
@@ -130,7 +135,7 @@ class LocalWorldModel:
             assert w is not None
             if own_ball:
                 b = self._own.ball
-                pos = np.array(b.extrapolate(t, self._own.params.extrapolate_min_speed))
+                pos = np.array(b.extrapolate(t, self.params.extrapolate_min_speed))
                 mates = w.teammates
                 owner = ball_owner(
                     pos, mates, w.opponents, self.team, self._own.params.owner_distance
