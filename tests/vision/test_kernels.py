@@ -10,6 +10,7 @@ from omnisoccer.vision.kernels import (
     angular_view,
     blob_stats,
     classify_samples,
+    sample_line_points,
     visible_floor_points,
     white_runs,
 )
@@ -181,3 +182,21 @@ def test_angular_view_matches_numpy() -> None:
             assert np.allclose(g, w, atol=1e-12) if g.dtype != bool else np.array_equal(g, w)
         hidden += int((~got[3]).sum())
     assert hidden > 50  # occlusion really happened
+
+
+def test_sample_line_points_keeps_noises_and_caps() -> None:
+    rng = np.random.default_rng(7)
+    pts = np.stack([np.linspace(0.5, 3.0, 4000), np.zeros(4000)], axis=1)
+    sigma_d, sigma_m = np.array([0.5, 3.0]), np.array([0.01, 0.05])
+    got = sample_line_points(pts, rng, 0.6, sigma_d, sigma_m, 10_000)
+    assert abs(len(got) / len(pts) - 0.6) < 0.03  # found at the keep rate
+    near, far = got[got[:, 0] < 1.0], got[got[:, 0] > 2.5]
+    # sigma interpolated at the range: ~0.012 m near 0.75 m, ~0.048 m near 2.75 m
+    assert 0.009 < near[:, 1].std() < 0.015 and 0.040 < far[:, 1].std() < 0.056
+    capped = sample_line_points(pts, np.random.default_rng(8), 1.0, sigma_d, sigma_m * 0, 500)
+    # a subset in order (the 1 mm sigma floor may swap neighbours 0.6 mm apart)
+    assert len(capped) == 500 and np.all(np.diff(capped[:, 0]) > -0.005)
+    # spread over the whole line, not its first 500 points
+    assert capped[0, 0] < 0.6 and capped[-1, 0] > 2.9 and abs(np.median(capped[:, 0]) - 1.75) < 0.2
+    same = sample_line_points(pts, np.random.default_rng(7), 0.6, sigma_d, sigma_m, 10_000)
+    assert np.array_equal(same, got)  # the generator's stream: seeded runs repeat

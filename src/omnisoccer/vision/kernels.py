@@ -385,3 +385,41 @@ def angular_view(
                 seen = False
         visible[i] = seen
     return bearing, dist, half, visible
+
+
+@numba.njit(cache=True, nogil=True)
+def sample_line_points(
+    points_rcs: NDArray[np.float64],
+    rng: np.random.Generator,
+    keep: float,
+    sigma_d: NDArray[np.float64],
+    sigma_m: NDArray[np.float64],
+    max_points: int,
+) -> NDArray[np.float64]:
+    """What a line detector reports of true line points (RCS, (k, 2), m).
+
+    Each point is found with probability ``keep`` and moved by normal noise on both axes whose
+    sigma (m) is interpolated at its range from the table ``sigma_d`` (m) -> ``sigma_m`` (m)
+    (held flat beyond the ends, at least 1 mm); at most ``max_points`` of them, a uniform
+    subset in their order (selection sampling), as the detector caps its output.
+    """
+    n = points_rcs.shape[0]
+    out = np.empty((n, 2))
+    k = 0
+    for i in range(n):
+        if rng.random() >= keep:
+            continue
+        x, y = points_rcs[i, 0], points_rcs[i, 1]
+        sigma = max(np.interp(np.hypot(x, y), sigma_d, sigma_m), 1e-3)
+        out[k, 0] = x + sigma * rng.standard_normal()
+        out[k, 1] = y + sigma * rng.standard_normal()
+        k += 1
+    if k <= max_points:
+        return out[:k]
+    chosen = np.empty((max_points, 2))
+    m = 0
+    for i in range(k):
+        if rng.random() * (k - i) < max_points - m:
+            chosen[m] = out[i]
+            m += 1
+    return chosen

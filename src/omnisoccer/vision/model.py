@@ -25,7 +25,7 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.vision.calibration import NoiseCalibration
 from omnisoccer.vision.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
 from omnisoccer.vision.evaluation import view_arrays
-from omnisoccer.vision.kernels import visible_floor_points
+from omnisoccer.vision.kernels import sample_line_points, visible_floor_points
 from omnisoccer.vision.scene import TEAM_MARKERS, Scene
 
 
@@ -74,6 +74,8 @@ class DetectionModel:
         self.cal = calibration or NoiseCalibration.load()
         self.body_mask_distance = body_mask_distance
         self._cache: dict = {}
+        self._line_sigma_d = np.array(self.cal.line_sigma_d, float)
+        self._line_sigma_m = np.array(self.cal.line_sigma_m, float)
 
     def visible_line_points(self, scene: Scene, range_max: float) -> NDArray[np.float64]:
         """True line points (RCS) within ``range_max`` (m), not hidden by a robot."""
@@ -210,13 +212,7 @@ class DetectionModel:
 
     def _line_points(self, scene: Scene, rng: np.random.Generator) -> NDArray[np.float64]:
         cal = self.cal
-        pts = self.visible_line_points(scene, cal.line_range_max)
-        if len(pts) == 0:
-            return np.zeros((0, 2))
-        pts = pts[rng.uniform(size=len(pts)) < cal.line_keep]
-        d = np.hypot(pts[:, 0], pts[:, 1])
-        sigma = cal.line_sigma(d)
-        pts = pts + rng.normal(size=pts.shape) * sigma[:, None]  # per axis: |perp| has this sigma
-        if len(pts) > cal.line_points_max:
-            pts = pts[np.sort(rng.choice(len(pts), cal.line_points_max, replace=False))]
-        return pts
+        return sample_line_points(
+            self.visible_line_points(scene, cal.line_range_max), rng, cal.line_keep,
+            self._line_sigma_d, self._line_sigma_m, cal.line_points_max,
+        )  # fmt: skip
