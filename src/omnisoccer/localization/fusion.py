@@ -480,5 +480,7 @@ class PoseEkf:
     @property
     def confidence(self) -> float:
         """Confidence in [0, 1] of the current estimate (see module docs)."""
+        n = len(self._recent)  # the acceptance, inline: this is read for every estimate
+        acceptance = self._n_recent_accepted / n if n else 1.0
         var_xy = float(self.P[0, 0] + self.P[1, 1])
-        return self.acceptance / (1.0 + var_xy / self.params.confidence_ref_m**2)
+        return acceptance / (1.0 + var_xy / self.params.confidence_ref_m**2)

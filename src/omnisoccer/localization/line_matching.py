@@ -167,9 +167,15 @@ def _distances(grid, x0, y0, inv_res, pts, out):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _error_grad(grid, x0, y0, inv_res, q, w, x, y, phi, c2, grad):  # pragma: no cover
+def _error_grad(
+    grid, x0, y0, inv_res, q, w, x, y, phi, c2, grad, with_error, c_in
+):  # pragma: no cover
+    """The gradient of E at ``(x, y, phi)`` into ``grad`` (3,); with ``with_error`` also E and
+    the number of points within ``c_in`` (m) of a line, else (0, 0): the RPROP steps and the
+    Hessian need only the gradient, and E's division per point is a third of the work."""
     cs, sn = np.cos(phi), np.sin(phi)
     e = 0.0
+    n_in = 0
     grad[0] = 0.0
     grad[1] = 0.0
     grad[2] = 0.0
@@ -179,22 +185,27 @@ def _error_grad(grid, x0, y0, inv_res, q, w, x, y, phi, c2, grad):  # pragma: no
         wy = y + sn * qx + cs * qy
         d, ddx, ddy = _lookup(grid, x0, y0, inv_res, wx, wy)
         den = c2 + d * d
-        e += w[k] * d * d / den
+        if with_error:
+            e += w[k] * d * d / den
+            n_in += d < c_in
         de = w[k] * 2.0 * c2 * d / (den * den)
         grad[0] += de * ddx
         grad[1] += de * ddy
         grad[2] += de * (ddx * (-sn * qx - cs * qy) + ddy * (cs * qx - sn * qy))
-    return e
+    return e, n_in
 
 
 @numba.njit(cache=True)
-def _rprop(grid, x0, y0, inv_res, q, w, pose, c2, steps0, max_steps, iters):  # pragma: no cover
+def _rprop(
+    grid, x0, y0, inv_res, q, w, pose, c2, steps0, max_steps, iters, c_in
+):  # pragma: no cover
+    """RPROP from ``pose``; returns the pose, E there and the points within ``c_in`` (m)."""
     p = pose.copy()
     step = steps0.copy()
     g = np.zeros(3)
     g_prev = np.zeros(3)
     for _ in range(iters):
-        _error_grad(grid, x0, y0, inv_res, q, w, p[0], p[1], p[2], c2, g)
+        _error_grad(grid, x0, y0, inv_res, q, w, p[0], p[1], p[2], c2, g, False, c_in)
         for a in range(3):
             s = g[a] * g_prev[a]
             if s > 0:
@@ -207,8 +218,8 @@ def _rprop(grid, x0, y0, inv_res, q, w, pose, c2, steps0, max_steps, iters):  # 
             elif g[a] < 0:
                 p[a] += step[a]
             g_prev[a] = g[a]
-    e = _error_grad(grid, x0, y0, inv_res, q, w, p[0], p[1], p[2], c2, g)
-    return p, e
+    e, n_in = _error_grad(grid, x0, y0, inv_res, q, w, p[0], p[1], p[2], c2, g, True, c_in)
+    return p, e, n_in
 
 
 @numba.njit(cache=True)
@@ -221,8 +232,8 @@ def _hessian(grid, x0, y0, inv_res, q, w, pose, c2, h):  # pragma: no cover - co
         pm = pose.copy()
         pp[a] += h[a]
         pm[a] -= h[a]
-        _error_grad(grid, x0, y0, inv_res, q, w, pp[0], pp[1], pp[2], c2, gp)
-        _error_grad(grid, x0, y0, inv_res, q, w, pm[0], pm[1], pm[2], c2, gm)
+        _error_grad(grid, x0, y0, inv_res, q, w, pp[0], pp[1], pp[2], c2, gp, False, 0.0)
+        _error_grad(grid, x0, y0, inv_res, q, w, pm[0], pm[1], pm[2], c2, gm, False, 0.0)
         for b in range(3):
             hess[a, b] = (gp[b] - gm[b]) / (2.0 * h[a])
     return 0.5 * (hess + hess.T)
@@ -280,14 +291,8 @@ def _fit(
     else:
         q, w = np.ascontiguousarray(q_all), np.ascontiguousarray(w_all)
     c2 = c * c
-    pose, e = _rprop(grid, x0, y0, inv_res, q, w, pose0, c2, steps0, max_steps, iters)
+    pose, e, n_in = _rprop(grid, x0, y0, inv_res, q, w, pose0, c2, steps0, max_steps, iters, c)
     cov = _cov_from_hessian(_hessian(grid, x0, y0, inv_res, q, w, pose, c2, h), k, scale)
-    cs, sn = np.cos(pose[2]), np.sin(pose[2])
-    n_in = 0
-    for j in range(q.shape[0]):
-        wx = pose[0] + cs * q[j, 0] - sn * q[j, 1]
-        wy = pose[1] + sn * q[j, 0] + cs * q[j, 1]
-        n_in += _lookup(grid, x0, y0, inv_res, wx, wy)[0] < c
     pose[2] = np.arctan2(np.sin(pose[2]), np.cos(pose[2]))
     return pose, cov, e / w.sum(), n_in / q.shape[0], q.shape[0]
 
