@@ -27,8 +27,17 @@ MATES = [[-5.5, 0.2, 0.0], [0.5, 0.3, 2.0], [-2.0, -1.5, 1.0], [2.0, 2.0, -0.5]]
 OPPS = [[3.0, 0.4], [1.2, 1.4], [-1.0, -2.5], [5.6, 0.1]]
 
 
-def _sit(ball, mates=MATES, opps=OPPS, ball_vel=(0.0, 0.0), command="START", team=0, d=1,
-         target_team=-1, spot=(0.0, 0.0)):
+def _sit(
+    ball,
+    mates=MATES,
+    opps=OPPS,
+    ball_vel=(0.0, 0.0),
+    command="START",
+    team=0,
+    d=1,
+    target_team=-1,
+    spot=(0.0, 0.0),
+):
     w = world(team, 1.0, ball, mates, opps, ball_vel=ball_vel)
     return Situation.build(FIELD, w, game(1.0, command, target_team, spot), team, d)
 
@@ -149,9 +158,14 @@ def test_set_piece_headings_start_from_the_robots_heading(robot):
     spot = (1.0, 1.0)
     rng = np.random.default_rng(3)
     for _ in range(10):
-        mates = [[x, y, th] for (x, y), th in zip(
-            [(-5.5, 0.2), (0.5, 0.3), (-2.0, -1.5), (2.0, 2.0)], rng.uniform(-3, 3, 4),
-            strict=True)]
+        mates = [
+            [x, y, th]
+            for (x, y), th in zip(
+                [(-5.5, 0.2), (0.5, 0.3), (-2.0, -1.5), (2.0, 2.0)],
+                rng.uniform(-3, 3, 4),
+                strict=True,
+            )
+        ]
         w = world(0, 1.0, spot, mates, OPPS)
         brain = _brain(configs={r: robot for r in range(4)})
         for a in brain.decide(w, game(1.0, "FREEKICK", target_team=0, spot=spot)):
@@ -176,8 +190,13 @@ def _brain(team=0, d=1, configs=None):
 
 @pytest.mark.parametrize("command", ["KICKOFF", "FREEKICK", "CORNER", "PENALTY", "DROP_BALL"])
 def test_set_piece_distances(command):
-    spot = {"KICKOFF": (0.0, 0.0), "FREEKICK": (1.0, 1.0), "CORNER": (-5.8, 3.8),
-            "PENALTY": (-3.0, 0.0), "DROP_BALL": (0.5, -1.0)}[command]
+    spot = {
+        "KICKOFF": (0.0, 0.0),
+        "FREEKICK": (1.0, 1.0),
+        "CORNER": (-5.8, 3.8),
+        "PENALTY": (-3.0, 0.0),
+        "DROP_BALL": (0.5, -1.0),
+    }[command]
     brain = _brain()
     w = world(0, 1.0, spot, MATES, OPPS)
     asg = brain.decide(w, game(1.0, command, target_team=1, spot=spot))  # theirs
@@ -208,8 +227,9 @@ def test_symmetry_mirrored_world_gives_mirrored_decisions():
     for k in range(60):
         t = k / 30
         ball = rng.uniform([-5, -3], [5, 3])
-        mates = np.column_stack([rng.uniform(-5, 5, 4), rng.uniform(-3.5, 3.5, 4),
-                                 rng.uniform(-3, 3, 4)])
+        mates = np.column_stack(
+            [rng.uniform(-5, 5, 4), rng.uniform(-3.5, 3.5, 4), rng.uniform(-3, 3, 4)]
+        )
         opps = rng.uniform([-5, -3.5], [5, 3.5], (4, 2))
         w = world(0, t, ball, mates, opps, ball_vel=rng.normal(0, 1, 2))
         a_home = home.decide(w, game(t))
@@ -248,8 +268,15 @@ def test_potential_field_keeps_inside_limits_and_predicts_motion():
     assert 5.7 < pose[0, 0] < 6.6 - 0.25
     # an opponent on the path that is leaving it: predicted clear, so little repulsion
     still = plan([[0.0, 0.0, 0.0]], [[2.0, 0.0, 0.0]], [[0.8, 0.1]], 0.25, 0.25, (6.0, 4.0))
-    leaving = plan([[0.0, 0.0, 0.0]], [[2.0, 0.0, 0.0]], [[0.8, 0.1]], 0.25, 0.25, (6.0, 4.0),
-                   obstacle_vel=[[0.0, 3.0]])
+    leaving = plan(
+        [[0.0, 0.0, 0.0]],
+        [[2.0, 0.0, 0.0]],
+        [[0.8, 0.1]],
+        0.25,
+        0.25,
+        (6.0, 4.0),
+        obstacle_vel=[[0.0, 3.0]],
+    )
     push = [float(np.hypot(*(o.force[0] - [1.0, 0.0]))) for o in (still, leaving)]
     assert push[1] < 0.1 * push[0]
 
@@ -283,6 +310,7 @@ def test_runner_closed_loop_reaches_ball_and_shoots():
 
 def test_brain_deterministic():
     """The same inputs give the same assignments (no hidden randomness or clock)."""
+
     def run():
         brain = _brain()
         out = []
@@ -313,11 +341,19 @@ def _cycle_8(brains, runners, worlds, g):
 def test_full_ai_cycle_cost_for_8_robots():
     """Both teams' brains and runners (4 + 4 robots): report the cost; the target is 1 ms."""
     brains = [_brain(0, 1), _brain(1, -1)]
-    runners = [TeamRunner([BehaviourRunner(FIELD, OMNI3, r, 0, 1) for r in range(4)]),
-               TeamRunner([BehaviourRunner(FIELD, OMNI3, r, 1, -1) for r in range(4, 8)])]
+    runners = [
+        TeamRunner([BehaviourRunner(FIELD, OMNI3, r, 0, 1) for r in range(4)]),
+        TeamRunner([BehaviourRunner(FIELD, OMNI3, r, 1, -1) for r in range(4, 8)]),
+    ]
     w0 = world(0, 1.0, (1.0, 0.5), MATES, OPPS)
-    w1 = world(1, 1.0, (1.0, 0.5), [[-o[0] * 0 + o[0], o[1], 0.0] for o in OPPS],
-               [m[:2] for m in MATES], mate_ids=range(4, 8))
+    w1 = world(
+        1,
+        1.0,
+        (1.0, 0.5),
+        [[-o[0] * 0 + o[0], o[1], 0.0] for o in OPPS],
+        [m[:2] for m in MATES],
+        mate_ids=range(4, 8),
+    )
     g = game(1.0)
     for _ in range(20):
         _cycle_8(brains, runners, [w0, w1], g)
@@ -331,9 +367,11 @@ def test_full_ai_cycle_cost_for_8_robots():
     assert med < 3e-3  # generous on a shared 2-core machine; benchmarks/teamplay.py reports
 
 
-@pytest.mark.parametrize(("field_name", "preset", "n"), [
-    ("persia2003", "diff2", 4), ("msl2024", "omni3", 5), ("msl2024", "omni3-onehead", 5)],
-    ids=["persia-diff2", "msl-omni3", "msl-onehead"])
+@pytest.mark.parametrize(
+    ("field_name", "preset", "n"),
+    [("persia2003", "diff2", 4), ("msl2024", "omni3", 5), ("msl2024", "omni3-onehead", 5)],
+    ids=["persia-diff2", "msl-omni3", "msl-onehead"],
+)
 def test_other_fields_and_robot_types(field_name, preset, n):
     """The same AI runs any team size, field and robot type (issue 5)."""
     from omnisoccer.core.config import load_field, load_robot

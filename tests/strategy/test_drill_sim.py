@@ -37,14 +37,24 @@ def _drill(preset: str, seed: int, trials: int = 6, seconds: float = 10.0):
             tr = sim.truth()
             mouth = sim.ball_in_mouth(0)
             if s % n_plan == 0:
-                w = WorldModel(team=0, t=sim.t, ball_pos_fcs=tr.ball_pos[:2],
-                               ball_vel_fcs=tr.ball_vel[:2], ball_sigma=0.02,
-                               ball_confidence=1.0,
-                               teammates=(RobotState(0, tr.robot_poses[0],
-                                                     tr.robot_twists_fcs[0], 1.0, mouth),))
+                w = WorldModel(
+                    team=0,
+                    t=sim.t,
+                    ball_pos_fcs=tr.ball_pos[:2],
+                    ball_vel_fcs=tr.ball_vel[:2],
+                    ball_sigma=0.02,
+                    ball_confidence=1.0,
+                    teammates=(
+                        RobotState(0, tr.robot_poses[0], tr.robot_twists_fcs[0], 1.0, mouth),
+                    ),
+                )
                 cmd = runner.step(brain.decide(w, game)[0], tr.robot_poses[0], w, game, mouth)
-            out = ctl.step(tr.robot_poses[0][None], tr.robot_twists_fcs[0][None],
-                           cmd.target[None], cmd.target_twist[None])
+            out = ctl.step(
+                tr.robot_poses[0][None],
+                tr.robot_twists_fcs[0][None],
+                cmd.target[None],
+                cmd.target_twist[None],
+            )
             kick = cmd.kick if cmd.kick is not None and cmd.kick[0] == mouth else (-1, 0.0)
             sim.apply(0, ActuatorCommand(out.voltages[0], *kick))
             sim.apply(1, ActuatorCommand(np.zeros(3)))

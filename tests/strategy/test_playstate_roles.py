@@ -13,9 +13,16 @@ from tests.strategy.worlds import FIELD, OMNI3, game, world
 DT = 1 / 30
 
 
-@pytest.mark.parametrize(("region", "owner", "state"), [
-    ("own", "theirs", "defend"), ("mid", "loose", "contain"), ("opp", "ours", "attack"),
-    ("mid", "ours", "build")], ids=["deep-theirs", "mid-loose", "high-ours", "mid-ours"])
+@pytest.mark.parametrize(
+    ("region", "owner", "state"),
+    [
+        ("own", "theirs", "defend"),
+        ("mid", "loose", "contain"),
+        ("opp", "ours", "attack"),
+        ("mid", "ours", "build"),
+    ],
+    ids=["deep-theirs", "mid-loose", "high-ours", "mid-ours"],
+)
 def test_fuzzy_states(region, owner, state):
     x = {"own": -0.9, "mid": 0.0, "opp": 0.9}[region]
     o = {"theirs": -1.0, "loose": 0.0, "ours": 1.0}[owner]
@@ -58,8 +65,9 @@ def test_role_table_and_errors():
 def _open_play_minute(seed: int, seconds: float = 60.0, role_params=None):
     """A minute of a moving ball; robots drift towards their targets at 1 m/s."""
     rng = np.random.default_rng(seed)
-    brain = TeamBrain(FIELD, {r: OMNI3 for r in range(4)}, team=0, attack_direction=1,
-                      role_params=role_params)
+    brain = TeamBrain(
+        FIELD, {r: OMNI3 for r in range(4)}, team=0, attack_direction=1, role_params=role_params
+    )
     mates = np.array([[-5.5, 0, 0], [-1, 1, 0], [-2, -1, 0], [1, -2, 0]], float)
     opps = np.array([[2.0, 0.5], [3.0, -1.5], [-1.0, 2.0], [5.5, 0.0]])
     ball, bv = np.zeros(2), np.array([1.5, 0.8])
@@ -122,6 +130,14 @@ def test_attacker_moves_after_long_pass_with_delay():
 
 def test_new_robot_takes_role_at_once():
     eng = RoleEngine()
-    roles = eng.tick(0.0, np.array([1, 2]), np.array([[0.0, 0.0], [-3.0, 0.0]]), "defend",
-                     np.array([0.2, 0.0]), 6.0, 4.0, 1.5)
+    roles = eng.tick(
+        0.0,
+        np.array([1, 2]),
+        np.array([[0.0, 0.0], [-3.0, 0.0]]),
+        "defend",
+        np.array([0.2, 0.0]),
+        6.0,
+        4.0,
+        1.5,
+    )
     assert roles == {1: "attacker", 2: "defender"}

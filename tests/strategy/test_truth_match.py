@@ -23,10 +23,16 @@ def play(home: str, away: str, seed: int, minutes: float):
     ref = Referee(sim, RefereeRules(half_seconds=minutes * 30))
     teams = [np.flatnonzero(sim.team_of == t) for t in (0, 1)]
     d = (1, -1)
-    brains = [TeamBrain(sim.field, {int(i): sim.robot_configs[i] for i in teams[t]}, t, d[t])
-              for t in (0, 1)]
-    runners = [TeamRunner([BehaviourRunner(sim.field, sim.robot_configs[i], int(i), t, d[t])
-                           for i in teams[t]]) for t in (0, 1)]
+    brains = [
+        TeamBrain(sim.field, {int(i): sim.robot_configs[i] for i in teams[t]}, t, d[t])
+        for t in (0, 1)
+    ]
+    runners = [
+        TeamRunner(
+            [BehaviourRunner(sim.field, sim.robot_configs[i], int(i), t, d[t]) for i in teams[t]]
+        )
+        for t in (0, 1)
+    ]
     ctls = [PoseController(sim.robot_configs[teams[t][0]], 4, sim.control_dt) for t in (0, 1)]
     n_plan = round(1 / 30 / sim.control_dt)
     ref.start()
@@ -41,21 +47,36 @@ def play(home: str, away: str, seed: int, minutes: float):
         if s % n_plan == 0:
             for t in (0, 1):
                 w = WorldModel(
-                    team=t, t=sim.t, ball_pos_fcs=tr.ball_pos[:2], ball_vel_fcs=tr.ball_vel[:2],
-                    ball_sigma=0.02, ball_confidence=1.0,
-                    teammates=tuple(RobotState(int(i), tr.robot_poses[i], tr.robot_twists_fcs[i],
-                                               1.0, mouth[int(i)]) for i in teams[t]),
-                    opponents=tuple(TrackedObject(int(j), tr.robot_poses[j, :2],
-                                                  tr.robot_twists_fcs[j, :2], 0.05, 1.0)
-                                    for j in teams[1 - t]))
+                    team=t,
+                    t=sim.t,
+                    ball_pos_fcs=tr.ball_pos[:2],
+                    ball_vel_fcs=tr.ball_vel[:2],
+                    ball_sigma=0.02,
+                    ball_confidence=1.0,
+                    teammates=tuple(
+                        RobotState(
+                            int(i), tr.robot_poses[i], tr.robot_twists_fcs[i], 1.0, mouth[int(i)]
+                        )
+                        for i in teams[t]
+                    ),
+                    opponents=tuple(
+                        TrackedObject(
+                            int(j), tr.robot_poses[j, :2], tr.robot_twists_fcs[j, :2], 0.05, 1.0
+                        )
+                        for j in teams[1 - t]
+                    ),
+                )
                 asg = brains[t].decide(w, game)
                 poses = {int(i): tr.robot_poses[i] for i in teams[t]}
                 cmds.update(runners[t].step(asg, poses, w, game, mouth))
         for t in (0, 1):
             idx = teams[t]
-            out = ctls[t].step(tr.robot_poses[idx], tr.robot_twists_fcs[idx],
-                               np.array([cmds[int(i)].target for i in idx]),
-                               np.array([cmds[int(i)].target_twist for i in idx]))
+            out = ctls[t].step(
+                tr.robot_poses[idx],
+                tr.robot_twists_fcs[idx],
+                np.array([cmds[int(i)].target for i in idx]),
+                np.array([cmds[int(i)].target_twist for i in idx]),
+            )
             for k, i in enumerate(idx):
                 c = cmds[int(i)]
                 ok = c.kick is not None and c.kick[0] == mouth[int(i)] and game.running

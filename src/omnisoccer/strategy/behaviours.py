@@ -141,8 +141,9 @@ def goal_aim(sit: Situation) -> NDArray[np.float64]:
 
 
 # ------------------------------------------------------------------ ball handling
-def go_to_ball(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
-               args: BehaviourArgs) -> Intent:
+def go_to_ball(
+    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
+) -> Intent:
     """Get behind the ball on the line from the aim, the right kicker facing the aim."""
     aim = goal_aim(sit) if args.aim is None else args.aim
     bx, by = float(sit.ball[0]), float(sit.ball[1])
@@ -162,8 +163,9 @@ def go_to_ball(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
     return Intent(target, vel, None, wrong_side, np.asarray(aim, float), choice.kicker)
 
 
-def dribble(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
-            args: BehaviourArgs) -> Intent:
+def dribble(
+    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
+) -> Intent:
     """Push the ball towards the aim once behind it, else go to the ball."""
     g = go_to_ball(sit, pose, kl, args)
     if g.avoid_ball or math.hypot(g.target[0] - pose[0], g.target[1] - pose[1]) > 0.12:
@@ -179,8 +181,9 @@ def align_tolerance(distance: float) -> float:
     return min(_ALIGN_TOL, max(_ALIGN_MIN, math.atan2(_AIM_SLACK, max(distance, 1e-6))))
 
 
-def _mouth_kicker(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
-                  args: BehaviourArgs) -> int:
+def _mouth_kicker(
+    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
+) -> int:
     """The kicker holding the ball: the robot's own sensor if it says so, else geometry."""
     if args.engaged >= 0:
         return args.engaged if args.engaged < len(kl.angles) else -1
@@ -189,8 +192,13 @@ def _mouth_kicker(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
     return kl.ball_in_mouth((c * dx + s * dy, -s * dx + c * dy), args.ball_radius)
 
 
-def ready_kicker(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
-                 args: BehaviourArgs, accept: Callable[[float], bool]) -> int:
+def ready_kicker(
+    sit: Situation,
+    pose: NDArray[np.float64],
+    kl: KickerLayout,
+    args: BehaviourArgs,
+    accept: Callable[[float], bool],
+) -> int:
     """The kicker that holds the ball now and whose direction (rad, attack frame) ``accept``
     takes, or -1.
 
@@ -223,8 +231,14 @@ def into_goal(sit: Situation, margin: float = 0.15) -> Callable[[float], bool]:
     return ok
 
 
-def _kick_at(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs,
-             speed: float, accept: Callable[[float], bool] | None = None) -> Intent:
+def _kick_at(
+    sit: Situation,
+    pose: NDArray[np.float64],
+    kl: KickerLayout,
+    args: BehaviourArgs,
+    speed: float,
+    accept: Callable[[float], bool] | None = None,
+) -> Intent:
     g = dribble(sit, pose, kl, args)
     if accept is None:
         tol = align_tolerance(math.hypot(g.aim[0] - sit.ball[0], g.aim[1] - sit.ball[1]))
@@ -235,20 +249,30 @@ def _kick_at(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: 
     return g
 
 
-def shoot(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
-          args: BehaviourArgs) -> Intent:
+def shoot(
+    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
+) -> Intent:
     """Line up on the goal with the least-rotation kicker; kick as soon as the ball is in the
     mouth of any kicker whose line crosses the goal mouth. Out of range, dribble."""
     aim = goal_aim(sit) if args.aim is None else args.aim
-    a = BehaviourArgs(aim, args.target, args.mark, args.engaged, args.kick_speed,
-                      args.kick_allowed, args.shoot_range, args.ball_radius)
+    a = BehaviourArgs(
+        aim,
+        args.target,
+        args.mark,
+        args.engaged,
+        args.kick_speed,
+        args.kick_allowed,
+        args.shoot_range,
+        args.ball_radius,
+    )
     if math.hypot(aim[0] - sit.ball[0], aim[1] - sit.ball[1]) > args.shoot_range:
         return dribble(sit, pose, kl, a)
     return _kick_at(sit, pose, kl, a, args.kick_speed or kl.speed_max, into_goal(sit))
 
 
-def pass_ball(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
-              args: BehaviourArgs) -> Intent:
+def pass_ball(
+    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
+) -> Intent:
     """Kick to ``args.aim`` (a teammate) at a speed that grows with the distance."""
     if args.aim is None:
         return shoot(sit, pose, kl, args)
@@ -257,8 +281,13 @@ def pass_ball(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
     return _kick_at(sit, pose, kl, args, speed)
 
 
-def intercept(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
-              args: BehaviourArgs, speed: float = 2.5) -> Intent:
+def intercept(
+    sit: Situation,
+    pose: NDArray[np.float64],
+    kl: KickerLayout,
+    args: BehaviourArgs,
+    speed: float = 2.5,
+) -> Intent:
     """Meet a moving ball where the robot, at ``speed`` m/s, first gets to its path (solved
     in closed form; at most 3 s ahead, inside the field), facing where it comes from."""
     bx, by = float(sit.ball[0]), float(sit.ball[1])
@@ -292,8 +321,13 @@ def intercept(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
 
 
 # ------------------------------------------------------------------ defence
-def block(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
-          args: BehaviourArgs, distance: float = 1.2) -> Intent:
+def block(
+    sit: Situation,
+    pose: NDArray[np.float64],
+    kl: KickerLayout,
+    args: BehaviourArgs,
+    distance: float = 1.2,
+) -> Intent:
     """Stand on the line from the ball to our goal, ``distance`` (m) from the ball."""
     gx, gy = -sit.hx, 0.0
     ux, uy, n = _unit(gx - sit.ball[0], gy - sit.ball[1])
@@ -303,8 +337,13 @@ def block(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
     return Intent(_pose(x, y, face_ball(sit, pose, kl)), avoid_ball=True, aim=sit.ball.copy())
 
 
-def mark(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
-         args: BehaviourArgs, distance: float = 0.7) -> Intent:
+def mark(
+    sit: Situation,
+    pose: NDArray[np.float64],
+    kl: KickerLayout,
+    args: BehaviourArgs,
+    distance: float = 0.7,
+) -> Intent:
     """Stand between an opponent and our goal, ``distance`` (m) from it (goal side)."""
     if not len(sit.opp_pos):
         return block(sit, pose, kl, args)
@@ -317,12 +356,17 @@ def mark(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
     ux, uy, _ = _unit(-sit.hx - ox, -oy)
     x = max(ox + ux * distance, -sit.hx + sit.penalty_depth + 0.3)
     vel = np.array([sit.opp_vel[i, 0], sit.opp_vel[i, 1], 0.0])
-    return Intent(_pose(x, oy + uy * distance, face_ball(sit, pose, kl)), vel,
-                  avoid_ball=True, aim=np.array([ox, oy]))
+    return Intent(
+        _pose(x, oy + uy * distance, face_ball(sit, pose, kl)),
+        vel,
+        avoid_ball=True,
+        aim=np.array([ox, oy]),
+    )
 
 
-def keep_goal(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
-              args: BehaviourArgs) -> Intent:
+def keep_goal(
+    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
+) -> Intent:
     """Stay on the goal line where the ball would cross it; clear a slow ball close by, and
     kick at once a ball that lands in any kicker pointing upfield (within 70 degrees)."""
     gx = -sit.hx + 0.35
@@ -335,38 +379,50 @@ def keep_goal(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
     y = float(np.clip(y, -lim, lim))
     upfield = _CLEAR_CONE
     if args.kick_allowed:  # the ball in any kicker facing upfield: clear it at once
-        j = ready_kicker(sit, pose, kl, args, lambda d: abs(math.remainder(d, 2 * math.pi))
-                         <= upfield)
+        j = ready_kicker(
+            sit, pose, kl, args, lambda d: abs(math.remainder(d, 2 * math.pi)) <= upfield
+        )
         if j >= 0:
-            return Intent(_pose(float(pose[0]), float(pose[1]), float(pose[2])),
-                          kick=(j, min(6.0, kl.speed_max)), aim=np.array([0.0, by]), kicker=j)
+            return Intent(
+                _pose(float(pose[0]), float(pose[1]), float(pose[2])),
+                kick=(j, min(6.0, kl.speed_max)),
+                aim=np.array([0.0, by]),
+                kicker=j,
+            )
     near = bx < -sit.hx + sit.penalty_depth and abs(by) < sit.penalty_half
     if near and math.hypot(vx, vy) < 1.0 and math.hypot(bx - pose[0], by - pose[1]) < 1.2:
-        clear = BehaviourArgs(np.array([0.0, 3.0 if by > 0 else -3.0]), engaged=args.engaged,
-                              kick_allowed=args.kick_allowed, ball_radius=args.ball_radius)
-        return _kick_at(sit, pose, kl, clear, 6.0,
-                        lambda d: abs(math.remainder(d, 2 * math.pi)) <= upfield)
+        clear = BehaviourArgs(
+            np.array([0.0, 3.0 if by > 0 else -3.0]),
+            engaged=args.engaged,
+            kick_allowed=args.kick_allowed,
+            ball_radius=args.ball_radius,
+        )
+        return _kick_at(
+            sit, pose, kl, clear, 6.0, lambda d: abs(math.remainder(d, 2 * math.pi)) <= upfield
+        )
     return Intent(_pose(gx, y, face_ball(sit, pose, kl)), aim=sit.ball.copy())
 
 
-def take_position(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
-                  args: BehaviourArgs) -> Intent:
+def take_position(
+    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
+) -> Intent:
     """Go to ``args.target``'s position facing the ball with the nearest kicker."""
     t = pose if args.target is None else args.target
     at = np.array([float(t[0]), float(t[1]), float(pose[2])])  # there, with today's heading
-    return Intent(_pose(at[0], at[1], face_ball(sit, at, kl)), avoid_ball=True,
-                  aim=sit.ball.copy())
+    return Intent(_pose(at[0], at[1], face_ball(sit, at, kl)), avoid_ball=True, aim=sit.ball.copy())
 
 
-def set_piece(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
-              args: BehaviourArgs) -> Intent:
+def set_piece(
+    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
+) -> Intent:
     """Go to the set-piece pose ``args.target`` exactly (heading included); never kick."""
     t = pose if args.target is None else args.target
     return Intent(np.array(t, float), avoid_ball=True, aim=sit.ball.copy())
 
 
-def hold(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout,
-         args: BehaviourArgs) -> Intent:
+def hold(
+    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
+) -> Intent:
     """Stand still where the robot is (after STOP)."""
     t = pose if args.target is None else args.target
     return Intent(np.array(t, float), avoid_ball=True, aim=sit.ball.copy())

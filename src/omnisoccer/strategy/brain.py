@@ -70,10 +70,17 @@ class TeamBrain:
         role_params: Role Engine parameters.
     """
 
-    def __init__(self, field: FieldGeometry, robot_configs: Mapping[int, RobotConfig],
-                 team: int, attack_direction: int = 1, goalkeeper: int | None = None,
-                 params: BrainParams = BrainParams(), ai_params: AiCoreParams | None = None,
-                 role_params: RoleParams | None = None) -> None:
+    def __init__(
+        self,
+        field: FieldGeometry,
+        robot_configs: Mapping[int, RobotConfig],
+        team: int,
+        attack_direction: int = 1,
+        goalkeeper: int | None = None,
+        params: BrainParams = BrainParams(),
+        ai_params: AiCoreParams | None = None,
+        role_params: RoleParams | None = None,
+    ) -> None:
         if not robot_configs:
             raise StrategyError("TeamBrain: robot_configs is empty")
         self.field = field
@@ -104,13 +111,26 @@ class TeamBrain:
         if game.command in SET_PIECES:
             self._piece = (game.command, sit.ours, world.t)
         ids = [int(r) for r in sit.mate_ids if int(r) in self.configs]
-        own = ownership((float(sit.ball[0]), float(sit.ball[1])), sit.mate_pose[:, :2],
-                        sit.opp_pos, world.ball_owner, self.team)
+        own = ownership(
+            (float(sit.ball[0]), float(sit.ball[1])),
+            sit.mate_pose[:, :2],
+            sit.opp_pos,
+            world.ball_owner,
+            self.team,
+        )
         self.play = self.ai.tick(world.t, float(sit.ball[0]) / sit.hx, own)
         field_ids = [r for r in ids if r != self.goalkeeper]
         rows = [sit.mate_index(r) for r in field_ids]
-        roles = self.roles.tick(world.t, np.array(field_ids, int), sit.mate_pose[rows, :2],
-                                self.play.state, sit.ball, sit.hx, sit.hy, sit.penalty_depth)
+        roles = self.roles.tick(
+            world.t,
+            np.array(field_ids, int),
+            sit.mate_pose[rows, :2],
+            self.play.state,
+            sit.ball,
+            sit.hx,
+            sit.hy,
+            sit.penalty_depth,
+        )
         if self.goalkeeper in ids:
             roles[self.goalkeeper] = "goalkeeper"
         self.role_of = roles
@@ -123,16 +143,25 @@ class TeamBrain:
             kk, ks = intent.kick if intent.kick is not None else (-1, 0.0)
             if name in ("shoot", "pass") and kk < 0 and args.kick_allowed:
                 kk, ks = intent.kicker, args.kick_speed  # permission to kick when lined up
-            out.append(Assignment(
-                robot=r, t=world.t, role=roles[r], behaviour=name,
-                target_fcs=from_attack(intent.target, self.d),
-                aim_fcs=from_attack(intent.aim, self.d), kick_kicker=kk, kick_speed=ks,
-                mark=args.mark))
+            out.append(
+                Assignment(
+                    robot=r,
+                    t=world.t,
+                    role=roles[r],
+                    behaviour=name,
+                    target_fcs=from_attack(intent.target, self.d),
+                    aim_fcs=from_attack(intent.aim, self.d),
+                    kick_kicker=kk,
+                    kick_speed=ks,
+                    mark=args.mark,
+                )
+            )
         return out
 
     # ------------------------------------------------------------ behaviour choice
-    def _choose(self, sit: Situation, r: int, roles: dict[int, str], marked: set[int]
-                ) -> tuple[str, BehaviourArgs]:
+    def _choose(
+        self, sit: Situation, r: int, roles: dict[int, str], marked: set[int]
+    ) -> tuple[str, BehaviourArgs]:
         role = roles[r]
         i = sit.mate_index(r)
         pose = sit.mate_pose[i]
@@ -141,8 +170,9 @@ class TeamBrain:
         if cmd in ("STOP", "PARK", "END_PART", "HALF_TIME", "END_GAME"):
             return "hold", BehaviourArgs(target=pose.copy(), kick_allowed=False)
         if cmd in SET_PIECES or cmd == "DROP_BALL":
-            return "set_piece", BehaviourArgs(target=self._set_piece_pose(sit, r, role, roles),
-                                              kick_allowed=False)
+            return "set_piece", BehaviourArgs(
+                target=self._set_piece_pose(sit, r, role, roles), kick_allowed=False
+            )
         if role == "goalkeeper":
             return "keep_goal", BehaviourArgs(engaged=engaged)
         if role == "attacker":
@@ -151,28 +181,40 @@ class TeamBrain:
             target = self._slot(sit, r, roles, "supporter")
             return "take_position", BehaviourArgs(target=target)
         # defender: mark the most dangerous unmarked opponent in our half, else block
-        cand = [j for j in np.argsort(np.hypot(sit.opp_pos[:, 0] + sit.hx, sit.opp_pos[:, 1]))
-                if sit.opp_pos[j, 0] < 0 and int(sit.opp_ids[j]) not in marked
-                and math.hypot(*(sit.opp_pos[j] - sit.ball)) > 1.0]
+        cand = [
+            j
+            for j in np.argsort(np.hypot(sit.opp_pos[:, 0] + sit.hx, sit.opp_pos[:, 1]))
+            if sit.opp_pos[j, 0] < 0
+            and int(sit.opp_ids[j]) not in marked
+            and math.hypot(*(sit.opp_pos[j] - sit.ball)) > 1.0
+        ]
         if cand and self.play_state in ("defend", "contain"):
             tid = int(sit.opp_ids[cand[0]])
             marked.add(tid)
             return "mark", BehaviourArgs(mark=tid, engaged=engaged)
         return "block", BehaviourArgs(engaged=engaged)
 
-    def _attack(self, sit: Situation, r: int, pose: NDArray[np.float64], engaged: int
-                ) -> tuple[str, BehaviourArgs]:
+    def _attack(
+        self, sit: Situation, r: int, pose: NDArray[np.float64], engaged: int
+    ) -> tuple[str, BehaviourArgs]:
         bx, by = float(sit.ball[0]), float(sit.ball[1])
         dist = math.hypot(bx - pose[0], by - pose[1])
         speed = math.hypot(*sit.ball_vel)
-        taker = (self._piece is not None and self._piece[1] and sit.command == "START"
-                 and sit.t - self._piece[2] <= self.params.taker_window
-                 and self._piece[0] != "PENALTY")
+        taker = (
+            self._piece is not None
+            and self._piece[1]
+            and sit.command == "START"
+            and sit.t - self._piece[2] <= self.params.taker_window
+            and self._piece[0] != "PENALTY"
+        )
         if speed > 1.0 and dist > 0.8:
             return "intercept", BehaviourArgs(engaged=engaged)
         mate = self._pass_target(sit, r, pose)
-        near_opp = (float(np.min(np.hypot(sit.opp_pos[:, 0] - bx, sit.opp_pos[:, 1] - by)))
-                    if len(sit.opp_pos) else 9.0)
+        near_opp = (
+            float(np.min(np.hypot(sit.opp_pos[:, 0] - bx, sit.opp_pos[:, 1] - by)))
+            if len(sit.opp_pos)
+            else 9.0
+        )
         if mate is not None and (taker or near_opp < self.params.pass_pressure):
             return "pass", BehaviourArgs(aim=mate, engaged=engaged)
         aim = goal_aim(sit)
@@ -180,8 +222,9 @@ class TeamBrain:
             return "shoot", BehaviourArgs(aim=aim, engaged=engaged)
         return "dribble", BehaviourArgs(aim=aim, engaged=engaged)
 
-    def _pass_target(self, sit: Situation, r: int, pose: NDArray[np.float64]
-                     ) -> NDArray[np.float64] | None:
+    def _pass_target(
+        self, sit: Situation, r: int, pose: NDArray[np.float64]
+    ) -> NDArray[np.float64] | None:
         """The free teammate furthest up the field, ahead of the ball or beside it."""
         best, best_x = None, -math.inf
         for j, rid in enumerate(sit.mate_ids):
@@ -196,15 +239,17 @@ class TeamBrain:
                 best, best_x = m.copy(), float(m[0])
         return best
 
-    def _slot(self, sit: Situation, r: int, roles: dict[int, str], role: str
-              ) -> NDArray[np.float64]:
+    def _slot(
+        self, sit: Situation, r: int, roles: dict[int, str], role: str
+    ) -> NDArray[np.float64]:
         same = sorted(k for k, v in roles.items() if v == role)
         names = tuple([role] * len(same))
         pos = role_positions(names, sit.ball, sit.hx, sit.hy, sit.penalty_depth)[same.index(r)]
         return np.array([pos[0], pos[1], 0.0])
 
-    def _set_piece_pose(self, sit: Situation, r: int, role: str, roles: dict[int, str]
-                        ) -> NDArray[np.float64]:
+    def _set_piece_pose(
+        self, sit: Situation, r: int, role: str, roles: dict[int, str]
+    ) -> NDArray[np.float64]:
         """Where robot ``r`` stands before the referee's START (attack frame). The taker lines
         up the kicker needing the least rotation from its heading now; the others watch the
         spot like any waiting robot (``face_point``)."""
@@ -226,11 +271,17 @@ class TeamBrain:
             back = kl.body_radius + 0.11 + 0.15
             choice = kl.select(heading, math.atan2(uy, ux))
             return np.array([spot[0] - ux / n * back, spot[1] - uy / n * back, choice.heading])
-        base = self._slot(sit, r, roles, role) if role != "attacker" else np.array(
-            [spot[0] - 1.0, spot[1], 0.0])
+        base = (
+            self._slot(sit, r, roles, role)
+            if role != "attacker"
+            else np.array([spot[0] - 1.0, spot[1], 0.0])
+        )
         x, y = float(base[0]), float(base[1])
-        keep = self.params.drop_ball_distance if cmd == "DROP_BALL" else (
-            0.5 if ours else self.params.set_piece_distance)
+        keep = (
+            self.params.drop_ball_distance
+            if cmd == "DROP_BALL"
+            else (0.5 if ours else self.params.set_piece_distance)
+        )
         if cmd == "KICKOFF":
             x = min(x, -0.3)
             if not ours:
@@ -252,13 +303,21 @@ class TeamBrain:
         return np.array([x, y, face_point(spot, np.array([x, y, heading]), kl)])
 
 
-def _line_clearance(a: NDArray[np.float64], b: NDArray[np.float64], pts: NDArray[np.float64]
-                    ) -> float:
+def _line_clearance(
+    a: NDArray[np.float64], b: NDArray[np.float64], pts: NDArray[np.float64]
+) -> float:
     """Smallest distance (m) from ``pts`` (k, 2) to the segment ``a``-``b``."""
     ab = b - a
     t = np.clip(((pts - a) @ ab) / max(float(ab @ ab), 1e-9), 0.0, 1.0)
     return float(np.min(np.hypot(*(a + t[:, None] * ab - pts).T)))
 
 
-__all__ = ["BehaviourRunner", "BrainParams", "MotionCommand", "StrategyError", "TeamBrain",
-           "TeamRunner", "run_batch"]
+__all__ = [
+    "BehaviourRunner",
+    "BrainParams",
+    "MotionCommand",
+    "StrategyError",
+    "TeamBrain",
+    "TeamRunner",
+    "run_batch",
+]

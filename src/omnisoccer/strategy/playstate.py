@@ -28,9 +28,15 @@ from omnisoccer.net.messages import PLAY_STATES
 
 #: Rules: (region set, ownership set) -> output set, region/ownership sets 0, 1, 2.
 _RULES: tuple[tuple[int, int, int], ...] = (
-    (0, 0, 0), (1, 0, 1), (2, 0, 1),   # they have it: defend deep, contain higher up
-    (0, 1, 0), (1, 1, 1), (2, 1, 2),   # loose ball
-    (0, 2, 2), (1, 2, 2), (2, 2, 3),   # ours: build up, attack in their half
+    (0, 0, 0),
+    (1, 0, 1),
+    (2, 0, 1),  # they have it: defend deep, contain higher up
+    (0, 1, 0),
+    (1, 1, 1),
+    (2, 1, 2),  # loose ball
+    (0, 2, 2),
+    (1, 2, 2),
+    (2, 2, 3),  # ours: build up, attack in their half
 )
 
 
@@ -77,8 +83,14 @@ class PlayStateResult:
     raw: float
 
 
-def ownership(ball_xy: tuple[float, float], mates_xy: np.ndarray, opps_xy: np.ndarray,
-              owner: int, team: int, scale: float = 0.75) -> float:
+def ownership(
+    ball_xy: tuple[float, float],
+    mates_xy: np.ndarray,
+    opps_xy: np.ndarray,
+    owner: int,
+    team: int,
+    scale: float = 0.75,
+) -> float:
     """Ball ownership in [-1, 1] from who is nearer the ball (m) and the model's owner.
 
     ``tanh((d_opponent - d_mate) / scale)``, pushed to at least +-0.8 when the world model
@@ -106,12 +118,14 @@ class AiCore:
         self.params = params
         u = np.linspace(0.0, 1.0, params.resolution)
         self._u = u
-        self._out = np.stack([
-            skfuzzy.trimf(u, [0.0, 0.0, 1 / 3]),
-            skfuzzy.trimf(u, [0.0, 1 / 3, 2 / 3]),
-            skfuzzy.trimf(u, [1 / 3, 2 / 3, 1.0]),
-            skfuzzy.trimf(u, [2 / 3, 1.0, 1.0]),
-        ])
+        self._out = np.stack(
+            [
+                skfuzzy.trimf(u, [0.0, 0.0, 1 / 3]),
+                skfuzzy.trimf(u, [0.0, 1 / 3, 2 / 3]),
+                skfuzzy.trimf(u, [1 / 3, 2 / 3, 1.0]),
+                skfuzzy.trimf(u, [2 / 3, 1.0, 1.0]),
+            ]
+        )
         self.reset()
 
     def reset(self) -> None:

@@ -127,17 +127,34 @@ def plan(
     gv = np.zeros((r, 3)) if goal_vel is None else np.atleast_2d(np.asarray(goal_vel, float))
     ov = np.zeros((k, 2)) if obstacle_vel is None else np.asarray(obstacle_vel, float)
     ign = np.zeros((r, k), np.bool_) if ignore is None else np.asarray(ignore, np.bool_)
-    return plan_arrays(p, g, np.ascontiguousarray(gv, float), obs,
-                       np.ascontiguousarray(ov, float), orad, rrad, np.ascontiguousarray(ign),
-                       (float(half_size[0]), float(half_size[1])), params, escape)
+    return plan_arrays(
+        p,
+        g,
+        np.ascontiguousarray(gv, float),
+        obs,
+        np.ascontiguousarray(ov, float),
+        orad,
+        rrad,
+        np.ascontiguousarray(ign),
+        (float(half_size[0]), float(half_size[1])),
+        params,
+        escape,
+    )
 
 
-def plan_arrays(pose: NDArray[np.float64], goal: NDArray[np.float64],
-                goal_vel: NDArray[np.float64], obstacles: NDArray[np.float64],
-                obstacle_vel: NDArray[np.float64], obstacle_radius: NDArray[np.float64],
-                robot_radius: NDArray[np.float64], ignore: NDArray[np.bool_],
-                half_size: tuple[float, float], params: FieldParams,
-                escape: EscapeState | None) -> PlanOutput:
+def plan_arrays(
+    pose: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    goal_vel: NDArray[np.float64],
+    obstacles: NDArray[np.float64],
+    obstacle_vel: NDArray[np.float64],
+    obstacle_radius: NDArray[np.float64],
+    robot_radius: NDArray[np.float64],
+    ignore: NDArray[np.bool_],
+    half_size: tuple[float, float],
+    params: FieldParams,
+    escape: EscapeState | None,
+) -> PlanOutput:
     """:func:`plan` without argument conversion: every array C-contiguous, float64 (``ignore``
     bool), shapes as in :func:`plan`, none optional. For callers that build them anyway."""
     r = pose.shape[0]
@@ -146,10 +163,33 @@ def plan_arrays(pose: NDArray[np.float64], goal: NDArray[np.float64],
     target = np.empty((r, 3))
     twist = np.empty((r, 3))
     force = np.empty((r, 2))
-    _plan_kernel(pose, goal, goal_vel, obstacles, obstacle_vel, obstacle_radius, robot_radius,
-                 ignore, half_size[0], half_size[1], pr.d_slow, pr.k_rep, pr.influence,
-                 pr.limit, pr.lookahead, pr.speed_max, pr.accel, pr.predict_max, pr.arrive,
-                 pr.kp, side, escape is not None, target, twist, force)
+    _plan_kernel(
+        pose,
+        goal,
+        goal_vel,
+        obstacles,
+        obstacle_vel,
+        obstacle_radius,
+        robot_radius,
+        ignore,
+        half_size[0],
+        half_size[1],
+        pr.d_slow,
+        pr.k_rep,
+        pr.influence,
+        pr.limit,
+        pr.lookahead,
+        pr.speed_max,
+        pr.accel,
+        pr.predict_max,
+        pr.arrive,
+        pr.kp,
+        side,
+        escape is not None,
+        target,
+        twist,
+        force,
+    )
     return PlanOutput(target, twist, force)
 
 
@@ -162,9 +202,33 @@ def _khatib(s: float, k_rep: float, influence: float) -> float:
 
 
 @njit(cache=True)
-def _plan_kernel(p, g, gv, obs, ov, orad, rrad, ign, hx0, hy0, d_slow, k_rep, influence, limit,
-                 lookahead, speed_max, accel, predict_max, arrive, kp, side, keep_side,
-                 target, twist, force):  # pragma: no cover - compiled
+def _plan_kernel(
+    p,
+    g,
+    gv,
+    obs,
+    ov,
+    orad,
+    rrad,
+    ign,
+    hx0,
+    hy0,
+    d_slow,
+    k_rep,
+    influence,
+    limit,
+    lookahead,
+    speed_max,
+    accel,
+    predict_max,
+    arrive,
+    kp,
+    side,
+    keep_side,
+    target,
+    twist,
+    force,
+):  # pragma: no cover - compiled
     """The per-robot loop of :func:`plan` (see the module doc for the terms)."""
     r, k = p.shape[0], obs.shape[0]
     hx, hy = hx0 + limit, hy0 + limit
@@ -192,9 +256,11 @@ def _plan_kernel(p, g, gv, obs, ov, orad, rrad, ign, hx0, hy0, d_slow, k_rep, in
             ry += mag * dy / n
         # field limits
         wx = _khatib_nb(hx + p[i, 0] - rrad[i], k_rep, influence) - _khatib_nb(
-            hx - p[i, 0] - rrad[i], k_rep, influence)
+            hx - p[i, 0] - rrad[i], k_rep, influence
+        )
         wy = _khatib_nb(hy + p[i, 1] - rrad[i], k_rep, influence) - _khatib_nb(
-            hy - p[i, 1] - rrad[i], k_rep, influence)
+            hy - p[i, 1] - rrad[i], k_rep, influence
+        )
         # tangential escape
         if dist > 1e-9:
             ux, uy = ex / dist, ey / dist

@@ -74,8 +74,9 @@ def field_roles(play_state: str, n_field: int) -> tuple[str, ...]:
     return tuple(table[i % len(table)] for i in range(n_field))
 
 
-def role_positions(roles: tuple[str, ...], ball: NDArray[np.float64], hx: float, hy: float,
-                   penalty_depth: float) -> NDArray[np.float64]:
+def role_positions(
+    roles: tuple[str, ...], ball: NDArray[np.float64], hx: float, hy: float, penalty_depth: float
+) -> NDArray[np.float64]:
     """(k, 2) where each role slot stands (attack frame, m); same-named slots spread out."""
     bx, by = float(ball[0]), float(ball[1])
     out = np.zeros((len(roles), 2))
@@ -117,8 +118,14 @@ class RoleEngine:
         self.table_state = ""
         self._pending: tuple[str, float] = ("", 0.0)
 
-    def propose(self, robots: NDArray[np.int64], xy: NDArray[np.float64], roles: tuple[str, ...],
-                slots: NDArray[np.float64], ball: NDArray[np.float64]) -> dict[int, str]:
+    def propose(
+        self,
+        robots: NDArray[np.int64],
+        xy: NDArray[np.float64],
+        roles: tuple[str, ...],
+        slots: NDArray[np.float64],
+        ball: NDArray[np.float64],
+    ) -> dict[int, str]:
         """The cost-optimal role per robot (no hysteresis)."""
         diff = xy[:, None, :] - slots[None, :, :]
         d = np.sqrt(diff[..., 0] ** 2 + diff[..., 1] ** 2)
@@ -129,9 +136,17 @@ class RoleEngine:
         rows, cols = linear_sum_assignment(cost)
         return {int(robots[r]): roles[c] for r, c in zip(rows, cols, strict=True)}
 
-    def tick(self, t: float, robots: NDArray[np.int64], xy: NDArray[np.float64],
-             play_state: str, ball: NDArray[np.float64], hx: float, hy: float,
-             penalty_depth: float) -> dict[int, str]:
+    def tick(
+        self,
+        t: float,
+        robots: NDArray[np.int64],
+        xy: NDArray[np.float64],
+        play_state: str,
+        ball: NDArray[np.float64],
+        hx: float,
+        hy: float,
+        penalty_depth: float,
+    ) -> dict[int, str]:
         """Roles of the field players ``robots`` (n,) at positions ``xy`` (n, 2), attack frame.
 
         Returns:
@@ -163,8 +178,11 @@ class RoleEngine:
                 continue
             best = max(counts, key=counts.__getitem__)
             count = counts[best]
-            if (best != self.current[r] and count >= p.queue_share * p.queue_len
-                    and t - self.t_change[r] >= p.min_hold):
+            if (
+                best != self.current[r]
+                and count >= p.queue_share * p.queue_len
+                and t - self.t_change[r] >= p.min_hold
+            ):
                 wanted[r] = best
         if wanted:
             self._apply(wanted, roles, t)
@@ -222,4 +240,3 @@ class RoleEngine:
     def change_times(self, robot: int) -> list[float]:
         """Times (s) at which ``robot`` changed role (its first role not counted)."""
         return list(self.changes.get(robot, []))
-

@@ -48,7 +48,6 @@ def _check_direction(d: int) -> int:
     return d
 
 
-
 class BehaviourRunner:
     """Robot-side execution of an :class:`Assignment`.
 
@@ -61,8 +60,15 @@ class BehaviourRunner:
         params: potential-field parameters (``speed_max`` and ``kp`` default to the preset's).
     """
 
-    def __init__(self, field: FieldGeometry, robot_config: RobotConfig, robot: int, team: int,
-                 attack_direction: int = 1, params: FieldParams | None = None) -> None:
+    def __init__(
+        self,
+        field: FieldGeometry,
+        robot_config: RobotConfig,
+        robot: int,
+        team: int,
+        attack_direction: int = 1,
+        params: FieldParams | None = None,
+    ) -> None:
         self.field = field
         self.robot = robot
         self.team = team
@@ -74,13 +80,18 @@ class BehaviourRunner:
         self.escape = EscapeState.zeros(1)
         self.ball_radius = field.config.ball.diameter / 2
 
-    def intent(self, assignment: Assignment, pose: ArrayLike, world: WorldModel,
-               game: GameState | None = None, engaged: int = -1,
-               situation: Situation | None = None) -> tuple[Intent, Situation]:
+    def intent(
+        self,
+        assignment: Assignment,
+        pose: ArrayLike,
+        world: WorldModel,
+        game: GameState | None = None,
+        engaged: int = -1,
+        situation: Situation | None = None,
+    ) -> tuple[Intent, Situation]:
         """The assigned behaviour re-run on the robot's own pose (FCS) and world model."""
         if assignment.robot != self.robot:
-            raise StrategyError(f"BehaviourRunner({self.robot}): assignment for "
-                                f"{assignment.robot}")
+            raise StrategyError(f"BehaviourRunner({self.robot}): assignment for {assignment.robot}")
         sit = situation
         if sit is None:
             g = game or GameState(t=world.t, command="START")
@@ -91,25 +102,49 @@ class BehaviourRunner:
             raise StrategyError(f"unknown behaviour {assignment.behaviour!r}")
         args = BehaviourArgs(
             aim=to_attack(assignment.aim_fcs, self.d),
-            target=to_attack(assignment.target_fcs, self.d), mark=assignment.mark,
-            engaged=engaged, kick_speed=assignment.kick_speed,
+            target=to_attack(assignment.target_fcs, self.d),
+            mark=assignment.mark,
+            engaged=engaged,
+            kick_speed=assignment.kick_speed,
             kick_allowed=assignment.kick_kicker >= 0 or assignment.behaviour == "keep_goal",
-            ball_radius=self.ball_radius)
+            ball_radius=self.ball_radius,
+        )
         if assignment.behaviour in ("go_to_ball", "dribble", "intercept", "block", "keep_goal"):
-            args = BehaviourArgs(None if assignment.behaviour != "dribble" else args.aim,
-                                 args.target, args.mark, engaged, 0.0, args.kick_allowed,
-                                 ball_radius=self.ball_radius)
+            args = BehaviourArgs(
+                None if assignment.behaviour != "dribble" else args.aim,
+                args.target,
+                args.mark,
+                engaged,
+                0.0,
+                args.kick_allowed,
+                ball_radius=self.ball_radius,
+            )
         return fn(sit, p, self.kickers, args), sit
 
-    def step(self, assignment: Assignment, pose: ArrayLike, world: WorldModel,
-             game: GameState | None = None, engaged: int = -1) -> MotionCommand:
+    def step(
+        self,
+        assignment: Assignment,
+        pose: ArrayLike,
+        world: WorldModel,
+        game: GameState | None = None,
+        engaged: int = -1,
+    ) -> MotionCommand:
         """Target, feed-forward and kick for this control cycle (all FCS)."""
         intent, sit = self.intent(assignment, pose, world, game, engaged)
         p = to_attack(np.asarray(pose, float), self.d)
-        out = run_batch([intent], p[None], [sit], [self.robot], [self.config.radius],
-                        self.params, self.escape, self.ball_radius)[0]
-        return MotionCommand(from_attack(out[0], self.d), out[1] * np.array([self.d, self.d, 1.0]),
-                             intent.kick)
+        out = run_batch(
+            [intent],
+            p[None],
+            [sit],
+            [self.robot],
+            [self.config.radius],
+            self.params,
+            self.escape,
+            self.ball_radius,
+        )[0]
+        return MotionCommand(
+            from_attack(out[0], self.d), out[1] * np.array([self.d, self.d, 1.0]), intent.kick
+        )
 
 
 class TeamRunner:
@@ -130,9 +165,14 @@ class TeamRunner:
         self.escape = EscapeState.zeros(len(runners))
         self.ball_radius = first.ball_radius
 
-    def step(self, assignments: Sequence[Assignment], poses: Mapping[int, ArrayLike],
-             world: WorldModel, game: GameState | None = None,
-             engaged: Mapping[int, int] | None = None) -> dict[int, MotionCommand]:
+    def step(
+        self,
+        assignments: Sequence[Assignment],
+        poses: Mapping[int, ArrayLike],
+        world: WorldModel,
+        game: GameState | None = None,
+        engaged: Mapping[int, int] | None = None,
+    ) -> dict[int, MotionCommand]:
         """Motion commands (FCS) for every assigned robot, from its own pose ``poses[id]``."""
         g = game or GameState(t=world.t, command="START")
         sit = Situation.build(self.field, world, g, self.team, self.d)
@@ -149,17 +189,26 @@ class TeamRunner:
             radii.append(run.config.radius)
         if len(self.escape.side) != len(ids):
             self.escape = EscapeState.zeros(len(ids))
-        out = run_batch(intents, np.array(ps), [sit], ids, radii, self.params, self.escape,
-                        self.ball_radius)
+        out = run_batch(
+            intents, np.array(ps), [sit], ids, radii, self.params, self.escape, self.ball_radius
+        )
         flip = np.array([self.d, self.d, 1.0])
-        return {rid: MotionCommand(from_attack(tg, self.d), tw * flip, it.kick)
-                for rid, it, (tg, tw) in zip(ids, intents, out, strict=True)}
+        return {
+            rid: MotionCommand(from_attack(tg, self.d), tw * flip, it.kick)
+            for rid, it, (tg, tw) in zip(ids, intents, out, strict=True)
+        }
 
 
-def run_batch(intents: Sequence[Intent], poses: NDArray[np.float64],
-              situations: Sequence[Situation], robots: Sequence[int],
-              radii: Sequence[float], params: FieldParams, escape: EscapeState,
-              ball_radius: float = 0.11) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+def run_batch(
+    intents: Sequence[Intent],
+    poses: NDArray[np.float64],
+    situations: Sequence[Situation],
+    robots: Sequence[int],
+    radii: Sequence[float],
+    params: FieldParams,
+    escape: EscapeState,
+    ball_radius: float = 0.11,
+) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
     """Plan several robots of one team at once (attack frame). Obstacles: the other
     teammates, the opponents (with predicted motion) and the ball where an intent says so.
 
@@ -189,6 +238,17 @@ def run_batch(intents: Sequence[Intent], poses: NDArray[np.float64],
         ignore[i, -1] = not it.avoid_ball
         goals[i] = it.target
         gvel[i] = it.target_vel
-    res = plan_arrays(np.ascontiguousarray(poses, float), goals, gvel, obs, vel, rad,
-                      np.asarray(radii, float), ignore, (sit.hx, sit.hy), params, escape)
+    res = plan_arrays(
+        np.ascontiguousarray(poses, float),
+        goals,
+        gvel,
+        obs,
+        vel,
+        rad,
+        np.asarray(radii, float),
+        ignore,
+        (sit.hx, sit.hy),
+        params,
+        escape,
+    )
     return [(res.target[i], res.target_twist[i]) for i in range(r)]

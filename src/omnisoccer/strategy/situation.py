@@ -92,8 +92,9 @@ class Situation:
     mate_rows: dict[int, int]
 
     @classmethod
-    def build(cls, field: FieldGeometry, world: WorldModel, game: GameState, team: int,
-              d: int) -> Situation:
+    def build(
+        cls, field: FieldGeometry, world: WorldModel, game: GameState, team: int, d: int
+    ) -> Situation:
         """The attack-frame view of ``world`` and ``game`` for ``team`` attacking ``d`` (+-1)."""
         c = field.config
         mates = world.teammates
@@ -104,16 +105,25 @@ class Situation:
         ov = np.array([o.vel_fcs for o in opps]).reshape(-1, 2) * d
         owner = 0 if world.ball_owner < 0 else (1 if world.ball_owner == team else -1)
         return cls(
-            t=world.t, hx=field.half_length, hy=field.half_width,
-            goal_half=c.goal.inner_width / 2, penalty_depth=c.penalty_area.depth,
+            t=world.t,
+            hx=field.half_length,
+            hy=field.half_width,
+            goal_half=c.goal.inner_width / 2,
+            penalty_depth=c.penalty_area.depth,
             penalty_half=c.penalty_area.width / 2,
-            ball=to_attack(world.ball_pos_fcs, d), ball_vel=world.ball_vel_fcs * d,
-            ball_conf=world.ball_confidence, owner=owner,
+            ball=to_attack(world.ball_pos_fcs, d),
+            ball_vel=world.ball_vel_fcs * d,
+            ball_conf=world.ball_confidence,
+            owner=owner,
             mate_ids=np.array([m.robot for m in mates], int),
-            mate_pose=mp, mate_vel=mv,
+            mate_pose=mp,
+            mate_vel=mv,
             mate_engaged=np.array([m.ball_engaged for m in mates], int),
-            opp_ids=np.array([o.track for o in opps], int), opp_pos=op, opp_vel=ov,
-            command=game.command, ours=game.target_team in (team, -1) and game.command != "STOP",
+            opp_ids=np.array([o.track for o in opps], int),
+            opp_pos=op,
+            opp_vel=ov,
+            command=game.command,
+            ours=game.target_team in (team, -1) and game.command != "STOP",
             command_age=max(0.0, world.t - game.command_t),
             spot=to_attack(game.ball_pos_fcs, d),
             mate_rows={m.robot: i for i, m in enumerate(mates)},
