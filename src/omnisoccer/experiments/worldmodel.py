@@ -27,18 +27,28 @@ def summarise(results: list[dict]) -> dict:
     right = [
         r["opponents_right_fraction"] for r in results if r["opponents_right_fraction"] is not None
     ]
+    seen = [
+        r["opponents_right_fraction_when_seen"]
+        for r in results
+        if r["opponents_right_fraction_when_seen"] is not None
+    ]
+    # Each station against the best robot of its own team, on the same cycles.
+    paired = [p["ratio"] for r in results for p in r["ball_error_m"]["per_team"] if p["ratio"]]
     return {
         "ball_error_m": {
             "fused_median": round(float(np.median(fused)), 4),
             "best_single_median": round(float(np.median(best)), 4),
             "single_robot_medians": [round(v, 4) for v in singles],
             "ratio_fused_to_best_single": round(float(np.median(fused) / np.median(best)), 3),
+            "ratio_per_team": [round(v, 3) for v in paired],
+            "ratio_per_team_median": round(float(np.median(paired)), 3) if paired else None,
         },
         "opponent_error_m": {
             "fused_median": round(float(np.median(opp_f)), 4) if opp_f else None,
             "best_single_median": round(float(np.median(opp_s)), 4) if opp_s else None,
         },
         "opponents_right_fraction": round(float(np.mean(right)), 3) if right else None,
+        "opponents_right_fraction_when_seen": round(float(np.mean(seen)), 3) if seen else None,
         "matches": len(results),
     }
 

@@ -110,5 +110,6 @@ def _print(console, out: dict) -> None:
     be = out["ball_error_m"]
     console.print(
         f"localization RMSE {out['localization_rmse_m'] * 100:.1f} cm; ball error "
-        f"fused {be['fused']} m, best single robot {be['best_single']} m"
+        f"fused {be['fused']} m, best single robot {be['best_single']} m; fused / own team's "
+        f"best robot {[p['ratio'] for p in be['per_team']]}"
     )

@@ -195,14 +195,16 @@ class Match:
                     for a in assignments:
                         agent.on_assignment(a)
             if world.ball_confidence > 0.3:
-                self.stats.ball_fused_err.append(
-                    float(np.hypot(*(world.ball_pos_fcs - truth.ball_pos[:2])))
-                )
-            for i, agent in enumerate(self.agents):
-                own = agent.local.own_ball(t) if agent.team == team else None
-                if own is not None:  # what this robot alone would believe now
-                    err = float(np.hypot(*(np.asarray(own) - truth.ball_pos[:2])))
-                    self.stats.ball_single_err[i].append(err)
+                # The fused ball and, on the same cycle, what each robot of this team alone
+                # would believe now (its own filter): the pairs the fusion is scored on.
+                bx, by = truth.ball_pos[:2].tolist()
+                fx, fy = world.ball_pos_fcs.tolist()
+                self.stats.ball_fused_err[team].append(math.hypot(fx - bx, fy - by))
+                for i, agent in enumerate(self.agents):
+                    own = agent.local.own_ball(t) if agent.team == team else None
+                    if own is not None:
+                        ox, oy = np.asarray(own, float)[:2].tolist()
+                        self.stats.ball_single_err[i].append(math.hypot(ox - bx, oy - by))
             opp = [o.pos_fcs for o in world.opponents if o.confidence > 0.3]
             true_opp = truth.robot_poses[self.sim.team_of != team, :2]
             self.stats.opponents_right.append(len(opp) == len(true_opp))

@@ -8,9 +8,11 @@ Shots: kicks that hit the ball and send it towards the opponent goal's mouth (+-
 Localization error: each robot's estimate against truth at every camera frame; frames within
 ``PLACEMENT_GRACE_S`` of the referee carrying the robot (a kidnapping as far as its odometry
 knows) are counted apart, in ``localization_rmse_all_m`` only.
-Ball error: at every station cycle, the fused model against truth, and each robot's own ball
-filter (its own sightings only, predicted to the same time) against truth; ``best_single`` is
-the best robot's median.
+Ball error: at every station cycle where a team's fused model holds the ball (confidence > 0.3),
+the fused ball against truth, and on the same cycle each of that team's robots' own ball filter
+(its own sightings only, predicted to the same time) against truth. ``fused`` pools both teams,
+``best_single`` is the best robot's median; ``per_team`` compares each station with the best
+robot of its own team (a station fuses only its team's robots) and gives the ratio.
 Opponent error: each fused opponent, and each opponent a robot sees itself, against the nearest
 true opponent. Opponents right: the share of station cycles whose fused model (confidence > 0.3)
 holds as many opponents as there are; ``..._when_seen`` only over the cycles in which at least
@@ -42,7 +44,7 @@ class MatchStats:
     kicks: NDArray[np.int64] = field(default_factory=lambda: np.zeros(2, np.int64))
     loc_err: list[list[float]] = field(init=False)
     loc_err_placed: list[float] = field(default_factory=list)
-    ball_fused_err: list[float] = field(default_factory=list)
+    ball_fused_err: list[list[float]] = field(default_factory=lambda: [[], []])  # per team
     ball_single_err: list[list[float]] = field(init=False)
     opponents_right: list[bool] = field(default_factory=list)
     opponents_right_seen: list[bool] = field(default_factory=list)  # several robots see all
@@ -119,8 +121,9 @@ class MatchStats:
             "localization_max_m": round(float(loc.max()), 3),
             "localization_rmse_all_m": round(float(np.sqrt(np.mean(loc_all**2))), 4),
             "ball_error_m": {
-                "fused": _median(self.ball_fused_err, 1),
+                "fused": _median(self.ball_fused_err[0] + self.ball_fused_err[1], 1),
                 "best_single": _min(singles),
+                "per_team": [self._ball_team(t, singles) for t in (0, 1)],
             },
             "ball_error_single_m": singles,
             "opponent_error_m": {
@@ -130,6 +133,13 @@ class MatchStats:
             "opponents_right_fraction": _mean(self.opponents_right),
             "opponents_right_fraction_when_seen": _mean(self.opponents_right_seen),
         }
+
+    def _ball_team(self, team: int, singles: list[float | None]) -> dict:
+        """One team's fused ball error against its own best robot, over the same cycles."""
+        fused = _median(self.ball_fused_err[team], 1)
+        best = _min([s for s, t in zip(singles, self.team_of, strict=True) if t == team])
+        ratio = round(fused / best, 3) if fused is not None and best else None
+        return {"fused": fused, "best_single": best, "ratio": ratio}
 
 
 def _median(values: list[float], least: int = 10) -> float | None:
