@@ -44,6 +44,24 @@ def test_arrays_copied_readonly_and_shape_checked():
         m.Observation(robot=1, team=0, t=0.0, pose_fcs=np.zeros(2))
     with pytest.raises(m.MessageError, match="not finite"):
         m.BallSighting(np.array([np.nan, 0.0]), 1.0, 0.1)
+    with pytest.raises(m.MessageError, match="not finite"):
+        m.BallSighting(np.frombuffer(np.array([np.inf, 0.0]).tobytes()), 1.0, 0.1)
+
+
+def test_immutable_arrays_shared_and_readonly_views_copied():
+    first = m.BallSighting(np.array([1.0, 2.0]), 1.0, 0.1)
+    again = dataclasses.replace(first, confidence=0.5)
+    assert again.pos_fcs is first.pos_fcs  # frozen already: shared, not copied
+    decoded = np.frombuffer(np.array([3.0, 4.0]).tobytes())  # a packet's read-only buffer
+    assert m.BallSighting(decoded, 1.0, 0.1).pos_fcs is decoded
+    base = np.array([5.0, 6.0])
+    view = base.view()
+    view.setflags(write=False)  # read-only, but its owner can still change the data
+    s = m.BallSighting(view, 1.0, 0.1)
+    base[0] = 9.0
+    assert s.pos_fcs[0] == 5.0
+    big = m.BallSighting(np.array([1e308, 1e308]), 1.0, 0.1)  # the sum overflows, not the values
+    assert big.pos_fcs[0] == 1e308
 
 
 def test_value_checks():

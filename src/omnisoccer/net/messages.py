@@ -54,14 +54,30 @@ class MessageError(ValueError):
     """A message with a field of the wrong shape or value; the text names the type and field."""
 
 
+def _frozen(a: np.ndarray) -> bool:
+    """Whether nobody can write ``a``'s data: read-only all the way down to memory it owns or
+    to immutable bytes (another message's field, a decoded packet)."""
+    base: object = a
+    while isinstance(base, np.ndarray):
+        if base.flags.writeable:
+            return False
+        base = base.base
+    return base is None or isinstance(base, bytes)
+
+
 def _arr(value: object, shape: tuple[int, ...], owner: str, name: str) -> NDArray[np.float64]:
-    a = np.array(value, dtype=np.float64)  # copy: a message never aliases its producer's arrays
+    if type(value) is np.ndarray and value.dtype == np.float64 and _frozen(value):
+        a = value  # already immutable: sharing it cannot alias anything that changes
+    else:
+        a = np.array(value, dtype=np.float64)  # copy: never alias the producer's arrays
     if a.shape != shape:
         raise MessageError(f"{owner}.{name}: shape {a.shape}, expected {shape}")
-    # the sum is finite iff every element is (barring overflow, which the full check catches)
-    if not math.isfinite(a.sum()) and not np.isfinite(a).all():
+    # The sum is finite iff every element is (barring overflow, which the full check catches);
+    # a Python sum of these few floats is cheaper than a NumPy reduction.
+    if not math.isfinite(sum(a.ravel().tolist())) and not np.isfinite(a).all():
         raise MessageError(f"{owner}.{name}: not finite: {a.tolist()}")
-    a.setflags(write=False)
+    if a is not value:
+        a.setflags(write=False)
     return a
 
 
