@@ -320,14 +320,21 @@ def _subsample_index(n, m):  # pragma: no cover - compiled
     return idx
 
 
-@functools.lru_cache(maxsize=16)
 def _kernel_constants(params: LineMatchParams) -> tuple[NDArray, NDArray, NDArray, float]:
-    """The arrays and the eigenvalue floor :func:`_fit` needs, made once per settings."""
-    k = params.cov_inflation * 2.0 * params.point_sigma**2 / params.c**2
-    steps, max_steps = np.array(params.steps, float), np.array(params.max_steps, float)
-    return steps, max_steps, np.array(params.max_std, float), k
+    """The arrays and the eigenvalue floor :func:`_fit` needs, made once per settings object
+    (looked up by identity: hashing the frozen settings costs more than the fit's set-up)."""
+    hit = _CONSTANTS.get(id(params))
+    if hit is None or hit[0] is not params:
+        if len(_CONSTANTS) > 64:
+            _CONSTANTS.clear()
+        k = params.cov_inflation * 2.0 * params.point_sigma**2 / params.c**2
+        steps, max_steps = np.array(params.steps, float), np.array(params.max_steps, float)
+        hit = (params, (steps, max_steps, np.array(params.max_std, float), k))
+        _CONSTANTS[id(params)] = hit
+    return hit[1]
 
 
+_CONSTANTS: dict[int, tuple[LineMatchParams, tuple[NDArray, NDArray, NDArray, float]]] = {}
 _HESSIAN_STEPS = np.array([0.01, 0.01, 0.005])  # central-difference steps (m, m, rad)
 
 

@@ -28,7 +28,6 @@ filter then leans on odometry.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -36,7 +35,6 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from omnisoccer.core.config import FieldConfig
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.localization.validation import all_finite
 from omnisoccer.vision.detections import GoalDetection
@@ -175,12 +173,21 @@ def _triangulate(b, posts, prior, has_prior):  # pragma: no cover - compiled
     return pose, np.linalg.inv(jtj), res[best], ambiguous
 
 
-@functools.lru_cache(maxsize=8)
-def _posts_for(config: FieldConfig) -> NDArray[np.float64]:
-    """:func:`goal_posts_seen` of a field preset, made once (read-only)."""
-    posts = goal_posts_seen(FieldGeometry(config))
-    posts.setflags(write=False)
-    return posts
+def _goals_of(field: FieldGeometry) -> tuple[NDArray[np.float64], str, str]:
+    """:func:`goal_posts_seen` (read-only) and the two goal colours of ``field``, made once per
+    field object (looked up by identity: hashing the field's configuration costs ~6 us)."""
+    hit = _GOALS.get(id(field))
+    if hit is None or hit[0] is not field:
+        if len(_GOALS) > 16:
+            _GOALS.clear()
+        posts = goal_posts_seen(field)
+        posts.setflags(write=False)
+        hit = (field, (posts, field.goal_colour(0), field.goal_colour(1)))
+        _GOALS[id(field)] = hit
+    return hit[1]
+
+
+_GOALS: dict[int, tuple[FieldGeometry, tuple[NDArray[np.float64], str, str]]] = {}
 
 
 def triangulate(
@@ -203,7 +210,7 @@ def triangulate(
     """
     b = np.asarray(bearings, dtype=float)
     pr = _NO_PRIOR if prior is None else np.asarray(prior, dtype=float)
-    pose, inv_jtj, res, ambiguous = _triangulate(b, _posts_for(field.config), pr, prior is not None)
+    pose, inv_jtj, res, ambiguous = _triangulate(b, _goals_of(field)[0], pr, prior is not None)
     # Gauss-Newton covariance: sigma_b^2 (J^T J)^-1, large where the geometry is ill-conditioned.
     cov = sigma_bearing**2 * inv_jtj + _COV_FLOOR
     return TriangulationFix(pose, 0.5 * (cov + cov.T), float(res), bool(ambiguous))
@@ -219,7 +226,7 @@ def bearings_from_goals(goals: Sequence[GoalDetection], field: FieldGeometry) ->
     A goal is recognised by its colour (``field.goal_colour``); None unless both goals are seen
     and their colours differ (white MSL goals cannot be told apart: use the lines).
     """
-    c0, c1 = field.goal_colour(0), field.goal_colour(1)
+    _, c0, c1 = _goals_of(field)
     if c0 == c1:
         return None
     found: dict[int, GoalDetection] = {}
