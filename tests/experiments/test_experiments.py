@@ -22,8 +22,8 @@ def test_rotation_three_heads_turn_less(matches, tmp_path):
     figures = rotation.summarise(matches)
     rpm = figures["rotations_per_minute"]
     assert set(rpm) == {"diff2", "omni3-onehead", "omni3"}
-    # These three one-minute matches: 0.28 (diff2 7.6, one-head 4.0, omni3 1.1 rpm); the band
-    # leaves room for changes elsewhere (physics, vision). Full size: <= 0.5 (paper 0.4).
+    # These three one-minute matches: 0.28-0.33 seen (diff2 7.6-8.0, one-head 2.7-4.0, omni3
+    # 0.9-1.1 rpm); the band leaves room for changes elsewhere. Full size: <= 0.5 (paper 0.4).
     assert figures["ratio_three_head_to_one_head"] <= 0.45
     assert rpm["diff2"] > rpm["omni3-onehead"]
     rotation.plot(figures, tmp_path / "rotation.png")
