@@ -138,7 +138,7 @@ def test_fast_publisher_is_downsampled_to_the_client_rate(server):
     assert server.stats.published > 5 * server.stats.encoded
 
 
-def test_publish_is_cheap_and_wants_frame_needs_a_client(server):
+def test_publish_without_clients_encodes_nothing_and_wants_frame_needs_a_client(server):
     frame = SyntheticMatch(np.random.default_rng(8)).step()
     deadline = time.monotonic() + 3.0
     while server.client_count and time.monotonic() < deadline:  # earlier tests' clients
@@ -146,11 +146,13 @@ def test_publish_is_cheap_and_wants_frame_needs_a_client(server):
     assert server.client_count == 0
     assert not server.wants_frame()
     n = 20000
-    t0 = time.perf_counter()
+    encoded, published = server.stats.encoded, server.stats.published
     for _ in range(n):
         server.publish(frame)
-    per_call = (time.perf_counter() - t0) / n
-    assert per_call < 20e-6, f"publish took {per_call * 1e6:.1f} us"
+    # Nobody watching: every frame is taken, none is encoded (the cost is measured in
+    # benchmarks/monitor.py).
+    assert server.stats.published - published == n
+    assert server.stats.encoded == encoded
     with pytest.raises(MonitorError, match="expected MonitorFrame"):
         server.publish({"t": 0})
 

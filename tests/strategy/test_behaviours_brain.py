@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -330,41 +329,6 @@ def test_errors():
     brain = _brain()
     with pytest.raises(StrategyError, match="team 1"):
         brain.decide(world(1, 0.0, (0, 0), MATES, OPPS), game(0.0))
-
-
-def _cycle_8(brains, runners, worlds, g):
-    for b, tr, w in zip(brains, runners, worlds, strict=True):
-        asg = b.decide(w, g)
-        tr.step(asg, {m.robot: m.pose_fcs for m in w.teammates}, w, g)
-
-
-def test_full_ai_cycle_cost_for_8_robots():
-    """Both teams' brains and runners (4 + 4 robots): report the cost; the target is 1 ms."""
-    brains = [_brain(0, 1), _brain(1, -1)]
-    runners = [
-        TeamRunner([BehaviourRunner(FIELD, OMNI3, r, 0, 1) for r in range(4)]),
-        TeamRunner([BehaviourRunner(FIELD, OMNI3, r, 1, -1) for r in range(4, 8)]),
-    ]
-    w0 = world(0, 1.0, (1.0, 0.5), MATES, OPPS)
-    w1 = world(
-        1,
-        1.0,
-        (1.0, 0.5),
-        [[-o[0] * 0 + o[0], o[1], 0.0] for o in OPPS],
-        [m[:2] for m in MATES],
-        mate_ids=range(4, 8),
-    )
-    g = game(1.0)
-    for _ in range(20):
-        _cycle_8(brains, runners, [w0, w1], g)
-    times = []
-    for _ in range(200):
-        t0 = time.perf_counter()
-        _cycle_8(brains, runners, [w0, w1], g)
-        times.append(time.perf_counter() - t0)
-    med = float(np.median(times))
-    print(f"full AI cycle, 8 robots: median {med * 1e3:.3f} ms")
-    assert med < 3e-3  # generous on a shared 2-core machine; benchmarks/teamplay.py reports
 
 
 @pytest.mark.parametrize(
