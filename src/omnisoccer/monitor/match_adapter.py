@@ -32,12 +32,7 @@ _TEAM = ("home", "away")
 
 
 def _belief(localizer: Any) -> np.ndarray:
-    """The localizer's pose estimate (3,). Reads the filter state directly when there is one:
-    ``estimate()`` also computes the lost/confidence test, ~35 us a robot, not needed here."""
-    ekf = getattr(localizer, "ekf", None)
-    x = getattr(ekf, "x", None)
-    if isinstance(x, np.ndarray) and x.shape == (3,):
-        return x
+    """The localizer's pose estimate (3,) (``estimate()`` is cached between filter changes)."""
     return localizer.estimate().pose
 
 
