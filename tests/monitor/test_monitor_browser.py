@@ -51,7 +51,9 @@ def test_robots_move_between_two_screenshots(browser, live):
     # change well over 1000 canvas pixels.
     assert changed.sum() > 1000, f"only {changed.sum()} canvas pixels changed"
     moved = np.hypot(*(np.array(pos1)[:, :2] - np.array(pos0)[:, :2]).T)
-    assert np.all(moved > 0.2), f"robots moved {moved} m in 1 s"
+    # Most robots are on their way somewhere; a keeper or a robot holding its position may
+    # stand (a robot with no head direction need not even turn while it waits).
+    assert np.sum(moved > 0.2) >= 6, f"robots moved {moved} m in 1 s"
 
 
 def test_screenshot_is_not_blank(browser, live, tmp_path):
