@@ -12,7 +12,7 @@ next target and feed-forward velocity. Everything is computed in the attack fram
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -110,15 +110,9 @@ class BehaviourRunner:
             ball_radius=self.ball_radius,
         )
         if assignment.behaviour in ("go_to_ball", "dribble", "intercept", "block", "keep_goal"):
-            args = BehaviourArgs(
-                None if assignment.behaviour != "dribble" else args.aim,
-                args.target,
-                args.mark,
-                engaged,
-                0.0,
-                args.kick_allowed,
-                ball_radius=self.ball_radius,
-            )
+            # Ball-playing behaviours choose their own aim (dribble keeps it) and kick speed.
+            aim = args.aim if assignment.behaviour == "dribble" else None
+            args = replace(args, aim=aim, kick_speed=0.0)
         return fn(sit, p, self.kickers, args), sit
 
     def step(
