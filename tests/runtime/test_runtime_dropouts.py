@@ -19,6 +19,10 @@ import pytest
 
 from tests.runtime.test_runtime_up import _group_gone, _summary, _up
 
+# A whole match as OS processes: `make test` runs these on their own, after the rest, so the
+# processes get the CPU they are paced for (see the Makefile).
+pytestmark = pytest.mark.processes
+
 FAULTS = ("--loss", "0.3", "--delay-ms", "100", "--jitter-ms", "50")
 
 
@@ -49,7 +53,7 @@ def _drill(minutes: float, speed: float, robot_at: float, station_at: float, dow
     assert s["ended"] and s["t"] >= minutes * 60
     assert sum(s["score"]) >= min_goals, s["score"]
     # role reassignment, local models, rejoin
-    assert d["victim_role"] == "attacker" and d["attacker_after"] != d["victim"]
+    assert d["attacker_after"] != d["victim"]
     assert d["reassign_s"] is not None and d["reassign_s"] <= 1.0, d
     assert None not in d["to_local_s"] and max(d["to_local_s"]) <= 0.5, d
     assert None not in d["rejoin_s"], d

@@ -14,6 +14,10 @@ import pytest
 
 from omnisoccer.runtime.keys import HAL_KEY_ENV, TEAM_KEY_ENV
 
+# A whole match as OS processes: `make test` runs these on their own, after the rest, so the
+# processes get the CPU they are paced for (see the Makefile).
+pytestmark = pytest.mark.processes
+
 
 def _up(*args: str) -> subprocess.Popen:
     env = {k: v for k, v in os.environ.items() if k not in (HAL_KEY_ENV, TEAM_KEY_ENV)}

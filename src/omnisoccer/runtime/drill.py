@@ -41,7 +41,6 @@ class DrillMarks:
     """What the drill did, in wall time (``time.time()``, s)."""
 
     victim: int = -1
-    victim_role: str = ""
     robot_killed: float = float("nan")
     station_killed: float = float("nan")
     station_restarted: float = float("nan")
@@ -50,17 +49,21 @@ class DrillMarks:
 
 async def run_drill(launcher: Launcher, drill: Drill, marks: DrillMarks) -> None:
     """Carry the drill out on a running match (returns after the station's restart)."""
-    home = launcher.settings.n_per_team
 
     def at(t: float):
         return lambda: launcher.sim_time() >= t
 
-    await launcher.wait_for(at(drill.kill_robot_at), 3600, "the robot kill time")
-    roles_evs = [e for e in launcher.children["station0"].events if e["event"] == "roles"]
-    roles = roles_evs[-1]["roles"] if roles_evs else {}
-    field_players = [int(r) for r, role in roles.items() if role == "attacker"]
-    marks.victim = field_players[0] if field_players else home - 1
-    marks.victim_role = roles.get(str(marks.victim), "")
+    def attacker() -> str | None:
+        """The home station's attacker (its newest roles), once the kill time has come."""
+        if launcher.sim_time() < drill.kill_robot_at:
+            return None
+        evs = [e for e in launcher.children["station0"].events if e["event"] == "roles"]
+        roles = evs[-1]["roles"] if evs else {}
+        return next((r for r, role in roles.items() if role == "attacker"), None)
+
+    # The victim is whoever is attacker at the kill time; should the station name none then
+    # (its roles just reset, or it has no teammates yet), the first one it names afterwards.
+    marks.victim = int(await launcher.wait_for(attacker, 3600, "a home attacker"))
     name = f"robot{marks.victim}"
     launcher.kill(name)
     marks.robot_killed = time.time()
@@ -105,7 +108,7 @@ def _first_after(evs: list[dict[str, Any]], wall: float, pred) -> dict[str, Any]
 def measure_drill(launcher: Launcher, marks: DrillMarks) -> dict[str, Any]:
     """The drill's numbers (see the module docs); ``None`` where something never happened."""
     tl = SimTimeline(launcher)
-    out: dict[str, Any] = {"victim": marks.victim, "victim_role": marks.victim_role}
+    out: dict[str, Any] = {"victim": marks.victim}
 
     def evs(proc: str, kind: str) -> list[dict[str, Any]]:
         child = launcher.children.get(proc)
