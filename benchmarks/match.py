@@ -6,6 +6,8 @@ Role Engine, behaviours, potential fields, PID + scaling) on the default preset.
 Prints one JSON object as its last line: ``rtf`` (simulated s per wall s), ``share`` (layer ->
 fraction of the loop's time), ``tick_ms_median`` / ``tick_ms_p99`` (one 5 ms control tick) and
 ``physics_only_rtf`` (the same simulator stepped with no robot software, measured in this run).
+``rtf_cpu`` and ``physics_only_rtf_cpu`` divide by this process's CPU time instead of wall time:
+on a machine shared with other work they say what one core of it would give.
 """
 
 from __future__ import annotations
@@ -32,20 +34,23 @@ def main() -> None:
         m.timing[k] = 0.0
     n = round(seconds / m.sim.control_dt)
     ticks = np.empty(n)
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     for i in range(n):
         t0 = time.perf_counter()
         m.step()
         ticks[i] = time.perf_counter() - t0
-    wall = time.perf_counter() - wall0
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     spent = sum(m.timing.values())
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     m.sim.step_physics(n * m.sim.steps_per_control)
     physics_rtf = seconds / (time.perf_counter() - t0)
+    physics_rtf_cpu = seconds / (time.process_time() - c0)
     print(json.dumps({
         "simulated_s": seconds,
         "rtf": round(seconds / wall, 2),
+        "rtf_cpu": round(seconds / cpu, 2),
         "physics_only_rtf": round(physics_rtf, 1),
+        "physics_only_rtf_cpu": round(physics_rtf_cpu, 1),
         "tick_ms_median": round(float(np.median(ticks)) * 1e3, 3),
         "tick_ms_p99": round(float(np.percentile(ticks, 99)) * 1e3, 3),
         "share": {k: round(v / spent, 3) for k, v in m.timing.items()},

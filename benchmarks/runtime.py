@@ -11,10 +11,13 @@ object. Keys:
 - ``latency_station_ms_p50`` / ``latency_station_ms_p99``: the same observation -> assignment
   trip, but the station process runs a full cycle (fusion, AI Core, Role Engine) per
   observation, as the deployed station (``runtime.RuntimeStation``) would.
-- ``station_cycle_ms_median`` / ``station_cycle_ms_p99``: if ``omnisoccer.station`` provides
-  ``bench_station_cycle(n_robots, n_cycles, seed) -> list[float]`` (ms per 30 Hz cycle), its
-  numbers; otherwise the network share of a cycle only: open (verify + decode) 10 robots'
-  observations and seal 10 assignments. ``station_cycle_source`` says which.
+- ``station_cycle_ms_median`` / ``station_cycle_ms_p99``: one 30 Hz ground-station cycle with
+  10 robots (``station.GroundStation`` on msl2024): open (verify + decode) 10 observations,
+  fuse, decide, seal the model and 10 assignments. ``station_cycle_cpu_ms_median`` is the same
+  in this process's CPU time (what one core would give on a machine shared with other work),
+  with ``station_cycle_parts_cpu_ms`` splitting it into open / fuse / decide / seal.
+  ``station_net_ms_median``: the network share alone (open 10 observations, seal 10
+  assignments), the reference measured in the same run.
 - ``seal_us_median`` / ``open_us_median`` (and p99) over blocks of 100 observations, and
   ``*_per_s``: codec + signing throughput (one observation: one ball, five obstacles).
 """
@@ -23,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import importlib
 import json
 import multiprocessing as mp
 import time
@@ -171,8 +173,14 @@ def _cycle_observation(i: int, rng: np.random.Generator) -> m.Observation:
     """Robot ``i % 4``'s observation at 30 Hz simulation time, as the station cycle wants it."""
     t_sim = i / 30.0
     obs = observation(i % 4, t_sim, rng)
-    return m.Observation(robot=i % 4, team=0, t=t_sim, pose_fcs=np.array([-2.0, 0.5, 0.0]),
-                         balls=obs.balls, obstacles=obs.obstacles)
+    return m.Observation(
+        robot=i % 4,
+        team=0,
+        t=t_sim,
+        pose_fcs=np.array([-2.0, 0.5, 0.0]),
+        balls=obs.balls,
+        obstacles=obs.obstacles,
+    )
 
 
 async def _robot_cycle(port: int, n: int, warmup: int) -> tuple[list[float], int]:
@@ -242,8 +250,11 @@ def _synthetic_observations(
     return out
 
 
-def _ground_station_cycles(n_cycles: int, warmup: int = 30) -> np.ndarray:
-    """Full station cycles: open 10 observations, fuse, decide, seal model + 10 assignments."""
+def _ground_station_cycles(n_cycles: int, warmup: int = 30) -> dict[str, np.ndarray]:
+    """Full station cycles: open 10 observations, fuse, decide, seal model + 10 assignments.
+
+    Returns wall ms per cycle (``wall``) and CPU ms per cycle and per part (``cpu``, ``open``,
+    ``fuse``, ``decide``, ``seal``)."""
     from omnisoccer.core.config import load_field, load_robot
     from omnisoccer.core.field import FieldGeometry
     from omnisoccer.station import GroundStation
@@ -259,26 +270,31 @@ def _ground_station_cycles(n_cycles: int, warmup: int = 30) -> np.ndarray:
     robots = [make_channel(i + 1) for i in range(N_ROBOTS)]
     ch = make_channel(0)
     ball = np.array([0.0, 0.0])
-    times = []
+    out: dict[str, list[float]] = {k: [] for k in ("wall", "cpu", "open", "fuse", "decide", "seal")}
+    cpu = time.process_time
     for c in range(n_cycles + warmup):
         t = c / 30.0
         ball = ball + np.array([0.03, 0.01])
-        frames = [
-            r.seal(o) for r, o in zip(robots, _synthetic_observations(rng, t, poses, opponents,
-                                                                      ball), strict=True)
-        ]  # fmt: skip
-        t0 = time.perf_counter()
+        observations = _synthetic_observations(rng, t, poses, opponents, ball)
+        frames = [r.seal(o) for r, o in zip(robots, observations, strict=True)]
+        w0, c0 = time.perf_counter(), cpu()
         for f in frames:
             got = ch.open(f)
             if got is not None:
                 station.on_observation(got.msg)
-        world, assignments = station.cycle(t, m.GameState(t=t, command="START"))
+        c1 = cpu()
+        world = station.fuse(t)
+        c2 = cpu()
+        world, assignments = station.decide(world, m.GameState(t=t, command="START"))
+        c3 = cpu()
         replies = [ch.seal(world)] + [ch.seal(a) for a in assignments]
-        dt = (time.perf_counter() - t0) * 1e3
-        if c >= warmup:
-            times.append(dt)
+        c4, w4 = cpu(), time.perf_counter()
         assert len(replies) == 1 + N_ROBOTS
-    return np.array(times)
+        if c >= warmup:
+            parts = ((w4 - w0), (c4 - c0), (c1 - c0), (c2 - c1), (c3 - c2), (c4 - c3))
+            for k, v in zip(out, parts, strict=True):
+                out[k].append(v * 1e3)
+    return {k: np.array(v) for k, v in out.items()}
 
 
 def _net_only_cycles(n_cycles: int) -> np.ndarray:
@@ -297,36 +313,27 @@ def _net_only_cycles(n_cycles: int) -> np.ndarray:
 
 
 def bench_station_cycle(n_cycles: int) -> dict:
-    """The station cycle with 10 robots: the lead's hook, else GroundStation, else net only."""
+    """The station cycle with 10 robots at 30 Hz, and its network share as the reference."""
     net = _net_only_cycles(n_cycles)
-    out = {
-        "station_net_ms_median": round(float(np.median(net)), 3),
+    cycles = _ground_station_cycles(n_cycles)
+
+    def med(a: np.ndarray) -> float:
+        return round(float(np.median(a)), 3)
+
+    return {
+        "station_net_ms_median": med(net),
         "station_net_scope": "open (verify+decode) 10 observations + seal 10 assignments",
+        "station_cycle_ms_median": med(cycles["wall"]),
+        "station_cycle_ms_p99": round(float(np.percentile(cycles["wall"], 99)), 3),
+        "station_cycle_cpu_ms_median": med(cycles["cpu"]),
+        "station_cycle_parts_cpu_ms": {
+            k: med(cycles[k]) for k in ("open", "fuse", "decide", "seal")
+        },
+        "station_cycle_source": (
+            "omnisoccer.station.GroundStation, one team of 10 robots on msl2024: open 10 "
+            "observations (ball + 5 obstacles each), fuse, decide, seal model + 10 assignments"
+        ),
     }
-    try:
-        station = importlib.import_module("omnisoccer.station")
-        hook = getattr(station, "bench_station_cycle", None)
-    except Exception:  # the station package may be half-written while others work
-        station, hook = None, None
-    times, source = net, "net-only: " + out["station_net_scope"] + " (no station importable)"
-    if hook is not None:
-        times = np.asarray(hook(N_ROBOTS, n_cycles, 0), dtype=float)
-        source = "omnisoccer.station.bench_station_cycle(10 robots, 30 Hz cycles)"
-    elif station is not None:
-        try:
-            times = _ground_station_cycles(n_cycles)
-            source = (
-                "omnisoccer.station.GroundStation, one team of 10 robots on msl2024: open 10 "
-                "observations (ball + 5 obstacles each), fuse, decide, seal model + 10 assignments"
-            )
-        except Exception as e:  # report, do not hide, a station that does not run here
-            source += f"; GroundStation harness failed: {type(e).__name__}: {e}"
-    out.update(
-        station_cycle_ms_median=round(float(np.median(times)), 3),
-        station_cycle_ms_p99=round(float(np.percentile(times, 99)), 3),
-        station_cycle_source=source,
-    )
-    return out
 
 
 def main() -> None:
