@@ -150,6 +150,73 @@ def test_waiting_robot_turns_by_kicker_layout(robot):
 
 
 @pytest.mark.parametrize("robot", [OMNI3, ONEHEAD], ids=["omni3", "onehead"])
+def test_waiting_robot_turns_a_kicker_onto_an_incoming_ball(robot):
+    """A ball rolling at a waiting robot gets the nearest kicker turned onto the point where it
+    will arrive (within the mouth's 11.2 deg): omni3 needs at most 60 deg for it, one-head up
+    to 180 deg. A ball rolling past, away, or too slowly changes nothing."""
+    kl = KickerLayout.from_config(robot)
+    pose = np.zeros(3)
+    args = BehaviourArgs(target=pose)
+    for bearing in (20.0, 90.0, 150.0, -100.0):
+        u = np.array([math.cos(math.radians(bearing)), math.sin(math.radians(bearing))])
+        sit = _sit(tuple(2.0 * u), opps=[[-3.0, 3.0]], ball_vel=tuple(-2.5 * u))  # at us
+        th = BEHAVIOURS["take_position"](sit, pose, kl, args).target[2]
+        choice = kl.select(th, math.radians(bearing))
+        assert abs(choice.rotation) <= math.radians(11.3)
+        assert abs(math.remainder(th, 2 * math.pi)) <= math.radians(
+            60.0 if robot is OMNI3 else 180.0
+        )
+        want = math.remainder(math.radians(bearing) - kl.angles[choice.kicker], 2 * math.pi)
+        assert th == pytest.approx(want, abs=1e-9)
+        still = BEHAVIOURS["take_position"](
+            _sit(tuple(2.0 * u), opps=[[-3.0, 3.0]]), pose, kl, args
+        )
+        for vel in (2.5 * u, -0.5 * u, (-2.5 * u[1], 2.5 * u[0])):  # away, slow, past
+            sit = _sit(tuple(2.0 * u), opps=[[-3.0, 3.0]], ball_vel=tuple(vel))
+            it = BEHAVIOURS["take_position"](sit, pose, kl, args)
+            assert it.target[2] == still.target[2]
+    # A pass that will graze the body 0.3 m off centre arrives at that side, not at the centre.
+    sit = _sit((3.0, 0.3), opps=[[-3.0, 3.0]], ball_vel=(-3.0, 0.0))
+    th = BEHAVIOURS["block"](sit, pose, kl, BehaviourArgs()).target[2]
+    arrival = math.atan2(0.3, math.sqrt(0.36**2 - 0.3**2))
+    assert abs(kl.select(th, arrival).rotation) <= math.radians(11.3)
+
+
+def test_waiting_robots_shoot_or_clear_a_ball_landing_in_any_kicker():
+    """First touch without lining up: a shot when the holding kicker's line crosses the goal
+    mouth in range, a defender's clearance (6 m/s) upfield in our third, else nothing; and the
+    runner lets these behaviours fire between station cycles."""
+    kl = KickerLayout.from_config(OMNI3)
+    pose = np.array([2.5, 0.3, math.radians(120.0 + 3.0)])  # kicker 2 points 3 deg left
+    sit = _sit(_ball_in_mouth_of(pose, 2, kl), opps=[[-3.0, 3.0]])
+    for name in ("take_position", "block", "mark", "intercept"):
+        it = BEHAVIOURS[name](sit, pose, kl, BehaviourArgs(target=pose))
+        assert it.kick == (2, kl.speed_max), name
+        assert np.allclose(it.target, pose)  # stand still for the kick
+        assert BEHAVIOURS[name](sit, pose, kl, BehaviourArgs(kick_allowed=False)).kick is None
+    pose = np.array([-4.0, 1.0, math.radians(-120.0 + 40.0)])  # kicker 1 points 40 deg left
+    sit = _sit(_ball_in_mouth_of(pose, 1, kl), opps=[[-3.0, 3.0]])
+    for name in ("block", "mark", "intercept"):
+        assert BEHAVIOURS[name](sit, pose, kl, BehaviourArgs()).kick == (1, 6.0), name
+    assert BEHAVIOURS["take_position"](sit, pose, kl, BehaviourArgs(target=pose)).kick is None
+    pose = np.array([-1.0, 1.0, math.radians(-120.0 + 40.0)])  # middle third: keep the ball
+    sit = _sit(_ball_in_mouth_of(pose, 1, kl), opps=[[-3.0, 3.0]])
+    assert BEHAVIOURS["block"](sit, pose, kl, BehaviourArgs()).kick is None
+    pose = np.array([-4.0, 1.0, math.radians(-120.0 + 100.0)])  # kicker 1 points backwards
+    sit = _sit(_ball_in_mouth_of(pose, 1, kl), opps=[[-3.0, 3.0]])
+    assert BEHAVIOURS["block"](sit, pose, kl, BehaviourArgs()).kick is None
+
+    from omnisoccer.net.messages import Assignment
+
+    pose = np.array([-4.0, 1.0, math.radians(-120.0 + 40.0)])
+    w = world(0, 1.0, _ball_in_mouth_of(pose, 1, kl), MATES, [[-3.0, 3.0]])
+    runner = BehaviourRunner(FIELD, OMNI3, 2, 0, 1)
+    for name, kick in (("block", (1, 6.0)), ("set_piece", None), ("hold", None)):
+        a = Assignment(robot=2, t=1.0, role="defender", behaviour=name, target_fcs=pose)
+        assert runner.step(a, pose, w, game(1.0), engaged=1).kick == kick, name
+
+
+@pytest.mark.parametrize("robot", [OMNI3, ONEHEAD], ids=["omni3", "onehead"])
 def test_set_piece_headings_start_from_the_robots_heading(robot):
     """gh-8: the taker lines up the kicker nearest its heading now (omni3 <= 60 deg of turn),
     the others watch the spot like waiting robots (omni3 keeps its heading)."""

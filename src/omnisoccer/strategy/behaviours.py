@@ -96,7 +96,18 @@ def _pose(x: float, y: float, th: float) -> NDArray[np.float64]:
 # while waiting. A robot with a wider gap (one head: 180 deg) keeps its kicker on the ball, as
 # one-head robots do to be ready to receive: within the angle at which a ball rolling straight
 # at it still lands in the mouth, asin(mouth_width / 2 / (radius + ball radius)) (11 deg).
+# Once the ball is actually rolling at a waiting robot, every layout turns its nearest kicker
+# onto the point where it will arrive, within that mouth angle: the three-kicker robot needs at
+# most 60 deg for it, so it can wait without turning and still receive in a mouth.
 READY_TURN = math.radians(60.0)  # rad
+RECEIVE_SPEED = 0.8  # m/s: a slower ball is not "coming at" anyone (velocity noise)
+RECEIVE_HORIZON = 1.5  # s: how far ahead an arrival counts
+RECEIVE_MARGIN = 0.15  # m: the path may pass this far outside the body and still count
+
+
+def mouth_angle(kl: KickerLayout, ball_radius: float = BALL_RADIUS) -> float:
+    """Half-angle (rad) of a kicker's mouth seen from the robot's centre."""
+    return math.asin(min(1.0, kl.mouth_width / 2 / (kl.body_radius + ball_radius)))
 
 
 def face_tolerance(kl: KickerLayout) -> float:
@@ -107,26 +118,66 @@ def face_tolerance(kl: KickerLayout) -> float:
     tol = _FACE_TOL.get(key)
     if tol is None:  # once per layout: this runs 30 times a second per robot
         widest = kl.max_rotation()
-        mouth = math.asin(min(1.0, kl.mouth_width / 2 / (kl.body_radius + BALL_RADIUS)))
-        tol = _FACE_TOL[key] = widest + 1e-6 if widest <= READY_TURN + 1e-9 else mouth
+        tol = _FACE_TOL[key] = widest + 1e-6 if widest <= READY_TURN + 1e-9 else mouth_angle(kl)
     return tol
 
 
 _FACE_TOL: dict[tuple[bytes, float, float], float] = {}  # layout -> face tolerance (rad)
 
 
-def face_point(point: NDArray[np.float64], pose: NDArray[np.float64], kl: KickerLayout) -> float:
+def incoming(
+    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, ball_radius: float = BALL_RADIUS
+) -> float | None:
+    """Bearing (rad, attack frame) from the robot's centre of the point where a ball rolling
+    at it (at least :data:`RECEIVE_SPEED`) will touch its body within
+    :data:`RECEIVE_HORIZON`, or None. A path passing up to :data:`RECEIVE_MARGIN` outside the
+    body counts, with its closest point as the arrival."""
+    vx, vy = float(sit.ball_vel[0]), float(sit.ball_vel[1])
+    v2 = vx * vx + vy * vy
+    if v2 < RECEIVE_SPEED * RECEIVE_SPEED:
+        return None
+    ex, ey = float(sit.ball[0]) - float(pose[0]), float(sit.ball[1]) - float(pose[1])
+    t_close = -(ex * vx + ey * vy) / v2  # s: closest approach of the straight path
+    if t_close <= 0.0 or t_close > RECEIVE_HORIZON:
+        return None
+    contact = kl.body_radius + ball_radius
+    miss = math.hypot(ex + vx * t_close, ey + vy * t_close)
+    if miss > contact + RECEIVE_MARGIN:
+        return None
+    t_hit = t_close - math.sqrt(max(contact * contact - miss * miss, 0.0) / v2)
+    t_hit = max(t_hit, 0.0)
+    return math.atan2(ey + vy * t_hit, ex + vx * t_hit)
+
+
+def face_point(
+    point: NDArray[np.float64],
+    pose: NDArray[np.float64],
+    kl: KickerLayout,
+    arrival: float | None = None,
+) -> float:
     """Heading (rad) to hold while waiting at ``pose`` and watching ``point`` (2,) (m): the
     current one while a kicker is within :func:`face_tolerance` of it, else the one that points
-    the nearest kicker at it."""
+    the nearest kicker at it. With ``arrival`` (the bearing, rad, at which a rolling ball will
+    touch the robot, :func:`incoming`) the nearest kicker goes onto that bearing instead,
+    within the mouth's half-angle."""
+    if arrival is not None:
+        choice = kl.select(float(pose[2]), arrival)
+        return float(pose[2]) if abs(choice.rotation) <= mouth_angle(kl) else choice.heading
     bearing = math.atan2(point[1] - pose[1], point[0] - pose[0])
     choice = kl.select(float(pose[2]), bearing)
     return float(pose[2]) if abs(choice.rotation) <= face_tolerance(kl) else choice.heading
 
 
-def face_ball(sit: Situation, pose: NDArray[np.float64], kl: KickerLayout) -> float:
-    """:func:`face_point` on the ball."""
-    return face_point(sit.ball, pose, kl)
+def face_ball(
+    sit: Situation,
+    pose: NDArray[np.float64],
+    kl: KickerLayout,
+    at: NDArray[np.float64] | None = None,
+) -> float:
+    """:func:`face_point` on the ball for a robot at ``pose`` waiting to stand at ``at``
+    (default ``pose``); a ball rolling at the robot where it is now counts (:func:`incoming`)."""
+    spot = pose if at is None else at
+    return face_point(sit.ball, spot, kl, incoming(sit, pose, kl))
 
 
 def goal_aim(sit: Situation) -> NDArray[np.float64]:
@@ -281,6 +332,39 @@ def pass_ball(
     return _kick_at(sit, pose, kl, args, speed)
 
 
+def first_touch(
+    sit: Situation,
+    pose: NDArray[np.float64],
+    kl: KickerLayout,
+    args: BehaviourArgs,
+    clear: bool,
+) -> Intent | None:
+    """A kick for a robot that is not lining the ball up (waiting, intercepting) when the ball
+    lands in any of its kickers: a shot if that kicker's line crosses the goal mouth within
+    ``args.shoot_range``, else with ``clear`` a clearance (6 m/s) if the ball is in our
+    defensive third and the kicker points upfield within 70 degrees. None: no kick now.
+
+    With three kickers the ball arriving at the robot is in some mouth about three times as
+    often as with one, and the waiting robot has just turned its nearest kicker onto it
+    (:func:`face_ball`)."""
+    if not args.kick_allowed:
+        return None
+    bx, by = float(sit.ball[0]), float(sit.ball[1])
+    here = _pose(float(pose[0]), float(pose[1]), float(pose[2]))
+    aim = goal_aim(sit)
+    if math.hypot(aim[0] - bx, aim[1] - by) <= args.shoot_range:
+        j = ready_kicker(sit, pose, kl, args, into_goal(sit))
+        if j >= 0:
+            return Intent(here, kick=(j, kl.speed_max), aim=aim, kicker=j)
+    if clear and bx < -sit.hx / 3:
+        j = ready_kicker(
+            sit, pose, kl, args, lambda d: abs(math.remainder(d, 2 * math.pi)) <= _CLEAR_CONE
+        )
+        if j >= 0:
+            return Intent(here, kick=(j, min(6.0, kl.speed_max)), aim=np.array([0.0, by]), kicker=j)
+    return None
+
+
 def intercept(
     sit: Situation,
     pose: NDArray[np.float64],
@@ -289,7 +373,11 @@ def intercept(
     speed: float = 2.5,
 ) -> Intent:
     """Meet a moving ball where the robot, at ``speed`` m/s, first gets to its path (solved
-    in closed form; at most 3 s ahead, inside the field), facing where it comes from."""
+    in closed form; at most 3 s ahead, inside the field), facing where it comes from; a ball
+    that lands in a kicker is shot or cleared at once (:func:`first_touch`)."""
+    first = first_touch(sit, pose, kl, args, clear=True)
+    if first is not None:
+        return first
     bx, by = float(sit.ball[0]), float(sit.ball[1])
     vx, vy = float(sit.ball_vel[0]), float(sit.ball_vel[1])
     px, py = float(pose[0]), float(pose[1])
@@ -328,7 +416,11 @@ def block(
     args: BehaviourArgs,
     distance: float = 1.2,
 ) -> Intent:
-    """Stand on the line from the ball to our goal, ``distance`` (m) from the ball."""
+    """Stand on the line from the ball to our goal, ``distance`` (m) from the ball; shoot or
+    clear a ball that lands in a kicker (:func:`first_touch`)."""
+    first = first_touch(sit, pose, kl, args, clear=True)
+    if first is not None:
+        return first
     gx, gy = -sit.hx, 0.0
     ux, uy, n = _unit(gx - sit.ball[0], gy - sit.ball[1])
     d = min(distance, max(0.0, n - sit.penalty_depth - 0.3))
@@ -344,9 +436,13 @@ def mark(
     args: BehaviourArgs,
     distance: float = 0.7,
 ) -> Intent:
-    """Stand between an opponent and our goal, ``distance`` (m) from it (goal side)."""
+    """Stand between an opponent and our goal, ``distance`` (m) from it (goal side); shoot or
+    clear a ball that lands in a kicker (:func:`first_touch`)."""
     if not len(sit.opp_pos):
         return block(sit, pose, kl, args)
+    first = first_touch(sit, pose, kl, args, clear=True)
+    if first is not None:
+        return first
     idx = np.flatnonzero(sit.opp_ids == args.mark)
     if idx.size:
         i = int(idx[0])
@@ -406,10 +502,16 @@ def keep_goal(
 def take_position(
     sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
 ) -> Intent:
-    """Go to ``args.target``'s position facing the ball with the nearest kicker."""
+    """Go to ``args.target``'s position facing the ball with the nearest kicker; shoot a ball
+    that lands in a kicker facing the goal (:func:`first_touch`)."""
     t = pose if args.target is None else args.target
     at = np.array([float(t[0]), float(t[1]), float(pose[2])])  # there, with today's heading
-    return Intent(_pose(at[0], at[1], face_ball(sit, at, kl)), avoid_ball=True, aim=sit.ball.copy())
+    first = first_touch(sit, pose, kl, args, clear=False)
+    if first is not None:
+        return first
+    return Intent(
+        _pose(at[0], at[1], face_ball(sit, pose, kl, at)), avoid_ball=True, aim=sit.ball.copy()
+    )
 
 
 def set_piece(

@@ -26,6 +26,9 @@ from omnisoccer.strategy.potential import EscapeState, FieldParams, plan_arrays
 from omnisoccer.strategy.situation import Situation, from_attack, to_attack
 
 _OBSTACLE_RADIUS = 0.25  # m: other robots, when their size is not known
+# Behaviours that may kick a ball landing in a kicker without the station's permission for this
+# cycle (the ball arrives between station cycles); set pieces and "hold" never kick.
+FIRST_TOUCH = frozenset({"keep_goal", "block", "mark", "take_position", "intercept"})
 
 
 class StrategyError(ValueError):
@@ -106,7 +109,7 @@ class BehaviourRunner:
             mark=assignment.mark,
             engaged=engaged,
             kick_speed=assignment.kick_speed,
-            kick_allowed=assignment.kick_kicker >= 0 or assignment.behaviour == "keep_goal",
+            kick_allowed=assignment.kick_kicker >= 0 or assignment.behaviour in FIRST_TOUCH,
             ball_radius=self.ball_radius,
         )
         if assignment.behaviour in ("go_to_ball", "dribble", "intercept", "block", "keep_goal"):
