@@ -10,6 +10,7 @@ from omnisoccer.vision.kernels import (
     angular_view,
     blob_stats,
     classify_samples,
+    points_in_field_rcs,
     sample_line_points,
     visible_floor_points,
     white_runs,
@@ -200,3 +201,17 @@ def test_sample_line_points_keeps_noises_and_caps() -> None:
     assert capped[0, 0] < 0.6 and capped[-1, 0] > 2.9 and abs(np.median(capped[:, 0]) - 1.75) < 0.2
     same = sample_line_points(pts, np.random.default_rng(7), 0.6, sigma_d, sigma_m, 10_000)
     assert np.array_equal(same, got)  # the generator's stream: seeded runs repeat
+
+
+def test_points_in_field_rcs_matches_numpy() -> None:
+    rng = np.random.default_rng(7)
+    pts = rng.uniform(-8.0, 8.0, (400, 2))
+    pts[3] = np.nan
+    x, y, th = 2.5, -1.0, 2.2
+    c, s = np.cos(th), np.sin(th)
+    fcs = np.c_[x + c * pts[:, 0] - s * pts[:, 1], y + s * pts[:, 0] + c * pts[:, 1]]
+    want = (np.abs(fcs[:, 0]) <= 6.25) & (np.abs(fcs[:, 1]) <= 4.25)
+    got = points_in_field_rcs(pts, x, y, c, s, 6.25, 4.25)
+    assert np.array_equal(got, want)
+    assert 50 < want.sum() < 350 and not got[3]
+

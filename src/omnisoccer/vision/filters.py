@@ -13,18 +13,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.vision.detections import Detections
+from omnisoccer.vision.detections import BallDetection, Detections, ObstacleDetection
+from omnisoccer.vision.kernels import points_in_field_rcs
 
 
 class PoseError(ValueError):
     """A pose that is not a finite (3,) ``[x, y, theta]`` (m, rad, FCS)."""
-
-
-def _to_fcs(points_rcs: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    x, y, th = pose
-    c, s = np.cos(th), np.sin(th)
-    p = np.asarray(points_rcs, dtype=float).reshape(-1, 2)
-    return np.stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]], axis=1)
 
 
 def reject_outside_field(
@@ -50,18 +44,20 @@ def reject_outside_field(
     if not np.isfinite(margin) or margin < 0:
         raise PoseError(f"reject_outside_field: margin = {margin!r} must be >= 0 (m)")
 
-    # Balls, obstacles and line points in one array, one transform and one test.
-    objs = detections.balls + detections.obstacles
-    polar = [(o.distance * math.cos(o.bearing), o.distance * math.sin(o.bearing)) for o in objs]
-    lines = np.reshape(detections.line_points_rcs, (-1, 2))
-    points = np.concatenate([np.reshape(polar, (-1, 2)), lines])
-    ok = geometry.in_field(_to_fcs(points, p), margin)
-    n_balls, n_objs = len(detections.balls), len(objs)
-    keep = ok[:n_objs].tolist()
+    # Per object a few float operations; the line points in one compiled pass.
+    x, y, th = p.tolist()
+    c, s = math.cos(th), math.sin(th)
+    lx, ly = geometry.half_length + margin, geometry.half_width + margin
+
+    def inside(o: BallDetection | ObstacleDetection) -> bool:
+        u, v = o.distance * math.cos(o.bearing), o.distance * math.sin(o.bearing)
+        return abs(x + c * u - s * v) <= lx and abs(y + s * u + c * v) <= ly
+
+    lines = np.ascontiguousarray(np.reshape(detections.line_points_rcs, (-1, 2)), dtype=float)
     return Detections(
         t=detections.t,
-        balls=tuple(o for o, k in zip(detections.balls, keep[:n_balls], strict=True) if k),
+        balls=tuple(o for o in detections.balls if inside(o)),
         goals=detections.goals,
-        obstacles=tuple(o for o, k in zip(detections.obstacles, keep[n_balls:], strict=True) if k),
-        line_points_rcs=lines[ok[n_objs:]],
+        obstacles=tuple(o for o in detections.obstacles if inside(o)),
+        line_points_rcs=lines[points_in_field_rcs(lines, x, y, c, s, lx, ly)],
     )

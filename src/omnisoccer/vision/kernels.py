@@ -423,3 +423,26 @@ def sample_line_points(
             chosen[m] = out[i]
             m += 1
     return chosen
+
+
+@numba.njit(cache=True, nogil=True)
+def points_in_field_rcs(
+    points_rcs: NDArray[np.float64],
+    x: float,
+    y: float,
+    cos_th: float,
+    sin_th: float,
+    half_x: float,
+    half_y: float,
+) -> NDArray[np.bool_]:
+    """Which robot-frame points (k, 2) (m) lie in ``|X| <= half_x, |Y| <= half_y`` (m) once
+    placed in the field frame by the pose ``(x, y)`` with heading ``(cos_th, sin_th)``.
+    NaN points are outside."""
+    n = points_rcs.shape[0]
+    out = np.empty(n, np.bool_)
+    for i in range(n):
+        u, v = points_rcs[i, 0], points_rcs[i, 1]
+        fx = x + cos_th * u - sin_th * v
+        fy = y + sin_th * u + cos_th * v
+        out[i] = abs(fx) <= half_x and abs(fy) <= half_y
+    return out
