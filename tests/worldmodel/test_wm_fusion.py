@@ -15,7 +15,7 @@ WARMUP = 15  # cycles (0.5 s) before scoring
 def _run(seed: int, seconds: float = 12.0):
     rng = np.random.default_rng(seed)
     scene = make_scene(rng, seconds)
-    fusion = StationFusion(0, FusionParams.for_field(6.0, 4.0, 4))
+    fusion = StationFusion(0, FusionParams.for_field(6.0, 4.0, 4, vision=None))
     fused_err, single_err, counts, mate_as_opp = [], {r: [] for r in range(4)}, [], 0
     own = [BallTracker() for _ in range(4)]  # each robot's own filter, for comparison
     own_err: dict[int, list[float]] = {r: [] for r in range(4)}

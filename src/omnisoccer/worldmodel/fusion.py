@@ -10,8 +10,11 @@ cycle by :meth:`StationFusion.step`:
    ignored), inside the field (plus a margin), and confident enough; a robot with a poor pose
    has its sightings' sigma grown by ``1 / sqrt(pose_confidence)``.
 3. ``_fuse_ball``: all admissible ball sightings, in time order, into one constant-velocity
-   Kalman filter with a 3-sigma gate and a speed limit (the filter is the low-pass); each
-   robot's reported sigma is scaled by its own innovation statistics (``_calibrated_sigma``).
+   Kalman filter with a 3-sigma gate and a speed limit (the filter is the low-pass) that also
+   tracks each robot's pose error carried into its sightings (:class:`OffsetBallFilter`):
+   white vision noise from the robots' measured camera noise, the offset's variance from the
+   reported pose covariance plus the robot's motion over the pose's time-stamp error
+   (``_sighting_noise``).
 4. ``_track_obstacles``: each robot's obstacle sightings, in one assignment (Hungarian)
    against the other teammates' reported poses and the opponent tracks: those taken by a
    teammate are dropped, the rest update tracks or start new ones (robot by robot, so
@@ -30,17 +33,20 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from omnisoccer.net.messages import Observation, RobotState, TrackedObject, WorldModel
+from omnisoccer.net.messages import BallSighting, Observation, RobotState, TrackedObject, WorldModel
+from omnisoccer.vision.calibration import NoiseCalibration
 from omnisoccer.worldmodel.kalman import BallTracker, CvParams
+from omnisoccer.worldmodel.offsets import OffsetBallFilter
 from omnisoccer.worldmodel.tracks import ObstacleTracker, TrackParams
 
-#: The station's ball filter. Its sightings are calibrated to their true spread (millimetres
-#: to a centimetre in the simulator, see ``_calibrated_sigma``), so the process noise must be
-#: what the ball really does between frames: it rests or rolls slowly most of the time (median
-#: 0.01-0.13 m/s in 1-minute matches). With a robot's 4 m/s^2 the velocity followed the
-#: sightings' noise, and predicting it over the ~65 ms from the newest capture to the cycle
-#: doubled the error; kicks are caught by the gate and the two-outlier re-start instead.
-STATION_BALL_PARAMS = CvParams(accel_sigma=0.5)
+#: The station's ball filter. Its sightings carry their true spread (white vision noise of
+#: millimetres to a few centimetres, the pose errors as per-robot offsets), so the process noise
+#: is what the ball really does between frames: it rests or rolls slowly most of the time
+#: (median 0.01-0.13 m/s in 1-minute matches, rolling friction ~0.35 m/s^2). With a robot's
+#: 4 m/s^2 the velocity followed the sightings' noise, and predicting it over the ~65 ms from
+#: the newest capture to the cycle doubled the error; kicks are caught by the gate and the
+#: two-outlier re-start instead. 0.2 against 0.5 m/s^2: fused 0.58 -> 0.54 cm (replayed seed 1).
+STATION_BALL_PARAMS = CvParams(accel_sigma=0.2)
 
 
 class FusionError(ValueError):
@@ -65,10 +71,16 @@ class FusionParams:
         exclusion_radius: opponent tracks this close to a teammate are dropped (m).
         owner_distance: a robot whose centre is this close to the ball owns it (m).
         robots_per_team: opponents to expect at most.
-        noise_alpha: weight of each sample in a robot's ball-noise calibration, 0 to disable.
-        noise_min_samples: gated sightings before a robot's calibration is used.
-        noise_floor: smallest calibrated ball sigma (m).
+        pose_time_sigma: error (s, 1 sigma) of the time a robot's pose is stamped with; a
+            robot moving at ``v`` misplaces what it sees by ``v`` times that, and turning at
+            ``w`` by ``d w`` times that at distance ``d`` (measured in matches: the pose lags
+            the truth by 4 ms, error -0.0041 s x v).
+        offset_tau: correlation time (s) of a robot's pose error (autocorrelation 0.4-0.9
+            after 10 frames in matches).
         ball: ball filter parameters (``STATION_BALL_PARAMS``).
+        vision: the robots' measured camera noise (``omnisoccer vision calibrate``), for the
+            white part of a ball sighting's error; ``None``: the sighting's reported sigma
+            less its pose part.
         tracks: opponent tracker parameters.
     """
 
@@ -85,10 +97,10 @@ class FusionParams:
     exclusion_radius: float = 0.35
     owner_distance: float = 0.5
     robots_per_team: int = 4
-    noise_alpha: float = 0.05
-    noise_min_samples: int = 15
-    noise_floor: float = 0.002
+    pose_time_sigma: float = 0.005
+    offset_tau: float = 0.5
     ball: CvParams = STATION_BALL_PARAMS
+    vision: NoiseCalibration | None = field(default_factory=NoiseCalibration.load)
     tracks: TrackParams = field(default_factory=TrackParams)
 
     @classmethod
@@ -174,11 +186,12 @@ class StationFusion:
             raise FusionError(f"StationFusion: team {team} must be 0 or 1")
         self.team = team
         self.params = params
-        self.ball = BallTracker(params.ball)
+        # A robot's own model (LocalWorldModel) swaps in a plain BallTracker: one robot's
+        # offset cannot be told from the ball.
+        self.ball: OffsetBallFilter | BallTracker = OffsetBallFilter(params.ball, params.offset_tau)
         self.opponents = ObstacleTracker(params.tracks)
         self.mates: dict[int, _Mate] = {}
         self._pending: list[Observation] = []
-        self._noise: dict[int, tuple[float, int]] = {}  # robot -> (sigma scale^2, samples)
         self.known = KnownRobots.build([])  # the teammates the obstacle sightings may be
         self.t = -math.inf
 
@@ -317,36 +330,37 @@ class StationFusion:
                 best = b
         if best is None:
             return
+        sigma, var = self._sighting_noise(obs, best)
         z = (float(best.pos_fcs[0]), float(best.pos_fcs[1]))
-        sigma = best.sigma * self._sigma_scale(obs)
-        if p.noise_alpha > 0:
-            sigma = self._calibrated_sigma(obs.robot, obs.t, z, sigma)
-        self.ball.update(obs.t, z, sigma, source="fused")
+        self.ball.update(obs.t, z, sigma, obs.robot, var)
 
-    def _calibrated_sigma(
-        self, robot: int, t: float, z: tuple[float, float], sigma: float
-    ) -> float:
-        """Scale a robot's reported sigma by how well its past sightings agreed with the
-        fused ball: ``k^2 = EWMA(max(e^2 / 2 - P, 0) / sigma^2)`` over gated innovations
-        ``e`` (innovation-based noise estimation). Distance still orders one robot's
-        sightings; the scale corrects robots whose errors are not what they report (e.g. a
-        goalkeeper standing still sees a far ball better than CAMBADA's sigma(d) says)."""
-        b, p = self.ball, self.params
-        if not b.initialised or t < (b.t or t):
-            return sigma
-        dt = t - b.t
-        q = b.params.accel_sigma**2
-        p00 = b.p00 + 2 * dt * b.p01 + dt * dt * b.p11 + q * dt**3 / 3
-        px, py = b.position_at(t)
-        e2 = 0.5 * ((z[0] - px) ** 2 + (z[1] - py) ** 2)
-        k2, n = self._noise.get(robot, (1.0, 0))
-        if 2 * e2 <= b.params.gate * (p00 + sigma * sigma):
-            k2 = (1 - p.noise_alpha) * k2 + p.noise_alpha * max(e2 - p00, 0.0) / (sigma * sigma)
-            n += 1
-        self._noise[robot] = (k2, n)
-        if n < p.noise_min_samples:
-            return sigma
-        return max(sigma * math.sqrt(min(max(k2, 1e-4), 4.0)), p.noise_floor)
+    def _sighting_noise(self, obs: Observation, b: BallSighting) -> tuple[float, float]:
+        """A ball sighting's white vision error (m, 1 sigma per axis) and the variance (m^2 per
+        axis) of its robot's pose error carried into it.
+
+            sigma^2 = (sigma_range(d)^2 + (d sigma_bearing)^2) / 2   (vision calibration;
+                      a partly hidden ball: d times its relative range sigma)
+            var     = (var_xy + d^2 var_theta) / pose_confidence
+                      + pose_time_sigma^2 (vx^2 + vy^2 + d^2 w^2)
+
+        The pose part replaces CAMBADA's sigma(d) in ``BallSighting.sigma`` (a real camera's
+        errors, 10-50x this simulated one's): the station knows its robots' cameras.
+        """
+        cal, d = self.params.vision, b.distance
+        c, (vx, vy, w) = obs.pose_cov, obs.velocity_fcs.tolist()
+        var_pose = 0.5 * (float(c[0, 0]) + float(c[1, 1])) + d * d * float(c[2, 2])
+        if cal is None:  # the robot's own account: its reported sigma less its pose part
+            sigma = math.sqrt(max(b.sigma * b.sigma - var_pose, 0.0))
+        elif b.confidence >= 0.8:
+            sr = float(cal.ball_sigma(d))
+            sb = d * cal.ball_bearing_sigma
+            sigma = math.sqrt(0.5 * (sr * sr + sb * sb))
+        else:  # the detector's flag for a partly hidden ball (confidence 0.45)
+            sigma = d * cal.ball_occluded_rel_sigma
+        var = var_pose * self._sigma_scale(obs) ** 2 + self.params.pose_time_sigma**2 * (
+            vx * vx + vy * vy + d * d * w * w
+        )
+        return max(sigma, 1e-4), var
 
     def _track_obstacles(self, obs: Observation) -> None:
         """The observer's admissible obstacle sightings, assigned jointly to the other

@@ -24,7 +24,7 @@ import numpy as np
 
 from omnisoccer.net.messages import Observation, RobotState, WorldModel
 from omnisoccer.worldmodel.fusion import FusionParams, KnownRobots, StationFusion, ball_owner
-from omnisoccer.worldmodel.kalman import BALL_PARAMS
+from omnisoccer.worldmodel.kalman import BALL_PARAMS, BallTracker
 
 
 @dataclass(frozen=True)
@@ -68,6 +68,7 @@ class LocalWorldModel:
         # The robot's own sightings go through the same rules as at the station; only this
         # robot reports to it, and the fused teammates are injected as known robots.
         self._own = StationFusion(team, params.fusion)
+        self._own.ball = BallTracker(params.fusion.ball)  # its own sightings, sigma as reported
         self.fused: WorldModel | None = None
         self.last_obs: Observation | None = None
         self._own_ball_t = -math.inf
