@@ -104,10 +104,18 @@ def test_referee_command_and_speed_reach_the_match(browser, live):
     browser.js("const s = document.getElementById('sel-speed'); s.value = '5';"
                "s.dispatchEvent(new Event('change'));")
     browser.wait_for("return window.monitor.frame.speed === 5;", timeout=5)
+    # The wall time between the two reads lies between these bounds (each read is a WebDriver
+    # round trip, slow on a loaded machine); the pacer may also catch up a backlog of 0.25 s.
+    w0 = time.monotonic()
     t0 = browser.js("return window.monitor.frame.t;")
-    time.sleep(1.0)
+    w1 = time.monotonic()
+    time.sleep(2.0)
+    w2 = time.monotonic()
     dt = browser.js("return window.monitor.frame.t;") - t0
-    assert 3.0 < dt < 7.0, f"at speed 5, 1 s wall advanced {dt} s"
+    w3 = time.monotonic()
+    fastest, slowest = dt / (w2 - w1), dt / (w3 - w0)
+    wall = f"{w2 - w1:.2f}-{w3 - w0:.2f} s"
+    assert fastest > 3.0 and slowest < 7.0, f"at speed 5, {wall} of wall time advanced {dt} s"
     browser.js("const s = document.getElementById('sel-speed'); s.value = '1';"
                "s.dispatchEvent(new Event('change'));")
     browser.wait_for("return window.monitor.frame.speed === 1;", timeout=5)
