@@ -90,8 +90,7 @@ def test_pause_control_changes_the_match(browser, live):
     assert browser.js("return document.getElementById('btn-pause').textContent;") == "resume"
     browser.click("#btn-pause")
     browser.wait_for("return window.monitor.frame.paused === false;", timeout=5)
-    time.sleep(0.5)
-    assert browser.js("return window.monitor.frame.t;") > t1 + 0.2
+    browser.wait_for(f"return window.monitor.frame.t > {t1} + 0.2;", timeout=10)  # it plays on
 
 
 def test_referee_command_and_speed_reach_the_match(browser, live):
