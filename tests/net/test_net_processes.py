@@ -13,12 +13,16 @@ import socket
 import time
 
 import numpy as np
+import pytest
 
 from omnisoccer.net import messages as m
 from omnisoccer.net.channel import team_channel
 from omnisoccer.net.faults import FaultConfig, FaultInjector
 from omnisoccer.net.links import STATION_ID, RobotLink, StationLink
 from omnisoccer.net.transport import UdpEndpoint
+
+# Wall-clock reaction times of real processes: `make test` runs these alone (see the Makefile).
+pytestmark = pytest.mark.processes
 
 KEY = b"process-test-key-0123456789abcde"
 FAULTS = FaultConfig(loss=0.3, delay_s=0.1, jitter_s=0.05)
