@@ -1,0 +1,114 @@
+"""The station's ball filter with one pose-error offset per robot (issue 5, accuracy in matches)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from omnisoccer.net.messages import BallSighting, Observation
+from omnisoccer.worldmodel import BallTracker, CvParams, FusionParams, StationFusion
+from omnisoccer.worldmodel.kalman import TrackerError
+from omnisoccer.worldmodel.offsets import OffsetBallFilter
+
+
+def test_without_pose_variance_it_is_the_plain_filter():
+    """Zero offset variance: exactly BallTracker on the same sightings (a rolling ball, a kick)."""
+    rng = np.random.default_rng(3)
+    params = CvParams(accel_sigma=0.5)
+    a, b = OffsetBallFilter(params), BallTracker(params)
+    for k in range(300):
+        t = k / 30
+        truth = (0.5 * t, 0.2) if t < 5 else (2.5 + 3.0 * (t - 5), 0.2 - 1.0 * (t - 5))
+        z = (truth[0] + rng.normal(0, 0.01), truth[1] + rng.normal(0, 0.01))
+        assert a.update(t, z, 0.01, robot=k % 3, var=0.0) == b.update(t, z, 0.01, "own")
+        assert a.pos == pytest.approx(b.pos, abs=1e-9)
+        assert a.vel == pytest.approx(b.vel, abs=1e-9)
+        assert a.sigma == pytest.approx(b.sigma, rel=1e-9)
+    assert a.position_at(10.1) == pytest.approx(b.position_at(10.1), abs=1e-9)
+
+
+def test_a_robots_steady_offset_is_told_from_the_ball():
+    """Three robots see a resting ball; robot 0's pose is 2 cm off in x all along. The filter
+    puts that on robot 0's offset: the ball ends up where the robots' offsets (equal prior
+    variance) average out, a third of the 2 cm, not wherever robot 0's frames pull it."""
+    f = OffsetBallFilter(CvParams(accel_sigma=0.2), tau=5.0)
+    rng = np.random.default_rng(4)
+    for k in range(900):
+        t = k / 90
+        r = k % 3
+        z = (1.0 + (0.02 if r == 0 else 0.0) + rng.normal(0, 0.001), 2.0 + rng.normal(0, 0.001))
+        f.update(t, z, 0.001, robot=r, var=0.01**2)
+    assert f.pos[0] - 1.0 == pytest.approx(0.02 / 3, abs=0.002)
+    assert f.pos[1] - 2.0 == pytest.approx(0.0, abs=0.002)
+    assert f.offset(0)[0] - f.offset(1)[0] == pytest.approx(0.02, abs=0.002)
+    assert f.offset(1)[0] == pytest.approx(f.offset(2)[0], abs=0.001)
+    assert f.offset(7) == (0.0, 0.0)  # never seen
+
+
+def test_offsets_beat_a_white_noise_filter_on_correlated_pose_errors():
+    """Four robots, pose errors that drift (AR(1), 5 mm, 0.5 s) and white vision noise of
+    1 mm: tracking the offsets beats treating each robot's error as white, on the same
+    sightings, and beats the best single robot's own filter."""
+    rng = np.random.default_rng(5)
+    dt, tau, s_pose, s_vis = 1 / 30, 0.5, 0.005, 0.001
+    phi = math.exp(-dt / tau)
+    off = rng.normal(0, s_pose, (4, 2))
+    params = CvParams(accel_sigma=0.2)
+    fused, white = OffsetBallFilter(params, tau), BallTracker(params)
+    own = [BallTracker(params) for _ in range(4)]
+    err_f, err_w, err_own = [], [], [[] for _ in range(4)]
+    for k in range(1800):
+        t = k * dt
+        off = phi * off + rng.normal(0, s_pose * math.sqrt(1 - phi * phi), (4, 2))
+        for r in range(4):
+            z = tuple(np.array([1.0, -1.0]) + off[r] + rng.normal(0, s_vis, 2))
+            fused.update(t, z, s_vis, robot=r, var=s_pose**2)
+            white.update(t, z, math.hypot(s_vis, s_pose), "own")
+            own[r].update(t, z, math.hypot(s_vis, s_pose), "own")
+        if k >= 60:
+            err_f.append(math.hypot(fused.pos[0] - 1.0, fused.pos[1] + 1.0))
+            err_w.append(math.hypot(white.pos[0] - 1.0, white.pos[1] + 1.0))
+            for r in range(4):
+                err_own[r].append(math.hypot(own[r].pos[0] - 1.0, own[r].pos[1] + 1.0))
+    best_own = min(np.median(e) for e in err_own)
+    assert np.median(err_f) <= 0.8 * best_own, (np.median(err_f), best_own)
+    assert np.median(err_f) <= np.median(err_w) + 1e-4, (np.median(err_f), np.median(err_w))
+    assert np.median(err_f) == pytest.approx(s_pose * 1.18 / 2, rel=0.35)  # ~ 4 robots' mean
+
+
+def test_bad_sightings_raise():
+    f = OffsetBallFilter(CvParams())
+    with pytest.raises(TrackerError, match="bad sighting"):
+        f.update(0.0, (math.nan, 0.0), 0.01, robot=0, var=0.0)
+    with pytest.raises(TrackerError, match="bad sighting"):
+        f.update(0.0, (0.0, 0.0), 0.01, robot=0, var=-1.0)
+    with pytest.raises(TrackerError, match="tau"):
+        OffsetBallFilter(CvParams(), tau=0.0)
+
+
+def test_sighting_noise_from_vision_calibration_pose_and_motion():
+    """The white part is the camera's measured noise; the offset variance the pose covariance
+    plus the robot's motion over the pose time-stamp error (5 ms)."""
+    params = FusionParams()
+    f = StationFusion(0, params)
+    cal = params.vision
+    cov = np.diag([0.004**2, 0.003**2, 0.002**2])
+    ball = BallSighting(np.array([3.0, 0.0]), 3.0, 0.1, 0.9)
+    still = Observation(0, 0, 0.0, np.zeros(3), pose_cov=cov, balls=(ball,))
+    moving = Observation(
+        0, 0, 0.0, np.zeros(3), pose_cov=cov, velocity_fcs=np.array([2.0, 0.0, 1.0]), balls=(ball,)
+    )
+    sr, sb = float(cal.ball_sigma(3.0)), 3.0 * cal.ball_bearing_sigma
+    sigma, var = f._sighting_noise(still, ball)
+    assert sigma == pytest.approx(math.sqrt((sr * sr + sb * sb) / 2), rel=1e-9)
+    var_pose = 0.5 * (0.004**2 + 0.003**2) + 9.0 * 0.002**2
+    assert var == pytest.approx(var_pose, rel=1e-9)
+    _, var_m = f._sighting_noise(moving, ball)
+    assert var_m - var == pytest.approx(0.005**2 * (4.0 + 9.0 * 1.0), rel=1e-9)
+    hidden = BallSighting(np.array([3.0, 0.0]), 3.0, 0.1, 0.45)
+    assert f._sighting_noise(still, hidden)[0] == pytest.approx(3.0 * cal.ball_occluded_rel_sigma)
+    # without a vision calibration: the sighting's own sigma less its pose part
+    g = StationFusion(0, FusionParams(vision=None))
+    assert g._sighting_noise(still, ball)[0] == pytest.approx(math.sqrt(0.1**2 - var_pose))
