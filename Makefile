@@ -15,13 +15,13 @@ $(BIN)/omnisoccer: pyproject.toml
 play: $(BIN)/omnisoccer
 	$(BIN)/omnisoccer match --monitor
 
-# Tests that run a match as a dozen OS processes measure reaction times in paced simulation
-# time; beside another test worker on 2 cores they fall behind their pace, so they run alone.
+# Tests marked `serial` time real processes (a match as a dozen processes, a browser) against
+# the clock; beside another test worker on 2 cores they fall behind, so they run alone.
 test: $(BIN)/omnisoccer
 	@bash scripts/ensure-chromium.sh
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q -n 2 -m "not slow and not processes"
-	$(BIN)/python -m pytest -q -m "processes and not slow"
+	$(BIN)/python -m pytest -q -n 2 -m "not slow and not serial"
+	$(BIN)/python -m pytest -q -m "serial and not slow"
 
 # Every benchmark, one JSON summary in out/bench.json (QUICK=1 for the short runs).
 bench: $(BIN)/omnisoccer

@@ -7,6 +7,10 @@ import time
 
 import cv2
 import numpy as np
+import pytest
+
+# Wall-clock figures (a seek under 1 s, robots moving within 1 s): `make test` runs these alone.
+pytestmark = pytest.mark.serial
 
 
 def _decode(png: bytes) -> np.ndarray:

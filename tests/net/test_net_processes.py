@@ -22,7 +22,7 @@ from omnisoccer.net.links import STATION_ID, RobotLink, StationLink
 from omnisoccer.net.transport import UdpEndpoint
 
 # Wall-clock reaction times of real processes: `make test` runs these alone (see the Makefile).
-pytestmark = pytest.mark.processes
+pytestmark = pytest.mark.serial
 
 KEY = b"process-test-key-0123456789abcde"
 FAULTS = FaultConfig(loss=0.3, delay_s=0.1, jitter_s=0.05)

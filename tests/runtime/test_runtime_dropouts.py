@@ -21,7 +21,7 @@ from tests.runtime.test_runtime_up import _group_gone, _summary, _up
 
 # A whole match as OS processes: `make test` runs these on their own, after the rest, so the
 # processes get the CPU they are paced for (see the Makefile).
-pytestmark = pytest.mark.processes
+pytestmark = pytest.mark.serial
 
 FAULTS = ("--loss", "0.3", "--delay-ms", "100", "--jitter-ms", "50")
 

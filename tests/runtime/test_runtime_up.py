@@ -16,7 +16,7 @@ from omnisoccer.runtime.keys import HAL_KEY_ENV, TEAM_KEY_ENV
 
 # A whole match as OS processes: `make test` runs these on their own, after the rest, so the
 # processes get the CPU they are paced for (see the Makefile).
-pytestmark = pytest.mark.processes
+pytestmark = pytest.mark.serial
 
 
 def _up(*args: str) -> subprocess.Popen:
