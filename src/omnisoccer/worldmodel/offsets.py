@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from omnisoccer.worldmodel.kalman import CvParams, TrackerError, _clip_speed
 
@@ -92,25 +93,9 @@ class OffsetBallFilter:
         if self.t is None or t <= self.t:
             return
         dt = t - self.t
-        q = self.params.accel_sigma**2
-        phi = math.exp(-dt / self.tau)
-        # x = F x,  F = [[1, dt], [0, 1]] on the ball, phi I on the offsets
-        self.x[0] += dt * self.x[1]
-        self.x[2:] *= phi
-        # P = F P F' + Q
-        P = self.P
-        P[0, :] += dt * P[1, :]
-        P[:, 0] += dt * P[:, 1]
-        P[2:, :] *= phi
-        P[:, 2:] *= phi
-        # Q: white acceleration on the ball, q [[dt^3/3, dt^2/2], [dt^2/2, dt]]; on each offset
-        # what keeps its variance stationary, (1 - phi^2) var
-        P[0, 0] += q * dt**3 / 3
-        P[0, 1] += q * dt * dt / 2
-        P[1, 0] += q * dt * dt / 2
-        P[1, 1] += q * dt
-        k = np.arange(2, len(P))
-        P[k, k] += (1.0 - phi * phi) * self._var[2:]
+        _predict(
+            self.x, self.P, self._var, dt, self.params.accel_sigma**2, math.exp(-dt / self.tau)
+        )
         self.t = t
 
     def update(
@@ -139,19 +124,12 @@ class OffsetBallFilter:
             self._reset(t, z, math.sqrt(sigma * sigma + var))
             return True
         self.predict(t)
-        P = self.P
-        # h = e_p + e_j: the sighting sees the ball plus this robot's offset
-        ph = P[:, 0] + P[:, j]
-        s = float(ph[0] + ph[j]) + sigma * sigma  # S = h P h' + R
-        e = np.asarray(z, float) - self.x[0] - self.x[j]
-        if float(e @ e) / s > self.params.gate:
+        m2 = _correct(self.x, self.P, j, float(z[0]), float(z[1]), sigma * sigma, self.params.gate)
+        if m2 > self.params.gate:
             return self._outlier(
                 t, z, float(self.x[j, 0]), float(self.x[j, 1]), math.sqrt(sigma * sigma + var)
             )
         self._outliers.clear()
-        k = ph / s  # K = P h' / S
-        self.x += np.outer(k, e)
-        self.P = P - np.outer(k, ph)  # P = (I - K h) P
         vx, vy = _clip_speed(float(self.x[1, 0]), float(self.x[1, 1]), self.params.speed_max)
         self.x[1] = vx, vy
         a = self.params.velocity_lowpass
@@ -215,3 +193,54 @@ class OffsetBallFilter:
                 self._reset(t, (x2, y2), s2, (vx, vy), min(math.hypot(s1, s2) / dt, 5.0))
                 return True
         return False
+
+
+@njit(cache=True)
+def _predict(x, P, var, dt, q, phi):  # pragma: no cover - compiled
+    """In place: ``x = F x``, ``P = F P F' + Q`` with ``F = [[1, dt], [0, 1]]`` on the ball and
+    ``phi I`` on the offsets; ``Q`` is white acceleration ``q [[dt^3/3, dt^2/2], [dt^2/2, dt]]``
+    on the ball and ``(1 - phi^2) var`` on each offset (keeps its variance stationary)."""
+    n = P.shape[0]
+    for c in range(2):
+        x[0, c] += dt * x[1, c]
+        for i in range(2, n):
+            x[i, c] *= phi
+    for i in range(n):
+        P[0, i] += dt * P[1, i]
+    for i in range(n):
+        P[i, 0] += dt * P[i, 1]
+    for i in range(2, n):
+        for k in range(n):
+            P[i, k] *= phi
+            P[k, i] *= phi
+    P[0, 0] += q * dt**3 / 3
+    P[0, 1] += q * dt * dt / 2
+    P[1, 0] += q * dt * dt / 2
+    P[1, 1] += q * dt
+    for i in range(2, n):
+        P[i, i] += (1.0 - phi * phi) * var[i]
+
+
+@njit(cache=True)
+def _correct(x, P, j, zx, zy, r, gate):  # pragma: no cover - compiled
+    """In place, one sighting ``(zx, zy)`` of the ball plus offset row ``j`` with white
+    variance ``r``: ``h = e_0 + e_j``, ``S = h P h' + r``, ``K = P h' / S``, ``x += K e``,
+    ``P -= K h P``; skipped (state unchanged) if the squared Mahalanobis distance ``e'e / S``,
+    which is returned, exceeds ``gate``."""
+    n = P.shape[0]
+    ph = np.empty(n)
+    for i in range(n):
+        ph[i] = P[i, 0] + P[i, j]
+    s = ph[0] + ph[j] + r
+    ex = zx - x[0, 0] - x[j, 0]
+    ey = zy - x[0, 1] - x[j, 1]
+    m2 = (ex * ex + ey * ey) / s
+    if m2 > gate:
+        return m2
+    for i in range(n):
+        k = ph[i] / s
+        x[i, 0] += k * ex
+        x[i, 1] += k * ey
+        for c in range(n):
+            P[i, c] -= k * ph[c]
+    return m2
