@@ -90,7 +90,7 @@ def test_bad_sightings_raise():
 
 def test_sighting_noise_from_vision_calibration_pose_and_motion():
     """The white part is the camera's measured noise; the offset variance the pose covariance
-    plus the robot's motion over the pose time-stamp error (5 ms)."""
+    plus the robot's motion over the pose time-stamp error left after the filter's estimate."""
     params = FusionParams()
     f = StationFusion(0, params)
     cal = params.vision
@@ -106,7 +106,8 @@ def test_sighting_noise_from_vision_calibration_pose_and_motion():
     var_pose = 0.5 * (0.004**2 + 0.003**2) + 9.0 * 0.002**2
     assert var == pytest.approx(var_pose, rel=1e-9)
     _, var_m = f._sighting_noise(moving, ball)
-    assert var_m - var == pytest.approx(0.005**2 * (4.0 + 9.0 * 1.0), rel=1e-9)
+    st = params.pose_time_sigma
+    assert var_m - var == pytest.approx(st**2 * (4.0 + 9.0 * 1.0), rel=1e-9)
     hidden = BallSighting(np.array([3.0, 0.0]), 3.0, 0.1, 0.45)
     assert f._sighting_noise(still, hidden)[0] == pytest.approx(3.0 * cal.ball_occluded_rel_sigma)
     # without a vision calibration: the sighting's own sigma less its pose part

@@ -11,10 +11,10 @@ cycle by :meth:`StationFusion.step`:
    has its sightings' sigma grown by ``1 / sqrt(pose_confidence)``.
 3. ``_fuse_ball``: all admissible ball sightings, in time order, into one constant-velocity
    Kalman filter with a 3-sigma gate and a speed limit (the filter is the low-pass) that also
-   tracks each robot's pose error carried into its sightings (:class:`OffsetBallFilter`):
-   white vision noise from the robots' measured camera noise, the offset's variance from the
-   reported pose covariance plus the robot's motion over the pose's time-stamp error
-   (``_sighting_noise``).
+   tracks each robot's pose error carried into its sightings and the robots' pose
+   time-stamp error (:class:`OffsetBallFilter`): white vision noise from the robots' measured
+   camera noise, the offset's variance from the reported pose covariance plus the robot's
+   motion over what remains of the time-stamp error (``_sighting_noise``).
 4. ``_track_obstacles``: each robot's obstacle sightings, in one assignment (Hungarian)
    against the other teammates' reported poses and the opponent tracks: those taken by a
    teammate are dropped, the rest update tracks or start new ones (robot by robot, so
@@ -71,10 +71,12 @@ class FusionParams:
         exclusion_radius: opponent tracks this close to a teammate are dropped (m).
         owner_distance: a robot whose centre is this close to the ball owns it (m).
         robots_per_team: opponents to expect at most.
-        pose_time_sigma: error (s, 1 sigma) of the time a robot's pose is stamped with; a
-            robot moving at ``v`` misplaces what it sees by ``v`` times that, and turning at
-            ``w`` by ``d w`` times that at distance ``d`` (measured in matches: the pose lags
-            the truth by 4 ms, error -0.0041 s x v).
+        pose_lag_sigma: prior sigma (s) of the robots' common pose time-stamp error, which
+            the ball filter learns (``OffsetBallFilter.time_lag``; in matches the pose lags
+            the truth by 4 ms, error -0.0041 s x v); 0: not estimated.
+        pose_time_sigma: what remains of that error per robot (s, 1 sigma): a robot moving at
+            ``v`` misplaces what it sees by ``v`` times it, and turning at ``w`` by ``d w``
+            times it at distance ``d``.
         offset_tau: correlation time (s) of a robot's pose error (autocorrelation 0.4-0.9
             after 10 frames in matches).
         ball: ball filter parameters (``STATION_BALL_PARAMS``).
@@ -97,7 +99,8 @@ class FusionParams:
     exclusion_radius: float = 0.35
     owner_distance: float = 0.5
     robots_per_team: int = 4
-    pose_time_sigma: float = 0.005
+    pose_lag_sigma: float = 0.005
+    pose_time_sigma: float = 0.002
     offset_tau: float = 0.5
     ball: CvParams = STATION_BALL_PARAMS
     vision: NoiseCalibration | None = field(default_factory=NoiseCalibration.load)
@@ -188,7 +191,9 @@ class StationFusion:
         self.params = params
         # A robot's own model (LocalWorldModel) swaps in a plain BallTracker: one robot's
         # offset cannot be told from the ball.
-        self.ball: OffsetBallFilter | BallTracker = OffsetBallFilter(params.ball, params.offset_tau)
+        self.ball: OffsetBallFilter | BallTracker = OffsetBallFilter(
+            params.ball, params.offset_tau, params.pose_lag_sigma
+        )
         self.opponents = ObstacleTracker(params.tracks)
         self.mates: dict[int, _Mate] = {}
         self._pending: list[Observation] = []
@@ -332,7 +337,8 @@ class StationFusion:
             return
         sigma, var = self._sighting_noise(obs, best)
         z = (float(best.pos_fcs[0]), float(best.pos_fcs[1]))
-        self.ball.update(obs.t, z, sigma, obs.robot, var)
+        u = obs.velocity_fcs.tolist()
+        self.ball.update(obs.t, z, sigma, obs.robot, var, (u[0], u[1]))
 
     def _sighting_noise(self, obs: Observation, b: BallSighting) -> tuple[float, float]:
         """A ball sighting's white vision error (m, 1 sigma per axis) and the variance (m^2 per

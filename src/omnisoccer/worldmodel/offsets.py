@@ -11,10 +11,15 @@ Gauss-Markov process with the variance of its reported pose error and correlatio
 ``tau``; a sighting is ``z = p + b_j + w`` with white vision noise ``w``. Only several robots
 together pin the ball down beyond their pose errors, which is what the fusion is for.
 
-State per axis ``[p, v, b_1 .. b_k]`` (m, m/s, m). Every noise is isotropic, so the x and y
-covariances are equal: one ``(2 + k, 2 + k)`` covariance serves both axes (as in
-:class:`~omnisoccer.worldmodel.kalman.BallTracker`, which this filter equals with no robots'
-offsets, i.e. zero pose variance).
+One more state is shared by all robots: the error ``lam`` (s) of the time their poses are
+stamped with. A robot driving at ``u`` whose pose lags by ``lam`` sees everything ``lam u``
+behind where it is (in matches the localizer's pose lags the truth by 4 ms: 0.4 cm at 1 m/s,
+common to teammates driving the same way, so averaging cannot remove it). The sighting
+model is ``z = p - lam u_j + b_j + w``; ``lam`` is learnt from robots moving differently that
+see the same ball (online time-offset calibration), and is 0 for a robot standing still.
+
+State ``[px, py, vx, vy, lam, b_1x, b_1y, .., b_kx, b_ky]`` (m, m/s, s, m), FCS. With no robot
+moving and no pose variance this is :class:`~omnisoccer.worldmodel.kalman.BallTracker` (tested).
 """
 
 from __future__ import annotations
@@ -28,7 +33,8 @@ from omnisoccer.worldmodel.kalman import CvParams, TrackerError, _clip_speed
 
 
 class OffsetBallFilter:
-    """Constant-velocity ball filter with a Gauss-Markov sighting offset per robot (FCS).
+    """Constant-velocity ball filter with a Gauss-Markov sighting offset per robot and a
+    shared pose time-stamp error (FCS).
 
     Same outputs as :class:`~omnisoccer.worldmodel.kalman.BallTracker` (``pos``, ``vel``,
     ``vel_smooth``, ``sigma``, :meth:`position_at`, :meth:`age`), the same 3-sigma gate, speed
@@ -37,20 +43,29 @@ class OffsetBallFilter:
     Args:
         params: process noise, gate, limits.
         tau: correlation time of a robot's pose error (s).
+        lag_sigma: prior sigma (s) of the pose time-stamp error ``lam``.
+        lag_drift: its random walk (s^2 per s).
     """
 
-    def __init__(self, params: CvParams, tau: float = 0.5) -> None:
-        if not tau > 0:
-            raise TrackerError(f"OffsetBallFilter: tau = {tau!r} must be positive (s)")
+    def __init__(
+        self, params: CvParams, tau: float = 0.5, lag_sigma: float = 0.0, lag_drift: float = 1e-7
+    ) -> None:
+        if not (tau > 0 and lag_sigma >= 0 and lag_drift >= 0):
+            raise TrackerError(
+                f"OffsetBallFilter: tau = {tau!r} must be positive (s), lag_sigma = "
+                f"{lag_sigma!r} and lag_drift = {lag_drift!r} not negative"
+            )
         self.params = params
         self.tau = tau
+        self.lag_drift = lag_drift if lag_sigma > 0 else 0.0
         self.t: float | None = None
         self.t_update = -math.inf
-        self.x = np.zeros((2, 2))  # rows p, v, then one offset per robot; columns x, y
-        self.P = np.zeros((2, 2))  # shared per-axis covariance
+        self.x = np.zeros(_B)  # [px, py, vx, vy, lam, then (bx, by) per robot]
+        self.P = np.zeros((_B, _B))
+        self.P[_LAM, _LAM] = lag_sigma * lag_sigma
         self.vel_smooth = [0.0, 0.0]
-        self._slot: dict[int, int] = {}  # robot id -> row
-        self._var = np.zeros(2)  # per row: the offset's stationary variance (m^2)
+        self._slot: dict[int, int] = {}  # robot id -> row of its bx
+        self._var = np.zeros(_B)  # per row: the offset's stationary variance (m^2)
         self._outliers: list[tuple[float, float, float, float]] = []
 
     # ------------------------------------------------------------ state
@@ -61,22 +76,27 @@ class OffsetBallFilter:
     @property
     def pos(self) -> list[float]:
         """Ball position (m, FCS) at the filter's time ``t``."""
-        return self.x[0].tolist()
+        return self.x[0:2].tolist()
 
     @property
     def vel(self) -> list[float]:
         """Ball velocity (m/s, FCS)."""
-        return self.x[1].tolist()
+        return self.x[2:4].tolist()
 
     @property
     def sigma(self) -> float:
-        """1-sigma ball position error (m) per axis."""
-        return math.sqrt(max(float(self.P[0, 0]), 0.0))
+        """1-sigma ball position error (m) per axis (the mean of the two)."""
+        return math.sqrt(max(0.5 * float(self.P[0, 0] + self.P[1, 1]), 0.0))
+
+    @property
+    def time_lag(self) -> float:
+        """Estimated lag (s) of the robots' pose time stamps (``lam``)."""
+        return float(self.x[_LAM])
 
     def offset(self, robot: int) -> tuple[float, float]:
         """Robot ``robot``'s current sighting offset estimate (m, FCS); zero if unknown."""
         j = self._slot.get(robot)
-        return (0.0, 0.0) if j is None else (float(self.x[j, 0]), float(self.x[j, 1]))
+        return (0.0, 0.0) if j is None else (float(self.x[j]), float(self.x[j + 1]))
 
     def age(self, t: float) -> float:
         """Seconds since the last accepted sighting (inf if none)."""
@@ -85,7 +105,7 @@ class OffsetBallFilter:
     def position_at(self, t: float) -> tuple[float, float]:
         """Predicted ball position (m) at ``t`` (s) without changing the filter."""
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
-        return float(self.x[0, 0] + dt * self.x[1, 0]), float(self.x[0, 1] + dt * self.x[1, 1])
+        return float(self.x[0] + dt * self.x[2]), float(self.x[1] + dt * self.x[3])
 
     # ------------------------------------------------------------ verbs
     def predict(self, t: float) -> None:
@@ -93,13 +113,18 @@ class OffsetBallFilter:
         if self.t is None or t <= self.t:
             return
         dt = t - self.t
-        _predict(
-            self.x, self.P, self._var, dt, self.params.accel_sigma**2, math.exp(-dt / self.tau)
-        )
+        q = self.params.accel_sigma**2
+        _predict(self.x, self.P, self._var, dt, q, math.exp(-dt / self.tau), self.lag_drift)
         self.t = t
 
     def update(
-        self, t: float, z: tuple[float, float], sigma: float, robot: int, var: float
+        self,
+        t: float,
+        z: tuple[float, float],
+        sigma: float,
+        robot: int,
+        var: float,
+        robot_vel: tuple[float, float] = (0.0, 0.0),
     ) -> bool:
         """Fold in robot ``robot``'s sighting ``z`` (m, FCS) captured at ``t`` (s).
 
@@ -111,27 +136,33 @@ class OffsetBallFilter:
             robot: the robot that saw it.
             var: the variance per axis (m^2) of that robot's pose error carried into the
                 sighting, the stationary variance of its offset.
+            robot_vel: the robot's own velocity (m/s, FCS) then, for the time-stamp error.
 
         Returns:
             True if the sighting was accepted (or started the filter).
         """
-        if not (sigma > 0 and var >= 0 and math.isfinite(z[0]) and math.isfinite(z[1])):
+        ux, uy = float(robot_vel[0]), float(robot_vel[1])
+        ok = math.isfinite(z[0] + z[1] + ux + uy)
+        if not (sigma > 0 and var >= 0 and ok):
             raise TrackerError(
-                f"OffsetBallFilter.update: bad sighting z={z}, sigma={sigma}, var={var}"
+                f"OffsetBallFilter.update: bad sighting z={z}, sigma={sigma}, var={var}, "
+                f"robot_vel={robot_vel}"
             )
         j = self._row(robot, var)
         if self.t is None:
             self._reset(t, z, math.sqrt(sigma * sigma + var))
             return True
         self.predict(t)
-        m2 = _correct(self.x, self.P, j, float(z[0]), float(z[1]), sigma * sigma, self.params.gate)
+        zx, zy = float(z[0]), float(z[1])
+        m2 = _correct(self.x, self.P, j, zx, zy, ux, uy, sigma * sigma, self.params.gate)
         if m2 > self.params.gate:
-            return self._outlier(
-                t, z, float(self.x[j, 0]), float(self.x[j, 1]), math.sqrt(sigma * sigma + var)
-            )
+            # the outlier without this robot's offset and time-stamp error, for a re-start
+            lam = float(self.x[_LAM])
+            bx, by = float(self.x[j]) - lam * ux, float(self.x[j + 1]) - lam * uy
+            return self._outlier(t, (zx - bx, zy - by), math.sqrt(sigma * sigma + var))
         self._outliers.clear()
-        vx, vy = _clip_speed(float(self.x[1, 0]), float(self.x[1, 1]), self.params.speed_max)
-        self.x[1] = vx, vy
+        vx, vy = _clip_speed(float(self.x[2]), float(self.x[3]), self.params.speed_max)
+        self.x[2], self.x[3] = vx, vy
         a = self.params.velocity_lowpass
         self.vel_smooth = [
             (1 - a) * self.vel_smooth[0] + a * vx,
@@ -142,16 +173,16 @@ class OffsetBallFilter:
 
     # ------------------------------------------------------------ internals
     def _row(self, robot: int, var: float) -> int:
-        """The state row of ``robot``'s offset (added, uncorrelated, on its first sighting)."""
+        """The state row of ``robot``'s offset x (added, uncorrelated, on its first sighting)."""
         j = self._slot.get(robot)
         if j is None:
-            j = len(self.P)
+            j = len(self.x)
             self._slot[robot] = j
-            self.x = np.vstack([self.x, np.zeros((1, 2))])
-            self.P = np.pad(self.P, ((0, 1), (0, 1)))
-            self.P[j, j] = var
-            self._var = np.append(self._var, var)
-        self._var[j] = var
+            self.x = np.append(self.x, (0.0, 0.0))
+            self.P = np.pad(self.P, ((0, 2), (0, 2)))
+            self.P[j, j] = self.P[j + 1, j + 1] = var
+            self._var = np.append(self._var, (var, var))
+        self._var[j] = self._var[j + 1] = var
         return j
 
     def _reset(
@@ -162,25 +193,27 @@ class OffsetBallFilter:
         vel: tuple[float, float] = (0.0, 0.0),
         vel_sigma: float | None = None,
     ) -> None:
-        """(Re-)start the ball at ``z`` (m); the robots' offsets keep what is known of them."""
+        """(Re-)start the ball at ``z`` (m); the offsets and the lag keep what is known."""
         vs = self.params.init_vel_sigma if vel_sigma is None else vel_sigma
         self.t = self.t_update = t
-        self.x[0] = z
-        self.x[1] = _clip_speed(vel[0], vel[1], self.params.speed_max)
-        self.vel_smooth = self.x[1].tolist()
-        self.P[:2, :] = 0.0
-        self.P[:, :2] = 0.0
-        self.P[0, 0], self.P[1, 1] = sigma * sigma, vs * vs
+        self.x[0:2] = z
+        self.x[2:4] = _clip_speed(vel[0], vel[1], self.params.speed_max)
+        self.vel_smooth = self.x[2:4].tolist()
+        self.P[:4, :] = 0.0
+        self.P[:, :4] = 0.0
+        self.P[0, 0] = self.P[1, 1] = sigma * sigma
+        self.P[2, 2] = self.P[3, 3] = vs * vs
         self._outliers.clear()
 
-    def _outlier(self, t: float, z: tuple[float, float], bx: float, by: float, s: float) -> bool:
-        """Remember an outlier (less its robot's offset); re-start from two consistent ones.
+    def _outlier(self, t: float, z: tuple[float, float], s: float) -> bool:
+        """Remember an outlier ``z`` (m, less its robot's errors, sigma ``s``); re-start from
+        two consistent ones.
 
         As in ``BallTracker._outlier``: cleared by every accepted sighting, so a ghost ball one
         robot keeps seeing never wins while others confirm the real one.
         """
         self._outliers = [o for o in self._outliers if t - o[0] <= 0.5][-7:]
-        self._outliers.append((t, float(z[0]) - bx, float(z[1]) - by, s))
+        self._outliers.append((t, z[0], z[1], s))
         if len(self._outliers) < self.params.reset_after:
             return False
         _, x2, y2, s2 = self._outliers[-1]
@@ -195,52 +228,70 @@ class OffsetBallFilter:
         return False
 
 
+_LAM = 4  # row of the pose time-stamp error
+_B = 5  # rows before the first robot's offset
+
+
 @njit(cache=True)
-def _predict(x, P, var, dt, q, phi):  # pragma: no cover - compiled
-    """In place: ``x = F x``, ``P = F P F' + Q`` with ``F = [[1, dt], [0, 1]]`` on the ball and
-    ``phi I`` on the offsets; ``Q`` is white acceleration ``q [[dt^3/3, dt^2/2], [dt^2/2, dt]]``
-    on the ball and ``(1 - phi^2) var`` on each offset (keeps its variance stationary)."""
+def _predict(x, P, var, dt, q, phi, q_lam):  # pragma: no cover - compiled
+    """In place: ``x = F x``, ``P = F P F' + Q``. ``F``: ``p += dt v`` per axis, ``lam``
+    constant, offsets times ``phi``; ``Q``: white acceleration ``q [[dt^3/3, dt^2/2],
+    [dt^2/2, dt]]`` per axis, ``q_lam dt`` on ``lam``, ``(1 - phi^2) var`` on each offset
+    (keeps its variance stationary)."""
     n = P.shape[0]
-    for c in range(2):
-        x[0, c] += dt * x[1, c]
-        for i in range(2, n):
-            x[i, c] *= phi
-    for i in range(n):
-        P[0, i] += dt * P[1, i]
-    for i in range(n):
-        P[i, 0] += dt * P[i, 1]
-    for i in range(2, n):
+    x[0] += dt * x[2]
+    x[1] += dt * x[3]
+    for i in range(5, n):
+        x[i] *= phi
+    for a in range(2):
+        for i in range(n):
+            P[a, i] += dt * P[a + 2, i]
+        for i in range(n):
+            P[i, a] += dt * P[i, a + 2]
+    for i in range(5, n):
         for k in range(n):
             P[i, k] *= phi
             P[k, i] *= phi
-    P[0, 0] += q * dt**3 / 3
-    P[0, 1] += q * dt * dt / 2
-    P[1, 0] += q * dt * dt / 2
-    P[1, 1] += q * dt
-    for i in range(2, n):
+    for a in range(2):
+        P[a, a] += q * dt**3 / 3
+        P[a, a + 2] += q * dt * dt / 2
+        P[a + 2, a] += q * dt * dt / 2
+        P[a + 2, a + 2] += q * dt
+    P[4, 4] += q_lam * dt
+    for i in range(5, n):
         P[i, i] += (1.0 - phi * phi) * var[i]
 
 
 @njit(cache=True)
-def _correct(x, P, j, zx, zy, r, gate):  # pragma: no cover - compiled
-    """In place, one sighting ``(zx, zy)`` of the ball plus offset row ``j`` with white
-    variance ``r``: ``h = e_0 + e_j``, ``S = h P h' + r``, ``K = P h' / S``, ``x += K e``,
-    ``P -= K h P``; skipped (state unchanged) if the squared Mahalanobis distance ``e'e / S``,
-    which is returned, exceeds ``gate``."""
+def _correct(x, P, j, zx, zy, ux, uy, r, gate):  # pragma: no cover - compiled
+    """In place, one sighting ``(zx, zy)`` by a robot moving at ``(ux, uy)`` with offset rows
+    ``j, j + 1`` and white variance ``r``: ``H = [[1, 0, 0, 0, -ux, .., 1, 0, ..], [0, 1, 0, 0,
+    -uy, .., 0, 1, ..]]``, ``S = H P H' + r I``, ``K = P H' S^-1``, ``x += K e``, ``P -= K H P``;
+    skipped (state unchanged) if the squared Mahalanobis distance ``e' S^-1 e``, which is
+    returned, exceeds ``gate``."""
     n = P.shape[0]
-    ph = np.empty(n)
+    a = np.empty(n)  # P H' column for the x row of H
+    b = np.empty(n)  # ... for the y row
     for i in range(n):
-        ph[i] = P[i, 0] + P[i, j]
-    s = ph[0] + ph[j] + r
-    ex = zx - x[0, 0] - x[j, 0]
-    ey = zy - x[0, 1] - x[j, 1]
-    m2 = (ex * ex + ey * ey) / s
+        a[i] = P[i, 0] + P[i, j] - ux * P[i, 4]
+        b[i] = P[i, 1] + P[i, j + 1] - uy * P[i, 4]
+    s00 = a[0] + a[j] - ux * a[4] + r
+    s01 = a[1] + a[j + 1] - uy * a[4]
+    s11 = b[1] + b[j + 1] - uy * b[4] + r
+    ex = zx - (x[0] + x[j] - ux * x[4])
+    ey = zy - (x[1] + x[j + 1] - uy * x[4])
+    det = s00 * s11 - s01 * s01
+    i00, i01, i11 = s11 / det, -s01 / det, s00 / det
+    m2 = ex * (i00 * ex + i01 * ey) + ey * (i01 * ex + i11 * ey)
     if m2 > gate:
         return m2
+    wx = i00 * ex + i01 * ey  # S^-1 e
+    wy = i01 * ex + i11 * ey
     for i in range(n):
-        k = ph[i] / s
-        x[i, 0] += k * ex
-        x[i, 1] += k * ey
+        x[i] += a[i] * wx + b[i] * wy
+    for i in range(n):  # P -= (P H') S^-1 (H P)
+        ki0 = a[i] * i00 + b[i] * i01
+        ki1 = a[i] * i01 + b[i] * i11
         for c in range(n):
-            P[i, c] -= k * ph[c]
+            P[i, c] -= ki0 * a[c] + ki1 * b[c]
     return m2
