@@ -113,3 +113,28 @@ def test_sighting_noise_from_vision_calibration_pose_and_motion():
     # without a vision calibration: the sighting's own sigma less its pose part
     g = StationFusion(0, FusionParams(vision=None))
     assert g._sighting_noise(still, ball)[0] == pytest.approx(math.sqrt(0.1**2 - var_pose))
+
+
+def test_learns_the_pose_time_stamp_error_from_a_moving_robot():
+    """Two robots stand, one drives a circle at 1.5 m/s; every pose lags by 4 ms, so the
+    driving robot sees the resting ball 4 ms x its velocity off. The filter learns the lag
+    and keeps the ball where the standing robots put it."""
+    rng = np.random.default_rng(6)
+    lag, s_vis = 0.004, 0.0005
+    learn = OffsetBallFilter(CvParams(accel_sigma=0.2), tau=0.5, lag_sigma=0.005)
+    blind = OffsetBallFilter(CvParams(accel_sigma=0.2), tau=0.5)  # no lag state
+    err_l, err_b = [], []
+    for k in range(900):
+        t = k / 30
+        u = (1.5 * math.cos(t), 1.5 * math.sin(t))
+        for r, (ux, uy) in enumerate([(0.0, 0.0), (0.0, 0.0), u]):
+            z = (2.0 - lag * ux + rng.normal(0, s_vis), 1.0 - lag * uy + rng.normal(0, s_vis))
+            learn.update(t, z, s_vis, robot=r, var=0.002**2, robot_vel=(ux, uy))
+            blind.update(t, z, s_vis, robot=r, var=0.002**2, robot_vel=(ux, uy))
+        if t > 10:
+            err_l.append(math.hypot(learn.pos[0] - 2.0, learn.pos[1] - 1.0))
+            err_b.append(math.hypot(blind.pos[0] - 2.0, blind.pos[1] - 1.0))
+    assert learn.time_lag == pytest.approx(lag, abs=0.0005)
+    assert blind.time_lag == 0.0
+    assert np.median(err_l) < 0.5 * np.median(err_b), (np.median(err_l), np.median(err_b))
+    assert np.median(err_l) < 0.001  # m
