@@ -259,3 +259,25 @@ def test_revision_counts_every_change():
     r3 = ekf.revision
     ekf.gate(np.zeros(3), np.eye(3), 0.005)  # a query changes nothing
     assert r0 < r1 < r2 < r3 == ekf.revision
+
+
+@pytest.mark.parametrize("offset", [-0.01, -0.005, 0.005, 0.01])
+def test_a_fix_captured_between_odometry_steps_does_not_lag(offset):
+    """Odometry every 20 ms, the camera captured between two steps (as in matches: 30 Hz frames
+    on 5 ms ticks): a fix of the true pose must not pull the estimate back along the motion.
+    Applied to the nearest step as it was, it left 5-10 ms x 2 m/s = 1-2 cm of lag."""
+    v = np.array([0.04, 0.0, 0.01])  # per 20 ms step: 2 m/s ahead, 0.5 rad/s
+    r = np.diag([0.002**2, 0.002**2, 0.001**2])
+    ekf = PoseEkf([0.0, 0.0, 0.0], np.diag([0.01, 0.01, 0.001]), 0.0)
+    truth = {0: np.zeros(3)}
+    for k in range(1, 61):
+        ekf.predict(0.02 * k, v, Q)
+        truth[k] = compose(truth[k - 1], v)
+        if k % 3 == 0 and k >= 6:  # a fix captured 0.04 s - offset ago at a time between rows
+            t_z = 0.02 * (k - 2) + offset
+            j = int(np.floor(t_z / 0.02))
+            z = compose(truth[j], v * (t_z / 0.02 - j))
+            assert ekf.update(z, r, t_z).accepted
+    err = np.hypot(*(ekf.x[:2] - truth[60][:2]))
+    assert err < 5e-4, f"{err * 100:.2f} cm behind after 60 steps"  # the rest: arc vs chord
+    assert abs(wrap_pi(ekf.x[2] - truth[60][2])) < 1e-5

@@ -22,7 +22,9 @@ pose) and its covariance ``Q_u``::
 *Latency compensation.* A camera frame is captured ``~0.1 s`` before its fix reaches the
 filter, so the fix belongs to an older state. The filter keeps the last ``history_s`` seconds of
 odometry increments with the state after each; a fix stamped ``t_z`` rewinds to the state
-nearest ``t_z``, is applied there, and the later increments are replayed on top.
+nearest ``t_z``, is moved along the odometry step between the two times (the steps come every
+few sensor frames, the camera in between), applied there, and the later increments are replayed
+on top.
 
 *Rejected, never fused:* non-finite fixes or covariances, a fix stamped in the future (later
 than the newest odometry plus a small tolerance), one older than the history, and outliers by
@@ -415,6 +417,7 @@ class PoseEkf:
                     raise LocalizationInputError(
                         f"vision fix: need z (3,), R (3, 3), got {z.shape}, {r.shape}"
                     )
+                z, r = self._moved_to_row(z, r, t_z, k)
                 finite, d2, x_new, p_new = _correct(x, p, z, r, gate_chi2)
                 if not finite:
                     raise LocalizationInputError(f"vision fix at t={t_z}: NaN or inf in z or R")
@@ -435,6 +438,41 @@ class PoseEkf:
         if changed:
             self.x, self.P = _replay(self._hs, self._hv, self._hm, k, self._hi, x, p, self._consts)
         return out
+
+    def _moved_to_row(
+        self, z: NDArray[np.float64], r: NDArray[np.float64], t_z: float, k: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The fix ``z`` (covariance ``r``) captured at ``t_z`` (s), moved along the odometry to
+        the time of history row ``k`` (the row nearest ``t_z``).
+
+        Rows are odometry steps, a few sensor frames apart, and a camera frame is captured in
+        between: applied to the row as it is, a fix would pull the estimate back (or forward)
+        by the motion between the two times, a lag of a few milliseconds times the speed. The
+        step that spans both times is taken as uniform over its interval: its share between
+        them is added to the fix (or taken back from it), and that share of the step's
+        covariance is added to ``r``."""
+        t_k = float(self._hs[k, 0])
+        if t_k > t_z:  # row k's step ends after the capture: the fix lacks its last part
+            j, ahead = k, True
+        elif t_k < t_z and k + 1 < self._hi:  # the next step began before the capture
+            j, ahead = k + 1, False
+        else:
+            return z, r
+        step_dt = float(self._hs[j, 1])
+        if not step_dt > 0.0:
+            return z, r
+        f = min(abs(t_k - t_z) / step_dt, 1.0)
+        u0, u1, u2 = (f * self._hv[j, 0]).tolist()
+        # The step's share starts from the earlier pose: the fix going ahead, the row going back.
+        if ahead:
+            th_from, th_to = float(z[2]), float(z[2]) + u2
+        else:
+            th_from = th_to = float(z[2]) - u2
+            u0, u1 = -u0, -u1
+        c, s = math.cos(th_from), math.sin(th_from)
+        moved = np.array([z[0] + c * u0 - s * u1, z[1] + s * u0 + c * u1, wrap_pi(th_to)])
+        g = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        return moved, r + f * (g @ self._hm[j, 0] @ g.T)
 
     def _state_at(self, t_z: float) -> tuple[NDArray, NDArray, int]:
         """State nearest ``t_z`` in the history: (x, P, history row)."""
