@@ -75,7 +75,7 @@ class BallTracker:
         self.vel = [0.0, 0.0]
         self.vel_smooth = [0.0, 0.0]
         self.p00 = self.p01 = self.p11 = 0.0
-        self._outliers: list[tuple[float, float, float, float]] = []
+        self._outliers: list[Outlier] = []
         # (px, py, vx, vy, p00, p01, p11) before / after the last update, as plain floats:
         # arrays are built only when the monitor asks (x_prior, P_prior, x_post, P_post)
         self._prior = self._post = (0.0,) * 7
@@ -233,23 +233,15 @@ class BallTracker:
         The memory is cleared by every accepted measurement, so a ghost ball that one robot
         keeps seeing never wins while others keep confirming the real one.
         """
-        self._outliers = [o for o in self._outliers if t - o[0] <= 0.5][-7:]
-        self._outliers.append((t, float(z[0]), float(z[1]), sigma))
-        if len(self._outliers) < self.params.reset_after:
+        p = self.params
+        self._outliers, found = restart_from_outliers(
+            self._outliers, t, z, sigma, p.reset_after, p.speed_max
+        )
+        if found is None:
             return False
-        _, x2, y2, s2 = self._outliers[-1]
-        for t1, x1, y1, s1 in reversed(self._outliers[:-1]):
-            dt = t - t1
-            if dt <= 1e-6:
-                continue
-            vx, vy = (x2 - x1) / dt, (y2 - y1) / dt
-            slack = 3 * math.hypot(s1, s2) / dt
-            if math.hypot(vx, vy) <= self.params.speed_max + slack:
-                self.reset(
-                    t, (x2, y2), s2, source, (vx, vy), vel_sigma=min(math.hypot(s1, s2) / dt, 5.0)
-                )
-                return True
-        return False
+        pos, pos_sigma, vel, vel_sigma = found
+        self.reset(t, pos, pos_sigma, source, vel, vel_sigma=vel_sigma)
+        return True
 
     def _keep(self, which: str) -> None:
         snap = (*self.pos, *self.vel, self.p00, self.p01, self.p11)
@@ -257,6 +249,42 @@ class BallTracker:
             self._prior = snap
         else:
             self._post = snap
+
+
+#: An outlier remembered for a restart: (t (s), x (m), y (m), sigma (m)).
+Outlier = tuple[float, float, float, float]
+
+
+def restart_from_outliers(
+    outliers: list[Outlier],
+    t: float,
+    z: tuple[float, float],
+    sigma: float,
+    reset_after: int,
+    speed_max: float,
+) -> tuple[list[Outlier], tuple[tuple[float, float], float, tuple[float, float], float] | None]:
+    """Remember the outlier ``z`` (m, sigma m) seen at ``t`` (s) among those of the last 0.5 s
+    (at most 8) and say whether a ball filter should restart from them: once ``reset_after``
+    are remembered, from the newest one, with the velocity from an older one that a ball no
+    faster than ``speed_max`` (m/s, plus 3 sigma of slack) joins to it.
+
+    Returns:
+        The outliers to remember, and (position (m), its sigma (m), velocity (m/s), its sigma
+        (m/s, at most 5)) to restart from, or None (too few, or a ghost rather than a kick).
+    """
+    kept = [o for o in outliers if t - o[0] <= 0.5][-7:]
+    kept.append((t, float(z[0]), float(z[1]), sigma))
+    if len(kept) < reset_after:
+        return kept, None
+    _, x2, y2, s2 = kept[-1]
+    for t1, x1, y1, s1 in reversed(kept[:-1]):
+        dt = t - t1
+        if dt <= 1e-6:
+            continue
+        vx, vy = (x2 - x1) / dt, (y2 - y1) / dt
+        if math.hypot(vx, vy) <= speed_max + 3 * math.hypot(s1, s2) / dt:
+            return kept, ((x2, y2), s2, (vx, vy), min(math.hypot(s1, s2) / dt, 5.0))
+    return kept, None
 
 
 def _cov(snap: tuple[float, ...]) -> NDArray[np.float64]:

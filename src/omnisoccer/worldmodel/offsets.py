@@ -29,7 +29,12 @@ import math
 import numpy as np
 from numba import njit
 
-from omnisoccer.worldmodel.kalman import CvParams, TrackerError, _clip_speed
+from omnisoccer.worldmodel.kalman import (
+    CvParams,
+    TrackerError,
+    _clip_speed,
+    restart_from_outliers,
+)
 
 
 class OffsetBallFilter:
@@ -212,10 +217,15 @@ class OffsetBallFilter:
         As in ``BallTracker._outlier``: cleared by every accepted sighting, so a ghost ball one
         robot keeps seeing never wins while others confirm the real one.
         """
-        self._outliers = [o for o in self._outliers if t - o[0] <= 0.5][-7:]
-        self._outliers.append((t, z[0], z[1], s))
-        if len(self._outliers) < self.params.reset_after:
+        p = self.params
+        self._outliers, found = restart_from_outliers(
+            self._outliers, t, z, s, p.reset_after, p.speed_max
+        )
+        if found is None:
             return False
+        pos, pos_sigma, vel, vel_sigma = found
+        self._reset(t, pos, pos_sigma, vel, vel_sigma)
+        return True
         _, x2, y2, s2 = self._outliers[-1]
         for t1, x1, y1, s1 in reversed(self._outliers[:-1]):
             dt = t - t1
