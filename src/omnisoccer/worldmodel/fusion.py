@@ -182,17 +182,22 @@ class StationFusion:
     Args:
         team: the team whose robots report here (0 home, 1 away).
         params: fusion parameters.
+        ball: the ball filter; by default the station's :class:`OffsetBallFilter`. A robot's
+            own model (``LocalWorldModel``) passes a plain ``BallTracker``: one robot's pose
+            offset cannot be told from the ball.
     """
 
-    def __init__(self, team: int, params: FusionParams = FusionParams()) -> None:
+    def __init__(
+        self, team: int, params: FusionParams = FusionParams(), ball: BallTracker | None = None
+    ) -> None:
         if team not in (0, 1):
             raise FusionError(f"StationFusion: team {team} must be 0 or 1")
         self.team = team
         self.params = params
-        # A robot's own model (LocalWorldModel) swaps in a plain BallTracker: one robot's
-        # offset cannot be told from the ball.
-        self.ball: OffsetBallFilter | BallTracker = OffsetBallFilter(
-            params.ball, params.offset_tau, params.pose_lag_sigma
+        self.ball: OffsetBallFilter | BallTracker = (
+            OffsetBallFilter(params.ball, params.offset_tau, params.pose_lag_sigma)
+            if ball is None
+            else ball
         )
         self.opponents = ObstacleTracker(params.tracks)
         self.mates: dict[int, _Mate] = {}

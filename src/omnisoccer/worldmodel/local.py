@@ -67,8 +67,7 @@ class LocalWorldModel:
         self.params = params
         # The robot's own sightings go through the same rules as at the station; only this
         # robot reports to it, and the fused teammates are injected as known robots.
-        self._own = StationFusion(team, params.fusion)
-        self._own.ball = BallTracker(params.fusion.ball)  # its own sightings, sigma as reported
+        self._own = StationFusion(team, params.fusion, ball=BallTracker(params.fusion.ball))
         self.fused: WorldModel | None = None
         self.last_obs: Observation | None = None
         self._own_ball_t = -math.inf
