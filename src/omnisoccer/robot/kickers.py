@@ -12,6 +12,7 @@ at ``radius + ball_radius`` (up to ``mouth_depth`` more) along the kicker's axis
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,9 +51,14 @@ class KickerLayout:
 
     def select(self, heading: float, direction: float) -> KickChoice:
         """The kicker needing the least rotation to kick towards ``direction`` (rad, FCS)."""
-        rot = wrap_pi(direction - heading - self.angles)
-        j = int(np.argmin(np.abs(rot)))
-        return KickChoice(j, float(rot[j]), float(wrap_pi(direction - self.angles[j])))
+        # Plain floats: one to three kickers, called for every robot at every cycle, where
+        # NumPy's per-call overhead is ten times the arithmetic.
+        best, rot = 0, math.inf
+        for j, a in enumerate(self.angles.tolist()):
+            r = wrap_pi(direction - heading - a)
+            if abs(r) < abs(rot):
+                best, rot = j, r
+        return KickChoice(best, rot, wrap_pi(direction - float(self.angles[best])))
 
     def max_rotation(self) -> float:
         """The largest rotation (rad) ever needed before a kick: half the widest gap."""

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -226,26 +227,23 @@ class TeamBrain:
         self, sit: Situation, r: int, pose: NDArray[np.float64]
     ) -> NDArray[np.float64] | None:
         """The free teammate furthest up the field, ahead of the ball or beside it."""
-        best, best_x = None, -math.inf
-        for j, rid in enumerate(sit.mate_ids):
-            if int(rid) in (r, self.goalkeeper):
-                continue
-            m = sit.mate_pose[j, :2]
-            if m[0] < sit.ball[0] - 1.0 or math.hypot(*(m - sit.ball)) < 1.0:
-                continue
-            if len(sit.opp_pos) and _line_clearance(sit.ball, m, sit.opp_pos) < 0.6:
-                continue
-            if m[0] > best_x:
-                best, best_x = m.copy(), float(m[0])
-        return best
+        keep = [j for j, rid in enumerate(sit.mate_ids.tolist()) if rid not in (r, self.goalkeeper)]
+        m = sit.mate_pose[keep, :2]
+        ok = (m[:, 0] >= sit.ball[0] - 1.0) & (np.hypot(*(m - sit.ball).T) >= 1.0)
+        if len(sit.opp_pos) and ok.any():
+            ok[ok] = _line_clearance(sit.ball, m[ok], sit.opp_pos) >= 0.6
+        if not ok.any():
+            return None
+        x = np.where(ok, m[:, 0], -np.inf)
+        return m[int(np.argmax(x))].copy()
 
     def _slot(
         self, sit: Situation, r: int, roles: dict[int, str], role: str
     ) -> NDArray[np.float64]:
         same = sorted(k for k, v in roles.items() if v == role)
-        names = tuple([role] * len(same))
-        pos = role_positions(names, sit.ball, sit.hx, sit.hy, sit.penalty_depth)[same.index(r)]
-        return np.array([pos[0], pos[1], 0.0])
+        ball = (float(sit.ball[0]), float(sit.ball[1]))
+        x, y = _slots(role, len(same), ball, sit.hx, sit.hy, sit.penalty_depth)[same.index(r)]
+        return np.array([x, y, 0.0])
 
     def _set_piece_pose(
         self, sit: Situation, r: int, role: str, roles: dict[int, str]
@@ -303,13 +301,25 @@ class TeamBrain:
         return np.array([x, y, face_point(spot, np.array([x, y, heading]), kl)])
 
 
+@lru_cache(maxsize=16)
+def _slots(
+    role: str, n: int, ball: tuple[float, float], hx: float, hy: float, penalty_depth: float
+) -> tuple[tuple[float, float], ...]:
+    """Where ``n`` robots of one role stand (attack frame, m): ``role_positions`` memoised,
+    since every one of them asks for the same spread within a cycle."""
+    pos = role_positions((role,) * n, np.array(ball), hx, hy, penalty_depth)
+    return tuple((float(x), float(y)) for x, y in pos)
+
+
 def _line_clearance(
     a: NDArray[np.float64], b: NDArray[np.float64], pts: NDArray[np.float64]
-) -> float:
-    """Smallest distance (m) from ``pts`` (k, 2) to the segment ``a``-``b``."""
-    ab = b - a
-    t = np.clip(((pts - a) @ ab) / max(float(ab @ ab), 1e-9), 0.0, 1.0)
-    return float(np.min(np.hypot(*(a + t[:, None] * ab - pts).T)))
+) -> NDArray[np.float64]:
+    """Smallest distance (m) from ``pts`` (k, 2) to each segment ``a``-``b[i]``, ``b`` (m, 2):
+    (m,)."""
+    ab = b - a  # (m, 2)
+    t = np.clip(((pts - a) @ ab.T) / np.maximum((ab * ab).sum(1), 1e-9), 0.0, 1.0)  # (k, m)
+    gap = a + t[..., None] * ab[None] - pts[:, None]  # (k, m, 2)
+    return np.hypot(gap[..., 0], gap[..., 1]).min(axis=0)
 
 
 __all__ = [

@@ -79,26 +79,27 @@ def role_positions(
 ) -> NDArray[np.float64]:
     """(k, 2) where each role slot stands (attack frame, m); same-named slots spread out."""
     bx, by = float(ball[0]), float(ball[1])
-    out = np.zeros((len(roles), 2))
+    out = []
     seen: Counter[str] = Counter()
-    for i, role in enumerate(roles):
+    for role in roles:
         k = seen[role]
         seen[role] += 1
         if role == "attacker":
-            out[i] = (bx, by)
+            out.append((bx, by))
         elif role == "supporter":
             side = -1.0 if by > 0 else 1.0
             side = side if k % 2 == 0 else -side
-            out[i] = (min(bx + 1.5, hx - 1.0), float(np.clip(by + side * 2.0, -hy + 0.7, hy - 0.7)))
+            y = min(max(by + side * 2.0, -hy + 0.7), hy - 0.7)
+            out.append((min(bx + 1.5, hx - 1.0), y))
         elif role == "defender":
             gx = -hx
             f = 0.4
             x = max(gx + penalty_depth + 0.5, gx + f * (bx - gx))
             y = f * by + (0.0 if k == 0 else (0.9 if k % 2 else -0.9))
-            out[i] = (min(x, bx - 0.8), y)
+            out.append((min(x, bx - 0.8), y))
         else:
-            out[i] = (-hx + 0.3, 0.0)
-    return out
+            out.append((-hx + 0.3, 0.0))
+    return np.array(out, float).reshape(-1, 2)
 
 
 class RoleEngine:
