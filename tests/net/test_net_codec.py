@@ -194,6 +194,26 @@ def test_every_truncation_is_rejected(codec: Codec) -> None:
     assert reasons <= {"truncated", "malformed", "schema"}
 
 
+@pytest.mark.parametrize(
+    ("index", "value", "reason"),
+    [
+        (12, [[3], b"\x01\x02\x00"], "schema"),  # a bool array byte other than 0/1
+        (11, [[-3], bytes(24)], "schema"),  # a negative length
+        (11, [[3], bytes(23)], "schema"),  # 23 bytes for 3 int64
+        (11, [[3.0], bytes(24)], "schema"),  # a float length
+        (11, [[True], bytes(8)], "schema"),  # a bool length
+    ],
+    ids=["bool_byte", "negative_length", "byte_count", "float_length", "bool_length"],
+)
+def test_vectors_are_checked_like_any_array(codec: Codec, index, value, reason) -> None:
+    """Vectors take a shorter decoding path; it must refuse what the general one refuses."""
+    envelope = msgpack.unpackb(codec.encode(everything()))
+    envelope[2][index] = value
+    with pytest.raises(CodecError) as e:
+        codec.decode(msgpack.packb(envelope, use_bin_type=True))
+    assert e.value.reason == reason, str(e.value)
+
+
 def test_oversized_body_rejected_before_parsing() -> None:
     c = Codec(CodecLimits(max_packet_bytes=100))
     c.register(Small, 1)

@@ -65,8 +65,11 @@ def _frozen(a: np.ndarray) -> bool:
     return base is None or isinstance(base, bytes)
 
 
+_F64 = np.dtype(np.float64)
+
+
 def _arr(value: object, shape: tuple[int, ...], owner: str, name: str) -> NDArray[np.float64]:
-    if type(value) is np.ndarray and value.dtype == np.float64 and _frozen(value):
+    if type(value) is np.ndarray and value.dtype == _F64 and _frozen(value):
         a = value  # already immutable: sharing it cannot alias anything that changes
     else:
         a = np.array(value, dtype=np.float64)  # copy: never alias the producer's arrays

@@ -188,25 +188,10 @@ def _compile_array(dtype: np.dtype, c: Constraint, path: str) -> tuple[Enc, Dec]
     plain = not c.finite and c.min is None and c.max is None and kind != "b"
     fixed = list(c.shape) if c.shape is not None and -1 not in c.shape else None
     unconstrained = c == Constraint()
+    # Nothing to convert or check once the data is shaped: the vector fast path returns it.
+    trivial = unconstrained and dtype.isnative and kind != "b"
 
-    def dec(v: Any) -> np.ndarray:
-        if type(v) is not list or len(v) != 2:
-            raise CodecError("schema", "array must be [shape, bin]", path)
-        shape, data = v
-        if type(data) is not bytes:
-            raise CodecError("schema", "array data must be bin", path)
-        if type(shape) is not list or len(shape) > 8:
-            raise CodecError("schema", f"bad array shape {shape!r}", path)
-        types_ok = list(map(type, shape)) == _INT_LISTS[len(shape)]
-        if not types_ok or (shape and not 0 <= min(shape) <= max(shape) <= MAX_DIM):
-            raise CodecError("schema", f"bad array shape {shape!r}", path)
-        exact = shape == fixed
-        if math.prod(shape) * size != len(data):
-            raise CodecError("schema", f"{len(data)} data bytes for shape {shape}", path)
-        try:
-            a = np.frombuffer(data, dtype=dtype).reshape(shape)  # read-only view: frozen data
-        except ValueError as e:  # e.g. zero-size arrays with absurd dimensions
-            raise CodecError("schema", f"cannot shape data as {shape}: {e}", path) from None
+    def finish(a: np.ndarray, exact: bool) -> np.ndarray:
         if not dtype.isnative:
             a = a.astype(native)
         if kind == "b" and a.size and a.view(np.uint8).max() > 1:
@@ -215,6 +200,32 @@ def _compile_array(dtype: np.dtype, c: Constraint, path: str) -> tuple[Enc, Dec]
             return a  # nothing (more) declared to check
         c.check_array(a, path)
         return a
+
+    def dec(v: Any) -> np.ndarray:
+        if type(v) is not list or len(v) != 2:
+            raise CodecError("schema", "array must be [shape, bin]", path)
+        shape, data = v
+        if type(data) is not bytes:
+            raise CodecError("schema", "array data must be bin", path)
+        if type(shape) is list and len(shape) == 1 and type(shape[0]) is int:
+            # A vector, most arrays on the wire: the byte count stands for the general checks
+            # below (a negative length cannot match it, and MAX_DIM is checked).
+            n = shape[0]
+            if n * size == len(data) and n <= MAX_DIM:
+                a = np.frombuffer(data, dtype=dtype)  # read-only view: frozen data
+                return a if trivial else finish(a, shape == fixed)
+        if type(shape) is not list or len(shape) > 8:
+            raise CodecError("schema", f"bad array shape {shape!r}", path)
+        types_ok = list(map(type, shape)) == _INT_LISTS[len(shape)]
+        if not types_ok or (shape and not 0 <= min(shape) <= max(shape) <= MAX_DIM):
+            raise CodecError("schema", f"bad array shape {shape!r}", path)
+        if math.prod(shape) * size != len(data):
+            raise CodecError("schema", f"{len(data)} data bytes for shape {shape}", path)
+        try:
+            a = np.frombuffer(data, dtype=dtype).reshape(shape)  # read-only view: frozen data
+        except ValueError as e:  # e.g. zero-size arrays with absurd dimensions
+            raise CodecError("schema", f"cannot shape data as {shape}: {e}", path) from None
+        return finish(a, shape == fixed)
 
     return enc, dec
 

@@ -182,17 +182,15 @@ class TeamBrain:
             target = self._slot(sit, r, roles, "supporter")
             return "take_position", BehaviourArgs(target=target)
         # defender: mark the most dangerous unmarked opponent in our half, else block
-        cand = [
-            j
-            for j in np.argsort(np.hypot(sit.opp_pos[:, 0] + sit.hx, sit.opp_pos[:, 1]))
-            if sit.opp_pos[j, 0] < 0
-            and int(sit.opp_ids[j]) not in marked
-            and math.hypot(*(sit.opp_pos[j] - sit.ball)) > 1.0
-        ]
-        if cand and self.play_state in ("defend", "contain"):
-            tid = int(sit.opp_ids[cand[0]])
-            marked.add(tid)
-            return "mark", BehaviourArgs(mark=tid, engaged=engaged)
+        if self.play_state in ("defend", "contain"):
+            opp, ids = sit.opp_pos, sit.opp_ids.tolist()
+            danger = np.hypot(opp[:, 0] + sit.hx, opp[:, 1])  # distance to our goal
+            free = (opp[:, 0] < 0) & (np.hypot(*(opp - sit.ball).T) > 1.0)
+            order = np.argsort(danger)
+            for j in order[free[order]].tolist():
+                if int(ids[j]) not in marked:
+                    marked.add(int(ids[j]))
+                    return "mark", BehaviourArgs(mark=int(ids[j]), engaged=engaged)
         return "block", BehaviourArgs(engaged=engaged)
 
     def _attack(
