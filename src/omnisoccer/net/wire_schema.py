@@ -177,7 +177,13 @@ def _compile_array(dtype: np.dtype, c: Constraint, path: str) -> tuple[Enc, Dec]
     kind, size = dtype.kind, dtype.itemsize
     native = dtype.newbyteorder("=")
 
+    plain = not c.finite and c.min is None and c.max is None and kind != "b"
+    fixed = list(c.shape) if c.shape is not None and -1 not in c.shape else None
+    unconstrained = c == Constraint()
+
     def enc(v: Any) -> Any:
+        if unconstrained and type(v) is np.ndarray and v.dtype == dtype and v.flags.c_contiguous:
+            return [list(v.shape), v.tobytes()]  # already the wire's bytes, nothing declared
         a = np.asarray(v)
         if a.dtype.kind != kind and not (kind == "f" and a.dtype.kind in "iu"):
             raise CodecError("schema", f"array dtype {a.dtype}, want {dtype}", path)
@@ -185,9 +191,6 @@ def _compile_array(dtype: np.dtype, c: Constraint, path: str) -> tuple[Enc, Dec]
         c.check_array(a, path)
         return [list(a.shape), a.tobytes()]
 
-    plain = not c.finite and c.min is None and c.max is None and kind != "b"
-    fixed = list(c.shape) if c.shape is not None and -1 not in c.shape else None
-    unconstrained = c == Constraint()
     # Nothing to convert or check once the data is shaped: the vector fast path returns it.
     trivial = unconstrained and dtype.isnative and kind != "b"
 
