@@ -89,9 +89,10 @@ def test_bad_sightings_raise():
 
 
 def test_sighting_noise_from_vision_calibration_pose_and_motion():
-    """The white part is the camera's measured noise; the offset variance the pose covariance
-    plus the robot's motion over the pose time-stamp error left after the filter's estimate."""
-    params = FusionParams()
+    """The white part is the camera's measured noise plus the white share of the pose
+    variance; the offset variance the rest of it (the reported pose covariance scaled to the
+    localizer's real error) plus the robot's motion over a pose time-stamp error."""
+    params = FusionParams(pose_sigma_scale=0.5, pose_white_share=0.2, pose_time_sigma=0.002)
     f = StationFusion(0, params)
     cal = params.vision
     cov = np.diag([0.004**2, 0.003**2, 0.002**2])
@@ -102,16 +103,18 @@ def test_sighting_noise_from_vision_calibration_pose_and_motion():
     )
     sr, sb = float(cal.ball_sigma(3.0)), 3.0 * cal.ball_bearing_sigma
     sigma, var = f._sighting_noise(still, ball)
-    assert sigma == pytest.approx(math.sqrt((sr * sr + sb * sb) / 2), rel=1e-9)
-    var_pose = 0.5 * (0.004**2 + 0.003**2) + 9.0 * 0.002**2
-    assert var == pytest.approx(var_pose, rel=1e-9)
+    var_pose = 0.5 * (0.004**2 + 0.003**2) + 9.0 * 0.002**2  # reported, m^2
+    pose = 0.25 * var_pose  # scaled by 0.5^2 to the real error
+    assert sigma == pytest.approx(math.sqrt((sr * sr + sb * sb) / 2 + 0.2 * pose), rel=1e-9)
+    assert var == pytest.approx(0.8 * pose, rel=1e-9)
     _, var_m = f._sighting_noise(moving, ball)
-    st = params.pose_time_sigma
-    assert var_m - var == pytest.approx(st**2 * (4.0 + 9.0 * 1.0), rel=1e-9)
+    assert var_m - var == pytest.approx(0.002**2 * (4.0 + 9.0 * 1.0), rel=1e-9)
     hidden = BallSighting(np.array([3.0, 0.0]), 3.0, 0.1, 0.45)
-    assert f._sighting_noise(still, hidden)[0] == pytest.approx(3.0 * cal.ball_occluded_rel_sigma)
+    assert f._sighting_noise(still, hidden)[0] == pytest.approx(
+        math.sqrt((3.0 * cal.ball_occluded_rel_sigma) ** 2 + 0.2 * pose)
+    )
     # without a vision calibration: the sighting's own sigma less its pose part
-    g = StationFusion(0, FusionParams(vision=None))
+    g = StationFusion(0, FusionParams(vision=None, pose_white_share=0.0))
     assert g._sighting_noise(still, ball)[0] == pytest.approx(math.sqrt(0.1**2 - var_pose))
 
 
@@ -138,3 +141,39 @@ def test_learns_the_pose_time_stamp_error_from_a_moving_robot():
     assert blind.time_lag == 0.0
     assert np.median(err_l) < 0.5 * np.median(err_b), (np.median(err_l), np.median(err_b))
     assert np.median(err_l) < 0.001  # m
+
+
+def _rest_then_roll(vel_significance: float) -> tuple[float, float]:
+    """Three robots see a ball resting for 4 s, then rolling at 1 m/s for 2 s (white noise
+    2 mm, 90 sightings a second); each cycle the filter is read 65 ms after its newest
+    sighting, as at the station. Median error (m) at the read time while resting, rolling."""
+    rng = np.random.default_rng(8)
+    f = OffsetBallFilter(CvParams(accel_sigma=0.2), vel_significance=vel_significance)
+    rest, roll = [], []
+    for k in range(180):
+        t = k / 30
+        p = np.array([1.0 + max(0.0, t - 4.0), 0.5])
+        for r in range(3):
+            f.update(t, tuple(p + rng.normal(0, 0.002, 2)), 0.002, robot=r, var=0.0)
+        tr = t + 0.065
+        truth = np.array([1.0 + max(0.0, tr - 4.0), 0.5])
+        e = float(np.hypot(*(np.array(f.position_at(tr)) - truth)))
+        if 1.0 <= t < 4.0:
+            rest.append(e)
+        elif t >= 4.5:
+            roll.append(e)
+    return float(np.median(rest)), float(np.median(roll))
+
+
+def test_insignificant_velocity_is_not_extrapolated():
+    """A resting ball's velocity estimate is noise: read 65 ms on, the plain prediction moves
+    the ball by it (2.6 mm), the significance-shrunk one much less (1.4 mm); a ball rolling at
+    1 m/s (its velocity many sigmas from zero) is moved on nearly in full (2.7 against
+    2.4 mm, not 6.5 cm behind)."""
+    rest_plain, roll_plain = _rest_then_roll(0.0)
+    rest_shrunk, roll_shrunk = _rest_then_roll(4.0)
+    assert rest_shrunk < 0.6 * rest_plain, (rest_shrunk, rest_plain)
+    assert roll_shrunk < 1.15 * roll_plain, (roll_shrunk, roll_plain)
+    assert roll_shrunk < 0.004  # m
+    with pytest.raises(TrackerError, match="vel_significance"):
+        OffsetBallFilter(CvParams(), vel_significance=-1.0)

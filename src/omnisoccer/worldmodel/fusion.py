@@ -72,13 +72,27 @@ class FusionParams:
         owner_distance: a robot whose centre is this close to the ball owns it (m).
         robots_per_team: opponents to expect at most.
         pose_lag_sigma: prior sigma (s) of the robots' common pose time-stamp error, which
-            the ball filter learns (``OffsetBallFilter.time_lag``; in matches the pose lags
-            the truth by 4 ms, error -0.0041 s x v); 0: not estimated.
-        pose_time_sigma: what remains of that error per robot (s, 1 sigma): a robot moving at
+            the ball filter can learn (``OffsetBallFilter.time_lag``); 0: not estimated. Off
+            since the localizer's pose lag was removed (4-6 ms before ``0500303``, 0.22 ms
+            after; replayed on the 2-minute matches 200-202 the state only added noise:
+            per-team ratio median 0.696 -> 0.673).
+        pose_time_sigma: per-robot pose time-stamp error (s, 1 sigma): a robot moving at
             ``v`` misplaces what it sees by ``v`` times it, and turning at ``w`` by ``d w``
-            times it at distance ``d``.
-        offset_tau: correlation time (s) of a robot's pose error (autocorrelation 0.4-0.9
-            after 10 frames in matches).
+            times it at distance ``d`` (0: the pose no longer lags).
+        pose_sigma_scale: the localizer's reported pose sigmas times this are its real pose
+            error: in the 2-minute matches 200-202 it reports 0.63-0.69 cm and 0.13 deg for
+            true errors of 0.10-0.19 cm and 0.037 deg (median), and a sighting's pose part
+            is 0.14-0.43 cm median by distance (``scripts/wm_analyse.py``).
+        pose_white_share: the share of a sighting's pose variance that is new from frame to
+            frame (white, added to the vision noise); the rest is the robot's slowly drifting
+            offset. The pose part's autocorrelation is 0.73-0.78 one frame apart.
+        offset_tau: correlation time (s) of a robot's pose error (autocorrelation of a
+            sighting's pose part 0.73-0.78 after one frame, 0.35-0.38 after ten, 0 after 30
+            in matches).
+        ball_vel_significance: the station's ball is moved on to the cycle time by its
+            velocity only as far as the filter can tell that velocity from zero
+            (``OffsetBallFilter.vel_significance``): a resting ball's velocity estimate
+            (2-3 cm/s of noise) moved it 0.1-0.2 cm over the 65 ms from the newest capture.
         ball: ball filter parameters (``STATION_BALL_PARAMS``).
         vision: the robots' measured camera noise (``omnisoccer vision calibrate``), for the
             white part of a ball sighting's error; ``None``: the sighting's reported sigma
@@ -99,9 +113,12 @@ class FusionParams:
     exclusion_radius: float = 0.35
     owner_distance: float = 0.5
     robots_per_team: int = 4
-    pose_lag_sigma: float = 0.005
-    pose_time_sigma: float = 0.002
+    pose_lag_sigma: float = 0.0
+    pose_time_sigma: float = 0.0
+    pose_sigma_scale: float = 0.3
+    pose_white_share: float = 0.25
     offset_tau: float = 0.5
+    ball_vel_significance: float = 4.0
     ball: CvParams = STATION_BALL_PARAMS
     vision: NoiseCalibration | None = field(default_factory=NoiseCalibration.load)
     tracks: TrackParams = field(default_factory=TrackParams)
@@ -195,7 +212,12 @@ class StationFusion:
         self.team = team
         self.params = params
         self.ball: OffsetBallFilter | BallTracker = (
-            OffsetBallFilter(params.ball, params.offset_tau, params.pose_lag_sigma)
+            OffsetBallFilter(
+                params.ball,
+                params.offset_tau,
+                params.pose_lag_sigma,
+                vel_significance=params.ball_vel_significance,
+            )
             if ball is None
             else ball
         )
@@ -349,10 +371,11 @@ class StationFusion:
         """A ball sighting's white vision error (m, 1 sigma per axis) and the variance (m^2 per
         axis) of its robot's pose error carried into it.
 
+            pose    = pose_sigma_scale^2 (var_xy + d^2 var_theta) / pose_confidence
             sigma^2 = (sigma_range(d)^2 + (d sigma_bearing)^2) / 2   (vision calibration;
                       a partly hidden ball: d times its relative range sigma)
-            var     = (var_xy + d^2 var_theta) / pose_confidence
-                      + pose_time_sigma^2 (vx^2 + vy^2 + d^2 w^2)
+                      + pose_white_share pose
+            var     = (1 - pose_white_share) pose + pose_time_sigma^2 (vx^2 + vy^2 + d^2 w^2)
 
         The pose part replaces CAMBADA's sigma(d) in ``BallSighting.sigma`` (a real camera's
         errors, 10-50x this simulated one's): the station knows its robots' cameras.
@@ -368,7 +391,10 @@ class StationFusion:
             sigma = math.sqrt(0.5 * (sr * sr + sb * sb))
         else:  # the detector's flag for a partly hidden ball (confidence 0.45)
             sigma = d * cal.ball_occluded_rel_sigma
-        var = var_pose * self._sigma_scale(obs) ** 2 + self.params.pose_time_sigma**2 * (
+        p = self.params
+        pose = var_pose * (p.pose_sigma_scale * self._sigma_scale(obs)) ** 2
+        sigma = math.sqrt(sigma * sigma + p.pose_white_share * pose)
+        var = (1.0 - p.pose_white_share) * pose + p.pose_time_sigma**2 * (
             vx * vx + vy * vy + d * d * w * w
         )
         return max(sigma, 1e-4), var

@@ -50,18 +50,29 @@ class OffsetBallFilter:
         tau: correlation time of a robot's pose error (s).
         lag_sigma: prior sigma (s) of the pose time-stamp error ``lam``.
         lag_drift: its random walk (s^2 per s).
+        vel_significance: :meth:`position_at` moves the ball on by its velocity times
+            ``|v|^2 / (|v|^2 + vel_significance sigma_v^2)`` (``sigma_v``: the filter's
+            velocity sigma per axis): a velocity the filter cannot tell from zero (a resting
+            ball's estimate is noise) is not extrapolated, a clear one fully. 0: always fully.
     """
 
     def __init__(
-        self, params: CvParams, tau: float = 0.5, lag_sigma: float = 0.0, lag_drift: float = 1e-7
+        self,
+        params: CvParams,
+        tau: float = 0.5,
+        lag_sigma: float = 0.0,
+        lag_drift: float = 1e-7,
+        vel_significance: float = 0.0,
     ) -> None:
-        if not (tau > 0 and lag_sigma >= 0 and lag_drift >= 0):
+        if not (tau > 0 and lag_sigma >= 0 and lag_drift >= 0 and vel_significance >= 0):
             raise TrackerError(
                 f"OffsetBallFilter: tau = {tau!r} must be positive (s), lag_sigma = "
-                f"{lag_sigma!r} and lag_drift = {lag_drift!r} not negative"
+                f"{lag_sigma!r}, lag_drift = {lag_drift!r} and vel_significance = "
+                f"{vel_significance!r} not negative"
             )
         self.params = params
         self.tau = tau
+        self.vel_significance = vel_significance
         self.lag_drift = lag_drift if lag_sigma > 0 else 0.0
         self.t: float | None = None
         self.t_update = -math.inf
@@ -108,9 +119,15 @@ class OffsetBallFilter:
         return t - self.t_update
 
     def position_at(self, t: float) -> tuple[float, float]:
-        """Predicted ball position (m) at ``t`` (s) without changing the filter."""
+        """Predicted ball position (m) at ``t`` (s) without changing the filter; the velocity
+        shrunk by its significance (``vel_significance``)."""
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
-        return float(self.x[0] + dt * self.x[2]), float(self.x[1] + dt * self.x[3])
+        vx, vy = float(self.x[2]), float(self.x[3])
+        if self.vel_significance > 0:
+            v2 = vx * vx + vy * vy
+            noise = self.vel_significance * 0.5 * float(self.P[2, 2] + self.P[3, 3])
+            dt *= v2 / (v2 + noise) if v2 + noise > 0 else 1.0
+        return float(self.x[0] + dt * vx), float(self.x[1] + dt * vy)
 
     # ------------------------------------------------------------ verbs
     def predict(self, t: float) -> None:
@@ -226,16 +243,6 @@ class OffsetBallFilter:
         pos, pos_sigma, vel, vel_sigma = found
         self._reset(t, pos, pos_sigma, vel, vel_sigma)
         return True
-        _, x2, y2, s2 = self._outliers[-1]
-        for t1, x1, y1, s1 in reversed(self._outliers[:-1]):
-            dt = t - t1
-            if dt <= 1e-6:
-                continue
-            vx, vy = (x2 - x1) / dt, (y2 - y1) / dt
-            if math.hypot(vx, vy) <= self.params.speed_max + 3 * math.hypot(s1, s2) / dt:
-                self._reset(t, (x2, y2), s2, (vx, vy), min(math.hypot(s1, s2) / dt, 5.0))
-                return True
-        return False
 
 
 _LAM = 4  # row of the pose time-stamp error
