@@ -11,10 +11,12 @@ cycle by :meth:`StationFusion.step`:
    has its sightings' sigma grown by ``1 / sqrt(pose_confidence)``.
 3. ``_fuse_ball``: all admissible ball sightings, in time order, into one constant-velocity
    Kalman filter with a 3-sigma gate and a speed limit (the filter is the low-pass) that also
-   tracks each robot's pose error carried into its sightings and the robots' pose
-   time-stamp error (:class:`OffsetBallFilter`): white vision noise from the robots' measured
-   camera noise, the offset's variance from the reported pose covariance plus the robot's
-   motion over what remains of the time-stamp error (``_sighting_noise``).
+   tracks each robot's pose error carried into its sightings (:class:`OffsetBallFilter`;
+   optionally the robots' pose time-stamp error): white noise from the robots' measured
+   camera noise plus the white share of the pose error, the offset's variance the rest of
+   the reported pose covariance scaled to the localizer's real error (``_sighting_noise``).
+   The model's ball is the filter's prediction to the cycle, its velocity shrunk by its
+   significance (a resting ball's velocity estimate is noise).
 4. ``_track_obstacles``: each robot's obstacle sightings, in one assignment (Hungarian)
    against the other teammates' reported poses and the opponent tracks: those taken by a
    teammate are dropped, the rest update tracks or start new ones (robot by robot, so

@@ -17,6 +17,7 @@ behind where it is (in matches the localizer's pose lags the truth by 4 ms: 0.4 
 common to teammates driving the same way, so averaging cannot remove it). The sighting
 model is ``z = p - lam u_j + b_j + w``; ``lam`` is learnt from robots moving differently that
 see the same ball (online time-offset calibration), and is 0 for a robot standing still.
+Since the localizer's lag was removed (0.22 ms) the station leaves it off (``lag_sigma`` 0).
 
 State ``[px, py, vx, vy, lam, b_1x, b_1y, .., b_kx, b_ky]`` (m, m/s, s, m), FCS. With no robot
 moving and no pose variance this is :class:`~omnisoccer.worldmodel.kalman.BallTracker` (tested).
