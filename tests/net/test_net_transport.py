@@ -149,6 +149,33 @@ def test_udp_survives_30pct_loss_and_100ms_50ms_delay() -> None:
     assert set(out["robot_rejected"]) <= {"replay"}
 
 
+def test_udp_reads_the_whole_backlog_at_each_wake_up() -> None:
+    """A process that yields to its event loop once per tick (the simulator) must get every
+    datagram that arrived meanwhile, not one per tick: one per tick let the robots' commands
+    queue in the kernel for 2 s (wall) in `omnisoccer up`, and the robots spun out of control."""
+
+    async def run() -> list[list[int]]:
+        station = await UdpEndpoint.open(channel(0))
+        robot = channel(1)
+        frames = [robot.seal(hb(i, 0.0)) for i in range(300)]
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
+            for f in frames:  # all sent while the station's loop does not run
+                s.sendto(f, station.address)
+            got = []
+            for _ in range(5):  # five ticks: busy, then one yield to the event loop each
+                time.sleep(0.002)
+                await asyncio.sleep(0)
+                got.append([r.msg.seq for r in station.receive()])
+        station.close()
+        return got
+
+    got = asyncio.run(run())
+    first = got[0] + got[1]  # the first wake-up may come on the second yield
+    assert len(first) >= 250, [len(g) for g in got]  # loopback may drop a few
+    assert first == sorted(first) and not any(got[2:])
+
+
 def test_udp_random_datagrams_are_counted_and_harmless() -> None:
     async def run() -> tuple[int, dict, int]:
         station = await UdpEndpoint.open(channel(0))

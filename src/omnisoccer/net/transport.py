@@ -7,15 +7,16 @@ optional :class:`~omnisoccer.net.faults.FaultInjector` on the sending side.
 - :class:`InProcessNetwork` / :class:`InProcessEndpoint`: addresses are strings; delivery is in
   the network's clock (simulation time, s); nothing is delivered before its due time; ties keep
   send order, so a seeded run is deterministic.
-- :class:`UdpEndpoint`: an asyncio datagram endpoint bound to 127.0.0.1 unless told otherwise
-  (asyncio's default host would bind every interface). Received frames are opened as they
-  arrive and queued (bounded; the oldest is dropped and counted when full).
+- :class:`UdpEndpoint`: a UDP socket on the asyncio event loop, bound to 127.0.0.1 unless told
+  otherwise. Each time the socket is readable every datagram waiting in the kernel is read,
+  opened and queued (bounded; the oldest is dropped and counted when full).
 """
 
 from __future__ import annotations
 
 import asyncio
 import heapq
+import socket
 import time
 from collections.abc import Callable
 from typing import Any, Protocol
@@ -142,24 +143,45 @@ class InProcessEndpoint:
 
 
 # ----------------------------------------------------------------------------- UDP
-class UdpEndpoint(asyncio.DatagramProtocol):
-    """An asyncio UDP endpoint carrying sealed frames. Create it with :meth:`open`.
+#: Datagrams read per wake-up of the event loop at most: enough for every robot's backlog, small
+#: enough (~60 ms of opening frames) that a flood cannot stall the loop; the rest wakes it again.
+MAX_READ_BATCH = 1024
+
+
+class UdpEndpoint:
+    """A UDP endpoint on the asyncio event loop carrying sealed frames. Create it with
+    :meth:`open`.
+
+    Every time the socket is readable the endpoint reads all the datagrams the OS holds (up
+    to :data:`MAX_READ_BATCH`), not one as asyncio's datagram transports do: a process that
+    wakes up once per control tick (the simulator, a robot) must not let the kernel's buffer
+    grow into seconds of stale frames while it reads one per tick.
 
     Attributes:
         channel: seals and opens frames.
         dropped_queue_full: messages dropped because nobody drained the queue.
-        socket_errors: errors the OS reported (e.g. ICMP port unreachable on loopback).
+        socket_errors: errors the OS reported (e.g. ICMP port unreachable on loopback, a full
+            send buffer).
+        received_frames: datagrams read, valid or not.
     """
 
-    def __init__(self, channel: Channel, faults: FaultInjector | None, max_queue: int) -> None:
+    def __init__(
+        self,
+        sock: socket.socket,
+        channel: Channel,
+        faults: FaultInjector | None,
+        max_queue: int,
+        loop: asyncio.AbstractEventLoop,
+    ) -> None:
         self.channel = channel
         self.faults = faults
+        self._sock: socket.socket | None = sock
+        self._loop = loop
         self._queue: asyncio.Queue[Received] = asyncio.Queue(max_queue)
-        self._transport: asyncio.DatagramTransport | None = None
-        self._loop: asyncio.AbstractEventLoop | None = None
         self.dropped_queue_full = 0
         self.socket_errors = 0
         self.received_frames = 0
+        self._address = sock.getsockname()[:2]
 
     @classmethod
     async def open(
@@ -171,17 +193,33 @@ class UdpEndpoint(asyncio.DatagramProtocol):
     ) -> UdpEndpoint:
         """Bind a UDP endpoint (127.0.0.1, ephemeral port by default)."""
         loop = asyncio.get_running_loop()
-        _, proto = await loop.create_datagram_endpoint(
-            lambda: cls(channel, faults, max_queue), local_addr=local
-        )
-        return proto
+        family, _, _, _, addr = socket.getaddrinfo(*local, type=socket.SOCK_DGRAM)[0]
+        sock = socket.socket(family, socket.SOCK_DGRAM)
+        try:
+            sock.setblocking(False)
+            sock.bind(addr)
+        except OSError:
+            sock.close()
+            raise
+        ep = cls(sock, channel, faults, max_queue, loop)
+        loop.add_reader(sock.fileno(), ep._read_ready)
+        return ep
 
-    # asyncio callbacks
-    def connection_made(self, transport: asyncio.BaseTransport) -> None:
-        self._transport = transport  # type: ignore[assignment]
-        self._loop = asyncio.get_running_loop()
+    def _read_ready(self) -> None:
+        sock = self._sock
+        for _ in range(MAX_READ_BATCH):
+            if sock is None:
+                return
+            try:
+                data, addr = sock.recvfrom(65_536)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                self.socket_errors += 1
+                return
+            self._deliver(data, addr)
 
-    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
+    def _deliver(self, data: bytes, addr: tuple[str, int]) -> None:
         self.received_frames += 1
         r = self.channel.open(data, addr)
         if r is None:
@@ -191,16 +229,13 @@ class UdpEndpoint(asyncio.DatagramProtocol):
             self.dropped_queue_full += 1
         self._queue.put_nowait(r)
 
-    def error_received(self, exc: Exception) -> None:
-        self.socket_errors += 1
-
     # public API
     @property
     def address(self) -> tuple[str, int]:
         """The bound (host, port)."""
-        if self._transport is None:
+        if self._sock is None:
             raise TransportError("UDP endpoint is not open")
-        return self._transport.get_extra_info("sockname")[:2]
+        return self._address
 
     def send(self, msg: Any, to: tuple[str, int]) -> None:
         """Seal ``msg`` and send it to ``(host, port)``."""
@@ -208,22 +243,24 @@ class UdpEndpoint(asyncio.DatagramProtocol):
 
     def send_frame(self, frame: bytes, to: tuple[str, int]) -> None:
         """Send raw bytes, through the fault plan if there is one."""
-        tr = self._transport
-        if tr is None or tr.is_closing():
+        if self._sock is None:
             raise TransportError("UDP endpoint is closed")
         if self.faults is None:
-            tr.sendto(frame, to)
+            self._sendto(frame, to)
             return
         for delay in self.faults.plan():
             if delay <= 0.0:
-                tr.sendto(frame, to)
+                self._sendto(frame, to)
             else:
-                self._loop.call_later(delay, self._late_send, frame, to)  # type: ignore[union-attr]
+                self._loop.call_later(delay, self._sendto, frame, to)
 
-    def _late_send(self, frame: bytes, to: tuple[str, int]) -> None:
-        tr = self._transport
-        if tr is not None and not tr.is_closing():
-            tr.sendto(frame, to)
+    def _sendto(self, frame: bytes, to: tuple[str, int]) -> None:
+        if self._sock is None:  # closed while a delayed send was pending
+            return
+        try:
+            self._sock.sendto(frame, to)
+        except (BlockingIOError, InterruptedError, OSError):
+            self.socket_errors += 1  # UDP: a datagram the OS cannot take now is lost
 
     def receive(self) -> list[Received]:
         """Every message queued so far (non-blocking)."""
@@ -241,5 +278,8 @@ class UdpEndpoint(asyncio.DatagramProtocol):
 
     def close(self) -> None:
         """Close the socket (delayed sends still pending are dropped)."""
-        if self._transport is not None:
-            self._transport.close()
+        sock, self._sock = self._sock, None
+        if sock is not None:
+            if not self._loop.is_closed():
+                self._loop.remove_reader(sock.fileno())
+            sock.close()

@@ -165,8 +165,8 @@ class RobotService:
         self.team_key, self.hal_key = team_key, hal_key
         self.events = events
         self.agent = build_agent(settings)
-        self.counts = {"frames": 0, "detections": 0, "observations": 0, "plans": 0,
-                       "commands": 0, "to_local": 0, "to_fused": 0, "bad_world": 0}  # fmt: skip
+        self.counts = {"frames": 0, "detections": 0, "observations": 0, "plans": 0, "commands": 0,
+                       "kicks": 0, "to_local": 0, "to_fused": 0, "bad_world": 0}  # fmt: skip
         self._source = ""
         self._hb = 0
 
@@ -218,8 +218,10 @@ class RobotService:
                 self._source = source
                 self.events.emit("source", t=round(t, 3), source=source)
         if frames:
-            hal.send(a.control())
+            cmd = a.control()
+            hal.send(cmd)
             c["commands"] += 1
+            c["kicks"] += cmd.kick >= 0
         return bool(frames)
 
     _next_plan = -float("inf")
