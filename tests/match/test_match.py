@@ -74,3 +74,24 @@ def test_twenty_ten_minute_matches_three_heads_against_one_head():
     assert goals["omni3"] > 0 and goals["omni3-onehead"] > 0  # both sides score
     assert np.mean(diff) > 0  # the three-head team wins on average
     assert np.mean(rpm["omni3"]) < np.mean(rpm["omni3-onehead"])
+
+
+def test_the_station_is_also_scored_on_its_best_robots_own_cycles():
+    """``ratio_paired`` compares the fused ball with the best robot's over only the cycles that
+    robot had a ball (both estimators on the same cycles); ``ratio`` keeps every cycle the
+    station held the ball, hard ones included."""
+    from omnisoccer.match.stats import MatchStats
+
+    s = MatchStats(4, np.array([0, 0, 1, 1]), ["omni3"] * 4)
+    for k in range(40):  # cycles on which robot 0 also has a ball: the station is 1 cm off
+        s.ball_fused_err[0].append(0.01)
+        s.ball_single_err[0].append(0.02)  # robot 0: 2 cm
+        s.ball_fused_paired_err[0].append(0.01)
+        if k % 2:
+            s.ball_single_err[1].append(0.05)  # robot 1: 5 cm, on half of them
+            s.ball_fused_paired_err[1].append(0.01)
+    s.ball_fused_err[0] += [0.06] * 60  # harder cycles no robot had the ball on
+    team = s.summary((0, 0))["ball_error_m"]["per_team"][0]
+    assert team["best_single"] == 0.02
+    assert team["fused"] == 0.06 and team["ratio"] == 3.0
+    assert team["fused_paired"] == 0.01 and team["ratio_paired"] == 0.5

@@ -32,16 +32,23 @@ def summarise(results: list[dict]) -> dict:
         for r in results
         if r["opponents_right_fraction_when_seen"] is not None
     ]
-    # Each station against the best robot of its own team, on the same cycles.
-    paired = [p["ratio"] for r in results for p in r["ball_error_m"]["per_team"] if p["ratio"]]
+    # Each station against the best robot of its own team: over all the station's cycles, and
+    # over only the cycles that robot had a ball of its own (the same cycles: paired).
+    teams = [p for r in results for p in r["ball_error_m"]["per_team"]]
+    per_team = [p["ratio"] for p in teams if p["ratio"]]
+    paired = [p["ratio_paired"] for p in teams if p.get("ratio_paired")]
     return {
         "ball_error_m": {
             "fused_median": round(float(np.median(fused)), 4),
             "best_single_median": round(float(np.median(best)), 4),
             "single_robot_medians": [round(v, 4) for v in singles],
             "ratio_fused_to_best_single": round(float(np.median(fused) / np.median(best)), 3),
-            "ratio_per_team": [round(v, 3) for v in paired],
-            "ratio_per_team_median": round(float(np.median(paired)), 3) if paired else None,
+            "ratio_per_team": [round(v, 3) for v in per_team],
+            "ratio_per_team_median": round(float(np.median(per_team)), 3) if per_team else None,
+            "ratio_per_team_paired": [round(v, 3) for v in paired],
+            "ratio_per_team_paired_median": (
+                round(float(np.median(paired)), 3) if paired else None
+            ),
         },
         "opponent_error_m": {
             "fused_median": round(float(np.median(opp_f)), 4) if opp_f else None,

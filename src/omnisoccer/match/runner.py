@@ -199,12 +199,14 @@ class Match:
                 # would believe now (its own filter): the pairs the fusion is scored on.
                 bx, by = truth.ball_pos[:2].tolist()
                 fx, fy = world.ball_pos_fcs.tolist()
-                self.stats.ball_fused_err[team].append(math.hypot(fx - bx, fy - by))
+                fused_err = math.hypot(fx - bx, fy - by)
+                self.stats.ball_fused_err[team].append(fused_err)
                 for i, agent in enumerate(self.agents):
                     own = agent.local.own_ball(t) if agent.team == team else None
                     if own is not None:
                         ox, oy = np.asarray(own, float)[:2].tolist()
                         self.stats.ball_single_err[i].append(math.hypot(ox - bx, oy - by))
+                        self.stats.ball_fused_paired_err[i].append(fused_err)
             opp = [o.pos_fcs for o in world.opponents if o.confidence > 0.3]
             true_opp = truth.robot_poses[self.sim.team_of != team, :2]
             self.stats.opponents_right.append(len(opp) == len(true_opp))

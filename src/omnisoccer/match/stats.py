@@ -12,7 +12,9 @@ Ball error: at every station cycle where a team's fused model holds the ball (co
 the fused ball against truth, and on the same cycle each of that team's robots' own ball filter
 (its own sightings only, predicted to the same time) against truth. ``fused`` pools both teams,
 ``best_single`` is the best robot's median; ``per_team`` compares each station with the best
-robot of its own team (a station fuses only its team's robots) and gives the ratio.
+robot of its own team (a station fuses only its team's robots) and gives the ratio, over all
+the station's cycles (``ratio``) and over only the cycles that robot had a ball of its own
+(``ratio_paired``: both estimators on the same cycles).
 Opponent error: each fused opponent, and each opponent a robot sees itself, against the nearest
 true opponent. Opponents right: the share of station cycles whose fused model (confidence > 0.3)
 holds as many opponents as there are; ``..._when_seen`` only over the cycles in which at least
@@ -46,6 +48,7 @@ class MatchStats:
     loc_err_placed: list[float] = field(default_factory=list)
     ball_fused_err: list[list[float]] = field(default_factory=lambda: [[], []])  # per team
     ball_single_err: list[list[float]] = field(init=False)
+    ball_fused_paired_err: list[list[float]] = field(init=False)  # per robot: its cycles
     opponents_right: list[bool] = field(default_factory=list)
     opponents_right_seen: list[bool] = field(default_factory=list)  # several robots see all
     opp_fused_err: list[float] = field(default_factory=list)
@@ -57,6 +60,7 @@ class MatchStats:
         self.rotation_rad = np.zeros(self.n_robots)
         self.loc_err = [[] for _ in range(self.n_robots)]
         self.ball_single_err = [[] for _ in range(self.n_robots)]
+        self.ball_fused_paired_err = [[] for _ in range(self.n_robots)]
         self.opp_single_err = [[] for _ in range(self.n_robots)]
 
     def on_tick(
@@ -135,11 +139,22 @@ class MatchStats:
         }
 
     def _ball_team(self, team: int, singles: list[float | None]) -> dict:
-        """One team's fused ball error against its own best robot, over the same cycles."""
+        """One team's fused ball error against its own best robot: ``ratio`` over every cycle
+        the station holds the ball, ``ratio_paired`` over only the cycles on which that robot
+        had a ball of its own (the same cycles for both: the fair comparison of two
+        estimators; the station also holds the ball on harder cycles where robots have none)."""
         fused = _median(self.ball_fused_err[team], 1)
-        best = _min([s for s, t in zip(singles, self.team_of, strict=True) if t == team])
-        ratio = round(fused / best, 3) if fused is not None and best else None
-        return {"fused": fused, "best_single": best, "ratio": ratio}
+        mine = [i for i, t in enumerate(self.team_of) if t == team and singles[i] is not None]
+        best_i = min(mine, key=lambda i: singles[i]) if mine else None
+        best = None if best_i is None else singles[best_i]
+        paired = None if best_i is None else _median(self.ball_fused_paired_err[best_i], 1)
+        return {
+            "fused": fused,
+            "best_single": best,
+            "ratio": round(fused / best, 3) if fused is not None and best else None,
+            "fused_paired": paired,
+            "ratio_paired": round(paired / best, 3) if paired is not None and best else None,
+        }
 
 
 def _median(values: list[float], least: int = 10) -> float | None:
