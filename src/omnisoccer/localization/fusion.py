@@ -418,7 +418,9 @@ class PoseEkf:
                         f"vision fix: need z (3,), R (3, 3), got {z.shape}, {r.shape}"
                     )
                 z, r = self._moved_to_row(z, r, t_z, k)
-                finite, d2, x_new, p_new = _correct(x, p, z, r, gate_chi2)
+                finite, d2, x_new, p_new = _correct(
+                    np.array(x, float), np.array(p, float), z, r, gate_chi2
+                )
                 if not finite:
                     raise LocalizationInputError(f"vision fix at t={t_z}: NaN or inf in z or R")
             except LocalizationInputError as err:
@@ -436,7 +438,12 @@ class PoseEkf:
             changed = True
             out.append(UpdateResult(True, d2, "", lag))
         if changed:
-            self.x, self.P = _replay(self._hs, self._hv, self._hm, k, self._hi, x, p, self._consts)
+            # Fresh arrays and plain ints: any other argument type (a read-only or strided array,
+            # a NumPy integer) would make numba compile the kernel again, in every robot process
+            # at its first fixes in play.
+            x, p = np.array(x, float), np.array(p, float)
+            self.x, self.P = _replay(self._hs, self._hv, self._hm, int(k), int(self._hi), x, p,
+                                     self._consts)  # fmt: skip
         return out
 
     def _moved_to_row(

@@ -208,8 +208,9 @@ def triangulate(
     Returns:
         The fix with its covariance.
     """
-    b = np.asarray(bearings, dtype=float)
-    pr = _NO_PRIOR if prior is None else np.asarray(prior, dtype=float)
+    # Copies: a read-only array (a decoded message's) would make numba compile the kernels again.
+    b = np.array(bearings, dtype=float)
+    pr = _NO_PRIOR if prior is None else np.array(prior, dtype=float)
     pose, inv_jtj, res, ambiguous = _triangulate(b, _goals_of(field)[0], pr, prior is not None)
     # Gauss-Newton covariance: sigma_b^2 (J^T J)^-1, large where the geometry is ill-conditioned.
     cov = sigma_bearing**2 * inv_jtj + _COV_FLOOR

@@ -302,7 +302,9 @@ class PoseController:
             The wheel voltages and the commands behind them.
         """
         r = self.n_robots
-        arrays = [np.asarray(a, dtype=np.float64).reshape(r, 3) for a in (pose, twist_fcs, target)]
+        # Copies: a read-only argument (a decoded message's array) would make numba compile
+        # the kernel a second time, at a robot's first frames in play.
+        arrays = [np.array(a, dtype=np.float64).reshape(r, 3) for a in (pose, twist_fcs, target)]
         ff = (
             self._zero_ff
             if target_twist_fcs is None

@@ -34,7 +34,7 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.seeding import make_rng, spawn_rngs
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.network import NetworkHal
-from omnisoccer.net.channel import team_channel
+from omnisoccer.net.channel import hal_codec, team_channel, team_codec
 from omnisoccer.net.links import RobotLink
 from omnisoccer.net.messages import Assignment, GameState, Heartbeat, WorldModel
 from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
@@ -134,13 +134,22 @@ def warm_up(s: RobotSettings) -> int:
         obstacles=(ObstacleDetection(-0.5, 3.0, 0.5, team="cyan"),),
         line_points_rcs=np.c_[2.0 * np.cos(ang), 2.0 * np.sin(ang)],
     )
+    # Everything goes through the codecs, as in play: decoded arrays are read-only, and numba
+    # compiles a kernel again for read-only arguments. Warmed on locally built messages only,
+    # every robot compiled those variants at its first real frames, all at once, and the
+    # simulator timed every one of them out right after kick-off on a fresh install.
+    hal, team = hal_codec(), team_codec()
     plans = 0
     drive, free, ready = np.zeros(n, np.int64), np.zeros(n_free, np.int64), np.ones(n_kick, bool)
-    for k in range(1, 9):
+    for k in range(1, 13):
         t = 0.005 * k
-        agent.on_sensor_frame(SensorFrame(t, s.robot, drive, free, ready, -1))
+        frame = SensorFrame(t, s.robot, drive, free, ready, -1)
+        agent.on_sensor_frame(hal.decode(hal.encode(frame)))
         if k == 4:
-            agent.on_detections(det)
+            agent.on_detections(hal.decode(hal.encode(det)))
+        if k == 8:
+            world = dataclasses.replace(agent.local.current(t), source="fused")
+            agent.on_world_model(team.decode(team.encode(world)))
         if k % 4 == 0:
             agent.plan(t)
             plans += 1

@@ -30,7 +30,7 @@ import numpy as np
 
 from omnisoccer.core.config import RobotConfig, load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.net.channel import team_channel
+from omnisoccer.net.channel import team_channel, team_codec
 from omnisoccer.net.links import STATION_ID, StationLink
 from omnisoccer.net.messages import (
     Assignment,
@@ -161,14 +161,16 @@ def warm_up_station(s: StationSettings) -> int:
     robots = team_robots(s.field, s.home, s.away, s.robots_per_team, s.team)
     st = RuntimeStation(s.team, field, robots, 1 if s.team == 0 else -1, s.teammate_timeout_s)
     first = min(robots)
+    codec = team_codec()  # decoded, as in play (read-only arrays: see robot_service.warm_up)
     n = 0
     for k in range(2):
         t = k / s.cycle_hz
-        st.on_observation(Observation(
+        obs = Observation(
             robot=first, team=s.team, t=t, pose_fcs=np.array([-3.0, 0.0, 0.0]),
             balls=(BallSighting(np.array([-1.0, 0.5]), 2.1, 0.1),),
             obstacles=(ObstacleSighting(np.array([0.0, 1.0]), 3.2, 0.2),),
-        ))  # fmt: skip
+        )  # fmt: skip
+        st.on_observation(codec.decode(codec.encode(obs)))
         n += len(st.cycle(t, GameState(t=t, command="START"))[1])
     return n
 

@@ -160,6 +160,9 @@ def plan_arrays(
     r = pose.shape[0]
     side = np.zeros(r) if escape is None else escape.side
     pr = params
+    # Read-only arrays (a decoded message's) would make numba compile the kernel again.
+    obstacle_radius = obstacle_radius if obstacle_radius.flags.writeable else obstacle_radius.copy()
+    robot_radius = robot_radius if robot_radius.flags.writeable else robot_radius.copy()
     target = np.empty((r, 3))
     twist = np.empty((r, 3))
     force = np.empty((r, 2))

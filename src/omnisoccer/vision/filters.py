@@ -53,7 +53,8 @@ def reject_outside_field(
         u, v = o.distance * math.cos(o.bearing), o.distance * math.sin(o.bearing)
         return abs(x + c * u - s * v) <= lx and abs(y + s * u + c * v) <= ly
 
-    lines = np.ascontiguousarray(np.reshape(detections.line_points_rcs, (-1, 2)), dtype=float)
+    # A copy: decoded detections are read-only, and numba compiles a second variant for those.
+    lines = np.array(np.reshape(detections.line_points_rcs, (-1, 2)), dtype=float)
     return Detections(
         t=detections.t,
         balls=tuple(o for o in detections.balls if inside(o)),
