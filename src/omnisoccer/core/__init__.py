@@ -8,6 +8,8 @@ Field
     FieldGeometry
 Seeding
     make_rng, spawn_rngs
+Kernel arguments (``core.kernel_args``)
+    kernel_array: one compiled variant per kernel, decoded (read-only) arrays included
 """
 
 from omnisoccer.core.config import (

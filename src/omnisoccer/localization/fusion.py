@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.core.kernel_args import kernel_array
 from omnisoccer.localization.validation import LocalizationInputError, all_finite, check_time
 
 
@@ -419,7 +420,7 @@ class PoseEkf:
                     )
                 z, r = self._moved_to_row(z, r, t_z, k)
                 finite, d2, x_new, p_new = _correct(
-                    np.array(x, float), np.array(p, float), z, r, gate_chi2
+                    kernel_array(x), kernel_array(p), z, r, gate_chi2
                 )
                 if not finite:
                     raise LocalizationInputError(f"vision fix at t={t_z}: NaN or inf in z or R")
@@ -438,10 +439,8 @@ class PoseEkf:
             changed = True
             out.append(UpdateResult(True, d2, "", lag))
         if changed:
-            # Fresh arrays and plain ints: any other argument type (a read-only or strided array,
-            # a NumPy integer) would make numba compile the kernel again, in every robot process
-            # at its first fixes in play.
-            x, p = np.array(x, float), np.array(p, float)
+            # Plain ints and kernel arrays: one compiled variant (see core.kernel_args).
+            x, p = kernel_array(x), kernel_array(p)
             self.x, self.P = _replay(self._hs, self._hv, self._hm, int(k), int(self._hi), x, p,
                                      self._consts)  # fmt: skip
         return out

@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.config import FieldConfig
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.kernel_args import kernel_array
 from omnisoccer.localization.validation import all_finite, check_points
 
 
@@ -378,12 +379,6 @@ def match_lines(
     return match_checked(q, _weights(q, weights), initial_pose, dmap, params, iterations)
 
 
-def _writable(a: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``a``, copied if read-only (a decoded message's points): numba compiles a kernel again
-    for read-only arguments, which a robot would otherwise do at its first frames in play."""
-    return a if a.flags.writeable else a.copy()
-
-
 def match_checked(
     q: NDArray[np.float64],
     w: NDArray[np.float64],
@@ -400,7 +395,7 @@ def match_checked(
     )
     steps, max_steps, scale, k = _kernel_constants(params)
     pose, cov, error, inliers, n = _fit(
-        dmap.grid, dmap.x0, dmap.y0, 1.0 / dmap.resolution, _writable(q), w, params.max_points,
+        dmap.grid, dmap.x0, dmap.y0, 1.0 / dmap.resolution, kernel_array(q), w, params.max_points,
         np.asarray(initial_pose, dtype=float), params.c, steps, max_steps, n_it, _HESSIAN_STEPS,
         k, scale,
     )  # fmt: skip

@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.core.kernel_args import kernel_array
 from omnisoccer.localization.triangulation import goal_posts_seen
 from omnisoccer.vision.detections import Detections, GoalDetection
 
@@ -37,7 +38,7 @@ def line_point_sigma(distance_m: ArrayLike) -> NDArray[np.float64]:
 def line_point_weights(points_rcs: ArrayLike) -> NDArray[np.float64]:
     """Matching weights (k,) for line points (k, 2) (m, RCS): ``sigma(0.5 m) / sigma(d)``,
     at most 1, with ``d`` the point's distance."""
-    p = np.array(points_rcs, dtype=float)  # a copy: one compiled variant (see control.py)
+    p = kernel_array(points_rcs)
     if p.ndim != 2 or p.shape[1] != 2:
         raise ValueError(f"line points must have shape (k, 2), got {p.shape}")
     return _weights(p, _SIGMA_REF)

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.kernel_args import kernel_array
 from omnisoccer.localization.validation import all_finite
 from omnisoccer.vision.detections import GoalDetection
 
@@ -208,9 +209,8 @@ def triangulate(
     Returns:
         The fix with its covariance.
     """
-    # Copies: a read-only array (a decoded message's) would make numba compile the kernels again.
-    b = np.array(bearings, dtype=float)
-    pr = _NO_PRIOR if prior is None else np.array(prior, dtype=float)
+    b = kernel_array(bearings)
+    pr = _NO_PRIOR if prior is None else kernel_array(prior)
     pose, inv_jtj, res, ambiguous = _triangulate(b, _goals_of(field)[0], pr, prior is not None)
     # Gauss-Newton covariance: sigma_b^2 (J^T J)^-1, large where the geometry is ill-conditioned.
     cov = sigma_bearing**2 * inv_jtj + _COV_FLOOR

@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.config import RobotConfig
+from omnisoccer.core.kernel_args import kernel_array
 from omnisoccer.robot.dynamics import BodyModel, state_space
 
 # Beyond this distance (m) a differential robot faces its path rather than the target heading.
@@ -302,9 +303,7 @@ class PoseController:
             The wheel voltages and the commands behind them.
         """
         r = self.n_robots
-        # Copies: a read-only argument (a decoded message's array) would make numba compile
-        # the kernel a second time, at a robot's first frames in play.
-        arrays = [np.array(a, dtype=np.float64).reshape(r, 3) for a in (pose, twist_fcs, target)]
+        arrays = [kernel_array(np.reshape(a, (r, 3))) for a in (pose, twist_fcs, target)]
         ff = (
             self._zero_ff
             if target_twist_fcs is None

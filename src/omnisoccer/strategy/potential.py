@@ -34,6 +34,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from omnisoccer.core.kernel_args import kernel_array
+
 
 @dataclass(frozen=True)
 class FieldParams:
@@ -160,9 +162,6 @@ def plan_arrays(
     r = pose.shape[0]
     side = np.zeros(r) if escape is None else escape.side
     pr = params
-    # Read-only arrays (a decoded message's) would make numba compile the kernel again.
-    obstacle_radius = obstacle_radius if obstacle_radius.flags.writeable else obstacle_radius.copy()
-    robot_radius = robot_radius if robot_radius.flags.writeable else robot_radius.copy()
     target = np.empty((r, 3))
     twist = np.empty((r, 3))
     force = np.empty((r, 2))
@@ -172,8 +171,8 @@ def plan_arrays(
         goal_vel,
         obstacles,
         obstacle_vel,
-        obstacle_radius,
-        robot_radius,
+        kernel_array(obstacle_radius),
+        kernel_array(robot_radius),
         ignore,
         half_size[0],
         half_size[1],

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.kernel_args import kernel_array
 from omnisoccer.vision.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.vision.kernels import points_in_field_rcs
 
@@ -53,8 +54,7 @@ def reject_outside_field(
         u, v = o.distance * math.cos(o.bearing), o.distance * math.sin(o.bearing)
         return abs(x + c * u - s * v) <= lx and abs(y + s * u + c * v) <= ly
 
-    # A copy: decoded detections are read-only, and numba compiles a second variant for those.
-    lines = np.array(np.reshape(detections.line_points_rcs, (-1, 2)), dtype=float)
+    lines = kernel_array(np.reshape(detections.line_points_rcs, (-1, 2)))
     return Detections(
         t=detections.t,
         balls=tuple(o for o in detections.balls if inside(o)),
