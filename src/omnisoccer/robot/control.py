@@ -44,7 +44,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.config import RobotConfig
-from omnisoccer.core.kernel_args import kernel_array
 from omnisoccer.robot.dynamics import BodyModel, state_space
 
 # Beyond this distance (m) a differential robot faces its path rather than the target heading.
@@ -144,39 +143,27 @@ def _wrap(a):
 
 
 @numba.njit(cache=True)
-def _control_kernel(
-    pose,
-    vel,
-    target,
-    ff,
-    g,
-    vpt,
-    integ_xy,
-    integ_h,
-    cmd_xy,
-    cmd_w,
-    out_v,
-    out_cmd_xy,
-    out_cmd_w,
-    out_scale,
-):
+def _control_kernel(inp, g, vpt, integ_xy, integ_h, cmd_xy, cmd_w, out):
+    """Steps 1-5 for each robot r: ``inp[r]`` = (pose, measured twist, target, feed-forward
+    twist), 3 each; ``out[r]`` = (the n wheel voltages, command x, y, omega, scale k)."""
     dt = g[_DT]
     n = vpt.shape[0]
     up = np.empty(n)
     uh = np.empty(n)
-    for r in range(pose.shape[0]):
-        th = pose[r, 2]
+    for r in range(inp.shape[0]):
+        pose, vel, target, ff = inp[r, 0:3], inp[r, 3:6], inp[r, 6:9], inp[r, 9:12]
+        th = pose[2]
         # 1. position PID, field frame: reference velocity, limited, braked, slewed
-        ex, ey = target[r, 0] - pose[r, 0], target[r, 1] - pose[r, 1]
+        ex, ey = target[0] - pose[0], target[1] - pose[1]
         dist = np.hypot(ex, ey)
-        rx = ff[r, 0] + g[_KP] * ex + g[_KI] * integ_xy[r, 0]
-        ry = ff[r, 1] + g[_KP] * ey + g[_KI] * integ_xy[r, 1]
-        lim = min(g[_SPEED], np.sqrt(2.0 * g[_ACC] * dist) + np.hypot(ff[r, 0], ff[r, 1]))
+        rx = ff[0] + g[_KP] * ex + g[_KI] * integ_xy[r, 0]
+        ry = ff[1] + g[_KP] * ey + g[_KI] * integ_xy[r, 1]
+        lim = min(g[_SPEED], np.sqrt(2.0 * g[_ACC] * dist) + np.hypot(ff[0], ff[1]))
         lx, ly = _limit(rx, ry, lim)
         dx, dy = _limit(lx - cmd_xy[r, 0], ly - cmd_xy[r, 1], g[_ACC] * dt)
         vx, vy = cmd_xy[r, 0] + dx, cmd_xy[r, 1] + dy
         limited_xy = np.hypot(vx - rx, vy - ry) > 1e-6
-        target_heading = target[r, 2]
+        target_heading = target[2]
         if g[_HOLO] < 0.5 and dist > UNICYCLE_FACE_PATH_M:
             # Differential drive: face the path (or its reverse, whichever is nearer) ...
             path = np.arctan2(ry, rx)
@@ -190,15 +177,15 @@ def _control_kernel(
             vx, vy = along * c0, along * s0
         # 2. heading PID
         eh = _wrap(target_heading - th)
-        wraw = ff[r, 2] + g[_HKP] * eh + g[_HKI] * integ_h[r]
-        wlim = min(g[_WMAX], np.sqrt(2.0 * g[_WACC] * abs(eh))) + abs(ff[r, 2])
+        wraw = ff[2] + g[_HKP] * eh + g[_HKI] * integ_h[r]
+        wlim = min(g[_WMAX], np.sqrt(2.0 * g[_WACC] * abs(eh))) + abs(ff[2])
         w = min(max(wraw, -wlim), wlim)
         w = cmd_w[r] + min(max(w - cmd_w[r], -g[_WACC] * dt), g[_WACC] * dt)
         limited_h = abs(w - wraw) > 1e-6
         # lag feed-forward and derivative on the measurement
-        cx = vx + g[_TAU_XY] * (vx - cmd_xy[r, 0]) / dt + g[_KD] * (vx - vel[r, 0])
-        cy = vy + g[_TAU_XY] * (vy - cmd_xy[r, 1]) / dt + g[_KD] * (vy - vel[r, 1])
-        cw = w + g[_TAU_W] * (w - cmd_w[r]) / dt + g[_HKD] * (w - vel[r, 2])
+        cx = vx + g[_TAU_XY] * (vx - cmd_xy[r, 0]) / dt + g[_KD] * (vx - vel[0])
+        cy = vy + g[_TAU_XY] * (vy - cmd_xy[r, 1]) / dt + g[_KD] * (vy - vel[1])
+        cw = w + g[_TAU_W] * (w - cmd_w[r]) / dt + g[_HKD] * (w - vel[2])
         # 3. to voltages in the robot frame
         c, s = np.cos(th), np.sin(th)
         bx, by = c * cx + s * cy, -s * cx + c * cy
@@ -206,7 +193,7 @@ def _control_kernel(
             up[i] = vpt[i, 0] * bx + vpt[i, 1] * by
             uh[i] = vpt[i, 2] * cw
         # 4. scaling
-        k = _scale_row(up, uh, g[_VOLT], g[_SHARE], out_v[r])
+        k = _scale_row(up, uh, g[_VOLT], g[_SHARE], out[r, :n])
         saturated = k < 1.0 - 1e-9
         # 5. anti-windup
         if not (saturated or limited_xy) and dist < g[_IZONE]:
@@ -215,7 +202,7 @@ def _control_kernel(
         if not (saturated or limited_h) and abs(eh) < g[_HIZONE]:
             integ_h[r] = min(max(integ_h[r] + eh * dt, -g[_HIMAX]), g[_HIMAX])
         cmd_xy[r, 0], cmd_xy[r, 1], cmd_w[r] = vx, vy, w
-        out_cmd_xy[r, 0], out_cmd_xy[r, 1], out_cmd_w[r], out_scale[r] = vx, vy, w, k
+        out[r, n], out[r, n + 1], out[r, n + 2], out[r, n + 3] = vx, vy, w, k
 
 
 @dataclass
@@ -243,6 +230,11 @@ class ControlOutput:
     command_xy: NDArray[np.float64]
     command_omega: NDArray[np.float64]
     scale: NDArray[np.float64]
+
+
+def _rows(a: ArrayLike, r: int) -> NDArray[np.float64]:
+    """``a`` as (r, 3) floats (a view where it can be; any 3 r numbers, as ``np.reshape``)."""
+    return np.asarray(a, dtype=float).reshape(r, 3)
 
 
 class PoseController:
@@ -274,7 +266,8 @@ class PoseController:
         ])  # fmt: skip
         # Voltage per unit twist: U = (b/a) W twist_rcs.
         self._volt_per_twist = (self.motor.b / self.motor.a) * self.wheels.jacobian
-        self._zero_ff = np.zeros((n_robots, 3))
+        # The kernel's input rows (pose, twist, target, feed-forward), refilled every step.
+        self._inputs = np.zeros((n_robots, 12))
 
     def reset(self, mask: ArrayLike | None = None) -> None:
         """Clear the integrators and slew memory (of the robots in ``mask``, default all)."""
@@ -302,17 +295,15 @@ class PoseController:
         Returns:
             The wheel voltages and the commands behind them.
         """
-        r = self.n_robots
-        arrays = [kernel_array(np.reshape(a, (r, 3))) for a in (pose, twist_fcs, target)]
-        ff = (
-            self._zero_ff
-            if target_twist_fcs is None
-            else np.asarray(target_twist_fcs, float).reshape(r, 3)
-        )
+        r, n, inp = self.n_robots, self.wheels.n, self._inputs
+        # One packed input for the kernel: a call per robot per tick, and each array argument
+        # costs the compiled call a type check.
+        inp[:, 0:3] = _rows(pose, r)
+        inp[:, 3:6] = _rows(twist_fcs, r)
+        inp[:, 6:9] = _rows(target, r)
+        inp[:, 9:12] = 0.0 if target_twist_fcs is None else _rows(target_twist_fcs, r)
         st = self.state
-        volts = np.empty((r, self.wheels.n))
-        cmd_xy, cmd_w, scale = np.empty((r, 2)), np.empty(r), np.empty(r)
-        _control_kernel(*arrays, ff, self._gains, self._volt_per_twist, st.integral_xy,
-                        st.integral_heading, st.command_xy, st.command_omega,
-                        volts, cmd_xy, cmd_w, scale)  # fmt: skip
-        return ControlOutput(volts, cmd_xy, cmd_w, scale)
+        out = np.empty((r, n + 4))
+        _control_kernel(inp, self._gains, self._volt_per_twist, st.integral_xy,
+                        st.integral_heading, st.command_xy, st.command_omega, out)  # fmt: skip
+        return ControlOutput(out[:, :n], out[:, n : n + 2], out[:, n + 2], out[:, n + 3])

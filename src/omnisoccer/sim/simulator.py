@@ -91,6 +91,9 @@ class Simulator:
         bj = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, "ball_free")
         self._ball_q = int(self.model.jnt_qposadr[bj])
         self._ball_d = int(self.model.jnt_dofadr[bj])
+        # qpos / qvel indices (N, 3) of every robot's planar pose and twist.
+        self._pose_idx = self._qadr[:, None] + np.arange(3)
+        self._twist_idx = self._dadr[:, None] + np.arange(3)
         self.ball_radius = field.ball.diameter / 2
         # Views into MuJoCo's buffers, fetched once: the arrays do not move.
         self._qpos, self._qvel, self._qfrc = self.data.qpos, self.data.qvel, self.data.qfrc_applied
@@ -98,6 +101,12 @@ class Simulator:
         self.wheels = TractionState.from_robots(self.robot_configs)
         self.kickers = [KickerLayout.from_config(r) for r in self.robot_configs]
         self._kick_ready_at = [np.zeros(len(k.angles)) for k in self.kickers]
+        # Squared distance (m^2) from a robot's centre beyond which no mouth can hold the ball.
+        reach = [
+            k.body_radius + self.ball_radius + k.mouth_depth + k.mouth_width for k in self.kickers
+        ]
+        self._mouth_reach_sq = np.array([r * r for r in reach])
+        self._n_wheels, self._n_free = self.wheels.n_wheels.tolist(), self.wheels.n_free.tolist()
         self._pending_kick: list[tuple[int, float]] = [(-1, 0.0)] * self.n_robots
         self.kicks_fired = np.zeros(self.n_robots, dtype=np.int64)
         self.kicks_hit = np.zeros(self.n_robots, dtype=np.int64)
@@ -109,7 +118,7 @@ class Simulator:
             [r.free_wheels.noise if r.free_wheels else 0.0 for r in self.robot_configs]
         )
         # Which robot each geom belongs to (-1: none), to see who touches the ball.
-        self._geom_robot = np.full(self.model.ngeom, -1, dtype=np.int64)
+        self._geom_robot = [-1] * self.model.ngeom
         for i in range(self.n_robots):
             gid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"r{i}_body")
             self._geom_robot[gid] = i
@@ -197,9 +206,9 @@ class Simulator:
     # ------------------------------------------------------------ HAL
     def apply(self, i: int, command: ActuatorCommand) -> None:
         """Hold ``command`` for robot ``i`` until the next one; a kick fires at the next step."""
-        n = int(self.wheels.n_wheels[i])
+        n = self._n_wheels[i]
         volts = np.asarray(command.voltages, float)
-        if volts.shape != (n,) or not math.isfinite(volts.sum()):
+        if volts.shape != (n,) or not math.isfinite(sum(volts.tolist())):
             raise ValueError(f"robot {i}: voltages must be {n} finite numbers, got {volts!r}")
         self.wheels.voltage[i, :n] = volts
         if command.kick >= 0:
@@ -243,17 +252,27 @@ class Simulator:
         drive = np.floor(w.wheel_angle * (self._cpr_drive / (2 * np.pi))[:, None])
         free = np.floor(w.free_angle * (self._cpr_free / (2 * np.pi))[:, None])
         drive, free = drive.astype(np.int64), free.astype(np.int64)
+        mouths = self._balls_in_mouths()
         return [
             SensorFrame(
                 t=t,
                 robot=i,
-                drive_ticks=drive[i, : w.n_wheels[i]],
-                free_ticks=free[i, : w.n_free[i]],
+                drive_ticks=drive[i, :nw],
+                free_ticks=free[i, :nf],
                 kicker_ready=self._kick_ready_at[i] <= t,
-                ball_in_mouth=self.ball_in_mouth(i),
+                ball_in_mouth=mouths[i],
             )
-            for i in range(self.n_robots)
+            for i, nw, nf in zip(range(self.n_robots), self._n_wheels, self._n_free, strict=True)
         ]
+
+    def _balls_in_mouths(self) -> list[int]:
+        """:meth:`ball_in_mouth` of every robot: who is near the ball in one array pass (the
+        same floats as the per-robot test), the kicker geometry only for those."""
+        xy = self._qpos[self._pose_idx[:, :2]]
+        q = self._ball_q
+        dx, dy = self._qpos[q] - xy[:, 0], self._qpos[q + 1] - xy[:, 1]
+        far = (dx * dx + dy * dy > self._mouth_reach_sq).tolist()
+        return [-1 if f else self.ball_in_mouth(i) for i, f in enumerate(far)]
 
     def _free_wheel_rates(self, i: int) -> NDArray[np.float64]:
         w = self.wheels
@@ -272,10 +291,8 @@ class Simulator:
         a, q = int(self._qadr[i]), self._ball_q
         x, y, th = self._qpos[a : a + 3].tolist()
         bx, by = self._qpos[q : q + 2].tolist()
-        k = self.kickers[i]
-        reach = k.body_radius + self.ball_radius + k.mouth_depth + k.mouth_width
         dx, dy = bx - x, by - y
-        if dx * dx + dy * dy > reach * reach:  # far away: the usual case
+        if dx * dx + dy * dy > self._mouth_reach_sq[i]:  # far away: the usual case
             return -1
         c, s = math.cos(th), math.sin(th)
         rel = np.array([c * dx + s * dy, -s * dx + c * dy])
@@ -295,15 +312,14 @@ class Simulator:
         n = self.data.ncon
         if n == 0:
             return
-        g = self.data.contact.geom[:n]
-        with_ball = (g[:, 0] == self._ball_geom) | (g[:, 1] == self._ball_geom)
-        if not with_ball.any():
-            return
-        other = np.where(g[with_ball, 0] == self._ball_geom, g[with_ball, 1], g[with_ball, 0])
-        robots = self._geom_robot[other]
-        robots = robots[robots >= 0]
-        if robots.size:
-            self.last_touch, self.last_touch_t = int(robots[0]), self.t
+        # A few contacts per tick: plain ints beat a handful of array operations.
+        ball, owner = self._ball_geom, self._geom_robot
+        for g0, g1 in self.data.contact.geom[:n].tolist():
+            if g0 == ball or g1 == ball:
+                robot = owner[g1 if g0 == ball else g0]
+                if robot >= 0:
+                    self.last_touch, self.last_touch_t = robot, self.t
+                    return
 
     def step_physics(self, n: int = 1) -> None:
         """``n`` physics steps with the current commands."""
@@ -369,10 +385,9 @@ class Simulator:
     # ------------------------------------------------------------ truth
     def truth(self) -> Truth:
         """Ground truth now (for the referee, the monitor and tests; never for the robots)."""
-        idx = self._qadr[:, None] + np.arange(3)
-        poses = self._qpos[idx].copy()
+        poses = self._qpos[self._pose_idx]
         poses[:, 2] = wrap_pi(poses[:, 2])
-        twists = self._qvel[self._dadr[:, None] + np.arange(3)].copy()
+        twists = self._qvel[self._twist_idx]
         q, d = self._ball_q, self._ball_d
         return Truth(
             t=self.t,
