@@ -175,3 +175,31 @@ def test_spectators_drawn_where_their_cylinders_are(world) -> None:
         )
         assert np.all(np.isfinite(t))
         assert np.all((z >= 0.5 * person.height - 1e-6) & (z <= 0.85 * person.height + 1e-6))
+
+
+def test_scenes_from_one_truth_are_each_robots_view() -> None:
+    """Scene.all_from_truth gives, for every robot, the scene Scene.from_truth gives it (the
+    others' poses, teams and sizes without the observer); a bad truth is named as before."""
+    from types import SimpleNamespace
+
+    poses = np.array([[0.0, 0.0, 0.1], [1.0, 2.0, -1.0], [3.0, -1.0, 2.0]])
+    truth = SimpleNamespace(t=1.5, robot_poses=poses, ball_pos=np.array([0.5, 0.5, 0.11]))
+    teams, radius, height = np.array([0, 0, 1]), np.array([0.25, 0.24, 0.26]), 0.75
+    scenes = Scene.all_from_truth(truth, teams, radius, height, 0.11)
+    assert len(scenes) == 3
+    for i, scene in enumerate(scenes):
+        one = Scene.from_truth(truth, i, teams, radius, height, 0.11)
+        others = [j for j in range(3) if j != i]
+        np.testing.assert_array_equal(scene.camera_pose, poses[i])
+        np.testing.assert_array_equal(scene.robots, poses[others])
+        np.testing.assert_array_equal(scene.robot_teams, teams[others])
+        np.testing.assert_array_equal(scene.robot_radius, radius[others])
+        np.testing.assert_array_equal(scene.robot_height, [0.75, 0.75])
+        assert (scene.t, scene.ball_radius) == (1.5, 0.11)
+        for name in ("camera_pose", "robots", "robot_teams", "robot_radius", "ball_pos"):
+            np.testing.assert_array_equal(getattr(one, name), getattr(scene, name))
+    bad = SimpleNamespace(t=0.0, robot_poses=poses, ball_pos=np.array([np.nan, 0.0, 0.11]))
+    with pytest.raises(SceneError, match="ball_pos"):
+        Scene.all_from_truth(bad, teams, radius, height)
+    with pytest.raises(SceneError, match="observer"):
+        Scene.from_truth(truth, 3, teams, radius, height)

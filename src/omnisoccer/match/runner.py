@@ -145,9 +145,10 @@ class Match:
         if t >= self._next_camera:
             self._next_camera += 1.0 / self.config.camera_hz
             due = t + self.config.camera_latency_s
-            for i in range(sim.n_robots):
-                scene = Scene.from_truth(truth, i, sim.team_of, self._radius, self._height,
-                                         sim.ball_radius)  # fmt: skip
+            scenes = Scene.all_from_truth(
+                truth, sim.team_of, self._radius, self._height, sim.ball_radius
+            )
+            for i, scene in enumerate(scenes):
                 self._in_flight.append((due, i, self.sensor(scene, self.sensor_rng)))
         t3 = clock()
         tm["sensing"] += t3 - t2

@@ -47,6 +47,22 @@ def _wrap(a: NDArray) -> NDArray:
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
+def _posts(geometry: FieldGeometry) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Both goals' post centres (4, 2) (m, FCS) and radii (4,) (m), made once per field
+    (looked up by identity; the entry keeps its field, so an id is never reused)."""
+    hit = _POSTS.get(id(geometry))
+    if hit is None or hit[0] is not geometry:
+        if len(_POSTS) > 16:
+            _POSTS.clear()
+        posts = np.concatenate([geometry.goal_posts(0), geometry.goal_posts(1)])
+        hit = (geometry, posts, np.full(4, geometry.config.goal.post_width / 2))
+        _POSTS[id(geometry)] = hit
+    return hit[1], hit[2]
+
+
+_POSTS: dict[int, tuple[FieldGeometry, NDArray[np.float64], NDArray[np.float64]]] = {}
+
+
 def view_arrays(
     scene: Scene, geometry: FieldGeometry, body_mask_distance: float = 0.3
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
@@ -56,8 +72,9 @@ def view_arrays(
     Ball, the four posts and the k robots are one set of angular intervals, each hidden when a
     nearer robot's interval overlaps it (robots never hide themselves): ``kernels.angular_view``.
     """
-    xy = [geometry.goal_posts(0), geometry.goal_posts(1), scene.robots[:, :2]]
-    radii = [np.full(4, geometry.config.goal.post_width / 2), scene.robot_radius]
+    posts, post_radii = _posts(geometry)
+    xy = [posts, scene.robots[:, :2]]
+    radii = [post_radii, scene.robot_radius]
     if scene.ball_pos is not None:
         xy.append(scene.ball_pos[None, :2])
         radii.append(np.array([scene.ball_radius]))

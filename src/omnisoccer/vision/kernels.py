@@ -388,6 +388,34 @@ def angular_view(
 
 
 @numba.njit(cache=True, nogil=True)
+def interp_scalar(x: float, xp: NDArray[np.float64], fp: NDArray[np.float64]) -> float:
+    """``np.interp(x, xp, fp)`` at one ``x``, for a non-decreasing ``xp``: the same steps and
+    arithmetic as NumPy's (and numba's) interpolation without its array temporaries, which
+    cost more than the sum when it runs per line point."""
+    n = xp.shape[0]
+    if n == 1:
+        return fp[0]
+    if np.isnan(x):
+        return x
+    if x > xp[n - 1]:
+        return fp[n - 1]
+    if x < xp[0]:
+        return fp[0]
+    j = 0  # the last j with xp[j] <= x, as NumPy's search finds it
+    while j + 1 < n and x >= xp[j + 1]:
+        j += 1
+    if j == n - 1 or xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    out = slope * (x - xp[j]) + fp[j]
+    if np.isnan(out):  # NumPy then tries from the other end
+        out = slope * (x - xp[j + 1]) + fp[j + 1]
+        if np.isnan(out) and fp[j] == fp[j + 1]:
+            out = fp[j]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
 def sample_line_points(
     points_rcs: NDArray[np.float64],
     rng: np.random.Generator,
@@ -410,7 +438,7 @@ def sample_line_points(
         if rng.random() >= keep:
             continue
         x, y = points_rcs[i, 0], points_rcs[i, 1]
-        sigma = max(np.interp(np.hypot(x, y), sigma_d, sigma_m), 1e-3)
+        sigma = max(interp_scalar(np.hypot(x, y), sigma_d, sigma_m), 1e-3)
         out[k, 0] = x + sigma * rng.standard_normal()
         out[k, 1] = y + sigma * rng.standard_normal()
         k += 1

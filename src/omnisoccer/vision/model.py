@@ -96,18 +96,16 @@ class DetectionModel:
         balls: list[BallDetection] = []
         if scene.ball_pos is not None and dist[-1] <= cal.ball_range_max:
             d0, seen = float(dist[-1]), bool(visible[-1])
-            p_seen = (1.0 - float(cal.ball_miss_rate(d0))) * (
-                1.0 if seen else cal.ball_occluded_detect
-            )
+            p_seen = (1.0 - cal.ball_miss_rate_at(d0)) * (1.0 if seen else cal.ball_occluded_detect)
             if u[0] < p_seen:
                 if seen:
-                    d, conf = d0 + z[0] * float(cal.ball_sigma(d0)), 0.9
+                    d, conf = d0 + z[0] * cal.ball_sigma_at(d0), 0.9
                 else:  # partly hidden: the pipeline's estimate is worse and flagged
                     d, conf = d0 * (1.0 + z[0] * cal.ball_occluded_rel_sigma), 0.45
                 b = float(bearing[-1]) + z[1] * cal.ball_bearing_sigma
                 balls.append(BallDetection(_wrap(b), max(d, 0.05), conf))
         balls += self._false_balls(scene, rng)
-        post_sigma = np.maximum(cal.post_sigma(dist[:4]), 1e-4).tolist()
+        post_sigma = [max(cal.post_sigma_at(d), 1e-4) for d in dist[:4].tolist()]
         goals = []
         for goal in (0, 1):
             i, j = 2 * goal, 2 * goal + 1
@@ -136,7 +134,7 @@ class DetectionModel:
         obstacles = []
         if k:
             rb, rd = bearing[4 : 4 + k].tolist(), dist[4 : 4 + k].tolist()
-            rs = cal.robot_sigma(dist[4 : 4 + k]).tolist()
+            rs = [cal.robot_sigma_at(d) for d in rd]
             for n in range(k):
                 if not visible[4 + n] or u[3 + n] < cal.robot_miss:
                     continue
@@ -188,7 +186,9 @@ class DetectionModel:
     def _false_balls(self, scene: Scene, rng: np.random.Generator) -> list[BallDetection]:
         """False balls: inside the field at the measured rate, and in the crowd outside."""
         cal, g = self.cal, self.geometry
-        n_in, n_out = rng.poisson([cal.ball_false_in_field, max(cal.ball_false_outside, 0.0)])
+        # Two scalar draws: the same stream as one draw of both, a tenth of the cost.
+        n_in = rng.poisson(cal.ball_false_in_field)
+        n_out = rng.poisson(max(cal.ball_false_outside, 0.0))
         if n_in + n_out == 0:
             return []
         # A frame has one or two: plain floats from one block of uniforms beat array maths.

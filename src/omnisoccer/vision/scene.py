@@ -9,6 +9,7 @@ tuple of :class:`Clutter` items, made once per field by :func:`make_clutter`.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -95,37 +96,63 @@ class Scene:
             robot_radius, robot_height: (N,) or scalar footprint radius and height (m).
             ball_radius: ball radius (m).
         """
+        n = np.shape(truth.robot_poses)[0]
+        if not 0 <= observer < n:
+            raise SceneError(f"Scene.from_truth: observer {observer} not in 0..{n - 1}")
+        return cls.all_from_truth(
+            truth, team_of, robot_radius, robot_height, ball_radius, (observer,)
+        )[0]
+
+    @classmethod
+    def all_from_truth(
+        cls,
+        truth: Any,
+        team_of: ArrayLike,
+        robot_radius: ArrayLike,
+        robot_height: ArrayLike,
+        ball_radius: float = 0.11,
+        observers: Sequence[int] | None = None,
+    ) -> list[Scene]:
+        """:meth:`from_truth` for each of ``observers`` (default every robot), in that order:
+        the truth is converted and checked once for all of them."""
         poses = np.asarray(truth.robot_poses, dtype=float)
         ball = np.asarray(truth.ball_pos, dtype=float)
         n = poses.shape[0]
-        if not 0 <= observer < n:
-            raise SceneError(f"Scene.from_truth: observer {observer} not in 0..{n - 1}")
-        others = np.arange(n) != observer
+        observers = range(n) if observers is None else observers
+        if not all(0 <= i < n for i in observers):
+            raise SceneError(f"Scene.from_truth: observers {list(observers)} not in 0..{n - 1}")
+        teams = np.asarray(team_of, dtype=int)
         rad = np.broadcast_to(np.asarray(robot_radius, dtype=float), (n,))
         hgt = np.broadcast_to(np.asarray(robot_height, dtype=float), (n,))
-        fields = {
-            "camera_pose": poses[observer],
-            "ball_pos": ball,
-            "robots": poses[others],
-            "robot_teams": np.asarray(team_of, dtype=int)[others],
-            "robot_radius": rad[others],
-            "robot_height": hgt[others],
-            "ball_radius": float(ball_radius),
-            "t": float(truth.t),
-        }
-        # Called per robot per camera frame: a simulator truth of the right shapes, finite
-        # sizes and teams needs only the one finiteness check, not the full validation.
+        # Called per camera frame: a simulator truth of the right shapes, finite sizes and
+        # teams needs only the one finiteness check, not the full validation.
         ok = (
-            poses.shape == (n, 3) and ball.shape == (3,) and fields["robot_teams"].shape == (n - 1,)
+            poses.shape == (n, 3) and ball.shape == (3,) and teams.shape == (n,)
             and math.isfinite(poses.sum() + ball.sum() + rad.sum() + hgt.sum())
             and ball_radius > 0 and rad.min() > 0 and hgt.min() > 0
         )  # fmt: skip
-        if not ok:
-            return cls(**fields)  # the full validation says what is wrong
-        scene = object.__new__(cls)
-        for name, value in fields.items():
-            object.__setattr__(scene, name, value)
-        return scene
+        t, ball_radius = float(truth.t), float(ball_radius)
+        scenes = []
+        for observer in observers:
+            others = np.arange(n) != observer
+            fields = {
+                "camera_pose": poses[observer],
+                "ball_pos": ball,
+                "robots": poses[others],
+                "robot_teams": teams[others],
+                "robot_radius": rad[others],
+                "robot_height": hgt[others],
+                "ball_radius": ball_radius,
+                "t": t,
+            }
+            if not ok:
+                scenes.append(cls(**fields))  # the full validation says what is wrong
+                continue
+            scene = object.__new__(cls)
+            for name, value in fields.items():
+                object.__setattr__(scene, name, value)
+            scenes.append(scene)
+        return scenes
 
 
 @dataclass(frozen=True)
