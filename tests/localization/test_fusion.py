@@ -281,3 +281,22 @@ def test_a_fix_captured_between_odometry_steps_does_not_lag(offset):
     err = np.hypot(*(ekf.x[:2] - truth[60][:2]))
     assert err < 5e-4, f"{err * 100:.2f} cm behind after 60 steps"  # the rest: arc vs chord
     assert abs(wrap_pi(ekf.x[2] - truth[60][2])) < 1e-5
+
+
+def test_inflation_scales_now_and_the_history_and_caps_each_variance():
+    """inflate(f): every covariance the replay can start from, and the current one, times f,
+    each variance capped at p_max with the correlations kept."""
+    p_max = (0.05, 25.0, 4.0)
+    p0 = np.array([[0.01, 0.002, 0.0], [0.002, 0.02, 0.0], [0.0, 0.0, 0.001]])
+    ekf = PoseEkf([0.0, 0.0, 0.0], p0, 0.0, EkfParams(p_max=p_max))
+    for k in range(1, 9):
+        ekf.predict(0.005 * k, np.array([0.01, 0.0, 0.002]), Q)
+    before = {t: ekf.state_at(t)[1] for t in (0.0, 0.015, 0.04)}
+    now = ekf.P.copy()
+    ekf.inflate(8.0)
+    for b, after in [(now, ekf.P), *((b, ekf.state_at(t)[1]) for t, b in before.items())]:
+        v = np.diag(b) * 8.0
+        d = np.sqrt(np.minimum(v, p_max) / v)
+        np.testing.assert_allclose(after, b * 8.0 * np.outer(d, d), rtol=1e-12)
+        assert after[0, 0] == pytest.approx(0.05)  # 8 x 0.01 capped
+        assert after[1, 1] == pytest.approx(8.0 * b[1, 1])  # below its cap

@@ -186,3 +186,32 @@ def test_estimate_is_made_once_per_change_and_read_only():
     assert third is not second and not np.array_equal(third.pose, second.pose)
     loc.lost = True  # the lost flag alone changes the estimate too
     assert loc.estimate().lost and loc.estimate().confidence == 0.0
+
+
+def test_warm_up_loads_each_kernel_of_play_in_its_one_variant():
+    """warm_up_kernels reaches the kernels play reaches only later (accepted fixes and their
+    replay, triangulation, inflation, relocalization and its candidates' motion), and calls on
+    read-only inputs, as decoded messages bring, add no second compiled variant."""
+    from omnisoccer.localization import fusion, line_matching, triangulation
+    from omnisoccer.localization.localizer import warm_up_kernels
+    from omnisoccer.localization.relocalization import global_hypotheses
+
+    geo = FieldGeometry(load_field("persia2003"))
+    warm_up_kernels(geo, ROBOT)
+    kernels = [
+        *(fusion._correct, fusion._replay, fusion._inflate, fusion._motion),
+        *(triangulation._triangulate, line_matching._fit, line_matching.batch_errors),
+    ]
+    assert [len(k.signatures) for k in kernels] == [1] * len(kernels)
+    pts = SyntheticDetector(geo, np.random.default_rng(1)).detect([1.0, 0.5, 0.2], 0.0)
+    q = pts.line_points_rcs[:40].copy()
+    q.setflags(write=False)
+    loc = Localizer(geo, ROBOT, np.random.default_rng(2), np.array([1.0, 0.5, 0.2]))
+    ekf = loc.ekf
+    for k in range(1, 5):
+        ekf.predict(0.005 * k, np.array([0.01, 0.0, 0.0]), np.eye(3) * 1e-6)
+    ekf.P.setflags(write=False)
+    ekf.inflate(4.0)
+    assert ekf.motion_between(0.0, 0.02)[0] == pytest.approx(0.04)
+    assert global_hypotheses(q, geo, loc.dmap, np.random.default_rng(3))
+    assert [len(k.signatures) for k in kernels] == [1] * len(kernels)

@@ -266,17 +266,26 @@ def _motion(hs, hv, lo, hi, t_a, t_b):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _cap_rows(ps, lo, hi, factor, p_max):  # pragma: no cover - compiled
-    """Scale covariances ``ps[lo:hi]`` (3, 3) by ``factor``, each variance capped at
+def _cap(m, factor, p_max):  # pragma: no cover - compiled
+    """Scale the covariance ``m`` (3, 3) by ``factor`` in place, each variance capped at
     ``p_max``, correlations kept."""
     d = np.empty(3)
+    for i in range(3):
+        v = m[i, i] * factor
+        d[i] = np.sqrt(min(v, p_max[i]) / max(v, 1e-300))
+    for i in range(3):
+        for j in range(3):
+            m[i, j] = m[i, j] * factor * (d[i] * d[j])
+
+
+@numba.njit(cache=True)
+def _inflate(hm, lo, hi, p, factor, p_max):  # pragma: no cover - compiled
+    """:func:`_cap` on the states' covariances ``hm[lo:hi, 1]`` of the history and on ``p``:
+    one call with one argument layout (the history's covariances alone are a strided view, a
+    second compiled variant)."""
     for k in range(lo, hi):
-        for i in range(3):
-            v = ps[k, i, i] * factor
-            d[i] = np.sqrt(min(v, p_max[i]) / max(v, 1e-300))
-        for i in range(3):
-            for j in range(3):
-                ps[k, i, j] = ps[k, i, j] * factor * (d[i] * d[j])
+        _cap(hm[k, 1], factor, p_max)
+    _cap(p, factor, p_max)
 
 
 class PoseEkf:
@@ -491,10 +500,9 @@ class PoseEkf:
         covariance said (wheel slip), before the robot is declared lost."""
         if not factor >= 1.0:
             raise ValueError(f"covariance inflation factor must be >= 1, got {factor}")
-        _cap_rows(self._hm[:, 1], self._lo - 1, self._hi, float(factor), self._p_max)
-        p = self.P[None].copy()
-        _cap_rows(p, 0, 1, float(factor), self._p_max)
-        self.P = p[0]
+        p = np.array(self.P, dtype=float)  # a fresh, writable C array: one kernel variant
+        _inflate(self._hm, self._lo - 1, self._hi, p, float(factor), self._p_max)
+        self.P = p
         self.revision += 1
 
     def state_at(self, t_z: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

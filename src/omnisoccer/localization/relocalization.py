@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.core.kernel_args import kernel_array
 from omnisoccer.localization.line_matching import (
     DistanceMap,
     LineMatch,
@@ -125,7 +126,7 @@ def global_hypotheses(
     q_all = check_points(points_rcs, "relocalization", "line points")
     if len(q_all) < 3:
         raise ValueError(f"relocalization needs at least 3 line points, got {len(q_all)}")
-    q = subsample(q_all, params.points)
+    q = kernel_array(subsample(q_all, params.points))  # decoded points are read-only
     heads = _headings(heading_hint, params)
     grid = coarse_grid(field, heads, params.grid_step_m)
     c2 = line_params.c**2
