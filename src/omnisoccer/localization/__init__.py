@@ -2,7 +2,7 @@
 global relocalization, and the fusion filter that ties them together.
 
 Component
-    Localizer, LocalizerParams, LocalizationEstimate, VisionReport
+    Localizer, LocalizerParams, LocalizationEstimate, VisionReport, warm_up_kernels
 Odometry
     Odometry, EncoderWheels, OdometryState, OdometryStep, direct_step, differential_step,
     initial_state
@@ -33,6 +33,7 @@ from omnisoccer.localization.localizer import (
     Localizer,
     LocalizerParams,
     VisionReport,
+    warm_up_kernels,
 )
 from omnisoccer.localization.odometry import (
     EncoderWheels,
@@ -58,6 +59,7 @@ __all__ = [  # noqa: RUF022 - grouped by topic as STYLE.md asks, sorted within e
     "Localizer",
     "LocalizerParams",
     "VisionReport",
+    "warm_up_kernels",
     # odometry
     "EncoderWheels",
     "Odometry",
