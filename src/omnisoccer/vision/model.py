@@ -86,7 +86,9 @@ class DetectionModel:
     def detect(self, scene: Scene, rng: np.random.Generator) -> Detections:
         """One frame's detections of ``scene`` (RCS), drawn with ``rng``."""
         cal = self.cal
-        bearing, dist, _, visible = view_arrays(scene, self.geometry, self.body_mask_distance)
+        view = view_arrays(scene, self.geometry, self.body_mask_distance)
+        # Plain lists: the rest reads single entries, where NumPy scalars cost 5-10x.
+        bearing, dist, visible = view[0].tolist(), view[1].tolist(), view[3].tolist()
         k = len(scene.robots)
         # One block of draws per frame (this runs per robot per camera frame): uniforms for
         # the ball, the two goals and the k robots; normals for ball distance and bearing,
@@ -95,24 +97,24 @@ class DetectionModel:
         z = rng.standard_normal(6 + 2 * k).tolist()
         balls: list[BallDetection] = []
         if scene.ball_pos is not None and dist[-1] <= cal.ball_range_max:
-            d0, seen = float(dist[-1]), bool(visible[-1])
+            d0, seen = dist[-1], visible[-1]
             p_seen = (1.0 - cal.ball_miss_rate_at(d0)) * (1.0 if seen else cal.ball_occluded_detect)
             if u[0] < p_seen:
                 if seen:
                     d, conf = d0 + z[0] * cal.ball_sigma_at(d0), 0.9
                 else:  # partly hidden: the pipeline's estimate is worse and flagged
                     d, conf = d0 * (1.0 + z[0] * cal.ball_occluded_rel_sigma), 0.45
-                b = float(bearing[-1]) + z[1] * cal.ball_bearing_sigma
+                b = bearing[-1] + z[1] * cal.ball_bearing_sigma
                 balls.append(BallDetection(_wrap(b), max(d, 0.05), conf))
         balls += self._false_balls(scene, rng)
-        post_sigma = [max(cal.post_sigma_at(d), 1e-4) for d in dist[:4].tolist()]
+        post_sigma = [max(cal.post_sigma_at(d), 1e-4) for d in dist[:4]]
         goals = []
         for goal in (0, 1):
             i, j = 2 * goal, 2 * goal + 1
-            if _wrap(float(bearing[j] - bearing[i])) > 0:  # j further counter-clockwise: left
+            if _wrap(bearing[j] - bearing[i]) > 0:  # j further counter-clockwise: left
                 i, j = j, i
             colour = self.geometry.goal_colour(goal)
-            left, right = bool(visible[i]), bool(visible[j])
+            left, right = visible[i], visible[j]
             if colour not in ("yellow", "blue") or not (left or right):
                 continue
             both = left and right
@@ -124,8 +126,8 @@ class DetectionModel:
             goals.append(
                 GoalDetection(
                     colour,
-                    _wrap(float(bearing[i]) + z[2 + i] * sl),
-                    _wrap(float(bearing[j]) + z[2 + j] * sr),
+                    _wrap(bearing[i] + z[2 + i] * sl),
+                    _wrap(bearing[j] + z[2 + j] * sr),
                     1.0 if both else 0.5,
                     left_occluded=not left,
                     right_occluded=not right,
@@ -133,18 +135,18 @@ class DetectionModel:
             )
         obstacles = []
         if k:
-            rb, rd = bearing[4 : 4 + k].tolist(), dist[4 : 4 + k].tolist()
-            rs = [cal.robot_sigma_at(d) for d in rd]
+            radius, teams = scene.robot_radius.tolist(), scene.robot_teams.tolist()
             for n in range(k):
                 if not visible[4 + n] or u[3 + n] < cal.robot_miss:
                     continue
+                d = dist[4 + n]
                 obstacles.append(
                     ObstacleDetection(
-                        _wrap(rb[n] + z[6 + 2 * n] * cal.robot_bearing_sigma),
-                        max(rd[n] + z[7 + 2 * n] * rs[n], 0.1),
-                        float(2 * scene.robot_radius[n]),
+                        _wrap(bearing[4 + n] + z[6 + 2 * n] * cal.robot_bearing_sigma),
+                        max(d + z[7 + 2 * n] * cal.robot_sigma_at(d), 0.1),
+                        2 * radius[n],
                         1.0,
-                        TEAM_MARKERS[int(scene.robot_teams[n])],
+                        TEAM_MARKERS[teams[n]],
                     )
                 )
         lines = self._line_points(scene, rng)
