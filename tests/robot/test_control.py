@@ -107,3 +107,22 @@ def test_kicker_choice_faces_the_direction():
     c = layout.select(heading=0.0, direction=np.radians(100))
     assert c.kicker == 1 and np.degrees(c.rotation) == pytest.approx(-20.0)
     assert np.degrees(c.heading) == pytest.approx(-20.0)
+
+
+def test_ball_in_mouth_in_plain_floats_matches_the_array_formula():
+    """The per-tick mouth test gives the array formula's answer for balls around the robot,
+    on the three-kicker and the one-head robot."""
+    rng = np.random.default_rng(4)
+    for name in ("omni3", "omni3-onehead"):
+        kl = KickerLayout.from_config(load_robot(name))
+        hits = 0
+        for b in rng.uniform(-0.5, 0.5, (3000, 2)):
+            along = b[0] * np.cos(kl.angles) + b[1] * np.sin(kl.angles)
+            across = -b[0] * np.sin(kl.angles) + b[1] * np.cos(kl.angles)
+            contact = kl.body_radius + 0.11
+            ok = (along >= contact - 0.02) & (along <= contact + kl.mouth_depth)
+            idx = np.flatnonzero(ok & (np.abs(across) <= kl.mouth_width / 2))
+            want = int(idx[0]) if idx.size else -1
+            assert kl.ball_in_mouth(b, 0.11) == want
+            hits += want >= 0
+        assert hits > 20  # the mouths are actually hit

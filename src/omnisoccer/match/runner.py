@@ -152,15 +152,17 @@ class Match:
                 self._in_flight.append((due, i, self.sensor(scene, self.sensor_rng)))
         t3 = clock()
         tm["sensing"] += t3 - t2
-        wm0 = sum(a.world_model_seconds for a in self.agents)
+        wm = 0.0
         while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
             _, i, det = self._in_flight.popleft()
-            obs = self.agents[i].on_detections(det, now=t)
+            agent = self.agents[i]
+            wm0 = agent.world_model_seconds
+            obs = agent.on_detections(det, now=t)
+            wm += agent.world_model_seconds - wm0
             self._score_observation(i, obs, truth)
             if obs is not None:
                 self.stations[int(sim.team_of[i])].on_observation(obs)
         t4 = clock()
-        wm = sum(a.world_model_seconds for a in self.agents) - wm0
         tm["localization"] += t4 - t3 - wm
         tm["world_model"] += wm
         if t >= self._next_station:
@@ -226,7 +228,8 @@ class Match:
             self.stats.loc_err[i].append(err)
         if obs is not None:
             team = self.sim.team_of[i]
-            seen = np.reshape([o.pos_fcs for o in obs.obstacles if o.team == 1 - team], (-1, 2))
+            seen = [o.pos_fcs for o in obs.obstacles if o.team == 1 - team]
+            seen = np.array(seen, dtype=float).reshape(-1, 2)
             true_opp = truth.robot_poses[self.sim.team_of != team, :2]
             if len(seen) and len(true_opp):
                 d = _distances(seen, true_opp)

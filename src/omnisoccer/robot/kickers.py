@@ -12,6 +12,7 @@ at ``radius + ball_radius`` (up to ``mouth_depth`` more) along the kicker's axis
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -66,16 +67,24 @@ class KickerLayout:
         gaps = np.diff(np.concatenate([a, [a[0] + 2 * np.pi]]))
         return float(np.max(gaps) / 2)
 
+    @functools.cached_property
+    def _axes(self) -> list[tuple[float, float]]:
+        """``(cos, sin)`` of each kicker's angle, computed once (by NumPy, as before)."""
+        return list(zip(np.cos(self.angles).tolist(), np.sin(self.angles).tolist(), strict=True))
+
     def ball_in_mouth(self, ball_rcs: ArrayLike, ball_radius: float) -> int:
         """Index of the kicker whose mouth holds the ball at ``ball_rcs`` (2,) (m), or -1."""
-        b = np.asarray(ball_rcs, float)
-        along = b[0] * np.cos(self.angles) + b[1] * np.sin(self.angles)
-        across = -b[0] * np.sin(self.angles) + b[1] * np.cos(self.angles)
+        # Plain floats (the same products and sums as the array version): the simulator asks
+        # for every robot near the ball at every control tick.
+        b0, b1 = np.asarray(ball_rcs, float).tolist()
         contact = self.body_radius + ball_radius
-        ok = (
-            (along >= contact - 0.02)
-            & (along <= contact + self.mouth_depth)
-            & (np.abs(across) <= self.mouth_width / 2)
-        )
-        idx = np.flatnonzero(ok)
-        return int(idx[0]) if idx.size else -1
+        for j, (c, s) in enumerate(self._axes):
+            along = b0 * c + b1 * s
+            across = -b0 * s + b1 * c
+            if (
+                along >= contact - 0.02
+                and along <= contact + self.mouth_depth
+                and abs(across) <= self.mouth_width / 2
+            ):
+                return j
+        return -1

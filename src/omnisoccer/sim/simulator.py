@@ -295,8 +295,7 @@ class Simulator:
         if dx * dx + dy * dy > self._mouth_reach_sq[i]:  # far away: the usual case
             return -1
         c, s = math.cos(th), math.sin(th)
-        rel = np.array([c * dx + s * dy, -s * dx + c * dy])
-        return self.kickers[i].ball_in_mouth(rel, self.ball_radius)
+        return self.kickers[i].ball_in_mouth((c * dx + s * dy, -s * dx + c * dy), self.ball_radius)
 
     # ------------------------------------------------------------ stepping
     def step_control(self) -> None:

@@ -38,11 +38,11 @@ def reject_outside_field(
         The same detections without those outside the field grown by ``margin``; goals stay.
     """
     p = np.asarray(pose, dtype=float)
-    if p.shape != (3,) or not math.isfinite(p.sum()):
+    if p.shape != (3,) or not math.isfinite(sum(p.tolist())):
         raise PoseError(
             f"reject_outside_field: pose must be a finite (3,) [x, y, theta], got {p!r}"
         )
-    if not np.isfinite(margin) or margin < 0:
+    if not math.isfinite(margin) or margin < 0:
         raise PoseError(f"reject_outside_field: margin = {margin!r} must be >= 0 (m)")
 
     # Per object a few float operations; the line points in one compiled pass.
@@ -54,7 +54,7 @@ def reject_outside_field(
         u, v = o.distance * math.cos(o.bearing), o.distance * math.sin(o.bearing)
         return abs(x + c * u - s * v) <= lx and abs(y + s * u + c * v) <= ly
 
-    lines = kernel_array(np.reshape(detections.line_points_rcs, (-1, 2)))
+    lines = kernel_array(np.asarray(detections.line_points_rcs, dtype=float).reshape(-1, 2))
     return Detections(
         t=detections.t,
         balls=tuple(o for o in detections.balls if inside(o)),
