@@ -63,6 +63,7 @@ _COMMANDS = {
     "station": "omnisoccer.runtime.cli:station",
     "robot": "omnisoccer.runtime.cli:robot",
     "up": "omnisoccer.runtime.cli:up",
+    "warm-up": "omnisoccer.runtime.cli:warm_up",
 }
 for _name, _target in _COMMANDS.items():
     _module, _attr = _target.split(":")

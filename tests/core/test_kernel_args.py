@@ -16,3 +16,19 @@ def test_read_only_and_strided_arrays_are_copied_plain_ones_passed_through():
     plain = np.zeros((2, 3))
     assert kernel_array(plain) is plain
     assert kernel_array([1, 2]).dtype == np.float64
+
+
+def test_a_kernel_called_with_a_new_argument_type_counts_as_a_new_variant():
+    """What robots report as ``kernels_compiled_in_play``: the same kernel called with another
+    array layout is a second signature, and only that kernel is listed."""
+    from omnisoccer.core.kernel_args import kernel_variants, new_variants
+    from omnisoccer.worldmodel import tracks
+
+    tracks._predict(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 2, 2)), 0, 0.1, 1.0)
+    before = kernel_variants()
+    assert before["omnisoccer.worldmodel.tracks._predict"] >= 1
+    fortran = np.asfortranarray(np.zeros((2, 2)))
+    tracks._predict(fortran, np.zeros((2, 2)), np.zeros((2, 2, 2)), 0, 0.1, 1.0)
+    grown = new_variants(before, kernel_variants())
+    assert grown == {"omnisoccer.worldmodel.tracks._predict": 1}
+    assert new_variants(grown, grown) == {}

@@ -60,6 +60,9 @@ def test_ctrl_c_stops_every_process_cleanly() -> None:
     assert len(summary["exit_codes"]) == 11  # simulator, 2 stations, 8 robots
     assert all(c == 0 for c in summary["exit_codes"].values()), summary["exit_codes"]
     assert summary["killed"] == [] and summary["tracebacks"] == {}
+    # the warm-up covered the robots' kernels: nothing compiled after kick-off (a fresh
+    # install stalled every robot for a minute when it did)
+    assert summary["kernels_compiled_in_play"] == {}
     assert "Traceback" not in err
     assert _group_gone(p.pid), "processes of the match outlived `up`"
     # keys never on a command line or in the output
@@ -74,6 +77,8 @@ def _play(minutes: str, speed: str) -> dict:
     assert summary["ended"] and not summary["interrupted"]
     assert all(c == 0 for c in summary["exit_codes"].values())
     assert summary["tracebacks"] == {}
+    # a rare path (a robot relocalizing twice) may still load a variant; no systematic misses
+    assert all(n <= 2 for n in summary["kernels_compiled_in_play"].values())
     assert summary["worldstates_valid"] > 0 and summary["worldstates_invalid"] == 0
     assert _group_gone(p.pid)
     print(json.dumps({k: summary[k] for k in ("score", "t", "speed", "wall_s")}))

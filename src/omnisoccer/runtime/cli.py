@@ -1,4 +1,4 @@
-"""The runtime's commands: ``omnisoccer simulator | station | robot | up``.
+"""The runtime's commands: ``omnisoccer simulator | station | robot | up | warm-up``.
 
 Keys come from the environment (``OMNISOCCER_TEAM_KEY``, ``OMNISOCCER_HAL_KEY``, hex), never
 from the command line; ``omnisoccer up`` makes fresh ones and hands them to its children.
@@ -163,10 +163,32 @@ def up(
     raise typer.Exit(code)
 
 
+def warm_up(
+    preset: str = _FIELD,
+    home: str = _HOME,
+    away: str = _AWAY,
+    robots: int | None = _N,
+) -> None:
+    """Compile (first run) or load every process's numerical kernels once; ``up`` runs this
+    before it starts the match's processes."""
+    from omnisoccer.runtime.process import serve
+    from omnisoccer.runtime.warm import warm_up_match
+
+    def make(events):
+        async def run(stop) -> dict:
+            events.emit("warming", field=preset, home=home, away=away)
+            return {"took_s": warm_up_match(preset, home, away, robots)}
+
+        return run
+
+    raise typer.Exit(serve("warm-up", make))
+
+
 app.command("simulator")(simulator)
 app.command("station")(station)
 app.command("robot")(robot)
 app.command("up")(up)
+app.command("warm-up")(warm_up)
 
 if __name__ == "__main__":
     app()

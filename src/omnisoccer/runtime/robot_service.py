@@ -31,6 +31,7 @@ import numpy as np
 from omnisoccer.agent.agent import AgentParams, RobotAgent
 from omnisoccer.core.config import SimConfig, load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.kernel_args import kernel_variants, new_variants
 from omnisoccer.core.seeding import make_rng, spawn_rngs
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.network import NetworkHal
@@ -41,7 +42,6 @@ from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
 from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.netfaults import TeamNetFaults
 from omnisoccer.sim.formation import kickoff_formation
-from omnisoccer.vision.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.worldmodel.local import LocalParams, LocalWorldModel
 
 
@@ -120,37 +120,60 @@ def build_agent(s: RobotSettings) -> RobotAgent:
 
 
 def warm_up(s: RobotSettings) -> int:
-    """Run a throw-away agent through sensor frames, a camera frame, plans and control, so the
-    compiled (numba) kernels are loaded before kick-off and not during the first seconds of
-    play (loading them takes ~3 s of CPU on a busy machine). Returns the plans made."""
+    """Run a throw-away agent through 2.3 s of play, so the compiled (numba) kernels of
+    every path a robot takes in play are loaded (or, on a fresh install, compiled) before
+    kick-off. Returns the plans made.
+
+    Sensor frames at 200 Hz, camera frames at 30 Hz from the detection model (delivered 30 ms
+    late), the fused model, plans and control, through the codecs as in play. The camera sees
+    ball, goals, lines and the other robots of the kick-off formation (0.5 s); the same without
+    robots (0.3 s: obstacle tracks only predicted); and the scene from 2.5 m away, as if the
+    robot had been pushed (1.5 s: its fixes fail, the covariance is inflated, it relocalizes).
+
+    One camera frame of made-up detections was not enough: on a fresh install the robots
+    still compiled the pose replay, triangulation, relocalization and track kernels at their
+    first real frames, all at once, and went silent for a minute after kick-off."""
+    from omnisoccer.vision import DetectionModel
+    from omnisoccer.vision.scene import Scene
+
     agent = build_agent(s)
-    n = len(agent.config.wheels.angles_deg)
-    n_free = len(agent.config.free_wheels.angles_deg) if agent.config.free_wheels else 0
-    n_kick = len(agent.config.kickers.angles_deg)
-    ang = np.linspace(-np.pi, np.pi, 24, endpoint=False)
-    det = Detections(
-        t=0.02,
-        balls=(BallDetection(0.3, 2.0),),
-        obstacles=(ObstacleDetection(-0.5, 3.0, 0.5, team="cyan"),),
-        line_points_rcs=np.c_[2.0 * np.cos(ang), 2.0 * np.sin(ang)],
+    fcfg = load_field(s.field)
+    n_team = s.robots_per_team or fcfg.robots_per_team
+    field = FieldGeometry(fcfg)
+    poses = kickoff_formation(field, np.repeat([0, 1], n_team))
+    others = np.delete(np.arange(len(poses)), s.robot)
+    cfg = agent.config
+    ball = np.array([0.0, 0.0, 0.11])
+    here = poses[s.robot]
+    pushed = here + np.array([2.5 if here[0] < 0 else -2.5, 1.0, 0.0])
+    phases = (  # (until t s, what the camera sees)
+        (0.5, Scene(here, ball, poses[others], others // n_team, cfg.radius, cfg.height)),
+        (0.8, Scene(here, ball)),
+        (2.3, Scene(pushed, ball, poses[others], others // n_team, cfg.radius, cfg.height)),
     )
-    # Everything goes through the codecs, as in play: decoded arrays are read-only, and numba
-    # compiles a kernel again for read-only arguments. Warmed on locally built messages only,
-    # every robot compiled those variants at its first real frames, all at once, and the
-    # simulator timed every one of them out right after kick-off on a fresh install.
+    camera = DetectionModel(field).detect
+    rng = np.random.default_rng(s.robot)
+    n = len(cfg.wheels.angles_deg)
+    n_free = len(cfg.free_wheels.angles_deg) if cfg.free_wheels else 0
+    n_kick = len(cfg.kickers.angles_deg)
+    # Decoded arrays are read-only, and numba compiles a kernel again for read-only arguments.
     hal, team = hal_codec(), team_codec()
-    plans = 0
+    plans, next_camera = 0, 0.0
     drive, free, ready = np.zeros(n, np.int64), np.zeros(n_free, np.int64), np.ones(n_kick, bool)
-    for k in range(1, 13):
-        t = 0.005 * k
+    dt = 0.005  # s: the simulator's control period
+    for k in range(1, round(phases[-1][0] / dt) + 1):
+        t = k * dt
         frame = SensorFrame(t, s.robot, drive, free, ready, -1)
         agent.on_sensor_frame(hal.decode(hal.encode(frame)))
-        if k == 4:
+        if t >= next_camera + 0.03:  # a frame captured 30 ms ago arrives now
+            scene = next(sc for end, sc in phases if t <= end + 1e-9)
+            det = dataclasses.replace(camera(scene, rng), t=next_camera)
             agent.on_detections(hal.decode(hal.encode(det)))
-        if k == 8:
+            next_camera += 1 / 30
+        if k % 40 == 0:
             world = dataclasses.replace(agent.local.current(t), source="fused")
             agent.on_world_model(team.decode(team.encode(world)))
-        if k % 4 == 0:
+        if k % 7 == 0:
             agent.plan(t)
             plans += 1
         agent.control()
@@ -244,6 +267,7 @@ class RobotService:
         link = RobotLink(ep, s.robot, (s.station_host, s.station_port), s.station_timeout_s)
         zero = ActuatorCommand(np.zeros(len(self.agent.config.wheels.angles_deg)))
         warm_up(s)
+        variants = kernel_variants()
         self.events.emit("ready", robot=s.robot, team=self.agent.team)
         loop = asyncio.get_running_loop()
         last_frame = -float("inf")
@@ -267,4 +291,7 @@ class RobotService:
             "rejected": dict(ep.channel.rejected),
             "link_dropped": dict(link.dropped),
             "hal_dropped": dict(hal.dropped),
+            # kernels the warm-up missed, compiled (or loaded) while playing: each one stalls
+            # the robot for seconds on a fresh install
+            "kernels_compiled_in_play": new_variants(variants, kernel_variants()),
         }

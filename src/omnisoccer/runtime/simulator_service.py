@@ -178,6 +178,17 @@ class SimulatorService:
         self._commands: asyncio.Queue[RefBoxCommand] = asyncio.Queue()
 
     # ------------------------------------------------------------ set-up
+    def warm_up(self) -> None:
+        """One camera frame on the simulator's own draws, so the camera model's compiled
+        kernels are loaded (or, on a fresh install, compiled) before robots connect."""
+        sim = self.sim
+        self.sensor(
+            Scene.from_truth(
+                sim.truth(), 0, sim.team_of, self._radius, self._height, sim.ball_radius
+            ),
+            np.random.default_rng(0),
+        )
+
     async def open(self) -> None:
         """Bind the HAL socket and the RefBox server, and announce the ports."""
         s, sim = self.settings, self.sim
@@ -189,11 +200,7 @@ class SimulatorService:
             s.hal_port,
             s.robot_timeout_s,
         )
-        truth = sim.truth()  # warm the camera model up (compiled kernels) on its own draws
-        self.sensor(
-            Scene.from_truth(truth, 0, sim.team_of, self._radius, self._height, sim.ball_radius),
-            np.random.default_rng(0),
-        )
+        self.warm_up()
         self.refbox = MatchRefBox(s.host, s.refbox_port, self.referee)
         refbox_port = await self.refbox.start()
         self.events.emit(

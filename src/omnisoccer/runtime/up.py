@@ -24,6 +24,7 @@ import os
 import signal
 import sys
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -248,9 +249,35 @@ class Launcher:
         env = child_env(os.environ, team_key=self.keys.team[team], hal_key=self.keys.hal)
         await self._spawn(f"robot{robot}", argv, env)
 
+    async def warm_up(self, timeout: float = 900.0) -> None:
+        """Compile or load every process's kernels once, in one process (``runtime.warm``),
+        so a dozen children do not all compile them at once on a fresh install. It is not
+        kept among :attr:`children` (it has exited before the match starts).
+
+        Raises:
+            LaunchError: it failed or took longer than ``timeout`` (wall s).
+        """
+        argv = self._argv("warm-up", *self._common())
+        child = await self._spawn("warm-up", argv, child_env(os.environ))
+        assert child.proc is not None
+        try:
+            code = await asyncio.wait_for(child.proc.wait(), timeout)
+        except (TimeoutError, asyncio.CancelledError) as e:  # too slow, or Ctrl-C
+            child.proc.kill()
+            await child.proc.wait()
+            if isinstance(e, TimeoutError):
+                raise LaunchError(f"warm-up did not finish within {timeout:.0f} s") from None
+            raise
+        finally:
+            await asyncio.gather(*child.readers)
+            del self.children["warm-up"]
+        if code != 0:
+            raise LaunchError(f"warm-up exited with {code}:\n{''.join(child.stderr[-20:])}")
+
     async def start_all(self) -> None:
-        """Simulator, both stations, every robot (robots are not waited for: the simulator
-        waits for them before kick-off)."""
+        """The warm-up, then the simulator, both stations, every robot (robots are not waited
+        for: the simulator waits for them before kick-off)."""
+        await self.warm_up()
         await self.start_simulator()
         await asyncio.gather(self.start_station(0), self.start_station(1))
         for robot in range(2 * self.settings.n_per_team):
@@ -355,6 +382,11 @@ def summarize(
             for team in (0, 1)
         ],
         "to_local": sum(e.get("to_local", 0) for e in robots.values()),
+        "kernels_compiled_in_play": dict(
+            sum(
+                (Counter(e.get("kernels_compiled_in_play", {})) for e in robots.values()), Counter()
+            )
+        ),  # kernel -> variants compiled by robots in play (the warm-up missed them)
         "drill": None
         if marks is None
         else {"killed": marks.killed, **measure_drill(launcher, marks)},
@@ -365,13 +397,18 @@ async def up_async(settings: UpSettings, log_dir: Path | None, quiet: bool = Fal
     """Play one match; returns the summary (also on Ctrl-C)."""
 
     def show(ev: dict[str, Any]) -> None:
-        if quiet or ev["proc"] != "simulator":
+        if quiet or ev["proc"] not in ("simulator", "warm-up"):
             return
         if ev["event"] == "progress" and round(ev["t"]) % 10 == 0:
             print(f"t {ev['t']:6.1f} s  score {ev['score'][0]}:{ev['score'][1]}  "
                   f"speed {ev['speed']:.2f}x  robots {len(ev['alive'])}", flush=True)  # fmt: skip
         elif ev["event"] == "goal":
             print(f"GOAL at {ev['t']:.1f} s: {ev['score'][0]}:{ev['score'][1]}", flush=True)
+        elif ev["event"] == "warming":
+            print("loading the compiled kernels (a fresh install compiles them first: about "
+                  "a minute)", flush=True)  # fmt: skip
+        elif ev["event"] == "stopped" and ev["proc"] == "warm-up":
+            print(f"kernels ready after {sum(ev['took_s'].values()):.0f} s", flush=True)
         elif ev["event"] == "kickoff":
             print(f"kick-off: {len(ev['robots'])} robots, {ev['stations']} stations", flush=True)
 
