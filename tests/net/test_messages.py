@@ -80,3 +80,35 @@ def test_nested_world_model():
     mate = m.RobotState(2, np.zeros(3), np.zeros(3), 0.9)
     w = m.WorldModel(team=0, t=1.0, teammates=(mate,), play_state="attack")
     assert w.teammate(2) is mate and w.teammate(5) is None
+
+
+def test_decoded_messages_share_the_packet_bytes_and_are_checked_as_built_ones():
+    """Decoding builds messages without copying their arrays (read-only views of the packet)
+    but with the constructor's checks: a field the constructor refuses is refused on decode."""
+    from omnisoccer.net.codec import CodecError, codec_for
+
+    codec = codec_for(m.MESSAGE_TYPES, version=m.MESSAGE_VERSION)
+    obs = m.Observation(
+        robot=3, team=1, t=2.5, pose_fcs=np.array([1.0, -2.0, 0.5]),
+        balls=(m.BallSighting(np.array([0.5, 0.25]), 1.2, 0.05, 0.9),),
+        obstacles=(m.ObstacleSighting(np.array([-1.0, 1.0]), 2.0, 0.1, team=0),),
+    )  # fmt: skip
+    got = codec.decode(codec.encode(obs))
+    assert got.robot == 3 and got.team == 1 and got.t == 2.5
+    assert np.array_equal(got.pose_fcs, obs.pose_fcs) and not got.pose_fcs.flags.writeable
+    assert isinstance(got.pose_fcs.base, bytes)  # a view of the packet, not a copy
+    assert np.array_equal(got.balls[0].pos_fcs, [0.5, 0.25]) and got.balls[0].confidence == 0.9
+    assert got.obstacles[0].team == 0 and got.pose_cov.shape == (3, 3)
+
+    def with_field(index: int, value: object) -> bytes:  # the body with one field replaced
+        import msgpack
+
+        type_id, version, fields = msgpack.unpackb(codec.encode(obs))
+        fields[index] = value
+        return msgpack.packb([type_id, version, fields])
+
+    for index, value in ((1, 2), (5, 1.5)):  # team 2; pose confidence 1.5
+        with pytest.raises(CodecError, match="rejected by Observation"):
+            codec.decode(with_field(index, value))
+    with pytest.raises(CodecError, match="not finite"):
+        codec.decode(with_field(3, [[3], np.array([0.0, np.nan, 0.0]).tobytes()]))

@@ -25,6 +25,11 @@ shape, a number out of range or a non-finite value where ``finite`` is declared 
 :class:`CodecError` with a reason code and the field path. Decoding uses a fresh
 ``msgpack.Unpacker`` per packet with explicit ``max_buffer_size`` and length limits, no ext
 types and no pickling of any kind.
+
+A decoded dataclass is built with its constructor (so ``__post_init__`` checks run), or, if the
+type has a classmethod ``__wire_build__(fields: dict) -> instance``, with that: a type whose
+constructor copies arrays can skip the copies of read-only decoded ones, and must run the same
+checks (``net.messages`` does; a check that raises ``ValueError`` rejects the packet).
 """
 
 from __future__ import annotations

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -100,9 +101,42 @@ def _zeros(*shape: int) -> NDArray[np.float64]:
     return np.zeros(shape)
 
 
+class _Message:
+    """What every message type shares: its arrays (``_ARRAYS``: field -> shape) are frozen
+    float64 arrays of that shape, finite, and ``_check`` holds its other invariants.
+
+    Built in code, ``__post_init__`` copies the arrays it is given (a message never aliases
+    its producer's arrays). Decoded (``net.wire_schema`` calls :meth:`__wire_build__`), the
+    same checks run on the decoded values without the dataclass constructor and without
+    copies: decoded arrays are read-only views of the packet's bytes, already frozen. A
+    station opens ten observations of seven messages each per cycle, so this is its hot path.
+    """
+
+    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {}
+
+    def __post_init__(self) -> None:
+        _set_arrays(self, self._ARRAYS)
+        self._check()
+
+    def _check(self) -> None:
+        """Raise :class:`MessageError` if a field breaks an invariant (arrays aside)."""
+
+    @classmethod
+    def __wire_build__(cls, fields: dict[str, Any]) -> Any:
+        """The message of decoded ``fields`` (every init field, by name), checked as
+        construction checks it."""
+        obj = object.__new__(cls)
+        owner = cls.__name__
+        for name, shape in cls._ARRAYS.items():
+            fields[name] = _arr(fields[name], shape, owner, name)
+        obj.__dict__.update(fields)
+        obj._check()
+        return obj
+
+
 # ------------------------------------------------------------------ agent -> station
 @dataclass(frozen=True)
-class BallSighting:
+class BallSighting(_Message):
     """One ball seen by one robot, already in the field frame.
 
     | field | type (unit) | meaning |
@@ -118,15 +152,16 @@ class BallSighting:
     sigma: float
     confidence: float = 1.0
 
-    def __post_init__(self) -> None:
-        _set_arrays(self, {"pos_fcs": (2,)})
+    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {"pos_fcs": (2,)}
+
+    def _check(self) -> None:
         _unit(self, "confidence")
         if self.sigma <= 0 or self.distance < 0:
             raise MessageError(f"BallSighting: sigma {self.sigma} must be > 0, distance >= 0")
 
 
 @dataclass(frozen=True)
-class ObstacleSighting:
+class ObstacleSighting(_Message):
     """One obstacle (a robot of either team) seen by one robot.
 
     | field | type (unit) | meaning |
@@ -146,15 +181,16 @@ class ObstacleSighting:
     confidence: float = 1.0
     team: int = -1
 
-    def __post_init__(self) -> None:
-        _set_arrays(self, {"pos_fcs": (2,)})
+    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {"pos_fcs": (2,)}
+
+    def _check(self) -> None:
         _unit(self, "confidence")
         if self.sigma <= 0 or self.distance < 0 or self.radius <= 0:
             raise MessageError("ObstacleSighting: sigma and radius must be > 0, distance >= 0")
 
 
 @dataclass(frozen=True)
-class Observation:
+class Observation(_Message):
     """Everything one robot tells the ground station about one camera cycle.
 
     | field | type (unit) | meaning |
@@ -184,8 +220,13 @@ class Observation:
     ball_engaged: int = -1
     kicker_ready: tuple[bool, ...] = ()
 
-    def __post_init__(self) -> None:
-        _set_arrays(self, {"pose_fcs": (3,), "pose_cov": (3, 3), "velocity_fcs": (3,)})
+    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {
+        "pose_fcs": (3,),
+        "pose_cov": (3, 3),
+        "velocity_fcs": (3,),
+    }
+
+    def _check(self) -> None:
         _unit(self, "pose_confidence")
         if self.team not in (0, 1):
             raise MessageError(f"Observation.team = {self.team}: must be 0 or 1")
@@ -197,7 +238,7 @@ class Observation:
 
 
 @dataclass(frozen=True)
-class Heartbeat:
+class Heartbeat(_Message):
     """A liveness packet, sent by agents and the station at least once a second.
 
     | field | type (unit) | meaning |
@@ -218,7 +259,7 @@ class Heartbeat:
 
 # ------------------------------------------------------------------ station -> agents
 @dataclass(frozen=True)
-class TrackedObject:
+class TrackedObject(_Message):
     """A fused, tracked object (an opponent or an unknown obstacle).
 
     | field | type (unit) | meaning |
@@ -236,13 +277,14 @@ class TrackedObject:
     sigma: float
     confidence: float
 
-    def __post_init__(self) -> None:
-        _set_arrays(self, {"pos_fcs": (2,), "vel_fcs": (2,)})
+    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {"pos_fcs": (2,), "vel_fcs": (2,)}
+
+    def _check(self) -> None:
         _unit(self, "confidence")
 
 
 @dataclass(frozen=True)
-class RobotState:
+class RobotState(_Message):
     """A teammate as the world model knows it (from its own pose reports).
 
     | field | type (unit) | meaning |
@@ -262,13 +304,14 @@ class RobotState:
     ball_engaged: int = -1
     role: str = ""
 
-    def __post_init__(self) -> None:
-        _set_arrays(self, {"pose_fcs": (3,), "vel_fcs": (3,)})
+    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {"pose_fcs": (3,), "vel_fcs": (3,)}
+
+    def _check(self) -> None:
         _unit(self, "confidence")
 
 
 @dataclass(frozen=True)
-class WorldModel:
+class WorldModel(_Message):
     """One team's belief about the world at time ``t``.
 
     | field | type (unit) | meaning |
@@ -298,8 +341,9 @@ class WorldModel:
     play_state: str = ""
     source: str = "fused"
 
-    def __post_init__(self) -> None:
-        _set_arrays(self, {"ball_pos_fcs": (2,), "ball_vel_fcs": (2,)})
+    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {"ball_pos_fcs": (2,), "ball_vel_fcs": (2,)}
+
+    def _check(self) -> None:
         _unit(self, "ball_confidence")
         if self.play_state and self.play_state not in PLAY_STATES:
             raise MessageError(f"WorldModel.play_state = {self.play_state!r}: not a play state")
@@ -313,7 +357,7 @@ class WorldModel:
 
 
 @dataclass(frozen=True)
-class Assignment:
+class Assignment(_Message):
     """What the ground station asks of one robot for the next cycle.
 
     | field | type (unit) | meaning |
@@ -339,14 +383,15 @@ class Assignment:
     kick_speed: float = 0.0
     mark: int = -1
 
-    def __post_init__(self) -> None:
-        _set_arrays(self, {"target_fcs": (3,), "aim_fcs": (2,)})
+    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {"target_fcs": (3,), "aim_fcs": (2,)}
+
+    def _check(self) -> None:
         if self.kick_speed < 0:
             raise MessageError(f"Assignment.kick_speed = {self.kick_speed}: must be >= 0")
 
 
 @dataclass(frozen=True)
-class GameState:
+class GameState(_Message):
     """The referee's view of the game, as the station's refbox client keeps it.
 
     | field | type (unit) | meaning |
@@ -372,8 +417,9 @@ class GameState:
     command_t: float = 0.0
     ball_pos_fcs: NDArray[np.float64] = field(default_factory=lambda: _zeros(2))
 
-    def __post_init__(self) -> None:
-        _set_arrays(self, {"ball_pos_fcs": (2,)})
+    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {"ball_pos_fcs": (2,)}
+
+    def _check(self) -> None:
         if self.command not in REFEREE_COMMANDS:
             raise MessageError(f"GameState.command = {self.command!r}: not a RefBox command")
         if self.target_team not in (-1, 0, 1):

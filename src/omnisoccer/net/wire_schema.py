@@ -362,8 +362,13 @@ def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple
     ]
     encs, decs, n = [p[0] for p in parts], [p[1] for p in parts], len(parts)
     keywords = any(f.kw_only for f in fields)
+    # A type may build itself from decoded values (``net.messages`` does, to skip the copies
+    # its constructor makes); it must check them as its constructor would.
+    hook = getattr(cls, "__wire_build__", None)
 
     def build(values: list) -> Any:
+        if hook is not None:
+            return hook(dict(zip(names, values, strict=True)))
         return cls(**dict(zip(names, values, strict=True))) if keywords else cls(*values)
 
     def enc(v: Any) -> list:
