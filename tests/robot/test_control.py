@@ -126,3 +126,27 @@ def test_ball_in_mouth_in_plain_floats_matches_the_array_formula():
             assert kl.ball_in_mouth(b, 0.11) == want
             hits += want >= 0
         assert hits > 20  # the mouths are actually hit
+
+
+def test_a_single_robot_controller_equals_its_row_of_a_batch():
+    """The one-robot input path and the batch path feed the kernel the same numbers: over a
+    run of ticks the voltages and commands agree exactly; a wrongly sized input is refused."""
+    cfg = load_robot("omni3")
+    batch = PoseController(cfg, n_robots=2, dt=0.005)
+    one = [PoseController(cfg, n_robots=1, dt=0.005) for _ in range(2)]
+    rng = np.random.default_rng(5)
+    pose, twist = rng.uniform(-1, 1, (2, 3)), np.zeros((2, 3))
+    target, ff = rng.uniform(-2, 2, (2, 3)), rng.uniform(-0.3, 0.3, (2, 3))
+    for k in range(50):
+        use_ff = k % 2 == 0
+        out = batch.step(pose, twist, target, ff if use_ff else None)
+        for r in range(2):
+            single = one[r].step(pose[r], twist[r], target[r], ff[r] if use_ff else None)
+            np.testing.assert_array_equal(single.voltages[0], out.voltages[r])
+            np.testing.assert_array_equal(single.command_xy[0], out.command_xy[r])
+            assert single.scale[0] == out.scale[r]
+        twist = np.column_stack([out.command_xy, out.command_omega])
+        pose = pose + 0.005 * twist
+    assert np.abs(out.voltages).max() > 0.1
+    with pytest.raises(ValueError, match="3 numbers each"):
+        one[0].step(pose[0, :2], twist[0], target[0])

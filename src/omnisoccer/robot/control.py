@@ -232,6 +232,10 @@ class ControlOutput:
     scale: NDArray[np.float64]
 
 
+_NO_TWIST = np.zeros(3)  # no feed-forward (m/s, m/s, rad/s)
+_NO_TWIST.setflags(write=False)
+
+
 def _rows(a: ArrayLike, r: int) -> NDArray[np.float64]:
     """``a`` as (r, 3) floats (a view where it can be; any 3 r numbers, as ``np.reshape``)."""
     return np.asarray(a, dtype=float).reshape(r, 3)
@@ -295,13 +299,22 @@ class PoseController:
         Returns:
             The wheel voltages and the commands behind them.
         """
-        r, n, inp = self.n_robots, self.wheels.n, self._inputs
+        r, n = self.n_robots, self.wheels.n
         # One packed input for the kernel: a call per robot per tick, and each array argument
         # costs the compiled call a type check.
-        inp[:, 0:3] = _rows(pose, r)
-        inp[:, 3:6] = _rows(twist_fcs, r)
-        inp[:, 6:9] = _rows(target, r)
-        inp[:, 9:12] = 0.0 if target_twist_fcs is None else _rows(target_twist_fcs, r)
+        ff = _NO_TWIST if target_twist_fcs is None else target_twist_fcs
+        if r == 1:  # a robot's own controller: one copy of the 12 numbers
+            parts = (pose, twist_fcs, target, ff)
+            if any(np.size(a) != 3 for a in parts):
+                raise ValueError(f"pose, twist, target, feed-forward: need 3 numbers each, got "
+                                 f"{[np.shape(a) for a in parts]}")  # fmt: skip
+            inp = np.concatenate(parts, axis=None, dtype=float).reshape(1, 12)
+        else:
+            inp = self._inputs
+            inp[:, 0:3] = _rows(pose, r)
+            inp[:, 3:6] = _rows(twist_fcs, r)
+            inp[:, 6:9] = _rows(target, r)
+            inp[:, 9:12] = 0.0 if target_twist_fcs is None else _rows(ff, r)
         st = self.state
         out = np.empty((r, n + 4))
         _control_kernel(inp, self._gains, self._volt_per_twist, st.integral_xy,
