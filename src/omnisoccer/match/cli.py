@@ -43,7 +43,11 @@ def match(
 
         recorder = MatchRecorder(record, field=FieldView.from_geometry(make().sim.field))
     try:
-        m = _watch(make, console, speed, host, port, recorder) if monitor else _run(make, recorder)
+        m = (
+            _watch(make, console, speed, host, port, recorder)
+            if monitor
+            else _run(make, recorder, console)
+        )
     finally:
         if recorder is not None:
             recorder.close()
@@ -56,9 +60,21 @@ def match(
         console.print(f"log: {record} (open in Foxglove, or: omnisoccer replay {record})")
 
 
-def _run(make, recorder):
+def _warm_up(make, console) -> None:
+    """Play one simulated second of a throw-away match, so the compiled (numba) kernels are
+    loaded before the real match starts; on a fresh install this compiles them (about a minute
+    and a half on two cores), which would otherwise freeze the first frames without a word."""
+    with console.status("loading the compiled kernels (the first run after an install compiles "
+                        "them: about a minute and a half)"):  # fmt: skip
+        m = make()
+        m.start()
+        m.run(1.0)
+
+
+def _run(make, recorder, console):
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+    _warm_up(make, console)
     m = make()
     if recorder is not None:
         from omnisoccer.monitor.match_adapter import MatchMonitor
@@ -76,6 +92,7 @@ def _watch(make, console, speed, host, port, recorder):
     from omnisoccer.monitor.live import play_with_monitor
     from omnisoccer.monitor.server import MonitorServer
 
+    _warm_up(make, console)
     first = make()
     server = MonitorServer(host, port, field=FieldView.from_geometry(first.sim.field))
     url = server.start(announce=False)
