@@ -35,6 +35,7 @@ from omnisoccer.core.kernel_args import kernel_variants, new_variants
 from omnisoccer.core.seeding import make_rng, spawn_rngs
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.network import NetworkHal
+from omnisoccer.localization import warm_up_kernels
 from omnisoccer.net.channel import hal_codec, team_channel, team_codec
 from omnisoccer.net.links import RobotLink
 from omnisoccer.net.messages import Assignment, GameState, Heartbeat, WorldModel
@@ -120,15 +121,15 @@ def build_agent(s: RobotSettings) -> RobotAgent:
 
 
 def warm_up(s: RobotSettings) -> int:
-    """Run a throw-away agent through 2.3 s of play, so the compiled (numba) kernels of
-    every path a robot takes in play are loaded (or, on a fresh install, compiled) before
-    kick-off. Returns the plans made.
+    """Run a throw-away agent through 0.8 s of play, then the localization paths play reaches
+    only later, so the compiled (numba) kernels are loaded (or, on a fresh install, compiled)
+    before kick-off. Returns the plans made.
 
     Sensor frames at 200 Hz, camera frames at 30 Hz from the detection model (delivered 30 ms
     late), the fused model, plans and control, through the codecs as in play. The camera sees
-    ball, goals, lines and the other robots of the kick-off formation (0.5 s); the same without
-    robots (0.3 s: obstacle tracks only predicted); and the scene from 2.5 m away, as if the
-    robot had been pushed (1.5 s: its fixes fail, the covariance is inflated, it relocalizes).
+    ball, goals, lines and the other robots of the kick-off formation (0.5 s), then the same
+    without robots (0.3 s: obstacle tracks only predicted). Fix replay, triangulation,
+    inflation and relocalization: ``localization.warm_up_kernels``.
 
     One camera frame of made-up detections was not enough: on a fresh install the robots
     still compiled the pose replay, triangulation, relocalization and track kernels at their
@@ -145,11 +146,9 @@ def warm_up(s: RobotSettings) -> int:
     cfg = agent.config
     ball = np.array([0.0, 0.0, 0.11])
     here = poses[s.robot]
-    pushed = here + np.array([2.5 if here[0] < 0 else -2.5, 1.0, 0.0])
     phases = (  # (until t s, what the camera sees)
         (0.5, Scene(here, ball, poses[others], others // n_team, cfg.radius, cfg.height)),
         (0.8, Scene(here, ball)),
-        (2.3, Scene(pushed, ball, poses[others], others // n_team, cfg.radius, cfg.height)),
     )
     camera = DetectionModel(field).detect
     rng = np.random.default_rng(s.robot)
@@ -177,6 +176,7 @@ def warm_up(s: RobotSettings) -> int:
             agent.plan(t)
             plans += 1
         agent.control()
+    warm_up_kernels(field, cfg, agent.localizer.params)
     return plans
 
 

@@ -154,23 +154,32 @@ class RuntimeStation(GroundStation):
         return self.decide(self.world, game)
 
 
-def warm_up_station(s: StationSettings) -> int:
-    """Run a throw-away station through two cycles with one synthetic observation, so the
-    compiled (numba) kernels are loaded before the first real cycle. Returns the assignments."""
+def warm_up_station(s: StationSettings, seconds: float = 2.0) -> int:
+    """Run a throw-away station through ``seconds`` of cycles, so the compiled (numba) kernels
+    are loaded (or, on a fresh install, compiled) before the first real cycle. Returns the
+    assignments made.
+
+    Three robots report the ball and two opponents (duplicates to merge) for the first quarter,
+    then the ball only: the opponent tracks are predicted, age, and are dropped."""
     field = FieldGeometry(load_field(s.field))
     robots = team_robots(s.field, s.home, s.away, s.robots_per_team, s.team)
     st = RuntimeStation(s.team, field, robots, 1 if s.team == 0 else -1, s.teammate_timeout_s)
-    first = min(robots)
     codec = team_codec()  # decoded, as in play (read-only arrays: see robot_service.warm_up)
+    seen = [np.array([0.0, 1.0]), np.array([1.5, -2.0])]
     n = 0
-    for k in range(2):
+    for k in range(round(seconds * s.cycle_hz)):
         t = k / s.cycle_hz
-        obs = Observation(
-            robot=first, team=s.team, t=t, pose_fcs=np.array([-3.0, 0.0, 0.0]),
-            balls=(BallSighting(np.array([-1.0, 0.5]), 2.1, 0.1),),
-            obstacles=(ObstacleSighting(np.array([0.0, 1.0]), 3.2, 0.2),),
-        )  # fmt: skip
-        st.on_observation(codec.decode(codec.encode(obs)))
+        for j, robot in enumerate(sorted(robots)[:3]):
+            pose = np.array([-3.0 + j, 0.5 * j, 0.1 * j])
+            obstacles = tuple(
+                ObstacleSighting(p + 0.02 * j, float(np.hypot(*(p - pose[:2]))), 0.2)
+                for p in seen
+            ) if 4 * k < seconds * s.cycle_hz else ()  # fmt: skip
+            obs = Observation(
+                robot=robot, team=s.team, t=t, pose_fcs=pose,
+                balls=(BallSighting(np.array([-1.0, 0.5]), 2.1, 0.1),), obstacles=obstacles,
+            )  # fmt: skip
+            st.on_observation(codec.decode(codec.encode(obs)))
         n += len(st.cycle(t, GameState(t=t, command="START"))[1])
     return n
 
