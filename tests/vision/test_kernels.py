@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from omnisoccer.vision.calibration import interp_float
 from omnisoccer.vision.colour import cell_index
 from omnisoccer.vision.kernels import (
     angular_view,
@@ -219,9 +218,9 @@ def test_points_in_field_rcs_matches_numpy() -> None:
 
 
 def test_scalar_interpolations_equal_np_interp_to_the_bit() -> None:
-    """The compiled and the plain-float one-point interpolations give np.interp's floats (the
-    detection model's draws depend on them), at the knots, beyond the ends, with repeated
-    knots and NaN."""
+    """The compiled one-point interpolation (the detection model's tables and line-point
+    sigmas) gives np.interp's floats (the model's draws depend on them), at the knots, beyond
+    the ends, with repeated knots and NaN."""
     rng = np.random.default_rng(7)
     for trial in range(300):
         n = int(rng.integers(1, 12))
@@ -231,5 +230,5 @@ def test_scalar_interpolations_equal_np_interp_to_the_bit() -> None:
         fp = rng.normal(size=n) * 10.0 ** rng.integers(-3, 4)
         for x in np.r_[rng.uniform(-1.0, 11.0, 40), xp, np.nan, -np.inf, np.inf].tolist():
             want = float(np.interp(x, xp, fp))
-            for got in (interp_scalar(x, xp, fp), interp_float(x, xp.tolist(), fp.tolist())):
-                assert got == want or (np.isnan(want) and np.isnan(got)), (x, xp, fp)
+            got = interp_scalar(x, xp, fp)
+            assert got == want or (np.isnan(want) and np.isnan(got)), (x, xp, fp)

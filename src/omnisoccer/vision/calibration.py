@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import functools
 import json
-import math
-from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields, replace
 from importlib import resources
 from pathlib import Path
@@ -32,6 +30,7 @@ from numpy.typing import NDArray
 from omnisoccer.core.config import load_field
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.vision.evaluation import PipelineErrors, score_frame
+from omnisoccer.vision.kernels import interp_scalar
 from omnisoccer.vision.mirror import load_camera
 from omnisoccer.vision.pipeline import VisionPipeline
 from omnisoccer.vision.render import OmniRenderer, RenderOptions
@@ -39,34 +38,6 @@ from omnisoccer.vision.scene import Clutter, make_clutter, random_scene
 from omnisoccer.vision.training import default_colour_table
 
 CALIBRATION_FILE = "detection-calibration.json"
-
-
-def interp_float(x: float, xp: Sequence[float], fp: Sequence[float]) -> float:
-    """``np.interp(x, xp, fp)`` at one float ``x`` for a non-decreasing table of floats, with
-    NumPy's steps and arithmetic (the same result to the bit) in plain floats: the detection
-    model looks up a few values per robot per camera frame, where a NumPy call costs 20x more.
-    """
-    n = len(xp)
-    if n == 1:
-        return fp[0]
-    if math.isnan(x):
-        return x
-    if x > xp[-1]:
-        return fp[-1]
-    if x < xp[0]:
-        return fp[0]
-    j = 0  # the last j with xp[j] <= x, as NumPy's search finds it
-    while j + 1 < n and x >= xp[j + 1]:
-        j += 1
-    if j == n - 1 or xp[j] == x:
-        return fp[j]
-    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
-    out = slope * (x - xp[j]) + fp[j]
-    if math.isnan(out):  # NumPy then tries from the other end
-        out = slope * (x - xp[j + 1]) + fp[j + 1]
-        if math.isnan(out) and fp[j] == fp[j + 1]:
-            out = fp[j]
-    return out
 
 
 class CalibrationError(ValueError):
@@ -150,10 +121,13 @@ class NoiseCalibration:
         return np.maximum(self._table(d, self.robot_sigma_d, self.robot_sigma_m), 1e-3)
 
     @functools.cached_property
-    def _floats(self) -> dict[str, tuple[float, ...]]:
-        """The tables as tuples of floats (a JSON file may hold ints), for the ``*_at`` lookups."""
+    def _floats(self) -> dict[str, NDArray[np.float64]]:
+        """The tables as float arrays (a JSON file may hold ints), for the ``*_at`` lookups:
+        one compiled one-point interpolation (``kernels.interp_scalar``, NumPy's result to the
+        bit) costs less than a NumPy call where the detection model looks up a few values per
+        robot per camera frame."""
         return {
-            f.name: tuple(float(x) for x in getattr(self, f.name))
+            f.name: np.array(getattr(self, f.name), dtype=np.float64)
             for f in fields(self)
             if isinstance(getattr(self, f.name), tuple)
         }
@@ -161,22 +135,22 @@ class NoiseCalibration:
     def ball_sigma_at(self, d: float) -> float:
         """:meth:`ball_sigma` at one distance ``d`` (m), as a float."""
         t = self._floats
-        return max(interp_float(d, t["ball_sigma_d"], t["ball_sigma_m"]), 1e-3)
+        return max(interp_scalar(d, t["ball_sigma_d"], t["ball_sigma_m"]), 1e-3)
 
     def ball_miss_rate_at(self, d: float) -> float:
         """:meth:`ball_miss_rate` at one distance ``d`` (m), as a float."""
         t = self._floats
-        return min(max(interp_float(d, t["ball_miss_d"], t["ball_miss_p"]), 0.0), 1.0)
+        return min(max(interp_scalar(d, t["ball_miss_d"], t["ball_miss_p"]), 0.0), 1.0)
 
     def post_sigma_at(self, d: float) -> float:
         """:meth:`post_sigma` at one distance ``d`` (m), as a float."""
         t = self._floats
-        return max(interp_float(d, t["post_sigma_d"], t["post_sigma_rad"]), 1e-5)
+        return max(interp_scalar(d, t["post_sigma_d"], t["post_sigma_rad"]), 1e-5)
 
     def robot_sigma_at(self, d: float) -> float:
         """:meth:`robot_sigma` at one distance ``d`` (m), as a float."""
         t = self._floats
-        return max(interp_float(d, t["robot_sigma_d"], t["robot_sigma_m"]), 1e-3)
+        return max(interp_scalar(d, t["robot_sigma_d"], t["robot_sigma_m"]), 1e-3)
 
     def line_sigma(self, d: NDArray | float) -> NDArray:
         """Line-point error sigma (m) at range ``d`` (m)."""
