@@ -405,8 +405,8 @@ async def up_async(settings: UpSettings, log_dir: Path | None, quiet: bool = Fal
         elif ev["event"] == "goal":
             print(f"GOAL at {ev['t']:.1f} s: {ev['score'][0]}:{ev['score'][1]}", flush=True)
         elif ev["event"] == "warming":
-            print("loading the compiled kernels (a fresh install compiles them first: about "
-                  "a minute)", flush=True)  # fmt: skip
+            print("loading the compiled kernels (a fresh install compiles them first: one to "
+                  "two minutes)", flush=True)  # fmt: skip
         elif ev["event"] == "stopped" and ev["proc"] == "warm-up":
             print(f"kernels ready after {sum(ev['took_s'].values()):.0f} s", flush=True)
         elif ev["event"] == "kickoff":
