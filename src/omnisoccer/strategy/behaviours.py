@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from omnisoccer.robot.kickers import KickerLayout
+from omnisoccer.robot.kickers import KickChoice, KickerLayout
 from omnisoccer.strategy.situation import Situation
 
 BALL_RADIUS = 0.11  # m, FIFA size 5
@@ -69,7 +69,7 @@ class BehaviourArgs:
     engaged: int = -1
     kick_speed: float = 0.0
     kick_allowed: bool = True
-    shoot_range: float = 4.5
+    shoot_range: float = 7.0
     ball_radius: float = BALL_RADIUS
 
 
@@ -192,12 +192,68 @@ def goal_aim(sit: Situation) -> NDArray[np.float64]:
 
 
 # ------------------------------------------------------------------ ball handling
+# Taking the ball on the line it is on. The kick direction is always the bearing of the ball
+# from the robot's centre, whatever the layout, so walking round the ball onto the aim line
+# costs every robot the same; what the layout changes is the turn needed to meet the ball with
+# a kicker on the line the robot already stands on (omni3: at most 60 deg, one head: up to 180).
+# A kicking behaviour (shoot, pass) whose robot is within DIRECT_RANGE of the ball and whose
+# current bearing to it is a line the kick accepts (into the goal mouth; within a pass's
+# tolerance) goes straight at the ball if its nearest kicker can turn onto that line before it
+# gets there: within the mouth's half-angle plus DIRECT_TURN_RATE times the time to close the
+# gap at DIRECT_SPEED. So the three-kicker robot takes the ball straight from most bearings
+# where a one-head robot must first walk round it (the paper's "it reacts faster").
+DIRECT_RANGE = 1.5  # m, centre to ball
+DIRECT_TURN_RATE = 3.0  # rad/s: a turn the robot makes while it drives at the ball
+DIRECT_SPEED = 1.5  # m/s: how fast it closes the gap meanwhile
+
+
+def direct_line(
+    sit: Situation,
+    pose: NDArray[np.float64],
+    kl: KickerLayout,
+    accept: Callable[[float], bool],
+    ball_radius: float = BALL_RADIUS,
+) -> tuple[KickChoice, float, float, float] | None:
+    """The kicker that takes the ball on its current bearing from ``pose``, or None.
+
+    Returns ``(choice, ux, uy, gap)``: the kicker choice for the bearing, the unit vector of the
+    bearing (attack frame) and the gap (m) between body and ball, when the ball is within
+    :data:`DIRECT_RANGE`, ``accept`` takes the bearing (rad) and the turn fits the approach."""
+    px, py = float(pose[0]), float(pose[1])
+    dx, dy = float(sit.ball[0]) - px, float(sit.ball[1]) - py
+    dist = math.hypot(dx, dy)
+    if dist > DIRECT_RANGE or dist < 1e-6:
+        return None
+    bearing = math.atan2(dy, dx)
+    if not accept(bearing):
+        return None
+    choice = kl.select(float(pose[2]), bearing)
+    gap = max(0.0, dist - kl.body_radius - ball_radius)
+    if abs(choice.rotation) > mouth_angle(kl, ball_radius) + DIRECT_TURN_RATE * gap / DIRECT_SPEED:
+        return None
+    return choice, dx / dist, dy / dist, gap
+
+
 def go_to_ball(
-    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
+    sit: Situation,
+    pose: NDArray[np.float64],
+    kl: KickerLayout,
+    args: BehaviourArgs,
+    direct: Callable[[float], bool] | None = None,
 ) -> Intent:
-    """Get behind the ball on the line from the aim, the right kicker facing the aim."""
+    """Get behind the ball on the line from the aim, the right kicker facing the aim; with
+    ``direct`` (an accepted direction, rad), straight at the ball on its current bearing when
+    :func:`direct_line` allows it."""
     aim = goal_aim(sit) if args.aim is None else args.aim
     bx, by = float(sit.ball[0]), float(sit.ball[1])
+    vel = np.array([sit.ball_vel[0], sit.ball_vel[1], 0.0])
+    if direct is not None:
+        line = direct_line(sit, pose, kl, direct, args.ball_radius)
+        if line is not None:
+            choice, ux, uy, _ = line
+            back = kl.body_radius + args.ball_radius + 0.02
+            target = _pose(bx - ux * back, by - uy * back, choice.heading)
+            return Intent(target, vel, None, False, np.asarray(aim, float), choice.kicker)
     ux, uy, _ = _unit(aim[0] - bx, aim[1] - by)
     contact = kl.body_radius + args.ball_radius
     choice = kl.select(float(pose[2]), math.atan2(uy, ux))
@@ -210,14 +266,21 @@ def go_to_ball(
         target = _pose(bx - ux * back, by - uy * back, choice.heading)
     else:
         target = _pose(bx - ux * (contact + 0.02), by - uy * (contact + 0.02), choice.heading)
-    vel = np.array([sit.ball_vel[0], sit.ball_vel[1], 0.0])
     return Intent(target, vel, None, wrong_side, np.asarray(aim, float), choice.kicker)
 
 
 def dribble(
-    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
+    sit: Situation,
+    pose: NDArray[np.float64],
+    kl: KickerLayout,
+    args: BehaviourArgs,
+    direct: Callable[[float], bool] | None = None,
 ) -> Intent:
-    """Push the ball towards the aim once behind it, else go to the ball."""
+    """Push the ball towards the aim once behind it, else go to the ball; with ``direct`` (a
+    kick's accepted directions) a ball the robot can take on its current bearing
+    (:func:`direct_line`) is met straight, for the kick, instead of being walked round."""
+    if direct is not None and direct_line(sit, pose, kl, direct, args.ball_radius) is not None:
+        return go_to_ball(sit, pose, kl, args, direct)
     g = go_to_ball(sit, pose, kl, args)
     if g.avoid_ball or math.hypot(g.target[0] - pose[0], g.target[1] - pose[1]) > 0.12:
         return g
@@ -290,10 +353,11 @@ def _kick_at(
     speed: float,
     accept: Callable[[float], bool] | None = None,
 ) -> Intent:
-    g = dribble(sit, pose, kl, args)
     if accept is None:
-        tol = align_tolerance(math.hypot(g.aim[0] - sit.ball[0], g.aim[1] - sit.ball[1]))
-        accept = towards(sit, g.aim, tol)
+        aim = goal_aim(sit) if args.aim is None else args.aim
+        tol = align_tolerance(math.hypot(aim[0] - sit.ball[0], aim[1] - sit.ball[1]))
+        accept = towards(sit, aim, tol)
+    g = dribble(sit, pose, kl, args, accept)  # the kick's own lines are taken straight
     j = ready_kicker(sit, pose, kl, args, accept) if args.kick_allowed else -1
     if j >= 0:
         return Intent(g.target, g.target_vel, (j, min(speed, kl.speed_max)), False, g.aim, j)
