@@ -138,9 +138,8 @@ def warm_up(s: RobotSettings) -> int:
     from omnisoccer.vision.scene import Scene
 
     agent = build_agent(s)
-    fcfg = load_field(s.field)
-    n_team = s.robots_per_team or fcfg.robots_per_team
-    field = FieldGeometry(fcfg)
+    n_team = s.robots_per_team or load_field(s.field).robots_per_team
+    field = agent.field
     poses = kickoff_formation(field, np.repeat([0, 1], n_team))
     others = np.delete(np.arange(len(poses)), s.robot)
     cfg = agent.config
