@@ -159,3 +159,22 @@ def test_forgotten_stamps_cannot_be_replayed() -> None:
 def test_bad_signer_settings(kwargs: dict) -> None:
     with pytest.raises(SigningError):
         Signer(**kwargs)
+
+
+@pytest.mark.parametrize("key_len", [16, 32, 64, 65, 200], ids=lambda n: f"key{n}")
+def test_tag_is_hmac_sha256(key_len: int) -> None:
+    """The precomputed-pad tagger gives RFC 2104's HMAC-SHA256, keys longer than a block
+    (64 bytes) hashed first, for messages of every length around the block size."""
+    import hashlib
+    import hmac
+
+    from omnisoccer.net.signing import _Tagger
+
+    key = bytes((7 * i + 3) % 256 for i in range(key_len))
+    tagger = _Tagger(key)
+    for n in (0, 1, 55, 56, 63, 64, 65, 560, 4000):
+        msg = bytes((i * 13) % 251 for i in range(n))
+        assert tagger.tag(msg) == hmac.digest(key, msg, hashlib.sha256)
+        assert tagger.tag(memoryview(msg)) == tagger.tag(msg)  # state copied, never consumed
+    frame = Signer(key, 3, clock=Clock()).sign(b"body")
+    assert frame[-32:] == hmac.digest(key, frame[:-32], hashlib.sha256)

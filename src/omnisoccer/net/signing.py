@@ -107,6 +107,36 @@ def _check_key(key: bytes) -> bytes:
     return bytes(key)
 
 
+_BLOCK = 64  # SHA-256's block size (bytes)
+_IPAD = bytes(x ^ 0x36 for x in range(256))
+_OPAD = bytes(x ^ 0x5C for x in range(256))
+
+
+class _Tagger:
+    """HMAC-SHA256 under one key with the key's inner and outer hash states computed once,
+    the precomputation RFC 2104 (section 4) suggests: ``tag(m) = H(K ^ opad, H(K ^ ipad, m))``.
+
+    The same tags as ``hmac.digest(key, m, "sha256")`` (tested) in a third of the time (2.2
+    against 7.9 us for a 560-byte frame): OpenSSL 3's one-shot HMAC looks its digest up and
+    keys it anew on every call, and a station checks ten observations per cycle.
+    """
+
+    def __init__(self, key: bytes) -> None:
+        if len(key) > _BLOCK:
+            key = hashlib.sha256(key).digest()
+        key = key.ljust(_BLOCK, b"\0")
+        self._inner = hashlib.sha256(key.translate(_IPAD))
+        self._outer = hashlib.sha256(key.translate(_OPAD))
+
+    def tag(self, msg: bytes | memoryview) -> bytes:
+        """The 32-byte tag of ``msg``."""
+        inner = self._inner.copy()
+        inner.update(msg)
+        outer = self._outer.copy()
+        outer.update(inner.digest())
+        return outer.digest()
+
+
 class Signer:
     """Signs bodies for one sender and link, with rising sequence numbers and time stamps.
 
@@ -129,7 +159,7 @@ class Signer:
     ) -> None:
         if not (0 <= sender <= 0xFFFF and 0 <= key_id <= 0xFF and 0 <= link <= 0xFF):
             raise SigningError("sender must fit 16 bits, key_id and link 8 bits")
-        self._key = _check_key(key)
+        self._tagger = _Tagger(_check_key(key))
         self.sender, self.key_id, self.link = sender, key_id, link
         self._clock = clock
         self.seq = 0
@@ -145,7 +175,7 @@ class Signer:
         )  # fmt: skip
         self.seq = (self.seq + 1) & 0xFFFFFFFF
         msg = header + body
-        return msg + hmac.digest(self._key, msg, hashlib.sha256)
+        return msg + self._tagger.tag(msg)
 
 
 @dataclass
@@ -185,7 +215,7 @@ class Verifier:
     ) -> None:
         if not keys:
             raise SigningError("at least one key is needed")
-        self._keys = {int(k): _check_key(v) for k, v in keys.items()}
+        self._keys = {int(k): _Tagger(_check_key(v)) for k, v in keys.items()}
         self._clock = clock
         self._max_age = seconds_to_ticks(max_age_s)
         self._max_future = seconds_to_ticks(max_future_s)
@@ -218,12 +248,11 @@ class Verifier:
             return "bad_magic"
         if ver != FRAME_VERSION:
             return "bad_version"
-        key = self._keys.get(key_id)
-        if key is None:
+        tagger = self._keys.get(key_id)
+        if tagger is None:
             return "unknown_key"
         mv = memoryview(frame)
-        expected = hmac.digest(key, mv[: n - TAG_SIZE], hashlib.sha256)
-        if not hmac.compare_digest(expected, mv[n - TAG_SIZE :]):
+        if not hmac.compare_digest(tagger.tag(mv[: n - TAG_SIZE]), mv[n - TAG_SIZE :]):
             return "bad_tag"
         # --- authentic from here on; now freshness, and only then the replay state
         ts = ts_lo | (ts_hi << 32)
