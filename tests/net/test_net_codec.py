@@ -202,11 +202,20 @@ def test_every_truncation_is_rejected(codec: Codec) -> None:
         (11, [[3], bytes(23)], "schema"),  # 23 bytes for 3 int64
         (11, [[3.0], bytes(24)], "schema"),  # a float length
         (11, [[True], bytes(8)], "schema"),  # a bool length
+        (13, [[-4, -3], bytes(96)], "schema"),  # negative dimensions, a positive product
+        (13, [[4, 3], bytes(95)], "schema"),  # 95 bytes for 12 floats
+        (13, [[4, 2], bytes(64)], "schema"),  # declared (-1, 3)
+        (13, [[4.0, 3], bytes(96)], "schema"),  # a float dimension
+        (13, [[4, True], bytes(32)], "schema"),  # a bool dimension
+        (13, [[2**21, 0], b""], "schema"),  # a dimension past MAX_DIM
     ],
-    ids=["bool_byte", "negative_length", "byte_count", "float_length", "bool_length"],
-)
+    ids=["bool_byte", "negative_length", "byte_count", "float_length", "bool_length",
+         "matrix_negative", "matrix_bytes", "matrix_shape", "matrix_float_dim",
+         "matrix_bool_dim", "matrix_huge_dim"],
+)  # fmt: skip
 def test_vectors_are_checked_like_any_array(codec: Codec, index, value, reason) -> None:
-    """Vectors take a shorter decoding path; it must refuse what the general one refuses."""
+    """Vectors and matrices take a shorter decoding path; it must refuse what the general one
+    refuses."""
     envelope = msgpack.unpackb(codec.encode(everything()))
     envelope[2][index] = value
     with pytest.raises(CodecError) as e:

@@ -22,9 +22,10 @@ Constraints per field (``dataclasses.field(metadata=wire(...))``): ``shape`` (``
 length on that axis), ``finite`` (reject NaN/inf), ``min``/``max`` (numbers, inclusive) and
 ``max_len`` (strings, sequences, maps). Decoding is strict: a wrong type, a wrong length, a bad
 shape, a number out of range or a non-finite value where ``finite`` is declared raises
-:class:`CodecError` with a reason code and the field path. Decoding uses a fresh
-``msgpack.Unpacker`` per packet with explicit ``max_buffer_size`` and length limits, no ext
-types and no pickling of any kind.
+:class:`CodecError` with a reason code and the field path. Decoding parses a packet in one
+``msgpack.unpackb`` call with explicit length limits, no ext types and no pickling of any kind
+(a packet it refuses is parsed again by a fresh ``msgpack.Unpacker``, to name what is wrong).
+Decoded arrays are read-only.
 
 A decoded dataclass is built with its constructor (so ``__post_init__`` checks run), or, if the
 type has a classmethod ``__wire_build__(fields: dict) -> instance``, with that: a type whose
@@ -37,7 +38,7 @@ from __future__ import annotations
 import dataclasses
 import typing
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NoReturn
 
 import msgpack
 
@@ -93,6 +94,17 @@ class Codec:
 
     def __init__(self, limits: CodecLimits | None = None) -> None:
         self.limits = limits or CodecLimits()
+        lim = self.limits
+        self._unpack_limits = {
+            "max_str_len": lim.max_str_len,
+            "max_bin_len": lim.max_bin_len,
+            "max_array_len": lim.max_array_len,
+            "max_map_len": lim.max_map_len,
+            "max_ext_len": 0,
+            "raw": False,
+            "strict_map_key": False,
+            "use_list": True,
+        }
         self._by_id: dict[int, MessageType] = {}
         self._by_cls: dict[type, MessageType] = {}
 
@@ -162,27 +174,11 @@ class Codec:
         lim = self.limits
         if len(body) > lim.max_packet_bytes:
             raise CodecError("oversized", f"{len(body)} bytes > {lim.max_packet_bytes}")
-        unpacker = msgpack.Unpacker(  # fresh per packet: never reused after an error
-            max_buffer_size=lim.max_packet_bytes,
-            max_str_len=lim.max_str_len,
-            max_bin_len=lim.max_bin_len,
-            max_array_len=lim.max_array_len,
-            max_map_len=lim.max_map_len,
-            max_ext_len=0,
-            raw=False,
-            strict_map_key=False,
-            use_list=True,
-        )
         try:
-            unpacker.feed(body)
-            obj = unpacker.unpack()
-        except msgpack.OutOfData:
-            raise CodecError("truncated", "body ends inside a msgpack object") from None
-        except (ValueError, TypeError, msgpack.ExtraData, msgpack.FormatError,
-                msgpack.StackError, UnicodeDecodeError, OverflowError) as e:  # fmt: skip
-            raise CodecError("malformed", f"{type(e).__name__}: {e}") from None
-        if unpacker.tell() != len(body):
-            raise CodecError("malformed", f"{len(body) - unpacker.tell()} trailing bytes")
+            # One C call over the whole body, with the same limits; ExtraData if bytes trail.
+            obj = msgpack.unpackb(body, **self._unpack_limits)
+        except Exception:  # bad bytes: parse again, step by step, to say what is wrong
+            obj = self._unpack_failing(body)
         if type(obj) is not list or len(obj) != 3 or type(obj[0]) is not int:
             raise CodecError("malformed", "envelope must be [type_id, version, fields]")
         mt = self._by_id.get(obj[0])
@@ -191,6 +187,24 @@ class Codec:
         if obj[1] != mt.version or type(obj[1]) is not int:
             raise CodecError("bad_version", f"{mt.cls.__name__} v{obj[1]!r}, want {mt.version}")
         return mt.decode(obj[2])
+
+
+    def _unpack_failing(self, body: bytes) -> NoReturn:
+        """Raise the :class:`CodecError` of a body ``msgpack.unpackb`` refused."""
+        unpacker = msgpack.Unpacker(  # fresh per packet: never reused after an error
+            max_buffer_size=self.limits.max_packet_bytes, **self._unpack_limits
+        )
+        try:
+            unpacker.feed(body)
+            unpacker.unpack()
+        except msgpack.OutOfData:
+            raise CodecError("truncated", "body ends inside a msgpack object") from None
+        except (ValueError, TypeError, msgpack.ExtraData, msgpack.FormatError,
+                msgpack.StackError, UnicodeDecodeError, OverflowError) as e:  # fmt: skip
+            raise CodecError("malformed", f"{type(e).__name__}: {e}") from None
+        if unpacker.tell() != len(body):
+            raise CodecError("malformed", f"{len(body) - unpacker.tell()} trailing bytes")
+        raise CodecError("malformed", "refused by msgpack.unpackb")  # not expected
 
 
 def codec_for(

@@ -197,6 +197,7 @@ def _compile_array(dtype: np.dtype, c: Constraint, path: str) -> tuple[Enc, Dec]
     def finish(a: np.ndarray, exact: bool) -> np.ndarray:
         if not dtype.isnative:
             a = a.astype(native)
+            a.setflags(write=False)  # decoded arrays are read-only, copies too
         if kind == "b" and a.size and a.view(np.uint8).max() > 1:
             raise CodecError("schema", "bool array holds bytes other than 0/1", path)
         if unconstrained or (plain and exact):
@@ -215,8 +216,15 @@ def _compile_array(dtype: np.dtype, c: Constraint, path: str) -> tuple[Enc, Dec]
             # below (a negative length cannot match it, and MAX_DIM is checked).
             n = shape[0]
             if n * size == len(data) and n <= MAX_DIM:
-                a = np.frombuffer(data, dtype=dtype)  # read-only view: frozen data
+                a = np.frombuffer(data, dtype)  # read-only view: frozen data
                 return a if trivial else finish(a, shape == fixed)
+        elif type(shape) is list and len(shape) == 2:
+            # A matrix (a covariance, rows of sightings): as short, with the same checks.
+            r, c = shape
+            if (type(r) is int and type(c) is int and 0 <= r <= MAX_DIM and 0 <= c <= MAX_DIM
+                    and r * c * size == len(data)):  # fmt: skip
+                a = np.ndarray((r, c), dtype, data)  # read-only view (half frombuffer's
+                return a if trivial else finish(a, shape == fixed)  # + reshape's cost)
         if type(shape) is not list or len(shape) > 8:
             raise CodecError("schema", f"bad array shape {shape!r}", path)
         types_ok = list(map(type, shape)) == _INT_LISTS[len(shape)]
@@ -299,7 +307,7 @@ def _compile_seq(
             raise _schema_err(path, "an array", v)
         if n is not None and len(v) > n:
             raise CodecError("oversized", f"{len(v)} items > {n}", path)
-        return kind(idec(x) for x in v) if kind is tuple else [idec(x) for x in v]
+        return tuple(map(idec, v)) if kind is tuple else list(map(idec, v))
 
     return (lambda v: [ie(x) for x in v]), dec
 
@@ -366,9 +374,10 @@ def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple
     # its constructor makes); it must check them as its constructor would.
     hook = getattr(cls, "__wire_build__", None)
 
-    def build(values: list) -> Any:
+    def build(v: list) -> Any:
         if hook is not None:
-            return hook(dict(zip(names, values, strict=True)))
+            return hook({name: d(x) for name, d, x in zip(names, decs, v, strict=False)})
+        values = [d(x) for d, x in zip(decs, v, strict=False)]
         return cls(**dict(zip(names, values, strict=True))) if keywords else cls(*values)
 
     def enc(v: Any) -> list:
@@ -379,9 +388,10 @@ def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple
     def dec(v: Any) -> Any:
         if type(v) is not list or len(v) != n:
             raise CodecError("schema", f"expected an array of {n} fields", path)
-        values = [d(x) for d, x in zip(decs, v, strict=False)]  # lengths checked above
         try:
-            return build(values)
+            return build(v)  # lengths checked above
+        except CodecError:
+            raise
         except (ValueError, TypeError) as e:  # the dataclass's own __post_init__ checks
             raise CodecError("schema", f"rejected by {cls.__name__}: {e}", path) from None
 
