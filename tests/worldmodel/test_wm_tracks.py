@@ -81,3 +81,64 @@ def test_tracker_rejects_bad_input_unchanged():
     with pytest.raises(TrackerError):
         tr.update(0.1, np.array([[1.0, 1.0]]), 0.0)
     assert len(tr) == 1 and tr.hits[0] == 1
+
+
+def _random_frames(rng: np.random.Generator, m: int):
+    """``m`` frames of 0-6 sightings of four walking robots (some frames empty, two at the same
+    time), each with 0-3 known objects, as update_frames takes them."""
+    t = np.sort(rng.uniform(0, 2, m))
+    t[3] = t[2]
+    counts = rng.integers(0, 7, m)
+    counts[5] = 0
+    first, known_first = np.r_[0, np.cumsum(counts)], np.r_[0, np.cumsum(rng.integers(0, 4, m))]
+    truth = np.array([[0.0, 0.0], [2.0, 1.0], [-1.0, 2.0], [3.0, -2.0]])
+    rows = [truth[rng.integers(0, 4)] + [t[f], 0.5 * t[f]] + rng.normal(0, 0.05, 2)
+            for f in range(m) for _ in range(counts[f])]  # fmt: skip
+    z = np.array(rows).reshape(-1, 2)
+    k, q = len(z), known_first[-1]
+    return (t, first, z, rng.uniform(0.02, 0.1, k), rng.random(k) < 0.7,
+            truth[rng.integers(0, 4, q)] + rng.normal(0, 0.05, (q, 2)),
+            rng.uniform(0.001, 0.01, q), known_first)  # fmt: skip
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2], ids=["seed0", "seed1", "seed2"])
+def test_update_frames_is_update_frame_by_frame(seed):
+    """One compiled call over a cycle's frames leaves the tracker exactly as one update per
+    frame does (empty frames only predict), and reports the same tracks."""
+    rng = np.random.default_rng(seed)
+    batch, single = ObstacleTracker(), ObstacleTracker()
+    for cycle in range(20):
+        t, first, z, sigma, mk, kp, kv, kfirst = _random_frames(rng, 8)
+        t = t + 2 * cycle
+        got = batch.update_frames(t, first, z, sigma, mk, kp, kv, kfirst)
+        want = []
+        for f in range(len(t)):
+            a, b, ka, kb = first[f], first[f + 1], kfirst[f], kfirst[f + 1]
+            want += single.update(t[f], z[a:b], sigma[a:b], kp[ka:kb], kv[ka:kb], mk[a:b]).tolist()
+        assert got.tolist() == want
+        for name in ("ids", "pos", "vel", "vel_smooth", "p", "hits", "t_seen"):
+            assert np.array_equal(getattr(batch, name), getattr(single, name)), name
+        assert batch.t == single.t
+        batch.prune(t[-1])
+        single.prune(t[-1])
+    assert len(batch) > 0
+    tb, ts = batch.objects(40.1), single.objects(40.1)
+    assert [o.track for o in tb] == [o.track for o in ts] and len(tb) > 0
+    assert all(np.array_equal(a.pos_fcs, b.pos_fcs) and a.confidence == b.confidence
+               for a, b in zip(tb, ts, strict=True))  # fmt: skip
+
+
+def test_objects_report_confirmed_tracks_most_confident_first():
+    tr = ObstacleTracker(TrackParams(confirm_hits=3, confidence_tau=2.0))
+    for k in range(6):  # track 0 seen 6 times, track 1 three times, track 2 once
+        z = [[0.0, 0.0], [5.0, 0.0], [0.0, 5.0]][: 1 if k < 3 else (2 if k < 5 else 3)]
+        tr.update(k * 0.1, np.array(z), 0.05)
+    out = tr.objects(0.5)
+    assert [o.track for o in out] == [0, 1]  # track 2 is tentative (1 hit)
+    assert out[0].confidence == pytest.approx(1.0) and out[0].sigma == pytest.approx(
+        np.sqrt(tr.p[0, 0])
+    )
+    assert out[1].confidence == pytest.approx(3 / 6)  # hits / (2 confirm_hits)
+    later = tr.objects(2.5)  # decayed with the age of the last sighting: track 1 to 0.18
+    assert [o.track for o in later] == [0] and later[0].confidence == pytest.approx(np.exp(-1))
+    assert not out[0].pos_fcs.flags.writeable

@@ -2,9 +2,11 @@
 the Hungarian method, confidence that decays with age, merging of duplicates.
 
 Each track is an isotropic constant-velocity Kalman filter (see ``kalman.py``), stored as rows
-of preallocated arrays; predicting, gating, assigning and updating one robot frame is one
-compiled (numba) call, and so is pruning: a station cycle folds in ~10 frames of ~5 sightings,
-where numpy's per-call overhead on 2-vectors, not arithmetic, was the cost.
+of preallocated arrays; predicting, gating, assigning and updating all the robot frames of a
+station cycle is one compiled (numba) call (:meth:`ObstacleTracker.update_frames`), and so are
+pruning and the report (:meth:`ObstacleTracker.objects`): a cycle folds in ~10 frames of ~5
+sightings, where Python's and numpy's per-call overhead on 2-vectors, not arithmetic, was the
+cost.
 
 Association: the sightings of **one** robot in one frame show each object at most once, so
 they are matched to the tracks by a linear sum assignment (``assignment.assign``, the method of
@@ -134,7 +136,7 @@ class ObstacleTracker:
         known_var: ArrayLike | None = None,
         may_be_known: ArrayLike | None = None,
     ) -> NDArray[np.int64]:
-        """Fold in one robot's sightings of one frame.
+        """Fold in one robot's sightings of one frame (:meth:`update_frames` of one frame).
 
         ``known`` objects (teammates, from their own reports) compete with the tracks in the
         same assignment; a sighting assigned to one is consumed and tracks nothing, so an
@@ -143,7 +145,7 @@ class ObstacleTracker:
         Args:
             t: capture time (s).
             z: (k, 2) positions (m, FCS).
-            sigma: (k,) isotropic 1-sigma errors (m).
+            sigma: (k,) isotropic 1-sigma errors (m), or one for all.
             known: (q, 2) positions of known non-track objects at ``t``, default none.
             known_var: (q,) their position variances (m^2).
             may_be_known: (k,) False for sightings that cannot be a known object (e.g. an
@@ -158,26 +160,58 @@ class ObstacleTracker:
         sigma = np.asarray(sigma, float)
         if sigma.ndim == 0:
             sigma = np.full(k, float(sigma))
-        elif sigma.shape == (k,):
-            sigma = np.ascontiguousarray(sigma)
-        else:
+        elif sigma.shape != (k,):
             raise TrackerError(f"ObstacleTracker.update: {sigma.shape} sigmas for {k} sightings")
         if known is None:
             kp, kv = np.zeros((0, 2)), np.zeros(0)
         else:
             kp = np.ascontiguousarray(known, float).reshape(-1, 2)
             kv = np.ascontiguousarray(known_var, float).reshape(-1)
-        mk = (
-            np.ones(k, np.bool_)
-            if may_be_known is None
-            else np.ascontiguousarray(may_be_known, np.bool_)
+        mk = np.ones(k, np.bool_) if may_be_known is None else np.asarray(may_be_known, np.bool_)
+        return self.update_frames(
+            np.array([float(t)]), np.array([0, k]), z, sigma, mk, kp, kv, np.array([0, len(kp)])
         )
+
+    def update_frames(
+        self,
+        t: NDArray[np.float64],
+        first: NDArray[np.int64],
+        z: NDArray[np.float64],
+        sigma: NDArray[np.float64],
+        may_be_known: NDArray[np.bool_],
+        known: NDArray[np.float64],
+        known_var: NDArray[np.float64],
+        known_first: NDArray[np.int64],
+    ) -> NDArray[np.int64]:
+        """Fold in ``m`` robot frames, one after another, each as :meth:`update` does (its
+        sightings assigned jointly to its known objects and the tracks).
+
+        Frame ``f``'s sightings are rows ``first[f]:first[f + 1]`` of the per-sighting
+        arrays, its known objects rows ``known_first[f]:known_first[f + 1]`` of the known
+        ones; a frame without sightings only predicts the tracks to its time.
+
+        Args:
+            t: (m,) capture time of each frame (s), in the order to fold them in.
+            first: (m + 1,) where each frame's sightings start, then their total ``k``.
+            z: (k, 2) positions (m, FCS).
+            sigma: (k,) isotropic 1-sigma errors (m).
+            may_be_known: (k,) False for sightings that cannot be a known object.
+            known: (q, 2) positions of known non-track objects (m, FCS) at their frame's time.
+            known_var: (q,) their position variances (m^2).
+            known_first: (m + 1,) where each frame's known objects start, then ``q``.
+
+        Returns:
+            (k,) the track id each sighting went to, -2 if consumed by a known object.
+
+        Raises:
+            TrackerError: non-finite positions or a sigma <= 0 (nothing is changed).
+        """
+        k = len(z)
         if self._n + k > len(self._ids):
             self._grow(self._n + k)
-        dt = 0.0 if self.t is None or t <= self.t else t - self.t
         out = np.empty(k, np.int64)
         pr = self.params
-        n = _assign_update(
+        n, next_id, t_now = _update_frames(
             self._ids,
             self._pos,
             self._vel,
@@ -187,14 +221,16 @@ class ObstacleTracker:
             self._t_seen,
             self._n,
             self._next_id,
-            dt,
+            math.nan if self.t is None else self.t,
             pr.accel_sigma**2,
-            kp,
-            kv,
-            mk,
-            z,
-            sigma,
-            float(t),
+            np.ascontiguousarray(t, float),
+            np.ascontiguousarray(first, np.int64),
+            np.ascontiguousarray(z, float),
+            np.ascontiguousarray(sigma, float),
+            np.ascontiguousarray(may_be_known, np.bool_),
+            np.ascontiguousarray(known, float),
+            np.ascontiguousarray(known_var, float),
+            np.ascontiguousarray(known_first, np.int64),
             pr.gate,
             pr.speed_max,
             pr.velocity_lowpass,
@@ -203,10 +239,8 @@ class ObstacleTracker:
         )
         if n < 0:
             raise TrackerError("ObstacleTracker.update: non-finite positions or sigma <= 0")
-        if self.t is None or t > self.t:
-            self.t = t
-        self._next_id += n - self._n
-        self._n = n
+        self._n, self._next_id = n, next_id
+        self.t = None if math.isnan(t_now) else t_now
         return out
 
     def prune(self, t: float) -> None:
@@ -259,25 +293,14 @@ class ObstacleTracker:
         """Confirmed tracks predicted to ``t`` (s) as messages, most confident first."""
         pr = self.params
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
-        rows = []
-        for i in range(self._n):
-            hits = int(self._hits[i])
-            if hits < pr.confirm_hits:
-                continue
-            age = max(0.0, t - float(self._t_seen[i]))
-            conf = min(1.0, hits / (2.0 * pr.confirm_hits)) * math.exp(-age / pr.confidence_tau)
-            if conf >= min_confidence:
-                rows.append((-conf, i))
-        out = []
-        for negc, i in sorted(rows):
-            x, y = self._pos[i]
-            vx, vy = self._vel[i]
-            out.append(TrackedObject(
-                track=int(self._ids[i]), pos_fcs=(x + dt * vx, y + dt * vy),
-                vel_fcs=self._vel_smooth[i], sigma=math.sqrt(self._p[i, 0]),
-                confidence=min(1.0, -negc),
-            ))  # fmt: skip
-        return tuple(out)
+        rep = _report(
+            self._ids, self._pos, self._vel, self._vel_smooth, self._p, self._hits,
+            self._t_seen, self._n, float(t), dt, pr.confirm_hits, pr.confidence_tau,
+            min_confidence,
+        )  # fmt: skip
+        return tuple(
+            TrackedObject(int(r[0]), (r[1], r[2]), (r[3], r[4]), r[5], r[6]) for r in rep.tolist()
+        )
 
     # ------------------------------------------------------------ internals
     def _alloc(self, cap: int) -> None:
@@ -336,11 +359,8 @@ def _assign_update(
     """One frame: predict by ``dt``, assign sightings ``z`` jointly to the known objects (rows
     ``0..q-1``) and the tracks (rows ``q..q+n-1``) on the gated squared Mahalanobis distance,
     update the matched tracks, spawn tracks for the rest. Fills ``out`` (see ``update``);
-    returns the new track count, or -1 for non-finite input (nothing changed)."""
+    returns the new track count (the inputs are checked by ``_update_frames``)."""
     k = z.shape[0]
-    for c in range(k):
-        if not (np.isfinite(z[c, 0]) and np.isfinite(z[c, 1]) and sigma[c] > 0):
-            return -1
     if dt > 0:
         _predict(pos, vel, p, n, dt, q)
     nq = kp.shape[0]
@@ -400,6 +420,86 @@ def _assign_update(
         t_seen[n] = t
         n += 1
     return n
+
+
+@njit(cache=True)
+def _update_frames(
+    ids,
+    pos,
+    vel,
+    vel_smooth,
+    p,
+    hits,
+    t_seen,
+    n,
+    next_id,
+    t_now,
+    q,
+    t,
+    first,
+    z,
+    sigma,
+    mk,
+    kp,
+    kv,
+    kfirst,
+    gate,
+    speed_max,
+    lowpass,
+    init_vs,
+    out,
+):  # pragma: no cover - compiled
+    """``_assign_update`` frame after frame, the tracker's time ``t_now`` (NaN: none yet)
+    moving on to each; returns the new ``(track count, next id, time)``, or a count of -1
+    for non-finite input (then nothing has changed)."""
+    for c in range(z.shape[0]):
+        if not (np.isfinite(z[c, 0]) and np.isfinite(z[c, 1]) and sigma[c] > 0):
+            return -1, next_id, t_now
+    for f in range(t.shape[0]):
+        tf = t[f]
+        dt = 0.0 if np.isnan(t_now) or tf <= t_now else tf - t_now
+        a, b, ka, kb = first[f], first[f + 1], kfirst[f], kfirst[f + 1]
+        m = _assign_update(
+            ids, pos, vel, vel_smooth, p, hits, t_seen, n, next_id, dt, q, kp[ka:kb],
+            kv[ka:kb], mk[a:b], z[a:b], sigma[a:b], tf, gate, speed_max, lowpass, init_vs,
+            out[a:b],
+        )  # fmt: skip
+        next_id += m - n
+        n = m
+        if np.isnan(t_now) or tf > t_now:
+            t_now = tf
+    return n, next_id, t_now
+
+
+@njit(cache=True)
+def _report(
+    ids, pos, vel, vel_smooth, p, hits, t_seen, n, t, dt, confirm_hits, tau, min_confidence
+):  # pragma: no cover - compiled
+    """The confirmed tracks at least ``min_confidence`` confident at ``t`` (s), most confident
+    first (ties by row), one row each: ``[id, x, y, vx, vy, sigma, confidence]``, the
+    position predicted ``dt`` (s) on, the velocity low-passed, confidence at most 1."""
+    rows = np.empty(n, np.int64)
+    conf = np.empty(n)
+    m = 0
+    for i in range(n):
+        if hits[i] < confirm_hits:
+            continue
+        age = max(0.0, t - t_seen[i])
+        c = min(1.0, hits[i] / (2.0 * confirm_hits)) * math.exp(-age / tau)
+        if c >= min_confidence:
+            rows[m], conf[m] = i, c
+            m += 1
+    order = np.argsort(-conf[:m], kind="mergesort")  # stable: equal confidences by row
+    out = np.empty((m, 7))
+    for r in range(m):
+        i = rows[order[r]]
+        out[r, 0] = ids[i]
+        out[r, 1] = pos[i, 0] + dt * vel[i, 0]
+        out[r, 2] = pos[i, 1] + dt * vel[i, 1]
+        out[r, 3], out[r, 4] = vel_smooth[i, 0], vel_smooth[i, 1]
+        out[r, 5] = math.sqrt(p[i, 0])
+        out[r, 6] = min(1.0, conf[order[r]])
+    return out
 
 
 @njit(cache=True)
