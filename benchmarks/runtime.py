@@ -51,8 +51,8 @@ def observation(robot: int, t: float, rng: np.random.Generator) -> m.Observation
     """A typical observation: one ball and five obstacles."""
     return m.Observation(
         robot=robot, team=0, t=t, pose_fcs=rng.normal(size=3),
-        balls=(m.BallSighting(rng.normal(size=2), 2.0, 0.05, 0.9),),
-        obstacles=tuple(m.ObstacleSighting(rng.normal(size=2), 3.0, 0.1) for _ in range(5)),
+        balls=m.ball_rows(rng.normal(size=2), 2.0, 0.05, 0.9),
+        obstacles=m.obstacle_rows(rng.normal(size=(5, 2)), 3.0, 0.1),
         kicker_ready=(True, True, False),
     )  # fmt: skip
 
@@ -241,10 +241,9 @@ def _synthetic_observations(
         out.append(
             m.Observation(
                 robot=i, team=0, t=t, pose_fcs=pose,
-                balls=(m.BallSighting(ball + rng.normal(0.0, 0.03, 2),
-                                      float(np.hypot(*(ball - pose[:2]))), 0.05),),
-                obstacles=tuple(m.ObstacleSighting(p, float(np.hypot(*(p - pose[:2]))), 0.1)
-                                for p in seen),
+                balls=m.ball_rows(ball + rng.normal(0.0, 0.03, 2),
+                                  float(np.hypot(*(ball - pose[:2]))), 0.05),
+                obstacles=m.obstacle_rows(seen, np.hypot(*(seen - pose[:2]).T), 0.1),
             )
         )  # fmt: skip
     return out

@@ -21,13 +21,13 @@ import numpy as np
 from omnisoccer.core.config import load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.messages import (
-    BallSighting,
     GameState,
     Observation,
-    ObstacleSighting,
     RobotState,
     TrackedObject,
     WorldModel,
+    ball_rows,
+    obstacle_rows,
 )
 from omnisoccer.strategy import BehaviourRunner, TeamBrain, TeamRunner
 from omnisoccer.worldmodel import FusionParams, StationFusion, cambada_sigma
@@ -67,11 +67,11 @@ class _Scene:
             p = self.pos[r]
             d = float(np.hypot(*(self.ball - p)))
             s = float(cambada_sigma(d))
-            balls = (BallSighting(self.ball + self.rng.normal(0, s, 2), d, s, 0.9),)
-            obst = tuple(
-                ObstacleSighting(self.pos[j] + self.rng.normal(0, 0.1, 2),
-                                 float(np.hypot(*(self.pos[j] - p))), 0.1)
-                for j in range(8) if j != r and np.hypot(*(self.pos[j] - p)) < 5.0)
+            balls = ball_rows(self.ball + self.rng.normal(0, s, 2), d, s, 0.9)
+            near = [j for j in range(8) if j != r and np.hypot(*(self.pos[j] - p)) < 5.0]
+            obst = obstacle_rows(
+                self.pos[near] + self.rng.normal(0, 0.1, (len(near), 2)),
+                np.hypot(*(self.pos[near] - p).T), 0.1)
             out.append(Observation(r, team, self.t, np.array([*p, 0.0]), balls=balls,
                                    obstacles=obst))
         return out

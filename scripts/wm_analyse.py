@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 from wm_replay import load  # scripts/ is on sys.path when run as a script
 
+from omnisoccer.net.messages import COL_CONFIDENCE, COL_DISTANCE, COL_SIGMA
+
 
 def sightings(data: dict) -> dict[str, np.ndarray]:
     """One row per fused ball sighting: robot, t, d, speed, turn rate, vision and pose error
@@ -29,24 +31,25 @@ def sightings(data: dict) -> dict[str, np.ndarray]:
     rows = []
     for c in data["cycles"]:
         for o in c["obs"]:
-            balls = [b for b in o.balls if b.distance <= 9.0 and b.confidence >= 0.3]
+            rows = o.balls.tolist()
+            balls = [b for b in rows if b[COL_DISTANCE] <= 9.0 and b[COL_CONFIDENCE] >= 0.3]
             if not balls:
                 continue
-            b = min(balls, key=lambda b: b.sigma)
+            bx, by = min(balls, key=lambda b: b[COL_SIGMA])[:2]
             k = int(np.argmin(np.abs(tt - o.t)))
             true_pose = data["tick_poses"][k, o.robot]
             tw = data["tick_twists"][k, o.robot]
             ball = data["tick_ball"][k]
             ex, ey, eth = o.pose_fcs
             # the sighting in the robot frame by its estimated pose, re-placed with the true one
-            dx, dy = b.pos_fcs[0] - ex, b.pos_fcs[1] - ey
+            dx, dy = bx - ex, by - ey
             c1, s1 = math.cos(eth), math.sin(eth)
             rx, ry = c1 * dx + s1 * dy, -s1 * dx + c1 * dy
             tx, ty, tth = true_pose
             c2, s2 = math.cos(tth), math.sin(tth)
             zt = (tx + c2 * rx - s2 * ry, ty + s2 * rx + c2 * ry)
             vis = (zt[0] - ball[0], zt[1] - ball[1])
-            pose = (b.pos_fcs[0] - zt[0], b.pos_fcs[1] - zt[1])
+            pose = (bx - zt[0], by - zt[1])
             d = math.hypot(ball[0] - tx, ball[1] - ty)
             ur = ((ball[0] - tx) / max(d, 1e-6), (ball[1] - ty) / max(d, 1e-6))
             rep = math.sqrt(0.5 * (o.pose_cov[0, 0] + o.pose_cov[1, 1]))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import typing
 
+import msgpack
 import numpy as np
 import pytest
 
@@ -43,24 +44,24 @@ def test_arrays_copied_readonly_and_shape_checked():
     with pytest.raises(m.MessageError, match=r"Observation.pose_fcs: shape \(2,\)"):
         m.Observation(robot=1, team=0, t=0.0, pose_fcs=np.zeros(2))
     with pytest.raises(m.MessageError, match="not finite"):
-        m.BallSighting(np.array([np.nan, 0.0]), 1.0, 0.1)
+        m.TrackedObject(1, np.array([np.nan, 0.0]), np.zeros(2), 0.1, 0.5)
     with pytest.raises(m.MessageError, match="not finite"):
-        m.BallSighting(np.frombuffer(np.array([np.inf, 0.0]).tobytes()), 1.0, 0.1)
+        m.TrackedObject(1, np.frombuffer(np.array([np.inf, 0.0]).tobytes()), np.zeros(2), 0.1, 0.5)
 
 
 def test_immutable_arrays_shared_and_readonly_views_copied():
-    first = m.BallSighting(np.array([1.0, 2.0]), 1.0, 0.1)
-    again = dataclasses.replace(first, confidence=0.5)
+    first = m.TrackedObject(1, np.array([1.0, 2.0]), np.zeros(2), 0.1, 0.5)
+    again = dataclasses.replace(first, confidence=0.4)
     assert again.pos_fcs is first.pos_fcs  # frozen already: shared, not copied
     decoded = np.frombuffer(np.array([3.0, 4.0]).tobytes())  # a packet's read-only buffer
-    assert m.BallSighting(decoded, 1.0, 0.1).pos_fcs is decoded
+    assert m.TrackedObject(1, decoded, np.zeros(2), 0.1, 0.5).pos_fcs is decoded
     base = np.array([5.0, 6.0])
     view = base.view()
     view.setflags(write=False)  # read-only, but its owner can still change the data
-    s = m.BallSighting(view, 1.0, 0.1)
+    s = m.TrackedObject(1, view, np.zeros(2), 0.1, 0.5)
     base[0] = 9.0
     assert s.pos_fcs[0] == 5.0
-    big = m.BallSighting(np.array([1e308, 1e308]), 1.0, 0.1)  # the sum overflows, not the values
+    big = m.TrackedObject(1, np.array([1e308, 1e308]), np.zeros(2), 0.1, 0.5)  # sum overflows
     assert big.pos_fcs[0] == 1e308
 
 
@@ -68,12 +69,96 @@ def test_value_checks():
     with pytest.raises(m.MessageError, match="team"):
         m.Observation(robot=1, team=2, t=0.0, pose_fcs=np.zeros(3))
     with pytest.raises(m.MessageError, match="confidence"):
-        m.BallSighting(np.zeros(2), 1.0, 0.1, confidence=1.5)
+        m.TrackedObject(1, np.zeros(2), np.zeros(2), 0.1, confidence=1.5)
     with pytest.raises(m.MessageError, match="RefBox"):
         m.GameState(t=0.0, command="DANCE")
     with pytest.raises(m.MessageError, match="play state"):
         m.WorldModel(team=0, t=0.0, play_state="panic")
     assert m.GameState(t=0.0, command="START").running
+
+
+def test_sighting_rows_build_and_layout():
+    """v2: the worked example of the module; one value broadcasts to every row."""
+    assert m.ball_rows([-2.0, 2.0], 1.0, 0.015).tolist() == [[-2.0, 2.0, 1.0, 0.015, 1.0]]
+    rows = m.obstacle_rows([[1.0, 2.0], [3.0, 4.0]], [1.5, 2.5], 0.1, radius=0.2, team=[1, -1])
+    assert rows.shape == (2, m.OBSTACLE_COLUMNS)
+    assert rows[:, m.COL_DISTANCE].tolist() == [1.5, 2.5] and rows[1, m.COL_TEAM] == -1
+    assert rows[0, m.COL_RADIUS] == 0.2 and rows[0, m.COL_CONFIDENCE] == 1.0
+    assert m.ball_rows(np.zeros((0, 2)), 1.0, 0.1).shape == (0, m.BALL_COLUMNS)
+    empty = m.Observation(1, 0, 0.0, np.zeros(3), balls=(), obstacles=[])
+    assert empty.balls.shape == (0, 5) and empty.obstacles.shape == (0, 7)
+    with pytest.raises(m.MessageError, match=r"expected \(k, 2\)"):
+        m.ball_rows(np.zeros(3), 1.0, 0.1)
+
+
+@pytest.mark.parametrize(
+    ("kind", "column", "value", "rule"),
+    [
+        ("balls", m.COL_X, np.nan, "not finite"),
+        ("balls", m.COL_Y, np.inf, "not finite"),
+        ("balls", m.COL_DISTANCE, -0.1, "distance >= 0"),
+        ("balls", m.COL_SIGMA, 0.0, "sigma > 0"),
+        ("balls", m.COL_CONFIDENCE, 1.5, r"confidence in \[0, 1\]"),
+        ("obstacles", m.COL_CONFIDENCE, -0.5, r"confidence in \[0, 1\]"),
+        ("obstacles", m.COL_RADIUS, 0.0, "radius > 0"),
+        ("obstacles", m.COL_TEAM, 2.0, "team -1, 0 or 1"),
+        ("obstacles", m.COL_TEAM, 0.5, "team -1, 0 or 1"),
+        ("obstacles", m.COL_SIGMA, -np.inf, "not finite"),
+    ],
+    ids=["x_nan", "y_inf", "distance", "sigma", "ball_conf", "obst_conf", "radius", "team_2",
+         "team_half", "sigma_inf"],
+)  # fmt: skip
+def test_sighting_rows_refused_on_build_and_decode(kind, column, value, rule):
+    """Every rule of the rows, in code and on the wire (the codec refuses the packet)."""
+    from omnisoccer.net.codec import CodecError, codec_for
+
+    rows = {"balls": m.ball_rows(np.zeros((3, 2)), 1.0, 0.1),
+            "obstacles": m.obstacle_rows(np.zeros((3, 2)), 1.0, 0.1)}  # fmt: skip
+    good = m.Observation(1, 0, 0.0, np.zeros(3), **rows)
+    bad = rows[kind].copy()
+    bad[2, column] = value
+    with pytest.raises(m.MessageError, match=rule):
+        m.Observation(1, 0, 0.0, np.zeros(3), **{kind: bad})
+    codec = codec_for(m.MESSAGE_TYPES, version=m.MESSAGE_VERSION)
+    type_id, version, fields = msgpack.unpackb(codec.encode(good))
+    fields[7 if kind == "balls" else 8] = [list(bad.shape), bad.tobytes()]
+    with pytest.raises(CodecError, match=r"rejected by Observation|not finite"):
+        codec.decode(msgpack.packb([type_id, version, fields]))
+
+
+def test_sighting_rows_shape_and_count_limits():
+    ok = m.Observation(1, 0, 0.0, np.zeros(3), balls=m.ball_rows(np.zeros((16, 2)), 1.0, 0.1))
+    assert ok.balls.shape == (m.MAX_BALLS, 5)
+    with pytest.raises(m.MessageError, match="17 rows, at most 16"):
+        m.Observation(1, 0, 0.0, np.zeros(3), balls=m.ball_rows(np.zeros((17, 2)), 1.0, 0.1))
+    many = m.obstacle_rows(np.zeros((m.MAX_OBSTACLES + 1, 2)), 1.0, 0.1)
+    with pytest.raises(m.MessageError, match="33 rows, at most 32"):
+        m.Observation(1, 0, 0.0, np.zeros(3), obstacles=many)
+    with pytest.raises(m.MessageError, match=r"shape \(1, 7\), expected \(-1, 5\)"):
+        m.Observation(1, 0, 0.0, np.zeros(3), balls=np.ones((1, 7)))
+    with pytest.raises(m.MessageError, match=r"shape \(5,\), expected \(-1, 5\)"):
+        m.Observation(1, 0, 0.0, np.zeros(3), balls=np.ones(5))
+
+
+def test_many_builds_checked_messages_sharing_one_frozen_copy():
+    pos = np.array([[1.0, 2.0], [3.0, 4.0]])
+    got = m.TrackedObject.many(track=np.array([3, 5]), pos_fcs=pos, vel_fcs=np.zeros((2, 2)),
+                               sigma=[0.1, 0.2], confidence=np.array([0.9, 0.4]))  # fmt: skip
+    pos[0, 0] = 9.0  # copied once: the producer's array stays its own
+    assert [o.track for o in got] == [3, 5] and type(got[0].track) is int
+    assert got[0].pos_fcs.tolist() == [1.0, 2.0] and not got[1].pos_fcs.flags.writeable
+    assert got[1].confidence == 0.4 and type(got[1].confidence) is float
+    built = m.TrackedObject(3, np.array([1.0, 2.0]), np.zeros(2), 0.1, 0.9)
+    assert repr(got[0]) == repr(built)  # the same message the constructor builds
+    assert m.TrackedObject.many(track=[], pos_fcs=[], vel_fcs=[], sigma=[], confidence=[]) == ()
+    with pytest.raises(m.MessageError, match="confidence"):
+        m.TrackedObject.many(track=[1], pos_fcs=[[0, 0]], vel_fcs=[[0, 0]], sigma=[0.1],
+                             confidence=[1.2])  # fmt: skip
+    with pytest.raises(m.MessageError, match="unequal lengths"):
+        m.TrackedObject.many(track=[1, 2], pos_fcs=[[0, 0]], vel_fcs=[[0, 0]], sigma=[0.1],
+                             confidence=[0.2])  # fmt: skip
+    with pytest.raises(TypeError, match="exactly the fields"):
+        m.TrackedObject.many(track=[1])
 
 
 def test_nested_world_model():
@@ -90,15 +175,16 @@ def test_decoded_messages_share_the_packet_bytes_and_are_checked_as_built_ones()
     codec = codec_for(m.MESSAGE_TYPES, version=m.MESSAGE_VERSION)
     obs = m.Observation(
         robot=3, team=1, t=2.5, pose_fcs=np.array([1.0, -2.0, 0.5]),
-        balls=(m.BallSighting(np.array([0.5, 0.25]), 1.2, 0.05, 0.9),),
-        obstacles=(m.ObstacleSighting(np.array([-1.0, 1.0]), 2.0, 0.1, team=0),),
+        balls=m.ball_rows([0.5, 0.25], 1.2, 0.05, 0.9),
+        obstacles=m.obstacle_rows([-1.0, 1.0], 2.0, 0.1, team=0),
     )  # fmt: skip
     got = codec.decode(codec.encode(obs))
     assert got.robot == 3 and got.team == 1 and got.t == 2.5
     assert np.array_equal(got.pose_fcs, obs.pose_fcs) and not got.pose_fcs.flags.writeable
-    assert isinstance(got.pose_fcs.base, bytes)  # a view of the packet, not a copy
-    assert np.array_equal(got.balls[0].pos_fcs, [0.5, 0.25]) and got.balls[0].confidence == 0.9
-    assert got.obstacles[0].team == 0 and got.pose_cov.shape == (3, 3)
+    for a in (got.pose_fcs, got.pose_cov, got.balls, got.obstacles):
+        assert isinstance(a.base, bytes) and not a.flags.writeable  # views of the packet
+    assert got.balls.tolist() == [[0.5, 0.25, 1.2, 0.05, 0.9]]
+    assert got.obstacles[0, m.COL_TEAM] == 0 and got.pose_cov.shape == (3, 3)
 
     def with_field(index: int, value: object) -> bytes:  # the body with one field replaced
         import msgpack

@@ -101,8 +101,8 @@ def test_round_trip_every_field_kind(codec: Codec) -> None:
             team=1,
             t=3.5,
             pose_fcs=np.array([1.0, -2.0, 0.3]),
-            balls=(m.BallSighting(np.array([0.5, 0.5]), 1.2, 0.05, 0.9),),
-            obstacles=tuple(m.ObstacleSighting(np.array([i, 1.0]), 2.0, 0.1) for i in range(5)),
+            balls=m.ball_rows([0.5, 0.5], 1.2, 0.05, 0.9),
+            obstacles=m.obstacle_rows([[i, 1.0] for i in range(5)], 2.0, 0.1),
             kicker_ready=(True, False, True),
         ),
         m.WorldModel(
@@ -318,8 +318,7 @@ def test_every_team_message_type_is_registered_in_order() -> None:
     assert [t.cls for t in codec.types()] == list(m.MESSAGE_TYPES)
     assert [t.type_id for t in codec.types()] == list(range(1, len(m.MESSAGE_TYPES) + 1))
     small = [
-        m.BallSighting(np.array([1.0, 2.0]), 1.0, 0.1),
-        m.ObstacleSighting(np.array([1.0, 2.0]), 1.0, 0.1, team=1),
+        m.Observation(1, 0, 0.0, np.zeros(3), obstacles=m.obstacle_rows([1, 2], 1.0, 0.1, team=1)),
         m.TrackedObject(3, np.zeros(2), np.ones(2), 0.2, 0.4),
         m.RobotState(2, np.zeros(3), np.ones(3), 0.9, ball_engaged=1, role="goalkeeper"),
     ]

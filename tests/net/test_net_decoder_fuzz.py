@@ -21,8 +21,8 @@ HOSTILE = [
 def messages(rng: np.random.Generator) -> list[object]:
     obs = m.Observation(
         robot=1, team=0, t=1.0, pose_fcs=rng.normal(size=3),
-        balls=(m.BallSighting(rng.normal(size=2), 1.0, 0.1),),
-        obstacles=(m.ObstacleSighting(rng.normal(size=2), 2.0, 0.1),), kicker_ready=(True,),
+        balls=m.ball_rows(rng.normal(size=2), 1.0, 0.1),
+        obstacles=m.obstacle_rows(rng.normal(size=2), 2.0, 0.1), kicker_ready=(True,),
     )  # fmt: skip
     wm = m.WorldModel(
         team=0, t=1.0, teammates=(m.RobotState(1, np.zeros(3), np.zeros(3), 0.5),),

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from omnisoccer.net.messages import BallSighting, Observation, ObstacleSighting
+from omnisoccer.net.messages import Observation, ball_rows, obstacle_rows
 from omnisoccer.worldmodel.kalman import cambada_sigma
 
 HX, HY = 6.0, 4.0
@@ -102,15 +102,15 @@ def observe(scene: Scene, i: int, rng: np.random.Generator, team: int = 0,
         if rng.random() < p_ball:
             pos, d, sig = seen(scene.ball[i], 1.0)
             if d <= 6.0:
-                balls = (BallSighting(pos, d, sig, 0.9),)
+                balls = ball_rows(pos, d, sig, 0.9)
         obst = []
         others = [m[:2] for k, m in enumerate(scene.mates[i]) if k != r]
         for p in [*others, *scene.opps[i]]:
             if rng.random() < p_obstacle:
                 pos, d, sig = seen(p, 1.5)
                 if d <= 5.0:
-                    obst.append(ObstacleSighting(pos, d, sig, 0.25, 0.9, -1))
+                    obst.append(obstacle_rows(pos, d, sig, 0.25, 0.9, -1))
         out.append(Observation(robot=first_id + r, team=team, t=t, pose_fcs=est, pose_cov=cov,
                                pose_confidence=0.9, velocity_fcs=np.zeros(3), balls=balls,
-                               obstacles=tuple(obst)))
+                               obstacles=np.concatenate(obst) if obst else ()))
     return out

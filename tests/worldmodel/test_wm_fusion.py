@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from omnisoccer.net.messages import BallSighting, Observation, ObstacleSighting
+from omnisoccer.net.messages import COL_X, COL_Y, Observation, ball_rows, obstacle_rows
 from omnisoccer.worldmodel import BallTracker, FusionError, FusionParams, StationFusion
 from tests.worldmodel.synthetic import make_scene, observe
 
@@ -24,9 +24,9 @@ def _run(seed: int, seconds: float = 12.0):
         for o in obs:
             fusion.add(o)
             for b in o.balls:
-                single_err[o.robot].append(float(np.hypot(*(b.pos_fcs - scene.ball[i]))))
-            b = o.balls[0] if o.balls else None
-            own[o.robot].update(o.t, None if b is None else tuple(b.pos_fcs), b.sigma if b else 0.1)
+                single_err[o.robot].append(float(np.hypot(*(b[COL_X : COL_Y + 1] - scene.ball[i]))))
+            b = o.balls[0].tolist() if len(o.balls) else None
+            own[o.robot].update(o.t, None if b is None else (b[0], b[1]), b[3] if b else 0.1)
             if i >= WARMUP and own[o.robot].initialised:
                 own_err[o.robot].append(float(np.hypot(*(own[o.robot].pos - scene.ball[i]))))
         w = fusion.step(float(t))
@@ -67,18 +67,18 @@ def test_opponent_count_right(seed):
 
 def test_ignored_beyond_range_and_outside_field():
     f = StationFusion(0)
-    far = BallSighting(np.array([5.0, 0.0]), 9.5, 0.3)  # beyond ball_range_max = 9 m
-    outside = BallSighting(np.array([9.0, 0.0]), 2.0, 0.05)
-    f.add(Observation(0, 0, 0.0, np.zeros(3), balls=(far,)))
-    f.add(Observation(1, 0, 0.0, np.array([8.0, 0.0, 0.0]), balls=(outside,)))
+    far = ball_rows([5.0, 0.0], 9.5, 0.3)  # beyond ball_range_max = 9 m
+    outside = ball_rows([9.0, 0.0], 2.0, 0.05)
+    f.add(Observation(0, 0, 0.0, np.zeros(3), balls=far))
+    f.add(Observation(1, 0, 0.0, np.array([8.0, 0.0, 0.0]), balls=outside))
     w = f.step(0.0)
     assert w.ball_confidence == 0.0
 
 
 def test_confidence_decays_with_age_and_ball_times_out():
     f = StationFusion(0)
-    ball = BallSighting(np.array([1.0, 1.0]), 1.0, 0.05)
-    f.add(Observation(0, 0, 0.0, np.zeros(3), balls=(ball,)))
+    ball = ball_rows([1.0, 1.0], 1.0, 0.05)
+    f.add(Observation(0, 0, 0.0, np.zeros(3), balls=ball))
     c0 = f.step(0.0).ball_confidence
     c1 = f.step(0.5).ball_confidence
     c2 = f.step(1.0).ball_confidence
@@ -92,13 +92,10 @@ def test_confidence_decays_with_age_and_ball_times_out():
 def test_teammate_with_marker_never_opponent_and_owner():
     f = StationFusion(0)
     me = Observation(0, 0, 0.0, np.zeros(3))
-    mate_seen = ObstacleSighting(np.array([1.0, 0.0]), 1.0, 0.05, team=0)
-    opp_seen = ObstacleSighting(np.array([-1.0, 0.0]), 1.0, 0.05, team=1)
-    ball = BallSighting(np.array([-0.7, 0.0]), 0.7, 0.04)
+    seen = obstacle_rows([[1.0, 0.0], [-1.0, 0.0]], 1.0, 0.05, team=[0, 1])  # mate, opponent
+    ball = ball_rows([-0.7, 0.0], 0.7, 0.04)
     for k in range(5):
-        f.add(
-            Observation(0, 0, k / 30, np.zeros(3), obstacles=(mate_seen, opp_seen), balls=(ball,))
-        )
+        f.add(Observation(0, 0, k / 30, np.zeros(3), obstacles=seen, balls=ball))
         f.add(Observation(1, 0, k / 30, np.array([1.0, 0.0, 0.0])))
         w = f.step(k / 30)
     assert len(w.opponents) == 1
@@ -132,11 +129,8 @@ def _mirror(o: Observation, team: int) -> Observation:
         o.pose_cov,
         o.pose_confidence,
         o.velocity_fcs * [-1, -1, 1],
-        tuple(BallSighting(-b.pos_fcs, b.distance, b.sigma, b.confidence) for b in o.balls),
-        tuple(
-            ObstacleSighting(-s.pos_fcs, s.distance, s.sigma, s.radius, s.confidence, s.team)
-            for s in o.obstacles
-        ),
+        o.balls * [-1, -1, 1, 1, 1],
+        o.obstacles * [-1, -1, 1, 1, 1, 1, 1],
     )
 
 
@@ -182,7 +176,7 @@ def test_slow_ball_predicted_to_the_cycle_time():
                         tc,
                         np.array([*pos, 0.0]),
                         pose_cov=cov,
-                        balls=(BallSighting(z, d, 0.003),),
+                        balls=ball_rows(z, d, 0.003),
                     )
                 )
         w = f.step(t)

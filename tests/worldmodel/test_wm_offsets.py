@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from omnisoccer.net.messages import BallSighting, Observation
+from omnisoccer.net.messages import Observation, ball_rows
 from omnisoccer.worldmodel import BallTracker, CvParams, FusionParams, StationFusion
+from omnisoccer.worldmodel.frames import FrameBatch, ball_noise
 from omnisoccer.worldmodel.kalman import TrackerError
 from omnisoccer.worldmodel.offsets import OffsetBallFilter
 
@@ -96,26 +97,30 @@ def test_sighting_noise_from_vision_calibration_pose_and_motion():
     f = StationFusion(0, params)
     cal = params.vision
     cov = np.diag([0.004**2, 0.003**2, 0.002**2])
-    ball = BallSighting(np.array([3.0, 0.0]), 3.0, 0.1, 0.9)
-    still = Observation(0, 0, 0.0, np.zeros(3), pose_cov=cov, balls=(ball,))
+    ball, hidden = ball_rows([[3.0, 0.0], [3.0, 0.0]], 3.0, 0.1, [0.9, 0.45])
+    still = Observation(0, 0, 0.0, np.zeros(3), pose_cov=cov, balls=[ball, hidden])
     moving = Observation(
-        0, 0, 0.0, np.zeros(3), pose_cov=cov, velocity_fcs=np.array([2.0, 0.0, 1.0]), balls=(ball,)
+        0, 0, 0.0, np.zeros(3), pose_cov=cov, velocity_fcs=np.array([2.0, 0.0, 1.0]), balls=[ball]
     )
+
+    def noise(f: StationFusion, obs: Observation, row: int) -> tuple[float, float]:
+        sigma, var = ball_noise(FrameBatch.of([obs]), np.array([0]), np.array([row]), f.params)
+        return float(sigma[0]), float(var[0])
+
     sr, sb = float(cal.ball_sigma(3.0)), 3.0 * cal.ball_bearing_sigma
-    sigma, var = f._sighting_noise(still, ball)
+    sigma, var = noise(f, still, 0)
     var_pose = 0.5 * (0.004**2 + 0.003**2) + 9.0 * 0.002**2  # reported, m^2
     pose = 0.25 * var_pose  # scaled by 0.5^2 to the real error
     assert sigma == pytest.approx(math.sqrt((sr * sr + sb * sb) / 2 + 0.2 * pose), rel=1e-9)
     assert var == pytest.approx(0.8 * pose, rel=1e-9)
-    _, var_m = f._sighting_noise(moving, ball)
+    _, var_m = noise(f, moving, 0)
     assert var_m - var == pytest.approx(0.002**2 * (4.0 + 9.0 * 1.0), rel=1e-9)
-    hidden = BallSighting(np.array([3.0, 0.0]), 3.0, 0.1, 0.45)
-    assert f._sighting_noise(still, hidden)[0] == pytest.approx(
+    assert noise(f, still, 1)[0] == pytest.approx(
         math.sqrt((3.0 * cal.ball_occluded_rel_sigma) ** 2 + 0.2 * pose)
     )
     # without a vision calibration: the sighting's own sigma less its pose part
     g = StationFusion(0, FusionParams(vision=None, pose_white_share=0.0))
-    assert g._sighting_noise(still, ball)[0] == pytest.approx(math.sqrt(0.1**2 - var_pose))
+    assert noise(g, still, 0)[0] == pytest.approx(math.sqrt(0.1**2 - var_pose))
 
 
 def test_learns_the_pose_time_stamp_error_from_a_moving_robot():

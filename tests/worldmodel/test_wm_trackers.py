@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from omnisoccer.net.messages import BallSighting, Observation, WorldModel
+from omnisoccer.net.messages import COL_SIGMA, COL_TEAM, Observation, WorldModel, ball_rows
 from omnisoccer.vision.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.worldmodel import (
     BallTracker,
@@ -103,10 +103,10 @@ def test_observation_from_detections_frames():
     det = Detections(t=1.0, balls=(BallDetection(bearing=0.0, distance=1.0),),
                      obstacles=(ObstacleDetection(np.pi / 2, 2.0, 0.5, team="magenta"),))
     obs = observation_from_detections(3, 0, det, [1.0, 2.0, np.pi / 2], np.eye(3) * 1e-4)
-    assert np.allclose(obs.balls[0].pos_fcs, [1.0, 3.0])  # 1 m ahead, facing +y
-    assert np.allclose(obs.obstacles[0].pos_fcs, [-1.0, 2.0])
-    assert obs.obstacles[0].team == 1
-    assert obs.balls[0].sigma > cambada_sigma(1.0)
+    assert np.allclose(obs.balls[0, :2], [1.0, 3.0])  # 1 m ahead, facing +y
+    assert np.allclose(obs.obstacles[0, :2], [-1.0, 2.0])
+    assert obs.obstacles[0, COL_TEAM] == 1
+    assert obs.balls[0, COL_SIGMA] > cambada_sigma(1.0)
 
 
 def test_observation_pose_moved_back_to_capture_time():
@@ -118,8 +118,8 @@ def test_observation_pose_moved_back_to_capture_time():
                                       velocity_fcs=vel)
     fixed = observation_from_detections(0, 0, det, [0.08, 0.0, 0.08], np.eye(3) * 1e-4,
                                         velocity_fcs=vel, pose_t=1.04)
-    assert np.allclose(fixed.balls[0].pos_fcs, [3.0, 0.0], atol=1e-9)  # where it really was
-    assert np.hypot(*(now.balls[0].pos_fcs - [3.0, 0.0])) > 0.24  # 8 cm along, 24 cm across
+    assert np.allclose(fixed.balls[0, :2], [3.0, 0.0], atol=1e-9)  # where it really was
+    assert np.hypot(*(now.balls[0, :2] - [3.0, 0.0])) > 0.24  # 8 cm along, 24 cm across
     assert np.allclose(fixed.pose_fcs, [0.0, 0.0, 0.0], atol=1e-9)
 
 
@@ -137,8 +137,8 @@ def test_local_model_uses_fused_when_fresh_and_local_when_stale():
     assert w.source == "fused" and np.allclose(w.ball_pos_fcs, [1.0, 0.0])
     # the station falls silent; the robot keeps tracking the ball itself
     for k in range(10):
-        b = BallSighting(np.array([-2.0, 1.0]), 2.2, 0.06)
-        lw.observe(Observation(0, 0, 1.0 + k / 30, np.zeros(3), balls=(b,)))
+        b = ball_rows([-2.0, 1.0], 2.2, 0.06)
+        lw.observe(Observation(0, 0, 1.0 + k / 30, np.zeros(3), balls=b))
     w = lw.current(1.3)
     assert w.source == "local"
     assert np.allclose(w.ball_pos_fcs, [-2.0, 1.0], atol=0.05)
@@ -148,7 +148,7 @@ def test_local_model_uses_fused_when_fresh_and_local_when_stale():
 def test_local_model_prefers_own_ball_within_5m():
     lw = LocalWorldModel(robot=0, team=0)
     lw.receive(_world(1.0, ball=(3.0, 0.0)))
-    b = BallSighting(np.array([2.0, 0.0]), 2.0, 0.05)
-    lw.observe(Observation(0, 0, 1.0, np.zeros(3), balls=(b,)))
+    b = ball_rows([2.0, 0.0], 2.0, 0.05)
+    lw.observe(Observation(0, 0, 1.0, np.zeros(3), balls=b))
     w = lw.current(1.05)
     assert w.source == "fused" and np.allclose(w.ball_pos_fcs, [2.0, 0.0], atol=0.01)

@@ -27,7 +27,7 @@ import numpy as np
 from omnisoccer.agent.agent import AgentParams, RobotAgent
 from omnisoccer.core.seeding import make_rng, spawn_rngs
 from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
-from omnisoccer.net.messages import GameState
+from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
 from omnisoccer.sim.referee import Referee, RefereeRules
 from omnisoccer.sim.simulator import Simulator
 from omnisoccer.station.station import GroundStation
@@ -228,8 +228,8 @@ class Match:
             self.stats.loc_err[i].append(err)
         if obs is not None:
             team = self.sim.team_of[i]
-            seen = [o.pos_fcs for o in obs.obstacles if o.team == 1 - team]
-            seen = np.array(seen, dtype=float).reshape(-1, 2)
+            rows = obs.obstacles
+            seen = rows[rows[:, COL_TEAM] == 1 - team][:, [COL_X, COL_Y]]
             true_opp = truth.robot_poses[self.sim.team_of != team, :2]
             if len(seen) and len(true_opp):
                 d = _distances(seen, true_opp)

@@ -1,9 +1,10 @@
-"""Message types between robot agents and the ground station (version 1).
+"""Message types between robot agents and the ground station (version 2).
 
 Only the *types* live here; the codec (generic over these dataclasses) and the transports are
 elsewhere in ``net/``. Every field is one of: ``int``, ``float``, ``str``, ``bool``, ``None``,
-a tuple of those, a numpy float64 array of the fixed shape given in its table, a nested message
-dataclass, or a tuple of nested message dataclasses. All messages are frozen.
+a tuple of those, a numpy float64 array of the shape given in its table (``k`` rows: any
+number up to a stated maximum), a nested message dataclass, or a tuple of nested message
+dataclasses. All messages are frozen.
 
 Frames and units: one global field frame (FCS) for both teams: origin at the centre spot, +x
 towards the goal the **home** team (team 0) attacks, +y to the left of +x, heading counter-
@@ -12,22 +13,50 @@ clockwise from +x in (-pi, pi]. The away team (team 1) attacks -x. Metres, secon
 Robot ids are match-wide integers (home 0..n-1, away n..2n-1 in the simulator; any unique ints
 are fine). Teams: 0 home, 1 away. ``-1`` means "none" wherever an index is expected.
 
-Worked example: a home robot at ``pose_fcs = [-2, 1, pi/2]`` faces the +y touch line; a ball
-it sees 1 m straight ahead is reported as ``BallSighting(pos_fcs=[-2, 2], ...)``.
+Sightings travel as rows of one array per kind (``Observation.balls``, ``.obstacles``), not as
+one message each: a station opens ten observations of six sightings per 30 Hz cycle and fuses
+them with array operations. Their columns (:data:`COL_X` .. :data:`COL_TEAM`):
 
-Version history: v1, first version.
+| column | ball | obstacle | Type (Unit) | meaning |
+|---|---|---|---|---|
+| ``COL_X``, ``COL_Y`` | 0, 1 | 0, 1 | float (m) | position, FCS (ball: ground; obstacle: centre) |
+| ``COL_DISTANCE`` | 2 | 2 | float (m), >= 0 | distance from the observing robot's centre |
+| ``COL_SIGMA`` | 3 | 3 | float (m), > 0 | 1-sigma position error (vision + own pose), isotropic |
+| ``COL_CONFIDENCE`` | 4 | 4 | float ([0, 1]) | detector confidence |
+| ``COL_RADIUS`` | | 5 | float (m), > 0 | half the seen width |
+| ``COL_TEAM`` | | 6 | float, one of -1, 0, 1 | marker team if seen (0 home, 1 away), -1 unknown |
+
+Worked example: a home robot at ``pose_fcs = [-2, 1, pi/2]`` faces the +y touch line; a ball
+it sees 1 m straight ahead, 1.5 cm sigma, is the row ``ball_rows([-2, 2], 1.0, 0.015)`` =
+``[[-2, 2, 1, 0.015, 1]]``.
+
+Version history: v1, first version. v2: sightings are rows of ``Observation.balls`` (k, 5) and
+``.obstacles`` (k, 7) instead of ``BallSighting`` / ``ObstacleSighting`` messages (removed; the
+type ids after them moved down by two).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-MESSAGE_VERSION = 1
+MESSAGE_VERSION = 2
+
+#: Columns of a sighting row (see the module's table): a ball row has the first five, an
+#: obstacle row all seven.
+COL_X, COL_Y, COL_DISTANCE, COL_SIGMA, COL_CONFIDENCE, COL_RADIUS, COL_TEAM = range(7)
+BALL_COLUMNS = 5
+OBSTACLE_COLUMNS = 7
+#: Most sightings one observation may carry (more are refused; a robot sends its nearest).
+MAX_BALLS = 16
+MAX_OBSTACLES = 32
 
 #: Play states of the AI Core, ordered from most defensive to most offensive. A transition is
 #: only ever to a neighbour in this tuple.
@@ -70,18 +99,30 @@ _F64 = np.dtype(np.float64)
 
 
 def _arr(value: object, shape: tuple[int, ...], owner: str, name: str) -> NDArray[np.float64]:
-    if type(value) is np.ndarray and value.dtype == _F64 and _frozen(value):
-        a = value  # already immutable: sharing it cannot alias anything that changes
-    else:
-        a = np.array(value, dtype=np.float64)  # copy: never alias the producer's arrays
-    if a.shape != shape:
-        raise MessageError(f"{owner}.{name}: shape {a.shape}, expected {shape}")
+    """``value`` as a frozen, finite float64 array of ``shape`` (``-1`` first: any number of
+    rows); copied unless it is frozen already."""
+    if type(value) is np.ndarray and value.dtype is _F64 and _frozen(value):
+        return _checked_array(value, shape, owner, name)  # immutable: sharing cannot alias
+    a = np.array(value, dtype=np.float64)  # copy: never alias the producer's arrays
+    if a.ndim == 1 and a.size == 0 and len(shape) > 1:
+        a = a.reshape((0, *shape[1:]))  # no rows, written as () or []
+    a.setflags(write=False)
+    return _checked_array(a, shape, owner, name)
+
+
+def _checked_array(
+    a: NDArray[np.float64], shape: tuple[int, ...], owner: str, name: str
+) -> NDArray[np.float64]:
+    """``a`` (float64, frozen) if it has ``shape`` and is finite, else MessageError."""
+    got = a.shape
+    if got != shape and (shape[0] != -1 or got[1:] != shape[1:] or len(got) != len(shape)):
+        raise MessageError(f"{owner}.{name}: shape {got}, expected {shape}")
     # The sum is finite iff every element is (barring overflow, which the full check catches);
     # a Python sum of these few floats is cheaper than a NumPy reduction.
-    if not math.isfinite(sum(a.ravel().tolist())) and not np.isfinite(a).all():
+    if not math.isfinite(sum((a if a.ndim == 1 else a.ravel()).tolist())) and not (
+        np.isfinite(a).all()
+    ):
         raise MessageError(f"{owner}.{name}: not finite: {a.tolist()}")
-    if a is not value:
-        a.setflags(write=False)
     return a
 
 
@@ -101,15 +142,99 @@ def _zeros(*shape: int) -> NDArray[np.float64]:
     return np.zeros(shape)
 
 
+def _check_rows(a: NDArray[np.float64], n_max: int, where: str) -> None:
+    """Raise :class:`MessageError` unless the sighting rows ``a`` (k, 5) or (k, 7) (shape and
+    finiteness checked already) are at most ``n_max`` and every value lies in its column's
+    range (distance >= 0, sigma > 0, confidence in [0, 1]; radius > 0, team -1, 0 or 1).
+
+    One pass over the rows as Python floats: for the few rows an observation has, that is
+    4-5x cheaper than NumPy comparisons and reductions (1.5 against 7.5 us for five
+    obstacles), whose per-call cost is what a station opening ten observations a cycle pays.
+    """
+    if len(a) > n_max:
+        raise MessageError(f"{where}: {len(a)} rows, at most {n_max}")
+    for i, row in enumerate(a.tolist()):
+        d, s, c = row[COL_DISTANCE], row[COL_SIGMA], row[COL_CONFIDENCE]
+        ok = d >= 0.0 and s > 0.0 and 0.0 <= c <= 1.0
+        if len(row) > COL_TEAM:
+            ok = ok and row[COL_RADIUS] > 0.0 and row[COL_TEAM] in (-1.0, 0.0, 1.0)
+        if not ok:
+            raise MessageError(
+                f"{where}[{i}] = {row}: needs distance >= 0, sigma > 0, confidence in [0, 1]"
+                + (", radius > 0, team -1, 0 or 1" if len(row) > COL_TEAM else "")
+            )
+
+
+def ball_rows(
+    pos_fcs: ArrayLike, distance: ArrayLike, sigma: ArrayLike, confidence: ArrayLike = 1.0
+) -> NDArray[np.float64]:
+    """Rows of :attr:`Observation.balls`, (k, 5), from ``k`` ball sightings' values.
+
+    Each argument is one value per sighting or one value for all of them; the values are
+    checked when the :class:`Observation` is built.
+
+    Args:
+        pos_fcs: (k, 2) ground positions (m, FCS), or (2,) for one sighting.
+        distance: (k,) distances from the observing robot's centre (m).
+        sigma: (k,) 1-sigma position errors (m).
+        confidence: (k,) detector confidences in [0, 1].
+
+    Example: ``ball_rows([-2.0, 2.0], 1.0, 0.015)`` is ``[[-2, 2, 1, 0.015, 1]]``.
+    """
+    return _rows(BALL_COLUMNS, pos_fcs, (distance, sigma, confidence))
+
+
+def obstacle_rows(
+    pos_fcs: ArrayLike,
+    distance: ArrayLike,
+    sigma: ArrayLike,
+    radius: ArrayLike = 0.25,
+    confidence: ArrayLike = 1.0,
+    team: ArrayLike = -1,
+) -> NDArray[np.float64]:
+    """Rows of :attr:`Observation.obstacles`, (k, 7), from ``k`` obstacle sightings' values
+    (one per sighting or one for all, as :func:`ball_rows`).
+
+    Args:
+        pos_fcs: (k, 2) centres (m, FCS), or (2,) for one sighting.
+        distance: (k,) distances from the observing robot's centre (m).
+        sigma: (k,) 1-sigma position errors (m).
+        radius: (k,) half the seen widths (m).
+        confidence: (k,) detector confidences in [0, 1].
+        team: (k,) marker teams (0 home, 1 away), -1 unknown.
+    """
+    return _rows(OBSTACLE_COLUMNS, pos_fcs, (distance, sigma, confidence, radius, team))
+
+
+def _rows(n_cols: int, pos_fcs: ArrayLike, rest: tuple[ArrayLike, ...]) -> NDArray[np.float64]:
+    pos = np.asarray(pos_fcs, dtype=np.float64)
+    if pos.ndim == 1:
+        pos = pos.reshape(-1, 2) if pos.size == 0 else pos[None]  # none, or one sighting
+    if pos.ndim != 2 or pos.shape[1] != 2:
+        raise MessageError(f"sighting positions: shape {pos.shape}, expected (k, 2) or (2,)")
+    out = np.empty((len(pos), n_cols))
+    out[:, :2] = pos
+    for j, v in enumerate(rest, start=COL_DISTANCE):
+        out[:, j] = v
+    return out
+
+
+@functools.cache
+def _init_fields(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls) if f.init)  # type: ignore[arg-type]
+
+
 class _Message:
-    """What every message type shares: its arrays (``_ARRAYS``: field -> shape) are frozen
-    float64 arrays of that shape, finite, and ``_check`` holds its other invariants.
+    """What every message type shares: its arrays (``_ARRAYS``: field -> shape, ``-1`` for
+    any number of rows) are frozen float64 arrays of that shape, finite, and ``_check`` holds
+    its other invariants.
 
     Built in code, ``__post_init__`` copies the arrays it is given (a message never aliases
     its producer's arrays). Decoded (``net.wire_schema`` calls :meth:`__wire_build__`), the
     same checks run on the decoded values without the dataclass constructor and without
     copies: decoded arrays are read-only views of the packet's bytes, already frozen. A
-    station opens ten observations of seven messages each per cycle, so this is its hot path.
+    station opens ten observations per cycle, so this is its hot path; it also builds a
+    score of tracked objects and teammates per cycle at once with :meth:`many`.
     """
 
     _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {}
@@ -122,73 +247,67 @@ class _Message:
         """Raise :class:`MessageError` if a field breaks an invariant (arrays aside)."""
 
     @classmethod
-    def __wire_build__(cls, fields: dict[str, Any]) -> Any:
-        """The message of decoded ``fields`` (every init field, by name), checked as
-        construction checks it."""
+    def _checked(cls, fields: Iterable[tuple[str, Any]] | dict[str, Any]) -> Any:
+        """The message of ``fields`` (every init field, name and value; arrays checked)."""
         obj = object.__new__(cls)
-        owner = cls.__name__
-        for name, shape in cls._ARRAYS.items():
-            fields[name] = _arr(fields[name], shape, owner, name)
         obj.__dict__.update(fields)
         obj._check()
         return obj
 
+    @classmethod
+    def __wire_build__(cls, fields: dict[str, Any]) -> Any:
+        """The message of decoded ``fields`` (every init field, by name), checked as
+        construction checks it."""
+        owner = cls.__name__
+        for name, shape in cls._ARRAYS.items():  # read-only float64 (the codec's promise)
+            _checked_array(fields[name], shape, owner, name)
+        return cls._checked(fields)
+
+    @classmethod
+    def many(cls, **columns: Any) -> tuple[Any, ...]:
+        """``n`` messages from one column per field, checked as construction checks each.
+
+        Args:
+            columns: every init field by name. An array field is one ``(n, *shape)`` array:
+                copied once (unless frozen) and checked at once; each message holds a
+                read-only row of it. Any other field is a length-``n`` sequence of its values
+                (a NumPy array's are turned into Python numbers).
+
+        Returns:
+            The ``n`` messages, in column order.
+
+        Raises:
+            MessageError: a column of the wrong shape or length, or a row that breaks an
+                invariant.
+            TypeError: a field missing or unknown.
+
+        Example: ``TrackedObject.many(track=[3, 5], pos_fcs=pos, vel_fcs=vel, sigma=[0.1,
+        0.2], confidence=[0.9, 0.4])`` with ``pos`` and ``vel`` (2, 2).
+        """
+        names = _init_fields(cls)
+        if columns.keys() != set(names):
+            raise TypeError(f"{cls.__name__}.many: needs exactly the fields {names}")
+        owner, cols = cls.__name__, []
+        for name in names:
+            v = columns[name]
+            shape = cls._ARRAYS.get(name)
+            if shape is not None:
+                cols.append(list(_arr(v, (-1, *shape), owner, name)))  # row views
+            else:
+                cols.append(v.tolist() if isinstance(v, np.ndarray) else list(v))
+        n = len(cols[0])
+        if any(len(c) != n for c in cols):
+            lengths = dict(zip(names, map(len, cols), strict=True))
+            raise MessageError(f"{owner}.many: columns of unequal lengths {lengths}")
+        out = []
+        for row in zip(*cols, strict=True):
+            obj = object.__new__(cls)
+            obj.__dict__.update(zip(names, row, strict=True))
+            obj._check()
+            out.append(obj)
+        return tuple(out)
 
 # ------------------------------------------------------------------ agent -> station
-@dataclass(frozen=True)
-class BallSighting(_Message):
-    """One ball seen by one robot, already in the field frame.
-
-    | field | type (unit) | meaning |
-    |---|---|---|
-    | pos_fcs | float64 (2,) (m) | ball ground position, FCS |
-    | distance | float (m) | distance from the observing robot's centre |
-    | sigma | float (m) | 1-sigma position error (vision + own pose), isotropic |
-    | confidence | float ([0, 1]) | detector confidence |
-    """
-
-    pos_fcs: NDArray[np.float64]
-    distance: float
-    sigma: float
-    confidence: float = 1.0
-
-    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {"pos_fcs": (2,)}
-
-    def _check(self) -> None:
-        _unit(self, "confidence")
-        if self.sigma <= 0 or self.distance < 0:
-            raise MessageError(f"BallSighting: sigma {self.sigma} must be > 0, distance >= 0")
-
-
-@dataclass(frozen=True)
-class ObstacleSighting(_Message):
-    """One obstacle (a robot of either team) seen by one robot.
-
-    | field | type (unit) | meaning |
-    |---|---|---|
-    | pos_fcs | float64 (2,) (m) | obstacle centre, FCS |
-    | distance | float (m) | distance from the observing robot's centre |
-    | sigma | float (m) | 1-sigma position error, isotropic |
-    | radius | float (m) | half the seen width |
-    | confidence | float ([0, 1]) | detector confidence |
-    | team | int | marker team if seen (0 home, 1 away), -1 unknown |
-    """
-
-    pos_fcs: NDArray[np.float64]
-    distance: float
-    sigma: float
-    radius: float = 0.25
-    confidence: float = 1.0
-    team: int = -1
-
-    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {"pos_fcs": (2,)}
-
-    def _check(self) -> None:
-        _unit(self, "confidence")
-        if self.sigma <= 0 or self.distance < 0 or self.radius <= 0:
-            raise MessageError("ObstacleSighting: sigma and radius must be > 0, distance >= 0")
-
-
 @dataclass(frozen=True)
 class Observation(_Message):
     """Everything one robot tells the ground station about one camera cycle.
@@ -202,10 +321,14 @@ class Observation(_Message):
     | pose_cov | float64 (3, 3) (m^2, rad^2) | its covariance |
     | pose_confidence | float ([0, 1]) | localization's confidence |
     | velocity_fcs | float64 (3,) (m/s, rad/s) | own velocity ``[vx, vy, omega]`` |
-    | balls | tuple[BallSighting] | ball sightings (usually 0 or 1) |
-    | obstacles | tuple[ObstacleSighting] | obstacles seen |
+    | balls | float64 (k, 5) (m, [0, 1]) | ball sightings ``[x, y, distance, sigma, confidence]`` |
+    | obstacles | float64 (k, 7) (m, [0, 1], team) | obstacles: the ball columns, radius, team |
     | ball_engaged | int | kicker index holding the ball in its mouth, -1 none |
     | kicker_ready | tuple[bool] | per kicker: charged |
+
+    Sighting rows: one per sighting, columns as in the module's table, at most
+    :data:`MAX_BALLS` and :data:`MAX_OBSTACLES` (usually 0 or 1 ball). Build them with
+    :func:`ball_rows` and :func:`obstacle_rows`; no sightings: an empty sequence (the default).
     """
 
     robot: int
@@ -215,8 +338,8 @@ class Observation(_Message):
     pose_cov: NDArray[np.float64] = field(default_factory=lambda: np.eye(3) * 1e-2)
     pose_confidence: float = 1.0
     velocity_fcs: NDArray[np.float64] = field(default_factory=lambda: _zeros(3))
-    balls: tuple[BallSighting, ...] = ()
-    obstacles: tuple[ObstacleSighting, ...] = ()
+    balls: NDArray[np.float64] = field(default_factory=lambda: _zeros(0, BALL_COLUMNS))
+    obstacles: NDArray[np.float64] = field(default_factory=lambda: _zeros(0, OBSTACLE_COLUMNS))
     ball_engaged: int = -1
     kicker_ready: tuple[bool, ...] = ()
 
@@ -224,12 +347,16 @@ class Observation(_Message):
         "pose_fcs": (3,),
         "pose_cov": (3, 3),
         "velocity_fcs": (3,),
+        "balls": (-1, BALL_COLUMNS),
+        "obstacles": (-1, OBSTACLE_COLUMNS),
     }
 
     def _check(self) -> None:
         _unit(self, "pose_confidence")
         if self.team not in (0, 1):
             raise MessageError(f"Observation.team = {self.team}: must be 0 or 1")
+        _check_rows(self.balls, MAX_BALLS, "Observation.balls")
+        _check_rows(self.obstacles, MAX_OBSTACLES, "Observation.obstacles")
 
     @property
     def pose_sigma_xy(self) -> float:
@@ -432,8 +559,6 @@ class GameState(_Message):
 
 
 MESSAGE_TYPES: tuple[type, ...] = (
-    BallSighting,
-    ObstacleSighting,
     Observation,
     Heartbeat,
     TrackedObject,

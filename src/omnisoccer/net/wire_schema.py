@@ -45,7 +45,7 @@ class CodecError(ValueError):
         reason: short machine-readable code (``"truncated"``, ``"oversized"``, ``"malformed"``,
             ``"unknown_type"``, ``"bad_version"``, ``"schema"``, ``"not_finite"``,
             ``"out_of_range"``, ``"too_deep"``, ``"unregistered"``, ``"bad_type_hint"``).
-        path: dotted path to the offending field, e.g. ``"Observation.balls[0].pos_fcs"``.
+        path: dotted path to the offending field, e.g. ``"WorldModel.opponents[0].pos_fcs"``.
     """
 
     def __init__(self, reason: str, message: str, path: str = "") -> None:

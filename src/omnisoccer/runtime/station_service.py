@@ -34,11 +34,11 @@ from omnisoccer.net.channel import team_channel, team_codec
 from omnisoccer.net.links import STATION_ID, StationLink
 from omnisoccer.net.messages import (
     Assignment,
-    BallSighting,
     GameState,
     Observation,
-    ObstacleSighting,
     WorldModel,
+    ball_rows,
+    obstacle_rows,
 )
 from omnisoccer.net.refbox import RefBoxClient, RefBoxClientConfig, game_state_message
 from omnisoccer.net.refbox_protocol import REFBOX_PORT
@@ -165,19 +165,18 @@ def warm_up_station(s: StationSettings, seconds: float = 2.0) -> int:
     robots = team_robots(s.field, s.home, s.away, s.robots_per_team, s.team)
     st = RuntimeStation(s.team, field, robots, 1 if s.team == 0 else -1, s.teammate_timeout_s)
     codec = team_codec()  # decoded, as in play (read-only arrays: see robot_service.warm_up)
-    seen = [np.array([0.0, 1.0]), np.array([1.5, -2.0])]
+    seen = np.array([[0.0, 1.0], [1.5, -2.0]])
     n = 0
     for k in range(round(seconds * s.cycle_hz)):
         t = k / s.cycle_hz
         for j, robot in enumerate(sorted(robots)[:3]):
             pose = np.array([-3.0 + j, 0.5 * j, 0.1 * j])
-            obstacles = tuple(
-                ObstacleSighting(p + 0.02 * j, float(np.hypot(*(p - pose[:2]))), 0.2)
-                for p in seen
+            obstacles = obstacle_rows(
+                seen + 0.02 * j, np.hypot(*(seen - pose[:2]).T), 0.2
             ) if 4 * k < seconds * s.cycle_hz else ()  # fmt: skip
             obs = Observation(
                 robot=robot, team=s.team, t=t, pose_fcs=pose,
-                balls=(BallSighting(np.array([-1.0, 0.5]), 2.1, 0.1),), obstacles=obstacles,
+                balls=ball_rows([-1.0, 0.5], 2.1, 0.1), obstacles=obstacles,
             )  # fmt: skip
             st.on_observation(codec.decode(codec.encode(obs)))
         n += len(st.cycle(t, GameState(t=t, command="START"))[1])

@@ -5,10 +5,11 @@ cycle by :meth:`StationFusion.step`:
 
 1. ``_update_teammates``: teammates are known from their own pose reports (never from being
    seen); confidence = pose confidence x age decay; dropped after ``teammate_timeout``.
-2. ``_admissible``: a sighting is used only if it is within range of its robot (closer objects
-   are more accurate: each carries its distance-dependent sigma; beyond ``*_range_max`` it is
-   ignored), inside the field (plus a margin), and confident enough; a robot with a poor pose
-   has its sightings' sigma grown by ``1 / sqrt(pose_confidence)``.
+2. Admissible sightings (``best_balls``, ``_track_obstacles``): a sighting is used only if it
+   is within range of its robot (closer objects are more accurate: each carries its
+   distance-dependent sigma; beyond ``*_range_max`` it is ignored), inside the field (plus a
+   margin), and confident enough; a robot with a poor pose has its sightings' sigma grown by
+   ``1 / sqrt(pose_confidence)``.
 3. ``_fuse_ball``: all admissible ball sightings, in time order, into one constant-velocity
    Kalman filter with a 3-sigma gate and a speed limit (the filter is the low-pass) that also
    tracks each robot's pose error carried into its sightings (:class:`OffsetBallFilter`;
@@ -22,8 +23,17 @@ cycle by :meth:`StationFusion.step`:
    teammate are dropped, the rest update tracks or start new ones (robot by robot, so
    duplicates merge by assignment); the tracker decays confidence with age and low-passes
    velocities; ``_exclude_teammates`` drops any track standing on a teammate.
-6. ``_ball_owner``: which team has the ball (an engaged kicker, else the nearest robot within
+6. ``ball_owner``: which team has the ball (an engaged kicker, else the nearest robot within
    ``owner_distance``).
+
+The cycle's observations are folded in together (``worldmodel.frames.FrameBatch``): their
+sighting rows (``Observation.balls`` / ``.obstacles``) stacked into one array per kind, the
+rules run over all rows at once (``best_balls``, ``ball_noise``, ``admissible_obstacles``),
+every robot frame's obstacle assignment and track update one compiled call
+(``ObstacleTracker.update_frames``), and the output messages built a column at a time
+(``TrackedObject.many``, ``RobotState.many``). Only the ball filter takes its (at most one
+per frame) sightings one by one. The numbers are those of the per-sighting fusion before
+message v2, bit for bit (the same operations in the same order).
 """
 
 from __future__ import annotations
@@ -35,8 +45,30 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from omnisoccer.net.messages import BallSighting, Observation, RobotState, TrackedObject, WorldModel
+from omnisoccer.net.messages import (
+    COL_X,
+    COL_Y,
+    Observation,
+    RobotState,
+    TrackedObject,
+    WorldModel,
+)
 from omnisoccer.vision.calibration import NoiseCalibration
+from omnisoccer.worldmodel.frames import (
+    INFO_T,
+    INFO_THETA,
+    INFO_VAR_X,
+    INFO_VAR_Y,
+    INFO_VX,
+    INFO_VY,
+    INFO_W,
+    INFO_X,
+    INFO_Y,
+    FrameBatch,
+    admissible_obstacles,
+    ball_noise,
+    best_balls,
+)
 from omnisoccer.worldmodel.kalman import BallTracker, CvParams
 from omnisoccer.worldmodel.offsets import OffsetBallFilter
 from omnisoccer.worldmodel.tracks import ObstacleTracker, TrackParams
@@ -142,6 +174,8 @@ class FusionParams:
 @dataclass
 class _Mate:
     obs: Observation
+    info: list[float]  # its frame's row of FrameBatch.info
+    known: tuple[float, ...]  # its row of KnownRobots
     role: str = ""
 
 
@@ -171,26 +205,45 @@ class KnownRobots:
         """Positions (q', 2) (m) at ``t`` (s), moved by their velocity over ``t`` minus their
         report time clipped to ``[lag_min, lag_max]`` (s), and variances (q',) (m^2), of all
         robots but ``exclude``."""
-        return _known_at(self.rows, float(t), float(exclude), lag_min, lag_max)
+        pos, var, _ = self.at_frames(np.array([t], float), np.array([exclude], float), lag_min,
+                                     lag_max)  # fmt: skip
+        return pos, var
+
+    def at_frames(
+        self,
+        t: NDArray[np.float64],
+        exclude: NDArray[np.float64],
+        lag_min: float = -0.3,
+        lag_max: float = 0.3,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+        """:meth:`at` for ``m`` frames at once: frame ``f`` at ``t[f]`` (s) without robot
+        ``exclude[f]``. Returns the positions (Q, 2) (m) and variances (Q,) (m^2) of every
+        frame, frame ``f``'s in rows ``first[f]:first[f + 1]``, and ``first`` (m + 1,)."""
+        return _known_at(self.rows, t, exclude, float(lag_min), float(lag_max))
 
 
 @njit(cache=True)
 def _known_at(rows, t, exclude, lag_min, lag_max):  # pragma: no cover - compiled
-    m = 0
-    for i in range(rows.shape[0]):
-        if rows[i, 0] != exclude:
-            m += 1
-    pos = np.empty((m, 2))
-    var = np.empty(m)
+    m, q = t.shape[0], rows.shape[0]
+    first = np.zeros(m + 1, np.int64)
+    for f in range(m):
+        c = 0
+        for i in range(q):
+            if rows[i, 0] != exclude[f]:
+                c += 1
+        first[f + 1] = first[f] + c
+    pos = np.empty((first[m], 2))
+    var = np.empty(first[m])
     r = 0
-    for i in range(rows.shape[0]):
-        if rows[i, 0] != exclude:
-            lag = min(max(t - rows[i, 1], lag_min), lag_max)
-            pos[r, 0] = rows[i, 2] + rows[i, 4] * lag
-            pos[r, 1] = rows[i, 3] + rows[i, 5] * lag
-            var[r] = rows[i, 6]
-            r += 1
-    return pos, var
+    for f in range(m):
+        for i in range(q):
+            if rows[i, 0] != exclude[f]:
+                lag = min(max(t[f] - rows[i, 1], lag_min), lag_max)
+                pos[r, 0] = rows[i, 2] + rows[i, 4] * lag
+                pos[r, 1] = rows[i, 3] + rows[i, 5] * lag
+                var[r] = rows[i, 6]
+                r += 1
+    return pos, var, first
 
 
 class StationFusion:
@@ -248,11 +301,12 @@ class StationFusion:
         ready = sorted((o for o in self._pending if o.t <= t), key=lambda o: (o.t, o.robot))
         self._pending = [o for o in self._pending if o.t > t]
         self.t = t
-        self._update_teammates(ready, t, roles or {})
+        frames = FrameBatch.of(ready) if ready else None
+        self._update_teammates(frames, t, roles or {})
         self.known = self.known_from_mates()
-        for obs in ready:
-            self._fuse_ball(obs)
-            self._track_obstacles(obs)
+        if frames is not None:
+            self._fuse_ball(frames)
+            self._track_obstacles(frames)
         self._exclude_teammates(t)
         self.opponents.prune(t)
         # The filters stay at their last measurement's time: observations still in flight
@@ -291,32 +345,41 @@ class StationFusion:
 
     def teammates(self, t: float) -> tuple[RobotState, ...]:
         """Teammates predicted to ``t`` (s), by robot id."""
-        out = []
-        for rid in sorted(self.mates):
-            m = self.mates[rid]
-            age = max(0.0, t - m.obs.t)
-            x, y, th = m.obs.pose_fcs.tolist()
-            vx, vy, _ = m.obs.velocity_fcs.tolist()
+        mates = [self.mates[rid] for rid in sorted(self.mates)]
+        states, conf = [], []  # per mate [x, y, theta, vx, vy, w]
+        tau = self.params.teammate_tau
+        for m in mates:
+            r = m.info
+            age = max(0.0, t - r[INFO_T])
             lag = min(age, 0.3)
-            conf = m.obs.pose_confidence * math.exp(-age / self.params.teammate_tau)
-            out.append(
-                RobotState(
-                    rid,
-                    (x + vx * lag, y + vy * lag, th),
-                    m.obs.velocity_fcs,
-                    min(1.0, conf),
-                    m.obs.ball_engaged,
-                    m.role,
-                )
+            vx, vy = r[INFO_VX], r[INFO_VY]
+            states.append(
+                (r[INFO_X] + vx * lag, r[INFO_Y] + vy * lag, r[INFO_THETA], vx, vy, r[INFO_W])
             )
-        return tuple(out)
+            conf.append(min(1.0, m.obs.pose_confidence * math.exp(-age / tau)))
+        a = np.array(states) if states else np.zeros((0, 6))
+        a.setflags(write=False)  # fresh and ours: the messages may share its rows
+        return RobotState.many(
+            robot=[m.obs.robot for m in mates],
+            pose_fcs=a[:, :3],
+            vel_fcs=a[:, 3:],
+            confidence=conf,
+            ball_engaged=[m.obs.ball_engaged for m in mates],
+            role=[m.role for m in mates],
+        )
 
     # ------------------------------------------------------------ steps
-    def _update_teammates(self, ready: list[Observation], t: float, roles: dict[int, str]) -> None:
-        for obs in ready:
-            old = self.mates.get(obs.robot)
-            if old is None or obs.t >= old.obs.t:
-                self.mates[obs.robot] = _Mate(obs)
+    def _update_teammates(self, frames: FrameBatch | None, t: float, roles: dict[int, str]) -> None:
+        """Each frame's robot as reported (its newest report), teammates silent too long
+        dropped, roles updated."""
+        if frames is not None:
+            g2 = self.params.teammate_gate**2
+            for obs, r in zip(frames.obs, frames.info.tolist(), strict=True):
+                old = self.mates.get(obs.robot)
+                if old is None or obs.t >= old.obs.t:
+                    var = max(0.5 * (r[INFO_VAR_X] + r[INFO_VAR_Y]), 0.0) + g2
+                    known = (obs.robot, obs.t, r[INFO_X], r[INFO_Y], r[INFO_VX], r[INFO_VY], var)
+                    self.mates[obs.robot] = _Mate(obs, r, known)
         for rid in [r for r, m in self.mates.items() if t - m.obs.t > self.params.teammate_timeout]:
             del self.mates[rid]
         for rid, m in self.mates.items():
@@ -325,109 +388,32 @@ class StationFusion:
     def known_from_mates(self) -> KnownRobots:
         """The teammates' latest reports as :class:`KnownRobots` (variance: pose variance plus
         ``teammate_gate`` squared)."""
-        g2 = self.params.teammate_gate**2
-        rows = []
-        for rid, m in self.mates.items():
-            o = m.obs
-            c = o.pose_cov
-            var = max(0.5 * (float(c[0, 0]) + float(c[1, 1])), 0.0) + g2
-            rows.append(
-                (
-                    rid,
-                    o.t,
-                    float(o.pose_fcs[0]),
-                    float(o.pose_fcs[1]),
-                    float(o.velocity_fcs[0]),
-                    float(o.velocity_fcs[1]),
-                    var,
-                )
-            )
-        return KnownRobots.build(rows)
+        return KnownRobots.build([m.known for m in self.mates.values()])
 
-    def _sigma_scale(self, obs: Observation) -> float:
-        return 1.0 / math.sqrt(max(obs.pose_confidence, 0.05))
-
-    def _in_field(self, x: float, y: float) -> bool:
-        hx, hy = self.params.field_half
-        m = self.params.field_margin
-        return abs(x) <= hx + m and abs(y) <= hy + m
-
-    def _fuse_ball(self, obs: Observation) -> None:
-        p = self.params
-        best = None
-        for b in obs.balls:
-            if b.distance > p.ball_range_max or b.confidence < p.min_confidence:
-                continue
-            if not self._in_field(b.pos_fcs[0], b.pos_fcs[1]):
-                continue
-            if best is None or b.sigma < best.sigma:
-                best = b
-        if best is None:
+    def _fuse_ball(self, frames: FrameBatch) -> None:
+        """Each frame's best admissible ball sighting (``best_balls``), with its noise
+        (``ball_noise``), into the ball filter, frame by frame."""
+        best = best_balls(frames, self.params)
+        fr = np.flatnonzero(best >= 0)
+        if not len(fr):
             return
-        sigma, var = self._sighting_noise(obs, best)
-        z = (float(best.pos_fcs[0]), float(best.pos_fcs[1]))
-        u = obs.velocity_fcs.tolist()
-        self.ball.update(obs.t, z, sigma, obs.robot, var, (u[0], u[1]))
+        row = best[fr]
+        sigma, var = ball_noise(frames, fr, row, self.params)
+        for f, z, s, v, tf, u in zip(
+            fr.tolist(), frames.balls[row, COL_X : COL_Y + 1].tolist(), sigma.tolist(),
+            var.tolist(), frames.t[fr].tolist(), frames.velocity_xy[fr].tolist(), strict=True,
+        ):  # fmt: skip
+            self.ball.update(tf, (z[0], z[1]), s, frames.obs[f].robot, v, (u[0], u[1]))
 
-    def _sighting_noise(self, obs: Observation, b: BallSighting) -> tuple[float, float]:
-        """A ball sighting's white vision error (m, 1 sigma per axis) and the variance (m^2 per
-        axis) of its robot's pose error carried into it.
-
-            pose    = pose_sigma_scale^2 (var_xy + d^2 var_theta) / pose_confidence
-            sigma^2 = (sigma_range(d)^2 + (d sigma_bearing)^2) / 2   (vision calibration;
-                      a partly hidden ball: d times its relative range sigma)
-                      + pose_white_share pose
-            var     = (1 - pose_white_share) pose + pose_time_sigma^2 (vx^2 + vy^2 + d^2 w^2)
-
-        The pose part replaces CAMBADA's sigma(d) in ``BallSighting.sigma`` (a real camera's
-        errors, 10-50x this simulated one's): the station knows its robots' cameras.
-        """
-        cal, d = self.params.vision, b.distance
-        c, (vx, vy, w) = obs.pose_cov, obs.velocity_fcs.tolist()
-        var_pose = 0.5 * (float(c[0, 0]) + float(c[1, 1])) + d * d * float(c[2, 2])
-        if cal is None:  # the robot's own account: its reported sigma less its pose part
-            sigma = math.sqrt(max(b.sigma * b.sigma - var_pose, 0.0))
-        elif b.confidence >= 0.8:
-            sr = float(cal.ball_sigma(d))
-            sb = d * cal.ball_bearing_sigma
-            sigma = math.sqrt(0.5 * (sr * sr + sb * sb))
-        else:  # the detector's flag for a partly hidden ball (confidence 0.45)
-            sigma = d * cal.ball_occluded_rel_sigma
-        p = self.params
-        pose = var_pose * (p.pose_sigma_scale * self._sigma_scale(obs)) ** 2
-        sigma = math.sqrt(sigma * sigma + p.pose_white_share * pose)
-        var = (1.0 - p.pose_white_share) * pose + p.pose_time_sigma**2 * (
-            vx * vx + vy * vy + d * d * w * w
-        )
-        return max(sigma, 1e-4), var
-
-    def _track_obstacles(self, obs: Observation) -> None:
-        """The observer's admissible obstacle sightings, assigned jointly to the other
-        teammates (``self.known``: consumed) and to the opponent tracks (updated, or new
-        tracks)."""
-        p = self.params
-        hx, hy = p.field_half[0] + p.field_margin, p.field_half[1] + p.field_margin
-        z, sig, may_be_mate = [], [], []
-        for o in obs.obstacles:
-            x, y = o.pos_fcs.tolist()
-            if (
-                o.distance <= p.obstacle_range_max
-                and o.confidence >= p.min_confidence
-                and abs(x) <= hx
-                and abs(y) <= hy
-                and o.team != self.team
-            ):
-                z.append((x, y))
-                sig.append(o.sigma)
-                may_be_mate.append(o.team == -1)
-        if not z:
-            self.opponents.predict(obs.t)
-            return
-        scale = self._sigma_scale(obs)
-        known, kvar = self.known.at(obs.t, exclude=obs.robot)
-        self.opponents.update(
-            obs.t, np.array(z), np.array(sig) * scale, known, kvar, np.array(may_be_mate)
-        )
+    def _track_obstacles(self, frames: FrameBatch) -> None:
+        """Every frame's admissible obstacle sightings (``admissible_obstacles``), frame by
+        frame assigned jointly to the other teammates (``self.known``: consumed) and to the
+        opponent tracks (updated, or new tracks); a frame without any only moves the tracks
+        on to its time."""
+        z, sigma, may_be_mate, first = admissible_obstacles(frames, self.params, self.team)
+        t = frames.t
+        known, kvar, kfirst = self.known.at_frames(t, frames.robot)
+        self.opponents.update_frames(t, first, z, sigma, may_be_mate, known, kvar, kfirst)
 
     def _exclude_teammates(self, t: float) -> None:
         """No opponent can stand where a teammate stands: drop tracks on top of one."""
@@ -450,8 +436,11 @@ def ball_owner(
     """
     if any(m.ball_engaged >= 0 for m in mates):
         return team
-    dm = min((math.hypot(*(m.pose_fcs[:2] - ball)) for m in mates), default=math.inf)
-    do = min((math.hypot(*(o.pos_fcs - ball)) for o in opponents), default=math.inf)
+    bx, by = float(ball[0]), float(ball[1])
+    dm = min((math.hypot(x - bx, y - by) for x, y, _ in (m.pose_fcs.tolist() for m in mates)),
+             default=math.inf)  # fmt: skip
+    do = min((math.hypot(x - bx, y - by) for x, y in (o.pos_fcs.tolist() for o in opponents)),
+             default=math.inf)  # fmt: skip
     if min(dm, do) > owner_distance:
         return -1
     return team if dm <= do else 1 - team

@@ -22,7 +22,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from omnisoccer.net.messages import Observation, RobotState, WorldModel
+from omnisoccer.net.messages import (
+    COL_DISTANCE,
+    COL_SIGMA,
+    COL_X,
+    COL_Y,
+    Observation,
+    RobotState,
+    WorldModel,
+)
+from omnisoccer.worldmodel.frames import FrameBatch, best_balls
 from omnisoccer.worldmodel.fusion import FusionParams, KnownRobots, StationFusion, ball_owner
 from omnisoccer.worldmodel.kalman import BALL_PARAMS, BallTracker
 
@@ -86,16 +95,13 @@ class LocalWorldModel:
             raise ValueError(f"LocalWorldModel(robot={self.robot}): got robot {obs.robot}'s data")
         self.last_obs = obs
         f = self._own
-        f._update_teammates([obs], obs.t, {})
-        seen = [
-            b
-            for b in obs.balls
-            if b.distance <= f.params.ball_range_max and b.confidence >= f.params.min_confidence
-        ]
-        if seen:
-            b = min(seen, key=lambda b: b.sigma)
-            f.ball.update(obs.t, (float(b.pos_fcs[0]), float(b.pos_fcs[1])), b.sigma, "own")
-            if b.distance <= self.params.own_ball_range:
+        frames = FrameBatch.of([obs])
+        f._update_teammates(frames, obs.t, {})
+        best = int(best_balls(frames, f.params, in_field=False)[0])
+        if best >= 0:
+            x, y, d, sigma = obs.balls[best, [COL_X, COL_Y, COL_DISTANCE, COL_SIGMA]].tolist()
+            f.ball.update(obs.t, (x, y), sigma, "own")
+            if d <= self.params.own_ball_range:
                 self._own_ball_t = obs.t
         elif self.fused is not None and self.fused.ball_confidence > 0.3:
             fb = self.fused
@@ -108,7 +114,7 @@ class LocalWorldModel:
         if self.fused is not self._known_of:
             self._known_of = self.fused
             f.known = _other_teammates(self.fused, self.robot, f.params.teammate_gate)
-        f._track_obstacles(obs)
+        f._track_obstacles(frames)
         f.opponents.prune(obs.t)
 
     def own_ball(self, t: float) -> tuple[float, float] | None:

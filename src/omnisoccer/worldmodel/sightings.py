@@ -5,17 +5,27 @@ The sigma of each sighting combines the camera's distance-dependent error (CAMBA
 point ``d`` metres away by ``d * sigma_theta`` across the line of sight.
 
     sigma^2 = sigma_vision(d)^2 + sigma_xy^2 + (d * sigma_theta)^2
+
+A frame with more sightings of a kind than a message carries (``MAX_BALLS``,
+``MAX_OBSTACLES``) sends the nearest ones.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
-from omnisoccer.net.messages import BallSighting, Observation, ObstacleSighting
-from omnisoccer.vision.detections import Detections
+from omnisoccer.net.messages import (
+    MAX_BALLS,
+    MAX_OBSTACLES,
+    Observation,
+    ball_rows,
+    obstacle_rows,
+)
+from omnisoccer.vision.detections import BallDetection, Detections, ObstacleDetection
 
 #: Obstacles are wider and their centre is less certain than the ball's (factor on cambada).
 OBSTACLE_SIGMA_FACTOR = 1.5
@@ -24,14 +34,25 @@ OBSTACLE_SIGMA_FACTOR = 1.5
 def sighting_sigma(distance: float, pose_cov: ArrayLike, factor: float = 1.0) -> float:
     """1-sigma error (m) of a point seen at ``distance`` (m) by a robot with ``pose_cov`` (3, 3)."""
     c = np.asarray(pose_cov, float)
-    return _sigma(distance, 0.5 * (float(c[0, 0]) + float(c[1, 1])), float(c[2, 2]), factor)
+    d = np.array([distance], float)
+    return float(_sigma(d, 0.5 * (float(c[0, 0]) + float(c[1, 1])), float(c[2, 2]), factor)[0])
 
 
-def _sigma(d: float, var_xy: float, var_theta: float, factor: float) -> float:
-    """``sighting_sigma`` from the pose's mean position variance (m^2) and heading variance
-    (rad^2), in scalar arithmetic (one call per sighting)."""
+def _sigma(
+    d: NDArray[np.float64], var_xy: float, var_theta: float, factor: float
+) -> NDArray[np.float64]:
+    """``sighting_sigma`` (k,) (m) of points at distances ``d`` (k,) (m), from the pose's mean
+    position variance (m^2) and heading variance (rad^2)."""
     s_vis = factor * (0.01 * d * d - 0.01 * d + 0.039)  # cambada_sigma(d)
-    return math.sqrt(s_vis * s_vis + max(var_xy, 0.0) + d * d * max(var_theta, 0.0))
+    return np.sqrt(s_vis * s_vis + max(var_xy, 0.0) + d * d * max(var_theta, 0.0))
+
+
+def _nearest(dets: Sequence[BallDetection | ObstacleDetection], n: int) -> Sequence:
+    """The ``n`` nearest of ``dets`` (all if no more), in their order."""
+    if len(dets) <= n:
+        return dets
+    near = sorted(range(len(dets)), key=lambda i: dets[i].distance)[:n]
+    return [dets[i] for i in sorted(near)]
 
 
 def observation_from_detections(
@@ -78,25 +99,21 @@ def observation_from_detections(
     cov = np.asarray(pose_cov, float)
     var_xy, var_th = 0.5 * (float(cov[0, 0]) + float(cov[1, 1])), float(cov[2, 2])
 
-    def to_fcs(bearing: float, d: float) -> tuple[float, float]:
-        # the RCS point d (cos b, sin b) rotated by the heading and moved to the robot
-        return x0 + d * math.cos(th + bearing), y0 + d * math.sin(th + bearing)
+    def placed(dets: Sequence[BallDetection | ObstacleDetection], factor: float) -> tuple:
+        # the RCS points d (cos b, sin b) rotated by the heading and moved to the robot
+        d = np.array([o.distance for o in dets], float)
+        a = th + np.array([o.bearing for o in dets], float)
+        pos = np.column_stack((x0 + d * np.cos(a), y0 + d * np.sin(a)))
+        return pos, d, _sigma(d, var_xy, var_th, factor)
 
-    balls = tuple(
-        BallSighting(to_fcs(b.bearing, b.distance), b.distance,
-                     _sigma(b.distance, var_xy, var_th, 1.0), _unit(b.confidence))
-        for b in detections.balls
-    )  # fmt: skip
-    obstacles = tuple(
-        ObstacleSighting(
-            to_fcs(o.bearing, o.distance),
-            o.distance,
-            _sigma(o.distance, var_xy, var_th, OBSTACLE_SIGMA_FACTOR),
-            radius=max(o.width / 2, 0.05),
-            confidence=_unit(o.confidence),
-            team=team_colours.index(o.team) if o.team in team_colours else -1,
-        )
-        for o in detections.obstacles
+    seen = _nearest(detections.balls, MAX_BALLS)
+    balls = ball_rows(*placed(seen, 1.0), _units([b.confidence for b in seen]))
+    seen = _nearest(detections.obstacles, MAX_OBSTACLES)
+    obstacles = obstacle_rows(
+        *placed(seen, OBSTACLE_SIGMA_FACTOR),
+        radius=np.maximum(np.array([o.width for o in seen], float) / 2, 0.05),
+        confidence=_units([o.confidence for o in seen]),
+        team=[team_colours.index(o.team) if o.team in team_colours else -1 for o in seen],
     )
     return Observation(
         robot=robot,
@@ -116,3 +133,8 @@ def observation_from_detections(
 def _unit(x: float) -> float:
     """``x`` clipped to [0, 1]."""
     return min(max(float(x), 0.0), 1.0)
+
+
+def _units(x: list[float]) -> NDArray[np.float64]:
+    """``x`` (k,) clipped to [0, 1]."""
+    return np.clip(np.array(x, float), 0.0, 1.0)

@@ -298,8 +298,13 @@ class ObstacleTracker:
             self._t_seen, self._n, float(t), dt, pr.confirm_hits, pr.confidence_tau,
             min_confidence,
         )  # fmt: skip
-        return tuple(
-            TrackedObject(int(r[0]), (r[1], r[2]), (r[3], r[4]), r[5], r[6]) for r in rep.tolist()
+        rep.setflags(write=False)  # fresh and ours: the messages may share its rows
+        return TrackedObject.many(
+            track=rep[:, 0].astype(np.int64),
+            pos_fcs=rep[:, 1:3],
+            vel_fcs=rep[:, 3:5],
+            sigma=rep[:, 5],
+            confidence=rep[:, 6],
         )
 
     # ------------------------------------------------------------ internals

@@ -1,0 +1,251 @@
+"""A batch of robot frames (the observations a station cycle folds in) as arrays, and the
+fusion's per-sighting rules over all of their rows at once.
+
+An :class:`~omnisoccer.net.messages.Observation` carries its sightings as rows
+(``Observation.balls`` (k, 5), ``.obstacles`` (k, 7); columns ``COL_*``, FCS, m). A
+:class:`FrameBatch` stacks the rows of ``m`` frames per kind (frame ``f``'s rows are
+``first[f]:first[f + 1]``) beside one row of numbers per frame (capture time, robot, pose
+variances, velocity). The rules (``worldmodel.fusion``: range, confidence, field, team; the
+ball sighting noise model) then run as one compiled loop over every row of the cycle: with
+~10 frames of ~6 rows, the per-call cost of NumPy (2-5 us a call on the station's machine)
+was what per-column array expressions would have spent, not arithmetic.
+
+Each kernel does, per row, the same floating-point operations in the same order as the
+per-sighting code before message v2 did, so fused models are the same to the bit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from omnisoccer.net.messages import (
+    COL_CONFIDENCE,
+    COL_DISTANCE,
+    COL_SIGMA,
+    COL_TEAM,
+    COL_X,
+    COL_Y,
+    Observation,
+)
+
+if TYPE_CHECKING:
+    from omnisoccer.worldmodel.fusion import FusionParams
+
+#: Columns of :attr:`FrameBatch.info` (see there).
+(INFO_T, INFO_ROBOT, INFO_SCALE, INFO_VAR_X, INFO_VAR_Y, INFO_VAR_TH, INFO_VX, INFO_VY, INFO_W,
+ INFO_X, INFO_Y, INFO_THETA) = range(12)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class FrameBatch:
+    """``m`` robot frames folded in together, in order, as arrays.
+
+    Attributes:
+        obs: the observations.
+        info: (m, 12) per frame ``[t, robot, scale, var_x, var_y, var_theta, vx, vy, w, x,
+            y, theta]`` (columns ``INFO_*``): capture time (s), robot id, the factor on its
+            sightings' sigmas for a poor pose ``1 / sqrt(max(pose_confidence, 0.05))``, the
+            pose covariance's diagonal (m^2, m^2, rad^2), the robot's velocity (m/s, m/s,
+            rad/s) and its pose (m, m, rad; FCS).
+        balls: (kb, 5) every frame's ball rows, frame after frame.
+        ball_first: (m + 1,) frame ``f``'s ball rows are ``ball_first[f]:ball_first[f + 1]``.
+        obstacles: (ko, 7) every frame's obstacle rows, frame after frame.
+        obstacle_first: (m + 1,) as ``ball_first``, for ``obstacles``.
+    """
+
+    obs: Sequence[Observation]
+    info: NDArray[np.float64]
+    balls: NDArray[np.float64]
+    ball_first: NDArray[np.int64]
+    obstacles: NDArray[np.float64]
+    obstacle_first: NDArray[np.int64]
+
+    @classmethod
+    def of(cls, obs: Sequence[Observation]) -> FrameBatch:
+        """The batch of ``obs`` (at least one), in the given order."""
+        info, nb, no = [], [0], [0]
+        for o in obs:
+            c, v = o.pose_cov.tolist(), o.velocity_fcs.tolist()
+            scale = 1.0 / math.sqrt(max(o.pose_confidence, 0.05))
+            info.append((o.t, o.robot, scale, c[0][0], c[1][1], c[2][2], *v, *o.pose_fcs.tolist()))
+            nb.append(nb[-1] + len(o.balls))
+            no.append(no[-1] + len(o.obstacles))
+        # Always fresh (writeable) arrays, even for one frame: the compiled kernels then see
+        # one array type, and no cycle of a single robot compiles a variant while playing.
+        return cls(
+            obs,
+            np.array(info),
+            np.concatenate([o.balls for o in obs]),
+            np.array(nb),
+            np.concatenate([o.obstacles for o in obs]),
+            np.array(no),
+        )
+
+    @property
+    def t(self) -> NDArray[np.float64]:
+        """(m,) capture times (s), a contiguous copy."""
+        return self.info[:, INFO_T].copy()
+
+    @property
+    def robot(self) -> NDArray[np.float64]:
+        """(m,) robot ids (as floats), a contiguous copy."""
+        return self.info[:, INFO_ROBOT].copy()
+
+    @property
+    def velocity_xy(self) -> NDArray[np.float64]:
+        """(m, 2) the robots' velocities (m/s, FCS)."""
+        return self.info[:, INFO_VX : INFO_VY + 1]
+
+
+def _field_box(params: FusionParams) -> tuple[float, float]:
+    """Half length and half width (m) of the field plus its margin."""
+    return (
+        params.field_half[0] + params.field_margin,
+        params.field_half[1] + params.field_margin,
+    )
+
+
+def best_balls(
+    frames: FrameBatch, params: FusionParams, in_field: bool = True
+) -> NDArray[np.int64]:
+    """Which ball sighting each frame contributes: of its admissible ones (within
+    ``ball_range_max``, at least ``min_confidence``, and, if ``in_field``, inside the field
+    plus its margin) the one with the smallest sigma (the first of equals).
+
+    Returns:
+        (m,) per frame, its row of ``frames.balls``, -1 if none.
+    """
+    hx, hy = _field_box(params)
+    return _best_balls(
+        frames.balls, frames.ball_first, params.ball_range_max, params.min_confidence, hx, hy,
+        in_field,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _best_balls(balls, first, range_max, min_conf, hx, hy, in_field):  # pragma: no cover
+    m = first.shape[0] - 1
+    best = np.full(m, -1, np.int64)
+    for f in range(m):
+        for i in range(first[f], first[f + 1]):
+            if balls[i, COL_DISTANCE] > range_max or balls[i, COL_CONFIDENCE] < min_conf:
+                continue
+            if in_field and not (abs(balls[i, COL_X]) <= hx and abs(balls[i, COL_Y]) <= hy):
+                continue
+            b = best[f]
+            if b < 0 or balls[i, COL_SIGMA] < balls[b, COL_SIGMA]:
+                best[f] = i
+    return best
+
+
+def ball_noise(
+    frames: FrameBatch, frame: NDArray[np.int64], row: NDArray[np.int64], params: FusionParams
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Ball sightings' white vision error (m, 1 sigma per axis) and the variance (m^2 per
+    axis) of their robots' pose errors carried into them, for the rows ``row`` (k,) of
+    ``frames.balls`` seen in the frames ``frame`` (k,); (k,) each:
+
+        pose    = pose_sigma_scale^2 (var_xy + d^2 var_theta) / pose_confidence
+        sigma^2 = (sigma_range(d)^2 + (d sigma_bearing)^2) / 2   (vision calibration;
+                  a partly hidden ball: d times its relative range sigma)
+                  + pose_white_share pose
+        var     = (1 - pose_white_share) pose + pose_time_sigma^2 (vx^2 + vy^2 + d^2 w^2)
+
+    ``var_xy`` is the mean of the pose's x and y variances. The pose part replaces CAMBADA's
+    sigma(d) in a sighting's own sigma (a real camera's errors, 10-50x this simulated one's):
+    the station knows its robots' cameras. Without a vision calibration (``params.vision``
+    None) the white part is the sighting's reported sigma less its pose part.
+    """
+    cal = params.vision
+    d = frames.balls[row, COL_DISTANCE]
+    sr = np.zeros(len(row)) if cal is None else cal.ball_sigma(d)
+    # (pose_sigma_scale x scale)^2 with Python's float power, as the per-sighting model had
+    # it (libm's pow and x * x differ in the last bit for ~0.1% of values)
+    scale = frames.info[frame, INFO_SCALE].tolist()
+    k2 = np.array([(params.pose_sigma_scale * s) ** 2 for s in scale])
+    return _ball_noise(
+        frames.balls, row, frames.info, frame, sr, k2, cal is not None,
+        0.0 if cal is None else cal.ball_bearing_sigma,
+        0.0 if cal is None else cal.ball_occluded_rel_sigma,
+        params.pose_white_share, params.pose_time_sigma**2,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _ball_noise(
+    balls, row, info, frame, sr, k2, calibrated, bearing_sigma, occluded_rel, white, time_var
+):  # pragma: no cover - compiled
+    k = row.shape[0]
+    sigma = np.empty(k)
+    var = np.empty(k)
+    for j in range(k):
+        b, f = row[j], frame[j]
+        d = balls[b, COL_DISTANCE]
+        var_pose = 0.5 * (info[f, INFO_VAR_X] + info[f, INFO_VAR_Y]) + d * d * info[f, INFO_VAR_TH]
+        if not calibrated:
+            s = balls[b, COL_SIGMA]
+            white_sigma = math.sqrt(max(s * s - var_pose, 0.0))
+        elif balls[b, COL_CONFIDENCE] >= 0.8:
+            sb = d * bearing_sigma
+            white_sigma = math.sqrt(0.5 * (sr[j] * sr[j] + sb * sb))
+        else:  # the detector's flag for a partly hidden ball (confidence 0.45)
+            white_sigma = d * occluded_rel
+        pose = var_pose * k2[j]
+        white_sigma = math.sqrt(white_sigma * white_sigma + white * pose)
+        vx, vy, w = info[f, INFO_VX], info[f, INFO_VY], info[f, INFO_W]
+        var[j] = (1.0 - white) * pose + time_var * (vx * vx + vy * vy + d * d * w * w)
+        sigma[j] = max(white_sigma, 1e-4)
+    return sigma, var
+
+
+def admissible_obstacles(
+    frames: FrameBatch, params: FusionParams, team: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
+    """The obstacle sightings the fusion uses: within ``obstacle_range_max``, at least
+    ``min_confidence``, inside the field plus its margin, and not marked as ``team``'s.
+
+    Returns:
+        Their positions (k, 2) (m, FCS), sigmas (k,) (m, times their frame's pose
+        confidence scale), whether each may be a teammate (k,) (no marker seen), and
+        ``first`` (m + 1,): frame ``f``'s are rows ``first[f]:first[f + 1]``.
+    """
+    hx, hy = _field_box(params)
+    return _admissible_obstacles(
+        frames.obstacles, frames.obstacle_first, frames.info, params.obstacle_range_max,
+        params.min_confidence, hx, hy, float(team),
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _admissible_obstacles(
+    rows, first, info, range_max, min_conf, hx, hy, team
+):  # pragma: no cover - compiled
+    m, n = first.shape[0] - 1, rows.shape[0]
+    z = np.empty((n, 2))
+    sigma = np.empty(n)
+    may_be_mate = np.empty(n, np.bool_)
+    out_first = np.zeros(m + 1, np.int64)
+    k = 0
+    for f in range(m):
+        for i in range(first[f], first[f + 1]):
+            x, y = rows[i, COL_X], rows[i, COL_Y]
+            if (
+                rows[i, COL_DISTANCE] <= range_max
+                and rows[i, COL_CONFIDENCE] >= min_conf
+                and abs(x) <= hx
+                and abs(y) <= hy
+                and rows[i, COL_TEAM] != team
+            ):
+                z[k, 0], z[k, 1] = x, y
+                sigma[k] = rows[i, COL_SIGMA] * info[f, INFO_SCALE]
+                may_be_mate[k] = rows[i, COL_TEAM] == -1.0
+                k += 1
+        out_first[f + 1] = k
+    return z[:k], sigma[:k], may_be_mate[:k], out_first
