@@ -10,17 +10,15 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any
+from typing import Any, NamedTuple
 
 from omnisoccer.net.codec import Codec, CodecError, codec_for
 from omnisoccer.net.signing import FrameHeader, Signer, Verifier, wall_clock_ticks
 
 
-@dataclass(frozen=True)
-class Received:
-    """One accepted message.
+class Received(NamedTuple):
+    """One accepted message (immutable; a named tuple for its cost, as ``FrameHeader``).
 
     Attributes:
         msg: the decoded message dataclass.
