@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,7 +10,7 @@ import pytest
 
 from omnisoccer.net.messages import Observation, ball_rows
 from omnisoccer.worldmodel import BallTracker, CvParams, FusionParams, StationFusion
-from omnisoccer.worldmodel.frames import FrameBatch, ball_noise
+from omnisoccer.worldmodel.frames import FrameBatch, ball_sightings
 from omnisoccer.worldmodel.kalman import TrackerError
 from omnisoccer.worldmodel.offsets import OffsetBallFilter
 
@@ -97,30 +98,30 @@ def test_sighting_noise_from_vision_calibration_pose_and_motion():
     f = StationFusion(0, params)
     cal = params.vision
     cov = np.diag([0.004**2, 0.003**2, 0.002**2])
-    ball, hidden = ball_rows([[3.0, 0.0], [3.0, 0.0]], 3.0, 0.1, [0.9, 0.45])
-    still = Observation(0, 0, 0.0, np.zeros(3), pose_cov=cov, balls=[ball, hidden])
+    ball, hidden = ball_rows([3.0, 0.0], 3.0, 0.1, 0.9), ball_rows([3.0, 0.0], 3.0, 0.1, 0.45)
+    still = Observation(0, 0, 0.0, np.zeros(3), pose_cov=cov, balls=ball)
     moving = Observation(
-        0, 0, 0.0, np.zeros(3), pose_cov=cov, velocity_fcs=np.array([2.0, 0.0, 1.0]), balls=[ball]
+        0, 0, 0.0, np.zeros(3), pose_cov=cov, velocity_fcs=np.array([2.0, 0.0, 1.0]), balls=ball
     )
 
-    def noise(f: StationFusion, obs: Observation, row: int) -> tuple[float, float]:
-        sigma, var = ball_noise(FrameBatch.of([obs]), np.array([0]), np.array([row]), f.params)
-        return float(sigma[0]), float(var[0])
+    def noise(f: StationFusion, obs: Observation) -> tuple[float, float]:
+        (row,) = ball_sightings(FrameBatch.of([obs]), f.params)  # [frame, x, y, sigma, var]
+        return float(row[3]), float(row[4])
 
     sr, sb = float(cal.ball_sigma(3.0)), 3.0 * cal.ball_bearing_sigma
-    sigma, var = noise(f, still, 0)
+    sigma, var = noise(f, still)
     var_pose = 0.5 * (0.004**2 + 0.003**2) + 9.0 * 0.002**2  # reported, m^2
     pose = 0.25 * var_pose  # scaled by 0.5^2 to the real error
     assert sigma == pytest.approx(math.sqrt((sr * sr + sb * sb) / 2 + 0.2 * pose), rel=1e-9)
     assert var == pytest.approx(0.8 * pose, rel=1e-9)
-    _, var_m = noise(f, moving, 0)
+    _, var_m = noise(f, moving)
     assert var_m - var == pytest.approx(0.002**2 * (4.0 + 9.0 * 1.0), rel=1e-9)
-    assert noise(f, still, 1)[0] == pytest.approx(
+    assert noise(f, dataclasses.replace(still, balls=hidden))[0] == pytest.approx(
         math.sqrt((3.0 * cal.ball_occluded_rel_sigma) ** 2 + 0.2 * pose)
     )
     # without a vision calibration: the sighting's own sigma less its pose part
     g = StationFusion(0, FusionParams(vision=None, pose_white_share=0.0))
-    assert noise(g, still, 0)[0] == pytest.approx(math.sqrt(0.1**2 - var_pose))
+    assert noise(g, still)[0] == pytest.approx(math.sqrt(0.1**2 - var_pose))
 
 
 def test_learns_the_pose_time_stamp_error_from_a_moving_robot():

@@ -300,9 +300,9 @@ class _Message:
             lengths = dict(zip(names, map(len, cols), strict=True))
             raise MessageError(f"{owner}.many: columns of unequal lengths {lengths}")
         out = []
-        for row in zip(*cols, strict=True):
+        for row in zip(*cols, strict=False):  # lengths checked above
             obj = object.__new__(cls)
-            obj.__dict__.update(zip(names, row, strict=True))
+            obj.__dict__.update(zip(names, row, strict=False))
             obj._check()
             out.append(obj)
         return tuple(out)

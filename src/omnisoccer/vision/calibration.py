@@ -132,6 +132,13 @@ class NoiseCalibration:
             if isinstance(getattr(self, f.name), tuple)
         }
 
+    @property
+    def ball_sigma_table(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The ball sigma table as float arrays, distances (m) and sigmas (m), for compiled
+        lookups: ``max(kernels.interp_scalar(d, *table), 1e-3)`` is :meth:`ball_sigma`."""
+        t = self._floats
+        return t["ball_sigma_d"], t["ball_sigma_m"]
+
     def ball_sigma_at(self, d: float) -> float:
         """:meth:`ball_sigma` at one distance ``d`` (m), as a float."""
         t = self._floats

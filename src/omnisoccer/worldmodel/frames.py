@@ -34,6 +34,7 @@ from omnisoccer.net.messages import (
     COL_Y,
     Observation,
 )
+from omnisoccer.vision.kernels import interp_scalar
 
 if TYPE_CHECKING:
     from omnisoccer.worldmodel.fusion import FusionParams
@@ -49,6 +50,7 @@ class FrameBatch:
 
     Attributes:
         obs: the observations.
+        rows: ``info``'s rows as tuples of Python numbers (for per-frame Python code).
         info: (m, 12) per frame ``[t, robot, scale, var_x, var_y, var_theta, vx, vy, w, x,
             y, theta]`` (columns ``INFO_*``): capture time (s), robot id, the factor on its
             sightings' sigmas for a poor pose ``1 / sqrt(max(pose_confidence, 0.05))``, the
@@ -61,6 +63,7 @@ class FrameBatch:
     """
 
     obs: Sequence[Observation]
+    rows: list[tuple[float, ...]]
     info: NDArray[np.float64]
     balls: NDArray[np.float64]
     ball_first: NDArray[np.int64]
@@ -70,18 +73,21 @@ class FrameBatch:
     @classmethod
     def of(cls, obs: Sequence[Observation]) -> FrameBatch:
         """The batch of ``obs`` (at least one), in the given order."""
-        info, nb, no = [], [0], [0]
+        rows, flat, nb, no = [], [], [0], [0]
         for o in obs:
             c, v = o.pose_cov.tolist(), o.velocity_fcs.tolist()
             scale = 1.0 / math.sqrt(max(o.pose_confidence, 0.05))
-            info.append((o.t, o.robot, scale, c[0][0], c[1][1], c[2][2], *v, *o.pose_fcs.tolist()))
+            row = (o.t, o.robot, scale, c[0][0], c[1][1], c[2][2], *v, *o.pose_fcs.tolist())
+            rows.append(row)
+            flat += row  # NumPy converts a flat list of floats twice as fast as nested ones
             nb.append(nb[-1] + len(o.balls))
             no.append(no[-1] + len(o.obstacles))
         # Always fresh (writeable) arrays, even for one frame: the compiled kernels then see
         # one array type, and no cycle of a single robot compiles a variant while playing.
         return cls(
             obs,
-            np.array(info),
+            rows,
+            np.array(flat, float).reshape(len(obs), 12),
             np.concatenate([o.balls for o in obs]),
             np.array(nb),
             np.concatenate([o.obstacles for o in obs]),
@@ -145,12 +151,10 @@ def _best_balls(balls, first, range_max, min_conf, hx, hy, in_field):  # pragma:
     return best
 
 
-def ball_noise(
-    frames: FrameBatch, frame: NDArray[np.int64], row: NDArray[np.int64], params: FusionParams
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Ball sightings' white vision error (m, 1 sigma per axis) and the variance (m^2 per
-    axis) of their robots' pose errors carried into them, for the rows ``row`` (k,) of
-    ``frames.balls`` seen in the frames ``frame`` (k,); (k,) each:
+def ball_sightings(frames: FrameBatch, params: FusionParams) -> NDArray[np.float64]:
+    """The ball sighting each frame gives the station's ball filter (``best_balls``, in the
+    field), with its noise: its white vision error (m, 1 sigma per axis) and the variance
+    (m^2 per axis) of its robot's pose error carried into it,
 
         pose    = pose_sigma_scale^2 (var_xy + d^2 var_theta) / pose_confidence
         sigma^2 = (sigma_range(d)^2 + (d sigma_bearing)^2) / 2   (vision calibration;
@@ -162,16 +166,21 @@ def ball_noise(
     sigma(d) in a sighting's own sigma (a real camera's errors, 10-50x this simulated one's):
     the station knows its robots' cameras. Without a vision calibration (``params.vision``
     None) the white part is the sighting's reported sigma less its pose part.
+
+    Returns:
+        (k, 5) one row per frame with a sighting, in frame order: ``[frame, x, y, sigma,
+        var]`` (frame index, position (m, FCS), sigma (m), var (m^2)).
     """
     cal = params.vision
-    d = frames.balls[row, COL_DISTANCE]
-    sr = np.zeros(len(row)) if cal is None else cal.ball_sigma(d)
+    hx, hy = _field_box(params)
+    table = (np.zeros(1), np.ones(1)) if cal is None else cal.ball_sigma_table
     # (pose_sigma_scale x scale)^2 with Python's float power, as the per-sighting model had
     # it (libm's pow and x * x differ in the last bit for ~0.1% of values)
-    scale = frames.info[frame, INFO_SCALE].tolist()
+    scale = frames.info[:, INFO_SCALE].tolist()
     k2 = np.array([(params.pose_sigma_scale * s) ** 2 for s in scale])
-    return _ball_noise(
-        frames.balls, row, frames.info, frame, sr, k2, cal is not None,
+    return _ball_sightings(
+        frames.balls, frames.ball_first, frames.info, k2, params.ball_range_max,
+        params.min_confidence, hx, hy, cal is not None, table[0], table[1],
         0.0 if cal is None else cal.ball_bearing_sigma,
         0.0 if cal is None else cal.ball_occluded_rel_sigma,
         params.pose_white_share, params.pose_time_sigma**2,
@@ -179,30 +188,36 @@ def ball_noise(
 
 
 @njit(cache=True)
-def _ball_noise(
-    balls, row, info, frame, sr, k2, calibrated, bearing_sigma, occluded_rel, white, time_var
-):  # pragma: no cover - compiled
-    k = row.shape[0]
-    sigma = np.empty(k)
-    var = np.empty(k)
-    for j in range(k):
-        b, f = row[j], frame[j]
+def _ball_sightings(
+    balls, first, info, k2, range_max, min_conf, hx, hy, calibrated, table_d, table_sigma,
+    bearing_sigma, occluded_rel, white, time_var,
+):  # pragma: no cover - compiled  # fmt: skip
+    best = _best_balls(balls, first, range_max, min_conf, hx, hy, True)
+    out = np.empty((best.shape[0], 5))
+    k = 0
+    for f in range(best.shape[0]):
+        b = best[f]
+        if b < 0:
+            continue
         d = balls[b, COL_DISTANCE]
         var_pose = 0.5 * (info[f, INFO_VAR_X] + info[f, INFO_VAR_Y]) + d * d * info[f, INFO_VAR_TH]
         if not calibrated:
             s = balls[b, COL_SIGMA]
-            white_sigma = math.sqrt(max(s * s - var_pose, 0.0))
+            sigma = math.sqrt(max(s * s - var_pose, 0.0))
         elif balls[b, COL_CONFIDENCE] >= 0.8:
+            sr = max(interp_scalar(d, table_d, table_sigma), 1e-3)  # NoiseCalibration.ball_sigma
             sb = d * bearing_sigma
-            white_sigma = math.sqrt(0.5 * (sr[j] * sr[j] + sb * sb))
+            sigma = math.sqrt(0.5 * (sr * sr + sb * sb))
         else:  # the detector's flag for a partly hidden ball (confidence 0.45)
-            white_sigma = d * occluded_rel
-        pose = var_pose * k2[j]
-        white_sigma = math.sqrt(white_sigma * white_sigma + white * pose)
+            sigma = d * occluded_rel
+        pose = var_pose * k2[f]
+        sigma = math.sqrt(sigma * sigma + white * pose)
         vx, vy, w = info[f, INFO_VX], info[f, INFO_VY], info[f, INFO_W]
-        var[j] = (1.0 - white) * pose + time_var * (vx * vx + vy * vy + d * d * w * w)
-        sigma[j] = max(white_sigma, 1e-4)
-    return sigma, var
+        out[k, 0], out[k, 1], out[k, 2] = f, balls[b, COL_X], balls[b, COL_Y]
+        out[k, 3] = max(sigma, 1e-4)
+        out[k, 4] = (1.0 - white) * pose + time_var * (vx * vx + vy * vy + d * d * w * w)
+        k += 1
+    return out[:k]
 
 
 def admissible_obstacles(

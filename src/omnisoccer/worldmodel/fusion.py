@@ -5,8 +5,8 @@ cycle by :meth:`StationFusion.step`:
 
 1. ``_update_teammates``: teammates are known from their own pose reports (never from being
    seen); confidence = pose confidence x age decay; dropped after ``teammate_timeout``.
-2. Admissible sightings (``best_balls``, ``_track_obstacles``): a sighting is used only if it
-   is within range of its robot (closer objects are more accurate: each carries its
+2. Admissible sightings (``ball_sightings``, ``admissible_obstacles``): a sighting is used
+   only if it is within range of its robot (closer objects are more accurate: each carries its
    distance-dependent sigma; beyond ``*_range_max`` it is ignored), inside the field (plus a
    margin), and confident enough; a robot with a poor pose has its sightings' sigma grown by
    ``1 / sqrt(pose_confidence)``.
@@ -15,7 +15,7 @@ cycle by :meth:`StationFusion.step`:
    tracks each robot's pose error carried into its sightings (:class:`OffsetBallFilter`;
    optionally the robots' pose time-stamp error): white noise from the robots' measured
    camera noise plus the white share of the pose error, the offset's variance the rest of
-   the reported pose covariance scaled to the localizer's real error (``_sighting_noise``).
+   the reported pose covariance scaled to the localizer's real error (``ball_sightings``).
    The model's ball is the filter's prediction to the cycle, its velocity shrunk by its
    significance (a resting ball's velocity estimate is noise).
 4. ``_track_obstacles``: each robot's obstacle sightings, in one assignment (Hungarian)
@@ -28,7 +28,7 @@ cycle by :meth:`StationFusion.step`:
 
 The cycle's observations are folded in together (``worldmodel.frames.FrameBatch``): their
 sighting rows (``Observation.balls`` / ``.obstacles``) stacked into one array per kind, the
-rules run over all rows at once (``best_balls``, ``ball_noise``, ``admissible_obstacles``),
+rules run over all rows at once (``ball_sightings``, ``admissible_obstacles``),
 every robot frame's obstacle assignment and track update one compiled call
 (``ObstacleTracker.update_frames``), and the output messages built a column at a time
 (``TrackedObject.many``, ``RobotState.many``). Only the ball filter takes its (at most one
@@ -46,8 +46,6 @@ from numba import njit
 from numpy.typing import NDArray
 
 from omnisoccer.net.messages import (
-    COL_X,
-    COL_Y,
     Observation,
     RobotState,
     TrackedObject,
@@ -66,8 +64,7 @@ from omnisoccer.worldmodel.frames import (
     INFO_Y,
     FrameBatch,
     admissible_obstacles,
-    ball_noise,
-    best_balls,
+    ball_sightings,
 )
 from omnisoccer.worldmodel.kalman import BallTracker, CvParams
 from omnisoccer.worldmodel.offsets import OffsetBallFilter
@@ -174,7 +171,7 @@ class FusionParams:
 @dataclass
 class _Mate:
     obs: Observation
-    info: list[float]  # its frame's row of FrameBatch.info
+    info: tuple[float, ...]  # its frame's row of FrameBatch.info
     known: tuple[float, ...]  # its row of KnownRobots
     role: str = ""
 
@@ -330,6 +327,8 @@ class StationFusion:
         else:
             bpos, bvel, bconf, bsig = np.zeros(2), np.zeros(2), 0.0, 10.0
         owner = ball_owner(bpos, mates, opps, self.team, p.owner_distance) if bconf > 0 else -1
+        for a in (bpos, bvel):
+            a.setflags(write=False)  # fresh and ours: the model may share them
         return WorldModel(
             team=self.team,
             t=t,
@@ -346,23 +345,23 @@ class StationFusion:
     def teammates(self, t: float) -> tuple[RobotState, ...]:
         """Teammates predicted to ``t`` (s), by robot id."""
         mates = [self.mates[rid] for rid in sorted(self.mates)]
-        states, conf = [], []  # per mate [x, y, theta, vx, vy, w]
+        poses, vels, conf = [], [], []  # flat lists: NumPy converts them faster than nested
         tau = self.params.teammate_tau
         for m in mates:
             r = m.info
             age = max(0.0, t - r[INFO_T])
             lag = min(age, 0.3)
             vx, vy = r[INFO_VX], r[INFO_VY]
-            states.append(
-                (r[INFO_X] + vx * lag, r[INFO_Y] + vy * lag, r[INFO_THETA], vx, vy, r[INFO_W])
-            )
+            poses += (r[INFO_X] + vx * lag, r[INFO_Y] + vy * lag, r[INFO_THETA])
+            vels += (vx, vy, r[INFO_W])
             conf.append(min(1.0, m.obs.pose_confidence * math.exp(-age / tau)))
-        a = np.array(states) if states else np.zeros((0, 6))
-        a.setflags(write=False)  # fresh and ours: the messages may share its rows
+        pose, vel = np.array(poses, float), np.array(vels, float)
+        for a in (pose, vel):
+            a.setflags(write=False)  # fresh and ours: the messages may share their rows
         return RobotState.many(
             robot=[m.obs.robot for m in mates],
-            pose_fcs=a[:, :3],
-            vel_fcs=a[:, 3:],
+            pose_fcs=pose.reshape(-1, 3),
+            vel_fcs=vel.reshape(-1, 3),
             confidence=conf,
             ball_engaged=[m.obs.ball_engaged for m in mates],
             role=[m.role for m in mates],
@@ -374,36 +373,37 @@ class StationFusion:
         dropped, roles updated."""
         if frames is not None:
             g2 = self.params.teammate_gate**2
-            for obs, r in zip(frames.obs, frames.info.tolist(), strict=True):
+            for obs, r in zip(frames.obs, frames.rows, strict=True):
                 old = self.mates.get(obs.robot)
                 if old is None or obs.t >= old.obs.t:
                     var = max(0.5 * (r[INFO_VAR_X] + r[INFO_VAR_Y]), 0.0) + g2
                     known = (obs.robot, obs.t, r[INFO_X], r[INFO_Y], r[INFO_VX], r[INFO_VY], var)
                     self.mates[obs.robot] = _Mate(obs, r, known)
-        for rid in [r for r, m in self.mates.items() if t - m.obs.t > self.params.teammate_timeout]:
-            del self.mates[rid]
-        for rid, m in self.mates.items():
-            m.role = roles.get(rid, m.role)
+        timeout = self.params.teammate_timeout
+        for rid, m in list(self.mates.items()):
+            if t - m.obs.t > timeout:
+                del self.mates[rid]
+            else:
+                m.role = roles.get(rid, m.role)
 
     def known_from_mates(self) -> KnownRobots:
         """The teammates' latest reports as :class:`KnownRobots` (variance: pose variance plus
         ``teammate_gate`` squared)."""
-        return KnownRobots.build([m.known for m in self.mates.values()])
+        flat: list[float] = []  # NumPy converts a flat list faster than nested tuples
+        for m in self.mates.values():
+            flat += m.known
+        return KnownRobots(np.array(flat, float).reshape(-1, 7))
 
     def _fuse_ball(self, frames: FrameBatch) -> None:
-        """Each frame's best admissible ball sighting (``best_balls``), with its noise
-        (``ball_noise``), into the ball filter, frame by frame."""
-        best = best_balls(frames, self.params)
-        fr = np.flatnonzero(best >= 0)
-        if not len(fr):
+        """Each frame's best admissible ball sighting, with its noise (``ball_sightings``),
+        into the ball filter, frame by frame."""
+        seen = ball_sightings(frames, self.params)
+        if not len(seen):
             return
-        row = best[fr]
-        sigma, var = ball_noise(frames, fr, row, self.params)
-        for f, z, s, v, tf, u in zip(
-            fr.tolist(), frames.balls[row, COL_X : COL_Y + 1].tolist(), sigma.tolist(),
-            var.tolist(), frames.t[fr].tolist(), frames.velocity_xy[fr].tolist(), strict=True,
-        ):  # fmt: skip
-            self.ball.update(tf, (z[0], z[1]), s, frames.obs[f].robot, v, (u[0], u[1]))
+        for f, x, y, sigma, var in seen.tolist():
+            r = frames.rows[int(f)]
+            robot = frames.obs[int(f)].robot
+            self.ball.update(r[INFO_T], (x, y), sigma, robot, var, (r[INFO_VX], r[INFO_VY]))
 
     def _track_obstacles(self, frames: FrameBatch) -> None:
         """Every frame's admissible obstacle sightings (``admissible_obstacles``), frame by

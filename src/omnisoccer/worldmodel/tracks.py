@@ -293,18 +293,14 @@ class ObstacleTracker:
         """Confirmed tracks predicted to ``t`` (s) as messages, most confident first."""
         pr = self.params
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
-        rep = _report(
-            self._ids, self._pos, self._vel, self._vel_smooth, self._p, self._hits,
-            self._t_seen, self._n, float(t), dt, pr.confirm_hits, pr.confidence_tau,
-            min_confidence,
+        rows, pos, vel, sigma, conf = _report(
+            self._pos, self._vel, self._vel_smooth, self._p, self._hits, self._t_seen,
+            self._n, float(t), dt, pr.confirm_hits, pr.confidence_tau, min_confidence,
         )  # fmt: skip
-        rep.setflags(write=False)  # fresh and ours: the messages may share its rows
+        for a in (pos, vel):
+            a.setflags(write=False)  # fresh and ours: the messages may share their rows
         return TrackedObject.many(
-            track=rep[:, 0].astype(np.int64),
-            pos_fcs=rep[:, 1:3],
-            vel_fcs=rep[:, 3:5],
-            sigma=rep[:, 5],
-            confidence=rep[:, 6],
+            track=self._ids[rows], pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf
         )
 
     # ------------------------------------------------------------ internals
@@ -478,11 +474,11 @@ def _update_frames(
 
 @njit(cache=True)
 def _report(
-    ids, pos, vel, vel_smooth, p, hits, t_seen, n, t, dt, confirm_hits, tau, min_confidence
+    pos, vel, vel_smooth, p, hits, t_seen, n, t, dt, confirm_hits, tau, min_confidence
 ):  # pragma: no cover - compiled
     """The confirmed tracks at least ``min_confidence`` confident at ``t`` (s), most confident
-    first (ties by row), one row each: ``[id, x, y, vx, vy, sigma, confidence]``, the
-    position predicted ``dt`` (s) on, the velocity low-passed, confidence at most 1."""
+    first (ties by row): their rows, positions predicted ``dt`` (s) on, low-passed
+    velocities, sigmas and confidences (at most 1)."""
     rows = np.empty(n, np.int64)
     conf = np.empty(n)
     m = 0
@@ -495,16 +491,15 @@ def _report(
             rows[m], conf[m] = i, c
             m += 1
     order = np.argsort(-conf[:m], kind="mergesort")  # stable: equal confidences by row
-    out = np.empty((m, 7))
+    rows, conf = rows[:m][order], np.minimum(1.0, conf[:m][order])
+    out_pos, out_vel, sigma = np.empty((m, 2)), np.empty((m, 2)), np.empty(m)
     for r in range(m):
-        i = rows[order[r]]
-        out[r, 0] = ids[i]
-        out[r, 1] = pos[i, 0] + dt * vel[i, 0]
-        out[r, 2] = pos[i, 1] + dt * vel[i, 1]
-        out[r, 3], out[r, 4] = vel_smooth[i, 0], vel_smooth[i, 1]
-        out[r, 5] = math.sqrt(p[i, 0])
-        out[r, 6] = min(1.0, conf[order[r]])
-    return out
+        i = rows[r]
+        out_pos[r, 0] = pos[i, 0] + dt * vel[i, 0]
+        out_pos[r, 1] = pos[i, 1] + dt * vel[i, 1]
+        out_vel[r, 0], out_vel[r, 1] = vel_smooth[i, 0], vel_smooth[i, 1]
+        sigma[r] = math.sqrt(p[i, 0])
+    return rows, out_pos, out_vel, sigma, conf
 
 
 @njit(cache=True)
