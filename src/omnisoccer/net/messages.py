@@ -110,13 +110,17 @@ def _arr(value: object, shape: tuple[int, ...], owner: str, name: str) -> NDArra
     return _checked_array(a, shape, owner, name)
 
 
+def _check_shape(a: NDArray[np.float64], shape: tuple[int, ...], owner: str, name: str) -> None:
+    got = a.shape
+    if got != shape and (shape[0] != -1 or got[1:] != shape[1:] or len(got) != len(shape)):
+        raise MessageError(f"{owner}.{name}: shape {got}, expected {shape}")
+
+
 def _checked_array(
     a: NDArray[np.float64], shape: tuple[int, ...], owner: str, name: str
 ) -> NDArray[np.float64]:
     """``a`` (float64, frozen) if it has ``shape`` and is finite, else MessageError."""
-    got = a.shape
-    if got != shape and (shape[0] != -1 or got[1:] != shape[1:] or len(got) != len(shape)):
-        raise MessageError(f"{owner}.{name}: shape {got}, expected {shape}")
+    _check_shape(a, shape, owner, name)
     # The sum is finite iff every element is (barring overflow, which the full check catches);
     # a Python sum of these few floats is cheaper than a NumPy reduction.
     if not math.isfinite(sum((a if a.ndim == 1 else a.ravel()).tolist())) and not (
@@ -148,21 +152,24 @@ def _check_rows(a: NDArray[np.float64], n_max: int, where: str) -> None:
     range (distance >= 0, sigma > 0, confidence in [0, 1]; radius > 0, team -1, 0 or 1).
 
     One pass over the rows as Python floats: for the few rows an observation has, that is
-    4-5x cheaper than NumPy comparisons and reductions (1.5 against 7.5 us for five
+    about 4x cheaper than NumPy comparisons and reductions (1.9 against 7.5 us for five
     obstacles), whose per-call cost is what a station opening ten observations a cycle pays.
     """
     if len(a) > n_max:
         raise MessageError(f"{where}: {len(a)} rows, at most {n_max}")
-    for i, row in enumerate(a.tolist()):
-        d, s, c = row[COL_DISTANCE], row[COL_SIGMA], row[COL_CONFIDENCE]
-        ok = d >= 0.0 and s > 0.0 and 0.0 <= c <= 1.0
-        if len(row) > COL_TEAM:
-            ok = ok and row[COL_RADIUS] > 0.0 and row[COL_TEAM] in (-1.0, 0.0, 1.0)
-        if not ok:
-            raise MessageError(
-                f"{where}[{i}] = {row}: needs distance >= 0, sigma > 0, confidence in [0, 1]"
-                + (", radius > 0, team -1, 0 or 1" if len(row) > COL_TEAM else "")
-            )
+    rule = "distance >= 0, sigma > 0, confidence in [0, 1]"
+    if a.shape[1] == BALL_COLUMNS:
+        for i, (_, _, d, s, c) in enumerate(a.tolist()):
+            if not (d >= 0.0 and s > 0.0 and 0.0 <= c <= 1.0):
+                raise MessageError(f"{where}[{i}] = {a[i].tolist()}: needs {rule}")
+        return
+    for i, (_, _, d, s, c, r, team) in enumerate(a.tolist()):
+        if not (d >= 0.0 and s > 0.0 and 0.0 <= c <= 1.0 and r > 0.0 and team in _TEAMS):
+            raise MessageError(f"{where}[{i}] = {a[i].tolist()}: needs {rule}, radius > 0, "
+                               "team -1, 0 or 1")  # fmt: skip
+
+
+_TEAMS = (-1.0, 0.0, 1.0)  # an obstacle row's marker team: unknown, home, away
 
 
 def ball_rows(
@@ -258,9 +265,14 @@ class _Message:
     def __wire_build__(cls, fields: dict[str, Any]) -> Any:
         """The message of decoded ``fields`` (every init field, by name), checked as
         construction checks it."""
-        owner = cls.__name__
+        owner, total = cls.__name__, 0.0
         for name, shape in cls._ARRAYS.items():  # read-only float64 (the codec's promise)
-            _checked_array(fields[name], shape, owner, name)
+            a = fields[name]
+            _check_shape(a, shape, owner, name)
+            total += sum((a if a.ndim == 1 else a.ravel()).tolist())
+        if not math.isfinite(total):  # one sum for all the arrays: which one (or overflow)?
+            for name, shape in cls._ARRAYS.items():
+                _checked_array(fields[name], shape, owner, name)
         return cls._checked(fields)
 
     @classmethod
