@@ -40,7 +40,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -123,9 +122,8 @@ def _checked_array(
     _check_shape(a, shape, owner, name)
     # The sum is finite iff every element is (barring overflow, which the full check catches);
     # a Python sum of these few floats is cheaper than a NumPy reduction.
-    if not math.isfinite(sum((a if a.ndim == 1 else a.ravel()).tolist())) and not (
-        np.isfinite(a).all()
-    ):
+    values = (a if a.ndim == 1 else a.ravel()).tolist()
+    if not math.isfinite(sum(values)) and not np.isfinite(a).all():
         raise MessageError(f"{owner}.{name}: not finite: {a.tolist()}")
     return a
 
@@ -240,8 +238,9 @@ class _Message:
     its producer's arrays). Decoded (``net.wire_schema`` calls :meth:`__wire_build__`), the
     same checks run on the decoded values without the dataclass constructor and without
     copies: decoded arrays are read-only views of the packet's bytes, already frozen. A
-    station opens ten observations per cycle, so this is its hot path; it also builds a
-    score of tracked objects and teammates per cycle at once with :meth:`many`.
+    station opens ten observations per cycle, so this is its hot path. It also builds about
+    twenty messages a cycle (teammates, tracked opponents): :meth:`many` builds them a column
+    at a time.
     """
 
     _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {}
@@ -254,8 +253,8 @@ class _Message:
         """Raise :class:`MessageError` if a field breaks an invariant (arrays aside)."""
 
     @classmethod
-    def _checked(cls, fields: Iterable[tuple[str, Any]] | dict[str, Any]) -> Any:
-        """The message of ``fields`` (every init field, name and value; arrays checked)."""
+    def _checked(cls, fields: dict[str, Any]) -> Any:
+        """The message of ``fields`` (every init field by name; its arrays checked)."""
         obj = object.__new__(cls)
         obj.__dict__.update(fields)
         obj._check()
@@ -318,6 +317,7 @@ class _Message:
             obj._check()
             out.append(obj)
         return tuple(out)
+
 
 # ------------------------------------------------------------------ agent -> station
 @dataclass(frozen=True)

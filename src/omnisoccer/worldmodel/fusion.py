@@ -28,8 +28,8 @@ cycle by :meth:`StationFusion.step`:
 
 The cycle's observations are folded in together (``worldmodel.frames.FrameBatch``): their
 sighting rows (``Observation.balls`` / ``.obstacles``) stacked into one array per kind, the
-rules run over all rows at once (``ball_sightings``, ``admissible_obstacles``),
-every robot frame's obstacle assignment and track update one compiled call
+rules run over all rows at once (``ball_sightings``, ``admissible_obstacles``), every robot
+frame's obstacle assignment and track update one compiled call
 (``ObstacleTracker.update_frames``), and the output messages built a column at a time
 (``TrackedObject.many``, ``RobotState.many``). Only the ball filter takes its (at most one
 per frame) sightings one by one. The numbers are those of the per-sighting fusion before
@@ -45,12 +45,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from omnisoccer.net.messages import (
-    Observation,
-    RobotState,
-    TrackedObject,
-    WorldModel,
-)
+from omnisoccer.net.messages import Observation, RobotState, TrackedObject, WorldModel
 from omnisoccer.vision.calibration import NoiseCalibration
 from omnisoccer.worldmodel.frames import (
     INFO_T,

@@ -293,15 +293,14 @@ class ObstacleTracker:
         """Confirmed tracks predicted to ``t`` (s) as messages, most confident first."""
         pr = self.params
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
-        rows, pos, vel, sigma, conf = _report(
-            self._pos, self._vel, self._vel_smooth, self._p, self._hits, self._t_seen,
-            self._n, float(t), dt, pr.confirm_hits, pr.confidence_tau, min_confidence,
+        ids, pos, vel, sigma, conf = _report(
+            self._ids, self._pos, self._vel, self._vel_smooth, self._p, self._hits,
+            self._t_seen, self._n, float(t), dt, pr.confirm_hits, pr.confidence_tau,
+            min_confidence,
         )  # fmt: skip
         for a in (pos, vel):
             a.setflags(write=False)  # fresh and ours: the messages may share their rows
-        return TrackedObject.many(
-            track=self._ids[rows], pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf
-        )
+        return TrackedObject.many(track=ids, pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf)
 
     # ------------------------------------------------------------ internals
     def _alloc(self, cap: int) -> None:
@@ -474,10 +473,10 @@ def _update_frames(
 
 @njit(cache=True)
 def _report(
-    pos, vel, vel_smooth, p, hits, t_seen, n, t, dt, confirm_hits, tau, min_confidence
+    ids, pos, vel, vel_smooth, p, hits, t_seen, n, t, dt, confirm_hits, tau, min_confidence
 ):  # pragma: no cover - compiled
     """The confirmed tracks at least ``min_confidence`` confident at ``t`` (s), most confident
-    first (ties by row): their rows, positions predicted ``dt`` (s) on, low-passed
+    first (ties by row): their ids, positions predicted ``dt`` (s) on, low-passed
     velocities, sigmas and confidences (at most 1)."""
     rows = np.empty(n, np.int64)
     conf = np.empty(n)
@@ -499,7 +498,7 @@ def _report(
         out_pos[r, 1] = pos[i, 1] + dt * vel[i, 1]
         out_vel[r, 0], out_vel[r, 1] = vel_smooth[i, 0], vel_smooth[i, 1]
         sigma[r] = math.sqrt(p[i, 0])
-    return rows, out_pos, out_vel, sigma, conf
+    return ids[rows], out_pos, out_vel, sigma, conf
 
 
 @njit(cache=True)
