@@ -108,34 +108,23 @@ def _check_key(key: bytes) -> bytes:
     return bytes(key)
 
 
-_BLOCK = 64  # SHA-256's block size (bytes)
-_IPAD = bytes(x ^ 0x36 for x in range(256))
-_OPAD = bytes(x ^ 0x5C for x in range(256))
-
-
 class _Tagger:
-    """HMAC-SHA256 under one key with the key's inner and outer hash states computed once,
-    the precomputation RFC 2104 (section 4) suggests: ``tag(m) = H(K ^ opad, H(K ^ ipad, m))``.
+    """HMAC-SHA256 under one key, keyed once: the stdlib's ``hmac`` object holds the key's
+    inner and outer hash states (RFC 2104, section 4) and each tag starts from a copy of it.
 
-    The same tags as ``hmac.digest(key, m, "sha256")`` (tested) in a third of the time (2.2
-    against 7.9 us for a 560-byte frame): OpenSSL 3's one-shot HMAC looks its digest up and
-    keys it anew on every call, and a station checks ten observations per cycle.
+    The same tags as ``hmac.digest(key, m, "sha256")`` (tested), faster (3.8 against 5.1 us
+    for a 560-byte frame, quiet machine): the one-shot call looks its digest up and keys it
+    anew on every call, and a station checks ten observations per cycle.
     """
 
     def __init__(self, key: bytes) -> None:
-        if len(key) > _BLOCK:
-            key = hashlib.sha256(key).digest()
-        key = key.ljust(_BLOCK, b"\0")
-        self._inner = hashlib.sha256(key.translate(_IPAD))
-        self._outer = hashlib.sha256(key.translate(_OPAD))
+        self._keyed = hmac.new(key, digestmod=hashlib.sha256)
 
     def tag(self, msg: bytes | memoryview) -> bytes:
         """The 32-byte tag of ``msg``."""
-        inner = self._inner.copy()
-        inner.update(msg)
-        outer = self._outer.copy()
-        outer.update(inner.digest())
-        return outer.digest()
+        h = self._keyed.copy()
+        h.update(msg)
+        return h.digest()
 
 
 class Signer:
