@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+import operator
 import types
 import typing
 from collections.abc import Callable
@@ -182,8 +183,12 @@ def _compile_array(dtype: np.dtype, c: Constraint, path: str) -> tuple[Enc, Dec]
     unconstrained = c == Constraint()
 
     def enc(v: Any) -> Any:
-        if unconstrained and type(v) is np.ndarray and v.dtype == dtype and v.flags.c_contiguous:
-            return [list(v.shape), v.tobytes()]  # already the wire's bytes, nothing declared
+        # Nothing declared and already of the wire's dtype: send its bytes. ``tobytes`` is C
+        # order for any layout, the dtype test is an identity test first (NumPy's builtin
+        # dtypes are singletons) and msgpack packs the shape tuple as an array. A station
+        # seals some forty arrays per cycle.
+        if unconstrained and type(v) is np.ndarray and (v.dtype is dtype or v.dtype == dtype):
+            return [v.shape, v.tobytes()]
         a = np.asarray(v)
         if a.dtype.kind != kind and not (kind == "f" and a.dtype.kind in "iu"):
             raise CodecError("schema", f"array dtype {a.dtype}, want {dtype}", path)
@@ -380,10 +385,15 @@ def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple
         values = [d(x) for d, x in zip(decs, v, strict=False)]
         return cls(**dict(zip(names, values, strict=True))) if keywords else cls(*values)
 
+    # All fields in one call (attrgetter of one name returns the value, not a tuple).
+    values_of = (
+        operator.attrgetter(*names) if n > 1 else (lambda v: tuple(getattr(v, k) for k in names))
+    )
+
     def enc(v: Any) -> list:
         if type(v) is not cls:
             raise CodecError("schema", f"expected {cls.__name__}, got {type(v).__name__}", path)
-        return [e(getattr(v, name)) for e, name in zip(encs, names, strict=True)]
+        return [e(x) for e, x in zip(encs, values_of(v), strict=False)]  # same length
 
     def dec(v: Any) -> Any:
         if type(v) is not list or len(v) != n:
