@@ -55,17 +55,32 @@ class KickerLayout:
         # Plain floats: one to three kickers, called for every robot at every cycle, where
         # NumPy's per-call overhead is ten times the arithmetic.
         best, rot = 0, math.inf
-        for j, a in enumerate(self.angles.tolist()):
+        angles = self._angle_list
+        for j, a in enumerate(angles):
             r = wrap_pi(direction - heading - a)
             if abs(r) < abs(rot):
                 best, rot = j, r
-        return KickChoice(best, rot, wrap_pi(direction - float(self.angles[best])))
+        return KickChoice(best, rot, wrap_pi(direction - angles[best]))
 
     def max_rotation(self) -> float:
         """The largest rotation (rad) ever needed before a kick: half the widest gap."""
         a = np.sort(np.mod(self.angles, 2 * np.pi))
         gaps = np.diff(np.concatenate([a, [a[0] + 2 * np.pi]]))
         return float(np.max(gaps) / 2)
+
+    def direction(self, heading: float, kicker: int) -> float:
+        """The direction (rad, not wrapped) ``kicker`` points in for a robot at ``heading``."""
+        return heading + self._angle_list[kicker]
+
+    def mouth_reach(self, ball_radius: float) -> float:
+        """A distance (m) from the robot's centre to the ball's beyond which no mouth holds
+        it (a safe bound, not the tightest one: ``radius + ball_radius + depth + width``)."""
+        return self.body_radius + ball_radius + self.mouth_depth + self.mouth_width
+
+    @functools.cached_property
+    def _angle_list(self) -> list[float]:
+        """The kicker angles (rad) as floats, computed once."""
+        return self.angles.tolist()
 
     @functools.cached_property
     def _axes(self) -> list[tuple[float, float]]:

@@ -181,14 +181,21 @@ def face_ball(
 
 
 def goal_aim(sit: Situation) -> NDArray[np.float64]:
-    """Aim point (m) in the opponents' goal: the half further from their nearest defender."""
+    """Aim point (m) in the opponents' goal: the half further from their nearest defender.
+    (2,), read-only: computed once per situation, every robot's decision asks for it."""
+    return sit.memo(_goal_aim)
+
+
+def _goal_aim(sit: Situation) -> NDArray[np.float64]:
     gx, half = sit.hx, sit.goal_half * 0.6
+    aim = np.array([gx, 0.0])
     if len(sit.opp_pos):
         d = np.hypot(sit.opp_pos[:, 0] - gx, sit.opp_pos[:, 1])
-        keeper = sit.opp_pos[int(np.argmin(d))]
-        if d.min() < 1.5:
-            return np.array([gx, -half if keeper[1] > 0 else half])
-    return np.array([gx, 0.0])
+        j = int(np.argmin(d))
+        if d[j] < 1.5:
+            aim = np.array([gx, -half if sit.opp_pos[j, 1] > 0 else half])
+    aim.setflags(write=False)
+    return aim
 
 
 # ------------------------------------------------------------------ ball handling
@@ -301,8 +308,13 @@ def _mouth_kicker(
     """The kicker holding the ball: the robot's own sensor if it says so, else geometry."""
     if args.engaged >= 0:
         return args.engaged if args.engaged < len(kl.angles) else -1
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    dx, dy = sit.ball[0] - pose[0], sit.ball[1] - pose[1]
+    px, py, th = pose.tolist()
+    bx, by = sit.ball_xy
+    dx, dy = bx - px, by - py
+    reach = kl.mouth_reach(args.ball_radius)
+    if dx * dx + dy * dy > reach * reach:  # far from every mouth: the usual case
+        return -1
+    c, s = math.cos(th), math.sin(th)
     return kl.ball_in_mouth((c * dx + s * dy, -s * dx + c * dy), args.ball_radius)
 
 
@@ -319,15 +331,19 @@ def ready_kicker(
     Any kicker counts, not only the one being lined up: a ball arriving in another kicker's
     mouth that happens to face the goal is shot at once (three kickers, three chances)."""
     j = _mouth_kicker(sit, pose, kl, args)
-    if j < 0:
-        return -1
-    return j if accept(float(pose[2]) + float(kl.angles[j])) else -1
+    return j if j >= 0 and accept(kl.direction(float(pose[2]), j)) else -1
 
 
 def towards(sit: Situation, aim: NDArray[np.float64], tol: float) -> Callable[[float], bool]:
     """Accept kick directions within ``tol`` (rad) of the line from the ball to ``aim``."""
     want = math.atan2(aim[1] - sit.ball[1], aim[0] - sit.ball[0])
     return lambda d: abs(math.remainder(d - want, 2 * math.pi)) <= tol
+
+
+def _upfield(d: float) -> bool:
+    """Whether kick direction ``d`` (rad) is a clearance: within 70 degrees of straight
+    upfield."""
+    return abs(math.remainder(d, 2 * math.pi)) <= _CLEAR_CONE
 
 
 def into_goal(sit: Situation, margin: float = 0.15) -> Callable[[float], bool]:
@@ -413,19 +429,17 @@ def first_touch(
     (:func:`face_ball`)."""
     if not args.kick_allowed:
         return None
-    bx, by = float(sit.ball[0]), float(sit.ball[1])
-    here = _pose(float(pose[0]), float(pose[1]), float(pose[2]))
+    j = _mouth_kicker(sit, pose, kl, args)
+    if j < 0:
+        return None
+    direction = kl.direction(float(pose[2]), j)
+    bx, by = sit.ball_xy
     aim = goal_aim(sit)
-    if math.hypot(aim[0] - bx, aim[1] - by) <= args.shoot_range:
-        j = ready_kicker(sit, pose, kl, args, into_goal(sit))
-        if j >= 0:
-            return Intent(here, kick=(j, kl.speed_max), aim=aim, kicker=j)
-    if clear and bx < -sit.hx / 3:
-        j = ready_kicker(
-            sit, pose, kl, args, lambda d: abs(math.remainder(d, 2 * math.pi)) <= _CLEAR_CONE
-        )
-        if j >= 0:
-            return Intent(here, kick=(j, min(6.0, kl.speed_max)), aim=np.array([0.0, by]), kicker=j)
+    here = _pose(*pose.tolist())
+    if math.hypot(aim[0] - bx, aim[1] - by) <= args.shoot_range and into_goal(sit)(direction):
+        return Intent(here, kick=(j, kl.speed_max), aim=aim, kicker=j)
+    if clear and bx < -sit.hx / 3 and _upfield(direction):
+        return Intent(here, kick=(j, min(6.0, kl.speed_max)), aim=np.array([0.0, by]), kicker=j)
     return None
 
 
@@ -537,11 +551,8 @@ def keep_goal(
         y = by + vy * (gx - bx) / vx
     lim = sit.goal_half - 0.15
     y = float(np.clip(y, -lim, lim))
-    upfield = _CLEAR_CONE
     if args.kick_allowed:  # the ball in any kicker facing upfield: clear it at once
-        j = ready_kicker(
-            sit, pose, kl, args, lambda d: abs(math.remainder(d, 2 * math.pi)) <= upfield
-        )
+        j = ready_kicker(sit, pose, kl, args, _upfield)
         if j >= 0:
             return Intent(
                 _pose(float(pose[0]), float(pose[1]), float(pose[2])),
@@ -557,9 +568,7 @@ def keep_goal(
             kick_allowed=args.kick_allowed,
             ball_radius=args.ball_radius,
         )
-        return _kick_at(
-            sit, pose, kl, clear, 6.0, lambda d: abs(math.remainder(d, 2 * math.pi)) <= upfield
-        )
+        return _kick_at(sit, pose, kl, clear, 6.0, _upfield)
     return Intent(_pose(gx, y, face_ball(sit, pose, kl)), aim=sit.ball.copy())
 
 

@@ -150,8 +150,8 @@ class TeamBrain:
                     t=world.t,
                     role=roles[r],
                     behaviour=name,
-                    target_fcs=from_attack(intent.target, self.d),
-                    aim_fcs=from_attack(intent.aim, self.d),
+                    target_fcs=_message_array(intent.target, self.d),
+                    aim_fcs=_message_array(intent.aim, self.d),
                     kick_kicker=kk,
                     kick_speed=ks,
                     mark=args.mark,
@@ -307,6 +307,14 @@ def _slots(
     since every one of them asks for the same spread within a cycle."""
     pos = role_positions((role,) * n, np.array(ball), hx, hy, penalty_depth)
     return tuple((float(x), float(y)) for x, y in pos)
+
+
+def _message_array(p: NDArray[np.float64], d: int) -> NDArray[np.float64]:
+    """``p`` (attack frame) in FCS as a read-only array owning its data, which a message
+    keeps as it is instead of copying it (``net.messages``)."""
+    a = from_attack(p, d)  # a new array
+    a.setflags(write=False)
+    return a
 
 
 def _line_clearance(

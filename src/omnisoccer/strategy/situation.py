@@ -15,14 +15,19 @@ Worked example: for the away team (``attack_direction = -1``) a ball at FCS (2, 
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.messages import GameState, WorldModel
+
+_T = TypeVar("_T")
 
 
 def to_attack(p: ArrayLike, d: int) -> NDArray[np.float64]:
@@ -66,6 +71,10 @@ class Situation:
         command_age: seconds since the command.
         spot: (2,) set-piece ball placement.
         mate_rows: robot id -> row in the mate arrays.
+
+    Facts that several robots' decisions share within a cycle (the goal aim, ...) are computed
+    once per situation and kept with it (:meth:`memo`); a changed copy
+    (``dataclasses.replace``) starts with none.
     """
 
     t: float
@@ -90,6 +99,9 @@ class Situation:
     command_age: float
     spot: NDArray[np.float64]
     mate_rows: dict[int, int]
+    _memo: dict[Callable[[Situation], object], object] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
 
     @classmethod
     def build(
@@ -129,6 +141,12 @@ class Situation:
             mate_rows={m.robot: i for i, m in enumerate(mates)},
         )
 
+    @functools.cached_property
+    def ball_xy(self) -> tuple[float, float]:
+        """The ball's position (m) as floats."""
+        x, y = self.ball.tolist()
+        return x, y
+
     @property
     def own_goal(self) -> NDArray[np.float64]:
         """(2,) centre of our goal line."""
@@ -138,6 +156,16 @@ class Situation:
     def opp_goal(self) -> NDArray[np.float64]:
         """(2,) centre of the opponents' goal line."""
         return np.array([self.hx, 0.0])
+
+    def memo(self, fact: Callable[[Situation], _T]) -> _T:
+        """``fact(self)``, computed on the first call and kept: ``fact`` must depend on the
+        situation alone, and its value must not be changed by the caller (return read-only
+        arrays)."""
+        try:
+            return self._memo[fact]  # type: ignore[return-value]
+        except KeyError:
+            value = self._memo[fact] = fact(self)
+            return value
 
     def mate_index(self, robot: int) -> int:
         """Row of teammate ``robot`` in the mate arrays, -1 if unknown."""
