@@ -183,14 +183,10 @@ class TeamBrain:
             return "take_position", BehaviourArgs(target=target)
         # defender: mark the most dangerous unmarked opponent in our half, else block
         if self.play_state in ("defend", "contain"):
-            opp, ids = sit.opp_pos, sit.opp_ids.tolist()
-            danger = np.hypot(opp[:, 0] + sit.hx, opp[:, 1])  # distance to our goal
-            free = (opp[:, 0] < 0) & (np.hypot(*(opp - sit.ball).T) > 1.0)
-            order = np.argsort(danger)
-            for j in order[free[order]].tolist():
-                if int(ids[j]) not in marked:
-                    marked.add(int(ids[j]))
-                    return "mark", BehaviourArgs(mark=int(ids[j]), engaged=engaged)
+            for k in sit.memo(_mark_order):
+                if k not in marked:
+                    marked.add(k)
+                    return "mark", BehaviourArgs(mark=k, engaged=engaged)
         return "block", BehaviourArgs(engaged=engaged)
 
     def _attack(
@@ -208,14 +204,10 @@ class TeamBrain:
         )
         if speed > 1.0 and dist > 0.8:
             return "intercept", BehaviourArgs(engaged=engaged)
-        mate = self._pass_target(sit, r, pose)
-        near_opp = (
-            float(np.min(np.hypot(sit.opp_pos[:, 0] - bx, sit.opp_pos[:, 1] - by)))
-            if len(sit.opp_pos)
-            else 9.0
-        )
-        if mate is not None and (taker or near_opp < self.params.pass_pressure):
-            return "pass", BehaviourArgs(aim=mate, engaged=engaged)
+        if taker or sit.memo(_nearest_opponent) < self.params.pass_pressure:
+            mate = self._pass_target(sit, r, pose)
+            if mate is not None:
+                return "pass", BehaviourArgs(aim=mate, engaged=engaged)
         aim = goal_aim(sit)
         if math.hypot(aim[0] - bx, aim[1] - by) <= BehaviourArgs().shoot_range:
             return "shoot", BehaviourArgs(aim=aim, engaged=engaged)
@@ -225,9 +217,9 @@ class TeamBrain:
         self, sit: Situation, r: int, pose: NDArray[np.float64]
     ) -> NDArray[np.float64] | None:
         """The free teammate furthest up the field, ahead of the ball or beside it."""
-        keep = [j for j, rid in enumerate(sit.mate_ids.tolist()) if rid not in (r, self.goalkeeper)]
-        m = sit.mate_pose[keep, :2]
-        ok = (m[:, 0] >= sit.ball[0] - 1.0) & (np.hypot(*(m - sit.ball).T) >= 1.0)
+        ids = sit.mate_ids
+        ok = sit.memo(_receivers) & (ids != r) & (ids != self.goalkeeper)
+        m = sit.mate_pose[:, :2]
         if len(sit.opp_pos) and ok.any():
             ok[ok] = _line_clearance(sit.ball, m[ok], sit.opp_pos) >= 0.6
         if not ok.any():
@@ -307,6 +299,33 @@ def _slots(
     since every one of them asks for the same spread within a cycle."""
     pos = role_positions((role,) * n, np.array(ball), hx, hy, penalty_depth)
     return tuple((float(x), float(y)) for x, y in pos)
+
+
+def _nearest_opponent(sit: Situation) -> float:
+    """Distance (m) from the ball to the nearest opponent (9 m if none is seen)."""
+    if not len(sit.opp_pos):
+        return 9.0
+    bx, by = sit.ball_xy
+    return float(np.min(np.hypot(sit.opp_pos[:, 0] - bx, sit.opp_pos[:, 1] - by)))
+
+
+def _receivers(sit: Situation) -> NDArray[np.bool_]:
+    """(n,) per teammate row: placed to receive a pass, at most 1 m behind the ball and at
+    least 1 m from it (its lane is checked later); read-only."""
+    m = sit.mate_pose[:, :2]
+    ok = (m[:, 0] >= sit.ball[0] - 1.0) & (np.hypot(*(m - sit.ball).T) >= 1.0)
+    ok.setflags(write=False)
+    return ok
+
+
+def _mark_order(sit: Situation) -> tuple[int, ...]:
+    """Track ids of the opponents a defender may mark, most dangerous (nearest our goal)
+    first: those in our half and more than 1 m from the ball."""
+    opp, ids = sit.opp_pos, sit.opp_ids.tolist()
+    danger = np.hypot(opp[:, 0] + sit.hx, opp[:, 1])  # distance to our goal
+    free = (opp[:, 0] < 0) & (np.hypot(*(opp - sit.ball).T) > 1.0)
+    order = np.argsort(danger)
+    return tuple(int(ids[j]) for j in order[free[order]].tolist())
 
 
 def _message_array(p: NDArray[np.float64], d: int) -> NDArray[np.float64]:

@@ -21,6 +21,7 @@ Each cycle (in the attack frame, positions in m):
 
 from __future__ import annotations
 
+import functools
 from collections import Counter, deque
 from dataclasses import dataclass
 
@@ -102,6 +103,22 @@ def role_positions(
     return np.array(out, float).reshape(-1, 2)
 
 
+_ROLE_CODE = {role: i for i, role in enumerate(ROLES)}
+
+
+@functools.lru_cache(maxsize=32)
+def _slot_codes(
+    roles: tuple[str, ...], attacker_weight: float
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Per slot of ``roles``: its role's index in :data:`ROLES` and its cost weight (the
+    attacker's ``attacker_weight``, 1 for the others); read-only, one pair per role table."""
+    codes = np.array([_ROLE_CODE[r] for r in roles])
+    w = np.where(codes == _ROLE_CODE["attacker"], attacker_weight, 1.0)
+    codes.setflags(write=False)
+    w.setflags(write=False)
+    return codes, w
+
+
 class RoleEngine:
     """Assigns field roles to robots every cycle with a hysteresis per robot.
 
@@ -130,12 +147,13 @@ class RoleEngine:
         """The cost-optimal role per robot (no hysteresis)."""
         diff = xy[:, None, :] - slots[None, :, :]
         d = np.sqrt(diff[..., 0] ** 2 + diff[..., 1] ** 2)
-        names = np.array(roles)
-        cur = np.array([self.current.get(int(r), "") for r in robots])[:, None] != names[None, :]
-        w = np.where(names == "attacker", self.params.attacker_weight, 1.0)
+        ids = robots.tolist()
+        codes, w = _slot_codes(roles, self.params.attacker_weight)
+        now = np.array([_ROLE_CODE.get(self.current.get(r, ""), -1) for r in ids])
+        cur = now[:, None] != codes[None, :]
         cost = d * w[None, :] + self.params.change_cost * cur
         rows, cols = linear_sum_assignment(cost)
-        return {int(robots[r]): roles[c] for r, c in zip(rows, cols, strict=True)}
+        return {ids[r]: roles[c] for r, c in zip(rows.tolist(), cols.tolist(), strict=True)}
 
     def tick(
         self,
@@ -168,8 +186,9 @@ class RoleEngine:
         p = self.params
         wanted: dict[int, str] = {}
         for r, role in proposal.items():
-            q = self.queues.setdefault(r, deque())
-            counts = self.counts.setdefault(r, Counter())
+            if r not in self.queues:
+                self.queues[r], self.counts[r] = deque(), Counter()
+            q, counts = self.queues[r], self.counts[r]
             q.append(role)
             counts[role] += 1
             if len(q) > p.queue_len:

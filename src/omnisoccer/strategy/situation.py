@@ -111,10 +111,14 @@ class Situation:
         c = field.config
         mates = world.teammates
         opps = world.opponents
-        mp = to_attack(np.array([m.pose_fcs for m in mates]).reshape(-1, 3), d)
-        mv = np.array([m.vel_fcs for m in mates]).reshape(-1, 3) * np.array([d, d, 1.0])
-        op = to_attack(np.array([o.pos_fcs for o in opps]).reshape(-1, 2), d)
-        ov = np.array([o.vel_fcs for o in opps]).reshape(-1, 2) * d
+        mp = np.array([m.pose_fcs for m in mates]).reshape(-1, 3)
+        mv = np.array([m.vel_fcs for m in mates]).reshape(-1, 3)
+        op = np.array([o.pos_fcs for o in opps]).reshape(-1, 2)
+        ov = np.array([o.vel_fcs for o in opps]).reshape(-1, 2)
+        ball, ball_vel, spot = world.ball_pos_fcs, world.ball_vel_fcs, game.ball_pos_fcs
+        if d < 0:  # for d = +1 the attack frame is the FCS: the (frozen) message arrays serve
+            mp, op, ball, spot = (to_attack(a, d) for a in (mp, op, ball, spot))
+            mv, ov, ball_vel = mv * np.array([d, d, 1.0]), ov * d, ball_vel * d
         owner = 0 if world.ball_owner < 0 else (1 if world.ball_owner == team else -1)
         return cls(
             t=world.t,
@@ -123,8 +127,8 @@ class Situation:
             goal_half=c.goal.inner_width / 2,
             penalty_depth=c.penalty_area.depth,
             penalty_half=c.penalty_area.width / 2,
-            ball=to_attack(world.ball_pos_fcs, d),
-            ball_vel=world.ball_vel_fcs * d,
+            ball=ball,
+            ball_vel=ball_vel,
             ball_conf=world.ball_confidence,
             owner=owner,
             mate_ids=np.array([m.robot for m in mates], int),
@@ -137,7 +141,7 @@ class Situation:
             command=game.command,
             ours=game.target_team in (team, -1) and game.command != "STOP",
             command_age=max(0.0, world.t - game.command_t),
-            spot=to_attack(game.ball_pos_fcs, d),
+            spot=spot,
             mate_rows={m.robot: i for i, m in enumerate(mates)},
         )
 
