@@ -64,6 +64,10 @@ class KickerLayout:
 
     def max_rotation(self) -> float:
         """The largest rotation (rad) ever needed before a kick: half the widest gap."""
+        return self._max_rotation
+
+    @functools.cached_property
+    def _max_rotation(self) -> float:
         a = np.sort(np.mod(self.angles, 2 * np.pi))
         gaps = np.diff(np.concatenate([a, [a[0] + 2 * np.pi]]))
         return float(np.max(gaps) / 2)

@@ -74,6 +74,7 @@ class BehaviourArgs:
 
 
 Behaviour = Callable[[Situation, NDArray[np.float64], KickerLayout, BehaviourArgs], Intent]
+PoseLike = NDArray[np.float64] | tuple[float, float, float]  # [x, y, theta] (m, rad)
 
 _ALIGN_TOL = math.radians(12.0)  # rad: the widest heading error at which a kick is taken
 _ALIGN_MIN = math.radians(4.0)  # rad: the tolerance never gets tighter than this
@@ -114,15 +115,8 @@ def face_tolerance(kl: KickerLayout) -> float:
     """How far (rad) the nearest kicker may point from the ball before a waiting robot turns:
     the layout's largest needed rotation if that is within :data:`READY_TURN` (it never turns),
     else the half-angle of a kicker's mouth seen from the robot's centre."""
-    key = (kl.angles.tobytes(), kl.body_radius, kl.mouth_width)
-    tol = _FACE_TOL.get(key)
-    if tol is None:  # once per layout: this runs 30 times a second per robot
-        widest = kl.max_rotation()
-        tol = _FACE_TOL[key] = widest + 1e-6 if widest <= READY_TURN + 1e-9 else mouth_angle(kl)
-    return tol
-
-
-_FACE_TOL: dict[tuple[bytes, float, float], float] = {}  # layout -> face tolerance (rad)
+    widest = kl.max_rotation()  # kept by the layout: this runs 30 times a second per robot
+    return widest + 1e-6 if widest <= READY_TURN + 1e-9 else mouth_angle(kl)
 
 
 def incoming(
@@ -132,11 +126,12 @@ def incoming(
     at it (at least :data:`RECEIVE_SPEED`) will touch its body within
     :data:`RECEIVE_HORIZON`, or None. A path passing up to :data:`RECEIVE_MARGIN` outside the
     body counts, with its closest point as the arrival."""
-    vx, vy = float(sit.ball_vel[0]), float(sit.ball_vel[1])
+    vx, vy = sit.ball_vel_xy
     v2 = vx * vx + vy * vy
     if v2 < RECEIVE_SPEED * RECEIVE_SPEED:
         return None
-    ex, ey = float(sit.ball[0]) - float(pose[0]), float(sit.ball[1]) - float(pose[1])
+    bx, by = sit.ball_xy
+    ex, ey = bx - float(pose[0]), by - float(pose[1])
     t_close = -(ex * vx + ey * vy) / v2  # s: closest approach of the straight path
     if t_close <= 0.0 or t_close > RECEIVE_HORIZON:
         return None
@@ -151,7 +146,7 @@ def incoming(
 
 def face_point(
     point: NDArray[np.float64],
-    pose: NDArray[np.float64],
+    pose: PoseLike,
     kl: KickerLayout,
     arrival: float | None = None,
 ) -> float:
@@ -160,19 +155,20 @@ def face_point(
     the nearest kicker at it. With ``arrival`` (the bearing, rad, at which a rolling ball will
     touch the robot, :func:`incoming`) the nearest kicker goes onto that bearing instead,
     within the mouth's half-angle."""
+    heading = float(pose[2])
     if arrival is not None:
-        choice = kl.select(float(pose[2]), arrival)
-        return float(pose[2]) if abs(choice.rotation) <= mouth_angle(kl) else choice.heading
+        choice = kl.select(heading, arrival)
+        return heading if abs(choice.rotation) <= mouth_angle(kl) else choice.heading
     bearing = math.atan2(point[1] - pose[1], point[0] - pose[0])
-    choice = kl.select(float(pose[2]), bearing)
-    return float(pose[2]) if abs(choice.rotation) <= face_tolerance(kl) else choice.heading
+    choice = kl.select(heading, bearing)
+    return heading if abs(choice.rotation) <= face_tolerance(kl) else choice.heading
 
 
 def face_ball(
     sit: Situation,
     pose: NDArray[np.float64],
     kl: KickerLayout,
-    at: NDArray[np.float64] | None = None,
+    at: PoseLike | None = None,
 ) -> float:
     """:func:`face_point` on the ball for a robot at ``pose`` waiting to stand at ``at``
     (default ``pose``); a ball rolling at the robot where it is now counts (:func:`incoming`)."""
@@ -227,7 +223,8 @@ def direct_line(
     bearing (attack frame) and the gap (m) between body and ball, when the ball is within
     :data:`DIRECT_RANGE`, ``accept`` takes the bearing (rad) and the turn fits the approach."""
     px, py = float(pose[0]), float(pose[1])
-    dx, dy = float(sit.ball[0]) - px, float(sit.ball[1]) - py
+    bx, by = sit.ball_xy
+    dx, dy = bx - px, by - py
     dist = math.hypot(dx, dy)
     if dist > DIRECT_RANGE or dist < 1e-6:
         return None
@@ -252,8 +249,8 @@ def go_to_ball(
     ``direct`` (an accepted direction, rad), straight at the ball on its current bearing when
     :func:`direct_line` allows it."""
     aim = goal_aim(sit) if args.aim is None else args.aim
-    bx, by = float(sit.ball[0]), float(sit.ball[1])
-    vel = np.array([sit.ball_vel[0], sit.ball_vel[1], 0.0])
+    bx, by = sit.ball_xy
+    vel = np.array([*sit.ball_vel_xy, 0.0])
     if direct is not None:
         line = direct_line(sit, pose, kl, direct, args.ball_radius)
         if line is not None:
@@ -456,8 +453,8 @@ def intercept(
     first = first_touch(sit, pose, kl, args, clear=True)
     if first is not None:
         return first
-    bx, by = float(sit.ball[0]), float(sit.ball[1])
-    vx, vy = float(sit.ball_vel[0]), float(sit.ball_vel[1])
+    bx, by = sit.ball_xy
+    vx, vy = sit.ball_vel_xy
     px, py = float(pose[0]), float(pose[1])
     # earliest tau >= 0 with |b + v tau - p| = speed tau:
     #   (v.v - s^2) tau^2 + 2 (b - p).v tau + |b - p|^2 = 0
@@ -500,9 +497,10 @@ def block(
     if first is not None:
         return first
     gx, gy = -sit.hx, 0.0
-    ux, uy, n = _unit(gx - sit.ball[0], gy - sit.ball[1])
+    bx, by = sit.ball_xy
+    ux, uy, n = _unit(gx - bx, gy - by)
     d = min(distance, max(0.0, n - sit.penalty_depth - 0.3))
-    x, y = sit.ball[0] + ux * d, sit.ball[1] + uy * d
+    x, y = bx + ux * d, by + uy * d
     x = max(x, -sit.hx + sit.penalty_depth + 0.3)
     return Intent(_pose(x, y, face_ball(sit, pose, kl)), avoid_ball=True, aim=sit.ball.copy())
 
@@ -521,15 +519,15 @@ def mark(
     first = first_touch(sit, pose, kl, args, clear=True)
     if first is not None:
         return first
-    idx = np.flatnonzero(sit.opp_ids == args.mark)
-    if idx.size:
-        i = int(idx[0])
+    tracks = sit.opp_ids.tolist()
+    if args.mark in tracks:
+        i = tracks.index(args.mark)
     else:
         i = int(np.argmin(np.hypot(sit.opp_pos[:, 0] + sit.hx, sit.opp_pos[:, 1])))
-    ox, oy = sit.opp_pos[i]
+    ox, oy = sit.opp_pos[i].tolist()
     ux, uy, _ = _unit(-sit.hx - ox, -oy)
     x = max(ox + ux * distance, -sit.hx + sit.penalty_depth + 0.3)
-    vel = np.array([sit.opp_vel[i, 0], sit.opp_vel[i, 1], 0.0])
+    vel = np.array([*sit.opp_vel[i].tolist(), 0.0])
     return Intent(
         _pose(x, oy + uy * distance, face_ball(sit, pose, kl)),
         vel,
@@ -544,13 +542,13 @@ def keep_goal(
     """Stay on the goal line where the ball would cross it; clear a slow ball close by, and
     kick at once a ball that lands in any kicker pointing upfield (within 70 degrees)."""
     gx = -sit.hx + 0.35
-    bx, by = float(sit.ball[0]), float(sit.ball[1])
-    vx, vy = float(sit.ball_vel[0]), float(sit.ball_vel[1])
+    bx, by = sit.ball_xy
+    vx, vy = sit.ball_vel_xy
     y = by * 0.4
     if vx < -0.5:  # coming at us: where it crosses our line
         y = by + vy * (gx - bx) / vx
     lim = sit.goal_half - 0.15
-    y = float(np.clip(y, -lim, lim))
+    y = min(max(y, -lim), lim)
     if args.kick_allowed:  # the ball in any kicker facing upfield: clear it at once
         j = ready_kicker(sit, pose, kl, args, _upfield)
         if j >= 0:
@@ -577,14 +575,13 @@ def take_position(
 ) -> Intent:
     """Go to ``args.target``'s position facing the ball with the nearest kicker; shoot a ball
     that lands in a kicker facing the goal (:func:`first_touch`)."""
-    t = pose if args.target is None else args.target
-    at = np.array([float(t[0]), float(t[1]), float(pose[2])])  # there, with today's heading
     first = first_touch(sit, pose, kl, args, clear=False)
     if first is not None:
         return first
-    return Intent(
-        _pose(at[0], at[1], face_ball(sit, pose, kl, at)), avoid_ball=True, aim=sit.ball.copy()
-    )
+    t = pose if args.target is None else args.target
+    x, y = float(t[0]), float(t[1])
+    heading = face_ball(sit, pose, kl, (x, y, float(pose[2])))  # there, with today's heading
+    return Intent(_pose(x, y, heading), avoid_ball=True, aim=sit.ball.copy())
 
 
 def set_piece(

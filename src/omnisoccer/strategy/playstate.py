@@ -97,8 +97,8 @@ def ownership(
     names an owner team.
     """
     bx, by = ball_xy
-    dm = float(np.min(np.hypot(mates_xy[:, 0] - bx, mates_xy[:, 1] - by))) if len(mates_xy) else 9.0
-    do = float(np.min(np.hypot(opps_xy[:, 0] - bx, opps_xy[:, 1] - by))) if len(opps_xy) else 9.0
+    dm = float(np.hypot(mates_xy[:, 0] - bx, mates_xy[:, 1] - by).min()) if len(mates_xy) else 9.0
+    do = float(np.hypot(opps_xy[:, 0] - bx, opps_xy[:, 1] - by).min()) if len(opps_xy) else 9.0
     o = math.tanh((do - dm) / scale)
     if owner == team:
         o = max(o, 0.8)
@@ -139,10 +139,10 @@ class AiCore:
         """The crisp aggression in [0, 1] for ``region`` and ``owner`` in [-1, 1] (no memory)."""
         mr = [_trap(region, *s) for s in _REGION]
         mo = [_trap(owner, *s) for s in _OWNERSHIP]
-        strength = np.zeros(4)
+        strength = [0.0] * 4  # plain floats: nine rules on four numbers
         for r, o, out in _RULES:
             strength[out] = max(strength[out], min(mr[r], mo[o]))
-        agg = np.max(np.minimum(strength[:, None], self._out), axis=0)
+        agg = np.minimum(np.array(strength)[:, None], self._out).max(axis=0)
         total = float(agg.sum())
         return float(agg @ self._u / total) if total > 0 else 0.5
 

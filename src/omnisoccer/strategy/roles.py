@@ -80,26 +80,26 @@ def role_positions(
 ) -> NDArray[np.float64]:
     """(k, 2) where each role slot stands (attack frame, m); same-named slots spread out."""
     bx, by = float(ball[0]), float(ball[1])
-    out = []
-    seen: Counter[str] = Counter()
+    out: list[float] = []  # x0, y0, x1, y1, ...
+    seen: dict[str, int] = {}
     for role in roles:
-        k = seen[role]
-        seen[role] += 1
+        k = seen.get(role, 0)
+        seen[role] = k + 1
         if role == "attacker":
-            out.append((bx, by))
+            out += (bx, by)
         elif role == "supporter":
             side = -1.0 if by > 0 else 1.0
             side = side if k % 2 == 0 else -side
             y = min(max(by + side * 2.0, -hy + 0.7), hy - 0.7)
-            out.append((min(bx + 1.5, hx - 1.0), y))
+            out += (min(bx + 1.5, hx - 1.0), y)
         elif role == "defender":
             gx = -hx
             f = 0.4
             x = max(gx + penalty_depth + 0.5, gx + f * (bx - gx))
             y = f * by + (0.0 if k == 0 else (0.9 if k % 2 else -0.9))
-            out.append((min(x, bx - 0.8), y))
+            out += (min(x, bx - 0.8), y)
         else:
-            out.append((-hx + 0.3, 0.0))
+            out += (-hx + 0.3, 0.0)
     return np.array(out, float).reshape(-1, 2)
 
 
@@ -175,20 +175,24 @@ class RoleEngine:
         xy = np.asarray(xy, float).reshape(-1, 2)
         if len(robots) != len(xy):
             raise RoleError(f"RoleEngine.tick: {len(robots)} robots but {len(xy)} positions")
-        present = set(robots.tolist())
+        ids = robots.tolist()
+        present = set(ids)
         for r in [r for r in self.current if r not in present]:
             self._forget(r)
-        if not len(robots):
+        if not ids:
             return {}
-        roles = field_roles(self._table(t, play_state), len(robots))
+        roles = field_roles(self._table(t, play_state), len(ids))
         slots = role_positions(roles, ball, hx, hy, penalty_depth)
         proposal = self.propose(robots, xy, roles, slots, ball)
         p = self.params
+        need = p.queue_share * p.queue_len  # proposals a new role must win in the queue
         wanted: dict[int, str] = {}
         for r, role in proposal.items():
-            if r not in self.queues:
-                self.queues[r], self.counts[r] = deque(), Counter()
-            q, counts = self.queues[r], self.counts[r]
+            q = self.queues.get(r)
+            if q is None:
+                q = self.queues[r] = deque()
+                self.counts[r] = Counter()
+            counts = self.counts[r]
             q.append(role)
             counts[role] += 1
             if len(q) > p.queue_len:
@@ -196,17 +200,14 @@ class RoleEngine:
             if r not in self.current:  # a new robot takes its proposal at once
                 self._set(r, role, t)
                 continue
+            if not t - self.t_change[r] >= p.min_hold:
+                continue  # changed too recently: no need to look at the queue
             best = max(counts, key=counts.__getitem__)
-            count = counts[best]
-            if (
-                best != self.current[r]
-                and count >= p.queue_share * p.queue_len
-                and t - self.t_change[r] >= p.min_hold
-            ):
+            if best != self.current[r] and counts[best] >= need:
                 wanted[r] = best
         if wanted:
             self._apply(wanted, roles, t)
-        return {int(r): self.current[int(r)] for r in robots}
+        return {r: self.current[r] for r in ids}
 
     # ------------------------------------------------------------ internals
     def _table(self, t: float, play_state: str) -> str:

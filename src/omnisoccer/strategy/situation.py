@@ -151,6 +151,12 @@ class Situation:
         x, y = self.ball.tolist()
         return x, y
 
+    @functools.cached_property
+    def ball_vel_xy(self) -> tuple[float, float]:
+        """The ball's velocity (m/s) as floats."""
+        vx, vy = self.ball_vel.tolist()
+        return vx, vy
+
     @property
     def own_goal(self) -> NDArray[np.float64]:
         """(2,) centre of our goal line."""
