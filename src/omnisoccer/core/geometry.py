@@ -27,7 +27,8 @@ def wrap_pi(angle: ArrayLike) -> NDArray[np.float64] | float:
     Returns:
         The wrapped angle(s), same shape; a Python float for scalar input.
     """
-    if isinstance(angle, float | int):  # scalar fast path: called ~10^5 times a match-second
+    # Scalar fast path (~10^5 calls a match-second), a plain float tested first: cheapest.
+    if type(angle) is float or isinstance(angle, float | int):
         return math.pi - (math.pi - angle) % math.tau
     a = np.asarray(angle, dtype=float)
     w = np.pi - np.mod(np.pi - a, 2.0 * np.pi)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -23,10 +24,10 @@ from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.geometry import wrap_pi
 
 
-@dataclass(frozen=True)
-class KickChoice:
+class KickChoice(NamedTuple):
     """The kicker to use (index), the rotation it needs first (rad, CCW positive) and the
-    heading (rad, FCS) the robot must take."""
+    heading (rad, FCS) the robot must take. (A named tuple: several are made per robot and
+    cycle, and it is the cheapest immutable record.)"""
 
     kicker: int
     rotation: float
@@ -54,12 +55,13 @@ class KickerLayout:
         """The kicker needing the least rotation to kick towards ``direction`` (rad, FCS)."""
         # Plain floats: one to three kickers, called for every robot at every cycle, where
         # NumPy's per-call overhead is ten times the arithmetic.
-        best, rot = 0, math.inf
         angles = self._angle_list
+        turn = direction - heading
+        best, rot, size = 0, math.inf, math.inf
         for j, a in enumerate(angles):
-            r = wrap_pi(direction - heading - a)
-            if abs(r) < abs(rot):
-                best, rot = j, r
+            r = wrap_pi(turn - a)
+            if abs(r) < size:
+                best, rot, size = j, r, abs(r)
         return KickChoice(best, rot, wrap_pi(direction - angles[best]))
 
     def max_rotation(self) -> float:

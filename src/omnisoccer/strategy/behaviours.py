@@ -41,11 +41,22 @@ class Intent:
     """
 
     target: NDArray[np.float64]
-    target_vel: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    target_vel: NDArray[np.float64] = field(default_factory=lambda: _STILL)
     kick: tuple[int, float] | None = None
     avoid_ball: bool = False
-    aim: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    aim: NDArray[np.float64] = field(default_factory=lambda: _NOWHERE)
     kicker: int = -1
+
+
+def _read_only(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    a.setflags(write=False)
+    return a
+
+
+# Defaults of an Intent, shared: nobody writes an intent's arrays (the brain and the runner
+# copy what they keep).
+_STILL = _read_only(np.zeros(3))  # m/s, rad/s
+_NOWHERE = _read_only(np.zeros(2))  # m
 
 
 @dataclass(frozen=True)
@@ -88,7 +99,8 @@ def _unit(dx: float, dy: float) -> tuple[float, float, float]:
 
 
 def _pose(x: float, y: float, th: float) -> NDArray[np.float64]:
-    return np.array([x, y, th])
+    """A target pose (3,), read-only like the rest of an intent."""
+    return _read_only(np.array([x, y, th]))
 
 
 # While waiting, a robot turns only once no kicker is within its face tolerance of the ball.
@@ -187,7 +199,7 @@ def _goal_aim(sit: Situation) -> NDArray[np.float64]:
     aim = np.array([gx, 0.0])
     if len(sit.opp_pos):
         d = np.hypot(sit.opp_pos[:, 0] - gx, sit.opp_pos[:, 1])
-        j = int(np.argmin(d))
+        j = int(d.argmin())
         if d[j] < 1.5:
             aim = np.array([gx, -half if sit.opp_pos[j, 1] > 0 else half])
     aim.setflags(write=False)
@@ -480,7 +492,7 @@ def intercept(
     if math.hypot(dx, dy) < 1e-6:
         dx, dy = (-vx, -vy) if math.hypot(vx, vy) > 1e-6 else (bx - px, by - py)
     th = kl.select(float(pose[2]), math.atan2(dy, dx)).heading
-    return Intent(_pose(tx, ty, th), np.zeros(3), None, False, sit.ball.copy())
+    return Intent(_pose(tx, ty, th), _STILL, None, False, sit.ball)
 
 
 # ------------------------------------------------------------------ defence
@@ -502,7 +514,7 @@ def block(
     d = min(distance, max(0.0, n - sit.penalty_depth - 0.3))
     x, y = bx + ux * d, by + uy * d
     x = max(x, -sit.hx + sit.penalty_depth + 0.3)
-    return Intent(_pose(x, y, face_ball(sit, pose, kl)), avoid_ball=True, aim=sit.ball.copy())
+    return Intent(_pose(x, y, face_ball(sit, pose, kl)), avoid_ball=True, aim=sit.ball)
 
 
 def mark(
@@ -567,7 +579,7 @@ def keep_goal(
             ball_radius=args.ball_radius,
         )
         return _kick_at(sit, pose, kl, clear, 6.0, _upfield)
-    return Intent(_pose(gx, y, face_ball(sit, pose, kl)), aim=sit.ball.copy())
+    return Intent(_pose(gx, y, face_ball(sit, pose, kl)), aim=sit.ball)
 
 
 def take_position(
@@ -581,7 +593,7 @@ def take_position(
     t = pose if args.target is None else args.target
     x, y = float(t[0]), float(t[1])
     heading = face_ball(sit, pose, kl, (x, y, float(pose[2])))  # there, with today's heading
-    return Intent(_pose(x, y, heading), avoid_ball=True, aim=sit.ball.copy())
+    return Intent(_pose(x, y, heading), avoid_ball=True, aim=sit.ball)
 
 
 def set_piece(
@@ -589,7 +601,7 @@ def set_piece(
 ) -> Intent:
     """Go to the set-piece pose ``args.target`` exactly (heading included); never kick."""
     t = pose if args.target is None else args.target
-    return Intent(np.array(t, float), avoid_ball=True, aim=sit.ball.copy())
+    return Intent(np.array(t, float), avoid_ball=True, aim=sit.ball)
 
 
 def hold(
@@ -597,7 +609,7 @@ def hold(
 ) -> Intent:
     """Stand still where the robot is (after STOP)."""
     t = pose if args.target is None else args.target
-    return Intent(np.array(t, float), avoid_ball=True, aim=sit.ball.copy())
+    return Intent(np.array(t, float), avoid_ball=True, aim=sit.ball)
 
 
 BEHAVIOURS: dict[str, Behaviour] = {

@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -111,15 +110,10 @@ class TeamBrain:
         sit = Situation.build(self.field, world, game, self.team, self.d)
         if game.command in SET_PIECES:
             self._piece = (game.command, sit.ours, world.t)
-        ids = [int(r) for r in sit.mate_ids if int(r) in self.configs]
-        own = ownership(
-            (float(sit.ball[0]), float(sit.ball[1])),
-            sit.mate_pose[:, :2],
-            sit.opp_pos,
-            world.ball_owner,
-            self.team,
-        )
-        self.play = self.ai.tick(world.t, float(sit.ball[0]) / sit.hx, own)
+        ids = [r for r in sit.mate_ids.tolist() if r in self.configs]
+        bx, by = sit.ball_xy
+        own = ownership((bx, by), sit.mate_pose[:, :2], sit.opp_pos, world.ball_owner, self.team)
+        self.play = self.ai.tick(world.t, bx / sit.hx, own)
         field_ids = [r for r in ids if r != self.goalkeeper]
         rows = [sit.mate_index(r) for r in field_ids]
         roles = self.roles.tick(
@@ -136,11 +130,11 @@ class TeamBrain:
             roles[self.goalkeeper] = "goalkeeper"
         self.role_of = roles
         out = []
-        marked: set[int] = set()
+        cycle = _Cycle(sit, roles)
         for r in sorted(ids):
-            name, args = self._choose(sit, r, roles, marked)
-            pose = sit.mate_pose[sit.mate_index(r)]
-            intent = BEHAVIOURS[name](sit, pose, self.kickers[r], args)
+            i = sit.mate_index(r)
+            name, args = self._choose(sit, r, i, cycle)
+            intent = BEHAVIOURS[name](sit, sit.mate_pose[i], self.kickers[r], args)
             kk, ks = intent.kick if intent.kick is not None else (-1, 0.0)
             if name in ("shoot", "pass") and kk < 0 and args.kick_allowed:
                 kk, ks = intent.kicker, args.kick_speed  # permission to kick when lined up
@@ -160,11 +154,9 @@ class TeamBrain:
         return out
 
     # ------------------------------------------------------------ behaviour choice
-    def _choose(
-        self, sit: Situation, r: int, roles: dict[int, str], marked: set[int]
-    ) -> tuple[str, BehaviourArgs]:
-        role = roles[r]
-        i = sit.mate_index(r)
+    def _choose(self, sit: Situation, r: int, i: int, cycle: _Cycle) -> tuple[str, BehaviourArgs]:
+        """Robot ``r``'s (row ``i``) behaviour and its arguments."""
+        role = cycle.roles[r]
         pose = sit.mate_pose[i]
         engaged = int(sit.mate_engaged[i])
         cmd = sit.command
@@ -172,29 +164,29 @@ class TeamBrain:
             return "hold", BehaviourArgs(target=pose.copy(), kick_allowed=False)
         if cmd in SET_PIECES or cmd == "DROP_BALL":
             return "set_piece", BehaviourArgs(
-                target=self._set_piece_pose(sit, r, role, roles), kick_allowed=False
+                target=self._set_piece_pose(sit, r, role, cycle), kick_allowed=False
             )
         if role == "goalkeeper":
             return "keep_goal", BehaviourArgs(engaged=engaged)
         if role == "attacker":
             return self._attack(sit, r, pose, engaged)
         if role == "supporter":
-            target = self._slot(sit, r, roles, "supporter")
-            return "take_position", BehaviourArgs(target=target)
+            x, y = cycle.slot(r)
+            return "take_position", BehaviourArgs(target=np.array([x, y, 0.0]))
         # defender: mark the most dangerous unmarked opponent in our half, else block
         if self.play_state in ("defend", "contain"):
             for k in sit.memo(_mark_order):
-                if k not in marked:
-                    marked.add(k)
+                if k not in cycle.marked:
+                    cycle.marked.add(k)
                     return "mark", BehaviourArgs(mark=k, engaged=engaged)
         return "block", BehaviourArgs(engaged=engaged)
 
     def _attack(
         self, sit: Situation, r: int, pose: NDArray[np.float64], engaged: int
     ) -> tuple[str, BehaviourArgs]:
-        bx, by = float(sit.ball[0]), float(sit.ball[1])
+        bx, by = sit.ball_xy
         dist = math.hypot(bx - pose[0], by - pose[1])
-        speed = math.hypot(*sit.ball_vel)
+        speed = math.hypot(*sit.ball_vel_xy)
         taker = (
             self._piece is not None
             and self._piece[1]
@@ -209,7 +201,7 @@ class TeamBrain:
             if mate is not None:
                 return "pass", BehaviourArgs(aim=mate, engaged=engaged)
         aim = goal_aim(sit)
-        if math.hypot(aim[0] - bx, aim[1] - by) <= BehaviourArgs().shoot_range:
+        if math.hypot(aim[0] - bx, aim[1] - by) <= BehaviourArgs.shoot_range:  # the default
             return "shoot", BehaviourArgs(aim=aim, engaged=engaged)
         return "dribble", BehaviourArgs(aim=aim, engaged=engaged)
 
@@ -227,16 +219,8 @@ class TeamBrain:
         x = np.where(ok, m[:, 0], -np.inf)
         return m[int(np.argmax(x))].copy()
 
-    def _slot(
-        self, sit: Situation, r: int, roles: dict[int, str], role: str
-    ) -> NDArray[np.float64]:
-        same = sorted(k for k, v in roles.items() if v == role)
-        ball = (float(sit.ball[0]), float(sit.ball[1]))
-        x, y = _slots(role, len(same), ball, sit.hx, sit.hy, sit.penalty_depth)[same.index(r)]
-        return np.array([x, y, 0.0])
-
     def _set_piece_pose(
-        self, sit: Situation, r: int, role: str, roles: dict[int, str]
+        self, sit: Situation, r: int, role: str, cycle: _Cycle
     ) -> NDArray[np.float64]:
         """Where robot ``r`` stands before the referee's START (attack frame). The taker lines
         up the kicker needing the least rotation from its heading now; the others watch the
@@ -259,12 +243,10 @@ class TeamBrain:
             back = kl.body_radius + 0.11 + 0.15
             choice = kl.select(heading, math.atan2(uy, ux))
             return np.array([spot[0] - ux / n * back, spot[1] - uy / n * back, choice.heading])
-        base = (
-            self._slot(sit, r, roles, role)
-            if role != "attacker"
-            else np.array([spot[0] - 1.0, spot[1], 0.0])
-        )
-        x, y = float(base[0]), float(base[1])
+        if role != "attacker":
+            x, y = cycle.slot(r)
+        else:
+            x, y = float(spot[0] - 1.0), float(spot[1])
         keep = (
             self.params.drop_ball_distance
             if cmd == "DROP_BALL"
@@ -291,14 +273,28 @@ class TeamBrain:
         return np.array([x, y, face_point(spot, np.array([x, y, heading]), kl)])
 
 
-@lru_cache(maxsize=16)
-def _slots(
-    role: str, n: int, ball: tuple[float, float], hx: float, hy: float, penalty_depth: float
-) -> tuple[tuple[float, float], ...]:
-    """Where ``n`` robots of one role stand (attack frame, m): ``role_positions`` memoised,
-    since every one of them asks for the same spread within a cycle."""
-    pos = role_positions((role,) * n, np.array(ball), hx, hy, penalty_depth)
-    return tuple((float(x), float(y)) for x, y in pos)
+class _Cycle:
+    """What the robots' choices in one :meth:`TeamBrain.decide` share: the roles
+    (``roles``, robot id -> role), the opponents already marked (``marked``, track ids) and
+    each role's slots, worked out once for all its robots (:meth:`slot`)."""
+
+    def __init__(self, sit: Situation, roles: dict[int, str]) -> None:
+        self.sit = sit
+        self.roles = roles
+        self.marked: set[int] = set()
+        self._slots: dict[str, dict[int, tuple[float, float]]] = {}
+
+    def slot(self, r: int) -> tuple[float, float]:
+        """Where robot ``r`` stands in its role (attack frame, m): the robots of one role take
+        that role's spread of ``role_positions`` in the order of their ids."""
+        role = self.roles[r]
+        spread = self._slots.get(role)
+        if spread is None:
+            same = sorted(k for k, v in self.roles.items() if v == role)
+            sit = self.sit
+            pos = role_positions((role,) * len(same), sit.ball, sit.hx, sit.hy, sit.penalty_depth)
+            spread = self._slots[role] = dict(zip(same, map(tuple, pos.tolist()), strict=True))
+        return spread[r]
 
 
 def _nearest_opponent(sit: Situation) -> float:
@@ -306,7 +302,7 @@ def _nearest_opponent(sit: Situation) -> float:
     if not len(sit.opp_pos):
         return 9.0
     bx, by = sit.ball_xy
-    return float(np.min(np.hypot(sit.opp_pos[:, 0] - bx, sit.opp_pos[:, 1] - by)))
+    return float(np.hypot(sit.opp_pos[:, 0] - bx, sit.opp_pos[:, 1] - by).min())
 
 
 def _receivers(sit: Situation) -> NDArray[np.bool_]:
@@ -324,13 +320,17 @@ def _mark_order(sit: Situation) -> tuple[int, ...]:
     opp, ids = sit.opp_pos, sit.opp_ids.tolist()
     danger = np.hypot(opp[:, 0] + sit.hx, opp[:, 1])  # distance to our goal
     free = (opp[:, 0] < 0) & (np.hypot(*(opp - sit.ball).T) > 1.0)
-    order = np.argsort(danger)
+    order = danger.argsort()
     return tuple(int(ids[j]) for j in order[free[order]].tolist())
 
 
 def _message_array(p: NDArray[np.float64], d: int) -> NDArray[np.float64]:
-    """``p`` (attack frame) in FCS as a read-only array owning its data, which a message
-    keeps as it is instead of copying it (``net.messages``)."""
+    """``p`` (attack frame) in FCS for a message, read-only: a message keeps an array nobody
+    can write as it is instead of copying it (``net.messages``). For ``d = +1`` the frames
+    agree, and a read-only ``p`` (the behaviours' poses, the situation's arrays) is handed
+    over as it is; the message still copies it if its memory can be written elsewhere."""
+    if d > 0 and not p.flags.writeable:
+        return p
     a = from_attack(p, d)  # a new array
     a.setflags(write=False)
     return a

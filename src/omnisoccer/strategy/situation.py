@@ -72,9 +72,10 @@ class Situation:
         spot: (2,) set-piece ball placement.
         mate_rows: robot id -> row in the mate arrays.
 
-    Facts that several robots' decisions share within a cycle (the goal aim, ...) are computed
-    once per situation and kept with it (:meth:`memo`); a changed copy
-    (``dataclasses.replace``) starts with none.
+    Its float arrays are read-only, so a decision may hand them on (an intent's aim, a
+    message's field) without a copy. Facts that several robots' decisions share within a cycle
+    (the goal aim, ...) are computed once per situation and kept with it (:meth:`memo`); a
+    changed copy (``dataclasses.replace``) starts with none.
     """
 
     t: float
@@ -119,6 +120,8 @@ class Situation:
         if d < 0:  # for d = +1 the attack frame is the FCS: the (frozen) message arrays serve
             mp, op, ball, spot = (to_attack(a, d) for a in (mp, op, ball, spot))
             mv, ov, ball_vel = mv * np.array([d, d, 1.0]), ov * d, ball_vel * d
+        for a in (mp, mv, op, ov, ball, ball_vel, spot):
+            a.setflags(write=False)
         owner = 0 if world.ball_owner < 0 else (1 if world.ball_owner == team else -1)
         return cls(
             t=world.t,
