@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -172,8 +172,14 @@ def face_point(
         choice = kl.select(heading, arrival)
         return heading if abs(choice.rotation) <= mouth_angle(kl) else choice.heading
     bearing = math.atan2(point[1] - pose[1], point[0] - pose[0])
+    tol = face_tolerance(kl)
+    if tol > kl.max_rotation() + 1e-9 and abs(bearing - heading) < 1e3:
+        # No direction is further than tol from the nearest kicker (omni3), so the choice
+        # below would keep the heading: skip it. (Its rotation exceeds max_rotation by
+        # rounding only, under 1e-13 for angles of this size: far inside the 1e-9 margin.)
+        return heading
     choice = kl.select(heading, bearing)
-    return heading if abs(choice.rotation) <= face_tolerance(kl) else choice.heading
+    return heading if abs(choice.rotation) <= tol else choice.heading
 
 
 def face_ball(
@@ -395,16 +401,7 @@ def shoot(
     """Line up on the goal with the least-rotation kicker; kick as soon as the ball is in the
     mouth of any kicker whose line crosses the goal mouth. Out of range, dribble."""
     aim = goal_aim(sit) if args.aim is None else args.aim
-    a = BehaviourArgs(
-        aim,
-        args.target,
-        args.mark,
-        args.engaged,
-        args.kick_speed,
-        args.kick_allowed,
-        args.shoot_range,
-        args.ball_radius,
-    )
+    a = args if args.aim is not None else replace(args, aim=aim)
     if math.hypot(aim[0] - sit.ball[0], aim[1] - sit.ball[1]) > args.shoot_range:
         return dribble(sit, pose, kl, a)
     return _kick_at(sit, pose, kl, a, args.kick_speed or kl.speed_max, into_goal(sit))

@@ -111,9 +111,8 @@ class TeamBrain:
         if game.command in SET_PIECES:
             self._piece = (game.command, sit.ours, world.t)
         ids = [r for r in sit.mate_ids.tolist() if r in self.configs]
-        bx, by = sit.ball_xy
-        own = ownership((bx, by), sit.mate_pose[:, :2], sit.opp_pos, world.ball_owner, self.team)
-        self.play = self.ai.tick(world.t, bx / sit.hx, own)
+        own = ownership(sit.nearest_mate, sit.nearest_opponent, world.ball_owner, self.team)
+        self.play = self.ai.tick(world.t, sit.ball_xy[0] / sit.hx, own)
         field_ids = [r for r in ids if r != self.goalkeeper]
         rows = [sit.mate_index(r) for r in field_ids]
         roles = self.roles.tick(
@@ -196,7 +195,7 @@ class TeamBrain:
         )
         if speed > 1.0 and dist > 0.8:
             return "intercept", BehaviourArgs(engaged=engaged)
-        if taker or sit.memo(_nearest_opponent) < self.params.pass_pressure:
+        if taker or sit.nearest_opponent < self.params.pass_pressure:
             mate = self._pass_target(sit, r, pose)
             if mate is not None:
                 return "pass", BehaviourArgs(aim=mate, engaged=engaged)
@@ -297,19 +296,10 @@ class _Cycle:
         return spread[r]
 
 
-def _nearest_opponent(sit: Situation) -> float:
-    """Distance (m) from the ball to the nearest opponent (9 m if none is seen)."""
-    if not len(sit.opp_pos):
-        return 9.0
-    bx, by = sit.ball_xy
-    return float(np.hypot(sit.opp_pos[:, 0] - bx, sit.opp_pos[:, 1] - by).min())
-
-
 def _receivers(sit: Situation) -> NDArray[np.bool_]:
     """(n,) per teammate row: placed to receive a pass, at most 1 m behind the ball and at
     least 1 m from it (its lane is checked later); read-only."""
-    m = sit.mate_pose[:, :2]
-    ok = (m[:, 0] >= sit.ball[0] - 1.0) & (np.hypot(*(m - sit.ball).T) >= 1.0)
+    ok = (sit.mate_pose[:, 0] >= sit.ball[0] - 1.0) & (sit.mate_ball_distance >= 1.0)
     ok.setflags(write=False)
     return ok
 
@@ -319,7 +309,7 @@ def _mark_order(sit: Situation) -> tuple[int, ...]:
     first: those in our half and more than 1 m from the ball."""
     opp, ids = sit.opp_pos, sit.opp_ids.tolist()
     danger = np.hypot(opp[:, 0] + sit.hx, opp[:, 1])  # distance to our goal
-    free = (opp[:, 0] < 0) & (np.hypot(*(opp - sit.ball).T) > 1.0)
+    free = (opp[:, 0] < 0) & (sit.opp_ball_distance > 1.0)
     order = danger.argsort()
     return tuple(int(ids[j]) for j in order[free[order]].tolist())
 

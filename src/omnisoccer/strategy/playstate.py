@@ -84,22 +84,15 @@ class PlayStateResult:
 
 
 def ownership(
-    ball_xy: tuple[float, float],
-    mates_xy: np.ndarray,
-    opps_xy: np.ndarray,
-    owner: int,
-    team: int,
-    scale: float = 0.75,
+    mate_distance: float, opponent_distance: float, owner: int, team: int, scale: float = 0.75
 ) -> float:
-    """Ball ownership in [-1, 1] from who is nearer the ball (m) and the model's owner.
+    """Ball ownership in [-1, 1] from who is nearer the ball and the model's owner.
 
-    ``tanh((d_opponent - d_mate) / scale)``, pushed to at least +-0.8 when the world model
-    names an owner team.
+    ``tanh((d_opponent - d_mate) / scale)`` from the nearest teammate's and the nearest
+    opponent's distance (m) to the ball (``Situation.nearest_mate``, ``nearest_opponent``),
+    pushed to at least +-0.8 when the world model names an owner team.
     """
-    bx, by = ball_xy
-    dm = float(np.hypot(mates_xy[:, 0] - bx, mates_xy[:, 1] - by).min()) if len(mates_xy) else 9.0
-    do = float(np.hypot(opps_xy[:, 0] - bx, opps_xy[:, 1] - by).min()) if len(opps_xy) else 9.0
-    o = math.tanh((do - dm) / scale)
+    o = math.tanh((opponent_distance - mate_distance) / scale)
     if owner == team:
         o = max(o, 0.8)
     elif owner == 1 - team:

@@ -67,6 +67,7 @@ class RoleParams:
     attacker_weight: float = 3.0
 
 
+@functools.lru_cache(maxsize=64)  # a few play states and team sizes, asked every cycle
 def field_roles(play_state: str, n_field: int) -> tuple[str, ...]:
     """The ``n_field`` field-player roles of ``play_state``."""
     if play_state not in ROLE_TABLE:
@@ -146,7 +147,8 @@ class RoleEngine:
     ) -> dict[int, str]:
         """The cost-optimal role per robot (no hysteresis)."""
         diff = xy[:, None, :] - slots[None, :, :]
-        d = np.sqrt(diff[..., 0] ** 2 + diff[..., 1] ** 2)
+        sq = diff * diff
+        d = np.sqrt(sq[..., 0] + sq[..., 1])
         ids = robots.tolist()
         codes, w = _slot_codes(roles, self.params.attacker_weight)
         now = np.array([_ROLE_CODE.get(self.current.get(r, ""), -1) for r in ids])

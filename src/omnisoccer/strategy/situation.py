@@ -48,6 +48,17 @@ def from_attack(p: ArrayLike, d: int) -> NDArray[np.float64]:
     return to_attack(p, d)
 
 
+def _distances(xy: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(k,) distances (m) from points ``xy`` (k, 2+) to the point ``p`` (2,), read-only."""
+    d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
+    d.setflags(write=False)
+    return d
+
+
+def _nearest(d: NDArray[np.float64]) -> float:
+    return float(d.min()) if len(d) else 9.0
+
+
 def _wrap(a: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
@@ -159,6 +170,26 @@ class Situation:
         """The ball's velocity (m/s) as floats."""
         vx, vy = self.ball_vel.tolist()
         return vx, vy
+
+    @functools.cached_property
+    def mate_ball_distance(self) -> NDArray[np.float64]:
+        """(n,) distance (m) from each teammate's centre to the ball; read-only."""
+        return _distances(self.mate_pose, self.ball)
+
+    @functools.cached_property
+    def opp_ball_distance(self) -> NDArray[np.float64]:
+        """(m,) distance (m) from each opponent to the ball; read-only."""
+        return _distances(self.opp_pos, self.ball)
+
+    @property
+    def nearest_mate(self) -> float:
+        """Distance (m) from the ball to the nearest teammate, 9 m if there is none."""
+        return _nearest(self.mate_ball_distance)
+
+    @property
+    def nearest_opponent(self) -> float:
+        """Distance (m) from the ball to the nearest opponent, 9 m if none is seen."""
+        return _nearest(self.opp_ball_distance)
 
     @property
     def own_goal(self) -> NDArray[np.float64]:
