@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,27 +25,6 @@ from omnisoccer.robot.kickers import KickChoice, KickerLayout
 from omnisoccer.strategy.situation import Situation
 
 BALL_RADIUS = 0.11  # m, FIFA size 5
-
-
-@dataclass(frozen=True)
-class Intent:
-    """A behaviour's output, attack frame.
-
-    Attributes:
-        target: (3,) target pose ``[x, y, theta]`` (m, rad).
-        target_vel: (3,) feed-forward velocity of the target (m/s, rad/s).
-        kick: ``(kicker index, ball speed m/s)`` to fire now, or None.
-        avoid_ball: whether the path planner must walk around the ball.
-        aim: (2,) where the ball is meant to go (m).
-        kicker: the kicker the behaviour lines up (-1 none).
-    """
-
-    target: NDArray[np.float64]
-    target_vel: NDArray[np.float64] = field(default_factory=lambda: _STILL)
-    kick: tuple[int, float] | None = None
-    avoid_ball: bool = False
-    aim: NDArray[np.float64] = field(default_factory=lambda: _NOWHERE)
-    kicker: int = -1
 
 
 def _read_only(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -58,9 +37,33 @@ def _read_only(a: NDArray[np.float64]) -> NDArray[np.float64]:
 _STILL = _read_only(np.zeros(3))  # m/s, rad/s
 _NOWHERE = _read_only(np.zeros(2))  # m
 
+SHOOT_RANGE = 7.0  # m: the default distance to the goal within which a shot is taken
 
-@dataclass(frozen=True)
-class BehaviourArgs:
+# Intent and BehaviourArgs are named tuples: immutable records like frozen dataclasses, but
+# built three times faster, and every robot's decision builds a few of them every cycle.
+
+
+class Intent(NamedTuple):
+    """A behaviour's output, attack frame.
+
+    Attributes:
+        target: (3,) target pose ``[x, y, theta]`` (m, rad).
+        target_vel: (3,) feed-forward velocity of the target (m/s, rad/s).
+        kick: ``(kicker index, ball speed m/s)`` to fire now, or None.
+        avoid_ball: whether the path planner must walk around the ball.
+        aim: (2,) where the ball is meant to go (m).
+        kicker: the kicker the behaviour lines up (-1 none).
+    """
+
+    target: NDArray[np.float64]
+    target_vel: NDArray[np.float64] = _STILL
+    kick: tuple[int, float] | None = None
+    avoid_ball: bool = False
+    aim: NDArray[np.float64] = _NOWHERE
+    kicker: int = -1
+
+
+class BehaviourArgs(NamedTuple):
     """Arguments a behaviour may use.
 
     Attributes:
@@ -80,7 +83,7 @@ class BehaviourArgs:
     engaged: int = -1
     kick_speed: float = 0.0
     kick_allowed: bool = True
-    shoot_range: float = 7.0
+    shoot_range: float = SHOOT_RANGE
     ball_radius: float = BALL_RADIUS
 
 
@@ -401,7 +404,7 @@ def shoot(
     """Line up on the goal with the least-rotation kicker; kick as soon as the ball is in the
     mouth of any kicker whose line crosses the goal mouth. Out of range, dribble."""
     aim = goal_aim(sit) if args.aim is None else args.aim
-    a = args if args.aim is not None else replace(args, aim=aim)
+    a = args if args.aim is not None else args._replace(aim=aim)
     if math.hypot(aim[0] - sit.ball[0], aim[1] - sit.ball[1]) > args.shoot_range:
         return dribble(sit, pose, kl, a)
     return _kick_at(sit, pose, kl, a, args.kick_speed or kl.speed_max, into_goal(sit))

@@ -23,7 +23,13 @@ from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.messages import Assignment, GameState, WorldModel
 from omnisoccer.robot.kickers import KickerLayout
-from omnisoccer.strategy.behaviours import BEHAVIOURS, BehaviourArgs, face_point, goal_aim
+from omnisoccer.strategy.behaviours import (
+    BEHAVIOURS,
+    SHOOT_RANGE,
+    BehaviourArgs,
+    face_point,
+    goal_aim,
+)
 from omnisoccer.strategy.playstate import AiCore, AiCoreParams, PlayStateResult, ownership
 from omnisoccer.strategy.roles import RoleEngine, RoleParams, role_positions
 from omnisoccer.strategy.runner import (  # re-exported: the robot side lives in runner.py
@@ -200,7 +206,7 @@ class TeamBrain:
             if mate is not None:
                 return "pass", BehaviourArgs(aim=mate, engaged=engaged)
         aim = goal_aim(sit)
-        if math.hypot(aim[0] - bx, aim[1] - by) <= BehaviourArgs.shoot_range:  # the default
+        if math.hypot(aim[0] - bx, aim[1] - by) <= SHOOT_RANGE:
             return "shoot", BehaviourArgs(aim=aim, engaged=engaged)
         return "dribble", BehaviourArgs(aim=aim, engaged=engaged)
 

@@ -12,7 +12,7 @@ next target and feed-forward velocity. Everything is computed in the attack fram
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -115,7 +115,7 @@ class BehaviourRunner:
         if assignment.behaviour in ("go_to_ball", "dribble", "intercept", "block", "keep_goal"):
             # Ball-playing behaviours choose their own aim (dribble keeps it) and kick speed.
             aim = args.aim if assignment.behaviour == "dribble" else None
-            args = replace(args, aim=aim, kick_speed=0.0)
+            args = args._replace(aim=aim, kick_speed=0.0)
         return fn(sit, p, self.kickers, args), sit
 
     def step(
