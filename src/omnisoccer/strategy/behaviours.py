@@ -130,8 +130,12 @@ def face_tolerance(kl: KickerLayout) -> float:
     """How far (rad) the nearest kicker may point from the ball before a waiting robot turns:
     the layout's largest needed rotation if that is within :data:`READY_TURN` (it never turns),
     else the half-angle of a kicker's mouth seen from the robot's centre."""
-    widest = kl.max_rotation()  # kept by the layout: this runs 30 times a second per robot
-    return widest + 1e-6 if widest <= READY_TURN + 1e-9 else mouth_angle(kl)
+    return kl.max_rotation() + 1e-6 if _never_turns(kl) else mouth_angle(kl)
+
+
+def _never_turns(kl: KickerLayout) -> bool:
+    """Whether no direction is further than :data:`READY_TURN` from ``kl``'s nearest kicker."""
+    return kl.max_rotation() <= READY_TURN + 1e-9
 
 
 def incoming(
@@ -175,14 +179,13 @@ def face_point(
         choice = kl.select(heading, arrival)
         return heading if abs(choice.rotation) <= mouth_angle(kl) else choice.heading
     bearing = math.atan2(point[1] - pose[1], point[0] - pose[0])
-    tol = face_tolerance(kl)
-    if tol > kl.max_rotation() + 1e-9 and abs(bearing - heading) < 1e3:
-        # No direction is further than tol from the nearest kicker (omni3), so the choice
-        # below would keep the heading: skip it. (Its rotation exceeds max_rotation by
-        # rounding only, under 1e-13 for angles of this size: far inside the 1e-9 margin.)
+    if _never_turns(kl) and abs(bearing - heading) < 1e3:
+        # The choice below would keep the heading (omni3): skip it. Its rotation exceeds
+        # max_rotation by rounding only, under 1e-13 for angles of this size, far inside the
+        # tolerance's 1e-6 margin.
         return heading
     choice = kl.select(heading, bearing)
-    return heading if abs(choice.rotation) <= tol else choice.heading
+    return heading if abs(choice.rotation) <= face_tolerance(kl) else choice.heading
 
 
 def face_ball(
