@@ -1,0 +1,105 @@
+"""The brain's shortcuts give the answers of the plain formulas they stand for (gh-6: decide
+cost). Each test computes the plain formula next to the shortcut, on many random inputs."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from omnisoccer.robot.kickers import KickerLayout
+from omnisoccer.strategy.behaviours import face_point, face_tolerance, goal_aim
+from omnisoccer.strategy.situation import Situation
+from tests.strategy.worlds import FIELD, OMNI3, ONEHEAD, game, world
+
+LAYOUTS = [OMNI3, ONEHEAD]
+
+
+@pytest.mark.parametrize("robot", LAYOUTS, ids=["omni3", "onehead"])
+def test_face_point_keeps_the_answer_of_the_kicker_choice(robot):
+    """face_point skips the kicker choice for a layout that never turns while waiting; the
+    heading is the one the choice gives, headings up to 1000 rad included."""
+    kl = KickerLayout.from_config(robot)
+    rng = np.random.default_rng(6)
+    point = np.zeros(2)
+    turned = 0
+    for scale in (math.pi, 1e3):
+        for x, y, th in zip(
+            rng.uniform(-5, 5, 4000),
+            rng.uniform(-5, 5, 4000),
+            rng.uniform(-scale, scale, 4000),
+            strict=True,
+        ):
+            pose = np.array([x, y, th])
+            choice = kl.select(th, math.atan2(-y, -x))
+            want = th if abs(choice.rotation) <= face_tolerance(kl) else choice.heading
+            got = face_point(point, pose, kl)
+            assert got == want
+            turned += got != th
+    if robot is OMNI3:
+        assert turned == 0
+    else:
+        assert turned > 6000  # the one-head robot turns for most bearings
+
+
+@pytest.mark.parametrize("robot", LAYOUTS, ids=["omni3", "onehead"])
+def test_no_mouth_holds_a_ball_beyond_the_mouth_reach(robot):
+    """The mouth test is skipped beyond ``mouth_reach``: no mouth reaches that far, and some
+    ball inside it is held."""
+    kl = KickerLayout.from_config(robot)
+    reach = kl.mouth_reach(0.11)
+    assert reach == pytest.approx(kl.body_radius + 0.11 + kl.mouth_depth + kl.mouth_width)
+    rng = np.random.default_rng(7)
+    held = 0
+    for r, a in zip(rng.uniform(0.0, 1.5 * reach, 20000), rng.uniform(-np.pi, np.pi, 20000),
+                    strict=True):  # fmt: skip
+        j = kl.ball_in_mouth((r * math.cos(a), r * math.sin(a)), 0.11)
+        assert j < 0 or r <= reach
+        held += j >= 0
+    assert held > 100
+
+
+def _sit(ball=(1.0, 0.5), opps=((3.0, 0.4), (5.7, 0.2), (-2.0, 1.0)), d=1, team=0):
+    mates = [[-5.5, 0.0, 0.0], [0.5, 0.3, 2.0], [2.0, -1.5, 1.0], [4.0, 2.0, -0.5]]
+    w = world(team, 1.0, ball, mates, opps, ball_vel=(0.5, -0.2))
+    return Situation.build(FIELD, w, game(1.0), team, d)
+
+
+def test_situation_distances_and_read_only_arrays():
+    """The ball distances are the plain hypot of every row; the arrays cannot be written."""
+    for d, team in ((1, 0), (-1, 1)):
+        sit = _sit(d=d, team=team)
+        want_m = np.hypot(*(sit.mate_pose[:, :2] - sit.ball).T)
+        want_o = np.hypot(*(sit.opp_pos - sit.ball).T)
+        assert sit.mate_ball_distance.tolist() == want_m.tolist()
+        assert sit.opp_ball_distance.tolist() == want_o.tolist()
+        assert sit.nearest_mate == float(want_m.min())
+        assert sit.nearest_opponent == float(want_o.min())
+        assert sit.ball_xy == tuple(sit.ball.tolist())
+        for a in (sit.ball, sit.ball_vel, sit.mate_pose, sit.opp_pos, sit.opp_vel, sit.spot):
+            with pytest.raises(ValueError, match="read-only"):
+                a[0] = 0.0
+    assert _sit(opps=np.zeros((0, 2))).nearest_opponent == 9.0
+
+
+def test_situation_memo_is_computed_once_and_not_copied():
+    calls = []
+
+    def fact(s: Situation) -> float:
+        calls.append(s)
+        return float(s.ball[0]) * 2.0
+
+    sit = _sit()
+    assert sit.memo(fact) == 2.0 and sit.memo(fact) == 2.0 and len(calls) == 1
+    moved = dataclasses.replace(sit, ball=np.array([3.0, 0.0]))
+    assert moved.memo(fact) == 6.0 and len(calls) == 2
+
+
+def test_goal_aim_is_the_far_half_from_their_keeper():
+    sit = _sit()  # an opponent 0.3 m from their goal centre, above it: aim below
+    aim = goal_aim(sit)
+    assert aim.tolist() == [FIELD.half_length, -0.6 * FIELD.config.goal.inner_width / 2]
+    assert goal_aim(sit) is aim and not aim.flags.writeable
+    assert goal_aim(_sit(opps=((0.0, 0.0),))).tolist() == [FIELD.half_length, 0.0]
