@@ -82,11 +82,17 @@ class Situation:
         command_age: seconds since the command.
         spot: (2,) set-piece ball placement.
         mate_rows: robot id -> row in the mate arrays.
+        ball_xy, ball_vel_xy: ``ball`` and ``ball_vel`` as floats (derived).
+        mate_ball_distance, opp_ball_distance: (n,), (m,) distance (m) from each teammate's
+            centre and each opponent to the ball (derived).
+        nearest_mate, nearest_opponent: the smallest of those (m), 9 m if there is none
+            (derived).
 
-    Its float arrays are read-only, so a decision may hand them on (an intent's aim, a
-    message's field) without a copy. Facts that several robots' decisions share within a cycle
-    (the goal aim, ...) are computed once per situation and kept with it (:meth:`memo`); a
-    changed copy (``dataclasses.replace``) starts with none.
+    The derived attributes are computed from the others at construction (a
+    ``dataclasses.replace`` copy computes its own). Its float arrays are read-only, so a
+    decision may hand them on (an intent's aim, a message's field) without a copy. Facts that
+    several robots' decisions share within a cycle (the goal aim, ...) are computed once per
+    situation and kept with it (:meth:`memo`); a changed copy starts with none.
     """
 
     t: float
@@ -111,9 +117,24 @@ class Situation:
     command_age: float
     spot: NDArray[np.float64]
     mate_rows: dict[int, int]
+    ball_xy: tuple[float, float] = field(init=False, repr=False, compare=False)
+    ball_vel_xy: tuple[float, float] = field(init=False, repr=False, compare=False)
+    mate_ball_distance: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    opp_ball_distance: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    nearest_mate: float = field(init=False, repr=False, compare=False)
+    nearest_opponent: float = field(init=False, repr=False, compare=False)
     _memo: dict[Callable[[Situation], object], object] = field(
         default_factory=dict, init=False, repr=False, compare=False
     )
+
+    def __post_init__(self) -> None:
+        derive = functools.partial(object.__setattr__, self)  # frozen: set once, here
+        derive("ball_xy", tuple(self.ball.tolist()))
+        derive("ball_vel_xy", tuple(self.ball_vel.tolist()))
+        derive("mate_ball_distance", _distances(self.mate_pose, self.ball))
+        derive("opp_ball_distance", _distances(self.opp_pos, self.ball))
+        derive("nearest_mate", _nearest(self.mate_ball_distance))
+        derive("nearest_opponent", _nearest(self.opp_ball_distance))
 
     @classmethod
     def build(
@@ -158,38 +179,6 @@ class Situation:
             spot=spot,
             mate_rows={m.robot: i for i, m in enumerate(mates)},
         )
-
-    @functools.cached_property
-    def ball_xy(self) -> tuple[float, float]:
-        """The ball's position (m) as floats."""
-        x, y = self.ball.tolist()
-        return x, y
-
-    @functools.cached_property
-    def ball_vel_xy(self) -> tuple[float, float]:
-        """The ball's velocity (m/s) as floats."""
-        vx, vy = self.ball_vel.tolist()
-        return vx, vy
-
-    @functools.cached_property
-    def mate_ball_distance(self) -> NDArray[np.float64]:
-        """(n,) distance (m) from each teammate's centre to the ball; read-only."""
-        return _distances(self.mate_pose, self.ball)
-
-    @functools.cached_property
-    def opp_ball_distance(self) -> NDArray[np.float64]:
-        """(m,) distance (m) from each opponent to the ball; read-only."""
-        return _distances(self.opp_pos, self.ball)
-
-    @property
-    def nearest_mate(self) -> float:
-        """Distance (m) from the ball to the nearest teammate, 9 m if there is none."""
-        return _nearest(self.mate_ball_distance)
-
-    @property
-    def nearest_opponent(self) -> float:
-        """Distance (m) from the ball to the nearest opponent, 9 m if none is seen."""
-        return _nearest(self.opp_ball_distance)
 
     @property
     def own_goal(self) -> NDArray[np.float64]:
