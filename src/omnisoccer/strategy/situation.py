@@ -28,6 +28,7 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.messages import GameState, WorldModel
 
 _T = TypeVar("_T")
+_UNKNOWN = object()  # a fact not computed yet (Situation.memo)
 
 
 def to_attack(p: ArrayLike, d: int) -> NDArray[np.float64]:
@@ -194,11 +195,10 @@ class Situation:
         """``fact(self)``, computed on the first call and kept: ``fact`` must depend on the
         situation alone, and its value must not be changed by the caller (return read-only
         arrays)."""
-        try:
-            return self._memo[fact]  # type: ignore[return-value]
-        except KeyError:
+        value = self._memo.get(fact, _UNKNOWN)
+        if value is _UNKNOWN:
             value = self._memo[fact] = fact(self)
-            return value
+        return value  # type: ignore[return-value]
 
     def mate_index(self, robot: int) -> int:
         """Row of teammate ``robot`` in the mate arrays, -1 if unknown."""
