@@ -138,8 +138,9 @@ class TeamBrain:
         cycle = _Cycle(sit, roles)
         for r in sorted(ids):
             i = sit.mate_index(r)
-            name, args = self._choose(sit, r, i, cycle)
-            intent = BEHAVIOURS[name](sit, sit.mate_pose[i], self.kickers[r], args)
+            pose = sit.mate_pose[i]
+            name, args = self._choose(sit, r, pose, cycle.engaged[i], cycle)
+            intent = BEHAVIOURS[name](sit, pose, self.kickers[r], args)
             kk, ks = intent.kick if intent.kick is not None else (-1, 0.0)
             if name in ("shoot", "pass") and kk < 0 and args.kick_allowed:
                 kk, ks = intent.kicker, args.kick_speed  # permission to kick when lined up
@@ -159,11 +160,12 @@ class TeamBrain:
         return out
 
     # ------------------------------------------------------------ behaviour choice
-    def _choose(self, sit: Situation, r: int, i: int, cycle: _Cycle) -> tuple[str, BehaviourArgs]:
-        """Robot ``r``'s (row ``i``) behaviour and its arguments."""
+    def _choose(
+        self, sit: Situation, r: int, pose: NDArray[np.float64], engaged: int, cycle: _Cycle
+    ) -> tuple[str, BehaviourArgs]:
+        """Robot ``r``'s behaviour and its arguments, from its pose and the kicker that holds
+        the ball (-1 none)."""
         role = cycle.roles[r]
-        pose = sit.mate_pose[i]
-        engaged = int(sit.mate_engaged[i])
         cmd = sit.command
         if cmd in ("STOP", "PARK", "END_PART", "HALF_TIME", "END_GAME"):
             return "hold", BehaviourArgs(target=pose.copy(), kick_allowed=False)
@@ -280,12 +282,14 @@ class TeamBrain:
 
 class _Cycle:
     """What the robots' choices in one :meth:`TeamBrain.decide` share: the roles
-    (``roles``, robot id -> role), the opponents already marked (``marked``, track ids) and
-    each role's slots, worked out once for all its robots (:meth:`slot`)."""
+    (``roles``, robot id -> role), the kicker holding the ball per teammate row (``engaged``,
+    -1 none), the opponents already marked (``marked``, track ids) and each role's slots,
+    worked out once for all its robots (:meth:`slot`)."""
 
     def __init__(self, sit: Situation, roles: dict[int, str]) -> None:
         self.sit = sit
         self.roles = roles
+        self.engaged: list[int] = sit.mate_engaged.tolist()
         self.marked: set[int] = set()
         self._slots: dict[str, dict[int, tuple[float, float]]] = {}
 
