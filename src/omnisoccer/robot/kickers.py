@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -23,10 +24,10 @@ from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.geometry import wrap_pi
 
 
-@dataclass(frozen=True)
-class KickChoice:
+class KickChoice(NamedTuple):
     """The kicker to use (index), the rotation it needs first (rad, CCW positive) and the
-    heading (rad, FCS) the robot must take."""
+    heading (rad, FCS) the robot must take. (A named tuple: several are made per robot and
+    cycle, and it is the cheapest immutable record.)"""
 
     kicker: int
     rotation: float
@@ -54,18 +55,38 @@ class KickerLayout:
         """The kicker needing the least rotation to kick towards ``direction`` (rad, FCS)."""
         # Plain floats: one to three kickers, called for every robot at every cycle, where
         # NumPy's per-call overhead is ten times the arithmetic.
-        best, rot = 0, math.inf
-        for j, a in enumerate(self.angles.tolist()):
-            r = wrap_pi(direction - heading - a)
-            if abs(r) < abs(rot):
-                best, rot = j, r
-        return KickChoice(best, rot, wrap_pi(direction - float(self.angles[best])))
+        angles = self._angle_list
+        turn = direction - heading
+        best, rot, size = 0, math.inf, math.inf
+        for j, a in enumerate(angles):
+            r = wrap_pi(turn - a)
+            if abs(r) < size:
+                best, rot, size = j, r, abs(r)
+        return KickChoice(best, rot, wrap_pi(direction - angles[best]))
 
     def max_rotation(self) -> float:
         """The largest rotation (rad) ever needed before a kick: half the widest gap."""
+        return self._max_rotation
+
+    @functools.cached_property
+    def _max_rotation(self) -> float:
         a = np.sort(np.mod(self.angles, 2 * np.pi))
         gaps = np.diff(np.concatenate([a, [a[0] + 2 * np.pi]]))
         return float(np.max(gaps) / 2)
+
+    def direction(self, heading: float, kicker: int) -> float:
+        """The direction (rad, not wrapped) ``kicker`` points in for a robot at ``heading``."""
+        return heading + self._angle_list[kicker]
+
+    def mouth_reach(self, ball_radius: float) -> float:
+        """A distance (m) from the robot's centre to the ball's beyond which no mouth holds
+        it (a safe bound, not the tightest one: ``radius + ball_radius + depth + width``)."""
+        return self.body_radius + ball_radius + self.mouth_depth + self.mouth_width
+
+    @functools.cached_property
+    def _angle_list(self) -> list[float]:
+        """The kicker angles (rad) as floats, computed once."""
+        return self.angles.tolist()
 
     @functools.cached_property
     def _axes(self) -> list[tuple[float, float]]:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,8 +27,23 @@ from omnisoccer.strategy.situation import Situation
 BALL_RADIUS = 0.11  # m, FIFA size 5
 
 
-@dataclass(frozen=True)
-class Intent:
+def _read_only(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    a.setflags(write=False)
+    return a
+
+
+# Defaults of an Intent, shared: nobody writes an intent's arrays (the brain and the runner
+# copy what they keep).
+_STILL = _read_only(np.zeros(3))  # m/s, rad/s
+_NOWHERE = _read_only(np.zeros(2))  # m
+
+SHOOT_RANGE = 7.0  # m: the default distance to the goal within which a shot is taken
+
+# Intent and BehaviourArgs are named tuples: immutable records like frozen dataclasses, but
+# built three times faster, and every robot's decision builds a few of them every cycle.
+
+
+class Intent(NamedTuple):
     """A behaviour's output, attack frame.
 
     Attributes:
@@ -41,15 +56,14 @@ class Intent:
     """
 
     target: NDArray[np.float64]
-    target_vel: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    target_vel: NDArray[np.float64] = _STILL
     kick: tuple[int, float] | None = None
     avoid_ball: bool = False
-    aim: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    aim: NDArray[np.float64] = _NOWHERE
     kicker: int = -1
 
 
-@dataclass(frozen=True)
-class BehaviourArgs:
+class BehaviourArgs(NamedTuple):
     """Arguments a behaviour may use.
 
     Attributes:
@@ -69,11 +83,12 @@ class BehaviourArgs:
     engaged: int = -1
     kick_speed: float = 0.0
     kick_allowed: bool = True
-    shoot_range: float = 7.0
+    shoot_range: float = SHOOT_RANGE
     ball_radius: float = BALL_RADIUS
 
 
 Behaviour = Callable[[Situation, NDArray[np.float64], KickerLayout, BehaviourArgs], Intent]
+PoseLike = NDArray[np.float64] | tuple[float, float, float]  # [x, y, theta] (m, rad)
 
 _ALIGN_TOL = math.radians(12.0)  # rad: the widest heading error at which a kick is taken
 _ALIGN_MIN = math.radians(4.0)  # rad: the tolerance never gets tighter than this
@@ -87,7 +102,8 @@ def _unit(dx: float, dy: float) -> tuple[float, float, float]:
 
 
 def _pose(x: float, y: float, th: float) -> NDArray[np.float64]:
-    return np.array([x, y, th])
+    """A target pose (3,), read-only like the rest of an intent."""
+    return _read_only(np.array([x, y, th]))
 
 
 # While waiting, a robot turns only once no kicker is within its face tolerance of the ball.
@@ -114,15 +130,12 @@ def face_tolerance(kl: KickerLayout) -> float:
     """How far (rad) the nearest kicker may point from the ball before a waiting robot turns:
     the layout's largest needed rotation if that is within :data:`READY_TURN` (it never turns),
     else the half-angle of a kicker's mouth seen from the robot's centre."""
-    key = (kl.angles.tobytes(), kl.body_radius, kl.mouth_width)
-    tol = _FACE_TOL.get(key)
-    if tol is None:  # once per layout: this runs 30 times a second per robot
-        widest = kl.max_rotation()
-        tol = _FACE_TOL[key] = widest + 1e-6 if widest <= READY_TURN + 1e-9 else mouth_angle(kl)
-    return tol
+    return kl.max_rotation() + 1e-6 if _never_turns(kl) else mouth_angle(kl)
 
 
-_FACE_TOL: dict[tuple[bytes, float, float], float] = {}  # layout -> face tolerance (rad)
+def _never_turns(kl: KickerLayout) -> bool:
+    """Whether no direction is further than :data:`READY_TURN` from ``kl``'s nearest kicker."""
+    return kl.max_rotation() <= READY_TURN + 1e-9
 
 
 def incoming(
@@ -132,11 +145,12 @@ def incoming(
     at it (at least :data:`RECEIVE_SPEED`) will touch its body within
     :data:`RECEIVE_HORIZON`, or None. A path passing up to :data:`RECEIVE_MARGIN` outside the
     body counts, with its closest point as the arrival."""
-    vx, vy = float(sit.ball_vel[0]), float(sit.ball_vel[1])
+    vx, vy = sit.ball_vel_xy
     v2 = vx * vx + vy * vy
     if v2 < RECEIVE_SPEED * RECEIVE_SPEED:
         return None
-    ex, ey = float(sit.ball[0]) - float(pose[0]), float(sit.ball[1]) - float(pose[1])
+    bx, by = sit.ball_xy
+    ex, ey = bx - float(pose[0]), by - float(pose[1])
     t_close = -(ex * vx + ey * vy) / v2  # s: closest approach of the straight path
     if t_close <= 0.0 or t_close > RECEIVE_HORIZON:
         return None
@@ -151,7 +165,7 @@ def incoming(
 
 def face_point(
     point: NDArray[np.float64],
-    pose: NDArray[np.float64],
+    pose: PoseLike,
     kl: KickerLayout,
     arrival: float | None = None,
 ) -> float:
@@ -160,19 +174,25 @@ def face_point(
     the nearest kicker at it. With ``arrival`` (the bearing, rad, at which a rolling ball will
     touch the robot, :func:`incoming`) the nearest kicker goes onto that bearing instead,
     within the mouth's half-angle."""
+    heading = float(pose[2])
     if arrival is not None:
-        choice = kl.select(float(pose[2]), arrival)
-        return float(pose[2]) if abs(choice.rotation) <= mouth_angle(kl) else choice.heading
+        choice = kl.select(heading, arrival)
+        return heading if abs(choice.rotation) <= mouth_angle(kl) else choice.heading
     bearing = math.atan2(point[1] - pose[1], point[0] - pose[0])
-    choice = kl.select(float(pose[2]), bearing)
-    return float(pose[2]) if abs(choice.rotation) <= face_tolerance(kl) else choice.heading
+    if _never_turns(kl) and abs(bearing - heading) < 1e3:
+        # The choice below would keep the heading (omni3): skip it. Its rotation exceeds
+        # max_rotation by rounding only, under 1e-13 for angles of this size, far inside the
+        # tolerance's 1e-6 margin.
+        return heading
+    choice = kl.select(heading, bearing)
+    return heading if abs(choice.rotation) <= face_tolerance(kl) else choice.heading
 
 
 def face_ball(
     sit: Situation,
     pose: NDArray[np.float64],
     kl: KickerLayout,
-    at: NDArray[np.float64] | None = None,
+    at: PoseLike | None = None,
 ) -> float:
     """:func:`face_point` on the ball for a robot at ``pose`` waiting to stand at ``at``
     (default ``pose``); a ball rolling at the robot where it is now counts (:func:`incoming`)."""
@@ -181,14 +201,21 @@ def face_ball(
 
 
 def goal_aim(sit: Situation) -> NDArray[np.float64]:
-    """Aim point (m) in the opponents' goal: the half further from their nearest defender."""
+    """Aim point (m) in the opponents' goal: the half further from their nearest defender.
+    (2,), read-only: computed once per situation, every robot's decision asks for it."""
+    return sit.memo(_goal_aim)
+
+
+def _goal_aim(sit: Situation) -> NDArray[np.float64]:
     gx, half = sit.hx, sit.goal_half * 0.6
+    aim = np.array([gx, 0.0])
     if len(sit.opp_pos):
         d = np.hypot(sit.opp_pos[:, 0] - gx, sit.opp_pos[:, 1])
-        keeper = sit.opp_pos[int(np.argmin(d))]
-        if d.min() < 1.5:
-            return np.array([gx, -half if keeper[1] > 0 else half])
-    return np.array([gx, 0.0])
+        j = int(d.argmin())
+        if d[j] < 1.5:
+            aim = np.array([gx, -half if sit.opp_pos[j, 1] > 0 else half])
+    aim.setflags(write=False)
+    return aim
 
 
 # ------------------------------------------------------------------ ball handling
@@ -220,7 +247,8 @@ def direct_line(
     bearing (attack frame) and the gap (m) between body and ball, when the ball is within
     :data:`DIRECT_RANGE`, ``accept`` takes the bearing (rad) and the turn fits the approach."""
     px, py = float(pose[0]), float(pose[1])
-    dx, dy = float(sit.ball[0]) - px, float(sit.ball[1]) - py
+    bx, by = sit.ball_xy
+    dx, dy = bx - px, by - py
     dist = math.hypot(dx, dy)
     if dist > DIRECT_RANGE or dist < 1e-6:
         return None
@@ -245,8 +273,8 @@ def go_to_ball(
     ``direct`` (an accepted direction, rad), straight at the ball on its current bearing when
     :func:`direct_line` allows it."""
     aim = goal_aim(sit) if args.aim is None else args.aim
-    bx, by = float(sit.ball[0]), float(sit.ball[1])
-    vel = np.array([sit.ball_vel[0], sit.ball_vel[1], 0.0])
+    bx, by = sit.ball_xy
+    vel = np.array([*sit.ball_vel_xy, 0.0])
     if direct is not None:
         line = direct_line(sit, pose, kl, direct, args.ball_radius)
         if line is not None:
@@ -301,8 +329,13 @@ def _mouth_kicker(
     """The kicker holding the ball: the robot's own sensor if it says so, else geometry."""
     if args.engaged >= 0:
         return args.engaged if args.engaged < len(kl.angles) else -1
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    dx, dy = sit.ball[0] - pose[0], sit.ball[1] - pose[1]
+    px, py, th = pose.tolist()
+    bx, by = sit.ball_xy
+    dx, dy = bx - px, by - py
+    reach = kl.mouth_reach(args.ball_radius)
+    if dx * dx + dy * dy > reach * reach:  # far from every mouth: the usual case
+        return -1
+    c, s = math.cos(th), math.sin(th)
     return kl.ball_in_mouth((c * dx + s * dy, -s * dx + c * dy), args.ball_radius)
 
 
@@ -319,15 +352,19 @@ def ready_kicker(
     Any kicker counts, not only the one being lined up: a ball arriving in another kicker's
     mouth that happens to face the goal is shot at once (three kickers, three chances)."""
     j = _mouth_kicker(sit, pose, kl, args)
-    if j < 0:
-        return -1
-    return j if accept(float(pose[2]) + float(kl.angles[j])) else -1
+    return j if j >= 0 and accept(kl.direction(float(pose[2]), j)) else -1
 
 
 def towards(sit: Situation, aim: NDArray[np.float64], tol: float) -> Callable[[float], bool]:
     """Accept kick directions within ``tol`` (rad) of the line from the ball to ``aim``."""
     want = math.atan2(aim[1] - sit.ball[1], aim[0] - sit.ball[0])
     return lambda d: abs(math.remainder(d - want, 2 * math.pi)) <= tol
+
+
+def _upfield(d: float) -> bool:
+    """Whether kick direction ``d`` (rad) is a clearance: within 70 degrees of straight
+    upfield."""
+    return abs(math.remainder(d, 2 * math.pi)) <= _CLEAR_CONE
 
 
 def into_goal(sit: Situation, margin: float = 0.15) -> Callable[[float], bool]:
@@ -370,16 +407,7 @@ def shoot(
     """Line up on the goal with the least-rotation kicker; kick as soon as the ball is in the
     mouth of any kicker whose line crosses the goal mouth. Out of range, dribble."""
     aim = goal_aim(sit) if args.aim is None else args.aim
-    a = BehaviourArgs(
-        aim,
-        args.target,
-        args.mark,
-        args.engaged,
-        args.kick_speed,
-        args.kick_allowed,
-        args.shoot_range,
-        args.ball_radius,
-    )
+    a = args if args.aim is not None else args._replace(aim=aim)
     if math.hypot(aim[0] - sit.ball[0], aim[1] - sit.ball[1]) > args.shoot_range:
         return dribble(sit, pose, kl, a)
     return _kick_at(sit, pose, kl, a, args.kick_speed or kl.speed_max, into_goal(sit))
@@ -413,19 +441,17 @@ def first_touch(
     (:func:`face_ball`)."""
     if not args.kick_allowed:
         return None
-    bx, by = float(sit.ball[0]), float(sit.ball[1])
-    here = _pose(float(pose[0]), float(pose[1]), float(pose[2]))
+    j = _mouth_kicker(sit, pose, kl, args)
+    if j < 0:
+        return None
+    direction = kl.direction(float(pose[2]), j)
+    bx, by = sit.ball_xy
     aim = goal_aim(sit)
-    if math.hypot(aim[0] - bx, aim[1] - by) <= args.shoot_range:
-        j = ready_kicker(sit, pose, kl, args, into_goal(sit))
-        if j >= 0:
-            return Intent(here, kick=(j, kl.speed_max), aim=aim, kicker=j)
-    if clear and bx < -sit.hx / 3:
-        j = ready_kicker(
-            sit, pose, kl, args, lambda d: abs(math.remainder(d, 2 * math.pi)) <= _CLEAR_CONE
-        )
-        if j >= 0:
-            return Intent(here, kick=(j, min(6.0, kl.speed_max)), aim=np.array([0.0, by]), kicker=j)
+    here = _pose(*pose.tolist())
+    if math.hypot(aim[0] - bx, aim[1] - by) <= args.shoot_range and into_goal(sit)(direction):
+        return Intent(here, kick=(j, kl.speed_max), aim=aim, kicker=j)
+    if clear and bx < -sit.hx / 3 and _upfield(direction):
+        return Intent(here, kick=(j, min(6.0, kl.speed_max)), aim=np.array([0.0, by]), kicker=j)
     return None
 
 
@@ -442,8 +468,8 @@ def intercept(
     first = first_touch(sit, pose, kl, args, clear=True)
     if first is not None:
         return first
-    bx, by = float(sit.ball[0]), float(sit.ball[1])
-    vx, vy = float(sit.ball_vel[0]), float(sit.ball_vel[1])
+    bx, by = sit.ball_xy
+    vx, vy = sit.ball_vel_xy
     px, py = float(pose[0]), float(pose[1])
     # earliest tau >= 0 with |b + v tau - p| = speed tau:
     #   (v.v - s^2) tau^2 + 2 (b - p).v tau + |b - p|^2 = 0
@@ -469,7 +495,7 @@ def intercept(
     if math.hypot(dx, dy) < 1e-6:
         dx, dy = (-vx, -vy) if math.hypot(vx, vy) > 1e-6 else (bx - px, by - py)
     th = kl.select(float(pose[2]), math.atan2(dy, dx)).heading
-    return Intent(_pose(tx, ty, th), np.zeros(3), None, False, sit.ball.copy())
+    return Intent(_pose(tx, ty, th), _STILL, None, False, sit.ball)
 
 
 # ------------------------------------------------------------------ defence
@@ -486,11 +512,12 @@ def block(
     if first is not None:
         return first
     gx, gy = -sit.hx, 0.0
-    ux, uy, n = _unit(gx - sit.ball[0], gy - sit.ball[1])
+    bx, by = sit.ball_xy
+    ux, uy, n = _unit(gx - bx, gy - by)
     d = min(distance, max(0.0, n - sit.penalty_depth - 0.3))
-    x, y = sit.ball[0] + ux * d, sit.ball[1] + uy * d
+    x, y = bx + ux * d, by + uy * d
     x = max(x, -sit.hx + sit.penalty_depth + 0.3)
-    return Intent(_pose(x, y, face_ball(sit, pose, kl)), avoid_ball=True, aim=sit.ball.copy())
+    return Intent(_pose(x, y, face_ball(sit, pose, kl)), avoid_ball=True, aim=sit.ball)
 
 
 def mark(
@@ -507,15 +534,15 @@ def mark(
     first = first_touch(sit, pose, kl, args, clear=True)
     if first is not None:
         return first
-    idx = np.flatnonzero(sit.opp_ids == args.mark)
-    if idx.size:
-        i = int(idx[0])
+    tracks = sit.opp_ids.tolist()
+    if args.mark in tracks:
+        i = tracks.index(args.mark)
     else:
         i = int(np.argmin(np.hypot(sit.opp_pos[:, 0] + sit.hx, sit.opp_pos[:, 1])))
-    ox, oy = sit.opp_pos[i]
+    ox, oy = sit.opp_pos[i].tolist()
     ux, uy, _ = _unit(-sit.hx - ox, -oy)
     x = max(ox + ux * distance, -sit.hx + sit.penalty_depth + 0.3)
-    vel = np.array([sit.opp_vel[i, 0], sit.opp_vel[i, 1], 0.0])
+    vel = np.array([*sit.opp_vel[i].tolist(), 0.0])
     return Intent(
         _pose(x, oy + uy * distance, face_ball(sit, pose, kl)),
         vel,
@@ -530,18 +557,15 @@ def keep_goal(
     """Stay on the goal line where the ball would cross it; clear a slow ball close by, and
     kick at once a ball that lands in any kicker pointing upfield (within 70 degrees)."""
     gx = -sit.hx + 0.35
-    bx, by = float(sit.ball[0]), float(sit.ball[1])
-    vx, vy = float(sit.ball_vel[0]), float(sit.ball_vel[1])
+    bx, by = sit.ball_xy
+    vx, vy = sit.ball_vel_xy
     y = by * 0.4
     if vx < -0.5:  # coming at us: where it crosses our line
         y = by + vy * (gx - bx) / vx
     lim = sit.goal_half - 0.15
-    y = float(np.clip(y, -lim, lim))
-    upfield = _CLEAR_CONE
+    y = min(max(y, -lim), lim)
     if args.kick_allowed:  # the ball in any kicker facing upfield: clear it at once
-        j = ready_kicker(
-            sit, pose, kl, args, lambda d: abs(math.remainder(d, 2 * math.pi)) <= upfield
-        )
+        j = ready_kicker(sit, pose, kl, args, _upfield)
         if j >= 0:
             return Intent(
                 _pose(float(pose[0]), float(pose[1]), float(pose[2])),
@@ -557,10 +581,8 @@ def keep_goal(
             kick_allowed=args.kick_allowed,
             ball_radius=args.ball_radius,
         )
-        return _kick_at(
-            sit, pose, kl, clear, 6.0, lambda d: abs(math.remainder(d, 2 * math.pi)) <= upfield
-        )
-    return Intent(_pose(gx, y, face_ball(sit, pose, kl)), aim=sit.ball.copy())
+        return _kick_at(sit, pose, kl, clear, 6.0, _upfield)
+    return Intent(_pose(gx, y, face_ball(sit, pose, kl)), aim=sit.ball)
 
 
 def take_position(
@@ -568,14 +590,13 @@ def take_position(
 ) -> Intent:
     """Go to ``args.target``'s position facing the ball with the nearest kicker; shoot a ball
     that lands in a kicker facing the goal (:func:`first_touch`)."""
-    t = pose if args.target is None else args.target
-    at = np.array([float(t[0]), float(t[1]), float(pose[2])])  # there, with today's heading
     first = first_touch(sit, pose, kl, args, clear=False)
     if first is not None:
         return first
-    return Intent(
-        _pose(at[0], at[1], face_ball(sit, pose, kl, at)), avoid_ball=True, aim=sit.ball.copy()
-    )
+    t = pose if args.target is None else args.target
+    x, y = float(t[0]), float(t[1])
+    heading = face_ball(sit, pose, kl, (x, y, float(pose[2])))  # there, with today's heading
+    return Intent(_pose(x, y, heading), avoid_ball=True, aim=sit.ball)
 
 
 def set_piece(
@@ -583,7 +604,7 @@ def set_piece(
 ) -> Intent:
     """Go to the set-piece pose ``args.target`` exactly (heading included); never kick."""
     t = pose if args.target is None else args.target
-    return Intent(np.array(t, float), avoid_ball=True, aim=sit.ball.copy())
+    return Intent(np.array(t, float), avoid_ball=True, aim=sit.ball)
 
 
 def hold(
@@ -591,7 +612,7 @@ def hold(
 ) -> Intent:
     """Stand still where the robot is (after STOP)."""
     t = pose if args.target is None else args.target
-    return Intent(np.array(t, float), avoid_ball=True, aim=sit.ball.copy())
+    return Intent(np.array(t, float), avoid_ball=True, aim=sit.ball)
 
 
 BEHAVIOURS: dict[str, Behaviour] = {

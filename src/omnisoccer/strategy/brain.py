@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,7 +23,13 @@ from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.messages import Assignment, GameState, WorldModel
 from omnisoccer.robot.kickers import KickerLayout
-from omnisoccer.strategy.behaviours import BEHAVIOURS, BehaviourArgs, face_point, goal_aim
+from omnisoccer.strategy.behaviours import (
+    BEHAVIOURS,
+    SHOOT_RANGE,
+    BehaviourArgs,
+    face_point,
+    goal_aim,
+)
 from omnisoccer.strategy.playstate import AiCore, AiCoreParams, PlayStateResult, ownership
 from omnisoccer.strategy.roles import RoleEngine, RoleParams, role_positions
 from omnisoccer.strategy.runner import (  # re-exported: the robot side lives in runner.py
@@ -111,15 +116,9 @@ class TeamBrain:
         sit = Situation.build(self.field, world, game, self.team, self.d)
         if game.command in SET_PIECES:
             self._piece = (game.command, sit.ours, world.t)
-        ids = [int(r) for r in sit.mate_ids if int(r) in self.configs]
-        own = ownership(
-            (float(sit.ball[0]), float(sit.ball[1])),
-            sit.mate_pose[:, :2],
-            sit.opp_pos,
-            world.ball_owner,
-            self.team,
-        )
-        self.play = self.ai.tick(world.t, float(sit.ball[0]) / sit.hx, own)
+        ids = [r for r in sit.mate_ids.tolist() if r in self.configs]
+        own = ownership(sit.nearest_mate, sit.nearest_opponent, world.ball_owner, self.team)
+        self.play = self.ai.tick(world.t, sit.ball_xy[0] / sit.hx, own)
         field_ids = [r for r in ids if r != self.goalkeeper]
         rows = [sit.mate_index(r) for r in field_ids]
         roles = self.roles.tick(
@@ -136,10 +135,11 @@ class TeamBrain:
             roles[self.goalkeeper] = "goalkeeper"
         self.role_of = roles
         out = []
-        marked: set[int] = set()
+        cycle = _Cycle(sit, roles)
         for r in sorted(ids):
-            name, args = self._choose(sit, r, roles, marked)
-            pose = sit.mate_pose[sit.mate_index(r)]
+            i = sit.mate_index(r)
+            pose = sit.mate_pose[i]
+            name, args = self._choose(sit, r, pose, cycle.engaged[i], cycle)
             intent = BEHAVIOURS[name](sit, pose, self.kickers[r], args)
             kk, ks = intent.kick if intent.kick is not None else (-1, 0.0)
             if name in ("shoot", "pass") and kk < 0 and args.kick_allowed:
@@ -150,8 +150,8 @@ class TeamBrain:
                     t=world.t,
                     role=roles[r],
                     behaviour=name,
-                    target_fcs=from_attack(intent.target, self.d),
-                    aim_fcs=from_attack(intent.aim, self.d),
+                    target_fcs=_message_array(intent.target, self.d),
+                    aim_fcs=_message_array(intent.aim, self.d),
                     kick_kicker=kk,
                     kick_speed=ks,
                     mark=args.mark,
@@ -161,44 +161,39 @@ class TeamBrain:
 
     # ------------------------------------------------------------ behaviour choice
     def _choose(
-        self, sit: Situation, r: int, roles: dict[int, str], marked: set[int]
+        self, sit: Situation, r: int, pose: NDArray[np.float64], engaged: int, cycle: _Cycle
     ) -> tuple[str, BehaviourArgs]:
-        role = roles[r]
-        i = sit.mate_index(r)
-        pose = sit.mate_pose[i]
-        engaged = int(sit.mate_engaged[i])
+        """Robot ``r``'s behaviour and its arguments, from its pose and the kicker that holds
+        the ball (-1 none)."""
+        role = cycle.roles[r]
         cmd = sit.command
         if cmd in ("STOP", "PARK", "END_PART", "HALF_TIME", "END_GAME"):
             return "hold", BehaviourArgs(target=pose.copy(), kick_allowed=False)
         if cmd in SET_PIECES or cmd == "DROP_BALL":
             return "set_piece", BehaviourArgs(
-                target=self._set_piece_pose(sit, r, role, roles), kick_allowed=False
+                target=self._set_piece_pose(sit, r, role, cycle), kick_allowed=False
             )
         if role == "goalkeeper":
             return "keep_goal", BehaviourArgs(engaged=engaged)
         if role == "attacker":
             return self._attack(sit, r, pose, engaged)
         if role == "supporter":
-            target = self._slot(sit, r, roles, "supporter")
-            return "take_position", BehaviourArgs(target=target)
+            x, y = cycle.slot(r)
+            return "take_position", BehaviourArgs(target=np.array([x, y, 0.0]))
         # defender: mark the most dangerous unmarked opponent in our half, else block
         if self.play_state in ("defend", "contain"):
-            opp, ids = sit.opp_pos, sit.opp_ids.tolist()
-            danger = np.hypot(opp[:, 0] + sit.hx, opp[:, 1])  # distance to our goal
-            free = (opp[:, 0] < 0) & (np.hypot(*(opp - sit.ball).T) > 1.0)
-            order = np.argsort(danger)
-            for j in order[free[order]].tolist():
-                if int(ids[j]) not in marked:
-                    marked.add(int(ids[j]))
-                    return "mark", BehaviourArgs(mark=int(ids[j]), engaged=engaged)
+            for k in sit.memo(_mark_order):
+                if k not in cycle.marked:
+                    cycle.marked.add(k)
+                    return "mark", BehaviourArgs(mark=k, engaged=engaged)
         return "block", BehaviourArgs(engaged=engaged)
 
     def _attack(
         self, sit: Situation, r: int, pose: NDArray[np.float64], engaged: int
     ) -> tuple[str, BehaviourArgs]:
-        bx, by = float(sit.ball[0]), float(sit.ball[1])
+        bx, by = sit.ball_xy
         dist = math.hypot(bx - pose[0], by - pose[1])
-        speed = math.hypot(*sit.ball_vel)
+        speed = math.hypot(*sit.ball_vel_xy)
         taker = (
             self._piece is not None
             and self._piece[1]
@@ -208,16 +203,12 @@ class TeamBrain:
         )
         if speed > 1.0 and dist > 0.8:
             return "intercept", BehaviourArgs(engaged=engaged)
-        mate = self._pass_target(sit, r, pose)
-        near_opp = (
-            float(np.min(np.hypot(sit.opp_pos[:, 0] - bx, sit.opp_pos[:, 1] - by)))
-            if len(sit.opp_pos)
-            else 9.0
-        )
-        if mate is not None and (taker or near_opp < self.params.pass_pressure):
-            return "pass", BehaviourArgs(aim=mate, engaged=engaged)
+        if taker or sit.nearest_opponent < self.params.pass_pressure:
+            mate = self._pass_target(sit, r, pose)
+            if mate is not None:
+                return "pass", BehaviourArgs(aim=mate, engaged=engaged)
         aim = goal_aim(sit)
-        if math.hypot(aim[0] - bx, aim[1] - by) <= BehaviourArgs().shoot_range:
+        if math.hypot(aim[0] - bx, aim[1] - by) <= SHOOT_RANGE:
             return "shoot", BehaviourArgs(aim=aim, engaged=engaged)
         return "dribble", BehaviourArgs(aim=aim, engaged=engaged)
 
@@ -225,9 +216,9 @@ class TeamBrain:
         self, sit: Situation, r: int, pose: NDArray[np.float64]
     ) -> NDArray[np.float64] | None:
         """The free teammate furthest up the field, ahead of the ball or beside it."""
-        keep = [j for j, rid in enumerate(sit.mate_ids.tolist()) if rid not in (r, self.goalkeeper)]
-        m = sit.mate_pose[keep, :2]
-        ok = (m[:, 0] >= sit.ball[0] - 1.0) & (np.hypot(*(m - sit.ball).T) >= 1.0)
+        ids = sit.mate_ids
+        ok = sit.memo(_receivers) & (ids != r) & (ids != self.goalkeeper)
+        m = sit.mate_pose[:, :2]
         if len(sit.opp_pos) and ok.any():
             ok[ok] = _line_clearance(sit.ball, m[ok], sit.opp_pos) >= 0.6
         if not ok.any():
@@ -235,16 +226,8 @@ class TeamBrain:
         x = np.where(ok, m[:, 0], -np.inf)
         return m[int(np.argmax(x))].copy()
 
-    def _slot(
-        self, sit: Situation, r: int, roles: dict[int, str], role: str
-    ) -> NDArray[np.float64]:
-        same = sorted(k for k, v in roles.items() if v == role)
-        ball = (float(sit.ball[0]), float(sit.ball[1]))
-        x, y = _slots(role, len(same), ball, sit.hx, sit.hy, sit.penalty_depth)[same.index(r)]
-        return np.array([x, y, 0.0])
-
     def _set_piece_pose(
-        self, sit: Situation, r: int, role: str, roles: dict[int, str]
+        self, sit: Situation, r: int, role: str, cycle: _Cycle
     ) -> NDArray[np.float64]:
         """Where robot ``r`` stands before the referee's START (attack frame). The taker lines
         up the kicker needing the least rotation from its heading now; the others watch the
@@ -267,12 +250,10 @@ class TeamBrain:
             back = kl.body_radius + 0.11 + 0.15
             choice = kl.select(heading, math.atan2(uy, ux))
             return np.array([spot[0] - ux / n * back, spot[1] - uy / n * back, choice.heading])
-        base = (
-            self._slot(sit, r, roles, role)
-            if role != "attacker"
-            else np.array([spot[0] - 1.0, spot[1], 0.0])
-        )
-        x, y = float(base[0]), float(base[1])
+        if role != "attacker":
+            x, y = cycle.slot(r)
+        else:
+            x, y = float(spot[0] - 1.0), float(spot[1])
         keep = (
             self.params.drop_ball_distance
             if cmd == "DROP_BALL"
@@ -299,14 +280,60 @@ class TeamBrain:
         return np.array([x, y, face_point(spot, np.array([x, y, heading]), kl)])
 
 
-@lru_cache(maxsize=16)
-def _slots(
-    role: str, n: int, ball: tuple[float, float], hx: float, hy: float, penalty_depth: float
-) -> tuple[tuple[float, float], ...]:
-    """Where ``n`` robots of one role stand (attack frame, m): ``role_positions`` memoised,
-    since every one of them asks for the same spread within a cycle."""
-    pos = role_positions((role,) * n, np.array(ball), hx, hy, penalty_depth)
-    return tuple((float(x), float(y)) for x, y in pos)
+class _Cycle:
+    """What the robots' choices in one :meth:`TeamBrain.decide` share: the roles
+    (``roles``, robot id -> role), the kicker holding the ball per teammate row (``engaged``,
+    -1 none), the opponents already marked (``marked``, track ids) and each role's slots,
+    worked out once for all its robots (:meth:`slot`)."""
+
+    def __init__(self, sit: Situation, roles: dict[int, str]) -> None:
+        self.sit = sit
+        self.roles = roles
+        self.engaged: list[int] = sit.mate_engaged.tolist()
+        self.marked: set[int] = set()
+        self._slots: dict[str, dict[int, tuple[float, float]]] = {}
+
+    def slot(self, r: int) -> tuple[float, float]:
+        """Where robot ``r`` stands in its role (attack frame, m): the robots of one role take
+        that role's spread of ``role_positions`` in the order of their ids."""
+        role = self.roles[r]
+        spread = self._slots.get(role)
+        if spread is None:
+            same = sorted(k for k, v in self.roles.items() if v == role)
+            sit = self.sit
+            pos = role_positions((role,) * len(same), sit.ball, sit.hx, sit.hy, sit.penalty_depth)
+            spread = self._slots[role] = dict(zip(same, map(tuple, pos.tolist()), strict=True))
+        return spread[r]
+
+
+def _receivers(sit: Situation) -> NDArray[np.bool_]:
+    """(n,) per teammate row: placed to receive a pass, at most 1 m behind the ball and at
+    least 1 m from it (its lane is checked later); read-only."""
+    ok = (sit.mate_pose[:, 0] >= sit.ball[0] - 1.0) & (sit.mate_ball_distance >= 1.0)
+    ok.setflags(write=False)
+    return ok
+
+
+def _mark_order(sit: Situation) -> tuple[int, ...]:
+    """Track ids of the opponents a defender may mark, most dangerous (nearest our goal)
+    first: those in our half and more than 1 m from the ball."""
+    opp, ids = sit.opp_pos, sit.opp_ids.tolist()
+    danger = np.hypot(opp[:, 0] + sit.hx, opp[:, 1])  # distance to our goal
+    free = (opp[:, 0] < 0) & (sit.opp_ball_distance > 1.0)
+    order = danger.argsort()
+    return tuple(int(ids[j]) for j in order[free[order]].tolist())
+
+
+def _message_array(p: NDArray[np.float64], d: int) -> NDArray[np.float64]:
+    """``p`` (attack frame) in FCS for a message, read-only: a message keeps an array nobody
+    can write as it is instead of copying it (``net.messages``). For ``d = +1`` the frames
+    agree, and a read-only ``p`` (the behaviours' poses, the situation's arrays) is handed
+    over as it is; the message still copies it if its memory can be written elsewhere."""
+    if d > 0 and not p.flags.writeable:
+        return p
+    a = from_attack(p, d)  # a new array
+    a.setflags(write=False)
+    return a
 
 
 def _line_clearance(

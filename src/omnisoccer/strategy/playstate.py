@@ -84,22 +84,15 @@ class PlayStateResult:
 
 
 def ownership(
-    ball_xy: tuple[float, float],
-    mates_xy: np.ndarray,
-    opps_xy: np.ndarray,
-    owner: int,
-    team: int,
-    scale: float = 0.75,
+    mate_distance: float, opponent_distance: float, owner: int, team: int, scale: float = 0.75
 ) -> float:
-    """Ball ownership in [-1, 1] from who is nearer the ball (m) and the model's owner.
+    """Ball ownership in [-1, 1] from who is nearer the ball and the model's owner.
 
-    ``tanh((d_opponent - d_mate) / scale)``, pushed to at least +-0.8 when the world model
-    names an owner team.
+    ``tanh((d_opponent - d_mate) / scale)`` from the nearest teammate's and the nearest
+    opponent's distance (m) to the ball (``Situation.nearest_mate``, ``nearest_opponent``),
+    pushed to at least +-0.8 when the world model names an owner team.
     """
-    bx, by = ball_xy
-    dm = float(np.min(np.hypot(mates_xy[:, 0] - bx, mates_xy[:, 1] - by))) if len(mates_xy) else 9.0
-    do = float(np.min(np.hypot(opps_xy[:, 0] - bx, opps_xy[:, 1] - by))) if len(opps_xy) else 9.0
-    o = math.tanh((do - dm) / scale)
+    o = math.tanh((opponent_distance - mate_distance) / scale)
     if owner == team:
         o = max(o, 0.8)
     elif owner == 1 - team:
@@ -139,10 +132,10 @@ class AiCore:
         """The crisp aggression in [0, 1] for ``region`` and ``owner`` in [-1, 1] (no memory)."""
         mr = [_trap(region, *s) for s in _REGION]
         mo = [_trap(owner, *s) for s in _OWNERSHIP]
-        strength = np.zeros(4)
+        strength = [0.0] * 4  # plain floats: nine rules on four numbers
         for r, o, out in _RULES:
             strength[out] = max(strength[out], min(mr[r], mo[o]))
-        agg = np.max(np.minimum(strength[:, None], self._out), axis=0)
+        agg = np.minimum(np.array(strength)[:, None], self._out).max(axis=0)
         total = float(agg.sum())
         return float(agg @ self._u / total) if total > 0 else 0.5
 

@@ -21,6 +21,7 @@ Each cycle (in the attack frame, positions in m):
 
 from __future__ import annotations
 
+import functools
 from collections import Counter, deque
 from dataclasses import dataclass
 
@@ -66,6 +67,7 @@ class RoleParams:
     attacker_weight: float = 3.0
 
 
+@functools.lru_cache(maxsize=64)  # a few play states and team sizes, asked every cycle
 def field_roles(play_state: str, n_field: int) -> tuple[str, ...]:
     """The ``n_field`` field-player roles of ``play_state``."""
     if play_state not in ROLE_TABLE:
@@ -79,27 +81,43 @@ def role_positions(
 ) -> NDArray[np.float64]:
     """(k, 2) where each role slot stands (attack frame, m); same-named slots spread out."""
     bx, by = float(ball[0]), float(ball[1])
-    out = []
-    seen: Counter[str] = Counter()
+    out: list[float] = []  # x0, y0, x1, y1, ...
+    seen: dict[str, int] = {}
     for role in roles:
-        k = seen[role]
-        seen[role] += 1
+        k = seen.get(role, 0)
+        seen[role] = k + 1
         if role == "attacker":
-            out.append((bx, by))
+            out += (bx, by)
         elif role == "supporter":
             side = -1.0 if by > 0 else 1.0
             side = side if k % 2 == 0 else -side
             y = min(max(by + side * 2.0, -hy + 0.7), hy - 0.7)
-            out.append((min(bx + 1.5, hx - 1.0), y))
+            out += (min(bx + 1.5, hx - 1.0), y)
         elif role == "defender":
             gx = -hx
             f = 0.4
             x = max(gx + penalty_depth + 0.5, gx + f * (bx - gx))
             y = f * by + (0.0 if k == 0 else (0.9 if k % 2 else -0.9))
-            out.append((min(x, bx - 0.8), y))
+            out += (min(x, bx - 0.8), y)
         else:
-            out.append((-hx + 0.3, 0.0))
+            out += (-hx + 0.3, 0.0)
     return np.array(out, float).reshape(-1, 2)
+
+
+_ROLE_CODE = {role: i for i, role in enumerate(ROLES)}
+
+
+@functools.lru_cache(maxsize=32)
+def _slot_codes(
+    roles: tuple[str, ...], attacker_weight: float
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Per slot of ``roles``: its role's index in :data:`ROLES` and its cost weight (the
+    attacker's ``attacker_weight``, 1 for the others); read-only, one pair per role table."""
+    codes = np.array([_ROLE_CODE[r] for r in roles])
+    w = np.where(codes == _ROLE_CODE["attacker"], attacker_weight, 1.0)
+    codes.setflags(write=False)
+    w.setflags(write=False)
+    return codes, w
 
 
 class RoleEngine:
@@ -129,13 +147,15 @@ class RoleEngine:
     ) -> dict[int, str]:
         """The cost-optimal role per robot (no hysteresis)."""
         diff = xy[:, None, :] - slots[None, :, :]
-        d = np.sqrt(diff[..., 0] ** 2 + diff[..., 1] ** 2)
-        names = np.array(roles)
-        cur = np.array([self.current.get(int(r), "") for r in robots])[:, None] != names[None, :]
-        w = np.where(names == "attacker", self.params.attacker_weight, 1.0)
+        sq = diff * diff
+        d = np.sqrt(sq[..., 0] + sq[..., 1])
+        ids = robots.tolist()
+        codes, w = _slot_codes(roles, self.params.attacker_weight)
+        now = np.array([_ROLE_CODE.get(self.current.get(r, ""), -1) for r in ids])
+        cur = now[:, None] != codes[None, :]
         cost = d * w[None, :] + self.params.change_cost * cur
         rows, cols = linear_sum_assignment(cost)
-        return {int(robots[r]): roles[c] for r, c in zip(rows, cols, strict=True)}
+        return {ids[r]: roles[c] for r, c in zip(rows.tolist(), cols.tolist(), strict=True)}
 
     def tick(
         self,
@@ -157,19 +177,24 @@ class RoleEngine:
         xy = np.asarray(xy, float).reshape(-1, 2)
         if len(robots) != len(xy):
             raise RoleError(f"RoleEngine.tick: {len(robots)} robots but {len(xy)} positions")
-        present = set(robots.tolist())
+        ids = robots.tolist()
+        present = set(ids)
         for r in [r for r in self.current if r not in present]:
             self._forget(r)
-        if not len(robots):
+        if not ids:
             return {}
-        roles = field_roles(self._table(t, play_state), len(robots))
+        roles = field_roles(self._table(t, play_state), len(ids))
         slots = role_positions(roles, ball, hx, hy, penalty_depth)
         proposal = self.propose(robots, xy, roles, slots, ball)
         p = self.params
+        need = p.queue_share * p.queue_len  # proposals a new role must win in the queue
         wanted: dict[int, str] = {}
         for r, role in proposal.items():
-            q = self.queues.setdefault(r, deque())
-            counts = self.counts.setdefault(r, Counter())
+            q = self.queues.get(r)
+            if q is None:
+                q = self.queues[r] = deque()
+                self.counts[r] = Counter()
+            counts = self.counts[r]
             q.append(role)
             counts[role] += 1
             if len(q) > p.queue_len:
@@ -177,17 +202,14 @@ class RoleEngine:
             if r not in self.current:  # a new robot takes its proposal at once
                 self._set(r, role, t)
                 continue
+            if not t - self.t_change[r] >= p.min_hold:
+                continue  # changed too recently: no need to look at the queue
             best = max(counts, key=counts.__getitem__)
-            count = counts[best]
-            if (
-                best != self.current[r]
-                and count >= p.queue_share * p.queue_len
-                and t - self.t_change[r] >= p.min_hold
-            ):
+            if best != self.current[r] and counts[best] >= need:
                 wanted[r] = best
         if wanted:
             self._apply(wanted, roles, t)
-        return {int(r): self.current[int(r)] for r in robots}
+        return {r: self.current[r] for r in ids}
 
     # ------------------------------------------------------------ internals
     def _table(self, t: float, play_state: str) -> str:

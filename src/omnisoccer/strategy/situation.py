@@ -15,14 +15,20 @@ Worked example: for the away team (``attack_direction = -1``) a ball at FCS (2, 
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.messages import GameState, WorldModel
+
+_T = TypeVar("_T")
+_UNKNOWN = object()  # a fact not computed yet (Situation.memo)
 
 
 def to_attack(p: ArrayLike, d: int) -> NDArray[np.float64]:
@@ -41,6 +47,17 @@ def to_attack(p: ArrayLike, d: int) -> NDArray[np.float64]:
 def from_attack(p: ArrayLike, d: int) -> NDArray[np.float64]:
     """Inverse of :func:`to_attack` (the map is its own inverse)."""
     return to_attack(p, d)
+
+
+def _distances(xy: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(k,) distances (m) from points ``xy`` (k, 2+) to the point ``p`` (2,), read-only."""
+    d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
+    d.setflags(write=False)
+    return d
+
+
+def _nearest(d: NDArray[np.float64]) -> float:
+    return float(d.min()) if len(d) else 9.0
 
 
 def _wrap(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -66,6 +83,17 @@ class Situation:
         command_age: seconds since the command.
         spot: (2,) set-piece ball placement.
         mate_rows: robot id -> row in the mate arrays.
+        ball_xy, ball_vel_xy: ``ball`` and ``ball_vel`` as floats (derived).
+        mate_ball_distance, opp_ball_distance: (n,), (m,) distance (m) from each teammate's
+            centre and each opponent to the ball (derived).
+        nearest_mate, nearest_opponent: the smallest of those (m), 9 m if there is none
+            (derived).
+
+    The derived attributes are computed from the others at construction (a
+    ``dataclasses.replace`` copy computes its own). Its float arrays are read-only, so a
+    decision may hand them on (an intent's aim, a message's field) without a copy. Facts that
+    several robots' decisions share within a cycle (the goal aim, ...) are computed once per
+    situation and kept with it (:meth:`memo`); a changed copy starts with none.
     """
 
     t: float
@@ -90,6 +118,24 @@ class Situation:
     command_age: float
     spot: NDArray[np.float64]
     mate_rows: dict[int, int]
+    ball_xy: tuple[float, float] = field(init=False, repr=False, compare=False)
+    ball_vel_xy: tuple[float, float] = field(init=False, repr=False, compare=False)
+    mate_ball_distance: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    opp_ball_distance: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    nearest_mate: float = field(init=False, repr=False, compare=False)
+    nearest_opponent: float = field(init=False, repr=False, compare=False)
+    _memo: dict[Callable[[Situation], object], object] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+
+    def __post_init__(self) -> None:
+        derive = functools.partial(object.__setattr__, self)  # frozen: set once, here
+        derive("ball_xy", tuple(self.ball.tolist()))
+        derive("ball_vel_xy", tuple(self.ball_vel.tolist()))
+        derive("mate_ball_distance", _distances(self.mate_pose, self.ball))
+        derive("opp_ball_distance", _distances(self.opp_pos, self.ball))
+        derive("nearest_mate", _nearest(self.mate_ball_distance))
+        derive("nearest_opponent", _nearest(self.opp_ball_distance))
 
     @classmethod
     def build(
@@ -99,10 +145,16 @@ class Situation:
         c = field.config
         mates = world.teammates
         opps = world.opponents
-        mp = to_attack(np.array([m.pose_fcs for m in mates]).reshape(-1, 3), d)
-        mv = np.array([m.vel_fcs for m in mates]).reshape(-1, 3) * np.array([d, d, 1.0])
-        op = to_attack(np.array([o.pos_fcs for o in opps]).reshape(-1, 2), d)
-        ov = np.array([o.vel_fcs for o in opps]).reshape(-1, 2) * d
+        mp = np.array([m.pose_fcs for m in mates]).reshape(-1, 3)
+        mv = np.array([m.vel_fcs for m in mates]).reshape(-1, 3)
+        op = np.array([o.pos_fcs for o in opps]).reshape(-1, 2)
+        ov = np.array([o.vel_fcs for o in opps]).reshape(-1, 2)
+        ball, ball_vel, spot = world.ball_pos_fcs, world.ball_vel_fcs, game.ball_pos_fcs
+        if d < 0:  # for d = +1 the attack frame is the FCS: the (frozen) message arrays serve
+            mp, op, ball, spot = (to_attack(a, d) for a in (mp, op, ball, spot))
+            mv, ov, ball_vel = mv * np.array([d, d, 1.0]), ov * d, ball_vel * d
+        for a in (mp, mv, op, ov, ball, ball_vel, spot):
+            a.setflags(write=False)
         owner = 0 if world.ball_owner < 0 else (1 if world.ball_owner == team else -1)
         return cls(
             t=world.t,
@@ -111,8 +163,8 @@ class Situation:
             goal_half=c.goal.inner_width / 2,
             penalty_depth=c.penalty_area.depth,
             penalty_half=c.penalty_area.width / 2,
-            ball=to_attack(world.ball_pos_fcs, d),
-            ball_vel=world.ball_vel_fcs * d,
+            ball=ball,
+            ball_vel=ball_vel,
             ball_conf=world.ball_confidence,
             owner=owner,
             mate_ids=np.array([m.robot for m in mates], int),
@@ -125,7 +177,7 @@ class Situation:
             command=game.command,
             ours=game.target_team in (team, -1) and game.command != "STOP",
             command_age=max(0.0, world.t - game.command_t),
-            spot=to_attack(game.ball_pos_fcs, d),
+            spot=spot,
             mate_rows={m.robot: i for i, m in enumerate(mates)},
         )
 
@@ -138,6 +190,15 @@ class Situation:
     def opp_goal(self) -> NDArray[np.float64]:
         """(2,) centre of the opponents' goal line."""
         return np.array([self.hx, 0.0])
+
+    def memo(self, fact: Callable[[Situation], _T]) -> _T:
+        """``fact(self)``, computed on the first call and kept: ``fact`` must depend on the
+        situation alone, and its value must not be changed by the caller (return read-only
+        arrays)."""
+        value = self._memo.get(fact, _UNKNOWN)
+        if value is _UNKNOWN:
+            value = self._memo[fact] = fact(self)
+        return value  # type: ignore[return-value]
 
     def mate_index(self, robot: int) -> int:
         """Row of teammate ``robot`` in the mate arrays, -1 if unknown."""
