@@ -16,14 +16,14 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from omnisoccer.net.messages import (
+    BALL_COLUMNS,
     MAX_BALLS,
     MAX_OBSTACLES,
+    OBSTACLE_COLUMNS,
     Observation,
-    ball_rows,
-    obstacle_rows,
 )
 from omnisoccer.vision.detections import BallDetection, Detections, ObstacleDetection
 
@@ -34,17 +34,15 @@ OBSTACLE_SIGMA_FACTOR = 1.5
 def sighting_sigma(distance: float, pose_cov: ArrayLike, factor: float = 1.0) -> float:
     """1-sigma error (m) of a point seen at ``distance`` (m) by a robot with ``pose_cov`` (3, 3)."""
     c = np.asarray(pose_cov, float)
-    d = np.array([distance], float)
-    return float(_sigma(d, 0.5 * (float(c[0, 0]) + float(c[1, 1])), float(c[2, 2]), factor)[0])
+    return _sigma(distance, 0.5 * (float(c[0, 0]) + float(c[1, 1])), float(c[2, 2]), factor)
 
 
-def _sigma(
-    d: NDArray[np.float64], var_xy: float, var_theta: float, factor: float
-) -> NDArray[np.float64]:
-    """``sighting_sigma`` (k,) (m) of points at distances ``d`` (k,) (m), from the pose's mean
-    position variance (m^2) and heading variance (rad^2)."""
+def _sigma(d: float, var_xy: float, var_theta: float, factor: float) -> float:
+    """``sighting_sigma`` from the pose's mean position variance (m^2) and heading variance
+    (rad^2), in scalar arithmetic: a frame has a handful of sightings, for which NumPy's
+    per-call cost is more than the arithmetic (a robot builds 30 observations a second)."""
     s_vis = factor * (0.01 * d * d - 0.01 * d + 0.039)  # cambada_sigma(d)
-    return np.sqrt(s_vis * s_vis + max(var_xy, 0.0) + d * d * max(var_theta, 0.0))
+    return math.sqrt(s_vis * s_vis + max(var_xy, 0.0) + d * d * max(var_theta, 0.0))
 
 
 def _nearest(dets: Sequence[BallDetection | ObstacleDetection], n: int) -> Sequence:
@@ -99,22 +97,24 @@ def observation_from_detections(
     cov = np.asarray(pose_cov, float)
     var_xy, var_th = 0.5 * (float(cov[0, 0]) + float(cov[1, 1])), float(cov[2, 2])
 
-    def placed(dets: Sequence[BallDetection | ObstacleDetection], factor: float) -> tuple:
-        # the RCS points d (cos b, sin b) rotated by the heading and moved to the robot
-        d = np.array([o.distance for o in dets], float)
-        a = th + np.array([o.bearing for o in dets], float)
-        pos = np.column_stack((x0 + d * np.cos(a), y0 + d * np.sin(a)))
-        return pos, d, _sigma(d, var_xy, var_th, factor)
+    def placed(o: BallDetection | ObstacleDetection, factor: float) -> list[float]:
+        # the RCS point d (cos b, sin b) rotated by the heading and moved to the robot, its
+        # distance and sigma: a row's first columns
+        d, a = o.distance, th + o.bearing
+        return [x0 + d * math.cos(a), y0 + d * math.sin(a), d, _sigma(d, var_xy, var_th, factor)]
 
-    seen = _nearest(detections.balls, MAX_BALLS)
-    balls = ball_rows(*placed(seen, 1.0), _units([b.confidence for b in seen]))
-    seen = _nearest(detections.obstacles, MAX_OBSTACLES)
-    obstacles = obstacle_rows(
-        *placed(seen, OBSTACLE_SIGMA_FACTOR),
-        radius=np.maximum(np.array([o.width for o in seen], float) / 2, 0.05),
-        confidence=_units([o.confidence for o in seen]),
-        team=[team_colours.index(o.team) if o.team in team_colours else -1 for o in seen],
-    )
+    balls = [
+        [*placed(b, 1.0), _unit(b.confidence)] for b in _nearest(detections.balls, MAX_BALLS)
+    ]
+    obstacles = [
+        [
+            *placed(o, OBSTACLE_SIGMA_FACTOR),
+            _unit(o.confidence),
+            max(o.width / 2, 0.05),
+            team_colours.index(o.team) if o.team in team_colours else -1,
+        ]
+        for o in _nearest(detections.obstacles, MAX_OBSTACLES)
+    ]
     return Observation(
         robot=robot,
         team=team,
@@ -123,8 +123,8 @@ def observation_from_detections(
         pose_cov=cov,
         pose_confidence=_unit(pose_confidence),
         velocity_fcs=vel,
-        balls=balls,
-        obstacles=obstacles,
+        balls=np.array(balls, float).reshape(-1, BALL_COLUMNS),
+        obstacles=np.array(obstacles, float).reshape(-1, OBSTACLE_COLUMNS),
         ball_engaged=ball_engaged,
         kicker_ready=tuple(bool(k) for k in kicker_ready),
     )
@@ -133,8 +133,3 @@ def observation_from_detections(
 def _unit(x: float) -> float:
     """``x`` clipped to [0, 1]."""
     return min(max(float(x), 0.0), 1.0)
-
-
-def _units(x: list[float]) -> NDArray[np.float64]:
-    """``x`` (k,) clipped to [0, 1]."""
-    return np.clip(np.array(x, float), 0.0, 1.0)
