@@ -357,7 +357,7 @@ def _assign_update(
     out,
 ):  # pragma: no cover - compiled
     """One frame: predict by ``dt``, assign sightings ``z`` jointly to the known objects (rows
-    ``0..q-1``) and the tracks (rows ``q..q+n-1``) on the gated squared Mahalanobis distance,
+    ``0..nq-1``) and the tracks (rows ``nq..nq+n-1``) on the gated squared Mahalanobis distance,
     update the matched tracks, spawn tracks for the rest. Fills ``out`` (see ``update``);
     returns the new track count (the inputs are checked by ``_update_frames``)."""
     k = z.shape[0]
