@@ -13,7 +13,9 @@ object. Keys:
   observation, as the deployed station (``runtime.RuntimeStation``) would.
 - ``station_cycle_ms_median`` / ``station_cycle_ms_p99``: one 30 Hz ground-station cycle with
   10 robots (``station.GroundStation`` on msl2024): open (verify + decode) 10 observations,
-  fuse, decide, seal the model and 10 assignments. ``station_cycle_cpu_ms_median`` is the same
+  fuse, decide, seal the model and 10 assignments; ``station_cycle_ms_max`` the slowest. Both
+  station measurements freeze the start-up heap first, as a deployed station does
+  (``runtime.process.freeze_heap``). ``station_cycle_cpu_ms_median`` is the same
   in this process's CPU time (what one core would give on a machine shared with other work),
   with ``station_cycle_parts_cpu_ms`` splitting it into open / fuse / decide / seal.
   ``station_net_ms_median``: the network share alone (open 10 observations, seal 10
@@ -37,6 +39,7 @@ from omnisoccer.net.channel import Channel
 from omnisoccer.net.codec import codec_for
 from omnisoccer.net.signing import Signer, Verifier
 from omnisoccer.net.transport import UdpEndpoint
+from omnisoccer.runtime.process import freeze_heap
 
 KEY = b"benchmark-team-key-0123456789abc"
 N_ROBOTS = 10
@@ -150,6 +153,7 @@ def _station_cycle_main(port_q: mp.Queue) -> None:
     s = StationSettings(team=0)
     field = FieldGeometry(load_field(s.field))
     station = RuntimeStation(0, field, team_robots(s.field, s.home, s.away, None, 0), 1, 0.5)
+    freeze_heap()  # as the station service does once it is warm
 
     async def serve() -> None:
         ep = await UdpEndpoint.open(make_channel(0))
@@ -276,6 +280,8 @@ def _ground_station_cycles(n_cycles: int, warmup: int = 30) -> dict[str, np.ndar
         ball = ball + np.array([0.03, 0.01])
         observations = _synthetic_observations(rng, t, poses, opponents, ball)
         frames = [r.seal(o) for r, o in zip(robots, observations, strict=True)]
+        if c == warmup:
+            freeze_heap()  # warm now: as the station service does before it is ready
         w0, c0 = time.perf_counter(), cpu()
         for f in frames:
             got = ch.open(f)
@@ -324,6 +330,7 @@ def bench_station_cycle(n_cycles: int) -> dict:
         "station_net_scope": "open (verify+decode) 10 observations + seal 10 assignments",
         "station_cycle_ms_median": med(cycles["wall"]),
         "station_cycle_ms_p99": round(float(np.percentile(cycles["wall"], 99)), 3),
+        "station_cycle_ms_max": round(float(cycles["wall"].max()), 3),
         "station_cycle_cpu_ms_median": med(cycles["cpu"]),
         "station_cycle_parts_cpu_ms": {
             k: med(cycles[k]) for k in ("open", "fuse", "decide", "seal")

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import asyncio
+import gc
 import io
 import math
+import weakref
 
 import numpy as np
 import pytest
@@ -22,6 +24,7 @@ from omnisoccer.runtime.keys import (
     key_from_env,
 )
 from omnisoccer.runtime.netfaults import TeamNetFaults
+from omnisoccer.runtime.process import freeze_heap
 from omnisoccer.runtime.robot_service import RobotSettings, RobotSettingsError, build_agent
 from omnisoccer.runtime.simulator_service import MatchRefBox, SimulatorService, SimulatorSettings
 from omnisoccer.vision.detections import Detections
@@ -215,3 +218,28 @@ def test_station_game_state_from_refbox_commands() -> None:
     assert list(g.ball_pos_fcs) == [2.0, 3.9]  # the placed ball, as the team sees it
     ws = svc._world_state()
     assert ws is not None and ws.to_json()["type"] == "worldstate"
+
+
+class _Node:
+    def __init__(self) -> None:
+        self.me = self  # a reference cycle: only the collector can free it
+
+
+def test_freeze_heap_takes_the_start_up_heap_out_of_collections_but_still_collects():
+    """A warmed-up service freezes its start-up objects: a full collection then has (almost)
+    nothing to traverse, yet garbage made afterwards (here a reference cycle) is freed."""
+    before = _Node()
+    alive = weakref.ref(before)
+    tracked = len(gc.get_objects())
+    try:
+        frozen = freeze_heap()
+        assert frozen >= 0.9 * tracked  # everything alive went to the permanent generation
+        assert len(gc.get_objects()) < 0.01 * tracked
+        later = _Node()
+        freed = weakref.ref(later)
+        del before, later
+        gc.collect()
+        assert freed() is None  # made after the freeze: collected as before
+        assert alive() is not None  # frozen: kept (it was alive when the service froze)
+    finally:
+        gc.unfreeze()

@@ -6,7 +6,7 @@ read these lines; a person can too.
 
 | event | from | fields |
 |---|---|---|
-| ready | every process | ports it listens on (``hal_port``, ``refbox_port``, ``port``) |
+| ready | every process | its ports (``hal_port``, ``refbox_port``, ``port``), ``frozen`` |
 | progress | simulator | ``t``, ``score``, ``speed`` (sim s per wall s), ``alive`` |
 | kickoff / goal | simulator | ``t``, robots and stations present / ``score`` |
 | robot_timeout | simulator | ``t``, ``robot``: silent too long, now at zero voltage |
@@ -14,6 +14,8 @@ read these lines; a person can too.
 | source | robot | ``t``, ``source`` (``"fused"`` / ``"local"``): the model it plans on |
 | station | robot | ``t``, ``up`` (bool): the station link's liveness changed |
 | stopped | every process | counts (rejected packets by reason, ...) |
+
+``frozen``: the start-up objects moved out of the collector's reach (``process.freeze_heap``).
 """
 
 from __future__ import annotations

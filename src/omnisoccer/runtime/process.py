@@ -6,11 +6,14 @@ closes its sockets, writes a ``stopped`` event with its counts and the process e
 code 0. A service that fails prints its
 traceback to stderr and exits with 1. A bad setting or a missing key exits with 2 and one line
 on stderr that names it.
+
+Once warmed up, a service calls :func:`freeze_heap` before it says it is ready: see there.
 """
 
 from __future__ import annotations
 
 import asyncio
+import gc
 import os
 import signal
 import sys
@@ -22,6 +25,21 @@ from omnisoccer.runtime.events import EventLog
 
 #: Set to a directory to write a cProfile of each service there (``<proc>.prof``).
 PROFILE_ENV = "OMNISOCCER_PROFILE_DIR"
+
+
+def freeze_heap() -> int:
+    """Move every object alive now to the collector's permanent generation; returns how many.
+
+    A service imports NumPy, numba, SciPy and its own modules and warms its kernels up: about
+    120,000 tracked objects that live as long as the process. CPython's full (oldest
+    generation) collection traverses all of them; it runs every few hundred cycles and takes
+    30-70 ms here (160 ms on a loaded machine: five missed 30 Hz station cycles in one go).
+    Frozen, they are never traversed again, while everything a service allocates afterwards
+    is collected as before (``gc.freeze``). Call it once, after the warm-up.
+    """
+    gc.collect()  # what the start-up left as garbage is not kept for ever
+    gc.freeze()
+    return gc.get_freeze_count()
 
 
 def serve(proc: str, make: Callable[[EventLog], Callable[[asyncio.Event], Awaitable[dict]]]) -> int:

@@ -42,6 +42,7 @@ from omnisoccer.net.messages import Assignment, GameState, Heartbeat, WorldModel
 from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
 from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.netfaults import TeamNetFaults
+from omnisoccer.runtime.process import freeze_heap
 from omnisoccer.sim.formation import kickoff_formation
 from omnisoccer.worldmodel.local import LocalParams, LocalWorldModel
 
@@ -267,7 +268,8 @@ class RobotService:
         zero = ActuatorCommand(np.zeros(len(self.agent.config.wheels.angles_deg)))
         warm_up(s)
         variants = kernel_variants()
-        self.events.emit("ready", robot=s.robot, team=self.agent.team)
+        frozen = freeze_heap()
+        self.events.emit("ready", robot=s.robot, team=self.agent.team, frozen=frozen)
         loop = asyncio.get_running_loop()
         last_frame = -float("inf")
         last_hello = -float("inf")

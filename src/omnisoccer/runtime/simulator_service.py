@@ -34,6 +34,7 @@ from omnisoccer.net.refbox_emulator import RefBoxEmulator
 from omnisoccer.net.refbox_protocol import Command, RefBoxCommand
 from omnisoccer.net.transport import LOOPBACK
 from omnisoccer.runtime.events import EventLog
+from omnisoccer.runtime.process import freeze_heap
 from omnisoccer.sim.referee import Referee, RefereeRules
 from omnisoccer.sim.simulator import Simulator
 from omnisoccer.vision.detections import Detections
@@ -203,9 +204,10 @@ class SimulatorService:
         self.warm_up()
         self.refbox = MatchRefBox(s.host, s.refbox_port, self.referee)
         refbox_port = await self.refbox.start()
+        frozen = freeze_heap()
         self.events.emit(
             "ready", hal_port=self.hal.address[1], refbox_port=refbox_port,
-            robots=sim.n_robots, teams=sim.team_of.tolist(), t=sim.t,
+            robots=sim.n_robots, teams=sim.team_of.tolist(), t=sim.t, frozen=frozen,
         )  # fmt: skip
 
     async def _wait_for_players(self, stop: asyncio.Event) -> None:

@@ -47,6 +47,7 @@ from omnisoccer.net.worldstate import world_state_from_model
 from omnisoccer.runtime.clock import SimClock
 from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.netfaults import TeamNetFaults
+from omnisoccer.runtime.process import freeze_heap
 from omnisoccer.runtime.simulator_service import TEAM_ADDRESSES
 from omnisoccer.station.station import GroundStation
 from omnisoccer.strategy.roles import RoleEngine
@@ -293,7 +294,10 @@ class StationService:
         )
         self.link = StationLink(ep, timeout_s=s.robot_timeout_s)
         warm_up_station(s)
-        self.events.emit("ready", port=ep.address[1], team=s.team, robots=sorted(self.robots))
+        frozen = freeze_heap()
+        self.events.emit(
+            "ready", port=ep.address[1], team=s.team, robots=sorted(self.robots), frozen=frozen
+        )
         refbox_task = asyncio.create_task(self.refbox.run())
         period = 1.0 / s.cycle_hz
         next_cycle = -math.inf
