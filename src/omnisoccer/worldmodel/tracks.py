@@ -284,11 +284,6 @@ class ObstacleTracker:
                 float(radius),
             )
 
-    def confidence(self, t: float) -> NDArray[np.float64]:
-        """(n,) confidence in [0, 1]: grows with hits, decays with age since the last sighting."""
-        grow = np.minimum(1.0, self.hits / (2.0 * self.params.confirm_hits))
-        return grow * np.exp(-np.maximum(0.0, t - self.t_seen) / self.params.confidence_tau)
-
     def objects(self, t: float, min_confidence: float = 0.2) -> tuple[TrackedObject, ...]:
         """Confirmed tracks predicted to ``t`` (s) as messages, most confident first."""
         pr = self.params
@@ -472,6 +467,14 @@ def _update_frames(
 
 
 @njit(cache=True)
+def _confidence(hits, t_seen, t, confirm_hits, tau):  # pragma: no cover - compiled
+    """A track's confidence at ``t`` (s): ``min(1, hits / (2 confirm_hits)) * exp(-age / tau)``
+    with ``age = max(0, t - t_seen)`` (s): it grows with the sightings and decays with the time
+    since the last one."""
+    return min(1.0, hits / (2.0 * confirm_hits)) * math.exp(-max(0.0, t - t_seen) / tau)
+
+
+@njit(cache=True)
 def _report(
     ids, pos, vel, vel_smooth, p, hits, t_seen, n, t, dt, confirm_hits, tau, min_confidence
 ):  # pragma: no cover - compiled
@@ -484,8 +487,7 @@ def _report(
     for i in range(n):
         if hits[i] < confirm_hits:
             continue
-        age = max(0.0, t - t_seen[i])
-        c = min(1.0, hits[i] / (2.0 * confirm_hits)) * math.exp(-age / tau)
+        c = _confidence(hits[i], t_seen[i], t, confirm_hits, tau)
         if c >= min_confidence:
             rows[m], conf[m] = i, c
             m += 1
@@ -565,8 +567,7 @@ def _prune(
     score = np.empty(n)
     for j in range(n):
         if hits[j] >= confirm_hits:
-            grow = min(1.0, hits[j] / (2.0 * confirm_hits))
-            score[j] = -grow * math.exp(-max(0.0, t - t_seen[j]) / tau)
+            score[j] = -_confidence(hits[j], t_seen[j], t, confirm_hits, tau)
         else:
             score[j] = 0.0
     order = np.argsort(score, kind="mergesort")
