@@ -6,6 +6,7 @@ import pytest
 
 from omnisoccer.experiments.runner import play, round_robin, run_jobs
 from omnisoccer.match import load_match
+from omnisoccer.match.runner import _distances, sees_each
 
 
 def _strip(summary: dict) -> dict:
@@ -95,3 +96,23 @@ def test_the_station_is_also_scored_on_its_best_robots_own_cycles():
     assert team["best_single"] == 0.02
     assert team["fused"] == 0.06 and team["ratio"] == 3.0
     assert team["fused_paired"] == 0.01 and team["ratio_paired"] == 0.5
+
+
+def test_two_robots_in_contact_seen_as_one_blob_are_not_both_seen():
+    """Issue 5's "several robots see all opponents" needs each opponent as a sighting of its
+    own: a blob between two robots in contact is within 0.5 m of both, yet counts one."""
+    truth = np.array([[1.0, 0.0], [1.5, 0.0], [-3.0, 2.0]])  # the first two in contact
+    blob = np.array([[1.25, 0.02], [-3.05, 2.0]])
+    assert _distances(blob, truth).min(axis=0).max() < 0.5  # what the nearest test accepted
+    assert not sees_each(_distances(blob, truth), 0.5)
+    both = np.array([[1.02, 0.0], [1.46, 0.03], [-3.05, 2.0], [4.0, 4.0]])  # + a false one
+    assert sees_each(_distances(both, truth), 0.5)
+    assert not sees_each(_distances(both[:, :] + [0.6, 0.0], truth), 0.5)
+
+
+def test_sees_each_finds_a_match_the_least_total_distance_would_miss():
+    # sighting 0 - object 0 is closest, but then sighting 1 is 0.6 m from object 1; the other
+    # pairing keeps both within 0.5 m
+    d = np.array([[0.0, 0.45], [0.45, 0.6]])
+    assert sees_each(d, 0.5)
+    assert not sees_each(np.array([[0.0, 0.45], [0.55, 0.6]]), 0.5)

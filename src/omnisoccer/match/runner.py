@@ -23,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from omnisoccer.agent.agent import AgentParams, RobotAgent
 from omnisoccer.core.seeding import make_rng, spawn_rngs
@@ -35,8 +36,8 @@ from omnisoccer.vision.detections import Detections
 from omnisoccer.vision.scene import Scene
 
 Sensor = Callable[[Scene, np.random.Generator], Detections]
-# A robot "sees all opponents" when its camera frame has a sighting within this distance (m) of
-# every one of them, and it still counts for this long (s) after that frame.
+# A robot "sees all opponents" when its camera frame has a sighting of its own within this
+# distance (m) of every one of them, and it still counts for this long (s) after that frame.
 SAW_ALL_RADIUS_M = 0.5
 SAW_ALL_WINDOW_S = 0.1
 
@@ -234,7 +235,7 @@ class Match:
             if len(seen) and len(true_opp):
                 d = _distances(seen, true_opp)
                 self.stats.opp_single_err[i] += d.min(axis=1).tolist()
-                if d.min(axis=0).max() < SAW_ALL_RADIUS_M:
+                if sees_each(d, SAW_ALL_RADIUS_M):
                     self._saw_all_at[i] = truth.t
 
     def _note_kicks(self, truth) -> None:
@@ -290,6 +291,23 @@ def _distances(points: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return np.hypot(
         points[:, None, 0] - truth[None, :, 0], points[:, None, 1] - truth[None, :, 1]
     )  # fmt: skip
+
+
+def sees_each(d: np.ndarray, radius: float) -> bool:
+    """Whether every true object (column of the (k, m) sighting-to-truth distances ``d``, m)
+    has a sighting of its own (a row, used once) within ``radius`` (m).
+
+    The nearest sighting of each is not enough: two robots in contact often show as one blob
+    between them, within reach of both, and nobody can count them from that. Assigning with
+    0/1 costs (a pair further than ``radius`` costs 1) finds a one-to-one match of every
+    column iff the total cost is 0.
+    """
+    k, m = d.shape
+    if k < m or d.min(axis=0).max() >= radius:  # fewer sightings, or one far from all
+        return False
+    far = (d >= radius).astype(float)
+    rows, cols = linear_sum_assignment(far)
+    return len(cols) == m and not far[rows, cols].any()
 
 
 def _nearest_errors(points: np.ndarray, truth: np.ndarray) -> list[float]:
