@@ -8,7 +8,7 @@ Printed: both parts by distance and by robot speed (median norm, mean radial bia
 part's autocorrelation over frames and its correlation between robots at the same time, and
 the reported pose sigma against the real pose error.
 
-Usage: ``.venv/bin/python scripts/wm_analyse.py /tmp/wmrec/wm200.pkl [...]``
+Usage: ``.venv/bin/python scripts/wm_analyse.py /tmp/wm200.wmrec [...]``
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import math
 from pathlib import Path
 
 import numpy as np
-from wm_replay import load  # scripts/ is on sys.path when run as a script
+from wm_recording import load  # scripts/ is on sys.path when run as a script
 
 from omnisoccer.net.messages import COL_CONFIDENCE, COL_DISTANCE, COL_SIGMA
 

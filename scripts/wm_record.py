@@ -7,17 +7,19 @@ single") at that cycle; per control tick the true ball and robot poses and twist
 itself is not changed (the recorder only wraps ``GroundStation.on_observation`` and reads after
 each station cycle), so its summary equals an unrecorded run with the same seed.
 
-Usage: ``.venv/bin/python scripts/wm_record.py --seed 200 --minutes 2 --out /tmp/wm200.pkl``
+The file format is ``wm_recording.py``'s (msgpack, the observations as team-codec bodies).
+
+Usage: ``.venv/bin/python scripts/wm_record.py --seed 200 --minutes 2 --out /tmp/wm200.wmrec``
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import pickle
 from pathlib import Path
 
 import numpy as np
+from wm_recording import save  # scripts/ is on sys.path when run as a script
 
 from omnisoccer.match.runner import SAW_ALL_WINDOW_S, Match, load_match
 
@@ -107,8 +109,7 @@ def main() -> None:
         "tick_twists": np.array([k[4] for k in rec.ticks]),
         "summary": summary,
     }
-    with open(a.out, "wb") as f:
-        pickle.dump(data, f, protocol=pickle.HIGHEST_PROTOCOL)
+    save(a.out, data)
     b = summary["ball_error_m"]
     print(json.dumps({"seed": a.seed, "ball_error_m": b, "rtf": summary["rtf"]}))
     print(f"recorded {len(rec.cycles)} station cycles, {len(t)} ticks -> {a.out}")

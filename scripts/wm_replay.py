@@ -6,7 +6,7 @@ the same cycles, each robot's recorded own ball (None where it had none). ``rati
 station's median over the best robot's median, each over its own cycles (the match's
 ``per_team``); ``paired`` takes the fused median only over the cycles of that best robot.
 
-Usage: ``.venv/bin/python scripts/wm_replay.py /tmp/wmrec/wm200.pkl [more.pkl] [--set k=v ..]``
+Usage: ``.venv/bin/python scripts/wm_replay.py /tmp/wm200.wmrec [more.wmrec] [--set k=v ..]``
 (``--set`` overrides ``FusionParams`` fields, e.g. ``--set pose_time_sigma=0.0005``).
 """
 
@@ -16,18 +16,13 @@ import argparse
 import dataclasses
 import json
 import math
-import pickle
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from wm_recording import load  # scripts/ is on sys.path when run as a script
 
 from omnisoccer.worldmodel.fusion import FusionParams, StationFusion
-
-
-def load(path: Path) -> dict:
-    with open(path, "rb") as f:
-        return pickle.load(f)
 
 
 def default_params(**kw) -> FusionParams:
