@@ -31,8 +31,8 @@ def sightings(data: dict) -> dict[str, np.ndarray]:
     rows = []
     for c in data["cycles"]:
         for o in c["obs"]:
-            rows = o.balls.tolist()
-            balls = [b for b in rows if b[COL_DISTANCE] <= 9.0 and b[COL_CONFIDENCE] >= 0.3]
+            balls = [b for b in o.balls.tolist()
+                     if b[COL_DISTANCE] <= 9.0 and b[COL_CONFIDENCE] >= 0.3]  # fmt: skip
             if not balls:
                 continue
             bx, by = min(balls, key=lambda b: b[COL_SIGMA])[:2]
