@@ -43,6 +43,26 @@ def test_station_learns_robots_and_answers_them() -> None:
     assert [e.peer for e in station.take_events()] == [0, 1, 2]
 
 
+def test_a_broadcast_is_sealed_once_and_every_robot_accepts_it() -> None:
+    _, _, station, robots = setup(4)
+    for r in robots:
+        r.send(obs(r.robot, 0.0), 0.0)
+    station.poll(0.0)
+    ch = station.endpoint.channel
+    sealed = []
+    seal = ch.seal
+    ch.seal = lambda msg: sealed.append(seal(msg)) or sealed[-1]
+    world = m.WorldModel(team=0, t=0.0, ball_pos_fcs=np.array([1.0, 2.0]))
+    assert station.broadcast(world) == 4
+    assert len(sealed) == 1  # one encoding and one tag for the whole team
+    got = [r.poll(0.0) for r in robots]
+    assert [len(x) for x in got] == [1, 1, 1, 1]
+    assert all(x[0].msg.ball_pos_fcs.tolist() == [1.0, 2.0] for x in got)
+    for r in robots:  # the same frame again: each robot's replay state refuses it
+        r.endpoint.send_frame(sealed[0], "r0")
+    assert robots[0].poll(0.0) == [] and robots[0].endpoint.channel.rejected["replay"] == 4
+
+
 def test_a_robot_cannot_speak_for_another() -> None:
     _, _, station, robots = setup()
     robots[1].send(obs(2, 0.0), 0.0)  # signed by robot 1, claims robot 2

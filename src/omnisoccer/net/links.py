@@ -77,10 +77,17 @@ class StationLink:
         return True
 
     def broadcast(self, msg: Any) -> int:
-        """Send to every live robot; returns how many."""
+        """Send to every live robot; returns how many.
+
+        The message is sealed once and the same frame goes to every robot: each robot's
+        verifier keeps its own replay state, so one sequence number serves them all, and the
+        station encodes and signs its world model once per cycle instead of once per robot.
+        """
         alive = self.robots.alive()
-        for robot in alive:
-            self.endpoint.send(msg, self.robots.address_of(robot))
+        if alive:
+            frame = self.endpoint.channel.seal(msg)
+            for robot in alive:
+                self.endpoint.send_frame(frame, self.robots.address_of(robot))
         return len(alive)
 
     def take_events(self) -> list[PeerEvent]:

@@ -34,8 +34,14 @@ class TransportError(ValueError):
 class Endpoint(Protocol):
     """What agents and the ground station need from any transport."""
 
+    channel: Channel  # seals what it sends, opens what it receives
+
     def send(self, msg: Any, to: Any) -> None:
         """Seal ``msg`` and send it to address ``to``."""
+        ...
+
+    def send_frame(self, frame: bytes, to: Any) -> None:
+        """Send a frame already sealed (one message to several addresses, sealed once)."""
         ...
 
     def receive(self) -> list[Received]:
