@@ -108,6 +108,8 @@ def test_controls_over_http_and_websocket_reach_the_queue(server):
     assert got == [("referee", "KICKOFF_HOME"), ("pause", None)]
 
 
+@pytest.mark.serial  # counts frames per wall second: beside another test worker on a busy
+# machine the 300 Hz publisher falls behind (420 frames in 4.3 s at a load of 6 on 2 cores)
 def test_fast_publisher_is_downsampled_to_the_client_rate(server):
     match = SyntheticMatch(np.random.default_rng(6), robots_per_team=5)
     stop = threading.Event()
