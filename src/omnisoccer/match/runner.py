@@ -303,6 +303,8 @@ def sees_each(d: np.ndarray, radius: float) -> bool:
     column iff the total cost is 0.
     """
     k, m = d.shape
+    if m == 0:
+        return True
     if k < m or d.min(axis=0).max() >= radius:  # fewer sightings, or one far from all
         return False
     far = (d >= radius).astype(float)
