@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from omnisoccer.experiments import localization, odometry, rotation, team, worldmodel
+from omnisoccer.experiments import runner as runner_module
 from omnisoccer.experiments.report import build_report
 from omnisoccer.experiments.runner import play, run_jobs, write_result
 
@@ -90,3 +91,64 @@ def test_run_jobs_plays_each_seeded_job_once_per_process():
     again = run_jobs(_square, [4, 3, 5], "squares", workers=1)
     assert [r["value"] for r in again] == [16, 9, 25]
     assert _CALLS == [3, 4, 5]
+
+
+_CUBES: list[int] = []
+
+
+def _cube(job: int) -> dict:
+    if job == 13:
+        raise RuntimeError("stopped")  # the run is cut short here
+    _CUBES.append(job)
+    return {"job": job, "value": (job * job * job, job)}  # a tuple: JSON gives a list
+
+
+def test_a_stopped_run_resumes_from_the_cache_and_other_code_runs_all(tmp_path, capsys):
+    from omnisoccer.experiments.cache import ResultCache
+    from omnisoccer.experiments.runner import use_cache
+
+    try:
+        use_cache(tmp_path)
+        with pytest.raises(RuntimeError):
+            run_jobs(_cube, [11, 12, 13], "cubes", workers=1)
+        assert _CUBES == [11, 12]  # kept as each ended, before the stop
+        runner_module._DONE.clear()  # a new process: only the disk remembers
+        out = run_jobs(_cube, [11, 12, 14], "cubes", workers=1)
+        assert _CUBES == [11, 12, 14]  # 11 and 12 read back, not run again
+        assert [r["value"] for r in out] == [[1331, 11], [1728, 12], [2744, 14]]
+        cache = ResultCache(tmp_path)
+        (path,) = [p for p in cache.dir.iterdir() if p == cache.path(f"{__name__}._cube", 12)]
+        path.write_text('{"job": 12, "res')  # cut short
+        runner_module._DONE.clear()
+        run_jobs(_cube, [12], "cubes", workers=1)
+        assert _CUBES[-1] == 12  # unreadable: run again, not trusted
+        assert f"{path}: " in capsys.readouterr().out  # and the file is named
+        other = ResultCache(tmp_path, fingerprint="0" * 64)  # another version of the code
+        assert other.get(f"{__name__}._cube", 11) is None
+        assert cache.get(f"{__name__}._cube", 11) == {"job": 11, "value": [1331, 11]}
+    finally:
+        use_cache(None)
+        runner_module._DONE.clear()
+
+
+def test_the_code_fingerprint_changes_with_a_source_file(tmp_path, monkeypatch):
+    import omnisoccer
+    from omnisoccer.experiments import cache as cache_module
+
+    pkg = tmp_path / "omnisoccer"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("X = 1\n")
+    monkeypatch.setattr(omnisoccer, "__file__", str(pkg / "__init__.py"))
+    cache_module.code_fingerprint.cache_clear()
+    try:
+        one = cache_module.code_fingerprint()
+        (pkg / "__pycache__").mkdir()
+        (pkg / "__pycache__" / "a.cpython-311.pyc").write_bytes(b"\0")  # compiled: ignored
+        cache_module.code_fingerprint.cache_clear()
+        assert cache_module.code_fingerprint() == one
+        (pkg / "a.py").write_text("X = 2\n")
+        cache_module.code_fingerprint.cache_clear()
+        assert cache_module.code_fingerprint() != one
+    finally:
+        cache_module.code_fingerprint.cache_clear()

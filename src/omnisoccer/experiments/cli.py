@@ -16,18 +16,34 @@ def experiment(
     out: Path = typer.Option(Path("out/experiments"), help="output folder"),
     quick: bool = typer.Option(False, help="a reduced run (a minute or two)"),
     workers: int = typer.Option(0, help="parallel processes (0: one per core)"),
+    cache: Path = typer.Option(
+        Path("out/cache"), help="keep each finished match/course here, for this code version"
+    ),
+    no_cache: bool = typer.Option(False, "--no-cache", help="run every job, keep nothing"),
 ) -> None:
-    """Reproduce one of the paper's measurements: writes OUT/NAME.json and its PNG plots."""
+    """Reproduce one of the paper's measurements: writes OUT/NAME.json and its PNG plots.
+
+    Each finished job is kept in the cache for the code that ran it (a stopped run resumes;
+    changed code runs everything again)."""
+    from omnisoccer.experiments.runner import use_cache
+
     names = EXPERIMENTS if name == "all" else (name,)
     for n in names:
         if n not in EXPERIMENTS:
             raise typer.BadParameter(
                 f"unknown experiment {n!r}; choose from {', '.join(EXPERIMENTS)}"
             )
-        module = importlib.import_module(f"omnisoccer.experiments.{n}")
-        figures = module.run(out, quick=quick, workers=workers or None)
-        typer.echo(f"{n}: {json.dumps(figures)[:400]}")
-        typer.echo(f"  -> {out / (n + '.json')}")
+    kept = use_cache(None if no_cache else cache)
+    if kept is not None:
+        typer.echo(f"finished jobs are kept in {kept.dir}")
+    try:
+        for n in names:
+            module = importlib.import_module(f"omnisoccer.experiments.{n}")
+            figures = module.run(out, quick=quick, workers=workers or None)
+            typer.echo(f"{n}: {json.dumps(figures)[:400]}")
+            typer.echo(f"  -> {out / (n + '.json')}")
+    finally:
+        use_cache(None)  # the setting is this command's, not the process's
 
 
 def report(

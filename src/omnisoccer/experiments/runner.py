@@ -4,6 +4,10 @@ Each experiment is a list of independent, seeded jobs (a match or a localization
 run in a process pool (one worker per core by default) and come back in job order, so the
 figures do not depend on the scheduling. Every experiment writes ``DIR/NAME.json`` and its PNG
 plots into the same folder.
+
+With :func:`use_cache` (``omnisoccer experiment --cache DIR``, the default ``out/cache``) every
+finished job is also kept on disk for the code that ran it (``experiments.cache``): a run that
+was stopped resumes with the jobs it had not finished.
 """
 
 from __future__ import annotations
@@ -18,6 +22,8 @@ from pathlib import Path
 from typing import Any
 
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from omnisoccer.experiments.cache import ResultCache
 
 
 @dataclass(frozen=True)
@@ -65,13 +71,24 @@ def run_jobs(
 
     Jobs are seeded, so a job already run in this process (``experiment all`` runs the same
     round robin for the rotation and team experiments) is not played again: its result is
-    remembered and handed out as a copy.
+    remembered and handed out as a copy. With a cache (:func:`use_cache`) a job run before by
+    the same code is read from it, and each job's result is stored there as soon as it ends;
+    results then always come back as their JSON form (lists for tuples), cached or not.
 
     Returns:
         The results in the order of ``jobs``.
     """
     keys = [(fn.__module__, fn.__qualname__, job) for job in jobs]
+    name = f"{fn.__module__}.{fn.__qualname__}"
     results: list[dict | None] = [copy.deepcopy(_DONE.get(k)) for k in keys]
+    if _CACHE is not None:
+        results = [
+            r if r is not None else _CACHE.get(name, job)
+            for r, job in zip(results, jobs, strict=True)
+        ]
+        for problem in _CACHE.problems:
+            print(f"experiment cache: {problem}")
+        _CACHE.problems.clear()
     todo = [i for i, r in enumerate(results) if r is None]
     workers = workers or min(len(todo), os.cpu_count() or 1)
     columns = (
@@ -82,16 +99,22 @@ def run_jobs(
     )
     with Progress(*columns, transient=True) as bar:
         task = bar.add_task(description, total=len(jobs), completed=len(jobs) - len(todo))
+
+        def done(i: int, result: dict) -> None:
+            if _CACHE is not None:  # stored at once: a stopped run keeps what it finished
+                _CACHE.put(name, jobs[i], result)
+                result = json.loads(json.dumps(result, default=float))
+            results[i] = result
+            bar.advance(task)
+
         if workers <= 1:
             for i in todo:
-                results[i] = fn(jobs[i])
-                bar.advance(task)
+                done(i, fn(jobs[i]))
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
                 futures = {pool.submit(fn, jobs[i]): i for i in todo}
                 for fut in as_completed(futures):
-                    results[futures[fut]] = fut.result()
-                    bar.advance(task)
+                    done(futures[fut], fut.result())
     for i in todo:
         _DONE[keys[i]] = copy.deepcopy(results[i])
     return [r for r in results if r is not None]
@@ -99,6 +122,15 @@ def run_jobs(
 
 # Results of the seeded jobs run in this process, by (function, job); see run_jobs.
 _DONE: dict[tuple[str, str, Any], dict] = {}
+_CACHE: ResultCache | None = None  # see use_cache
+
+
+def use_cache(root: Path | None) -> ResultCache | None:
+    """Keep every job's result under ``root`` from now on (None: no disk cache); returns the
+    cache (its folder is ``cache.dir``)."""
+    global _CACHE
+    _CACHE = None if root is None else ResultCache(root)
+    return _CACHE
 
 
 def write_result(out_dir: Path, name: str, figures: dict) -> Path:
