@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from omnisoccer.experiments import localization, odometry, rotation, team, worldmodel
+from omnisoccer.experiments import heads, localization, odometry, rotation, team, worldmodel
 from omnisoccer.experiments import runner as runner_module
 from omnisoccer.experiments.report import build_report
 from omnisoccer.experiments.runner import play, run_jobs, write_result
@@ -36,6 +36,26 @@ def test_team_summary_counts_every_pairing(matches):
     assert sum(p["n"] for p in figures["pairings"].values()) == len(matches) == 3
     for p in figures["pairings"].values():
         assert p["wins"] + p["draws"] + p["losses"] == p["n"]
+
+
+def test_heads_scores_each_match_from_omni3s_side(matches, tmp_path):
+    jobs = heads.jobs()
+    assert len(jobs) == 20 and {j.minutes for j in jobs} == {10.0}
+    assert [(j.home, j.seed) for j in jobs[:2]] == [("omni3", 0), ("omni3-onehead", 1)]
+    types = {"omni3", "omni3-onehead"}
+    pair = [r for r in matches if {r["job"]["home"], r["job"]["away"]} == types]
+    figures = heads.summarise(pair)
+    (row,) = figures["per_match"]
+    home_goals, away_goals = row["score"]
+    sign = 1 if row["home"] == "omni3" else -1
+    assert row["goal_difference"] == sign * (home_goals - away_goals)
+    assert figures["goal_difference_mean"] == row["goal_difference"]
+    assert sum(figures["omni3_wins_draws_losses"]) == 1 and figures["goal_difference_ci95"] is None
+    assert sum(figures["goals"].values()) == home_goals + away_goals
+    rpm = figures["rotations_per_minute"]
+    assert rpm["omni3"] < rpm["omni3-onehead"]  # the one-minute match: about 1 against 3-4
+    heads.plot(figures, tmp_path / "heads.png")
+    assert (tmp_path / "heads.png").stat().st_size > 10_000
 
 
 def test_worldmodel_fused_beats_single(matches):

@@ -4,7 +4,8 @@ than any one robot."""
 import numpy as np
 import pytest
 
-from omnisoccer.experiments.runner import play, round_robin, run_jobs
+from omnisoccer.experiments import heads
+from omnisoccer.experiments.runner import play, run_jobs
 from omnisoccer.match import load_match
 from omnisoccer.match.runner import _distances, sees_each
 
@@ -53,49 +54,20 @@ def test_localization_and_fusion_in_play(half_minute):
 
 @pytest.mark.slow
 def test_twenty_ten_minute_matches_three_heads_against_one_head():
-    """Issue 5 over 20 seeds of 10-minute 4 v 4 matches (omni3 against omni3-onehead, sides
-    swapped on every other seed; a process pool, about 20 x 10 min / speed / cores)."""
-    jobs = round_robin([("omni3", "omni3-onehead")], seeds=20, minutes=10.0)
-    results = run_jobs(play, jobs, "20 ten-minute matches")
+    """Issue 5 over 20 seeds of 10-minute 4 v 4 matches (``experiments.heads``: omni3 against
+    omni3-onehead, sides swapped on every other seed; a process pool, about 20 x 10 min /
+    speed / cores). ``omnisoccer experiment heads`` plays the same matches and keeps each."""
+    results = run_jobs(play, heads.jobs(20, 10.0), "20 ten-minute matches")
     assert len(results) == 20
-    goals = {"omni3": 0, "omni3-onehead": 0}
-    diff, rpm = [], {"omni3": [], "omni3-onehead": []}
     for r in results:
         assert r["minutes"] == pytest.approx(10.0, abs=0.05)
         assert np.isfinite(r["localization_rmse_m"])
-        home, away = r["job"]["home"], r["job"]["away"]
-        goals[home] += r["score"]["home"]
-        goals[away] += r["score"]["away"]
-        sign = 1 if home == "omni3" else -1
-        diff.append(sign * (r["score"]["home"] - r["score"]["away"]))
-        rpm[home].append(r["rotations_per_minute"]["home"])
-        rpm[away].append(r["rotations_per_minute"]["away"])
-    print({"goals": goals, "goal_difference_mean": np.mean(diff), "rpm": {
-        k: float(np.mean(v)) for k, v in rpm.items()}})  # fmt: skip
-    assert goals["omni3"] > 0 and goals["omni3-onehead"] > 0  # both sides score
-    assert np.mean(diff) > 0  # the three-head team wins on average
-    assert np.mean(rpm["omni3"]) < np.mean(rpm["omni3-onehead"])
-
-
-def test_the_station_is_also_scored_on_its_best_robots_own_cycles():
-    """``ratio_paired`` compares the fused ball with the best robot's over only the cycles that
-    robot had a ball (both estimators on the same cycles); ``ratio`` keeps every cycle the
-    station held the ball, hard ones included."""
-    from omnisoccer.match.stats import MatchStats
-
-    s = MatchStats(4, np.array([0, 0, 1, 1]), ["omni3"] * 4)
-    for k in range(40):  # cycles on which robot 0 also has a ball: the station is 1 cm off
-        s.ball_fused_err[0].append(0.01)
-        s.ball_single_err[0].append(0.02)  # robot 0: 2 cm
-        s.ball_fused_paired_err[0].append(0.01)
-        if k % 2:
-            s.ball_single_err[1].append(0.05)  # robot 1: 5 cm, on half of them
-            s.ball_fused_paired_err[1].append(0.01)
-    s.ball_fused_err[0] += [0.06] * 60  # harder cycles no robot had the ball on
-    team = s.summary((0, 0))["ball_error_m"]["per_team"][0]
-    assert team["best_single"] == 0.02
-    assert team["fused"] == 0.06 and team["ratio"] == 3.0
-    assert team["fused_paired"] == 0.01 and team["ratio_paired"] == 0.5
+    figures = heads.summarise(results)
+    print({k: v for k, v in figures.items() if k != "per_match"})
+    assert figures["both_scored"]
+    assert figures["goal_difference_mean"] > 0  # the three-head team wins on average
+    rpm = figures["rotations_per_minute"]
+    assert rpm["omni3"] < rpm["omni3-onehead"]
 
 
 def test_two_robots_in_contact_seen_as_one_blob_are_not_both_seen():

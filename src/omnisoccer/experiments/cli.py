@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-EXPERIMENTS = ("rotation", "odometry", "localization", "worldmodel", "team")
+EXPERIMENTS = ("rotation", "odometry", "localization", "worldmodel", "team", "heads")
 
 
 def experiment(

@@ -31,6 +31,11 @@ SECTIONS = {
         "A single robot's ball and opponent errors against the fused model's.",
     ),
     "team": ("Team strength", "Goal difference per match between the robot types, 95 % CI."),
+    "heads": (
+        "Three heads against one (issue 5)",
+        "omni3 against omni3-onehead, the same AI, over 20 ten-minute matches: omni3's goal "
+        "difference (95 % CI), each type's goals and rotations per robot per minute.",
+    ),
     "bench": ("Benchmarks", "Every benchmark's JSON (`make bench`)."),
 }
 
