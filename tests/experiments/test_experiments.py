@@ -165,8 +165,13 @@ def test_the_code_fingerprint_changes_with_a_source_file(tmp_path, monkeypatch):
         one = cache_module.code_fingerprint()
         (pkg / "__pycache__").mkdir()
         (pkg / "__pycache__" / "a.cpython-311.pyc").write_bytes(b"\0")  # compiled: ignored
+        (pkg / "README.md").write_text("notes")  # documentation: ignored
         cache_module.code_fingerprint.cache_clear()
         assert cache_module.code_fingerprint() == one
+        (pkg / "preset.toml").write_text("mass = 1")  # data: counted
+        cache_module.code_fingerprint.cache_clear()
+        assert cache_module.code_fingerprint() != one
+        one = cache_module.code_fingerprint()
         (pkg / "a.py").write_text("X = 2\n")
         cache_module.code_fingerprint.cache_clear()
         assert cache_module.code_fingerprint() != one

@@ -2,8 +2,9 @@
 
 A seeded job (a match, a localization course) gives the same result every time it runs on the
 same code, so its result can be kept. The key is the job, the function that ran it and the code
-that ran it: :func:`code_fingerprint` hashes every file of the ``omnisoccer`` package (sources
-and presets) and the versions of the libraries that decide a match's floats. Change any of them
+that ran it: :func:`code_fingerprint` hashes the ``omnisoccer`` package's sources and data
+files (presets, schemas; not its READMEs or the monitor's web page) and the versions of the
+libraries that decide a match's floats. Change any of them
 and the cached results are simply not found; they are never mixed with new ones.
 
 Layout: ``ROOT/<fingerprint[:16]>/<function>-<job hash[:16]>.json``, each holding
@@ -27,17 +28,17 @@ import omnisoccer
 
 #: Libraries whose version can change a seeded result (physics, arrays, kernels, assignment).
 LIBRARIES = ("mujoco", "numpy", "numba", "scipy")
-_COMPILED = (".pyc", ".nbi", ".nbc")  # byte code and numba caches: made from the sources
+_RESULT_FILES = (".py", ".toml", ".json")  # code, presets, schemas: what a result depends on
 
 
 @functools.cache
 def code_fingerprint() -> str:
-    """SHA-256 (hex) over the package's files (path and bytes, in path order; compiled caches
-    skipped), the Python version and the :data:`LIBRARIES`' versions."""
+    """SHA-256 (hex) over the package's source and data files (path and bytes, in path order),
+    the Python version and the :data:`LIBRARIES`' versions."""
     h = hashlib.sha256()
     root = Path(omnisoccer.__file__).parent
     for p in sorted(root.rglob("*")):
-        if p.is_file() and "__pycache__" not in p.parts and p.suffix not in _COMPILED:
+        if p.suffix in _RESULT_FILES and "__pycache__" not in p.parts and p.is_file():
             h.update(p.relative_to(root).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
     h.update(sys.version.encode())
     for lib in LIBRARIES:
