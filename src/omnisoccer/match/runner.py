@@ -111,9 +111,13 @@ class Match:
         self._in_flight: deque[tuple[float, int, Detections]] = deque()
         self._next_camera = 0.0
         self._next_station = 0.0
-        self._kicks_hit = self.sim.kicks_hit.copy()
+        self._game: GameState | None = None  # the last game state sent (see _game_state)
+        self._game_calls = -1  # the referee's call count when it was made
+        self._kicks_hit = self.sim.kicks_hit.tolist()
         # When each robot's last camera frame showed every opponent (s; for the statistics).
         self._saw_all_at = np.full(sim.n_robots, -np.inf)
+        self._team_list = sim.team_of.tolist()
+        self._robots_of = [np.flatnonzero(sim.team_of == t).tolist() for t in (0, 1)]
         self.timing = dict.fromkeys(
             ("physics", "sensing", "localization", "world_model", "ai", "control", "other"), 0.0
         )
@@ -132,14 +136,14 @@ class Match:
         t1 = clock()
         tm["physics"] += t1 - t0
         t = sim.t
-        game = self.referee.game_state()
+        station_due = t >= self._next_station
+        game = self._game_state(station_due)
         truth = sim.truth()
         frames = sim.sensor_frames()
         t15 = clock()
         tm["sensing"] += t15 - t1
         for agent, frame in zip(self.agents, frames, strict=True):
             agent.on_sensor_frame(frame)
-            agent.on_game_state(game)
         t2 = clock()
         tm["localization"] += t2 - t15
         if t >= self._next_camera:
@@ -165,7 +169,7 @@ class Match:
         t4 = clock()
         tm["localization"] += t4 - t3 - wm
         tm["world_model"] += wm
-        if t >= self._next_station:
+        if station_due:
             self._next_station += 1.0 / self.config.station_hz
             self._station_cycle(t, game, truth)
             t5 = clock()
@@ -182,6 +186,18 @@ class Match:
         for listener in self.listeners:
             listener(self)
         tm["other"] += clock() - t7
+
+    def _game_state(self, station_due: bool) -> GameState:
+        """The referee's game state, sent to every agent when a call changed it and before
+        every station cycle (the stations and the behaviours read its clock then; between
+        cycles a robot reads only whether play runs, which only a call changes). Per tick it
+        was a message and eight deliveries that told nothing new."""
+        calls = len(self.referee.calls)
+        if station_due or calls != self._game_calls or self._game is None:
+            self._game, self._game_calls = self.referee.game_state(), calls
+            for agent in self.agents:
+                agent.on_game_state(self._game)
+        return self._game
 
     def _station_cycle(self, t: float, game: GameState, truth) -> None:
         """Both ground stations fuse and decide; models and assignments go to their robots."""
@@ -226,29 +242,39 @@ class Match:
             self.stats.loc_err_placed.append(err)
         else:
             self.stats.loc_err[i].append(err)
-        if obs is not None:
-            team = self.sim.team_of[i]
-            rows = obs.obstacles
-            seen = rows[rows[:, COL_TEAM] == 1 - team][:, [COL_X, COL_Y]]
-            true_opp = truth.robot_poses[self.sim.team_of != team, :2]
-            if len(seen) and len(true_opp):
-                d = _distances(seen, true_opp)
-                self.stats.opp_single_err[i] += d.min(axis=1).tolist()
-                if d.min(axis=0).max() < SAW_ALL_RADIUS_M:
+        if obs is not None and len(obs.obstacles):
+            # A handful of sightings and opponents: lists, and one NumPy hypot (the same
+            # floats as the array version) for the distances.
+            mark = 1 - self._team_list[i]
+            seen = [(r[COL_X], r[COL_Y]) for r in obs.obstacles.tolist() if r[COL_TEAM] == mark]
+            poses = truth.robot_poses.tolist()
+            opp = [poses[j] for j in self._robots_of[mark]]
+            if seen and opp:
+                m = len(opp)
+                d = np.hypot(
+                    [sx - p[0] for sx, _ in seen for p in opp],
+                    [sy - p[1] for _, sy in seen for p in opp],
+                ).tolist()  # row k: sighting k against every opponent
+                self.stats.opp_single_err[i] += [min(d[k : k + m]) for k in range(0, len(d), m)]
+                if max(min(d[j::m]) for j in range(m)) < SAW_ALL_RADIUS_M:
                     self._saw_all_at[i] = truth.t
 
     def _note_kicks(self, truth) -> None:
-        hit = self.sim.kicks_hit
-        for i in np.flatnonzero(hit != self._kicks_hit):
+        hit = self.sim.kicks_hit.tolist()  # eight counters: a list compare, no array ops
+        if hit == self._kicks_hit:
+            return
+        for i, (now, before) in enumerate(zip(hit, self._kicks_hit, strict=True)):
+            if now == before:
+                continue
             goal_x = self.sim.field.goal_x(1 if self.sim.team_of[i] == 0 else 0)
             self.stats.on_kick(
-                int(i),
+                i,
                 truth.ball_pos,
                 truth.ball_vel,
                 goal_x,
                 self.sim.field.config.goal.inner_width / 2,
             )
-        self._kicks_hit = hit.copy()
+        self._kicks_hit = hit
 
     # ------------------------------------------------------------ running
     def run(

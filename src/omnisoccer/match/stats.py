@@ -23,13 +23,14 @@ two robots of the team saw every opponent in their last camera frame (issue 5's 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 POSSESSION_RADIUS_M = 0.5
-ROTATION_DEADBAND_RAD = np.radians(5.0)
+ROTATION_DEADBAND_RAD = math.radians(5.0)
 PLACEMENT_GRACE_S = 2.0
 
 
@@ -54,7 +55,7 @@ class MatchStats:
     opp_fused_err: list[float] = field(default_factory=list)
     opp_single_err: list[list[float]] = field(init=False)
     seconds: float = 0.0
-    _anchor: NDArray[np.float64] | None = None
+    _anchor: list[float] | None = None  # headings (rad) where each robot's last turn ended
 
     def __post_init__(self) -> None:
         self.rotation_rad = np.zeros(self.n_robots)
@@ -68,14 +69,18 @@ class MatchStats:
     ) -> None:
         """Per control tick: rotation and possession."""
         self.seconds += dt
+        headings = poses[:, 2].tolist()
         if self._anchor is None:
-            self._anchor = poses[:, 2].copy()
-        d = np.pi - np.mod(np.pi - (poses[:, 2] - self._anchor), 2 * np.pi)
-        turned = np.abs(d) >= ROTATION_DEADBAND_RAD
-        self.rotation_rad[turned] += np.abs(d[turned])
-        self._anchor[turned] = poses[turned, 2]
+            self._anchor = list(headings)
+        # Eight robots: plain floats (the same wrap as wrap_pi) beat a dozen array operations.
+        anchor, rotation = self._anchor, self.rotation_rad
+        for i, h in enumerate(headings):
+            d = math.pi - (math.pi - (h - anchor[i])) % (2 * math.pi)
+            if abs(d) >= ROTATION_DEADBAND_RAD:
+                rotation[i] += abs(d)
+                anchor[i] = h
         dist = np.hypot(poses[:, 0] - ball[0], poses[:, 1] - ball[1])
-        i = int(np.argmin(dist))
+        i = int(dist.argmin())
         if dist[i] < POSSESSION_RADIUS_M:
             self.possession_s[self.team_of[i]] += dt
 

@@ -236,6 +236,11 @@ _NO_TWIST = np.zeros(3)  # no feed-forward (m/s, m/s, rad/s)
 _NO_TWIST.setflags(write=False)
 
 
+def _vec3(a: object) -> bool:
+    """Whether ``a`` is a (3,) NumPy array (any dtype: copying it into the row converts)."""
+    return type(a) is np.ndarray and a.shape == (3,)
+
+
 def _rows(a: ArrayLike, r: int) -> NDArray[np.float64]:
     """``a`` as (r, 3) floats (a view where it can be; any 3 r numbers, as ``np.reshape``)."""
     return np.asarray(a, dtype=float).reshape(r, 3)
@@ -272,6 +277,7 @@ class PoseController:
         self._volt_per_twist = (self.motor.b / self.motor.a) * self.wheels.jacobian
         # The kernel's input rows (pose, twist, target, feed-forward), refilled every step.
         self._inputs = np.zeros((n_robots, 12))
+        self._input_row = self._inputs[0]
 
     def reset(self, mask: ArrayLike | None = None) -> None:
         """Clear the integrators and slew memory (of the robots in ``mask``, default all)."""
@@ -304,11 +310,18 @@ class PoseController:
         # costs the compiled call a type check.
         ff = _NO_TWIST if target_twist_fcs is None else target_twist_fcs
         if r == 1:  # a robot's own controller: one copy of the 12 numbers
-            parts = (pose, twist_fcs, target, ff)
-            if any(np.size(a) != 3 for a in parts):
-                raise ValueError(f"pose, twist, target, feed-forward: need 3 numbers each, got "
-                                 f"{[np.shape(a) for a in parts]}")  # fmt: skip
-            inp = np.concatenate(parts, axis=None, dtype=float).reshape(1, 12)
+            inp = self._inputs
+            if _vec3(pose) and _vec3(twist_fcs) and _vec3(target) and _vec3(ff):
+                # The agent's case (its own (3,) arrays): copied into the kept input row, no
+                # new array and no conversion; this runs per robot per tick.
+                row = self._input_row
+                row[0:3], row[3:6], row[6:9], row[9:12] = pose, twist_fcs, target, ff
+            else:
+                parts = (pose, twist_fcs, target, ff)
+                if any(np.size(a) != 3 for a in parts):
+                    raise ValueError(f"pose, twist, target, feed-forward: need 3 numbers each, "
+                                     f"got {[np.shape(a) for a in parts]}")  # fmt: skip
+                inp[0] = np.concatenate(parts, axis=None, dtype=float)
         else:
             inp = self._inputs
             inp[:, 0:3] = _rows(pose, r)

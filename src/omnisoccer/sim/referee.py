@@ -149,8 +149,7 @@ class Referee:
                 self._pending = None
                 self._call("START")
             return
-        tr = self.sim.truth()
-        ball = tr.ball_pos
+        ball, ball_vel = self.sim.ball_truth()
         if self._check_goal_or_out(ball):
             return
         # A set piece not taken in time becomes a dropped ball.
@@ -162,7 +161,7 @@ class Referee:
                 self._taken_by_deadline = np.inf
                 self._announce("DROP_BALL", -1, self._inside(ball[:2]))
                 return
-        if np.hypot(*tr.ball_vel[:2]) > self.rules.stall_speed:
+        if np.hypot(*ball_vel[:2]) > self.rules.stall_speed:
             self._still_since = t
         elif t - self._still_since > self.rules.stall_s:
             self._announce("DROP_BALL", -1, self._inside(ball[:2]))

@@ -101,11 +101,17 @@ class Simulator:
         self.wheels = TractionState.from_robots(self.robot_configs)
         self.kickers = [KickerLayout.from_config(r) for r in self.robot_configs]
         self._kick_ready_at = [np.zeros(len(k.angles)) for k in self.kickers]
+        # Every robot's kicker readiness, kept until the first recharge still to come (s) or a
+        # kicker fires: see _kickers_ready.
+        self._ready: list[NDArray[np.bool_]] | None = None
+        self._ready_until = -math.inf
         # Squared distance (m^2) from a robot's centre beyond which no mouth can hold the ball.
         reach = [
             k.body_radius + self.ball_radius + k.mouth_depth + k.mouth_width for k in self.kickers
         ]
         self._mouth_reach_sq = np.array([r * r for r in reach])
+        self._reach_sq_list = self._mouth_reach_sq.tolist()
+        self._qadr_list = self._qadr.tolist()
         self._n_wheels, self._n_free = self.wheels.n_wheels.tolist(), self.wheels.n_free.tolist()
         self._pending_kick: list[tuple[int, float]] = [(-1, 0.0)] * self.n_robots
         self.kicks_fired = np.zeros(self.n_robots, dtype=np.int64)
@@ -166,6 +172,7 @@ class Simulator:
         self.wheels.reset()
         for k in self._kick_ready_at:
             k[:] = 0.0
+        self._ready = None
         self._pending_kick = [(-1, 0.0)] * self.n_robots
         self.last_touch, self.last_touch_t = -1, -np.inf
         self.placed_at = np.full(self.n_robots, -np.inf)
@@ -239,7 +246,7 @@ class Simulator:
             robot=i,
             drive_ticks=drive,
             free_ticks=free,
-            kicker_ready=self._kick_ready_at[i] <= self.t,
+            kicker_ready=self._kickers_ready(self.t)[i],
             ball_in_mouth=self.ball_in_mouth(i),
         )
 
@@ -253,26 +260,48 @@ class Simulator:
         free = np.floor(w.free_angle * (self._cpr_free / (2 * np.pi))[:, None])
         drive, free = drive.astype(np.int64), free.astype(np.int64)
         mouths = self._balls_in_mouths()
+        ready = self._kickers_ready(t)
         return [
             SensorFrame(
                 t=t,
                 robot=i,
                 drive_ticks=drive[i, :nw],
                 free_ticks=free[i, :nf],
-                kicker_ready=self._kick_ready_at[i] <= t,
+                kicker_ready=ready[i],
                 ball_in_mouth=mouths[i],
             )
             for i, nw, nf in zip(range(self.n_robots), self._n_wheels, self._n_free, strict=True)
         ]
 
+    def _kickers_ready(self, t: float) -> list[NDArray[np.bool_]]:
+        """Every robot's (k,) kicker readiness at ``t`` (s).
+
+        Readiness changes only when a kicker fires or a recharge completes, so the arrays are
+        made then and shared by the frames in between (read-only); per robot per control tick
+        a fresh comparison cost more than the rest of its frame.
+        """
+        if self._ready is None or t >= self._ready_until:
+            self._ready = []
+            for at in self._kick_ready_at:
+                r = at <= t
+                r.setflags(write=False)
+                self._ready.append(r)
+            coming = [x for at in self._kick_ready_at for x in at.tolist() if x > t]
+            self._ready_until = min(coming, default=math.inf)
+        return self._ready
+
     def _balls_in_mouths(self) -> list[int]:
-        """:meth:`ball_in_mouth` of every robot: who is near the ball in one array pass (the
-        same floats as the per-robot test), the kicker geometry only for those."""
-        xy = self._qpos[self._pose_idx[:, :2]]
+        """:meth:`ball_in_mouth` of every robot: who is near the ball (the same floats as the
+        per-robot test, in plain floats: a handful of robots), the kicker geometry only for
+        those."""
+        qpos = self._qpos.tolist()
         q = self._ball_q
-        dx, dy = self._qpos[q] - xy[:, 0], self._qpos[q + 1] - xy[:, 1]
-        far = (dx * dx + dy * dy > self._mouth_reach_sq).tolist()
-        return [-1 if f else self.ball_in_mouth(i) for i, f in enumerate(far)]
+        bx, by = qpos[q], qpos[q + 1]
+        out = []
+        for i, (a, reach_sq) in enumerate(zip(self._qadr_list, self._reach_sq_list, strict=True)):
+            dx, dy = bx - qpos[a], by - qpos[a + 1]
+            out.append(-1 if dx * dx + dy * dy > reach_sq else self.ball_in_mouth(i))
+        return out
 
     def _free_wheel_rates(self, i: int) -> NDArray[np.float64]:
         w = self.wheels
@@ -360,6 +389,7 @@ class Simulator:
             layout = self.kickers[i]
             self.kicks_fired[i] += 1
             self._kick_ready_at[i][k] = self.t + self.robot_configs[i].kickers.recharge_s
+            self._ready = None
             if self.ball_in_mouth(i) != k:
                 continue
             self.kicks_hit[i] += 1
@@ -382,6 +412,12 @@ class Simulator:
             ]
 
     # ------------------------------------------------------------ truth
+    def ball_truth(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The ball's true centre (3,) (m, FCS, z up) and velocity (3,) (m/s) now: what
+        :meth:`truth` says of it, without the robots (the referee looks every tick)."""
+        q, d = self._ball_q, self._ball_d
+        return self._qpos[q : q + 3].copy(), self._qvel[d : d + 3].copy()
+
     def truth(self) -> Truth:
         """Ground truth now (for the referee, the monitor and tests; never for the robots)."""
         poses = self._qpos[self._pose_idx]
