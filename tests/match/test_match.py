@@ -95,3 +95,22 @@ def test_the_station_is_also_scored_on_its_best_robots_own_cycles():
     assert team["best_single"] == 0.02
     assert team["fused"] == 0.06 and team["ratio"] == 3.0
     assert team["fused_paired"] == 0.01 and team["ratio_paired"] == 0.5
+
+
+def test_the_batched_control_tick_gives_every_agent_its_own_command():
+    """Match.control (one controller kernel call per preset) against each agent's own
+    control(), on two matches played alike: the same voltages and kicks, to the bit."""
+    a, b = (load_match(seed=2, half_minutes=1.0) for _ in range(2))
+    for m in (a, b):
+        m.start()
+        m.run(1.0)
+    for _ in range(20):
+        batched = a.control.commands()
+        alone = [agent.control() for agent in b.agents]
+        for x, y in zip(batched, alone, strict=True):
+            np.testing.assert_array_equal(x.voltages, y.voltages)
+            assert (x.kick, x.kick_speed) == (y.kick, y.kick_speed)
+        for m, cmds in ((a, batched), (b, alone)):
+            for i, cmd in enumerate(cmds):
+                m.sim.apply(i, cmd)
+            m.sim.step_control()

@@ -150,3 +150,27 @@ def test_a_single_robot_controller_equals_its_row_of_a_batch():
     assert np.abs(out.voltages).max() > 0.1
     with pytest.raises(ValueError, match="3 numbers each"):
         one[0].step(pose[0, :2], twist[0], target[0])
+
+
+def test_controllers_sharing_a_batch_step_as_each_alone():
+    """A batch made of single-robot controllers (PoseController.sharing) gives each robot the
+    voltages its own controller gives, to the bit, and keeps their memory: stepped alone
+    afterwards, each goes on as if it had been stepped alone all along."""
+    cfg = load_robot("omni3")
+    alone = [PoseController(cfg, n_robots=1, dt=0.005) for _ in range(3)]
+    members = [PoseController(cfg, n_robots=1, dt=0.005) for _ in range(3)]
+    batch = PoseController.sharing(members)
+    rng = np.random.default_rng(7)
+    pose, twist = rng.uniform(-1, 1, (3, 3)), np.zeros((3, 3))
+    target, ff = rng.uniform(-2, 2, (3, 3)), rng.uniform(-0.3, 0.3, (3, 3))
+    for k in range(40):
+        out = batch.step(pose, twist, target, ff) if k < 30 else None
+        for r in range(3):
+            single = alone[r].step(pose[r], twist[r], target[r], ff[r])
+            mine = out.voltages[r] if out is not None else members[r].step(
+                pose[r], twist[r], target[r], ff[r]).voltages[0]  # fmt: skip
+            np.testing.assert_array_equal(mine, single.voltages[0])
+        twist = twist + 0.1 * rng.normal(size=(3, 3))
+        pose = pose + 0.005 * twist
+    with pytest.raises(ValueError, match="differ"):
+        PoseController.sharing([alone[0], PoseController(cfg, n_robots=1, dt=0.01)])

@@ -15,9 +15,11 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import NDArray
 
 from omnisoccer.agent.twist import TwistEstimator
 from omnisoccer.core.config import RobotConfig
@@ -106,6 +108,7 @@ class RobotAgent:
         self.motion = MotionCommand(np.asarray(start_pose, float), np.zeros(3), None)
         self.ball_in_mouth = -1
         self.kicker_ready: tuple[bool, ...] = ()
+        self._kicker_ready_of: object = None  # the frame array kicker_ready was read from
 
     # ------------------------------------------------------------ inputs
     def on_sensor_frame(self, frame: SensorFrame) -> None:
@@ -118,7 +121,13 @@ class RobotAgent:
         if _finite(frame.free_ticks) and _finite(frame.drive_ticks):
             self.twist.update(frame, float(self.localizer.estimate().pose[2]))
         self.ball_in_mouth = frame.ball_in_mouth
-        self.kicker_ready = tuple(np.asarray(frame.kicker_ready, bool).tolist())
+        ready = frame.kicker_ready
+        if ready is not self._kicker_ready_of:
+            self.kicker_ready = tuple(np.asarray(ready, bool).tolist())
+            # The in-process simulator hands the same read-only array until readiness
+            # changes: read it once. (A writable one could change in place: read each time.)
+            frozen = isinstance(ready, np.ndarray) and not ready.flags.writeable
+            self._kicker_ready_of = ready if frozen else None
 
     def on_detections(self, det: Detections, now: float | None = None) -> Observation | None:
         """A camera frame delivered at ``now`` (s, default: the last sensor frame's time):
@@ -162,13 +171,61 @@ class RobotAgent:
 
     def control(self) -> ActuatorCommand:
         """Voltages (and a kick when the planned kicker holds the ball) for this control tick."""
-        est = self.localizer.estimate()
+        out = self.controller.step(*self._control_inputs())
+        return self._command(out.voltages[0])
+
+    def _control_inputs(self) -> tuple[NDArray, NDArray, NDArray, NDArray | None]:
+        """The controller's inputs now: estimated pose and twist, target pose and twist (FCS)."""
         m = self.motion
-        out = self.controller.step(est.pose, self.twist.twist_fcs, m.target, m.target_twist)
+        return self.localizer.estimate().pose, self.twist.twist_fcs, m.target, m.target_twist
+
+    def _command(self, voltages: NDArray[np.float64]) -> ActuatorCommand:
+        """The command for the controller's ``voltages`` (n,) (V), with the planned kick if
+        its kicker holds the ball and is charged."""
+        m = self.motion
         kick, speed = -1, 0.0
         if m.kick is not None and m.kick[0] == self.ball_in_mouth and self.game.running:
             kick, speed = m.kick
             ready = self.kicker_ready
             if kick < len(ready) and not ready[kick]:
                 kick, speed = -1, 0.0
-        return ActuatorCommand(out.voltages[0], kick=int(kick), kick_speed=float(speed))
+        return ActuatorCommand(voltages, kick=int(kick), kick_speed=float(speed))
+
+
+_NO_FEED_FORWARD = np.zeros(3)  # (m/s, m/s, rad/s): a target that does not move
+_NO_FEED_FORWARD.setflags(write=False)
+
+
+class AgentControl:
+    """The control tick of several agents in one process: one controller kernel call per
+    group of robots with the same controller (gains, wheels, period) instead of one per robot.
+
+    The commands are those of each agent's :meth:`RobotAgent.control`, to the bit: each
+    agent's controller keeps its memory in its row of the group's (see
+    :meth:`PoseController.sharing`), so an agent can still be controlled alone.
+
+    Args:
+        agents: the agents, in the order :meth:`commands` returns theirs.
+    """
+
+    def __init__(self, agents: Sequence[RobotAgent]) -> None:
+        self.agents = list(agents)
+        members: dict[bytes, list[int]] = {}
+        for i, a in enumerate(self.agents):
+            members.setdefault(a.controller.signature, []).append(i)
+        self._groups = [
+            (idx, PoseController.sharing([self.agents[i].controller for i in idx]))
+            for idx in members.values()
+        ]
+
+    def commands(self) -> list[ActuatorCommand]:
+        """Every agent's command for this control tick, in agent order."""
+        out: list[ActuatorCommand | None] = [None] * len(self.agents)
+        for idx, ctrl in self._groups:
+            inputs = [self.agents[i]._control_inputs() for i in idx]
+            pose, twist, target, ff = zip(*inputs, strict=True)
+            ff = [_NO_FEED_FORWARD if f is None else f for f in ff]
+            volts = ctrl.step(pose, twist, target, ff).voltages
+            for k, i in enumerate(idx):
+                out[i] = self.agents[i]._command(volts[k])
+        return out  # type: ignore[return-value]

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from omnisoccer.agent.agent import AgentParams, RobotAgent
+from omnisoccer.agent.agent import AgentControl, AgentParams, RobotAgent
 from omnisoccer.core.seeding import make_rng, spawn_rngs
 from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
@@ -96,6 +96,8 @@ class Match:
             )
             for i in range(sim.n_robots)
         ]
+        # The agents' control ticks, one controller kernel call per preset (the same numbers).
+        self.control = AgentControl(self.agents)
         self.stations = [
             GroundStation(
                 t,
@@ -177,8 +179,8 @@ class Match:
                 agent.plan(t)
             tm["ai"] += clock() - t5
         t6 = clock()
-        for i, agent in enumerate(self.agents):
-            sim.apply(i, agent.control())
+        for i, command in enumerate(self.control.commands()):
+            sim.apply(i, command)
         t7 = clock()
         tm["control"] += t7 - t6
         self.stats.on_tick(t, sim.control_dt, truth.robot_poses, truth.ball_pos)

@@ -37,6 +37,9 @@ of the command that lies along their heading.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numba
@@ -278,6 +281,43 @@ class PoseController:
         # The kernel's input rows (pose, twist, target, feed-forward), refilled every step.
         self._inputs = np.zeros((n_robots, 12))
         self._input_row = self._inputs[0]
+
+    @property
+    def signature(self) -> bytes:
+        """Gains, wheels and period as bytes: controllers with equal ones can be
+        :meth:`sharing` one."""
+        return self._gains.tobytes() + self._volt_per_twist.tobytes()
+
+    @classmethod
+    def sharing(cls, controllers: Sequence[PoseController]) -> PoseController:
+        """One controller for the robots of ``controllers`` (one robot each, of one preset and
+        period) whose memory becomes rows of its own: a step of it is a step of each of them,
+        with the same numbers (the kernel treats each row alone), and each can still be
+        stepped alone. For several robots in one process: one kernel call per tick, not one
+        per robot.
+
+        Raises:
+            ValueError: a controller of several robots, or of other gains, wheels or period.
+        """
+        first = controllers[0]
+        for c in controllers:
+            if c.n_robots != 1:
+                raise ValueError(f"sharing: a controller of {c.n_robots} robots, need 1 each")
+            if c.signature != first.signature:
+                raise ValueError("sharing: the controllers differ in gains, wheels or period")
+        batch = copy.copy(first)
+        r = batch.n_robots = len(controllers)
+        batch._inputs = np.zeros((r, 12))
+        batch._input_row = batch._inputs[0]
+        st = batch.state = ControllerState.zeros(r)
+        for k, c in enumerate(controllers):
+            row, views = slice(k, k + 1), {}
+            for f in dataclasses.fields(ControllerState):
+                shared = getattr(st, f.name)
+                shared[row] = getattr(c.state, f.name)  # its memory so far, then a view of it
+                views[f.name] = shared[row]
+            c.state = ControllerState(**views)
+        return batch
 
     def reset(self, mask: ArrayLike | None = None) -> None:
         """Clear the integrators and slew memory (of the robots in ``mask``, default all)."""

@@ -115,6 +115,7 @@ def observation_from_detections(
         ]
         for o in _nearest(detections.obstacles, MAX_OBSTACLES)
     ]
+    pose.setflags(write=False)  # made here: frozen, the message keeps it without a copy
     return Observation(
         robot=robot,
         team=team,
@@ -123,11 +124,19 @@ def observation_from_detections(
         pose_cov=cov,
         pose_confidence=_unit(pose_confidence),
         velocity_fcs=vel,
-        balls=np.array(balls, float).reshape(-1, BALL_COLUMNS),
-        obstacles=np.array(obstacles, float).reshape(-1, OBSTACLE_COLUMNS),
+        balls=_frozen_rows(balls, BALL_COLUMNS),
+        obstacles=_frozen_rows(obstacles, OBSTACLE_COLUMNS),
         ball_engaged=ball_engaged,
         kicker_ready=tuple(bool(k) for k in kicker_ready),
     )
+
+
+def _frozen_rows(rows: list[list[float]], columns: int) -> np.ndarray:
+    """``rows`` as a read-only (k, columns) float64 array, which a message keeps as it is
+    (it copies writable ones, not to alias the producer's)."""
+    a = np.array(rows, float)
+    a.setflags(write=False)
+    return a.reshape(-1, columns)
 
 
 def _unit(x: float) -> float:
