@@ -120,6 +120,10 @@ class Simulator:
         self._cpr_free = np.array(
             [r.free_wheels.encoder_cpr if r.free_wheels else 1 for r in self.robot_configs], float
         )
+        # (N, 1) encoder counts per wheel radian, for sensor_frames (the same floats as
+        # cpr / (2 pi) computed per call).
+        self._counts_per_rad_drive = (self._cpr_drive / (2 * np.pi))[:, None]
+        self._counts_per_rad_free = (self._cpr_free / (2 * np.pi))[:, None]
         self._free_sigma = np.array(
             [r.free_wheels.noise if r.free_wheels else 0.0 for r in self.robot_configs]
         )
@@ -256,9 +260,8 @@ class Simulator:
         if self.sim_config.encoder_jitter_s > 0:
             return [self.sensor_frame(i) for i in range(self.n_robots)]
         w, t = self.wheels, self.t
-        drive = np.floor(w.wheel_angle * (self._cpr_drive / (2 * np.pi))[:, None])
-        free = np.floor(w.free_angle * (self._cpr_free / (2 * np.pi))[:, None])
-        drive, free = drive.astype(np.int64), free.astype(np.int64)
+        drive = np.floor(w.wheel_angle * self._counts_per_rad_drive).astype(np.int64)
+        free = np.floor(w.free_angle * self._counts_per_rad_free).astype(np.int64)
         mouths = self._balls_in_mouths()
         ready = self._kickers_ready(t)
         return [
