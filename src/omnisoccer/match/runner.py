@@ -3,13 +3,15 @@
 Per control tick (200 Hz) the loop runs, in this order:
 
 1. physics (``Simulator.step_control``) and the automatic referee;
-2. every agent's sensor frame (encoders);
+2. every agent's sensor frame (encoders); the referee's game state when a call changed it and
+   before every station cycle;
 3. camera frames at 30 Hz: what each robot's camera sees at that instant (the fast detection
    model by default), delivered ``camera_latency_s`` later, stamped with the capture time;
    each agent localizes and sends its observation to its team's ground station;
 4. ground-station cycles at 30 Hz: fusion, AI Core, Role Engine; the world model and the
    assignments go back to the team's agents;
-5. each agent plans at 30 Hz (behaviour + potential field) and controls at 200 Hz.
+5. each agent plans at 30 Hz (behaviour + potential field) and controls at 200 Hz (all agents'
+   controllers in one kernel call per preset: :class:`~omnisoccer.agent.AgentControl`).
 
 Ground truth is read by the simulator, the referee and the statistics only.
 """
