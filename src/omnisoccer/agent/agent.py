@@ -222,10 +222,14 @@ class AgentControl:
         """Every agent's command for this control tick, in agent order."""
         out: list[ActuatorCommand | None] = [None] * len(self.agents)
         for idx, ctrl in self._groups:
-            inputs = [self.agents[i]._control_inputs() for i in idx]
-            pose, twist, target, ff = zip(*inputs, strict=True)
-            ff = [_NO_FEED_FORWARD if f is None else f for f in ff]
-            volts = ctrl.step(pose, twist, target, ff).voltages
+            # Robot after robot, its pose, twist, target and feed-forward: joined, they are the
+            # kernel's (r, 12) input rows (one NumPy call, not a conversion per input).
+            parts = []
+            for i in idx:
+                pose, twist, target, ff = self.agents[i]._control_inputs()
+                parts += (pose, twist, target, _NO_FEED_FORWARD if ff is None else ff)
+            rows = np.concatenate(parts, dtype=float).reshape(len(idx), 12)
+            volts = ctrl.step_rows(rows).voltages
             for k, i in enumerate(idx):
                 out[i] = self.agents[i]._command(volts[k])
         return out  # type: ignore[return-value]

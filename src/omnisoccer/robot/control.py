@@ -345,7 +345,7 @@ class PoseController:
         Returns:
             The wheel voltages and the commands behind them.
         """
-        r, n = self.n_robots, self.wheels.n
+        r = self.n_robots
         # One packed input for the kernel: a call per robot per tick, and each array argument
         # costs the compiled call a type check.
         ff = _NO_TWIST if target_twist_fcs is None else target_twist_fcs
@@ -368,8 +368,15 @@ class PoseController:
             inp[:, 3:6] = _rows(twist_fcs, r)
             inp[:, 6:9] = _rows(target, r)
             inp[:, 9:12] = 0.0 if target_twist_fcs is None else _rows(ff, r)
+        return self.step_rows(inp)
+
+    def step_rows(self, inputs: NDArray[np.float64]) -> ControlOutput:
+        """:meth:`step` with the inputs packed as the kernel takes them: ``inputs`` (r, 12),
+        float64, C order, row ``k`` = robot ``k``'s pose, twist, target and feed-forward twist
+        (3 each, as in :meth:`step`). Not checked: for callers that pack their own arrays."""
+        r, n = self.n_robots, self.wheels.n
         st = self.state
         out = np.empty((r, n + 4))
-        _control_kernel(inp, self._gains, self._volt_per_twist, st.integral_xy,
+        _control_kernel(inputs, self._gains, self._volt_per_twist, st.integral_xy,
                         st.integral_heading, st.command_xy, st.command_omega, out)  # fmt: skip
         return ControlOutput(out[:, :n], out[:, n : n + 2], out[:, n + 2], out[:, n + 3])
