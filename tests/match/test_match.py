@@ -70,6 +70,27 @@ def test_twenty_ten_minute_matches_three_heads_against_one_head():
     assert rpm["omni3"] < rpm["omni3-onehead"]
 
 
+def test_the_station_is_also_scored_on_its_best_robots_own_cycles():
+    """``ratio_paired`` compares the fused ball with the best robot's over only the cycles that
+    robot had a ball (both estimators on the same cycles); ``ratio`` keeps every cycle the
+    station held the ball, hard ones included."""
+    from omnisoccer.match.stats import MatchStats
+
+    s = MatchStats(4, np.array([0, 0, 1, 1]), ["omni3"] * 4)
+    for k in range(40):  # cycles on which robot 0 also has a ball: the station is 1 cm off
+        s.ball_fused_err[0].append(0.01)
+        s.ball_single_err[0].append(0.02)  # robot 0: 2 cm
+        s.ball_fused_paired_err[0].append(0.01)
+        if k % 2:
+            s.ball_single_err[1].append(0.05)  # robot 1: 5 cm, on half of them
+            s.ball_fused_paired_err[1].append(0.01)
+    s.ball_fused_err[0] += [0.06] * 60  # harder cycles no robot had the ball on
+    team = s.summary((0, 0))["ball_error_m"]["per_team"][0]
+    assert team["best_single"] == 0.02
+    assert team["fused"] == 0.06 and team["ratio"] == 3.0
+    assert team["fused_paired"] == 0.01 and team["ratio_paired"] == 0.5
+
+
 def test_two_robots_in_contact_seen_as_one_blob_are_not_both_seen():
     """Issue 5's "several robots see all opponents" needs each opponent as a sighting of its
     own: a blob between two robots in contact is within 0.5 m of both, yet counts one."""
@@ -88,3 +109,22 @@ def test_sees_each_finds_a_match_the_least_total_distance_would_miss():
     d = np.array([[0.0, 0.45], [0.45, 0.6]])
     assert sees_each(d, 0.5)
     assert not sees_each(np.array([[0.0, 0.45], [0.55, 0.6]]), 0.5)
+
+
+def test_the_batched_control_tick_gives_every_agent_its_own_command():
+    """Match.control (one controller kernel call per preset) against each agent's own
+    control(), on two matches played alike: the same voltages and kicks, to the bit."""
+    a, b = (load_match(seed=2, half_minutes=1.0) for _ in range(2))
+    for m in (a, b):
+        m.start()
+        m.run(1.0)
+    for _ in range(20):
+        batched = a.control.commands()
+        alone = [agent.control() for agent in b.agents]
+        for x, y in zip(batched, alone, strict=True):
+            np.testing.assert_array_equal(x.voltages, y.voltages)
+            assert (x.kick, x.kick_speed) == (y.kick, y.kick_speed)
+        for m, cmds in ((a, batched), (b, alone)):
+            for i, cmd in enumerate(cmds):
+                m.sim.apply(i, cmd)
+            m.sim.step_control()

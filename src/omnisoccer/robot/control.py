@@ -37,6 +37,9 @@ of the command that lies along their heading.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numba
@@ -236,6 +239,11 @@ _NO_TWIST = np.zeros(3)  # no feed-forward (m/s, m/s, rad/s)
 _NO_TWIST.setflags(write=False)
 
 
+def _vec3(a: object) -> bool:
+    """Whether ``a`` is a (3,) NumPy array (any dtype: copying it into the row converts)."""
+    return type(a) is np.ndarray and a.shape == (3,)
+
+
 def _rows(a: ArrayLike, r: int) -> NDArray[np.float64]:
     """``a`` as (r, 3) floats (a view where it can be; any 3 r numbers, as ``np.reshape``)."""
     return np.asarray(a, dtype=float).reshape(r, 3)
@@ -272,6 +280,44 @@ class PoseController:
         self._volt_per_twist = (self.motor.b / self.motor.a) * self.wheels.jacobian
         # The kernel's input rows (pose, twist, target, feed-forward), refilled every step.
         self._inputs = np.zeros((n_robots, 12))
+        self._input_row = self._inputs[0]
+
+    @property
+    def signature(self) -> bytes:
+        """Gains, wheels and period as bytes: controllers with equal ones can be
+        :meth:`sharing` one."""
+        return self._gains.tobytes() + self._volt_per_twist.tobytes()
+
+    @classmethod
+    def sharing(cls, controllers: Sequence[PoseController]) -> PoseController:
+        """One controller for the robots of ``controllers`` (one robot each, of one preset and
+        period) whose memory becomes rows of its own: a step of it is a step of each of them,
+        with the same numbers (the kernel treats each row alone), and each can still be
+        stepped alone. For several robots in one process: one kernel call per tick, not one
+        per robot.
+
+        Raises:
+            ValueError: a controller of several robots, or of other gains, wheels or period.
+        """
+        first = controllers[0]
+        for c in controllers:
+            if c.n_robots != 1:
+                raise ValueError(f"sharing: a controller of {c.n_robots} robots, need 1 each")
+            if c.signature != first.signature:
+                raise ValueError("sharing: the controllers differ in gains, wheels or period")
+        batch = copy.copy(first)
+        r = batch.n_robots = len(controllers)
+        batch._inputs = np.zeros((r, 12))
+        batch._input_row = batch._inputs[0]
+        st = batch.state = ControllerState.zeros(r)
+        for k, c in enumerate(controllers):
+            row, views = slice(k, k + 1), {}
+            for f in dataclasses.fields(ControllerState):
+                shared = getattr(st, f.name)
+                shared[row] = getattr(c.state, f.name)  # its memory so far, then a view of it
+                views[f.name] = shared[row]
+            c.state = ControllerState(**views)
+        return batch
 
     def reset(self, mask: ArrayLike | None = None) -> None:
         """Clear the integrators and slew memory (of the robots in ``mask``, default all)."""
@@ -299,24 +345,38 @@ class PoseController:
         Returns:
             The wheel voltages and the commands behind them.
         """
-        r, n = self.n_robots, self.wheels.n
+        r = self.n_robots
         # One packed input for the kernel: a call per robot per tick, and each array argument
         # costs the compiled call a type check.
         ff = _NO_TWIST if target_twist_fcs is None else target_twist_fcs
         if r == 1:  # a robot's own controller: one copy of the 12 numbers
-            parts = (pose, twist_fcs, target, ff)
-            if any(np.size(a) != 3 for a in parts):
-                raise ValueError(f"pose, twist, target, feed-forward: need 3 numbers each, got "
-                                 f"{[np.shape(a) for a in parts]}")  # fmt: skip
-            inp = np.concatenate(parts, axis=None, dtype=float).reshape(1, 12)
+            inp = self._inputs
+            if _vec3(pose) and _vec3(twist_fcs) and _vec3(target) and _vec3(ff):
+                # The agent's case (its own (3,) arrays): copied into the kept input row, no
+                # new array and no conversion; this runs per robot per tick.
+                row = self._input_row
+                row[0:3], row[3:6], row[6:9], row[9:12] = pose, twist_fcs, target, ff
+            else:
+                parts = (pose, twist_fcs, target, ff)
+                if any(np.size(a) != 3 for a in parts):
+                    raise ValueError(f"pose, twist, target, feed-forward: need 3 numbers each, "
+                                     f"got {[np.shape(a) for a in parts]}")  # fmt: skip
+                inp[0] = np.concatenate(parts, axis=None, dtype=float)
         else:
             inp = self._inputs
             inp[:, 0:3] = _rows(pose, r)
             inp[:, 3:6] = _rows(twist_fcs, r)
             inp[:, 6:9] = _rows(target, r)
             inp[:, 9:12] = 0.0 if target_twist_fcs is None else _rows(ff, r)
+        return self.step_rows(inp)
+
+    def step_rows(self, inputs: NDArray[np.float64]) -> ControlOutput:
+        """:meth:`step` with the inputs packed as the kernel takes them: ``inputs`` (r, 12),
+        float64, C order, row ``k`` = robot ``k``'s pose, twist, target and feed-forward twist
+        (3 each, as in :meth:`step`). Not checked: for callers that pack their own arrays."""
+        r, n = self.n_robots, self.wheels.n
         st = self.state
         out = np.empty((r, n + 4))
-        _control_kernel(inp, self._gains, self._volt_per_twist, st.integral_xy,
+        _control_kernel(inputs, self._gains, self._volt_per_twist, st.integral_xy,
                         st.integral_heading, st.command_xy, st.command_omega, out)  # fmt: skip
         return ControlOutput(out[:, :n], out[:, n : n + 2], out[:, n + 2], out[:, n + 3])
