@@ -75,6 +75,8 @@ class BehaviourArgs(NamedTuple):
         kick_allowed: False when the station forbids kicking (e.g. before START).
         shoot_range: distance (m) to the goal within which a shot is taken.
         ball_radius: (m).
+        vel: the robot's own velocity ``(vx, vy)`` (m/s, attack frame): a kicked ball leaves
+            with it added to the kicker's push (``sim.simulator``), so a kick's line bends.
     """
 
     aim: NDArray[np.float64] | None = None
@@ -85,6 +87,7 @@ class BehaviourArgs(NamedTuple):
     kick_allowed: bool = True
     shoot_range: float = SHOOT_RANGE
     ball_radius: float = BALL_RADIUS
+    vel: tuple[float, float] = (0.0, 0.0)
 
 
 Behaviour = Callable[[Situation, NDArray[np.float64], KickerLayout, BehaviourArgs], Intent]
@@ -306,7 +309,20 @@ def dribble(
 ) -> Intent:
     """Push the ball towards the aim once behind it, else go to the ball; with ``direct`` (a
     kick's accepted directions) a ball the robot can take on its current bearing
-    (:func:`direct_line`) is met straight, for the kick, instead of being walked round."""
+    (:func:`direct_line`) is met straight, for the kick, instead of being walked round. A ball
+    in any kicker's mouth while an opponent presses is kicked on when that kicker's line is
+    useful (:func:`carry_kick`)."""
+    return _with_carry_kick(sit, pose, kl, args, _carry(sit, pose, kl, args, direct))
+
+
+def _carry(
+    sit: Situation,
+    pose: NDArray[np.float64],
+    kl: KickerLayout,
+    args: BehaviourArgs,
+    direct: Callable[[float], bool] | None,
+) -> Intent:
+    """:func:`dribble`'s motion, without a kick."""
     if direct is not None and direct_line(sit, pose, kl, direct, args.ball_radius) is not None:
         return go_to_ball(sit, pose, kl, args, direct)
     g = go_to_ball(sit, pose, kl, args)
@@ -394,11 +410,106 @@ def _kick_at(
         aim = goal_aim(sit) if args.aim is None else args.aim
         tol = align_tolerance(math.hypot(aim[0] - sit.ball[0], aim[1] - sit.ball[1]))
         accept = towards(sit, aim, tol)
-    g = dribble(sit, pose, kl, args, accept)  # the kick's own lines are taken straight
+    g = _carry(sit, pose, kl, args, accept)  # the kick's own lines are taken straight
     j = ready_kicker(sit, pose, kl, args, accept) if args.kick_allowed else -1
     if j >= 0:
         return Intent(g.target, g.target_vel, (j, min(speed, kl.speed_max)), False, g.aim, j)
-    return g
+    return _with_carry_kick(sit, pose, kl, args, g)
+
+
+# ------------------------------------------------------------------ kicks from any mouth
+# A robot with the ball loses it to an opponent's touch before any kick in most possessions:
+# the attackers' duel is a pushing match, and beyond the shooting range the attacker only
+# dribbles. So a ball sitting in ANY kicker's mouth while an opponent presses (within
+# PRESS_DISTANCE of the ball, about to take it) is kicked at once when that kicker's line is
+# useful: into the goal mouth (the margin inside the posts grows with the distance, for the
+# kick's spread), along the line to a free teammate, or upfield into a lane free of opponents.
+# Nothing is lined up for it: the kicker is whichever one the ball is in, so the layout alone
+# sets how often that happens (three mouths catch a ball about three times as often as one,
+# and point three ways). Every line is the one the ball will leave along: the kicker's push
+# plus the robot's own velocity.
+PRESS_DISTANCE = 1.0  # m: the brain's pass pressure (BrainParams.pass_pressure)
+SHOT_SPREAD = 0.04  # m of margin inside the posts per metre to the goal line (~2.3 deg)
+AHEAD_CONE = math.radians(60.0)  # rad: a kick-ahead goes at most this far off straight upfield
+AHEAD_LANE = 2.5  # m: the length of the lane a kick-ahead needs...
+AHEAD_CLEAR = 0.6  # m: ...free of opponents on either side, and 0.3 m inside the lines
+AHEAD_SPEED = 4.0  # m/s
+PASS_CLEAR = 0.6  # m: a pass lane's clearance from every opponent (as the brain's passes)
+
+
+def kick_line(
+    kl: KickerLayout, heading: float, kicker: int, speed: float, vel: tuple[float, float]
+) -> float:
+    """Direction (rad) a ball kicked by ``kicker`` at ``speed`` (m/s) leaves along from a
+    robot at ``heading`` (rad) moving at ``vel`` (m/s): the push plus the robot's velocity."""
+    d = kl.direction(heading, kicker)
+    return math.atan2(vel[1] + speed * math.sin(d), vel[0] + speed * math.cos(d))
+
+
+def _lane_clear(sit: Situation, ax: float, ay: float, bx: float, by: float, clear: float) -> bool:
+    """Whether every opponent is at least ``clear`` (m) from the segment a-b (m)."""
+    ux, uy = bx - ax, by - ay
+    n2 = ux * ux + uy * uy
+    for ox, oy in sit.opp_pos.tolist():
+        t = 0.0 if n2 < 1e-12 else min(1.0, max(0.0, ((ox - ax) * ux + (oy - ay) * uy) / n2))
+        if math.hypot(ax + t * ux - ox, ay + t * uy - oy) < clear:
+            return False
+    return True
+
+
+def carry_kick(
+    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
+) -> tuple[int, float, tuple[float, float]] | None:
+    """``(kicker, speed m/s, aim point m)`` for the ball in a kicker's mouth while an opponent
+    presses, or None: a shot if its line crosses the goal mouth (``0.15 + SHOT_SPREAD`` per
+    metre inside the posts), else a pass if it runs within :func:`align_tolerance` of a free
+    teammate (ahead of the ball or at most 1 m behind, 1 m or more away, outside our penalty
+    area, the lane :data:`PASS_CLEAR` from every opponent), else a kick-ahead if it is within
+    :data:`AHEAD_CONE` of upfield with an open lane (:data:`AHEAD_LANE`). Attack frame."""
+    if sit.nearest_opponent >= PRESS_DISTANCE:
+        return None
+    j = _mouth_kicker(sit, pose, kl, args)
+    if j < 0:
+        return None
+    heading = float(pose[2])
+    bx, by = sit.ball_xy
+    shot = kick_line(kl, heading, j, kl.speed_max, args.vel)
+    if into_goal(sit, 0.15 + SHOT_SPREAD * max(sit.hx - bx, 0.0))(shot):
+        return j, kl.speed_max, (sit.hx, by + math.tan(shot) * (sit.hx - bx))
+    for (mx, my, _), dm in zip(
+        sit.mate_pose.tolist(), sit.mate_ball_distance.tolist(), strict=True
+    ):
+        if dm < 1.0 or mx < bx - 1.0 or mx < -sit.hx + sit.penalty_depth:
+            continue
+        speed = min(6.0, max(2.0, 1.5 + 0.8 * dm))
+        line = kick_line(kl, heading, j, speed, args.vel)
+        want = math.atan2(my - by, mx - bx)
+        if abs(math.remainder(line - want, 2 * math.pi)) <= align_tolerance(dm) and _lane_clear(
+            sit, bx, by, mx, my, PASS_CLEAR
+        ):
+            return j, speed, (mx, my)
+    line = kick_line(kl, heading, j, AHEAD_SPEED, args.vel)
+    if abs(math.remainder(line, 2 * math.pi)) > AHEAD_CONE:
+        return None
+    ex, ey = bx + AHEAD_LANE * math.cos(line), by + AHEAD_LANE * math.sin(line)
+    if abs(ey) > sit.hy - 0.3 or ex > sit.hx - 0.3:
+        return None
+    if not _lane_clear(sit, bx, by, ex, ey, AHEAD_CLEAR):
+        return None
+    return j, AHEAD_SPEED, (ex, ey)
+
+
+def _with_carry_kick(
+    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs, g: Intent
+) -> Intent:
+    """``g`` (the robot's motion) with :func:`carry_kick`'s kick when it has one."""
+    if not args.kick_allowed:
+        return g
+    k = carry_kick(sit, pose, kl, args)
+    if k is None:
+        return g
+    j, speed, aim = k
+    return Intent(g.target, g.target_vel, (j, min(speed, kl.speed_max)), False, np.array(aim), j)
 
 
 def shoot(
@@ -450,6 +561,11 @@ def first_touch(
     here = _pose(*pose.tolist())
     if math.hypot(aim[0] - bx, aim[1] - by) <= args.shoot_range and into_goal(sit)(direction):
         return Intent(here, kick=(j, kl.speed_max), aim=aim, kicker=j)
+    on = carry_kick(sit, pose, kl, args)
+    if on is not None:  # pressed: pass, shoot or kick ahead rather than be robbed
+        return Intent(
+            here, kick=(on[0], min(on[1], kl.speed_max)), aim=np.array(on[2]), kicker=on[0]
+        )
     if clear and bx < -sit.hx / 3 and _upfield(direction):
         return Intent(here, kick=(j, min(6.0, kl.speed_max)), aim=np.array([0.0, by]), kicker=j)
     return None

@@ -140,9 +140,13 @@ class TeamBrain:
             i = sit.mate_index(r)
             pose = sit.mate_pose[i]
             name, args = self._choose(sit, r, pose, cycle.engaged[i], cycle)
+            vx, vy, _ = sit.mate_vel[i].tolist()
+            args = args._replace(vel=(vx, vy))  # a kick leaves with the robot's velocity added
             intent = BEHAVIOURS[name](sit, pose, self.kickers[r], args)
             kk, ks = intent.kick if intent.kick is not None else (-1, 0.0)
-            if name in ("shoot", "pass") and kk < 0 and args.kick_allowed:
+            # The ball carrier may kick: when lined up (shoot, pass) and from any mouth when
+            # pressed (behaviours.carry_kick, dribble included).
+            if name in ("shoot", "pass", "dribble") and kk < 0 and args.kick_allowed:
                 kk, ks = intent.kicker, args.kick_speed  # permission to kick when lined up
             out.append(
                 Assignment(

@@ -100,6 +100,8 @@ class BehaviourRunner:
             g = game or GameState(t=world.t, command="START")
             sit = Situation.build(self.field, world, g, self.team, self.d)
         p = to_attack(np.asarray(pose, float), self.d)
+        row = sit.mate_index(self.robot)
+        vx, vy = sit.mate_vel[row, :2].tolist() if row >= 0 else (0.0, 0.0)
         fn = BEHAVIOURS.get(assignment.behaviour)
         if fn is None:
             raise StrategyError(f"unknown behaviour {assignment.behaviour!r}")
@@ -111,6 +113,7 @@ class BehaviourRunner:
             kick_speed=assignment.kick_speed,
             kick_allowed=assignment.kick_kicker >= 0 or assignment.behaviour in FIRST_TOUCH,
             ball_radius=self.ball_radius,
+            vel=(vx, vy),
         )
         if assignment.behaviour in ("go_to_ball", "dribble", "intercept", "block", "keep_goal"):
             # Ball-playing behaviours choose their own aim (dribble keeps it) and kick speed.
