@@ -8,7 +8,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
+from omnisoccer.net.messages import GameState
 from omnisoccer.robot.kickers import KickerLayout
 from omnisoccer.strategy import BEHAVIOURS, BehaviourArgs, Situation
 from omnisoccer.strategy.behaviours import AHEAD_SPEED, PRESS_DISTANCE, carry_kick, kick_line
@@ -78,3 +80,81 @@ def test_the_robots_own_velocity_decides_whether_a_line_is_a_shot():
     moving = BehaviourArgs(vel=(0.0, 2.5))
     assert math.degrees(kick_line(KL3, 0.0, 0, KL3.speed_max, (0.0, 2.5))) > 17.0
     assert carry_kick(sit, pose, KL3, moving)[:2] == (0, AHEAD_SPEED)
+
+
+def _pressed_carry(preset: str, seconds: float = 1.5):
+    """MuJoCo, truth as belief: robot 1 of ``preset`` 7.9 m from the goal (beyond the shooting
+    range, so it dribbles) holds the ball in the mouth of the kicker pointing 40 deg upfield;
+    an opponent stands 0.8 m from the ball on the other side; the keeper is home and the third
+    teammate behind the ball (nobody to pass to). Returns the cycle (30 Hz) of robot 1's first
+    kick (None: none) and how far upfield (m) the ball got."""
+    pytest.importorskip("mujoco")
+    from omnisoccer.hal.frames import ActuatorCommand
+    from omnisoccer.net.messages import RobotState, TrackedObject, WorldModel
+    from omnisoccer.robot.control import PoseController
+    from omnisoccer.sim.simulator import Simulator
+    from omnisoccer.strategy import BehaviourRunner, TeamBrain, TeamRunner
+
+    sim = Simulator.from_presets("persia2003", ((preset, 3), ("omni3", 1)), seed=3)
+    kl = KickerLayout.from_config(sim.robot_configs[1])
+    side = int(np.argmax(kl.angles)) if len(kl.angles) > 1 else 0
+    heading = math.radians(40.0) - float(kl.angles[side])
+    pose, ball = _holding(-2.0, 0.0, math.degrees(heading), math.degrees(kl.angles[side]))
+    ball = (
+        ball[0] + 0.01 * math.cos(math.radians(40)),
+        ball[1] + 0.01 * math.sin(math.radians(40)),
+    )
+    presser = (
+        ball[0] + 0.8 * math.cos(math.radians(-80)),
+        ball[1] + 0.8 * math.sin(math.radians(-80)),
+    )
+    sim.reset(poses=[[-5.5, 0.0, 0.0], pose, [-4.0, 2.0, 0.0], [*presser, math.pi]], ball=ball)
+    ours = [0, 1, 2]
+    cfgs = {i: sim.robot_configs[i] for i in ours}
+    brain = TeamBrain(sim.field, cfgs, 0, 1)
+    team = TeamRunner([BehaviourRunner(sim.field, cfgs[i], i, 0, 1) for i in ours])
+    ctl = PoseController(cfgs[1], 3, sim.control_dt)
+    game = GameState(t=0.0, command="START")
+    n_plan = round(1 / 30 / sim.control_dt)
+    first, cmds = None, {}
+    for s in range(int(seconds / sim.control_dt)):
+        tr = sim.truth()
+        mouth = {i: sim.ball_in_mouth(i) for i in ours}
+        if s % n_plan == 0:
+            w = WorldModel(
+                team=0,
+                t=sim.t,
+                ball_pos_fcs=tr.ball_pos[:2],
+                ball_vel_fcs=tr.ball_vel[:2],
+                ball_sigma=0.02,
+                ball_confidence=1.0,
+                teammates=tuple(
+                    RobotState(i, tr.robot_poses[i], tr.robot_twists_fcs[i], 1.0, mouth[i])
+                    for i in ours
+                ),
+                opponents=(TrackedObject(7, tr.robot_poses[3, :2], np.zeros(2), 0.05, 1.0),),
+            )
+            cmds = team.step(
+                brain.decide(w, game), {i: tr.robot_poses[i] for i in ours}, w, game, mouth
+            )
+        out = ctl.step(
+            tr.robot_poses[ours],
+            tr.robot_twists_fcs[ours],
+            np.array([cmds[i].target for i in ours]),
+            np.array([cmds[i].target_twist for i in ours]),
+        )
+        for k, i in enumerate(ours):
+            c = cmds[i].kick
+            ok = c is not None and c[0] == mouth[i]
+            sim.apply(i, ActuatorCommand(out.voltages[k], *(c if ok else (-1, 0.0))))
+        sim.apply(3, ActuatorCommand(np.zeros(3)))  # the presser stands
+        sim.step_control()
+        if first is None and sim.kicks_hit[1] > 0:
+            first = s // n_plan
+    return first, float(sim.truth().ball_pos[0] - ball[0])
+
+
+def test_in_the_simulator_a_pressed_carrier_kicks_ahead_from_its_side_mouth():
+    first, gained = _pressed_carry("omni3")
+    assert first is not None and first <= 2, first  # within 2 station cycles (67 ms)
+    assert gained > 2.0, gained  # the ball went on upfield, past the presser

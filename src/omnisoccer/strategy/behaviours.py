@@ -544,8 +544,9 @@ def first_touch(
 ) -> Intent | None:
     """A kick for a robot that is not lining the ball up (waiting, intercepting) when the ball
     lands in any of its kickers: a shot if that kicker's line crosses the goal mouth within
-    ``args.shoot_range``, else with ``clear`` a clearance (6 m/s) if the ball is in our
-    defensive third and the kicker points upfield within 70 degrees. None: no kick now.
+    ``args.shoot_range``, else with an opponent pressing a kick on (:func:`carry_kick`), else
+    with ``clear`` a clearance (6 m/s) if the ball is in our defensive third and the kicker
+    points upfield within 70 degrees. None: no kick now.
 
     With three kickers the ball arriving at the robot is in some mouth about three times as
     often as with one, and the waiting robot has just turned its nearest kicker onto it
