@@ -14,7 +14,7 @@ from omnisoccer.net.messages import GameState
 from omnisoccer.robot.kickers import KickerLayout
 from omnisoccer.strategy import BEHAVIOURS, BehaviourArgs, Situation
 from omnisoccer.strategy.behaviours import AHEAD_SPEED, PRESS_DISTANCE, carry_kick, kick_line
-from tests.strategy.worlds import FIELD, OMNI3, ONEHEAD, game, world
+from tests.strategy.worlds import FIELD, OMNI3, ONEHEAD, game, truth_world, world
 
 KL3 = KickerLayout.from_config(OMNI3)
 KL1 = KickerLayout.from_config(ONEHEAD)
@@ -90,7 +90,6 @@ def _pressed_carry(preset: str, seconds: float = 1.5):
     kick (None: none) and how far upfield (m) the ball got."""
     pytest.importorskip("mujoco")
     from omnisoccer.hal.frames import ActuatorCommand
-    from omnisoccer.net.messages import RobotState, TrackedObject, WorldModel
     from omnisoccer.robot.control import PoseController
     from omnisoccer.sim.simulator import Simulator
     from omnisoccer.strategy import BehaviourRunner, TeamBrain, TeamRunner
@@ -121,19 +120,7 @@ def _pressed_carry(preset: str, seconds: float = 1.5):
         tr = sim.truth()
         mouth = {i: sim.ball_in_mouth(i) for i in ours}
         if s % n_plan == 0:
-            w = WorldModel(
-                team=0,
-                t=sim.t,
-                ball_pos_fcs=tr.ball_pos[:2],
-                ball_vel_fcs=tr.ball_vel[:2],
-                ball_sigma=0.02,
-                ball_confidence=1.0,
-                teammates=tuple(
-                    RobotState(i, tr.robot_poses[i], tr.robot_twists_fcs[i], 1.0, mouth[i])
-                    for i in ours
-                ),
-                opponents=(TrackedObject(7, tr.robot_poses[3, :2], np.zeros(2), 0.05, 1.0),),
-            )
+            w = truth_world(sim, 0, ours, [3], opponent_ids=[7])
             cmds = team.step(
                 brain.decide(w, game), {i: tr.robot_poses[i] for i in ours}, w, game, mouth
             )

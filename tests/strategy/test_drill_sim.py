@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from omnisoccer.hal.frames import ActuatorCommand
-from omnisoccer.net.messages import GameState, RobotState, WorldModel
+from omnisoccer.net.messages import GameState
 from omnisoccer.robot.control import PoseController
 from omnisoccer.strategy import BehaviourRunner, TeamBrain
+from tests.strategy.worlds import truth_world
 
 pytest.importorskip("mujoco")
 from omnisoccer.sim.simulator import Simulator
@@ -37,17 +38,7 @@ def _drill(preset: str, seed: int, trials: int = 6, seconds: float = 10.0):
             tr = sim.truth()
             mouth = sim.ball_in_mouth(0)
             if s % n_plan == 0:
-                w = WorldModel(
-                    team=0,
-                    t=sim.t,
-                    ball_pos_fcs=tr.ball_pos[:2],
-                    ball_vel_fcs=tr.ball_vel[:2],
-                    ball_sigma=0.02,
-                    ball_confidence=1.0,
-                    teammates=(
-                        RobotState(0, tr.robot_poses[0], tr.robot_twists_fcs[0], 1.0, mouth),
-                    ),
-                )
+                w = truth_world(sim, 0, [0])
                 cmd = runner.step(brain.decide(w, game)[0], tr.robot_poses[0], w, game, mouth)
             out = ctl.step(
                 tr.robot_poses[0][None],

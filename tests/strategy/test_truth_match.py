@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from omnisoccer.hal.frames import ActuatorCommand
-from omnisoccer.net.messages import RobotState, TrackedObject, WorldModel
 from omnisoccer.robot.control import PoseController
 from omnisoccer.strategy import BehaviourRunner, TeamBrain, TeamRunner
+from tests.strategy.worlds import truth_world
 
 pytest.importorskip("mujoco")
 from omnisoccer.sim.referee import Referee, RefereeRules
@@ -46,26 +46,7 @@ def play(home: str, away: str, seed: int, minutes: float):
         mouth = {int(i): sim.ball_in_mouth(int(i)) for i in range(sim.n_robots)}
         if s % n_plan == 0:
             for t in (0, 1):
-                w = WorldModel(
-                    team=t,
-                    t=sim.t,
-                    ball_pos_fcs=tr.ball_pos[:2],
-                    ball_vel_fcs=tr.ball_vel[:2],
-                    ball_sigma=0.02,
-                    ball_confidence=1.0,
-                    teammates=tuple(
-                        RobotState(
-                            int(i), tr.robot_poses[i], tr.robot_twists_fcs[i], 1.0, mouth[int(i)]
-                        )
-                        for i in teams[t]
-                    ),
-                    opponents=tuple(
-                        TrackedObject(
-                            int(j), tr.robot_poses[j, :2], tr.robot_twists_fcs[j, :2], 0.05, 1.0
-                        )
-                        for j in teams[1 - t]
-                    ),
-                )
+                w = truth_world(sim, t, teams[t], teams[1 - t])
                 asg = brains[t].decide(w, game)
                 poses = {int(i): tr.robot_poses[i] for i in teams[t]}
                 cmds.update(runners[t].step(asg, poses, w, game, mouth))

@@ -49,6 +49,32 @@ def world(
     )
 
 
+def truth_world(sim, team: int, mates, opponents=(), opponent_ids=None) -> WorldModel:
+    """Truth as belief: the simulator's ball, robots ``mates`` (with the kicker holding the
+    ball) and ``opponents`` (robot indices; tracks numbered by ``opponent_ids``, default the
+    indices), at the simulator's time."""
+    tr = sim.truth()
+    ids = list(opponents) if opponent_ids is None else list(opponent_ids)
+    return WorldModel(
+        team=team,
+        t=sim.t,
+        ball_pos_fcs=tr.ball_pos[:2],
+        ball_vel_fcs=tr.ball_vel[:2],
+        ball_sigma=0.02,
+        ball_confidence=1.0,
+        teammates=tuple(
+            RobotState(
+                int(i), tr.robot_poses[i], tr.robot_twists_fcs[i], 1.0, sim.ball_in_mouth(int(i))
+            )
+            for i in mates
+        ),
+        opponents=tuple(
+            TrackedObject(int(k), tr.robot_poses[j, :2], tr.robot_twists_fcs[j, :2], 0.05, 1.0)
+            for j, k in zip(opponents, ids, strict=True)
+        ),
+    )
+
+
 def game(
     t: float, command: str = "START", target_team: int = -1, spot=(0.0, 0.0), command_t: float = 0.0
 ) -> GameState:
