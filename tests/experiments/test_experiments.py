@@ -7,7 +7,15 @@ import json
 import numpy as np
 import pytest
 
-from omnisoccer.experiments import heads, localization, odometry, rotation, team, worldmodel
+from omnisoccer.experiments import (
+    drill,
+    heads,
+    localization,
+    odometry,
+    rotation,
+    team,
+    worldmodel,
+)
 from omnisoccer.experiments import runner as runner_module
 from omnisoccer.experiments.report import build_report
 from omnisoccer.experiments.runner import play, run_jobs, write_result
@@ -56,6 +64,32 @@ def test_heads_scores_each_match_from_omni3s_side(matches, tmp_path):
     assert rpm["omni3"] < rpm["omni3-onehead"]  # the one-minute match: about 1 against 3-4
     heads.plot(figures, tmp_path / "heads.png")
     assert (tmp_path / "heads.png").stat().st_size > 10_000
+
+
+def _drill_result(preset: str, kind: str, seed: int, scored: list[float | None]) -> dict:
+    job = drill.DrillJob(preset, kind, seed, len(scored))
+    trials = [{"scored_s": s, "rotations": 0.5 if preset == drill.ONE else 0.2} for s in scored]
+    return {"job": vars(job), "trials": trials}
+
+
+def test_drill_pairs_the_same_starts_and_counts_the_goals(tmp_path):
+    results = [
+        _drill_result(drill.ONE, "near", 0, [2.0, None, 3.0]),
+        _drill_result(drill.THREE, "near", 0, [1.5, 1.0, None]),
+        _drill_result(drill.THREE, "near", 1, [2.0]),
+        _drill_result(drill.ONE, "near", 1, [2.5]),
+    ]
+    figures = drill.summarise(results)
+    near = figures["starts"]["near"]
+    assert "far" not in figures["starts"] and figures["trials_per_layout"] == {"near": 4}
+    assert near[drill.THREE]["scored"] == 3 and near[drill.ONE]["scored_share"] == 0.75
+    assert near[drill.THREE]["time_to_score_median_s"] == 1.5
+    assert near[drill.ONE]["rotations_mean"] == 0.5
+    # Starts 0 (1.5 against 2.0) and 3 (2.0 against 2.5), by seed: -0.5 s each.
+    assert near["paired"] == {"starts": 2, "omni3_minus_onehead_s": -0.5, "ci95": [-0.5, -0.5]}
+    drill.plot(figures, tmp_path / "drill.png")
+    assert (tmp_path / "drill.png").stat().st_size > 10_000
+    assert len(drill.jobs(seeds=2, trials=3)) == 2 * 2 * 2  # kinds x seeds x layouts
 
 
 def test_worldmodel_fused_beats_single(matches):

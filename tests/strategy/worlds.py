@@ -6,7 +6,10 @@ import numpy as np
 
 from omnisoccer.core.config import load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.match.oracle import truth_world
 from omnisoccer.net.messages import GameState, RobotState, TrackedObject, WorldModel
+
+__all__ = ["FIELD", "OMNI3", "ONEHEAD", "game", "mirror_world", "truth_world", "world"]
 
 FIELD = FieldGeometry(load_field("persia2003"))
 OMNI3 = load_robot("omni3")
@@ -45,32 +48,6 @@ def world(
         ),
         opponents=tuple(
             TrackedObject(k, o, v, 0.1, 1.0) for k, (o, v) in enumerate(zip(opps, ov, strict=True))
-        ),
-    )
-
-
-def truth_world(sim, team: int, mates, opponents=(), opponent_ids=None) -> WorldModel:
-    """Truth as belief: the simulator's ball, robots ``mates`` (with the kicker holding the
-    ball) and ``opponents`` (robot indices; tracks numbered by ``opponent_ids``, default the
-    indices), at the simulator's time."""
-    tr = sim.truth()
-    ids = list(opponents) if opponent_ids is None else list(opponent_ids)
-    return WorldModel(
-        team=team,
-        t=sim.t,
-        ball_pos_fcs=tr.ball_pos[:2],
-        ball_vel_fcs=tr.ball_vel[:2],
-        ball_sigma=0.02,
-        ball_confidence=1.0,
-        teammates=tuple(
-            RobotState(
-                int(i), tr.robot_poses[i], tr.robot_twists_fcs[i], 1.0, sim.ball_in_mouth(int(i))
-            )
-            for i in mates
-        ),
-        opponents=tuple(
-            TrackedObject(int(k), tr.robot_poses[j, :2], tr.robot_twists_fcs[j, :2], 0.05, 1.0)
-            for j, k in zip(opponents, ids, strict=True)
         ),
     )
 

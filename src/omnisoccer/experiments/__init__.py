@@ -1,7 +1,7 @@
 """Reproductions of the paper's measurements, each writing JSON figures and PNG plots.
 
 Experiments (each a module with ``run(out_dir, quick, workers) -> figures``)
-    rotation, odometry, localization, worldmodel, team, heads
+    rotation, odometry, localization, worldmodel, team, heads, drill
 Running and reporting
     MatchJob, play, run_jobs, write_result, build_report
 Keeping finished jobs (a stopped run resumes)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-EXPERIMENTS = ("rotation", "odometry", "localization", "worldmodel", "team", "heads")
+EXPERIMENTS = ("rotation", "odometry", "localization", "worldmodel", "team", "heads", "drill")
 
 
 def experiment(

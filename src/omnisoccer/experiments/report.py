@@ -36,6 +36,12 @@ SECTIONS = {
         "omni3 against omni3-onehead, the same AI, over 20 ten-minute matches: omni3's goal "
         "difference (95 % CI), each type's goals and rotations per robot per minute.",
     ),
+    "drill": (
+        "Loose ball, empty goal: three kickers against one",
+        "One robot alone from the same random starts (far from the ball, or 0.4-0.7 m from it "
+        "with any heading), truth as belief: the share scored within 10 s, the median time to "
+        "score, rotations per trial, and omni3's time minus one-head's where both scored.",
+    ),
     "bench": ("Benchmarks", "Every benchmark's JSON (`make bench`)."),
 }
 
