@@ -196,7 +196,7 @@ def plot(figures: dict, path: Path) -> None:
 
 
 def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:
-    seeds, trials = (2, 3) if quick else (8, 15)
+    seeds, trials = (2, 3) if quick else (8, 25)
     figures = summarise(run_jobs(shooting_trials, jobs(seeds, trials), "drill: starts", workers))
     write_result(out_dir, "drill", figures)
     plot(figures, out_dir / "drill.png")
