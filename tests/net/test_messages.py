@@ -198,3 +198,90 @@ def test_decoded_messages_share_the_packet_bytes_and_are_checked_as_built_ones()
             codec.decode(with_field(index, value))
     with pytest.raises(CodecError, match="not finite"):
         codec.decode(with_field(3, [[3], np.array([0.0, np.nan, 0.0]).tobytes()]))
+
+
+def test_many_from_sequences_of_arrays_equals_the_constructor():
+    """``Assignment.many`` (as ``TeamBrain.decide`` calls it: one array per row) builds the
+    messages the constructor builds, field for field and byte for byte."""
+    from omnisoccer.net.channel import team_codec
+
+    rows = [
+        (1, "attacker", "dribble", np.array([1.0, 2.0, 0.5]), np.array([6.0, 0.0]), 2, 4.5, -1),
+        (4, "defender", "mark", np.array([-3.0, 1.0, -3.1]), np.zeros(2), -1, 0.0, 7),
+    ]
+    names = ("robot", "role", "behaviour", "target_fcs", "aim_fcs", "kick_kicker", "kick_speed",
+             "mark")  # fmt: skip
+    cols = dict(zip(names, zip(*rows, strict=True), strict=True))
+    got = m.Assignment.many(t=[3.0, 3.0], **cols)
+    rows[0][3][0] = 9.0  # copied: the behaviour's array stays its own
+    built = [m.Assignment(t=3.0, **dict(zip(names, r, strict=True))) for r in rows]
+    built[0] = dataclasses.replace(built[0], target_fcs=np.array([1.0, 2.0, 0.5]))
+    codec = team_codec()
+    for a, b in zip(got, built, strict=True):
+        assert repr(a) == repr(b) and codec.encode(a) == codec.encode(b)
+        assert not a.target_fcs.flags.writeable and not a.aim_fcs.flags.writeable
+    with pytest.raises(m.MessageError, match=r"Assignment.kick_speed = -1.0: must be >= 0"):
+        m.Assignment.many(t=[3.0, 3.0], **{**cols, "kick_speed": (0.0, -1.0)})
+    with pytest.raises(m.MessageError, match=r"Assignment.aim_fcs: not a float array"):
+        m.Assignment.many(t=[3.0, 3.0], **{**cols, "aim_fcs": (np.zeros(2), np.zeros(3))})
+    with pytest.raises(m.MessageError, match=r"Assignment.target_fcs: shape \(2, 2\)"):
+        m.Assignment.many(t=[3.0, 3.0], **{**cols, "target_fcs": (np.zeros(2), np.zeros(2))})
+
+
+def test_replace_checks_what_construction_checks_and_shares_the_rest():
+    mate = m.RobotState(2, np.zeros(3), np.zeros(3), 0.9)
+    w = m.WorldModel(team=0, t=1.0, ball_pos_fcs=np.array([1.0, 2.0]), teammates=(mate,))
+    got = w.replace(play_state="attack")
+    assert repr(got) == repr(dataclasses.replace(w, play_state="attack"))
+    assert got.ball_pos_fcs is w.ball_pos_fcs and w.play_state == ""  # shared; w unchanged
+    with pytest.raises(m.MessageError, match=r"WorldModel.play_state = 'panic': not a play state"):
+        w.replace(play_state="panic")
+    with pytest.raises(m.MessageError, match=r"WorldModel.ball_confidence = 2: must lie in"):
+        w.replace(ball_confidence=2)
+    vel = np.array([0.5, 0.0])
+    moved = w.replace(ball_vel_fcs=vel)
+    vel[0] = 9.0  # a changed array is copied, as the constructor copies it
+    assert moved.ball_vel_fcs.tolist() == [0.5, 0.0] and not moved.ball_vel_fcs.flags.writeable
+    with pytest.raises(m.MessageError, match=r"WorldModel.ball_pos_fcs: shape \(3,\)"):
+        w.replace(ball_pos_fcs=np.zeros(3))
+    with pytest.raises(m.MessageError, match="not finite"):
+        w.replace(ball_vel_fcs=np.array([np.inf, 0.0]))
+    with pytest.raises(TypeError, match="unknown fields"):
+        w.replace(colour="red")
+
+
+@pytest.mark.parametrize(
+    ("index", "value"),
+    [
+        pytest.param(3, np.array([0.0, np.nan, 0.0]), id="pose-nan"),
+        pytest.param(4, np.full((3, 3), np.inf), id="cov-inf"),
+        pytest.param(8, np.array([[np.nan, 0.0, 1.0, 0.1, 1.0, 0.2, -1.0]]), id="obstacle-nan"),
+        pytest.param(8, np.array([[1e308, 1e308, 1.0, 0.1, 1.0, 0.2, -1.0]] * 3), id="overflow"),
+        pytest.param(7, np.array([[0.0, 0.0, -1.0, 0.1, 1.0]]), id="ball-distance"),
+        pytest.param(7, np.zeros((1, 7)), id="ball-columns"),
+        pytest.param(3, np.zeros(4), id="pose-shape"),
+        pytest.param(1, 3, id="team"),
+    ],
+)
+def test_decoding_refuses_what_the_constructor_refuses_with_its_message(index, value):
+    """Decoding runs the constructor's checks, in its order and with its words."""
+    from omnisoccer.net.channel import team_codec
+    from omnisoccer.net.codec import CodecError
+
+    codec = team_codec()
+    obs = m.Observation(1, 0, 0.5, np.array([1.0, 2.0, 0.1]),
+                        balls=m.ball_rows([0.5, 0.25], 1.2, 0.05),
+                        obstacles=m.obstacle_rows([[1.0, 1.0], [2.0, 0.0]], 2.0, 0.1))  # fmt: skip
+    type_id, version, fields = msgpack.unpackb(codec.encode(obs))
+    names = [f.name for f in dataclasses.fields(m.Observation)]
+    wire = [list(value.shape), value.tobytes()] if isinstance(value, np.ndarray) else value
+    fields[index] = wire
+    body = msgpack.packb([type_id, version, fields])
+    try:
+        built = m.Observation(**{**{n: getattr(obs, n) for n in names}, names[index]: value})
+    except m.MessageError as e:
+        with pytest.raises(CodecError) as got:
+            codec.decode(body)
+        assert str(got.value) == f"schema: rejected by Observation: {e} (at Observation)"
+    else:
+        assert repr(codec.decode(body)) == repr(built)

@@ -28,9 +28,10 @@ shape, a number out of range or a non-finite value where ``finite`` is declared 
 Decoded arrays are read-only.
 
 A decoded dataclass is built with its constructor (so ``__post_init__`` checks run), or, if the
-type has a classmethod ``__wire_build__(fields: dict) -> instance``, with that: a type whose
-constructor copies arrays can skip the copies of read-only decoded ones, and must run the same
-checks (``net.messages`` does; a check that raises ``ValueError`` rejects the packet).
+type has a classmethod ``__wire_build__(values: list) -> instance`` (the decoded init fields, in
+declaration order), with that: a type whose constructor copies arrays can skip the copies of
+read-only decoded ones, and must run the same checks (``net.messages`` does; a check that
+raises ``ValueError`` rejects the packet).
 """
 
 from __future__ import annotations
@@ -187,7 +188,6 @@ class Codec:
         if obj[1] != mt.version or type(obj[1]) is not int:
             raise CodecError("bad_version", f"{mt.cls.__name__} v{obj[1]!r}, want {mt.version}")
         return mt.decode(obj[2])
-
 
     def _unpack_failing(self, body: bytes) -> NoReturn:
         """Raise the :class:`CodecError` of a body ``msgpack.unpackb`` refused."""

@@ -41,7 +41,7 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -102,7 +102,10 @@ def _arr(value: object, shape: tuple[int, ...], owner: str, name: str) -> NDArra
     rows); copied unless it is frozen already."""
     if type(value) is np.ndarray and value.dtype is _F64 and _frozen(value):
         return _checked_array(value, shape, owner, name)  # immutable: sharing cannot alias
-    a = np.array(value, dtype=np.float64)  # copy: never alias the producer's arrays
+    try:
+        a = np.array(value, dtype=np.float64)  # copy: never alias the producer's arrays
+    except ValueError as e:  # ragged rows, a string
+        raise MessageError(f"{owner}.{name}: not a float array of shape {shape}: {e}") from None
     if a.ndim == 1 and a.size == 0 and len(shape) > 1:
         a = a.reshape((0, *shape[1:]))  # no rows, written as () or []
     a.setflags(write=False)
@@ -224,9 +227,33 @@ def _rows(n_cols: int, pos_fcs: ArrayLike, rest: tuple[ArrayLike, ...]) -> NDArr
     return out
 
 
+class _Plan(NamedTuple):
+    """How a message type's fields are built and checked, worked out once per type.
+
+    Attributes:
+        names: the init fields, in declaration order (the wire's order).
+        keys: the same, as a set (for :meth:`_Message.many`'s argument check).
+        arrays: ``(index in names, name, shape)`` of each array field (``_ARRAYS``).
+        columns: per init field, the shape of its :meth:`_Message.many` column, ``(-1,
+            *shape)`` for an array field, None for any other.
+    """
+
+    names: tuple[str, ...]
+    keys: frozenset[str]
+    arrays: tuple[tuple[int, str, tuple[int, ...]], ...]
+    columns: tuple[tuple[int, ...] | None, ...]
+
+
 @functools.cache
-def _init_fields(cls: type) -> tuple[str, ...]:
-    return tuple(f.name for f in dataclasses.fields(cls) if f.init)  # type: ignore[arg-type]
+def _plan(cls: type[_Message]) -> _Plan:
+    names = tuple(f.name for f in dataclasses.fields(cls) if f.init)  # type: ignore[arg-type]
+    shapes = cls._ARRAYS
+    return _Plan(
+        names,
+        frozenset(names),
+        tuple((i, n, shapes[n]) for i, n in enumerate(names) if n in shapes),
+        tuple((-1, *shapes[n]) if n in shapes else None for n in names),
+    )
 
 
 class _Message:
@@ -239,8 +266,10 @@ class _Message:
     same checks run on the decoded values without the dataclass constructor and without
     copies: decoded arrays are read-only views of the packet's bytes, already frozen. A
     station opens ten observations per cycle, so this is its hot path. It also builds about
-    twenty messages a cycle (teammates, tracked opponents): :meth:`many` builds them a column
-    at a time.
+    thirty messages a cycle (teammates, tracked opponents, assignments): :meth:`many` builds
+    them a column at a time, and :meth:`replace` changes a message without checking again
+    what did not change. All three fill the instance's dict directly (a frozen dataclass's
+    constructor sets each field through ``object.__setattr__``, several times the cost).
     """
 
     _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {}
@@ -253,70 +282,95 @@ class _Message:
         """Raise :class:`MessageError` if a field breaks an invariant (arrays aside)."""
 
     @classmethod
-    def _checked(cls, fields: dict[str, Any]) -> Any:
-        """The message of ``fields`` (every init field by name; its arrays checked)."""
+    def __wire_build__(cls, values: list[Any]) -> Any:
+        """The message of decoded ``values`` (every init field, in declaration order),
+        checked as construction checks it (the codec's arrays are read-only, C-contiguous,
+        native float64)."""
+        plan, owner, arrays = _plan(cls), cls.__name__, []
+        for i, name, shape in plan.arrays:
+            a = values[i]
+            if a.shape != shape:  # or a free first axis: _check_shape tells
+                _check_shape(a, shape, owner, name)
+            arrays.append(a)
+        # One sum over every array's values (as in _checked_array), read from their bytes:
+        # the codec's arrays are C-contiguous native float64. Half the cost of a sum of each
+        # array's tolist(). Not finite: which one (or an overflow)?
+        if not math.isfinite(sum(memoryview(b"".join(arrays)).cast("d"))):
+            for i, name, shape in plan.arrays:
+                _checked_array(values[i], shape, owner, name)
         obj = object.__new__(cls)
-        obj.__dict__.update(fields)
+        obj.__dict__.update(zip(plan.names, values, strict=True))
         obj._check()
         return obj
-
-    @classmethod
-    def __wire_build__(cls, fields: dict[str, Any]) -> Any:
-        """The message of decoded ``fields`` (every init field, by name), checked as
-        construction checks it."""
-        owner, total = cls.__name__, 0.0
-        for name, shape in cls._ARRAYS.items():  # read-only float64 (the codec's promise)
-            a = fields[name]
-            _check_shape(a, shape, owner, name)
-            total += sum((a if a.ndim == 1 else a.ravel()).tolist())
-        if not math.isfinite(total):  # one sum for all the arrays: which one (or overflow)?
-            for name, shape in cls._ARRAYS.items():
-                _checked_array(fields[name], shape, owner, name)
-        return cls._checked(fields)
 
     @classmethod
     def many(cls, **columns: Any) -> tuple[Any, ...]:
         """``n`` messages from one column per field, checked as construction checks each.
 
         Args:
-            columns: every init field by name. An array field is one ``(n, *shape)`` array:
-                copied once (unless frozen) and checked at once; each message holds a
-                read-only row of it. Any other field is a length-``n`` sequence of its values
-                (a NumPy array's are turned into Python numbers).
+            columns: every init field by name. An array field is one ``(n, *shape)`` array
+                (or a sequence of ``n`` arrays of ``shape``): copied once (unless frozen)
+                and checked at once; each message holds a read-only row of it. Any other
+                field is a length-``n`` sequence of its values (a NumPy array's are turned
+                into Python numbers).
 
         Returns:
-            The ``n`` messages, in column order.
+            The ``n`` messages, in column order; each equals the one its row's values give
+            the constructor.
 
         Raises:
             MessageError: a column of the wrong shape or length, or a row that breaks an
-                invariant.
+                invariant (the first such row's, as its constructor would raise).
             TypeError: a field missing or unknown.
 
         Example: ``TrackedObject.many(track=[3, 5], pos_fcs=pos, vel_fcs=vel, sigma=[0.1,
         0.2], confidence=[0.9, 0.4])`` with ``pos`` and ``vel`` (2, 2).
         """
-        names = _init_fields(cls)
-        if columns.keys() != set(names):
-            raise TypeError(f"{cls.__name__}.many: needs exactly the fields {names}")
-        owner, cols = cls.__name__, []
-        for name in names:
+        plan, owner = _plan(cls), cls.__name__
+        if columns.keys() != plan.keys:
+            raise TypeError(f"{owner}.many: needs exactly the fields {plan.names}")
+        cols = []
+        for name, shape in zip(plan.names, plan.columns, strict=True):
             v = columns[name]
-            shape = cls._ARRAYS.get(name)
             if shape is not None:
-                cols.append(list(_arr(v, (-1, *shape), owner, name)))  # row views
+                cols.append(list(_arr(v, shape, owner, name)))  # row views
             else:
                 cols.append(v.tolist() if isinstance(v, np.ndarray) else list(v))
         n = len(cols[0])
         if any(len(c) != n for c in cols):
-            lengths = dict(zip(names, map(len, cols), strict=True))
+            lengths = dict(zip(plan.names, map(len, cols), strict=True))
             raise MessageError(f"{owner}.many: columns of unequal lengths {lengths}")
         out = []
         for row in zip(*cols, strict=False):  # lengths checked above
             obj = object.__new__(cls)
-            obj.__dict__.update(zip(names, row, strict=False))
+            obj.__dict__.update(zip(plan.names, row, strict=False))
             obj._check()
             out.append(obj)
         return tuple(out)
+
+    def replace(self, **changes: Any) -> Any:
+        """A copy with ``changes`` (init fields by name), checked as construction checks
+        it: the changed arrays are copied unless frozen and checked, the unchanged fields
+        are this message's (its arrays frozen and checked already), and ``_check`` runs on
+        the whole. What ``dataclasses.replace`` gives, without the constructor's copies.
+
+        Raises:
+            MessageError: a changed field breaks an invariant.
+            TypeError: an unknown field.
+        """
+        cls = type(self)
+        plan = _plan(cls)
+        if not changes.keys() <= plan.keys:
+            raise TypeError(f"{cls.__name__}.replace: unknown fields {changes.keys() - plan.keys}")
+        obj = object.__new__(cls)
+        fields = obj.__dict__
+        fields.update(self.__dict__)
+        fields.update(changes)
+        for _, name, shape in plan.arrays:  # in declaration order, as construction
+            if name in changes:
+                fields[name] = _arr(changes[name], shape, cls.__name__, name)
+        obj._check()
+        return obj
 
 
 # ------------------------------------------------------------------ agent -> station

@@ -375,14 +375,14 @@ def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple
     ]
     encs, decs, n = [p[0] for p in parts], [p[1] for p in parts], len(parts)
     keywords = any(f.kw_only for f in fields)
-    # A type may build itself from decoded values (``net.messages`` does, to skip the copies
-    # its constructor makes); it must check them as its constructor would.
+    # A type may build itself from its decoded values, in field order (``net.messages`` does,
+    # to skip the copies its constructor makes); it must check them as its constructor would.
     hook = getattr(cls, "__wire_build__", None)
 
     def build(v: list) -> Any:
+        values = list(map(operator.call, decs, v))  # same lengths; map: no comprehension frame
         if hook is not None:
-            return hook({name: d(x) for name, d, x in zip(names, decs, v, strict=False)})
-        values = [d(x) for d, x in zip(decs, v, strict=False)]
+            return hook(values)
         return cls(**dict(zip(names, values, strict=True))) if keywords else cls(*values)
 
     # All fields in one call (attrgetter of one name returns the value, not a tuple).
@@ -393,7 +393,7 @@ def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple
     def enc(v: Any) -> list:
         if type(v) is not cls:
             raise CodecError("schema", f"expected {cls.__name__}, got {type(v).__name__}", path)
-        return [e(x) for e, x in zip(encs, values_of(v), strict=False)]  # same length
+        return list(map(operator.call, encs, values_of(v)))  # same length
 
     def dec(v: Any) -> Any:
         if type(v) is not list or len(v) != n:
