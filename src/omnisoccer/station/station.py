@@ -7,7 +7,6 @@ the AI Core and the Role Engine, and send the model and the assignments back.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
 
 from omnisoccer.core.config import RobotConfig
@@ -61,7 +60,7 @@ class GroundStation:
         """AI Core and Role Engine: an assignment per robot, and the model to send back
         (with the play state the AI Core chose)."""
         assignments = self.brain.decide(world, game)
-        self.world = dataclasses.replace(world, play_state=self.brain.play_state)
+        self.world = world.replace(play_state=self.brain.play_state)
         return self.world, assignments
 
     def cycle(self, t: float, game: GameState) -> tuple[WorldModel, list[Assignment]]:

@@ -148,20 +148,9 @@ class TeamBrain:
             # pressed (behaviours.carry_kick, dribble included).
             if name in ("shoot", "pass", "dribble") and kk < 0 and args.kick_allowed:
                 kk, ks = intent.kicker, args.kick_speed  # permission to kick when lined up
-            out.append(
-                Assignment(
-                    robot=r,
-                    t=world.t,
-                    role=roles[r],
-                    behaviour=name,
-                    target_fcs=_message_array(intent.target, self.d),
-                    aim_fcs=_message_array(intent.aim, self.d),
-                    kick_kicker=kk,
-                    kick_speed=ks,
-                    mark=args.mark,
-                )
-            )
-        return out
+            target, aim = _to_fcs(intent.target, self.d), _to_fcs(intent.aim, self.d)
+            out.append((r, roles[r], name, target, aim, kk, ks, args.mark))
+        return _assignments(world.t, out)
 
     # ------------------------------------------------------------ behaviour choice
     def _choose(
@@ -328,16 +317,28 @@ def _mark_order(sit: Situation) -> tuple[int, ...]:
     return tuple(int(ids[j]) for j in order[free[order]].tolist())
 
 
-def _message_array(p: NDArray[np.float64], d: int) -> NDArray[np.float64]:
-    """``p`` (attack frame) in FCS for a message, read-only: a message keeps an array nobody
-    can write as it is instead of copying it (``net.messages``). For ``d = +1`` the frames
-    agree, and a read-only ``p`` (the behaviours' poses, the situation's arrays) is handed
-    over as it is; the message still copies it if its memory can be written elsewhere."""
-    if d > 0 and not p.flags.writeable:
-        return p
-    a = from_attack(p, d)  # a new array
-    a.setflags(write=False)
-    return a
+def _to_fcs(p: NDArray[np.float64], d: int) -> NDArray[np.float64]:
+    """``p`` (attack frame) in FCS: ``p`` itself for ``d = +1``, where the frames agree (the
+    assignment copies it), else a new array."""
+    return p if d > 0 else from_attack(p, d)
+
+
+_Row = tuple[int, str, str, NDArray[np.float64], NDArray[np.float64], int, float, int]
+
+
+def _assignments(t: float, rows: list[_Row]) -> list[Assignment]:
+    """One :class:`Assignment` at ``t`` (s) per row ``(robot, role, behaviour, target_fcs,
+    aim_fcs, kick_kicker, kick_speed, mark)``, in row order, built a column at a time
+    (``Assignment.many``: one copy and one check per array column, one dict per message;
+    about half the cost of ten constructors)."""
+    cols = list(zip(*rows, strict=True)) or [()] * 8  # no rows: eight empty columns
+    robot, role, behaviour, target, aim, kicker, speed, mark = cols
+    return list(
+        Assignment.many(
+            robot=robot, t=[t] * len(rows), role=role, behaviour=behaviour, target_fcs=target,
+            aim_fcs=aim, kick_kicker=kicker, kick_speed=speed, mark=mark,
+        )
+    )  # fmt: skip
 
 
 def _line_clearance(
