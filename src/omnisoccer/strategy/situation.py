@@ -57,7 +57,9 @@ def _distances(xy: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.fl
 
 
 def _nearest(d: NDArray[np.float64]) -> float:
-    return float(d.min()) if len(d) else 9.0
+    """The smallest of the distances ``d`` (m), 9 m if there are none (a Python ``min`` of
+    the few values: a third of a NumPy reduction's call cost, the same number)."""
+    return min(d.tolist(), default=9.0)
 
 
 def _wrap(a: NDArray[np.float64]) -> NDArray[np.float64]:
