@@ -314,7 +314,7 @@ def _compile_seq(
             raise CodecError("oversized", f"{len(v)} items > {n}", path)
         return tuple(map(idec, v)) if kind is tuple else list(map(idec, v))
 
-    return (lambda v: [ie(x) for x in v]), dec
+    return (lambda v: list(map(ie, v))), dec
 
 
 def _compile_fixed_tuple(args: tuple, path: str, depth: int, max_depth: int) -> tuple[Enc, Dec]:
