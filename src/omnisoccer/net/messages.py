@@ -299,7 +299,7 @@ class _Message:
             for i, name, shape in plan.arrays:
                 _checked_array(values[i], shape, owner, name)
         obj = object.__new__(cls)
-        obj.__dict__.update(zip(plan.names, values, strict=True))
+        obj.__dict__.update(zip(plan.names, values))  # noqa: B905 - as in many
         obj._check()
         return obj
 
@@ -341,9 +341,13 @@ class _Message:
             lengths = dict(zip(plan.names, map(len, cols), strict=True))
             raise MessageError(f"{owner}.many: columns of unequal lengths {lengths}")
         out = []
+        new, names = object.__new__, plan.names
         for row in zip(*cols, strict=False):  # lengths checked above
-            obj = object.__new__(cls)
-            obj.__dict__.update(zip(plan.names, row, strict=False))
+            obj = new(cls)
+            # No strict= for a row's zip: its length is the field count by construction (as
+            # the codec's values are), and the keyword made the call a keyword call: 0.7 of
+            # the 2.1 us that filling a six-field message took (loaded machine).
+            obj.__dict__.update(zip(names, row))  # noqa: B905
             obj._check()
             out.append(obj)
         return tuple(out)
