@@ -104,20 +104,25 @@ def role_positions(
     return np.array(out, float).reshape(-1, 2)
 
 
-_ROLE_CODE = {role: i for i, role in enumerate(ROLES)}
-
-
 @functools.lru_cache(maxsize=32)
-def _slot_codes(
-    roles: tuple[str, ...], attacker_weight: float
-) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Per slot of ``roles``: its role's index in :data:`ROLES` and its cost weight (the
-    attacker's ``attacker_weight``, 1 for the others); read-only, one pair per role table."""
-    codes = np.array([_ROLE_CODE[r] for r in roles])
-    w = np.where(codes == _ROLE_CODE["attacker"], attacker_weight, 1.0)
-    codes.setflags(write=False)
+def _slot_weights(roles: tuple[str, ...], attacker_weight: float) -> NDArray[np.float64]:
+    """(k,) per slot of ``roles``: its cost weight (the attacker's ``attacker_weight``, 1 for
+    the others); read-only, one per role table."""
+    w = np.array([float(attacker_weight) if r == "attacker" else 1.0 for r in roles])
     w.setflags(write=False)
-    return codes, w
+    return w
+
+
+@functools.lru_cache(maxsize=256)
+def _change_cost(
+    roles: tuple[str, ...], current: tuple[str, ...], change_cost: float
+) -> NDArray[np.float64]:
+    """(n, k) ``change_cost`` where slot ``j``'s role differs from robot ``i``'s ``current``
+    one, else 0; read-only. The robots' roles change a few times a match, so each team keeps
+    reusing a handful of these."""
+    cost = np.array([[change_cost * (r != now) for r in roles] for now in current])
+    cost.setflags(write=False)
+    return cost
 
 
 class RoleEngine:
@@ -146,14 +151,14 @@ class RoleEngine:
         ball: NDArray[np.float64],
     ) -> dict[int, str]:
         """The cost-optimal role per robot (no hysteresis)."""
-        diff = xy[:, None, :] - slots[None, :, :]
+        diff = xy[:, None] - slots
         sq = diff * diff
         d = np.sqrt(sq[..., 0] + sq[..., 1])
         ids = robots.tolist()
-        codes, w = _slot_codes(roles, self.params.attacker_weight)
-        now = np.array([_ROLE_CODE.get(self.current.get(r, ""), -1) for r in ids])
-        cur = now[:, None] != codes[None, :]
-        cost = d * w[None, :] + self.params.change_cost * cur
+        p = self.params
+        current = tuple(self.current.get(r, "") for r in ids)
+        w = _slot_weights(roles, p.attacker_weight)
+        cost = d * w + _change_cost(roles, current, p.change_cost)
         rows, cols = linear_sum_assignment(cost)
         return {ids[r]: roles[c] for r, c in zip(rows.tolist(), cols.tolist(), strict=True)}
 
