@@ -356,7 +356,8 @@ class _Message:
         """A copy with ``changes`` (init fields by name), checked as construction checks
         it: the changed arrays are copied unless frozen and checked, the unchanged fields
         are this message's (its arrays frozen and checked already), and ``_check`` runs on
-        the whole. What ``dataclasses.replace`` gives, without the constructor's copies.
+        the whole. What ``dataclasses.replace`` gives, without the frozen constructor's
+        per-field ``object.__setattr__`` and without checking the unchanged arrays again.
 
         Raises:
             MessageError: a changed field breaks an invariant.
