@@ -159,6 +159,31 @@ def test_kicked_ball_leaves_within_10_percent(speed):
     assert not sim.sensor_frame(0).kicker_ready[kicker]
 
 
+@pytest.mark.parametrize("turned_deg", [0.0, 70.0, 160.0])
+def test_a_kicked_ball_rolls_straight_whichever_way_it_was_turned(turned_deg):
+    """A ball that has rolled before is turned any way: the kick's spin must still be about
+    the axis across its path (MuJoCo keeps a free body's spin in its own axes), or it
+    skids and curves off the kick line."""
+    sim = _single(pose=(-4.0, 0.0, 0.0))
+    sim.place_ball([-4.0 + 0.25 + 0.11 + 0.01, 0.0])
+    axis = np.array([1.0, 2.0, 0.5]) / np.linalg.norm([1.0, 2.0, 0.5])
+    half = np.radians(turned_deg) / 2
+    q = sim._ball_q
+    sim.data.qpos[q + 3 : q + 7] = [np.cos(half), *(np.sin(half) * axis)]
+    sim.step_control()
+    assert sim.sensor_frame(0).ball_in_mouth == 0
+    sim.apply(0, ActuatorCommand(np.zeros(3), kick=0, kick_speed=6.0))
+    sim.step_control()
+    start = sim.truth().ball_pos[:2].copy()
+    sim.apply(0, ActuatorCommand(np.zeros(3)))
+    for _ in range(round(0.8 / sim.control_dt)):
+        sim.step_control()
+    ball, vel = sim.truth().ball_pos[:2], sim.truth().ball_vel[:2]
+    assert ball[0] - start[0] > 4.0  # about 6 m/s for 0.8 s: it kept its speed
+    assert abs(ball[1] - start[1]) < 0.03, ball  # m off the kick line after ~4.7 m
+    assert abs(np.degrees(np.arctan2(vel[1], vel[0]))) < 0.5
+
+
 def test_kick_without_ball_does_nothing_to_the_ball():
     sim = _single()
     sim.apply(0, ActuatorCommand(np.zeros(3), kick=0, kick_speed=8.0))

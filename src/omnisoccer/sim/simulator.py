@@ -27,6 +27,8 @@ from omnisoccer.sim.formation import kickoff_formation
 from omnisoccer.sim.traction import TractionState, traction_step
 from omnisoccer.sim.world import build_mjcf
 
+_CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])  # a unit quaternion times this: its inverse
+
 
 @dataclass(frozen=True)
 class Truth:
@@ -408,11 +410,17 @@ class Simulator:
             self._qvel[bd + 2] = 0.0
             # The kicker strikes above the ball's centre: it leaves rolling (spin = v / r about
             # the horizontal axis across its path), so it does not lose speed to sliding.
-            self._qvel[bd + 3 : bd + 6] = [
-                -ball_v[1] / self.ball_radius,
-                ball_v[0] / self.ball_radius,
-                0.0,
-            ]
+            spin = np.array([-ball_v[1], ball_v[0], 0.0]) / self.ball_radius
+            self._qvel[bd + 3 : bd + 6] = self._ball_body_vector(spin)
+
+    def _ball_body_vector(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """World vector ``v`` (3,) in the ball's body frame, in which MuJoCo keeps a free
+        joint's angular velocity: once the ball has rolled, its axes are anywhere, and a
+        spin written in world axes would set it skidding off its line."""
+        q = self._qpos[self._ball_q + 3 : self._ball_q + 7]
+        out = np.empty(3)
+        mujoco.mju_rotVecQuat(out, v, q * _CONJUGATE)
+        return out
 
     # ------------------------------------------------------------ truth
     def ball_truth(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
