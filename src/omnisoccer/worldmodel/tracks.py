@@ -293,8 +293,8 @@ class ObstacleTracker:
             self._t_seen, self._n, float(t), dt, pr.confirm_hits, pr.confidence_tau,
             min_confidence,
         )  # fmt: skip
-        for a in (pos, vel):
-            a.setflags(write=False)  # fresh and ours: the messages may share their rows
+        # numba owns these arrays' memory, so the messages copy them (net.messages shares only
+        # arrays it can prove nobody writes); freezing them here would not spare the copy.
         return TrackedObject.many(track=ids, pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf)
 
     # ------------------------------------------------------------ internals
