@@ -170,25 +170,34 @@ def summarise(results: list[dict]) -> dict:
 
 
 def plot(figures: dict, path: Path) -> None:
-    """Share scored and median time to score, per start kind and layout."""
+    """Median time to score per start kind and layout, and omni3's paired difference with
+    its 95 % interval (the share scored in the tick labels)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     kinds = list(figures["starts"])
+    rows = [figures["starts"][kind] for kind in kinds]
     x = np.arange(len(kinds))
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(8, 3.5))
     for k, (p, colour) in enumerate(((THREE, "#3b7dd8"), (ONE, "#d8963b"))):
-        rows = [figures["starts"][kind][p] for kind in kinds]
-        a1.bar(x + (k - 0.5) * 0.38, [r["scored_share"] for r in rows], 0.38, label=p, color=colour)
-        med = [r["time_to_score_median_s"] or 0.0 for r in rows]
-        a2.bar(x + (k - 0.5) * 0.38, med, 0.38, label=p, color=colour)
-    for ax, label in ((a1, "share of starts scored"), (a2, "median time to score (s)")):
-        ax.set_xticks(x, [f"{k} starts" for k in kinds])
-        ax.set_ylabel(label)
-    a1.set_ylim(0, 1.05)
+        med = [r[p]["time_to_score_median_s"] or 0.0 for r in rows]
+        a1.bar(x + (k - 0.5) * 0.38, med, 0.38, label=p, color=colour)
+    a1.set_xticks(x, [
+        f"{kind} starts\nscored {r[THREE]['scored']} and {r[ONE]['scored']}\nof {r[ONE]['trials']}"
+        for kind, r in zip(kinds, rows, strict=True)
+    ])  # fmt: skip
+    a1.set_ylabel("median time to score (s)")
     a1.legend(loc="lower right")
+    mean = [r["paired"]["omni3_minus_onehead_s"] or 0.0 for r in rows]
+    ci = [r["paired"]["ci95"] or [m, m] for m, r in zip(mean, rows, strict=True)]
+    err = np.array([[m - lo for m, (lo, _) in zip(mean, ci, strict=True)],
+                    [hi - m for m, (_, hi) in zip(mean, ci, strict=True)]])  # fmt: skip
+    a2.bar(x, mean, 0.5, yerr=err, capsize=6, color="#3b7dd8")
+    a2.axhline(0, color="k", lw=0.8)
+    a2.set_xticks(x, [f"{kind} starts" for kind in kinds])
+    a2.set_ylabel("omni3 minus one-head (s), 95 % CI")
     fig.suptitle("Loose ball, empty goal: three kickers against one")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
