@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from omnisoccer.experiments.runner import run_jobs, write_result
+from omnisoccer.experiments.runner import run_jobs, save_figure, write_result
 
 THREE, ONE = "omni3", "omni3-onehead"
 STARTS = ("far", "near")
@@ -199,9 +199,7 @@ def plot(figures: dict, path: Path) -> None:
     a2.set_xticks(x, [f"{kind} starts" for kind in kinds])
     a2.set_ylabel("omni3 minus one-head (s), 95 % CI")
     fig.suptitle("Loose ball, empty goal: three kickers against one")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:

@@ -15,7 +15,14 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from omnisoccer.experiments.runner import MatchJob, play, round_robin, run_jobs, write_result
+from omnisoccer.experiments.runner import (
+    MatchJob,
+    play,
+    round_robin,
+    run_jobs,
+    save_figure,
+    write_result,
+)
 
 THREE, ONE = "omni3", "omni3-onehead"
 
@@ -82,9 +89,7 @@ def plot(figures: dict, path: Path) -> None:
     ax.set_xlabel("seed (omni3 at home on even seeds)")
     ax.set_ylabel("omni3 goals minus one-head goals")
     ax.set_title(f"Three heads against one: {figures['matches']} matches")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from omnisoccer.experiments.runner import run_jobs, write_result
+from omnisoccer.experiments.runner import run_jobs, save_figure, write_result
 from omnisoccer.localization.course import CourseParams, run_course
 
 SHOWN = ("odometry_free_direct", "vision", "fused")
@@ -88,9 +88,7 @@ def plot(results: list[dict], path: Path) -> None:
         ax.set(yscale="log", ylabel="position error (cm)", title=f"{preset}: error over the course")
     axes[-1, 0].set_xlabel("time (s)")
     axes[0, 0].legend(loc="upper left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:

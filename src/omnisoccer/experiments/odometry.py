@@ -16,7 +16,7 @@ import numpy as np
 
 from omnisoccer.core.config import SimConfig
 from omnisoccer.core.geometry import wrap_pi
-from omnisoccer.experiments.runner import run_jobs, write_result
+from omnisoccer.experiments.runner import run_jobs, save_figure, write_result
 from omnisoccer.localization.odometry import EncoderWheels, Odometry
 from omnisoccer.sim.scenarios import TeamDriver
 from omnisoccer.sim.simulator import Simulator
@@ -147,9 +147,7 @@ def plot(results: list[dict], path: Path) -> None:
         title="Heading drift under slip",
     )
     axes[0].legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:

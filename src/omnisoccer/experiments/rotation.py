@@ -13,7 +13,14 @@ from pathlib import Path
 
 import numpy as np
 
-from omnisoccer.experiments.runner import MatchJob, play, round_robin, run_jobs, write_result
+from omnisoccer.experiments.runner import (
+    MatchJob,
+    play,
+    round_robin,
+    run_jobs,
+    save_figure,
+    write_result,
+)
 
 TYPES = ("diff2", "omni3-onehead", "omni3")
 PAPER_RPM = {"omni3-onehead": 5.0, "omni3": 2.0}  # the paper's measurement
@@ -76,9 +83,7 @@ def plot(figures: dict, path: Path) -> None:
         f"Rotation rate ({figures['matches']} matches of {figures['match_minutes']:.0f} min)"
     )
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:

@@ -133,6 +133,16 @@ def use_cache(root: Path | None) -> ResultCache | None:
     return _CACHE
 
 
+def save_figure(fig: Any, path: Path) -> Path:
+    """Lay out matplotlib figure ``fig``, write it to ``path`` (PNG, 120 dpi) and close it."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def write_result(out_dir: Path, name: str, figures: dict) -> Path:
     """Write ``DIR/NAME.json`` (the figures) and return its path."""
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -14,7 +14,14 @@ import numpy as np
 from scipy import stats
 
 from omnisoccer.experiments.rotation import TYPES
-from omnisoccer.experiments.runner import MatchJob, play, round_robin, run_jobs, write_result
+from omnisoccer.experiments.runner import (
+    MatchJob,
+    play,
+    round_robin,
+    run_jobs,
+    save_figure,
+    write_result,
+)
 
 PAIRINGS = tuple(
     combinations(reversed(TYPES), 2)
@@ -80,9 +87,7 @@ def plot(figures: dict, path: Path) -> None:
     ax.axvline(0, color="k", lw=0.8)
     ax.set_xlabel("goal difference per match (first team's view), 95 % CI")
     ax.set_title(f"Team strength over {figures['matches']} matches")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:

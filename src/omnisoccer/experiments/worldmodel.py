@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from omnisoccer.experiments.runner import MatchJob, play, run_jobs, write_result
+from omnisoccer.experiments.runner import MatchJob, play, run_jobs, save_figure, write_result
 
 
 def summarise(results: list[dict]) -> dict:
@@ -75,9 +75,7 @@ def plot(figures: dict, path: Path) -> None:
     ax.set_ylabel("median ball error (cm)")
     ax.set_title("Ball position: each robot alone vs the fused world model")
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:
