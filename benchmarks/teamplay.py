@@ -23,8 +23,8 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.messages import (
     GameState,
     Observation,
-    RobotState,
-    TrackedObject,
+    Opponents,
+    Teammates,
     WorldModel,
     ball_rows,
     obstacle_rows,
@@ -77,15 +77,17 @@ class _Scene:
         return out
 
     def world(self, team: int) -> WorldModel:
-        mine = range(4) if team == 0 else range(4, 8)
-        other = range(4, 8) if team == 0 else range(4)
+        mine = list(range(4) if team == 0 else range(4, 8))
+        other = list(range(4, 8) if team == 0 else range(4))
+        zeros = np.zeros((4, 1))
         return WorldModel(
             team=team, t=self.t, ball_pos_fcs=self.ball, ball_vel_fcs=self.bv,
             ball_confidence=1.0, ball_sigma=0.05,
-            teammates=tuple(RobotState(r, np.array([*self.pos[r], 0.0]),
-                                       np.array([*self.vel[r], 0.0]), 1.0) for r in mine),
-            opponents=tuple(TrackedObject(j, self.pos[j], self.vel[j], 0.1, 1.0)
-                            for j in other))
+            teammates=Teammates(robot=mine, pose_fcs=np.hstack([self.pos[mine], zeros]),
+                                vel_fcs=np.hstack([self.vel[mine], zeros]),
+                                confidence=np.ones(4), ball_engaged=[-1] * 4, role=[""] * 4),
+            opponents=Opponents(track=other, pos_fcs=self.pos[other], vel_fcs=self.vel[other],
+                                sigma=np.full(4, 0.1), confidence=np.ones(4)))
 
 
 def main() -> None:

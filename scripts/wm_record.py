@@ -71,7 +71,7 @@ class RecordingMatch:
                     "own": own,
                     "fused": w.ball_pos_fcs.copy(),
                     "fused_conf": float(w.ball_confidence),
-                    "n_opp_conf": sum(o.confidence > 0.3 for o in w.opponents),
+                    "n_opp_conf": int((w.opponents.confidence > 0.3).sum()),
                     "several_see_all": bool(watching.sum() >= 2),
                     "true_opp": truth.robot_poses[m.sim.team_of != team, :2].copy(),
                 }

@@ -47,7 +47,7 @@ def replay(
         for o in c["obs"]:
             f.add(o)
         w = f.step(c["t"])
-        n_opp = sum(o.confidence > 0.3 for o in w.opponents)
+        n_opp = int((w.opponents.confidence > 0.3).sum())
         out[c["team"]].append((c["t"], w.ball_pos_fcs.copy(), float(w.ball_confidence), n_opp))
     return out
 

@@ -43,33 +43,37 @@ def test_arrays_copied_readonly_and_shape_checked():
         obs.pose_fcs[0] = 3.0
     with pytest.raises(m.MessageError, match=r"Observation.pose_fcs: shape \(2,\)"):
         m.Observation(robot=1, team=0, t=0.0, pose_fcs=np.zeros(2))
+    with pytest.raises(m.MessageError, match=r"GameState\.ball_pos_fcs: not finite"):
+        m.GameState(t=0.0, ball_pos_fcs=np.array([np.nan, 0.0]))
     with pytest.raises(m.MessageError, match="not finite"):
-        m.TrackedObject(1, np.array([np.nan, 0.0]), np.zeros(2), 0.1, 0.5)
-    with pytest.raises(m.MessageError, match="not finite"):
-        m.TrackedObject(1, np.frombuffer(np.array([np.inf, 0.0]).tobytes()), np.zeros(2), 0.1, 0.5)
+        m.GameState(t=0.0, ball_pos_fcs=np.frombuffer(np.array([np.inf, 0.0]).tobytes()))
+    with pytest.raises(m.MessageError, match=r"Opponents\.sigma: not finite"):
+        m.Opponents(track=[1], pos_fcs=np.zeros((1, 2)), vel_fcs=np.zeros((1, 2)),
+                    sigma=[np.nan], confidence=[0.5])  # fmt: skip
 
 
 def test_immutable_arrays_shared_and_readonly_views_copied():
-    first = m.TrackedObject(1, np.array([1.0, 2.0]), np.zeros(2), 0.1, 0.5)
-    again = dataclasses.replace(first, confidence=0.4)
-    assert again.pos_fcs is first.pos_fcs  # frozen already: shared, not copied
+    first = m.GameState(t=0.0, ball_pos_fcs=np.array([1.0, 2.0]))
+    again = dataclasses.replace(first, command_t=0.4)
+    assert again.ball_pos_fcs is first.ball_pos_fcs  # frozen already: shared, not copied
     decoded = np.frombuffer(np.array([3.0, 4.0]).tobytes())  # a packet's read-only buffer
-    assert m.TrackedObject(1, decoded, np.zeros(2), 0.1, 0.5).pos_fcs is decoded
+    assert m.GameState(t=0.0, ball_pos_fcs=decoded).ball_pos_fcs is decoded
     base = np.array([5.0, 6.0])
     view = base.view()
     view.setflags(write=False)  # read-only, but its owner can still change the data
-    s = m.TrackedObject(1, view, np.zeros(2), 0.1, 0.5)
+    s = m.GameState(t=0.0, ball_pos_fcs=view)
     base[0] = 9.0
-    assert s.pos_fcs[0] == 5.0
-    big = m.TrackedObject(1, np.array([1e308, 1e308]), np.zeros(2), 0.1, 0.5)  # sum overflows
-    assert big.pos_fcs[0] == 1e308
+    assert s.ball_pos_fcs[0] == 5.0
+    big = m.GameState(t=0.0, ball_pos_fcs=np.array([1e308, 1e308]))  # sum overflows
+    assert big.ball_pos_fcs[0] == 1e308
 
 
 def test_value_checks():
     with pytest.raises(m.MessageError, match="team"):
         m.Observation(robot=1, team=2, t=0.0, pose_fcs=np.zeros(3))
-    with pytest.raises(m.MessageError, match="confidence"):
-        m.TrackedObject(1, np.zeros(2), np.zeros(2), 0.1, confidence=1.5)
+    with pytest.raises(m.MessageError, match=r"Opponents.confidence = \[1.5\]: must lie in"):
+        m.Opponents(track=[1], pos_fcs=np.zeros((1, 2)), vel_fcs=np.zeros((1, 2)), sigma=[0.1],
+                    confidence=[1.5])  # fmt: skip
     with pytest.raises(m.MessageError, match="RefBox"):
         m.GameState(t=0.0, command="DANCE")
     with pytest.raises(m.MessageError, match="play state"):
@@ -141,30 +145,57 @@ def test_sighting_rows_shape_and_count_limits():
 
 
 def test_many_builds_checked_messages_sharing_one_frozen_copy():
-    pos = np.array([[1.0, 2.0], [3.0, 4.0]])
-    got = m.TrackedObject.many(track=np.array([3, 5]), pos_fcs=pos, vel_fcs=np.zeros((2, 2)),
-                               sigma=[0.1, 0.2], confidence=np.array([0.9, 0.4]))  # fmt: skip
-    pos[0, 0] = 9.0  # copied once: the producer's array stays its own
-    assert [o.track for o in got] == [3, 5] and type(got[0].track) is int
-    assert got[0].pos_fcs.tolist() == [1.0, 2.0] and not got[1].pos_fcs.flags.writeable
-    assert got[1].confidence == 0.4 and type(got[1].confidence) is float
-    built = m.TrackedObject(3, np.array([1.0, 2.0]), np.zeros(2), 0.1, 0.9)
-    assert repr(got[0]) == repr(built)  # the same message the constructor builds
-    assert m.TrackedObject.many(track=[], pos_fcs=[], vel_fcs=[], sigma=[], confidence=[]) == ()
-    with pytest.raises(m.MessageError, match="confidence"):
-        m.TrackedObject.many(track=[1], pos_fcs=[[0, 0]], vel_fcs=[[0, 0]], sigma=[0.1],
-                             confidence=[1.2])  # fmt: skip
+    targets = np.array([[1.0, 2.0, 0.5], [3.0, 4.0, 0.0]])
+    cols = dict(robot=np.array([3, 5]), t=[1.0, 1.0], role=["attacker", "defender"],
+                behaviour=["dribble", "block"], target_fcs=targets, aim_fcs=np.zeros((2, 2)),
+                kick_kicker=[0, -1], kick_speed=np.array([5.0, 0.0]), mark=[-1, 7])  # fmt: skip
+    got = m.Assignment.many(**cols)
+    targets[0, 0] = 9.0  # copied once: the producer's array stays its own
+    assert [a.robot for a in got] == [3, 5] and type(got[0].robot) is int
+    assert got[0].target_fcs.tolist() == [1.0, 2.0, 0.5] and not got[1].target_fcs.flags.writeable
+    assert got[0].kick_speed == 5.0 and type(got[0].kick_speed) is float
+    assert m.Assignment.many(**{k: [] for k in cols}) == ()
+    with pytest.raises(m.MessageError, match="kick_speed"):
+        m.Assignment.many(**{**cols, "kick_speed": [1.0, -1.0]})
     with pytest.raises(m.MessageError, match="unequal lengths"):
-        m.TrackedObject.many(track=[1, 2], pos_fcs=[[0, 0]], vel_fcs=[[0, 0]], sigma=[0.1],
-                             confidence=[0.2])  # fmt: skip
+        m.Assignment.many(**{**cols, "mark": [-1]})
     with pytest.raises(TypeError, match="exactly the fields"):
-        m.TrackedObject.many(track=[1])
+        m.Assignment.many(robot=[1])
 
 
-def test_nested_world_model():
-    mate = m.RobotState(2, np.zeros(3), np.zeros(3), 0.9)
-    w = m.WorldModel(team=0, t=1.0, teammates=(mate,), play_state="attack")
-    assert w.teammate(2) is mate and w.teammate(5) is None
+def _mates(**changes) -> m.Teammates:
+    cols = dict(robot=[4, 2], pose_fcs=[[1.0, 2.0, 0.5], [-1.0, 0.0, 3.0]],
+                vel_fcs=np.zeros((2, 3)), confidence=[0.9, 0.5], ball_engaged=[-1, 1],
+                role=["attacker", "goalkeeper"])  # fmt: skip
+    return m.Teammates(**{**cols, **changes})
+
+
+def test_world_model_tables_hold_one_checked_row_per_object():
+    """Teammates and opponents travel as tables: a column per field, a row per robot or track,
+    every column checked (lengths, shapes, finiteness, confidences) as a message's fields."""
+    mates = _mates()
+    assert len(mates) == 2 and mates.robot == (4, 2) and mates.role == ("attacker", "goalkeeper")
+    assert mates.row(2) == 1 and mates.row(5) == -1
+    assert not mates.pose_fcs.flags.writeable and mates.confidence.tolist() == [0.9, 0.5]
+    assert type(_mates(robot=np.array([4, 2])).robot[0]) is int  # arrays become Python values
+    assert len(m.Teammates()) == 0 and not m.Opponents() and m.Teammates().pose_fcs.shape == (0, 3)
+    picked = mates.take([1])
+    assert picked.robot == (2,) and picked.pose_fcs.tolist() == [[-1.0, 0.0, 3.0]]
+    both = m.Teammates.concat([picked, mates.take([0])])
+    assert both.robot == (2, 4) and both.ball_engaged == (1, -1) and both.pose_fcs.shape == (2, 3)
+    assert len(m.Teammates.concat([m.Teammates(), m.Teammates()])) == 0
+    with pytest.raises(m.MessageError, match=r"Teammates: columns of lengths .*'role': 1"):
+        _mates(role=["attacker"])
+    with pytest.raises(m.MessageError, match=r"Teammates.pose_fcs: shape \(2, 2\)"):
+        _mates(pose_fcs=np.zeros((2, 2)))
+    with pytest.raises(m.MessageError, match=r"Teammates.confidence = \[0.9, -0.5\]"):
+        _mates(confidence=[0.9, -0.5])
+    with pytest.raises(m.MessageError, match="at most 64"):
+        n = m.MAX_ROWS + 1
+        m.Opponents(track=range(n), pos_fcs=np.zeros((n, 2)), vel_fcs=np.zeros((n, 2)),
+                    sigma=np.ones(n), confidence=np.ones(n))  # fmt: skip
+    w = m.WorldModel(team=0, t=1.0, teammates=mates, play_state="attack")
+    assert w.teammates is mates and len(w.opponents) == 0
 
 
 def test_decoded_messages_share_the_packet_bytes_and_are_checked_as_built_ones():
@@ -229,8 +260,7 @@ def test_many_from_sequences_of_arrays_equals_the_constructor():
 
 
 def test_replace_checks_what_construction_checks_and_shares_the_rest():
-    mate = m.RobotState(2, np.zeros(3), np.zeros(3), 0.9)
-    w = m.WorldModel(team=0, t=1.0, ball_pos_fcs=np.array([1.0, 2.0]), teammates=(mate,))
+    w = m.WorldModel(team=0, t=1.0, ball_pos_fcs=np.array([1.0, 2.0]), teammates=_mates())
     got = w.replace(play_state="attack")
     assert repr(got) == repr(dataclasses.replace(w, play_state="attack"))
     assert got.ball_pos_fcs is w.ball_pos_fcs and w.play_state == ""  # shared; w unchanged

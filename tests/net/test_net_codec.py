@@ -109,8 +109,21 @@ def test_round_trip_every_field_kind(codec: Codec) -> None:
             team=0,
             t=1.0,
             ball_confidence=0.7,
-            teammates=tuple(m.RobotState(i, np.ones(3) * i, np.zeros(3), 0.9) for i in range(4)),
-            opponents=(m.TrackedObject(1, np.ones(2), np.zeros(2), 0.2, 0.5),),
+            teammates=m.Teammates(
+                robot=range(4),
+                pose_fcs=np.arange(4.0)[:, None] * np.ones(3),
+                vel_fcs=np.zeros((4, 3)),
+                confidence=np.full(4, 0.9),
+                ball_engaged=[-1] * 4,
+                role=["goalkeeper", "attacker", "supporter", "defender"],
+            ),
+            opponents=m.Opponents(
+                track=[1],
+                pos_fcs=np.ones((1, 2)),
+                vel_fcs=np.zeros((1, 2)),
+                sigma=[0.2],
+                confidence=[0.5],
+            ),
             play_state="attack",
         ),
         m.Assignment(
@@ -319,8 +332,22 @@ def test_every_team_message_type_is_registered_in_order() -> None:
     assert [t.type_id for t in codec.types()] == list(range(1, len(m.MESSAGE_TYPES) + 1))
     small = [
         m.Observation(1, 0, 0.0, np.zeros(3), obstacles=m.obstacle_rows([1, 2], 1.0, 0.1, team=1)),
-        m.TrackedObject(3, np.zeros(2), np.ones(2), 0.2, 0.4),
-        m.RobotState(2, np.zeros(3), np.ones(3), 0.9, ball_engaged=1, role="goalkeeper"),
+        m.Opponents(
+            track=[3],
+            pos_fcs=np.zeros((1, 2)),
+            vel_fcs=np.ones((1, 2)),
+            sigma=[0.2],
+            confidence=[0.4],
+        ),
+        m.Teammates(
+            robot=[2],
+            pose_fcs=np.zeros((1, 3)),
+            vel_fcs=np.ones((1, 3)),
+            confidence=[0.9],
+            ball_engaged=[1],
+            role=["goalkeeper"],
+        ),
+        m.Teammates(),
     ]
     for msg in small:
         assert_same(codec.decode(codec.encode(msg)), msg)

@@ -25,8 +25,12 @@ def messages(rng: np.random.Generator) -> list[object]:
         obstacles=m.obstacle_rows(rng.normal(size=2), 2.0, 0.1), kicker_ready=(True,),
     )  # fmt: skip
     wm = m.WorldModel(
-        team=0, t=1.0, teammates=(m.RobotState(1, np.zeros(3), np.zeros(3), 0.5),),
-        opponents=(m.TrackedObject(1, np.zeros(2), np.zeros(2), 0.1, 0.5),), play_state="build",
+        team=0, t=1.0,
+        teammates=m.Teammates(robot=[1], pose_fcs=np.zeros((1, 3)), vel_fcs=np.zeros((1, 3)),
+                              confidence=[0.5], ball_engaged=[-1], role=["attacker"]),
+        opponents=m.Opponents(track=[1], pos_fcs=np.zeros((1, 2)), vel_fcs=np.zeros((1, 2)),
+                              sigma=[0.1], confidence=[0.5]),
+        play_state="build",
     )  # fmt: skip
     asg = m.Assignment(robot=1, t=0.0, role="attacker", behaviour="b", target_fcs=np.zeros(3))
     return [obs, wm, asg, m.Heartbeat(1, 0, 0.0, 1), m.GameState(t=0.0, command="START")]

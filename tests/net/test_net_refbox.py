@@ -175,9 +175,11 @@ def test_schema_catches_bad_world_states(mutate, path: str) -> None:
 def test_world_state_from_the_fused_model_validates() -> None:
     wm = m.WorldModel(
         team=1, t=3.0, ball_pos_fcs=np.array([1.0, 2.0]), ball_confidence=0.8,
-        teammates=tuple(m.RobotState(i, np.array([i, 1.0, 0.3]), np.zeros(3), 0.9, role="defender")
-                        for i in range(4)),
-        opponents=(m.TrackedObject(9, np.array([2.0, -1.0]), np.zeros(2), 0.2, 0.7),),
+        teammates=m.Teammates(robot=range(4), pose_fcs=[[i, 1.0, 0.3] for i in range(4)],
+                              vel_fcs=np.zeros((4, 3)), confidence=np.full(4, 0.9),
+                              ball_engaged=[-1] * 4, role=["defender"] * 4),
+        opponents=m.Opponents(track=[9], pos_fcs=[[2.0, -1.0]], vel_fcs=np.zeros((1, 2)),
+                              sigma=[0.2], confidence=[0.7]),
     )  # fmt: skip
     ws = world_state_from_model(wm, "OMNI", "defend", 33.0, targets={1: (0.0, 0.0, 0.0)},
                                 mirror=True)  # fmt: skip

@@ -7,7 +7,7 @@ import numpy as np
 from omnisoccer.core.config import load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.match.oracle import truth_world
-from omnisoccer.net.messages import GameState, RobotState, TrackedObject, WorldModel
+from omnisoccer.net.messages import GameState, Opponents, Teammates, WorldModel
 
 __all__ = ["FIELD", "OMNI3", "ONEHEAD", "game", "mirror_world", "truth_world", "world"]
 
@@ -42,12 +42,20 @@ def world(
         ball_sigma=0.05,
         ball_confidence=1.0,
         ball_owner=owner,
-        teammates=tuple(
-            RobotState(r, m, np.zeros(3), 1.0, engaged.get(r, -1))
-            for r, m in zip(ids, mates, strict=True)
+        teammates=Teammates(
+            robot=ids,
+            pose_fcs=mates,
+            vel_fcs=np.zeros_like(mates),
+            confidence=np.ones(len(ids)),
+            ball_engaged=[engaged.get(r, -1) for r in ids],
+            role=[""] * len(ids),
         ),
-        opponents=tuple(
-            TrackedObject(k, o, v, 0.1, 1.0) for k, (o, v) in enumerate(zip(opps, ov, strict=True))
+        opponents=Opponents(
+            track=range(len(opps)),
+            pos_fcs=opps,
+            vel_fcs=ov,
+            sigma=np.full(len(opps), 0.1),
+            confidence=np.ones(len(opps)),
         ),
     )
 
@@ -68,11 +76,8 @@ def game(
 def mirror_world(w: WorldModel, team: int) -> WorldModel:
     """The point reflection of ``w`` about the centre spot, as team ``team``'s model."""
 
-    def pose(p):
-        q = -np.asarray(p, float)
-        q[2] = np.pi - np.mod(np.pi - (p[2] + np.pi), 2 * np.pi)
-        return q
-
+    poses = -w.teammates.pose_fcs
+    poses[:, 2] = np.pi - np.mod(np.pi - (w.teammates.pose_fcs[:, 2] + np.pi), 2 * np.pi)
     return WorldModel(
         team=team,
         t=w.t,
@@ -81,14 +86,6 @@ def mirror_world(w: WorldModel, team: int) -> WorldModel:
         ball_sigma=w.ball_sigma,
         ball_confidence=w.ball_confidence,
         ball_owner=-1 if w.ball_owner < 0 else (team if w.ball_owner == w.team else 1 - team),
-        teammates=tuple(
-            RobotState(
-                m.robot, pose(m.pose_fcs), -m.vel_fcs * [1, 1, -1], m.confidence, m.ball_engaged
-            )
-            for m in w.teammates
-        ),
-        opponents=tuple(
-            TrackedObject(o.track, -o.pos_fcs, -o.vel_fcs, o.sigma, o.confidence)
-            for o in w.opponents
-        ),
+        teammates=w.teammates.replace(pose_fcs=poses, vel_fcs=-w.teammates.vel_fcs * [1, 1, -1]),
+        opponents=w.opponents.replace(pos_fcs=-w.opponents.pos_fcs, vel_fcs=-w.opponents.vel_fcs),
     )

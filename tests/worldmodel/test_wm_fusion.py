@@ -34,8 +34,8 @@ def _run(seed: int, seconds: float = 12.0):
             continue
         fused_err.append(float(np.hypot(*(w.ball_pos_fcs - scene.ball[i]))))
         counts.append(len(w.opponents))
-        for o in w.opponents:
-            if np.min(np.linalg.norm(scene.mates[i, :, :2] - o.pos_fcs, axis=1)) < 0.3:
+        for pos in w.opponents.pos_fcs:
+            if np.min(np.linalg.norm(scene.mates[i, :, :2] - pos, axis=1)) < 0.3:
                 mate_as_opp += 1
     return scene, np.array(fused_err), (single_err, own_err), np.array(counts), mate_as_opp
 
@@ -99,8 +99,8 @@ def test_teammate_with_marker_never_opponent_and_owner():
         f.add(Observation(1, 0, k / 30, np.array([1.0, 0.0, 0.0])))
         w = f.step(k / 30)
     assert len(w.opponents) == 1
-    assert np.allclose(w.opponents[0].pos_fcs, [-1.0, 0.0], atol=0.05)
-    assert [m.robot for m in w.teammates] == [0, 1]
+    assert np.allclose(w.opponents.pos_fcs[0], [-1.0, 0.0], atol=0.05)
+    assert w.teammates.robot == (0, 1)
     assert w.ball_owner == 1  # the opponent is nearer the ball
     del me
 
@@ -146,8 +146,8 @@ def test_field_flip_symmetry():
         wa, wb = a.step(float(t)), b.step(float(t))
         assert np.allclose(wa.ball_pos_fcs, -wb.ball_pos_fcs, atol=1e-9)
         assert np.allclose(wa.ball_vel_fcs, -wb.ball_vel_fcs, atol=1e-9)
-        pa = np.array(sorted(tuple(o.pos_fcs) for o in wa.opponents)).reshape(-1, 2)
-        pb = np.array(sorted(tuple(-o.pos_fcs) for o in wb.opponents)).reshape(-1, 2)
+        pa = np.array(sorted(map(tuple, wa.opponents.pos_fcs))).reshape(-1, 2)
+        pb = np.array(sorted(map(tuple, -wb.opponents.pos_fcs))).reshape(-1, 2)
         assert pa.shape == pb.shape and np.allclose(pa, pb, atol=1e-9)
 
 

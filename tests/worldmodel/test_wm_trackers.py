@@ -142,7 +142,7 @@ def test_local_model_uses_fused_when_fresh_and_local_when_stale():
     w = lw.current(1.3)
     assert w.source == "local"
     assert np.allclose(w.ball_pos_fcs, [-2.0, 1.0], atol=0.05)
-    assert [m.robot for m in w.teammates] == [0]
+    assert w.teammates.robot == (0,)
 
 
 def test_local_model_prefers_own_ball_within_5m():

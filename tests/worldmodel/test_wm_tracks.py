@@ -123,9 +123,8 @@ def test_update_frames_is_update_frame_by_frame(seed):
         single.prune(t[-1])
     assert len(batch) > 0
     tb, ts = batch.objects(40.1), single.objects(40.1)
-    assert [o.track for o in tb] == [o.track for o in ts] and len(tb) > 0
-    assert all(np.array_equal(a.pos_fcs, b.pos_fcs) and a.confidence == b.confidence
-               for a, b in zip(tb, ts, strict=True))  # fmt: skip
+    assert tb.track == ts.track and len(tb) > 0
+    assert np.array_equal(tb.pos_fcs, ts.pos_fcs) and np.array_equal(tb.confidence, ts.confidence)
 
 
 def test_objects_report_confirmed_tracks_most_confident_first():
@@ -134,11 +133,11 @@ def test_objects_report_confirmed_tracks_most_confident_first():
         z = [[0.0, 0.0], [5.0, 0.0], [0.0, 5.0]][: 1 if k < 3 else (2 if k < 5 else 3)]
         tr.update(k * 0.1, np.array(z), 0.05)
     out = tr.objects(0.5)
-    assert [o.track for o in out] == [0, 1]  # track 2 is tentative (1 hit)
-    assert out[0].confidence == pytest.approx(1.0) and out[0].sigma == pytest.approx(
+    assert out.track == (0, 1)  # track 2 is tentative (1 hit)
+    assert out.confidence[0] == pytest.approx(1.0) and out.sigma[0] == pytest.approx(
         np.sqrt(tr.p[0, 0])
     )
-    assert out[1].confidence == pytest.approx(3 / 6)  # hits / (2 confirm_hits)
+    assert out.confidence[1] == pytest.approx(3 / 6)  # hits / (2 confirm_hits)
     later = tr.objects(2.5)  # decayed with the age of the last sighting: track 1 to 0.18
-    assert [o.track for o in later] == [0] and later[0].confidence == pytest.approx(np.exp(-1))
-    assert not out[0].pos_fcs.flags.writeable
+    assert later.track == (0,) and later.confidence[0] == pytest.approx(np.exp(-1))
+    assert not out.pos_fcs.flags.writeable

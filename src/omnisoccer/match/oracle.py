@@ -8,7 +8,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from omnisoccer.net.messages import RobotState, TrackedObject, WorldModel
+import numpy as np
+
+from omnisoccer.net.messages import Opponents, Teammates, WorldModel
 from omnisoccer.sim.simulator import Simulator
 
 
@@ -23,7 +25,9 @@ def truth_world(
     (robot indices, each with the kicker holding the ball) and the ``opponents`` (robot
     indices; their tracks numbered by ``opponent_ids``, default the indices). FCS, m, rad."""
     tr = sim.truth()
-    ids = list(opponents) if opponent_ids is None else list(opponent_ids)
+    mates, opponents = list(mates), list(opponents)
+    ids = opponents if opponent_ids is None else list(opponent_ids)
+    n = len(mates)
     return WorldModel(
         team=team,
         t=sim.t,
@@ -31,14 +35,19 @@ def truth_world(
         ball_vel_fcs=tr.ball_vel[:2],
         ball_sigma=0.02,
         ball_confidence=1.0,
-        teammates=tuple(
-            RobotState(
-                int(i), tr.robot_poses[i], tr.robot_twists_fcs[i], 1.0, sim.ball_in_mouth(int(i))
-            )
-            for i in mates
+        teammates=Teammates(
+            robot=tuple(int(i) for i in mates),
+            pose_fcs=tr.robot_poses[mates],
+            vel_fcs=tr.robot_twists_fcs[mates],
+            confidence=np.ones(n),
+            ball_engaged=tuple(sim.ball_in_mouth(int(i)) for i in mates),
+            role=("",) * n,
         ),
-        opponents=tuple(
-            TrackedObject(int(k), tr.robot_poses[j, :2], tr.robot_twists_fcs[j, :2], 0.05, 1.0)
-            for j, k in zip(opponents, ids, strict=True)
+        opponents=Opponents(
+            track=tuple(int(k) for k in ids),
+            pos_fcs=tr.robot_poses[opponents, :2],
+            vel_fcs=tr.robot_twists_fcs[opponents, :2],
+            sigma=np.full(len(ids), 0.05),
+            confidence=np.ones(len(ids)),
         ),
     )

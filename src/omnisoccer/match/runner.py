@@ -231,13 +231,13 @@ class Match:
                         ox, oy = np.asarray(own, float)[:2].tolist()
                         self.stats.ball_single_err[i].append(math.hypot(ox - bx, oy - by))
                         self.stats.ball_fused_paired_err[i].append(fused_err)
-            opp = [o.pos_fcs for o in world.opponents if o.confidence > 0.3]
+            opp = world.opponents.pos_fcs[world.opponents.confidence > 0.3]
             true_opp = truth.robot_poses[self.sim.team_of != team, :2]
             self.stats.opponents_right.append(len(opp) == len(true_opp))
             watching = (self.sim.team_of == team) & (t - self._saw_all_at <= SAW_ALL_WINDOW_S)
             if watching.sum() >= 2:  # several robots see all of them: the condition
                 self.stats.opponents_right_seen.append(len(opp) == len(true_opp))
-            self.stats.opp_fused_err += _nearest_errors(np.reshape(opp, (-1, 2)), true_opp)
+            self.stats.opp_fused_err += _nearest_errors(opp, true_opp)
 
     def _score_observation(self, i: int, obs, truth) -> None:
         ex, ey = self.agents[i].localizer.estimate().pose[:2].tolist()

@@ -70,9 +70,8 @@ def frame_from_match(
         conf = float(np.clip(home_world.ball_confidence, 0.0, 1.0))
         if conf > 0:
             ball_fused = home_world.ball_pos_fcs
-        opp = [o.pos_fcs for o in home_world.opponents if o.confidence > 0.3]
-        if opp:
-            opponents = np.array(opp, dtype=float)
+        opp = home_world.opponents
+        opponents = opp.pos_fcs[opp.confidence > 0.3]
     play_state = {
         _TEAM[k]: (st.world.play_state if st.world is not None else "")
         for k, st in enumerate(match.stations)

@@ -32,7 +32,10 @@ it sees 1 m straight ahead, 1.5 cm sigma, is the row ``ball_rows([-2, 2], 1.0, 0
 
 Version history: v1, first version. v2: sightings are rows of ``Observation.balls`` (k, 5) and
 ``.obstacles`` (k, 7) instead of ``BallSighting`` / ``ObstacleSighting`` messages (removed; the
-type ids after them moved down by two).
+type ids after them moved down by two). v3: a world model's teammates and opponents are
+tables (:class:`Teammates`, :class:`Opponents`: one array or tuple per column, one row per
+robot or track) instead of one ``RobotState`` / ``TrackedObject`` message each (removed):
+the station builds, seals and the robots open and read them as arrays.
 """
 
 from __future__ import annotations
@@ -40,13 +43,14 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-MESSAGE_VERSION = 2
+MESSAGE_VERSION = 3
 
 #: Columns of a sighting row (see the module's table): a ball row has the first five, an
 #: obstacle row all seven.
@@ -56,6 +60,8 @@ OBSTACLE_COLUMNS = 7
 #: Most sightings one observation may carry (more are refused; a robot sends its nearest).
 MAX_BALLS = 16
 MAX_OBSTACLES = 32
+#: Most rows a world model's :class:`Teammates` or :class:`Opponents` table may hold.
+MAX_ROWS = 64
 
 #: Play states of the AI Core, ordered from most defensive to most offensive. A transition is
 #: only ever to a neighbour in this tuple.
@@ -265,11 +271,11 @@ class _Message:
     its producer's arrays). Decoded (``net.wire_schema`` calls :meth:`__wire_build__`), the
     same checks run on the decoded values without the dataclass constructor and without
     copies: decoded arrays are read-only views of the packet's bytes, already frozen. A
-    station opens ten observations per cycle, so this is its hot path. It also builds about
-    thirty messages a cycle (teammates, tracked opponents, assignments): :meth:`many` builds
-    them a column at a time, and :meth:`replace` changes a message without checking again
-    what did not change. All three fill the instance's dict directly (a frozen dataclass's
-    constructor sets each field through ``object.__setattr__``, several times the cost).
+    station opens ten observations per cycle, so this is its hot path. It also builds ten
+    assignments a cycle: :meth:`many` builds them a column at a time, and :meth:`replace`
+    changes a message without checking again what did not change. All three fill the
+    instance's dict directly (a frozen dataclass's constructor sets each field through
+    ``object.__setattr__``, several times the cost).
     """
 
     _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {}
@@ -323,8 +329,9 @@ class _Message:
                 invariant (the first such row's, as its constructor would raise).
             TypeError: a field missing or unknown.
 
-        Example: ``TrackedObject.many(track=[3, 5], pos_fcs=pos, vel_fcs=vel, sigma=[0.1,
-        0.2], confidence=[0.9, 0.4])`` with ``pos`` and ``vel`` (2, 2).
+        Example: ``Assignment.many(robot=[3, 5], t=[1.0, 1.0], role=["attacker", "defender"],
+        behaviour=["dribble", "block"], target_fcs=targets, aim_fcs=aims, kick_kicker=[0, -1],
+        kick_speed=[5.0, 0.0], mark=[-1, 7])`` with ``targets`` (2, 3) and ``aims`` (2, 2).
         """
         plan, owner = _plan(cls), cls.__name__
         if columns.keys() != plan.keys:
@@ -456,56 +463,120 @@ class Heartbeat(_Message):
 
 
 # ------------------------------------------------------------------ station -> agents
-@dataclass(frozen=True)
-class TrackedObject(_Message):
-    """A fused, tracked object (an opponent or an unknown obstacle).
+class _Table(_Message):
+    """A message of rows, one per object: each field is a column with one entry per row (an
+    array's first axis, a tuple's items), at most :data:`MAX_ROWS` rows. Tuple columns given
+    as lists or arrays are stored as tuples of Python values."""
 
-    | field | type (unit) | meaning |
-    |---|---|---|
-    | track | int | track id, stable while the track lives |
-    | pos_fcs | float64 (2,) (m) | position, FCS |
-    | vel_fcs | float64 (2,) (m/s) | velocity, FCS |
-    | sigma | float (m) | 1-sigma position error |
-    | confidence | float ([0, 1]) | decays with the age of its last sighting |
-    """
+    def __post_init__(self) -> None:
+        shapes = self._ARRAYS
+        for name in _plan(type(self)).names:
+            v = getattr(self, name)
+            if name not in shapes and type(v) is not tuple:
+                v = v.tolist() if isinstance(v, np.ndarray) else v
+                object.__setattr__(self, name, tuple(v))
+        super().__post_init__()
 
-    track: int
-    pos_fcs: NDArray[np.float64]
-    vel_fcs: NDArray[np.float64]
-    sigma: float
-    confidence: float
-
-    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {"pos_fcs": (2,), "vel_fcs": (2,)}
+    def __len__(self) -> int:
+        return len(getattr(self, _plan(type(self)).names[0]))
 
     def _check(self) -> None:
-        _unit(self, "confidence")
+        plan = _plan(type(self))
+        n = len(self)
+        if n > MAX_ROWS or any(len(getattr(self, k)) != n for k in plan.names):
+            lengths = {k: len(getattr(self, k)) for k in plan.names}
+            raise MessageError(f"{type(self).__name__}: columns of lengths {lengths}, "
+                               f"expected one length of at most {MAX_ROWS}")  # fmt: skip
+        confidence = self.confidence.tolist()  # type: ignore[attr-defined]
+        if n and not 0.0 <= min(confidence) <= max(confidence) <= 1.0:
+            raise MessageError(f"{type(self).__name__}.confidence = {confidence}: "
+                               "must lie in [0, 1]")  # fmt: skip
+
+    def take(self, rows: Sequence[int]) -> Any:
+        """The table of ``rows`` (indices, in that order), checked as construction checks it."""
+        rows = list(rows)
+        shapes = self._ARRAYS
+        return type(self)(**{
+            k: getattr(self, k)[rows] if k in shapes else tuple(getattr(self, k)[i] for i in rows)
+            for k in _plan(type(self)).names
+        })  # fmt: skip
+
+    @classmethod
+    def concat(cls, tables: Sequence[Any]) -> Any:
+        """One table of every row of ``tables``, in order."""
+        shapes = cls._ARRAYS
+        cols: dict[str, Any] = {}
+        for k in _plan(cls).names:
+            parts = [getattr(t, k) for t in tables]
+            if k in shapes:
+                cols[k] = np.concatenate([np.reshape(a, (-1, *shapes[k][1:])) for a in parts])
+            else:
+                cols[k] = tuple(x for p in parts for x in p)
+        return cls(**cols)
 
 
 @dataclass(frozen=True)
-class RobotState(_Message):
-    """A teammate as the world model knows it (from its own pose reports).
+class Opponents(_Table):
+    """The fused, tracked opponents (and unknown obstacles), one row per track, most confident
+    first.
 
-    | field | type (unit) | meaning |
+    | column | type (unit) | meaning |
     |---|---|---|
-    | robot | int | robot id |
-    | pose_fcs | float64 (3,) (m, m, rad) | pose |
-    | vel_fcs | float64 (3,) (m/s, rad/s) | velocity |
-    | confidence | float ([0, 1]) | pose confidence times age decay |
-    | ball_engaged | int | kicker holding the ball, -1 none |
-    | role | str | its current role ("" unknown) |
+    | track | tuple[int] | track id, stable while the track lives |
+    | pos_fcs | float64 (k, 2) (m) | position, FCS |
+    | vel_fcs | float64 (k, 2) (m/s) | velocity, FCS |
+    | sigma | float64 (k,) (m) | 1-sigma position error |
+    | confidence | float64 (k,) ([0, 1]) | decays with the age of its last sighting |
     """
 
-    robot: int
-    pose_fcs: NDArray[np.float64]
-    vel_fcs: NDArray[np.float64]
-    confidence: float
-    ball_engaged: int = -1
-    role: str = ""
+    track: tuple[int, ...] = ()
+    pos_fcs: NDArray[np.float64] = field(default_factory=lambda: _zeros(0, 2))
+    vel_fcs: NDArray[np.float64] = field(default_factory=lambda: _zeros(0, 2))
+    sigma: NDArray[np.float64] = field(default_factory=lambda: _zeros(0))
+    confidence: NDArray[np.float64] = field(default_factory=lambda: _zeros(0))
 
-    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {"pose_fcs": (3,), "vel_fcs": (3,)}
+    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {
+        "pos_fcs": (-1, 2),
+        "vel_fcs": (-1, 2),
+        "sigma": (-1,),
+        "confidence": (-1,),
+    }
 
-    def _check(self) -> None:
-        _unit(self, "confidence")
+
+@dataclass(frozen=True)
+class Teammates(_Table):
+    """The team's robots as the world model knows them (from their own pose reports), one row
+    per robot, by robot id.
+
+    | column | type (unit) | meaning |
+    |---|---|---|
+    | robot | tuple[int] | robot id |
+    | pose_fcs | float64 (k, 3) (m, m, rad) | pose |
+    | vel_fcs | float64 (k, 3) (m/s, rad/s) | velocity |
+    | confidence | float64 (k,) ([0, 1]) | pose confidence times age decay |
+    | ball_engaged | tuple[int] | kicker holding the ball, -1 none |
+    | role | tuple[str] | its current role ("" unknown) |
+    """
+
+    robot: tuple[int, ...] = ()
+    pose_fcs: NDArray[np.float64] = field(default_factory=lambda: _zeros(0, 3))
+    vel_fcs: NDArray[np.float64] = field(default_factory=lambda: _zeros(0, 3))
+    confidence: NDArray[np.float64] = field(default_factory=lambda: _zeros(0))
+    ball_engaged: tuple[int, ...] = ()
+    role: tuple[str, ...] = ()
+
+    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {
+        "pose_fcs": (-1, 3),
+        "vel_fcs": (-1, 3),
+        "confidence": (-1,),
+    }
+
+    def row(self, robot: int) -> int:
+        """The row of robot ``robot``, -1 if it is not in the table."""
+        try:
+            return self.robot.index(robot)
+        except ValueError:
+            return -1
 
 
 @dataclass(frozen=True)
@@ -521,8 +592,8 @@ class WorldModel(_Message):
     | ball_sigma | float (m) | 1-sigma ball position error |
     | ball_confidence | float ([0, 1]) | 0 when the ball is lost |
     | ball_owner | int | team in possession, 0 / 1, -1 loose or unknown |
-    | teammates | tuple[RobotState] | the team's robots, by robot id |
-    | opponents | tuple[TrackedObject] | tracked opponents |
+    | teammates | Teammates | the team's robots, one row each, by robot id |
+    | opponents | Opponents | tracked opponents, one row each |
     | play_state | str | one of :data:`PLAY_STATES`, "" if none yet |
     | source | str | "fused" (ground station) or "local" (a robot's own) |
     """
@@ -534,8 +605,8 @@ class WorldModel(_Message):
     ball_sigma: float = 1.0
     ball_confidence: float = 0.0
     ball_owner: int = -1
-    teammates: tuple[RobotState, ...] = ()
-    opponents: tuple[TrackedObject, ...] = ()
+    teammates: Teammates = field(default_factory=Teammates)
+    opponents: Opponents = field(default_factory=Opponents)
     play_state: str = ""
     source: str = "fused"
 
@@ -545,13 +616,6 @@ class WorldModel(_Message):
         _unit(self, "ball_confidence")
         if self.play_state and self.play_state not in PLAY_STATES:
             raise MessageError(f"WorldModel.play_state = {self.play_state!r}: not a play state")
-
-    def teammate(self, robot: int) -> RobotState | None:
-        """The teammate with id ``robot``, or None."""
-        for m in self.teammates:
-            if m.robot == robot:
-                return m
-        return None
 
 
 @dataclass(frozen=True)
@@ -632,8 +696,8 @@ class GameState(_Message):
 MESSAGE_TYPES: tuple[type, ...] = (
     Observation,
     Heartbeat,
-    TrackedObject,
-    RobotState,
+    Opponents,
+    Teammates,
     WorldModel,
     Assignment,
     GameState,

@@ -9,13 +9,13 @@ The league's JSON Schema (draft-4, ``schemas/worldstate-schema.json``, a verbati
 | key | Type (Unit) | from |
 |---|---|---|
 | robots[].id | number | robot id |
-| robots[].pose | [x (m), y (m), heading (rad)] | ``RobotState.pose_fcs`` |
+| robots[].pose | [x (m), y (m), heading (rad)] | ``Teammates.pose_fcs`` |
 | robots[].targetPose | [x (m), y (m), heading (rad)] | the assignment's ``target_fcs`` |
-| robots[].velocity | [vx (m/s), vy (m/s), omega (rad/s)] | ``RobotState.vel_fcs`` |
+| robots[].velocity | [vx (m/s), vy (m/s), omega (rad/s)] | ``Teammates.vel_fcs`` |
 | robots[].ballEngaged | 0 or 1 | ``ball_engaged >= 0`` |
 | balls[].position | [x, y, z] (m) | ``WorldModel.ball_pos_fcs`` and z = 0 |
 | balls[].velocity | [vx, vy, vz] (m/s) | ``WorldModel.ball_vel_fcs`` and 0 |
-| obstacles[].position | [x, y] (m) | ``TrackedObject.pos_fcs`` |
+| obstacles[].position | [x, y] (m) | ``Opponents.pos_fcs`` |
 | ageMs | number (ms) | age of the information |
 """
 
@@ -177,17 +177,21 @@ def world_state_from_model(
         th = math.remainder(float(p[2]) + dth, 2 * math.pi)
         return (s * float(p[0]), s * float(p[1]), th)
 
+    mates = wm.teammates
     robots = tuple(
         WsRobot(
-            id=m.robot,
-            pose=pose(m.pose_fcs),
-            target_pose=pose(targets[m.robot]) if m.robot in targets else None,
-            velocity=(s * float(m.vel_fcs[0]), s * float(m.vel_fcs[1]), float(m.vel_fcs[2])),
-            intention=intentions.get(m.robot, getattr(m, "role", "")),
-            ball_engaged=m.ball_engaged >= 0,
+            id=rid,
+            pose=pose(p),
+            target_pose=pose(targets[rid]) if rid in targets else None,
+            velocity=(s * v[0], s * v[1], v[2]),
+            intention=intentions.get(rid, role),
+            ball_engaged=engaged >= 0,
         )
-        for m in wm.teammates
-    )
+        for rid, p, v, role, engaged in zip(
+            mates.robot, mates.pose_fcs.tolist(), mates.vel_fcs.tolist(), mates.role,
+            mates.ball_engaged, strict=True,
+        )
+    )  # fmt: skip
     balls: tuple[WsBall, ...] = ()
     if wm.ball_confidence > 0.0:
         bp, bv = wm.ball_pos_fcs, wm.ball_vel_fcs
@@ -198,13 +202,12 @@ def world_state_from_model(
                 float(wm.ball_confidence),
             ),
         )
+    opps = wm.opponents
     obstacles = tuple(
-        WsObstacle(
-            (s * float(o.pos_fcs[0]), s * float(o.pos_fcs[1])),
-            (s * float(o.vel_fcs[0]), s * float(o.vel_fcs[1])),
-            confidence=float(o.confidence),
+        WsObstacle((s * p[0], s * p[1]), (s * v[0], s * v[1]), confidence=c)
+        for p, v, c in zip(
+            opps.pos_fcs.tolist(), opps.vel_fcs.tolist(), opps.confidence.tolist(), strict=True
         )
-        for o in wm.opponents
     )
     return WorldState(team_name, intention, robots, balls, obstacles, age_ms)
 

@@ -147,7 +147,7 @@ class RuntimeStation(GroundStation):
     def cycle(self, t: float, game: GameState) -> tuple[WorldModel, list]:
         """Fuse, reset the roles if a teammate left, decide (see the class docs)."""
         self.world = self.fusion.step(t, roles=self.brain.role_of)
-        present = {m.robot for m in self.world.teammates}
+        present = set(self.world.teammates.robot)
         if self._present - present:
             self.brain.roles = RoleEngine(self.brain.roles.params)
             self.role_resets += 1
@@ -280,7 +280,7 @@ class StationService:
             self._roles, self._alive = roles, alive
             self.events.emit(
                 "roles", t=round(t, 3), roles={str(k): v for k, v in sorted(roles.items())},
-                alive=alive, mates=[m.robot for m in world.teammates],
+                alive=alive, mates=list(world.teammates.robot),
             )  # fmt: skip
         return world, assignments
 

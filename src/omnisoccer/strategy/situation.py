@@ -147,10 +147,7 @@ class Situation:
         c = field.config
         mates = world.teammates
         opps = world.opponents
-        mp = np.array([m.pose_fcs for m in mates]).reshape(-1, 3)
-        mv = np.array([m.vel_fcs for m in mates]).reshape(-1, 3)
-        op = np.array([o.pos_fcs for o in opps]).reshape(-1, 2)
-        ov = np.array([o.vel_fcs for o in opps]).reshape(-1, 2)
+        mp, mv, op, ov = mates.pose_fcs, mates.vel_fcs, opps.pos_fcs, opps.vel_fcs
         ball, ball_vel, spot = world.ball_pos_fcs, world.ball_vel_fcs, game.ball_pos_fcs
         if d < 0:  # for d = +1 the attack frame is the FCS: the (frozen) message arrays serve
             mp, op, ball, spot = (to_attack(a, d) for a in (mp, op, ball, spot))
@@ -169,18 +166,18 @@ class Situation:
             ball_vel=ball_vel,
             ball_conf=world.ball_confidence,
             owner=owner,
-            mate_ids=np.array([m.robot for m in mates], int),
+            mate_ids=np.array(mates.robot, int),
             mate_pose=mp,
             mate_vel=mv,
-            mate_engaged=np.array([m.ball_engaged for m in mates], int),
-            opp_ids=np.array([o.track for o in opps], int),
+            mate_engaged=np.array(mates.ball_engaged, int),
+            opp_ids=np.array(opps.track, int),
             opp_pos=op,
             opp_vel=ov,
             command=game.command,
             ours=game.target_team in (team, -1) and game.command != "STOP",
             command_age=max(0.0, world.t - game.command_t),
             spot=spot,
-            mate_rows={m.robot: i for i, m in enumerate(mates)},
+            mate_rows={r: i for i, r in enumerate(mates.robot)},
         )
 
     @property

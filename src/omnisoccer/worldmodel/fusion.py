@@ -30,8 +30,8 @@ The cycle's observations are folded in together (``worldmodel.frames.FrameBatch`
 sighting rows (``Observation.balls`` / ``.obstacles``) stacked into one array per kind, the
 rules run over all rows at once (``ball_sightings``, ``admissible_obstacles``), every robot
 frame's obstacle assignment and track update one compiled call
-(``ObstacleTracker.update_frames``), and the output messages built a column at a time
-(``TrackedObject.many``, ``RobotState.many``). Only the ball filter takes its (at most one
+(``ObstacleTracker.update_frames``), and the output tables built a column at a time
+(``Opponents``, ``Teammates``). Only the ball filter takes its (at most one
 per frame) sightings one by one. The numbers are those of the per-sighting fusion before
 message v2, bit for bit (the same operations in the same order).
 """
@@ -45,7 +45,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from omnisoccer.net.messages import Observation, RobotState, TrackedObject, WorldModel
+from omnisoccer.net.messages import Observation, Opponents, Teammates, WorldModel
 from omnisoccer.vision.calibration import NoiseCalibration
 from omnisoccer.worldmodel.frames import (
     INFO_T,
@@ -337,7 +337,7 @@ class StationFusion:
             source="fused",
         )
 
-    def teammates(self, t: float) -> tuple[RobotState, ...]:
+    def teammates(self, t: float) -> Teammates:
         """Teammates predicted to ``t`` (s), by robot id."""
         mates = [self.mates[rid] for rid in sorted(self.mates)]
         poses, vels, conf = [], [], []  # flat lists: NumPy converts them faster than nested
@@ -350,16 +350,17 @@ class StationFusion:
             poses += (r[INFO_X] + vx * lag, r[INFO_Y] + vy * lag, r[INFO_THETA])
             vels += (vx, vy, r[INFO_W])
             conf.append(min(1.0, m.obs.pose_confidence * math.exp(-age / tau)))
-        pose, vel = np.array(poses, float), np.array(vels, float)
-        for a in (pose, vel):
-            a.setflags(write=False)  # fresh and ours: the messages may share their rows
-        return RobotState.many(
-            robot=[m.obs.robot for m in mates],
-            pose_fcs=pose.reshape(-1, 3),
-            vel_fcs=vel.reshape(-1, 3),
-            confidence=conf,
-            ball_engaged=[m.obs.ball_engaged for m in mates],
-            role=[m.role for m in mates],
+        pose, vel = np.array(poses, float).reshape(-1, 3), np.array(vels, float).reshape(-1, 3)
+        confidence = np.array(conf, float)
+        for a in (pose, vel, confidence):
+            a.setflags(write=False)  # fresh and ours: the table may share them
+        return Teammates(
+            robot=tuple(m.obs.robot for m in mates),
+            pose_fcs=pose,
+            vel_fcs=vel,
+            confidence=confidence,
+            ball_engaged=tuple(m.obs.ball_engaged for m in mates),
+            role=tuple(m.role for m in mates),
         )
 
     # ------------------------------------------------------------ steps
@@ -418,24 +419,18 @@ class StationFusion:
 
 
 def ball_owner(
-    ball: np.ndarray,
-    mates: tuple[RobotState, ...],
-    opponents: tuple[TrackedObject, ...],
-    team: int,
-    owner_distance: float,
+    ball: np.ndarray, mates: Teammates, opponents: Opponents, team: int, owner_distance: float
 ) -> int:
     """Team (0/1) in possession of the ball at ``ball`` (2,) (m), or -1 if loose.
 
     A teammate with the ball in a kicker's mouth owns it; otherwise the nearer of the two
     teams' nearest robots owns it if it is within ``owner_distance`` (m) of the ball.
     """
-    if any(m.ball_engaged >= 0 for m in mates):
+    if max(mates.ball_engaged, default=-1) >= 0:
         return team
     bx, by = float(ball[0]), float(ball[1])
-    dm = min((math.hypot(x - bx, y - by) for x, y, _ in (m.pose_fcs.tolist() for m in mates)),
-             default=math.inf)  # fmt: skip
-    do = min((math.hypot(x - bx, y - by) for x, y in (o.pos_fcs.tolist() for o in opponents)),
-             default=math.inf)  # fmt: skip
+    dm = min((math.hypot(x - bx, y - by) for x, y, _ in mates.pose_fcs.tolist()), default=math.inf)
+    do = min((math.hypot(x - bx, y - by) for x, y in opponents.pos_fcs.tolist()), default=math.inf)
     if min(dm, do) > owner_distance:
         return -1
     return team if dm <= do else 1 - team

@@ -28,7 +28,7 @@ from omnisoccer.net.messages import (
     COL_X,
     COL_Y,
     Observation,
-    RobotState,
+    Teammates,
     WorldModel,
 )
 from omnisoccer.worldmodel.frames import FrameBatch, best_balls
@@ -142,9 +142,8 @@ class LocalWorldModel:
             if own_ball:
                 b = self._own.ball
                 pos = np.array(b.extrapolate(t, self.params.extrapolate_min_speed))
-                mates = w.teammates
                 owner = ball_owner(
-                    pos, mates, w.opponents, self.team, self._own.params.owner_distance
+                    pos, w.teammates, w.opponents, self.team, self._own.params.owner_distance
                 )
                 w = dataclasses.replace(
                     w,
@@ -173,18 +172,16 @@ class LocalWorldModel:
             local, teammates=mates, ball_owner=owner, play_state=play, source="local"
         )
 
-    def _merge_mates(self, own: tuple[RobotState, ...], t: float) -> tuple[RobotState, ...]:
+    def _merge_mates(self, own: Teammates, t: float) -> Teammates:
         """Self from the own pose; the others from the last fused model, confidence decayed."""
-        me = [m for m in own if m.robot == self.robot]
-        others: list[RobotState] = []
+        parts = [own.take([i for i, r in enumerate(own.robot) if r == self.robot])]
         if self.fused is not None:
             decay = math.exp(-max(0.0, t - self.fused.t) / self._own.params.teammate_tau)
-            others = [
-                dataclasses.replace(m, confidence=m.confidence * decay)
-                for m in self.fused.teammates
-                if m.robot != self.robot
-            ]
-        return tuple(sorted(me + others, key=lambda m: m.robot))
+            fused = self.fused.teammates
+            others = fused.take([i for i, r in enumerate(fused.robot) if r != self.robot])
+            parts.append(others.replace(confidence=others.confidence * decay))
+        mates = Teammates.concat(parts)
+        return mates.take(sorted(range(len(mates)), key=mates.robot.__getitem__))
 
 
 def _other_teammates(world: WorldModel | None, robot: int, gate: float) -> KnownRobots:
@@ -193,7 +190,11 @@ def _other_teammates(world: WorldModel | None, robot: int, gate: float) -> Known
     if world is None:
         return KnownRobots.build([])
     var = _MATE_VAR + gate**2
+    mates = world.teammates
     return KnownRobots.build([
-        (m.robot, world.t, *m.pose_fcs[:2].tolist(), *m.vel_fcs[:2].tolist(), var)
-        for m in world.teammates if m.robot != robot
+        (rid, world.t, x, y, vx, vy, var)
+        for rid, (x, y, _), (vx, vy, _) in zip(
+            mates.robot, mates.pose_fcs.tolist(), mates.vel_fcs.tolist(), strict=True
+        )
+        if rid != robot
     ])  # fmt: skip

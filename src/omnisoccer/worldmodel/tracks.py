@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from omnisoccer.net.messages import TrackedObject
+from omnisoccer.net.messages import Opponents
 from omnisoccer.worldmodel.assignment import assign
 from omnisoccer.worldmodel.kalman import TrackerError
 
@@ -284,8 +284,8 @@ class ObstacleTracker:
                 float(radius),
             )
 
-    def objects(self, t: float, min_confidence: float = 0.2) -> tuple[TrackedObject, ...]:
-        """Confirmed tracks predicted to ``t`` (s) as messages, most confident first."""
+    def objects(self, t: float, min_confidence: float = 0.2) -> Opponents:
+        """Confirmed tracks predicted to ``t`` (s) as a table, most confident first."""
         pr = self.params
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
         ids, pos, vel, sigma, conf = _report(
@@ -293,9 +293,9 @@ class ObstacleTracker:
             self._t_seen, self._n, float(t), dt, pr.confirm_hits, pr.confidence_tau,
             min_confidence,
         )  # fmt: skip
-        # numba owns these arrays' memory, so the messages copy them (net.messages shares only
+        # numba owns these arrays' memory, so the table copies them (net.messages shares only
         # arrays it can prove nobody writes); freezing them here would not spare the copy.
-        return TrackedObject.many(track=ids, pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf)
+        return Opponents(track=ids, pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf)
 
     # ------------------------------------------------------------ internals
     def _alloc(self, cap: int) -> None:
