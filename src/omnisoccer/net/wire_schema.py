@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import keyword
 import math
-import operator
 import types
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -115,63 +115,131 @@ def _schema_err(path: str, want: str, v: Any) -> CodecError:
     return CodecError("schema", f"expected {want}, got {type(v).__name__}", path)
 
 
-def _compile_scalar(hint: Any, c: Constraint, path: str) -> tuple[Enc, Dec] | None:
-    if hint is bool:
+class _Source:
+    """The namespace and text of generated functions (``exec``'d once per type, as
+    ``dataclasses`` builds ``__init__``).
 
-        def dec_bool(v: Any) -> bool:
-            if type(v) is not bool:
-                raise _schema_err(path, "a bool", v)
-            return v
+    Only identifiers made here (``f_`` + a field name checked with ``str.isidentifier``,
+    ``_`` + a stem and a number) and ``repr`` of constants ever enter the text."""
 
-        return bool, dec_bool
-    if hint is int:
-        plain = c.min is None and c.max is None
+    def __init__(self) -> None:
+        self.ns: dict[str, Any] = {
+            "CodecError": CodecError,
+            "_schema_err": _schema_err,
+            "_isfinite": math.isfinite,
+        }
 
-        def dec_int(v: Any) -> int:
-            if type(v) is not int:
-                raise _schema_err(path, "an int", v)
-            if not INT64_MIN <= v <= INT64_MAX:
-                raise CodecError("out_of_range", "int outside int64", path)
-            if not plain:
-                c.check_number(v, path)
-            return v
+    def bind(self, value: Any, stem: str) -> str:
+        """A fresh global name of the generated code for ``value``."""
+        name = f"_{stem}{len(self.ns)}"
+        self.ns[name] = value
+        return name
 
-        return int, dec_int
-    if hint is float:
-        plain = not c.finite and c.min is None and c.max is None
+    def const(self, value: Any) -> str:
+        """Source text of a constant: its ``repr`` if that is a literal, else a bound name."""
+        if type(value) in (bool, int, str, type(None)) or (
+            type(value) is float and math.isfinite(value)
+        ):
+            return repr(value)
+        return self.bind(value, "k")
 
-        def dec_float(v: Any) -> float:
-            t = type(v)
-            if t is float:
-                x = v
-            elif t is int:
-                x = float(v)
-            else:
-                raise _schema_err(path, "a number", v)
-            if not plain:
-                c.check_number(x, path)
-            return x
+    def function(self, name: str, arg: str, body: list[str]) -> Callable[[Any], Any]:
+        """The function ``def name(arg): body`` (its text kept as its ``source``)."""
+        text = "\n".join([f"def {name}({arg}):", *(f"    {line}" for line in body)]) + "\n"
+        exec(compile(text, f"<wire_schema {name}>", "exec"), self.ns)
+        fn = self.ns.pop(name)
+        fn.source = text
+        return fn
 
-        return float, dec_float
-    if hint is str:
-        n = c.max_len
 
-        def dec_str(v: Any) -> str:
-            if type(v) is not str:
-                raise _schema_err(path, "a str", v)
-            if n is not None and len(v) > n:
-                raise CodecError("oversized", f"string of {len(v)} > {n}", path)
-            return v
+class _Inline(NamedTuple):
+    """Statements checking one local variable in place, and whether they may replace its
+    value (an ``int`` received for a ``float`` becomes a ``float``)."""
 
-        return str, dec_str
-    if hint is None or hint is type(None):
+    lines: list[str]
+    converts: bool
 
-        def dec_none(v: Any) -> None:
-            if v is not None:
-                raise _schema_err(path, "nil", v)
 
-        return (lambda v: None), dec_none
+_SCALARS = (bool, int, float, str)
+
+
+def _nil(v: Any) -> None:
     return None
+
+
+def _scalar_enc(hint: Any) -> Enc | None:
+    """The encoder of a scalar hint: its builtin (``bool``, ``int``, ``float``, ``str``) or,
+    for None, one that gives nil; None for any other hint."""
+    if hint is None or hint is type(None):
+        return _nil
+    return next((t for t in _SCALARS if hint is t), None)
+
+
+def _indent(lines: list[str]) -> list[str]:
+    return [f"    {line}" for line in lines]
+
+
+def _inline(hint: Any, c: Constraint, x: str, path: str, src: _Source) -> _Inline | None:
+    """The checks of a scalar hint (``bool``, ``int``, ``float``, ``str``, ``None``, or one
+    of them ``| None``) on the local ``x``, with the constraints ``c``; None for any other."""
+    p = repr(path)
+    if hint is bool:
+        return _Inline([f"if type({x}) is not bool:", f"    raise _schema_err({p}, 'a bool', {x})"],
+                       False)  # fmt: skip
+    if hint is int:
+        lines = [
+            f"if type({x}) is not int:",
+            f"    raise _schema_err({p}, 'an int', {x})",
+            f"if not {INT64_MIN} <= {x} <= {INT64_MAX}:",
+            f"    raise CodecError('out_of_range', 'int outside int64', {p})",
+        ]
+        # An int is always finite: only the range is checked.
+        return _Inline(lines + _range_lines(c, x, p, src), False)
+    if hint is float:
+        lines = [
+            f"if type({x}) is not float:",
+            f"    if type({x}) is not int:",
+            f"        raise _schema_err({p}, 'a number', {x})",
+            f"    {x} = float({x})",
+        ]
+        if c.finite:
+            text = "' is not finite'"
+            lines += [f"if not _isfinite({x}):",
+                      f"    raise CodecError('not_finite', repr({x}) + {text}, {p})"]  # fmt: skip
+        return _Inline(lines + _range_lines(c, x, p, src), True)
+    if hint is str:
+        lines = [f"if type({x}) is not str:", f"    raise _schema_err({p}, 'a str', {x})"]
+        if c.max_len is not None:
+            n, text = src.const(c.max_len), repr(f" > {c.max_len}")
+            got = f"'string of ' + str(len({x}))"
+            lines += [f"if len({x}) > {n}:",
+                      f"    raise CodecError('oversized', {got} + {text}, {p})"]  # fmt: skip
+        return _Inline(lines, False)
+    if hint is None or hint is type(None):
+        return _Inline([f"if {x} is not None:", f"    raise _schema_err({p}, 'nil', {x})"], False)
+    args = typing.get_args(hint)
+    if typing.get_origin(hint) in (typing.Union, types.UnionType) and len(args) == 2:
+        rest = [a for a in args if a is not type(None)]
+        inner = _inline(rest[0], c, x, path, src) if len(rest) == 1 else None
+        if inner is not None:
+            return _Inline([f"if {x} is not None:", *_indent(inner.lines)], inner.converts)
+    return None
+
+
+def _range_lines(c: Constraint, x: str, p: str, src: _Source) -> list[str]:
+    """The checks of ``c.min`` and ``c.max`` on the number ``x``."""
+    lines = []
+    for bound, op, broken in ((c.min, ">=", "<"), (c.max, "<=", ">")):
+        if bound is not None:
+            text = repr(f" {broken} {bound}")
+            lines += [f"if not {x} {op} {src.const(bound)}:",
+                      f"    raise CodecError('out_of_range', repr({x}) + {text}, {p})"]  # fmt: skip
+    return lines
+
+
+def _check_depth(path: str, depth: int, max_depth: int) -> None:
+    if depth > max_depth:
+        raise CodecError("too_deep", f"type nests deeper than {max_depth}", path)
 
 
 def _compile_array(dtype: np.dtype, c: Constraint, path: str) -> tuple[Enc, Dec]:
@@ -254,11 +322,16 @@ def compile_type(
     Raises:
         CodecError: ``bad_type_hint`` for an unsupported type, ``too_deep`` past ``max_depth``.
     """
-    if depth > max_depth:
-        raise CodecError("too_deep", f"type nests deeper than {max_depth}", path)
-    scalar = _compile_scalar(hint, c, path)
-    if scalar is not None:
-        return scalar
+    _check_depth(path, depth, max_depth)
+    src = _Source()
+    checks = _inline(hint, c, "v", path, src)
+    if checks is not None:  # a scalar, or a scalar | None, on its own (not a field)
+        dec = src.function("decode", "v", [*checks.lines, "return v"])
+        enc = _scalar_enc(hint)
+        if enc is None:  # X | None
+            e1 = _scalar_enc(next(a for a in typing.get_args(hint) if a is not type(None)))
+            enc = lambda v: None if v is None else e1(v)  # noqa: E731
+        return enc, dec
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
         rest = [a for a in args if a is not type(None)]
@@ -305,16 +378,21 @@ def _compile_seq(
     item: Any, c: Constraint, path: str, depth: int, max_depth: int, kind: type
 ) -> tuple[Enc, Dec]:
     ie, idec = compile_type(item, Constraint(), path + "[]", depth + 1, max_depth)
-    n = c.max_len
-
-    def dec(v: Any) -> Any:
-        if type(v) is not list:
-            raise _schema_err(path, "an array", v)
-        if n is not None and len(v) > n:
-            raise CodecError("oversized", f"{len(v)} items > {n}", path)
-        return tuple(map(idec, v)) if kind is tuple else list(map(idec, v))
-
-    return (lambda v: list(map(ie, v))), dec
+    src, p, make = _Source(), repr(path), kind.__name__
+    body = ["if type(v) is not list:", f"    raise _schema_err({p}, 'an array', v)"]
+    if c.max_len is not None:
+        n, text = src.const(c.max_len), repr(f" items > {c.max_len}")
+        body += [f"if len(v) > {n}:",
+                 f"    raise CodecError('oversized', str(len(v)) + {text}, {p})"]  # fmt: skip
+    checks = _inline(item, Constraint(), "x", path + "[]", src)  # items: no constraints
+    if checks is None:
+        body.append(f"return {make}(map({src.bind(idec, 'd')}, v))")
+    elif checks.converts:
+        body += ["out = []", "for x in v:", *_indent(checks.lines), "    out.append(x)",
+                 f"return {make}(out)"]  # fmt: skip
+    else:  # checked, returned as received
+        body += ["for x in v:", *_indent(checks.lines), f"return {make}(v)"]
+    return (lambda v: list(map(ie, v))), src.function("decode_seq", "v", body)
 
 
 def _compile_fixed_tuple(args: tuple, path: str, depth: int, max_depth: int) -> tuple[Enc, Dec]:
@@ -359,50 +437,65 @@ def _compile_dict(
 
 
 def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple[Enc, Dec]:
-    """Encoder and decoder of a dataclass: an msgpack array of its init fields, in order."""
+    """Encoder and decoder of a dataclass: an msgpack array of its init fields, in order.
+
+    Both are generated as one function each (their text is their ``source`` attribute): the
+    decoder unpacks the array into one local per field and checks each in turn, a scalar's
+    checks written out in place, any other field by a call of its own decoder; the encoder
+    builds the list in one expression. A decoded dataclass is built by its constructor, or
+    by its ``__wire_build__`` if it has one (see ``net.codec``).
+    """
     hints = typing.get_type_hints(cls)
     fields = [f for f in dataclasses.fields(cls) if f.init]
-    names = tuple(f.name for f in fields)
-    parts = [
-        compile_type(
-            hints[f.name],
-            Constraint(**f.metadata.get("wire", {})),
-            f"{path}.{f.name}",
-            depth,
-            max_depth,
-        )
-        for f in fields
-    ]
-    encs, decs, n = [p[0] for p in parts], [p[1] for p in parts], len(parts)
-    keywords = any(f.kw_only for f in fields)
+    for f in fields:
+        if not f.name.isidentifier() or keyword.iskeyword(f.name):
+            raise CodecError("bad_type_hint", f"field name {f.name!r}", path)
+    dsrc, esrc = _Source(), _Source()
+    checks, items = [], []
+    for f in fields:
+        hint, fpath, x, attr = hints[f.name], f"{path}.{f.name}", f"f_{f.name}", f"msg.{f.name}"
+        c = Constraint(**f.metadata.get("wire", {}))
+        _check_depth(fpath, depth, max_depth)
+        inline = _inline(hint, c, x, fpath, dsrc)
+        scalar = _scalar_enc(hint)
+        if inline is not None and scalar is not None:  # checked in place, encoded by a builtin
+            checks += inline.lines
+            items.append("None" if scalar is _nil else f"{scalar.__name__}({attr})")
+            continue
+        enc, dec = compile_type(hint, c, fpath, depth, max_depth)
+        # X | None (X a scalar) is checked in place too; anything else by its decoder.
+        checks += inline.lines if inline is not None else [f"{x} = {dsrc.bind(dec, 'd')}({x})"]
+        items.append(f"{esrc.bind(enc, 'e')}({attr})")
+    p, n = repr(path), len(fields)
+    name = cls.__name__ if cls.__name__.isidentifier() else "dataclass"
+    values = ", ".join(f"f_{f.name}" for f in fields)
     # A type may build itself from its decoded values, in field order (``net.messages`` does,
     # to skip the copies its constructor makes); it must check them as its constructor would.
     hook = getattr(cls, "__wire_build__", None)
-
-    def build(v: list) -> Any:
-        values = list(map(operator.call, decs, v))  # same lengths; map: no comprehension frame
-        if hook is not None:
-            return hook(values)
-        return cls(**dict(zip(names, values, strict=True))) if keywords else cls(*values)
-
-    # All fields in one call (attrgetter of one name returns the value, not a tuple).
-    values_of = (
-        operator.attrgetter(*names) if n > 1 else (lambda v: tuple(getattr(v, k) for k in names))
-    )
-
-    def enc(v: Any) -> list:
-        if type(v) is not cls:
-            raise CodecError("schema", f"expected {cls.__name__}, got {type(v).__name__}", path)
-        return list(map(operator.call, encs, values_of(v)))  # same length
-
-    def dec(v: Any) -> Any:
-        if type(v) is not list or len(v) != n:
-            raise CodecError("schema", f"expected an array of {n} fields", path)
-        try:
-            return build(v)  # lengths checked above
-        except CodecError:
-            raise
-        except (ValueError, TypeError) as e:  # the dataclass's own __post_init__ checks
-            raise CodecError("schema", f"rejected by {cls.__name__}: {e}", path) from None
-
-    return enc, dec
+    if hook is not None:
+        build = f"{dsrc.bind(hook, 'build')}([{values}])"
+    elif any(f.kw_only for f in fields):
+        build = f"{dsrc.bind(cls, 'cls')}({', '.join(f'{f.name}=f_{f.name}' for f in fields)})"
+    else:
+        build = f"{dsrc.bind(cls, 'cls')}({values})"
+    wrong = repr(f"expected an array of {n} fields")
+    rejected = repr(f"rejected by {cls.__name__}: ")
+    decode = dsrc.function(f"decode_{name}", "v", [
+        f"if type(v) is not list or len(v) != {n}:",
+        f"    raise CodecError('schema', {wrong}, {p})",
+        *([f"{values}{',' if n == 1 else ''} = v"] if n else []),
+        "try:",
+        *_indent(checks),
+        f"    return {build}",
+        "except CodecError:",
+        "    raise",
+        "except (ValueError, TypeError) as e:  # the dataclass's own checks",
+        f"    raise CodecError('schema', {rejected} + str(e), {p}) from None",
+    ])  # fmt: skip
+    expected = repr(f"expected {cls.__name__}, got ")
+    encode = esrc.function(f"encode_{name}", "msg", [
+        f"if type(msg) is not {esrc.bind(cls, 'cls')}:",
+        f"    raise CodecError('schema', {expected} + type(msg).__name__, {p})",
+        f"return [{', '.join(items)}]",
+    ])  # fmt: skip
+    return encode, decode
