@@ -279,6 +279,7 @@ class _Message:
     """
 
     _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {}
+    __wire_shapes__: ClassVar[dict[str, tuple[int, ...]]] = {}
 
     def __post_init__(self) -> None:
         _set_arrays(self, self._ARRAYS)
@@ -287,25 +288,29 @@ class _Message:
     def _check(self) -> None:
         """Raise :class:`MessageError` if a field breaks an invariant (arrays aside)."""
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.__wire_shapes__ = cls._ARRAYS  # the decoder checks them first (net.codec)
+
     @classmethod
-    def __wire_build__(cls, values: list[Any]) -> Any:
-        """The message of decoded ``values`` (every init field, in declaration order),
-        checked as construction checks it (the codec's arrays are read-only, C-contiguous,
-        native float64)."""
-        plan, owner, arrays = _plan(cls), cls.__name__, []
-        for i, name, shape in plan.arrays:
-            a = values[i]
-            if a.shape != shape:  # or a free first axis: _check_shape tells
+    def __wire_build__(cls, fields: dict[str, Any], arrays: tuple[Any, ...] | None) -> Any:
+        """The message of decoded ``fields`` (every init field by name, in declaration
+        order), checked as construction checks it (the codec's arrays are read-only,
+        C-contiguous, native float64). ``arrays``: the ``_ARRAYS`` fields, in declaration
+        order, if the decoder found each of its shape (``__wire_shapes__``), else None."""
+        plan, owner = _plan(cls), cls.__name__
+        if arrays is None:  # one has another shape: _check_shape names the first
+            arrays = tuple(fields[name] for _, name, _ in plan.arrays)
+            for a, (_, name, shape) in zip(arrays, plan.arrays, strict=True):
                 _check_shape(a, shape, owner, name)
-            arrays.append(a)
         # One sum over every array's values (as in _checked_array), read from their bytes:
         # the codec's arrays are C-contiguous native float64. Half the cost of a sum of each
         # array's tolist(). Not finite: which one (or an overflow)?
         if not math.isfinite(sum(memoryview(b"".join(arrays)).cast("d"))):
-            for i, name, shape in plan.arrays:
-                _checked_array(values[i], shape, owner, name)
+            for _, name, shape in plan.arrays:
+                _checked_array(fields[name], shape, owner, name)
         obj = object.__new__(cls)
-        obj.__dict__.update(zip(plan.names, values))  # noqa: B905 - as in many
+        obj.__dict__.update(fields)
         obj._check()
         return obj
 

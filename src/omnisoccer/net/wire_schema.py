@@ -436,6 +436,42 @@ def _compile_dict(
     return (lambda v: {k: ve(x) for k, x in v.items()}), dec
 
 
+def _shaped(cls: type, hints: dict[str, Any], names: list[str], path: str) -> str:
+    """An expression of the arrays whose shapes ``cls`` declares in ``__wire_shapes__`` (in
+    field order) if each has its shape, else None (None if it declares none).
+
+    Raises:
+        CodecError: ``bad_type_hint`` if a shape is not a tuple of ints (``-1`` first: any
+            number of rows) or names a field that is not an array.
+    """
+    shapes = getattr(cls, "__wire_shapes__", None)
+    if shapes is None:
+        return "None"
+    arrays, tests = [], []
+    for name in names:
+        if name not in shapes:
+            continue
+        shape, hint = shapes[name], hints[name]
+        if hint is not np.ndarray and typing.get_origin(hint) is not np.ndarray:
+            raise CodecError("bad_type_hint", f"{name} has a shape but is not an array", path)
+        if (type(shape) is not tuple or not all(type(k) is int for k in shape)
+                or min(shape[1:], default=0) < 0 or shape[:1] < (-1,)):  # fmt: skip
+            raise CodecError("bad_type_hint", f"{name}: bad shape {shape!r}", path)
+        x = f"f_{name}"
+        if not shape or shape[0] != -1:
+            tests.append(f"{x}.shape == {shape!r}")
+        else:  # any number of rows
+            tests += [f"{x}.ndim == {len(shape)}", *(f"{x}.shape[{k}] == {shape[k]}"
+                                                     for k in range(1, len(shape)))]  # fmt: skip
+        arrays.append(x)
+    if shapes.keys() - set(names):
+        raise CodecError("bad_type_hint", f"shapes of unknown fields {shapes.keys()}", path)
+    if not arrays:
+        return "()"
+    both = f"({arrays[0]},)" if len(arrays) == 1 else f"({', '.join(arrays)})"
+    return f"{both} if {' and '.join(tests)} else None"
+
+
 def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple[Enc, Dec]:
     """Encoder and decoder of a dataclass: an msgpack array of its init fields, in order.
 
@@ -469,11 +505,14 @@ def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple
     p, n = repr(path), len(fields)
     name = cls.__name__ if cls.__name__.isidentifier() else "dataclass"
     values = ", ".join(f"f_{f.name}" for f in fields)
-    # A type may build itself from its decoded values, in field order (``net.messages`` does,
-    # to skip the copies its constructor makes); it must check them as its constructor would.
+    # A type may build itself from its decoded fields (``net.messages`` does, to skip the
+    # copies its constructor makes); it must check them as its constructor would.
     hook = getattr(cls, "__wire_build__", None)
     if hook is not None:
-        build = f"{dsrc.bind(hook, 'build')}([{values}])"
+        by_name = ", ".join(f"{f.name!r}: f_{f.name}" for f in fields)
+        shaped = _shaped(cls, hints, [f.name for f in fields], path)
+        checks.append(f"arrays = {shaped}")
+        build = f"{dsrc.bind(hook, 'build')}({{{by_name}}}, arrays)"
     elif any(f.kw_only for f in fields):
         build = f"{dsrc.bind(cls, 'cls')}({', '.join(f'{f.name}=f_{f.name}' for f in fields)})"
     else:
