@@ -28,10 +28,17 @@ shape, a number out of range or a non-finite value where ``finite`` is declared 
 Decoded arrays are read-only.
 
 A decoded dataclass is built with its constructor (so ``__post_init__`` checks run), or, if the
-type has a classmethod ``__wire_build__(values: list) -> instance`` (the decoded init fields, in
-declaration order), with that: a type whose constructor copies arrays can skip the copies of
-read-only decoded ones, and must run the same checks (``net.messages`` does; a check that
-raises ``ValueError`` rejects the packet).
+type has a classmethod ``__wire_build__(fields: dict, arrays: tuple | None) -> instance``, with
+that: a type whose constructor copies arrays can skip the copies of read-only decoded ones, and
+must run the same checks (``net.messages`` does; a check that raises ``ValueError`` rejects the
+packet). ``fields`` holds the decoded init fields by name, in declaration order. A type may
+declare the shapes it requires of its array fields in ``__wire_shapes__`` (field -> shape,
+``-1`` first for any number of rows): the decoder compares them and passes those arrays, in
+field order, as ``arrays`` if each has its shape, and None if one has not (the hook then checks
+the shapes itself, to raise its own error) or if nothing is declared.
+
+Each type's decoder and encoder are generated Python functions (``net.wire_schema``); their
+text is their ``source`` attribute: ``print(codec.types()[0].decode.source)``.
 """
 
 from __future__ import annotations

@@ -1,12 +1,21 @@
 """Wire schemas compiled from dataclass type hints: one encoder and one strict decoder per type.
 
-``compile_dataclass(cls)`` reads the type hints of a frozen dataclass once and builds two
-closures: ``encode(msg) -> msgpack-ready object`` and ``decode(obj) -> msg``. Supported field
+``compile_dataclass(cls)`` reads the type hints of a frozen dataclass once and generates two
+functions: ``encode(msg) -> msgpack-ready object`` and ``decode(obj) -> msg``. Supported field
 types and the constraints of :func:`wire` are listed in ``net.codec``. The decoder checks every
 value's msgpack type exactly (``bool`` is not an ``int``; an ``int`` is accepted for a ``float``),
 every length, shape, range and declared finiteness, and raises :class:`CodecError` naming the
 field path. Nesting is bounded at compile time: a type deeper than ``max_depth`` is refused, and
 received data can never nest deeper than its schema without failing a type check.
+
+The two functions are written as Python source and ``exec``'d once per type, as ``dataclasses``
+writes ``__init__``: the decoder unpacks the field array into one local per field and checks
+each in turn, straight-line, a scalar's checks written out in place and any other field by a
+call of its own decoder (arrays, enums, maps and fixed tuples are closures; nested dataclasses
+and sequences are generated too, a sequence of scalars as one loop). The text of each is its
+``source`` attribute, e.g. ``print(codec.types()[0].decode.source)``. Nothing but identifiers
+made here and the ``repr`` of constants enters the text; field names are checked to be
+identifiers.
 """
 
 from __future__ import annotations
@@ -87,15 +96,6 @@ class Constraint:
     max: float | None = None
     max_len: int | None = None
 
-    def check_number(self, x: float, path: str) -> None:
-        """Raise CodecError if the scalar ``x`` breaks finiteness or range."""
-        if self.finite and not math.isfinite(x):
-            raise CodecError("not_finite", f"{x!r} is not finite", path)
-        if self.min is not None and not x >= self.min:
-            raise CodecError("out_of_range", f"{x!r} < {self.min}", path)
-        if self.max is not None and not x <= self.max:
-            raise CodecError("out_of_range", f"{x!r} > {self.max}", path)
-
     def check_array(self, a: np.ndarray, path: str) -> None:
         """Raise CodecError if ``a`` breaks shape, finiteness or range."""
         if self.shape is not None and (
@@ -116,11 +116,11 @@ def _schema_err(path: str, want: str, v: Any) -> CodecError:
 
 
 class _Source:
-    """The namespace and text of generated functions (``exec``'d once per type, as
-    ``dataclasses`` builds ``__init__``).
+    """The namespace of generated functions, and their making.
 
     Only identifiers made here (``f_`` + a field name checked with ``str.isidentifier``,
-    ``_`` + a stem and a number) and ``repr`` of constants ever enter the text."""
+    ``_`` + a stem and a number, builtins' names) and ``repr`` of constants enter the text;
+    any other value the code needs is bound to a fresh name of its namespace."""
 
     def __init__(self) -> None:
         self.ns: dict[str, Any] = {
@@ -190,7 +190,7 @@ def _inline(hint: Any, c: Constraint, x: str, path: str, src: _Source) -> _Inlin
         lines = [
             f"if type({x}) is not int:",
             f"    raise _schema_err({p}, 'an int', {x})",
-            f"if not {INT64_MIN} <= {x} <= {INT64_MAX}:",
+            f"if not {INT64_MIN!r} <= {x} <= {INT64_MAX!r}:",
             f"    raise CodecError('out_of_range', 'int outside int64', {p})",
         ]
         # An int is always finite: only the range is checked.
@@ -437,8 +437,9 @@ def _compile_dict(
 
 
 def _shaped(cls: type, hints: dict[str, Any], names: list[str], path: str) -> str:
-    """An expression of the arrays whose shapes ``cls`` declares in ``__wire_shapes__`` (in
-    field order) if each has its shape, else None (None if it declares none).
+    """The expression a generated decoder hands ``__wire_build__`` as ``arrays``: the arrays
+    whose shapes ``cls`` declares in ``__wire_shapes__``, in field order, if each has its
+    shape, else None (``()`` if it declares none, None if it has no ``__wire_shapes__``).
 
     Raises:
         CodecError: ``bad_type_hint`` if a shape is not a tuple of ints (``-1`` first: any
@@ -447,25 +448,23 @@ def _shaped(cls: type, hints: dict[str, Any], names: list[str], path: str) -> st
     shapes = getattr(cls, "__wire_shapes__", None)
     if shapes is None:
         return "None"
+    unknown = sorted(shapes.keys() - set(names))
+    if unknown:
+        raise CodecError("bad_type_hint", f"shapes of fields it does not have: {unknown}", path)
     arrays, tests = [], []
-    for name in names:
-        if name not in shapes:
-            continue
-        shape, hint = shapes[name], hints[name]
+    for name in (k for k in names if k in shapes):
+        shape, hint, x = shapes[name], hints[name], f"f_{name}"
         if hint is not np.ndarray and typing.get_origin(hint) is not np.ndarray:
             raise CodecError("bad_type_hint", f"{name} has a shape but is not an array", path)
         if (type(shape) is not tuple or not all(type(k) is int for k in shape)
-                or min(shape[1:], default=0) < 0 or shape[:1] < (-1,)):  # fmt: skip
+                or min(shape[1:], default=0) < 0 or min(shape[:1], default=0) < -1):  # fmt: skip
             raise CodecError("bad_type_hint", f"{name}: bad shape {shape!r}", path)
-        x = f"f_{name}"
         if not shape or shape[0] != -1:
             tests.append(f"{x}.shape == {shape!r}")
         else:  # any number of rows
-            tests += [f"{x}.ndim == {len(shape)}", *(f"{x}.shape[{k}] == {shape[k]}"
-                                                     for k in range(1, len(shape)))]  # fmt: skip
+            tests += [f"{x}.ndim == {len(shape)!r}", *(f"{x}.shape[{k!r}] == {shape[k]!r}"
+                                                       for k in range(1, len(shape)))]  # fmt: skip
         arrays.append(x)
-    if shapes.keys() - set(names):
-        raise CodecError("bad_type_hint", f"shapes of unknown fields {shapes.keys()}", path)
     if not arrays:
         return "()"
     both = f"({arrays[0]},)" if len(arrays) == 1 else f"({', '.join(arrays)})"
@@ -475,11 +474,16 @@ def _shaped(cls: type, hints: dict[str, Any], names: list[str], path: str) -> st
 def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple[Enc, Dec]:
     """Encoder and decoder of a dataclass: an msgpack array of its init fields, in order.
 
-    Both are generated as one function each (their text is their ``source`` attribute): the
+    Both are generated, one function each (their text is their ``source`` attribute): the
     decoder unpacks the array into one local per field and checks each in turn, a scalar's
     checks written out in place, any other field by a call of its own decoder; the encoder
     builds the list in one expression. A decoded dataclass is built by its constructor, or
-    by its ``__wire_build__`` if it has one (see ``net.codec``).
+    by its ``__wire_build__(fields, arrays)`` if it has one, with the shapes its
+    ``__wire_shapes__`` declares compared first (see ``net.codec``).
+
+    Raises:
+        CodecError: ``bad_type_hint`` for an unsupported field type or a bad
+            ``__wire_shapes__``, ``too_deep`` past ``max_depth``.
     """
     hints = typing.get_type_hints(cls)
     fields = [f for f in dataclasses.fields(cls) if f.init]
@@ -520,7 +524,7 @@ def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple
     wrong = repr(f"expected an array of {n} fields")
     rejected = repr(f"rejected by {cls.__name__}: ")
     decode = dsrc.function(f"decode_{name}", "v", [
-        f"if type(v) is not list or len(v) != {n}:",
+        f"if type(v) is not list or len(v) != {n!r}:",
         f"    raise CodecError('schema', {wrong}, {p})",
         *([f"{values}{',' if n == 1 else ''} = v"] if n else []),
         "try:",
