@@ -470,8 +470,9 @@ class Heartbeat(_Message):
 # ------------------------------------------------------------------ station -> agents
 class _Table(_Message):
     """A message of rows, one per object: each field is a column with one entry per row (an
-    array's first axis, a tuple's items), at most :data:`MAX_ROWS` rows. Tuple columns given
-    as lists or arrays are stored as tuples of Python values."""
+    array's first axis, a tuple's items), at most :data:`MAX_ROWS` rows, and its
+    ``confidence`` column lies in [0, 1]. Tuple columns given as lists or arrays are stored as
+    tuples of Python values."""
 
     def __post_init__(self) -> None:
         shapes = self._ARRAYS
