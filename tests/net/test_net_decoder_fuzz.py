@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import msgpack
 import numpy as np
+from tests.net.trees import nodes, replaced
 
 from omnisoccer.net import messages as m
 from omnisoccer.net.channel import team_codec
@@ -34,23 +35,6 @@ def messages(rng: np.random.Generator) -> list[object]:
     )  # fmt: skip
     asg = m.Assignment(robot=1, t=0.0, role="attacker", behaviour="b", target_fcs=np.zeros(3))
     return [obs, wm, asg, m.Heartbeat(1, 0, 0.0, 1), m.GameState(t=0.0, command="START")]
-
-
-def nodes(tree: object, path: tuple = ()) -> list[tuple]:
-    """Paths of every node (lists and dict values) in a decoded msgpack tree."""
-    out = [path]
-    if isinstance(tree, list):
-        for i, x in enumerate(tree):
-            out += nodes(x, (*path, i))
-    return out
-
-
-def replaced(tree: object, path: tuple, value: object) -> object:
-    if not path:
-        return value
-    copy = list(tree)  # type: ignore[arg-type]
-    copy[path[0]] = replaced(copy[path[0]], path[1:], value)
-    return copy
 
 
 def test_mutated_trees_only_ever_raise_codec_error() -> None:

@@ -24,6 +24,7 @@ from pathlib import Path
 import msgpack
 import numpy as np
 from numpy.typing import NDArray
+from tests.net.trees import at, nodes, replaced
 
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.net import messages as m
@@ -218,29 +219,6 @@ def kinds_messages(rng: np.random.Generator) -> Iterator[object]:
 
 
 # ------------------------------------------------------------------------ mutation
-def nodes(tree: object, path: tuple = ()) -> list[tuple]:
-    """Paths of every node (lists and their items) of a msgpack tree."""
-    out = [path]
-    if isinstance(tree, list):
-        for k, x in enumerate(tree):
-            out += nodes(x, (*path, k))
-    return out
-
-
-def at(tree: object, path: tuple) -> object:
-    for k in path:
-        tree = tree[k]  # type: ignore[index]
-    return tree
-
-
-def replaced(tree: object, path: tuple, value: object) -> object:
-    if not path:
-        return value
-    copy = list(tree)  # type: ignore[arg-type]
-    copy[path[0]] = replaced(copy[path[0]], path[1:], value)
-    return copy
-
-
 def mutation(node: object, rng: np.random.Generator) -> object:
     """A changed ``node``: a hostile value, or one close to the node's own (so most mutants
     reach the field checks and the messages' own checks rather than the first type test)."""
