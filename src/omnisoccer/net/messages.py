@@ -1,4 +1,4 @@
-"""Message types between robot agents and the ground station (version 2).
+"""Message types between robot agents and the ground station (version 3).
 
 Only the *types* live here; the codec (generic over these dataclasses) and the transports are
 elsewhere in ``net/``. Every field is one of: ``int``, ``float``, ``str``, ``bool``, ``None``,
