@@ -1,0 +1,146 @@
+"""Ground-station cycle of this tree against another revision's, in lock step.
+
+Two worker processes, one per tree, take turns: each round every worker runs a block of
+``runtime.py``'s station cycles (10 robots on msl2024: open 10 observations, fuse, decide,
+seal), the order alternating from round to round. Both see the same load at almost the same
+time, so the per-round ratio new / old is far steadier than two ``runtime.py`` runs on a shared
+machine (which drift by 20 % and more between minutes). A process keeps a speed of its own,
+though: the rounds are spread over several worker pairs, and a run of this tree against its own
+``HEAD`` with nothing changed gives 0.96-1.0, so differences under about 5 % are noise.
+
+Usage: ``.venv/bin/python benchmarks/station_ab.py [--old REV] [--rounds N] [--quick]``. REV
+(default ``HEAD``: the working tree's change against its last commit) is exported with ``git
+archive`` (its ``src`` and ``benchmarks``; it must have ``benchmarks/runtime.py``'s
+``_ground_station_cycles``, as every revision since messages v2 has). The last line printed is
+one JSON object:
+
+- ``old`` / ``new``: median CPU ms per cycle of each tree (``cpu``) and of its parts (``open``,
+  ``fuse``, ``decide``, ``seal``), over every round's block median;
+- ``ratio``: per part, the median over rounds of new / old, and ``ratio_p10`` / ``ratio_p90``
+  its spread; ``rounds``, ``cycles_per_round``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tarfile
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+PARTS = ("cpu", "open", "fuse", "decide", "seal")
+
+
+def export(rev: str, into: Path) -> Path:
+    """``rev``'s ``src`` and ``benchmarks`` folders under ``into``; returns the tree's root."""
+    root = HERE.parent
+    try:
+        archive = subprocess.run(
+            ["git", "-C", str(root), "archive", rev, "src", "benchmarks"],
+            capture_output=True, check=True,
+        ).stdout  # fmt: skip
+    except (OSError, subprocess.CalledProcessError) as e:
+        err = getattr(e, "stderr", b"") or b""
+        sys.exit(f"station_ab: cannot export revision {rev!r} of {root}: {err.decode() or e}")
+    tar = into / "tree.tar"
+    tar.write_bytes(archive)
+    with tarfile.open(tar) as t:
+        # git's own archive; the "data" filter (Python >= 3.11.4) refuses links out of it
+        t.extractall(into, **({"filter": "data"} if hasattr(tarfile, "data_filter") else {}))
+    return into
+
+
+def start_worker(tree: Path, seed: int) -> subprocess.Popen:
+    """A worker on ``tree`` (its ``src`` first on the path), waiting for rounds."""
+    env = dict(os.environ, PYTHONPATH=str(tree / "src"), PYTHONHASHSEED=str(seed))
+    return subprocess.Popen(
+        [sys.executable, str(Path(__file__).resolve()), "--worker", str(tree)],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+
+
+def worker(tree: Path, cycles: int) -> None:
+    """Run a block of ``cycles`` station cycles for each line read; print the block's medians."""
+    sys.path.insert(0, str(tree / "benchmarks"))
+    import runtime  # the tree's own benchmark, against the tree's own package
+
+    if not hasattr(runtime, "_ground_station_cycles"):
+        sys.exit(f"station_ab: {tree}/benchmarks/runtime.py has no _ground_station_cycles")
+    for _ in sys.stdin:
+        out = runtime._ground_station_cycles(cycles, warmup=20)
+        print(json.dumps({k: float(np.median(out[k])) for k in PARTS}), flush=True)
+
+
+def lock_step(old: Path, new: Path, rounds: int, pairs: int) -> dict[str, list[dict[str, float]]]:
+    """Every round's block medians of each tree, the order alternating.
+
+    A process keeps a speed of its own for its whole life (its memory layout, its hash seed):
+    a few per cent between two processes of the same code. Round ``r`` therefore runs on pair
+    ``r % pairs`` of ``pairs`` worker pairs (the two workers of a pair share a hash seed).
+    """
+    procs = [{"old": start_worker(old, i), "new": start_worker(new, i)} for i in range(pairs)]
+    got: dict[str, list[dict[str, float]]] = {"old": [], "new": []}
+    try:
+        for r in range(rounds):
+            pair = procs[r % pairs]
+            for name in ("old", "new") if (r // pairs) % 2 == 0 else ("new", "old"):
+                p = pair[name]
+                assert p.stdin is not None and p.stdout is not None
+                p.stdin.write("go\n")
+                p.stdin.flush()
+                line = p.stdout.readline()
+                if not line:
+                    sys.exit(f"station_ab: the {name} tree's worker stopped (see its error above)")
+                got[name].append(json.loads(line))
+            print(f"round {r + 1}/{rounds}", file=sys.stderr, flush=True)
+    finally:
+        for pair in procs:
+            for p in pair.values():
+                if p.stdin is not None:
+                    p.stdin.close()
+                p.wait(timeout=30)
+    return got
+
+
+def summarise(got: dict[str, list[dict[str, float]]], cycles: int, pairs: int) -> dict:
+    med = {n: {k: round(float(np.median([b[k] for b in got[n]])), 3) for k in PARTS} for n in got}
+    ratios = {k: np.array([b[k] for b in got["new"]]) / np.array([b[k] for b in got["old"]])
+              for k in PARTS}  # fmt: skip
+    return {
+        **med,
+        "ratio": {k: round(float(np.median(v)), 3) for k, v in ratios.items()},
+        "ratio_p10": {k: round(float(np.percentile(v, 10)), 3) for k, v in ratios.items()},
+        "ratio_p90": {k: round(float(np.percentile(v, 90)), 3) for k, v in ratios.items()},
+        "rounds": len(got["old"]),
+        "worker_pairs": pairs,
+        "cycles_per_round": cycles,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--old", default="HEAD", help="git revision to compare with (default HEAD)")
+    ap.add_argument("--rounds", type=int, default=32, help="rounds (default 32; --quick: 12)")
+    ap.add_argument("--pairs", type=int, default=4, help="worker pairs (default 4; --quick: 3)")
+    ap.add_argument("--quick", action="store_true", help="12 rounds on 3 pairs, under a minute")
+    ap.add_argument("--worker", type=Path, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    cycles = 30
+    if args.worker is not None:
+        worker(args.worker, cycles)
+        return
+    rounds, pairs = (12, 3) if args.quick else (args.rounds, args.pairs)
+    with tempfile.TemporaryDirectory(prefix="station_ab_") as tmp:
+        old = export(args.old, Path(tmp))
+        result = summarise(lock_step(old, HERE.parent, rounds, pairs), cycles, pairs)
+    print(json.dumps({"old_revision": args.old, **result}))
+
+
+if __name__ == "__main__":
+    main()
