@@ -6,19 +6,21 @@ object. Keys:
 
 - ``latency_ms_p50`` / ``latency_ms_p99`` / ``latency_ms_max``: robot process sends a sealed
   ``Observation`` over loopback UDP to a station *process*, which opens it (verify + decode) and
-  answers with a sealed ``Assignment``; the robot opens that. Round trip, ping-pong, wall clock.
+  answers with a sealed ``Assignments`` of one row; the robot opens that. Round trip,
+  ping-pong, wall clock.
   ``latency_scope`` says what the station did in between.
 - ``latency_station_ms_p50`` / ``latency_station_ms_p99``: the same observation -> assignment
   trip, but the station process runs a full cycle (fusion, AI Core, Role Engine) per
   observation, as the deployed station (``runtime.RuntimeStation``) would.
 - ``station_cycle_ms_median`` / ``station_cycle_ms_p99``: one 30 Hz ground-station cycle with
   10 robots (``station.GroundStation`` on msl2024): open (verify + decode) 10 observations,
-  fuse, decide, seal the model and 10 assignments; ``station_cycle_ms_max`` the slowest. Both
+  fuse, decide, seal the model and the ``Assignments`` (one frame for all ten robots, as
+  ``runtime.StationService`` sends it); ``station_cycle_ms_max`` the slowest. Both
   station measurements freeze the start-up heap first, as a deployed station does
   (``runtime.process.freeze_heap``). ``station_cycle_cpu_ms_median`` is the same
   in this process's CPU time (what one core would give on a machine shared with other work),
   with ``station_cycle_parts_cpu_ms`` splitting it into open / fuse / decide / seal.
-  ``station_net_ms_median``: the network share alone (open 10 observations, seal 10
+  ``station_net_ms_median``: the network share alone (open 10 observations, seal their
   assignments), the reference measured in the same run.
 - ``seal_us_median`` / ``open_us_median`` (and p99) over blocks of 100 observations, and
   ``*_per_s``: codec + signing throughput (one observation: one ball, five obstacles).
@@ -60,10 +62,13 @@ def observation(robot: int, t: float, rng: np.random.Generator) -> m.Observation
     )  # fmt: skip
 
 
-def assignment(robot: int, t: float) -> m.Assignment:
-    return m.Assignment(
-        robot=robot, t=t, role="attacker", behaviour="dribble",
-        target_fcs=np.array([1.0, 2.0, 0.5]), kick_kicker=1, kick_speed=5.0,
+def assignments(robots: list[int], t: float) -> m.Assignments:
+    """A station's assignments at ``t``: one attacker row per robot of ``robots``."""
+    k = len(robots)
+    return m.Assignments(
+        t=t, robot=tuple(robots), role=("attacker",) * k, behaviour=("dribble",) * k,
+        target_fcs=np.tile([1.0, 2.0, 0.5], (k, 1)), aim_fcs=np.zeros((k, 2)),
+        kick_kicker=(1,) * k, kick_speed=np.full(k, 5.0), mark=(-1,) * k,
     )  # fmt: skip
 
 
@@ -76,7 +81,7 @@ def _station_main(port_q: mp.Queue) -> None:
             r = await ep.recv(timeout=30.0)
             if r is None or isinstance(r.msg, m.Heartbeat):
                 break
-            ep.send(assignment(r.msg.robot, r.msg.t), r.source)
+            ep.send(assignments([r.msg.robot], r.msg.t), r.source)
         ep.close()
 
     asyncio.run(serve())
@@ -84,7 +89,7 @@ def _station_main(port_q: mp.Queue) -> None:
 
 async def _trips(port: int, n: int, warmup: int, make_obs) -> tuple[list[float], int]:
     """Send ``make_obs(i, rng)`` to the station ``n + warmup`` times, each time waiting for the
-    Assignment it answers with; returns the round trips after the warm-up (ms) and the losses."""
+    Assignments it answers with; returns the round trips after the warm-up (ms) and the losses."""
     ep = await UdpEndpoint.open(make_channel(1))
     rng = np.random.default_rng(0)
     station = ("127.0.0.1", port)
@@ -95,7 +100,7 @@ async def _trips(port: int, n: int, warmup: int, make_obs) -> tuple[list[float],
         ep.send(obs, station)
         while True:
             r = await ep.recv(timeout=1.0)
-            if r is None or isinstance(r.msg, m.Assignment):
+            if r is None or isinstance(r.msg, m.Assignments):
                 break
         dt = time.perf_counter() - t0
         if r is None:
@@ -140,7 +145,7 @@ def bench_latency(n: int) -> dict:
         "latency_samples": int(a.size),
         "latency_lost": lost,
         "latency_scope": "round trip robot->station->robot over loopback UDP, two processes; "
-        "station = open(observation) + seal(assignment), no world-model logic",
+        "station = open(observation) + seal(assignments, one row), no world-model logic",
     }
 
 
@@ -163,11 +168,9 @@ def _station_cycle_main(port_q: mp.Queue) -> None:
             if r is None or isinstance(r.msg, m.Heartbeat):
                 break
             station.on_observation(r.msg)
-            world, assignments = station.cycle(r.msg.t, m.GameState(t=r.msg.t, command="START"))
+            world, orders = station.cycle(r.msg.t, m.GameState(t=r.msg.t, command="START"))
             ep.send(world, r.source)
-            for a in assignments:
-                if a.robot == r.msg.robot:
-                    ep.send(a, r.source)
+            ep.send(orders, r.source)
         ep.close()
 
     asyncio.run(serve())
@@ -254,7 +257,7 @@ def _synthetic_observations(
 
 
 def _ground_station_cycles(n_cycles: int, warmup: int = 30) -> dict[str, np.ndarray]:
-    """Full station cycles: open 10 observations, fuse, decide, seal model + 10 assignments.
+    """Full station cycles: open 10 observations, fuse, decide, seal model + assignments.
 
     Returns wall ms per cycle (``wall``) and CPU ms per cycle and per part (``cpu``, ``open``,
     ``fuse``, ``decide``, ``seal``)."""
@@ -290,11 +293,11 @@ def _ground_station_cycles(n_cycles: int, warmup: int = 30) -> dict[str, np.ndar
         c1 = cpu()
         world = station.fuse(t)
         c2 = cpu()
-        world, assignments = station.decide(world, m.GameState(t=t, command="START"))
+        world, orders = station.decide(world, m.GameState(t=t, command="START"))
         c3 = cpu()
-        replies = [ch.seal(world)] + [ch.seal(a) for a in assignments]
+        replies = [ch.seal(world), ch.seal(orders)]
         c4, w4 = cpu(), time.perf_counter()
-        assert len(replies) == 1 + N_ROBOTS
+        assert len(orders) == N_ROBOTS and all(replies)
         if c >= warmup:
             parts = ((w4 - w0), (c4 - c0), (c1 - c0), (c2 - c1), (c3 - c2), (c4 - c3))
             for k, v in zip(out, parts, strict=True):
@@ -311,9 +314,9 @@ def _net_only_cycles(n_cycles: int) -> np.ndarray:
         frames = [ch.seal(observation(i + 1, c / 30.0, rng)) for i, ch in enumerate(robots)]
         t0 = time.perf_counter()
         got = [st.open(f) for f in frames]
-        replies = [st.seal(assignment(r.msg.robot, r.msg.t)) for r in got if r is not None]
+        reply = st.seal(assignments([r.msg.robot for r in got if r is not None], c / 30.0))
         times[c] = (time.perf_counter() - t0) * 1e3
-        assert len(replies) == N_ROBOTS
+        assert len(reply) > 0 and len(got) == N_ROBOTS
     return times
 
 
@@ -327,7 +330,7 @@ def bench_station_cycle(n_cycles: int) -> dict:
 
     return {
         "station_net_ms_median": med(net),
-        "station_net_scope": "open (verify+decode) 10 observations + seal 10 assignments",
+        "station_net_scope": "open (verify+decode) 10 observations + seal their assignments",
         "station_cycle_ms_median": med(cycles["wall"]),
         "station_cycle_ms_p99": round(float(np.percentile(cycles["wall"], 99)), 3),
         "station_cycle_ms_max": round(float(cycles["wall"].max()), 3),
@@ -337,7 +340,7 @@ def bench_station_cycle(n_cycles: int) -> dict:
         },
         "station_cycle_source": (
             "omnisoccer.station.GroundStation, one team of 10 robots on msl2024: open 10 "
-            "observations (ball + 5 obstacles each), fuse, decide, seal model + 10 assignments"
+            "observations (ball + 5 obstacles each), fuse, decide, seal model + assignments"
         ),
     }
 

@@ -144,23 +144,41 @@ def test_sighting_rows_shape_and_count_limits():
         m.Observation(1, 0, 0.0, np.zeros(3), balls=np.ones(5))
 
 
-def test_many_builds_checked_messages_sharing_one_frozen_copy():
+def _orders(**changes) -> m.Assignments:
+    cols = dict(t=1.0, robot=np.array([3, 5]), role=["attacker", "defender"],
+                behaviour=["dribble", "block"], target_fcs=[[1.0, 2.0, 0.5], [3.0, 4.0, 0.0]],
+                aim_fcs=np.zeros((2, 2)), kick_kicker=[0, -1], kick_speed=[5.0, 0.0],
+                mark=[-1, 7])  # fmt: skip
+    return m.Assignments(**{**cols, **changes})
+
+
+def test_assignments_table_gives_each_robot_its_checked_row():
+    """The station's assignments of one cycle travel as one table; each robot reads its own
+    row as an Assignment equal to the one built from the same values."""
     targets = np.array([[1.0, 2.0, 0.5], [3.0, 4.0, 0.0]])
-    cols = dict(robot=np.array([3, 5]), t=[1.0, 1.0], role=["attacker", "defender"],
-                behaviour=["dribble", "block"], target_fcs=targets, aim_fcs=np.zeros((2, 2)),
-                kick_kicker=[0, -1], kick_speed=np.array([5.0, 0.0]), mark=[-1, 7])  # fmt: skip
-    got = m.Assignment.many(**cols)
-    targets[0, 0] = 9.0  # copied once: the producer's array stays its own
-    assert [a.robot for a in got] == [3, 5] and type(got[0].robot) is int
-    assert got[0].target_fcs.tolist() == [1.0, 2.0, 0.5] and not got[1].target_fcs.flags.writeable
-    assert got[0].kick_speed == 5.0 and type(got[0].kick_speed) is float
-    assert m.Assignment.many(**{k: [] for k in cols}) == ()
-    with pytest.raises(m.MessageError, match="kick_speed"):
-        m.Assignment.many(**{**cols, "kick_speed": [1.0, -1.0]})
-    with pytest.raises(m.MessageError, match="unequal lengths"):
-        m.Assignment.many(**{**cols, "mark": [-1]})
-    with pytest.raises(TypeError, match="exactly the fields"):
-        m.Assignment.many(robot=[1])
+    orders = _orders(target_fcs=targets)
+    targets[0, 0] = 9.0  # copied: the producer's array stays its own
+    assert len(orders) == 2 and orders.robot == (3, 5) and type(orders.robot[0]) is int
+    mine = orders.of(5)
+    assert repr(mine) == repr(orders[1]) and orders.of(4) is None
+    assert mine.t == 1.0 and mine.role == "defender" and mine.mark == 7
+    assert mine.target_fcs.tolist() == [3.0, 4.0, 0.0] and not mine.target_fcs.flags.writeable
+    assert type(mine.kick_speed) is float and [a.robot for a in orders] == [3, 5]
+    built = m.Assignment(robot=3, t=1.0, role="attacker", behaviour="dribble",
+                         target_fcs=np.array([1.0, 2.0, 0.5]), aim_fcs=np.zeros(2),
+                         kick_kicker=0, kick_speed=5.0, mark=-1)  # fmt: skip
+    assert repr(orders[0]) == repr(built)
+    assert len(m.Assignments(t=0.0)) == 0 and list(m.Assignments(t=0.0)) == []
+    with pytest.raises(m.MessageError, match=r"Assignments.kick_speed\[1\] = -1.0: must be >= 0"):
+        _orders(kick_speed=[0.0, -1.0])
+    with pytest.raises(m.MessageError, match=r"Assignments: columns of lengths .*'mark': 1"):
+        _orders(mark=[-1])
+    with pytest.raises(m.MessageError, match=r"Assignments.target_fcs: shape \(2, 2\)"):
+        _orders(target_fcs=np.zeros((2, 2)))
+    with pytest.raises(m.MessageError, match=r"Assignments.aim_fcs: not finite"):
+        _orders(aim_fcs=[[0.0, np.nan], [0.0, 0.0]])
+    picked = orders.take([1])
+    assert picked.t == 1.0 and picked.robot == (5,) and repr(picked.of(5)) == repr(mine)
 
 
 def _mates(**changes) -> m.Teammates:
@@ -229,34 +247,6 @@ def test_decoded_messages_share_the_packet_bytes_and_are_checked_as_built_ones()
             codec.decode(with_field(index, value))
     with pytest.raises(CodecError, match="not finite"):
         codec.decode(with_field(3, [[3], np.array([0.0, np.nan, 0.0]).tobytes()]))
-
-
-def test_many_from_sequences_of_arrays_equals_the_constructor():
-    """``Assignment.many`` (as ``TeamBrain.decide`` calls it: one array per row) builds the
-    messages the constructor builds, field for field and byte for byte."""
-    from omnisoccer.net.channel import team_codec
-
-    rows = [
-        (1, "attacker", "dribble", np.array([1.0, 2.0, 0.5]), np.array([6.0, 0.0]), 2, 4.5, -1),
-        (4, "defender", "mark", np.array([-3.0, 1.0, -3.1]), np.zeros(2), -1, 0.0, 7),
-    ]
-    names = ("robot", "role", "behaviour", "target_fcs", "aim_fcs", "kick_kicker", "kick_speed",
-             "mark")  # fmt: skip
-    cols = dict(zip(names, zip(*rows, strict=True), strict=True))
-    got = m.Assignment.many(t=[3.0, 3.0], **cols)
-    rows[0][3][0] = 9.0  # copied: the behaviour's array stays its own
-    built = [m.Assignment(t=3.0, **dict(zip(names, r, strict=True))) for r in rows]
-    built[0] = dataclasses.replace(built[0], target_fcs=np.array([1.0, 2.0, 0.5]))
-    codec = team_codec()
-    for a, b in zip(got, built, strict=True):
-        assert repr(a) == repr(b) and codec.encode(a) == codec.encode(b)
-        assert not a.target_fcs.flags.writeable and not a.aim_fcs.flags.writeable
-    with pytest.raises(m.MessageError, match=r"Assignment.kick_speed = -1.0: must be >= 0"):
-        m.Assignment.many(t=[3.0, 3.0], **{**cols, "kick_speed": (0.0, -1.0)})
-    with pytest.raises(m.MessageError, match=r"Assignment.aim_fcs: not a float array"):
-        m.Assignment.many(t=[3.0, 3.0], **{**cols, "aim_fcs": (np.zeros(2), np.zeros(3))})
-    with pytest.raises(m.MessageError, match=r"Assignment.target_fcs: shape \(2, 2\)"):
-        m.Assignment.many(t=[3.0, 3.0], **{**cols, "target_fcs": (np.zeros(2), np.zeros(2))})
 
 
 def test_replace_checks_what_construction_checks_and_shares_the_rest():

@@ -126,19 +126,21 @@ def test_round_trip_every_field_kind(codec: Codec) -> None:
             ),
             play_state="attack",
         ),
-        m.Assignment(
-            robot=1,
+        m.Assignments(
             t=2.0,
-            role="attacker",
-            behaviour="go_to_ball",
-            target_fcs=np.array([1.0, 2.0, 0.0]),
-            kick_kicker=2,
-            kick_speed=6.0,
+            robot=[1, 4],
+            role=["attacker", "defender"],
+            behaviour=["go_to_ball", "mark"],
+            target_fcs=np.array([[1.0, 2.0, 0.0], [-3.0, 1.0, 3.1]]),
+            aim_fcs=np.zeros((2, 2)),
+            kick_kicker=[2, -1],
+            kick_speed=[6.0, 0.0],
+            mark=[-1, 7],
         ),
         m.Heartbeat(sender=-1, team=0, t=9.0, seq=12, status="ok"),
         m.GameState(t=4.0, command="KICKOFF", target_team=1, phase="first_half", score_home=2),
     ],
-    ids=["observation", "world_model", "assignment", "heartbeat", "game_state"],
+    ids=["observation", "world_model", "assignments", "heartbeat", "game_state"],
 )
 def test_round_trip_team_messages(msg: object) -> None:
     codec = codec_for(m.MESSAGE_TYPES, version=m.MESSAGE_VERSION)

@@ -33,7 +33,9 @@ def messages(rng: np.random.Generator) -> list[object]:
                               sigma=[0.1], confidence=[0.5]),
         play_state="build",
     )  # fmt: skip
-    asg = m.Assignment(robot=1, t=0.0, role="attacker", behaviour="b", target_fcs=np.zeros(3))
+    asg = m.Assignments(t=0.0, robot=[1], role=["attacker"], behaviour=["b"],
+                        target_fcs=np.zeros((1, 3)), aim_fcs=np.zeros((1, 2)), kick_kicker=[-1],
+                        kick_speed=[0.0], mark=[-1])  # fmt: skip
     return [obs, wm, asg, m.Heartbeat(1, 0, 0.0, 1), m.GameState(t=0.0, command="START")]
 
 

@@ -1,5 +1,7 @@
 """The decoder and encoder against recorded outcomes: every case, seeded, gives what it gave
-before the decoders were generated (wire v3, commit 4fe8b05).
+before the decoders were generated (wire v3, commit 4fe8b05). Recorded again for wire v4, whose
+``Assignments`` table took ``Assignment``'s place: the team group's cases are drawn anew, the HAL
+and test-type groups are as on 4fe8b05.
 
 For random valid messages of every registered type (team, HAL and the test types below) and
 for mutated msgpack trees of them (hostile values, wrong lengths and shapes, NaN, values out of
@@ -146,10 +148,11 @@ def team_messages(rng: np.random.Generator) -> Iterator[object]:
             opponents=opponents, play_state=str(rng.choice(["", *m.PLAY_STATES])),
             source=str(rng.choice(["fused", "local"])),
         )  # fmt: skip
-        yield m.Assignment(
-            robot=int(i(0, 10)), t=float(u(0, 900)), role="attacker", behaviour="dribble",
-            target_fcs=rng.normal(size=3), aim_fcs=rng.normal(size=2), kick_kicker=int(i(-1, 3)),
-            kick_speed=float(u(0, 8)), mark=int(i(-1, 20)),
+        k = int(i(0, 11))
+        yield m.Assignments(
+            t=float(u(0, 900)), robot=range(k), role=["attacker"] * k, behaviour=["dribble"] * k,
+            target_fcs=rng.normal(size=(k, 3)), aim_fcs=rng.normal(size=(k, 2)),
+            kick_kicker=i(-1, 3, k), kick_speed=u(0, 8, k), mark=i(-1, 20, k),
         )  # fmt: skip
         yield m.GameState(
             t=float(u(0, 900)), command=str(rng.choice(m.REFEREE_COMMANDS)),

@@ -35,8 +35,7 @@ def test_station_learns_robots_and_answers_them() -> None:
     got = station.poll(0.0)
     assert sorted(x.msg.robot for x in got) == [0, 1, 2] and station.alive() == [0, 1, 2]
     assert station.broadcast(m.Heartbeat(sender=-1, team=0, t=0.0, seq=0)) == 3
-    assert station.send(1, m.Assignment(robot=1, t=0.0, role="attacker", behaviour="b",
-                                        target_fcs=np.zeros(3)))  # fmt: skip
+    assert station.send(1, m.Heartbeat(sender=-1, team=0, t=0.0, seq=1))
     inbox = [r.poll(0.0) for r in robots]
     assert [len(x) for x in inbox] == [1, 2, 1]
     assert all(r.station_alive() for r in robots)

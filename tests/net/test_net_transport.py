@@ -103,8 +103,10 @@ async def _udp_exchange(n: int, rate_hz: float, cfg: FaultConfig | None) -> dict
             if r is None:
                 return
             up_delays.append(time.monotonic() - r.msg.t)
-            station.send(m.Assignment(robot=1, t=r.msg.t, role="attacker", behaviour="b",
-                                      target_fcs=np.zeros(3)), r.source)  # fmt: skip
+            station.send(m.Assignments(t=r.msg.t, robot=[1], role=["attacker"], behaviour=["b"],
+                                       target_fcs=np.zeros((1, 3)), aim_fcs=np.zeros((1, 2)),
+                                       kick_kicker=[-1], kick_speed=[0.0], mark=[-1]),
+                         r.source)  # fmt: skip
 
     server = asyncio.create_task(serve())
     for i in range(n):

@@ -35,4 +35,4 @@ def test_cycle_sends_the_fused_model_with_the_chosen_play_state_and_one_assignme
     assert world.teammates is fused.teammates and world.ball_pos_fcs is fused.ball_pos_fcs
     assert [a.robot for a in assignments] == [0, 1, 2, 3]
     assert assignments[0].role == "goalkeeper" and all(a.t == t for a in assignments)
-    assert {a.role for a in assignments[1:]} <= {"attacker", "supporter", "defender"}
+    assert set(assignments.role[1:]) <= {"attacker", "supporter", "defender"}

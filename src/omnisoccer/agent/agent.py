@@ -27,7 +27,7 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.localization.localizer import Localizer, LocalizerParams
 from omnisoccer.localization.odometry import EncoderWheels
-from omnisoccer.net.messages import Assignment, GameState, Observation, WorldModel
+from omnisoccer.net.messages import Assignment, Assignments, GameState, Observation, WorldModel
 from omnisoccer.robot.control import PoseController
 from omnisoccer.strategy.brain import BehaviourRunner, MotionCommand
 from omnisoccer.vision.detections import Detections
@@ -154,9 +154,11 @@ class RobotAgent:
     def on_world_model(self, world: WorldModel) -> None:
         self.local.receive(world)
 
-    def on_assignment(self, assignment: Assignment) -> None:
-        if assignment.robot == self.robot:
-            self.assignment = assignment
+    def on_assignments(self, assignments: Assignments) -> None:
+        """The station's assignments of one cycle: this robot's row, if it has one."""
+        mine = assignments.of(self.robot)
+        if mine is not None:
+            self.assignment = mine
 
     def on_game_state(self, game: GameState) -> None:
         self.game = game

@@ -216,8 +216,7 @@ class Match:
             for agent in self.agents:
                 if agent.team == team:
                     agent.on_world_model(world)
-                    for a in assignments:
-                        agent.on_assignment(a)
+                    agent.on_assignments(assignments)
             if world.ball_confidence > 0.3:
                 # The fused ball and, on the same cycle, what each robot of this team alone
                 # would believe now (its own filter): the pairs the fusion is scored on.

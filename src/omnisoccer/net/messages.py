@@ -1,4 +1,4 @@
-"""Message types between robot agents and the ground station (version 3).
+"""Message types between robot agents and the ground station (version 4).
 
 Only the *types* live here; the codec (generic over these dataclasses) and the transports are
 elsewhere in ``net/``. Every field is one of: ``int``, ``float``, ``str``, ``bool``, ``None``,
@@ -35,7 +35,10 @@ Version history: v1, first version. v2: sightings are rows of ``Observation.ball
 type ids after them moved down by two). v3: a world model's teammates and opponents are
 tables (:class:`Teammates`, :class:`Opponents`: one array or tuple per column, one row per
 robot or track) instead of one ``RobotState`` / ``TrackedObject`` message each (removed):
-the station builds, seals and the robots open and read them as arrays.
+the station builds, seals and the robots open and read them as arrays. v4: the station sends
+one :class:`Assignments` table per cycle (one row per robot, sealed once, the same frame to
+every robot) instead of one ``Assignment`` message per robot; ``Assignment`` stays as a
+robot's own row and is no longer sent alone (its type id is ``Assignments``'s now).
 """
 
 from __future__ import annotations
@@ -43,14 +46,14 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-MESSAGE_VERSION = 3
+MESSAGE_VERSION = 4
 
 #: Columns of a sighting row (see the module's table): a ball row has the first five, an
 #: obstacle row all seven.
@@ -238,27 +241,28 @@ class _Plan(NamedTuple):
 
     Attributes:
         names: the init fields, in declaration order (the wire's order).
-        keys: the same, as a set (for :meth:`_Message.many`'s argument check).
+        keys: the same, as a set (for :meth:`_Message.replace`'s argument check).
         arrays: ``(index in names, name, shape)`` of each array field (``_ARRAYS``).
-        columns: per init field, the shape of its :meth:`_Message.many` column, ``(-1,
-            *shape)`` for an array field, None for any other.
+        columns: a table's columns (:class:`_Table`): the init fields but its ``_HEADER``
+            ones; empty for any other message.
     """
 
     names: tuple[str, ...]
     keys: frozenset[str]
     arrays: tuple[tuple[int, str, tuple[int, ...]], ...]
-    columns: tuple[tuple[int, ...] | None, ...]
+    columns: tuple[str, ...]
 
 
 @functools.cache
 def _plan(cls: type[_Message]) -> _Plan:
     names = tuple(f.name for f in dataclasses.fields(cls) if f.init)  # type: ignore[arg-type]
     shapes = cls._ARRAYS
+    header = getattr(cls, "_HEADER", None)
     return _Plan(
         names,
         frozenset(names),
         tuple((i, n, shapes[n]) for i, n in enumerate(names) if n in shapes),
-        tuple((-1, *shapes[n]) if n in shapes else None for n in names),
+        () if header is None else tuple(n for n in names if n not in header),
     )
 
 
@@ -271,10 +275,9 @@ class _Message:
     its producer's arrays). Decoded (``net.wire_schema`` calls :meth:`__wire_build__`), the
     same checks run on the decoded values without the dataclass constructor and without
     copies: decoded arrays are read-only views of the packet's bytes, already frozen. A
-    station opens ten observations per cycle, so this is its hot path. It also builds ten
-    assignments a cycle: :meth:`many` builds them a column at a time, and :meth:`replace`
-    changes a message without checking again what did not change. All three fill the
-    instance's dict directly (a frozen dataclass's constructor sets each field through
+    station opens ten observations per cycle, so this is its hot path. :meth:`replace`
+    changes a message without checking again what did not change. Both fill the instance's
+    dict directly (a frozen dataclass's constructor sets each field through
     ``object.__setattr__``, several times the cost).
     """
 
@@ -313,56 +316,6 @@ class _Message:
         obj.__dict__.update(fields)
         obj._check()
         return obj
-
-    @classmethod
-    def many(cls, **columns: Any) -> tuple[Any, ...]:
-        """``n`` messages from one column per field, checked as construction checks each.
-
-        Args:
-            columns: every init field by name. An array field is one ``(n, *shape)`` array
-                (or a sequence of ``n`` arrays of ``shape``): copied once (unless frozen)
-                and checked at once; each message holds a read-only row of it. Any other
-                field is a length-``n`` sequence of its values (a NumPy array's are turned
-                into Python numbers).
-
-        Returns:
-            The ``n`` messages, in column order; each equals the one its row's values give
-            the constructor.
-
-        Raises:
-            MessageError: a column of the wrong shape or length, or a row that breaks an
-                invariant (the first such row's, as its constructor would raise).
-            TypeError: a field missing or unknown.
-
-        Example: ``Assignment.many(robot=[3, 5], t=[1.0, 1.0], role=["attacker", "defender"],
-        behaviour=["dribble", "block"], target_fcs=targets, aim_fcs=aims, kick_kicker=[0, -1],
-        kick_speed=[5.0, 0.0], mark=[-1, 7])`` with ``targets`` (2, 3) and ``aims`` (2, 2).
-        """
-        plan, owner = _plan(cls), cls.__name__
-        if columns.keys() != plan.keys:
-            raise TypeError(f"{owner}.many: needs exactly the fields {plan.names}")
-        cols = []
-        for name, shape in zip(plan.names, plan.columns, strict=True):
-            v = columns[name]
-            if shape is not None:
-                cols.append(list(_arr(v, shape, owner, name)))  # row views
-            else:
-                cols.append(v.tolist() if isinstance(v, np.ndarray) else list(v))
-        n = len(cols[0])
-        if any(len(c) != n for c in cols):
-            lengths = dict(zip(plan.names, map(len, cols), strict=True))
-            raise MessageError(f"{owner}.many: columns of unequal lengths {lengths}")
-        out = []
-        new, names = object.__new__, plan.names
-        for row in zip(*cols, strict=False):  # lengths checked above
-            obj = new(cls)
-            # No strict= for a row's zip: its length is the field count by construction (as
-            # the codec's values are), and the keyword made the call a keyword call: 0.7 of
-            # the 2.1 us that filling a six-field message took (loaded machine).
-            obj.__dict__.update(zip(names, row))  # noqa: B905
-            obj._check()
-            out.append(obj)
-        return tuple(out)
 
     def replace(self, **changes: Any) -> Any:
         """A copy with ``changes`` (init fields by name), checked as construction checks
@@ -469,14 +422,16 @@ class Heartbeat(_Message):
 
 # ------------------------------------------------------------------ station -> agents
 class _Table(_Message):
-    """A message of rows, one per object: each field is a column with one entry per row (an
-    array's first axis, a tuple's items), at most :data:`MAX_ROWS` rows, and its
-    ``confidence`` column lies in [0, 1]. Tuple columns given as lists or arrays are stored as
-    tuples of Python values."""
+    """A message of rows, one per object: each column is a field with one entry per row (an
+    array's first axis, a tuple's items), at most :data:`MAX_ROWS` rows, and a ``confidence``
+    column lies in [0, 1]. The fields named in ``_HEADER`` are the table's own, not columns.
+    Tuple columns given as lists or arrays are stored as tuples of Python values."""
+
+    _HEADER: ClassVar[frozenset[str]] = frozenset()
 
     def __post_init__(self) -> None:
         shapes = self._ARRAYS
-        for name in _plan(type(self)).names:
+        for name in _plan(type(self)).columns:
             v = getattr(self, name)
             if name not in shapes and type(v) is not tuple:
                 v = v.tolist() if isinstance(v, np.ndarray) else v
@@ -484,35 +439,36 @@ class _Table(_Message):
         super().__post_init__()
 
     def __len__(self) -> int:
-        return len(getattr(self, _plan(type(self)).names[0]))
+        return len(getattr(self, _plan(type(self)).columns[0]))
 
     def _check(self) -> None:
-        plan = _plan(type(self))
+        columns = _plan(type(self)).columns
         n = len(self)
-        if n > MAX_ROWS or any(len(getattr(self, k)) != n for k in plan.names):
-            lengths = {k: len(getattr(self, k)) for k in plan.names}
+        if n > MAX_ROWS or any(len(getattr(self, k)) != n for k in columns):
+            lengths = {k: len(getattr(self, k)) for k in columns}
             raise MessageError(f"{type(self).__name__}: columns of lengths {lengths}, "
                                f"expected one length of at most {MAX_ROWS}")  # fmt: skip
-        confidence = self.confidence.tolist()  # type: ignore[attr-defined]
-        if n and not 0.0 <= min(confidence) <= max(confidence) <= 1.0:
-            raise MessageError(f"{type(self).__name__}.confidence = {confidence}: "
-                               "must lie in [0, 1]")  # fmt: skip
+        if n and "confidence" in columns:
+            confidence = self.confidence.tolist()  # type: ignore[attr-defined]
+            if not 0.0 <= min(confidence) <= max(confidence) <= 1.0:
+                raise MessageError(f"{type(self).__name__}.confidence = {confidence}: "
+                                   "must lie in [0, 1]")  # fmt: skip
 
     def take(self, rows: Sequence[int]) -> Any:
         """The table of ``rows`` (indices, in that order), checked as construction checks it."""
         rows = list(rows)
-        shapes = self._ARRAYS
-        return type(self)(**{
+        shapes, columns = self._ARRAYS, _plan(type(self)).columns
+        return type(self)(**{k: getattr(self, k) for k in self._HEADER}, **{
             k: getattr(self, k)[rows] if k in shapes else tuple(getattr(self, k)[i] for i in rows)
-            for k in _plan(type(self)).names
+            for k in columns
         })  # fmt: skip
 
     @classmethod
     def concat(cls, tables: Sequence[Any]) -> Any:
-        """One table of every row of ``tables``, in order."""
+        """One table of every row of ``tables``, in order (of a table without header fields)."""
         shapes = cls._ARRAYS
         cols: dict[str, Any] = {}
-        for k in _plan(cls).names:
+        for k in _plan(cls).columns:
             parts = [getattr(t, k) for t in tables]
             if k in shapes:
                 cols[k] = np.concatenate([np.reshape(a, (-1, *shapes[k][1:])) for a in parts])
@@ -626,7 +582,8 @@ class WorldModel(_Message):
 
 @dataclass(frozen=True)
 class Assignment(_Message):
-    """What the ground station asks of one robot for the next cycle.
+    """What the ground station asks of one robot for the next cycle: its row of
+    :class:`Assignments` (``Assignments.of``), which is what travels.
 
     | field | type (unit) | meaning |
     |---|---|---|
@@ -656,6 +613,71 @@ class Assignment(_Message):
     def _check(self) -> None:
         if self.kick_speed < 0:
             raise MessageError(f"Assignment.kick_speed = {self.kick_speed}: must be >= 0")
+
+
+@dataclass(frozen=True)
+class Assignments(_Table):
+    """Every robot's :class:`Assignment` of one station cycle, one row per robot: the station
+    seals this once and sends the same frame to each robot, which reads its own row.
+
+    | field | type (unit) | meaning |
+    |---|---|---|
+    | t | float (s) | decision time (the table's own, not a column) |
+    | robot | tuple[int] | robot id |
+    | role | tuple[str] | role |
+    | behaviour | tuple[str] | behaviour name |
+    | target_fcs | float64 (k, 3) (m, m, rad) | target pose |
+    | aim_fcs | float64 (k, 2) (m) | aim point |
+    | kick_kicker | tuple[int] | kicker allowed to kick, -1 none |
+    | kick_speed | float64 (k,) (m/s), >= 0 | kick ball speed, 0 for the maximum |
+    | mark | tuple[int] | opponent track id to mark, -1 none |
+
+    Iterating it gives the rows as :class:`Assignment` messages, in row order.
+    """
+
+    t: float
+    robot: tuple[int, ...] = ()
+    role: tuple[str, ...] = ()
+    behaviour: tuple[str, ...] = ()
+    target_fcs: NDArray[np.float64] = field(default_factory=lambda: _zeros(0, 3))
+    aim_fcs: NDArray[np.float64] = field(default_factory=lambda: _zeros(0, 2))
+    kick_kicker: tuple[int, ...] = ()
+    kick_speed: NDArray[np.float64] = field(default_factory=lambda: _zeros(0))
+    mark: tuple[int, ...] = ()
+
+    _HEADER: ClassVar[frozenset[str]] = frozenset({"t"})
+    _ARRAYS: ClassVar[dict[str, tuple[int, ...]]] = {
+        "target_fcs": (-1, 3),
+        "aim_fcs": (-1, 2),
+        "kick_speed": (-1,),
+    }
+
+    def _check(self) -> None:
+        super()._check()
+        speeds = self.kick_speed.tolist()
+        if speeds and min(speeds) < 0:
+            i = next(i for i, v in enumerate(speeds) if v < 0)
+            raise MessageError(f"Assignments.kick_speed[{i}] = {speeds[i]}: must be >= 0")
+
+    def __iter__(self) -> Iterator[Assignment]:
+        return (self[i] for i in range(len(self)))
+
+    def __getitem__(self, i: int) -> Assignment:
+        """Row ``i`` as an :class:`Assignment` (its arrays are read-only views of the
+        table's)."""
+        return Assignment(
+            robot=self.robot[i], t=self.t, role=self.role[i], behaviour=self.behaviour[i],
+            target_fcs=self.target_fcs[i], aim_fcs=self.aim_fcs[i],
+            kick_kicker=self.kick_kicker[i], kick_speed=float(self.kick_speed[i]),
+            mark=self.mark[i],
+        )  # fmt: skip
+
+    def of(self, robot: int) -> Assignment | None:
+        """Robot ``robot``'s assignment, None if the table has no row for it."""
+        try:
+            return self[self.robot.index(robot)]
+        except ValueError:
+            return None
 
 
 @dataclass(frozen=True)
@@ -705,6 +727,6 @@ MESSAGE_TYPES: tuple[type, ...] = (
     Opponents,
     Teammates,
     WorldModel,
-    Assignment,
+    Assignments,
     GameState,
 )

@@ -7,7 +7,7 @@
   batch of frames; every camera frame's detections drive localization's correction and make an
   ``Observation`` for the station;
 - the team link (``net.RobotLink``, to the station): observations (and a heartbeat when
-  nothing else was sent for 0.5 s) out; ``WorldModel``, ``Assignment`` and ``GameState`` in.
+  nothing else was sent for 0.5 s) out; ``WorldModel``, ``Assignments`` and ``GameState`` in.
 
 Plans at 30 Hz of simulation time (the robot's clock is its newest sensor frame). When the
 station falls silent the fused model goes stale after ``stale_after_s`` and the agent plans on
@@ -38,7 +38,7 @@ from omnisoccer.hal.network import NetworkHal
 from omnisoccer.localization import warm_up_kernels
 from omnisoccer.net.channel import hal_codec, team_channel, team_codec
 from omnisoccer.net.links import RobotLink
-from omnisoccer.net.messages import Assignment, GameState, Heartbeat, WorldModel
+from omnisoccer.net.messages import Assignments, GameState, Heartbeat, WorldModel
 from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
 from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.netfaults import TeamNetFaults
@@ -209,8 +209,8 @@ class RobotService:
                 self.counts["bad_world"] += 1
                 return
             a.on_world_model(msg)
-        elif isinstance(msg, Assignment):
-            a.on_assignment(msg)
+        elif isinstance(msg, Assignments):
+            a.on_assignments(msg)
         elif isinstance(msg, GameState) and msg.t >= a.game.t:
             a.on_game_state(msg)
 

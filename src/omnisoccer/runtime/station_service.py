@@ -5,7 +5,7 @@ a ``RefBoxClient`` to the RefBox (the simulator plays it):
 
 - observations from the robots arrive any time and are queued for the next cycle;
 - a cycle every 1/30 s of simulation time: fuse, decide, then send the ``WorldModel`` and the
-  ``GameState`` to every live robot and each robot its ``Assignment``;
+  ``GameState`` and the ``Assignments`` (each robot reads its own row) to every live robot;
 - the RefBox client maps the league's commands to the game state and sends our world state
   (``net.worldstate.world_state_from_model``) at 12.5 Hz, checked against the schema.
 
@@ -33,7 +33,7 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.channel import team_channel, team_codec
 from omnisoccer.net.links import STATION_ID, StationLink
 from omnisoccer.net.messages import (
-    Assignment,
+    Assignments,
     GameState,
     Observation,
     WorldModel,
@@ -144,7 +144,7 @@ class RuntimeStation(GroundStation):
         self._present: set[int] = set()
         self.role_resets = 0
 
-    def cycle(self, t: float, game: GameState) -> tuple[WorldModel, list]:
+    def cycle(self, t: float, game: GameState) -> tuple[WorldModel, Assignments]:
         """Fuse, reset the roles if a teammate left, decide (see the class docs)."""
         self.world = self.fusion.step(t, roles=self.brain.role_of)
         present = set(self.world.teammates.robot)
@@ -215,15 +215,16 @@ class StationService:
         self._roles: dict[int, str] = {}
         self._alive: list[int] = []
         self.foreign = 0  # observations of robots not in the team
-        self._assignments: list[Assignment] = []
+        self._assignments = Assignments(t=0.0)
 
     # ------------------------------------------------------------ RefBox
     def _world_state(self):
         world = self.station.world
         if world is None:
             return None
-        targets = {a.robot: a.target_fcs for a in self._assignments}
-        intentions = {a.robot: a.behaviour for a in self._assignments}
+        a = self._assignments
+        targets = dict(zip(a.robot, a.target_fcs, strict=True))
+        intentions = dict(zip(a.robot, a.behaviour, strict=True))
         age_ms = max(0.0, (self.clock.now() - world.t) * 1000.0)
         return world_state_from_model(
             world, TEAM_NAMES[self.settings.team], world.play_state,
@@ -263,7 +264,7 @@ class StationService:
                 self.clock.heard(msg.t + self.settings.camera_latency_s)
                 self.station.on_observation(msg)
 
-    def cycle(self, t: float) -> tuple[WorldModel, list]:
+    def cycle(self, t: float) -> tuple[WorldModel, Assignments]:
         """Fuse, decide, send; returns the model and the assignments."""
         assert self.link is not None
         game = self.game_state(t)
@@ -271,8 +272,7 @@ class StationService:
         self._assignments = assignments
         self.link.broadcast(world)
         self.link.broadcast(game)
-        for a in assignments:
-            self.link.send(a.robot, a)
+        self.link.broadcast(assignments)
         self.cycles += 1
         roles = dict(self.station.brain.role_of)
         alive = self.link.alive()

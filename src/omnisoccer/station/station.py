@@ -2,7 +2,7 @@
 the AI Core and the Role Engine, and send the model and the assignments back.
 
     on_observation(obs)      any time: queued for the next cycle
-    cycle(t, game)           30 Hz: -> (WorldModel, [Assignment])
+    cycle(t, game)           30 Hz: -> (WorldModel, Assignments)
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from collections.abc import Mapping
 
 from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.net.messages import Assignment, GameState, Observation, WorldModel
+from omnisoccer.net.messages import Assignments, GameState, Observation, WorldModel
 from omnisoccer.strategy.brain import TeamBrain
 from omnisoccer.worldmodel.fusion import FusionParams, StationFusion
 
@@ -56,13 +56,13 @@ class GroundStation:
         self.world = self.fusion.step(t, roles=self.brain.role_of)
         return self.world
 
-    def decide(self, world: WorldModel, game: GameState) -> tuple[WorldModel, list[Assignment]]:
-        """AI Core and Role Engine: an assignment per robot, and the model to send back
+    def decide(self, world: WorldModel, game: GameState) -> tuple[WorldModel, Assignments]:
+        """AI Core and Role Engine: the robots' assignments, and the model to send back
         (with the play state the AI Core chose)."""
         assignments = self.brain.decide(world, game)
         self.world = world.replace(play_state=self.brain.play_state)
         return self.world, assignments
 
-    def cycle(self, t: float, game: GameState) -> tuple[WorldModel, list[Assignment]]:
+    def cycle(self, t: float, game: GameState) -> tuple[WorldModel, Assignments]:
         """One 30 Hz cycle: :meth:`fuse` then :meth:`decide`."""
         return self.decide(self.fuse(t), game)

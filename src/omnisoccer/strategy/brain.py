@@ -1,7 +1,7 @@
 """The ground station's entry point: :class:`TeamBrain` (the robot side,
 :class:`BehaviourRunner` / :class:`TeamRunner`, is in ``runner.py`` and re-exported here).
 
-Per 30 Hz cycle the station calls ``TeamBrain.decide(world, game) -> list[Assignment]``:
+Per 30 Hz cycle the station calls ``TeamBrain.decide(world, game) -> Assignments``:
 
 1. ``Situation.build``: the world in the team's attack frame (the team attacks +x there);
 2. AI Core: fuzzy play state from the ball's region and ownership;
@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.net.messages import Assignment, GameState, WorldModel
+from omnisoccer.net.messages import Assignments, GameState, WorldModel
 from omnisoccer.robot.kickers import KickerLayout
 from omnisoccer.strategy.behaviours import (
     BEHAVIOURS,
@@ -109,8 +109,8 @@ class TeamBrain:
         """The current play state name ("" before the first cycle)."""
         return "" if self.play is None else self.play.state
 
-    def decide(self, world: WorldModel, game: GameState) -> list[Assignment]:
-        """One station cycle: an :class:`Assignment` per teammate in ``world`` (by robot id)."""
+    def decide(self, world: WorldModel, game: GameState) -> Assignments:
+        """One station cycle: an assignment per teammate in ``world``, by robot id."""
         if world.team != self.team:
             raise StrategyError(f"TeamBrain(team={self.team}): got team {world.team}'s model")
         sit = Situation.build(self.field, world, game, self.team, self.d)
@@ -326,18 +326,15 @@ def _to_fcs(p: NDArray[np.float64], d: int) -> NDArray[np.float64]:
 _Row = tuple[int, str, str, NDArray[np.float64], NDArray[np.float64], int, float, int]
 
 
-def _assignments(t: float, rows: list[_Row]) -> list[Assignment]:
-    """One :class:`Assignment` at ``t`` (s) per row ``(robot, role, behaviour, target_fcs,
-    aim_fcs, kick_kicker, kick_speed, mark)``, in row order, built a column at a time
-    (``Assignment.many``: one copy and one check per array column, one dict per message;
-    about half the cost of ten constructors)."""
-    cols = list(zip(*rows, strict=True)) or [()] * 8  # no rows: eight empty columns
-    robot, role, behaviour, target, aim, kicker, speed, mark = cols
-    return list(
-        Assignment.many(
-            robot=robot, t=[t] * len(rows), role=role, behaviour=behaviour, target_fcs=target,
-            aim_fcs=aim, kick_kicker=kicker, kick_speed=speed, mark=mark,
-        )
+def _assignments(t: float, rows: list[_Row]) -> Assignments:
+    """The :class:`Assignments` table at ``t`` (s) of the rows ``(robot, role, behaviour,
+    target_fcs, aim_fcs, kick_kicker, kick_speed, mark)``, in row order."""
+    if not rows:
+        return Assignments(t=t)
+    robot, role, behaviour, target, aim, kicker, speed, mark = zip(*rows, strict=True)
+    return Assignments(
+        t=t, robot=robot, role=role, behaviour=behaviour, target_fcs=np.array(target),
+        aim_fcs=np.array(aim), kick_kicker=kicker, kick_speed=np.array(speed), mark=mark,
     )  # fmt: skip
 
 

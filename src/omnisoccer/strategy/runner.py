@@ -11,7 +11,7 @@ next target and feed-forward velocity. Everything is computed in the attack fram
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -167,7 +167,7 @@ class TeamRunner:
 
     def step(
         self,
-        assignments: Sequence[Assignment],
+        assignments: Iterable[Assignment],
         poses: Mapping[int, ArrayLike],
         world: WorldModel,
         game: GameState | None = None,
