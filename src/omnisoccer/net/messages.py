@@ -245,12 +245,14 @@ class _Plan(NamedTuple):
         arrays: ``(index in names, name, shape)`` of each array field (``_ARRAYS``).
         columns: a table's columns (:class:`_Table`): the init fields but its ``_HEADER``
             ones; empty for any other message.
+        tuples: the columns that are tuples (not arrays).
     """
 
     names: tuple[str, ...]
     keys: frozenset[str]
     arrays: tuple[tuple[int, str, tuple[int, ...]], ...]
     columns: tuple[str, ...]
+    tuples: tuple[str, ...]
 
 
 @functools.cache
@@ -258,11 +260,13 @@ def _plan(cls: type[_Message]) -> _Plan:
     names = tuple(f.name for f in dataclasses.fields(cls) if f.init)  # type: ignore[arg-type]
     shapes = cls._ARRAYS
     header = getattr(cls, "_HEADER", None)
+    columns = () if header is None else tuple(n for n in names if n not in header)
     return _Plan(
         names,
         frozenset(names),
         tuple((i, n, shapes[n]) for i, n in enumerate(names) if n in shapes),
-        () if header is None else tuple(n for n in names if n not in header),
+        columns,
+        tuple(n for n in columns if n not in shapes),
     )
 
 
@@ -430,26 +434,30 @@ class _Table(_Message):
     _HEADER: ClassVar[frozenset[str]] = frozenset()
 
     def __post_init__(self) -> None:
-        shapes = self._ARRAYS
-        for name in _plan(type(self)).columns:
-            v = getattr(self, name)
-            if name not in shapes and type(v) is not tuple:
-                v = v.tolist() if isinstance(v, np.ndarray) else v
-                object.__setattr__(self, name, tuple(v))
-        super().__post_init__()
+        # The instance's dict directly, as _Message's builders (see there): a station builds
+        # three tables a cycle.
+        plan, fields, owner = _plan(type(self)), self.__dict__, type(self).__name__
+        for name in plan.tuples:
+            v = fields[name]
+            if type(v) is not tuple:
+                fields[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
+        for _, name, shape in plan.arrays:
+            fields[name] = _arr(fields[name], shape, owner, name)
+        self._check()
 
     def __len__(self) -> int:
-        return len(getattr(self, _plan(type(self)).columns[0]))
+        return len(self.__dict__[_plan(type(self)).columns[0]])
 
     def _check(self) -> None:
-        columns = _plan(type(self)).columns
-        n = len(self)
-        if n > MAX_ROWS or any(len(getattr(self, k)) != n for k in columns):
-            lengths = {k: len(getattr(self, k)) for k in columns}
-            raise MessageError(f"{type(self).__name__}: columns of lengths {lengths}, "
+        columns, fields = _plan(type(self)).columns, self.__dict__
+        lengths = [len(fields[k]) for k in columns]
+        n = lengths[0]
+        if n > MAX_ROWS or lengths.count(n) != len(lengths):
+            raise MessageError(f"{type(self).__name__}: columns of lengths "
+                               f"{dict(zip(columns, lengths, strict=True))}, "
                                f"expected one length of at most {MAX_ROWS}")  # fmt: skip
-        if n and "confidence" in columns:
-            confidence = self.confidence.tolist()  # type: ignore[attr-defined]
+        if n and "confidence" in fields:
+            confidence = fields["confidence"].tolist()
             if not 0.0 <= min(confidence) <= max(confidence) <= 1.0:
                 raise MessageError(f"{type(self).__name__}.confidence = {confidence}: "
                                    "must lie in [0, 1]")  # fmt: skip

@@ -136,12 +136,11 @@ class TeamBrain:
         self.role_of = roles
         out = []
         cycle = _Cycle(sit, roles)
+        vel = sit.mate_vel[:, :2].tolist()
         for r in sorted(ids):
             i = sit.mate_index(r)
             pose = sit.mate_pose[i]
-            name, args = self._choose(sit, r, pose, cycle.engaged[i], cycle)
-            vx, vy, _ = sit.mate_vel[i].tolist()
-            args = args._replace(vel=(vx, vy))  # a kick leaves with the robot's velocity added
+            name, args = self._choose(sit, r, pose, cycle.engaged[i], cycle, tuple(vel[i]))
             intent = BEHAVIOURS[name](sit, pose, self.kickers[r], args)
             kk, ks = intent.kick if intent.kick is not None else (-1, 0.0)
             # The ball carrier may kick: when lined up (shoot, pass) and from any mouth when
@@ -154,35 +153,47 @@ class TeamBrain:
 
     # ------------------------------------------------------------ behaviour choice
     def _choose(
-        self, sit: Situation, r: int, pose: NDArray[np.float64], engaged: int, cycle: _Cycle
+        self,
+        sit: Situation,
+        r: int,
+        pose: NDArray[np.float64],
+        engaged: int,
+        cycle: _Cycle,
+        vel: tuple[float, float],
     ) -> tuple[str, BehaviourArgs]:
-        """Robot ``r``'s behaviour and its arguments, from its pose and the kicker that holds
-        the ball (-1 none)."""
+        """Robot ``r``'s behaviour and its arguments, from its pose, the kicker that holds
+        the ball (-1 none) and its velocity ``vel`` (m/s, attack frame: a kick leaves with
+        it added)."""
         role = cycle.roles[r]
         cmd = sit.command
         if cmd in ("STOP", "PARK", "END_PART", "HALF_TIME", "END_GAME"):
-            return "hold", BehaviourArgs(target=pose.copy(), kick_allowed=False)
+            return "hold", BehaviourArgs(target=pose.copy(), kick_allowed=False, vel=vel)
         if cmd in SET_PIECES or cmd == "DROP_BALL":
             return "set_piece", BehaviourArgs(
-                target=self._set_piece_pose(sit, r, role, cycle), kick_allowed=False
+                target=self._set_piece_pose(sit, r, role, cycle), kick_allowed=False, vel=vel
             )
         if role == "goalkeeper":
-            return "keep_goal", BehaviourArgs(engaged=engaged)
+            return "keep_goal", BehaviourArgs(engaged=engaged, vel=vel)
         if role == "attacker":
-            return self._attack(sit, r, pose, engaged)
+            return self._attack(sit, r, pose, engaged, vel)
         if role == "supporter":
             x, y = cycle.slot(r)
-            return "take_position", BehaviourArgs(target=np.array([x, y, 0.0]))
+            return "take_position", BehaviourArgs(target=np.array([x, y, 0.0]), vel=vel)
         # defender: mark the most dangerous unmarked opponent in our half, else block
         if self.play_state in ("defend", "contain"):
             for k in sit.memo(_mark_order):
                 if k not in cycle.marked:
                     cycle.marked.add(k)
-                    return "mark", BehaviourArgs(mark=k, engaged=engaged)
-        return "block", BehaviourArgs(engaged=engaged)
+                    return "mark", BehaviourArgs(mark=k, engaged=engaged, vel=vel)
+        return "block", BehaviourArgs(engaged=engaged, vel=vel)
 
     def _attack(
-        self, sit: Situation, r: int, pose: NDArray[np.float64], engaged: int
+        self,
+        sit: Situation,
+        r: int,
+        pose: NDArray[np.float64],
+        engaged: int,
+        vel: tuple[float, float],
     ) -> tuple[str, BehaviourArgs]:
         bx, by = sit.ball_xy
         dist = math.hypot(bx - pose[0], by - pose[1])
@@ -195,15 +206,15 @@ class TeamBrain:
             and self._piece[0] != "PENALTY"
         )
         if speed > 1.0 and dist > 0.8:
-            return "intercept", BehaviourArgs(engaged=engaged)
+            return "intercept", BehaviourArgs(engaged=engaged, vel=vel)
         if taker or sit.nearest_opponent < self.params.pass_pressure:
             mate = self._pass_target(sit, r, pose)
             if mate is not None:
-                return "pass", BehaviourArgs(aim=mate, engaged=engaged)
+                return "pass", BehaviourArgs(aim=mate, engaged=engaged, vel=vel)
         aim = goal_aim(sit)
         if math.hypot(aim[0] - bx, aim[1] - by) <= SHOOT_RANGE:
-            return "shoot", BehaviourArgs(aim=aim, engaged=engaged)
-        return "dribble", BehaviourArgs(aim=aim, engaged=engaged)
+            return "shoot", BehaviourArgs(aim=aim, engaged=engaged, vel=vel)
+        return "dribble", BehaviourArgs(aim=aim, engaged=engaged, vel=vel)
 
     def _pass_target(
         self, sit: Situation, r: int, pose: NDArray[np.float64]
