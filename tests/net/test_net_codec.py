@@ -304,6 +304,17 @@ def test_encode_refuses_unregistered_and_wrong_values(codec: Codec) -> None:
     assert e.value.reason == "unregistered"
     with pytest.raises(CodecError):
         codec.encode(Point(np.array([1.0, 2.0, 3.0])))  # declared shape (2,)
+    team = codec_for(m.MESSAGE_TYPES, version=m.MESSAGE_VERSION)
+    obs = m.Observation(robot=1, team=0, t=0.0, pose_fcs=np.zeros(3))
+    object.__setattr__(obs, "t", "soon")  # past the checks: a sender's bug
+    with pytest.raises(CodecError, match="could not convert string to float") as e:
+        team.encode(obs)
+    assert (e.value.reason, e.value.path) == ("schema", "Observation")
+    world = m.WorldModel(team=0, t=0.0)
+    object.__setattr__(world, "teammates", "x")
+    with pytest.raises(CodecError) as e:  # a nested field's error keeps its path
+        team.encode(world)
+    assert "at WorldModel.teammates" in str(e.value)
 
 
 def test_hal_and_vision_types_travel_too() -> None:

@@ -285,7 +285,7 @@ def encoded(codec: Codec, msg: object) -> str:
         body = codec.encode(msg)
     except CodecError as e:
         return f"{e.reason} {e.path} {digest(str(e))}"
-    except Exception as e:  # e.g. float("x"): the encoder lets ValueError through
+    except Exception as e:  # recorded, never expected (float("x") is a CodecError since v4)
         return f"raised:{type(e).__name__} - {digest(str(e))}"
     return f"ok {digest(body)}"
 

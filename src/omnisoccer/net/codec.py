@@ -167,7 +167,9 @@ class Codec:
                 [mt.type_id, mt.version, mt.encode(msg)],
                 use_bin_type=True,
             )
-        except (TypeError, AttributeError, OverflowError) as e:
+        except CodecError:  # a ValueError too, with the field's path: as it is
+            raise
+        except (TypeError, ValueError, AttributeError, OverflowError) as e:  # e.g. float("x")
             raise CodecError("schema", str(e), mt.cls.__name__) from None
         if len(body) > self.limits.max_packet_bytes:
             raise CodecError("oversized", f"{len(body)} bytes > {self.limits.max_packet_bytes}")
