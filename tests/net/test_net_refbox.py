@@ -315,7 +315,9 @@ def test_emulator_main_runs_a_script_against_a_client(tmp_path) -> None:
     summary, state = asyncio.run(run())
     assert summary["commands_sent"] == 4
     (c,) = summary["clients"]
-    assert c["invalid"] == 0 and c["valid"] >= 8 and c["rate_hz"] >= 11.0
+    # The league's 10 Hz, from a client set to 12: over this one second a single stall of the
+    # loaded test machine (one period lost) brought 11.0 down to 10.97 once.
+    assert c["invalid"] == 0 and c["valid"] >= 8 and c["rate_hz"] >= 10.0
     assert state.phase is Phase.FIRST_HALF and state.last is Command.STOP and state.welcomed
 
 
