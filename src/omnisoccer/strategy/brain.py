@@ -343,9 +343,12 @@ def _assignments(t: float, rows: list[_Row]) -> Assignments:
     if not rows:
         return Assignments(t=t)
     robot, role, behaviour, target, aim, kicker, speed, mark = zip(*rows, strict=True)
+    columns = np.array(target), np.array(aim), np.array(speed, float)
+    for a in columns:
+        a.setflags(write=False)  # fresh and ours: the table may share them
     return Assignments(
-        t=t, robot=robot, role=role, behaviour=behaviour, target_fcs=np.array(target),
-        aim_fcs=np.array(aim), kick_kicker=kicker, kick_speed=np.array(speed), mark=mark,
+        t=t, robot=robot, role=role, behaviour=behaviour, target_fcs=columns[0],
+        aim_fcs=columns[1], kick_kicker=kicker, kick_speed=columns[2], mark=mark,
     )  # fmt: skip
 
 
