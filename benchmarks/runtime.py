@@ -316,7 +316,7 @@ def _net_only_cycles(n_cycles: int) -> np.ndarray:
         got = [st.open(f) for f in frames]
         reply = st.seal(assignments([r.msg.robot for r in got if r is not None], c / 30.0))
         times[c] = (time.perf_counter() - t0) * 1e3
-        assert len(reply) > 0 and len(got) == N_ROBOTS
+        assert None not in got and reply  # every observation opened, as before
     return times
 
 
