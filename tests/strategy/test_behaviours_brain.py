@@ -20,6 +20,7 @@ from omnisoccer.strategy import (
     TeamRunner,
     plan,
 )
+from omnisoccer.strategy.behaviours import into_goal
 from tests.strategy.worlds import FIELD, OMNI3, ONEHEAD, game, mirror_world, world
 
 MATES = [[-5.5, 0.2, 0.0], [0.5, 0.3, 2.0], [-2.0, -1.5, 1.0], [2.0, 2.0, -0.5]]
@@ -66,6 +67,29 @@ def test_shoot_kicks_when_ball_in_mouth_and_aligned():
     assert it.kick == (1, kl.speed_max)
     it = BEHAVIOURS["shoot"](sit, pose, kl, BehaviourArgs(kick_allowed=False))
     assert it.kick is None
+
+
+def test_shoot_holds_fire_on_a_line_the_keeper_can_reach():
+    """At 8 m/s from 3 m the ball passes a keeper on its line (2.65 m on) after 0.33 s, and the
+    keeper has covered 0.5 x 3 x (0.33 - 0.1)^2 = 0.08 m: it blocks the line if it stands
+    within 0.36 + 0.08 = 0.44 m of it. From 6.5 m the ball takes 0.77 s, and the keeper
+    covers 0.67 m."""
+    kl = KickerLayout.from_config(OMNI3)
+    contact = kl.body_radius + 0.11 + 0.01
+
+    def kick(ball_x, keeper_y):
+        sit = _sit((ball_x, 0.0), opps=[[-3.0, 3.0], [5.65, keeper_y]])
+        pose = np.array([ball_x - contact, 0.0, math.radians(-120.0)])  # kicker 1 faces +x
+        return BEHAVIOURS["shoot"](sit, pose, kl, BehaviourArgs()).kick
+
+    assert kick(3.0, 0.0) is None  # the keeper stands on the line
+    assert kick(3.0, 0.40) is None  # it gets there in time
+    assert kick(3.0, 0.50) == (1, kl.speed_max)  # it does not
+    assert kick(-0.5, 0.50) is None  # from 6.5 m it does
+    assert kick(-0.5, 1.1) == (1, kl.speed_max)  # (0.36 + 0.67 = 1.03 m)
+    # without a speed the line test is the goal mouth's alone (passes, clearances)
+    sit = _sit((3.0, 0.0), opps=[[5.65, 0.0]])
+    assert into_goal(sit)(0.0) and not into_goal(sit, speed=8.0)(0.0)
 
 
 def test_kick_alignment_tightens_with_distance():
