@@ -585,8 +585,8 @@ def first_touch(
     bx, by = sit.ball_xy
     aim = goal_aim(sit)
     here = _pose(*pose.tolist())
-    shot = into_goal(sit, speed=kl.speed_max)
-    if math.hypot(aim[0] - bx, aim[1] - by) <= args.shoot_range and shot(direction):
+    in_range = math.hypot(aim[0] - bx, aim[1] - by) <= args.shoot_range
+    if in_range and into_goal(sit, speed=kl.speed_max)(direction):
         return Intent(here, kick=(j, kl.speed_max), aim=aim, kicker=j)
     on = carry_kick(sit, pose, kl, args)
     if on is not None:  # pressed: pass, shoot or kick ahead rather than be robbed
