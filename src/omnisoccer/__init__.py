@@ -1,6 +1,6 @@
 """omnisoccer: omnidirectional RoboCup Middle Size League robots and their team.
 
-Subpackages (see DESIGN.md):
+Subpackages (see docs/architecture.md):
     core      geometry, configuration, presets, field geometry, seeding
     robot     kinematics, DC motors, rigid-body dynamics, PID + scaling, kickers
     sim       MuJoCo world, wheel traction, sensors, the simulator loop

@@ -1,6 +1,6 @@
 """Planar geometry: angle wrapping, rotations and poses.
 
-Frames (DESIGN.md):
+Frames (docs/architecture.md):
     FCS, field frame: origin at the centre spot, +x towards the opponent goal, +y to the left,
         heading counter-clockwise from +x.
     RCS, robot frame: +x along kicker 0, +y to the robot's left.

@@ -1,4 +1,4 @@
-"""Three heads against one: issue 5's twenty 10-minute 4 v 4 matches, omni3 against
+"""Three heads against one: twenty 10-minute 4 v 4 matches, omni3 against
 omni3-onehead (the same AI, only the kicker layout differs).
 
 Seeds 0-19, the sides swapped on every other seed. Per match: the score, omni3's goal

@@ -32,7 +32,7 @@ SECTIONS = {
     ),
     "team": ("Team strength", "Goal difference per match between the robot types, 95 % CI."),
     "heads": (
-        "Three heads against one (issue 5)",
+        "Three heads against one",
         "omni3 against omni3-onehead, the same AI, over 20 ten-minute matches: omni3's goal "
         "difference (95 % CI), each type's goals and rotations per robot per minute.",
     ),

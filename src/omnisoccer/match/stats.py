@@ -18,7 +18,7 @@ the station's cycles (``ratio``) and over only the cycles that robot had a ball 
 Opponent error: each fused opponent, and each opponent a robot sees itself, against the nearest
 true opponent. Opponents right: the share of station cycles whose fused model (confidence > 0.3)
 holds as many opponents as there are; ``..._when_seen`` only over the cycles in which at least
-two robots of the team saw every opponent in their last camera frame (issue 5's condition), each
+two robots of the team saw every opponent in their last camera frame, each
 opponent as a sighting of its own (``runner.sees_each``: two robots in contact seen as one blob
 are not both seen).
 """

@@ -1,6 +1,6 @@
 """Access rules of the local monitor: a random token, the Host header and the WebSocket Origin.
 
-Threats (REFERENCES.md, "a local web monitor"): another local user or a web page in the same
+Threats (docs/references.md, "A local web monitor"): another local user or a web page in the same
 browser driving the match. A web page can reach 127.0.0.1 from the browser, and by DNS
 rebinding (an attacker's name resolving to 127.0.0.1) can even send requests that look
 same-origin to the browser; but its ``Host`` header carries the attacker's name and its

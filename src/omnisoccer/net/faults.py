@@ -9,8 +9,8 @@ probability ``reorder``.
 
 Burst loss is a Gilbert-Elliott chain: from the good state a packet enters the bad state with
 probability ``burst_enter`` and leaves it with ``burst_exit``; every packet sent in the bad state
-is lost (mean burst length ``1 / burst_exit``). REFERENCES.md quotes competition Wi-Fi at
-1.4-1.9% loss with bursts of up to 86 packets.
+is lost (mean burst length ``1 / burst_exit``). Competition Wi-Fi has been reported at
+1.4-1.9% loss with bursts of up to 86 packets (docs/references.md, "Networks").
 """
 
 from __future__ import annotations

@@ -39,9 +39,9 @@ class PeerTable:
     """Last-heard bookkeeping with a time-out.
 
     Args:
-        timeout_s: a peer silent for longer than this is gone (s). The issue asks for roles to
-            be reassigned within 1 s of a robot dying and for robots to act on their local
-            models within 0.5 s of the station dying: choose e.g. 0.5 s and 0.3 s at 30 Hz.
+        timeout_s: a peer silent for longer than this is gone (s). For roles reassigned within
+            1 s of a robot dying and robots on their local models within 0.5 s of the station
+            dying, choose e.g. 0.5 s (station) and 0.3 s (robot) at 30 Hz.
 
     Attributes:
         events: joins and leaves not yet taken with :meth:`take_events`, in order.

@@ -30,15 +30,12 @@ Worked example: a home robot at ``pose_fcs = [-2, 1, pi/2]`` faces the +y touch 
 it sees 1 m straight ahead, 1.5 cm sigma, is the row ``ball_rows([-2, 2], 1.0, 0.015)`` =
 ``[[-2, 2, 1, 0.015, 1]]``.
 
-Version history: v1, first version. v2: sightings are rows of ``Observation.balls`` (k, 5) and
-``.obstacles`` (k, 7) instead of ``BallSighting`` / ``ObstacleSighting`` messages (removed; the
-type ids after them moved down by two). v3: a world model's teammates and opponents are
-tables (:class:`Teammates`, :class:`Opponents`: one array or tuple per column, one row per
-robot or track) instead of one ``RobotState`` / ``TrackedObject`` message each (removed):
-the station builds, seals and the robots open and read them as arrays. v4: the station sends
-one :class:`Assignments` table per cycle (one row per robot, sealed once, the same frame to
-every robot) instead of one ``Assignment`` message per robot; ``Assignment`` stays as a
-robot's own row and is no longer sent alone (its type id is ``Assignments``'s now).
+``MESSAGE_VERSION`` names this layout on the wire; a change a peer cannot read raises it.
+Sightings are rows of ``Observation.balls`` (k, 5) and ``.obstacles`` (k, 7); a world model's
+teammates and opponents are tables (:class:`Teammates`, :class:`Opponents`: one array or tuple
+per column, one row per robot or track); the station sends one :class:`Assignments` table per
+cycle (one row per robot, sealed once, the same frame to every robot), of which
+:class:`Assignment` is a robot's own row and is never sent alone.
 """
 
 from __future__ import annotations
@@ -162,8 +159,8 @@ def _check_rows(a: NDArray[np.float64], n_max: int, where: str) -> None:
     range (distance >= 0, sigma > 0, confidence in [0, 1]; radius > 0, team -1, 0 or 1).
 
     One pass over the rows as Python floats: for the few rows an observation has, that is
-    about 4x cheaper than NumPy comparisons and reductions (1.9 against 7.5 us for five
-    obstacles), whose per-call cost is what a station opening ten observations a cycle pays.
+    several times cheaper than NumPy comparisons and reductions, whose per-call cost is what a
+    station opening ten observations a cycle pays.
     """
     if len(a) > n_max:
         raise MessageError(f"{where}: {len(a)} rows, at most {n_max}")

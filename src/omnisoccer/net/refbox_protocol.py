@@ -1,6 +1,6 @@
 """The MSL RefBox 2.0 protocol, without sockets: framing, commands, game state, legacy codes.
 
-See ``/work/shared/msl/REFBOX.md``. Every message both ways is one JSON object followed by a NUL
+See ``docs/msl-protocol.md``. Every message both ways is one JSON object followed by a NUL
 byte; :class:`NulFramer` splits a byte stream into messages, keeps partial ones across reads,
 and drops (and counts) a buffer that passes 100,000 characters without a NUL, as the RefBox
 does. :func:`parse_command` validates one command object; :func:`parse_legacy` reads the 2009
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 MAX_MESSAGE_CHARS = 100_000
 REFBOX_PORT = 28097
-LOCALHOST_MULTICAST = "224.16.32.127"  # the `LOCALHOST` entry of msl_teams.json
+LOCALHOST_MULTICAST = "224.16.32.127"  # the league team list's `LOCALHOST` entry
 
 
 class RefBoxProtocolError(ValueError):

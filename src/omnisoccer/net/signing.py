@@ -14,7 +14,7 @@ Frame layout (little-endian), after MAVLink 2's signing block:
 | 17 | n | body (``net.codec`` msgpack bytes) | bytes |
 | 17+n | 32 | tag = HMAC-SHA256(key, bytes 0 .. 17+n) | bytes |
 
-Verification order (REFERENCES.md, MAVLink 2 rules): size and header sanity; the tag, compared
+Verification order (MAVLink 2 rules, docs/references.md): size and header sanity; the tag, compared
 with :func:`hmac.compare_digest`; then freshness (not more than ``max_age_s`` behind the local
 clock, nor ``max_future_s`` ahead of it; not older than the stream's newest frame by more than
 ``reorder_window_s``; not a time stamp this stream has already used). Only a frame that passes
@@ -85,7 +85,7 @@ def clock_from_seconds(seconds: Callable[[], float]) -> Callable[[], int]:
 
 class FrameHeader(NamedTuple):
     """The authenticated header of a verified frame (immutable; a named tuple rather than a
-    frozen dataclass: a quarter of the cost to build, 0.4 against 1.7 us, paid per frame).
+    frozen dataclass: several times cheaper to build, and one is built per frame).
 
     Attributes:
         key_id: the key slot that signed it.
@@ -112,9 +112,9 @@ class _Tagger:
     """HMAC-SHA256 under one key, keyed once: the stdlib's ``hmac`` object holds the key's
     inner and outer hash states (RFC 2104, section 4) and each tag starts from a copy of it.
 
-    The same tags as ``hmac.digest(key, m, "sha256")`` (tested), faster (3.8 against 5.1 us
-    for a 560-byte frame, quiet machine): the one-shot call looks its digest up and keys it
-    anew on every call, and a station checks ten observations per cycle.
+    The same tags as ``hmac.digest(key, m, "sha256")`` (tested), and cheaper: the one-shot
+    call looks its digest up and keys it anew on every call, and a station checks ten
+    observations per cycle.
     """
 
     def __init__(self, key: bytes) -> None:
@@ -242,7 +242,7 @@ class Verifier:
         if tagger is None:
             return "unknown_key"
         # Slices of the frame, not a memoryview's: a few hundred bytes copy in less time than
-        # a view costs to make (2 against 4 us per frame, both slices and the body).
+        # a view costs to make.
         end = n - TAG_SIZE
         if not hmac.compare_digest(tagger.tag(frame[:end]), frame[end:]):
             return "bad_tag"

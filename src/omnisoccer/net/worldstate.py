@@ -1,7 +1,7 @@
 """The world state a base station sends the RefBox (>= 10 Hz), and its schema check.
 
-The league's JSON Schema (draft-4, ``schemas/worldstate-schema.json``, a verbatim copy of
-``/work/shared/msl/worldstate-schema.json``) requires ``type``, ``teamName``, ``intention``,
+The league's JSON Schema (draft-4, ``schemas/worldstate-schema.json``, a verbatim copy of the
+RefBox's own; see ``docs/msl-protocol.md``) requires ``type``, ``teamName``, ``intention``,
 ``robots``, ``balls``, ``obstacles`` and ``ageMs``. Units: m, rad, m/s, rad/s; ``pose`` is
 ``[x, y, heading]`` in the field frame. JSON has no NaN: a non-finite number is sent as
 ``null`` (the schema allows ``null`` in every array).

@@ -1,5 +1,5 @@
 """Dropout drills for ``omnisoccer up --drill``: kill a robot and the away station mid-match,
-restart the station, and measure how the team copes (issue 6).
+restart the station, and measure how the team copes.
 
 The drill, at simulation times read off the simulator's ``progress`` events:
 

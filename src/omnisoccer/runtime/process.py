@@ -32,9 +32,8 @@ def freeze_heap() -> int:
 
     A service imports NumPy, numba, SciPy and its own modules and warms its kernels up: about
     120,000 tracked objects that live as long as the process. CPython's full (oldest
-    generation) collection traverses all of them: now and then (once or twice in 1,500
-    station cycles of the runtime benchmark), 68 ms each here, 164 ms on a loaded machine
-    (five missed 30 Hz station cycles in one go).
+    generation) collection traverses all of them now and then, tens of milliseconds each:
+    on a loaded machine several missed 30 Hz station cycles in one go.
     Frozen, they are never traversed again, while everything a service allocates afterwards
     is collected as before (``gc.freeze``). Call it once, after the warm-up.
     """

@@ -1,9 +1,9 @@
 """Compiling every process's numerical kernels once, before ``omnisoccer up`` starts them.
 
 The robot, station and simulator processes use numba kernels cached on disk. On a fresh install
-the cache is empty, and a dozen processes starting at once each compiled every kernel on two
-cores: about two minutes, long enough for the simulator to kick off before the robots were
-ready. ``omnisoccer up`` therefore first runs :func:`warm_up_match` in one process (the
+the cache is empty, and a dozen processes starting at once would each compile every kernel on
+two cores: long enough for the simulator to kick off before the robots are ready.
+``omnisoccer up`` therefore first runs :func:`warm_up_match` in one process (the
 ``warm-up`` command): it runs each process's own warm-up, which fills the cache; the children
 then load it in seconds. With a warm cache it takes a few seconds.
 """

@@ -42,14 +42,14 @@ SHOOT_RANGE = 7.0  # m: the default distance to the goal within which a shot is 
 # opponent already within SHOT_BLOCK of the line (its body plus the ball) is in the way, and one
 # further off starts towards it SHOT_REACTION after the kick and accelerates at SHOT_ACCEL, so
 # it covers 0.5 a (t - reaction)^2 by the time t the ball passes it. A shot the keeper can reach
-# gives the ball away (while an 8 m/s shot travels 5 m the keeper covers 0.41 m); checking the
-# line raised the goals of 2-minute matches by two thirds (strategy/README.md, v7).
+# gives the ball away (while an 8 m/s shot travels 5 m the keeper covers 0.41 m), so such a
+# shot is not taken and the attacker keeps the ball instead.
 SHOT_BLOCK = 0.36  # m: an opponent's body radius (0.25) plus the ball's (0.11)
 SHOT_REACTION = 0.1  # s: an opponent's vision latency and decision cycle
 SHOT_ACCEL = 3.0  # m/s^2: an opponent's acceleration (our robots' accel_max)
 
 # Intent and BehaviourArgs are named tuples: immutable records like frozen dataclasses, but
-# built three times faster, and every robot's decision builds a few of them every cycle.
+# built faster, and every robot's decision builds a few of them every cycle.
 
 
 class Intent(NamedTuple):

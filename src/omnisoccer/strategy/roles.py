@@ -9,7 +9,7 @@ Each cycle (in the attack frame, positions in m):
 1. ``role_positions``: where each role slot would stand now;
 2. ``propose``: ``scipy.optimize.linear_sum_assignment`` on the cost
    ``w * distance(robot, slot) + change_cost * (slot's role != robot's role)`` (Falcons
-   charge for every change, REFERENCES.md); the attacker slot is the ball, with weight
+   charge for every change, docs/references.md); the attacker slot is the ball, with weight
    ``attacker_weight``, the others weight 1;
 3. ``_table``: the play state's role table is used only once that state has lasted
    ``table_hold`` s, so a short excursion of the play state does not reshuffle the team;

@@ -7,11 +7,11 @@ An :class:`~omnisoccer.net.messages.Observation` carries its sightings as rows
 ``first[f]:first[f + 1]``) beside one row of numbers per frame (capture time, robot, pose
 variances, velocity). The rules (``worldmodel.fusion``: range, confidence, field, team; the
 ball sighting noise model) then run as one compiled loop over every row of the cycle: with
-~10 frames of ~6 rows, the per-call cost of NumPy (2-5 us a call on the station's machine)
-was what per-column array expressions would have spent, not arithmetic.
+~10 frames of ~6 rows, per-column array expressions would spend their time in NumPy's per-call
+overhead (microseconds a call), not in arithmetic.
 
-Each kernel does, per row, the same floating-point operations in the same order as the
-per-sighting code before message v2 did, so fused models are the same to the bit.
+Each kernel does, per row, the same floating-point operations in the same order as a
+sighting-by-sighting loop would, so the fused models do not depend on how rows are batched.
 """
 
 from __future__ import annotations

@@ -32,8 +32,8 @@ rules run over all rows at once (``ball_sightings``, ``admissible_obstacles``), 
 frame's obstacle assignment and track update one compiled call
 (``ObstacleTracker.update_frames``), and the output tables built a column at a time
 (``Opponents``, ``Teammates``). Only the ball filter takes its (at most one
-per frame) sightings one by one. The numbers are those of the per-sighting fusion before
-message v2, bit for bit (the same operations in the same order).
+per frame) sightings one by one. Each kernel does per row the operations a sighting-by-sighting
+loop would, in the same order, so the result does not depend on the batching.
 """
 
 from __future__ import annotations
@@ -67,11 +67,10 @@ from omnisoccer.worldmodel.tracks import ObstacleTracker, TrackParams
 
 #: The station's ball filter. Its sightings carry their true spread (white vision noise of
 #: millimetres to a few centimetres, the pose errors as per-robot offsets), so the process noise
-#: is what the ball really does between frames: it rests or rolls slowly most of the time
-#: (median 0.01-0.13 m/s in 1-minute matches, rolling friction ~0.35 m/s^2). With a robot's
-#: 4 m/s^2 the velocity followed the sightings' noise, and predicting it over the ~65 ms from
-#: the newest capture to the cycle doubled the error; kicks are caught by the gate and the
-#: two-outlier re-start instead. 0.2 against 0.5 m/s^2: fused 0.58 -> 0.54 cm (replayed seed 1).
+#: is what the ball really does between frames: it rests or rolls slowly most of the time.
+#: With a robot's 4 m/s^2 the velocity would follow the sightings' noise, and predicting it over
+#: the ~65 ms from the newest capture to the cycle would double the error; kicks are caught by
+#: the gate and the two-outlier re-start instead, so the process noise is small (0.2 m/s^2).
 STATION_BALL_PARAMS = CvParams(accel_sigma=0.2)
 
 
@@ -99,26 +98,23 @@ class FusionParams:
         robots_per_team: opponents to expect at most.
         pose_lag_sigma: prior sigma (s) of the robots' common pose time-stamp error, which
             the ball filter can learn (``OffsetBallFilter.time_lag``); 0: not estimated. Off
-            since the localizer's pose lag was removed (4-6 ms before ``0500303``, 0.22 ms
-            after; replayed on the 2-minute matches 200-202 the state only added noise:
-            per-team ratio median 0.696 -> 0.673).
+            by default: the localizer's poses do not lag (each vision fix is moved to the
+            state it is applied at), so the state would only add noise.
         pose_time_sigma: per-robot pose time-stamp error (s, 1 sigma): a robot moving at
             ``v`` misplaces what it sees by ``v`` times it, and turning at ``w`` by ``d w``
             times it at distance ``d`` (0: the pose no longer lags).
         pose_sigma_scale: the localizer's reported pose sigmas times this are its real pose
-            error: in the 2-minute matches 200-202 it reports 0.63-0.69 cm and 0.13 deg for
-            true errors of 0.10-0.19 cm and 0.037 deg (median), and a sighting's pose part
-            is 0.14-0.43 cm median by distance (``scripts/wm_analyse.py``).
+            error: its covariance is conservative, several times the true error in matches
+            (docs/measurements.md, "World model"; ``scripts/wm_analyse.py``).
         pose_white_share: the share of a sighting's pose variance that is new from frame to
             frame (white, added to the vision noise); the rest is the robot's slowly drifting
-            offset. The pose part's autocorrelation is 0.73-0.78 one frame apart.
-        offset_tau: correlation time (s) of a robot's pose error (autocorrelation of a
-            sighting's pose part 0.73-0.78 after one frame, 0.35-0.38 after ten, 0 after 30
-            in matches).
+            offset (its autocorrelation one frame apart is about 0.75 in matches).
+        offset_tau: correlation time (s) of a robot's pose error (a sighting's pose part
+            stays correlated over about ten frames and not over thirty in matches).
         ball_vel_significance: the station's ball is moved on to the cycle time by its
             velocity only as far as the filter can tell that velocity from zero
-            (``OffsetBallFilter.vel_significance``): a resting ball's velocity estimate
-            (2-3 cm/s of noise) moved it 0.1-0.2 cm over the 65 ms from the newest capture.
+            (``OffsetBallFilter.vel_significance``): a resting ball's velocity estimate is
+            noise, which would move it over the ~65 ms from the newest capture to the cycle.
         ball: ball filter parameters (``STATION_BALL_PARAMS``).
         vision: the robots' measured camera noise (``omnisoccer vision calibrate``), for the
             white part of a ball sighting's error; ``None``: the sighting's reported sigma

@@ -5,7 +5,7 @@ sigma for x and y) and the process noise is the same on both axes, the x and y c
 stay equal: one 2x2 covariance ``P = [[p00, p01], [p01, p11]]`` serves both axes. This is the
 exact Kalman filter for that case, at a fraction of the cost of a 4x4 one.
 
-Measurement noise follows CAMBADA (REFERENCES.md): ``sigma(d) = 0.01 d^2 - 0.01 d + 0.039`` m at
+Measurement noise is CAMBADA's (docs/references.md): ``sigma(d) = 0.01 d^2 - 0.01 d + 0.039`` m at
 ground distance ``d``. Measurements beyond the 3-sigma gate are dropped; two consecutive
 outliers that agree with each other (the ball was kicked) re-start the filter from them.
 A change of measurement *source* (own camera / team-mates' fused ball) re-starts it too.

@@ -1,9 +1,9 @@
 """The station's ball filter: the ball plus one sighting-offset state per reporting robot.
 
-A robot's ball sighting in FCS is wrong by two kinds of error (measured in 1-minute matches,
-worldmodel README): its camera's noise, white from frame to frame (0.1 cm at 1 m to 7 cm at
-8 m), and its own pose error carried into the field frame, which lasts for many frames
-(autocorrelation 0.4-0.9 after 10 frames) because the localizer's estimate drifts slowly.
+A robot's ball sighting in FCS is wrong by two kinds of error: its camera's noise, white from
+frame to frame (millimetres near the robot, centimetres at the far end of the field), and its
+own pose error carried into the field frame, which lasts for many frames because the
+localizer's estimate drifts slowly (docs/measurements.md, "World model").
 A filter that treats both as white averages one robot's 30 frames a second as if each were new
 information, so the robot seen most often (the nearest) decides the ball and its pose error
 passes straight through. Here each robot ``j`` has an offset ``b_j`` (m, FCS), a first-order
@@ -13,11 +13,12 @@ together pin the ball down beyond their pose errors, which is what the fusion is
 
 One more state is shared by all robots: the error ``lam`` (s) of the time their poses are
 stamped with. A robot driving at ``u`` whose pose lags by ``lam`` sees everything ``lam u``
-behind where it is (in matches the localizer's pose lags the truth by 4 ms: 0.4 cm at 1 m/s,
-common to teammates driving the same way, so averaging cannot remove it). The sighting
+behind where it is (a lag of 4 ms is 0.4 cm at 1 m/s, common to teammates driving the same
+way, so averaging cannot remove it). The sighting
 model is ``z = p - lam u_j + b_j + w``; ``lam`` is learnt from robots moving differently that
 see the same ball (online time-offset calibration), and is 0 for a robot standing still.
-Since the localizer's lag was removed (0.22 ms) the station leaves it off (``lag_sigma`` 0).
+The localizer moves each vision fix to the state it is applied at, so its poses do not lag and
+the station leaves this state off (``lag_sigma`` 0).
 
 State ``[px, py, vx, vy, lam, b_1x, b_1y, .., b_kx, b_ky]`` (m, m/s, s, m), FCS. With no robot
 moving and no pose variance this is :class:`~omnisoccer.worldmodel.kalman.BallTracker` (tested).

@@ -11,7 +11,7 @@ cost.
 Association: the sightings of **one** robot in one frame show each object at most once, so
 they are matched to the tracks by a linear sum assignment (``assignment.assign``, the method of
 ``scipy.optimize.linear_sum_assignment``) on the squared
-Mahalanobis distance, gated at 4 sigma (Falcons, REFERENCES.md). Sightings of several robots
+Mahalanobis distance, gated at 4 sigma (Falcons, docs/references.md). Sightings of several robots
 are folded in one robot after another, which merges their duplicates by assignment rather
 than by a bare distance threshold. Tracks closer than ``merge_distance`` (two robots cannot
 overlap) are merged. An unmatched sighting starts a tentative track; it is reported once it
