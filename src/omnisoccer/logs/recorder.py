@@ -7,7 +7,7 @@ Usage from the match loop::
             ...
             rec.write(frame)          # every frame you want in the log (e.g. 30 Hz sim time)
 
-Log time is the simulation time in nanoseconds (ns in logs, docs/architecture.md). If the match
+Log time is the simulation time in nanoseconds (docs/architecture.md). If the match
 restarts (simulated time goes back), later frames are shifted so log time keeps rising; the
 frame's own ``t`` is kept as it was. Channels and schemas: :mod:`omnisoccer.logs.schemas`.
 """
