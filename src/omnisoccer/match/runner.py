@@ -196,7 +196,7 @@ class Match:
         """The referee's game state, sent to every agent when a call changed it and before
         every station cycle (the stations and the behaviours read its clock then; between
         cycles a robot reads only whether play runs, which only a call changes). Per tick it
-        was a message and eight deliveries that told nothing new."""
+        would be a message and eight deliveries that tell nothing new."""
         calls = len(self.referee.calls)
         if station_due or calls != self._game_calls or self._game is None:
             self._game, self._game_calls = self.referee.game_state(), calls

@@ -5,8 +5,8 @@ Each track is an isotropic constant-velocity Kalman filter (see ``kalman.py``), 
 of preallocated arrays; predicting, gating, assigning and updating all the robot frames of a
 station cycle is one compiled (numba) call (:meth:`ObstacleTracker.update_frames`), and so are
 pruning and the report (:meth:`ObstacleTracker.objects`): a cycle folds in ~10 frames of ~5
-sightings, where Python's and numpy's per-call overhead on 2-vectors, not arithmetic, was the
-cost.
+sightings, where Python's and numpy's per-call overhead on 2-vectors, not arithmetic, would be
+the cost.
 
 Association: the sightings of **one** robot in one frame show each object at most once, so
 they are matched to the tracks by a linear sum assignment (``assignment.assign``, the method of
