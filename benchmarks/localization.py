@@ -27,12 +27,12 @@ from omnisoccer.hal.frames import SensorFrame
 from omnisoccer.localization import (
     Localizer,
     LocalizerParams,
-    SyntheticDetector,
     match_lines,
     triangulate_goals,
 )
 from omnisoccer.localization.relocalization import global_hypotheses
 from omnisoccer.robot.kinematics import WheelGeometry
+from omnisoccer.sim.camera.synthetic import SyntheticDetector
 
 
 def _stats(samples_s: list[float]) -> tuple[float, float]:

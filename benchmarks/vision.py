@@ -16,12 +16,12 @@ import numpy as np
 
 from omnisoccer.core.config import load_field
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.sim.camera.model import DetectionModel
+from omnisoccer.sim.camera.render import OmniRenderer, RenderOptions
+from omnisoccer.sim.camera.scene import make_clutter, random_scene
+from omnisoccer.sim.camera.training import default_colour_table
 from omnisoccer.vision.mirror import load_camera
-from omnisoccer.vision.model import DetectionModel
 from omnisoccer.vision.pipeline import VisionPipeline
-from omnisoccer.vision.render import OmniRenderer, RenderOptions
-from omnisoccer.vision.scene import make_clutter, random_scene
-from omnisoccer.vision.training import default_colour_table
 
 
 def _timed(fn, items):

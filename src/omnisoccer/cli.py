@@ -56,7 +56,7 @@ _COMMANDS = {
     "match": "omnisoccer.match.cli:match",
     "experiment": "omnisoccer.experiments.cli:experiment",
     "report": "omnisoccer.experiments.cli:report",
-    "localize": "omnisoccer.localization.cli:localize",
+    "localize": "omnisoccer.experiments.course_cli:localize",
     "replay": "omnisoccer.logs.cli:replay",
     "refbox": "omnisoccer.net.refbox_emulator:refbox_cli",
     "simulator": "omnisoccer.runtime.cli:simulator",
@@ -68,7 +68,7 @@ _COMMANDS = {
 for _name, _target in _COMMANDS.items():
     _module, _attr = _target.split(":")
     app.command(_name)(getattr(importlib.import_module(_module), _attr))
-app.add_typer(importlib.import_module("omnisoccer.vision.cli").vision_app, name="vision")
+app.add_typer(importlib.import_module("omnisoccer.sim.camera.cli").vision_app, name="vision")
 
 if __name__ == "__main__":
     app()

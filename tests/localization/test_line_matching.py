@@ -9,14 +9,14 @@ from omnisoccer.core.config import load_field
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import Pose, wrap_pi
 from omnisoccer.localization import (
-    DetectionNoise,
     LineMatchParams,
     LocalizationInputError,
     distance_map_for,
+    line_point_weights,
     match_lines,
 )
 from omnisoccer.localization.line_matching import covariance_from_hessian, subsample
-from omnisoccer.localization.synthetic import SyntheticDetector, line_point_weights
+from omnisoccer.sim.camera.synthetic import DetectionNoise, SyntheticDetector
 
 FIELDS = {n: FieldGeometry(load_field(n)) for n in ("persia2003", "msl2024")}
 

@@ -6,13 +6,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from loc_synth import sensor_run
 
 from omnisoccer.core.config import load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
-from omnisoccer.localization import Localizer, SyntheticDetector
-from omnisoccer.localization.fusion import compose
+from omnisoccer.localization import Localizer
+from omnisoccer.localization.pose_filter import compose
+from omnisoccer.sim.camera.synthetic import SyntheticDetector
+from tests.localization.loc_synth import sensor_run
 
 ROBOT = load_robot("omni3")
 
@@ -189,17 +190,17 @@ def test_estimate_is_made_once_per_change_and_read_only():
 
 
 def test_warm_up_loads_each_kernel_of_play_in_its_one_variant():
-    """warm_up_kernels reaches the kernels play reaches only later (accepted fixes and their
+    """warm_up_localizer reaches the kernels play reaches only later (accepted fixes and their
     replay, triangulation, inflation, relocalization and its candidates' motion), and calls on
     read-only inputs, as decoded messages bring, add no second compiled variant."""
-    from omnisoccer.localization import fusion, line_matching, triangulation
-    from omnisoccer.localization.localizer import warm_up_kernels
+    from omnisoccer.localization import line_matching, pose_filter, triangulation
     from omnisoccer.localization.relocalization import global_hypotheses
+    from omnisoccer.runtime.warm import warm_up_localizer
 
     geo = FieldGeometry(load_field("persia2003"))
-    warm_up_kernels(geo, ROBOT)
+    warm_up_localizer(geo, ROBOT)
     kernels = [
-        *(fusion._correct, fusion._replay, fusion._inflate, fusion._motion),
+        *(pose_filter._correct, pose_filter._replay, pose_filter._inflate, pose_filter._motion),
         *(triangulation._triangulate, line_matching._fit, line_matching.batch_errors),
     ]
     assert [len(k.signatures) for k in kernels] == [1] * len(kernels)

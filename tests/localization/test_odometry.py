@@ -6,11 +6,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from loc_synth import sensor_run
 
 from omnisoccer.core.config import load_robot
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.localization import EncoderWheels, LocalizationInputError, Odometry
+from tests.localization.loc_synth import sensor_run
 
 ROBOT = load_robot("omni3")
 

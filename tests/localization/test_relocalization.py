@@ -10,7 +10,7 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.localization import distance_map_for, global_hypotheses, mirror_pose
 from omnisoccer.localization.line_matching import batch_errors
-from omnisoccer.localization.synthetic import SyntheticDetector
+from omnisoccer.sim.camera.synthetic import SyntheticDetector
 
 GEO = FieldGeometry(load_field("msl2024"))
 DMAP = distance_map_for(GEO.config)

@@ -8,9 +8,9 @@ import pytest
 from omnisoccer.core.config import load_field
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.hal.detections import GoalDetection
 from omnisoccer.localization import triangulate, triangulate_goals
 from omnisoccer.localization.triangulation import goal_posts_seen
-from omnisoccer.vision.detections import GoalDetection
 
 FIELD = FieldGeometry(load_field("persia2003"))
 POSTS = goal_posts_seen(FIELD)

@@ -9,11 +9,11 @@ import pytest
 
 from omnisoccer.core.config import FieldConfig, load_field
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.sim.camera.render import OmniRenderer
+from omnisoccer.sim.camera.scene import make_clutter
+from omnisoccer.sim.camera.training import default_colour_table
 from omnisoccer.vision.mirror import OmniCamera, load_camera
 from omnisoccer.vision.pipeline import VisionPipeline
-from omnisoccer.vision.render import OmniRenderer
-from omnisoccer.vision.scene import make_clutter
-from omnisoccer.vision.training import default_colour_table
 
 
 @dataclass(frozen=True)

@@ -5,16 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from omnisoccer.sim.camera.materials import Material, material_to_class
+from omnisoccer.sim.camera.scene import random_scene
+from omnisoccer.sim.camera.training import default_colour_table, varied_options
 from omnisoccer.vision.colour import (
     CELLS,
+    ColourClass,
     ColourTable,
     ColourTableError,
     ImageError,
     check_image,
 )
-from omnisoccer.vision.materials import ColourClass, Material, material_to_class
-from omnisoccer.vision.scene import random_scene
-from omnisoccer.vision.training import default_colour_table, varied_options
 
 
 def test_default_table_classifies_unseen_frames(world) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from omnisoccer.vision.detections import BallDetection, Detections, ObstacleDetection
+from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.vision.filters import PoseError, reject_outside_field
 
 

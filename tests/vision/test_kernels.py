@@ -5,15 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from omnisoccer.sim.camera.kernels import angular_view, sample_line_points, visible_floor_points
 from omnisoccer.vision.colour import cell_index
 from omnisoccer.vision.kernels import (
-    angular_view,
     blob_stats,
     classify_samples,
     interp_scalar,
     points_in_field_rcs,
-    sample_line_points,
-    visible_floor_points,
     white_runs,
 )
 
@@ -103,9 +101,9 @@ def _goal_edge_numpy(image, ys, xs, table, klass, azimuth, radius, dist, az0, si
 
 
 def test_goal_edge_matches_numpy(world) -> None:
+    from omnisoccer.sim.camera.scene import Scene
+    from omnisoccer.vision.colour import ColourClass
     from omnisoccer.vision.kernels import goal_edge
-    from omnisoccer.vision.materials import ColourClass
-    from omnisoccer.vision.scene import Scene
 
     scene = Scene(camera_pose=[-1.0, 0.5, 0.2], ball_pos=None)
     image = world.renderer.render(scene).image

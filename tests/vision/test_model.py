@@ -7,12 +7,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from omnisoccer.vision.calibration import CalibrationError, NoiseCalibration, measure_calibration
-from omnisoccer.vision.evaluation import PipelineErrors, score_frame, truth_view
+from omnisoccer.sim.camera.calibration import measure_calibration
+from omnisoccer.sim.camera.evaluation import PipelineErrors, score_frame, truth_view
+from omnisoccer.sim.camera.model import DetectionModel
+from omnisoccer.sim.camera.render import RenderOptions
+from omnisoccer.sim.camera.scene import Scene, random_scene
 from omnisoccer.vision.filters import reject_outside_field
-from omnisoccer.vision.model import DetectionModel
-from omnisoccer.vision.render import RenderOptions
-from omnisoccer.vision.scene import Scene, random_scene
+from omnisoccer.vision.noise import CalibrationError, NoiseCalibration
 
 
 def _scene(ball=(3.0, 0.0), robots=(), teams=()) -> Scene:

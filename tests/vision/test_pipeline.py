@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from omnisoccer.sim.camera.evaluation import PipelineErrors, score_frame
+from omnisoccer.sim.camera.render import RenderOptions
+from omnisoccer.sim.camera.scene import random_scene
 from omnisoccer.vision.colour import ImageError
-from omnisoccer.vision.evaluation import PipelineErrors, score_frame
 from omnisoccer.vision.filters import reject_outside_field
-from omnisoccer.vision.render import RenderOptions
-from omnisoccer.vision.scene import random_scene
 
 N_FRAMES = 150
 
@@ -70,7 +70,7 @@ def test_robots_found_with_distance_and_bearing(errors) -> None:
 
 
 def test_team_markers_are_read(world) -> None:
-    from omnisoccer.vision.scene import Scene
+    from omnisoccer.sim.camera.scene import Scene
 
     scene = Scene(
         camera_pose=[0.0, 0.0, 0.0],
@@ -182,11 +182,11 @@ def test_msl2024_white_goals_and_wide_lines() -> None:
     """Today's field: white goals (not reported as goals), 12.5 cm lines, 5 a side."""
     from omnisoccer.core.config import load_field
     from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.sim.camera.render import OmniRenderer
+    from omnisoccer.sim.camera.scene import make_clutter
+    from omnisoccer.sim.camera.training import default_colour_table
     from omnisoccer.vision.mirror import load_camera
     from omnisoccer.vision.pipeline import VisionPipeline
-    from omnisoccer.vision.render import OmniRenderer
-    from omnisoccer.vision.scene import make_clutter
-    from omnisoccer.vision.training import default_colour_table
 
     cfg = load_field("msl2024")
     geometry = FieldGeometry(cfg)
@@ -228,7 +228,7 @@ def test_junk_images_give_no_crash_and_no_goals(world, kind) -> None:
 
 
 def test_robot_touching_the_camera_robot(world) -> None:
-    from omnisoccer.vision.scene import Scene
+    from omnisoccer.sim.camera.scene import Scene
 
     scene = Scene(
         camera_pose=[0.0, 0.0, 0.0],
@@ -248,7 +248,7 @@ def test_robot_touching_the_camera_robot(world) -> None:
 
 
 def test_ball_partly_behind_a_robot_has_low_confidence(world) -> None:
-    from omnisoccer.vision.scene import Scene
+    from omnisoccer.sim.camera.scene import Scene
 
     def scene(ball_y: float) -> Scene:
         return Scene(
@@ -270,7 +270,7 @@ def test_ball_partly_behind_a_robot_has_low_confidence(world) -> None:
 
 
 def test_robot_partly_behind_another_is_its_own_obstacle(world) -> None:
-    from omnisoccer.vision.scene import Scene
+    from omnisoccer.sim.camera.scene import Scene
 
     b = np.radians(9.0)
     scene = Scene(
@@ -293,7 +293,7 @@ def test_robot_partly_behind_another_is_its_own_obstacle(world) -> None:
 
 @pytest.mark.parametrize("offset", [-0.3, 0.3], ids=["beside-the-post", "inside-the-mouth"])
 def test_post_behind_a_robot_is_flagged(world, offset) -> None:
-    from omnisoccer.vision.scene import Scene
+    from omnisoccer.sim.camera.scene import Scene
 
     # From (3, 0) facing +x, the blue goal's right post (y = -1.05) is at about -19 deg; a robot
     # half way to it, shifted sideways, hides part of the post or of the mouth next to it.

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from omnisoccer.vision.materials import Material
-from omnisoccer.vision.render import RenderOptions
-from omnisoccer.vision.scene import Scene, SceneError, random_scene
+from omnisoccer.sim.camera.materials import Material
+from omnisoccer.sim.camera.render import RenderOptions
+from omnisoccer.sim.camera.scene import Scene, SceneError, random_scene
 
 
 def _scene(**kw) -> Scene:
@@ -145,9 +145,9 @@ def test_bad_scenes_are_named(kw, match) -> None:
 def test_spectators_drawn_where_their_cylinders_are(world) -> None:
     """Every shirt pixel's ray meets that person's cylinder between 50 % and 85 % of height
     (the compiled painter against the numpy ray-cylinder intersection)."""
-    from omnisoccer.vision.render import OmniRenderer
-    from omnisoccer.vision.scene import Clutter
-    from omnisoccer.vision.shapes import ray_vertical_cylinder
+    from omnisoccer.sim.camera.render import OmniRenderer
+    from omnisoccer.sim.camera.scene import Clutter
+    from omnisoccer.sim.camera.shapes import ray_vertical_cylinder
 
     people = (
         Clutter("person", 7.5, 1.0, "red", 0.22, 1.7),

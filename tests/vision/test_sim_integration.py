@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from omnisoccer.vision.evaluation import truth_view
+from omnisoccer.sim.camera.evaluation import truth_view
+from omnisoccer.sim.camera.model import DetectionModel
+from omnisoccer.sim.camera.scene import Scene
 from omnisoccer.vision.filters import reject_outside_field
-from omnisoccer.vision.model import DetectionModel
-from omnisoccer.vision.scene import Scene
 
 sim_mod = pytest.importorskip("omnisoccer.sim")
 

@@ -24,15 +24,15 @@ from numpy.typing import NDArray
 from omnisoccer.agent.twist import TwistEstimator
 from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.localization.localizer import Localizer, LocalizerParams
 from omnisoccer.localization.odometry import EncoderWheels
 from omnisoccer.net.messages import Assignment, Assignments, GameState, Observation, WorldModel
 from omnisoccer.robot.control import PoseController
 from omnisoccer.strategy.brain import BehaviourRunner, MotionCommand
-from omnisoccer.vision.detections import Detections
+from omnisoccer.vision.colour import TEAM_MARKERS
 from omnisoccer.vision.filters import reject_outside_field
-from omnisoccer.vision.scene import TEAM_MARKERS
 from omnisoccer.worldmodel.local import LocalWorldModel
 from omnisoccer.worldmodel.sightings import observation_from_detections
 

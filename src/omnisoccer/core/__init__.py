@@ -5,7 +5,7 @@ Geometry
 Configuration
     FieldConfig, RobotConfig, SimConfig, ConfigError, load_field, load_robot, load_toml
 Field
-    FieldGeometry
+    FieldGeometry, kickoff_formation
 Seeding
     make_rng, spawn_rngs
 Kernel arguments (``core.kernel_args``)
@@ -24,6 +24,7 @@ from omnisoccer.core.config import (
     robot_presets,
 )
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.formation import kickoff_formation
 from omnisoccer.core.geometry import Pose, rot_fcs_to_rcs, rotation, wrap_pi
 from omnisoccer.core.seeding import make_rng, spawn_rngs
 
@@ -38,6 +39,7 @@ __all__ = [
     "RobotConfig",
     "SimConfig",
     "field_presets",
+    "kickoff_formation",
     "load_field",
     "load_robot",
     "load_toml",

@@ -1,6 +1,6 @@
 """Self-localization: odometry only, vision only and fused, with outliers and a kidnapping.
 
-Runs the scripted aggressive course of ``localization.course`` (hard starts and stops, turns,
+Runs the scripted aggressive course of ``experiments.course`` (hard starts and stops, turns,
 a collision; 20 % of camera frames from a wrong pose for a second filter; a kidnapping at the
 end) on both fields, and plots each estimator's error over time.
 """
@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from omnisoccer.experiments.course import CourseParams, run_course
 from omnisoccer.experiments.runner import run_jobs, save_figure, write_result
-from omnisoccer.localization.course import CourseParams, run_course
 
 SHOWN = ("odometry_free_direct", "vision", "fused")
 

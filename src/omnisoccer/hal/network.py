@@ -6,11 +6,11 @@ talks to it through :class:`NetworkHal`, exactly as it would talk to a motor boa
 | direction | message | rate | meaning |
 |---|---|---|---|
 | sim -> robot | ``SensorFrame`` | 200 Hz (every tick) | encoders, kickers, ball in mouth |
-| sim -> robot | ``vision.Detections`` | 30 Hz, camera latency late | what the camera saw at ``t`` |
+| sim -> robot | ``hal.Detections`` | 30 Hz, camera latency late | what the camera saw at ``t`` |
 | robot -> sim | ``ActuatorCommand`` | one per batch of frames | wheel voltages, kick |
 
-Frames are sealed with ``net.hal_codec`` and HMAC-signed under the HAL key (one key for the
-simulator and all robots; the robot's signer id is its robot index, the simulator's
+Frames are sealed with :func:`omnisoccer.hal.codec.hal_codec` and HMAC-signed under the HAL key
+(one key for the simulator and all robots; the robot's signer id is its robot index, the simulator's
 :data:`HAL_SERVER_ID`). The server learns each robot's address from its authenticated
 packets, holds the last command, and treats a robot silent for more than ``timeout_s``
 (simulation seconds) as gone: zero voltage, no more frames until it speaks again.
@@ -27,11 +27,12 @@ from typing import Any
 
 import numpy as np
 
+from omnisoccer.hal.codec import hal_codec
+from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
-from omnisoccer.net.channel import hal_codec, team_channel
+from omnisoccer.net.channel import team_channel
 from omnisoccer.net.liveness import PeerTable
 from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
-from omnisoccer.vision.detections import Detections
 
 #: Signer id of the simulator on the HAL link (robots sign with their robot index).
 HAL_SERVER_ID = 0xFFFE

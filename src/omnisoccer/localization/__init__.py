@@ -2,7 +2,7 @@
 global relocalization, and the fusion filter that ties them together.
 
 Component
-    Localizer, LocalizerParams, LocalizationEstimate, VisionReport, warm_up_kernels
+    Localizer, LocalizerParams, LocalizationEstimate, VisionReport
 Odometry
     Odometry, EncoderWheels, OdometryState, OdometryStep, direct_step, differential_step,
     initial_state
@@ -11,16 +11,14 @@ Vision fixes
     match_lines, LineMatch, LineMatchParams
 Relocalization
     global_hypotheses, mirror_pose, RelocalizationParams
-Fusion
+Pose filter
     PoseEkf, EkfParams, UpdateResult
-Synthetic sensors and the course
-    SyntheticDetector, DetectionNoise, CourseParams, CourseResult, run_course
+Line-point noise
+    line_point_sigma, line_point_weights
 Errors
     LocalizationInputError
 """
 
-from omnisoccer.localization.course import CourseParams, CourseResult, run_course
-from omnisoccer.localization.fusion import EkfParams, PoseEkf, UpdateResult
 from omnisoccer.localization.line_matching import (
     DistanceMap,
     LineMatch,
@@ -28,12 +26,12 @@ from omnisoccer.localization.line_matching import (
     distance_map_for,
     match_lines,
 )
+from omnisoccer.localization.line_noise import line_point_sigma, line_point_weights
 from omnisoccer.localization.localizer import (
     LocalizationEstimate,
     Localizer,
     LocalizerParams,
     VisionReport,
-    warm_up_kernels,
 )
 from omnisoccer.localization.odometry import (
     EncoderWheels,
@@ -44,12 +42,12 @@ from omnisoccer.localization.odometry import (
     direct_step,
     initial_state,
 )
+from omnisoccer.localization.pose_filter import EkfParams, PoseEkf, UpdateResult
 from omnisoccer.localization.relocalization import (
     RelocalizationParams,
     global_hypotheses,
     mirror_pose,
 )
-from omnisoccer.localization.synthetic import DetectionNoise, SyntheticDetector
 from omnisoccer.localization.triangulation import TriangulationFix, triangulate, triangulate_goals
 from omnisoccer.localization.validation import LocalizationInputError
 
@@ -59,7 +57,6 @@ __all__ = [  # noqa: RUF022 - grouped by topic as STYLE.md asks, sorted within e
     "Localizer",
     "LocalizerParams",
     "VisionReport",
-    "warm_up_kernels",
     # odometry
     "EncoderWheels",
     "Odometry",
@@ -81,16 +78,13 @@ __all__ = [  # noqa: RUF022 - grouped by topic as STYLE.md asks, sorted within e
     "RelocalizationParams",
     "global_hypotheses",
     "mirror_pose",
-    # fusion
+    # pose filter
     "EkfParams",
     "PoseEkf",
     "UpdateResult",
-    # synthetic sensors and the course
-    "CourseParams",
-    "CourseResult",
-    "DetectionNoise",
-    "SyntheticDetector",
-    "run_course",
+    # line-point noise
+    "line_point_sigma",
+    "line_point_weights",
     # errors
     "LocalizationInputError",
 ]

@@ -35,20 +35,20 @@ from numpy.typing import ArrayLike, NDArray
 from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import SensorFrame
-from omnisoccer.localization.fusion import EkfParams, PoseEkf, UpdateResult, compose
 from omnisoccer.localization.line_matching import (
     LineMatch,
     LineMatchParams,
     distance_map_for,
     match_checked,
 )
+from omnisoccer.localization.line_noise import line_point_weights
 from omnisoccer.localization.odometry import EncoderWheels, Method, Odometry, WheelSet
+from omnisoccer.localization.pose_filter import EkfParams, PoseEkf, UpdateResult, compose
 from omnisoccer.localization.relocalization import RelocalizationParams, global_hypotheses
-from omnisoccer.localization.synthetic import line_point_weights
 from omnisoccer.localization.triangulation import TriangulationFix, triangulate_goals
 from omnisoccer.localization.validation import LocalizationInputError, check_points, check_time
-from omnisoccer.vision.detections import Detections
 
 
 @dataclass(frozen=True)
@@ -404,49 +404,3 @@ class Localizer:
             est = LocalizationEstimate(ekf.t, pose, cov, conf, self.lost)
             self._estimate, self._estimate_revision = est, ekf.revision
         return est
-
-
-def warm_up_kernels(
-    geometry: FieldGeometry, robot: RobotConfig, params: LocalizerParams = LocalizerParams()
-) -> None:
-    """Load (or, in a fresh install, compile) the compiled kernels of every localization path
-    with the argument types of play, on a throw-away :class:`Localizer`.
-
-    A robot process runs this before kick-off. Odometry and line matching run from the first
-    frames, but a fix that passes the gate (the correction and the latency replay), goal
-    triangulation, the covariance inflation after slip and relocalization (global hypotheses,
-    carrying candidates by odometry) run only when play gets there, and a kernel compiled then
-    stalls that robot for seconds. The inputs are read-only, as decoded messages are.
-
-    Args:
-        geometry: the field.
-        robot: the robot preset (its encoder wheels).
-        params: the settings the robot's own localizer uses.
-    """
-    from omnisoccer.localization.synthetic import DetectionNoise, SyntheticDetector
-
-    rng = np.random.default_rng(0)
-    pose = np.array([-0.25 * geometry.half_length, 0.3 * geometry.half_width, 0.4])
-    loc = Localizer(geometry, robot, rng, pose=pose, params=params)
-    n = loc.odometry.wheels.n
-    camera = SyntheticDetector(geometry, rng, DetectionNoise(goal_miss_prob=0.0))
-
-    def frame(k: int) -> SensorFrame:
-        ticks = np.zeros(n, dtype=np.int64)
-        ticks.setflags(write=False)
-        return SensorFrame(k * params.period_s, 0, ticks, ticks, np.ones(1, bool), -1)
-
-    def seen(t: float, goals: bool) -> Detections:
-        det = camera.detect(pose, t)
-        det.line_points_rcs.setflags(write=False)
-        return det if goals else Detections(t=t, line_points_rcs=det.line_points_rcs)
-
-    k = 0
-    for step in range(4):  # goals and lines: both fixes pass; then lost (lines, then both)
-        for _ in range(8):
-            k += 1
-            loc.on_sensor_frame(frame(k))
-        if step == 2:
-            loc.ekf.inflate(params.inflate_factor)
-            loc.lost, loc._candidates = True, []
-        loc.on_detections(seen((k - 2) * params.period_s, goals=step != 2))

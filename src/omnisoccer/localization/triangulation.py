@@ -37,8 +37,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.kernel_args import kernel_array
+from omnisoccer.hal.detections import GoalDetection
 from omnisoccer.localization.validation import all_finite
-from omnisoccer.vision.detections import GoalDetection
 
 # Bearing residual (rad, RMS over the four posts) below which two candidates count as equally good.
 _AMBIGUOUS_RMS_RAD = 0.02

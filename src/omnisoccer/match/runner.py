@@ -29,13 +29,13 @@ from scipy.optimize import linear_sum_assignment
 
 from omnisoccer.agent.agent import AgentControl, AgentParams, RobotAgent
 from omnisoccer.core.seeding import make_rng, spawn_rngs
+from omnisoccer.hal.detections import Detections
 from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
+from omnisoccer.sim.camera.scene import Scene
 from omnisoccer.sim.referee import Referee, RefereeRules
 from omnisoccer.sim.simulator import Simulator
 from omnisoccer.station.station import GroundStation
-from omnisoccer.vision.detections import Detections
-from omnisoccer.vision.scene import Scene
 
 Sensor = Callable[[Scene, np.random.Generator], Detections]
 # A robot "sees all opponents" when its camera frame has a sighting of its own within this
@@ -351,7 +351,7 @@ def _nearest_errors(points: np.ndarray, truth: np.ndarray) -> list[float]:
 
 
 def _default_sensor(sim: Simulator) -> Sensor:
-    from omnisoccer.vision import DetectionModel
+    from omnisoccer.sim.camera.model import DetectionModel
 
     model = DetectionModel(sim.field)
     return model.detect

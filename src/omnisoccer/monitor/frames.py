@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.vision.detections import Detections
+from omnisoccer.hal.detections import Detections
 
 TEAMS = ("home", "away")
 

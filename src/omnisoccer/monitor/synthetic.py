@@ -16,9 +16,9 @@ import numpy as np
 from omnisoccer.core.config import load_field
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.hal.detections import BallDetection, Detections
 from omnisoccer.monitor.controls import Control
 from omnisoccer.monitor.frames import CameraView, FieldView, MonitorFrame, RobotView
-from omnisoccer.vision.detections import BallDetection, Detections
 
 KICKERS_OMNI3 = (0.0, 2 * np.pi / 3, 4 * np.pi / 3)
 

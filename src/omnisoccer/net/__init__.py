@@ -4,7 +4,7 @@ Message types live in ``omnisoccer.net.messages`` (import it directly).
 
     codec:      Codec, CodecError, CodecLimits, codec_for, wire
     signing:    Signer, Verifier, FrameHeader, SigningError, REJECT_REASONS, clock_from_seconds
-    channel:    Channel, Received, team_channel, team_codec, hal_codec
+    channel:    Channel, Received, team_channel, team_codec
     transports: InProcessNetwork, InProcessEndpoint, UdpEndpoint, Endpoint, TransportError
     faults:     FaultConfig, FaultInjector, FaultConfigError
     liveness:   PeerTable, PeerEvent, LivenessError
@@ -14,7 +14,7 @@ Message types live in ``omnisoccer.net.messages`` (import it directly).
                 RefBoxEmulator, WorldState, WsRobot, WsBall, WsObstacle, WorldStateValidator
 """
 
-from omnisoccer.net.channel import Channel, Received, hal_codec, team_channel, team_codec
+from omnisoccer.net.channel import Channel, Received, team_channel, team_codec
 from omnisoccer.net.codec import Codec, CodecError, CodecLimits, codec_for, wire
 from omnisoccer.net.faults import FaultConfig, FaultConfigError, FaultInjector
 from omnisoccer.net.links import STATION_ID, RobotLink, StationLink
@@ -73,7 +73,7 @@ __all__ = [  # noqa: RUF022 - grouped, not sorted
     "REJECT_REASONS", "FrameHeader", "Signer", "SigningError", "Verifier",
     "clock_from_seconds", "seconds_to_ticks", "wall_clock_ticks",
     # channel and transports
-    "Channel", "Received", "hal_codec", "team_channel", "team_codec",
+    "Channel", "Received", "team_channel", "team_codec",
     "Endpoint", "InProcessEndpoint", "InProcessNetwork", "TransportError", "UdpEndpoint",
     # faults and liveness
     "FaultConfig", "FaultConfigError", "FaultInjector",

@@ -97,20 +97,6 @@ def team_codec() -> Codec:
     return codec_for(messages.MESSAGE_TYPES, version=messages.MESSAGE_VERSION)
 
 
-HAL_FIRST_ID = 100
-
-
-@lru_cache(maxsize=1)
-def hal_codec() -> Codec:
-    """The codec of the simulator <-> agent HAL link: ``SensorFrame`` (100), ``ActuatorCommand``
-    (101) and vision ``Detections`` (102), for a simulator that serves each robot's hardware
-    interface over the network."""
-    from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
-    from omnisoccer.vision.detections import Detections
-
-    return codec_for((SensorFrame, ActuatorCommand, Detections), first_id=HAL_FIRST_ID)
-
-
 def team_channel(
     key: bytes,
     sender: int,
@@ -126,7 +112,8 @@ def team_channel(
         sender: this process's sender id (robot id; the station uses its own, e.g. 0xFFFF).
         clock: tick clock for both signing and freshness (see ``signing.clock_from_seconds``).
         link: link id.
-        codec: another codec (e.g. :func:`hal_codec` for the simulator's HAL link).
+        codec: another codec (e.g. :func:`omnisoccer.hal.codec.hal_codec` for the simulator's
+            HAL link).
         verifier_kwargs: passed to :class:`~omnisoccer.net.signing.Verifier` (``max_age_s``,
             ``reorder_window_s``, ...).
     """

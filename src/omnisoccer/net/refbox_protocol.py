@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 MAX_MESSAGE_CHARS = 100_000
 REFBOX_PORT = 28097
+#: RefBox ``targetTeam`` addresses of the home and the away team.
+TEAM_ADDRESSES = ("224.16.32.201", "224.16.32.202")
 LOCALHOST_MULTICAST = "224.16.32.127"  # the `LOCALHOST` entry of msl_teams.json
 
 

@@ -31,19 +31,20 @@ import numpy as np
 from omnisoccer.agent.agent import AgentParams, RobotAgent
 from omnisoccer.core.config import SimConfig, load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.formation import kickoff_formation
 from omnisoccer.core.kernel_args import kernel_variants, new_variants
 from omnisoccer.core.seeding import make_rng, spawn_rngs
+from omnisoccer.hal.codec import hal_codec
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.network import NetworkHal
-from omnisoccer.localization import warm_up_kernels
-from omnisoccer.net.channel import hal_codec, team_channel, team_codec
+from omnisoccer.net.channel import team_channel, team_codec
 from omnisoccer.net.links import RobotLink
 from omnisoccer.net.messages import Assignments, GameState, Heartbeat, WorldModel
 from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
 from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.netfaults import TeamNetFaults
 from omnisoccer.runtime.process import freeze_heap
-from omnisoccer.sim.formation import kickoff_formation
+from omnisoccer.runtime.warm import warm_up_localizer
 from omnisoccer.worldmodel.local import LocalParams, LocalWorldModel
 
 
@@ -130,13 +131,13 @@ def warm_up(s: RobotSettings) -> int:
     late), the fused model, plans and control, through the codecs as in play. The camera sees
     ball, goals, lines and the other robots of the kick-off formation (0.5 s), then the same
     without robots (0.3 s: obstacle tracks only predicted). Fix replay, triangulation,
-    inflation and relocalization: ``localization.warm_up_kernels``.
+    inflation and relocalization: ``runtime.warm.warm_up_localizer``.
 
     One camera frame of made-up detections was not enough: on a fresh install the robots
     still compiled the pose replay, triangulation, relocalization and track kernels at their
     first real frames, all at once, and went silent for a minute after kick-off."""
-    from omnisoccer.vision import DetectionModel
-    from omnisoccer.vision.scene import Scene
+    from omnisoccer.sim.camera.model import DetectionModel
+    from omnisoccer.sim.camera.scene import Scene
 
     agent = build_agent(s)
     n_team = s.robots_per_team or load_field(s.field).robots_per_team
@@ -176,7 +177,7 @@ def warm_up(s: RobotSettings) -> int:
             agent.plan(t)
             plans += 1
         agent.control()
-    warm_up_kernels(field, cfg, agent.localizer.params)
+    warm_up_localizer(field, cfg, agent.localizer.params)
     return plans
 
 

@@ -29,19 +29,16 @@ import numpy as np
 
 from omnisoccer.core.config import load_field
 from omnisoccer.core.seeding import make_rng, spawn_rngs
+from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.network import HalServer
 from omnisoccer.net.refbox_emulator import RefBoxEmulator
-from omnisoccer.net.refbox_protocol import Command, RefBoxCommand
+from omnisoccer.net.refbox_protocol import TEAM_ADDRESSES, Command, RefBoxCommand
 from omnisoccer.net.transport import LOOPBACK
 from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.process import freeze_heap
+from omnisoccer.sim.camera.scene import Scene
 from omnisoccer.sim.referee import Referee, RefereeRules
 from omnisoccer.sim.simulator import Simulator
-from omnisoccer.vision.detections import Detections
-from omnisoccer.vision.scene import Scene
-
-#: RefBox ``targetTeam`` addresses of the home and the away team.
-TEAM_ADDRESSES = ("224.16.32.201", "224.16.32.202")
 
 
 class SimulatorSettingsError(ValueError):
@@ -165,7 +162,7 @@ class SimulatorService:
         n = s.robots_per_team or load_field(s.field).robots_per_team
         self.sim = Simulator.from_presets(s.field, ((s.home, n), (s.away, n)), seed=sim_rng)
         self.referee = Referee(self.sim, RefereeRules(half_seconds=s.minutes * 30.0))
-        from omnisoccer.vision import DetectionModel
+        from omnisoccer.sim.camera.model import DetectionModel
 
         self.sensor = DetectionModel(self.sim.field).detect
         cfgs = self.sim.robot_configs

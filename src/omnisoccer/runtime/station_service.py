@@ -41,14 +41,13 @@ from omnisoccer.net.messages import (
     obstacle_rows,
 )
 from omnisoccer.net.refbox import RefBoxClient, RefBoxClientConfig, game_state_message
-from omnisoccer.net.refbox_protocol import REFBOX_PORT
+from omnisoccer.net.refbox_protocol import REFBOX_PORT, TEAM_ADDRESSES
 from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
 from omnisoccer.net.worldstate import world_state_from_model
 from omnisoccer.runtime.clock import SimClock
 from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.netfaults import TeamNetFaults
 from omnisoccer.runtime.process import freeze_heap
-from omnisoccer.runtime.simulator_service import TEAM_ADDRESSES
 from omnisoccer.station.station import GroundStation
 from omnisoccer.strategy.roles import RoleEngine
 from omnisoccer.worldmodel.fusion import FusionParams, StationFusion

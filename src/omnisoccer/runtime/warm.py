@@ -13,7 +13,14 @@ from __future__ import annotations
 import io
 import time
 
-from omnisoccer.core.config import load_field
+import numpy as np
+
+from omnisoccer.core.config import RobotConfig, load_field
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.hal.detections import Detections
+from omnisoccer.hal.frames import SensorFrame
+from omnisoccer.localization.localizer import Localizer, LocalizerParams
+from omnisoccer.sim.camera.synthetic import DetectionNoise, SyntheticDetector
 
 
 def warm_up_match(
@@ -42,3 +49,49 @@ def warm_up_match(
     t3 = time.monotonic()
     took = {"simulator": t1 - t0, "robots": t2 - t1, "stations": t3 - t2}
     return {k: round(v, 2) for k, v in took.items()}
+
+
+def warm_up_localizer(
+    geometry: FieldGeometry, robot: RobotConfig, params: LocalizerParams | None = None
+) -> None:
+    """Load (or, in a fresh install, compile) the compiled kernels of every localization path
+    with the argument types of play, on a throw-away
+    :class:`~omnisoccer.localization.Localizer`.
+
+    A robot process runs this before kick-off. Odometry and line matching run from the first
+    frames, but a fix that passes the gate (the correction and the latency replay), goal
+    triangulation, the covariance inflation after slip and relocalization (global hypotheses,
+    carrying candidates by odometry) run only when play gets there, and a kernel compiled then
+    stalls that robot for seconds. The inputs are read-only, as decoded messages are.
+
+    Args:
+        geometry: the field.
+        robot: the robot preset (its encoder wheels).
+        params: the settings the robot's own localizer uses (default: the defaults).
+    """
+    params = params or LocalizerParams()
+    rng = np.random.default_rng(0)
+    pose = np.array([-0.25 * geometry.half_length, 0.3 * geometry.half_width, 0.4])
+    loc = Localizer(geometry, robot, rng, pose=pose, params=params)
+    n = loc.odometry.wheels.n
+    camera = SyntheticDetector(geometry, rng, DetectionNoise(goal_miss_prob=0.0))
+
+    def frame(k: int) -> SensorFrame:
+        ticks = np.zeros(n, dtype=np.int64)
+        ticks.setflags(write=False)
+        return SensorFrame(k * params.period_s, 0, ticks, ticks, np.ones(1, bool), -1)
+
+    def seen(t: float, goals: bool) -> Detections:
+        det = camera.detect(pose, t)
+        det.line_points_rcs.setflags(write=False)
+        return det if goals else Detections(t=t, line_points_rcs=det.line_points_rcs)
+
+    k = 0
+    for step in range(4):  # goals and lines: both fixes pass; then lost (lines, then both)
+        for _ in range(8):
+            k += 1
+            loc.on_sensor_frame(frame(k))
+        if step == 2:
+            loc.ekf.inflate(params.inflate_factor)
+            loc.lost, loc._candidates = True, []
+        loc.on_detections(seen((k - 2) * params.period_s, goals=step != 2))

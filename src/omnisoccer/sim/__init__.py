@@ -1,14 +1,35 @@
-"""The simulator: MuJoCo world, wheel traction and slip, sensors, kickers.
+"""The simulator: MuJoCo world, wheel traction and slip, sensors, kickers, referee, and the
+synthetic camera (:mod:`omnisoccer.sim.camera`).
 
 World
-    build_mjcf, kickoff_formation
+    build_mjcf
 Physics and sensors
     Simulator, Truth, TractionState
+
+The names load on first use, so ``omnisoccer.sim.camera`` can be imported without MuJoCo.
 """
 
-from omnisoccer.sim.formation import kickoff_formation
-from omnisoccer.sim.simulator import Simulator, Truth
-from omnisoccer.sim.traction import TractionState
-from omnisoccer.sim.world import build_mjcf
+from __future__ import annotations
 
-__all__ = ["Simulator", "TractionState", "Truth", "build_mjcf", "kickoff_formation"]
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from omnisoccer.sim.simulator import Simulator, Truth
+    from omnisoccer.sim.traction import TractionState
+    from omnisoccer.sim.world import build_mjcf
+
+_WHERE = {
+    "Simulator": "omnisoccer.sim.simulator",
+    "Truth": "omnisoccer.sim.simulator",
+    "TractionState": "omnisoccer.sim.traction",
+    "build_mjcf": "omnisoccer.sim.world",
+}
+
+__all__ = ["Simulator", "TractionState", "Truth", "build_mjcf"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _WHERE:
+        return getattr(importlib.import_module(_WHERE[name]), name)
+    raise AttributeError(f"module 'omnisoccer.sim' has no attribute {name!r}")

@@ -19,11 +19,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.config import FieldConfig, RobotConfig, SimConfig, load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.formation import kickoff_formation
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.core.seeding import make_rng
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.robot.kickers import KickerLayout
-from omnisoccer.sim.formation import kickoff_formation
 from omnisoccer.sim.traction import TractionState, traction_step
 from omnisoccer.sim.world import build_mjcf
 

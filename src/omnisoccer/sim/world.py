@@ -30,7 +30,8 @@ from omnisoccer.core.field import FieldGeometry
 _FLOOR, _BALL, _ROBOT, _STATIC = 1, 2, 4, 8
 # Robot bodies float this high (m) so that no part of them touches the carpet.
 ROBOT_CLEARANCE_M = 0.02
-TEAM_RGBA = ("0.9 0.1 0.8 1", "0 0.8 0.9 1")  # magenta (home), cyan (away), as vision.scene
+# magenta (home), cyan (away): the team markers of vision.colour.TEAM_MARKERS
+TEAM_RGBA = ("0.9 0.1 0.8 1", "0 0.8 0.9 1")
 GOAL_RGBA = {"yellow": "1 0.85 0 1", "blue": "0.1 0.3 1 1", "white": "1 1 1 1"}
 
 

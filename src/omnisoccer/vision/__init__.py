@@ -1,34 +1,31 @@
-"""Omni-vision: mirror and camera model, synthetic omni camera, colour-table pipeline, fast
-detection model.
+"""Omni-vision as a robot runs it: mirror and camera model, colour table, image pipeline, the
+filters that need the robot's pose, and the measured noise of what it reports.
 
-Detections (the shared output types)
-    BallDetection, GoalDetection, ObstacleDetection, Detections
+The detection types it produces are the robot-side interface types in :mod:`omnisoccer.hal`.
+The synthetic camera that renders frames from ground truth, the fast detection model and their
+calibration belong to the simulator (:mod:`omnisoccer.sim.camera`).
+
 Camera model
     OmniCamera, MirrorParams, hyperbolic_camera, load_camera, load_omnidir_calibration,
     save_omnidir_calibration, RadialTable, radial_table, CameraError
-Scenes and rendering
-    Scene, Clutter, make_clutter, random_scene, OmniRenderer, RenderOptions, Frame, Material
 Pipeline
     ColourTable, ColourClass, VisionPipeline, PipelineParams, reject_outside_field,
-    default_colour_table, ImageError
-Detection model
-    DetectionModel, NoiseCalibration, measure_calibration
+    ImageError, ColourTableError, PoseError, TEAM_MARKERS
+Noise
+    NoiseCalibration, CalibrationError
 Tools
-    annotate, load_image, save_image, truth_view
+    annotate, load_image, save_image
 """
 
 from omnisoccer.vision.annotate import annotate, load_image, save_image
-from omnisoccer.vision.calibration import CalibrationError, NoiseCalibration, measure_calibration
-from omnisoccer.vision.colour import ColourTable, ColourTableError, ImageError
-from omnisoccer.vision.detections import (
-    BallDetection,
-    Detections,
-    GoalDetection,
-    ObstacleDetection,
+from omnisoccer.vision.colour import (
+    TEAM_MARKERS,
+    ColourClass,
+    ColourTable,
+    ColourTableError,
+    ImageError,
 )
-from omnisoccer.vision.evaluation import truth_view
 from omnisoccer.vision.filters import PoseError, reject_outside_field
-from omnisoccer.vision.materials import ColourClass, Material
 from omnisoccer.vision.mirror import (
     CameraError,
     MirrorParams,
@@ -38,19 +35,11 @@ from omnisoccer.vision.mirror import (
     load_omnidir_calibration,
     save_omnidir_calibration,
 )
-from omnisoccer.vision.model import DetectionModel
+from omnisoccer.vision.noise import CalibrationError, NoiseCalibration
 from omnisoccer.vision.pipeline import PipelineParams, VisionPipeline
 from omnisoccer.vision.radial import RadialTable, radial_table
-from omnisoccer.vision.render import Frame, OmniRenderer, RenderOptions
-from omnisoccer.vision.scene import Clutter, Scene, SceneError, make_clutter, random_scene
-from omnisoccer.vision.training import default_colour_table
 
 __all__ = [  # noqa: RUF022 - grouped by topic as STYLE.md asks, sorted within each group
-    # detections
-    "BallDetection",
-    "Detections",
-    "GoalDetection",
-    "ObstacleDetection",
     # camera model
     "CameraError",
     "MirrorParams",
@@ -61,17 +50,8 @@ __all__ = [  # noqa: RUF022 - grouped by topic as STYLE.md asks, sorted within e
     "load_omnidir_calibration",
     "radial_table",
     "save_omnidir_calibration",
-    # scenes and rendering
-    "Clutter",
-    "Frame",
-    "Material",
-    "OmniRenderer",
-    "RenderOptions",
-    "Scene",
-    "SceneError",
-    "make_clutter",
-    "random_scene",
     # pipeline
+    "TEAM_MARKERS",
     "ColourClass",
     "ColourTable",
     "ColourTableError",
@@ -79,16 +59,12 @@ __all__ = [  # noqa: RUF022 - grouped by topic as STYLE.md asks, sorted within e
     "PipelineParams",
     "PoseError",
     "VisionPipeline",
-    "default_colour_table",
     "reject_outside_field",
-    # detection model
+    # noise
     "CalibrationError",
-    "DetectionModel",
     "NoiseCalibration",
-    "measure_calibration",
     # tools
     "annotate",
     "load_image",
     "save_image",
-    "truth_view",
 ]

@@ -14,8 +14,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from omnisoccer.hal.detections import Detections
 from omnisoccer.vision.colour import ImageError, check_image
-from omnisoccer.vision.detections import Detections
 from omnisoccer.vision.mirror import OmniCamera
 
 DRAW_GOAL = {"yellow": (255, 230, 0), "blue": (0, 90, 255), "white": (255, 255, 255)}

@@ -10,16 +10,38 @@ so a table trained on a few frames generalises to nearby shades. Saved to / load
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import IntEnum
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from omnisoccer.vision.materials import CLASS_NAMES, Material, material_to_class
-
 BITS = 5
 CELLS = 1 << (3 * BITS)
 SHIFT = 8 - BITS
+
+
+class ColourClass(IntEnum):
+    """Colour classes of the lookup table."""
+
+    UNKNOWN = 0
+    GREEN = 1
+    WHITE = 2
+    ORANGE = 3
+    YELLOW = 4
+    BLUE = 5
+    BLACK = 6
+    MAGENTA = 7
+    CYAN = 8
+
+
+CLASS_NAMES = tuple(c.name.lower() for c in ColourClass)
+
+CLASS_NAMES = tuple(c.name.lower() for c in ColourClass)
+
+# Team marker colours, team 0 (home) and team 1 (away): the colour classes the pipeline reads
+# off a robot's top to tell the teams apart.
+TEAM_MARKERS = ("magenta", "cyan")
 
 
 class ImageError(ValueError):
@@ -139,34 +161,6 @@ class ColourTable:
             fill = (~trained) & (dist.ravel() <= fill_radius)
             table[fill] = table[nearest[fill]]
         return cls(table, tuple(names))
-
-    @classmethod
-    def train_from_frames(
-        cls,
-        images: list[NDArray[np.uint8]],
-        material_labels: list[NDArray[np.uint8]],
-        rng: np.random.Generator,
-        samples_per_material: int = 4000,
-    ) -> ColourTable:
-        """Train from rendered frames, labelling pixels by their material's colour class.
-
-        Up to ``samples_per_material`` pixels of each material per frame (so a ball of a few
-        hundred pixels counts as much as the carpet). Pixels outside the mirror and on the
-        robot's own body are not used.
-        """
-        m2c = material_to_class()
-        px_all, lab_all = [], []
-        for img, mat in zip(images, material_labels, strict=True):
-            check_image(img, mat.shape, "train_from_frames image")
-            flat = mat.ravel()
-            for m in np.unique(flat):
-                if m in (Material.NONE, Material.OWN_BODY):
-                    continue
-                where = np.flatnonzero(flat == m)
-                pick = rng.choice(where, size=min(samples_per_material, where.size), replace=False)
-                px_all.append(img.reshape(-1, 3)[pick])
-                lab_all.append(m2c[flat[pick]])
-        return cls.train(np.concatenate(px_all), np.concatenate(lab_all))
 
     # ------------------------------------------------------------ files
     def save(self, path: str | Path) -> None:

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.kernel_args import kernel_array
-from omnisoccer.vision.detections import BallDetection, Detections, ObstacleDetection
+from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.vision.kernels import points_in_field_rcs
 
 

@@ -30,10 +30,10 @@ from numpy.typing import NDArray
 
 from omnisoccer.core.config import FieldConfig
 from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.hal.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
+from omnisoccer.vision.colour import ColourClass as C
 from omnisoccer.vision.colour import ColourTable, check_image
-from omnisoccer.vision.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
 from omnisoccer.vision.kernels import blob_stats, classify_samples, goal_edge, white_runs
-from omnisoccer.vision.materials import ColourClass as C
 from omnisoccer.vision.mirror import OmniCamera
 
 GOAL_CLASSES = {"yellow": C.YELLOW, "blue": C.BLUE}

@@ -46,7 +46,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from omnisoccer.net.messages import Observation, Opponents, Teammates, WorldModel
-from omnisoccer.vision.calibration import NoiseCalibration
+from omnisoccer.vision.noise import NoiseCalibration
 from omnisoccer.worldmodel.frames import (
     INFO_T,
     INFO_THETA,

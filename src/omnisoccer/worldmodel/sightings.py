@@ -18,6 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.net.messages import (
     BALL_COLUMNS,
     MAX_BALLS,
@@ -25,7 +26,6 @@ from omnisoccer.net.messages import (
     OBSTACLE_COLUMNS,
     Observation,
 )
-from omnisoccer.vision.detections import BallDetection, Detections, ObstacleDetection
 
 #: Obstacles are wider and their centre is less certain than the ball's (factor on cambada).
 OBSTACLE_SIGMA_FACTOR = 1.5

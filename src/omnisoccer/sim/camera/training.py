@@ -12,13 +12,15 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+from numpy.typing import NDArray
 
 from omnisoccer.core.config import load_field
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.vision.colour import ColourTable
+from omnisoccer.sim.camera.materials import Material, material_to_class
+from omnisoccer.sim.camera.render import Frame, OmniRenderer, RenderOptions
+from omnisoccer.sim.camera.scene import make_clutter, random_scene
+from omnisoccer.vision.colour import ColourTable, check_image
 from omnisoccer.vision.mirror import load_camera
-from omnisoccer.vision.render import Frame, OmniRenderer, RenderOptions
-from omnisoccer.vision.scene import make_clutter, random_scene
 
 
 def varied_options(rng: np.random.Generator) -> RenderOptions:
@@ -42,12 +44,40 @@ def training_frames(
     return frames
 
 
+def table_from_frames(
+    images: list[NDArray[np.uint8]],
+    material_labels: list[NDArray[np.uint8]],
+    rng: np.random.Generator,
+    samples_per_material: int = 4000,
+) -> ColourTable:
+    """A colour table trained on rendered frames, each pixel labelled by its material's colour
+    class.
+
+    Up to ``samples_per_material`` pixels of each material per frame (so a ball of a few
+    hundred pixels counts as much as the carpet). Pixels outside the mirror and on the
+    robot's own body are not used.
+    """
+    m2c = material_to_class()
+    px_all, lab_all = [], []
+    for img, mat in zip(images, material_labels, strict=True):
+        check_image(img, mat.shape, "table_from_frames image")
+        flat = mat.ravel()
+        for m in np.unique(flat):
+            if m in (Material.NONE, Material.OWN_BODY):
+                continue
+            where = np.flatnonzero(flat == m)
+            pick = rng.choice(where, size=min(samples_per_material, where.size), replace=False)
+            px_all.append(img.reshape(-1, 3)[pick])
+            lab_all.append(m2c[flat[pick]])
+    return ColourTable.train(np.concatenate(px_all), np.concatenate(lab_all))
+
+
 def train_colour_table(
     renderer: OmniRenderer, rng: np.random.Generator, n_frames: int = 10
 ) -> ColourTable:
     """A colour table trained on ``n_frames`` rendered frames of ``renderer``."""
     frames = training_frames(renderer, rng, n_frames)
-    return ColourTable.train_from_frames([f.image for f in frames], [f.labels for f in frames], rng)
+    return table_from_frames([f.image for f in frames], [f.labels for f in frames], rng)
 
 
 @lru_cache(maxsize=2)

@@ -22,11 +22,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.vision.calibration import NoiseCalibration
-from omnisoccer.vision.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
-from omnisoccer.vision.evaluation import view_arrays
-from omnisoccer.vision.kernels import sample_line_points, visible_floor_points
-from omnisoccer.vision.scene import TEAM_MARKERS, Scene
+from omnisoccer.hal.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
+from omnisoccer.sim.camera.evaluation import view_arrays
+from omnisoccer.sim.camera.kernels import sample_line_points, visible_floor_points
+from omnisoccer.sim.camera.scene import Scene
+from omnisoccer.vision.colour import TEAM_MARKERS
+from omnisoccer.vision.noise import NoiseCalibration
 
 
 def visible_line_points(

@@ -21,7 +21,7 @@ def localize(
     """Drive a robot through an aggressive course (hard starts, stops, turns, a collision),
     then kidnap it; print the errors of each estimator against ground truth."""
     from omnisoccer.core.config import ConfigError, field_presets
-    from omnisoccer.localization.course import CourseParams, run_course
+    from omnisoccer.experiments.course import CourseParams, run_course
 
     if preset not in field_presets():
         raise typer.BadParameter(
@@ -37,7 +37,7 @@ def localize(
     except (ConfigError, ValueError, ImportError) as err:
         raise typer.BadParameter(str(err)) from None
     if plot is not None:
-        from omnisoccer.localization.plot import plot_errors
+        from omnisoccer.experiments.course_plot import plot_errors
 
         plot_errors(result, plot, title=f"{preset}, {seconds:.0f} s course, seed {seed}")
     if as_json:

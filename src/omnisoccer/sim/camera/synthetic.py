@@ -4,7 +4,7 @@ Stand-in for the vision pipeline when scoring self-localization on its own (unit
 ``omnisoccer localize`` course). It lives on the *simulator side* of the boundary: it reads the
 true pose, and what it returns is a :class:`Detections` in the robot frame, all a robot sees.
 
-Noise model (REFERENCES.md):
+Noise model (docs/references.md):
     * line points along the view ray: ``sigma(d) = 0.01 d^2 - 0.01 d + 0.039`` m (the CAMBADA
       distance law: ~4 cm at 1 m, 10 cm at 3 m, 24 cm at 5 m), across it ``d sigma_bearing``;
     * goal-post bearings: ``sigma_bearing`` (rad);
@@ -18,42 +18,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
-from omnisoccer.core.kernel_args import kernel_array
+from omnisoccer.hal.detections import Detections, GoalDetection
+from omnisoccer.localization.line_noise import line_point_sigma
 from omnisoccer.localization.triangulation import goal_posts_seen
-from omnisoccer.vision.detections import Detections, GoalDetection
-
-
-def line_point_sigma(distance_m: ArrayLike) -> NDArray[np.float64]:
-    """Radial line-point noise (m, 1 sigma) at ``distance_m``: ``0.01 d^2 - 0.01 d + 0.039``."""
-    d = np.asarray(distance_m, dtype=float)
-    return 0.01 * d * d - 0.01 * d + 0.039
-
-
-def line_point_weights(points_rcs: ArrayLike) -> NDArray[np.float64]:
-    """Matching weights (k,) for line points (k, 2) (m, RCS): ``sigma(0.5 m) / sigma(d)``,
-    at most 1, with ``d`` the point's distance."""
-    p = kernel_array(points_rcs)
-    if p.ndim != 2 or p.shape[1] != 2:
-        raise ValueError(f"line points must have shape (k, 2), got {p.shape}")
-    return _weights(p, _SIGMA_REF)
-
-
-_SIGMA_REF = float(line_point_sigma(0.5))  # (m) the noise of a point 0.5 m away: weight 1
-
-
-@numba.njit(cache=True)
-def _weights(p, sigma_ref):  # pragma: no cover - compiled: once per camera frame
-    out = np.empty(p.shape[0])
-    for k in range(p.shape[0]):
-        d = np.hypot(p[k, 0], p[k, 1])
-        out[k] = min(1.0, sigma_ref / (0.01 * d * d - 0.01 * d + 0.039))
-    return out
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,8 @@ from enum import IntEnum
 
 import numpy as np
 
+from omnisoccer.vision.colour import ColourClass
+
 
 class Material(IntEnum):
     """What a rendered pixel shows."""
@@ -38,22 +40,6 @@ class Material(IntEnum):
     SKIN = 20
     TROUSERS = 21
 
-
-class ColourClass(IntEnum):
-    """Colour classes of the lookup table."""
-
-    UNKNOWN = 0
-    GREEN = 1
-    WHITE = 2
-    ORANGE = 3
-    YELLOW = 4
-    BLUE = 5
-    BLACK = 6
-    MAGENTA = 7
-    CYAN = 8
-
-
-CLASS_NAMES = tuple(c.name.lower() for c in ColourClass)
 
 # RGB (0-255) under the reference lighting.
 PALETTE = {

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from omnisoccer.core import FieldGeometry, load_field
+from omnisoccer.hal.detections import BallDetection, Detections
 from omnisoccer.monitor import (
     CameraView,
     Control,
@@ -20,7 +21,6 @@ from omnisoccer.monitor import (
     SyntheticMatch,
     robots_from_arrays,
 )
-from omnisoccer.vision.detections import BallDetection, Detections
 
 PNG = b"\x89PNG\r\n\x1a\n" + b"\x00" * 16
 JPEG = b"\xff\xd8\xff\xe0" + b"\x00" * 16

@@ -319,9 +319,9 @@ def test_encode_refuses_unregistered_and_wrong_values(codec: Codec) -> None:
 
 def test_hal_and_vision_types_travel_too() -> None:
     """The simulator's network HAL can carry sensor frames, commands and detections as they are."""
+    from omnisoccer.hal.codec import hal_codec
+    from omnisoccer.hal.detections import BallDetection, Detections, GoalDetection
     from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
-    from omnisoccer.net.channel import hal_codec
-    from omnisoccer.vision.detections import BallDetection, Detections, GoalDetection
 
     c = hal_codec()
     assert [t.type_id for t in c.types()] == [100, 101, 102]

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.net.messages import COL_SIGMA, COL_TEAM, Observation, WorldModel, ball_rows
-from omnisoccer.vision.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.worldmodel import (
     BallTracker,
     LocalWorldModel,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from omnisoccer.localization.course import CourseResult
+from omnisoccer.experiments.course import CourseResult
 
 
 def plot_errors(result: CourseResult, path: str | Path, title: str = "") -> Path:

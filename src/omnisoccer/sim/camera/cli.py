@@ -52,10 +52,10 @@ def render(
 
     from omnisoccer.core.config import load_field
     from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.sim.camera.render import OmniRenderer, RenderOptions
+    from omnisoccer.sim.camera.scene import make_clutter, random_scene
     from omnisoccer.vision.annotate import annotate, save_image
     from omnisoccer.vision.mirror import load_camera
-    from omnisoccer.vision.render import OmniRenderer, RenderOptions
-    from omnisoccer.vision.scene import make_clutter, random_scene
 
     rng = np.random.default_rng(seed)
     cfg = load_field(preset)
@@ -78,9 +78,9 @@ def render(
     save_image(out, frame.image)
     typer.echo(f"wrote {out} (camera at {np.round(scene.camera_pose, 2).tolist()})")
     if annotate_out is not None:
+        from omnisoccer.sim.camera.training import default_colour_table
         from omnisoccer.vision.filters import reject_outside_field
         from omnisoccer.vision.pipeline import VisionPipeline
-        from omnisoccer.vision.training import default_colour_table
 
         det = VisionPipeline(cam, default_colour_table(preset, camera), cfg).process(frame.image)
         det = reject_outside_field(det, scene.camera_pose, geometry)
@@ -106,12 +106,12 @@ def detect(
     """Run the vision pipeline on an image; print the detections as JSON."""
     from omnisoccer.core.config import load_field
     from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.sim.camera.training import default_colour_table
     from omnisoccer.vision.annotate import annotate, load_image, save_image
     from omnisoccer.vision.colour import ColourTable
     from omnisoccer.vision.filters import reject_outside_field
     from omnisoccer.vision.mirror import load_camera
     from omnisoccer.vision.pipeline import VisionPipeline
-    from omnisoccer.vision.training import default_colour_table
 
     cfg = load_field(preset)
     cam = load_camera(camera)
@@ -144,10 +144,10 @@ def train_colours(
     """Train a colour table on rendered frames and save it."""
     from omnisoccer.core.config import load_field
     from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.sim.camera.render import OmniRenderer
+    from omnisoccer.sim.camera.scene import make_clutter
+    from omnisoccer.sim.camera.training import train_colour_table
     from omnisoccer.vision.mirror import load_camera
-    from omnisoccer.vision.render import OmniRenderer
-    from omnisoccer.vision.scene import make_clutter
-    from omnisoccer.vision.training import train_colour_table
 
     rng = np.random.default_rng(seed)
     geometry = FieldGeometry(load_field(preset))
@@ -169,8 +169,8 @@ def calibrate(
     seed: Annotated[int, typer.Option()] = 2026,
 ) -> None:
     """Re-measure the detection model's noise from the pipeline on rendered frames."""
-    from omnisoccer.vision.calibration import measure_calibration
-    from omnisoccer.vision.render import RenderOptions
+    from omnisoccer.sim.camera.calibration import measure_calibration
+    from omnisoccer.sim.camera.render import RenderOptions
 
     cal, _ = measure_calibration(
         np.random.default_rng(seed), frames, preset, camera, RenderOptions(noise, blur)

@@ -2,7 +2,7 @@
 
 :func:`measure_calibration` renders random scenes (with spectators and orange clutter, sensor
 noise and blur), runs :class:`VisionPipeline` on them, scores it against truth
-(:mod:`omnisoccer.vision.evaluation`) and fits:
+(:mod:`omnisoccer.sim.camera.evaluation`) and fits:
 
 * ball: distance sigma per distance (m), bearing sigma (rad), miss rate per distance, the
   largest distance it is seen at, detection rate and relative distance sigma when partly
@@ -12,181 +12,26 @@ noise and blur), runs :class:`VisionPipeline` on them, scores it against truth
 * robots: distance sigma per distance (m), bearing sigma (rad), miss rate, false ones per frame;
 * line points: error sigma per range (m), range, and the share of visible line points found.
 
-The result is data (:class:`NoiseCalibration`, JSON in ``detection-calibration.json`` beside this
-module); ``omnisoccer vision calibrate`` re-measures it.
+The result is data (:class:`~omnisoccer.vision.noise.NoiseCalibration`, JSON in
+``vision/detection-calibration.json``); ``omnisoccer vision calibrate`` re-measures it.
 """
 
 from __future__ import annotations
 
-import functools
-import json
-from dataclasses import asdict, dataclass, fields, replace
-from importlib import resources
-from pathlib import Path
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from omnisoccer.core.config import load_field
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.vision.evaluation import PipelineErrors, score_frame
-from omnisoccer.vision.kernels import interp_scalar
+from omnisoccer.sim.camera.evaluation import PipelineErrors, score_frame
+from omnisoccer.sim.camera.render import OmniRenderer, RenderOptions
+from omnisoccer.sim.camera.scene import Clutter, make_clutter, random_scene
+from omnisoccer.sim.camera.training import default_colour_table
 from omnisoccer.vision.mirror import load_camera
+from omnisoccer.vision.noise import NoiseCalibration
 from omnisoccer.vision.pipeline import VisionPipeline
-from omnisoccer.vision.render import OmniRenderer, RenderOptions
-from omnisoccer.vision.scene import Clutter, make_clutter, random_scene
-from omnisoccer.vision.training import default_colour_table
-
-CALIBRATION_FILE = "detection-calibration.json"
-
-
-class CalibrationError(ValueError):
-    """A calibration file that is missing, malformed or has out-of-range values."""
-
-
-@dataclass(frozen=True)
-class NoiseCalibration:
-    """Measured detection noise (SI units, bearings rad). See the module docstring.
-
-    Distance-dependent quantities are tables: ``*_d`` bin centres (m) and the value per bin,
-    interpolated linearly and held flat beyond the ends. Sigmas are robust (1.4826 MAD).
-    """
-
-    ball_sigma_d: tuple[float, ...]
-    ball_sigma_m: tuple[float, ...]
-    ball_miss_d: tuple[float, ...]
-    ball_miss_p: tuple[float, ...]
-    ball_bearing_sigma: float
-    ball_range_max: float
-    ball_occluded_detect: float
-    ball_occluded_rel_sigma: float
-    ball_false_in_field: float
-    ball_false_outside: float
-    post_sigma_d: tuple[float, ...]
-    post_sigma_rad: tuple[float, ...]
-    post_miss: float
-    post_occluded_report: float
-    post_occluded_sigma: float
-    robot_sigma_d: tuple[float, ...]
-    robot_sigma_m: tuple[float, ...]
-    robot_bearing_sigma: float
-    robot_miss: float
-    robot_false: float
-    line_sigma_d: tuple[float, ...]
-    line_sigma_m: tuple[float, ...]
-    line_range_max: float
-    line_keep: float
-    line_points_max: int
-    frames: int
-    source: str = ""
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            if f.name == "source":
-                continue
-            v = getattr(self, f.name)
-            vals = v if isinstance(v, tuple) else (v,)
-            if not all(isinstance(x, int | float) and np.isfinite(x) for x in vals):
-                raise CalibrationError(f"NoiseCalibration.{f.name} = {v!r}: must be finite numbers")
-        for d, y in (
-            ("ball_sigma_d", "ball_sigma_m"),
-            ("ball_miss_d", "ball_miss_p"),
-            ("post_sigma_d", "post_sigma_rad"),
-            ("robot_sigma_d", "robot_sigma_m"),
-            ("line_sigma_d", "line_sigma_m"),
-        ):
-            if len(getattr(self, d)) != len(getattr(self, y)) or not getattr(self, d):
-                raise CalibrationError(
-                    f"NoiseCalibration.{d} and .{y}: need equal, non-empty tables"
-                )
-
-    @staticmethod
-    def _table(d: NDArray | float, xs: tuple, ys: tuple) -> NDArray:
-        return np.interp(np.asarray(d, dtype=float), xs, ys)
-
-    def ball_sigma(self, d: NDArray | float) -> NDArray:
-        """Ball ground-distance sigma (m) at distance ``d`` (m)."""
-        return np.maximum(self._table(d, self.ball_sigma_d, self.ball_sigma_m), 1e-3)
-
-    def ball_miss_rate(self, d: NDArray | float) -> NDArray:
-        """Probability (0-1) that a visible ball at ``d`` (m) is not reported."""
-        return np.clip(self._table(d, self.ball_miss_d, self.ball_miss_p), 0.0, 1.0)
-
-    def post_sigma(self, d: NDArray | float) -> NDArray:
-        """Goal-post bearing sigma (rad) at distance ``d`` (m)."""
-        return np.maximum(self._table(d, self.post_sigma_d, self.post_sigma_rad), 1e-5)
-
-    def robot_sigma(self, d: NDArray | float) -> NDArray:
-        """Robot distance sigma (m) at distance ``d`` (m)."""
-        return np.maximum(self._table(d, self.robot_sigma_d, self.robot_sigma_m), 1e-3)
-
-    @functools.cached_property
-    def _floats(self) -> dict[str, NDArray[np.float64]]:
-        """The tables as float arrays (a JSON file may hold ints), for the ``*_at`` lookups:
-        one compiled one-point interpolation (``kernels.interp_scalar``, NumPy's result to the
-        bit) costs less than a NumPy call where the detection model looks up a few values per
-        robot per camera frame."""
-        return {
-            f.name: np.array(getattr(self, f.name), dtype=np.float64)
-            for f in fields(self)
-            if isinstance(getattr(self, f.name), tuple)
-        }
-
-    @property
-    def ball_sigma_table(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The ball sigma table as float arrays, distances (m) and sigmas (m), for compiled
-        lookups: ``max(kernels.interp_scalar(d, *table), 1e-3)`` is :meth:`ball_sigma`."""
-        t = self._floats
-        return t["ball_sigma_d"], t["ball_sigma_m"]
-
-    def ball_sigma_at(self, d: float) -> float:
-        """:meth:`ball_sigma` at one distance ``d`` (m), as a float."""
-        t = self._floats
-        return max(interp_scalar(d, t["ball_sigma_d"], t["ball_sigma_m"]), 1e-3)
-
-    def ball_miss_rate_at(self, d: float) -> float:
-        """:meth:`ball_miss_rate` at one distance ``d`` (m), as a float."""
-        t = self._floats
-        return min(max(interp_scalar(d, t["ball_miss_d"], t["ball_miss_p"]), 0.0), 1.0)
-
-    def post_sigma_at(self, d: float) -> float:
-        """:meth:`post_sigma` at one distance ``d`` (m), as a float."""
-        t = self._floats
-        return max(interp_scalar(d, t["post_sigma_d"], t["post_sigma_rad"]), 1e-5)
-
-    def robot_sigma_at(self, d: float) -> float:
-        """:meth:`robot_sigma` at one distance ``d`` (m), as a float."""
-        t = self._floats
-        return max(interp_scalar(d, t["robot_sigma_d"], t["robot_sigma_m"]), 1e-3)
-
-    def line_sigma(self, d: NDArray | float) -> NDArray:
-        """Line-point error sigma (m) at range ``d`` (m)."""
-        return np.maximum(self._table(d, self.line_sigma_d, self.line_sigma_m), 1e-3)
-
-    def save(self, path: str | Path) -> None:
-        """Write as JSON."""
-        Path(path).write_text(json.dumps(asdict(self), indent=2) + "\n")
-
-    @classmethod
-    def load(cls, path: str | Path | None = None) -> NoiseCalibration:
-        """Read a calibration (default: the one shipped with the package)."""
-        if path is None:
-            res = resources.files("omnisoccer.vision").joinpath(CALIBRATION_FILE)
-            text, source = res.read_text(), CALIBRATION_FILE
-        else:
-            try:
-                text, source = Path(path).read_text(), str(path)
-            except OSError as err:
-                raise CalibrationError(f"{path}: cannot read: {err.strerror}") from None
-        try:
-            data = json.loads(text)
-            kw = {f.name: data[f.name] for f in fields(cls) if f.name in data}
-            kw = {k: tuple(v) if isinstance(v, list) else v for k, v in kw.items()}
-            return cls(**kw)
-        except json.JSONDecodeError as err:
-            raise CalibrationError(f"{source}: not valid JSON: {err}") from None
-        except TypeError as err:
-            raise CalibrationError(f"{source}: missing or unknown key: {err}") from None
 
 
 def _binned_sigma(
@@ -307,7 +152,7 @@ def measure_calibration(
     Returns:
         The fitted calibration and the raw errors.
     """
-    from omnisoccer.vision.model import visible_line_points
+    from omnisoccer.sim.camera.model import visible_line_points
 
     cfg = load_field(field)
     geometry = FieldGeometry(cfg)

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from omnisoccer.core.config import FieldConfig
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.vision.materials import Material
+from omnisoccer.sim.camera.materials import Material
 
 
 @dataclass(frozen=True)

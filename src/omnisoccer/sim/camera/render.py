@@ -21,12 +21,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.vision.kernels import paint_floor, paint_people
-from omnisoccer.vision.materials import SHIRT_MATERIAL, Material, palette_lut
+from omnisoccer.sim.camera.kernels import paint_floor, paint_people
+from omnisoccer.sim.camera.materials import SHIRT_MATERIAL, Material, palette_lut
+from omnisoccer.sim.camera.raster import cached_field_raster
+from omnisoccer.sim.camera.scene import Clutter, Scene
+from omnisoccer.sim.camera.shapes import INF, ray_box, ray_sphere, ray_vertical_cylinder
+from omnisoccer.vision.colour import TEAM_MARKERS
 from omnisoccer.vision.mirror import OmniCamera
-from omnisoccer.vision.raster import cached_field_raster
-from omnisoccer.vision.scene import TEAM_MARKERS, Clutter, Scene
-from omnisoccer.vision.shapes import INF, ray_box, ray_sphere, ray_vertical_cylinder
 
 GOAL_MATERIAL = {
     "yellow": Material.GOAL_YELLOW,

@@ -18,8 +18,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
 
-TEAM_MARKERS = ("magenta", "cyan")  # team 0 (home), team 1 (away)
-
 
 class SceneError(ValueError):
     """A scene with missing, mis-shaped or non-finite values (says which)."""

@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
+from omnisoccer.hal.codec import hal_codec
 from omnisoccer.net import messages as m
-from omnisoccer.net.channel import hal_codec, team_codec
+from omnisoccer.net.channel import team_codec
 from omnisoccer.net.codec import Codec, CodecError, wire
 
 

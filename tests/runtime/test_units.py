@@ -11,6 +11,7 @@ import weakref
 import numpy as np
 import pytest
 
+from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.network import HalServer, NetworkHal
 from omnisoccer.runtime.clock import ClockError, Pacer, SimClock
@@ -27,7 +28,6 @@ from omnisoccer.runtime.netfaults import TeamNetFaults
 from omnisoccer.runtime.process import freeze_heap
 from omnisoccer.runtime.robot_service import RobotSettings, RobotSettingsError, build_agent
 from omnisoccer.runtime.simulator_service import MatchRefBox, SimulatorService, SimulatorSettings
-from omnisoccer.vision.detections import Detections
 
 
 class FakeClock:
@@ -230,6 +230,7 @@ def test_freeze_heap_takes_the_start_up_heap_out_of_collections_but_still_collec
     nothing to traverse, yet garbage made afterwards (here a reference cycle) is freed."""
     before = _Node()
     alive = weakref.ref(before)
+    gc.collect()  # garbage the earlier tests of this worker left is not part of the heap
     tracked = len(gc.get_objects())
     try:
         frozen = freeze_heap()

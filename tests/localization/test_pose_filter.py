@@ -7,7 +7,7 @@ import pytest
 
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.localization import EkfParams, PoseEkf
-from omnisoccer.localization.fusion import compose
+from omnisoccer.localization.pose_filter import compose
 
 Q = np.diag([1e-6, 1e-6, 1e-7])
 

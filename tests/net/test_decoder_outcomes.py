@@ -9,7 +9,7 @@ range), the outcome is recorded as one line: ``ok <digest of repr and re-encoded
 ``<reason> <path> <digest of the message text>`` of the :class:`CodecError`. The outcomes are
 computed here from fixed seeds and compared with ``data/decoder_outcomes.json.gz``. To record
 them again, on the code whose outcomes are the reference:
-``PYTHONPATH=src python tests/net/test_net_decoder_outcomes.py --record``.
+``PYTHONPATH=src python tests/net/test_decoder_outcomes.py --record``.
 """
 
 from __future__ import annotations
@@ -26,18 +26,19 @@ from pathlib import Path
 import msgpack
 import numpy as np
 from numpy.typing import NDArray
-from tests.net.trees import at, nodes, replaced
 
-from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
-from omnisoccer.net import messages as m
-from omnisoccer.net.channel import hal_codec, team_codec
-from omnisoccer.net.codec import Codec, CodecError, codec_for, wire
-from omnisoccer.vision.detections import (
+from omnisoccer.hal.codec import hal_codec
+from omnisoccer.hal.detections import (
     BallDetection,
     Detections,
     GoalDetection,
     ObstacleDetection,
 )
+from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+from omnisoccer.net import messages as m
+from omnisoccer.net.channel import team_codec
+from omnisoccer.net.codec import Codec, CodecError, codec_for, wire
+from tests.net.trees import at, nodes, replaced
 
 RECORD = Path(__file__).parent / "data" / "decoder_outcomes.json.gz"
 N_VALID = 40  # random valid messages per type

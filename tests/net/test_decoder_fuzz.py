@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import msgpack
 import numpy as np
-from tests.net.trees import nodes, replaced
 
 from omnisoccer.net import messages as m
 from omnisoccer.net.channel import team_codec
 from omnisoccer.net.codec import CodecError
+from tests.net.trees import nodes, replaced
 
 HOSTILE = [
     None, True, False, 0, -1, 1, 255, 256, 2**31, 2**63 - 1, 2**63, 2**64 - 1, -(2**63),

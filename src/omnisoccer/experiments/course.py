@@ -10,7 +10,7 @@ length and width, so the same course runs on ``persia2003`` and ``msl2024``.
 Sensors: the simulator's encoder frames every control period (200 Hz), their stamps jittered
 by ``stamp_jitter_s`` (the robot's clock; the simulator also latches the counters off-time by
 ``SimConfig.encoder_jitter_s``), and 30 Hz camera detections delivered ``latency_s`` after
-capture, from the geometric model in :mod:`omnisoccer.localization.synthetic` (default) or the
+capture, from the geometric model in :mod:`omnisoccer.sim.camera.synthetic` (default) or the
 vision package's fast detection model (``detector="vision"``).
 
 Estimators, each fed the same frames:
@@ -39,12 +39,12 @@ from numpy.typing import NDArray
 
 from omnisoccer.core.config import SimConfig, load_robot
 from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand
 from omnisoccer.localization.localizer import Localizer, LocalizerParams
 from omnisoccer.localization.odometry import EncoderWheels, Odometry
-from omnisoccer.localization.synthetic import DetectionNoise, SyntheticDetector
 from omnisoccer.robot.control import PoseController
-from omnisoccer.vision.detections import Detections
+from omnisoccer.sim.camera.synthetic import DetectionNoise, SyntheticDetector
 
 if TYPE_CHECKING:
     from omnisoccer.sim import Simulator
@@ -202,8 +202,8 @@ def _detector(
         return SyntheticDetector(sim.field, rng, DetectionNoise()).detect
     if kind != "vision":
         raise ValueError(f"detector must be 'geometric' or 'vision', got {kind!r}")
-    from omnisoccer.vision.model import DetectionModel
-    from omnisoccer.vision.scene import Scene
+    from omnisoccer.sim.camera.model import DetectionModel
+    from omnisoccer.sim.camera.scene import Scene
 
     model = DetectionModel(sim.field)
     robot = sim.robot_configs[1]

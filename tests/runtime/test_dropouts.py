@@ -17,7 +17,7 @@ import json
 
 import pytest
 
-from tests.runtime.test_runtime_up import _group_gone, _summary, _up
+from tests.runtime.test_up import _group_gone, _summary, _up
 
 # A whole match as OS processes: `make test` runs these on their own, after the rest, so the
 # processes get the CPU they are paced for (see the Makefile).

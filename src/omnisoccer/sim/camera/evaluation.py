@@ -16,9 +16,9 @@ from numpy.typing import NDArray
 
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
-from omnisoccer.vision.detections import Detections
-from omnisoccer.vision.kernels import angular_view
-from omnisoccer.vision.scene import Scene
+from omnisoccer.hal.detections import Detections
+from omnisoccer.sim.camera.kernels import angular_view
+from omnisoccer.sim.camera.scene import Scene
 
 OCCLUSION_MARGIN = np.radians(1.0)  # rad, added to both angular half widths
 

@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from omnisoccer.localization import CourseParams, run_course
-from omnisoccer.localization.course import ESTIMATORS
+from omnisoccer.experiments.course import ESTIMATORS, CourseParams, run_course
 
 
 @pytest.fixture(scope="module", params=["persia2003", "msl2024"])
@@ -83,7 +82,7 @@ def test_full_60_s_course(preset):
 @pytest.mark.parametrize(("preset", "seed"), [("persia2003", 3), ("msl2024", 1)])
 def test_course_with_the_vision_packages_detection_model(preset, seed):
     """The same numbers with the vision package's calibrated fast detection model."""
-    pytest.importorskip("omnisoccer.vision.model")
+    pytest.importorskip("omnisoccer.sim.camera.model")
     _check(run_course(CourseParams(preset=preset, seconds=12.5, seed=seed, detector="vision")))
 
 
@@ -91,7 +90,7 @@ def test_no_false_relocalization_where_only_one_line_is_in_view():
     """Known limit: the vision model sees lines only within 3.35 m; this seed's kidnapping
     lands where only the side line is in view, which fixes y but not x. The robot must then
     stay lost (no wrong fix) until distinctive lines come into view, and be right after."""
-    pytest.importorskip("omnisoccer.vision.model")
+    pytest.importorskip("omnisoccer.sim.camera.model")
     res = run_course(
         CourseParams(preset="msl2024", seconds=12.5, seed=3, detector="vision", kidnap_seconds=6.0)
     )
