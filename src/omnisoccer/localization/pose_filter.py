@@ -15,7 +15,7 @@ pose) and its covariance ``Q_u``::
     y  = z - x,  y[2] = wrap(y[2])
     S  = P + R
     d2 = y^T S^-1 y                                   # Mahalanobis distance squared
-    reject if d2 > chi2(3 dof)                        # 11.34 = 99 %, REFERENCES.md
+    reject if d2 > chi2(3 dof)                        # 11.34 = 99 %, docs/references.md
     K  = P S^-1 ;  x = x + K y
     P  = (I - K) P (I - K)^T + K R K^T               # Joseph form: stays symmetric, positive
 

@@ -1,7 +1,7 @@
 """Colour classification by lookup table, as MSL teams (and CMVision) do it.
 
 The class of a pixel is one table read: ``table[(R >> 3) << 10 | (G >> 3) << 5 | (B >> 3)]``
-over a 32 x 32 x 32 RGB grid (REFERENCES.md, "Omni-vision"). The table is trained from labelled
+over a 32 x 32 x 32 RGB grid (docs/references.md, "Omni-vision"). The table is trained from labelled
 example pixels: per cell, the majority label (if it holds at least ``purity`` of the cell's
 samples); empty cells take the class of the nearest trained cell within ``fill_radius`` cells,
 so a table trained on a few frames generalises to nearby shades. Saved to / loaded from ``.npz``.

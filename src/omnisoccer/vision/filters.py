@@ -2,7 +2,7 @@
 
 With the pose known, anything that would lie outside the field is not a ball or a robot: an
 orange T-shirt in the crowd, a spare ball beside the field, a spectator, a white shirt read as a
-line (the paper's failure case; REFERENCES.md notes white things outside the field too).
+line (the paper's failure case; docs/references.md notes white things outside the field too).
 """
 
 from __future__ import annotations

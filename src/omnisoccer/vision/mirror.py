@@ -3,7 +3,7 @@
 A hyperbolic mirror with the camera's pinhole at its outer focus has one single viewpoint: its
 inner focus F1. Every world ray seen by the camera passes through F1, which sits on the robot's
 axis ``viewpoint_height`` metres above the floor. Geyer & Daniilidis / Mei & Rives showed that
-such a system is exactly the unified model (REFERENCES.md, "Omni-vision")::
+such a system is exactly the unified model (docs/references.md, "Omni-vision")::
 
     X_s = X / |X|                       # world point on the unit sphere, camera frame C
     m   = (X_s / (Z_s + xi), Y_s / (Z_s + xi))

@@ -2,7 +2,7 @@
 
 For each of ``n`` directions (bearings, rad, RCS) the table holds the image radius (px) at which
 floor points at a few ground distances (m; by default 0.5, 1, 2, 3, 4, 8 m) appear, and the
-radius of the horizon (REFERENCES.md, "Omni-vision"). A radius is turned into a distance by
+radius of the horizon (docs/references.md, "Omni-vision"). A radius is turned into a distance by
 interpolating ``1/d`` (0 at the horizon) in radius with a monotone cubic (PCHIP, resampled once
 onto a 0.25 px grid), then linearly between the two nearest directions.
 The table can be built from the analytic camera model or from measured marks
