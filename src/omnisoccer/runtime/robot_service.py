@@ -133,9 +133,9 @@ def warm_up(s: RobotSettings) -> int:
     without robots (0.3 s: obstacle tracks only predicted). Fix replay, triangulation,
     inflation and relocalization: ``runtime.warm.warm_up_localizer``.
 
-    One camera frame of made-up detections was not enough: on a fresh install the robots
-    still compiled the pose replay, triangulation, relocalization and track kernels at their
-    first real frames, all at once, and went silent for a minute after kick-off."""
+    One camera frame of made-up detections is not enough: on a fresh install the robots would
+    still compile the pose replay, triangulation, relocalization and track kernels at their
+    first real frames, all at once, and go silent for a minute after kick-off."""
     from omnisoccer.sim.camera.model import DetectionModel
     from omnisoccer.sim.camera.scene import Scene
 

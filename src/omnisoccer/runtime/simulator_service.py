@@ -107,8 +107,8 @@ class MatchRefBox(RefBoxEmulator):
         self._seen = 0
 
     def _check(self, stats, text: str) -> None:
-        """Validate every ``check_every``-th message against the schema (all of them cost a
-        quarter of the simulator's CPU: ``jsonschema`` takes ~1 ms per world state); the
+        """Validate every ``check_every``-th message against the schema (all of them would cost
+        a large share of the simulator's CPU: ``jsonschema`` takes ~1 ms per world state); the
         stations' clients validate every one before sending anyway."""
         self._seen += 1
         if self._seen % self.check_every == 0 or stats.valid == 0:
