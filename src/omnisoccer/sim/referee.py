@@ -1,5 +1,5 @@
 """The automatic referee: it watches the simulated ball and robots and issues the MSL RefBox
-commands (REFBOX.md) a human referee would: kick-off, goal, throw-in, goal kick, corner,
+commands (docs/msl-protocol.md) a human referee would: kick-off, goal, throw-in, goal kick, corner,
 dropped ball after a stall, the two halves and the end.
 
 Flow of a restart: the referee announces the set piece (``STOP`` then e.g. ``THROWIN`` for a

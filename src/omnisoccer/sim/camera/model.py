@@ -5,7 +5,7 @@ For batch matches. Same output types as the image pipeline, with its measured be
 false balls inside and outside the field (so the pose filter matters), post bearing noise,
 obstacle noise, and line points sampled on the true lines within the pipeline's range.
 
-Occlusion is decided on angular intervals (``vision.evaluation.view_arrays``): something is
+Occlusion is decided on angular intervals (``sim.camera.evaluation.view_arrays``): something is
 hidden when a nearer robot's angular extent overlaps its own (plus 1 deg). A ball partly
 hidden is still reported with the measured probability ``ball_occluded_detect``, relative
 distance noise ``ball_occluded_rel_sigma`` and confidence 0.45 (the pipeline halves it); a goal
