@@ -3,49 +3,60 @@
 Geometry
     wrap_pi, rotation, rot_fcs_to_rcs, Pose
 Configuration
-    FieldConfig, RobotConfig, SimConfig, ConfigError, load_field, load_robot, load_toml
+    FieldConfig, RobotConfig, SimConfig, CameraTiming, ConfigModel, ConfigError, load_field,
+    load_robot, load_toml, load_preset, preset_names
 Field
     FieldGeometry
 Seeding
-    make_rng, spawn_rngs
+    make_rng, spawn_rngs, match_rngs, MatchRngs
 Kernel arguments (``core.kernel_args``)
     kernel_array: one compiled variant per kernel, decoded (read-only) arrays included
 """
 
 from omnisoccer.core.config import (
+    CameraTiming,
     ConfigError,
+    ConfigModel,
     FieldConfig,
     RobotConfig,
     SimConfig,
     field_presets,
     load_field,
+    load_preset,
     load_robot,
     load_toml,
+    preset_names,
     robot_presets,
 )
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import Pose, rot_fcs_to_rcs, rotation, wrap_pi
-from omnisoccer.core.seeding import make_rng, spawn_rngs
+from omnisoccer.core.seeding import MatchRngs, make_rng, match_rngs, spawn_rngs
 
-__all__ = [
-    # configuration
-    "ConfigError",
-    "FieldConfig",
-    # field
-    "FieldGeometry",
+__all__ = [  # noqa: RUF022 - grouped by topic (STYLE.md)
     # geometry
     "Pose",
+    "rot_fcs_to_rcs",
+    "rotation",
+    "wrap_pi",
+    # configuration
+    "CameraTiming",
+    "ConfigError",
+    "ConfigModel",
+    "FieldConfig",
     "RobotConfig",
     "SimConfig",
     "field_presets",
     "load_field",
+    "load_preset",
     "load_robot",
     "load_toml",
-    # seeding
-    "make_rng",
+    "preset_names",
     "robot_presets",
-    "rot_fcs_to_rcs",
-    "rotation",
+    # field
+    "FieldGeometry",
+    # seeding
+    "MatchRngs",
+    "make_rng",
+    "match_rngs",
     "spawn_rngs",
-    "wrap_pi",
 ]

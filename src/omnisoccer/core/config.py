@@ -1,8 +1,11 @@
 """Typed configuration: pydantic models loaded from TOML, with named presets.
 
 A preset is data, not code: the TOML files in ``core/presets/`` (``field-<name>.toml``,
-``robot-<name>.toml``). A robot preset may say ``base = "<other preset>"`` and override only
-what differs (``omni3-onehead`` is ``omni3`` with one kicker).
+``robot-<name>.toml``, ``team-<name>.toml``). A preset may say ``base = "<other preset>"`` and
+override only what differs (``omni3-onehead`` is ``omni3`` with one kicker). The team presets
+hold the strategy's tuning (``strategy.TeamParams``, loaded by ``strategy.load_team``); their
+records subclass :class:`ConfigModel` and are read through :func:`load_preset`, so they are
+checked as the field and robot presets are.
 
 A bad file is rejected with a :class:`ConfigError` that names the file, the key, the value and
 the reason, e.g.::
@@ -26,8 +29,13 @@ class ConfigError(ValueError):
     """A configuration file or value that cannot be used; the message says what and where."""
 
 
-class _Model(BaseModel):
+class ConfigModel(BaseModel):
+    """Base of every configuration record: frozen, and an unknown key is an error."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+_Model = ConfigModel
 
 
 # ---------------------------------------------------------------- field
@@ -191,6 +199,17 @@ class RobotConfig(_Model):
     controller: ControllerConfig
 
 
+class CameraTiming(_Model):
+    """When a robot's camera delivers: one frame every ``1 / rate_hz`` s, each reaching the
+    robot ``latency_s`` after its capture (the frame keeps its capture time).
+
+    The one definition of the camera's timing: the in-process match, the simulator and
+    station processes and the localization course all take theirs from here."""
+
+    rate_hz: float = Field(default=30.0, gt=0, le=200, description="frames per second")
+    latency_s: float = Field(default=0.04, ge=0, description="capture to delivery (s)")
+
+
 class SimConfig(_Model):
     """Simulator rates and ball model.
 
@@ -296,6 +315,22 @@ def _resolve_base(data: dict[str, Any], kind: str, source: str, depth: int = 0) 
     text, base_source = _preset_text(kind, str(base))
     parent = _resolve_base(_parse_toml(text, base_source), kind, base_source, depth + 1)
     return _deep_merge(parent, data)
+
+
+def load_preset(kind: str, model: type[ConfigModel], name_or_path: str | Path) -> Any:
+    """A ``kind`` preset (``core/presets/<kind>-<name>.toml``) by name, or a TOML file by path,
+    with its ``base`` presets merged in, validated as ``model``.
+
+    Raises:
+        ConfigError: unknown preset, unreadable file, bad TOML, or a value ``model`` rejects
+            (the message names the file, the key, the value and the reason).
+    """
+    return _load(kind, model, name_or_path)
+
+
+def preset_names(kind: str) -> list[str]:
+    """Names of the ``kind`` presets (``field``, ``robot``, ``team``) shipped with the package."""
+    return _preset_names(kind)
 
 
 def _load(kind: str, model: type[_Model], name_or_path: str | Path) -> Any:

@@ -9,9 +9,10 @@ length and width, so the same course runs on ``persia2003`` and ``msl2024``.
 
 Sensors: the simulator's encoder frames every control period (200 Hz), their stamps jittered
 by ``stamp_jitter_s`` (the robot's clock; the simulator also latches the counters off-time by
-``SimConfig.encoder_jitter_s``), and 30 Hz camera detections delivered ``latency_s`` after
-capture, from the geometric model in :mod:`omnisoccer.localization.synthetic` (default) or the
-vision package's fast detection model (``detector="vision"``).
+``SimConfig.encoder_jitter_s``), and camera detections at ``camera.rate_hz`` delivered
+``camera.latency_s`` after capture, from the geometric model in
+:mod:`omnisoccer.localization.synthetic` (default) or the vision package's fast detection
+model (``detector="vision"``).
 
 Estimators, each fed the same frames:
     ``odometry_drive``              direct method on the drive-wheel encoders
@@ -37,7 +38,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from omnisoccer.core.config import SimConfig, load_robot
+from omnisoccer.core.config import CameraTiming, SimConfig, load_robot
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.hal.frames import ActuatorCommand
 from omnisoccer.localization.localizer import Localizer, LocalizerParams
@@ -81,8 +82,8 @@ class CourseParams:
         seed: seed of every random draw.
         stamp_jitter_s: jitter of the encoder frames' time stamps, 1 sigma (s).
         latch_jitter_s: the simulator's encoder latch jitter, 1 sigma (s).
-        camera_hz: camera rate.
-        latency_s: capture-to-delivery delay of the detections (s).
+        camera: camera rate and capture-to-delivery delay of the detections (the match
+            camera's rate, a longer delay: 0.1 s).
         outlier_share: share of camera frames rendered from a wrong pose (second localizer).
         kidnap_m: least distance of the kidnapping (m).
         kidnap_seconds: how long the kidnap phase runs (s).
@@ -97,8 +98,7 @@ class CourseParams:
     seed: int = 1
     stamp_jitter_s: float = 0.0005
     latch_jitter_s: float = 0.0005
-    camera_hz: float = 30.0
-    latency_s: float = 0.1
+    camera: CameraTiming = field(default_factory=lambda: CameraTiming(latency_s=0.1))
     outlier_share: float = 0.2
     kidnap_m: float = 3.0
     kidnap_seconds: float = 4.0
@@ -302,7 +302,7 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
         fused.on_sensor_frame(frame, now=t)
         noisy.on_sensor_frame(frame, now=t)
         if t >= next_cam:
-            next_cam += 1.0 / params.camera_hz
+            next_cam += 1.0 / params.camera.rate_hz
             obst = tr.robot_poses[1:, :2]
             det = detect(pose, t, obst)
             bad = r_out.random() < params.outlier_share
@@ -312,7 +312,7 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
                 det_noisy = detect_bad(wrong, t, obst)
             else:
                 det_noisy = det
-            queue.append((t + params.latency_s, det, det_noisy, bad))
+            queue.append((t + params.camera.latency_s, det, det_noisy, bad))
             truth_at_capture[t] = pose.copy()
         while queue and queue[0][0] <= t + 1e-9:
             _, det, det_noisy, bad = queue.pop(0)

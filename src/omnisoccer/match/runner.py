@@ -6,7 +6,7 @@ Per control tick (200 Hz) the loop runs, in this order:
 2. every agent's sensor frame (encoders); the referee's game state when a call changed it and
    before every station cycle;
 3. camera frames at 30 Hz: what each robot's camera sees at that instant (the fast detection
-   model by default), delivered ``camera_latency_s`` later, stamped with the capture time;
+   model by default), delivered ``camera.latency_s`` later, stamped with the capture time;
    each agent localizes and sends its observation to its team's ground station;
 4. ground-station cycles at 30 Hz: fusion, AI Core, Role Engine; the world model and the
    assignments go back to the team's agents;
@@ -18,6 +18,7 @@ Ground truth is read by the simulator, the referee and the statistics only.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections import deque
@@ -28,7 +29,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from omnisoccer.agent.agent import AgentControl, AgentParams, RobotAgent
-from omnisoccer.core.seeding import make_rng, spawn_rngs
+from omnisoccer.core.config import CameraTiming
+from omnisoccer.core.seeding import match_rngs
 from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
 from omnisoccer.sim.referee import Referee, RefereeRules
@@ -46,7 +48,8 @@ SAW_ALL_WINDOW_S = 0.1
 
 @dataclass(frozen=True)
 class MatchConfig:
-    """What to play: presets, length, seed and timing (s)."""
+    """What to play: presets, length, seed and timing (s); ``camera``: the robots' camera rate
+    and latency."""
 
     field: str = "persia2003"
     home: str = "omni3"
@@ -54,8 +57,7 @@ class MatchConfig:
     robots_per_team: int | None = None  # default: the field preset's
     half_minutes: float = 5.0
     seed: int = 0
-    camera_hz: float = 30.0
-    camera_latency_s: float = 0.04
+    camera: CameraTiming = dataclasses.field(default_factory=CameraTiming)
     station_hz: float = 30.0
     rules: RefereeRules | None = None
 
@@ -70,18 +72,17 @@ class Match:
 
     def __init__(self, config: MatchConfig = MatchConfig(), sensor: Sensor | None = None) -> None:
         self.config = config
-        rng = make_rng(config.seed)
-        sim_rng, sensor_rng, *agent_rngs = spawn_rngs(rng, 2 + 64)
+        rngs = match_rngs(config.seed)
         from omnisoccer.core.config import load_field
 
         n = config.robots_per_team or load_field(config.field).robots_per_team
         self.sim = Simulator.from_presets(
-            config.field, ((config.home, n), (config.away, n)), seed=sim_rng
+            config.field, ((config.home, n), (config.away, n)), seed=rngs.sim
         )
         rules = config.rules or RefereeRules(half_seconds=config.half_minutes * 60.0)
         self.referee = Referee(self.sim, rules)
         self.sensor = sensor or _default_sensor(self.sim)
-        self.sensor_rng = sensor_rng
+        self.sensor_rng = rngs.sensor
         sim, field_geom = self.sim, self.sim.field
         poses = sim.truth().robot_poses
         self.attack = [1, -1]
@@ -94,7 +95,7 @@ class Match:
                 field_geom,
                 poses[i],
                 self.attack[sim.team_of[i]],
-                agent_rngs[i],
+                rngs.agents[i],
                 params,
             )
             for i in range(sim.n_robots)
@@ -152,8 +153,8 @@ class Match:
         t2 = clock()
         tm["localization"] += t2 - t15
         if t >= self._next_camera:
-            self._next_camera += 1.0 / self.config.camera_hz
-            due = t + self.config.camera_latency_s
+            self._next_camera += 1.0 / self.config.camera.rate_hz
+            due = t + self.config.camera.latency_s
             scenes = Scene.all_from_truth(
                 truth, sim.team_of, self._radius, self._height, sim.ball_radius
             )

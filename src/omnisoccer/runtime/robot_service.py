@@ -32,7 +32,7 @@ from omnisoccer.agent.agent import AgentParams, RobotAgent
 from omnisoccer.core.config import SimConfig, load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.kernel_args import kernel_variants, new_variants
-from omnisoccer.core.seeding import make_rng, spawn_rngs
+from omnisoccer.core.seeding import match_rngs
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.network import NetworkHal
 from omnisoccer.localization import warm_up_kernels
@@ -110,12 +110,12 @@ def build_agent(s: RobotSettings) -> RobotAgent:
     field = FieldGeometry(fcfg)
     teams = np.repeat([0, 1], n)
     start = kickoff_formation(field, teams)[s.robot]
-    _, _, *agent_rngs = spawn_rngs(make_rng(s.seed), 2 + 64)
+    rngs = match_rngs(s.seed)
     sim_cfg = SimConfig()
     control_dt = (sim_cfg.physics_hz // sim_cfg.control_hz) / sim_cfg.physics_hz
     agent = RobotAgent(
         s.robot, team, load_robot(s.home if team == 0 else s.away), field, start,
-        1 if team == 0 else -1, agent_rngs[s.robot], AgentParams(control_dt=control_dt),
+        1 if team == 0 else -1, rngs.agents[s.robot], AgentParams(control_dt=control_dt),
     )  # fmt: skip
     agent.local = LocalWorldModel(s.robot, team, LocalParams(stale_after=s.stale_after_s))
     return agent

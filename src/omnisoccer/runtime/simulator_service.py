@@ -7,7 +7,7 @@ Per control tick (200 Hz simulation time, paced to ``speed`` x real time), in th
    more than ``robot_timeout_s`` gets zero voltage);
 2. physics (``Simulator.step_control``) and the automatic referee;
 3. a sensor frame to every live robot;
-4. camera frames at 30 Hz (``vision.DetectionModel``), each sent ``camera_latency_s`` after
+4. camera frames at 30 Hz (``vision.DetectionModel``), each sent ``camera.latency_s`` after
    its capture time;
 5. every new referee call goes out as a RefBox 2.0 command (TCP, NUL-delimited JSON) to the
    stations; each station's ``RefBoxClient`` maps it to its game state and sends its world state
@@ -21,14 +21,15 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import dataclasses
 import time
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
-from omnisoccer.core.config import load_field
-from omnisoccer.core.seeding import make_rng, spawn_rngs
+from omnisoccer.core.config import CameraTiming, load_field
+from omnisoccer.core.seeding import match_rngs
 from omnisoccer.hal.network import HalServer
 from omnisoccer.net.refbox_emulator import RefBoxEmulator
 from omnisoccer.net.refbox_protocol import Command, RefBoxCommand
@@ -62,7 +63,7 @@ class SimulatorSettings:
         host: address the HAL socket and the RefBox server bind.
         hal_port: UDP port of the HAL (0: any free one, reported in the ``ready`` event).
         refbox_port: TCP port of the RefBox (0: any free one).
-        camera_hz: camera rate (Hz); camera_latency_s: capture-to-delivery delay (s).
+        camera: the robots' camera rate and capture-to-delivery delay.
         robot_timeout_s: a robot silent this long (simulation s) gets zero voltage.
         wait_s: wall seconds to wait for every robot and both stations before kick-off.
         progress_s: simulation seconds between ``progress`` events.
@@ -78,8 +79,7 @@ class SimulatorSettings:
     host: str = LOOPBACK
     hal_port: int = 0
     refbox_port: int = 0
-    camera_hz: float = 30.0
-    camera_latency_s: float = 0.04
+    camera: CameraTiming = dataclasses.field(default_factory=CameraTiming)
     robot_timeout_s: float = 0.5
     wait_s: float = 60.0
     progress_s: float = 1.0
@@ -89,8 +89,6 @@ class SimulatorSettings:
             raise SimulatorSettingsError(f"SimulatorSettings.minutes = {self.minutes}: must be > 0")
         if not self.speed > 0:
             raise SimulatorSettingsError(f"SimulatorSettings.speed = {self.speed}: must be > 0")
-        if not 0 < self.camera_hz <= 200:
-            raise SimulatorSettingsError(f"SimulatorSettings.camera_hz = {self.camera_hz}")
 
 
 class MatchRefBox(RefBoxEmulator):
@@ -160,8 +158,8 @@ class SimulatorService:
         self.settings = s = settings
         self.hal_key = hal_key
         self.events = events
-        rng = make_rng(s.seed)
-        sim_rng, self.sensor_rng, *_ = spawn_rngs(rng, 2 + 64)
+        rngs = match_rngs(s.seed)
+        sim_rng, self.sensor_rng = rngs.sim, rngs.sensor
         n = s.robots_per_team or load_field(s.field).robots_per_team
         self.sim = Simulator.from_presets(s.field, ((s.home, n), (s.away, n)), seed=sim_rng)
         self.referee = Referee(self.sim, RefereeRules(half_seconds=s.minutes * 30.0))
@@ -249,14 +247,14 @@ class SimulatorService:
             if i in alive:
                 hal.send_frame(frame)
         if t >= self._next_camera:
-            self._next_camera += 1.0 / s.camera_hz
+            self._next_camera += 1.0 / s.camera.rate_hz
             truth = sim.truth()
             for i in range(sim.n_robots):
                 scene = Scene.from_truth(
                     truth, i, sim.team_of, self._radius, self._height, sim.ball_radius
                 )
                 det = self.sensor(scene, self.sensor_rng)
-                self._in_flight.append((t + s.camera_latency_s, i, det))
+                self._in_flight.append((t + s.camera.latency_s, i, det))
         while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
             _, i, det = self._in_flight.popleft()
             if i in alive:

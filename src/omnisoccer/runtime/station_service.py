@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from omnisoccer.core.config import RobotConfig, load_field, load_robot
+from omnisoccer.core.config import CameraTiming, RobotConfig, load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.channel import team_channel, team_codec
 from omnisoccer.net.links import STATION_ID, StationLink
@@ -73,8 +73,8 @@ class StationSettings:
         cycle_hz: station cycle rate (Hz of simulation time).
         robot_timeout_s: the link drops a robot silent this long (simulation s).
         teammate_timeout_s: fusion drops a teammate whose newest observation is this old (s).
-        camera_latency_s: an observation reaches the station at least this long after its
-            capture time (s); added when reading the clock off it.
+        camera: the robots' camera timing: an observation reaches the station at least
+            ``camera.latency_s`` after its capture time; added when reading the clock off it.
         seed: seed of the RefBox client's back-off spread and the fault plan.
         faults: faults on the team network (what this station sends).
     """
@@ -92,7 +92,7 @@ class StationSettings:
     cycle_hz: float = 30.0
     robot_timeout_s: float = 0.5
     teammate_timeout_s: float = 0.5
-    camera_latency_s: float = 0.04
+    camera: CameraTiming = dataclasses.field(default_factory=CameraTiming)
     seed: int = 0
     faults: TeamNetFaults = dataclasses.field(default_factory=TeamNetFaults)
 
@@ -261,7 +261,7 @@ class StationService:
                 if msg.robot not in self.robots or msg.team != self.settings.team:
                     self.foreign += 1
                     continue
-                self.clock.heard(msg.t + self.settings.camera_latency_s)
+                self.clock.heard(msg.t + self.settings.camera.latency_s)
                 self.station.on_observation(msg)
 
     def cycle(self, t: float) -> tuple[WorldModel, Assignments]:
