@@ -20,8 +20,11 @@ from omnisoccer.strategy import (
     TeamRunner,
     plan,
 )
-from omnisoccer.strategy.behaviours import into_goal
+from omnisoccer.strategy.behaviours import BehaviourParams, into_goal
 from tests.strategy.worlds import FIELD, OMNI3, ONEHEAD, game, mirror_world, world
+
+P = BehaviourParams()
+BALL_R = FIELD.config.ball.diameter / 2
 
 MATES = [[-5.5, 0.2, 0.0], [0.5, 0.3, 2.0], [-2.0, -1.5, 1.0], [2.0, 2.0, -0.5]]
 OPPS = [[3.0, 0.4], [1.2, 1.4], [-1.0, -2.5], [5.6, 0.1]]
@@ -89,15 +92,15 @@ def test_shoot_holds_fire_on_a_line_the_keeper_can_reach():
     assert kick(-0.5, 1.1) == (1, kl.speed_max)  # (0.36 + 0.67 = 1.03 m)
     # without a speed the line test is the goal mouth's alone (passes, clearances)
     sit = _sit((3.0, 0.0), opps=[[5.65, 0.0]])
-    assert into_goal(sit)(0.0) and not into_goal(sit, speed=8.0)(0.0)
+    assert into_goal(sit, P)(0.0) and not into_goal(sit, P, speed=8.0)(0.0)
 
 
 def test_kick_alignment_tightens_with_distance():
     from omnisoccer.strategy.behaviours import align_tolerance
 
-    assert math.degrees(align_tolerance(1.0)) == pytest.approx(12.0)
-    assert math.degrees(align_tolerance(4.0)) == pytest.approx(7.13, abs=0.01)
-    assert math.degrees(align_tolerance(30.0)) == pytest.approx(4.0)
+    assert math.degrees(align_tolerance(1.0, P)) == pytest.approx(12.0)
+    assert math.degrees(align_tolerance(4.0, P)) == pytest.approx(7.13, abs=0.01)
+    assert math.degrees(align_tolerance(30.0, P)) == pytest.approx(4.0)
     kl = KickerLayout.from_config(OMNI3)
     sit = _sit((3.0, 0.0), opps=[[-3.0, 3.0]])
     contact = kl.body_radius + 0.11 + 0.01
@@ -160,7 +163,7 @@ def test_waiting_robot_turns_by_kicker_layout(robot):
 
     kl = KickerLayout.from_config(robot)
     want = 60.0 if robot is OMNI3 else math.degrees(math.asin(0.07 / (0.25 + 0.11)))
-    assert math.degrees(face_tolerance(kl)) == pytest.approx(want, abs=1e-3)
+    assert math.degrees(face_tolerance(kl, BALL_R, P)) == pytest.approx(want, abs=1e-3)
     target = np.array([0.0, 0.0, 0.0])
     for off in (5.0, 10.0, 15.0, 59.0, 100.0, 179.0):
         ball = (2.0 * math.cos(math.radians(off)), 2.0 * math.sin(math.radians(off)))

@@ -13,7 +13,7 @@ import pytest
 from omnisoccer.net.messages import GameState
 from omnisoccer.robot.kickers import KickerLayout
 from omnisoccer.strategy import BEHAVIOURS, BehaviourArgs, Situation
-from omnisoccer.strategy.behaviours import AHEAD_SPEED, PRESS_DISTANCE, carry_kick, kick_line
+from omnisoccer.strategy.behaviours import BehaviourParams, carry_kick, kick_line
 from tests.strategy.worlds import FIELD, OMNI3, ONEHEAD, game, truth_world, world
 
 KL3 = KickerLayout.from_config(OMNI3)
@@ -43,7 +43,7 @@ PRESSER = (BALL[0] + 0.75, BALL[1] - 0.3)
 
 def test_a_pressed_ball_in_a_side_mouth_is_passed_to_the_free_teammate():
     sit = _sit(POSE, BALL, [[*MATE, 0.0]], [PRESSER])
-    assert sit.nearest_opponent < PRESS_DISTANCE
+    assert sit.nearest_opponent < BehaviourParams().press_distance_m
     it = BEHAVIOURS["dribble"](sit, POSE, KL3, BehaviourArgs())
     assert it.kick is not None and it.kick[0] == 1  # the side kicker, not the lined-up one
     assert math.isclose(it.kick[1], 1.5 + 0.8 * 3.0)  # the pass speed for 3 m
@@ -65,7 +65,7 @@ def test_no_kick_without_pressure_or_with_the_lane_blocked():
 def test_an_open_lane_upfield_gets_a_kick_ahead_and_a_backward_line_none():
     sit = _sit(POSE, BALL, [], [PRESSER])  # nobody to pass to: the 60 deg lane is open
     k = carry_kick(sit, POSE, KL3, BehaviourArgs())
-    assert k is not None and k[:2] == (1, AHEAD_SPEED)
+    assert k is not None and k[:2] == (1, BehaviourParams().ahead_speed_mps)
     back, bball = _holding(0.0, 0.0, 60.0, 120.0)  # the side kicker points at 180 deg
     sit = _sit(back, bball, [], [(bball[0] + 0.7, bball[1])])
     assert carry_kick(sit, back, KL3, BehaviourArgs()) is None
@@ -79,7 +79,7 @@ def test_the_robots_own_velocity_decides_whether_a_line_is_a_shot():
     # goal line, outside the posts less the margin: no shot, but an open lane upfield
     moving = BehaviourArgs(vel=(0.0, 2.5))
     assert math.degrees(kick_line(KL3, 0.0, 0, KL3.speed_max, (0.0, 2.5))) > 17.0
-    assert carry_kick(sit, pose, KL3, moving)[:2] == (0, AHEAD_SPEED)
+    assert carry_kick(sit, pose, KL3, moving)[:2] == (0, BehaviourParams().ahead_speed_mps)
 
 
 def _pressed_carry(preset: str, seconds: float = 1.5):

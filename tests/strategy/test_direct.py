@@ -12,9 +12,7 @@ import pytest
 from omnisoccer.robot.kickers import KickerLayout
 from omnisoccer.strategy import BEHAVIOURS, BehaviourArgs, Situation
 from omnisoccer.strategy.behaviours import (
-    DIRECT_RANGE,
-    DIRECT_SPEED,
-    DIRECT_TURN_RATE,
+    BehaviourParams,
     direct_line,
     into_goal,
     mouth_angle,
@@ -37,22 +35,24 @@ def _at(ball, bearing_deg, dist, heading_deg):
 
 
 def test_the_turn_must_fit_the_approach():
-    """The allowed turn (rad) is the mouth's half-angle plus DIRECT_TURN_RATE x gap / speed."""
+    """The allowed turn (rad) is the mouth's half-angle plus the turn rate x gap / speed."""
+    p = BehaviourParams()
     kl = KickerLayout.from_config(ONEHEAD)
     ball = (3.0, 1.0)
     sit = _sit(ball)
     contact = kl.body_radius + 0.11
-    ok = into_goal(sit)
+    ok = into_goal(sit, p)
     for gap in (0.0, 0.5, 1.0):
-        allowed = mouth_angle(kl) + DIRECT_TURN_RATE * gap / DIRECT_SPEED
+        turn = p.direct_turn_rate_radps * gap / p.direct_speed_mps
+        allowed = mouth_angle(kl, sit.ball_radius) + turn
         inside = _at(ball, -20.0, contact + gap, -20.0 + math.degrees(allowed) - 1.0)
         outside = _at(ball, -20.0, contact + gap, -20.0 + math.degrees(allowed) + 1.0)
-        assert direct_line(sit, inside, kl, ok) is not None, gap
-        assert direct_line(sit, outside, kl, ok) is None, gap
-    far = _at(ball, -20.0, DIRECT_RANGE + 0.05, -20.0)
-    assert direct_line(sit, far, kl, ok) is None  # out of range: line up as before
+        assert direct_line(sit, inside, kl, ok, p) is not None, gap
+        assert direct_line(sit, outside, kl, ok, p) is None, gap
+    far = _at(ball, -20.0, p.direct_range_m + 0.05, -20.0)
+    assert direct_line(sit, far, kl, ok, p) is None  # out of range: line up as before
     wide = _at(ball, 60.0, contact + 0.3, 60.0)  # facing the ball, but its line misses the goal
-    assert direct_line(sit, wide, kl, ok) is None
+    assert direct_line(sit, wide, kl, ok, p) is None
 
 
 @pytest.mark.parametrize("robot", [OMNI3, ONEHEAD], ids=["omni3", "onehead"])
@@ -91,5 +91,6 @@ def test_dribble_without_a_kick_still_lines_up_on_the_aim():
     line = math.atan2(ball[1] - it.target[1], ball[0] - it.target[0])
     assert line == pytest.approx(math.atan2(it.aim[1] - ball[1], it.aim[0] - ball[0]), abs=1e-6)
     shot = BEHAVIOURS["shoot"](sit, pose, kl, BehaviourArgs())
-    assert math.hypot(shot.aim[0] - ball[0], shot.aim[1] - ball[1]) > BehaviourArgs().shoot_range
+    far = BehaviourParams().shoot_range_m
+    assert math.hypot(shot.aim[0] - ball[0], shot.aim[1] - ball[1]) > far
     assert np.allclose(shot.target, it.target)  # beyond range shoot dribbles

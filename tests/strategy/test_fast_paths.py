@@ -10,9 +10,12 @@ import numpy as np
 import pytest
 
 from omnisoccer.robot.kickers import KickerLayout
-from omnisoccer.strategy.behaviours import face_point, face_tolerance, goal_aim
+from omnisoccer.strategy.behaviours import BehaviourParams, face_point, face_tolerance, goal_aim
 from omnisoccer.strategy.situation import Situation
 from tests.strategy.worlds import FIELD, OMNI3, ONEHEAD, game, world
+
+P = BehaviourParams()
+BALL_R = FIELD.config.ball.diameter / 2
 
 LAYOUTS = [OMNI3, ONEHEAD]
 
@@ -34,8 +37,8 @@ def test_face_point_keeps_the_answer_of_the_kicker_choice(robot):
         ):
             pose = np.array([x, y, th])
             choice = kl.select(th, math.atan2(-y, -x))
-            want = th if abs(choice.rotation) <= face_tolerance(kl) else choice.heading
-            got = face_point(point, pose, kl)
+            want = th if abs(choice.rotation) <= face_tolerance(kl, BALL_R, P) else choice.heading
+            got = face_point(point, pose, kl, BALL_R, P)
             assert got == want
             turned += got != th
     if robot is OMNI3:

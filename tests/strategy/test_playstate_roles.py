@@ -43,7 +43,7 @@ def test_only_neighbouring_transitions_and_dwell():
         idx.append(r.index)
     steps = np.abs(np.diff(idx))
     assert steps.max() == 1  # defence never jumps straight to attack
-    assert np.min(np.diff(changes)) >= ai.params.dwell - 1e-9
+    assert np.min(np.diff(changes)) >= ai.params.dwell_s - 1e-9
     assert len(set(idx)) == 4
 
 

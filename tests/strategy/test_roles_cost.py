@@ -11,13 +11,13 @@ from omnisoccer.strategy.roles import ROLES, RoleEngine, RoleParams, field_roles
 
 
 def _reference(xy, slots, roles, current, params):
-    """``w_j |xy_i - slot_j| + change_cost [role_j != current_i]``, element by element."""
+    """``w_j |xy_i - slot_j| + change_cost_m [role_j != current_i]``, element by element."""
     cost = np.empty((len(xy), len(slots)))
     for i, (x, y) in enumerate(xy):
         for j, (sx, sy) in enumerate(slots):
             w = params.attacker_weight if roles[j] == "attacker" else 1.0
             d = np.sqrt((x - sx) ** 2 + (y - sy) ** 2)
-            cost[i, j] = d * w + params.change_cost * (roles[j] != current[i])
+            cost[i, j] = d * w + params.change_cost_m * (roles[j] != current[i])
     return cost
 
 
@@ -25,7 +25,7 @@ def _reference(xy, slots, roles, current, params):
 def test_propose_minimises_the_written_out_cost(seed: int) -> None:
     rng = np.random.default_rng(seed)
     n = int(rng.integers(1, 8))
-    params = RoleParams(change_cost=float(rng.uniform(0.5, 3.0)))
+    params = RoleParams(change_cost_m=float(rng.uniform(0.5, 3.0)))
     engine = RoleEngine(params)
     ids = rng.permutation(20)[:n]
     engine.current = {int(r): str(rng.choice(ROLES[1:])) for r in ids if rng.random() < 0.7}

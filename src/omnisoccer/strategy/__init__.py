@@ -2,20 +2,28 @@
 
 Entry points
     TeamBrain, BehaviourRunner, TeamRunner, MotionCommand, run_batch, BrainParams, StrategyError
+Tuning (team presets, ``core/presets/team-<name>.toml``)
+    TeamParams, load_team, team_presets
 AI Core
     AiCore, AiCoreParams, PlayStateResult, ownership
 Role Engine
     RoleEngine, RoleParams, ROLES, ROLE_TABLE, field_roles, role_positions
 Behaviours
-    BEHAVIOURS, Intent, BehaviourArgs, goal_aim
+    BEHAVIOURS, Intent, BehaviourArgs, BehaviourParams, goal_aim
 Trajectory
     plan, plan_arrays, FieldParams, PlanOutput, EscapeState
 Frames
     Situation, to_attack, from_attack
 """
 
-from omnisoccer.strategy.behaviours import BEHAVIOURS, BehaviourArgs, Intent, goal_aim
-from omnisoccer.strategy.brain import BrainParams, TeamBrain
+from omnisoccer.strategy.behaviours import (
+    BEHAVIOURS,
+    BehaviourArgs,
+    BehaviourParams,
+    Intent,
+    goal_aim,
+)
+from omnisoccer.strategy.brain import BrainParams, TeamBrain, TeamParams, load_team, team_presets
 from omnisoccer.strategy.playstate import AiCore, AiCoreParams, PlayStateResult, ownership
 from omnisoccer.strategy.potential import EscapeState, FieldParams, PlanOutput, plan, plan_arrays
 from omnisoccer.strategy.roles import (
@@ -44,6 +52,10 @@ __all__ = [  # noqa: RUF022 - grouped by topic (STYLE.md)
     "TeamBrain",
     "TeamRunner",
     "run_batch",
+    # tuning
+    "TeamParams",
+    "load_team",
+    "team_presets",
     # AI Core
     "AiCore",
     "AiCoreParams",
@@ -59,6 +71,7 @@ __all__ = [  # noqa: RUF022 - grouped by topic (STYLE.md)
     # behaviours
     "BEHAVIOURS",
     "BehaviourArgs",
+    "BehaviourParams",
     "Intent",
     "goal_aim",
     # trajectory

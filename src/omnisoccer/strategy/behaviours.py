@@ -10,6 +10,11 @@ Behaviours (:data:`BEHAVIOURS`): ``go_to_ball``, ``dribble`` (push the ball towa
 ``shoot``, ``pass``, ``intercept``, ``block``, ``mark``, ``keep_goal``, ``take_position``,
 ``set_piece`` (position given by the brain) and ``hold`` (stand still, e.g. after STOP).
 Robots that are not playing the ball (block, mark, take_position, set pieces) walk round it.
+
+Tuning is data: :class:`BehaviourParams` (a frozen record, SI units in its field names, loadable
+from a team preset's ``[behaviours]`` table) reaches every behaviour as ``args.params``. Physical
+sizes are not tuning: the ball's radius is the field preset's (``Situation.ball_radius``), a
+robot's body and kickers its own preset's (:class:`~omnisoccer.robot.kickers.KickerLayout`).
 """
 
 from __future__ import annotations
@@ -20,11 +25,11 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import Field, model_validator
 
+from omnisoccer.core.config import ConfigModel
 from omnisoccer.robot.kickers import KickChoice, KickerLayout
 from omnisoccer.strategy.situation import Situation
-
-BALL_RADIUS = 0.11  # m, FIFA size 5
 
 
 def _read_only(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -37,16 +42,85 @@ def _read_only(a: NDArray[np.float64]) -> NDArray[np.float64]:
 _STILL = _read_only(np.zeros(3))  # m/s, rad/s
 _NOWHERE = _read_only(np.zeros(2))  # m
 
-SHOOT_RANGE = 7.0  # m: the default distance to the goal within which a shot is taken
 # A shot is taken only on a line no opponent can reach before the ball has passed it: an
-# opponent already within SHOT_BLOCK of the line (its body plus the ball) is in the way, and one
-# further off starts towards it SHOT_REACTION after the kick and accelerates at SHOT_ACCEL, so
-# it covers 0.5 a (t - reaction)^2 by the time t the ball passes it. A shot the keeper can reach
-# gives the ball away (while an 8 m/s shot travels 5 m the keeper covers 0.41 m); checking the
-# line raised the goals of 2-minute matches by two thirds (strategy/README.md, v7).
-SHOT_BLOCK = 0.36  # m: an opponent's body radius (0.25) plus the ball's (0.11)
-SHOT_REACTION = 0.1  # s: an opponent's vision latency and decision cycle
-SHOT_ACCEL = 3.0  # m/s^2: an opponent's acceleration (our robots' accel_max)
+# opponent already within its body radius plus the ball's of the line (``opponent_radius_m``
+# plus ``Situation.ball_radius``) is in the way, and one further off starts towards it
+# ``shot_reaction_s`` after the kick and accelerates at ``shot_accel_mps2``, so it covers
+# 0.5 a (t - reaction)^2 by the time t the ball passes it. A shot the keeper can reach gives the
+# ball away (while an 8 m/s shot travels 5 m the keeper covers 0.41 m). The other groups of
+# parameters are explained where they are used: waiting (``face_tolerance``), taking the ball on
+# its line (``direct_line``) and kicks from any mouth (``carry_kick``).
+
+
+class BehaviourParams(ConfigModel):
+    """Behaviour Engine tuning (SI units, angles in rad). The comments above it give the
+    reasoning behind each group; the defaults are the tuned values.
+
+    Attributes:
+        shoot_range_m: a shot is taken within this distance (m) of the goal aim.
+        opponent_radius_m: an opponent's body radius (m), for the open-line test of a shot
+            (their preset is not known).
+        shot_reaction_s: an opponent's vision latency and decision cycle (s).
+        shot_accel_mps2: an opponent's acceleration (m/s^2; our robots' ``accel_max``).
+        align_max_rad: the widest heading error (rad) at which a kick is taken.
+        align_min_rad: the kick's heading tolerance never gets tighter than this (rad).
+        aim_slack_m: how far (m) beside the aim point the kicked ball may arrive.
+        clear_cone_rad: a clearance goes at most this far (rad) off straight upfield.
+        ready_turn_rad: a layout whose nearest kicker is never further than this (rad) from any
+            direction is ready to receive from anywhere, and does not turn while waiting.
+        receive_speed_mps: a slower ball (m/s) is not coming at anyone (velocity noise).
+        receive_horizon_s: how far ahead (s) an arrival of the ball at a robot counts.
+        receive_margin_m: the ball's path may pass this far (m) outside the body and still
+            count as arriving.
+        direct_range_m: the ball (centre to centre, m) is taken straight on its bearing only
+            within this distance.
+        direct_turn_rate_radps: the turn rate (rad/s) a robot keeps while driving at the ball.
+        direct_speed_mps: how fast (m/s) it closes the gap meanwhile.
+        press_distance_m: an opponent within this distance (m) of the ball presses: a ball in
+            a mouth is kicked on at once (the brain's ``pass_pressure_m``).
+        shot_spread_m_per_m: margin (m) inside the posts per metre to the goal line, for the
+            spread of a kick from any mouth (0.04: ~2.3 deg).
+        ahead_cone_rad: a kick-ahead goes at most this far (rad) off straight upfield.
+        ahead_lane_m: the length (m) of the lane a kick-ahead needs...
+        ahead_clear_m: ...free of opponents on either side (m), and 0.3 m inside the lines.
+        ahead_speed_mps: ball speed (m/s) of a kick-ahead.
+        pass_clear_m: a pass lane's clearance (m) from every opponent.
+    """
+
+    shoot_range_m: float = Field(default=7.0, gt=0)
+    opponent_radius_m: float = Field(default=0.25, ge=0, le=1.0)
+    shot_reaction_s: float = Field(default=0.1, ge=0)
+    shot_accel_mps2: float = Field(default=3.0, ge=0)
+    align_max_rad: float = Field(default=math.radians(12.0), gt=0, le=math.pi)
+    align_min_rad: float = Field(default=math.radians(4.0), gt=0, le=math.pi)
+    aim_slack_m: float = Field(default=0.5, gt=0)
+    clear_cone_rad: float = Field(default=math.radians(70.0), gt=0, le=math.pi)
+    ready_turn_rad: float = Field(default=math.radians(60.0), ge=0, le=math.pi)
+    receive_speed_mps: float = Field(default=0.8, ge=0)
+    receive_horizon_s: float = Field(default=1.5, gt=0)
+    receive_margin_m: float = Field(default=0.15, ge=0)
+    direct_range_m: float = Field(default=1.5, ge=0)
+    direct_turn_rate_radps: float = Field(default=3.0, ge=0)
+    direct_speed_mps: float = Field(default=1.5, gt=0)
+    press_distance_m: float = Field(default=1.0, ge=0)
+    shot_spread_m_per_m: float = Field(default=0.04, ge=0)
+    ahead_cone_rad: float = Field(default=math.radians(60.0), ge=0, le=math.pi)
+    ahead_lane_m: float = Field(default=2.5, gt=0)
+    ahead_clear_m: float = Field(default=0.6, ge=0)
+    ahead_speed_mps: float = Field(default=4.0, gt=0)
+    pass_clear_m: float = Field(default=0.6, ge=0)
+
+    @model_validator(mode="after")
+    def _align_order(self) -> BehaviourParams:
+        if self.align_min_rad > self.align_max_rad:
+            raise ValueError(
+                f"align_min_rad ({self.align_min_rad}) exceeds align_max_rad ({self.align_max_rad})"
+            )
+        return self
+
+
+#: Today's tuning: what a behaviour uses when it is given none.
+DEFAULT_PARAMS = BehaviourParams()
 
 # Intent and BehaviourArgs are named tuples: immutable records like frozen dataclasses, but
 # built three times faster, and every robot's decision builds a few of them every cycle.
@@ -82,10 +156,9 @@ class BehaviourArgs(NamedTuple):
         engaged: kicker holding the ball now (-1 none).
         kick_speed: ball speed (m/s) for a pass or shot, 0 for the kicker's maximum.
         kick_allowed: False when the station forbids kicking (e.g. before START).
-        shoot_range: distance (m) to the goal within which a shot is taken.
-        ball_radius: (m).
         vel: the robot's own velocity ``(vx, vy)`` (m/s, attack frame): a kicked ball leaves
             with it added to the kicker's push (``sim.simulator``), so a kick's line bends.
+        params: the team's behaviour tuning.
     """
 
     aim: NDArray[np.float64] | None = None
@@ -94,18 +167,12 @@ class BehaviourArgs(NamedTuple):
     engaged: int = -1
     kick_speed: float = 0.0
     kick_allowed: bool = True
-    shoot_range: float = SHOOT_RANGE
-    ball_radius: float = BALL_RADIUS
     vel: tuple[float, float] = (0.0, 0.0)
+    params: BehaviourParams = DEFAULT_PARAMS
 
 
 Behaviour = Callable[[Situation, NDArray[np.float64], KickerLayout, BehaviourArgs], Intent]
 PoseLike = NDArray[np.float64] | tuple[float, float, float]  # [x, y, theta] (m, rad)
-
-_ALIGN_TOL = math.radians(12.0)  # rad: the widest heading error at which a kick is taken
-_ALIGN_MIN = math.radians(4.0)  # rad: the tolerance never gets tighter than this
-_AIM_SLACK = 0.5  # m: how far beside the aim point the ball may arrive
-_CLEAR_CONE = math.radians(70.0)  # rad: a keeper's clearance may go this far off straight upfield
 
 
 def _unit(dx: float, dy: float) -> tuple[float, float, float]:
@@ -119,56 +186,57 @@ def _pose(x: float, y: float, th: float) -> NDArray[np.float64]:
 
 
 # While waiting, a robot turns only once no kicker is within its face tolerance of the ball.
-# A layout whose nearest kicker is never more than READY_TURN from any direction (omni3: 60 deg,
-# the paper's argument) is ready to receive wherever the ball comes from, so it never turns
-# while waiting. A robot with a wider gap (one head: 180 deg) keeps its kicker on the ball, as
-# one-head robots do to be ready to receive: within the angle at which a ball rolling straight
-# at it still lands in the mouth, asin(mouth_width / 2 / (radius + ball radius)) (11 deg).
-# Once the ball is actually rolling at a waiting robot, every layout turns its nearest kicker
-# onto the point where it will arrive, within that mouth angle: the three-kicker robot needs at
-# most 60 deg for it, so it can wait without turning and still receive in a mouth.
-READY_TURN = math.radians(60.0)  # rad
-RECEIVE_SPEED = 0.8  # m/s: a slower ball is not "coming at" anyone (velocity noise)
-RECEIVE_HORIZON = 1.5  # s: how far ahead an arrival counts
-RECEIVE_MARGIN = 0.15  # m: the path may pass this far outside the body and still count
-
-
-def mouth_angle(kl: KickerLayout, ball_radius: float = BALL_RADIUS) -> float:
-    """Half-angle (rad) of a kicker's mouth seen from the robot's centre."""
+# A layout whose nearest kicker is never more than ``ready_turn_rad`` from any direction (omni3:
+# 60 deg, the paper's argument) is ready to receive wherever the ball comes from, so it never
+# turns while waiting. A robot with a wider gap (one head: 180 deg) keeps its kicker on the
+# ball, as one-head robots do to be ready to receive: within the angle at which a ball rolling
+# straight at it still lands in the mouth, asin(mouth_width / 2 / (radius + ball radius))
+# (11 deg). Once the ball is actually rolling at a waiting robot (``incoming``: faster than
+# ``receive_speed_mps``, arriving within ``receive_horizon_s``), every layout turns its nearest
+# kicker onto the point where it will arrive, within that mouth angle: the three-kicker robot
+# needs at most 60 deg for it, so it can wait without turning and still receive in a mouth.
+def mouth_angle(kl: KickerLayout, ball_radius: float) -> float:
+    """Half-angle (rad) of a kicker's mouth seen from the robot's centre, for a ball of
+    ``ball_radius`` (m)."""
     return math.asin(min(1.0, kl.mouth_width / 2 / (kl.body_radius + ball_radius)))
 
 
-def face_tolerance(kl: KickerLayout) -> float:
-    """How far (rad) the nearest kicker may point from the ball before a waiting robot turns:
-    the layout's largest needed rotation if that is within :data:`READY_TURN` (it never turns),
-    else the half-angle of a kicker's mouth seen from the robot's centre."""
-    return kl.max_rotation() + 1e-6 if _never_turns(kl) else mouth_angle(kl)
+def face_tolerance(kl: KickerLayout, ball_radius: float, params: BehaviourParams) -> float:
+    """How far (rad) the nearest kicker may point from the ball (radius ``ball_radius``, m)
+    before a waiting robot turns: the layout's largest needed rotation if that is within
+    ``params.ready_turn_rad`` (it never turns), else the half-angle of a kicker's mouth seen
+    from the robot's centre."""
+    if _never_turns(kl, params):
+        return kl.max_rotation() + 1e-6
+    return mouth_angle(kl, ball_radius)
 
 
-def _never_turns(kl: KickerLayout) -> bool:
-    """Whether no direction is further than :data:`READY_TURN` from ``kl``'s nearest kicker."""
-    return kl.max_rotation() <= READY_TURN + 1e-9
+def _never_turns(kl: KickerLayout, params: BehaviourParams) -> bool:
+    """Whether no direction is further than ``params.ready_turn_rad`` from ``kl``'s nearest
+    kicker."""
+    return kl.max_rotation() <= params.ready_turn_rad + 1e-9
 
 
 def incoming(
-    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, ball_radius: float = BALL_RADIUS
+    sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, params: BehaviourParams
 ) -> float | None:
     """Bearing (rad, attack frame) from the robot's centre of the point where a ball rolling
-    at it (at least :data:`RECEIVE_SPEED`) will touch its body within
-    :data:`RECEIVE_HORIZON`, or None. A path passing up to :data:`RECEIVE_MARGIN` outside the
-    body counts, with its closest point as the arrival."""
+    at it (at least ``params.receive_speed_mps``) will touch its body within
+    ``params.receive_horizon_s``, or None. A path passing up to ``params.receive_margin_m``
+    outside the body counts, with its closest point as the arrival."""
     vx, vy = sit.ball_vel_xy
     v2 = vx * vx + vy * vy
-    if v2 < RECEIVE_SPEED * RECEIVE_SPEED:
+    speed = params.receive_speed_mps
+    if v2 < speed * speed:
         return None
     bx, by = sit.ball_xy
     ex, ey = bx - float(pose[0]), by - float(pose[1])
     t_close = -(ex * vx + ey * vy) / v2  # s: closest approach of the straight path
-    if t_close <= 0.0 or t_close > RECEIVE_HORIZON:
+    if t_close <= 0.0 or t_close > params.receive_horizon_s:
         return None
-    contact = kl.body_radius + ball_radius
+    contact = kl.body_radius + sit.ball_radius
     miss = math.hypot(ex + vx * t_close, ey + vy * t_close)
-    if miss > contact + RECEIVE_MARGIN:
+    if miss > contact + params.receive_margin_m:
         return None
     t_hit = t_close - math.sqrt(max(contact * contact - miss * miss, 0.0) / v2)
     t_hit = max(t_hit, 0.0)
@@ -179,37 +247,42 @@ def face_point(
     point: NDArray[np.float64],
     pose: PoseLike,
     kl: KickerLayout,
+    ball_radius: float,
+    params: BehaviourParams,
     arrival: float | None = None,
 ) -> float:
     """Heading (rad) to hold while waiting at ``pose`` and watching ``point`` (2,) (m): the
     current one while a kicker is within :func:`face_tolerance` of it, else the one that points
     the nearest kicker at it. With ``arrival`` (the bearing, rad, at which a rolling ball will
     touch the robot, :func:`incoming`) the nearest kicker goes onto that bearing instead,
-    within the mouth's half-angle."""
+    within the mouth's half-angle (for a ball of ``ball_radius``, m)."""
     heading = float(pose[2])
     if arrival is not None:
         choice = kl.select(heading, arrival)
-        return heading if abs(choice.rotation) <= mouth_angle(kl) else choice.heading
+        return heading if abs(choice.rotation) <= mouth_angle(kl, ball_radius) else choice.heading
     bearing = math.atan2(point[1] - pose[1], point[0] - pose[0])
-    if _never_turns(kl) and abs(bearing - heading) < 1e3:
+    if _never_turns(kl, params) and abs(bearing - heading) < 1e3:
         # The choice below would keep the heading (omni3): skip it. Its rotation exceeds
         # max_rotation by rounding only, under 1e-13 for angles of this size, far inside the
         # tolerance's 1e-6 margin.
         return heading
     choice = kl.select(heading, bearing)
-    return heading if abs(choice.rotation) <= face_tolerance(kl) else choice.heading
+    tol = face_tolerance(kl, ball_radius, params)
+    return heading if abs(choice.rotation) <= tol else choice.heading
 
 
 def face_ball(
     sit: Situation,
     pose: NDArray[np.float64],
     kl: KickerLayout,
+    params: BehaviourParams,
     at: PoseLike | None = None,
 ) -> float:
     """:func:`face_point` on the ball for a robot at ``pose`` waiting to stand at ``at``
     (default ``pose``); a ball rolling at the robot where it is now counts (:func:`incoming`)."""
     spot = pose if at is None else at
-    return face_point(sit.ball, spot, kl, incoming(sit, pose, kl))
+    arrival = incoming(sit, pose, kl, params)
+    return face_point(sit.ball, spot, kl, sit.ball_radius, params, arrival)
 
 
 def goal_aim(sit: Situation) -> NDArray[np.float64]:
@@ -235,15 +308,11 @@ def _goal_aim(sit: Situation) -> NDArray[np.float64]:
 # from the robot's centre, whatever the layout, so walking round the ball onto the aim line
 # costs every robot the same; what the layout changes is the turn needed to meet the ball with
 # a kicker on the line the robot already stands on (omni3: at most 60 deg, one head: up to 180).
-# A kicking behaviour (shoot, pass) whose robot is within DIRECT_RANGE of the ball and whose
-# current bearing to it is a line the kick accepts (into the goal mouth; within a pass's
+# A kicking behaviour (shoot, pass) whose robot is within ``direct_range_m`` of the ball and
+# whose current bearing to it is a line the kick accepts (into the goal mouth; within a pass's
 # tolerance) goes straight at the ball if its nearest kicker can turn onto that line before it
-# gets there: within the mouth's half-angle plus DIRECT_TURN_RATE times the time to close the
-# gap at DIRECT_SPEED. So the three-kicker robot takes the ball straight from most bearings
-# where a one-head robot must first walk round it (the paper's "it reacts faster").
-DIRECT_RANGE = 1.5  # m, centre to ball
-DIRECT_TURN_RATE = 3.0  # rad/s: a turn the robot makes while it drives at the ball
-DIRECT_SPEED = 1.5  # m/s: how fast it closes the gap meanwhile
+# gets there. So the three-kicker robot takes the ball straight from most bearings where a
+# one-head robot must first walk round it (the paper's "it reacts faster").
 
 
 def direct_line(
@@ -251,25 +320,29 @@ def direct_line(
     pose: NDArray[np.float64],
     kl: KickerLayout,
     accept: Callable[[float], bool],
-    ball_radius: float = BALL_RADIUS,
+    params: BehaviourParams,
 ) -> tuple[KickChoice, float, float, float] | None:
     """The kicker that takes the ball on its current bearing from ``pose``, or None.
 
     Returns ``(choice, ux, uy, gap)``: the kicker choice for the bearing, the unit vector of the
     bearing (attack frame) and the gap (m) between body and ball, when the ball is within
-    :data:`DIRECT_RANGE`, ``accept`` takes the bearing (rad) and the turn fits the approach."""
+    ``params.direct_range_m``, ``accept`` takes the bearing (rad) and the turn fits the
+    approach: at most the mouth's half-angle plus ``params.direct_turn_rate_radps`` times the
+    time to close the gap at ``params.direct_speed_mps``."""
     px, py = float(pose[0]), float(pose[1])
     bx, by = sit.ball_xy
     dx, dy = bx - px, by - py
     dist = math.hypot(dx, dy)
-    if dist > DIRECT_RANGE or dist < 1e-6:
+    if dist > params.direct_range_m or dist < 1e-6:
         return None
     bearing = math.atan2(dy, dx)
     if not accept(bearing):
         return None
     choice = kl.select(float(pose[2]), bearing)
+    ball_radius = sit.ball_radius
     gap = max(0.0, dist - kl.body_radius - ball_radius)
-    if abs(choice.rotation) > mouth_angle(kl, ball_radius) + DIRECT_TURN_RATE * gap / DIRECT_SPEED:
+    turn = params.direct_turn_rate_radps * gap / params.direct_speed_mps
+    if abs(choice.rotation) > mouth_angle(kl, ball_radius) + turn:
         return None
     return choice, dx / dist, dy / dist, gap
 
@@ -288,14 +361,14 @@ def go_to_ball(
     bx, by = sit.ball_xy
     vel = np.array([*sit.ball_vel_xy, 0.0])
     if direct is not None:
-        line = direct_line(sit, pose, kl, direct, args.ball_radius)
+        line = direct_line(sit, pose, kl, direct, args.params)
         if line is not None:
             choice, ux, uy, _ = line
-            back = kl.body_radius + args.ball_radius + 0.02
+            back = kl.body_radius + sit.ball_radius + 0.02
             target = _pose(bx - ux * back, by - uy * back, choice.heading)
             return Intent(target, vel, None, False, np.asarray(aim, float), choice.kicker)
     ux, uy, _ = _unit(aim[0] - bx, aim[1] - by)
-    contact = kl.body_radius + args.ball_radius
+    contact = kl.body_radius + sit.ball_radius
     choice = kl.select(float(pose[2]), math.atan2(uy, ux))
     rx, ry = float(pose[0]) - bx, float(pose[1]) - by
     along = rx * ux + ry * uy
@@ -332,7 +405,7 @@ def _carry(
     direct: Callable[[float], bool] | None,
 ) -> Intent:
     """:func:`dribble`'s motion, without a kick."""
-    if direct is not None and direct_line(sit, pose, kl, direct, args.ball_radius) is not None:
+    if direct is not None and direct_line(sit, pose, kl, direct, args.params) is not None:
         return go_to_ball(sit, pose, kl, args, direct)
     g = go_to_ball(sit, pose, kl, args)
     if g.avoid_ball or math.hypot(g.target[0] - pose[0], g.target[1] - pose[1]) > 0.12:
@@ -342,10 +415,12 @@ def _carry(
     return Intent(target, np.array([1.2 * ux, 1.2 * uy, 0.0]), None, False, g.aim, g.kicker)
 
 
-def align_tolerance(distance: float) -> float:
+def align_tolerance(distance: float, params: BehaviourParams) -> float:
     """Heading error (rad) allowed for a kick over ``distance`` (m): the ball may arrive
-    ``_AIM_SLACK`` beside the aim, between 4 and 12 degrees."""
-    return min(_ALIGN_TOL, max(_ALIGN_MIN, math.atan2(_AIM_SLACK, max(distance, 1e-6))))
+    ``params.aim_slack_m`` beside the aim, between ``params.align_min_rad`` and
+    ``params.align_max_rad`` (4 and 12 degrees)."""
+    slack = math.atan2(params.aim_slack_m, max(distance, 1e-6))
+    return min(params.align_max_rad, max(params.align_min_rad, slack))
 
 
 def _mouth_kicker(
@@ -357,11 +432,11 @@ def _mouth_kicker(
     px, py, th = pose.tolist()
     bx, by = sit.ball_xy
     dx, dy = bx - px, by - py
-    reach = kl.mouth_reach(args.ball_radius)
+    reach = kl.mouth_reach(sit.ball_radius)
     if dx * dx + dy * dy > reach * reach:  # far from every mouth: the usual case
         return -1
     c, s = math.cos(th), math.sin(th)
-    return kl.ball_in_mouth((c * dx + s * dy, -s * dx + c * dy), args.ball_radius)
+    return kl.ball_in_mouth((c * dx + s * dy, -s * dx + c * dy), sit.ball_radius)
 
 
 def ready_kicker(
@@ -386,22 +461,29 @@ def towards(sit: Situation, aim: NDArray[np.float64], tol: float) -> Callable[[f
     return lambda d: abs(math.remainder(d - want, 2 * math.pi)) <= tol
 
 
-def _upfield(d: float) -> bool:
-    """Whether kick direction ``d`` (rad) is a clearance: within 70 degrees of straight
-    upfield."""
-    return abs(math.remainder(d, 2 * math.pi)) <= _CLEAR_CONE
+def upfield(params: BehaviourParams) -> Callable[[float], bool]:
+    """Accept kick directions (rad) that make a clearance: within ``params.clear_cone_rad``
+    (70 degrees) of straight upfield."""
+    cone = params.clear_cone_rad
+    return lambda d: abs(math.remainder(d, 2 * math.pi)) <= cone
 
 
-def into_goal(sit: Situation, margin: float = 0.15, speed: float = 0.0) -> Callable[[float], bool]:
+def into_goal(
+    sit: Situation, params: BehaviourParams, margin: float = 0.15, speed: float = 0.0
+) -> Callable[[float], bool]:
     """Accept kick directions whose line crosses the opponents' goal line between the posts
     (``margin`` m inside them); with ``speed`` (m/s, the shot's) only lines that no opponent
     ahead of the ball can reach in time.
 
     An opponent at distance ``along`` down the line and ``across`` from it blocks the line when
-    ``across < SHOT_BLOCK + 0.5 * SHOT_ACCEL * max(along / speed - SHOT_REACTION, 0) ** 2``."""
+    ``across < block + 0.5 * accel * max(along / speed - reaction, 0) ** 2``, with ``block``
+    its body radius plus the ball's (``params.opponent_radius_m + sit.ball_radius``), ``accel``
+    ``params.shot_accel_mps2`` and ``reaction`` ``params.shot_reaction_s``."""
     bx, by = float(sit.ball[0]), float(sit.ball[1])
     lim = sit.goal_half - margin
     opp = sit.opp_pos.tolist() if speed > 0 else []
+    block = params.opponent_radius_m + sit.ball_radius
+    accel, reaction = params.shot_accel_mps2, params.shot_reaction_s
 
     def ok(d: float) -> bool:
         c = math.cos(d)
@@ -414,8 +496,8 @@ def into_goal(sit: Situation, margin: float = 0.15, speed: float = 0.0) -> Calla
             along = (ox - bx) * c + (oy - by) * s
             if along <= 0.0:
                 continue
-            late = max(along / speed - SHOT_REACTION, 0.0)
-            if abs((oy - by) * c - (ox - bx) * s) < SHOT_BLOCK + 0.5 * SHOT_ACCEL * late * late:
+            late = max(along / speed - reaction, 0.0)
+            if abs((oy - by) * c - (ox - bx) * s) < block + 0.5 * accel * late * late:
                 return False
         return True
 
@@ -432,8 +514,8 @@ def _kick_at(
 ) -> Intent:
     if accept is None:
         aim = goal_aim(sit) if args.aim is None else args.aim
-        tol = align_tolerance(math.hypot(aim[0] - sit.ball[0], aim[1] - sit.ball[1]))
-        accept = towards(sit, aim, tol)
+        dist = math.hypot(aim[0] - sit.ball[0], aim[1] - sit.ball[1])
+        accept = towards(sit, aim, align_tolerance(dist, args.params))
     g = _carry(sit, pose, kl, args, accept)  # the kick's own lines are taken straight
     j = ready_kicker(sit, pose, kl, args, accept) if args.kick_allowed else -1
     if j >= 0:
@@ -445,20 +527,13 @@ def _kick_at(
 # A robot with the ball loses it to an opponent's touch before any kick in most possessions:
 # the attackers' duel is a pushing match, and beyond the shooting range the attacker only
 # dribbles. So a ball sitting in ANY kicker's mouth while an opponent presses (within
-# PRESS_DISTANCE of the ball, about to take it) is kicked at once when that kicker's line is
+# ``press_distance_m`` of the ball, about to take it) is kicked at once when that kicker's line is
 # useful: into the goal mouth (the margin inside the posts grows with the distance, for the
 # kick's spread), along the line to a free teammate, or upfield into a lane free of opponents.
 # Nothing is lined up for it: the kicker is whichever one the ball is in, so the layout alone
 # sets how often that happens (three mouths catch a ball about three times as often as one,
 # and point three ways). Every line is the one the ball will leave along: the kicker's push
 # plus the robot's own velocity.
-PRESS_DISTANCE = 1.0  # m: the brain's pass pressure (BrainParams.pass_pressure)
-SHOT_SPREAD = 0.04  # m of margin inside the posts per metre to the goal line (~2.3 deg)
-AHEAD_CONE = math.radians(60.0)  # rad: a kick-ahead goes at most this far off straight upfield
-AHEAD_LANE = 2.5  # m: the length of the lane a kick-ahead needs...
-AHEAD_CLEAR = 0.6  # m: ...free of opponents on either side, and 0.3 m inside the lines
-AHEAD_SPEED = 4.0  # m/s
-PASS_CLEAR = 0.6  # m: a pass lane's clearance from every opponent (as the brain's passes)
 
 
 def kick_line(
@@ -485,12 +560,14 @@ def carry_kick(
     sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
 ) -> tuple[int, float, tuple[float, float]] | None:
     """``(kicker, speed m/s, aim point m)`` for the ball in a kicker's mouth while an opponent
-    presses, or None: a shot if its line crosses the goal mouth (``0.15 + SHOT_SPREAD`` per
-    metre inside the posts), else a pass if it runs within :func:`align_tolerance` of a free
-    teammate (ahead of the ball or at most 1 m behind, 1 m or more away, outside our penalty
-    area, the lane :data:`PASS_CLEAR` from every opponent), else a kick-ahead if it is within
-    :data:`AHEAD_CONE` of upfield with an open lane (:data:`AHEAD_LANE`). Attack frame."""
-    if sit.nearest_opponent >= PRESS_DISTANCE:
+    presses (within ``press_distance_m``), or None: a shot if its line crosses the goal mouth
+    (``0.15 + shot_spread_m_per_m`` per metre inside the posts), else a pass if it runs within
+    :func:`align_tolerance` of a free teammate (ahead of the ball or at most 1 m behind, 1 m or
+    more away, outside our penalty area, the lane ``pass_clear_m`` from every opponent), else a
+    kick-ahead if it is within ``ahead_cone_rad`` of upfield with an open lane
+    (``ahead_lane_m`` long, ``ahead_clear_m`` wide). Attack frame; tuning ``args.params``."""
+    p = args.params
+    if sit.nearest_opponent >= p.press_distance_m:
         return None
     j = _mouth_kicker(sit, pose, kl, args)
     if j < 0:
@@ -498,7 +575,7 @@ def carry_kick(
     heading = float(pose[2])
     bx, by = sit.ball_xy
     shot = kick_line(kl, heading, j, kl.speed_max, args.vel)
-    if into_goal(sit, 0.15 + SHOT_SPREAD * max(sit.hx - bx, 0.0), kl.speed_max)(shot):
+    if into_goal(sit, p, 0.15 + p.shot_spread_m_per_m * max(sit.hx - bx, 0.0), kl.speed_max)(shot):
         return j, kl.speed_max, (sit.hx, by + math.tan(shot) * (sit.hx - bx))
     for (mx, my, _), dm in zip(
         sit.mate_pose.tolist(), sit.mate_ball_distance.tolist(), strict=True
@@ -508,19 +585,19 @@ def carry_kick(
         speed = min(6.0, max(2.0, 1.5 + 0.8 * dm))
         line = kick_line(kl, heading, j, speed, args.vel)
         want = math.atan2(my - by, mx - bx)
-        if abs(math.remainder(line - want, 2 * math.pi)) <= align_tolerance(dm) and _lane_clear(
-            sit, bx, by, mx, my, PASS_CLEAR
+        if abs(math.remainder(line - want, 2 * math.pi)) <= align_tolerance(dm, p) and _lane_clear(
+            sit, bx, by, mx, my, p.pass_clear_m
         ):
             return j, speed, (mx, my)
-    line = kick_line(kl, heading, j, AHEAD_SPEED, args.vel)
-    if abs(math.remainder(line, 2 * math.pi)) > AHEAD_CONE:
+    line = kick_line(kl, heading, j, p.ahead_speed_mps, args.vel)
+    if abs(math.remainder(line, 2 * math.pi)) > p.ahead_cone_rad:
         return None
-    ex, ey = bx + AHEAD_LANE * math.cos(line), by + AHEAD_LANE * math.sin(line)
+    ex, ey = bx + p.ahead_lane_m * math.cos(line), by + p.ahead_lane_m * math.sin(line)
     if abs(ey) > sit.hy - 0.3 or ex > sit.hx - 0.3:
         return None
-    if not _lane_clear(sit, bx, by, ex, ey, AHEAD_CLEAR):
+    if not _lane_clear(sit, bx, by, ex, ey, p.ahead_clear_m):
         return None
-    return j, AHEAD_SPEED, (ex, ey)
+    return j, p.ahead_speed_mps, (ex, ey)
 
 
 def _with_carry_kick(
@@ -543,10 +620,11 @@ def shoot(
     mouth of any kicker whose line crosses the goal mouth. Out of range, dribble."""
     aim = goal_aim(sit) if args.aim is None else args.aim
     a = args if args.aim is not None else args._replace(aim=aim)
-    if math.hypot(aim[0] - sit.ball[0], aim[1] - sit.ball[1]) > args.shoot_range:
+    if math.hypot(aim[0] - sit.ball[0], aim[1] - sit.ball[1]) > args.params.shoot_range_m:
         return dribble(sit, pose, kl, a)
     speed = args.kick_speed or kl.speed_max
-    return _kick_at(sit, pose, kl, a, speed, into_goal(sit, speed=min(speed, kl.speed_max)))
+    accept = into_goal(sit, args.params, speed=min(speed, kl.speed_max))
+    return _kick_at(sit, pose, kl, a, speed, accept)
 
 
 def pass_ball(
@@ -569,9 +647,9 @@ def first_touch(
 ) -> Intent | None:
     """A kick for a robot that is not lining the ball up (waiting, intercepting) when the ball
     lands in any of its kickers: a shot if that kicker's line crosses the goal mouth within
-    ``args.shoot_range``, else with an opponent pressing a kick on (:func:`carry_kick`), else
-    with ``clear`` a clearance (6 m/s) if the ball is in our defensive third and the kicker
-    points upfield within 70 degrees. None: no kick now.
+    ``args.params.shoot_range_m``, else with an opponent pressing a kick on
+    (:func:`carry_kick`), else with ``clear`` a clearance (6 m/s) if the ball is in our
+    defensive third and the kicker points upfield (:func:`upfield`). None: no kick now.
 
     With three kickers the ball arriving at the robot is in some mouth about three times as
     often as with one, and the waiting robot has just turned its nearest kicker onto it
@@ -585,15 +663,15 @@ def first_touch(
     bx, by = sit.ball_xy
     aim = goal_aim(sit)
     here = _pose(*pose.tolist())
-    in_range = math.hypot(aim[0] - bx, aim[1] - by) <= args.shoot_range
-    if in_range and into_goal(sit, speed=kl.speed_max)(direction):
+    in_range = math.hypot(aim[0] - bx, aim[1] - by) <= args.params.shoot_range_m
+    if in_range and into_goal(sit, args.params, speed=kl.speed_max)(direction):
         return Intent(here, kick=(j, kl.speed_max), aim=aim, kicker=j)
     on = carry_kick(sit, pose, kl, args)
     if on is not None:  # pressed: pass, shoot or kick ahead rather than be robbed
         return Intent(
             here, kick=(on[0], min(on[1], kl.speed_max)), aim=np.array(on[2]), kicker=on[0]
         )
-    if clear and bx < -sit.hx / 3 and _upfield(direction):
+    if clear and bx < -sit.hx / 3 and upfield(args.params)(direction):
         return Intent(here, kick=(j, min(6.0, kl.speed_max)), aim=np.array([0.0, by]), kicker=j)
     return None
 
@@ -660,7 +738,7 @@ def block(
     d = min(distance, max(0.0, n - sit.penalty_depth - 0.3))
     x, y = bx + ux * d, by + uy * d
     x = max(x, -sit.hx + sit.penalty_depth + 0.3)
-    return Intent(_pose(x, y, face_ball(sit, pose, kl)), avoid_ball=True, aim=sit.ball)
+    return Intent(_pose(x, y, face_ball(sit, pose, kl, args.params)), avoid_ball=True, aim=sit.ball)
 
 
 def mark(
@@ -687,7 +765,7 @@ def mark(
     x = max(ox + ux * distance, -sit.hx + sit.penalty_depth + 0.3)
     vel = np.array([*sit.opp_vel[i].tolist(), 0.0])
     return Intent(
-        _pose(x, oy + uy * distance, face_ball(sit, pose, kl)),
+        _pose(x, oy + uy * distance, face_ball(sit, pose, kl, args.params)),
         vel,
         avoid_ball=True,
         aim=np.array([ox, oy]),
@@ -698,7 +776,7 @@ def keep_goal(
     sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
 ) -> Intent:
     """Stay on the goal line where the ball would cross it; clear a slow ball close by, and
-    kick at once a ball that lands in any kicker pointing upfield (within 70 degrees)."""
+    kick at once a ball that lands in any kicker pointing upfield (:func:`upfield`)."""
     gx = -sit.hx + 0.35
     bx, by = sit.ball_xy
     vx, vy = sit.ball_vel_xy
@@ -708,7 +786,7 @@ def keep_goal(
     lim = sit.goal_half - 0.15
     y = min(max(y, -lim), lim)
     if args.kick_allowed:  # the ball in any kicker facing upfield: clear it at once
-        j = ready_kicker(sit, pose, kl, args, _upfield)
+        j = ready_kicker(sit, pose, kl, args, upfield(args.params))
         if j >= 0:
             return Intent(
                 _pose(float(pose[0]), float(pose[1]), float(pose[2])),
@@ -722,10 +800,10 @@ def keep_goal(
             np.array([0.0, 3.0 if by > 0 else -3.0]),
             engaged=args.engaged,
             kick_allowed=args.kick_allowed,
-            ball_radius=args.ball_radius,
+            params=args.params,
         )
-        return _kick_at(sit, pose, kl, clear, 6.0, _upfield)
-    return Intent(_pose(gx, y, face_ball(sit, pose, kl)), aim=sit.ball)
+        return _kick_at(sit, pose, kl, clear, 6.0, upfield(args.params))
+    return Intent(_pose(gx, y, face_ball(sit, pose, kl, args.params)), aim=sit.ball)
 
 
 def take_position(
@@ -738,7 +816,8 @@ def take_position(
         return first
     t = pose if args.target is None else args.target
     x, y = float(t[0]), float(t[1])
-    heading = face_ball(sit, pose, kl, (x, y, float(pose[2])))  # there, with today's heading
+    there = (x, y, float(pose[2]))  # there, with today's heading
+    heading = face_ball(sit, pose, kl, args.params, there)
     return Intent(_pose(x, y, heading), avoid_ball=True, aim=sit.ball)
 
 

@@ -8,25 +8,31 @@ Per 30 Hz cycle the station calls ``TeamBrain.decide(world, game) -> Assignments
 3. Role Engine: goalkeeper fixed, field roles by Hungarian cost with hysteresis;
 4. ``_choose``: a behaviour (and its aim / mark) per robot from its role and the referee state;
 5. the behaviour gives the target pose and kick request, turned back into FCS.
+
+The team's tuning is data: :class:`TeamParams` gathers the frozen records of the brain
+(:class:`BrainParams`), the AI Core, the Role Engine and the behaviours, and
+:func:`load_team` reads it from a team preset (``core/presets/team-<name>.toml``) or a TOML
+file, checked as the field and robot presets are.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import Field
 
-from omnisoccer.core.config import RobotConfig
+from omnisoccer.core.config import ConfigModel, RobotConfig, load_preset, preset_names
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.messages import Assignments, GameState, WorldModel
 from omnisoccer.robot.kickers import KickerLayout
 from omnisoccer.strategy.behaviours import (
     BEHAVIOURS,
-    SHOOT_RANGE,
     BehaviourArgs,
+    BehaviourParams,
     face_point,
     goal_aim,
 )
@@ -45,21 +51,53 @@ from omnisoccer.strategy.situation import Situation, from_attack
 SET_PIECES = ("KICKOFF", "FREEKICK", "GOALKICK", "THROWIN", "CORNER", "PENALTY")
 
 
-@dataclass(frozen=True)
-class BrainParams:
-    """Team-level parameters.
+class BrainParams(ConfigModel):
+    """Team-level parameters (frozen; a team preset's ``[brain]`` table).
 
     Attributes:
-        set_piece_distance: opponents of a set piece keep this far from the ball (m).
-        drop_ball_distance: everyone keeps this far from a dropped ball before START (m).
-        taker_window: after START, our set-piece taker passes within this time (s).
-        pass_pressure: the attacker passes when an opponent is this close (m).
+        set_piece_distance_m: our robots keep this far (m) from the ball of the opponents'
+            set piece.
+        drop_ball_distance_m: everyone keeps this far (m) from a dropped ball before START.
+        taker_window_s: after START, our set-piece taker passes within this time (s).
+        pass_pressure_m: the attacker passes when an opponent is this close (m) to the ball.
     """
 
-    set_piece_distance: float = 2.0
-    drop_ball_distance: float = 1.0
-    taker_window: float = 5.0
-    pass_pressure: float = 1.0
+    set_piece_distance_m: float = Field(default=2.0, ge=0)
+    drop_ball_distance_m: float = Field(default=1.0, ge=0)
+    taker_window_s: float = Field(default=5.0, ge=0)
+    pass_pressure_m: float = Field(default=1.0, ge=0)
+
+
+class TeamParams(ConfigModel):
+    """A team's strategy tuning: one record per engine, each a table of a team preset.
+
+    Attributes:
+        brain: behaviour choice and set pieces (``[brain]``).
+        play_state: the AI Core's smoothing (``[play_state]``).
+        roles: the Role Engine's costs and hysteresis (``[roles]``).
+        behaviours: the Behaviour Engine's tuning (``[behaviours]``), used by the station's
+            brain and by every robot's :class:`BehaviourRunner`.
+    """
+
+    brain: BrainParams = Field(default_factory=BrainParams)
+    play_state: AiCoreParams = Field(default_factory=AiCoreParams)
+    roles: RoleParams = Field(default_factory=RoleParams)
+    behaviours: BehaviourParams = Field(default_factory=BehaviourParams)
+
+
+def load_team(name_or_path: str | Path = "default") -> TeamParams:
+    """A team preset by name (``default``) or from a TOML file; a missing table or key keeps
+    its default, and ``base = "<preset>"`` starts from another preset.
+
+    Raises:
+        ConfigError: a bad file, key or value (the message names file, key, value, reason).
+    """
+    return load_preset("team", TeamParams, name_or_path)
+
+
+def team_presets() -> list[str]:
+    """Names of the team presets shipped with the package."""
+    return preset_names("team")
 
 
 class TeamBrain:
@@ -71,9 +109,13 @@ class TeamBrain:
         team: 0 home, 1 away.
         attack_direction: +1 if the team attacks +x (FCS), -1 if it attacks -x.
         goalkeeper: the goalkeeper's robot id (default: the lowest id).
-        params: team-level parameters.
-        ai_params: AI Core parameters.
-        role_params: Role Engine parameters.
+        params: team-level parameters (default ``BrainParams()``).
+        ai_params: AI Core parameters (default ``AiCoreParams()``).
+        role_params: Role Engine parameters (default ``RoleParams()``).
+        behaviour_params: the behaviours' tuning (default ``BehaviourParams()``).
+
+    A loaded team preset ``tp`` (:func:`load_team`) goes in as ``params=tp.brain,
+    ai_params=tp.play_state, role_params=tp.roles, behaviour_params=tp.behaviours``.
     """
 
     def __init__(
@@ -83,9 +125,10 @@ class TeamBrain:
         team: int,
         attack_direction: int = 1,
         goalkeeper: int | None = None,
-        params: BrainParams = BrainParams(),
+        params: BrainParams | None = None,
         ai_params: AiCoreParams | None = None,
         role_params: RoleParams | None = None,
+        behaviour_params: BehaviourParams | None = None,
     ) -> None:
         if not robot_configs:
             raise StrategyError("TeamBrain: robot_configs is empty")
@@ -97,9 +140,10 @@ class TeamBrain:
         self.goalkeeper = min(self.configs) if goalkeeper is None else goalkeeper
         if self.goalkeeper not in self.configs:
             raise StrategyError(f"TeamBrain: goalkeeper {self.goalkeeper} not in the team")
-        self.params = params
-        self.ai = AiCore(ai_params or AiCoreParams())
-        self.roles = RoleEngine(role_params or RoleParams())
+        self.params = params or BrainParams()
+        self.behaviour_params = behaviour_params or BehaviourParams()
+        self.ai = AiCore(ai_params)
+        self.roles = RoleEngine(role_params)
         self.play: PlayStateResult | None = None
         self.role_of: dict[int, str] = {}
         self._piece: tuple[str, bool, float] | None = None  # (command, ours, t)
@@ -166,26 +210,31 @@ class TeamBrain:
         it added)."""
         role = cycle.roles[r]
         cmd = sit.command
+        bp = self.behaviour_params
         if cmd in ("STOP", "PARK", "END_PART", "HALF_TIME", "END_GAME"):
-            return "hold", BehaviourArgs(target=pose.copy(), kick_allowed=False, vel=vel)
+            return "hold", BehaviourArgs(target=pose.copy(), kick_allowed=False, vel=vel, params=bp)
         if cmd in SET_PIECES or cmd == "DROP_BALL":
             return "set_piece", BehaviourArgs(
-                target=self._set_piece_pose(sit, r, role, cycle), kick_allowed=False, vel=vel
+                target=self._set_piece_pose(sit, r, role, cycle),
+                kick_allowed=False,
+                vel=vel,
+                params=bp,
             )
         if role == "goalkeeper":
-            return "keep_goal", BehaviourArgs(engaged=engaged, vel=vel)
+            return "keep_goal", BehaviourArgs(engaged=engaged, vel=vel, params=bp)
         if role == "attacker":
             return self._attack(sit, r, pose, engaged, vel)
         if role == "supporter":
             x, y = cycle.slot(r)
-            return "take_position", BehaviourArgs(target=np.array([x, y, 0.0]), vel=vel)
+            target = np.array([x, y, 0.0])
+            return "take_position", BehaviourArgs(target=target, vel=vel, params=bp)
         # defender: mark the most dangerous unmarked opponent in our half, else block
         if self.play_state in ("defend", "contain"):
             for k in sit.memo(_mark_order):
                 if k not in cycle.marked:
                     cycle.marked.add(k)
-                    return "mark", BehaviourArgs(mark=k, engaged=engaged, vel=vel)
-        return "block", BehaviourArgs(engaged=engaged, vel=vel)
+                    return "mark", BehaviourArgs(mark=k, engaged=engaged, vel=vel, params=bp)
+        return "block", BehaviourArgs(engaged=engaged, vel=vel, params=bp)
 
     def _attack(
         self,
@@ -198,23 +247,24 @@ class TeamBrain:
         bx, by = sit.ball_xy
         dist = math.hypot(bx - pose[0], by - pose[1])
         speed = math.hypot(*sit.ball_vel_xy)
+        bp = self.behaviour_params
         taker = (
             self._piece is not None
             and self._piece[1]
             and sit.command == "START"
-            and sit.t - self._piece[2] <= self.params.taker_window
+            and sit.t - self._piece[2] <= self.params.taker_window_s
             and self._piece[0] != "PENALTY"
         )
         if speed > 1.0 and dist > 0.8:
-            return "intercept", BehaviourArgs(engaged=engaged, vel=vel)
-        if taker or sit.nearest_opponent < self.params.pass_pressure:
+            return "intercept", BehaviourArgs(engaged=engaged, vel=vel, params=bp)
+        if taker or sit.nearest_opponent < self.params.pass_pressure_m:
             mate = self._pass_target(sit, r, pose)
             if mate is not None:
-                return "pass", BehaviourArgs(aim=mate, engaged=engaged, vel=vel)
+                return "pass", BehaviourArgs(aim=mate, engaged=engaged, vel=vel, params=bp)
         aim = goal_aim(sit)
-        if math.hypot(aim[0] - bx, aim[1] - by) <= SHOOT_RANGE:
-            return "shoot", BehaviourArgs(aim=aim, engaged=engaged, vel=vel)
-        return "dribble", BehaviourArgs(aim=aim, engaged=engaged, vel=vel)
+        if math.hypot(aim[0] - bx, aim[1] - by) <= bp.shoot_range_m:
+            return "shoot", BehaviourArgs(aim=aim, engaged=engaged, vel=vel, params=bp)
+        return "dribble", BehaviourArgs(aim=aim, engaged=engaged, vel=vel, params=bp)
 
     def _pass_target(
         self, sit: Situation, r: int, pose: NDArray[np.float64]
@@ -238,10 +288,12 @@ class TeamBrain:
         spot like any waiting robot (``face_point``)."""
         cmd, ours, spot = sit.command, sit.ours, sit.spot
         kl = self.kickers[r]
+        bp, ball_radius = self.behaviour_params, sit.ball_radius
         heading = float(sit.mate_pose[sit.mate_index(r), 2])
         if role == "goalkeeper":
             x = -sit.hx + 0.35
-            return np.array([x, 0.0, face_point(spot, np.array([x, 0.0, heading]), kl)])
+            th = face_point(spot, np.array([x, 0.0, heading]), kl, ball_radius, bp)
+            return np.array([x, 0.0, th])
         if cmd == "DROP_BALL":
             ours = False
         if role == "attacker" and ours:
@@ -251,7 +303,7 @@ class TeamBrain:
                 aim = aim if mate is None else mate
             ux, uy = aim[0] - spot[0], aim[1] - spot[1]
             n = math.hypot(ux, uy) or 1.0
-            back = kl.body_radius + 0.11 + 0.15
+            back = kl.body_radius + ball_radius + 0.15
             choice = kl.select(heading, math.atan2(uy, ux))
             return np.array([spot[0] - ux / n * back, spot[1] - uy / n * back, choice.heading])
         if role != "attacker":
@@ -259,9 +311,9 @@ class TeamBrain:
         else:
             x, y = float(spot[0] - 1.0), float(spot[1])
         keep = (
-            self.params.drop_ball_distance
+            self.params.drop_ball_distance_m
             if cmd == "DROP_BALL"
-            else (0.5 if ours else self.params.set_piece_distance)
+            else (0.5 if ours else self.params.set_piece_distance_m)
         )
         if cmd == "KICKOFF":
             x = min(x, -0.3)
@@ -281,7 +333,7 @@ class TeamBrain:
             ux, uy = -spot[0], -spot[1]
             n = math.hypot(ux, uy) or 1.0
             x, y = spot[0] + ux / n * keep, spot[1] + uy / n * keep
-        return np.array([x, y, face_point(spot, np.array([x, y, heading]), kl)])
+        return np.array([x, y, face_point(spot, np.array([x, y, heading]), kl, ball_radius, bp)])
 
 
 class _Cycle:
@@ -369,6 +421,9 @@ __all__ = [
     "MotionCommand",
     "StrategyError",
     "TeamBrain",
+    "TeamParams",
     "TeamRunner",
+    "load_team",
     "run_batch",
+    "team_presets",
 ]

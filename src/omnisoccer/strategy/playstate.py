@@ -11,9 +11,10 @@ theirs / loose / ours), nine rules, four output sets over an "aggression" univer
 the play states ``defend < contain < build < attack`` (``net.messages.PLAY_STATES``), min for
 AND, max aggregation, centroid defuzzification (scikit-fuzzy membership shapes).
 
-Smoothness: the crisp aggression is low-passed (time constant ``tau``); the state follows the
-band it falls in with a hysteresis ``margin``, moves **one neighbouring state at a time**,
-and stays at least ``dwell`` seconds in a state, so defence never jumps straight to attack.
+Smoothness: the crisp aggression is low-passed (time constant ``tau_s``); the state follows
+the band it falls in with a hysteresis ``margin``, moves **one neighbouring state at a time**,
+and stays at least ``dwell_s`` in a state, so defence never jumps straight to attack. The
+tuning is :class:`AiCoreParams` (a team preset's ``[play_state]`` table).
 """
 
 from __future__ import annotations
@@ -23,7 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import skfuzzy
+from pydantic import Field
 
+from omnisoccer.core.config import ConfigModel
 from omnisoccer.net.messages import PLAY_STATES
 
 #: Rules: (region set, ownership set) -> output set, region/ownership sets 0, 1, 2.
@@ -55,21 +58,21 @@ _REGION = ((-2.0, -2.0, -0.6, 0.0), (-0.6, 0.0, 0.0, 0.6), (0.0, 0.6, 2.0, 2.0))
 _OWNERSHIP = ((-2.0, -2.0, -0.5, 0.0), (-0.5, 0.0, 0.0, 0.5), (0.0, 0.5, 2.0, 2.0))
 
 
-@dataclass(frozen=True)
-class AiCoreParams:
-    """AI Core parameters.
+class AiCoreParams(ConfigModel):
+    """AI Core parameters (frozen; a team preset's ``[play_state]`` table).
 
     Attributes:
-        tau: time constant (s) of the low-pass on the defuzzified aggression.
-        margin: hysteresis (aggression units) beyond a band edge before a state change.
-        dwell: minimum time (s) in a state.
+        tau_s: time constant (s) of the low-pass on the defuzzified aggression.
+        margin: hysteresis (aggression units, of the universe [0, 1]) beyond a band edge
+            before a state change.
+        dwell_s: minimum time (s) in a state.
         resolution: points of the output universe.
     """
 
-    tau: float = 0.6
-    margin: float = 0.06
-    dwell: float = 1.0
-    resolution: int = 101
+    tau_s: float = Field(default=0.6, gt=0)
+    margin: float = Field(default=0.06, ge=0, lt=0.5)
+    dwell_s: float = Field(default=1.0, ge=0)
+    resolution: int = Field(default=101, ge=11, le=100_001)
 
 
 @dataclass(frozen=True)
@@ -107,8 +110,8 @@ class AiCore:
         params: AI Core parameters.
     """
 
-    def __init__(self, params: AiCoreParams = AiCoreParams()) -> None:
-        self.params = params
+    def __init__(self, params: AiCoreParams | None = None) -> None:
+        self.params = params = params or AiCoreParams()
         u = np.linspace(0.0, 1.0, params.resolution)
         self._u = u
         self._out = np.stack(
@@ -149,9 +152,9 @@ class AiCore:
             self.value, self.index = raw, _band(raw)
             self.t_change = t
         else:
-            a = 1.0 - math.exp(-max(0.0, t - self.t) / p.tau)
+            a = 1.0 - math.exp(-max(0.0, t - self.t) / p.tau_s)
             self.value += a * (raw - self.value)
-            if t - self.t_change >= p.dwell:
+            if t - self.t_change >= p.dwell_s:
                 step = _hysteresis_step(self.value, self.index, p.margin)
                 if step:
                     self.index += step

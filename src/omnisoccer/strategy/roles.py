@@ -8,27 +8,30 @@ Each cycle (in the attack frame, positions in m):
 
 1. ``role_positions``: where each role slot would stand now;
 2. ``propose``: ``scipy.optimize.linear_sum_assignment`` on the cost
-   ``w * distance(robot, slot) + change_cost * (slot's role != robot's role)`` (Falcons
+   ``w * distance(robot, slot) + change_cost_m * (slot's role != robot's role)`` (Falcons
    charge for every change, REFERENCES.md); the attacker slot is the ball, with weight
    ``attacker_weight``, the others weight 1;
 3. ``_table``: the play state's role table is used only once that state has lasted
-   ``table_hold`` s, so a short excursion of the play state does not reshuffle the team;
+   ``table_hold_s``, so a short excursion of the play state does not reshuffle the team;
 4. ``hysteresis``: each robot's queue of the last ``queue_len`` proposals; a new role is taken
    only when it fills ``queue_share`` of the queue **and** the robot has held its role for
-   ``min_hold`` s (NuBot's minimum time); changes that would leave the team with more
+   ``min_hold_s`` (NuBot's minimum time); changes that would leave the team with more
    attackers than the table asks for are held back, so swaps happen together.
+
+The tuning is :class:`RoleParams` (a team preset's ``[roles]`` table).
 """
 
 from __future__ import annotations
 
 import functools
 from collections import Counter, deque
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import Field
 from scipy.optimize import linear_sum_assignment
 
+from omnisoccer.core.config import ConfigModel
 from omnisoccer.net.messages import PLAY_STATES
 
 ROLES: tuple[str, ...] = ("goalkeeper", "attacker", "supporter", "defender")
@@ -45,26 +48,27 @@ class RoleError(ValueError):
     """Bad input to the Role Engine (unknown play state, mismatched arrays)."""
 
 
-@dataclass(frozen=True)
-class RoleParams:
-    """Role Engine parameters.
+class RoleParams(ConfigModel):
+    """Role Engine parameters (frozen; a team preset's ``[roles]`` table).
 
     Attributes:
-        change_cost: cost (m) added for a slot whose role differs from the robot's current one.
-        queue_len: proposals remembered per robot (cycles).
-        queue_share: share of the queue a new role must hold to be taken.
-        min_hold: minimum time (s) between two role changes of one robot.
-        table_hold: a new play state must last this long (s) before its role table is used.
-        attacker_weight: weight of the distance to the ball in the attacker slot's cost
-            (getting to the ball first matters more than any other slot's position).
+        change_cost_m: cost (m of distance) added for a slot whose role differs from the
+            robot's current one.
+        queue_len: proposals remembered per robot (one a station cycle).
+        queue_share: share of the queue a new role must hold to be taken (0..1].
+        min_hold_s: minimum time (s) between two role changes of one robot.
+        table_hold_s: a new play state must last this long (s) before its role table is used.
+        attacker_weight: weight (dimensionless) of the distance to the ball in the attacker
+            slot's cost (getting to the ball first matters more than any other slot's
+            position); the other slots weigh 1.
     """
 
-    change_cost: float = 2.0
-    queue_len: int = 45
-    queue_share: float = 0.8
-    min_hold: float = 4.0
-    table_hold: float = 3.0
-    attacker_weight: float = 3.0
+    change_cost_m: float = Field(default=2.0, ge=0)
+    queue_len: int = Field(default=45, ge=1, le=10_000)
+    queue_share: float = Field(default=0.8, gt=0, le=1)
+    min_hold_s: float = Field(default=4.0, ge=0)
+    table_hold_s: float = Field(default=3.0, ge=0)
+    attacker_weight: float = Field(default=3.0, gt=0)
 
 
 @functools.lru_cache(maxsize=64)  # a few play states and team sizes, asked every cycle
@@ -132,8 +136,8 @@ class RoleEngine:
         params: parameters.
     """
 
-    def __init__(self, params: RoleParams = RoleParams()) -> None:
-        self.params = params
+    def __init__(self, params: RoleParams | None = None) -> None:
+        self.params = params or RoleParams()
         self.current: dict[int, str] = {}
         self.t_change: dict[int, float] = {}
         self.queues: dict[int, deque[str]] = {}
@@ -158,7 +162,7 @@ class RoleEngine:
         p = self.params
         current = tuple(self.current.get(r, "") for r in ids)
         w = _slot_weights(roles, p.attacker_weight)
-        cost = d * w + _change_cost(roles, current, p.change_cost)
+        cost = d * w + _change_cost(roles, current, p.change_cost_m)
         rows, cols = linear_sum_assignment(cost)
         return {ids[r]: roles[c] for r, c in zip(rows.tolist(), cols.tolist(), strict=True)}
 
@@ -207,7 +211,7 @@ class RoleEngine:
             if r not in self.current:  # a new robot takes its proposal at once
                 self._set(r, role, t)
                 continue
-            if not t - self.t_change[r] >= p.min_hold:
+            if not t - self.t_change[r] >= p.min_hold_s:
                 continue  # changed too recently: no need to look at the queue
             best = max(counts, key=counts.__getitem__)
             if best != self.current[r] and counts[best] >= need:
@@ -226,7 +230,7 @@ class RoleEngine:
             self._pending = ("", t)
         elif play_state != self._pending[0]:
             self._pending = (play_state, t)
-        elif t - self._pending[1] >= self.params.table_hold:
+        elif t - self._pending[1] >= self.params.table_hold_s:
             self.table_state = play_state
         return self.table_state
 

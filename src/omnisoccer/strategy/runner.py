@@ -21,7 +21,7 @@ from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.messages import Assignment, GameState, WorldModel
 from omnisoccer.robot.kickers import KickerLayout
-from omnisoccer.strategy.behaviours import BEHAVIOURS, BehaviourArgs, Intent
+from omnisoccer.strategy.behaviours import BEHAVIOURS, BehaviourArgs, BehaviourParams, Intent
 from omnisoccer.strategy.potential import EscapeState, FieldParams, plan_arrays
 from omnisoccer.strategy.situation import Situation, from_attack, to_attack
 
@@ -61,6 +61,8 @@ class BehaviourRunner:
         team: its team.
         attack_direction: +1 / -1 (see :class:`TeamBrain`).
         params: potential-field parameters (``speed_max`` and ``kp`` default to the preset's).
+        behaviour_params: the behaviours' tuning (default ``BehaviourParams()``; the team
+            preset's ``behaviours``, as its station's brain uses).
     """
 
     def __init__(
@@ -71,6 +73,7 @@ class BehaviourRunner:
         team: int,
         attack_direction: int = 1,
         params: FieldParams | None = None,
+        behaviour_params: BehaviourParams | None = None,
     ) -> None:
         self.field = field
         self.robot = robot
@@ -80,8 +83,8 @@ class BehaviourRunner:
         self.kickers = KickerLayout.from_config(robot_config)
         ctl = robot_config.controller
         self.params = params or FieldParams(speed_max=ctl.speed_max, kp=ctl.position.kp)
+        self.behaviour_params = behaviour_params or BehaviourParams()
         self.escape = EscapeState.zeros(1)
-        self.ball_radius = field.config.ball.diameter / 2
 
     def intent(
         self,
@@ -112,8 +115,8 @@ class BehaviourRunner:
             engaged=engaged,
             kick_speed=assignment.kick_speed,
             kick_allowed=assignment.kick_kicker >= 0 or assignment.behaviour in FIRST_TOUCH,
-            ball_radius=self.ball_radius,
             vel=(vx, vy),
+            params=self.behaviour_params,
         )
         if assignment.behaviour in ("go_to_ball", "dribble", "intercept", "block", "keep_goal"):
             # Ball-playing behaviours choose their own aim (dribble keeps it) and kick speed.
@@ -140,7 +143,6 @@ class BehaviourRunner:
             [self.config.radius],
             self.params,
             self.escape,
-            self.ball_radius,
         )[0]
         return MotionCommand(
             from_attack(out[0], self.d), out[1] * np.array([self.d, self.d, 1.0]), intent.kick
@@ -163,7 +165,6 @@ class TeamRunner:
         self.field, self.team, self.d = first.field, first.team, first.d
         self.params = first.params
         self.escape = EscapeState.zeros(len(runners))
-        self.ball_radius = first.ball_radius
 
     def step(
         self,
@@ -189,9 +190,7 @@ class TeamRunner:
             radii.append(run.config.radius)
         if len(self.escape.side) != len(ids):
             self.escape = EscapeState.zeros(len(ids))
-        out = run_batch(
-            intents, np.array(ps), [sit], ids, radii, self.params, self.escape, self.ball_radius
-        )
+        out = run_batch(intents, np.array(ps), [sit], ids, radii, self.params, self.escape)
         flip = np.array([self.d, self.d, 1.0])
         return {
             rid: MotionCommand(from_attack(tg, self.d), tw * flip, it.kick)
@@ -207,10 +206,10 @@ def run_batch(
     radii: Sequence[float],
     params: FieldParams,
     escape: EscapeState,
-    ball_radius: float = 0.11,
 ) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
     """Plan several robots of one team at once (attack frame). Obstacles: the other
-    teammates, the opponents (with predicted motion) and the ball where an intent says so.
+    teammates, the opponents (with predicted motion) and the ball (the field's,
+    ``Situation.ball_radius``) where an intent says so.
 
     Returns:
         per robot ``(target (3,), target_twist (3,))`` in the attack frame.
@@ -226,7 +225,7 @@ def run_batch(
     vel[:n_m] = sit.mate_vel[:, :2]
     vel[n_m:-1] = sit.opp_vel
     rad = np.full(k, _OBSTACLE_RADIUS)
-    rad[-1] = ball_radius
+    rad[-1] = sit.ball_radius
     ignore = np.zeros((r, k), np.bool_)
     goals = np.empty((r, 3))
     gvel = np.empty((r, 3))

@@ -75,6 +75,7 @@ class Situation:
         hx, hy: half length and half width of the field (m).
         goal_half: half the goal's inner width (m).
         penalty_depth, penalty_half: penalty area depth (m) and half width (m).
+        ball_radius: the ball's radius (m), from the field preset.
         ball, ball_vel: (2,) ball position and velocity.
         ball_conf: ball confidence in [0, 1].
         owner: +1 we have the ball, -1 they do, 0 loose.
@@ -104,6 +105,7 @@ class Situation:
     goal_half: float
     penalty_depth: float
     penalty_half: float
+    ball_radius: float
     ball: NDArray[np.float64]
     ball_vel: NDArray[np.float64]
     ball_conf: float
@@ -162,6 +164,7 @@ class Situation:
             goal_half=c.goal.inner_width / 2,
             penalty_depth=c.penalty_area.depth,
             penalty_half=c.penalty_area.width / 2,
+            ball_radius=c.ball.diameter / 2,
             ball=ball,
             ball_vel=ball_vel,
             ball_conf=world.ball_confidence,
