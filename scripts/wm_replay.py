@@ -7,7 +7,7 @@ station's median over the best robot's median, each over its own cycles (the mat
 ``per_team``); ``paired`` takes the fused median only over the cycles of that best robot.
 
 Usage: ``.venv/bin/python scripts/wm_replay.py /tmp/wm200.wmrec [more.wmrec] [--set k=v ..]``
-(``--set`` overrides ``FusionParams`` fields, e.g. ``--set pose_time_sigma=0.0005``).
+(``--set`` overrides ``FusionParams`` fields, e.g. ``--set pose_time_sigma_s=0.0005``).
 """
 
 from __future__ import annotations

@@ -164,7 +164,7 @@ def test_robot_agent_is_the_one_match_builds() -> None:
         assert (agent.team, agent.config.name) == (ref.team, ref.config.name)
         np.testing.assert_allclose(agent.localizer.estimate().pose,
                                    ref.localizer.estimate().pose)  # fmt: skip
-        assert agent.local.params.stale_after == 0.35
+        assert agent.local.params.stale_after_s == 0.35
     with pytest.raises(RobotSettingsError, match=r"robots 0\.\.7"):
         build_agent(RobotSettings(robot=8, sim_port=1, station_port=2))
     with pytest.raises(RobotSettingsError, match="UDP ports"):

@@ -67,7 +67,7 @@ def test_opponent_count_right(seed):
 
 def test_ignored_beyond_range_and_outside_field():
     f = StationFusion(0)
-    far = ball_rows([5.0, 0.0], 9.5, 0.3)  # beyond ball_range_max = 9 m
+    far = ball_rows([5.0, 0.0], 9.5, 0.3)  # beyond ball_range_max_m = 9 m
     outside = ball_rows([9.0, 0.0], 2.0, 0.05)
     f.add(Observation(0, 0, 0.0, np.zeros(3), balls=far))
     f.add(Observation(1, 0, 0.0, np.array([8.0, 0.0, 0.0]), balls=outside))

@@ -94,7 +94,7 @@ def test_sighting_noise_from_vision_calibration_pose_and_motion():
     """The white part is the camera's measured noise plus the white share of the pose
     variance; the offset variance the rest of it (the reported pose covariance scaled to the
     localizer's real error) plus the robot's motion over a pose time-stamp error."""
-    params = FusionParams(pose_sigma_scale=0.5, pose_white_share=0.2, pose_time_sigma=0.002)
+    params = FusionParams(pose_sigma_scale=0.5, pose_white_share=0.2, pose_time_sigma_s=0.002)
     f = StationFusion(0, params)
     cal = params.vision
     cov = np.diag([0.004**2, 0.003**2, 0.002**2])

@@ -117,7 +117,7 @@ def build_agent(s: RobotSettings) -> RobotAgent:
         s.robot, team, load_robot(s.home if team == 0 else s.away), field, start,
         1 if team == 0 else -1, rngs.agents[s.robot], AgentParams(control_dt=control_dt),
     )  # fmt: skip
-    agent.local = LocalWorldModel(s.robot, team, LocalParams(stale_after=s.stale_after_s))
+    agent.local = LocalWorldModel(s.robot, team, LocalParams(stale_after_s=s.stale_after_s))
     return agent
 
 

@@ -138,7 +138,7 @@ class RuntimeStation(GroundStation):
         super().__init__(team, field, robot_configs, attack_direction)
         params = FusionParams.for_field(
             field.half_length, field.half_width, field.config.robots_per_team,
-            teammate_timeout=teammate_timeout_s,
+            teammate_timeout_s=teammate_timeout_s,
         )  # fmt: skip
         self.fusion = StationFusion(team, params)
         self._present: set[int] = set()

@@ -113,8 +113,8 @@ class FrameBatch:
 def _field_box(params: FusionParams) -> tuple[float, float]:
     """Half length and half width (m) of the field plus its margin."""
     return (
-        params.field_half[0] + params.field_margin,
-        params.field_half[1] + params.field_margin,
+        params.field_half_m[0] + params.field_margin_m,
+        params.field_half_m[1] + params.field_margin_m,
     )
 
 
@@ -122,7 +122,7 @@ def best_balls(
     frames: FrameBatch, params: FusionParams, in_field: bool = True
 ) -> NDArray[np.int64]:
     """Which ball sighting each frame contributes: of its admissible ones (within
-    ``ball_range_max``, at least ``min_confidence``, and, if ``in_field``, inside the field
+    ``ball_range_max_m``, at least ``min_confidence``, and, if ``in_field``, inside the field
     plus its margin) the one with the smallest sigma (the first of equals).
 
     Returns:
@@ -130,7 +130,7 @@ def best_balls(
     """
     hx, hy = _field_box(params)
     return _best_balls(
-        frames.balls, frames.ball_first, params.ball_range_max, params.min_confidence, hx, hy,
+        frames.balls, frames.ball_first, params.ball_range_max_m, params.min_confidence, hx, hy,
         in_field,
     )  # fmt: skip
 
@@ -160,7 +160,7 @@ def ball_sightings(frames: FrameBatch, params: FusionParams) -> NDArray[np.float
         sigma^2 = (sigma_range(d)^2 + (d sigma_bearing)^2) / 2   (vision calibration;
                   a partly hidden ball: d times its relative range sigma)
                   + pose_white_share pose
-        var     = (1 - pose_white_share) pose + pose_time_sigma^2 (vx^2 + vy^2 + d^2 w^2)
+        var     = (1 - pose_white_share) pose + pose_time_sigma_s^2 (vx^2 + vy^2 + d^2 w^2)
 
     ``var_xy`` is the mean of the pose's x and y variances. The pose part replaces CAMBADA's
     sigma(d) in a sighting's own sigma (a real camera's errors, 10-50x this simulated one's):
@@ -179,11 +179,11 @@ def ball_sightings(frames: FrameBatch, params: FusionParams) -> NDArray[np.float
     scale = frames.info[:, INFO_SCALE].tolist()
     k2 = np.array([(params.pose_sigma_scale * s) ** 2 for s in scale])
     return _ball_sightings(
-        frames.balls, frames.ball_first, frames.info, k2, params.ball_range_max,
+        frames.balls, frames.ball_first, frames.info, k2, params.ball_range_max_m,
         params.min_confidence, hx, hy, cal is not None, table[0], table[1],
         0.0 if cal is None else cal.ball_bearing_sigma,
         0.0 if cal is None else cal.ball_occluded_rel_sigma,
-        params.pose_white_share, params.pose_time_sigma**2,
+        params.pose_white_share, params.pose_time_sigma_s**2,
     )  # fmt: skip
 
 
@@ -223,7 +223,7 @@ def _ball_sightings(
 def admissible_obstacles(
     frames: FrameBatch, params: FusionParams, team: int
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
-    """The obstacle sightings the fusion uses: within ``obstacle_range_max``, at least
+    """The obstacle sightings the fusion uses: within ``obstacle_range_max_m``, at least
     ``min_confidence``, inside the field plus its margin, and not marked as ``team``'s.
 
     Returns:
@@ -233,7 +233,7 @@ def admissible_obstacles(
     """
     hx, hy = _field_box(params)
     return _admissible_obstacles(
-        frames.obstacles, frames.obstacle_first, frames.info, params.obstacle_range_max,
+        frames.obstacles, frames.obstacle_first, frames.info, params.obstacle_range_max_m,
         params.min_confidence, hx, hy, float(team),
     )  # fmt: skip
 

@@ -4,7 +4,7 @@ The paper's rules (section 6.2.2) as a pipeline of small named steps, run once p
 cycle by :meth:`StationFusion.step`:
 
 1. ``_update_teammates``: teammates are known from their own pose reports (never from being
-   seen); confidence = pose confidence x age decay; dropped after ``teammate_timeout``.
+   seen); confidence = pose confidence x age decay; dropped after ``teammate_timeout_s``.
 2. Admissible sightings (``ball_sightings``, ``admissible_obstacles``): a sighting is used
    only if it is within range of its robot (closer objects are more accurate: each carries its
    distance-dependent sigma; beyond ``*_range_max`` it is ignored), inside the field (plus a
@@ -24,7 +24,7 @@ cycle by :meth:`StationFusion.step`:
    duplicates merge by assignment); the tracker decays confidence with age and low-passes
    velocities; ``_exclude_teammates`` drops any track standing on a teammate.
 6. ``ball_owner``: which team has the ball (an engaged kicker, else the nearest robot within
-   ``owner_distance``).
+   ``owner_distance_m``).
 
 The cycle's observations are folded in together (``worldmodel.frames.FrameBatch``): their
 sighting rows (``Observation.balls`` / ``.obstacles``) stacked into one array per kind, the
@@ -84,25 +84,25 @@ class FusionParams:
     """Ground-station fusion parameters (m, s).
 
     Attributes:
-        field_half: (half length, half width) of the field (m), for the in-field check.
-        field_margin: sightings further than this outside the lines are ignored (m).
-        ball_range_max: ball sightings further from their robot are ignored (m).
-        obstacle_range_max: obstacle sightings further from their robot are ignored (m).
+        field_half_m: (half length, half width) of the field (m), for the in-field check.
+        field_margin_m: sightings further than this outside the lines are ignored (m).
+        ball_range_max_m: ball sightings further from their robot are ignored (m).
+        obstacle_range_max_m: obstacle sightings further from their robot are ignored (m).
         min_confidence: sightings below this detector confidence are ignored.
-        teammate_timeout: a teammate silent this long is dropped (s; Falcons: 7 s).
-        teammate_tau: teammate confidence decays as ``exp(-age / tau)`` (s).
-        ball_timeout: a ball not seen this long is lost (s; Falcons: 2 s).
-        ball_tau: ball confidence decays as ``exp(-age / tau)`` (s).
-        teammate_gate: extra position slack (m, 1 sigma) when matching sightings to teammates.
-        exclusion_radius: opponent tracks this close to a teammate are dropped (m).
-        owner_distance: a robot whose centre is this close to the ball owns it (m).
+        teammate_timeout_s: a teammate silent this long is dropped (s; Falcons: 7 s).
+        teammate_tau_s: teammate confidence decays as ``exp(-age / tau)`` (s).
+        ball_timeout_s: a ball not seen this long is lost (s; Falcons: 2 s).
+        ball_tau_s: ball confidence decays as ``exp(-age / tau)`` (s).
+        teammate_gate_m: extra position slack (m, 1 sigma) when matching sightings to teammates.
+        exclusion_radius_m: opponent tracks this close to a teammate are dropped (m).
+        owner_distance_m: a robot whose centre is this close to the ball owns it (m).
         robots_per_team: opponents to expect at most.
-        pose_lag_sigma: prior sigma (s) of the robots' common pose time-stamp error, which
+        pose_lag_sigma_s: prior sigma (s) of the robots' common pose time-stamp error, which
             the ball filter can learn (``OffsetBallFilter.time_lag``); 0: not estimated. Off
             since the localizer's pose lag was removed (4-6 ms before ``0500303``, 0.22 ms
             after; replayed on the 2-minute matches 200-202 the state only added noise:
             per-team ratio median 0.696 -> 0.673).
-        pose_time_sigma: per-robot pose time-stamp error (s, 1 sigma): a robot moving at
+        pose_time_sigma_s: per-robot pose time-stamp error (s, 1 sigma): a robot moving at
             ``v`` misplaces what it sees by ``v`` times it, and turning at ``w`` by ``d w``
             times it at distance ``d`` (0: the pose no longer lags).
         pose_sigma_scale: the localizer's reported pose sigmas times this are its real pose
@@ -112,7 +112,7 @@ class FusionParams:
         pose_white_share: the share of a sighting's pose variance that is new from frame to
             frame (white, added to the vision noise); the rest is the robot's slowly drifting
             offset. The pose part's autocorrelation is 0.73-0.78 one frame apart.
-        offset_tau: correlation time (s) of a robot's pose error (autocorrelation of a
+        offset_tau_s: correlation time (s) of a robot's pose error (autocorrelation of a
             sighting's pose part 0.73-0.78 after one frame, 0.35-0.38 after ten, 0 after 30
             in matches).
         ball_vel_significance: the station's ball is moved on to the cycle time by its
@@ -126,24 +126,24 @@ class FusionParams:
         tracks: opponent tracker parameters.
     """
 
-    field_half: tuple[float, float] = (6.0, 4.0)
-    field_margin: float = 1.0
-    ball_range_max: float = 9.0
-    obstacle_range_max: float = 10.0
+    field_half_m: tuple[float, float] = (6.0, 4.0)
+    field_margin_m: float = 1.0
+    ball_range_max_m: float = 9.0
+    obstacle_range_max_m: float = 10.0
     min_confidence: float = 0.3
-    teammate_timeout: float = 7.0
-    teammate_tau: float = 2.0
-    ball_timeout: float = 2.0
-    ball_tau: float = 0.8
-    teammate_gate: float = 0.1
-    exclusion_radius: float = 0.35
-    owner_distance: float = 0.5
+    teammate_timeout_s: float = 7.0
+    teammate_tau_s: float = 2.0
+    ball_timeout_s: float = 2.0
+    ball_tau_s: float = 0.8
+    teammate_gate_m: float = 0.1
+    exclusion_radius_m: float = 0.35
+    owner_distance_m: float = 0.5
     robots_per_team: int = 4
-    pose_lag_sigma: float = 0.0
-    pose_time_sigma: float = 0.0
+    pose_lag_sigma_s: float = 0.0
+    pose_time_sigma_s: float = 0.0
     pose_sigma_scale: float = 0.3
     pose_white_share: float = 0.25
-    offset_tau: float = 0.5
+    offset_tau_s: float = 0.5
     ball_vel_significance: float = 4.0
     ball: CvParams = STATION_BALL_PARAMS
     vision: NoiseCalibration | None = field(default_factory=NoiseCalibration.load)
@@ -156,7 +156,7 @@ class FusionParams:
         """Parameters for a field of the given half sizes (m) and team size."""
         tracks = TrackParams(max_tracks=robots_per_team)
         return cls(
-            field_half=(half_length, half_width),
+            field_half_m=(half_length, half_width),
             robots_per_team=robots_per_team,
             tracks=tracks,
             **kw,
@@ -261,8 +261,8 @@ class StationFusion:
         self.ball: OffsetBallFilter | BallTracker = (
             OffsetBallFilter(
                 params.ball,
-                params.offset_tau,
-                params.pose_lag_sigma,
+                params.offset_tau_s,
+                params.pose_lag_sigma_s,
                 vel_significance=params.ball_vel_significance,
             )
             if ball is None
@@ -312,16 +312,16 @@ class StationFusion:
         p = self.params
         mates = self.teammates(t)
         opps = self.opponents.objects(t)
-        if self.ball.initialised and self.ball.age(t) <= p.ball_timeout:
+        if self.ball.initialised and self.ball.age(t) <= p.ball_timeout_s:
             bpos = np.array(self.ball.position_at(t))  # the filter's prediction to t
             bvel = np.array(self.ball.vel_smooth)
-            bconf = math.exp(-max(0.0, self.ball.age(t)) / p.ball_tau)
+            bconf = math.exp(-max(0.0, self.ball.age(t)) / p.ball_tau_s)
             bsig = self.ball.sigma
         elif self.ball.initialised:  # lost: its last estimate, with zero confidence
             bpos, bvel, bconf, bsig = np.array(self.ball.pos), np.zeros(2), 0.0, 10.0
         else:
             bpos, bvel, bconf, bsig = np.zeros(2), np.zeros(2), 0.0, 10.0
-        owner = ball_owner(bpos, mates, opps, self.team, p.owner_distance) if bconf > 0 else -1
+        owner = ball_owner(bpos, mates, opps, self.team, p.owner_distance_m) if bconf > 0 else -1
         for a in (bpos, bvel):
             a.setflags(write=False)  # fresh and ours: the model may share them
         return WorldModel(
@@ -341,7 +341,7 @@ class StationFusion:
         """Teammates predicted to ``t`` (s), by robot id."""
         mates = [self.mates[rid] for rid in sorted(self.mates)]
         poses, vels, conf = [], [], []  # flat lists: NumPy converts them faster than nested
-        tau = self.params.teammate_tau
+        tau = self.params.teammate_tau_s
         for m in mates:
             r = m.info
             age = max(0.0, t - r[INFO_T])
@@ -368,14 +368,14 @@ class StationFusion:
         """Each frame's robot as reported (its newest report), teammates silent too long
         dropped, roles updated."""
         if frames is not None:
-            g2 = self.params.teammate_gate**2
+            g2 = self.params.teammate_gate_m**2
             for obs, r in zip(frames.obs, frames.rows, strict=True):
                 old = self.mates.get(obs.robot)
                 if old is None or obs.t >= old.obs.t:
                     var = max(0.5 * (r[INFO_VAR_X] + r[INFO_VAR_Y]), 0.0) + g2
                     known = (obs.robot, obs.t, r[INFO_X], r[INFO_Y], r[INFO_VX], r[INFO_VY], var)
                     self.mates[obs.robot] = _Mate(obs, r, known)
-        timeout = self.params.teammate_timeout
+        timeout = self.params.teammate_timeout_s
         for rid, m in list(self.mates.items()):
             if t - m.obs.t > timeout:
                 del self.mates[rid]
@@ -384,7 +384,7 @@ class StationFusion:
 
     def known_from_mates(self) -> KnownRobots:
         """The teammates' latest reports as :class:`KnownRobots` (variance: pose variance plus
-        ``teammate_gate`` squared)."""
+        ``teammate_gate_m`` squared)."""
         flat: list[float] = []  # NumPy converts a flat list faster than nested tuples
         for m in self.mates.values():
             flat += m.known
@@ -415,7 +415,7 @@ class StationFusion:
         """No opponent can stand where a teammate stands: drop tracks on top of one."""
         if self.mates:
             pts, _ = self.known.at(t, lag_min=0.0)
-            self.opponents.exclude(pts, self.params.exclusion_radius)
+            self.opponents.exclude(pts, self.params.exclusion_radius_m)
 
 
 def ball_owner(

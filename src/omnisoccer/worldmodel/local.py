@@ -7,9 +7,9 @@ minus the teammates the last fused model placed (teammates are never counted as 
 
 :meth:`LocalWorldModel.current` picks the model to act on:
 
-* fused model fresh (age <= ``stale_after``): the fused model, except that the robot's own
-  ball replaces the fused one when it saw the ball within ``own_ball_range`` (Falcons: 5 m)
-  in the last ``own_ball_fresh`` seconds;
+* fused model fresh (age <= ``stale_after_s``): the fused model, except that the robot's own
+  ball replaces the fused one when it saw the ball within ``own_ball_range_m`` (Falcons: 5 m)
+  in the last ``own_ball_fresh_s`` seconds;
 * otherwise: the local model (own ball, own pose, stale teammates with decayed confidence,
   own opponent tracks), with ``source="local"``.
 """
@@ -41,19 +41,19 @@ class LocalParams:
     """Local world model parameters (s, m).
 
     Attributes:
-        stale_after: a fused model older than this is stale (s).
-        own_ball_range: own ball sightings this close are preferred to the fused ball (m).
-        own_ball_fresh: own ball seen at most this long ago counts as seen (s).
-        extrapolate_min_speed: an own ball slower than this (m/s) is acted on where it was
+        stale_after_s: a fused model older than this is stale (s).
+        own_ball_range_m: own ball sightings this close are preferred to the fused ball (m).
+        own_ball_fresh_s: own ball seen at most this long ago counts as seen (s).
+        extrapolate_min_speed_mps: an own ball slower than this (m/s) is acted on where it was
             last measured, a faster one moved on by its low-passed velocity.
         fusion: rules for the robot's own sightings (the station's, with the robot's ball
             filter ``BALL_PARAMS``: its sightings carry their uncalibrated sigma).
     """
 
-    stale_after: float = 0.5
-    own_ball_range: float = 5.0
-    own_ball_fresh: float = 0.2
-    extrapolate_min_speed: float = 0.3
+    stale_after_s: float = 0.5
+    own_ball_range_m: float = 5.0
+    own_ball_fresh_s: float = 0.2
+    extrapolate_min_speed_mps: float = 0.3
     fusion: FusionParams = field(default_factory=lambda: FusionParams(ball=BALL_PARAMS))
 
 
@@ -101,7 +101,7 @@ class LocalWorldModel:
         if best >= 0:
             x, y, d, sigma = obs.balls[best, [COL_X, COL_Y, COL_DISTANCE, COL_SIGMA]].tolist()
             f.ball.update(obs.t, (x, y), sigma, "own")
-            if d <= self.params.own_ball_range:
+            if d <= self.params.own_ball_range_m:
                 self._own_ball_t = obs.t
         elif self.fused is not None and self.fused.ball_confidence > 0.3:
             fb = self.fused
@@ -113,37 +113,37 @@ class LocalWorldModel:
             )
         if self.fused is not self._known_of:
             self._known_of = self.fused
-            f.known = _other_teammates(self.fused, self.robot, f.params.teammate_gate)
+            f.known = _other_teammates(self.fused, self.robot, f.params.teammate_gate_m)
         f._track_obstacles(frames)
         f.opponents.prune(obs.t)
 
     def own_ball(self, t: float) -> tuple[float, float] | None:
         """Where this robot's own sightings alone put the ball at ``t`` (s), or None if it has
-        not seen it within ``own_ball_fresh`` (for scoring the fusion against one robot)."""
+        not seen it within ``own_ball_fresh_s`` (for scoring the fusion against one robot)."""
         b = self._own.ball
         if not (b.initialised and b.source == "own" and t - self._own_ball_t <= 1.0):
             return None
         return b.position_at(t)
 
     def is_stale(self, t: float) -> bool:
-        """Whether the fused model is missing or older than ``stale_after`` at ``t`` (s)."""
-        return self.fused is None or t - self.fused.t > self.params.stale_after
+        """Whether the fused model is missing or older than ``stale_after_s`` at ``t`` (s)."""
+        return self.fused is None or t - self.fused.t > self.params.stale_after_s
 
     def current(self, t: float) -> WorldModel:
         """The model to act on at ``t`` (s): fused if fresh, else local (see module doc)."""
         own_ball = (
             self._own.ball.initialised
             and self._own.ball.source == "own"
-            and t - self._own_ball_t <= self.params.own_ball_fresh
+            and t - self._own_ball_t <= self.params.own_ball_fresh_s
         )
         if not self.is_stale(t):
             w = self.fused
             assert w is not None
             if own_ball:
                 b = self._own.ball
-                pos = np.array(b.extrapolate(t, self.params.extrapolate_min_speed))
+                pos = np.array(b.extrapolate(t, self.params.extrapolate_min_speed_mps))
                 owner = ball_owner(
-                    pos, w.teammates, w.opponents, self.team, self._own.params.owner_distance
+                    pos, w.teammates, w.opponents, self.team, self._own.params.owner_distance_m
                 )
                 w = dataclasses.replace(
                     w,
@@ -162,7 +162,7 @@ class LocalWorldModel:
                 mates,
                 local.opponents,
                 self.team,
-                self._own.params.owner_distance,
+                self._own.params.owner_distance_m,
             )
             if local.ball_confidence > 0
             else -1
@@ -176,7 +176,7 @@ class LocalWorldModel:
         """Self from the own pose; the others from the last fused model, confidence decayed."""
         parts = [own.take([i for i, r in enumerate(own.robot) if r == self.robot])]
         if self.fused is not None:
-            decay = math.exp(-max(0.0, t - self.fused.t) / self._own.params.teammate_tau)
+            decay = math.exp(-max(0.0, t - self.fused.t) / self._own.params.teammate_tau_s)
             fused = self.fused.teammates
             others = fused.take([i for i, r in enumerate(fused.robot) if r != self.robot])
             parts.append(others.replace(confidence=others.confidence * decay))
