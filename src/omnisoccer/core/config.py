@@ -239,9 +239,8 @@ def _format_error(source: str, err: ValidationError, data: dict[str, Any]) -> st
     for e in err.errors():
         key = ".".join(str(p) for p in e["loc"]) or "(top level)"
         value = e.get("input", "?")
-        if isinstance(value, dict):
-            value = "{...}"
-        lines.append(f"{source}: {key} = {value!r}: {e['msg']}")
+        shown = "{...}" if isinstance(value, dict) else repr(value)
+        lines.append(f"{source}: {key} = {shown}: {e['msg']}")
     return "\n".join(lines)
 
 
