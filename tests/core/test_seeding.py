@@ -44,7 +44,7 @@ def test_camera_timing_defaults_and_limits():
 
 
 def test_every_run_mode_takes_the_one_camera_timing():
-    from omnisoccer.localization.course import CourseParams
+    from omnisoccer.experiments.course import CourseParams
     from omnisoccer.match.runner import MatchConfig
     from omnisoccer.runtime.simulator_service import SimulatorSettings
     from omnisoccer.runtime.station_service import StationSettings

@@ -6,7 +6,7 @@ Configuration
     FieldConfig, RobotConfig, SimConfig, CameraTiming, ConfigModel, ConfigError, load_field,
     load_robot, load_toml, load_preset, preset_names
 Field
-    FieldGeometry
+    FieldGeometry, kickoff_formation
 Seeding
     make_rng, spawn_rngs, match_rngs, MatchRngs
 Kernel arguments (``core.kernel_args``)
@@ -29,6 +29,7 @@ from omnisoccer.core.config import (
     robot_presets,
 )
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.formation import kickoff_formation
 from omnisoccer.core.geometry import Pose, rot_fcs_to_rcs, rotation, wrap_pi
 from omnisoccer.core.seeding import MatchRngs, make_rng, match_rngs, spawn_rngs
 
@@ -46,6 +47,7 @@ __all__ = [  # noqa: RUF022 - grouped by topic (STYLE.md)
     "RobotConfig",
     "SimConfig",
     "field_presets",
+    "kickoff_formation",
     "load_field",
     "load_preset",
     "load_robot",

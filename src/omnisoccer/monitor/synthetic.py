@@ -16,9 +16,9 @@ import numpy as np
 from omnisoccer.core.config import load_field
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.hal.detections import BallDetection, Detections
 from omnisoccer.monitor.controls import Control
 from omnisoccer.monitor.frames import CameraView, FieldView, MonitorFrame, RobotView
-from omnisoccer.vision.detections import BallDetection, Detections
 
 KICKERS_OMNI3 = (0.0, 2 * np.pi / 3, 4 * np.pi / 3)
 
@@ -113,7 +113,8 @@ class SyntheticMatch:
         belief = truth + noise
         targets = self.poses(t + 1.0)
         hx, hy = self.geometry.half_length, self.geometry.half_width
-        ball = np.array([0.6 * hx * np.cos(0.3 * t), 0.5 * hy * np.sin(0.5 * t), 0.11])
+        r = self.geometry.ball_radius
+        ball = np.array([0.6 * hx * np.cos(0.3 * t), 0.5 * hy * np.sin(0.5 * t), r])
         robots = tuple(
             RobotView(int(self._ids[i]), str(self._team[i]), "omni3", KICKERS_OMNI3, truth[i],
                       belief[i], "attacker" if self._ids[i] == 1 else "defender",

@@ -164,7 +164,7 @@ class Situation:
             goal_half=c.goal.inner_width / 2,
             penalty_depth=c.penalty_area.depth,
             penalty_half=c.penalty_area.width / 2,
-            ball_radius=c.ball.diameter / 2,
+            ball_radius=field.ball_radius,
             ball=ball,
             ball_vel=ball_vel,
             ball_conf=world.ball_confidence,
