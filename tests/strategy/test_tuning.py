@@ -3,6 +3,7 @@ with its key, value and reason, and a changed parameter changes what the team do
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from importlib import resources
@@ -53,7 +54,7 @@ def test_default_preset_lists_every_parameter():
     data = tomllib.loads(text)
     assert set(data) == set(TeamParams.model_fields)
     for table, record in TeamParams.model_fields.items():
-        assert set(data[table]) == set(record.annotation.model_fields), table
+        assert set(data[table]) == {f.name for f in dataclasses.fields(record.annotation)}, table
 
 
 def test_a_preset_may_change_only_what_differs(tmp_path):
@@ -71,7 +72,7 @@ def test_a_preset_may_change_only_what_differs(tmp_path):
     [
         ("[roles]\nmin_hold_s = -1.0\n", "roles.min_hold_s = -1.0: Input should be greater than"),
         ("[roles]\nqueue_share = 1.5\n", "roles.queue_share = 1.5: Input should be less than"),
-        ("[behaviours]\nshoot_rang_m = 5.0\n", "behaviours.shoot_rang_m = 5.0: Extra inputs"),
+        ("[behaviours]\nshoot_rang_m = 5.0\n", "behaviours.shoot_rang_m = 5.0: Unexpected keyword"),
         ("[brain]\ntaker_window_s = 'soon'\n", "brain.taker_window_s = 'soon': Input should be"),
         ("[tactics]\nx = 1\n", "tactics = {...}: Extra inputs are not permitted"),
         (

@@ -3,9 +3,12 @@
 A preset is data, not code: the TOML files in ``core/presets/`` (``field-<name>.toml``,
 ``robot-<name>.toml``, ``team-<name>.toml``). A preset may say ``base = "<other preset>"`` and
 override only what differs (``omni3-onehead`` is ``omni3`` with one kicker). The team presets
-hold the strategy's tuning (``strategy.TeamParams``, loaded by ``strategy.load_team``); their
-records subclass :class:`ConfigModel` and are read through :func:`load_preset`, so they are
-checked as the field and robot presets are.
+hold the strategy's tuning (``strategy.TeamParams``, loaded by ``strategy.load_team``) and are
+read through :func:`load_preset`, so they are checked as the field and robot presets are. The
+records that hot code reads every cycle are validated dataclasses
+(``pydantic.dataclasses.dataclass(frozen=True, config=RECORD_CONFIG)``): as strict as a
+:class:`ConfigModel`, with a plain dataclass's attribute access (a model's is about three times
+slower).
 
 A bad file is rejected with a :class:`ConfigError` that names the file, the key, the value and
 the reason, e.g.::
@@ -36,6 +39,9 @@ class ConfigModel(BaseModel):
 
 
 _Model = ConfigModel
+
+#: Config of the validated parameter dataclasses: unknown keys are errors, as in ConfigModel.
+RECORD_CONFIG = ConfigDict(extra="forbid")
 
 
 # ---------------------------------------------------------------- field

@@ -26,8 +26,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import Field, model_validator
+from pydantic.dataclasses import dataclass
 
-from omnisoccer.core.config import ConfigModel
+from omnisoccer.core.config import RECORD_CONFIG
 from omnisoccer.robot.kickers import KickChoice, KickerLayout
 from omnisoccer.strategy.situation import Situation
 
@@ -52,9 +53,11 @@ _NOWHERE = _read_only(np.zeros(2))  # m
 # its line (``direct_line``) and kicks from any mouth (``carry_kick``).
 
 
-class BehaviourParams(ConfigModel):
-    """Behaviour Engine tuning (SI units, angles in rad). The comments above it give the
-    reasoning behind each group; the defaults are the tuned values.
+@dataclass(frozen=True, config=RECORD_CONFIG)
+class BehaviourParams:
+    """Behaviour Engine tuning (SI units, angles in rad; a team preset's ``[behaviours]``
+    table). The comments above it give the reasoning behind each group; the defaults are the
+    tuned values.
 
     Attributes:
         shoot_range_m: a shot is taken within this distance (m) of the goal aim.
@@ -84,7 +87,8 @@ class BehaviourParams(ConfigModel):
         ahead_lane_m: the length (m) of the lane a kick-ahead needs...
         ahead_clear_m: ...free of opponents on either side (m), and 0.3 m inside the lines.
         ahead_speed_mps: ball speed (m/s) of a kick-ahead.
-        pass_clear_m: a pass lane's clearance (m) from every opponent.
+        pass_clear_m: a pass lane's clearance (m) from every opponent (the brain's passes and
+            the kicks from any mouth).
     """
 
     shoot_range_m: float = Field(default=7.0, gt=0)

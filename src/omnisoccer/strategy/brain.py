@@ -24,8 +24,15 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import Field
+from pydantic.dataclasses import dataclass
 
-from omnisoccer.core.config import ConfigModel, RobotConfig, load_preset, preset_names
+from omnisoccer.core.config import (
+    RECORD_CONFIG,
+    ConfigModel,
+    RobotConfig,
+    load_preset,
+    preset_names,
+)
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.messages import Assignments, GameState, WorldModel
 from omnisoccer.robot.kickers import KickerLayout
@@ -51,7 +58,8 @@ from omnisoccer.strategy.situation import Situation, from_attack
 SET_PIECES = ("KICKOFF", "FREEKICK", "GOALKICK", "THROWIN", "CORNER", "PENALTY")
 
 
-class BrainParams(ConfigModel):
+@dataclass(frozen=True, config=RECORD_CONFIG)
+class BrainParams:
     """Team-level parameters (frozen; a team preset's ``[brain]`` table).
 
     Attributes:
@@ -269,12 +277,14 @@ class TeamBrain:
     def _pass_target(
         self, sit: Situation, r: int, pose: NDArray[np.float64]
     ) -> NDArray[np.float64] | None:
-        """The free teammate furthest up the field, ahead of the ball or beside it."""
+        """The free teammate furthest up the field, ahead of the ball or beside it, its lane
+        ``pass_clear_m`` (the behaviours' tuning) from every opponent."""
         ids = sit.mate_ids
         ok = sit.memo(_receivers) & (ids != r) & (ids != self.goalkeeper)
         m = sit.mate_pose[:, :2]
         if len(sit.opp_pos) and ok.any():
-            ok[ok] = _line_clearance(sit.ball, m[ok], sit.opp_pos) >= 0.6
+            clear = self.behaviour_params.pass_clear_m
+            ok[ok] = _line_clearance(sit.ball, m[ok], sit.opp_pos) >= clear
         if not ok.any():
             return None
         x = np.where(ok, m[:, 0], -np.inf)

@@ -25,8 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 import skfuzzy
 from pydantic import Field
+from pydantic.dataclasses import dataclass as params_dataclass
 
-from omnisoccer.core.config import ConfigModel
+from omnisoccer.core.config import RECORD_CONFIG
 from omnisoccer.net.messages import PLAY_STATES
 
 #: Rules: (region set, ownership set) -> output set, region/ownership sets 0, 1, 2.
@@ -58,7 +59,8 @@ _REGION = ((-2.0, -2.0, -0.6, 0.0), (-0.6, 0.0, 0.0, 0.6), (0.0, 0.6, 2.0, 2.0))
 _OWNERSHIP = ((-2.0, -2.0, -0.5, 0.0), (-0.5, 0.0, 0.0, 0.5), (0.0, 0.5, 2.0, 2.0))
 
 
-class AiCoreParams(ConfigModel):
+@params_dataclass(frozen=True, config=RECORD_CONFIG)
+class AiCoreParams:
     """AI Core parameters (frozen; a team preset's ``[play_state]`` table).
 
     Attributes:

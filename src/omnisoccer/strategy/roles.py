@@ -29,9 +29,10 @@ from collections import Counter, deque
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import Field
+from pydantic.dataclasses import dataclass
 from scipy.optimize import linear_sum_assignment
 
-from omnisoccer.core.config import ConfigModel
+from omnisoccer.core.config import RECORD_CONFIG
 from omnisoccer.net.messages import PLAY_STATES
 
 ROLES: tuple[str, ...] = ("goalkeeper", "attacker", "supporter", "defender")
@@ -48,7 +49,8 @@ class RoleError(ValueError):
     """Bad input to the Role Engine (unknown play state, mismatched arrays)."""
 
 
-class RoleParams(ConfigModel):
+@dataclass(frozen=True, config=RECORD_CONFIG)
+class RoleParams:
     """Role Engine parameters (frozen; a team preset's ``[roles]`` table).
 
     Attributes:
