@@ -41,6 +41,7 @@ import copy
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -52,29 +53,67 @@ from omnisoccer.robot.dynamics import BodyModel, state_space
 # Beyond this distance (m) a differential robot faces its path rather than the target heading.
 UNICYCLE_FACE_PATH_M = 0.15
 
-# Layout of the gain vector handed to the kernel.
-(
-    _KP,
-    _KI,
-    _KD,
-    _IMAX,
-    _IZONE,
-    _HKP,
-    _HKI,
-    _HKD,
-    _HIMAX,
-    _HIZONE,
-    _SHARE,
-    _ACC,
-    _SPEED,
-    _WMAX,
-    _WACC,
-    _TAU_XY,
-    _TAU_W,
-    _VOLT,
-    _DT,
-    _HOLO,
-) = range(20)
+
+class KernelGains(NamedTuple):
+    """The gains and limits :func:`_control_kernel` reads, by name (SI units).
+
+    The kernel receives them as one flat float64 vector (:func:`pack_gains`), whose slot ``i``
+    holds field ``i`` of this record; it reads slot ``_KP`` for ``kp`` and so on (the ``_*``
+    constants below are taken from these names). A flat array is what a compiled call checks
+    fastest: it runs for every robot at every control tick.
+    """
+
+    kp: float  # 1/s, position error (m) to reference velocity (m/s)
+    ki: float  # 1/s^2, on the position integral (m s)
+    kd: float  # dimensionless, on the measured velocity's deficit (m/s)
+    integral_max: float  # m s, the position integral's clamp
+    integral_zone: float  # m, the position integral runs only within this distance
+    heading_kp: float  # 1/s, heading error (rad) to turn rate (rad/s)
+    heading_ki: float  # 1/s^2
+    heading_kd: float  # dimensionless
+    heading_integral_max: float  # rad s
+    heading_integral_zone: float  # rad
+    heading_share: float  # dimensionless, the heading voltages' cap as a share of voltage_max
+    accel_max: float  # m/s^2
+    speed_max: float  # m/s
+    turn_rate_max: float  # rad/s
+    turn_accel_max: float  # rad/s^2
+    tau_xy: float  # s, time constant of the translation response to voltage
+    tau_omega: float  # s, ... of the rotation response
+    voltage_max: float  # V, the motor limit
+    dt: float  # s, the control period
+    holonomic: float  # 1.0 omni drive, 0.0 differential drive
+
+
+def pack_gains(gains: KernelGains) -> NDArray[np.float64]:
+    """``gains`` as the kernel takes them: a (20,) float64 vector, slot ``i`` = field ``i``."""
+    return np.array(gains, dtype=np.float64)
+
+
+def unpack_gains(packed: NDArray[np.float64]) -> KernelGains:
+    """The named record of a packed gain vector (the inverse of :func:`pack_gains`)."""
+    return KernelGains(*(float(v) for v in packed))
+
+
+def _slot(name: str) -> int:
+    return KernelGains._fields.index(name)
+
+
+# Slots of the packed gain vector, as the kernel indexes it (numba reads them as constants).
+_KP, _KI, _KD, _IMAX, _IZONE = (
+    _slot(f) for f in ("kp", "ki", "kd", "integral_max", "integral_zone")
+)
+_HKP, _HKI, _HKD, _HIMAX, _HIZONE = (
+    _slot(f)
+    for f in ("heading_kp", "heading_ki", "heading_kd", "heading_integral_max",
+              "heading_integral_zone")
+)  # fmt: skip
+_SHARE, _ACC, _SPEED, _WMAX, _WACC = (
+    _slot(f) for f in ("heading_share", "accel_max", "speed_max", "turn_rate_max", "turn_accel_max")
+)
+_TAU_XY, _TAU_W, _VOLT, _DT, _HOLO = (
+    _slot(f) for f in ("tau_xy", "tau_omega", "voltage_max", "dt", "holonomic")
+)
 
 
 @dataclass(frozen=True)
@@ -270,12 +309,16 @@ class PoseController:
         a = np.diag(state_space(body).A)
         self.tau_xy, self.tau_omega = -1.0 / a[0], -1.0 / a[2]
         p, h = cfg.position, cfg.heading
-        self._gains = np.array([
-            p.kp, p.ki, p.kd, p.integral_max, p.integral_zone,
-            h.kp, h.ki, h.kd, h.integral_max, h.integral_zone,
-            cfg.heading_share, cfg.accel_max, cfg.speed_max, cfg.turn_rate_max, cfg.turn_accel_max,
-            self.tau_xy, self.tau_omega, self.motor.voltage_max, dt, 1.0 if self.holonomic else 0.0,
-        ])  # fmt: skip
+        self.gains = KernelGains(
+            kp=p.kp, ki=p.ki, kd=p.kd, integral_max=p.integral_max,
+            integral_zone=p.integral_zone, heading_kp=h.kp, heading_ki=h.ki, heading_kd=h.kd,
+            heading_integral_max=h.integral_max, heading_integral_zone=h.integral_zone,
+            heading_share=cfg.heading_share, accel_max=cfg.accel_max, speed_max=cfg.speed_max,
+            turn_rate_max=cfg.turn_rate_max, turn_accel_max=cfg.turn_accel_max,
+            tau_xy=self.tau_xy, tau_omega=self.tau_omega, voltage_max=self.motor.voltage_max,
+            dt=dt, holonomic=1.0 if self.holonomic else 0.0,
+        )  # fmt: skip
+        self._gains = pack_gains(self.gains)  # what the kernel reads
         # Voltage per unit twist: U = (b/a) W twist_rcs.
         self._volt_per_twist = (self.motor.b / self.motor.a) * self.wheels.jacobian
         # The kernel's input rows (pose, twist, target, feed-forward), refilled every step.
