@@ -24,7 +24,7 @@ from omnisoccer.core.seeding import make_rng
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.robot.kickers import KickerLayout
 from omnisoccer.sim.formation import kickoff_formation
-from omnisoccer.sim.traction import TractionState, traction_step
+from omnisoccer.sim.traction import P_R_FREE, P_R_WHEEL, TractionState, traction_step
 from omnisoccer.sim.world import build_mjcf
 
 _CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])  # a unit quaternion times this: its inverse
@@ -242,7 +242,7 @@ class Simulator:
         jitter = self.sim_config.encoder_jitter_s
         if jitter > 0:
             dt_latch = self.rng.normal(0.0, jitter)
-            drive_angle = drive_angle + dt_latch * w.rim_speed[i, :n] / w.params[i, 9]
+            drive_angle = drive_angle + dt_latch * w.rim_speed[i, :n] / w.params[i, P_R_WHEEL]
             if f:
                 free_angle = free_angle + dt_latch * self._free_wheel_rates(i)
         drive = np.floor(drive_angle * (self._cpr_drive[i] / (2 * np.pi))).astype(np.int64)
@@ -318,7 +318,7 @@ class Simulator:
         u, v = c * vx + s * vy, -s * vx + c * vy
         pos, dirs = w.free_pos[i, :f], w.free_dir[i, :f]
         vg = dirs[:, 0] * (u - om * pos[:, 1]) + dirs[:, 1] * (v + om * pos[:, 0])
-        return vg / w.params[i, 10]
+        return vg / w.params[i, P_R_FREE]
 
     def ball_in_mouth(self, i: int) -> int:
         """Index of robot ``i``'s kicker whose mouth holds the ball, or -1."""
@@ -357,31 +357,12 @@ class Simulator:
     def step_physics(self, n: int = 1) -> None:
         """``n`` physics steps with the current commands."""
         w, m, d = self.wheels, self.model, self.data
-        qpos, qvel, qfrc, qadr, dadr, dt = (
-            self._qpos,
-            self._qvel,
-            self._qfrc,
-            self._qadr,
-            self._dadr,
-            self.dt,
-        )
-        args = (
-            w.params,
-            w.n_wheels,
-            w.n_free,
-            w.wheel_pos,
-            w.wheel_dir,
-            w.free_pos,
-            w.free_dir,
-            w.voltage,
-            w.rim_speed,
-            w.wheel_angle,
-            w.free_angle,
-            w.free_noise,
-            w.slipping,
-        )
+        qpos, qvel, qfrc = self._qpos, self._qvel, self._qfrc
+        qadr, dadr, dt = self._qadr, self._dadr, self.dt
         for _ in range(n):
-            traction_step(qpos, qvel, qfrc, qadr, dadr, dt, *args)
+            # MuJoCo's buffers and the robots' joint addresses, then the wheel arrays
+            # (TractionState is a tuple in the kernel's order).
+            traction_step(qpos, qvel, qfrc, qadr, dadr, dt, *w)
             mujoco.mj_step(m, d)
 
     def _fire_kicks(self) -> None:

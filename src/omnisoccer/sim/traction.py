@@ -23,7 +23,7 @@ The kernel is one compiled loop (numba) over all robots so that the per-step Pyt
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -41,9 +41,12 @@ P_A, P_B, P_VMAX, P_RIM_MASS, P_NORMAL, P_MU, P_K, P_ROLL, P_FIXED, P_R_WHEEL, P
 N_PARAMS = 11
 
 
-@dataclass
-class TractionState:
+class TractionState(NamedTuple):
     """Arrays the kernel reads and writes, padded to the largest wheel count.
+
+    A tuple in the order :func:`traction_step` takes them after ``dt``, so that the simulator
+    calls ``traction_step(qpos, qvel, qfrc, qadr, dadr, dt, *state)``; the arrays are changed in
+    place, never replaced.
 
     Attributes:
         params: (N, 11) per-robot constants (columns ``P_*``).
@@ -74,6 +77,7 @@ class TractionState:
 
     @classmethod
     def from_robots(cls, robots: list[RobotConfig]) -> TractionState:
+        """The state of ``robots`` at rest: their constants, wheel layouts and zero motion."""
         n = len(robots)
         w_max = max(len(r.wheels.angles_deg) for r in robots)
         f_max = max((len(r.free_wheels.angles_deg) if r.free_wheels else 0) for r in robots)
