@@ -55,13 +55,23 @@ def test_control_kernel_equals_its_twin_on_random_states(preset):
         inp[:, 6:9] = inp[:, 0:3] + near
         inp[:, 9:12] = rng.normal(0, 0.3, (r, 3)) * (trial % 3 == 0)
         st = ControllerState(
-            rng.normal(0, 0.05, (r, 2)), rng.normal(0, 0.05, r),
-            rng.normal(0, 1, (r, 2)), rng.normal(0, 2, r),
-        )  # fmt: skip
+            rng.normal(0, 0.05, (r, 2)),
+            rng.normal(0, 0.05, r),
+            rng.normal(0, 1, (r, 2)),
+            rng.normal(0, 2, r),
+        )
         want, want_state = control_step_reference(inp, ctrl.gains, ctrl._volt_per_twist, st)
         out = np.empty((r, n + 4))
-        _control_kernel(inp, ctrl._gains, ctrl._volt_per_twist, st.integral_xy,
-                        st.integral_heading, st.command_xy, st.command_omega, out)  # fmt: skip
+        _control_kernel(
+            inp,
+            ctrl._gains,
+            ctrl._volt_per_twist,
+            st.integral_xy,
+            st.integral_heading,
+            st.command_xy,
+            st.command_omega,
+            out,
+        )
         np.testing.assert_allclose(out, want, **TIGHT)
         for name in ("integral_xy", "integral_heading", "command_xy", "command_omega"):
             np.testing.assert_allclose(getattr(st, name), getattr(want_state, name), **TIGHT)

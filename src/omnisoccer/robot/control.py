@@ -105,9 +105,14 @@ _KP, _KI, _KD, _IMAX, _IZONE = (
 )
 _HKP, _HKI, _HKD, _HIMAX, _HIZONE = (
     _slot(f)
-    for f in ("heading_kp", "heading_ki", "heading_kd", "heading_integral_max",
-              "heading_integral_zone")
-)  # fmt: skip
+    for f in (
+        "heading_kp",
+        "heading_ki",
+        "heading_kd",
+        "heading_integral_max",
+        "heading_integral_zone",
+    )
+)
 _SHARE, _ACC, _SPEED, _WMAX, _WACC = (
     _slot(f) for f in ("heading_share", "accel_max", "speed_max", "turn_rate_max", "turn_accel_max")
 )
@@ -310,14 +315,27 @@ class PoseController:
         self.tau_xy, self.tau_omega = -1.0 / a[0], -1.0 / a[2]
         p, h = cfg.position, cfg.heading
         self.gains = KernelGains(
-            kp=p.kp, ki=p.ki, kd=p.kd, integral_max=p.integral_max,
-            integral_zone=p.integral_zone, heading_kp=h.kp, heading_ki=h.ki, heading_kd=h.kd,
-            heading_integral_max=h.integral_max, heading_integral_zone=h.integral_zone,
-            heading_share=cfg.heading_share, accel_max=cfg.accel_max, speed_max=cfg.speed_max,
-            turn_rate_max=cfg.turn_rate_max, turn_accel_max=cfg.turn_accel_max,
-            tau_xy=self.tau_xy, tau_omega=self.tau_omega, voltage_max=self.motor.voltage_max,
-            dt=dt, holonomic=1.0 if self.holonomic else 0.0,
-        )  # fmt: skip
+            kp=p.kp,
+            ki=p.ki,
+            kd=p.kd,
+            integral_max=p.integral_max,
+            integral_zone=p.integral_zone,
+            heading_kp=h.kp,
+            heading_ki=h.ki,
+            heading_kd=h.kd,
+            heading_integral_max=h.integral_max,
+            heading_integral_zone=h.integral_zone,
+            heading_share=cfg.heading_share,
+            accel_max=cfg.accel_max,
+            speed_max=cfg.speed_max,
+            turn_rate_max=cfg.turn_rate_max,
+            turn_accel_max=cfg.turn_accel_max,
+            tau_xy=self.tau_xy,
+            tau_omega=self.tau_omega,
+            voltage_max=self.motor.voltage_max,
+            dt=dt,
+            holonomic=1.0 if self.holonomic else 0.0,
+        )
         self._gains = pack_gains(self.gains)  # what the kernel reads
         # Voltage per unit twist: U = (b/a) W twist_rcs.
         self._volt_per_twist = (self.motor.b / self.motor.a) * self.wheels.jacobian
