@@ -1,0 +1,43 @@
+"""The compiled ball-and-offsets filter steps agree with their matrix twins in
+worldmodel/offsets_reference.py."""
+
+import numpy as np
+
+from omnisoccer.worldmodel.offsets import _correct, _predict
+from omnisoccer.worldmodel.offsets_reference import correct_reference, predict_reference
+
+TIGHT = {"rtol": 1e-10, "atol": 1e-12}
+
+
+def _random_filter(rng, robots):
+    n = 5 + 2 * robots
+    a = rng.normal(0, 0.3, (n, n))
+    return rng.normal(0, 1, n), a @ a.T + 0.01 * np.eye(n), rng.uniform(0.001, 0.01, n)
+
+
+def test_predict_equals_its_twin():
+    rng = np.random.default_rng(43)
+    for robots in range(4):
+        x, P, var = _random_filter(rng, robots)
+        dt, phi = 0.03, np.exp(-0.03 / 4.0)
+        want_x, want_P = predict_reference(x, P, var, dt, 2.0, phi, 1e-4)
+        _predict(x, P, var, dt, 2.0, phi, 1e-4)
+        np.testing.assert_allclose(x, want_x, **TIGHT)
+        np.testing.assert_allclose(P, want_P, **TIGHT)
+
+
+def test_correct_equals_its_twin_accepted_and_gated():
+    rng = np.random.default_rng(44)
+    gated = 0
+    for trial in range(40):
+        robots = 1 + trial % 4
+        x, P, _ = _random_filter(rng, robots)
+        j = 5 + 2 * int(rng.integers(0, robots))
+        z, u = x[:2] + rng.normal(0, 1.5, 2), rng.normal(0, 1, 2)
+        want_x, want_P, want_m2 = correct_reference(x, P, j, z, u, 0.01, 9.0)
+        m2 = _correct(x, P, j, z[0], z[1], u[0], u[1], 0.01, 9.0)
+        assert np.isclose(m2, want_m2, rtol=1e-10)
+        gated += m2 > 9.0
+        np.testing.assert_allclose(x, want_x, **TIGHT)
+        np.testing.assert_allclose(P, want_P, **TIGHT)
+    assert 0 < gated < 40
