@@ -1,0 +1,97 @@
+"""The compiled line-matching kernels agree with their NumPy twins in
+localization/line_matching_reference.py."""
+
+import numpy as np
+
+from omnisoccer.core.config import load_field
+from omnisoccer.localization import LineMatchParams, distance_map_for
+from omnisoccer.localization import line_matching as lm
+from omnisoccer.localization import line_matching_reference as ref
+
+TIGHT = {"rtol": 1e-10, "atol": 1e-12}
+
+
+def _scene(rng, k=40):
+    dmap = distance_map_for(load_field("msl2024"))
+    m = (dmap.grid, dmap.x0, dmap.y0, 1.0 / dmap.resolution)
+    q = rng.uniform(-4, 4, (k, 2))
+    w = rng.uniform(0.2, 1.0, k)
+    pose = np.array([rng.uniform(-6, 6), rng.uniform(-4, 4), rng.uniform(-3, 3)])
+    return m, q, w, pose
+
+
+def test_lookup_and_distances_equal_their_twin_on_and_off_the_grid():
+    rng = np.random.default_rng(61)
+    m, _, _, _ = _scene(rng)
+    pts = rng.uniform(-15, 15, (300, 2))  # some beyond the grid
+    want = ref.lookup_reference(*m, pts[:, 0], pts[:, 1])
+    for k, (x, y) in enumerate(pts):
+        np.testing.assert_allclose(lm._lookup(*m, x, y), [a[k] for a in want], **TIGHT)
+    out = np.empty(len(pts))
+    lm._distances(*m, pts, out)
+    np.testing.assert_allclose(out, want[0], **TIGHT)
+
+
+def test_error_gradient_hessian_and_batch_errors_equal_their_twins():
+    rng = np.random.default_rng(62)
+    c2, h = 0.25**2, np.array([0.01, 0.01, 0.005])
+    for _ in range(20):
+        m, q, w, pose = _scene(rng)
+        grad = np.empty(3)
+        e, n_in = lm._error_grad(*m, q, w, *pose, c2, grad, True, 0.25)
+        want_e, want_grad, want_in = ref.error_grad_reference(*m, q, w, pose, c2, 0.25)
+        assert np.isclose(e, want_e, rtol=1e-12) and n_in == want_in
+        np.testing.assert_allclose(grad, want_grad, **TIGHT)
+        np.testing.assert_allclose(
+            lm._hessian(*m, q, w, pose, c2, h),
+            ref.hessian_reference(*m, q, w, pose, c2, h),
+            rtol=1e-9,
+            atol=1e-9,
+        )
+        poses = pose + rng.normal(0, 0.3, (5, 3))
+        np.testing.assert_allclose(
+            lm.batch_errors(*m, q, w, poses, c2),
+            ref.batch_errors_reference(*m, q, w, poses, c2),
+            **TIGHT,
+        )
+
+
+def test_covariance_from_hessian_equals_its_twin():
+    rng = np.random.default_rng(63)
+    params = LineMatchParams()
+    _, _, scale, k = lm._kernel_constants(params)
+    for _ in range(20):
+        a = rng.normal(0, 30, (3, 3))
+        hess = a @ a.T * rng.choice([1.0, 1e-6])  # some below the eigenvalue floor
+        np.testing.assert_allclose(
+            lm._cov_from_hessian(hess, k, scale),
+            ref.cov_from_hessian_reference(hess, k, scale),
+            rtol=1e-9,
+            atol=1e-15,
+        )
+
+
+def test_subsample_index_equals_its_twin():
+    for n in (2, 5, 37, 100, 401):
+        for m in (1, 2, 3, 10, n):
+            if m <= n:
+                np.testing.assert_array_equal(
+                    lm._subsample_index(n, m), ref.subsample_index_reference(n, m)
+                )
+
+
+def test_whole_fit_equals_its_twin():
+    """RPROP from a perturbed pose (subsampled when there are many points): pose, covariance,
+    error, inlier share and point count agree."""
+    rng = np.random.default_rng(64)
+    params = LineMatchParams()
+    steps, max_steps, scale, k = lm._kernel_constants(params)
+    h = lm._HESSIAN_STEPS
+    for trial in range(10):
+        m, q, w, pose = _scene(rng, k=30 if trial % 2 else 300)
+        args = (*m, q, w, params.max_points, pose, params.c, steps, max_steps, 10, h, k, scale)
+        got = lm._fit(*args)
+        want = ref.fit_reference(*args)
+        np.testing.assert_allclose(got[0], want[0], **TIGHT)
+        np.testing.assert_allclose(got[1], want[1], rtol=1e-8, atol=1e-14)
+        np.testing.assert_allclose(got[2:], want[2:], **TIGHT)

@@ -1,0 +1,41 @@
+"""The compiled triangulation kernels agree with their NumPy twins in
+localization/triangulation_reference.py."""
+
+import numpy as np
+
+from omnisoccer.core.config import load_field
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.localization.triangulation import _refine, _triangulate, goal_posts_seen
+from omnisoccer.localization.triangulation_reference import refine_reference, triangulate_reference
+
+TIGHT = {"rtol": 1e-9, "atol": 1e-9}
+
+
+def _bearings(pose, posts, rng, noise):
+    d = posts - pose[:2]
+    return np.arctan2(d[:, 1], d[:, 0]) - pose[2] + rng.normal(0, noise, len(posts))
+
+
+def test_refine_and_triangulate_equal_their_twins():
+    """Robots all over the field, near the long axis too, with and without a prior, with
+    small and with large bearing noise."""
+    posts = goal_posts_seen(FieldGeometry(load_field("persia2003")))
+    rng = np.random.default_rng(73)
+    for trial in range(100):
+        y = rng.uniform(-0.05, 0.05) if trial % 4 == 0 else rng.uniform(-4, 4)
+        pose = np.array([rng.uniform(-4.5, 4.5), y, rng.uniform(-np.pi, np.pi)])
+        b = _bearings(pose, posts, rng, 0.005 if trial % 3 else 0.3)
+        start = pose + rng.normal(0, 0.2, 3)
+        got_p, got_r = _refine(start, b, posts)
+        want_p, want_r = refine_reference(start, b, posts)
+        np.testing.assert_allclose(got_p, want_p, **TIGHT)
+        assert np.isclose(got_r, want_r, rtol=1e-9, atol=1e-12)
+        prior = pose + rng.normal(0, 0.1, 3)
+        has_prior = trial % 2 == 0
+        got = _triangulate(b, posts, prior, has_prior)
+        want = triangulate_reference(b, posts, prior, has_prior)
+        np.testing.assert_allclose(got[0], want[0], **TIGHT)
+        scale = np.abs(want[1]).max()  # ill-conditioned fixes: entries up to ~1e8
+        np.testing.assert_allclose(got[1], want[1], rtol=1e-7, atol=1e-12 * scale)
+        assert np.isclose(got[2], want[2], rtol=1e-9, atol=1e-12)
+        assert got[3] == want[3]
