@@ -1,0 +1,193 @@
+"""Readable twins of the compiled kernels in :mod:`omnisoccer.sim.camera.kernels`.
+
+Each function here computes what its kernel computes, in NumPy (whole-array expressions where
+the kernel loops per pixel or point), so a reader can check it; the kernels stay the ones that
+run. The twins return new arrays where the kernels write in place.
+``tests/sim/test_camera_kernels_reference.py`` checks that both agree.
+
+Twins: ``paint_floor`` :func:`paint_floor_reference`; ``paint_people``
+:func:`paint_people_reference`; ``visible_floor_points`` :func:`visible_floor_points_reference`;
+``angular_view`` :func:`angular_view_reference`; ``sample_line_points``
+:func:`sample_line_points_reference`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+def _wrap(a):
+    """Angles ``a`` (rad) wrapped into (-pi, pi]."""
+    return np.pi - np.mod(np.pi - a, 2 * np.pi)
+
+
+def paint_floor_reference(
+    labels_flat: NDArray[np.uint8],
+    pixel_idx: NDArray[np.int64],
+    floor_x: NDArray[np.float32],
+    floor_y: NDArray[np.float32],
+    cells: NDArray[np.uint8],
+    a: float,
+    b: float,
+    c: float,
+    d: float,
+    e: float,
+    f: float,
+    outside: int,
+) -> NDArray[np.uint8]:
+    """``labels_flat`` with each floor pixel ``pixel_idx[k]`` given the raster cell under its
+    floor point ``(x, y)`` (m): ``cells[int(row), int(col)]`` with ``col = a + b x + c y``,
+    ``row = d + e x + f y``, or ``outside`` off the raster."""
+    labels = labels_flat.copy()
+    col = a + b * floor_x.astype(np.float64) + c * floor_y.astype(np.float64)
+    row = d + e * floor_x.astype(np.float64) + f * floor_y.astype(np.float64)
+    ny, nx = cells.shape
+    on = (col >= 0) & (row >= 0) & (col < nx) & (row < ny)
+    labels[pixel_idx] = outside
+    labels[pixel_idx[on]] = cells[row[on].astype(np.int64), col[on].astype(np.int64)]
+    return labels
+
+
+def paint_people_reference(
+    labels_flat: NDArray[np.uint8],
+    depth_flat: NDArray[np.float32],
+    rays_flat: NDArray[np.float32],
+    polar_idx: NDArray[np.int64],
+    polar_start: NDArray[np.int64],
+    people: NDArray[np.float64],
+    shirts: NDArray[np.uint8],
+    pose: NDArray[np.float64],
+    origin_z: float,
+    trousers: int,
+    skin: int,
+    margin: float,
+) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
+    """Spectators as vertical cylinders ``people[k] = (x, y, radius, height)`` (m, FCS),
+    painted over ``labels_flat`` with a depth test against ``depth_flat``.
+
+    For person ``k``, only the pixels of the azimuth bins (``polar_idx``, ``polar_start``) in
+    the wedge ``bearing +- (asin(radius / distance) + margin)`` are tried. A pixel's ray
+    ``(d_xy, d_z)`` (rotated to the field by the pose) meets the cylinder at the smaller root
+    ``t`` of ``|o + t d_xy|^2 = radius^2`` (``o`` the camera relative to the person); the hit
+    counts if ``0 < t <`` the pixel's depth and its height ``z = origin_z + t d_z`` is within
+    ``[0, height]``; then the depth becomes ``t`` and the label trousers below half height,
+    the shirt below 85 %, skin above. People are painted in order.
+
+    Returns:
+        The new labels and depths.
+    """
+    labels, depth = labels_flat.copy(), depth_flat.copy()
+    n_bins = polar_start.size - 1
+    scale = n_bins / (2 * np.pi)
+    cx, cy, th = pose
+    c, s = np.cos(th), np.sin(th)
+    for k, (px, py, rad, tall) in enumerate(people):
+        dist = np.hypot(px - cx, py - cy)
+        bearing = np.arctan2(py - cy, px - cx) - th
+        half = np.arcsin(min(rad / max(dist, 1e-6), 1.0)) + margin
+        b0 = int(np.floor((bearing - half + np.pi) * scale))
+        b1 = int(np.floor((bearing + half + np.pi) * scale)) + 1
+        bins = np.arange(n_bins) if b1 - b0 >= n_bins else np.arange(b0, b1) % n_bins
+        pix = np.concatenate(
+            [polar_idx[polar_start[b] : polar_start[b + 1]] for b in bins] or [np.zeros(0, int)]
+        )
+        ray = rays_flat[pix].astype(np.float64)
+        dx, dy = c * ray[:, 0] - s * ray[:, 1], s * ray[:, 0] + c * ray[:, 1]
+        ox, oy = cx - px, cy - py
+        a = dx * dx + dy * dy
+        bq = dx * ox + dy * oy
+        disc = bq * bq - a * (ox * ox + oy * oy - rad * rad)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = (-bq - np.sqrt(disc)) / a
+        z = origin_z + t * ray[:, 2]
+        hit = (a > 1e-12) & (disc >= 0) & (t > 0) & (t < depth[pix]) & (z >= 0) & (z <= tall)
+        zr = z[hit] / tall
+        depth[pix[hit]] = t[hit]
+        labels[pix[hit]] = np.where(zr < 0.5, trousers, np.where(zr < 0.85, shirts[k], skin))
+    return labels, depth
+
+
+def visible_floor_points_reference(
+    points_fcs: NDArray[np.float64],
+    camera_pose: NDArray[np.float64],
+    range_min: float,
+    range_max: float,
+    robots_xy: NDArray[np.float64],
+    robot_radius: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """The floor points (k, 2) (m, FCS) seen from ``camera_pose``, in RCS: at a distance in
+    ``(range_min, range_max]`` and not behind a robot, i.e. not both beyond its near edge
+    ``distance - radius`` and within ``asin(radius / distance)`` of its bearing."""
+    x, y, th = camera_pose
+    rel = points_fcs - [x, y]
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    near = (d <= range_max) & (d > range_min)
+    rel, d = rel[near], d[near]
+    b = np.arctan2(rel[:, 1], rel[:, 0])
+    rr = robots_xy - [x, y]
+    rd = np.hypot(rr[:, 0], rr[:, 1])
+    half = np.arcsin(np.clip(robot_radius / np.maximum(rd, 1e-6), 0.0, 1.0))
+    diff = np.abs(_wrap(b[:, None] - np.arctan2(rr[:, 1], rr[:, 0])))
+    hidden = ((diff < half) & (d[:, None] > rd - robot_radius)).any(axis=1)
+    rel = rel[~hidden]
+    c, s = np.cos(th), np.sin(th)
+    return np.stack([c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1]], axis=1)
+
+
+def angular_view_reference(
+    camera_pose: NDArray[np.float64],
+    centres: NDArray[np.float64],
+    radii: NDArray[np.float64],
+    first_robot: int,
+    n_robots: int,
+    body_mask_distance: float,
+    margin: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """Bearing (rad, RCS), distance (m), angular half width ``asin(radius / distance)`` and
+    visibility of round things seen from ``camera_pose``: a thing is hidden by a robot (rows
+    ``first_robot .. first_robot + n_robots``) other than itself whose near edge is nearer than
+    it and whose bearing is within both half widths plus ``margin`` of its own; nothing within
+    ``body_mask_distance`` (m) is visible."""
+    rel = centres - camera_pose[:2]
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    bearing = _wrap(np.arctan2(rel[:, 1], rel[:, 0]) - camera_pose[2])
+    half = np.arcsin(np.clip(radii / np.maximum(dist, 1e-6), 0.0, 1.0))
+    r = slice(first_robot, first_robot + n_robots)
+    near = (dist[r] - radii[r])[None, :] < dist[:, None]
+    overlap = np.abs(_wrap(bearing[r][None, :] - bearing[:, None])) < (
+        half[r][None, :] + half[:, None] + margin
+    )
+    hides = near & overlap
+    hides[first_robot + np.arange(n_robots), np.arange(n_robots)] = False
+    return bearing, dist, half, ~hides.any(axis=1) & (dist > body_mask_distance)
+
+
+def sample_line_points_reference(
+    points_rcs: NDArray[np.float64],
+    rng: np.random.Generator,
+    keep: float,
+    sigma_d: NDArray[np.float64],
+    sigma_m: NDArray[np.float64],
+    max_points: int,
+) -> NDArray[np.float64]:
+    """What a line detector reports of true line points (k, 2) (m, RCS), drawing from ``rng``
+    in the kernel's order: per point, one uniform (found if below ``keep``) and, if found, two
+    standard normals times ``max(np.interp(|q|, sigma_d, sigma_m), 1 mm)``; then, if more than
+    ``max_points`` were found, selection sampling (point ``i`` of ``k`` kept when a uniform
+    times ``k - i`` is below the number still wanted), which keeps a uniform subset in order.
+    """
+    found = []
+    for x, y in points_rcs:
+        if rng.random() >= keep:
+            continue
+        sigma = max(float(np.interp(np.hypot(x, y), sigma_d, sigma_m)), 1e-3)
+        found.append((x + sigma * rng.standard_normal(), y + sigma * rng.standard_normal()))
+    k = len(found)
+    if k > max_points:
+        chosen = []
+        for i in range(k):
+            if rng.random() * (k - i) < max_points - len(chosen):
+                chosen.append(found[i])
+        found = chosen
+    return np.array(found, dtype=np.float64).reshape(-1, 2)

@@ -1,0 +1,157 @@
+"""Readable twins of the compiled kernels in :mod:`omnisoccer.vision.kernels`.
+
+Each function here computes what its kernel computes, in NumPy (whole-array expressions where
+the kernel loops per sample), so a reader can check it; the kernels stay the ones that run.
+``tests/vision/test_kernels.py`` checks that both agree.
+
+Twins: ``classify_samples`` :func:`classify_samples_reference`; ``white_runs``
+:func:`white_runs_reference`; ``blob_stats`` :func:`blob_stats_reference`; ``goal_edge``
+:func:`goal_edge_reference`; ``interp_scalar`` :func:`interp_scalar_reference`;
+``points_in_field_rcs`` :func:`points_in_field_rcs_reference`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from omnisoccer.vision.colour import cell_index
+
+
+def classify_samples_reference(
+    image_flat: NDArray[np.uint8], offsets: NDArray[np.int64], table: NDArray[np.uint8]
+) -> NDArray[np.uint8]:
+    """``table[cell(R, G, B)]`` of the pixels whose R byte is at ``offsets`` of the flat RGB
+    image, ``cell = (R >> 3) << 10 | (G >> 3) << 5 | B >> 3``."""
+    rgb = image_flat[offsets[:, None] + np.arange(3)]
+    return table[cell_index(rgb)]
+
+
+def white_runs_reference(
+    cls: NDArray[np.uint8], ok: NDArray[np.bool_], white: int, green: int, flank: int
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The maximal runs ``j0 .. j1`` of ``white`` samples (where ``ok``) along each scan line
+    ``i`` of ``cls`` (n, m) with a ``green`` sample among the ``flank`` before ``j0`` and among
+    the ``flank`` after ``j1``: their line indices and mid samples ``(j0 + j1) / 2``."""
+    lines, mids = [], []
+    for i, (row, good) in enumerate(zip(cls, ok, strict=True)):
+        is_white = np.concatenate([[False], (row == white) & good, [False]])
+        edges = np.flatnonzero(np.diff(is_white.astype(np.int8)))
+        for j0, end in zip(edges[::2], edges[1::2], strict=True):
+            j1 = end - 1
+            before = (row[max(j0 - flank, 0) : j0] == green).any()
+            after = (row[j1 + 1 : j1 + 1 + flank] == green).any()
+            if before and after:
+                lines.append(i)
+                mids.append(0.5 * (j0 + j1))
+    return np.array(lines, np.int64), np.array(mids, np.float64)
+
+
+def blob_stats_reference(
+    labels: NDArray[np.int32],
+    count: int,
+    shift: int,
+    scan_u: NDArray[np.int64],
+    scan_v: NDArray[np.int64],
+    scan_dist: NDArray[np.float32],
+) -> NDArray[np.float64]:
+    """Per label ``k`` of a labelled scan grid (n, m) whose lines were rolled by ``shift`` (row
+    ``i`` is scan line ``(i + shift) mod n``): (count, 9) rows ``[samples, first line, last
+    line (i + shift, unwrapped), first sample, u min, u max, v min, v max, nearest floor
+    distance]`` over its samples; the distance's NaNs ignored (inf if all NaN). Row 0 (the
+    background) and labels with no sample keep the empty values (0, +-1e9, inf)."""
+    n = labels.shape[0]
+    st = np.tile([0.0, 1e9, -1e9, 1e9, 1e9, -1e9, 1e9, -1e9, np.inf], (count, 1))
+    for k in range(1, count):
+        i, j = np.nonzero(labels == k)
+        if i.size == 0:
+            continue
+        orig = (i + shift) % n
+        u, v, d = scan_u[orig, j], scan_v[orig, j], scan_dist[orig, j]
+        d = d[~np.isnan(d)]
+        st[k] = [
+            i.size,
+            i.min() + shift,
+            i.max() + shift,
+            j.min(),
+            u.min(),
+            u.max(),
+            v.min(),
+            v.max(),
+            d.min() if d.size else np.inf,
+        ]
+    return st
+
+
+def goal_edge_reference(
+    image: NDArray[np.uint8],
+    y0: int,
+    y1: int,
+    x0: int,
+    x1: int,
+    table: NDArray[np.uint8],
+    klass: int,
+    azimuth: NDArray[np.float32],
+    radius_px: NDArray[np.float32],
+    floor_dist: NDArray[np.float32],
+    az0: float,
+    side: int,
+    span: float,
+    post_radius: float,
+) -> float:
+    """Bearing (rad, from ``az0``) of the post centre at the goal's ``side`` edge (-1 right,
+    +1 left) from the ``klass`` pixels of the window ``[y0:y1, x0:x1]``; NaN if it fails.
+
+    With each pixel's azimuth ``a`` (wrapped around ``az0``), image radius ``r`` (px) and
+    floor distance ``d``: the outermost azimuth ``a_e`` towards ``side``, the pixel angle
+    ``px = 1 / mean(r)``; over the strip ``|a - a_e| <= 4 px`` the radial band
+    ``[min r + 1.5, max r - 1.5]`` (at least 2 px wide) and the nearest ``d``; the coloured
+    span of the window from ``3 px`` beyond the edge to ``min(4 px, span / 3)`` inside it is
+    ``sum(1 / r) / band width`` (area in the ``(r, phi)`` plane); the edge is that far in
+    from the window's inner end, and the centre ``asin(post_radius / d)`` further in.
+    """
+    win = (slice(y0, y1), slice(x0, x1))
+    mine = table[cell_index(image[win])] == klass
+    if mine.sum() < 3:
+        return np.nan
+    a = azimuth[win][mine].astype(np.float64) - az0
+    a = a - 2 * np.pi * np.floor((a + np.pi) / (2 * np.pi))
+    r = radius_px[win][mine].astype(np.float64)
+    d = floor_dist[win][mine].astype(np.float64)
+    px = 1.0 / r.mean()
+    edge0 = max(-1e9, a.max()) if side > 0 else min(1e9, a.min())
+    inner = min(4 * px, span / 3)
+    strip = np.abs(a - edge0) <= 4 * px
+    r_lo, r_hi = r[strip].min() + 1.5, r[strip].max() - 1.5
+    d_strip = d[strip][~np.isnan(d[strip])]
+    d_min = d_strip.min() if d_strip.size else np.inf
+    if r_hi - r_lo < 2.0 or not np.isfinite(d_min):
+        return np.nan
+    lo, hi = (edge0 - inner, edge0 + 3 * px) if side > 0 else (edge0 - 3 * px, edge0 + inner)
+    band = (a >= lo) & (a <= hi) & (r >= r_lo) & (r <= r_hi)
+    covered = (1.0 / r[band]).sum() / (r_hi - r_lo)
+    edge = lo + covered if side > 0 else hi - covered
+    return float(edge - side * np.arcsin(min(post_radius / d_min, 1.0)))
+
+
+def interp_scalar_reference(x: float, xp: NDArray[np.float64], fp: NDArray[np.float64]) -> float:
+    """``np.interp(x, xp, fp)``: piecewise-linear through ``(xp, fp)`` (``xp`` non-decreasing),
+    held flat beyond the ends."""
+    return float(np.interp(x, xp, fp))
+
+
+def points_in_field_rcs_reference(
+    points_rcs: NDArray[np.float64],
+    x: float,
+    y: float,
+    cos_th: float,
+    sin_th: float,
+    half_x: float,
+    half_y: float,
+) -> NDArray[np.bool_]:
+    """Whether each robot-frame point (k, 2) lies in ``|X| <= half_x``, ``|Y| <= half_y`` (m)
+    once placed in the field by ``(X, Y) = (x, y) + R(theta) q`` (NaN points: no)."""
+    u, v = points_rcs[:, 0], points_rcs[:, 1]
+    fx = x + cos_th * u - sin_th * v
+    fy = y + sin_th * u + cos_th * v
+    return (np.abs(fx) <= half_x) & (np.abs(fy) <= half_y)

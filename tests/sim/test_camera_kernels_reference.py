@@ -1,0 +1,134 @@
+"""The compiled synthetic-camera kernels agree with their NumPy twins in
+sim/camera/kernels_reference.py."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from omnisoccer.sim.camera.kernels import (
+    angular_view,
+    paint_floor,
+    paint_people,
+    sample_line_points,
+    visible_floor_points,
+)
+from omnisoccer.sim.camera.kernels_reference import (
+    angular_view_reference,
+    paint_floor_reference,
+    paint_people_reference,
+    sample_line_points_reference,
+    visible_floor_points_reference,
+)
+
+
+def test_visible_floor_points_equal_their_twin() -> None:
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-6, 6, (3000, 2))
+    for _ in range(20):
+        pose = np.array([*rng.uniform(-4, 4, 2), rng.uniform(-np.pi, np.pi)])
+        robots = rng.uniform(-5, 5, (6, 2))
+        radius = np.full(6, 0.25)
+        got = visible_floor_points(pts, pose, 0.3, 3.5, robots, radius)
+        want = visible_floor_points_reference(pts, pose, 0.3, 3.5, robots, radius)
+        assert got.shape == want.shape and len(got) > 100
+        np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)
+    # Robots hide something: fewer points than with an empty field.
+    empty = visible_floor_points(pts, pose, 0.3, 3.5, np.zeros((0, 2)), np.zeros(0))
+    assert len(empty) > len(got)
+
+
+def test_angular_view_equals_its_twin() -> None:
+    rng = np.random.default_rng(5)
+    hidden = 0
+    for _ in range(200):
+        k = int(rng.integers(0, 8))
+        xy = rng.uniform(-4, 4, (5 + k, 2))
+        rad = np.concatenate([np.full(4, 0.05), np.full(k, 0.26), [0.11]])
+        pose = np.array([*rng.uniform(-3, 3, 2), rng.uniform(-np.pi, np.pi)])
+        got = angular_view(pose, xy, rad, 4, k, 0.3, np.radians(1.0))
+        want = angular_view_reference(pose, xy, rad, 4, k, 0.3, np.radians(1.0))
+        for g, w in zip(got[:3], want[:3], strict=True):
+            np.testing.assert_allclose(g, w, rtol=1e-13, atol=1e-13)
+        np.testing.assert_array_equal(got[3], want[3])
+        hidden += int((~got[3]).sum())
+    assert hidden > 50  # occlusion really happened
+
+
+def test_sample_line_points_equals_its_twin_draw_for_draw() -> None:
+    """The same generator state gives the same points (numba draws NumPy's streams), and the
+    generators end in the same state; with and without the cap."""
+    pts = np.stack([np.linspace(0.5, 3.0, 4000), np.zeros(4000)], axis=1)
+    sigma_d, sigma_m = np.array([0.5, 3.0]), np.array([0.01, 0.05])
+    for seed, keep, cap in ((7, 0.6, 10_000), (8, 1.0, 500), (9, 0.3, 1000)):
+        a, b = np.random.default_rng(seed), np.random.default_rng(seed)
+        got = sample_line_points(pts, a, keep, sigma_d, sigma_m, cap)
+        want = sample_line_points_reference(pts, b, keep, sigma_d, sigma_m, cap)
+        np.testing.assert_allclose(got, want, rtol=1e-15, atol=0)
+        assert a.random() == b.random()
+
+
+def test_sample_line_points_keeps_noises_and_caps() -> None:
+    rng = np.random.default_rng(7)
+    pts = np.stack([np.linspace(0.5, 3.0, 4000), np.zeros(4000)], axis=1)
+    sigma_d, sigma_m = np.array([0.5, 3.0]), np.array([0.01, 0.05])
+    got = sample_line_points(pts, rng, 0.6, sigma_d, sigma_m, 10_000)
+    assert abs(len(got) / len(pts) - 0.6) < 0.03  # found at the keep rate
+    near, far = got[got[:, 0] < 1.0], got[got[:, 0] > 2.5]
+    # sigma interpolated at the range: ~0.012 m near 0.75 m, ~0.048 m near 2.75 m
+    assert 0.009 < near[:, 1].std() < 0.015 and 0.040 < far[:, 1].std() < 0.056
+    capped = sample_line_points(pts, np.random.default_rng(8), 1.0, sigma_d, sigma_m * 0, 500)
+    # a subset in order (the 1 mm sigma floor may swap neighbours 0.6 mm apart)
+    assert len(capped) == 500 and np.all(np.diff(capped[:, 0]) > -0.005)
+    # spread over the whole line, not its first 500 points
+    assert capped[0, 0] < 0.6 and capped[-1, 0] > 2.9 and abs(np.median(capped[:, 0]) - 1.75) < 0.2
+    same = sample_line_points(pts, np.random.default_rng(7), 0.6, sigma_d, sigma_m, 10_000)
+    assert np.array_equal(same, got)  # the generator's stream: seeded runs repeat
+
+
+def test_paint_floor_equals_its_twin() -> None:
+    rng = np.random.default_rng(11)
+    cells = rng.integers(0, 9, (40, 60), dtype=np.uint8)
+    labels = rng.integers(0, 9, 5000, dtype=np.uint8)
+    pix = rng.choice(5000, 3000, replace=False).astype(np.int64)
+    fx = rng.uniform(-8, 8, 3000).astype(np.float32)
+    fy = rng.uniform(-6, 6, 3000).astype(np.float32)
+    affine = (30.0, 4.0, 0.1, 20.0, -0.1, 4.0)
+    want = paint_floor_reference(labels, pix, fx, fy, cells, *affine, 99)
+    paint_floor(labels, pix, fx, fy, cells, *affine, 99)
+    np.testing.assert_array_equal(labels, want)
+    assert (labels == 99).sum() > 100  # some off the raster
+
+
+def test_paint_people_equals_its_twin() -> None:
+    """Rays of a ring of pixels around a camera among spectators, some nearer than others:
+    labels and depths agree."""
+    rng = np.random.default_rng(12)
+    n_pix, n_bins = 4000, 90
+    az = rng.uniform(-np.pi, np.pi, n_pix)
+    el = rng.uniform(-0.4, 0.6, n_pix)
+    rays = np.column_stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    rays = rays.astype(np.float32)
+    pose = np.array([0.5, -0.3, 0.4])
+    rel = (az - pose[2] + np.pi) % (2 * np.pi)  # bins of the robot-frame azimuth
+    bins = np.minimum((rel * n_bins / (2 * np.pi)).astype(np.int64), n_bins - 1)
+    polar_idx = np.argsort(bins, kind="stable").astype(np.int64)
+    polar_start = np.searchsorted(bins[polar_idx], np.arange(n_bins + 1)).astype(np.int64)
+    ang = rng.uniform(-np.pi, np.pi, 12)
+    r = rng.uniform(1.0, 6.0, 12)
+    people = np.column_stack(
+        [
+            pose[0] + r * np.cos(ang),
+            pose[1] + r * np.sin(ang),
+            rng.uniform(0.2, 0.4, 12),
+            rng.uniform(1.5, 1.9, 12),
+        ]
+    )
+    shirts = rng.integers(10, 20, 12, dtype=np.uint8)
+    labels = np.zeros(n_pix, np.uint8)
+    depth = rng.uniform(2.0, 50.0, n_pix).astype(np.float32)
+    args = (rays, polar_idx, polar_start, people, shirts, pose, 0.6, 3, 4, 0.02)
+    want_labels, want_depth = paint_people_reference(labels, depth, *args)
+    paint_people(labels, depth, *args)
+    np.testing.assert_array_equal(labels, want_labels)
+    np.testing.assert_allclose(depth, want_depth, rtol=1e-6)
+    assert (labels > 0).sum() > 50
