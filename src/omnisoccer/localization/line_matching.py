@@ -27,6 +27,9 @@ of the gradient). Eigenvalues of ``H`` are floored, so a direction the lines do 
 (only parallel lines seen) gets a large variance instead of a singular matrix.
 
 The inner loops are compiled with numba (one call per fit).
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.localization.line_matching_reference``.
 """
 
 from __future__ import annotations

@@ -4,6 +4,9 @@ A line point seen at ground distance ``d`` (m) is off along its view ray by
 ``sigma(d) = 0.01 d^2 - 0.01 d + 0.039`` m (1 sigma; the CAMBADA fit to their real robots:
 about 4 cm at 1 m, 10 cm at 3 m, 24 cm at 5 m). The line matcher weighs each point by how much
 less it is worth than a point 0.5 m away.
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.localization.line_noise_reference``.
 """
 
 from __future__ import annotations

@@ -29,6 +29,9 @@ jitter does not enter at all.
 
 Each step also returns the increment ``delta_rcs`` (3,) in the frame of the previous pose and
 its covariance, which the fusion filter uses to predict.
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.localization.odometry_reference``.
 """
 
 from __future__ import annotations

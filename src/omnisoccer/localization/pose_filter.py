@@ -31,6 +31,9 @@ than the newest odometry plus a small tolerance), one older than the history, an
 the gate. ``confidence`` in [0, 1] is the share of recent fixes accepted times
 ``1 / (1 + (sigma_x^2 + sigma_y^2) / s_ref^2)``; the world model can use it to weigh this
 robot's reports.
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.localization.pose_filter_reference``.
 """
 
 from __future__ import annotations

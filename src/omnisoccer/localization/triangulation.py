@@ -24,6 +24,9 @@ the maximum-likelihood pose for Gaussian bearing noise). The covariance of the f
 ``sigma_b^2 (J^T J)^-1`` with ``J`` (4, 3) the Jacobian of the predicted bearings
 ``atan2(post - p) - theta``; it becomes large exactly in the ill-conditioned cases, so the
 filter then leans on odometry.
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.localization.triangulation_reference``.
 """
 
 from __future__ import annotations

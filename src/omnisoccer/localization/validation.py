@@ -5,6 +5,9 @@ hardware lies: a serial glitch can deliver NaN or a wrapped counter, a clock can
 in the future. Every estimator checks its input with these functions *before* touching its
 state; a bad input raises :class:`LocalizationInputError` (a ``ValueError``) that says what was
 wrong and where, and the estimator is left exactly as it was.
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.localization.validation_reference``.
 """
 
 from __future__ import annotations

@@ -33,6 +33,9 @@ simulated second, and a NumPy version's ~60 small array operations cost ~20x mor
 Differential-drive robots cannot move sideways: while far from the target they face the way
 they must go (forward or backward, whichever needs less turning) and drive forward at the share
 of the command that lies along their heading.
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.robot.control_reference``.
 """
 
 from __future__ import annotations

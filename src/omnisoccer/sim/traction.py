@@ -19,6 +19,9 @@ The free encoder wheels roll with the ground: their angle advances by ``v_g dt /
 ``(1 + noise)`` supplied per control tick. They never slip.
 
 The kernel is one compiled loop (numba) over all robots so that the per-step Python stays thin.
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.sim.traction_reference``.
 """
 
 from __future__ import annotations

@@ -23,6 +23,9 @@ controller's reference ``v_ff + kp (target - p)`` is the wanted speed
 
 Within ``arrive`` of the goal the goal itself is the target and only its own velocity is fed
 forward, leaving the last centimetres to the controller's braking profile.
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.strategy.potential_reference``.
 """
 
 from __future__ import annotations

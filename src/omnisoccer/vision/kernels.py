@@ -1,5 +1,6 @@
 """Compiled inner loops of the pipeline (numba): per-sample work that numpy would spread over
-many passes. Each has a plain-numpy twin in the tests (``tests/vision/test_kernels.py``).
+many passes. Each has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.vision.kernels_reference``.
 """
 
 from __future__ import annotations

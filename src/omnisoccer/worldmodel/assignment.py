@@ -7,6 +7,9 @@ rectangular (nr, nc) cost matrix, pairing ``min(nr, nc)`` of them, as
 compiled with numba so that the obstacle tracker can call it from its own compiled update
 without a round trip through Python (scipy's wrapper costs ~15 us per call; the matrices here
 are at most ~20 x 10). Costs must be finite: gate with a large finite cost, not ``inf``.
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.worldmodel.assignment_reference``.
 """
 
 from __future__ import annotations

@@ -12,6 +12,9 @@ was what per-column array expressions would have spent, not arithmetic.
 
 Each kernel does, per row, the same floating-point operations in the same order as the
 per-sighting code before message v2 did, so fused models are the same to the bit.
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.worldmodel.frames_reference``.
 """
 
 from __future__ import annotations

@@ -34,6 +34,9 @@ frame's obstacle assignment and track update one compiled call
 (``Opponents``, ``Teammates``). Only the ball filter takes its (at most one
 per frame) sightings one by one. The numbers are those of the per-sighting fusion before
 message v2, bit for bit (the same operations in the same order).
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.worldmodel.fusion_reference``.
 """
 
 from __future__ import annotations

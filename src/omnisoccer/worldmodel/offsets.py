@@ -21,6 +21,9 @@ Since the localizer's lag was removed (0.22 ms) the station leaves it off (``lag
 
 State ``[px, py, vx, vy, lam, b_1x, b_1y, .., b_kx, b_ky]`` (m, m/s, s, m), FCS. With no robot
 moving and no pose variance this is :class:`~omnisoccer.worldmodel.kalman.BallTracker` (tested).
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.worldmodel.offsets_reference``.
 """
 
 from __future__ import annotations

@@ -16,6 +16,9 @@ are folded in one robot after another, which merges their duplicates by assignme
 than by a bare distance threshold. Tracks closer than ``merge_distance`` (two robots cannot
 overlap) are merged. An unmatched sighting starts a tentative track; it is reported once it
 has ``confirm_hits`` updates.
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.worldmodel.tracks_reference``.
 """
 
 from __future__ import annotations

@@ -1,5 +1,8 @@
 """Compiled inner loops of the synthetic camera (numba): painting rendered frames, and the
 fast detection model's visibility and line-point sampling.
+
+Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
+it, in ``omnisoccer.sim.camera.kernels_reference``.
 """
 
 from __future__ import annotations
