@@ -1,4 +1,5 @@
-"""Readable twin of the compiled kernel in :mod:`omnisoccer.localization.line_noise`.
+"""Readable twin of the compiled kernel ``_line_weights`` in
+:mod:`omnisoccer.localization.line_noise`.
 
 ``tests/localization/test_line_noise_reference.py`` checks that both agree.
 """
