@@ -1,8 +1,14 @@
 """Typed configuration: pydantic models loaded from TOML, with named presets.
 
 A preset is data, not code: the TOML files in ``core/presets/`` (``field-<name>.toml``,
-``robot-<name>.toml``). A robot preset may say ``base = "<other preset>"`` and override only
-what differs (``omni3-onehead`` is ``omni3`` with one kicker).
+``robot-<name>.toml``, ``team-<name>.toml``). A preset may say ``base = "<other preset>"`` and
+override only what differs (``omni3-onehead`` is ``omni3`` with one kicker). The team presets
+hold the strategy's tuning (``strategy.TeamParams``, loaded by ``strategy.load_team``) and are
+read through :func:`load_preset`, so they are checked as the field and robot presets are. The
+records that hot code reads every cycle are validated dataclasses
+(``pydantic.dataclasses.dataclass(frozen=True, config=RECORD_CONFIG)``): as strict as a
+:class:`ConfigModel`, with a plain dataclass's attribute access (a model's is about three times
+slower).
 
 A bad file is rejected with a :class:`ConfigError` that names the file, the key, the value and
 the reason, e.g.::
@@ -26,8 +32,16 @@ class ConfigError(ValueError):
     """A configuration file or value that cannot be used; the message says what and where."""
 
 
-class _Model(BaseModel):
+class ConfigModel(BaseModel):
+    """Base of every configuration record: frozen, and an unknown key is an error."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+_Model = ConfigModel
+
+#: Config of the validated parameter dataclasses: unknown keys are errors, as in ConfigModel.
+RECORD_CONFIG = ConfigDict(extra="forbid")
 
 
 # ---------------------------------------------------------------- field
@@ -191,6 +205,17 @@ class RobotConfig(_Model):
     controller: ControllerConfig
 
 
+class CameraTiming(_Model):
+    """When a robot's camera delivers: one frame every ``1 / rate_hz`` s, each reaching the
+    robot ``latency_s`` after its capture (the frame keeps its capture time).
+
+    The one definition of the camera's timing: the in-process match, the simulator and
+    station processes and the localization course all take theirs from here."""
+
+    rate_hz: float = Field(default=30.0, gt=0, le=200, description="frames per second")
+    latency_s: float = Field(default=0.04, ge=0, description="capture to delivery (s)")
+
+
 class SimConfig(_Model):
     """Simulator rates and ball model.
 
@@ -220,9 +245,8 @@ def _format_error(source: str, err: ValidationError, data: dict[str, Any]) -> st
     for e in err.errors():
         key = ".".join(str(p) for p in e["loc"]) or "(top level)"
         value = e.get("input", "?")
-        if isinstance(value, dict):
-            value = "{...}"
-        lines.append(f"{source}: {key} = {value!r}: {e['msg']}")
+        shown = "{...}" if isinstance(value, dict) else repr(value)
+        lines.append(f"{source}: {key} = {shown}: {e['msg']}")
     return "\n".join(lines)
 
 
@@ -296,6 +320,22 @@ def _resolve_base(data: dict[str, Any], kind: str, source: str, depth: int = 0) 
     text, base_source = _preset_text(kind, str(base))
     parent = _resolve_base(_parse_toml(text, base_source), kind, base_source, depth + 1)
     return _deep_merge(parent, data)
+
+
+def load_preset(kind: str, model: type[ConfigModel], name_or_path: str | Path) -> Any:
+    """A ``kind`` preset (``core/presets/<kind>-<name>.toml``) by name, or a TOML file by path,
+    with its ``base`` presets merged in, validated as ``model``.
+
+    Raises:
+        ConfigError: unknown preset, unreadable file, bad TOML, or a value ``model`` rejects
+            (the message names the file, the key, the value and the reason).
+    """
+    return _load(kind, model, name_or_path)
+
+
+def preset_names(kind: str) -> list[str]:
+    """Names of the ``kind`` presets (``field``, ``robot``, ``team``) shipped with the package."""
+    return _preset_names(kind)
 
 
 def _load(kind: str, model: type[_Model], name_or_path: str | Path) -> Any:

@@ -106,6 +106,11 @@ class FieldGeometry:
     def half_width(self) -> float:
         return self.config.width / 2
 
+    @property
+    def ball_radius(self) -> float:
+        """The ball's radius (m), from the preset's ball diameter."""
+        return self.config.ball.diameter / 2
+
     def in_field(self, points: ArrayLike, margin: float = 0.0) -> NDArray[np.bool_]:
         """Whether points (..., 2) lie inside the outer lines grown by ``margin`` (m)."""
         p = np.asarray(points, dtype=float)

@@ -33,7 +33,7 @@ from omnisoccer.core.config import SimConfig, load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.formation import kickoff_formation
 from omnisoccer.core.kernel_args import kernel_variants, new_variants
-from omnisoccer.core.seeding import make_rng, spawn_rngs
+from omnisoccer.core.seeding import match_rngs
 from omnisoccer.hal.codec import hal_codec
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.network import NetworkHal
@@ -111,14 +111,14 @@ def build_agent(s: RobotSettings) -> RobotAgent:
     field = FieldGeometry(fcfg)
     teams = np.repeat([0, 1], n)
     start = kickoff_formation(field, teams)[s.robot]
-    _, _, *agent_rngs = spawn_rngs(make_rng(s.seed), 2 + 64)
+    rngs = match_rngs(s.seed)
     sim_cfg = SimConfig()
     control_dt = (sim_cfg.physics_hz // sim_cfg.control_hz) / sim_cfg.physics_hz
     agent = RobotAgent(
         s.robot, team, load_robot(s.home if team == 0 else s.away), field, start,
-        1 if team == 0 else -1, agent_rngs[s.robot], AgentParams(control_dt=control_dt),
+        1 if team == 0 else -1, rngs.agents[s.robot], AgentParams(control_dt=control_dt),
     )  # fmt: skip
-    agent.local = LocalWorldModel(s.robot, team, LocalParams(stale_after=s.stale_after_s))
+    agent.local = LocalWorldModel(s.robot, team, LocalParams(stale_after_s=s.stale_after_s))
     return agent
 
 
@@ -145,11 +145,12 @@ def warm_up(s: RobotSettings) -> int:
     poses = kickoff_formation(field, np.repeat([0, 1], n_team))
     others = np.delete(np.arange(len(poses)), s.robot)
     cfg = agent.config
-    ball = np.array([0.0, 0.0, 0.11])
+    r_ball = field.ball_radius
+    ball = np.array([0.0, 0.0, r_ball])
     here = poses[s.robot]
     phases = (  # (until t s, what the camera sees)
-        (0.5, Scene(here, ball, poses[others], others // n_team, cfg.radius, cfg.height)),
-        (0.8, Scene(here, ball)),
+        (0.5, Scene(here, ball, poses[others], others // n_team, cfg.radius, cfg.height, r_ball)),
+        (0.8, Scene(here, ball, ball_radius=r_ball)),
     )
     camera = DetectionModel(field).detect
     rng = np.random.default_rng(s.robot)
