@@ -67,7 +67,7 @@ MAX_ROWS = 64
 #: only ever to a neighbour in this tuple.
 PLAY_STATES: tuple[str, ...] = ("defend", "contain", "build", "attack")
 
-#: Referee commands a :class:`GameState` may carry (MSL RefBox 2.0 names, see REFBOX.md).
+#: Referee commands a :class:`GameState` may carry (MSL RefBox 2.0 names, see docs/msl-protocol.md).
 REFEREE_COMMANDS: tuple[str, ...] = (
     "STOP",
     "START",

@@ -28,7 +28,7 @@ class RefBoxProtocolError(ValueError):
 
 
 class Command(enum.StrEnum):
-    """Every RefBox 2.0 command (REFBOX.md)."""
+    """Every RefBox 2.0 command (docs/msl-protocol.md)."""
 
     START = "START"
     STOP = "STOP"
