@@ -228,7 +228,7 @@ def random_scene(
     n_robots: int = 6,
     robot_radius: float = 0.25,
     robot_height: float = 0.75,
-    ball_radius: float = 0.11,
+    ball_radius: float | None = None,
     ball_range: tuple[float, float] = (0.5, 12.0),
     t: float = 0.0,
 ) -> Scene:
@@ -239,10 +239,12 @@ def random_scene(
         rng: random generator.
         n_robots: number of other robots.
         robot_radius, robot_height: their size (m).
-        ball_radius: ball radius (m).
+        ball_radius: ball radius (m); default the field preset's.
         ball_range: (min, max) ground distance of the ball from the camera robot (m).
         t: time stamp (s).
     """
+    if ball_radius is None:
+        ball_radius = geometry.ball_radius
     hx, hy = geometry.half_length - 0.3, geometry.half_width - 0.3
 
     def uniform_xy() -> NDArray[np.float64]:
