@@ -55,20 +55,20 @@ def test_encoder_ticks_unwrap_across_int32(port: serial.Serial) -> None:
     for k in range(10):
         ticks = start + k * step
         port.write(encode_frame(ENCODER, k, encoder_payload(t0 + k * 5_000, ticks[:3], ticks[3:])))
-        frame = board.read()
-    assert frame is not None and frame.robot == 4
+        (frame,) = board.read().frames
+    assert frame.robot == 4
     np.testing.assert_array_equal(frame.drive_ticks, (start + 9 * step)[:3])
     np.testing.assert_array_equal(frame.free_ticks, (start + 9 * step)[3:])
     assert frame.drive_ticks.dtype == np.int64
     assert frame.t == pytest.approx((t0 + 45_000) * 1e-6)  # unwrapped past 2**32 µs
-    assert board.read() is None  # nothing new
+    assert board.read().frames == ()  # nothing new
 
 
 def test_kicker_state(port: serial.Serial) -> None:
     board = SerialBoard(port, n_kickers=3)
     port.write(encode_frame(KICKER, 0, kicker_payload(np.array([True, False, True]), 1)))
     port.write(encode_frame(ENCODER, 1, encoder_payload(10, np.zeros(3), np.zeros(3))))
-    f = board.read()
+    (f,) = board.read().frames
     assert f.kicker_ready.tolist() == [True, False, True] and f.ball_in_mouth == 1
 
 
@@ -95,14 +95,13 @@ def test_malformed_frames_rejected_and_counted(port: serial.Serial) -> None:
     received = 0
     for i in range(0, len(stream), 97):  # arrives in arbitrary pieces
         port.write(bytes(stream[i : i + 97]))
-        f = board.read()
-        received += f is not None
+        received += len(board.read().frames)
     p = board.parser
     assert p.accepted == good + 1  # every intact frame, plus the short-payload one
     assert good == 1421 and bad == 579
     assert p.rejected["bad_crc"] + p.rejected["bad_length"] >= bad
     assert p.rejected["unknown_type"] == 1 and board.rejected["bad_payload"] == 1
-    assert received > 0
+    assert received == good  # one SensorFrame per intact ENCODER frame
 
 
 def test_random_bytes_never_raise(port: serial.Serial) -> None:

@@ -119,9 +119,9 @@ def test_network_hal_round_trip_hold_and_timeout() -> None:
         server = await HalServer.open(key, [3, 2], [3, 1], timeout_s=0.5)
         robot = await NetworkHal.open(key, 1, server.address)
         intruder = await NetworkHal.open(generate_keys().hal, 0, server.address)
-        robot.send(ActuatorCommand(np.array([1.0, -2.0]), kick=0, kick_speed=3.0))
-        intruder.send(ActuatorCommand(np.zeros(3)))
-        robot.send(ActuatorCommand(np.array([1.0, 2.0, 3.0])))  # wrong voltage count
+        robot.write(ActuatorCommand(np.array([1.0, -2.0]), kick=0, kick_speed=3.0))
+        intruder.write(ActuatorCommand(np.zeros(3)))
+        robot.write(ActuatorCommand(np.array([1.0, 2.0, 3.0])))  # wrong voltage count
         await asyncio.sleep(0.05)
         server.poll(0.0)
         assert server.alive() == [1]
@@ -140,8 +140,9 @@ def test_network_hal_round_trip_hold_and_timeout() -> None:
         server.send_detections(1, Detections(t=0.0))
         assert await robot.wait(1.0)
         await asyncio.sleep(0.05)
-        frames, dets = robot.receive()
-        assert [f.robot for f in frames] == [1] and len(dets) == 1 and robot.t == 0.005
+        got = robot.read()
+        assert [f.robot for f in got.frames] == [1] and len(got.detections) == 1
+        assert robot.t == 0.005 and robot.read().frames == ()
         assert server.poll(0.3) == []
         assert server.poll(0.6) == [1]  # silent > 0.5 s: zero voltage
         assert list(server.take_command(1).voltages) == [0.0, 0.0]
@@ -164,11 +165,22 @@ def test_robot_agent_is_the_one_match_builds() -> None:
         assert (agent.team, agent.config.name) == (ref.team, ref.config.name)
         np.testing.assert_allclose(agent.localizer.estimate().pose,
                                    ref.localizer.estimate().pose)  # fmt: skip
-        assert agent.local.params.stale_after == 0.35
+        assert agent.local.params.stale_after == 0.35  # configured through AgentParams.local
+        assert ref.local.params.stale_after == 0.5  # the in-process default
     with pytest.raises(RobotSettingsError, match=r"robots 0\.\.7"):
         build_agent(RobotSettings(robot=8, sim_port=1, station_port=2))
     with pytest.raises(RobotSettingsError, match="UDP ports"):
         RobotSettings(robot=0)
+
+
+def test_the_station_process_runs_the_ground_station_with_the_deployed_settings() -> None:
+    from omnisoccer.runtime.station_service import StationService, StationSettings
+    from omnisoccer.station import GroundStation, StationParams
+
+    svc = StationService(StationSettings(team=0), generate_keys().team[0], EventLog("st"))
+    assert type(svc.station) is GroundStation
+    assert svc.station.params == StationParams(0.5, reset_roles_on_departure=True)
+    assert svc.station.fusion.params.teammate_timeout == 0.5
 
 
 def test_refbox_resync_rebuilds_the_game_state_for_a_late_station() -> None:

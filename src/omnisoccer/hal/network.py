@@ -1,7 +1,8 @@
 """The simulator HAL backend over the network: both ends of the simulator <-> robot link.
 
 The simulator serves every robot's hardware interface on one UDP socket; each robot agent
-talks to it through :class:`NetworkHal`, exactly as it would talk to a motor board:
+talks to it through :class:`NetworkHal` (``read()`` and ``write()`` of
+:class:`~omnisoccer.hal.protocol.Hal`), exactly as it would talk to a motor board:
 
 | direction | message | rate | meaning |
 |---|---|---|---|
@@ -30,6 +31,7 @@ import numpy as np
 from omnisoccer.hal.codec import hal_codec
 from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+from omnisoccer.hal.protocol import NOTHING, HalInput
 from omnisoccer.net.channel import team_channel
 from omnisoccer.net.liveness import PeerTable
 from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
@@ -180,7 +182,8 @@ class HalServer:
 
 
 class NetworkHal:
-    """A robot's HAL backed by a simulator over the network. Create it with :meth:`open`.
+    """A robot's :class:`~omnisoccer.hal.protocol.Hal` backed by a simulator over the network.
+    Create it with :meth:`open`; :meth:`wait` sleeps until a packet arrives.
 
     Args:
         endpoint: the robot's UDP endpoint (HAL codec, HAL key, signer = robot id).
@@ -212,11 +215,13 @@ class NetworkHal:
         ep = await UdpEndpoint.open(team_channel(key, robot, codec=hal_codec()), (host, 0))
         return cls(ep, robot, server)
 
-    def receive(self) -> tuple[list[SensorFrame], list[Detections]]:
-        """Sensor frames (oldest first) and detections that arrived since the last call."""
+    def read(self) -> HalInput:
+        """Sensor frames (oldest first) and detections that arrived since the last read."""
+        got, self._early = self._early + self.endpoint.receive(), []
+        if not got:
+            return NOTHING
         frames: list[SensorFrame] = []
         dets: list[Detections] = []
-        got, self._early = self._early + self.endpoint.receive(), []
         for r in got:
             if r.header.sender != HAL_SERVER_ID:
                 self.dropped["not_server"] += 1
@@ -229,22 +234,23 @@ class NetworkHal:
                 dets.append(r.msg)
             else:
                 self.dropped["unexpected"] += 1
-        frames.sort(key=lambda f: f.t)
+        frames.sort(key=lambda f: f.t)  # UDP may reorder: oldest first
+        dets.sort(key=lambda d: d.t)
         if frames:
             self.t = max(self.t, frames[-1].t)
         self.frames += len(frames)
         self.detections += len(dets)
-        return frames, dets
+        return HalInput(tuple(frames), tuple(dets))
 
     async def wait(self, timeout: float) -> bool:
         """Wait until a packet arrives (True) or ``timeout`` s pass (False); nothing is lost."""
         r = await self.endpoint.recv(timeout)
         if r is None:
             return False
-        self._early.append(r)  # handed out by the next receive(), in order
+        self._early.append(r)  # handed out by the next read(), in order
         return True
 
-    def send(self, command: ActuatorCommand) -> None:
+    def write(self, command: ActuatorCommand) -> None:
         """Send one actuator command to the simulator (it holds it until the next)."""
         self.endpoint.send(command, self.server)
 

@@ -42,6 +42,7 @@ from typing import Protocol
 import numpy as np
 
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+from omnisoccer.hal.protocol import NOTHING, HalInput
 
 SOF = b"\xa5\x5a"
 MAX_PAYLOAD = 64
@@ -180,7 +181,10 @@ class SerialPort(Protocol):
 
 
 class SerialBoard:
-    """HAL backend for a serial motor and kicker board.
+    """A :class:`~omnisoccer.hal.protocol.Hal` backed by a serial motor and kicker board.
+
+    :meth:`read` never blocks (the port is opened with ``timeout=0``) and reports no
+    detections; :meth:`write` sends a MOTOR frame and, for a kick, a KICK frame.
 
     Args:
         port: an open serial port (``serial.Serial`` or ``serial.serial_for_url(...)``), opened
@@ -241,19 +245,24 @@ class SerialBoard:
                 raise SerialFrameError(f"ActuatorCommand.kick = {command.kick}: no such kicker")
             self._send(KICK, kick_payload(command.kick, command.kick_speed))
 
-    def read(self) -> SensorFrame | None:
-        """Parse what has arrived; the newest SensorFrame if an ENCODER frame came, else None."""
+    def read(self) -> HalInput:
+        """Parse what has arrived: one SensorFrame per valid ENCODER frame, oldest first, each
+        with the kicker state the stream had reported by then; no detections (no camera)."""
         n = self.port.in_waiting
-        frames = self.parser.feed(self.port.read(n)) if n else []
-        got = False
-        for f in frames:
+        if not n:
+            return NOTHING
+        out: list[SensorFrame] = []
+        for f in self.parser.feed(self.port.read(n)):
             if f.ftype == ENCODER:
-                got |= self._on_encoder(f.payload)
+                if self._on_encoder(f.payload):
+                    out.append(self._frame())
             elif f.ftype == KICKER:
                 self._on_kicker(f.payload)
             # MOTOR/KICK frames are the host's own direction: not for us, ignored
-        if not got:
-            return None
+        return HalInput(tuple(out)) if out else NOTHING
+
+    def _frame(self) -> SensorFrame:
+        """The SensorFrame of the counters, clock and kicker state now."""
         return SensorFrame(
             t=self._t_us * 1e-6,
             robot=self.robot,

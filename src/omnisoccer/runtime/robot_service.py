@@ -2,18 +2,19 @@
 
 ``agent.RobotAgent`` between two links:
 
-- the HAL (``hal.network.NetworkHal``, to the simulator): every sensor frame drives
-  localization's prediction and the controller, and one ``ActuatorCommand`` goes back per
-  batch of frames; every camera frame's detections drive localization's correction and make an
-  ``Observation`` for the station;
+- the HAL (``hal.network.NetworkHal``, to the simulator): each ``read()`` goes to
+  ``RobotAgent.on_hal_input``, as in the in-process match: every sensor frame drives
+  localization's prediction and the controller, every camera frame's detections drive
+  localization's correction and make an ``Observation`` for the station; one
+  ``ActuatorCommand`` is written back per batch of frames;
 - the team link (``net.RobotLink``, to the station): observations (and a heartbeat when
   nothing else was sent for 0.5 s) out; ``WorldModel``, ``Assignments`` and ``GameState`` in.
 
 Plans at 30 Hz of simulation time (the robot's clock is its newest sensor frame). When the
-station falls silent the fused model goes stale after ``stale_after_s`` and the agent plans on
-its local world model (``worldmodel.LocalWorldModel``); it switches back as soon as fresh
-models arrive again. Each switch is reported as a ``source`` event, and the station link's
-liveness as ``station`` events.
+station falls silent the fused model goes stale after ``stale_after_s`` (set through the agent's
+``AgentParams.local``) and the agent plans on its local world model
+(``worldmodel.LocalWorldModel``); it switches back as soon as fresh models arrive again. Each
+switch is reported as a ``source`` event, and the station link's liveness as ``station`` events.
 
 Before the first sensor frame (the simulator waits for every robot before kick-off) and
 whenever frames stop, the robot sends a zero-voltage command every ``hello_s`` so the
@@ -45,7 +46,7 @@ from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.netfaults import TeamNetFaults
 from omnisoccer.runtime.process import freeze_heap
 from omnisoccer.runtime.warm import warm_up_localizer
-from omnisoccer.worldmodel.local import LocalParams, LocalWorldModel
+from omnisoccer.worldmodel.local import LocalParams
 
 
 class RobotSettingsError(ValueError):
@@ -114,12 +115,11 @@ def build_agent(s: RobotSettings) -> RobotAgent:
     _, _, *agent_rngs = spawn_rngs(make_rng(s.seed), 2 + 64)
     sim_cfg = SimConfig()
     control_dt = (sim_cfg.physics_hz // sim_cfg.control_hz) / sim_cfg.physics_hz
-    agent = RobotAgent(
+    params = AgentParams(control_dt=control_dt, local=LocalParams(stale_after=s.stale_after_s))
+    return RobotAgent(
         s.robot, team, load_robot(s.home if team == 0 else s.away), field, start,
-        1 if team == 0 else -1, agent_rngs[s.robot], AgentParams(control_dt=control_dt),
+        1 if team == 0 else -1, agent_rngs[s.robot], params,
     )  # fmt: skip
-    agent.local = LocalWorldModel(s.robot, team, LocalParams(stale_after=s.stale_after_s))
-    return agent
 
 
 def warm_up(s: RobotSettings) -> int:
@@ -219,20 +219,18 @@ class RobotService:
         """Handle everything that arrived; returns True if sensor frames came (and a command
         went out)."""
         a, c = self.agent, self.counts
-        frames, dets = hal.receive()
-        for f in frames:
-            a.on_sensor_frame(f)
-        c["frames"] += len(frames)
+        inp = hal.read()
         if hal.t == -float("inf"):
-            return False
+            return False  # no sensor frame yet: no clock to stamp with
         t = hal.t
         for r in link.poll(t):
             self._from_station(r.msg)
         for e in link.take_events():
             self.events.emit("station", t=round(t, 3), up=e.joined)
-        for det in dets:
-            c["detections"] += 1
-            obs = a.on_detections(det)
+        seen = a.on_hal_input(inp)
+        c["frames"] += len(inp.frames)
+        c["detections"] += len(inp.detections)
+        for obs in seen:
             if obs is not None:
                 link.send(obs, t)
                 c["observations"] += 1
@@ -250,12 +248,12 @@ class RobotService:
                     c["to_" + source] += 1
                 self._source = source
                 self.events.emit("source", t=round(t, 3), source=source)
-        if frames:
+        if inp.frames:
             cmd = a.control()
-            hal.send(cmd)
+            hal.write(cmd)
             c["commands"] += 1
             c["kicks"] += cmd.kick >= 0
-        return bool(frames)
+        return bool(inp.frames)
 
     _next_plan = -float("inf")
 
@@ -281,7 +279,7 @@ class RobotService:
                 if self.step(hal, link):
                     last_frame = now
                 elif now - last_frame > s.hello_s and now - last_hello > s.hello_s:
-                    hal.send(zero)
+                    hal.write(zero)
                     last_hello = now
         finally:
             hal.close()

@@ -1,0 +1,69 @@
+"""The hardware interface every backend implements: one read verb, one write verb.
+
+A robot's software sees its robot only through :class:`Hal`:
+
+| direction | verb, field | message | Type (Unit) | clock, rate |
+|---|---|---|---|---|
+| in | ``read().frames`` | ``SensorFrame`` | encoder counts (int64), kickers | ``t`` (s), 200 Hz |
+| in | ``read().detections`` | ``Detections`` | bearings (rad, RCS), ranges (m) | ``t`` (s), 30 Hz |
+| out | ``write(cmd)`` | ``ActuatorCommand`` | voltages (V), kicker, speed (m/s) | held |
+
+- ``SensorFrame.t`` is the robot's clock (simulation time in simulation, the board's
+  microsecond counter on a motor board); frames come one per control period, oldest first.
+- ``Detections.t`` is the capture time on the same clock; a detection set arrives a camera
+  latency after it (40 ms by default), so it is older than the frames read with it.
+- An ``ActuatorCommand`` has no time: the hardware holds its voltages until the next command
+  and fires its kick once.
+
+``read()`` never blocks: it hands out what arrived since the previous ``read()`` (possibly
+nothing) and forgets it. A backend without a camera (a motor board) never reports detections.
+``write()`` sends one command; the caller writes once per batch of sensor frames.
+
+Backends: the in-process simulator (:class:`omnisoccer.sim.hal.SimRobotHal`), the simulator over
+the network (:class:`~omnisoccer.hal.network.NetworkHal`) and a serial motor and kicker board
+(:class:`~omnisoccer.hal.serial_board.SerialBoard`). A new backend needs only the two methods;
+``isinstance(x, Hal)`` checks that they exist.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+from omnisoccer.hal.detections import Detections
+from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+
+
+@dataclass(frozen=True, slots=True)
+class HalInput:
+    """What one :meth:`Hal.read` hands out: everything that arrived since the previous read.
+
+    Attributes:
+        frames: sensor frames, oldest first (empty if none arrived).
+        detections: the camera's detection sets, oldest first, each stamped with its capture
+            time (empty if none arrived, and always for a backend without a camera).
+
+    A backend that hands out camera images adds them as a field beside ``detections``.
+    """
+
+    frames: Sequence[SensorFrame] = ()
+    detections: Sequence[Detections] = ()
+
+
+#: A read that found nothing.
+NOTHING = HalInput()
+
+
+@runtime_checkable
+class Hal(Protocol):
+    """A robot's hardware: sensor frames and detections in, actuator commands out (see the
+    module table)."""
+
+    def read(self) -> HalInput:
+        """Everything that arrived since the previous read (never blocks)."""
+        ...
+
+    def write(self, command: ActuatorCommand) -> None:
+        """Send one actuator command; the hardware holds it until the next."""
+        ...
