@@ -128,3 +128,41 @@ def test_the_batched_control_tick_gives_every_agent_its_own_command():
             for i, cmd in enumerate(cmds):
                 m.sim.apply(i, cmd)
             m.sim.step_control()
+
+
+def test_the_match_drives_every_agent_through_its_hal():
+    """Each agent's inputs come from its HAL's read and its command goes out through its
+    HAL's write: a spy in front of every robot's HAL sees one frame per tick, the detections
+    a camera latency after each capture, and every command the simulator then holds."""
+    from omnisoccer.hal import Hal
+
+    m = load_match(seed=5, half_minutes=1.0)
+    reads, writes = [[] for _ in m.agents], [[] for _ in m.agents]
+
+    class Spy:
+        def __init__(self, inner, i):
+            self.inner, self.i = inner, i
+
+        def read(self):
+            got = self.inner.read()
+            reads[self.i].append(got)
+            return got
+
+        def write(self, command):
+            writes[self.i].append(command)
+            self.inner.write(command)
+
+    assert all(isinstance(h, Hal) for h in m.hal)
+    m.hal.robots = tuple(Spy(h, i) for i, h in enumerate(m.hal.robots))
+    m.start()
+    ticks = 40
+    for _ in range(ticks):
+        m.step()
+    for i, agent in enumerate(m.agents):
+        assert len(reads[i]) == len(writes[i]) == ticks
+        assert [len(r.frames) for r in reads[i]] == [1] * ticks
+        assert all(r.frames[0].robot == i for r in reads[i])
+        seen = [k for k, r in enumerate(reads[i]) for _ in r.detections]
+        assert len(seen) >= 5 and seen[0] == 8  # captured at the first tick, 40 ms late
+        np.testing.assert_array_equal(m.sim.wheels.voltage[i, :3], writes[i][-1].voltages)
+        assert agent.localizer.estimate().t > 0.0

@@ -1,5 +1,6 @@
 """The robot agent: everything one robot runs, wired together.
 
+    HAL read               -> on_hal_input: its sensor frames in order, then its detections
     sensor frame (200 Hz)  -> localization predict, own velocity
     detections   (30 Hz)   -> localization correct -> Observation for the ground station
                               and the local world model
@@ -8,7 +9,9 @@
                               -> potential-field target
     control      (200 Hz)  -> PID + scaling -> ActuatorCommand (voltages, kick)
 
-It sees the robot only through the HAL messages and the team only through the message types.
+It sees the robot only through the HAL messages (the caller reads a :class:`~omnisoccer.hal.Hal`
+into :meth:`RobotAgent.on_hal_input` and writes :meth:`RobotAgent.control`'s command to it) and
+the team only through the message types.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+from omnisoccer.hal.protocol import HalInput
 from omnisoccer.localization.localizer import Localizer, LocalizerParams
 from omnisoccer.localization.odometry import EncoderWheels
 from omnisoccer.net.messages import Assignment, Assignments, GameState, Observation, WorldModel
@@ -33,7 +37,7 @@ from omnisoccer.robot.control import PoseController
 from omnisoccer.strategy.brain import BehaviourRunner, MotionCommand
 from omnisoccer.vision.colour import TEAM_MARKERS
 from omnisoccer.vision.filters import reject_outside_field
-from omnisoccer.worldmodel.local import LocalWorldModel
+from omnisoccer.worldmodel.local import LocalParams, LocalWorldModel
 from omnisoccer.worldmodel.sightings import observation_from_detections
 
 
@@ -47,6 +51,7 @@ class AgentParams:
             odometry method integrates total encoder angles, so 50 Hz loses next to nothing
             against 200 Hz and costs a quarter.
         localizer: localization settings (its wheel set and period are set from the robot).
+        local: the local world model's settings (when the fused model counts as stale).
     """
 
     control_dt: float = 0.005
@@ -55,6 +60,7 @@ class AgentParams:
     localizer: LocalizerParams = field(
         default_factory=lambda: LocalizerParams(refine_vision_pose=False)
     )
+    local: LocalParams = field(default_factory=LocalParams)
 
 
 def _finite(ticks: np.ndarray) -> bool:
@@ -98,7 +104,7 @@ class RobotAgent:
         self.world_model_seconds = 0.0  # wall time spent on sightings and the local model
         self.localizer = Localizer(field, config, rng, pose=start_pose, params=loc_params)
         self.twist = TwistEstimator(EncoderWheels.from_robot(config, wheels))
-        self.local = LocalWorldModel(robot, team)
+        self.local = LocalWorldModel(robot, team, params.local)
         self.runner = BehaviourRunner(field, config, robot, team, attack_direction)
         self.controller = PoseController(config, 1, params.control_dt)
         self.assignment = Assignment(
@@ -111,6 +117,23 @@ class RobotAgent:
         self._kicker_ready_of: object = None  # the frame array kicker_ready was read from
 
     # ------------------------------------------------------------ inputs
+    def on_hal_input(
+        self, inp: HalInput, now: float | None = None
+    ) -> tuple[Observation | None, ...]:
+        """What one HAL read handed out: every sensor frame in order
+        (:meth:`on_sensor_frame`), then every detection set (:meth:`on_detections`, delivered
+        at ``now``, s).
+
+        Returns:
+            one entry per detection set, in order: the observation for the station, or None
+            if the frame was rejected (empty when no detections came).
+        """
+        for frame in inp.frames:
+            self.on_sensor_frame(frame)
+        if not inp.detections:
+            return ()
+        return tuple([self.on_detections(det, now) for det in inp.detections])
+
     def on_sensor_frame(self, frame: SensorFrame) -> None:
         """Encoders: predict the pose, update the own velocity."""
         self._frames += 1

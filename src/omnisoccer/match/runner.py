@@ -3,15 +3,19 @@
 Per control tick (200 Hz) the loop runs, in this order:
 
 1. physics (``Simulator.step_control``) and the automatic referee;
-2. every agent's sensor frame (encoders); the referee's game state when a call changed it and
-   before every station cycle;
+2. every robot's sensor frame (encoders) is sampled (:meth:`SimHal.sample
+   <omnisoccer.sim.hal.SimHal.sample>`); the referee's game state goes to every agent when a
+   call changed it and before every station cycle;
 3. camera frames at 30 Hz: what each robot's camera sees at that instant (the fast detection
    model by default), delivered ``camera_latency_s`` later, stamped with the capture time;
-   each agent localizes and sends its observation to its team's ground station;
+   each agent reads its HAL (``match.hal[i].read()``: its sensor frame, then its detections,
+   :meth:`RobotAgent.on_hal_input <omnisoccer.agent.RobotAgent.on_hal_input>`), localizes and
+   sends its observations to its team's ground station;
 4. ground-station cycles at 30 Hz: fusion, AI Core, Role Engine; the world model and the
    assignments go back to the team's agents;
 5. each agent plans at 30 Hz (behaviour + potential field) and controls at 200 Hz (all agents'
-   controllers in one kernel call per preset: :class:`~omnisoccer.agent.AgentControl`).
+   controllers in one kernel call per preset: :class:`~omnisoccer.agent.AgentControl`); each
+   command goes out through the agent's HAL (``match.hal[i].write(command)``).
 
 Ground truth is read by the simulator, the referee and the statistics only.
 """
@@ -33,6 +37,7 @@ from omnisoccer.hal.detections import Detections
 from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
 from omnisoccer.sim.camera.scene import Scene
+from omnisoccer.sim.hal import SimHal
 from omnisoccer.sim.referee import Referee, RefereeRules
 from omnisoccer.sim.simulator import Simulator
 from omnisoccer.station.station import GroundStation
@@ -78,6 +83,7 @@ class Match:
         self.sim = Simulator.from_presets(
             config.field, ((config.home, n), (config.away, n)), seed=sim_rng
         )
+        self.hal = SimHal(self.sim)  # every robot's HAL: hal[i].read(), hal[i].write(command)
         rules = config.rules or RefereeRules(half_seconds=config.half_minutes * 60.0)
         self.referee = Referee(self.sim, rules)
         self.sensor = sensor or _default_sensor(self.sim)
@@ -144,13 +150,7 @@ class Match:
         station_due = t >= self._next_station
         game = self._game_state(station_due)
         truth = sim.truth()
-        frames = sim.sensor_frames()
-        t15 = clock()
-        tm["sensing"] += t15 - t1
-        for agent, frame in zip(self.agents, frames, strict=True):
-            agent.on_sensor_frame(frame)
-        t2 = clock()
-        tm["localization"] += t2 - t15
+        self.hal.sample()
         if t >= self._next_camera:
             self._next_camera += 1.0 / self.config.camera_hz
             due = t + self.config.camera_latency_s
@@ -159,18 +159,22 @@ class Match:
             )
             for i, scene in enumerate(scenes):
                 self._in_flight.append((due, i, self.sensor(scene, self.sensor_rng)))
-        t3 = clock()
-        tm["sensing"] += t3 - t2
-        wm = 0.0
         while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
             _, i, det = self._in_flight.popleft()
-            agent = self.agents[i]
+            self.hal.deliver(i, det)
+        t3 = clock()
+        tm["sensing"] += t3 - t1
+        wm = 0.0
+        for i, (agent, hal) in enumerate(zip(self.agents, self.hal.robots, strict=True)):
             wm0 = agent.world_model_seconds
-            obs = agent.on_detections(det, now=t)
-            wm += agent.world_model_seconds - wm0
-            self._score_observation(i, obs, truth)
-            if obs is not None:
-                self.stations[int(sim.team_of[i])].on_observation(obs)
+            seen = agent.on_hal_input(hal.read(), now=t)
+            if seen:
+                wm += agent.world_model_seconds - wm0
+                station = self.stations[self._team_list[i]]
+                for obs in seen:
+                    self._score_observation(i, obs, truth)
+                    if obs is not None:
+                        station.on_observation(obs)
         t4 = clock()
         tm["localization"] += t4 - t3 - wm
         tm["world_model"] += wm
@@ -182,8 +186,8 @@ class Match:
                 agent.plan(t)
             tm["ai"] += clock() - t5
         t6 = clock()
-        for i, command in enumerate(self.control.commands()):
-            sim.apply(i, command)
+        for hal, command in zip(self.hal.robots, self.control.commands(), strict=True):
+            hal.write(command)
         t7 = clock()
         tm["control"] += t7 - t6
         self.stats.on_tick(t, sim.control_dt, truth.robot_poses, truth.ball_pos)

@@ -14,7 +14,9 @@ Per control tick (200 Hz simulation time, paced to ``speed`` x real time), in th
    back, which the emulator checks against the league's schema.
 
 The components are exactly those of ``match.runner.Match``, seeded the same way; only the
-agents and the stations live in other processes.
+agents and the stations live in other processes. Each robot's HAL is the one the match drives,
+``sim.hal.SimHal``: what its ``read()`` hands out, ``hal.network.HalServer`` sends to the robot's
+``NetworkHal``, and the command the robot sends back goes to its ``write()``.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from omnisoccer.net.transport import LOOPBACK
 from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.process import freeze_heap
 from omnisoccer.sim.camera.scene import Scene
+from omnisoccer.sim.hal import SimHal
 from omnisoccer.sim.referee import Referee, RefereeRules
 from omnisoccer.sim.simulator import Simulator
 
@@ -161,6 +164,7 @@ class SimulatorService:
         sim_rng, self.sensor_rng, *_ = spawn_rngs(rng, 2 + 64)
         n = s.robots_per_team or load_field(s.field).robots_per_team
         self.sim = Simulator.from_presets(s.field, ((s.home, n), (s.away, n)), seed=sim_rng)
+        self.sim_hal = SimHal(self.sim)  # every robot's HAL, served over the network
         self.referee = Referee(self.sim, RefereeRules(half_seconds=s.minutes * 30.0))
         from omnisoccer.sim.camera.model import DetectionModel
 
@@ -232,19 +236,17 @@ class SimulatorService:
         assert hal is not None
         for robot in hal.poll(sim.t):
             self.events.emit("robot_timeout", t=round(sim.t, 3), robot=robot)
-        for i in range(sim.n_robots):
+        for i, robot_hal in enumerate(self.sim_hal):
             try:
-                sim.apply(i, hal.take_command(i))
+                robot_hal.write(hal.take_command(i))
             except ValueError:  # validated on receipt; kept as a last line of defence
                 hal.stats.bad_commands["rejected_by_sim"] += 1
         sim.step_control()
         self.referee.step()
         t = sim.t
         alive = set(hal.alive())
-        for i in range(sim.n_robots):
-            frame = sim.sensor_frame(i)  # every robot, as in Match: same random draws
-            if i in alive:
-                hal.send_frame(frame)
+        self.sim_hal.sample()  # every robot, as in Match: same random draws
+        self._forward(alive)
         if t >= self._next_camera:
             self._next_camera += 1.0 / s.camera_hz
             truth = sim.truth()
@@ -254,15 +256,27 @@ class SimulatorService:
                 )
                 det = self.sensor(scene, self.sensor_rng)
                 self._in_flight.append((t + s.camera_latency_s, i, det))
-        while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
-            _, i, det = self._in_flight.popleft()
-            if i in alive:
-                hal.send_detections(i, det)
+        if self._in_flight and self._in_flight[0][0] <= t + 1e-9:
+            while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
+                _, i, det = self._in_flight.popleft()
+                self.sim_hal.deliver(i, det)
+            self._forward(alive)
         calls = self.referee.calls
         while self._calls_sent < len(calls):
             c = calls[self._calls_sent]
             self._calls_sent += 1
             self._commands.put_nowait(_refbox_command(c.command, c.team))
+
+    def _forward(self, alive: set[int]) -> None:
+        """Read every robot's simulated HAL and send what it handed out to the live robots."""
+        assert self.hal is not None
+        for i, robot_hal in enumerate(self.sim_hal):
+            inp = robot_hal.read()
+            if i in alive:
+                for frame in inp.frames:
+                    self.hal.send_frame(frame)
+                for det in inp.detections:
+                    self.hal.send_detections(i, det)
 
     # ------------------------------------------------------------ the loop
     async def run(self, stop: asyncio.Event) -> dict:

@@ -1,0 +1,99 @@
+"""The in-process simulator as every robot's HAL: one adaptor, one view per robot.
+
+:class:`SimHal` wraps a :class:`~omnisoccer.sim.simulator.Simulator`; ``hal[i]`` is robot ``i``'s
+:class:`~omnisoccer.hal.protocol.Hal` (:class:`SimRobotHal`). The owner of the simulator (the
+in-process match, the simulator process) drives it once per control tick:
+
+1. steps the simulator;
+2. :meth:`SimHal.sample`: every robot's sensor frame now, in one
+   :meth:`Simulator.sensor_frames <omnisoccer.sim.simulator.Simulator.sensor_frames>` pass;
+3. :meth:`SimHal.deliver`: a camera frame's detections when they arrive (the owner runs the
+   camera model and its latency);
+4. each robot's ``read()`` hands out its frame and detections since its previous read, and its
+   ``write(command)`` is :meth:`Simulator.apply <omnisoccer.sim.simulator.Simulator.apply>`.
+
+Nothing is copied: a read hands out the simulator's own frame and the delivered detection sets.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+from omnisoccer.hal.detections import Detections
+from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+from omnisoccer.hal.protocol import NOTHING, HalInput
+from omnisoccer.sim.simulator import Simulator
+
+
+class SimHal:
+    """Every robot's HAL on one in-process simulator (see the module docs).
+
+    Args:
+        sim: the simulator.
+
+    Attributes:
+        robots: (n_robots,) the per-robot views, ``robots[i] is hal[i]``.
+    """
+
+    def __init__(self, sim: Simulator) -> None:
+        self.sim = sim
+        n = sim.n_robots
+        self._frames: list[SensorFrame | None] = [None] * n
+        self._detections: list[list[Detections]] = [[] for _ in range(n)]
+        self.robots = tuple(SimRobotHal(self, i) for i in range(n))
+
+    def __getitem__(self, robot: int) -> SimRobotHal:
+        return self.robots[robot]
+
+    def __len__(self) -> int:
+        return len(self.robots)
+
+    def __iter__(self) -> Iterator[SimRobotHal]:
+        return iter(self.robots)
+
+    def sample(self) -> None:
+        """Latch every robot's sensor frame now (a frame not read yet is replaced)."""
+        self._frames = self.sim.sensor_frames()
+
+    def deliver(self, robot: int, det: Detections) -> None:
+        """Hand one camera frame's detections to ``robot``; its next read returns them."""
+        self._detections[robot].append(det)
+
+
+class SimRobotHal:
+    """Robot ``robot``'s :class:`~omnisoccer.hal.protocol.Hal` on a :class:`SimHal`.
+
+    Args:
+        hal: the adaptor.
+        robot: the robot index.
+    """
+
+    __slots__ = ("_apply", "_hal", "robot")
+
+    def __init__(self, hal: SimHal, robot: int) -> None:
+        self._hal = hal
+        self._apply = hal.sim.apply
+        self.robot = robot
+
+    def read(self) -> HalInput:
+        """The frame sampled since the previous read (at most one) and the detections
+        delivered since, oldest first."""
+        hal, i = self._hal, self.robot
+        frame, pending = hal._frames[i], hal._detections[i]
+        if frame is None and not pending:
+            return NOTHING
+        hal._frames[i] = None
+        dets: tuple[Detections, ...] = ()
+        if pending:
+            dets = tuple(pending)
+            pending.clear()
+        return HalInput(() if frame is None else (frame,), dets)
+
+    def write(self, command: ActuatorCommand) -> None:
+        """:meth:`Simulator.apply <omnisoccer.sim.simulator.Simulator.apply>`: hold
+        ``command`` until the next; a kick fires at the next step.
+
+        Raises:
+            ValueError: wrong number of voltages, not finite, or no such kicker.
+        """
+        self._apply(self.robot, command)
