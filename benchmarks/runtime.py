@@ -11,7 +11,8 @@ object. Keys:
   ``latency_scope`` says what the station did in between.
 - ``latency_station_ms_p50`` / ``latency_station_ms_p99``: the same observation -> assignment
   trip, but the station process runs a full cycle (fusion, AI Core, Role Engine) per
-  observation, as the deployed station (``runtime.RuntimeStation``) would.
+  observation, as the deployed station (``station.GroundStation`` with
+  ``StationSettings.station_params``) would.
 - ``station_cycle_ms_median`` / ``station_cycle_ms_p99``: one 30 Hz ground-station cycle with
   10 robots (``station.GroundStation`` on msl2024): open (verify + decode) 10 observations,
   fuse, decide, seal the model and the ``Assignments`` (one frame for all ten robots, as
@@ -153,11 +154,13 @@ def _station_cycle_main(port_q: mp.Queue) -> None:
     """A station process that runs a real cycle per observation (the runtime's station)."""
     from omnisoccer.core.config import load_field
     from omnisoccer.core.field import FieldGeometry
-    from omnisoccer.runtime.station_service import RuntimeStation, StationSettings, team_robots
+    from omnisoccer.runtime.station_service import StationSettings, team_robots
+    from omnisoccer.station.station import GroundStation
 
     s = StationSettings(team=0)
     field = FieldGeometry(load_field(s.field))
-    station = RuntimeStation(0, field, team_robots(s.field, s.home, s.away, None, 0), 1, 0.5)
+    robots = team_robots(s.field, s.home, s.away, None, 0)
+    station = GroundStation(0, field, robots, 1, s.station_params)
     freeze_heap()  # as the station service does once it is warm
 
     async def serve() -> None:
@@ -204,7 +207,7 @@ def bench_latency_station(n: int) -> dict:
         "latency_station_ms_p99": round(float(np.percentile(a, 99)), 3),
         "latency_station_lost": lost,
         "latency_station_scope": "observation -> assignment over loopback UDP, two processes; "
-        "the station (runtime.RuntimeStation, 4 robots) fuses and decides on every observation",
+        "the station (the deployed GroundStation, 4 robots) fuses and decides on every observation",
     }
 
 

@@ -1,8 +1,8 @@
 """The deployment runtime: simulator, ground stations and robot agents as processes over UDP.
 
 Services (one per process):
-    SimulatorService, SimulatorSettings, StationService, StationSettings, RuntimeStation,
-    RobotService, RobotSettings, build_agent
+    SimulatorService, SimulatorSettings, StationService, StationSettings, RobotService,
+    RobotSettings, build_agent
 Launching:
     Launcher, UpSettings, run_up, up_async, LaunchError
 Plumbing:
@@ -38,7 +38,6 @@ _WHERE = {
     "TEAM_ADDRESSES": "omnisoccer.net.refbox_protocol",
     "SimulatorService": "omnisoccer.runtime.simulator_service",
     "SimulatorSettings": "omnisoccer.runtime.simulator_service",
-    "RuntimeStation": "omnisoccer.runtime.station_service",
     "StationService": "omnisoccer.runtime.station_service",
     "StationSettings": "omnisoccer.runtime.station_service",
     "Launcher": "omnisoccer.runtime.up",
@@ -54,7 +53,6 @@ __all__ = [  # noqa: RUF022 - grouped by topic as STYLE.md asks
     "SimulatorSettings",
     "StationService",
     "StationSettings",
-    "RuntimeStation",
     "RobotService",
     "RobotSettings",
     "build_agent",

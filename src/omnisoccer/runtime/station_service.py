@@ -10,11 +10,12 @@ a ``RefBoxClient`` to the RefBox (the simulator plays it):
   (``net.worldstate.world_state_from_model``) at 12.5 Hz, checked against the schema.
 
 Simulation time is read off the robots' observations (:class:`~omnisoccer.runtime.clock.SimClock`),
-so the station needs no link to the simulator besides the RefBox. A robot that dies is dropped by
-the link after ``robot_timeout_s`` and by fusion after ``teammate_timeout_s`` (0.5 s instead of
-the league-style 7 s default), so the Role Engine hands its role to a robot still present well
-within 1 s. The RefBox does not say where a set piece is taken; the station uses the fused ball
-while a set piece is pending (the referee has placed the ball there).
+so the station needs no link to the simulator besides the RefBox. A robot that dies is dropped
+by the link after ``robot_timeout_s`` and by fusion after ``teammate_timeout_s`` (0.5 s instead
+of the league-style 7 s default), and its departure resets the Role Engine
+(``station.StationParams``), so its role goes to a robot still present well within 1 s. The
+RefBox does not say where a set piece is taken; the station uses the fused ball while a set
+piece is pending (the referee has placed the ball there).
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ import asyncio
 import contextlib
 import dataclasses
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,9 +48,7 @@ from omnisoccer.runtime.clock import SimClock
 from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.netfaults import TeamNetFaults
 from omnisoccer.runtime.process import freeze_heap
-from omnisoccer.station.station import GroundStation
-from omnisoccer.strategy.roles import RoleEngine
-from omnisoccer.worldmodel.fusion import FusionParams, StationFusion
+from omnisoccer.station.station import GroundStation, StationParams
 
 TEAM_NAMES = ("omnisoccer-home", "omnisoccer-away")
 
@@ -103,6 +101,12 @@ class StationSettings:
         if not self.speed > 0:
             raise StationSettingsError(f"StationSettings.speed = {self.speed}: must be > 0")
 
+    @property
+    def station_params(self) -> StationParams:
+        """The deployed ground station's parameters: fusion drops a silent teammate after
+        ``teammate_timeout_s``, and a departure resets the Role Engine."""
+        return StationParams(self.teammate_timeout_s, reset_roles_on_departure=True)
+
 
 def team_robots(
     field: str, home: str, away: str, n: int | None, team: int
@@ -111,47 +115,6 @@ def team_robots(
     n = n or load_field(field).robots_per_team
     cfg = load_robot(home if team == 0 else away)
     return {team * n + k: cfg for k in range(n)}
-
-
-class RuntimeStation(GroundStation):
-    """``GroundStation`` for live dropouts.
-
-    Two changes, both about robots that die: fusion drops a silent teammate after
-    ``teammate_timeout_s`` (instead of 7 s), and when a teammate leaves the fused model the
-    Role Engine starts afresh, so the robots still present take the cost-optimal roles at once
-    instead of after the engine's hysteresis (0.8 of a 45-cycle queue, i.e. 1.2 s, and a 4 s
-    minimum hold), and the dead robot's role is taken over within a cycle of its time-out.
-
-    Attributes:
-        role_resets: how often a departure reset the Role Engine.
-    """
-
-    def __init__(
-        self,
-        team: int,
-        field: FieldGeometry,
-        robot_configs: Mapping[int, RobotConfig],
-        attack_direction: int,
-        teammate_timeout_s: float,
-    ) -> None:
-        super().__init__(team, field, robot_configs, attack_direction)
-        params = FusionParams.for_field(
-            field.half_length, field.half_width, field.config.robots_per_team,
-            teammate_timeout=teammate_timeout_s,
-        )  # fmt: skip
-        self.fusion = StationFusion(team, params)
-        self._present: set[int] = set()
-        self.role_resets = 0
-
-    def cycle(self, t: float, game: GameState) -> tuple[WorldModel, Assignments]:
-        """Fuse, reset the roles if a teammate left, decide (see the class docs)."""
-        self.world = self.fusion.step(t, roles=self.brain.role_of)
-        present = set(self.world.teammates.robot)
-        if self._present - present:
-            self.brain.roles = RoleEngine(self.brain.roles.params)
-            self.role_resets += 1
-        self._present = present
-        return self.decide(self.world, game)
 
 
 def warm_up_station(s: StationSettings, seconds: float = 2.0) -> int:
@@ -163,7 +126,7 @@ def warm_up_station(s: StationSettings, seconds: float = 2.0) -> int:
     then the ball only: the opponent tracks are predicted, age, and are dropped."""
     field = FieldGeometry(load_field(s.field))
     robots = team_robots(s.field, s.home, s.away, s.robots_per_team, s.team)
-    st = RuntimeStation(s.team, field, robots, 1 if s.team == 0 else -1, s.teammate_timeout_s)
+    st = GroundStation(s.team, field, robots, 1 if s.team == 0 else -1, s.station_params)
     codec = team_codec()  # decoded, as in play (read-only arrays: see robot_service.warm_up)
     seen = np.array([[0.0, 1.0], [1.5, -2.0]])
     n = 0
@@ -200,7 +163,7 @@ class StationService:
         self.field = FieldGeometry(fcfg)
         self.robots = team_robots(s.field, s.home, s.away, s.robots_per_team, s.team)
         attack = 1 if s.team == 0 else -1
-        self.station = RuntimeStation(s.team, self.field, self.robots, attack, s.teammate_timeout_s)
+        self.station = GroundStation(s.team, self.field, self.robots, attack, s.station_params)
         self.clock = SimClock(s.speed)
         self.refbox = RefBoxClient(
             RefBoxClientConfig(host=s.refbox_host, port=s.refbox_port, team=TEAM_ADDRESSES[s.team]),

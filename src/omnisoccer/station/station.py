@@ -3,17 +3,53 @@ the AI Core and the Role Engine, and send the model and the assignments back.
 
     on_observation(obs)      any time: queued for the next cycle
     cycle(t, game)           30 Hz: -> (WorldModel, Assignments)
+
+One class serves both run modes, configured by :class:`StationParams`: the in-process match uses
+the defaults, the station process (``runtime.station_service``) a 0.5 s teammate time-out and a
+role reset on departure (``StationSettings.station_params``). The time ``t`` (s, simulation
+time) is always the caller's: the match passes its simulator's, the station process reads it off
+its ``runtime.SimClock``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.messages import Assignments, GameState, Observation, WorldModel
 from omnisoccer.strategy.brain import TeamBrain
+from omnisoccer.strategy.roles import RoleEngine
 from omnisoccer.worldmodel.fusion import FusionParams, StationFusion
+
+
+class StationParamsError(ValueError):
+    """A station parameter is out of range."""
+
+
+@dataclass(frozen=True)
+class StationParams:
+    """How the station treats teammates that fall silent.
+
+    Attributes:
+        teammate_timeout_s: fusion drops a teammate whose newest observation is this old (s;
+            the league-style 7 s by default).
+        reset_roles_on_departure: when a teammate leaves the fused model, the Role Engine
+            starts afresh, so the robots still present take the cost-optimal roles at once
+            instead of after the engine's hysteresis (0.8 of a 45-cycle queue, i.e. 1.2 s, and
+            a 4 s minimum hold): the departed robot's role is taken over within a cycle of its
+            time-out.
+    """
+
+    teammate_timeout_s: float = 7.0
+    reset_roles_on_departure: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.teammate_timeout_s > 0:
+            raise StationParamsError(
+                f"StationParams.teammate_timeout_s = {self.teammate_timeout_s}: must be > 0"
+            )
 
 
 class GroundStation:
@@ -24,6 +60,13 @@ class GroundStation:
         field: the field.
         robot_configs: robot id -> preset, for the team's robots.
         attack_direction: +1 if the team attacks +x.
+        params: time-out and role reset (default: the in-process match's).
+
+    Attributes:
+        world: the newest world model (None before the first cycle).
+        observations: observations accepted; rejected: observations refused.
+        role_resets: how often a departure reset the Role Engine (with
+            ``params.reset_roles_on_departure``; 0 otherwise).
     """
 
     def __init__(
@@ -32,16 +75,21 @@ class GroundStation:
         field: FieldGeometry,
         robot_configs: Mapping[int, RobotConfig],
         attack_direction: int,
+        params: StationParams = StationParams(),
     ) -> None:
         self.team = team
-        params = FusionParams.for_field(
-            field.half_length, field.half_width, field.config.robots_per_team
-        )
-        self.fusion = StationFusion(team, params)
+        self.params = params
+        fusion = FusionParams.for_field(
+            field.half_length, field.half_width, field.config.robots_per_team,
+            teammate_timeout=params.teammate_timeout_s,
+        )  # fmt: skip
+        self.fusion = StationFusion(team, fusion)
         self.brain = TeamBrain(field, robot_configs, team, attack_direction)
         self.world: WorldModel | None = None
         self.observations = 0
         self.rejected = 0
+        self.role_resets = 0
+        self._present: set[int] = set()  # teammates in the last fused model
 
     def on_observation(self, obs: Observation) -> None:
         """Queue one robot's observation; a bad one is counted and dropped."""
@@ -52,8 +100,15 @@ class GroundStation:
             self.rejected += 1
 
     def fuse(self, t: float) -> WorldModel:
-        """Fuse what arrived into the team's world model at ``t`` (s)."""
+        """Fuse what arrived into the team's world model at ``t`` (s); with
+        ``params.reset_roles_on_departure``, reset the roles if a teammate left it."""
         self.world = self.fusion.step(t, roles=self.brain.role_of)
+        if self.params.reset_roles_on_departure:
+            present = set(self.world.teammates.robot)
+            if self._present - present:
+                self.brain.roles = RoleEngine(self.brain.roles.params)
+                self.role_resets += 1
+            self._present = present
         return self.world
 
     def decide(self, world: WorldModel, game: GameState) -> tuple[WorldModel, Assignments]:
