@@ -36,8 +36,10 @@ from omnisoccer.core.formation import kickoff_formation
 from omnisoccer.core.kernel_args import kernel_variants, new_variants
 from omnisoccer.core.seeding import make_rng, spawn_rngs
 from omnisoccer.hal.codec import hal_codec
+from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.network import NetworkHal
+from omnisoccer.hal.protocol import HalInput
 from omnisoccer.net.channel import team_channel, team_codec
 from omnisoccer.net.links import RobotLink
 from omnisoccer.net.messages import Assignments, GameState, Heartbeat, WorldModel
@@ -164,12 +166,13 @@ def warm_up(s: RobotSettings) -> int:
     for k in range(1, round(phases[-1][0] / dt) + 1):
         t = k * dt
         frame = SensorFrame(t, s.robot, drive, free, ready, -1)
-        agent.on_sensor_frame(hal.decode(hal.encode(frame)))
+        dets: tuple[Detections, ...] = ()
         if t >= next_camera + 0.03:  # a frame captured 30 ms ago arrives now
             scene = next(sc for end, sc in phases if t <= end + 1e-9)
             det = dataclasses.replace(camera(scene, rng), t=next_camera)
-            agent.on_detections(hal.decode(hal.encode(det)))
+            dets = (hal.decode(hal.encode(det)),)
             next_camera += 1 / 30
+        agent.on_hal_input(HalInput((hal.decode(hal.encode(frame)),), dets))  # as in play
         if k % 40 == 0:
             world = dataclasses.replace(agent.local.current(t), source="fused")
             agent.on_world_model(team.decode(team.encode(world)))
