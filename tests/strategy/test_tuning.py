@@ -7,6 +7,7 @@ import dataclasses
 import math
 import tomllib
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -129,3 +130,24 @@ def test_ball_radius_is_the_field_presets():
     sit = Situation.build(FIELD, world(0, 0.0, (0.0, 0.0), [[0, 0, 0]], []), game(0.0), 0, 1)
     assert sit.ball_radius == FIELD.config.ball.diameter / 2 == 0.11
     assert np.isfinite(sit.ball_radius)
+
+
+def test_a_match_plays_each_teams_preset(tmp_path: Path) -> None:
+    """``MatchConfig.tactics`` reaches the station's AI and every robot of that team, and only
+    them; a bad preset is refused before anything is built."""
+    from omnisoccer.match.runner import Match, MatchConfig
+
+    f = tmp_path / "team-cautious.toml"
+    f.write_text('base = "default"\n[behaviours]\nshoot_range_m = 3.5\n[roles]\nmin_hold_s = 9.0\n')
+    m = Match(MatchConfig(half_minutes=0.1, tactics=(str(f), "default")))
+    home, away = m.stations
+    assert home.brain.behaviour_params.shoot_range_m == 3.5
+    assert home.brain.roles.params.min_hold_s == 9.0
+    assert away.brain.behaviour_params.shoot_range_m == 7.0
+    ranges = {a.team: set() for a in m.agents}
+    for a in m.agents:
+        ranges[a.team].add(a.runner.behaviour_params.shoot_range_m)
+    assert ranges == {0: {3.5}, 1: {7.0}}
+    f.write_text("[behaviours]\nshoot_range_m = -1.0\n")
+    with pytest.raises(ConfigError, match="shoot_range_m"):
+        Match(MatchConfig(half_minutes=0.1, tactics=(str(f), "default")))

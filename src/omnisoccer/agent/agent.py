@@ -34,6 +34,7 @@ from omnisoccer.localization.localizer import Localizer, LocalizerParams
 from omnisoccer.localization.odometry import EncoderWheels
 from omnisoccer.net.messages import Assignment, Assignments, GameState, Observation, WorldModel
 from omnisoccer.robot.control import PoseController
+from omnisoccer.strategy.behaviours import BehaviourParams
 from omnisoccer.strategy.brain import BehaviourRunner, MotionCommand
 from omnisoccer.vision.colour import TEAM_MARKERS
 from omnisoccer.vision.filters import reject_outside_field
@@ -52,6 +53,8 @@ class AgentParams:
             against 200 Hz and costs a quarter.
         localizer: localization settings (its wheel set and period are set from the robot).
         local: the local world model's settings (when the fused model counts as stale).
+        behaviours: the Behaviour Engine's tuning (the ``[behaviours]`` table of the team
+            preset the station plays).
     """
 
     control_dt: float = 0.005
@@ -61,6 +64,7 @@ class AgentParams:
         default_factory=lambda: LocalizerParams(refine_vision_pose=False)
     )
     local: LocalParams = field(default_factory=LocalParams)
+    behaviours: BehaviourParams = field(default_factory=BehaviourParams)
 
 
 def _finite(ticks: np.ndarray) -> bool:
@@ -105,7 +109,9 @@ class RobotAgent:
         self.localizer = Localizer(field, config, rng, pose=start_pose, params=loc_params)
         self.twist = TwistEstimator(EncoderWheels.from_robot(config, wheels))
         self.local = LocalWorldModel(robot, team, params.local)
-        self.runner = BehaviourRunner(field, config, robot, team, attack_direction)
+        self.runner = BehaviourRunner(
+            field, config, robot, team, attack_direction, behaviour_params=params.behaviours
+        )
         self.controller = PoseController(config, 1, params.control_dt)
         self.assignment = Assignment(
             robot=robot, t=0.0, role="", behaviour="hold", target_fcs=np.asarray(start_pose, float)

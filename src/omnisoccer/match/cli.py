@@ -25,16 +25,28 @@ def match(
     port: int = typer.Option(8765, help="with --monitor: the monitor's port (0: any free one)"),
     host: str = typer.Option("127.0.0.1", help="with --monitor: bind address (default loopback)"),
     record: Path | None = typer.Option(None, help="log the match to this .mcap file"),
+    home_tactics: str = typer.Option("default", help="team preset (name or TOML file) of home"),
+    away_tactics: str = typer.Option("default", help="team preset (name or TOML file) of away"),
 ) -> None:
     """Play a match (both teams' full stacks, fast detection model) and print the result."""
     from rich.console import Console
 
+    from omnisoccer.core.config import ConfigError
     from omnisoccer.match.runner import load_match
+    from omnisoccer.strategy.brain import load_team
 
     console = Console(stderr=as_json)
+    for hint, name in (("--home-tactics", home_tactics), ("--away-tactics", away_tactics)):
+        try:
+            load_team(name)
+        except ConfigError as err:
+            raise typer.BadParameter(str(err), param_hint=hint) from None
+    tactics = (home_tactics, away_tactics)
 
     def make():
-        return load_match(preset, home, away, seed=seed, half_minutes=minutes / 2)
+        return load_match(
+            preset, home, away, seed=seed, half_minutes=minutes / 2, tactics=tactics
+        )
 
     recorder = None
     if record is not None:

@@ -42,7 +42,8 @@ from omnisoccer.sim.camera.scene import Scene
 from omnisoccer.sim.hal import SimHal
 from omnisoccer.sim.referee import Referee, RefereeRules
 from omnisoccer.sim.simulator import Simulator
-from omnisoccer.station.station import GroundStation
+from omnisoccer.station.station import GroundStation, StationParams
+from omnisoccer.strategy.brain import load_team
 
 Sensor = Callable[[Scene, np.random.Generator], Detections]
 # A robot "sees all opponents" when its camera frame has a sighting of its own within this
@@ -54,7 +55,8 @@ SAW_ALL_WINDOW_S = 0.1
 @dataclass(frozen=True)
 class MatchConfig:
     """What to play: presets, length, seed and timing (s); ``camera``: the robots' camera rate
-    and latency."""
+    and latency; ``tactics``: the home and the away team's team preset (name or TOML path,
+    ``strategy.load_team``)."""
 
     field: str = "persia2003"
     home: str = "omni3"
@@ -65,6 +67,7 @@ class MatchConfig:
     camera: CameraTiming = dataclasses.field(default_factory=CameraTiming)
     station_hz: float = 30.0
     rules: RefereeRules | None = None
+    tactics: tuple[str, str] = ("default", "default")
 
 
 class Match:
@@ -92,7 +95,10 @@ class Match:
         sim, field_geom = self.sim, self.sim.field
         poses = sim.truth().robot_poses
         self.attack = [1, -1]
-        params = AgentParams(control_dt=sim.control_dt)
+        teams = [load_team(name) for name in config.tactics]
+        params = [
+            AgentParams(control_dt=sim.control_dt, behaviours=tp.behaviours) for tp in teams
+        ]
         self.agents = [
             RobotAgent(
                 i,
@@ -102,7 +108,7 @@ class Match:
                 poses[i],
                 self.attack[sim.team_of[i]],
                 rngs.agents[i],
-                params,
+                params[sim.team_of[i]],
             )
             for i in range(sim.n_robots)
         ]
@@ -114,6 +120,7 @@ class Match:
                 field_geom,
                 {i: sim.robot_configs[i] for i in np.flatnonzero(sim.team_of == t)},
                 self.attack[t],
+                StationParams(team=teams[t]),
             )
             for t in (0, 1)
         ]

@@ -24,6 +24,7 @@ _SEED = typer.Option(0, help="match seed")
 _LOSS = typer.Option(0.0, help="team network: packet loss probability (0..1)")
 _DELAY = typer.Option(0.0, "--delay-ms", help="team network: mean one-way delay (ms)")
 _JITTER = typer.Option(None, "--jitter-ms", help="delay spread +- (ms); default delay/2")
+_TACTICS = typer.Option("default", help="the team's team preset (name or TOML file)")
 
 
 def _faults(loss: float, delay_ms: float, jitter_ms: float | None):
@@ -76,6 +77,7 @@ def station(
     loss: float = _LOSS,
     delay_ms: float = _DELAY,
     jitter_ms: float | None = _JITTER,
+    tactics: str = _TACTICS,
 ) -> None:
     """One team's ground station: fusion, AI Core, Role Engine; RefBox client."""
     from omnisoccer.runtime.keys import TEAM_KEY_ENV, key_from_env
@@ -87,6 +89,7 @@ def station(
             team=team, field=preset, home=home, away=away, robots_per_team=robots,
             speed=speed, host=host, port=port, refbox_host=refbox_host,
             refbox_port=refbox_port, seed=seed, faults=_faults(loss, delay_ms, jitter_ms),
+            tactics=tactics,
         )  # fmt: skip
         return StationService(settings, key_from_env(TEAM_KEY_ENV), events).run
 
@@ -108,6 +111,7 @@ def robot(
     loss: float = _LOSS,
     delay_ms: float = _DELAY,
     jitter_ms: float | None = _JITTER,
+    tactics: str = _TACTICS,
 ) -> None:
     """One robot's agent, on the simulator's HAL and its team's station."""
     from omnisoccer.runtime.keys import HAL_KEY_ENV, TEAM_KEY_ENV, key_from_env
@@ -119,7 +123,7 @@ def robot(
             robot=robot_id, field=preset, home=home, away=away, robots_per_team=robots,
             seed=seed, host=host, sim_host=sim_host, sim_port=sim_port,
             station_host=station_host, station_port=station_port,
-            faults=_faults(loss, delay_ms, jitter_ms),
+            faults=_faults(loss, delay_ms, jitter_ms), tactics=tactics,
         )  # fmt: skip
         keys = key_from_env(TEAM_KEY_ENV), key_from_env(HAL_KEY_ENV)
         return RobotService(settings, *keys, events).run
@@ -147,17 +151,28 @@ def up(
     kill_robot_at: float = typer.Option(10.0, help="drill: robot kill time (simulation s)"),
     kill_station_at: float = typer.Option(20.0, help="drill: station kill time (simulation s)"),
     station_down: float = typer.Option(5.0, help="drill: station down time (simulation s)"),
+    home_tactics: str = typer.Option("default", help="team preset (name or TOML file) of home"),
+    away_tactics: str = typer.Option("default", help="team preset (name or TOML file) of away"),
 ) -> None:
     """A whole match over loopback: simulator, two stations, every robot as processes."""
     from pathlib import Path
 
+    from omnisoccer.core.config import ConfigError
     from omnisoccer.runtime.drill import Drill
     from omnisoccer.runtime.up import UpSettings, run_up
+    from omnisoccer.strategy.brain import load_team
+
+    for hint, name in (("--home-tactics", home_tactics), ("--away-tactics", away_tactics)):
+        try:
+            load_team(name)  # a bad preset is refused here, not in a dozen children
+        except ConfigError as err:
+            raise typer.BadParameter(str(err), param_hint=hint) from None
 
     settings = UpSettings(
         field=preset, home=home, away=away, robots_per_team=robots, minutes=minutes,
         seed=seed, speed=speed, faults=_faults(loss, delay_ms, jitter_ms), host=host,
         drill=Drill(kill_robot_at, kill_station_at, station_down) if drill else None,
+        tactics=(home_tactics, away_tactics),
     )  # fmt: skip
     code = run_up(settings, Path(log_dir) if log_dir else None, quiet=quiet)
     raise typer.Exit(code)

@@ -48,6 +48,7 @@ from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.netfaults import TeamNetFaults
 from omnisoccer.runtime.process import freeze_heap
 from omnisoccer.runtime.warm import warm_up_localizer
+from omnisoccer.strategy.brain import load_team
 from omnisoccer.worldmodel.local import LocalParams
 
 
@@ -71,6 +72,7 @@ class RobotSettings:
         stale_after_s: a fused model older than this is not used (s).
         hello_s: wall seconds between hellos while no sensor frames arrive.
         faults: faults on the team network (what this robot sends).
+        tactics: the team preset (name or TOML path) whose behaviour tuning the robot plays.
     """
 
     robot: int = 0
@@ -89,6 +91,7 @@ class RobotSettings:
     stale_after_s: float = 0.35
     hello_s: float = 0.1
     faults: TeamNetFaults = dataclasses.field(default_factory=TeamNetFaults)
+    tactics: str = "default"
 
     def __post_init__(self) -> None:
         if not 1.0 <= self.plan_hz <= 200.0:
@@ -117,7 +120,11 @@ def build_agent(s: RobotSettings) -> RobotAgent:
     rngs = match_rngs(s.seed)
     sim_cfg = SimConfig()
     control_dt = (sim_cfg.physics_hz // sim_cfg.control_hz) / sim_cfg.physics_hz
-    params = AgentParams(control_dt=control_dt, local=LocalParams(stale_after_s=s.stale_after_s))
+    params = AgentParams(
+        control_dt=control_dt,
+        local=LocalParams(stale_after_s=s.stale_after_s),
+        behaviours=load_team(s.tactics).behaviours,
+    )
     return RobotAgent(
         s.robot, team, load_robot(s.home if team == 0 else s.away), field, start,
         1 if team == 0 else -1, rngs.agents[s.robot], params,

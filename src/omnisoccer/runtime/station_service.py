@@ -49,6 +49,7 @@ from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.netfaults import TeamNetFaults
 from omnisoccer.runtime.process import freeze_heap
 from omnisoccer.station.station import GroundStation, StationParams
+from omnisoccer.strategy.brain import load_team
 
 TEAM_NAMES = ("omnisoccer-home", "omnisoccer-away")
 
@@ -74,6 +75,7 @@ class StationSettings:
             ``camera.latency_s`` after its capture time; added when reading the clock off it.
         seed: seed of the RefBox client's back-off spread and the fault plan.
         faults: faults on the team network (what this station sends).
+        tactics: the team preset (name or TOML path) the station's AI plays.
     """
 
     team: int = 0
@@ -92,6 +94,7 @@ class StationSettings:
     camera: CameraTiming = dataclasses.field(default_factory=CameraTiming)
     seed: int = 0
     faults: TeamNetFaults = dataclasses.field(default_factory=TeamNetFaults)
+    tactics: str = "default"
 
     def __post_init__(self) -> None:
         if self.team not in (0, 1):
@@ -104,8 +107,11 @@ class StationSettings:
     @property
     def station_params(self) -> StationParams:
         """The deployed ground station's parameters: fusion drops a silent teammate after
-        ``teammate_timeout_s``, and a departure resets the Role Engine."""
-        return StationParams(self.teammate_timeout_s, reset_roles_on_departure=True)
+        ``teammate_timeout_s``, a departure resets the Role Engine, and the AI plays the team
+        preset ``tactics``."""
+        return StationParams(
+            self.teammate_timeout_s, reset_roles_on_departure=True, team=load_team(self.tactics)
+        )
 
 
 def team_robots(

@@ -57,6 +57,7 @@ class UpSettings:
     host: str = LOOPBACK
     wait_s: float = 90.0
     drill: Drill | None = None
+    tactics: tuple[str, str] = ("default", "default")  # team presets of home and away
 
     @property
     def n_per_team(self) -> int:
@@ -230,7 +231,7 @@ class Launcher:
             "station", "--team", str(team), *self._common(), "--speed", str(s.speed),
             "--host", s.host, "--port", str(self.station_ports.get(team, 0)),
             "--refbox-host", s.host, "--refbox-port", str(self.refbox_port),
-            "--seed", str(s.seed), *self._faults(),
+            "--seed", str(s.seed), "--tactics", s.tactics[team], *self._faults(),
         )  # fmt: skip
         env = child_env(os.environ, team_key=self.keys.team[team])
         child = await self._spawn(f"station{team}", argv, env)
@@ -244,7 +245,7 @@ class Launcher:
             "robot", "--id", str(robot), *self._common(), "--seed", str(s.seed),
             "--host", s.host, "--sim-host", s.host, "--sim-port", str(self.hal_port),
             "--station-host", s.host, "--station-port", str(self.station_ports[team]),
-            *self._faults(),
+            "--tactics", s.tactics[team], *self._faults(),
         )  # fmt: skip
         env = child_env(os.environ, team_key=self.keys.team[team], hal_key=self.keys.hal)
         await self._spawn(f"robot{robot}", argv, env)

@@ -14,12 +14,12 @@ its ``runtime.SimClock``.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.net.messages import Assignments, GameState, Observation, WorldModel
-from omnisoccer.strategy.brain import TeamBrain
+from omnisoccer.strategy.brain import TeamBrain, TeamParams
 from omnisoccer.strategy.roles import RoleEngine
 from omnisoccer.worldmodel.fusion import FusionParams, StationFusion
 
@@ -40,10 +40,12 @@ class StationParams:
             instead of after the engine's hysteresis (0.8 of a 45-cycle queue, i.e. 1.2 s, and
             a 4 s minimum hold): the departed robot's role is taken over within a cycle of its
             time-out.
+        team: the team's strategy tuning (a team preset: ``strategy.load_team``).
     """
 
     teammate_timeout_s: float = 7.0
     reset_roles_on_departure: bool = False
+    team: TeamParams = field(default_factory=TeamParams)
 
     def __post_init__(self) -> None:
         if not self.teammate_timeout_s > 0:
@@ -84,7 +86,11 @@ class GroundStation:
             teammate_timeout_s=params.teammate_timeout_s,
         )  # fmt: skip
         self.fusion = StationFusion(team, fusion)
-        self.brain = TeamBrain(field, robot_configs, team, attack_direction)
+        tp = params.team
+        self.brain = TeamBrain(
+            field, robot_configs, team, attack_direction, params=tp.brain,
+            ai_params=tp.play_state, role_params=tp.roles, behaviour_params=tp.behaviours,
+        )  # fmt: skip
         self.world: WorldModel | None = None
         self.observations = 0
         self.rejected = 0
