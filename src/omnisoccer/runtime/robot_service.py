@@ -2,18 +2,19 @@
 
 ``agent.RobotAgent`` between two links:
 
-- the HAL (``hal.network.NetworkHal``, to the simulator): every sensor frame drives
-  localization's prediction and the controller, and one ``ActuatorCommand`` goes back per
-  batch of frames; every camera frame's detections drive localization's correction and make an
-  ``Observation`` for the station;
+- the HAL (``hal.network.NetworkHal``, to the simulator): each ``read()`` goes to
+  ``RobotAgent.on_hal_input``, as in the in-process match: every sensor frame drives
+  localization's prediction and the controller, every camera frame's detections drive
+  localization's correction and make an ``Observation`` for the station; one
+  ``ActuatorCommand`` is written back per batch of frames;
 - the team link (``net.RobotLink``, to the station): observations (and a heartbeat when
   nothing else was sent for 0.5 s) out; ``WorldModel``, ``Assignments`` and ``GameState`` in.
 
 Plans at 30 Hz of simulation time (the robot's clock is its newest sensor frame). When the
-station falls silent the fused model goes stale after ``stale_after_s`` and the agent plans on
-its local world model (``worldmodel.LocalWorldModel``); it switches back as soon as fresh
-models arrive again. Each switch is reported as a ``source`` event, and the station link's
-liveness as ``station`` events.
+station falls silent the fused model goes stale after ``stale_after_s`` (set through the agent's
+``AgentParams.local``) and the agent plans on its local world model
+(``worldmodel.LocalWorldModel``); it switches back as soon as fresh models arrive again. Each
+switch is reported as a ``source`` event, and the station link's liveness as ``station`` events.
 
 Before the first sensor frame (the simulator waits for every robot before kick-off) and
 whenever frames stop, the robot sends a zero-voltage command every ``hello_s`` so the
@@ -35,8 +36,10 @@ from omnisoccer.core.formation import kickoff_formation
 from omnisoccer.core.kernel_args import kernel_variants, new_variants
 from omnisoccer.core.seeding import match_rngs
 from omnisoccer.hal.codec import hal_codec
+from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.network import NetworkHal
+from omnisoccer.hal.protocol import HalInput
 from omnisoccer.net.channel import team_channel, team_codec
 from omnisoccer.net.links import RobotLink
 from omnisoccer.net.messages import Assignments, GameState, Heartbeat, WorldModel
@@ -45,7 +48,8 @@ from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.netfaults import TeamNetFaults
 from omnisoccer.runtime.process import freeze_heap
 from omnisoccer.runtime.warm import warm_up_localizer
-from omnisoccer.worldmodel.local import LocalParams, LocalWorldModel
+from omnisoccer.strategy.brain import load_team
+from omnisoccer.worldmodel.local import LocalParams
 
 
 class RobotSettingsError(ValueError):
@@ -68,6 +72,7 @@ class RobotSettings:
         stale_after_s: a fused model older than this is not used (s).
         hello_s: wall seconds between hellos while no sensor frames arrive.
         faults: faults on the team network (what this robot sends).
+        tactics: the team preset (name or TOML path) whose behaviour tuning the robot plays.
     """
 
     robot: int = 0
@@ -86,6 +91,7 @@ class RobotSettings:
     stale_after_s: float = 0.35
     hello_s: float = 0.1
     faults: TeamNetFaults = dataclasses.field(default_factory=TeamNetFaults)
+    tactics: str = "default"
 
     def __post_init__(self) -> None:
         if not 1.0 <= self.plan_hz <= 200.0:
@@ -114,12 +120,15 @@ def build_agent(s: RobotSettings) -> RobotAgent:
     rngs = match_rngs(s.seed)
     sim_cfg = SimConfig()
     control_dt = (sim_cfg.physics_hz // sim_cfg.control_hz) / sim_cfg.physics_hz
-    agent = RobotAgent(
+    params = AgentParams(
+        control_dt=control_dt,
+        local=LocalParams(stale_after_s=s.stale_after_s),
+        behaviours=load_team(s.tactics).behaviours,
+    )
+    return RobotAgent(
         s.robot, team, load_robot(s.home if team == 0 else s.away), field, start,
-        1 if team == 0 else -1, rngs.agents[s.robot], AgentParams(control_dt=control_dt),
+        1 if team == 0 else -1, rngs.agents[s.robot], params,
     )  # fmt: skip
-    agent.local = LocalWorldModel(s.robot, team, LocalParams(stale_after_s=s.stale_after_s))
-    return agent
 
 
 def warm_up(s: RobotSettings) -> int:
@@ -165,12 +174,13 @@ def warm_up(s: RobotSettings) -> int:
     for k in range(1, round(phases[-1][0] / dt) + 1):
         t = k * dt
         frame = SensorFrame(t, s.robot, drive, free, ready, -1)
-        agent.on_sensor_frame(hal.decode(hal.encode(frame)))
+        dets: tuple[Detections, ...] = ()
         if t >= next_camera + 0.03:  # a frame captured 30 ms ago arrives now
             scene = next(sc for end, sc in phases if t <= end + 1e-9)
             det = dataclasses.replace(camera(scene, rng), t=next_camera)
-            agent.on_detections(hal.decode(hal.encode(det)))
+            dets = (hal.decode(hal.encode(det)),)
             next_camera += 1 / 30
+        agent.on_hal_input(HalInput((hal.decode(hal.encode(frame)),), dets))  # as in play
         if k % 40 == 0:
             world = dataclasses.replace(agent.local.current(t), source="fused")
             agent.on_world_model(team.decode(team.encode(world)))
@@ -220,20 +230,18 @@ class RobotService:
         """Handle everything that arrived; returns True if sensor frames came (and a command
         went out)."""
         a, c = self.agent, self.counts
-        frames, dets = hal.receive()
-        for f in frames:
-            a.on_sensor_frame(f)
-        c["frames"] += len(frames)
+        inp = hal.read()
         if hal.t == -float("inf"):
-            return False
+            return False  # no sensor frame yet: no clock to stamp with
         t = hal.t
         for r in link.poll(t):
             self._from_station(r.msg)
         for e in link.take_events():
             self.events.emit("station", t=round(t, 3), up=e.joined)
-        for det in dets:
-            c["detections"] += 1
-            obs = a.on_detections(det)
+        seen = a.on_hal_input(inp)
+        c["frames"] += len(inp.frames)
+        c["detections"] += len(inp.detections)
+        for obs in seen:
             if obs is not None:
                 link.send(obs, t)
                 c["observations"] += 1
@@ -251,12 +259,12 @@ class RobotService:
                     c["to_" + source] += 1
                 self._source = source
                 self.events.emit("source", t=round(t, 3), source=source)
-        if frames:
+        if inp.frames:
             cmd = a.control()
-            hal.send(cmd)
+            hal.write(cmd)
             c["commands"] += 1
             c["kicks"] += cmd.kick >= 0
-        return bool(frames)
+        return bool(inp.frames)
 
     _next_plan = -float("inf")
 
@@ -282,7 +290,7 @@ class RobotService:
                 if self.step(hal, link):
                     last_frame = now
                 elif now - last_frame > s.hello_s and now - last_hello > s.hello_s:
-                    hal.send(zero)
+                    hal.write(zero)
                     last_hello = now
         finally:
             hal.close()
