@@ -7,7 +7,7 @@ Per control tick (200 Hz simulation time, paced to ``speed`` x real time), in th
    more than ``robot_timeout_s`` gets zero voltage);
 2. physics (``Simulator.step_control``) and the automatic referee;
 3. a sensor frame to every live robot;
-4. camera frames at 30 Hz (``vision.DetectionModel``), each sent ``camera.latency_s`` after
+4. camera frames at 30 Hz (``sim.camera.DetectionModel``), each sent ``camera.latency_s`` after
    its capture time;
 5. every new referee call goes out as a RefBox 2.0 command (TCP, NUL-delimited JSON) to the
    stations; each station's ``RefBoxClient`` maps it to its game state and sends its world state
