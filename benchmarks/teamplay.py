@@ -1,4 +1,4 @@
-"""Benchmark of the team-play algorithms (issue 5): ground-station fusion, the team brain
+"""Benchmark of the team-play algorithms: ground-station fusion, the team brain
 (AI Core + Role Engine + behaviour choice) and the robot-side runners (behaviour + potential
 field), on a moving synthetic 4 v 4 scene.
 

@@ -1,4 +1,4 @@
-"""The scripted course in the simulator: the issue's numbers (issue 4).
+"""The scripted course in the simulator: the figures it must reach.
 
 A 15 s course runs by default (one collision, one kidnapping); the full 60 s course runs with
 ``pytest -m slow``.

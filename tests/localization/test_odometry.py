@@ -1,4 +1,4 @@
-"""Odometry: direct vs differential, free vs drive wheels, malformed frames (issue 4)."""
+"""Odometry: direct vs differential, free vs drive wheels, malformed frames."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """Match logs: every frame recorded and read back with the mcap library, Foxglove schemas,
-seek on a 10-minute log in under 1 s, replay into the monitor (issue 7)."""
+seek on a 10-minute log in under 1 s, replay into the monitor."""
 
 from __future__ import annotations
 

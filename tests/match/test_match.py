@@ -43,7 +43,8 @@ def test_localization_and_fusion_in_play(half_minute):
     assert be["fused"] is not None and be["best_single"] is not None
     # The fast detection model is calibrated on the synthetic pipeline, whose errors are far
     # under real cameras': here fusion beats the typical robot and matches the best one; the
-    # 0.8x of issue 5 is shown on CAMBADA-noise observations in tests/worldmodel.
+    # fused error of 0.8x the best robot's is shown on CAMBADA-noise observations in
+    # tests/worldmodel.
     singles = [v for v in out["ball_error_single_m"] if v is not None]
     assert be["fused"] < 0.05 and be["fused"] < 1.5 * be["best_single"]
     assert be["fused"] < np.median(singles)

@@ -1,4 +1,4 @@
-"""The monitor in real headless Chromium (issue 7): loads, moves, obeys a control, refuses
+"""The monitor in real headless Chromium: loads, moves, obeys a control, refuses
 requests without the token, and is not blank."""
 
 from __future__ import annotations

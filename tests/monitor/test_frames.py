@@ -1,4 +1,4 @@
-"""MonitorFrame, FieldView and controls: validation, wire form, round trips (issue 7)."""
+"""MonitorFrame, FieldView and controls: validation, wire form, round trips."""
 
 from __future__ import annotations
 

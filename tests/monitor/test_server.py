@@ -1,4 +1,4 @@
-"""The monitor server without a browser: access rules, controls, rate, publish cost (issue 7)."""
+"""The monitor server without a browser: access rules, controls, rate, publish cost."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """``omnisoccer up --drill``: a 4 v 4 match as real processes over loopback UDP with 30% loss and
 100 +- 50 ms delay on the team network; mid-match the home attacker is SIGKILLed and the away
-station is SIGKILLed and restarted (issue 6).
+station is SIGKILLed and restarted.
 
 Asserted (simulation time): the match plays to the end (with goals: in the slow 2-minute
 version; the default one is 30 s, too short for the strategy's ~1 goal per minute, see the

@@ -1,4 +1,4 @@
-"""Behaviours, potential field, symmetry and cost of the team brain (issue 5)."""
+"""Behaviours, potential field, symmetry and cost of the team brain."""
 
 from __future__ import annotations
 
@@ -431,7 +431,7 @@ def test_errors():
     ids=["persia-diff2", "msl-omni3", "msl-onehead"],
 )
 def test_other_fields_and_robot_types(field_name, preset, n):
-    """The same AI runs any team size, field and robot type (issue 5)."""
+    """The same AI runs any team size, field and robot type."""
     from omnisoccer.core.config import load_field, load_robot
     from omnisoccer.core.field import FieldGeometry
 

@@ -1,4 +1,4 @@
-"""AI Core and Role Engine (issue 5)."""
+"""AI Core and Role Engine."""
 
 from __future__ import annotations
 

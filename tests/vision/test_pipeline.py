@@ -1,4 +1,4 @@
-"""The vision pipeline on rendered frames: the issue's numbers, false balls, bad images."""
+"""The vision pipeline on rendered frames: the figures they must reach, false balls, bad images."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Ground-station fusion on synthetic noisy multi-robot observations (issue 5)."""
+"""Ground-station fusion on synthetic noisy multi-robot observations."""
 
 from __future__ import annotations
 

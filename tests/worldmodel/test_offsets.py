@@ -1,4 +1,4 @@
-"""The station's ball filter with one pose-error offset per robot (issue 5, accuracy in matches)."""
+"""The station's ball filter with one pose-error offset per robot (accuracy in matches)."""
 
 from __future__ import annotations
 
