@@ -20,6 +20,7 @@ play: $(BIN)/omnisoccer
 test: $(BIN)/omnisoccer
 	@bash scripts/ensure-chromium.sh
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 	$(BIN)/python -m pytest -q -n 2 -m "not slow and not serial"
 	$(BIN)/python -m pytest -q -m "serial and not slow"
 
@@ -29,6 +30,7 @@ bench: $(BIN)/omnisoccer
 
 lint: $(BIN)/omnisoccer
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 clean:
 	rm -rf $(VENV) build *.egg-info src/*.egg-info

@@ -45,17 +45,21 @@ def main() -> None:
     m.sim.step_physics(n * m.sim.steps_per_control)
     physics_rtf = seconds / (time.perf_counter() - t0)
     physics_rtf_cpu = seconds / (time.process_time() - c0)
-    print(json.dumps({
-        "simulated_s": seconds,
-        "rtf": round(seconds / wall, 2),
-        "rtf_cpu": round(seconds / cpu, 2),
-        "physics_only_rtf": round(physics_rtf, 1),
-        "physics_only_rtf_cpu": round(physics_rtf_cpu, 1),
-        "tick_ms_median": round(float(np.median(ticks)) * 1e3, 3),
-        "tick_ms_p99": round(float(np.percentile(ticks, 99)) * 1e3, 3),
-        "share": {k: round(v / spent, 3) for k, v in m.timing.items()},
-        "score": list(m.referee.stats.goals),
-    }))  # fmt: skip
+    print(
+        json.dumps(
+            {
+                "simulated_s": seconds,
+                "rtf": round(seconds / wall, 2),
+                "rtf_cpu": round(seconds / cpu, 2),
+                "physics_only_rtf": round(physics_rtf, 1),
+                "physics_only_rtf_cpu": round(physics_rtf_cpu, 1),
+                "tick_ms_median": round(float(np.median(ticks)) * 1e3, 3),
+                "tick_ms_p99": round(float(np.percentile(ticks, 99)) * 1e3, 3),
+                "share": {k: round(v / spent, 3) for k, v in m.timing.items()},
+                "score": list(m.referee.stats.goals),
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -53,15 +53,26 @@ def client_main(url: str, seconds: float) -> None:
             if isinstance(msg, str) and msg.startswith('{"type":"frame"'):
                 arrivals.append(time.monotonic())
     gaps = np.diff(arrivals) * 1e3 if len(arrivals) > 1 else np.zeros(1)
-    print(json.dumps({"frames": len(arrivals), "seconds": seconds,
-                      "gap_ms_median": float(np.median(gaps)),
-                      "gap_ms_p99": float(np.percentile(gaps, 99))}), flush=True)
+    print(
+        json.dumps(
+            {
+                "frames": len(arrivals),
+                "seconds": seconds,
+                "gap_ms_median": float(np.median(gaps)),
+                "gap_ms_p99": float(np.percentile(gaps, 99)),
+            }
+        ),
+        flush=True,
+    )
 
 
 def start_client(server: MonitorServer, seconds: float) -> subprocess.Popen:
     url = f"ws://127.0.0.1:{server.port}/ws?token={server.token}"
-    proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--client", url,
-                             str(seconds)], stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, str(Path(__file__).resolve()), "--client", url, str(seconds)],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     assert proc.stdout is not None
     line = proc.stdout.readline().strip()
     if line != "ready":
@@ -73,8 +84,9 @@ class _SyntheticLoop:
     """Stand-in for a match: a fixed CPU cost per 5 ms tick, frames from SyntheticMatch."""
 
     def __init__(self) -> None:
-        self.frames = SyntheticMatch(np.random.default_rng(0), robots_per_team=ROBOTS_PER_TEAM,
-                                     dt=0.005)
+        self.frames = SyntheticMatch(
+            np.random.default_rng(0), robots_per_team=ROBOTS_PER_TEAM, dt=0.005
+        )
         self.listeners: list[Any] = []
         self.sim = self
         self.t = 0.0
@@ -101,8 +113,10 @@ def _build(label_only: bool = False) -> tuple[Any, FieldView, str, Any]:
         return m, field, "omnisoccer.match (5 v 5, persia2003)", None
     except Exception as exc:
         loop = _SyntheticLoop()
-        label = (f"synthetic loop at fixed CPU cost (omnisoccer.match unavailable: "
-                 f"{type(exc).__name__}: {exc})")
+        label = (
+            f"synthetic loop at fixed CPU cost (omnisoccer.match unavailable: "
+            f"{type(exc).__name__}: {exc})"
+        )
         return loop, loop.frames.field_view, label, loop.frames
 
 
@@ -122,11 +136,13 @@ def main() -> None:
     server = MonitorServer(field=field)
     server.start(announce=False)
     if synthetic is not None:
+
         class _SynthMonitor(MatchMonitor):
             def __call__(self, match: Any) -> None:
                 if self.server.wants_frame():
                     self.server.publish(synthetic.frame())
                     self.frames_built += 1
+
         listener: MatchMonitor = _SynthMonitor(server=server)
     else:
         listener = MatchMonitor(server=server)
@@ -164,33 +180,42 @@ def main() -> None:
     stats = server.stats
     server.stop()
     med_off, med_on = statistics.median(off), statistics.median(on)
-    print(json.dumps({
-        "loop": label,
-        "robots": 2 * ROBOTS_PER_TEAM,
-        "updates_per_s": round(rate["frames"] / rate["seconds"], 1),
-        "update_gap_ms_median": round(rate["gap_ms_median"], 1),
-        "update_gap_ms_p99": round(rate["gap_ms_p99"], 1),
-        "overhead_fraction": round(med_on / med_off - 1.0, 4),
-        "overhead_fraction_wall": round(
-            statistics.median(on_wall) / statistics.median(off_wall) - 1.0, 4),
-        "overhead_fraction_main_thread": round(
-            statistics.median(on_main) / statistics.median(off_main) - 1.0, 4),
-        "other_threads_cpu_ms_per_tick": round(
-            (statistics.fmean(on) - statistics.fmean(on_main)) * 1e3, 4),
-        # The monitor's CPU per wall second as a share of one core: what the overhead would be
-        # with the loop on a core of its own (this machine is shared, so the loop gets less
-        # than a core and each of its ticks spans more of the monitor's 30 Hz work).
-        "monitor_core_share": round(
-            (statistics.fmean(on) - statistics.fmean(off)) / statistics.fmean(on_wall), 4),
-        "tick_cpu_ms_median_off": round(med_off * 1e3, 3),
-        "tick_cpu_ms_median_on": round(med_on * 1e3, 3),
-        "tick_ms_p99_off": round(float(np.percentile(off_wall, 99)) * 1e3, 3),
-        "tick_ms_p99_on": round(float(np.percentile(on_wall, 99)) * 1e3, 3),
-        "rtf_with_monitor": round(rtf_on, 2),
-        "frames_built": listener.frames_built,
-        "frames_encoded": stats.encoded,
-        "targets": {"updates_per_s": 30, "overhead_fraction": 0.05},
-    }))  # fmt: skip
+    print(
+        json.dumps(
+            {
+                "loop": label,
+                "robots": 2 * ROBOTS_PER_TEAM,
+                "updates_per_s": round(rate["frames"] / rate["seconds"], 1),
+                "update_gap_ms_median": round(rate["gap_ms_median"], 1),
+                "update_gap_ms_p99": round(rate["gap_ms_p99"], 1),
+                "overhead_fraction": round(med_on / med_off - 1.0, 4),
+                "overhead_fraction_wall": round(
+                    statistics.median(on_wall) / statistics.median(off_wall) - 1.0, 4
+                ),
+                "overhead_fraction_main_thread": round(
+                    statistics.median(on_main) / statistics.median(off_main) - 1.0, 4
+                ),
+                "other_threads_cpu_ms_per_tick": round(
+                    (statistics.fmean(on) - statistics.fmean(on_main)) * 1e3, 4
+                ),
+                # The monitor's CPU per wall second as a share of one core: what the overhead
+                # would be with the loop on a core of its own (this machine is shared, so the
+                # loop gets less than a core and each of its ticks spans more of the monitor's
+                # 30 Hz work).
+                "monitor_core_share": round(
+                    (statistics.fmean(on) - statistics.fmean(off)) / statistics.fmean(on_wall), 4
+                ),
+                "tick_cpu_ms_median_off": round(med_off * 1e3, 3),
+                "tick_cpu_ms_median_on": round(med_on * 1e3, 3),
+                "tick_ms_p99_off": round(float(np.percentile(off_wall, 99)) * 1e3, 3),
+                "tick_ms_p99_on": round(float(np.percentile(on_wall, 99)) * 1e3, 3),
+                "rtf_with_monitor": round(rtf_on, 2),
+                "frames_built": listener.frames_built,
+                "frames_encoded": stats.encoded,
+                "targets": {"updates_per_s": 30, "overhead_fraction": 0.05},
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -30,8 +30,12 @@ def main() -> None:
             continue
         print(f"== {script.name}", file=sys.stderr, flush=True)
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, str(script), *(["--quick"] if args.quick else [])],
-                              capture_output=True, text=True, check=False)
+        proc = subprocess.run(
+            [sys.executable, str(script), *(["--quick"] if args.quick else [])],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
         lines = [ln for ln in proc.stdout.strip().splitlines() if ln.strip()]
         entry: dict = {"wall_s": round(time.perf_counter() - t0, 1), "returncode": proc.returncode}
         try:

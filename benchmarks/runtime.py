@@ -56,21 +56,30 @@ def make_channel(sender: int) -> Channel:
 def observation(robot: int, t: float, rng: np.random.Generator) -> m.Observation:
     """A typical observation: one ball and five obstacles."""
     return m.Observation(
-        robot=robot, team=0, t=t, pose_fcs=rng.normal(size=3),
+        robot=robot,
+        team=0,
+        t=t,
+        pose_fcs=rng.normal(size=3),
         balls=m.ball_rows(rng.normal(size=2), 2.0, 0.05, 0.9),
         obstacles=m.obstacle_rows(rng.normal(size=(5, 2)), 3.0, 0.1),
         kicker_ready=(True, True, False),
-    )  # fmt: skip
+    )
 
 
 def assignments(robots: list[int], t: float) -> m.Assignments:
     """A station's assignments at ``t``: one attacker row per robot of ``robots``."""
     k = len(robots)
     return m.Assignments(
-        t=t, robot=tuple(robots), role=("attacker",) * k, behaviour=("dribble",) * k,
-        target_fcs=np.tile([1.0, 2.0, 0.5], (k, 1)), aim_fcs=np.zeros((k, 2)),
-        kick_kicker=(1,) * k, kick_speed=np.full(k, 5.0), mark=(-1,) * k,
-    )  # fmt: skip
+        t=t,
+        robot=tuple(robots),
+        role=("attacker",) * k,
+        behaviour=("dribble",) * k,
+        target_fcs=np.tile([1.0, 2.0, 0.5], (k, 1)),
+        aim_fcs=np.zeros((k, 2)),
+        kick_kicker=(1,) * k,
+        kick_speed=np.full(k, 5.0),
+        mark=(-1,) * k,
+    )
 
 
 # ----------------------------------------------------------------------------- latency
@@ -250,12 +259,16 @@ def _synthetic_observations(
         seen = seen + rng.normal(0.0, 0.05, seen.shape)
         out.append(
             m.Observation(
-                robot=i, team=0, t=t, pose_fcs=pose,
-                balls=m.ball_rows(ball + rng.normal(0.0, 0.03, 2),
-                                  float(np.hypot(*(ball - pose[:2]))), 0.05),
+                robot=i,
+                team=0,
+                t=t,
+                pose_fcs=pose,
+                balls=m.ball_rows(
+                    ball + rng.normal(0.0, 0.03, 2), float(np.hypot(*(ball - pose[:2]))), 0.05
+                ),
                 obstacles=m.obstacle_rows(seen, np.hypot(*(seen - pose[:2]).T), 0.1),
             )
-        )  # fmt: skip
+        )
     return out
 
 
@@ -273,8 +286,9 @@ def _ground_station_cycles(n_cycles: int, warmup: int = 30) -> dict[str, np.ndar
     station = GroundStation(0, FieldGeometry(fc), configs, 1)
     rng = np.random.default_rng(3)
     hx, hy = fc.length / 2, fc.width / 2
-    poses = np.c_[rng.uniform(-hx, hx, N_ROBOTS), rng.uniform(-hy, hy, N_ROBOTS),
-                  rng.uniform(-3, 3, N_ROBOTS)]  # fmt: skip
+    poses = np.c_[
+        rng.uniform(-hx, hx, N_ROBOTS), rng.uniform(-hy, hy, N_ROBOTS), rng.uniform(-3, 3, N_ROBOTS)
+    ]
     opponents = np.c_[rng.uniform(-hx, hx, N_ROBOTS), rng.uniform(-hy, hy, N_ROBOTS)]
     robots = [make_channel(i + 1) for i in range(N_ROBOTS)]
     ch = make_channel(0)

@@ -43,8 +43,9 @@ def export(rev: str, into: Path) -> Path:
     try:
         archive = subprocess.run(
             ["git", "-C", str(root), "archive", rev, "src", "benchmarks"],
-            capture_output=True, check=True,
-        ).stdout  # fmt: skip
+            capture_output=True,
+            check=True,
+        ).stdout
     except (OSError, subprocess.CalledProcessError) as e:
         err = getattr(e, "stderr", b"") or b""
         sys.exit(f"station_ab: cannot export revision {rev!r} of {root}: {err.decode() or e}")
@@ -61,8 +62,11 @@ def start_worker(tree: Path, seed: int) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(tree / "src"), PYTHONHASHSEED=str(seed))
     return subprocess.Popen(
         [sys.executable, str(Path(__file__).resolve()), "--worker", str(tree)],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env,
-    )  # fmt: skip
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
 
 
 def worker(tree: Path, cycles: int) -> None:
@@ -110,8 +114,10 @@ def lock_step(old: Path, new: Path, rounds: int, pairs: int) -> dict[str, list[d
 
 def summarise(got: dict[str, list[dict[str, float]]], cycles: int, pairs: int) -> dict:
     med = {n: {k: round(float(np.median([b[k] for b in got[n]])), 3) for k in PARTS} for n in got}
-    ratios = {k: np.array([b[k] for b in got["new"]]) / np.array([b[k] for b in got["old"]])
-              for k in PARTS}  # fmt: skip
+    ratios = {
+        k: np.array([b[k] for b in got["new"]]) / np.array([b[k] for b in got["old"]])
+        for k in PARTS
+    }
     return {
         **med,
         "ratio": {k: round(float(np.median(v)), 3) for k, v in ratios.items()},

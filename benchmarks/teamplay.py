@@ -71,9 +71,12 @@ class _Scene:
             near = [j for j in range(8) if j != r and np.hypot(*(self.pos[j] - p)) < 5.0]
             obst = obstacle_rows(
                 self.pos[near] + self.rng.normal(0, 0.1, (len(near), 2)),
-                np.hypot(*(self.pos[near] - p).T), 0.1)
-            out.append(Observation(r, team, self.t, np.array([*p, 0.0]), balls=balls,
-                                   obstacles=obst))
+                np.hypot(*(self.pos[near] - p).T),
+                0.1,
+            )
+            out.append(
+                Observation(r, team, self.t, np.array([*p, 0.0]), balls=balls, obstacles=obst)
+            )
         return out
 
     def world(self, team: int) -> WorldModel:
@@ -81,13 +84,28 @@ class _Scene:
         other = list(range(4, 8) if team == 0 else range(4))
         zeros = np.zeros((4, 1))
         return WorldModel(
-            team=team, t=self.t, ball_pos_fcs=self.ball, ball_vel_fcs=self.bv,
-            ball_confidence=1.0, ball_sigma=0.05,
-            teammates=Teammates(robot=mine, pose_fcs=np.hstack([self.pos[mine], zeros]),
-                                vel_fcs=np.hstack([self.vel[mine], zeros]),
-                                confidence=np.ones(4), ball_engaged=[-1] * 4, role=[""] * 4),
-            opponents=Opponents(track=other, pos_fcs=self.pos[other], vel_fcs=self.vel[other],
-                                sigma=np.full(4, 0.1), confidence=np.ones(4)))
+            team=team,
+            t=self.t,
+            ball_pos_fcs=self.ball,
+            ball_vel_fcs=self.bv,
+            ball_confidence=1.0,
+            ball_sigma=0.05,
+            teammates=Teammates(
+                robot=mine,
+                pose_fcs=np.hstack([self.pos[mine], zeros]),
+                vel_fcs=np.hstack([self.vel[mine], zeros]),
+                confidence=np.ones(4),
+                ball_engaged=[-1] * 4,
+                role=[""] * 4,
+            ),
+            opponents=Opponents(
+                track=other,
+                pos_fcs=self.pos[other],
+                vel_fcs=self.vel[other],
+                sigma=np.full(4, 0.1),
+                confidence=np.ones(4),
+            ),
+        )
 
 
 def main() -> None:
@@ -99,10 +117,14 @@ def main() -> None:
     rng = np.random.default_rng(1)
     scene = _Scene(rng)
     fusion = StationFusion(0, FusionParams.for_field(6.0, 4.0, 4))
-    brains = [TeamBrain(field, {r: omni for r in range(4)}, 0, 1),
-              TeamBrain(field, {r: omni for r in range(4, 8)}, 1, -1)]
-    singles = [[BehaviourRunner(field, omni, r, 0, 1) for r in range(4)],
-               [BehaviourRunner(field, omni, r, 1, -1) for r in range(4, 8)]]
+    brains = [
+        TeamBrain(field, {r: omni for r in range(4)}, 0, 1),
+        TeamBrain(field, {r: omni for r in range(4, 8)}, 1, -1),
+    ]
+    singles = [
+        [BehaviourRunner(field, omni, r, 0, 1) for r in range(4)],
+        [BehaviourRunner(field, omni, r, 1, -1) for r in range(4, 8)],
+    ]
     teams = [TeamRunner(singles[0]), TeamRunner(singles[1])]
     game = GameState(t=0.0, command="START")
     t_fusion, t_decide, t_team, t_robot, t_cycle, t_cycle_pr = [], [], [], [], [], []
@@ -138,10 +160,15 @@ def main() -> None:
             t_cycle_pr.append((t3 - t2) + (t5 - t4))
             t_cpu.append(c4 - c2)
     out = {"cycles": n}
-    for name, s in (("fusion_step_4_robots_ms", t_fusion), ("team_brain_decide_ms", t_decide),
-                    ("team_runner_step_4_ms", t_team), ("behaviour_runner_step_ms", t_robot),
-                    ("ai_cycle_8_ms", t_cycle), ("ai_cycle_8_per_robot_ms", t_cycle_pr),
-                    ("ai_cycle_8_cpu_ms", t_cpu)):
+    for name, s in (
+        ("fusion_step_4_robots_ms", t_fusion),
+        ("team_brain_decide_ms", t_decide),
+        ("team_runner_step_4_ms", t_team),
+        ("behaviour_runner_step_ms", t_robot),
+        ("ai_cycle_8_ms", t_cycle),
+        ("ai_cycle_8_per_robot_ms", t_cycle_pr),
+        ("ai_cycle_8_cpu_ms", t_cpu),
+    ):
         med, p99 = _stats(s)
         out[f"{name}_median"] = round(med, 4)
         out[f"{name}_p99"] = round(p99, 4)

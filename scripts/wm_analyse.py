@@ -31,8 +31,9 @@ def sightings(data: dict) -> dict[str, np.ndarray]:
     rows = []
     for c in data["cycles"]:
         for o in c["obs"]:
-            balls = [b for b in o.balls.tolist()
-                     if b[COL_DISTANCE] <= 9.0 and b[COL_CONFIDENCE] >= 0.3]  # fmt: skip
+            balls = [
+                b for b in o.balls.tolist() if b[COL_DISTANCE] <= 9.0 and b[COL_CONFIDENCE] >= 0.3
+            ]
             if not balls:
                 continue
             bx, by = min(balls, key=lambda b: b[COL_SIGMA])[:2]
@@ -55,9 +56,21 @@ def sightings(data: dict) -> dict[str, np.ndarray]:
             rep = math.sqrt(0.5 * (o.pose_cov[0, 0] + o.pose_cov[1, 1]))
             perr = math.hypot(ex - tx, ey - ty)
             rows.append(
-                (o.robot, o.t, d, math.hypot(tw[0], tw[1]), abs(tw[2]), *vis, *pose, *ur, rep,
-                 perr, math.sqrt(o.pose_cov[2, 2]), abs(math.remainder(eth - tth, 2 * math.pi)))
-            )  # fmt: skip
+                (
+                    o.robot,
+                    o.t,
+                    d,
+                    math.hypot(tw[0], tw[1]),
+                    abs(tw[2]),
+                    *vis,
+                    *pose,
+                    *ur,
+                    rep,
+                    perr,
+                    math.sqrt(o.pose_cov[2, 2]),
+                    abs(math.remainder(eth - tth, 2 * math.pi)),
+                )
+            )
     a = np.array(rows)
     names = [
         "robot",
@@ -93,18 +106,26 @@ def report(s: dict[str, np.ndarray]) -> None:
     # radial biases without the rare gross errors (median-like, but signed)
     vrad = np.clip(s["vx"] * s["ux"] + s["vy"] * s["uy"], -OUTLIER_M, OUTLIER_M)
     prad = np.clip(s["px"] * s["ux"] + s["py"] * s["uy"], -OUTLIER_M, OUTLIER_M)
-    print(f"sightings {len(vis)}; median cm: total {100 * np.median(tot):.3f} "
-          f"vision {100 * np.median(vis):.3f} pose {100 * np.median(pose):.3f}")  # fmt: skip
+    print(
+        f"sightings {len(vis)}; median cm: total {100 * np.median(tot):.3f} "
+        f"vision {100 * np.median(vis):.3f} pose {100 * np.median(pose):.3f}"
+    )
     print("by distance (m): n, median total / vision / pose (cm), mean radial bias vis / pose (cm)")
     for name, m in _bins(s["d"], [0, 0.5, 1, 2, 3, 5, 9]):
         if m.sum() < 10:
             continue
         med = [100 * np.median(e[m]) for e in (tot, vis, pose)]
         bias = [100 * e[m].mean() for e in (vrad, prad)]
-        print(f"  {name:>6} {m.sum():6d}" + "".join(f" {v:6.3f}" for v in med) + "  "
-              + "".join(f" {v:+6.3f}" for v in bias))  # fmt: skip
-    print("by robot speed (m/s): n, median pose part (cm), median true pose error (cm), "
-          "median reported pose sigma (cm)")  # fmt: skip
+        print(
+            f"  {name:>6} {m.sum():6d}"
+            + "".join(f" {v:6.3f}" for v in med)
+            + "  "
+            + "".join(f" {v:+6.3f}" for v in bias)
+        )
+    print(
+        "by robot speed (m/s): n, median pose part (cm), median true pose error (cm), "
+        "median reported pose sigma (cm)"
+    )
     for name, m in _bins(s["speed"], [0, 0.1, 0.5, 1, 1.5, 2.5, 9]):
         if m.sum() < 10:
             continue

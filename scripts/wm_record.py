@@ -80,9 +80,14 @@ class RecordingMatch:
     def _on_tick(self, m: Match) -> None:
         tr = m.sim.truth()
         self.ticks.append(
-            (tr.t, tr.ball_pos[:2].copy(), tr.ball_vel[:2].copy(), tr.robot_poses.copy(),
-             tr.robot_twists_fcs.copy())
-        )  # fmt: skip
+            (
+                tr.t,
+                tr.ball_pos[:2].copy(),
+                tr.ball_vel[:2].copy(),
+                tr.robot_poses.copy(),
+                tr.robot_twists_fcs.copy(),
+            )
+        )
 
 
 def main() -> None:

@@ -60,10 +60,13 @@ def save(path: Path, data: dict) -> None:
     messages) to ``path``."""
     codec = team_codec()
     cycles = [
-        {**c, "obs": [codec.encode(o) for o in c["obs"]],
-         "own": [[i, b] for i, b in c["own"].items()]}
+        {
+            **c,
+            "obs": [codec.encode(o) for o in c["obs"]],
+            "own": [[i, b] for i, b in c["own"].items()],
+        }
         for c in data["cycles"]
-    ]  # fmt: skip
+    ]
     body = {"format": FORMAT, "version": VERSION, **data, "cycles": cycles}
     Path(path).write_bytes(msgpack.packb(_pack(body), use_bin_type=True))
 
@@ -78,8 +81,10 @@ def load(path: Path) -> dict:
     try:
         raw = msgpack.unpackb(Path(path).read_bytes(), raw=False, strict_map_key=False)
     except (ValueError, msgpack.UnpackException) as e:
-        raise ValueError(f"{path}: not a msgpack file ({e}); old recordings were pickles: "
-                         "record again with scripts/wm_record.py") from None  # fmt: skip
+        raise ValueError(
+            f"{path}: not a msgpack file ({e}); old recordings were pickles: "
+            "record again with scripts/wm_record.py"
+        ) from None
     if not isinstance(raw, dict) or raw.get("format") != FORMAT:
         raise ValueError(f"{path}: not an {FORMAT} file")
     if raw.get("version") != VERSION:

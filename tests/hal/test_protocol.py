@@ -60,11 +60,17 @@ def test_serial_board_is_a_hal_frames_in_order_command_on_the_line() -> None:
         port.write(encode_frame(ENCODER, 2 * k + 1, encoder_payload(1000 * (k + 1), ticks, [])))
     got = board.read()
     assert [f.t for f in got.frames] == pytest.approx([1e-3, 2e-3, 3e-3])  # oldest first
-    assert [f.drive_ticks.tolist() for f in got.frames] == [[10, 20, 30], [20, 40, 60],
-                                                            [30, 60, 90]]  # fmt: skip
+    assert [f.drive_ticks.tolist() for f in got.frames] == [
+        [10, 20, 30],
+        [20, 40, 60],
+        [30, 60, 90],
+    ]
     assert [f.ball_in_mouth for f in got.frames] == [-1, 0, 1]
-    assert [f.kicker_ready.tolist() for f in got.frames] == [[False, True], [True, True],
-                                                             [True, True]]  # fmt: skip
+    assert [f.kicker_ready.tolist() for f in got.frames] == [
+        [False, True],
+        [True, True],
+        [True, True],
+    ]
     assert got.detections == () and all(f.robot == 2 for f in got.frames)
     assert board.read().frames == ()  # handed out once
 

@@ -28,8 +28,9 @@ N_FRAMES = 300
 
 
 def _record(path, n, camera=False, robots_per_team=4, dt=1 / 30, seed=1, **kw):
-    match = SyntheticMatch(np.random.default_rng(seed), robots_per_team=robots_per_team,
-                           dt=dt, camera=camera)
+    match = SyntheticMatch(
+        np.random.default_rng(seed), robots_per_team=robots_per_team, dt=dt, camera=camera
+    )
     frames = []
     with MatchRecorder(path, match.field_view, **kw) as rec:
         for _ in range(n):
@@ -63,10 +64,10 @@ def test_log_holds_every_frame_read_with_the_mcap_library(short_log):
     assert counts["/monitor/frame"] == N_FRAMES
     assert frame_ts == [f.t for f in frames]
     assert counts["/scene"] == N_FRAMES and counts["/errors"] == N_FRAMES
-    assert counts["/tf"] == 8 * N_FRAMES                     # one transform per robot
-    assert counts["/camera/image"] == N_FRAMES               # a new image every frame
+    assert counts["/tf"] == 8 * N_FRAMES  # one transform per robot
+    assert counts["/camera/image"] == N_FRAMES  # a new image every frame
     assert counts["/field"] == counts["/monitor/field"] == 1
-    assert counts["/robots"] == 10                           # re-sent every second over 10 s
+    assert counts["/robots"] == 10  # re-sent every second over 10 s
     for topic, name in TOPICS.items():
         assert schemas[topic] == (name, "jsonschema")
 
@@ -124,7 +125,7 @@ def test_restart_keeps_log_time_rising(tmp_path):
         lts = [lf.log_t for lf in log.frames()]
         ts = [lf.frame.t for lf in log.frames()]
     assert len(lts) == 60 and all(b > a for a, b in itertools.pairwise(lts))
-    assert ts[30] == pytest.approx(1 / 30)     # the frame keeps its own time
+    assert ts[30] == pytest.approx(1 / 30)  # the frame keeps its own time
 
 
 def test_bad_files_and_misuse_are_clear_errors(tmp_path):
@@ -143,7 +144,7 @@ def test_bad_files_and_misuse_are_clear_errors(tmp_path):
     with pytest.raises(RecorderError, match="compression"):
         MatchRecorder(tmp_path / "y.mcap", match.field_view, compression="gzip")
     data = (tmp_path / "x.mcap").read_bytes()
-    (tmp_path / "cut.mcap").write_bytes(data[: len(data) // 2])   # an unfinished recording
+    (tmp_path / "cut.mcap").write_bytes(data[: len(data) // 2])  # an unfinished recording
     with pytest.raises(LogError, match=r"cut\.mcap"):
         LogReader(tmp_path / "cut.mcap")
 
@@ -213,7 +214,7 @@ def test_replay_player_obeys_seek_pause_speed(long_log):
             srv.controls.put(Control("resume"))
             time.sleep(1.0)
             t_now = srv.frames[-1].t
-            assert 455.0 < t_now < 466.0, t_now          # ~10 log s per wall s
+            assert 455.0 < t_now < 466.0, t_now  # ~10 log s per wall s
             assert srv.frames[-1].speed == 10.0
             srv.controls.put(Control("restart"))
             time.sleep(0.2)
@@ -288,5 +289,8 @@ def test_foxglove_every_thins_only_the_foxglove_channels(tmp_path):
     assert counts["/monitor/frame"] == 90
     assert counts["/scene"] == counts["/errors"] == 30 and counts["/tf"] == 8 * 30
     with pytest.raises(RecorderError, match="foxglove_every"):
-        MatchRecorder(tmp_path / "z.mcap", SyntheticMatch(np.random.default_rng(0)).field_view,
-                      foxglove_every=0)
+        MatchRecorder(
+            tmp_path / "z.mcap",
+            SyntheticMatch(np.random.default_rng(0)).field_view,
+            foxglove_every=0,
+        )

@@ -24,9 +24,17 @@ from omnisoccer.monitor import MonitorServer, SyntheticMatch, feed
 
 REPO = Path(__file__).resolve().parents[2]
 CHROME_ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--disable-dev-shm-usage", "--window-size=1400,900", "--hide-scrollbars",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-dev-shm-usage",
+    "--window-size=1400,900",
+    "--hide-scrollbars",
 ]
 
 
@@ -64,8 +72,9 @@ class Browser:
     def __init__(self, chrome: str, driver: str) -> None:
         self.port = _free_port()
         self.profile = tempfile.mkdtemp(prefix="omnisoccer-chromium-")
-        self.proc = subprocess.Popen([driver, f"--port={self.port}"],
-                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.proc = subprocess.Popen(
+            [driver, f"--port={self.port}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
         self.base = f"http://127.0.0.1:{self.port}"
         deadline = time.monotonic() + 20
         while True:
@@ -78,17 +87,24 @@ class Browser:
                 self.proc.kill()
                 raise RuntimeError("chromedriver did not become ready in 20 s")
             time.sleep(0.1)
-        caps = {"capabilities": {"alwaysMatch": {
-            "browserName": "chrome",
-            "goog:chromeOptions": {"binary": chrome,
-                                   "args": [*CHROME_ARGS, f"--user-data-dir={self.profile}"]},
-        }}}
+        caps = {
+            "capabilities": {
+                "alwaysMatch": {
+                    "browserName": "chrome",
+                    "goog:chromeOptions": {
+                        "binary": chrome,
+                        "args": [*CHROME_ARGS, f"--user-data-dir={self.profile}"],
+                    },
+                }
+            }
+        }
         self.session = self._call("POST", "/session", caps)["value"]["sessionId"]
 
     def _call(self, method: str, path: str, body: Any = None) -> Any:
         data = None if body is None else json.dumps(body).encode()
-        req = urllib.request.Request(self.base + path, data=data, method=method,
-                                     headers={"Content-Type": "application/json"})
+        req = urllib.request.Request(
+            self.base + path, data=data, method=method, headers={"Content-Type": "application/json"}
+        )
         try:
             with urllib.request.urlopen(req, timeout=60) as resp:
                 return json.loads(resp.read())

@@ -20,15 +20,18 @@ def _decode(png: bytes) -> np.ndarray:
 
 
 def _canvas_box(browser) -> tuple[int, int, int, int]:
-    r = browser.js("const r = document.getElementById('field').getBoundingClientRect();"
-                   "return [r.left, r.top, r.width, r.height];")
+    r = browser.js(
+        "const r = document.getElementById('field').getBoundingClientRect();"
+        "return [r.left, r.top, r.width, r.height];"
+    )
     return tuple(int(v) for v in r)
 
 
 def _load(browser, live) -> None:
     browser.get(live.server.url)
-    browser.wait_for("return window.monitor && window.monitor.field && "
-                     "window.monitor.frames > 5;", timeout=15)
+    browser.wait_for(
+        "return window.monitor && window.monitor.field && window.monitor.frames > 5;", timeout=15
+    )
 
 
 def test_page_loads_and_draws_every_robot(browser, live):
@@ -46,9 +49,9 @@ def test_robots_move_between_two_screenshots(browser, live):
     _load(browser, live)
     x, y, w, h = _canvas_box(browser)
     pos0 = browser.js("return window.monitor.frame.robots.map(r => r.truth);")
-    a = _decode(browser.screenshot())[y:y + h, x:x + w]
+    a = _decode(browser.screenshot())[y : y + h, x : x + w]
     time.sleep(1.0)
-    b = _decode(browser.screenshot())[y:y + h, x:x + w]
+    b = _decode(browser.screenshot())[y : y + h, x : x + w]
     pos1 = browser.js("return window.monitor.frame.robots.map(r => r.truth);")
     changed = np.any(np.abs(a.astype(int) - b.astype(int)) > 30, axis=2)
     # Robots drive 0.4-1.5 m/s: in 1 s each moves tens of pixels; 8 robots, ball and trails
@@ -66,18 +69,22 @@ def test_screenshot_is_not_blank(browser, live, tmp_path):
     png = browser.screenshot()
     (tmp_path / "monitor.png").write_bytes(png)
     img = _decode(png)
-    canvas = img[y:y + h, x:x + w]
+    canvas = img[y : y + h, x : x + w]
     assert canvas.std() > 20.0
     # grass green, white lines, two team colours and the orange ball are all present
     b, g, r = (canvas[..., i].astype(int) for i in range(3))
     white = (b > 220) & (g > 220) & (r > 220)
-    home = (b > 200) & (r < 120) & (g > 120)           # #4fa3ff
-    away = (r > 220) & (g < 140) & (b < 120)            # #ff6b5e
+    home = (b > 200) & (r < 120) & (g > 120)  # #4fa3ff
+    away = (r > 220) & (g < 140) & (b < 120)  # #ff6b5e
     orange = (r > 220) & (g > 130) & (g < 200) & (b < 60)
     grass = (g > 90) & (r < 60) & (b < 70)
-    for name, mask, least in (("white lines", white, 2000), ("home robots", home, 300),
-                              ("away robots", away, 300), ("ball", orange, 20),
-                              ("grass", grass, 100_000)):
+    for name, mask, least in (
+        ("white lines", white, 2000),
+        ("home robots", home, 300),
+        ("away robots", away, 300),
+        ("ball", orange, 20),
+        ("grass", grass, 100_000),
+    ):
         assert mask.sum() >= least, f"{name}: {mask.sum()} pixels < {least}"
 
 
@@ -104,8 +111,10 @@ def test_referee_command_and_speed_reach_the_match(browser, live):
     browser.wait_for("return window.monitor.frame.referee === 'FREEKICK_AWAY';", timeout=5)
     assert live.match.referee == "FREEKICK_AWAY"
     assert browser.js("return document.getElementById('referee').textContent;") == "FREEKICK_AWAY"
-    browser.js("const s = document.getElementById('sel-speed'); s.value = '5';"
-               "s.dispatchEvent(new Event('change'));")
+    browser.js(
+        "const s = document.getElementById('sel-speed'); s.value = '5';"
+        "s.dispatchEvent(new Event('change'));"
+    )
     browser.wait_for("return window.monitor.frame.speed === 5;", timeout=5)
     # The wall time between the two reads lies between these bounds (each read is a WebDriver
     # round trip, slow on a loaded machine); the pacer may also catch up a backlog of 0.25 s.
@@ -119,8 +128,10 @@ def test_referee_command_and_speed_reach_the_match(browser, live):
     fastest, slowest = dt / (w2 - w1), dt / (w3 - w0)
     wall = f"{w2 - w1:.2f}-{w3 - w0:.2f} s"
     assert fastest > 3.0 and slowest < 7.0, f"at speed 5, {wall} of wall time advanced {dt} s"
-    browser.js("const s = document.getElementById('sel-speed'); s.value = '1';"
-               "s.dispatchEvent(new Event('change'));")
+    browser.js(
+        "const s = document.getElementById('sel-speed'); s.value = '1';"
+        "s.dispatchEvent(new Event('change'));"
+    )
     browser.wait_for("return window.monitor.frame.speed === 1;", timeout=5)
 
 
@@ -161,14 +172,20 @@ def test_replay_seek_bar_in_the_browser(browser, tmp_path):
         player.start()
         try:
             browser.get(server.url)
-            browser.wait_for("return window.monitor && window.monitor.timeline && "
-                             "window.monitor.frames > 3;", timeout=15)
-            assert browser.js("return getComputedStyle("
-                              "document.getElementById('seek-row')).display;") == "flex"
+            browser.wait_for(
+                "return window.monitor && window.monitor.timeline && window.monitor.frames > 3;",
+                timeout=15,
+            )
+            assert (
+                browser.js("return getComputedStyle(document.getElementById('seek-row')).display;")
+                == "flex"
+            )
             assert browser.js("return +document.getElementById('seek').max;") > 119.0
             t0 = time.perf_counter()
-            browser.js("const s = document.getElementById('seek'); s.value = '95';"
-                       "s.dispatchEvent(new Event('change'));")
+            browser.js(
+                "const s = document.getElementById('seek'); s.value = '95';"
+                "s.dispatchEvent(new Event('change'));"
+            )
             browser.wait_for("return Math.abs(window.monitor.frame.t - 95) < 0.5;", timeout=3)
             assert time.perf_counter() - t0 < 1.0, "seek in the browser took over 1 s"
             label = browser.js("return document.getElementById('seek-label').textContent;")
@@ -190,13 +207,19 @@ def test_real_match_in_the_browser_pauses_on_click(browser):
     server = MonitorServer(field=FieldView.from_geometry(make().sim.field))
     server.start(announce=False)
     stop = threading.Event()
-    th = threading.Thread(target=play_with_monitor, args=(make, server), daemon=True,
-                          kwargs={"speed": 1.0, "stop": stop})
+    th = threading.Thread(
+        target=play_with_monitor,
+        args=(make, server),
+        daemon=True,
+        kwargs={"speed": 1.0, "stop": stop},
+    )
     th.start()
     try:
         browser.get(server.url)
-        browser.wait_for("return window.monitor && window.monitor.frame && "
-                         "window.monitor.frame.t > 0.5;", timeout=30)
+        browser.wait_for(
+            "return window.monitor && window.monitor.frame && window.monitor.frame.t > 0.5;",
+            timeout=30,
+        )
         assert browser.js("return window.monitor.frame.robots.length;") == 8
         browser.click("#btn-pause")
         browser.wait_for("return window.monitor.frame.paused === true;", timeout=5)

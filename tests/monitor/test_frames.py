@@ -27,16 +27,29 @@ JPEG = b"\xff\xd8\xff\xe0" + b"\x00" * 16
 
 
 def _robot(**kw):
-    args = dict(robot_id=1, team="home", preset="omni3", kicker_angles_rcs=(0.0, 2.0, 4.0),
-                pose_truth=[1.0, 2.0, 0.5])
+    args = dict(
+        robot_id=1,
+        team="home",
+        preset="omni3",
+        kicker_angles_rcs=(0.0, 2.0, 4.0),
+        pose_truth=[1.0, 2.0, 0.5],
+    )
     args.update(kw)
     return RobotView(**args)
 
 
 def _frame(**kw):
-    args = dict(t=1.5, score=(1, 0), clock=90.0, half=1, referee="START",
-                play_state={"home": "attack"}, field="persia2003", robots=(_robot(),),
-                ball_truth=[0.0, 0.0, 0.11])
+    args = dict(
+        t=1.5,
+        score=(1, 0),
+        clock=90.0,
+        half=1,
+        referee="START",
+        play_state={"home": "attack"},
+        field="persia2003",
+        robots=(_robot(),),
+        ball_truth=[0.0, 0.0, 0.11],
+    )
     args.update(kw)
     return MonitorFrame(**args)
 
@@ -56,11 +69,30 @@ def test_frame_round_trips_through_json_with_image():
 def test_wire_form_has_the_documented_keys_and_no_image_bytes():
     f = _frame(camera=CameraView(1, "home", PNG))
     d = json.loads(f.to_json())
-    assert set(d) == {"t", "score", "clock", "half", "referee", "play_state", "field", "robots",
-                      "ball", "ball_fused", "ball_conf", "opponents", "camera", "paused",
-                      "speed"}
-    assert d["camera"] == {"robot": 1, "team": "home", "mime": "image/png", "bytes": len(PNG),
-                           "detections": None}
+    assert set(d) == {
+        "t",
+        "score",
+        "clock",
+        "half",
+        "referee",
+        "play_state",
+        "field",
+        "robots",
+        "ball",
+        "ball_fused",
+        "ball_conf",
+        "opponents",
+        "camera",
+        "paused",
+        "speed",
+    }
+    assert d["camera"] == {
+        "robot": 1,
+        "team": "home",
+        "mime": "image/png",
+        "bytes": len(PNG),
+        "detections": None,
+    }
     assert d["robots"][0]["truth"] == [1.0, 2.0, 0.5]
     assert d["opponents"] == []
 
@@ -105,8 +137,11 @@ def test_frame_arrays_are_read_only():
 
 
 def test_camera_mime_and_detections():
-    det = Detections(t=1.0, balls=(BallDetection(0.5, 2.0, 0.8),),
-                     line_points_rcs=np.array([[1.0, 0.0], [2.0, 0.5]]))
+    det = Detections(
+        t=1.0,
+        balls=(BallDetection(0.5, 2.0, 0.8),),
+        line_points_rcs=np.array([[1.0, 0.0], [2.0, 0.5]]),
+    )
     cam = CameraView(2, "away", JPEG, det)
     assert cam.mime == "image/jpeg"
     assert cam.detections["balls"] == [[0.5, 2.0, 0.8]]
@@ -120,7 +155,7 @@ def test_field_view_matches_the_geometry():
     fv = FieldView.from_geometry(geo)
     assert (fv.length, fv.width) == (12.0, 8.0)
     assert len(fv.segments) == len(geo.segments) == 17
-    assert len(fv.arcs) == 5                   # centre circle + 4 corners
+    assert len(fv.arcs) == 5  # centre circle + 4 corners
     assert fv.goals[0][0] == -6.0 and fv.goals[1][0] == 6.0
     assert fv.goals[0][3] == "yellow" and fv.goals[1][3] == "blue"
     assert FieldView.from_dict(json.loads(json.dumps(fv.to_dict()))) == fv
@@ -128,8 +163,9 @@ def test_field_view_matches_the_geometry():
 
 def test_robots_from_arrays_builds_a_team():
     truth = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
-    robots = robots_from_arrays("away", "omni3", (0.0,), truth, belief=truth + 0.1,
-                                roles=("keeper", "attacker"))
+    robots = robots_from_arrays(
+        "away", "omni3", (0.0,), truth, belief=truth + 0.1, roles=("keeper", "attacker")
+    )
     assert [r.robot_id for r in robots] == [1, 2]
     assert robots[1].role == "attacker" and robots[1].behaviour == ""
     np.testing.assert_allclose(robots[1].pose_belief, [1.1, 1.1, 1.1])

@@ -65,7 +65,7 @@ def test_pause_speed_restart_and_kickoff_change_the_match():
         time.sleep(0.8)
         last = srv.frames[-1]
         assert not last.paused and last.speed == 0.25
-        assert 0.05 < last.t - t_paused < 0.4           # ~0.2 s of play in 0.8 s wall
+        assert 0.05 < last.t - t_paused < 0.4  # ~0.2 s of play in 0.8 s wall
         assert last.referee == "KICKOFF_AWAY"
         srv.controls.put(Control("restart"))
         time.sleep(0.5)

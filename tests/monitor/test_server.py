@@ -59,11 +59,14 @@ def test_requests_without_the_token_are_refused(server, path):
 
 def test_foreign_host_header_is_refused_even_with_the_token(server):
     # DNS rebinding: the browser thinks it talks to evil.example, which resolves to 127.0.0.1
-    status, body = _request(server, f"/?token={server.token}",
-                            headers={"Host": f"evil.example:{server.port}"})
+    status, body = _request(
+        server, f"/?token={server.token}", headers={"Host": f"evil.example:{server.port}"}
+    )
     assert status == 403 and b"Host" in body
-    assert _request(server, f"/?token={server.token}",
-                    headers={"Host": f"localhost:{server.port}"})[0] == 200
+    assert (
+        _request(server, f"/?token={server.token}", headers={"Host": f"localhost:{server.port}"})[0]
+        == 200
+    )
 
 
 def test_websocket_checks_token_origin_and_host(server):
@@ -90,8 +93,12 @@ def test_controls_over_http_and_websocket_reach_the_queue(server):
     assert _request(server, "/api/control", "POST", body)[0] == 403
     status, data = _request(server, f"/api/control?token={server.token}", "POST", body)
     assert status == 200 and json.loads(data)["ok"]
-    status, data = _request(server, f"/api/control?token={server.token}", "POST",
-                            json.dumps({"kind": "speed", "value": -2}))
+    status, data = _request(
+        server,
+        f"/api/control?token={server.token}",
+        "POST",
+        json.dumps({"kind": "speed", "value": -2}),
+    )
     assert status == 400 and b"control speed" in data
     with connect(f"ws://127.0.0.1:{server.port}/ws?token={server.token}") as ws:
         ws.send(json.dumps({"type": "control", "kind": "pause"}))
@@ -102,7 +109,7 @@ def test_controls_over_http_and_websocket_reach_the_queue(server):
     assert kinds.count("ack") == 1 and kinds.count("error") == 1
     deadline = time.monotonic() + 3.0
     got: list = []
-    while len(got) < 2 and time.monotonic() < deadline:     # controls cross a pipe
+    while len(got) < 2 and time.monotonic() < deadline:  # controls cross a pipe
         got += [(c.kind, c.value) for c in server.controls.drain()]
         time.sleep(0.02)
     assert got == [("referee", "KICKOFF_HOME"), ("pause", None)]
@@ -135,7 +142,7 @@ def test_fast_publisher_is_downsampled_to_the_client_rate(server):
                 m += 1
     stop.set()
     th.join()
-    assert 40 <= n <= 66, f"{n} frames in 2 s at 30 Hz"       # 30 Hz, noisy machine
+    assert 40 <= n <= 66, f"{n} frames in 2 s at 30 Hz"  # 30 Hz, noisy machine
     assert 14 <= m <= 24, f"{m} frames in 2 s at 10 Hz"
     assert server.stats.published > 5 * server.stats.encoded
 
@@ -188,13 +195,13 @@ def test_web_process_holds_no_token_on_its_command_line_and_its_death_is_survive
         pid = srv._proc.pid
         with open(f"/proc/{pid}/cmdline", "rb") as f:
             cmdline = f.read()
-        assert srv.token.encode() not in cmdline       # ps must not show it
+        assert srv.token.encode() not in cmdline  # ps must not show it
         frame = SyntheticMatch(np.random.default_rng(9)).step()
         srv._proc.kill()
         srv._proc.wait(5)
-        srv._clients = 1                                # pretend a client: force a send
+        srv._clients = 1  # pretend a client: force a send
         srv._next_due = 0.0
-        srv.publish(frame)                              # the pipe is broken: no exception
+        srv.publish(frame)  # the pipe is broken: no exception
         assert srv.latest() is frame
     finally:
         srv.stop()

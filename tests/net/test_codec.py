@@ -54,12 +54,22 @@ class Small:
 def everything(seed: int = 0) -> Everything:
     rng = np.random.default_rng(seed)
     return Everything(
-        i=-(2**40), f=1.25, s="héllo", b=True, n=None, opt=None, mode=Mode.PLAY,
+        i=-(2**40),
+        f=1.25,
+        s="héllo",
+        b=True,
+        n=None,
+        opt=None,
+        mode=Mode.PLAY,
         pts=(Point(np.array([1.0, 2.0])), Point(np.array([-3.0, 0.5]), 0.25)),
-        pair=(7, "x"), names=["a", "bb"], table={"k": 2.5},
-        ticks=rng.integers(-(10**9), 10**9, 3), flags=np.array([True, False, True]),
-        grid=rng.normal(size=(4, 3)), inner=Point(np.zeros(2)),
-    )  # fmt: skip
+        pair=(7, "x"),
+        names=["a", "bb"],
+        table={"k": 2.5},
+        ticks=rng.integers(-(10**9), 10**9, 3),
+        flags=np.array([True, False, True]),
+        grid=rng.normal(size=(4, 3)),
+        inner=Point(np.zeros(2)),
+    )
 
 
 @pytest.fixture
@@ -185,13 +195,31 @@ def _small_fields(**kw: object) -> list:
         (b"\xc6\x00\x01\x00\x00" + bytes(10), "truncated"),  # bin32 header, data missing
     ],
     ids=[
-        "bool_for_int", "float_for_int", "str_for_float", "int_above_max", "int_below_min",
-        "string_too_long", "missing_field", "extra_field", "wrong_version", "unknown_type",
-        "nan_where_finite", "wrong_shape", "wrong_byte_count", "conf_above_1", "array_not_bin",
-        "trailing_byte", "map_envelope", "reserved_byte", "ext_type", "huge_array_header",
-        "deep_nesting", "oversized_bin", "bin_cut_short",
+        "bool_for_int",
+        "float_for_int",
+        "str_for_float",
+        "int_above_max",
+        "int_below_min",
+        "string_too_long",
+        "missing_field",
+        "extra_field",
+        "wrong_version",
+        "unknown_type",
+        "nan_where_finite",
+        "wrong_shape",
+        "wrong_byte_count",
+        "conf_above_1",
+        "array_not_bin",
+        "trailing_byte",
+        "map_envelope",
+        "reserved_byte",
+        "ext_type",
+        "huge_array_header",
+        "deep_nesting",
+        "oversized_bin",
+        "bin_cut_short",
     ],
-)  # fmt: skip
+)
 def test_bad_bodies_are_rejected_with_reason(codec: Codec, body: bytes, reason: str) -> None:
     with pytest.raises(CodecError) as e:
         codec.decode(body)
@@ -224,10 +252,20 @@ def test_every_truncation_is_rejected(codec: Codec) -> None:
         (13, [[4, True], bytes(32)], "schema"),  # a bool dimension
         (13, [[2**21, 0], b""], "schema"),  # a dimension past MAX_DIM
     ],
-    ids=["bool_byte", "negative_length", "byte_count", "float_length", "bool_length",
-         "matrix_negative", "matrix_bytes", "matrix_shape", "matrix_float_dim",
-         "matrix_bool_dim", "matrix_huge_dim"],
-)  # fmt: skip
+    ids=[
+        "bool_byte",
+        "negative_length",
+        "byte_count",
+        "float_length",
+        "bool_length",
+        "matrix_negative",
+        "matrix_bytes",
+        "matrix_shape",
+        "matrix_float_dim",
+        "matrix_bool_dim",
+        "matrix_huge_dim",
+    ],
+)
 def test_vectors_are_checked_like_any_array(codec: Codec, index, value, reason) -> None:
     """Vectors and matrices take a shorter decoding path; it must refuse what the general one
     refuses."""
@@ -325,12 +363,21 @@ def test_hal_and_vision_types_travel_too() -> None:
 
     c = hal_codec()
     assert [t.type_id for t in c.types()] == [100, 101, 102]
-    sf = SensorFrame(t=1.5, robot=2, drive_ticks=np.array([1, -2, 3]), free_ticks=np.arange(3),
-                     kicker_ready=np.array([True, False, True]), ball_in_mouth=-1)  # fmt: skip
+    sf = SensorFrame(
+        t=1.5,
+        robot=2,
+        drive_ticks=np.array([1, -2, 3]),
+        free_ticks=np.arange(3),
+        kicker_ready=np.array([True, False, True]),
+        ball_in_mouth=-1,
+    )
     cmd = ActuatorCommand(np.array([1.0, -2.5, 12.0]), kick=1, kick_speed=5.0)
-    det = Detections(t=1.4, balls=(BallDetection(0.3, 2.0),),
-                     goals=(GoalDetection("yellow", 0.1, 0.4),),
-                     line_points_rcs=np.arange(10.0).reshape(5, 2))  # fmt: skip
+    det = Detections(
+        t=1.4,
+        balls=(BallDetection(0.3, 2.0),),
+        goals=(GoalDetection("yellow", 0.1, 0.4),),
+        line_points_rcs=np.arange(10.0).reshape(5, 2),
+    )
     for msg in (sf, cmd, det):
         out = c.decode(c.encode(msg))
         assert type(out) is type(msg)

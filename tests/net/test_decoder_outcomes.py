@@ -107,13 +107,59 @@ def kinds_codec() -> Codec:
 
 
 HOSTILE = [
-    None, True, False, 0, -1, 1, 3, 7, 255, 256, 301, 2**31, 2**63 - 1, 2**63, 2**64 - 1,
-    -(2**63), 0.0, -0.0, 1.5, 2.5, -2.0, 11.0, float("nan"), float("inf"), -float("inf"), 1e308,
-    "", "x" * 5000, "abcdefg", "attack", "STOP", "cyan", b"", b"\x00" * 24, b"\xff" * 7, [], [[]],
-    [0], [-1], [3], [2**64 - 1, 0], [[3], b"\x00" * 24], [[3], b"\x00" * 23], [[2, 3], bytes(48)],
-    [[2**40, 0], b""], [[0] * 9, b""], [[2**20 + 1, 0], b""], {}, {"a": 1}, {1: 2},
-    [None] * 12, [[None] * 3] * 3,
-]  # fmt: skip
+    None,
+    True,
+    False,
+    0,
+    -1,
+    1,
+    3,
+    7,
+    255,
+    256,
+    301,
+    2**31,
+    2**63 - 1,
+    2**63,
+    2**64 - 1,
+    -(2**63),
+    0.0,
+    -0.0,
+    1.5,
+    2.5,
+    -2.0,
+    11.0,
+    float("nan"),
+    float("inf"),
+    -float("inf"),
+    1e308,
+    "",
+    "x" * 5000,
+    "abcdefg",
+    "attack",
+    "STOP",
+    "cyan",
+    b"",
+    b"\x00" * 24,
+    b"\xff" * 7,
+    [],
+    [[]],
+    [0],
+    [-1],
+    [3],
+    [2**64 - 1, 0],
+    [[3], b"\x00" * 24],
+    [[3], b"\x00" * 23],
+    [[2, 3], bytes(48)],
+    [[2**40, 0], b""],
+    [[0] * 9, b""],
+    [[2**20 + 1, 0], b""],
+    {},
+    {"a": 1},
+    {1: 2},
+    [None] * 12,
+    [[None] * 3] * 3,
+]
 FLOATS = [float("nan"), float("inf"), -float("inf"), -1.0, 0.0, 1.5, 2.0, 1e300, -0.0]
 
 
@@ -124,14 +170,25 @@ def team_messages(rng: np.random.Generator) -> Iterator[object]:
     for _ in range(N_VALID):
         nb, no = int(i(0, 4)), int(i(0, 7))
         yield m.Observation(
-            robot=int(i(-3, 20)), team=int(i(0, 2)), t=float(u(0, 900)),
-            pose_fcs=rng.normal(size=3), pose_cov=rng.normal(size=(3, 3)),
-            pose_confidence=float(u()), velocity_fcs=rng.normal(size=3),
+            robot=int(i(-3, 20)),
+            team=int(i(0, 2)),
+            t=float(u(0, 900)),
+            pose_fcs=rng.normal(size=3),
+            pose_cov=rng.normal(size=(3, 3)),
+            pose_confidence=float(u()),
+            velocity_fcs=rng.normal(size=3),
             balls=m.ball_rows(rng.normal(size=(nb, 2)), u(0, 9, nb), u(0.01, 1, nb), u(0, 1, nb)),
-            obstacles=m.obstacle_rows(rng.normal(size=(no, 2)), u(0, 9, no), u(0.01, 1, no),
-                                      u(0.1, 0.4, no), u(0, 1, no), i(-1, 2, no)),
-            ball_engaged=int(i(-1, 3)), kicker_ready=tuple(bool(b) for b in i(0, 2, i(0, 4))),
-        )  # fmt: skip
+            obstacles=m.obstacle_rows(
+                rng.normal(size=(no, 2)),
+                u(0, 9, no),
+                u(0.01, 1, no),
+                u(0.1, 0.4, no),
+                u(0, 1, no),
+                i(-1, 2, no),
+            ),
+            ball_engaged=int(i(-1, 3)),
+            kicker_ready=tuple(bool(b) for b in i(0, 2, i(0, 4))),
+        )
         yield m.Heartbeat(
             sender=int(i(-1, 9)),
             team=int(i(0, 2)),
@@ -143,62 +200,92 @@ def team_messages(rng: np.random.Generator) -> Iterator[object]:
         yield teammates
         yield opponents
         yield m.WorldModel(
-            team=int(i(0, 2)), t=float(u(0, 900)), ball_pos_fcs=rng.normal(size=2),
-            ball_vel_fcs=rng.normal(size=2), ball_sigma=float(u(0, 2)),
-            ball_confidence=float(u()), ball_owner=int(i(-1, 2)), teammates=teammates,
-            opponents=opponents, play_state=str(rng.choice(["", *m.PLAY_STATES])),
+            team=int(i(0, 2)),
+            t=float(u(0, 900)),
+            ball_pos_fcs=rng.normal(size=2),
+            ball_vel_fcs=rng.normal(size=2),
+            ball_sigma=float(u(0, 2)),
+            ball_confidence=float(u()),
+            ball_owner=int(i(-1, 2)),
+            teammates=teammates,
+            opponents=opponents,
+            play_state=str(rng.choice(["", *m.PLAY_STATES])),
             source=str(rng.choice(["fused", "local"])),
-        )  # fmt: skip
+        )
         k = int(i(0, 11))
         yield m.Assignments(
-            t=float(u(0, 900)), robot=range(k), role=["attacker"] * k, behaviour=["dribble"] * k,
-            target_fcs=rng.normal(size=(k, 3)), aim_fcs=rng.normal(size=(k, 2)),
-            kick_kicker=i(-1, 3, k), kick_speed=u(0, 8, k), mark=i(-1, 20, k),
-        )  # fmt: skip
+            t=float(u(0, 900)),
+            robot=range(k),
+            role=["attacker"] * k,
+            behaviour=["dribble"] * k,
+            target_fcs=rng.normal(size=(k, 3)),
+            aim_fcs=rng.normal(size=(k, 2)),
+            kick_kicker=i(-1, 3, k),
+            kick_speed=u(0, 8, k),
+            mark=i(-1, 20, k),
+        )
         yield m.GameState(
-            t=float(u(0, 900)), command=str(rng.choice(m.REFEREE_COMMANDS)),
-            target_team=int(i(-1, 2)), phase="first_half", score_home=int(i(0, 9)),
-            score_away=int(i(0, 9)), time_remaining=float(u(0, 900)), command_t=float(u(0, 9)),
+            t=float(u(0, 900)),
+            command=str(rng.choice(m.REFEREE_COMMANDS)),
+            target_team=int(i(-1, 2)),
+            phase="first_half",
+            score_home=int(i(0, 9)),
+            score_away=int(i(0, 9)),
+            time_remaining=float(u(0, 900)),
+            command_t=float(u(0, 9)),
             ball_pos_fcs=rng.normal(size=2),
-        )  # fmt: skip
+        )
 
 
 def teammates_table(rng: np.random.Generator) -> m.Teammates:
     k = int(rng.integers(0, 11))
     return m.Teammates(
-        robot=range(k), pose_fcs=rng.normal(size=(k, 3)), vel_fcs=rng.normal(size=(k, 3)),
-        confidence=rng.uniform(size=k), ball_engaged=rng.integers(-1, 3, k),
+        robot=range(k),
+        pose_fcs=rng.normal(size=(k, 3)),
+        vel_fcs=rng.normal(size=(k, 3)),
+        confidence=rng.uniform(size=k),
+        ball_engaged=rng.integers(-1, 3, k),
         role=[str(r) for r in rng.choice(["attacker", "defender", ""], k)],
-    )  # fmt: skip
+    )
 
 
 def opponents_table(rng: np.random.Generator) -> m.Opponents:
     k = int(rng.integers(0, 11))
     return m.Opponents(
-        track=rng.integers(0, 99, k).tolist(), pos_fcs=rng.normal(size=(k, 2)),
-        vel_fcs=rng.normal(size=(k, 2)), sigma=rng.uniform(size=k), confidence=rng.uniform(size=k),
-    )  # fmt: skip
+        track=rng.integers(0, 99, k).tolist(),
+        pos_fcs=rng.normal(size=(k, 2)),
+        vel_fcs=rng.normal(size=(k, 2)),
+        sigma=rng.uniform(size=k),
+        confidence=rng.uniform(size=k),
+    )
 
 
 def hal_messages(rng: np.random.Generator) -> Iterator[object]:
     u, i = rng.uniform, rng.integers
     for _ in range(N_VALID):
         yield SensorFrame(
-            t=float(u(0, 9)), robot=int(i(0, 9)), drive_ticks=i(-(10**9), 10**9, i(3, 5)),
-            free_ticks=i(0, 99, i(0, 3)), kicker_ready=i(0, 2, i(0, 4)).astype(bool),
+            t=float(u(0, 9)),
+            robot=int(i(0, 9)),
+            drive_ticks=i(-(10**9), 10**9, i(3, 5)),
+            free_ticks=i(0, 99, i(0, 3)),
+            kicker_ready=i(0, 2, i(0, 4)).astype(bool),
             ball_in_mouth=int(i(-1, 3)),
-        )  # fmt: skip
-        yield ActuatorCommand(voltages=rng.normal(size=3), kick=int(i(-1, 3)),
-                              kick_speed=float(u(0, 8)))  # fmt: skip
+        )
+        yield ActuatorCommand(
+            voltages=rng.normal(size=3), kick=int(i(-1, 3)), kick_speed=float(u(0, 8))
+        )
         yield Detections(
             t=float(u(0, 9)),
             balls=tuple(BallDetection(float(u(-3, 3)), float(u(0, 9))) for _ in range(i(0, 3))),
             goals=(GoalDetection("yellow", 0.5, -0.5, 0.9, bool(i(0, 2))),) * int(i(0, 2)),
-            obstacles=tuple(ObstacleDetection(float(u(-3, 3)), float(u(0, 9)), 0.5,
-                                              team=[None, "cyan"][int(i(0, 2))])
-                            for _ in range(i(0, 4))),
+            obstacles=tuple(
+                ObstacleDetection(
+                    float(u(-3, 3)), float(u(0, 9)), 0.5, team=[None, "cyan"][int(i(0, 2))]
+                )
+                for _ in range(i(0, 4))
+            ),
             line_points_rcs=rng.normal(size=(int(i(0, 6)), 2)),
-        )  # fmt: skip
+        )
 
 
 def kinds_messages(rng: np.random.Generator) -> Iterator[object]:
@@ -206,18 +293,28 @@ def kinds_messages(rng: np.random.Generator) -> Iterator[object]:
     for _ in range(N_VALID):
         leaves = tuple(Leaf(rng.normal(size=2), float(u())) for _ in range(i(0, 4)))
         yield Kinds(
-            i=int(i(-5, 301)), f=float(u(-1.5, 9)), g=[3, float(u(-9, 10))][int(i(0, 2))],
-            s="abc"[: int(i(0, 4))], b=bool(i(0, 2)), n=None,
+            i=int(i(-5, 301)),
+            f=float(u(-1.5, 9)),
+            g=[3, float(u(-9, 10))][int(i(0, 2))],
+            s="abc"[: int(i(0, 4))],
+            b=bool(i(0, 2)),
+            n=None,
             opt_i=[None, int(i(-(2**62), 2**62))][int(i(0, 2))],
-            opt_f=[None, float(u(-9, 2)), 1][int(i(0, 3))], colour=Colour.MAGENTA,
-            level=[Level.LOW, Level.HIGH][int(i(0, 2))], leaves=leaves,
+            opt_f=[None, float(u(-9, 2)), 1][int(i(0, 3))],
+            colour=Colour.MAGENTA,
+            level=[Level.LOW, Level.HIGH][int(i(0, 2))],
+            leaves=leaves,
             floats=tuple(u(-9, 9, i(0, 3)).tolist()) + (4,) * int(i(0, 2)),
-            ints=i(-9, 9, i(0, 5)).tolist(), pair=(int(i(0, 9)), "p"),
-            table={"k": float(u()), "n": 2}, ticks=i(0, 10**12, i(0, 4)),
-            small=i(-9, 9, i(0, 4)).astype(np.int32), flags=i(0, 2, i(0, 4)).astype(bool),
-            single=u(-9, 99, i(0, 4)).astype(np.float32), grid=rng.normal(size=(i(0, 3), 3)),
+            ints=i(-9, 9, i(0, 5)).tolist(),
+            pair=(int(i(0, 9)), "p"),
+            table={"k": float(u()), "n": 2},
+            ticks=i(0, 10**12, i(0, 4)),
+            small=i(-9, 9, i(0, 4)).astype(np.int32),
+            flags=i(0, 2, i(0, 4)).astype(bool),
+            single=u(-9, 99, i(0, 4)).astype(np.float32),
+            grid=rng.normal(size=(i(0, 3), 3)),
             inner=[None, Leaf(np.zeros(2), 1.0)][int(i(0, 2))],
-        )  # fmt: skip
+        )
         yield Checked([1, 2, 4, 5][int(i(0, 4))], float(u(0, 5)))
         yield Leaf(rng.normal(size=2), float(u()))
 
@@ -328,10 +425,16 @@ def refused_encodings() -> list[object]:
         w = m.WorldModel(team=0, t=0.0)
         object.__setattr__(w, "teammates", value)
         msgs.append(w)
-    for name, value in [("robot", np.int64(4)), ("t", np.float32(0.5)), ("t", "x"),
-                        ("pose_fcs", [1, 2, 3]), ("pose_fcs", np.array(["a"])),
-                        ("pose_fcs", np.arange(3)), ("kicker_ready", (1, 0)),
-                        ("pose_cov", rng.normal(size=(3, 3)).astype(np.float32))]:  # fmt: skip
+    for name, value in [
+        ("robot", np.int64(4)),
+        ("t", np.float32(0.5)),
+        ("t", "x"),
+        ("pose_fcs", [1, 2, 3]),
+        ("pose_fcs", np.array(["a"])),
+        ("pose_fcs", np.arange(3)),
+        ("kicker_ready", (1, 0)),
+        ("pose_cov", rng.normal(size=(3, 3)).astype(np.float32)),
+    ]:
         o = m.Observation(robot=1, team=0, t=0.0, pose_fcs=np.zeros(3))
         object.__setattr__(o, name, value)
         msgs.append(o)

@@ -76,10 +76,15 @@ def test_same_seed_same_fates() -> None:
 
 @pytest.mark.parametrize(
     "kw",
-    [{"loss": 1.5}, {"loss": -0.1}, {"delay_s": -1.0}, {"jitter_s": float("nan")},
-     {"burst_enter": 0.1, "burst_exit": 0.0}],
+    [
+        {"loss": 1.5},
+        {"loss": -0.1},
+        {"delay_s": -1.0},
+        {"jitter_s": float("nan")},
+        {"burst_enter": 0.1, "burst_exit": 0.0},
+    ],
     ids=["loss_above_1", "loss_negative", "negative_delay", "nan_jitter", "burst_never_ends"],
-)  # fmt: skip
+)
 def test_bad_fault_config(kw: dict) -> None:
     with pytest.raises(FaultConfigError):
         FaultConfig(**kw)

@@ -64,10 +64,16 @@ def test_fuzz_100k_packets_all_rejected_and_counted() -> None:
     msgpack_junk = [
         msgpack.packb(x)
         for x in (
-            [2, 1, []], [4, 1, [3, 0, 1.0, 1.5, "ok"]], [4, 1, [3, 0, "t", 1, "ok"]], [4, 9, []],
-            [4, 1, [3, 0, float("nan"), True, "ok"]], {"a": 1}, [None, None, None], "x" * 100,
+            [2, 1, []],
+            [4, 1, [3, 0, 1.0, 1.5, "ok"]],
+            [4, 1, [3, 0, "t", 1, "ok"]],
+            [4, 9, []],
+            [4, 1, [3, 0, float("nan"), True, "ok"]],
+            {"a": 1},
+            [None, None, None],
+            "x" * 100,
         )
-    ]  # fmt: skip
+    ]
     categories = {
         "random": chunks(rng, N_EACH, 0, 120),
         "random_with_header": [
@@ -104,9 +110,12 @@ def test_fuzz_100k_packets_all_rejected_and_counted() -> None:
     assert per_category["forged"] == Counter(bad_tag=N_EACH)
     assert per_category["oversized"] == Counter(oversized=N_EACH)
     assert set(per_category["signed_garbage"]) <= {
-        "codec:truncated", "codec:malformed", "codec:schema", "codec:unknown_type",
+        "codec:truncated",
+        "codec:malformed",
+        "codec:schema",
+        "codec:unknown_type",
         "codec:bad_version",
-    }  # fmt: skip
+    }
     assert per_category["bit_flipped"]["bad_tag"] >= 0.9 * N_EACH
     assert elapsed < 30.0, f"fuzz run took {elapsed:.1f} s"
     # the genuine sender still gets through after all that

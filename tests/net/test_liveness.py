@@ -27,8 +27,9 @@ def test_dropout_and_rejoin_under_30pct_loss_and_delay() -> None:
         i: net.endpoint(f"r{i}", team_channel(KEY, i, tick), FaultInjector(cfg, rng.spawn(1)[0]))
         for i in range(4)
     }
-    station = net.endpoint("st", team_channel(KEY, STATION, tick),
-                           FaultInjector(cfg, rng.spawn(1)[0]))  # fmt: skip
+    station = net.endpoint(
+        "st", team_channel(KEY, STATION, tick), FaultInjector(cfg, rng.spawn(1)[0])
+    )
     robots_seen = PeerTable(timeout_s=0.5)
     station_seen = {i: PeerTable(timeout_s=0.3) for i in range(4)}
     robot_up = lambda i, t: not (i == 2 and 5.0 <= t < 8.0)  # noqa: E731

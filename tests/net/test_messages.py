@@ -48,8 +48,13 @@ def test_arrays_copied_readonly_and_shape_checked():
     with pytest.raises(m.MessageError, match="not finite"):
         m.GameState(t=0.0, ball_pos_fcs=np.frombuffer(np.array([np.inf, 0.0]).tobytes()))
     with pytest.raises(m.MessageError, match=r"Opponents\.sigma: not finite"):
-        m.Opponents(track=[1], pos_fcs=np.zeros((1, 2)), vel_fcs=np.zeros((1, 2)),
-                    sigma=[np.nan], confidence=[0.5])  # fmt: skip
+        m.Opponents(
+            track=[1],
+            pos_fcs=np.zeros((1, 2)),
+            vel_fcs=np.zeros((1, 2)),
+            sigma=[np.nan],
+            confidence=[0.5],
+        )
 
 
 def test_immutable_arrays_shared_and_readonly_views_copied():
@@ -72,8 +77,13 @@ def test_value_checks():
     with pytest.raises(m.MessageError, match="team"):
         m.Observation(robot=1, team=2, t=0.0, pose_fcs=np.zeros(3))
     with pytest.raises(m.MessageError, match=r"Opponents.confidence = \[1.5\]: must lie in"):
-        m.Opponents(track=[1], pos_fcs=np.zeros((1, 2)), vel_fcs=np.zeros((1, 2)), sigma=[0.1],
-                    confidence=[1.5])  # fmt: skip
+        m.Opponents(
+            track=[1],
+            pos_fcs=np.zeros((1, 2)),
+            vel_fcs=np.zeros((1, 2)),
+            sigma=[0.1],
+            confidence=[1.5],
+        )
     with pytest.raises(m.MessageError, match="RefBox"):
         m.GameState(t=0.0, command="DANCE")
     with pytest.raises(m.MessageError, match="play state"):
@@ -109,15 +119,27 @@ def test_sighting_rows_build_and_layout():
         ("obstacles", m.COL_TEAM, 0.5, "team -1, 0 or 1"),
         ("obstacles", m.COL_SIGMA, -np.inf, "not finite"),
     ],
-    ids=["x_nan", "y_inf", "distance", "sigma", "ball_conf", "obst_conf", "radius", "team_2",
-         "team_half", "sigma_inf"],
-)  # fmt: skip
+    ids=[
+        "x_nan",
+        "y_inf",
+        "distance",
+        "sigma",
+        "ball_conf",
+        "obst_conf",
+        "radius",
+        "team_2",
+        "team_half",
+        "sigma_inf",
+    ],
+)
 def test_sighting_rows_refused_on_build_and_decode(kind, column, value, rule):
     """Every rule of the rows, in code and on the wire (the codec refuses the packet)."""
     from omnisoccer.net.codec import CodecError, codec_for
 
-    rows = {"balls": m.ball_rows(np.zeros((3, 2)), 1.0, 0.1),
-            "obstacles": m.obstacle_rows(np.zeros((3, 2)), 1.0, 0.1)}  # fmt: skip
+    rows = {
+        "balls": m.ball_rows(np.zeros((3, 2)), 1.0, 0.1),
+        "obstacles": m.obstacle_rows(np.zeros((3, 2)), 1.0, 0.1),
+    }
     good = m.Observation(1, 0, 0.0, np.zeros(3), **rows)
     bad = rows[kind].copy()
     bad[2, column] = value
@@ -145,10 +167,17 @@ def test_sighting_rows_shape_and_count_limits():
 
 
 def _orders(**changes) -> m.Assignments:
-    cols = dict(t=1.0, robot=np.array([3, 5]), role=["attacker", "defender"],
-                behaviour=["dribble", "block"], target_fcs=[[1.0, 2.0, 0.5], [3.0, 4.0, 0.0]],
-                aim_fcs=np.zeros((2, 2)), kick_kicker=[0, -1], kick_speed=[5.0, 0.0],
-                mark=[-1, 7])  # fmt: skip
+    cols = dict(
+        t=1.0,
+        robot=np.array([3, 5]),
+        role=["attacker", "defender"],
+        behaviour=["dribble", "block"],
+        target_fcs=[[1.0, 2.0, 0.5], [3.0, 4.0, 0.0]],
+        aim_fcs=np.zeros((2, 2)),
+        kick_kicker=[0, -1],
+        kick_speed=[5.0, 0.0],
+        mark=[-1, 7],
+    )
     return m.Assignments(**{**cols, **changes})
 
 
@@ -164,9 +193,17 @@ def test_assignments_table_gives_each_robot_its_checked_row():
     assert mine.t == 1.0 and mine.role == "defender" and mine.mark == 7
     assert mine.target_fcs.tolist() == [3.0, 4.0, 0.0] and not mine.target_fcs.flags.writeable
     assert type(mine.kick_speed) is float and [a.robot for a in orders] == [3, 5]
-    built = m.Assignment(robot=3, t=1.0, role="attacker", behaviour="dribble",
-                         target_fcs=np.array([1.0, 2.0, 0.5]), aim_fcs=np.zeros(2),
-                         kick_kicker=0, kick_speed=5.0, mark=-1)  # fmt: skip
+    built = m.Assignment(
+        robot=3,
+        t=1.0,
+        role="attacker",
+        behaviour="dribble",
+        target_fcs=np.array([1.0, 2.0, 0.5]),
+        aim_fcs=np.zeros(2),
+        kick_kicker=0,
+        kick_speed=5.0,
+        mark=-1,
+    )
     assert repr(orders[0]) == repr(built)
     assert len(m.Assignments(t=0.0)) == 0 and list(m.Assignments(t=0.0)) == []
     with pytest.raises(m.MessageError, match=r"Assignments.kick_speed\[1\] = -1.0: must be >= 0"):
@@ -182,9 +219,14 @@ def test_assignments_table_gives_each_robot_its_checked_row():
 
 
 def _mates(**changes) -> m.Teammates:
-    cols = dict(robot=[4, 2], pose_fcs=[[1.0, 2.0, 0.5], [-1.0, 0.0, 3.0]],
-                vel_fcs=np.zeros((2, 3)), confidence=[0.9, 0.5], ball_engaged=[-1, 1],
-                role=["attacker", "goalkeeper"])  # fmt: skip
+    cols = dict(
+        robot=[4, 2],
+        pose_fcs=[[1.0, 2.0, 0.5], [-1.0, 0.0, 3.0]],
+        vel_fcs=np.zeros((2, 3)),
+        confidence=[0.9, 0.5],
+        ball_engaged=[-1, 1],
+        role=["attacker", "goalkeeper"],
+    )
     return m.Teammates(**{**cols, **changes})
 
 
@@ -210,8 +252,13 @@ def test_world_model_tables_hold_one_checked_row_per_object():
         _mates(confidence=[0.9, -0.5])
     with pytest.raises(m.MessageError, match="at most 64"):
         n = m.MAX_ROWS + 1
-        m.Opponents(track=range(n), pos_fcs=np.zeros((n, 2)), vel_fcs=np.zeros((n, 2)),
-                    sigma=np.ones(n), confidence=np.ones(n))  # fmt: skip
+        m.Opponents(
+            track=range(n),
+            pos_fcs=np.zeros((n, 2)),
+            vel_fcs=np.zeros((n, 2)),
+            sigma=np.ones(n),
+            confidence=np.ones(n),
+        )
     w = m.WorldModel(team=0, t=1.0, teammates=mates, play_state="attack")
     assert w.teammates is mates and len(w.opponents) == 0
 
@@ -223,10 +270,13 @@ def test_decoded_messages_share_the_packet_bytes_and_are_checked_as_built_ones()
 
     codec = codec_for(m.MESSAGE_TYPES, version=m.MESSAGE_VERSION)
     obs = m.Observation(
-        robot=3, team=1, t=2.5, pose_fcs=np.array([1.0, -2.0, 0.5]),
+        robot=3,
+        team=1,
+        t=2.5,
+        pose_fcs=np.array([1.0, -2.0, 0.5]),
         balls=m.ball_rows([0.5, 0.25], 1.2, 0.05, 0.9),
         obstacles=m.obstacle_rows([-1.0, 1.0], 2.0, 0.1, team=0),
-    )  # fmt: skip
+    )
     got = codec.decode(codec.encode(obs))
     assert got.robot == 3 and got.team == 1 and got.t == 2.5
     assert np.array_equal(got.pose_fcs, obs.pose_fcs) and not got.pose_fcs.flags.writeable
@@ -289,9 +339,14 @@ def test_decoding_refuses_what_the_constructor_refuses_with_its_message(index, v
     from omnisoccer.net.codec import CodecError
 
     codec = team_codec()
-    obs = m.Observation(1, 0, 0.5, np.array([1.0, 2.0, 0.1]),
-                        balls=m.ball_rows([0.5, 0.25], 1.2, 0.05),
-                        obstacles=m.obstacle_rows([[1.0, 1.0], [2.0, 0.0]], 2.0, 0.1))  # fmt: skip
+    obs = m.Observation(
+        1,
+        0,
+        0.5,
+        np.array([1.0, 2.0, 0.1]),
+        balls=m.ball_rows([0.5, 0.25], 1.2, 0.05),
+        obstacles=m.obstacle_rows([[1.0, 1.0], [2.0, 0.0]], 2.0, 0.1),
+    )
     type_id, version, fields = msgpack.unpackb(codec.encode(obs))
     names = [f.name for f in dataclasses.fields(m.Observation)]
     wire = [list(value.shape), value.tobytes()] if isinstance(value, np.ndarray) else value

@@ -137,5 +137,7 @@ def test_kill_a_robot_then_the_station_over_faulty_udp() -> None:
         round(times("station_down", i, t_station_kill)[0] - t_station_kill, 2) for i in (0, 1)
     ]
     up_s = [round(times("station_up", i, t_restart)[0] - ready[0], 2) for i in (0, 1)]
-    print(f"robot death seen after {leave[0] - t_robot_kill:.2f} s; station death after {down_s} s;"
-          f" rejoin {up_s} s after the new station was ready")  # fmt: skip
+    print(
+        f"robot death seen after {leave[0] - t_robot_kill:.2f} s; station death after {down_s} s;"
+        f" rejoin {up_s} s after the new station was ready"
+    )

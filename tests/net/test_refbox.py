@@ -68,9 +68,15 @@ def test_framer_drops_a_buffer_past_100k_chars_and_recovers() -> None:
 
 
 def test_parse_command_rejects_bad_messages() -> None:
-    bad = ['{"command": "DANCE"}', "[1, 2]", "not json", '{"command": "KICKOFF", "targetTeam": 5}',
-           '{"command": "REPAIR", "targetTeam": ""}', '{"command": "IS_ALIVE", "robotID": "3"}',
-           "[" * 100_000]  # fmt: skip
+    bad = [
+        '{"command": "DANCE"}',
+        "[1, 2]",
+        "not json",
+        '{"command": "KICKOFF", "targetTeam": 5}',
+        '{"command": "REPAIR", "targetTeam": ""}',
+        '{"command": "IS_ALIVE", "robotID": "3"}',
+        "[" * 100_000,
+    ]
     for text in bad:
         with pytest.raises(RefBoxProtocolError):
             parse_command(text)
@@ -82,11 +88,22 @@ def test_legacy_protocol() -> None:
     unknown: Counter[str] = Counter()
     cmds = parse_legacy("1sSKkAaYjOIh2e z?", cyan=US, magenta=THEM, unknown=unknown)
     assert [(c.command.value, c.target_team) for c in cmds] == [
-        ("FIRST_HALF", ""), ("START", ""), ("STOP", ""), ("KICKOFF", US), ("KICKOFF", THEM),
-        ("GOAL", US), ("GOAL", THEM), ("YELLOW_CARD", US), ("DOUBLE_YELLOW", THEM),
-        ("REPAIR", US), ("REPAIR_END", US), ("HALF_TIME", ""), ("SECOND_HALF", ""),
-        ("END_GAME", ""), ("GAMEOVER", ""),
-    ]  # fmt: skip
+        ("FIRST_HALF", ""),
+        ("START", ""),
+        ("STOP", ""),
+        ("KICKOFF", US),
+        ("KICKOFF", THEM),
+        ("GOAL", US),
+        ("GOAL", THEM),
+        ("YELLOW_CARD", US),
+        ("DOUBLE_YELLOW", THEM),
+        ("REPAIR", US),
+        ("REPAIR_END", US),
+        ("HALF_TIME", ""),
+        ("SECOND_HALF", ""),
+        ("END_GAME", ""),
+        ("GAMEOVER", ""),
+    ]
     assert unknown == Counter({"?": 1})
 
 
@@ -105,17 +122,33 @@ def cmd(name: str, team: str = "", robot: int | None = None) -> RefBoxCommand:
 def test_game_state_follows_a_match() -> None:
     s = run_cmds(cmd("WELCOME", US), cmd("FIRST_HALF"), cmd("KICKOFF", US))
     assert (s.phase, s.play, s.set_piece, s.ours, s.welcomed) == (
-        Phase.FIRST_HALF, Play.SET_PIECE, Command.KICKOFF, True, True)  # fmt: skip
+        Phase.FIRST_HALF,
+        Play.SET_PIECE,
+        Command.KICKOFF,
+        True,
+        True,
+    )
     s = apply_command(s, cmd("START"), US)
     assert s.play is Play.RUNNING and s.set_piece is None
-    for c in (cmd("GOAL", US), cmd("GOAL", US), cmd("GOAL", THEM), cmd("SUBGOAL", US),
-              cmd("YELLOW_CARD", THEM)):  # fmt: skip
+    for c in (
+        cmd("GOAL", US),
+        cmd("GOAL", US),
+        cmd("GOAL", THEM),
+        cmd("SUBGOAL", US),
+        cmd("YELLOW_CARD", THEM),
+    ):
         s = apply_command(s, c, US)
     assert (s.us.goals, s.them.goals, s.them.yellow) == (1, 1, 1)
     s = apply_command(s, cmd("FREEKICK", THEM), US)
     assert s.set_piece is Command.FREEKICK and s.ours is False
-    s = run_cmds(cmd("FIRST_HALF"), cmd("REPAIR", US, 3), cmd("REPAIR", THEM, 2),
-                 cmd("REPAIR", US, 4), cmd("REPAIR_END", US, 3), cmd("END_PART"))  # fmt: skip
+    s = run_cmds(
+        cmd("FIRST_HALF"),
+        cmd("REPAIR", US, 3),
+        cmd("REPAIR", THEM, 2),
+        cmd("REPAIR", US, 4),
+        cmd("REPAIR_END", US, 3),
+        cmd("END_PART"),
+    )
     assert s.robots_in_repair == frozenset({4}) and s.phase is Phase.HALF_TIME
     s = apply_command(apply_command(s, cmd("SECOND_HALF"), US), cmd("END_PART"), US)
     assert s.phase is Phase.ENDED and s.play is Play.STOPPED and s.n_commands == 8
@@ -126,7 +159,12 @@ def test_game_state_message_mapping() -> None:
     s = run_cmds(cmd("FIRST_HALF"), cmd("GOAL", THEM), cmd("CORNER", US))
     home = game_state_message(s, 12.0, our_team=0)
     assert (home.command, home.target_team, home.phase, home.score_home, home.score_away) == (
-        "CORNER", 0, "first_half", 0, 1)  # fmt: skip
+        "CORNER",
+        0,
+        "first_half",
+        0,
+        1,
+    )
     away = game_state_message(s, 12.0, our_team=1)
     assert (away.target_team, away.score_home, away.score_away) == (1, 1, 0)
     assert game_state_message(apply_command(s, cmd("START"), US), 13.0, 0).running
@@ -135,10 +173,24 @@ def test_game_state_message_mapping() -> None:
 
 # ----------------------------------------------------------------------------- world state
 def sample_ws() -> WorldState:
-    robots = tuple(WsRobot(i, (i * 1.0, -1.0, 0.5), velocity=(0.1, 0.0, 0.0), intention="attack",
-                           ball_engaged=i == 1) for i in range(1, 5))  # fmt: skip
-    return WorldState("OMNI", "attack", robots, (WsBall((0.1, 0.0, 0.0), confidence=0.9),),
-                      (WsObstacle((1.0, 2.0)),), age_ms=20)  # fmt: skip
+    robots = tuple(
+        WsRobot(
+            i,
+            (i * 1.0, -1.0, 0.5),
+            velocity=(0.1, 0.0, 0.0),
+            intention="attack",
+            ball_engaged=i == 1,
+        )
+        for i in range(1, 5)
+    )
+    return WorldState(
+        "OMNI",
+        "attack",
+        robots,
+        (WsBall((0.1, 0.0, 0.0), confidence=0.9),),
+        (WsObstacle((1.0, 2.0)),),
+        age_ms=20,
+    )
 
 
 def test_world_state_validates_against_the_league_schema() -> None:
@@ -162,9 +214,15 @@ def test_world_state_validates_against_the_league_schema() -> None:
         (lambda o: o["balls"][0].update(confidence="high"), "$.balls[0].confidence"),
         (lambda o: o["obstacles"][0]["position"].append("x"), "$.obstacles[0].position[2]"),
     ],
-    ids=["no_age", "no_robots", "team_name_number", "pose_string", "confidence_string",
-         "position_string"],
-)  # fmt: skip
+    ids=[
+        "no_age",
+        "no_robots",
+        "team_name_number",
+        "pose_string",
+        "confidence_string",
+        "position_string",
+    ],
+)
 def test_schema_catches_bad_world_states(mutate, path: str) -> None:
     obj = sample_ws().to_json()
     mutate(obj)
@@ -174,15 +232,29 @@ def test_schema_catches_bad_world_states(mutate, path: str) -> None:
 
 def test_world_state_from_the_fused_model_validates() -> None:
     wm = m.WorldModel(
-        team=1, t=3.0, ball_pos_fcs=np.array([1.0, 2.0]), ball_confidence=0.8,
-        teammates=m.Teammates(robot=range(4), pose_fcs=[[i, 1.0, 0.3] for i in range(4)],
-                              vel_fcs=np.zeros((4, 3)), confidence=np.full(4, 0.9),
-                              ball_engaged=[-1] * 4, role=["defender"] * 4),
-        opponents=m.Opponents(track=[9], pos_fcs=[[2.0, -1.0]], vel_fcs=np.zeros((1, 2)),
-                              sigma=[0.2], confidence=[0.7]),
-    )  # fmt: skip
-    ws = world_state_from_model(wm, "OMNI", "defend", 33.0, targets={1: (0.0, 0.0, 0.0)},
-                                mirror=True)  # fmt: skip
+        team=1,
+        t=3.0,
+        ball_pos_fcs=np.array([1.0, 2.0]),
+        ball_confidence=0.8,
+        teammates=m.Teammates(
+            robot=range(4),
+            pose_fcs=[[i, 1.0, 0.3] for i in range(4)],
+            vel_fcs=np.zeros((4, 3)),
+            confidence=np.full(4, 0.9),
+            ball_engaged=[-1] * 4,
+            role=["defender"] * 4,
+        ),
+        opponents=m.Opponents(
+            track=[9],
+            pos_fcs=[[2.0, -1.0]],
+            vel_fcs=np.zeros((1, 2)),
+            sigma=[0.2],
+            confidence=[0.7],
+        ),
+    )
+    ws = world_state_from_model(
+        wm, "OMNI", "defend", 33.0, targets={1: (0.0, 0.0, 0.0)}, mirror=True
+    )
     obj = ws.to_json()
     assert WorldStateValidator().errors(obj) == []
     assert obj["balls"][0]["position"] == [-1.0, -2.0, 0.0]
@@ -194,10 +266,16 @@ def test_world_state_from_the_fused_model_validates() -> None:
 
 # ----------------------------------------------------------------------------- client <-> emulator
 def test_script_parsing() -> None:
-    steps = parse_script("# demo\n0.5 START\nKICKOFF 224.16.32.127\n1 REPAIR - 3\n"
-                         '{"delay": 0.25, "command": "STOP"}\n')  # fmt: skip
+    steps = parse_script(
+        "# demo\n0.5 START\nKICKOFF 224.16.32.127\n1 REPAIR - 3\n"
+        '{"delay": 0.25, "command": "STOP"}\n'
+    )
     assert [(s.delay_s, s.command.command.value) for s in steps] == [
-        (0.5, "START"), (0.0, "KICKOFF"), (1.0, "REPAIR"), (0.25, "STOP")]  # fmt: skip
+        (0.5, "START"),
+        (0.0, "KICKOFF"),
+        (1.0, "REPAIR"),
+        (0.25, "STOP"),
+    ]
     assert steps[2].command.robot_id == 3 and steps[2].command.target_team == ""
     for bad in ("1.0", "0.5 JUMP", "-1 START", "1 REPAIR x y"):
         with pytest.raises(RefBoxProtocolError):
@@ -211,9 +289,18 @@ async def _client_session() -> dict:
     client = RefBoxClient(cfg, sample_ws, np.random.default_rng(0))
     task = asyncio.create_task(client.run())
     assert await emu.wait_for_clients(1, 3.0)
-    burst = [cmd("FIRST_HALF"), cmd("KICKOFF", US), cmd("START"), cmd("GOAL", US), cmd("STOP"),
-             cmd("FREEKICK", THEM), cmd("START"), cmd("GOAL", THEM), cmd("GOAL", US),
-             cmd("STOP")] * 3  # fmt: skip
+    burst = [
+        cmd("FIRST_HALF"),
+        cmd("KICKOFF", US),
+        cmd("START"),
+        cmd("GOAL", US),
+        cmd("STOP"),
+        cmd("FREEKICK", THEM),
+        cmd("START"),
+        cmd("GOAL", THEM),
+        cmd("GOAL", US),
+        cmd("STOP"),
+    ] * 3
     await emu.send_raw(b"".join(c.encode() for c in burst))  # one write, 30 commands
     await emu.send_raw(b"{broken json\0")
     await asyncio.sleep(1.2)
@@ -227,8 +314,14 @@ async def _client_session() -> dict:
     client.stop()
     await task
     await emu.close()
-    return {"burst": [c.command for c in burst], "got": got, "state": state,
-            "emu": stats_before, "reconnect_s": reconnect_s, "stats": client.stats}  # fmt: skip
+    return {
+        "burst": [c.command for c in burst],
+        "got": got,
+        "state": state,
+        "emu": stats_before,
+        "reconnect_s": reconnect_s,
+        "stats": client.stats,
+    }
 
 
 def test_client_queues_bursts_sends_valid_world_states_and_reconnects() -> None:
@@ -271,8 +364,10 @@ def test_invalid_world_states_are_not_sent() -> None:
     async def run() -> tuple[Counter, dict]:
         emu = RefBoxEmulator(port=0)
         port = await emu.start()
-        client = RefBoxClient(RefBoxClientConfig(port=port, worldstate_hz=20.0),
-                              lambda: {"type": "worldstate", "teamName": "OMNI"})  # fmt: skip
+        client = RefBoxClient(
+            RefBoxClientConfig(port=port, worldstate_hz=20.0),
+            lambda: {"type": "worldstate", "teamName": "OMNI"},
+        )
         task = asyncio.create_task(client.run())
         await asyncio.sleep(0.5)
         client.stop()
@@ -343,7 +438,12 @@ def test_legacy_client_and_a_failing_world_state_provider() -> None:
 
     legacy, flaky = asyncio.run(run())
     assert [c.command.value for c in legacy.drain()] == [
-        "FIRST_HALF", "KICKOFF", "KICKOFF", "START", "GOAL"]  # fmt: skip
+        "FIRST_HALF",
+        "KICKOFF",
+        "KICKOFF",
+        "START",
+        "GOAL",
+    ]
     assert legacy.state.us.goals == 1 and legacy.state.play is Play.RUNNING
     assert legacy.stats["legacy_unknown"] == 1
     assert flaky.stats["worldstate_errors"] >= 4 and flaky.stats["disconnects"] == 0

@@ -80,9 +80,15 @@ def test_forged_replayed_stale_future_and_truncated_are_counted() -> None:
     assert v.verify(unknown_key.sign(b"e")) is None
     assert v.verify(b"\x00" * 70_000) is None
     assert dict(v.rejected) == {
-        "replay": 1, "bad_tag": 1, "truncated": 1, "bad_magic": 1, "stale": 1, "future": 1,
-        "unknown_key": 1, "oversized": 1,
-    }  # fmt: skip
+        "replay": 1,
+        "bad_tag": 1,
+        "truncated": 1,
+        "bad_magic": 1,
+        "stale": 1,
+        "future": 1,
+        "unknown_key": 1,
+        "oversized": 1,
+    }
     assert set(v.rejected) <= set(REJECT_REASONS)
 
 

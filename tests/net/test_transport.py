@@ -103,10 +103,20 @@ async def _udp_exchange(n: int, rate_hz: float, cfg: FaultConfig | None) -> dict
             if r is None:
                 return
             up_delays.append(time.monotonic() - r.msg.t)
-            station.send(m.Assignments(t=r.msg.t, robot=[1], role=["attacker"], behaviour=["b"],
-                                       target_fcs=np.zeros((1, 3)), aim_fcs=np.zeros((1, 2)),
-                                       kick_kicker=[-1], kick_speed=[0.0], mark=[-1]),
-                         r.source)  # fmt: skip
+            station.send(
+                m.Assignments(
+                    t=r.msg.t,
+                    robot=[1],
+                    role=["attacker"],
+                    behaviour=["b"],
+                    target_fcs=np.zeros((1, 3)),
+                    aim_fcs=np.zeros((1, 2)),
+                    kick_kicker=[-1],
+                    kick_speed=[0.0],
+                    mark=[-1],
+                ),
+                r.source,
+            )
 
     server = asyncio.create_task(serve())
     for i in range(n):
@@ -123,10 +133,13 @@ async def _udp_exchange(n: int, rate_hz: float, cfg: FaultConfig | None) -> dict
             replies += 1
     await server
     out = {
-        "delivered": len(up_delays), "replies": replies, "up": np.array(up_delays),
-        "rtt": np.array(rtts), "station_rejected": dict(station.channel.rejected),
+        "delivered": len(up_delays),
+        "replies": replies,
+        "up": np.array(up_delays),
+        "rtt": np.array(rtts),
+        "station_rejected": dict(station.channel.rejected),
         "robot_rejected": dict(robot.channel.rejected),
-    }  # fmt: skip
+    }
     robot.close()
     station.close()
     return out

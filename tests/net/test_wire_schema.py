@@ -33,8 +33,11 @@ def test_every_type_runs_its_generated_source(codec: Codec) -> None:
             code = compile(fn.source, "<test>", "exec").co_consts[0]
             assert code.co_code == fn.__code__.co_code  # the text is what runs
             # Every global it names is bound in its namespace, or a builtin.
-            unbound = [k for k in code.co_names if k not in fn.__globals__ and
-                       not hasattr(builtins, k) and not k.startswith("f_")]  # fmt: skip
+            unbound = [
+                k
+                for k in code.co_names
+                if k not in fn.__globals__ and not hasattr(builtins, k) and not k.startswith("f_")
+            ]
             attrs = {f.name for f in dataclasses.fields(mt.cls)} | {"shape", "ndim", "__name__"}
             assert set(unbound) <= attrs, unbound
 
@@ -62,10 +65,28 @@ def reference(v: Any, lo: float | None, hi: float | None, finite: bool, kind: ty
 def test_constraint_constants_that_are_not_literals() -> None:
     codec = Codec()
     codec.register(Bounds, 1)
-    rules = [(0.5, None, False, float), (None, math.inf, True, float),
-             (-0.0, None, False, float), (1, 2**40, False, int)]  # fmt: skip
-    values = [0, 1, 0.5, 0.4999, -0.0, -1e-300, math.inf, -math.inf, math.nan, 2**40, 2**40 + 1,
-              True, "1", None]  # fmt: skip
+    rules = [
+        (0.5, None, False, float),
+        (None, math.inf, True, float),
+        (-0.0, None, False, float),
+        (1, 2**40, False, int),
+    ]
+    values = [
+        0,
+        1,
+        0.5,
+        0.4999,
+        -0.0,
+        -1e-300,
+        math.inf,
+        -math.inf,
+        math.nan,
+        2**40,
+        2**40 + 1,
+        True,
+        "1",
+        None,
+    ]
     base = [1.0, 1.0, 0.0, 1]
     for k, rule in enumerate(rules):
         for v in values:
@@ -114,10 +135,16 @@ class Hooked:
 @pytest.mark.parametrize(
     ("a", "rows", "shaped"),
     [
-        ((2,), (4, 3), True), ((2,), (0, 3), True), ((3,), (4, 3), False), ((2,), (4, 2), False),
-        ((2,), (3,), False), ((1, 2), (4, 3), False), ((2,), (1, 4, 3), False), ((), (4, 3), False),
+        ((2,), (4, 3), True),
+        ((2,), (0, 3), True),
+        ((3,), (4, 3), False),
+        ((2,), (4, 2), False),
+        ((2,), (3,), False),
+        ((1, 2), (4, 3), False),
+        ((2,), (1, 4, 3), False),
+        ((), (4, 3), False),
     ],
-)  # fmt: skip
+)
 def test_hook_gets_the_arrays_only_if_every_shape_matches(a, rows, shaped) -> None:
     codec = Codec()
     codec.register(Hooked, 1)
@@ -127,7 +154,7 @@ def test_hook_gets_the_arrays_only_if_every_shape_matches(a, rows, shaped) -> No
         return [list(shape), bytes(8 * math.prod(shape))]
 
     msg = codec.decode(msgpack.packb([1, 1, [1, arr(a), arr(rows), "x"]], use_bin_type=True))
-    (fields, arrays), = Hooked.calls  # fmt: skip
+    ((fields, arrays),) = Hooked.calls
     assert list(fields) == ["t", "a", "rows", "label"] and fields["label"] == "x"
     assert msg.a.shape == a and msg.rows.shape == rows
     if shaped:
@@ -139,11 +166,25 @@ def test_hook_gets_the_arrays_only_if_every_shape_matches(a, rows, shaped) -> No
 
 @pytest.mark.parametrize(
     "shapes",
-    [{"t": (1,)}, {"label": (2,)}, {"nope": (2,)}, {"a": (-2,)}, {"rows": (3, -1)}, {"a": [2]},
-     {"a": (2.0,)}],
-    ids=["float_field", "str_field", "unknown_field", "negative", "free_second_axis", "list",
-         "float_dim"],
-)  # fmt: skip
+    [
+        {"t": (1,)},
+        {"label": (2,)},
+        {"nope": (2,)},
+        {"a": (-2,)},
+        {"rows": (3, -1)},
+        {"a": [2]},
+        {"a": (2.0,)},
+    ],
+    ids=[
+        "float_field",
+        "str_field",
+        "unknown_field",
+        "negative",
+        "free_second_axis",
+        "list",
+        "float_dim",
+    ],
+)
 def test_bad_wire_shapes_are_refused_at_registration(shapes) -> None:
     bad = type("Bad", (Hooked,), {"__wire_shapes__": shapes})
     bad = dataclass(frozen=True)(bad)

@@ -167,8 +167,11 @@ def test_controllers_sharing_a_batch_step_as_each_alone():
         out = batch.step(pose, twist, target, ff) if k < 30 else None
         for r in range(3):
             single = alone[r].step(pose[r], twist[r], target[r], ff[r])
-            mine = out.voltages[r] if out is not None else members[r].step(
-                pose[r], twist[r], target[r], ff[r]).voltages[0]  # fmt: skip
+            mine = (
+                out.voltages[r]
+                if out is not None
+                else members[r].step(pose[r], twist[r], target[r], ff[r]).voltages[0]
+            )
             np.testing.assert_array_equal(mine, single.voltages[0])
         twist = twist + 0.1 * rng.normal(size=(3, 3))
         pose = pose + 0.005 * twist

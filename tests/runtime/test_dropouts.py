@@ -26,13 +26,34 @@ pytestmark = pytest.mark.serial
 FAULTS = ("--loss", "0.3", "--delay-ms", "100", "--jitter-ms", "50")
 
 
-def _drill(minutes: float, speed: float, robot_at: float, station_at: float, down: float,
-           log_dir, min_goals: int) -> dict:  # fmt: skip
+def _drill(
+    minutes: float,
+    speed: float,
+    robot_at: float,
+    station_at: float,
+    down: float,
+    log_dir,
+    min_goals: int,
+) -> dict:
     p = _up(
-        "--minutes", str(minutes), "--speed", str(speed), "--seed", "1", "--quiet", *FAULTS,
-        "--drill", "--kill-robot-at", str(robot_at), "--kill-station-at", str(station_at),
-        "--station-down", str(down), "--log-dir", str(log_dir),
-    )  # fmt: skip
+        "--minutes",
+        str(minutes),
+        "--speed",
+        str(speed),
+        "--seed",
+        "1",
+        "--quiet",
+        *FAULTS,
+        "--drill",
+        "--kill-robot-at",
+        str(robot_at),
+        "--kill-station-at",
+        str(station_at),
+        "--station-down",
+        str(down),
+        "--log-dir",
+        str(log_dir),
+    )
     out, err = p.communicate(timeout=1800)
     s = _summary(out)
     d = s["drill"]

@@ -47,9 +47,12 @@ def test_keys_are_fresh_hidden_and_handed_over_by_environment_only() -> None:
     env = child_env({"PATH": "/bin", TEAM_KEY_ENV: "stale"}, team_key=a.team[1])
     assert env[TEAM_KEY_ENV] == a.team[1].hex() and HAL_KEY_ENV not in env
     assert key_from_env(TEAM_KEY_ENV, env) == a.team[1]
-    for bad, what in (({}, "not set"), ({HAL_KEY_ENV: "zz"}, "not hex"),
-                      ({HAL_KEY_ENV: "ab" * 8 + "a"}, "not hex"),
-                      ({HAL_KEY_ENV: "ab" * 15}, "shorter")):  # fmt: skip
+    for bad, what in (
+        ({}, "not set"),
+        ({HAL_KEY_ENV: "zz"}, "not hex"),
+        ({HAL_KEY_ENV: "ab" * 8 + "a"}, "not hex"),
+        ({HAL_KEY_ENV: "ab" * 15}, "shorter"),
+    ):
         with pytest.raises(KeyConfigError, match=what):
             key_from_env(HAL_KEY_ENV, bad)
 
@@ -131,8 +134,7 @@ def test_network_hal_round_trip_hold_and_timeout() -> None:
         assert first.kick == 0 and list(first.voltages) == [1.0, -2.0]
         held = server.take_command(1)
         assert held.kick == -1 and list(held.voltages) == [1.0, -2.0]  # held, kicked once
-        frame = SensorFrame(0.005, 1, np.array([1, 2]), np.zeros(0, np.int64),
-                            np.array([True]), -1)  # fmt: skip
+        frame = SensorFrame(0.005, 1, np.array([1, 2]), np.zeros(0, np.int64), np.array([True]), -1)
         assert server.send_frame(frame)
         assert not server.send_frame(
             SensorFrame(0.005, 0, frame.drive_ticks, frame.free_ticks, frame.kicker_ready, -1)
@@ -163,8 +165,7 @@ def test_robot_agent_is_the_one_match_builds() -> None:
         agent = build_agent(s)
         ref = match.agents[robot]
         assert (agent.team, agent.config.name) == (ref.team, ref.config.name)
-        np.testing.assert_allclose(agent.localizer.estimate().pose,
-                                   ref.localizer.estimate().pose)  # fmt: skip
+        np.testing.assert_allclose(agent.localizer.estimate().pose, ref.localizer.estimate().pose)
         assert agent.local.params.stale_after_s == 0.35  # configured through AgentParams.local
         assert ref.local.params.stale_after_s == 0.5  # the in-process default
     with pytest.raises(RobotSettingsError, match=r"robots 0\.\.7"):
@@ -223,8 +224,9 @@ def test_station_game_state_from_refbox_commands() -> None:
     send(Command.GOAL, away)
     send(Command.STOP)
     send(Command.THROWIN, away)
-    svc.station.world = WorldModel(team=1, t=9.0, ball_pos_fcs=np.array([2.0, 3.9]),
-                                   ball_confidence=0.9)  # fmt: skip
+    svc.station.world = WorldModel(
+        team=1, t=9.0, ball_pos_fcs=np.array([2.0, 3.9]), ball_confidence=0.9
+    )
     g = svc.game_state(9.0)
     assert (g.command, g.target_team, g.score_home, g.score_away) == ("THROWIN", 1, 0, 1)
     assert list(g.ball_pos_fcs) == [2.0, 3.9]  # the placed ball, as the team sees it

@@ -23,9 +23,12 @@ def _up(*args: str) -> subprocess.Popen:
     env = {k: v for k, v in os.environ.items() if k not in (HAL_KEY_ENV, TEAM_KEY_ENV)}
     return subprocess.Popen(
         [sys.executable, "-m", "omnisoccer.cli", "up", *args],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
         start_new_session=True,  # its own process group, as a terminal would give it
-    )  # fmt: skip
+    )
 
 
 def _group_gone(pgid: int, timeout: float = 5.0) -> bool:

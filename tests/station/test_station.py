@@ -16,8 +16,9 @@ from omnisoccer.station import GroundStation, StationParams, StationParamsError
 
 def _observation(robot: int, t: float, pose: list[float], ball: list[float]) -> m.Observation:
     d = float(np.hypot(ball[0] - pose[0], ball[1] - pose[1]))
-    return m.Observation(robot=robot, team=0, t=t, pose_fcs=np.array(pose),
-                         balls=m.ball_rows(ball, d, 0.05))  # fmt: skip
+    return m.Observation(
+        robot=robot, team=0, t=t, pose_fcs=np.array(pose), balls=m.ball_rows(ball, d, 0.05)
+    )
 
 
 def test_cycle_sends_the_fused_model_with_the_chosen_play_state_and_one_assignment_each():

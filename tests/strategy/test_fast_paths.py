@@ -56,8 +56,9 @@ def test_no_mouth_holds_a_ball_beyond_the_mouth_reach(robot):
     assert reach == pytest.approx(kl.body_radius + 0.11 + kl.mouth_depth + kl.mouth_width)
     rng = np.random.default_rng(7)
     held = 0
-    for r, a in zip(rng.uniform(0.0, 1.5 * reach, 20000), rng.uniform(-np.pi, np.pi, 20000),
-                    strict=True):  # fmt: skip
+    for r, a in zip(
+        rng.uniform(0.0, 1.5 * reach, 20000), rng.uniform(-np.pi, np.pi, 20000), strict=True
+    ):
         j = kl.ball_in_mouth((r * math.cos(a), r * math.sin(a)), 0.11)
         assert j < 0 or r <= reach
         held += j >= 0

@@ -36,13 +36,20 @@ def test_default_preset_is_todays_tuning():
     )
     assert tp.play_state == AiCoreParams(tau_s=0.6, margin=0.06, dwell_s=1.0, resolution=101)
     assert tp.roles == RoleParams(
-        change_cost_m=2.0, queue_len=45, queue_share=0.8, min_hold_s=4.0, table_hold_s=3.0,
+        change_cost_m=2.0,
+        queue_len=45,
+        queue_share=0.8,
+        min_hold_s=4.0,
+        table_hold_s=3.0,
         attacker_weight=3.0,
-    )  # fmt: skip
+    )
     b = tp.behaviours
     assert (b.shoot_range_m, b.opponent_radius_m, b.shot_reaction_s, b.shot_accel_mps2) == (
-        7.0, 0.25, 0.1, 3.0,
-    )  # fmt: skip
+        7.0,
+        0.25,
+        0.1,
+        3.0,
+    )
     degrees = (b.align_max_rad, b.align_min_rad, b.clear_cone_rad, b.ready_turn_rad)
     assert degrees == tuple(math.radians(d) for d in (12.0, 4.0, 70.0, 60.0))  # to the bit
     assert b.ahead_cone_rad == math.radians(60.0)
@@ -64,8 +71,10 @@ def test_a_preset_may_change_only_what_differs(tmp_path):
     tp = load_team(path)
     assert tp.roles == RoleParams(min_hold_s=1.0, queue_len=15)
     assert (tp.brain, tp.play_state, tp.behaviours) == (
-        BrainParams(), AiCoreParams(), BehaviourParams(),
-    )  # fmt: skip
+        BrainParams(),
+        AiCoreParams(),
+        BehaviourParams(),
+    )
 
 
 @pytest.mark.parametrize(

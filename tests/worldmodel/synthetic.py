@@ -39,11 +39,12 @@ def _separate(mp: np.ndarray, op: np.ndarray, gap: float = 0.6) -> None:
         np.fill_diagonal(n, 1e9)
         push = np.where(n < gap, (gap - n) / 2 / np.maximum(n, 1e-6), 0.0)
         allp += np.einsum("ij,ijk->ik", push, d)
-    mp[:, :2], op[:] = allp[: len(mp)], allp[len(mp):]
+    mp[:, :2], op[:] = allp[: len(mp)], allp[len(mp) :]
 
 
-def make_scene(rng: np.random.Generator, seconds: float = 20.0, n_mates: int = 4,
-               n_opps: int = 4) -> Scene:
+def make_scene(
+    rng: np.random.Generator, seconds: float = 20.0, n_mates: int = 4, n_opps: int = 4
+) -> Scene:
     """Ball rolling and bouncing at 1-3 m/s with occasional kicks; robots wandering at 1 m/s."""
     n = int(seconds / DT)
     t = np.arange(n) * DT
@@ -51,8 +52,13 @@ def make_scene(rng: np.random.Generator, seconds: float = 20.0, n_mates: int = 4
     b, bv = np.array([0.0, 0.0]), rng.normal(0, 1.5, 2)
     mates = np.zeros((n, n_mates, 3))
     opps = np.zeros((n, n_opps, 2))
-    mp = np.column_stack([rng.uniform(-4, 4, n_mates), rng.uniform(-3, 3, n_mates),
-                          rng.uniform(-np.pi, np.pi, n_mates)])
+    mp = np.column_stack(
+        [
+            rng.uniform(-4, 4, n_mates),
+            rng.uniform(-3, 3, n_mates),
+            rng.uniform(-np.pi, np.pi, n_mates),
+        ]
+    )
     op = np.column_stack([rng.uniform(-4, 4, n_opps), rng.uniform(-3, 3, n_opps)])
     _separate(mp, op)
     mv, ov = rng.normal(0, 0.7, (n_mates, 2)), rng.normal(0, 0.7, (n_opps, 2))
@@ -76,9 +82,17 @@ def make_scene(rng: np.random.Generator, seconds: float = 20.0, n_mates: int = 4
     return Scene(t, ball, mates, opps)
 
 
-def observe(scene: Scene, i: int, rng: np.random.Generator, team: int = 0,
-            pose_sigma: float = 0.03, heading_sigma: float = 0.01, p_ball: float = 0.9,
-            p_obstacle: float = 0.9, first_id: int = 0) -> list[Observation]:
+def observe(
+    scene: Scene,
+    i: int,
+    rng: np.random.Generator,
+    team: int = 0,
+    pose_sigma: float = 0.03,
+    heading_sigma: float = 0.01,
+    p_ball: float = 0.9,
+    p_obstacle: float = 0.9,
+    first_id: int = 0,
+) -> list[Observation]:
     """Every teammate's observation of frame ``i``: noisy own pose, noisy ball and obstacles."""
     out = []
     t = float(scene.t[i])
@@ -110,7 +124,17 @@ def observe(scene: Scene, i: int, rng: np.random.Generator, team: int = 0,
                 pos, d, sig = seen(p, 1.5)
                 if d <= 5.0:
                     obst.append(obstacle_rows(pos, d, sig, 0.25, 0.9, -1))
-        out.append(Observation(robot=first_id + r, team=team, t=t, pose_fcs=est, pose_cov=cov,
-                               pose_confidence=0.9, velocity_fcs=np.zeros(3), balls=balls,
-                               obstacles=np.concatenate(obst) if obst else ()))
+        out.append(
+            Observation(
+                robot=first_id + r,
+                team=team,
+                t=t,
+                pose_fcs=est,
+                pose_cov=cov,
+                pose_confidence=0.9,
+                velocity_fcs=np.zeros(3),
+                balls=balls,
+                obstacles=np.concatenate(obst) if obst else (),
+            )
+        )
     return out

@@ -48,7 +48,7 @@ def test_cv_filter_matches_4x4_kalman():
     """The shared-covariance filter equals a textbook 4-state Kalman filter."""
     t, _, z = _rolling(2, 60)
     f = BallTracker()
-    q = f.params.accel_sigma ** 2
+    q = f.params.accel_sigma**2
     x = P = None
     for ti, zi in zip(t, z, strict=True):
         f.update(float(ti), (zi[0], zi[1]), 0.1)
@@ -100,8 +100,11 @@ def test_bad_measurement_raises():
 
 
 def test_observation_from_detections_frames():
-    det = Detections(t=1.0, balls=(BallDetection(bearing=0.0, distance=1.0),),
-                     obstacles=(ObstacleDetection(np.pi / 2, 2.0, 0.5, team="magenta"),))
+    det = Detections(
+        t=1.0,
+        balls=(BallDetection(bearing=0.0, distance=1.0),),
+        obstacles=(ObstacleDetection(np.pi / 2, 2.0, 0.5, team="magenta"),),
+    )
     obs = observation_from_detections(3, 0, det, [1.0, 2.0, np.pi / 2], np.eye(3) * 1e-4)
     assert np.allclose(obs.balls[0, :2], [1.0, 3.0])  # 1 m ahead, facing +y
     assert np.allclose(obs.obstacles[0, :2], [-1.0, 2.0])
@@ -114,18 +117,26 @@ def test_observation_pose_moved_back_to_capture_time():
     +x at 2 m/s and turned at 2 rad/s meanwhile."""
     det = Detections(t=1.0, balls=(BallDetection(bearing=0.0, distance=3.0),))
     vel = (2.0, 0.0, 2.0)
-    now = observation_from_detections(0, 0, det, [0.08, 0.0, 0.08], np.eye(3) * 1e-4,
-                                      velocity_fcs=vel)
-    fixed = observation_from_detections(0, 0, det, [0.08, 0.0, 0.08], np.eye(3) * 1e-4,
-                                        velocity_fcs=vel, pose_t=1.04)
+    now = observation_from_detections(
+        0, 0, det, [0.08, 0.0, 0.08], np.eye(3) * 1e-4, velocity_fcs=vel
+    )
+    fixed = observation_from_detections(
+        0, 0, det, [0.08, 0.0, 0.08], np.eye(3) * 1e-4, velocity_fcs=vel, pose_t=1.04
+    )
     assert np.allclose(fixed.balls[0, :2], [3.0, 0.0], atol=1e-9)  # where it really was
     assert np.hypot(*(now.balls[0, :2] - [3.0, 0.0])) > 0.24  # 8 cm along, 24 cm across
     assert np.allclose(fixed.pose_fcs, [0.0, 0.0, 0.0], atol=1e-9)
 
 
 def _world(t: float, ball=(1.0, 0.0)) -> WorldModel:
-    return WorldModel(team=0, t=t, ball_pos_fcs=np.array(ball), ball_confidence=1.0,
-                      ball_sigma=0.05, source="fused")
+    return WorldModel(
+        team=0,
+        t=t,
+        ball_pos_fcs=np.array(ball),
+        ball_confidence=1.0,
+        ball_sigma=0.05,
+        source="fused",
+    )
 
 
 def test_local_model_uses_fused_when_fresh_and_local_when_stale():

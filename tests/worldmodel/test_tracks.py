@@ -92,13 +92,23 @@ def _random_frames(rng: np.random.Generator, m: int):
     counts[5] = 0
     first, known_first = np.r_[0, np.cumsum(counts)], np.r_[0, np.cumsum(rng.integers(0, 4, m))]
     truth = np.array([[0.0, 0.0], [2.0, 1.0], [-1.0, 2.0], [3.0, -2.0]])
-    rows = [truth[rng.integers(0, 4)] + [t[f], 0.5 * t[f]] + rng.normal(0, 0.05, 2)
-            for f in range(m) for _ in range(counts[f])]  # fmt: skip
+    rows = [
+        truth[rng.integers(0, 4)] + [t[f], 0.5 * t[f]] + rng.normal(0, 0.05, 2)
+        for f in range(m)
+        for _ in range(counts[f])
+    ]
     z = np.array(rows).reshape(-1, 2)
     k, q = len(z), known_first[-1]
-    return (t, first, z, rng.uniform(0.02, 0.1, k), rng.random(k) < 0.7,
-            truth[rng.integers(0, 4, q)] + rng.normal(0, 0.05, (q, 2)),
-            rng.uniform(0.001, 0.01, q), known_first)  # fmt: skip
+    return (
+        t,
+        first,
+        z,
+        rng.uniform(0.02, 0.1, k),
+        rng.random(k) < 0.7,
+        truth[rng.integers(0, 4, q)] + rng.normal(0, 0.05, (q, 2)),
+        rng.uniform(0.001, 0.01, q),
+        known_first,
+    )
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2], ids=["seed0", "seed1", "seed2"])

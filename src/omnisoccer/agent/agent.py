@@ -172,10 +172,18 @@ class RobotAgent:
         # The estimate is at est.t, the frame was captured earlier: sightings are placed with
         # the pose moved back to the capture time.
         obs = observation_from_detections(
-            self.robot, self.team, det, est.pose, est.cov, est.confidence,
-            self.twist.twist_fcs, self.ball_in_mouth, self.kicker_ready, TEAM_MARKERS,
+            self.robot,
+            self.team,
+            det,
+            est.pose,
+            est.cov,
+            est.confidence,
+            self.twist.twist_fcs,
+            self.ball_in_mouth,
+            self.kicker_ready,
+            TEAM_MARKERS,
             pose_t=est.t,
-        )  # fmt: skip
+        )
         self.local.observe(obs)
         self.world_model_seconds += time.perf_counter() - t1
         return obs

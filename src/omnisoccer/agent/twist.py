@@ -52,8 +52,12 @@ class TwistEstimator:
                 c, s = math.cos(heading), math.sin(heading)
                 a = dt / (self.tau + dt)
                 vx, vy, om = self.twist_fcs.tolist()
-                self.twist_fcs = np.array([
-                    vx + a * (c * u - s * v - vx), vy + a * (s * u + c * v - vy), om + a * (w - om)
-                ])  # fmt: skip
+                self.twist_fcs = np.array(
+                    [
+                        vx + a * (c * u - s * v - vx),
+                        vy + a * (s * u + c * v - vy),
+                        om + a * (w - om),
+                    ]
+                )
         self._last = (frame.t, rim)
         return self.twist_fcs

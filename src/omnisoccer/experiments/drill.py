@@ -184,16 +184,24 @@ def plot(figures: dict, path: Path) -> None:
     for k, (p, colour) in enumerate(((THREE, "#3b7dd8"), (ONE, "#d8963b"))):
         med = [r[p]["time_to_score_median_s"] or 0.0 for r in rows]
         a1.bar(x + (k - 0.5) * 0.38, med, 0.38, label=p, color=colour)
-    a1.set_xticks(x, [
-        f"{kind} starts\nscored {r[THREE]['scored']} and {r[ONE]['scored']}\nof {r[ONE]['trials']}"
-        for kind, r in zip(kinds, rows, strict=True)
-    ])  # fmt: skip
+    a1.set_xticks(
+        x,
+        [
+            f"{kind} starts\nscored {r[THREE]['scored']} and {r[ONE]['scored']}"
+            f"\nof {r[ONE]['trials']}"
+            for kind, r in zip(kinds, rows, strict=True)
+        ],
+    )
     a1.set_ylabel("median time to score (s)")
     a1.legend(loc="lower right")
     mean = [r["paired"]["omni3_minus_onehead_s"] or 0.0 for r in rows]
     ci = [r["paired"]["ci95"] or [m, m] for m, r in zip(mean, rows, strict=True)]
-    err = np.array([[m - lo for m, (lo, _) in zip(mean, ci, strict=True)],
-                    [hi - m for m, (_, hi) in zip(mean, ci, strict=True)]])  # fmt: skip
+    err = np.array(
+        [
+            [m - lo for m, (lo, _) in zip(mean, ci, strict=True)],
+            [hi - m for m, (_, hi) in zip(mean, ci, strict=True)],
+        ]
+    )
     a2.bar(x, mean, 0.5, yerr=err, capsize=6, color="#3b7dd8")
     a2.axhline(0, color="k", lw=0.8)
     a2.set_xticks(x, [f"{kind} starts" for kind in kinds])

@@ -39,19 +39,30 @@ def summarise(results: list[dict]) -> dict:
         home, away = r["job"]["home"], r["job"]["away"]
         s, rpm = r["score"], r["rotations_per_minute"]
         sign = 1 if home == THREE else -1
-        rows.append({
-            "seed": r["job"]["seed"], "home": home, "away": away,
-            "score": [s["home"], s["away"]], "minutes": r["minutes"],
-            "goal_difference": sign * (s["home"] - s["away"]),
-            "goals": {home: s["home"], away: s["away"]},
-            "rotations_per_minute": {home: rpm["home"], away: rpm["away"]},
-        })  # fmt: skip
+        rows.append(
+            {
+                "seed": r["job"]["seed"],
+                "home": home,
+                "away": away,
+                "score": [s["home"], s["away"]],
+                "minutes": r["minutes"],
+                "goal_difference": sign * (s["home"] - s["away"]),
+                "goals": {home: s["home"], away: s["away"]},
+                "rotations_per_minute": {home: rpm["home"], away: rpm["away"]},
+            }
+        )
     d = np.array([row["goal_difference"] for row in rows], float)
     n = len(d)
     half = float(stats.t.ppf(0.975, n - 1) * d.std(ddof=1) / np.sqrt(n)) if n > 1 else None
     goals = {t: int(sum(row["goals"][t] for row in rows)) for t in (THREE, ONE)}
-    rpm = {t: round(float(np.mean([row["rotations_per_minute"][t] for row in rows])), 3)
-           for t in (THREE, ONE)} if rows else {}  # fmt: skip
+    rpm = (
+        {
+            t: round(float(np.mean([row["rotations_per_minute"][t] for row in rows])), 3)
+            for t in (THREE, ONE)
+        }
+        if rows
+        else {}
+    )
     mean = round(float(d.mean()), 3) if n else None
     ci = None if half is None else [round(mean - half, 3), round(mean + half, 3)]
     return {
@@ -78,8 +89,11 @@ def plot(figures: dict, path: Path) -> None:
     seeds = [row["seed"] for row in rows]
     diffs = [row["goal_difference"] for row in rows]
     fig, ax = plt.subplots(figsize=(7, 3.5))
-    ax.bar(seeds, diffs, color=["#3b7dd8" if v > 0 else "#d85b3b" if v < 0 else "#999999"
-                                for v in diffs])  # fmt: skip
+    ax.bar(
+        seeds,
+        diffs,
+        color=["#3b7dd8" if v > 0 else "#d85b3b" if v < 0 else "#999999" for v in diffs],
+    )
     ax.axhline(0, color="k", lw=0.8)
     if figures["goal_difference_ci95"] is not None:
         lo, hi = figures["goal_difference_ci95"]

@@ -398,10 +398,22 @@ def match_checked(
     )
     steps, max_steps, scale, k = _kernel_constants(params)
     pose, cov, error, inliers, n = _fit(
-        dmap.grid, dmap.x0, dmap.y0, 1.0 / dmap.resolution, kernel_array(q), w, params.max_points,
-        kernel_array(initial_pose), params.c, steps, max_steps, n_it, _HESSIAN_STEPS,
-        k, scale,
-    )  # fmt: skip
+        dmap.grid,
+        dmap.x0,
+        dmap.y0,
+        1.0 / dmap.resolution,
+        kernel_array(q),
+        w,
+        params.max_points,
+        kernel_array(initial_pose),
+        params.c,
+        steps,
+        max_steps,
+        n_it,
+        _HESSIAN_STEPS,
+        k,
+        scale,
+    )
     return LineMatch(pose, cov, float(error), float(inliers), n)
 
 

@@ -272,9 +272,16 @@ def direct_step(state: OdometryState, frame: SensorFrame, wheels: EncoderWheels)
     if math.isnan(state.t):
         return _first(state, rim, t)
     pose, delta, cov, speed = _direct(
-        rim, state.rim, state.rim0, state.theta0, state.pose, wheels.geometry.inverse,
-        wheels.rel_noise, wheels.metres_per_tick, t - state.t,
-    )  # fmt: skip
+        rim,
+        state.rim,
+        state.rim0,
+        state.theta0,
+        state.pose,
+        wheels.geometry.inverse,
+        wheels.rel_noise,
+        wheels.metres_per_tick,
+        t - state.t,
+    )
     _check_speed(speed, frame, t, wheels)
     new = OdometryState(t, pose, rim, state.rim0, state.theta0)
     return OdometryStep(new, delta, cov, t - state.t)

@@ -369,9 +369,19 @@ class PoseEkf:
         ok = u.shape == (3,) and q.shape == (3, 3)
         if ok:
             ok, self.x, self.P, self._lo = _predict_push(
-                self.x, self.P, u, q, step, t, self._consts, self._hs, self._hv, self._hm,
-                self._lo, self._hi,
-            )  # fmt: skip
+                self.x,
+                self.P,
+                u,
+                q,
+                step,
+                t,
+                self._consts,
+                self._hs,
+                self._hv,
+                self._hm,
+                self._lo,
+                self._hi,
+            )
         if not ok:
             raise LocalizationInputError(
                 f"odometry increment at t={t}: need finite u (3,), Q (3, 3)"
@@ -453,8 +463,9 @@ class PoseEkf:
         if changed:
             # Plain ints and kernel arrays: one compiled variant (see core.kernel_args).
             x, p = kernel_array(x), kernel_array(p)
-            self.x, self.P = _replay(self._hs, self._hv, self._hm, int(k), int(self._hi), x, p,
-                                     self._consts)  # fmt: skip
+            self.x, self.P = _replay(
+                self._hs, self._hv, self._hm, int(k), int(self._hi), x, p, self._consts
+            )
         return out
 
     def _moved_to_row(

@@ -69,8 +69,9 @@ class LogReader:
         counts = summary.statistics.channel_message_counts if summary.statistics else {}
         self.frame_count = int(counts.get(topics[FRAME_TOPIC], 0))
         self.has_images = counts.get(topics.get(IMAGE_TOPIC, -1), 0) > 0
-        frame_chunks = [c for c in summary.chunk_indexes
-                        if topics[FRAME_TOPIC] in c.message_index_offsets]
+        frame_chunks = [
+            c for c in summary.chunk_indexes if topics[FRAME_TOPIC] in c.message_index_offsets
+        ]
         self.start_ns = frame_chunks[0].message_start_time if frame_chunks else 0
         self.end_ns = max((c.message_end_time for c in frame_chunks), default=0)
         self._field: FieldView | None = None
@@ -105,8 +106,9 @@ class LogReader:
     def _image_before(self, t_ns: int) -> bytes | None:
         if not self.has_images:
             return None
-        for _, _, msg in self._reader.iter_messages(topics=[IMAGE_TOPIC], ending_at=t_ns,
-                                                    reverse=True):
+        for _, _, msg in self._reader.iter_messages(
+            topics=[IMAGE_TOPIC], ending_at=t_ns, reverse=True
+        ):
             return base64.b64decode(json.loads(msg.data)["data"])
         return None
 
@@ -119,16 +121,16 @@ class LogReader:
         except (json.JSONDecodeError, FrameError) as exc:
             raise LogError(f"{self.path}: bad {FRAME_TOPIC} message ({exc})") from None
 
-    def frames(self, start: float | None = None, end: float | None = None
-               ) -> Iterator[LoggedFrame]:
+    def frames(self, start: float | None = None, end: float | None = None) -> Iterator[LoggedFrame]:
         """Frames from log time ``start`` (s, inclusive) to ``end`` (s, exclusive), in order,
         each with the latest camera image at or before it."""
         start_ns = None if start is None else max(round(start * 1e9), self.start_ns)
         end_ns = None if end is None else round(end * 1e9)
         image = None if start_ns is None else self._image_before(start_ns)
         topics = [FRAME_TOPIC, IMAGE_TOPIC] if self.has_images else [FRAME_TOPIC]
-        for _, channel, msg in self._reader.iter_messages(topics=topics, starting_at=start_ns,
-                                                          ending_before=end_ns):
+        for _, channel, msg in self._reader.iter_messages(
+            topics=topics, starting_at=start_ns, ending_before=end_ns
+        ):
             if channel.topic == IMAGE_TOPIC:
                 image = base64.b64decode(json.loads(msg.data)["data"])
                 continue
@@ -152,6 +154,10 @@ class LogReader:
     def __enter__(self) -> LogReader:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.close()

@@ -27,8 +27,11 @@ from omnisoccer.monitor.frames import FieldView, MonitorFrame
 
 LOG_PROFILE = "omnisoccer"
 ROBOTS_RESEND_NS = 1_000_000_000  # re-send the robot models at least every second
-_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-                "none": CompressionType.NONE}
+_COMPRESSION = {
+    "zstd": CompressionType.ZSTD,
+    "lz4": CompressionType.LZ4,
+    "none": CompressionType.NONE,
+}
 
 
 _REPLAY_TOPICS = ("/monitor/field", "/monitor/frame", "/camera/image")
@@ -59,28 +62,41 @@ class MatchRecorder:
     """
 
     def __init__(
-        self, path: str | Path | IO[bytes], field: FieldView, *, foxglove_channels: bool = True,
-        foxglove_every: int = 1, compression: str = "zstd", chunk_size: int = 512 * 1024,
+        self,
+        path: str | Path | IO[bytes],
+        field: FieldView,
+        *,
+        foxglove_channels: bool = True,
+        foxglove_every: int = 1,
+        compression: str = "zstd",
+        chunk_size: int = 512 * 1024,
         metadata: dict[str, str] | None = None,
     ) -> None:
         if compression not in _COMPRESSION:
-            raise RecorderError(f"MatchRecorder.compression: expected one of "
-                                f"{tuple(_COMPRESSION)}, got {compression!r}")
+            raise RecorderError(
+                f"MatchRecorder.compression: expected one of "
+                f"{tuple(_COMPRESSION)}, got {compression!r}"
+            )
         if not (isinstance(foxglove_every, int) and foxglove_every >= 1):
-            raise RecorderError(f"MatchRecorder.foxglove_every: expected an int >= 1, got "
-                                f"{foxglove_every!r}")
+            raise RecorderError(
+                f"MatchRecorder.foxglove_every: expected an int >= 1, got {foxglove_every!r}"
+            )
         if not isinstance(field, FieldView):
-            raise RecorderError(f"MatchRecorder.field: expected FieldView, got "
-                                f"{type(field).__name__}")
+            raise RecorderError(
+                f"MatchRecorder.field: expected FieldView, got {type(field).__name__}"
+            )
         self._own = not hasattr(path, "write")
         self._stream: IO[bytes] = open(path, "wb") if self._own else path  # type: ignore[arg-type]  # noqa: SIM115
-        self._writer = Writer(self._stream, chunk_size=chunk_size,
-                              compression=_COMPRESSION[compression])
+        self._writer = Writer(
+            self._stream, chunk_size=chunk_size, compression=_COMPRESSION[compression]
+        )
         self._writer.start(profile=LOG_PROFILE, library="omnisoccer")
         self._foxglove = foxglove_channels
         self._every = foxglove_every
-        schema_ids = {name: self._writer.register_schema(name, "jsonschema", schema_bytes(name))
-                      for name in sorted(set(TOPICS.values()))}
+        schema_ids = {
+            name: self._writer.register_schema(name, "jsonschema", schema_bytes(name))
+            for name in sorted(set(TOPICS.values()))
+        }
         self._channels = {
             topic: self._writer.register_channel(topic, "json", schema_ids[name])
             for topic, name in TOPICS.items()
@@ -101,12 +117,13 @@ class MatchRecorder:
 
     def _add(self, topic: str, t_ns: int, data: bytes) -> None:
         self._seq += 1
-        self._writer.add_message(self._channels[topic], log_time=t_ns, data=data,
-                                 publish_time=t_ns, sequence=self._seq)
+        self._writer.add_message(
+            self._channels[topic], log_time=t_ns, data=data, publish_time=t_ns, sequence=self._seq
+        )
 
     def _log_time(self, t: float) -> int:
         t_ns = round(t * 1e9) + self._offset_ns
-        if t_ns <= self._last_ns:               # restart or repeated time: keep log time rising
+        if t_ns <= self._last_ns:  # restart or repeated time: keep log time rising
             self._offset_ns += self._last_ns + 1 - t_ns
             t_ns = self._last_ns + 1
         self._last_ns = t_ns
@@ -121,8 +138,9 @@ class MatchRecorder:
         if self._closed:
             raise RecorderError("MatchRecorder.write: the recorder is closed")
         if not isinstance(frame, MonitorFrame):
-            raise RecorderError(f"MatchRecorder.write: expected MonitorFrame, got "
-                                f"{type(frame).__name__}")
+            raise RecorderError(
+                f"MatchRecorder.write: expected MonitorFrame, got {type(frame).__name__}"
+            )
         t_ns = self._log_time(frame.t)
         if not self._field_written:
             self._add("/monitor/field", t_ns, _dumps(self._field.to_dict()))
@@ -134,8 +152,10 @@ class MatchRecorder:
             self._last_camera = frame.camera
         self._add("/monitor/frame", t_ns, frame.to_json().encode())
         if self._foxglove and self.frames_written % self._every == 0:
-            key = tuple((r.team, r.robot_id, r.preset, r.role, r.behaviour, r.radius,
-                         r.kicker_angles_rcs) for r in frame.robots)
+            key = tuple(
+                (r.team, r.robot_id, r.preset, r.role, r.behaviour, r.radius, r.kicker_angles_rcs)
+                for r in frame.robots
+            )
             if key != self._robots_key or t_ns - self._robots_ns >= ROBOTS_RESEND_NS:
                 self._add("/robots", t_ns, _dumps(foxglove.robots_scene(frame, t_ns)))
                 self._robots_key, self._robots_ns = key, t_ns
@@ -157,6 +177,10 @@ class MatchRecorder:
     def __enter__(self) -> MatchRecorder:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.close()

@@ -29,8 +29,15 @@ class ReplayPlayer:
         loop: start over at the end instead of pausing.
     """
 
-    def __init__(self, reader: LogReader, server: Any, *, speed: float = 1.0,
-                 start: float | None = None, loop: bool = False) -> None:
+    def __init__(
+        self,
+        reader: LogReader,
+        server: Any,
+        *,
+        speed: float = 1.0,
+        start: float | None = None,
+        loop: bool = False,
+    ) -> None:
         if not SPEED_RANGE[0] <= speed <= SPEED_RANGE[1]:
             raise ValueError(f"ReplayPlayer.speed: expected {SPEED_RANGE}, got {speed}")
         self.reader = reader

@@ -44,9 +44,7 @@ def match(
     tactics = (home_tactics, away_tactics)
 
     def make():
-        return load_match(
-            preset, home, away, seed=seed, half_minutes=minutes / 2, tactics=tactics
-        )
+        return load_match(preset, home, away, seed=seed, half_minutes=minutes / 2, tactics=tactics)
 
     recorder = None
     if record is not None:
@@ -76,8 +74,10 @@ def _warm_up(make, console) -> None:
     """Play one simulated second of a throw-away match, so the compiled (numba) kernels are
     loaded before the real match starts; on a fresh install this compiles them (about a minute
     and a half on two cores), which would otherwise freeze the first frames without a word."""
-    with console.status("loading the compiled kernels (the first run after an install compiles "
-                        "them: about a minute and a half)"):  # fmt: skip
+    with console.status(
+        "loading the compiled kernels (the first run after an install compiles "
+        "them: about a minute and a half)"
+    ):
         m = make()
         m.start()
         m.run(1.0)

@@ -96,9 +96,7 @@ class Match:
         poses = sim.truth().robot_poses
         self.attack = [1, -1]
         teams = [load_team(name) for name in config.tactics]
-        params = [
-            AgentParams(control_dt=sim.control_dt, behaviours=tp.behaviours) for tp in teams
-        ]
+        params = [AgentParams(control_dt=sim.control_dt, behaviours=tp.behaviours) for tp in teams]
         self.agents = [
             RobotAgent(
                 i,
@@ -331,9 +329,7 @@ class Match:
 
 def _distances(points: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """(k, m) distances (m) between ``points`` (k, 2) and ``truth`` (m, 2)."""
-    return np.hypot(
-        points[:, None, 0] - truth[None, :, 0], points[:, None, 1] - truth[None, :, 1]
-    )  # fmt: skip
+    return np.hypot(points[:, None, 0] - truth[None, :, 0], points[:, None, 1] - truth[None, :, 1])
 
 
 def sees_each(d: np.ndarray, radius: float) -> bool:

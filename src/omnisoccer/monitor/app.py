@@ -59,14 +59,18 @@ class _Client:
 class WebApp:
     """State and handlers of the web process (one instance per process)."""
 
-    def __init__(self, policy: AccessPolicy, rate_hz: float, title: str, out: Connection,
-                 inbox: Connection) -> None:
+    def __init__(
+        self, policy: AccessPolicy, rate_hz: float, title: str, out: Connection, inbox: Connection
+    ) -> None:
         self.policy = policy
         self.rate_hz = rate_hz
         self.out = out
         self.inbox = inbox
-        self.page = (_asset("index.html").replace("{{TITLE}}", html.escape(title))
-                     .replace("{{TOKEN}}", policy.token))
+        self.page = (
+            _asset("index.html")
+            .replace("{{TITLE}}", html.escape(title))
+            .replace("{{TOKEN}}", policy.token)
+        )
         self.script = _asset("monitor.js")
         self.field_json: str | None = None
         self.timeline_json: str | None = None
@@ -132,14 +136,16 @@ class WebApp:
         async def page(request: Request) -> Response:
             if (denied := self.denied(request)) is not None:
                 return denied
-            return HTMLResponse(self.page, headers={"Cache-Control": "no-store",
-                                                    "Referrer-Policy": "no-referrer"})
+            return HTMLResponse(
+                self.page, headers={"Cache-Control": "no-store", "Referrer-Policy": "no-referrer"}
+            )
 
         async def script(request: Request) -> Response:
             if (denied := self.denied(request)) is not None:
                 return denied
-            return Response(self.script, media_type="text/javascript",
-                            headers={"Cache-Control": "no-store"})
+            return Response(
+                self.script, media_type="text/javascript", headers={"Cache-Control": "no-store"}
+            )
 
         async def state(request: Request) -> Response:
             if (denied := self.denied(request)) is not None:
@@ -177,8 +183,11 @@ class WebApp:
             return JSONResponse({"ok": True, "control": ctl.to_dict()})
 
         routes = [
-            Route("/", page), Route("/monitor.js", script), Route("/api/state", state),
-            Route("/api/field", field_), Route("/api/image", image),
+            Route("/", page),
+            Route("/monitor.js", script),
+            Route("/api/state", state),
+            Route("/api/field", field_),
+            Route("/api/image", image),
             Route("/api/control", control, methods=["POST"]),
             WebSocketRoute("/ws", self.websocket),
         ]
@@ -265,8 +274,9 @@ class WebApp:
             next_at = max(next_at + client.interval, time.monotonic() - 0.5 * client.interval)
 
 
-def run_web(inbox: Connection, out: Connection, host: str, port: int, token: str,
-            rate_hz: float, title: str) -> None:
+def run_web(
+    inbox: Connection, out: Connection, host: str, port: int, token: str, rate_hz: float, title: str
+) -> None:
     """Serve: bind, report the port, serve until told to stop (or the pipe closes)."""
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
@@ -279,9 +289,16 @@ def run_web(inbox: Connection, out: Connection, host: str, port: int, token: str
         return
     port = sock.getsockname()[1]
     web = WebApp(AccessPolicy(token, host, port), rate_hz, title, out, inbox)
-    config = uvicorn.Config(web.app(), log_level="warning", lifespan="off", loop="asyncio",
-                            ws="websockets-sansio", ws_max_size=65536, access_log=False,
-                            ws_per_message_deflate=False)  # loopback: spend no CPU on zlib
+    config = uvicorn.Config(
+        web.app(),
+        log_level="warning",
+        lifespan="off",
+        loop="asyncio",
+        ws="websockets-sansio",
+        ws_max_size=65536,
+        access_log=False,
+        ws_per_message_deflate=False,
+    )  # loopback: spend no CPU on zlib
     web.server = uvicorn.Server(config)
 
     async def main() -> None:
@@ -312,8 +329,9 @@ def main(argv: list[str] | None = None) -> None:
     args = sys.argv[1:] if argv is None else argv
     inbox, out = Connection(int(args[0]), writable=False), Connection(int(args[1]), readable=False)
     cfg = json.loads(inbox.recv_bytes())
-    run_web(inbox, out, cfg["host"], int(cfg["port"]), cfg["token"], float(cfg["rate_hz"]),
-            cfg["title"])
+    run_web(
+        inbox, out, cfg["host"], int(cfg["port"]), cfg["token"], float(cfg["rate_hz"]), cfg["title"]
+    )
 
 
 if __name__ == "__main__":

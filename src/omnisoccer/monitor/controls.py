@@ -25,10 +25,23 @@ from dataclasses import dataclass
 from typing import Any
 
 REFEREE_COMMANDS = (
-    "START", "STOP", "DROP_BALL", "PARK", "END_HALF",
-    "KICKOFF_HOME", "KICKOFF_AWAY", "FREEKICK_HOME", "FREEKICK_AWAY",
-    "GOALKICK_HOME", "GOALKICK_AWAY", "THROWIN_HOME", "THROWIN_AWAY",
-    "CORNER_HOME", "CORNER_AWAY", "PENALTY_HOME", "PENALTY_AWAY",
+    "START",
+    "STOP",
+    "DROP_BALL",
+    "PARK",
+    "END_HALF",
+    "KICKOFF_HOME",
+    "KICKOFF_AWAY",
+    "FREEKICK_HOME",
+    "FREEKICK_AWAY",
+    "GOALKICK_HOME",
+    "GOALKICK_AWAY",
+    "THROWIN_HOME",
+    "THROWIN_AWAY",
+    "CORNER_HOME",
+    "CORNER_AWAY",
+    "PENALTY_HOME",
+    "PENALTY_AWAY",
 )
 """Referee commands the monitor may send (MSL RefBox names, the team spelled out)."""
 
@@ -57,18 +70,21 @@ class Control:
                 v = float(self.value)  # type: ignore[arg-type]
             except (TypeError, ValueError):
                 raise ControlError(
-                    f"control {self.kind}: value {self.value!r} is not a number") from None
+                    f"control {self.kind}: value {self.value!r} is not a number"
+                ) from None
             if not math.isfinite(v):
                 raise ControlError(f"control {self.kind}: value must be finite, got {v}")
             if self.kind == "speed" and not SPEED_RANGE[0] <= v <= SPEED_RANGE[1]:
-                raise ControlError(f"control speed: expected {SPEED_RANGE[0]}..{SPEED_RANGE[1]}, "
-                                   f"got {v}")
+                raise ControlError(
+                    f"control speed: expected {SPEED_RANGE[0]}..{SPEED_RANGE[1]}, got {v}"
+                )
             if self.kind == "seek" and v < 0:
                 raise ControlError(f"control seek: expected a time >= 0 s, got {v}")
             object.__setattr__(self, "value", v)
         elif self.value not in REFEREE_COMMANDS:
-            raise ControlError(f"control referee: expected one of {REFEREE_COMMANDS}, "
-                               f"got {self.value!r}")
+            raise ControlError(
+                f"control referee: expected one of {REFEREE_COMMANDS}, got {self.value!r}"
+            )
 
     @classmethod
     def from_dict(cls, d: Any) -> Control:

@@ -57,8 +57,9 @@ def _vec(value: ArrayLike | None, shape: tuple[int, ...], where: str, optional: 
     ok = arr.ndim == len(shape) and all(s in (-1, a) for s, a in zip(shape, arr.shape, strict=True))
     if not ok:
         raise FrameError(f"{where}: expected shape {shape}, got {arr.shape}")
-    finite = (all(map(math.isfinite, arr.tolist())) if arr.ndim == 1
-              else bool(np.isfinite(arr).all()))
+    finite = (
+        all(map(math.isfinite, arr.tolist())) if arr.ndim == 1 else bool(np.isfinite(arr).all())
+    )
     if not finite:
         raise FrameError(f"{where}: contains NaN or inf")
     arr.setflags(write=False)
@@ -135,10 +136,15 @@ class RobotView:
         """Inverse of :meth:`to_dict`."""
         try:
             return cls(
-                robot_id=int(d["id"]), team=d["team"], preset=d.get("preset", ""),
-                kicker_angles_rcs=tuple(d.get("kickers", ())), pose_truth=d["truth"],
-                pose_belief=d.get("belief"), role=d.get("role", ""),
-                behaviour=d.get("behaviour", ""), target=d.get("target"),
+                robot_id=int(d["id"]),
+                team=d["team"],
+                preset=d.get("preset", ""),
+                kicker_angles_rcs=tuple(d.get("kickers", ())),
+                pose_truth=d["truth"],
+                pose_belief=d.get("belief"),
+                role=d.get("role", ""),
+                behaviour=d.get("behaviour", ""),
+                target=d.get("target"),
                 radius=float(d.get("radius", 0.25)),
             )
         except KeyError as exc:
@@ -191,8 +197,13 @@ class CameraView:
 
     def meta(self) -> dict[str, Any]:
         """Everything but the bytes."""
-        return {"robot": self.robot_id, "team": self.team, "mime": self.mime,
-                "bytes": len(self.image), "detections": self.detections}
+        return {
+            "robot": self.robot_id,
+            "team": self.team,
+            "mime": self.mime,
+            "bytes": len(self.image),
+            "detections": self.detections,
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -292,16 +303,25 @@ class MonitorFrame:
                 if isinstance(data, str):
                     data = base64.b64decode(data)
                 if data:
-                    camera = CameraView(int(cam_d["robot"]), cam_d["team"], data,
-                                        cam_d.get("detections"))
+                    camera = CameraView(
+                        int(cam_d["robot"]), cam_d["team"], data, cam_d.get("detections")
+                    )
             return cls(
-                t=float(d["t"]), score=tuple(d["score"]), clock=float(d["clock"]),
-                half=int(d["half"]), referee=d["referee"], play_state=d.get("play_state", {}),
-                field=d["field"], robots=tuple(RobotView.from_dict(r) for r in d["robots"]),
-                ball_truth=d["ball"], ball_fused=d.get("ball_fused"),
+                t=float(d["t"]),
+                score=tuple(d["score"]),
+                clock=float(d["clock"]),
+                half=int(d["half"]),
+                referee=d["referee"],
+                play_state=d.get("play_state", {}),
+                field=d["field"],
+                robots=tuple(RobotView.from_dict(r) for r in d["robots"]),
+                ball_truth=d["ball"],
+                ball_fused=d.get("ball_fused"),
                 ball_confidence=float(d.get("ball_conf", 0.0)),
-                opponents_fused=d.get("opponents") or np.zeros((0, 2)), camera=camera,
-                paused=bool(d.get("paused", False)), speed=float(d.get("speed", 1.0)),
+                opponents_fused=d.get("opponents") or np.zeros((0, 2)),
+                camera=camera,
+                paused=bool(d.get("paused", False)),
+                speed=float(d.get("speed", 1.0)),
             )
         except KeyError as exc:
             raise FrameError(f"frame dict: missing key {exc}") from None
@@ -347,7 +367,10 @@ class FieldView:
             for g in (0, 1)
         )
         return cls(
-            name=c.name, length=c.length, width=c.width, line_width=c.line_width,
+            name=c.name,
+            length=c.length,
+            width=c.width,
+            line_width=c.line_width,
             border=c.border,
             segments=tuple(tuple(map(float, s.ravel())) for s in geometry.segments),
             arcs=tuple((a.cx, a.cy, a.radius, a.start, a.end) for a in geometry.arcs),
@@ -358,10 +381,15 @@ class FieldView:
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-able dict."""
         return {
-            "name": self.name, "length": self.length, "width": self.width,
-            "line_width": self.line_width, "border": self.border,
-            "segments": [list(s) for s in self.segments], "arcs": [list(a) for a in self.arcs],
-            "marks": [list(m) for m in self.marks], "goals": [list(g) for g in self.goals],
+            "name": self.name,
+            "length": self.length,
+            "width": self.width,
+            "line_width": self.line_width,
+            "border": self.border,
+            "segments": [list(s) for s in self.segments],
+            "arcs": [list(a) for a in self.arcs],
+            "marks": [list(m) for m in self.marks],
+            "goals": [list(g) for g in self.goals],
         }
 
     @classmethod
@@ -369,8 +397,11 @@ class FieldView:
         """Inverse of :meth:`to_dict`."""
         try:
             return cls(
-                name=d["name"], length=float(d["length"]), width=float(d["width"]),
-                line_width=float(d["line_width"]), border=float(d["border"]),
+                name=d["name"],
+                length=float(d["length"]),
+                width=float(d["width"]),
+                line_width=float(d["line_width"]),
+                border=float(d["border"]),
                 segments=tuple(tuple(s) for s in d["segments"]),
                 arcs=tuple(tuple(a) for a in d["arcs"]),
                 marks=tuple(tuple(m) for m in d["marks"]),
@@ -381,9 +412,15 @@ class FieldView:
 
 
 def robots_from_arrays(
-    team: str, preset: str, kicker_angles_rcs: Sequence[float], truth: ArrayLike,
-    belief: ArrayLike | None = None, roles: Sequence[str] = (), behaviours: Sequence[str] = (),
-    targets: ArrayLike | None = None, radius: float = 0.25,
+    team: str,
+    preset: str,
+    kicker_angles_rcs: Sequence[float],
+    truth: ArrayLike,
+    belief: ArrayLike | None = None,
+    roles: Sequence[str] = (),
+    behaviours: Sequence[str] = (),
+    targets: ArrayLike | None = None,
+    radius: float = 0.25,
 ) -> tuple[RobotView, ...]:
     """Build one team's :class:`RobotView` s from stacked (n, 3) arrays (ids 1..n)."""
     tr = _vec(truth, (-1, 3), f"{team}.truth")
@@ -392,9 +429,16 @@ def robots_from_arrays(
     tg = None if targets is None else _vec(targets, (n, 3), f"{team}.targets")
     return tuple(
         RobotView(
-            i + 1, team, preset, tuple(kicker_angles_rcs), tr[i],
-            None if be is None else be[i], roles[i] if i < len(roles) else "",
-            behaviours[i] if i < len(behaviours) else "", None if tg is None else tg[i], radius,
+            i + 1,
+            team,
+            preset,
+            tuple(kicker_angles_rcs),
+            tr[i],
+            None if be is None else be[i],
+            roles[i] if i < len(roles) else "",
+            behaviours[i] if i < len(behaviours) else "",
+            None if tg is None else tg[i],
+            radius,
         )
         for i in range(n)
     )

@@ -38,8 +38,13 @@ def default_referee(match: Any, command: str) -> bool:
 
 
 def play_with_monitor(
-    make_match: Callable[[], Any], server: Any, *, speed: float = 1.0, recorder: Any = None,
-    seconds: float | None = None, on_referee: Callable[[Any, str], bool] = default_referee,
+    make_match: Callable[[], Any],
+    server: Any,
+    *,
+    speed: float = 1.0,
+    recorder: Any = None,
+    seconds: float | None = None,
+    on_referee: Callable[[Any, str], bool] = default_referee,
     stop: threading.Event | None = None,
 ) -> Any:
     """Play a match paced to ``speed`` x real time, shown in ``server``, until it ends.
@@ -93,8 +98,13 @@ def play_with_monitor(
     return match
 
 
-def _apply(c: Control, match: Any, listener: MatchMonitor, fresh: Callable[[], Any],
-           on_referee: Callable[[Any, str], bool]) -> tuple[Any, bool]:
+def _apply(
+    c: Control,
+    match: Any,
+    listener: MatchMonitor,
+    fresh: Callable[[], Any],
+    on_referee: Callable[[Any, str], bool],
+) -> tuple[Any, bool]:
     """Apply one control; returns (the match, whether the pacing clock must restart)."""
     if c.kind == "pause":
         listener.paused = True

@@ -57,13 +57,20 @@ def frame_from_match(
         counters[team] += 1
         cfg = sim.robot_configs[i]
         a = agent.assignment
-        robots.append(RobotView(
-            robot_id=counters[team], team=_TEAM[team], preset=cfg.name,
-            kicker_angles_rcs=tuple(math.radians(d) for d in cfg.kickers.angles_deg),
-            pose_truth=truth.robot_poses[i], pose_belief=_belief(agent.localizer),
-            role=getattr(a, "role", "") or "", behaviour=getattr(a, "behaviour", "") or "",
-            target=agent.motion.target, radius=float(cfg.radius),
-        ))
+        robots.append(
+            RobotView(
+                robot_id=counters[team],
+                team=_TEAM[team],
+                preset=cfg.name,
+                kicker_angles_rcs=tuple(math.radians(d) for d in cfg.kickers.angles_deg),
+                pose_truth=truth.robot_poses[i],
+                pose_belief=_belief(agent.localizer),
+                role=getattr(a, "role", "") or "",
+                behaviour=getattr(a, "behaviour", "") or "",
+                target=agent.motion.target,
+                radius=float(cfg.radius),
+            )
+        )
     home_world = match.stations[0].world
     ball_fused, conf, opponents = None, 0.0, np.zeros((0, 2))
     if home_world is not None:
@@ -82,10 +89,20 @@ def frame_from_match(
     if game.target_team in (0, 1):
         referee = f"{game.command}_{_TEAM[game.target_team].upper()}"
     return MonitorFrame(
-        t=float(sim.t), score=(game.score_home, game.score_away), clock=clock, half=half,
-        referee=referee, play_state=play_state, field=sim.field.config.name,
-        robots=tuple(robots), ball_truth=truth.ball_pos, ball_fused=ball_fused,
-        ball_confidence=conf, opponents_fused=opponents, camera=camera, paused=paused,
+        t=float(sim.t),
+        score=(game.score_home, game.score_away),
+        clock=clock,
+        half=half,
+        referee=referee,
+        play_state=play_state,
+        field=sim.field.config.name,
+        robots=tuple(robots),
+        ball_truth=truth.ball_pos,
+        ball_fused=ball_fused,
+        ball_confidence=conf,
+        opponents_fused=opponents,
+        camera=camera,
+        paused=paused,
         speed=speed,
     )
 
@@ -103,7 +120,10 @@ class MatchMonitor:
     """
 
     def __init__(
-        self, server: Any = None, recorder: Any = None, record_hz: float = 30.0,
+        self,
+        server: Any = None,
+        recorder: Any = None,
+        record_hz: float = 30.0,
         camera: Callable[[Any], CameraView | None] | None = None,
     ) -> None:
         if not record_hz > 0:

@@ -86,8 +86,14 @@ class MonitorServer:
     """
 
     def __init__(
-        self, host: str = "127.0.0.1", port: int = 0, *, field: FieldView | None = None,
-        token: str | None = None, rate_hz: float = 30.0, title: str = "omnisoccer monitor",
+        self,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        *,
+        field: FieldView | None = None,
+        token: str | None = None,
+        rate_hz: float = 30.0,
+        title: str = "omnisoccer monitor",
     ) -> None:
         if not RATE_RANGE_HZ[0] <= rate_hz <= RATE_RANGE_HZ[1]:
             raise MonitorError(f"MonitorServer.rate_hz: expected {RATE_RANGE_HZ} Hz, got {rate_hz}")
@@ -215,16 +221,32 @@ class MonitorServer:
         web_in_fd, to_web_fd = os.pipe()
         from_web_fd, web_out_fd = os.pipe()
         self._proc = subprocess.Popen(
-            [sys.executable, "-c", "import sys; from omnisoccer.monitor.app import main; "
-             "main(sys.argv[1:])", str(web_in_fd), str(web_out_fd)],
-            pass_fds=(web_in_fd, web_out_fd), stdin=subprocess.DEVNULL, close_fds=True,
+            [
+                sys.executable,
+                "-c",
+                "import sys; from omnisoccer.monitor.app import main; main(sys.argv[1:])",
+                str(web_in_fd),
+                str(web_out_fd),
+            ],
+            pass_fds=(web_in_fd, web_out_fd),
+            stdin=subprocess.DEVNULL,
+            close_fds=True,
         )
         os.close(web_in_fd)
         os.close(web_out_fd)
         to_web = Connection(to_web_fd, readable=False)
         from_web = Connection(from_web_fd, writable=False)
-        to_web.send_bytes(json.dumps({"host": self.host, "port": self.port, "token": self.token,
-                                      "rate_hz": self.rate_hz, "title": self.title}).encode())
+        to_web.send_bytes(
+            json.dumps(
+                {
+                    "host": self.host,
+                    "port": self.port,
+                    "token": self.token,
+                    "rate_hz": self.rate_hz,
+                    "title": self.title,
+                }
+            ).encode()
+        )
         if not from_web.poll(START_TIMEOUT_S):
             self._kill()
             raise MonitorError(f"MonitorServer.start: no answer within {START_TIMEOUT_S} s")

@@ -35,12 +35,17 @@ class SyntheticMatch:
     """
 
     def __init__(
-        self, rng: np.random.Generator, field: FieldGeometry | None = None,
-        robots_per_team: int = 4, dt: float = 1.0 / 30.0, camera: bool = False,
+        self,
+        rng: np.random.Generator,
+        field: FieldGeometry | None = None,
+        robots_per_team: int = 4,
+        dt: float = 1.0 / 30.0,
+        camera: bool = False,
     ) -> None:
         if robots_per_team < 1:
             raise ValueError(
-                f"SyntheticMatch.robots_per_team: expected >= 1, got {robots_per_team}")
+                f"SyntheticMatch.robots_per_team: expected >= 1, got {robots_per_team}"
+            )
         if not dt > 0:
             raise ValueError(f"SyntheticMatch.dt: expected > 0 s, got {dt}")
         self.geometry = field or FieldGeometry(load_field("persia2003"))
@@ -54,8 +59,9 @@ class SyntheticMatch:
         self._ids = np.tile(np.arange(1, robots_per_team + 1), 2)
         self._radius = rng.uniform(0.6, 1.5, n)
         side = np.where(self._team == "home", -1.0, 1.0)
-        self._centre = np.stack([side * rng.uniform(1.5, hx - 1.5, n),
-                                 rng.uniform(-hy + 1.5, hy - 1.5, n)], axis=1)
+        self._centre = np.stack(
+            [side * rng.uniform(1.5, hx - 1.5, n), rng.uniform(-hy + 1.5, hy - 1.5, n)], axis=1
+        )
         self._omega = rng.choice([-1.0, 1.0], n) * rng.uniform(0.4, 1.0, n)  # rad/s on circle
         self._phase = rng.uniform(-np.pi, np.pi, n)
         self._belief_noise = (0.05, 0.05, 0.03)  # m, m, rad (1 sigma)
@@ -116,9 +122,17 @@ class SyntheticMatch:
         r = self.geometry.ball_radius
         ball = np.array([0.6 * hx * np.cos(0.3 * t), 0.5 * hy * np.sin(0.5 * t), r])
         robots = tuple(
-            RobotView(int(self._ids[i]), str(self._team[i]), "omni3", KICKERS_OMNI3, truth[i],
-                      belief[i], "attacker" if self._ids[i] == 1 else "defender",
-                      "dribble" if i % 2 else "intercept", targets[i])
+            RobotView(
+                int(self._ids[i]),
+                str(self._team[i]),
+                "omni3",
+                KICKERS_OMNI3,
+                truth[i],
+                belief[i],
+                "attacker" if self._ids[i] == 1 else "defender",
+                "dribble" if i % 2 else "intercept",
+                targets[i],
+            )
             for i in range(truth.shape[0])
         )
         away = truth[self._team == "away", :2]
@@ -126,12 +140,21 @@ class SyntheticMatch:
         if self.camera:
             camera = CameraView(1, "home", self._camera_png(t), self._detections(t, truth[0], ball))
         return MonitorFrame(
-            t=t, score=(self.score[0], self.score[1]), clock=t % 600.0, half=1 + int(t // 600.0),
-            referee=self.referee, play_state={"home": "attack", "away": "defend"},
-            field=self.geometry.config.name, robots=robots, ball_truth=ball,
-            ball_fused=ball[:2] + self.rng.normal(0.0, 0.05, 2), ball_confidence=0.9,
-            opponents_fused=away + self.rng.normal(0.0, 0.08, away.shape), camera=camera,
-            paused=self.paused, speed=self.speed,
+            t=t,
+            score=(self.score[0], self.score[1]),
+            clock=t % 600.0,
+            half=1 + int(t // 600.0),
+            referee=self.referee,
+            play_state={"home": "attack", "away": "defend"},
+            field=self.geometry.config.name,
+            robots=robots,
+            ball_truth=ball,
+            ball_fused=ball[:2] + self.rng.normal(0.0, 0.05, 2),
+            ball_confidence=0.9,
+            opponents_fused=away + self.rng.normal(0.0, 0.08, away.shape),
+            camera=camera,
+            paused=self.paused,
+            speed=self.speed,
         )
 
     def _detections(self, t: float, pose: np.ndarray, ball: np.ndarray) -> Detections:
@@ -142,8 +165,9 @@ class SyntheticMatch:
         near = pts[np.hypot(pts[:, 0], pts[:, 1]) < 3.0][::3]
         c, s = np.cos(pose[2]), np.sin(pose[2])
         rcs = np.column_stack([c * near[:, 0] + s * near[:, 1], -s * near[:, 0] + c * near[:, 1]])
-        return Detections(t=t, balls=(BallDetection(bearing, float(np.hypot(*rel)), 0.9),),
-                          line_points_rcs=rcs)
+        return Detections(
+            t=t, balls=(BallDetection(bearing, float(np.hypot(*rel)), 0.9),), line_points_rcs=rcs
+        )
 
     def _camera_png(self, t: float) -> bytes:
         import cv2
@@ -151,8 +175,9 @@ class SyntheticMatch:
         img = np.full((120, 120, 3), 40, np.uint8)
         cv2.circle(img, (60, 60), 55, (30, 120, 30), -1)
         ang = 0.8 * t
-        cv2.circle(img, (int(60 + 35 * np.cos(ang)), int(60 + 35 * np.sin(ang))), 6,
-                   (0, 140, 255), -1)
+        cv2.circle(
+            img, (int(60 + 35 * np.cos(ang)), int(60 + 35 * np.sin(ang))), 6, (0, 140, 255), -1
+        )
         ok, buf = cv2.imencode(".png", img)
         assert ok
         return buf.tobytes()

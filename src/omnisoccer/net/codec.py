@@ -208,8 +208,15 @@ class Codec:
             unpacker.unpack()
         except msgpack.OutOfData:
             raise CodecError("truncated", "body ends inside a msgpack object") from None
-        except (ValueError, TypeError, msgpack.ExtraData, msgpack.FormatError,
-                msgpack.StackError, UnicodeDecodeError, OverflowError) as e:  # fmt: skip
+        except (
+            ValueError,
+            TypeError,
+            msgpack.ExtraData,
+            msgpack.FormatError,
+            msgpack.StackError,
+            UnicodeDecodeError,
+            OverflowError,
+        ) as e:
             raise CodecError("malformed", f"{type(e).__name__}: {e}") from None
         if unpacker.tell() != len(body):
             raise CodecError("malformed", f"{len(body) - unpacker.tell()} trailing bytes")

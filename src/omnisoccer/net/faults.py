@@ -66,9 +66,13 @@ class FaultConfig:
     def is_clean(self) -> bool:
         """True if this config never changes a packet's fate."""
         return (
-            self.loss == 0.0 and self.delay_s == 0.0 and self.jitter_s == 0.0
-            and self.duplicate == 0.0 and self.reorder == 0.0 and self.burst_enter == 0.0
-        )  # fmt: skip
+            self.loss == 0.0
+            and self.delay_s == 0.0
+            and self.jitter_s == 0.0
+            and self.duplicate == 0.0
+            and self.reorder == 0.0
+            and self.burst_enter == 0.0
+        )
 
 
 class FaultInjector:

@@ -172,8 +172,9 @@ def _check_rows(a: NDArray[np.float64], n_max: int, where: str) -> None:
         return
     for i, (_, _, d, s, c, r, team) in enumerate(a.tolist()):
         if not (d >= 0.0 and s > 0.0 and 0.0 <= c <= 1.0 and r > 0.0 and team in _TEAMS):
-            raise MessageError(f"{where}[{i}] = {a[i].tolist()}: needs {rule}, radius > 0, "
-                               "team -1, 0 or 1")  # fmt: skip
+            raise MessageError(
+                f"{where}[{i}] = {a[i].tolist()}: needs {rule}, radius > 0, team -1, 0 or 1"
+            )
 
 
 _TEAMS = (-1.0, 0.0, 1.0)  # an obstacle row's marker team: unknown, home, away
@@ -450,23 +451,31 @@ class _Table(_Message):
         lengths = [len(fields[k]) for k in columns]
         n = lengths[0]
         if n > MAX_ROWS or lengths.count(n) != len(lengths):
-            raise MessageError(f"{type(self).__name__}: columns of lengths "
-                               f"{dict(zip(columns, lengths, strict=True))}, "
-                               f"expected one length of at most {MAX_ROWS}")  # fmt: skip
+            raise MessageError(
+                f"{type(self).__name__}: columns of lengths "
+                f"{dict(zip(columns, lengths, strict=True))}, "
+                f"expected one length of at most {MAX_ROWS}"
+            )
         if n and "confidence" in fields:
             confidence = fields["confidence"].tolist()
             if not 0.0 <= min(confidence) <= max(confidence) <= 1.0:
-                raise MessageError(f"{type(self).__name__}.confidence = {confidence}: "
-                                   "must lie in [0, 1]")  # fmt: skip
+                raise MessageError(
+                    f"{type(self).__name__}.confidence = {confidence}: must lie in [0, 1]"
+                )
 
     def take(self, rows: Sequence[int]) -> Any:
         """The table of ``rows`` (indices, in that order), checked as construction checks it."""
         rows = list(rows)
         shapes, columns = self._ARRAYS, _plan(type(self)).columns
-        return type(self)(**{k: getattr(self, k) for k in self._HEADER}, **{
-            k: getattr(self, k)[rows] if k in shapes else tuple(getattr(self, k)[i] for i in rows)
-            for k in columns
-        })  # fmt: skip
+        return type(self)(
+            **{k: getattr(self, k) for k in self._HEADER},
+            **{
+                k: getattr(self, k)[rows]
+                if k in shapes
+                else tuple(getattr(self, k)[i] for i in rows)
+                for k in columns
+            },
+        )
 
     @classmethod
     def concat(cls, tables: Sequence[Any]) -> Any:
@@ -671,11 +680,16 @@ class Assignments(_Table):
         """Row ``i`` as an :class:`Assignment` (its arrays are read-only views of the
         table's)."""
         return Assignment(
-            robot=self.robot[i], t=self.t, role=self.role[i], behaviour=self.behaviour[i],
-            target_fcs=self.target_fcs[i], aim_fcs=self.aim_fcs[i],
-            kick_kicker=self.kick_kicker[i], kick_speed=float(self.kick_speed[i]),
+            robot=self.robot[i],
+            t=self.t,
+            role=self.role[i],
+            behaviour=self.behaviour[i],
+            target_fcs=self.target_fcs[i],
+            aim_fcs=self.aim_fcs[i],
+            kick_kicker=self.kick_kicker[i],
+            kick_speed=float(self.kick_speed[i]),
             mark=self.mark[i],
-        )  # fmt: skip
+        )
 
     def of(self, robot: int) -> Assignment | None:
         """Robot ``robot``'s assignment, None if the table has no row for it."""

@@ -328,6 +328,11 @@ def game_state_message(
     }.get(state.phase, state.phase.value)
     home, away = (state.us, state.them) if our_team == 0 else (state.them, state.us)
     return GameState(
-        t=t, command=command, target_team=target, phase=phase,
-        score_home=home.goals, score_away=away.goals, command_t=command_t,
-    )  # fmt: skip
+        t=t,
+        command=command,
+        target_team=target,
+        phase=phase,
+        score_home=home.goals,
+        score_away=away.goals,
+        command_t=command_t,
+    )

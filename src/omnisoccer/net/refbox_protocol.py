@@ -64,9 +64,15 @@ class Command(enum.StrEnum):
 
 
 SET_PIECES = frozenset(
-    {Command.KICKOFF, Command.FREEKICK, Command.GOALKICK, Command.THROWIN, Command.CORNER,
-     Command.PENALTY}
-)  # fmt: skip
+    {
+        Command.KICKOFF,
+        Command.FREEKICK,
+        Command.GOALKICK,
+        Command.THROWIN,
+        Command.CORNER,
+        Command.PENALTY,
+    }
+)
 ROBOT_COMMANDS = frozenset(
     {Command.REPAIR, Command.REPAIR_END, Command.SUBSTITUTION, Command.IS_ALIVE}
 )
@@ -181,17 +187,34 @@ def parse_command(text: str) -> RefBoxCommand:
 
 # ----------------------------------------------------------------------------- legacy (2009)
 _LEGACY_FLOW = {
-    "S": Command.STOP, "s": Command.START, "N": Command.DROP_BALL, "L": Command.PARK,
-    "1": Command.FIRST_HALF, "2": Command.SECOND_HALF, "3": Command.FIRST_HALF_OVERTIME,
-    "4": Command.SECOND_HALF_OVERTIME, "h": Command.HALF_TIME, "e": Command.END_GAME,
+    "S": Command.STOP,
+    "s": Command.START,
+    "N": Command.DROP_BALL,
+    "L": Command.PARK,
+    "1": Command.FIRST_HALF,
+    "2": Command.SECOND_HALF,
+    "3": Command.FIRST_HALF_OVERTIME,
+    "4": Command.SECOND_HALF_OVERTIME,
+    "h": Command.HALF_TIME,
+    "e": Command.END_GAME,
     "z": Command.GAMEOVER,
-}  # fmt: skip
+}
 _LEGACY_TEAM = {
-    "K": Command.KICKOFF, "F": Command.FREEKICK, "G": Command.GOALKICK, "T": Command.THROWIN,
-    "C": Command.CORNER, "P": Command.PENALTY, "A": Command.GOAL, "D": Command.SUBGOAL,
-    "O": Command.REPAIR, "I": Command.REPAIR_END, "R": Command.RED_CARD,
-    "Y": Command.YELLOW_CARD, "J": Command.DOUBLE_YELLOW, "B": Command.DOUBLE_YELLOW,
-}  # fmt: skip
+    "K": Command.KICKOFF,
+    "F": Command.FREEKICK,
+    "G": Command.GOALKICK,
+    "T": Command.THROWIN,
+    "C": Command.CORNER,
+    "P": Command.PENALTY,
+    "A": Command.GOAL,
+    "D": Command.SUBGOAL,
+    "O": Command.REPAIR,
+    "I": Command.REPAIR_END,
+    "R": Command.RED_CARD,
+    "Y": Command.YELLOW_CARD,
+    "J": Command.DOUBLE_YELLOW,
+    "B": Command.DOUBLE_YELLOW,
+}
 
 
 def parse_legacy(
@@ -292,8 +315,11 @@ _PHASES = {
     Command.END_GAME: Phase.ENDED,
     Command.GAMEOVER: Phase.ENDED,
 }
-_CARDS = {Command.YELLOW_CARD: "yellow", Command.RED_CARD: "red",
-          Command.DOUBLE_YELLOW: "double_yellow"}  # fmt: skip
+_CARDS = {
+    Command.YELLOW_CARD: "yellow",
+    Command.RED_CARD: "red",
+    Command.DOUBLE_YELLOW: "double_yellow",
+}
 
 
 def _tally(t: TeamTally, name: str, d: int) -> TeamTally:

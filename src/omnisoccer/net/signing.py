@@ -160,9 +160,15 @@ class Signer:
         ts = max(int(self._clock()), self._last_ts + 1) & TS_MAX  # strictly rising
         self._last_ts = ts
         header = HEADER.pack(
-            MAGIC, FRAME_VERSION, self.key_id, self.sender, self.link,
-            self.seq, ts & 0xFFFFFFFF, ts >> 32,
-        )  # fmt: skip
+            MAGIC,
+            FRAME_VERSION,
+            self.key_id,
+            self.sender,
+            self.link,
+            self.seq,
+            ts & 0xFFFFFFFF,
+            ts >> 32,
+        )
         self.seq = (self.seq + 1) & 0xFFFFFFFF
         msg = header + body
         return msg + self._tagger.tag(msg)

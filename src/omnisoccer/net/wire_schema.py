@@ -184,8 +184,9 @@ def _inline(hint: Any, c: Constraint, x: str, path: str, src: _Source) -> _Inlin
     of them ``| None``) on the local ``x``, with the constraints ``c``; None for any other."""
     p = repr(path)
     if hint is bool:
-        return _Inline([f"if type({x}) is not bool:", f"    raise _schema_err({p}, 'a bool', {x})"],
-                       False)  # fmt: skip
+        return _Inline(
+            [f"if type({x}) is not bool:", f"    raise _schema_err({p}, 'a bool', {x})"], False
+        )
     if hint is int:
         lines = [
             f"if type({x}) is not int:",
@@ -204,16 +205,20 @@ def _inline(hint: Any, c: Constraint, x: str, path: str, src: _Source) -> _Inlin
         ]
         if c.finite:
             text = "' is not finite'"
-            lines += [f"if not _isfinite({x}):",
-                      f"    raise CodecError('not_finite', repr({x}) + {text}, {p})"]  # fmt: skip
+            lines += [
+                f"if not _isfinite({x}):",
+                f"    raise CodecError('not_finite', repr({x}) + {text}, {p})",
+            ]
         return _Inline(lines + _range_lines(c, x, p, src), True)
     if hint is str:
         lines = [f"if type({x}) is not str:", f"    raise _schema_err({p}, 'a str', {x})"]
         if c.max_len is not None:
             n, text = src.const(c.max_len), repr(f" > {c.max_len}")
             got = f"'string of ' + str(len({x}))"
-            lines += [f"if len({x}) > {n}:",
-                      f"    raise CodecError('oversized', {got} + {text}, {p})"]  # fmt: skip
+            lines += [
+                f"if len({x}) > {n}:",
+                f"    raise CodecError('oversized', {got} + {text}, {p})",
+            ]
         return _Inline(lines, False)
     if hint is None or hint is type(None):
         return _Inline([f"if {x} is not None:", f"    raise _schema_err({p}, 'nil', {x})"], False)
@@ -232,8 +237,10 @@ def _range_lines(c: Constraint, x: str, p: str, src: _Source) -> list[str]:
     for bound, op, broken in ((c.min, ">=", "<"), (c.max, "<=", ">")):
         if bound is not None:
             text = repr(f" {broken} {bound}")
-            lines += [f"if not {x} {op} {src.const(bound)}:",
-                      f"    raise CodecError('out_of_range', repr({x}) + {text}, {p})"]  # fmt: skip
+            lines += [
+                f"if not {x} {op} {src.const(bound)}:",
+                f"    raise CodecError('out_of_range', repr({x}) + {text}, {p})",
+            ]
     return lines
 
 
@@ -294,8 +301,13 @@ def _compile_array(dtype: np.dtype, c: Constraint, path: str) -> tuple[Enc, Dec]
         elif type(shape) is list and len(shape) == 2:
             # A matrix (a covariance, rows of sightings): as short, with the same checks.
             r, c = shape
-            if (type(r) is int and type(c) is int and 0 <= r <= MAX_DIM and 0 <= c <= MAX_DIM
-                    and r * c * size == len(data)):  # fmt: skip
+            if (
+                type(r) is int
+                and type(c) is int
+                and 0 <= r <= MAX_DIM
+                and 0 <= c <= MAX_DIM
+                and r * c * size == len(data)
+            ):
                 a = np.ndarray((r, c), dtype, data)  # read-only view (half frombuffer's
                 return a if trivial else finish(a, shape == fixed)  # + reshape's cost)
         if type(shape) is not list or len(shape) > 8:
@@ -382,14 +394,21 @@ def _compile_seq(
     body = ["if type(v) is not list:", f"    raise _schema_err({p}, 'an array', v)"]
     if c.max_len is not None:
         n, text = src.const(c.max_len), repr(f" items > {c.max_len}")
-        body += [f"if len(v) > {n}:",
-                 f"    raise CodecError('oversized', str(len(v)) + {text}, {p})"]  # fmt: skip
+        body += [
+            f"if len(v) > {n}:",
+            f"    raise CodecError('oversized', str(len(v)) + {text}, {p})",
+        ]
     checks = _inline(item, Constraint(), "x", path + "[]", src)  # items: no constraints
     if checks is None:
         body.append(f"return {make}(map({src.bind(idec, 'd')}, v))")
     elif checks.converts:
-        body += ["out = []", "for x in v:", *_indent(checks.lines), "    out.append(x)",
-                 f"return {make}(out)"]  # fmt: skip
+        body += [
+            "out = []",
+            "for x in v:",
+            *_indent(checks.lines),
+            "    out.append(x)",
+            f"return {make}(out)",
+        ]
     else:  # checked, returned as received
         body += ["for x in v:", *_indent(checks.lines), f"return {make}(v)"]
     return (lambda v: list(map(ie, v))), src.function("decode_seq", "v", body)
@@ -456,14 +475,20 @@ def _shaped(cls: type, hints: dict[str, Any], names: list[str], path: str) -> st
         shape, hint, x = shapes[name], hints[name], f"f_{name}"
         if hint is not np.ndarray and typing.get_origin(hint) is not np.ndarray:
             raise CodecError("bad_type_hint", f"{name} has a shape but is not an array", path)
-        if (type(shape) is not tuple or not all(type(k) is int for k in shape)
-                or min(shape[1:], default=0) < 0 or min(shape[:1], default=0) < -1):  # fmt: skip
+        if (
+            type(shape) is not tuple
+            or not all(type(k) is int for k in shape)
+            or min(shape[1:], default=0) < 0
+            or min(shape[:1], default=0) < -1
+        ):
             raise CodecError("bad_type_hint", f"{name}: bad shape {shape!r}", path)
         if not shape or shape[0] != -1:
             tests.append(f"{x}.shape == {shape!r}")
         else:  # any number of rows
-            tests += [f"{x}.ndim == {len(shape)!r}", *(f"{x}.shape[{k!r}] == {shape[k]!r}"
-                                                       for k in range(1, len(shape)))]  # fmt: skip
+            tests += [
+                f"{x}.ndim == {len(shape)!r}",
+                *(f"{x}.shape[{k!r}] == {shape[k]!r}" for k in range(1, len(shape))),
+            ]
         arrays.append(x)
     if not arrays:
         return "()"
@@ -523,22 +548,30 @@ def compile_dataclass(cls: type, path: str, depth: int, max_depth: int) -> tuple
         build = f"{dsrc.bind(cls, 'cls')}({values})"
     wrong = repr(f"expected an array of {n} fields")
     rejected = repr(f"rejected by {cls.__name__}: ")
-    decode = dsrc.function(f"decode_{name}", "v", [
-        f"if type(v) is not list or len(v) != {n!r}:",
-        f"    raise CodecError('schema', {wrong}, {p})",
-        *([f"{values}{',' if n == 1 else ''} = v"] if n else []),
-        "try:",
-        *_indent(checks),
-        f"    return {build}",
-        "except CodecError:",
-        "    raise",
-        "except (ValueError, TypeError) as e:  # the dataclass's own checks",
-        f"    raise CodecError('schema', {rejected} + str(e), {p}) from None",
-    ])  # fmt: skip
+    decode = dsrc.function(
+        f"decode_{name}",
+        "v",
+        [
+            f"if type(v) is not list or len(v) != {n!r}:",
+            f"    raise CodecError('schema', {wrong}, {p})",
+            *([f"{values}{',' if n == 1 else ''} = v"] if n else []),
+            "try:",
+            *_indent(checks),
+            f"    return {build}",
+            "except CodecError:",
+            "    raise",
+            "except (ValueError, TypeError) as e:  # the dataclass's own checks",
+            f"    raise CodecError('schema', {rejected} + str(e), {p}) from None",
+        ],
+    )
     expected = repr(f"expected {cls.__name__}, got ")
-    encode = esrc.function(f"encode_{name}", "msg", [
-        f"if type(msg) is not {esrc.bind(cls, 'cls')}:",
-        f"    raise CodecError('schema', {expected} + type(msg).__name__, {p})",
-        f"return [{', '.join(items)}]",
-    ])  # fmt: skip
+    encode = esrc.function(
+        f"encode_{name}",
+        "msg",
+        [
+            f"if type(msg) is not {esrc.bind(cls, 'cls')}:",
+            f"    raise CodecError('schema', {expected} + type(msg).__name__, {p})",
+            f"return [{', '.join(items)}]",
+        ],
+    )
     return encode, decode

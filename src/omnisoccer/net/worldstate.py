@@ -188,10 +188,14 @@ def world_state_from_model(
             ball_engaged=engaged >= 0,
         )
         for rid, p, v, role, engaged in zip(
-            mates.robot, mates.pose_fcs.tolist(), mates.vel_fcs.tolist(), mates.role,
-            mates.ball_engaged, strict=True,
+            mates.robot,
+            mates.pose_fcs.tolist(),
+            mates.vel_fcs.tolist(),
+            mates.role,
+            mates.ball_engaged,
+            strict=True,
         )
-    )  # fmt: skip
+    )
     balls: tuple[WsBall, ...] = ()
     if wm.ball_confidence > 0.0:
         bp, bv = wm.ball_pos_fcs, wm.ball_vel_fcs

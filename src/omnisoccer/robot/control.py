@@ -423,8 +423,10 @@ class PoseController:
             else:
                 parts = (pose, twist_fcs, target, ff)
                 if any(np.size(a) != 3 for a in parts):
-                    raise ValueError(f"pose, twist, target, feed-forward: need 3 numbers each, "
-                                     f"got {[np.shape(a) for a in parts]}")  # fmt: skip
+                    raise ValueError(
+                        f"pose, twist, target, feed-forward: need 3 numbers each, "
+                        f"got {[np.shape(a) for a in parts]}"
+                    )
                 inp[0] = np.concatenate(parts, axis=None, dtype=float)
         else:
             inp = self._inputs
@@ -441,6 +443,14 @@ class PoseController:
         r, n = self.n_robots, self.wheels.n
         st = self.state
         out = np.empty((r, n + 4))
-        _control_kernel(inputs, self._gains, self._volt_per_twist, st.integral_xy,
-                        st.integral_heading, st.command_xy, st.command_omega, out)  # fmt: skip
+        _control_kernel(
+            inputs,
+            self._gains,
+            self._volt_per_twist,
+            st.integral_xy,
+            st.integral_heading,
+            st.command_xy,
+            st.command_omega,
+            out,
+        )
         return ControlOutput(out[:, :n], out[:, n : n + 2], out[:, n + 2], out[:, n + 3])

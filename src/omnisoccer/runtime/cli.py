@@ -53,10 +53,18 @@ def simulator(
 
     def make(events):
         settings = SimulatorSettings(
-            field=preset, home=home, away=away, robots_per_team=robots, minutes=minutes,
-            seed=seed, speed=speed, host=host, hal_port=hal_port, refbox_port=refbox_port,
+            field=preset,
+            home=home,
+            away=away,
+            robots_per_team=robots,
+            minutes=minutes,
+            seed=seed,
+            speed=speed,
+            host=host,
+            hal_port=hal_port,
+            refbox_port=refbox_port,
             wait_s=wait,
-        )  # fmt: skip
+        )
         return SimulatorService(settings, key_from_env(HAL_KEY_ENV), events).run
 
     raise typer.Exit(serve("simulator", make))
@@ -86,11 +94,20 @@ def station(
 
     def make(events):
         settings = StationSettings(
-            team=team, field=preset, home=home, away=away, robots_per_team=robots,
-            speed=speed, host=host, port=port, refbox_host=refbox_host,
-            refbox_port=refbox_port, seed=seed, faults=_faults(loss, delay_ms, jitter_ms),
+            team=team,
+            field=preset,
+            home=home,
+            away=away,
+            robots_per_team=robots,
+            speed=speed,
+            host=host,
+            port=port,
+            refbox_host=refbox_host,
+            refbox_port=refbox_port,
+            seed=seed,
+            faults=_faults(loss, delay_ms, jitter_ms),
             tactics=tactics,
-        )  # fmt: skip
+        )
         return StationService(settings, key_from_env(TEAM_KEY_ENV), events).run
 
     raise typer.Exit(serve(f"station{team}", make))
@@ -120,11 +137,20 @@ def robot(
 
     def make(events):
         settings = RobotSettings(
-            robot=robot_id, field=preset, home=home, away=away, robots_per_team=robots,
-            seed=seed, host=host, sim_host=sim_host, sim_port=sim_port,
-            station_host=station_host, station_port=station_port,
-            faults=_faults(loss, delay_ms, jitter_ms), tactics=tactics,
-        )  # fmt: skip
+            robot=robot_id,
+            field=preset,
+            home=home,
+            away=away,
+            robots_per_team=robots,
+            seed=seed,
+            host=host,
+            sim_host=sim_host,
+            sim_port=sim_port,
+            station_host=station_host,
+            station_port=station_port,
+            faults=_faults(loss, delay_ms, jitter_ms),
+            tactics=tactics,
+        )
         keys = key_from_env(TEAM_KEY_ENV), key_from_env(HAL_KEY_ENV)
         return RobotService(settings, *keys, events).run
 
@@ -169,11 +195,18 @@ def up(
             raise typer.BadParameter(str(err), param_hint=hint) from None
 
     settings = UpSettings(
-        field=preset, home=home, away=away, robots_per_team=robots, minutes=minutes,
-        seed=seed, speed=speed, faults=_faults(loss, delay_ms, jitter_ms), host=host,
+        field=preset,
+        home=home,
+        away=away,
+        robots_per_team=robots,
+        minutes=minutes,
+        seed=seed,
+        speed=speed,
+        faults=_faults(loss, delay_ms, jitter_ms),
+        host=host,
         drill=Drill(kill_robot_at, kill_station_at, station_down) if drill else None,
         tactics=(home_tactics, away_tactics),
-    )  # fmt: skip
+    )
     code = run_up(settings, Path(log_dir) if log_dir else None, quiet=quiet)
     raise typer.Exit(code)
 

@@ -121,9 +121,10 @@ def measure_drill(launcher: Launcher, marks: DrillMarks) -> dict[str, Any]:
 
     victim = str(marks.victim)
     took = _first_after(
-        evs("station0", "roles"), marks.robot_killed,
+        evs("station0", "roles"),
+        marks.robot_killed,
         lambda e: victim not in e["roles"] and "attacker" in e["roles"].values(),
-    )  # fmt: skip
+    )
     out["reassign_s"], out["reassign_wall_s"] = span(marks.robot_killed, took)
     if took is not None:
         out["attacker_after"] = next(int(r) for r, v in took["roles"].items() if v == "attacker")

@@ -126,9 +126,15 @@ def build_agent(s: RobotSettings) -> RobotAgent:
         behaviours=load_team(s.tactics).behaviours,
     )
     return RobotAgent(
-        s.robot, team, load_robot(s.home if team == 0 else s.away), field, start,
-        1 if team == 0 else -1, rngs.agents[s.robot], params,
-    )  # fmt: skip
+        s.robot,
+        team,
+        load_robot(s.home if team == 0 else s.away),
+        field,
+        start,
+        1 if team == 0 else -1,
+        rngs.agents[s.robot],
+        params,
+    )
 
 
 def warm_up(s: RobotSettings) -> int:
@@ -209,8 +215,17 @@ class RobotService:
         self.team_key, self.hal_key = team_key, hal_key
         self.events = events
         self.agent = build_agent(settings)
-        self.counts = {"frames": 0, "detections": 0, "observations": 0, "plans": 0, "commands": 0,
-                       "kicks": 0, "to_local": 0, "to_fused": 0, "bad_world": 0}  # fmt: skip
+        self.counts = {
+            "frames": 0,
+            "detections": 0,
+            "observations": 0,
+            "plans": 0,
+            "commands": 0,
+            "kicks": 0,
+            "to_local": 0,
+            "to_fused": 0,
+            "bad_world": 0,
+        }
         self._source = ""
         self._hb = 0
 

@@ -205,9 +205,14 @@ class SimulatorService:
         refbox_port = await self.refbox.start()
         frozen = freeze_heap()
         self.events.emit(
-            "ready", hal_port=self.hal.address[1], refbox_port=refbox_port,
-            robots=sim.n_robots, teams=sim.team_of.tolist(), t=sim.t, frozen=frozen,
-        )  # fmt: skip
+            "ready",
+            hal_port=self.hal.address[1],
+            refbox_port=refbox_port,
+            robots=sim.n_robots,
+            teams=sim.team_of.tolist(),
+            t=sim.t,
+            frozen=frozen,
+        )
 
     async def _wait_for_players(self, stop: asyncio.Event) -> None:
         assert self.hal is not None and self.refbox is not None
@@ -305,9 +310,13 @@ class SimulatorService:
                     speed = (t - last[0]) / max(now - last[1], 1e-9)
                     last = (t, now)
                     self.events.emit(
-                        "progress", t=round(t, 3), score=goals, speed=round(speed, 3),
-                        alive=self.hal.alive(), command=self.referee.command,
-                    )  # fmt: skip
+                        "progress",
+                        t=round(t, 3),
+                        score=goals,
+                        speed=round(speed, 3),
+                        alive=self.hal.alive(),
+                        command=self.referee.command,
+                    )
                 await asyncio.sleep(pacer.delay(t))
             # let the last commands (END_GAME) reach the stations
             for _ in range(50):

@@ -140,13 +140,19 @@ def warm_up_station(s: StationSettings, seconds: float = 2.0) -> int:
         t = k / s.cycle_hz
         for j, robot in enumerate(sorted(robots)[:3]):
             pose = np.array([-3.0 + j, 0.5 * j, 0.1 * j])
-            obstacles = obstacle_rows(
-                seen + 0.02 * j, np.hypot(*(seen - pose[:2]).T), 0.2
-            ) if 4 * k < seconds * s.cycle_hz else ()  # fmt: skip
+            obstacles = (
+                obstacle_rows(seen + 0.02 * j, np.hypot(*(seen - pose[:2]).T), 0.2)
+                if 4 * k < seconds * s.cycle_hz
+                else ()
+            )
             obs = Observation(
-                robot=robot, team=s.team, t=t, pose_fcs=pose,
-                balls=ball_rows([-1.0, 0.5], 2.1, 0.1), obstacles=obstacles,
-            )  # fmt: skip
+                robot=robot,
+                team=s.team,
+                t=t,
+                pose_fcs=pose,
+                balls=ball_rows([-1.0, 0.5], 2.1, 0.1),
+                obstacles=obstacles,
+            )
             st.on_observation(codec.decode(codec.encode(obs)))
         n += len(st.cycle(t, GameState(t=t, command="START"))[1])
     return n
@@ -195,10 +201,14 @@ class StationService:
         intentions = dict(zip(a.robot, a.behaviour, strict=True))
         age_ms = max(0.0, (self.clock.now() - world.t) * 1000.0)
         return world_state_from_model(
-            world, TEAM_NAMES[self.settings.team], world.play_state,
-            age_ms if math.isfinite(age_ms) else 0.0, targets, intentions,
+            world,
+            TEAM_NAMES[self.settings.team],
+            world.play_state,
+            age_ms if math.isfinite(age_ms) else 0.0,
+            targets,
+            intentions,
             mirror=self.settings.team == 1,
-        )  # fmt: skip
+        )
 
     def game_state(self, t: float) -> GameState:
         """The game state at ``t`` from the RefBox client's state."""
@@ -213,10 +223,15 @@ class StationService:
         if pending and world is not None and world.ball_confidence > 0.3:
             spot = np.array(world.ball_pos_fcs)
         return GameState(
-            t=t, command=g.command, target_team=g.target_team, phase=g.phase,
-            score_home=g.score_home, score_away=g.score_away, command_t=self.command_t,
+            t=t,
+            command=g.command,
+            target_team=g.target_team,
+            phase=g.phase,
+            score_home=g.score_home,
+            score_away=g.score_away,
+            command_t=self.command_t,
             ball_pos_fcs=spot,
-        )  # fmt: skip
+        )
 
     # ------------------------------------------------------------ one cycle
     def receive(self) -> None:
@@ -247,9 +262,12 @@ class StationService:
         if roles != self._roles or alive != self._alive:
             self._roles, self._alive = roles, alive
             self.events.emit(
-                "roles", t=round(t, 3), roles={str(k): v for k, v in sorted(roles.items())},
-                alive=alive, mates=list(world.teammates.robot),
-            )  # fmt: skip
+                "roles",
+                t=round(t, 3),
+                roles={str(k): v for k, v in sorted(roles.items())},
+                alive=alive,
+                mates=list(world.teammates.robot),
+            )
         return world, assignments
 
     # ------------------------------------------------------------ the loop

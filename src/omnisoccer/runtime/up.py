@@ -131,8 +131,14 @@ class Launcher:
 
     def _faults(self) -> list[str]:
         f = self.settings.faults
-        return ["--loss", str(f.loss), "--delay-ms", str(f.delay_ms), "--jitter-ms",
-                str(f.jitter_ms)]  # fmt: skip
+        return [
+            "--loss",
+            str(f.loss),
+            "--delay-ms",
+            str(f.delay_ms),
+            "--jitter-ms",
+            str(f.jitter_ms),
+        ]
 
     def _argv(self, *args: str) -> list[str]:
         return [sys.executable, "-m", "omnisoccer.runtime.cli", *args]
@@ -141,9 +147,13 @@ class Launcher:
     async def _spawn(self, name: str, argv: list[str], env: dict[str, str]) -> Child:
         child = Child(name, argv)
         child.proc = await asyncio.create_subprocess_exec(
-            *argv, stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE,
-            stdin=asyncio.subprocess.DEVNULL, env=env, preexec_fn=_pdeathsig,
-        )  # fmt: skip
+            *argv,
+            stdout=asyncio.subprocess.PIPE,
+            stderr=asyncio.subprocess.PIPE,
+            stdin=asyncio.subprocess.DEVNULL,
+            env=env,
+            preexec_fn=_pdeathsig,
+        )
         old = self.children.get(name)
         if old is not None:
             child.events = old.events  # one history across restarts
@@ -217,10 +227,21 @@ class Launcher:
     async def start_simulator(self) -> None:
         s = self.settings
         argv = self._argv(
-            "simulator", *self._common(), "--minutes", str(s.minutes), "--seed", str(s.seed),
-            "--speed", str(s.speed), "--host", s.host, "--refbox-port", "0",
-            "--wait", str(s.wait_s),
-        )  # fmt: skip
+            "simulator",
+            *self._common(),
+            "--minutes",
+            str(s.minutes),
+            "--seed",
+            str(s.seed),
+            "--speed",
+            str(s.speed),
+            "--host",
+            s.host,
+            "--refbox-port",
+            "0",
+            "--wait",
+            str(s.wait_s),
+        )
         child = await self._spawn("simulator", argv, child_env(os.environ, hal_key=self.keys.hal))
         ev = await self._ready(child)
         self.hal_port, self.refbox_port = ev["hal_port"], ev["refbox_port"]
@@ -228,11 +249,26 @@ class Launcher:
     async def start_station(self, team: int) -> None:
         s = self.settings
         argv = self._argv(
-            "station", "--team", str(team), *self._common(), "--speed", str(s.speed),
-            "--host", s.host, "--port", str(self.station_ports.get(team, 0)),
-            "--refbox-host", s.host, "--refbox-port", str(self.refbox_port),
-            "--seed", str(s.seed), "--tactics", s.tactics[team], *self._faults(),
-        )  # fmt: skip
+            "station",
+            "--team",
+            str(team),
+            *self._common(),
+            "--speed",
+            str(s.speed),
+            "--host",
+            s.host,
+            "--port",
+            str(self.station_ports.get(team, 0)),
+            "--refbox-host",
+            s.host,
+            "--refbox-port",
+            str(self.refbox_port),
+            "--seed",
+            str(s.seed),
+            "--tactics",
+            s.tactics[team],
+            *self._faults(),
+        )
         env = child_env(os.environ, team_key=self.keys.team[team])
         child = await self._spawn(f"station{team}", argv, env)
         ev = await self._ready(child)
@@ -242,11 +278,26 @@ class Launcher:
         s = self.settings
         team = robot // s.n_per_team
         argv = self._argv(
-            "robot", "--id", str(robot), *self._common(), "--seed", str(s.seed),
-            "--host", s.host, "--sim-host", s.host, "--sim-port", str(self.hal_port),
-            "--station-host", s.host, "--station-port", str(self.station_ports[team]),
-            "--tactics", s.tactics[team], *self._faults(),
-        )  # fmt: skip
+            "robot",
+            "--id",
+            str(robot),
+            *self._common(),
+            "--seed",
+            str(s.seed),
+            "--host",
+            s.host,
+            "--sim-host",
+            s.host,
+            "--sim-port",
+            str(self.hal_port),
+            "--station-host",
+            s.host,
+            "--station-port",
+            str(self.station_ports[team]),
+            "--tactics",
+            s.tactics[team],
+            *self._faults(),
+        )
         env = child_env(os.environ, team_key=self.keys.team[team], hal_key=self.keys.hal)
         await self._spawn(f"robot{robot}", argv, env)
 
@@ -311,8 +362,9 @@ class Launcher:
             with contextlib.suppress(ProcessLookupError):
                 c.proc.send_signal(signal.SIGINT)  # type: ignore[union-attr]
         waits = [asyncio.wait_for(c.proc.wait(), grace_s) for c in running]  # type: ignore[union-attr]
-        for c, res in zip(running, await asyncio.gather(*waits, return_exceptions=True),
-                          strict=True):  # fmt: skip
+        for c, res in zip(
+            running, await asyncio.gather(*waits, return_exceptions=True), strict=True
+        ):
             if isinstance(res, BaseException):
                 c.killed = True
                 with contextlib.suppress(ProcessLookupError):
@@ -336,8 +388,11 @@ class Launcher:
 
 # ----------------------------------------------------------------------------- `up`
 def _tracebacks(children: dict[str, Child]) -> dict[str, int]:
-    return {n: sum("Traceback" in ln for ln in c.stderr) for n, c in children.items()
-            if any("Traceback" in ln for ln in c.stderr)}  # fmt: skip
+    return {
+        n: sum("Traceback" in ln for ln in c.stderr)
+        for n, c in children.items()
+        if any("Traceback" in ln for ln in c.stderr)
+    }
 
 
 def summarize(
@@ -348,10 +403,12 @@ def summarize(
 ) -> dict:
     """The JSON summary ``up`` prints last."""
     final = launcher.sim_event("stopped") or {}
-    stations = {n: c.last("stopped") or {} for n, c in launcher.children.items()
-                if n.startswith("station")}  # fmt: skip
-    robots = {n: c.last("stopped") or {} for n, c in launcher.children.items()
-              if n.startswith("robot")}  # fmt: skip
+    stations = {
+        n: c.last("stopped") or {} for n, c in launcher.children.items() if n.startswith("station")
+    }
+    robots = {
+        n: c.last("stopped") or {} for n, c in launcher.children.items() if n.startswith("robot")
+    }
     rejected: dict[str, int] = {}
     for ev in [*stations.values(), *robots.values()]:
         for k, v in ev.get("rejected", {}).items():
@@ -401,13 +458,19 @@ async def up_async(settings: UpSettings, log_dir: Path | None, quiet: bool = Fal
         if quiet or ev["proc"] not in ("simulator", "warm-up"):
             return
         if ev["event"] == "progress" and round(ev["t"]) % 10 == 0:
-            print(f"t {ev['t']:6.1f} s  score {ev['score'][0]}:{ev['score'][1]}  "
-                  f"speed {ev['speed']:.2f}x  robots {len(ev['alive'])}", flush=True)  # fmt: skip
+            print(
+                f"t {ev['t']:6.1f} s  score {ev['score'][0]}:{ev['score'][1]}  "
+                f"speed {ev['speed']:.2f}x  robots {len(ev['alive'])}",
+                flush=True,
+            )
         elif ev["event"] == "goal":
             print(f"GOAL at {ev['t']:.1f} s: {ev['score'][0]}:{ev['score'][1]}", flush=True)
         elif ev["event"] == "warming":
-            print("loading the compiled kernels (a fresh install compiles them first: one to "
-                  "two minutes)", flush=True)  # fmt: skip
+            print(
+                "loading the compiled kernels (a fresh install compiles them first: one to "
+                "two minutes)",
+                flush=True,
+            )
         elif ev["event"] == "stopped" and ev["proc"] == "warm-up":
             print(f"kernels ready after {sum(ev['took_s'].values()):.0f} s", flush=True)
         elif ev["event"] == "kickoff":
@@ -462,8 +525,10 @@ def run_up(settings: UpSettings, log_dir: Path | None = None, quiet: bool = Fals
         print(f"up: {e}", file=sys.stderr)
         return 1
     score = summary["score"] or [0, 0]
-    print(f"final score {score[0]}:{score[1]} after {summary['t']} s "
-          f"(speed {summary['speed']}x)", flush=True)  # fmt: skip
+    print(
+        f"final score {score[0]}:{score[1]} after {summary['t']} s (speed {summary['speed']}x)",
+        flush=True,
+    )
     print(json.dumps(summary, separators=(",", ":")), flush=True)
     victims = set(summary["drill"]["killed"]) if summary["drill"] else set()
     codes = [c for n, c in summary["exit_codes"].items() if n not in victims]

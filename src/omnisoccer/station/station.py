@@ -82,15 +82,23 @@ class GroundStation:
         self.team = team
         self.params = params
         fusion = FusionParams.for_field(
-            field.half_length, field.half_width, field.config.robots_per_team,
+            field.half_length,
+            field.half_width,
+            field.config.robots_per_team,
             teammate_timeout_s=params.teammate_timeout_s,
-        )  # fmt: skip
+        )
         self.fusion = StationFusion(team, fusion)
         tp = params.team
         self.brain = TeamBrain(
-            field, robot_configs, team, attack_direction, params=tp.brain,
-            ai_params=tp.play_state, role_params=tp.roles, behaviour_params=tp.behaviours,
-        )  # fmt: skip
+            field,
+            robot_configs,
+            team,
+            attack_direction,
+            params=tp.brain,
+            ai_params=tp.play_state,
+            role_params=tp.roles,
+            behaviour_params=tp.behaviours,
+        )
         self.world: WorldModel | None = None
         self.observations = 0
         self.rejected = 0

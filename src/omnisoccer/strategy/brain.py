@@ -409,9 +409,16 @@ def _assignments(t: float, rows: list[_Row]) -> Assignments:
     for a in columns:
         a.setflags(write=False)  # fresh and ours: the table may share them
     return Assignments(
-        t=t, robot=robot, role=role, behaviour=behaviour, target_fcs=columns[0],
-        aim_fcs=columns[1], kick_kicker=kicker, kick_speed=columns[2], mark=mark,
-    )  # fmt: skip
+        t=t,
+        robot=robot,
+        role=role,
+        behaviour=behaviour,
+        target_fcs=columns[0],
+        aim_fcs=columns[1],
+        kick_kicker=kicker,
+        kick_speed=columns[2],
+        mark=mark,
+    )
 
 
 def _line_clearance(

@@ -43,8 +43,20 @@ if TYPE_CHECKING:
     from omnisoccer.worldmodel.fusion import FusionParams
 
 #: Columns of :attr:`FrameBatch.info` (see there).
-(INFO_T, INFO_ROBOT, INFO_SCALE, INFO_VAR_X, INFO_VAR_Y, INFO_VAR_TH, INFO_VX, INFO_VY, INFO_W,
- INFO_X, INFO_Y, INFO_THETA) = range(12)  # fmt: skip
+(
+    INFO_T,
+    INFO_ROBOT,
+    INFO_SCALE,
+    INFO_VAR_X,
+    INFO_VAR_Y,
+    INFO_VAR_TH,
+    INFO_VX,
+    INFO_VY,
+    INFO_W,
+    INFO_X,
+    INFO_Y,
+    INFO_THETA,
+) = range(12)
 
 
 @dataclass(frozen=True)
@@ -133,9 +145,14 @@ def best_balls(
     """
     hx, hy = _field_box(params)
     return _best_balls(
-        frames.balls, frames.ball_first, params.ball_range_max_m, params.min_confidence, hx, hy,
+        frames.balls,
+        frames.ball_first,
+        params.ball_range_max_m,
+        params.min_confidence,
+        hx,
+        hy,
         in_field,
-    )  # fmt: skip
+    )
 
 
 @njit(cache=True)
@@ -182,19 +199,42 @@ def ball_sightings(frames: FrameBatch, params: FusionParams) -> NDArray[np.float
     scale = frames.info[:, INFO_SCALE].tolist()
     k2 = np.array([(params.pose_sigma_scale * s) ** 2 for s in scale])
     return _ball_sightings(
-        frames.balls, frames.ball_first, frames.info, k2, params.ball_range_max_m,
-        params.min_confidence, hx, hy, cal is not None, table[0], table[1],
+        frames.balls,
+        frames.ball_first,
+        frames.info,
+        k2,
+        params.ball_range_max_m,
+        params.min_confidence,
+        hx,
+        hy,
+        cal is not None,
+        table[0],
+        table[1],
         0.0 if cal is None else cal.ball_bearing_sigma,
         0.0 if cal is None else cal.ball_occluded_rel_sigma,
-        params.pose_white_share, params.pose_time_sigma_s**2,
-    )  # fmt: skip
+        params.pose_white_share,
+        params.pose_time_sigma_s**2,
+    )
 
 
 @njit(cache=True)
 def _ball_sightings(
-    balls, first, info, k2, range_max, min_conf, hx, hy, calibrated, table_d, table_sigma,
-    bearing_sigma, occluded_rel, white, time_var,
-):  # pragma: no cover - compiled  # fmt: skip
+    balls,
+    first,
+    info,
+    k2,
+    range_max,
+    min_conf,
+    hx,
+    hy,
+    calibrated,
+    table_d,
+    table_sigma,
+    bearing_sigma,
+    occluded_rel,
+    white,
+    time_var,
+):  # pragma: no cover - compiled
     best = _best_balls(balls, first, range_max, min_conf, hx, hy, True)
     out = np.empty((best.shape[0], 5))
     k = 0
@@ -236,9 +276,15 @@ def admissible_obstacles(
     """
     hx, hy = _field_box(params)
     return _admissible_obstacles(
-        frames.obstacles, frames.obstacle_first, frames.info, params.obstacle_range_max_m,
-        params.min_confidence, hx, hy, float(team),
-    )  # fmt: skip
+        frames.obstacles,
+        frames.obstacle_first,
+        frames.info,
+        params.obstacle_range_max_m,
+        params.min_confidence,
+        hx,
+        hy,
+        float(team),
+    )
 
 
 @njit(cache=True)

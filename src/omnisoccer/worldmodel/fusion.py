@@ -196,8 +196,9 @@ class KnownRobots:
         """Positions (q', 2) (m) at ``t`` (s), moved by their velocity over ``t`` minus their
         report time clipped to ``[lag_min, lag_max]`` (s), and variances (q',) (m^2), of all
         robots but ``exclude``."""
-        pos, var, _ = self.at_frames(np.array([t], float), np.array([exclude], float), lag_min,
-                                     lag_max)  # fmt: skip
+        pos, var, _ = self.at_frames(
+            np.array([t], float), np.array([exclude], float), lag_min, lag_max
+        )
         return pos, var
 
     def at_frames(

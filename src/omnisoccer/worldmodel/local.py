@@ -191,10 +191,12 @@ def _other_teammates(world: WorldModel | None, robot: int, gate: float) -> Known
         return KnownRobots.build([])
     var = _MATE_VAR + gate**2
     mates = world.teammates
-    return KnownRobots.build([
-        (rid, world.t, x, y, vx, vy, var)
-        for rid, (x, y, _), (vx, vy, _) in zip(
-            mates.robot, mates.pose_fcs.tolist(), mates.vel_fcs.tolist(), strict=True
-        )
-        if rid != robot
-    ])  # fmt: skip
+    return KnownRobots.build(
+        [
+            (rid, world.t, x, y, vx, vy, var)
+            for rid, (x, y, _), (vx, vy, _) in zip(
+                mates.robot, mates.pose_fcs.tolist(), mates.vel_fcs.tolist(), strict=True
+            )
+            if rid != robot
+        ]
+    )

@@ -103,9 +103,7 @@ def observation_from_detections(
         d, a = o.distance, th + o.bearing
         return [x0 + d * math.cos(a), y0 + d * math.sin(a), d, _sigma(d, var_xy, var_th, factor)]
 
-    balls = [
-        [*placed(b, 1.0), _unit(b.confidence)] for b in _nearest(detections.balls, MAX_BALLS)
-    ]
+    balls = [[*placed(b, 1.0), _unit(b.confidence)] for b in _nearest(detections.balls, MAX_BALLS)]
     obstacles = [
         [
             *placed(o, OBSTACLE_SIGMA_FACTOR),

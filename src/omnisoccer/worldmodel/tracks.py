@@ -292,10 +292,20 @@ class ObstacleTracker:
         pr = self.params
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
         ids, pos, vel, sigma, conf = _report(
-            self._ids, self._pos, self._vel, self._vel_smooth, self._p, self._hits,
-            self._t_seen, self._n, float(t), dt, pr.confirm_hits, pr.confidence_tau,
+            self._ids,
+            self._pos,
+            self._vel,
+            self._vel_smooth,
+            self._p,
+            self._hits,
+            self._t_seen,
+            self._n,
+            float(t),
+            dt,
+            pr.confirm_hits,
+            pr.confidence_tau,
             min_confidence,
-        )  # fmt: skip
+        )
         # numba owns these arrays' memory, so the table copies them (net.messages shares only
         # arrays it can prove nobody writes); freezing them here would not spare the copy.
         return Opponents(track=ids, pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf)
@@ -458,10 +468,29 @@ def _update_frames(
         dt = 0.0 if np.isnan(t_now) or tf <= t_now else tf - t_now
         a, b, ka, kb = first[f], first[f + 1], kfirst[f], kfirst[f + 1]
         m = _assign_update(
-            ids, pos, vel, vel_smooth, p, hits, t_seen, n, next_id, dt, q, kp[ka:kb],
-            kv[ka:kb], mk[a:b], z[a:b], sigma[a:b], tf, gate, speed_max, lowpass, init_vs,
+            ids,
+            pos,
+            vel,
+            vel_smooth,
+            p,
+            hits,
+            t_seen,
+            n,
+            next_id,
+            dt,
+            q,
+            kp[ka:kb],
+            kv[ka:kb],
+            mk[a:b],
+            z[a:b],
+            sigma[a:b],
+            tf,
+            gate,
+            speed_max,
+            lowpass,
+            init_vs,
             out[a:b],
-        )  # fmt: skip
+        )
         next_id += m - n
         n = m
         if np.isnan(t_now) or tf > t_now:

@@ -79,9 +79,14 @@ def view_arrays(
         xy.append(scene.ball_pos[None, :2])
         radii.append(np.array([scene.ball_radius]))
     return angular_view(
-        scene.camera_pose, np.concatenate(xy), np.concatenate(radii), 4, len(scene.robots),
-        body_mask_distance, OCCLUSION_MARGIN,
-    )  # fmt: skip
+        scene.camera_pose,
+        np.concatenate(xy),
+        np.concatenate(radii),
+        4,
+        len(scene.robots),
+        body_mask_distance,
+        OCCLUSION_MARGIN,
+    )
 
 
 def truth_view(scene: Scene, geometry: FieldGeometry, body_mask_distance: float = 0.3) -> TruthView:

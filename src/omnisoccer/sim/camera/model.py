@@ -46,9 +46,13 @@ def visible_line_points(
         if _cache is not None:
             _cache[key] = pts
     return visible_floor_points(
-        pts, scene.camera_pose, body_mask_distance, range_max, scene.robots[:, :2].copy(),
+        pts,
+        scene.camera_pose,
+        body_mask_distance,
+        range_max,
+        scene.robots[:, :2].copy(),
         scene.robot_radius,
-    )  # fmt: skip
+    )
 
 
 def _wrap(a: float) -> float:
@@ -216,6 +220,10 @@ class DetectionModel:
     def _line_points(self, scene: Scene, rng: np.random.Generator) -> NDArray[np.float64]:
         cal = self.cal
         return sample_line_points(
-            self.visible_line_points(scene, cal.line_range_max), rng, cal.line_keep,
-            self._line_sigma_d, self._line_sigma_m, cal.line_points_max,
-        )  # fmt: skip
+            self.visible_line_points(scene, cal.line_range_max),
+            rng,
+            cal.line_keep,
+            self._line_sigma_d,
+            self._line_sigma_m,
+            cal.line_points_max,
+        )

@@ -125,10 +125,14 @@ class Scene:
         # Called per camera frame: a simulator truth of the right shapes, finite sizes and
         # teams needs only the one finiteness check, not the full validation.
         ok = (
-            poses.shape == (n, 3) and ball.shape == (3,) and teams.shape == (n,)
+            poses.shape == (n, 3)
+            and ball.shape == (3,)
+            and teams.shape == (n,)
             and math.isfinite(poses.sum() + ball.sum() + rad.sum() + hgt.sum())
-            and ball_radius > 0 and rad.min() > 0 and hgt.min() > 0
-        )  # fmt: skip
+            and ball_radius > 0
+            and rad.min() > 0
+            and hgt.min() > 0
+        )
         t, ball_radius = float(truth.t), float(ball_radius)
         scenes = []
         for observer in observers:
