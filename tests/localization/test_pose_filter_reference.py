@@ -59,7 +59,7 @@ def test_history_kernels_equal_their_twins():
         lo, hi = 2, 9
         x, P = rng.normal(0, 1, 3), _cov(rng, 0.1)
         u, Q = rng.normal(0, 0.05, 3), _cov(rng, 0.01)
-        consts = np.array([*Q_T, *P_MAX, 0.05])
+        consts = kf.pack_consts(kf.EkfParams(history_s=0.05, q_per_s=(*Q_T,), p_max=(*P_MAX,)))
         want = ref.predict_push_reference(
             x, P, u, Q, 0.01, 0.6, Q_T, P_MAX, 0.05, hs, hv, hm, lo, hi
         )
@@ -98,7 +98,7 @@ def test_history_kernels_equal_their_twins():
 def test_predict_push_refuses_non_finite_steps_as_its_twin():
     rng = np.random.default_rng(83)
     hs, hv, hm = _history(rng)
-    consts = np.array([*Q_T, *P_MAX, 0.05])
+    consts = kf.pack_consts(kf.EkfParams(history_s=0.05, q_per_s=(*Q_T,), p_max=(*P_MAX,)))
     u = np.array([0.0, np.inf, 0.0])
     got = kf._predict_push(
         np.zeros(3), np.eye(3), u, np.eye(3), 0.01, 0.6, consts, hs, hv, hm, 2, 9

@@ -208,22 +208,33 @@ def _correct(x, p, z, r, gate_chi2):  # pragma: no cover - compiled
 # the steps. Arrays, so that the replay is one compiled loop.
 
 
+# The filter's constants, one float array for the kernels: where each part starts in it.
+C_Q_T = 0  # (3,) process noise per second of time (variances, m^2/s, m^2/s, rad^2/s)
+C_P_MAX = 3  # (3,) the covariance diagonal's cap (m^2, m^2, rad^2)
+C_HISTORY_S = 6  # () how long the replay history reaches back (s)
+
+
+def pack_consts(params: EkfParams) -> NDArray[np.float64]:
+    """``params``' constants as the kernels take them (laid out by the ``C_*`` offsets)."""
+    return np.array([*params.q_per_s, *params.p_max, params.history_s], dtype=float)
+
+
 @numba.njit(cache=True)
 def _predict_push(x, p, u, q, dt, t, consts, hs, hv, hm, lo, hi):  # pragma: no cover
     """:func:`_predict` stored in history row ``hi``; the rows older than ``history_s`` are
-    dropped (the last dropped becomes the base). ``consts`` = (q_t (3,), p_max (3,),
-    history_s). Returns (ok, x', P', new ``lo``); not ok, and nothing written, if ``u`` or
-    ``q`` is not finite."""
+    dropped (the last dropped becomes the base). ``consts``: :func:`pack_consts`. Returns
+    (ok, x', P', new ``lo``); not ok, and nothing written, if ``u`` or ``q`` is not finite."""
     for v in u:
         if not np.isfinite(v):
             return False, x, p, lo
     for v in q.flat:
         if not np.isfinite(v):
             return False, x, p, lo
-    x_new, p_new = _predict(x, p, u, q, dt, consts[0:3], consts[3:6])
+    q_t, p_max = consts[C_Q_T : C_Q_T + 3], consts[C_P_MAX : C_P_MAX + 3]
+    x_new, p_new = _predict(x, p, u, q, dt, q_t, p_max)
     hs[hi, 0], hs[hi, 1] = t, dt
     hv[hi, 0], hv[hi, 1], hm[hi, 0], hm[hi, 1] = u, x_new, q, p_new
-    cutoff = t - consts[6]
+    cutoff = t - consts[C_HISTORY_S]
     while lo <= hi and hs[lo, 0] < cutoff:
         lo += 1
     return True, x_new, p_new, lo
@@ -235,8 +246,9 @@ def _replay(hs, hv, hm, k, hi, x, p, consts):  # pragma: no cover - compiled
     top; returns the newest state."""
     hv[k, 1] = x
     hm[k, 1] = p
+    q_t, p_max = consts[C_Q_T : C_Q_T + 3], consts[C_P_MAX : C_P_MAX + 3]
     for j in range(k + 1, hi):
-        x, p = _predict(x, p, hv[j, 0], hm[j, 0], hs[j, 1], consts[0:3], consts[3:6])
+        x, p = _predict(x, p, hv[j, 0], hm[j, 0], hs[j, 1], q_t, p_max)
         hv[j, 1] = x
         hm[j, 1] = p
     return x.copy(), p.copy()
@@ -316,7 +328,7 @@ class PoseEkf:
     ) -> None:
         self.params = params
         self._p_max = np.asarray(params.p_max, dtype=float)
-        self._consts = np.array([*params.q_per_s, *params.p_max, params.history_s], dtype=float)
+        self._consts = pack_consts(params)
         self.revision = 0
         self.reset(x0, p0, t0)
 
