@@ -95,7 +95,7 @@ def test_line_points_lie_near_the_lines(model) -> None:
     fcs = np.stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]], 1)
     d = model.geometry.distance_to_lines(fcs)
     assert np.mean(d < 0.05) > 0.95
-    assert np.hypot(p[:, 0], p[:, 1]).max() <= model.cal.line_range_max + 0.2
+    assert np.hypot(p[:, 0], p[:, 1]).max() <= model.cal.line_range_max_m + 0.2
 
 
 def test_model_is_deterministic_for_a_seed(model) -> None:
@@ -131,7 +131,7 @@ def test_shipped_calibration_matches_a_fresh_measurement() -> None:
     shipped = NoiseCalibration.load()
     fresh, _ = measure_calibration(np.random.default_rng(99), n_frames=40)
     assert fresh.line_keep == pytest.approx(shipped.line_keep, rel=0.3)
-    assert fresh.line_range_max == pytest.approx(shipped.line_range_max, rel=0.1)
+    assert fresh.line_range_max_m == pytest.approx(shipped.line_range_max_m, rel=0.1)
     for d in (1.0, 3.0):  # sigmas agree to within a few mm or a factor of two
         assert abs(float(fresh.ball_sigma(d)) - float(shipped.ball_sigma(d))) < max(
             0.005, float(shipped.ball_sigma(d))

@@ -41,7 +41,7 @@ class NoiseCalibration:
     ball_miss_d: tuple[float, ...]
     ball_miss_p: tuple[float, ...]
     ball_bearing_sigma: float
-    ball_range_max: float
+    ball_range_max_m: float
     ball_occluded_detect: float
     ball_occluded_rel_sigma: float
     ball_false_in_field: float
@@ -58,7 +58,7 @@ class NoiseCalibration:
     robot_false: float
     line_sigma_d: tuple[float, ...]
     line_sigma_m: tuple[float, ...]
-    line_range_max: float
+    line_range_max_m: float
     line_keep: float
     line_points_max: int
     frames: int

@@ -104,7 +104,7 @@ def fit_calibration(
         ball_miss_d=miss_d,
         ball_miss_p=miss_p,
         ball_bearing_sigma=_robust_sigma(be),
-        ball_range_max=float(np.percentile(d_found, 99)) if d_found.size else 0.0,
+        ball_range_max_m=float(np.percentile(d_found, 99)) if d_found.size else 0.0,
         ball_occluded_detect=float(occl.mean()) if occl.size else 0.0,
         ball_occluded_rel_sigma=_robust_sigma(a["ball_occluded_rel_err"]),
         ball_false_in_field=float(a["false_balls_in_field"].mean()),
@@ -123,7 +123,7 @@ def fit_calibration(
         robot_false=float(a["robot_false"].mean()),
         line_sigma_d=line_d,
         line_sigma_m=line_s,
-        line_range_max=float(np.percentile(a["line_range"], 99)) if n_lines else 0.0,
+        line_range_max_m=float(np.percentile(a["line_range"], 99)) if n_lines else 0.0,
         line_keep=float(min(1.0, n_lines / max(line_candidates, 1))),
         line_points_max=int(line_points_max),
         frames=int(errors.frames),
@@ -184,7 +184,7 @@ def measure_calibration(
     cal = fit_calibration(errors, 1, pipeline.params.max_line_points, note)
     # line_keep: found line points per visible true line point within the fitted range.
     candidates = sum(
-        len(visible_line_points(s, geometry, cal.line_range_max, cam.body_mask_distance))
+        len(visible_line_points(s, geometry, cal.line_range_max_m, cam.body_mask_distance))
         for s in scenes
     )
     found = int(errors.arrays()["line_counts"].sum())

@@ -101,7 +101,7 @@ class DetectionModel:
         u = rng.random(3 + k).tolist()
         z = rng.standard_normal(6 + 2 * k).tolist()
         balls: list[BallDetection] = []
-        if scene.ball_pos is not None and dist[-1] <= cal.ball_range_max:
+        if scene.ball_pos is not None and dist[-1] <= cal.ball_range_max_m:
             d0, seen = dist[-1], visible[-1]
             p_seen = (1.0 - cal.ball_miss_rate_at(d0)) * (1.0 if seen else cal.ball_occluded_detect)
             if u[0] < p_seen:
@@ -220,7 +220,7 @@ class DetectionModel:
     def _line_points(self, scene: Scene, rng: np.random.Generator) -> NDArray[np.float64]:
         cal = self.cal
         return sample_line_points(
-            self.visible_line_points(scene, cal.line_range_max),
+            self.visible_line_points(scene, cal.line_range_max_m),
             rng,
             cal.line_keep,
             self._line_sigma_d,
