@@ -15,11 +15,13 @@ app = typer.Typer(
 
 @app.command()
 def presets() -> None:
-    """List the field and robot presets."""
+    """List the field, robot and team presets."""
     from omnisoccer.core.config import field_presets, robot_presets
+    from omnisoccer.strategy.brain import team_presets
 
     typer.echo("fields: " + ", ".join(field_presets()))
     typer.echo("robots: " + ", ".join(robot_presets()))
+    typer.echo("teams: " + ", ".join(team_presets()))
 
 
 @app.command()
