@@ -89,6 +89,18 @@ class BehaviourParams:
         ahead_speed_mps: ball speed (m/s) of a kick-ahead.
         pass_clear_m: a pass lane's clearance (m) from every opponent (the brain's passes and
             the kicks from any mouth).
+        approach_gap_m: lined up behind the ball, the robot stops this far (m) short of
+            touching it.
+        walk_round_m: from the wrong side, the waypoint behind the ball is this far (m) beyond
+            contact, so the robot walks round the ball instead of through it.
+        dribble_ready_m: within this distance (m) of its place behind the ball a robot pushes
+            the ball on...
+        dribble_step_m: ...towards a point this far (m) ahead of itself...
+        dribble_speed_mps: ...at this speed (m/s).
+        pass_speed_base_mps, pass_speed_per_m: a pass's ball speed (m/s) is
+            ``base + per_m * distance``...
+        pass_speed_min_mps, pass_speed_max_mps: ...held within these bounds (m/s).
+        clear_speed_mps: ball speed (m/s) of a clearance (capped by the kicker's maximum).
     """
 
     shoot_range_m: float = Field(default=7.0, gt=0)
@@ -113,6 +125,16 @@ class BehaviourParams:
     ahead_clear_m: float = Field(default=0.6, ge=0)
     ahead_speed_mps: float = Field(default=4.0, gt=0)
     pass_clear_m: float = Field(default=0.6, ge=0)
+    approach_gap_m: float = Field(default=0.02, ge=0)
+    walk_round_m: float = Field(default=0.35, ge=0)
+    dribble_ready_m: float = Field(default=0.12, ge=0)
+    dribble_step_m: float = Field(default=0.5, gt=0)
+    dribble_speed_mps: float = Field(default=1.2, ge=0)
+    pass_speed_base_mps: float = Field(default=1.5, ge=0)
+    pass_speed_per_m: float = Field(default=0.8, ge=0)
+    pass_speed_min_mps: float = Field(default=2.0, ge=0)
+    pass_speed_max_mps: float = Field(default=6.0, gt=0)
+    clear_speed_mps: float = Field(default=6.0, gt=0)
 
     @model_validator(mode="after")
     def _align_order(self) -> BehaviourParams:
@@ -368,7 +390,7 @@ def go_to_ball(
         line = direct_line(sit, pose, kl, direct, args.params)
         if line is not None:
             choice, ux, uy, _ = line
-            back = kl.body_radius + sit.ball_radius + 0.02
+            back = kl.body_radius + sit.ball_radius + args.params.approach_gap_m
             target = _pose(bx - ux * back, by - uy * back, choice.heading)
             return Intent(target, vel, None, False, np.asarray(aim, float), choice.kicker)
     ux, uy, _ = _unit(aim[0] - bx, aim[1] - by)
@@ -379,10 +401,10 @@ def go_to_ball(
     across = abs(-rx * uy + ry * ux)
     wrong_side = along > -0.5 * contact or (along < 0 and across > 0.7 * abs(along) + contact)
     if wrong_side:  # a waypoint behind the ball, beside it: walk round, not through it
-        back = contact + 0.35
-        target = _pose(bx - ux * back, by - uy * back, choice.heading)
+        back = contact + args.params.walk_round_m
     else:
-        target = _pose(bx - ux * (contact + 0.02), by - uy * (contact + 0.02), choice.heading)
+        back = contact + args.params.approach_gap_m
+    target = _pose(bx - ux * back, by - uy * back, choice.heading)
     return Intent(target, vel, None, wrong_side, np.asarray(aim, float), choice.kicker)
 
 
@@ -411,12 +433,13 @@ def _carry(
     """:func:`dribble`'s motion, without a kick."""
     if direct is not None and direct_line(sit, pose, kl, direct, args.params) is not None:
         return go_to_ball(sit, pose, kl, args, direct)
-    g = go_to_ball(sit, pose, kl, args)
-    if g.avoid_ball or math.hypot(g.target[0] - pose[0], g.target[1] - pose[1]) > 0.12:
+    g, p = go_to_ball(sit, pose, kl, args), args.params
+    if g.avoid_ball or math.hypot(g.target[0] - pose[0], g.target[1] - pose[1]) > p.dribble_ready_m:
         return g
     ux, uy, _ = _unit(g.aim[0] - sit.ball[0], g.aim[1] - sit.ball[1])
-    target = _pose(float(pose[0]) + 0.5 * ux, float(pose[1]) + 0.5 * uy, float(g.target[2]))
-    return Intent(target, np.array([1.2 * ux, 1.2 * uy, 0.0]), None, False, g.aim, g.kicker)
+    step, v = p.dribble_step_m, p.dribble_speed_mps
+    target = _pose(float(pose[0]) + step * ux, float(pose[1]) + step * uy, float(g.target[2]))
+    return Intent(target, np.array([v * ux, v * uy, 0.0]), None, False, g.aim, g.kicker)
 
 
 def align_tolerance(distance: float, params: BehaviourParams) -> float:
@@ -586,7 +609,7 @@ def carry_kick(
     ):
         if dm < 1.0 or mx < bx - 1.0 or mx < -sit.hx + sit.penalty_depth:
             continue
-        speed = min(6.0, max(2.0, 1.5 + 0.8 * dm))
+        speed = pass_speed(dm, p)
         line = kick_line(kl, heading, j, speed, args.vel)
         want = math.atan2(my - by, mx - bx)
         if abs(math.remainder(line - want, 2 * math.pi)) <= align_tolerance(dm, p) and _lane_clear(
@@ -631,6 +654,13 @@ def shoot(
     return _kick_at(sit, pose, kl, a, speed, accept)
 
 
+def pass_speed(distance_m: float, params: BehaviourParams) -> float:
+    """A pass's ball speed (m/s) over ``distance_m`` (m): ``base + per_m * distance``, held
+    within ``[pass_speed_min_mps, pass_speed_max_mps]``."""
+    v = params.pass_speed_base_mps + params.pass_speed_per_m * distance_m
+    return min(params.pass_speed_max_mps, max(params.pass_speed_min_mps, v))
+
+
 def pass_ball(
     sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
 ) -> Intent:
@@ -638,7 +668,7 @@ def pass_ball(
     if args.aim is None:
         return shoot(sit, pose, kl, args)
     dist = math.hypot(args.aim[0] - sit.ball[0], args.aim[1] - sit.ball[1])
-    speed = args.kick_speed or min(6.0, max(2.0, 1.5 + 0.8 * dist))
+    speed = args.kick_speed or pass_speed(dist, args.params)
     return _kick_at(sit, pose, kl, args, speed)
 
 
@@ -676,7 +706,12 @@ def first_touch(
             here, kick=(on[0], min(on[1], kl.speed_max)), aim=np.array(on[2]), kicker=on[0]
         )
     if clear and bx < -sit.hx / 3 and upfield(args.params)(direction):
-        return Intent(here, kick=(j, min(6.0, kl.speed_max)), aim=np.array([0.0, by]), kicker=j)
+        return Intent(
+            here,
+            kick=(j, min(args.params.clear_speed_mps, kl.speed_max)),
+            aim=np.array([0.0, by]),
+            kicker=j,
+        )
     return None
 
 
@@ -794,7 +829,7 @@ def keep_goal(
         if j >= 0:
             return Intent(
                 _pose(float(pose[0]), float(pose[1]), float(pose[2])),
-                kick=(j, min(6.0, kl.speed_max)),
+                kick=(j, min(args.params.clear_speed_mps, kl.speed_max)),
                 aim=np.array([0.0, by]),
                 kicker=j,
             )
