@@ -5,12 +5,14 @@ The interface
 Messages (the robot-side interface types)
     SensorFrame, ActuatorCommand                       (sensor frames in, commands out)
     Detections, BallDetection, GoalDetection, ObstacleDetection   (what the camera reported)
+    CameraFrame, CameraFrameError                      (what the camera saw)
 Backends
     HalServer, NetworkHal, HAL_SERVER_ID   (the simulator over the network; ``hal_codec``)
     SerialBoard                            (a motor and kicker board on a serial line)
     (the in-process simulator's is ``sim.hal.SimHal``: it needs the simulator)
 """
 
+from omnisoccer.hal.camera import CameraFrame, CameraFrameError
 from omnisoccer.hal.codec import hal_codec
 from omnisoccer.hal.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
@@ -24,6 +26,8 @@ __all__ = [
     "NOTHING",
     "ActuatorCommand",
     "BallDetection",
+    "CameraFrame",
+    "CameraFrameError",
     "Detections",
     "GoalDetection",
     "Hal",

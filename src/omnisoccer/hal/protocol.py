@@ -6,17 +6,21 @@ A robot's software sees its robot only through :class:`Hal`:
 |---|---|---|---|---|
 | in | ``read().frames`` | ``SensorFrame`` | encoder counts (int64), kickers | ``t`` (s), 200 Hz |
 | in | ``read().detections`` | ``Detections`` | bearings (rad, RCS), ranges (m) | ``t`` (s), 30 Hz |
+| in | ``read().images`` | ``CameraFrame`` | (H, W, 3) uint8 RGB, exposure (s) | ``t`` (s), 30 Hz |
 | out | ``write(cmd)`` | ``ActuatorCommand`` | voltages (V), kicker, speed (m/s) | held |
 
 - ``SensorFrame.t`` is the robot's clock (simulation time in simulation, the board's
   microsecond counter on a motor board); frames come one per control period, oldest first.
 - ``Detections.t`` is the capture time on the same clock; a detection set arrives a camera
   latency after it (40 ms by default), so it is older than the frames read with it.
+- ``CameraFrame.t`` likewise: a camera backend hands out images (the robot runs its vision
+  pipeline on them), a backend that runs the camera model itself hands out detections.
 - An ``ActuatorCommand`` has no time: the hardware holds its voltages until the next command
   and fires its kick once.
 
 ``read()`` never blocks: it hands out what arrived since the previous ``read()`` (possibly
-nothing) and forgets it. A backend without a camera (a motor board) never reports detections.
+nothing) and forgets it. A backend without a camera (a motor board) never reports detections
+or images.
 ``write()`` sends one command; the caller writes once per batch of sensor frames.
 
 Backends: the in-process simulator (:class:`omnisoccer.sim.hal.SimRobotHal`), the simulator over
@@ -31,6 +35,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
+from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 
@@ -43,12 +48,13 @@ class HalInput:
         frames: sensor frames, oldest first (empty if none arrived).
         detections: the camera's detection sets, oldest first, each stamped with its capture
             time (empty if none arrived, and always for a backend without a camera).
-
-    A backend that hands out camera images adds them as a field beside ``detections``.
+        images: the camera's images, oldest first, each stamped with its capture time (empty
+            if none arrived, and always for a backend that reports detections instead).
     """
 
     frames: Sequence[SensorFrame] = ()
     detections: Sequence[Detections] = ()
+    images: Sequence[CameraFrame] = ()
 
 
 #: A read that found nothing.
