@@ -7,15 +7,19 @@ import numpy as np
 
 from omnisoccer.sim.camera.kernels import (
     angular_view,
+    colour_pixels,
     paint_floor,
     paint_people,
+    paint_shapes,
     sample_line_points,
     visible_floor_points,
 )
 from omnisoccer.sim.camera.kernels_reference import (
     angular_view_reference,
+    colour_pixels_reference,
     paint_floor_reference,
     paint_people_reference,
+    paint_shapes_reference,
     sample_line_points_reference,
     visible_floor_points_reference,
 )
@@ -132,3 +136,59 @@ def test_paint_people_equals_its_twin() -> None:
     np.testing.assert_array_equal(labels, want_labels)
     np.testing.assert_allclose(depth, want_depth, rtol=1e-6)
     assert (labels > 0).sum() > 50
+
+
+def _frame_inputs(pose, n_robots, seed):
+    """The renderer's own inputs to ``paint_shapes`` for one scene seen from ``pose``."""
+    from omnisoccer.core.config import load_field
+    from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.sim.camera.render import OmniRenderer
+    from omnisoccer.sim.camera.scene import Scene, make_clutter, random_scene
+    from omnisoccer.vision.mirror import load_camera
+
+    geometry = FieldGeometry(load_field("persia2003"))
+    rng = np.random.default_rng(seed)
+    r = OmniRenderer(load_camera("omni3"), geometry, make_clutter(geometry, rng))
+    sc = random_scene(geometry, rng, n_robots=n_robots, ball_range=(0.3, 6.0))
+    sc = Scene(pose, sc.ball_pos, sc.robots, sc.robot_teams, sc.robot_radius, sc.robot_height)
+    origin = np.array([pose[0], pose[1], r.camera.viewpoint_height])
+    shapes = r._shapes(sc, origin)
+    c, s = float(np.cos(pose[2])), float(np.sin(pose[2]))
+    boxes = r._boxes(shapes.points, shapes.ends, pose[0], pose[1], c, s)
+    return r, shapes, boxes, (origin, c, s, 0.15, 0.03)
+
+
+def test_paint_shapes_equals_its_twin() -> None:
+    """Goals, posts, crossbars, robots, spheres and the ball of real scenes, seen from the
+    field and from in front of and beside a goal: labels and depths agree exactly."""
+    poses = [
+        np.array([0.3, -0.5, 0.7]),
+        np.array([5.2, 0.4, 2.9]),  # in front of the +x goal, facing it
+        np.array([-5.9, 1.3, -1.0]),  # beside the -x goal
+        np.array([5.9, -0.2, 0.0]),  # at the goal line, between the posts
+    ]
+    kinds_seen = set()
+    for i, pose in enumerate(poses):
+        r, sh, boxes, args = _frame_inputs(pose, 6, 20 + i)
+        labels, depth = r._base_labels.copy(), r._base_depth.copy()
+        want = paint_shapes_reference(
+            labels, depth, r.rays, sh.kinds, boxes, sh.params, sh.mats, *args
+        )
+        paint_shapes(labels, depth, r.rays, sh.kinds, boxes, sh.params, sh.mats, *args)
+        np.testing.assert_array_equal(labels, want[0])
+        np.testing.assert_array_equal(depth, want[1])
+        kinds_seen |= {int(k) for k in np.unique(labels)}
+    assert len(kinds_seen) > 6  # goals, exterior, robots, markers, ball, clutter ...
+
+
+def test_colour_pixels_equals_its_twin() -> None:
+    rng = np.random.default_rng(13)
+    labels = rng.integers(0, 30, (48, 64), dtype=np.uint8)
+    lut = rng.integers(0, 256, (256, 3), dtype=np.uint8)
+    noise = rng.integers(-80, 80, (48 + 9, 64 + 9, 3)).astype(np.int16)
+    for sign in (-1, 0, 1):
+        image = np.empty((48, 64, 3), np.uint8)
+        colour_pixels(labels, lut, noise, 5, 7, sign, image)
+        want = colour_pixels_reference(labels, lut, noise, 5, 7, sign)
+        np.testing.assert_array_equal(image, want)
+    assert (image == 0).any() and (image == 255).any()  # both ends saturate

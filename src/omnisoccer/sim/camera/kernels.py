@@ -113,6 +113,169 @@ def paint_people(
                 labels_flat[idx] = trousers if zr < 0.5 else (shirts[k] if zr < 0.85 else skin)
 
 
+# Shape kinds of :func:`paint_shapes` (rows of its ``kinds``).
+SHAPE_CYLINDER = 0  # params: cx, cy, radius, z0, z1; mats: (material, -)
+SHAPE_ROBOT = 1  # a cylinder from the floor (z0 = 0) with a marker band; mats: (body, marker)
+SHAPE_SPHERE = 2  # params: origin - centre (3), |origin - centre|^2 - radius^2; mats: (m, -)
+SHAPE_BOX = 3  # params: lo - origin (3), hi - origin (3); mats: (material, -)
+SHAPE_GOAL = 4  # a box, params + mouth_side (1 or 0); mats: (seen through the mouth, outside)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def paint_shapes(
+    labels: NDArray[np.uint8],
+    depth: NDArray[np.float32],
+    rays: NDArray[np.float32],
+    kinds: NDArray[np.int64],
+    boxes: NDArray[np.int64],
+    params: NDArray[np.float64],
+    mats: NDArray[np.uint8],
+    origin: NDArray[np.float64],
+    c: float,
+    s: float,
+    band_top: float,
+    band_bottom: float,
+) -> None:
+    """Paint shapes, each over its pixel box, with a depth test (in place).
+
+    Each pixel's ray (RCS) is turned into the field by ``(c, s)``, the cosine and sine of the
+    camera's heading, and rounded to float32; the shape's first hit ``t`` (ray lengths from
+    ``origin``) replaces the pixel's depth and label when it is nearer. The arithmetic (float32
+    where the twin's arrays are float32) follows the twin in ``kernels_reference``, so both
+    give the same pixels.
+
+    Args:
+        labels, depth: (H, W) material ids and ray distances (m) so far.
+        rays: (H, W, 3) unit rays (RCS, z up).
+        kinds: (n,) ``SHAPE_*`` of each shape, painted in order.
+        boxes: (n, 4) pixel boxes ``y0, y1, x0, x1`` (end exclusive).
+        params: (n, 8) the shape (m, FCS) as listed at the ``SHAPE_*`` constants.
+        mats: (n, 2) material ids.
+        origin: (3,) the viewpoint (m, FCS).
+        c, s: cosine and sine of the camera's heading.
+        band_top, band_bottom: a robot's marker band, from this far (m) below its top to this
+            far; its top face is marker too.
+    """
+    o0, o1, o2 = origin[0], origin[1], origin[2]
+    inf = np.inf
+    one = np.float32(1.0)
+    for k in range(kinds.size):
+        kind = kinds[k]
+        y0, y1, x0, x1 = boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3]
+        p = params[k]
+        for i in range(y0, y1):
+            for j in range(x0, x1):
+                r0, r1, dz = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+                dx = np.float32(c * r0 - s * r1)
+                dy = np.float32(s * r0 + c * r1)
+                mat = mats[k, 0]
+                if kind <= SHAPE_ROBOT:
+                    cx, cy, rad, z0, z1 = p[0], p[1], p[2], p[3], p[4]
+                    ox, oy = o0 - cx, o1 - cy
+                    a = dx * dx + dy * dy  # float32
+                    b = np.float64(dx) * ox + np.float64(dy) * oy
+                    cc = ox * ox + oy * oy - rad * rad
+                    disc = b * b - a * cc
+                    t = (-b - np.sqrt(disc)) / a
+                    z = o2 + t * dz
+                    if not (disc >= 0 and t > 0 and z >= z0 and z <= z1):
+                        t = inf
+                    if o2 < z0:
+                        tc = (z0 - o2) / dz
+                        hx, hy = ox + tc * dx, oy + tc * dy
+                        if tc > 0 and hx * hx + hy * hy <= rad * rad and tc < t:
+                            t, z = tc, z0
+                    if o2 > z1:
+                        tc = (z1 - o2) / dz
+                        hx, hy = ox + tc * dx, oy + tc * dy
+                        if tc > 0 and hx * hx + hy * hy <= rad * rad and tc < t:
+                            t, z = tc, z1
+                    band = (z >= z1 - band_top and z <= z1 - band_bottom) or z == z1
+                    if kind == SHAPE_ROBOT and t < inf and band:
+                        mat = mats[k, 1]
+                elif kind == SHAPE_SPHERE:
+                    a = dx * dx + dy * dy + dz * dz  # float32
+                    b = np.float64(dx) * p[0] + np.float64(dy) * p[1] + np.float64(dz) * p[2]
+                    disc = b * b - a * np.float32(p[3])  # the product in float32
+                    t = (-b - np.sqrt(disc)) / a
+                    if not (disc >= 0 and t > 0):
+                        t = inf
+                else:
+                    t_near, t_far, axis = -inf, inf, 0
+                    for q in range(3):
+                        dq = dx if q == 0 else (dy if q == 1 else dz)
+                        inv = np.float64(one / dq)
+                        ta, tb = p[q] * inv, p[3 + q] * inv
+                        lo = min(ta, tb) if ta == ta and tb == tb else (tb if ta != ta else ta)
+                        hi = max(ta, tb) if ta == ta and tb == tb else (tb if ta != ta else ta)
+                        if lo != lo or t_near != t_near:
+                            if t_near == t_near:
+                                axis = q
+                            t_near = np.nan
+                        elif lo > t_near:
+                            t_near, axis = lo, q
+                        if hi != hi or t_far != t_far:
+                            t_far = np.nan
+                        elif hi < t_far:
+                            t_far = hi
+                    t = t_near if (t_near <= t_far and t_near > 0) else inf
+                    if kind == SHAPE_GOAL:
+                        mat = mats[k, 0] if (axis == 0 and p[6] > 0) else mats[k, 1]
+                if t < depth[i, j]:
+                    depth[i, j] = t
+                    labels[i, j] = mat
+
+
+@numba.njit(cache=True, nogil=True)
+def _add_saturated(a: NDArray[np.uint8], b: NDArray[np.int16], sign: int) -> None:
+    """``a = clip(a + sign * b, 0, 255)`` (in place), ``sign`` +1 or -1: one row of pixels."""
+    if sign > 0:
+        for k in range(a.size):
+            v = np.int16(a[k]) + b[k]
+            a[k] = np.uint8(min(max(v, 0), 255))
+    else:
+        for k in range(a.size):
+            v = np.int16(a[k]) - b[k]
+            a[k] = np.uint8(min(max(v, 0), 255))
+
+
+@numba.njit(cache=True, nogil=True)
+def colour_pixels(
+    labels: NDArray[np.uint8],
+    lut: NDArray[np.uint8],
+    noise: NDArray[np.int16],
+    oy: int,
+    ox: int,
+    sign: int,
+    image: NDArray[np.uint8],
+) -> None:
+    """Colour a frame (in place): ``image[i, j] = lut[labels[i, j]] + sign * noise[oy + i,
+    ox + j]``, saturated to 0..255 (``sign`` 0: no noise, ``noise`` unread).
+
+    Args:
+        labels: (H, W) material ids.
+        lut: (256, 3) RGB of each material under the frame's lighting.
+        noise: (>= oy + H, >= ox + W, 3) int16 sensor noise field (RGB units), C order.
+        oy, ox: where the frame's noise starts in ``noise``.
+        sign: +1 or -1, the noise's sign in this frame; 0 for none.
+        image: (H, W, 3) uint8 output, C order.
+    """
+    H, W = labels.shape
+    lab = labels.reshape(-1)
+    img = image.reshape(-1)
+    for p in range(H * W):
+        m = lab[p]
+        img[3 * p] = lut[m, 0]
+        img[3 * p + 1] = lut[m, 1]
+        img[3 * p + 2] = lut[m, 2]
+    if sign != 0:
+        nf = noise.reshape(-1)
+        row = noise.shape[1] * 3
+        for i in range(H):
+            nb = (oy + i) * row + ox * 3
+            _add_saturated(img[i * W * 3 : (i + 1) * W * 3], nf[nb : nb + 3 * W], sign)
+
+
 @numba.njit(cache=True, nogil=True)
 def visible_floor_points(
     points_fcs: NDArray[np.float64],

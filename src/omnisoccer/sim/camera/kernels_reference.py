@@ -6,15 +6,23 @@ run. The twins return new arrays where the kernels write in place.
 ``tests/sim/test_camera_kernels_reference.py`` checks that both agree.
 
 Twins: ``paint_floor`` :func:`paint_floor_reference`; ``paint_people``
-:func:`paint_people_reference`; ``visible_floor_points`` :func:`visible_floor_points_reference`;
-``angular_view`` :func:`angular_view_reference`; ``sample_line_points``
-:func:`sample_line_points_reference`.
+:func:`paint_people_reference`; ``paint_shapes`` :func:`paint_shapes_reference`;
+``colour_pixels`` :func:`colour_pixels_reference`; ``visible_floor_points``
+:func:`visible_floor_points_reference`; ``angular_view`` :func:`angular_view_reference`;
+``sample_line_points`` :func:`sample_line_points_reference`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+
+from omnisoccer.sim.camera.kernels import (
+    SHAPE_CYLINDER,
+    SHAPE_GOAL,
+    SHAPE_ROBOT,
+    SHAPE_SPHERE,
+)
 
 
 def _wrap(a):
@@ -106,6 +114,116 @@ def paint_people_reference(
         depth[pix[hit]] = t[hit]
         labels[pix[hit]] = np.where(zr < 0.5, trousers, np.where(zr < 0.85, shirts[k], skin))
     return labels, depth
+
+
+def paint_shapes_reference(
+    labels: NDArray[np.uint8],
+    depth: NDArray[np.float32],
+    rays: NDArray[np.float32],
+    kinds: NDArray[np.int64],
+    boxes: NDArray[np.int64],
+    params: NDArray[np.float64],
+    mats: NDArray[np.uint8],
+    origin: NDArray[np.float64],
+    c: float,
+    s: float,
+    band_top: float,
+    band_bottom: float,
+) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
+    """Shapes painted over ``labels`` with a depth test against ``depth``, each over the
+    pixels of its box ``boxes[k] = (y0, y1, x0, x1)``, in order.
+
+    A pixel's ray ``d`` is its RCS ray turned into the field, ``(c r0 - s r1, s r0 + c r1,
+    r2)``, rounded to float32; ``t`` is its first hit, in ray lengths from ``origin``:
+
+    - cylinder, robot (``cx, cy, radius, z0, z1``): the side's smaller root of
+      ``|o_xy + t d_xy|^2 = radius^2`` (``o`` the origin less the axis) with its height
+      ``o_z + t d_z`` in ``[z0, z1]``, or the cap the origin lies beyond, where it is nearer;
+      a robot's hit is its marker ``mats[k, 1]`` from ``band_top`` to ``band_bottom`` below
+      its top, and on the top;
+    - sphere (``oc`` = origin - centre, ``k = |oc|^2 - radius^2``): the smaller root of
+      ``|d|^2 t^2 + 2 (d . oc) t + k = 0``;
+    - box, goal (``lo - origin``, ``hi - origin``): the slab entry ``max_q min(t0_q, t1_q)``
+      when it lies before the exit and in front; a goal's hit shows ``mats[k, 0]`` when it
+      enters through the x face and ``params[k, 6]`` says the origin is on the mouth's side,
+      else ``mats[k, 1]``.
+
+    The pixel takes ``t`` (as float32) and the shape's material where ``t`` is below its
+    depth. float32 stays float32 where the kernel keeps it so (``|d_xy|^2``, ``|d|^2``, the
+    sphere's ``|d|^2 k``, ``1 / d``).
+
+    Returns:
+        The new labels and depths.
+    """
+    labels, depth = labels.copy(), depth.copy()
+    c, s = np.float64(c), np.float64(s)
+    for k in range(kinds.size):
+        y0, y1, x0, x1 = (int(v) for v in boxes[k])
+        if y1 <= y0 or x1 <= x0:
+            continue
+        r = rays[y0:y1, x0:x1]
+        dx = (c * r[..., 0] - s * r[..., 1]).astype(np.float32)
+        dy = (s * r[..., 0] + c * r[..., 1]).astype(np.float32)
+        dz = r[..., 2]
+        p = params[k]
+        mat = np.full(dx.shape, mats[k, 0], np.uint8)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if kinds[k] in (SHAPE_CYLINDER, SHAPE_ROBOT):
+                cx, cy, rad, z0, z1 = p[:5]
+                ox, oy = origin[0] - cx, origin[1] - cy
+                a = dx * dx + dy * dy
+                b = dx.astype(np.float64) * ox + dy.astype(np.float64) * oy
+                disc = b * b - a.astype(np.float64) * (ox * ox + oy * oy - rad * rad)
+                t = (-b - np.sqrt(disc)) / a
+                z = origin[2] + t * dz
+                t = np.where((disc >= 0) & (t > 0) & (z >= z0) & (z <= z1), t, np.inf)
+                for zc, beyond in ((z0, origin[2] < z0), (z1, origin[2] > z1)):
+                    if beyond:
+                        tc = (zc - origin[2]) / dz.astype(np.float64)
+                        hx, hy = ox + tc * dx, oy + tc * dy
+                        cap = (tc > 0) & (hx * hx + hy * hy <= rad * rad) & (tc < t)
+                        t, z = np.where(cap, tc, t), np.where(cap, zc, z)
+                if kinds[k] == SHAPE_ROBOT:
+                    band = ((z >= z1 - band_top) & (z <= z1 - band_bottom)) | (z == z1)
+                    mat[np.isfinite(t) & band] = mats[k, 1]
+            elif kinds[k] == SHAPE_SPHERE:
+                a = dx * dx + dy * dy + dz * dz
+                b = dx * p[0] + dy * p[1] + dz * p[2]  # float64: p is float64
+                disc = b * b - (a * np.float32(p[3])).astype(np.float64)
+                t = (-b - np.sqrt(disc)) / a
+                t = np.where((disc >= 0) & (t > 0), t, np.inf)
+            else:  # box, goal
+                inv = (np.float32(1.0) / np.stack([dx, dy, dz], -1)).astype(np.float64)
+                t0, t1 = p[0:3] * inv, p[3:6] * inv
+                tmin, tmax = np.fmin(t0, t1), np.fmax(t0, t1)
+                t_near, t_far = tmin.max(axis=-1), tmax.min(axis=-1)
+                t = np.where((t_near <= t_far) & (t_near > 0), t_near, np.inf)
+                if kinds[k] == SHAPE_GOAL:
+                    through = (tmin.argmax(axis=-1) == 0) & (p[6] > 0)
+                    mat = np.where(through, mats[k, 0], mats[k, 1]).astype(np.uint8)
+        dep = depth[y0:y1, x0:x1]
+        lab = labels[y0:y1, x0:x1]
+        upd = t < dep
+        dep[upd] = t[upd]
+        lab[upd] = mat[upd]
+    return labels, depth
+
+
+def colour_pixels_reference(
+    labels: NDArray[np.uint8],
+    lut: NDArray[np.uint8],
+    noise: NDArray[np.int16],
+    oy: int,
+    ox: int,
+    sign: int,
+) -> NDArray[np.uint8]:
+    """The frame's RGB (H, W, 3) uint8: each pixel's material colour ``lut[label]`` plus
+    ``sign`` times the noise field at ``(oy + i, ox + j)``, clipped to 0..255."""
+    image = lut[labels].astype(np.int32)
+    if sign:
+        H, W = labels.shape
+        image += sign * noise[oy : oy + H, ox : ox + W].astype(np.int32)
+    return np.clip(image, 0, 255).astype(np.uint8)
 
 
 def visible_floor_points_reference(

@@ -21,11 +21,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.sim.camera.kernels import paint_floor, paint_people
+from omnisoccer.sim.camera.kernels import (
+    SHAPE_BOX,
+    SHAPE_CYLINDER,
+    SHAPE_GOAL,
+    SHAPE_ROBOT,
+    SHAPE_SPHERE,
+    colour_pixels,
+    paint_floor,
+    paint_people,
+    paint_shapes,
+)
 from omnisoccer.sim.camera.materials import SHIRT_MATERIAL, Material, palette_lut
 from omnisoccer.sim.camera.raster import cached_field_raster
 from omnisoccer.sim.camera.scene import Clutter, Scene
-from omnisoccer.sim.camera.shapes import INF, ray_box, ray_sphere, ray_vertical_cylinder
+from omnisoccer.sim.camera.shapes import ray_sphere
 from omnisoccer.vision.colour import TEAM_MARKERS
 from omnisoccer.vision.mirror import OmniCamera
 
@@ -122,6 +132,9 @@ class OmniRenderer:
         self._polar_start = np.searchsorted(bins[order], np.arange(_AZ_BINS + 1))
         self._noise_tile: NDArray[np.int16] | None = None
         self._noise_scaled: dict[int, NDArray[np.int16]] = {}
+        self._no_noise = np.zeros((1, 1, 3), np.int16)
+        self._luts: dict[tuple[float, ...], NDArray[np.uint8]] = {}
+        self._static = _static_shapes(geometry, self.clutter)
         people = [c for c in self.clutter if c.kind == "person"]
         self._people = (
             np.array([[c.x, c.y, c.radius, c.height] for c in people]).reshape(-1, 4),
@@ -146,6 +159,8 @@ class OmniRenderer:
             The frame (image and material labels).
         """
         opts = options or RenderOptions()
+        if opts.noise_sigma > 0 and rng is None:
+            raise ValueError("RenderOptions.noise_sigma > 0 needs an rng (numpy Generator)")
         x, y, th = (float(v) for v in scene.camera_pose)
         c, s = np.cos(th), np.sin(th)
         labels = self._base_labels.copy()
@@ -167,79 +182,189 @@ class OmniRenderer:
             c * k,
             int(Material.OUTSIDE_FLOOR),
         )
+        origin = np.array([x, y, self.camera.viewpoint_height])
+        shapes = self._shapes(scene, origin)
+        boxes = self._boxes(shapes.points, shapes.ends, x, y, float(c), float(s))
+        n_first = shapes.n_first
+        args = (origin, float(c), float(s), *MARKER_BAND)
+        sl = slice(0, n_first)
+        paint_shapes(
+            labels, depth, self.rays, shapes.kinds[sl], boxes[sl], shapes.params[sl],
+            shapes.mats[sl], *args,
+        )  # fmt: skip
+        xyr, shirts = self._people
+        if len(xyr):
+            paint_people(
+                labels.reshape(-1),
+                depth.reshape(-1),
+                self.rays.reshape(-1, 3),
+                self._polar_idx,
+                self._polar_start,
+                xyr,
+                shirts,
+                np.array([x, y, np.arctan2(s, c)]),
+                float(origin[2]),
+                int(Material.TROUSERS),
+                int(Material.SKIN),
+                float(np.radians(0.5)),
+            )
+        sl = slice(n_first, None)
+        paint_shapes(
+            labels, depth, self.rays, shapes.kinds[sl], boxes[sl], shapes.params[sl],
+            shapes.mats[sl], *args,
+        )  # fmt: skip
 
-        ctx = _Ctx(self, x, y, c, s, labels, depth)
-        self._draw_goals(ctx)
-        for k in range(scene.robots.shape[0]):
-            rx, ry, _ = scene.robots[k]
-            marker = MARKER_MATERIAL[TEAM_MARKERS[int(scene.robot_teams[k])]]
-            ctx.robot(rx, ry, scene.robot_radius[k], scene.robot_height[k], marker)
-        ctx.people(self._people)
-        for item in self.clutter:
-            if item.kind != "person":
-                ctx.sphere(
-                    np.array([item.x, item.y, item.radius]),
-                    item.radius,
-                    SHIRT_MATERIAL[item.colour],
-                )
-        ball_box = None
-        if scene.ball_pos is not None:
-            ball_box = ctx.sphere(scene.ball_pos, scene.ball_radius, Material.BALL)
-
-        lut = palette_lut()
-        gain = opts.brightness * np.asarray(opts.colour_gain, dtype=float)
-        if not np.allclose(gain, 1.0):
-            lut = np.clip(lut * gain[None, None, :], 0, 255).astype(np.uint8)
-        image = cv2.LUT(cv2.merge([labels, labels, labels]), lut)
+        lut = self._lut(opts)
+        noise, oy, ox, sign = self._noise(opts.noise_sigma, rng)
+        image = np.empty((*labels.shape, 3), np.uint8)
+        colour_pixels(labels, lut, noise, oy, ox, sign, image)
+        ball_box = _Box(*(int(v) for v in boxes[-1])) if scene.ball_pos is not None else None
         if opts.ball_shading and ball_box is not None and scene.ball_pos is not None:
-            self._shade_ball(image, labels, ball_box, ctx, scene)
-        if opts.noise_sigma > 0:
-            if rng is None:
-                raise ValueError("RenderOptions.noise_sigma > 0 needs an rng (numpy Generator)")
-            image = self._add_noise(image, opts.noise_sigma, rng)
+            sub_noise = noise[oy : oy + labels.shape[0], ox : ox + labels.shape[1]]
+            self._shade_ball(image, labels, lut, sub_noise, sign, ball_box, origin, c, s, scene)
         if opts.blur_sigma_px > 0:
             image = cv2.GaussianBlur(image, (0, 0), opts.blur_sigma_px)
         return Frame(image, labels)
 
-    def _draw_goals(self, ctx: _Ctx) -> None:
-        g = self.geometry
-        gc = g.config.goal
-        pw, iw, gh = gc.post_width, gc.inner_width, gc.height
-        for goal in (0, 1):
-            gx = g.goal_x(goal)
-            sign = 1.0 if goal == 1 else -1.0
-            colour = GOAL_MATERIAL.get(g.goal_colour(goal), Material.GOAL_WHITE)
-            interior = Material.GOAL_NET if colour == Material.GOAL_WHITE else colour
-            half = iw / 2 + pw / 2
-            xa, xb = sorted((gx, gx + sign * gc.depth))
-            ctx.goal_box(np.array([xa, -half, 0.0]), np.array([xb, half, gh]), gx, interior)
-            for py in (-half, half):
-                ctx.cylinder(gx, py, pw / 2, 0.0, gh, colour)
-            ctx.box(
-                np.array([gx - pw / 2, -half - pw / 2, gh - pw]),
-                np.array([gx + pw / 2, half + pw / 2, gh]),
-                colour,
-            )
+    def _lut(self, opts: RenderOptions) -> NDArray[np.uint8]:
+        """(256, 3) uint8 palette under the options' lighting (memoised per lighting)."""
+        gain = opts.brightness * np.asarray(opts.colour_gain, dtype=float)
+        key = tuple(float(g) for g in gain)
+        lut = self._luts.get(key)
+        if lut is None:
+            lut = palette_lut()
+            if not np.allclose(gain, 1.0):
+                lut = np.clip(lut * gain[None, None, :], 0, 255).astype(np.uint8)
+            lut = np.ascontiguousarray(lut.reshape(256, 3))
+            if len(self._luts) > 64:
+                self._luts.clear()
+            self._luts[key] = lut
+        return lut
+
+    def _shapes(self, scene: Scene, origin: NDArray[np.float64]) -> _Shapes:
+        """Everything but the floor and the spectators, in drawing order: the goals (volume,
+        posts, crossbar), the robots, then (after the spectators) the other clutter and the
+        ball (always last, when there is one)."""
+        st = self._static
+        n_rob = scene.robots.shape[0]
+        spheres = list(st.sphere_centres)
+        radii = list(st.sphere_radii)
+        if scene.ball_pos is not None:
+            spheres.append(scene.ball_pos)
+            radii.append(scene.ball_radius)
+        n = st.n_goal + n_rob + len(spheres)
+        kinds = np.empty(n, np.int64)
+        params = np.zeros((n, 8))
+        mats = np.zeros((n, 2), np.uint8)
+        g = st.n_goal
+        kinds[:g], mats[:g] = st.goal_kinds, st.goal_mats
+        params[:g] = st.goal_params
+        boxy = st.goal_kinds != SHAPE_CYLINDER
+        params[:g][boxy, 0:3] -= origin  # lo - origin, hi - origin
+        params[:g][boxy, 3:6] -= origin
+        params[:g][boxy, 6] = (origin[0] - st.goal_mouth[boxy]) * st.goal_depth_sign[boxy] < 0
+        # Robots: cylinders from the floor with their team's marker band.
+        rob = slice(g, g + n_rob)
+        kinds[rob] = SHAPE_ROBOT
+        params[rob, 0:2] = scene.robots[:, :2]
+        params[rob, 2] = scene.robot_radius
+        params[rob, 4] = scene.robot_height
+        mats[rob, 0] = Material.ROBOT
+        mats[rob, 1] = [MARKER_MATERIAL[TEAM_MARKERS[int(team)]] for team in scene.robot_teams]
+        # Spheres: origin - centre and |origin - centre|^2 - radius^2.
+        sph = slice(g + n_rob, n)
+        kinds[sph] = SHAPE_SPHERE
+        for i, (centre, radius) in enumerate(zip(spheres, radii, strict=True)):
+            oc = origin - centre
+            params[g + n_rob + i, 0:3] = oc
+            params[g + n_rob + i, 3] = float(oc @ oc) - radius * radius
+        mats[sph, 0] = st.sphere_mats + ([Material.BALL] if scene.ball_pos is not None else [])
+        # Sample points for the pixel boxes.
+        parts = [st.goal_points]
+        if n_rob:
+            parts.append(_cylinder_points_many(scene.robots[:, :2], scene.robot_radius,
+                                               scene.robot_height))  # fmt: skip
+        parts.append(st.sphere_points)
+        if scene.ball_pos is not None:
+            parts.append(scene.ball_pos + scene.ball_radius * _CORNERS)
+        sizes = np.concatenate(
+            [st.goal_sizes, np.full(n_rob, 48), np.full(len(spheres), 8)]
+        ).astype(np.int64)
+        return _Shapes(kinds, params, mats, np.concatenate(parts), np.cumsum(sizes), g + n_rob)
+
+    def _boxes(
+        self, pts: NDArray, ends: NDArray, x: float, y: float, c: float, s: float
+    ) -> NDArray[np.int64]:
+        """(n, 4) pixel boxes ``y0, y1, x0, x1`` around each shape's sample points ``pts``
+        (FCS; shape ``i`` owns rows ``ends[i-1]:ends[i]``), 3 px of margin; empty when none
+        of a shape's points images."""
+        cam = self.camera
+        out = np.zeros((ends.size, 4), np.int64)
+        if ends.size == 0:
+            return out
+        rel0, rel1 = pts[:, 0] - x, pts[:, 1] - y
+        rcs = np.stack([c * rel0 + s * rel1, -s * rel0 + c * rel1, pts[:, 2]], 1)
+        px = cam.points_rcs_to_pixels(rcs)
+        px[~np.all(np.isfinite(px), axis=1)] = np.nan
+        starts = np.concatenate([[0], ends[:-1]])
+        with np.errstate(invalid="ignore"):
+            lo = np.fmin.reduceat(px, starts, axis=0)
+            hi = np.fmax.reduceat(px, starts, axis=0)
+        ok = np.all(np.isfinite(lo), axis=1)
+        lo, hi = np.where(ok[:, None], lo, 0.0), np.where(ok[:, None], hi, 0.0)
+        x0 = np.maximum(np.floor(lo[:, 0]).astype(np.int64) - 3, 0)
+        x1 = np.minimum(np.ceil(hi[:, 0]).astype(np.int64) + 4, cam.width)
+        y0 = np.maximum(np.floor(lo[:, 1]).astype(np.int64) - 3, 0)
+        y1 = np.minimum(np.ceil(hi[:, 1]).astype(np.int64) + 4, cam.height)
+        ok &= (x1 > x0) & (y1 > y0)
+        out[ok] = np.stack([y0, y1, x0, x1], 1)[ok]
+        return out
 
     def _shade_ball(
-        self, image: NDArray, labels: NDArray, box: _Box, ctx: _Ctx, scene: Scene
+        self,
+        image: NDArray,
+        labels: NDArray,
+        lut: NDArray,
+        noise: NDArray,
+        sign: int,
+        box: _Box,
+        origin: NDArray,
+        c: float,
+        s: float,
+        scene: Scene,
     ) -> None:
+        """Shade the ball's pixels by their normal (lit from above), before the noise."""
         sub_l = labels[box.y0 : box.y1, box.x0 : box.x1]
         m = sub_l == Material.BALL
         if not m.any():
             return
-        d = ctx.rays_fcs(box)[m]
-        o = ctx.origin
+        d0 = self.rays[box.y0 : box.y1, box.x0 : box.x1]
+        rays = np.empty_like(d0)
+        rays[..., 0] = c * d0[..., 0] - s * d0[..., 1]
+        rays[..., 1] = s * d0[..., 0] + c * d0[..., 1]
+        rays[..., 2] = d0[..., 2]
+        d = rays[m]
         centre = scene.ball_pos
-        t = ray_sphere(o, d, centre, scene.ball_radius)
+        t = ray_sphere(origin, d, centre, scene.ball_radius)
         t = np.where(np.isfinite(t), t, 0.0)
-        nz = np.clip((o[2] + t * d[:, 2] - centre[2]) / scene.ball_radius, -1, 1)
+        nz = np.clip((origin[2] + t * d[:, 2] - centre[2]) / scene.ball_radius, -1, 1)
         shade = 0.8 + 0.2 * nz  # lit from above: 0.6 at the bottom, 1.0 at the top
+        shaded = np.clip(lut[sub_l[m]] * shade[:, None], 0, 255).astype(np.uint8)
+        if sign:
+            n = noise[box.y0 : box.y1, box.x0 : box.x1][m]
+            op = cv2.add if sign > 0 else cv2.subtract
+            shaded = op(shaded, n, dtype=cv2.CV_8U)
         sub = image[box.y0 : box.y1, box.x0 : box.x1]
-        sub[m] = np.clip(sub[m] * shade[:, None], 0, 255).astype(np.uint8)
+        sub[m] = shaded.reshape(-1, 3)
 
-    def _add_noise(self, image: NDArray, sigma: float, rng: np.random.Generator) -> NDArray:
-        H, W = image.shape[:2]
+    def _noise(
+        self, sigma: float, rng: np.random.Generator | None
+    ) -> tuple[NDArray[np.int16], int, int, int]:
+        """Sensor noise of ``sigma`` (RGB units): ``(field, oy, ox, sign)``; the frame's noise is
+        ``sign * field[oy : oy + H, ox : ox + W]`` (``sign`` 0: none)."""
+        if sigma <= 0 or rng is None:
+            return self._no_noise, 0, 0, 0
+        H, W = self.camera.height, self.camera.width
         if self._noise_tile is None:
             # One fixed 1-sigma noise field, read at a random offset and sign per frame:
             # cheap per frame, and the frame depends on ``rng`` alone.
@@ -251,13 +376,13 @@ class OmniRenderer:
             scaled = ((self._noise_tile.astype(np.int32) * key) >> 12).astype(np.int16)
             self._noise_scaled = {key: scaled}
         oy, ox = (int(v) for v in rng.integers(0, 64, size=2))
-        noise = scaled[oy : oy + H, ox : ox + W]
-        op = cv2.add if rng.uniform() < 0.5 else cv2.subtract
-        return op(image, noise, dtype=cv2.CV_8U)
+        sign = 1 if rng.uniform() < 0.5 else -1
+        return scaled, oy, ox, sign
 
 
 _AZ_BINS = 720  # azimuth bins of the polar pixel index (0.5 deg)
 _RING = np.stack([np.cos(np.arange(16) * np.pi / 8), np.sin(np.arange(16) * np.pi / 8)], 1)
+_CORNERS = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
 
 
 def _cylinder_points(cx: float, cy: float, radius: float, z0: float, z1: float) -> NDArray:
@@ -270,132 +395,103 @@ def _cylinder_points(cx: float, cy: float, radius: float, z0: float, z1: float) 
     return pts
 
 
-class _Ctx:
-    """Per-frame drawing state: pose, buffers, and shape drawing into bounding boxes."""
+def _cylinder_points_many(xy: NDArray, radius: NDArray, height: NDArray) -> NDArray:
+    """(48 k, 3): :func:`_cylinder_points` of k cylinders standing on the floor (FCS)."""
+    ring = xy[:, None, :] + radius[:, None, None] * _RING[None]  # (k, 16, 2)
+    pts = np.empty((xy.shape[0], 3, 16, 3))
+    pts[..., :2] = ring[:, None]
+    pts[:, 0, :, 2] = 0.0
+    pts[:, 1, :, 2] = (height / 2)[:, None]
+    pts[:, 2, :, 2] = height[:, None]
+    return pts.reshape(-1, 3)
 
-    def __init__(
-        self,
-        r: OmniRenderer,
-        x: float,
-        y: float,
-        c: float,
-        s: float,
-        labels: NDArray,
-        depth: NDArray,
-    ) -> None:
-        self.r = r
-        self.x, self.y, self.c, self.s = x, y, c, s
-        self.labels, self.depth = labels, depth
-        self.origin = np.array([x, y, r.camera.viewpoint_height])
 
-    def bbox(self, pts_fcs: NDArray) -> _Box | None:
-        rel = pts_fcs[:, :2] - [self.x, self.y]
-        rcs = np.stack(
-            [
-                self.c * rel[:, 0] + self.s * rel[:, 1],
-                -self.s * rel[:, 0] + self.c * rel[:, 1],
-                pts_fcs[:, 2],
-            ],
-            1,
-        )
-        px = self.r.camera.points_rcs_to_pixels(rcs)
-        ok = np.all(np.isfinite(px), axis=1)
-        if not ok.any():
-            return None
-        px = px[ok]
-        cam = self.r.camera
-        x0 = max(int(np.floor(px[:, 0].min())) - 3, 0)
-        x1 = min(int(np.ceil(px[:, 0].max())) + 4, cam.width)
-        y0 = max(int(np.floor(px[:, 1].min())) - 3, 0)
-        y1 = min(int(np.ceil(px[:, 1].max())) + 4, cam.height)
-        if x1 <= x0 or y1 <= y0:
-            return None
-        return _Box(y0, y1, x0, x1)
+def _box_corners(lo: NDArray, hi: NDArray) -> NDArray:
+    """(8, 3) corners of the axis-aligned box ``lo .. hi``."""
+    return np.array(
+        [[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])]
+    )
 
-    def rays_fcs(self, b: _Box) -> NDArray:
-        d = self.r.rays[b.y0 : b.y1, b.x0 : b.x1]
-        out = np.empty_like(d)
-        out[..., 0] = self.c * d[..., 0] - self.s * d[..., 1]
-        out[..., 1] = self.s * d[..., 0] + self.c * d[..., 1]
-        out[..., 2] = d[..., 2]
-        return out
 
-    def _paint(self, b: _Box, t: NDArray, mat: NDArray | int) -> None:
-        dep = self.depth[b.y0 : b.y1, b.x0 : b.x1]
-        lab = self.labels[b.y0 : b.y1, b.x0 : b.x1]
-        upd = t < dep
-        dep[upd] = t[upd]
-        lab[upd] = mat[upd] if isinstance(mat, np.ndarray) else mat
+class _Shapes(NamedTuple):
+    """One frame's shapes for :func:`paint_shapes`, with their sample points for the boxes."""
 
-    def cylinder(self, cx: float, cy: float, radius: float, z0: float, z1: float, mat: int) -> None:
-        b = self.bbox(_cylinder_points(cx, cy, radius, z0, z1))
-        if b is None:
-            return
-        t, _ = ray_vertical_cylinder(self.origin, self.rays_fcs(b), cx, cy, radius, z0, z1)
-        self._paint(b, t, mat)
+    kinds: NDArray[np.int64]
+    params: NDArray[np.float64]
+    mats: NDArray[np.uint8]
+    points: NDArray[np.float64]  # (m, 3) FCS
+    ends: NDArray[np.int64]  # shape i owns points[ends[i-1]:ends[i]]
+    n_first: int  # shapes drawn before the spectators
 
-    def robot(self, cx: float, cy: float, radius: float, height: float, marker: int) -> None:
-        b = self.bbox(_cylinder_points(cx, cy, radius, 0.0, height))
-        if b is None:
-            return
-        t, z = ray_vertical_cylinder(self.origin, self.rays_fcs(b), cx, cy, radius, 0.0, height)
-        band = (z >= height - MARKER_BAND[0]) & (z <= height - MARKER_BAND[1]) | (z == height)
-        self._paint(b, t, np.where(band, marker, Material.ROBOT).astype(np.uint8))
 
-    def people(self, people: tuple[NDArray, NDArray]) -> None:
-        """Spectators, each a cylinder of its height (legs to half of it, shirt to 85 %, head
-        above), drawn over its wedge of azimuths from the polar pixel index (compiled)."""
-        xyr, shirts = people
-        if len(xyr) == 0:
-            return
-        r = self.r
-        paint_people(
-            self.labels.reshape(-1),
-            self.depth.reshape(-1),
-            r.rays.reshape(-1, 3),
-            r._polar_idx,
-            r._polar_start,
-            xyr,
-            shirts,
-            np.array([self.x, self.y, np.arctan2(self.s, self.c)]),
-            float(self.origin[2]),
-            int(Material.TROUSERS),
-            int(Material.SKIN),
-            float(np.radians(0.5)),
-        )
+@dataclass(frozen=True)
+class _StaticShapes:
+    """What of :class:`_Shapes` the field and its clutter fix once."""
 
-    def sphere(self, centre: NDArray, radius: float, mat: int) -> _Box | None:
-        corners = centre + radius * np.array(
-            [[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)]
-        )
-        b = self.bbox(corners)
-        if b is None:
-            return None
-        self._paint(b, ray_sphere(self.origin, self.rays_fcs(b), centre, radius), mat)
-        return b
+    n_goal: int
+    goal_kinds: NDArray[np.int64]
+    goal_params: NDArray[np.float64]  # boxes: lo, hi (FCS), later less the origin
+    goal_mats: NDArray[np.uint8]
+    goal_mouth: NDArray[np.float64]  # x of a goal volume's mouth
+    goal_depth_sign: NDArray[np.float64]  # lo.x + hi.x - 2 mouth_x
+    goal_points: NDArray[np.float64]
+    goal_sizes: NDArray[np.int64]
+    sphere_centres: tuple[NDArray[np.float64], ...]
+    sphere_radii: tuple[float, ...]
+    sphere_mats: list[int]
+    sphere_points: NDArray[np.float64]
 
-    def box(self, lo: NDArray, hi: NDArray, mat: int) -> None:
-        corners = np.array(
-            [[a, b_, c] for a in (lo[0], hi[0]) for b_ in (lo[1], hi[1]) for c in (lo[2], hi[2])]
-        )
-        b = self.bbox(corners)
-        if b is None:
-            return
-        t, _ = ray_box(self.origin, self.rays_fcs(b), lo, hi)
-        self._paint(b, t, mat)
 
-    def goal_box(self, lo: NDArray, hi: NDArray, mouth_x: float, interior: int) -> None:
-        """The goal's volume: seen through its mouth (the face at ``mouth_x``) it shows
-        ``interior``; any other face shows the goal's exterior."""
-        corners = np.array(
-            [[a, b_, c] for a in (lo[0], hi[0]) for b_ in (lo[1], hi[1]) for c in (lo[2], hi[2])]
-        )
-        b = self.bbox(corners)
-        if b is None:
-            return
-        d = self.rays_fcs(b)
-        t, axis = ray_box(self.origin, d, lo, hi)
-        mouth_side = (self.origin[0] - mouth_x) * (lo[0] + hi[0] - 2 * mouth_x) < 0
-        through_mouth = (axis == 0) & mouth_side
-        mat = np.where(through_mouth, interior, Material.GOAL_EXTERIOR).astype(np.uint8)
-        self._paint(b, np.where(np.isfinite(t), t, INF), mat)
+def _static_shapes(geometry: FieldGeometry, clutter: tuple[Clutter, ...]) -> _StaticShapes:
+    """Both goals (volume, two posts, crossbar, in that order per goal) and the clutter that is
+    not a person (spheres resting on the floor)."""
+    gc = geometry.config.goal
+    pw, iw, gh = gc.post_width, gc.inner_width, gc.height
+    kinds, params, mats, mouth, dsign, pts = [], [], [], [], [], []
+    for goal in (0, 1):
+        gx = geometry.goal_x(goal)
+        sign = 1.0 if goal == 1 else -1.0
+        colour = GOAL_MATERIAL.get(geometry.goal_colour(goal), Material.GOAL_WHITE)
+        interior = Material.GOAL_NET if colour == Material.GOAL_WHITE else colour
+        half = iw / 2 + pw / 2
+        xa, xb = sorted((gx, gx + sign * gc.depth))
+        lo, hi = np.array([xa, -half, 0.0]), np.array([xb, half, gh])
+        kinds.append(SHAPE_GOAL)
+        params.append([*lo, *hi, 0.0, 0.0])
+        mats.append((interior, Material.GOAL_EXTERIOR))
+        mouth.append(gx)
+        dsign.append(lo[0] + hi[0] - 2 * gx)
+        pts.append(_box_corners(lo, hi))
+        for py in (-half, half):
+            kinds.append(SHAPE_CYLINDER)
+            params.append([gx, py, pw / 2, 0.0, gh, 0.0, 0.0, 0.0])
+            mats.append((colour, 0))
+            mouth.append(0.0)
+            dsign.append(0.0)
+            pts.append(_cylinder_points(gx, py, pw / 2, 0.0, gh))
+        lo = np.array([gx - pw / 2, -half - pw / 2, gh - pw])
+        hi = np.array([gx + pw / 2, half + pw / 2, gh])
+        kinds.append(SHAPE_BOX)
+        params.append([*lo, *hi, 0.0, 0.0])
+        mats.append((colour, 0))
+        mouth.append(0.0)
+        dsign.append(0.0)
+        pts.append(_box_corners(lo, hi))
+    others = [c for c in clutter if c.kind != "person"]
+    centres = tuple(np.array([c.x, c.y, c.radius]) for c in others)
+    radii = tuple(c.radius for c in others)
+    sphere_pts = [centre + r * _CORNERS for centre, r in zip(centres, radii, strict=True)]
+    return _StaticShapes(
+        n_goal=len(kinds),
+        goal_kinds=np.array(kinds, np.int64),
+        goal_params=np.array(params, float),
+        goal_mats=np.array(mats, np.uint8),
+        goal_mouth=np.array(mouth),
+        goal_depth_sign=np.array(dsign),
+        goal_points=np.concatenate(pts),
+        goal_sizes=np.array([len(p) for p in pts], np.int64),
+        sphere_centres=centres,
+        sphere_radii=radii,
+        sphere_mats=[int(SHIRT_MATERIAL[c.colour]) for c in others],
+        sphere_points=np.concatenate(sphere_pts) if sphere_pts else np.zeros((0, 3)),
+    )
