@@ -21,8 +21,11 @@ from omnisoccer.sim.camera.kernels_reference import (
     paint_people_reference,
     paint_shapes_reference,
     sample_line_points_reference,
+    unpack_line_bits,
     visible_floor_points_reference,
 )
+from omnisoccer.sim.camera.materials import Material
+from omnisoccer.sim.camera.raster import FieldRaster, pack_line_bits
 
 
 def test_visible_floor_points_equal_their_twin() -> None:
@@ -91,16 +94,23 @@ def test_sample_line_points_keeps_noises_and_caps() -> None:
 
 def test_paint_floor_equals_its_twin() -> None:
     rng = np.random.default_rng(11)
-    cells = rng.integers(0, 9, (40, 60), dtype=np.uint8)
+    ny, nx = 37, 61
+    cells = np.where(rng.uniform(size=(ny, nx)) < 0.3, Material.LINE, Material.CARPET)
+    raster = FieldRaster(cells.astype(np.uint8), 0.0, 0.0, 0.01)
+    bits = pack_line_bits(raster)
+    np.testing.assert_array_equal(unpack_line_bits(bits, ny, nx), cells == Material.LINE)
     labels = rng.integers(0, 9, 5000, dtype=np.uint8)
-    pix = rng.choice(5000, 3000, replace=False).astype(np.int64)
+    runs = np.array([[0, 0, 700], [900, 700, 1300], [2500, 2000, 1000]], np.int64)
     fx = rng.uniform(-8, 8, 3000).astype(np.float32)
     fy = rng.uniform(-6, 6, 3000).astype(np.float32)
     affine = (30.0, 4.0, 0.1, 20.0, -0.1, 4.0)
-    want = paint_floor_reference(labels, pix, fx, fy, cells, *affine, 99)
-    paint_floor(labels, pix, fx, fy, cells, *affine, 99)
+    args = (runs, fx, fy, bits, ny, nx, *affine, 7, 8, 99)
+    want = paint_floor_reference(labels, *args)
+    paint_floor(labels, *args)
     np.testing.assert_array_equal(labels, want)
     assert (labels == 99).sum() > 100  # some off the raster
+    assert (labels == 7).sum() > 100 and (labels == 8).sum() > 100
+    assert (labels[700:900] < 9).all()  # between runs: untouched
 
 
 def test_paint_people_equals_its_twin() -> None:

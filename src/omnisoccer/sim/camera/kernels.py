@@ -17,32 +17,45 @@ from omnisoccer.vision.kernels import interp_scalar
 @numba.njit(cache=True, nogil=True)
 def paint_floor(
     labels_flat: NDArray[np.uint8],
-    pixel_idx: NDArray[np.int64],
+    runs: NDArray[np.int64],
     floor_x: NDArray[np.float32],
     floor_y: NDArray[np.float32],
-    cells: NDArray[np.uint8],
+    line_bits: NDArray[np.uint64],
+    ny: int,
+    nx: int,
     a: float,
     b: float,
     c: float,
     d: float,
     e: float,
     f: float,
+    line: int,
+    carpet: int,
     outside: int,
 ) -> None:
     """Write the raster cell under each floor pixel into ``labels_flat`` (in place).
 
-    Cell coordinates are the affine map ``col = a + b x + c y``, ``row = d + e x + f y`` of the
-    pixel's floor point (x, y); cells off the raster get ``outside``.
+    Floor pixels come in runs ``runs[q] = (first pixel, first floor point, length)`` of
+    consecutive pixels. Cell coordinates are the affine map ``col = a + b x + c y``,
+    ``row = d + e x + f y`` of the pixel's floor point (x, y); the raster has ``ny`` x ``nx``
+    cells, each ``line`` or ``carpet``: cell (row, col) is a line cell when bit
+    ``8 (row % 8) + col % 8`` of ``line_bits[row // 8, col // 8]`` is set (8 x 8 tiles of
+    cells in one word: neighbouring pixels read one word). Cells off the raster get ``outside``.
     """
-    ny, nx = cells.shape
-    for k in range(pixel_idx.size):
-        px, py = floor_x[k], floor_y[k]
-        col = a + b * px + c * py
-        row = d + e * px + f * py
-        if col >= 0 and row >= 0 and col < nx and row < ny:
-            labels_flat[pixel_idx[k]] = cells[int(row), int(col)]
-        else:
-            labels_flat[pixel_idx[k]] = outside
+    one = np.uint64(1)
+    for q in range(runs.shape[0]):
+        p0, k0, n = runs[q, 0], runs[q, 1], runs[q, 2]
+        for m in range(n):
+            px, py = floor_x[k0 + m], floor_y[k0 + m]
+            col = a + b * px + c * py
+            row = d + e * px + f * py
+            if col >= 0 and row >= 0 and col < nx and row < ny:
+                ir, ic = int(row), int(col)
+                w = line_bits[ir >> 3, ic >> 3]
+                on = (w >> np.uint64(((ir & 7) << 3) | (ic & 7))) & one
+                labels_flat[p0 + m] = line if on else carpet
+            else:
+                labels_flat[p0 + m] = outside
 
 
 @numba.njit(cache=True, nogil=True)
@@ -121,7 +134,113 @@ SHAPE_BOX = 3  # params: lo - origin (3), hi - origin (3); mats: (material, -)
 SHAPE_GOAL = 4  # a box, params + mouth_side (1 or 0); mats: (seen through the mouth, outside)
 
 
+# A shape's hits are at least this share of its distance from the viewpoint (rays are unit
+# vectors to float32 precision): pixels already nearer are skipped, which changes no pixel.
+_NEAR_SHARE = 1.0 - 1e-5
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def _paint_cylinder(labels, depth, rays, y0, y1, x0, x1, p, body, marker, robot, origin, c, s,
+                    band_top, band_bottom):  # fmt: skip
+    """One (closed, vertical) cylinder or robot of :func:`paint_shapes`."""
+    o0, o1, o2 = origin[0], origin[1], origin[2]
+    cx, cy, rad, z0, z1 = p[0], p[1], p[2], p[3], p[4]
+    ox, oy = o0 - cx, o1 - cy
+    cc = ox * ox + oy * oy - rad * rad
+    near = (np.sqrt(ox * ox + oy * oy) - rad) * _NEAR_SHARE
+    for i in range(y0, y1):
+        for j in range(x0, x1):
+            if depth[i, j] <= near:
+                continue
+            r0, r1, dz = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+            dx = np.float32(c * r0 - s * r1)
+            dy = np.float32(s * r0 + c * r1)
+            a = dx * dx + dy * dy  # float32
+            b = np.float64(dx) * ox + np.float64(dy) * oy
+            disc = b * b - a * cc
+            t = (-b - np.sqrt(disc)) / a
+            z = o2 + t * dz
+            if not (disc >= 0 and t > 0 and z >= z0 and z <= z1):
+                t = np.inf
+            if o2 < z0:
+                tc = (z0 - o2) / dz
+                hx, hy = ox + tc * dx, oy + tc * dy
+                if tc > 0 and hx * hx + hy * hy <= rad * rad and tc < t:
+                    t, z = tc, z0
+            if o2 > z1:
+                tc = (z1 - o2) / dz
+                hx, hy = ox + tc * dx, oy + tc * dy
+                if tc > 0 and hx * hx + hy * hy <= rad * rad and tc < t:
+                    t, z = tc, z1
+            if t < depth[i, j]:
+                depth[i, j] = t
+                band = (z >= z1 - band_top and z <= z1 - band_bottom) or z == z1
+                labels[i, j] = marker if (robot and band) else body
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _paint_sphere(labels, depth, rays, y0, y1, x0, x1, p, mat, c, s):  # fmt: skip
+    """One sphere of :func:`paint_shapes`."""
+    kf = np.float32(p[3])
+    near = (np.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]) - np.sqrt(max(
+        p[0] * p[0] + p[1] * p[1] + p[2] * p[2] - p[3], 0.0))) * _NEAR_SHARE  # fmt: skip
+    for i in range(y0, y1):
+        for j in range(x0, x1):
+            if depth[i, j] <= near:
+                continue
+            r0, r1, dz = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+            dx = np.float32(c * r0 - s * r1)
+            dy = np.float32(s * r0 + c * r1)
+            a = dx * dx + dy * dy + dz * dz  # float32
+            b = np.float64(dx) * p[0] + np.float64(dy) * p[1] + np.float64(dz) * p[2]
+            disc = b * b - a * kf  # the product in float32
+            t = (-b - np.sqrt(disc)) / a
+            if disc >= 0 and t > 0 and t < depth[i, j]:
+                depth[i, j] = t
+                labels[i, j] = mat
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _paint_box(labels, depth, rays, y0, y1, x0, x1, p, mat, outside, goal, c, s):  # fmt: skip
+    """One box (or goal volume) of :func:`paint_shapes`."""
+    one = np.float32(1.0)
+    # Distance from the viewpoint (the origin of p's offsets) to the box.
+    g0 = max(p[0], 0.0, -p[3])
+    g1 = max(p[1], 0.0, -p[4])
+    g2 = max(p[2], 0.0, -p[5])
+    near = np.sqrt(g0 * g0 + g1 * g1 + g2 * g2) * _NEAR_SHARE
+    mouth = p[6] > 0
+    for i in range(y0, y1):
+        for j in range(x0, x1):
+            if depth[i, j] <= near:
+                continue
+            r0, r1, dz = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+            dx = np.float32(c * r0 - s * r1)
+            dy = np.float32(s * r0 + c * r1)
+            t_near, t_far, axis = -np.inf, np.inf, 0
+            for q in range(3):
+                dq = dx if q == 0 else (dy if q == 1 else dz)
+                inv = np.float64(one / dq)
+                ta, tb = p[q] * inv, p[3 + q] * inv
+                # np.fmin / np.fmax (a NaN loses), then max / min over the axes (NaN wins).
+                lo = min(ta, tb) if ta == ta and tb == tb else (tb if ta != ta else ta)
+                hi = max(ta, tb) if ta == ta and tb == tb else (tb if ta != ta else ta)
+                if lo != lo or t_near != t_near:
+                    if t_near == t_near:
+                        axis = q
+                    t_near = np.nan
+                elif lo > t_near:
+                    t_near, axis = lo, q
+                if hi != hi or t_far != t_far:
+                    t_far = np.nan
+                elif hi < t_far:
+                    t_far = hi
+            if t_near <= t_far and t_near > 0 and t_near < depth[i, j]:
+                depth[i, j] = t_near
+                labels[i, j] = mat if (not goal or (axis == 0 and mouth)) else outside
+
+
+@numba.njit(cache=True, nogil=True)
 def paint_shapes(
     labels: NDArray[np.uint8],
     depth: NDArray[np.float32],
@@ -142,7 +261,7 @@ def paint_shapes(
     camera's heading, and rounded to float32; the shape's first hit ``t`` (ray lengths from
     ``origin``) replaces the pixel's depth and label when it is nearer. The arithmetic (float32
     where the twin's arrays are float32) follows the twin in ``kernels_reference``, so both
-    give the same pixels.
+    give the same pixels. Pixels already nearer than the shape's distance are not tried.
 
     Args:
         labels, depth: (H, W) material ids and ray distances (m) so far.
@@ -156,74 +275,22 @@ def paint_shapes(
         band_top, band_bottom: a robot's marker band, from this far (m) below its top to this
             far; its top face is marker too.
     """
-    o0, o1, o2 = origin[0], origin[1], origin[2]
-    inf = np.inf
-    one = np.float32(1.0)
     for k in range(kinds.size):
         kind = kinds[k]
         y0, y1, x0, x1 = boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3]
+        if y1 <= y0 or x1 <= x0:
+            continue
         p = params[k]
-        for i in range(y0, y1):
-            for j in range(x0, x1):
-                r0, r1, dz = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
-                dx = np.float32(c * r0 - s * r1)
-                dy = np.float32(s * r0 + c * r1)
-                mat = mats[k, 0]
-                if kind <= SHAPE_ROBOT:
-                    cx, cy, rad, z0, z1 = p[0], p[1], p[2], p[3], p[4]
-                    ox, oy = o0 - cx, o1 - cy
-                    a = dx * dx + dy * dy  # float32
-                    b = np.float64(dx) * ox + np.float64(dy) * oy
-                    cc = ox * ox + oy * oy - rad * rad
-                    disc = b * b - a * cc
-                    t = (-b - np.sqrt(disc)) / a
-                    z = o2 + t * dz
-                    if not (disc >= 0 and t > 0 and z >= z0 and z <= z1):
-                        t = inf
-                    if o2 < z0:
-                        tc = (z0 - o2) / dz
-                        hx, hy = ox + tc * dx, oy + tc * dy
-                        if tc > 0 and hx * hx + hy * hy <= rad * rad and tc < t:
-                            t, z = tc, z0
-                    if o2 > z1:
-                        tc = (z1 - o2) / dz
-                        hx, hy = ox + tc * dx, oy + tc * dy
-                        if tc > 0 and hx * hx + hy * hy <= rad * rad and tc < t:
-                            t, z = tc, z1
-                    band = (z >= z1 - band_top and z <= z1 - band_bottom) or z == z1
-                    if kind == SHAPE_ROBOT and t < inf and band:
-                        mat = mats[k, 1]
-                elif kind == SHAPE_SPHERE:
-                    a = dx * dx + dy * dy + dz * dz  # float32
-                    b = np.float64(dx) * p[0] + np.float64(dy) * p[1] + np.float64(dz) * p[2]
-                    disc = b * b - a * np.float32(p[3])  # the product in float32
-                    t = (-b - np.sqrt(disc)) / a
-                    if not (disc >= 0 and t > 0):
-                        t = inf
-                else:
-                    t_near, t_far, axis = -inf, inf, 0
-                    for q in range(3):
-                        dq = dx if q == 0 else (dy if q == 1 else dz)
-                        inv = np.float64(one / dq)
-                        ta, tb = p[q] * inv, p[3 + q] * inv
-                        lo = min(ta, tb) if ta == ta and tb == tb else (tb if ta != ta else ta)
-                        hi = max(ta, tb) if ta == ta and tb == tb else (tb if ta != ta else ta)
-                        if lo != lo or t_near != t_near:
-                            if t_near == t_near:
-                                axis = q
-                            t_near = np.nan
-                        elif lo > t_near:
-                            t_near, axis = lo, q
-                        if hi != hi or t_far != t_far:
-                            t_far = np.nan
-                        elif hi < t_far:
-                            t_far = hi
-                    t = t_near if (t_near <= t_far and t_near > 0) else inf
-                    if kind == SHAPE_GOAL:
-                        mat = mats[k, 0] if (axis == 0 and p[6] > 0) else mats[k, 1]
-                if t < depth[i, j]:
-                    depth[i, j] = t
-                    labels[i, j] = mat
+        m0, m1 = mats[k, 0], mats[k, 1]
+        if kind in (SHAPE_CYLINDER, SHAPE_ROBOT):
+            robot = kind == SHAPE_ROBOT
+            _paint_cylinder(labels, depth, rays, y0, y1, x0, x1, p, m0, m1, robot, origin, c, s,
+                            band_top, band_bottom)  # fmt: skip
+        elif kind == SHAPE_SPHERE:
+            _paint_sphere(labels, depth, rays, y0, y1, x0, x1, p, m0, c, s)
+        else:
+            goal = kind == SHAPE_GOAL
+            _paint_box(labels, depth, rays, y0, y1, x0, x1, p, m0, m1, goal, c, s)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -32,29 +32,47 @@ def _wrap(a):
 
 def paint_floor_reference(
     labels_flat: NDArray[np.uint8],
-    pixel_idx: NDArray[np.int64],
+    runs: NDArray[np.int64],
     floor_x: NDArray[np.float32],
     floor_y: NDArray[np.float32],
-    cells: NDArray[np.uint8],
+    line_bits: NDArray[np.uint64],
+    ny: int,
+    nx: int,
     a: float,
     b: float,
     c: float,
     d: float,
     e: float,
     f: float,
+    line: int,
+    carpet: int,
     outside: int,
 ) -> NDArray[np.uint8]:
-    """``labels_flat`` with each floor pixel ``pixel_idx[k]`` given the raster cell under its
-    floor point ``(x, y)`` (m): ``cells[int(row), int(col)]`` with ``col = a + b x + c y``,
-    ``row = d + e x + f y``, or ``outside`` off the raster."""
+    """``labels_flat`` with each floor pixel given the raster cell under its floor point
+    ``(x, y)`` (m): the floor pixels are ``runs[q, 0] + i`` with floor point ``runs[q, 1] + i``
+    for ``i < runs[q, 2]``; the cell is ``(int(row), int(col))`` with ``col = a + b x + c y``,
+    ``row = d + e x + f y``, ``outside`` off the ``ny`` x ``nx`` raster, else ``line`` where the
+    cell's bit is set in :func:`unpack_line_bits` of ``line_bits`` and ``carpet`` elsewhere."""
     labels = labels_flat.copy()
-    col = a + b * floor_x.astype(np.float64) + c * floor_y.astype(np.float64)
-    row = d + e * floor_x.astype(np.float64) + f * floor_y.astype(np.float64)
-    ny, nx = cells.shape
+    pix = np.concatenate([np.arange(p, p + n) for p, _, n in runs] or [np.zeros(0, int)])
+    pts = np.concatenate([np.arange(k, k + n) for _, k, n in runs] or [np.zeros(0, int)])
+    x, y = floor_x[pts].astype(np.float64), floor_y[pts].astype(np.float64)
+    col, row = a + b * x + c * y, d + e * x + f * y
     on = (col >= 0) & (row >= 0) & (col < nx) & (row < ny)
-    labels[pixel_idx] = outside
-    labels[pixel_idx[on]] = cells[row[on].astype(np.int64), col[on].astype(np.int64)]
+    cells = unpack_line_bits(line_bits, ny, nx)
+    labels[pix] = outside
+    hit = cells[row[on].astype(np.int64), col[on].astype(np.int64)]
+    labels[pix[on]] = np.where(hit, line, carpet)
     return labels
+
+
+def unpack_line_bits(line_bits: NDArray[np.uint64], ny: int, nx: int) -> NDArray[np.bool_]:
+    """(ny, nx) line cells of 8 x 8 tiles packed in words: cell (row, col) is bit
+    ``8 (row % 8) + col % 8`` of ``line_bits[row // 8, col // 8]``."""
+    bits = (line_bits[..., None] >> np.arange(64, dtype=np.uint64)) & np.uint64(1)
+    nty, ntx = line_bits.shape
+    cells = bits.reshape(nty, ntx, 8, 8).transpose(0, 2, 1, 3).reshape(8 * nty, 8 * ntx)
+    return cells[:ny, :nx].astype(bool)
 
 
 def paint_people_reference(

@@ -86,6 +86,26 @@ def build_field_raster(geometry: FieldGeometry, resolution: float = 0.01) -> Fie
     return FieldRaster(cells, x0, y0, resolution)
 
 
+def pack_line_bits(raster: FieldRaster) -> NDArray[np.uint64]:
+    """The raster's line cells as bits in 8 x 8 tiles, one uint64 word per tile: cell
+    (row, col) is bit ``8 (row % 8) + col % 8`` of word ``[row // 8, col // 8]`` (about 1/64 of
+    the raster's bytes, so it stays in a core's cache; see ``kernels.paint_floor``).
+
+    Raises:
+        ValueError: the raster holds other materials than carpet and line.
+    """
+    cells = raster.cells
+    if not np.isin(cells, (Material.CARPET, Material.LINE)).all():
+        raise ValueError("pack_line_bits: the raster holds materials other than CARPET and LINE")
+    ny, nx = cells.shape
+    nty, ntx = -(-ny // 8), -(-nx // 8)
+    on = np.zeros((8 * nty, 8 * ntx), bool)
+    on[:ny, :nx] = cells == Material.LINE
+    tiles = on.reshape(nty, 8, ntx, 8).transpose(0, 2, 1, 3).reshape(nty, ntx, 64)
+    weights = np.uint64(1) << np.arange(64, dtype=np.uint64)
+    return np.bitwise_or.reduce(np.where(tiles, weights, np.uint64(0)), axis=2)
+
+
 def cached_field_raster(geometry: FieldGeometry, resolution: float = 0.01) -> FieldRaster:
     """:func:`build_field_raster`, memoised per field configuration (the raster is read-only)."""
     return _cached(geometry.config, resolution)

@@ -33,7 +33,7 @@ from omnisoccer.sim.camera.kernels import (
     paint_shapes,
 )
 from omnisoccer.sim.camera.materials import SHIRT_MATERIAL, Material, palette_lut
-from omnisoccer.sim.camera.raster import cached_field_raster
+from omnisoccer.sim.camera.raster import cached_field_raster, pack_line_bits
 from omnisoccer.sim.camera.scene import Clutter, Scene
 from omnisoccer.sim.camera.shapes import ray_sphere
 from omnisoccer.vision.colour import TEAM_MARKERS
@@ -117,9 +117,15 @@ class OmniRenderer:
         self._base_labels = labels
         self._base_depth = depth
         floor = down & ~own
-        self._floor_idx = np.flatnonzero(floor)
-        self._floor_x = floor_xy[..., 0].ravel()[self._floor_idx].astype(np.float32)
-        self._floor_y = floor_xy[..., 1].ravel()[self._floor_idx].astype(np.float32)
+        floor_idx = np.flatnonzero(floor)
+        self._floor_x = floor_xy[..., 0].ravel()[floor_idx].astype(np.float32)
+        self._floor_y = floor_xy[..., 1].ravel()[floor_idx].astype(np.float32)
+        # Runs of consecutive floor pixels: (first pixel, first floor point, length).
+        cut = np.flatnonzero(np.diff(floor_idx) != 1) + 1
+        first = np.concatenate([[0], cut]).astype(np.int64)
+        length = np.diff(np.concatenate([first, [floor_idx.size]]))
+        self._floor_runs = np.stack([floor_idx[first], first, length], 1).astype(np.int64)
+        self._line_bits = pack_line_bits(self.raster)
         self.own_mask = own
         self.valid_mask = valid
         # Polar index of the mirror's pixels: sorted by azimuth bin (RCS), so the pixels of a
@@ -170,16 +176,19 @@ class OmniRenderer:
         k = 1.0 / r.resolution
         paint_floor(
             labels.reshape(-1),
-            self._floor_idx,
+            self._floor_runs,
             self._floor_x,
             self._floor_y,
-            r.cells,
+            self._line_bits,
+            *r.cells.shape,
             (x - r.x0) * k,
             c * k,
             -s * k,
             (y - r.y0) * k,
             s * k,
             c * k,
+            int(Material.LINE),
+            int(Material.CARPET),
             int(Material.OUTSIDE_FLOOR),
         )
         origin = np.array([x, y, self.camera.viewpoint_height])

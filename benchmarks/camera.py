@@ -1,0 +1,93 @@
+"""Benchmark of the image camera: rendering one 640 x 480 omni frame, and the vision pipeline on it.
+
+Run: ``.venv/bin/python benchmarks/camera.py [--quick]``; the last line is one JSON object.
+Frames are random 4 v 4 scenes (``random_scene``: 7 other robots, a ball) on the persia2003
+field with the hall's clutter (``make_clutter``: spectators, orange balls outside), rendered by
+``OmniRenderer.render`` with the options an image-camera match uses (sensor noise 3, blur
+0.5 px, ball shading), and read by ``VisionPipeline.process`` with the default colour table.
+One thread (OpenCV pinned to one), one frame after the other, as a robot's camera loop runs.
+
+Keys (ms per frame, wall clock; noisy on a shared machine, so ``load_avg`` says how busy it
+was): ``render_ms_median`` / ``render_ms_p99``, ``pipeline_ms_median`` / ``pipeline_ms_p99``,
+``frame_ms_median`` / ``frame_ms_p99`` (render + pipeline of the same frame);
+``*_cpu_ms_median`` the same in this thread's CPU time; ``setup_s`` building the renderer,
+the colour table and the pipeline; ``frames``; ``load_avg`` the 1-minute load average at the
+end; ``balls_per_frame``, ``line_points_per_frame`` (a check that the pipeline saw the frames).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import cv2
+import numpy as np
+
+from omnisoccer.core.config import load_field
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.sim.camera.render import OmniRenderer, RenderOptions
+from omnisoccer.sim.camera.scene import make_clutter, random_scene
+from omnisoccer.sim.camera.training import default_colour_table
+from omnisoccer.vision.mirror import load_camera
+from omnisoccer.vision.pipeline import VisionPipeline
+
+# What an image-camera match renders with (sensor noise, blur).
+MATCH_OPTIONS = RenderOptions(noise_sigma=3.0, blur_sigma_px=0.5)
+
+
+def _stats(name: str, wall: np.ndarray, cpu: np.ndarray) -> dict[str, float]:
+    return {
+        f"{name}_ms_median": round(float(np.median(wall)), 3),
+        f"{name}_ms_p99": round(float(np.percentile(wall, 99)), 3),
+        f"{name}_cpu_ms_median": round(float(np.median(cpu)), 3),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="100 frames instead of 1000")
+    ap.add_argument("--preset", default="persia2003")
+    ap.add_argument("--seed", type=int, default=2003)
+    args = ap.parse_args()
+    n = 100 if args.quick else 1000
+    cv2.setNumThreads(1)
+    rng = np.random.default_rng(args.seed)
+    cfg = load_field(args.preset)
+    geometry = FieldGeometry(cfg)
+    cam = load_camera("omni3")
+    t0 = time.perf_counter()
+    renderer = OmniRenderer(cam, geometry, make_clutter(geometry, rng))
+    pipeline = VisionPipeline(cam, default_colour_table(args.preset), cfg)
+    setup_s = time.perf_counter() - t0
+    scenes = [random_scene(geometry, rng, n_robots=7) for _ in range(n)]
+    pipeline.process(renderer.render(scenes[0], MATCH_OPTIONS, rng).image)  # warm-up
+    times = np.zeros((n, 4))  # render wall, render cpu, pipeline wall, pipeline cpu
+    balls, lines = [], []
+    for i, scene in enumerate(scenes):
+        w0, c0 = time.perf_counter(), time.thread_time()
+        frame = renderer.render(scene, MATCH_OPTIONS, rng)
+        w1, c1 = time.perf_counter(), time.thread_time()
+        det = pipeline.process(frame.image, t=float(i))
+        w2, c2 = time.perf_counter(), time.thread_time()
+        times[i] = (w1 - w0, c1 - c0, w2 - w1, c2 - c1)
+        balls.append(len(det.balls))
+        lines.append(len(det.line_points_rcs))
+    ms = times * 1e3
+    result = {
+        "frames": n,
+        "image": f"{cam.width}x{cam.height}",
+        **_stats("render", ms[:, 0], ms[:, 1]),
+        **_stats("pipeline", ms[:, 2], ms[:, 3]),
+        **_stats("frame", ms[:, 0] + ms[:, 2], ms[:, 1] + ms[:, 3]),
+        "setup_s": round(setup_s, 2),
+        "load_avg": round(os.getloadavg()[0], 2),
+        "balls_per_frame": round(float(np.mean(balls)), 2),
+        "line_points_per_frame": round(float(np.mean(lines)), 1),
+    }
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
