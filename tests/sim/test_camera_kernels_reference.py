@@ -12,6 +12,8 @@ from omnisoccer.sim.camera.kernels import (
     paint_people,
     paint_shapes,
     sample_line_points,
+    shade_ball,
+    shape_boxes,
     visible_floor_points,
 )
 from omnisoccer.sim.camera.kernels_reference import (
@@ -21,6 +23,8 @@ from omnisoccer.sim.camera.kernels_reference import (
     paint_people_reference,
     paint_shapes_reference,
     sample_line_points_reference,
+    shade_ball_reference,
+    shape_boxes_reference,
     unpack_line_bits,
     visible_floor_points_reference,
 )
@@ -125,8 +129,9 @@ def test_paint_people_equals_its_twin() -> None:
     pose = np.array([0.5, -0.3, 0.4])
     rel = (az - pose[2] + np.pi) % (2 * np.pi)  # bins of the robot-frame azimuth
     bins = np.minimum((rel * n_bins / (2 * np.pi)).astype(np.int64), n_bins - 1)
-    polar_idx = np.argsort(bins, kind="stable").astype(np.int64)
+    polar_idx = np.lexsort((rays[:, 2], bins)).astype(np.int64)  # by bin, then ray z
     polar_start = np.searchsorted(bins[polar_idx], np.arange(n_bins + 1)).astype(np.int64)
+    polar_rays = np.ascontiguousarray(rays[polar_idx])
     ang = rng.uniform(-np.pi, np.pi, 12)
     r = rng.uniform(1.0, 6.0, 12)
     people = np.column_stack(
@@ -140,7 +145,7 @@ def test_paint_people_equals_its_twin() -> None:
     shirts = rng.integers(10, 20, 12, dtype=np.uint8)
     labels = np.zeros(n_pix, np.uint8)
     depth = rng.uniform(2.0, 50.0, n_pix).astype(np.float32)
-    args = (rays, polar_idx, polar_start, people, shirts, pose, 0.6, 3, 4, 0.02)
+    args = (polar_rays, polar_idx, polar_start, people, shirts, pose, 0.6, 3, 4, 0.02)
     want_labels, want_depth = paint_people_reference(labels, depth, *args)
     paint_people(labels, depth, *args)
     np.testing.assert_array_equal(labels, want_labels)
@@ -164,8 +169,11 @@ def _frame_inputs(pose, n_robots, seed):
     origin = np.array([pose[0], pose[1], r.camera.viewpoint_height])
     shapes = r._shapes(sc, origin)
     c, s = float(np.cos(pose[2])), float(np.sin(pose[2]))
-    boxes = r._boxes(shapes.points, shapes.ends, pose[0], pose[1], c, s)
-    return r, shapes, boxes, (origin, c, s, 0.15, 0.03)
+    cam = (r._camera_vector, r.camera.width, r.camera.height)
+    boxes = shape_boxes(shapes.points, shapes.ends, pose[0], pose[1], c, s, *cam)
+    want = shape_boxes_reference(shapes.points, shapes.ends, pose[0], pose[1], c, s, *cam)
+    np.testing.assert_array_equal(boxes, want)
+    return r, shapes, boxes, (origin, c, s, 0.15, 0.03), sc
 
 
 def test_paint_shapes_equals_its_twin() -> None:
@@ -179,7 +187,7 @@ def test_paint_shapes_equals_its_twin() -> None:
     ]
     kinds_seen = set()
     for i, pose in enumerate(poses):
-        r, sh, boxes, args = _frame_inputs(pose, 6, 20 + i)
+        r, sh, boxes, args, scene = _frame_inputs(pose, 6, 20 + i)
         labels, depth = r._base_labels.copy(), r._base_depth.copy()
         want = paint_shapes_reference(
             labels, depth, r.rays, sh.kinds, boxes, sh.params, sh.mats, *args
@@ -188,6 +196,23 @@ def test_paint_shapes_equals_its_twin() -> None:
         np.testing.assert_array_equal(labels, want[0])
         np.testing.assert_array_equal(depth, want[1])
         kinds_seen |= {int(k) for k in np.unique(labels)}
+        # The spectators over it, from the renderer's polar index.
+        xyr, shirts = r._people
+        people = (r._polar_rays, r._polar_idx, r._polar_start, xyr, shirts, pose, 0.7, 5, 6)
+        want = paint_people_reference(labels.ravel(), depth.ravel(), *people, 0.01)
+        paint_people(labels.reshape(-1), depth.reshape(-1), *people, 0.01)
+        np.testing.assert_array_equal(labels.ravel(), want[0])
+        np.testing.assert_array_equal(depth.ravel(), want[1])
+        # The ball's shading, with noise of either sign.
+        image = np.zeros((*labels.shape, 3), np.uint8)
+        lut = np.random.default_rng(i).integers(0, 256, (256, 3), dtype=np.uint8)
+        noise = np.random.default_rng(i).integers(-40, 40, (labels.shape[0] + 5, 645, 3))
+        ball = (boxes[-1], int(Material.BALL), lut, noise.astype(np.int16), 2, 3, (-1) ** i)
+        shade_args = (labels, r.rays, *ball, *args[:3], scene.ball_pos, scene.ball_radius)
+        want = shade_ball_reference(image, *shade_args)
+        shade_ball(image, *shade_args)
+        np.testing.assert_array_equal(image, want)
+        assert (image > 0).any()  # the ball is in view
     assert len(kinds_seen) > 6  # goals, exterior, robots, markers, ball, clutter ...
 
 

@@ -59,10 +59,22 @@ def paint_floor(
 
 
 @numba.njit(cache=True, nogil=True)
+def _first_at_least(values: NDArray[np.float32], lo: int, hi: int, x: float) -> int:
+    """The first index in ``lo..hi`` whose ``values[:, 2]`` (ascending there) is ``>= x``."""
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if values[mid, 2] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@numba.njit(cache=True, nogil=True)
 def paint_people(
     labels_flat: NDArray[np.uint8],
     depth_flat: NDArray[np.float32],
-    rays_flat: NDArray[np.float32],
+    polar_rays: NDArray[np.float32],
     polar_idx: NDArray[np.int64],
     polar_start: NDArray[np.int64],
     people: NDArray[np.float64],
@@ -75,10 +87,15 @@ def paint_people(
 ) -> None:
     """Spectators as vertical cylinders, painted with a depth test (in place).
 
+    Only the pixels of a person's wedge of azimuths are tried, and of those only the ones
+    whose ray's elevation can reach the person (between the floor and the top of its
+    cylinder, over the cylinder's range of distances, with a margin): which changes no pixel.
+
     Args:
         labels_flat, depth_flat: (H * W,) material ids and ray distances (m) so far.
-        rays_flat: (H * W, 3) unit rays (RCS, z up).
-        polar_idx, polar_start: pixels sorted by azimuth bin and each bin's start (n_bins + 1).
+        polar_rays: (n, 3) unit rays (RCS, z up) of the pixels ``polar_idx``, in that order.
+        polar_idx, polar_start: pixels sorted by azimuth bin, and by ray z within a bin; each
+            bin's start (n_bins + 1).
         people: (P, 4) ``x, y, radius, height`` (m, FCS).
         shirts: (P,) shirt material ids.
         pose: (3,) camera robot pose (m, rad, FCS).
@@ -100,12 +117,22 @@ def paint_people(
         b1 = int(np.floor((bearing + half + np.pi) * scale)) + 1
         if b1 - b0 >= n_bins:
             b0, b1 = 0, n_bins
+        # Ray slopes (z per horizontal metre) that meet the cylinder between 0 and ``tall``.
+        near, far = dist - rad, dist + rad
+        z_lo, z_hi = -2.0, 2.0
+        if near > 0.05:
+            m_lo = -origin_z / near
+            m_hi = (tall - origin_z) / (near if tall >= origin_z else far)
+            z_lo = m_lo / np.sqrt(1 + m_lo * m_lo) - 1e-3
+            z_hi = m_hi / np.sqrt(1 + m_hi * m_hi) + 1e-3
         ox, oy = cx - px, cy - py
         for bb in range(b0, b1):
             b = bb % n_bins
-            for q in range(polar_start[b], polar_start[b + 1]):
+            q0 = _first_at_least(polar_rays, polar_start[b], polar_start[b + 1], z_lo)
+            q1 = _first_at_least(polar_rays, q0, polar_start[b + 1], z_hi)
+            for q in range(q0, q1):
                 idx = polar_idx[q]
-                d0, d1, dz = rays_flat[idx, 0], rays_flat[idx, 1], rays_flat[idx, 2]
+                d0, d1, dz = polar_rays[q, 0], polar_rays[q, 1], polar_rays[q, 2]
                 dx = c * d0 - s * d1
                 dy = s * d0 + c * d1
                 a = dx * dx + dy * dy
@@ -291,6 +318,122 @@ def paint_shapes(
         else:
             goal = kind == SHAPE_GOAL
             _paint_box(labels, depth, rays, y0, y1, x0, x1, p, m0, m1, goal, c, s)
+
+
+@numba.njit(cache=True, nogil=True)
+def shape_boxes(
+    points: NDArray[np.float64],
+    ends: NDArray[np.int64],
+    x: float,
+    y: float,
+    c: float,
+    s: float,
+    camera: NDArray[np.float64],
+    width: int,
+    height: int,
+) -> NDArray[np.int64]:
+    """Pixel boxes ``(y0, y1, x0, x1)`` (end exclusive, 3 px of margin, inside the image)
+    around each shape's sample points, zeros when none of them images.
+
+    Args:
+        points: (m, 3) sample points (m, FCS); shape ``i`` owns rows ``ends[i-1]:ends[i]``.
+        ends: (n,) the end row of each shape's points.
+        x, y, c, s: the camera's position (m, FCS) and the cosine and sine of its heading.
+        camera: the unified model ``xi, fx, fy, cx, cy, skew, k1, k2, p1, p2,
+            viewpoint_height, has_distortion`` (see ``vision.mirror.OmniCamera``).
+        width, height: image size (px).
+    """
+    xi, fx, fy, ccx, ccy, skew = camera[0], camera[1], camera[2], camera[3], camera[4], camera[5]
+    k1, k2, p1, p2, h = camera[6], camera[7], camera[8], camera[9], camera[10]
+    distort = camera[11] != 0
+    out = np.zeros((ends.size, 4), np.int64)
+    start = 0
+    for i in range(ends.size):
+        u_lo, u_hi, v_lo, v_hi = np.inf, -np.inf, np.inf, -np.inf
+        for q in range(start, ends[i]):
+            rel0, rel1 = points[q, 0] - x, points[q, 1] - y
+            # RCS, less the viewpoint, then the camera frame C (x_C = -y, y_C = -x, z_C = -z).
+            X0 = -(-s * rel0 + c * rel1 - 0.0)
+            X1 = -(c * rel0 + s * rel1 - 0.0)
+            X2 = -(points[q, 2] - h)
+            n = np.sqrt(X0 * X0 + X1 * X1 + X2 * X2)
+            den = X2 / n + xi
+            if not den > 1e-12:
+                continue
+            mx, my = (X0 / n) / den, (X1 / n) / den
+            if distort:
+                r2 = mx * mx + my * my
+                radial = 1.0 + k1 * r2 + k2 * r2 * r2
+                mx, my = (
+                    mx * radial + 2 * p1 * mx * my + p2 * (r2 + 2 * mx * mx),
+                    my * radial + p1 * (r2 + 2 * my * my) + 2 * p2 * mx * my,
+                )
+            u = fx * mx + skew * my + ccx
+            v = fy * my + ccy
+            if not (np.isfinite(u) and np.isfinite(v)):
+                continue
+            u_lo, u_hi = min(u_lo, u), max(u_hi, u)
+            v_lo, v_hi = min(v_lo, v), max(v_hi, v)
+        start = ends[i]
+        if u_lo > u_hi:
+            continue
+        x0 = max(int(np.floor(u_lo)) - 3, 0)
+        x1 = min(int(np.ceil(u_hi)) + 4, width)
+        y0 = max(int(np.floor(v_lo)) - 3, 0)
+        y1 = min(int(np.ceil(v_hi)) + 4, height)
+        if x1 > x0 and y1 > y0:
+            out[i, 0], out[i, 1], out[i, 2], out[i, 3] = y0, y1, x0, x1
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def shade_ball(
+    image: NDArray[np.uint8],
+    labels: NDArray[np.uint8],
+    rays: NDArray[np.float32],
+    box: NDArray[np.int64],
+    ball: int,
+    lut: NDArray[np.uint8],
+    noise: NDArray[np.int16],
+    oy: int,
+    ox: int,
+    sign: int,
+    origin: NDArray[np.float64],
+    c: float,
+    s: float,
+    centre: NDArray[np.float64],
+    radius: float,
+) -> None:
+    """Shade the ball's pixels (label ``ball`` inside ``box`` = ``y0, y1, x0, x1``) by the
+    vertical component ``nz`` of the ball's normal where their ray meets it (lit from above:
+    ``lut[ball] * (0.8 + 0.2 nz)``, truncated), then add the frame's noise as
+    :func:`colour_pixels` does (in place). ``rays`` (H, W, 3) RCS are turned into the field by
+    ``(c, s)`` and rounded to float32; a ray that misses the sphere counts as ``t = 0``."""
+    oc0, oc1, oc2 = origin[0] - centre[0], origin[1] - centre[1], origin[2] - centre[2]
+    cterm = np.float32((oc0 * oc0 + oc1 * oc1) + oc2 * oc2 - radius * radius)
+    for i in range(box[0], box[1]):
+        for j in range(box[2], box[3]):
+            if labels[i, j] != ball:
+                continue
+            r0, r1, dz = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+            dx = np.float32(c * r0 - s * r1)
+            dy = np.float32(s * r0 + c * r1)
+            a = dx * dx + dy * dy + dz * dz  # float32
+            b = np.float64(dx) * oc0 + np.float64(dy) * oc1 + np.float64(dz) * oc2
+            disc = b * b - a * cterm
+            t = 0.0
+            if disc >= 0:
+                t = (-b - np.sqrt(disc)) / a
+                if not (t > 0 and np.isfinite(t)):
+                    t = 0.0
+            nz = min(max((origin[2] + t * dz - centre[2]) / radius, -1.0), 1.0)
+            shade = 0.8 + 0.2 * nz
+            for ch in range(3):
+                v = min(max(np.float64(lut[ball, ch]) * shade, 0.0), 255.0)
+                w = np.int32(v)
+                if sign != 0:
+                    w += sign * np.int32(noise[oy + i, ox + j, ch])
+                image[i, j, ch] = min(max(w, 0), 255)
 
 
 @numba.njit(cache=True, nogil=True)

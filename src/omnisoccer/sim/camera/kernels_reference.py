@@ -7,7 +7,8 @@ run. The twins return new arrays where the kernels write in place.
 
 Twins: ``paint_floor`` :func:`paint_floor_reference`; ``paint_people``
 :func:`paint_people_reference`; ``paint_shapes`` :func:`paint_shapes_reference`;
-``colour_pixels`` :func:`colour_pixels_reference`; ``visible_floor_points``
+``colour_pixels`` :func:`colour_pixels_reference`; ``shape_boxes``
+:func:`shape_boxes_reference`; ``shade_ball`` :func:`shade_ball_reference`; ``visible_floor_points``
 :func:`visible_floor_points_reference`; ``angular_view`` :func:`angular_view_reference`;
 ``sample_line_points`` :func:`sample_line_points_reference`.
 """
@@ -78,7 +79,7 @@ def unpack_line_bits(line_bits: NDArray[np.uint64], ny: int, nx: int) -> NDArray
 def paint_people_reference(
     labels_flat: NDArray[np.uint8],
     depth_flat: NDArray[np.float32],
-    rays_flat: NDArray[np.float32],
+    polar_rays: NDArray[np.float32],
     polar_idx: NDArray[np.int64],
     polar_start: NDArray[np.int64],
     people: NDArray[np.float64],
@@ -92,8 +93,9 @@ def paint_people_reference(
     """Spectators as vertical cylinders ``people[k] = (x, y, radius, height)`` (m, FCS),
     painted over ``labels_flat`` with a depth test against ``depth_flat``.
 
-    For person ``k``, only the pixels of the azimuth bins (``polar_idx``, ``polar_start``) in
-    the wedge ``bearing +- (asin(radius / distance) + margin)`` are tried. A pixel's ray
+    For person ``k``, only the pixels of the azimuth bins (``polar_idx``, ``polar_start``; the
+    rays ``polar_rays`` in that order) in the wedge ``bearing +- (asin(radius / distance) +
+    margin)`` are tried (the kernel tries fewer, which changes nothing). A pixel's ray
     ``(d_xy, d_z)`` (rotated to the field by the pose) meets the cylinder at the smaller root
     ``t`` of ``|o + t d_xy|^2 = radius^2`` (``o`` the camera relative to the person); the hit
     counts if ``0 < t <`` the pixel's depth and its height ``z = origin_z + t d_z`` is within
@@ -115,10 +117,11 @@ def paint_people_reference(
         b0 = int(np.floor((bearing - half + np.pi) * scale))
         b1 = int(np.floor((bearing + half + np.pi) * scale)) + 1
         bins = np.arange(n_bins) if b1 - b0 >= n_bins else np.arange(b0, b1) % n_bins
-        pix = np.concatenate(
-            [polar_idx[polar_start[b] : polar_start[b + 1]] for b in bins] or [np.zeros(0, int)]
+        qs = np.concatenate(
+            [np.arange(polar_start[b], polar_start[b + 1]) for b in bins] or [np.zeros(0, int)]
         )
-        ray = rays_flat[pix].astype(np.float64)
+        pix = polar_idx[qs]
+        ray = polar_rays[qs].astype(np.float64)
         dx, dy = c * ray[:, 0] - s * ray[:, 1], s * ray[:, 0] + c * ray[:, 1]
         ox, oy = cx - px, cy - py
         a = dx * dx + dy * dy
@@ -242,6 +245,94 @@ def colour_pixels_reference(
         H, W = labels.shape
         image += sign * noise[oy : oy + H, ox : ox + W].astype(np.int32)
     return np.clip(image, 0, 255).astype(np.uint8)
+
+
+def shape_boxes_reference(
+    points: NDArray[np.float64],
+    ends: NDArray[np.int64],
+    x: float,
+    y: float,
+    c: float,
+    s: float,
+    camera: NDArray[np.float64],
+    width: int,
+    height: int,
+) -> NDArray[np.int64]:
+    """(n, 4) pixel boxes ``y0, y1, x0, x1``: each shape's sample points (FCS; shape ``i``
+    owns rows ``ends[i-1]:ends[i]``) moved into the camera's RCS and projected by
+    :meth:`OmniCamera.points_rcs_to_pixels` (``camera`` as in the kernel); the box spans the
+    finite pixels from ``floor(min) - 3`` to ``ceil(max) + 4`` (end exclusive), clipped to the
+    image; zeros when no point images or the box is empty."""
+    from omnisoccer.vision.mirror import OmniCamera
+
+    cam = OmniCamera(
+        xi=camera[0], fx=camera[1], fy=camera[2], cx=camera[3], cy=camera[4], skew=camera[5],
+        dist=tuple(camera[6:10]), width=width, height=height, viewpoint_height=camera[10],
+    )  # fmt: skip
+    out = np.zeros((ends.size, 4), np.int64)
+    for i, (a, b) in enumerate(zip(np.concatenate([[0], ends[:-1]]), ends, strict=True)):
+        rel = points[a:b, :2] - [x, y]
+        rcs = np.stack(
+            [c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1], points[a:b, 2]], 1
+        )
+        px = cam.points_rcs_to_pixels(rcs)
+        px = px[np.all(np.isfinite(px), axis=1)]
+        if len(px) == 0:
+            continue
+        x0 = max(int(np.floor(px[:, 0].min())) - 3, 0)
+        x1 = min(int(np.ceil(px[:, 0].max())) + 4, width)
+        y0 = max(int(np.floor(px[:, 1].min())) - 3, 0)
+        y1 = min(int(np.ceil(px[:, 1].max())) + 4, height)
+        if x1 > x0 and y1 > y0:
+            out[i] = (y0, y1, x0, x1)
+    return out
+
+
+def shade_ball_reference(
+    image: NDArray[np.uint8],
+    labels: NDArray[np.uint8],
+    rays: NDArray[np.float32],
+    box: NDArray[np.int64],
+    ball: int,
+    lut: NDArray[np.uint8],
+    noise: NDArray[np.int16],
+    oy: int,
+    ox: int,
+    sign: int,
+    origin: NDArray[np.float64],
+    c: float,
+    s: float,
+    centre: NDArray[np.float64],
+    radius: float,
+) -> NDArray[np.uint8]:
+    """``image`` with the ball's pixels (label ``ball`` inside ``box``) shaded: the ray (turned
+    into the field, float32) meets the sphere at ``t`` (0 where it misses), the normal's
+    vertical component there is ``nz`` and the pixel is ``lut[ball] * (0.8 + 0.2 nz)``
+    truncated, plus ``sign`` times the noise at ``(oy + i, ox + j)``, clipped to 0..255."""
+    image = image.copy()
+    y0, y1, x0, x1 = (int(v) for v in box)
+    m = labels[y0:y1, x0:x1] == ball
+    if not m.any():
+        return image
+    r = rays[y0:y1, x0:x1][m]
+    c, s = np.float64(c), np.float64(s)
+    d = np.stack([c * r[:, 0] - s * r[:, 1], s * r[:, 0] + c * r[:, 1], r[:, 2]], axis=1).astype(
+        np.float32
+    )
+    oc = origin - centre
+    a = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2]  # float32
+    b = d[:, 0] * oc[0] + d[:, 1] * oc[1] + d[:, 2] * oc[2]
+    k = np.float32(oc[0] * oc[0] + oc[1] * oc[1] + oc[2] * oc[2] - radius * radius)
+    disc = b * b - (a * k).astype(np.float64)
+    with np.errstate(invalid="ignore"):
+        t = (-b - np.sqrt(disc)) / a
+    t = np.where((disc >= 0) & (t > 0) & np.isfinite(t), t, 0.0)
+    nz = np.clip((origin[2] + t * d[:, 2] - centre[2]) / radius, -1, 1)
+    shaded = np.clip(lut[ball][None, :] * (0.8 + 0.2 * nz)[:, None], 0, 255).astype(np.int32)
+    if sign:
+        shaded += sign * noise[oy + y0 : oy + y1, ox + x0 : ox + x1][m].astype(np.int32)
+    image[y0:y1, x0:x1][m] = np.clip(shaded, 0, 255).astype(np.uint8)
+    return image
 
 
 def visible_floor_points_reference(

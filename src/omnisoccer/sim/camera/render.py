@@ -31,11 +31,12 @@ from omnisoccer.sim.camera.kernels import (
     paint_floor,
     paint_people,
     paint_shapes,
+    shade_ball,
+    shape_boxes,
 )
 from omnisoccer.sim.camera.materials import SHIRT_MATERIAL, Material, palette_lut
 from omnisoccer.sim.camera.raster import cached_field_raster, pack_line_bits
 from omnisoccer.sim.camera.scene import Clutter, Scene
-from omnisoccer.sim.camera.shapes import ray_sphere
 from omnisoccer.vision.colour import TEAM_MARKERS
 from omnisoccer.vision.mirror import OmniCamera
 
@@ -73,13 +74,6 @@ class Frame:
 
     image: NDArray[np.uint8]
     labels: NDArray[np.uint8]
-
-
-class _Box(NamedTuple):
-    y0: int
-    y1: int
-    x0: int
-    x1: int
 
 
 class OmniRenderer:
@@ -129,18 +123,24 @@ class OmniRenderer:
         self.own_mask = own
         self.valid_mask = valid
         # Polar index of the mirror's pixels: sorted by azimuth bin (RCS), so the pixels of a
-        # wedge of azimuths are one contiguous slice.
+        # wedge of azimuths are one contiguous slice, and by elevation (ray z) within a bin;
+        # with their rays in that order.
         vflat = np.flatnonzero(valid & ~own)
         az = np.arctan2(rays[..., 1], rays[..., 0]).ravel()[vflat]
         bins = ((az + np.pi) * (_AZ_BINS / (2 * np.pi))).astype(np.int64) % _AZ_BINS
-        order = np.argsort(bins, kind="stable")
+        order = np.lexsort((self.rays[..., 2].ravel()[vflat], bins))
         self._polar_idx = vflat[order]
         self._polar_start = np.searchsorted(bins[order], np.arange(_AZ_BINS + 1))
+        self._polar_rays = np.ascontiguousarray(self.rays.reshape(-1, 3)[self._polar_idx])
         self._noise_tile: NDArray[np.int16] | None = None
         self._noise_scaled: dict[int, NDArray[np.int16]] = {}
         self._no_noise = np.zeros((1, 1, 3), np.int16)
         self._luts: dict[tuple[float, ...], NDArray[np.uint8]] = {}
         self._static = _static_shapes(geometry, self.clutter)
+        self._camera_vector = np.array(
+            [camera.xi, camera.fx, camera.fy, camera.cx, camera.cy, camera.skew, *camera.dist,
+             camera.viewpoint_height, float(camera.has_distortion)]
+        )  # fmt: skip
         people = [c for c in self.clutter if c.kind == "person"]
         self._people = (
             np.array([[c.x, c.y, c.radius, c.height] for c in people]).reshape(-1, 4),
@@ -193,7 +193,10 @@ class OmniRenderer:
         )
         origin = np.array([x, y, self.camera.viewpoint_height])
         shapes = self._shapes(scene, origin)
-        boxes = self._boxes(shapes.points, shapes.ends, x, y, float(c), float(s))
+        boxes = shape_boxes(
+            shapes.points, shapes.ends, x, y, float(c), float(s), self._camera_vector,
+            self.camera.width, self.camera.height,
+        )  # fmt: skip
         n_first = shapes.n_first
         args = (origin, float(c), float(s), *MARKER_BAND)
         sl = slice(0, n_first)
@@ -206,7 +209,7 @@ class OmniRenderer:
             paint_people(
                 labels.reshape(-1),
                 depth.reshape(-1),
-                self.rays.reshape(-1, 3),
+                self._polar_rays,
                 self._polar_idx,
                 self._polar_start,
                 xyr,
@@ -227,10 +230,11 @@ class OmniRenderer:
         noise, oy, ox, sign = self._noise(opts.noise_sigma, rng)
         image = np.empty((*labels.shape, 3), np.uint8)
         colour_pixels(labels, lut, noise, oy, ox, sign, image)
-        ball_box = _Box(*(int(v) for v in boxes[-1])) if scene.ball_pos is not None else None
-        if opts.ball_shading and ball_box is not None and scene.ball_pos is not None:
-            sub_noise = noise[oy : oy + labels.shape[0], ox : ox + labels.shape[1]]
-            self._shade_ball(image, labels, lut, sub_noise, sign, ball_box, origin, c, s, scene)
+        if opts.ball_shading and scene.ball_pos is not None:  # the ball is the last shape
+            shade_ball(
+                image, labels, self.rays, boxes[-1], int(Material.BALL), lut, noise, oy, ox,
+                sign, origin, float(c), float(s), scene.ball_pos, float(scene.ball_radius),
+            )  # fmt: skip
         if opts.blur_sigma_px > 0:
             image = cv2.GaussianBlur(image, (0, 0), opts.blur_sigma_px)
         return Frame(image, labels)
@@ -300,71 +304,6 @@ class OmniRenderer:
             [st.goal_sizes, np.full(n_rob, 48), np.full(len(spheres), 8)]
         ).astype(np.int64)
         return _Shapes(kinds, params, mats, np.concatenate(parts), np.cumsum(sizes), g + n_rob)
-
-    def _boxes(
-        self, pts: NDArray, ends: NDArray, x: float, y: float, c: float, s: float
-    ) -> NDArray[np.int64]:
-        """(n, 4) pixel boxes ``y0, y1, x0, x1`` around each shape's sample points ``pts``
-        (FCS; shape ``i`` owns rows ``ends[i-1]:ends[i]``), 3 px of margin; empty when none
-        of a shape's points images."""
-        cam = self.camera
-        out = np.zeros((ends.size, 4), np.int64)
-        if ends.size == 0:
-            return out
-        rel0, rel1 = pts[:, 0] - x, pts[:, 1] - y
-        rcs = np.stack([c * rel0 + s * rel1, -s * rel0 + c * rel1, pts[:, 2]], 1)
-        px = cam.points_rcs_to_pixels(rcs)
-        px[~np.all(np.isfinite(px), axis=1)] = np.nan
-        starts = np.concatenate([[0], ends[:-1]])
-        with np.errstate(invalid="ignore"):
-            lo = np.fmin.reduceat(px, starts, axis=0)
-            hi = np.fmax.reduceat(px, starts, axis=0)
-        ok = np.all(np.isfinite(lo), axis=1)
-        lo, hi = np.where(ok[:, None], lo, 0.0), np.where(ok[:, None], hi, 0.0)
-        x0 = np.maximum(np.floor(lo[:, 0]).astype(np.int64) - 3, 0)
-        x1 = np.minimum(np.ceil(hi[:, 0]).astype(np.int64) + 4, cam.width)
-        y0 = np.maximum(np.floor(lo[:, 1]).astype(np.int64) - 3, 0)
-        y1 = np.minimum(np.ceil(hi[:, 1]).astype(np.int64) + 4, cam.height)
-        ok &= (x1 > x0) & (y1 > y0)
-        out[ok] = np.stack([y0, y1, x0, x1], 1)[ok]
-        return out
-
-    def _shade_ball(
-        self,
-        image: NDArray,
-        labels: NDArray,
-        lut: NDArray,
-        noise: NDArray,
-        sign: int,
-        box: _Box,
-        origin: NDArray,
-        c: float,
-        s: float,
-        scene: Scene,
-    ) -> None:
-        """Shade the ball's pixels by their normal (lit from above), before the noise."""
-        sub_l = labels[box.y0 : box.y1, box.x0 : box.x1]
-        m = sub_l == Material.BALL
-        if not m.any():
-            return
-        d0 = self.rays[box.y0 : box.y1, box.x0 : box.x1]
-        rays = np.empty_like(d0)
-        rays[..., 0] = c * d0[..., 0] - s * d0[..., 1]
-        rays[..., 1] = s * d0[..., 0] + c * d0[..., 1]
-        rays[..., 2] = d0[..., 2]
-        d = rays[m]
-        centre = scene.ball_pos
-        t = ray_sphere(origin, d, centre, scene.ball_radius)
-        t = np.where(np.isfinite(t), t, 0.0)
-        nz = np.clip((origin[2] + t * d[:, 2] - centre[2]) / scene.ball_radius, -1, 1)
-        shade = 0.8 + 0.2 * nz  # lit from above: 0.6 at the bottom, 1.0 at the top
-        shaded = np.clip(lut[sub_l[m]] * shade[:, None], 0, 255).astype(np.uint8)
-        if sign:
-            n = noise[box.y0 : box.y1, box.x0 : box.x1][m]
-            op = cv2.add if sign > 0 else cv2.subtract
-            shaded = op(shaded, n, dtype=cv2.CV_8U)
-        sub = image[box.y0 : box.y1, box.x0 : box.x1]
-        sub[m] = shaded.reshape(-1, 3)
 
     def _noise(
         self, sigma: float, rng: np.random.Generator | None
