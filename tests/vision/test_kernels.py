@@ -9,12 +9,14 @@ from omnisoccer.vision.colour import cell_index
 from omnisoccer.vision.kernels import (
     blob_stats,
     classify_samples,
+    classify_samples_ordered,
     interp_scalar,
     points_in_field_rcs,
     white_runs,
 )
 from omnisoccer.vision.kernels_reference import (
     blob_stats_reference,
+    classify_samples_ordered_reference,
     classify_samples_reference,
     goal_edge_reference,
     interp_scalar_reference,
@@ -33,6 +35,13 @@ def test_classify_samples_matches_numpy() -> None:
     assert np.array_equal(got, want)
     twin = classify_samples_reference(image.reshape(-1), (pix * 3).astype(np.int64), table)
     assert np.array_equal(got, twin)
+    # Read in memory order, written back in the samples' order: the same classes.
+    order = np.argsort(pix, kind="stable").astype(np.int64)
+    offsets = (pix[order] * 3).astype(np.int64)
+    ordered = classify_samples_ordered(image.reshape(-1), offsets, order, table)
+    assert np.array_equal(ordered, got)
+    twin = classify_samples_ordered_reference(image.reshape(-1), offsets, order, table)
+    assert np.array_equal(ordered, twin)
 
 
 def test_white_runs_matches_a_reference() -> None:

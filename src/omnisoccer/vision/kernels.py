@@ -34,6 +34,28 @@ def classify_samples(
 
 
 @numba.njit(cache=True, nogil=True)
+def classify_samples_ordered(
+    image_flat: NDArray[np.uint8],
+    offsets: NDArray[np.int64],
+    order: NDArray[np.int64],
+    table: NDArray[np.uint8],
+) -> NDArray[np.uint8]:
+    """:func:`classify_samples` of the samples at ``offsets`` (sorted, so the image is read in
+    memory order), sample ``k`` written to ``out[order[k]]``: with ``order`` the sorting
+    permutation of the samples' offsets, ``out`` is in the samples' own order."""
+    out = np.empty(offsets.size, np.uint8)
+    for k in range(offsets.size):
+        o = offsets[k]
+        idx = (
+            ((image_flat[o] >> 3) << 10)
+            | ((image_flat[o + 1] >> 3) << 5)
+            | (image_flat[o + 2] >> 3)
+        )
+        out[order[k]] = table[idx]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
 def white_runs(
     cls: NDArray[np.uint8], ok: NDArray[np.bool_], white: int, green: int, flank: int
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:

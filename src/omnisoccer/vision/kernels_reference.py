@@ -4,7 +4,8 @@ Each function here computes what its kernel computes, in NumPy (whole-array expr
 the kernel loops per sample), so a reader can check it; the kernels stay the ones that run.
 ``tests/vision/test_kernels.py`` checks that both agree.
 
-Twins: ``classify_samples`` :func:`classify_samples_reference`; ``white_runs``
+Twins: ``classify_samples`` :func:`classify_samples_reference`; ``classify_samples_ordered``
+:func:`classify_samples_ordered_reference`; ``white_runs``
 :func:`white_runs_reference`; ``blob_stats`` :func:`blob_stats_reference`; ``goal_edge``
 :func:`goal_edge_reference`; ``interp_scalar`` :func:`interp_scalar_reference`;
 ``points_in_field_rcs`` :func:`points_in_field_rcs_reference`.
@@ -25,6 +26,18 @@ def classify_samples_reference(
     image, ``cell = (R >> 3) << 10 | (G >> 3) << 5 | B >> 3``."""
     rgb = image_flat[offsets[:, None] + np.arange(3)]
     return table[cell_index(rgb)]
+
+
+def classify_samples_ordered_reference(
+    image_flat: NDArray[np.uint8],
+    offsets: NDArray[np.int64],
+    order: NDArray[np.int64],
+    table: NDArray[np.uint8],
+) -> NDArray[np.uint8]:
+    """The classes of the samples at ``offsets``, the ``k``-th put at ``order[k]``."""
+    out = np.empty(offsets.size, np.uint8)
+    out[order] = classify_samples_reference(image_flat, offsets, table)
+    return out
 
 
 def white_runs_reference(

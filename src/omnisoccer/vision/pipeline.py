@@ -33,7 +33,7 @@ from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.hal.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
 from omnisoccer.vision.colour import ColourClass as C
 from omnisoccer.vision.colour import ColourTable, check_image
-from omnisoccer.vision.kernels import blob_stats, classify_samples, goal_edge, white_runs
+from omnisoccer.vision.kernels import blob_stats, classify_samples_ordered, goal_edge, white_runs
 from omnisoccer.vision.mirror import OmniCamera
 
 GOAL_CLASSES = {"yellow": C.YELLOW, "blue": C.BLUE}
@@ -124,6 +124,9 @@ class VisionPipeline:
         self.scan_u, self.scan_v = su, sv
         self.scan_flat = sv * W + su
         self._scan_offsets = ((sv * W + su) * 3).ravel().astype(np.int64)
+        # The samples in memory order, for reading the image front to back.
+        self._scan_order = np.argsort(self._scan_offsets, kind="stable").astype(np.int64)
+        self._scan_offsets_sorted = self._scan_offsets[self._scan_order]
         self.scan_floor = self.floor[sv, su]  # (n, m, 2)
         self.scan_dist = self.floor_dist[sv, su]  # (n, m), NaN above the horizon
         # Floor resolution (m per px of radius) along the lines; lines only where it is fine.
@@ -149,9 +152,9 @@ class VisionPipeline:
         """:meth:`process`, also returning the intermediate scan classes."""
         check_image(image, self.shape)
         flat = np.ascontiguousarray(image).reshape(-1)
-        cls = classify_samples(flat, self._scan_offsets, self.colours.table).reshape(
-            self.scan_flat.shape
-        )
+        cls = classify_samples_ordered(
+            flat, self._scan_offsets_sorted, self._scan_order, self.colours.table
+        ).reshape(self.scan_flat.shape)
         balls = self._balls(image, cls)
         goals = self._goals(image, cls)
         obstacles = self._obstacles(cls)
