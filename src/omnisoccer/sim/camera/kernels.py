@@ -175,6 +175,7 @@ def _paint_cylinder(labels, depth, rays, y0, y1, x0, x1, p, body, marker, robot,
     ox, oy = o0 - cx, o1 - cy
     cc = ox * ox + oy * oy - rad * rad
     near = (np.sqrt(ox * ox + oy * oy) - rad) * _NEAR_SHARE
+    caps = o2 < z0 or o2 > z1  # the viewpoint sees a cap
     for i in range(y0, y1):
         for j in range(x0, x1):
             if depth[i, j] <= near:
@@ -185,10 +186,14 @@ def _paint_cylinder(labels, depth, rays, y0, y1, x0, x1, p, body, marker, robot,
             a = dx * dx + dy * dy  # float32
             b = np.float64(dx) * ox + np.float64(dy) * oy
             disc = b * b - a * cc
-            t = (-b - np.sqrt(disc)) / a
-            z = o2 + t * dz
-            if not (disc >= 0 and t > 0 and z >= z0 and z <= z1):
-                t = np.inf
+            t, z = np.inf, np.nan
+            if disc >= 0:
+                t = (-b - np.sqrt(disc)) / a
+                z = o2 + t * dz
+                if not (t > 0 and z >= z0 and z <= z1):
+                    t = np.inf
+            elif not caps:
+                continue
             if o2 < z0:
                 tc = (z0 - o2) / dz
                 hx, hy = ox + tc * dx, oy + tc * dy
@@ -221,8 +226,10 @@ def _paint_sphere(labels, depth, rays, y0, y1, x0, x1, p, mat, c, s):  # fmt: sk
             a = dx * dx + dy * dy + dz * dz  # float32
             b = np.float64(dx) * p[0] + np.float64(dy) * p[1] + np.float64(dz) * p[2]
             disc = b * b - a * kf  # the product in float32
+            if disc < 0:
+                continue
             t = (-b - np.sqrt(disc)) / a
-            if disc >= 0 and t > 0 and t < depth[i, j]:
+            if t > 0 and t < depth[i, j]:
                 depth[i, j] = t
                 labels[i, j] = mat
 
