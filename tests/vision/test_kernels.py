@@ -11,6 +11,7 @@ from omnisoccer.vision.kernels import (
     classify_samples,
     classify_samples_ordered,
     interp_scalar,
+    obstacle_segments,
     points_in_field_rcs,
     white_runs,
 )
@@ -20,6 +21,7 @@ from omnisoccer.vision.kernels_reference import (
     classify_samples_reference,
     goal_edge_reference,
     interp_scalar_reference,
+    obstacle_segments_reference,
     points_in_field_rcs_reference,
     white_runs_reference,
 )
@@ -131,3 +133,27 @@ def test_scalar_interpolations_equal_np_interp_to_the_bit() -> None:
             want = interp_scalar_reference(x, xp, fp)
             got = interp_scalar(x, xp, fp)
             assert got == want or (np.isnan(want) and np.isnan(got)), (x, xp, fp)
+
+
+def test_obstacle_segments_match_their_twin() -> None:
+    """Blobs of black samples with near edges that jump, lines without black, unusable
+    floor (NaN, inf): the same pieces, counts and distances."""
+    rng = np.random.default_rng(4)
+    n, m = 60, 80
+    seen = 0
+    for _ in range(40):
+        cls = rng.choice([0, 1, 6, 7, 8], size=(n, m), p=[0.3, 0.3, 0.3, 0.05, 0.05])
+        cls = cls.astype(np.uint8)
+        dist = np.cumsum(rng.uniform(0.0, 0.2, (n, m)), axis=1).astype(np.float32)
+        dist[:, 70:] = np.nan  # above the horizon
+        res = rng.uniform(0.01, 0.2, (n, m)).astype(np.float32)
+        res[rng.uniform(size=(n, m)) < 0.05] = np.inf
+        lo = int(rng.integers(0, n))
+        hi = lo + int(rng.integers(0, 25))  # may wrap past the last line
+        j0 = int(rng.integers(0, 75))
+        args = (cls, 6, 7, 8, lo, hi, j0, dist, res)
+        got = obstacle_segments(*args)
+        want = obstacle_segments_reference(*args)
+        np.testing.assert_array_equal(got, want)
+        seen += len(got)
+    assert seen > 40

@@ -56,6 +56,90 @@ def classify_samples_ordered(
 
 
 @numba.njit(cache=True, nogil=True)
+def obstacle_segments(
+    cls: NDArray[np.uint8],
+    black: int,
+    magenta: int,
+    cyan: int,
+    lo: int,
+    hi: int,
+    j0: int,
+    scan_dist: NDArray[np.float32],
+    scan_res: NDArray[np.float32],
+) -> NDArray[np.float64]:
+    """One black blob of the scan grid (lines ``lo..hi``, taken modulo the number of lines,
+    from sample ``j0`` on) split where robots behind one another meet.
+
+    Per line, the near edge is the floor distance ``dn`` (m, float32) of its first black
+    sample (NaN without one) and ``rn`` the floor resolution there (m/px). Lines ``l`` and
+    ``l + 1`` are cut apart where ``|dn[l+1] - dn[l]|`` exceeds ``max(0.3, 0.15 fmin(dn),
+    3 fmax(rn))`` of the two or is not finite (float32 sums, NaN as NumPy's maximum and fmin
+    treat it). A piece of one line (when there is a cut) or without a near edge is dropped.
+
+    Returns:
+        (k, 6) per piece: first line, last line (unwrapped), nearest ``dn`` (m), magenta and
+        cyan samples and black samples on its lines from ``j0`` on.
+    """
+    n, m = cls.shape
+    L = hi - lo + 1
+    dn = np.empty(L, np.float32)
+    rn = np.empty(L, np.float32)
+    for q in range(L):
+        li = (lo + q) % n
+        jn = j0
+        found = False
+        for j in range(j0, m):
+            if cls[li, j] == black:
+                jn, found = j, True
+                break
+        dn[q] = scan_dist[li, jn] if found else np.float32(np.nan)
+        rn[q] = scan_res[li, jn]
+    cut = np.zeros(L, np.bool_)  # cut[q]: a new piece starts at line q (q >= 1)
+    n_cuts = 0
+    for q in range(1, L):
+        a, b = dn[q], dn[q - 1]
+        diff = a - b
+        fmin = b if a != a else (a if b != b else min(a, b))
+        ra, rb = rn[q], rn[q - 1]
+        fmax = rb if ra != ra else (ra if rb != rb else max(ra, rb))
+        t1 = np.float32(0.15) * fmin
+        tol = np.float32(np.nan)
+        if t1 == t1:
+            t2 = np.float32(3) * fmax
+            t1 = max(np.float32(0.3), t1)
+            if t2 == t2:
+                tol = max(t1, t2)
+        if abs(diff) > tol or not np.isfinite(diff):
+            cut[q] = True
+            n_cuts += 1
+    out = np.empty((L, 6))
+    k = 0
+    start = 0
+    for q in range(1, L + 1):
+        if q < L and not cut[q]:
+            continue
+        size = q - start
+        d_near = np.inf
+        for r in range(start, q):
+            if dn[r] == dn[r] and dn[r] < d_near:
+                d_near = dn[r]
+        if not ((size < 2 and n_cuts > 0) or d_near == np.inf):
+            n_mag, n_cyan, n_black = 0, 0, 0
+            for r in range(start, q):
+                li = (lo + r) % n
+                for j in range(j0, m):
+                    v = cls[li, j]
+                    n_mag += v == magenta
+                    n_cyan += v == cyan
+                    n_black += v == black
+            out[k, 0], out[k, 1], out[k, 2] = lo + start, lo + q - 1, d_near
+            out[k, 3], out[k, 4], out[k, 5] = n_mag, n_cyan, n_black
+            k += 1
+        start = q
+    return out[:k]
+
+
+@numba.njit(cache=True, nogil=True)
 def white_runs(
     cls: NDArray[np.uint8], ok: NDArray[np.bool_], white: int, green: int, flank: int
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:

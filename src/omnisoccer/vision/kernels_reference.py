@@ -5,7 +5,8 @@ the kernel loops per sample), so a reader can check it; the kernels stay the one
 ``tests/vision/test_kernels.py`` checks that both agree.
 
 Twins: ``classify_samples`` :func:`classify_samples_reference`; ``classify_samples_ordered``
-:func:`classify_samples_ordered_reference`; ``white_runs``
+:func:`classify_samples_ordered_reference`; ``obstacle_segments``
+:func:`obstacle_segments_reference`; ``white_runs``
 :func:`white_runs_reference`; ``blob_stats`` :func:`blob_stats_reference`; ``goal_edge``
 :func:`goal_edge_reference`; ``interp_scalar`` :func:`interp_scalar_reference`;
 ``points_in_field_rcs`` :func:`points_in_field_rcs_reference`.
@@ -38,6 +39,54 @@ def classify_samples_ordered_reference(
     out = np.empty(offsets.size, np.uint8)
     out[order] = classify_samples_reference(image_flat, offsets, table)
     return out
+
+
+def obstacle_segments_reference(
+    cls: NDArray[np.uint8],
+    black: int,
+    magenta: int,
+    cyan: int,
+    lo: int,
+    hi: int,
+    j0: int,
+    scan_dist: NDArray[np.float32],
+    scan_res: NDArray[np.float32],
+) -> NDArray[np.float64]:
+    """The pieces of the black blob on lines ``lo..hi`` (modulo the lines) from sample ``j0``:
+    per line the near edge ``dn`` (the floor distance of its first black sample, NaN without
+    one) and the resolution ``rn`` there; cut between lines where ``|diff(dn)|`` exceeds
+    ``max(0.3, 0.15 fmin(dn), 3 fmax(rn))`` or is not finite; pieces of one line (when cut)
+    or without a near edge dropped. Rows: first line, last line, ``nanmin(dn)``, magenta,
+    cyan and black samples of its lines from ``j0``."""
+    n = cls.shape[0]
+    lines = np.arange(lo, hi + 1)
+    black_m = cls == black
+    sub = black_m[lines % n, j0:]
+    has = sub.any(axis=1)
+    jn = np.argmax(sub, axis=1) + j0
+    dn = np.where(has, scan_dist[lines % n, jn], np.nan)
+    rn = scan_res[lines % n, jn]
+    tol = np.maximum(np.maximum(0.3, 0.15 * np.fmin(dn[1:], dn[:-1])), 3 * np.fmax(rn[1:], rn[:-1]))
+    with np.errstate(invalid="ignore"):
+        jump = np.abs(np.diff(dn)) > tol
+    cuts = np.flatnonzero(jump | ~np.isfinite(np.diff(dn))) + 1
+    rows = []
+    for seg in np.split(np.arange(lines.size), cuts):
+        d_seg = dn[seg]
+        if (seg.size < 2 and cuts.size) or not np.isfinite(d_seg).any():
+            continue
+        ls = lines[seg] % n
+        rows.append(
+            (
+                lines[seg[0]],
+                lines[seg[-1]],
+                float(np.nanmin(d_seg)),
+                (cls[ls, j0:] == magenta).sum(),
+                (cls[ls, j0:] == cyan).sum(),
+                sub[seg].sum(),
+            )
+        )
+    return np.array(rows, dtype=np.float64).reshape(-1, 6)
 
 
 def white_runs_reference(

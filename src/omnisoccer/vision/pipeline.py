@@ -33,7 +33,13 @@ from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.hal.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
 from omnisoccer.vision.colour import ColourClass as C
 from omnisoccer.vision.colour import ColourTable, check_image
-from omnisoccer.vision.kernels import blob_stats, classify_samples_ordered, goal_edge, white_runs
+from omnisoccer.vision.kernels import (
+    blob_stats,
+    classify_samples_ordered,
+    goal_edge,
+    obstacle_segments,
+    white_runs,
+)
 from omnisoccer.vision.mirror import OmniCamera
 
 GOAL_CLASSES = {"yellow": C.YELLOW, "blue": C.BLUE}
@@ -346,40 +352,20 @@ class VisionPipeline:
     # ------------------------------------------------------------------ obstacles
     def _obstacles(self, cls: NDArray) -> tuple[ObstacleDetection, ...]:
         p = self.params
-        n = p.n_scan_lines
         out = []
-        black = cls == C.BLACK
-        magenta, cyan = cls == C.MAGENTA, cls == C.CYAN
-        for row in self._blob_stats(black, p.obstacle_min_samples):
+        for row in self._blob_stats(cls == C.BLACK, p.obstacle_min_samples):
             if not np.isfinite(row[8]):
                 continue
-            lo, hi, j0 = int(row[1]), int(row[2]), int(row[3])
-            lines = np.arange(lo, hi + 1)
-            sub = black[lines % n, j0:]
-            has = sub.any(axis=1)
-            jn = np.argmax(sub, axis=1) + j0
-            dn = np.where(has, self.scan_dist[lines % n, jn], np.nan)
-            rn = self.scan_res[lines % n, jn]
             # Robots behind one another merge into one blob: split where the near edge jumps
             # by more than 0.3 m, 15 % and three pixels' worth of floor.
-            tol = np.maximum(
-                np.maximum(0.3, 0.15 * np.fmin(dn[1:], dn[:-1])), 3 * np.fmax(rn[1:], rn[:-1])
-            )
-            jump = np.abs(np.diff(dn)) > tol
-            cuts = np.flatnonzero(jump | ~np.isfinite(np.diff(dn))) + 1
-            for seg in np.split(np.arange(lines.size), cuts):
-                d_seg = dn[seg]
-                if (seg.size < 2 and cuts.size) or not np.isfinite(d_seg).any():
-                    continue
-                ls = lines[seg] % n
+            pieces = obstacle_segments(
+                cls, int(C.BLACK), int(C.MAGENTA), int(C.CYAN), int(row[1]), int(row[2]),
+                int(row[3]), self.scan_dist, self.scan_res,
+            )  # fmt: skip
+            for first, last, d_near, n_mag, n_cyan, samples in pieces:
                 out.append(
                     self._obstacle(
-                        int(lines[seg[0]]),
-                        int(lines[seg[-1]]),
-                        float(np.nanmin(d_seg)),
-                        int(magenta[ls, j0:].sum()),
-                        int(cyan[ls, j0:].sum()),
-                        float(sub[seg].sum()),
+                        int(first), int(last), float(d_near), int(n_mag), int(n_cyan), samples
                     )
                 )
         return tuple(out)
