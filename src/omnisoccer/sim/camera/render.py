@@ -1,11 +1,14 @@
 """The synthetic omni camera: renders a scene through the mirror, analytically, on the CPU.
 
-No GL. Per camera, once: the ray of every pixel (lifting formula), where it meets the floor, and
-which pixels see the robot's own body. Per frame: the floor pixels' floor points are moved into
-the field frame by the robot's pose and read from a 1 cm field raster (carpet, lines); then each
-object (goals, ball, robots, clutter) is intersected with the rays inside its image bounding box
-only, against a depth buffer. Material ids go through a palette ``cv2.LUT`` (lighting is applied
-to the palette), then optional ball shading, sensor noise and blur.
+No GL. Per camera, once: the ray of every pixel (lifting formula), where it meets the floor (as
+runs of consecutive floor pixels), which pixels see the robot's own body, and a polar index
+(pixels by azimuth, then elevation). Per frame: the floor pixels' floor points are moved into
+the field frame by the robot's pose and read from a 1 cm field raster (its line cells as bits,
+so it stays in cache); then the goals, robots, clutter and the ball are intersected with the
+rays inside each one's image bounding box only, and the spectators over their wedge of
+azimuths and elevations, against a depth buffer. The palette (lighting applied to it) and
+sensor noise are one pass, then optional ball shading and blur. The per-pixel work is compiled
+(``kernels.py``; the NumPy twins in ``kernels_reference.py`` say the same maths).
 
 Output: :class:`Frame` with the RGB image (H, W, 3) uint8 and the material id of every pixel
 (the ground truth for colour-table training and for scoring the pipeline).
