@@ -43,6 +43,9 @@ from omnisoccer.vision.kernels import (
 from omnisoccer.vision.mirror import OmniCamera
 
 GOAL_CLASSES = {"yellow": C.YELLOW, "blue": C.BLUE}
+# Class ids as plain ints (an enum member lookup costs more than the comparison it feeds).
+_ORANGE, _BLACK, _MAGENTA, _CYAN = int(C.ORANGE), int(C.BLACK), int(C.MAGENTA), int(C.CYAN)
+_WHITE, _GREEN = int(C.WHITE), int(C.GREEN)
 _CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 
 
@@ -204,7 +207,7 @@ class VisionPipeline:
         radius = self.field.ball.diameter / 2
         h = self.camera.viewpoint_height
         found = []
-        for row in self._blob_stats(cls == C.ORANGE, p.ball_min_samples):
+        for row in self._blob_stats(cls == _ORANGE, p.ball_min_samples):
             d_near = float(row[8])
             if not np.isfinite(d_near):
                 continue  # wholly above the horizon: higher than the camera, not a ball
@@ -215,8 +218,8 @@ class VisionPipeline:
                 continue
             ys, xs = self._stat_window(row, pad=6)
             wcls = self.colours.classify_pixels(image[ys, xs])
-            win = (wcls == C.ORANGE).astype(np.uint8)
-            robot = (wcls == C.BLACK) | (wcls == C.MAGENTA) | (wcls == C.CYAN)
+            win = (wcls == _ORANGE).astype(np.uint8)
+            robot = (wcls == _BLACK) | (wcls == _MAGENTA) | (wcls == _CYAN)
             count, lab = cv2.connectedComponents(win, connectivity=8)
             for k in range(1, count):  # a ball and an orange thing behind it may share a blob
                 comp = lab == k
@@ -269,7 +272,6 @@ class VisionPipeline:
         p = self.params
         n = p.n_scan_lines
         out = []
-        robot = None
         for colour in self.field.goal.colours:
             klass = GOAL_CLASSES.get(colour)
             if klass is None:
@@ -315,9 +317,7 @@ class VisionPipeline:
                 edges.append(e)
             if len(edges) != 2 or edges[1] <= edges[0]:
                 continue
-            if robot is None:
-                robot = (cls == C.BLACK) | (cls == C.MAGENTA) | (cls == C.CYAN)
-            right_occ, left_occ = self._touches_robot(cls, lo, hi, mask, robot)
+            right_occ, left_occ = self._touches_robot(cls, lo, hi, mask)
             out.append(
                 GoalDetection(
                     colour,
@@ -336,8 +336,6 @@ class VisionPipeline:
         """Whether a robot (black or its marker) is next to, or in front of, the goal's first
         (right, clockwise) and last (left) line: ``(right, left)``."""
         n = self.params.n_scan_lines
-        if robot is None:
-            robot = (cls == C.BLACK) | (cls == C.MAGENTA) | (cls == C.CYAN)
         out = []
         # Two lines outside the edge, and three inside it (a robot in front of the post).
         for near in (np.arange(lo - 2, lo + 4) % n, np.arange(hi - 3, hi + 3) % n):
@@ -346,20 +344,25 @@ class VisionPipeline:
                 out.append(False)
                 continue
             j0, j1 = max(int(js[0]) - 3, 0), int(js[-1]) + 1  # the goal's radial extent
-            out.append(bool(robot[near, j0:j1].any()))
+            if robot is None:  # only the goal's edge lines, not the whole grid
+                near_cls = cls[near, j0:j1]
+                hit = (near_cls == _BLACK) | (near_cls == _MAGENTA) | (near_cls == _CYAN)
+            else:
+                hit = robot[near, j0:j1]
+            out.append(bool(hit.any()))
         return out[0], out[1]
 
     # ------------------------------------------------------------------ obstacles
     def _obstacles(self, cls: NDArray) -> tuple[ObstacleDetection, ...]:
         p = self.params
         out = []
-        for row in self._blob_stats(cls == C.BLACK, p.obstacle_min_samples):
+        for row in self._blob_stats(cls == _BLACK, p.obstacle_min_samples):
             if not np.isfinite(row[8]):
                 continue
             # Robots behind one another merge into one blob: split where the near edge jumps
             # by more than 0.3 m, 15 % and three pixels' worth of floor.
             pieces = obstacle_segments(
-                cls, int(C.BLACK), int(C.MAGENTA), int(C.CYAN), int(row[1]), int(row[2]),
+                cls, _BLACK, _MAGENTA, _CYAN, int(row[1]), int(row[2]),
                 int(row[3]), self.scan_dist, self.scan_res,
             )  # fmt: skip
             for first, last, d_near, n_mag, n_cyan, samples in pieces:
@@ -388,7 +391,7 @@ class VisionPipeline:
     # ------------------------------------------------------------------ lines
     def _line_points(self, cls: NDArray) -> NDArray[np.float64]:
         m = cls.shape[1]
-        li, mid = white_runs(cls, self.line_ok, int(C.WHITE), int(C.GREEN), 2)
+        li, mid = white_runs(cls, self.line_ok, _WHITE, _GREEN, 2)
         if li.size == 0:
             return np.zeros((0, 2))
         ja = np.floor(mid).astype(np.intp)
