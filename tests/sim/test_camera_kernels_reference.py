@@ -221,9 +221,10 @@ def test_colour_pixels_equals_its_twin() -> None:
     labels = rng.integers(0, 30, (48, 64), dtype=np.uint8)
     lut = rng.integers(0, 256, (256, 3), dtype=np.uint8)
     noise = rng.integers(-80, 80, (48 + 9, 64 + 9, 3)).astype(np.int16)
-    for sign in (-1, 0, 1):
-        image = np.empty((48, 64, 3), np.uint8)
-        colour_pixels(labels, lut, noise, 5, 7, sign, image)
-        want = colour_pixels_reference(labels, lut, noise, 5, 7, sign)
-        np.testing.assert_array_equal(image, want)
+    for field in (noise, (noise // 2).astype(np.int8)):  # either width of noise field
+        for sign in (-1, 0, 1):
+            image = np.empty((48, 64, 3), np.uint8)
+            colour_pixels(labels, lut, field, 5, 7, sign, image)
+            want = colour_pixels_reference(labels, lut, field, 5, 7, sign)
+            np.testing.assert_array_equal(image, want)
     assert (image == 0).any() and (image == 255).any()  # both ends saturate

@@ -401,7 +401,7 @@ def shade_ball(
     box: NDArray[np.int64],
     ball: int,
     lut: NDArray[np.uint8],
-    noise: NDArray[np.int16],
+    noise: NDArray[np.integer],
     oy: int,
     ox: int,
     sign: int,
@@ -444,15 +444,15 @@ def shade_ball(
 
 
 @numba.njit(cache=True, nogil=True)
-def _add_saturated(a: NDArray[np.uint8], b: NDArray[np.int16], sign: int) -> None:
+def _add_saturated(a: NDArray[np.uint8], b: NDArray[np.integer], sign: int) -> None:
     """``a = clip(a + sign * b, 0, 255)`` (in place), ``sign`` +1 or -1: one row of pixels."""
     if sign > 0:
         for k in range(a.size):
-            v = np.int16(a[k]) + b[k]
+            v = np.int16(a[k]) + np.int16(b[k])
             a[k] = np.uint8(min(max(v, 0), 255))
     else:
         for k in range(a.size):
-            v = np.int16(a[k]) - b[k]
+            v = np.int16(a[k]) - np.int16(b[k])
             a[k] = np.uint8(min(max(v, 0), 255))
 
 
@@ -460,7 +460,7 @@ def _add_saturated(a: NDArray[np.uint8], b: NDArray[np.int16], sign: int) -> Non
 def colour_pixels(
     labels: NDArray[np.uint8],
     lut: NDArray[np.uint8],
-    noise: NDArray[np.int16],
+    noise: NDArray[np.integer],
     oy: int,
     ox: int,
     sign: int,
@@ -472,7 +472,7 @@ def colour_pixels(
     Args:
         labels: (H, W) material ids.
         lut: (256, 3) RGB of each material under the frame's lighting.
-        noise: (>= oy + H, >= ox + W, 3) int16 sensor noise field (RGB units), C order.
+        noise: (>= oy + H, >= ox + W, 3) int8 or int16 sensor noise field (RGB units), C order.
         oy, ox: where the frame's noise starts in ``noise``.
         sign: +1 or -1, the noise's sign in this frame; 0 for none.
         image: (H, W, 3) uint8 output, C order.

@@ -136,7 +136,7 @@ class OmniRenderer:
         self._polar_start = np.searchsorted(bins[order], np.arange(_AZ_BINS + 1))
         self._polar_rays = np.ascontiguousarray(self.rays.reshape(-1, 3)[self._polar_idx])
         self._noise_tile: NDArray[np.int16] | None = None
-        self._noise_scaled: dict[int, NDArray[np.int16]] = {}
+        self._noise_scaled: dict[int, NDArray[np.integer]] = {}
         self._no_noise = np.zeros((1, 1, 3), np.int16)
         self._luts: dict[tuple[float, ...], NDArray[np.uint8]] = {}
         self._static = _static_shapes(geometry, self.clutter)
@@ -310,7 +310,7 @@ class OmniRenderer:
 
     def _noise(
         self, sigma: float, rng: np.random.Generator | None
-    ) -> tuple[NDArray[np.int16], int, int, int]:
+    ) -> tuple[NDArray[np.integer], int, int, int]:
         """Sensor noise of ``sigma`` (RGB units): ``(field, oy, ox, sign)``; the frame's noise is
         ``sign * field[oy : oy + H, ox : ox + W]`` (``sign`` 0: none)."""
         if sigma <= 0 or rng is None:
@@ -324,7 +324,10 @@ class OmniRenderer:
         key = round(sigma * 64)
         scaled = self._noise_scaled.get(key)
         if scaled is None:
-            scaled = ((self._noise_tile.astype(np.int32) * key) >> 12).astype(np.int16)
+            wide = (self._noise_tile.astype(np.int32) * key) >> 12
+            # int8 where the values fit (half the bytes to read per frame), else int16.
+            small = int(wide.min()) >= -128 and int(wide.max()) <= 127
+            scaled = wide.astype(np.int8 if small else np.int16)
             self._noise_scaled = {key: scaled}
         oy, ox = (int(v) for v in rng.integers(0, 64, size=2))
         sign = 1 if rng.uniform() < 0.5 else -1
