@@ -119,7 +119,7 @@ class OmniRenderer:
         self._floor_y = floor_xy[..., 1].ravel()[floor_idx].astype(np.float32)
         # Runs of consecutive floor pixels: (first pixel, first floor point, length).
         cut = np.flatnonzero(np.diff(floor_idx) != 1) + 1
-        first = np.concatenate([[0], cut]).astype(np.int64)
+        first = np.concatenate([[0], cut]).astype(np.int64)[: min(floor_idx.size, cut.size + 1)]
         length = np.diff(np.concatenate([first, [floor_idx.size]]))
         self._floor_runs = np.stack([floor_idx[first], first, length], 1).astype(np.int64)
         self._line_bits = pack_line_bits(self.raster)
