@@ -9,16 +9,20 @@ Messages (the robot-side interface types)
 Backends
     HalServer, NetworkHal, HAL_SERVER_ID   (the simulator over the network; ``hal_codec``)
     SerialBoard                            (a motor and kicker board on a serial line)
+    VideoCamera                            (a camera on any OpenCV source: device, file, URL)
+    CameraHal, FrameSource                 (a backend plus a camera's images: one Hal)
     (the in-process simulator's is ``sim.hal.SimHal``: it needs the simulator)
 """
 
 from omnisoccer.hal.camera import CameraFrame, CameraFrameError
+from omnisoccer.hal.camera_hal import CameraHal, FrameSource
 from omnisoccer.hal.codec import hal_codec
 from omnisoccer.hal.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.network import HAL_SERVER_ID, HalServer, NetworkHal
 from omnisoccer.hal.protocol import NOTHING, Hal, HalInput
 from omnisoccer.hal.serial_board import SerialBoard
+from omnisoccer.hal.video import VideoCamera
 
 # Grouped in the docstring above; sorted here (ruff RUF022).
 __all__ = [
@@ -28,7 +32,9 @@ __all__ = [
     "BallDetection",
     "CameraFrame",
     "CameraFrameError",
+    "CameraHal",
     "Detections",
+    "FrameSource",
     "GoalDetection",
     "Hal",
     "HalInput",
@@ -37,5 +43,6 @@ __all__ = [
     "ObstacleDetection",
     "SensorFrame",
     "SerialBoard",
+    "VideoCamera",
     "hal_codec",
 ]
