@@ -36,7 +36,7 @@ from omnisoccer.vision.mirror import load_camera
 
 N_FRAMES = 8
 SIZE = (640, 480)  # (width, height) of the omni3 camera
-# MJPG in .avi round-trips here (mp4v in .mp4 too, a little lossier: 2.2 against 1.5-1.7);
+# MJPG in .avi round-trips here (mp4v in .mp4 too, a little lossier: 2.2 against 1.4-1.8);
 # the mean absolute difference of a decoded frame from its rendered one, in RGB units.
 MAD_MAX = 3.0
 FAST = (0.01, 0.02)  # retry back-off (s) for the tests
@@ -231,6 +231,17 @@ def test_a_camera_that_vanishes_is_reported_and_reopened_with_its_frames_resumin
     for f in frames:  # BGR -> RGB; grey -> RGB
         assert f.image[0, 0].tolist() == ([200] * 3 if f.seq == 6 else [0, 0, 200])
         assert f.exposure_s == pytest.approx(0.005) and f.gain == 2.0
+
+
+def test_a_camera_that_opens_but_never_delivers_backs_off_and_keeps_trying() -> None:
+    opener = FakeOpener([FakeCapture([]) for _ in range(20)])
+    cam = VideoCamera("/dev/video0", capture_factory=opener, retry_s=FAST, max_read_failures=2)
+    _until(lambda: cam.counts.get("lost", 0) >= 3)
+    cam.close()
+    c = cam.counts
+    assert "captured" not in c and c["reopened"] >= 2 and c["read_failures"] >= 6
+    assert "'/dev/video0': lost after 2 failed grabs" in cam.error
+    assert cam.state == "closed" and all(cap.released for cap in opener.opened)
 
 
 class StubCamera:

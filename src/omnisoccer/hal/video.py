@@ -70,10 +70,14 @@ class Capture(Protocol):
 
 
 def open_capture(source: int | str) -> Capture:
-    """``cv2.VideoCapture(source)`` (OpenCV imported here, on first use)."""
+    """``cv2.VideoCapture(source)`` (OpenCV imported here, on first use); a live source keeps
+    one buffered frame where its backend allows, so a grab returns the newest image."""
     import cv2
 
-    return cv2.VideoCapture(source)
+    cap = cv2.VideoCapture(source)
+    if cap.isOpened() and not (isinstance(source, str) and os.path.isfile(source)):
+        cap.set(cv2.CAP_PROP_BUFFERSIZE, 1)
+    return cap
 
 
 def _to_rgb(image: Any) -> np.ndarray | None:
