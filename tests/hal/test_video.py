@@ -244,6 +244,31 @@ def test_a_camera_that_opens_but_never_delivers_backs_off_and_keeps_trying() -> 
     assert cam.state == "closed" and all(cap.released for cap in opener.opened)
 
 
+def test_a_capture_reporting_nonsense_properties_still_plays_with_the_defaults(
+    video: Video,
+) -> None:
+    class Odd:
+        def __init__(self, source: int | str) -> None:
+            self.cap = cv2.VideoCapture(source)
+            self.isOpened, self.grab, self.retrieve = (
+                self.cap.isOpened,
+                self.cap.grab,
+                self.cap.retrieve,
+            )
+            self.release = self.cap.release
+
+        def get(self, prop_id: int) -> float:
+            if prop_id == 5:
+                raise RuntimeError("no fps here")
+            return float("nan")
+
+    cam = VideoCamera(str(video.path), capture_factory=Odd)  # paced at the default 30 fps
+    _until(lambda: not cam.running)
+    (f,) = cam.take()
+    assert f.seq == N_FRAMES and (f.exposure_s, f.gain) == (0.01, 1.0)
+    assert cam.state == "ended" and cam.counts["captured"] == N_FRAMES
+
+
 class StubCamera:
     def __init__(self, frames: list[CameraFrame]) -> None:
         self.frames, self.closed = frames, False

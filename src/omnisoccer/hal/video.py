@@ -80,6 +80,15 @@ def open_capture(source: int | str) -> Capture:
     return cap
 
 
+def _prop(cap: Capture, prop_id: int) -> float:
+    """A capture property, -1 where the capture reports none (or nothing finite)."""
+    try:
+        v = float(cap.get(prop_id))
+    except Exception:  # a backend may refuse a property
+        return -1.0
+    return v if math.isfinite(v) else -1.0
+
+
 def _to_rgb(image: Any) -> np.ndarray | None:
     """A decoded OpenCV image (BGR, BGRA or grey, uint8) as (H, W, 3) uint8 RGB; None if it is
     not one."""
@@ -300,11 +309,11 @@ class VideoCamera:
     def _stream(self, cap: Capture) -> tuple[str, int]:
         """Grab until the source ends, is lost or the camera is closed; returns the outcome
         (``ended``, ``loop``, ``lost``, ``stopped``) and the frames accepted."""
-        total = int(cap.get(_PROP_FRAME_COUNT)) if self.is_file else 0
+        total = int(max(0.0, min(_prop(cap, _PROP_FRAME_COUNT), 2**62))) if self.is_file else 0
         rate = self.fps
         if self.is_file and rate is None:
-            own = cap.get(_PROP_FPS)
-            rate = own if math.isfinite(own) and own > 0 else 30.0
+            own = _prop(cap, _PROP_FPS)
+            rate = own if 0 < own <= 1000 else 30.0
         period = 1.0 / rate if self.is_file and rate else 0.0
         exposure_s, gain = self._settings(cap)
         grabbed = accepted = failures = 0
@@ -389,12 +398,8 @@ class VideoCamera:
 
     def _settings(self, cap: Capture) -> tuple[float, float]:
         """(exposure (s), gain) as the capture reports them, else the defaults."""
-        try:
-            e, g = float(cap.get(_PROP_EXPOSURE)), float(cap.get(_PROP_GAIN))
-        except Exception:
-            e, g = -1.0, -1.0
-        exposure_s = e * self.exposure_unit_s if math.isfinite(e) and e > 0 else None
+        e, g = _prop(cap, _PROP_EXPOSURE), _prop(cap, _PROP_GAIN)
         return (
-            exposure_s if exposure_s else self.default_exposure_s,
-            g if math.isfinite(g) and g > 0 else self.default_gain,
+            e * self.exposure_unit_s if e > 0 else self.default_exposure_s,
+            g if g > 0 else self.default_gain,
         )
