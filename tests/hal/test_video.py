@@ -110,6 +110,16 @@ def test_the_newest_frame_wins_and_a_slow_reader_counts_drops(video: Video) -> N
     assert cam.counts == {"captured": N_FRAMES, "dropped": N_FRAMES - 1, "delivered": 1}
 
 
+def test_frames_grabbed_before_the_clock_starts_are_refused(video: Video) -> None:
+    times = iter([-float("inf")] * 3 + [float(i) for i in range(N_FRAMES)])
+    cam = VideoCamera(str(video.path), fps=0, clock=lambda: next(times))
+    _until(lambda: not cam.running)
+    (f,) = cam.take()
+    assert f.seq == N_FRAMES and f.t == N_FRAMES - 4.0
+    assert cam.counts["no_clock"] == 3 and cam.counts["captured"] == N_FRAMES - 3
+    cam.close()
+
+
 def test_a_looping_file_restarts_until_closed(video: Video) -> None:
     cam = VideoCamera(str(video.path), fps=0, loop=True)
     _until(lambda: cam.counts.get("loops", 0) >= 2)

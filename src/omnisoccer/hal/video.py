@@ -28,6 +28,7 @@ rate, or at the one asked for.
 | ``dropped`` | accepted frames replaced by a newer one before they were taken |
 | ``wrong_size`` | frames refused: not the expected (width, height) |
 | ``unreadable`` | frames refused: grabbed but not decodable into an RGB image |
+| ``no_clock`` | frames refused: grabbed while the clock had no finite time (not started) |
 | ``open_failures`` | attempts to open the source that failed |
 | ``read_failures`` | grabs that failed on a live source (a file's failed grab is its end) |
 | ``lost`` | times a live source stopped delivering (``max_read_failures`` failed grabs) |
@@ -108,6 +109,8 @@ class VideoCamera:
         source: a device index (``0`` or ``"0"``), a V4L2 path, a video file or a URL.
         robot: the robot index stamped on each frame.
         clock: the robot's clock (s), read when a frame is grabbed; default ``time.monotonic``.
+            A frame grabbed while it reads no finite time (a clock that starts with the first
+            sensor frame) is refused and counted.
         expected_size: (width, height) in pixels a frame must have (the mirror calibration's);
             None accepts any size.
         fps: a video file's playback rate (frames/s): None plays it at its own rate (30 if it
@@ -363,6 +366,13 @@ class VideoCamera:
             self._error = f"camera {self.source!r}: {why}"
 
     def _accept(self, cap: Capture, t: float, exposure_s: float, gain: float) -> bool:
+        if not math.isfinite(t):
+            self._count(
+                "no_clock",
+                f"camera {self.source!r}: frame {self._seq} grabbed while the clock reads {t}"
+                " (not started yet)",
+            )
+            return False
         try:
             ok, raw = cap.retrieve()
         except Exception:  # a decoder error is an unreadable frame
