@@ -1,6 +1,7 @@
 """The robot agent: everything one robot runs, wired together.
 
-    HAL read               -> on_hal_input: its sensor frames in order, then its detections
+    HAL read               -> on_hal_input: its sensor frames in order, then its detections,
+                              then its camera images through its vision pipeline
     sensor frame (200 Hz)  -> localization predict, own velocity
     detections   (30 Hz)   -> localization correct -> Observation for the ground station
                               and the local world model
@@ -25,8 +26,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from omnisoccer.agent.twist import TwistEstimator
+from omnisoccer.agent.vision import RobotVision, VisionConfig
 from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.protocol import HalInput
@@ -55,6 +58,8 @@ class AgentParams:
         local: the local world model's settings (when the fused model counts as stale).
         behaviours: the Behaviour Engine's tuning (the ``[behaviours]`` table of the team
             preset the station plays).
+        vision: where the robot's vision pipeline comes from (camera calibration, colour
+            table); None: no pipeline, camera images are counted as unused.
     """
 
     control_dt: float = 0.005
@@ -65,6 +70,7 @@ class AgentParams:
     )
     local: LocalParams = field(default_factory=LocalParams)
     behaviours: BehaviourParams = field(default_factory=BehaviourParams)
+    vision: VisionConfig | None = None
 
 
 def _finite(ticks: np.ndarray) -> bool:
@@ -84,6 +90,9 @@ class RobotAgent:
         attack_direction: +1 if its team attacks +x.
         rng: generator for localization's random restarts.
         params: settings.
+
+    Raises:
+        VisionConfigError: ``params.vision`` names a missing or malformed file.
     """
 
     def __init__(
@@ -121,6 +130,11 @@ class RobotAgent:
         self.ball_in_mouth = -1
         self.kicker_ready: tuple[bool, ...] = ()
         self._kicker_ready_of: object = None  # the frame array kicker_ready was read from
+        # The robot's own vision pipeline on its camera images (None: images are not used).
+        self.vision: RobotVision | None = None
+        if params.vision is not None:
+            self.vision = RobotVision(robot, field.config, params.vision)
+        self.images_unused = 0  # camera images that came without a pipeline to run them
 
     # ------------------------------------------------------------ inputs
     def on_hal_input(
@@ -128,17 +142,33 @@ class RobotAgent:
     ) -> tuple[Observation | None, ...]:
         """What one HAL read handed out: every sensor frame in order
         (:meth:`on_sensor_frame`), then every detection set (:meth:`on_detections`, delivered
-        at ``now``, s).
+        at ``now``, s), then every camera image through the robot's vision pipeline
+        (:meth:`on_image`) and on to :meth:`on_detections`.
 
         Returns:
-            one entry per detection set, in order: the observation for the station, or None
-            if the frame was rejected (empty when no detections came).
+            one entry per detection set, then one per image the pipeline accepted, in order:
+            the observation for the station, or None if localization rejected the frame
+            (empty when no detections and no usable images came).
         """
         for frame in inp.frames:
             self.on_sensor_frame(frame)
-        if not inp.detections:
+        if not inp.detections and not inp.images:
             return ()
-        return tuple([self.on_detections(det, now) for det in inp.detections])
+        seen = [self.on_detections(det, now) for det in inp.detections]
+        for image in inp.images:
+            det = self.on_image(image)
+            if det is not None:
+                seen.append(self.on_detections(det, now))
+        return tuple(seen)
+
+    def on_image(self, frame: CameraFrame) -> Detections | None:
+        """A camera image through the robot's vision pipeline: its detections, stamped with
+        the capture time ``frame.t``; None if there is no pipeline (counted in
+        ``images_unused``) or the pipeline refused the frame (counted in ``vision.stats``)."""
+        if self.vision is None:
+            self.images_unused += 1
+            return None
+        return self.vision.process(frame)
 
     def on_sensor_frame(self, frame: SensorFrame) -> None:
         """Encoders: predict the pose, update the own velocity."""

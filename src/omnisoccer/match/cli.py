@@ -2,7 +2,9 @@
 
 With ``--monitor`` the match is paced (``--speed`` x real time) and shown live in the web
 monitor (loopback only; the printed URL carries the access token); ``--record FILE.mcap`` logs
-it for Foxglove and ``omnisoccer replay``.
+it for Foxglove and ``omnisoccer replay``. ``--camera images`` (or ``images:0,4``) renders
+those robots' omni images and runs each robot's vision pipeline on them instead of the fast
+detection model (``--camera model``, the default).
 """
 
 from __future__ import annotations
@@ -27,12 +29,19 @@ def match(
     record: Path | None = typer.Option(None, help="log the match to this .mcap file"),
     home_tactics: str = typer.Option("default", help="team preset (name or TOML file) of home"),
     away_tactics: str = typer.Option("default", help="team preset (name or TOML file) of away"),
+    camera: str = typer.Option(
+        "model",
+        "--camera",
+        help="what the cameras deliver: model (fast detection model), images (rendered "
+        "images through each robot's vision pipeline), images:0,4 (images for robots 0 and 4)",
+    ),
 ) -> None:
-    """Play a match (both teams' full stacks, fast detection model) and print the result."""
+    """Play a match (both teams' full stacks; the fast detection model, or rendered images
+    through each robot's vision pipeline) and print the result."""
     from rich.console import Console
 
-    from omnisoccer.core.config import ConfigError
-    from omnisoccer.match.runner import load_match
+    from omnisoccer.core.config import ConfigError, load_field
+    from omnisoccer.match.runner import CameraSourceError, load_match, parse_camera_source
     from omnisoccer.strategy.brain import load_team
 
     console = Console(stderr=as_json)
@@ -42,9 +51,23 @@ def match(
         except ConfigError as err:
             raise typer.BadParameter(str(err), param_hint=hint) from None
     tactics = (home_tactics, away_tactics)
+    try:
+        parse_camera_source(camera, 2 * load_field(preset).robots_per_team)
+    except CameraSourceError as err:
+        raise typer.BadParameter(str(err), param_hint="--camera") from None
+    except ConfigError as err:
+        raise typer.BadParameter(str(err), param_hint="--preset") from None
 
     def make():
-        return load_match(preset, home, away, seed=seed, half_minutes=minutes / 2, tactics=tactics)
+        return load_match(
+            preset,
+            home,
+            away,
+            seed=seed,
+            half_minutes=minutes / 2,
+            tactics=tactics,
+            camera_source=camera,
+        )
 
     recorder = None
     if record is not None:
@@ -142,3 +165,10 @@ def _print(console, out: dict) -> None:
         f"fused {be['fused']} m, best single robot {be['best_single']} m; fused / own team's "
         f"best robot {[p['ratio'] for p in be['per_team']]}"
     )
+    cam = out.get("camera")
+    if cam is not None:
+        console.print(
+            f"camera {cam['source']}: images for robots {cam['image_robots']}, "
+            f"{cam['frames']} frames through the pipelines ({cam['refused']} refused); "
+            f"render {cam['render_ms']} ms, pipeline {cam['pipeline_ms']} ms per frame"
+        )

@@ -6,11 +6,15 @@ Per control tick (200 Hz) the loop runs, in this order:
 2. every robot's sensor frame (encoders) is sampled (:meth:`SimHal.sample
    <omnisoccer.sim.hal.SimHal.sample>`); the referee's game state goes to every agent when a
    call changed it and before every station cycle;
-3. camera frames at 30 Hz: what each robot's camera sees at that instant (the fast detection
-   model by default), delivered ``camera.latency_s`` later, stamped with the capture time;
-   each agent reads its HAL (``match.hal[i].read()``: its sensor frame, then its detections,
-   :meth:`RobotAgent.on_hal_input <omnisoccer.agent.RobotAgent.on_hal_input>`), localizes and
-   sends its observations to its team's ground station;
+3. camera frames at 30 Hz: what each robot's camera sees at that instant, delivered
+   ``camera.latency_s`` later, stamped with the capture time: the fast detection model's
+   detections (``camera_source="model"``, the default) or, for the robots of
+   ``camera_source="images"`` / ``"images:0,4"``, the omni image the synthetic camera renders
+   (:class:`~omnisoccer.sim.camera.render.OmniRenderer`), which the robot's own vision
+   pipeline turns into detections; each agent reads its HAL (``match.hal[i].read()``: its
+   sensor frame, then its detections or images, :meth:`RobotAgent.on_hal_input
+   <omnisoccer.agent.RobotAgent.on_hal_input>`), localizes and sends its observations to its
+   team's ground station;
 4. ground-station cycles at 30 Hz: fusion, AI Core, Role Engine; the world model and the
    assignments go back to the team's agents;
 5. each agent plans at 30 Hz (behaviour + potential field) and controls at 200 Hz (all agents'
@@ -33,8 +37,10 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from omnisoccer.agent.agent import AgentControl, AgentParams, RobotAgent
+from omnisoccer.agent.vision import VisionConfig, load_vision_camera
 from omnisoccer.core.config import CameraTiming
 from omnisoccer.core.seeding import match_rngs
+from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.detections import Detections
 from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
@@ -50,13 +56,62 @@ Sensor = Callable[[Scene, np.random.Generator], Detections]
 # distance (m) of every one of them, and it still counts for this long (s) after that frame.
 SAW_ALL_RADIUS_M = 0.5
 SAW_ALL_WINDOW_S = 0.1
+# What the rendered camera adds to a clean image: the figures the pipeline is tested and the
+# detection model calibrated at (RGB units of 0-255; px).
+IMAGE_NOISE_SIGMA = 3.0
+IMAGE_BLUR_SIGMA_PX = 0.5
+
+
+class CameraSourceError(ValueError):
+    """A camera source that is not ``model``, ``images`` or ``images:i,j,...`` of this match's
+    robots (the message says what is wrong)."""
+
+
+def parse_camera_source(text: str, n_robots: int) -> tuple[int, ...]:
+    """The robots whose camera delivers images under camera source ``text``, sorted.
+
+    ``"model"``: none (every robot gets the fast detection model's detections); ``"images"``:
+    all ``n_robots``; ``"images:0,4"``: robots 0 and 4 (match-wide ids), the rest the model.
+
+    Raises:
+        CameraSourceError: another word, an id that is not an integer in 0..n_robots - 1, a
+            repeated id, or no id after ``images:``.
+    """
+    word, sep, rest = text.strip().partition(":")
+    if word == "model" and not sep:
+        return ()
+    if word != "images":
+        raise CameraSourceError(
+            f"camera source {text!r}: expected 'model', 'images' or 'images:0,4' (robot ids)"
+        )
+    if not sep:
+        return tuple(range(n_robots))
+    ids = []
+    for part in rest.split(","):
+        try:
+            i = int(part)
+        except ValueError:
+            raise CameraSourceError(
+                f"camera source {text!r}: {part.strip()!r} is not a robot id "
+                f"(integers 0..{n_robots - 1}, comma-separated)"
+            ) from None
+        if not 0 <= i < n_robots:
+            raise CameraSourceError(f"camera source {text!r}: robot {i} not in 0..{n_robots - 1}")
+        if i in ids:
+            raise CameraSourceError(f"camera source {text!r}: robot {i} named twice")
+        ids.append(i)
+    return tuple(sorted(ids))
 
 
 @dataclass(frozen=True)
 class MatchConfig:
     """What to play: presets, length, seed and timing (s); ``camera``: the robots' camera rate
     and latency; ``tactics``: the home and the away team's team preset (name or TOML path,
-    ``strategy.load_team``)."""
+    ``strategy.load_team``); ``camera_source``: what the cameras deliver, ``"model"`` (the fast
+    detection model's detections), ``"images"`` (rendered images for every robot, run
+    through each robot's vision pipeline) or ``"images:0,4"`` (images for those robots,
+    :func:`parse_camera_source`); ``vision``: those robots' camera calibration and colour
+    table (the renderer uses the same camera)."""
 
     field: str = "persia2003"
     home: str = "omni3"
@@ -68,6 +123,8 @@ class MatchConfig:
     station_hz: float = 30.0
     rules: RefereeRules | None = None
     tactics: tuple[str, str] = ("default", "default")
+    camera_source: str = "model"
+    vision: VisionConfig = dataclasses.field(default_factory=VisionConfig)
 
 
 class Match:
@@ -76,6 +133,11 @@ class Match:
     Args:
         config: what to play.
         sensor: camera model ``(scene, rng) -> Detections``; default the fast detection model.
+            Robots with images (``config.camera_source``) get rendered images instead.
+
+    Raises:
+        CameraSourceError: a bad ``config.camera_source``.
+        VisionConfigError: ``config.vision`` names a missing or malformed file.
     """
 
     def __init__(self, config: MatchConfig = MatchConfig(), sensor: Sensor | None = None) -> None:
@@ -87,6 +149,7 @@ class Match:
         self.sim = Simulator.from_presets(
             config.field, ((config.home, n), (config.away, n)), seed=rngs.sim
         )
+        self.image_robots = parse_camera_source(config.camera_source, self.sim.n_robots)
         self.hal = SimHal(self.sim)  # every robot's HAL: hal[i].read(), hal[i].write(command)
         rules = config.rules or RefereeRules(half_seconds=config.half_minutes * 60.0)
         self.referee = Referee(self.sim, rules)
@@ -97,6 +160,7 @@ class Match:
         self.attack = [1, -1]
         teams = [load_team(name) for name in config.tactics]
         params = [AgentParams(control_dt=sim.control_dt, behaviours=tp.behaviours) for tp in teams]
+        seeing = [dataclasses.replace(p, vision=config.vision) for p in params]
         self.agents = [
             RobotAgent(
                 i,
@@ -106,10 +170,19 @@ class Match:
                 poses[i],
                 self.attack[sim.team_of[i]],
                 rngs.agents[i],
-                params[sim.team_of[i]],
+                (seeing if i in self.image_robots else params)[sim.team_of[i]],
             )
             for i in range(sim.n_robots)
         ]
+        # The synthetic camera of the robots with images: one renderer (every robot's camera is
+        # the same model), the hall's spectators made once from the camera's stream.
+        self.renderer = None
+        self._image_of = [i in self.image_robots for i in range(sim.n_robots)]
+        self._image_seq = [0] * sim.n_robots
+        if self.image_robots:
+            self.renderer, self._render_options = _image_renderer(
+                config.vision, field_geom, rngs.sensor
+            )
         # The agents' control ticks, one controller kernel call per preset (the same numbers).
         self.control = AgentControl(self.agents)
         self.stations = [
@@ -125,7 +198,7 @@ class Match:
         self.stats = MatchStats(sim.n_robots, sim.team_of, [c.name for c in sim.robot_configs])
         self._radius = np.array([c.radius for c in sim.robot_configs])
         self._height = np.array([c.height for c in sim.robot_configs])
-        self._in_flight: deque[tuple[float, int, Detections]] = deque()
+        self._in_flight: deque[tuple[float, int, Detections | CameraFrame]] = deque()
         self._next_camera = 0.0
         self._next_station = 0.0
         self._game: GameState | None = None  # the last game state sent (see _game_state)
@@ -135,9 +208,11 @@ class Match:
         self._saw_all_at = np.full(sim.n_robots, -np.inf)
         self._team_list = sim.team_of.tolist()
         self._robots_of = [np.flatnonzero(sim.team_of == t).tolist() for t in (0, 1)]
-        self.timing = dict.fromkeys(
-            ("physics", "sensing", "localization", "world_model", "ai", "control", "other"), 0.0
-        )
+        layers = ("physics", "sensing", "localization", "world_model", "ai", "control", "other")
+        if self.image_robots:  # rendering and the robots' pipelines apart
+            layers = (*layers, "render", "vision")
+        self.timing = dict.fromkeys(layers, 0.0)
+        self._render_s = 0.0  # rendering time of this tick (s), booked apart from sensing
         self.listeners: list[Callable[[Match], None]] = []
 
     # ------------------------------------------------------------ stepping
@@ -164,16 +239,28 @@ class Match:
                 truth, sim.team_of, self._radius, self._height, sim.ball_radius
             )
             for i, scene in enumerate(scenes):
-                self._in_flight.append((due, i, self.sensor(scene, self.sensor_rng)))
+                if self.renderer is not None and self._image_of[i]:
+                    self._in_flight.append((due, i, self._render(i, scene)))
+                else:
+                    self._in_flight.append((due, i, self.sensor(scene, self.sensor_rng)))
         while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
             _, i, det = self._in_flight.popleft()
-            self.hal.deliver(i, det)
+            if isinstance(det, CameraFrame):
+                self.hal.deliver_image(i, det)
+            else:
+                self.hal.deliver(i, det)
         t3 = clock()
-        tm["sensing"] += t3 - t1
-        wm = 0.0
+        tm["sensing"] += t3 - t1 - self._render_s
+        if self._render_s:
+            tm["render"] += self._render_s
+            self._render_s = 0.0
+        wm = vis = 0.0
         for i, (agent, hal) in enumerate(zip(self.agents, self.hal.robots, strict=True)):
             wm0 = agent.world_model_seconds
+            vis0 = agent.vision.stats.seconds if agent.vision is not None else 0.0
             seen = agent.on_hal_input(hal.read(), now=t)
+            if agent.vision is not None:
+                vis += agent.vision.stats.seconds - vis0
             if seen:
                 wm += agent.world_model_seconds - wm0
                 station = self.stations[self._team_list[i]]
@@ -182,8 +269,10 @@ class Match:
                     if obs is not None:
                         station.on_observation(obs)
         t4 = clock()
-        tm["localization"] += t4 - t3 - wm
+        tm["localization"] += t4 - t3 - wm - vis
         tm["world_model"] += wm
+        if vis:
+            tm["vision"] += vis
         if station_due:
             self._next_station += 1.0 / self.config.station_hz
             self._station_cycle(t, game, truth)
@@ -201,6 +290,14 @@ class Match:
         for listener in self.listeners:
             listener(self)
         tm["other"] += clock() - t7
+
+    def _render(self, i: int, scene: Scene) -> CameraFrame:
+        """Robot ``i``'s camera image of ``scene`` (its capture time ``scene.t``)."""
+        c0 = time.perf_counter()
+        frame = self.renderer.render(scene, self._render_options, self.sensor_rng)
+        self._image_seq[i] += 1
+        self._render_s += time.perf_counter() - c0
+        return CameraFrame(frame.image, t=scene.t, robot=i, seq=self._image_seq[i])
 
     def _game_state(self, station_due: bool) -> GameState:
         """The referee's game state, sent to every agent when a call changed it and before
@@ -324,7 +421,32 @@ class Match:
             self.config.away,
         )
         out["calls"] = dict(self.referee.stats.calls)
+        if self.image_robots:
+            # The default (the fast model everywhere) adds no key: its result stays as it was.
+            out["camera"] = self.camera_summary()
         return out
+
+    def camera_summary(self) -> dict:
+        """What the cameras delivered: the source, the robots with images, and their
+        pipelines' frames, refusals and time per frame (ms); render time per frame (ms)."""
+        frames = refused = 0
+        vision_s = 0.0
+        for i in self.image_robots:
+            st = self.agents[i].vision.stats
+            frames, refused, vision_s = (
+                frames + st.frames,
+                refused + st.refused_total,
+                vision_s + st.seconds,
+            )
+        rendered = sum(self._image_seq)
+        return {
+            "source": self.config.camera_source,
+            "image_robots": list(self.image_robots),
+            "frames": frames,
+            "refused": refused,
+            "render_ms": round(1e3 * self.timing.get("render", 0.0) / max(rendered, 1), 2),
+            "pipeline_ms": round(1e3 * vision_s / max(frames, 1), 2),
+        }
 
 
 def _distances(points: np.ndarray, truth: np.ndarray) -> np.ndarray:
@@ -356,6 +478,17 @@ def _nearest_errors(points: np.ndarray, truth: np.ndarray) -> list[float]:
     if len(points) == 0 or len(truth) == 0:
         return []
     return _distances(points, truth).min(axis=1).tolist()
+
+
+def _image_renderer(vision: VisionConfig, geometry, rng: np.random.Generator):
+    """The synthetic camera: ``vision``'s camera model on the field ``geometry``, with the
+    hall's spectators drawn from ``rng``; renders with sensor noise and blur."""
+    from omnisoccer.sim.camera.render import OmniRenderer, RenderOptions
+    from omnisoccer.sim.camera.scene import make_clutter
+
+    renderer = OmniRenderer(load_vision_camera(vision), geometry, make_clutter(geometry, rng))
+    options = RenderOptions(noise_sigma=IMAGE_NOISE_SIGMA, blur_sigma_px=IMAGE_BLUR_SIGMA_PX)
+    return renderer, options
 
 
 def _default_sensor(sim: Simulator) -> Sensor:

@@ -8,17 +8,22 @@ in-process match, the simulator process) drives it once per control tick:
 2. :meth:`SimHal.sample`: every robot's sensor frame now, in one
    :meth:`Simulator.sensor_frames <omnisoccer.sim.simulator.Simulator.sensor_frames>` pass;
 3. :meth:`SimHal.deliver`: a camera frame's detections when they arrive (the owner runs the
-   camera model and its latency);
-4. each robot's ``read()`` hands out its frame and detections since its previous read, and its
-   ``write(command)`` is :meth:`Simulator.apply <omnisoccer.sim.simulator.Simulator.apply>`.
+   camera model and its latency), or :meth:`SimHal.deliver_image`: a rendered camera image
+   (:class:`~omnisoccer.hal.camera.CameraFrame`) when it arrives, for the robot's own vision
+   pipeline;
+4. each robot's ``read()`` hands out its frame, detections and images since its previous read,
+   and its ``write(command)`` is :meth:`Simulator.apply
+   <omnisoccer.sim.simulator.Simulator.apply>`.
 
-Nothing is copied: a read hands out the simulator's own frame and the delivered detection sets.
+Nothing is copied: a read hands out the simulator's own frame and the delivered detection sets
+and images.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 
+from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.protocol import NOTHING, HalInput
@@ -40,6 +45,7 @@ class SimHal:
         n = sim.n_robots
         self._frames: list[SensorFrame | None] = [None] * n
         self._detections: list[list[Detections]] = [[] for _ in range(n)]
+        self._images: list[list[CameraFrame]] = [[] for _ in range(n)]
         self.robots = tuple(SimRobotHal(self, i) for i in range(n))
 
     def __getitem__(self, robot: int) -> SimRobotHal:
@@ -59,6 +65,18 @@ class SimHal:
         """Hand one camera frame's detections to ``robot``; its next read returns them."""
         self._detections[robot].append(det)
 
+    def deliver_image(self, robot: int, frame: CameraFrame) -> None:
+        """Hand one camera image to ``robot``; its next read returns it (in ``images``).
+
+        Raises:
+            ValueError: ``frame`` is not a :class:`CameraFrame`, or it is another robot's.
+        """
+        if not isinstance(frame, CameraFrame):
+            raise ValueError(f"deliver_image: need a CameraFrame, got {type(frame).__name__}")
+        if frame.robot != robot:
+            raise ValueError(f"deliver_image: frame of robot {frame.robot} sent to robot {robot}")
+        self._images[robot].append(frame)
+
 
 class SimRobotHal:
     """Robot ``robot``'s :class:`~omnisoccer.hal.protocol.Hal` on a :class:`SimHal`.
@@ -76,17 +94,21 @@ class SimRobotHal:
         self.robot = robot
 
     def read(self) -> HalInput:
-        """The frame sampled since the previous read (at most one) and the detections
-        delivered since, oldest first."""
+        """The frame sampled since the previous read (at most one) and the detections and
+        images delivered since, oldest first."""
         hal, i = self._hal, self.robot
-        frame, pending = hal._frames[i], hal._detections[i]
-        if frame is None and not pending:
+        frame, pending, images = hal._frames[i], hal._detections[i], hal._images[i]
+        if frame is None and not pending and not images:
             return NOTHING
         hal._frames[i] = None
         dets: tuple[Detections, ...] = ()
         if pending:
             dets = tuple(pending)
             pending.clear()
+        if images:
+            shots = tuple(images)
+            images.clear()
+            return HalInput(() if frame is None else (frame,), dets, shots)
         return HalInput(() if frame is None else (frame,), dets)
 
     def write(self, command: ActuatorCommand) -> None:
