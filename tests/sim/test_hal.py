@@ -1,0 +1,40 @@
+"""SimHal: detections and camera images delivered to one robot, handed out by its next read."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from omnisoccer.hal import NOTHING, CameraFrame, Detections
+from omnisoccer.sim import Simulator
+from omnisoccer.sim.hal import SimHal
+
+
+@pytest.fixture(scope="module")
+def hal() -> SimHal:
+    sim = Simulator.from_presets("persia2003", teams=(("omni3", 1), ("omni3", 1)), seed=0)
+    return SimHal(sim)
+
+
+def test_an_image_is_handed_out_once_to_its_robot(hal: SimHal) -> None:
+    img = np.zeros((48, 64, 3), np.uint8)
+    frames = [CameraFrame(img, t=0.1 * k, robot=1, seq=k) for k in range(2)]
+    det = Detections(t=0.05)
+    hal.sample()
+    for f in frames:
+        hal.deliver_image(1, f)
+    hal.deliver(1, det)
+    got = hal[1].read()
+    assert len(got.frames) == 1 and got.detections == (det,)
+    assert got.images == tuple(frames) and got.images[0].image is img  # not copied
+    assert hal[1].read() is NOTHING
+    assert hal[0].read().images == ()  # robot 0 got its sensor frame only
+
+
+def test_an_image_for_another_robot_or_not_an_image_is_refused(hal: SimHal) -> None:
+    img = np.zeros((48, 64, 3), np.uint8)
+    with pytest.raises(ValueError, match="frame of robot 0 sent to robot 1"):
+        hal.deliver_image(1, CameraFrame(img, t=0.0, robot=0))
+    with pytest.raises(ValueError, match="need a CameraFrame, got ndarray"):
+        hal.deliver_image(1, img)  # type: ignore[arg-type]
+    assert hal[1].read().images == ()
