@@ -129,6 +129,14 @@ def robot(
     delay_ms: float = _DELAY,
     jitter_ms: float | None = _JITTER,
     tactics: str = _TACTICS,
+    camera: str | None = typer.Option(
+        None,
+        help="images from an OpenCV source (device index, V4L2 path, video file, URL) through"
+        " the robot's vision pipeline; model or none: the simulator's detections only",
+    ),
+    camera_loop: bool = typer.Option(False, help="a camera video file restarts when it ends"),
+    calibration: str = typer.Option("omni3", help="camera and mirror calibration (preset, file)"),
+    colours: str | None = typer.Option(None, help="colour table .npz (default: the shipped one)"),
 ) -> None:
     """One robot's agent, on the simulator's HAL and its team's station."""
     from omnisoccer.runtime.keys import HAL_KEY_ENV, TEAM_KEY_ENV, key_from_env
@@ -150,6 +158,10 @@ def robot(
             station_port=station_port,
             faults=_faults(loss, delay_ms, jitter_ms),
             tactics=tactics,
+            camera=camera,
+            camera_loop=camera_loop,
+            calibration=calibration,
+            colours=colours,
         )
         keys = key_from_env(TEAM_KEY_ENV), key_from_env(HAL_KEY_ENV)
         return RobotService(settings, *keys, events).run

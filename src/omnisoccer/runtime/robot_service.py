@@ -16,6 +16,14 @@ station falls silent the fused model goes stale after ``stale_after_s`` (set thr
 (``worldmodel.LocalWorldModel``); it switches back as soon as fresh models arrive again. Each
 switch is reported as a ``source`` event, and the station link's liveness as ``station`` events.
 
+With a camera (``RobotSettings.camera``: any OpenCV source, a device, a V4L2 path, a video file,
+a URL) the robot reads its images from a ``hal.VideoCamera`` through ``hal.CameraHal`` around
+its ``NetworkHal``, stamped on the robot's clock, and runs its own vision pipeline
+(``agent.RobotVision``) on them; their detections correct localization as the simulator's do.
+A camera that cannot be opened, vanishes or plays a damaged file never stops the robot (it
+keeps running on odometry and the simulator's detections); each change of the camera's state
+is a ``camera`` event, and its counts and the pipeline's are in the stopped-event.
+
 Before the first sensor frame (the simulator waits for every robot before kick-off) and
 whenever frames stop, the robot sends a zero-voltage command every ``hello_s`` so the
 simulator learns its address.
@@ -30,16 +38,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from omnisoccer.agent.agent import AgentParams, RobotAgent
+from omnisoccer.agent.vision import VisionConfig
 from omnisoccer.core.config import SimConfig, load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.formation import kickoff_formation
 from omnisoccer.core.kernel_args import kernel_variants, new_variants
 from omnisoccer.core.seeding import match_rngs
+from omnisoccer.hal.camera_hal import CameraHal
 from omnisoccer.hal.codec import hal_codec
 from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.network import NetworkHal
-from omnisoccer.hal.protocol import HalInput
+from omnisoccer.hal.protocol import Hal, HalInput
+from omnisoccer.hal.video import VideoCamera
 from omnisoccer.net.channel import team_channel, team_codec
 from omnisoccer.net.links import RobotLink
 from omnisoccer.net.messages import Assignments, GameState, Heartbeat, WorldModel
@@ -73,6 +84,12 @@ class RobotSettings:
         hello_s: wall seconds between hellos while no sensor frames arrive.
         faults: faults on the team network (what this robot sends).
         tactics: the team preset (name or TOML path) whose behaviour tuning the robot plays.
+        camera: an OpenCV source the robot takes images from (a device index, a V4L2 path, a
+            video file, a URL) and runs its vision pipeline on; None (or ``"model"``): none,
+            the simulator's detections only.
+        camera_loop: a video file restarts when it ends.
+        calibration: the camera and mirror calibration (preset name or file) of the robot's
+            vision; colours: its colour table (``.npz``; None: the shipped default).
     """
 
     robot: int = 0
@@ -92,8 +109,14 @@ class RobotSettings:
     hello_s: float = 0.1
     faults: TeamNetFaults = dataclasses.field(default_factory=TeamNetFaults)
     tactics: str = "default"
+    camera: str | None = None
+    camera_loop: bool = False
+    calibration: str = "omni3"
+    colours: str | None = None
 
     def __post_init__(self) -> None:
+        if self.camera == "model":
+            object.__setattr__(self, "camera", None)
         if not 1.0 <= self.plan_hz <= 200.0:
             raise RobotSettingsError(f"RobotSettings.plan_hz = {self.plan_hz}: 1..200 Hz")
         if not 0 < self.sim_port < 65536 or not 0 < self.station_port < 65536:
@@ -124,6 +147,7 @@ def build_agent(s: RobotSettings) -> RobotAgent:
         control_dt=control_dt,
         local=LocalParams(stale_after_s=s.stale_after_s),
         behaviours=load_team(s.tactics).behaviours,
+        vision=VisionConfig(s.calibration, s.colours) if s.camera is not None else None,
     )
     return RobotAgent(
         s.robot,
@@ -225,9 +249,12 @@ class RobotService:
             "to_local": 0,
             "to_fused": 0,
             "bad_world": 0,
+            "images": 0,
         }
         self._source = ""
         self._hb = 0
+        self.camera: VideoCamera | None = None
+        self._camera_state = ""
 
     def _from_station(self, msg: object) -> None:
         a = self.agent
@@ -241,14 +268,15 @@ class RobotService:
         elif isinstance(msg, GameState) and msg.t >= a.game.t:
             a.on_game_state(msg)
 
-    def step(self, hal: NetworkHal, link: RobotLink) -> bool:
-        """Handle everything that arrived; returns True if sensor frames came (and a command
-        went out)."""
+    def step(self, hal: NetworkHal, link: RobotLink, source: Hal | None = None) -> bool:
+        """Handle everything that arrived (read from ``source``, the HAL with the camera, or
+        ``hal``); returns True if sensor frames came (and a command went out)."""
         a, c = self.agent, self.counts
-        inp = hal.read()
+        inp = (source or hal).read()
         if hal.t == -float("inf"):
             return False  # no sensor frame yet: no clock to stamp with
         t = hal.t
+        self._camera_events(t)
         for r in link.poll(t):
             self._from_station(r.msg)
         for e in link.take_events():
@@ -256,6 +284,7 @@ class RobotService:
         seen = a.on_hal_input(inp)
         c["frames"] += len(inp.frames)
         c["detections"] += len(inp.detections)
+        c["images"] += len(inp.images)
         for obs in seen:
             if obs is not None:
                 link.send(obs, t)
@@ -283,6 +312,29 @@ class RobotService:
 
     _next_plan = -float("inf")
 
+    def _camera_events(self, t: float) -> None:
+        """A ``camera`` event for each change of the camera's state (with its last error)."""
+        cam = self.camera
+        if cam is not None and cam.state != self._camera_state:
+            self._camera_state = cam.state
+            self.events.emit("camera", t=round(t, 3), state=cam.state, error=cam.error)
+
+    def _open_camera(self, hal: NetworkHal) -> Hal:
+        """The HAL the robot reads: ``hal``, with the camera's images when it has one."""
+        s, vision = self.settings, self.agent.vision
+        if s.camera is None or vision is None:
+            return hal
+        w, h = vision.size
+        vision.pipeline.process(np.zeros((h, w, 3), np.uint8), t=0.0)  # load its kernels
+        self.camera = VideoCamera(
+            s.camera,
+            s.robot,
+            clock=lambda: hal.t,  # the robot's clock: its newest sensor frame
+            expected_size=vision.size,
+            loop=s.camera_loop,
+        )
+        return CameraHal(hal, self.camera)
+
     async def run(self, stop: asyncio.Event) -> dict:
         """Serve until ``stop`` is set; returns counts."""
         s = self.settings
@@ -292,6 +344,7 @@ class RobotService:
         link = RobotLink(ep, s.robot, (s.station_host, s.station_port), s.station_timeout_s)
         zero = ActuatorCommand(np.zeros(len(self.agent.config.wheels.angles_deg)))
         warm_up(s)
+        source = self._open_camera(hal)
         variants = kernel_variants()
         frozen = freeze_heap()
         self.events.emit("ready", robot=s.robot, team=self.agent.team, frozen=frozen)
@@ -302,14 +355,17 @@ class RobotService:
             while not stop.is_set():
                 await hal.wait(s.hello_s)
                 now = loop.time()
-                if self.step(hal, link):
+                if self.step(hal, link, source):
                     last_frame = now
                 elif now - last_frame > s.hello_s and now - last_hello > s.hello_s:
                     hal.write(zero)
                     last_hello = now
         finally:
+            if self.camera is not None:
+                self.camera.close()
             hal.close()
             ep.close()
+        vision = self.agent.vision
         return {
             "robot": s.robot,
             **self.counts,
@@ -317,6 +373,8 @@ class RobotService:
             "rejected": dict(ep.channel.rejected),
             "link_dropped": dict(link.dropped),
             "hal_dropped": dict(hal.dropped),
+            **({"camera": self.camera.stats()} if self.camera is not None else {}),
+            **({"vision": dataclasses.asdict(vision.stats)} if vision is not None else {}),
             # kernels the warm-up missed, compiled (or loaded) while playing: each one stalls
             # the robot for seconds on a fresh install
             "kernels_compiled_in_play": new_variants(variants, kernel_variants()),
