@@ -25,8 +25,10 @@ or images.
 
 Backends: the in-process simulator (:class:`omnisoccer.sim.hal.SimRobotHal`), the simulator over
 the network (:class:`~omnisoccer.hal.network.NetworkHal`) and a serial motor and kicker board
-(:class:`~omnisoccer.hal.serial_board.SerialBoard`). A new backend needs only the two methods;
-``isinstance(x, Hal)`` checks that they exist.
+(:class:`~omnisoccer.hal.serial_board.SerialBoard`). A camera joins any of them through
+:class:`~omnisoccer.hal.camera_hal.CameraHal`, e.g. an OpenCV source
+(:class:`~omnisoccer.hal.video.VideoCamera`) beside a motor board. A new backend needs only the
+two methods; ``isinstance(x, Hal)`` checks that they exist.
 """
 
 from __future__ import annotations
