@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -319,13 +320,20 @@ class RobotService:
             self._camera_state = cam.state
             self.events.emit("camera", t=round(t, 3), state=cam.state, error=cam.error)
 
+    def _warm_vision(self) -> None:
+        """Run the pipeline once on a blank frame, so its kernels are loaded before play."""
+        vision = self.agent.vision
+        if self.settings.camera is not None and vision is not None:
+            w, h = vision.size
+            vision.pipeline.process(np.zeros((h, w, 3), np.uint8), t=0.0)
+
     def _open_camera(self, hal: NetworkHal) -> Hal:
-        """The HAL the robot reads: ``hal``, with the camera's images when it has one."""
+        """The HAL the robot reads: ``hal``, with the camera's images when it has one. Called
+        once the robot's clock runs (its first sensor frame): a frame grabbed before has no
+        time to be stamped with, and a video file would play to its end unseen."""
         s, vision = self.settings, self.agent.vision
         if s.camera is None or vision is None:
             return hal
-        w, h = vision.size
-        vision.pipeline.process(np.zeros((h, w, 3), np.uint8), t=0.0)  # load its kernels
         self.camera = VideoCamera(
             s.camera,
             s.robot,
@@ -344,7 +352,8 @@ class RobotService:
         link = RobotLink(ep, s.robot, (s.station_host, s.station_port), s.station_timeout_s)
         zero = ActuatorCommand(np.zeros(len(self.agent.config.wheels.angles_deg)))
         warm_up(s)
-        source = self._open_camera(hal)
+        self._warm_vision()
+        source: Hal = hal  # with the camera's images from the first sensor frame on
         variants = kernel_variants()
         frozen = freeze_heap()
         self.events.emit("ready", robot=s.robot, team=self.agent.team, frozen=frozen)
@@ -355,6 +364,8 @@ class RobotService:
             while not stop.is_set():
                 await hal.wait(s.hello_s)
                 now = loop.time()
+                if source is hal and hal.t > -math.inf:
+                    source = self._open_camera(hal)
                 if self.step(hal, link, source):
                     last_frame = now
                 elif now - last_frame > s.hello_s and now - last_hello > s.hello_s:
