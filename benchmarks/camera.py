@@ -13,6 +13,12 @@ was): ``render_ms_median`` / ``render_ms_p99``, ``pipeline_ms_median`` / ``pipel
 ``*_cpu_ms_median`` the same in this thread's CPU time; ``setup_s`` building the renderer,
 the colour table and the pipeline; ``frames``; ``load_avg`` the 1-minute load average at the
 end; ``balls_per_frame``, ``line_points_per_frame`` (a check that the pipeline saw the frames).
+
+Then the same seeded 4 v 4 match in one process, once with ``camera_source="images"`` (every
+robot's camera renders its image and the robot runs the pipeline on it) and once with
+``"model"`` (the fast detection model), in this run: ``images_rtf`` / ``model_rtf`` (simulated
+s per wall s, after 1 s of warm-up) and ``*_rtf_cpu`` (per CPU s of this process), over
+``match_s`` simulated seconds each.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import numpy as np
 
 from omnisoccer.core.config import load_field
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.match.runner import load_match
 from omnisoccer.sim.camera.render import OmniRenderer, RenderOptions
 from omnisoccer.sim.camera.scene import make_clutter, random_scene
 from omnisoccer.sim.camera.training import default_colour_table
@@ -45,9 +52,24 @@ def _stats(name: str, wall: np.ndarray, cpu: np.ndarray) -> dict[str, float]:
     }
 
 
+def _match_rtf(camera_source: str, seconds: float, seed: int) -> tuple[float, float]:
+    """(wall, CPU) real-time factor of ``seconds`` of a 4 v 4 match with ``camera_source``."""
+    m = load_match(
+        "persia2003", "omni3", "omni3-onehead", seed=seed, half_minutes=10.0,
+        camera_source=camera_source,
+    )  # fmt: skip
+    m.start()
+    m.run(1.0)  # warm up (numba caches, first frames)
+    w0, c0 = time.perf_counter(), time.process_time()
+    m.run(seconds)
+    return seconds / (time.perf_counter() - w0), seconds / (time.process_time() - c0)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="100 frames instead of 1000")
+    ap.add_argument(
+        "--quick", action="store_true", help="100 frames and 4 s matches instead of 1000 and 30 s"
+    )
     ap.add_argument("--preset", default="persia2003")
     ap.add_argument("--seed", type=int, default=2003)
     args = ap.parse_args()
@@ -75,12 +97,20 @@ def main() -> None:
         balls.append(len(det.balls))
         lines.append(len(det.line_points_rcs))
     ms = times * 1e3
+    match_s = 4.0 if args.quick else 30.0
+    images_rtf, images_rtf_cpu = _match_rtf("images", match_s, args.seed)
+    model_rtf, model_rtf_cpu = _match_rtf("model", match_s, args.seed)
     result = {
         "frames": n,
         "image": f"{cam.width}x{cam.height}",
         **_stats("render", ms[:, 0], ms[:, 1]),
         **_stats("pipeline", ms[:, 2], ms[:, 3]),
         **_stats("frame", ms[:, 0] + ms[:, 2], ms[:, 1] + ms[:, 3]),
+        "images_rtf": round(images_rtf, 3),
+        "images_rtf_cpu": round(images_rtf_cpu, 3),
+        "model_rtf": round(model_rtf, 3),
+        "model_rtf_cpu": round(model_rtf_cpu, 3),
+        "match_s": match_s,
         "setup_s": round(setup_s, 2),
         "load_avg": round(os.getloadavg()[0], 2),
         "balls_per_frame": round(float(np.mean(balls)), 2),
