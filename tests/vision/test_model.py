@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from omnisoccer.sim.camera.calibration import measure_calibration
+from omnisoccer.sim.camera.calibration import measure_calibration, outside_turn_fraction
 from omnisoccer.sim.camera.evaluation import PipelineErrors, score_frame, truth_view
 from omnisoccer.sim.camera.model import DetectionModel
 from omnisoccer.sim.camera.render import RenderOptions
@@ -68,20 +68,32 @@ def test_occluded_ball_and_robot(model) -> None:
     assert not tv.ball.visible and all(r.visible for r in tv.robots)
 
 
-def test_false_balls_outside_go_with_the_pose_filter(model) -> None:
+@pytest.mark.parametrize(
+    ("camera_xy", "name"), [((0.0, 0.0), "centre"), ((4.5, 2.8), "near_a_corner")]
+)
+def test_false_balls_outside_go_with_the_pose_filter(model, camera_xy, name) -> None:
+    """Outside false balls come where the hall is: as many as the measured density over the
+    outside share of each distance from this camera, all beyond the field (the pose filter
+    drops them); a camera near a corner sees more of them than one in the middle."""
     rng = np.random.default_rng(3)
-    scene = _scene()
-    raw = kept = 0
-    for _ in range(500):
+    scene = replace(_scene(ball=(camera_xy[0] + 3.0, camera_xy[1])), camera_pose=[*camera_xy, 0.3])
+    n, raw, kept = 2000, 0, 0
+    for _ in range(n):
         det = model.detect(scene, rng)
         raw += len(det.balls)
         kept += len(reject_outside_field(det, scene.camera_pose, model.geometry).balls)
     cal = model.cal
-    expected_raw = 500 * (
-        1 - float(cal.ball_miss_rate(3.0)) + cal.ball_false_in_field + cal.ball_false_outside
-    )
-    assert raw == pytest.approx(expected_raw, rel=0.1)
-    assert kept == pytest.approx(500 * (1 + cal.ball_false_in_field), rel=0.05)
+    e, rho = np.array(cal.ball_false_out_edges), np.array(cal.ball_false_out_density)
+    sub = (e[:-1, None] + np.diff(e)[:, None] * (np.arange(8) + 0.5) / 8).ravel()
+    share = outside_turn_fraction(np.array([camera_xy]), sub, model.geometry)[0]
+    out = float((rho * np.diff(e) * share.reshape(-1, 8).mean(1)).sum())
+    seen = 1 - float(cal.ball_miss_rate(3.0))
+    assert raw - kept == pytest.approx(n * out, rel=0.1, abs=10), name
+    assert kept == pytest.approx(n * (seen + cal.ball_false_in_field), rel=0.05), name
+    if name == "centre":
+        assert out < 1.0
+    else:
+        assert out > 2.0
 
 
 def test_line_points_lie_near_the_lines(model) -> None:
@@ -130,7 +142,10 @@ def test_model_agrees_with_the_pipeline(world, model) -> None:
 def test_shipped_calibration_matches_a_fresh_measurement() -> None:
     shipped = NoiseCalibration.load()
     fresh, _ = measure_calibration(np.random.default_rng(99), n_frames=40)
-    assert fresh.line_keep == pytest.approx(shipped.line_keep, rel=0.3)
+    for d in (0.75, 1.25, 2.25):
+        assert float(fresh.line_keep_rate(d)) == pytest.approx(
+            float(shipped.line_keep_rate(d)), rel=0.3
+        )
     assert fresh.line_range_max_m == pytest.approx(shipped.line_range_max_m, rel=0.1)
     for d in (1.0, 3.0):  # sigmas agree to within a few mm or a factor of two
         assert abs(float(fresh.ball_sigma(d)) - float(shipped.ball_sigma(d))) < max(
@@ -153,3 +168,13 @@ def test_bad_calibration_files(tmp_path) -> None:
     cal = NoiseCalibration.load()
     with pytest.raises(CalibrationError, match="ball_bearing_sigma"):
         replace(cal, ball_bearing_sigma=float("nan"))
+    with pytest.raises(CalibrationError, match=r"ball_miss_p .*must lie in \[0, 1\]"):
+        replace(cal, ball_miss_p=(1.5,) * len(cal.ball_miss_p))
+    with pytest.raises(CalibrationError, match=r"robot_sigma_m .*must be >= 0"):
+        replace(cal, robot_sigma_m=(-0.01,) * len(cal.robot_sigma_m))
+    with pytest.raises(CalibrationError, match="line_keep_d: distances must increase"):
+        replace(cal, line_keep_d=tuple(reversed(cal.line_keep_d)))
+    with pytest.raises(CalibrationError, match="ball_false_out_edges: need increasing"):
+        replace(cal, ball_false_out_edges=cal.ball_false_out_edges[:-1])
+    with pytest.raises(CalibrationError, match=r"ball_sigma_d and \.ball_sigma_m"):
+        replace(cal, ball_sigma_d=cal.ball_sigma_d[:-1])

@@ -14,6 +14,7 @@ import functools
 import json
 from dataclasses import asdict, dataclass, fields
 from importlib import resources
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,23 @@ from numpy.typing import NDArray
 from omnisoccer.vision.kernels import interp_scalar
 
 CALIBRATION_FILE = "detection-calibration.json"
+#: Spacing (m) of the true line points the line tables count against: ``line_keep_p`` is the
+#: share of them found, by range.
+LINE_CANDIDATE_SPACING_M = 0.02
+#: How far beyond the outer lines (m) a false ball still counts as inside the field: the
+#: margin of the pose filter (``vision.filters.reject_outside_field``).
+FALSE_BALL_MARGIN_M = 0.25
+_PROBABILITIES = frozenset(
+    (
+        "ball_miss_p",
+        "ball_occluded_detect",
+        "post_miss",
+        "post_occluded_report",
+        "robot_miss",
+        "robot_occluded_detect",
+        "line_keep_p",
+    )
+)
 
 
 class CalibrationError(ValueError):
@@ -34,6 +52,18 @@ class NoiseCalibration:
 
     Distance-dependent quantities are tables: ``*_d`` bin centres (m) and the value per bin,
     interpolated linearly and held flat beyond the ends. Sigmas are robust (1.4826 MAD).
+
+    False balls: ``ball_false_in_field`` per frame anywhere inside the field;
+    ``ball_false_outside`` per frame beyond the field's outer lines grown by
+    ``FALSE_BALL_MARGIN_M`` (the hall's orange things), measured over the frames; and how they
+    lie in distance: ``ball_false_out_density[j]`` false balls per frame per metre of distance
+    between ``ball_false_out_edges[j]`` and ``[j + 1]`` (m) *per full turn of bearing outside
+    the field*, so a camera near the border, which sees much of the hall close by, gets more of
+    them near and one in the middle none (the detection model draws them so).
+
+    Line points: ``line_keep_p`` the share of the visible true line points, one per
+    ``LINE_CANDIDATE_SPACING_M`` of line, that the pipeline reports, per range
+    ``line_keep_d`` (m); nothing beyond ``line_range_max_m``; at most ``line_points_max``.
     """
 
     ball_sigma_d: tuple[float, ...]
@@ -46,6 +76,8 @@ class NoiseCalibration:
     ball_occluded_rel_sigma: float
     ball_false_in_field: float
     ball_false_outside: float
+    ball_false_out_edges: tuple[float, ...]
+    ball_false_out_density: tuple[float, ...]
     post_sigma_d: tuple[float, ...]
     post_sigma_rad: tuple[float, ...]
     post_miss: float
@@ -55,11 +87,13 @@ class NoiseCalibration:
     robot_sigma_m: tuple[float, ...]
     robot_bearing_sigma: float
     robot_miss: float
+    robot_occluded_detect: float
     robot_false: float
     line_sigma_d: tuple[float, ...]
     line_sigma_m: tuple[float, ...]
     line_range_max_m: float
-    line_keep: float
+    line_keep_d: tuple[float, ...]
+    line_keep_p: tuple[float, ...]
     line_points_max: int
     frames: int
     source: str = ""
@@ -72,17 +106,39 @@ class NoiseCalibration:
             vals = v if isinstance(v, tuple) else (v,)
             if not all(isinstance(x, int | float) and np.isfinite(x) for x in vals):
                 raise CalibrationError(f"NoiseCalibration.{f.name} = {v!r}: must be finite numbers")
+        self._check_ranges()
         for d, y in (
             ("ball_sigma_d", "ball_sigma_m"),
             ("ball_miss_d", "ball_miss_p"),
             ("post_sigma_d", "post_sigma_rad"),
             ("robot_sigma_d", "robot_sigma_m"),
             ("line_sigma_d", "line_sigma_m"),
+            ("line_keep_d", "line_keep_p"),
         ):
             if len(getattr(self, d)) != len(getattr(self, y)) or not getattr(self, d):
                 raise CalibrationError(
                     f"NoiseCalibration.{d} and .{y}: need equal, non-empty tables"
                 )
+            if any(b <= a for a, b in pairwise(getattr(self, d))):
+                raise CalibrationError(f"NoiseCalibration.{d}: distances must increase")
+        e, rho = self.ball_false_out_edges, self.ball_false_out_density
+        if len(e) != len(rho) + 1 or any(b <= a for a, b in pairwise(e)):
+            raise CalibrationError(
+                "NoiseCalibration.ball_false_out_edges: need increasing bin edges, one more "
+                f"than ball_false_out_density's {len(rho)} values, got {len(e)}"
+            )
+
+    def _check_ranges(self) -> None:
+        """Probabilities in [0, 1], sigmas, rates, ranges and distances >= 0 (says which)."""
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "source":
+                continue
+            vals = v if isinstance(v, tuple) else (v,)
+            if f.name in _PROBABILITIES and not all(0.0 <= x <= 1.0 for x in vals):
+                raise CalibrationError(f"NoiseCalibration.{f.name} = {v!r}: must lie in [0, 1]")
+            if not all(x >= 0.0 for x in vals):
+                raise CalibrationError(f"NoiseCalibration.{f.name} = {v!r}: must be >= 0")
 
     @staticmethod
     def _table(d: NDArray | float, xs: tuple, ys: tuple) -> NDArray:
@@ -91,6 +147,13 @@ class NoiseCalibration:
     def ball_sigma(self, d: NDArray | float) -> NDArray:
         """Ball ground-distance sigma (m) at distance ``d`` (m)."""
         return np.maximum(self._table(d, self.ball_sigma_d, self.ball_sigma_m), 1e-3)
+
+    def ball_draw_sigma_at(self, d: float) -> float:
+        """The measured ball ground-distance sigma (m) at ``d`` (m), floored only at 10 um:
+        what the detection model draws with (:meth:`ball_sigma` floors at 1 mm, for weighing a
+        sighting)."""
+        t = self._floats
+        return max(interp_scalar(d, t["ball_sigma_d"], t["ball_sigma_m"]), 1e-5)
 
     def ball_miss_rate(self, d: NDArray | float) -> NDArray:
         """Probability (0-1) that a visible ball at ``d`` (m) is not reported."""
@@ -146,6 +209,11 @@ class NoiseCalibration:
     def line_sigma(self, d: NDArray | float) -> NDArray:
         """Line-point error sigma (m) at range ``d`` (m)."""
         return np.maximum(self._table(d, self.line_sigma_d, self.line_sigma_m), 1e-3)
+
+    def line_keep_rate(self, d: NDArray | float) -> NDArray:
+        """Probability (0-1) that a visible true line point (one per
+        ``LINE_CANDIDATE_SPACING_M`` of line) at range ``d`` (m) is reported."""
+        return np.clip(self._table(d, self.line_keep_d, self.line_keep_p), 0.0, 1.0)
 
     def save(self, path: str | Path) -> None:
         """Write as JSON."""

@@ -178,3 +178,47 @@ def calibrate(
     cal.save(out)
     typer.echo(json.dumps(asdict(cal)))
     typer.echo(f"wrote {out}")
+
+
+@vision_app.command()
+def crossval(
+    seed: Annotated[int, typer.Option(help="seed of the scenes, halls and noise")] = 1,
+    frames: Annotated[int, typer.Option(min=10, help="scenes to play through both")] = 4000,
+    write: Annotated[
+        Path | None, typer.Option(help="refit the model from the pipeline, write it here")
+    ] = None,
+    plot: Annotated[Path | None, typer.Option(help="also plot the curves to this PNG")] = None,
+    calibration: Annotated[
+        Path | None, typer.Option(help="the model's calibration (default: the shipped one)")
+    ] = None,
+    preset: Annotated[str, typer.Option(help="field preset")] = "persia2003",
+    camera: Annotated[str, typer.Option(help="camera preset")] = "omni3",
+) -> None:
+    """Cross-validate the detection model against the pipeline on the same seeded scenes."""
+    from rich.progress import Progress
+
+    from omnisoccer.sim.camera import crossval as xv
+    from omnisoccer.vision.noise import CalibrationError, NoiseCalibration
+
+    try:
+        cal = NoiseCalibration.load(calibration) if calibration else None
+    except CalibrationError as err:
+        raise typer.BadParameter(str(err)) from None
+    with Progress(transient=True) as bar:
+        task = bar.add_task("render + pipeline", total=frames)
+        result = xv.run_crossval(
+            seed,
+            frames,
+            preset,
+            camera,
+            cal,
+            refit=write is not None,
+            progress=lambda done, _: bar.update(task, completed=done),
+        )
+    typer.echo(xv.format_table(result))
+    if write is not None:
+        result.calibration.save(write)
+        typer.echo(f"wrote {write}")
+    if plot is not None:
+        xv.plot(result, str(plot))
+        typer.echo(f"wrote {plot}")

@@ -19,6 +19,7 @@ from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.hal.detections import Detections
 from omnisoccer.sim.camera.kernels import angular_view
 from omnisoccer.sim.camera.scene import Scene
+from omnisoccer.vision.noise import FALSE_BALL_MARGIN_M
 
 OCCLUSION_MARGIN = np.radians(1.0)  # rad, added to both angular half widths
 
@@ -126,7 +127,9 @@ class PipelineErrors:
     ones ``ball_dist_err``, ``ball_bearing_err`` (NaN if not found); a detection matches the
     ball within max(0.3 m, 15 %) (max(0.5 m, 30 %) when a robot partly hides it).
     ``false_balls`` counts, per frame, detections matching no true ball, and
-    ``false_balls_in_field`` those left after :func:`reject_outside_field` with the true pose.
+    ``false_balls_in_field`` those left after :func:`reject_outside_field` with the true pose;
+    ``false_ball_dist`` the reported distance of each false ball (m) and
+    ``false_ball_outside`` whether that filter drops it.
     """
 
     frames: int = 0
@@ -138,6 +141,8 @@ class PipelineErrors:
     ball_occluded_rel_err: list[float] = field(default_factory=list)
     false_balls: list[int] = field(default_factory=list)
     false_balls_in_field: list[int] = field(default_factory=list)
+    false_ball_dist: list[float] = field(default_factory=list)
+    false_ball_outside: list[bool] = field(default_factory=list)
     post_dist: list[float] = field(default_factory=list)
     post_found: list[bool] = field(default_factory=list)
     post_err: list[float] = field(default_factory=list)
@@ -148,6 +153,7 @@ class PipelineErrors:
     robot_dist_err: list[float] = field(default_factory=list)
     robot_bearing_err: list[float] = field(default_factory=list)
     robot_occluded: int = 0
+    robot_occluded_found: list[bool] = field(default_factory=list)
     robot_false: list[int] = field(default_factory=list)
     line_range: list[float] = field(default_factory=list)
     line_err: list[float] = field(default_factory=list)
@@ -198,9 +204,12 @@ def score_frame(
     false = [b for i, b in enumerate(det.balls) if i not in matched]
     errors.false_balls.append(len(false))
     kept = reject_outside_field(
-        Detections(det.t, balls=tuple(false)), scene.camera_pose, geometry, 0.25
+        Detections(det.t, balls=tuple(false)), scene.camera_pose, geometry, FALSE_BALL_MARGIN_M
     )
     errors.false_balls_in_field.append(len(kept.balls))
+    inside = {id(b) for b in kept.balls}
+    errors.false_ball_dist.extend(b.distance for b in false)
+    errors.false_ball_outside.extend(id(b) not in inside for b in false)
     # Goal posts: coloured goals with both posts in sight; and with exactly one hidden.
     for colour, (left, right) in tv.posts.items():
         if colour not in ("yellow", "blue") or not (left.visible or right.visible):
@@ -221,12 +230,10 @@ def score_frame(
             errors.post_err.append(
                 float(wrap_pi(bearing - post.bearing)) if bearing is not None else np.nan
             )
-    # Robots: nearest detection within max(0.4 m, 20 %).
+    # Robots: nearest detection within max(0.4 m, 20 %); visible ones first, then those a
+    # nearer robot partly hides (a detection of one of those is not a false one).
     used = set()
-    for r in tv.robots:
-        if not r.visible:
-            errors.robot_occluded += 1
-            continue
+    for r in sorted(tv.robots, key=lambda r: not r.visible):
         true = r.distance * np.array([np.cos(r.bearing), np.sin(r.bearing)])
         gate = max(0.4, 0.2 * r.distance)
         cands = [
@@ -235,11 +242,16 @@ def score_frame(
             if i not in used
         ]
         cands = [c for c in cands if c[0] <= gate]
+        if cands:
+            used.add(min(cands)[1])
+        if not r.visible:
+            errors.robot_occluded += 1
+            errors.robot_occluded_found.append(bool(cands))
+            continue
         errors.robot_dist.append(r.distance)
         errors.robot_found.append(bool(cands))
         if cands:
             i = min(cands)[1]
-            used.add(i)
             errors.robot_dist_err.append(det.obstacles[i].distance - r.distance)
             errors.robot_bearing_err.append(float(wrap_pi(det.obstacles[i].bearing - r.bearing)))
     in_field = reject_outside_field(

@@ -3,18 +3,23 @@
 For batch matches. Same output types as the image pipeline, with its measured behaviour
 (:class:`NoiseCalibration`): distance-dependent ball noise, misses, occlusion by nearer robots,
 false balls inside and outside the field (so the pose filter matters), post bearing noise,
-obstacle noise, and line points sampled on the true lines within the pipeline's range.
+obstacle noise, and line points sampled on the true lines within the pipeline's range, as
+many per metre of line at each range as the pipeline reports there. False
+balls outside the field are drawn where the hall is: at the measured density per distance and
+turn of bearing, kept where they land beyond the field (see ``_false_balls``).
 
 Occlusion is decided on angular intervals (``sim.camera.evaluation.view_arrays``): something is
 hidden when a nearer robot's angular extent overlaps its own (plus 1 deg). A ball partly
 hidden is still reported with the measured probability ``ball_occluded_detect``, relative
 distance noise ``ball_occluded_rel_sigma`` and confidence 0.45 (the pipeline halves it); a goal
 with one post hidden is reported at the measured rate, that post flagged (``*_occluded``) with the
-measured wide bearing noise, confidence 0.5.
+measured wide bearing noise, confidence 0.5; a robot partly hidden by a nearer one is still
+reported at the measured rate ``robot_occluded_detect``.
 """
 
 from __future__ import annotations
 
+import bisect
 import math
 from typing import Any
 
@@ -27,7 +32,11 @@ from omnisoccer.sim.camera.evaluation import view_arrays
 from omnisoccer.sim.camera.kernels import sample_line_points, visible_floor_points
 from omnisoccer.sim.camera.scene import Scene
 from omnisoccer.vision.colour import TEAM_MARKERS
-from omnisoccer.vision.noise import NoiseCalibration
+from omnisoccer.vision.noise import (
+    FALSE_BALL_MARGIN_M,
+    LINE_CANDIDATE_SPACING_M,
+    NoiseCalibration,
+)
 
 
 def visible_line_points(
@@ -81,11 +90,24 @@ class DetectionModel:
         self._cache: dict = {}
         self._line_sigma_d = np.array(self.cal.line_sigma_d, float)
         self._line_sigma_m = np.array(self.cal.line_sigma_m, float)
+        self._keep_d = np.array(self.cal.line_keep_d, float)
+        self._keep_p = np.clip(np.array(self.cal.line_keep_p, float), 0.0, 1.0)
+        # False balls outside: the distance bins' expected counts per frame over a full turn
+        # (density * bin width), cumulated for drawing a bin by one uniform.
+        e, rho = self.cal.ball_false_out_edges, self.cal.ball_false_out_density
+        mass = [r * (b - a) for a, b, r in zip(e, e[1:], rho, strict=False)]
+        self._false_out_edges = list(e)
+        self._false_out_cum = np.cumsum(mass).tolist() if mass else [0.0]
 
     def visible_line_points(self, scene: Scene, range_max: float) -> NDArray[np.float64]:
         """True line points (RCS) within ``range_max`` (m), not hidden by a robot."""
         return visible_line_points(
-            scene, self.geometry, range_max, self.body_mask_distance, _cache=self._cache
+            scene,
+            self.geometry,
+            range_max,
+            self.body_mask_distance,
+            LINE_CANDIDATE_SPACING_M,
+            _cache=self._cache,
         )
 
     def detect(self, scene: Scene, rng: np.random.Generator) -> Detections:
@@ -106,7 +128,7 @@ class DetectionModel:
             p_seen = (1.0 - cal.ball_miss_rate_at(d0)) * (1.0 if seen else cal.ball_occluded_detect)
             if u[0] < p_seen:
                 if seen:
-                    d, conf = d0 + z[0] * cal.ball_sigma_at(d0), 0.9
+                    d, conf = d0 + z[0] * cal.ball_draw_sigma_at(d0), 0.9
                 else:  # partly hidden: the pipeline's estimate is worse and flagged
                     d, conf = d0 * (1.0 + z[0] * cal.ball_occluded_rel_sigma), 0.45
                 b = bearing[-1] + z[1] * cal.ball_bearing_sigma
@@ -142,7 +164,12 @@ class DetectionModel:
         if k:
             radius, teams = scene.robot_radius.tolist(), scene.robot_teams.tolist()
             for n in range(k):
-                if not visible[4 + n] or u[3 + n] < cal.robot_miss:
+                # A visible robot is missed at the measured rate; one a nearer robot partly
+                # hides is still reported at the measured rate (the pipeline sees its edge).
+                if visible[4 + n]:
+                    if u[3 + n] < cal.robot_miss:
+                        continue
+                elif u[3 + n] >= cal.robot_occluded_detect:
                     continue
                 d = dist[4 + n]
                 obstacles.append(
@@ -191,38 +218,54 @@ class DetectionModel:
         ]
 
     def _false_balls(self, scene: Scene, rng: np.random.Generator) -> list[BallDetection]:
-        """False balls: inside the field at the measured rate, and in the crowd outside."""
+        """False balls: inside the field at the measured rate, and the hall's orange things.
+
+        Outside ones are candidates at a bearing drawn uniformly over the full turn and a
+        distance drawn from the measured density (``ball_false_out_*``, per turn of bearing), of
+        which those that land beyond the field's lines grown by ``FALSE_BALL_MARGIN_M`` are
+        reported: a camera near the border sees more of them, and nearer.
+        """
         cal, g = self.cal, self.geometry
+        cum, edges = self._false_out_cum, self._false_out_edges
         # Two scalar draws: the same stream as one draw of both, a tenth of the cost.
         n_in = rng.poisson(cal.ball_false_in_field)
-        n_out = rng.poisson(max(cal.ball_false_outside, 0.0))
+        n_out = rng.poisson(cum[-1])
         if n_in + n_out == 0:
             return []
-        # A frame has one or two: plain floats from one block of uniforms beat array maths.
+        # A frame has a few: plain floats from one block of uniforms beat array maths.
         u = iter(rng.random(2 * n_in + 3 * n_out).tolist())
-        hx, hy, border = g.half_length, g.half_width, g.config.border
-        places = [((2 * next(u) - 1) * hx, (2 * next(u) - 1) * hy, 0.3) for _ in range(n_in)]
-        for _ in range(n_out):
-            # A side (0/1 the -y/+y touch lines, 2/3 the -x/+x goal lines), a place along
-            # it and 0.2-1.5 m beyond the safety border.
-            side, along, off = int(4 * next(u)), 2 * next(u) - 1, 0.2 + 1.3 * next(u) + border
-            sign = 1.0 if side % 2 else -1.0
-            if side < 2:
-                places.append((along * (hx + border), sign * (hy + off), 0.5))
-            else:
-                places.append((sign * (hx + off), along * (hy + border), 0.5))
+        hx, hy = g.half_length, g.half_width
         x, y, th = scene.camera_pose.tolist()
-        return [
-            BallDetection(_wrap(math.atan2(py - y, px - x) - th), math.hypot(px - x, py - y), c)
-            for px, py, c in places
-        ]
+        out = []
+        for _ in range(n_in):
+            px, py = (2 * next(u) - 1) * hx, (2 * next(u) - 1) * hy
+            out.append(
+                BallDetection(
+                    _wrap(math.atan2(py - y, px - x) - th), math.hypot(px - x, py - y), 0.3
+                )
+            )
+        lx, ly = hx + FALSE_BALL_MARGIN_M, hy + FALSE_BALL_MARGIN_M
+        for _ in range(n_out):
+            j = min(bisect.bisect_right(cum, next(u) * cum[-1]), len(cum) - 1)
+            d = edges[j] + next(u) * (edges[j + 1] - edges[j])
+            a = 2.0 * math.pi * next(u)
+            if abs(x + d * math.cos(a)) > lx or abs(y + d * math.sin(a)) > ly:
+                out.append(BallDetection(_wrap(a - th), d, 0.5))
+        return out
 
     def _line_points(self, scene: Scene, rng: np.random.Generator) -> NDArray[np.float64]:
+        """The true line points in range, each kept with the measured share at its range
+        (``line_keep_*``, per ``LINE_CANDIDATE_SPACING_M`` of line), moved by the measured
+        noise, at most ``line_points_max``."""
         cal = self.cal
+        pts = self.visible_line_points(scene, cal.line_range_max_m)
+        if len(pts):
+            share = np.interp(np.hypot(pts[:, 0], pts[:, 1]), self._keep_d, self._keep_p)
+            pts = pts[rng.random(len(pts)) < share]
         return sample_line_points(
-            self.visible_line_points(scene, cal.line_range_max_m),
+            pts,
             rng,
-            cal.line_keep,
+            1.0,
             self._line_sigma_d,
             self._line_sigma_m,
             cal.line_points_max,
