@@ -13,7 +13,7 @@ from omnisoccer.sim.camera.model import DetectionModel
 from omnisoccer.sim.camera.render import RenderOptions
 from omnisoccer.sim.camera.scene import Scene, random_scene
 from omnisoccer.vision.filters import reject_outside_field
-from omnisoccer.vision.noise import CalibrationError, NoiseCalibration
+from omnisoccer.vision.noise import FALSE_BALL_MARGIN_M, CalibrationError, NoiseCalibration
 
 
 def _scene(ball=(3.0, 0.0), robots=(), teams=()) -> Scene:
@@ -58,7 +58,11 @@ def test_occluded_ball_and_robot(model) -> None:
     never = DetectionModel(
         model.geometry,
         replace(
-            model.cal, ball_false_in_field=0.0, ball_false_outside=0.0, ball_occluded_detect=0.0
+            model.cal,
+            ball_false_in_field=0.0,
+            ball_false_out_density=(0.0,) * len(model.cal.ball_false_out_density),
+            ball_occluded_detect=0.0,
+            robot_occluded_detect=0.0,
         ),
     )
     assert all(not never.detect(scene, rng).balls for _ in range(200))
@@ -76,24 +80,30 @@ def test_false_balls_outside_go_with_the_pose_filter(model, camera_xy, name) -> 
     outside share of each distance from this camera, all beyond the field (the pose filter
     drops them); a camera near a corner sees more of them than one in the middle."""
     rng = np.random.default_rng(3)
-    scene = replace(_scene(ball=(camera_xy[0] + 3.0, camera_xy[1])), camera_pose=[*camera_xy, 0.3])
-    n, raw, kept = 2000, 0, 0
+    scene = replace(_scene(ball=(camera_xy[0] - 3.0, camera_xy[1])), camera_pose=[*camera_xy, 0.3])
+    n, raw, kept, nearest = 2000, 0, 0, np.inf
     for _ in range(n):
         det = model.detect(scene, rng)
         raw += len(det.balls)
         kept += len(reject_outside_field(det, scene.camera_pose, model.geometry).balls)
+        nearest = min([nearest] + [b.distance for b in det.balls if b.confidence == 0.5])
     cal = model.cal
-    e, rho = np.array(cal.ball_false_out_edges), np.array(cal.ball_false_out_density)
-    sub = (e[:-1, None] + np.diff(e)[:, None] * (np.arange(8) + 0.5) / 8).ravel()
-    share = outside_turn_fraction(np.array([camera_xy]), sub, model.geometry)[0]
-    out = float((rho * np.diff(e) * share.reshape(-1, 8).mean(1)).sum())
+    out = _expected_outside(model, camera_xy)
     seen = 1 - float(cal.ball_miss_rate(3.0))
     assert raw - kept == pytest.approx(n * out, rel=0.1, abs=10), name
     assert kept == pytest.approx(n * (seen + cal.ball_false_in_field), rel=0.05), name
-    if name == "centre":
-        assert out < 1.0
-    else:
-        assert out > 2.0
+    if name == "centre":  # nothing of the hall nearer than the side line plus the margin
+        assert nearest >= model.geometry.half_width + FALSE_BALL_MARGIN_M
+        assert _expected_outside(model, (4.5, 2.8)) > 1.1 * out  # more of the hall near
+
+
+def _expected_outside(model: DetectionModel, camera_xy) -> float:
+    """False balls outside per frame the calibration expects for a camera at ``camera_xy``."""
+    e = np.array(model.cal.ball_false_out_edges)
+    rho = np.array(model.cal.ball_false_out_density)
+    sub = (e[:-1, None] + np.diff(e)[:, None] * (np.arange(8) + 0.5) / 8).ravel()
+    share = outside_turn_fraction(np.array([camera_xy]), sub, model.geometry)[0]
+    return float((rho * np.diff(e) * share.reshape(-1, 8).mean(1)).sum())
 
 
 def test_line_points_lie_near_the_lines(model) -> None:

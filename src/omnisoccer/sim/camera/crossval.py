@@ -395,6 +395,11 @@ def _compare(
     return Agreement(quantity, d, vp, vm, kp, km, ratio, verdict)
 
 
+def _events(rate: Curve) -> NDArray[np.int_]:
+    """Event counts behind a rate curve of sightings (0 in empty bins)."""
+    return np.round(np.nan_to_num(rate.value) * rate.n).astype(int)
+
+
 def agreement(
     result: CrossvalResult, distances: Sequence[float] = REPORT_DISTANCES_M
 ) -> list[Agreement]:
@@ -424,8 +429,8 @@ def agreement(
             )
         )
         # Miss rates as event counts: misses of the sightings in the bin.
-        mp = Curve(miss_p.edges, miss_p.value, np.round(miss_p.value * miss_p.n).astype(int))
-        mm = Curve(miss_m.edges, miss_m.value, np.round(miss_m.value * miss_m.n).astype(int))
+        mp = Curve(miss_p.edges, miss_p.value, _events(miss_p))
+        mm = Curve(miss_m.edges, miss_m.value, _events(miss_m))
         out.append(_compare("ball.miss_rate", d, mp, mm, True, n_seen))
         out.append(
             _compare(
