@@ -10,10 +10,11 @@ Rendering
 Fast detection model
     DetectionModel, SyntheticDetector, DetectionNoise
 Against truth
-    truth_view, measure_calibration, default_colour_table, train_colour_table
+    truth_view, measure_calibration, run_crossval, default_colour_table, train_colour_table
 """
 
 from omnisoccer.sim.camera.calibration import measure_calibration
+from omnisoccer.sim.camera.crossval import run_crossval
 from omnisoccer.sim.camera.evaluation import truth_view
 from omnisoccer.sim.camera.materials import Material
 from omnisoccer.sim.camera.model import DetectionModel
@@ -41,6 +42,7 @@ __all__ = [  # noqa: RUF022 - grouped by topic as STYLE.md asks, sorted within e
     # against truth
     "default_colour_table",
     "measure_calibration",
+    "run_crossval",
     "train_colour_table",
     "truth_view",
 ]

@@ -46,8 +46,11 @@ def visible_line_points(
     body_mask_distance: float = 0.3,
     spacing: float = 0.05,
     _cache: dict | None = None,
+    range_min: float | None = None,
 ) -> NDArray[np.float64]:
-    """True line points (RCS, (k, 2), m) within ``range_max`` (m) and not behind a robot."""
+    """True line points (RCS, (k, 2), m), ``spacing`` (m) apart along the lines, beyond
+    ``range_min`` (m; default ``body_mask_distance``, what the robot's body hides) and within
+    ``range_max`` (m), not behind a robot."""
     key = (id(geometry), spacing)
     pts = None if _cache is None else _cache.get(key)
     if pts is None:
@@ -57,11 +60,17 @@ def visible_line_points(
     return visible_floor_points(
         pts,
         scene.camera_pose,
-        body_mask_distance,
+        body_mask_distance if range_min is None else max(range_min, body_mask_distance),
         range_max,
         scene.robots[:, :2].copy(),
         scene.robot_radius,
     )
+
+
+#: Range (m) within which the model's line candidates are ``LINE_CANDIDATE_SPACING_M`` apart;
+#: beyond it they are ``FAR_LINE_SPACING_M`` apart (see ``DetectionModel._line_points``).
+NEAR_LINES_M = 1.25
+FAR_LINE_SPACING_M = 0.05
 
 
 def _wrap(a: float) -> float:
@@ -100,7 +109,8 @@ class DetectionModel:
         self._false_out_cum = np.cumsum(mass).tolist() if mass else [0.0]
 
     def visible_line_points(self, scene: Scene, range_max: float) -> NDArray[np.float64]:
-        """True line points (RCS) within ``range_max`` (m), not hidden by a robot."""
+        """True line points (RCS), ``LINE_CANDIDATE_SPACING_M`` apart, within ``range_max`` (m),
+        not hidden by a robot."""
         return visible_line_points(
             scene,
             self.geometry,
@@ -256,11 +266,36 @@ class DetectionModel:
     def _line_points(self, scene: Scene, rng: np.random.Generator) -> NDArray[np.float64]:
         """The true line points in range, each kept with the measured share at its range
         (``line_keep_*``, per ``LINE_CANDIDATE_SPACING_M`` of line), moved by the measured
-        noise, at most ``line_points_max``."""
-        cal = self.cal
-        pts = self.visible_line_points(scene, cal.line_range_max_m)
+        noise, at most ``line_points_max``.
+
+        Within ``NEAR_LINES_M`` the candidates are ``LINE_CANDIDATE_SPACING_M`` apart; beyond,
+        where the pipeline finds less than half of those, 2.5 times as far apart with 2.5
+        times the share (at most 1): the same expected points per metre of line, a fraction
+        of the visibility tests.
+        """
+        cal, far_m = self.cal, FAR_LINE_SPACING_M / LINE_CANDIDATE_SPACING_M
+        r_max = cal.line_range_max_m
+        near = visible_line_points(
+            scene,
+            self.geometry,
+            min(NEAR_LINES_M, r_max),
+            self.body_mask_distance,
+            LINE_CANDIDATE_SPACING_M,
+            self._cache,
+        )
+        far = visible_line_points(
+            scene,
+            self.geometry,
+            r_max,
+            self.body_mask_distance,
+            FAR_LINE_SPACING_M,
+            self._cache,
+            range_min=NEAR_LINES_M,
+        )
+        pts = np.concatenate([near, far])
         if len(pts):
             share = np.interp(np.hypot(pts[:, 0], pts[:, 1]), self._keep_d, self._keep_p)
+            share[len(near) :] = np.minimum(share[len(near) :] * far_m, 1.0)
             pts = pts[rng.random(len(pts)) < share]
         return sample_line_points(
             pts,
