@@ -351,7 +351,8 @@ class Agreement:
         ratio: model / pipeline (NaN when the pipeline's is 0).
         verdict: ``"agree"`` (within :data:`AGREEMENT`), ``"differ"``, or, where the sample
             cannot carry a 30 % statement, ``"consistent"`` / ``"inconsistent"`` (the two
-            rates within two standard errors of each other, or not; both zero is consistent).
+            within two standard errors of each other, or not; two rates of zero are
+            consistent), or ``"no sample"`` (a sigma with no sightings).
     """
 
     quantity: str
@@ -377,11 +378,13 @@ def _compare(
     ratio = vm / vp if vp > 0 else math.nan
     within = math.isfinite(ratio) and abs(ratio - 1.0) <= AGREEMENT
     if not is_rate:
-        enough = min(kp, km) >= MIN_SIGMA_SAMPLES
-        verdict = ("agree" if within else "differ") if enough else "consistent"
-        if not enough and math.isfinite(ratio):
-            se = 1.65 / math.sqrt(max(min(kp, km), 1))
+        if min(kp, km) >= MIN_SIGMA_SAMPLES:
+            verdict = "agree" if within else "differ"
+        elif math.isfinite(ratio):
+            se = 1.65 / math.sqrt(min(kp, km))
             verdict = "consistent" if abs(ratio - 1.0) <= 2 * se else "inconsistent"
+        else:
+            verdict = "no sample"
         return Agreement(quantity, d, vp, vm, kp, km, ratio, verdict)
     # Rates: events kp of np_ trials (or frames), km of nm.
     if kp > 0 and km > 0 and math.sqrt(1 / kp + 1 / km) <= MAX_RATE_RATIO_SE:
