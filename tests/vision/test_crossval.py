@@ -1,14 +1,14 @@
 """Cross-validation of the detection model against the pipeline (``omnisoccer vision crossval``).
 
-The agreement test plays 450 seeded scenes with the ball within 0.25 m of 1, 3 or 5 m (about
-150 per distance, some of them hidden by a robot) through the renderer + pipeline and through
-the model with the shipped calibration. At that size the ball's distance sigma has at least
-:data:`MIN_SIGMA_SAMPLES` sightings per distance and per source, so its ratio is held to 30 %;
-the miss rates are 0 of some 130 sightings on both sides and the false balls per frame at 3 and
-5 m some 50 events per source, too few for a 30 % statement: there the test asks only that the
-two are consistent within two standard errors (``crossval.agreement``). The full run
-(docs/measurements.md) has the sample for all of them.
-"""
+The agreement test plays 450 seeded scenes with the ball within 0.25 m of 1, 3 or 5 m through
+the renderer + pipeline and through the model with the shipped calibration. Sample (seed 7):
+151, 141 and 122 unhidden ball sightings per source at 1, 3 and 5 m, so the distance sigma's
+ratio is held to 30 % (at least :data:`MIN_SIGMA_SAMPLES` a side; recorded 1.07, 0.94,
+0.92). The miss rates are 0 of those sightings on both sides, and the false balls at 3 and 5 m
+are 56 / 48 and 93 / 82 events (pipeline / model), too few for a 30 % statement (relative
+standard error of the ratio above 15 %): there the test asks only that the two are consistent
+within two standard errors (``crossval.agreement``). The full run (docs/measurements.md) has
+the sample for all of them."""
 
 from __future__ import annotations
 
