@@ -103,3 +103,26 @@ def test_no_false_relocalization_where_only_one_line_is_in_view():
 def test_unknown_detector_is_a_clear_error():
     with pytest.raises(ValueError, match="detector"):
         run_course(CourseParams(seconds=2.0, detector="sonar"))
+
+
+def test_course_on_images_through_the_robots_pipeline():
+    """``--camera images``: every camera frame is rendered and goes through the robot's vision
+    pipeline; the fused estimate stays within the course's numbers, the result says so."""
+    from omnisoccer.cli import app
+
+    out = CliRunner().invoke(
+        app, ["localize", "--seconds", "4", "--camera", "images", "--outliers", "0.2", "--json"]
+    )
+    assert out.exit_code == 0, out.output
+    d = json.loads(out.output.strip().splitlines()[-1])
+    assert d["camera"] == "images" and d["frames_refused"] == 0
+    assert d["fused"]["rmse_m"] <= 0.05 and d["vision"]["rmse_m"] <= 0.10
+    assert d["outlier_frames"] > 0 and d["outliers_rejected_share"] > 0.9
+    assert d["relocalization_s"] <= 2.0
+    bad = CliRunner().invoke(app, ["localize", "--seconds", "3", "--camera", "video"])
+    assert bad.exit_code != 0 and "camera" in bad.output
+
+
+def test_model_results_carry_no_camera_key():
+    d = run_course(CourseParams(seconds=2.0, seed=7, kidnap_seconds=1.0)).as_dict()
+    assert "camera" not in d and "frames_refused" not in d

@@ -12,7 +12,9 @@ by ``stamp_jitter_s`` (the robot's clock; the simulator also latches the counter
 ``SimConfig.encoder_jitter_s``), and camera detections at ``camera.rate_hz`` delivered
 ``camera.latency_s`` after capture, from the geometric model in
 :mod:`omnisoccer.sim.camera.synthetic` (default) or the vision package's fast detection model
-(``detector="vision"``).
+(``detector="vision"``); or, with ``camera_source="images"``, from the robot's own vision pipeline
+(:class:`~omnisoccer.agent.vision.RobotVision`) run on the omni image the synthetic camera
+renders of that instant (the in-process match's renderer: its camera, hall and sensor noise).
 
 Estimators, each fed the same frames:
     ``odometry_drive``              direct method on the drive-wheel encoders
@@ -90,7 +92,10 @@ class CourseParams:
         localizer: settings of the two localizers (e.g. goals only: ``use_lines=False``).
         detector: camera model: ``"geometric"`` (:mod:`.synthetic`, the default) or
             ``"vision"`` (the vision package's fast :class:`DetectionModel`, calibrated on its
-            image pipeline).
+            image pipeline); used with ``camera_source="model"``.
+        camera_source: what the camera delivers: ``"model"`` (the detections of ``detector``, the
+            default) or ``"images"`` (rendered images through the robot's vision pipeline,
+            with the match's default vision files).
     """
 
     preset: str = "persia2003"
@@ -104,6 +109,7 @@ class CourseParams:
     kidnap_seconds: float = 4.0
     localizer: LocalizerParams = field(default_factory=LocalizerParams)
     detector: str = "geometric"
+    camera_source: str = "model"
 
 
 @dataclass(frozen=True)
@@ -140,6 +146,8 @@ class CourseResult:
         t_kidnap: when the robot was kidnapped (s).
         outlier_shift_converged_m: as ``outlier_shift_max_m`` after the first second (before,
             the start-up uncertainty of 10 cm lets a 0.5 m outlier through the gate).
+        camera: the camera source (``CourseParams.camera_source``).
+        frames_refused: with images: camera frames the pipeline refused (none expected).
     """
 
     scores: dict[str, EstimatorScore]
@@ -156,6 +164,8 @@ class CourseResult:
     collision: NDArray[np.bool_]
     t_kidnap: float
     outlier_shift_converged_m: float
+    camera: str = "model"
+    frames_refused: int = 0
 
     def as_dict(self) -> dict:
         """The JSON object ``omnisoccer localize --json`` prints."""
@@ -170,6 +180,8 @@ class CourseResult:
             collisions_s=round(self.collisions_s, 3),
             slip_share=round(self.slip_share, 4),
         )
+        if self.camera != "model":  # the default adds no key: its result stays as it was
+            out.update(camera=self.camera, frames_refused=self.frames_refused)
         return out
 
 
@@ -194,6 +206,54 @@ def _kidnap_target(
     raise ValueError(f"no kidnap target {distance} m away from {pose[:2]} on this field")
 
 
+def _scene(sim: Simulator, pose: NDArray, t: float, obstacles: NDArray):
+    """What robot 0's camera at ``pose`` (FCS) sees at ``t`` (s): the ball and, at
+    ``obstacles`` (k, 2), the other robots (their true headings)."""
+    from omnisoccer.sim.camera.scene import Scene
+
+    tr = sim.truth()
+    robot = sim.robot_configs[1]
+    others = np.column_stack([obstacles, tr.robot_poses[1:, 2]])
+    return Scene(
+        pose, tr.ball_pos, others, sim.team_of[1:], robot.radius, robot.height, sim.ball_radius, t
+    )
+
+
+class ImageDetector:
+    """The robot's camera on images: each call renders robot 0's omni image of the scene
+    (the in-process match's synthetic camera) and runs the robot's vision pipeline on it.
+
+    Args:
+        sim: the simulator (field, robots, ball).
+        rng: the hall's spectators and the sensor noise.
+    """
+
+    def __init__(self, sim: Simulator, rng: np.random.Generator) -> None:
+        from omnisoccer.agent.vision import RobotVision, VisionConfig
+        from omnisoccer.match.runner import _image_renderer
+
+        config = VisionConfig()
+        self.sim, self.rng = sim, rng
+        self.renderer, self.options = _image_renderer(config, sim.field, rng)
+        self.vision = RobotVision(0, sim.field.config, config)
+        self.seq = 0
+
+    @property
+    def refused(self) -> int:
+        """Frames the pipeline refused."""
+        return self.vision.stats.refused_total
+
+    def detect(self, pose: NDArray, t: float, obstacles: NDArray) -> Detections:
+        """The pipeline's detections (RCS) in the image taken at ``pose`` at ``t``; an
+        empty frame if the pipeline refused it (counted in :attr:`refused`)."""
+        from omnisoccer.hal.camera import CameraFrame
+
+        frame = self.renderer.render(_scene(self.sim, pose, t, obstacles), self.options, self.rng)
+        self.seq += 1
+        det = self.vision.process(CameraFrame(frame.image, t=t, robot=0, seq=self.seq))
+        return det if det is not None else Detections(t)
+
+
 def _detector(
     kind: str, sim: Simulator, rng: np.random.Generator
 ) -> Callable[[NDArray, float, NDArray], Detections]:
@@ -203,25 +263,11 @@ def _detector(
     if kind != "vision":
         raise ValueError(f"detector must be 'geometric' or 'vision', got {kind!r}")
     from omnisoccer.sim.camera.model import DetectionModel
-    from omnisoccer.sim.camera.scene import Scene
 
     model = DetectionModel(sim.field)
-    robot = sim.robot_configs[1]
 
     def detect(pose: NDArray, t: float, obstacles: NDArray) -> Detections:
-        tr = sim.truth()
-        others = np.column_stack([obstacles, tr.robot_poses[1:, 2]])
-        scene = Scene(
-            pose,
-            tr.ball_pos,
-            others,
-            sim.team_of[1:],
-            robot.radius,
-            robot.height,
-            sim.ball_radius,
-            t,
-        )
-        return model.detect(scene, rng)
+        return model.detect(_scene(sim, pose, t, obstacles), rng)
 
     return detect
 
@@ -230,6 +276,8 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
     """Drive the course and score every estimator (see module docs)."""
     from omnisoccer.sim import Simulator  # the simulator is heavy; import it only here
 
+    if params.camera_source not in ("model", "images"):
+        raise ValueError(f"camera must be 'model' or 'images', got {params.camera_source!r}")
     rng = np.random.default_rng(params.seed)
     r_sim, r_det, r_out, r_loc, r_kid, r_jit = rng.spawn(6)
     sim = Simulator.from_presets(
@@ -245,8 +293,13 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
     sim.reset(np.array([start, parked]))
     robot = load_robot("omni3")
     ctrl = PoseController(robot, 1, sim.control_dt)
-    detect = _detector(params.detector, sim, r_det)
-    detect_bad = _detector(params.detector, sim, r_out)
+    cameras: list[ImageDetector] = []
+    if params.camera_source == "images":  # two more generators: the draws above stay as they are
+        cameras = [ImageDetector(sim, r) for r in rng.spawn(2)]
+        detect, detect_bad = cameras[0].detect, cameras[1].detect
+    else:
+        detect = _detector(params.detector, sim, r_det)
+        detect_bad = _detector(params.detector, sim, r_out)
 
     odo = {
         "odometry_drive": Odometry(EncoderWheels.from_robot(robot, "drive"), "direct", start),
@@ -381,6 +434,8 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
         window,
         t_kidnap,
         float(np.max(np.array(noisy_shift)[course & (t_arr >= 1.0)])),
+        params.camera_source,
+        sum(c.refused for c in cameras),
     )
 
 

@@ -16,7 +16,13 @@ def localize(
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
     plot: Annotated[Path | None, typer.Option(help="write a plot of the errors here (PNG)")] = None,
     outliers: float = typer.Option(0.2, min=0.0, max=1.0, help="share of wrong camera frames"),
-    detector: str = typer.Option("geometric", help="camera model: geometric or vision"),
+    detector: str = typer.Option("geometric", help="with --camera model: geometric or vision"),
+    camera: str = typer.Option(
+        "model",
+        "--camera",
+        help="what the camera delivers: model (the --detector's detections) or images "
+        "(rendered images through the robot's vision pipeline)",
+    ),
 ) -> None:
     """Drive a robot through an aggressive course (hard starts, stops, turns, a collision),
     then kidnap it; print the errors of each estimator against ground truth."""
@@ -31,7 +37,12 @@ def localize(
     try:
         result = run_course(
             CourseParams(
-                preset=preset, seconds=seconds, seed=seed, outlier_share=outliers, detector=detector
+                preset=preset,
+                seconds=seconds,
+                seed=seed,
+                outlier_share=outliers,
+                detector=detector,
+                camera_source=camera,
             )
         )
     except (ConfigError, ValueError, ImportError) as err:
@@ -46,7 +57,8 @@ def localize(
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"localization on {preset}: {seconds:.0f} s course, seed {seed}")
+    seen = "" if camera == "model" else f", camera {camera}"
+    table = Table(title=f"localization on {preset}: {seconds:.0f} s course, seed {seed}{seen}")
     for col in (
         "estimator",
         "RMSE (cm)",
