@@ -135,6 +135,10 @@ class RobotAgent:
         if params.vision is not None:
             self.vision = RobotVision(robot, field.config, params.vision)
         self.images_unused = 0  # camera images that came without a pipeline to run them
+        # For the monitor: the newest image with what the pipeline made of it (None: refused),
+        # and the newest detection set localization received (references, never copied).
+        self.last_image: tuple[CameraFrame, Detections | None] | None = None
+        self.last_detections: Detections | None = None
 
     # ------------------------------------------------------------ inputs
     def on_hal_input(
@@ -168,7 +172,9 @@ class RobotAgent:
         if self.vision is None:
             self.images_unused += 1
             return None
-        return self.vision.process(frame)
+        det = self.vision.process(frame)
+        self.last_image = (frame, det)
+        return det
 
     def on_sensor_frame(self, frame: SensorFrame) -> None:
         """Encoders: predict the pose, update the own velocity."""
@@ -191,6 +197,7 @@ class RobotAgent:
     def on_detections(self, det: Detections, now: float | None = None) -> Observation | None:
         """A camera frame delivered at ``now`` (s, default: the last sensor frame's time):
         correct the pose, and report what was seen (None if the frame was rejected)."""
+        self.last_detections = det
         report = self.localizer.on_detections(det, now=now)
         if report.rejected:
             return None

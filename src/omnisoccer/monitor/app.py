@@ -12,10 +12,18 @@ Pipe messages (one ``send_bytes`` each; first byte = kind):
 | match -> web | ``F`` | 8-byte big-endian sequence number, then the frame's JSON text |
 | match -> web | ``I`` | image bytes (JPEG/PNG) for the frames that follow |
 | match -> web | ``D`` / ``T`` | field / timeline JSON text |
+| match -> web | ``K`` | the watchable robots ``{"robots": [{"robot", "team", "id", "source"}]}`` |
+| match -> web | ``V`` | one robot's camera view: 4-byte big-endian header length, the header |
+|  |  | JSON ``{"robot", "t", "source", "detections_t", "error"}``, the JPEG (may be empty) |
 | match -> web | ``Q`` | stop |
 | web -> match | ``R`` / ``E`` | ready ``{"port": p}`` / bind error text |
 | web -> match | ``C`` | a validated control ``{"kind", "value"}`` |
 | web -> match | ``S`` | status ``{"clients", "interval", "sent", "images_sent", "refused"}`` |
+| web -> match | ``W`` | the robots being watched ``{"robots": [i, ...]}`` (sent when it changes) |
+
+Robot cameras: ``GET /api/camera?robot=I`` marks robot I as watched for ``WATCH_S``; the match
+process then sends that robot's view at its camera rate. The request answers with the newest
+view that arrived since the watch began, waiting up to ``CAMERA_WAIT_S`` for the first one.
 """
 
 from __future__ import annotations
@@ -43,6 +51,10 @@ from omnisoccer.monitor.controls import Control, ControlError
 from omnisoccer.monitor.security import AccessPolicy
 
 RATE_RANGE_HZ = (1.0, 60.0)
+#: A robot stays watched this long after the last request for its camera (s).
+WATCH_S = 2.0
+#: How long a request waits for a robot's first camera view (s).
+CAMERA_WAIT_S = 2.0
 
 
 def _asset(name: str) -> str:
@@ -78,6 +90,11 @@ class WebApp:
         self.image: bytes | None = None
         self.image_seq = 0
         self.frame_image_seq = 0
+        self.cameras: list[dict[str, Any]] | None = None
+        # robot -> (header, JPEG bytes or None, arrival time monotonic s)
+        self.camera_shots: dict[int, tuple[dict[str, Any], bytes | None, float]] = {}
+        self.watch: dict[int, tuple[float, float]] = {}  # robot -> (since, last request) s
+        self.camera_arrived: asyncio.Event | None = None
         self.clients: set[_Client] = set()
         self.counts = {"sent": 0, "images_sent": 0, "refused": 0}
         self.server: uvicorn.Server | None = None
@@ -108,12 +125,103 @@ class WebApp:
                 c.event.set()
         elif kind == b"I":
             self.image, self.image_seq = body, self.image_seq + 1
+        elif kind == b"K":
+            self.cameras = json.loads(body)["robots"]
+        elif kind == b"V":
+            n = int.from_bytes(body[:4], "big")
+            header = json.loads(body[4 : 4 + n])
+            image = body[4 + n :] or None
+            self.camera_shots[int(header["robot"])] = (header, image, time.monotonic())
+            if self.camera_arrived is not None:
+                self.camera_arrived.set()
         elif kind == b"D":
             self.field_json = body.decode()
         elif kind == b"T":
             self.timeline_json = body.decode()
         elif kind == b"Q":
             self.stop()
+
+    def send_watch(self) -> None:
+        """Tell the match process which robots are watched."""
+        msg = {"robots": sorted(self.watch)}
+        with contextlib.suppress(OSError, ValueError):
+            self.out.send_bytes(b"W" + json.dumps(msg).encode())
+
+    def expire_watch(self, now: float) -> None:
+        """Forget robots nobody asked for in the last ``WATCH_S``."""
+        old = [r for r, (_, last) in self.watch.items() if now - last > WATCH_S]
+        for r in old:
+            del self.watch[r]
+        if old:
+            self.send_watch()
+
+    def camera_robot(self, text: str | None) -> tuple[int | None, Response | None]:
+        """The robot index of ``?robot=``, or the error response (400 or 404) saying why."""
+        known = self.cameras or []
+        span = f"0..{len(known) - 1}" if known else "none"
+        if text is None:
+            return None, JSONResponse(
+                {"error": f"robot: missing; give ?robot=I, a robot index ({span})"},
+                status_code=400,
+            )
+        try:
+            robot = int(text)
+        except ValueError:
+            return None, JSONResponse(
+                {"error": f"robot: {text[:40]!r} is not a robot index ({span})"}, status_code=400
+            )
+        if not known:
+            return None, JSONResponse(
+                {"error": "this monitor shows no robot cameras (only an in-process match does)"},
+                status_code=404,
+            )
+        if not any(c["robot"] == robot for c in known):
+            return None, JSONResponse(
+                {"error": f"robot {robot}: no such robot ({span})"}, status_code=404
+            )
+        return robot, None
+
+    async def camera_view(self, robot: int) -> Response:
+        """Robot ``robot``'s newest camera view (see the module docs)."""
+        now = time.monotonic()
+        since, _ = self.watch.get(robot, (now, now))
+        fresh = robot not in self.watch
+        self.watch[robot] = (since, now)
+        if fresh:
+            self.send_watch()
+        if self.camera_arrived is None:
+            self.camera_arrived = asyncio.Event()
+        deadline = now + CAMERA_WAIT_S
+        while True:
+            shot = self.camera_shots.get(robot)
+            if shot is not None and shot[2] >= since:
+                break
+            left = deadline - time.monotonic()
+            if left <= 0 or self.stopping:
+                return JSONResponse(
+                    {
+                        "error": f"robot {robot}: no camera view within {CAMERA_WAIT_S} s "
+                        "(the match is paused or not running)"
+                    },
+                    status_code=503,
+                )
+            self.camera_arrived.clear()
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self.camera_arrived.wait(), left)
+        header, image, _ = shot
+        if image is None:
+            return JSONResponse(
+                {"error": f"robot {robot}: no camera image: {header['error']}", **header},
+                status_code=404,
+            )
+        headers = {
+            "Cache-Control": "no-store",
+            "X-Camera-Source": header["source"],
+            "X-Camera-T": "" if header["t"] is None else f"{header['t']:.3f}",
+            "X-Camera-Note": header["error"],
+        }
+        mime = "image/png" if image[:4] == b"\x89PNG" else "image/jpeg"
+        return Response(image, media_type=mime, headers=headers)
 
     def stop(self) -> None:
         self.stopping = True
@@ -170,6 +278,21 @@ class WebApp:
             mime = "image/png" if self.image[:4] == b"\x89PNG" else "image/jpeg"
             return Response(self.image, media_type=mime)
 
+        async def cameras(request: Request) -> Response:
+            if (denied := self.denied(request)) is not None:
+                return denied
+            if not self.cameras:
+                return JSONResponse({"error": "no robot cameras"}, status_code=404)
+            return JSONResponse({"robots": self.cameras})
+
+        async def camera(request: Request) -> Response:
+            if (denied := self.denied(request)) is not None:
+                return denied
+            robot, bad = self.camera_robot(request.query_params.get("robot"))
+            if bad is not None:
+                return bad
+            return await self.camera_view(robot)
+
         async def control(request: Request) -> Response:
             if (denied := self.denied(request)) is not None:
                 return denied
@@ -188,6 +311,8 @@ class WebApp:
             Route("/api/state", state),
             Route("/api/field", field_),
             Route("/api/image", image),
+            Route("/api/cameras", cameras),
+            Route("/api/camera", camera),
             Route("/api/control", control, methods=["POST"]),
             WebSocketRoute("/ws", self.websocket),
         ]
@@ -311,6 +436,7 @@ def run_web(
         while not serve.done():  # periodic status so counters reach the match process
             await asyncio.wait([serve], timeout=0.5)
             web.status()
+            web.expire_watch(time.monotonic())
 
     try:
         asyncio.run(main())

@@ -83,6 +83,8 @@ def play_with_monitor(
         if listener.paused:
             if server.wants_frame():
                 server.publish(frame_from_match(match, paused=True, speed=listener.speed))
+            if listener.robot_cameras:  # the watched cameras stay live while paused
+                listener.serve_cameras(match)
             time.sleep(0.02)
             continue
         t_before = float(match.sim.t)

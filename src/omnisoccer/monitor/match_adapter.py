@@ -12,7 +12,10 @@ Usage::
 only when one is due: every ``1 / record_hz`` s of simulated time for the recorder, and when
 the server :meth:`~omnisoccer.monitor.MonitorServer.wants_frame` (a client connected and due).
 The match loop's own controls (pause, speed, restart, referee) stay with the loop that owns
-the match: it drains ``server.controls``.
+the match: it drains ``server.controls``. With a server it also serves the robots' cameras
+(:class:`~omnisoccer.monitor.robot_camera.RobotCameras`): it announces the match's robots, and
+at the server's camera rate sends the views of the robots a client watches
+(``GET /api/camera?robot=I``); nothing is drawn or encoded while nobody watches.
 
 Truth (simulator) and belief (each agent's localizer, each team's fused world model) are read
 here side by side; nothing flows back into the match.
@@ -27,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from omnisoccer.monitor.frames import CameraView, MonitorFrame, RobotView
+from omnisoccer.monitor.robot_camera import RobotCameras
 
 _TEAM = ("home", "away")
 
@@ -115,6 +119,8 @@ class MatchMonitor:
         recorder: a MatchRecorder, or None.
         record_hz: frames per simulated second written to the recorder.
         camera: optional ``(match) -> CameraView | None`` giving a rendered camera image.
+        robot_cameras: serve the watched robots' camera views to the server's clients
+            (a server with ``set_cameras``, ``camera_due``, ``watched``, ``publish_cameras``).
 
     The loop may set ``paused`` / ``speed`` on the listener so frames show them.
     """
@@ -125,6 +131,7 @@ class MatchMonitor:
         recorder: Any = None,
         record_hz: float = 30.0,
         camera: Callable[[Any], CameraView | None] | None = None,
+        robot_cameras: bool = True,
     ) -> None:
         if not record_hz > 0:
             raise ValueError(f"MatchMonitor.record_hz: expected > 0 Hz, got {record_hz}")
@@ -132,6 +139,9 @@ class MatchMonitor:
         self.recorder = recorder
         self.record_dt = 1.0 / record_hz
         self.camera = camera
+        # (a server without camera support, e.g. a test's stand-in, gets frames only)
+        self.robot_cameras = robot_cameras and hasattr(server, "publish_cameras")
+        self._cameras: RobotCameras | None = None
         self._next_record = 0.0
         self.frames_built = 0
         self.paused = False
@@ -141,7 +151,22 @@ class MatchMonitor:
         """Start the recording schedule over (after a restart: simulated time went back)."""
         self._next_record = 0.0
 
+    def serve_cameras(self, match: Any) -> None:
+        """Announce ``match``'s robots to the server (once per match) and, when due, send the
+        watched robots' camera views."""
+        cams = self._cameras
+        if cams is None or cams.match is not match:
+            cams = self._cameras = RobotCameras(match)
+            self.server.set_cameras(cams.robots())
+        if not self.server.camera_due():
+            return
+        self.server.publish_cameras(
+            [cams.shot(i) for i in self.server.watched if 0 <= i < cams.n_robots]
+        )
+
     def __call__(self, match: Any) -> None:
+        if self.robot_cameras:
+            self.serve_cameras(match)
         t = float(match.sim.t)
         record = self.recorder is not None and t >= self._next_record - 1e-9
         show = self.server is not None and self.server.wants_frame()

@@ -28,6 +28,9 @@ Endpoints (all refuse a request without the token or with a foreign ``Host``, HT
 | ``GET /api/state`` | the latest frame, JSON |
 | ``GET /api/field`` | the static field, JSON |
 | ``GET /api/image`` | the latest camera image (JPEG/PNG), 404 when none |
+| ``GET /api/cameras`` | the robots whose camera can be watched, JSON (404 when none) |
+| ``GET /api/camera?robot=I`` | robot I's camera frame, detections drawn, JPEG (400/404/503 |
+|  | with a JSON ``error`` for a bad id, an unknown robot, no frame) |
 | ``POST /api/control`` | ``{"kind": ..., "value": ...}`` -> :attr:`MonitorServer.controls` |
 | ``WS /ws?token=T`` | server -> client: ``{"type": "field"}`` once, then frames |
 |  | (``{"type": "frame", ...}`` text; a binary message with image bytes precedes a frame |
@@ -47,13 +50,19 @@ import threading
 import time
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
+from typing import TYPE_CHECKING
 
 from omnisoccer.monitor.app import RATE_RANGE_HZ
 from omnisoccer.monitor.controls import Control, ControlError, ControlQueue
 from omnisoccer.monitor.frames import CameraView, FieldView, MonitorFrame
 from omnisoccer.monitor.security import new_token
 
+if TYPE_CHECKING:
+    from omnisoccer.monitor.robot_camera import CameraShot
+
 START_TIMEOUT_S = 30.0
+#: Default rate of each watched robot's camera view (Hz, wall clock).
+CAMERA_HZ = 5.0
 
 
 class MonitorError(ValueError):
@@ -70,6 +79,7 @@ class MonitorStats:
     sent: int = 0
     images_sent: int = 0
     refused: int = 0
+    camera_shots: int = 0
 
 
 class MonitorServer:
@@ -83,6 +93,7 @@ class MonitorServer:
         token: access token; a fresh ``secrets.token_urlsafe`` one by default.
         rate_hz: default update rate to each client (Hz); a client may ask for 1..60.
         title: shown in the page's header.
+        camera_hz: how often a watched robot's camera view is sent (Hz, wall clock).
     """
 
     def __init__(
@@ -94,6 +105,7 @@ class MonitorServer:
         token: str | None = None,
         rate_hz: float = 30.0,
         title: str = "omnisoccer monitor",
+        camera_hz: float = CAMERA_HZ,
     ) -> None:
         if not RATE_RANGE_HZ[0] <= rate_hz <= RATE_RANGE_HZ[1]:
             raise MonitorError(f"MonitorServer.rate_hz: expected {RATE_RANGE_HZ} Hz, got {rate_hz}")
@@ -116,6 +128,14 @@ class MonitorServer:
         self._last_camera: CameraView | None = None
         self._clients = 0
         self._interval = 1.0 / self.rate_hz
+        if not RATE_RANGE_HZ[0] <= camera_hz <= RATE_RANGE_HZ[1]:
+            raise MonitorError(
+                f"MonitorServer.camera_hz: expected {RATE_RANGE_HZ} Hz, got {camera_hz}"
+            )
+        self._camera_interval = 1.0 / float(camera_hz)
+        self._cameras_json: str | None = None
+        self._watched: tuple[int, ...] = ()
+        self._camera_next = 0.0
         self._lock = threading.Lock()
         self._proc: subprocess.Popen | None = None
         self._to_web = None
@@ -154,6 +174,36 @@ class MonitorServer:
             raise MonitorError(f"set_timeline: end {end} s is before start {start} s")
         self._timeline_json = json.dumps({"type": "timeline", "start": start, "end": end})
         self._send_raw(b"T" + self._timeline_json.encode())
+
+    # ------------------------------------------------------------------ robot cameras
+    def set_cameras(self, robots: list[dict]) -> None:
+        """Announce the robots whose camera clients may watch: one dict per robot,
+        ``{"robot": i, "team": "home", "id": 1, "source": "images" | "model"}``
+        (:meth:`RobotCameras.robots <omnisoccer.monitor.robot_camera.RobotCameras.robots>`)."""
+        self._cameras_json = json.dumps({"robots": robots})
+        self._send_raw(b"K" + self._cameras_json.encode())
+
+    @property
+    def watched(self) -> tuple[int, ...]:
+        """The robots whose camera a client asked for in the last seconds (sorted indices)."""
+        return self._watched
+
+    def camera_due(self) -> bool:
+        """Whether the watched robots' camera views are due (cheap: call it every tick)."""
+        return bool(self._watched) and time.monotonic() >= self._camera_next
+
+    def publish_cameras(self, shots: list[CameraShot]) -> None:
+        """Send the watched robots' camera views to the web process; the next ones are due
+        one camera interval after these were (a fixed schedule; a stall resynchronises)."""
+        for shot in shots:
+            header = json.dumps(shot.header()).encode()
+            body = shot.image or b""
+            self._send_raw(b"V" + len(header).to_bytes(4, "big") + header + body)
+            self.stats.camera_shots += 1
+        now = time.monotonic()
+        self._camera_next += self._camera_interval
+        if self._camera_next < now:
+            self._camera_next = now + self._camera_interval
 
     def _due(self, now: float) -> bool:
         return self._clients > 0 and now >= self._next_due
@@ -264,6 +314,8 @@ class MonitorServer:
             self._send_raw(b"D" + self._field_json.encode())
         if self._timeline_json is not None:
             self._send_raw(b"T" + self._timeline_json.encode())
+        if self._cameras_json is not None:
+            self._send_raw(b"K" + self._cameras_json.encode())
         self._reader = threading.Thread(target=self._read, daemon=True, name="monitor-pipe")
         self._reader.start()
         if announce:
@@ -291,6 +343,9 @@ class MonitorServer:
                 self.stats.sent = int(st["sent"])
                 self.stats.images_sent = int(st["images_sent"])
                 self.stats.refused = int(st["refused"])
+            elif kind == b"W":
+                with contextlib.suppress(json.JSONDecodeError, TypeError, ValueError):
+                    self._watched = tuple(sorted(int(i) for i in json.loads(body)["robots"]))
             if self._due(time.monotonic()):
                 self._flush()
 
