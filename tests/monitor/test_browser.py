@@ -232,3 +232,48 @@ def test_real_match_in_the_browser_pauses_on_click(browser):
         stop.set()
         th.join(10)
         server.stop()
+
+
+def test_picking_a_robot_shows_its_camera_frame(browser):
+    """A live in-process match with robot 0 on images: picked in the page's list, its
+    camera frame (the camera's 640x480, detections drawn) refreshes a few times a second."""
+    import threading
+
+    from omnisoccer.match import load_match
+    from omnisoccer.monitor import MonitorServer, play_with_monitor
+
+    def make():
+        return load_match("persia2003", "omni3", "omni3-onehead", seed=2, camera_source="images:0")
+
+    server = MonitorServer()
+    server.start(announce=False)
+    stop = threading.Event()
+    loop = threading.Thread(
+        target=lambda: play_with_monitor(make, server, speed=1.0, stop=stop), daemon=True
+    )
+    loop.start()
+    try:
+        browser.get(server.url)
+        browser.wait_for("return document.getElementById('sel-robotcam').length === 9;", 20)
+        assert browser.js("return document.getElementById('sel-robotcam')[1].textContent;") == (
+            "home 1 (images)"
+        )
+        browser.js(
+            "const s = document.getElementById('sel-robotcam'); s.value = '0';"
+            "s.dispatchEvent(new Event('change'));"
+        )
+        browser.wait_for("return window.monitor.robotCamera.shots >= 1;", 15)
+        t0, n0 = time.monotonic(), browser.js("return window.monitor.robotCamera.shots;")
+        time.sleep(2.0)
+        n1 = browser.js("return window.monitor.robotCamera.shots;")
+        assert (n1 - n0) / (time.monotonic() - t0) >= 2.0  # a few times a second
+        size = browser.js(
+            "const i = document.getElementById('robotcam'); return [i.naturalWidth, i.naturalHeight];"
+        )
+        assert size == [640, 480]
+        label = browser.js("return document.getElementById('robotcam-label').textContent;")
+        assert label.startswith("images · t ")
+    finally:
+        stop.set()
+        loop.join(10)
+        server.stop()

@@ -221,5 +221,56 @@
   $("btn-referee").onclick = () => send("referee", sel.value);
   $("seek").onchange = (e) => send("seek", parseFloat(e.target.value));
 
-  drawField(); connect();
+  // ------------------------------------------------------------ robot camera
+  // A robot picked in the list: its camera frame with its detections drawn, fetched a few
+  // times a second (GET /api/camera?robot=I); the server says why when there is none.
+  const CAMERA_POLL_MS = 250;
+  const camState = { robot: "", shots: 0, error: "", busy: false };
+  state.robotCamera = camState;
+  let camUrl = null;
+  async function loadCameras() {
+    try {
+      const r = await fetch(`/api/cameras?token=${encodeURIComponent(token)}`);
+      if (!r.ok) { setTimeout(loadCameras, 3000); return; }  // not (yet) an in-process match
+      const list = (await r.json()).robots, pick = $("sel-robotcam");
+      for (const c of list) {
+        const o = document.createElement("option");
+        o.value = String(c.robot); o.textContent = `${c.team} ${c.id} (${c.source})`;
+        pick.appendChild(o);
+      }
+      $("robotcam-section").style.display = "block";
+    } catch (e) { setTimeout(loadCameras, 3000); }
+  }
+  async function pollCamera() {
+    const robot = camState.robot;
+    if (robot !== "" && !camState.busy) {
+      camState.busy = true;
+      try {
+        const r = await fetch(`/api/camera?robot=${encodeURIComponent(robot)}&token=${encodeURIComponent(token)}`);
+        if (robot !== camState.robot) { /* picked another meanwhile */ }
+        else if (r.ok) {
+          const blob = await r.blob();
+          if (camUrl) URL.revokeObjectURL(camUrl);
+          camUrl = URL.createObjectURL(blob); camState.shots++; camState.error = "";
+          $("robotcam").src = camUrl; $("robotcam").style.display = "block";
+          const t = r.headers.get("X-Camera-T"), note = r.headers.get("X-Camera-Note");
+          $("robotcam-label").textContent = `${r.headers.get("X-Camera-Source")}` +
+            (t ? ` · t ${parseFloat(t).toFixed(2)} s` : "") + (note ? ` · ${note}` : "");
+        } else {
+          let msg = `HTTP ${r.status}`;
+          try { msg = (await r.json()).error || msg; } catch (e) { /* not JSON */ }
+          camState.error = msg; $("robotcam").style.display = "none";
+          $("robotcam-label").textContent = msg;
+        }
+      } catch (e) { camState.error = String(e); }
+      camState.busy = false;
+    }
+    setTimeout(pollCamera, CAMERA_POLL_MS);
+  }
+  $("sel-robotcam").onchange = (e) => {
+    camState.robot = e.target.value;
+    if (camState.robot === "") { $("robotcam").style.display = "none"; $("robotcam-label").textContent = ""; }
+  };
+
+  drawField(); connect(); loadCameras(); pollCamera();
 })();
