@@ -4,6 +4,7 @@ runs its vision pipeline on them; a camera that fails never stops it."""
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import io
 import time
 from pathlib import Path
@@ -14,6 +15,7 @@ import pytest
 
 from omnisoccer.core.config import load_field
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.formation import kickoff_formation
 from omnisoccer.hal import ActuatorCommand, HalInput, HalServer, SensorFrame
 from omnisoccer.net.channel import team_channel
 from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
@@ -116,6 +118,120 @@ def test_the_robot_localizes_from_a_video_of_where_it_stands(tmp_path: Path) -> 
     est = svc.agent.localizer.estimate().pose
     assert svc.agent.vision.stats.frames >= 30 and svc.camera.counts["captured"] == 60
     assert np.hypot(*(est[:2] - truth[:2])) < 0.10 < np.hypot(*(start[:2] - truth[:2]))
+
+
+class ReplayHal:
+    """Recorded sensor frames played on the wall clock from the first read: each read hands
+    out the frames whose time (s, from 0) has come; ``t`` is the newest one's (the robot's
+    clock, which also stamps the camera's frames)."""
+
+    def __init__(self, frames: list[SensorFrame]) -> None:
+        self.frames, self.next, self.t, self.t0 = frames, 0, -float("inf"), 0.0
+        self.commands = 0
+
+    def read(self) -> HalInput:
+        k = self.next
+        if k == 0:  # the first frame at once: the clock starts
+            self.t0, self.next = time.monotonic(), 1
+        now = time.monotonic() - self.t0
+        while self.next < len(self.frames) and self.frames[self.next].t <= now:
+            self.next += 1
+        out = tuple(self.frames[k : self.next])
+        if out:
+            self.t = out[-1].t
+        return HalInput(out)
+
+    def write(self, command: ActuatorCommand) -> None:
+        self.commands += 1
+
+    @property
+    def done(self) -> bool:
+        return self.next >= len(self.frames)
+
+
+def _drive(seconds: float, offset: np.ndarray, seed: int = 5):
+    """Robot 1 of a persia2003 match driven in the simulator from ``offset`` (m, m, rad) off its
+    kick-off spot through a curve with a turn (PoseController on truth), the others at their
+    spots: its sensor frames (200 Hz, time from 0), its true poses at those times, and its
+    camera's rendered images at 30 Hz (the match's synthetic camera, noise and blur)."""
+    from omnisoccer.agent.vision import VisionConfig
+    from omnisoccer.core.config import load_robot
+    from omnisoccer.match.runner import _image_renderer
+    from omnisoccer.robot.control import PoseController
+    from omnisoccer.sim import Simulator
+
+    sim = Simulator.from_presets("persia2003", (("omni3", 4), ("omni3-onehead", 4)), seed=seed)
+    poses = kickoff_formation(sim.field, sim.team_of)
+    start = poses[1].copy()
+    poses[1] = start + offset
+    sim.reset(poses)
+    renderer, options = _image_renderer(VisionConfig(), sim.field, np.random.default_rng(seed))
+    rng = np.random.default_rng(seed + 1)
+    ctrl = PoseController(load_robot("omni3"), 1, sim.control_dt)
+    target = start + np.array([1.4, 1.0, np.pi / 2])
+    radius = np.array([c.radius for c in sim.robot_configs])
+    height = np.array([c.height for c in sim.robot_configs])
+    frames, truth, images = [], [], []
+    t0, next_cam = sim.t, 0.0
+    while sim.t - t0 < seconds:
+        tr = sim.truth()
+        if sim.t - t0 >= next_cam - 1e-9:  # the camera: what robot 1 sees now
+            scene = Scene.all_from_truth(tr, sim.team_of, radius, height, sim.ball_radius)[1]
+            images.append(renderer.render(scene, options, rng).image)
+            next_cam += 1.0 / 30
+        out = ctrl.step(tr.robot_poses[1][None], tr.robot_twists_fcs[1][None], target[None])
+        sim.apply(1, ActuatorCommand(out.voltages[0]))
+        sim.step_control()
+        f = sim.sensor_frame(1)
+        frames.append(dataclasses.replace(f, t=f.t - t0))
+        truth.append(sim.truth().robot_poses[1].copy())
+    return start, frames, np.array(truth), images
+
+
+def test_the_robot_localizes_from_a_video_of_its_own_motion(tmp_path: Path) -> None:
+    """The issue's case against the moving simulator: robot 1 is put down 27 cm off where it
+    believes it is, then drives a curve with a quarter turn (>1 m). The test writes the video
+    its camera would take along that motion (30 fps) and plays it to the robot process, whose
+    sensor frames are the same motion's encoders on the same clock. From 2 s of video on, its
+    estimate is within 10 cm of the truth at every step."""
+    seconds = 3.0
+    start, frames, truth, images = _drive(seconds, np.array([-0.2, 0.18, 0.05]))
+    assert np.hypot(*(truth[-1, :2] - truth[0, :2])) > 1.0  # it moved
+    path = tmp_path / "motion.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (640, 480))
+    for image in images:
+        writer.write(cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+    writer.release()
+
+    s = RobotSettings(robot=1, sim_port=1, station_port=2, camera=str(path))
+    svc = RobotService(s, bytes(32), bytes(32), EventLog("robot1", io.StringIO()))
+    warm_up(s)
+    assert np.allclose(svc.agent.localizer.estimate().pose, start)
+    hal = ReplayHal(frames)
+    reader = svc._open_camera(hal)  # type: ignore[arg-type]
+    times = np.array([f.t for f in frames])
+    errors: list[tuple[float, float]] = []  # (robot clock s, position error m)
+    deadline = time.monotonic() + 4 * seconds
+    try:
+        while not hal.done and time.monotonic() < deadline:
+            if svc.step(hal, FakeLink(), reader):  # type: ignore[arg-type]
+                k = int(np.searchsorted(times, hal.t))
+                est = svc.agent.localizer.estimate().pose
+                errors.append((hal.t, float(np.hypot(*(est[:2] - truth[k, :2])))))
+            time.sleep(0.002)
+    finally:
+        svc.camera.close()
+    assert hal.done, "the replay fell behind the wall clock"
+    err = np.array(errors)
+    assert svc.agent.vision.stats.frames >= 0.7 * len(images)  # most of the video was seen
+    assert err[0, 1] > 0.2  # it started off
+    late = err[err[:, 0] >= 2.0, 1]
+    print(
+        f"error at start {err[0, 1]:.3f} m, from 2 s on: max {late.max():.3f} m, median "
+        f"{np.median(late):.3f} m over {len(late)} steps; {svc.agent.vision.stats.frames} "
+        f"of {len(images)} frames seen"
+    )
+    assert len(late) > 50 and late.max() < 0.10, late.max()
 
 
 @pytest.mark.parametrize(
