@@ -226,11 +226,6 @@ def test_the_robot_localizes_from_a_video_of_its_own_motion(tmp_path: Path) -> N
     assert svc.agent.vision.stats.frames >= 0.7 * len(images)  # most of the video was seen
     assert err[0, 1] > 0.2  # it started off
     late = err[err[:, 0] >= 2.0, 1]
-    print(
-        f"error at start {err[0, 1]:.3f} m, from 2 s on: max {late.max():.3f} m, median "
-        f"{np.median(late):.3f} m over {len(late)} steps; {svc.agent.vision.stats.frames} "
-        f"of {len(images)} frames seen"
-    )
     assert len(late) > 50 and late.max() < 0.10, late.max()
 
 
