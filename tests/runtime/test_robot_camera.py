@@ -188,21 +188,31 @@ def _drive(seconds: float, offset: np.ndarray, seed: int = 5):
     return start, frames, np.array(truth), images
 
 
-def test_the_robot_localizes_from_a_video_of_its_own_motion(tmp_path: Path) -> None:
-    """The issue's case against the moving simulator: robot 1 is put down 27 cm off where it
-    believes it is, then drives a curve with a quarter turn (>1 m). The test writes the video
-    its camera would take along that motion (30 fps) and plays it to the robot process, whose
-    sensor frames are the same motion's encoders on the same clock. From 2 s of video on, its
-    estimate is within 10 cm of the truth at every step."""
-    seconds = 3.0
-    start, frames, truth, images = _drive(seconds, np.array([-0.2, 0.18, 0.05]))
-    assert np.hypot(*(truth[-1, :2] - truth[0, :2])) > 1.0  # it moved
-    path = tmp_path / "motion.avi"
+MOTION_S = 3.0  # length of the motion and of its video (s)
+
+
+@pytest.fixture(scope="module")
+def motion(tmp_path_factory: pytest.TempPathFactory):
+    """Robot 1 put down 27 cm off its kick-off spot, driving a curve with a quarter turn, and
+    the video its camera takes along it (30 fps): (start, frames, truth, images, path)."""
+    start, frames, truth, images = _drive(MOTION_S, np.array([-0.2, 0.18, 0.05]))
+    assert np.hypot(*(truth[-1, :2] - truth[0, :2])) > 1.0  # it moves
+    path = tmp_path_factory.mktemp("motion") / "motion.avi"
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (640, 480))
     for image in images:
         writer.write(cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
     writer.release()
+    return start, frames, truth, images, path
 
+
+def test_the_robot_localizes_from_a_video_of_its_own_motion(motion) -> None:
+    """The issue's case against the moving simulator: robot 1 is put down 27 cm off where it
+    believes it is, then drives a curve with a quarter turn (>1 m). The test writes the video
+    its camera would take along that motion (30 fps) and plays it to the robot, whose sensor
+    frames are the same motion's encoders on the same clock. From 2 s of video on, its
+    estimate is within 10 cm of the truth at every step."""
+    seconds = MOTION_S
+    start, frames, truth, images, path = motion
     s = RobotSettings(robot=1, sim_port=1, station_port=2, camera=str(path))
     svc = RobotService(s, bytes(32), bytes(32), EventLog("robot1", io.StringIO()))
     warm_up(s)
@@ -225,6 +235,59 @@ def test_the_robot_localizes_from_a_video_of_its_own_motion(tmp_path: Path) -> N
     err = np.array(errors)
     assert svc.agent.vision.stats.frames >= 0.7 * len(images)  # most of the video was seen
     assert err[0, 1] > 0.2  # it started off
+    late = err[err[:, 0] >= 2.0, 1]
+    assert len(late) > 50 and late.max() < 0.10, late.max()
+
+
+def test_the_robot_process_localizes_from_the_video_over_its_hal_link(motion) -> None:
+    """The same motion through the robot's real run loop: its sensor frames come from a HAL
+    server over UDP, paced to the wall clock as the simulator sends them, and its camera plays
+    the motion's video; from 2 s on its estimate is within 10 cm of the truth."""
+    _, frames, truth, images, path = motion
+    key = generate_keys()
+    times = np.array([f.t for f in frames])
+
+    async def run() -> tuple[dict, list[tuple[float, float]]]:
+        server = await HalServer.open(key.hal, [3, 3], [3, 3])
+        station = await UdpEndpoint.open(team_channel(key.team[0], 99), (LOOPBACK, 0))
+        s = RobotSettings(
+            robot=1, sim_port=server.address[1], station_port=station.address[1], camera=str(path)
+        )
+        svc = RobotService(s, key.team[0], key.hal, EventLog("robot1", io.StringIO()))
+        stop = asyncio.Event()
+        task = asyncio.create_task(svc.run(stop))
+        deadline = time.monotonic() + 60
+        while 1 not in server.alive():  # the robot is warm and has said hello: the motion starts
+            assert time.monotonic() < deadline and not task.done(), "the robot never said hello"
+            server.poll(0.0)
+            await asyncio.sleep(0.01)
+        errors = []
+        t0, k = time.monotonic(), 0
+        while k < len(frames):
+            now = time.monotonic() - t0
+            while k < len(frames) and frames[k].t <= now:
+                server.poll(frames[k].t)
+                server.send_frame(frames[k])
+                k += 1
+            await asyncio.sleep(0.004)
+            est = svc.agent.localizer.estimate()
+            if est.t > 0:
+                i = min(int(np.searchsorted(times, est.t - 1e-9)), len(truth) - 1)
+                errors.append((est.t, float(np.hypot(*(est.pose[:2] - truth[i, :2])))))
+        end = time.monotonic() + 2.0  # the video's last frames (it opened with the first frame)
+        while svc.camera is not None and svc.camera.running and time.monotonic() < end:
+            await asyncio.sleep(0.01)
+        stop.set()
+        summary = await task
+        server.close()
+        station.close()
+        return summary, errors
+
+    summary, errors = asyncio.run(run())
+    err = np.array(errors)
+    assert summary["camera"]["captured"] == len(images)
+    assert summary["vision"]["frames"] >= 0.7 * len(images)
+    assert err[0, 1] > 0.2
     late = err[err[:, 0] >= 2.0, 1]
     assert len(late) > 50 and late.max() < 0.10, late.max()
 
