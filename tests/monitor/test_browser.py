@@ -268,7 +268,8 @@ def test_picking_a_robot_shows_its_camera_frame(browser):
         n1 = browser.js("return window.monitor.robotCamera.shots;")
         assert (n1 - n0) / (time.monotonic() - t0) >= 2.0  # a few times a second
         size = browser.js(
-            "const i = document.getElementById('robotcam'); return [i.naturalWidth, i.naturalHeight];"
+            "const i = document.getElementById('robotcam');"
+            "return [i.naturalWidth, i.naturalHeight];"
         )
         assert size == [640, 480]
         label = browser.js("return document.getElementById('robotcam-label').textContent;")

@@ -7,7 +7,7 @@ Controls
 Server
     MonitorServer, MonitorError, MonitorStats, AccessPolicy, new_token
 Match adapter (in-process omnisoccer.match)
-    MatchMonitor, frame_from_match, play_with_monitor, default_referee
+    MatchMonitor, frame_from_match, play_with_monitor, default_referee, RobotCameras, CameraShot
 Synthetic match (tests, benchmark, demos)
     SyntheticMatch, feed
 """
@@ -29,6 +29,7 @@ from omnisoccer.monitor.frames import (
 )
 from omnisoccer.monitor.live import default_referee, play_with_monitor
 from omnisoccer.monitor.match_adapter import MatchMonitor, frame_from_match
+from omnisoccer.monitor.robot_camera import CameraShot, RobotCameras
 from omnisoccer.monitor.security import AccessPolicy, new_token
 from omnisoccer.monitor.server import MonitorError, MonitorServer, MonitorStats
 from omnisoccer.monitor.synthetic import SyntheticMatch, feed
@@ -57,7 +58,9 @@ __all__ += [  # server
     "new_token",
 ]
 __all__ += [  # match adapter
+    "CameraShot",
     "MatchMonitor",
+    "RobotCameras",
     "default_referee",
     "frame_from_match",
     "play_with_monitor",

@@ -24,7 +24,6 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-import cv2
 import numpy as np
 
 from omnisoccer.hal.detections import Detections
@@ -67,6 +66,8 @@ class CameraShot:
 
 def encode_jpeg(image: np.ndarray, quality: int = JPEG_QUALITY) -> bytes:
     """JPEG bytes of an RGB image (H, W, 3) uint8 (OpenCV's encoder)."""
+    import cv2  # on first use: the web process, which imports this package, never needs it
+
     ok, buf = cv2.imencode(
         ".jpg", cv2.cvtColor(image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, quality]
     )
