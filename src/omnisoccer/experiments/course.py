@@ -51,6 +51,7 @@ from omnisoccer.sim.camera.synthetic import DetectionNoise, SyntheticDetector
 
 if TYPE_CHECKING:
     from omnisoccer.sim import Simulator
+    from omnisoccer.sim.camera.scene import Scene
 
 # Course legs: (x / half_length, y / half_width, heading rad, seconds). The fifth leg drives
 # through the parked robot at PARKED.
@@ -206,7 +207,7 @@ def _kidnap_target(
     raise ValueError(f"no kidnap target {distance} m away from {pose[:2]} on this field")
 
 
-def _scene(sim: Simulator, pose: NDArray, t: float, obstacles: NDArray):
+def _scene(sim: Simulator, pose: NDArray, t: float, obstacles: NDArray) -> Scene:
     """What robot 0's camera at ``pose`` (FCS) sees at ``t`` (s): the ball and, at
     ``obstacles`` (k, 2), the other robots (their true headings)."""
     from omnisoccer.sim.camera.scene import Scene
