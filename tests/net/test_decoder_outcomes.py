@@ -1,7 +1,8 @@
 """The decoder and encoder against recorded outcomes: every case, seeded, gives what it gave
 before the decoders were generated (wire v3, commit 4fe8b05). Recorded again for wire v4, whose
-``Assignments`` table took ``Assignment``'s place: the team group's cases are drawn anew, the HAL
-and test-type groups are as on 4fe8b05.
+``Assignments`` table took ``Assignment``'s place, and for wire v5, whose sighting rows carry
+their camera covariance (bearing, radial and tangential sigma): the team group's cases are
+drawn anew, the HAL and test-type groups are as on 4fe8b05.
 
 For random valid messages of every registered type (team, HAL and the test types below) and
 for mutated msgpack trees of them (hostile values, wrong lengths and shapes, NaN, values out of
@@ -177,7 +178,15 @@ def team_messages(rng: np.random.Generator) -> Iterator[object]:
             pose_cov=rng.normal(size=(3, 3)),
             pose_confidence=float(u()),
             velocity_fcs=rng.normal(size=3),
-            balls=m.ball_rows(rng.normal(size=(nb, 2)), u(0, 9, nb), u(0.01, 1, nb), u(0, 1, nb)),
+            balls=m.ball_rows(
+                rng.normal(size=(nb, 2)),
+                u(0, 9, nb),
+                u(0.01, 1, nb),
+                u(0, 1, nb),
+                u(-np.pi, np.pi, nb),
+                u(0.001, 0.5, nb),
+                u(0.001, 0.2, nb),
+            ),
             obstacles=m.obstacle_rows(
                 rng.normal(size=(no, 2)),
                 u(0, 9, no),
@@ -185,6 +194,9 @@ def team_messages(rng: np.random.Generator) -> Iterator[object]:
                 u(0.1, 0.4, no),
                 u(0, 1, no),
                 i(-1, 2, no),
+                u(-np.pi, np.pi, no),
+                u(0.001, 0.5, no),
+                u(0.001, 0.2, no),
             ),
             ball_engaged=int(i(-1, 3)),
             kicker_ready=tuple(bool(b) for b in i(0, 2, i(0, 4))),

@@ -92,15 +92,26 @@ def test_value_checks():
 
 
 def test_sighting_rows_build_and_layout():
-    """v2: the worked example of the module; one value broadcasts to every row."""
-    assert m.ball_rows([-2.0, 2.0], 1.0, 0.015).tolist() == [[-2.0, 2.0, 1.0, 0.015, 1.0]]
+    """v5: the worked examples of the module; one value broadcasts to every row."""
+    want = [[-2.0, 2.0, 1.0, 0.015, 1.0, 0.0, 0.015, 0.015]]
+    assert m.ball_rows([-2.0, 2.0], 1.0, 0.015).tolist() == want
+    seen = m.ball_rows(
+        [-2.0, 2.0], 1.0, 0.015, bearing=np.pi / 2, sigma_radial=0.02, sigma_tangential=0.01
+    )
+    assert seen[0, m.COL_BEARING :].tolist() == [np.pi / 2, 0.02, 0.01]
+    # its covariance: 2 cm along +y, 1 cm along x; plus a pose covariance carried to it
+    np.testing.assert_allclose(m.sighting_covariance(seen)[0], np.diag([1e-4, 4e-4]), atol=1e-18)
+    pose_cov = np.diag([1e-4, 2e-4, 1e-2])  # 1 m away: 0.1 rad moves it 10 cm across
+    np.testing.assert_allclose(
+        m.sighting_covariance(seen, pose_cov)[0], np.diag([2e-4 + 1e-2, 6e-4]), atol=1e-15
+    )
     rows = m.obstacle_rows([[1.0, 2.0], [3.0, 4.0]], [1.5, 2.5], 0.1, radius=0.2, team=[1, -1])
     assert rows.shape == (2, m.OBSTACLE_COLUMNS)
     assert rows[:, m.COL_DISTANCE].tolist() == [1.5, 2.5] and rows[1, m.COL_TEAM] == -1
     assert rows[0, m.COL_RADIUS] == 0.2 and rows[0, m.COL_CONFIDENCE] == 1.0
     assert m.ball_rows(np.zeros((0, 2)), 1.0, 0.1).shape == (0, m.BALL_COLUMNS)
     empty = m.Observation(1, 0, 0.0, np.zeros(3), balls=(), obstacles=[])
-    assert empty.balls.shape == (0, 5) and empty.obstacles.shape == (0, 7)
+    assert empty.balls.shape == (0, 8) and empty.obstacles.shape == (0, 10)
     with pytest.raises(m.MessageError, match=r"expected \(k, 2\)"):
         m.ball_rows(np.zeros(3), 1.0, 0.1)
 
@@ -118,6 +129,9 @@ def test_sighting_rows_build_and_layout():
         ("obstacles", m.COL_TEAM, 2.0, "team -1, 0 or 1"),
         ("obstacles", m.COL_TEAM, 0.5, "team -1, 0 or 1"),
         ("obstacles", m.COL_SIGMA, -np.inf, "not finite"),
+        ("balls", m.COL_BEARING, 3.5, r"bearing in \[-pi, pi\]"),
+        ("balls", m.COL_SIGMA_RADIAL, 0.0, "sigma_radial > 0"),
+        ("obstacles", m.COL_SIGMA_TANGENTIAL, -0.1, "sigma_tangential > 0"),
     ],
     ids=[
         "x_nan",
@@ -130,6 +144,9 @@ def test_sighting_rows_build_and_layout():
         "team_2",
         "team_half",
         "sigma_inf",
+        "bearing",
+        "sigma_radial",
+        "sigma_tangential",
     ],
 )
 def test_sighting_rows_refused_on_build_and_decode(kind, column, value, rule):
@@ -154,16 +171,16 @@ def test_sighting_rows_refused_on_build_and_decode(kind, column, value, rule):
 
 def test_sighting_rows_shape_and_count_limits():
     ok = m.Observation(1, 0, 0.0, np.zeros(3), balls=m.ball_rows(np.zeros((16, 2)), 1.0, 0.1))
-    assert ok.balls.shape == (m.MAX_BALLS, 5)
+    assert ok.balls.shape == (m.MAX_BALLS, 8)
     with pytest.raises(m.MessageError, match="17 rows, at most 16"):
         m.Observation(1, 0, 0.0, np.zeros(3), balls=m.ball_rows(np.zeros((17, 2)), 1.0, 0.1))
     many = m.obstacle_rows(np.zeros((m.MAX_OBSTACLES + 1, 2)), 1.0, 0.1)
     with pytest.raises(m.MessageError, match="33 rows, at most 32"):
         m.Observation(1, 0, 0.0, np.zeros(3), obstacles=many)
-    with pytest.raises(m.MessageError, match=r"shape \(1, 7\), expected \(-1, 5\)"):
-        m.Observation(1, 0, 0.0, np.zeros(3), balls=np.ones((1, 7)))
-    with pytest.raises(m.MessageError, match=r"shape \(5,\), expected \(-1, 5\)"):
-        m.Observation(1, 0, 0.0, np.zeros(3), balls=np.ones(5))
+    with pytest.raises(m.MessageError, match=r"shape \(1, 5\), expected \(-1, 8\)"):
+        m.Observation(1, 0, 0.0, np.zeros(3), balls=np.ones((1, 5)))
+    with pytest.raises(m.MessageError, match=r"shape \(8,\), expected \(-1, 8\)"):
+        m.Observation(1, 0, 0.0, np.zeros(3), balls=np.ones(8))
 
 
 def _orders(**changes) -> m.Assignments:
@@ -282,7 +299,7 @@ def test_decoded_messages_share_the_packet_bytes_and_are_checked_as_built_ones()
     assert np.array_equal(got.pose_fcs, obs.pose_fcs) and not got.pose_fcs.flags.writeable
     for a in (got.pose_fcs, got.pose_cov, got.balls, got.obstacles):
         assert isinstance(a.base, bytes) and not a.flags.writeable  # views of the packet
-    assert got.balls.tolist() == [[0.5, 0.25, 1.2, 0.05, 0.9]]
+    assert got.balls.tolist() == [[0.5, 0.25, 1.2, 0.05, 0.9, 0.0, 0.05, 0.05]]
     assert got.obstacles[0, m.COL_TEAM] == 0 and got.pose_cov.shape == (3, 3)
 
     def with_field(index: int, value: object) -> bytes:  # the body with one field replaced

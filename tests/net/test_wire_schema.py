@@ -197,4 +197,4 @@ def test_messages_declare_their_array_shapes_to_the_codec() -> None:
     for cls in m.MESSAGE_TYPES:
         assert cls.__wire_shapes__ == cls._ARRAYS
     source = team_codec().types()[0].decode.source
-    assert "f_balls.ndim == 2 and f_balls.shape[1] == 5" in source
+    assert "f_balls.ndim == 2 and f_balls.shape[1] == 8" in source

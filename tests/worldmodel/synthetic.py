@@ -110,20 +110,26 @@ def observe(
             ang = bearing + est[2]
             pos = est[:2] + dist * np.array([np.cos(ang), np.sin(ang)])
             sig = float(np.sqrt(s**2 + pose_sigma**2 + d**2 * heading_sigma**2))
-            return pos, d, sig
+            # the camera's sigmas along and across the line of sight, and its bearing (FCS)
+            cam = {
+                "bearing": float(np.remainder(ang + np.pi, 2 * np.pi) - np.pi),
+                "sigma_radial": s,
+                "sigma_tangential": s * d / max(d, 0.3),
+            }
+            return pos, d, sig, cam
 
         balls = ()
         if rng.random() < p_ball:
-            pos, d, sig = seen(scene.ball[i], 1.0)
+            pos, d, sig, cam = seen(scene.ball[i], 1.0)
             if d <= 6.0:
-                balls = ball_rows(pos, d, sig, 0.9)
+                balls = ball_rows(pos, d, sig, 0.9, **cam)
         obst = []
         others = [m[:2] for k, m in enumerate(scene.mates[i]) if k != r]
         for p in [*others, *scene.opps[i]]:
             if rng.random() < p_obstacle:
-                pos, d, sig = seen(p, 1.5)
+                pos, d, sig, cam = seen(p, 1.5)
                 if d <= 5.0:
-                    obst.append(obstacle_rows(pos, d, sig, 0.25, 0.9, -1))
+                    obst.append(obstacle_rows(pos, d, sig, 0.25, 0.9, -1, **cam))
         out.append(
             Observation(
                 robot=first_id + r,

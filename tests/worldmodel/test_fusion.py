@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from omnisoccer.net.messages import COL_X, COL_Y, Observation, ball_rows, obstacle_rows
+from omnisoccer.net.messages import (
+    COL_BEARING,
+    COL_X,
+    COL_Y,
+    Observation,
+    ball_rows,
+    obstacle_rows,
+)
 from omnisoccer.worldmodel import BallTracker, FusionError, FusionParams, StationFusion
 from tests.worldmodel.synthetic import make_scene, observe
 
@@ -15,7 +22,7 @@ WARMUP = 15  # cycles (0.5 s) before scoring
 def _run(seed: int, seconds: float = 12.0):
     rng = np.random.default_rng(seed)
     scene = make_scene(rng, seconds)
-    fusion = StationFusion(0, FusionParams.for_field(6.0, 4.0, 4, vision=None))
+    fusion = StationFusion(0, FusionParams.for_field(6.0, 4.0, 4))
     fused_err, single_err, counts, mate_as_opp = [], {r: [] for r in range(4)}, [], 0
     own = [BallTracker() for _ in range(4)]  # each robot's own filter, for comparison
     own_err: dict[int, list[float]] = {r: [] for r in range(4)}
@@ -121,6 +128,12 @@ def _mirror(o: Observation, team: int) -> Observation:
     """The point reflection of an observation about the centre spot, sent by ``team``."""
     pose = o.pose_fcs * [-1, -1, 1] + [0, 0, np.pi]
     pose[2] = np.pi - np.mod(np.pi - pose[2], 2 * np.pi)
+
+    def rows(a: np.ndarray) -> np.ndarray:  # positions mirrored, lines of sight turned by pi
+        a = a * ([-1, -1] + [1] * (a.shape[1] - 2))
+        a[:, COL_BEARING] = np.pi - np.mod(np.pi - (a[:, COL_BEARING] + np.pi), 2 * np.pi)
+        return a
+
     return Observation(
         o.robot,
         team,
@@ -129,8 +142,8 @@ def _mirror(o: Observation, team: int) -> Observation:
         o.pose_cov,
         o.pose_confidence,
         o.velocity_fcs * [-1, -1, 1],
-        o.balls * [-1, -1, 1, 1, 1],
-        o.obstacles * [-1, -1, 1, 1, 1, 1, 1],
+        rows(o.balls),
+        rows(o.obstacles),
     )
 
 
@@ -158,7 +171,7 @@ def test_slow_ball_predicted_to_the_cycle_time():
     pose errors (the default covariance) rightly doubts the velocity and does not extrapolate."""
     rng = np.random.default_rng(4)
     cov = np.diag([1e-8, 1e-8, 1e-10])
-    f = StationFusion(0, FusionParams.for_field(6.0, 4.0, 4, vision=None))
+    f = StationFusion(0, FusionParams.for_field(6.0, 4.0, 4))
     v = np.array([0.2, -0.1])
     errs = []
     for k in range(120):

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from omnisoccer.net.messages import Observation, ball_rows
 from omnisoccer.worldmodel import BallTracker, CvParams, FusionParams, StationFusion
@@ -90,38 +91,40 @@ def test_bad_sightings_raise():
         OffsetBallFilter(CvParams(), tau=0.0)
 
 
-def test_sighting_noise_from_vision_calibration_pose_and_motion():
-    """The white part is the camera's measured noise plus the white share of the pose
+def test_sighting_noise_from_its_own_covariance_pose_and_motion():
+    """The white part is the covariance the sighting carries (its camera's sigmas along and
+    across the line of sight, rotated into the field frame) plus the white share of the pose
     variance; the offset variance the rest of it (the reported pose covariance scaled to the
-    localizer's real error) plus the robot's motion over a pose time-stamp error."""
+    localizer's real error) plus the robot's motion over a pose time-stamp error. The station
+    has no camera noise model of its own."""
     params = FusionParams(pose_sigma_scale=0.5, pose_white_share=0.2, pose_time_sigma_s=0.002)
     f = StationFusion(0, params)
-    cal = params.vision
     cov = np.diag([0.004**2, 0.003**2, 0.002**2])
-    ball, hidden = ball_rows([3.0, 0.0], 3.0, 0.1, 0.9), ball_rows([3.0, 0.0], 3.0, 0.1, 0.45)
+    sr, st, b = 0.03, 0.01, math.pi / 3  # seen along 60 deg
+    ball = ball_rows([1.5, 2.6], 3.0, 0.1, 0.9, bearing=b, sigma_radial=sr, sigma_tangential=st)
     still = Observation(0, 0, 0.0, np.zeros(3), pose_cov=cov, balls=ball)
     moving = Observation(
         0, 0, 0.0, np.zeros(3), pose_cov=cov, velocity_fcs=np.array([2.0, 0.0, 1.0]), balls=ball
     )
 
-    def noise(f: StationFusion, obs: Observation) -> tuple[float, float]:
-        (row,) = ball_sightings(FrameBatch.of([obs]), f.params)  # [frame, x, y, sigma, var]
-        return float(row[3]), float(row[4])
+    def noise(params: FusionParams, obs: Observation) -> NDArray[np.float64]:
+        (row,) = ball_sightings(FrameBatch.of([obs]), params)  # [frame, x, y, sigma, var, R]
+        return row
 
-    sr, sb = float(cal.ball_sigma(3.0)), 3.0 * cal.ball_bearing_sigma
-    sigma, var = noise(f, still)
+    row = noise(params, still)
     var_pose = 0.5 * (0.004**2 + 0.003**2) + 9.0 * 0.002**2  # reported, m^2
     pose = 0.25 * var_pose  # scaled by 0.5^2 to the real error
-    assert sigma == pytest.approx(math.sqrt((sr * sr + sb * sb) / 2 + 0.2 * pose), rel=1e-9)
-    assert var == pytest.approx(0.8 * pose, rel=1e-9)
-    _, var_m = noise(f, moving)
-    assert var_m - var == pytest.approx(0.002**2 * (4.0 + 9.0 * 1.0), rel=1e-9)
-    assert noise(f, dataclasses.replace(still, balls=hidden))[0] == pytest.approx(
-        math.sqrt((3.0 * cal.ball_occluded_rel_sigma) ** 2 + 0.2 * pose)
+    assert row[3] == pytest.approx(math.sqrt((sr * sr + st * st) / 2 + 0.2 * pose), rel=1e-9)
+    assert row[4] == pytest.approx(0.8 * pose, rel=1e-9)
+    rot = np.array([[math.cos(b), -math.sin(b)], [math.sin(b), math.cos(b)]])
+    want = rot @ np.diag([sr * sr, st * st]) @ rot.T + 0.2 * pose * np.eye(2)
+    np.testing.assert_allclose(row[5:], [want[0, 0], want[0, 1], want[1, 1]], rtol=1e-9)
+    assert noise(params, moving)[4] - row[4] == pytest.approx(
+        0.002**2 * (4.0 + 9.0 * 1.0), rel=1e-9
     )
-    # without a vision calibration: the sighting's own sigma less its pose part
-    g = StationFusion(0, FusionParams(vision=None, pose_white_share=0.0))
-    assert noise(g, still)[0] == pytest.approx(math.sqrt(0.1**2 - var_pose))
+    iso = noise(dataclasses.replace(params, isotropic_sightings=True), still)
+    assert iso[3] == row[3] and iso[5:].tolist() == [row[3] ** 2, 0.0, row[3] ** 2]
+    assert f.params is params
 
 
 def test_learns_the_pose_time_stamp_error_from_a_moving_robot():

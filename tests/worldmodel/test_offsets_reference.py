@@ -1,6 +1,8 @@
 """The compiled ball-and-offsets filter steps agree with their matrix twins in
 worldmodel/offsets_reference.py."""
 
+import math
+
 import numpy as np
 
 from omnisoccer.worldmodel.offsets import _correct, _predict
@@ -34,8 +36,12 @@ def test_correct_equals_its_twin_accepted_and_gated():
         x, P, _ = _random_filter(rng, robots)
         j = 5 + 2 * int(rng.integers(0, robots))
         z, u = x[:2] + rng.normal(0, 1.5, 2), rng.normal(0, 1, 2)
-        want_x, want_P, want_m2 = correct_reference(x, P, j, z, u, 0.01, 9.0)
-        m2 = _correct(x, P, j, z[0], z[1], u[0], u[1], 0.01, 9.0)
+        # an anisotropic white covariance (a sighting's radial and tangential sigmas)
+        c, s, r2, t2 = math.cos(trial), math.sin(trial), 0.02, 0.005
+        r00, r01, r11 = c * c * r2 + s * s * t2, c * s * (r2 - t2), s * s * r2 + c * c * t2
+        R = np.array([[r00, r01], [r01, r11]])
+        want_x, want_P, want_m2 = correct_reference(x, P, j, z, u, R, 9.0)
+        m2 = _correct(x, P, j, z[0], z[1], u[0], u[1], r00, r01, r11, 9.0)
         assert np.isclose(m2, want_m2, rtol=1e-10)
         gated += m2 > 9.0
         np.testing.assert_allclose(x, want_x, **TIGHT)

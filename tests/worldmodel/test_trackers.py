@@ -2,14 +2,27 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection
-from omnisoccer.net.messages import COL_SIGMA, COL_TEAM, Observation, WorldModel, ball_rows
+from omnisoccer.net.messages import (
+    COL_BEARING,
+    COL_SIGMA,
+    COL_SIGMA_RADIAL,
+    COL_SIGMA_TANGENTIAL,
+    COL_TEAM,
+    Observation,
+    WorldModel,
+    ball_rows,
+)
 from omnisoccer.worldmodel import (
     BallTracker,
     LocalWorldModel,
+    SensorModel,
+    SensorModelError,
     TrackerError,
     cambada_sigma,
     observation_from_detections,
@@ -109,7 +122,36 @@ def test_observation_from_detections_frames():
     assert np.allclose(obs.balls[0, :2], [1.0, 3.0])  # 1 m ahead, facing +y
     assert np.allclose(obs.obstacles[0, :2], [-1.0, 2.0])
     assert obs.obstacles[0, COL_TEAM] == 1
-    assert obs.balls[0, COL_SIGMA] > cambada_sigma(1.0)
+    # the camera's sigmas from the robot's sensor model (the shipped calibration), the line
+    # of sight's bearing in the field frame, and the isotropic sigma with the pose error
+    shipped = SensorModel.shipped()
+    sr, st = shipped.ball_sigmas(1.0)
+    ball, obst = obs.balls[0], obs.obstacles[0]
+    assert (ball[COL_SIGMA_RADIAL], ball[COL_SIGMA_TANGENTIAL]) == (sr, st)
+    assert ball[COL_BEARING] == pytest.approx(np.pi / 2) and obst[COL_BEARING] == pytest.approx(
+        np.pi
+    )
+    assert ball[COL_SIGMA] == pytest.approx(np.sqrt((sr**2 + st**2) / 2 + 1e-4 + 1e-4))
+    assert (obst[COL_SIGMA_RADIAL], obst[COL_SIGMA_TANGENTIAL]) == shipped.obstacle_sigmas(2.0)
+    # another robot's belief: CAMBADA's law and 1 deg bearings, 12.6 cm and 6.1 cm at 3.5 m
+    law = SensorModel.from_law((0.039, -0.01, 0.01), np.radians(1.0))
+    far = Detections(t=1.0, balls=(BallDetection(bearing=0.0, distance=3.5),))
+    row = observation_from_detections(3, 0, far, [0, 0, 0], np.eye(3) * 1e-4, sensor=law).balls[0]
+    assert row[COL_SIGMA_RADIAL] == pytest.approx(cambada_sigma(3.5), rel=1e-3)
+    assert row[COL_SIGMA_TANGENTIAL] == pytest.approx(3.5 * np.radians(1.0))
+
+
+def test_sensor_model_refuses_bad_tables():
+    """A malformed sensor model is refused with the field, its value and the reason."""
+    good = SensorModel.shipped()
+    with pytest.raises(SensorModelError, match=r"ball_sigma_d .* equal, non-empty"):
+        dataclasses.replace(good, ball_sigma_d=(1.0,))
+    with pytest.raises(SensorModelError, match=r"ball_bearing_sigma = -0\.1: must be finite"):
+        dataclasses.replace(good, ball_bearing_sigma=-0.1)
+    with pytest.raises(SensorModelError, match=r"obstacle_sigma_d = .*must not decrease"):
+        dataclasses.replace(good, obstacle_sigma_d=good.obstacle_sigma_d[::-1])
+    with pytest.raises(SensorModelError, match=r"ball_sigma_m = .*must be > 0"):
+        dataclasses.replace(good, ball_sigma_m=(0.0,) * len(good.ball_sigma_m))
 
 
 def test_observation_pose_moved_back_to_capture_time():

@@ -42,6 +42,7 @@ from omnisoccer.strategy.brain import BehaviourRunner, MotionCommand
 from omnisoccer.vision.colour import TEAM_MARKERS
 from omnisoccer.vision.filters import reject_outside_field
 from omnisoccer.worldmodel.local import LocalParams, LocalWorldModel
+from omnisoccer.worldmodel.sensor import SensorModel
 from omnisoccer.worldmodel.sightings import observation_from_detections
 
 
@@ -60,6 +61,9 @@ class AgentParams:
             preset the station plays).
         vision: where the robot's vision pipeline comes from (camera calibration, colour
             table); None: no pipeline, camera images are counted as unused.
+        sensor: the robot's belief about its camera's sighting errors, sent with every
+            sighting (``worldmodel.SensorModel``; default: its shipped calibration,
+            ``SensorModel.load(path)`` reads another).
     """
 
     control_dt: float = 0.005
@@ -71,6 +75,7 @@ class AgentParams:
     local: LocalParams = field(default_factory=LocalParams)
     behaviours: BehaviourParams = field(default_factory=BehaviourParams)
     vision: VisionConfig | None = None
+    sensor: SensorModel = field(default_factory=SensorModel.shipped)
 
 
 def _finite(ticks: np.ndarray) -> bool:
@@ -118,6 +123,7 @@ class RobotAgent:
         self.localizer = Localizer(field, config, rng, pose=start_pose, params=loc_params)
         self.twist = TwistEstimator(EncoderWheels.from_robot(config, wheels))
         self.local = LocalWorldModel(robot, team, params.local)
+        self.sensor = params.sensor
         self.runner = BehaviourRunner(
             field, config, robot, team, attack_direction, behaviour_params=params.behaviours
         )
@@ -213,6 +219,7 @@ class RobotAgent:
             self.kicker_ready,
             TEAM_MARKERS,
             pose_t=est.t,
+            sensor=self.sensor,
         )
         self.local.observe(obs)
         self.world_model_seconds += time.perf_counter() - t1

@@ -21,17 +21,30 @@ them with array operations. Their columns (:data:`COL_X` .. :data:`COL_TEAM`):
 |---|---|---|---|---|
 | ``COL_X``, ``COL_Y`` | 0, 1 | 0, 1 | float (m) | position, FCS (ball: ground; obstacle: centre) |
 | ``COL_DISTANCE`` | 2 | 2 | float (m), >= 0 | distance from the observing robot's centre |
-| ``COL_SIGMA`` | 3 | 3 | float (m), > 0 | 1-sigma position error (vision + own pose), isotropic |
+| ``COL_SIGMA`` | 3 | 3 | float (m), > 0 | 1-sigma position error (camera + own pose), isotropic |
 | ``COL_CONFIDENCE`` | 4 | 4 | float ([0, 1]) | detector confidence |
-| ``COL_RADIUS`` | | 5 | float (m), > 0 | half the seen width |
-| ``COL_TEAM`` | | 6 | float, one of -1, 0, 1 | marker team if seen (0 home, 1 away), -1 unknown |
+| ``COL_BEARING`` | 5 | 5 | float (rad), in [-pi, pi] | direction of the line of sight, FCS |
+| ``COL_SIGMA_RADIAL`` | 6 | 6 | float (m), > 0 | camera's 1-sigma error along the line of sight |
+| ``COL_SIGMA_TANGENTIAL`` | 7 | 7 | float (m), > 0 | camera's 1-sigma error across it |
+| ``COL_RADIUS`` | | 8 | float (m), > 0 | half the seen width |
+| ``COL_TEAM`` | | 9 | float, one of -1, 0, 1 | marker team if seen (0 home, 1 away), -1 unknown |
+
+A sighting's covariance in the field frame (:func:`sighting_covariance`) is its camera part,
+``R(b) diag(sigma_radial^2, sigma_tangential^2) R(b)'`` (``b`` the bearing, ``R`` the rotation
+by it), which the robot's sensor model gives for the sighting's distance and bearing, plus its
+robot's pose covariance (``Observation.pose_cov``) carried to the point, ``J pose_cov J'`` with
+``J = [[1, 0, -d sin b], [0, 1, d cos b]]``. ``COL_SIGMA`` is its isotropic summary, the root of
+half its trace: ``sqrt((sigma_radial^2 + sigma_tangential^2) / 2 + var_xy + d^2 var_theta)``
+(``var_xy`` the mean of the pose's x and y variances).
 
 Worked example: a home robot at ``pose_fcs = [-2, 1, pi/2]`` faces the +y touch line; a ball
 it sees 1 m straight ahead, 1.5 cm sigma, is the row ``ball_rows([-2, 2], 1.0, 0.015)`` =
-``[[-2, 2, 1, 0.015, 1]]``.
+``[[-2, 2, 1, 0.015, 1, 0, 0.015, 0.015]]`` (no camera part given: isotropic, the sigma's);
+with its camera's 2 cm along and 1 cm across the line of sight, pointing +y,
+``ball_rows([-2, 2], 1.0, 0.015, bearing=pi/2, sigma_radial=0.02, sigma_tangential=0.01)``.
 
 ``MESSAGE_VERSION`` names this layout on the wire; a change a peer cannot read raises it.
-Sightings are rows of ``Observation.balls`` (k, 5) and ``.obstacles`` (k, 7); a world model's
+Sightings are rows of ``Observation.balls`` (k, 8) and ``.obstacles`` (k, 10); a world model's
 teammates and opponents are tables (:class:`Teammates`, :class:`Opponents`: one array or tuple
 per column, one row per robot or track); the station sends one :class:`Assignments` table per
 cycle (one row per robot, sealed once, the same frame to every robot), of which
@@ -50,13 +63,24 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-MESSAGE_VERSION = 4
+MESSAGE_VERSION = 5
 
-#: Columns of a sighting row (see the module's table): a ball row has the first five, an
-#: obstacle row all seven.
-COL_X, COL_Y, COL_DISTANCE, COL_SIGMA, COL_CONFIDENCE, COL_RADIUS, COL_TEAM = range(7)
-BALL_COLUMNS = 5
-OBSTACLE_COLUMNS = 7
+#: Columns of a sighting row (see the module's table): a ball row has the first eight, an
+#: obstacle row all ten.
+(
+    COL_X,
+    COL_Y,
+    COL_DISTANCE,
+    COL_SIGMA,
+    COL_CONFIDENCE,
+    COL_BEARING,
+    COL_SIGMA_RADIAL,
+    COL_SIGMA_TANGENTIAL,
+    COL_RADIUS,
+    COL_TEAM,
+) = range(10)
+BALL_COLUMNS = 8
+OBSTACLE_COLUMNS = 10
 #: Most sightings one observation may carry (more are refused; a robot sends its nearest).
 MAX_BALLS = 16
 MAX_OBSTACLES = 32
@@ -154,9 +178,10 @@ def _zeros(*shape: int) -> NDArray[np.float64]:
 
 
 def _check_rows(a: NDArray[np.float64], n_max: int, where: str) -> None:
-    """Raise :class:`MessageError` unless the sighting rows ``a`` (k, 5) or (k, 7) (shape and
-    finiteness checked already) are at most ``n_max`` and every value lies in its column's
-    range (distance >= 0, sigma > 0, confidence in [0, 1]; radius > 0, team -1, 0 or 1).
+    """Raise :class:`MessageError` unless the sighting rows ``a`` (k, 8) or (k, 10) (shape
+    and finiteness checked already) are at most ``n_max`` and every value lies in its column's
+    range (distance >= 0, sigma > 0, confidence in [0, 1], bearing in [-pi, pi], radial and
+    tangential sigma > 0; radius > 0, team -1, 0 or 1).
 
     One pass over the rows as Python floats: for the few rows an observation has, that is
     several times cheaper than NumPy comparisons and reductions, whose per-call cost is what a
@@ -164,26 +189,46 @@ def _check_rows(a: NDArray[np.float64], n_max: int, where: str) -> None:
     """
     if len(a) > n_max:
         raise MessageError(f"{where}: {len(a)} rows, at most {n_max}")
-    rule = "distance >= 0, sigma > 0, confidence in [0, 1]"
+    rule = (
+        "distance >= 0, sigma > 0, confidence in [0, 1], bearing in [-pi, pi], "
+        "sigma_radial > 0, sigma_tangential > 0"
+    )
     if a.shape[1] == BALL_COLUMNS:
-        for i, (_, _, d, s, c) in enumerate(a.tolist()):
-            if not (d >= 0.0 and s > 0.0 and 0.0 <= c <= 1.0):
+        for i, (_, _, d, s, c, b, sr, st) in enumerate(a.tolist()):
+            if not (
+                d >= 0.0 and s > 0.0 and 0.0 <= c <= 1.0 and -_PI <= b <= _PI and sr > 0.0 < st
+            ):
                 raise MessageError(f"{where}[{i}] = {a[i].tolist()}: needs {rule}")
         return
-    for i, (_, _, d, s, c, r, team) in enumerate(a.tolist()):
-        if not (d >= 0.0 and s > 0.0 and 0.0 <= c <= 1.0 and r > 0.0 and team in _TEAMS):
+    for i, (_, _, d, s, c, b, sr, st, r, team) in enumerate(a.tolist()):
+        if not (
+            d >= 0.0
+            and s > 0.0
+            and 0.0 <= c <= 1.0
+            and -_PI <= b <= _PI
+            and sr > 0.0 < st
+            and r > 0.0
+            and team in _TEAMS
+        ):
             raise MessageError(
                 f"{where}[{i}] = {a[i].tolist()}: needs {rule}, radius > 0, team -1, 0 or 1"
             )
 
 
 _TEAMS = (-1.0, 0.0, 1.0)  # an obstacle row's marker team: unknown, home, away
+_PI = math.pi
 
 
 def ball_rows(
-    pos_fcs: ArrayLike, distance: ArrayLike, sigma: ArrayLike, confidence: ArrayLike = 1.0
+    pos_fcs: ArrayLike,
+    distance: ArrayLike,
+    sigma: ArrayLike,
+    confidence: ArrayLike = 1.0,
+    bearing: ArrayLike = 0.0,
+    sigma_radial: ArrayLike | None = None,
+    sigma_tangential: ArrayLike | None = None,
 ) -> NDArray[np.float64]:
-    """Rows of :attr:`Observation.balls`, (k, 5), from ``k`` ball sightings' values.
+    """Rows of :attr:`Observation.balls`, (k, 8), from ``k`` ball sightings' values.
 
     Each argument is one value per sighting or one value for all of them; the values are
     checked when the :class:`Observation` is built.
@@ -191,12 +236,19 @@ def ball_rows(
     Args:
         pos_fcs: (k, 2) ground positions (m, FCS), or (2,) for one sighting.
         distance: (k,) distances from the observing robot's centre (m).
-        sigma: (k,) 1-sigma position errors (m).
+        sigma: (k,) isotropic 1-sigma position errors (m), camera and pose.
         confidence: (k,) detector confidences in [0, 1].
+        bearing: (k,) directions of the lines of sight (rad, FCS).
+        sigma_radial: (k,) the camera's 1-sigma errors along them (m); default ``sigma``.
+        sigma_tangential: (k,) the camera's 1-sigma errors across them (m); default
+            ``sigma``.
 
-    Example: ``ball_rows([-2.0, 2.0], 1.0, 0.015)`` is ``[[-2, 2, 1, 0.015, 1]]``.
+    Example: ``ball_rows([-2.0, 2.0], 1.0, 0.015)`` is
+    ``[[-2, 2, 1, 0.015, 1, 0, 0.015, 0.015]]``.
     """
-    return _rows(BALL_COLUMNS, pos_fcs, (distance, sigma, confidence))
+    sr = sigma if sigma_radial is None else sigma_radial
+    st = sigma if sigma_tangential is None else sigma_tangential
+    return _rows(BALL_COLUMNS, pos_fcs, (distance, sigma, confidence, bearing, sr, st))
 
 
 def obstacle_rows(
@@ -206,19 +258,29 @@ def obstacle_rows(
     radius: ArrayLike = 0.25,
     confidence: ArrayLike = 1.0,
     team: ArrayLike = -1,
+    bearing: ArrayLike = 0.0,
+    sigma_radial: ArrayLike | None = None,
+    sigma_tangential: ArrayLike | None = None,
 ) -> NDArray[np.float64]:
-    """Rows of :attr:`Observation.obstacles`, (k, 7), from ``k`` obstacle sightings' values
+    """Rows of :attr:`Observation.obstacles`, (k, 10), from ``k`` obstacle sightings' values
     (one per sighting or one for all, as :func:`ball_rows`).
 
     Args:
         pos_fcs: (k, 2) centres (m, FCS), or (2,) for one sighting.
         distance: (k,) distances from the observing robot's centre (m).
-        sigma: (k,) 1-sigma position errors (m).
+        sigma: (k,) isotropic 1-sigma position errors (m), camera and pose.
         radius: (k,) half the seen widths (m).
         confidence: (k,) detector confidences in [0, 1].
         team: (k,) marker teams (0 home, 1 away), -1 unknown.
+        bearing: (k,) directions of the lines of sight (rad, FCS).
+        sigma_radial: (k,) the camera's 1-sigma errors along them (m); default ``sigma``.
+        sigma_tangential: (k,) ... across them (m); default ``sigma``.
     """
-    return _rows(OBSTACLE_COLUMNS, pos_fcs, (distance, sigma, confidence, radius, team))
+    sr = sigma if sigma_radial is None else sigma_radial
+    st = sigma if sigma_tangential is None else sigma_tangential
+    return _rows(
+        OBSTACLE_COLUMNS, pos_fcs, (distance, sigma, confidence, bearing, sr, st, radius, team)
+    )
 
 
 def _rows(n_cols: int, pos_fcs: ArrayLike, rest: tuple[ArrayLike, ...]) -> NDArray[np.float64]:
@@ -232,6 +294,31 @@ def _rows(n_cols: int, pos_fcs: ArrayLike, rest: tuple[ArrayLike, ...]) -> NDArr
     for j, v in enumerate(rest, start=COL_DISTANCE):
         out[:, j] = v
     return out
+
+
+def sighting_covariance(
+    rows: NDArray[np.float64], pose_cov: ArrayLike | None = None
+) -> NDArray[np.float64]:
+    """The field-frame covariances (k, 2, 2) (m^2) of sighting rows (k, 8) or (k, 10): the
+    camera part ``R(b) diag(sigma_radial^2, sigma_tangential^2) R(b)'`` plus, if given, the
+    observing robot's ``pose_cov`` (3, 3) (m^2, rad^2) carried to each point,
+    ``J pose_cov J'`` with ``J = [[1, 0, -d sin b], [0, 1, d cos b]]`` (see the module's
+    table)."""
+    a = np.asarray(rows, float)
+    d, b = a[:, COL_DISTANCE], a[:, COL_BEARING]
+    c, s = np.cos(b), np.sin(b)
+    r2, t2 = a[:, COL_SIGMA_RADIAL] ** 2, a[:, COL_SIGMA_TANGENTIAL] ** 2
+    cov = np.empty((len(a), 2, 2))
+    cov[:, 0, 0] = c * c * r2 + s * s * t2
+    cov[:, 1, 1] = s * s * r2 + c * c * t2
+    cov[:, 0, 1] = cov[:, 1, 0] = c * s * (r2 - t2)
+    if pose_cov is not None:
+        p = np.asarray(pose_cov, float)
+        jac = np.zeros((len(a), 2, 3))
+        jac[:, 0, 0] = jac[:, 1, 1] = 1.0
+        jac[:, 0, 2], jac[:, 1, 2] = -d * s, d * c
+        cov += jac @ p @ jac.transpose(0, 2, 1)
+    return cov
 
 
 class _Plan(NamedTuple):
@@ -359,12 +446,13 @@ class Observation(_Message):
     | pose_cov | float64 (3, 3) (m^2, rad^2) | its covariance |
     | pose_confidence | float ([0, 1]) | localization's confidence |
     | velocity_fcs | float64 (3,) (m/s, rad/s) | own velocity ``[vx, vy, omega]`` |
-    | balls | float64 (k, 5) (m, [0, 1]) | ball sightings ``[x, y, distance, sigma, confidence]`` |
-    | obstacles | float64 (k, 7) (m, [0, 1], team) | obstacles: the ball columns, radius, team |
+    | balls | float64 (k, 8) (m, [0, 1], rad) | ball sightings ``[x, y, distance, sigma, ...]`` |
+    | obstacles | float64 (k, 10) (m, [0, 1], rad, team) | the ball columns, radius, team |
     | ball_engaged | int | kicker index holding the ball in its mouth, -1 none |
     | kicker_ready | tuple[bool] | per kicker: charged |
 
-    Sighting rows: one per sighting, columns as in the module's table, at most
+    Sighting rows: one per sighting, columns as in the module's table (position, distance,
+    sigma, confidence, bearing, the camera's radial and tangential sigmas), at most
     :data:`MAX_BALLS` and :data:`MAX_OBSTACLES` (usually 0 or 1 ball). Build them with
     :func:`ball_rows` and :func:`obstacle_rows`; no sightings: an empty sequence (the default).
     """

@@ -3,13 +3,13 @@
 Trackers
     BallTracker, CvParams, BALL_PARAMS, cambada_sigma, ObstacleTracker, TrackParams
 Sightings
-    observation_from_detections, sighting_sigma
+    observation_from_detections, sighting_sigma, SensorModel
 Fusion
     StationFusion, FusionParams, KnownRobots, STATION_BALL_PARAMS, ball_owner
 Local model
     LocalWorldModel, LocalParams
 Errors
-    TrackerError, FusionError
+    TrackerError, FusionError, SensorModelError
 """
 
 from omnisoccer.worldmodel.fusion import (
@@ -28,6 +28,7 @@ from omnisoccer.worldmodel.kalman import (
     cambada_sigma,
 )
 from omnisoccer.worldmodel.local import LocalParams, LocalWorldModel
+from omnisoccer.worldmodel.sensor import SensorModel, SensorModelError
 from omnisoccer.worldmodel.sightings import observation_from_detections, sighting_sigma
 from omnisoccer.worldmodel.tracks import ObstacleTracker, TrackParams
 
@@ -42,6 +43,7 @@ __all__ = [  # noqa: RUF022 - grouped by topic (STYLE.md)
     # sightings
     "observation_from_detections",
     "sighting_sigma",
+    "SensorModel",
     # fusion
     "STATION_BALL_PARAMS",
     "FusionParams",
@@ -53,5 +55,6 @@ __all__ = [  # noqa: RUF022 - grouped by topic (STYLE.md)
     "LocalWorldModel",
     # errors
     "FusionError",
+    "SensorModelError",
     "TrackerError",
 ]

@@ -2,7 +2,7 @@
 fusion's per-sighting rules over all of their rows at once.
 
 An :class:`~omnisoccer.net.messages.Observation` carries its sightings as rows
-(``Observation.balls`` (k, 5), ``.obstacles`` (k, 7); columns ``COL_*``, FCS, m). A
+(``Observation.balls`` (k, 8), ``.obstacles`` (k, 10); columns ``COL_*``, FCS, m). A
 :class:`FrameBatch` stacks the rows of ``m`` frames per kind (frame ``f``'s rows are
 ``first[f]:first[f + 1]``) beside one row of numbers per frame (capture time, robot, pose
 variances, velocity). The rules (``worldmodel.fusion``: range, confidence, field, team; the
@@ -29,15 +29,17 @@ from numba import njit
 from numpy.typing import NDArray
 
 from omnisoccer.net.messages import (
+    COL_BEARING,
     COL_CONFIDENCE,
     COL_DISTANCE,
     COL_SIGMA,
+    COL_SIGMA_RADIAL,
+    COL_SIGMA_TANGENTIAL,
     COL_TEAM,
     COL_X,
     COL_Y,
     Observation,
 )
-from omnisoccer.vision.kernels import interp_scalar
 
 if TYPE_CHECKING:
     from omnisoccer.worldmodel.fusion import FusionParams
@@ -71,9 +73,9 @@ class FrameBatch:
             sightings' sigmas for a poor pose ``1 / sqrt(max(pose_confidence, 0.05))``, the
             pose covariance's diagonal (m^2, m^2, rad^2), the robot's velocity (m/s, m/s,
             rad/s) and its pose (m, m, rad; FCS).
-        balls: (kb, 5) every frame's ball rows, frame after frame.
+        balls: (kb, 8) every frame's ball rows, frame after frame.
         ball_first: (m + 1,) frame ``f``'s ball rows are ``ball_first[f]:ball_first[f + 1]``.
-        obstacles: (ko, 7) every frame's obstacle rows, frame after frame.
+        obstacles: (ko, 10) every frame's obstacle rows, frame after frame.
         obstacle_first: (m + 1,) as ``ball_first``, for ``obstacles``.
     """
 
@@ -173,27 +175,26 @@ def _best_balls(balls, first, range_max, min_conf, hx, hy, in_field):  # pragma:
 
 def ball_sightings(frames: FrameBatch, params: FusionParams) -> NDArray[np.float64]:
     """The ball sighting each frame gives the station's ball filter (``best_balls``, in the
-    field), with its noise: its white vision error (m, 1 sigma per axis) and the variance
-    (m^2 per axis) of its robot's pose error carried into it,
+    field), with its noise: its white error's covariance (m^2, FCS) and isotropic sigma (m,
+    1 sigma per axis), and the variance (m^2 per axis) of its robot's pose error carried into
+    it, from the sighting's own camera sigmas (``COL_SIGMA_RADIAL``, ``COL_SIGMA_TANGENTIAL``,
+    the robot's sensor model) along and across its line of sight (``COL_BEARING``, ``b``):
 
         pose    = pose_sigma_scale^2 (var_xy + d^2 var_theta) / pose_confidence
-        sigma^2 = (sigma_range(d)^2 + (d sigma_bearing)^2) / 2   (vision calibration;
-                  a partly hidden ball: d times its relative range sigma)
-                  + pose_white_share pose
+        R       = R(b) diag(sr^2, st^2) R(b)' + pose_white_share pose I
+        sigma^2 = (sr^2 + st^2) / 2 + pose_white_share pose           (half R's trace)
         var     = (1 - pose_white_share) pose + pose_time_sigma_s^2 (vx^2 + vy^2 + d^2 w^2)
 
-    ``var_xy`` is the mean of the pose's x and y variances. The pose part replaces CAMBADA's
-    sigma(d) in a sighting's own sigma (a real camera's errors, 10-50x this simulated one's):
-    the station knows its robots' cameras. Without a vision calibration (``params.vision``
-    None) the white part is the sighting's reported sigma less its pose part.
+    ``var_xy`` is the mean of the pose's x and y variances; the reported pose covariance is
+    scaled to the localizer's real error (``pose_sigma_scale``). With
+    ``params.isotropic_sightings`` ``R`` is ``sigma^2 I``.
 
     Returns:
-        (k, 5) one row per frame with a sighting, in frame order: ``[frame, x, y, sigma,
-        var]`` (frame index, position (m, FCS), sigma (m), var (m^2)).
+        (k, 8) one row per frame with a sighting, in frame order: ``[frame, x, y, sigma,
+        var, r_xx, r_xy, r_yy]`` (frame index, position (m, FCS), sigma (m), var (m^2), R's
+        terms (m^2)).
     """
-    cal = params.vision
     hx, hy = _field_box(params)
-    table = (np.zeros(1), np.ones(1)) if cal is None else cal.ball_sigma_table
     # (pose_sigma_scale x scale)^2 with Python's float power, as the per-sighting model had
     # it (libm's pow and x * x differ in the last bit for ~0.1% of values)
     scale = frames.info[:, INFO_SCALE].tolist()
@@ -207,13 +208,9 @@ def ball_sightings(frames: FrameBatch, params: FusionParams) -> NDArray[np.float
         params.min_confidence,
         hx,
         hy,
-        cal is not None,
-        table[0],
-        table[1],
-        0.0 if cal is None else cal.ball_bearing_sigma,
-        0.0 if cal is None else cal.ball_occluded_rel_sigma,
         params.pose_white_share,
         params.pose_time_sigma_s**2,
+        params.isotropic_sightings,
     )
 
 
@@ -227,16 +224,12 @@ def _ball_sightings(
     min_conf,
     hx,
     hy,
-    calibrated,
-    table_d,
-    table_sigma,
-    bearing_sigma,
-    occluded_rel,
     white,
     time_var,
+    isotropic,
 ):  # pragma: no cover - compiled
     best = _best_balls(balls, first, range_max, min_conf, hx, hy, True)
-    out = np.empty((best.shape[0], 5))
+    out = np.empty((best.shape[0], 8))
     k = 0
     for f in range(best.shape[0]):
         b = best[f]
@@ -244,21 +237,21 @@ def _ball_sightings(
             continue
         d = balls[b, COL_DISTANCE]
         var_pose = 0.5 * (info[f, INFO_VAR_X] + info[f, INFO_VAR_Y]) + d * d * info[f, INFO_VAR_TH]
-        if not calibrated:
-            s = balls[b, COL_SIGMA]
-            sigma = math.sqrt(max(s * s - var_pose, 0.0))
-        elif balls[b, COL_CONFIDENCE] >= 0.8:
-            sr = max(interp_scalar(d, table_d, table_sigma), 1e-3)  # NoiseCalibration.ball_sigma
-            sb = d * bearing_sigma
-            sigma = math.sqrt(0.5 * (sr * sr + sb * sb))
-        else:  # the detector's flag for a partly hidden ball (confidence 0.45)
-            sigma = d * occluded_rel
+        sr, st = balls[b, COL_SIGMA_RADIAL], balls[b, COL_SIGMA_TANGENTIAL]
+        r2, t2 = sr * sr, st * st
         pose = var_pose * k2[f]
-        sigma = math.sqrt(sigma * sigma + white * pose)
+        sigma = max(math.sqrt(0.5 * (r2 + t2) + white * pose), 1e-4)
         vx, vy, w = info[f, INFO_VX], info[f, INFO_VY], info[f, INFO_W]
         out[k, 0], out[k, 1], out[k, 2] = f, balls[b, COL_X], balls[b, COL_Y]
-        out[k, 3] = max(sigma, 1e-4)
+        out[k, 3] = sigma
         out[k, 4] = (1.0 - white) * pose + time_var * (vx * vx + vy * vy + d * d * w * w)
+        if isotropic:
+            out[k, 5], out[k, 6], out[k, 7] = sigma * sigma, 0.0, sigma * sigma
+        else:
+            c, s = math.cos(balls[b, COL_BEARING]), math.sin(balls[b, COL_BEARING])
+            out[k, 5] = c * c * r2 + s * s * t2 + white * pose
+            out[k, 6] = c * s * (r2 - t2)
+            out[k, 7] = s * s * r2 + c * c * t2 + white * pose
         k += 1
     return out[:k]
 

@@ -16,7 +16,17 @@ import itertools
 import numpy as np
 from numpy.typing import NDArray
 
-from omnisoccer.net.messages import COL_CONFIDENCE, COL_DISTANCE, COL_SIGMA, COL_TEAM, COL_X, COL_Y
+from omnisoccer.net.messages import (
+    COL_BEARING,
+    COL_CONFIDENCE,
+    COL_DISTANCE,
+    COL_SIGMA,
+    COL_SIGMA_RADIAL,
+    COL_SIGMA_TANGENTIAL,
+    COL_TEAM,
+    COL_X,
+    COL_Y,
+)
 from omnisoccer.worldmodel.frames import (
     INFO_SCALE,
     INFO_VAR_TH,
@@ -37,7 +47,7 @@ def best_balls_reference(
     hy: float,
     in_field: bool,
 ) -> NDArray[np.int64]:
-    """Per frame ``f`` (rows ``first[f]:first[f + 1]`` of ``balls`` (k, 5)), the row of its
+    """Per frame ``f`` (rows ``first[f]:first[f + 1]`` of ``balls`` (k, 8)), the row of its
     admissible sighting with the smallest sigma (the first of equals), -1 if none. Admissible:
     distance <= ``range_max`` (m), confidence >= ``min_conf`` and, if ``in_field``,
     ``|x| <= hx`` and ``|y| <= hy`` (m)."""
@@ -61,26 +71,22 @@ def ball_sightings_reference(
     min_conf: float,
     hx: float,
     hy: float,
-    calibrated: bool,
-    table_d: NDArray[np.float64],
-    table_sigma: NDArray[np.float64],
-    bearing_sigma: float,
-    occluded_rel: float,
     white: float,
     time_var: float,
+    isotropic: bool,
 ) -> NDArray[np.float64]:
     """The noise model of :func:`~omnisoccer.worldmodel.frames.ball_sightings` for each frame's
-    best ball (:func:`best_balls_reference`, in the field), at distance ``d``:
+    best ball (:func:`best_balls_reference`, in the field), at distance ``d``, bearing ``b``,
+    with the camera's sigmas ``sr`` and ``st`` along and across the line of sight:
 
     - pose variance ``var_pose = (var_x + var_y) / 2 + d^2 var_theta``; ``pose = k2 var_pose``;
-    - white sigma: uncalibrated ``sqrt(max(sigma^2 - var_pose, 0))``; a full ball
-      (confidence >= 0.8) ``sqrt((max(interp(d, table), 1e-3)^2 + (d bearing_sigma)^2) / 2)``;
-      a partly hidden one ``d occluded_rel``; then ``sqrt(white_sigma^2 + white pose)``,
-      at least 1e-4;
+    - white covariance ``R = Rot(b) diag(sr^2, st^2) Rot(b)' + white pose I``, its isotropic
+      sigma ``sqrt((sr^2 + st^2) / 2 + white pose)``, at least 1e-4 (``isotropic``: ``R`` is
+      ``sigma^2 I``);
     - variance ``(1 - white) pose + time_var (vx^2 + vy^2 + d^2 w^2)``.
 
     Returns:
-        (k, 5) rows ``[frame, x, y, sigma, var]`` for the frames with a ball.
+        (k, 8) rows ``[frame, x, y, sigma, var, r_xx, r_xy, r_yy]`` for the frames with a ball.
     """
     best = best_balls_reference(balls, first, range_max, min_conf, hx, hy, True)
     frames = np.flatnonzero(best >= 0)
@@ -88,17 +94,26 @@ def ball_sightings_reference(
     inf = info[frames]
     d = b[:, COL_DISTANCE]
     var_pose = 0.5 * (inf[:, INFO_VAR_X] + inf[:, INFO_VAR_Y]) + d * d * inf[:, INFO_VAR_TH]
-    if not calibrated:
-        sigma = np.sqrt(np.maximum(b[:, COL_SIGMA] ** 2 - var_pose, 0.0))
-    else:
-        sr = np.maximum(np.interp(d, table_d, table_sigma), 1e-3)
-        full = np.sqrt(0.5 * (sr * sr + (d * bearing_sigma) ** 2))
-        sigma = np.where(b[:, COL_CONFIDENCE] >= 0.8, full, d * occluded_rel)
     pose = var_pose * k2[frames]
-    sigma = np.maximum(np.sqrt(sigma * sigma + white * pose), 1e-4)
+    r2, t2 = b[:, COL_SIGMA_RADIAL] ** 2, b[:, COL_SIGMA_TANGENTIAL] ** 2
+    sigma = np.maximum(np.sqrt(0.5 * (r2 + t2) + white * pose), 1e-4)
     speed2 = inf[:, INFO_VX] ** 2 + inf[:, INFO_VY] ** 2 + d * d * inf[:, INFO_W] ** 2
     var = (1.0 - white) * pose + time_var * speed2
-    return np.column_stack([frames, b[:, COL_X], b[:, COL_Y], sigma, var])
+    if isotropic:
+        r = np.column_stack([sigma**2, np.zeros_like(sigma), sigma**2])
+    else:
+        rot = np.stack(
+            [
+                np.column_stack([np.cos(b[:, COL_BEARING]), -np.sin(b[:, COL_BEARING])]),
+                np.column_stack([np.sin(b[:, COL_BEARING]), np.cos(b[:, COL_BEARING])]),
+            ],
+            axis=1,
+        )  # (k, 2, 2) rotations by the bearings
+        diag = np.zeros((len(b), 2, 2))
+        diag[:, 0, 0], diag[:, 1, 1] = r2, t2
+        full = rot @ diag @ rot.transpose(0, 2, 1) + (white * pose)[:, None, None] * np.eye(2)
+        r = np.column_stack([full[:, 0, 0], full[:, 0, 1], full[:, 1, 1]])
+    return np.column_stack([frames, b[:, COL_X], b[:, COL_Y], sigma, var, r])
 
 
 def admissible_obstacles_reference(

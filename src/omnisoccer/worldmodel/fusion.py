@@ -13,9 +13,11 @@ cycle by :meth:`StationFusion.step`:
 3. ``_fuse_ball``: all admissible ball sightings, in time order, into one constant-velocity
    Kalman filter with a 3-sigma gate and a speed limit (the filter is the low-pass) that also
    tracks each robot's pose error carried into its sightings (:class:`OffsetBallFilter`;
-   optionally the robots' pose time-stamp error): white noise from the robots' measured
-   camera noise plus the white share of the pose error, the offset's variance the rest of
-   the reported pose covariance scaled to the localizer's real error (``ball_sightings``).
+   optionally the robots' pose time-stamp error): white noise with the covariance each
+   sighting carries (its robot's camera errors along and across the line of sight, from the
+   robot's own sensor model) plus the white share of the pose error, the offset's variance
+   the rest of the reported pose covariance scaled to the localizer's real error
+   (``ball_sightings``). The station has no noise model of the cameras of its own.
    The model's ball is the filter's prediction to the cycle, its velocity shrunk by its
    significance (a resting ball's velocity estimate is noise).
 4. ``_track_obstacles``: each robot's obstacle sightings, in one assignment (Hungarian)
@@ -49,7 +51,6 @@ from numba import njit
 from numpy.typing import NDArray
 
 from omnisoccer.net.messages import Observation, Opponents, Teammates, WorldModel
-from omnisoccer.vision.noise import NoiseCalibration
 from omnisoccer.worldmodel.frames import (
     INFO_T,
     INFO_THETA,
@@ -118,10 +119,10 @@ class FusionParams:
             velocity only as far as the filter can tell that velocity from zero
             (``OffsetBallFilter.vel_significance``): a resting ball's velocity estimate is
             noise, which would move it over the ~65 ms from the newest capture to the cycle.
+        isotropic_sightings: fuse each ball sighting with the isotropic equivalent of its
+            camera covariance (half its trace on each axis) instead of its full covariance
+            along and across the line of sight.
         ball: ball filter parameters (``STATION_BALL_PARAMS``).
-        vision: the robots' measured camera noise (``omnisoccer vision calibrate``), for the
-            white part of a ball sighting's error; ``None``: the sighting's reported sigma
-            less its pose part.
         tracks: opponent tracker parameters.
     """
 
@@ -144,8 +145,8 @@ class FusionParams:
     pose_white_share: float = 0.25
     offset_tau_s: float = 0.5
     ball_vel_significance: float = 4.0
+    isotropic_sightings: bool = False
     ball: CvParams = STATION_BALL_PARAMS
-    vision: NoiseCalibration | None = field(default_factory=NoiseCalibration.load)
     tracks: TrackParams = field(default_factory=TrackParams)
 
     @classmethod
@@ -396,10 +397,13 @@ class StationFusion:
         seen = ball_sightings(frames, self.params)
         if not len(seen):
             return
-        for f, x, y, sigma, var in seen.tolist():
+        ball = self.ball
+        assert isinstance(ball, OffsetBallFilter)  # a local model's own filter: local.py
+        for f, x, y, sigma, var, rxx, rxy, ryy in seen.tolist():
             r = frames.rows[int(f)]
             robot = frames.obs[int(f)].robot
-            self.ball.update(r[INFO_T], (x, y), sigma, robot, var, (r[INFO_VX], r[INFO_VY]))
+            vel = (r[INFO_VX], r[INFO_VY])
+            ball.update(r[INFO_T], (x, y), sigma, robot, var, vel, (rxx, rxy, ryy))
 
     def _track_obstacles(self, frames: FrameBatch) -> None:
         """Every frame's admissible obstacle sightings (``admissible_obstacles``), frame by

@@ -47,7 +47,9 @@ class LocalParams:
         extrapolate_min_speed_mps: an own ball slower than this (m/s) is acted on where it was
             last measured, a faster one moved on by its low-passed velocity.
         fusion: rules for the robot's own sightings (the station's, with the robot's ball
-            filter ``BALL_PARAMS``: its sightings carry their uncalibrated sigma).
+            filter ``BALL_PARAMS``, which weighs each sighting with the isotropic sigma it
+            carries: its camera's errors from the robot's sensor model and its own pose
+            error, ``COL_SIGMA``).
     """
 
     stale_after_s: float = 0.5

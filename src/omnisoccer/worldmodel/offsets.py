@@ -152,6 +152,7 @@ class OffsetBallFilter:
         robot: int,
         var: float,
         robot_vel: tuple[float, float] = (0.0, 0.0),
+        cov: tuple[float, float, float] | None = None,
     ) -> bool:
         """Fold in robot ``robot``'s sighting ``z`` (m, FCS) captured at ``t`` (s).
 
@@ -164,16 +165,22 @@ class OffsetBallFilter:
             var: the variance per axis (m^2) of that robot's pose error carried into the
                 sighting, the stationary variance of its offset.
             robot_vel: the robot's own velocity (m/s, FCS) then, for the time-stamp error.
+            cov: the white error's full covariance ``(var_x, cov_xy, var_y)`` (m^2, FCS),
+                in the update and its gate; None: ``sigma^2`` on each axis. ``sigma``
+                stays its isotropic summary (a re-start's sigma).
 
         Returns:
             True if the sighting was accepted (or started the filter).
         """
         ux, uy = float(robot_vel[0]), float(robot_vel[1])
         ok = math.isfinite(z[0] + z[1] + ux + uy)
-        if not (sigma > 0 and var >= 0 and ok):
+        s2 = sigma * sigma
+        r00, r01, r11 = (s2, 0.0, s2) if cov is None else (cov[0], cov[1], cov[2])
+        pd = r00 > 0 and r11 > 0 and r00 * r11 > r01 * r01  # positive definite
+        if not (sigma > 0 and var >= 0 and ok and pd):
             raise TrackerError(
                 f"OffsetBallFilter.update: bad sighting z={z}, sigma={sigma}, var={var}, "
-                f"robot_vel={robot_vel}"
+                f"robot_vel={robot_vel}, cov={cov}"
             )
         j = self._row(robot, var)
         if self.t is None:
@@ -181,7 +188,7 @@ class OffsetBallFilter:
             return True
         self.predict(t)
         zx, zy = float(z[0]), float(z[1])
-        m2 = _correct(self.x, self.P, j, zx, zy, ux, uy, sigma * sigma, self.params.gate)
+        m2 = _correct(self.x, self.P, j, zx, zy, ux, uy, r00, r01, r11, self.params.gate)
         if m2 > self.params.gate:
             # the outlier without this robot's offset and time-stamp error, for a re-start
             lam = float(self.x[_LAM])
@@ -285,21 +292,21 @@ def _predict(x, P, var, dt, q, phi, q_lam):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _correct(x, P, j, zx, zy, ux, uy, r, gate):  # pragma: no cover - compiled
+def _correct(x, P, j, zx, zy, ux, uy, r00, r01, r11, gate):  # pragma: no cover - compiled
     """In place, one sighting ``(zx, zy)`` by a robot moving at ``(ux, uy)`` with offset rows
-    ``j, j + 1`` and white variance ``r``: ``H = [[1, 0, 0, 0, -ux, .., 1, 0, ..], [0, 1, 0, 0,
-    -uy, .., 0, 1, ..]]``, ``S = H P H' + r I``, ``K = P H' S^-1``, ``x += K e``, ``P -= K H P``;
-    skipped (state unchanged) if the squared Mahalanobis distance ``e' S^-1 e``, which is
-    returned, exceeds ``gate``."""
+    ``j, j + 1`` and white covariance ``R = [[r00, r01], [r01, r11]]``: ``H = [[1, 0, 0, 0,
+    -ux, .., 1, 0, ..], [0, 1, 0, 0, -uy, .., 0, 1, ..]]``, ``S = H P H' + R``,
+    ``K = P H' S^-1``, ``x += K e``, ``P -= K H P``; skipped (state unchanged) if the squared
+    Mahalanobis distance ``e' S^-1 e``, which is returned, exceeds ``gate``."""
     n = P.shape[0]
     a = np.empty(n)  # P H' column for the x row of H
     b = np.empty(n)  # ... for the y row
     for i in range(n):
         a[i] = P[i, 0] + P[i, j] - ux * P[i, 4]
         b[i] = P[i, 1] + P[i, j + 1] - uy * P[i, 4]
-    s00 = a[0] + a[j] - ux * a[4] + r
-    s01 = a[1] + a[j + 1] - uy * a[4]
-    s11 = b[1] + b[j + 1] - uy * b[4] + r
+    s00 = a[0] + a[j] - ux * a[4] + r00
+    s01 = a[1] + a[j + 1] - uy * a[4] + r01
+    s11 = b[1] + b[j + 1] - uy * b[4] + r11
     ex = zx - (x[0] + x[j] - ux * x[4])
     ey = zy - (x[1] + x[j + 1] - uy * x[4])
     det = s00 * s11 - s01 * s01

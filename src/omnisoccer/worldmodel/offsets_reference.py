@@ -53,14 +53,15 @@ def correct_reference(
     j: int,
     z: NDArray[np.float64],
     u: NDArray[np.float64],
-    r: float,
+    r: float | NDArray[np.float64],
     gate: float,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     """One ball sighting ``z`` (2,) (m) by a robot moving at ``u`` (2,) (m/s) whose offset is
-    at rows ``j, j + 1``, with white variance ``r`` (m^2): the sighting is the ball plus the
+    at rows ``j, j + 1``, with white covariance ``R`` (2, 2) (m^2; a number ``r``: ``r I``):
+    the sighting is the ball plus the
     offset minus the robot's motion over the time-stamp error,
     ``H = [[1, 0, 0, 0, -u_x, .., 1, 0, ..], [0, 1, 0, 0, -u_y, .., 0, 1, ..]]``;
-    ``S = H P H' + r I``, ``e = z - H x``, ``m2 = e' S^-1 e``; if ``m2 <= gate``,
+    ``S = H P H' + R``, ``e = z - H x``, ``m2 = e' S^-1 e``; if ``m2 <= gate``,
     ``K = P H' S^-1``, ``x += K e``, ``P -= K H P``.
 
     Returns:
@@ -71,7 +72,7 @@ def correct_reference(
     H[0, 0] = H[1, 1] = 1.0
     H[:, _LAM] = -u
     H[0, j] = H[1, j + 1] = 1.0
-    S = H @ P @ H.T + r * np.eye(2)
+    S = H @ P @ H.T + (r * np.eye(2) if np.ndim(r) == 0 else np.asarray(r, float))
     e = z - H @ x
     S_inv = np.linalg.inv(S)
     m2 = float(e @ S_inv @ e)

@@ -1,10 +1,14 @@
 """From a robot's detections (RCS) and pose estimate to an :class:`Observation` (FCS).
 
-The sigma of each sighting combines the camera's distance-dependent error (CAMBADA,
-``cambada_sigma``) with the robot's own pose error: a heading error ``sigma_theta`` moves a
-point ``d`` metres away by ``d * sigma_theta`` across the line of sight.
+Each sighting carries its covariance (``net.messages``, the module's table): the camera's
+1-sigma errors along and across the line of sight from the robot's own sensor model
+(:class:`~omnisoccer.worldmodel.sensor.SensorModel`, its belief: by default its shipped
+calibration) at the sighting's distance, the line of sight's bearing in the field frame, and
+the isotropic summary with the robot's own pose error carried to the point (a heading error
+``sigma_theta`` moves a point ``d`` metres away by ``d * sigma_theta`` across the line of
+sight):
 
-    sigma^2 = sigma_vision(d)^2 + sigma_xy^2 + (d * sigma_theta)^2
+    sigma^2 = (sigma_radial(d)^2 + sigma_tangential(d)^2) / 2 + sigma_xy^2 + (d sigma_theta)^2
 
 A frame with more sightings of a kind than a message carries (``MAX_BALLS``,
 ``MAX_OBSTACLES``) sends the nearest ones.
@@ -26,23 +30,25 @@ from omnisoccer.net.messages import (
     OBSTACLE_COLUMNS,
     Observation,
 )
-
-#: Obstacles are wider and their centre is less certain than the ball's (factor on cambada).
-OBSTACLE_SIGMA_FACTOR = 1.5
+from omnisoccer.worldmodel.sensor import SensorModel
 
 
-def sighting_sigma(distance: float, pose_cov: ArrayLike, factor: float = 1.0) -> float:
-    """1-sigma error (m) of a point seen at ``distance`` (m) by a robot with ``pose_cov`` (3, 3)."""
+def sighting_sigma(
+    distance: float, pose_cov: ArrayLike, sigma_radial: float, sigma_tangential: float
+) -> float:
+    """Isotropic 1-sigma error (m) of a point seen at ``distance`` (m) with the camera's
+    ``sigma_radial`` and ``sigma_tangential`` (m) by a robot with ``pose_cov`` (3, 3)."""
     c = np.asarray(pose_cov, float)
-    return _sigma(distance, 0.5 * (float(c[0, 0]) + float(c[1, 1])), float(c[2, 2]), factor)
+    var_xy = 0.5 * (float(c[0, 0]) + float(c[1, 1]))
+    return _sigma(distance, var_xy, float(c[2, 2]), sigma_radial, sigma_tangential)
 
 
-def _sigma(d: float, var_xy: float, var_theta: float, factor: float) -> float:
+def _sigma(d: float, var_xy: float, var_theta: float, sr: float, st: float) -> float:
     """``sighting_sigma`` from the pose's mean position variance (m^2) and heading variance
     (rad^2), in scalar arithmetic: a frame has a handful of sightings, for which NumPy's
     per-call cost is more than the arithmetic (a robot builds 30 observations a second)."""
-    s_vis = factor * (0.01 * d * d - 0.01 * d + 0.039)  # cambada_sigma(d)
-    return math.sqrt(s_vis * s_vis + max(var_xy, 0.0) + d * d * max(var_theta, 0.0))
+    cam = 0.5 * (sr * sr + st * st)
+    return math.sqrt(cam + max(var_xy, 0.0) + d * d * max(var_theta, 0.0))
 
 
 def _nearest(dets: Sequence[BallDetection | ObstacleDetection], n: int) -> Sequence:
@@ -65,6 +71,7 @@ def observation_from_detections(
     kicker_ready: tuple[bool, ...] = (),
     team_colours: tuple[str, str] = ("cyan", "magenta"),
     pose_t: float | None = None,
+    sensor: SensorModel | None = None,
 ) -> Observation:
     """Build the message a robot sends for one camera frame.
 
@@ -84,9 +91,11 @@ def observation_from_detections(
             moved back by ``velocity_fcs`` to ``detections.t`` before the detections are
             placed with it. A frame delivered 40 ms late to a robot driving 2 m/s and turning
             2 rad/s is otherwise misplaced by 8 cm plus 8 cm per metre of distance.
+        sensor: the robot's sensor model (default: its shipped calibration,
+            :meth:`SensorModel.shipped`).
 
     Returns:
-        The :class:`Observation`, sightings in FCS with their sigmas.
+        The :class:`Observation`, sightings in FCS with their covariances.
     """
     pose = np.array(pose_fcs, dtype=float)
     vel = np.asarray(velocity_fcs, float)
@@ -97,17 +106,31 @@ def observation_from_detections(
     cov = np.asarray(pose_cov, float)
     var_xy, var_th = 0.5 * (float(cov[0, 0]) + float(cov[1, 1])), float(cov[2, 2])
 
-    def placed(o: BallDetection | ObstacleDetection, factor: float) -> list[float]:
-        # the RCS point d (cos b, sin b) rotated by the heading and moved to the robot, its
-        # distance and sigma: a row's first columns
-        d, a = o.distance, th + o.bearing
-        return [x0 + d * math.cos(a), y0 + d * math.sin(a), d, _sigma(d, var_xy, var_th, factor)]
+    model = SensorModel.shipped() if sensor is None else sensor
 
-    balls = [[*placed(b, 1.0), _unit(b.confidence)] for b in _nearest(detections.balls, MAX_BALLS)]
+    def placed(o: BallDetection | ObstacleDetection, sr: float, st: float) -> list[float]:
+        # the RCS point d (cos b, sin b) rotated by the heading and moved to the robot, its
+        # distance, sigma, confidence, bearing (FCS) and the camera's sigmas: a row's first
+        # columns
+        d, a = o.distance, th + o.bearing
+        return [
+            x0 + d * math.cos(a),
+            y0 + d * math.sin(a),
+            d,
+            _sigma(d, var_xy, var_th, sr, st),
+            _unit(o.confidence),
+            math.remainder(a, 2 * math.pi),
+            sr,
+            st,
+        ]
+
+    balls = [
+        placed(b, *model.ball_sigmas(b.distance, b.confidence))
+        for b in _nearest(detections.balls, MAX_BALLS)
+    ]
     obstacles = [
         [
-            *placed(o, OBSTACLE_SIGMA_FACTOR),
-            _unit(o.confidence),
+            *placed(o, *model.obstacle_sigmas(o.distance)),
             max(o.width / 2, 0.05),
             team_colours.index(o.team) if o.team in team_colours else -1,
         ]

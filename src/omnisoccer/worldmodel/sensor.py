@@ -1,0 +1,199 @@
+"""A robot's sensor model: what it believes one of its camera's sightings is worth.
+
+The robot turns each detection's distance ``d`` (m) into the 1-sigma error of the sighting
+along its line of sight (radial, m) and across it (tangential, m), and sends both with the
+sighting (``net.messages``: ``COL_SIGMA_RADIAL``, ``COL_SIGMA_TANGENTIAL``); the ground
+station and the robot's own world model weigh the sighting with them and never with a noise
+model of their own. The numbers are the robot's belief, its own data (a measured calibration
+or a published law), never the simulator's truth:
+
+    ball      radial     max(interp(d, ball_sigma_d, ball_sigma_m), 1e-3)
+              tangential d ball_bearing_sigma
+              partly hidden (detector confidence < 0.8): both d ball_occluded_rel_sigma
+    obstacle  radial     max(interp(d, obstacle_sigma_d, obstacle_sigma_m), 1e-3)
+              tangential d obstacle_bearing_sigma
+
+each at least :data:`MIN_SIGMA_M`. Tables are interpolated linearly and held flat beyond
+their ends (``np.interp``). The default is the robot's shipped calibration
+(:meth:`SensorModel.shipped`, from ``vision/detection-calibration.json``); a robot takes
+another through ``AgentParams.sensor`` (:meth:`SensorModel.load` reads a calibration file,
+:meth:`SensorModel.from_law` builds one from a published law).
+
+Worked example: CAMBADA's ball law ``sigma = 0.01 d^2 - 0.01 d + 0.039`` m with a 1 deg
+bearing sigma (``SensorModel.from_law((0.039, -0.01, 0.01), math.radians(1.0))``) gives a
+ball 3.5 m away 12.6 cm along and 6.1 cm across its line of sight.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from omnisoccer.vision.kernels import interp_scalar
+from omnisoccer.vision.noise import NoiseCalibration
+
+#: The smallest sigma (m) a sighting is given along or across its line of sight.
+MIN_SIGMA_M = 1e-4
+#: Confidence below which the detector flags a ball as partly hidden (it reports 0.45).
+OCCLUDED_CONFIDENCE = 0.8
+
+
+class SensorModelError(ValueError):
+    """A sensor model with a malformed table or an out-of-range value; says which and why."""
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """The robot's belief about its camera's sighting errors (m, rad). See the module.
+
+    Attributes:
+        ball_sigma_d: distances (m) of the ball's radial sigma table, non-decreasing.
+        ball_sigma_m: radial 1-sigma error (m) at each, > 0.
+        ball_bearing_sigma: the ball's bearing sigma (rad), >= 0.
+        ball_occluded_rel_sigma: a partly hidden ball's sigma per metre of distance, >= 0.
+        obstacle_sigma_d: distances (m) of an obstacle centre's radial sigma table.
+        obstacle_sigma_m: its radial 1-sigma error (m) at each, > 0.
+        obstacle_bearing_sigma: an obstacle's bearing sigma (rad), >= 0.
+        source: where the numbers come from (a file, a law), for the record.
+    """
+
+    ball_sigma_d: tuple[float, ...]
+    ball_sigma_m: tuple[float, ...]
+    ball_bearing_sigma: float
+    ball_occluded_rel_sigma: float
+    obstacle_sigma_d: tuple[float, ...]
+    obstacle_sigma_m: tuple[float, ...]
+    obstacle_bearing_sigma: float
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name == "source":
+                continue
+            v = getattr(self, f.name)
+            vals = v if isinstance(v, tuple) else (v,)
+            ok = all(isinstance(x, int | float) and math.isfinite(x) for x in vals)
+            if not ok or min(vals, default=0.0) < 0:
+                raise SensorModelError(f"SensorModel.{f.name} = {v!r}: must be finite numbers >= 0")
+        for d, y in (("ball_sigma_d", "ball_sigma_m"), ("obstacle_sigma_d", "obstacle_sigma_m")):
+            xs, ys = getattr(self, d), getattr(self, y)
+            if not xs or len(xs) != len(ys):
+                raise SensorModelError(
+                    f"SensorModel.{d} ({len(xs)} values) and .{y} ({len(ys)}): need equal, "
+                    "non-empty tables"
+                )
+            if any(b < a for a, b in itertools.pairwise(xs)):
+                raise SensorModelError(f"SensorModel.{d} = {xs!r}: must not decrease")
+            if min(ys) <= 0:
+                raise SensorModelError(f"SensorModel.{y} = {ys!r}: sigmas must be > 0")
+
+    # ------------------------------------------------------------ builders
+    @classmethod
+    def from_calibration(cls, cal: NoiseCalibration) -> SensorModel:
+        """The sensor model of a measured detection-noise calibration (its ball sigma table,
+        bearing and partly-hidden sigmas; its robot sigma table and bearing for obstacles)."""
+        return cls(
+            ball_sigma_d=tuple(float(x) for x in cal.ball_sigma_d),
+            ball_sigma_m=tuple(float(x) for x in cal.ball_sigma_m),
+            ball_bearing_sigma=float(cal.ball_bearing_sigma),
+            ball_occluded_rel_sigma=float(cal.ball_occluded_rel_sigma),
+            obstacle_sigma_d=tuple(float(x) for x in cal.robot_sigma_d),
+            obstacle_sigma_m=tuple(float(x) for x in cal.robot_sigma_m),
+            obstacle_bearing_sigma=float(cal.robot_bearing_sigma),
+            source=cal.source or "calibration",
+        )
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> SensorModel:
+        """The sensor model of a calibration file (``omnisoccer vision calibrate``'s JSON;
+        default: the shipped one). Raises ``vision.noise.CalibrationError`` for a missing
+        or malformed file."""
+        return cls.from_calibration(NoiseCalibration.load(path))
+
+    @classmethod
+    @functools.cache
+    def shipped(cls) -> SensorModel:
+        """The robot's shipped calibration (read once)."""
+        return cls.load()
+
+    @classmethod
+    def from_law(
+        cls,
+        radial: Sequence[float],
+        bearing_sigma: float,
+        occluded_rel_sigma: float | None = None,
+        obstacle_radial: Sequence[float] | None = None,
+        obstacle_bearing_sigma: float | None = None,
+        d_max: float = 12.0,
+        step: float = 0.25,
+    ) -> SensorModel:
+        """A sensor model from polynomial laws ``sigma(d) = c0 + c1 d + c2 d^2 + ...`` (m),
+        tabulated every ``step`` (m) up to ``d_max`` (m).
+
+        Args:
+            radial: the ball's radial law's coefficients ``(c0, c1, ...)``.
+            bearing_sigma: the ball's bearing sigma (rad).
+            occluded_rel_sigma: a partly hidden ball's sigma per metre (default: the law's
+                relative sigma at 4 m, ``sigma(4) / 4``).
+            obstacle_radial: an obstacle's radial law (default: the ball's times 1.5).
+            obstacle_bearing_sigma: an obstacle's bearing sigma (default: the ball's).
+            d_max: the tables' last distance (m).
+            step: their spacing (m).
+        """
+        d = np.arange(0.0, d_max + step / 2, step)
+        ball = np.polynomial.polynomial.polyval(d, np.asarray(radial, float))
+        obst = (
+            1.5 * ball
+            if obstacle_radial is None
+            else np.polynomial.polynomial.polyval(d, np.asarray(obstacle_radial, float))
+        )
+        rel = float(np.interp(4.0, d, ball)) / 4.0 if occluded_rel_sigma is None else None
+        table = tuple(d.tolist())
+        return cls(
+            ball_sigma_d=table,
+            ball_sigma_m=tuple(np.maximum(ball, 1e-3).tolist()),
+            ball_bearing_sigma=float(bearing_sigma),
+            ball_occluded_rel_sigma=float(occluded_rel_sigma if rel is None else rel),
+            obstacle_sigma_d=table,
+            obstacle_sigma_m=tuple(np.maximum(obst, 1e-3).tolist()),
+            obstacle_bearing_sigma=float(
+                bearing_sigma if obstacle_bearing_sigma is None else obstacle_bearing_sigma
+            ),
+            source=f"law radial {tuple(radial)}, bearing {bearing_sigma:.4g} rad",
+        )
+
+    # ------------------------------------------------------------ lookups
+    @functools.cached_property
+    def _tables(self) -> tuple[NDArray[np.float64], ...]:
+        """The tables as float arrays, for the one-point compiled interpolation."""
+        ball, obstacle = (
+            (self.ball_sigma_d, self.ball_sigma_m),
+            (
+                self.obstacle_sigma_d,
+                self.obstacle_sigma_m,
+            ),
+        )
+        return tuple(np.array(t, dtype=np.float64) for t in (*ball, *obstacle))
+
+    def ball_sigmas(self, d: float, confidence: float = 1.0) -> tuple[float, float]:
+        """Radial and tangential 1-sigma errors (m) of a ball sighting at distance ``d`` (m)
+        with detector ``confidence``."""
+        if confidence < OCCLUDED_CONFIDENCE:
+            s = max(d * self.ball_occluded_rel_sigma, MIN_SIGMA_M)
+            return s, s
+        bd, bs, _, _ = self._tables
+        sr = max(interp_scalar(d, bd, bs), 1e-3)
+        return max(sr, MIN_SIGMA_M), max(d * self.ball_bearing_sigma, MIN_SIGMA_M)
+
+    def obstacle_sigmas(self, d: float) -> tuple[float, float]:
+        """Radial and tangential 1-sigma errors (m) of an obstacle centre seen at ``d`` (m)."""
+        _, _, od, os_ = self._tables
+        sr = max(interp_scalar(d, od, os_), 1e-3)
+        return max(sr, MIN_SIGMA_M), max(d * self.obstacle_bearing_sigma, MIN_SIGMA_M)
