@@ -126,7 +126,8 @@ def _scores(run: dict, reference: dict | None = None) -> dict[str, float]:
     """Median fused error and the best robot's (lowest median of its own ball) on the cycles
     that robot had a ball (paired by cycle), their ratio, and the gate's acceptance shares."""
     ref = run if reference is None else reference
-    best = min((s for s in ref["single"] if len(s) > 100), key=lambda s: np.median([e for _, e in s]))
+    seen = [s for s in ref["single"] if len(s) > 100]
+    best = min(seen, key=lambda s: np.median([e for _, e in s]))
     cycles = [i for i, _ in best]
     single = float(np.median([e for _, e in best]))
     fused = float(np.median(run["fused"][cycles]))

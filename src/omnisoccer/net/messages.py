@@ -196,7 +196,12 @@ def _check_rows(a: NDArray[np.float64], n_max: int, where: str) -> None:
     if a.shape[1] == BALL_COLUMNS:
         for i, (_, _, d, s, c, b, sr, st) in enumerate(a.tolist()):
             if not (
-                d >= 0.0 and s > 0.0 and 0.0 <= c <= 1.0 and -_PI <= b <= _PI and sr > 0.0 < st
+                d >= 0.0
+                and s > 0.0
+                and 0.0 <= c <= 1.0
+                and -_PI <= b <= _PI
+                and sr > 0.0
+                and st > 0.0
             ):
                 raise MessageError(f"{where}[{i}] = {a[i].tolist()}: needs {rule}")
         return
@@ -206,7 +211,8 @@ def _check_rows(a: NDArray[np.float64], n_max: int, where: str) -> None:
             and s > 0.0
             and 0.0 <= c <= 1.0
             and -_PI <= b <= _PI
-            and sr > 0.0 < st
+            and sr > 0.0
+            and st > 0.0
             and r > 0.0
             and team in _TEAMS
         ):
