@@ -46,7 +46,7 @@ def test_each_robot_sends_its_own_sensor_model() -> None:
     """By default the shipped calibration; per robot another (CAMBADA's law, 1 deg) through
     ``AgentParams.sensor``: the same detection, each robot's own radial and tangential sigma."""
     det = Detections(t=0.05, balls=(BallDetection(bearing=0.3, distance=3.0),))
-    law = SensorModel.from_law((0.039, -0.01, 0.01), np.radians(1.0))
+    law = SensorModel.from_law((0.01, -0.01, 0.039), np.radians(1.0))
     rows = {}
     for name, params in (("shipped", AgentParams()), ("law", AgentParams(sensor=law))):
         obs = _agent(params).on_detections(det, now=0.1)

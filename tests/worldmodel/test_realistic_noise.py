@@ -34,7 +34,7 @@ from omnisoccer.worldmodel import (
 )
 from tests.worldmodel.synthetic import HX, HY, make_scene
 
-CAMBADA = (0.039, -0.01, 0.01)  # radial sigma law coefficients (m, m/m, m/m^2)
+CAMBADA = (0.01, -0.01, 0.039)  # radial sigma a d^2 + b d + c (np.polyval order; m)
 BEARING_SIGMA = math.radians(1.0)
 WILD = 0.02  # share of sightings placed anywhere on the field
 POSE_SIGMA, HEADING_SIGMA = 0.02, 0.005  # true pose error (m, rad), drifting

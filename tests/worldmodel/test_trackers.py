@@ -134,7 +134,7 @@ def test_observation_from_detections_frames():
     assert ball[COL_SIGMA] == pytest.approx(np.sqrt((sr**2 + st**2) / 2 + 1e-4 + 1e-4))
     assert (obst[COL_SIGMA_RADIAL], obst[COL_SIGMA_TANGENTIAL]) == shipped.obstacle_sigmas(2.0)
     # another robot's belief: CAMBADA's law and 1 deg bearings, 12.6 cm and 6.1 cm at 3.5 m
-    law = SensorModel.from_law((0.039, -0.01, 0.01), np.radians(1.0))
+    law = SensorModel.from_law((0.01, -0.01, 0.039), np.radians(1.0))
     far = Detections(t=1.0, balls=(BallDetection(bearing=0.0, distance=3.5),))
     row = observation_from_detections(3, 0, far, [0, 0, 0], np.eye(3) * 1e-4, sensor=law).balls[0]
     assert row[COL_SIGMA_RADIAL] == pytest.approx(cambada_sigma(3.5), rel=1e-3)

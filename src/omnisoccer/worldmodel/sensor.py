@@ -20,7 +20,7 @@ another through ``AgentParams.sensor`` (:meth:`SensorModel.load` reads a calibra
 :meth:`SensorModel.from_law` builds one from a published law).
 
 Worked example: CAMBADA's ball law ``sigma = 0.01 d^2 - 0.01 d + 0.039`` m with a 1 deg
-bearing sigma (``SensorModel.from_law((0.039, -0.01, 0.01), math.radians(1.0))``) gives a
+bearing sigma (``SensorModel.from_law((0.01, -0.01, 0.039), math.radians(1.0))``) gives a
 ball 3.5 m away 12.6 cm along and 6.1 cm across its line of sight.
 """
 
@@ -134,11 +134,12 @@ class SensorModel:
         d_max: float = 12.0,
         step: float = 0.25,
     ) -> SensorModel:
-        """A sensor model from polynomial laws ``sigma(d) = c0 + c1 d + c2 d^2 + ...`` (m),
+        """A sensor model from polynomial laws ``sigma(d)`` (m), their coefficients highest
+        power first as ``np.polyval`` takes them (``(a, b, c)``: ``a d^2 + b d + c``),
         tabulated every ``step`` (m) up to ``d_max`` (m).
 
         Args:
-            radial: the ball's radial law's coefficients ``(c0, c1, ...)``.
+            radial: the ball's radial law's coefficients, highest power first.
             bearing_sigma: the ball's bearing sigma (rad).
             occluded_rel_sigma: a partly hidden ball's sigma per metre (default: the law's
                 relative sigma at 4 m, ``sigma(4) / 4``).
@@ -148,11 +149,11 @@ class SensorModel:
             step: their spacing (m).
         """
         d = np.arange(0.0, d_max + step / 2, step)
-        ball = np.polynomial.polynomial.polyval(d, np.asarray(radial, float))
+        ball = np.polyval(np.asarray(radial, float), d)
         obst = (
             1.5 * ball
             if obstacle_radial is None
-            else np.polynomial.polynomial.polyval(d, np.asarray(obstacle_radial, float))
+            else np.polyval(np.asarray(obstacle_radial, float), d)
         )
         rel = float(np.interp(4.0, d, ball)) / 4.0 if occluded_rel_sigma is None else None
         table = tuple(d.tolist())
