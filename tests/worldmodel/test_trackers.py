@@ -152,6 +152,17 @@ def test_sensor_model_refuses_bad_tables():
         dataclasses.replace(good, obstacle_sigma_d=good.obstacle_sigma_d[::-1])
     with pytest.raises(SensorModelError, match=r"ball_sigma_m = .*must be > 0"):
         dataclasses.replace(good, ball_sigma_m=(0.0,) * len(good.ball_sigma_m))
+    with pytest.raises(SensorModelError, match=r"ball_tangential_m = \(0.1,\): empty, or one"):
+        dataclasses.replace(good, ball_tangential_m=(0.1,))
+
+
+def test_the_shipped_belief():
+    """The shipped calibration for the ball; an obstacle's centre 1.5x CAMBADA's law in
+    every direction (the calibration's robot sigma leaves out merges and half-hidden bodies)."""
+    shipped, cal = SensorModel.shipped(), SensorModel.load()
+    assert shipped.ball_sigmas(3.5) == cal.ball_sigmas(3.5)
+    assert shipped.obstacle_sigmas(3.5) == pytest.approx((1.5 * cambada_sigma(3.5),) * 2)
+    assert cal.obstacle_sigmas(3.5)[0] < 0.05  # the calibration's: a lone robot, 3.4 cm
 
 
 def test_observation_pose_moved_back_to_capture_time():

@@ -8,16 +8,19 @@ model of their own. The numbers are the robot's belief, its own data (a measured
 or a published law), never the simulator's truth:
 
     ball      radial     max(interp(d, ball_sigma_d, ball_sigma_m), 1e-3)
-              tangential d ball_bearing_sigma
+              tangential d ball_bearing_sigma (or interp(d, ball_sigma_d, ball_tangential_m))
               partly hidden (detector confidence < 0.8): both d ball_occluded_rel_sigma
     obstacle  radial     max(interp(d, obstacle_sigma_d, obstacle_sigma_m), 1e-3)
-              tangential d obstacle_bearing_sigma
+              tangential d obstacle_bearing_sigma (or its ``obstacle_tangential_m`` table)
 
 each at least :data:`MIN_SIGMA_M`. Tables are interpolated linearly and held flat beyond
-their ends (``np.interp``). The default is the robot's shipped calibration
-(:meth:`SensorModel.shipped`, from ``vision/detection-calibration.json``); a robot takes
-another through ``AgentParams.sensor`` (:meth:`SensorModel.load` reads a calibration file,
-:meth:`SensorModel.from_law` builds one from a published law).
+their ends (``np.interp``). The default (:meth:`SensorModel.shipped`) is the robot's
+shipped calibration (``vision/detection-calibration.json``) for the ball, and for an obstacle's
+centre :data:`OBSTACLE_SIGMA_FACTOR` times CAMBADA's law in every direction: the
+calibration's robot sigma is measured on lone robots, and a tracker must live with what it
+leaves out (two robots seen as one, a body half hidden, its centre judged from its visible
+edges). A robot takes another through ``AgentParams.sensor`` (:meth:`SensorModel.load`
+reads a calibration file, :meth:`SensorModel.from_law` builds one from a published law).
 
 Worked example: CAMBADA's ball law ``sigma = 0.01 d^2 - 0.01 d + 0.039`` m with a 1 deg
 bearing sigma (``SensorModel.from_law((0.01, -0.01, 0.039), math.radians(1.0))``) gives a
@@ -26,6 +29,7 @@ ball 3.5 m away 12.6 cm along and 6.1 cm across its line of sight.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 import math
@@ -43,6 +47,9 @@ from omnisoccer.vision.noise import NoiseCalibration
 MIN_SIGMA_M = 1e-4
 #: Confidence below which the detector flags a ball as partly hidden (it reports 0.45).
 OCCLUDED_CONFIDENCE = 0.8
+#: The shipped obstacle belief: this times CAMBADA's ball law (m), along and across.
+OBSTACLE_SIGMA_FACTOR = 1.5
+CAMBADA_LAW = (0.01, -0.01, 0.039)  # CAMBADA's ball sigma a d^2 + b d + c (m, d in m)
 
 
 class SensorModelError(ValueError):
@@ -61,6 +68,9 @@ class SensorModel:
         obstacle_sigma_d: distances (m) of an obstacle centre's radial sigma table.
         obstacle_sigma_m: its radial 1-sigma error (m) at each, > 0.
         obstacle_bearing_sigma: an obstacle's bearing sigma (rad), >= 0.
+        ball_tangential_m: the ball's tangential sigma (m) at each of ``ball_sigma_d``, in
+            place of ``d ball_bearing_sigma``; empty (the default): from the bearing sigma.
+        obstacle_tangential_m: the same for an obstacle, on ``obstacle_sigma_d``.
         source: where the numbers come from (a file, a law), for the record.
     """
 
@@ -71,6 +81,8 @@ class SensorModel:
     obstacle_sigma_d: tuple[float, ...]
     obstacle_sigma_m: tuple[float, ...]
     obstacle_bearing_sigma: float
+    ball_tangential_m: tuple[float, ...] = ()
+    obstacle_tangential_m: tuple[float, ...] = ()
     source: str = ""
 
     def __post_init__(self) -> None:
@@ -93,6 +105,15 @@ class SensorModel:
                 raise SensorModelError(f"SensorModel.{d} = {xs!r}: must not decrease")
             if min(ys) <= 0:
                 raise SensorModelError(f"SensorModel.{y} = {ys!r}: sigmas must be > 0")
+        for d, y in (
+            ("ball_sigma_d", "ball_tangential_m"),
+            ("obstacle_sigma_d", "obstacle_tangential_m"),
+        ):
+            xs, ys = getattr(self, d), getattr(self, y)
+            if ys and (len(ys) != len(xs) or min(ys) <= 0):
+                raise SensorModelError(
+                    f"SensorModel.{y} = {ys!r}: empty, or one sigma > 0 per .{d} ({len(xs)})"
+                )
 
     # ------------------------------------------------------------ builders
     @classmethod
@@ -120,8 +141,20 @@ class SensorModel:
     @classmethod
     @functools.cache
     def shipped(cls) -> SensorModel:
-        """The robot's shipped calibration (read once)."""
-        return cls.load()
+        """The robot's shipped belief (read once): the shipped calibration for the ball,
+        :data:`OBSTACLE_SIGMA_FACTOR` times CAMBADA's law along and across for an obstacle's
+        centre (see the module)."""
+        cal = cls.load()
+        law = cls.from_law(CAMBADA_LAW, 0.0)
+        d = law.ball_sigma_d
+        s = tuple(OBSTACLE_SIGMA_FACTOR * x for x in law.ball_sigma_m)
+        return dataclasses.replace(
+            cal,
+            obstacle_sigma_d=d,
+            obstacle_sigma_m=s,
+            obstacle_tangential_m=s,
+            source=f"{cal.source}; obstacles {OBSTACLE_SIGMA_FACTOR} x CAMBADA",
+        )
 
     @classmethod
     def from_law(
@@ -173,15 +206,17 @@ class SensorModel:
     # ------------------------------------------------------------ lookups
     @functools.cached_property
     def _tables(self) -> tuple[NDArray[np.float64], ...]:
-        """The tables as float arrays, for the one-point compiled interpolation."""
-        ball, obstacle = (
-            (self.ball_sigma_d, self.ball_sigma_m),
-            (
-                self.obstacle_sigma_d,
-                self.obstacle_sigma_m,
-            ),
+        """The tables as float arrays, for the one-point compiled interpolation: ball
+        distances, radial, tangential; obstacle distances, radial, tangential."""
+        tables = (
+            self.ball_sigma_d,
+            self.ball_sigma_m,
+            self.ball_tangential_m,
+            self.obstacle_sigma_d,
+            self.obstacle_sigma_m,
+            self.obstacle_tangential_m,
         )
-        return tuple(np.array(t, dtype=np.float64) for t in (*ball, *obstacle))
+        return tuple(np.array(t, dtype=np.float64) for t in tables)
 
     def ball_sigmas(self, d: float, confidence: float = 1.0) -> tuple[float, float]:
         """Radial and tangential 1-sigma errors (m) of a ball sighting at distance ``d`` (m)
@@ -189,12 +224,14 @@ class SensorModel:
         if confidence < OCCLUDED_CONFIDENCE:
             s = max(d * self.ball_occluded_rel_sigma, MIN_SIGMA_M)
             return s, s
-        bd, bs, _, _ = self._tables
+        bd, bs, bt, _, _, _ = self._tables
         sr = max(interp_scalar(d, bd, bs), 1e-3)
-        return max(sr, MIN_SIGMA_M), max(d * self.ball_bearing_sigma, MIN_SIGMA_M)
+        st = interp_scalar(d, bd, bt) if len(bt) else d * self.ball_bearing_sigma
+        return max(sr, MIN_SIGMA_M), max(st, MIN_SIGMA_M)
 
     def obstacle_sigmas(self, d: float) -> tuple[float, float]:
         """Radial and tangential 1-sigma errors (m) of an obstacle centre seen at ``d`` (m)."""
-        _, _, od, os_ = self._tables
+        _, _, _, od, os_, ot = self._tables
         sr = max(interp_scalar(d, od, os_), 1e-3)
-        return max(sr, MIN_SIGMA_M), max(d * self.obstacle_bearing_sigma, MIN_SIGMA_M)
+        st = interp_scalar(d, od, ot) if len(ot) else d * self.obstacle_bearing_sigma
+        return max(sr, MIN_SIGMA_M), max(st, MIN_SIGMA_M)
