@@ -29,6 +29,7 @@ ball 3.5 m away 12.6 cm along and 6.1 cm across its line of sight.
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import functools
 import itertools
@@ -38,9 +39,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
-from omnisoccer.vision.kernels import interp_scalar
 from omnisoccer.vision.noise import NoiseCalibration
 
 #: The smallest sigma (m) a sighting is given along or across its line of sight.
@@ -204,19 +203,18 @@ class SensorModel:
         )
 
     # ------------------------------------------------------------ lookups
-    @functools.cached_property
-    def _tables(self) -> tuple[NDArray[np.float64], ...]:
-        """The tables as float arrays, for the one-point compiled interpolation: ball
-        distances, radial, tangential; obstacle distances, radial, tangential."""
-        tables = (
-            self.ball_sigma_d,
-            self.ball_sigma_m,
-            self.ball_tangential_m,
-            self.obstacle_sigma_d,
-            self.obstacle_sigma_m,
-            self.obstacle_tangential_m,
-        )
-        return tuple(np.array(t, dtype=np.float64) for t in tables)
+    def _interp(self, d: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
+        """``np.interp(d, xs, ys)`` at one distance, in Python arithmetic on the tuples: a
+        robot looks up a few values per frame, for which a NumPy or compiled call costs more
+        than the sum (the same formula, held flat beyond the ends)."""
+        if d <= xs[0]:
+            return ys[0]
+        j = bisect.bisect_right(xs, d) - 1
+        if j >= len(xs) - 1:
+            return ys[-1]
+        x0, x1 = xs[j], xs[j + 1]
+        slope = (ys[j + 1] - ys[j]) / (x1 - x0)
+        return slope * (d - x0) + ys[j]
 
     def ball_sigmas(self, d: float, confidence: float = 1.0) -> tuple[float, float]:
         """Radial and tangential 1-sigma errors (m) of a ball sighting at distance ``d`` (m)
@@ -224,14 +222,14 @@ class SensorModel:
         if confidence < OCCLUDED_CONFIDENCE:
             s = max(d * self.ball_occluded_rel_sigma, MIN_SIGMA_M)
             return s, s
-        bd, bs, bt, _, _, _ = self._tables
-        sr = max(interp_scalar(d, bd, bs), 1e-3)
-        st = interp_scalar(d, bd, bt) if len(bt) else d * self.ball_bearing_sigma
+        bd, bt = self.ball_sigma_d, self.ball_tangential_m
+        sr = max(self._interp(d, bd, self.ball_sigma_m), 1e-3)
+        st = self._interp(d, bd, bt) if bt else d * self.ball_bearing_sigma
         return max(sr, MIN_SIGMA_M), max(st, MIN_SIGMA_M)
 
     def obstacle_sigmas(self, d: float) -> tuple[float, float]:
         """Radial and tangential 1-sigma errors (m) of an obstacle centre seen at ``d`` (m)."""
-        _, _, _, od, os_, ot = self._tables
-        sr = max(interp_scalar(d, od, os_), 1e-3)
-        st = interp_scalar(d, od, ot) if len(ot) else d * self.obstacle_bearing_sigma
+        od, ot = self.obstacle_sigma_d, self.obstacle_tangential_m
+        sr = max(self._interp(d, od, self.obstacle_sigma_m), 1e-3)
+        st = self._interp(d, od, ot) if ot else d * self.obstacle_bearing_sigma
         return max(sr, MIN_SIGMA_M), max(st, MIN_SIGMA_M)
