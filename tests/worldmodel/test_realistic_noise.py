@@ -119,6 +119,9 @@ def _run(seed: int, sensor: SensorModel, params: FusionParams, seconds: float = 
             own = loc.own_ball(t)
             if own is not None:
                 single[r].append((i, float(np.hypot(*(np.asarray(own) - truth)))))
+    n = len(verdicts[True]) + len(verdicts[False])
+    assert station.ball_accepted + station.ball_gated == n
+    assert station.ball_accepted == sum(verdicts[True]) + sum(verdicts[False])
     return {"fused": np.array(fused), "single": single, "verdicts": verdicts}
 
 

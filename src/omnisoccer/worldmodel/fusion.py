@@ -250,6 +250,11 @@ class StationFusion:
         ball: the ball filter; by default the station's :class:`OffsetBallFilter`. A robot's
             own model (``LocalWorldModel``) passes a plain ``BallTracker``: one robot's pose
             offset cannot be told from the ball.
+
+    Attributes:
+        ball_accepted: ball sightings the station's filter took (or re-started from).
+        ball_gated: ball sightings its gate refused (the share of true sightings it keeps
+            says whether the sightings' covariances are right).
     """
 
     def __init__(
@@ -274,6 +279,8 @@ class StationFusion:
         self._pending: list[Observation] = []
         self.known = KnownRobots.build([])  # the teammates the obstacle sightings may be
         self.t = -math.inf
+        self.ball_accepted = 0  # ball sightings the filter took (or re-started from)
+        self.ball_gated = 0  # ... and those its gate refused
 
     def add(self, obs: Observation) -> None:
         """Queue one robot's observation for the next :meth:`step`."""
@@ -403,7 +410,10 @@ class StationFusion:
             r = frames.rows[int(f)]
             robot = frames.obs[int(f)].robot
             vel = (r[INFO_VX], r[INFO_VY])
-            ball.update(r[INFO_T], (x, y), sigma, robot, var, vel, (rxx, rxy, ryy))
+            if ball.update(r[INFO_T], (x, y), sigma, robot, var, vel, (rxx, rxy, ryy)):
+                self.ball_accepted += 1
+            else:
+                self.ball_gated += 1
 
     def _track_obstacles(self, frames: FrameBatch) -> None:
         """Every frame's admissible obstacle sightings (``admissible_obstacles``), frame by
