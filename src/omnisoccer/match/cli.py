@@ -35,12 +35,18 @@ def match(
         help="what the cameras deliver: model (fast detection model), images (rendered "
         "images through each robot's vision pipeline), images:0,4 (images for robots 0 and 4)",
     ),
+    realism: str = typer.Option(
+        "ideal",
+        "--realism",
+        help="realism profile of the world (ideal, realistic, harsh, or a TOML file)",
+    ),
 ) -> None:
     """Play a match (both teams' full stacks; the fast detection model, or rendered images
     through each robot's vision pipeline) and print the result."""
     from rich.console import Console
 
     from omnisoccer.core.config import ConfigError, load_field
+    from omnisoccer.core.realism import load_realism
     from omnisoccer.match.runner import CameraSourceError, load_match, parse_camera_source
     from omnisoccer.strategy.brain import load_team
 
@@ -51,6 +57,10 @@ def match(
         except ConfigError as err:
             raise typer.BadParameter(str(err), param_hint=hint) from None
     tactics = (home_tactics, away_tactics)
+    try:
+        load_realism(realism)
+    except ConfigError as err:
+        raise typer.BadParameter(str(err), param_hint="--realism") from None
     try:
         parse_camera_source(camera, 2 * load_field(preset).robots_per_team)
     except CameraSourceError as err:
@@ -67,6 +77,7 @@ def match(
             half_minutes=minutes / 2,
             tactics=tactics,
             camera_source=camera,
+            realism=realism,
         )
 
     recorder = None

@@ -27,9 +27,9 @@ Ground truth is read by the simulator, the referee and the statistics only.
 from __future__ import annotations
 
 import dataclasses
+import heapq
 import math
 import time
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -38,7 +38,9 @@ from scipy.optimize import linear_sum_assignment
 
 from omnisoccer.agent.agent import AgentControl, AgentParams, RobotAgent
 from omnisoccer.agent.vision import VisionConfig, load_vision_camera
-from omnisoccer.core.config import CameraTiming
+from omnisoccer.core.config import CameraTiming, SimConfig, load_robot
+from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.realism import RealismProfile, load_realism
 from omnisoccer.core.seeding import match_rngs
 from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.detections import Detections
@@ -46,10 +48,12 @@ from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
 from omnisoccer.sim.camera.scene import Scene
 from omnisoccer.sim.hal import SimHal
+from omnisoccer.sim.realism import CameraDistortion, as_built, detection_calibration
 from omnisoccer.sim.referee import Referee, RefereeRules
 from omnisoccer.sim.simulator import Simulator
 from omnisoccer.station.station import GroundStation, StationParams
 from omnisoccer.strategy.brain import load_team
+from omnisoccer.vision.noise import NoiseCalibration
 
 Sensor = Callable[[Scene, np.random.Generator], Detections]
 # A robot "sees all opponents" when its camera frame has a sighting of its own within this
@@ -111,7 +115,10 @@ class MatchConfig:
     detection model's detections), ``"images"`` (rendered images for every robot, run
     through each robot's vision pipeline) or ``"images:0,4"`` (images for those robots,
     :func:`parse_camera_source`); ``vision``: those robots' camera calibration and colour
-    table (the renderer uses the same camera)."""
+    table (the renderer uses the same camera); ``realism``: the realism profile (name or TOML
+    path, ``core.realism.load_realism``) of the world the robots play in: the field, robot
+    bodies and camera noise it draws are the simulator's, while the robots and stations keep
+    the nominal presets."""
 
     field: str = "persia2003"
     home: str = "omni3"
@@ -125,6 +132,7 @@ class MatchConfig:
     tactics: tuple[str, str] = ("default", "default")
     camera_source: str = "model"
     vision: VisionConfig = dataclasses.field(default_factory=VisionConfig)
+    realism: str = "ideal"
 
 
 class Match:
@@ -145,17 +153,34 @@ class Match:
         rngs = match_rngs(config.seed)
         from omnisoccer.core.config import load_field
 
-        n = config.robots_per_team or load_field(config.field).robots_per_team
-        self.sim = Simulator.from_presets(
-            config.field, ((config.home, n), (config.away, n)), seed=rngs.sim
+        nominal_field = load_field(config.field)
+        n = config.robots_per_team or nominal_field.robots_per_team
+        nominal = [load_robot(config.home)] * n + [load_robot(config.away)] * n
+        self.realism = load_realism(config.realism)
+        sim_config = SimConfig()
+        world = as_built(
+            self.realism, nominal_field, nominal, 1.0 / sim_config.control_hz, config.seed
         )
+        self.world = world
+        self.sim = Simulator(
+            world.field, list(world.robots), [0] * n + [1] * n, sim_config, seed=rngs.sim
+        )
+        if any(world.delay_ticks):
+            self.sim.set_actuation_delay(world.delay_ticks)
         self.image_robots = parse_camera_source(config.camera_source, self.sim.n_robots)
         self.hal = SimHal(self.sim)  # every robot's HAL: hal[i].read(), hal[i].write(command)
         rules = config.rules or RefereeRules(half_seconds=config.half_minutes * 60.0)
         self.referee = Referee(self.sim, rules)
-        self.sensor = sensor or _default_sensor(self.sim)
+        self.sensor = sensor or _default_sensor(self.sim, self.realism, config.camera.rate_hz)
         self.sensor_rng = rngs.sensor
-        sim, field_geom = self.sim, self.sim.field
+        # The camera errors that do not average out (none under an ideal profile).
+        self.distortion = (
+            None if self.realism.is_ideal else CameraDistortion(self.realism, world, config.seed)
+        )
+        self._twists_at: tuple[float, np.ndarray] | None = None  # for the robots' acceleration
+        sim = self.sim
+        # What the robots and stations believe: the nominal field and robot presets.
+        field_geom = sim.field if world.field is nominal_field else FieldGeometry(nominal_field)
         poses = sim.truth().robot_poses
         self.attack = [1, -1]
         teams = [load_team(name) for name in config.tactics]
@@ -165,7 +190,7 @@ class Match:
             RobotAgent(
                 i,
                 int(sim.team_of[i]),
-                sim.robot_configs[i],
+                nominal[i],
                 field_geom,
                 poses[i],
                 self.attack[sim.team_of[i]],
@@ -189,7 +214,7 @@ class Match:
             GroundStation(
                 t,
                 field_geom,
-                {i: sim.robot_configs[i] for i in np.flatnonzero(sim.team_of == t)},
+                {i: nominal[i] for i in np.flatnonzero(sim.team_of == t)},
                 self.attack[t],
                 StationParams(team=teams[t]),
             )
@@ -198,7 +223,9 @@ class Match:
         self.stats = MatchStats(sim.n_robots, sim.team_of, [c.name for c in sim.robot_configs])
         self._radius = np.array([c.radius for c in sim.robot_configs])
         self._height = np.array([c.height for c in sim.robot_configs])
-        self._in_flight: deque[tuple[float, int, Detections | CameraFrame]] = deque()
+        # Frames on their way to the robots, by arrival time: (due, order, robot, frame).
+        self._in_flight: list[tuple[float, int, int, Detections | CameraFrame]] = []
+        self._sent = 0
         self._next_camera = 0.0
         self._next_station = 0.0
         self._game: GameState | None = None  # the last game state sent (see _game_state)
@@ -234,17 +261,24 @@ class Match:
         self.hal.sample()
         if t >= self._next_camera:
             self._next_camera += 1.0 / self.config.camera.rate_hz
-            due = t + self.config.camera.latency_s
+            latency = self.config.camera.latency_s
             scenes = Scene.all_from_truth(
                 truth, sim.team_of, self._radius, self._height, sim.ball_radius
             )
+            distortion = self.distortion
+            accel = self._accelerations(truth) if distortion is not None else None
             for i, scene in enumerate(scenes):
                 if self.renderer is not None and self._image_of[i]:
-                    self._in_flight.append((due, i, self._render(i, scene)))
+                    frame = self._render(i, scene)
                 else:
-                    self._in_flight.append((due, i, self.sensor(scene, self.sensor_rng)))
+                    frame = self.sensor(scene, self.sensor_rng)
+                    if distortion is not None:
+                        frame = distortion.apply(i, frame, accel[i])
+                due = t + (latency if distortion is None else distortion.latency_s(latency))
+                heapq.heappush(self._in_flight, (due, self._sent, i, frame))
+                self._sent += 1
         while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
-            _, i, det = self._in_flight.popleft()
+            _, _, i, det = heapq.heappop(self._in_flight)
             if isinstance(det, CameraFrame):
                 self.hal.deliver_image(i, det)
             else:
@@ -290,6 +324,18 @@ class Match:
         for listener in self.listeners:
             listener(self)
         tm["other"] += clock() - t7
+
+    def _accelerations(self, truth) -> np.ndarray:
+        """(N, 2) each robot's acceleration (m/s^2, its own frame) since the previous camera
+        frame (zero at the first)."""
+        twists, t = truth.robot_twists_fcs, truth.t
+        prev, self._twists_at = self._twists_at, (t, twists.copy())
+        if prev is None or t <= prev[0]:
+            return np.zeros((len(twists), 2))
+        a = (twists[:, :2] - prev[1][:, :2]) / (t - prev[0])
+        th = truth.robot_poses[:, 2]
+        c, s = np.cos(th), np.sin(th)
+        return np.column_stack([c * a[:, 0] + s * a[:, 1], -s * a[:, 0] + c * a[:, 1]])
 
     def _render(self, i: int, scene: Scene) -> CameraFrame:
         """Robot ``i``'s camera image of ``scene`` (its capture time ``scene.t``)."""
@@ -421,6 +467,7 @@ class Match:
             self.config.away,
         )
         out["calls"] = dict(self.referee.stats.calls)
+        out["realism"] = self.realism.name
         if self.image_robots:
             # The default (the fast model everywhere) adds no key: its result stays as it was.
             out["camera"] = self.camera_summary()
@@ -491,11 +538,13 @@ def _image_renderer(vision: VisionConfig, geometry, rng: np.random.Generator):
     return renderer, options
 
 
-def _default_sensor(sim: Simulator) -> Sensor:
+def _default_sensor(sim: Simulator, realism: RealismProfile, camera_hz: float) -> Sensor:
+    """The fast detection model on the simulator's field (as built), with the noise of the
+    shipped calibration under ``realism``."""
     from omnisoccer.sim.camera.model import DetectionModel
 
-    model = DetectionModel(sim.field)
-    return model.detect
+    calibration = detection_calibration(realism, NoiseCalibration.load(), camera_hz)
+    return DetectionModel(sim.field, calibration).detect
 
 
 def load_match(

@@ -11,6 +11,8 @@ Timing: physics at ``SimConfig.physics_hz`` (600 Hz), commands held for a contro
 from __future__ import annotations
 
 import math
+from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -139,6 +141,9 @@ class Simulator:
         self.placed_at = np.full(self.n_robots, -np.inf)  # when each robot was last carried
         self.last_touch_t = -np.inf
         self.rng = make_rng(seed)
+        self._ticks = 0  # control ticks stepped
+        self._delay_ticks = [0] * self.n_robots
+        self._delayed: list[deque] | None = None  # commands waiting out the actuation delay
         self.reset()
 
     # ------------------------------------------------------------ construction
@@ -180,6 +185,9 @@ class Simulator:
             k[:] = 0.0
         self._ready = None
         self._pending_kick = [(-1, 0.0)] * self.n_robots
+        if self._delayed is not None:
+            for queue in self._delayed:
+                queue.clear()
         self.last_touch, self.last_touch_t = -1, -np.inf
         self.placed_at = np.full(self.n_robots, -np.inf)
         self.place_ball(ball)
@@ -217,17 +225,40 @@ class Simulator:
                 self.teleport(i, poses[i])
 
     # ------------------------------------------------------------ HAL
+    def set_actuation_delay(self, ticks: Sequence[int]) -> None:
+        """Delay each robot's commands by ``ticks[i]`` control ticks (0: none) between
+        :meth:`apply` and the wheels, as a real robot's motor boards and radio do."""
+        ticks = [int(k) for k in ticks]
+        if len(ticks) != self.n_robots or min(ticks, default=0) < 0:
+            raise ValueError(f"actuation delay: need {self.n_robots} ticks >= 0, got {ticks}")
+        self._delay_ticks = ticks
+        self._delayed = [deque() for _ in range(self.n_robots)] if any(ticks) else None
+
     def apply(self, i: int, command: ActuatorCommand) -> None:
-        """Hold ``command`` for robot ``i`` until the next one; a kick fires at the next step."""
+        """Hold ``command`` for robot ``i`` until the next one; a kick fires at the next step
+        (with an actuation delay, that many ticks later)."""
         n = self._n_wheels[i]
         volts = np.asarray(command.voltages, float)
         if volts.shape != (n,) or not math.isfinite(sum(volts.tolist())):
             raise ValueError(f"robot {i}: voltages must be {n} finite numbers, got {volts!r}")
-        self.wheels.voltage[i, :n] = volts
+        if command.kick >= len(self.kickers[i].angles):
+            raise ValueError(f"robot {i} has no kicker {command.kick}")
+        if self._delayed is not None and self._delay_ticks[i]:
+            self._delayed[i].append((self._ticks + self._delay_ticks[i], volts, command))
+            return
+        self._hold(i, volts, command)
+
+    def _hold(self, i: int, volts: NDArray[np.float64], command: ActuatorCommand) -> None:
+        self.wheels.voltage[i, : self._n_wheels[i]] = volts
         if command.kick >= 0:
-            if command.kick >= len(self.kickers[i].angles):
-                raise ValueError(f"robot {i} has no kicker {command.kick}")
             self._pending_kick[i] = (int(command.kick), float(command.kick_speed))
+
+    def _release_delayed(self) -> None:
+        """Hand the wheels the delayed commands now due."""
+        for i, queue in enumerate(self._delayed):
+            while queue and queue[0][0] <= self._ticks:
+                _, volts, command = queue.popleft()
+                self._hold(i, volts, command)
 
     def sensor_frame(self, i: int) -> SensorFrame:
         """Robot ``i``'s encoders and kicker state now.
@@ -334,6 +365,9 @@ class Simulator:
     # ------------------------------------------------------------ stepping
     def step_control(self) -> None:
         """One control period: fire pending kicks, then the physics steps with commands held."""
+        if self._delayed is not None:
+            self._release_delayed()
+        self._ticks += 1
         self._fire_kicks()
         w = self.wheels
         w.free_noise[:] = self.rng.normal(size=w.free_noise.shape) * self._free_sigma[:, None]

@@ -1,0 +1,177 @@
+"""Realism profiles: how far the simulated world is from an ideal one.
+
+A profile is a typed TOML preset (``core/presets/realism-<name>.toml``; ``base = "<other>"``
+inherits and overrides) read with :func:`load_realism`. It says how the world the robots live in
+differs from what their software believes; the robots never see these values, they run on their
+nominal calibration:
+
+- ``detections``: the fast detection model's noise laws (override the pipeline-measured
+  calibration shipped in ``vision/detection-calibration.json``), capture-to-use latency with
+  jitter, and wild frames (camera shake);
+- ``systematic``: errors that do not average out over line points: the field as built off its
+  nominal drawing, each robot's mirror mounted off its calibration (tilt and rotation), the
+  camera tilting under acceleration;
+- ``motion``: actuation delay, per-robot motor constants and wheel radii off nominal, kick
+  speed spread;
+- ``network``: loss and delay on the team network (the runtime's fault injector).
+
+``ideal`` sets nothing: every field is ``None`` or zero, and a match under it is the same to the
+bit as a match without a profile. ``realistic`` takes its figures from what MSL and SSL teams
+publish (``docs/realism.md`` gives the source of each); ``harsh`` roughly doubles them.
+
+Units: SI (m, s), angles in degrees at this edge only, probabilities in [0, 1].
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field, model_validator
+
+from omnisoccer.core.config import ConfigModel, load_preset, preset_names
+
+
+class DetectionRealism(ConfigModel):
+    """The fast detection model's noise; ``None`` keeps the shipped calibration's value.
+
+    Attributes:
+        ball_sigma_poly_m: radial ball sigma ``a d^2 + b d + c`` (m, d in m) as ``[a, b, c]``;
+            obstacles get the same law.
+        bearing_sigma_deg: bearing sigma of balls and obstacles (deg).
+        post_sigma_deg: bearing sigma of a goal post (deg).
+        ball_miss_near, ball_miss_far: ball miss probability at 1 m and at ``ball_range_max_m``
+            (linear between).
+        ball_range_max_m: farthest ball the camera reports (m).
+        false_balls_per_s: false balls inside the field, per robot per second.
+        false_balls_outside_per_frame: orange things beyond the field, per frame.
+        obstacle_miss, post_miss: miss probabilities of a visible robot and of a goal.
+        obstacle_merge_gap_m: two obstacles whose bodies are closer than this (m) are seen as
+            one, at their mean bearing and distance (the camera cannot split them).
+        line_range_max_m: farthest line point (m); line_keep: share of visible points found.
+        latency_s: capture-to-use latency (s); latency_jitter_s: its uniform half-width (s).
+        wild_frame_rate: share of frames the camera shakes in; wild_frame_deg: the sigma of the
+            frame's rotation then (deg), every bearing of that frame off by the same angle.
+    """
+
+    ball_sigma_poly_m: tuple[float, float, float] | None = None
+    bearing_sigma_deg: float | None = Field(default=None, ge=0.0, le=30.0)
+    post_sigma_deg: float | None = Field(default=None, ge=0.0, le=30.0)
+    ball_miss_near: float | None = Field(default=None, ge=0.0, le=1.0)
+    ball_miss_far: float | None = Field(default=None, ge=0.0, le=1.0)
+    ball_range_max_m: float | None = Field(default=None, gt=0.0, le=30.0)
+    false_balls_per_s: float | None = Field(default=None, ge=0.0, le=30.0)
+    false_balls_outside_per_frame: float | None = Field(default=None, ge=0.0, le=10.0)
+    obstacle_miss: float | None = Field(default=None, ge=0.0, le=1.0)
+    post_miss: float | None = Field(default=None, ge=0.0, le=1.0)
+    obstacle_merge_gap_m: float = Field(default=0.0, ge=0.0, le=2.0)
+    line_range_max_m: float | None = Field(default=None, gt=0.0, le=30.0)
+    line_keep: float | None = Field(default=None, ge=0.0, le=1.0)
+    latency_s: float | None = Field(default=None, ge=0.0, le=0.5)
+    latency_jitter_s: float = Field(default=0.0, ge=0.0, le=0.1)
+    wild_frame_rate: float = Field(default=0.0, ge=0.0, le=1.0)
+    wild_frame_deg: float = Field(default=0.0, ge=0.0, le=90.0)
+
+    @model_validator(mode="after")
+    def _law_is_positive(self) -> DetectionRealism:
+        if self.ball_sigma_poly_m is not None:
+            a, b, c = self.ball_sigma_poly_m
+            # The smallest value of a d^2 + b d + c over 0..15 m must stay positive.
+            ds = [0.0, 15.0] + ([-b / (2 * a)] if a > 0 and 0 < -b / (2 * a) < 15 else [])
+            if min(a * d * d + b * d + c for d in ds) <= 0.0:
+                raise ValueError(
+                    f"ball_sigma_poly_m {list(self.ball_sigma_poly_m)}: the sigma must stay "
+                    "positive over 0-15 m"
+                )
+        if self.latency_s is not None and self.latency_jitter_s > self.latency_s:
+            raise ValueError("latency_jitter_s is larger than latency_s")
+        return self
+
+
+class SystematicRealism(ConfigModel):
+    """Errors that do not average out (1-sigma values; each drawn once per match).
+
+    Attributes:
+        field_dimension_sigma_m: every dimension of the field as built (length, width, areas,
+            circle, goal width) off its nominal value (m).
+        mirror_tilt_sigma_deg: each robot's mirror axis tilted off vertical (deg): far floor
+            points move most (``dd = d^2 / h * tilt`` at camera height ``h``).
+        mirror_rotation_sigma_deg: each robot's mirror turned about its axis (deg): every
+            bearing off by the same angle.
+        camera_height_m: the camera's height above the floor, for the tilt's effect (m).
+        tilt_per_accel_deg: the camera's tilt per m/s^2 of the robot's acceleration (deg).
+    """
+
+    field_dimension_sigma_m: float = Field(default=0.0, ge=0.0, le=0.5)
+    mirror_tilt_sigma_deg: float = Field(default=0.0, ge=0.0, le=5.0)
+    mirror_rotation_sigma_deg: float = Field(default=0.0, ge=0.0, le=5.0)
+    camera_height_m: float = Field(default=0.7, gt=0.1, le=2.0)
+    tilt_per_accel_deg: float = Field(default=0.0, ge=0.0, le=5.0)
+
+
+class MotionRealism(ConfigModel):
+    """How each robot's body differs from its preset (relative 1-sigma values, drawn once).
+
+    Attributes:
+        actuation_delay_s: ``[min, max]`` command-to-wheel delay (s), per robot uniform.
+        motor_constant_spread: torque and back-EMF constants off nominal (relative).
+        wheel_radius_spread: drive and free wheel radii off nominal (relative): the free
+            wheels' error is odometry's systematic error.
+        kick_speed_spread: kick speed spread (relative, 1 sigma), replacing the preset's.
+    """
+
+    actuation_delay_s: tuple[float, float] = (0.0, 0.0)
+    motor_constant_spread: float = Field(default=0.0, ge=0.0, le=0.5)
+    wheel_radius_spread: float = Field(default=0.0, ge=0.0, le=0.2)
+    kick_speed_spread: float | None = Field(default=None, ge=0.0, le=1.0)
+
+    @model_validator(mode="after")
+    def _delay_range(self) -> MotionRealism:
+        lo, hi = self.actuation_delay_s
+        if not 0.0 <= lo <= hi <= 1.0:
+            raise ValueError(f"actuation_delay_s {[lo, hi]}: need 0 <= min <= max <= 1 s")
+        return self
+
+
+class NetworkRealism(ConfigModel):
+    """Faults on the team network (``omnisoccer up``): loss (0..1), one-way delay and its
+    half-width jitter (ms)."""
+
+    loss: float = Field(default=0.0, ge=0.0, le=1.0)
+    delay_ms: float = Field(default=0.0, ge=0.0, le=1000.0)
+    jitter_ms: float = Field(default=0.0, ge=0.0, le=1000.0)
+
+
+class RealismProfile(ConfigModel):
+    """A realism profile (see the module docstring)."""
+
+    name: str
+    description: str = ""
+    detections: DetectionRealism = DetectionRealism()
+    systematic: SystematicRealism = SystematicRealism()
+    motion: MotionRealism = MotionRealism()
+    network: NetworkRealism = NetworkRealism()
+
+    @property
+    def is_ideal(self) -> bool:
+        """True if the profile changes nothing (the world of the shipped calibration)."""
+        return (
+            self.detections == DetectionRealism()
+            and self.systematic == SystematicRealism()
+            and self.motion == MotionRealism()
+            and self.network == NetworkRealism()
+        )
+
+
+def load_realism(name_or_path: str | Path = "ideal") -> RealismProfile:
+    """A realism profile by name (``ideal``, ``realistic``, ``harsh``) or from a TOML file.
+
+    Raises:
+        ConfigError: unknown name, bad TOML, or a bad value (the message names the file, the
+            key, the value and the reason).
+    """
+    return load_preset("realism", RealismProfile, name_or_path)
+
+
+def realism_presets() -> list[str]:
+    """Names of the shipped realism profiles."""
+    return preset_names("realism")

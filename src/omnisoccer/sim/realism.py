@@ -1,0 +1,305 @@
+"""The world a realism profile (:mod:`omnisoccer.core.realism`) describes, drawn for one match.
+
+What the robots' software believes (the nominal field and robot presets, the shipped camera
+calibration) stays as it is; this module makes the world differ from it:
+
+- :func:`as_built` draws the field as built and each robot's body (motor constants, wheel
+  radii, kick spread, actuation delay) off their presets, once per match;
+- :func:`detection_calibration` is the fast detection model's noise under the profile;
+- :class:`CameraDistortion` moves each frame's detections as a real camera would, with errors
+  that do not average out: each robot's mirror tilted and turned off its calibration, the camera
+  tilting under the robot's acceleration, close obstacles seen as one, and wild frames.
+
+Mirror tilt. A floor point at distance ``d`` is seen at elevation ``alpha = atan(h / d)`` below
+the horizon from a camera at height ``h``. A mirror axis tilted by ``tau`` (rad, a vector in the
+robot frame) shifts the elevation of a point at bearing ``beta`` by ``tau . (cos beta, sin
+beta)``; the pipeline's distance table reads ``d' = h / tan(alpha + tau_r)``, so far points move
+most (``dd ~ -d^2 / h * tau_r``: 0.3 deg moves a point at 4 m by about 12 cm at ``h = 0.7 m``).
+Under acceleration ``a`` (m/s^2, robot frame) the camera tilts by ``k a`` more. A mirror turned
+by ``psi`` about its axis adds ``psi`` to every bearing.
+
+Random draws come from the profile's own stream (:func:`realism_rng`), so the other streams of
+a match are the same under every profile, and an ideal profile draws nothing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from omnisoccer.core.config import FieldConfig, RobotConfig
+from omnisoccer.core.realism import RealismProfile
+from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection
+from omnisoccer.vision.noise import NoiseCalibration
+
+#: Salt of the realism streams: ``default_rng([seed, REALISM_SALT, stream])``.
+REALISM_SALT = 48611
+
+#: Stream numbers of :func:`realism_rng`.
+STREAM_WORLD, STREAM_CAMERA = 0, 1
+
+# Nothing below this elevation (rad) is on the floor the camera maps (~30 m at 0.7 m height).
+_MIN_ELEVATION = 0.02
+
+
+def realism_rng(seed: int, stream: int) -> np.random.Generator:
+    """The realism stream ``stream`` of a match seeded with ``seed``."""
+    return np.random.default_rng([int(seed), REALISM_SALT, int(stream)])
+
+
+@dataclass(frozen=True)
+class AsBuilt:
+    """The world as built for one match.
+
+    Attributes:
+        field: the field as built (its dimensions off the nominal ones).
+        robots: each robot's body as built.
+        delay_ticks: each robot's actuation delay, in control ticks.
+        mirror_tilt: (N, 2) each robot's mirror tilt (rad, robot frame x/y components).
+        mirror_rotation: (N,) each robot's mirror turn about its axis (rad).
+    """
+
+    field: FieldConfig
+    robots: tuple[RobotConfig, ...]
+    delay_ticks: tuple[int, ...]
+    mirror_tilt: NDArray[np.float64]
+    mirror_rotation: NDArray[np.float64]
+
+
+def _scaled(model, rng: np.random.Generator, sigma: float, names: Sequence[str]):
+    """``model`` with each named field times ``1 + sigma * N(0, 1)`` (a pydantic model)."""
+    return model.model_copy(
+        update={n: getattr(model, n) * (1.0 + sigma * rng.standard_normal()) for n in names}
+    )
+
+
+def _field_as_built(field: FieldConfig, sigma: float, rng: np.random.Generator) -> FieldConfig:
+    """Every dimension of ``field`` off by ``N(0, sigma)`` metres (the same draws each time)."""
+
+    def off(v: float) -> float:
+        return v + sigma * rng.standard_normal()
+
+    return FieldConfig.model_validate(
+        {
+            **field.model_dump(),
+            "length": off(field.length),
+            "width": off(field.width),
+            "centre_circle_radius": off(field.centre_circle_radius),
+            "goal_area": {"depth": off(field.goal_area.depth), "width": off(field.goal_area.width)},
+            "penalty_area": {
+                "depth": off(field.penalty_area.depth),
+                "width": off(field.penalty_area.width),
+            },
+            "penalty_mark_distance": off(field.penalty_mark_distance),
+            "goal": {**field.goal.model_dump(), "inner_width": off(field.goal.inner_width)},
+        }
+    )
+
+
+def _robot_as_built(robot: RobotConfig, profile: RealismProfile, rng) -> RobotConfig:
+    m = profile.motion
+    motor = _scaled(
+        robot.motor, rng, m.motor_constant_spread, ("torque_constant", "back_emf_constant")
+    )
+    wheels = _scaled(robot.wheels, rng, m.wheel_radius_spread, ("radius",))
+    free = robot.free_wheels
+    if free is not None:
+        free = _scaled(free, rng, m.wheel_radius_spread, ("radius",))
+    kickers = robot.kickers
+    if m.kick_speed_spread is not None:
+        kickers = kickers.model_copy(update={"speed_noise": m.kick_speed_spread})
+    return robot.model_copy(
+        update={"motor": motor, "wheels": wheels, "free_wheels": free, "kickers": kickers}
+    )
+
+
+def as_built(
+    profile: RealismProfile,
+    field: FieldConfig,
+    robots: Sequence[RobotConfig],
+    control_dt: float,
+    seed: int,
+) -> AsBuilt:
+    """Draw the field and the robots as built under ``profile`` for a match seeded ``seed``.
+
+    An ideal profile returns the nominal objects themselves (no draws).
+    """
+    n = len(robots)
+    if profile.is_ideal:
+        return AsBuilt(field, tuple(robots), (0,) * n, np.zeros((n, 2)), np.zeros(n))
+    rng = realism_rng(seed, STREAM_WORLD)
+    s = profile.systematic
+    built_field = _field_as_built(field, s.field_dimension_sigma_m, rng)
+    built = tuple(_robot_as_built(r, profile, rng) for r in robots)
+    lo, hi = profile.motion.actuation_delay_s
+    delays = tuple(round(rng.uniform(lo, hi) / control_dt) for _ in range(n))
+    tilt = rng.standard_normal((n, 2)) * math.radians(s.mirror_tilt_sigma_deg) / math.sqrt(2)
+    rotation = rng.standard_normal(n) * math.radians(s.mirror_rotation_sigma_deg)
+    return AsBuilt(built_field, built, delays, tilt, rotation)
+
+
+def detection_calibration(
+    profile: RealismProfile, base: NoiseCalibration, camera_hz: float
+) -> NoiseCalibration:
+    """The fast model's noise under ``profile``: ``base`` (the pipeline-measured calibration)
+    with the profile's laws in place of its values; ``base`` itself when the profile sets
+    none. Distance laws become tables on a 0.25 m grid to the ball's range."""
+    d = profile.detections
+    changes: dict = {}
+    rng_max = d.ball_range_max_m if d.ball_range_max_m is not None else base.ball_range_max_m
+    grid = tuple(float(x) for x in np.arange(0.25, max(rng_max, 1.0) + 1e-9, 0.25))
+    if d.ball_sigma_poly_m is not None:
+        a, b, c = d.ball_sigma_poly_m
+        sig = tuple(a * x * x + b * x + c for x in grid)
+        changes |= {"ball_sigma_d": grid, "ball_sigma_m": sig}
+        changes |= {"robot_sigma_d": grid, "robot_sigma_m": sig}
+    if d.bearing_sigma_deg is not None:
+        changes["ball_bearing_sigma"] = math.radians(d.bearing_sigma_deg)
+        changes["robot_bearing_sigma"] = math.radians(d.bearing_sigma_deg)
+    if d.post_sigma_deg is not None:
+        changes |= {"post_sigma_d": (1.0,), "post_sigma_rad": (math.radians(d.post_sigma_deg),)}
+    if d.ball_miss_near is not None or d.ball_miss_far is not None:
+        near = d.ball_miss_near if d.ball_miss_near is not None else 0.0
+        far = d.ball_miss_far if d.ball_miss_far is not None else near
+        changes |= {"ball_miss_d": (1.0, float(rng_max)), "ball_miss_p": (near, far)}
+    if d.ball_range_max_m is not None:
+        changes["ball_range_max_m"] = d.ball_range_max_m
+    if d.false_balls_per_s is not None:
+        changes["ball_false_in_field"] = d.false_balls_per_s / camera_hz
+    if d.false_balls_outside_per_frame is not None:
+        changes["ball_false_outside"] = d.false_balls_outside_per_frame
+    for key, value in (
+        ("robot_miss", d.obstacle_miss),
+        ("post_miss", d.post_miss),
+        ("line_range_max_m", d.line_range_max_m),
+        ("line_keep", d.line_keep),
+    ):
+        if value is not None:
+            changes[key] = value
+    if not changes:
+        return base
+    return dataclasses.replace(base, **changes, source=f"{base.source} + realism {profile.name}")
+
+
+def _wrap(a: float) -> float:
+    return math.pi - (math.pi - a) % (2.0 * math.pi)
+
+
+class CameraDistortion:
+    """Each robot's camera errors that do not average out (see the module docstring).
+
+    Args:
+        profile: the realism profile.
+        world: the world as built (each robot's mirror tilt and turn).
+        seed: the match seed (its camera realism stream).
+    """
+
+    def __init__(self, profile: RealismProfile, world: AsBuilt, seed: int) -> None:
+        self.profile = profile
+        self.tilt = world.mirror_tilt
+        self.rotation = world.mirror_rotation
+        s, d = profile.systematic, profile.detections
+        self.height = s.camera_height_m
+        self.tilt_per_accel = math.radians(s.tilt_per_accel_deg)
+        self.merge_gap = d.obstacle_merge_gap_m
+        self.wild_rate, self.wild_sigma = d.wild_frame_rate, math.radians(d.wild_frame_deg)
+        self.latency = d.latency_s
+        self.jitter = d.latency_jitter_s
+        self.rng = realism_rng(seed, STREAM_CAMERA)
+        self.wild_frames = 0
+
+    def latency_s(self, nominal: float) -> float:
+        """One frame's capture-to-use latency (s): the profile's, with its jitter."""
+        base = nominal if self.latency is None else self.latency
+        if self.jitter == 0.0:
+            return base
+        return base + self.jitter * (2.0 * self.rng.random() - 1.0)
+
+    def _radial(self, bearing: NDArray, dist: NDArray, tilt: NDArray) -> NDArray:
+        """Distances read through a tilted mirror (NaN where the point leaves the floor)."""
+        tau_r = tilt[0] * np.cos(bearing) + tilt[1] * np.sin(bearing)
+        alpha = np.arctan2(self.height, dist) + tau_r
+        out = self.height / np.tan(np.maximum(alpha, _MIN_ELEVATION))
+        return np.where(alpha > _MIN_ELEVATION, out, np.nan)
+
+    def apply(self, robot: int, det: Detections, accel_rcs: NDArray[np.float64]) -> Detections:
+        """Robot ``robot``'s detections ``det`` (RCS) as its real camera would give them, with
+        the robot accelerating at ``accel_rcs`` (2,) (m/s^2, robot frame) at capture."""
+        tilt = self.tilt[robot] + self.tilt_per_accel * np.asarray(accel_rcs, float)
+        turn = float(self.rotation[robot])
+        if self.wild_rate and self.rng.random() < self.wild_rate:
+            turn += self.wild_sigma * self.rng.standard_normal()
+            self.wild_frames += 1
+        balls = []
+        if det.balls:
+            b = np.array([[x.bearing, x.distance] for x in det.balls])
+            dist = self._radial(b[:, 0], b[:, 1], tilt)
+            balls = [
+                BallDetection(_wrap(x.bearing + turn), float(r), x.confidence)
+                for x, r in zip(det.balls, dist.tolist(), strict=True)
+                if math.isfinite(r)
+            ]
+        goals = tuple(
+            dataclasses.replace(
+                g,
+                left_bearing=_wrap(g.left_bearing + turn),
+                right_bearing=_wrap(g.right_bearing + turn),
+            )
+            for g in det.goals
+        )
+        obstacles = self._obstacles(det.obstacles, tilt, turn)
+        pts = det.line_points_rcs
+        if len(pts):
+            bearing = np.arctan2(pts[:, 1], pts[:, 0])
+            dist = self._radial(bearing, np.hypot(pts[:, 0], pts[:, 1]), tilt)
+            keep = np.isfinite(dist)
+            bearing, dist = bearing[keep] + turn, dist[keep]
+            pts = np.column_stack([dist * np.cos(bearing), dist * np.sin(bearing)])
+        return Detections(
+            t=det.t, balls=tuple(balls), goals=goals, obstacles=obstacles, line_points_rcs=pts
+        )
+
+    def _obstacles(
+        self, obstacles: Sequence[ObstacleDetection], tilt: NDArray, turn: float
+    ) -> tuple[ObstacleDetection, ...]:
+        """Obstacles through the tilted mirror, close ones merged into one."""
+        if not obstacles:
+            return ()
+        b = np.array([[o.bearing, o.distance] for o in obstacles])
+        dist = self._radial(b[:, 0], b[:, 1], tilt)
+        seen = [
+            (o, float(r)) for o, r in zip(obstacles, dist.tolist(), strict=True) if math.isfinite(r)
+        ]
+        seen.sort(key=lambda p: p[0].bearing)
+        out: list[ObstacleDetection] = []
+        for o, r in seen:
+            o = dataclasses.replace(o, bearing=_wrap(o.bearing + turn), distance=r)
+            if out and self.merge_gap > 0 and _gap(out[-1], o) < self.merge_gap:
+                out[-1] = _merge(out[-1], o)
+            else:
+                out.append(o)
+        return tuple(out)
+
+
+def _gap(a: ObstacleDetection, b: ObstacleDetection) -> float:
+    """Floor distance between two obstacles' bodies (m)."""
+    pa, pb = a.position_rcs, b.position_rcs
+    return float(np.hypot(*(pa - pb))) - 0.5 * (a.width + b.width)
+
+
+def _merge(a: ObstacleDetection, b: ObstacleDetection) -> ObstacleDetection:
+    """One obstacle where the camera sees ``a`` and ``b`` as a single blob."""
+    mid = 0.5 * (a.position_rcs + b.position_rcs)
+    span = float(np.hypot(*(a.position_rcs - b.position_rcs)))
+    return ObstacleDetection(
+        bearing=math.atan2(mid[1], mid[0]),
+        distance=float(np.hypot(*mid)),
+        width=span + 0.5 * (a.width + b.width),
+        confidence=min(a.confidence, b.confidence),
+        team=a.team if a.team == b.team else None,
+    )
