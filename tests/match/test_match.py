@@ -167,3 +167,14 @@ def test_the_match_drives_every_agent_through_its_hal():
         assert len(seen) >= 5 and seen[0] == 8  # captured at the first tick, 40 ms late
         np.testing.assert_array_equal(m.sim.wheels.voltage[i, :3], writes[i][-1].voltages)
         assert agent.localizer.estimate().t > 0.0
+
+
+def test_a_realistic_world_is_hard_and_the_team_still_plays():
+    """Under ``realistic`` the robots localize to centimetres, not millimetres (the systematic
+    errors do not average out), and still play; the result names its profile."""
+    m = load_match(seed=2, half_minutes=1.0, realism="realistic")
+    out = m.run(20.0)
+    assert out["realism"] == "realistic"
+    assert 0.01 < out["localization_rmse_m"] < 0.25
+    assert m.distortion is not None and m.sim.field.config != load_match(seed=2).sim.field.config
+    assert sum(out["kicks"].values()) >= 1

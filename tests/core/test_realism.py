@@ -1,0 +1,45 @@
+"""Realism profiles: the shipped presets load, inherit, and bad values are refused by name."""
+
+from __future__ import annotations
+
+import pytest
+
+from omnisoccer.core.config import ConfigError
+from omnisoccer.core.realism import load_realism, realism_presets
+
+
+def test_shipped_profiles():
+    assert {"ideal", "realistic", "harsh"} <= set(realism_presets())
+    ideal, real, harsh = (load_realism(n) for n in ("ideal", "realistic", "harsh"))
+    assert ideal.is_ideal and not real.is_ideal and not harsh.is_ideal
+    assert real.detections.ball_sigma_poly_m == (0.01, -0.01, 0.039)  # CAMBADA's law
+    assert real.detections.bearing_sigma_deg == 1.0
+    # harsh names realistic as its base: what it does not override, it inherits
+    assert harsh.systematic.camera_height_m == real.systematic.camera_height_m
+    assert harsh.detections.bearing_sigma_deg == 2 * real.detections.bearing_sigma_deg
+    assert harsh.motion.actuation_delay_s[1] > real.motion.actuation_delay_s[1]
+
+
+@pytest.mark.parametrize(
+    ("body", "key", "reason"),
+    [
+        ("[detections]\nwrong_key = 1.0\n", "detections.wrong_key", "Extra inputs"),
+        ("[detections]\nbearing_sigma_deg = -1.0\n", "detections.bearing_sigma_deg", "greater"),
+        ("[detections]\nball_miss_near = 1.5\n", "detections.ball_miss_near", "less than"),
+        ("[network]\nloss = 2.0\n", "network.loss", "less than"),
+        ("[motion]\nactuation_delay_s = [0.1, 0.05]\n", "motion", "min <= max"),
+        ("[detections]\nball_sigma_poly_m = [0.0, -0.1, 0.05]\n", "detections", "positive"),
+    ],
+)
+def test_malformed_profile_is_refused_with_key_value_and_reason(tmp_path, body, key, reason):
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "bad"\n' + body)
+    with pytest.raises(ConfigError) as err:
+        load_realism(path)
+    msg = str(err.value)
+    assert str(path) in msg and key in msg and reason in msg
+
+
+def test_unknown_profile_names_the_known_ones():
+    with pytest.raises(ConfigError, match="realistic"):
+        load_realism("nonesuch")
