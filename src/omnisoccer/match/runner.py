@@ -370,6 +370,7 @@ class Match:
                 if agent.team == team:
                     agent.on_world_model(world)
                     agent.on_assignments(assignments)
+            self.stats.on_roles(assignments.robot, assignments.role)
             if world.ball_confidence > 0.3:
                 # The fused ball and, on the same cycle, what each robot of this team alone
                 # would believe now (its own filter): the pairs the fusion is scored on.

@@ -7,7 +7,10 @@ Possession: per tick, the team of the robot nearest the ball if it is within 0.5
 Shots: kicks that hit the ball and send it towards the opponent goal's mouth (+-0.5 m).
 Localization error: each robot's estimate against truth at every camera frame; frames within
 ``PLACEMENT_GRACE_S`` of the referee carrying the robot (a kidnapping as far as its odometry
-knows) are counted apart, in ``localization_rmse_all_m`` only.
+knows) are counted apart, in ``localization_rmse_all_m`` only. ``localization_median_m`` is
+the median over robots of each robot's median error.
+Role changes: per robot, how often the station's assignment gives it another role than the
+cycle before, per minute, averaged over the robots.
 Ball error: at every station cycle where a team's fused model holds the ball (confidence > 0.3),
 the fused ball against truth, and on the same cycle each of that team's robots' own ball filter
 (its own sightings only, predicted to the same time) against truth. ``fused`` pools both teams,
@@ -56,7 +59,9 @@ class MatchStats:
     opponents_right_seen: list[bool] = field(default_factory=list)  # several robots see all
     opp_fused_err: list[float] = field(default_factory=list)
     opp_single_err: list[list[float]] = field(init=False)
+    role_changes: NDArray[np.int64] = field(init=False)
     seconds: float = 0.0
+    _roles: dict[int, str] = field(default_factory=dict)  # each robot's last assigned role
     _anchor: list[float] | None = None  # headings (rad) where each robot's last turn ended
 
     def __post_init__(self) -> None:
@@ -65,6 +70,15 @@ class MatchStats:
         self.ball_single_err = [[] for _ in range(self.n_robots)]
         self.ball_fused_paired_err = [[] for _ in range(self.n_robots)]
         self.opp_single_err = [[] for _ in range(self.n_robots)]
+        self.role_changes = np.zeros(self.n_robots, np.int64)
+
+    def on_roles(self, robots: tuple[int, ...], roles: tuple[str, ...]) -> None:
+        """One station cycle's assignment: count each robot's change of role."""
+        last = self._roles
+        for i, role in zip(robots, roles, strict=True):
+            if last.get(i, role) != role:
+                self.role_changes[i] += 1
+            last[i] = role
 
     def on_tick(
         self, t: float, dt: float, poses: NDArray[np.float64], ball: NDArray[np.float64]
@@ -131,6 +145,12 @@ class MatchStats:
             "localization_rmse_m": round(float(np.sqrt(np.mean(loc**2))), 4),
             "localization_max_m": round(float(loc.max()), 3),
             "localization_rmse_all_m": round(float(np.sqrt(np.mean(loc_all**2))), 4),
+            "localization_median_m": _median(
+                [float(np.median(e)) for e in self.loc_err if e], least=1
+            ),
+            "role_changes_per_robot_per_minute": round(
+                float(self.role_changes.mean()) / minutes, 3
+            ),
             "ball_error_m": {
                 "fused": _median(self.ball_fused_err[0] + self.ball_fused_err[1], 1),
                 "best_single": _min(singles),
