@@ -211,3 +211,14 @@ def test_the_code_fingerprint_changes_with_a_source_file(tmp_path, monkeypatch):
         assert cache_module.code_fingerprint() != one
     finally:
         cache_module.code_fingerprint.cache_clear()
+
+
+def test_power_calculation_for_the_goal_difference():
+    from omnisoccer.experiments.heads import matches_for_power
+
+    # one sd of effect: (1.96 + 0.84)^2 = 7.85 -> 8 matches; a tenth of it: 100 times as many
+    assert matches_for_power(1.0, 1.0) == 8
+    assert 780 <= matches_for_power(0.1, 1.0) <= 790
+    # the committed heads run: +0.35 goals, sd 2.83 between matches: about 515 matches
+    assert 500 < matches_for_power(0.35, 2.83) < 530
+    assert matches_for_power(0.0, 1.0) is None

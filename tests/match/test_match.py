@@ -66,9 +66,14 @@ def test_twenty_ten_minute_matches_three_heads_against_one_head():
     figures = heads.summarise(results)
     print({k: v for k, v in figures.items() if k != "per_match"})
     assert figures["both_scored"]
-    assert figures["goal_difference_mean"] > 0  # the three-head team wins on average
+    # What 20 matches support: the kicker layout does not decide matches by two goals either
+    # way (the committed run: +0.35, 95 % CI -0.98 .. 1.68); whether three kickers win at
+    # all needs hundreds of matches (``matches_for_80pct_power``), not twenty.
+    lo, hi = figures["goal_difference_ci95"]
+    assert lo > -2.0 and hi < 2.0 and lo < figures["goal_difference_mean"] < hi
+    assert figures["matches_for_80pct_power"] is None or figures["matches_for_80pct_power"] > 20
     rpm = figures["rotations_per_minute"]
-    assert rpm["omni3"] < rpm["omni3-onehead"]
+    assert rpm["omni3"] < 0.5 * rpm["omni3-onehead"]  # the paper's ~60 % fewer rotations
 
 
 def test_the_station_is_also_scored_on_its_best_robots_own_cycles():

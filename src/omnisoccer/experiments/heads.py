@@ -4,8 +4,11 @@ omni3-onehead (the same AI, only the kicker layout differs).
 Seeds 0-19, the sides swapped on every other seed. Per match: the score, omni3's goal
 difference and each type's rotations per robot per minute; over all: the mean goal difference
 with a 95 % confidence interval (Student t over matches), omni3's wins, draws and losses, the
-goals of each type and whether both scored. It is long (about 20 x 10 simulated minutes); with
-the experiment cache (``omnisoccer experiment heads``, the default) a stopped run resumes.
+goals of each type and whether both scored, and a power calculation: how many matches a
+two-sided test at the 5 % level needs to detect the measured mean goal difference with 80 %
+power, given the measured spread between matches (:func:`matches_for_power`). It is long
+(about 20 x 10 simulated minutes); with the experiment cache (``omnisoccer experiment heads``,
+the default) a stopped run resumes.
 """
 
 from __future__ import annotations
@@ -30,6 +33,19 @@ THREE, ONE = "omni3", "omni3-onehead"
 def jobs(seeds: int = 20, minutes: float = 10.0, field: str = "persia2003") -> list[MatchJob]:
     """omni3 against omni3-onehead over seeds ``0 .. seeds - 1``, sides swapped every other."""
     return round_robin([(THREE, ONE)], seeds, minutes, field=field)
+
+
+def matches_for_power(
+    effect: float, sd: float, alpha: float = 0.05, power: float = 0.8
+) -> int | None:
+    """Matches needed for a one-sample t test (two-sided, level ``alpha``) to detect a mean
+    goal difference ``effect`` with probability ``power``, when matches spread by ``sd``:
+    ``n = ((z_{1 - alpha/2} + z_power) sd / effect)^2`` (the normal approximation, which the t
+    test reaches within a match or two at these sizes). None when ``effect`` is 0."""
+    if effect == 0 or not np.isfinite(sd):
+        return None
+    z = stats.norm.ppf(1 - alpha / 2) + stats.norm.ppf(power)
+    return int(np.ceil((z * sd / abs(effect)) ** 2))
 
 
 def summarise(results: list[dict]) -> dict:
@@ -65,11 +81,14 @@ def summarise(results: list[dict]) -> dict:
     )
     mean = round(float(d.mean()), 3) if n else None
     ci = None if half is None else [round(mean - half, 3), round(mean + half, 3)]
+    sd = float(d.std(ddof=1)) if n > 1 else float("nan")
     return {
         "matches": n,
         "match_minutes": sorted({round(row["minutes"], 2) for row in rows}),
         "goal_difference_mean": mean,
         "goal_difference_ci95": ci,
+        "goal_difference_sd": round(sd, 3) if n > 1 else None,
+        "matches_for_80pct_power": matches_for_power(mean or 0.0, sd) if n > 1 else None,
         "omni3_wins_draws_losses": [int((d > 0).sum()), int((d == 0).sum()), int((d < 0).sum())],
         "goals": goals,
         "both_scored": all(g > 0 for g in goals.values()),
