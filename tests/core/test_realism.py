@@ -43,3 +43,27 @@ def test_malformed_profile_is_refused_with_key_value_and_reason(tmp_path, body, 
 def test_unknown_profile_names_the_known_ones():
     with pytest.raises(ConfigError, match="realistic"):
         load_realism("nonesuch")
+
+
+def test_each_profile_names_a_robot_tuning_that_loads():
+    import math
+
+    from omnisoccer.agent.agent import AgentParams
+    from omnisoccer.agent.tuning import load_tuning
+
+    base = AgentParams().localizer
+    assert load_tuning(load_realism("ideal").robot_tuning).localizer_params(base) is base
+    real = load_tuning(load_realism("realistic").robot_tuning).localizer_params(base)
+    assert real.sigma_bearing == pytest.approx(math.radians(1.0))
+    assert real.lines.cov_inflation == 8.0 and real.lines.point_sigma == base.lines.point_sigma
+    harsh = load_tuning(load_realism("harsh").robot_tuning).localizer_params(base)
+    assert harsh.sigma_bearing > real.sigma_bearing and harsh.lines.cov_inflation > 8.0
+
+
+def test_a_bad_tuning_is_refused_with_key_and_reason(tmp_path):
+    from omnisoccer.agent.tuning import load_tuning
+
+    path = tmp_path / "t.toml"
+    path.write_text('name = "t"\n[localizer]\nline_cov_inflation = 0.5\n')
+    with pytest.raises(ConfigError, match="localizer.line_cov_inflation = 0.5: Input should be"):
+        load_tuning(path)

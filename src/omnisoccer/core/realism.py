@@ -15,6 +15,10 @@ nominal calibration:
   speed spread;
 - ``network``: loss and delay on the team network (the runtime's fault injector).
 
+``robot_tuning`` names the robots' own tuning for such a world (``agent.tuning``: a
+``tuning-<name>.toml`` preset), as a team measures and tunes its robots for the hall it plays
+in; the robots get that tuning, never the profile.
+
 ``ideal`` sets nothing: every field is ``None`` or zero, and a match under it is the same to the
 bit as a match without a profile. ``realistic`` takes its figures from what MSL and SSL teams
 publish (``docs/realism.md`` gives the source of each); ``harsh`` roughly doubles them.
@@ -146,6 +150,7 @@ class RealismProfile(ConfigModel):
 
     name: str
     description: str = ""
+    robot_tuning: str = "default"
     detections: DetectionRealism = DetectionRealism()
     systematic: SystematicRealism = SystematicRealism()
     motion: MotionRealism = MotionRealism()

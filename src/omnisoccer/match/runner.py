@@ -37,6 +37,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from omnisoccer.agent.agent import AgentControl, AgentParams, RobotAgent
+from omnisoccer.agent.tuning import load_tuning
 from omnisoccer.agent.vision import VisionConfig, load_vision_camera
 from omnisoccer.core.config import CameraTiming, SimConfig, load_robot
 from omnisoccer.core.field import FieldGeometry
@@ -184,7 +185,13 @@ class Match:
         poses = sim.truth().robot_poses
         self.attack = [1, -1]
         teams = [load_team(name) for name in config.tactics]
-        params = [AgentParams(control_dt=sim.control_dt, behaviours=tp.behaviours) for tp in teams]
+        # The robots' own tuning for this world (the profile names it; they never see it).
+        tuning = load_tuning(self.realism.robot_tuning)
+        localizer = tuning.localizer_params(AgentParams().localizer)
+        params = [
+            AgentParams(control_dt=sim.control_dt, behaviours=tp.behaviours, localizer=localizer)
+            for tp in teams
+        ]
         seeing = [dataclasses.replace(p, vision=config.vision) for p in params]
         self.agents = [
             RobotAgent(
