@@ -68,9 +68,14 @@ def test_twenty_ten_minute_matches_three_heads_against_one_head():
     figures = heads.summarise(results)
     print({k: v for k, v in figures.items() if k != "per_match"})
     assert figures["both_scored"]
-    assert figures["goal_difference_mean"] > 0  # the three-head team wins on average
+    # What 20 matches support: the kicker layout does not decide matches by two goals either
+    # way (the committed run: +0.35, 95 % CI -0.98 .. 1.68); whether three kickers win at
+    # all needs hundreds of matches (``matches_for_80pct_power``), not twenty.
+    lo, hi = figures["goal_difference_ci95"]
+    assert lo > -2.0 and hi < 2.0 and lo < figures["goal_difference_mean"] < hi
+    assert figures["matches_for_80pct_power"] is None or figures["matches_for_80pct_power"] > 20
     rpm = figures["rotations_per_minute"]
-    assert rpm["omni3"] < rpm["omni3-onehead"]
+    assert rpm["omni3"] < 0.5 * rpm["omni3-onehead"]  # the paper's ~60 % fewer rotations
 
 
 def test_the_station_is_also_scored_on_its_best_robots_own_cycles():
@@ -169,3 +174,14 @@ def test_the_match_drives_every_agent_through_its_hal():
         assert len(seen) >= 5 and seen[0] == 8  # captured at the first tick, 40 ms late
         np.testing.assert_array_equal(m.sim.wheels.voltage[i, :3], writes[i][-1].voltages)
         assert agent.localizer.estimate().t > 0.0
+
+
+def test_a_realistic_world_is_hard_and_the_team_still_plays():
+    """Under ``realistic`` the robots localize to centimetres, not millimetres (the systematic
+    errors do not average out), and still play; the result names its profile."""
+    m = load_match(seed=2, half_minutes=1.0, realism="realistic")
+    out = m.run(20.0)
+    assert out["realism"] == "realistic"
+    assert 0.01 < out["localization_rmse_m"] < 0.25
+    assert m.distortion is not None and m.sim.field.config != load_match(seed=2).sim.field.config
+    assert sum(out["kicks"].values()) >= 1
