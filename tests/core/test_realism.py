@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from omnisoccer.core.config import ConfigError
@@ -65,5 +67,17 @@ def test_a_bad_tuning_is_refused_with_key_and_reason(tmp_path):
 
     path = tmp_path / "t.toml"
     path.write_text('name = "t"\n[localizer]\nline_cov_inflation = 0.5\n')
-    with pytest.raises(ConfigError, match="localizer.line_cov_inflation = 0.5: Input should be"):
+    with pytest.raises(ConfigError, match=r"localizer\.line_cov_inflation = 0\.5: Input should be"):
         load_tuning(path)
+
+
+def test_the_realistic_tuning_gives_each_sighting_the_published_noise():
+    from omnisoccer.agent.agent import AgentParams
+    from omnisoccer.agent.tuning import load_tuning
+
+    base = AgentParams().sensor
+    assert load_tuning("default").sensor_model(base) is base
+    model = load_tuning("realistic").sensor_model(base)
+    radial, tangential = model.ball_sigmas(4.0)
+    assert radial == pytest.approx(0.01 * 16 - 0.04 + 0.039, rel=1e-6)  # 15.9 cm at 4 m
+    assert tangential == pytest.approx(4.0 * math.radians(1.0), rel=1e-6)

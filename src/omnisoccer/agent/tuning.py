@@ -3,9 +3,11 @@
 A tuning preset (``core/presets/tuning-<name>.toml``; ``base = "<other>"`` inherits) holds what
 a team measures and sets on its robots at a venue: how noisy the goal-post bearings are, how
 far line-matching fixes are off beyond their white noise (mirror, tilt, field as built), how
-the gates stand. It is the robots' own data; the simulator's truth (a realism profile,
-``core.realism``) never reaches a robot. A realism profile names the tuning that fits its
-world (``RealismProfile.robot_tuning``), as a team tunes for the hall it plays in.
+the gates stand (``[localizer]``), and the sensor model each sighting's covariance comes from
+(``[sensor]``, ``worldmodel.SensorModel``), which the station fuses with. It is the robots' own
+data; the simulator's truth (a realism profile, ``core.realism``) never reaches a robot. A
+realism profile names the tuning that fits its world (``RealismProfile.robot_tuning``), as a
+team tunes for the hall it plays in.
 
 ``default`` sets nothing: the robots run on their built-in defaults (tuned on the shipped
 calibration's clean camera). Every value left out keeps the default.
@@ -23,6 +25,7 @@ from pydantic import Field
 
 from omnisoccer.core.config import ConfigModel, load_preset, preset_names
 from omnisoccer.localization.localizer import LocalizerParams
+from omnisoccer.worldmodel.sensor import SensorModel
 
 
 class LocalizerTuning(ConfigModel):
@@ -45,12 +48,38 @@ class LocalizerTuning(ConfigModel):
     gate_chi2: float | None = Field(default=None, gt=0.0, le=1000.0)
 
 
+class SensorTuning(ConfigModel):
+    """The robot's sensor model for its sightings; ``None`` keeps the shipped one.
+
+    Attributes:
+        ball_sigma_poly_m: the ball's radial sigma ``a d^2 + b d + c`` (m) as ``[a, b, c]``.
+        bearing_sigma_deg: the bearing sigma of balls and obstacles (deg).
+        obstacle_sigma_poly_m: an obstacle centre's radial sigma law (default: 1.5 times the
+            ball's).
+    """
+
+    ball_sigma_poly_m: tuple[float, float, float] | None = None
+    bearing_sigma_deg: float | None = Field(default=None, ge=0.0, le=30.0)
+    obstacle_sigma_poly_m: tuple[float, float, float] | None = None
+
+
 class RobotTuning(ConfigModel):
     """A robot tuning preset (see the module docstring)."""
 
     name: str
     description: str = ""
     localizer: LocalizerTuning = LocalizerTuning()
+    sensor: SensorTuning = SensorTuning()
+
+    def sensor_model(self, base: SensorModel) -> SensorModel:
+        """The sensor model of this tuning's law, or ``base`` when it sets none."""
+        t = self.sensor
+        if t.ball_sigma_poly_m is None:
+            return base
+        bearing = math.radians(t.bearing_sigma_deg) if t.bearing_sigma_deg is not None else 0.0
+        return SensorModel.from_law(
+            t.ball_sigma_poly_m, bearing, obstacle_radial=t.obstacle_sigma_poly_m
+        )
 
     def localizer_params(self, base: LocalizerParams) -> LocalizerParams:
         """``base`` with this tuning's localizer values in place (``base`` itself if none)."""

@@ -187,9 +187,16 @@ class Match:
         teams = [load_team(name) for name in config.tactics]
         # The robots' own tuning for this world (the profile names it; they never see it).
         tuning = load_tuning(self.realism.robot_tuning)
-        localizer = tuning.localizer_params(AgentParams().localizer)
+        default = AgentParams()
+        localizer = tuning.localizer_params(default.localizer)
+        sensor = tuning.sensor_model(default.sensor)
         params = [
-            AgentParams(control_dt=sim.control_dt, behaviours=tp.behaviours, localizer=localizer)
+            AgentParams(
+                control_dt=sim.control_dt,
+                behaviours=tp.behaviours,
+                localizer=localizer,
+                sensor=sensor,
+            )
             for tp in teams
         ]
         seeing = [dataclasses.replace(p, vision=config.vision) for p in params]
