@@ -54,7 +54,9 @@ def test_realistic_detection_noise_is_the_published_law():
     assert math.degrees(cal.ball_bearing_sigma) == pytest.approx(1.0)
     assert cal.ball_miss_rate_at(1.0) == pytest.approx(0.05)
     assert cal.ball_false_in_field == pytest.approx(0.05 / 30.0)
-    assert cal.line_range_max_m == 4.5 and cal.line_keep == 0.8
+    assert cal.line_range_max_m == 4.5
+    base = NoiseCalibration.load()
+    assert np.allclose(cal.line_keep_p, 0.8 * np.array(base.line_keep_p))
 
 
 def _distortion(tilt_deg=(0.0, 0.0), turn_deg=0.0, **det):

@@ -47,11 +47,13 @@ class DetectionRealism(ConfigModel):
             (linear between).
         ball_range_max_m: farthest ball the camera reports (m).
         false_balls_per_s: false balls inside the field, per robot per second.
-        false_balls_outside_per_frame: orange things beyond the field, per frame.
+        false_balls_outside_per_frame: orange things beyond the field, per frame (spread in
+            distance as the pipeline measures them).
         obstacle_miss, post_miss: miss probabilities of a visible robot and of a goal.
         obstacle_merge_gap_m: two obstacles whose bodies are closer than this (m) are seen as
             one, at their mean bearing and distance (the camera cannot split them).
-        line_range_max_m: farthest line point (m); line_keep: share of visible points found.
+        line_range_max_m: farthest line point (m); line_keep: share found of the line points
+            the clean pipeline finds (at every range).
         latency_s: capture-to-use latency (s); latency_jitter_s: its uniform half-width (s).
         wild_frame_rate: share of frames the camera shakes in; wild_frame_deg: the sigma of the
             frame's rotation then (deg), every bearing of that frame off by the same angle.

@@ -29,6 +29,12 @@ wrong place); ``outlier_shift_max_m`` is how far its estimate ever strays from t
 After the course the robot is kidnapped (teleported ``kidnap_m`` or more, heading kept within
 0.1 rad, as when a referee carries it) and ``relocalization_s`` is the time until the fused
 error falls below 0.2 m and stays there for 0.5 s.
+
+Under a realism profile other than ``ideal`` (``CourseParams.realism``) the course plays in the
+profile's world (``sim.realism``): the field and the robot as built, actuation delay, and the
+fast detection model (``detector="vision"``, whatever ``detector`` says: the geometric model
+has no realism) with the profile's noise, latency and camera errors; the localizers run on the
+nominal field and robot with the robot tuning the profile names.
 """
 
 from __future__ import annotations
@@ -40,8 +46,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from omnisoccer.core.config import CameraTiming, SimConfig, load_robot
+from omnisoccer.core.config import CameraTiming, SimConfig, load_field, load_robot
+from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.core.realism import RealismProfile, load_realism
 from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand
 from omnisoccer.localization.localizer import Localizer, LocalizerParams
@@ -97,6 +105,7 @@ class CourseParams:
         camera_source: what the camera delivers: ``"model"`` (the detections of ``detector``, the
             default) or ``"images"`` (rendered images through the robot's vision pipeline,
             with the match's default vision files).
+        realism: the realism profile of the world (name or TOML path; see the module).
     """
 
     preset: str = "persia2003"
@@ -111,6 +120,7 @@ class CourseParams:
     localizer: LocalizerParams = field(default_factory=LocalizerParams)
     detector: str = "geometric"
     camera_source: str = "model"
+    realism: str = "ideal"
 
 
 @dataclass(frozen=True)
@@ -149,6 +159,7 @@ class CourseResult:
             the start-up uncertainty of 10 cm lets a 0.5 m outlier through the gate).
         camera: the camera source (``CourseParams.camera_source``).
         frames_refused: with images: camera frames the pipeline refused (none expected).
+        realism: the realism profile's name.
     """
 
     scores: dict[str, EstimatorScore]
@@ -167,6 +178,7 @@ class CourseResult:
     outlier_shift_converged_m: float
     camera: str = "model"
     frames_refused: int = 0
+    realism: str = "ideal"
 
     def as_dict(self) -> dict:
         """The JSON object ``omnisoccer localize --json`` prints."""
@@ -183,6 +195,7 @@ class CourseResult:
         )
         if self.camera != "model":  # the default adds no key: its result stays as it was
             out.update(camera=self.camera, frames_refused=self.frames_refused)
+        out["realism"] = self.realism
         return out
 
 
@@ -273,31 +286,65 @@ def _detector(
     return detect
 
 
+class _RealCamera:
+    """The fast detection model in a realism profile's world: its noise, then the camera's
+    errors that do not average out (:class:`~omnisoccer.sim.realism.CameraDistortion`) for
+    robot 0, accelerating as the simulator says."""
+
+    def __init__(self, sim: Simulator, profile: RealismProfile, world, seed: int, rng) -> None:
+        from omnisoccer.sim.camera.model import DetectionModel
+        from omnisoccer.sim.realism import CameraDistortion, detection_calibration
+        from omnisoccer.vision.noise import NoiseCalibration
+
+        rate = CameraTiming().rate_hz
+        cal = detection_calibration(profile, NoiseCalibration.load(), rate)
+        self.sim, self.rng = sim, rng
+        self.model = DetectionModel(sim.field, cal)
+        self.distortion = CameraDistortion(profile, world, seed)
+        self.accel = np.zeros(2)  # robot 0's acceleration (m/s^2, its frame), set by the loop
+
+    def detect(self, pose: NDArray, t: float, obstacles: NDArray) -> Detections:
+        det = self.model.detect(_scene(self.sim, pose, t, obstacles), self.rng)
+        return self.distortion.apply(0, det, self.accel)
+
+
 def run_course(params: CourseParams = CourseParams()) -> CourseResult:
     """Drive the course and score every estimator (see module docs)."""
+    from omnisoccer.agent.tuning import load_tuning
     from omnisoccer.sim import Simulator  # the simulator is heavy; import it only here
+    from omnisoccer.sim.realism import as_built
 
     if params.camera_source not in ("model", "images"):
         raise ValueError(f"camera must be 'model' or 'images', got {params.camera_source!r}")
+    profile = load_realism(params.realism)
     rng = np.random.default_rng(params.seed)
     r_sim, r_det, r_out, r_loc, r_kid, r_jit = rng.spawn(6)
-    sim = Simulator.from_presets(
-        field=params.preset,
-        teams=(("omni3", 1), ("omni3", 1)),
-        sim=SimConfig(encoder_jitter_s=params.latch_jitter_s),
-        seed=r_sim,
+    nominal_field, robot = load_field(params.preset), load_robot("omni3")
+    sim_config = SimConfig(encoder_jitter_s=params.latch_jitter_s)
+    world = as_built(
+        profile, nominal_field, [robot, robot], 1.0 / sim_config.control_hz, params.seed
     )
-    geo = sim.field
+    sim = Simulator(world.field, list(world.robots), [0, 1], sim_config, seed=r_sim)
+    if any(world.delay_ticks):
+        sim.set_actuation_delay(world.delay_ticks)
+    # The localizers' map: the nominal field (the simulator plays on the field as built).
+    geo = sim.field if world.field is nominal_field else FieldGeometry(nominal_field)
     half = np.array([geo.half_length, geo.half_width])
     start = np.array([-0.3 * half[0], -0.2 * half[1], 0.0])
     parked = np.array([PARKED[0] * half[0], PARKED[1] * half[1], PARKED[2]])
     sim.reset(np.array([start, parked]))
-    robot = load_robot("omni3")
     ctrl = PoseController(robot, 1, sim.control_dt)
     cameras: list[ImageDetector] = []
+    real: list[_RealCamera] = []
     if params.camera_source == "images":  # two more generators: the draws above stay as they are
         cameras = [ImageDetector(sim, r) for r in rng.spawn(2)]
         detect, detect_bad = cameras[0].detect, cameras[1].detect
+    elif not profile.is_ideal:
+        real = [
+            _RealCamera(sim, profile, world, params.seed + k, r)
+            for k, r in enumerate((r_det, r_out))
+        ]
+        detect, detect_bad = real[0].detect, real[1].detect
     else:
         detect = _detector(params.detector, sim, r_det)
         detect_bad = _detector(params.detector, sim, r_out)
@@ -311,6 +358,8 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
     }
     loc_rngs = r_loc.spawn(2)
     lp = params.localizer
+    if not profile.is_ideal:  # the robot's tuning for this world, over the course's settings
+        lp = load_tuning(profile.robot_tuning).localizer_params(lp)
     fused = Localizer(geo, robot, loc_rngs[0], start, sim.t, lp)
     noisy = Localizer(geo, robot, loc_rngs[1], start, sim.t, lp)
 
@@ -323,6 +372,7 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
     queue: list[tuple[float, object, object, bool]] = []
     truth_at_capture: dict[float, NDArray] = {}
     next_cam = 0.0
+    prev_twist = np.zeros(3)
     leg_i, leg_end = 0, legs[0][1]
     outlier_frames = outlier_rejected = 0
     kidnap_dist, t_kidnap = 0.0, np.inf
@@ -358,6 +408,11 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
         if t >= next_cam:
             next_cam += 1.0 / params.camera.rate_hz
             obst = tr.robot_poses[1:, :2]
+            if real:
+                accel = _acceleration(tr, prev_twist, 1.0 / params.camera.rate_hz)
+                prev_twist = tr.robot_twists_fcs[0].copy()
+                for cam in real:
+                    cam.accel = accel
             det = detect(pose, t, obst)
             bad = r_out.random() < params.outlier_share
             if bad:
@@ -366,7 +421,10 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
                 det_noisy = detect_bad(wrong, t, obst)
             else:
                 det_noisy = det
-            queue.append((t + params.camera.latency_s, det, det_noisy, bad))
+            latency = params.camera.latency_s
+            if real:
+                latency = real[0].distortion.latency_s(latency)
+            queue.append((t + latency, det, det_noisy, bad))
             truth_at_capture[t] = pose.copy()
         while queue and queue[0][0] <= t + 1e-9:
             _, det, det_noisy, bad = queue.pop(0)
@@ -437,7 +495,15 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
         float(np.max(np.array(noisy_shift)[course & (t_arr >= 1.0)])),
         params.camera_source,
         sum(c.refused for c in cameras),
+        profile.name,
     )
+
+
+def _acceleration(truth, prev_twist: NDArray, dt: float) -> NDArray:
+    """Robot 0's acceleration (m/s^2, its own frame) since ``prev_twist`` (FCS), ``dt`` ago."""
+    a = (truth.robot_twists_fcs[0, :2] - prev_twist[:2]) / dt
+    c, s = np.cos(truth.robot_poses[0, 2]), np.sin(truth.robot_poses[0, 2])
+    return np.array([c * a[0] + s * a[1], -s * a[0] + c * a[1]])
 
 
 def _relocalization_time(

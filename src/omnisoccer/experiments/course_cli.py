@@ -23,6 +23,9 @@ def localize(
         help="what the camera delivers: model (the --detector's detections) or images "
         "(rendered images through the robot's vision pipeline)",
     ),
+    realism: str = typer.Option(
+        "ideal", "--realism", help="realism profile of the world (ideal, realistic, harsh, TOML)"
+    ),
 ) -> None:
     """Drive a robot through an aggressive course (hard starts, stops, turns, a collision),
     then kidnap it; print the errors of each estimator against ground truth."""
@@ -43,6 +46,7 @@ def localize(
                 outlier_share=outliers,
                 detector=detector,
                 camera_source=camera,
+                realism=realism,
             )
         )
     except (ConfigError, ValueError, ImportError) as err:
@@ -57,7 +61,7 @@ def localize(
     from rich.console import Console
     from rich.table import Table
 
-    seen = "" if camera == "model" else f", camera {camera}"
+    seen = ("" if camera == "model" else f", camera {camera}") + f", {result.realism} world"
     table = Table(title=f"localization on {preset}: {seconds:.0f} s course, seed {seed}{seen}")
     for col in (
         "estimator",

@@ -172,12 +172,16 @@ def detection_calibration(
     if d.false_balls_per_s is not None:
         changes["ball_false_in_field"] = d.false_balls_per_s / camera_hz
     if d.false_balls_outside_per_frame is not None:
+        # The same spread in distance, scaled to the profile's rate.
+        scale = d.false_balls_outside_per_frame / max(base.ball_false_outside, 1e-12)
         changes["ball_false_outside"] = d.false_balls_outside_per_frame
+        changes["ball_false_out_density"] = tuple(scale * x for x in base.ball_false_out_density)
+    if d.line_keep is not None:  # of the points the clean pipeline finds, at every range
+        changes["line_keep_p"] = tuple(d.line_keep * p for p in base.line_keep_p)
     for key, value in (
         ("robot_miss", d.obstacle_miss),
         ("post_miss", d.post_miss),
         ("line_range_max_m", d.line_range_max_m),
-        ("line_keep", d.line_keep),
     ):
         if value is not None:
             changes[key] = value
