@@ -9,6 +9,12 @@ raises :class:`VisionConfigError` naming the file and what is wrong, when the ro
 a frame the pipeline cannot use (wrong size for the calibration, from another robot, not newer
 than the previous one) is refused and counted in :class:`VisionStats`, never raised.
 
+On every frame it accepts, its auto-exposure
+(:class:`~omnisoccer.vision.exposure.ExposureController`) reads the floor's green level
+(:meth:`VisionPipeline.floor_green <omnisoccer.vision.pipeline.VisionPipeline.floor_green>`)
+against the settings the frame was taken with; :attr:`RobotVision.camera_settings` is what the robot sends to its camera
+(:func:`omnisoccer.hal.protocol.set_camera`).
+
 The default colour table ships with the package (``vision/colours-omni3.npz``): the table the
 simulator's camera trains on rendered frames of the persia2003 field through the omni3 camera,
 written by ``omnisoccer vision train-colours --out src/omnisoccer/vision/colours-omni3.npz``
@@ -23,9 +29,10 @@ from importlib import resources
 from pathlib import Path
 
 from omnisoccer.core.config import FieldConfig
-from omnisoccer.hal.camera import CameraFrame
+from omnisoccer.hal.camera import CameraFrame, CameraSettings
 from omnisoccer.hal.detections import Detections
 from omnisoccer.vision.colour import ColourTable, ColourTableError, ImageError
+from omnisoccer.vision.exposure import ExposureController, ExposureParams
 from omnisoccer.vision.mirror import (
     CameraError,
     OmniCamera,
@@ -56,12 +63,15 @@ class VisionConfig:
         viewpoint_height: with an ``omnidir`` calibration: the mirror's inner focus above the
             floor (m); a preset or TOML file carries its own.
         pipeline: the pipeline's tuning; None: its defaults.
+        exposure: the auto-exposure's tuning; None: no auto-exposure (the camera keeps the
+            settings it has).
     """
 
     camera: str | Path = "omni3"
     colours: str | Path | None = None
     viewpoint_height: float = 0.70
     pipeline: PipelineParams | None = None
+    exposure: ExposureParams | None = field(default_factory=ExposureParams)
 
 
 @dataclass
@@ -144,8 +154,14 @@ class RobotVision:
         self.colours = load_vision_colours(config)
         self.pipeline = VisionPipeline(self.camera, self.colours, field, config.pipeline)
         self.stats = VisionStats()
+        self.exposure = ExposureController(config.exposure) if config.exposure else None
         self._last_t = -float("inf")
         self._last_seq: int | None = None
+
+    @property
+    def camera_settings(self) -> CameraSettings | None:
+        """The settings the auto-exposure wants on the camera now (None: no auto-exposure)."""
+        return None if self.exposure is None else self.exposure.settings
 
     @property
     def size(self) -> tuple[int, int]:
@@ -182,7 +198,13 @@ class RobotVision:
             self.stats.dropped += frame.seq - self._last_seq - 1
         t0 = time.perf_counter()
         try:
-            det = self.pipeline.process(frame.image, t=float(frame.t))
+            det, debug = self.pipeline.process_debug(frame.image, t=float(frame.t))
+            taken = frame.settings if self.exposure is not None else None
+            if taken is not None:
+                green = self.pipeline.floor_green(
+                    frame.image, debug.scan_classes, self.exposure.params.min_samples
+                )
+                self.exposure.update_from_pixels(green, taken)
         except ImageError as err:
             self._refuse("image", f"robot {self.robot}: {err}")
             return None

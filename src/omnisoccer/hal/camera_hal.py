@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
-from omnisoccer.hal.camera import CameraFrame
+from omnisoccer.hal.camera import CameraFrame, CameraSettings
 from omnisoccer.hal.frames import ActuatorCommand
 from omnisoccer.hal.protocol import Hal, HalInput
 
@@ -54,6 +54,12 @@ class CameraHal:
     def write(self, command: ActuatorCommand) -> None:
         """Send ``command`` to the base."""
         self.base.write(command)
+
+    def set_camera(self, settings: CameraSettings) -> None:
+        """Hand ``settings`` to the camera if it can be set (else they are ignored)."""
+        control = getattr(self.camera, "set_camera", None)
+        if control is not None:
+            control(settings)
 
     def close(self) -> None:
         """Stop the camera (the base stays with its owner)."""

@@ -8,6 +8,7 @@ A robot's software sees its robot only through :class:`Hal`:
 | in | ``read().detections`` | ``Detections`` | bearings (rad, RCS), ranges (m) | ``t`` (s), 30 Hz |
 | in | ``read().images`` | ``CameraFrame`` | (H, W, 3) uint8 RGB, exposure (s) | ``t`` (s), 30 Hz |
 | out | ``write(cmd)`` | ``ActuatorCommand`` | voltages (V), kicker, speed (m/s) | held |
+| out | ``set_camera(s)`` | ``CameraSettings`` | exposure (s), gain, white balance | held |
 
 - ``SensorFrame.t`` is the robot's clock (simulation time in simulation, the board's
   microsecond counter on a motor board); frames come one per control period, oldest first.
@@ -23,6 +24,11 @@ nothing) and forgets it. A backend without a camera (a motor board) never report
 or images.
 ``write()`` sends one command; the caller writes once per batch of sensor frames.
 
+Camera controls are optional: a backend whose camera the robot can set also has
+``set_camera(settings)`` (:class:`CameraControl`); the camera holds the settings until the next
+call and stamps every frame with the settings it was taken with (frames already in flight keep
+the older ones). :func:`set_camera` sends settings to any HAL and says whether it took them.
+
 Backends: the in-process simulator (:class:`omnisoccer.sim.hal.SimRobotHal`), the simulator over
 the network (:class:`~omnisoccer.hal.network.NetworkHal`) and a serial motor and kicker board
 (:class:`~omnisoccer.hal.serial_board.SerialBoard`). A camera joins any of them through
@@ -37,7 +43,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
-from omnisoccer.hal.camera import CameraFrame
+from omnisoccer.hal.camera import CameraFrame, CameraSettings
 from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 
@@ -75,3 +81,30 @@ class Hal(Protocol):
     def write(self, command: ActuatorCommand) -> None:
         """Send one actuator command; the hardware holds it until the next."""
         ...
+
+
+@runtime_checkable
+class CameraControl(Protocol):
+    """A HAL whose camera the robot can set (exposure, gain, white balance)."""
+
+    def set_camera(self, settings: CameraSettings) -> None:
+        """Hold ``settings`` for the frames captured from now on."""
+        ...
+
+
+def set_camera(hal: object, settings: CameraSettings) -> bool:
+    """Send ``settings`` to ``hal``'s camera if it has camera controls.
+
+    Returns:
+        Whether the HAL has camera controls (it took the settings).
+
+    Raises:
+        TypeError: ``settings`` is not a :class:`~omnisoccer.hal.camera.CameraSettings`.
+    """
+    if not isinstance(settings, CameraSettings):
+        raise TypeError(f"set_camera: need CameraSettings, got {type(settings).__name__}")
+    control = getattr(hal, "set_camera", None)
+    if control is None:
+        return False
+    control(settings)
+    return True

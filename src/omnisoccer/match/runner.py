@@ -42,6 +42,7 @@ from omnisoccer.core.config import CameraTiming
 from omnisoccer.core.seeding import match_rngs
 from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.detections import Detections
+from omnisoccer.hal.protocol import set_camera
 from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
 from omnisoccer.sim.camera.scene import Scene
@@ -261,6 +262,8 @@ class Match:
             seen = agent.on_hal_input(hal.read(), now=t)
             if agent.vision is not None:
                 vis += agent.vision.stats.seconds - vis0
+                if agent.vision.camera_settings is not None:
+                    set_camera(hal, agent.vision.camera_settings)
             if seen:
                 wm += agent.world_model_seconds - wm0
                 station = self.stations[self._team_list[i]]
@@ -294,10 +297,15 @@ class Match:
     def _render(self, i: int, scene: Scene) -> CameraFrame:
         """Robot ``i``'s camera image of ``scene`` (its capture time ``scene.t``)."""
         c0 = time.perf_counter()
-        frame = self.renderer.render(scene, self._render_options, self.sensor_rng)
+        settings = self.hal.camera_settings[i]
+        frame = self.renderer.render(scene, self._render_options, self.sensor_rng, settings)
         self._image_seq[i] += 1
         self._render_s += time.perf_counter() - c0
-        return CameraFrame(frame.image, t=scene.t, robot=i, seq=self._image_seq[i])
+        return CameraFrame(
+            frame.image, t=scene.t, robot=i, seq=self._image_seq[i],
+            exposure_s=settings.exposure_s, gain=settings.gain,
+            white_balance=settings.white_balance,
+        )  # fmt: skip
 
     def _game_state(self, station_due: bool) -> GameState:
         """The referee's game state, sent to every agent when a call changed it and before

@@ -13,7 +13,9 @@ in-process match, the simulator process) drives it once per control tick:
    pipeline;
 4. each robot's ``read()`` hands out its frame, detections and images since its previous read,
    and its ``write(command)`` is :meth:`Simulator.apply
-   <omnisoccer.sim.simulator.Simulator.apply>`.
+   <omnisoccer.sim.simulator.Simulator.apply>`; its ``set_camera(settings)``
+   (:class:`~omnisoccer.hal.protocol.CameraControl`) holds the camera settings the owner
+   renders that robot's next images with (:attr:`SimHal.camera_settings`).
 
 Nothing is copied: a read hands out the simulator's own frame and the delivered detection sets
 and images.
@@ -23,7 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from omnisoccer.hal.camera import CameraFrame
+from omnisoccer.hal.camera import DEFAULT_SETTINGS, CameraFrame, CameraSettings
 from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.protocol import NOTHING, HalInput
@@ -38,6 +40,8 @@ class SimHal:
 
     Attributes:
         robots: (n_robots,) the per-robot views, ``robots[i] is hal[i]``.
+        camera_settings: (n_robots,) the camera settings each robot set last (the reference
+            settings until it sets any).
     """
 
     def __init__(self, sim: Simulator) -> None:
@@ -46,6 +50,7 @@ class SimHal:
         self._frames: list[SensorFrame | None] = [None] * n
         self._detections: list[list[Detections]] = [[] for _ in range(n)]
         self._images: list[list[CameraFrame]] = [[] for _ in range(n)]
+        self.camera_settings: list[CameraSettings] = [DEFAULT_SETTINGS] * n
         self.robots = tuple(SimRobotHal(self, i) for i in range(n))
 
     def __getitem__(self, robot: int) -> SimRobotHal:
@@ -110,6 +115,16 @@ class SimRobotHal:
             images.clear()
             return HalInput(() if frame is None else (frame,), dets, shots)
         return HalInput(() if frame is None else (frame,), dets)
+
+    def set_camera(self, settings: CameraSettings) -> None:
+        """Hold ``settings`` for this robot's next rendered images.
+
+        Raises:
+            TypeError: ``settings`` is not a :class:`CameraSettings`.
+        """
+        if not isinstance(settings, CameraSettings):
+            raise TypeError(f"set_camera: need CameraSettings, got {type(settings).__name__}")
+        self._hal.camera_settings[self.robot] = settings
 
     def write(self, command: ActuatorCommand) -> None:
         """:meth:`Simulator.apply <omnisoccer.sim.simulator.Simulator.apply>`: hold

@@ -5,6 +5,16 @@ over a 32 x 32 x 32 RGB grid (docs/references.md, "Omni-vision"). The table is t
 example pixels: per cell, the majority label (if it holds at least ``purity`` of the cell's
 samples); empty cells take the class of the nearest trained cell within ``fill_radius`` cells,
 so a table trained on a few frames generalises to nearby shades. Saved to / loaded from ``.npz``.
+
+Brightness invariance: a pixel's value is its surface's colour times the light and the camera's
+exposure, so under a darker or brighter light a colour moves along its ray from black in RGB
+space. Trained with ``brightness_factors``, every example pixel is entered once per factor
+``f`` (as ``clip(f * pixel)``), so each class fills a cone around its ray: the table then reads
+a pixel by its chroma (its direction in RGB space) over that range of light, and still by
+brightness where chroma cannot tell (white from grey, black from dark colours). Classes in
+``fixed`` are entered as given only (white: a white under less light is the grey of the hall),
+classes in ``darker_only`` only at factors below 1 (a brightened grey would be white; a
+brightened green would take the green-white blend of a blurred line's edge).
 """
 
 from __future__ import annotations
@@ -34,8 +44,6 @@ class ColourClass(IntEnum):
     MAGENTA = 7
     CYAN = 8
 
-
-CLASS_NAMES = tuple(c.name.lower() for c in ColourClass)
 
 CLASS_NAMES = tuple(c.name.lower() for c in ColourClass)
 
@@ -124,6 +132,9 @@ class ColourTable:
         min_count: int = 2,
         purity: float = 0.6,
         fill_radius: float = 2.0,
+        brightness_factors: tuple[float, ...] = (),
+        fixed: tuple[int, ...] = (),
+        darker_only: tuple[int, ...] = (),
     ) -> ColourTable:
         """Train from labelled example pixels.
 
@@ -134,6 +145,10 @@ class ColourTable:
             min_count: samples a cell needs to be trained.
             purity: share of a cell's samples the majority class needs, else "unknown".
             fill_radius: empty cells within this many cells of a trained one take its class.
+            brightness_factors: enter every example also at these brightness factors (see
+                the module docs); empty: as given only.
+            fixed: classes not entered at other brightness factors.
+            darker_only: classes entered only at the factors below 1.
         """
         px = np.asarray(pixels)
         lab = np.asarray(labels).astype(np.intp).ravel()
@@ -141,6 +156,21 @@ class ColourTable:
             raise ColourTableError(f"train: pixels must be (n, 3) uint8, got {px.shape} {px.dtype}")
         if lab.shape != (px.shape[0],):
             raise ColourTableError(f"train: {lab.size} labels for {px.shape[0]} pixels")
+        if brightness_factors:
+            if not all(np.isfinite(f) and f > 0 for f in brightness_factors):
+                raise ColourTableError(
+                    f"train: brightness_factors must be finite and > 0, got {brightness_factors}"
+                )
+            fixed_mask = np.isin(lab, np.asarray(fixed, np.intp))
+            darker_mask = fixed_mask | np.isin(lab, np.asarray(darker_only, np.intp))
+            pxs, labs = [px], [lab]
+            for f in brightness_factors:
+                use = ~(fixed_mask if f < 1.0 else darker_mask)
+                if f == 1.0 or not use.any():
+                    continue
+                pxs.append(np.clip(px[use] * np.float32(f), 0, 255).astype(np.uint8))
+                labs.append(lab[use])
+            px, lab = np.concatenate(pxs), np.concatenate(labs)
         k = len(names)
         if lab.size == 0 or lab.min() < 0 or lab.max() >= k:
             raise ColourTableError(f"train: labels must lie in 0..{k - 1}")

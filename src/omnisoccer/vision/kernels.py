@@ -246,33 +246,48 @@ def goal_edge(
 
     The edge is found by area in the (r, phi) plane: over a radial band, the coloured azimuth
     span of a window reaching 3 px outside the edge is ``sum(1 / r_i) / (r_hi - r_lo)``; the post
-    centre is then ``asin(post_radius / distance)`` inside it.
+    centre is then ``asin(post_radius / distance)`` inside it. The outermost azimuth is taken
+    only over pixels with at least two coloured 4-neighbours (a lone noisy pixel is no edge).
     """
-    nmax = (y1 - y0) * (x1 - x0)
-    az = np.empty(nmax)
-    rr = np.empty(nmax)
-    dd = np.empty(nmax)
-    k = 0
+    h, w = y1 - y0, x1 - x0
+    nmax = h * w
+    mine = np.zeros((h + 2, w + 2), np.uint8)
     for y in range(y0, y1):
         for x in range(x0, x1):
             idx = (
                 ((image[y, x, 0] >> 3) << 10) | ((image[y, x, 1] >> 3) << 5) | (image[y, x, 2] >> 3)
             )
-            if table[idx] != klass:
+            if table[idx] == klass:
+                mine[y - y0 + 1, x - x0 + 1] = 1
+    az = np.empty(nmax)
+    rr = np.empty(nmax)
+    dd = np.empty(nmax)
+    solid = np.empty(nmax, np.bool_)
+    k = 0
+    for y in range(y0, y1):
+        for x in range(x0, x1):
+            i, j = y - y0 + 1, x - x0 + 1
+            if mine[i, j] == 0:
                 continue
             a = azimuth[y, x] - az0
             a = a - 2 * np.pi * np.floor((a + np.pi) / (2 * np.pi))
             az[k] = a
             rr[k] = radius_px[y, x]
             dd[k] = floor_dist[y, x]
+            solid[k] = mine[i - 1, j] + mine[i + 1, j] + mine[i, j - 1] + mine[i, j + 1] >= 2
             k += 1
     if k < 3:
         return np.nan
     r_mean = 0.0
     edge0 = -1e9 if side > 0 else 1e9
+    n_solid = 0
     for i in range(k):
         r_mean += rr[i]
-        edge0 = max(edge0, az[i]) if side > 0 else min(edge0, az[i])
+        if solid[i]:
+            n_solid += 1
+            edge0 = max(edge0, az[i]) if side > 0 else min(edge0, az[i])
+    if n_solid == 0:
+        return np.nan
     r_mean /= k
     px = 1.0 / r_mean
     inner = min(4 * px, span / 3)

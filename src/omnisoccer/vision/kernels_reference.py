@@ -166,7 +166,9 @@ def goal_edge_reference(
 
     With each pixel's azimuth ``a`` (wrapped around ``az0``), image radius ``r`` (px) and
     floor distance ``d``: the outermost azimuth ``a_e`` towards ``side``, the pixel angle
-    ``px = 1 / mean(r)``; over the strip ``|a - a_e| <= 4 px`` the radial band
+    ``px = 1 / mean(r)`` (the outermost azimuth only among pixels with at least two
+    ``klass`` 4-neighbours: a lone noisy pixel is not an edge); over the strip
+    ``|a - a_e| <= 4 px`` the radial band
     ``[min r + 1.5, max r - 1.5]`` (at least 2 px wide) and the nearest ``d``; the coloured
     span of the window from ``3 px`` beyond the edge to ``min(4 px, span / 3)`` inside it is
     ``sum(1 / r) / band width`` (area in the ``(r, phi)`` plane); the edge is that far in
@@ -181,7 +183,12 @@ def goal_edge_reference(
     r = radius_px[win][mine].astype(np.float64)
     d = floor_dist[win][mine].astype(np.float64)
     px = 1.0 / r.mean()
-    edge0 = max(-1e9, a.max()) if side > 0 else min(1e9, a.min())
+    pad = np.pad(mine, 1)
+    nbrs = (pad[:-2, 1:-1].astype(int) + pad[2:, 1:-1] + pad[1:-1, :-2] + pad[1:-1, 2:])[mine]
+    solid = a[nbrs >= 2]
+    if solid.size == 0:
+        return np.nan
+    edge0 = max(-1e9, solid.max()) if side > 0 else min(1e9, solid.min())
     inner = min(4 * px, span / 3)
     strip = np.abs(a - edge0) <= 4 * px
     r_lo, r_hi = r[strip].min() + 1.5, r[strip].max() - 1.5

@@ -13,11 +13,18 @@ Steps, in this order (:meth:`VisionPipeline.process`):
 4. ``goals``     per goal colour, the blob's two azimuth edges, each refined by area in the
                  ``(r, phi)`` plane (``span = sum 1/(r_i (r2 - r1))`` over a radial band), then
                  moved inward by the post's half angle ``asin(post_radius / distance)``;
-5. ``obstacles`` black blobs: bearing, near-edge ground distance, width, team marker;
+5. ``obstacles`` black blobs: bearing, near-edge ground distance, width, team marker; a blob
+                 narrower on the floor than ``obstacle_min_width`` m (its angular width at its
+                 near edge's distance, from the distance table) is noise or a shadow, not a
+                 robot;
 6. ``lines``     white runs flanked by green along each scan line, where the floor resolution is
                  better than ``line_resolution_max`` m/px: their centres as RCS floor points.
 
 All outputs are in the robot frame (bearings rad, distances m), in :class:`Detections`.
+
+For the camera's auto-exposure, :meth:`VisionPipeline.floor_green` reads the green channel of
+scan samples the robot knows are floor: those the table calls green, or, when too few are, the
+samples of the floor ring next to the robot's body.
 """
 
 from __future__ import annotations
@@ -63,6 +70,10 @@ class PipelineParams:
         ball_min_pixels: connected orange pixels a ball needs (a ball at 14 m has about 8).
         goal_min_samples: scan samples a goal blob needs.
         obstacle_min_samples: scan samples a black blob needs.
+        obstacle_min_width: floor width (m) a black blob needs (a robot is 0.3-0.52 m across;
+            a robot half hidden behind another still shows this much).
+        floor_ring: (first, last) floor distance (m) of the ring of floor the auto-exposure
+            reads when too few samples are classified green.
     """
 
     n_scan_lines: int = 240
@@ -73,6 +84,8 @@ class PipelineParams:
     ball_min_pixels: int = 4
     goal_min_samples: int = 4
     obstacle_min_samples: int = 6
+    obstacle_min_width: float = 0.25
+    floor_ring: tuple[float, float] = (0.35, 0.9)
 
 
 @dataclass(frozen=True)
@@ -142,6 +155,16 @@ class VisionPipeline:
         res = np.gradient(self.scan_dist, axis=1)
         self.scan_res = np.where(np.isfinite(res), np.abs(res), np.inf).astype(np.float32)
         self.line_ok = np.isfinite(res) & (res > 0) & (res <= p.line_resolution_max)
+        # Every other line's samples, for the auto-exposure's floor level: all of them, and
+        # those on the floor ring.
+        meter = np.zeros(self.scan_flat.shape, bool)
+        meter[::2] = True
+        self._meter = np.flatnonzero(meter)
+        r0, r1 = p.floor_ring
+        ring = meter & (self.scan_dist >= r0) & (self.scan_dist <= r1)
+        self._ring = np.flatnonzero(ring)
+        self._meter_offsets = self.scan_flat.ravel()[self._meter] * 3 + 1  # green channel
+        self._ring_offsets = self.scan_flat.ravel()[self._ring] * 3 + 1
 
     def _body_radius_px(self) -> float:
         cam = self.camera
@@ -170,6 +193,19 @@ class VisionPipeline:
         lines = self._line_points(cls)
         det = Detections(t=t, balls=balls, goals=goals, obstacles=obstacles, line_points_rcs=lines)
         return det, PipelineDebug(cls)
+
+    def floor_green(
+        self, image: NDArray[np.uint8], scan_classes: NDArray[np.uint8], min_samples: int = 50
+    ) -> NDArray[np.uint8]:
+        """Green-channel values (n,) uint8 of floor pixels in ``image``: the scan samples (on
+        every other line) that ``scan_classes`` (:class:`PipelineDebug`) calls green, or,
+        if fewer than ``min_samples`` are, the samples of the floor ring
+        (``PipelineParams.floor_ring``) whatever their class."""
+        flat = np.ascontiguousarray(image).reshape(-1)
+        green = scan_classes.reshape(-1)[self._meter] == _GREEN
+        if int(green.sum()) >= min_samples:
+            return flat[self._meter_offsets[green]]
+        return flat[self._ring_offsets]
 
     # ------------------------------------------------------------------ helpers
     def _blob_stats(self, mask: NDArray[np.bool_], min_samples: int) -> NDArray[np.float64]:
@@ -366,11 +402,11 @@ class VisionPipeline:
                 int(row[3]), self.scan_dist, self.scan_res,
             )  # fmt: skip
             for first, last, d_near, n_mag, n_cyan, samples in pieces:
-                out.append(
-                    self._obstacle(
-                        int(first), int(last), float(d_near), int(n_mag), int(n_cyan), samples
-                    )
+                ob = self._obstacle(
+                    int(first), int(last), float(d_near), int(n_mag), int(n_cyan), samples
                 )
+                if ob.width >= p.obstacle_min_width:
+                    out.append(ob)
         return tuple(out)
 
     def _obstacle(

@@ -494,6 +494,90 @@ def colour_pixels(
 
 
 @numba.njit(cache=True, nogil=True)
+def illumination(
+    depth: NDArray[np.float32],
+    rays: NDArray[np.float32],
+    x: float,
+    y: float,
+    c: float,
+    s: float,
+    gradient_x: float,
+    gradient_y: float,
+    spots: NDArray[np.float64],
+    out: NDArray[np.float32],
+) -> None:
+    """The hall's light at what each pixel sees, relative to the reference (in place).
+
+    A pixel whose ray hits something (depth ``0 < t < inf``) sees the point
+    ``(x, y) + R(theta) t ray_xy`` of the field (FCS; ``c, s`` the cosine and sine of the
+    camera's heading); any other pixel (the hall, the own body) takes the light at the camera
+    ``(x, y)``. The light at ``(px, py)`` is
+    ``max(0.05, 1 + gradient_x px + gradient_y py + sum_k a_k exp(-d_k^2 / (2 sigma_k^2)))``
+    with ``d_k`` the distance to spot ``k`` (``spots[k] = x_k, y_k, sigma_k, a_k``; m, m, m, 1).
+
+    Args:
+        depth: (H, W) ray parameter of the nearest hit (inf: none, 0: own body).
+        rays: (H, W, 3) pixel rays (RCS).
+        x, y: camera position (m, FCS).
+        c, s: cosine and sine of the camera's heading.
+        gradient_x, gradient_y: change of the light per metre along FCS x and y (1/m).
+        spots: (k, 4) spot lights.
+        out: (H, W) float32 output.
+    """
+    H, W = depth.shape
+    k = spots.shape[0]
+    for i in range(H):
+        for j in range(W):
+            t = depth[i, j]
+            px, py = x, y
+            if t > 0 and np.isfinite(t):
+                r0, r1 = rays[i, j, 0], rays[i, j, 1]
+                px = x + t * (c * r0 - s * r1)
+                py = y + t * (s * r0 + c * r1)
+            v = 1.0 + gradient_x * px + gradient_y * py
+            for q in range(k):
+                dx, dy = px - spots[q, 0], py - spots[q, 1]
+                sg = spots[q, 2]
+                v += spots[q, 3] * np.exp(-(dx * dx + dy * dy) / (2.0 * sg * sg))
+            out[i, j] = max(v, 0.05)
+
+
+@numba.njit(cache=True, nogil=True)
+def colour_pixels_lit(
+    labels: NDArray[np.uint8],
+    lut: NDArray[np.float32],
+    light: NDArray[np.float32],
+    noise: NDArray[np.integer],
+    oy: int,
+    ox: int,
+    sign: int,
+    image: NDArray[np.uint8],
+) -> None:
+    """:func:`colour_pixels` under light that varies per pixel (in place): ``image[i, j] =
+    clip(trunc(lut[labels[i, j]] * light[i, j]) + sign * noise[oy + i, ox + j], 0, 255)``.
+
+    Args:
+        labels: (H, W) material ids.
+        lut: (256, 3) float32 RGB of each material under the frame's uniform gains (not
+            clipped: the sensor clips after the light).
+        light: (H, W) float32 light factor per pixel (:func:`illumination`).
+        noise, oy, ox, sign: the frame's sensor noise as in :func:`colour_pixels`.
+        image: (H, W, 3) uint8 output, C order.
+    """
+    H, W = labels.shape
+    for i in range(H):
+        for j in range(W):
+            m = labels[i, j]
+            f = light[i, j]
+            for ch in range(3):
+                v = min(max(lut[m, ch] * f, 0.0), 255.0)
+                w = np.int32(v)
+                if sign != 0:
+                    w += sign * np.int32(noise[oy + i, ox + j, ch])
+                image[i, j, ch] = min(max(w, 0), 255)
+
+
+@numba.njit(cache=True, nogil=True)
 def visible_floor_points(
     points_fcs: NDArray[np.float64],
     camera_pose: NDArray[np.float64],

@@ -7,7 +7,9 @@ run. The twins return new arrays where the kernels write in place.
 
 Twins: ``paint_floor`` :func:`paint_floor_reference`; ``paint_people``
 :func:`paint_people_reference`; ``paint_shapes`` :func:`paint_shapes_reference`;
-``colour_pixels`` :func:`colour_pixels_reference`; ``shape_boxes``
+``colour_pixels`` :func:`colour_pixels_reference`; ``illumination``
+:func:`illumination_reference`; ``colour_pixels_lit`` :func:`colour_pixels_lit_reference`;
+``shape_boxes``
 :func:`shape_boxes_reference`; ``shade_ball`` :func:`shade_ball_reference`; ``visible_floor_points``
 :func:`visible_floor_points_reference`; ``angular_view`` :func:`angular_view_reference`;
 ``sample_line_points`` :func:`sample_line_points_reference`.
@@ -245,6 +247,48 @@ def colour_pixels_reference(
         H, W = labels.shape
         image += sign * noise[oy : oy + H, ox : ox + W].astype(np.int32)
     return np.clip(image, 0, 255).astype(np.uint8)
+
+
+def illumination_reference(
+    depth: NDArray[np.float32],
+    rays: NDArray[np.float32],
+    x: float,
+    y: float,
+    c: float,
+    s: float,
+    gradient_x: float,
+    gradient_y: float,
+    spots: NDArray[np.float64],
+) -> NDArray[np.float32]:
+    """(H, W) float32: the light at the field point each pixel sees (the camera's position
+    where its ray hits nothing or the own body), ``max(0.05, 1 + g . p + sum of spots)``."""
+    d = depth.astype(np.float64)
+    hit = (d > 0) & np.isfinite(d)
+    t = np.where(hit, d, 0.0)
+    r0, r1 = rays[..., 0].astype(np.float64), rays[..., 1].astype(np.float64)
+    px = np.where(hit, x + t * (c * r0 - s * r1), x)
+    py = np.where(hit, y + t * (s * r0 + c * r1), y)
+    v = 1.0 + gradient_x * px + gradient_y * py
+    for sx, sy, sg, a in np.asarray(spots, float).reshape(-1, 4):
+        v = v + a * np.exp(-((px - sx) ** 2 + (py - sy) ** 2) / (2.0 * sg * sg))
+    return np.maximum(v, 0.05).astype(np.float32)
+
+
+def colour_pixels_lit_reference(
+    labels: NDArray[np.uint8],
+    lut: NDArray[np.float32],
+    light: NDArray[np.float32],
+    noise: NDArray[np.integer],
+    oy: int,
+    ox: int,
+    sign: int,
+) -> NDArray[np.uint8]:
+    """(H, W, 3) uint8: ``clip(trunc(clip(lut[labels] * light, 0, 255)) + sign * noise)``."""
+    H, W = labels.shape
+    v = np.clip(lut[labels].astype(np.float32) * light[..., None], 0.0, 255.0).astype(np.int32)
+    if sign != 0:
+        v = v + sign * noise[oy : oy + H, ox : ox + W].astype(np.int32)
+    return np.clip(v, 0, 255).astype(np.uint8)
 
 
 def shape_boxes_reference(

@@ -7,7 +7,16 @@ the field frame by the robot's pose and read from a 1 cm field raster (its line 
 so it stays in cache); then the goals, robots, clutter and the ball are intersected with the
 rays inside each one's image bounding box only, and the spectators over their wedge of
 azimuths and elevations, against a depth buffer. The palette (lighting applied to it) and
-sensor noise are one pass, then optional ball shading and blur. The per-pixel work is compiled
+sensor noise are one pass, then optional ball shading and blur.
+
+Light and camera settings: a pixel is its material's reference colour times the hall's
+``brightness`` and ``colour_gain``, times the light at the point it sees (``light_gradient`` and
+``light_spots``, varying across the field: :func:`~omnisoccer.sim.camera.kernels.illumination`),
+times the camera's ``exposure_s / 10 ms * gain * white_balance`` (the
+:class:`~omnisoccer.hal.camera.CameraSettings` the robot set), clipped to 255; the sensor noise
+is ``noise_sigma`` at gain 1 and grows in proportion to the gain. Without light that varies, the
+whole product is one palette (the fast path); with it, one more pass computes the light per
+pixel. The per-pixel work is compiled
 (``kernels.py``; the NumPy twins in ``kernels_reference.py`` say the same maths).
 
 Output: :class:`Frame` with the RGB image (H, W, 3) uint8 and the material id of every pixel
@@ -24,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.hal.camera import CameraSettings
 from omnisoccer.sim.camera.kernels import (
     SHAPE_BOX,
     SHAPE_CYLINDER,
@@ -31,6 +41,8 @@ from omnisoccer.sim.camera.kernels import (
     SHAPE_ROBOT,
     SHAPE_SPHERE,
     colour_pixels,
+    colour_pixels_lit,
+    illumination,
     paint_floor,
     paint_people,
     paint_shapes,
@@ -54,14 +66,19 @@ MARKER_BAND = (0.15, 0.03)  # team marker band: from this far below the robot's 
 
 @dataclass(frozen=True)
 class RenderOptions:
-    """Image degradations.
+    """The hall's light and the image's degradations.
 
     Attributes:
-        noise_sigma: Gaussian sensor noise, 1 sigma (RGB units of 0-255).
+        noise_sigma: Gaussian sensor noise at gain 1, 1 sigma (RGB units of 0-255).
         blur_sigma_px: Gaussian blur (px), 0 for none.
-        brightness: global gain of the lighting (1 = reference).
+        brightness: the hall's brightness: global gain of the lighting (1 = reference).
         colour_gain: per-channel (R, G, B) gain: a colour cast of the lighting.
         ball_shading: shade the ball by its surface normal (lit from above).
+        light_gradient: change of the light across the field (1/m) along FCS x and y: the
+            light at field point (x, y) is ``1 + gx x + gy y`` (plus the spots), at least 0.05.
+        light_spots: spot lights ``(x, y, sigma, amplitude)`` (m, m, m, 1): each adds
+            ``amplitude * exp(-d^2 / (2 sigma^2))`` at distance ``d`` from ``(x, y)``
+            (a negative amplitude is a dark patch).
     """
 
     noise_sigma: float = 0.0
@@ -69,6 +86,13 @@ class RenderOptions:
     brightness: float = 1.0
     colour_gain: tuple[float, float, float] = (1.0, 1.0, 1.0)
     ball_shading: bool = True
+    light_gradient: tuple[float, float] = (0.0, 0.0)
+    light_spots: tuple[tuple[float, float, float, float], ...] = ()
+
+    @property
+    def varying_light(self) -> bool:
+        """Whether the light varies across the field (a gradient or spots)."""
+        return bool(self.light_spots) or any(g != 0.0 for g in self.light_gradient)
 
 
 @dataclass(frozen=True)
@@ -156,18 +180,26 @@ class OmniRenderer:
         scene: Scene,
         options: RenderOptions | None = None,
         rng: np.random.Generator | None = None,
+        settings: CameraSettings | None = None,
     ) -> Frame:
         """Render ``scene``.
 
         Args:
             scene: what is where (FCS).
-            options: degradations; ``None`` for a clean image.
+            options: light and degradations; ``None`` for a clean image.
             rng: random generator, needed when ``options.noise_sigma > 0``.
+            settings: the camera's exposure, gain and white balance; ``None`` for the
+                reference settings.
 
         Returns:
             The frame (image and material labels).
         """
         opts = options or RenderOptions()
+        gains = np.asarray(opts.colour_gain, dtype=float) * opts.brightness
+        noise_sigma = opts.noise_sigma
+        if settings is not None:
+            gains = gains * np.asarray(settings.channel_gains())
+            noise_sigma = noise_sigma * settings.gain
         if opts.noise_sigma > 0 and rng is None:
             raise ValueError("RenderOptions.noise_sigma > 0 needs an rng (numpy Generator)")
         x, y, th = (float(v) for v in scene.camera_pose)
@@ -229,10 +261,27 @@ class OmniRenderer:
             shapes.mats[sl], *args,
         )  # fmt: skip
 
-        lut = self._lut(opts)
-        noise, oy, ox, sign = self._noise(opts.noise_sigma, rng)
+        noise, oy, ox, sign = self._noise(noise_sigma, rng)
         image = np.empty((*labels.shape, 3), np.uint8)
-        colour_pixels(labels, lut, noise, oy, ox, sign, image)
+        if opts.varying_light:
+            light = np.empty(labels.shape, np.float32)
+            gx, gy = (float(g) for g in opts.light_gradient)
+            spots = np.asarray(opts.light_spots, float).reshape(-1, 4)
+            illumination(depth, self.rays, x, y, float(c), float(s), gx, gy, spots, light)
+            lut_f = (palette_lut().reshape(256, 3) * gains[None, :]).astype(np.float32)
+            colour_pixels_lit(labels, lut_f, light, noise, oy, ox, sign, image)
+            # The ball is small: it is shaded under the light at its centre.
+            lut = np.zeros((256, 3), np.uint8)
+            if scene.ball_pos is not None:
+                bx, by = float(scene.ball_pos[0]), float(scene.ball_pos[1])
+                f = 1.0 + gx * bx + gy * by
+                for sx, sy, sg, a in spots:
+                    f += a * np.exp(-((bx - sx) ** 2 + (by - sy) ** 2) / (2 * sg * sg))
+                ball_rgb = lut_f[int(Material.BALL)] * max(f, 0.05)
+                lut[int(Material.BALL)] = np.clip(ball_rgb, 0, 255).astype(np.uint8)
+        else:
+            lut = self._lut(gains)
+            colour_pixels(labels, lut, noise, oy, ox, sign, image)
         if opts.ball_shading and scene.ball_pos is not None:  # the ball is the last shape
             shade_ball(
                 image, labels, self.rays, boxes[-1], int(Material.BALL), lut, noise, oy, ox,
@@ -242,9 +291,9 @@ class OmniRenderer:
             image = cv2.GaussianBlur(image, (0, 0), opts.blur_sigma_px)
         return Frame(image, labels)
 
-    def _lut(self, opts: RenderOptions) -> NDArray[np.uint8]:
-        """(256, 3) uint8 palette under the options' lighting (memoised per lighting)."""
-        gain = opts.brightness * np.asarray(opts.colour_gain, dtype=float)
+    def _lut(self, gain: NDArray[np.float64]) -> NDArray[np.uint8]:
+        """(256, 3) uint8 palette under the (R, G, B) ``gain`` of the lighting and the camera
+        (memoised per gain)."""
         key = tuple(float(g) for g in gain)
         lut = self._luts.get(key)
         if lut is None:
