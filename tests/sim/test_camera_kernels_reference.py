@@ -8,6 +8,8 @@ import numpy as np
 from omnisoccer.sim.camera.kernels import (
     angular_view,
     colour_pixels,
+    colour_pixels_lit,
+    illumination,
     paint_floor,
     paint_people,
     paint_shapes,
@@ -18,7 +20,9 @@ from omnisoccer.sim.camera.kernels import (
 )
 from omnisoccer.sim.camera.kernels_reference import (
     angular_view_reference,
+    colour_pixels_lit_reference,
     colour_pixels_reference,
+    illumination_reference,
     paint_floor_reference,
     paint_people_reference,
     paint_shapes_reference,
@@ -228,3 +232,35 @@ def test_colour_pixels_equals_its_twin() -> None:
             want = colour_pixels_reference(labels, lut, field, 5, 7, sign)
             np.testing.assert_array_equal(image, want)
     assert (image == 0).any() and (image == 255).any()  # both ends saturate
+
+
+def test_illumination_equals_its_twin() -> None:
+    rng = np.random.default_rng(17)
+    depth = rng.uniform(0.5, 9.0, (40, 50)).astype(np.float32)
+    depth[::7] = np.inf  # sees nothing: the light at the camera
+    depth[:, ::9] = 0.0  # the own body
+    rays = rng.normal(size=(40, 50, 3)).astype(np.float32)
+    spots = np.array([[1.0, -2.0, 1.5, 0.4], [-3.0, 1.0, 2.0, -0.6]])
+    th = 0.7
+    args = (depth, rays, 0.5, -1.0, np.cos(th), np.sin(th), 0.04, -0.03, spots)
+    got = np.empty((40, 50), np.float32)
+    illumination(*args, got)
+    want = illumination_reference(*args)
+    np.testing.assert_allclose(got, want, rtol=1e-6)
+    assert got.min() >= 0.05 and got.max() > 1.0  # floored, and spots brighten
+    np.testing.assert_allclose(got[0], got[0, 0])  # a row that sees nothing is uniform
+
+
+def test_colour_pixels_lit_equals_its_twin() -> None:
+    rng = np.random.default_rng(19)
+    labels = rng.integers(0, 30, (48, 64), dtype=np.uint8)
+    lut = rng.uniform(0, 400, (256, 3)).astype(np.float32)
+    light = rng.uniform(0.05, 1.8, (48, 64)).astype(np.float32)
+    noise = rng.integers(-80, 80, (48 + 9, 64 + 9, 3)).astype(np.int16)
+    for field in (noise, (noise // 2).astype(np.int8)):
+        for sign in (-1, 0, 1):
+            image = np.empty((48, 64, 3), np.uint8)
+            colour_pixels_lit(labels, lut, light, field, 5, 7, sign, image)
+            want = colour_pixels_lit_reference(labels, lut, light, field, 5, 7, sign)
+            np.testing.assert_array_equal(image, want)
+    assert (image == 0).any() and (image == 255).any()

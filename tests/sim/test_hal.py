@@ -38,3 +38,17 @@ def test_an_image_for_another_robot_or_not_an_image_is_refused(hal: SimHal) -> N
     with pytest.raises(ValueError, match="need a CameraFrame, got ndarray"):
         hal.deliver_image(1, img)  # type: ignore[arg-type]
     assert hal[1].read().images == ()
+
+
+def test_a_robot_sets_its_camera_through_its_hal(hal: SimHal) -> None:
+    from omnisoccer.hal import CameraControl, CameraSettings, set_camera
+    from omnisoccer.hal.camera import DEFAULT_SETTINGS
+
+    assert isinstance(hal[0], CameraControl)
+    assert hal.camera_settings == [DEFAULT_SETTINGS, DEFAULT_SETTINGS]
+    s = CameraSettings(0.02, 2.0)
+    assert set_camera(hal[1], s)
+    assert hal.camera_settings == [DEFAULT_SETTINGS, s]  # held for robot 1's next renders
+    with pytest.raises(TypeError, match="CameraSettings"):
+        hal[1].set_camera(0.02)  # type: ignore[arg-type]
+    hal[1].set_camera(DEFAULT_SETTINGS)

@@ -12,8 +12,8 @@ than the previous one) is refused and counted in :class:`VisionStats`, never rai
 On every frame it accepts, its auto-exposure
 (:class:`~omnisoccer.vision.exposure.ExposureController`) reads the floor's green level
 (:meth:`VisionPipeline.floor_green <omnisoccer.vision.pipeline.VisionPipeline.floor_green>`)
-against the settings the frame was taken with; :attr:`RobotVision.camera_settings` is what the robot sends to its camera
-(:func:`omnisoccer.hal.protocol.set_camera`).
+against the settings the frame was taken with; :attr:`RobotVision.camera_settings` is what
+the robot sends to its camera (:func:`omnisoccer.hal.protocol.set_camera`).
 
 The default colour table ships with the package (``vision/colours-omni3.npz``): the table the
 simulator's camera trains on rendered frames of the persia2003 field through the omni3 camera,

@@ -192,6 +192,24 @@ class ColourTable:
             table[fill] = table[nearest[fill]]
         return cls(table, tuple(names))
 
+    def extended(
+        self, other: ColourTable, overrule: tuple[tuple[int, int], ...] = ()
+    ) -> ColourTable:
+        """This table, with ``other``'s class wherever this one says "unknown" (class 0), and
+        wherever this one says ``a`` and ``other`` says ``b`` for a pair ``(a, b)`` in
+        ``overrule`` (e.g. black that the other table knows is green: no obstacle from it).
+
+        Raises:
+            ColourTableError: the two tables name their classes differently.
+        """
+        if other.names != self.names:
+            raise ColourTableError(f"extended: class names differ ({self.names} and {other.names})")
+        a, b = self.table, other.table
+        take = a == 0
+        for mine, theirs in overrule:
+            take |= (a == mine) & (b == theirs)
+        return ColourTable(np.where(take, b, a).astype(np.uint8), self.names)
+
     # ------------------------------------------------------------ files
     def save(self, path: str | Path) -> None:
         """Write the table to ``path`` (.npz)."""

@@ -178,3 +178,40 @@ def calibrate(
     cal.save(out)
     typer.echo(json.dumps(asdict(cal)))
     typer.echo(f"wrote {out}")
+
+
+@vision_app.command()
+def robustness(
+    scenes: Annotated[int, typer.Option(min=1, help="rendered scenes per condition")] = 100,
+    seed: Annotated[int, typer.Option(help="random seed of the scenes, light and noise")] = 21,
+    settle: Annotated[
+        int, typer.Option(min=0, help="frames the auto-exposure sees of a scene before scoring")
+    ] = 3,
+    preset: Annotated[str, typer.Option(help="field preset")] = "persia2003",
+    camera: Annotated[str, typer.Option(help="camera preset")] = "omni3",
+    colours: Annotated[
+        Path | None, typer.Option(help="colour table (.npz); default: the shipped one")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print JSON instead of a table")] = False,
+) -> None:
+    """The pipeline under a venue's light: false obstacles and balls, goals and line points
+    over rendered scenes per lighting condition, with the robot's auto-exposure settled."""
+    from rich.progress import Progress
+
+    from omnisoccer.sim.camera.robustness import CONDITIONS, format_table, measure_robustness
+    from omnisoccer.vision.colour import ColourTable, ColourTableError
+
+    try:
+        table = ColourTable.load(colours) if colours else None
+    except ColourTableError as err:
+        raise typer.BadParameter(str(err)) from None
+    with Progress(transient=True) as bar:
+        task = bar.add_task("rendering", total=scenes * len(CONDITIONS))
+        results = measure_robustness(
+            scenes, seed, colours=table, field=preset, camera=camera, settle_frames=settle,
+            progress=lambda done: bar.update(task, completed=done),
+        )  # fmt: skip
+    if as_json:
+        typer.echo(json.dumps([asdict(r) for r in results], indent=1))
+    else:
+        typer.echo(format_table(results))

@@ -1,0 +1,47 @@
+"""The pipeline under a venue's light (a reduced ``omnisoccer vision robustness``): brightness
+0.5-1.5, light varying across the field, noise up to 12, blur up to 2 px, auto-exposure on."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from omnisoccer.sim.camera.robustness import (
+    CONDITIONS,
+    Condition,
+    format_table,
+    measure_robustness,
+)
+
+
+@pytest.fixture(scope="module")
+def results():
+    return measure_robustness(n_scenes=8, seed=21)
+
+
+def test_the_thresholds_hold_in_every_condition(results) -> None:
+    table = format_table(results)
+    assert [r.name for r in results] == [c.name for c in CONDITIONS]
+    for r in results:
+        assert r.frames == 8
+        assert r.false_obstacles <= 1.0, table
+        assert r.false_balls <= 0.05, table
+        assert r.goal_frames > 0 and r.goals_found >= 0.9, table
+        assert r.line_share >= 0.7, table
+
+
+def test_the_auto_exposure_undoes_the_hall(results) -> None:
+    by = {r.name: r for r in results}
+    # The hall at half and 1.5 x the light: the exposure settles at 2 x and 2/3 x.
+    assert by["dark hall 0.5"].exposure_product == pytest.approx(2.0, rel=0.03)
+    assert by["bright hall 1.5"].exposure_product == pytest.approx(1 / 1.5, rel=0.03)
+    assert by["clean"].exposure_product == pytest.approx(1.0, rel=0.01)
+    assert all(r.gain <= 1.01 for r in results)  # 2 x exposure is 20 ms: no gain needed
+
+
+def test_deterministic_for_a_seed() -> None:
+    cond = (Condition("dim, uneven, noisy", 0.7, 0.05, 2, 0.4, noise=8.0, blur=1.0),)
+    a = measure_robustness(n_scenes=2, seed=5, conditions=cond, warmup_frames=4)
+    b = measure_robustness(n_scenes=2, seed=5, conditions=cond, warmup_frames=4)
+    assert a == b
+    assert np.isfinite(a[0].line_points)
