@@ -211,3 +211,29 @@ def test_the_agent_runs_its_pipeline_on_every_image(geometry, renderer) -> None:
     assert blind.vision is None
     assert blind.on_hal_input(HalInput(images=frames), now=0.25) == ()
     assert blind.images_unused == 2
+
+
+def test_the_robot_sets_its_exposure_from_what_it_sees() -> None:
+    from omnisoccer.core.config import load_field
+    from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.hal.camera import CameraSettings
+    from omnisoccer.sim.camera.render import OmniRenderer, RenderOptions
+    from omnisoccer.sim.camera.scene import random_scene
+
+    cfg = load_field("persia2003")
+    vision = RobotVision(0, cfg)
+    renderer = OmniRenderer(vision.camera, FieldGeometry(cfg))
+    scene = random_scene(renderer.geometry, np.random.default_rng(3))
+    dark = RenderOptions(brightness=0.5)
+    t = 0.0
+    for _ in range(10):  # each frame taken with what the robot asked for after the last
+        s = vision.camera_settings
+        img = renderer.render(scene, dark, settings=s).image
+        t += 1 / 30
+        frame = CameraFrame(img, t, 0, exposure_s=s.exposure_s, gain=s.gain)
+        assert vision.process(frame) is not None
+    assert vision.camera_settings.exposure_product == pytest.approx(2.0, rel=0.02)
+    assert vision.exposure.level == pytest.approx(135.0, rel=0.02)
+    fixed = RobotVision(0, cfg, VisionConfig(exposure=None))  # no auto-exposure
+    assert fixed.camera_settings is None
+    assert CameraSettings() == CameraSettings(0.01, 1.0)

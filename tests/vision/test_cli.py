@@ -44,3 +44,15 @@ def test_detect_bad_image(tmp_path) -> None:
     res = CliRunner().invoke(app, ["vision", "detect", str(bad)])
     assert res.exit_code != 0
     assert "cannot decode" in str(res.exception)
+
+
+def test_robustness_command_prints_the_table() -> None:
+    from typer.testing import CliRunner
+
+    from omnisoccer.sim.camera.cli import vision_app
+
+    res = CliRunner().invoke(vision_app, ["robustness", "--scenes", "1", "--settle", "1"])
+    assert res.exit_code == 0, res.output
+    assert "false obstacles / frame" in res.output and "dark hall 0.5" in res.output
+    bad = CliRunner().invoke(vision_app, ["robustness", "--scenes", "1", "--colours", "nope.npz"])
+    assert bad.exit_code != 0 and "no such colour table" in bad.output

@@ -203,3 +203,58 @@ def test_scenes_from_one_truth_are_each_robots_view() -> None:
         Scene.all_from_truth(bad, teams, radius, height)
     with pytest.raises(SceneError, match="observer"):
         Scene.from_truth(truth, 3, teams, radius, height)
+
+
+def test_the_camera_settings_scale_the_image(world) -> None:
+    from omnisoccer.hal.camera import CameraSettings
+    from omnisoccer.sim.camera.materials import PALETTE
+
+    scene = _scene()
+    ref = world.renderer.render(scene)
+    same = world.renderer.render(scene, settings=CameraSettings())
+    np.testing.assert_array_equal(same.image, ref.image)  # the reference settings: no change
+    dim = RenderOptions(brightness=0.5)
+    # Half the light and twice the exposure (or gain, or both) give the reference image back.
+    for s in (CameraSettings(0.02), CameraSettings(0.01, 2.0), CameraSettings(0.005, 4.0)):
+        back = world.renderer.render(scene, dim, settings=s)
+        assert np.abs(back.image.astype(int) - ref.image).max() <= 1
+    carpet = ref.labels == Material.CARPET
+    wb = world.renderer.render(scene, settings=CameraSettings(white_balance=(1.0, 1.0, 0.5)))
+    assert wb.image[carpet][:, 2].mean() == pytest.approx(PALETTE[Material.CARPET][2] / 2, abs=1)
+    bright = world.renderer.render(scene, settings=CameraSettings(0.03))  # clipped at 255
+    assert bright.image[ref.labels == Material.LINE].min() == 255
+
+
+def test_sensor_noise_rises_with_the_gain(world) -> None:
+    from omnisoccer.hal.camera import CameraSettings
+
+    scene = _scene()
+    opts = RenderOptions(noise_sigma=4.0, brightness=1 / 3)
+    carpet = world.renderer.render(scene).labels == Material.CARPET
+    # A third of the light, made up by exposure (3 x) or by gain (3 x).
+    by_exposure = world.renderer.render(scene, opts, np.random.default_rng(1), CameraSettings(0.03))
+    gained = CameraSettings(0.01, 3.0)
+    by_gain = world.renderer.render(scene, opts, np.random.default_rng(1), gained)
+    for frame, sigma in ((by_exposure, 4.0), (by_gain, 12.0)):  # the noise x gain
+        green = frame.image[carpet][:, 1].astype(float)
+        assert green.mean() == pytest.approx(135.0, abs=1.0)
+        assert green.std() == pytest.approx(sigma, rel=0.1)
+
+
+def test_light_varies_across_the_field(world) -> None:
+    scene = _scene(camera_pose=[0.0, 0.0, 0.0])
+    ref = world.renderer.render(scene)
+    lit = world.renderer.render(scene, RenderOptions(light_gradient=(0.05, 0.0)))
+    carpet = ref.labels == Material.CARPET
+    # Floor points ahead (+x) are lit brighter, behind darker: the floor point of each pixel.
+    v, u = np.nonzero(carpet)
+    rcs = world.camera.pixels_to_floor(np.stack([u, v], 1).astype(float))
+    want = np.clip(135 * (1 + 0.05 * rcs[:, 0]), 0, 255)
+    got = lit.image[v, u, 1].astype(float)
+    ok = np.isfinite(want)
+    assert np.abs(got[ok] - want[ok]).max() <= 1.0
+    spot = RenderOptions(light_spots=((2.0, 0.0, 0.5, -0.5),))
+    dark = world.renderer.render(scene, spot)
+    at = world.camera.floor_to_pixels(np.array([2.0, 0.0]))
+    assert dark.image[round(at[1]), round(at[0]), 1] == pytest.approx(135 / 2, abs=1)
+    np.testing.assert_array_equal(dark.labels, ref.labels)  # light changes colours only
