@@ -18,7 +18,8 @@ the robot sends to its camera (:func:`omnisoccer.hal.protocol.set_camera`).
 The default colour table ships with the package (``vision/colours-omni3.npz``): the table the
 simulator's camera trains on rendered frames of the persia2003 field through the omni3 camera,
 written by ``omnisoccer vision train-colours --out src/omnisoccer/vision/colours-omni3.npz``
-(seed 2003, 10 frames). A real robot trains its own on labelled images of its hall.
+(seed 2003, 10 frames and 20 harder ones). A real robot trains its own on labelled images of
+its hall.
 """
 
 from __future__ import annotations
