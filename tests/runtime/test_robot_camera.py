@@ -77,6 +77,7 @@ def _play(source: str, seconds: float) -> tuple[RobotService, FakeHal, list[dict
     svc = RobotService(s, bytes(32), bytes(32), EventLog("robot1", buf))
     warm_up(s)
     hal = FakeHal(1)
+    hal.read()  # the robot opens its camera once its clock runs (its first sensor frame)
     reader = svc._open_camera(hal)  # type: ignore[arg-type]
     end = time.monotonic() + seconds
     try:
