@@ -126,3 +126,33 @@ def test_course_on_images_through_the_robots_pipeline():
 def test_model_results_carry_no_camera_key():
     d = run_course(CourseParams(seconds=2.0, seed=7, kidnap_seconds=1.0)).as_dict()
     assert "camera" not in d and "frames_refused" not in d
+
+
+def _realistic_course_holds(out: dict) -> None:
+    """The issue's figures under ``realistic``: the world is hard (vision alone >= 3 cm), and
+    fusion still holds (<= 8 cm, <= 2 deg, better than odometry alone and vision alone),
+    relocalizes within 3 s, and 20 % wrong frames move it < 15 cm once converged."""
+    fused, vision, odo = out["fused"], out["vision"], out["odometry_free_direct"]
+    assert out["realism"] == "realistic"
+    assert vision["rmse_m"] >= 0.03
+    assert fused["rmse_m"] <= 0.08 and fused["heading_rmse_deg"] <= 2.0
+    assert fused["rmse_m"] < vision["rmse_m"] and fused["rmse_m"] < odo["rmse_m"]
+    assert out["relocalization_s"] <= 3.0
+    assert out["outlier_shift_converged_m"] < 0.15
+
+
+def test_a_short_course_in_the_realistic_world():
+    _realistic_course_holds(run_course(CourseParams(seconds=20.0, realism="realistic")).as_dict())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", ["persia2003", "msl2024"])
+def test_full_60_s_course_in_the_realistic_world(preset):
+    _realistic_course_holds(run_course(CourseParams(preset, realism="realistic")).as_dict())
+
+
+def test_ideal_names_its_profile_and_keeps_the_geometric_camera():
+    a = run_course(CourseParams(seconds=4.0)).as_dict()
+    assert a["realism"] == "ideal"
+    b = run_course(CourseParams(seconds=4.0, realism="ideal")).as_dict()
+    assert a == b
