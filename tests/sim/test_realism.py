@@ -157,3 +157,18 @@ def test_actuation_delay_holds_commands_for_its_ticks():
     assert seen == [0.0, 0.0, 0.0, 6.0, 6.0]  # 3 ticks late
     with pytest.raises(ValueError, match="ticks >= 0"):
         sim.set_actuation_delay([0, -1])
+
+
+def test_the_realistic_hall_is_lit_unevenly_and_ideal_changes_nothing():
+    from omnisoccer.sim.camera.render import RenderOptions
+    from omnisoccer.sim.realism import render_options
+
+    base = RenderOptions(noise_sigma=3.0, blur_sigma_px=0.5)
+    assert render_options(load_realism("ideal"), base, (6.0, 4.0), seed=1) is base
+    lit = render_options(load_realism("realistic"), base, (6.0, 4.0), seed=1)
+    assert lit.noise_sigma == 6.0 and lit.brightness == 0.8 and lit.varying_light
+    assert np.hypot(*lit.light_gradient) == pytest.approx(0.03)
+    assert len(lit.light_spots) == 3
+    assert all(abs(x) <= 6 and abs(y) <= 4 and abs(a) <= 0.25 for x, y, _, a in lit.light_spots)
+    assert render_options(load_realism("realistic"), base, (6.0, 4.0), seed=1) == lit
+    assert render_options(load_realism("realistic"), base, (6.0, 4.0), seed=2) != lit

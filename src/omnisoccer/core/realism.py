@@ -8,6 +8,8 @@ nominal calibration:
 - ``detections``: the fast detection model's noise laws (override the pipeline-measured
   calibration shipped in ``vision/detection-calibration.json``), capture-to-use latency with
   jitter, and wild frames (camera shake);
+- ``images``: what the renderer adds for ``--camera images``: sensor noise, blur, the hall's
+  brightness, light varying across the field (a gradient and spots, drawn once per match);
 - ``systematic``: errors that do not average out over line points: the field as built off its
   nominal drawing, each robot's mirror mounted off its calibration (tilt and rotation), the
   camera tilting under acceleration;
@@ -93,6 +95,28 @@ class DetectionRealism(ConfigModel):
         return self
 
 
+class ImageRealism(ConfigModel):
+    """The rendered images' degradations (``--camera images``); ``None`` keeps the match's.
+
+    Attributes:
+        noise_sigma: sensor noise at gain 1 (RGB units of 0-255).
+        blur_sigma_px: blur (px).
+        brightness: the hall's brightness (1 = the colour table's reference light).
+        light_gradient_per_m: the light's change across the field (1/m), in a direction
+            drawn per match.
+        light_spots: spot lights (or dark patches) drawn per match, each of amplitude up to
+            ``light_spot_amplitude`` (share of the light) and ``light_spot_sigma_m`` wide (m).
+    """
+
+    noise_sigma: float | None = Field(default=None, ge=0.0, le=64.0)
+    blur_sigma_px: float | None = Field(default=None, ge=0.0, le=8.0)
+    brightness: float | None = Field(default=None, gt=0.0, le=4.0)
+    light_gradient_per_m: float = Field(default=0.0, ge=0.0, le=0.2)
+    light_spots: int = Field(default=0, ge=0, le=20)
+    light_spot_amplitude: float = Field(default=0.0, ge=0.0, le=1.0)
+    light_spot_sigma_m: float = Field(default=1.5, gt=0.0, le=10.0)
+
+
 class SystematicRealism(ConfigModel):
     """Errors that do not average out (1-sigma values; each drawn once per match).
 
@@ -154,6 +178,7 @@ class RealismProfile(ConfigModel):
     description: str = ""
     robot_tuning: str = "default"
     detections: DetectionRealism = DetectionRealism()
+    images: ImageRealism = ImageRealism()
     systematic: SystematicRealism = SystematicRealism()
     motion: MotionRealism = MotionRealism()
     network: NetworkRealism = NetworkRealism()
@@ -163,6 +188,7 @@ class RealismProfile(ConfigModel):
         """True if the profile changes nothing (the world of the shipped calibration)."""
         return (
             self.detections == DetectionRealism()
+            and self.images == ImageRealism()
             and self.systematic == SystematicRealism()
             and self.motion == MotionRealism()
             and self.network == NetworkRealism()

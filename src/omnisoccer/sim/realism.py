@@ -6,6 +6,8 @@ calibration) stays as it is; this module makes the world differ from it:
 - :func:`as_built` draws the field as built and each robot's body (motor constants, wheel
   radii, kick spread, actuation delay) off their presets, once per match;
 - :func:`detection_calibration` is the fast detection model's noise under the profile;
+- :func:`render_options` is the renderer's light and degradations under the profile (for
+  ``--camera images``): noise, blur, the hall's brightness, a gradient and spots of light;
 - :class:`CameraDistortion` moves each frame's detections as a real camera would, with errors
   that do not average out: each robot's mirror tilted and turned off its calibration, the camera
   tilting under the robot's acceleration, close obstacles seen as one, and wild frames.
@@ -33,15 +35,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from omnisoccer.core.config import FieldConfig, RobotConfig
-from omnisoccer.core.realism import RealismProfile
+from omnisoccer.core.realism import ImageRealism, RealismProfile
 from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection
+from omnisoccer.sim.camera.render import RenderOptions
 from omnisoccer.vision.noise import NoiseCalibration
 
 #: Salt of the realism streams: ``default_rng([seed, REALISM_SALT, stream])``.
 REALISM_SALT = 48611
 
 #: Stream numbers of :func:`realism_rng`.
-STREAM_WORLD, STREAM_CAMERA = 0, 1
+STREAM_WORLD, STREAM_CAMERA, STREAM_LIGHT = 0, 1, 2
 
 # Nothing below this elevation (rad) is on the floor the camera maps (~30 m at 0.7 m height).
 _MIN_ELEVATION = 0.02
@@ -188,6 +191,46 @@ def detection_calibration(
     if not changes:
         return base
     return dataclasses.replace(base, **changes, source=f"{base.source} + realism {profile.name}")
+
+
+def render_options(
+    profile: RealismProfile, base: RenderOptions, half_size: tuple[float, float], seed: int
+) -> RenderOptions:
+    """The renderer's options under ``profile``: ``base`` (the match's) with the profile's
+    noise, blur and brightness, and light across the field drawn once for the match (a
+    gradient of ``light_gradient_per_m`` in a random direction, ``light_spots`` spots or dark
+    patches anywhere on the field of half size ``half_size`` (m)). ``base`` itself when the
+    profile sets nothing for images."""
+    im = profile.images
+    if im == ImageRealism():
+        return base
+    rng = realism_rng(seed, STREAM_LIGHT)
+    changes: dict = {}
+    for key, value in (
+        ("noise_sigma", im.noise_sigma),
+        ("blur_sigma_px", im.blur_sigma_px),
+        ("brightness", im.brightness),
+    ):
+        if value is not None:
+            changes[key] = value
+    if im.light_gradient_per_m > 0:
+        a = rng.uniform(-math.pi, math.pi)
+        changes["light_gradient"] = (
+            im.light_gradient_per_m * math.cos(a),
+            im.light_gradient_per_m * math.sin(a),
+        )
+    if im.light_spots:
+        hx, hy = half_size
+        changes["light_spots"] = tuple(
+            (
+                float(rng.uniform(-hx, hx)),
+                float(rng.uniform(-hy, hy)),
+                im.light_spot_sigma_m,
+                float(im.light_spot_amplitude * rng.uniform(-1.0, 1.0)),
+            )
+            for _ in range(im.light_spots)
+        )
+    return dataclasses.replace(base, **changes)
 
 
 def _wrap(a: float) -> float:
