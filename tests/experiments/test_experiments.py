@@ -222,3 +222,25 @@ def test_power_calculation_for_the_goal_difference():
     # the committed heads run: +0.35 goals, sd 2.83 between matches: about 515 matches
     assert 500 < matches_for_power(0.35, 2.83) < 530
     assert matches_for_power(0.0, 1.0) is None
+
+
+def test_realism_reaches_the_physics_experiments():
+    """Under ``realistic`` the robot's wheels are off their nominal radii, which the free-wheel
+    odometry cannot know: its drift grows; the drill still plays (its bodies as built)."""
+    from omnisoccer.experiments import drill, odometry
+
+    ideal = odometry.drive(odometry.OdometryJob(0, 20.0))
+    real = odometry.drive(odometry.OdometryJob(0, 20.0, realism="realistic"))
+    drift = [r["final"]["free_direct"]["drift_percent_of_distance"] for r in (ideal, real)]
+    assert drift[1] > 1.5 * drift[0]
+    out = drill.shooting_trials(drill.DrillJob(drill.THREE, "near", 0, 2, realism="realistic"))
+    assert len(out["trials"]) == 2 and out["job"]["realism"] == "realistic"
+
+
+def test_the_experiment_command_refuses_an_unknown_profile(tmp_path):
+    from typer.testing import CliRunner
+
+    from omnisoccer.cli import app
+
+    r = CliRunner().invoke(app, ["experiment", "drill", "--out", str(tmp_path), "--realism", "x"])
+    assert r.exit_code != 0 and "no realism preset named 'x'" in r.output

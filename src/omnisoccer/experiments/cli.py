@@ -20,12 +20,22 @@ def experiment(
         Path("out/cache"), help="keep each finished match/course here, for this code version"
     ),
     no_cache: bool = typer.Option(False, "--no-cache", help="run every job, keep nothing"),
+    realism: str = typer.Option(
+        "realistic", "--realism", help="realism profile of the world (ideal, realistic, harsh)"
+    ),
 ) -> None:
     """Reproduce one of the paper's measurements: writes OUT/NAME.json and its PNG plots.
 
     Each finished job is kept in the cache for the code that ran it (a stopped run resumes;
     changed code runs everything again)."""
+    from omnisoccer.core.config import ConfigError
+    from omnisoccer.core.realism import load_realism
     from omnisoccer.experiments.runner import use_cache
+
+    try:
+        load_realism(realism)
+    except ConfigError as err:
+        raise typer.BadParameter(str(err), param_hint="--realism") from None
 
     names = EXPERIMENTS if name == "all" else (name,)
     for n in names:
@@ -39,7 +49,7 @@ def experiment(
     try:
         for n in names:
             module = importlib.import_module(f"omnisoccer.experiments.{n}")
-            figures = module.run(out, quick=quick, workers=workers or None)
+            figures = module.run(out, quick=quick, workers=workers or None, realism=realism)
             typer.echo(f"{n}: {json.dumps(figures)[:400]}")
             typer.echo(f"  -> {out / (n + '.json')}")
     finally:

@@ -311,8 +311,7 @@ class _RealCamera:
 def run_course(params: CourseParams = CourseParams()) -> CourseResult:
     """Drive the course and score every estimator (see module docs)."""
     from omnisoccer.agent.tuning import load_tuning
-    from omnisoccer.sim import Simulator  # the simulator is heavy; import it only here
-    from omnisoccer.sim.realism import as_built
+    from omnisoccer.sim.realism import simulator_in  # the simulator is heavy: only here
 
     if params.camera_source not in ("model", "images"):
         raise ValueError(f"camera must be 'model' or 'images', got {params.camera_source!r}")
@@ -321,12 +320,9 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
     r_sim, r_det, r_out, r_loc, r_kid, r_jit = rng.spawn(6)
     nominal_field, robot = load_field(params.preset), load_robot("omni3")
     sim_config = SimConfig(encoder_jitter_s=params.latch_jitter_s)
-    world = as_built(
-        profile, nominal_field, [robot, robot], 1.0 / sim_config.control_hz, params.seed
+    sim, world = simulator_in(
+        profile, nominal_field, [robot, robot], [0, 1], sim_config, r_sim, params.seed
     )
-    sim = Simulator(world.field, list(world.robots), [0, 1], sim_config, seed=r_sim)
-    if any(world.delay_ticks):
-        sim.set_actuation_delay(world.delay_ticks)
     # The localizers' map: the nominal field (the simulator plays on the field as built).
     geo = sim.field if world.field is nominal_field else FieldGeometry(nominal_field)
     half = np.array([geo.half_length, geo.half_width])

@@ -14,6 +14,11 @@ start (the same random starts for both layouts, per seed):
 Per trial: whether it scored within ``seconds``, when, and the complete rotations it made. Per
 layout and kind: the share scored, the median time to score and the mean rotations; and over
 the starts both layouts scored from, omni3's time minus one-head's (mean, 95 % CI).
+
+Under a realism profile (``DrillJob.realism``) the drill plays in the profile's world as far as
+motion goes: the robot's body as built (motor constants, wheel radii, kick spread) and its
+actuation delay, the field as built; the AI still plays on truth, so sensing errors are not
+part of this measure (the matches measure them).
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ class DrillJob:
     seed: int
     trials: int
     seconds: float = 10.0
+    realism: str = "ideal"
 
 
 def starts(kind: str, seed: int, trials: int) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -68,23 +74,35 @@ def shooting_trials(job: DrillJob) -> dict:
     """Run ``job``'s trials: brain, runner and pose controller drive robot 0 against an empty
     goal (robot 1, parked in a corner, stands still). Returns the job and per trial
     ``scored_s`` (s, None: no goal in time or the ball left the field) and ``rotations``."""
+    from omnisoccer.core.config import SimConfig, load_field, load_robot
+    from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.core.realism import load_realism
     from omnisoccer.hal.frames import ActuatorCommand
     from omnisoccer.match.oracle import truth_world
     from omnisoccer.net.messages import GameState
     from omnisoccer.robot.control import PoseController
-    from omnisoccer.sim.simulator import Simulator
+    from omnisoccer.sim.realism import simulator_in
     from omnisoccer.strategy import BehaviourRunner, TeamBrain
 
-    sim = Simulator.from_presets("persia2003", ((job.preset, 1), (THREE, 1)), seed=job.seed)
-    cfg = sim.robot_configs[0]
+    field, cfg = load_field("persia2003"), load_robot(job.preset)  # what the AI believes
+    sim, world = simulator_in(
+        load_realism(job.realism),
+        field,
+        [cfg, load_robot(THREE)],
+        [0, 1],
+        SimConfig(),
+        job.seed,
+        job.seed,
+    )
+    geometry = sim.field if world.field is field else FieldGeometry(field)
     n_plan = round(1 / 30 / sim.control_dt)
     goal_half = sim.field.config.goal.inner_width / 2
     game = GameState(t=0.0, command="START")
     trials = []
     for pose, ball in starts(job.start, job.seed, job.trials):
         sim.reset(poses=[pose, [-5.8, 3.8, 0.0]], ball=ball)
-        brain = TeamBrain(sim.field, {0: cfg, 9: cfg}, 0, 1, goalkeeper=9)  # no keeper
-        runner = BehaviourRunner(sim.field, cfg, 0, 0, 1)
+        brain = TeamBrain(geometry, {0: cfg, 9: cfg}, 0, 1, goalkeeper=9)  # no keeper
+        runner = BehaviourRunner(geometry, cfg, 0, 0, 1)
         ctl = PoseController(cfg, 1, sim.control_dt)
         turned, last, scored = 0.0, float(pose[2]), None
         for s in range(round(job.seconds / sim.control_dt)):
@@ -116,10 +134,10 @@ def shooting_trials(job: DrillJob) -> dict:
     return {"job": asdict(job), "trials": trials}
 
 
-def jobs(seeds: int, trials: int, seconds: float = 10.0) -> list[DrillJob]:
+def jobs(seeds: int, trials: int, seconds: float = 10.0, realism: str = "ideal") -> list[DrillJob]:
     """Every start kind and seed ``0 .. seeds - 1`` for both layouts."""
     return [
-        DrillJob(p, kind, seed, trials, seconds)
+        DrillJob(p, kind, seed, trials, seconds, realism)
         for kind in STARTS
         for seed in range(seeds)
         for p in (THREE, ONE)
@@ -210,9 +228,14 @@ def plot(figures: dict, path: Path) -> None:
     save_figure(fig, path)
 
 
-def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:
+def run(
+    out_dir: Path, quick: bool = False, workers: int | None = None, realism: str = "ideal"
+) -> dict:
     seeds, trials = (2, 3) if quick else (8, 25)
-    figures = summarise(run_jobs(shooting_trials, jobs(seeds, trials), "drill: starts", workers))
-    write_result(out_dir, "drill", figures)
+    results = run_jobs(
+        shooting_trials, jobs(seeds, trials, realism=realism), "drill: starts", workers
+    )
+    figures = summarise(results)
+    write_result(out_dir, "drill", figures, realism)
     plot(figures, out_dir / "drill.png")
     return figures

@@ -30,9 +30,11 @@ from omnisoccer.experiments.runner import (
 THREE, ONE = "omni3", "omni3-onehead"
 
 
-def jobs(seeds: int = 20, minutes: float = 10.0, field: str = "persia2003") -> list[MatchJob]:
+def jobs(
+    seeds: int = 20, minutes: float = 10.0, field: str = "persia2003", realism: str = "ideal"
+) -> list[MatchJob]:
     """omni3 against omni3-onehead over seeds ``0 .. seeds - 1``, sides swapped every other."""
-    return round_robin([(THREE, ONE)], seeds, minutes, field=field)
+    return round_robin([(THREE, ONE)], seeds, minutes, field=field, realism=realism)
 
 
 def matches_for_power(
@@ -125,9 +127,12 @@ def plot(figures: dict, path: Path) -> None:
     save_figure(fig, path)
 
 
-def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:
+def run(
+    out_dir: Path, quick: bool = False, workers: int | None = None, realism: str = "ideal"
+) -> dict:
     seeds, minutes = (2, 1.0) if quick else (20, 10.0)
-    figures = summarise(run_jobs(play, jobs(seeds, minutes), "heads: matches", workers))
-    write_result(out_dir, "heads", figures)
+    results = run_jobs(play, jobs(seeds, minutes, realism=realism), "heads: matches", workers)
+    figures = summarise(results)
+    write_result(out_dir, "heads", figures, realism)
     plot(figures, out_dir / "heads.png")
     return figures

@@ -23,11 +23,18 @@ class CourseJob:
     preset: str
     seed: int
     seconds: float
+    realism: str = "ideal"
 
 
 def course(job: CourseJob) -> dict:
     res = run_course(
-        CourseParams(preset=job.preset, seconds=job.seconds, seed=job.seed, detector="vision")
+        CourseParams(
+            preset=job.preset,
+            seconds=job.seconds,
+            seed=job.seed,
+            detector="vision",
+            realism=job.realism,
+        )
     )
     step = max(1, len(res.t) // 1500)
     return {
@@ -91,11 +98,15 @@ def plot(results: list[dict], path: Path) -> None:
     save_figure(fig, path)
 
 
-def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:
+def run(
+    out_dir: Path, quick: bool = False, workers: int | None = None, realism: str = "ideal"
+) -> dict:
     seeds, seconds = (1, 15.0) if quick else (3, 60.0)
-    jobs = [CourseJob(p, s, seconds) for p in ("persia2003", "msl2024") for s in range(seeds)]
+    jobs = [
+        CourseJob(p, s, seconds, realism) for p in ("persia2003", "msl2024") for s in range(seeds)
+    ]
     results = run_jobs(course, jobs, "localization: courses", workers)
     figures = summarise(results)
-    write_result(out_dir, "localization", figures)
+    write_result(out_dir, "localization", figures, realism)
     plot(results, out_dir / "localization.png")
     return figures

@@ -5,6 +5,11 @@ wheels slip on every launch and stop) by its controllers on ground truth, with t
 frames' time stamps jittered as a real robot's clock is. Four odometries integrate the same
 frames: {drive, free} wheels x {differential, direct} method (paper section 6.1). Each one's
 position and heading drift are recorded against the distance the robot really drove.
+
+Under a realism profile (``OdometryJob.realism``) the robot's body is the one the profile
+draws (wheel radii and motor constants off nominal, actuation delay), while the odometries
+integrate with the nominal preset's geometry: the wheel-radius error is then a systematic drift
+no filter sees.
 """
 
 from __future__ import annotations
@@ -14,12 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from omnisoccer.core.config import SimConfig
+from omnisoccer.core.config import RobotConfig, SimConfig, load_field, load_robot
 from omnisoccer.core.geometry import wrap_pi
+from omnisoccer.core.realism import load_realism
 from omnisoccer.experiments.runner import run_jobs, save_figure, write_result
 from omnisoccer.localization.odometry import EncoderWheels, Odometry
+from omnisoccer.sim.realism import simulator_in
 from omnisoccer.sim.scenarios import TeamDriver
-from omnisoccer.sim.simulator import Simulator
 
 ESTIMATORS = ("drive_differential", "drive_direct", "free_differential", "free_direct")
 
@@ -29,21 +35,31 @@ class OdometryJob:
     seed: int
     seconds: float
     stamp_jitter_s: float = 0.0005
+    realism: str = "ideal"
 
 
 def drive(job: OdometryJob) -> dict:
     """Drive the course once; return per estimator the drift traces and final figures."""
-    sim = Simulator.from_presets(
-        teams=(("omni3", 1),), seed=job.seed, sim=SimConfig(encoder_jitter_s=job.stamp_jitter_s)
+    nominal = load_robot("omni3")
+    sim, _ = simulator_in(
+        load_realism(job.realism),
+        load_field("persia2003"),
+        [nominal],
+        [0],
+        SimConfig(encoder_jitter_s=job.stamp_jitter_s),
+        job.seed,
+        job.seed,
     )
     sim.reset(poses=np.zeros((1, 3)), ball=(5.0, 3.5))
     rng = np.random.default_rng(job.seed)
-    cfg = sim.robot_configs[0]
-    # A hard driver: accelerating at 4 m/s^2 (the preset: 3), near the traction limit.
-    cfg = cfg.model_copy(
-        update={"controller": cfg.controller.model_copy(update={"accel_max": 4.0})}
-    )
-    sim.robot_configs[0] = cfg
+
+    def hard(c: RobotConfig) -> RobotConfig:
+        """A hard driver: accelerating at 4 m/s^2 (the preset: 3), near the traction limit."""
+        controller = c.controller.model_copy(update={"accel_max": 4.0})
+        return c.model_copy(update={"controller": controller})
+
+    sim.robot_configs[0] = hard(sim.robot_configs[0])
+    cfg = hard(nominal)  # what the odometries know of the robot
     driver = TeamDriver(sim)
     odos = {
         name: Odometry(
@@ -150,12 +166,17 @@ def plot(results: list[dict], path: Path) -> None:
     save_figure(fig, path)
 
 
-def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:
+def run(
+    out_dir: Path, quick: bool = False, workers: int | None = None, realism: str = "ideal"
+) -> dict:
     seeds, seconds = (2, 20.0) if quick else (6, 120.0)
     results = run_jobs(
-        drive, [OdometryJob(s, seconds) for s in range(seeds)], "odometry: courses", workers
+        drive,
+        [OdometryJob(s, seconds, realism=realism) for s in range(seeds)],
+        "odometry: courses",
+        workers,
     )
     figures = summarise(results)
-    write_result(out_dir, "odometry", figures)
+    write_result(out_dir, "odometry", figures, realism)
     plot(results, out_dir / "odometry.png")
     return figures

@@ -26,9 +26,11 @@ TYPES = ("diff2", "omni3-onehead", "omni3")
 PAPER_RPM = {"omni3-onehead": 5.0, "omni3": 2.0}  # the paper's measurement
 
 
-def jobs(seeds: int, minutes: float, field: str = "persia2003") -> list[MatchJob]:
+def jobs(
+    seeds: int, minutes: float, field: str = "persia2003", realism: str = "ideal"
+) -> list[MatchJob]:
     """Every pairing of :data:`TYPES` over ``seeds`` seeds (sides swapped every other seed)."""
-    return round_robin(combinations(TYPES, 2), seeds, minutes, field=field)
+    return round_robin(combinations(TYPES, 2), seeds, minutes, field=field, realism=realism)
 
 
 def summarise(results: list[dict]) -> dict:
@@ -86,11 +88,13 @@ def plot(figures: dict, path: Path) -> None:
     save_figure(fig, path)
 
 
-def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:
+def run(
+    out_dir: Path, quick: bool = False, workers: int | None = None, realism: str = "ideal"
+) -> dict:
     """Play the matches, write ``rotation.json`` and ``rotation.png``; return the figures."""
     seeds, minutes = (2, 2.0) if quick else (3, 3.0)
-    results = run_jobs(play, jobs(seeds, minutes), "rotation: matches", workers)
+    results = run_jobs(play, jobs(seeds, minutes, realism=realism), "rotation: matches", workers)
     figures = summarise(results)
-    write_result(out_dir, "rotation", figures)
+    write_result(out_dir, "rotation", figures, realism)
     plot(figures, out_dir / "rotation.png")
     return figures

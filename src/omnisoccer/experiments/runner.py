@@ -28,13 +28,15 @@ from omnisoccer.experiments.cache import ResultCache
 
 @dataclass(frozen=True)
 class MatchJob:
-    """One match to play: presets, seed and length (minutes, both halves)."""
+    """One match to play: presets, seed, length (minutes, both halves) and the realism
+    profile of its world."""
 
     field: str
     home: str
     away: str
     seed: int
     minutes: float
+    realism: str = "ideal"
 
 
 def round_robin(
@@ -43,11 +45,18 @@ def round_robin(
     minutes: float,
     first_seed: int = 0,
     field: str = "persia2003",
+    realism: str = "ideal",
 ) -> list[MatchJob]:
     """Every pairing once per seed, the sides swapped on every other seed."""
     pairings = list(pairings)
     return [
-        MatchJob(field, *(pair if s % 2 == 0 else pair[::-1]), seed=first_seed + s, minutes=minutes)
+        MatchJob(
+            field,
+            *(pair if s % 2 == 0 else pair[::-1]),
+            seed=first_seed + s,
+            minutes=minutes,
+            realism=realism,
+        )
         for s in range(seeds)
         for pair in pairings
     ]
@@ -58,7 +67,12 @@ def play(job: MatchJob) -> dict:
     from omnisoccer.match.runner import load_match
 
     out = load_match(
-        job.field, job.home, job.away, seed=job.seed, half_minutes=job.minutes / 2
+        job.field,
+        job.home,
+        job.away,
+        seed=job.seed,
+        half_minutes=job.minutes / 2,
+        realism=job.realism,
     ).run()
     out["job"] = asdict(job)
     return out
@@ -143,8 +157,10 @@ def save_figure(fig: Any, path: Path) -> Path:
     return path
 
 
-def write_result(out_dir: Path, name: str, figures: dict) -> Path:
-    """Write ``DIR/NAME.json`` (the figures) and return its path."""
+def write_result(out_dir: Path, name: str, figures: dict, realism: str = "ideal") -> Path:
+    """Write ``DIR/NAME.json`` (the figures, with the realism profile they were measured
+    under as ``"realism"``) and return its path."""
+    figures["realism"] = realism
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"{name}.json"
     path.write_text(json.dumps(figures, indent=2, default=float) + "\n")

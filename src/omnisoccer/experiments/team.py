@@ -28,9 +28,11 @@ PAIRINGS = tuple(
 )  # (omni3, onehead), (omni3, diff2), (onehead, diff2)
 
 
-def jobs(seeds: int, minutes: float, field: str = "persia2003") -> list[MatchJob]:
+def jobs(
+    seeds: int, minutes: float, field: str = "persia2003", realism: str = "ideal"
+) -> list[MatchJob]:
     """Every pairing over ``seeds`` seeds from 100 (not the rotation experiment's matches)."""
-    return round_robin(PAIRINGS, seeds, minutes, first_seed=100, field=field)
+    return round_robin(PAIRINGS, seeds, minutes, first_seed=100, field=field, realism=realism)
 
 
 def summarise(results: list[dict]) -> dict:
@@ -90,10 +92,12 @@ def plot(figures: dict, path: Path) -> None:
     save_figure(fig, path)
 
 
-def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:
+def run(
+    out_dir: Path, quick: bool = False, workers: int | None = None, realism: str = "ideal"
+) -> dict:
     seeds, minutes = (2, 2.0) if quick else (3, 3.0)
-    results = run_jobs(play, jobs(seeds, minutes), "team: matches", workers)
+    results = run_jobs(play, jobs(seeds, minutes, realism=realism), "team: matches", workers)
     figures = summarise(results)
-    write_result(out_dir, "team", figures)
+    write_result(out_dir, "team", figures, realism)
     plot(figures, out_dir / "team.png")
     return figures

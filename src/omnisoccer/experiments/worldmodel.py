@@ -78,14 +78,16 @@ def plot(figures: dict, path: Path) -> None:
     save_figure(fig, path)
 
 
-def run(out_dir: Path, quick: bool = False, workers: int | None = None) -> dict:
+def run(
+    out_dir: Path, quick: bool = False, workers: int | None = None, realism: str = "ideal"
+) -> dict:
     seeds, minutes = (2, 1.0) if quick else (3, 2.0)
     jobs = [
-        MatchJob("persia2003", "omni3", "omni3-onehead", seed=200 + s, minutes=minutes)
+        MatchJob("persia2003", "omni3", "omni3-onehead", 200 + s, minutes, realism)
         for s in range(seeds)
     ]
     results = run_jobs(play, jobs, "worldmodel: matches", workers)
     figures = summarise(results)
-    write_result(out_dir, "worldmodel", figures)
+    write_result(out_dir, "worldmodel", figures, realism)
     plot(figures, out_dir / "worldmodel.png")
     return figures

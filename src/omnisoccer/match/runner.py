@@ -50,7 +50,7 @@ from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
 from omnisoccer.sim.camera.scene import Scene
 from omnisoccer.sim.hal import SimHal
-from omnisoccer.sim.realism import CameraDistortion, as_built, detection_calibration
+from omnisoccer.sim.realism import CameraDistortion, detection_calibration, simulator_in
 from omnisoccer.sim.referee import Referee, RefereeRules
 from omnisoccer.sim.simulator import Simulator
 from omnisoccer.station.station import GroundStation, StationParams
@@ -159,16 +159,11 @@ class Match:
         n = config.robots_per_team or nominal_field.robots_per_team
         nominal = [load_robot(config.home)] * n + [load_robot(config.away)] * n
         self.realism = load_realism(config.realism)
-        sim_config = SimConfig()
-        world = as_built(
-            self.realism, nominal_field, nominal, 1.0 / sim_config.control_hz, config.seed
+        team_of = [0] * n + [1] * n
+        self.sim, self.world = simulator_in(
+            self.realism, nominal_field, nominal, team_of, SimConfig(), rngs.sim, config.seed
         )
-        self.world = world
-        self.sim = Simulator(
-            world.field, list(world.robots), [0] * n + [1] * n, sim_config, seed=rngs.sim
-        )
-        if any(world.delay_ticks):
-            self.sim.set_actuation_delay(world.delay_ticks)
+        world = self.world
         self.image_robots = parse_camera_source(config.camera_source, self.sim.n_robots)
         self.hal = SimHal(self.sim)  # every robot's HAL: hal[i].read(), hal[i].write(command)
         rules = config.rules or RefereeRules(half_seconds=config.half_minutes * 60.0)

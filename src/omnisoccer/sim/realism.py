@@ -30,15 +30,19 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from omnisoccer.core.config import FieldConfig, RobotConfig
+from omnisoccer.core.config import FieldConfig, RobotConfig, SimConfig
 from omnisoccer.core.realism import ImageRealism, RealismProfile
 from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.sim.camera.render import RenderOptions
 from omnisoccer.vision.noise import NoiseCalibration
+
+if TYPE_CHECKING:
+    from omnisoccer.sim.simulator import Simulator
 
 #: Salt of the realism streams: ``default_rng([seed, REALISM_SALT, stream])``.
 REALISM_SALT = 48611
@@ -144,6 +148,27 @@ def as_built(
     tilt = rng.standard_normal((n, 2)) * math.radians(s.mirror_tilt_sigma_deg) / math.sqrt(2)
     rotation = rng.standard_normal(n) * math.radians(s.mirror_rotation_sigma_deg)
     return AsBuilt(built_field, built, delays, tilt, rotation)
+
+
+def simulator_in(
+    profile: RealismProfile,
+    field: FieldConfig,
+    robots: Sequence[RobotConfig],
+    teams: Sequence[int],
+    sim_config: SimConfig,
+    sim_seed: int | np.random.Generator,
+    seed: int,
+) -> tuple[Simulator, AsBuilt]:
+    """A simulator of the world ``profile`` draws (:func:`as_built`) for a match seeded
+    ``seed``: the field and robots as built, each robot's actuation delay set; ``sim_seed`` is
+    the simulator's own stream. Under an ideal profile it is the simulator of the presets."""
+    from omnisoccer.sim.simulator import Simulator
+
+    world = as_built(profile, field, robots, 1.0 / sim_config.control_hz, seed)
+    sim = Simulator(world.field, list(world.robots), list(teams), sim_config, seed=sim_seed)
+    if any(world.delay_ticks):
+        sim.set_actuation_delay(world.delay_ticks)
+    return sim, world
 
 
 def detection_calibration(
