@@ -110,9 +110,8 @@ def test_course_on_images_through_the_robots_pipeline():
     pipeline; the fused estimate stays within the course's numbers, the result says so."""
     from omnisoccer.cli import app
 
-    out = CliRunner().invoke(
-        app, ["localize", "--seconds", "4", "--camera", "images", "--outliers", "0.2", "--json"]
-    )
+    args = ["localize", "--seconds", "4", "--camera", "images", "--outliers", "0.2", "--json"]
+    out = CliRunner().invoke(app, [*args, "--realism", "ideal"])
     assert out.exit_code == 0, out.output
     d = json.loads(out.output.strip().splitlines()[-1])
     assert d["camera"] == "images" and d["frames_refused"] == 0
@@ -121,6 +120,13 @@ def test_course_on_images_through_the_robots_pipeline():
     assert d["relocalization_s"] <= 2.0
     bad = CliRunner().invoke(app, ["localize", "--seconds", "3", "--camera", "video"])
     assert bad.exit_code != 0 and "camera" in bad.output
+    # The command's default world is the realistic one: an unevenly lit hall, the world as
+    # built, the robot's realistic tuning; the pipeline still holds the fused estimate.
+    real = CliRunner().invoke(app, args)
+    assert real.exit_code == 0, real.output
+    r = json.loads(real.output.strip().splitlines()[-1])
+    assert r["realism"] == "realistic" and r["frames_refused"] == 0
+    assert r["fused"]["rmse_m"] <= 0.08 and r["outlier_shift_converged_m"] < 0.15
 
 
 def test_model_results_carry_no_camera_key():

@@ -240,15 +240,27 @@ class ImageDetector:
     Args:
         sim: the simulator (field, robots, ball).
         rng: the hall's spectators and the sensor noise.
+        profile, seed: the realism profile and the course's seed: the hall's light and the
+            image's degradations under it (``sim.realism.render_options``).
     """
 
-    def __init__(self, sim: Simulator, rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        sim: Simulator,
+        rng: np.random.Generator,
+        profile: RealismProfile | None = None,
+        seed: int = 0,
+    ) -> None:
         from omnisoccer.agent.vision import RobotVision, VisionConfig
         from omnisoccer.match.runner import _image_renderer
+        from omnisoccer.sim.realism import render_options
 
         config = VisionConfig()
         self.sim, self.rng = sim, rng
         self.renderer, self.options = _image_renderer(config, sim.field, rng)
+        if profile is not None:
+            half = (sim.field.half_length, sim.field.half_width)
+            self.options = render_options(profile, self.options, half, seed)
         self.vision = RobotVision(0, sim.field.config, config)
         self.seq = 0
 
@@ -333,7 +345,7 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
     cameras: list[ImageDetector] = []
     real: list[_RealCamera] = []
     if params.camera_source == "images":  # two more generators: the draws above stay as they are
-        cameras = [ImageDetector(sim, r) for r in rng.spawn(2)]
+        cameras = [ImageDetector(sim, r, profile, params.seed) for r in rng.spawn(2)]
         detect, detect_bad = cameras[0].detect, cameras[1].detect
     elif not profile.is_ideal:
         real = [

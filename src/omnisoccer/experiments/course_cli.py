@@ -24,7 +24,9 @@ def localize(
         "(rendered images through the robot's vision pipeline)",
     ),
     realism: str = typer.Option(
-        "ideal", "--realism", help="realism profile of the world (ideal, realistic, harsh, TOML)"
+        "realistic",
+        "--realism",
+        help="realism profile of the world (realistic, ideal, harsh, or a TOML file)",
     ),
 ) -> None:
     """Drive a robot through an aggressive course (hard starts, stops, turns, a collision),

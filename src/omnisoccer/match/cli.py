@@ -36,9 +36,9 @@ def match(
         "images through each robot's vision pipeline), images:0,4 (images for robots 0 and 4)",
     ),
     realism: str = typer.Option(
-        "ideal",
+        "realistic",
         "--realism",
-        help="realism profile of the world (ideal, realistic, harsh, or a TOML file)",
+        help="realism profile of the world (realistic, ideal, harsh, or a TOML file)",
     ),
 ) -> None:
     """Play a match (both teams' full stacks; the fast detection model, or rendered images

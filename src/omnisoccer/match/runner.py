@@ -50,7 +50,12 @@ from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
 from omnisoccer.sim.camera.scene import Scene
 from omnisoccer.sim.hal import SimHal
-from omnisoccer.sim.realism import CameraDistortion, detection_calibration, simulator_in
+from omnisoccer.sim.realism import (
+    CameraDistortion,
+    detection_calibration,
+    render_options,
+    simulator_in,
+)
 from omnisoccer.sim.referee import Referee, RefereeRules
 from omnisoccer.sim.simulator import Simulator
 from omnisoccer.station.station import GroundStation, StationParams
@@ -215,9 +220,10 @@ class Match:
         self._image_of = [i in self.image_robots for i in range(sim.n_robots)]
         self._image_seq = [0] * sim.n_robots
         if self.image_robots:
-            self.renderer, self._render_options = _image_renderer(
-                config.vision, field_geom, rngs.sensor
-            )
+            # The camera sees the field as built, in the profile's light.
+            self.renderer, options = _image_renderer(config.vision, sim.field, rngs.sensor)
+            half = (sim.field.half_length, sim.field.half_width)
+            self._render_options = render_options(self.realism, options, half, config.seed)
         # The agents' control ticks, one controller kernel call per preset (the same numbers).
         self.control = AgentControl(self.agents)
         self.stations = [
