@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from omnisoccer.experiments import heads
-from omnisoccer.experiments.runner import play, run_jobs
+from omnisoccer.experiments.runner import MatchJob, play, run_jobs
 from omnisoccer.match import load_match
 from omnisoccer.match.runner import _distances, sees_each
 
@@ -182,6 +182,27 @@ def test_a_realistic_world_is_hard_and_the_team_still_plays():
     m = load_match(seed=2, half_minutes=1.0, realism="realistic")
     out = m.run(20.0)
     assert out["realism"] == "realistic"
-    assert 0.01 < out["localization_rmse_m"] < 0.25
+    assert 0.01 < out["localization_rmse_m"] < 0.25 and out["localization_median_m"] <= 0.15
     assert m.distortion is not None and m.sim.field.config != load_match(seed=2).sim.field.config
     assert sum(out["kicks"].values()) >= 1
+    # Each sighting's own covariance: the station beats its best robot (0.46-0.50 here).
+    assert all(t["ratio_paired"] <= 0.8 for t in out["ball_error_m"]["per_team"])
+
+
+@pytest.mark.slow
+def test_four_minute_matches_in_the_realistic_world():
+    """The issue's figures over seeds 1-3, 4 minutes each, under ``realistic``: localization
+    (median over robots) <= 15 cm, the fused ball <= 0.8x the best robot's (paired by cycle),
+    opponents counted right >= 90 % of the cycles several robots see them all, <= 3 role
+    changes per robot per minute, both teams score over the three."""
+    jobs = [
+        MatchJob("persia2003", "omni3", "omni3-onehead", s, 4.0, "realistic") for s in (1, 2, 3)
+    ]
+    results = run_jobs(play, jobs, "3 four-minute realistic matches")
+    for r in results:
+        assert r["realism"] == "realistic"
+        assert r["localization_median_m"] <= 0.15
+        assert all(t["ratio_paired"] <= 0.8 for t in r["ball_error_m"]["per_team"])
+        assert r["opponents_right_fraction_when_seen"] >= 0.9
+        assert r["role_changes_per_robot_per_minute"] <= 3.0
+    assert all(sum(r["score"][side] for r in results) > 0 for side in ("home", "away"))
