@@ -8,6 +8,7 @@ talks to it through :class:`NetworkHal` (``read()`` and ``write()`` of
 |---|---|---|---|
 | sim -> robot | ``SensorFrame`` | 200 Hz (every tick) | encoders, kickers, ball in mouth |
 | sim -> robot | ``hal.Detections`` | 30 Hz, camera latency late | what the camera saw at ``t`` |
+| sim -> robot | ``FrameNotice`` | 30 Hz, camera latency late | an image in shared memory |
 | robot -> sim | ``ActuatorCommand`` | one per batch of frames | wheel voltages, kick |
 
 Frames are sealed with :func:`omnisoccer.hal.codec.hal_codec` and HMAC-signed under the HAL key
@@ -32,6 +33,7 @@ from omnisoccer.hal.codec import hal_codec
 from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.protocol import NOTHING, HalInput
+from omnisoccer.hal.shared_frames import FrameNotice
 from omnisoccer.net.channel import team_channel
 from omnisoccer.net.liveness import PeerTable
 from omnisoccer.net.transport import LOOPBACK, UdpEndpoint
@@ -54,6 +56,7 @@ class HalServerStats:
             unknown robot, wrong message type), by reason.
         frames_sent: sensor frames sent.
         detections_sent: detection sets sent.
+        notices_sent: frame notices sent (images in shared memory).
         timeouts: robots that went silent for longer than the time-out.
     """
 
@@ -61,6 +64,7 @@ class HalServerStats:
     bad_commands: Counter[str] = field(default_factory=Counter)
     frames_sent: int = 0
     detections_sent: int = 0
+    notices_sent: int = 0
     timeouts: int = 0
 
 
@@ -177,6 +181,14 @@ class HalServer:
         self.stats.detections_sent += 1
         return True
 
+    def send_notice(self, notice: FrameNotice) -> bool:
+        """Announce a camera frame in shared memory to its robot if it is alive."""
+        if not self.peers.is_alive(notice.robot):
+            return False
+        self.endpoint.send(notice, self.peers.address_of(notice.robot))
+        self.stats.notices_sent += 1
+        return True
+
     def close(self) -> None:
         self.endpoint.close()
 
@@ -192,8 +204,12 @@ class NetworkHal:
 
     Attributes:
         t: time stamp of the newest sensor frame (s), the robot's clock; -inf before any.
-        dropped: packets refused, by reason (``"not_server"``, ``"not_mine"``).
+        dropped: packets refused, by reason (``"not_server"``, ``"not_mine"``,
+            ``"notices_unread"``: frame notices nobody took before newer ones came).
     """
+
+    #: frame notices held for :meth:`take_notices` (older ones are dropped and counted)
+    max_notices = 8
 
     def __init__(self, endpoint: UdpEndpoint, robot: int, server: tuple[str, int]) -> None:
         self.endpoint = endpoint
@@ -204,6 +220,7 @@ class NetworkHal:
         self.frames = 0
         self.detections = 0
         self._early: list = []
+        self._notices: list[FrameNotice] = []
 
     @classmethod
     async def open(
@@ -232,15 +249,26 @@ class NetworkHal:
                 frames.append(r.msg)
             elif isinstance(r.msg, Detections):
                 dets.append(r.msg)
+            elif isinstance(r.msg, FrameNotice):
+                self._notices.append(r.msg)
             else:
                 self.dropped["unexpected"] += 1
         frames.sort(key=lambda f: f.t)  # UDP may reorder: oldest first
         dets.sort(key=lambda d: d.t)
         if frames:
             self.t = max(self.t, frames[-1].t)
+        if len(self._notices) > self.max_notices:
+            self.dropped["notices_unread"] += len(self._notices) - self.max_notices
+            del self._notices[: -self.max_notices]
         self.frames += len(frames)
         self.detections += len(dets)
         return HalInput(tuple(frames), tuple(dets))
+
+    def take_notices(self) -> list[FrameNotice]:
+        """The frame notices that arrived since the last take (read by :meth:`read`), in
+        arrival order; a :class:`~omnisoccer.hal.shared_frames.SharedFrameReader` checks them."""
+        out, self._notices = self._notices, []
+        return out
 
     async def wait(self, timeout: float) -> bool:
         """Wait until a packet arrives (True) or ``timeout`` s pass (False); nothing is lost."""

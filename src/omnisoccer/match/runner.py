@@ -37,13 +37,18 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from omnisoccer.agent.agent import AgentControl, AgentParams, RobotAgent
-from omnisoccer.agent.vision import VisionConfig, load_vision_camera
+from omnisoccer.agent.vision import VisionConfig
 from omnisoccer.core.config import CameraTiming
 from omnisoccer.core.seeding import match_rngs
 from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.detections import Detections
 from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
+from omnisoccer.sim.camera.images import (  # the camera source parsed here, re-exported
+    CameraSourceError,  # noqa: F401
+    ImageCamera,
+    parse_camera_source,
+)
 from omnisoccer.sim.camera.scene import Scene
 from omnisoccer.sim.hal import SimHal
 from omnisoccer.sim.referee import Referee, RefereeRules
@@ -56,51 +61,6 @@ Sensor = Callable[[Scene, np.random.Generator], Detections]
 # distance (m) of every one of them, and it still counts for this long (s) after that frame.
 SAW_ALL_RADIUS_M = 0.5
 SAW_ALL_WINDOW_S = 0.1
-# What the rendered camera adds to a clean image: the figures the pipeline is tested and the
-# detection model calibrated at (RGB units of 0-255; px).
-IMAGE_NOISE_SIGMA = 3.0
-IMAGE_BLUR_SIGMA_PX = 0.5
-
-
-class CameraSourceError(ValueError):
-    """A camera source that is not ``model``, ``images`` or ``images:i,j,...`` of this match's
-    robots (the message says what is wrong)."""
-
-
-def parse_camera_source(text: str, n_robots: int) -> tuple[int, ...]:
-    """The robots whose camera delivers images under camera source ``text``, sorted.
-
-    ``"model"``: none (every robot gets the fast detection model's detections); ``"images"``:
-    all ``n_robots``; ``"images:0,4"``: robots 0 and 4 (match-wide ids), the rest the model.
-
-    Raises:
-        CameraSourceError: another word, an id that is not an integer in 0..n_robots - 1, a
-            repeated id, or no id after ``images:``.
-    """
-    word, sep, rest = text.strip().partition(":")
-    if word == "model" and not sep:
-        return ()
-    if word != "images":
-        raise CameraSourceError(
-            f"camera source {text!r}: expected 'model', 'images' or 'images:0,4' (robot ids)"
-        )
-    if not sep:
-        return tuple(range(n_robots))
-    ids = []
-    for part in rest.split(","):
-        try:
-            i = int(part)
-        except ValueError:
-            raise CameraSourceError(
-                f"camera source {text!r}: {part.strip()!r} is not a robot id "
-                f"(integers 0..{n_robots - 1}, comma-separated)"
-            ) from None
-        if not 0 <= i < n_robots:
-            raise CameraSourceError(f"camera source {text!r}: robot {i} not in 0..{n_robots - 1}")
-        if i in ids:
-            raise CameraSourceError(f"camera source {text!r}: robot {i} named twice")
-        ids.append(i)
-    return tuple(sorted(ids))
 
 
 @dataclass(frozen=True)
@@ -178,11 +138,9 @@ class Match:
         # the same model), the hall's spectators made once from the camera's stream.
         self.renderer = None
         self._image_of = [i in self.image_robots for i in range(sim.n_robots)]
-        self._image_seq = [0] * sim.n_robots
         if self.image_robots:
-            self.renderer, self._render_options = _image_renderer(
-                config.vision, field_geom, rngs.sensor
-            )
+            self.images = ImageCamera(config.vision, field_geom, rngs.sensor, sim.n_robots)
+            self.renderer = self.images.renderer
         # The agents' control ticks, one controller kernel call per preset (the same numbers).
         self.control = AgentControl(self.agents)
         self.stations = [
@@ -294,10 +252,9 @@ class Match:
     def _render(self, i: int, scene: Scene) -> CameraFrame:
         """Robot ``i``'s camera image of ``scene`` (its capture time ``scene.t``)."""
         c0 = time.perf_counter()
-        frame = self.renderer.render(scene, self._render_options, self.sensor_rng)
-        self._image_seq[i] += 1
+        frame = self.images.render(i, scene, self.sensor_rng)
         self._render_s += time.perf_counter() - c0
-        return CameraFrame(frame.image, t=scene.t, robot=i, seq=self._image_seq[i])
+        return frame
 
     def _game_state(self, station_due: bool) -> GameState:
         """The referee's game state, sent to every agent when a call changed it and before
@@ -438,7 +395,7 @@ class Match:
                 refused + st.refused_total,
                 vision_s + st.seconds,
             )
-        rendered = sum(self._image_seq)
+        rendered = self.images.rendered
         return {
             "source": self.config.camera_source,
             "image_robots": list(self.image_robots),
@@ -478,17 +435,6 @@ def _nearest_errors(points: np.ndarray, truth: np.ndarray) -> list[float]:
     if len(points) == 0 or len(truth) == 0:
         return []
     return _distances(points, truth).min(axis=1).tolist()
-
-
-def _image_renderer(vision: VisionConfig, geometry, rng: np.random.Generator):
-    """The synthetic camera: ``vision``'s camera model on the field ``geometry``, with the
-    hall's spectators drawn from ``rng``; renders with sensor noise and blur."""
-    from omnisoccer.sim.camera.render import OmniRenderer, RenderOptions
-    from omnisoccer.sim.camera.scene import make_clutter
-
-    renderer = OmniRenderer(load_vision_camera(vision), geometry, make_clutter(geometry, rng))
-    options = RenderOptions(noise_sigma=IMAGE_NOISE_SIGMA, blur_sigma_px=IMAGE_BLUR_SIGMA_PX)
-    return renderer, options
 
 
 def _default_sensor(sim: Simulator) -> Sensor:
