@@ -63,6 +63,9 @@ LAYOUT_VERSION = 1
 SEGMENT_HEADER = 64  # bytes before slot 0
 SLOT_HEADER = 128  # bytes before a slot's pixels
 DEFAULT_SLOTS = 4
+#: The camera source name of a robot whose frames come through shared memory
+#: (``omnisoccer robot --camera sim``, as ``omnisoccer up`` starts the robots with images).
+SIM_CAMERA = "sim"
 _SEGMENT = struct.Struct("<8sIIIIIIQ")  # magic, version, robot, slots, w, h, c, slot size
 _LOCK = struct.Struct("<Q")
 _FIELDS = struct.Struct("<QdddIIII")  # seq, t, exposure_s, gain, robot, h, w, c (bytes 8..56)

@@ -25,6 +25,12 @@ _LOSS = typer.Option(0.0, help="team network: packet loss probability (0..1)")
 _DELAY = typer.Option(0.0, "--delay-ms", help="team network: mean one-way delay (ms)")
 _JITTER = typer.Option(None, "--jitter-ms", help="delay spread +- (ms); default delay/2")
 _TACTICS = typer.Option("default", help="the team's team preset (name or TOML file)")
+_CAMERA = typer.Option(
+    "model",
+    "--camera",
+    help="what the cameras deliver: model (fast detection model), images (rendered images "
+    "through each robot's vision pipeline), images:0,4 (images for those robots only)",
+)
 
 
 def _faults(loss: float, delay_ms: float, jitter_ms: float | None):
@@ -45,6 +51,7 @@ def simulator(
     hal_port: int = typer.Option(0, help="HAL UDP port (0: any free one)"),
     refbox_port: int = typer.Option(28097, help="RefBox TCP port (0: any free one)"),
     wait: float = typer.Option(60.0, help="wall s to wait for robots and stations"),
+    camera: str = _CAMERA,
 ) -> None:
     """The simulator: physics, referee, cameras; serves each robot's HAL and the RefBox."""
     from omnisoccer.runtime.keys import HAL_KEY_ENV, key_from_env
@@ -64,6 +71,7 @@ def simulator(
             hal_port=hal_port,
             refbox_port=refbox_port,
             wait_s=wait,
+            camera_source=camera,
         )
         return SimulatorService(settings, key_from_env(HAL_KEY_ENV), events).run
 
@@ -132,7 +140,8 @@ def robot(
     camera: str | None = typer.Option(
         None,
         help="images from an OpenCV source (device index, V4L2 path, video file, URL) through"
-        " the robot's vision pipeline; model or none: the simulator's detections only",
+        " the robot's vision pipeline; sim: the simulator's rendered images (shared memory,"
+        " as up wires it); model or none: the simulator's detections only",
     ),
     camera_loop: bool = typer.Option(False, help="a camera video file restarts when it ends"),
     calibration: str = typer.Option("omni3", help="camera and mirror calibration (preset, file)"),
@@ -191,14 +200,21 @@ def up(
     station_down: float = typer.Option(5.0, help="drill: station down time (simulation s)"),
     home_tactics: str = typer.Option("default", help="team preset (name or TOML file) of home"),
     away_tactics: str = typer.Option("default", help="team preset (name or TOML file) of away"),
+    camera: str = _CAMERA,
 ) -> None:
     """A whole match over loopback: simulator, two stations, every robot as processes."""
     from pathlib import Path
 
-    from omnisoccer.core.config import ConfigError
+    from omnisoccer.core.config import ConfigError, load_field
     from omnisoccer.runtime.drill import Drill
     from omnisoccer.runtime.up import UpSettings, run_up
+    from omnisoccer.sim.camera.images import CameraSourceError, parse_camera_source
     from omnisoccer.strategy.brain import load_team
+
+    try:  # refused here, as by `match`, not in the simulator
+        parse_camera_source(camera, 2 * (robots or load_field(preset).robots_per_team))
+    except CameraSourceError as err:
+        raise typer.BadParameter(str(err), param_hint="--camera") from None
 
     for hint, name in (("--home-tactics", home_tactics), ("--away-tactics", away_tactics)):
         try:
@@ -218,6 +234,7 @@ def up(
         host=host,
         drill=Drill(kill_robot_at, kill_station_at, station_down) if drill else None,
         tactics=(home_tactics, away_tactics),
+        camera_source=camera,
     )
     code = run_up(settings, Path(log_dir) if log_dir else None, quiet=quiet)
     raise typer.Exit(code)

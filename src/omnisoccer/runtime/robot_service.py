@@ -24,6 +24,12 @@ A camera that cannot be opened, vanishes or plays a damaged file never stops the
 keeps running on odometry and the simulator's detections); each change of the camera's state
 is a ``camera`` event, and its counts and the pipeline's are in the stopped-event.
 
+With ``camera="sim"`` (``hal.shared_frames.SIM_CAMERA``, which ``omnisoccer up --camera
+images`` gives the robots with images) the images are the simulator's renders: each arrives in
+the robot's ring of shared-memory slots, announced by a signed notice on the HAL link, and a
+``hal.shared_frames.SharedFrameReader`` copies and checks it (wrong robot, stale, torn,
+forged, wrong size: refused and counted in the stopped-event's ``camera``).
+
 Before the first sensor frame (the simulator waits for every robot before kick-off) and
 whenever frames stop, the robot sends a zero-voltage command every ``hello_s`` so the
 simulator learns its address.
@@ -51,6 +57,7 @@ from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
 from omnisoccer.hal.network import NetworkHal
 from omnisoccer.hal.protocol import Hal, HalInput
+from omnisoccer.hal.shared_frames import SIM_CAMERA, SharedFrameReader
 from omnisoccer.hal.video import VideoCamera
 from omnisoccer.net.channel import team_channel, team_codec
 from omnisoccer.net.links import RobotLink
@@ -86,8 +93,9 @@ class RobotSettings:
         faults: faults on the team network (what this robot sends).
         tactics: the team preset (name or TOML path) whose behaviour tuning the robot plays.
         camera: an OpenCV source the robot takes images from (a device index, a V4L2 path, a
-            video file, a URL) and runs its vision pipeline on; None (or ``"model"``): none,
-            the simulator's detections only.
+            video file, a URL) and runs its vision pipeline on; ``"sim"``
+            (``hal.shared_frames.SIM_CAMERA``): the simulator's rendered images, through
+            shared memory; None (or ``"model"``): none, the simulator's detections only.
         camera_loop: a video file restarts when it ends.
         calibration: the camera and mirror calibration (preset name or file) of the robot's
             vision; colours: its colour table (``.npz``; None: the shipped default).
@@ -254,7 +262,7 @@ class RobotService:
         }
         self._source = ""
         self._hb = 0
-        self.camera: VideoCamera | None = None
+        self.camera: VideoCamera | SharedFrameReader | None = None
         self._camera_state = ""
 
     def _from_station(self, msg: object) -> None:
@@ -321,11 +329,35 @@ class RobotService:
             self.events.emit("camera", t=round(t, 3), state=cam.state, error=cam.error)
 
     def _warm_vision(self) -> None:
-        """Run the pipeline once on a blank frame, so its kernels are loaded before play."""
-        vision = self.agent.vision
-        if self.settings.camera is not None and vision is not None:
-            w, h = vision.size
-            vision.pipeline.process(np.zeros((h, w, 3), np.uint8), t=0.0)
+        """Run the pipeline once on a blank frame (and, on the simulator's images, on a
+        rendered view of the kick-off), so its kernels are loaded before play."""
+        vision, s = self.agent.vision, self.settings
+        if s.camera is None or vision is None:
+            return
+        w, h = vision.size
+        vision.pipeline.process(np.zeros((h, w, 3), np.uint8), t=0.0)
+        if s.camera == SIM_CAMERA:
+            from omnisoccer.sim.camera.images import ImageCamera
+            from omnisoccer.sim.camera.scene import Scene
+
+            field, cfg = self.agent.field, self.agent.config
+            n = s.robots_per_team or load_field(s.field).robots_per_team
+            poses = kickoff_formation(field, np.repeat([0, 1], n))
+            others = np.delete(np.arange(len(poses)), s.robot)
+            ball = np.array([0.0, 0.0, field.ball_radius])
+            scene = Scene(
+                poses[s.robot],
+                ball,
+                poses[others],
+                others // n,
+                cfg.radius,
+                cfg.height,
+                field.ball_radius,
+            )
+            rng = np.random.default_rng(s.robot)
+            images = ImageCamera(vision.config, field, rng, 2 * n)
+            for t in (0.0, 1 / 30):
+                vision.pipeline.process(images.render(s.robot, scene, rng).image, t=t)
 
     def _open_camera(self, hal: NetworkHal) -> Hal:
         """The HAL the robot reads: ``hal``, with the camera's images when it has one. Called
@@ -334,6 +366,11 @@ class RobotService:
         s, vision = self.settings, self.agent.vision
         if s.camera is None or vision is None:
             return hal
+        if s.camera == SIM_CAMERA:
+            self.camera = SharedFrameReader(
+                self.hal_key, s.robot, hal.take_notices, expected_size=vision.size
+            )
+            return CameraHal(hal, self.camera)
         self.camera = VideoCamera(
             s.camera,
             s.robot,

@@ -7,8 +7,11 @@ Per control tick (200 Hz simulation time, paced to ``speed`` x real time), in th
    more than ``robot_timeout_s`` gets zero voltage);
 2. physics (``Simulator.step_control``) and the automatic referee;
 3. a sensor frame to every live robot;
-4. camera frames at 30 Hz (``sim.camera.DetectionModel``), each sent ``camera.latency_s`` after
-   its capture time;
+4. camera frames at 30 Hz, each sent ``camera.latency_s`` after its capture time: the fast
+   detection model's detections (``sim.camera.DetectionModel``), or, for the robots of
+   ``camera_source`` ``"images"`` / ``"images:0,4"``, the omni image the synthetic camera
+   renders (``sim.camera.images.ImageCamera``, as in the match), written into the robot's ring
+   of shared-memory slots (``hal.shared_frames``) and announced by a signed notice;
 5. every new referee call goes out as a RefBox 2.0 command (TCP, NUL-delimited JSON) to the
    stations; each station's ``RefBoxClient`` maps it to its game state and sends its world state
    back, which the emulator checks against the league's schema.
@@ -30,15 +33,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from omnisoccer.agent.vision import VisionConfig
 from omnisoccer.core.config import CameraTiming, load_field
 from omnisoccer.core.seeding import match_rngs
+from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.network import HalServer
+from omnisoccer.hal.shared_frames import SharedFrameWriter
 from omnisoccer.net.refbox_emulator import RefBoxEmulator
 from omnisoccer.net.refbox_protocol import TEAM_ADDRESSES, Command, RefBoxCommand
 from omnisoccer.net.transport import LOOPBACK
 from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.process import freeze_heap
+from omnisoccer.sim.camera.images import ImageCamera, parse_camera_source
 from omnisoccer.sim.camera.scene import Scene
 from omnisoccer.sim.hal import SimHal
 from omnisoccer.sim.referee import Referee, RefereeRules
@@ -67,6 +74,10 @@ class SimulatorSettings:
         robot_timeout_s: a robot silent this long (simulation s) gets zero voltage.
         wait_s: wall seconds to wait for every robot and both stations before kick-off.
         progress_s: simulation seconds between ``progress`` events.
+        camera_source: what the cameras deliver: ``"model"`` (detections), ``"images"`` (every
+            robot's rendered image, through shared memory) or ``"images:0,4"`` (those robots'),
+            as ``match.parse_camera_source`` reads it.
+        vision: the camera calibration the images are rendered with (the robots' own).
     """
 
     field: str = "persia2003"
@@ -83,6 +94,8 @@ class SimulatorSettings:
     robot_timeout_s: float = 0.5
     wait_s: float = 60.0
     progress_s: float = 1.0
+    camera_source: str = "model"
+    vision: VisionConfig = dataclasses.field(default_factory=VisionConfig)
 
     def __post_init__(self) -> None:
         if not self.minutes > 0:
@@ -170,7 +183,14 @@ class SimulatorService:
         cfgs = self.sim.robot_configs
         self._radius = np.array([c.radius for c in cfgs])
         self._height = np.array([c.height for c in cfgs])
-        self._in_flight: deque[tuple[float, int, Detections]] = deque()
+        self.image_robots = parse_camera_source(s.camera_source, self.sim.n_robots)
+        self._image_of = [i in self.image_robots for i in range(self.sim.n_robots)]
+        self.images: ImageCamera | None = None
+        if self.image_robots:  # the same draws as the match's: spectators, then frames
+            self.images = ImageCamera(s.vision, self.sim.field, self.sensor_rng, self.sim.n_robots)
+        self.frames: dict[int, SharedFrameWriter] = {}  # robot -> its ring (from open())
+        self._render_s = self._publish_s = 0.0
+        self._in_flight: deque[tuple[float, int, Detections | CameraFrame]] = deque()
         self._next_camera = 0.0
         self._calls_sent = 0
         self.hal: HalServer | None = None
@@ -180,14 +200,15 @@ class SimulatorService:
     # ------------------------------------------------------------ set-up
     def warm_up(self) -> None:
         """One camera frame on the simulator's own draws, so the camera model's compiled
-        kernels are loaded (or, on a fresh install, compiled) before robots connect."""
+        kernels (and the renderer's, with images) are loaded (or, on a fresh install,
+        compiled) before robots connect."""
         sim = self.sim
-        self.sensor(
-            Scene.from_truth(
-                sim.truth(), 0, sim.team_of, self._radius, self._height, sim.ball_radius
-            ),
-            np.random.default_rng(0),
+        scene = Scene.from_truth(
+            sim.truth(), 0, sim.team_of, self._radius, self._height, sim.ball_radius
         )
+        self.sensor(scene, np.random.default_rng(0))
+        if self.images is not None:
+            self.images.renderer.render(scene, self.images.options, np.random.default_rng(0))
 
     async def open(self) -> None:
         """Bind the HAL socket and the RefBox server, and announce the ports."""
@@ -200,6 +221,9 @@ class SimulatorService:
             s.hal_port,
             s.robot_timeout_s,
         )
+        if self.images is not None:
+            for i in self.image_robots:
+                self.frames[i] = SharedFrameWriter(self.hal_key, i, self.images.size)
         self.warm_up()
         self.refbox = MatchRefBox(s.host, s.refbox_port, self.referee)
         refbox_port = await self.refbox.start()
@@ -212,6 +236,7 @@ class SimulatorService:
             teams=sim.team_of.tolist(),
             t=sim.t,
             frozen=frozen,
+            segments=[w.name for w in self.frames.values()],  # removed again on exit
         )
 
     async def _wait_for_players(self, stop: asyncio.Event) -> None:
@@ -252,17 +277,24 @@ class SimulatorService:
         self._forward(alive)
         if t >= self._next_camera:
             self._next_camera += 1.0 / s.camera.rate_hz
-            truth = sim.truth()
-            for i in range(sim.n_robots):
-                scene = Scene.from_truth(
-                    truth, i, sim.team_of, self._radius, self._height, sim.ball_radius
-                )
-                det = self.sensor(scene, self.sensor_rng)
-                self._in_flight.append((t + s.camera.latency_s, i, det))
+            due = t + s.camera.latency_s
+            scenes = Scene.all_from_truth(
+                sim.truth(), sim.team_of, self._radius, self._height, sim.ball_radius
+            )
+            for i, scene in enumerate(scenes):
+                if self.images is not None and self._image_of[i]:
+                    c0 = time.perf_counter()
+                    self._in_flight.append((due, i, self.images.render(i, scene, self.sensor_rng)))
+                    self._render_s += time.perf_counter() - c0
+                else:
+                    self._in_flight.append((due, i, self.sensor(scene, self.sensor_rng)))
         if self._in_flight and self._in_flight[0][0] <= t + 1e-9:
             while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
                 _, i, det = self._in_flight.popleft()
-                self.sim_hal.deliver(i, det)
+                if isinstance(det, CameraFrame):
+                    self.sim_hal.deliver_image(i, det)
+                else:
+                    self.sim_hal.deliver(i, det)
             self._forward(alive)
         calls = self.referee.calls
         while self._calls_sent < len(calls):
@@ -280,6 +312,10 @@ class SimulatorService:
                     self.hal.send_frame(frame)
                 for det in inp.detections:
                     self.hal.send_detections(i, det)
+                for image in inp.images:  # into the robot's ring; the notice says where
+                    c0 = time.perf_counter()
+                    self.hal.send_notice(self.frames[i].publish(image))
+                    self._publish_s += time.perf_counter() - c0
 
     # ------------------------------------------------------------ the loop
     async def run(self, stop: asyncio.Event) -> dict:
@@ -349,6 +385,7 @@ class SimulatorService:
                 "bad_commands": dict(hal.stats.bad_commands),
                 "frames_sent": hal.stats.frames_sent,
                 "detections_sent": hal.stats.detections_sent,
+                "notices_sent": hal.stats.notices_sent,
                 "timeouts": hal.stats.timeouts,
                 "rejected": dict(hal.endpoint.channel.rejected),
             },
@@ -358,9 +395,27 @@ class SimulatorService:
                 "unchecked": refbox.unchecked,
                 "commands_sent": len(refbox.sent),
             },
+            **({"camera": self.camera_summary()} if self.image_robots else {}),
+        }
+
+    def camera_summary(self) -> dict:
+        """The robots with images, frames rendered and published, and the wall time per
+        frame (ms) of rendering and of publishing (digest and copy into shared memory)."""
+        assert self.images is not None and self.hal is not None
+        rendered, sent = self.images.rendered, self.hal.stats.notices_sent
+        return {
+            "source": self.settings.camera_source,
+            "image_robots": list(self.image_robots),
+            "rendered": rendered,
+            "published": sum(w.written for w in self.frames.values()),
+            "render_ms": round(1e3 * self._render_s / max(rendered, 1), 2),
+            "publish_ms": round(1e3 * self._publish_s / max(sent, 1), 2),
         }
 
     async def close(self) -> None:
+        """Close the sockets and unlink the robots' shared-memory segments."""
+        for writer in self.frames.values():
+            writer.close()
         if self.refbox is not None:
             await self.refbox.close()
         if self.hal is not None:

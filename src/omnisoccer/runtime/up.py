@@ -11,6 +11,11 @@ SIGINT and has ``grace_s`` to exit (SIGKILL after that, reported). Ctrl-C in a t
 SIGINT to the whole process group; ``up`` handles it the same way (and forwards it, for the
 case where only ``up`` got it). On Linux the children also get SIGTERM if ``up`` itself dies
 (``PR_SET_PDEATHSIG``), so no orphans are left even then.
+
+Images (``camera_source`` ``"images"`` / ``"images:0,4"``): the simulator renders the chosen
+robots' images into shared memory (it owns the segments and unlinks them on exit, its
+resource tracker if it dies); those robots run with ``--camera sim``. After the children have
+exited, ``up`` removes any segment the simulator announced that is still there.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from omnisoccer.core.config import load_field
+from omnisoccer.hal.shared_frames import SIM_CAMERA
 from omnisoccer.net.transport import LOOPBACK
 from omnisoccer.runtime.drill import Drill, DrillMarks, measure_drill, run_drill
 from omnisoccer.runtime.events import parse_event
@@ -58,10 +64,18 @@ class UpSettings:
     wait_s: float = 90.0
     drill: Drill | None = None
     tactics: tuple[str, str] = ("default", "default")  # team presets of home and away
+    camera_source: str = "model"  # what the cameras deliver (``match.parse_camera_source``)
 
     @property
     def n_per_team(self) -> int:
         return self.robots_per_team or load_field(self.field).robots_per_team
+
+    @property
+    def image_robots(self) -> tuple[int, ...]:
+        """The robots whose camera delivers rendered images (the others: the model's)."""
+        from omnisoccer.sim.camera.images import parse_camera_source
+
+        return parse_camera_source(self.camera_source, 2 * self.n_per_team)
 
 
 @dataclass
@@ -241,6 +255,8 @@ class Launcher:
             "0",
             "--wait",
             str(s.wait_s),
+            "--camera",
+            s.camera_source,
         )
         child = await self._spawn("simulator", argv, child_env(os.environ, hal_key=self.keys.hal))
         ev = await self._ready(child)
@@ -297,6 +313,7 @@ class Launcher:
             "--tactics",
             s.tactics[team],
             *self._faults(),
+            *(["--camera", SIM_CAMERA] if robot in s.image_robots else []),
         )
         env = child_env(os.environ, team_key=self.keys.team[team], hal_key=self.keys.hal)
         await self._spawn(f"robot{robot}", argv, env)
@@ -374,7 +391,18 @@ class Launcher:
             for r in c.readers:
                 with contextlib.suppress(TimeoutError, asyncio.CancelledError):
                     await asyncio.wait_for(r, 2.0)
+        self.leftover_segments = self.remove_segments()
         return {name: c.returncode for name, c in self.children.items()}
+
+    def remove_segments(self) -> list[str]:
+        """Unlink the shared-memory segments the simulator announced that still exist (it
+        unlinks them itself on exit; this covers a simulator killed before it could)."""
+        from omnisoccer.hal.shared_frames import remove_segments
+
+        ready = [e for c in self.children.values() for e in c.events if e["event"] == "ready"]
+        return remove_segments(n for e in ready for n in e.get("segments", ()))
+
+    leftover_segments: list[str] = []  # noqa: RUF012 - replaced per stop_all
 
     def sim_event(self, event: str) -> dict[str, Any] | None:
         child = self.children.get("simulator")
@@ -448,6 +476,28 @@ def summarize(
         "drill": None
         if marks is None
         else {"killed": marks.killed, **measure_drill(launcher, marks)},
+        **({"camera": _camera_summary(launcher, final, robots)} if "camera" in final else {}),
+    }
+
+
+def _camera_summary(launcher: Launcher, final: dict, robots: dict[str, dict]) -> dict:
+    """The simulator's camera figures and, per robot with images, what its shared-memory
+    reader took and refused and what its pipeline processed."""
+    per_robot = {}
+    for i in launcher.settings.image_robots:
+        ev = robots.get(f"robot{i}", {})
+        cam, vis = ev.get("camera", {}), ev.get("vision", {})
+        per_robot[f"robot{i}"] = {
+            "frames": cam.get("frames", 0),
+            "rejected": cam.get("rejected", {}),
+            "processed": vis.get("frames", 0),
+            "refused": vis.get("refused", {}),
+            "pipeline_ms": round(1e3 * vis.get("seconds", 0.0) / max(vis.get("frames", 0), 1), 2),
+        }
+    return {
+        **final["camera"],
+        "robots": per_robot,
+        "segments_left": len(launcher.leftover_segments),
     }
 
 
