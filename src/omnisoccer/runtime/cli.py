@@ -245,6 +245,7 @@ def warm_up(
     home: str = _HOME,
     away: str = _AWAY,
     robots: int | None = _N,
+    camera: str = _CAMERA,
 ) -> None:
     """Compile (first run) or load every process's numerical kernels once; ``up`` runs this
     before it starts the match's processes."""
@@ -254,7 +255,7 @@ def warm_up(
     def make(events):
         async def run(stop) -> dict:
             events.emit("warming", field=preset, home=home, away=away)
-            return {"took_s": warm_up_match(preset, home, away, robots)}
+            return {"took_s": warm_up_match(preset, home, away, robots, camera)}
 
         return run
 

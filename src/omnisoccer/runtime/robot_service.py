@@ -40,6 +40,7 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -393,7 +394,13 @@ class RobotService:
         source: Hal = hal  # with the camera's images from the first sensor frame on
         variants = kernel_variants()
         frozen = freeze_heap()
-        self.events.emit("ready", robot=s.robot, team=self.agent.team, frozen=frozen)
+        self.events.emit(
+            "ready",
+            robot=s.robot,
+            team=self.agent.team,
+            frozen=frozen,
+            cpu_s=round(time.process_time(), 2),  # start-up and warm-up (s of CPU)
+        )
         loop = asyncio.get_running_loop()
         last_frame = -float("inf")
         last_hello = -float("inf")

@@ -237,6 +237,7 @@ class SimulatorService:
             t=sim.t,
             frozen=frozen,
             segments=[w.name for w in self.frames.values()],  # removed again on exit
+            cpu_s=round(time.process_time(), 2),  # start-up and warm-up (s of CPU)
         )
 
     async def _wait_for_players(self, stop: asyncio.Event) -> None:

@@ -134,6 +134,7 @@ class Launcher:
         self.hal_port = 0
         self.refbox_port = 0
         self.station_ports: dict[int, int] = {}
+        self.leftover_segments: list[str] = []  # removed by the last stop_all
 
     # ------------------------------------------------------------ argv
     def _common(self) -> list[str]:
@@ -326,7 +327,7 @@ class Launcher:
         Raises:
             LaunchError: it failed or took longer than ``timeout`` (wall s).
         """
-        argv = self._argv("warm-up", *self._common())
+        argv = self._argv("warm-up", *self._common(), "--camera", self.settings.camera_source)
         child = await self._spawn("warm-up", argv, child_env(os.environ))
         assert child.proc is not None
         try:
@@ -402,8 +403,6 @@ class Launcher:
         ready = [e for c in self.children.values() for e in c.events if e["event"] == "ready"]
         return remove_segments(n for e in ready for n in e.get("segments", ()))
 
-    leftover_segments: list[str] = []  # noqa: RUF012 - replaced per stop_all
-
     def sim_event(self, event: str) -> dict[str, Any] | None:
         child = self.children.get("simulator")
         return None if child is None else child.last(event)
@@ -468,6 +467,7 @@ def summarize(
             for team in (0, 1)
         ],
         "to_local": sum(e.get("to_local", 0) for e in robots.values()),
+        "cpu_in_play_s": _cpu_in_play(launcher),
         "kernels_compiled_in_play": dict(
             sum(
                 (Counter(e.get("kernels_compiled_in_play", {})) for e in robots.values()), Counter()
@@ -478,6 +478,17 @@ def summarize(
         else {"killed": marks.killed, **measure_drill(launcher, marks)},
         **({"camera": _camera_summary(launcher, final, robots)} if "camera" in final else {}),
     }
+
+
+def _cpu_in_play(launcher: Launcher) -> dict[str, float]:
+    """CPU seconds each child spent after its ``ready`` event (those that report it there:
+    the simulator and the robots), i.e. in play rather than in start-up and warm-up."""
+    out = {}
+    for name, c in launcher.children.items():
+        ready, stopped = c.last("ready"), c.last("stopped")
+        if ready and stopped and "cpu_s" in ready and "cpu_s" in stopped:
+            out[name] = round(stopped["cpu_s"] - ready["cpu_s"], 2)
+    return out
 
 
 def _camera_summary(launcher: Launcher, final: dict, robots: dict[str, dict]) -> dict:

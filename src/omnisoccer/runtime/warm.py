@@ -10,6 +10,7 @@ then load it in seconds. With a warm cache it takes a few seconds.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import time
 
@@ -24,12 +25,19 @@ from omnisoccer.sim.camera.synthetic import DetectionNoise, SyntheticDetector
 
 
 def warm_up_match(
-    field: str, home: str, away: str, robots_per_team: int | None = None
+    field: str,
+    home: str,
+    away: str,
+    robots_per_team: int | None = None,
+    camera_source: str = "model",
 ) -> dict[str, float]:
     """Run the simulator's, one robot of each team's and both stations' warm-ups in this
-    process. Returns the wall seconds each took (``simulator``, ``robots``, ``stations``)."""
+    process; with images (``camera_source`` other than ``"model"``) the renderer's and one
+    image robot's vision pipeline's too. Returns the wall seconds each took (``simulator``,
+    ``robots``, ``stations``)."""
+    from omnisoccer.hal.shared_frames import SIM_CAMERA
     from omnisoccer.runtime.events import EventLog
-    from omnisoccer.runtime.robot_service import RobotSettings, warm_up
+    from omnisoccer.runtime.robot_service import RobotService, RobotSettings, warm_up
     from omnisoccer.runtime.simulator_service import SimulatorService, SimulatorSettings
     from omnisoccer.runtime.station_service import StationSettings, warm_up_station
 
@@ -37,12 +45,17 @@ def warm_up_match(
     match = {"field": field, "home": home, "away": away, "robots_per_team": robots_per_team}
     t0 = time.monotonic()
     quiet = EventLog("warm-up", io.StringIO())  # the services' own events are not wanted
-    sim = SimulatorService(SimulatorSettings(**match), bytes(32), quiet)
-    sim.warm_up()
+    sim = SimulatorService(
+        SimulatorSettings(**match, camera_source=camera_source), bytes(32), quiet
+    )
+    sim.warm_up()  # with images: one render
     sim.sim.step_physics(sim.sim.steps_per_control)  # the traction kernel (a throw-away sim)
     t1 = time.monotonic()
     for robot in (0, n):  # one of each team: the two presets may differ
         warm_up(RobotSettings(robot=robot, sim_port=1, station_port=1, **match))  # never opened
+    if sim.image_robots:  # the pipeline on a rendered view (the kernels are the same for all)
+        s = RobotSettings(robot=sim.image_robots[0], sim_port=1, station_port=1, camera=SIM_CAMERA)
+        RobotService(dataclasses.replace(s, **match), bytes(32), bytes(32), quiet)._warm_vision()
     t2 = time.monotonic()
     for team in (0, 1):
         warm_up_station(StationSettings(team=team, **match))
