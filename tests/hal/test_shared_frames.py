@@ -4,6 +4,7 @@ and the segment is gone once its owner closes or dies."""
 
 from __future__ import annotations
 
+import asyncio
 import dataclasses
 import os
 import signal
@@ -14,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from omnisoccer.hal import CameraHal, HalInput
+from omnisoccer.hal import ActuatorCommand, CameraHal, HalInput, HalServer, NetworkHal
 from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.codec import hal_codec
 from omnisoccer.hal.shared_frames import (
@@ -259,3 +260,33 @@ def test_a_camera_hal_hands_out_the_frames_as_images(ring) -> None:
     inbox.notices = [writer.publish(_frame(1))]
     inp = hal.read()
     assert len(inp.images) == 1 and inp.images[0].seq == 1
+
+
+def test_notices_travel_signed_on_the_hal_link_and_the_frames_arrive() -> None:
+    async def run() -> None:
+        server = await HalServer.open(KEY, [3], [1])
+        robot = await NetworkHal.open(KEY, 0, server.address)
+        robot.write(ActuatorCommand(np.zeros(3)))
+        await asyncio.sleep(0.05)
+        server.poll(0.0)  # learns the robot's address from its command
+        writer = SharedFrameWriter(KEY, robot=0, size=SIZE)
+        reader = SharedFrameReader(KEY, 0, robot.take_notices, expected_size=SIZE)
+        hal = CameraHal(robot, reader)
+        try:
+            for k in range(1, 4 + NetworkHal.max_notices):
+                assert server.send_notice(writer.publish(_frame(k, robot=0)))
+            assert await robot.wait(1.0)
+            await asyncio.sleep(0.05)
+            images = hal.read().images  # the newest max_notices notices are kept ...
+            assert robot.dropped["notices_unread"] == 3
+            # ... of which the ring (4 slots) still holds the last 4 frames
+            assert [f.seq for f in images] == [8, 9, 10, 11]
+            assert dict(reader.counts.rejected) == {"overwritten": 4}
+            assert server.stats.notices_sent == 3 + NetworkHal.max_notices
+        finally:
+            reader.close()
+            writer.close()
+            server.close()
+            robot.close()
+
+    asyncio.run(run())
