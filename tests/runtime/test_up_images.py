@@ -4,16 +4,24 @@ segment is left behind; a bad camera source is refused as ``match`` refuses it."
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from omnisoccer.hal import ActuatorCommand, CameraFrame, HalInput, SensorFrame
+from omnisoccer.hal.shared_frames import SIM_CAMERA, FrameNotice, SharedFrameWriter
 from omnisoccer.runtime.cli import app
+from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.keys import HAL_KEY_ENV, TEAM_KEY_ENV
+from omnisoccer.runtime.robot_service import RobotService, RobotSettings
+from omnisoccer.sim.camera.images import ImageCamera
+from omnisoccer.sim.camera.scene import random_scene
 
 
 def _segments() -> set[str]:
@@ -69,3 +77,64 @@ def test_up_refuses_a_bad_camera_source_before_starting(source: str, says: str) 
     res = CliRunner().invoke(app, ["up", "--camera", source])
     assert res.exit_code == 2
     assert "--camera" in res.output and says in res.output
+
+
+class FakeHal:
+    """The simulator's HAL as a robot sees it: a sensor frame per read, 5 ms apart, and the
+    frame notices that came with it."""
+
+    def __init__(self, robot: int) -> None:
+        self.robot, self.t = robot, 0.0
+        self.notices: list[FrameNotice] = []
+
+    def read(self) -> HalInput:
+        self.t += 0.005
+        z = np.zeros(3, np.int64)
+        return HalInput((SensorFrame(self.t, self.robot, z, z, np.ones(3, bool), -1),))
+
+    def take_notices(self) -> list[FrameNotice]:
+        out, self.notices = self.notices, []
+        return out
+
+    def write(self, command: ActuatorCommand) -> None: ...
+
+
+class FakeLink:
+    def poll(self, t: float) -> list:
+        return []
+
+    def take_events(self) -> list:
+        return []
+
+    def send(self, msg: object, t: float) -> None: ...
+
+    def heartbeat_due(self, t: float) -> bool:
+        return False
+
+
+def test_a_robot_on_the_simulators_camera_runs_its_pipeline_on_shared_frames() -> None:
+    key = bytes(range(32))
+    s = RobotSettings(robot=4, sim_port=1, station_port=2, camera=SIM_CAMERA)
+    svc = RobotService(s, bytes(32), key, EventLog("robot4", io.StringIO()))
+    vision = svc.agent.vision
+    assert vision is not None
+    hal = FakeHal(4)
+    source = svc._open_camera(hal)  # type: ignore[arg-type]
+    rng = np.random.default_rng(4)
+    images = ImageCamera(vision.config, svc.agent.field, rng, 8)
+    mine = SharedFrameWriter(key, 4, images.size)
+    other = SharedFrameWriter(key, 3, images.size)
+    try:
+        for k in (1, 2):
+            frame = images.render(4, random_scene(svc.agent.field, rng), rng)
+            hal.notices.append(mine.publish(CameraFrame(frame.image, 0.03 * k, 4, k)))  # t advances
+            frame3 = images.render(3, random_scene(svc.agent.field, rng), rng)
+            hal.notices.append(other.publish(frame3))  # robot 3's, sent to robot 4
+            assert svc.step(hal, FakeLink(), source)  # type: ignore[arg-type]
+    finally:
+        mine.close()
+        other.close()
+        svc.camera.close()  # type: ignore[union-attr]
+    assert svc.counts["images"] == 2 and vision.stats.frames == 2
+    stats = svc.camera.stats()  # type: ignore[union-attr]
+    assert stats["frames"] == 2 and stats["rejected"] == {"wrong_robot": 2}
