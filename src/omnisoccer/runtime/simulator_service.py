@@ -76,7 +76,7 @@ class SimulatorSettings:
         progress_s: simulation seconds between ``progress`` events.
         camera_source: what the cameras deliver: ``"model"`` (detections), ``"images"`` (every
             robot's rendered image, through shared memory) or ``"images:0,4"`` (those robots'),
-            as ``match.parse_camera_source`` reads it.
+            as ``sim.camera.images.parse_camera_source`` (and ``omnisoccer match``) reads it.
         vision: the camera calibration the images are rendered with (the robots' own).
     """
 

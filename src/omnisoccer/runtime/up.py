@@ -64,7 +64,7 @@ class UpSettings:
     wait_s: float = 90.0
     drill: Drill | None = None
     tactics: tuple[str, str] = ("default", "default")  # team presets of home and away
-    camera_source: str = "model"  # what the cameras deliver (``match.parse_camera_source``)
+    camera_source: str = "model"  # what the cameras deliver (``parse_camera_source``)
 
     @property
     def n_per_team(self) -> int:
