@@ -157,16 +157,17 @@ def _drive(seconds: float, offset: np.ndarray, seed: int = 5):
     camera's rendered images at 30 Hz (the match's synthetic camera, noise and blur)."""
     from omnisoccer.agent.vision import VisionConfig
     from omnisoccer.core.config import load_robot
-    from omnisoccer.match.runner import _image_renderer
     from omnisoccer.robot.control import PoseController
     from omnisoccer.sim import Simulator
+    from omnisoccer.sim.camera.images import ImageCamera
 
     sim = Simulator.from_presets("persia2003", (("omni3", 4), ("omni3-onehead", 4)), seed=seed)
     poses = kickoff_formation(sim.field, sim.team_of)
     start = poses[1].copy()
     poses[1] = start + offset
     sim.reset(poses)
-    renderer, options = _image_renderer(VisionConfig(), sim.field, np.random.default_rng(seed))
+    camera = ImageCamera(VisionConfig(), sim.field, np.random.default_rng(seed), sim.n_robots)
+    renderer, options = camera.renderer, camera.options
     rng = np.random.default_rng(seed + 1)
     ctrl = PoseController(load_robot("omni3"), 1, sim.control_dt)
     target = start + np.array([1.4, 1.0, np.pi / 2])

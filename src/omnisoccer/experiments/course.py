@@ -252,17 +252,16 @@ class ImageDetector:
         seed: int = 0,
     ) -> None:
         from omnisoccer.agent.vision import RobotVision, VisionConfig
-        from omnisoccer.match.runner import _image_renderer
+        from omnisoccer.sim.camera.images import ImageCamera
         from omnisoccer.sim.realism import render_options
 
         config = VisionConfig()
         self.sim, self.rng = sim, rng
-        self.renderer, self.options = _image_renderer(config, sim.field, rng)
+        self.camera = ImageCamera(config, sim.field, rng, 1)
         if profile is not None:
             half = (sim.field.half_length, sim.field.half_width)
-            self.options = render_options(profile, self.options, half, seed)
+            self.camera.options = render_options(profile, self.camera.options, half, seed)
         self.vision = RobotVision(0, sim.field.config, config)
-        self.seq = 0
 
     @property
     def refused(self) -> int:
@@ -272,11 +271,8 @@ class ImageDetector:
     def detect(self, pose: NDArray, t: float, obstacles: NDArray) -> Detections:
         """The pipeline's detections (RCS) in the image taken at ``pose`` at ``t``; an
         empty frame if the pipeline refused it (counted in :attr:`refused`)."""
-        from omnisoccer.hal.camera import CameraFrame
-
-        frame = self.renderer.render(_scene(self.sim, pose, t, obstacles), self.options, self.rng)
-        self.seq += 1
-        det = self.vision.process(CameraFrame(frame.image, t=t, robot=0, seq=self.seq))
+        frame = self.camera.render(0, _scene(self.sim, pose, t, obstacles), self.rng)
+        det = self.vision.process(frame)
         return det if det is not None else Detections(t)
 
 

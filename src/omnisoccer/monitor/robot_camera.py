@@ -149,15 +149,13 @@ class RobotCameras:
         m = self.match
         if self._renderer is None:
             from omnisoccer.agent.vision import load_vision_camera
-            from omnisoccer.match.runner import _image_renderer
+            from omnisoccer.sim.camera.images import ImageCamera
 
             self._camera = load_vision_camera(m.config.vision)
-            if getattr(m, "renderer", None) is not None:
-                self._renderer, self._options = m.renderer, m._render_options
-            else:
-                self._renderer, self._options = _image_renderer(
-                    m.config.vision, m.sim.field, np.random.default_rng(0)
-                )
+            images = getattr(m, "images", None)
+            if images is None:
+                images = ImageCamera(m.config.vision, m.sim.field, np.random.default_rng(0), 1)
+            self._renderer, self._options = images.renderer, images.options
         sim = m.sim
         truth = sim.truth()
         radius = np.array([c.radius for c in sim.robot_configs])
