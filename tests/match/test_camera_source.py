@@ -48,7 +48,7 @@ def test_the_command_line_refuses_a_bad_camera_source() -> None:
 def test_the_default_match_has_no_camera_key_and_no_renderer() -> None:
     m = load_match(seed=2, half_minutes=1.0)
     out = m.run(1.0)
-    assert m.renderer is None and m.image_robots == () and "camera" not in out
+    assert m.images is None and m.image_robots == () and "camera" not in out
     assert all(a.vision is None and a.images_unused == 0 for a in m.agents)
     assert set(m.timing) == {
         "physics",

@@ -27,7 +27,6 @@ Ground truth is read by the simulator, the referee and the statistics only.
 from __future__ import annotations
 
 import dataclasses
-import heapq
 import math
 import time
 from collections.abc import Callable
@@ -44,7 +43,6 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.realism import RealismProfile, load_realism
 from omnisoccer.core.seeding import match_rngs
 from omnisoccer.hal.camera import CameraFrame
-from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.protocol import set_camera
 from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
@@ -53,7 +51,7 @@ from omnisoccer.sim.camera.images import (  # the camera source parsed here, re-
     ImageCamera,
     parse_camera_source,
 )
-from omnisoccer.sim.camera.scene import Scene
+from omnisoccer.sim.cameras import CameraRig, Sensor
 from omnisoccer.sim.hal import SimHal
 from omnisoccer.sim.realism import (
     CameraDistortion,
@@ -67,7 +65,6 @@ from omnisoccer.station.station import GroundStation, StationParams
 from omnisoccer.strategy.brain import load_team
 from omnisoccer.vision.noise import NoiseCalibration
 
-Sensor = Callable[[Scene, np.random.Generator], Detections]
 # A robot "sees all opponents" when its camera frame has a sighting of its own within this
 # distance (m) of every one of them, and it still counts for this long (s) after that frame.
 SAW_ALL_RADIUS_M = 0.5
@@ -139,7 +136,6 @@ class Match:
         self.distortion = (
             None if self.realism.is_ideal else CameraDistortion(self.realism, world, config.seed)
         )
-        self._twists_at: tuple[float, np.ndarray] | None = None  # for the robots' acceleration
         sim = self.sim
         # What the robots and stations believe: the nominal field and robot presets.
         field_geom = sim.field if world.field is nominal_field else FieldGeometry(nominal_field)
@@ -176,13 +172,10 @@ class Match:
         ]
         # The synthetic camera of the robots with images: one renderer (every robot's camera is
         # the same model), the hall's spectators made once from the camera's stream.
-        self.renderer = None
         self.images: ImageCamera | None = None
-        self._image_of = [i in self.image_robots for i in range(sim.n_robots)]
         if self.image_robots:
             # The camera sees the field as built, in the profile's light.
             self.images = ImageCamera(config.vision, sim.field, rngs.sensor, sim.n_robots)
-            self.renderer = self.images.renderer
             half = (sim.field.half_length, sim.field.half_width)
             self.images.options = render_options(
                 self.realism, self.images.options, half, config.seed
@@ -202,10 +195,18 @@ class Match:
         self.stats = MatchStats(sim.n_robots, sim.team_of, [c.name for c in sim.robot_configs])
         self._radius = np.array([c.radius for c in sim.robot_configs])
         self._height = np.array([c.height for c in sim.robot_configs])
-        # Frames on their way to the robots, by arrival time: (due, order, robot, frame).
-        self._in_flight: list[tuple[float, int, int, Detections | CameraFrame]] = []
-        self._sent = 0
-        self._next_camera = 0.0
+        self.cameras = CameraRig(
+            sim.team_of,
+            self._radius,
+            self._height,
+            sim.ball_radius,
+            config.camera,
+            self.sensor,
+            self.sensor_rng,
+            self.images,
+            self.image_robots,
+            self.distortion,
+        )
         self._next_station = 0.0
         self._game: GameState | None = None  # the last game state sent (see _game_state)
         self._game_calls = -1  # the referee's call count when it was made
@@ -218,7 +219,6 @@ class Match:
         if self.image_robots:  # rendering and the robots' pipelines apart
             layers = (*layers, "render", "vision")
         self.timing = dict.fromkeys(layers, 0.0)
-        self._render_s = 0.0  # rendering time of this tick (s), booked apart from sensing
         self.listeners: list[Callable[[Match], None]] = []
 
     # ------------------------------------------------------------ stepping
@@ -238,35 +238,17 @@ class Match:
         game = self._game_state(station_due)
         truth = sim.truth()
         self.hal.sample()
-        if t >= self._next_camera:
-            self._next_camera += 1.0 / self.config.camera.rate_hz
-            latency = self.config.camera.latency_s
-            scenes = Scene.all_from_truth(
-                truth, sim.team_of, self._radius, self._height, sim.ball_radius
-            )
-            distortion = self.distortion
-            accel = self._accelerations(truth) if distortion is not None else None
-            for i, scene in enumerate(scenes):
-                if self.renderer is not None and self._image_of[i]:
-                    frame = self._render(i, scene)
-                else:
-                    frame = self.sensor(scene, self.sensor_rng)
-                    if distortion is not None:
-                        frame = distortion.apply(i, frame, accel[i])
-                due = t + (latency if distortion is None else distortion.latency_s(latency))
-                heapq.heappush(self._in_flight, (due, self._sent, i, frame))
-                self._sent += 1
-        while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
-            _, _, i, det = heapq.heappop(self._in_flight)
-            if isinstance(det, CameraFrame):
-                self.hal.deliver_image(i, det)
+        self.cameras.capture(t, truth, self.hal.camera_settings)
+        for i, frame in self.cameras.arrived(t):
+            if isinstance(frame, CameraFrame):
+                self.hal.deliver_image(i, frame)
             else:
-                self.hal.deliver(i, det)
+                self.hal.deliver(i, frame)
         t3 = clock()
-        tm["sensing"] += t3 - t1 - self._render_s
-        if self._render_s:
-            tm["render"] += self._render_s
-            self._render_s = 0.0
+        render_s = self.cameras.take_render_seconds()
+        tm["sensing"] += t3 - t1 - render_s
+        if render_s:
+            tm["render"] += render_s
         wm = vis = 0.0
         for i, (agent, hal) in enumerate(zip(self.agents, self.hal.robots, strict=True)):
             wm0 = agent.world_model_seconds
@@ -305,25 +287,6 @@ class Match:
         for listener in self.listeners:
             listener(self)
         tm["other"] += clock() - t7
-
-    def _accelerations(self, truth) -> np.ndarray:
-        """(N, 2) each robot's acceleration (m/s^2, its own frame) since the previous camera
-        frame (zero at the first)."""
-        twists, t = truth.robot_twists_fcs, truth.t
-        prev, self._twists_at = self._twists_at, (t, twists.copy())
-        if prev is None or t <= prev[0]:
-            return np.zeros((len(twists), 2))
-        a = (twists[:, :2] - prev[1][:, :2]) / (t - prev[0])
-        th = truth.robot_poses[:, 2]
-        c, s = np.cos(th), np.sin(th)
-        return np.column_stack([c * a[:, 0] + s * a[:, 1], -s * a[:, 0] + c * a[:, 1]])
-
-    def _render(self, i: int, scene: Scene) -> CameraFrame:
-        """Robot ``i``'s camera image of ``scene`` (its capture time ``scene.t``)."""
-        c0 = time.perf_counter()
-        frame = self.images.render(i, scene, self.sensor_rng, self.hal.camera_settings[i])
-        self._render_s += time.perf_counter() - c0
-        return frame
 
     def _game_state(self, station_due: bool) -> GameState:
         """The referee's game state, sent to every agent when a call changed it and before

@@ -28,7 +28,6 @@ import asyncio
 import contextlib
 import dataclasses
 import time
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +36,6 @@ from omnisoccer.agent.vision import VisionConfig
 from omnisoccer.core.config import CameraTiming, load_field
 from omnisoccer.core.seeding import match_rngs
 from omnisoccer.hal.camera import CameraFrame
-from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.network import HalServer
 from omnisoccer.hal.shared_frames import SharedFrameWriter
 from omnisoccer.net.refbox_emulator import RefBoxEmulator
@@ -47,6 +45,7 @@ from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.process import freeze_heap
 from omnisoccer.sim.camera.images import ImageCamera, parse_camera_source
 from omnisoccer.sim.camera.scene import Scene
+from omnisoccer.sim.cameras import CameraRig
 from omnisoccer.sim.hal import SimHal
 from omnisoccer.sim.referee import Referee, RefereeRules
 from omnisoccer.sim.simulator import Simulator
@@ -184,14 +183,22 @@ class SimulatorService:
         self._radius = np.array([c.radius for c in cfgs])
         self._height = np.array([c.height for c in cfgs])
         self.image_robots = parse_camera_source(s.camera_source, self.sim.n_robots)
-        self._image_of = [i in self.image_robots for i in range(self.sim.n_robots)]
         self.images: ImageCamera | None = None
         if self.image_robots:  # the same draws as the match's: spectators, then frames
             self.images = ImageCamera(s.vision, self.sim.field, self.sensor_rng, self.sim.n_robots)
+        self.cameras = CameraRig(
+            self.sim.team_of,
+            self._radius,
+            self._height,
+            self.sim.ball_radius,
+            s.camera,
+            self.sensor,
+            self.sensor_rng,
+            self.images,
+            self.image_robots,
+        )
         self.frames: dict[int, SharedFrameWriter] = {}  # robot -> its ring (from open())
         self._render_s = self._publish_s = 0.0
-        self._in_flight: deque[tuple[float, int, Detections | CameraFrame]] = deque()
-        self._next_camera = 0.0
         self._calls_sent = 0
         self.hal: HalServer | None = None
         self.refbox: MatchRefBox | None = None
@@ -261,7 +268,7 @@ class SimulatorService:
     # ------------------------------------------------------------ one tick
     def tick(self) -> None:
         """One control tick (see the module docs)."""
-        sim, hal, s = self.sim, self.hal, self.settings
+        sim, hal = self.sim, self.hal
         assert hal is not None
         for robot in hal.poll(sim.t):
             self.events.emit("robot_timeout", t=round(sim.t, 3), robot=robot)
@@ -276,26 +283,15 @@ class SimulatorService:
         alive = set(hal.alive())
         self.sim_hal.sample()  # every robot, as in Match: same random draws
         self._forward(alive)
-        if t >= self._next_camera:
-            self._next_camera += 1.0 / s.camera.rate_hz
-            due = t + s.camera.latency_s
-            scenes = Scene.all_from_truth(
-                sim.truth(), sim.team_of, self._radius, self._height, sim.ball_radius
-            )
-            for i, scene in enumerate(scenes):
-                if self.images is not None and self._image_of[i]:
-                    c0 = time.perf_counter()
-                    self._in_flight.append((due, i, self.images.render(i, scene, self.sensor_rng)))
-                    self._render_s += time.perf_counter() - c0
+        self.cameras.capture(t, sim.truth())
+        self._render_s += self.cameras.take_render_seconds()
+        arrived = self.cameras.arrived(t)
+        if arrived:
+            for i, frame in arrived:
+                if isinstance(frame, CameraFrame):
+                    self.sim_hal.deliver_image(i, frame)
                 else:
-                    self._in_flight.append((due, i, self.sensor(scene, self.sensor_rng)))
-        if self._in_flight and self._in_flight[0][0] <= t + 1e-9:
-            while self._in_flight and self._in_flight[0][0] <= t + 1e-9:
-                _, i, det = self._in_flight.popleft()
-                if isinstance(det, CameraFrame):
-                    self.sim_hal.deliver_image(i, det)
-                else:
-                    self.sim_hal.deliver(i, det)
+                    self.sim_hal.deliver(i, frame)
             self._forward(alive)
         calls = self.referee.calls
         while self._calls_sent < len(calls):
