@@ -23,6 +23,14 @@ _HOST = typer.Option(LOOPBACK, help="address to bind")
 _SEED = typer.Option(0, help="match seed")
 _LOSS = typer.Option(0.0, help="team network: packet loss probability (0..1)")
 _DELAY = typer.Option(0.0, "--delay-ms", help="team network: mean one-way delay (ms)")
+_REALISM = typer.Option(
+    "realistic",
+    "--realism",
+    help="realism profile of the world (realistic, ideal, harsh, or a TOML file)",
+)
+_TUNING = typer.Option(
+    "default", help="the robot's tuning for its world (default, realistic, harsh, TOML file)"
+)
 _JITTER = typer.Option(None, "--jitter-ms", help="delay spread +- (ms); default delay/2")
 _TACTICS = typer.Option("default", help="the team's team preset (name or TOML file)")
 _CAMERA = typer.Option(
@@ -52,6 +60,7 @@ def simulator(
     refbox_port: int = typer.Option(28097, help="RefBox TCP port (0: any free one)"),
     wait: float = typer.Option(60.0, help="wall s to wait for robots and stations"),
     camera: str = _CAMERA,
+    realism: str = _REALISM,
 ) -> None:
     """The simulator: physics, referee, cameras; serves each robot's HAL and the RefBox."""
     from omnisoccer.runtime.keys import HAL_KEY_ENV, key_from_env
@@ -72,6 +81,7 @@ def simulator(
             refbox_port=refbox_port,
             wait_s=wait,
             camera_source=camera,
+            realism=realism,
         )
         return SimulatorService(settings, key_from_env(HAL_KEY_ENV), events).run
 
@@ -146,6 +156,7 @@ def robot(
     camera_loop: bool = typer.Option(False, help="a camera video file restarts when it ends"),
     calibration: str = typer.Option("omni3", help="camera and mirror calibration (preset, file)"),
     colours: str | None = typer.Option(None, help="colour table .npz (default: the shipped one)"),
+    tuning: str = _TUNING,
 ) -> None:
     """One robot's agent, on the simulator's HAL and its team's station."""
     from omnisoccer.runtime.keys import HAL_KEY_ENV, TEAM_KEY_ENV, key_from_env
@@ -171,6 +182,7 @@ def robot(
             camera_loop=camera_loop,
             calibration=calibration,
             colours=colours,
+            tuning=tuning,
         )
         keys = key_from_env(TEAM_KEY_ENV), key_from_env(HAL_KEY_ENV)
         return RobotService(settings, *keys, events).run
@@ -186,8 +198,12 @@ def up(
     minutes: float = typer.Option(2.0, help="match length, both halves (simulation min)"),
     seed: int = _SEED,
     speed: float = _SPEED,
-    loss: float = _LOSS,
-    delay_ms: float = _DELAY,
+    loss: float | None = typer.Option(
+        None, help="team network: packet loss probability (0..1; default: the profile's)"
+    ),
+    delay_ms: float | None = typer.Option(
+        None, "--delay-ms", help="team network: mean one-way delay (ms; default: the profile's)"
+    ),
     jitter_ms: float | None = _JITTER,
     host: str = _HOST,
     log_dir: str | None = typer.Option(None, help="write every child's stdout/stderr here"),
@@ -201,12 +217,17 @@ def up(
     home_tactics: str = typer.Option("default", help="team preset (name or TOML file) of home"),
     away_tactics: str = typer.Option("default", help="team preset (name or TOML file) of away"),
     camera: str = _CAMERA,
+    realism: str = _REALISM,
 ) -> None:
-    """A whole match over loopback: simulator, two stations, every robot as processes."""
+    """A whole match over loopback: simulator, two stations, every robot as processes. The
+    team network's faults are the realism profile's unless --loss, --delay-ms or --jitter-ms
+    says otherwise."""
     from pathlib import Path
 
     from omnisoccer.core.config import ConfigError, load_field
+    from omnisoccer.core.realism import load_realism
     from omnisoccer.runtime.drill import Drill
+    from omnisoccer.runtime.netfaults import TeamNetFaults
     from omnisoccer.runtime.up import UpSettings, run_up
     from omnisoccer.sim.camera.images import CameraSourceError, parse_camera_source
     from omnisoccer.strategy.brain import load_team
@@ -221,6 +242,15 @@ def up(
             load_team(name)  # a bad preset is refused here, not in a dozen children
         except ConfigError as err:
             raise typer.BadParameter(str(err), param_hint=hint) from None
+    try:
+        profile = load_realism(realism)
+    except ConfigError as err:
+        raise typer.BadParameter(str(err), param_hint="--realism") from None
+    if loss is None and delay_ms is None and jitter_ms is None:
+        net = profile.network
+        faults = TeamNetFaults(net.loss, net.delay_ms, net.jitter_ms)
+    else:
+        faults = _faults(loss or 0.0, delay_ms or 0.0, jitter_ms)
 
     settings = UpSettings(
         field=preset,
@@ -230,11 +260,12 @@ def up(
         minutes=minutes,
         seed=seed,
         speed=speed,
-        faults=_faults(loss, delay_ms, jitter_ms),
+        faults=faults,
         host=host,
         drill=Drill(kill_robot_at, kill_station_at, station_down) if drill else None,
         tactics=(home_tactics, away_tactics),
         camera_source=camera,
+        realism=realism,
     )
     code = run_up(settings, Path(log_dir) if log_dir else None, quiet=quiet)
     raise typer.Exit(code)

@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from omnisoccer.agent.agent import AgentParams, RobotAgent
+from omnisoccer.agent.tuning import load_tuning
 from omnisoccer.agent.vision import VisionConfig
 from omnisoccer.core.config import SimConfig, load_field, load_robot
 from omnisoccer.core.field import FieldGeometry
@@ -100,6 +101,8 @@ class RobotSettings:
         camera_loop: a video file restarts when it ends.
         calibration: the camera and mirror calibration (preset name or file) of the robot's
             vision; colours: its colour table (``.npz``; None: the shipped default).
+        tuning: the robot's tuning for the world it plays in (``agent.tuning``: its
+            localizer's beliefs and the sensor model of its sightings).
     """
 
     robot: int = 0
@@ -123,6 +126,7 @@ class RobotSettings:
     camera_loop: bool = False
     calibration: str = "omni3"
     colours: str | None = None
+    tuning: str = "default"
 
     def __post_init__(self) -> None:
         if self.camera == "model":
@@ -153,11 +157,14 @@ def build_agent(s: RobotSettings) -> RobotAgent:
     rngs = match_rngs(s.seed)
     sim_cfg = SimConfig()
     control_dt = (sim_cfg.physics_hz // sim_cfg.control_hz) / sim_cfg.physics_hz
+    tuning, default = load_tuning(s.tuning), AgentParams()
     params = AgentParams(
         control_dt=control_dt,
+        localizer=tuning.localizer_params(default.localizer),
         local=LocalParams(stale_after_s=s.stale_after_s),
         behaviours=load_team(s.tactics).behaviours,
         vision=VisionConfig(s.calibration, s.colours) if s.camera is not None else None,
+        sensor=tuning.sensor_model(default.sensor),
     )
     return RobotAgent(
         s.robot,

@@ -33,7 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from omnisoccer.agent.vision import VisionConfig
-from omnisoccer.core.config import CameraTiming, load_field
+from omnisoccer.core.config import CameraTiming, SimConfig, load_field, load_robot
+from omnisoccer.core.realism import load_realism
 from omnisoccer.core.seeding import match_rngs
 from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.network import HalServer
@@ -47,8 +48,14 @@ from omnisoccer.sim.camera.images import ImageCamera, parse_camera_source
 from omnisoccer.sim.camera.scene import Scene
 from omnisoccer.sim.cameras import CameraRig
 from omnisoccer.sim.hal import SimHal
+from omnisoccer.sim.realism import (
+    CameraDistortion,
+    detection_calibration,
+    render_options,
+    simulator_in,
+)
 from omnisoccer.sim.referee import Referee, RefereeRules
-from omnisoccer.sim.simulator import Simulator
+from omnisoccer.vision.noise import NoiseCalibration
 
 
 class SimulatorSettingsError(ValueError):
@@ -77,6 +84,8 @@ class SimulatorSettings:
             robot's rendered image, through shared memory) or ``"images:0,4"`` (those robots'),
             as ``sim.camera.images.parse_camera_source`` (and ``omnisoccer match``) reads it.
         vision: the camera calibration the images are rendered with (the robots' own).
+        realism: the realism profile of the world (name or TOML path, ``core.realism``): the
+            field and robots as built, the camera's noise, errors and latency, the light.
     """
 
     field: str = "persia2003"
@@ -95,6 +104,7 @@ class SimulatorSettings:
     progress_s: float = 1.0
     camera_source: str = "model"
     vision: VisionConfig = dataclasses.field(default_factory=VisionConfig)
+    realism: str = "ideal"
 
     def __post_init__(self) -> None:
         if not self.minutes > 0:
@@ -173,12 +183,18 @@ class SimulatorService:
         rngs = match_rngs(s.seed)
         sim_rng, self.sensor_rng = rngs.sim, rngs.sensor
         n = s.robots_per_team or load_field(s.field).robots_per_team
-        self.sim = Simulator.from_presets(s.field, ((s.home, n), (s.away, n)), seed=sim_rng)
+        profile = load_realism(s.realism)
+        self.realism = profile
+        robots = [load_robot(s.home)] * n + [load_robot(s.away)] * n
+        self.sim, world = simulator_in(
+            profile, load_field(s.field), robots, [0] * n + [1] * n, SimConfig(), sim_rng, s.seed
+        )
         self.sim_hal = SimHal(self.sim)  # every robot's HAL, served over the network
         self.referee = Referee(self.sim, RefereeRules(half_seconds=s.minutes * 30.0))
         from omnisoccer.sim.camera.model import DetectionModel
 
-        self.sensor = DetectionModel(self.sim.field).detect
+        cal = detection_calibration(profile, NoiseCalibration.load(), s.camera.rate_hz)
+        self.sensor = DetectionModel(self.sim.field, cal).detect
         cfgs = self.sim.robot_configs
         self._radius = np.array([c.radius for c in cfgs])
         self._height = np.array([c.height for c in cfgs])
@@ -186,6 +202,8 @@ class SimulatorService:
         self.images: ImageCamera | None = None
         if self.image_robots:  # the same draws as the match's: spectators, then frames
             self.images = ImageCamera(s.vision, self.sim.field, self.sensor_rng, self.sim.n_robots)
+            half = (self.sim.field.half_length, self.sim.field.half_width)
+            self.images.options = render_options(profile, self.images.options, half, s.seed)
         self.cameras = CameraRig(
             self.sim.team_of,
             self._radius,
@@ -196,6 +214,7 @@ class SimulatorService:
             self.sensor_rng,
             self.images,
             self.image_robots,
+            None if profile.is_ideal else CameraDistortion(profile, world, s.seed),
         )
         self.frames: dict[int, SharedFrameWriter] = {}  # robot -> its ring (from open())
         self._render_s = self._publish_s = 0.0

@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from omnisoccer.core.config import load_field
+from omnisoccer.core.realism import load_realism
 from omnisoccer.hal.shared_frames import SIM_CAMERA
 from omnisoccer.net.transport import LOOPBACK
 from omnisoccer.runtime.drill import Drill, DrillMarks, measure_drill, run_drill
@@ -65,6 +66,7 @@ class UpSettings:
     drill: Drill | None = None
     tactics: tuple[str, str] = ("default", "default")  # team presets of home and away
     camera_source: str = "model"  # what the cameras deliver (``parse_camera_source``)
+    realism: str = "ideal"  # the world's realism profile (the simulator's; robots get its tuning)
 
     @property
     def n_per_team(self) -> int:
@@ -258,6 +260,8 @@ class Launcher:
             str(s.wait_s),
             "--camera",
             s.camera_source,
+            "--realism",
+            s.realism,
         )
         child = await self._spawn("simulator", argv, child_env(os.environ, hal_key=self.keys.hal))
         ev = await self._ready(child)
@@ -313,6 +317,8 @@ class Launcher:
             str(self.station_ports[team]),
             "--tactics",
             s.tactics[team],
+            "--tuning",
+            load_realism(s.realism).robot_tuning,
             *self._faults(),
             *(["--camera", SIM_CAMERA] if robot in s.image_robots else []),
         )
@@ -447,6 +453,7 @@ def summarize(
         "ended": final.get("ended", False),
         "speed": final.get("speed"),
         "wall_s": final.get("wall_s"),
+        "realism": launcher.settings.realism,
         "interrupted": interrupted,
         "exit_codes": codes,
         "killed": sorted(n for n, c in launcher.children.items() if c.killed and c.stopped_by_us),
