@@ -356,13 +356,16 @@ def test_encode_refuses_unregistered_and_wrong_values(codec: Codec) -> None:
 
 
 def test_hal_and_vision_types_travel_too() -> None:
-    """The simulator's network HAL can carry sensor frames, commands and detections as they are."""
+    """The simulator's network HAL can carry sensor frames, commands and detections as they
+    are, and announces camera images in shared memory (``FrameNotice``)."""
     from omnisoccer.hal.codec import hal_codec
     from omnisoccer.hal.detections import BallDetection, Detections, GoalDetection
     from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+    from omnisoccer.hal.shared_frames import FrameNotice
 
     c = hal_codec()
-    assert [t.type_id for t in c.types()] == [100, 101, 102]
+    assert [t.type_id for t in c.types()] == [100, 101, 102, 103]
+    assert c.types()[-1].cls is FrameNotice
     sf = SensorFrame(
         t=1.5,
         robot=2,
