@@ -25,6 +25,7 @@ from omnisoccer.runtime.robot_service import RobotService, RobotSettings, build_
 from omnisoccer.sim.camera.render import OmniRenderer, RenderOptions
 from omnisoccer.sim.camera.scene import Scene, random_scene
 from omnisoccer.vision.mirror import load_camera
+from tests.runtime.fakes import FakeLink
 
 
 class FakeHal:
@@ -40,19 +41,6 @@ class FakeHal:
 
     def write(self, command: ActuatorCommand) -> None:
         self.commands += 1
-
-
-class FakeLink:
-    def poll(self, t: float) -> list:
-        return []
-
-    def take_events(self) -> list:
-        return []
-
-    def send(self, msg: object, t: float) -> None: ...
-
-    def heartbeat_due(self, t: float) -> bool:
-        return False
 
 
 @pytest.fixture(scope="module")

@@ -22,6 +22,7 @@ from omnisoccer.runtime.keys import HAL_KEY_ENV, TEAM_KEY_ENV
 from omnisoccer.runtime.robot_service import RobotService, RobotSettings
 from omnisoccer.sim.camera.images import ImageCamera
 from omnisoccer.sim.camera.scene import random_scene
+from tests.runtime.fakes import FakeLink
 
 
 def _segments() -> set[str]:
@@ -97,19 +98,6 @@ class FakeHal:
         return out
 
     def write(self, command: ActuatorCommand) -> None: ...
-
-
-class FakeLink:
-    def poll(self, t: float) -> list:
-        return []
-
-    def take_events(self) -> list:
-        return []
-
-    def send(self, msg: object, t: float) -> None: ...
-
-    def heartbeat_due(self, t: float) -> bool:
-        return False
 
 
 def test_a_robot_on_the_simulators_camera_runs_its_pipeline_on_shared_frames() -> None:
