@@ -10,6 +10,7 @@ from omnisoccer.sim.camera.kernels import (
     colour_pixels,
     colour_pixels_lit,
     illumination,
+    light_grid,
     paint_floor,
     paint_people,
     paint_shapes,
@@ -242,13 +243,31 @@ def test_illumination_equals_its_twin() -> None:
     rays = rng.normal(size=(40, 50, 3)).astype(np.float32)
     spots = np.array([[1.0, -2.0, 1.5, 0.4], [-3.0, 1.0, 2.0, -0.6]])
     th = 0.7
-    args = (depth, rays, 0.5, -1.0, np.cos(th), np.sin(th), 0.04, -0.03, spots)
+    grid, x0, y0 = light_grid((0.04, -0.03), spots, (6.0, 4.0), 0.05)
+    args = (depth, rays, 0.5, -1.0, np.cos(th), np.sin(th), grid, x0, y0, 0.05)
     got = np.empty((40, 50), np.float32)
     illumination(*args, got)
     want = illumination_reference(*args)
     np.testing.assert_allclose(got, want, rtol=1e-6)
     assert got.min() >= 0.05 and got.max() > 1.0  # floored, and spots brighten
     np.testing.assert_allclose(got[0], got[0, 0])  # a row that sees nothing is uniform
+
+
+def test_the_light_grid_reads_the_light_law_to_a_ten_thousandth() -> None:
+    """Bilinear reads of the 5 cm grid against the light law itself at random field points."""
+    spots = np.array([[1.0, -2.0, 1.5, 0.4], [-3.0, 1.0, 2.0, -0.6]])
+    grid, x0, y0 = light_grid((0.04, -0.03), spots, (6.0, 4.0), 0.05)
+    rng = np.random.default_rng(3)
+    n = 2000
+    p = rng.uniform([-9.0, -7.0], [9.0, 7.0], (n, 2))
+    depth = np.ones((1, n), np.float32)
+    rays = np.zeros((1, n, 3), np.float32)
+    rays[0, :, :2] = p  # from the origin, heading 0: the ray at depth 1 reaches p
+    got = illumination_reference(depth, rays, 0.0, 0.0, 1.0, 0.0, grid, x0, y0, 0.05)[0]
+    law = 1.0 + 0.04 * p[:, 0] - 0.03 * p[:, 1]
+    for sx, sy, sg, a in spots:
+        law = law + a * np.exp(-((p[:, 0] - sx) ** 2 + (p[:, 1] - sy) ** 2) / (2 * sg * sg))
+    np.testing.assert_allclose(got, np.maximum(law, 0.05), atol=1e-4)
 
 
 def test_colour_pixels_lit_equals_its_twin() -> None:

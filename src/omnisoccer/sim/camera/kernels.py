@@ -501,9 +501,10 @@ def illumination(
     y: float,
     c: float,
     s: float,
-    gradient_x: float,
-    gradient_y: float,
-    spots: NDArray[np.float64],
+    grid: NDArray[np.float64],
+    x0: float,
+    y0: float,
+    step: float,
     out: NDArray[np.float32],
 ) -> None:
     """The hall's light at what each pixel sees, relative to the reference (in place).
@@ -511,21 +512,23 @@ def illumination(
     A pixel whose ray hits something (depth ``0 < t < inf``) sees the point
     ``(x, y) + R(theta) t ray_xy`` of the field (FCS; ``c, s`` the cosine and sine of the
     camera's heading); any other pixel (the hall, the own body) takes the light at the camera
-    ``(x, y)``. The light at ``(px, py)`` is
-    ``max(0.05, 1 + gradient_x px + gradient_y py + sum_k a_k exp(-d_k^2 / (2 sigma_k^2)))``
-    with ``d_k`` the distance to spot ``k`` (``spots[k] = x_k, y_k, sigma_k, a_k``; m, m, m, 1).
+    ``(x, y)``. The light there is ``max(0.05, L(p))``, with ``L`` read bilinearly from
+    ``grid`` (:func:`light_grid`: ``L`` at ``(x0 + i step, y0 + j step)`` in ``grid[j, i]``,
+    held at its edges beyond them): the light is smooth, and one lookup per pixel replaces a
+    Gaussian per spot per pixel.
 
     Args:
         depth: (H, W) ray parameter of the nearest hit (inf: none, 0: own body).
         rays: (H, W, 3) pixel rays (RCS).
         x, y: camera position (m, FCS).
         c, s: cosine and sine of the camera's heading.
-        gradient_x, gradient_y: change of the light per metre along FCS x and y (1/m).
-        spots: (k, 4) spot lights.
+        grid: (ny, nx) the light on the field's grid (:func:`light_grid`).
+        x0, y0, step: the grid's first point and spacing (m).
         out: (H, W) float32 output.
     """
     H, W = depth.shape
-    k = spots.shape[0]
+    ny, nx = grid.shape
+    inv = 1.0 / step
     for i in range(H):
         for j in range(W):
             t = depth[i, j]
@@ -534,12 +537,35 @@ def illumination(
                 r0, r1 = rays[i, j, 0], rays[i, j, 1]
                 px = x + t * (c * r0 - s * r1)
                 py = y + t * (s * r0 + c * r1)
-            v = 1.0 + gradient_x * px + gradient_y * py
-            for q in range(k):
-                dx, dy = px - spots[q, 0], py - spots[q, 1]
-                sg = spots[q, 2]
-                v += spots[q, 3] * np.exp(-(dx * dx + dy * dy) / (2.0 * sg * sg))
+            fx = min(max((px - x0) * inv, 0.0), nx - 1.000001)
+            fy = min(max((py - y0) * inv, 0.0), ny - 1.000001)
+            i0, j0 = int(fx), int(fy)
+            a, b = fx - i0, fy - j0
+            v = (1.0 - b) * ((1.0 - a) * grid[j0, i0] + a * grid[j0, i0 + 1]) + b * (
+                (1.0 - a) * grid[j0 + 1, i0] + a * grid[j0 + 1, i0 + 1]
+            )
             out[i, j] = max(v, 0.05)
+
+
+def light_grid(
+    gradient: tuple[float, float],
+    spots: NDArray[np.float64],
+    half_size: tuple[float, float],
+    step: float = 0.05,
+) -> tuple[NDArray[np.float64], float, float]:
+    """The light ``L(p) = 1 + g . p + sum_k a_k exp(-|p - s_k|^2 / (2 sigma_k^2))`` (the
+    hall's light relative to the reference; ``spots[k] = x_k, y_k, sigma_k, a_k``: m, m, m, 1)
+    on a grid of ``step`` (m) over the field of half size ``half_size`` (m) and 4 m beyond
+    every side: ``(grid (ny, nx), x0, y0)``, ``grid[j, i] = L(x0 + i step, y0 + j step)``.
+    """
+    hx, hy = half_size[0] + 4.0, half_size[1] + 4.0
+    xs = np.arange(-hx, hx + step / 2, step)
+    ys = np.arange(-hy, hy + step / 2, step)
+    px, py = np.meshgrid(xs, ys)
+    v = 1.0 + gradient[0] * px + gradient[1] * py
+    for sx, sy, sg, amp in np.asarray(spots, float).reshape(-1, 4):
+        v = v + amp * np.exp(-((px - sx) ** 2 + (py - sy) ** 2) / (2.0 * sg * sg))
+    return v, float(xs[0]), float(ys[0])
 
 
 @numba.njit(cache=True, nogil=True)

@@ -256,21 +256,29 @@ def illumination_reference(
     y: float,
     c: float,
     s: float,
-    gradient_x: float,
-    gradient_y: float,
-    spots: NDArray[np.float64],
+    grid: NDArray[np.float64],
+    x0: float,
+    y0: float,
+    step: float,
 ) -> NDArray[np.float32]:
     """(H, W) float32: the light at the field point each pixel sees (the camera's position
-    where its ray hits nothing or the own body), ``max(0.05, 1 + g . p + sum of spots)``."""
+    where its ray hits nothing or the own body), ``max(0.05, L(p))`` with ``L`` the bilinear
+    interpolation of ``grid`` (``L(x0 + i step, y0 + j step) = grid[j, i]``), held at the
+    grid's edges."""
     d = depth.astype(np.float64)
     hit = (d > 0) & np.isfinite(d)
     t = np.where(hit, d, 0.0)
     r0, r1 = rays[..., 0].astype(np.float64), rays[..., 1].astype(np.float64)
     px = np.where(hit, x + t * (c * r0 - s * r1), x)
     py = np.where(hit, y + t * (s * r0 + c * r1), y)
-    v = 1.0 + gradient_x * px + gradient_y * py
-    for sx, sy, sg, a in np.asarray(spots, float).reshape(-1, 4):
-        v = v + a * np.exp(-((px - sx) ** 2 + (py - sy) ** 2) / (2.0 * sg * sg))
+    ny, nx = grid.shape
+    fx = np.clip((px - x0) / step, 0.0, nx - 1.000001)
+    fy = np.clip((py - y0) / step, 0.0, ny - 1.000001)
+    i0, j0 = fx.astype(int), fy.astype(int)
+    a, b = fx - i0, fy - j0
+    v = (1 - b) * ((1 - a) * grid[j0, i0] + a * grid[j0, i0 + 1]) + b * (
+        (1 - a) * grid[j0 + 1, i0] + a * grid[j0 + 1, i0 + 1]
+    )
     return np.maximum(v, 0.05).astype(np.float32)
 
 

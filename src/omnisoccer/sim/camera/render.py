@@ -43,6 +43,7 @@ from omnisoccer.sim.camera.kernels import (
     colour_pixels,
     colour_pixels_lit,
     illumination,
+    light_grid,
     paint_floor,
     paint_people,
     paint_shapes,
@@ -62,6 +63,11 @@ GOAL_MATERIAL = {
 }
 MARKER_MATERIAL = {"magenta": Material.MARKER_MAGENTA, "cyan": Material.MARKER_CYAN}
 MARKER_BAND = (0.15, 0.03)  # team marker band: from this far below the robot's top to this far (m)
+
+
+#: Spacing (m) of the grid the hall's varying light is read from (``kernels.light_grid``): the
+#: light is smooth on this scale (spots are metres wide), so bilinear reads are exact to 1e-4.
+LIGHT_STEP = 0.05
 
 
 @dataclass(frozen=True)
@@ -137,6 +143,7 @@ class OmniRenderer:
         depth[~valid] = 0.0
         self._base_labels = labels
         self._base_depth = depth
+        self._light: tuple = ((), None)  # (gradient, spots) and its light_grid, made once
         floor = down & ~own
         floor_idx = np.flatnonzero(floor)
         self._floor_x = floor_xy[..., 0].ravel()[floor_idx].astype(np.float32)
@@ -175,6 +182,17 @@ class OmniRenderer:
         )
 
     # ------------------------------------------------------------------ frame
+    def _light_grid(self, opts: RenderOptions) -> tuple[NDArray[np.float64], float, float]:
+        """The light of ``opts`` on the field's grid (:func:`kernels.light_grid`), made once
+        per lighting (a match keeps one)."""
+        key = (tuple(opts.light_gradient), tuple(opts.light_spots))
+        if self._light[0] != key:
+            g = self.geometry
+            spots = np.asarray(opts.light_spots, float).reshape(-1, 4)
+            grid = light_grid(opts.light_gradient, spots, (g.half_length, g.half_width), LIGHT_STEP)
+            self._light = (key, grid)
+        return self._light[1]
+
     def render(
         self,
         scene: Scene,
@@ -267,7 +285,9 @@ class OmniRenderer:
             light = np.empty(labels.shape, np.float32)
             gx, gy = (float(g) for g in opts.light_gradient)
             spots = np.asarray(opts.light_spots, float).reshape(-1, 4)
-            illumination(depth, self.rays, x, y, float(c), float(s), gx, gy, spots, light)
+            grid, x0, y0 = self._light_grid(opts)
+            ray_args = (depth, self.rays, x, y, float(c), float(s))
+            illumination(*ray_args, grid, x0, y0, LIGHT_STEP, light)
             lut_f = (palette_lut().reshape(256, 3) * gains[None, :]).astype(np.float32)
             colour_pixels_lit(labels, lut_f, light, noise, oy, ox, sign, image)
             # The ball is small: it is shaded under the light at its centre.
