@@ -5,6 +5,8 @@ Geometry
 Configuration
     FieldConfig, RobotConfig, SimConfig, CameraTiming, ConfigModel, ConfigError, load_field,
     load_robot, load_toml, load_preset, preset_names
+Realism profiles (``core.realism``)
+    RealismProfile, load_realism, realism_presets
 Field
     FieldGeometry, kickoff_formation
 Seeding
@@ -31,6 +33,7 @@ from omnisoccer.core.config import (
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.formation import kickoff_formation
 from omnisoccer.core.geometry import Pose, rot_fcs_to_rcs, rotation, wrap_pi
+from omnisoccer.core.realism import RealismProfile, load_realism, realism_presets
 from omnisoccer.core.seeding import MatchRngs, make_rng, match_rngs, spawn_rngs
 
 __all__ = [  # noqa: RUF022 - grouped by topic (STYLE.md)
@@ -54,6 +57,10 @@ __all__ = [  # noqa: RUF022 - grouped by topic (STYLE.md)
     "load_toml",
     "preset_names",
     "robot_presets",
+    # realism profiles
+    "RealismProfile",
+    "load_realism",
+    "realism_presets",
     # field
     "FieldGeometry",
     # seeding

@@ -5,8 +5,10 @@ World
     build_mjcf
 Physics and sensors
     Simulator, Truth, TractionState
-The robots' HAL
-    SimHal, SimRobotHal (every robot's ``hal.Hal`` on one in-process simulator)
+The robots' HAL and cameras
+    SimHal, SimRobotHal (every robot's ``hal.Hal`` on one in-process simulator), CameraRig
+The world of a realism profile (``sim.realism``)
+    AsBuilt, as_built, simulator_in, CameraDistortion
 
 The names load on first use, so ``omnisoccer.sim.camera`` can be imported without MuJoCo.
 """
@@ -17,12 +19,19 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from omnisoccer.sim.cameras import CameraRig
     from omnisoccer.sim.hal import SimHal, SimRobotHal
+    from omnisoccer.sim.realism import AsBuilt, CameraDistortion, as_built, simulator_in
     from omnisoccer.sim.simulator import Simulator, Truth
     from omnisoccer.sim.traction import TractionState
     from omnisoccer.sim.world import build_mjcf
 
 _WHERE = {
+    "AsBuilt": "omnisoccer.sim.realism",
+    "CameraDistortion": "omnisoccer.sim.realism",
+    "CameraRig": "omnisoccer.sim.cameras",
+    "as_built": "omnisoccer.sim.realism",
+    "simulator_in": "omnisoccer.sim.realism",
     "SimHal": "omnisoccer.sim.hal",
     "SimRobotHal": "omnisoccer.sim.hal",
     "Simulator": "omnisoccer.sim.simulator",
@@ -31,7 +40,19 @@ _WHERE = {
     "build_mjcf": "omnisoccer.sim.world",
 }
 
-__all__ = ["SimHal", "SimRobotHal", "Simulator", "TractionState", "Truth", "build_mjcf"]
+__all__ = [
+    "AsBuilt",
+    "CameraDistortion",
+    "CameraRig",
+    "SimHal",
+    "SimRobotHal",
+    "Simulator",
+    "TractionState",
+    "Truth",
+    "as_built",
+    "build_mjcf",
+    "simulator_in",
+]
 
 
 def __getattr__(name: str) -> Any:
