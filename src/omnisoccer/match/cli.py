@@ -158,8 +158,8 @@ def _print(console, out: dict) -> None:
     s = out["score"]
     console.print(
         f"[bold]{out['home']} {s['home']} - {s['away']} {out['away']}[/]  "
-        f"({out['field']}, seed {out['seed']}, {out['minutes']:.1f} min, "
-        f"{out['rtf']:.1f}x real time)"
+        f"({out['field']}, {out['realism']} world, seed {out['seed']}, "
+        f"{out['minutes']:.1f} min, {out['rtf']:.1f}x real time)"
     )
     t = Table("", out["home"], out["away"])
     for key, label in (
