@@ -319,7 +319,7 @@ class _RealCamera:
 def run_course(params: CourseParams = CourseParams()) -> CourseResult:
     """Drive the course and score every estimator (see module docs)."""
     from omnisoccer.agent.tuning import load_tuning
-    from omnisoccer.sim.realism import simulator_in  # the simulator is heavy: only here
+    from omnisoccer.sim.realism import body_acceleration, simulator_in  # heavy: only here
 
     if params.camera_source not in ("model", "images"):
         raise ValueError(f"camera must be 'model' or 'images', got {params.camera_source!r}")
@@ -413,7 +413,10 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
             next_cam += 1.0 / params.camera.rate_hz
             obst = tr.robot_poses[1:, :2]
             if real:
-                accel = _acceleration(tr, prev_twist, 1.0 / params.camera.rate_hz)
+                dt_cam = 1.0 / params.camera.rate_hz
+                accel = body_acceleration(
+                    tr.robot_twists_fcs[:1], prev_twist[None], tr.robot_poses[:1, 2], dt_cam
+                )[0]
                 prev_twist = tr.robot_twists_fcs[0].copy()
                 for cam in real:
                     cam.accel = accel
@@ -501,13 +504,6 @@ def run_course(params: CourseParams = CourseParams()) -> CourseResult:
         sum(c.refused for c in cameras),
         profile.name,
     )
-
-
-def _acceleration(truth, prev_twist: NDArray, dt: float) -> NDArray:
-    """Robot 0's acceleration (m/s^2, its own frame) since ``prev_twist`` (FCS), ``dt`` ago."""
-    a = (truth.robot_twists_fcs[0, :2] - prev_twist[:2]) / dt
-    c, s = np.cos(truth.robot_poses[0, 2]), np.sin(truth.robot_poses[0, 2])
-    return np.array([c * a[0] + s * a[1], -s * a[0] + c * a[1]])
 
 
 def _relocalization_time(

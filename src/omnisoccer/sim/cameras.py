@@ -26,7 +26,7 @@ from omnisoccer.hal.camera import CameraFrame, CameraSettings
 from omnisoccer.hal.detections import Detections
 from omnisoccer.sim.camera.images import ImageCamera
 from omnisoccer.sim.camera.scene import Scene
-from omnisoccer.sim.realism import CameraDistortion
+from omnisoccer.sim.realism import CameraDistortion, body_acceleration
 
 Sensor = Callable[[Scene, np.random.Generator], Detections]
 
@@ -121,7 +121,4 @@ class CameraRig:
         prev, self._twists_at = self._twists_at, (t, twists.copy())
         if prev is None or t <= prev[0]:
             return np.zeros((len(twists), 2))
-        a = (twists[:, :2] - prev[1][:, :2]) / (t - prev[0])
-        th = truth.robot_poses[:, 2]
-        c, s = np.cos(th), np.sin(th)
-        return np.column_stack([c * a[:, 0] + s * a[:, 1], -s * a[:, 0] + c * a[:, 1]])
+        return body_acceleration(twists, prev[1], truth.robot_poses[:, 2], t - prev[0])

@@ -258,6 +258,20 @@ def render_options(
     return dataclasses.replace(base, **changes)
 
 
+def body_acceleration(
+    twists: NDArray[np.float64],
+    previous: NDArray[np.float64],
+    headings: NDArray[np.float64],
+    dt: float,
+) -> NDArray[np.float64]:
+    """(N, 2) each robot's acceleration (m/s^2) in its own frame: the change of its velocity
+    ``twists[:, :2]`` (FCS, m/s) since ``previous`` ``dt`` (s) ago, turned by its heading
+    ``headings`` (rad), which tilts its camera (:class:`CameraDistortion`)."""
+    a = (np.asarray(twists)[:, :2] - np.asarray(previous)[:, :2]) / dt
+    c, s = np.cos(headings), np.sin(headings)
+    return np.column_stack([c * a[:, 0] + s * a[:, 1], -s * a[:, 0] + c * a[:, 1]])
+
+
 def _wrap(a: float) -> float:
     return math.pi - (math.pi - a) % (2.0 * math.pi)
 
