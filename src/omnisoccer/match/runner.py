@@ -40,7 +40,7 @@ from omnisoccer.agent.tuning import load_tuning
 from omnisoccer.agent.vision import VisionConfig
 from omnisoccer.core.config import CameraTiming, SimConfig, load_robot
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.core.realism import RealismProfile, load_realism
+from omnisoccer.core.realism import load_realism
 from omnisoccer.core.seeding import match_rngs
 from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.protocol import set_camera
@@ -48,22 +48,16 @@ from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
 from omnisoccer.sim.camera.images import (  # the camera source parsed here, re-exported
     CameraSourceError,  # noqa: F401
-    ImageCamera,
     parse_camera_source,
 )
 from omnisoccer.sim.cameras import CameraRig, Sensor
 from omnisoccer.sim.hal import SimHal
 from omnisoccer.sim.realism import (
-    CameraDistortion,
-    detection_calibration,
-    render_options,
     simulator_in,
 )
 from omnisoccer.sim.referee import Referee, RefereeRules
-from omnisoccer.sim.simulator import Simulator
 from omnisoccer.station.station import GroundStation, StationParams
 from omnisoccer.strategy.brain import load_team
-from omnisoccer.vision.noise import NoiseCalibration
 
 # A robot "sees all opponents" when its camera frame has a sighting of its own within this
 # distance (m) of every one of them, and it still counts for this long (s) after that frame.
@@ -130,12 +124,6 @@ class Match:
         self.hal = SimHal(self.sim)  # every robot's HAL: hal[i].read(), hal[i].write(command)
         rules = config.rules or RefereeRules(half_seconds=config.half_minutes * 60.0)
         self.referee = Referee(self.sim, rules)
-        self.sensor = sensor or _default_sensor(self.sim, self.realism, config.camera.rate_hz)
-        self.sensor_rng = rngs.sensor
-        # The camera errors that do not average out (none under an ideal profile).
-        self.distortion = (
-            None if self.realism.is_ideal else CameraDistortion(self.realism, world, config.seed)
-        )
         sim = self.sim
         # What the robots and stations believe: the nominal field and robot presets.
         field_geom = sim.field if world.field is nominal_field else FieldGeometry(nominal_field)
@@ -146,13 +134,13 @@ class Match:
         tuning = load_tuning(self.realism.robot_tuning)
         default = AgentParams()
         localizer = tuning.localizer_params(default.localizer)
-        sensor = tuning.sensor_model(default.sensor)
+        belief = tuning.sensor_model(default.sensor)
         params = [
             AgentParams(
                 control_dt=sim.control_dt,
                 behaviours=tp.behaviours,
                 localizer=localizer,
-                sensor=sensor,
+                sensor=belief,
             )
             for tp in teams
         ]
@@ -170,16 +158,21 @@ class Match:
             )
             for i in range(sim.n_robots)
         ]
-        # The synthetic camera of the robots with images: one renderer (every robot's camera is
-        # the same model), the hall's spectators made once from the camera's stream.
-        self.images: ImageCamera | None = None
-        if self.image_robots:
-            # The camera sees the field as built, in the profile's light.
-            self.images = ImageCamera(config.vision, sim.field, rngs.sensor, sim.n_robots)
-            half = (sim.field.half_length, sim.field.half_width)
-            self.images.options = render_options(
-                self.realism, self.images.options, half, config.seed
-            )
+        # Every robot's camera on the world as built: the fast model with the profile's noise
+        # and camera errors, or the synthetic camera (one renderer; the hall's spectators
+        # made once from the camera's stream) in the profile's light.
+        self.cameras = CameraRig.of_world(
+            sim,
+            self.realism,
+            world,
+            config.seed,
+            config.camera,
+            rngs.sensor,
+            config.vision,
+            self.image_robots,
+            sensor,
+        )
+        self.images, self.distortion = self.cameras.images, self.cameras.distortion
         # The agents' control ticks, one controller kernel call per preset (the same numbers).
         self.control = AgentControl(self.agents)
         self.stations = [
@@ -193,20 +186,6 @@ class Match:
             for t in (0, 1)
         ]
         self.stats = MatchStats(sim.n_robots, sim.team_of, [c.name for c in sim.robot_configs])
-        self._radius = np.array([c.radius for c in sim.robot_configs])
-        self._height = np.array([c.height for c in sim.robot_configs])
-        self.cameras = CameraRig(
-            sim.team_of,
-            self._radius,
-            self._height,
-            sim.ball_radius,
-            config.camera,
-            self.sensor,
-            self.sensor_rng,
-            self.images,
-            self.image_robots,
-            self.distortion,
-        )
         self._next_station = 0.0
         self._game: GameState | None = None  # the last game state sent (see _game_state)
         self._game_calls = -1  # the referee's call count when it was made
@@ -469,15 +448,6 @@ def _nearest_errors(points: np.ndarray, truth: np.ndarray) -> list[float]:
     if len(points) == 0 or len(truth) == 0:
         return []
     return _distances(points, truth).min(axis=1).tolist()
-
-
-def _default_sensor(sim: Simulator, realism: RealismProfile, camera_hz: float) -> Sensor:
-    """The fast detection model on the simulator's field (as built), with the noise of the
-    shipped calibration under ``realism``."""
-    from omnisoccer.sim.camera.model import DetectionModel
-
-    calibration = detection_calibration(realism, NoiseCalibration.load(), camera_hz)
-    return DetectionModel(sim.field, calibration).detect
 
 
 def load_match(

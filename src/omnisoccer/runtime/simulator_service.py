@@ -44,18 +44,14 @@ from omnisoccer.net.refbox_protocol import TEAM_ADDRESSES, Command, RefBoxComman
 from omnisoccer.net.transport import LOOPBACK
 from omnisoccer.runtime.events import EventLog
 from omnisoccer.runtime.process import freeze_heap
-from omnisoccer.sim.camera.images import ImageCamera, parse_camera_source
+from omnisoccer.sim.camera.images import parse_camera_source
 from omnisoccer.sim.camera.scene import Scene
 from omnisoccer.sim.cameras import CameraRig
 from omnisoccer.sim.hal import SimHal
 from omnisoccer.sim.realism import (
-    CameraDistortion,
-    detection_calibration,
-    render_options,
     simulator_in,
 )
 from omnisoccer.sim.referee import Referee, RefereeRules
-from omnisoccer.vision.noise import NoiseCalibration
 
 
 class SimulatorSettingsError(ValueError):
@@ -184,38 +180,18 @@ class SimulatorService:
         sim_rng, self.sensor_rng = rngs.sim, rngs.sensor
         n = s.robots_per_team or load_field(s.field).robots_per_team
         profile = load_realism(s.realism)
-        self.realism = profile
         robots = [load_robot(s.home)] * n + [load_robot(s.away)] * n
         self.sim, world = simulator_in(
             profile, load_field(s.field), robots, [0] * n + [1] * n, SimConfig(), sim_rng, s.seed
         )
         self.sim_hal = SimHal(self.sim)  # every robot's HAL, served over the network
         self.referee = Referee(self.sim, RefereeRules(half_seconds=s.minutes * 30.0))
-        from omnisoccer.sim.camera.model import DetectionModel
-
-        cal = detection_calibration(profile, NoiseCalibration.load(), s.camera.rate_hz)
-        self.sensor = DetectionModel(self.sim.field, cal).detect
-        cfgs = self.sim.robot_configs
-        self._radius = np.array([c.radius for c in cfgs])
-        self._height = np.array([c.height for c in cfgs])
         self.image_robots = parse_camera_source(s.camera_source, self.sim.n_robots)
-        self.images: ImageCamera | None = None
-        if self.image_robots:  # the same draws as the match's: spectators, then frames
-            self.images = ImageCamera(s.vision, self.sim.field, self.sensor_rng, self.sim.n_robots)
-            half = (self.sim.field.half_length, self.sim.field.half_width)
-            self.images.options = render_options(profile, self.images.options, half, s.seed)
-        self.cameras = CameraRig(
-            self.sim.team_of,
-            self._radius,
-            self._height,
-            self.sim.ball_radius,
-            s.camera,
-            self.sensor,
-            self.sensor_rng,
-            self.images,
-            self.image_robots,
-            None if profile.is_ideal else CameraDistortion(profile, world, s.seed),
+        # The same cameras as the match's, with the same draws: spectators, then frames.
+        self.cameras = CameraRig.of_world(
+            self.sim, profile, world, s.seed, s.camera, self.sensor_rng, s.vision, self.image_robots
         )
+        self.images = self.cameras.images
         self.frames: dict[int, SharedFrameWriter] = {}  # robot -> its ring (from open())
         self._render_s = self._publish_s = 0.0
         self._calls_sent = 0
@@ -228,11 +204,11 @@ class SimulatorService:
         """One camera frame on the simulator's own draws, so the camera model's compiled
         kernels (and the renderer's, with images) are loaded (or, on a fresh install,
         compiled) before robots connect."""
-        sim = self.sim
+        sim, cams = self.sim, self.cameras
         scene = Scene.from_truth(
-            sim.truth(), 0, sim.team_of, self._radius, self._height, sim.ball_radius
+            sim.truth(), 0, sim.team_of, cams.radius, cams.height, sim.ball_radius
         )
-        self.sensor(scene, np.random.default_rng(0))
+        self.cameras.sensor(scene, np.random.default_rng(0))
         if self.images is not None:
             self.images.renderer.render(scene, self.images.options, np.random.default_rng(0))
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import heapq
 import time
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,7 +27,19 @@ from omnisoccer.hal.camera import CameraFrame, CameraSettings
 from omnisoccer.hal.detections import Detections
 from omnisoccer.sim.camera.images import ImageCamera
 from omnisoccer.sim.camera.scene import Scene
-from omnisoccer.sim.realism import CameraDistortion, body_acceleration
+from omnisoccer.sim.realism import (
+    AsBuilt,
+    CameraDistortion,
+    body_acceleration,
+    detection_calibration,
+    render_options,
+)
+from omnisoccer.vision.noise import NoiseCalibration
+
+if TYPE_CHECKING:
+    from omnisoccer.agent.vision import VisionConfig
+    from omnisoccer.core.realism import RealismProfile
+    from omnisoccer.sim.simulator import Simulator
 
 Sensor = Callable[[Scene, np.random.Generator], Detections]
 
@@ -74,6 +87,49 @@ class CameraRig:
         self._in_flight: list[tuple[float, int, int, Detections | CameraFrame]] = []
         self._sent = 0
         self._twists_at: tuple[float, NDArray[np.float64]] | None = None
+
+    @classmethod
+    def of_world(
+        cls,
+        sim: Simulator,
+        profile: RealismProfile,
+        world: AsBuilt,
+        seed: int,
+        timing: CameraTiming,
+        rng: np.random.Generator,
+        vision: VisionConfig,
+        image_robots: Sequence[int] = (),
+        sensor: Sensor | None = None,
+    ) -> CameraRig:
+        """The cameras of ``sim``, a simulator of ``world`` (the world ``profile`` drew for
+        the match seeded ``seed``): the fast detection model with the profile's noise on the
+        field as built (or ``sensor``), the synthetic camera of ``vision`` in the profile's
+        light for ``image_robots`` (its spectators drawn from ``rng`` first), and the
+        profile's camera errors (none under an ideal profile)."""
+        if sensor is None:
+            from omnisoccer.sim.camera.model import DetectionModel
+
+            cal = detection_calibration(profile, NoiseCalibration.load(), timing.rate_hz)
+            sensor = DetectionModel(sim.field, cal).detect
+        images = None
+        if image_robots:
+            images = ImageCamera(vision, sim.field, rng, sim.n_robots)
+            half = (sim.field.half_length, sim.field.half_width)
+            images.options = render_options(profile, images.options, half, seed)
+        distortion = None if profile.is_ideal else CameraDistortion(profile, world, seed)
+        cfgs = sim.robot_configs
+        return cls(
+            sim.team_of,
+            np.array([c.radius for c in cfgs]),
+            np.array([c.height for c in cfgs]),
+            sim.ball_radius,
+            timing,
+            sensor,
+            rng,
+            images,
+            image_robots,
+            distortion,
+        )
 
     def capture(self, t: float, truth, settings: Sequence[CameraSettings] | None = None) -> bool:
         """Take every robot's frame of ``truth`` (``t``, s) if a camera frame is due; the
