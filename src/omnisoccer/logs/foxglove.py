@@ -9,7 +9,6 @@ becomes the quaternion (0, 0, sin(theta/2), cos(theta/2)). Times are nanoseconds
 from __future__ import annotations
 
 import itertools
-import json
 import math
 from typing import Any
 
@@ -52,6 +51,22 @@ GOAL_RGBA = {
     "white": (0.95,) * 3 + (1,),
 }
 WHITE, BELIEF, BALL = (1.0, 1.0, 1.0, 1.0), (1.0, 0.88, 0.3, 1.0), (1.0, 0.55, 0.0, 1.0)
+
+
+class LogClock:
+    """Log time (ns) of simulation times (s): when a match restarts (simulated time goes
+    back) or repeats a time, later frames are shifted so log time keeps rising."""
+
+    def __init__(self) -> None:
+        self.last_ns, self.offset_ns = -1, 0
+
+    def __call__(self, t: float) -> int:
+        t_ns = round(t * 1e9) + self.offset_ns
+        if t_ns <= self.last_ns:
+            self.offset_ns += self.last_ns + 1 - t_ns
+            t_ns = self.last_ns + 1
+        self.last_ns = t_ns
+        return t_ns
 
 
 def stamp(t_ns: int) -> Timestamp:
@@ -310,8 +325,7 @@ class SceneChannels:
             self._robots_key, self._robots_ns = key, t_ns
         self.scene.log(frame_scene(frame, t_ns), log_time=t_ns)
         self.tf.log(frame_transforms(frame, t_ns), log_time=t_ns)
-        errors = json.dumps(frame_errors(frame, t_ns), separators=(",", ":"))
-        self.errors.log(errors.encode(), log_time=t_ns)
+        self.errors.log(frame_errors(frame, t_ns), log_time=t_ns)  # the SDK writes its JSON
 
     def close(self) -> None:
         """Close the channels (a live server unadvertises them)."""

@@ -25,7 +25,7 @@ from typing import Any
 import foxglove
 from foxglove.channels import RawImageChannel
 
-from omnisoccer.logs.foxglove import SceneChannels, raw_image
+from omnisoccer.logs.foxglove import LogClock, SceneChannels, raw_image
 from omnisoccer.monitor.frames import FieldView, MonitorFrame
 
 
@@ -76,8 +76,7 @@ class LiveView:
         self.channels = SceneChannels(self._context, field, field_every_ns=1_000_000_000)
         self._cameras: dict[str, RawImageChannel] = {}
         self._seqs: dict[str, int] = {}
-        self._last_ns = -1
-        self._offset_ns = 0
+        self._log_time = LogClock()  # log time keeps rising across restarts
         self._next_sim = 0.0
         self.frames_published = 0
 
@@ -85,14 +84,6 @@ class LiveView:
     def url(self) -> str:
         """The address to open in the Foxglove app."""
         return f"ws://{self.host}:{self.port}"
-
-    def _log_time(self, t: float) -> int:
-        t_ns = round(t * 1e9) + self._offset_ns
-        if t_ns <= self._last_ns:  # a restart: keep time rising, as the recorder does
-            self._offset_ns += self._last_ns + 1 - t_ns
-            t_ns = self._last_ns + 1
-        self._last_ns = t_ns
-        return t_ns
 
     def publish(self, frame: MonitorFrame, images: dict[str, Any] | None = None) -> None:
         """Send one frame, and ``images`` (Foxglove frame id ``home_1`` ... -> a

@@ -20,7 +20,6 @@ wall time) of the match: :func:`omnisoccer.logs.recover` reads them back.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from types import TracebackType
@@ -30,7 +29,7 @@ import foxglove
 from foxglove.channels import CompressedImageChannel
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
-from omnisoccer.logs.foxglove import SceneChannels, camera_image
+from omnisoccer.logs.foxglove import LogClock, SceneChannels, camera_image
 from omnisoccer.logs.schemas import SCHEMAS
 from omnisoccer.monitor.frames import FieldView, MonitorFrame
 
@@ -117,21 +116,12 @@ class MatchRecorder:
         self._flush_ns = round(flush_s * 1e9)
         self._flush_s = flush_s
         self._flushed = (0, time.monotonic())  # (log time ns, wall s) of the last flush
-        self._last_ns = -1
-        self._offset_ns = 0
+        self._log_time = LogClock()  # log time keeps rising across restarts
         self._last_camera: object | None = None
         self.frames_written = 0
         self.flushes = 0
         self._field = field
         self._closed = False
-
-    def _log_time(self, t: float) -> int:
-        t_ns = round(t * 1e9) + self._offset_ns
-        if t_ns <= self._last_ns:  # restart or repeated time: keep log time rising
-            self._offset_ns += self._last_ns + 1 - t_ns
-            t_ns = self._last_ns + 1
-        self._last_ns = t_ns
-        return t_ns
 
     def write(self, frame: MonitorFrame) -> None:
         """Append one frame (and its Foxglove messages); flush when one is due.
@@ -147,13 +137,12 @@ class MatchRecorder:
             )
         t_ns = self._log_time(frame.t)
         if self.frames_written == 0:
-            field = json.dumps(self._field.to_dict(), separators=(",", ":"))
-            self._monitor_field.log(field.encode(), log_time=t_ns)
+            self._monitor_field.log(self._field.to_dict(), log_time=t_ns)
             self._flushed = (t_ns, self._flushed[1])
         if frame.camera is not None and frame.camera is not self._last_camera:
             self._image.log(camera_image(frame, t_ns), log_time=t_ns)
             self._last_camera = frame.camera
-        self._monitor_frame.log(frame.to_json().encode(), log_time=t_ns)
+        self._monitor_frame.log(frame.to_json(), log_time=t_ns)
         if self._scene is not None and self.frames_written % self._every == 0:
             self._scene.log(frame, t_ns)
         self.frames_written += 1

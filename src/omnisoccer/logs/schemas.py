@@ -1,7 +1,8 @@
 """The log's channels: Foxglove's typed messages (from foxglove-sdk) and our own JSON ones.
 
 Foxglove's types (``foxglove.SceneUpdate`` ...) are protobuf, with the schema that
-foxglove-sdk writes; our three types are JSON with the JSON Schemas below.
+foxglove-sdk writes; our three types are JSON, with the JSON Schemas msgspec derives from the
+typed forms below (``FieldView`` is the dataclass itself).
 
 | topic | schema | content |
 |---|---|---|
@@ -18,86 +19,67 @@ foxglove-sdk writes; our three types are JSON with the JSON Schemas below.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any, TypedDict
 
-_NUM = {"type": "number"}
-_INT = {"type": "integer"}
-_STR = {"type": "string"}
-_NUM_OR_NULL = {"type": ["number", "null"]}
-_TIME = {
-    "type": "object",
-    "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": _INT},
-    "required": ["sec", "nsec"],
-}
+import msgspec
+
+from omnisoccer.monitor.frames import FieldView
 
 
-def _array(items: dict[str, Any]) -> dict[str, Any]:
-    return {"type": "array", "items": items}
+class Time(TypedDict):
+    """A Foxglove time: whole seconds and nanoseconds."""
+
+    sec: Annotated[int, msgspec.Meta(ge=0)]
+    nsec: int
 
 
-def _schema(title: str, props: dict[str, Any], **extra: Any) -> dict[str, Any]:
-    return {
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": title,
-        "type": "object",
-        "properties": props,
-        **extra,
-    }
+class Errors(TypedDict):
+    """Belief errors of one frame (m, rad; None without a belief); per-robot keys
+    ``<team>_<id>_pose_error_m``, ``<team>_<id>_heading_error_rad``."""
+
+    timestamp: Time
+    t: float
+    ball_error_m: float | None
+    mean_pose_error_m: float | None
+    max_pose_error_m: float | None
 
 
-ERRORS = _schema(
-    "omnisoccer.Errors",
-    {
-        "timestamp": _TIME,
-        "t": _NUM,
-        "ball_error_m": _NUM_OR_NULL,
-        "mean_pose_error_m": _NUM_OR_NULL,
-        "max_pose_error_m": _NUM_OR_NULL,
-    },
-    additionalProperties=_NUM_OR_NULL,
-    description="per-robot keys: <team>_<id>_pose_error_m, <team>_<id>_heading_error_rad",
-)
-MONITOR_FRAME = _schema(
-    "omnisoccer.MonitorFrame",
-    {
-        "t": _NUM,
-        "score": _array(_INT),
-        "clock": _NUM,
-        "half": _INT,
-        "referee": _STR,
-        "play_state": {"type": "object"},
-        "field": _STR,
-        "robots": _array({"type": "object"}),
-        "ball": _array(_NUM),
-        "ball_fused": {"type": ["array", "null"]},
-        "ball_conf": _NUM,
-        "opponents": _array(_array(_NUM)),
-        "camera": {"type": ["object", "null"]},
-        "paused": {"type": "boolean"},
-        "speed": _NUM,
-    },
-    required=["t", "score", "clock", "half", "referee", "field", "robots", "ball"],
-)
-FIELD_VIEW = _schema(
-    "omnisoccer.FieldView",
-    {
-        "name": _STR,
-        "length": _NUM,
-        "width": _NUM,
-        "line_width": _NUM,
-        "border": _NUM,
-        "segments": _array(_array(_NUM)),
-        "arcs": _array(_array(_NUM)),
-        "marks": _array(_array(_NUM)),
-        "goals": _array({"type": "array"}),
-    },
-    required=["name", "length", "width", "segments", "arcs", "goals"],
-)
+class MonitorFrameJSON(TypedDict):
+    """``MonitorFrame.to_dict`` (monitor.frames' wire table)."""
+
+    t: float
+    score: list[int]
+    clock: float
+    half: int
+    referee: str
+    play_state: dict[str, str]
+    field: str
+    robots: list[dict[str, Any]]
+    ball: list[float]
+    ball_fused: list[float] | None
+    ball_conf: float
+    opponents: list[list[float]]
+    camera: dict[str, Any] | None
+    paused: bool
+    speed: float
+
+
+def json_schema(title: str, t: Any, **extra: Any) -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) msgspec derives from ``t``, with ``t``'s own at the
+    top (its nested types under ``$defs``), titled ``title``, plus ``extra`` keywords."""
+    doc = msgspec.json.schema(t)
+    defs = doc.pop("$defs", {})
+    top = defs.pop(doc.pop("$ref").rsplit("/", 1)[1], doc)
+    schema = {"$schema": "https://json-schema.org/draft/2020-12/schema", **top, "title": title}
+    return schema | extra | ({"$defs": defs} if defs else {})
+
 
 SCHEMAS: dict[str, dict[str, Any]] = {
-    "omnisoccer.Errors": ERRORS,
-    "omnisoccer.MonitorFrame": MONITOR_FRAME,
-    "omnisoccer.FieldView": FIELD_VIEW,
+    "omnisoccer.Errors": json_schema(
+        "omnisoccer.Errors", Errors, additionalProperties={"type": ["number", "null"]}
+    ),
+    "omnisoccer.MonitorFrame": json_schema("omnisoccer.MonitorFrame", MonitorFrameJSON),
+    "omnisoccer.FieldView": json_schema("omnisoccer.FieldView", FieldView),
 }
 """Schema name -> JSON Schema of our own (JSON-encoded) channels."""
 
