@@ -15,6 +15,9 @@ import enum
 import json
 from collections import Counter
 from dataclasses import dataclass
+from typing import Annotated
+
+import msgspec
 
 MAX_MESSAGE_CHARS = 100_000
 REFBOX_PORT = 28097
@@ -156,33 +159,32 @@ class NulFramer:
         return len(self._buf)
 
 
+class _CommandWire(msgspec.Struct):
+    """A command object as the RefBox sends it (other keys ignored)."""
+
+    command: Command
+    targetTeam: str = ""  # noqa: N815 - the wire's names
+    robotID: Annotated[int, msgspec.Meta(ge=0, le=255)] | None = None  # noqa: N815
+
+
+_COMMAND = msgspec.json.Decoder(_CommandWire)
+
+
 def parse_command(text: str) -> RefBoxCommand:
     """Validate one RefBox command message.
 
     Raises:
         RefBoxProtocolError: not JSON, not an object, unknown command, bad ``targetTeam`` or
-            ``robotID`` types, or a robot command without ``robotID``.
+            ``robotID`` (an int 0..255) types, or a robot command without ``robotID``; the
+            text names the key.
     """
     try:
-        obj = json.loads(text)
-    except (json.JSONDecodeError, RecursionError) as e:
-        raise RefBoxProtocolError(f"RefBox message is not JSON: {e}") from None
-    if not isinstance(obj, dict):
-        raise RefBoxProtocolError("RefBox message is not a JSON object")
-    name = obj.get("command")
-    try:
-        cmd = Command(name)
-    except ValueError:
-        raise RefBoxProtocolError(f"unknown RefBox command {name!r}") from None
-    target = obj.get("targetTeam", "")
-    if not isinstance(target, str):
-        raise RefBoxProtocolError(f"{cmd}: targetTeam must be a string, got {target!r}")
-    rid = obj.get("robotID")
-    if rid is not None and (type(rid) is not int or not 0 <= rid <= 255):
-        raise RefBoxProtocolError(f"{cmd}: robotID must be an int 0..255, got {rid!r}")
-    if cmd in ROBOT_COMMANDS and rid is None:
-        raise RefBoxProtocolError(f"{cmd} needs a robotID")
-    return RefBoxCommand(cmd, target, rid)
+        w = _COMMAND.decode(text)
+    except msgspec.DecodeError as e:  # ValidationError too: bad JSON, a key of the wrong type
+        raise RefBoxProtocolError(f"bad RefBox message: {e}") from None
+    if w.command in ROBOT_COMMANDS and w.robotID is None:
+        raise RefBoxProtocolError(f"{w.command} needs a robotID")
+    return RefBoxCommand(w.command, w.targetTeam, w.robotID)
 
 
 # ----------------------------------------------------------------------------- legacy (2009)

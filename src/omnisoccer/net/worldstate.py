@@ -24,10 +24,13 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from typing import Any
+
+import msgspec
+
+from omnisoccer.net.wire_schema import enc_hook
 
 SCHEMA_RESOURCE = "schemas/worldstate-schema.json"
 
@@ -36,21 +39,10 @@ class WorldStateError(ValueError):
     """A world state that cannot be encoded as JSON."""
 
 
-def _num(x: float) -> float | None:
-    x = float(x)
-    return x if math.isfinite(x) else None
-
-
-def _vec(v: Sequence[float], n: int, what: str) -> list[float | None]:
-    out = [_num(x) for x in v]
-    if len(out) != n:
-        raise WorldStateError(f"world state {what}: {len(out)} numbers, expected {n}")
-    return out
-
-
-@dataclass(frozen=True)
-class WsRobot:
-    """One of our robots in the world state (field frame; m, rad, m/s, rad/s)."""
+class WsRobot(msgspec.Struct, frozen=True, rename="camel"):
+    """One of our robots in the world state (field frame; m, rad, m/s, rad/s); on the wire
+    its fields in camelCase, ``targetPose`` its pose when none is given, ``ballEngaged`` 0 or
+    1."""
 
     id: int
     pose: tuple[float, float, float]
@@ -58,41 +50,23 @@ class WsRobot:
     velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     intention: str = ""
     battery_level: float = 100.0
-    ball_engaged: bool = False
+    ball_engaged: int = 0
 
-    def to_json(self) -> dict[str, Any]:
-        """The schema's robot object."""
-        tp = self.pose if self.target_pose is None else self.target_pose
-        return {
-            "id": int(self.id),
-            "pose": _vec(self.pose, 3, f"robot {self.id} pose"),
-            "targetPose": _vec(tp, 3, f"robot {self.id} targetPose"),
-            "velocity": _vec(self.velocity, 3, f"robot {self.id} velocity"),
-            "intention": self.intention,
-            "batteryLevel": _num(self.battery_level) or 0.0,
-            "ballEngaged": int(bool(self.ball_engaged)),
-        }
+    def __post_init__(self) -> None:
+        if self.target_pose is None:
+            msgspec.structs.force_setattr(self, "target_pose", self.pose)
+        msgspec.structs.force_setattr(self, "ball_engaged", int(bool(self.ball_engaged)))
 
 
-@dataclass(frozen=True)
-class WsBall:
+class WsBall(msgspec.Struct, frozen=True):
     """A ball in the world state (m, m/s; confidence in [0, 1])."""
 
     position: tuple[float, float, float]
     velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     confidence: float = 1.0
 
-    def to_json(self) -> dict[str, Any]:
-        """The schema's ball object."""
-        return {
-            "position": _vec(self.position, 3, "ball position"),
-            "velocity": _vec(self.velocity, 3, "ball velocity"),
-            "confidence": _num(self.confidence) or 0.0,
-        }
 
-
-@dataclass(frozen=True)
-class WsObstacle:
+class WsObstacle(msgspec.Struct, frozen=True):
     """An obstacle in the world state (m, m/s; confidence in [0, 1])."""
 
     position: tuple[float, float]
@@ -100,52 +74,39 @@ class WsObstacle:
     radius: float = 0.25
     confidence: float = 1.0
 
-    def to_json(self) -> dict[str, Any]:
-        """The schema's obstacle object."""
-        return {
-            "position": _vec(self.position, 2, "obstacle position"),
-            "velocity": _vec(self.velocity, 2, "obstacle velocity"),
-            "radius": _num(self.radius) or 0.0,
-            "confidence": _num(self.confidence) or 0.0,
-        }
 
-
-@dataclass(frozen=True)
-class WorldState:
-    """Everything one world-state message carries."""
+class WorldState(msgspec.Struct, frozen=True, rename="camel", tag="worldstate", tag_field="type"):
+    """Everything one world-state message carries; on the wire ``"type": "worldstate"`` and
+    its fields in camelCase (msgspec writes a non-finite number as ``null``)."""
 
     team_name: str
     intention: str = ""
     robots: tuple[WsRobot, ...] = ()
     balls: tuple[WsBall, ...] = ()
-    obstacles: tuple[WsObstacle, ...] = field(default=())
+    obstacles: tuple[WsObstacle, ...] = ()
     age_ms: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
-        """The schema's top-level object."""
-        return {
-            "type": "worldstate",
-            "teamName": self.team_name,
-            "intention": self.intention,
-            "robots": [r.to_json() for r in self.robots],
-            "balls": [b.to_json() for b in self.balls],
-            "obstacles": [o.to_json() for o in self.obstacles],
-            "ageMs": _num(self.age_ms) or 0.0,
-        }
+        """The schema's top-level object, as JSON reads back."""
+        return msgspec.json.decode(encode_worldstate(self)[:-1])
 
 
 def encode_worldstate(obj: Mapping[str, Any] | WorldState) -> bytes:
     """JSON + NUL, ready for the RefBox socket.
 
     Raises:
-        WorldStateError: the object holds NaN/inf or something JSON cannot carry.
+        WorldStateError: the object holds something JSON cannot carry (or, in a mapping,
+            NaN/inf).
     """
-    if isinstance(obj, WorldState):
-        obj = obj.to_json()
     try:
+        if isinstance(obj, WorldState):
+            return _ENCODER.encode(obj) + b"\0"
         return json.dumps(obj, allow_nan=False, separators=(",", ":")).encode() + b"\0"
     except (ValueError, TypeError) as e:
         raise WorldStateError(f"world state is not JSON-serialisable: {e}") from None
+
+
+_ENCODER = msgspec.json.Encoder(enc_hook=enc_hook)  # NumPy scalars as the numbers they hold
 
 
 def world_state_from_model(
