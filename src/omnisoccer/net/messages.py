@@ -161,12 +161,6 @@ def _checked_array(
     return a
 
 
-def _set_arrays(obj: object, shapes: dict[str, tuple[int, ...]]) -> None:
-    owner = type(obj).__name__
-    for name, shape in shapes.items():
-        object.__setattr__(obj, name, _arr(getattr(obj, name), shape, owner, name))
-
-
 def _unit(obj: object, name: str) -> None:
     v = getattr(obj, name)
     if not 0.0 <= v <= 1.0:
@@ -381,7 +375,15 @@ class _Message:
     __wire_shapes__: ClassVar[dict[str, tuple[int, ...]]] = {}
 
     def __post_init__(self) -> None:
-        _set_arrays(self, self._ARRAYS)
+        # The instance's dict directly, as the builders below (a station builds three tables
+        # a cycle). A table's tuple columns given as lists or arrays become tuples.
+        plan, fields, owner = _plan(type(self)), self.__dict__, type(self).__name__
+        for name in plan.tuples:
+            v = fields[name]
+            if type(v) is not tuple:
+                fields[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
+        for _, name, shape in plan.arrays:
+            fields[name] = _arr(fields[name], shape, owner, name)
         self._check()
 
     def _check(self) -> None:
@@ -521,18 +523,6 @@ class _Table(_Message):
     Tuple columns given as lists or arrays are stored as tuples of Python values."""
 
     _HEADER: ClassVar[frozenset[str]] = frozenset()
-
-    def __post_init__(self) -> None:
-        # The instance's dict directly, as _Message's builders (see there): a station builds
-        # three tables a cycle.
-        plan, fields, owner = _plan(type(self)), self.__dict__, type(self).__name__
-        for name in plan.tuples:
-            v = fields[name]
-            if type(v) is not tuple:
-                fields[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
-        for _, name, shape in plan.arrays:
-            fields[name] = _arr(fields[name], shape, owner, name)
-        self._check()
 
     def __len__(self) -> int:
         return len(self.__dict__[_plan(type(self)).columns[0]])
