@@ -35,6 +35,7 @@ import math
 import os
 from dataclasses import dataclass
 
+import msgspec
 import numpy as np
 
 from omnisoccer.core.config import CameraTiming, RobotConfig, load_field, load_robot
@@ -312,7 +313,7 @@ class StationService:
             mirror=s.team == 1,
         )
         robots = tuple(r for r in ws.robots if r.id in alive)
-        return ws if len(robots) == len(ws.robots) else dataclasses.replace(ws, robots=robots)
+        return ws if len(robots) == len(ws.robots) else msgspec.structs.replace(ws, robots=robots)
 
     def refbox_commands(self, t: float) -> None:
         """Every RefBox command queued since the last cycle, in order, to the lineup (then kept
