@@ -52,6 +52,7 @@ class EnvMatch:
         self, config: MatchConfig, pilots: Sequence[int], keeperless: Sequence[int] = ()
     ) -> None:
         self.match = m = Match(config)
+        m.scoring = False  # no match statistics: an environment reads the referee's calls
         self.sim, self.referee = m.sim, m.referee
         self.lead_s = 0.5 / config.station_hz  # half a planning cycle (s)
         from omnisoccer.envs.pilot import PilotedAgent

@@ -198,6 +198,9 @@ class Match:
             layers = (*layers, "render", "vision")
         self.timing = dict.fromkeys(layers, 0.0)
         self.listeners: list[Callable[[Match], None]] = []
+        # False: no statistics (``stats`` stays empty) and the truth is taken only for the
+        # cameras' frames; for callers that read neither (the RL environments).
+        self.scoring = True
 
     # ------------------------------------------------------------ stepping
     def start(self) -> None:
@@ -214,7 +217,8 @@ class Match:
         t = sim.t
         station_due = t >= self._next_station
         game = self._game_state(station_due)
-        truth = sim.truth()
+        scoring = self.scoring
+        truth = sim.truth() if scoring or self.cameras.due(t) else None
         self.hal.sample()
         self.cameras.capture(t, truth, self.hal.camera_settings)
         for i, frame in self.cameras.arrived(t):
@@ -239,7 +243,8 @@ class Match:
                 wm += agent.world_model_seconds - wm0
                 station = self.stations[self._team_list[i]]
                 for obs in seen:
-                    self._score_observation(i, obs, truth)
+                    if scoring:
+                        self._score_observation(i, obs, truth)
                     if obs is not None:
                         station.on_observation(obs)
         t4 = clock()
@@ -259,8 +264,9 @@ class Match:
             hal.write(command)
         t7 = clock()
         tm["control"] += t7 - t6
-        self.stats.on_tick(t, sim.control_dt, truth.robot_poses, truth.ball_pos)
-        self._note_kicks(truth)
+        if scoring:
+            self.stats.on_tick(t, sim.control_dt, truth.robot_poses, truth.ball_pos)
+            self._note_kicks(truth)
         for listener in self.listeners:
             listener(self)
         tm["other"] += clock() - t7
@@ -290,6 +296,8 @@ class Match:
                 if agent.team == team:
                     agent.on_world_model(world)
                     agent.on_assignments(assignments)
+            if not self.scoring:
+                continue
             self.stats.on_roles(assignments.robot, assignments.role)
             if world.ball_confidence > 0.3:
                 # The fused ball and, on the same cycle, what each robot of this team alone

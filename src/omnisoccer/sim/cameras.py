@@ -176,6 +176,10 @@ class CameraRig:
             distortion,
         )
 
+    def due(self, t: float) -> bool:
+        """Whether :meth:`capture` at ``t`` (s) takes frames."""
+        return t >= self._next
+
     def capture(self, t: float, truth, settings: Sequence[CameraSettings] | None = None) -> bool:
         """Take every robot's frame of ``truth`` (``t``, s) if a camera frame is due; the
         image robots' with their camera ``settings`` (None: the cameras' defaults). Returns
