@@ -36,6 +36,7 @@ from omnisoccer.core.config import RobotConfig
 from omnisoccer.strategy.brain import MotionCommand
 
 MODES = ("twist", "voltages")
+_BOUND = 1.0 + 1e-6  # |entry| of an action may exceed 1 by this rounding (float32 actions)
 
 
 class ActionError(ValueError):
@@ -90,23 +91,31 @@ class ActionCodec:
         Raises:
             ActionError: wrong shape, a NaN or infinity, or an entry outside [-1, 1].
         """
+        return self._checked(action)[0]
+
+    def _checked(self, action: object) -> tuple[NDArray[np.float64], list[float]]:
+        """:meth:`check`'s array and its entries as Python floats (one conversion: per step,
+        a few scalar comparisons cost less than NumPy's reductions)."""
         a = np.asarray(action, dtype=float)
         if a.shape != (self.size,):
             raise ActionError(
                 f"{self.space_name}: action of shape {a.shape}, expected ({self.size},) "
                 f"in [-1, 1] (see omnisoccer.envs.pilot)"
             )
-        if not np.isfinite(a).all():
-            raise ActionError(f"{self.space_name}: action {a.tolist()} is not finite")
-        if np.abs(a).max() > 1.0 + 1e-6:
-            raise ActionError(f"{self.space_name}: action {a.tolist()} is outside [-1, 1]")
-        return a
+        values = a.tolist()
+        if not all(-_BOUND <= v <= _BOUND for v in values):  # NaN fails every comparison
+            if not all(math.isfinite(v) for v in values):
+                raise ActionError(f"{self.space_name}: action {values} is not finite")
+            raise ActionError(f"{self.space_name}: action {values} is outside [-1, 1]")
+        return a, values
 
     def decode(self, action: object) -> Command:
         """The robot's command for a checked ``action`` (see :meth:`check`)."""
-        a = self.check(action)
-        motion = a[: self.n_motion] * self.scale
-        kicker = int(np.argmax(a[self.n_motion :])) - 1
+        a, values = self._checked(action)
+        n = self.n_motion
+        motion = a[:n] * self.scale
+        scores = values[n:]
+        kicker = scores.index(max(scores)) - 1  # the first of the largest, as np.argmax
         if self.mode == "twist":
             return Command(motion, None, kicker, self.kick_speed)
         return Command(None, motion, kicker, self.kick_speed)
