@@ -4,8 +4,9 @@ A step is one 30 Hz decision of the learner (6-7 control ticks of the whole stac
 referee, cameras, every robot's agent, the ground stations). Per environment: ``Shoot-v0``
 (1 v 1) on the robot's belief and on truth, ``Match-v0`` (4 v 4, one learner) and the
 PettingZoo ``omnisoccer_v0`` (4 agents), all in the default realistic world with the fast
-camera model, plus ``Shoot-v0`` in the ideal world. Resets (a new match per episode) are
-counted in the rate and timed apart.
+camera model, plus ``Shoot-v0`` in the ideal world and with the cheaper fidelity option
+``stack="truth"`` (perception from the simulator; ``shoot_stack_truth``, not a default). Resets
+(a new match per episode) are counted in the rate and timed apart.
 
 Prints one JSON object as its last line: ``<env>_steps_per_s`` (wall), ``<env>_steps_per_s_cpu``
 (this process's CPU time: on a shared machine, what one core of it gives),
@@ -65,6 +66,7 @@ def main() -> None:
         "shoot": (ShootEnv(), False),
         "shoot_truth": (ShootEnv(obs="truth"), False),
         "shoot_ideal": (ShootEnv(realism="ideal"), False),
+        "shoot_stack_truth": (ShootEnv(stack="truth"), False),
         "keep": (KeepEnv(), False),
         "match": (MatchEnv(), False),
         "pettingzoo_home": (omnisoccer_v0.parallel_env(), True),

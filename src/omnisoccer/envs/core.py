@@ -20,6 +20,8 @@ Options (keyword arguments of every environment):
 | ``tactics`` | ``"default"`` | the team preset both stations play (``strategy.load_team``) |
 | ``render_mode`` | None | ``"rgb_array"``: :meth:`render` returns a picture |
 | ``render_view`` | ``"top"`` | ``"top"`` (the field from above), ``"camera"`` (the learner's) |
+| ``stack`` | ``"full"`` | ``"full"`` (cameras, localization, fusion) or ``"truth"`` (perception
+  from the simulator, ``envs.truth``: a cheaper ablation) |
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from omnisoccer.envs.observation import Observer
 from omnisoccer.envs.pilot import ActionCodec
 from omnisoccer.envs.render import RobotCamera, TopView
 from omnisoccer.envs.stack import EnvMatch, StepEvents, rules_for
+from omnisoccer.envs.truth import STACKS
 from omnisoccer.match.runner import MatchConfig
 
 RENDER_VIEWS = ("top", "camera")
@@ -61,8 +64,11 @@ class EnvOptions:
     tactics: str = "default"
     render_mode: str | None = None
     render_view: str = "top"
+    stack: str = "full"
 
     def __post_init__(self) -> None:
+        if self.stack not in STACKS:
+            raise ValueError(f"stack={self.stack!r}: choose from {STACKS}")
         if not self.time_limit_s > 0:
             raise ValueError(f"time_limit_s = {self.time_limit_s}: must be > 0")
         if self.render_mode not in (None, "rgb_array"):
@@ -107,7 +113,7 @@ class Episode:
             camera_source=o.camera,
             realism=o.realism,
         )
-        self.stack = EnvMatch(config, pilots, keeperless)
+        self.stack = EnvMatch(config, pilots, keeperless, o.stack)
         self.sim = self.stack.sim
         m = self.stack.match
         team_of = self.sim.team_of.tolist()

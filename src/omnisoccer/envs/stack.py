@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from omnisoccer.agent.agent import AgentControl
+from omnisoccer.envs.truth import STACKS, NoCameras, TruthCache, TruthFusion, TruthLocalizer
 from omnisoccer.localization.localizer import Localizer
 from omnisoccer.match.runner import Match, MatchConfig
 from omnisoccer.sim.referee import RefereeCall, RefereeRules
@@ -46,14 +47,23 @@ class EnvMatch:
         pilots: the robots an outside policy drives.
         keeperless: teams (0 / 1) whose station plays every robot in the field, no goalkeeper
             (a one-robot team's only robot is its keeper otherwise).
+        stack: ``"full"`` (the robots' cameras, localization and the stations' fusion) or
+            ``"truth"`` (perception from the simulator, :mod:`omnisoccer.envs.truth`).
     """
 
     def __init__(
-        self, config: MatchConfig, pilots: Sequence[int], keeperless: Sequence[int] = ()
+        self,
+        config: MatchConfig,
+        pilots: Sequence[int],
+        keeperless: Sequence[int] = (),
+        stack: str = "full",
     ) -> None:
+        if stack not in STACKS:
+            raise ValueError(f"stack={stack!r}: choose from {STACKS}")
         self.match = m = Match(config)
         m.scoring = False  # no match statistics: an environment reads the referee's calls
         self.sim, self.referee = m.sim, m.referee
+        self.stack = stack
         self.lead_s = 0.5 / config.station_hz  # half a planning cycle (s)
         from omnisoccer.envs.pilot import PilotedAgent
 
@@ -63,6 +73,13 @@ class EnvMatch:
         m.control = AgentControl(m.agents)  # the same controllers, regrouped
         for team in keeperless:
             m.stations[team].brain.goalkeeper = -1  # no robot has this id: all field players
+        if stack == "truth":
+            truth, team_of = TruthCache(self.sim), self.sim.team_of.tolist()
+            m.cameras = NoCameras()
+            for agent in m.agents:
+                agent.localizer = TruthLocalizer(truth, agent.robot)
+            for team, st in enumerate(m.stations):
+                st.fusion = TruthFusion(truth, team, team_of, st.fusion.params)
 
     @property
     def agents(self):
@@ -77,9 +94,10 @@ class EnvMatch:
         self.sim.reset(poses=poses, ball=ball)
         for i, agent in enumerate(self.match.agents):
             loc = agent.localizer
-            agent.localizer = Localizer(
-                agent.field, agent.config, loc.rng, poses[i], 0.0, loc.params
-            )
+            if self.stack == "full":
+                agent.localizer = Localizer(
+                    agent.field, agent.config, loc.rng, poses[i], 0.0, loc.params
+                )
             agent.motion = MotionCommand(poses[i].copy(), np.zeros(3), None)
             agent.assignment = dataclasses.replace(agent.assignment, target_fcs=poses[i].copy())
             agent.controller.reset()
