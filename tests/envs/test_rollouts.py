@@ -4,7 +4,9 @@ sequence give the recorded observations, rewards, terminations, truncations and 
 The recordings (``data/rollouts.json``) are what the environments returned before their step
 was made cheaper; a change that keeps the environments' results must keep them. Regenerate
 only for a change that means to alter what the environments return:
-``python tests/envs/test_rollouts.py`` (it rewrites the file).
+``python tests/envs/test_rollouts.py`` (it rewrites the file). A seeded match's floats differ
+between MuJoCo (and NumPy) versions, so the comparison runs with the versions the file was
+recorded with (``_versions``) and is skipped, saying so, with others.
 """
 
 from __future__ import annotations
@@ -76,9 +78,26 @@ def rollout(case: str) -> dict:
     return json.loads(json.dumps(out))  # tuples as lists, as recorded
 
 
+def versions() -> dict[str, str]:
+    """The versions of the libraries a rollout's floats depend on."""
+    import mujoco
+    import numba
+    import scipy
+
+    return {
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "numba": numba.__version__,
+    }
+
+
 @pytest.mark.parametrize("case", list(CASES))
 def test_seeded_rollout_repeats_the_recorded_one(case):
-    recorded = json.loads(DATA.read_text())[case]
+    data = json.loads(DATA.read_text())
+    if data["_versions"] != versions():
+        pytest.skip(f"recorded with {data['_versions']}, running {versions()}")
+    recorded = data[case]
     now = rollout(case)
     assert now["first_obs"] == recorded["first_obs"]
     assert now["rewards"] == recorded["rewards"]
@@ -91,5 +110,6 @@ def test_seeded_rollout_repeats_the_recorded_one(case):
 
 if __name__ == "__main__":
     DATA.parent.mkdir(exist_ok=True)
-    DATA.write_text(json.dumps({c: rollout(c) for c in CASES}, indent=1) + "\n")
+    out = {"_versions": versions(), **{c: rollout(c) for c in CASES}}
+    DATA.write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {DATA}")
