@@ -59,7 +59,6 @@ from omnisoccer.localization.line_noise import line_point_weights
 from omnisoccer.localization.mirror_calibration import (
     MirrorCalibration,
     MirrorCalibrationParams,
-    correct_points,
 )
 from omnisoccer.localization.odometry import EncoderWheels, Method, Odometry, WheelSet
 from omnisoccer.localization.pose_filter import EkfParams, PoseEkf, UpdateResult, compose
@@ -404,17 +403,9 @@ class Localizer:
         self, pts: NDArray, weights: NDArray, lm: LineMatch
     ) -> tuple[LineMatch, tuple[NDArray, NDArray] | None]:
         """The line fix ``lm`` of ``pts`` fitted again with the frame's own tilt taken out
-        (:meth:`MirrorCalibration.frame_tilt`), and the frame's tilt information; ``lm``
-        itself if the frame tells nothing or the refit is worse."""
-        got = self.calibration.frame_tilt(pts, weights, lm.pose, self.dmap)
-        if got is None:
-            return lm, None
-        delta, info = got
-        if not (delta[0] or delta[1]):
-            return lm, info
-        q = correct_points(pts, delta, self.params.calibration.camera_height_m)
-        refit = match_checked(q, weights, lm.pose, self.dmap, self.params.lines)
-        return (refit if refit.error <= lm.error else lm), info
+        (:meth:`MirrorCalibration.refit`), and the frame's tilt information; ``lm`` itself if
+        the frame tells nothing or the refit is worse."""
+        return self.calibration.refit(pts, weights, lm, self.dmap, self.params.lines)
 
     def _relocalize(
         self,

@@ -45,7 +45,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from omnisoccer.core.kernel_args import kernel_array
-from omnisoccer.localization.line_matching import DistanceMap, _lookup, subsample
+from omnisoccer.localization.line_matching import (
+    _HESSIAN_STEPS,
+    DistanceMap,
+    LineMatch,
+    LineMatchParams,
+    _fit_if_better,
+    _fit_points,
+    _kernel_constants,
+    _lookup,
+    subsample,
+)
 
 _MIN_ELEVATION = 0.02  # (rad) rays flatter than this are not corrected further
 
@@ -220,6 +230,168 @@ def _tilt_info(grid, x0, y0, inv_res, q, w, pose, h, inv_s2, max_res):  # pragma
     return out_a, out_b, n
 
 
+@numba.njit(cache=True)
+def _lu2(m00, m01, m10, m11):  # pragma: no cover - compiled
+    """LU of a 2 x 2 matrix with partial pivoting, in LAPACK's ``dgetrf`` order (the pivot's
+    reciprocal times the entry below it). Returns (rows swapped, u00, u01, l10, u11)."""
+    swap = abs(m10) > abs(m00)
+    if swap:
+        m00, m01, m10, m11 = m10, m11, m00, m01
+    l10 = m10 * (1.0 / m00)
+    return swap, m00, m01, l10, m11 - l10 * m01
+
+
+@numba.njit(cache=True)
+def _solve2(m, b, out):  # pragma: no cover - compiled
+    """``out`` (2,) = ``m^-1 b`` for ``m`` (2, 2), ``b`` (2,): ``np.linalg.solve``'s LAPACK
+    ``dgesv`` operations for one right-hand side (substitution by division), so the same bits
+    (readable twin: ``mirror_calibration_reference.solve2_reference``)."""
+    swap, u00, u01, l10, u11 = _lu2(m[0, 0], m[0, 1], m[1, 0], m[1, 1])
+    b0, b1 = (b[1], b[0]) if swap else (b[0], b[1])
+    x1 = (b1 - l10 * b0) / u11
+    out[0] = (b0 - u01 * x1) / u00
+    out[1] = x1
+
+
+@numba.njit(cache=True)
+def _solve2_cols(m, b, out):  # pragma: no cover - compiled
+    """``out`` (2, 2) = ``m^-1 b`` for ``m``, ``b`` (2, 2): ``dgesv`` for two right-hand sides
+    (substitution by the pivots' reciprocals), so the same bits as ``np.linalg.solve``."""
+    swap, u00, u01, l10, u11 = _lu2(m[0, 0], m[0, 1], m[1, 0], m[1, 1])
+    r00, r11 = 1.0 / u00, 1.0 / u11
+    for c in range(2):
+        b0, b1 = (b[1, c], b[0, c]) if swap else (b[0, c], b[1, c])
+        x1 = (b1 - l10 * b0) * r11
+        out[0, c] = (b0 - u01 * x1) * r00
+        out[1, c] = x1
+
+
+@numba.njit(cache=True)
+def _frame_tilt(
+    grid, x0, y0, inv_res, pts, w_all, pose, h, inv_s2, max_res, max_points, min_points, f_inv
+):  # pragma: no cover
+    """:meth:`MirrorCalibration.frame_tilt` after its checks: the frame's tilt information
+    over at most ``max_points`` of the points (:func:`_tilt_info`) and the increment
+    ``(A + f_inv)^-1 b`` (``f_inv`` (2, 2) the frame tilt's information; zeros: no increment).
+
+    Returns (enough points, A (2, 2), b (2,), increment (2,) rad)."""
+    q, w = _fit_points(pts, w_all, max_points)
+    a, b, n = _tilt_info(grid, x0, y0, inv_res, q, w, pose, h, inv_s2, max_res)
+    delta = np.zeros(2)
+    if n < min_points:
+        return False, a, b, delta
+    if f_inv[0, 0] != 0.0 or f_inv[1, 1] != 0.0:
+        m = np.empty((2, 2))
+        for u in range(2):
+            for v in range(2):
+                m[u, v] = a[u, v] + f_inv[u, v]
+        _solve2(m, b, delta)
+    return True, a, b, delta
+
+
+@numba.njit(cache=True)
+def _refit(
+    grid,
+    x0,
+    y0,
+    inv_res,
+    pts,
+    w_all,
+    pose,
+    error,
+    h,
+    inv_s2,
+    max_res,
+    max_points,
+    min_points,
+    f_inv,
+    min_elev,
+    fit_max_points,
+    c,
+    steps0,
+    max_steps,
+    iters,
+    hess_steps,
+    k,
+    scale,
+    sys_var,
+):  # pragma: no cover
+    """The localizer's refit of one frame: :func:`_frame_tilt` at the line fix's ``pose``
+    (error ``error``), the points corrected by the increment (:func:`_correct`) and fitted
+    again from ``pose`` (``line_matching._fit``'s settings), the refit's covariance made only
+    if it is kept (mean kernel error at most ``error``).
+
+    Returns (status: 0 too few points, 1 nothing better, 2 the refit kept; A (2, 2), b (2,),
+    and the refit's pose (3,), cov (3, 3), error, inlier fraction, points used).
+    """
+    ok, a, b, delta = _frame_tilt(
+        grid, x0, y0, inv_res, pts, w_all, pose, h, inv_s2, max_res, max_points, min_points, f_inv
+    )
+    none = (np.zeros(3), np.zeros((3, 3)), 0.0, 0.0, 0)
+    if not ok:
+        return 0, a, b, none[0], none[1], none[2], none[3], none[4]
+    if not (delta[0] or delta[1]):
+        return 1, a, b, none[0], none[1], none[2], none[3], none[4]
+    q = _correct(pts, delta[0], delta[1], h, min_elev)
+    kept, p, cov, err, inl, n = _fit_if_better(
+        grid,
+        x0,
+        y0,
+        inv_res,
+        q,
+        w_all,
+        fit_max_points,
+        pose,
+        c,
+        steps0,
+        max_steps,
+        iters,
+        hess_steps,
+        k,
+        scale,
+        sys_var,
+        error,
+    )
+    return (2 if kept else 1), a, b, p, cov, err, inl, n
+
+
+@numba.njit(cache=True)
+def _learn_solve(a, b, s2):  # pragma: no cover - compiled
+    """The first half of :meth:`MirrorCalibration.learn`: with ``M = I + A s2`` (the frame
+    tilt's covariance ``s2 I``), ``M^-1 A`` (2, 2) and ``M^-1 b`` (2,)."""
+    m = np.empty((2, 2))
+    for u in range(2):
+        for v in range(2):
+            m[u, v] = (1.0 if u == v else 0.0) + a[u, v] * s2
+    info_m, vec_m = np.empty((2, 2)), np.empty(2)
+    _solve2_cols(m, a, info_m)
+    _solve2(m, b, vec_m)
+    return info_m, vec_m
+
+
+@numba.njit(cache=True)
+def _learn_update(info, vec, info_m, moved, vec_m, prior, lam, cap):  # pragma: no cover
+    """The second half of :meth:`MirrorCalibration.learn`, in place on ``info`` (2, 2) and
+    ``vec`` (2,): ``info = lam info + info_m``, ``vec = lam vec + moved + vec_m``; returns the
+    estimate ``(info + prior)^-1 vec`` (2,) (rad) clipped to the norm ``cap``."""
+    for u in range(2):
+        vec[u] = lam * vec[u] + moved[u] + vec_m[u]
+        for v in range(2):
+            info[u, v] = lam * info[u, v] + info_m[u, v]
+    s = np.empty((2, 2))
+    for u in range(2):
+        for v in range(2):
+            s[u, v] = info[u, v] + prior[u, v]
+    est = np.empty(2)
+    _solve2(s, vec, est)
+    norm = np.hypot(est[0], est[1])
+    if norm > cap:
+        f = cap / norm
+        est[0] *= f
+        est[1] *= f
+    return est
+
+
 class MirrorCalibration:
     """The running estimate of one robot's mirror tilt (see module docs).
 
@@ -233,6 +405,9 @@ class MirrorCalibration:
         self._prior = np.eye(2) / math.radians(params.prior_std_deg) ** 2
         sf = math.radians(params.frame_tilt_std_deg)
         self._frame_cov = np.eye(2) * sf * sf
+        # The frame tilt's information (zeros: no frame tilt), the same bits as inverting the
+        # covariance for every frame.
+        self._frame_inv = np.linalg.inv(self._frame_cov) if sf > 0 else np.zeros((2, 2))
         self._info = np.zeros((2, 2))
         self._vec = np.zeros(2)
         self.tilt = np.zeros(2)
@@ -262,15 +437,79 @@ class MirrorCalibration:
         p = self.params
         if not p.enabled:
             return None
-        got = tilt_information(points_rcs, weights, pose, dmap, p)
-        if got is None:
+        ok, a, b, delta = _frame_tilt(
+            dmap.grid,
+            dmap.x0,
+            dmap.y0,
+            1.0 / dmap.resolution,
+            kernel_array(points_rcs),
+            kernel_array(weights),
+            kernel_array(pose),
+            p.camera_height_m,
+            1.0 / p.point_sigma_m**2,
+            p.max_residual_m,
+            p.max_points,
+            p.min_points,
+            self._frame_inv,
+        )
+        if not ok:
             return None
-        a, b, _ = got
-        if p.frame_tilt_std_deg > 0:
-            delta = np.linalg.solve(a + np.linalg.inv(self._frame_cov), b)
-        else:
-            delta = np.zeros(2)
         return delta, (a, b)
+
+    def refit(
+        self,
+        points_rcs: NDArray[np.float64],
+        weights: NDArray[np.float64],
+        fit: LineMatch,
+        dmap: DistanceMap,
+        lines: LineMatchParams,
+    ) -> tuple[LineMatch, tuple[NDArray, NDArray] | None]:
+        """The line fix ``fit`` of the points (k, 2, already :meth:`correct`-ed; weights (k,))
+        fitted again from its pose with the frame's own tilt (:meth:`frame_tilt`) taken out
+        (``lines``: the matcher's settings), and the frame's information for :meth:`learn`.
+
+        Returns:
+            ``(fix, info)``: the refit if its mean kernel error is at most ``fit``'s, else
+            ``fit`` itself; ``info`` None if the frame has too few usable points (or the
+            calibration is disabled: then ``fit`` as it is).
+        """
+        p = self.params
+        if not p.enabled:
+            return fit, None
+        n_used = min(len(points_rcs), lines.max_points)
+        n_it = lines.iterations if n_used >= lines.few_points else lines.iterations_few
+        steps, max_steps, scale, k = _kernel_constants(lines)
+        status, a, b, pose, cov, err, inl, n = _refit(
+            dmap.grid,
+            dmap.x0,
+            dmap.y0,
+            1.0 / dmap.resolution,
+            kernel_array(points_rcs),
+            kernel_array(weights),
+            kernel_array(fit.pose),
+            fit.error,
+            p.camera_height_m,
+            1.0 / p.point_sigma_m**2,
+            p.max_residual_m,
+            p.max_points,
+            p.min_points,
+            self._frame_inv,
+            _MIN_ELEVATION,
+            lines.max_points,
+            lines.c,
+            steps,
+            max_steps,
+            n_it,
+            _HESSIAN_STEPS,
+            k,
+            scale,
+            lines.systematic_m**2,
+        )
+        if status == 0:
+            return fit, None
+        if status == 1:
+            return fit, (a, b)
+        return LineMatch(pose, cov, float(err), float(inl), int(n)), (a, b)
 
     def learn(self, info: tuple[NDArray, NDArray]) -> None:
         """Update the fixed tilt with one trusted frame's ``info`` from :meth:`frame_tilt`:
@@ -278,15 +517,16 @@ class MirrorCalibration:
         p = self.params
         a, b = info
         # (A^-1 + S)^-1 and its vector, without inverting A (singular on parallel lines).
-        m = np.eye(2) + a @ self._frame_cov
-        info_m, vec_m = np.linalg.solve(m, a), np.linalg.solve(m, b)
-        lam = p.forgetting
-        self._info = lam * self._info + info_m
-        self._vec = lam * self._vec + info_m @ self.tilt + vec_m
-        est = np.linalg.solve(self._info + self._prior, self._vec)
-        cap = math.radians(p.max_tilt_deg)
-        norm = float(np.hypot(est[0], est[1]))
-        if norm > cap:
-            est = est * (cap / norm)
-        self.tilt = est
+        info_m, vec_m = _learn_solve(kernel_array(a), kernel_array(b), self._frame_cov[0, 0])
+        moved = info_m @ self.tilt  # NumPy's product: its bits are the BLAS kernel's
+        self.tilt = _learn_update(
+            self._info,
+            self._vec,
+            info_m,
+            moved,
+            vec_m,
+            self._prior,
+            p.forgetting,
+            math.radians(p.max_tilt_deg),
+        )
         self.frames_used += 1
