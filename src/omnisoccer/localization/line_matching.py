@@ -321,43 +321,6 @@ def _fit(
 
 
 @numba.njit(cache=True)
-def _fit_if_better(
-    grid,
-    x0,
-    y0,
-    inv_res,
-    q_all,
-    w_all,
-    max_points,
-    pose0,
-    c,
-    steps0,
-    max_steps,
-    iters,
-    h,
-    k,
-    scale,
-    sys_var,
-    max_error,
-):  # pragma: no cover
-    """:func:`_fit`, its covariance made only if the fit's mean kernel error is at most
-    ``max_error`` (a fit kept only then needs no curvature otherwise).
-
-    Returns (kept, pose (3,), cov (3, 3), mean kernel error, inlier fraction, points used):
-    with ``kept`` False the pose is RPROP's, unwrapped, and the covariance zero.
-    """
-    q, w = _fit_points(q_all, w_all, max_points)
-    c2 = c * c
-    pose, e, n_in = _rprop(grid, x0, y0, inv_res, q, w, pose0, c2, steps0, max_steps, iters, c)
-    if not e / w.sum() <= max_error:
-        return False, pose, np.zeros((3, 3)), e / w.sum(), n_in / q.shape[0], q.shape[0]
-    pose, cov, err, inl, n = _fit_finish(
-        grid, x0, y0, inv_res, q, w, pose, e, n_in, c2, h, k, scale, sys_var
-    )
-    return True, pose, cov, err, inl, n
-
-
-@numba.njit(cache=True)
 def _fit_points(q_all, w_all, max_points):  # pragma: no cover - compiled
     """At most ``max_points`` of the points (k, 2) and their weights (k,), evenly subsampled."""
     if q_all.shape[0] > max_points:

@@ -157,13 +157,19 @@ def observable_part(
     those directions the fix says what the prior says; along the lines' normal and in heading
     it is untouched, and ``r`` is kept, so the filter leans on odometry along the lines.
     """
+    lim = max_std * max_std
+    # Both eigenvalues are at most the larger absolute row sum (Gershgorin; of the lower
+    # triangle, which eigh reads): well below the limit, eigh's answer is known.
+    r00, r10, r11 = abs(float(r[0, 0])), abs(float(r[1, 0])), abs(float(r[1, 1]))
+    if max(r00 + r10, r10 + r11) < 0.999 * lim:
+        return z
     vals, vecs = np.linalg.eigh(r[:2, :2])
-    if vals[-1] <= max_std * max_std:
+    if vals[-1] <= lim:
         return z
     out = np.array(z, dtype=float)
     d = out[:2] - x_ref[:2]
     for k in range(2):
-        if vals[k] > max_std * max_std:
+        if vals[k] > lim:
             v = vecs[:, k]
             d = d - v * float(v @ d)
     out[:2] = x_ref[:2] + d
@@ -350,9 +356,12 @@ class Localizer:
         lm = None
         frame_info = None
         if use_pts:
-            lm = match_checked(pts, weights, x_ref, self.dmap, p.lines)
-            if lm.inlier_fraction >= p.min_inliers and p.calibration.enabled:
-                lm, frame_info = self._refit_frame_tilt(pts, weights, lm)
+            if p.calibration.enabled:  # the fit, and again without the frame's own tilt
+                lm, frame_info = self.calibration.line_fix(
+                    pts, weights, x_ref, self.dmap, p.lines, p.min_inliers
+                )
+            else:
+                lm = match_checked(pts, weights, x_ref, self.dmap, p.lines)
             if lm.inlier_fraction >= p.min_inliers:
                 fixes["lines"] = (
                     observable_part(lm.pose, lm.cov, x_ref, p.unobservable_std_m),
@@ -398,14 +407,6 @@ class Localizer:
                 self.lost = True
                 self._candidates = []
         return VisionReport(vision_pose, results)
-
-    def _refit_frame_tilt(
-        self, pts: NDArray, weights: NDArray, lm: LineMatch
-    ) -> tuple[LineMatch, tuple[NDArray, NDArray] | None]:
-        """The line fix ``lm`` of ``pts`` fitted again with the frame's own tilt taken out
-        (:meth:`MirrorCalibration.refit`), and the frame's tilt information; ``lm`` itself if
-        the frame tells nothing or the refit is worse."""
-        return self.calibration.refit(pts, weights, lm, self.dmap, self.params.lines)
 
     def _relocalize(
         self,

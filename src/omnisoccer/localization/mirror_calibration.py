@@ -50,10 +50,11 @@ from omnisoccer.localization.line_matching import (
     DistanceMap,
     LineMatch,
     LineMatchParams,
-    _fit_if_better,
+    _fit_finish,
     _fit_points,
     _kernel_constants,
     _lookup,
+    _rprop,
     subsample,
 )
 
@@ -290,15 +291,15 @@ def _frame_tilt(
 
 
 @numba.njit(cache=True)
-def _refit(
+def _line_fix(
     grid,
     x0,
     y0,
     inv_res,
     pts,
     w_all,
-    pose,
-    error,
+    pose0,
+    min_inliers,
     h,
     inv_s2,
     max_res,
@@ -316,43 +317,69 @@ def _refit(
     scale,
     sys_var,
 ):  # pragma: no cover
-    """The localizer's refit of one frame: :func:`_frame_tilt` at the line fix's ``pose``
-    (error ``error``), the points corrected by the increment (:func:`_correct`) and fitted
-    again from ``pose`` (``line_matching._fit``'s settings), the refit's covariance made only
-    if it is kept (mean kernel error at most ``error``).
+    """The localizer's line fix of one frame with the calibration on, as
+    :meth:`MirrorCalibration.line_fix` states it: ``line_matching._fit`` from ``pose0``; if its
+    inlier share is at least ``min_inliers``, :func:`_frame_tilt` at its pose, the points
+    corrected by the increment (:func:`_correct`) and fitted again from that pose, the refit
+    kept if its mean kernel error is at most the first fit's. Only the kept fit's covariance
+    is made (each fit's as ``_fit`` makes it, at its pose before the heading is wrapped).
 
-    Returns (status: 0 too few points, 1 nothing better, 2 the refit kept; A (2, 2), b (2,),
-    and the refit's pose (3,), cov (3, 3), error, inlier fraction, points used).
+    Returns (the frame's information made: A (2, 2) and b (2,) hold it; A, b, and the kept
+    fit's pose (3,), cov (3, 3), mean kernel error, inlier fraction, points used).
     """
-    ok, a, b, delta = _frame_tilt(
-        grid, x0, y0, inv_res, pts, w_all, pose, h, inv_s2, max_res, max_points, min_points, f_inv
+    c2 = c * c
+    q, w = _fit_points(pts, w_all, fit_max_points)
+    wsum = w.sum()
+    raw, e, n_in = _rprop(grid, x0, y0, inv_res, q, w, pose0, c2, steps0, max_steps, iters, c)
+    pose = raw.copy()
+    pose[2] = np.arctan2(np.sin(pose[2]), np.cos(pose[2]))
+    have_info = False
+    a, b = np.zeros((2, 2)), np.zeros(2)
+    if n_in / q.shape[0] >= min_inliers:
+        have_info, a, b, delta = _frame_tilt(
+            grid,
+            x0,
+            y0,
+            inv_res,
+            pts,
+            w_all,
+            pose,
+            h,
+            inv_s2,
+            max_res,
+            max_points,
+            min_points,
+            f_inv,
+        )
+        if have_info and (delta[0] or delta[1]):
+            q2, w2 = _fit_points(
+                _correct(pts, delta[0], delta[1], h, min_elev), w_all, fit_max_points
+            )
+            raw2, e2, n_in2 = _rprop(
+                grid, x0, y0, inv_res, q2, w2, pose, c2, steps0, max_steps, iters, c
+            )
+            if e2 / w2.sum() <= e / wsum:
+                p2, cov2, err2, inl2, n2 = _fit_finish(
+                    grid,
+                    x0,
+                    y0,
+                    inv_res,
+                    q2,
+                    w2,
+                    raw2,
+                    e2,
+                    n_in2,
+                    c2,
+                    hess_steps,
+                    k,
+                    scale,
+                    sys_var,
+                )
+                return have_info, a, b, p2, cov2, err2, inl2, n2
+    p1, cov1, err1, inl1, n1 = _fit_finish(
+        grid, x0, y0, inv_res, q, w, raw, e, n_in, c2, hess_steps, k, scale, sys_var
     )
-    none = (np.zeros(3), np.zeros((3, 3)), 0.0, 0.0, 0)
-    if not ok:
-        return 0, a, b, none[0], none[1], none[2], none[3], none[4]
-    if not (delta[0] or delta[1]):
-        return 1, a, b, none[0], none[1], none[2], none[3], none[4]
-    q = _correct(pts, delta[0], delta[1], h, min_elev)
-    kept, p, cov, err, inl, n = _fit_if_better(
-        grid,
-        x0,
-        y0,
-        inv_res,
-        q,
-        w_all,
-        fit_max_points,
-        pose,
-        c,
-        steps0,
-        max_steps,
-        iters,
-        hess_steps,
-        k,
-        scale,
-        sys_var,
-        error,
-    )
-    return (2 if kept else 1), a, b, p, cov, err, inl, n
+    return have_info, a, b, p1, cov1, err1, inl1, n1
 
 
 @numba.njit(cache=True)
@@ -456,38 +483,41 @@ class MirrorCalibration:
             return None
         return delta, (a, b)
 
-    def refit(
+    def line_fix(
         self,
         points_rcs: NDArray[np.float64],
         weights: NDArray[np.float64],
-        fit: LineMatch,
+        pose0: NDArray[np.float64],
         dmap: DistanceMap,
         lines: LineMatchParams,
+        min_inliers: float,
     ) -> tuple[LineMatch, tuple[NDArray, NDArray] | None]:
-        """The line fix ``fit`` of the points (k, 2, already :meth:`correct`-ed; weights (k,))
-        fitted again from its pose with the frame's own tilt (:meth:`frame_tilt`) taken out
-        (``lines``: the matcher's settings), and the frame's information for :meth:`learn`.
+        """The localizer's line fix of one frame with the frame's own tilt taken out.
+
+        The points (k, 2, k >= 3, already :meth:`correct`-ed; weights (k,), both checked) are
+        fitted from ``pose0`` (3,) (``match_checked`` with ``lines``); if the fit's inlier
+        share is at least ``min_inliers``, the frame's tilt about the fixed one is estimated at
+        its pose (:meth:`frame_tilt`), and the points corrected by it are fitted again from
+        there: the refit is the fix if its mean kernel error is at most the first fit's.
 
         Returns:
-            ``(fix, info)``: the refit if its mean kernel error is at most ``fit``'s, else
-            ``fit`` itself; ``info`` None if the frame has too few usable points (or the
-            calibration is disabled: then ``fit`` as it is).
+            ``(fix, info)``: the fix, and the frame's information for :meth:`learn` (None
+            without a tilt estimate: too few usable points, too few inliers, or disabled).
         """
         p = self.params
-        if not p.enabled:
-            return fit, None
         n_used = min(len(points_rcs), lines.max_points)
         n_it = lines.iterations if n_used >= lines.few_points else lines.iterations_few
         steps, max_steps, scale, k = _kernel_constants(lines)
-        status, a, b, pose, cov, err, inl, n = _refit(
+        have_info, a, b, pose, cov, err, inl, n = _line_fix(
             dmap.grid,
             dmap.x0,
             dmap.y0,
             1.0 / dmap.resolution,
             kernel_array(points_rcs),
             kernel_array(weights),
-            kernel_array(fit.pose),
-            fit.error,
+            kernel_array(pose0),
+            # Enabled or not, one compiled variant; disabled: no tilt (the first fit alone).
+            float(min_inliers) if p.enabled else np.inf,
             p.camera_height_m,
             1.0 / p.point_sigma_m**2,
             p.max_residual_m,
@@ -505,11 +535,8 @@ class MirrorCalibration:
             scale,
             lines.systematic_m**2,
         )
-        if status == 0:
-            return fit, None
-        if status == 1:
-            return fit, (a, b)
-        return LineMatch(pose, cov, float(err), float(inl), int(n)), (a, b)
+        fix = LineMatch(pose, cov, float(err), float(inl), int(n))
+        return fix, ((a, b) if have_info else None)
 
     def learn(self, info: tuple[NDArray, NDArray]) -> None:
         """Update the fixed tilt with one trusted frame's ``info`` from :meth:`frame_tilt`:
