@@ -130,3 +130,152 @@ def test_the_compiled_kernels_equal_their_twins():
     assert n == nr > 50
     np.testing.assert_allclose(a, ar, rtol=1e-7)
     np.testing.assert_allclose(b, br, rtol=1e-7, atol=1e-9 * np.abs(br).max())
+
+
+def test_the_2x2_solves_are_numpys_to_the_bit():
+    from omnisoccer.localization.mirror_calibration import _solve2, _solve2_cols
+    from omnisoccer.localization.mirror_calibration_reference import solve2_reference
+
+    rng = np.random.default_rng(7)
+    x, xs = np.empty(2), np.empty((2, 2))
+    for _ in range(3000):
+        j = rng.normal(size=(20, 2)) * 10 ** rng.uniform(-1, 3)
+        m = j.T @ j + np.eye(2) * 10 ** rng.uniform(-2, 5)
+        if rng.random() < 0.3:
+            m = rng.normal(size=(2, 2)) * 10 ** rng.uniform(-2, 5)  # general, pivoting
+        b = rng.normal(size=2) * 10 ** rng.uniform(-3, 4)
+        rhs = rng.normal(size=(2, 2)) * 10 ** rng.uniform(-3, 4)
+        _solve2(m, b, x)
+        _solve2_cols(m, rhs, xs)
+        np.testing.assert_array_equal(x, solve2_reference(m, b))
+        np.testing.assert_array_equal(xs, solve2_reference(m, rhs))
+
+
+def test_learning_is_its_reference_to_the_bit():
+    from omnisoccer.localization.mirror_calibration_reference import learn_reference
+
+    rng = np.random.default_rng(8)
+    p = MirrorCalibrationParams(enabled=True, max_tilt_deg=0.3)
+    cal = MirrorCalibration(p)
+    info, vec, tilt = np.zeros((2, 2)), np.zeros(2), np.zeros(2)
+    true = np.radians([0.2, -0.25])
+    for _ in range(400):
+        j = rng.normal(size=(60, 2)) * 10 ** rng.uniform(0, 1.5)
+        a = j.T @ j * 400.0 + rng.normal(size=(2, 2)) * 1e-6  # not exactly symmetric
+        b = a @ (true + rng.normal(size=2) * 0.003)
+        cal.learn((a, b))
+        info, vec, tilt = learn_reference(
+            info, vec, tilt, a, b, cal._frame_cov, cal._prior, p.forgetting, math.radians(0.3)
+        )
+        np.testing.assert_array_equal(cal._info, info)
+        np.testing.assert_array_equal(cal._vec, vec)
+        np.testing.assert_array_equal(cal.tilt, tilt)
+    assert math.isclose(float(np.hypot(*tilt)), math.radians(0.3))  # the cap was reached
+
+
+def _frames(n: int, seed: int):
+    """Line points (k, 2) of ``n`` frames on msl2024 read through a tilted mirror (a fixed
+    and a per-frame tilt), with noise and some outliers, and a start near the truth."""
+    field = FieldGeometry(load_field("msl2024"))
+    rng = np.random.default_rng(seed)
+    line_pts = field.line_points(spacing=0.08)
+    out = []
+    while len(out) < n:
+        truth = np.array([rng.uniform(-9, 9), rng.uniform(-5, 5), rng.uniform(-np.pi, np.pi)])
+        near = line_pts[np.hypot(*(line_pts - truth[:2]).T) < rng.uniform(2.0, 5.0)]
+        if len(near) < 12:
+            continue
+        near = near[rng.random(len(near)) < rng.uniform(0.15, 1.0)]
+        if len(near) < 10:
+            continue
+        tilt = np.radians([0.3, -0.2]) + rng.normal(0.0, np.radians(0.5), 2)
+        read = _tilted(Pose(*truth).point_to_rcs(near), tilt) + rng.normal(0, 0.02, (len(near), 2))
+        bad = rng.random(len(read)) < rng.uniform(0.0, 0.6)  # outliers: anywhere near
+        read[bad] = rng.uniform(-4, 4, (int(bad.sum()), 2))
+        start = truth + rng.normal(0.0, [0.1, 0.1, 0.05])
+        out.append((np.ascontiguousarray(read), start))
+    return out
+
+
+def test_the_line_fix_is_the_fit_then_the_refit_to_the_bit():
+    """The one compiled call gives what the fit, the frame tilt (NumPy's solve), the
+    correction and the refit give one after the other, and agrees with its NumPy twin."""
+    from omnisoccer.localization.line_matching import (
+        _HESSIAN_STEPS,
+        _kernel_constants,
+        match_checked,
+    )
+    from omnisoccer.localization.mirror_calibration import tilt_information
+    from omnisoccer.localization.mirror_calibration_reference import line_fix_reference
+
+    field = FieldGeometry(load_field("msl2024"))
+    dmap = distance_map_for(field.config)
+    lines = LocalizerParams().lines
+    p = MirrorCalibrationParams(enabled=True)
+    cal = MirrorCalibration(p)
+    steps, max_steps, scale, k = _kernel_constants(lines)
+    kinds = set()
+    for pts, start in _frames(60, seed=11):
+        w = line_point_weights(pts)
+        got, got_info = cal.line_fix(pts, w, start, dmap, lines, 0.55)
+        # The path as it is written without the fused kernel.
+        lm, info = match_checked(pts, w, start, dmap, lines), None
+        kind = "few inliers"
+        if lm.inlier_fraction >= 0.55:
+            tilt = tilt_information(pts, w, lm.pose, dmap, p)
+            kind = "no tilt"
+            if tilt is not None:
+                info = tilt[:2]
+                delta = np.linalg.solve(tilt[0] + np.linalg.inv(cal._frame_cov), tilt[1])
+                refit = match_checked(correct_points(pts, delta, H), w, lm.pose, dmap, lines)
+                kind = "refit kept" if refit.error <= lm.error else "refit dropped"
+                lm = refit if refit.error <= lm.error else lm
+        kinds.add(kind)
+        np.testing.assert_array_equal(got.pose, lm.pose)
+        np.testing.assert_array_equal(got.cov, lm.cov)
+        assert (got.error, got.inlier_fraction, got.n_points) == (
+            lm.error,
+            lm.inlier_fraction,
+            lm.n_points,
+        )
+        assert (got_info is None) == (info is None)
+        if info is not None:
+            np.testing.assert_array_equal(got_info[0], info[0])
+            np.testing.assert_array_equal(got_info[1], info[1])
+        n_it = lines.iterations if min(len(pts), 100) >= lines.few_points else lines.iterations_few
+        want, want_info = line_fix_reference(
+            pts,
+            w,
+            start,
+            0.55,
+            dmap.grid,
+            dmap.x0,
+            dmap.y0,
+            dmap.resolution,
+            dict(
+                height_m=H,
+                point_sigma_m=p.point_sigma_m,
+                max_residual_m=p.max_residual_m,
+                max_points=p.max_points,
+                min_points=p.min_points,
+                frame_tilt_std_rad=math.radians(p.frame_tilt_std_deg),
+            ),
+            dict(
+                max_points=lines.max_points,
+                c=lines.c,
+                steps0=steps,
+                max_steps=max_steps,
+                iters=n_it,
+                h=_HESSIAN_STEPS,
+                k=k,
+                scale=scale,
+                sys_var=lines.systematic_m**2,
+            ),
+        )
+        np.testing.assert_allclose(got.pose, want[0], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(got.cov, want[1], rtol=1e-6, atol=1e-12)
+        assert math.isclose(got.error, want[2], rel_tol=1e-9, abs_tol=1e-12)
+        assert (want_info is None) == (got_info is None)
+        if want_info is not None:
+            np.testing.assert_allclose(got_info[0], want_info[0], rtol=1e-7)
+    assert kinds >= {"few inliers", "refit kept", "refit dropped"}, kinds
