@@ -31,6 +31,11 @@ pattern of residuals over distance and bearing, which no pose explains, tells th
 Points are corrected by inverting the ray model: ``r = h / tan(atan(h / r') - tau_r)``.
 At most ``max_points`` points per frame.
 
+The localizer's whole line fix of a frame (the fit, the frame's tilt, the correction, the
+refit, and the covariance of the kept one only) is one compiled call,
+:meth:`MirrorCalibration.line_fix`. The 2 x 2 solves repeat the operations of LAPACK's
+``dgesv`` (LU with partial pivoting), so they give ``np.linalg.solve``'s bits.
+
 Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
 it, in ``omnisoccer.localization.mirror_calibration_reference``.
 """
