@@ -26,7 +26,6 @@ KERNELS = (
     "omnisoccer.localization.line_matching._fit",
     "omnisoccer.localization.line_matching.batch_errors",
     "omnisoccer.localization.line_noise._line_weights",
-    "omnisoccer.localization.mirror_calibration._correct",
     "omnisoccer.localization.mirror_calibration._learn_solve",
     "omnisoccer.localization.mirror_calibration._learn_update",
     "omnisoccer.localization.mirror_calibration._line_fix",
