@@ -125,6 +125,34 @@ def test_parallel_lines_keep_the_prior_along_them():
     assert np.allclose(observable_part(z, np.eye(3) * 0.01, x_ref, 1.9), z)  # well fixed
 
 
+def test_the_eigenvalue_bound_changes_no_fix():
+    """The bound that skips LAPACK's eigenvalues gives what the eigenvalues give, to the bit,
+    for covariances well inside, near and beyond the limit."""
+    rng = np.random.default_rng(4)
+    x_ref = np.array([1.0, 2.0, 0.3])
+    lim = 1.9**2
+
+    def by_eigh(z, r):
+        vals, vecs = np.linalg.eigh(r[:2, :2])
+        if vals[-1] <= lim:
+            return z
+        d = z[:2] - x_ref[:2]
+        for k in range(2):
+            if vals[k] > lim:
+                d = d - vecs[:, k] * float(vecs[:, k] @ d)
+        return np.concatenate([x_ref[:2] + d, z[2:]])
+
+    for _ in range(2000):
+        a = rng.uniform(0.0, np.pi)
+        c, s = np.cos(a), np.sin(a)
+        rot = np.array([[c, -s], [s, c]])
+        vals = lim * rng.uniform(0.0, 1.2, 2) ** rng.choice([1.0, 4.0])
+        r = np.eye(3) * 0.01
+        r[:2, :2] = rot @ np.diag(vals) @ rot.T
+        z = x_ref + rng.normal(0.0, 0.5, 3)
+        np.testing.assert_array_equal(observable_part(z, r, x_ref, 1.9), by_eigh(z, r))
+
+
 def test_lost_without_heading_on_msl2024_relocalizes_from_lines_to_the_pose_or_its_mirror():
     """Lines alone on a symmetric field: a pose and its mirror tie for ever, so the pair is
     one hypothesis (before, the tie kept the robot lost: the runner-up never fell behind)."""
