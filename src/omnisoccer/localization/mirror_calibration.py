@@ -31,6 +31,11 @@ pattern of residuals over distance and bearing, which no pose explains, tells th
 Points are corrected by inverting the ray model: ``r = h / tan(atan(h / r') - tau_r)``.
 At most ``max_points`` points per frame.
 
+The localizer's whole line fix of a frame (the fit, the frame's tilt, the correction, the
+refit, and the covariance of the kept one only) is one compiled call,
+:meth:`MirrorCalibration.line_fix`. The 2 x 2 solves repeat the operations of LAPACK's
+``dgesv`` (LU with partial pivoting), so they give ``np.linalg.solve``'s bits.
+
 Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
 it, in ``omnisoccer.localization.mirror_calibration_reference``.
 """
@@ -45,7 +50,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from omnisoccer.core.kernel_args import kernel_array
-from omnisoccer.localization.line_matching import DistanceMap, _lookup, subsample
+from omnisoccer.localization.line_matching import (
+    _HESSIAN_STEPS,
+    DistanceMap,
+    LineMatch,
+    LineMatchParams,
+    _fit_finish,
+    _fit_points,
+    _kernel_constants,
+    _lookup,
+    _rprop,
+    subsample,
+)
 
 _MIN_ELEVATION = 0.02  # (rad) rays flatter than this are not corrected further
 
@@ -220,6 +236,194 @@ def _tilt_info(grid, x0, y0, inv_res, q, w, pose, h, inv_s2, max_res):  # pragma
     return out_a, out_b, n
 
 
+@numba.njit(cache=True)
+def _lu2(m00, m01, m10, m11):  # pragma: no cover - compiled
+    """LU of a 2 x 2 matrix with partial pivoting, in LAPACK's ``dgetrf`` order (the pivot's
+    reciprocal times the entry below it). Returns (rows swapped, u00, u01, l10, u11)."""
+    swap = abs(m10) > abs(m00)
+    if swap:
+        m00, m01, m10, m11 = m10, m11, m00, m01
+    l10 = m10 * (1.0 / m00)
+    return swap, m00, m01, l10, m11 - l10 * m01
+
+
+@numba.njit(cache=True)
+def _solve2(m, b, out):  # pragma: no cover - compiled
+    """``out`` (2,) = ``m^-1 b`` for ``m`` (2, 2), ``b`` (2,): ``np.linalg.solve``'s LAPACK
+    ``dgesv`` operations for one right-hand side (substitution by division), so the same bits
+    (readable twin: ``mirror_calibration_reference.solve2_reference``)."""
+    swap, u00, u01, l10, u11 = _lu2(m[0, 0], m[0, 1], m[1, 0], m[1, 1])
+    b0, b1 = (b[1], b[0]) if swap else (b[0], b[1])
+    x1 = (b1 - l10 * b0) / u11
+    out[0] = (b0 - u01 * x1) / u00
+    out[1] = x1
+
+
+@numba.njit(cache=True)
+def _solve2_cols(m, b, out):  # pragma: no cover - compiled
+    """``out`` (2, 2) = ``m^-1 b`` for ``m``, ``b`` (2, 2): ``dgesv`` for two right-hand sides
+    (substitution by the pivots' reciprocals), so the same bits as ``np.linalg.solve``."""
+    swap, u00, u01, l10, u11 = _lu2(m[0, 0], m[0, 1], m[1, 0], m[1, 1])
+    r00, r11 = 1.0 / u00, 1.0 / u11
+    for c in range(2):
+        b0, b1 = (b[1, c], b[0, c]) if swap else (b[0, c], b[1, c])
+        x1 = (b1 - l10 * b0) * r11
+        out[0, c] = (b0 - u01 * x1) * r00
+        out[1, c] = x1
+
+
+@numba.njit(cache=True)
+def _frame_tilt(
+    grid, x0, y0, inv_res, pts, w_all, pose, h, inv_s2, max_res, max_points, min_points, f_inv
+):  # pragma: no cover
+    """:meth:`MirrorCalibration.frame_tilt` after its checks: the frame's tilt information
+    over at most ``max_points`` of the points (:func:`_tilt_info`) and the increment
+    ``(A + f_inv)^-1 b`` (``f_inv`` (2, 2) the frame tilt's information; zeros: no increment).
+
+    Returns (enough points, A (2, 2), b (2,), increment (2,) rad)."""
+    q, w = _fit_points(pts, w_all, max_points)
+    a, b, n = _tilt_info(grid, x0, y0, inv_res, q, w, pose, h, inv_s2, max_res)
+    delta = np.zeros(2)
+    if n < min_points:
+        return False, a, b, delta
+    if f_inv[0, 0] != 0.0 or f_inv[1, 1] != 0.0:
+        m = np.empty((2, 2))
+        for u in range(2):
+            for v in range(2):
+                m[u, v] = a[u, v] + f_inv[u, v]
+        _solve2(m, b, delta)
+    return True, a, b, delta
+
+
+@numba.njit(cache=True)
+def _line_fix(
+    grid,
+    x0,
+    y0,
+    inv_res,
+    pts,
+    w_all,
+    pose0,
+    min_inliers,
+    h,
+    inv_s2,
+    max_res,
+    max_points,
+    min_points,
+    f_inv,
+    min_elev,
+    fit_max_points,
+    c,
+    steps0,
+    max_steps,
+    iters,
+    hess_steps,
+    k,
+    scale,
+    sys_var,
+):  # pragma: no cover
+    """The localizer's line fix of one frame with the calibration on, as
+    :meth:`MirrorCalibration.line_fix` states it: ``line_matching._fit`` from ``pose0``; if its
+    inlier share is at least ``min_inliers``, :func:`_frame_tilt` at its pose, the points
+    corrected by the increment (:func:`_correct`) and fitted again from that pose, the refit
+    kept if its mean kernel error is at most the first fit's. Only the kept fit's covariance
+    is made (each fit's as ``_fit`` makes it, at its pose before the heading is wrapped).
+
+    Returns (the frame's information made: A (2, 2) and b (2,) hold it; A, b, and the kept
+    fit's pose (3,), cov (3, 3), mean kernel error, inlier fraction, points used).
+    """
+    c2 = c * c
+    q, w = _fit_points(pts, w_all, fit_max_points)
+    wsum = w.sum()
+    raw, e, n_in = _rprop(grid, x0, y0, inv_res, q, w, pose0, c2, steps0, max_steps, iters, c)
+    pose = raw.copy()
+    pose[2] = np.arctan2(np.sin(pose[2]), np.cos(pose[2]))
+    have_info = False
+    a, b = np.zeros((2, 2)), np.zeros(2)
+    if n_in / q.shape[0] >= min_inliers:
+        have_info, a, b, delta = _frame_tilt(
+            grid,
+            x0,
+            y0,
+            inv_res,
+            pts,
+            w_all,
+            pose,
+            h,
+            inv_s2,
+            max_res,
+            max_points,
+            min_points,
+            f_inv,
+        )
+        if have_info and (delta[0] or delta[1]):
+            q2, w2 = _fit_points(
+                _correct(pts, delta[0], delta[1], h, min_elev), w_all, fit_max_points
+            )
+            raw2, e2, n_in2 = _rprop(
+                grid, x0, y0, inv_res, q2, w2, pose, c2, steps0, max_steps, iters, c
+            )
+            if e2 / w2.sum() <= e / wsum:
+                p2, cov2, err2, inl2, n2 = _fit_finish(
+                    grid,
+                    x0,
+                    y0,
+                    inv_res,
+                    q2,
+                    w2,
+                    raw2,
+                    e2,
+                    n_in2,
+                    c2,
+                    hess_steps,
+                    k,
+                    scale,
+                    sys_var,
+                )
+                return have_info, a, b, p2, cov2, err2, inl2, n2
+    p1, cov1, err1, inl1, n1 = _fit_finish(
+        grid, x0, y0, inv_res, q, w, raw, e, n_in, c2, hess_steps, k, scale, sys_var
+    )
+    return have_info, a, b, p1, cov1, err1, inl1, n1
+
+
+@numba.njit(cache=True)
+def _learn_solve(a, b, s2):  # pragma: no cover - compiled
+    """The first half of :meth:`MirrorCalibration.learn`: with ``M = I + A s2`` (the frame
+    tilt's covariance ``s2 I``), ``M^-1 A`` (2, 2) and ``M^-1 b`` (2,)."""
+    m = np.empty((2, 2))
+    for u in range(2):
+        for v in range(2):
+            m[u, v] = (1.0 if u == v else 0.0) + a[u, v] * s2
+    info_m, vec_m = np.empty((2, 2)), np.empty(2)
+    _solve2_cols(m, a, info_m)
+    _solve2(m, b, vec_m)
+    return info_m, vec_m
+
+
+@numba.njit(cache=True)
+def _learn_update(info, vec, info_m, moved, vec_m, prior, lam, cap):  # pragma: no cover
+    """The second half of :meth:`MirrorCalibration.learn`, in place on ``info`` (2, 2) and
+    ``vec`` (2,): ``info = lam info + info_m``, ``vec = lam vec + moved + vec_m``; returns the
+    estimate ``(info + prior)^-1 vec`` (2,) (rad) clipped to the norm ``cap``."""
+    for u in range(2):
+        vec[u] = lam * vec[u] + moved[u] + vec_m[u]
+        for v in range(2):
+            info[u, v] = lam * info[u, v] + info_m[u, v]
+    s = np.empty((2, 2))
+    for u in range(2):
+        for v in range(2):
+            s[u, v] = info[u, v] + prior[u, v]
+    est = np.empty(2)
+    _solve2(s, vec, est)
+    norm = np.hypot(est[0], est[1])
+    if norm > cap:
+        f = cap / norm
+        est[0] *= f
+        est[1] *= f
+    return est
+
+
 class MirrorCalibration:
     """The running estimate of one robot's mirror tilt (see module docs).
 
@@ -233,6 +437,9 @@ class MirrorCalibration:
         self._prior = np.eye(2) / math.radians(params.prior_std_deg) ** 2
         sf = math.radians(params.frame_tilt_std_deg)
         self._frame_cov = np.eye(2) * sf * sf
+        # The frame tilt's information (zeros: no frame tilt), the same bits as inverting the
+        # covariance for every frame.
+        self._frame_inv = np.linalg.inv(self._frame_cov) if sf > 0 else np.zeros((2, 2))
         self._info = np.zeros((2, 2))
         self._vec = np.zeros(2)
         self.tilt = np.zeros(2)
@@ -262,15 +469,79 @@ class MirrorCalibration:
         p = self.params
         if not p.enabled:
             return None
-        got = tilt_information(points_rcs, weights, pose, dmap, p)
-        if got is None:
+        ok, a, b, delta = _frame_tilt(
+            dmap.grid,
+            dmap.x0,
+            dmap.y0,
+            1.0 / dmap.resolution,
+            kernel_array(points_rcs),
+            kernel_array(weights),
+            kernel_array(pose),
+            p.camera_height_m,
+            1.0 / p.point_sigma_m**2,
+            p.max_residual_m,
+            p.max_points,
+            p.min_points,
+            self._frame_inv,
+        )
+        if not ok:
             return None
-        a, b, _ = got
-        if p.frame_tilt_std_deg > 0:
-            delta = np.linalg.solve(a + np.linalg.inv(self._frame_cov), b)
-        else:
-            delta = np.zeros(2)
         return delta, (a, b)
+
+    def line_fix(
+        self,
+        points_rcs: NDArray[np.float64],
+        weights: NDArray[np.float64],
+        pose0: NDArray[np.float64],
+        dmap: DistanceMap,
+        lines: LineMatchParams,
+        min_inliers: float,
+    ) -> tuple[LineMatch, tuple[NDArray, NDArray] | None]:
+        """The localizer's line fix of one frame with the frame's own tilt taken out.
+
+        The points (k, 2, k >= 3, already :meth:`correct`-ed; weights (k,), both checked) are
+        fitted from ``pose0`` (3,) (``match_checked`` with ``lines``); if the fit's inlier
+        share is at least ``min_inliers``, the frame's tilt about the fixed one is estimated at
+        its pose (:meth:`frame_tilt`), and the points corrected by it are fitted again from
+        there: the refit is the fix if its mean kernel error is at most the first fit's.
+
+        Returns:
+            ``(fix, info)``: the fix, and the frame's information for :meth:`learn` (None
+            without a tilt estimate: too few usable points, too few inliers, or disabled).
+        """
+        p = self.params
+        n_used = min(len(points_rcs), lines.max_points)
+        n_it = lines.iterations if n_used >= lines.few_points else lines.iterations_few
+        steps, max_steps, scale, k = _kernel_constants(lines)
+        have_info, a, b, pose, cov, err, inl, n = _line_fix(
+            dmap.grid,
+            dmap.x0,
+            dmap.y0,
+            1.0 / dmap.resolution,
+            kernel_array(points_rcs),
+            kernel_array(weights),
+            kernel_array(pose0),
+            # Enabled or not, one compiled variant; disabled: no tilt (the first fit alone).
+            float(min_inliers) if p.enabled else np.inf,
+            p.camera_height_m,
+            1.0 / p.point_sigma_m**2,
+            p.max_residual_m,
+            p.max_points,
+            p.min_points,
+            self._frame_inv,
+            _MIN_ELEVATION,
+            lines.max_points,
+            lines.c,
+            steps,
+            max_steps,
+            n_it,
+            _HESSIAN_STEPS,
+            k,
+            scale,
+            lines.systematic_m**2,
+        )
+        fix = LineMatch(pose, cov, float(err), float(inl), int(n))
+        return fix, ((a, b) if have_info else None)
 
     def learn(self, info: tuple[NDArray, NDArray]) -> None:
         """Update the fixed tilt with one trusted frame's ``info`` from :meth:`frame_tilt`:
@@ -278,15 +549,16 @@ class MirrorCalibration:
         p = self.params
         a, b = info
         # (A^-1 + S)^-1 and its vector, without inverting A (singular on parallel lines).
-        m = np.eye(2) + a @ self._frame_cov
-        info_m, vec_m = np.linalg.solve(m, a), np.linalg.solve(m, b)
-        lam = p.forgetting
-        self._info = lam * self._info + info_m
-        self._vec = lam * self._vec + info_m @ self.tilt + vec_m
-        est = np.linalg.solve(self._info + self._prior, self._vec)
-        cap = math.radians(p.max_tilt_deg)
-        norm = float(np.hypot(est[0], est[1]))
-        if norm > cap:
-            est = est * (cap / norm)
-        self.tilt = est
+        info_m, vec_m = _learn_solve(kernel_array(a), kernel_array(b), self._frame_cov[0, 0])
+        moved = info_m @ self.tilt  # NumPy's product: its bits are the BLAS kernel's
+        self.tilt = _learn_update(
+            self._info,
+            self._vec,
+            info_m,
+            moved,
+            vec_m,
+            self._prior,
+            p.forgetting,
+            math.radians(p.max_tilt_deg),
+        )
         self.frames_used += 1
