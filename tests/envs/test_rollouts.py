@@ -5,8 +5,8 @@ The recordings (``data/rollouts.json``) are what the environments returned befor
 was made cheaper; a change that keeps the environments' results must keep them. Regenerate
 only for a change that means to alter what the environments return:
 ``python tests/envs/test_rollouts.py`` (it rewrites the file). A seeded match's floats differ
-between MuJoCo (and NumPy) versions, so the comparison runs with the versions the file was
-recorded with (``_versions``) and is skipped, saying so, with others.
+between MuJoCo (and NumPy) versions and CPUs, so the comparison runs with the versions and
+the CPU features the file was recorded with (``_versions``) and is skipped, saying so, with others.
 """
 
 from __future__ import annotations
@@ -79,7 +79,8 @@ def rollout(case: str) -> dict:
 
 
 def versions() -> dict[str, str]:
-    """The versions of the libraries a rollout's floats depend on."""
+    """The versions of the libraries a rollout's floats depend on, and the CPU features NumPy
+    found (its BLAS picks its kernels, and so its rounding, by them)."""
     import mujoco
     import numba
     import scipy
@@ -89,6 +90,7 @@ def versions() -> dict[str, str]:
         "numpy": np.__version__,
         "scipy": scipy.__version__,
         "numba": numba.__version__,
+        "cpu": " ".join(np.__config__.CONFIG["SIMD Extensions"]["found"]),
     }
 
 

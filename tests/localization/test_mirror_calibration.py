@@ -132,7 +132,9 @@ def test_the_compiled_kernels_equal_their_twins():
     np.testing.assert_allclose(b, br, rtol=1e-7, atol=1e-9 * np.abs(br).max())
 
 
-def test_the_2x2_solves_are_numpys_to_the_bit():
+def test_the_2x2_solves_are_numpys():
+    """The closed forms repeat LAPACK's operation order, so on this machine they give NumPy's
+    bits; another CPU's BLAS may round inside its own kernels, so the test allows that."""
     from omnisoccer.localization.mirror_calibration import _solve2, _solve2_cols
     from omnisoccer.localization.mirror_calibration_reference import solve2_reference
 
@@ -147,11 +149,11 @@ def test_the_2x2_solves_are_numpys_to_the_bit():
         rhs = rng.normal(size=(2, 2)) * 10 ** rng.uniform(-3, 4)
         _solve2(m, b, x)
         _solve2_cols(m, rhs, xs)
-        np.testing.assert_array_equal(x, solve2_reference(m, b))
-        np.testing.assert_array_equal(xs, solve2_reference(m, rhs))
+        np.testing.assert_allclose(x, solve2_reference(m, b), rtol=1e-9, atol=0)
+        np.testing.assert_allclose(xs, solve2_reference(m, rhs), rtol=1e-9, atol=0)
 
 
-def test_learning_is_its_reference_to_the_bit():
+def test_learning_is_its_reference():
     from omnisoccer.localization.mirror_calibration_reference import learn_reference
 
     rng = np.random.default_rng(8)
@@ -167,9 +169,9 @@ def test_learning_is_its_reference_to_the_bit():
         info, vec, tilt = learn_reference(
             info, vec, tilt, a, b, cal._frame_cov, cal._prior, p.forgetting, math.radians(0.3)
         )
-        np.testing.assert_array_equal(cal._info, info)
-        np.testing.assert_array_equal(cal._vec, vec)
-        np.testing.assert_array_equal(cal.tilt, tilt)
+        np.testing.assert_allclose(cal._info, info, rtol=1e-9)
+        np.testing.assert_allclose(cal._vec, vec, rtol=1e-9)
+        np.testing.assert_allclose(cal.tilt, tilt, rtol=1e-9, atol=1e-15)
     assert math.isclose(float(np.hypot(*tilt)), math.radians(0.3))  # the cap was reached
 
 
@@ -197,9 +199,11 @@ def _frames(n: int, seed: int):
     return out
 
 
-def test_the_line_fix_is_the_fit_then_the_refit_to_the_bit():
+def test_the_line_fix_is_the_fit_then_the_refit():
     """The one compiled call gives what the fit, the frame tilt (NumPy's solve), the
-    correction and the refit give one after the other, and agrees with its NumPy twin."""
+    correction and the refit give one after the other (to the bit on this machine; within
+    rounding where another BLAS rounds NumPy's solve otherwise), and agrees with its NumPy
+    twin."""
     from omnisoccer.localization.line_matching import (
         _HESSIAN_STEPS,
         _kernel_constants,
@@ -231,17 +235,14 @@ def test_the_line_fix_is_the_fit_then_the_refit_to_the_bit():
                 kind = "refit kept" if refit.error <= lm.error else "refit dropped"
                 lm = refit if refit.error <= lm.error else lm
         kinds.add(kind)
-        np.testing.assert_array_equal(got.pose, lm.pose)
-        np.testing.assert_array_equal(got.cov, lm.cov)
-        assert (got.error, got.inlier_fraction, got.n_points) == (
-            lm.error,
-            lm.inlier_fraction,
-            lm.n_points,
-        )
+        np.testing.assert_allclose(got.pose, lm.pose, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(got.cov, lm.cov, rtol=1e-6, atol=1e-15)
+        assert math.isclose(got.error, lm.error, rel_tol=1e-9, abs_tol=1e-12)
+        assert (got.inlier_fraction, got.n_points) == (lm.inlier_fraction, lm.n_points)
         assert (got_info is None) == (info is None)
         if info is not None:
-            np.testing.assert_array_equal(got_info[0], info[0])
-            np.testing.assert_array_equal(got_info[1], info[1])
+            np.testing.assert_allclose(got_info[0], info[0], rtol=1e-9)
+            np.testing.assert_allclose(got_info[1], info[1], rtol=1e-9, atol=1e-12)
         n_it = lines.iterations if min(len(pts), 100) >= lines.few_points else lines.iterations_few
         want, want_info = line_fix_reference(
             pts,
