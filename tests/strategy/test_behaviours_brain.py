@@ -155,6 +155,28 @@ def test_keep_goal_stays_in_goal_and_intercept_on_path():
     assert np.hypot(it.target[0] + 4.0, it.target[1]) == pytest.approx(2.5 * tau, abs=1e-6)
 
 
+def test_keeper_follows_a_shot_to_its_line_but_not_a_carried_ball():
+    """A ball pushed at 1.3 m/s from midfield with a 0.2 m/s sideways wobble points 1 m off
+    the centre 6.3 m on: the keeper keeps 0.4 of its y. A shot at 8 m/s on the same line,
+    and a 3 m/s ball from 2.7 m (0.9 s away), go to where they cross the line."""
+    kl = KickerLayout.from_config(OMNI3)
+    keeper = np.array([-5.65, 0.0, 0.0])
+    carried = _sit((0.7, 0.15), opps=[[1.2, 0.15]], ball_vel=(-1.3, -0.2))
+    assert BEHAVIOURS["keep_goal"](carried, keeper, kl, BehaviourArgs()).target[1] == (
+        pytest.approx(0.06)
+    )
+    shot = _sit((0.7, 0.15), opps=[[1.2, 0.15]], ball_vel=(-8.0, -1.0))
+    cross = 0.15 - 1.0 * (-5.65 - 0.7) / -8.0
+    assert BEHAVIOURS["keep_goal"](shot, keeper, kl, BehaviourArgs()).target[1] == (
+        pytest.approx(cross)
+    )
+    near = _sit((-3.0, 0.5), opps=[[1.2, 0.15]], ball_vel=(-3.0, -0.6))
+    cross = 0.5 - 0.6 * (-5.65 + 3.0) / -3.0
+    assert BEHAVIOURS["keep_goal"](near, keeper, kl, BehaviourArgs()).target[1] == (
+        pytest.approx(cross)
+    )
+
+
 @pytest.mark.parametrize("robot", [OMNI3, ONEHEAD], ids=["omni3", "onehead"])
 def test_waiting_robot_turns_by_kicker_layout(robot):
     """gh-8: omni3 (no kicker ever more than 60 deg from the ball) never turns while waiting;

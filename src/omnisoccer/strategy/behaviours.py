@@ -101,6 +101,9 @@ class BehaviourParams:
             ``base + per_m * distance``...
         pass_speed_min_mps, pass_speed_max_mps: ...held within these bounds (m/s).
         clear_speed_mps: ball speed (m/s) of a clearance (capped by the kicker's maximum).
+        keeper_shot_speed_mps: the goalkeeper goes to where the ball crosses its line only
+            for a ball this fast (m/s) or faster (a shot), arriving within
+            ``receive_horizon_s``; a slower one is carried, and it keeps 0.4 of its y.
     """
 
     shoot_range_m: float = Field(default=7.0, gt=0)
@@ -135,6 +138,7 @@ class BehaviourParams:
     pass_speed_min_mps: float = Field(default=2.0, ge=0)
     pass_speed_max_mps: float = Field(default=6.0, gt=0)
     clear_speed_mps: float = Field(default=6.0, gt=0)
+    keeper_shot_speed_mps: float = Field(default=2.0, ge=0)
 
     @model_validator(mode="after")
     def _align_order(self) -> BehaviourParams:
@@ -814,16 +818,29 @@ def mark(
     )
 
 
+def shot_at_goal(sit: Situation, gx: float, params: BehaviourParams) -> bool:
+    """Whether the ball (attack frame) is a shot rolling at our goal line ``x = gx`` (m): at
+    ``keeper_shot_speed_mps`` or faster, towards it, arriving within ``receive_horizon_s``.
+    A slower ball is carried or pushed (a dribble, a duel), and its straight path over
+    metres says where the noise of its velocity points, not where the shot will go."""
+    bx, _ = sit.ball_xy
+    vx, vy = sit.ball_vel_xy
+    if vx > -0.5 or math.hypot(vx, vy) < params.keeper_shot_speed_mps:
+        return False
+    return (gx - bx) / vx <= params.receive_horizon_s
+
+
 def keep_goal(
     sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
 ) -> Intent:
-    """Stay on the goal line where the ball would cross it; clear a slow ball close by, and
-    kick at once a ball that lands in any kicker pointing upfield (:func:`upfield`)."""
+    """Stay on the goal line where a shot would cross it (:func:`shot_at_goal`), else at 0.4
+    of the ball's y; clear a slow ball close by, and kick at once a ball that lands in any
+    kicker pointing upfield (:func:`upfield`)."""
     gx = -sit.hx + 0.35
     bx, by = sit.ball_xy
     vx, vy = sit.ball_vel_xy
     y = by * 0.4
-    if vx < -0.5:  # coming at us: where it crosses our line
+    if shot_at_goal(sit, gx, args.params):  # a shot coming at us: where it crosses our line
         y = by + vy * (gx - bx) / vx
     lim = sit.goal_half - 0.15
     y = min(max(y, -lim), lim)
