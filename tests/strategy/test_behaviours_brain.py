@@ -20,7 +20,7 @@ from omnisoccer.strategy import (
     TeamRunner,
     plan,
 )
-from omnisoccer.strategy.behaviours import BehaviourParams, into_goal
+from omnisoccer.strategy.behaviours import BehaviourParams, bisector_y, into_goal
 from tests.strategy.worlds import FIELD, OMNI3, ONEHEAD, game, mirror_world, world
 
 P = BehaviourParams()
@@ -155,16 +155,31 @@ def test_keep_goal_stays_in_goal_and_intercept_on_path():
     assert np.hypot(it.target[0] + 4.0, it.target[1]) == pytest.approx(2.5 * tau, abs=1e-6)
 
 
+@pytest.mark.parametrize("ball", [(-2.2, 0.9), (0.0, 2.0), (-4.5, -2.0), (3.0, 0.0)])
+def test_keeper_stands_on_the_bisector_of_the_posts(ball):
+    """Seen from the ball, the keeper's place on its line splits the goal mouth's angle in
+    two equal halves (a ball 2 m wide at midfield: 0.16 m off the centre, not 0.8 m)."""
+    sit = _sit(ball)
+    y = bisector_y(sit, -5.65)
+    at = math.atan2(y - ball[1], -5.65 - ball[0])
+    left = math.atan2(1.0 - ball[1], -6.0 - ball[0])
+    right = math.atan2(-1.0 - ball[1], -6.0 - ball[0])
+    gap = math.remainder(left - at, 2 * math.pi), math.remainder(at - right, 2 * math.pi)
+    assert gap[0] == pytest.approx(gap[1], abs=1e-9) and gap[0] != 0.0  # the same side
+    if ball == (0.0, 2.0):
+        assert y == pytest.approx(0.16, abs=0.01)
+
+
 def test_keeper_follows_a_shot_to_its_line_but_not_a_carried_ball():
     """A ball pushed at 1.3 m/s from midfield with a 0.2 m/s sideways wobble points 1 m off
-    the centre 6.3 m on: the keeper keeps 0.4 of its y. A shot at 8 m/s on the same line,
-    and a 3 m/s ball from 2.7 m (0.9 s away), go to where they cross the line."""
+    the centre 6.3 m on: the keeper stays on the posts' bisector (1 cm off the centre). A
+    shot at 8 m/s on the same line, and a 3 m/s ball from 2.7 m (0.9 s away), go to where
+    they cross the line."""
     kl = KickerLayout.from_config(OMNI3)
     keeper = np.array([-5.65, 0.0, 0.0])
     carried = _sit((0.7, 0.15), opps=[[1.2, 0.15]], ball_vel=(-1.3, -0.2))
-    assert BEHAVIOURS["keep_goal"](carried, keeper, kl, BehaviourArgs()).target[1] == (
-        pytest.approx(0.06)
-    )
+    y = BEHAVIOURS["keep_goal"](carried, keeper, kl, BehaviourArgs()).target[1]
+    assert y == pytest.approx(bisector_y(carried, -5.65)) and 0.0 < y < 0.02
     shot = _sit((0.7, 0.15), opps=[[1.2, 0.15]], ball_vel=(-8.0, -1.0))
     cross = 0.15 - 1.0 * (-5.65 - 0.7) / -8.0
     assert BEHAVIOURS["keep_goal"](shot, keeper, kl, BehaviourArgs()).target[1] == (

@@ -103,7 +103,7 @@ class BehaviourParams:
         clear_speed_mps: ball speed (m/s) of a clearance (capped by the kicker's maximum).
         keeper_shot_speed_mps: the goalkeeper goes to where the ball crosses its line only
             for a ball this fast (m/s) or faster (a shot), arriving within
-            ``receive_horizon_s``; a slower one is carried, and it keeps 0.4 of its y.
+            ``receive_horizon_s``; a slower one is carried, and it keeps the bisector.
     """
 
     shoot_range_m: float = Field(default=7.0, gt=0)
@@ -818,6 +818,21 @@ def mark(
     )
 
 
+def bisector_y(sit: Situation, gx: float) -> float:
+    """Where (attack frame y, m) the bisector of the angle the ball sees our goal's posts
+    under crosses the keeper's line ``x = gx``: the place that leaves the shot the same gap
+    on either side of the keeper. A ball level with the line or behind it: its own y."""
+    bx, by = sit.ball_xy
+    dx = -sit.hx - bx
+    if bx - gx < 0.05:
+        return by
+    a1 = math.hypot(dx, sit.goal_half - by)
+    a2 = math.hypot(dx, -sit.goal_half - by)
+    wx = dx / a1 + dx / a2
+    wy = (sit.goal_half - by) / a1 + (-sit.goal_half - by) / a2
+    return by + wy * (gx - bx) / wx
+
+
 def shot_at_goal(sit: Situation, gx: float, params: BehaviourParams) -> bool:
     """Whether the ball (attack frame) is a shot rolling at our goal line ``x = gx`` (m): at
     ``keeper_shot_speed_mps`` or faster, towards it, arriving within ``receive_horizon_s``.
@@ -833,13 +848,14 @@ def shot_at_goal(sit: Situation, gx: float, params: BehaviourParams) -> bool:
 def keep_goal(
     sit: Situation, pose: NDArray[np.float64], kl: KickerLayout, args: BehaviourArgs
 ) -> Intent:
-    """Stay on the goal line where a shot would cross it (:func:`shot_at_goal`), else at 0.4
-    of the ball's y; clear a slow ball close by, and kick at once a ball that lands in any
-    kicker pointing upfield (:func:`upfield`)."""
+    """Stay on the goal line where a shot would cross it (:func:`shot_at_goal`), else on
+    the bisector of the posts' angle seen from the ball (:func:`bisector_y`); clear a slow
+    ball close by, and kick at once a ball that lands in any kicker pointing upfield
+    (:func:`upfield`)."""
     gx = -sit.hx + 0.35
     bx, by = sit.ball_xy
     vx, vy = sit.ball_vel_xy
-    y = by * 0.4
+    y = bisector_y(sit, gx)
     if shot_at_goal(sit, gx, args.params):  # a shot coming at us: where it crosses our line
         y = by + vy * (gx - bx) / vx
     lim = sit.goal_half - 0.15
