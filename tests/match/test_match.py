@@ -179,9 +179,9 @@ def test_the_match_drives_every_agent_through_its_hal():
 def test_a_realistic_world_is_hard_and_the_team_still_plays():
     """Under ``realistic`` the robots localize to centimetres, not millimetres (the systematic
     errors do not average out), and still play; the result names its profile. (This seed's
-    first kick comes between 20 and 30 s since the robots see lines to 6 m.)"""
+    first kick comes after 36.5 s since the goalkeeper stands on the posts' bisector.)"""
     m = load_match(seed=2, half_minutes=1.0, realism="realistic")
-    out = m.run(30.0)
+    out = m.run(40.0)
     assert out["realism"] == "realistic"
     assert 0.01 < out["localization_rmse_m"] < 0.25 and out["localization_median_m"] <= 0.15
     assert m.distortion is not None and m.sim.field.config != load_match(seed=2).sim.field.config
