@@ -2,9 +2,9 @@
 100 +- 50 ms delay on the team network; mid-match the home attacker is SIGKILLed and the away
 station is SIGKILLed and restarted.
 
-Asserted (simulation time): the match plays to the end (with goals: in the slow 2-minute
-version; the default one is 30 s, too short for the strategy's ~1 goal per minute, see the
-README); the dead robot's role is
+Asserted (simulation time): the match plays to the end (with kicks: in the slow 2-minute
+version; goals there are chance, with the keepers saving about half the kicks on target a
+2-minute match ends goalless about a quarter of the time); the dead robot's role is
 taken over within 1 s; every away robot plans on its local world model within 0.5 s of the
 station's death and on the fused model again after its restart; every world state the
 stations sent to the RefBox validates against the league's schema; no other process crashes
@@ -33,7 +33,7 @@ def _drill(
     station_at: float,
     down: float,
     log_dir,
-    min_goals: int,
+    min_kicks: int,
 ) -> dict:
     p = _up(
         "--minutes",
@@ -72,7 +72,7 @@ def _drill(
     assert "Traceback" not in err
     # the match
     assert s["ended"] and s["t"] >= minutes * 60
-    assert sum(s["score"]) >= min_goals, s["score"]
+    assert s["kicks"] >= min_kicks, (s["kicks"], s["score"])
     # role reassignment, local models, rejoin
     assert d["attacker_after"] != d["victim"]
     assert d["reassign_s"] is not None and d["reassign_s"] <= 1.0, d
@@ -90,9 +90,9 @@ def test_up_drill_over_faulty_udp_to_the_end(tmp_path) -> None:
     # Paced at 0.35x: with the rest of the suite on the other core the processes must keep up
     # with simulation time, or the measured reaction times grow with the lag (1.2 s seen at 0.5x
     # under overload).
-    _drill(0.5, 0.35, 6.0, 18.0, 4.0, tmp_path, min_goals=0)
+    _drill(0.5, 0.35, 6.0, 18.0, 4.0, tmp_path, min_kicks=0)
 
 
 @pytest.mark.slow
-def test_up_drill_full_two_minute_match_with_goals(tmp_path) -> None:
-    _drill(2.0, 0.5, 30.0, 60.0, 10.0, tmp_path, min_goals=1)
+def test_up_drill_full_two_minute_match_with_kicks(tmp_path) -> None:
+    _drill(2.0, 0.5, 30.0, 60.0, 10.0, tmp_path, min_kicks=2)
