@@ -1,9 +1,9 @@
 """Seeded rollouts repeat to the bit the recorded ones: a fixed seed and a fixed action
 sequence give the recorded observations, rewards, terminations, truncations and infos.
 
-The recordings (``data/rollouts.json``) are what the environments returned before their step
-was made cheaper; a change that keeps the environments' results must keep them. Regenerate
-only for a change that means to alter what the environments return:
+The recordings (``data/rollouts.json``) are what the environments return; a change that
+means to keep the environments' results (a cheaper step) must keep them. Regenerate only for a
+change that means to alter what the environments return (a robot that plays otherwise):
 ``python tests/envs/test_rollouts.py`` (it rewrites the file). A seeded match's floats differ
 between MuJoCo (and NumPy) versions and CPUs, so the comparison runs with the versions and
 the CPU features the file was recorded with (``_versions``) and is skipped, saying so, with others.

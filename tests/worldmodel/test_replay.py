@@ -39,9 +39,10 @@ def test_replay_reproduces_the_recorded_fused_ball_and_its_score():
     res = rep.score(data, out)
     summary = match.summary()["ball_error_m"]["per_team"]
     for team in (0, 1):
-        # the match rounds its medians (m) to 0.1 mm
-        assert abs(res[team]["fused"] - summary[team]["fused"]) <= 5e-5
-        assert abs(res[team]["best_single"] - summary[team]["best_single"]) <= 5e-5
+        # the match rounds its medians (m) to 0.1 mm: at most half a step apart (and a
+        # float's rounding of that half step)
+        assert abs(res[team]["fused"] - summary[team]["fused"]) <= 5e-5 + 1e-12
+        assert abs(res[team]["best_single"] - summary[team]["best_single"]) <= 5e-5 + 1e-12
     # a different filter gives a different replay: the parameters reach the fusion
     other = rep.replay(
         data, lambda team: rep.StationFusion(team, rep.default_params(ball_vel_significance=0.0))
