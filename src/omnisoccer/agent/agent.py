@@ -224,7 +224,8 @@ class RobotAgent:
         est = self.localizer.estimate()
         if not est.lost:
             # With the pose known, a "ball" outside the field is an orange shirt in the crowd.
-            det = reject_outside_field(det, est.pose, self.field)
+            # (The observation reads the balls and obstacles only: the line points stay.)
+            det = reject_outside_field(det, est.pose, self.field, lines=False)
         t1 = time.perf_counter()
         # The estimate is at est.t, the frame was captured earlier: sightings are placed with
         # the pose moved back to the capture time.

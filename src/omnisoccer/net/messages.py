@@ -411,6 +411,57 @@ class _Message:
         obj._check()
         return obj
 
+    @classmethod
+    def owned(cls, **fields: Any) -> Any:
+        """The message of ``fields`` (every init field by name) whose arrays the caller made
+        for it and hands over: each a fresh float64 array of its declared shape that nobody
+        else holds (C-contiguous, not a view). They are frozen and kept without a copy, and
+        checked as a decoded message's are: shapes, then one sum over all arrays' bytes for
+        finiteness, then ``_check``. Anything else (a view, another dtype, a list) is taken
+        as the constructor takes it (copied unless frozen). A field that breaks an invariant
+        sends the whole to the constructor, so the error is the constructor's, word for word.
+
+        Raises:
+            MessageError: a field breaks an invariant.
+            TypeError: a field missing or unknown.
+        """
+        plan, owner = _plan(cls), cls.__name__
+        if fields.keys() != plan.keys:
+            raise TypeError(
+                f"{owner}.owned: needs every field; missing {set(plan.keys - fields.keys())}, "
+                f"unknown {set(fields.keys() - plan.keys)}"
+            )
+        given = dict(fields)
+        for name in plan.tuples:  # a table's tuple columns, as the constructor
+            v = fields[name]
+            if type(v) is not tuple:
+                fields[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
+        arrays: list[NDArray[np.float64]] = []
+        try:
+            for _, name, shape in plan.arrays:
+                a = fields[name]
+                if (
+                    type(a) is np.ndarray
+                    and a.dtype is _F64
+                    and a.base is None
+                    and a.flags.c_contiguous
+                ):
+                    _check_shape(a, shape, owner, name)
+                    a.setflags(write=False)
+                else:  # the constructor's way
+                    fields[name] = a = _arr(a, shape, owner, name)
+                    if not a.flags.c_contiguous:
+                        a = np.ascontiguousarray(a)  # for the sum's bytes only
+                arrays.append(a)
+            if arrays and not math.isfinite(sum(memoryview(b"".join(arrays)).cast("d"))):
+                raise MessageError(f"{owner}: not finite")  # which one: the constructor's
+            obj = object.__new__(cls)
+            obj.__dict__.update({name: fields[name] for name in plan.names})
+            obj._check()
+        except MessageError:
+            return cls(**given)  # raises the constructor's error (or, on overflow, builds)
+        return obj
+
     def replace(self, **changes: Any) -> Any:
         """A copy with ``changes`` (init fields by name), checked as construction checks
         it: the changed arrays are copied unless frozen and checked, the unchanged fields
@@ -759,8 +810,14 @@ class Assignments(_Table):
 
     def __getitem__(self, i: int) -> Assignment:
         """Row ``i`` as an :class:`Assignment` (its arrays are read-only views of the
-        table's)."""
-        return Assignment(
+        table's).
+
+        The table was checked when it was built or decoded (its arrays frozen, finite and of
+        their shapes, its kick speeds >= 0), so each row holds every invariant of an
+        :class:`Assignment`: the row is filled in directly, not checked again (a robot reads
+        its row every cycle)."""
+        obj = object.__new__(Assignment)
+        obj.__dict__.update(
             robot=self.robot[i],
             t=self.t,
             role=self.role[i],
@@ -771,6 +828,7 @@ class Assignments(_Table):
             kick_speed=float(self.kick_speed[i]),
             mark=self.mark[i],
         )
+        return obj
 
     def of(self, robot: int) -> Assignment | None:
         """Robot ``robot``'s assignment, None if the table has no row for it."""

@@ -23,7 +23,11 @@ class PoseError(ValueError):
 
 
 def reject_outside_field(
-    detections: Detections, pose: ArrayLike, geometry: FieldGeometry, margin: float = 0.25
+    detections: Detections,
+    pose: ArrayLike,
+    geometry: FieldGeometry,
+    margin: float = 0.25,
+    lines: bool = True,
 ) -> Detections:
     """Drop balls, obstacles and line points that would lie outside the field.
 
@@ -33,6 +37,8 @@ def reject_outside_field(
         geometry: the field.
         margin: how far beyond the outer lines (m) a detection may still lie (pose error, and
             balls rolling just out).
+        lines: filter the line points too; False passes them on as they came (for a caller
+            that reads only the balls and obstacles: the robot's observation).
 
     Returns:
         The same detections without those outside the field grown by ``margin``; goals stay.
@@ -50,15 +56,23 @@ def reject_outside_field(
     c, s = math.cos(th), math.sin(th)
     lx, ly = geometry.half_length + margin, geometry.half_width + margin
 
-    def inside(o: BallDetection | ObstacleDetection) -> bool:
-        u, v = o.distance * math.cos(o.bearing), o.distance * math.sin(o.bearing)
-        return abs(x + c * u - s * v) <= lx and abs(y + s * u + c * v) <= ly
+    def inside(objects: tuple[BallDetection | ObstacleDetection, ...]) -> tuple:
+        kept = []
+        for o in objects:
+            u, v = o.distance * cos(o.bearing), o.distance * sin(o.bearing)
+            if abs(x + c * u - s * v) <= lx and abs(y + s * u + c * v) <= ly:
+                kept.append(o)
+        return objects if type(objects) is tuple and len(kept) == len(objects) else tuple(kept)
 
-    lines = kernel_array(np.asarray(detections.line_points_rcs, dtype=float).reshape(-1, 2))
+    cos, sin = math.cos, math.sin
+    points = detections.line_points_rcs
+    if lines:
+        pts = kernel_array(np.asarray(points, dtype=float).reshape(-1, 2))
+        points = pts[points_in_field_rcs(pts, x, y, c, s, lx, ly)]
     return Detections(
         t=detections.t,
-        balls=tuple(o for o in detections.balls if inside(o)),
+        balls=inside(detections.balls),
         goals=detections.goals,
-        obstacles=tuple(o for o in detections.obstacles if inside(o)),
-        line_points_rcs=lines[points_in_field_rcs(lines, x, y, c, s, lx, ly)],
+        obstacles=inside(detections.obstacles),
+        line_points_rcs=points,
     )

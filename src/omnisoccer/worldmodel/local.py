@@ -16,17 +16,14 @@ minus the teammates the last fused model placed (teammates are never counted as 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from omnisoccer.net.messages import (
-    COL_DISTANCE,
     COL_SIGMA,
     COL_X,
-    COL_Y,
     Observation,
     Teammates,
     WorldModel,
@@ -101,7 +98,7 @@ class LocalWorldModel:
         f._update_teammates(frames, obs.t, {})
         best = int(best_balls(frames, f.params, in_field=False)[0])
         if best >= 0:
-            x, y, d, sigma = obs.balls[best, [COL_X, COL_Y, COL_DISTANCE, COL_SIGMA]].tolist()
+            x, y, d, sigma = obs.balls[best, COL_X : COL_SIGMA + 1].tolist()  # x, y, d, sigma
             f.ball.update(obs.t, (x, y), sigma, "own")
             if d <= self.params.own_ball_range_m:
                 self._own_ball_t = obs.t
@@ -147,8 +144,7 @@ class LocalWorldModel:
                 owner = ball_owner(
                     pos, w.teammates, w.opponents, self.team, self._own.params.owner_distance_m
                 )
-                w = dataclasses.replace(
-                    w,
+                w = w.replace(
                     ball_pos_fcs=pos,
                     ball_vel_fcs=np.array(b.vel_smooth),
                     ball_sigma=b.sigma,
@@ -170,9 +166,7 @@ class LocalWorldModel:
             else -1
         )
         play = self.fused.play_state if self.fused is not None else ""
-        return dataclasses.replace(
-            local, teammates=mates, ball_owner=owner, play_state=play, source="local"
-        )
+        return local.replace(teammates=mates, ball_owner=owner, play_state=play, source="local")
 
     def _merge_mates(self, own: Teammates, t: float) -> Teammates:
         """Self from the own pose; the others from the last fused model, confidence decayed."""

@@ -45,8 +45,7 @@ def sighting_sigma(
 
 def _sigma(d: float, var_xy: float, var_theta: float, sr: float, st: float) -> float:
     """``sighting_sigma`` from the pose's mean position variance (m^2) and heading variance
-    (rad^2), in scalar arithmetic: a frame has a handful of sightings, for which NumPy's
-    per-call cost is more than the arithmetic (a robot builds 30 observations a second)."""
+    (rad^2), in scalar arithmetic (``observation_from_detections`` has it inline)."""
     cam = 0.5 * (sr * sr + st * st)
     return math.sqrt(cam + max(var_xy, 0.0) + d * d * max(var_theta, 0.0))
 
@@ -98,7 +97,7 @@ def observation_from_detections(
         The :class:`Observation`, sightings in FCS with their covariances.
     """
     pose = np.array(pose_fcs, dtype=float)
-    vel = np.asarray(velocity_fcs, float)
+    vel = np.array(velocity_fcs, dtype=float)  # the message's own copy
     if pose_t is not None and pose_t != detections.t:
         pose = pose - vel * (pose_t - detections.t)  # the pose at capture time
         pose[2] = math.remainder(pose[2], 2 * math.pi)
@@ -107,57 +106,65 @@ def observation_from_detections(
     var_xy, var_th = 0.5 * (float(cov[0, 0]) + float(cov[1, 1])), float(cov[2, 2])
 
     model = SensorModel.shipped() if sensor is None else sensor
-
-    def placed(o: BallDetection | ObstacleDetection, sr: float, st: float) -> list[float]:
-        # the RCS point d (cos b, sin b) rotated by the heading and moved to the robot, its
-        # distance, sigma, confidence, bearing (FCS) and the camera's sigmas: a row's first
-        # columns
-        d, a = o.distance, th + o.bearing
-        return [
-            x0 + d * math.cos(a),
-            y0 + d * math.sin(a),
+    # Each row's first columns: the RCS point d (cos b, sin b) rotated by the heading and
+    # moved to the robot, its distance, sigma (_sigma's formula, inline), confidence, bearing
+    # (FCS) and the camera's sigmas. Scalar arithmetic in one loop per kind: a frame has a
+    # handful of sightings, for which NumPy's per-call cost is more than the arithmetic.
+    var_xy, var_th = max(var_xy, 0.0), max(var_th, 0.0)
+    cos, sin, rem, sqrt, tau = math.cos, math.sin, math.remainder, math.sqrt, 2 * math.pi
+    balls: list[float] = []
+    for b in _nearest(detections.balls, MAX_BALLS):
+        d, a = b.distance, th + b.bearing
+        sr, st = model.ball_sigmas(d, b.confidence)
+        balls += (
+            x0 + d * cos(a),
+            y0 + d * sin(a),
             d,
-            _sigma(d, var_xy, var_th, sr, st),
-            _unit(o.confidence),
-            math.remainder(a, 2 * math.pi),
+            sqrt(0.5 * (sr * sr + st * st) + var_xy + d * d * var_th),
+            min(max(float(b.confidence), 0.0), 1.0),
+            rem(a, tau),
             sr,
             st,
-        ]
-
-    balls = [
-        placed(b, *model.ball_sigmas(b.distance, b.confidence))
-        for b in _nearest(detections.balls, MAX_BALLS)
-    ]
-    obstacles = [
-        [
-            *placed(o, *model.obstacle_sigmas(o.distance)),
+        )
+    obstacles: list[float] = []
+    for o in _nearest(detections.obstacles, MAX_OBSTACLES):
+        d, a = o.distance, th + o.bearing
+        sr, st = model.obstacle_sigmas(d)
+        obstacles += (
+            x0 + d * cos(a),
+            y0 + d * sin(a),
+            d,
+            sqrt(0.5 * (sr * sr + st * st) + var_xy + d * d * var_th),
+            min(max(float(o.confidence), 0.0), 1.0),
+            rem(a, tau),
+            sr,
+            st,
             max(o.width / 2, 0.05),
             team_colours.index(o.team) if o.team in team_colours else -1,
-        ]
-        for o in _nearest(detections.obstacles, MAX_OBSTACLES)
-    ]
-    pose.setflags(write=False)  # made here: frozen, the message keeps it without a copy
-    return Observation(
+        )
+    # Arrays made here for the message: it keeps them as they are (Observation.owned checks
+    # them as the constructor does, without copying them again).
+    return Observation.owned(
         robot=robot,
         team=team,
         t=detections.t,
         pose_fcs=pose,
-        pose_cov=cov,
+        pose_cov=cov if cov.base is None and not cov.flags.writeable else np.array(cov),
         pose_confidence=_unit(pose_confidence),
         velocity_fcs=vel,
-        balls=_frozen_rows(balls, BALL_COLUMNS),
-        obstacles=_frozen_rows(obstacles, OBSTACLE_COLUMNS),
+        balls=_rows(balls, BALL_COLUMNS),
+        obstacles=_rows(obstacles, OBSTACLE_COLUMNS),
         ball_engaged=ball_engaged,
         kicker_ready=tuple(bool(k) for k in kicker_ready),
     )
 
 
-def _frozen_rows(rows: list[list[float]], columns: int) -> np.ndarray:
-    """``rows`` as a read-only (k, columns) float64 array, which a message keeps as it is
-    (it copies writable ones, not to alias the producer's)."""
-    a = np.array(rows, float)
-    a.setflags(write=False)
-    return a.reshape(-1, columns)
+def _rows(flat: list[float], columns: int) -> np.ndarray:
+    """The row-major values ``flat`` as a fresh (k, columns) float64 array (NumPy converts
+    a flat list faster than nested ones)."""
+    a = np.array(flat, float)
+    a.shape = (len(flat) // columns, columns)  # in place: the array stays its own base
+    return a
 
 
 def _unit(x: float) -> float:
