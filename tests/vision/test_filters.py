@@ -40,3 +40,20 @@ def test_bad_pose(world, pose) -> None:
 def test_bad_margin(world) -> None:
     with pytest.raises(PoseError, match="margin"):
         reject_outside_field(Detections(0.0), [0, 0, 0], world.geometry, margin=-1.0)
+
+
+def test_lines_kept_as_given(world) -> None:
+    """lines=False filters the balls and obstacles alike and hands the line points on as they
+    came; with nothing outside, the detection tuples themselves are handed on."""
+    pose = np.array([4.0, 2.0, 2.5])
+    inside, out = _ball_at(pose, [5.9, 3.9]), _ball_at(pose, [6.5, 4.8])
+    lines = np.array([[0.5, 0.0], [0.0, 9.0]])
+    det = Detections(0.0, balls=(inside, out), obstacles=(ObstacleDetection(0.0, 9.0, 0.5),))
+    det = Detections(0.0, balls=det.balls, obstacles=det.obstacles, line_points_rcs=lines)
+    full = reject_outside_field(det, pose, world.geometry)
+    objects = reject_outside_field(det, pose, world.geometry, lines=False)
+    assert objects.balls == full.balls == (inside,)
+    assert objects.obstacles == full.obstacles == ()
+    assert objects.line_points_rcs is lines
+    clean = Detections(0.0, balls=(inside,))
+    assert reject_outside_field(clean, pose, world.geometry).balls is clean.balls

@@ -503,15 +503,17 @@ class PoseEkf:
         if not step_dt > 0.0:
             return z, r
         f = min(abs(t_k - t_z) / step_dt, 1.0)
-        u0, u1, u2 = (f * self._hv[j, 0]).tolist()
+        v0, v1, v2 = self._hv[j, 0].tolist()
+        u0, u1, u2 = f * v0, f * v1, f * v2  # the step's share (float products: NumPy's bits)
+        z0, z1, z2 = z.tolist()
         # The step's share starts from the earlier pose: the fix going ahead, the row going back.
         if ahead:
-            th_from, th_to = float(z[2]), float(z[2]) + u2
+            th_from, th_to = z2, z2 + u2
         else:
-            th_from = th_to = float(z[2]) - u2
+            th_from = th_to = z2 - u2
             u0, u1 = -u0, -u1
         c, s = math.cos(th_from), math.sin(th_from)
-        moved = np.array([z[0] + c * u0 - s * u1, z[1] + s * u0 + c * u1, wrap_pi(th_to)])
+        moved = np.array([z0 + c * u0 - s * u1, z1 + s * u0 + c * u1, wrap_pi(th_to)])
         g = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         return moved, r + f * (g @ self._hm[j, 0] @ g.T)
 

@@ -185,14 +185,12 @@ def _other_teammates(world: WorldModel | None, robot: int, gate: float) -> Known
     sightings (the fused pose carries a confidence, not a covariance: ``_MATE_VAR``)."""
     if world is None:
         return KnownRobots.build([])
-    var = _MATE_VAR + gate**2
+    var, t = _MATE_VAR + gate**2, world.t
     mates = world.teammates
-    return KnownRobots.build(
-        [
-            (rid, world.t, x, y, vx, vy, var)
-            for rid, (x, y, _), (vx, vy, _) in zip(
-                mates.robot, mates.pose_fcs.tolist(), mates.vel_fcs.tolist(), strict=True
-            )
-            if rid != robot
-        ]
-    )
+    flat: list[float] = []  # NumPy converts a flat list faster than nested tuples
+    for rid, (x, y, _), (vx, vy, _) in zip(
+        mates.robot, mates.pose_fcs.tolist(), mates.vel_fcs.tolist(), strict=True
+    ):
+        if rid != robot:
+            flat += (rid, t, x, y, vx, vy, var)
+    return KnownRobots(np.array(flat, float).reshape(-1, 7))
