@@ -361,7 +361,8 @@ class _Message:
     its other invariants.
 
     Built in code, ``__post_init__`` copies the arrays it is given (a message never aliases
-    its producer's arrays). Decoded (``net.wire_schema`` calls :meth:`__wire_build__`), the
+    its producer's arrays); :meth:`owned` takes over fresh arrays its caller made for it
+    instead, with the same checks. Decoded (``net.wire_schema`` calls :meth:`__wire_build__`), the
     same checks run on the decoded values without the dataclass constructor and without
     copies: decoded arrays are read-only views of the packet's bytes, already frozen and of
     their declared shapes (the codec checks ``__wire_shapes__``, which is ``_ARRAYS``). A
