@@ -149,7 +149,7 @@ def observation_from_detections(
         team=team,
         t=detections.t,
         pose_fcs=pose,
-        pose_cov=cov if cov.base is None and not cov.flags.writeable else np.array(cov),
+        pose_cov=np.array(cov) if cov.flags.writeable else cov,  # read-only: as the constructor
         pose_confidence=_unit(pose_confidence),
         velocity_fcs=vel,
         balls=_rows(balls, BALL_COLUMNS),
