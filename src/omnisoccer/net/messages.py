@@ -443,9 +443,9 @@ class _Message:
                 a = fields[name]
                 if (
                     type(a) is np.ndarray
-                    and a.dtype is _F64
                     and a.base is None
                     and a.flags.c_contiguous
+                    and a.dtype == _F64  # native float64 (a compiled kernel's descriptor too)
                 ):
                     _check_shape(a, shape, owner, name)
                     a.setflags(write=False)

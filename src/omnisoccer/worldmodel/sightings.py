@@ -102,7 +102,9 @@ def observation_from_detections(
         pose = pose - vel * (pose_t - detections.t)  # the pose at capture time
         pose[2] = math.remainder(pose[2], 2 * math.pi)
     x0, y0, th = float(pose[0]), float(pose[1]), float(pose[2])
-    cov = np.asarray(pose_cov, float)
+    cov = pose_cov  # float64 kept as it is (asarray would view another float64 descriptor)
+    if not (isinstance(cov, np.ndarray) and cov.dtype == np.float64):
+        cov = np.asarray(pose_cov, float)
     var_xy, var_th = 0.5 * (float(cov[0, 0]) + float(cov[1, 1])), float(cov[2, 2])
 
     model = SensorModel.shipped() if sensor is None else sensor
