@@ -92,6 +92,7 @@ class TwistEstimator:
         if any(w.n != m for w in sets):
             raise ValueError("twist estimator: the robots' encoder sets differ in size")
         self.wheels = sets[0]
+        self.wheel_sets = sets
         self.tau = float(tau)
         self.n, self.n_wheels = len(sets), m
         self.free = [w.source == "free" for w in sets]
@@ -154,25 +155,31 @@ class TwistEstimator:
         self._rim[sel] = rim
 
     @classmethod
-    def sharing(cls, estimators: Sequence[TwistEstimator]) -> TwistEstimator:
-        """One estimator whose rows start as ``estimators`` (one robot each, of one wheel
-        count, source and ``tau``) are now: for several robots in one process, one update per
-        tick instead of one per robot; :meth:`row` gives each robot's view of its row.
+    def sharing(cls, estimators: Sequence[TwistEstimator | TwistRow]) -> TwistEstimator:
+        """One estimator whose rows start as ``estimators`` (single robots: estimators of one
+        robot or rows of another shared one; of one wheel count, source and ``tau``) are now:
+        for several robots in one process, one update per tick instead of one per robot;
+        :meth:`row` gives each robot's view of its row.
 
         Raises:
             ValueError: an estimator of several robots, or of another wheel set size, source
                 or time constant.
         """
-        first = estimators[0]
+        parts = []  # (estimator, row) of each
         for e in estimators:
-            if e.n != 1:
+            if isinstance(e, TwistRow):
+                parts.append((e.batch, e.row))
+            elif e.n != 1:
                 raise ValueError(f"sharing: a twist estimator of {e.n} robots, need 1 each")
-            if (e.n_wheels, e.free[0], e.tau) != (first.n_wheels, first.free[0], first.tau):
-                raise ValueError("sharing: the twist estimators differ in wheels or tau")
-        batch = cls([e.wheels for e in estimators], first.tau)
-        batch.twists_fcs = np.concatenate([e.twists_fcs for e in estimators])
-        batch._t = np.concatenate([e._t for e in estimators])
-        batch._rim = np.concatenate([e._rim for e in estimators])
+            else:
+                parts.append((e, 0))
+        keys = {(b.n_wheels, b.free[k], b.tau) for b, k in parts}
+        if len(keys) != 1:
+            raise ValueError("sharing: the twist estimators differ in wheels or tau")
+        batch = cls([b.wheel_sets[k] for b, k in parts], parts[0][0].tau)
+        batch.twists_fcs = np.array([b.twists_fcs[k] for b, k in parts])
+        batch._t = np.array([b._t[k] for b, k in parts])
+        batch._rim = np.array([b._rim[k] for b, k in parts])
         return batch
 
     def row(self, k: int) -> TwistRow:

@@ -50,7 +50,7 @@ from omnisoccer.sim.camera.images import (  # the camera source parsed here, re-
     parse_camera_source,
 )
 from omnisoccer.sim.cameras import CameraRig, Sensor
-from omnisoccer.sim.hal import SimHal
+from omnisoccer.sim.hal import SimHal, SimRobotHal
 from omnisoccer.sim.realism import (
     simulator_in,
 )
@@ -174,6 +174,8 @@ class Match:
         self.images, self.distortion = self.cameras.images, self.cameras.distortion
         # The agents' control ticks, one controller kernel call per preset (the same numbers).
         self.control = AgentControl(self.agents)
+        # Agent i drives robot i: the control tick's arrays are the simulator's rows.
+        self._robot_order = [a.robot for a in self.agents] == list(range(sim.n_robots))
         self.stations = [
             GroundStation(
                 t,
@@ -232,6 +234,12 @@ class Match:
         if render_s:
             tm["render"] += render_s
         wm = vis = 0.0
+        # The in-process fast path: every robot's frame to every agent in one go (the same
+        # numbers as each reading its own); HAL views wrapped by a caller get per-robot reads.
+        direct = all(type(h) is SimRobotHal for h in self.hal.robots)
+        frames = self.hal.take_frames() if direct and self.control.agents == self.agents else None
+        if frames is not None:
+            self.control.on_sensor_frames(frames)
         for i, (agent, hal) in enumerate(zip(self.agents, self.hal.robots, strict=True)):
             wm0 = agent.world_model_seconds
             vis0 = agent.vision.stats.seconds if agent.vision is not None else 0.0
@@ -260,8 +268,11 @@ class Match:
                 agent.plan(t)
             tm["ai"] += clock() - t5
         t6 = clock()
-        for hal, command in zip(self.hal.robots, self.control.commands(), strict=True):
-            hal.write(command)
+        if direct and self._robot_order:
+            self.hal.write_all(*self.control.command_arrays())
+        else:
+            for hal, command in zip(self.hal.robots, self.control.commands(), strict=True):
+                hal.write(command)
         t7 = clock()
         tm["control"] += t7 - t6
         if scoring:

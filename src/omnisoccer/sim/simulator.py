@@ -24,7 +24,7 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.formation import kickoff_formation
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.core.seeding import make_rng
-from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+from omnisoccer.hal.frames import ActuatorCommand, SensorFrame, SensorFrames
 from omnisoccer.robot.kickers import KickerLayout
 from omnisoccer.sim.traction import (
     P_R_FREE,
@@ -150,7 +150,14 @@ class Simulator:
         self.rng = make_rng(seed)
         self._ticks = 0  # control ticks stepped
         self._delay_ticks = [0] * self.n_robots
-        self._delayed: list[deque] | None = None  # commands waiting out the actuation delay
+        # Commands waiting out the actuation delay: one queue per delay (ticks) with its robots
+        # (each queue is in due order); see set_actuation_delay.
+        self._delayed: list[tuple[int, NDArray[np.int64], deque]] | None = None
+        self._delay_group = [-1] * self.n_robots  # robot -> its queue in _delayed, -1: none
+        # (N, W) which columns of the wheel arrays are each robot's wheels; whether all are.
+        self._wheel_mask = np.arange(self.wheels.voltage.shape[1]) < self.wheels.n_wheels[:, None]
+        self._all_wheels = bool(self._wheel_mask.all())
+        self._n_kickers = np.array([len(k.angles) for k in self.kickers])
         self.bumps: WheelBumps | None = None  # bumps lifting wheels (set_bumps)
         self.reset()
 
@@ -196,7 +203,7 @@ class Simulator:
         self._ready = None
         self._pending_kick = [(-1, 0.0)] * self.n_robots
         if self._delayed is not None:
-            for queue in self._delayed:
+            for _, _, queue in self._delayed:
                 queue.clear()
         self.last_touch, self.last_touch_t = -1, -np.inf
         self.placed_at = np.full(self.n_robots, -np.inf)
@@ -242,7 +249,10 @@ class Simulator:
         if len(ticks) != self.n_robots or min(ticks, default=0) < 0:
             raise ValueError(f"actuation delay: need {self.n_robots} ticks >= 0, got {ticks}")
         self._delay_ticks = ticks
-        self._delayed = [deque() for _ in range(self.n_robots)] if any(ticks) else None
+        # One queue per delay: its robots' commands come due in the order they were applied.
+        delays = sorted({d for d in ticks if d})
+        self._delay_group = [delays.index(d) if d else -1 for d in ticks]
+        self._delayed = [(d, np.flatnonzero(np.array(ticks) == d), deque()) for d in delays] or None
 
     def set_carpet(self, carpet: Carpet) -> None:
         """Play on ``carpet``: its grip scales every drive wheel's friction and slip stiffness
@@ -264,22 +274,92 @@ class Simulator:
             raise ValueError(f"robot {i}: voltages must be {n} finite numbers, got {volts!r}")
         if command.kick >= len(self.kickers[i].angles):
             raise ValueError(f"robot {i} has no kicker {command.kick}")
-        if self._delayed is not None and self._delay_ticks[i]:
-            self._delayed[i].append((self._ticks + self._delay_ticks[i], volts, command))
+        g = self._delay_group[i]
+        if self._delayed is not None and g >= 0:
+            d, _, queue = self._delayed[g]
+            queue.append((self._ticks + d, i, volts, command.kick, command.kick_speed))
             return
-        self._hold(i, volts, command)
+        self._hold(i, volts, command.kick, command.kick_speed)
 
-    def _hold(self, i: int, volts: NDArray[np.float64], command: ActuatorCommand) -> None:
+    def apply_all(self, voltages: ArrayLike, kick: ArrayLike, kick_speed: ArrayLike) -> None:
+        """Every robot's command at once: :meth:`apply` for each robot ``i`` with
+        ``ActuatorCommand(voltages[i, :n_i], kick[i], kick_speed[i])``, the same numbers.
+
+        Args:
+            voltages: (N, W) drive voltages (V); robot ``i``'s first ``n_i`` columns (its
+                wheels) are read, the others ignored.
+            kick: (N,) the kicker to fire, or -1.
+            kick_speed: (N,) its ball speed (m/s).
+
+        Raises:
+            ValueError: wrong shapes, a robot's voltages not finite, or no such kicker (nothing
+                is applied then).
+        """
+        volts = np.asarray(voltages, float)
+        kick = np.asarray(kick, np.int64)
+        speed = np.asarray(kick_speed, float)
+        n, w = self.wheels.voltage.shape
+        if volts.shape != (n, w) or kick.shape != (n,) or speed.shape != (n,):
+            raise ValueError(
+                f"apply_all: need voltages ({n}, {w}), kick ({n},), kick_speed ({n},); got "
+                f"{volts.shape}, {kick.shape}, {speed.shape}"
+            )
+        finite = np.isfinite(volts) | ~self._wheel_mask
+        if not finite.all():
+            i = int(np.flatnonzero(~finite.all(axis=1))[0])
+            nw = self._n_wheels[i]
+            raise ValueError(
+                f"robot {i}: voltages must be {nw} finite numbers, got {volts[i, :nw]!r}"
+            )
+        bad = kick >= self._n_kickers
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"robot {i} has no kicker {int(kick[i])}")
+        if self._delayed is None:
+            self._hold_rows(None, volts, kick, speed)
+            return
+        now = [i for i, g in enumerate(self._delay_group) if g < 0]
+        if now:
+            self._hold_rows(np.array(now), volts[now], kick[now], speed[now])
+        for d, rows, queue in self._delayed:
+            queue.append((self._ticks + d, rows, volts[rows], kick[rows], speed[rows]))
+
+    def _hold(self, i: int, volts: NDArray[np.float64], kick: int, speed: float) -> None:
         self.wheels.voltage[i, : self._n_wheels[i]] = volts
-        if command.kick >= 0:
-            self._pending_kick[i] = (int(command.kick), float(command.kick_speed))
+        if kick >= 0:
+            self._pending_kick[i] = (int(kick), float(speed))
+
+    def _hold_rows(
+        self,
+        rows: NDArray[np.int64] | None,
+        volts: NDArray[np.float64],
+        kick: NDArray[np.int64],
+        speed: NDArray[np.float64],
+    ) -> None:
+        """:meth:`_hold` for the robots ``rows`` (None: all), their (k, W) voltages (each
+        robot's own columns are taken), kickers and speeds (k,)."""
+        voltage = self.wheels.voltage
+        sel = slice(None) if rows is None else rows
+        if self._all_wheels:
+            voltage[sel] = volts
+        else:
+            voltage[sel] = np.where(self._wheel_mask[sel], volts, voltage[sel])
+        if (kick >= 0).any():
+            robots = range(self.n_robots) if rows is None else rows.tolist()
+            for i, k, v in zip(robots, kick.tolist(), speed.tolist(), strict=True):
+                if k >= 0:
+                    self._pending_kick[i] = (k, v)
 
     def _release_delayed(self) -> None:
         """Hand the wheels the delayed commands now due."""
-        for i, queue in enumerate(self._delayed):
-            while queue and queue[0][0] <= self._ticks:
-                _, volts, command = queue.popleft()
-                self._hold(i, volts, command)
+        ticks = self._ticks
+        for _, _, queue in self._delayed:
+            while queue and queue[0][0] <= ticks:
+                _, rows, volts, kick, speed = queue.popleft()
+                if isinstance(rows, int):
+                    self._hold(rows, volts, kick, speed)
+                else:
+                    self._hold_rows(rows, volts, kick, speed)
 
     def sensor_frame(self, i: int) -> SensorFrame:
         """Robot ``i``'s encoders and kicker state now.
@@ -309,26 +389,32 @@ class Simulator:
         )
 
     def sensor_frames(self) -> list[SensorFrame]:
-        """Every robot's :meth:`sensor_frame` now, in robot order: one vectorised pass (the same
-        frames and random draws as calling :meth:`sensor_frame` for each robot in turn)."""
-        if self.sim_config.encoder_jitter_s > 0:
-            return [self.sensor_frame(i) for i in range(self.n_robots)]
+        """Every robot's :meth:`sensor_frame` now, in robot order (the frames of
+        :meth:`sensor_batch`: the same frames and random draws as calling
+        :meth:`sensor_frame` for each robot in turn)."""
+        batch = self.sensor_batch()
+        return [batch.frame(i) for i in range(self.n_robots)]
+
+    def sensor_batch(self) -> SensorFrames:
+        """Every robot's encoders and kicker state now, as arrays in one vectorised pass:
+        ``sensor_batch().frame(i)`` equals :meth:`sensor_frame` ``(i)`` (with encoder jitter
+        the frames are made robot after robot, in the same order of random draws, and
+        stacked)."""
         w, t = self.wheels, self.t
-        drive = np.floor(w.wheel_angle * self._counts_per_rad_drive).astype(np.int64)
-        free = np.floor(w.free_angle * self._counts_per_rad_free).astype(np.int64)
-        mouths = self._balls_in_mouths()
-        ready = self._kickers_ready(t)
-        return [
-            SensorFrame(
-                t=t,
-                robot=i,
-                drive_ticks=drive[i, :nw],
-                free_ticks=free[i, :nf],
-                kicker_ready=ready[i],
-                ball_in_mouth=mouths[i],
-            )
-            for i, nw, nf in zip(range(self.n_robots), self._n_wheels, self._n_free, strict=True)
-        ]
+        if self.sim_config.encoder_jitter_s > 0:
+            frames = [self.sensor_frame(i) for i in range(self.n_robots)]
+            drive = np.zeros(w.wheel_angle.shape, np.int64)
+            free = np.zeros(w.free_angle.shape, np.int64)
+            for i, (f, nw, nf) in enumerate(zip(frames, self._n_wheels, self._n_free, strict=True)):
+                drive[i, :nw], free[i, :nf] = f.drive_ticks, f.free_ticks
+            ready = [f.kicker_ready for f in frames]
+            mouths = [f.ball_in_mouth for f in frames]
+        else:
+            drive = np.floor(w.wheel_angle * self._counts_per_rad_drive).astype(np.int64)
+            free = np.floor(w.free_angle * self._counts_per_rad_free).astype(np.int64)
+            mouths = self._balls_in_mouths()
+            ready = self._kickers_ready(t)
+        return SensorFrames(t, drive, free, self._n_wheels, self._n_free, ready, mouths)
 
     def _kickers_ready(self, t: float) -> list[NDArray[np.bool_]]:
         """Every robot's (k,) kicker readiness at ``t`` (s).
