@@ -11,15 +11,22 @@ Per control tick (200 Hz) the loop runs, in this order:
    detections (``camera_source="model"``, the default) or, for the robots of
    ``camera_source="images"`` / ``"images:0,4"``, the omni image the synthetic camera renders
    (:class:`~omnisoccer.sim.camera.render.OmniRenderer`), which the robot's own vision
-   pipeline turns into detections; each agent reads its HAL (``match.hal[i].read()``: its
-   sensor frame, then its detections or images, :meth:`RobotAgent.on_hal_input
-   <omnisoccer.agent.RobotAgent.on_hal_input>`), localizes and sends its observations to its
-   team's ground station;
+   pipeline turns into detections; every agent takes its sensor frame, all at once
+   (:meth:`SimHal.take_frames <omnisoccer.sim.hal.SimHal.take_frames>`,
+   :meth:`AgentControl.on_sensor_frames <omnisoccer.agent.AgentControl.on_sensor_frames>`),
+   then each agent reads its HAL (``match.hal[i].read()``: its detections or images,
+   :meth:`RobotAgent.on_hal_input <omnisoccer.agent.RobotAgent.on_hal_input>`), localizes
+   and sends its observations to its team's ground station;
 4. ground-station cycles at 30 Hz: fusion, AI Core, Role Engine; the world model and the
    assignments go back to the team's agents;
 5. each agent plans at 30 Hz (behaviour + potential field) and controls at 200 Hz (all agents'
-   controllers in one kernel call per preset: :class:`~omnisoccer.agent.AgentControl`); each
-   command goes out through the agent's HAL (``match.hal[i].write(command)``).
+   controllers in one kernel call per preset: :class:`~omnisoccer.agent.AgentControl`); the
+   commands go out through the HAL, all at once (:meth:`SimHal.write_all
+   <omnisoccer.sim.hal.SimHal.write_all>`).
+
+When a caller has wrapped the HAL views (``match.hal.robots``), every frame and command goes
+through ``match.hal[i].read()`` / ``match.hal[i].write(command)`` instead, robot by robot:
+the same numbers.
 
 Ground truth is read by the simulator, the referee and the statistics only.
 """
