@@ -68,3 +68,18 @@ def test_apply_all_refuses_bad_commands_whole():
         sim.apply_all(np.zeros((3, 2)), kick, speed)
     sim.step_control()
     np.testing.assert_array_equal(sim.wheels.voltage, before)
+
+
+def test_two_commands_of_one_tick_are_held_in_turn():
+    """Two commands of a delayed robot applied in one tick: the later voltages, and the kick
+    of the first (the second asks none), as holding them one after the other leaves."""
+    sim = _sim()  # robot 1: three ticks late
+    kick = np.array([-1, 0, -1])
+    first, second = np.full((3, 3), 1.0), np.full((3, 3), 2.0)
+    sim.apply_all(first, kick, np.full(3, 3.0))
+    sim.apply(1, ActuatorCommand(second[1], -1, 0.0))
+    for _ in range(3):
+        assert sim.wheels.voltage[1, 0] == 0.0 and sim.kicks_fired[1] == 0
+        sim.step_control()
+    sim.step_control()  # three ticks later: held, and the kick fires
+    assert sim.wheels.voltage[1, 0] == 2.0 and sim.kicks_fired[1] == 1

@@ -371,18 +371,25 @@ class AgentControl:
             for a in agents:  # counts a robot alone may reject: the one-robot path
                 a.on_sensor_frame(frames.frame(a.robot))
             return
-        took: list[bool] = []  # which agents' localization took the frame
-        headings: list[float] = []
-        for a in agents:
+        # Every odometry_every-th frame of an agent: its pose predicted, all such agents'
+        # odometry in one call (Localizer.on_sensor_frames).
+        due = []
+        for k, a in enumerate(agents):
             a._frames += 1
-            if a._frames % a.odometry_every == 0 and not a.localizer.on_sensor_frame(
-                frames.frame(a.robot), now=frames.t
+            if a._frames % a.odometry_every == 0:
+                due.append(k)
+        took = [True] * len(agents)  # which agents' localization took the frame
+        if due:
+            locs = [agents[k].localizer for k in due]
+            robots = [agents[k].robot for k in due]
+            for k, ok in zip(
+                due, Localizer.on_sensor_frames(locs, frames, robots, now=frames.t), strict=True
             ):
-                took.append(False)
-                headings.append(0.0)
-                continue
-            took.append(True)
-            headings.append(float(a.localizer.estimate().pose[2]))
+                took[k] = ok
+        headings = [
+            float(a.localizer.estimate().pose[2]) if ok else 0.0
+            for a, ok in zip(agents, took, strict=True)
+        ]
         all_took = all(took)
         for idx, free, m, shared in self._twists:
             ticks = frames.free_ticks if free else frames.drive_ticks

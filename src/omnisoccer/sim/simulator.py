@@ -11,7 +11,6 @@ Timing: physics at ``SimConfig.physics_hz`` (600 Hz), commands held for a contro
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -57,6 +56,81 @@ class Truth:
     ball_pos: NDArray[np.float64]
     ball_vel: NDArray[np.float64]
     slipping: NDArray[np.bool_]
+
+
+class _DelayLine:
+    """The robots' commands waiting out their actuation delays: a ring of ``max(delays) + 1``
+    ticks, row ``i`` of slot ``(tick + delay_i) % size`` robot ``i``'s command due then.
+
+    Two commands of one robot due at the same tick are what holding them in turn leaves: the
+    later voltages, and the latest kick of the two (a command without a kick keeps an earlier
+    one's).
+
+    Args:
+        delays: (N,) each robot's delay (control ticks, 0: none).
+        width: the voltage arrays' columns (the most wheels of any robot).
+    """
+
+    def __init__(self, delays: Sequence[int], width: int) -> None:
+        n, size = len(delays), max(delays) + 1
+        self.size = size
+        self.delays = list(delays)
+        d = np.asarray(delays, dtype=np.int64)
+        late = np.flatnonzero(d > 0)
+        self.all_late = len(late) == n
+        self.late_rows, self.late_delays = late, d[late]
+        self.now_rows = None if len(late) == n else np.flatnonzero(d == 0)
+        self.volts = np.zeros((size, n, width))
+        self.due = np.zeros((size, n), dtype=bool)
+        self.kicks: list[dict[int, tuple[int, float]]] = [{} for _ in range(size)]
+
+    def clear(self) -> None:
+        """Drop every waiting command."""
+        self.due[:] = False
+        for k in self.kicks:
+            k.clear()
+
+    def put(self, tick: int, i: int, volts: NDArray[np.float64], kick: int, speed: float) -> None:
+        """Robot ``i``'s command applied at ``tick``: voltages (n_i,) (V), kicker, speed."""
+        slot = (tick + self.delays[i]) % self.size
+        self.volts[slot, i, : len(volts)] = volts
+        self.due[slot, i] = True
+        if kick >= 0:
+            self.kicks[slot][i] = (int(kick), float(speed))
+
+    def put_rows(
+        self,
+        tick: int,
+        volts: NDArray[np.float64],
+        kicks: list[int] | None,
+        speed: NDArray[np.float64],
+    ) -> None:
+        """Every delayed robot's command applied at ``tick``: voltages (N, W) (V), kickers (N,)
+        (None: nobody kicks), speeds (N,) (m/s); the robots without delay are not read."""
+        rows = self.late_rows
+        slots = (tick + self.late_delays) % self.size
+        self.volts[slots, rows] = volts if self.all_late else volts[rows]
+        self.due[slots, rows] = True
+        if kicks is not None:
+            for i, slot in zip(rows.tolist(), slots.tolist(), strict=True):
+                if kicks[i] >= 0:
+                    self.kicks[slot][i] = (int(kicks[i]), float(speed[i]))
+
+    def take(
+        self, tick: int
+    ) -> tuple[NDArray[np.bool_], NDArray[np.float64], list[tuple[int, int, float]]] | None:
+        """The commands due at ``tick``, taken off the ring: which robots (N,), their (N, W)
+        voltages and their kicks ``(robot, kicker, speed)`` in robot order; None if none."""
+        slot = tick % self.size
+        mask = self.due[slot]
+        if not mask.any():
+            return None
+        # The voltages as a view: the slot is written again only by commands applied later.
+        kicks = sorted((i, *k) for i, k in self.kicks[slot].items())
+        out = mask.copy(), self.volts[slot], kicks
+        mask[:] = False
+        self.kicks[slot].clear()
+        return out
 
 
 class Simulator:
@@ -150,14 +224,11 @@ class Simulator:
         self.rng = make_rng(seed)
         self._ticks = 0  # control ticks stepped
         self._delay_ticks = [0] * self.n_robots
-        # Commands waiting out the actuation delay: one queue per delay (ticks) with its robots
-        # (each queue is in due order); see set_actuation_delay.
-        self._delayed: list[tuple[int, NDArray[np.int64], deque]] | None = None
-        self._delay_group = [-1] * self.n_robots  # robot -> its queue in _delayed, -1: none
+        self._delayed: _DelayLine | None = None  # commands waiting out the actuation delay
         # (N, W) which columns of the wheel arrays are each robot's wheels; whether all are.
         self._wheel_mask = np.arange(self.wheels.voltage.shape[1]) < self.wheels.n_wheels[:, None]
         self._all_wheels = bool(self._wheel_mask.all())
-        self._n_kickers = np.array([len(k.angles) for k in self.kickers])
+        self._n_kicker_list = [len(k.angles) for k in self.kickers]
         self.bumps: WheelBumps | None = None  # bumps lifting wheels (set_bumps)
         self.reset()
 
@@ -203,8 +274,7 @@ class Simulator:
         self._ready = None
         self._pending_kick = [(-1, 0.0)] * self.n_robots
         if self._delayed is not None:
-            for _, _, queue in self._delayed:
-                queue.clear()
+            self._delayed.clear()
         self.last_touch, self.last_touch_t = -1, -np.inf
         self.placed_at = np.full(self.n_robots, -np.inf)
         self.place_ball(ball)
@@ -249,10 +319,8 @@ class Simulator:
         if len(ticks) != self.n_robots or min(ticks, default=0) < 0:
             raise ValueError(f"actuation delay: need {self.n_robots} ticks >= 0, got {ticks}")
         self._delay_ticks = ticks
-        # One queue per delay: its robots' commands come due in the order they were applied.
-        delays = sorted({d for d in ticks if d})
-        self._delay_group = [delays.index(d) if d else -1 for d in ticks]
-        self._delayed = [(d, np.flatnonzero(np.array(ticks) == d), deque()) for d in delays] or None
+        w = self.wheels.voltage.shape[1]
+        self._delayed = _DelayLine(ticks, w) if any(ticks) else None
 
     def set_carpet(self, carpet: Carpet) -> None:
         """Play on ``carpet``: its grip scales every drive wheel's friction and slip stiffness
@@ -274,10 +342,8 @@ class Simulator:
             raise ValueError(f"robot {i}: voltages must be {n} finite numbers, got {volts!r}")
         if command.kick >= len(self.kickers[i].angles):
             raise ValueError(f"robot {i} has no kicker {command.kick}")
-        g = self._delay_group[i]
-        if self._delayed is not None and g >= 0:
-            d, _, queue = self._delayed[g]
-            queue.append((self._ticks + d, i, volts, command.kick, command.kick_speed))
+        if self._delayed is not None and self._delay_ticks[i]:
+            self._delayed.put(self._ticks, i, volts, command.kick, command.kick_speed)
             return
         self._hold(i, volts, command.kick, command.kick_speed)
 
@@ -304,25 +370,28 @@ class Simulator:
                 f"apply_all: need voltages ({n}, {w}), kick ({n},), kick_speed ({n},); got "
                 f"{volts.shape}, {kick.shape}, {speed.shape}"
             )
-        finite = np.isfinite(volts) | ~self._wheel_mask
-        if not finite.all():
-            i = int(np.flatnonzero(~finite.all(axis=1))[0])
-            nw = self._n_wheels[i]
-            raise ValueError(
-                f"robot {i}: voltages must be {nw} finite numbers, got {volts[i, :nw]!r}"
-            )
-        bad = kick >= self._n_kickers
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise ValueError(f"robot {i} has no kicker {int(kick[i])}")
-        if self._delayed is None:
-            self._hold_rows(None, volts, kick, speed)
+        if not math.isfinite(volts.sum()):  # one pass; only a failure looks closer
+            finite = (np.isfinite(volts) | ~self._wheel_mask).all(axis=1)
+            if not finite.all():
+                i = int(np.flatnonzero(~finite)[0])
+                nw = self._n_wheels[i]
+                raise ValueError(
+                    f"robot {i}: voltages must be {nw} finite numbers, got {volts[i, :nw]!r}"
+                )
+        kicks = kick.tolist()
+        kicking = max(kicks) >= 0
+        if kicking:
+            for i, k in enumerate(kicks):
+                if k >= self._n_kicker_list[i]:
+                    raise ValueError(f"robot {i} has no kicker {k}")
+        line = self._delayed
+        if line is None:
+            self._hold_rows(None, volts, kicks if kicking else None, speed)
             return
-        now = [i for i, g in enumerate(self._delay_group) if g < 0]
-        if now:
-            self._hold_rows(np.array(now), volts[now], kick[now], speed[now])
-        for d, rows, queue in self._delayed:
-            queue.append((self._ticks + d, rows, volts[rows], kick[rows], speed[rows]))
+        if line.now_rows is not None:
+            rows = line.now_rows
+            self._hold_rows(rows, volts[rows], kicks if kicking else None, speed)
+        line.put_rows(self._ticks, volts, kicks if kicking else None, speed)
 
     def _hold(self, i: int, volts: NDArray[np.float64], kick: int, speed: float) -> None:
         self.wheels.voltage[i, : self._n_wheels[i]] = volts
@@ -333,33 +402,36 @@ class Simulator:
         self,
         rows: NDArray[np.int64] | None,
         volts: NDArray[np.float64],
-        kick: NDArray[np.int64],
+        kicks: list[int] | None,
         speed: NDArray[np.float64],
     ) -> None:
-        """:meth:`_hold` for the robots ``rows`` (None: all), their (k, W) voltages (each
-        robot's own columns are taken), kickers and speeds (k,)."""
+        """:meth:`_hold` for the robots ``rows`` (None: all) with their (k, W) voltages (each
+        robot's own columns are taken); ``kicks`` (N,) every robot's kicker (-1: none; None:
+        nobody kicks), ``speed`` (N,) (m/s), read for ``rows`` only."""
         voltage = self.wheels.voltage
         sel = slice(None) if rows is None else rows
         if self._all_wheels:
             voltage[sel] = volts
         else:
             voltage[sel] = np.where(self._wheel_mask[sel], volts, voltage[sel])
-        if (kick >= 0).any():
-            robots = range(self.n_robots) if rows is None else rows.tolist()
-            for i, k, v in zip(robots, kick.tolist(), speed.tolist(), strict=True):
-                if k >= 0:
-                    self._pending_kick[i] = (k, v)
+        if kicks is not None:
+            for i in range(self.n_robots) if rows is None else rows.tolist():
+                if kicks[i] >= 0:
+                    self._pending_kick[i] = (int(kicks[i]), float(speed[i]))
 
     def _release_delayed(self) -> None:
         """Hand the wheels the delayed commands now due."""
-        ticks = self._ticks
-        for _, _, queue in self._delayed:
-            while queue and queue[0][0] <= ticks:
-                _, rows, volts, kick, speed = queue.popleft()
-                if isinstance(rows, int):
-                    self._hold(rows, volts, kick, speed)
-                else:
-                    self._hold_rows(rows, volts, kick, speed)
+        due = self._delayed.take(self._ticks)
+        if due is None:
+            return
+        mask, volts, kicks = due
+        voltage = self.wheels.voltage
+        if self._all_wheels and mask.all():
+            voltage[...] = volts
+        else:
+            voltage[...] = np.where(mask[:, None] & self._wheel_mask, volts, voltage)
+        for i, k, v in kicks:
+            self._pending_kick[i] = (k, v)
 
     def sensor_frame(self, i: int) -> SensorFrame:
         """Robot ``i``'s encoders and kicker state now.
