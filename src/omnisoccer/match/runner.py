@@ -50,6 +50,7 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.realism import load_realism
 from omnisoccer.core.seeding import match_rngs
 from omnisoccer.hal.camera import CameraFrame
+from omnisoccer.hal.protocol import NOTHING
 from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
 from omnisoccer.sim.camera.images import (  # the camera source parsed here, re-exported
@@ -183,6 +184,8 @@ class Match:
         self.control = AgentControl(self.agents)
         # Agent i drives robot i: the control tick's arrays are the simulator's rows.
         self._robot_order = [a.robot for a in self.agents] == list(range(sim.n_robots))
+        self._hal_views: tuple | None = None  # the HAL views _direct was found for
+        self._direct = False  # whether they are the simulator's own (the fast path)
         self.stations = [
             GroundStation(
                 t,
@@ -243,14 +246,21 @@ class Match:
         wm = vis = 0.0
         # The in-process fast path: every robot's frame to every agent in one go (the same
         # numbers as each reading its own); HAL views wrapped by a caller get per-robot reads.
-        direct = all(type(h) is SimRobotHal for h in self.hal.robots)
+        views = self.hal.robots
+        if views is not self._hal_views:
+            self._hal_views = views
+            self._direct = all(type(h) is SimRobotHal for h in views)
+        direct = self._direct
         frames = self.hal.take_frames() if direct and self.control.agents == self.agents else None
         if frames is not None:
             self.control.on_sensor_frames(frames)
-        for i, (agent, hal) in enumerate(zip(self.agents, self.hal.robots, strict=True)):
+        for i, (agent, hal) in enumerate(zip(self.agents, views, strict=True)):
+            inp = hal.read()
+            if inp is NOTHING and agent.vision is None:
+                continue  # nothing arrived, nothing to do
             wm0 = agent.world_model_seconds
             vis0 = agent.vision.stats.seconds if agent.vision is not None else 0.0
-            seen = agent.on_hal_input(hal.read(), now=t)
+            seen = agent.on_hal_input(inp, now=t)
             if agent.vision is not None:
                 vis += agent.vision.stats.seconds - vis0
                 agent.vision.send_camera_settings(hal)
@@ -278,7 +288,7 @@ class Match:
         if direct and self._robot_order:
             self.hal.write_all(*self.control.command_arrays())
         else:
-            for hal, command in zip(self.hal.robots, self.control.commands(), strict=True):
+            for hal, command in zip(views, self.control.commands(), strict=True):
                 hal.write(command)
         t7 = clock()
         tm["control"] += t7 - t6

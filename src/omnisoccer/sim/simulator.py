@@ -379,7 +379,7 @@ class Simulator:
                     f"robot {i}: voltages must be {nw} finite numbers, got {volts[i, :nw]!r}"
                 )
         kicks = kick.tolist()
-        kicking = max(kicks) >= 0
+        kicking = bool(kicks) and max(kicks) >= 0
         if kicking:
             for i, k in enumerate(kicks):
                 if k >= self._n_kicker_list[i]:
