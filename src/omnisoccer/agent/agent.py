@@ -346,6 +346,9 @@ class AgentControl:
             for idx in members.values()
         ]
         self._n_volts = max(a.controller.wheels.n for a in self.agents)
+        self._one_group = len(self._groups) == 1 and self._groups[0][0] == list(
+            range(len(self.agents))
+        )
         # Agents whose class makes its own command (a piloted robot): asked one by one.
         self._own_command = [type(a)._command is not RobotAgent._command for a in self.agents]
         # The twist estimators, one shared per encoder set: (agents, whether free wheels,
@@ -410,6 +413,14 @@ class AgentControl:
     def _voltages(self) -> NDArray[np.float64]:
         """(n, W) every agent's controller voltages of this tick (V), in agent order; agent
         ``k``'s first ``n_k`` columns (its wheels)."""
+        if self._one_group:  # every agent in one group, in order: the kernel's rows are ours
+            idx, ctrl = self._groups[0]
+            parts = []
+            for a in self.agents:
+                pose, twist, target, ff = a._control_inputs()
+                parts += (pose, twist, target, _NO_FEED_FORWARD if ff is None else ff)
+            rows = np.concatenate(parts, dtype=float).reshape(len(idx), 12)
+            return ctrl.step_rows(rows).voltages
         out = np.zeros((len(self.agents), self._n_volts))
         for idx, ctrl in self._groups:
             # Robot after robot, its pose, twist, target and feed-forward: joined, they are the
@@ -434,15 +445,14 @@ class AgentControl:
         """:meth:`commands` as arrays, agent ``k`` in row ``k``: voltages (n, W) (V; agent
         ``k``'s first ``n_k`` columns), kicker (n,) (-1: none) and kick speed (n,) (m/s)."""
         volts = self._voltages()
-        kicks: list[tuple[int, float]] = []
+        n = len(self.agents)
+        kick, speed = [-1] * n, [0.0] * n
         for k, (a, own) in enumerate(zip(self.agents, self._own_command, strict=True)):
             if own:
-                n = a.controller.wheels.n
-                cmd = a._command(volts[k, :n])
-                volts[k, :n] = cmd.voltages
-                kicks.append((int(cmd.kick), float(cmd.kick_speed)))
-            else:
-                kicks.append(a._kick())
-        kick = np.array([k for k, _ in kicks], np.int64)
-        speed = np.array([v for _, v in kicks], float)
-        return volts, kick, speed
+                nw = a.controller.wheels.n
+                cmd = a._command(volts[k, :nw])
+                volts[k, :nw] = cmd.voltages
+                kick[k], speed[k] = int(cmd.kick), float(cmd.kick_speed)
+            elif a.motion.kick is not None:  # (no planned kick: no kick, the usual case)
+                kick[k], speed[k] = a._kick()
+        return volts, np.array(kick, np.int64), np.array(speed)
