@@ -242,7 +242,7 @@ class TeamBrain:
         line (attack frame y), ``out_of_play_m`` beyond it, heading kept; it never kicks."""
         pose = sit.mate_pose[sit.mate_index(r)]
         side = 1.0 if pose[1] >= 0 else -1.0
-        x = float(np.clip(pose[0], -sit.hx + 1.0, sit.hx - 1.0))
+        x = float(min(max(pose[0], -sit.hx + 1.0), sit.hx - 1.0))  # np.clip's value
         target = np.array([x, side * (sit.hy + self.params.out_of_play_m), pose[2]])
         return (
             r,
@@ -464,7 +464,7 @@ class TeamBrain:
             x = -sit.hx + 0.35
             if cmd == "PENALTY" and not ours and self._today:  # on its goal line
                 x = -sit.hx + kl.body_radius + 0.05
-            th = face_point(spot, np.array([x, 0.0, heading]), kl, ball_radius, bp)
+            th = face_point(spot, (x, 0.0, heading), kl, ball_radius, bp)
             return np.array([x, 0.0, th])
         if cmd == "DROP_BALL":
             ours = False
@@ -514,8 +514,9 @@ class TeamBrain:
                 # inside the circle: out on its own side first, round the ball, never across
                 bx, by = _round_ball(rel, x - spot[0], y - spot[1])
                 x, y = float(spot[0] + bx), float(spot[1] + by)
-        x = float(np.clip(x, -sit.hx + 0.3, sit.hx - 0.3))
-        y = float(np.clip(y, -sit.hy + 0.3, sit.hy - 0.3))
+        # np.clip's values, without its per-call cost on two numbers
+        x = float(min(max(x, -sit.hx + 0.3), sit.hx - 0.3))
+        y = float(min(max(y, -sit.hy + 0.3), sit.hy - 0.3))
         if math.hypot(x - spot[0], y - spot[1]) < keep:  # clipped back in: go towards the centre
             ux, uy = -spot[0], -spot[1]
             n = math.hypot(ux, uy) or 1.0
@@ -523,7 +524,7 @@ class TeamBrain:
         if self._today and not ours and cmd in _LANE_PIECES and len(sit.opp_pos):
             taken = cycle.lane_places if cycle is not None else []
             x, y = _off_the_lane(sit, x, y, keep, self.params.taker_lane_m, taken)
-        return np.array([x, y, face_point(spot, np.array([x, y, heading]), kl, ball_radius, bp)])
+        return np.array([x, y, face_point(spot, (x, y, heading), kl, ball_radius, bp)])
 
 
 class _Cycle:

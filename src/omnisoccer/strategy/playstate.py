@@ -124,6 +124,8 @@ class AiCore:
                 skfuzzy.trimf(u, [2 / 3, 1.0, 1.0]),
             ]
         )
+        #: rule strengths (4,) -> their defuzzified centroid (:meth:`infer`)
+        self._centroids: dict[tuple[float, ...], float] = {}
         self.reset()
 
     def reset(self) -> None:
@@ -140,9 +142,18 @@ class AiCore:
         strength = [0.0] * 4  # plain floats: nine rules on four numbers
         for r, o, out in _RULES:
             strength[out] = max(strength[out], min(mr[r], mo[o]))
-        agg = np.minimum(np.array(strength)[:, None], self._out).max(axis=0)
-        total = float(agg.sum())
-        return float(agg @ self._u / total) if total > 0 else 0.5
+        # The centroid depends on the four rule strengths alone: saturated inputs (a ball
+        # deep in one half, a clear owner) repeat them, so each is worked out once.
+        key = tuple(strength)
+        value = self._centroids.get(key)
+        if value is None:
+            agg = np.minimum(np.array(strength)[:, None], self._out).max(axis=0)
+            total = float(agg.sum())
+            value = float(agg @ self._u / total) if total > 0 else 0.5
+            if len(self._centroids) >= _CENTROIDS_MAX:
+                self._centroids.clear()
+            self._centroids[key] = value
+        return value
 
     def tick(self, t: float, region: float, owner: float) -> PlayStateResult:
         """Advance to ``t`` (s) with the current ball region and ownership in [-1, 1]."""
@@ -163,6 +174,10 @@ class AiCore:
                     self.t_change = t
         self.t = t
         return PlayStateResult(PLAY_STATES[self.index], self.index, self.value, raw)
+
+
+#: At most this many centroids are kept (:meth:`AiCore.infer`); then they start afresh.
+_CENTROIDS_MAX = 4096
 
 
 def _band(v: float) -> int:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TypeVar
@@ -33,9 +34,18 @@ _UNKNOWN = object()  # a fact not computed yet (Situation.memo)
 
 def to_attack(p: ArrayLike, d: int) -> NDArray[np.float64]:
     """Points (..., 2) or poses (..., 3) from FCS to the attack frame of direction ``d``."""
+    if d < 0 and type(p) is np.ndarray and p.ndim == 1 and p.dtype == np.float64:
+        # the common cases (one pose, one point), without array calls
+        if p.shape[0] == 3:
+            x, y, th = p.tolist()
+            th += math.pi
+            return np.array([-x, -y, math.pi - (math.pi - th) % (2.0 * math.pi)])
+        if p.shape[0] == 2:
+            x, y = p.tolist()
+            return np.array([-x, -y])
     a = np.array(p, dtype=float)
     if d < 0:
-        if a.ndim == 1 and a.shape[0] == 3:  # the common case, without array calls
+        if a.ndim == 1 and a.shape[0] == 3:
             x, y, th = float(a[0]), float(a[1]), float(a[2]) + math.pi
             return np.array([-x, -y, math.pi - (math.pi - th) % (2.0 * math.pi)])
         a[..., :2] = -a[..., :2]
@@ -49,8 +59,8 @@ def from_attack(p: ArrayLike, d: int) -> NDArray[np.float64]:
     return to_attack(p, d)
 
 
-def _distances(xy: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(k,) distances (m) from points ``xy`` (k, 2+) to the point ``p`` (2,), read-only."""
+def _distances(xy: NDArray[np.float64], p: tuple[float, float]) -> NDArray[np.float64]:
+    """(k,) distances (m) from points ``xy`` (k, 2+) to the point ``p`` (x, y), read-only."""
     d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
     d.setflags(write=False)
     return d
@@ -64,6 +74,62 @@ def _nearest(d: NDArray[np.float64]) -> float:
 
 def _wrap(a: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+_TWO_PI = 2.0 * math.pi
+_FLIP_XY = np.array([-1.0, -1.0, 1.0])  # a velocity (vx, vy, w) into the attack frame of d = -1
+_FLIP_XY.setflags(write=False)
+
+
+def _poses_to_attack(p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`to_attack` of poses ``p`` (n, 3) for ``d = -1``, row by row in plain floats
+    (the same operations; a handful of rows costs less so than in array calls)."""
+    flat: list[float] = []
+    pi = math.pi
+    for x, y, th in p.tolist():
+        flat += (-x, -y, pi - (pi - (th + pi)) % _TWO_PI)
+    return np.array(flat, float).reshape(-1, 3)
+
+
+def _points_to_attack(p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`to_attack` of points ``p`` (m, 2) for ``d = -1``: a new array."""
+    return -p
+
+
+def _point_to_attack(p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`to_attack` of one point ``p`` (2,) for ``d = -1``: a new array."""
+    x, y = p.tolist()
+    return np.array([-x, -y])
+
+
+#: field -> (field, its half length, half width, goal half width, penalty area depth and
+#: half width, ball radius) (m), worked out once per field.
+_FIELD_FACTS: dict[int, tuple[FieldGeometry, tuple[float, ...]]] = {}
+
+
+def _field_facts(field: FieldGeometry) -> tuple[float, ...]:
+    """``field``'s numbers a situation carries (m): see :data:`_FIELD_FACTS`."""
+    got = _FIELD_FACTS.get(id(field))
+    if got is None or got[0] is not field:
+        c = field.config
+        facts = (
+            field.half_length,
+            field.half_width,
+            c.goal.inner_width / 2,
+            c.penalty_area.depth,
+            c.penalty_area.width / 2,
+            field.ball_radius,
+        )
+        if len(_FIELD_FACTS) > 64:
+            _FIELD_FACTS.clear()
+        got = _FIELD_FACTS[id(field)] = (field, facts)
+    return got[1]
+
+
+#: The situations built last, with what they were built from (``Situation.build``): the
+#: model's tables and ball arrays and the game state (by identity; kept alive here, so an
+#: identity is never reused while its entry lasts) and its time, ball owner and confidence.
+_RECENT: deque[tuple[tuple[object, ...], tuple[float, int, float], Situation]] = deque(maxlen=8)
 
 
 @dataclass(frozen=True)
@@ -134,10 +200,11 @@ class Situation:
 
     def __post_init__(self) -> None:
         derive = functools.partial(object.__setattr__, self)  # frozen: set once, here
-        derive("ball_xy", tuple(self.ball.tolist()))
+        ball_xy = tuple(self.ball.tolist())
+        derive("ball_xy", ball_xy)
         derive("ball_vel_xy", tuple(self.ball_vel.tolist()))
-        derive("mate_ball_distance", _distances(self.mate_pose, self.ball))
-        derive("opp_ball_distance", _distances(self.opp_pos, self.ball))
+        derive("mate_ball_distance", _distances(self.mate_pose, ball_xy))
+        derive("opp_ball_distance", _distances(self.opp_pos, ball_xy))
         derive("nearest_mate", _nearest(self.mate_ball_distance))
         derive("nearest_opponent", _nearest(self.opp_ball_distance))
 
@@ -145,31 +212,59 @@ class Situation:
     def build(
         cls, field: FieldGeometry, world: WorldModel, game: GameState, team: int, d: int
     ) -> Situation:
-        """The attack-frame view of ``world`` and ``game`` for ``team`` attacking ``d`` (+-1)."""
-        c = field.config
+        """The attack-frame view of ``world`` and ``game`` for ``team`` attacking ``d`` (+-1).
+
+        A situation depends only on the model's tables, ball and time and on the game
+        state, so one built from the same objects (the station's model and the copies of it
+        its robots act on, ``WorldModel.replace`` keeping the tables) is handed out again,
+        memo and all (:data:`_RECENT`): a team builds one per cycle, not one per robot."""
+        mates, opps = world.teammates, world.opponents
+        key = (field, team, d, game, mates, opps, world.ball_pos_fcs, world.ball_vel_fcs)
+        facts = (world.t, world.ball_owner, world.ball_confidence)
+        for k, f, sit in _RECENT:
+            if f == facts and all(a is b for a, b in zip(k, key, strict=True)):
+                return sit
+        sit = cls._build(field, world, game, team, d)
+        _RECENT.append((key, facts, sit))
+        return sit
+
+    @classmethod
+    def _build(
+        cls, field: FieldGeometry, world: WorldModel, game: GameState, team: int, d: int
+    ) -> Situation:
+        """:meth:`build` without the reuse: a new situation."""
         mates = world.teammates
         opps = world.opponents
         mp, mv, op, ov = mates.pose_fcs, mates.vel_fcs, opps.pos_fcs, opps.vel_fcs
         ball, ball_vel, spot = world.ball_pos_fcs, world.ball_vel_fcs, game.ball_pos_fcs
         if d < 0:  # for d = +1 the attack frame is the FCS: the (frozen) message arrays serve
-            mp, op, ball, spot = (to_attack(a, d) for a in (mp, op, ball, spot))
-            mv, ov, ball_vel = mv * np.array([d, d, 1.0]), ov * d, ball_vel * d
-        for a in (mp, mv, op, ov, ball, ball_vel, spot):
-            a.setflags(write=False)
+            mp, op = _poses_to_attack(mp), _points_to_attack(op)
+            ball, spot = _point_to_attack(ball), _point_to_attack(spot)
+            mv, ov, ball_vel = mv * _FLIP_XY, -ov, -ball_vel
+            for a in (mp, mv, op, ov, ball, ball_vel, spot):
+                a.setflags(write=False)
         owner = 0 if world.ball_owner < 0 else (1 if world.ball_owner == team else -1)
-        return cls(
+        hx, hy, goal_half, penalty_depth, penalty_half, ball_radius = _field_facts(field)
+        robot = mates.robot
+        ball_xy = tuple(ball.tolist())
+        mate_d = _distances(mp, ball_xy)
+        opp_d = _distances(op, ball_xy)
+        # The frozen dataclass's constructor sets each field through object.__setattr__;
+        # the instance's dict directly is the same object at a fraction of the cost.
+        sit = object.__new__(cls)
+        sit.__dict__.update(
             t=world.t,
-            hx=field.half_length,
-            hy=field.half_width,
-            goal_half=c.goal.inner_width / 2,
-            penalty_depth=c.penalty_area.depth,
-            penalty_half=c.penalty_area.width / 2,
-            ball_radius=field.ball_radius,
+            hx=hx,
+            hy=hy,
+            goal_half=goal_half,
+            penalty_depth=penalty_depth,
+            penalty_half=penalty_half,
+            ball_radius=ball_radius,
             ball=ball,
             ball_vel=ball_vel,
             ball_conf=world.ball_confidence,
             owner=owner,
-            mate_ids=np.array(mates.robot, int),
+            mate_ids=np.array(robot, int),
             mate_pose=mp,
             mate_vel=mv,
             mate_engaged=np.array(mates.ball_engaged, int),
@@ -180,8 +275,16 @@ class Situation:
             ours=game.target_team in (team, -1) and game.command != "STOP",
             command_age=max(0.0, world.t - game.command_t),
             spot=spot,
-            mate_rows={r: i for i, r in enumerate(mates.robot)},
+            mate_rows={r: i for i, r in enumerate(robot)},
+            ball_xy=ball_xy,
+            ball_vel_xy=tuple(ball_vel.tolist()),
+            mate_ball_distance=mate_d,
+            opp_ball_distance=opp_d,
+            nearest_mate=_nearest(mate_d),
+            nearest_opponent=_nearest(opp_d),
+            _memo={},
         )
+        return sit
 
     @property
     def own_goal(self) -> NDArray[np.float64]:
