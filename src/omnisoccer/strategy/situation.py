@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.net.messages import GameState, WorldModel
+from omnisoccer.net.messages import GameState, Opponents, Teammates, WorldModel
 
 _T = TypeVar("_T")
 _UNKNOWN = object()  # a fact not computed yet (Situation.memo)
@@ -126,10 +126,68 @@ def _field_facts(field: FieldGeometry) -> tuple[float, ...]:
     return got[1]
 
 
-#: The situations built last, with what they were built from (``Situation.build``): the
-#: model's tables and ball arrays and the game state (by identity; kept alive here, so an
-#: identity is never reused while its entry lasts) and its time, ball owner and confidence.
-_RECENT: deque[tuple[tuple[object, ...], tuple[float, int, float], Situation]] = deque(maxlen=8)
+#: The situations built last (``Situation.build``), each with what it was built from: the
+#: key of :data:`_TABLES`, the model's ball arrays (by identity), time and ball owner, and
+#: its ball confidence. The objects are kept alive here, so no identity is reused while
+#: its entry lasts.
+_RECENT: deque[tuple[tuple[object, ...], tuple[object, ...], float, Situation]] = deque(maxlen=8)
+#: The attack-frame tables (:func:`_tables`) built last, by the model's teammates and
+#: opponents tables, the game state and the field (by identity), team and direction.
+_TABLES: deque[tuple[tuple[object, ...], dict[str, object]]] = deque(maxlen=4)
+
+
+def _same(a: tuple[object, ...], b: tuple[object, ...]) -> bool:
+    """Whether keys ``a`` and ``b`` (mates, opponents, game, field, team, d) agree: the
+    same objects, the same team and direction."""
+    return (
+        a[0] is b[0]
+        and a[1] is b[1]
+        and a[2] is b[2]
+        and a[3] is b[3]
+        and a[4] == b[4]
+        and a[5] == b[5]
+    )
+
+
+def _tables(
+    field: FieldGeometry, mates: Teammates, opps: Opponents, game: GameState, team: int, d: int
+) -> dict[str, object]:
+    """A situation's fields that do not depend on the model's ball or time: the field's
+    numbers, the teammates and opponents and the game state's command, side and spot, in
+    the attack frame of ``d``; every array read-only (situations share them)."""
+    mp, mv, op, ov = mates.pose_fcs, mates.vel_fcs, opps.pos_fcs, opps.vel_fcs
+    spot = game.ball_pos_fcs
+    if d < 0:  # for d = +1 the attack frame is the FCS: the (frozen) message arrays serve
+        mp, op, spot = _poses_to_attack(mp), _points_to_attack(op), _point_to_attack(spot)
+        mv, ov = mv * _FLIP_XY, -ov
+    robot = mates.robot
+    ids, engaged, tracks = (
+        np.array(robot, int),
+        np.array(mates.ball_engaged, int),
+        np.array(opps.track, int),
+    )
+    for a in (mp, mv, op, ov, spot, ids, engaged, tracks):
+        a.setflags(write=False)
+    hx, hy, goal_half, penalty_depth, penalty_half, ball_radius = _field_facts(field)
+    return {
+        "hx": hx,
+        "hy": hy,
+        "goal_half": goal_half,
+        "penalty_depth": penalty_depth,
+        "penalty_half": penalty_half,
+        "ball_radius": ball_radius,
+        "mate_ids": ids,
+        "mate_pose": mp,
+        "mate_vel": mv,
+        "mate_engaged": engaged,
+        "opp_ids": tracks,
+        "opp_pos": op,
+        "opp_vel": ov,
+        "command": game.command,
+        "ours": game.target_team in (team, -1) and game.command != "STOP",
+        "spot": spot,
+        "mate_rows": {r: i for i, r in enumerate(robot)},
+    }
 
 
 @dataclass(frozen=True)
@@ -215,67 +273,60 @@ class Situation:
         """The attack-frame view of ``world`` and ``game`` for ``team`` attacking ``d`` (+-1).
 
         A situation depends only on the model's tables, ball and time and on the game
-        state, so one built from the same objects (the station's model and the copies of it
-        its robots act on, ``WorldModel.replace`` keeping the tables) is handed out again,
-        memo and all (:data:`_RECENT`): a team builds one per cycle, not one per robot."""
+        state. One built from the same objects (the station's model and the copies of it
+        its robots act on: ``WorldModel.replace`` keeps the tables and the ball) is handed
+        out again, memo and all; one whose model differs in its ball alone (a robot acting on
+        its own ball) shares the other's tables in the attack frame (:data:`_RECENT`,
+        :data:`_TABLES`). A team so works out its tables once per cycle, not once per
+        robot, and the values are those a build from scratch gives."""
         mates, opps = world.teammates, world.opponents
-        key = (field, team, d, game, mates, opps, world.ball_pos_fcs, world.ball_vel_fcs)
-        facts = (world.t, world.ball_owner, world.ball_confidence)
-        for k, f, sit in _RECENT:
-            if f == facts and all(a is b for a, b in zip(k, key, strict=True)):
+        key = (mates, opps, game, field, team, d)
+        ball = (world.ball_pos_fcs, world.ball_vel_fcs, world.t, world.ball_owner)
+        conf = world.ball_confidence
+        for k, b, c, sit in _RECENT:
+            if (
+                c == conf
+                and _same(k, key)
+                and b[0] is ball[0]
+                and b[1] is ball[1]
+                and b[2] == ball[2]
+                and b[3] == ball[3]
+            ):
                 return sit
-        sit = cls._build(field, world, game, team, d)
-        _RECENT.append((key, facts, sit))
+        part = next((p for k, p in _TABLES if _same(k, key)), None)
+        if part is None:
+            part = _tables(field, mates, opps, game, team, d)
+            _TABLES.append((key, part))
+        sit = cls._with_ball(part, world, game, team, d)
+        _RECENT.append((key, ball, conf, sit))
         return sit
 
     @classmethod
-    def _build(
-        cls, field: FieldGeometry, world: WorldModel, game: GameState, team: int, d: int
+    def _with_ball(
+        cls, part: dict[str, object], world: WorldModel, game: GameState, team: int, d: int
     ) -> Situation:
-        """:meth:`build` without the reuse: a new situation."""
-        mates = world.teammates
-        opps = world.opponents
-        mp, mv, op, ov = mates.pose_fcs, mates.vel_fcs, opps.pos_fcs, opps.vel_fcs
-        ball, ball_vel, spot = world.ball_pos_fcs, world.ball_vel_fcs, game.ball_pos_fcs
+        """A new situation of the tables ``part`` (:func:`_tables`) and ``world``'s ball."""
+        ball, ball_vel = world.ball_pos_fcs, world.ball_vel_fcs
         if d < 0:  # for d = +1 the attack frame is the FCS: the (frozen) message arrays serve
-            mp, op = _poses_to_attack(mp), _points_to_attack(op)
-            ball, spot = _point_to_attack(ball), _point_to_attack(spot)
-            mv, ov, ball_vel = mv * _FLIP_XY, -ov, -ball_vel
-            for a in (mp, mv, op, ov, ball, ball_vel, spot):
-                a.setflags(write=False)
+            ball, ball_vel = _point_to_attack(ball), -ball_vel
+            ball.setflags(write=False)
+            ball_vel.setflags(write=False)
         owner = 0 if world.ball_owner < 0 else (1 if world.ball_owner == team else -1)
-        hx, hy, goal_half, penalty_depth, penalty_half, ball_radius = _field_facts(field)
-        robot = mates.robot
         ball_xy = tuple(ball.tolist())
-        mate_d = _distances(mp, ball_xy)
-        opp_d = _distances(op, ball_xy)
+        mate_d = _distances(part["mate_pose"], ball_xy)  # type: ignore[arg-type]
+        opp_d = _distances(part["opp_pos"], ball_xy)  # type: ignore[arg-type]
         # The frozen dataclass's constructor sets each field through object.__setattr__;
         # the instance's dict directly is the same object at a fraction of the cost.
         sit = object.__new__(cls)
-        sit.__dict__.update(
+        fields = sit.__dict__
+        fields.update(part)
+        fields.update(
             t=world.t,
-            hx=hx,
-            hy=hy,
-            goal_half=goal_half,
-            penalty_depth=penalty_depth,
-            penalty_half=penalty_half,
-            ball_radius=ball_radius,
             ball=ball,
             ball_vel=ball_vel,
             ball_conf=world.ball_confidence,
             owner=owner,
-            mate_ids=np.array(robot, int),
-            mate_pose=mp,
-            mate_vel=mv,
-            mate_engaged=np.array(mates.ball_engaged, int),
-            opp_ids=np.array(opps.track, int),
-            opp_pos=op,
-            opp_vel=ov,
-            command=game.command,
-            ours=game.target_team in (team, -1) and game.command != "STOP",
             command_age=max(0.0, world.t - game.command_t),
-            spot=spot,
-            mate_rows={r: i for i, r in enumerate(robot)},
             ball_xy=ball_xy,
             ball_vel_xy=tuple(ball_vel.tolist()),
             mate_ball_distance=mate_d,
