@@ -721,19 +721,24 @@ def _assignments(t: float, rows: list[_Row]) -> Assignments:
     if not rows:
         return Assignments(t=t)
     robot, role, behaviour, target, aim, kicker, speed, mark = zip(*rows, strict=True)
-    columns = np.array(target), np.array(aim), np.array(speed, float)
+    columns = np.array(target, float), np.array(aim, float), np.array(speed, float)
     for a in columns:
         a.setflags(write=False)  # fresh and ours: the table may share them
-    return Assignments(
-        t=t,
-        robot=robot,
-        role=role,
-        behaviour=behaviour,
-        target_fcs=columns[0],
-        aim_fcs=columns[1],
-        kick_kicker=kicker,
-        kick_speed=columns[2],
-        mark=mark,
+    # Built as a decoded table is (the same checks; the arrays fresh, frozen, contiguous
+    # float64 of their shapes already): a third of the constructor's cost.
+    return Assignments.__wire_build__(
+        {
+            "t": t,
+            "robot": robot,
+            "role": role,
+            "behaviour": behaviour,
+            "target_fcs": columns[0],
+            "aim_fcs": columns[1],
+            "kick_kicker": kicker,
+            "kick_speed": columns[2],
+            "mark": mark,
+        },
+        columns,
     )
 
 

@@ -332,17 +332,23 @@ class StationFusion:
         owner = ball_owner(bpos, mates, opps, self.team, p.owner_distance_m) if bconf > 0 else -1
         for a in (bpos, bvel):
             a.setflags(write=False)  # fresh and ours: the model may share them
-        return WorldModel(
-            team=self.team,
-            t=t,
-            ball_pos_fcs=bpos,
-            ball_vel_fcs=bvel,
-            ball_sigma=bsig,
-            ball_confidence=min(1.0, bconf),
-            ball_owner=owner,
-            teammates=mates,
-            opponents=opps,
-            source="fused",
+        # Built as a decoded model is (the same checks, on arrays fresh, frozen, contiguous
+        # and of their shapes already).
+        return WorldModel.__wire_build__(
+            {
+                "team": self.team,
+                "t": t,
+                "ball_pos_fcs": bpos,
+                "ball_vel_fcs": bvel,
+                "ball_sigma": bsig,
+                "ball_confidence": min(1.0, bconf),
+                "ball_owner": owner,
+                "teammates": mates,
+                "opponents": opps,
+                "play_state": "",
+                "source": "fused",
+            },
+            (bpos, bvel),
         )
 
     def teammates(self, t: float) -> Teammates:
@@ -362,13 +368,18 @@ class StationFusion:
         confidence = np.array(conf, float)
         for a in (pose, vel, confidence):
             a.setflags(write=False)  # fresh and ours: the table may share them
-        return Teammates(
-            robot=tuple(m.obs.robot for m in mates),
-            pose_fcs=pose,
-            vel_fcs=vel,
-            confidence=confidence,
-            ball_engaged=tuple(m.obs.ball_engaged for m in mates),
-            role=tuple(m.role for m in mates),
+        # Built as a decoded table is (the same checks; arrays fresh, frozen, contiguous and
+        # of their shapes already): a third of the constructor's cost.
+        return Teammates.__wire_build__(
+            {
+                "robot": tuple(m.obs.robot for m in mates),
+                "pose_fcs": pose,
+                "vel_fcs": vel,
+                "confidence": confidence,
+                "ball_engaged": tuple(m.obs.ball_engaged for m in mates),
+                "role": tuple(m.role for m in mates),
+            },
+            (pose, vel, confidence),
         )
 
     # ------------------------------------------------------------ steps
