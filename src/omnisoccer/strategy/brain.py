@@ -45,7 +45,7 @@ from omnisoccer.strategy.behaviours import (
     into_goal,
 )
 from omnisoccer.strategy.playstate import AiCore, AiCoreParams, PlayStateResult, ownership
-from omnisoccer.strategy.roles import RoleEngine, RoleParams, role_positions
+from omnisoccer.strategy.roles import RoleEngine, RoleParams, role_places
 from omnisoccer.strategy.runner import (  # re-exported: the robot side lives in runner.py
     BehaviourRunner,
     MotionCommand,
@@ -550,8 +550,8 @@ class _Cycle:
         if spread is None:
             same = sorted(k for k, v in self.roles.items() if v == role)
             sit = self.sit
-            pos = role_positions((role,) * len(same), sit.ball, sit.hx, sit.hy, sit.penalty_depth)
-            spread = self._slots[role] = dict(zip(same, map(tuple, pos.tolist()), strict=True))
+            xy = role_places((role,) * len(same), sit.ball, sit.hx, sit.hy, sit.penalty_depth)
+            spread = self._slots[role] = {r: (xy[2 * i], xy[2 * i + 1]) for i, r in enumerate(same)}
         return spread[r]
 
 

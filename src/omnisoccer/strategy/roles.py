@@ -86,6 +86,13 @@ def role_positions(
     roles: tuple[str, ...], ball: NDArray[np.float64], hx: float, hy: float, penalty_depth: float
 ) -> NDArray[np.float64]:
     """(k, 2) where each role slot stands (attack frame, m); same-named slots spread out."""
+    return np.array(role_places(roles, ball, hx, hy, penalty_depth), float).reshape(-1, 2)
+
+
+def role_places(
+    roles: tuple[str, ...], ball: NDArray[np.float64], hx: float, hy: float, penalty_depth: float
+) -> list[float]:
+    """:func:`role_positions` as a flat list ``[x0, y0, x1, y1, ...]`` of floats (m)."""
     bx, by = float(ball[0]), float(ball[1])
     out: list[float] = []  # x0, y0, x1, y1, ...
     seen: dict[str, int] = {}
@@ -107,7 +114,7 @@ def role_positions(
             out += (min(x, bx - 0.8), y)
         else:
             out += (-hx + 0.3, 0.0)
-    return np.array(out, float).reshape(-1, 2)
+    return out
 
 
 @functools.lru_cache(maxsize=32)
