@@ -127,9 +127,9 @@ def _field_facts(field: FieldGeometry) -> tuple[float, ...]:
 
 
 #: The situations built last (``Situation.build``), each with what it was built from: the
-#: key of :data:`_TABLES`, the model's ball arrays (by identity), time and ball owner, and
-#: its ball confidence. The objects are kept alive here, so no identity is reused while
-#: its entry lasts.
+#: key of :data:`_TABLES`, the model's ball arrays and time (by identity: a copy of the model
+#: shares them), its ball owner, and its ball confidence (by identity). The objects are kept
+#: alive here, so no identity is reused while its entry lasts.
 _RECENT: deque[tuple[tuple[object, ...], tuple[object, ...], float, Situation]] = deque(maxlen=8)
 #: The attack-frame tables (:func:`_tables`) built last, by the model's teammates and
 #: opponents tables, the game state and the field (by identity), team and direction.
@@ -273,27 +273,27 @@ class Situation:
         """The attack-frame view of ``world`` and ``game`` for ``team`` attacking ``d`` (+-1).
 
         A situation depends only on the model's tables, ball and time and on the game
-        state. One built from the same objects (the station's model and the copies of it
-        its robots act on: ``WorldModel.replace`` keeps the tables and the ball) is handed
-        out again, memo and all; one whose model differs in its ball alone (a robot acting on
-        its own ball) shares the other's tables in the attack frame (:data:`_RECENT`,
-        :data:`_TABLES`). A team so works out its tables once per cycle, not once per
-        robot, and the values are those a build from scratch gives."""
+        state. One built from the same objects, by identity (the station's model and the
+        copies of it its robots act on: ``WorldModel.replace`` keeps the tables and the
+        ball), is handed out again, memo and all; one whose model differs in its ball alone
+        (a robot acting on its own ball) shares the other's tables in the attack frame
+        (:data:`_RECENT`, :data:`_TABLES`). A team so works out its tables once per cycle,
+        not once per robot, and the values are those a build from scratch gives."""
         mates, opps = world.teammates, world.opponents
         key = (mates, opps, game, field, team, d)
         ball = (world.ball_pos_fcs, world.ball_vel_fcs, world.t, world.ball_owner)
         conf = world.ball_confidence
-        for k, b, c, sit in _RECENT:
+        for k, b, c, sit in tuple(_RECENT):  # a copy: another thread may append
             if (
-                c == conf
+                c is conf
                 and _same(k, key)
                 and b[0] is ball[0]
                 and b[1] is ball[1]
-                and b[2] == ball[2]
+                and b[2] is ball[2]
                 and b[3] == ball[3]
             ):
                 return sit
-        part = next((p for k, p in _TABLES if _same(k, key)), None)
+        part = next((p for k, p in tuple(_TABLES) if _same(k, key)), None)
         if part is None:
             part = _tables(field, mates, opps, game, team, d)
             _TABLES.append((key, part))
