@@ -336,8 +336,10 @@ def evaluate(ckpt: Path, env_kwargs: dict, start: str, episodes: int, repeat: in
     }
 
 
-def plot(rows: list[dict], kinds, path: Path) -> None:
-    """Success rate per start kind and the curriculum's stage against the steps."""
+def plot(rows: list[dict], kinds, path: Path, window: int = 100) -> None:
+    """Success rate and mean return per start kind, each over the last ``window`` episodes of
+    that kind (weighted by the rollouts' episode counts), against the decisions; dashed: the
+    curriculum moves on."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -347,9 +349,16 @@ def plot(rows: list[dict], kinds, path: Path) -> None:
         return
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     for k in kinds:
-        pts = [
-            (r["steps"], r[f"success_{k}"], r[f"return_{k}"]) for r in rows if f"success_{k}" in r
-        ]
+        mine = [r for r in rows if r.get(f"episodes_{k}")]
+        pts = []
+        for j, r in enumerate(mine):
+            n = ok = ret = 0.0
+            for q in reversed(mine[: j + 1]):
+                m = q[f"episodes_{k}"]
+                n, ok, ret = n + m, ok + m * q[f"success_{k}"], ret + m * q[f"return_{k}"]
+                if n >= window:
+                    break
+            pts.append((r["steps"], ok / n, ret / n))
         if pts:
             s, ok, ret = zip(*pts, strict=True)
             ax.plot(s, ok, label=f"{k} starts")
@@ -358,12 +367,12 @@ def plot(rows: list[dict], kinds, path: Path) -> None:
         if r1["stage"] != r0["stage"]:
             for a in (ax, bx):
                 a.axvline(r1["steps"], color="grey", lw=0.8, ls="--")
-    ax.set_ylabel("success rate (rollout)")
+    ax.set_ylabel(f"success rate (last {window})")
     ax.set_ylim(-0.02, 1.02)
     ax.legend(fontsize=8)
-    bx.set_ylabel("mean return")
-    bx.set_xlabel("environment steps (dashed: the curriculum moves on)")
-    ax.set_title("PPO on omnisoccer/Shoot-v0 (truth stack), curriculum spot -> near -> far")
+    bx.set_ylabel(f"mean return (last {window})")
+    bx.set_xlabel("PPO decisions (10 Hz; dashed: the curriculum moves on)")
+    ax.set_title("PPO on omnisoccer/Shoot-v0, curriculum spot -> near -> far")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
