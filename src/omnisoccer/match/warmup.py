@@ -42,7 +42,6 @@ KERNELS = (
     "omnisoccer.sim.camera.sensing.sense_frames",
     "omnisoccer.sim.traction.traction_step",
     "omnisoccer.strategy.potential._plan_kernel",
-    "omnisoccer.vision.kernels.points_in_field_rcs",
     "omnisoccer.worldmodel.frames._admissible_obstacles",
     "omnisoccer.worldmodel.frames._ball_sightings",
     "omnisoccer.worldmodel.frames._best_balls",
