@@ -114,33 +114,29 @@ def observation_from_detections(
     # handful of sightings, for which NumPy's per-call cost is more than the arithmetic.
     var_xy, var_th = max(var_xy, 0.0), max(var_th, 0.0)
     cos, sin, rem, sqrt, tau = math.cos, math.sin, math.remainder, math.sqrt, 2 * math.pi
-    balls: list[float] = []
-    for b in _nearest(detections.balls, MAX_BALLS):
-        d, a = b.distance, th + b.bearing
-        sr, st = model.ball_sigmas(d, b.confidence)
-        balls += (
+
+    def placed(d: float, bearing: float, conf: float, sr: float, st: float) -> tuple:
+        a = th + bearing
+        return (
             x0 + d * cos(a),
             y0 + d * sin(a),
             d,
             sqrt(0.5 * (sr * sr + st * st) + var_xy + d * d * var_th),
-            min(max(float(b.confidence), 0.0), 1.0),
+            min(max(float(conf), 0.0), 1.0),
             rem(a, tau),
             sr,
             st,
         )
+
+    balls: list[float] = []
+    for b in _nearest(detections.balls, MAX_BALLS):
+        balls += placed(
+            b.distance, b.bearing, b.confidence, *model.ball_sigmas(b.distance, b.confidence)
+        )
     obstacles: list[float] = []
     for o in _nearest(detections.obstacles, MAX_OBSTACLES):
-        d, a = o.distance, th + o.bearing
-        sr, st = model.obstacle_sigmas(d)
+        obstacles += placed(o.distance, o.bearing, o.confidence, *model.obstacle_sigmas(o.distance))
         obstacles += (
-            x0 + d * cos(a),
-            y0 + d * sin(a),
-            d,
-            sqrt(0.5 * (sr * sr + st * st) + var_xy + d * d * var_th),
-            min(max(float(o.confidence), 0.0), 1.0),
-            rem(a, tau),
-            sr,
-            st,
             max(o.width / 2, 0.05),
             team_colours.index(o.team) if o.team in team_colours else -1,
         )
