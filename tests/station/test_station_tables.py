@@ -1,5 +1,5 @@
-"""The station's tables and model (teammates, opponents, world model, assignments) are built
-as decoded messages are, without the constructor: they hold what the constructor would make
+"""The station's tables and model (teammates, opponents, world model, assignments), built
+without copying its own fresh arrays (``Message.owned``), hold what the constructor would make
 of the same fields, frozen, and a bad value is refused as the constructor refuses it."""
 
 from __future__ import annotations

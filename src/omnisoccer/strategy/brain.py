@@ -722,23 +722,17 @@ def _assignments(t: float, rows: list[_Row]) -> Assignments:
         return Assignments(t=t)
     robot, role, behaviour, target, aim, kicker, speed, mark = zip(*rows, strict=True)
     columns = np.array(target, float), np.array(aim, float), np.array(speed, float)
-    for a in columns:
-        a.setflags(write=False)  # fresh and ours: the table may share them
-    # Built as a decoded table is (the same checks; the arrays fresh, frozen, contiguous
-    # float64 of their shapes already): a third of the constructor's cost.
-    return Assignments.__wire_build__(
-        {
-            "t": t,
-            "robot": robot,
-            "role": role,
-            "behaviour": behaviour,
-            "target_fcs": columns[0],
-            "aim_fcs": columns[1],
-            "kick_kicker": kicker,
-            "kick_speed": columns[2],
-            "mark": mark,
-        },
-        columns,
+    # Fresh arrays of ours: the table keeps them (the constructor's checks, no copies).
+    return Assignments.owned(
+        t=t,
+        robot=robot,
+        role=role,
+        behaviour=behaviour,
+        target_fcs=columns[0],
+        aim_fcs=columns[1],
+        kick_kicker=kicker,
+        kick_speed=columns[2],
+        mark=mark,
     )
 
 

@@ -330,25 +330,19 @@ class StationFusion:
         else:
             bpos, bvel, bconf, bsig = np.zeros(2), np.zeros(2), 0.0, 10.0
         owner = ball_owner(bpos, mates, opps, self.team, p.owner_distance_m) if bconf > 0 else -1
-        for a in (bpos, bvel):
-            a.setflags(write=False)  # fresh and ours: the model may share them
-        # Built as a decoded model is (the same checks, on arrays fresh, frozen, contiguous
-        # and of their shapes already).
-        return WorldModel.__wire_build__(
-            {
-                "team": self.team,
-                "t": t,
-                "ball_pos_fcs": bpos,
-                "ball_vel_fcs": bvel,
-                "ball_sigma": bsig,
-                "ball_confidence": min(1.0, bconf),
-                "ball_owner": owner,
-                "teammates": mates,
-                "opponents": opps,
-                "play_state": "",
-                "source": "fused",
-            },
-            (bpos, bvel),
+        # Fresh arrays of ours: the model keeps them (the constructor's checks, no copies).
+        return WorldModel.owned(
+            team=self.team,
+            t=t,
+            ball_pos_fcs=bpos,
+            ball_vel_fcs=bvel,
+            ball_sigma=bsig,
+            ball_confidence=min(1.0, bconf),
+            ball_owner=owner,
+            teammates=mates,
+            opponents=opps,
+            play_state="",
+            source="fused",
         )
 
     def teammates(self, t: float) -> Teammates:
@@ -366,20 +360,15 @@ class StationFusion:
             conf.append(min(1.0, m.obs.pose_confidence * math.exp(-age / tau)))
         pose, vel = np.array(poses, float).reshape(-1, 3), np.array(vels, float).reshape(-1, 3)
         confidence = np.array(conf, float)
-        for a in (pose, vel, confidence):
-            a.setflags(write=False)  # fresh and ours: the table may share them
-        # Built as a decoded table is (the same checks; arrays fresh, frozen, contiguous and
-        # of their shapes already): a third of the constructor's cost.
-        return Teammates.__wire_build__(
-            {
-                "robot": tuple(m.obs.robot for m in mates),
-                "pose_fcs": pose,
-                "vel_fcs": vel,
-                "confidence": confidence,
-                "ball_engaged": tuple(m.obs.ball_engaged for m in mates),
-                "role": tuple(m.role for m in mates),
-            },
-            (pose, vel, confidence),
+        # The table's checks without a copy of the fresh ones (the reshaped rows are views:
+        # copied, as the constructor copies them).
+        return Teammates.owned(
+            robot=tuple(m.obs.robot for m in mates),
+            pose_fcs=pose,
+            vel_fcs=vel,
+            confidence=confidence,
+            ball_engaged=tuple(m.obs.ball_engaged for m in mates),
+            role=tuple(m.role for m in mates),
         )
 
     # ------------------------------------------------------------ steps

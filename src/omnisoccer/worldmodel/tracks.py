@@ -306,20 +306,9 @@ class ObstacleTracker:
             pr.confidence_tau,
             min_confidence,
         )
-        # Fresh arrays nobody else holds: frozen here, the table is built as a decoded one is
-        # (the same checks, without the constructor's copies of memory numba owns).
-        for a in (pos, vel, sigma, conf):
-            a.setflags(write=False)
-        return Opponents.__wire_build__(
-            {
-                "track": tuple(ids.tolist()),
-                "pos_fcs": pos,
-                "vel_fcs": vel,
-                "sigma": sigma,
-                "confidence": conf,
-            },
-            (pos, vel, sigma, conf),
-        )
+        # numba owns these arrays' memory, so the table copies them (net.messages shares only
+        # arrays it can prove nobody writes); freezing them here would not spare the copy.
+        return Opponents(track=ids, pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf)
 
     # ------------------------------------------------------------ internals
     def _alloc(self, cap: int) -> None:
