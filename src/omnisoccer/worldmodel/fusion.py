@@ -358,10 +358,12 @@ class StationFusion:
             poses += (r[INFO_X] + vx * lag, r[INFO_Y] + vy * lag, r[INFO_THETA])
             vels += (vx, vy, r[INFO_W])
             conf.append(min(1.0, m.obs.pose_confidence * math.exp(-age / tau)))
-        pose, vel = np.array(poses, float).reshape(-1, 3), np.array(vels, float).reshape(-1, 3)
+        flat = np.array(poses, float), np.array(vels, float)
+        for a in flat:
+            a.setflags(write=False)  # the rows below are views of these: frozen, kept as they are
+        pose, vel = flat[0].reshape(-1, 3), flat[1].reshape(-1, 3)
         confidence = np.array(conf, float)
-        # The table's checks without a copy of the fresh ones (the reshaped rows are views:
-        # copied, as the constructor copies them).
+        # Fresh arrays of ours: the table keeps them (the constructor's checks, no copies).
         return Teammates.owned(
             robot=tuple(m.obs.robot for m in mates),
             pose_fcs=pose,
