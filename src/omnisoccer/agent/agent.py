@@ -26,13 +26,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from omnisoccer.agent.half import HalfParams, HalfResolver, settle_half
-from omnisoccer.agent.twist import TwistEstimator
+from omnisoccer.agent.twist import TwistEstimator, TwistRow
 from omnisoccer.agent.vision import RobotVision, VisionConfig
 from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.detections import Detections
-from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+from omnisoccer.hal.frames import ActuatorCommand, SensorFrame, SensorFrames
 from omnisoccer.hal.protocol import HalInput
 from omnisoccer.localization.localizer import Localizer, LocalizerParams
 from omnisoccer.localization.odometry import EncoderWheels
@@ -130,7 +130,10 @@ class RobotAgent:
         self.localizer.own_half_sign = -int(attack_direction)
         self.half = HalfResolver(params.half)
         self.station_world: WorldModel | None = None  # the newest fused model received
-        self.twist = TwistEstimator(EncoderWheels.from_robot(config, wheels))
+        # Its own velocity (n = 1; a row of a shared estimator under AgentControl).
+        self.twist: TwistEstimator | TwistRow = TwistEstimator(
+            EncoderWheels.from_robot(config, wheels)
+        )
         self.local = LocalWorldModel(robot, team, params.local)
         self.sensor = params.sensor
         self.runner = BehaviourRunner(
@@ -193,15 +196,23 @@ class RobotAgent:
 
     def on_sensor_frame(self, frame: SensorFrame) -> None:
         """Encoders: predict the pose, update the own velocity."""
-        self._frames += 1
-        if self._frames % self.odometry_every == 0 and not self.localizer.on_sensor_frame(
-            frame, now=frame.t
-        ):
+        if not self._predict(frame):
             return  # malformed: rejected and counted by localization
         if _finite(frame.free_ticks) and _finite(frame.drive_ticks):
             self.twist.update(frame, float(self.localizer.estimate().pose[2]))
-        self.ball_in_mouth = frame.ball_in_mouth
-        ready = frame.kicker_ready
+        self._take_kickers(frame.ball_in_mouth, frame.kicker_ready)
+
+    def _predict(self, frame: SensorFrame) -> bool:
+        """Count the frame and, every ``odometry_every``-th, predict the pose with it; False
+        if localization rejected it as malformed."""
+        self._frames += 1
+        if self._frames % self.odometry_every:
+            return True
+        return self.localizer.on_sensor_frame(frame, now=frame.t)
+
+    def _take_kickers(self, ball_in_mouth: int, ready: NDArray[np.bool_]) -> None:
+        """A frame's kicker state: which mouth holds the ball, which kickers are charged."""
+        self.ball_in_mouth = ball_in_mouth
         if ready is not self._kicker_ready_of:
             self.kicker_ready = tuple(np.asarray(ready, bool).tolist())
             # The in-process simulator hands the same read-only array until readiness
@@ -290,14 +301,20 @@ class RobotAgent:
     def _command(self, voltages: NDArray[np.float64]) -> ActuatorCommand:
         """The command for the controller's ``voltages`` (n,) (V), with the planned kick if
         its kicker holds the ball and is charged."""
+        kick, speed = self._kick()
+        return ActuatorCommand(voltages, kick=kick, kick_speed=speed)
+
+    def _kick(self) -> tuple[int, float]:
+        """The planned kick ``(kicker, speed m/s)`` if its kicker holds the ball, the game
+        runs and the kicker is charged; ``(-1, 0.0)`` otherwise."""
         m = self.motion
-        kick, speed = -1, 0.0
-        if m.kick is not None and m.kick[0] == self.ball_in_mouth and self.game.running:
-            kick, speed = m.kick
-            ready = self.kicker_ready
-            if kick < len(ready) and not ready[kick]:
-                kick, speed = -1, 0.0
-        return ActuatorCommand(voltages, kick=int(kick), kick_speed=float(speed))
+        if m.kick is None or m.kick[0] != self.ball_in_mouth or not self.game.running:
+            return -1, 0.0
+        kick, speed = m.kick
+        ready = self.kicker_ready
+        if kick < len(ready) and not ready[kick]:
+            return -1, 0.0
+        return int(kick), float(speed)
 
 
 _NO_FEED_FORWARD = np.zeros(3)  # (m/s, m/s, rad/s): a target that does not move
@@ -305,12 +322,16 @@ _NO_FEED_FORWARD.setflags(write=False)
 
 
 class AgentControl:
-    """The control tick of several agents in one process: one controller kernel call per
-    group of robots with the same controller (gains, wheels, period) instead of one per robot.
+    """The 200 Hz tick of several agents in one process, each stage one call for all of them:
+    the sensor frames of one instant (:meth:`on_sensor_frames`: one twist update per group of
+    robots with the same encoder set) and the control (one controller kernel call per group
+    of robots with the same controller: gains, wheels, period; :meth:`commands` or
+    :meth:`command_arrays`).
 
-    The commands are those of each agent's :meth:`RobotAgent.control`, to the bit: each
-    agent's controller keeps its memory in its row of the group's (see
-    :meth:`PoseController.sharing`), so an agent can still be controlled alone.
+    The numbers are those of each agent's :meth:`RobotAgent.on_sensor_frame` and
+    :meth:`RobotAgent.control`, to the bit: each agent's controller and twist estimator keep
+    their memory in their rows of the group's (:meth:`PoseController.sharing`,
+    :meth:`TwistEstimator.sharing`), so an agent can still be fed and controlled alone.
 
     Args:
         agents: the agents, in the order :meth:`commands` returns theirs.
@@ -325,10 +346,83 @@ class AgentControl:
             (idx, PoseController.sharing([self.agents[i].controller for i in idx]))
             for idx in members.values()
         ]
+        self._n_volts = max(a.controller.wheels.n for a in self.agents)
+        self._one_group = len(self._groups) == 1 and self._groups[0][0] == list(
+            range(len(self.agents))
+        )
+        # Agents whose class makes its own command (a piloted robot): asked one by one.
+        self._own_command = [type(a)._command is not RobotAgent._command for a in self.agents]
+        # The twist estimators, one shared per encoder set: (agents, whether free wheels,
+        # wheel count, the shared estimator).
+        sets: dict[tuple, list[int]] = {}
+        for i, a in enumerate(self.agents):
+            tw = a.twist
+            b, k = (tw.batch, tw.row) if isinstance(tw, TwistRow) else (tw, 0)
+            sets.setdefault((b.n_wheels, b.free[k], b.tau), []).append(i)
+        self._twists = []
+        for (m, free, _), idx in sets.items():
+            shared = TwistEstimator.sharing([self.agents[i].twist for i in idx])
+            for r, i in enumerate(idx):
+                self.agents[i].twist = shared.row(r)
+            self._twists.append((idx, free, m, shared))
 
-    def commands(self) -> list[ActuatorCommand]:
-        """Every agent's command for this control tick, in agent order."""
-        out: list[ActuatorCommand | None] = [None] * len(self.agents)
+    def on_sensor_frames(self, frames: SensorFrames) -> None:
+        """Every agent's sensor frame of one instant (``frames.frame(agent.robot)``): what
+        each agent's :meth:`RobotAgent.on_sensor_frame` does with it, one twist update per
+        encoder set."""
+        agents = self.agents
+        if not (_finite(frames.free_ticks) and _finite(frames.drive_ticks)):
+            for a in agents:  # counts a robot alone may reject: the one-robot path
+                a.on_sensor_frame(frames.frame(a.robot))
+            return
+        # Every odometry_every-th frame of an agent: its pose predicted, all such agents'
+        # odometry in one call (Localizer.on_sensor_frames).
+        due = []
+        for k, a in enumerate(agents):
+            a._frames += 1
+            if a._frames % a.odometry_every == 0:
+                due.append(k)
+        took = [True] * len(agents)  # which agents' localization took the frame
+        if due:
+            locs = [agents[k].localizer for k in due]
+            robots = [agents[k].robot for k in due]
+            for k, ok in zip(
+                due, Localizer.on_sensor_frames(locs, frames, robots, now=frames.t), strict=True
+            ):
+                took[k] = ok
+        headings = [
+            float(a.localizer.estimate().pose[2]) if ok else 0.0
+            for a, ok in zip(agents, took, strict=True)
+        ]
+        all_took = all(took)
+        for idx, free, m, shared in self._twists:
+            ticks = frames.free_ticks if free else frames.drive_ticks
+            rows = idx if all_took else [r for r, i in enumerate(idx) if took[i]]
+            members = idx if all_took else [idx[r] for r in rows]
+            robots = [agents[i].robot for i in members]
+            shared.update_rows(
+                frames.t,
+                ticks[robots, :m],
+                [headings[i] for i in members],
+                None if all_took else rows,
+            )
+        mouths, ready = frames.ball_in_mouth, frames.kicker_ready
+        for a, ok in zip(agents, took, strict=True):
+            if ok:
+                a._take_kickers(mouths[a.robot], ready[a.robot])
+
+    def _voltages(self) -> NDArray[np.float64]:
+        """(n, W) every agent's controller voltages of this tick (V), in agent order; agent
+        ``k``'s first ``n_k`` columns (its wheels)."""
+        if self._one_group:  # every agent in one group, in order: the kernel's rows are ours
+            idx, ctrl = self._groups[0]
+            parts = []
+            for a in self.agents:
+                pose, twist, target, ff = a._control_inputs()
+                parts += (pose, twist, target, _NO_FEED_FORWARD if ff is None else ff)
+            rows = np.concatenate(parts, dtype=float).reshape(len(idx), 12)
+            return ctrl.step_rows(rows).voltages
+        out = np.zeros((len(self.agents), self._n_volts))
         for idx, ctrl in self._groups:
             # Robot after robot, its pose, twist, target and feed-forward: joined, they are the
             # kernel's (r, 12) input rows (one NumPy call, not a conversion per input).
@@ -338,6 +432,28 @@ class AgentControl:
                 parts += (pose, twist, target, _NO_FEED_FORWARD if ff is None else ff)
             rows = np.concatenate(parts, dtype=float).reshape(len(idx), 12)
             volts = ctrl.step_rows(rows).voltages
-            for k, i in enumerate(idx):
-                out[i] = self.agents[i]._command(volts[k])
-        return out  # type: ignore[return-value]
+            out[idx, : volts.shape[1]] = volts
+        return out
+
+    def commands(self) -> list[ActuatorCommand]:
+        """Every agent's command for this control tick, in agent order."""
+        volts = self._voltages()
+        return [a._command(volts[k, : a.controller.wheels.n]) for k, a in enumerate(self.agents)]
+
+    def command_arrays(
+        self,
+    ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
+        """:meth:`commands` as arrays, agent ``k`` in row ``k``: voltages (n, W) (V; agent
+        ``k``'s first ``n_k`` columns), kicker (n,) (-1: none) and kick speed (n,) (m/s)."""
+        volts = self._voltages()
+        n = len(self.agents)
+        kick, speed = [-1] * n, [0.0] * n
+        for k, (a, own) in enumerate(zip(self.agents, self._own_command, strict=True)):
+            if own:
+                nw = a.controller.wheels.n
+                cmd = a._command(volts[k, :nw])
+                volts[k, :nw] = cmd.voltages
+                kick[k], speed[k] = int(cmd.kick), float(cmd.kick_speed)
+            elif a.motion.kick is not None:  # (no planned kick: no kick, the usual case)
+                kick[k], speed[k] = a._kick()
+        return volts, np.array(kick, np.int64), np.array(speed)

@@ -1,63 +1,215 @@
-"""The robot's own velocity from its free-wheel encoders, for the controllers' derivative term.
+"""The robots' own velocity from their free-wheel encoders, for the controllers' derivative term.
 
-Per sensor frame: rim distances (m) since the last frame over the frame interval give rim
-speeds, the kinematics give the body twist (RCS), the heading estimate rotates it into the
-field frame, and a first-order low-pass with time constant ``tau`` (s) smooths quantisation::
+Per sensor frame of robot ``i``: rim distances (m) since its last frame over the frame interval
+give rim speeds, the kinematics give the body twist (RCS), the heading estimate rotates it into
+the field frame, and a first-order low-pass with time constant ``tau`` (s) smooths
+quantisation::
 
     twist_fcs <- twist_fcs + (dt / (tau + dt)) (R(theta) W^+ (d_rim / dt) - twist_fcs)
+
+One :class:`TwistEstimator` keeps this state for ``n`` robots as arrays and updates the rows of
+one instant in one NumPy pass (:meth:`TwistEstimator.update_rows`); a robot alone is the case
+``n = 1`` (:meth:`TwistEstimator.update`, one frame). The rows are independent: a batch update
+gives each row the numbers its own update would, to the bit (``W^+`` is applied by one BLAS
+matrix-vector product per row, as for one robot).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.hal.frames import SensorFrame
 from omnisoccer.localization.odometry import EncoderWheels
 
 
-class TwistEstimator:
-    """Low-passed body velocity in the field frame from encoder frames.
+def twist_step(
+    twist_fcs: NDArray[np.float64],
+    dt: NDArray[np.float64],
+    d_rim: NDArray[np.float64],
+    inverse: NDArray[np.float64],
+    heading: Sequence[float],
+    tau: float,
+) -> NDArray[np.float64]:
+    """One low-pass step of ``k`` robots (the module's formula).
 
     Args:
-        wheels: the encoder set to use (free wheels on omni3).
+        twist_fcs: (k, 3) the previous twists ``[vx, vy, omega]`` (m/s, rad/s, FCS).
+        dt: (k,) the frame intervals (s), each > 0.
+        d_rim: (k, m) rim distances rolled over the intervals (m).
+        inverse: (3, m) or (k, 3, m) the kinematics' pseudo-inverse ``W^+`` (rim speeds to
+            the body twist, RCS).
+        heading: (k,) heading estimates (rad, FCS).
+        tau: the low-pass time constant (s).
+
+    Returns:
+        (k, 3) the new twists (m/s, rad/s, FCS), a new array.
+    """
+    rates = d_rim / dt[:, None]
+    # W^+ rates per row: a stacked matmul runs one BLAS matrix-vector product per row, the same
+    # call (and floats) as one robot's ``inverse @ rates``.
+    body = np.matmul(inverse, rates[:, :, None])[:, :, 0]
+    u, v, w = body[:, 0], body[:, 1], body[:, 2]
+    # math's cos and sin (libm), the same floats as for one robot on any CPU.
+    c = np.array([math.cos(h) for h in heading])
+    s = np.array([math.sin(h) for h in heading])
+    a = dt / (tau + dt)
+    vx, vy, om = twist_fcs[:, 0], twist_fcs[:, 1], twist_fcs[:, 2]
+    out = np.empty_like(twist_fcs)
+    out[:, 0] = vx + a * (c * u - s * v - vx)
+    out[:, 1] = vy + a * (s * u + c * v - vy)
+    out[:, 2] = om + a * (w - om)
+    return out
+
+
+class TwistEstimator:
+    """Low-passed body velocity in the field frame from encoder frames, of ``n`` robots with
+    the same number of encoder wheels.
+
+    Args:
+        wheels: the encoder set to use (free wheels on omni3), one for all rows or one per row.
         tau: low-pass time constant (s).
+        n: number of robots (rows); with a sequence of ``wheels``, its length.
+
+    Attributes:
+        twists_fcs: (n, 3) every row's twist ``[vx, vy, omega]`` (m/s, rad/s, FCS). Each
+            update makes a new array (an array handed out is never changed afterwards).
     """
 
-    def __init__(self, wheels: EncoderWheels, tau: float = 0.02) -> None:
-        self.wheels = wheels
-        self.tau = tau
-        self.twist_fcs = np.zeros(3)
-        self._last: tuple[float, list[float]] | None = None
-        self._inverse = wheels.geometry.inverse  # rim speeds -> twist_rcs (kinematics)
-        self._free = wheels.source == "free"
-        self._metres_per_tick = wheels.metres_per_tick
+    def __init__(
+        self,
+        wheels: EncoderWheels | Sequence[EncoderWheels],
+        tau: float = 0.02,
+        n: int | None = None,
+    ) -> None:
+        sets = [wheels] * (n or 1) if isinstance(wheels, EncoderWheels) else list(wheels)
+        if n is not None and len(sets) != n:
+            raise ValueError(f"twist estimator: {len(sets)} wheel sets for {n} robots")
+        m = sets[0].n
+        if any(w.n != m for w in sets):
+            raise ValueError("twist estimator: the robots' encoder sets differ in size")
+        self.wheels = sets[0]
+        self.wheel_sets = sets
+        self.tau = float(tau)
+        self.n, self.n_wheels = len(sets), m
+        self.free = [w.source == "free" for w in sets]
+        # (n, 1) rim distance of one count (m); (3, m) or (n, 3, m) rim speeds -> twist_rcs.
+        self._metres_per_tick = np.array([[w.metres_per_tick] for w in sets])
+        inverses = [w.geometry.inverse for w in sets]
+        same = all(np.array_equal(x, inverses[0]) for x in inverses)
+        self._inverse = inverses[0] if same else np.stack(inverses)
+        self.twists_fcs = np.zeros((self.n, 3))
+        self._t = np.full(self.n, np.nan)  # time of each row's last frame (s); NaN: none yet
+        self._rim = np.zeros((self.n, m))  # each row's rim distances then (m)
+
+    @property
+    def twist_fcs(self) -> NDArray[np.float64]:
+        """(3,) the twist of a single robot (row 0; m/s, rad/s, FCS)."""
+        return self.twists_fcs[0]
 
     def update(self, frame: SensorFrame, heading: float) -> NDArray[np.float64]:
-        """Fold in one frame (already validated by localization); returns (3,) twist, FCS."""
-        ticks = frame.free_ticks if self._free else frame.drive_ticks
-        # Scalars, not 3-vectors: this runs per robot per control tick. (A count times the
-        # distance per count is the same float as NumPy's int64 -> float64 product.)
-        q = self._metres_per_tick
-        rim = [n * q for n in ticks.tolist()]
-        if self._last is not None:
-            t0, rim0 = self._last
-            dt = frame.t - t0
-            if dt > 1e-6:
-                rates = np.array([(a - b) / dt for a, b in zip(rim, rim0, strict=True)])
-                # ndarray.dot makes the same BLAS call as @ at half the call overhead.
-                u, v, w = self._inverse.dot(rates).tolist()
-                c, s = math.cos(heading), math.sin(heading)
-                a = dt / (self.tau + dt)
-                vx, vy, om = self.twist_fcs.tolist()
-                self.twist_fcs = np.array(
-                    [
-                        vx + a * (c * u - s * v - vx),
-                        vy + a * (s * u + c * v - vy),
-                        om + a * (w - om),
-                    ]
-                )
-        self._last = (frame.t, rim)
+        """Fold in one frame of a single robot (already validated by localization); returns
+        its (3,) twist, FCS."""
+        ticks = frame.free_ticks if self.free[0] else frame.drive_ticks
+        self.update_rows(frame.t, np.asarray(ticks)[None, :], (float(heading),))
+        return self.twist_fcs
+
+    def update_rows(
+        self,
+        t: float,
+        ticks: ArrayLike,
+        heading: Sequence[float],
+        rows: ArrayLike | None = None,
+    ) -> None:
+        """Fold in one frame per row of ``rows`` (default all, in order), all sampled at ``t``.
+
+        Args:
+            t: the frames' time (s).
+            ticks: (k, m) the rows' encoder counts of this wheel set.
+            heading: (k,) the rows' heading estimates (rad, FCS).
+            rows: (k,) the row indices, distinct (None: all ``n`` rows).
+        """
+        sel = slice(None) if rows is None else np.asarray(rows, dtype=np.int64)
+        rim = np.asarray(ticks) * (
+            self._metres_per_tick if rows is None else self._metres_per_tick[sel]
+        )
+        t0 = self._t[sel]
+        dt = t - t0
+        go = dt > 1e-6  # False also for a row's first frame (NaN)
+        twists = self.twists_fcs.copy()
+        if go.all():
+            inv = self._inverse if self._inverse.ndim == 2 else self._inverse[sel]
+            twists[sel] = twist_step(twists[sel], dt, rim - self._rim[sel], inv, heading, self.tau)
+        elif go.any():
+            idx = np.arange(self.n)[sel][go]
+            inv = self._inverse if self._inverse.ndim == 2 else self._inverse[idx]
+            heads = [h for h, g in zip(heading, go.tolist(), strict=True) if g]
+            twists[idx] = twist_step(
+                twists[idx], dt[go], rim[go] - self._rim[idx], inv, heads, self.tau
+            )
+        self.twists_fcs = twists
+        self._t[sel] = t
+        self._rim[sel] = rim
+
+    @classmethod
+    def sharing(cls, estimators: Sequence[TwistEstimator | TwistRow]) -> TwistEstimator:
+        """One estimator whose rows start as ``estimators`` (single robots: estimators of one
+        robot or rows of another shared one; of one wheel count, source and ``tau``) are now:
+        for several robots in one process, one update per tick instead of one per robot;
+        :meth:`row` gives each robot's view of its row.
+
+        Raises:
+            ValueError: an estimator of several robots, or of another wheel set size, source
+                or time constant.
+        """
+        parts = []  # (estimator, row) of each
+        for e in estimators:
+            if isinstance(e, TwistRow):
+                parts.append((e.batch, e.row))
+            elif e.n != 1:
+                raise ValueError(f"sharing: a twist estimator of {e.n} robots, need 1 each")
+            else:
+                parts.append((e, 0))
+        keys = {(b.n_wheels, b.free[k], b.tau) for b, k in parts}
+        if len(keys) != 1:
+            raise ValueError("sharing: the twist estimators differ in wheels or tau")
+        batch = cls([b.wheel_sets[k] for b, k in parts], parts[0][0].tau)
+        batch.twists_fcs = np.array([b.twists_fcs[k] for b, k in parts])
+        batch._t = np.array([b._t[k] for b, k in parts])
+        batch._rim = np.array([b._rim[k] for b, k in parts])
+        return batch
+
+    def row(self, k: int) -> TwistRow:
+        """Robot ``k``'s view of its row: a single robot's estimator (``twist_fcs``,
+        ``update``) whose state is this one's row ``k``."""
+        return TwistRow(self, k)
+
+
+class TwistRow:
+    """One robot's :class:`TwistEstimator` interface on its row of a shared one
+    (:meth:`TwistEstimator.row`): ``update`` updates the row alone, ``twist_fcs`` reads it.
+
+    Args:
+        batch: the shared estimator.
+        row: the robot's row in it.
+    """
+
+    __slots__ = ("batch", "row")
+
+    def __init__(self, batch: TwistEstimator, row: int) -> None:
+        self.batch, self.row = batch, row
+
+    @property
+    def twist_fcs(self) -> NDArray[np.float64]:
+        """(3,) the robot's twist (m/s, rad/s, FCS)."""
+        return self.batch.twists_fcs[self.row]
+
+    def update(self, frame: SensorFrame, heading: float) -> NDArray[np.float64]:
+        """:meth:`TwistEstimator.update` on this row."""
+        b = self.batch
+        ticks = frame.free_ticks if b.free[self.row] else frame.drive_ticks
+        b.update_rows(frame.t, np.asarray(ticks)[None, :], (float(heading),), rows=(self.row,))
         return self.twist_fcs

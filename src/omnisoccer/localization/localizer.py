@@ -38,7 +38,9 @@ on fields with coloured goals, and the line-matching fix otherwise.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,7 +50,7 @@ from omnisoccer.core.config import RobotConfig
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.hal.detections import Detections
-from omnisoccer.hal.frames import SensorFrame
+from omnisoccer.hal.frames import SensorFrame, SensorFrames
 from omnisoccer.localization.line_matching import (
     LineMatch,
     LineMatchParams,
@@ -60,7 +62,14 @@ from omnisoccer.localization.mirror_calibration import (
     MirrorCalibration,
     MirrorCalibrationParams,
 )
-from omnisoccer.localization.odometry import EncoderWheels, Method, Odometry, WheelSet
+from omnisoccer.localization.odometry import (
+    EncoderWheels,
+    Method,
+    Odometry,
+    OdometryState,
+    WheelSet,
+    _direct_rows,
+)
 from omnisoccer.localization.pose_filter import EkfParams, PoseEkf, UpdateResult, compose
 from omnisoccer.localization.relocalization import (
     RelocalizationParams,
@@ -306,6 +315,67 @@ class Localizer:
             self.last_rejection = str(err)
             return False
         return True
+
+    @staticmethod
+    def on_sensor_frames(
+        localizers: Sequence[Localizer],
+        frames: SensorFrames,
+        robots: Sequence[int],
+        now: float | None = None,
+    ) -> list[bool]:
+        """:meth:`on_sensor_frame` of every ``localizers[k]`` with ``frames.frame(robots[k])``
+        (one instant of several robots): the same results, the direct method's arithmetic of
+        all of them in one compiled call per encoder set (:func:`~.odometry._direct_rows`).
+
+        A localizer whose frame needs more than a plain step (its first frame, a held frame or
+        a gap, another method, a frame its checks reject) takes its own
+        :meth:`on_sensor_frame`, which also counts a rejection.
+
+        Returns:
+            (k,) whether each localizer took its frame.
+        """
+        t = float(frames.t)
+        took = [True] * len(localizers)
+        sets: dict[tuple[str, int], list[int]] = {}
+        for k, (loc, r) in enumerate(zip(localizers, robots, strict=True)):
+            if type(loc) is Localizer and loc._plain_step(t, now):
+                w = loc.odometry.wheels
+                counts = frames.n_free[r] if w.source == "free" else frames.n_drive[r]
+                if counts == w.n:
+                    sets.setdefault((w.source, w.n), []).append(k)
+                    continue
+            took[k] = loc.on_sensor_frame(frames.frame(r), now=now)
+        for (source, n), ks in sets.items():
+            ticks = frames.free_ticks if source == "free" else frames.drive_ticks
+            rows = [robots[k] for k in ks]
+            locs = [localizers[k] for k in ks]
+            counts = ticks[rows, :n]
+            if counts.dtype.kind not in "iu":  # floats may be malformed: one by one
+                for k in ks:
+                    took[k] = localizers[k].on_sensor_frame(frames.frame(robots[k]), now=now)
+                continue
+            took_set = _step_direct(locs, t, counts)
+            for k, ok in zip(ks, took_set, strict=True):
+                if ok is None:  # the frame failed a check: the robot's own path counts it
+                    took[k] = localizers[k].on_sensor_frame(frames.frame(robots[k]), now=now)
+                else:
+                    took[k] = ok
+        return took
+
+    def _plain_step(self, t: float, now: float | None) -> bool:
+        """Whether a frame at ``t`` (s) is a plain odometry step for this localizer: started,
+        nothing held, the direct method, finite and after the last frame, within the gap, not
+        in the future of ``now``."""
+        state, p = self.odometry.state, self.params
+        return (
+            self._started
+            and self._held_frame is None
+            and self.odometry.method == "direct"
+            and math.isfinite(t)
+            and t > state.t
+            and 0.0 < t - self.ekf.t <= p.max_gap_s
+            and (now is None or t <= now + p.future_tolerance_s)
+        )
 
     def _fuse_frame(self, frame: SensorFrame) -> None:
         step = self.odometry.update(frame)
@@ -573,3 +643,44 @@ class Localizer:
             est = LocalizationEstimate(ekf.t, pose, cov, conf, self.lost, self.ambiguous)
             self._estimate, self._estimate_revision = est, ekf.revision
         return est
+
+
+def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[bool | None]:
+    """One plain direct-method step of each of ``locs`` (one encoder set; see
+    :meth:`Localizer._plain_step`) with its encoder counts ``counts`` (k, n) at ``t`` (s): the
+    odometry of all in one compiled call, then each filter's prediction. Per localizer: True
+    (taken), False (the filter rejected the increment, counted as its own path counts it) or
+    None (the frame failed the speed check: nothing changed, for its own path to reject)."""
+    states = [loc.odometry.state for loc in locs]
+    wheels = [loc.odometry.wheels for loc in locs]
+    q = np.array([[w.metres_per_tick] for w in wheels])
+    rim = counts.astype(np.float64) * q  # (k, n) rim distances (m), as rim_distances
+    dts = [t - st.t for st in states]
+    poses, deltas, covs, speeds = _direct_rows(
+        rim,
+        np.array([st.rim for st in states]),
+        np.array([st.rim0 for st in states]),
+        np.array([st.theta0 for st in states]),
+        np.array([st.pose for st in states]),
+        np.array([w.geometry.inverse for w in wheels]),
+        np.array([w.rel_noise for w in wheels]),
+        q[:, 0].copy(),
+        np.array(dts),
+    )
+    out: list[bool | None] = []
+    for j, (loc, st, w, speed) in enumerate(
+        zip(locs, states, wheels, speeds.tolist(), strict=True)
+    ):
+        if speed > w.max_rim_speed:
+            out.append(None)
+            continue
+        loc.odometry.state = OdometryState(t, poses[j], rim[j], st.rim0, st.theta0)
+        try:
+            loc.ekf.predict(t, deltas[j], covs[j], dt=dts[j])
+        except LocalizationInputError as err:
+            loc.rejected_sensor_frames += 1
+            loc.last_rejection = str(err)
+            out.append(False)
+            continue
+        out.append(True)
+    return out

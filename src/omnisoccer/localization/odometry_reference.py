@@ -4,7 +4,8 @@ Each function here computes what its kernel computes, with matrices, so a reader
 direct method of the module doc; the kernels stay the ones that run. ``tests/localization/
 test_odometry_reference.py`` checks that both agree.
 
-Twins: ``_max_speed`` :func:`max_speed_reference`; ``_direct`` :func:`direct_reference`.
+Twins: ``_max_speed`` :func:`max_speed_reference`; ``_direct`` :func:`direct_reference`;
+``_direct_rows`` :func:`direct_rows_reference`.
 """
 
 from __future__ import annotations
@@ -68,3 +69,37 @@ def direct_reference(
     )
     var = (rel_noise * np.abs(ds)) ** 2 + q_tick * q_tick / 6.0
     return new_pose, delta, (j * var) @ j.T, max_speed_reference(rim, prev_rim, dt)
+
+
+def direct_rows_reference(
+    rim: NDArray[np.float64],
+    prev_rim: NDArray[np.float64],
+    rim0: NDArray[np.float64],
+    theta0: NDArray[np.float64],
+    pose: NDArray[np.float64],
+    inv: NDArray[np.float64],
+    rel_noise: NDArray[np.float64],
+    q_tick: NDArray[np.float64],
+    dt: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`direct_reference` of ``k`` robots, row ``r`` of every argument robot ``r``'s
+    (``rim`` (k, n), ``inv`` (k, 3, n), the rest (k,) or (k, 3)): the rows are independent.
+
+    Returns:
+        (new poses (k, 3), deltas (k, 3), covs (k, 3, 3), max speeds (k,)).
+    """
+    rows = [
+        direct_reference(
+            rim[r],
+            prev_rim[r],
+            rim0[r],
+            float(theta0[r]),
+            pose[r],
+            inv[r],
+            float(rel_noise[r]),
+            float(q_tick[r]),
+            float(dt[r]),
+        )
+        for r in range(len(rim))
+    ]
+    return tuple(np.array([row[j] for row in rows]) for j in range(4))  # type: ignore[return-value]

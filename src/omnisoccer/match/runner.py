@@ -11,15 +11,22 @@ Per control tick (200 Hz) the loop runs, in this order:
    detections (``camera_source="model"``, the default) or, for the robots of
    ``camera_source="images"`` / ``"images:0,4"``, the omni image the synthetic camera renders
    (:class:`~omnisoccer.sim.camera.render.OmniRenderer`), which the robot's own vision
-   pipeline turns into detections; each agent reads its HAL (``match.hal[i].read()``: its
-   sensor frame, then its detections or images, :meth:`RobotAgent.on_hal_input
-   <omnisoccer.agent.RobotAgent.on_hal_input>`), localizes and sends its observations to its
-   team's ground station;
+   pipeline turns into detections; every agent takes its sensor frame, all at once
+   (:meth:`SimHal.take_frames <omnisoccer.sim.hal.SimHal.take_frames>`,
+   :meth:`AgentControl.on_sensor_frames <omnisoccer.agent.AgentControl.on_sensor_frames>`),
+   then each agent reads its HAL (``match.hal[i].read()``: its detections or images,
+   :meth:`RobotAgent.on_hal_input <omnisoccer.agent.RobotAgent.on_hal_input>`), localizes
+   and sends its observations to its team's ground station;
 4. ground-station cycles at 30 Hz: fusion, AI Core, Role Engine; the world model and the
    assignments go back to the team's agents;
 5. each agent plans at 30 Hz (behaviour + potential field) and controls at 200 Hz (all agents'
-   controllers in one kernel call per preset: :class:`~omnisoccer.agent.AgentControl`); each
-   command goes out through the agent's HAL (``match.hal[i].write(command)``).
+   controllers in one kernel call per preset: :class:`~omnisoccer.agent.AgentControl`); the
+   commands go out through the HAL, all at once (:meth:`SimHal.write_all
+   <omnisoccer.sim.hal.SimHal.write_all>`).
+
+When a caller has wrapped the HAL views (``match.hal.robots``), every frame and command goes
+through ``match.hal[i].read()`` / ``match.hal[i].write(command)`` instead, robot by robot:
+the same numbers.
 
 Ground truth is read by the simulator, the referee and the statistics only.
 """
@@ -43,6 +50,7 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.realism import load_realism
 from omnisoccer.core.seeding import match_rngs
 from omnisoccer.hal.camera import CameraFrame
+from omnisoccer.hal.protocol import NOTHING
 from omnisoccer.match.stats import PLACEMENT_GRACE_S, MatchStats
 from omnisoccer.net.messages import COL_TEAM, COL_X, COL_Y, GameState
 from omnisoccer.sim.camera.images import (  # the camera source parsed here, re-exported
@@ -50,7 +58,7 @@ from omnisoccer.sim.camera.images import (  # the camera source parsed here, re-
     parse_camera_source,
 )
 from omnisoccer.sim.cameras import CameraRig, Sensor
-from omnisoccer.sim.hal import SimHal
+from omnisoccer.sim.hal import SimHal, SimRobotHal
 from omnisoccer.sim.realism import (
     simulator_in,
 )
@@ -174,6 +182,10 @@ class Match:
         self.images, self.distortion = self.cameras.images, self.cameras.distortion
         # The agents' control ticks, one controller kernel call per preset (the same numbers).
         self.control = AgentControl(self.agents)
+        # Agent i drives robot i: the control tick's arrays are the simulator's rows.
+        self._robot_order = [a.robot for a in self.agents] == list(range(sim.n_robots))
+        self._hal_views: tuple | None = None  # the HAL views _direct was found for
+        self._direct = False  # whether they are the simulator's own (the fast path)
         self.stations = [
             GroundStation(
                 t,
@@ -232,10 +244,23 @@ class Match:
         if render_s:
             tm["render"] += render_s
         wm = vis = 0.0
-        for i, (agent, hal) in enumerate(zip(self.agents, self.hal.robots, strict=True)):
+        # The in-process fast path: every robot's frame to every agent in one go (the same
+        # numbers as each reading its own); HAL views wrapped by a caller get per-robot reads.
+        views = self.hal.robots
+        if views is not self._hal_views:
+            self._hal_views = views
+            self._direct = all(type(h) is SimRobotHal for h in views)
+        direct = self._direct
+        frames = self.hal.take_frames() if direct and self.control.agents == self.agents else None
+        if frames is not None:
+            self.control.on_sensor_frames(frames)
+        for i, (agent, hal) in enumerate(zip(self.agents, views, strict=True)):
+            inp = hal.read()
+            if inp is NOTHING and agent.vision is None:
+                continue  # nothing arrived, nothing to do
             wm0 = agent.world_model_seconds
             vis0 = agent.vision.stats.seconds if agent.vision is not None else 0.0
-            seen = agent.on_hal_input(hal.read(), now=t)
+            seen = agent.on_hal_input(inp, now=t)
             if agent.vision is not None:
                 vis += agent.vision.stats.seconds - vis0
                 agent.vision.send_camera_settings(hal)
@@ -260,8 +285,11 @@ class Match:
                 agent.plan(t)
             tm["ai"] += clock() - t5
         t6 = clock()
-        for hal, command in zip(self.hal.robots, self.control.commands(), strict=True):
-            hal.write(command)
+        if direct and self._robot_order:
+            self.hal.write_all(*self.control.command_arrays())
+        else:
+            for hal, command in zip(views, self.control.commands(), strict=True):
+                hal.write(command)
         t7 = clock()
         tm["control"] += t7 - t6
         if scoring:

@@ -29,7 +29,7 @@ KERNELS = (
     "omnisoccer.localization.mirror_calibration._learn_solve",
     "omnisoccer.localization.mirror_calibration._learn_update",
     "omnisoccer.localization.mirror_calibration._line_fix",
-    "omnisoccer.localization.odometry._direct",
+    "omnisoccer.localization.odometry._direct_rows",
     "omnisoccer.localization.pose_filter._correct",
     "omnisoccer.localization.pose_filter._inflate",
     "omnisoccer.localization.pose_filter._motion",

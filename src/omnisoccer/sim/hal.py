@@ -6,7 +6,7 @@ in-process match, the simulator process) drives it once per control tick:
 
 1. steps the simulator;
 2. :meth:`SimHal.sample`: every robot's sensor frame now, in one
-   :meth:`Simulator.sensor_frames <omnisoccer.sim.simulator.Simulator.sensor_frames>` pass;
+   :meth:`Simulator.sensor_batch <omnisoccer.sim.simulator.Simulator.sensor_batch>` pass;
 3. :meth:`SimHal.deliver`: a camera frame's detections when they arrive (the owner runs the
    camera model and its latency), or :meth:`SimHal.deliver_image`: a rendered camera image
    (:class:`~omnisoccer.hal.camera.CameraFrame`) when it arrives, for the robot's own vision
@@ -19,15 +19,24 @@ in-process match, the simulator process) drives it once per control tick:
 
 Nothing is copied: a read hands out the simulator's own frame and the delivered detection sets
 and images.
+
+The in-process fast path of an owner that runs every robot's software itself (the match):
+:meth:`SimHal.take_frames` hands out every robot's unread frame of the last sample at once, as
+arrays (:class:`~omnisoccer.hal.frames.SensorFrames`; the robots' next reads then bring only
+their detections and images), and :meth:`SimHal.write_all` is every robot's write at once
+(:meth:`Simulator.apply_all <omnisoccer.sim.simulator.Simulator.apply_all>`). The numbers are
+those of the per-robot reads and writes.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 
+from numpy.typing import ArrayLike
+
 from omnisoccer.hal.camera import DEFAULT_SETTINGS, CameraFrame, CameraSettings
 from omnisoccer.hal.detections import Detections
-from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+from omnisoccer.hal.frames import ActuatorCommand, SensorFrames
 from omnisoccer.hal.protocol import NOTHING, HalInput
 from omnisoccer.sim.simulator import Simulator
 
@@ -47,7 +56,8 @@ class SimHal:
     def __init__(self, sim: Simulator) -> None:
         self.sim = sim
         n = sim.n_robots
-        self._frames: list[SensorFrame | None] = [None] * n
+        self._sampled: SensorFrames | None = None  # the last sample
+        self._unread = [False] * n  # whose frame of it no read has handed out yet
         self._detections: list[list[Detections]] = [[] for _ in range(n)]
         self._images: list[list[CameraFrame]] = [[] for _ in range(n)]
         self.camera_settings: list[CameraSettings] = [DEFAULT_SETTINGS] * n
@@ -64,7 +74,26 @@ class SimHal:
 
     def sample(self) -> None:
         """Latch every robot's sensor frame now (a frame not read yet is replaced)."""
-        self._frames = self.sim.sensor_frames()
+        self._sampled = self.sim.sensor_batch()
+        self._unread = [True] * len(self._unread)
+
+    def take_frames(self) -> SensorFrames | None:
+        """Every robot's frame of the last sample as arrays, if no robot has read its frame
+        yet (None otherwise); the robots' reads then hand out no frame until the next sample."""
+        if self._sampled is None or not all(self._unread):
+            return None
+        self._unread = [False] * len(self._unread)
+        return self._sampled
+
+    def write_all(self, voltages: ArrayLike, kick: ArrayLike, kick_speed: ArrayLike) -> None:
+        """Every robot's write at once: :meth:`Simulator.apply_all
+        <omnisoccer.sim.simulator.Simulator.apply_all>` (voltages (N, W), V; kick (N,);
+        kick_speed (N,), m/s).
+
+        Raises:
+            ValueError: wrong shapes, voltages not finite, or no such kicker.
+        """
+        self.sim.apply_all(voltages, kick, kick_speed)
 
     def deliver(self, robot: int, det: Detections) -> None:
         """Hand one camera frame's detections to ``robot``; its next read returns them."""
@@ -102,10 +131,13 @@ class SimRobotHal:
         """The frame sampled since the previous read (at most one) and the detections and
         images delivered since, oldest first."""
         hal, i = self._hal, self.robot
-        frame, pending, images = hal._frames[i], hal._detections[i], hal._images[i]
-        if frame is None and not pending and not images:
+        fresh, pending, images = hal._unread[i], hal._detections[i], hal._images[i]
+        if not fresh and not pending and not images:
             return NOTHING
-        hal._frames[i] = None
+        frame = None
+        if fresh:
+            hal._unread[i] = False
+            frame = hal._sampled.frame(i)
         dets: tuple[Detections, ...] = ()
         if pending:
             dets = tuple(pending)

@@ -11,7 +11,6 @@ Timing: physics at ``SimConfig.physics_hz`` (600 Hz), commands held for a contro
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -24,7 +23,7 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.formation import kickoff_formation
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.core.seeding import make_rng
-from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+from omnisoccer.hal.frames import ActuatorCommand, SensorFrame, SensorFrames
 from omnisoccer.robot.kickers import KickerLayout
 from omnisoccer.sim.traction import (
     P_R_FREE,
@@ -57,6 +56,81 @@ class Truth:
     ball_pos: NDArray[np.float64]
     ball_vel: NDArray[np.float64]
     slipping: NDArray[np.bool_]
+
+
+class _DelayLine:
+    """The robots' commands waiting out their actuation delays: a ring of ``max(delays) + 1``
+    ticks, row ``i`` of slot ``(tick + delay_i) % size`` robot ``i``'s command due then.
+
+    Two commands of one robot due at the same tick are what holding them in turn leaves: the
+    later voltages, and the latest kick of the two (a command without a kick keeps an earlier
+    one's).
+
+    Args:
+        delays: (N,) each robot's delay (control ticks, 0: none).
+        width: the voltage arrays' columns (the most wheels of any robot).
+    """
+
+    def __init__(self, delays: Sequence[int], width: int) -> None:
+        n, size = len(delays), max(delays) + 1
+        self.size = size
+        self.delays = list(delays)
+        d = np.asarray(delays, dtype=np.int64)
+        late = np.flatnonzero(d > 0)
+        self.all_late = len(late) == n
+        self.late_rows, self.late_delays = late, d[late]
+        self.now_rows = None if len(late) == n else np.flatnonzero(d == 0)
+        self.volts = np.zeros((size, n, width))
+        self.due = np.zeros((size, n), dtype=bool)
+        self.kicks: list[dict[int, tuple[int, float]]] = [{} for _ in range(size)]
+
+    def clear(self) -> None:
+        """Drop every waiting command."""
+        self.due[:] = False
+        for k in self.kicks:
+            k.clear()
+
+    def put(self, tick: int, i: int, volts: NDArray[np.float64], kick: int, speed: float) -> None:
+        """Robot ``i``'s command applied at ``tick``: voltages (n_i,) (V), kicker, speed."""
+        slot = (tick + self.delays[i]) % self.size
+        self.volts[slot, i, : len(volts)] = volts
+        self.due[slot, i] = True
+        if kick >= 0:
+            self.kicks[slot][i] = (int(kick), float(speed))
+
+    def put_rows(
+        self,
+        tick: int,
+        volts: NDArray[np.float64],
+        kicks: list[int] | None,
+        speed: NDArray[np.float64],
+    ) -> None:
+        """Every delayed robot's command applied at ``tick``: voltages (N, W) (V), kickers (N,)
+        (None: nobody kicks), speeds (N,) (m/s); the robots without delay are not read."""
+        rows = self.late_rows
+        slots = (tick + self.late_delays) % self.size
+        self.volts[slots, rows] = volts if self.all_late else volts[rows]
+        self.due[slots, rows] = True
+        if kicks is not None:
+            for i, slot in zip(rows.tolist(), slots.tolist(), strict=True):
+                if kicks[i] >= 0:
+                    self.kicks[slot][i] = (int(kicks[i]), float(speed[i]))
+
+    def take(
+        self, tick: int
+    ) -> tuple[NDArray[np.bool_], NDArray[np.float64], list[tuple[int, int, float]]] | None:
+        """The commands due at ``tick``, taken off the ring: which robots (N,), their (N, W)
+        voltages and their kicks ``(robot, kicker, speed)`` in robot order; None if none."""
+        slot = tick % self.size
+        mask = self.due[slot]
+        if not mask.any():
+            return None
+        # The voltages as a view: the slot is written again only by commands applied later.
+        kicks = sorted((i, *k) for i, k in self.kicks[slot].items())
+        out = mask.copy(), self.volts[slot], kicks
+        mask[:] = False
+        self.kicks[slot].clear()
+        return out
 
 
 class Simulator:
@@ -150,7 +224,11 @@ class Simulator:
         self.rng = make_rng(seed)
         self._ticks = 0  # control ticks stepped
         self._delay_ticks = [0] * self.n_robots
-        self._delayed: list[deque] | None = None  # commands waiting out the actuation delay
+        self._delayed: _DelayLine | None = None  # commands waiting out the actuation delay
+        # (N, W) which columns of the wheel arrays are each robot's wheels; whether all are.
+        self._wheel_mask = np.arange(self.wheels.voltage.shape[1]) < self.wheels.n_wheels[:, None]
+        self._all_wheels = bool(self._wheel_mask.all())
+        self._n_kicker_list = [len(k.angles) for k in self.kickers]
         self.bumps: WheelBumps | None = None  # bumps lifting wheels (set_bumps)
         self.reset()
 
@@ -196,8 +274,7 @@ class Simulator:
         self._ready = None
         self._pending_kick = [(-1, 0.0)] * self.n_robots
         if self._delayed is not None:
-            for queue in self._delayed:
-                queue.clear()
+            self._delayed.clear()
         self.last_touch, self.last_touch_t = -1, -np.inf
         self.placed_at = np.full(self.n_robots, -np.inf)
         self.place_ball(ball)
@@ -242,7 +319,8 @@ class Simulator:
         if len(ticks) != self.n_robots or min(ticks, default=0) < 0:
             raise ValueError(f"actuation delay: need {self.n_robots} ticks >= 0, got {ticks}")
         self._delay_ticks = ticks
-        self._delayed = [deque() for _ in range(self.n_robots)] if any(ticks) else None
+        w = self.wheels.voltage.shape[1]
+        self._delayed = _DelayLine(ticks, w) if any(ticks) else None
 
     def set_carpet(self, carpet: Carpet) -> None:
         """Play on ``carpet``: its grip scales every drive wheel's friction and slip stiffness
@@ -265,21 +343,95 @@ class Simulator:
         if command.kick >= len(self.kickers[i].angles):
             raise ValueError(f"robot {i} has no kicker {command.kick}")
         if self._delayed is not None and self._delay_ticks[i]:
-            self._delayed[i].append((self._ticks + self._delay_ticks[i], volts, command))
+            self._delayed.put(self._ticks, i, volts, command.kick, command.kick_speed)
             return
-        self._hold(i, volts, command)
+        self._hold(i, volts, command.kick, command.kick_speed)
 
-    def _hold(self, i: int, volts: NDArray[np.float64], command: ActuatorCommand) -> None:
+    def apply_all(self, voltages: ArrayLike, kick: ArrayLike, kick_speed: ArrayLike) -> None:
+        """Every robot's command at once: :meth:`apply` for each robot ``i`` with
+        ``ActuatorCommand(voltages[i, :n_i], kick[i], kick_speed[i])``, the same numbers.
+
+        Args:
+            voltages: (N, W) drive voltages (V); robot ``i``'s first ``n_i`` columns (its
+                wheels) are read, the others ignored.
+            kick: (N,) the kicker to fire, or -1.
+            kick_speed: (N,) its ball speed (m/s).
+
+        Raises:
+            ValueError: wrong shapes, a robot's voltages not finite, or no such kicker (nothing
+                is applied then).
+        """
+        volts = np.asarray(voltages, float)
+        kick = np.asarray(kick, np.int64)
+        speed = np.asarray(kick_speed, float)
+        n, w = self.wheels.voltage.shape
+        if volts.shape != (n, w) or kick.shape != (n,) or speed.shape != (n,):
+            raise ValueError(
+                f"apply_all: need voltages ({n}, {w}), kick ({n},), kick_speed ({n},); got "
+                f"{volts.shape}, {kick.shape}, {speed.shape}"
+            )
+        if not math.isfinite(volts.sum()):  # one pass; only a failure looks closer
+            finite = (np.isfinite(volts) | ~self._wheel_mask).all(axis=1)
+            if not finite.all():
+                i = int(np.flatnonzero(~finite)[0])
+                nw = self._n_wheels[i]
+                raise ValueError(
+                    f"robot {i}: voltages must be {nw} finite numbers, got {volts[i, :nw]!r}"
+                )
+        kicks = kick.tolist()
+        kicking = bool(kicks) and max(kicks) >= 0
+        if kicking:
+            for i, k in enumerate(kicks):
+                if k >= self._n_kicker_list[i]:
+                    raise ValueError(f"robot {i} has no kicker {k}")
+        line = self._delayed
+        if line is None:
+            self._hold_rows(None, volts, kicks if kicking else None, speed)
+            return
+        if line.now_rows is not None:
+            rows = line.now_rows
+            self._hold_rows(rows, volts[rows], kicks if kicking else None, speed)
+        line.put_rows(self._ticks, volts, kicks if kicking else None, speed)
+
+    def _hold(self, i: int, volts: NDArray[np.float64], kick: int, speed: float) -> None:
         self.wheels.voltage[i, : self._n_wheels[i]] = volts
-        if command.kick >= 0:
-            self._pending_kick[i] = (int(command.kick), float(command.kick_speed))
+        if kick >= 0:
+            self._pending_kick[i] = (int(kick), float(speed))
+
+    def _hold_rows(
+        self,
+        rows: NDArray[np.int64] | None,
+        volts: NDArray[np.float64],
+        kicks: list[int] | None,
+        speed: NDArray[np.float64],
+    ) -> None:
+        """:meth:`_hold` for the robots ``rows`` (None: all) with their (k, W) voltages (each
+        robot's own columns are taken); ``kicks`` (N,) every robot's kicker (-1: none; None:
+        nobody kicks), ``speed`` (N,) (m/s), read for ``rows`` only."""
+        voltage = self.wheels.voltage
+        sel = slice(None) if rows is None else rows
+        if self._all_wheels:
+            voltage[sel] = volts
+        else:
+            voltage[sel] = np.where(self._wheel_mask[sel], volts, voltage[sel])
+        if kicks is not None:
+            for i in range(self.n_robots) if rows is None else rows.tolist():
+                if kicks[i] >= 0:
+                    self._pending_kick[i] = (int(kicks[i]), float(speed[i]))
 
     def _release_delayed(self) -> None:
         """Hand the wheels the delayed commands now due."""
-        for i, queue in enumerate(self._delayed):
-            while queue and queue[0][0] <= self._ticks:
-                _, volts, command = queue.popleft()
-                self._hold(i, volts, command)
+        due = self._delayed.take(self._ticks)
+        if due is None:
+            return
+        mask, volts, kicks = due
+        voltage = self.wheels.voltage
+        if self._all_wheels and mask.all():
+            voltage[...] = volts
+        else:
+            voltage[...] = np.where(mask[:, None] & self._wheel_mask, volts, voltage)
+        for i, k, v in kicks:
+            self._pending_kick[i] = (k, v)
 
     def sensor_frame(self, i: int) -> SensorFrame:
         """Robot ``i``'s encoders and kicker state now.
@@ -309,26 +461,32 @@ class Simulator:
         )
 
     def sensor_frames(self) -> list[SensorFrame]:
-        """Every robot's :meth:`sensor_frame` now, in robot order: one vectorised pass (the same
-        frames and random draws as calling :meth:`sensor_frame` for each robot in turn)."""
-        if self.sim_config.encoder_jitter_s > 0:
-            return [self.sensor_frame(i) for i in range(self.n_robots)]
+        """Every robot's :meth:`sensor_frame` now, in robot order (the frames of
+        :meth:`sensor_batch`: the same frames and random draws as calling
+        :meth:`sensor_frame` for each robot in turn)."""
+        batch = self.sensor_batch()
+        return [batch.frame(i) for i in range(self.n_robots)]
+
+    def sensor_batch(self) -> SensorFrames:
+        """Every robot's encoders and kicker state now, as arrays in one vectorised pass:
+        ``sensor_batch().frame(i)`` equals :meth:`sensor_frame` ``(i)`` (with encoder jitter
+        the frames are made robot after robot, in the same order of random draws, and
+        stacked)."""
         w, t = self.wheels, self.t
-        drive = np.floor(w.wheel_angle * self._counts_per_rad_drive).astype(np.int64)
-        free = np.floor(w.free_angle * self._counts_per_rad_free).astype(np.int64)
-        mouths = self._balls_in_mouths()
-        ready = self._kickers_ready(t)
-        return [
-            SensorFrame(
-                t=t,
-                robot=i,
-                drive_ticks=drive[i, :nw],
-                free_ticks=free[i, :nf],
-                kicker_ready=ready[i],
-                ball_in_mouth=mouths[i],
-            )
-            for i, nw, nf in zip(range(self.n_robots), self._n_wheels, self._n_free, strict=True)
-        ]
+        if self.sim_config.encoder_jitter_s > 0:
+            frames = [self.sensor_frame(i) for i in range(self.n_robots)]
+            drive = np.zeros(w.wheel_angle.shape, np.int64)
+            free = np.zeros(w.free_angle.shape, np.int64)
+            for i, (f, nw, nf) in enumerate(zip(frames, self._n_wheels, self._n_free, strict=True)):
+                drive[i, :nw], free[i, :nf] = f.drive_ticks, f.free_ticks
+            ready = [f.kicker_ready for f in frames]
+            mouths = [f.ball_in_mouth for f in frames]
+        else:
+            drive = np.floor(w.wheel_angle * self._counts_per_rad_drive).astype(np.int64)
+            free = np.floor(w.free_angle * self._counts_per_rad_free).astype(np.int64)
+            mouths = self._balls_in_mouths()
+            ready = self._kickers_ready(t)
+        return SensorFrames(t, drive, free, self._n_wheels, self._n_free, ready, mouths)
 
     def _kickers_ready(self, t: float) -> list[NDArray[np.bool_]]:
         """Every robot's (k,) kicker readiness at ``t`` (s).

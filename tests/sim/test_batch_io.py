@@ -1,0 +1,85 @@
+"""The simulator's all-robots HAL calls: ``sensor_batch`` frame for frame what
+``sensor_frame`` gives, and ``apply_all`` what ``apply`` for each robot does (mixed wheel
+counts, actuation delays, kicks), with the same errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from omnisoccer.core.config import SimConfig
+from omnisoccer.hal.frames import ActuatorCommand
+from omnisoccer.sim import Simulator
+
+
+def _sim(jitter: float = 0.0) -> Simulator:
+    sim = Simulator.from_presets(
+        "persia2003",
+        teams=(("omni3", 2), ("diff2", 1)),
+        sim=SimConfig(encoder_jitter_s=jitter),
+        seed=3,
+    )
+    sim.set_actuation_delay([0, 3, 1])
+    return sim
+
+
+def _commands(rng, sim):
+    volts = rng.uniform(-12.0, 12.0, size=sim.wheels.voltage.shape)
+    volts[2, 2] = np.nan  # robot 2 has two wheels: its third column is never read
+    kick = np.where(rng.random(sim.n_robots) < 0.3, 0, -1)
+    return volts, kick, rng.uniform(0.0, 5.0, sim.n_robots)
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.002])
+def test_batch_calls_equal_the_per_robot_calls(jitter):
+    a, b = _sim(jitter), _sim(jitter)
+    rng = np.random.default_rng(1)
+    for _ in range(60):
+        volts, kick, speed = _commands(rng, a)
+        for i in range(a.n_robots):
+            n = a.wheels.n_wheels[i]
+            a.apply(i, ActuatorCommand(volts[i, :n], int(kick[i]), float(speed[i])))
+        b.apply_all(volts, kick, speed)
+        a.step_control()
+        b.step_control()
+        frames, batch = [a.sensor_frame(i) for i in range(a.n_robots)], b.sensor_batch()
+        for i, f in enumerate(frames):
+            g = batch.frame(i)
+            assert (g.t, g.robot, g.ball_in_mouth) == (f.t, f.robot, f.ball_in_mouth)
+            np.testing.assert_array_equal(g.drive_ticks, f.drive_ticks)
+            np.testing.assert_array_equal(g.free_ticks, f.free_ticks)
+            np.testing.assert_array_equal(g.kicker_ready, f.kicker_ready)
+        np.testing.assert_array_equal(b.wheels.voltage, a.wheels.voltage)
+    np.testing.assert_array_equal(b.truth().robot_poses, a.truth().robot_poses)
+    np.testing.assert_array_equal(b.kicks_fired, a.kicks_fired)
+    assert a.kicks_fired.min() >= 1 and np.abs(a.truth().robot_twists_fcs).max() > 0.1
+
+
+def test_apply_all_refuses_bad_commands_whole():
+    sim = _sim()
+    before = sim.wheels.voltage.copy()
+    volts, kick, speed = np.zeros((3, 3)), np.full(3, -1), np.zeros(3)
+    volts[1, 0] = np.inf
+    with pytest.raises(ValueError, match="robot 1: voltages must be 3 finite numbers"):
+        sim.apply_all(volts, kick, speed)
+    with pytest.raises(ValueError, match="robot 2 has no kicker 1"):
+        sim.apply_all(np.zeros((3, 3)), np.array([-1, -1, 1]), speed)
+    with pytest.raises(ValueError, match=r"need voltages \(3, 3\)"):
+        sim.apply_all(np.zeros((3, 2)), kick, speed)
+    sim.step_control()
+    np.testing.assert_array_equal(sim.wheels.voltage, before)
+
+
+def test_two_commands_of_one_tick_are_held_in_turn():
+    """Two commands of a delayed robot applied in one tick: the later voltages, and the kick
+    of the first (the second asks none), as holding them one after the other leaves."""
+    sim = _sim()  # robot 1: three ticks late
+    kick = np.array([-1, 0, -1])
+    first, second = np.full((3, 3), 1.0), np.full((3, 3), 2.0)
+    sim.apply_all(first, kick, np.full(3, 3.0))
+    sim.apply(1, ActuatorCommand(second[1], -1, 0.0))
+    for _ in range(3):
+        assert sim.wheels.voltage[1, 0] == 0.0 and sim.kicks_fired[1] == 0
+        sim.step_control()
+    sim.step_control()  # three ticks later: held, and the kick fires
+    assert sim.wheels.voltage[1, 0] == 2.0 and sim.kicks_fired[1] == 1
