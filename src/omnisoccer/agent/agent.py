@@ -360,11 +360,12 @@ class AgentControl:
             b, k = (tw.batch, tw.row) if isinstance(tw, TwistRow) else (tw, 0)
             sets.setdefault((b.n_wheels, b.free[k], b.tau), []).append(i)
         self._twists = []
-        for (m, free, _), idx in sets.items():
+        for (_, free, _), idx in sets.items():
             shared = TwistEstimator.sharing([self.agents[i].twist for i in idx])
             for r, i in enumerate(idx):
                 self.agents[i].twist = shared.row(r)
-            self._twists.append((idx, free, m, shared))
+            robots = np.array([self.agents[i].robot for i in idx], np.int64)
+            self._twists.append((idx, free, robots, shared))
 
     def on_sensor_frames(self, frames: SensorFrames) -> None:
         """Every agent's sensor frame of one instant (``frames.frame(agent.robot)``): what
@@ -395,16 +396,14 @@ class AgentControl:
             for a, ok in zip(agents, took, strict=True)
         ]
         all_took = all(took)
-        for idx, free, m, shared in self._twists:
+        for idx, free, robots, shared in self._twists:
             ticks = frames.free_ticks if free else frames.drive_ticks
-            rows = idx if all_took else [r for r, i in enumerate(idx) if took[i]]
-            members = idx if all_took else [idx[r] for r in rows]
-            robots = [agents[i].robot for i in members]
+            if all_took:  # every row, the robots' rows of the frames' arrays
+                shared.update_rows(frames.t, ticks, [headings[i] for i in idx], None, robots)
+                continue
+            rows = [r for r, i in enumerate(idx) if took[i]]
             shared.update_rows(
-                frames.t,
-                ticks[robots, :m],
-                [headings[i] for i in members],
-                None if all_took else rows,
+                frames.t, ticks, [headings[idx[r]] for r in rows], rows, robots[rows]
             )
         mouths, ready = frames.ball_in_mouth, frames.kicker_ready
         for a, ok in zip(agents, took, strict=True):

@@ -8,10 +8,11 @@ quantisation::
     twist_fcs <- twist_fcs + (dt / (tau + dt)) (R(theta) W^+ (d_rim / dt) - twist_fcs)
 
 One :class:`TwistEstimator` keeps this state for ``n`` robots as arrays and updates the rows of
-one instant in one NumPy pass (:meth:`TwistEstimator.update_rows`); a robot alone is the case
-``n = 1`` (:meth:`TwistEstimator.update`, one frame). The rows are independent: a batch update
-gives each row the numbers its own update would, to the bit (``W^+`` is applied by one BLAS
-matrix-vector product per row, as for one robot).
+one instant in one compiled call (:func:`_twist_rows`); a robot alone is the case ``n = 1``
+(:meth:`TwistEstimator.update`, one frame, the same kernel). :func:`twist_step` is the
+formula in NumPy, the kernel's readable twin. The rows are independent: a batch update gives
+each row the numbers its own update would, to the bit (``W^+`` is applied by ``np.dot``,
+the BLAS matrix-vector product NumPy's ``ndarray.dot`` makes, inside the kernel too).
 """
 
 from __future__ import annotations
@@ -19,11 +20,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.hal.frames import SensorFrame
 from omnisoccer.localization.odometry import EncoderWheels
+
+MIN_DT_S = 1e-6  # a frame this close to a row's last one (s) updates nothing but the row's time
 
 
 def twist_step(
@@ -34,7 +38,8 @@ def twist_step(
     heading: Sequence[float],
     tau: float,
 ) -> NDArray[np.float64]:
-    """One low-pass step of ``k`` robots (the module's formula).
+    """One low-pass step of ``k`` robots (the module's formula; the readable twin of
+    :func:`_twist_rows`).
 
     Args:
         twist_fcs: (k, 3) the previous twists ``[vx, vy, omega]`` (m/s, rad/s, FCS).
@@ -49,11 +54,9 @@ def twist_step(
         (k, 3) the new twists (m/s, rad/s, FCS), a new array.
     """
     rates = d_rim / dt[:, None]
-    # W^+ rates per row: a stacked matmul runs one BLAS matrix-vector product per row, the same
-    # call (and floats) as one robot's ``inverse @ rates``.
+    # W^+ rates per row: a stacked matmul runs one BLAS matrix-vector product per row.
     body = np.matmul(inverse, rates[:, :, None])[:, :, 0]
     u, v, w = body[:, 0], body[:, 1], body[:, 2]
-    # math's cos and sin (libm), the same floats as for one robot on any CPU.
     c = np.array([math.cos(h) for h in heading])
     s = np.array([math.sin(h) for h in heading])
     a = dt / (tau + dt)
@@ -63,6 +66,50 @@ def twist_step(
     out[:, 1] = vy + a * (s * u + c * v - vy)
     out[:, 2] = om + a * (w - om)
     return out
+
+
+@numba.njit(cache=True)
+def _twist_rows(
+    t, ticks, robots, rows, heading, twists, t_last, rim_last, q, inverse, tau
+):  # pragma: no cover - compiled
+    """:func:`twist_step` of the rows ``rows`` in one call, with their bookkeeping.
+
+    Row ``rows[k]`` takes the counts ``ticks[robots[k], :m]`` sampled at ``t`` (s) and the
+    heading ``heading[k]`` (rad, FCS): its rim distances ``counts * q[row]`` (m); if ``t`` is
+    more than :data:`MIN_DT_S` after its last frame ``t_last[row]`` (never for NaN: no frame
+    yet), its twist takes one low-pass step with the rim distances since then. ``t_last`` and
+    ``rim_last`` (n, m) are updated in place; the twists come back as a new (n, 3) array (the
+    other rows copied). ``inverse`` (n, 3, m) is every row's ``W^+``, ``tau`` (s) the low-pass
+    time constant.
+    """
+    out = twists.copy()
+    m = rim_last.shape[1]
+    rim = np.empty(m)
+    rates = np.empty(m)
+    for k in range(rows.shape[0]):
+        r, i = rows[k], robots[k]
+        for j in range(m):
+            rim[j] = ticks[i, j] * q[r]
+        dt = t - t_last[r]
+        if dt > MIN_DT_S:
+            for j in range(m):
+                rates[j] = (rim[j] - rim_last[r, j]) / dt
+            body = np.dot(inverse[r], rates)  # BLAS, as ndarray.dot
+            u, v, w = body[0], body[1], body[2]
+            c, s = math.cos(heading[k]), math.sin(heading[k])
+            a = dt / (tau + dt)
+            vx, vy, om = twists[r, 0], twists[r, 1], twists[r, 2]
+            out[r, 0] = vx + a * (c * u - s * v - vx)
+            out[r, 1] = vy + a * (s * u + c * v - vy)
+            out[r, 2] = om + a * (w - om)
+        t_last[r] = t
+        for j in range(m):
+            rim_last[r, j] = rim[j]
+    return out
+
+
+_ROW0 = np.zeros(1, np.int64)  # row 0 / robot row 0: a single robot's update
+_ROW0.setflags(write=False)
 
 
 class TwistEstimator:
@@ -96,14 +143,13 @@ class TwistEstimator:
         self.tau = float(tau)
         self.n, self.n_wheels = len(sets), m
         self.free = [w.source == "free" for w in sets]
-        # (n, 1) rim distance of one count (m); (3, m) or (n, 3, m) rim speeds -> twist_rcs.
-        self._metres_per_tick = np.array([[w.metres_per_tick] for w in sets])
-        inverses = [w.geometry.inverse for w in sets]
-        same = all(np.array_equal(x, inverses[0]) for x in inverses)
-        self._inverse = inverses[0] if same else np.stack(inverses)
+        # (n,) rim distance of one count (m); (n, 3, m) rim speeds -> twist_rcs per row.
+        self._metres_per_tick = np.array([w.metres_per_tick for w in sets], float)
+        self._inverse = np.ascontiguousarray(np.stack([w.geometry.inverse for w in sets]))
         self.twists_fcs = np.zeros((self.n, 3))
         self._t = np.full(self.n, np.nan)  # time of each row's last frame (s); NaN: none yet
         self._rim = np.zeros((self.n, m))  # each row's rim distances then (m)
+        self._all_rows = np.arange(self.n, dtype=np.int64)
 
     @property
     def twist_fcs(self) -> NDArray[np.float64]:
@@ -113,46 +159,61 @@ class TwistEstimator:
     def update(self, frame: SensorFrame, heading: float) -> NDArray[np.float64]:
         """Fold in one frame of a single robot (already validated by localization); returns
         its (3,) twist, FCS."""
-        ticks = frame.free_ticks if self.free[0] else frame.drive_ticks
-        self.update_rows(frame.t, np.asarray(ticks)[None, :], (float(heading),))
+        self._update_row(frame, heading, _ROW0)
         return self.twist_fcs
+
+    def _update_row(self, frame: SensorFrame, heading: float, row: NDArray[np.int64]) -> None:
+        """Fold ``frame`` into the one row ``row`` (1,)."""
+        ticks = frame.free_ticks if self.free[int(row[0])] else frame.drive_ticks
+        self.twists_fcs = _twist_rows(
+            float(frame.t),
+            np.asarray(ticks)[None, :],
+            _ROW0,
+            row,
+            np.array((float(heading),)),
+            self.twists_fcs,
+            self._t,
+            self._rim,
+            self._metres_per_tick,
+            self._inverse,
+            self.tau,
+        )
 
     def update_rows(
         self,
         t: float,
         ticks: ArrayLike,
-        heading: Sequence[float],
+        heading: ArrayLike,
         rows: ArrayLike | None = None,
+        robots: ArrayLike | None = None,
     ) -> None:
-        """Fold in one frame per row of ``rows`` (default all, in order), all sampled at ``t``.
+        """Fold in one frame per row of ``rows`` (default all, in order), all sampled at
+        ``t``, in one compiled call.
 
         Args:
             t: the frames' time (s).
-            ticks: (k, m) the rows' encoder counts of this wheel set.
+            ticks: (k, m) the rows' encoder counts of this wheel set, or with ``robots`` an
+                (N, W >= m) array of which row ``robots[j]`` (first ``m`` columns) is the
+                counts of ``rows[j]``.
             heading: (k,) the rows' heading estimates (rad, FCS).
             rows: (k,) the row indices, distinct (None: all ``n`` rows).
+            robots: (k,) the rows of ``ticks`` to read (None: ``0..k-1``).
         """
-        sel = slice(None) if rows is None else np.asarray(rows, dtype=np.int64)
-        rim = np.asarray(ticks) * (
-            self._metres_per_tick if rows is None else self._metres_per_tick[sel]
+        sel = self._all_rows if rows is None else np.asarray(rows, dtype=np.int64)
+        src = np.arange(len(sel), dtype=np.int64) if robots is None else robots
+        self.twists_fcs = _twist_rows(
+            float(t),
+            np.asarray(ticks),
+            np.asarray(src, dtype=np.int64),
+            sel,
+            np.asarray(heading, dtype=float),
+            self.twists_fcs,
+            self._t,
+            self._rim,
+            self._metres_per_tick,
+            self._inverse,
+            self.tau,
         )
-        t0 = self._t[sel]
-        dt = t - t0
-        go = dt > 1e-6  # False also for a row's first frame (NaN)
-        twists = self.twists_fcs.copy()
-        if go.all():
-            inv = self._inverse if self._inverse.ndim == 2 else self._inverse[sel]
-            twists[sel] = twist_step(twists[sel], dt, rim - self._rim[sel], inv, heading, self.tau)
-        elif go.any():
-            idx = np.arange(self.n)[sel][go]
-            inv = self._inverse if self._inverse.ndim == 2 else self._inverse[idx]
-            heads = [h for h, g in zip(heading, go.tolist(), strict=True) if g]
-            twists[idx] = twist_step(
-                twists[idx], dt[go], rim[go] - self._rim[idx], inv, heads, self.tau
-            )
-        self.twists_fcs = twists
-        self._t[sel] = t
-        self._rim[sel] = rim
 
     @classmethod
     def sharing(cls, estimators: Sequence[TwistEstimator | TwistRow]) -> TwistEstimator:
@@ -197,10 +258,11 @@ class TwistRow:
         row: the robot's row in it.
     """
 
-    __slots__ = ("batch", "row")
+    __slots__ = ("_rows", "batch", "row")
 
     def __init__(self, batch: TwistEstimator, row: int) -> None:
         self.batch, self.row = batch, row
+        self._rows = np.array([row], np.int64)
 
     @property
     def twist_fcs(self) -> NDArray[np.float64]:
@@ -209,7 +271,5 @@ class TwistRow:
 
     def update(self, frame: SensorFrame, heading: float) -> NDArray[np.float64]:
         """:meth:`TwistEstimator.update` on this row."""
-        b = self.batch
-        ticks = frame.free_ticks if b.free[self.row] else frame.drive_ticks
-        b.update_rows(frame.t, np.asarray(ticks)[None, :], (float(heading),), rows=(self.row,))
+        self.batch._update_row(frame, heading, self._rows)
         return self.twist_fcs
