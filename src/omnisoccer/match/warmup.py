@@ -23,6 +23,7 @@ from contextlib import ExitStack
 # progress bar counts against this list; a kernel not on it still compiles, and the bar's total
 # grows by one.
 KERNELS = (
+    "omnisoccer.agent.twist._twist_rows",
     "omnisoccer.localization.line_matching._fit",
     "omnisoccer.localization.line_matching.batch_errors",
     "omnisoccer.localization.line_noise._line_weights",
@@ -39,6 +40,9 @@ KERNELS = (
     "omnisoccer.localization.triangulation._triangulate",
     "omnisoccer.localization.validation.all_finite",
     "omnisoccer.robot.control._control_kernel",
+    "omnisoccer.sim.batch_io._encoder_counts",
+    "omnisoccer.sim.batch_io._put_commands",
+    "omnisoccer.sim.batch_io._release_commands",
     "omnisoccer.sim.camera.sensing.sense_frames",
     "omnisoccer.sim.traction.traction_step",
     "omnisoccer.strategy.potential._plan_kernel",

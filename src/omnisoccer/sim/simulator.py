@@ -25,6 +25,7 @@ from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.core.seeding import make_rng
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame, SensorFrames
 from omnisoccer.robot.kickers import KickerLayout
+from omnisoccer.sim.batch_io import _encoder_counts, _put_commands, _release_commands
 from omnisoccer.sim.traction import (
     P_R_FREE,
     P_R_WHEEL,
@@ -75,11 +76,7 @@ class _DelayLine:
         n, size = len(delays), max(delays) + 1
         self.size = size
         self.delays = list(delays)
-        d = np.asarray(delays, dtype=np.int64)
-        late = np.flatnonzero(d > 0)
-        self.all_late = len(late) == n
-        self.late_rows, self.late_delays = late, d[late]
-        self.now_rows = None if len(late) == n else np.flatnonzero(d == 0)
+        self.delay_ticks = np.asarray(delays, dtype=np.int64)  # (N,) for the kernels
         self.volts = np.zeros((size, n, width))
         self.due = np.zeros((size, n), dtype=bool)
         self.kicks: list[dict[int, tuple[int, float]]] = [{} for _ in range(size)]
@@ -98,39 +95,20 @@ class _DelayLine:
         if kick >= 0:
             self.kicks[slot][i] = (int(kick), float(speed))
 
-    def put_rows(
-        self,
-        tick: int,
-        volts: NDArray[np.float64],
-        kicks: list[int] | None,
-        speed: NDArray[np.float64],
-    ) -> None:
-        """Every delayed robot's command applied at ``tick``: voltages (N, W) (V), kickers (N,)
-        (None: nobody kicks), speeds (N,) (m/s); the robots without delay are not read."""
-        rows = self.late_rows
-        slots = (tick + self.late_delays) % self.size
-        self.volts[slots, rows] = volts if self.all_late else volts[rows]
-        self.due[slots, rows] = True
-        if kicks is not None:
-            for i, slot in zip(rows.tolist(), slots.tolist(), strict=True):
-                if kicks[i] >= 0:
-                    self.kicks[slot][i] = (int(kicks[i]), float(speed[i]))
+    def put_kick(self, tick: int, i: int, kick: int, speed: float) -> None:
+        """Robot ``i``'s kick (kicker, m/s) of a command applied at ``tick`` (its voltages are
+        put by :func:`~omnisoccer.sim.batch_io._put_commands`)."""
+        self.kicks[(tick + self.delays[i]) % self.size][i] = (int(kick), float(speed))
 
-    def take(
-        self, tick: int
-    ) -> tuple[NDArray[np.bool_], NDArray[np.float64], list[tuple[int, int, float]]] | None:
-        """The commands due at ``tick``, taken off the ring: which robots (N,), their (N, W)
-        voltages and their kicks ``(robot, kicker, speed)`` in robot order; None if none."""
-        slot = tick % self.size
-        mask = self.due[slot]
-        if not mask.any():
-            return None
-        # The voltages as a view: the slot is written again only by commands applied later.
-        kicks = sorted((i, *k) for i, k in self.kicks[slot].items())
-        out = mask.copy(), self.volts[slot], kicks
-        mask[:] = False
-        self.kicks[slot].clear()
-        return out
+    def take_kicks(self, tick: int) -> list[tuple[int, int, float]]:
+        """The kicks due at ``tick`` ``(robot, kicker, speed)`` in robot order, taken off the
+        ring (the voltages are taken by :func:`~omnisoccer.sim.batch_io._release_commands`)."""
+        slot = self.kicks[tick % self.size]
+        if not slot:
+            return []
+        kicks = sorted((i, *k) for i, k in slot.items())
+        slot.clear()
+        return kicks
 
 
 class Simulator:
@@ -226,9 +204,12 @@ class Simulator:
         self._delay_ticks = [0] * self.n_robots
         self._delayed: _DelayLine | None = None  # commands waiting out the actuation delay
         # (N, W) which columns of the wheel arrays are each robot's wheels; whether all are.
-        self._wheel_mask = np.arange(self.wheels.voltage.shape[1]) < self.wheels.n_wheels[:, None]
-        self._all_wheels = bool(self._wheel_mask.all())
         self._n_kicker_list = [len(k.angles) for k in self.kickers]
+        # For the compiled tick (sim.batch_io): the wheel counts, and with no delay line the
+        # zero delays and an empty one-slot ring.
+        n, w = self.wheels.voltage.shape
+        self._n_wheels_arr = np.ascontiguousarray(self.wheels.n_wheels, dtype=np.int64)
+        self._no_delay = (np.zeros(n, np.int64), np.zeros((1, n, w)), np.zeros((1, n), bool))
         self.bumps: WheelBumps | None = None  # bumps lifting wheels (set_bumps)
         self.reset()
 
@@ -370,14 +351,6 @@ class Simulator:
                 f"apply_all: need voltages ({n}, {w}), kick ({n},), kick_speed ({n},); got "
                 f"{volts.shape}, {kick.shape}, {speed.shape}"
             )
-        if not math.isfinite(volts.sum()):  # one pass; only a failure looks closer
-            finite = (np.isfinite(volts) | ~self._wheel_mask).all(axis=1)
-            if not finite.all():
-                i = int(np.flatnonzero(~finite)[0])
-                nw = self._n_wheels[i]
-                raise ValueError(
-                    f"robot {i}: voltages must be {nw} finite numbers, got {volts[i, :nw]!r}"
-                )
         kicks = kick.tolist()
         kicking = bool(kicks) and max(kicks) >= 0
         if kicking:
@@ -386,51 +359,47 @@ class Simulator:
                     raise ValueError(f"robot {i} has no kicker {k}")
         line = self._delayed
         if line is None:
-            self._hold_rows(None, volts, kicks if kicking else None, speed)
-            return
-        if line.now_rows is not None:
-            rows = line.now_rows
-            self._hold_rows(rows, volts[rows], kicks if kicking else None, speed)
-        line.put_rows(self._ticks, volts, kicks if kicking else None, speed)
+            delays, ring_volts, ring_due = self._no_delay
+        else:
+            delays, ring_volts, ring_due = line.delay_ticks, line.volts, line.due
+        if not volts.flags.c_contiguous:
+            volts = np.ascontiguousarray(volts)
+        bad = _put_commands(
+            self._ticks,
+            volts,
+            self._n_wheels_arr,
+            delays,
+            self.wheels.voltage,
+            ring_volts,
+            ring_due,
+        )
+        if bad >= 0:
+            nw = self._n_wheels[bad]
+            raise ValueError(
+                f"robot {bad}: voltages must be {nw} finite numbers, got {volts[bad, :nw]!r}"
+            )
+        if kicking:
+            late = self._delay_ticks if line is not None else None
+            for i, k in enumerate(kicks):
+                if k < 0:
+                    continue
+                if late is not None and late[i]:
+                    line.put_kick(self._ticks, i, k, float(speed[i]))
+                else:
+                    self._pending_kick[i] = (int(k), float(speed[i]))
 
     def _hold(self, i: int, volts: NDArray[np.float64], kick: int, speed: float) -> None:
         self.wheels.voltage[i, : self._n_wheels[i]] = volts
         if kick >= 0:
             self._pending_kick[i] = (int(kick), float(speed))
 
-    def _hold_rows(
-        self,
-        rows: NDArray[np.int64] | None,
-        volts: NDArray[np.float64],
-        kicks: list[int] | None,
-        speed: NDArray[np.float64],
-    ) -> None:
-        """:meth:`_hold` for the robots ``rows`` (None: all) with their (k, W) voltages (each
-        robot's own columns are taken); ``kicks`` (N,) every robot's kicker (-1: none; None:
-        nobody kicks), ``speed`` (N,) (m/s), read for ``rows`` only."""
-        voltage = self.wheels.voltage
-        sel = slice(None) if rows is None else rows
-        if self._all_wheels:
-            voltage[sel] = volts
-        else:
-            voltage[sel] = np.where(self._wheel_mask[sel], volts, voltage[sel])
-        if kicks is not None:
-            for i in range(self.n_robots) if rows is None else rows.tolist():
-                if kicks[i] >= 0:
-                    self._pending_kick[i] = (int(kicks[i]), float(speed[i]))
-
     def _release_delayed(self) -> None:
         """Hand the wheels the delayed commands now due."""
-        due = self._delayed.take(self._ticks)
-        if due is None:
-            return
-        mask, volts, kicks = due
-        voltage = self.wheels.voltage
-        if self._all_wheels and mask.all():
-            voltage[...] = volts
-        else:
-            voltage[...] = np.where(mask[:, None] & self._wheel_mask, volts, voltage)
-        for i, k, v in kicks:
+        line = self._delayed
+        _release_commands(
+            self._ticks, self._n_wheels_arr, self.wheels.voltage, line.volts, line.due
+        )
+        for i, k, v in line.take_kicks(self._ticks):
             self._pending_kick[i] = (k, v)
 
     def sensor_frame(self, i: int) -> SensorFrame:
@@ -482,8 +451,9 @@ class Simulator:
             ready = [f.kicker_ready for f in frames]
             mouths = [f.ball_in_mouth for f in frames]
         else:
-            drive = np.floor(w.wheel_angle * self._counts_per_rad_drive).astype(np.int64)
-            free = np.floor(w.free_angle * self._counts_per_rad_free).astype(np.int64)
+            drive, free = _encoder_counts(
+                w.wheel_angle, self._counts_per_rad_drive, w.free_angle, self._counts_per_rad_free
+            )
             mouths = self._balls_in_mouths()
             ready = self._kickers_ready(t)
         return SensorFrames(t, drive, free, self._n_wheels, self._n_free, ready, mouths)

@@ -1,0 +1,155 @@
+"""The simulator's side of the 200 Hz control tick of all robots, one compiled call per stage.
+
+Kernels and their readable NumPy twins (tested equal in ``tests/sim/test_batch_io.py``):
+
+- :func:`_encoder_counts` (:func:`encoder_counts_reference`): every robot's quantised
+  cumulative encoder counts, ``floor(angle * counts_per_rad)`` (drive and free wheels);
+- :func:`_put_commands` (:func:`put_commands_reference`): every robot's voltages checked
+  (the sum of a robot's own ``n_i`` voltages finite, as one robot's command is checked) and
+  held now (no actuation delay) or put on the delay ring at slot
+  ``(tick + delay_i) % size``;
+- :func:`_release_commands` (:func:`release_commands_reference`): the ring's slot
+  ``tick % size`` handed to the wheels and emptied.
+
+Arrays: ``N`` robots, ``W`` the most wheels of any robot (robot ``i``'s are its first ``n_i``
+columns, the others are never read or written), ``S`` the ring's slots (the longest delay + 1,
+control ticks).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+
+def encoder_counts_reference(
+    wheel_angle: NDArray[np.float64],
+    counts_per_rad_drive: NDArray[np.float64],
+    free_angle: NDArray[np.float64],
+    counts_per_rad_free: NDArray[np.float64],
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Cumulative encoder counts ``floor(angle * counts_per_rad)`` of every wheel.
+
+    Args:
+        wheel_angle: (N, W) drive-wheel angles (rad).
+        counts_per_rad_drive: (N, 1) counts per drive-wheel radian.
+        free_angle: (N, F) free-wheel angles (rad).
+        counts_per_rad_free: (N, 1) counts per free-wheel radian.
+
+    Returns:
+        (N, W) drive and (N, F) free counts (int64).
+    """
+    drive = np.floor(wheel_angle * counts_per_rad_drive).astype(np.int64)
+    free = np.floor(free_angle * counts_per_rad_free).astype(np.int64)
+    return drive, free
+
+
+@numba.njit(cache=True)
+def _encoder_counts(
+    wheel_angle, counts_per_rad_drive, free_angle, counts_per_rad_free
+):  # pragma: no cover - compiled
+    """:func:`encoder_counts_reference` in one pass (the same floats: one product, floored)."""
+    n, w = wheel_angle.shape
+    f = free_angle.shape[1]
+    drive = np.empty((n, w), np.int64)
+    free = np.empty((n, f), np.int64)
+    for i in range(n):
+        cd, cf = counts_per_rad_drive[i, 0], counts_per_rad_free[i, 0]
+        for j in range(w):
+            drive[i, j] = np.int64(math.floor(wheel_angle[i, j] * cd))
+        for j in range(f):
+            free[i, j] = np.int64(math.floor(free_angle[i, j] * cf))
+    return drive, free
+
+
+def put_commands_reference(
+    tick: int,
+    volts: NDArray[np.float64],
+    n_wheels: NDArray[np.int64],
+    delays: NDArray[np.int64],
+    voltage: NDArray[np.float64],
+    ring_volts: NDArray[np.float64],
+    ring_due: NDArray[np.bool_],
+) -> int:
+    """Every robot's voltages applied at control tick ``tick``, in place.
+
+    Robot ``i``'s voltages ``volts[i, :n_i]`` (V) must sum to a finite number; if one robot's
+    do not, nothing changes and its index comes back. Otherwise a robot without delay
+    (``delays[i] == 0``) holds them now (``voltage[i, :n_i]``), a delayed one has them put in
+    slot ``(tick + delays[i]) % S`` of the ring (``ring_volts`` (S, N, W), ``ring_due``
+    (S, N) set), and -1 comes back.
+    """
+    for i, nw in enumerate(n_wheels.tolist()):
+        if not math.isfinite(sum(volts[i, :nw].tolist())):
+            return i
+    for i, (nw, d) in enumerate(zip(n_wheels.tolist(), delays.tolist(), strict=True)):
+        if d == 0:
+            voltage[i, :nw] = volts[i, :nw]
+        else:
+            slot = (tick + d) % ring_due.shape[0]
+            ring_volts[slot, i, :nw] = volts[i, :nw]
+            ring_due[slot, i] = True
+    return -1
+
+
+@numba.njit(cache=True)
+def _put_commands(
+    tick, volts, n_wheels, delays, voltage, ring_volts, ring_due
+):  # pragma: no cover - compiled
+    """:func:`put_commands_reference` in one pass (the sums in the same order)."""
+    n = volts.shape[0]
+    for i in range(n):
+        s = 0.0
+        for j in range(n_wheels[i]):
+            s += volts[i, j]
+        if not math.isfinite(s):
+            return i
+    size = ring_due.shape[0]
+    for i in range(n):
+        d = delays[i]
+        if d == 0:
+            for j in range(n_wheels[i]):
+                voltage[i, j] = volts[i, j]
+        else:
+            slot = (tick + d) % size
+            for j in range(n_wheels[i]):
+                ring_volts[slot, i, j] = volts[i, j]
+            ring_due[slot, i] = True
+    return -1
+
+
+def release_commands_reference(
+    tick: int,
+    n_wheels: NDArray[np.int64],
+    voltage: NDArray[np.float64],
+    ring_volts: NDArray[np.float64],
+    ring_due: NDArray[np.bool_],
+) -> bool:
+    """The commands due at control tick ``tick`` (slot ``tick % S`` of the ring) held by the
+    wheels (``voltage`` (N, W), in place) and taken off the ring; whether there were any."""
+    slot = tick % ring_due.shape[0]
+    due = ring_due[slot]
+    if not due.any():
+        return False
+    for i in np.flatnonzero(due).tolist():
+        nw = int(n_wheels[i])
+        voltage[i, :nw] = ring_volts[slot, i, :nw]
+    due[:] = False
+    return True
+
+
+@numba.njit(cache=True)
+def _release_commands(tick, n_wheels, voltage, ring_volts, ring_due):  # pragma: no cover - compiled
+    """:func:`release_commands_reference` in one pass."""
+    slot = tick % ring_due.shape[0]
+    any_due = False
+    for i in range(ring_due.shape[1]):
+        if ring_due[slot, i]:
+            any_due = True
+            for j in range(n_wheels[i]):
+                voltage[i, j] = ring_volts[slot, i, j]
+            ring_due[slot, i] = False
+    return any_due
