@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import pytest
 
-from omnisoccer.agent.twist import TwistEstimator
+from omnisoccer.agent.twist import TwistEstimator, _twist_rows, twist_step
 from omnisoccer.core.config import load_robot
 from omnisoccer.hal.frames import SensorFrame
 from omnisoccer.localization.odometry import EncoderWheels
@@ -113,3 +114,50 @@ def test_mixed_wheel_sets_are_refused():
     b = EncoderWheels.from_robot(load_robot("diff2"), "drive")
     with pytest.raises(ValueError, match="differ in size"):
         TwistEstimator([a, b])
+
+
+@numba.njit(cache=False)
+def _nb_dot(a, x):  # pragma: no cover - compiled
+    return np.dot(a, x)
+
+
+@pytest.mark.parametrize("m", [3, 4])
+def test_compiled_dot_is_ndarray_dot_to_the_bit(m):
+    """The kernel's ``np.dot`` (BLAS) gives NumPy's ``ndarray.dot`` floats, the product one
+    robot's estimator has always used, on many random inputs of every magnitude."""
+    rng = np.random.default_rng(m)
+    for _ in range(3000):
+        a = rng.normal(size=(3, m)) * 10 ** rng.uniform(-3, 3)
+        x = rng.normal(size=m) * 10 ** rng.uniform(-3, 3)
+        assert np.array_equal(_nb_dot(a, x), a.dot(x))
+
+
+def test_kernel_equals_its_numpy_twin():
+    """``_twist_rows`` on random rows (some without an earlier frame, some too close in time)
+    gives ``twist_step``'s twists for the rows that step and keeps the others."""
+    rng = np.random.default_rng(11)
+    n, m, tau = 6, 3, 0.02
+    inv = rng.normal(size=(n, 3, m))
+    q = rng.uniform(1e-5, 1e-4, n)
+    for _ in range(50):
+        twists = rng.normal(size=(n, 3))
+        t_last = rng.uniform(0.0, 0.01, n)
+        t_last[0] = np.nan  # no frame yet
+        t = 0.01 + rng.uniform(0.0, 0.01)
+        t_last[1] = t - 1e-7  # too close: no step
+        rim_last = rng.normal(0.0, 1.0, (n, m))
+        ticks = rng.integers(-(10**6), 10**6, (n + 2, m + 1))
+        robots = rng.permutation(n + 2)[:n].astype(np.int64)
+        rows = np.arange(n, dtype=np.int64)
+        heading = rng.uniform(-np.pi, np.pi, n)
+        tl, rl = t_last.copy(), rim_last.copy()
+        got = _twist_rows(t, ticks, robots, rows, heading, twists, tl, rl, q, inv, tau)
+        rim = ticks[robots, :m] * q[:, None]
+        go = np.flatnonzero(t - t_last > 1e-6)
+        want = twists.copy()
+        want[go] = twist_step(
+            twists[go], t - t_last[go], rim[go] - rim_last[go], inv[go], heading[go], tau
+        )
+        assert np.array_equal(got, want)
+        assert np.array_equal(tl, np.full(n, t)) and np.array_equal(rl, rim)
+        assert set(go.tolist()) == set(range(2, n))

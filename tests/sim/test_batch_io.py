@@ -10,6 +10,14 @@ import pytest
 from omnisoccer.core.config import SimConfig
 from omnisoccer.hal.frames import ActuatorCommand
 from omnisoccer.sim import Simulator
+from omnisoccer.sim.batch_io import (
+    _encoder_counts,
+    _put_commands,
+    _release_commands,
+    encoder_counts_reference,
+    put_commands_reference,
+    release_commands_reference,
+)
 
 
 def _sim(jitter: float = 0.0) -> Simulator:
@@ -83,3 +91,38 @@ def test_two_commands_of_one_tick_are_held_in_turn():
         sim.step_control()
     sim.step_control()  # three ticks later: held, and the kick fires
     assert sim.wheels.voltage[1, 0] == 2.0 and sim.kicks_fired[1] == 1
+
+
+def test_kernels_equal_their_numpy_twins():
+    """Encoder counts, the command hold / delay ring and the release agree with their NumPy
+    twins in ``sim.batch_io``, mixed wheel counts and a non-finite command included."""
+    rng = np.random.default_rng(4)
+    n, w, size = 5, 4, 4
+    n_wheels = np.array([3, 4, 2, 3, 4], np.int64)
+    delays = np.array([0, 2, 0, 3, 1], np.int64)
+    for k in range(40):
+        angle, free = rng.normal(0.0, 50.0, (n, w)), rng.normal(0.0, 50.0, (n, 3))
+        cpr_d, cpr_f = rng.uniform(100, 5000, (n, 1)), rng.uniform(100, 5000, (n, 1))
+        for g, want in zip(
+            _encoder_counts(angle, cpr_d, free, cpr_f),
+            encoder_counts_reference(angle, cpr_d, free, cpr_f),
+            strict=True,
+        ):
+            assert g.dtype == want.dtype and np.array_equal(g, want)
+        volts = rng.uniform(-12.0, 12.0, (n, w))
+        volts[2, 3] = np.nan  # not robot 2's wheel: never read
+        if k % 7 == 3:
+            volts[3, 1] = np.inf
+        states = [
+            (rng.normal(size=(n, w)), rng.normal(size=(size, n, w)), rng.random((size, n)) < 0.3)
+            for _ in range(2)
+        ]
+        states[1] = tuple(a.copy() for a in states[0])
+        got = _put_commands(k, volts, n_wheels, delays, *states[0])
+        want = put_commands_reference(k, volts, n_wheels, delays, *states[1])
+        assert got == want == (3 if k % 7 == 3 else -1)
+        got = _release_commands(k + 1, n_wheels, *states[0])
+        want = release_commands_reference(k + 1, n_wheels, *states[1])
+        assert got == want
+        for a, b in zip(*states, strict=True):
+            assert np.array_equal(a, b, equal_nan=True)
