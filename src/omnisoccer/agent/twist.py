@@ -108,8 +108,9 @@ def _twist_rows(
     return out
 
 
-_ROW0 = np.zeros(1, np.int64)  # row 0 / robot row 0: a single robot's update
-_ROW0.setflags(write=False)
+# Row 0 / counts row 0: a single robot's update. (Writable, as the batch's index arrays are, so
+# both calls share one compiled signature; the kernel only reads it.)
+_ROW0 = np.zeros(1, np.int64)
 
 
 class TwistEstimator:
