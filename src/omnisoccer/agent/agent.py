@@ -352,6 +352,14 @@ class AgentControl:
         )
         # Agents whose class makes its own command (a piloted robot): asked one by one.
         self._own_command = [type(a)._command is not RobotAgent._command for a in self.agents]
+        self._own_rows = [k for k, own in enumerate(self._own_command) if own]
+        self._plain_rows = [k for k, own in enumerate(self._own_command) if not own]
+        self._wheel_counts = [a.controller.wheels.n for a in self.agents]
+        # command_arrays' kicks when nobody kicks: no kicker (-1), no speed (m/s); read-only.
+        self._no_kick = np.full(len(self.agents), -1, np.int64)
+        self._no_speed = np.zeros(len(self.agents))
+        self._no_kick.setflags(write=False)
+        self._no_speed.setflags(write=False)
         # The twist estimators, one shared per encoder set: (agents, whether free wheels,
         # wheel count, the shared estimator).
         sets: dict[tuple, list[int]] = {}
@@ -443,16 +451,28 @@ class AgentControl:
         self,
     ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
         """:meth:`commands` as arrays, agent ``k`` in row ``k``: voltages (n, W) (V; agent
-        ``k``'s first ``n_k`` columns), kicker (n,) (-1: none) and kick speed (n,) (m/s)."""
+        ``k``'s first ``n_k`` columns), kicker (n,) (-1: none) and kick speed (n,) (m/s). When
+        nobody kicks, the kicker and speed arrays are the same read-only ones every tick."""
         volts = self._voltages()
-        n = len(self.agents)
-        kick, speed = [-1] * n, [0.0] * n
-        for k, (a, own) in enumerate(zip(self.agents, self._own_command, strict=True)):
-            if own:
-                nw = a.controller.wheels.n
-                cmd = a._command(volts[k, :nw])
-                volts[k, :nw] = cmd.voltages
+        agents = self.agents
+        kick: list[int] | None = None  # None: nobody kicks (the usual case)
+        speed: list[float] = []
+        for k in self._own_rows:
+            view = volts[k, : self._wheel_counts[k]]
+            cmd = agents[k]._command(view)
+            if cmd.voltages is not view:
+                view[:] = cmd.voltages
+            if cmd.kick >= 0:
+                if kick is None:
+                    kick, speed = [-1] * len(agents), [0.0] * len(agents)
                 kick[k], speed[k] = int(cmd.kick), float(cmd.kick_speed)
-            elif a.motion.kick is not None:  # (no planned kick: no kick, the usual case)
-                kick[k], speed[k] = a._kick()
+        for k in self._plain_rows:
+            if agents[k].motion.kick is not None:  # (no planned kick: no kick)
+                kk, sp = agents[k]._kick()
+                if kk >= 0:
+                    if kick is None:
+                        kick, speed = [-1] * len(agents), [0.0] * len(agents)
+                    kick[k], speed[k] = kk, sp
+        if kick is None:
+            return volts, self._no_kick, self._no_speed
         return volts, np.array(kick, np.int64), np.array(speed)
