@@ -11,7 +11,6 @@ Timing: physics at ``SimConfig.physics_hz`` (600 Hz), commands held for a contro
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -24,8 +23,9 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.formation import kickoff_formation
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.core.seeding import make_rng
-from omnisoccer.hal.frames import ActuatorCommand, SensorFrame
+from omnisoccer.hal.frames import ActuatorCommand, SensorFrame, SensorFrames
 from omnisoccer.robot.kickers import KickerLayout
+from omnisoccer.sim.batch_io import _encoder_counts, _put_commands, _release_commands
 from omnisoccer.sim.traction import (
     P_R_FREE,
     P_R_WHEEL,
@@ -57,6 +57,58 @@ class Truth:
     ball_pos: NDArray[np.float64]
     ball_vel: NDArray[np.float64]
     slipping: NDArray[np.bool_]
+
+
+class _DelayLine:
+    """The robots' commands waiting out their actuation delays: a ring of ``max(delays) + 1``
+    ticks, row ``i`` of slot ``(tick + delay_i) % size`` robot ``i``'s command due then.
+
+    Two commands of one robot due at the same tick are what holding them in turn leaves: the
+    later voltages, and the latest kick of the two (a command without a kick keeps an earlier
+    one's).
+
+    Args:
+        delays: (N,) each robot's delay (control ticks, 0: none).
+        width: the voltage arrays' columns (the most wheels of any robot).
+    """
+
+    def __init__(self, delays: Sequence[int], width: int) -> None:
+        n, size = len(delays), max(delays) + 1
+        self.size = size
+        self.delays = list(delays)
+        self.delay_ticks = np.asarray(delays, dtype=np.int64)  # (N,) for the kernels
+        self.volts = np.zeros((size, n, width))
+        self.due = np.zeros((size, n), dtype=bool)
+        self.kicks: list[dict[int, tuple[int, float]]] = [{} for _ in range(size)]
+
+    def clear(self) -> None:
+        """Drop every waiting command."""
+        self.due[:] = False
+        for k in self.kicks:
+            k.clear()
+
+    def put(self, tick: int, i: int, volts: NDArray[np.float64], kick: int, speed: float) -> None:
+        """Robot ``i``'s command applied at ``tick``: voltages (n_i,) (V), kicker, speed."""
+        slot = (tick + self.delays[i]) % self.size
+        self.volts[slot, i, : len(volts)] = volts
+        self.due[slot, i] = True
+        if kick >= 0:
+            self.kicks[slot][i] = (int(kick), float(speed))
+
+    def put_kick(self, tick: int, i: int, kick: int, speed: float) -> None:
+        """Robot ``i``'s kick (kicker, m/s) of a command applied at ``tick`` (its voltages are
+        put by :func:`~omnisoccer.sim.batch_io._put_commands`)."""
+        self.kicks[(tick + self.delays[i]) % self.size][i] = (int(kick), float(speed))
+
+    def take_kicks(self, tick: int) -> list[tuple[int, int, float]]:
+        """The kicks due at ``tick`` ``(robot, kicker, speed)`` in robot order, taken off the
+        ring (the voltages are taken by :func:`~omnisoccer.sim.batch_io._release_commands`)."""
+        slot = self.kicks[tick % self.size]
+        if not slot:
+            return []
+        kicks = sorted((i, *k) for i, k in slot.items())
+        slot.clear()
+        return kicks
 
 
 class Simulator:
@@ -150,7 +202,14 @@ class Simulator:
         self.rng = make_rng(seed)
         self._ticks = 0  # control ticks stepped
         self._delay_ticks = [0] * self.n_robots
-        self._delayed: list[deque] | None = None  # commands waiting out the actuation delay
+        self._delayed: _DelayLine | None = None  # commands waiting out the actuation delay
+        # (N, W) which columns of the wheel arrays are each robot's wheels; whether all are.
+        self._n_kicker_list = [len(k.angles) for k in self.kickers]
+        # For the compiled tick (sim.batch_io): the wheel counts, and with no delay line the
+        # zero delays and an empty one-slot ring.
+        n, w = self.wheels.voltage.shape
+        self._n_wheels_arr = np.ascontiguousarray(self.wheels.n_wheels, dtype=np.int64)
+        self._no_delay = (np.zeros(n, np.int64), np.zeros((1, n, w)), np.zeros((1, n), bool))
         self.bumps: WheelBumps | None = None  # bumps lifting wheels (set_bumps)
         self.reset()
 
@@ -196,8 +255,7 @@ class Simulator:
         self._ready = None
         self._pending_kick = [(-1, 0.0)] * self.n_robots
         if self._delayed is not None:
-            for queue in self._delayed:
-                queue.clear()
+            self._delayed.clear()
         self.last_touch, self.last_touch_t = -1, -np.inf
         self.placed_at = np.full(self.n_robots, -np.inf)
         self.place_ball(ball)
@@ -242,7 +300,8 @@ class Simulator:
         if len(ticks) != self.n_robots or min(ticks, default=0) < 0:
             raise ValueError(f"actuation delay: need {self.n_robots} ticks >= 0, got {ticks}")
         self._delay_ticks = ticks
-        self._delayed = [deque() for _ in range(self.n_robots)] if any(ticks) else None
+        w = self.wheels.voltage.shape[1]
+        self._delayed = _DelayLine(ticks, w) if any(ticks) else None
 
     def set_carpet(self, carpet: Carpet) -> None:
         """Play on ``carpet``: its grip scales every drive wheel's friction and slip stiffness
@@ -265,21 +324,83 @@ class Simulator:
         if command.kick >= len(self.kickers[i].angles):
             raise ValueError(f"robot {i} has no kicker {command.kick}")
         if self._delayed is not None and self._delay_ticks[i]:
-            self._delayed[i].append((self._ticks + self._delay_ticks[i], volts, command))
+            self._delayed.put(self._ticks, i, volts, command.kick, command.kick_speed)
             return
-        self._hold(i, volts, command)
+        self._hold(i, volts, command.kick, command.kick_speed)
 
-    def _hold(self, i: int, volts: NDArray[np.float64], command: ActuatorCommand) -> None:
+    def apply_all(self, voltages: ArrayLike, kick: ArrayLike, kick_speed: ArrayLike) -> None:
+        """Every robot's command at once: :meth:`apply` for each robot ``i`` with
+        ``ActuatorCommand(voltages[i, :n_i], kick[i], kick_speed[i])``, the same numbers.
+
+        Args:
+            voltages: (N, W) drive voltages (V); robot ``i``'s first ``n_i`` columns (its
+                wheels) are read, the others ignored.
+            kick: (N,) the kicker to fire, or -1.
+            kick_speed: (N,) its ball speed (m/s).
+
+        Raises:
+            ValueError: wrong shapes, a robot's voltages not finite, or no such kicker (nothing
+                is applied then).
+        """
+        volts = np.asarray(voltages, float)
+        kick = np.asarray(kick, np.int64)
+        speed = np.asarray(kick_speed, float)
+        n, w = self.wheels.voltage.shape
+        if volts.shape != (n, w) or kick.shape != (n,) or speed.shape != (n,):
+            raise ValueError(
+                f"apply_all: need voltages ({n}, {w}), kick ({n},), kick_speed ({n},); got "
+                f"{volts.shape}, {kick.shape}, {speed.shape}"
+            )
+        kicks = kick.tolist()
+        kicking = bool(kicks) and max(kicks) >= 0
+        if kicking:
+            for i, k in enumerate(kicks):
+                if k >= self._n_kicker_list[i]:
+                    raise ValueError(f"robot {i} has no kicker {k}")
+        line = self._delayed
+        if line is None:
+            delays, ring_volts, ring_due = self._no_delay
+        else:
+            delays, ring_volts, ring_due = line.delay_ticks, line.volts, line.due
+        if not volts.flags.c_contiguous:
+            volts = np.ascontiguousarray(volts)
+        bad = _put_commands(
+            self._ticks,
+            volts,
+            self._n_wheels_arr,
+            delays,
+            self.wheels.voltage,
+            ring_volts,
+            ring_due,
+        )
+        if bad >= 0:
+            nw = self._n_wheels[bad]
+            raise ValueError(
+                f"robot {bad}: voltages must be {nw} finite numbers, got {volts[bad, :nw]!r}"
+            )
+        if kicking:
+            late = self._delay_ticks if line is not None else None
+            for i, k in enumerate(kicks):
+                if k < 0:
+                    continue
+                if late is not None and late[i]:
+                    line.put_kick(self._ticks, i, k, float(speed[i]))
+                else:
+                    self._pending_kick[i] = (int(k), float(speed[i]))
+
+    def _hold(self, i: int, volts: NDArray[np.float64], kick: int, speed: float) -> None:
         self.wheels.voltage[i, : self._n_wheels[i]] = volts
-        if command.kick >= 0:
-            self._pending_kick[i] = (int(command.kick), float(command.kick_speed))
+        if kick >= 0:
+            self._pending_kick[i] = (int(kick), float(speed))
 
     def _release_delayed(self) -> None:
         """Hand the wheels the delayed commands now due."""
-        for i, queue in enumerate(self._delayed):
-            while queue and queue[0][0] <= self._ticks:
-                _, volts, command = queue.popleft()
-                self._hold(i, volts, command)
+        line = self._delayed
+        _release_commands(
+            self._ticks, self._n_wheels_arr, self.wheels.voltage, line.volts, line.due
+        )
+        for i, k, v in line.take_kicks(self._ticks):
+            self._pending_kick[i] = (k, v)
 
     def sensor_frame(self, i: int) -> SensorFrame:
         """Robot ``i``'s encoders and kicker state now.
@@ -309,26 +430,33 @@ class Simulator:
         )
 
     def sensor_frames(self) -> list[SensorFrame]:
-        """Every robot's :meth:`sensor_frame` now, in robot order: one vectorised pass (the same
-        frames and random draws as calling :meth:`sensor_frame` for each robot in turn)."""
-        if self.sim_config.encoder_jitter_s > 0:
-            return [self.sensor_frame(i) for i in range(self.n_robots)]
+        """Every robot's :meth:`sensor_frame` now, in robot order (the frames of
+        :meth:`sensor_batch`: the same frames and random draws as calling
+        :meth:`sensor_frame` for each robot in turn)."""
+        batch = self.sensor_batch()
+        return [batch.frame(i) for i in range(self.n_robots)]
+
+    def sensor_batch(self) -> SensorFrames:
+        """Every robot's encoders and kicker state now, as arrays in one vectorised pass:
+        ``sensor_batch().frame(i)`` equals :meth:`sensor_frame` ``(i)`` (with encoder jitter
+        the frames are made robot after robot, in the same order of random draws, and
+        stacked)."""
         w, t = self.wheels, self.t
-        drive = np.floor(w.wheel_angle * self._counts_per_rad_drive).astype(np.int64)
-        free = np.floor(w.free_angle * self._counts_per_rad_free).astype(np.int64)
-        mouths = self._balls_in_mouths()
-        ready = self._kickers_ready(t)
-        return [
-            SensorFrame(
-                t=t,
-                robot=i,
-                drive_ticks=drive[i, :nw],
-                free_ticks=free[i, :nf],
-                kicker_ready=ready[i],
-                ball_in_mouth=mouths[i],
+        if self.sim_config.encoder_jitter_s > 0:
+            frames = [self.sensor_frame(i) for i in range(self.n_robots)]
+            drive = np.zeros(w.wheel_angle.shape, np.int64)
+            free = np.zeros(w.free_angle.shape, np.int64)
+            for i, (f, nw, nf) in enumerate(zip(frames, self._n_wheels, self._n_free, strict=True)):
+                drive[i, :nw], free[i, :nf] = f.drive_ticks, f.free_ticks
+            ready = [f.kicker_ready for f in frames]
+            mouths = [f.ball_in_mouth for f in frames]
+        else:
+            drive, free = _encoder_counts(
+                w.wheel_angle, self._counts_per_rad_drive, w.free_angle, self._counts_per_rad_free
             )
-            for i, nw, nf in zip(range(self.n_robots), self._n_wheels, self._n_free, strict=True)
-        ]
+            mouths = self._balls_in_mouths()
+            ready = self._kickers_ready(t)
+        return SensorFrames(t, drive, free, self._n_wheels, self._n_free, ready, mouths)
 
     def _kickers_ready(self, t: float) -> list[NDArray[np.bool_]]:
         """Every robot's (k,) kicker readiness at ``t`` (s).
