@@ -49,6 +49,7 @@ from omnisoccer.core.field import FieldGeometry
 from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.hal.detections import Detections
 from omnisoccer.hal.frames import SensorFrame
+from omnisoccer.localization.frame_fix import FrameFixer
 from omnisoccer.localization.line_matching import (
     LineMatch,
     LineMatchParams,
@@ -68,7 +69,12 @@ from omnisoccer.localization.relocalization import (
     mirror_pose,
 )
 from omnisoccer.localization.triangulation import TriangulationFix, goal_hypotheses
-from omnisoccer.localization.validation import LocalizationInputError, check_points, check_time
+from omnisoccer.localization.validation import (
+    LocalizationInputError,
+    all_finite,
+    check_points,
+    check_time,
+)
 
 
 @dataclass(frozen=True)
@@ -252,6 +258,15 @@ class Localizer:
         self.odometry = Odometry(wheels, params.method, start, params.period_s)
         p0 = np.diag(np.square(params.init_std)) if pose is not None else np.diag([25.0, 25.0, 4.0])
         self.ekf = PoseEkf(start, p0, t0, params.ekf)
+        self._fixer = FrameFixer(
+            self.dmap,
+            params.lines,
+            self.calibration,
+            params.min_inliers,
+            params.unobservable_std_m,
+            params.ekf.gate_chi2,
+            params.ekf.confidence_ref_m,
+        )
         self.lost = pose is None
         # A field with two goals of one colour looks the same from a pose and its mirror.
         self.symmetric = geometry.goal_colour(0) == geometry.goal_colour(1)
@@ -322,7 +337,15 @@ class Localizer:
             check_time(
                 det.t, "detections", now=now, future_tolerance_s=self.params.future_tolerance_s
             )
-            pts = check_points(det.line_points_rcs, f"detections at t={det.t}", "line points")
+            pts = det.line_points_rcs
+            if not (  # check_points' checks, its message made only on failure
+                type(pts) is np.ndarray
+                and pts.dtype == np.float64
+                and pts.ndim == 2
+                and pts.shape[1] == 2
+                and all_finite(pts)
+            ):
+                pts = check_points(pts, f"detections at t={det.t}", "line points")
             if not self._started or det.t > self.ekf.t + self.params.ekf.future_tolerance_s:
                 raise LocalizationInputError(
                     f"detections at t={det.t}: newer than the odometry (t={self.ekf.t})"
@@ -331,8 +354,18 @@ class Localizer:
             self.rejected_detections += 1
             self.last_rejection = str(err)
             return VisionReport(None, {}, rejected=str(err))
-        x_ref, _ = self.ekf.state_at(det.t)
         p = self.params
+        t = float(det.t)
+        if (
+            not self.lost
+            and p.use_lines
+            and len(pts) >= max(p.min_line_points, 3)  # a fit needs 3
+            and not (p.refine_vision_pose and p.use_goals and det.goals)
+        ):
+            k = self.ekf.fix_row(t)
+            if k is not None:  # the common path: one compiled call (see frame_fix)
+                return self._track(det, pts, t, k)
+        x_ref, _ = self.ekf.state_at(t)
         pts = self.calibration.correct(pts)  # the mirror's fixed tilt (if calibrating)
         tris: list[TriangulationFix] = []
         if p.use_goals and det.goals:
@@ -370,14 +403,65 @@ class Localizer:
                 if tri is None:
                     vision_pose = lm.pose
         results: dict[str, UpdateResult] = {}
-        accepted = False
         if fixes:
-            for name, r in zip(
-                fixes, self.ekf.update_all(list(fixes.values()), det.t), strict=True
-            ):
-                results[name] = r
-                accepted = accepted or r.accepted
+            results = dict(zip(fixes, self.ekf.update_all(list(fixes.values()), t), strict=True))
         tried = bool(fixes) or (lm is not None)
+        return self._decide(x_ref, fixes, results, tried, frame_info, vision_pose)
+
+    def _track(self, det: Detections, pts: NDArray, t: float, k: int) -> VisionReport:
+        """:meth:`on_detections` while tracking with enough line points, the filter's history
+        reaching back to the capture time ``t`` (row ``k``): the same steps, the line fix and
+        the filter's update in one compiled call (:mod:`.frame_fix`)."""
+        p = self.params
+        ekf = self.ekf
+        tri = None
+        if p.use_goals and det.goals:
+            x_ref = ekf._hv[k, 1].copy()  # the state at t, as state_at gives it
+            tris = goal_hypotheses(det.goals, self.field, x_ref, p.sigma_bearing)
+            tris = [f for f in tris if f.residual_rad <= p.max_triangulation_residual_rad]
+            tri = tris[0] if tris else None
+        goal = None if tri is None else (tri.pose, tri.cov)
+        ff = self._fixer.fix(ekf, pts, t, k, goal, not self.ambiguous)
+        fixes: dict[str, tuple[NDArray, NDArray]] = {}
+        vision_pose = None
+        if goal is not None:
+            fixes["goals"] = goal
+            vision_pose = tri.pose
+        if ff.lines:
+            z = ff.pose
+            if ff.pending:  # the fit may leave a direction unconstrained: eigh decides
+                z = observable_part(ff.pose, ff.cov, ff.x_ref, p.unobservable_std_m)
+            fixes["lines"] = (z, ff.cov)
+            if tri is None:
+                vision_pose = ff.pose
+        results: dict[str, UpdateResult] = {}
+        info = ff.info
+        if fixes:
+            if ff.pending:  # the kernel left the filter untouched
+                got = ekf.update_all(list(fixes.values()), t)
+            else:
+                got = ekf.commit(t, ff.status, ff.d2, ff.prior, ff.post, ff.newest)
+                info = None  # the kernel taught the calibration, if the frame could
+                if ff.tilt is not None:
+                    self.calibration.tilt = ff.tilt
+                    self.calibration.frames_used += 1
+            results = dict(zip(fixes, got, strict=True))
+        return self._decide(ff.x_ref, fixes, results, True, info, vision_pose)
+
+    def _decide(
+        self,
+        x_ref: NDArray,
+        fixes: dict[str, tuple[NDArray, NDArray]],
+        results: dict[str, UpdateResult],
+        tried: bool,
+        frame_info: tuple[NDArray, NDArray] | None,
+        vision_pose: NDArray | None,
+    ) -> VisionReport:
+        """The end of a tracking frame: what the filter made of its ``fixes`` (``results``)
+        teaches the calibration, clears the misses, or counts one more miss (covariance
+        inflated, robot lost)."""
+        p = self.params
+        accepted = any(r.accepted for r in results.values())
         if accepted:
             if (
                 frame_info is not None

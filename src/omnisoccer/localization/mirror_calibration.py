@@ -424,6 +424,17 @@ def _learn_update(info, vec, info_m, moved, vec_m, prior, lam, cap):  # pragma: 
     return est
 
 
+@numba.njit(cache=True)
+def _learn(info, vec, tilt, a, b, s2, prior, lam, cap):  # pragma: no cover - compiled
+    """:meth:`MirrorCalibration.learn` in one call: :func:`_learn_solve`, the estimate moved
+    by ``M^-1 A tilt`` (``np.dot``: NumPy's BLAS product, the same bits as ``@``) and
+    :func:`_learn_update` (``info``, ``vec`` in place); returns the new tilt (2,) (rad)
+    (readable twin: ``mirror_calibration_reference.learn_reference``)."""
+    info_m, vec_m = _learn_solve(a, b, s2)
+    moved = np.dot(info_m, tilt)
+    return _learn_update(info, vec, info_m, moved, vec_m, prior, lam, cap)
+
+
 class MirrorCalibration:
     """The running estimate of one robot's mirror tilt (see module docs).
 
@@ -444,6 +455,7 @@ class MirrorCalibration:
         self._vec = np.zeros(2)
         self.tilt = np.zeros(2)
         self.frames_used = 0
+        self._cap = math.radians(params.max_tilt_deg)
 
     def correct(self, points_rcs: NDArray[np.float64]) -> NDArray[np.float64]:
         """``points_rcs`` (k, 2) corrected by the fixed tilt (themselves if disabled)."""
@@ -549,16 +561,15 @@ class MirrorCalibration:
         p = self.params
         a, b = info
         # (A^-1 + S)^-1 and its vector, without inverting A (singular on parallel lines).
-        info_m, vec_m = _learn_solve(kernel_array(a), kernel_array(b), self._frame_cov[0, 0])
-        moved = info_m @ self.tilt  # NumPy's product: its bits are the BLAS kernel's
-        self.tilt = _learn_update(
+        self.tilt = _learn(
             self._info,
             self._vec,
-            info_m,
-            moved,
-            vec_m,
+            kernel_array(self.tilt),
+            kernel_array(a),
+            kernel_array(b),
+            self._frame_cov[0, 0],
             self._prior,
             p.forgetting,
-            math.radians(p.max_tilt_deg),
+            self._cap,
         )
         self.frames_used += 1

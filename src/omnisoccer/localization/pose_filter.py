@@ -281,6 +281,75 @@ def _motion(hs, hv, lo, hi, t_a, t_b):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
+def _moved(hs, hv, hm, hi, k, t_z, z, r):  # pragma: no cover - compiled
+    """:meth:`PoseEkf._moved_to_row` compiled: the fix ``z`` (3,), covariance ``r`` (3, 3),
+    captured at ``t_z`` (s), moved along the odometry to the time of history row ``k``; new
+    arrays (readable twin: ``pose_filter_reference.moved_reference``). The step's covariance
+    is turned by ``np.dot``, NumPy's BLAS product (the same bits as ``g @ Q @ g.T``)."""
+    t_k = hs[k, 0]
+    if t_k > t_z:  # row k's step ends after the capture: the fix lacks its last part
+        j, ahead = k, True
+    elif t_k < t_z and k + 1 < hi:  # the next step began before the capture
+        j, ahead = k + 1, False
+    else:
+        return z.copy(), r.copy()
+    step_dt = hs[j, 1]
+    if not step_dt > 0.0:
+        return z.copy(), r.copy()
+    f = min(abs(t_k - t_z) / step_dt, 1.0)
+    u0, u1, u2 = f * hv[j, 0, 0], f * hv[j, 0, 1], f * hv[j, 0, 2]
+    if ahead:
+        th_from, th_to = z[2], z[2] + u2
+    else:
+        th_from = z[2] - u2
+        th_to = th_from
+        u0, u1 = -u0, -u1
+    c, s = np.cos(th_from), np.sin(th_from)
+    moved = np.array([z[0] + c * u0 - s * u1, z[1] + s * u0 + c * u1, _wrap(th_to)])
+    g = np.zeros((3, 3))
+    g[0, 0], g[0, 1], g[1, 0], g[1, 1], g[2, 2] = c, -s, s, c, 1.0
+    return moved, r + f * np.dot(np.dot(g, hm[j, 0]), g.T)
+
+
+@numba.njit(cache=True)
+def _fixes_at(hs, hv, hm, hi, k, t_z, zs, rs, n, gate_chi2, consts):  # pragma: no cover
+    """:meth:`PoseEkf.update_all` compiled, after its checks of the stamp: the fixes
+    ``zs[:n]`` (3,), ``rs[:n]`` (3, 3), captured at ``t_z`` (s), each moved to history row
+    ``k`` (the row nearest ``t_z``, :func:`_moved`) and applied there (:func:`_correct`) in
+    order, then one replay of the later rows (:func:`_replay`, the history changed in place)
+    if any was accepted (readable twin: ``pose_filter_reference.fixes_at_reference``).
+
+    Returns (status (n,) int: 0 not finite, 1 outlier, 2 accepted; d2 (n,), NaN if not
+    finite; the state before the last finite fix x (3,), P (3, 3), and after the last accepted
+    one (row ``k``'s if none); any accepted; the newest state x, P: the replay's, row ``k``'s
+    if none was accepted).
+    """
+    x, p = hv[k, 1].copy(), hm[k, 1].copy()
+    status = np.zeros(n, dtype=np.int64)
+    d2s = np.full(n, np.nan)
+    x_prior, p_prior = x.copy(), p.copy()
+    x_post, p_post = x.copy(), p.copy()
+    changed = False
+    for i in range(n):
+        z, r = _moved(hs, hv, hm, hi, k, t_z, zs[i], rs[i])
+        finite, d2, x_new, p_new = _correct(x, p, z, r, gate_chi2)
+        if not finite:
+            continue
+        x_prior, p_prior = x.copy(), p.copy()
+        x, p = x_new, p_new
+        d2s[i] = d2
+        if not d2 <= gate_chi2:
+            status[i] = 1
+            continue
+        status[i] = 2
+        x_post, p_post = x.copy(), p.copy()
+        changed = True
+    if changed:
+        x, p = _replay(hs, hv, hm, k, hi, x, p, consts)
+    return status, d2s, x_prior, p_prior, x_post, p_post, changed, x, p
+
+
+@numba.njit(cache=True)
 def _cap(m, factor, p_max):  # pragma: no cover - compiled
     """Scale the covariance ``m`` (3, 3) by ``factor`` in place, each variance capped at
     ``p_max``, correlations kept."""
@@ -478,6 +547,52 @@ class PoseEkf:
             self.x, self.P = _replay(
                 self._hs, self._hv, self._hm, int(k), int(self._hi), x, p, self._consts
             )
+        return out
+
+    def fix_row(self, t_z: float) -> int | None:
+        """The history row a fix captured at ``t_z`` (s, already checked: finite, not after
+        the newest odometry plus ``future_tolerance_s``) is applied at, for the compiled
+        per-frame path (:func:`_fixes_at` and the kernels built on it); None if ``t_z`` is
+        older than the history (:meth:`update_all` rejects such fixes)."""
+        if t_z < self._hs[self._lo - 1, 0]:
+            return None
+        return _nearest(self._hs, self._lo, self._hi, t_z)
+
+    def commit(
+        self,
+        t_z: float,
+        status: NDArray[np.int64],
+        d2s: NDArray[np.float64],
+        prior: tuple[NDArray[np.float64], NDArray[np.float64]],
+        post: tuple[NDArray[np.float64], NDArray[np.float64]],
+        newest: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+    ) -> list[UpdateResult]:
+        """What :func:`_fixes_at` did to the fixes of a frame captured at ``t_z`` (s), taken
+        into the filter as :meth:`update_all` takes its own: the gate decisions recorded, the
+        prior and posterior states (``(x, P)`` before the last finite fix, after the last
+        accepted one) and the ``newest`` state (None: no fix accepted, the state stays) kept;
+        the history was replayed in place by the kernel. Returns the results per fix."""
+        out = []
+        gate_chi2 = self.params.gate_chi2
+        lag = self.t - t_z
+        states = status.tolist()
+        for st, d2 in zip(states, d2s.tolist(), strict=True):
+            if st == 0:
+                msg = f"vision fix at t={t_z}: NaN or inf in z or R"
+                out.append(UpdateResult(False, np.nan, msg, 0.0))
+                continue
+            self.revision += 1
+            if st == 1:
+                self._record(False)
+                out.append(UpdateResult(False, d2, f"outlier: d2={d2:.1f} > {gate_chi2}", lag))
+            else:
+                self._record(True)
+                out.append(UpdateResult(True, d2, "", lag))
+        if any(states):  # a finite fix
+            self.x_prior, self.P_prior = prior
+        if newest is not None:
+            self.x_post, self.P_post = post
+            self.x, self.P = newest
         return out
 
     def _moved_to_row(

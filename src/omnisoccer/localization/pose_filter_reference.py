@@ -10,7 +10,8 @@ stay the ones that run. The history arrays ``hs``, ``hv``, ``hm`` are laid out a
 Twins: ``_predict`` :func:`predict_reference`; ``_correct`` :func:`correct_reference`;
 ``_predict_push`` :func:`predict_push_reference`; ``_replay`` :func:`replay_reference`;
 ``_nearest`` :func:`nearest_reference`; ``_motion`` :func:`motion_reference`; ``_cap``
-:func:`cap_reference`; ``_inflate`` :func:`inflate_reference`. ``_wrap`` is covered by the
+:func:`cap_reference`; ``_inflate`` :func:`inflate_reference`; ``_moved``
+:func:`moved_reference`; ``_fixes_at`` :func:`fixes_at_reference`. ``_wrap`` is covered by the
 twins that wrap a heading.
 """
 
@@ -171,3 +172,84 @@ def inflate_reference(
     for k in range(lo, hi):
         hm[k, 1] = cap_reference(hm[k, 1], factor, p_max)
     return hm, cap_reference(P, factor, p_max)
+
+
+def moved_reference(
+    hs: Array, hv: Array, hm: Array, hi: int, k: int, t_z: float, z: Array, r: Array
+) -> tuple[Array, Array]:
+    """The fix ``z`` (3,) with covariance ``r`` (3, 3), captured at ``t_z`` (s), moved to the
+    time ``t_k`` of history row ``k``: the step ``j`` spanning both times (row ``k``'s own if
+    ``t_k > t_z``, else the next one, if there is one) is taken as uniform over its interval
+    ``dt_j``, so its share ``f = min(|t_k - t_z| / dt_j, 1)`` of ``u_j`` is added to the fix
+    (row ahead: ``z (+) f u_j``) or taken back (row behind: from the heading ``z_th - f u_th``,
+    position moved by ``-f u_xy``), and ``f G Q_j G^T`` is added to ``r`` (``G`` the rotation
+    by the heading the share starts from). Unchanged without such a step."""
+    t_k = hs[k, 0]
+    if t_k > t_z:
+        j, ahead = k, True
+    elif t_k < t_z and k + 1 < hi:
+        j, ahead = k + 1, False
+    else:
+        return z.copy(), r.copy()
+    if not hs[j, 1] > 0.0:
+        return z.copy(), r.copy()
+    f = min(abs(t_k - t_z) / hs[j, 1], 1.0)
+    u = f * hv[j, 0]
+    if ahead:
+        th_from, th_to = z[2], z[2] + u[2]
+    else:
+        th_from = th_to = z[2] - u[2]
+        u = -u
+    c, s = np.cos(th_from), np.sin(th_from)
+    g = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    moved = np.array([z[0] + c * u[0] - s * u[1], z[1] + s * u[0] + c * u[1], _wrap(th_to)])
+    return moved, r + f * (g @ hm[j, 0] @ g.T)
+
+
+def fixes_at_reference(
+    hs: Array,
+    hv: Array,
+    hm: Array,
+    hi: int,
+    k: int,
+    t_z: float,
+    zs: Array,
+    rs: Array,
+    gate_chi2: float,
+    q_t: Array,
+    p_max: Array,
+) -> tuple[list[int], list[float], Array, Array, Array, Array, bool, Array, Array, tuple]:
+    """The fixes ``zs`` (n, 3), ``rs`` (n, 3, 3) of one frame captured at ``t_z`` (s) applied
+    one after the other at history row ``k``, each first moved there (:func:`moved_reference`)
+    and gated against the state the previous left (:func:`correct_reference`); then, if any
+    was accepted, the later rows replayed once (:func:`replay_reference`).
+
+    Returns:
+        ``(status, d2, x_prior, P_prior, x_post, P_post, changed, x, P, (hv, hm))``: per fix
+        0 (not finite), 1 (outlier) or 2 (accepted) and its d2 (NaN if not finite); the state
+        before the last finite fix and after the last accepted one (row ``k``'s state if none);
+        whether any was accepted; the newest state (row ``k``'s if none) and the history.
+    """
+    x, p = hv[k, 1].copy(), hm[k, 1].copy()
+    status, d2s = [], []
+    x_prior, p_prior, x_post, p_post = x.copy(), p.copy(), x.copy(), p.copy()
+    for z, r in zip(zs, rs, strict=True):
+        z, r = moved_reference(hs, hv, hm, hi, k, t_z, z, r)
+        finite, d2, x_new, p_new = correct_reference(x, p, z, r, gate_chi2)
+        if not finite:
+            status.append(0)
+            d2s.append(np.nan)
+            continue
+        x_prior, p_prior = x.copy(), p.copy()
+        x, p = x_new, p_new
+        d2s.append(d2)
+        if not d2 <= gate_chi2:
+            status.append(1)
+            continue
+        status.append(2)
+        x_post, p_post = x.copy(), p.copy()
+    changed = 2 in status
+    if not changed:
+        return status, d2s, x_prior, p_prior, x_post, p_post, False, x, p, (hv, hm)
+    x, p, (hv, hm) = replay_reference(hs, hv, hm, k, hi, x, p, q_t, p_max)
+    return status, d2s, x_prior, p_prior, x_post, p_post, True, x, p, (hv, hm)

@@ -104,6 +104,12 @@ def warm_up_localizer(
         for _ in range(8):
             k += 1
             loc.on_sensor_frame(frame(k))
+        if step == 0:
+            # Beside the one-call frame (localization.frame_fix): a frame older than the
+            # history (the line fix on its own) and the goals alone (the filter's own update).
+            loc.on_detections(seen(0.0, goals=True))
+            goals = seen((k - 2) * params.period_s, goals=True).goals
+            loc.on_detections(Detections(t=(k - 2) * params.period_s, goals=goals))
         if step == 2:
             loc.ekf.inflate(params.inflate_factor)
             loc.lost, loc._candidates = True, []
