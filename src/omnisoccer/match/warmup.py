@@ -23,19 +23,16 @@ from contextlib import ExitStack
 # progress bar counts against this list; a kernel not on it still compiles, and the bar's total
 # grows by one.
 KERNELS = (
+    "omnisoccer.localization.frame_fix._frame_fix",
     "omnisoccer.localization.line_matching._fit",
     "omnisoccer.localization.line_matching.batch_errors",
     "omnisoccer.localization.line_noise._line_weights",
-    "omnisoccer.localization.mirror_calibration._learn_solve",
-    "omnisoccer.localization.mirror_calibration._learn_update",
     "omnisoccer.localization.mirror_calibration._line_fix",
     "omnisoccer.localization.odometry._direct",
-    "omnisoccer.localization.pose_filter._correct",
     "omnisoccer.localization.pose_filter._inflate",
     "omnisoccer.localization.pose_filter._motion",
     "omnisoccer.localization.pose_filter._nearest",
     "omnisoccer.localization.pose_filter._predict_push",
-    "omnisoccer.localization.pose_filter._replay",
     "omnisoccer.localization.triangulation._triangulate",
     "omnisoccer.localization.validation.all_finite",
     "omnisoccer.robot.control._control_kernel",
