@@ -33,6 +33,9 @@ Per camera frame (captured at ``det.t``, older than the newest odometry):
 
 The *vision* pose (for scoring vision alone) is the triangulation refined by line matching
 on fields with coloured goals, and the line-matching fix otherwise.
+
+While tracking, steps 1-4 of a frame with enough line points (and the calibration's lesson)
+are one compiled call (:mod:`.frame_fix`), the same floats as the steps one by one.
 """
 
 from __future__ import annotations

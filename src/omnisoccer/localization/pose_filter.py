@@ -32,6 +32,11 @@ the gate. ``confidence`` in [0, 1] is the share of recent fixes accepted times
 ``1 / (1 + (sigma_x^2 + sigma_y^2) / s_ref^2)``; the world model can use it to weigh this
 robot's reports.
 
+A camera frame's fixes are applied at their history row and replayed in one compiled call as
+well (:func:`_fixes_at`, what :meth:`PoseEkf.update_all` does after its checks); the
+localizer's one-call frame (:mod:`omnisoccer.localization.frame_fix`) runs it inside its own
+kernel and hands the outcome to :meth:`PoseEkf.commit`.
+
 Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
 it, in ``omnisoccer.localization.pose_filter_reference``.
 """
