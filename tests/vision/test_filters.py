@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -57,3 +59,31 @@ def test_lines_kept_as_given(world) -> None:
     assert objects.line_points_rcs is lines
     clean = Detections(0.0, balls=(inside,))
     assert reject_outside_field(clean, pose, world.geometry).balls is clean.balls
+
+
+def test_near_objects_are_kept_without_the_exact_test(world) -> None:
+    """Objects nearer than the robot's distance to the grown field's edge are kept without
+    their exact test: the same objects as the exact test keeps, edges included; with nothing
+    dropped and lines=False the detections themselves come back."""
+    rng = np.random.default_rng(3)
+    g = world.geometry
+    lx, ly = g.half_length + 0.25, g.half_width + 0.25
+    for _ in range(300):
+        pose = np.array([rng.uniform(-lx, lx), rng.uniform(-ly, ly), rng.uniform(-4, 4)])
+        x, y, th = pose
+        near = min(lx - abs(x), ly - abs(y))
+        balls = tuple(
+            BallDetection(float(rng.uniform(-4, 4)), float(d))
+            for d in near * rng.uniform(0.9, 1.1, 6)
+        )
+        det = Detections(0.0, balls=balls)
+        c, s = math.cos(th), math.sin(th)
+        want = []  # the exact test, as the filter writes it
+        for b in balls:
+            u, v = b.distance * math.cos(b.bearing), b.distance * math.sin(b.bearing)
+            if abs(x + c * u - s * v) <= lx and abs(y + s * u + c * v) <= ly:
+                want.append(b)
+        want = tuple(want)
+        got = reject_outside_field(det, pose, g, lines=False)
+        assert got.balls == want
+        assert (got is det) == (len(want) == len(balls))

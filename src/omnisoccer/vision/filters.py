@@ -41,7 +41,8 @@ def reject_outside_field(
             that reads only the balls and obstacles: the robot's observation).
 
     Returns:
-        The same detections without those outside the field grown by ``margin``; goals stay.
+        The same detections without those outside the field grown by ``margin``; goals stay
+        (``detections`` itself when nothing is dropped and ``lines`` is False).
     """
     p = np.asarray(pose, dtype=float)
     if p.shape != (3,) or not math.isfinite(sum(p.tolist())):
@@ -55,24 +56,33 @@ def reject_outside_field(
     x, y, th = p.tolist()
     c, s = math.cos(th), math.sin(th)
     lx, ly = geometry.half_length + margin, geometry.half_width + margin
+    # An object nearer than this lies inside whatever its bearing (the rotated point is at
+    # most its distance from the robot; the factor covers the rounding many times over).
+    near = min(lx / (1.0 + 1e-9) - abs(x), ly / (1.0 + 1e-9) - abs(y))
 
     def inside(objects: tuple[BallDetection | ObstacleDetection, ...]) -> tuple:
         kept = []
         for o in objects:
+            if abs(o.distance) <= near:
+                kept.append(o)
+                continue
             u, v = o.distance * cos(o.bearing), o.distance * sin(o.bearing)
             if abs(x + c * u - s * v) <= lx and abs(y + s * u + c * v) <= ly:
                 kept.append(o)
         return objects if type(objects) is tuple and len(kept) == len(objects) else tuple(kept)
 
     cos, sin = math.cos, math.sin
+    balls, obstacles = inside(detections.balls), inside(detections.obstacles)
+    if not lines and balls is detections.balls and obstacles is detections.obstacles:
+        return detections  # nothing dropped: the same detections
     points = detections.line_points_rcs
     if lines:
         pts = kernel_array(np.asarray(points, dtype=float).reshape(-1, 2))
         points = pts[points_in_field_rcs(pts, x, y, c, s, lx, ly)]
     return Detections(
         t=detections.t,
-        balls=inside(detections.balls),
+        balls=balls,
         goals=detections.goals,
-        obstacles=inside(detections.obstacles),
+        obstacles=obstacles,
         line_points_rcs=points,
     )
