@@ -77,6 +77,79 @@ def test_teammates_seen_where_the_estimate_puts_them_favour_the_estimate():
     assert mirror_evidence(TRUTH, COV, det, local, 0, "magenta", SENSOR) == MirrorEvidence(0.0, 0)
 
 
+def _evidence_as_numpy_states_it(pose, pose_cov, det, world, robot, marker, sensor, params):
+    """mirror_evidence's first two cues with NumPy arrays (the formulas as the docs state
+    them): the twin the plain-float version is checked against, to the bit."""
+    import math
+
+    def term(q, refs, sigma):
+        if len(refs) == 0:
+            return None
+        d_keep = float(np.min(np.sum((refs - q) ** 2, axis=1)))
+        d_flip = float(np.min(np.sum((refs + q) ** 2, axis=1)))
+        if min(d_keep, d_flip) > (params.gate_sigmas * sigma) ** 2:
+            return None
+        return max(-params.max_term, min(params.max_term, (d_keep - d_flip) / (2 * sigma * sigma)))
+
+    def to_fcs(bearing, distance):
+        a = float(pose[2]) + bearing
+        return np.array([pose[0] + distance * math.cos(a), pose[1] + distance * math.sin(a)])
+
+    pose_var = float(pose_cov[0, 0] + pose_cov[1, 1]) / 2.0
+    llr, cues = 0.0, 0
+    mates = world.teammates
+    keep = [
+        i
+        for i, r in enumerate(mates.robot)
+        if r != robot and mates.confidence[i] >= params.mate_min_confidence
+    ]
+    refs = mates.pose_fcs[keep, :2] if keep else np.zeros((0, 2))
+    for ob in det.obstacles:
+        if marker is not None and ob.team is not None and ob.team != marker:
+            continue
+        sr, st = sensor.obstacle_sigmas(ob.distance)
+        var = (sr * sr + st * st) / 2 + pose_var + params.mate_sigma_m**2
+        var += (ob.distance**2) * float(pose_cov[2, 2])
+        t = term(to_fcs(ob.bearing, ob.distance), refs, math.sqrt(var))
+        if t is not None:
+            llr, cues = llr + t, cues + 1
+    if world.ball_confidence >= params.ball_min_confidence and det.balls:
+        b = max(det.balls, key=lambda x: x.confidence)
+        if b.distance >= params.ball_min_distance_m:
+            sr, st = sensor.ball_sigmas(b.distance, b.confidence)
+            var = (sr * sr + st * st) / 2 + pose_var + world.ball_sigma**2
+            var += (b.distance**2) * float(pose_cov[2, 2])
+            ref = np.asarray(world.ball_pos_fcs, float)[None]
+            t = term(to_fcs(b.bearing, b.distance), ref, math.sqrt(var))
+            if t is not None:
+                llr, cues = llr + t, cues + 1
+    return llr, cues
+
+
+def test_the_cues_in_plain_floats_are_numpys_to_the_bit():
+    """Random frames (teammates, obstacles near them or their mirrors, a ball): the evidence
+    is the NumPy formulation's, bit for bit."""
+    rng = np.random.default_rng(7)
+    params = HalfParams()
+    cues = 0
+    for _ in range(300):
+        pose = np.array([*rng.uniform(-8, 8, 2), rng.uniform(-np.pi, np.pi)])
+        mates = rng.uniform(-8, 8, (int(rng.integers(0, 5)), 2))
+        ball = rng.uniform(-8, 8, 2)
+        world = _world(mates, ball=ball)
+        near = [m * rng.choice([1, -1]) + rng.normal(0, 0.3, 2) for m in mates]
+        seen = _seen(pose, [*near, *rng.uniform(-8, 8, (2, 2))])
+        d = ball * rng.choice([1, -1]) - pose[:2]
+        b = BallDetection(float(np.arctan2(d[1], d[0]) - pose[2]), float(np.hypot(*d)))
+        det = Detections(t=0.0, balls=(b,), obstacles=tuple(seen))
+        cov = np.diag(rng.uniform(0.001, 0.05, 3))
+        got = mirror_evidence(pose, cov, det, world, 0, None, SENSOR, params)
+        want = _evidence_as_numpy_states_it(pose, cov, det, world, 0, None, SENSOR, params)
+        assert (got.llr, got.cues) == want  # no opponents: the third cue is silent
+        cues += got.cues
+    assert cues > 300
+
+
 def test_the_fused_ball_and_a_teammates_sighting_of_the_robot_count_too():
     ball = np.array([5.0, 0.0])
     d = ball - TRUTH[:2]

@@ -76,21 +76,40 @@ class MirrorEvidence:
     cues: int
 
 
-def _to_fcs(pose: NDArray[np.float64], bearing: float, distance: float) -> NDArray[np.float64]:
+def _to_fcs(pose: NDArray[np.float64], bearing: float, distance: float) -> tuple[float, float]:
     """A sighting at ``bearing`` (rad, RCS) and ``distance`` (m) placed on the field from
-    ``pose`` (3,) (m, FCS)."""
+    ``pose`` (3,) (m, FCS): ``(x, y)`` (m)."""
     a = float(pose[2]) + bearing
-    return np.array([pose[0] + distance * math.cos(a), pose[1] + distance * math.sin(a)])
+    return float(pose[0]) + distance * math.cos(a), float(pose[1]) + distance * math.sin(a)
 
 
-def _term(q: NDArray[np.float64], refs: NDArray[np.float64], sigma: float, params: HalfParams):
-    """The log-likelihood ratio (mirror over estimate) of the point ``q`` (2,) placed from the
-    estimate (its mirror placement is ``-q``) against reference points ``refs`` (k, 2), both
-    with a Gaussian error of ``sigma`` (m); None if neither placement is within the gate."""
+def _nearest_sq(refs: list[tuple[float, float]], qx: float, qy: float) -> float:
+    """The squared distance (m^2) from ``(qx, qy)`` to the nearest of ``refs`` (NaN if any is
+    NaN, as NumPy's minimum gives it). Plain floats: a frame has a handful of sightings and
+    references, for which NumPy's per-call cost is more than the arithmetic; the operations
+    are NumPy's (``x * x`` for a square, a row's two terms added), so the same bits."""
+    best = math.inf
+    for rx, ry in refs:
+        dx, dy = rx - qx, ry - qy
+        d = dx * dx + dy * dy
+        if d != d:
+            return math.nan
+        if d < best:
+            best = d
+    return best
+
+
+def _term(
+    q: tuple[float, float], refs: list[tuple[float, float]], sigma: float, params: HalfParams
+) -> float | None:
+    """The log-likelihood ratio (mirror over estimate) of the point ``q`` (x, y) placed from
+    the estimate (its mirror placement is ``-q``) against reference points ``refs`` ((x, y),
+    m), both with a Gaussian error of ``sigma`` (m); None if neither placement is within the
+    gate."""
     if len(refs) == 0:
         return None
-    d_keep = float(np.min(np.sum((refs - q) ** 2, axis=1)))
-    d_flip = float(np.min(np.sum((refs + q) ** 2, axis=1)))
+    d_keep = _nearest_sq(refs, q[0], q[1])
+    d_flip = _nearest_sq(refs, -q[0], -q[1])
     gate = (params.gate_sigmas * sigma) ** 2
     if min(d_keep, d_flip) > gate:
         return None
@@ -148,7 +167,8 @@ def mirror_evidence(
         for i, r in enumerate(mates.robot)
         if r != robot and mates.confidence[i] >= params.mate_min_confidence
     ]
-    refs = mates.pose_fcs[keep, :2] if keep else np.zeros((0, 2))
+    rows = mates.pose_fcs.tolist() if keep else []
+    refs = [(rows[i][0], rows[i][1]) for i in keep]
     for ob in det.obstacles:
         if team_marker is not None and ob.team is not None and ob.team != team_marker:
             continue
@@ -166,7 +186,8 @@ def mirror_evidence(
             sr, st = sensor.ball_sigmas(b.distance, b.confidence)
             var = (sr * sr + st * st) / 2 + pose_var + world.ball_sigma**2
             var += (b.distance**2) * float(pose_cov[2, 2])
-            term = _term(q, np.asarray(world.ball_pos_fcs, float)[None], math.sqrt(var), params)
+            ball = np.asarray(world.ball_pos_fcs, float).tolist()
+            term = _term(q, [(ball[0], ball[1])], math.sqrt(var), params)
             if term is not None:
                 llr, cues = llr + term, cues + 1
     opp = world.opponents
