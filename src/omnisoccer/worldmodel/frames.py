@@ -92,9 +92,7 @@ class FrameBatch:
         """The batch of ``obs`` (at least one), in the given order."""
         rows, flat, nb, no = [], [], [0], [0]
         for o in obs:
-            c, v = o.pose_cov.tolist(), o.velocity_fcs.tolist()
-            scale = 1.0 / math.sqrt(max(o.pose_confidence, 0.05))
-            row = (o.t, o.robot, scale, c[0][0], c[1][1], c[2][2], *v, *o.pose_fcs.tolist())
+            row = frame_row(o)
             rows.append(row)
             flat += row  # NumPy converts a flat list of floats twice as fast as nested ones
             nb.append(nb[-1] + len(o.balls))
@@ -125,6 +123,13 @@ class FrameBatch:
     def velocity_xy(self) -> NDArray[np.float64]:
         """(m, 2) the robots' velocities (m/s, FCS)."""
         return self.info[:, INFO_VX : INFO_VY + 1]
+
+
+def frame_row(o: Observation) -> tuple[float, ...]:
+    """``o``'s row of :attr:`FrameBatch.info` as a tuple of Python numbers (see there)."""
+    c, v = o.pose_cov.tolist(), o.velocity_fcs.tolist()
+    scale = 1.0 / math.sqrt(max(o.pose_confidence, 0.05))
+    return (o.t, o.robot, scale, c[0][0], c[1][1], c[2][2], *v, *o.pose_fcs.tolist())
 
 
 def _field_box(params: FusionParams) -> tuple[float, float]:

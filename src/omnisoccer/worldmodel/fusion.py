@@ -378,13 +378,22 @@ class StationFusion:
         """Each frame's robot as reported (its newest report), teammates silent too long
         dropped, roles updated."""
         if frames is not None:
-            g2 = self.params.teammate_gate_m**2
             for obs, r in zip(frames.obs, frames.rows, strict=True):
-                old = self.mates.get(obs.robot)
-                if old is None or obs.t >= old.obs.t:
-                    var = max(0.5 * (r[INFO_VAR_X] + r[INFO_VAR_Y]), 0.0) + g2
-                    known = (obs.robot, obs.t, r[INFO_X], r[INFO_Y], r[INFO_VX], r[INFO_VY], var)
-                    self.mates[obs.robot] = _Mate(obs, r, known)
+                self._take_report(obs, r)
+        self._drop_silent(t, roles)
+
+    def _take_report(self, obs: Observation, r: tuple[float, ...]) -> None:
+        """``obs``'s robot as reported (``r``: its frame's row of ``FrameBatch.info``), if
+        this is its newest report."""
+        old = self.mates.get(obs.robot)
+        if old is None or obs.t >= old.obs.t:
+            var = max(0.5 * (r[INFO_VAR_X] + r[INFO_VAR_Y]), 0.0) + self.params.teammate_gate_m**2
+            known = (obs.robot, obs.t, r[INFO_X], r[INFO_Y], r[INFO_VX], r[INFO_VY], var)
+            self.mates[obs.robot] = _Mate(obs, r, known)
+
+    def _drop_silent(self, t: float, roles: dict[int, str]) -> None:
+        """Teammates silent for longer than ``teammate_timeout_s`` at ``t`` (s) dropped,
+        the others' roles updated from ``roles``."""
         timeout = self.params.teammate_timeout_s
         for rid, m in list(self.mates.items()):
             if t - m.obs.t > timeout:

@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from omnisoccer.net.messages import (
     COL_SIGMA,
@@ -28,9 +29,16 @@ from omnisoccer.net.messages import (
     Teammates,
     WorldModel,
 )
-from omnisoccer.worldmodel.frames import FrameBatch, best_balls
-from omnisoccer.worldmodel.fusion import FusionParams, KnownRobots, StationFusion, ball_owner
-from omnisoccer.worldmodel.kalman import BALL_PARAMS, BallTracker
+from omnisoccer.worldmodel.frames import (
+    INFO_SCALE,
+    _admissible_obstacles,
+    _best_balls,
+    _field_box,
+    frame_row,
+)
+from omnisoccer.worldmodel.fusion import FusionParams, StationFusion, ball_owner
+from omnisoccer.worldmodel.kalman import BALL_PARAMS, BallTracker, TrackerError
+from omnisoccer.worldmodel.tracks import _prune, _update_frames
 
 
 @dataclass(frozen=True)
@@ -79,7 +87,28 @@ class LocalWorldModel:
         self.fused: WorldModel | None = None
         self.last_obs: Observation | None = None
         self._own_ball_t = -math.inf
-        self._known_of: WorldModel | None = None  # the fused model self._own.known is from
+        # The scalar arguments of the per-frame kernel (_observe_frame), in its order.
+        fp, tp = params.fusion, params.fusion.tracks
+        self._rules = (
+            fp.ball_range_max_m,
+            fp.obstacle_range_max_m,
+            fp.min_confidence,
+            *_field_box(fp),
+            float(team),
+        )
+        self._mate_var = _MATE_VAR + fp.teammate_gate_m**2
+        self._track_rules = (
+            tp.accel_sigma**2,
+            tp.gate,
+            tp.speed_max,
+            tp.velocity_lowpass,
+            tp.init_vel_sigma**2,
+            tp.timeout,
+            tp.merge_distance,
+            tp.confirm_hits,
+            tp.max_tracks,
+            tp.confidence_tau,
+        )
 
     def receive(self, world: WorldModel) -> None:
         """Store a fused model from the ground station (newer ones only)."""
@@ -94,9 +123,42 @@ class LocalWorldModel:
             raise ValueError(f"LocalWorldModel(robot={self.robot}): got robot {obs.robot}'s data")
         self.last_obs = obs
         f = self._own
-        frames = FrameBatch.of([obs])
-        f._update_teammates(frames, obs.t, {})
-        best = int(best_balls(frames, f.params, in_field=False)[0])
+        row = frame_row(obs)
+        f._take_report(obs, row)
+        f._drop_silent(obs.t, {})
+        # The fused model's teammates but this robot, for telling them from opponents in its
+        # own sightings (the fused pose carries a confidence, not a covariance: _MATE_VAR).
+        w = self.fused
+        if w is None:
+            mate_pose = mate_vel = _NO_MATES
+            skip, mate_t = -1, 0.0
+        else:
+            mates = w.teammates
+            mate_pose, mate_vel, mate_t = mates.pose_fcs, mates.vel_fcs, float(w.t)
+            skip = mates.robot.index(self.robot) if self.robot in mates.robot else -1
+        # The ball choice, the obstacle sightings' rules, their assignment and track update
+        # and the pruning of the tracks: one compiled call.
+        tracker = f.opponents
+        tracker.reserve(len(obs.obstacles))
+        best, n, next_id, t_now = _observe_frame(
+            obs.balls,
+            obs.obstacles,
+            float(obs.t),
+            row[INFO_SCALE],
+            mate_pose,
+            mate_vel,
+            skip,
+            mate_t,
+            self._mate_var,
+            *self._rules,
+            *tracker.buffers(),
+            len(tracker),
+            tracker._next_id,
+            math.nan if tracker.t is None else tracker.t,
+            *self._track_rules,
+        )
+        if n >= 0:
+            tracker.set_state(n, next_id, t_now)
         if best >= 0:
             x, y, d, sigma = obs.balls[best, COL_X : COL_SIGMA + 1].tolist()  # x, y, d, sigma
             f.ball.update(obs.t, (x, y), sigma, "own")
@@ -110,11 +172,8 @@ class LocalWorldModel:
                 max(fb.ball_sigma, 0.02),
                 "team",
             )
-        if self.fused is not self._known_of:
-            self._known_of = self.fused
-            f.known = _other_teammates(self.fused, self.robot, f.params.teammate_gate_m)
-        f._track_obstacles(frames)
-        f.opponents.prune(obs.t)
+        if n < 0:
+            raise TrackerError("ObstacleTracker.update: non-finite positions or sigma <= 0")
 
     def own_ball(self, t: float) -> tuple[float, float] | None:
         """Where this robot's own sightings alone put the ball at ``t`` (s), or None if it has
@@ -180,17 +239,126 @@ class LocalWorldModel:
         return mates.take(sorted(range(len(mates)), key=mates.robot.__getitem__))
 
 
-def _other_teammates(world: WorldModel | None, robot: int, gate: float) -> KnownRobots:
-    """The fused model's teammates but ``robot``, for telling them from opponents in its own
-    sightings (the fused pose carries a confidence, not a covariance: ``_MATE_VAR``)."""
-    if world is None:
-        return KnownRobots.build([])
-    var, t = _MATE_VAR + gate**2, world.t
-    mates = world.teammates
-    flat: list[float] = []  # NumPy converts a flat list faster than nested tuples
-    for rid, (x, y, _), (vx, vy, _) in zip(
-        mates.robot, mates.pose_fcs.tolist(), mates.vel_fcs.tolist(), strict=True
-    ):
-        if rid != robot:
-            flat += (rid, t, x, y, vx, vy, var)
-    return KnownRobots(np.array(flat, float).reshape(-1, 7))
+#: No teammates (positions and velocities (0, 3)), frozen like a message's arrays.
+_NO_MATES = np.zeros((0, 3))
+_NO_MATES.setflags(write=False)
+
+
+@njit(cache=True)
+def _observe_frame(
+    balls,
+    obstacles,
+    t,
+    scale,
+    mate_pose,
+    mate_vel,
+    skip,
+    mate_t,
+    mate_var,
+    ball_range_max,
+    obstacle_range_max,
+    min_conf,
+    hx,
+    hy,
+    team,
+    ids,
+    pos,
+    vel,
+    vel_smooth,
+    p,
+    hits,
+    t_seen,
+    n,
+    next_id,
+    t_now,
+    q,
+    gate,
+    speed_max,
+    lowpass,
+    init_vs,
+    timeout,
+    merge_distance,
+    confirm_hits,
+    max_tracks,
+    tau,
+):  # pragma: no cover - compiled
+    """One frame of a robot's own sightings (``balls`` (kb, 8), ``obstacles`` (ko, 10), taken
+    at ``t`` (s), its pose confidence scale ``scale``): the ball row it contributes
+    (``frames._best_balls``, not limited to the field), its admissible obstacle sightings
+    (``frames._admissible_obstacles``) assigned jointly to the fused teammates (rows of
+    ``mate_pose`` / ``mate_vel`` (q, 3) but ``skip``, reported at ``mate_t`` (s), moved by
+    their velocity over ``t - mate_t`` clipped to +-0.3 s, variance ``mate_var`` (m^2)) and
+    to the tracks (``tracks._update_frames``, in place), then the tracks pruned at ``t``
+    (``tracks._prune``). Returns ``(ball row or -1, track count, next id, tracker time)``;
+    a count of -1 for non-finite obstacles (then the tracks are as they were)."""
+    bfirst = np.empty(2, np.int64)
+    bfirst[0], bfirst[1] = 0, balls.shape[0]
+    best = _best_balls(balls, bfirst, ball_range_max, min_conf, hx, hy, False)[0]
+    ofirst = np.empty(2, np.int64)
+    ofirst[0], ofirst[1] = 0, obstacles.shape[0]
+    info = np.empty((1, INFO_SCALE + 1))
+    info[0, INFO_SCALE] = scale
+    z, sigma, mk, first = _admissible_obstacles(
+        obstacles, ofirst, info, obstacle_range_max, min_conf, hx, hy, team
+    )
+    nm = mate_pose.shape[0]
+    nq = nm - 1 if 0 <= skip < nm else nm
+    kp = np.empty((nq, 2))
+    kv = np.empty(nq)
+    r = 0
+    for i in range(nm):
+        if i != skip:
+            lag = min(max(t - mate_t, -0.3), 0.3)
+            kp[r, 0] = mate_pose[i, 0] + mate_vel[i, 0] * lag
+            kp[r, 1] = mate_pose[i, 1] + mate_vel[i, 1] * lag
+            kv[r] = mate_var
+            r += 1
+    kfirst = np.empty(2, np.int64)
+    kfirst[0], kfirst[1] = 0, nq
+    tf = np.empty(1)
+    tf[0] = t
+    out = np.empty(z.shape[0], np.int64)
+    n, next_id, t_now = _update_frames(
+        ids,
+        pos,
+        vel,
+        vel_smooth,
+        p,
+        hits,
+        t_seen,
+        n,
+        next_id,
+        t_now,
+        q,
+        tf,
+        first,
+        z,
+        sigma,
+        mk,
+        kp,
+        kv,
+        kfirst,
+        gate,
+        speed_max,
+        lowpass,
+        init_vs,
+        out,
+    )
+    if n >= 0:
+        n = _prune(
+            ids,
+            pos,
+            vel,
+            vel_smooth,
+            p,
+            hits,
+            t_seen,
+            n,
+            t,
+            timeout,
+            merge_distance,
+            confirm_hits,
+            max_tracks,
+            tau,
+        )
+    return best, n, next_id, t_now

@@ -170,7 +170,12 @@ class ObstacleTracker:
         else:
             kp = np.ascontiguousarray(known, float).reshape(-1, 2)
             kv = np.ascontiguousarray(known_var, float).reshape(-1)
-        mk = np.ones(k, np.bool_) if may_be_known is None else np.asarray(may_be_known, np.bool_)
+        sigma = np.ascontiguousarray(sigma)
+        mk = (
+            np.ones(k, np.bool_)
+            if may_be_known is None
+            else np.ascontiguousarray(may_be_known, np.bool_)
+        )
         return self.update_frames(
             np.array([float(t)]), np.array([0, k]), z, sigma, mk, kp, kv, np.array([0, len(kp)])
         )
@@ -188,6 +193,10 @@ class ObstacleTracker:
     ) -> NDArray[np.int64]:
         """Fold in ``m`` robot frames, one after another, each as :meth:`update` does (its
         sightings assigned jointly to its known objects and the tracks).
+
+        The arrays go to the compiled kernel as they are: C-contiguous, of the dtypes below
+        (as ``admissible_obstacles`` and ``KnownRobots.at_frames`` return them); another
+        layout or dtype compiles another variant of the kernel.
 
         Frame ``f``'s sightings are rows ``first[f]:first[f + 1]`` of the per-sighting
         arrays, its known objects rows ``known_first[f]:known_first[f + 1]`` of the known
@@ -226,14 +235,14 @@ class ObstacleTracker:
             self._next_id,
             math.nan if self.t is None else self.t,
             pr.accel_sigma**2,
-            np.ascontiguousarray(t, float),
-            np.ascontiguousarray(first, np.int64),
-            np.ascontiguousarray(z, float),
-            np.ascontiguousarray(sigma, float),
-            np.ascontiguousarray(may_be_known, np.bool_),
-            np.ascontiguousarray(known, float),
-            np.ascontiguousarray(known_var, float),
-            np.ascontiguousarray(known_first, np.int64),
+            t,
+            first,
+            z,
+            sigma,
+            may_be_known,
+            known,
+            known_var,
+            known_first,
             pr.gate,
             pr.speed_max,
             pr.velocity_lowpass,
@@ -245,6 +254,32 @@ class ObstacleTracker:
         self._n, self._next_id = n, next_id
         self.t = None if math.isnan(t_now) else t_now
         return out
+
+    def reserve(self, k: int) -> None:
+        """Room in the buffers for ``k`` tracks more than there are (before a kernel that
+        may start that many updates them in place)."""
+        if self._n + k > len(self._ids):
+            self._grow(self._n + k)
+
+    def buffers(self) -> tuple[NDArray, ...]:
+        """The preallocated buffers ``(ids, pos, vel, vel_smooth, p, hits, t_seen)`` (live
+        rows first), for a compiled kernel that updates the tracks in place; it then hands
+        back the new state with :meth:`set_state`."""
+        return (
+            self._ids,
+            self._pos,
+            self._vel,
+            self._vel_smooth,
+            self._p,
+            self._hits,
+            self._t_seen,
+        )
+
+    def set_state(self, n: int, next_id: int, t: float) -> None:
+        """After a kernel updated :meth:`buffers`: ``n`` live rows, the next track id and the
+        tracker's time ``t`` (s; NaN: none yet)."""
+        self._n, self._next_id = n, next_id
+        self.t = None if math.isnan(t) else t
 
     def prune(self, t: float) -> None:
         """Drop timed-out tracks, merge duplicates and keep at most ``max_tracks`` confirmed.
