@@ -52,6 +52,7 @@ from numpy.typing import NDArray
 
 from omnisoccer.net.messages import Observation, Opponents, Teammates, WorldModel
 from omnisoccer.worldmodel.frames import (
+    INFO_ROBOT,
     INFO_T,
     INFO_THETA,
     INFO_VAR_X,
@@ -62,12 +63,19 @@ from omnisoccer.worldmodel.frames import (
     INFO_X,
     INFO_Y,
     FrameBatch,
-    admissible_obstacles,
+    _admissible_obstacles,
+    _field_box,
     ball_sightings,
 )
-from omnisoccer.worldmodel.kalman import BallTracker, CvParams
+from omnisoccer.worldmodel.kalman import BallTracker, CvParams, TrackerError
 from omnisoccer.worldmodel.offsets import OffsetBallFilter
-from omnisoccer.worldmodel.tracks import ObstacleTracker, TrackParams
+from omnisoccer.worldmodel.tracks import (
+    ObstacleTracker,
+    TrackParams,
+    _exclude,
+    _prune,
+    _update_frames,
+)
 
 #: The station's ball filter. Its sightings carry their true spread (white vision noise of
 #: millimetres to a few centimetres, the pose errors as per-robot offsets), so the process noise
@@ -239,6 +247,110 @@ def _known_at(rows, t, exclude, lag_min, lag_max):  # pragma: no cover - compile
     return pos, var, first
 
 
+@njit(cache=True)
+def _track_frames(
+    obstacles,
+    obstacle_first,
+    info,
+    range_max,
+    min_conf,
+    hx,
+    hy,
+    team,
+    known_rows,
+    t,
+    exclude_mates,
+    radius,
+    ids,
+    pos,
+    vel,
+    vel_smooth,
+    p,
+    hits,
+    t_seen,
+    n,
+    next_id,
+    t_now,
+    q,
+    gate,
+    speed_max,
+    lowpass,
+    init_vs,
+    timeout,
+    merge_distance,
+    confirm_hits,
+    max_tracks,
+    tau,
+):  # pragma: no cover - compiled
+    """A station cycle's obstacle steps at ``t`` (s), the tracks updated in place: every
+    frame's admissible sightings (``frames._admissible_obstacles``) assigned frame by frame
+    to the other teammates (``known_rows``, ``_known_at``) and the tracks
+    (``tracks._update_frames``); then, if ``exclude_mates``, the tracks within ``radius``
+    (m) of a teammate at ``t`` dropped (``tracks._exclude``), and the tracks pruned
+    (``tracks._prune``). Returns ``(track count, next id, tracker time)``, a count of -1
+    for non-finite sightings (then the tracks are as they were, nothing excluded or
+    pruned)."""
+    z, sigma, mk, first = _admissible_obstacles(
+        obstacles, obstacle_first, info, range_max, min_conf, hx, hy, team
+    )
+    tf = info[:, INFO_T].copy()
+    known, kvar, kfirst = _known_at(known_rows, tf, info[:, INFO_ROBOT].copy(), -0.3, 0.3)
+    out = np.empty(z.shape[0], np.int64)
+    n, next_id, t_now = _update_frames(
+        ids,
+        pos,
+        vel,
+        vel_smooth,
+        p,
+        hits,
+        t_seen,
+        n,
+        next_id,
+        t_now,
+        q,
+        tf,
+        first,
+        z,
+        sigma,
+        mk,
+        known,
+        kvar,
+        kfirst,
+        gate,
+        speed_max,
+        lowpass,
+        init_vs,
+        out,
+    )
+    if n < 0:
+        return n, next_id, t_now
+    if exclude_mates:
+        at = np.empty(1)
+        at[0] = t
+        nobody = np.empty(1)
+        nobody[0] = -1.0
+        pts, _, _ = _known_at(known_rows, at, nobody, 0.0, 0.3)
+        if n and pts.shape[0]:
+            n = _exclude(ids, pos, vel, vel_smooth, p, hits, t_seen, n, pts, radius)
+    n = _prune(
+        ids,
+        pos,
+        vel,
+        vel_smooth,
+        p,
+        hits,
+        t_seen,
+        n,
+        t,
+        timeout,
+        merge_distance,
+        confirm_hits,
+        max_tracks,
+        tau,
+    )
+    return n, next_id, t_now
+
+
 class StationFusion:
     """The ground station's world model for one team.
 
@@ -306,9 +418,10 @@ class StationFusion:
         self.known = self.known_from_mates()
         if frames is not None:
             self._fuse_ball(frames)
-            self._track_obstacles(frames)
-        self._exclude_teammates(t)
-        self.opponents.prune(t)
+            self._track_cycle(frames, t)
+        else:
+            self._exclude_teammates(t)
+            self.opponents.prune(t)
         # The filters stay at their last measurement's time: observations still in flight
         # (camera latency) are older than t and must not arrive "out of sequence". The model
         # is extrapolated to t only for output (world()).
@@ -426,15 +539,44 @@ class StationFusion:
             else:
                 self.ball_gated += 1
 
-    def _track_obstacles(self, frames: FrameBatch) -> None:
-        """Every frame's admissible obstacle sightings (``admissible_obstacles``), frame by
-        frame assigned jointly to the other teammates (``self.known``: consumed) and to the
-        opponent tracks (updated, or new tracks); a frame without any only moves the tracks
-        on to its time."""
-        z, sigma, may_be_mate, first = admissible_obstacles(frames, self.params, self.team)
-        t = frames.t
-        known, kvar, kfirst = self.known.at_frames(t, frames.robot)
-        self.opponents.update_frames(t, first, z, sigma, may_be_mate, known, kvar, kfirst)
+    def _track_cycle(self, frames: FrameBatch, t: float) -> None:
+        """Every frame's admissible obstacle sightings, frame by frame assigned jointly to
+        the other teammates (``self.known``: consumed) and to the opponent tracks (updated,
+        or new tracks; a frame without any only moves the tracks on to its time), then the
+        tracks on a teammate dropped and the tracks pruned at ``t`` (s): one compiled call
+        (``_track_frames``)."""
+        p, tp, tracker = self.params, self.params.tracks, self.opponents
+        tracker.reserve(len(frames.obstacles))
+        n, next_id, t_now = _track_frames(
+            frames.obstacles,
+            frames.obstacle_first,
+            frames.info,
+            p.obstacle_range_max_m,
+            p.min_confidence,
+            *_field_box(p),
+            float(self.team),
+            self.known.rows,
+            float(t),
+            bool(self.mates),
+            p.exclusion_radius_m,
+            *tracker.buffers(),
+            len(tracker),
+            tracker._next_id,
+            math.nan if tracker.t is None else tracker.t,
+            tp.accel_sigma**2,
+            tp.gate,
+            tp.speed_max,
+            tp.velocity_lowpass,
+            tp.init_vel_sigma**2,
+            tp.timeout,
+            tp.merge_distance,
+            tp.confirm_hits,
+            tp.max_tracks,
+            tp.confidence_tau,
+        )
+        if n < 0:
+            raise TrackerError("ObstacleTracker.update: non-finite positions or sigma <= 0")
+        tracker.set_state(n, next_id, t_now)
 
     def _exclude_teammates(self, t: float) -> None:
         """No opponent can stand where a teammate stands: drop tracks on top of one."""
