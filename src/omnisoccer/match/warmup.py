@@ -46,16 +46,12 @@ KERNELS = (
     "omnisoccer.sim.camera.sensing.sense_frames",
     "omnisoccer.sim.traction.traction_step",
     "omnisoccer.strategy.potential._plan_kernel",
-    "omnisoccer.worldmodel.frames._admissible_obstacles",
     "omnisoccer.worldmodel.frames._ball_sightings",
-    "omnisoccer.worldmodel.frames._best_balls",
-    "omnisoccer.worldmodel.fusion._known_at",
+    "omnisoccer.worldmodel.fusion._track_frames",
+    "omnisoccer.worldmodel.local._observe_frame",
     "omnisoccer.worldmodel.offsets._correct",
     "omnisoccer.worldmodel.offsets._predict",
-    "omnisoccer.worldmodel.tracks._exclude",
-    "omnisoccer.worldmodel.tracks._prune",
     "omnisoccer.worldmodel.tracks._report",
-    "omnisoccer.worldmodel.tracks._update_frames",
 )
 
 

@@ -20,19 +20,20 @@ cycle by :meth:`StationFusion.step`:
    (``ball_sightings``). The station has no noise model of the cameras of its own.
    The model's ball is the filter's prediction to the cycle, its velocity shrunk by its
    significance (a resting ball's velocity estimate is noise).
-4. ``_track_obstacles``: each robot's obstacle sightings, in one assignment (Hungarian)
+4. ``_track_cycle``: each robot's obstacle sightings, in one assignment (Hungarian)
    against the other teammates' reported poses and the opponent tracks: those taken by a
    teammate are dropped, the rest update tracks or start new ones (robot by robot, so
    duplicates merge by assignment); the tracker decays confidence with age and low-passes
-   velocities; ``_exclude_teammates`` drops any track standing on a teammate.
+   velocities; any track standing on a teammate is dropped, and the tracks are pruned.
 6. ``ball_owner``: which team has the ball (an engaged kicker, else the nearest robot within
    ``owner_distance_m``).
 
 The cycle's observations are folded in together (``worldmodel.frames.FrameBatch``): their
 sighting rows (``Observation.balls`` / ``.obstacles``) stacked into one array per kind, the
-rules run over all rows at once (``ball_sightings``, ``admissible_obstacles``), every robot
-frame's obstacle assignment and track update one compiled call
-(``ObstacleTracker.update_frames``), and the output tables built a column at a time
+rules run over all rows at once (``ball_sightings``), the obstacle steps of step 4 (every
+frame's admissible sightings, the teammates moved to its time, its assignment and track
+update, the teammate exclusion and the pruning) one compiled call (``_track_frames``, on the
+tracker's buffers in place), and the output tables built a column at a time
 (``Opponents``, ``Teammates``). Only the ball filter takes its (at most one
 per frame) sightings one by one. Each kernel does per row the operations a sighting-by-sighting
 loop would, in the same order, so the result does not depend on the batching.
@@ -50,7 +51,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from omnisoccer.net.messages import Observation, Opponents, Teammates, WorldModel
+from omnisoccer.net.messages import OBSTACLE_COLUMNS, Observation, Opponents, Teammates, WorldModel
 from omnisoccer.worldmodel.frames import (
     INFO_ROBOT,
     INFO_T,
@@ -247,6 +248,10 @@ def _known_at(rows, t, exclude, lag_min, lag_max):  # pragma: no cover - compile
     return pos, var, first
 
 
+#: No frames: obstacle rows (0, 10), ``first`` (1,), ``info`` (0, 12), of FrameBatch's types.
+_NO_FRAMES = (np.zeros((0, OBSTACLE_COLUMNS)), np.zeros(1, np.int64), np.zeros((0, 12)))
+
+
 @njit(cache=True)
 def _track_frames(
     obstacles,
@@ -418,10 +423,7 @@ class StationFusion:
         self.known = self.known_from_mates()
         if frames is not None:
             self._fuse_ball(frames)
-            self._track_cycle(frames, t)
-        else:
-            self._exclude_teammates(t)
-            self.opponents.prune(t)
+        self._track_cycle(frames, t)
         # The filters stay at their last measurement's time: observations still in flight
         # (camera latency) are older than t and must not arrive "out of sequence". The model
         # is extrapolated to t only for output (world()).
@@ -539,18 +541,22 @@ class StationFusion:
             else:
                 self.ball_gated += 1
 
-    def _track_cycle(self, frames: FrameBatch, t: float) -> None:
+    def _track_cycle(self, frames: FrameBatch | None, t: float) -> None:
         """Every frame's admissible obstacle sightings, frame by frame assigned jointly to
         the other teammates (``self.known``: consumed) and to the opponent tracks (updated,
         or new tracks; a frame without any only moves the tracks on to its time), then the
         tracks on a teammate dropped and the tracks pruned at ``t`` (s): one compiled call
-        (``_track_frames``)."""
+        (``_track_frames``); without frames only the last two."""
         p, tp, tracker = self.params, self.params.tracks, self.opponents
-        tracker.reserve(len(frames.obstacles))
+        if frames is None:
+            rows, first, info = _NO_FRAMES
+        else:
+            rows, first, info = frames.obstacles, frames.obstacle_first, frames.info
+        tracker.reserve(len(rows))
         n, next_id, t_now = _track_frames(
-            frames.obstacles,
-            frames.obstacle_first,
-            frames.info,
+            rows,
+            first,
+            info,
             p.obstacle_range_max_m,
             p.min_confidence,
             *_field_box(p),
@@ -577,12 +583,6 @@ class StationFusion:
         if n < 0:
             raise TrackerError("ObstacleTracker.update: non-finite positions or sigma <= 0")
         tracker.set_state(n, next_id, t_now)
-
-    def _exclude_teammates(self, t: float) -> None:
-        """No opponent can stand where a teammate stands: drop tracks on top of one."""
-        if self.mates:
-            pts, _ = self.known.at(t, lag_min=0.0)
-            self.opponents.exclude(pts, self.params.exclusion_radius_m)
 
 
 def ball_owner(

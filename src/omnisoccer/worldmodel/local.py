@@ -12,6 +12,12 @@ minus the teammates the last fused model placed (teammates are never counted as 
   in the last ``own_ball_fresh_s`` seconds;
 * otherwise: the local model (own ball, own pose, stale teammates with decayed confidence,
   own opponent tracks), with ``source="local"``.
+
+:meth:`LocalWorldModel.observe` runs a camera frame's numerical steps (the ball row it
+contributes, the obstacle rules, the fused teammates moved to the frame's time, the
+assignment and track update, the pruning) as one compiled call, ``_observe_frame``, on the
+frame's rows as the message holds them and the tracker's buffers in place; its plain NumPy
+twin, tested to agree with it, is ``omnisoccer.worldmodel.local_reference``.
 """
 
 from __future__ import annotations

@@ -4,7 +4,10 @@ the Hungarian method, confidence that decays with age, merging of duplicates.
 Each track is an isotropic constant-velocity Kalman filter (see ``kalman.py``), stored as rows
 of preallocated arrays; predicting, gating, assigning and updating all the robot frames of a
 station cycle is one compiled (numba) call (:meth:`ObstacleTracker.update_frames`), and so are
-pruning and the report (:meth:`ObstacleTracker.objects`): a cycle folds in ~10 frames of ~5
+pruning and the report (:meth:`ObstacleTracker.objects`); a caller's own compiled kernel may
+also run these kernels on the tracker's buffers in place (:meth:`ObstacleTracker.buffers`,
+:meth:`ObstacleTracker.set_state`), as the station's and a robot's own model do with their
+other per-frame steps in the same call: a cycle folds in ~10 frames of ~5
 sightings, where Python's and numpy's per-call overhead on 2-vectors, not arithmetic, would be
 the cost.
 
