@@ -567,7 +567,7 @@ class StationFusion:
             p.exclusion_radius_m,
             *tracker.buffers(),
             len(tracker),
-            tracker._next_id,
+            tracker.next_id,
             math.nan if tracker.t is None else tracker.t,
             tp.accel_sigma**2,
             tp.gate,

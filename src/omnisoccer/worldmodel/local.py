@@ -159,7 +159,7 @@ class LocalWorldModel:
             *self._rules,
             *tracker.buffers(),
             len(tracker),
-            tracker._next_id,
+            tracker.next_id,
             math.nan if tracker.t is None else tracker.t,
             *self._track_rules,
         )

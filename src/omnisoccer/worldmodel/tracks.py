@@ -92,6 +92,11 @@ class ObstacleTracker:
     def __len__(self) -> int:
         return self._n
 
+    @property
+    def next_id(self) -> int:
+        """The id the next new track gets."""
+        return self._next_id
+
     # ------------------------------------------------------------ state (views)
     @property
     def ids(self) -> NDArray[np.int64]:
