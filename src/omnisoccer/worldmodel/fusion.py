@@ -20,19 +20,20 @@ cycle by :meth:`StationFusion.step`:
    (``ball_sightings``). The station has no noise model of the cameras of its own.
    The model's ball is the filter's prediction to the cycle, its velocity shrunk by its
    significance (a resting ball's velocity estimate is noise).
-4. ``_track_obstacles``: each robot's obstacle sightings, in one assignment (Hungarian)
+4. ``_track_cycle``: each robot's obstacle sightings, in one assignment (Hungarian)
    against the other teammates' reported poses and the opponent tracks: those taken by a
    teammate are dropped, the rest update tracks or start new ones (robot by robot, so
    duplicates merge by assignment); the tracker decays confidence with age and low-passes
-   velocities; ``_exclude_teammates`` drops any track standing on a teammate.
+   velocities; any track standing on a teammate is dropped, and the tracks are pruned.
 6. ``ball_owner``: which team has the ball (an engaged kicker, else the nearest robot within
    ``owner_distance_m``).
 
 The cycle's observations are folded in together (``worldmodel.frames.FrameBatch``): their
 sighting rows (``Observation.balls`` / ``.obstacles``) stacked into one array per kind, the
-rules run over all rows at once (``ball_sightings``, ``admissible_obstacles``), every robot
-frame's obstacle assignment and track update one compiled call
-(``ObstacleTracker.update_frames``), and the output tables built a column at a time
+rules run over all rows at once (``ball_sightings``), the obstacle steps of step 4 (every
+frame's admissible sightings, the teammates moved to its time, its assignment and track
+update, the teammate exclusion and the pruning) one compiled call (``_track_frames``, on the
+tracker's buffers in place), and the output tables built a column at a time
 (``Opponents``, ``Teammates``). Only the ball filter takes its (at most one
 per frame) sightings one by one. Each kernel does per row the operations a sighting-by-sighting
 loop would, in the same order, so the result does not depend on the batching.
@@ -50,8 +51,9 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from omnisoccer.net.messages import Observation, Opponents, Teammates, WorldModel
+from omnisoccer.net.messages import OBSTACLE_COLUMNS, Observation, Opponents, Teammates, WorldModel
 from omnisoccer.worldmodel.frames import (
+    INFO_ROBOT,
     INFO_T,
     INFO_THETA,
     INFO_VAR_X,
@@ -62,12 +64,19 @@ from omnisoccer.worldmodel.frames import (
     INFO_X,
     INFO_Y,
     FrameBatch,
-    admissible_obstacles,
+    _admissible_obstacles,
+    _field_box,
     ball_sightings,
 )
-from omnisoccer.worldmodel.kalman import BallTracker, CvParams
+from omnisoccer.worldmodel.kalman import BallTracker, CvParams, TrackerError
 from omnisoccer.worldmodel.offsets import OffsetBallFilter
-from omnisoccer.worldmodel.tracks import ObstacleTracker, TrackParams
+from omnisoccer.worldmodel.tracks import (
+    ObstacleTracker,
+    TrackParams,
+    _exclude,
+    _prune,
+    _update_frames,
+)
 
 #: The station's ball filter. Its sightings carry their true spread (white vision noise of
 #: millimetres to a few centimetres, the pose errors as per-robot offsets), so the process noise
@@ -239,6 +248,114 @@ def _known_at(rows, t, exclude, lag_min, lag_max):  # pragma: no cover - compile
     return pos, var, first
 
 
+#: No frames: obstacle rows (0, 10), ``first`` (1,), ``info`` (0, 12), of FrameBatch's types.
+_NO_FRAMES = (np.zeros((0, OBSTACLE_COLUMNS)), np.zeros(1, np.int64), np.zeros((0, 12)))
+
+
+@njit(cache=True)
+def _track_frames(
+    obstacles,
+    obstacle_first,
+    info,
+    range_max,
+    min_conf,
+    hx,
+    hy,
+    team,
+    known_rows,
+    t,
+    exclude_mates,
+    radius,
+    ids,
+    pos,
+    vel,
+    vel_smooth,
+    p,
+    hits,
+    t_seen,
+    n,
+    next_id,
+    t_now,
+    q,
+    gate,
+    speed_max,
+    lowpass,
+    init_vs,
+    timeout,
+    merge_distance,
+    confirm_hits,
+    max_tracks,
+    tau,
+):  # pragma: no cover - compiled
+    """A station cycle's obstacle steps at ``t`` (s), the tracks updated in place: every
+    frame's admissible sightings (``frames._admissible_obstacles``) assigned frame by frame
+    to the other teammates (``known_rows``, ``_known_at``) and the tracks
+    (``tracks._update_frames``); then, if ``exclude_mates``, the tracks within ``radius``
+    (m) of a teammate at ``t`` dropped (``tracks._exclude``), and the tracks pruned
+    (``tracks._prune``). Returns ``(track count, next id, tracker time)``, a count of -1
+    for non-finite sightings (then the tracks are as they were, nothing excluded or
+    pruned)."""
+    z, sigma, mk, first = _admissible_obstacles(
+        obstacles, obstacle_first, info, range_max, min_conf, hx, hy, team
+    )
+    tf = info[:, INFO_T].copy()
+    known, kvar, kfirst = _known_at(known_rows, tf, info[:, INFO_ROBOT].copy(), -0.3, 0.3)
+    out = np.empty(z.shape[0], np.int64)
+    n, next_id, t_now = _update_frames(
+        ids,
+        pos,
+        vel,
+        vel_smooth,
+        p,
+        hits,
+        t_seen,
+        n,
+        next_id,
+        t_now,
+        q,
+        tf,
+        first,
+        z,
+        sigma,
+        mk,
+        known,
+        kvar,
+        kfirst,
+        gate,
+        speed_max,
+        lowpass,
+        init_vs,
+        out,
+    )
+    if n < 0:
+        return n, next_id, t_now
+    if exclude_mates:
+        at = np.empty(1)
+        at[0] = t
+        nobody = np.empty(1)
+        nobody[0] = -1.0
+        pts, _, _ = _known_at(known_rows, at, nobody, 0.0, 0.3)
+        if n and pts.shape[0]:
+            n = _exclude(ids, pos, vel, vel_smooth, p, hits, t_seen, n, pts, radius)
+    n = _prune(
+        ids,
+        pos,
+        vel,
+        vel_smooth,
+        p,
+        hits,
+        t_seen,
+        n,
+        t,
+        timeout,
+        merge_distance,
+        confirm_hits,
+        max_tracks,
+        tau,
+    )
+    return n, next_id, t_now
+
+
 class StationFusion:
     """The ground station's world model for one team.
 
@@ -306,9 +423,7 @@ class StationFusion:
         self.known = self.known_from_mates()
         if frames is not None:
             self._fuse_ball(frames)
-            self._track_obstacles(frames)
-        self._exclude_teammates(t)
-        self.opponents.prune(t)
+        self._track_cycle(frames, t)
         # The filters stay at their last measurement's time: observations still in flight
         # (camera latency) are older than t and must not arrive "out of sequence". The model
         # is extrapolated to t only for output (world()).
@@ -378,13 +493,22 @@ class StationFusion:
         """Each frame's robot as reported (its newest report), teammates silent too long
         dropped, roles updated."""
         if frames is not None:
-            g2 = self.params.teammate_gate_m**2
             for obs, r in zip(frames.obs, frames.rows, strict=True):
-                old = self.mates.get(obs.robot)
-                if old is None or obs.t >= old.obs.t:
-                    var = max(0.5 * (r[INFO_VAR_X] + r[INFO_VAR_Y]), 0.0) + g2
-                    known = (obs.robot, obs.t, r[INFO_X], r[INFO_Y], r[INFO_VX], r[INFO_VY], var)
-                    self.mates[obs.robot] = _Mate(obs, r, known)
+                self._take_report(obs, r)
+        self._drop_silent(t, roles)
+
+    def _take_report(self, obs: Observation, r: tuple[float, ...]) -> None:
+        """``obs``'s robot as reported (``r``: its frame's row of ``FrameBatch.info``), if
+        this is its newest report."""
+        old = self.mates.get(obs.robot)
+        if old is None or obs.t >= old.obs.t:
+            var = max(0.5 * (r[INFO_VAR_X] + r[INFO_VAR_Y]), 0.0) + self.params.teammate_gate_m**2
+            known = (obs.robot, obs.t, r[INFO_X], r[INFO_Y], r[INFO_VX], r[INFO_VY], var)
+            self.mates[obs.robot] = _Mate(obs, r, known)
+
+    def _drop_silent(self, t: float, roles: dict[int, str]) -> None:
+        """Teammates silent for longer than ``teammate_timeout_s`` at ``t`` (s) dropped,
+        the others' roles updated from ``roles``."""
         timeout = self.params.teammate_timeout_s
         for rid, m in list(self.mates.items()):
             if t - m.obs.t > timeout:
@@ -417,21 +541,48 @@ class StationFusion:
             else:
                 self.ball_gated += 1
 
-    def _track_obstacles(self, frames: FrameBatch) -> None:
-        """Every frame's admissible obstacle sightings (``admissible_obstacles``), frame by
-        frame assigned jointly to the other teammates (``self.known``: consumed) and to the
-        opponent tracks (updated, or new tracks); a frame without any only moves the tracks
-        on to its time."""
-        z, sigma, may_be_mate, first = admissible_obstacles(frames, self.params, self.team)
-        t = frames.t
-        known, kvar, kfirst = self.known.at_frames(t, frames.robot)
-        self.opponents.update_frames(t, first, z, sigma, may_be_mate, known, kvar, kfirst)
-
-    def _exclude_teammates(self, t: float) -> None:
-        """No opponent can stand where a teammate stands: drop tracks on top of one."""
-        if self.mates:
-            pts, _ = self.known.at(t, lag_min=0.0)
-            self.opponents.exclude(pts, self.params.exclusion_radius_m)
+    def _track_cycle(self, frames: FrameBatch | None, t: float) -> None:
+        """Every frame's admissible obstacle sightings, frame by frame assigned jointly to
+        the other teammates (``self.known``: consumed) and to the opponent tracks (updated,
+        or new tracks; a frame without any only moves the tracks on to its time), then the
+        tracks on a teammate dropped and the tracks pruned at ``t`` (s): one compiled call
+        (``_track_frames``); without frames only the last two."""
+        p, tp, tracker = self.params, self.params.tracks, self.opponents
+        if frames is None:
+            rows, first, info = _NO_FRAMES
+        else:
+            rows, first, info = frames.obstacles, frames.obstacle_first, frames.info
+        tracker.reserve(len(rows))
+        n, next_id, t_now = _track_frames(
+            rows,
+            first,
+            info,
+            p.obstacle_range_max_m,
+            p.min_confidence,
+            *_field_box(p),
+            float(self.team),
+            self.known.rows,
+            float(t),
+            bool(self.mates),
+            p.exclusion_radius_m,
+            *tracker.buffers(),
+            len(tracker),
+            tracker.next_id,
+            math.nan if tracker.t is None else tracker.t,
+            tp.accel_sigma**2,
+            tp.gate,
+            tp.speed_max,
+            tp.velocity_lowpass,
+            tp.init_vel_sigma**2,
+            tp.timeout,
+            tp.merge_distance,
+            tp.confirm_hits,
+            tp.max_tracks,
+            tp.confidence_tau,
+        )
+        if n < 0:
+            raise TrackerError("ObstacleTracker.update: non-finite positions or sigma <= 0")
+        tracker.set_state(n, next_id, t_now)
 
 
 def ball_owner(
