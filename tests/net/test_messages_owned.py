@@ -162,3 +162,39 @@ def test_assignment_rows_are_the_constructed_ones() -> None:
                 assert not x.flags.writeable
         assert type(row.kick_speed) is float and row.robot == table.robot[i]
     assert table.of(5).mark == 7 and table.of(9) is None
+
+
+def test_owned_keeps_a_kernels_fresh_arrays_and_copies_its_views() -> None:
+    """A compiled kernel's fresh array is kept; a view of the kernel's input, arrays of one
+    allocation the kernel returned together, and a NumPy view of a fresh one are copied."""
+    numba = pytest.importorskip("numba")
+
+    @numba.njit
+    def fresh(n):
+        return np.zeros((n, 8)), np.zeros(3)
+
+    @numba.njit
+    def view_of(x):
+        return x[:3]
+
+    @numba.njit
+    def two_of_one(n):
+        a = np.zeros(n)
+        return a[:3], a[3:]
+
+    rows, pose = fresh(0)
+    obs = Observation.owned(**_fields(balls=rows, pose_fcs=pose))
+    assert obs.balls is rows and obs.pose_fcs is pose and not pose.flags.writeable
+    producer = np.zeros(5)
+    a, b = two_of_one(6)
+    for given in (view_of(producer), a, fresh(1)[1][:3]):
+        assert Observation.owned(**_fields(pose_fcs=given)).pose_fcs is not given
+    producer[0] = 1.0  # the message's copy stays as it was
+    kept = Observation.owned(**_fields(velocity_fcs=view_of(producer)))
+    producer[0] = 2.0
+    assert kept.velocity_fcs[0] == 1.0 and b.flags.writeable
+    bad = fresh(1)[0]
+    bad[0, 2] = -1.0
+    assert _error(Observation.owned, **_fields(balls=bad)) == _error(
+        Observation, **_fields(balls=bad.copy())
+    )

@@ -56,6 +56,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import sys
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple
@@ -125,6 +126,25 @@ def _frozen(a: np.ndarray) -> bool:
 
 
 _F64 = np.dtype(np.float64)
+_NRT = "numba.core.runtime._nrt_python"  # numba's runtime: the type of its memory records
+
+
+def _kernel_fresh(a: np.ndarray) -> bool:
+    """Whether ``a`` (whose base is not None) is memory a compiled (numba) kernel allocated
+    and handed over to ``a`` alone: its base is numba's memory record, with no parent Python
+    object (not a view of an array passed into the kernel), held once (NRT reference count 1:
+    no other array the kernel returned or kept shares it) and referenced from Python by
+    ``a`` only. Looked up in ``sys.modules``: without numba loaded, no such array exists."""
+    nrt = sys.modules.get(_NRT)
+    if nrt is None:
+        return False
+    base = a.base
+    return (
+        type(base) is nrt._MemInfo
+        and base.parent is None
+        and base.refcount == 1
+        and sys.getrefcount(base) == 3  # a's reference, ``base`` and the call's argument
+    )
 
 
 def _arr(value: object, shape: tuple[int, ...], owner: str, name: str) -> NDArray[np.float64]:
@@ -418,7 +438,9 @@ class _Message:
         for it and hands over: each a fresh float64 array of its declared shape that nobody
         else holds (C-contiguous, not a view). They are frozen and kept without a copy, and
         checked as a decoded message's are: shapes, then one sum over all arrays' bytes for
-        finiteness, then ``_check``. Anything else (a view, another dtype, a list) is taken
+        finiteness, then ``_check``. A compiled kernel's fresh array counts as one (its
+        base numba's memory record, held by it alone: not a view of the kernel's input nor
+        of another array it returned). Anything else (a view, another dtype, a list) is taken
         as the constructor takes it (copied unless frozen). A field that breaks an invariant
         sends the whole to the constructor, so the error is the constructor's, word for word.
 
@@ -443,7 +465,7 @@ class _Message:
                 a = fields[name]
                 if (
                     type(a) is np.ndarray
-                    and a.base is None
+                    and (a.base is None or _kernel_fresh(a))  # its memory its own
                     and a.flags.c_contiguous
                     and a.dtype == _F64  # native float64 (a compiled kernel's descriptor too)
                 ):

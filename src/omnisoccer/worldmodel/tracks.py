@@ -349,9 +349,8 @@ class ObstacleTracker:
             pr.confidence_tau,
             min_confidence,
         )
-        # numba owns these arrays' memory, so the table copies them (net.messages shares only
-        # arrays it can prove nobody writes); freezing them here would not spare the copy.
-        return Opponents(track=ids, pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf)
+        # The kernel's fresh arrays: the table keeps them (the constructor's checks, no copies).
+        return Opponents.owned(track=ids, pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf)
 
     # ------------------------------------------------------------ internals
     def _alloc(self, cap: int) -> None:
