@@ -454,15 +454,15 @@ class _Message:
                 f"{owner}.owned: needs every field; missing {set(plan.keys - fields.keys())}, "
                 f"unknown {set(fields.keys() - plan.keys)}"
             )
-        given = dict(fields)
+        out = {name: fields[name] for name in plan.names}  # in declaration order
         for name in plan.tuples:  # a table's tuple columns, as the constructor
-            v = fields[name]
+            v = out[name]
             if type(v) is not tuple:
-                fields[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
+                out[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
         arrays: list[NDArray[np.float64]] = []
         try:
             for _, name, shape in plan.arrays:
-                a = fields[name]
+                a = out[name]
                 if (
                     type(a) is np.ndarray
                     and (a.base is None or _kernel_fresh(a))  # its memory its own
@@ -472,17 +472,17 @@ class _Message:
                     _check_shape(a, shape, owner, name)
                     a.setflags(write=False)
                 else:  # the constructor's way
-                    fields[name] = a = _arr(a, shape, owner, name)
+                    out[name] = a = _arr(a, shape, owner, name)
                     if not a.flags.c_contiguous:
                         a = np.ascontiguousarray(a)  # for the sum's bytes only
                 arrays.append(a)
             if arrays and not math.isfinite(sum(memoryview(b"".join(arrays)).cast("d"))):
                 raise MessageError(f"{owner}: not finite")  # which one: the constructor's
             obj = object.__new__(cls)
-            obj.__dict__.update({name: fields[name] for name in plan.names})
+            obj.__dict__.update(out)
             obj._check()
         except MessageError:
-            return cls(**given)  # raises the constructor's error (or, on overflow, builds)
+            return cls(**fields)  # raises the constructor's error (or, on overflow, builds)
         return obj
 
     def replace(self, **changes: Any) -> Any:

@@ -473,10 +473,8 @@ class StationFusion:
             poses += (r[INFO_X] + vx * lag, r[INFO_Y] + vy * lag, r[INFO_THETA])
             vels += (vx, vy, r[INFO_W])
             conf.append(min(1.0, m.obs.pose_confidence * math.exp(-age / tau)))
-        flat = np.array(poses, float), np.array(vels, float)
-        for a in flat:
-            a.setflags(write=False)  # the rows below are views of these: frozen, kept as they are
-        pose, vel = flat[0].reshape(-1, 3), flat[1].reshape(-1, 3)
+        pose, vel = np.array(poses, float), np.array(vels, float)
+        pose.shape = vel.shape = (len(mates), 3)  # in place: each array stays its own base
         confidence = np.array(conf, float)
         # Fresh arrays of ours: the table keeps them (the constructor's checks, no copies).
         return Teammates.owned(

@@ -37,6 +37,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -203,18 +204,13 @@ class SensorModel:
         )
 
     # ------------------------------------------------------------ lookups
-    def _interp(self, d: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
-        """``np.interp(d, xs, ys)`` at one distance, in Python arithmetic on the tuples: a
-        robot looks up a few values per frame, for which a NumPy or compiled call costs more
-        than the sum (the same formula, held flat beyond the ends)."""
-        if d <= xs[0]:
-            return ys[0]
-        j = bisect.bisect_right(xs, d) - 1
-        if j >= len(xs) - 1:
-            return ys[-1]
-        x0, x1 = xs[j], xs[j + 1]
-        slope = (ys[j + 1] - ys[j]) / (x1 - x0)
-        return slope * (d - x0) + ys[j]
+    @functools.cached_property
+    def _ball_lookup(self) -> _Lookup:
+        return _Lookup.of(self.ball_sigma_d, self.ball_sigma_m, self.ball_tangential_m)
+
+    @functools.cached_property
+    def _obstacle_lookup(self) -> _Lookup:
+        return _Lookup.of(self.obstacle_sigma_d, self.obstacle_sigma_m, self.obstacle_tangential_m)
 
     def ball_sigmas(self, d: float, confidence: float = 1.0) -> tuple[float, float]:
         """Radial and tangential 1-sigma errors (m) of a ball sighting at distance ``d`` (m)
@@ -222,14 +218,63 @@ class SensorModel:
         if confidence < OCCLUDED_CONFIDENCE:
             s = max(d * self.ball_occluded_rel_sigma, MIN_SIGMA_M)
             return s, s
-        bd, bt = self.ball_sigma_d, self.ball_tangential_m
-        sr = max(self._interp(d, bd, self.ball_sigma_m), 1e-3)
-        st = self._interp(d, bd, bt) if bt else d * self.ball_bearing_sigma
+        sr, st = self._ball_lookup.at(d)
+        sr = max(sr, 1e-3)
+        if st is None:
+            st = d * self.ball_bearing_sigma
         return max(sr, MIN_SIGMA_M), max(st, MIN_SIGMA_M)
 
     def obstacle_sigmas(self, d: float) -> tuple[float, float]:
         """Radial and tangential 1-sigma errors (m) of an obstacle centre seen at ``d`` (m)."""
-        od, ot = self.obstacle_sigma_d, self.obstacle_tangential_m
-        sr = max(self._interp(d, od, self.obstacle_sigma_m), 1e-3)
-        st = self._interp(d, od, ot) if ot else d * self.obstacle_bearing_sigma
+        sr, st = self._obstacle_lookup.at(d)
+        sr = max(sr, 1e-3)
+        if st is None:
+            st = d * self.obstacle_bearing_sigma
         return max(sr, MIN_SIGMA_M), max(st, MIN_SIGMA_M)
+
+
+class _Lookup(NamedTuple):
+    """A radial sigma table and an optional tangential one on the same distances, with each
+    segment's slope worked out once: ``np.interp`` at one distance in Python arithmetic (a
+    robot looks up a few values per frame, for which a NumPy or compiled call costs more than
+    the sum), both tables from one search, held flat beyond the ends.
+
+    Attributes:
+        xs: the distances (m), non-decreasing.
+        radial: radial sigmas (m) at ``xs``.
+        radial_slope: per segment ``j``, ``(radial[j + 1] - radial[j]) / (xs[j + 1] - xs[j])``
+            (0 for a segment of no width, which the search never lands in).
+        tangential: tangential sigmas (m) at ``xs``, or empty.
+        tangential_slope: the same for ``tangential`` (empty with it).
+    """
+
+    xs: tuple[float, ...]
+    radial: tuple[float, ...]
+    radial_slope: tuple[float, ...]
+    tangential: tuple[float, ...]
+    tangential_slope: tuple[float, ...]
+
+    @classmethod
+    def of(
+        cls, xs: tuple[float, ...], radial: tuple[float, ...], tangential: tuple[float, ...]
+    ) -> _Lookup:
+        def slopes(ys: tuple[float, ...]) -> tuple[float, ...]:
+            return tuple(
+                (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j]) if xs[j + 1] > xs[j] else 0.0
+                for j in range(len(ys) - 1)
+            )
+
+        return cls(xs, radial, slopes(radial), tangential, slopes(tangential) if tangential else ())
+
+    def at(self, d: float) -> tuple[float, float | None]:
+        """The radial and tangential (None without a table) sigma (m) at ``d`` (m):
+        ``slope_j (d - xs[j]) + ys[j]`` on the segment ``xs[j] <= d < xs[j + 1]``."""
+        xs, ts = self.xs, self.tangential
+        if d <= xs[0]:
+            return self.radial[0], (ts[0] if ts else None)
+        j = bisect.bisect_right(xs, d) - 1
+        if j >= len(xs) - 1:
+            return self.radial[-1], (ts[-1] if ts else None)
+        dx = d - xs[j]
+        r = self.radial_slope[j] * dx + self.radial[j]
+        return r, (self.tangential_slope[j] * dx + ts[j] if ts else None)

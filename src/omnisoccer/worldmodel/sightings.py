@@ -115,30 +115,39 @@ def observation_from_detections(
     var_xy, var_th = max(var_xy, 0.0), max(var_th, 0.0)
     cos, sin, rem, sqrt, tau = math.cos, math.sin, math.remainder, math.sqrt, 2 * math.pi
 
-    def placed(d: float, bearing: float, conf: float, sr: float, st: float) -> tuple:
-        a = th + bearing
-        return (
+    balls: list[float] = []
+    ball_sigmas = model.ball_sigmas
+    for b in _nearest(detections.balls, MAX_BALLS):
+        d, c = b.distance, b.confidence
+        sr, st = ball_sigmas(d, c)
+        a = th + b.bearing
+        balls += (
             x0 + d * cos(a),
             y0 + d * sin(a),
             d,
             sqrt(0.5 * (sr * sr + st * st) + var_xy + d * d * var_th),
-            min(max(float(conf), 0.0), 1.0),
+            min(max(float(c), 0.0), 1.0),
             rem(a, tau),
             sr,
             st,
         )
-
-    balls: list[float] = []
-    for b in _nearest(detections.balls, MAX_BALLS):
-        balls += placed(
-            b.distance, b.bearing, b.confidence, *model.ball_sigmas(b.distance, b.confidence)
-        )
     obstacles: list[float] = []
+    obstacle_sigmas, index = model.obstacle_sigmas, team_colours.index
     for o in _nearest(detections.obstacles, MAX_OBSTACLES):
-        obstacles += placed(o.distance, o.bearing, o.confidence, *model.obstacle_sigmas(o.distance))
+        d = o.distance
+        sr, st = obstacle_sigmas(d)
+        a = th + o.bearing
         obstacles += (
+            x0 + d * cos(a),
+            y0 + d * sin(a),
+            d,
+            sqrt(0.5 * (sr * sr + st * st) + var_xy + d * d * var_th),
+            min(max(float(o.confidence), 0.0), 1.0),
+            rem(a, tau),
+            sr,
+            st,
             max(o.width / 2, 0.05),
-            team_colours.index(o.team) if o.team in team_colours else -1,
+            index(o.team) if o.team in team_colours else -1,
         )
     # Arrays made here for the message: it keeps them as they are (Observation.owned checks
     # them as the constructor does, without copying them again).
