@@ -138,12 +138,13 @@ def _kernel_fresh(a: np.ndarray) -> bool:
     nrt = sys.modules.get(_NRT)
     if nrt is None:
         return False
-    base = a.base
+    # ``a.base`` each time, never held in a local: the count below is then a's reference and
+    # the attribute's fresh one, whatever the interpreter borrows for a local.
     return (
-        type(base) is nrt._MemInfo
-        and base.parent is None
-        and base.refcount == 1
-        and sys.getrefcount(base) == 3  # a's reference, ``base`` and the call's argument
+        type(a.base) is nrt._MemInfo
+        and a.base.parent is None
+        and a.base.refcount == 1
+        and sys.getrefcount(a.base) == 2
     )
 
 
