@@ -56,6 +56,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import sys
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple
@@ -125,6 +126,26 @@ def _frozen(a: np.ndarray) -> bool:
 
 
 _F64 = np.dtype(np.float64)
+_NRT = "numba.core.runtime._nrt_python"  # numba's runtime: the type of its memory records
+
+
+def _kernel_fresh(a: np.ndarray) -> bool:
+    """Whether ``a`` (whose base is not None) is memory a compiled (numba) kernel allocated
+    and handed over to ``a`` alone: its base is numba's memory record, with no parent Python
+    object (not a view of an array passed into the kernel), held once (NRT reference count 1:
+    no other array the kernel returned or kept shares it) and referenced from Python by
+    ``a`` only. Looked up in ``sys.modules``: without numba loaded, no such array exists."""
+    nrt = sys.modules.get(_NRT)
+    if nrt is None:
+        return False
+    # ``a.base`` each time, never held in a local: the count below is then a's reference and
+    # the attribute's fresh one, whatever the interpreter borrows for a local.
+    return (
+        type(a.base) is nrt._MemInfo
+        and a.base.parent is None
+        and a.base.refcount == 1
+        and sys.getrefcount(a.base) == 2
+    )
 
 
 def _arr(value: object, shape: tuple[int, ...], owner: str, name: str) -> NDArray[np.float64]:
@@ -418,7 +439,9 @@ class _Message:
         for it and hands over: each a fresh float64 array of its declared shape that nobody
         else holds (C-contiguous, not a view). They are frozen and kept without a copy, and
         checked as a decoded message's are: shapes, then one sum over all arrays' bytes for
-        finiteness, then ``_check``. Anything else (a view, another dtype, a list) is taken
+        finiteness, then ``_check``. A compiled kernel's fresh array counts as one (its
+        base numba's memory record, held by it alone: not a view of the kernel's input nor
+        of another array it returned). Anything else (a view, another dtype, a list) is taken
         as the constructor takes it (copied unless frozen). A field that breaks an invariant
         sends the whole to the constructor, so the error is the constructor's, word for word.
 
@@ -432,35 +455,35 @@ class _Message:
                 f"{owner}.owned: needs every field; missing {set(plan.keys - fields.keys())}, "
                 f"unknown {set(fields.keys() - plan.keys)}"
             )
-        given = dict(fields)
+        out = {name: fields[name] for name in plan.names}  # in declaration order
         for name in plan.tuples:  # a table's tuple columns, as the constructor
-            v = fields[name]
+            v = out[name]
             if type(v) is not tuple:
-                fields[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
+                out[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
         arrays: list[NDArray[np.float64]] = []
         try:
             for _, name, shape in plan.arrays:
-                a = fields[name]
+                a = out[name]
                 if (
                     type(a) is np.ndarray
-                    and a.base is None
+                    and (a.base is None or _kernel_fresh(a))  # its memory its own
                     and a.flags.c_contiguous
                     and a.dtype == _F64  # native float64 (a compiled kernel's descriptor too)
                 ):
                     _check_shape(a, shape, owner, name)
                     a.setflags(write=False)
                 else:  # the constructor's way
-                    fields[name] = a = _arr(a, shape, owner, name)
+                    out[name] = a = _arr(a, shape, owner, name)
                     if not a.flags.c_contiguous:
                         a = np.ascontiguousarray(a)  # for the sum's bytes only
                 arrays.append(a)
             if arrays and not math.isfinite(sum(memoryview(b"".join(arrays)).cast("d"))):
                 raise MessageError(f"{owner}: not finite")  # which one: the constructor's
             obj = object.__new__(cls)
-            obj.__dict__.update({name: fields[name] for name in plan.names})
+            obj.__dict__.update(out)
             obj._check()
         except MessageError:
-            return cls(**given)  # raises the constructor's error (or, on overflow, builds)
+            return cls(**fields)  # raises the constructor's error (or, on overflow, builds)
         return obj
 
     def replace(self, **changes: Any) -> Any:
