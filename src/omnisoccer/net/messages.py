@@ -135,13 +135,14 @@ def _kernel_fresh(a: np.ndarray) -> bool:
     object (not a view of an array passed into the kernel), held once (NRT reference count 1:
     no other array the kernel returned or kept shares it) and referenced from Python by
     ``a`` only. Looked up in ``sys.modules``: without numba loaded, no such array exists."""
-    nrt = sys.modules.get(_NRT)
-    if nrt is None:
+    # A numba without this record type (another version) keeps every such array copied.
+    memory = getattr(sys.modules.get(_NRT), "_MemInfo", None)
+    if memory is None:
         return False
     # ``a.base`` each time, never held in a local: the count below is then a's reference and
     # the attribute's fresh one, whatever the interpreter borrows for a local.
     return (
-        type(a.base) is nrt._MemInfo
+        type(a.base) is memory
         and a.base.parent is None
         and a.base.refcount == 1
         and sys.getrefcount(a.base) == 2
