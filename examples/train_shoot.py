@@ -1,24 +1,30 @@
-"""Train Shoot-v0 with Stable-Baselines3 PPO through a curriculum of starts, then score the
-trained policy against the team's scripted ``shoot`` behaviour from the same starts.
+"""Train Shoot-v0 with Stable-Baselines3 PPO from short starts in front of the goal, then score
+the trained policy against the team's scripted ``shoot`` behaviour from the same starts.
 
 Needs the ``rl`` extra (``pip install -e '.[rl]'``: Stable-Baselines3 and torch)::
 
-    OMP_NUM_THREADS=1 python examples/train_shoot.py --steps 120000 --envs 2 --max-minutes 56 \
-        --out out/train_shoot
+    OMP_NUM_THREADS=1 python examples/train_shoot.py --envs 2 --max-minutes 55 \
+        --curriculum mouth,spot --weights 1,1 --limits 3,3 --repeat 1 --n-steps 1024 \
+        --ball-to-goal 0.1 --robot-to-ball 0 --eval-starts far,near,spot,mouth \
+        --eval-limits 10,6,3,3 --episodes 50,50,100,100 --out out/train_shoot
 
-What it does:
+(the defaults are this recipe). What it does:
 
-- **Curriculum** (``--curriculum spot,near,far``): each episode's start kind is drawn from a
-  mix that moves on from ``"spot"`` (the robot just behind the ball, facing the goal) to
-  ``"near"`` (the ball 0.4-0.7 m away, any direction) to ``"far"`` (anywhere) when the rollouts
-  of the current kind score often enough (``--advance``), or when its share of the steps is
-  spent; a quarter of the episodes keep drawing the earlier kinds. Each kind has its own time
-  limit (``--limits``, s: 3, 6, 10; the scripted striker scores from ``"spot"`` within 2.5 s).
-  From ``"far"`` starts a random policy never touches the ball in 10 s.
-- **A decision every** ``--repeat`` **control cycles** (3: 10 Hz), the rewards of the cycles
-  summed: a random action held 0.1 s moves the robot, and ``--gamma`` 0.99 spans 10 s.
-- **Observations and rewards normalized** (``VecNormalize``), the goal's +-1 and the
-  shaping (``--ball-to-goal``, ``--robot-to-ball``: reward per metre) scaled together.
+- **Starts** (``--curriculum``, ``--weights``): each episode's start kind is drawn from fixed
+  weights over the kinds, by default ``"mouth"`` (the ball resting in one of the robot's
+  kickers, 2-5 m from the goal line, that kicker up to 45 deg off the line to the goal's
+  centre) and ``"spot"`` (the robot 0.45 m behind the ball on the line to the goal's centre,
+  turned up to 30 deg off it), half each, 3 s episodes (``--limits``; the scripted striker
+  scores from these within about 1 s). ``--weights stages`` is the staged curriculum instead
+  (e.g. ``--curriculum spot,near,far --limits 3,6,10``): the mix moves on from one kind to the
+  next when the rollouts of the current kind score often enough (``--advance``) or when its
+  share of the steps is spent (``--stage-share``), a quarter of the episodes keep drawing the
+  earlier kinds.
+- **A decision every** ``--repeat`` **control cycles** (1: each 30 Hz planning cycle), the
+  rewards of the cycles summed.
+- **Rewards**: the goal's +-1 and the shaping ``--ball-to-goal`` (0.1 per metre the ball
+  moves towards the goal; ``--robot-to-ball`` off: it would charge a kick for the ball
+  leaving the robot), observations and rewards normalized (``VecNormalize``).
 - **The environment**: truth observations, ``stack="truth"`` (perception from the simulator:
   about twice the steps per second; the stations, the keeper's behaviour, the controllers,
   the physics and the referee run as in the full stack), the realistic world.
@@ -26,12 +32,13 @@ What it does:
   ``vecnormalize.pkl`` (the observation statistics), ``curve.json`` and
   ``learning_curve.png`` (per rollout: the success rate and the mean return of its episodes,
   per start kind, and the curriculum's stage).
-- **Evaluation** (``--episodes`` starts of ``--eval-start``, seeds 10000 on): the
-  deterministic policy, then the team's scripted striker from the same starts, against the
-  same keeper: the learner's robot played by its stack (its station assigns it the attacker's
-  role, its Behaviour Engine runs ``shoot``; ``ShootEnv.step_scripted``). ``result.json``
-  holds both success rates with their counts. ``--evaluate DIR`` scores a saved checkpoint
-  without training.
+- **Evaluation** (per kind of ``--eval-starts``: ``--episodes`` starts, seeds 10000 on,
+  episodes of ``--eval-limits`` s; the kinds in ``--envs`` processes): the deterministic
+  policy, then the team's scripted striker from the same starts, against the same keeper: the
+  learner's robot played by its stack (its station assigns it the attacker's role, its
+  Behaviour Engine runs ``shoot``; ``ShootEnv.step_scripted``). ``result.json`` holds per kind
+  both goals, success rates and 95 % Wilson intervals. ``--evaluate DIR`` scores a saved
+  checkpoint without training (with the environment and ``--repeat`` of its ``curve.json``).
 """
 
 from __future__ import annotations
@@ -39,28 +46,33 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import math
 import time
 from pathlib import Path
 
 import numpy as np
 
-KINDS = ("spot", "near", "far")
+KINDS = ("mouth", "spot", "near", "far")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
-        "--steps", type=int, default=120_000, help="PPO decisions (each --repeat cycles)"
+        "--steps", type=int, default=1_000_000, help="PPO decisions (each --repeat cycles)"
     )
     ap.add_argument("--envs", type=int, default=2, help="environments in parallel")
     ap.add_argument("--obs", default="truth", choices=("truth", "belief"))
     ap.add_argument("--stack", default="truth", choices=("truth", "full"))
     ap.add_argument("--realism", default="realistic")
     ap.add_argument(
-        "--curriculum", default="spot,near,far", help="start kinds in order (comma separated)"
+        "--curriculum", default="mouth,spot", help="start kinds in order (comma separated)"
     )
+    ap.add_argument("--limits", default="3,3", help="episode time limit per --curriculum kind (s)")
     ap.add_argument(
-        "--limits", default="3,6,10", help="episode time limit per curriculum stage (s)"
+        "--weights",
+        default="1,1",
+        help="fixed start-kind weights over --curriculum (comma separated); 'stages': the "
+        "staged curriculum (--advance, --stage-share)",
     )
     ap.add_argument(
         "--advance",
@@ -72,17 +84,28 @@ def main() -> None:
         default="0.15,0.2",
         help="share of --steps after which each stage moves on regardless",
     )
-    ap.add_argument("--repeat", type=int, default=3, help="control cycles an action holds")
+    ap.add_argument("--repeat", type=int, default=1, help="control cycles an action holds")
     ap.add_argument("--ball-to-goal", type=float, default=0.1, help="shaping (reward per m)")
-    ap.add_argument("--robot-to-ball", type=float, default=0.05, help="shaping (reward per m)")
-    ap.add_argument("--n-steps", type=int, default=512, help="PPO rollout per environment")
+    ap.add_argument("--robot-to-ball", type=float, default=0.0, help="shaping (reward per m)")
+    ap.add_argument("--n-steps", type=int, default=1024, help="PPO rollout per environment")
     ap.add_argument("--batch", type=int, default=128)
     ap.add_argument("--lr", type=float, default=3e-4)
     ap.add_argument("--gamma", type=float, default=0.99)
     ap.add_argument("--ent", type=float, default=0.0, help="entropy coefficient")
     ap.add_argument("--net", default="128,128", help="hidden layers of policy and value nets")
-    ap.add_argument("--episodes", type=int, default=50, help="evaluation episodes")
-    ap.add_argument("--eval-start", default="far", choices=KINDS)
+    ap.add_argument(
+        "--episodes",
+        default="50,50,100,100",
+        help="evaluation episodes (one, or one per --eval-starts)",
+    )
+    ap.add_argument(
+        "--eval-starts",
+        default="far,near,spot,mouth",
+        help=f"start kinds to evaluate from (of {KINDS}; the longest first)",
+    )
+    ap.add_argument(
+        "--eval-limits", default="10,6,3,3", help="their time limits (s; 'env': Shoot-v0's)"
+    )
     ap.add_argument("--save-every", type=int, default=8192, help="checkpoint period (steps)")
     ap.add_argument("--max-minutes", type=float, help="stop training after this wall time")
     ap.add_argument("--seed", type=int, default=0)
@@ -97,11 +120,61 @@ def main() -> None:
         "robot_to_ball_weight": args.robot_to_ball,
     }
     if args.evaluate is not None:
-        result = evaluate(args.evaluate, env_kwargs, args.eval_start, args.episodes, args.repeat)
+        saved = args.evaluate / "curve.json"
+        if saved.exists():  # the checkpoint's own environment and decision period
+            meta = json.loads(saved.read_text())
+            env_kwargs, args.repeat = meta["env"], int(meta["args"]["repeat"])
+        result = evaluate_all(args.evaluate, env_kwargs, args)
         (args.evaluate / "result.json").write_text(json.dumps(result, indent=2))
         print(json.dumps(result))
         return
+    eval_plan(args)  # a bad --eval-starts, --eval-limits or --episodes fails before training
     train(args, env_kwargs)
+
+
+def eval_plan(args) -> list[tuple[str, float | None, int]]:
+    """(start kind, time limit (s) or None: the environment's, episodes) of every
+    evaluation."""
+    kinds = args.eval_starts.split(",")
+    for k in kinds:
+        if k not in KINDS:
+            raise SystemExit(f"--eval-starts {k!r}: choose from {KINDS}")
+    env_limits = args.eval_limits in (None, "env")
+    limits = [] if env_limits else [float(x) for x in args.eval_limits.split(",")]
+    if limits and len(limits) != len(kinds):
+        raise SystemExit("--eval-limits: one per --eval-starts kind")
+    episodes = [int(x) for x in args.episodes.split(",")]
+    if len(episodes) == 1:
+        episodes *= len(kinds)
+    if len(episodes) != len(kinds):
+        raise SystemExit("--episodes: one, or one per --eval-starts kind")
+    return list(zip(kinds, limits or [None] * len(kinds), episodes, strict=True))
+
+
+def evaluate_all(ckpt: Path, env_kwargs: dict, args) -> dict:
+    """:func:`evaluate` from every start kind of ``--eval-starts``, in ``--envs`` processes
+    (the kinds in their order: give the longest first)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    plan = eval_plan(args)
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max(1, min(args.envs, len(plan))), mp_context=ctx) as pool:
+        jobs = [
+            pool.submit(evaluate, ckpt, env_kwargs, k, limit, n, args.repeat)
+            for k, limit, n in plan
+        ]
+        return {"env": env_kwargs, "results": [j.result() for j in jobs]}
+
+
+def wilson(k: int, n: int, z: float = 1.96) -> list[float]:
+    """The Wilson score interval (95 % for ``z`` 1.96) of ``k`` successes in ``n``."""
+    if n == 0:
+        return [0.0, 1.0]
+    p = k / n
+    mid = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return [round(max(0.0, mid - half), 3), round(min(1.0, mid + half), 3)]
 
 
 def make_curriculum_env():
@@ -174,6 +247,10 @@ def train(args, env_kwargs: dict) -> None:
     advance = [float(x) for x in args.advance.split(",")]
     limits = [float(x) for x in args.limits.split(",")]
     shares = np.cumsum([float(x) for x in args.stage_share.split(",")])
+    staged = args.weights in (None, "stages")
+    fixed = None if staged else [float(x) for x in args.weights.split(",")]
+    if fixed and len(fixed) != len(kinds):
+        raise SystemExit("--weights: one per --curriculum kind")
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
 
@@ -218,7 +295,7 @@ def train(args, env_kwargs: dict) -> None:
             self._t0 = time.time()
 
         def _on_training_start(self) -> None:
-            self.training_env.env_method("set_weights", stage_weights(0, len(kinds)))
+            self.training_env.env_method("set_weights", fixed or stage_weights(0, len(kinds)))
 
         def _on_step(self) -> bool:
             for info in self.locals["infos"]:
@@ -253,7 +330,7 @@ def train(args, env_kwargs: dict) -> None:
 
         def _maybe_advance(self) -> None:
             s = self.stage
-            if s >= len(kinds) - 1:
+            if fixed or s >= len(kinds) - 1:
                 return
             rec = self.recent[kinds[s]]
             good = len(rec) >= 50 and np.mean(rec) >= advance[min(s, len(advance) - 1)]
@@ -278,26 +355,32 @@ def train(args, env_kwargs: dict) -> None:
     cb.save()
     wall = time.time() - t0
     envs.close()
-    result = evaluate(out, env_kwargs, args.eval_start, args.episodes, args.repeat)
+    result = evaluate_all(out, env_kwargs, args)
     result.update({"steps": int(model.num_timesteps), "train_wall_s": round(wall, 1)})
     (out / "result.json").write_text(json.dumps(result, indent=2))
     print(json.dumps(result), flush=True)
 
 
-def evaluate(ckpt: Path, env_kwargs: dict, start: str, episodes: int, repeat: int) -> dict:
+def evaluate(
+    ckpt: Path, env_kwargs: dict, start: str, limit: float | None, episodes: int, repeat: int
+) -> dict:
     """The checkpoint's deterministic policy and the scripted striker from the same
-    ``episodes`` starts of kind ``start`` (seeds 10000 on): their goals and success rates."""
+    ``episodes`` starts of kind ``start`` (seeds 10000 on), episodes of ``limit`` s (None: the
+    environment's): their goals, success rates and 95 % Wilson intervals."""
     import gymnasium as gym
+    import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     import omnisoccer.envs  # noqa: F401
 
+    torch.set_num_threads(1)
     model = PPO.load(ckpt / "ppo_shoot.zip", device="cpu")
     dummy = DummyVecEnv([lambda: gym.make("omnisoccer/Shoot-v0", **env_kwargs)])
     norm = VecNormalize.load(str(ckpt / "vecnormalize.pkl"), dummy)
     norm.training = False
-    env = gym.make("omnisoccer/Shoot-v0", start=start, **env_kwargs).unwrapped
+    timed = {} if limit is None else {"time_limit_s": limit}
+    env = gym.make("omnisoccer/Shoot-v0", start=start, **timed, **env_kwargs).unwrapped
     scored = baseline = 0
     t_ppo, t_scripted = [], []
     t0 = time.time()
@@ -322,15 +405,17 @@ def evaluate(ckpt: Path, env_kwargs: dict, start: str, episodes: int, repeat: in
         if info["is_success"]:
             t_scripted.append(info["t"])
     return {
-        "env": env_kwargs,
         "eval_start": start,
+        "time_limit_s": env.options.time_limit_s,
         "episodes": episodes,
         "seeds": [10_000, 10_000 + episodes - 1],
         "ppo_goals": int(scored),
         "ppo_success": scored / episodes,
+        "ppo_wilson95": wilson(int(scored), episodes),
         "ppo_median_goal_s": float(np.median(t_ppo)) if t_ppo else None,
         "scripted_goals": int(baseline),
         "scripted_success": baseline / episodes,
+        "scripted_wilson95": wilson(int(baseline), episodes),
         "scripted_median_goal_s": float(np.median(t_scripted)) if t_scripted else None,
         "eval_wall_s": round(time.time() - t0, 1),
     }
@@ -371,8 +456,8 @@ def plot(rows: list[dict], kinds, path: Path, window: int = 100) -> None:
     ax.set_ylim(-0.02, 1.02)
     ax.legend(fontsize=8)
     bx.set_ylabel(f"mean return (last {window})")
-    bx.set_xlabel("PPO decisions (10 Hz; dashed: the curriculum moves on)")
-    ax.set_title("PPO on omnisoccer/Shoot-v0, curriculum spot -> near -> far")
+    bx.set_xlabel("PPO decisions (dashed: the curriculum moves on)")
+    ax.set_title(f"PPO on omnisoccer/Shoot-v0, starts {' / '.join(kinds)}")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

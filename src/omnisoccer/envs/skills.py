@@ -34,6 +34,10 @@ from omnisoccer.experiments.drill import STARTS
 from omnisoccer.experiments.drill import starts as drill_starts
 
 KEEPER_DEPTH_M = 0.35  # a keeper stands this far in front of its goal line (as at set pieces)
+#: Shoot-v0's ``"mouth"`` starts: robot centre to ball centre (m), along the kicker's axis; the
+#: omni3 mouth holds the ball's centre 0.34-0.42 m out (body radius + ball radius, -0.02 to
+#: +mouth_depth), so the ball rests in the middle of it.
+MOUTH_GAP_M = 0.38
 
 
 class SoccerEnv(gym.Env):
@@ -150,14 +154,18 @@ class ShootEnv(SoccerEnv):
             anywhere in a 4 m x 5 m box in front of the goal, the robot anywhere in a
             6 m x 6 m box) or ``"near"`` (the ball 0.4-0.7 m from the robot, any direction);
             or ``"spot"``: the ball 2-4 m from the goal line (within 1 m of the middle), the
-            robot 0.45 m behind it on the line from the goal, turned up to 30 deg off it.
+            robot 0.45 m behind it on the line from the goal, turned up to 30 deg off it;
+            or ``"mouth"``: the ball at rest in the mouth of one of the robot's kickers (drawn
+            uniformly), :data:`MOUTH_GAP_M` from the robot's centre along that kicker's axis,
+            the ball 2-5 m from the goal line (within 1.5 m of the middle), that kicker
+            pointing up to 45 deg off the line from the ball to the goal's centre.
         **options: as :class:`SoccerEnv`.
     """
 
     env_id = "omnisoccer/Shoot-v0"
     keeperless = (0,)  # the learner's team: a striker, no keeper (its scripted role: attacker)
 
-    starts = (*STARTS, "spot")
+    starts = (*STARTS, "spot", "mouth")
 
     def __init__(self, start: str = "far", **options) -> None:
         if start not in self.starts:
@@ -172,6 +180,14 @@ class ShootEnv(SoccerEnv):
             line = math.atan2(-ball[1], hx - ball[0])  # from the ball to the goal's centre
             x, y = ball - 0.45 * np.array([math.cos(line), math.sin(line)])
             pose = np.array([x, y, line + rng.uniform(-0.5, 0.5)])
+        elif self.start == "mouth":
+            ball = np.array([hx - rng.uniform(2.0, 5.0), rng.uniform(-1.5, 1.5)])
+            line = math.atan2(-ball[1], hx - ball[0])
+            kickers = ep.sim.robot_configs[self.learner].kickers.angles_deg
+            axis = math.radians(kickers[int(rng.integers(len(kickers)))])
+            aim = line + rng.uniform(-math.pi / 4, math.pi / 4)  # the kicker's direction (FCS)
+            x, y = ball - MOUTH_GAP_M * np.array([math.cos(aim), math.sin(aim)])
+            pose = np.array([x, y, aim - axis])
         else:
             pose, ball = drill_starts(self.start, int(rng.integers(2**31 - 1)), 1)[0]
         return np.array([pose, [hx - KEEPER_DEPTH_M, 0.0, math.pi]]), ball
