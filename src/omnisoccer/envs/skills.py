@@ -1,8 +1,8 @@
 """The Gymnasium environments: one learner's robot in a scenario on the team stack.
 
 - ``omnisoccer/Shoot-v0`` (1 v 1, 10 s): the learner (home robot 0) starts anywhere with the
-  ball loose (the drill's far starts), their keeper in goal; ends on a goal (+1; an own goal
-  -1) or the ball out (0).
+  ball loose (the drill's far starts; or nearer, ``ShootEnv``'s ``start``), their keeper in
+  goal; ends on a goal (+1; an own goal -1) or the ball out (0).
 - ``omnisoccer/Keep-v0`` (1 v 1, 6 s): the learner is the keeper, in goal; their attacker
   (a field player of its stack) starts 0.5 m behind the ball in our half; -1 for a goal
   against (ends), +1 when the ball goes out of play otherwise (ends) or at the time limit.
