@@ -10,8 +10,8 @@ import pytest
 
 pytest.importorskip("gymnasium")
 
-from omnisoccer.envs import ShootEnv  # noqa: E402
-from omnisoccer.envs.skills import MOUTH_GAP_M  # noqa: E402
+from omnisoccer.envs import ShootEnv
+from omnisoccer.envs.skills import MOUTH_GAP_M
 
 
 def test_mouth_starts_hold_the_ball_in_a_kicker_facing_the_goal():
