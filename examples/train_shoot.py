@@ -357,6 +357,8 @@ def train(args, env_kwargs: dict) -> None:
     envs.close()
     result = evaluate_all(out, env_kwargs, args)
     result.update({"steps": int(model.num_timesteps), "train_wall_s": round(wall, 1)})
+    scripted = {r["eval_start"]: r["scripted_success"] for r in result["results"]}
+    plot(cb.rows, kinds, out / "learning_curve.png", scripted=scripted)
     (out / "result.json").write_text(json.dumps(result, indent=2))
     print(json.dumps(result), flush=True)
 
@@ -421,10 +423,17 @@ def evaluate(
     }
 
 
-def plot(rows: list[dict], kinds, path: Path, window: int = 100) -> None:
+def plot(
+    rows: list[dict],
+    kinds,
+    path: Path,
+    window: int = 100,
+    scripted: dict[str, float] | None = None,
+) -> None:
     """Success rate and mean return per start kind, each over the last ``window`` episodes of
     that kind (weighted by the rollouts' episode counts), against the decisions; dashed: the
-    curriculum moves on."""
+    curriculum moves on; dotted, once evaluated: the scripted striker's success rate from the
+    evaluation's starts of that kind (``scripted``)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -446,17 +455,23 @@ def plot(rows: list[dict], kinds, path: Path, window: int = 100) -> None:
             pts.append((r["steps"], ok / n, ret / n))
         if pts:
             s, ok, ret = zip(*pts, strict=True)
-            ax.plot(s, ok, label=f"{k} starts")
+            (line,) = ax.plot(s, ok, label=f"{k} starts")
             bx.plot(s, ret, label=f"{k} starts")
+            if scripted and k in scripted:
+                ax.axhline(
+                    scripted[k], color=line.get_color(), lw=1.0, ls=":", label=f"{k}: scripted"
+                )
+    staged = False
     for r0, r1 in itertools.pairwise(rows):
         if r1["stage"] != r0["stage"]:
+            staged = True
             for a in (ax, bx):
                 a.axvline(r1["steps"], color="grey", lw=0.8, ls="--")
     ax.set_ylabel(f"success rate (last {window})")
     ax.set_ylim(-0.02, 1.02)
     ax.legend(fontsize=8)
     bx.set_ylabel(f"mean return (last {window})")
-    bx.set_xlabel("PPO decisions (dashed: the curriculum moves on)")
+    bx.set_xlabel("PPO decisions" + (" (dashed: the curriculum moves on)" if staged else ""))
     ax.set_title(f"PPO on omnisoccer/Shoot-v0, starts {' / '.join(kinds)}")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
