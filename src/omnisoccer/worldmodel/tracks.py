@@ -227,18 +227,11 @@ class ObstacleTracker:
             TrackerError: non-finite positions or a sigma <= 0 (nothing is changed).
         """
         k = len(z)
-        if self._n + k > len(self._ids):
-            self._grow(self._n + k)
+        self.reserve(k)
         out = np.empty(k, np.int64)
         pr = self.params
         n, next_id, t_now = _update_frames(
-            self._ids,
-            self._pos,
-            self._vel,
-            self._vel_smooth,
-            self._p,
-            self._hits,
-            self._t_seen,
+            *self.buffers(),
             self._n,
             self._next_id,
             math.nan if self.t is None else self.t,
@@ -259,8 +252,7 @@ class ObstacleTracker:
         )
         if n < 0:
             raise TrackerError("ObstacleTracker.update: non-finite positions or sigma <= 0")
-        self._n, self._next_id = n, next_id
-        self.t = None if math.isnan(t_now) else t_now
+        self.set_state(n, next_id, t_now)
         return out
 
     def reserve(self, k: int) -> None:
