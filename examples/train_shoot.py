@@ -87,6 +87,11 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=1, help="control cycles an action holds")
     ap.add_argument("--ball-to-goal", type=float, default=0.1, help="shaping (reward per m)")
     ap.add_argument("--robot-to-ball", type=float, default=0.0, help="shaping (reward per m)")
+    ap.add_argument("--aim", type=float, default=0.0, help="aim shaping (reward per rad)")
+    ap.add_argument(
+        "--kick-margin", type=float, default=0.0, help="a kick fires only above this margin"
+    )
+    ap.add_argument("--log-std-init", type=float, default=-0.5, help="the policy's initial log std")
     ap.add_argument("--n-steps", type=int, default=1024, help="PPO rollout per environment")
     ap.add_argument("--batch", type=int, default=128)
     ap.add_argument("--lr", type=float, default=3e-4)
@@ -118,6 +123,8 @@ def main() -> None:
         "realism": args.realism,
         "ball_to_goal_weight": args.ball_to_goal,
         "robot_to_ball_weight": args.robot_to_ball,
+        "aim_weight": args.aim,
+        "kick_margin": args.kick_margin,
     }
     if args.evaluate is not None:
         saved = args.evaluate / "curve.json"
@@ -277,7 +284,7 @@ def train(args, env_kwargs: dict) -> None:
         gamma=args.gamma,
         gae_lambda=0.95,
         ent_coef=args.ent,
-        policy_kwargs={"net_arch": {"pi": net, "vf": net}, "log_std_init": -0.5},
+        policy_kwargs={"net_arch": {"pi": net, "vf": net}, "log_std_init": args.log_std_init},
         verbose=0,
         seed=args.seed,
     )

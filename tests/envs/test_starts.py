@@ -50,3 +50,49 @@ def test_a_kick_fires_from_a_mouth_start_at_once():
 def test_a_bad_start_is_named():
     with pytest.raises(ValueError, match="start='corner'"):
         ShootEnv(start="corner")
+
+
+def test_a_kick_margin_holds_the_ball_until_a_kicker_clearly_wins():
+    from omnisoccer.core.config import load_robot
+    from omnisoccer.envs.pilot import ActionCodec
+
+    robot = load_robot("omni3")
+    plain, held = ActionCodec(robot), ActionCodec(robot, kick_margin=1.0)
+    #   vx, vy, omega, none, kicker 0, 1, 2
+    weak = [0, 0, 0, 0.1, 0.5, 0.9, -1.0]  # kicker 1 largest, 0.8 above "none"
+    strong = [0, 0, 0, -0.5, 0.2, 0.9, 0.9]  # kickers 1 and 2 tie, 1.4 above "none"
+    assert plain.decode(weak).kicker == 1
+    assert held.decode(weak).kicker == -1
+    assert held.decode(strong).kicker == 1  # the first of the largest, as without a margin
+    assert held.decode(held.encode(kicker=2)).kicker == 2  # encode's kick always fires
+    with pytest.raises(ValueError, match=r"kick_margin = 2\.0"):
+        ShootEnv(kick_margin=2.0)
+
+
+def test_aim_shaping_rewards_turning_the_holding_kicker_to_the_goal():
+    env = ShootEnv(
+        start="mouth", stack="truth", obs="truth", realism="ideal", aim_weight=1.0, time_limit_s=1.0
+    )
+    env.reset(seed=3)
+    ep, sim = env.episode, env.episode.sim
+    hx = sim.field.half_length
+    tr = sim.truth()
+    x, y, _ = tr.robot_poses[0].tolist()
+    bx, by = tr.ball_pos[:2].tolist()
+    aim = abs(math.remainder(math.atan2(-by, hx - bx) - math.atan2(by - y, bx - x), math.tau))
+    assert ep._potentials(0)[2] == pytest.approx(aim, abs=1e-12)
+    assert 0.0 < aim <= math.pi / 4 + 0.05
+    # Standing still: no change of the aim, no reward; the shaping sums to the aim's change.
+    _, r, *_ = env.step(env.codec.encode())
+    assert abs(r) < 0.01
+    # The aim is where the robot stands, not where it faces: a step sideways changes it, and
+    # the shaping over the steps sums to that change.
+    start_aim, total = ep._potentials(0)[2], 0.0
+    for _ in range(6):
+        _, r, term, trunc, _ = env.step(env.codec.encode([0.0, 0.6, 0.0]))
+        total += r
+        if term or trunc:
+            break
+    change = start_aim - ep._potentials(0)[2]
+    assert abs(change) > 0.05
+    assert total == pytest.approx(change, abs=1e-9)

@@ -17,11 +17,21 @@ Options (keyword arguments of every environment):
 | ``goal_reward`` | 1.0 | reward for a goal scored (minus for one conceded) |
 | ``ball_to_goal_weight`` | 0.0 | shaping: reward per m the ball moves to the goal attacked |
 | ``robot_to_ball_weight`` | 0.0 | shaping: reward per m the learner gets closer to the ball |
+| ``aim_weight`` | 0.0 | shaping: reward per rad the learner's aim improves (below) |
+| ``kick_margin`` | 0.0 | a kicker fires only when its score beats the no-kick score by more |
 | ``tactics`` | ``"default"`` | the team preset both stations play (``strategy.load_team``) |
 | ``render_mode`` | None | ``"rgb_array"``: :meth:`render` returns a picture |
 | ``render_view`` | ``"top"`` | ``"top"`` (the field from above), ``"camera"`` (the learner's) |
 | ``stack`` | ``"full"`` | ``"full"`` (cameras, localization, fusion) or ``"truth"`` (perception
   from the simulator, ``envs.truth``: a cheaper ablation) |
+
+The learner's *aim* is the angle at the ball (rad, 0 to pi) between the learner-to-ball
+direction and the ball-to-goal direction (the centre of the goal it attacks): 0 when the
+robot stands behind the ball on the line to the goal, as a kicker holding the ball must to
+shoot straight. Like the other two terms, its shaping is the change of a potential (the aim,
+the distances) between steps, so it rewards getting there, not staying. ``kick_margin``
+(0 to 2) changes what an action fires (``envs.pilot``): with a margin, a policy that does
+not yet know what it wants holds the ball instead of firing it in a quarter of its steps.
 """
 
 from __future__ import annotations
@@ -61,6 +71,8 @@ class EnvOptions:
     goal_reward: float = 1.0
     ball_to_goal_weight: float = 0.0
     robot_to_ball_weight: float = 0.0
+    aim_weight: float = 0.0
+    kick_margin: float = 0.0
     tactics: str = "default"
     render_mode: str | None = None
     render_view: str = "top"
@@ -69,6 +81,8 @@ class EnvOptions:
     def __post_init__(self) -> None:
         if self.stack not in STACKS:
             raise ValueError(f"stack={self.stack!r}: choose from {STACKS}")
+        if not 0.0 <= self.kick_margin < 2.0:
+            raise ValueError(f"kick_margin = {self.kick_margin}: must be in [0, 2)")
         if not self.time_limit_s > 0:
             raise ValueError(f"time_limit_s = {self.time_limit_s}: must be > 0")
         if self.render_mode not in (None, "rgb_array"):
@@ -119,7 +133,8 @@ class Episode:
         team_of = self.sim.team_of.tolist()
         self.pilots = list(pilots)
         self.codecs = [
-            ActionCodec(m.agents[i].config, o.action, o.kick_speed, space_name) for i in pilots
+            ActionCodec(m.agents[i].config, o.action, o.kick_speed, space_name, o.kick_margin)
+            for i in pilots
         ]
         self.observers = []
         for i in pilots:  # the goals where the robot believes they are: the nominal field
@@ -128,7 +143,7 @@ class Episode:
             self.observers.append(Observer(a, hx, m.attack[team_of[i]], o.obs, team_of))
         self._camera: RobotCamera | None = None
         self._top: TopView | None = None
-        self._progress = [self._distances(i) for i in pilots]
+        self._progress = [self._potentials(i) for i in pilots]
 
     @property
     def t(self) -> float:
@@ -147,29 +162,36 @@ class Episode:
         """Learner ``k``'s action (checked: :class:`~omnisoccer.envs.pilot.ActionError`)."""
         self.stack.agents[k].pilot(self.codecs[k].decode(action))
 
-    def _distances(self, i: int) -> tuple[float, float]:
-        """(ball to the goal robot ``i`` attacks, robot ``i`` to the ball) (m, truth)."""
+    def _potentials(self, i: int) -> tuple[float, float, float]:
+        """(ball to the goal robot ``i`` attacks (m), robot ``i`` to the ball (m), its aim
+        (rad, module docs)), from the truth."""
         tr = self.sim.truth()
         d = self.stack.match.attack[int(self.sim.team_of[i])]
         bx, by = tr.ball_pos[:2].tolist()
         x, y = tr.robot_poses[i, :2].tolist()
-        return math.hypot(d * self.sim.field.half_length - bx, by), math.hypot(bx - x, by - y)
+        gx = d * self.sim.field.half_length
+        to_goal = math.atan2(-by, gx - bx)
+        from_robot = math.atan2(by - y, bx - x)
+        aim = abs(math.remainder(to_goal - from_robot, math.tau))
+        return math.hypot(gx - bx, by), math.hypot(bx - x, by - y), aim
 
     def shaping(self, k: int, events: StepEvents | None = None) -> float:
         """Learner ``k``'s shaping reward since the last call (truth; the weights' units are
-        reward per metre). On a step with a referee's call the referee may have moved the
-        ball: a goal for the learner's team counts as the ball reaching the goal, and the
-        rest of that step is not shaped."""
+        reward per metre and per rad). On a step with a referee's call the referee may have
+        moved the ball: a goal for the learner's team counts as the ball reaching the goal,
+        and the rest of that step is not shaped."""
         o = self.options
-        if not (o.ball_to_goal_weight or o.robot_to_ball_weight):
+        if not (o.ball_to_goal_weight or o.robot_to_ball_weight or o.aim_weight):
             return 0.0
-        now = self._distances(self.pilots[k])
+        now = self._potentials(self.pilots[k])
         before, self._progress[k] = self._progress[k], now
         if events is not None and events.calls:
             team = int(self.sim.team_of[self.pilots[k]])
             return o.ball_to_goal_weight * before[0] if events.goals[team] > 0 else 0.0
-        return o.ball_to_goal_weight * (before[0] - now[0]) + o.robot_to_ball_weight * (
-            before[1] - now[1]
+        return (
+            o.ball_to_goal_weight * (before[0] - now[0])
+            + o.robot_to_ball_weight * (before[1] - now[1])
+            + o.aim_weight * (before[2] - now[2])
         )
 
     def team_goals(self, team: int, goals: tuple[int, int]) -> int:

@@ -13,6 +13,9 @@ Actions are flat vectors in [-1, 1] (:class:`ActionCodec`):
 | 2 | target turn rate ``omega`` | times ``turn_rate_max`` (rad/s) |
 | 3 .. 3 + k | kick scores ``none, kicker 0, .., kicker k-1``: the largest wins | none |
 
+With a ``kick_margin`` the largest kicker score fires only when it exceeds the ``none`` score
+by more than the margin (0: the largest of all wins, as above).
+
 With ``mode="voltages"`` the first ``n`` entries are the wheel voltages instead (times the
 motor's ``voltage_max``, V) and the controller is bypassed; the kick scores follow.
 
@@ -62,6 +65,7 @@ class ActionCodec:
         mode: ``"twist"`` (through the PoseController) or ``"voltages"`` (raw wheels).
         kick_speed: ball speed of a kick (m/s); default the kickers' maximum.
         space_name: how errors name the space (e.g. ``"Shoot-v0 action_space"``).
+        kick_margin: how much a kicker's score must beat the ``none`` score to fire.
     """
 
     def __init__(
@@ -70,6 +74,7 @@ class ActionCodec:
         mode: str = "twist",
         kick_speed: float | None = None,
         space_name: str = "action_space",
+        kick_margin: float = 0.0,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"action mode {mode!r}: choose from {MODES}")
@@ -84,6 +89,7 @@ class ActionCodec:
         self.size = self.n_motion + 1 + self.n_kickers
         self.kick_speed = robot.kickers.speed_max if kick_speed is None else float(kick_speed)
         self.space_name = space_name
+        self.kick_margin = float(kick_margin)
 
     def check(self, action: object) -> NDArray[np.float64]:
         """``action`` as a (size,) float array.
@@ -116,6 +122,9 @@ class ActionCodec:
         motion = a[:n] * self.scale
         scores = values[n:]
         kicker = scores.index(max(scores)) - 1  # the first of the largest, as np.argmax
+        if self.kick_margin:
+            best = max(scores[1:])
+            kicker = scores.index(best, 1) - 1 if best - scores[0] > self.kick_margin else -1
         if self.mode == "twist":
             return Command(motion, None, kicker, self.kick_speed)
         return Command(None, motion, kicker, self.kick_speed)
