@@ -65,7 +65,7 @@ def test_track_frames_equals_its_twin():
         args = (obstacles, first, info, 8.0, 0.3, 6.5, 4.5, 0.0, rows, 1.15, q > 0, 0.35)
         want = track_frames_reference(*args, tr, 60, t_now, *TRACK_RULES)
         buf = _buffers(tr, len(obstacles))
-        got = _track_frames(*args, *buf, n, 60, t_now, *TRACK_RULES)
+        got = _track_frames(*args, buf, n, 60, t_now, TRACK_RULES)
         assert want is not None
         want_tracks, want_next, want_t = want
         _assert_live_rows(buf, got[0], want_tracks)

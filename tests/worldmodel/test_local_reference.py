@@ -21,8 +21,8 @@ from omnisoccer.worldmodel.local_reference import observe_frame_reference
 from tests.worldmodel.test_frames_reference import _batch
 from tests.worldmodel.test_tracks_reference import _assert_live_rows, _buffers, _tracks
 
-#: q, gate, speed_max, lowpass, init_vel_var, timeout, merge_distance, confirm_hits,
-#: max_tracks, tau
+#: The kernels' rules tuple (``tracks.track_rules``): q, gate, speed_max, lowpass,
+#: init_vel_var, timeout, merge_distance, confirm_hits, max_tracks, tau
 TRACK_RULES = (9.0, 16.0, 5.0, 0.3, 2.25, 3.0, 0.35, 3, 4, 2.0)
 
 
@@ -58,7 +58,7 @@ def test_observe_frame_equals_its_twin():
             *args, *rules, tr, 60, t_now, *TRACK_RULES
         )
         buf = _buffers(tr, len(obstacles))
-        got = _observe_frame(*args, *rules, *buf, n, 60, t_now, *TRACK_RULES)
+        got = _observe_frame(*args, *rules, buf, n, 60, t_now, TRACK_RULES)
         assert got[0] == best
         _assert_live_rows(buf, got[1], want)
         assert got[2:] == (want_next, want_t)
@@ -79,7 +79,7 @@ def test_observe_frame_refuses_a_zero_sigma_and_changes_nothing():
     before = [a.copy() for a in buf]
     no_mates = _frozen(np.zeros((0, 3)))
     args = (balls, _frozen(obstacles), 1.0, 1.0, no_mates, no_mates, -1, 0.0, 0.02)
-    got = _observe_frame(*args, 6.0, 8.0, 0.3, 6.5, 4.5, 0.0, *buf, 3, 60, 1.0, *TRACK_RULES)
+    got = _observe_frame(*args, 6.0, 8.0, 0.3, 6.5, 4.5, 0.0, buf, 3, 60, 1.0, TRACK_RULES)
     assert got[1] == -1
     for a, b in zip(buf, before, strict=True):
         np.testing.assert_array_equal(a, b)

@@ -42,8 +42,15 @@ def _tracks(rng, n, t=1.0):
 
 
 def _buffers(tracks, spare):
-    """The kernels' preallocated buffers: the live rows, then ``spare`` rows of rubbish."""
-    return [np.concatenate([a, np.full((spare, *a.shape[1:]), 7, a.dtype)]) for a in tracks]
+    """The kernels' preallocated buffers (one tuple, as ``ObstacleTracker.buffers``): the
+    live rows, then ``spare`` rows of rubbish."""
+    return tuple(np.concatenate([a, np.full((spare, *a.shape[1:]), 7, a.dtype)]) for a in tracks)
+
+
+def _rules(q=9.0, gate=16.0, speed_max=5.0, lowpass=0.3, init_vs=2.25, max_tracks=8):
+    """A kernels' rules tuple (``tracks.track_rules``): timeout 3 s, merge distance 0.35 m,
+    3 hits to confirm, tau 2 s."""
+    return (q, gate, speed_max, lowpass, init_vs, 3.0, 0.35, 3, max_tracks, 2.0)
 
 
 def _assert_live_rows(buffers, n, want):
@@ -85,11 +92,11 @@ def test_update_frames_equals_its_twin_on_random_frames():
         kvar = rng.uniform(0.01, 0.05, int(kfirst[-1]))
         t = 1.0 + np.sort(rng.uniform(-0.1, 0.2, m))
         t_now = math.nan if trial % 5 == 0 else 1.0
-        args = (9.0, t, first, z, sigma, mk, known, kvar, kfirst, 16.0, 5.0, 0.3, 2.25)
-        want = update_frames_reference(tr, 60, t_now, *args)
+        args = (t, first, z, sigma, mk, known, kvar, kfirst)
+        want = update_frames_reference(tr, 60, t_now, 9.0, *args, 16.0, 5.0, 0.3, 2.25)
         buf = _buffers(tr, k)
         out = np.empty(k, np.int64)
-        n_new, next_id, t_new = _update_frames(*buf, n, 60, t_now, *args, out)
+        n_new, next_id, t_new = _update_frames(buf, n, 60, t_now, *args, _rules(), out)
         want_tracks, want_next, want_t, want_out = want
         _assert_live_rows(buf, n_new, want_tracks)
         assert (next_id, t_new) == (want_next, want_t)
@@ -105,7 +112,6 @@ def test_update_frames_refuses_non_finite_sightings_as_its_twin():
     tr = _tracks(rng, 2)
     z = np.array([[0.0, np.nan]])
     args = (
-        9.0,
         np.array([1.0]),
         np.array([0, 1]),
         z,
@@ -114,13 +120,9 @@ def test_update_frames_refuses_non_finite_sightings_as_its_twin():
         np.zeros((0, 2)),
         np.zeros(0),
         np.array([0, 0]),
-        16.0,
-        5.0,
-        0.3,
-        2.25,
     )
-    assert update_frames_reference(tr, 60, 1.0, *args) is None
-    n, _, _ = _update_frames(*_buffers(tr, 1), 2, 60, 1.0, *args, np.empty(1, np.int64))
+    assert update_frames_reference(tr, 60, 1.0, 9.0, *args, 16.0, 5.0, 0.3, 2.25) is None
+    n, _, _ = _update_frames(_buffers(tr, 1), 2, 60, 1.0, *args, _rules(), np.empty(1, np.int64))
     assert n == -1
 
 
@@ -130,7 +132,7 @@ def test_confidence_and_report_equal_their_twins():
         tr = _tracks(rng, int(rng.integers(0, 8)))
         for h, s in zip(tr.hits, tr.t_seen, strict=True):
             assert _confidence(h, s, 1.0, 3, 2.0) == confidence_reference(h, s, 1.0, 3, 2.0)
-        got = _report(*tr, len(tr.ids), 1.0, 0.1, 3, 2.0, 0.2)
+        got = _report(tuple(tr), len(tr.ids), 1.0, 0.1, _rules(), 0.2)
         want = report_reference(tr, 1.0, 0.1, 3, 2.0, 0.2)
         for g, w in zip(got, want, strict=True):
             np.testing.assert_allclose(g, w, **TIGHT)
@@ -145,8 +147,9 @@ def test_prune_and_exclude_equal_their_twins(max_tracks):
         tr.pos[:] = rng.uniform(-1, 1, (n, 2))  # crowded: pairs to merge
         want = prune_reference(tr, 1.0, 3.0, 0.35, 3, max_tracks, 2.0)
         buf = _buffers(tr, 1)
-        _assert_live_rows(buf, _prune(*buf, n, 1.0, 3.0, 0.35, 3, max_tracks, 2.0), want)
+        got = _prune(buf, n, 1.0, _rules(max_tracks=max_tracks))
+        _assert_live_rows(buf, got, want)
         pts = rng.uniform(-1, 1, (3, 2))
         want = exclude_reference(tr, pts, 0.3)
         buf = _buffers(tr, 1)
-        _assert_live_rows(buf, _exclude(*buf, n, pts, 0.3), want)
+        _assert_live_rows(buf, _exclude(buf, n, pts, 0.3), want)

@@ -266,28 +266,15 @@ def _track_frames(
     t,
     exclude_mates,
     radius,
-    ids,
-    pos,
-    vel,
-    vel_smooth,
-    p,
-    hits,
-    t_seen,
+    bufs,
     n,
     next_id,
     t_now,
-    q,
-    gate,
-    speed_max,
-    lowpass,
-    init_vs,
-    timeout,
-    merge_distance,
-    confirm_hits,
-    max_tracks,
-    tau,
+    rules,
 ):  # pragma: no cover - compiled
-    """A station cycle's obstacle steps at ``t`` (s), the tracks updated in place: every
+    """A station cycle's obstacle steps at ``t`` (s), the tracks (``bufs``, ``n``, ``next_id``,
+    ``t_now``, ``rules``: ``ObstacleTracker.buffers``, its state and ``.rules``) updated in
+    place: every
     frame's admissible sightings (``frames._admissible_obstacles``) assigned frame by frame
     to the other teammates (``known_rows``, ``_known_at``) and the tracks
     (``tracks._update_frames``); then, if ``exclude_mates``, the tracks within ``radius``
@@ -302,30 +289,7 @@ def _track_frames(
     known, kvar, kfirst = _known_at(known_rows, tf, info[:, INFO_ROBOT].copy(), -0.3, 0.3)
     out = np.empty(z.shape[0], np.int64)
     n, next_id, t_now = _update_frames(
-        ids,
-        pos,
-        vel,
-        vel_smooth,
-        p,
-        hits,
-        t_seen,
-        n,
-        next_id,
-        t_now,
-        q,
-        tf,
-        first,
-        z,
-        sigma,
-        mk,
-        known,
-        kvar,
-        kfirst,
-        gate,
-        speed_max,
-        lowpass,
-        init_vs,
-        out,
+        bufs, n, next_id, t_now, tf, first, z, sigma, mk, known, kvar, kfirst, rules, out
     )
     if n < 0:
         return n, next_id, t_now
@@ -336,23 +300,8 @@ def _track_frames(
         nobody[0] = -1.0
         pts, _, _ = _known_at(known_rows, at, nobody, 0.0, 0.3)
         if n and pts.shape[0]:
-            n = _exclude(ids, pos, vel, vel_smooth, p, hits, t_seen, n, pts, radius)
-    n = _prune(
-        ids,
-        pos,
-        vel,
-        vel_smooth,
-        p,
-        hits,
-        t_seen,
-        n,
-        t,
-        timeout,
-        merge_distance,
-        confirm_hits,
-        max_tracks,
-        tau,
-    )
+            n = _exclude(bufs, n, pts, radius)
+    n = _prune(bufs, n, t, rules)
     return n, next_id, t_now
 
 
@@ -545,7 +494,7 @@ class StationFusion:
         or new tracks; a frame without any only moves the tracks on to its time), then the
         tracks on a teammate dropped and the tracks pruned at ``t`` (s): one compiled call
         (``_track_frames``); without frames only the last two."""
-        p, tp, tracker = self.params, self.params.tracks, self.opponents
+        p, tracker = self.params, self.opponents
         if frames is None:
             rows, first, info = _NO_FRAMES
         else:
@@ -563,20 +512,11 @@ class StationFusion:
             float(t),
             bool(self.mates),
             p.exclusion_radius_m,
-            *tracker.buffers(),
+            tracker.buffers(),
             len(tracker),
             tracker.next_id,
             math.nan if tracker.t is None else tracker.t,
-            tp.accel_sigma**2,
-            tp.gate,
-            tp.speed_max,
-            tp.velocity_lowpass,
-            tp.init_vel_sigma**2,
-            tp.timeout,
-            tp.merge_distance,
-            tp.confirm_hits,
-            tp.max_tracks,
-            tp.confidence_tau,
+            tracker.rules,
         )
         if n < 0:
             raise TrackerError("ObstacleTracker.update: non-finite positions or sigma <= 0")

@@ -94,7 +94,7 @@ class LocalWorldModel:
         self.last_obs: Observation | None = None
         self._own_ball_t = -math.inf
         # The scalar arguments of the per-frame kernel (_observe_frame), in its order.
-        fp, tp = params.fusion, params.fusion.tracks
+        fp = params.fusion
         self._rules = (
             fp.ball_range_max_m,
             fp.obstacle_range_max_m,
@@ -103,18 +103,6 @@ class LocalWorldModel:
             float(team),
         )
         self._mate_var = _MATE_VAR + fp.teammate_gate_m**2
-        self._track_rules = (
-            tp.accel_sigma**2,
-            tp.gate,
-            tp.speed_max,
-            tp.velocity_lowpass,
-            tp.init_vel_sigma**2,
-            tp.timeout,
-            tp.merge_distance,
-            tp.confirm_hits,
-            tp.max_tracks,
-            tp.confidence_tau,
-        )
 
     def receive(self, world: WorldModel) -> None:
         """Store a fused model from the ground station (newer ones only)."""
@@ -157,11 +145,11 @@ class LocalWorldModel:
             mate_t,
             self._mate_var,
             *self._rules,
-            *tracker.buffers(),
+            tracker.buffers(),
             len(tracker),
             tracker.next_id,
             math.nan if tracker.t is None else tracker.t,
-            *self._track_rules,
+            tracker.rules,
         )
         if n >= 0:
             tracker.set_state(n, next_id, t_now)
@@ -267,26 +255,11 @@ def _observe_frame(
     hx,
     hy,
     team,
-    ids,
-    pos,
-    vel,
-    vel_smooth,
-    p,
-    hits,
-    t_seen,
+    bufs,
     n,
     next_id,
     t_now,
-    q,
-    gate,
-    speed_max,
-    lowpass,
-    init_vs,
-    timeout,
-    merge_distance,
-    confirm_hits,
-    max_tracks,
-    tau,
+    rules,
 ):  # pragma: no cover - compiled
     """One frame of a robot's own sightings (``balls`` (kb, 8), ``obstacles`` (ko, 10), taken
     at ``t`` (s), its pose confidence scale ``scale``): the ball row it contributes
@@ -294,9 +267,11 @@ def _observe_frame(
     (``frames._admissible_obstacles``) assigned jointly to the fused teammates (rows of
     ``mate_pose`` / ``mate_vel`` (q, 3) but ``skip``, reported at ``mate_t`` (s), moved by
     their velocity over ``t - mate_t`` clipped to +-0.3 s, variance ``mate_var`` (m^2)) and
-    to the tracks (``tracks._update_frames``, in place), then the tracks pruned at ``t``
-    (``tracks._prune``). Returns ``(ball row or -1, track count, next id, tracker time)``;
-    a count of -1 for non-finite obstacles (then the tracks are as they were)."""
+    to the tracks (``bufs``, ``n``, ``next_id``, ``t_now``, ``rules``:
+    ``ObstacleTracker.buffers``, its state and ``.rules``; ``tracks._update_frames``, in
+    place), then the tracks pruned at ``t`` (``tracks._prune``). Returns ``(ball row or -1,
+    track count, next id, tracker time)``; a count of -1 for non-finite obstacles (then the
+    tracks are as they were)."""
     bfirst = np.empty(2, np.int64)
     bfirst[0], bfirst[1] = 0, balls.shape[0]
     best = _best_balls(balls, bfirst, ball_range_max, min_conf, hx, hy, False)[0]
@@ -325,46 +300,8 @@ def _observe_frame(
     tf[0] = t
     out = np.empty(z.shape[0], np.int64)
     n, next_id, t_now = _update_frames(
-        ids,
-        pos,
-        vel,
-        vel_smooth,
-        p,
-        hits,
-        t_seen,
-        n,
-        next_id,
-        t_now,
-        q,
-        tf,
-        first,
-        z,
-        sigma,
-        mk,
-        kp,
-        kv,
-        kfirst,
-        gate,
-        speed_max,
-        lowpass,
-        init_vs,
-        out,
+        bufs, n, next_id, t_now, tf, first, z, sigma, mk, kp, kv, kfirst, rules, out
     )
     if n >= 0:
-        n = _prune(
-            ids,
-            pos,
-            vel,
-            vel_smooth,
-            p,
-            hits,
-            t_seen,
-            n,
-            t,
-            timeout,
-            merge_distance,
-            confirm_hits,
-            max_tracks,
-            tau,
-        )
+        n = _prune(bufs, n, t, rules)
     return best, n, next_id, t_now

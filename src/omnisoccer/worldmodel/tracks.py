@@ -68,6 +68,30 @@ class TrackParams:
 
 
 _FIELDS = ("ids", "pos", "vel", "vel_smooth", "p", "hits", "t_seen")
+
+
+def track_rules(params: TrackParams) -> tuple:
+    """The parameters as the compiled kernels take them, one tuple: ``(q, gate, speed_max,
+    lowpass, init_vs, timeout, merge_distance, confirm_hits, max_tracks, tau)`` with ``q`` the
+    acceleration noise's variance (m^2/s^4) and ``init_vs`` a new track's velocity variance
+    (m^2/s^2), the others :class:`TrackParams`' (``lowpass`` its ``velocity_lowpass``, ``tau``
+    its ``confidence_tau``); floats but the two counts (ints), so that every tracker's tuple
+    has the one type a kernel is compiled for."""
+    p = params
+    return (
+        float(p.accel_sigma**2),
+        float(p.gate),
+        float(p.speed_max),
+        float(p.velocity_lowpass),
+        float(p.init_vel_sigma**2),
+        float(p.timeout),
+        float(p.merge_distance),
+        int(p.confirm_hits),
+        int(p.max_tracks),
+        float(p.confidence_tau),
+    )
+
+
 _BIG = 1e6  # cost of a gated-out pair (finite: the assignment needs finite costs)
 
 
@@ -84,6 +108,7 @@ class ObstacleTracker:
 
     def __init__(self, params: TrackParams = TrackParams()) -> None:
         self.params = params
+        self.rules = track_rules(params)
         self.t: float | None = None
         self._next_id = 0
         self._n = 0
@@ -229,13 +254,11 @@ class ObstacleTracker:
         k = len(z)
         self.reserve(k)
         out = np.empty(k, np.int64)
-        pr = self.params
         n, next_id, t_now = _update_frames(
-            *self.buffers(),
+            self.buffers(),
             self._n,
             self._next_id,
             math.nan if self.t is None else self.t,
-            pr.accel_sigma**2,
             t,
             first,
             z,
@@ -244,10 +267,7 @@ class ObstacleTracker:
             known,
             known_var,
             known_first,
-            pr.gate,
-            pr.speed_max,
-            pr.velocity_lowpass,
-            pr.init_vel_sigma**2,
+            self.rules,
             out,
         )
         if n < 0:
@@ -263,7 +283,8 @@ class ObstacleTracker:
 
     def buffers(self) -> tuple[NDArray, ...]:
         """The preallocated buffers ``(ids, pos, vel, vel_smooth, p, hits, t_seen)`` (live
-        rows first), for a compiled kernel that updates the tracks in place; it then hands
+        rows first), one tuple for a compiled kernel that updates the tracks in place (with
+        :attr:`rules`, the tracker's parameters as the kernels take them); it then hands
         back the new state with :meth:`set_state`."""
         return (
             self._ids,
@@ -286,60 +307,20 @@ class ObstacleTracker:
 
         Of each pair closer than ``merge_distance`` the one with fewer hits is merged into the
         other (hits summed, latest sighting time kept)."""
-        pr = self.params
-        self._n = _prune(
-            self._ids,
-            self._pos,
-            self._vel,
-            self._vel_smooth,
-            self._p,
-            self._hits,
-            self._t_seen,
-            self._n,
-            float(t),
-            pr.timeout,
-            pr.merge_distance,
-            pr.confirm_hits,
-            pr.max_tracks,
-            pr.confidence_tau,
-        )
+        self._n = _prune(self.buffers(), self._n, float(t), self.rules)
 
     def exclude(self, points: ArrayLike, radius: float) -> None:
         """Drop tracks within ``radius`` (m) of any of ``points`` (k, 2): places known to be
         taken by something else (a teammate), where no obstacle of this kind can be."""
         pts = np.ascontiguousarray(points, float).reshape(-1, 2)
         if self._n and len(pts):
-            self._n = _exclude(
-                self._ids,
-                self._pos,
-                self._vel,
-                self._vel_smooth,
-                self._p,
-                self._hits,
-                self._t_seen,
-                self._n,
-                pts,
-                float(radius),
-            )
+            self._n = _exclude(self.buffers(), self._n, pts, float(radius))
 
     def objects(self, t: float, min_confidence: float = 0.2) -> Opponents:
         """Confirmed tracks predicted to ``t`` (s) as a table, most confident first."""
-        pr = self.params
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
         ids, pos, vel, sigma, conf = _report(
-            self._ids,
-            self._pos,
-            self._vel,
-            self._vel_smooth,
-            self._p,
-            self._hits,
-            self._t_seen,
-            self._n,
-            float(t),
-            dt,
-            pr.confirm_hits,
-            pr.confidence_tau,
-            min_confidence,
+            self.buffers(), self._n, float(t), dt, self.rules, min_confidence
         )
         # The kernel's fresh arrays: the table keeps them (the constructor's checks, no copies).
         return Opponents.owned(track=ids, pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf)
@@ -375,33 +356,14 @@ def _predict(pos, vel, p, n, dt, q):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _assign_update(
-    ids,
-    pos,
-    vel,
-    vel_smooth,
-    p,
-    hits,
-    t_seen,
-    n,
-    next_id,
-    dt,
-    q,
-    kp,
-    kv,
-    mk,
-    z,
-    sigma,
-    t,
-    gate,
-    speed_max,
-    lowpass,
-    init_vs,
-    out,
+    bufs, n, next_id, dt, kp, kv, mk, z, sigma, t, rules, out
 ):  # pragma: no cover - compiled
     """One frame: predict by ``dt``, assign sightings ``z`` jointly to the known objects (rows
     ``0..nq-1``) and the tracks (rows ``nq..nq+n-1``) on the gated squared Mahalanobis distance,
     update the matched tracks, spawn tracks for the rest. Fills ``out`` (see ``update``);
     returns the new track count (the inputs are checked by ``_update_frames``)."""
+    ids, pos, vel, vel_smooth, p, hits, t_seen = bufs
+    q, gate, speed_max, lowpass, init_vs, _, _, _, _, _ = rules
     k = z.shape[0]
     if dt > 0:
         _predict(pos, vel, p, n, dt, q)
@@ -466,30 +428,7 @@ def _assign_update(
 
 @njit(cache=True)
 def _update_frames(
-    ids,
-    pos,
-    vel,
-    vel_smooth,
-    p,
-    hits,
-    t_seen,
-    n,
-    next_id,
-    t_now,
-    q,
-    t,
-    first,
-    z,
-    sigma,
-    mk,
-    kp,
-    kv,
-    kfirst,
-    gate,
-    speed_max,
-    lowpass,
-    init_vs,
-    out,
+    bufs, n, next_id, t_now, t, first, z, sigma, mk, kp, kv, kfirst, rules, out
 ):  # pragma: no cover - compiled
     """``_assign_update`` frame after frame, the tracker's time ``t_now`` (NaN: none yet)
     moving on to each; returns the new ``(track count, next id, time)``, or a count of -1
@@ -502,27 +441,17 @@ def _update_frames(
         dt = 0.0 if np.isnan(t_now) or tf <= t_now else tf - t_now
         a, b, ka, kb = first[f], first[f + 1], kfirst[f], kfirst[f + 1]
         m = _assign_update(
-            ids,
-            pos,
-            vel,
-            vel_smooth,
-            p,
-            hits,
-            t_seen,
+            bufs,
             n,
             next_id,
             dt,
-            q,
             kp[ka:kb],
             kv[ka:kb],
             mk[a:b],
             z[a:b],
             sigma[a:b],
             tf,
-            gate,
-            speed_max,
-            lowpass,
-            init_vs,
+            rules,
             out[a:b],
         )
         next_id += m - n
@@ -541,12 +470,12 @@ def _confidence(hits, t_seen, t, confirm_hits, tau):  # pragma: no cover - compi
 
 
 @njit(cache=True)
-def _report(
-    ids, pos, vel, vel_smooth, p, hits, t_seen, n, t, dt, confirm_hits, tau, min_confidence
-):  # pragma: no cover - compiled
+def _report(bufs, n, t, dt, rules, min_confidence):  # pragma: no cover - compiled
     """The confirmed tracks at least ``min_confidence`` confident at ``t`` (s), most confident
     first (ties by row): their ids, positions predicted ``dt`` (s) on, low-passed
     velocities, sigmas and confidences (at most 1)."""
+    ids, pos, vel, vel_smooth, p, hits, t_seen = bufs
+    _, _, _, _, _, _, _, confirm_hits, _, tau = rules
     rows = np.empty(n, np.int64)
     conf = np.empty(n)
     m = 0
@@ -570,8 +499,9 @@ def _report(
 
 
 @njit(cache=True)
-def _compact(ids, pos, vel, vel_smooth, p, hits, t_seen, n, keep):  # pragma: no cover
+def _compact(bufs, n, keep):  # pragma: no cover - compiled
     """Move the kept rows to the front, in order; returns their count."""
+    ids, pos, vel, vel_smooth, p, hits, t_seen = bufs
     m = 0
     for j in range(n):
         if not keep[j]:
@@ -587,26 +517,14 @@ def _compact(ids, pos, vel, vel_smooth, p, hits, t_seen, n, keep):  # pragma: no
 
 
 @njit(cache=True)
-def _prune(
-    ids,
-    pos,
-    vel,
-    vel_smooth,
-    p,
-    hits,
-    t_seen,
-    n,
-    t,
-    timeout,
-    merge_distance,
-    confirm_hits,
-    max_tracks,
-    tau,
-):  # pragma: no cover - compiled
+def _prune(bufs, n, t, rules):  # pragma: no cover - compiled
+    """:meth:`ObstacleTracker.prune` at ``t`` (s) on the buffers; returns the track count."""
+    pos, hits, t_seen = bufs[1], bufs[5], bufs[6]
+    _, _, _, _, _, timeout, merge_distance, confirm_hits, max_tracks, tau = rules
     keep = np.empty(n, np.bool_)
     for j in range(n):
         keep[j] = (t - t_seen[j]) <= timeout
-    n = _compact(ids, pos, vel, vel_smooth, p, hits, t_seen, n, keep)
+    n = _compact(bufs, n, keep)
     # merge the younger of each close pair into the older one (fewer hits -> dropped)
     keep[:n] = True
     merged = False
@@ -622,7 +540,7 @@ def _prune(
                 keep[drop] = False
                 merged = True
     if merged:
-        n = _compact(ids, pos, vel, vel_smooth, p, hits, t_seen, n, keep)
+        n = _compact(bufs, n, keep)
     n_conf = 0
     for j in range(n):
         if hits[j] >= confirm_hits:
@@ -641,11 +559,12 @@ def _prune(
     for r in range(n):
         j = order[r]
         keep[j] = r < max_tracks or hits[j] < confirm_hits
-    return _compact(ids, pos, vel, vel_smooth, p, hits, t_seen, n, keep)
+    return _compact(bufs, n, keep)
 
 
 @njit(cache=True)
-def _exclude(ids, pos, vel, vel_smooth, p, hits, t_seen, n, pts, radius):  # pragma: no cover
+def _exclude(bufs, n, pts, radius):  # pragma: no cover - compiled
+    pos = bufs[1]
     keep = np.ones(n, np.bool_)
     r2 = radius * radius
     for j in range(n):
@@ -654,4 +573,4 @@ def _exclude(ids, pos, vel, vel_smooth, p, hits, t_seen, n, pts, radius):  # pra
             if dx * dx + dy * dy <= r2:
                 keep[j] = False
                 break
-    return _compact(ids, pos, vel, vel_smooth, p, hits, t_seen, n, keep)
+    return _compact(bufs, n, keep)
