@@ -38,7 +38,10 @@ Needs the ``rl`` extra (``pip install -e '.[rl]'``: Stable-Baselines3 and torch)
   learner's robot played by its stack (its station assigns it the attacker's role, its
   Behaviour Engine runs ``shoot``; ``ShootEnv.step_scripted``). ``result.json`` holds per kind
   both goals, success rates and 95 % Wilson intervals. ``--evaluate DIR`` scores a saved
-  checkpoint without training (with the environment and ``--repeat`` of its ``curve.json``).
+  checkpoint without training (with the environment and ``--repeat`` of its ``curve.json``;
+  ``--obs``, ``--stack`` or ``--realism`` given change that environment, e.g. a policy trained
+  on truth scored on belief observations through the full stack, into
+  ``result_<obs>_<stack>_<realism>.json``).
 """
 
 from __future__ import annotations
@@ -61,9 +64,9 @@ def main() -> None:
         "--steps", type=int, default=1_000_000, help="PPO decisions (each --repeat cycles)"
     )
     ap.add_argument("--envs", type=int, default=2, help="environments in parallel")
-    ap.add_argument("--obs", default="truth", choices=("truth", "belief"))
-    ap.add_argument("--stack", default="truth", choices=("truth", "full"))
-    ap.add_argument("--realism", default="realistic")
+    ap.add_argument("--obs", choices=("truth", "belief"), help="observations (default truth)")
+    ap.add_argument("--stack", choices=("truth", "full"), help="perception (default truth)")
+    ap.add_argument("--realism", help="realism profile (default realistic)")
     ap.add_argument(
         "--curriculum", default="mouth,spot", help="start kinds in order (comma separated)"
     )
@@ -117,10 +120,13 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("out/train_shoot"))
     ap.add_argument("--evaluate", type=Path, help="only score the checkpoint in this directory")
     args = ap.parse_args()
+    # With --evaluate, --obs, --stack and --realism given override the checkpoint's own.
+    chosen = {k: getattr(args, k) for k in ("obs", "stack", "realism") if getattr(args, k)}
     env_kwargs = {
-        "obs": args.obs,
-        "stack": args.stack,
-        "realism": args.realism,
+        "obs": "truth",
+        "stack": "truth",
+        "realism": "realistic",
+        **chosen,
         "ball_to_goal_weight": args.ball_to_goal,
         "robot_to_ball_weight": args.robot_to_ball,
         "aim_weight": args.aim,
@@ -130,9 +136,13 @@ def main() -> None:
         saved = args.evaluate / "curve.json"
         if saved.exists():  # the checkpoint's own environment and decision period
             meta = json.loads(saved.read_text())
-            env_kwargs, args.repeat = meta["env"], int(meta["args"]["repeat"])
+            env_kwargs, args.repeat = {**meta["env"], **chosen}, int(meta["args"]["repeat"])
         result = evaluate_all(args.evaluate, env_kwargs, args)
-        (args.evaluate / "result.json").write_text(json.dumps(result, indent=2))
+        name = "result.json"
+        if chosen:
+            e = env_kwargs
+            name = f"result_{e['obs']}_{e['stack']}_{Path(e['realism']).stem}.json"
+        (args.evaluate / name).write_text(json.dumps(result, indent=2))
         print(json.dumps(result))
         return
     eval_plan(args)  # a bad --eval-starts, --eval-limits or --episodes fails before training
