@@ -77,3 +77,16 @@ def test_a_robot_process_plays_a_policy_in_place_of_its_behaviour_engine():
             bytes(32),
             None,
         )
+
+
+def test_a_policy_trained_with_a_kick_margin_brings_it():
+    match = load_match(seed=1, half_minutes=1.0, robots_per_team=2)
+
+    def policy(obs):  # kicker 0's score 0.8 above "none": fires only without a margin
+        return np.array([0.0, 0.0, 0.0, 0.0, 0.8, -1.0, -1.0], np.float32)
+
+    obs = np.zeros(39, np.float32)
+    assert attach_policy(match, 1, policy).codec.decode(policy(obs)).kicker == 0
+    assert attach_policy(match, 1, policy, kick_margin=1.0).codec.decode(policy(obs)).kicker == -1
+    policy.kick_margin = 1.0  # the callable carries its training's margin
+    assert attach_policy(match, 1, policy).codec.decode(policy(obs)).kicker == -1

@@ -8,7 +8,9 @@ action, e.g. ``lambda obs: model.predict(obs, deterministic=True)[0]`` for Stabl
 and turns the action into the controller's target exactly as the environments do
 (``envs.pilot``, twist actions). A policy that raises or returns an action outside the space
 is counted (``errors``, ``last_error``) and the robot holds still for that cycle: a robot does
-not crash on a bad policy.
+not crash on a bad policy. A policy trained with a ``kick_margin`` (``envs.core``) is decoded
+with the same margin: the runner's argument, or else the callable's own ``kick_margin``
+attribute (how a ``ROBOT=module:callable`` policy of ``omnisoccer match --policy`` brings it).
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ class PolicyRunner:
         attack_direction: +1 if the robot's team attacks +x.
         station_hz: the planning rate (Hz): a twist's target leads by half its period.
         episode_s: the ``time_left`` entry counts down over this (s; the match's length).
+        kick_margin: the environments' ``kick_margin`` the policy was trained with (None: the
+            policy's ``kick_margin`` attribute, 0 without one).
     """
 
     def __init__(
@@ -43,10 +47,15 @@ class PolicyRunner:
         attack_direction: int,
         station_hz: float = 30.0,
         episode_s: float = 600.0,
+        kick_margin: float | None = None,
     ) -> None:
         self.agent, self.policy = agent, policy
         self.observer = Observer(agent, agent.field.half_length, attack_direction, "belief")
-        self.codec = ActionCodec(agent.config, "twist", space_name="policy action")
+        if kick_margin is None:
+            kick_margin = float(getattr(policy, "kick_margin", 0.0))
+        self.codec = ActionCodec(
+            agent.config, "twist", space_name="policy action", kick_margin=kick_margin
+        )
         self.lead_s, self.episode_s = 0.5 / station_hz, episode_s
         self.errors = 0
         self.last_error = ""
@@ -64,9 +73,12 @@ class PolicyRunner:
         return motion_from(command, pose, self.lead_s)
 
 
-def attach_policy(match, robot: int, policy: Policy) -> PolicyRunner:
+def attach_policy(
+    match, robot: int, policy: Policy, kick_margin: float | None = None
+) -> PolicyRunner:
     """Let ``policy`` play robot ``robot`` (match-wide id) of an in-process ``match``
-    (``match.Match``) from now on; returns its runner."""
+    (``match.Match``) from now on (``kick_margin``: :class:`PolicyRunner`'s); returns its
+    runner."""
     agent = match.agents[robot]
     runner = PolicyRunner(
         agent,
@@ -74,6 +86,7 @@ def attach_policy(match, robot: int, policy: Policy) -> PolicyRunner:
         match.attack[agent.team],
         match.config.station_hz,
         2 * match.referee.rules.half_seconds,
+        kick_margin,
     )
     agent.runner = runner
     return runner
