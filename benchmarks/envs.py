@@ -12,6 +12,16 @@ Prints one JSON object as its last line: ``<env>_steps_per_s`` (wall), ``<env>_s
 (this process's CPU time: on a shared machine, what one core of it gives),
 ``<env>_step_ms_median`` / ``_p99``, ``shoot_reset_ms_median``, and ``load_average`` (1 min)
 at the start and the end.
+
+Lock step against another revision (``--old REV``, exported with ``git archive``, or
+``--old-tree DIR``): a worker process per tree builds the environment ``--env`` (a name of the
+table above, default ``shoot``), takes 200 random steps, then, round after round, a block of
+``--block`` steps (the order alternating), the same seeded actions in both. The last line is
+then one JSON object: ``ratio`` (median over rounds of new / old; above 1: the new tree is
+faster) of ``steps_per_s`` and ``steps_per_s_cpu``, ``ratio_p10`` / ``ratio_p90``, each tree's
+median figures ``old`` / ``new``, ``rounds``, ``load_average``. A single run of a few hundred
+steps varies by a quarter between two runs of the same tree on a busy machine; compare
+revisions this way.
 """
 
 from __future__ import annotations
@@ -19,9 +29,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
+import tempfile
 import time
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
+
+from _revision import alternate, export, ratios
 
 
 def _measure(env, steps: int, seed: int, parallel: bool = False) -> dict:
@@ -54,24 +70,81 @@ def _measure(env, steps: int, seed: int, parallel: bool = False) -> dict:
     }
 
 
+def cases() -> dict[str, tuple[Callable[[], object], bool]]:
+    """Every measured environment by name: (what makes it, whether it is PettingZoo's)."""
+    from omnisoccer.envs import KeepEnv, MatchEnv, ShootEnv, omnisoccer_v0
+
+    return {
+        "shoot": (lambda: ShootEnv(), False),
+        "shoot_truth": (lambda: ShootEnv(obs="truth"), False),
+        "shoot_ideal": (lambda: ShootEnv(realism="ideal"), False),
+        "shoot_stack_truth": (lambda: ShootEnv(stack="truth"), False),
+        "keep": (lambda: KeepEnv(), False),
+        "match": (lambda: MatchEnv(), False),
+        "pettingzoo_home": (lambda: omnisoccer_v0.parallel_env(), True),
+    }
+
+
+def worker(name: str) -> None:
+    """Environment ``name`` after 200 random steps; then for each line read a block of that
+    many (random actions of one seeded stream, resets included); print its wall and CPU s."""
+    make, parallel = cases()[name]
+    env = make()
+    _measure(env, 200, 0, parallel)
+    seed = 1
+    for line in sys.stdin:
+        n = int(line)
+        wall0, cpu0 = time.perf_counter(), time.process_time()
+        _measure(env, n, seed, parallel)
+        print(
+            json.dumps(
+                {"steps": n, "wall": time.perf_counter() - wall0, "cpu": time.process_time() - cpu0}
+            ),
+            flush=True,
+        )
+        seed += 1
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="300 steps per environment, not 3000")
+    ap.add_argument("--old", help="lock step against this git revision (e.g. main)")
+    ap.add_argument("--old-tree", type=Path, help="lock step against this checkout")
+    ap.add_argument("--env", default="shoot", help="the lock step's environment (see above)")
+    ap.add_argument("--rounds", type=int, default=10, help="lock-step rounds (--quick: 4)")
+    ap.add_argument("--block", type=int, default=1000, help="steps per round and tree")
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    steps = 300 if args.quick else 3000
-    from omnisoccer.envs import KeepEnv, MatchEnv, ShootEnv, omnisoccer_v0
+    if args.worker:
+        worker(args.env)
+        return
+    if args.old or args.old_tree:
+        if args.env not in cases():
+            sys.exit(f"envs benchmark: --env {args.env!r}: choose from {sorted(cases())}")
+        rounds = min(args.rounds, 4) if args.quick else args.rounds
+        with tempfile.TemporaryDirectory() as tmp:
+            old = args.old_tree or export(args.old, Path(tmp), "envs benchmark")
+            script = [str(Path(__file__).resolve()), "--worker", "--env", args.env]
+            got = alternate(
+                old.resolve(),
+                Path(__file__).resolve().parent.parent,
+                script,
+                rounds,
+                str(args.block),
+                "envs benchmark",
+            )
 
+        def figures(b: dict) -> dict[str, float]:
+            return {"steps_per_s": b["steps"] / b["wall"], "steps_per_s_cpu": b["steps"] / b["cpu"]}
+
+        out = {"old_revision": args.old or str(args.old_tree), "env": args.env}
+        out |= {"block_steps": args.block, "rounds": rounds, **ratios(got, figures)}
+        print(json.dumps(out | {"load_average": [round(x, 2) for x in os.getloadavg()]}))
+        return
+    steps = 300 if args.quick else 3000
     out: dict = {"steps": steps, "load_average_start": round(os.getloadavg()[0], 2)}
-    cases = {
-        "shoot": (ShootEnv(), False),
-        "shoot_truth": (ShootEnv(obs="truth"), False),
-        "shoot_ideal": (ShootEnv(realism="ideal"), False),
-        "shoot_stack_truth": (ShootEnv(stack="truth"), False),
-        "keep": (KeepEnv(), False),
-        "match": (MatchEnv(), False),
-        "pettingzoo_home": (omnisoccer_v0.parallel_env(), True),
-    }
-    for name, (env, parallel) in cases.items():
+    for name, (make, parallel) in cases().items():
+        env = make()
         r = _measure(env, steps if name != "keep" else steps // 3, 0, parallel)
         for k, v in r.items():
             if k != "reset_ms_median" or name == "shoot":

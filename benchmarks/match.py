@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -39,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _revision import export
+from _revision import alternate, export, ratios
 from omnisoccer.match.runner import load_match
 
 
@@ -100,53 +99,20 @@ def worker(field: str, seed: int, realism: str) -> None:
 
 def lock_step(old: Path, new: Path, args: argparse.Namespace) -> dict:
     """Rounds of one block per tree, the order alternating; the ratios new / old."""
-    procs = {}
-    for name, tree in (("old", old), ("new", new)):
-        env = dict(os.environ, PYTHONPATH=str(tree / "src"), PYTHONHASHSEED="0")
-        cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", "--field", args.field]
-        cmd += ["--seed", str(args.seed), "--realism", args.realism]
-        procs[name] = subprocess.Popen(
-            cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env
-        )
-    got: dict[str, list[dict]] = {"old": [], "new": []}
-    try:
-        for r in range(args.rounds):
-            for name in ("old", "new") if r % 2 == 0 else ("new", "old"):
-                p = procs[name]
-                assert p.stdin is not None and p.stdout is not None
-                p.stdin.write(f"{args.block}\n")
-                p.stdin.flush()
-                line = p.stdout.readline()
-                if not line:
-                    sys.exit(f"match benchmark: the {name} tree's worker ended")
-                got[name].append(json.loads(line))
-    finally:
-        for p in procs.values():
-            if p.stdin is not None:
-                p.stdin.close()
-            p.wait()
+    worker = [str(Path(__file__).resolve()), "--worker", "--field", args.field]
+    worker += ["--seed", str(args.seed), "--realism", args.realism]
+    got = alternate(old, new, worker, args.rounds, str(args.block), "match benchmark")
 
     def figures(block: dict) -> dict[str, float]:
         out = {"rtf": args.block / block["wall"], "rtf_cpu": args.block / block["cpu"]}
         return out | {k: v / args.block for k, v in block["timing"].items()}
 
-    old_f = [figures(b) for b in got["old"]]
-    new_f = [figures(b) for b in got["new"]]
-    keys = [k for k in new_f[0] if k in old_f[0]]
-    ratio = {
-        k: np.array([n[k] / max(o[k], 1e-12) for o, n in zip(old_f, new_f, strict=True)])
-        for k in keys
-    }
     return {
         "field": args.field,
         "realism": args.realism,
         "block_s": args.block,
         "rounds": args.rounds,
-        "ratio": {k: round(float(np.median(v)), 3) for k, v in ratio.items()},
-        "ratio_p10": {k: round(float(np.percentile(v, 10)), 3) for k, v in ratio.items()},
-        "ratio_p90": {k: round(float(np.percentile(v, 90)), 3) for k, v in ratio.items()},
-        "old": {k: round(float(np.median([f[k] for f in old_f])), 4) for k in keys},
-        "new": {k: round(float(np.median([f[k] for f in new_f])), 4) for k in keys},
+        **ratios(got, figures),
         "load_average": [round(x, 2) for x in os.getloadavg()],
     }
 
