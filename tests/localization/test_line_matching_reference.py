@@ -1,6 +1,7 @@
 """The compiled line-matching kernels agree with their NumPy twins in
 localization/line_matching_reference.py."""
 
+import numba
 import numpy as np
 
 from omnisoccer.core.config import load_field
@@ -54,6 +55,78 @@ def test_error_gradient_hessian_and_batch_errors_equal_their_twins():
             ref.batch_errors_reference(*m, q, w, poses, c2),
             **TIGHT,
         )
+
+
+@numba.njit(cache=False)
+def _one_loop(grid, x0, y0, inv_res, q, w, x, y, phi, c2, grad, with_error, c_in):
+    """The gradient in one point loop, summed as it goes: the form ``_grad_cols`` splits."""
+    cs, sn = np.cos(phi), np.sin(phi)
+    e = 0.0
+    n_in = 0
+    grad[0] = 0.0
+    grad[1] = 0.0
+    grad[2] = 0.0
+    for k in range(q.shape[0]):
+        qx, qy = q[k, 0], q[k, 1]
+        wx = x + cs * qx - sn * qy
+        wy = y + sn * qx + cs * qy
+        d, ddx, ddy = lm._lookup(grid, x0, y0, inv_res, wx, wy)
+        den = c2 + d * d
+        if with_error:
+            e += w[k] * d * d / den
+            n_in += d < c_in
+        de = w[k] * 2.0 * c2 * d / (den * den)
+        grad[0] += de * ddx
+        grad[1] += de * ddy
+        grad[2] += de * (ddx * (-sn * qx - cs * qy) + ddy * (cs * qx - sn * qy))
+    return e, n_in
+
+
+def test_split_gradient_loops_give_the_one_loop_floats():
+    """``_grad_cols`` (through ``_error_grad``, ``_rprop`` and ``_hessian``) gives the bits of
+    the gradient summed in one loop, on and off the grid, with and without the error."""
+    rng = np.random.default_rng(65)
+    c2, h = 0.25**2, np.array([0.01, 0.01, 0.005])
+    for trial in range(30):
+        m, q, w, pose = _scene(rng, k=int(rng.integers(3, 120)))
+        if trial % 5 == 0:
+            q = q * 3.0  # some points beyond the grid
+        for with_error in (False, True):
+            got, want = np.empty(3), np.empty(3)
+            e, n_in = lm._error_grad(*m, q, w, *pose, c2, got, with_error, 0.25)
+            e0, n0 = _one_loop(*m, q, w, *pose, c2, want, with_error, 0.25)
+            assert got.tobytes() == want.tobytes() and (e, n_in) == (e0, n0)
+        # RPROP and the Hessian, written with the one-loop gradient.
+        p, g, g_prev = pose.copy(), np.zeros(3), np.zeros(3)
+        step, max_steps = np.array([0.04, 0.04, 0.1]), np.array([0.5, 0.5, 0.4])
+        for _ in range(20):
+            _one_loop(*m, q, w, *p, c2, g, False, 0.25)
+            for a in range(3):
+                s = g[a] * g_prev[a]
+                if s > 0:
+                    step[a] = min(step[a] * 1.2, max_steps[a])
+                elif s < 0:
+                    step[a] = max(step[a] * 0.5, 1e-5)
+                    g[a] = 0.0
+                if g[a] > 0:
+                    p[a] -= step[a]
+                elif g[a] < 0:
+                    p[a] += step[a]
+                g_prev[a] = g[a]
+        e0, n0 = _one_loop(*m, q, w, *p, c2, g, True, 0.25)
+        steps0 = np.array([0.04, 0.04, 0.1])
+        p1, e1, n1 = lm._rprop(*m, q, w, pose, c2, steps0, max_steps, 20, 0.25)
+        assert p1.tobytes() == p.tobytes() and (e1, n1) == (e0, n0)
+        hess = np.zeros((3, 3))
+        gp, gm = np.empty(3), np.empty(3)
+        for a in range(3):
+            pp, pm = pose.copy(), pose.copy()
+            pp[a] += h[a]
+            pm[a] -= h[a]
+            _one_loop(*m, q, w, *pp, c2, gp, False, 0.0)
+            _one_loop(*m, q, w, *pm, c2, gm, False, 0.0)
+            hess[a] = (gp - gm) / (2.0 * h[a])
+        assert lm._hessian(*m, q, w, pose, c2, h).tobytes() == (0.5 * (hess + hess.T)).tobytes()
 
 
 def test_covariance_from_hessian_equals_its_twin():

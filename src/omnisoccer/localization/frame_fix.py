@@ -15,7 +15,8 @@ information, each fix's gate decision, the filter's new state for :meth:`PoseEkf
 <omnisoccer.localization.pose_filter.PoseEkf.commit>`). A line fix whose covariance needs
 the eigenvalues (a direction the lines may leave unconstrained) stops before the filter,
 which is then left untouched: the localizer finishes that frame in NumPy as before.
-The same floats as the steps one by one: the kernel calls the very kernels they call.
+The same floats as the steps one by one: the kernel calls the very kernels they call (the
+fits' gradient, most of its time, in ``line_matching._grad_cols``' vectorised loops).
 
 Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
 it, in ``omnisoccer.localization.frame_fix_reference``.

@@ -34,7 +34,11 @@ mirror reads every far point short) add ``systematic_m^2 n / sum(w)`` to both po
 variances: the systematic error of a weight-1 point, scaled up as the fix's points lie
 farther.
 
-The inner loops are compiled with numba (one call per fit).
+The inner loops are compiled with numba (one call per fit). The gradient, evaluated about
+fifty times per frame (RPROP's steps and the Hessian's differences), works on the points as two
+contiguous columns and splits its point loop so that the compiler vectorises the arithmetic
+(:func:`_grad_cols`); per point the operations and the order of the sums are those of one
+loop, so the floats are the same.
 
 Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
 it, in ``omnisoccer.localization.line_matching_reference``.
@@ -187,26 +191,85 @@ def _error_grad(
 ):  # pragma: no cover
     """The gradient of E at ``(x, y, phi)`` into ``grad`` (3,); with ``with_error`` also E and
     the number of points within ``c_in`` (m) of a line, else (0, 0): the RPROP steps and the
-    Hessian need only the gradient, and E's division per point is a third of the work."""
+    Hessian need only the gradient, and E's division per point is a third of the work.
+    :func:`_grad_cols` on the points' columns (RPROP and the Hessian make them once per fit)."""
+    qx, qy, work = _columns(q)
+    return _grad_cols(grid, x0, y0, inv_res, qx, qy, w, x, y, phi, c2, grad, with_error, c_in, work)
+
+
+@numba.njit(cache=True)
+def _columns(q):  # pragma: no cover - compiled
+    """The points (k, 2) as two contiguous columns (k,) and :func:`_grad_cols`' work array."""
+    n = q.shape[0]
+    qx, qy = np.empty(n), np.empty(n)
+    for k in range(n):
+        qx[k], qy[k] = q[k, 0], q[k, 1]
+    return qx, qy, np.empty((_WORK_ROWS, n))
+
+
+_WORK_ROWS = 12  # rows of _grad_cols' work array
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _grad_cols(
+    grid, x0, y0, inv_res, qx, qy, w, x, y, phi, c2, grad, with_error, c_in, work
+):  # pragma: no cover
+    """:func:`_error_grad` for points given as columns ``qx``, ``qy`` (k,), with a work array
+    (12, k): per point the same operations in the same order, so the same floats.
+
+    The point loop is split in four: the points moved to grid coordinates and floored, their
+    cells clamped and looked up (the grid's four corners copied out), each point's terms
+    (in-cell fractions, bilinear distance, its gradient, the kernel's derivative), and the
+    sums in point order. Contiguous columns and no running sum in the first and third loops
+    let the compiler use vector instructions there. The divisor ``c^2 + d^2`` is positive
+    (``c > 0``): the numpy error model only drops the division's zero check.
+    """
+    ny, nx = grid.shape
+    n = qx.shape[0]
     cs, sn = np.cos(phi), np.sin(phi)
+    gxs, gys, fxs, fys = work[0], work[1], work[2], work[3]
+    d00s, d10s, d01s, d11s = work[4], work[5], work[6], work[7]
+    t0s, t1s, t2s, ds = work[8], work[9], work[10], work[11]
+    for k in range(n):
+        wx = x + cs * qx[k] - sn * qy[k]
+        wy = y + sn * qx[k] + cs * qy[k]
+        gx = (wx - x0) * inv_res
+        gy = (wy - y0) * inv_res
+        gxs[k], gys[k] = gx, gy
+        fxs[k], fys[k] = np.floor(gx), np.floor(gy)
+    for k in range(n):
+        i = min(max(int(fxs[k]), 0), nx - 2)
+        j = min(max(int(fys[k]), 0), ny - 2)
+        fxs[k], fys[k] = i, j  # the cell, exactly as a float: gx - i subtracts float(i)
+        d00s[k], d10s[k] = grid[j, i], grid[j, i + 1]
+        d01s[k], d11s[k] = grid[j + 1, i], grid[j + 1, i + 1]
+    for k in range(n):
+        fx = min(max(gxs[k] - fxs[k], 0.0), 1.0)
+        fy = min(max(gys[k] - fys[k], 0.0), 1.0)
+        d00, d10, d01, d11 = d00s[k], d10s[k], d01s[k], d11s[k]
+        d = (d00 * (1 - fx) + d10 * fx) * (1 - fy) + (d01 * (1 - fx) + d11 * fx) * fy
+        ddx = ((d10 - d00) * (1 - fy) + (d11 - d01) * fy) * inv_res
+        ddy = ((d01 - d00) * (1 - fx) + (d11 - d10) * fx) * inv_res
+        den = c2 + d * d
+        de = w[k] * 2.0 * c2 * d / (den * den)
+        px, py = qx[k], qy[k]
+        t0s[k] = de * ddx
+        t1s[k] = de * ddy
+        t2s[k] = de * (ddx * (-sn * px - cs * py) + ddy * (cs * px - sn * py))
+        ds[k] = d
+    g0, g1, g2 = 0.0, 0.0, 0.0
+    for k in range(n):
+        g0 += t0s[k]
+        g1 += t1s[k]
+        g2 += t2s[k]
+    grad[0], grad[1], grad[2] = g0, g1, g2
     e = 0.0
     n_in = 0
-    grad[0] = 0.0
-    grad[1] = 0.0
-    grad[2] = 0.0
-    for k in range(q.shape[0]):
-        qx, qy = q[k, 0], q[k, 1]
-        wx = x + cs * qx - sn * qy
-        wy = y + sn * qx + cs * qy
-        d, ddx, ddy = _lookup(grid, x0, y0, inv_res, wx, wy)
-        den = c2 + d * d
-        if with_error:
-            e += w[k] * d * d / den
+    if with_error:
+        for k in range(n):
+            d = ds[k]
+            e += w[k] * d * d / (c2 + d * d)
             n_in += d < c_in
-        de = w[k] * 2.0 * c2 * d / (den * den)
-        grad[0] += de * ddx
-        grad[1] += de * ddy
-        grad[2] += de * (ddx * (-sn * qx - cs * qy) + ddy * (cs * qx - sn * qy))
     return e, n_in
 
 
@@ -215,12 +278,13 @@ def _rprop(
     grid, x0, y0, inv_res, q, w, pose, c2, steps0, max_steps, iters, c_in
 ):  # pragma: no cover
     """RPROP from ``pose``; returns the pose, E there and the points within ``c_in`` (m)."""
+    qx, qy, work = _columns(q)
     p = pose.copy()
     step = steps0.copy()
     g = np.zeros(3)
     g_prev = np.zeros(3)
     for _ in range(iters):
-        _error_grad(grid, x0, y0, inv_res, q, w, p[0], p[1], p[2], c2, g, False, c_in)
+        _grad_cols(grid, x0, y0, inv_res, qx, qy, w, p[0], p[1], p[2], c2, g, False, c_in, work)
         for a in range(3):
             s = g[a] * g_prev[a]
             if s > 0:
@@ -233,12 +297,15 @@ def _rprop(
             elif g[a] < 0:
                 p[a] += step[a]
             g_prev[a] = g[a]
-    e, n_in = _error_grad(grid, x0, y0, inv_res, q, w, p[0], p[1], p[2], c2, g, True, c_in)
+    e, n_in = _grad_cols(
+        grid, x0, y0, inv_res, qx, qy, w, p[0], p[1], p[2], c2, g, True, c_in, work
+    )
     return p, e, n_in
 
 
 @numba.njit(cache=True)
 def _hessian(grid, x0, y0, inv_res, q, w, pose, c2, h):  # pragma: no cover - compiled
+    qx, qy, work = _columns(q)
     hess = np.zeros((3, 3))
     gp = np.zeros(3)
     gm = np.zeros(3)
@@ -247,8 +314,8 @@ def _hessian(grid, x0, y0, inv_res, q, w, pose, c2, h):  # pragma: no cover - co
         pm = pose.copy()
         pp[a] += h[a]
         pm[a] -= h[a]
-        _error_grad(grid, x0, y0, inv_res, q, w, pp[0], pp[1], pp[2], c2, gp, False, 0.0)
-        _error_grad(grid, x0, y0, inv_res, q, w, pm[0], pm[1], pm[2], c2, gm, False, 0.0)
+        _grad_cols(grid, x0, y0, inv_res, qx, qy, w, pp[0], pp[1], pp[2], c2, gp, False, 0.0, work)
+        _grad_cols(grid, x0, y0, inv_res, qx, qy, w, pm[0], pm[1], pm[2], c2, gm, False, 0.0, work)
         for b in range(3):
             hess[a, b] = (gp[b] - gm[b]) / (2.0 * h[a])
     return 0.5 * (hess + hess.T)

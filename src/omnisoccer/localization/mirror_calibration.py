@@ -329,6 +329,9 @@ def _line_fix(
     kept if its mean kernel error is at most the first fit's. Only the kept fit's covariance
     is made (each fit's as ``_fit`` makes it, at its pose before the heading is wrapped).
 
+    Each fit's RPROP and Hessian take its points as columns once (``line_matching._rprop``,
+    ``_hessian``: the gradient's vectorised loops, the same floats).
+
     Returns (the frame's information made: A (2, 2) and b (2,) hold it; A, b, and the kept
     fit's pose (3,), cov (3, 3), mean kernel error, inlier fraction, points used).
     """
