@@ -91,11 +91,14 @@ def test_split_gradient_loops_give_the_one_loop_floats():
         m, q, w, pose = _scene(rng, k=int(rng.integers(3, 120)))
         if trial % 5 == 0:
             q = q * 3.0  # some points beyond the grid
-        for with_error in (False, True):
-            got, want = np.empty(3), np.empty(3)
-            e, n_in = lm._error_grad(*m, q, w, *pose, c2, got, with_error, 0.25)
-            e0, n0 = _one_loop(*m, q, w, *pose, c2, want, with_error, 0.25)
-            assert got.tobytes() == want.tobytes() and (e, n_in) == (e0, n0)
+        odd = [np.array([np.nan, 0, 0]), np.array([1e19, -1e300, 0.3]), np.array([np.inf, 1, 0.0])]
+        for p0 in [pose, *odd] if trial < 3 else [pose]:  # off the grid beyond int64 too
+            for with_error in (False, True):
+                got, want = np.empty(3), np.empty(3)
+                e, n_in = lm._error_grad(*m, q, w, *p0, c2, got, with_error, 0.25)
+                e0, n0 = _one_loop(*m, q, w, *p0, c2, want, with_error, 0.25)
+                assert got.tobytes() == want.tobytes() and n_in == n0
+                assert np.float64(e).tobytes() == np.float64(e0).tobytes()
         # RPROP and the Hessian, written with the one-loop gradient.
         p, g, g_prev = pose.copy(), np.zeros(3), np.zeros(3)
         step, max_steps = np.array([0.04, 0.04, 0.1]), np.array([0.5, 0.5, 0.4])
