@@ -19,12 +19,20 @@ from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.detections import Detections
 from omnisoccer.sim.camera.kernels import visible_floor_points
 from omnisoccer.sim.camera.model import DetectionModel
-from omnisoccer.sim.camera.model_reference import detect_reference
+from omnisoccer.sim.camera.model_reference import detect_reference, kept_floor_points_reference
 from omnisoccer.sim.camera.render import RenderOptions
 from omnisoccer.sim.camera.scene import Scene
-from omnisoccer.sim.camera.sensing import line_boxes, python_hypot, visible_floor_points_boxed
+from omnisoccer.sim.camera.sensing import (
+    KEEP_BIN_M,
+    keep_bounds,
+    kept_floor_points,
+    line_boxes,
+    python_hypot,
+    visible_floor_points_boxed,
+)
 from omnisoccer.sim.cameras import CameraRig
 from omnisoccer.sim.realism import CameraDistortion, as_built, detection_calibration
+from omnisoccer.vision.kernels import interp_scalar
 from omnisoccer.vision.noise import NoiseCalibration
 
 LATENCY = 0.04
@@ -163,6 +171,77 @@ def test_boxed_floor_points_equal_the_kernel() -> None:
             want = visible_floor_points(pts, pose, lo, hi, robots, radius)
             got = visible_floor_points_boxed(pts, boxes, pose, lo, hi, robots, radius)
             assert got.shape == want.shape and np.array_equal(got, want)
+
+
+def test_kept_floor_points_equal_visibility_then_the_share_draw() -> None:
+    """The fused kernel (distances by ``sqrt``, shares by their bin's bounds) keeps the twin's
+    points and draws: across the field, with the range bounds and robots' near edges set to a
+    candidate's exact distance (where ``sqrt`` and ``np.hypot`` may part), with and without
+    the bounds (every share then computed)."""
+    rng = np.random.default_rng(5)
+    g = FieldGeometry(load_field("persia2003"))
+    keep_d = np.arange(0.25, 6.0, 0.5)
+    keep_v = 0.8 * np.exp(-keep_d / 1.5)
+    ties = 0
+    for pts in (g.line_points(0.02), g.line_points(0.05), rng.uniform(-7.0, 7.0, (3000, 2))):
+        boxes, out = line_boxes(pts), np.empty((len(pts), 2))
+        for trial in range(100):
+            pose = np.array([*rng.uniform(-7.0, 7.0, 2), rng.uniform(-4.0, 4.0)])
+            k = int(rng.integers(0, 9))
+            robots = pose[:2] + rng.normal(0.0, 2.0 if trial % 2 else 0.5, (k, 2))
+            radius = rng.uniform(0.05, 0.4, k)
+            lo, hi = rng.uniform(0.0, 1.0), rng.uniform(0.5, 7.0)
+            if trial % 3 == 0:  # bounds on candidates' own distances
+                d = np.hypot(*(pts - pose[:2]).T)
+                near = np.flatnonzero(d < 7.0)
+                if len(near) > 1:
+                    a, b = sorted(rng.choice(near, 2, replace=False), key=lambda i: d[i])
+                    lo, hi = float(d[a]), float(d[b])
+                    if k:
+                        c = int(rng.choice(near))
+                        radius[0] = float(np.hypot(*(robots[0] - pose[:2]))) - float(d[c])
+                    dx, dy = (pts[b] - pose[:2]).tolist()
+                    ties += math.sqrt(dx * dx + dy * dy) != d[b]
+            scale = None if trial % 2 else 2.5
+            for bounds in (keep_bounds(keep_d, keep_v, scale, hi), np.empty((0, 2))):
+                r_ref, r_got = np.random.default_rng(trial), np.random.default_rng(trial)
+                want = kept_floor_points_reference(
+                    pts, pose, lo, hi, robots, radius, keep_d, keep_v, scale, r_ref
+                )
+                n = kept_floor_points(
+                    pts, boxes, pose, lo, hi, robots, radius, keep_d, keep_v,
+                    scale is not None, scale or 1.0, bounds, r_got, out, 0,
+                )  # fmt: skip
+                assert n == len(want) and np.array_equal(out[:n], want)
+                assert r_ref.random() == r_got.random()
+    assert ties > 0  # some bound really lay where sqrt and np.hypot part
+
+
+def test_keep_bounds_hold_every_share_in_their_bin() -> None:
+    """Each range bin's bounds hold the share at any range in it (its edges, the knots and
+    random ranges), scaled or not; a table they cannot bound gets none."""
+    rng = np.random.default_rng(8)
+    for trial in range(20):
+        keep_d = np.sort(rng.uniform(0.0, 6.0, int(rng.integers(1, 12))))
+        if trial % 4 == 0 and len(keep_d) > 2:
+            keep_d[1] = keep_d[2]  # a step
+        keep_v = rng.uniform(0.0, 1.0, len(keep_d))
+        scale = None if trial % 2 else 2.5
+        bounds = keep_bounds(keep_d, keep_v, scale, 6.0)
+        d = np.r_[rng.uniform(0.0, 6.0, 3000), keep_d, np.arange(601) * KEEP_BIN_M]
+        d = np.r_[d, np.nextafter(d, 0.0), np.nextafter(d, 9.0)]
+        per_bin = 1.0 / KEEP_BIN_M  # as the kernel finds the bin
+        for x in d[(d >= 0.0) & (d <= 6.0)].tolist():
+            share = interp_scalar(x, keep_d, keep_v)
+            if scale is not None:
+                share = min(share * scale, 1.0)
+            # its own bin, and the neighbour a distance rounded by far less than 1e-10 m finds
+            for b in {int(x * per_bin), int((x - 1e-10) * per_bin), int((x + 1e-10) * per_bin)}:
+                if 0 <= b < len(bounds):
+                    assert bounds[b, 0] <= share <= bounds[b, 1], (x, b)
+    bad = np.array([0.0, np.nan])
+    assert keep_bounds(np.array([0.0, 1.0]), bad, None, 6.0).shape == (0, 2)
+    assert keep_bounds(np.array([0.0, 1.0]), np.ones(2), -1.0, 6.0).shape == (0, 2)
 
 
 class _DrawingCamera:

@@ -43,6 +43,7 @@ from omnisoccer.sim.camera.sensing import (
     DistortionTables,
     ModelTables,
     SensedFrames,
+    keep_bounds,
     line_boxes,
     sense_frames,
 )
@@ -200,6 +201,13 @@ class DetectionModel:
             line_boxes(near),
             line_boxes(far),
             int(cal.line_points_max),
+            keep_bounds(self._keep_d, self._keep_p, None, min(NEAR_LINES_M, cal.line_range_max_m)),
+            keep_bounds(
+                self._keep_d,
+                self._keep_p,
+                FAR_LINE_SPACING_M / LINE_CANDIDATE_SPACING_M,
+                cal.line_range_max_m,
+            ),
         )
 
     def visible_line_points(self, scene: Scene, range_max: float) -> NDArray[np.float64]:

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from omnisoccer.hal.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
 from omnisoccer.sim.camera.evaluation import view_arrays
-from omnisoccer.sim.camera.kernels import sample_line_points
+from omnisoccer.sim.camera.kernels import sample_line_points, visible_floor_points
 from omnisoccer.sim.camera.model import (
     FAR_LINE_SPACING_M,
     NEAR_LINES_M,
@@ -213,3 +213,29 @@ def _line_points(
         model._line_sigma_m,
         cal.line_points_max,
     )
+
+
+def kept_floor_points_reference(
+    points_fcs: NDArray[np.float64],
+    camera_pose: NDArray[np.float64],
+    range_min: float,
+    range_max: float,
+    robots_xy: NDArray[np.float64],
+    robot_radius: NDArray[np.float64],
+    keep_d: NDArray[np.float64],
+    keep_v: NDArray[np.float64],
+    scale: float | None,
+    rng: np.random.Generator,
+) -> NDArray[np.float64]:
+    """The readable twin of ``sensing.kept_floor_points``: the floor points (FCS (P, 2), m)
+    ``kernels.visible_floor_points`` sees from ``camera_pose`` (RCS, m), each kept when one
+    uniform from ``rng`` is below the share ``np.interp(|q|, keep_d, keep_v)`` at its range
+    ``|q|`` (m; ``scale`` not None: times ``scale``, at most 1), as :func:`_line_points` keeps
+    the near and the far candidates."""
+    pts = visible_floor_points(
+        points_fcs, camera_pose, range_min, range_max, robots_xy, robot_radius
+    )
+    share = np.interp(np.hypot(pts[:, 0], pts[:, 1]), keep_d, keep_v)
+    if scale is not None:
+        share = np.minimum(share * scale, 1.0)
+    return pts[rng.random(len(pts)) < share]

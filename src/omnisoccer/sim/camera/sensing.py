@@ -11,6 +11,15 @@ so the two give the same numbers to the bit (the tests hold them to it).
 
 Its output is struct-of-arrays: the observers' balls, goals, obstacles and line points as rows
 of four arrays in observer order, with each observer's row count, and each frame's latency.
+
+The line candidates, most of its work, go through :func:`kept_floor_points`: the field's line
+points in boxes of ``LINE_BLOCK`` consecutive ones (:func:`line_boxes`, FCS, m), so that only
+boxes within range are visited; each candidate's distance from ``sqrt`` (``np.hypot`` where a
+bound ties with it), and its keep draw held first against the bounds of the share in its range
+bin (:func:`keep_bounds`: (B, 2) shares per ``KEEP_BIN_M`` m of range, packed once in
+:class:`ModelTables`), so the share itself is computed only for a draw that falls between them.
+The floats and draws stay those of the per-point arithmetic (the readable twin
+``model_reference.kept_floor_points_reference``; the tests hold them to it).
 """
 
 from __future__ import annotations
@@ -46,7 +55,10 @@ class ModelTables(NamedTuple):
     false-ball margin, body mask distance, occlusion margin, near-line range, far spacing
     ratio. The ``*_d`` / ``*_v`` pairs are the distance tables; ``near_lines`` and
     ``far_lines`` the field's line points (FCS, (P, 2), m) at the two candidate spacings,
-    ``near_boxes`` and ``far_boxes`` their boxes (:func:`line_boxes`).
+    ``near_boxes`` and ``far_boxes`` their boxes (:func:`line_boxes`); ``near_keep_bounds``
+    and ``far_keep_bounds`` the bounds of the keep share per range bin (:func:`keep_bounds` of
+    ``line_keep_*``, near: up to the near-line range, unscaled; far: up to the line range,
+    scaled by the far spacing ratio, as :func:`sense_frames` draws them).
     """
 
     scalars: NDArray[np.float64]
@@ -76,6 +88,8 @@ class ModelTables(NamedTuple):
     near_boxes: NDArray[np.float64]
     far_boxes: NDArray[np.float64]
     line_points_max: int
+    near_keep_bounds: NDArray[np.float64]
+    far_keep_bounds: NDArray[np.float64]
 
 
 class DistortionTables(NamedTuple):
@@ -289,6 +303,173 @@ def visible_floor_points_boxed(
     return out[:k]
 
 
+# A candidate's distance (m) is taken as ``sqrt(dx^2 + dy^2)``, within a few units in the last
+# place of ``np.hypot``'s; where it lies within this share of itself of a bound it is compared
+# against, the exact ``np.hypot`` decides.
+_NEAR_TIE = 1e-12
+# Squared distances (m^2) outside which ``sqrt(dx^2 + dy^2)`` may lose precision: ``np.hypot``.
+_D2_MIN, _D2_MAX = 1e-200, 1e200
+#: Width (m) of the range bins of :func:`keep_bounds`.
+KEEP_BIN_M = 0.01
+# How far (m) each bin of :func:`keep_bounds` reaches beyond its edges: far more than the
+# distance's rounding (a few ulps of at most 1 km) and the bin index's.
+_KEEP_BIN_REACH = 1e-9
+
+
+def keep_bounds(
+    keep_d: NDArray[np.float64],
+    keep_v: NDArray[np.float64],
+    scale: float | None,
+    range_max: float,
+) -> NDArray[np.float64]:
+    """(B, 2) the least and the greatest share (0..1) a line candidate at a range in bin ``b``
+    (``b * KEEP_BIN_M .. (b + 1) * KEEP_BIN_M`` m, reached ``_KEEP_BIN_REACH`` beyond) can
+    draw against in :func:`kept_floor_points`, for ranges up to ``range_max`` (m): the share is
+    ``np.interp(range, keep_d, keep_v)`` (``scale`` not None: times ``scale``, at most 1), which
+    is piecewise linear, so its extremes over a bin are among its values at the bin's ends and
+    the knots within; each bound is widened by ``1e-12`` (the interpolation's rounding is a few
+    ulps). No rows (every share then computed) for a non-finite table, a ``scale`` not above
+    0, or a range beyond 1 km.
+    """
+    d, v = np.asarray(keep_d, float), np.asarray(keep_v, float)
+    if (
+        len(d) == 0
+        or not (np.all(np.isfinite(d)) and np.all(np.isfinite(v)))
+        or not np.all(np.diff(d) >= 0.0)
+        or (scale is not None and not (math.isfinite(scale) and scale > 0.0))
+        or not 0.0 <= range_max <= 1e3
+    ):
+        return np.empty((0, 2))
+    n = math.ceil(range_max / KEEP_BIN_M) + 1
+    out = np.empty((n, 2))
+    for b in range(n):
+        lo, hi = b * KEEP_BIN_M - _KEEP_BIN_REACH, (b + 1) * KEEP_BIN_M + _KEEP_BIN_REACH
+        at = np.interp(np.r_[lo, hi], d, v)
+        inside = v[(d >= lo) & (d <= hi)]
+        low, high = (
+            min(at.min(), inside.min(initial=math.inf)),
+            max(at.max(), inside.max(initial=-math.inf)),
+        )
+        low, high = low - 1e-12, high + 1e-12
+        if scale is not None:
+            low, high = min(low * scale, 1.0) - 1e-12, min(high * scale, 1.0) + 1e-12
+        out[b] = low, high
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def kept_floor_points(
+    points_fcs: NDArray[np.float64],
+    boxes: NDArray[np.float64],
+    camera_pose: NDArray[np.float64],
+    range_min: float,
+    range_max: float,
+    robots_xy: NDArray[np.float64],
+    robot_radius: NDArray[np.float64],
+    keep_d: NDArray[np.float64],
+    keep_v: NDArray[np.float64],
+    scaled: bool,
+    scale: float,
+    bounds: NDArray[np.float64],
+    rng: np.random.Generator,
+    out: NDArray[np.float64],
+    k: int,
+) -> int:
+    """The line candidates a frame keeps: :func:`visible_floor_points_boxed`'s points (RCS, m),
+    in its order, each drawing one uniform ``u`` from ``rng`` and kept when ``u`` is below its
+    share ``interp_scalar(|q|, keep_d, keep_v)`` at its range ``|q| = np.hypot(q)`` (m;
+    ``scaled``: that share times ``scale``, at most 1), written to ``out[k:]``; returns the new
+    row count.
+
+    The same points, draws and floats as the visibility kernel followed by the share test, for
+    less: a candidate's distance is ``sqrt(dx^2 + dy^2)`` (``np.hypot`` only where it ties
+    with a range bound or a robot's near edge within ``_NEAR_TIE`` of itself), and ``u`` is
+    first held against the bounds of the share in the candidate's range bin (``bounds``,
+    :func:`keep_bounds`): only a ``u`` between them gets the share itself.
+    """
+    x, y, th = camera_pose[0], camera_pose[1], camera_pose[2]
+    c, s = np.cos(th), np.sin(th)
+    nr = robots_xy.shape[0]
+    rb = np.empty(nr)
+    near_edge = np.empty(nr)
+    half = np.empty(nr)
+    rdx = np.empty(nr)
+    rdy = np.empty(nr)
+    wide = np.empty(nr, np.bool_)  # the camera is (about) inside the robot: no shortcut
+    for j in range(nr):
+        dx, dy = robots_xy[j, 0] - x, robots_xy[j, 1] - y
+        d = np.hypot(dx, dy)
+        rb[j] = np.arctan2(dy, dx)
+        near_edge[j] = d - robot_radius[j]
+        half[j] = np.arcsin(min(max(robot_radius[j] / max(d, 1e-6), 0.0), 1.0))
+        rdx[j], rdy[j] = dx, dy
+        wide[j] = half[j] > 0.5 * np.pi - 1e-6
+    reach = range_max + _BOX_MARGIN
+    n = points_fcs.shape[0]
+    n_bins = bounds.shape[0]
+    per_bin = 1.0 / KEEP_BIN_M
+    for b in range(boxes.shape[0]):
+        if boxes[b, 1] < x - reach or boxes[b, 0] > x + reach:
+            continue
+        if boxes[b, 3] < y - reach or boxes[b, 2] > y + reach:
+            continue
+        for i in range(b * LINE_BLOCK, min((b + 1) * LINE_BLOCK, n)):
+            dx, dy = points_fcs[i, 0] - x, points_fcs[i, 1] - y
+            if abs(dx) > range_max or abs(dy) > range_max:
+                continue
+            d2 = dx * dx + dy * dy
+            d = math.sqrt(d2)
+            exact = False
+            if (
+                not (_D2_MIN < d2 < _D2_MAX)
+                or abs(d - range_max) <= _NEAR_TIE * d
+                or abs(d - range_min) <= _NEAR_TIE * d
+            ):
+                d = np.hypot(dx, dy)
+                exact = True
+            if d > range_max or d <= range_min:
+                continue
+            hidden = False
+            have_bearing = False
+            bb = 0.0
+            for j in range(nr):
+                if not exact and abs(d - near_edge[j]) <= _NEAR_TIE * d:
+                    d = np.hypot(dx, dy)
+                    exact = True
+                if d <= near_edge[j]:
+                    continue
+                if not wide[j]:
+                    dot = dx * rdx[j] + dy * rdy[j]
+                    if dot <= 0.0:
+                        continue
+                    cross = abs(dx * rdy[j] - dy * rdx[j])
+                    if cross > robot_radius[j] * d * (1.0 + 1e-9) + 1e-12:
+                        continue
+                if not have_bearing:
+                    bb = np.arctan2(dy, dx)
+                    have_bearing = True
+                diff = abs(np.pi - (np.pi - (bb - rb[j])) % (2 * np.pi))
+                if diff < half[j]:
+                    hidden = True
+                    break
+            if hidden:
+                continue
+            u = rng.random()
+            at = int(d * per_bin) if d < n_bins * KEEP_BIN_M else n_bins
+            if at < n_bins and u >= bounds[at, 1]:
+                continue
+            px, py = c * dx + s * dy, -s * dx + c * dy
+            if at >= n_bins or u >= bounds[at, 0]:  # between the bounds: the share itself
+                share = interp_scalar(np.hypot(px, py), keep_d, keep_v)
+                if scaled:
+                    share = min(share * scale, 1.0)
+                if not u < share:
+                    continue
+            out[k, 0], out[k, 1] = px, py
+            k += 1
+    return k
+
+
 @numba.njit(cache=True, nogil=True)
 def sense_frames(
     poses: NDArray[np.float64],
@@ -362,6 +543,7 @@ def sense_frames(
     others_team = np.empty(k, np.int64)
     sigma_post = np.empty(4)
     row = np.empty(OBSTACLE_COLUMNS)
+    kept = np.empty((tab.near_lines.shape[0] + tab.far_lines.shape[0], 2))
 
     for q in range(m):
         me = observers[q]
@@ -497,7 +679,7 @@ def sense_frames(
             o_at += 1
 
         # ---- line points: near candidates, then the far ones, kept by the share at range
-        near = visible_floor_points_boxed(
+        n_kept = kept_floor_points(
             tab.near_lines,
             tab.near_boxes,
             pose,
@@ -505,8 +687,16 @@ def sense_frames(
             min(near_m, line_range),
             others_xy,
             others_r,
+            tab.line_keep_d,
+            tab.line_keep_v,
+            False,
+            1.0,
+            tab.near_keep_bounds,
+            rng,
+            kept,
+            0,
         )
-        far_pts = visible_floor_points_boxed(
+        n_kept = kept_floor_points(
             tab.far_lines,
             tab.far_boxes,
             pose,
@@ -514,21 +704,15 @@ def sense_frames(
             line_range,
             others_xy,
             others_r,
+            tab.line_keep_d,
+            tab.line_keep_v,
+            True,
+            far_m,
+            tab.far_keep_bounds,
+            rng,
+            kept,
+            n_kept,
         )
-        n_near, n_pts = near.shape[0], near.shape[0] + far_pts.shape[0]
-        kept = np.empty((n_pts, 2))
-        n_kept = 0
-        for i in range(n_pts):
-            if i < n_near:
-                px, py = near[i, 0], near[i, 1]
-            else:
-                px, py = far_pts[i - n_near, 0], far_pts[i - n_near, 1]
-            share = interp_scalar(np.hypot(px, py), tab.line_keep_d, tab.line_keep_v)
-            if i >= n_near:
-                share = min(share * far_m, 1.0)
-            if rng.random() < share:
-                kept[n_kept, 0], kept[n_kept, 1] = px, py
-                n_kept += 1
         pts = sample_line_points(
             kept[:n_kept], rng, 1.0, tab.line_sigma_d, tab.line_sigma_v, tab.line_points_max
         )
