@@ -383,9 +383,12 @@ def kept_floor_points(
 
     The same points, draws and floats as the visibility kernel followed by the share test, for
     less: a candidate's distance is ``sqrt(dx^2 + dy^2)`` (``np.hypot`` only where it ties
-    with a range bound or a robot's near edge within ``_NEAR_TIE`` of itself), and ``u`` is
-    first held against the bounds of the share in the candidate's range bin (``bounds``,
-    :func:`keep_bounds`): only a ``u`` between them gets the share itself.
+    with a range bound or a robot's near edge within ``_NEAR_TIE`` of itself); each box's
+    points are tested only against the robots that may hide one of them (those whose near edge
+    is within the disc around the box's points, or whose shadow's sine bound does not clear the
+    disc, by the shortcut's margins); and ``u`` is first held against the bounds of the share
+    in the candidate's range bin (``bounds``, :func:`keep_bounds`): only a ``u`` between them
+    gets the share itself.
     """
     x, y, th = camera_pose[0], camera_pose[1], camera_pose[2]
     c, s = np.cos(th), np.sin(th)
@@ -396,6 +399,7 @@ def kept_floor_points(
     rdx = np.empty(nr)
     rdy = np.empty(nr)
     wide = np.empty(nr, np.bool_)  # the camera is (about) inside the robot: no shortcut
+    rn = np.empty(nr)
     for j in range(nr):
         dx, dy = robots_xy[j, 0] - x, robots_xy[j, 1] - y
         d = np.hypot(dx, dy)
@@ -403,16 +407,36 @@ def kept_floor_points(
         near_edge[j] = d - robot_radius[j]
         half[j] = np.arcsin(min(max(robot_radius[j] / max(d, 1e-6), 0.0), 1.0))
         rdx[j], rdy[j] = dx, dy
+        rn[j] = d
         wide[j] = half[j] > 0.5 * np.pi - 1e-6
     reach = range_max + _BOX_MARGIN
     n = points_fcs.shape[0]
     n_bins = bounds.shape[0]
     per_bin = 1.0 / KEEP_BIN_M
+    near = np.empty(nr, np.int64)  # the robots that may hide a point of the box
     for b in range(boxes.shape[0]):
         if boxes[b, 1] < x - reach or boxes[b, 0] > x + reach:
             continue
         if boxes[b, 3] < y - reach or boxes[b, 2] > y + reach:
             continue
+        # The box's points lie within ``e`` of its centre ``(mx, my)`` from the camera (m): a
+        # robot whose near edge is beyond ``|m| + e``, or whose shadow's sine bound clears
+        # the whole disc, cannot hide any of them (each test with the shortcut's margins).
+        mx = 0.5 * (boxes[b, 0] + boxes[b, 1]) - x
+        my = 0.5 * (boxes[b, 2] + boxes[b, 3]) - y
+        ex, ey = boxes[b, 1] - boxes[b, 0], boxes[b, 3] - boxes[b, 2]
+        e = 0.5 * math.sqrt(ex * ex + ey * ey) * (1.0 + 1e-9) + 1e-9
+        far_side = math.sqrt(mx * mx + my * my) * (1.0 + 1e-9) + e
+        n_near = 0
+        for j in range(nr):
+            if not wide[j]:
+                if far_side < near_edge[j] - 1e-9 * (1.0 + abs(near_edge[j])):
+                    continue
+                cross = abs(mx * rdy[j] - my * rdx[j]) - e * rn[j] * (1.0 + 1e-9)
+                if cross > robot_radius[j] * far_side * (1.0 + 1e-9) + 1e-9:
+                    continue
+            near[n_near] = j
+            n_near += 1
         for i in range(b * LINE_BLOCK, min((b + 1) * LINE_BLOCK, n)):
             dx, dy = points_fcs[i, 0] - x, points_fcs[i, 1] - y
             if abs(dx) > range_max or abs(dy) > range_max:
@@ -432,7 +456,8 @@ def kept_floor_points(
             hidden = False
             have_bearing = False
             bb = 0.0
-            for j in range(nr):
+            for jj in range(n_near):
+                j = near[jj]
                 if not exact and abs(d - near_edge[j]) <= _NEAR_TIE * d:
                     d = np.hypot(dx, dy)
                     exact = True
