@@ -17,7 +17,6 @@ from omnisoccer.core.config import CameraTiming, load_robot
 from omnisoccer.core.realism import load_realism
 from omnisoccer.hal.camera import CameraFrame
 from omnisoccer.hal.detections import Detections
-from omnisoccer.sim.camera.kernels import visible_floor_points
 from omnisoccer.sim.camera.model import DetectionModel
 from omnisoccer.sim.camera.model_reference import detect_reference, kept_floor_points_reference
 from omnisoccer.sim.camera.render import RenderOptions
@@ -28,7 +27,6 @@ from omnisoccer.sim.camera.sensing import (
     kept_floor_points,
     line_boxes,
     python_hypot,
-    visible_floor_points_boxed,
 )
 from omnisoccer.sim.cameras import CameraRig
 from omnisoccer.sim.realism import CameraDistortion, as_built, detection_calibration
@@ -155,29 +153,12 @@ def test_python_hypot_is_cpythons() -> None:
     assert python_hypot(0.0, -0.0) == 0.0 and python_hypot(3.0, 4.0) == 5.0
 
 
-def test_boxed_floor_points_equal_the_kernel() -> None:
-    rng = np.random.default_rng(3)
-    g = FieldGeometry(load_field("persia2003"))
-    for pts in (g.line_points(0.02), rng.uniform(-7.0, 7.0, (3000, 2))):
-        boxes = line_boxes(pts)
-        for trial in range(200):
-            pose = np.array([*rng.uniform(-7.0, 7.0, 2), rng.uniform(-4.0, 4.0)])
-            k = int(rng.integers(0, 9))
-            robots = pose[:2] + rng.normal(0.0, 2.0 if trial % 2 else 0.5, (k, 2))
-            radius = rng.uniform(0.05, 0.4, k)
-            if trial % 5 == 0 and k:
-                robots[0] = pose[:2] + rng.normal(0.0, 0.05, 2)  # the camera inside a robot
-            lo, hi = rng.uniform(0.0, 1.0), rng.uniform(0.5, 7.0)
-            want = visible_floor_points(pts, pose, lo, hi, robots, radius)
-            got = visible_floor_points_boxed(pts, boxes, pose, lo, hi, robots, radius)
-            assert got.shape == want.shape and np.array_equal(got, want)
-
-
 def test_kept_floor_points_equal_visibility_then_the_share_draw() -> None:
-    """The fused kernel (distances by ``sqrt``, shares by their bin's bounds) keeps the twin's
-    points and draws: across the field, with the range bounds and robots' near edges set to a
-    candidate's exact distance (where ``sqrt`` and ``np.hypot`` may part), with and without
-    the bounds (every share then computed)."""
+    """The fused kernel (boxes, distances by ``sqrt``, occlusion by cross products, shares by
+    their bin's bounds) keeps the twin's points and draws: on the field's lines and scattered
+    points, robots near and far and the camera inside one, with the range bounds and robots'
+    near edges set to a candidate's exact distance (where ``sqrt`` and ``np.hypot`` may part),
+    with and without the bounds (every share then computed)."""
     rng = np.random.default_rng(5)
     g = FieldGeometry(load_field("persia2003"))
     keep_d = np.arange(0.25, 6.0, 0.5)
@@ -190,6 +171,8 @@ def test_kept_floor_points_equal_visibility_then_the_share_draw() -> None:
             k = int(rng.integers(0, 9))
             robots = pose[:2] + rng.normal(0.0, 2.0 if trial % 2 else 0.5, (k, 2))
             radius = rng.uniform(0.05, 0.4, k)
+            if trial % 5 == 0 and k:
+                robots[0] = pose[:2] + rng.normal(0.0, 0.05, 2)  # the camera inside a robot
             lo, hi = rng.uniform(0.0, 1.0), rng.uniform(0.5, 7.0)
             if trial % 3 == 0:  # bounds on candidates' own distances
                 d = np.hypot(*(pts - pose[:2]).T)

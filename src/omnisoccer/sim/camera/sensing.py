@@ -222,87 +222,6 @@ def line_boxes(points: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
-@numba.njit(cache=True, nogil=True)
-def visible_floor_points_boxed(
-    points_fcs: NDArray[np.float64],
-    boxes: NDArray[np.float64],
-    camera_pose: NDArray[np.float64],
-    range_min: float,
-    range_max: float,
-    robots_xy: NDArray[np.float64],
-    robot_radius: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """``kernels.visible_floor_points``: the same points in their order, to the bit, for less.
-
-    It skips each run of ``LINE_BLOCK`` points whose box (:func:`line_boxes`) lies outside
-    the square of ``range_max`` around the camera, and decides most points' occlusion without
-    angles: robot ``j`` (centre at ``r_j`` from the camera, radius ``rho_j``) hides a point at
-    ``p`` (distance ``d`` beyond its near edge) when the angle between ``p`` and ``r_j`` is
-    under ``asin(rho_j / |r_j|)``; with ``p . r_j > 0`` that angle's sine is
-    ``|p x r_j| / (d |r_j|)``, so ``|p x r_j| > rho_j d (1 + 1e-9)`` clears the point (and
-    ``p . r_j <= 0`` clears it unless the camera stands within the robot). Only the points
-    these tests leave open get the kernel's own test on bearings, at the kernel's arithmetic.
-    """
-    x, y, th = camera_pose[0], camera_pose[1], camera_pose[2]
-    c, s = np.cos(th), np.sin(th)
-    nr = robots_xy.shape[0]
-    rb = np.empty(nr)
-    near_edge = np.empty(nr)
-    half = np.empty(nr)
-    rdx = np.empty(nr)
-    rdy = np.empty(nr)
-    wide = np.empty(nr, np.bool_)  # the camera is (about) inside the robot: no shortcut
-    for j in range(nr):
-        dx, dy = robots_xy[j, 0] - x, robots_xy[j, 1] - y
-        d = np.hypot(dx, dy)
-        rb[j] = np.arctan2(dy, dx)
-        near_edge[j] = d - robot_radius[j]
-        half[j] = np.arcsin(min(max(robot_radius[j] / max(d, 1e-6), 0.0), 1.0))
-        rdx[j], rdy[j] = dx, dy
-        wide[j] = half[j] > 0.5 * np.pi - 1e-6
-    reach = range_max + _BOX_MARGIN
-    n = points_fcs.shape[0]
-    out = np.empty((n, 2))
-    k = 0
-    for b in range(boxes.shape[0]):
-        if boxes[b, 1] < x - reach or boxes[b, 0] > x + reach:
-            continue
-        if boxes[b, 3] < y - reach or boxes[b, 2] > y + reach:
-            continue
-        for i in range(b * LINE_BLOCK, min((b + 1) * LINE_BLOCK, n)):
-            dx, dy = points_fcs[i, 0] - x, points_fcs[i, 1] - y
-            if abs(dx) > range_max or abs(dy) > range_max:
-                continue
-            d = np.hypot(dx, dy)
-            if d > range_max or d <= range_min:
-                continue
-            hidden = False
-            have_bearing = False
-            bb = 0.0
-            for j in range(nr):
-                if d <= near_edge[j]:
-                    continue
-                if not wide[j]:
-                    dot = dx * rdx[j] + dy * rdy[j]
-                    if dot <= 0.0:
-                        continue
-                    cross = abs(dx * rdy[j] - dy * rdx[j])
-                    if cross > robot_radius[j] * d * (1.0 + 1e-9) + 1e-12:
-                        continue
-                if not have_bearing:
-                    bb = np.arctan2(dy, dx)
-                    have_bearing = True
-                diff = abs(np.pi - (np.pi - (bb - rb[j])) % (2 * np.pi))
-                if diff < half[j]:
-                    hidden = True
-                    break
-            if not hidden:
-                out[k, 0] = c * dx + s * dy
-                out[k, 1] = -s * dx + c * dy
-                k += 1
-    return out[:k]
-
-
 # A candidate's distance (m) is taken as ``sqrt(dx^2 + dy^2)``, within a few units in the last
 # place of ``np.hypot``'s; where it lies within this share of itself of a bound it is compared
 # against, the exact ``np.hypot`` decides.
@@ -375,20 +294,31 @@ def kept_floor_points(
     out: NDArray[np.float64],
     k: int,
 ) -> int:
-    """The line candidates a frame keeps: :func:`visible_floor_points_boxed`'s points (RCS, m),
-    in its order, each drawing one uniform ``u`` from ``rng`` and kept when ``u`` is below its
-    share ``interp_scalar(|q|, keep_d, keep_v)`` at its range ``|q| = np.hypot(q)`` (m;
-    ``scaled``: that share times ``scale``, at most 1), written to ``out[k:]``; returns the new
-    row count.
+    """The line candidates a frame keeps: the points of ``points_fcs`` (FCS, m) that
+    ``kernels.visible_floor_points`` sees (RCS, m), in its order, each drawing one uniform
+    ``u`` from ``rng`` and kept when ``u`` is below its share
+    ``interp_scalar(|q|, keep_d, keep_v)`` at its range ``|q| = np.hypot(q)`` (m; ``scaled``:
+    that share times ``scale``, at most 1), written to ``out[k:]``; returns the new row count.
+    ``boxes`` are the points' boxes (:func:`line_boxes`).
 
-    The same points, draws and floats as the visibility kernel followed by the share test, for
-    less: a candidate's distance is ``sqrt(dx^2 + dy^2)`` (``np.hypot`` only where it ties
-    with a range bound or a robot's near edge within ``_NEAR_TIE`` of itself); each box's
-    points are tested only against the robots that may hide one of them (those whose near edge
-    is within the disc around the box's points, or whose shadow's sine bound does not clear the
-    disc, by the shortcut's margins); and ``u`` is first held against the bounds of the share
-    in the candidate's range bin (``bounds``, :func:`keep_bounds`): only a ``u`` between them
-    gets the share itself.
+    The same points, draws and floats as the visibility kernel followed by the share test
+    (``model_reference.kept_floor_points_reference``), for less:
+
+    - it skips each run of ``LINE_BLOCK`` points whose box lies outside the square of
+      ``range_max`` around the camera;
+    - a candidate's distance is ``sqrt(dx^2 + dy^2)`` (``np.hypot`` only where it ties with a
+      range bound or a robot's near edge within ``_NEAR_TIE`` of itself);
+    - it decides most points' occlusion without angles: robot ``j`` (centre at ``r_j`` from the
+      camera, radius ``rho_j``) hides a point at ``p`` (distance ``d`` beyond its near edge)
+      when the angle between ``p`` and ``r_j`` is under ``asin(rho_j / |r_j|)``; with
+      ``p . r_j > 0`` that angle's sine is ``|p x r_j| / (d |r_j|)``, so
+      ``|p x r_j| > rho_j d (1 + 1e-9)`` clears the point (and ``p . r_j <= 0`` clears it
+      unless the camera stands within the robot); the same bound on the disc around a box's
+      points (and its far side against the near edge) leaves out the robots that cannot hide
+      any of them. Only the points these tests leave open get the kernel's own test on
+      bearings, at the kernel's arithmetic;
+    - ``u`` is first held against the bounds of the share in the candidate's range bin
+      (``bounds``, :func:`keep_bounds`): only a ``u`` between them gets the share itself.
     """
     x, y, th = camera_pose[0], camera_pose[1], camera_pose[2]
     c, s = np.cos(th), np.sin(th)
