@@ -79,9 +79,9 @@ def test_aim_shaping_rewards_turning_the_holding_kicker_to_the_goal():
     tr = sim.truth()
     x, y, _ = tr.robot_poses[0].tolist()
     bx, by = tr.ball_pos[:2].tolist()
-    aim = abs(math.remainder(math.atan2(-by, hx - bx) - math.atan2(by - y, bx - x), math.tau))
+    aim = abs(math.remainder(math.atan2(-y, hx - x) - math.atan2(by - y, bx - x), math.tau))
     assert ep._potentials(0)[2] == pytest.approx(aim, abs=1e-12)
-    assert 0.0 < aim <= math.pi / 4 + 0.05
+    assert 0.0 < aim <= math.pi / 4 + 0.1
     # Standing still: no change of the aim, no reward; the shaping sums to the aim's change.
     _, r, *_ = env.step(env.codec.encode())
     assert abs(r) < 0.01
@@ -96,3 +96,16 @@ def test_aim_shaping_rewards_turning_the_holding_kicker_to_the_goal():
     change = start_aim - ep._potentials(0)[2]
     assert abs(change) > 0.05
     assert total == pytest.approx(change, abs=1e-9)
+
+
+def test_a_kicked_ball_keeps_the_aim():
+    env = ShootEnv(start="mouth", stack="truth", obs="truth", realism="ideal", time_limit_s=1.0)
+    env.reset(seed=5)
+    ep, sim = env.episode, env.episode.sim
+    before, ball0 = ep._potentials(0), sim.truth().ball_pos[:2].copy()
+    fire = env.codec.encode(kicker=sim.ball_in_mouth(0))
+    for _ in range(5):
+        env.step(fire)
+    after = ep._potentials(0)
+    assert float(np.hypot(*(sim.truth().ball_pos[:2] - ball0))) > 0.5  # the ball flew off
+    assert after[2] == pytest.approx(before[2], abs=0.02)  # along the line the aim measures

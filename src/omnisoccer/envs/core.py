@@ -25,11 +25,13 @@ Options (keyword arguments of every environment):
 | ``stack`` | ``"full"`` | ``"full"`` (cameras, localization, fusion) or ``"truth"`` (perception
   from the simulator, ``envs.truth``: a cheaper ablation) |
 
-The learner's *aim* is the angle at the ball (rad, 0 to pi) between the learner-to-ball
-direction and the ball-to-goal direction (the centre of the goal it attacks): 0 when the
-robot stands behind the ball on the line to the goal, as a kicker holding the ball must to
-shoot straight. Like the other two terms, its shaping is the change of a potential (the aim,
-the distances) between steps, so it rewards getting there, not staying. ``kick_margin``
+The learner's *aim* is the angle at the learner (rad, 0 to pi) between its directions to the
+ball and to the centre of the goal it attacks: 0 when the ball lies on the robot's line to the
+goal, as it does when the kicker holding the ball points at the goal. A kicked ball keeps the
+aim as it flies off along the kicker's line (the robot standing still), so the term rewards
+lining up, not the kick's outcome, which the goal reward and the ball's shaping judge. Like the
+other two terms, its shaping is the change of a potential (the aim, the distances) between
+steps, so it rewards getting there, not staying. ``kick_margin``
 (0 to 2) changes what an action fires (``envs.pilot``): with a margin, a policy that does
 not yet know what it wants holds the ball instead of firing it in a quarter of its steps.
 """
@@ -170,9 +172,9 @@ class Episode:
         bx, by = tr.ball_pos[:2].tolist()
         x, y = tr.robot_poses[i, :2].tolist()
         gx = d * self.sim.field.half_length
-        to_goal = math.atan2(-by, gx - bx)
-        from_robot = math.atan2(by - y, bx - x)
-        aim = abs(math.remainder(to_goal - from_robot, math.tau))
+        to_goal = math.atan2(-y, gx - x)
+        to_ball = math.atan2(by - y, bx - x)
+        aim = abs(math.remainder(to_goal - to_ball, math.tau))
         return math.hypot(gx - bx, by), math.hypot(bx - x, by - y), aim
 
     def shaping(self, k: int, events: StepEvents | None = None) -> float:
