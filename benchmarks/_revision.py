@@ -6,6 +6,7 @@ Not a benchmark itself (``run_all.py`` skips modules whose name starts with ``_`
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
@@ -38,6 +39,15 @@ def export(rev: str, into: Path, who: str) -> Path:
         # git's own archive; the "data" filter (Python >= 3.11.4) refuses links out of it
         t.extractall(into, **({"filter": "data"} if hasattr(tarfile, "data_filter") else {}))
     return into
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """A lock-step benchmark's options: ``--old REV``, ``--old-tree DIR``, ``--rounds`` and the
+    hidden ``--worker`` (each script adds its own ``--block``)."""
+    ap.add_argument("--old", help="lock step against this git revision (e.g. main)")
+    ap.add_argument("--old-tree", type=Path, help="lock step against this checkout")
+    ap.add_argument("--rounds", type=int, default=10, help="lock-step rounds (--quick: 4)")
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
 
 
 def alternate(

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _revision import alternate, export, ratios
+from _revision import add_arguments, alternate, export, ratios
 
 
 def _measure(env, steps: int, seed: int, parallel: bool = False) -> dict:
@@ -108,12 +108,9 @@ def worker(name: str) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="300 steps per environment, not 3000")
-    ap.add_argument("--old", help="lock step against this git revision (e.g. main)")
-    ap.add_argument("--old-tree", type=Path, help="lock step against this checkout")
+    add_arguments(ap)
     ap.add_argument("--env", default="shoot", help="the lock step's environment (see above)")
-    ap.add_argument("--rounds", type=int, default=10, help="lock-step rounds (--quick: 4)")
     ap.add_argument("--block", type=int, default=1000, help="steps per round and tree")
-    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
         worker(args.env)

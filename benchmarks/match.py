@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _revision import alternate, export, ratios
+from _revision import add_arguments, alternate, export, ratios
 from omnisoccer.match.runner import load_match
 
 
@@ -122,12 +122,9 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="20 simulated seconds instead of 120")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--realism", default="realistic", help="realism profile (name or TOML)")
-    ap.add_argument("--old", help="lock step against this git revision (e.g. main)")
-    ap.add_argument("--old-tree", type=Path, help="lock step against this checkout")
+    add_arguments(ap)
     ap.add_argument("--field", default="persia2003", help="the lock step's field preset")
-    ap.add_argument("--rounds", type=int, default=10, help="lock-step rounds (--quick: 4)")
     ap.add_argument("--block", type=float, default=5.0, help="simulated s per round and tree")
-    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
         worker(args.field, args.seed, args.realism)
