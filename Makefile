@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: play test bench lint clean
+.PHONY: play test bench lint clean clean-kernels
 
 $(BIN)/omnisoccer: pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -35,3 +35,8 @@ lint: $(BIN)/omnisoccer
 
 clean:
 	rm -rf $(VENV) build *.egg-info src/*.egg-info
+
+# numba's cache checks each kernel's own source file only: after editing a kernel that kernels
+# in other files call, drop every cached kernel (the next run compiles them again).
+clean-kernels:
+	find src -path '*/__pycache__/*' \( -name '*.nbi' -o -name '*.nbc' \) -delete
