@@ -76,6 +76,28 @@ def test_a_bad_tuning_is_refused_with_key_and_reason(tmp_path):
         load_tuning(path)
 
 
+def test_a_profile_may_name_a_tuning_file_that_sets_the_line_fits_iterations(tmp_path):
+    """A team's own profile on the realistic world, with fewer RPROP iterations per tracking
+    fit: every robot of the match fits with them, the rest of the tuning as before."""
+    from omnisoccer.agent.tuning import load_tuning
+    from omnisoccer.localization.frame_fix import F_ITERS
+    from omnisoccer.match.runner import load_match
+
+    tuning = tmp_path / "tuning-fast.toml"
+    tuning.write_text('base = "realistic"\nname = "fast"\n[localizer]\nline_iterations = 10\n')
+    profile = tmp_path / "realism-fast.toml"
+    profile.write_text(f'base = "realistic"\nname = "fast"\nrobot_tuning = "{tuning}"\n')
+    m = load_match("persia2003", seed=1, realism=str(profile))
+    lines = [a.localizer.params.lines for a in m.agents]
+    assert [ln.iterations for ln in lines] == [10] * len(m.agents)
+    assert {ln.cov_inflation for ln in lines} == {8.0}  # the realistic tuning's, inherited
+    assert m.agents[0].localizer._fixer.fc[F_ITERS] == 10.0  # what the compiled fix reads
+    bad = tmp_path / "t.toml"
+    bad.write_text('name = "t"\n[localizer]\nline_iterations = 0\n')
+    with pytest.raises(ConfigError, match=r"localizer\.line_iterations = 0: Input should be"):
+        load_tuning(bad)
+
+
 def test_the_realistic_tuning_gives_each_sighting_the_published_noise():
     from omnisoccer.agent.agent import AgentParams
     from omnisoccer.agent.tuning import load_tuning

@@ -41,6 +41,9 @@ class LocalizerTuning(ConfigModel):
         gate_chi2: the pose filter's Mahalanobis-squared gate for a fix.
         line_systematic_m: a near line point's error that does not average out over a fix's
             points (m, 1 sigma; scaled up for far points, ``LineMatchParams.systematic_m``).
+        line_iterations: RPROP iterations of a tracking line fit with many points
+            (``LineMatchParams.iterations``): fewer cost less CPU per frame and leave the fit
+            farther from its optimum (``scripts/line_fit_convergence.py`` measures both).
     """
 
     goal_bearing_sigma_deg: float | None = Field(default=None, gt=0.0, le=20.0)
@@ -49,6 +52,7 @@ class LocalizerTuning(ConfigModel):
     line_cov_inflation: float | None = Field(default=None, ge=1.0, le=1000.0)
     gate_chi2: float | None = Field(default=None, gt=0.0, le=1000.0)
     line_systematic_m: float | None = Field(default=None, ge=0.0, le=1.0)
+    line_iterations: int | None = Field(default=None, ge=1, le=200)
     mirror_calibration: bool | None = None
 
 
@@ -100,6 +104,8 @@ class RobotTuning(ConfigModel):
             lines["cov_inflation"] = t.line_cov_inflation
         if t.line_systematic_m is not None:
             lines["systematic_m"] = t.line_systematic_m
+        if t.line_iterations is not None:
+            lines["iterations"] = t.line_iterations
         if lines:
             top["lines"] = dataclasses.replace(base.lines, **lines)
         if t.mirror_calibration is not None:
