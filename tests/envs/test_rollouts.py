@@ -2,11 +2,14 @@
 sequence give the recorded observations, rewards, terminations, truncations and infos.
 
 The recordings (``data/rollouts.json``) are what the environments return; a change that
-means to keep the environments' results (a cheaper step) must keep them. Regenerate only for a
-change that means to alter what the environments return (a robot that plays otherwise):
-``python tests/envs/test_rollouts.py`` (it rewrites the file). A seeded match's floats differ
-between MuJoCo (and NumPy) versions and CPUs, so the comparison runs with the versions and
-the CPU features the file was recorded with (``_versions``) and is skipped, saying so, with others.
+means to keep the environments' results (a cheaper step) must keep them. A seeded match's
+floats differ between MuJoCo (and NumPy) versions and CPUs, so the file holds one recording
+per set of versions and CPU features (``_versions``): the comparison runs against the
+recording made with the running set and is skipped, saying so, when there is none.
+``python tests/envs/test_rollouts.py`` records the running set (replacing its earlier
+recording, keeping the others): for a set that has none yet, from a tree whose results are
+the recorded ones, or for a change that means to alter what the environments return (a robot
+that plays otherwise), then on every set of the file.
 """
 
 from __future__ import annotations
@@ -94,12 +97,20 @@ def versions() -> dict[str, str]:
     }
 
 
+def recordings() -> list[dict]:
+    """The file's recordings, one per set of versions (an older file's one recording alone)."""
+    data = json.loads(DATA.read_text()) if DATA.exists() else []
+    return [data] if isinstance(data, dict) else data
+
+
 @pytest.mark.parametrize("case", list(CASES))
 def test_seeded_rollout_repeats_the_recorded_one(case):
-    data = json.loads(DATA.read_text())
-    if data["_versions"] != versions():
-        pytest.skip(f"recorded with {data['_versions']}, running {versions()}")
-    recorded = data[case]
+    running = versions()
+    mine = [r for r in recordings() if r["_versions"] == running]
+    if not mine:
+        sets = [r["_versions"] for r in recordings()]
+        pytest.skip(f"recorded with {sets}, running {running}")
+    recorded = mine[0][case]
     now = rollout(case)
     assert now["first_obs"] == recorded["first_obs"]
     assert now["rewards"] == recorded["rewards"]
@@ -112,6 +123,8 @@ def test_seeded_rollout_repeats_the_recorded_one(case):
 
 if __name__ == "__main__":
     DATA.parent.mkdir(exist_ok=True)
-    out = {"_versions": versions(), **{c: rollout(c) for c in CASES}}
+    running = versions()
+    others = [r for r in recordings() if r["_versions"] != running]
+    out = [*others, {"_versions": running, **{c: rollout(c) for c in CASES}}]
     DATA.write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {DATA}")
+    print(f"wrote {DATA}: {len(out)} recordings, this one with {running}")
