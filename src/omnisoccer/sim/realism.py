@@ -43,7 +43,7 @@ from omnisoccer.core.realism import ImageRealism, RealismProfile
 from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.sim.camera.exposure import MirrorMount
 from omnisoccer.sim.camera.render import RenderOptions
-from omnisoccer.sim.camera.sensing import DistortionTables
+from omnisoccer.sim.camera.sensing import DistortionTables, distorted_line_points, radial_many
 from omnisoccer.sim.traction import Carpet, WheelBumps
 from omnisoccer.vision.noise import NoiseCalibration
 
@@ -59,9 +59,6 @@ STREAM_WORLD, STREAM_CAMERA, STREAM_LIGHT = 0, 1, 2
 STREAM_IMAGES = 4
 #: The motion's streams (numbered from 10): the carpet's grip, the bumps under the robots.
 STREAM_CARPET, STREAM_BUMPS = 10, 11
-
-# Nothing below this elevation (rad) is on the floor the camera maps (~30 m at 0.7 m height).
-_MIN_ELEVATION = 0.02
 
 
 def realism_rng(seed: int, stream: int) -> np.random.Generator:
@@ -404,11 +401,19 @@ class CameraDistortion:
         return base + self.jitter * (2.0 * self.rng.random() - 1.0)
 
     def _radial(self, bearing: NDArray, dist: NDArray, tilt: NDArray) -> NDArray:
-        """Distances read through a tilted mirror (NaN where the point leaves the floor)."""
-        tau_r = tilt[0] * np.cos(bearing) + tilt[1] * np.sin(bearing)
-        alpha = np.arctan2(self.height, dist) + tau_r
-        out = self.height / np.tan(np.maximum(alpha, _MIN_ELEVATION))
-        return np.where(alpha > _MIN_ELEVATION, out, np.nan)
+        """Distances (m) read through a mirror tilted by ``tilt`` (2,) (rad): a sighting at
+        ``bearing`` (rad), ``dist`` (m) is seen at the elevation ``atan2(h, dist)`` plus the
+        tilt along its bearing, ``t0 cos b + t1 sin b``, which the camera reads back as the
+        floor distance ``h / tan(elevation)``; NaN where the elevation falls to the minimum
+        (the point leaves the floor). Scalar maths per sighting (``sensing.radial_many``, the
+        batched kernel's), the same floats on every CPU."""
+        return radial_many(
+            np.ascontiguousarray(bearing, dtype=float),
+            np.ascontiguousarray(dist, dtype=float),
+            float(tilt[0]),
+            float(tilt[1]),
+            self.height,
+        )
 
     def apply(self, robot: int, det: Detections, accel_rcs: NDArray[np.float64]) -> Detections:
         """Robot ``robot``'s detections ``det`` (RCS) as its real camera would give them, with
@@ -437,12 +442,8 @@ class CameraDistortion:
         )
         obstacles = self._obstacles(det.obstacles, tilt, turn)
         pts = det.line_points_rcs
-        if len(pts):
-            bearing = np.arctan2(pts[:, 1], pts[:, 0])
-            dist = self._radial(bearing, np.hypot(pts[:, 0], pts[:, 1]), tilt)
-            keep = np.isfinite(dist)
-            bearing, dist = bearing[keep] + turn, dist[keep]
-            pts = np.column_stack([dist * np.cos(bearing), dist * np.sin(bearing)])
+        if len(pts):  # each point's bearing and distance as above, then turned
+            pts = distorted_line_points(pts, tilt[0], tilt[1], self.height, turn)
         return Detections(
             t=det.t, balls=tuple(balls), goals=goals, obstacles=obstacles, line_points_rcs=pts
         )

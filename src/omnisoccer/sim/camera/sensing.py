@@ -41,7 +41,7 @@ GOAL_COLOURS = ("yellow", "blue", "white", "other")
 GOAL_COLUMNS = 6
 #: Columns of the obstacle rows: bearing, distance, width, confidence, team (0, 1; -1 none).
 OBSTACLE_COLUMNS = 5
-# Nothing below this elevation (rad) is on the floor the camera maps (``sim.realism``'s).
+# Nothing below this elevation (rad) is on the floor the camera maps (~30 m at 0.7 m height).
 _MIN_ELEVATION = 0.02
 
 
@@ -204,6 +204,59 @@ def _radial(bearing: float, dist: float, t0: float, t1: float, height: float) ->
     return np.nan
 
 
+# The per-robot path (CameraDistortion.apply) and the batched kernel share the two below: the
+# C library's scalar functions give the same floats on every CPU, where NumPy's array
+# functions pick SIMD versions by the CPU's features (np.tan and np.arctan2 on AVX-512 differ
+# from the scalar ones in the last bit).
+@numba.njit(cache=True, nogil=True)
+def radial_many(
+    bearing: NDArray[np.float64], dist: NDArray[np.float64], t0: float, t1: float, height: float
+) -> NDArray[np.float64]:
+    """:func:`_radial` of each sighting: bearings (k,) (rad, RCS) and floor distances (k,)
+    (m) read through the mirror tilted by ``(t0, t1)`` (rad) at ``height`` (m): (k,) m, NaN
+    where a sighting leaves the floor."""
+    out = np.empty(bearing.shape[0])
+    for i in range(bearing.shape[0]):
+        out[i] = _radial(bearing[i], dist[i], t0, t1, height)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _distort_lines(
+    pts: NDArray[np.float64],
+    t0: float,
+    t1: float,
+    height: float,
+    turn: float,
+    out: NDArray[np.float64],
+    at: int,
+) -> int:
+    """Line points (k, 2) (m, RCS) read through the mirror tilted by ``(t0, t1)`` (rad) and
+    turned by ``turn`` (rad), written from row ``at`` of ``out`` (room for k rows) in their
+    order, those that leave the floor dropped; returns how many were written."""
+    n = 0
+    for i in range(pts.shape[0]):
+        px, py = pts[i, 0], pts[i, 1]
+        b = np.arctan2(py, px)
+        rr = _radial(b, np.hypot(px, py), t0, t1, height)
+        if math.isfinite(rr):
+            b = b + turn
+            out[at + n, 0] = rr * np.cos(b)
+            out[at + n, 1] = rr * np.sin(b)
+            n += 1
+    return n
+
+
+def distorted_line_points(
+    pts: NDArray[np.float64], t0: float, t1: float, height: float, turn: float
+) -> NDArray[np.float64]:
+    """(m, 2) line points (k, 2) (m, RCS) as the camera of a mirror tilted by ``(t0, t1)``
+    (rad) and turned by ``turn`` (rad) reads them, those that leave the floor dropped."""
+    pts = np.ascontiguousarray(pts, dtype=float)
+    out = np.empty((pts.shape[0], 2))
+    return out[: _distort_lines(pts, float(t0), float(t1), float(height), float(turn), out, 0)]
+
+
 #: Consecutive line points per box of :func:`line_boxes`.
 LINE_BLOCK = 16
 # A box is skipped only when it lies this far (m) beyond the range square, so rounding never
@@ -259,21 +312,18 @@ def keep_bounds(
         or not 0.0 <= range_max <= 1e3
     ):
         return np.empty((0, 2))
-    n = math.ceil(range_max / KEEP_BIN_M) + 1
-    out = np.empty((n, 2))
-    for b in range(n):
-        lo, hi = b * KEEP_BIN_M - _KEEP_BIN_REACH, (b + 1) * KEEP_BIN_M + _KEEP_BIN_REACH
-        at = np.interp(np.r_[lo, hi], d, v)
-        inside = v[(d >= lo) & (d <= hi)]
-        low, high = (
-            min(at.min(), inside.min(initial=math.inf)),
-            max(at.max(), inside.max(initial=-math.inf)),
-        )
-        low, high = low - 1e-12, high + 1e-12
-        if scale is not None:
-            low, high = min(low * scale, 1.0) - 1e-12, min(high * scale, 1.0) + 1e-12
-        out[b] = low, high
-    return out
+    b = np.arange(math.ceil(range_max / KEEP_BIN_M) + 1)
+    lo, hi = b * KEEP_BIN_M - _KEEP_BIN_REACH, (b + 1) * KEEP_BIN_M + _KEEP_BIN_REACH
+    # Every bin at once (a match builds these per robot model): the share at the bin's ends,
+    # and its knots within the bin (a bin x knot mask; none: no bound from them).
+    at_lo, at_hi = np.interp(lo, d, v), np.interp(hi, d, v)
+    within = (d[None, :] >= lo[:, None]) & (d[None, :] <= hi[:, None])
+    low = np.minimum(np.minimum(at_lo, at_hi), np.where(within, v, math.inf).min(axis=1))
+    high = np.maximum(np.maximum(at_lo, at_hi), np.where(within, v, -math.inf).max(axis=1))
+    low, high = low - 1e-12, high + 1e-12
+    if scale is not None:
+        low, high = np.minimum(low * scale, 1.0) - 1e-12, np.minimum(high * scale, 1.0) + 1e-12
+    return np.stack([low, high], axis=1)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -737,16 +787,7 @@ def sense_frames(
             o_out += 1
         o_at = o_out
         lines = _grow(lines, l_at + pts.shape[0])
-        n_line = 0
-        for i in range(pts.shape[0]):
-            px, py = pts[i, 0], pts[i, 1]
-            b = np.arctan2(py, px)
-            rr = _radial(b, np.hypot(px, py), t0, t1, height)
-            if math.isfinite(rr):
-                b = b + turn
-                lines[l_at + n_line, 0] = rr * np.cos(b)
-                lines[l_at + n_line, 1] = rr * np.sin(b)
-                n_line += 1
+        n_line = _distort_lines(pts, t0, t1, height, turn, lines, l_at)
         l_at += n_line
         nb[q], ng[q], no[q], nl[q] = b_at - b0, g_at - g0, o_at - o0, n_line
         latency[q] = base_latency
