@@ -92,3 +92,20 @@ def test_field_lines_distance():
     assert np.max(g.distance_to_lines(pts)) < 1e-9
     posts = g.goal_posts(1)
     assert posts[0, 1] < 0 < posts[1, 1] and np.all(posts[:, 0] == 6.0)
+
+
+def test_a_preset_read_twice_is_parsed_once_and_handed_out_fresh(tmp_path):
+    """Presets are parsed once per text (an environment reads them every episode); a caller
+    changing its dict changes neither the next read nor the parse kept."""
+    from omnisoccer.core import config
+
+    path = tmp_path / "robot-mine.toml"
+    path.write_text('base = "omni3"\nname = "mine"\nmass = 31.0\n[wheels]\nfriction = 0.7\n')
+    first = config.load_toml(path)
+    first["wheels"]["friction"] = -1.0
+    first.pop("base")
+    second = config.load_toml(path)
+    assert second == {"base": "omni3", "name": "mine", "mass": 31.0, "wheels": {"friction": 0.7}}
+    robot = load_robot(path)
+    assert (robot.name, robot.mass, robot.wheels.friction) == ("mine", 31.0, 0.7)
+    assert robot == load_robot(path) and load_robot("omni3").wheels.friction == 0.8

@@ -23,6 +23,7 @@ from omnisoccer.sim.camera.render import RenderOptions
 from omnisoccer.sim.camera.scene import Scene
 from omnisoccer.sim.camera.sensing import (
     KEEP_BIN_M,
+    LINE_BLOCK,
     keep_bounds,
     kept_floor_points,
     line_boxes,
@@ -304,3 +305,16 @@ def test_bad_arrays_get_a_clear_error() -> None:
     for observers, p in (([n], poses), ([0], poses[:, :2]), ([-1], poses)):
         with pytest.raises(SceneError, match="detect_many"):
             model.detect_many(0.0, p, np.zeros(3), np.array(observers), team, radius, 0.11, rng)
+
+
+def test_line_boxes_bound_each_run_of_points() -> None:
+    """Each box is its run's least and greatest x and y, the last (shorter) run's too."""
+    rng = np.random.default_rng(3)
+    for n in (1, LINE_BLOCK, LINE_BLOCK + 1, 5 * LINE_BLOCK - 3):
+        pts = rng.uniform(-9.0, 9.0, (n, 2))
+        boxes = line_boxes(pts)
+        assert boxes.shape == (-(-n // LINE_BLOCK), 4)
+        for b, run in enumerate(np.array_split(pts, range(LINE_BLOCK, n, LINE_BLOCK))):
+            want = [run[:, 0].min(), run[:, 0].max(), run[:, 1].min(), run[:, 1].max()]
+            assert boxes[b].tolist() == want
+    assert line_boxes(np.empty((0, 2))).shape == (0, 4)

@@ -141,3 +141,13 @@ def test_new_robot_takes_role_at_once():
         1.5,
     )
     assert roles == {1: "attacker", 2: "defender"}
+
+
+def test_ai_cores_share_their_output_sets_read_only():
+    """The play states' fuzzy sets are made once per resolution (every station builds an AI
+    Core per match) and cannot be changed through one AI Core."""
+    a, b = AiCore(), AiCore()
+    assert a._out is b._out and a._out.shape == (4, a.params.resolution)
+    with pytest.raises(ValueError):
+        a._out[0, 0] = 1.0
+    assert a.infer(-1.0, -1.0) == b.infer(-1.0, -1.0) < 0.25

@@ -18,6 +18,7 @@ the reason, e.g.::
 
 from __future__ import annotations
 
+import copy
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -297,10 +298,22 @@ def load_toml(path: str | Path) -> dict[str, Any]:
 
 
 def _parse_toml(text: str, source: str) -> dict[str, Any]:
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{source}: not valid TOML: {err}") from None
+    """The TOML ``text`` (read from ``source``) as a fresh dict the caller may change. A
+    match reads a dozen presets, an environment every episode: each text is parsed once."""
+    parsed = _PARSED.get(text)
+    if parsed is None:
+        try:
+            parsed = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as err:
+            raise ConfigError(f"{source}: not valid TOML: {err}") from None
+        if len(_PARSED) >= _PARSED_MAX:
+            _PARSED.clear()
+        _PARSED[text] = parsed
+    return copy.deepcopy(parsed)
+
+
+_PARSED: dict[str, dict[str, Any]] = {}  # TOML text -> its parse, never handed out
+_PARSED_MAX = 256
 
 
 def _preset_text(kind: str, name: str) -> tuple[str, str]:

@@ -19,11 +19,13 @@ tuning is :class:`AiCoreParams` (a team preset's ``[play_state]`` table).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import skfuzzy
+from numpy.typing import NDArray
 from pydantic import Field
 from pydantic.dataclasses import dataclass as params_dataclass
 
@@ -105,6 +107,24 @@ def ownership(
     return o
 
 
+@functools.lru_cache(maxsize=8)
+def _output_sets(resolution: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The output universe (``resolution``,) on [0, 1] and the four play states' triangular
+    sets on it (4, ``resolution``), read-only: every AI Core of a resolution shares them."""
+    u = np.linspace(0.0, 1.0, resolution)
+    out = np.stack(
+        [
+            skfuzzy.trimf(u, [0.0, 0.0, 1 / 3]),
+            skfuzzy.trimf(u, [0.0, 1 / 3, 2 / 3]),
+            skfuzzy.trimf(u, [1 / 3, 2 / 3, 1.0]),
+            skfuzzy.trimf(u, [2 / 3, 1.0, 1.0]),
+        ]
+    )
+    u.setflags(write=False)
+    out.setflags(write=False)
+    return u, out
+
+
 class AiCore:
     """Fuzzy play-state decision with smoothing and neighbour-only transitions.
 
@@ -114,16 +134,7 @@ class AiCore:
 
     def __init__(self, params: AiCoreParams | None = None) -> None:
         self.params = params = params or AiCoreParams()
-        u = np.linspace(0.0, 1.0, params.resolution)
-        self._u = u
-        self._out = np.stack(
-            [
-                skfuzzy.trimf(u, [0.0, 0.0, 1 / 3]),
-                skfuzzy.trimf(u, [0.0, 1 / 3, 2 / 3]),
-                skfuzzy.trimf(u, [1 / 3, 2 / 3, 1.0]),
-                skfuzzy.trimf(u, [2 / 3, 1.0, 1.0]),
-            ]
-        )
+        self._u, self._out = _output_sets(params.resolution)
         #: rule strengths (4,) -> their defuzzified centroid (:meth:`infer`)
         self._centroids: dict[tuple[float, ...], float] = {}
         self.reset()

@@ -268,11 +268,14 @@ def line_boxes(points: NDArray[np.float64]) -> NDArray[np.float64]:
     """(ceil(P / LINE_BLOCK), 4) the bounding box ``x_min, x_max, y_min, y_max`` (m, FCS) of
     each run of ``LINE_BLOCK`` consecutive floor points of ``points`` (P, 2)."""
     n = (len(points) + LINE_BLOCK - 1) // LINE_BLOCK
-    out = np.empty((n, 4))
-    for b in range(n):
-        block = points[b * LINE_BLOCK : (b + 1) * LINE_BLOCK]
-        out[b] = block[:, 0].min(), block[:, 0].max(), block[:, 1].min(), block[:, 1].max()
-    return out
+    if n == 0:
+        return np.empty((0, 4))
+    # Every box at once: the last run filled up with its own last point (no new extremes).
+    pad = n * LINE_BLOCK - len(points)
+    full = np.concatenate([points, np.repeat(points[-1:], pad, axis=0)]) if pad else points
+    runs = np.asarray(full, dtype=float).reshape(n, LINE_BLOCK, 2)
+    lo, hi = runs.min(axis=1), runs.max(axis=1)
+    return np.column_stack([lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]])
 
 
 # A candidate's distance (m) is taken as ``sqrt(dx^2 + dy^2)``, within a few units in the last
