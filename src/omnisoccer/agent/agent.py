@@ -41,7 +41,6 @@ from omnisoccer.robot.control import PoseController
 from omnisoccer.strategy.behaviours import BehaviourParams
 from omnisoccer.strategy.brain import BehaviourRunner, MotionCommand
 from omnisoccer.vision.colour import TEAM_MARKERS
-from omnisoccer.vision.filters import reject_outside_field
 from omnisoccer.worldmodel.local import LocalParams, LocalWorldModel
 from omnisoccer.worldmodel.sensor import SensorModel
 from omnisoccer.worldmodel.sightings import observation_from_detections
@@ -233,13 +232,10 @@ class RobotAgent:
                 self.half, self.localizer, det, self.station_world, self.robot, marker, self.sensor
             )
         est = self.localizer.estimate()
-        if not est.lost:
-            # With the pose known, a "ball" outside the field is an orange shirt in the crowd.
-            # (The observation reads the balls and obstacles only: the line points stay.)
-            det = reject_outside_field(det, est.pose, self.field, lines=False)
         t1 = time.perf_counter()
         # The estimate is at est.t, the frame was captured earlier: sightings are placed with
-        # the pose moved back to the capture time.
+        # the pose moved back to the capture time. With the pose known, a "ball" outside the
+        # field is an orange shirt in the crowd: the observation leaves those out (``field``).
         obs = observation_from_detections(
             self.robot,
             self.team,
@@ -253,6 +249,7 @@ class RobotAgent:
             TEAM_MARKERS,
             pose_t=est.t,
             sensor=self.sensor,
+            field=None if est.lost else self.field,
         )
         self.local.observe(obs)
         self.world_model_seconds += time.perf_counter() - t1

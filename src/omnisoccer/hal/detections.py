@@ -3,10 +3,16 @@ model, self-localization and the world model.
 
 All bearings are in rad in the robot frame (RCS: 0 along kicker 0, counter-clockwise positive);
 distances are ground distances in m from the robot's centre (the mirror's axis).
+
+A :class:`Detections` also gives its balls and obstacles as rows of numbers
+(:attr:`Detections.ball_array`, :attr:`Detections.obstacle_array`), for compiled consumers
+(the world model's sightings): built from the objects on first use, or handed over by a
+producer that had them as arrays already (:func:`with_arrays`, the fast detection model).
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -74,3 +80,37 @@ class Detections:
     goals: tuple[GoalDetection, ...] = ()
     obstacles: tuple[ObstacleDetection, ...] = ()
     line_points_rcs: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
+
+    @functools.cached_property
+    def ball_array(self) -> NDArray[np.float64]:
+        """(k, 3) read-only, one row per ball: ``[bearing (rad, RCS), distance (m),
+        confidence]``."""
+        return _frozen_rows([(b.bearing, b.distance, b.confidence) for b in self.balls], 3)
+
+    @functools.cached_property
+    def obstacle_array(self) -> NDArray[np.float64]:
+        """(k, 4) read-only, one row per obstacle: ``[bearing (rad, RCS), distance (m),
+        width (m), confidence]`` (the team marker stays on the objects)."""
+        return _frozen_rows(
+            [(o.bearing, o.distance, o.width, o.confidence) for o in self.obstacles], 4
+        )
+
+
+def with_arrays(
+    detections: Detections, ball_array: NDArray[np.float64], obstacle_array: NDArray[np.float64]
+) -> Detections:
+    """``detections`` with its :attr:`~Detections.ball_array` and
+    :attr:`~Detections.obstacle_array` set to the given rows, which must be the values of its
+    objects in their order (a producer that built the objects from these arrays), as C-ordered
+    float64 arrays; they are made read-only."""
+    ball_array.setflags(write=False)
+    obstacle_array.setflags(write=False)
+    detections.__dict__.update(ball_array=ball_array, obstacle_array=obstacle_array)
+    return detections
+
+
+def _frozen_rows(rows: list[tuple[float, ...]], columns: int) -> NDArray[np.float64]:
+    """``rows`` as a read-only (k, columns) float64 array."""
+    a = np.array(rows, dtype=np.float64).reshape(len(rows), columns)
+    a.setflags(write=False)
+    return a

@@ -22,6 +22,41 @@ class PoseError(ValueError):
     """A pose that is not a finite (3,) ``[x, y, theta]`` (m, rad, FCS)."""
 
 
+def field_box(
+    pose: ArrayLike, geometry: FieldGeometry, margin: float = 0.25
+) -> tuple[float, float, float, float, float, float, float]:
+    """The numbers :func:`reject_outside_field` tests a detection with: a point ``d (cos b,
+    sin b)`` (m, RCS) stays when ``|d| <= near``, or else when ``|x + c u - s v| <= lx`` and
+    ``|y + s u + c v| <= ly`` (``u, v = d cos b, d sin b``).
+
+    Args:
+        pose: (3,) the robot's pose ``[x, y, theta]`` (m, rad, FCS) as the robot believes it.
+        geometry: the field.
+        margin: how far beyond the outer lines (m) a detection may still lie.
+
+    Returns:
+        ``(x, y, c, s, lx, ly, near)``: the pose's position (m), ``cos theta``, ``sin theta``,
+        the field's half length and half width plus ``margin`` (m), and the distance (m)
+        within which a point lies inside whatever its bearing.
+
+    Raises:
+        PoseError: ``pose`` not a finite (3,), or ``margin`` negative or not finite.
+    """
+    p = np.asarray(pose, dtype=float)
+    if p.shape != (3,) or not math.isfinite(sum(p.tolist())):
+        raise PoseError(
+            f"reject_outside_field: pose must be a finite (3,) [x, y, theta], got {p!r}"
+        )
+    if not math.isfinite(margin) or margin < 0:
+        raise PoseError(f"reject_outside_field: margin = {margin!r} must be >= 0 (m)")
+    x, y, th = p.tolist()
+    lx, ly = geometry.half_length + margin, geometry.half_width + margin
+    # An object nearer than this lies inside whatever its bearing (the rotated point is at
+    # most its distance from the robot; the factor covers the rounding many times over).
+    near = min(lx / (1.0 + 1e-9) - abs(x), ly / (1.0 + 1e-9) - abs(y))
+    return x, y, math.cos(th), math.sin(th), lx, ly, near
+
+
 def reject_outside_field(
     detections: Detections,
     pose: ArrayLike,
@@ -44,21 +79,7 @@ def reject_outside_field(
         The same detections without those outside the field grown by ``margin``; goals stay
         (``detections`` itself when nothing is dropped and ``lines`` is False).
     """
-    p = np.asarray(pose, dtype=float)
-    if p.shape != (3,) or not math.isfinite(sum(p.tolist())):
-        raise PoseError(
-            f"reject_outside_field: pose must be a finite (3,) [x, y, theta], got {p!r}"
-        )
-    if not math.isfinite(margin) or margin < 0:
-        raise PoseError(f"reject_outside_field: margin = {margin!r} must be >= 0 (m)")
-
-    # Per object a few float operations; the line points in one compiled pass.
-    x, y, th = p.tolist()
-    c, s = math.cos(th), math.sin(th)
-    lx, ly = geometry.half_length + margin, geometry.half_width + margin
-    # An object nearer than this lies inside whatever its bearing (the rotated point is at
-    # most its distance from the robot; the factor covers the rounding many times over).
-    near = min(lx / (1.0 + 1e-9) - abs(x), ly / (1.0 + 1e-9) - abs(y))
+    x, y, c, s, lx, ly, near = field_box(pose, geometry, margin)
 
     def inside(objects: tuple[BallDetection | ObstacleDetection, ...]) -> tuple:
         kept = []

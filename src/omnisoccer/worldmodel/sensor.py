@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from omnisoccer.vision.noise import NoiseCalibration
 
@@ -211,6 +212,25 @@ class SensorModel:
     @functools.cached_property
     def _obstacle_lookup(self) -> _Lookup:
         return _Lookup.of(self.obstacle_sigma_d, self.obstacle_sigma_m, self.obstacle_tangential_m)
+
+    @functools.cached_property
+    def tables(self) -> tuple[tuple[NDArray[np.float64], ...], tuple[float, ...]]:
+        """The lookups as arrays for a compiled caller (``worldmodel.sightings``): per kind
+        (ball, then obstacle) the :class:`_Lookup`'s distances, radial sigmas and slopes,
+        tangential sigmas and slopes (empty without a table), ten read-only float64 arrays;
+        and ``(ball_bearing_sigma, ball_occluded_rel_sigma, obstacle_bearing_sigma)``."""
+        arrays = []
+        for lookup in (self._ball_lookup, self._obstacle_lookup):
+            for values in lookup:
+                a = np.array(values, dtype=np.float64)
+                a.setflags(write=False)
+                arrays.append(a)
+        scalars = (
+            self.ball_bearing_sigma,
+            self.ball_occluded_rel_sigma,
+            self.obstacle_bearing_sigma,
+        )
+        return tuple(arrays), tuple(float(v) for v in scalars)
 
     def ball_sigmas(self, d: float, confidence: float = 1.0) -> tuple[float, float]:
         """Radial and tangential 1-sigma errors (m) of a ball sighting at distance ``d`` (m)

@@ -11,7 +11,16 @@ sight):
     sigma^2 = (sigma_radial(d)^2 + sigma_tangential(d)^2) / 2 + sigma_xy^2 + (d sigma_theta)^2
 
 A frame with more sightings of a kind than a message carries (``MAX_BALLS``,
-``MAX_OBSTACLES``) sends the nearest ones.
+``MAX_OBSTACLES``) sends the nearest ones. Given the field, the balls and obstacles that would
+lie outside it are dropped first (:func:`~omnisoccer.vision.filters.reject_outside_field`'s
+test, with the pose as given).
+
+The rows are one compiled pass over the detections' arrays (``Detections.ball_array``,
+``.obstacle_array``): a frame has a handful of sightings, and per object Python (attribute
+reads, the sigma look-ups, the list of values) cost more than the arithmetic. Its readable
+twin, :func:`sighting_rows_python` (the rejection, then scalar arithmetic per object), states
+the maths, is tested equal to it, and builds the rows of a frame the kernel declines (any
+non-finite number: the twin's errors and the message's checks then speak).
 """
 
 from __future__ import annotations
@@ -20,8 +29,10 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
 
+from omnisoccer.core.field import FieldGeometry
 from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.net.messages import (
     BALL_COLUMNS,
@@ -30,7 +41,11 @@ from omnisoccer.net.messages import (
     OBSTACLE_COLUMNS,
     Observation,
 )
-from omnisoccer.worldmodel.sensor import SensorModel
+from omnisoccer.vision.filters import field_box, reject_outside_field
+from omnisoccer.worldmodel.sensor import MIN_SIGMA_M, OCCLUDED_CONFIDENCE, SensorModel
+
+#: No field to test against (the first number 0: keep every detection).
+_NO_BOX = (0.0,) * 8
 
 
 def sighting_sigma(
@@ -71,6 +86,7 @@ def observation_from_detections(
     team_colours: tuple[str, str] = ("cyan", "magenta"),
     pose_t: float | None = None,
     sensor: SensorModel | None = None,
+    field: FieldGeometry | None = None,
 ) -> Observation:
     """Build the message a robot sends for one camera frame.
 
@@ -92,10 +108,18 @@ def observation_from_detections(
             2 rad/s is otherwise misplaced by 8 cm plus 8 cm per metre of distance.
         sensor: the robot's sensor model (default: its shipped calibration,
             :meth:`SensorModel.shipped`).
+        field: if given, the balls and obstacles that would lie outside this field seen
+            from ``pose_fcs`` are left out, as :func:`~omnisoccer.vision.filters.
+            reject_outside_field` (its default margin) would drop them (an orange shirt in
+            the crowd is not a ball).
 
     Returns:
         The :class:`Observation`, sightings in FCS with their covariances.
+
+    Raises:
+        PoseError: ``field`` given and ``pose_fcs`` not a finite (3,).
     """
+    box = _NO_BOX if field is None else (1.0, *field_box(pose_fcs, field))
     pose = np.array(pose_fcs, dtype=float)
     vel = np.array(velocity_fcs, dtype=float)  # the message's own copy
     if pose_t is not None and pose_t != detections.t:
@@ -106,15 +130,83 @@ def observation_from_detections(
     if not (isinstance(cov, np.ndarray) and cov.dtype == np.float64):
         cov = np.asarray(pose_cov, float)
     var_xy, var_th = 0.5 * (float(cov[0, 0]) + float(cov[1, 1])), float(cov[2, 2])
+    var_xy, var_th = max(var_xy, 0.0), max(var_th, 0.0)
 
     model = SensorModel.shipped() if sensor is None else sensor
-    # Each row's first columns: the RCS point d (cos b, sin b) rotated by the heading and
-    # moved to the robot, its distance, sigma (_sigma's formula, inline), confidence, bearing
-    # (FCS) and the camera's sigmas. Scalar arithmetic in one loop per kind: a frame has a
-    # handful of sightings, for which NumPy's per-call cost is more than the arithmetic.
-    var_xy, var_th = max(var_xy, 0.0), max(var_th, 0.0)
-    cos, sin, rem, sqrt, tau = math.cos, math.sin, math.remainder, math.sqrt, 2 * math.pi
+    index = team_colours.index
+    status = -1
+    try:
+        ball_array, obstacle_array = detections.ball_array, detections.obstacle_array
+        teams = np.array(
+            [index(o.team) if o.team in team_colours else -1 for o in detections.obstacles],
+            dtype=np.float64,
+        )
+    except (TypeError, ValueError):  # not numbers: the twin's own error, below
+        pass
+    else:
+        tables, scalars = model.tables
+        status, balls, obstacles = _sighting_rows(
+            ball_array,
+            obstacle_array,
+            teams,
+            x0,
+            y0,
+            th,
+            var_xy,
+            var_th,
+            box,
+            tables,
+            scalars,
+            MAX_BALLS,
+            MAX_OBSTACLES,
+        )
+    if status < 0:  # declined (a non-finite number): the readable twin
+        kept = (
+            detections
+            if field is None
+            else reject_outside_field(detections, pose_fcs, field, lines=False)
+        )
+        balls, obstacles = sighting_rows_python(
+            kept, x0, y0, th, var_xy, var_th, model, team_colours
+        )
+    # Arrays made here for the message (the kernel's are its fresh memory): it keeps them as
+    # they are (Observation.owned checks them as the constructor does, without copying them).
+    return Observation.owned(
+        robot=robot,
+        team=team,
+        t=detections.t,
+        pose_fcs=pose,
+        pose_cov=np.array(cov) if cov.flags.writeable else cov,  # read-only: as the constructor
+        pose_confidence=_unit(pose_confidence),
+        velocity_fcs=vel,
+        balls=balls,
+        obstacles=obstacles,
+        ball_engaged=ball_engaged,
+        kicker_ready=tuple(bool(k) for k in kicker_ready),
+    )
 
+
+def sighting_rows_python(
+    detections: Detections,
+    x0: float,
+    y0: float,
+    th: float,
+    var_xy: float,
+    var_th: float,
+    model: SensorModel,
+    team_colours: tuple[str, str],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The readable twin of the compiled rows: the ball rows (k, 8) and obstacle rows (k, 10)
+    (``net.messages`` columns) of ``detections``' nearest ``MAX_BALLS`` balls and
+    ``MAX_OBSTACLES`` obstacles, seen from the pose ``(x0, y0, th)`` (m, rad, FCS) with mean
+    position variance ``var_xy`` (m^2) and heading variance ``var_th`` (rad^2), both >= 0.
+
+    Each row's first columns: the RCS point d (cos b, sin b) rotated by the heading and
+    moved to the robot, its distance, sigma (``_sigma``'s formula, inline), confidence,
+    bearing (FCS) and the camera's sigmas; an obstacle's then its radius (half its width, at
+    least 5 cm) and team (-1 unknown).
+    """
+    cos, sin, rem, sqrt, tau = math.cos, math.sin, math.remainder, math.sqrt, 2 * math.pi
     balls: list[float] = []
     ball_sigmas = model.ball_sigmas
     for b in _nearest(detections.balls, MAX_BALLS):
@@ -149,21 +241,181 @@ def observation_from_detections(
             max(o.width / 2, 0.05),
             index(o.team) if o.team in team_colours else -1,
         )
-    # Arrays made here for the message: it keeps them as they are (Observation.owned checks
-    # them as the constructor does, without copying them again).
-    return Observation.owned(
-        robot=robot,
-        team=team,
-        t=detections.t,
-        pose_fcs=pose,
-        pose_cov=np.array(cov) if cov.flags.writeable else cov,  # read-only: as the constructor
-        pose_confidence=_unit(pose_confidence),
-        velocity_fcs=vel,
-        balls=_rows(balls, BALL_COLUMNS),
-        obstacles=_rows(obstacles, OBSTACLE_COLUMNS),
-        ball_engaged=ball_engaged,
-        kicker_ready=tuple(bool(k) for k in kicker_ready),
-    )
+    return _rows(balls, BALL_COLUMNS), _rows(obstacles, OBSTACLE_COLUMNS)
+
+
+# ------------------------------------------------------------------ compiled rows
+@njit(cache=True)
+def _sighting_rows(
+    balls,
+    obstacles,
+    teams,
+    x0,
+    y0,
+    th,
+    var_xy,
+    var_th,
+    box,
+    tables,
+    scalars,
+    max_balls,
+    max_obstacles,
+):  # pragma: no cover - compiled
+    """:func:`sighting_rows_python`'s rows from ``balls`` (kb, 3) ``[bearing, distance,
+    confidence]`` and ``obstacles`` (ko, 4) ``[bearing, distance, width, confidence]`` (RCS,
+    ``Detections.ball_array`` / ``.obstacle_array``) with ``teams`` (ko,) the obstacles' team
+    indices (-1 unknown), after the rejection by ``box`` (``(1, *field_box(...))``, or a
+    first number 0 for none), with the sensor model's ``tables`` and ``scalars``
+    (``SensorModel.tables``): the same operations in the same order (Python's ``max``,
+    ``min``, ``bisect_right`` and ``math.remainder`` exactly). Returns ``(0, ball rows,
+    obstacle rows)``, or ``(-1, empty, empty)`` if any number is not finite."""
+    empty_b, empty_o = np.empty((0, 8)), np.empty((0, 10))
+    if not (
+        math.isfinite(x0 + y0 + th + var_xy + var_th) and _finite(balls) and _finite(obstacles)
+    ):
+        return -1, empty_b, empty_o
+    bxs, brad, bslope, btan, btslope, oxs, orad, oslope, otan, otslope = tables
+    bearing_sigma, occluded_rel, obstacle_bearing_sigma = scalars
+    tau = 2.0 * math.pi
+    kb = _kept(balls, box, max_balls)
+    out_b = np.empty((kb.shape[0], 8))
+    for r in range(kb.shape[0]):
+        i = kb[r]
+        d, c = balls[i, 1], balls[i, 2]
+        if c < OCCLUDED_CONFIDENCE:
+            sr = _max(d * occluded_rel, MIN_SIGMA_M)
+            st = sr
+        else:
+            j = _segment(bxs, d)
+            sr = _max(_at(bxs, brad, bslope, d, j), 1e-3)
+            st = _at(bxs, btan, btslope, d, j) if btan.shape[0] else d * bearing_sigma
+            sr, st = _max(sr, MIN_SIGMA_M), _max(st, MIN_SIGMA_M)
+        _fill(out_b, r, x0, y0, th + balls[i, 0], d, c, sr, st, var_xy, var_th, tau)
+    ko = _kept(obstacles, box, max_obstacles)
+    out_o = np.empty((ko.shape[0], 10))
+    for r in range(ko.shape[0]):
+        i = ko[r]
+        d = obstacles[i, 1]
+        j = _segment(oxs, d)
+        sr = _max(_at(oxs, orad, oslope, d, j), 1e-3)
+        st = _at(oxs, otan, otslope, d, j) if otan.shape[0] else d * obstacle_bearing_sigma
+        sr, st = _max(sr, MIN_SIGMA_M), _max(st, MIN_SIGMA_M)
+        _fill(
+            out_o, r, x0, y0, th + obstacles[i, 0], d, obstacles[i, 3], sr, st, var_xy, var_th, tau
+        )
+        out_o[r, 8] = _max(obstacles[i, 2] / 2, 0.05)
+        out_o[r, 9] = teams[i]
+    return 0, out_b, out_o
+
+
+@njit(cache=True)
+def _fill(out, r, x0, y0, a, d, c, sr, st, var_xy, var_th, tau):  # pragma: no cover - compiled
+    """Row ``r``'s first eight columns: a sighting at ``d`` (m) along the FCS bearing ``a``
+    (rad) from ``(x0, y0)`` with confidence ``c`` and the camera's sigmas ``sr``, ``st``."""
+    out[r, 0] = x0 + d * math.cos(a)
+    out[r, 1] = y0 + d * math.sin(a)
+    out[r, 2] = d
+    out[r, 3] = math.sqrt(0.5 * (sr * sr + st * st) + var_xy + d * d * var_th)
+    out[r, 4] = _min(_max(c, 0.0), 1.0)
+    out[r, 5] = _remainder(a, tau)
+    out[r, 6] = sr
+    out[r, 7] = st
+
+
+@njit(cache=True)
+def _kept(rows, box, n_max):  # pragma: no cover - compiled
+    """Indices of the rows (bearing, distance first) inside ``box`` (``reject_outside_field``'s
+    test), then of those the ``n_max`` nearest (``_nearest``: a stable sort by distance), in
+    their order."""
+    n = rows.shape[0]
+    keep = np.empty(n, np.int64)
+    m = 0
+    for i in range(n):
+        b, d = rows[i, 0], rows[i, 1]
+        if box[0] > 0.0 and not abs(d) <= box[7]:
+            u, v = d * math.cos(b), d * math.sin(b)
+            x, y, c, s, lx, ly = box[1], box[2], box[3], box[4], box[5], box[6]
+            if not (abs(x + c * u - s * v) <= lx and abs(y + s * u + c * v) <= ly):
+                continue
+        keep[m] = i
+        m += 1
+    if m <= n_max:
+        return keep[:m]
+    near = np.empty(n_max, np.int64)
+    k = 0
+    for p in range(m):
+        i, rank = keep[p], 0
+        for q in range(m):
+            j = keep[q]
+            if rows[j, 1] < rows[i, 1] or (rows[j, 1] == rows[i, 1] and j < i):
+                rank += 1
+        if rank < n_max:
+            near[k] = i
+            k += 1
+    return near
+
+
+@njit(cache=True)
+def _segment(xs, d):  # pragma: no cover - compiled
+    """``_Lookup.at``'s segment of ``d`` in ``xs``: -1 at or before the first distance, else
+    ``bisect_right(xs, d) - 1`` (``len(xs) - 1`` at or beyond the last)."""
+    if d <= xs[0]:
+        return -1
+    lo, hi = 0, xs.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if d < xs[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo - 1
+
+
+@njit(cache=True)
+def _at(xs, ys, slope, d, j):  # pragma: no cover - compiled
+    """``_Lookup.at``'s value of the table ``ys`` at ``d`` on segment ``j`` (``_segment``)."""
+    if j < 0:
+        return ys[0]
+    if j >= xs.shape[0] - 1:
+        return ys[ys.shape[0] - 1]
+    return slope[j] * (d - xs[j]) + ys[j]
+
+
+@njit(cache=True)
+def _remainder(x, y):  # pragma: no cover - compiled
+    """``math.remainder(x, y)`` for finite ``x`` and ``y > 0``, exactly: ``fmod`` is exact,
+    and moving its result by ``y`` when it is over ``y / 2`` is exact too (Sterbenz); a
+    result of exactly ``y / 2`` goes to the even multiple, read from ``fmod(x, 2 y)``."""
+    r = np.fmod(x, y)
+    h = 0.5 * y
+    if abs(r) > h:
+        r -= math.copysign(y, r)
+    elif abs(r) == h:
+        r2 = np.fmod(x, 2.0 * y)
+        r = r2 if abs(r2) == h else -math.copysign(h, r2)
+    return r
+
+
+@njit(cache=True)
+def _max(a, b):  # pragma: no cover - compiled
+    """Python's ``max(a, b)``: ``a`` unless ``b`` is greater."""
+    return b if b > a else a
+
+
+@njit(cache=True)
+def _min(a, b):  # pragma: no cover - compiled
+    """Python's ``min(a, b)``: ``a`` unless ``b`` is smaller."""
+    return b if b < a else a
+
+
+@njit(cache=True)
+def _finite(a):  # pragma: no cover - compiled
+    """Whether every value of the 2-D ``a`` is finite."""
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not math.isfinite(a[i, j]):
+                return False
+    return True
 
 
 def _rows(flat: list[float], columns: int) -> np.ndarray:

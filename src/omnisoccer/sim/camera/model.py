@@ -34,7 +34,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.hal.detections import BallDetection, Detections, GoalDetection, ObstacleDetection
+from omnisoccer.hal.detections import (
+    BallDetection,
+    Detections,
+    GoalDetection,
+    ObstacleDetection,
+    with_arrays,
+)
 from omnisoccer.sim.camera.evaluation import OCCLUSION_MARGIN, _posts
 from omnisoccer.sim.camera.kernels import visible_floor_points
 from omnisoccer.sim.camera.scene import Scene, SceneError
@@ -351,9 +357,12 @@ class DetectionModel:
 
 
 def _unpack(t: float, out: SensedFrames) -> list[Detections]:
-    """Each observer's :class:`Detections` (captured at ``t``, s) from the rows of ``out``."""
+    """Each observer's :class:`Detections` (captured at ``t``, s) from the rows of ``out``,
+    which also hand over their ball and obstacle rows as arrays (``with_arrays``: views of
+    the rows, the obstacles' without the marker column)."""
     balls, goals, obstacles = out.balls.tolist(), out.goals.tolist(), out.obstacles.tolist()
     lines = out.lines
+    ball_rows, obstacle_rows = out.balls, np.ascontiguousarray(out.obstacles[:, :4])
     frames = []
     b = g = o = n = 0
     for nb, ng, no, nl in zip(
@@ -364,27 +373,31 @@ def _unpack(t: float, out: SensedFrames) -> list[Detections]:
         strict=True,
     ):
         frames.append(
-            Detections(
-                t=t,
-                balls=tuple(BallDetection(r[0], r[1], r[2]) for r in balls[b : b + nb]),
-                goals=tuple(
-                    GoalDetection(
-                        GOAL_COLOURS[int(r[0])],
-                        r[1],
-                        r[2],
-                        r[3],
-                        left_occluded=r[4] > 0.5,
-                        right_occluded=r[5] > 0.5,
-                    )
-                    for r in goals[g : g + ng]
+            with_arrays(
+                Detections(
+                    t=t,
+                    balls=tuple(BallDetection(r[0], r[1], r[2]) for r in balls[b : b + nb]),
+                    goals=tuple(
+                        GoalDetection(
+                            GOAL_COLOURS[int(r[0])],
+                            r[1],
+                            r[2],
+                            r[3],
+                            left_occluded=r[4] > 0.5,
+                            right_occluded=r[5] > 0.5,
+                        )
+                        for r in goals[g : g + ng]
+                    ),
+                    obstacles=tuple(
+                        ObstacleDetection(
+                            r[0], r[1], r[2], r[3], TEAM_MARKERS[int(r[4])] if r[4] >= 0 else None
+                        )
+                        for r in obstacles[o : o + no]
+                    ),
+                    line_points_rcs=lines[n : n + nl],
                 ),
-                obstacles=tuple(
-                    ObstacleDetection(
-                        r[0], r[1], r[2], r[3], TEAM_MARKERS[int(r[4])] if r[4] >= 0 else None
-                    )
-                    for r in obstacles[o : o + no]
-                ),
-                line_points_rcs=lines[n : n + nl],
+                ball_rows[b : b + nb],
+                obstacle_rows[o : o + no],
             )
         )
         b, g, o, n = b + nb, g + ng, o + no, n + nl
