@@ -109,6 +109,11 @@ def test_batched_frames_equal_the_per_robot_reference(field: str, profile_name: 
         )
         for a, b in zip(want, got, strict=True):
             _same(a, b)
+            # The arrays handed over with the frame are its objects' numbers.
+            assert b.ball_array.tolist() == [[x.bearing, x.distance, x.confidence] for x in b.balls]
+            assert b.obstacle_array.tolist() == [
+                [x.bearing, x.distance, x.width, x.confidence] for x in b.obstacles
+            ]
         assert latency.tolist() == want_latency
         assert r_ref.random() == r_got.random()  # both streams left in the same state
         if d_ref is not None and d_got is not None:
