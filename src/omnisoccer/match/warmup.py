@@ -48,6 +48,7 @@ KERNELS = (
     "omnisoccer.worldmodel.local._observe_frame",
     "omnisoccer.worldmodel.offsets._correct",
     "omnisoccer.worldmodel.offsets._predict",
+    "omnisoccer.worldmodel.sightings._sighting_rows",
     "omnisoccer.worldmodel.tracks._report",
 )
 
