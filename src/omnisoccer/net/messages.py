@@ -136,7 +136,7 @@ def _kernel_fresh(a: np.ndarray) -> bool:
     no other array the kernel returned or kept shares it) and referenced from Python by
     ``a`` only. Looked up in ``sys.modules``: without numba loaded, no such array exists."""
     # A numba without this record type (another version) keeps every such array copied.
-    memory = getattr(sys.modules.get(_NRT), "_MemInfo", None)
+    memory = _memory_type()
     if memory is None:
         return False
     # ``a.base`` each time, never held in a local: the count below is then a's reference and
@@ -147,6 +147,18 @@ def _kernel_fresh(a: np.ndarray) -> bool:
         and a.base.refcount == 1
         and sys.getrefcount(a.base) == 2
     )
+
+
+def _memory_type() -> type | None:
+    """numba's memory record type, once its runtime is loaded (None before, or if this numba
+    has none); looked up once."""
+    global _MEMORY
+    if _MEMORY is None:
+        _MEMORY = getattr(sys.modules.get(_NRT), "_MemInfo", None)
+    return _MEMORY
+
+
+_MEMORY: type | None = None  # numba's memory record type, once found (_memory_type)
 
 
 def _arr(value: object, shape: tuple[int, ...], owner: str, name: str) -> NDArray[np.float64]:
@@ -456,7 +468,8 @@ class _Message:
                 f"{owner}.owned: needs every field; missing {set(plan.keys - fields.keys())}, "
                 f"unknown {set(fields.keys() - plan.keys)}"
             )
-        out = {name: fields[name] for name in plan.names}  # in declaration order
+        # In declaration order: the keywords' own dict when they came so (it is this call's).
+        out = fields if tuple(fields) == plan.names else {n: fields[n] for n in plan.names}
         for name in plan.tuples:  # a table's tuple columns, as the constructor
             v = out[name]
             if type(v) is not tuple:

@@ -25,6 +25,7 @@ non-finite number: the twin's errors and the message's checks then speak).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -125,7 +126,10 @@ def observation_from_detections(
     if pose_t is not None and pose_t != detections.t:
         pose = pose - vel * (pose_t - detections.t)  # the pose at capture time
         pose[2] = math.remainder(pose[2], 2 * math.pi)
-    x0, y0, th = float(pose[0]), float(pose[1]), float(pose[2])
+    if pose.shape == (3,):
+        x0, y0, th = pose.tolist()
+    else:  # the message says what is wrong with it
+        x0, y0, th = float(pose[0]), float(pose[1]), float(pose[2])
     cov = pose_cov  # float64 kept as it is (asarray would view another float64 descriptor)
     if not (isinstance(cov, np.ndarray) and cov.dtype == np.float64):
         cov = np.asarray(pose_cov, float)
@@ -133,14 +137,11 @@ def observation_from_detections(
     var_xy, var_th = max(var_xy, 0.0), max(var_th, 0.0)
 
     model = SensorModel.shipped() if sensor is None else sensor
-    index = team_colours.index
     status = -1
     try:
         ball_array, obstacle_array = detections.ball_array, detections.obstacle_array
-        teams = np.array(
-            [index(o.team) if o.team in team_colours else -1 for o in detections.obstacles],
-            dtype=np.float64,
-        )
+        code = _team_codes(team_colours).get
+        teams = np.array([code(o.team, -1.0) for o in detections.obstacles], dtype=np.float64)
     except (TypeError, ValueError):  # not numbers: the twin's own error, below
         pass
     else:
@@ -184,6 +185,12 @@ def observation_from_detections(
         ball_engaged=ball_engaged,
         kicker_ready=tuple(bool(k) for k in kicker_ready),
     )
+
+
+@functools.cache
+def _team_codes(team_colours: tuple[str, ...]) -> dict[str, float]:
+    """Each colour's team index (``team_colours.index``: its first place), as a float."""
+    return {c: float(team_colours.index(c)) for c in team_colours}
 
 
 def sighting_rows_python(
