@@ -85,6 +85,7 @@ class BehaviourRunner:
         self.params = params or FieldParams(speed_max=ctl.speed_max, kp=ctl.position.kp)
         self.behaviour_params = behaviour_params or BehaviourParams()
         self.escape = EscapeState.zeros(1)
+        self._radius = np.array([robot_config.radius], float)  # (1,) m, as the planner takes it
         # Today's rules: a target beyond a line (a taker behind a ball on it) may use the
         # field's run-off; the classic rules keep every robot within ``params.limit``.
         today = field.config.rules.restarts == "today"
@@ -100,32 +101,48 @@ class BehaviourRunner:
         situation: Situation | None = None,
     ) -> tuple[Intent, Situation]:
         """The assigned behaviour re-run on the robot's own pose (FCS) and world model."""
+        p = to_attack(np.asarray(pose, float), self.d)
+        return self._intent(assignment, p, world, game, engaged, situation)
+
+    def _intent(
+        self,
+        assignment: Assignment,
+        p: NDArray[np.float64],
+        world: WorldModel,
+        game: GameState | None,
+        engaged: int,
+        situation: Situation | None,
+    ) -> tuple[Intent, Situation]:
+        """:meth:`intent` of the robot's pose ``p`` (3,) already in the attack frame."""
         if assignment.robot != self.robot:
             raise StrategyError(f"BehaviourRunner({self.robot}): assignment for {assignment.robot}")
         sit = situation
         if sit is None:
             g = game or GameState(t=world.t, command="START")
             sit = Situation.build(self.field, world, g, self.team, self.d)
-        p = to_attack(np.asarray(pose, float), self.d)
         row = sit.mate_index(self.robot)
         vx, vy = sit.mate_vel[row, :2].tolist() if row >= 0 else (0.0, 0.0)
-        fn = BEHAVIOURS.get(assignment.behaviour)
+        behaviour = assignment.behaviour
+        fn = BEHAVIOURS.get(behaviour)
         if fn is None:
-            raise StrategyError(f"unknown behaviour {assignment.behaviour!r}")
+            raise StrategyError(f"unknown behaviour {behaviour!r}")
+        d = self.d
+        if behaviour in _OWN_AIM:
+            # Ball-playing behaviours choose their own aim (dribble keeps it) and kick speed.
+            aim = _message_to_attack(assignment.aim_fcs, d) if behaviour == "dribble" else None
+            kick_speed = 0.0
+        else:
+            aim, kick_speed = _message_to_attack(assignment.aim_fcs, d), assignment.kick_speed
         args = BehaviourArgs(
-            aim=to_attack(assignment.aim_fcs, self.d),
-            target=to_attack(assignment.target_fcs, self.d),
+            aim=aim,
+            target=_message_to_attack(assignment.target_fcs, d),
             mark=assignment.mark,
             engaged=engaged,
-            kick_speed=assignment.kick_speed,
-            kick_allowed=assignment.kick_kicker >= 0 or assignment.behaviour in FIRST_TOUCH,
+            kick_speed=kick_speed,
+            kick_allowed=assignment.kick_kicker >= 0 or behaviour in FIRST_TOUCH,
             vel=(vx, vy),
             params=self.behaviour_params,
         )
-        if assignment.behaviour in ("go_to_ball", "dribble", "intercept", "block", "keep_goal"):
-            # Ball-playing behaviours choose their own aim (dribble keeps it) and kick speed.
-            aim = args.aim if assignment.behaviour == "dribble" else None
-            args = args._replace(aim=aim, kick_speed=0.0)
         return fn(sit, p, self.kickers, args), sit
 
     def step(
@@ -137,21 +154,36 @@ class BehaviourRunner:
         engaged: int = -1,
     ) -> MotionCommand:
         """Target, feed-forward and kick for this control cycle (all FCS)."""
-        intent, sit = self.intent(assignment, pose, world, game, engaged)
         p = to_attack(np.asarray(pose, float), self.d)
-        out = run_batch(
+        intent, sit = self._intent(assignment, p, world, game, engaged, None)
+        target, twist = run_batch(
             [intent],
             p[None],
             [sit],
             [self.robot],
-            [self.config.radius],
+            self._radius,
             self.params,
             self.escape,
             self.runoff,
         )[0]
-        return MotionCommand(
-            from_attack(out[0], self.d), out[1] * np.array([self.d, self.d, 1.0]), intent.kick
-        )
+        if self.d > 0:  # the attack frame is the FCS: the planner's fresh rows serve
+            return MotionCommand(target, twist, intent.kick)
+        return MotionCommand(from_attack(target, self.d), twist * _FLIP_XY, intent.kick)
+
+
+#: Behaviours that choose their own aim and kick speed (the station's are not passed on).
+_OWN_AIM = frozenset({"go_to_ball", "dribble", "intercept", "block", "keep_goal"})
+#: A velocity (vx, vy, w) from the attack frame of ``d = -1`` into FCS.
+_FLIP_XY = np.array([-1.0, -1.0, 1.0])
+_FLIP_XY.setflags(write=False)
+
+
+def _message_to_attack(a: NDArray[np.float64], d: int) -> NDArray[np.float64]:
+    """:func:`to_attack` of a message's point or pose ``a``: for ``d = +1`` a read-only
+    float64 array (a message's) is its own attack-frame value, shared instead of copied."""
+    if d > 0 and type(a) is np.ndarray and a.dtype == np.float64 and not a.flags.writeable:
+        return a
+    return to_attack(a, d)
 
 
 class TeamRunner:
@@ -229,17 +261,8 @@ def run_batch(
         per robot ``(target (3,), target_twist (3,))`` in the attack frame.
     """
     sit = situations[0]
-    n_m, n_o, r = len(sit.mate_ids), len(sit.opp_ids), len(intents)
-    k = n_m + n_o + 1
-    obs = np.empty((k, 2))
-    obs[:n_m] = sit.mate_pose[:, :2]
-    obs[n_m:-1] = sit.opp_pos
-    obs[-1] = sit.ball
-    vel = np.zeros((k, 2))
-    vel[:n_m] = sit.mate_vel[:, :2]
-    vel[n_m:-1] = sit.opp_vel
-    rad = np.full(k, _OBSTACLE_RADIUS)
-    rad[-1] = sit.ball_radius
+    obs, vel, rad = sit.memo(_obstacles)
+    r, k = len(intents), len(rad)
     ignore = np.zeros((r, k), np.bool_)
     goals = np.empty((r, 3))
     gvel = np.empty((r, 3))
@@ -296,6 +319,28 @@ def run_batch(
             )
             res.target[wide], res.target_twist[wide] = out.target, out.target_twist
     return [(res.target[i], res.target_twist[i]) for i in range(r)]
+
+
+def _obstacles(
+    sit: Situation,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The planner's obstacles in ``sit`` (attack frame): centres (k, 2) (m), velocities
+    (k, 2) (m/s) and radii (k,) (m) of the teammates, the opponents and, last, the ball.
+    Worked out once per situation (``Situation.memo``: the robots that act on one plan among
+    the same obstacles). Writable, as the planner's kernel takes its arrays (a read-only
+    array would be another compiled variant of it), and never written."""
+    n_m, n_o = len(sit.mate_ids), len(sit.opp_ids)
+    k = n_m + n_o + 1
+    obs = np.empty((k, 2))
+    obs[:n_m] = sit.mate_pose[:, :2]
+    obs[n_m:-1] = sit.opp_pos
+    obs[-1] = sit.ball
+    vel = np.zeros((k, 2))
+    vel[:n_m] = sit.mate_vel[:, :2]
+    vel[n_m:-1] = sit.opp_vel
+    rad = np.full(k, _OBSTACLE_RADIUS)
+    rad[-1] = sit.ball_radius
+    return obs, vel, rad
 
 
 #: How much further out (m) the planner's walls stand for a robot leaving the field: beyond

@@ -283,14 +283,15 @@ class Situation:
         key = (mates, opps, game, field, team, d)
         ball = (world.ball_pos_fcs, world.ball_vel_fcs, world.t, world.ball_owner)
         conf = world.ball_confidence
+        pos = ball[0]
         for k, b, c, sit in tuple(_RECENT):  # a copy: another thread may append
-            if (
-                c is conf
-                and _same(k, key)
-                and b[0] is ball[0]
+            if (  # the ball's array first: it tells most situations apart at once
+                b[0] is pos
+                and c is conf
                 and b[1] is ball[1]
                 and b[2] is ball[2]
                 and b[3] == ball[3]
+                and _same(k, key)
             ):
                 return sit
         part = next((p for k, p in tuple(_TABLES) if _same(k, key)), None)
