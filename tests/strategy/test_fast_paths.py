@@ -107,3 +107,56 @@ def test_goal_aim_is_the_far_half_from_their_keeper():
     assert aim.tolist() == [FIELD.half_length, -0.6 * FIELD.config.goal.inner_width / 2]
     assert goal_aim(sit) is aim and not aim.flags.writeable
     assert goal_aim(_sit(opps=((0.0, 0.0),))).tolist() == [FIELD.half_length, 0.0]
+
+
+@pytest.mark.parametrize(
+    ("field_name", "d", "behaviour"),
+    [
+        ("persia2003", 1, "take_position"),
+        ("persia2003", -1, "go_to_ball"),
+        ("persia2003", 1, "leave_field"),
+        ("msl2024", -1, "set_piece"),  # today's rules: targets beyond a line use the run-off
+        ("msl2024", 1, "block"),
+    ],
+)
+def test_runner_step_plans_as_the_batch_of_one(field_name, d, behaviour):
+    """A robot's :meth:`BehaviourRunner.step` (its own one-robot planning call) gives the
+    target, feed-forward and kick of :func:`run_batch` on the same intent, to the bit, and
+    leaves the same escape memory; targets off the field (leaving, a run-off) included."""
+    from omnisoccer.core.config import load_field
+    from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.net.messages import Assignment
+    from omnisoccer.strategy.potential import EscapeState
+    from omnisoccer.strategy.runner import BehaviourRunner, run_batch
+    from omnisoccer.strategy.situation import from_attack, to_attack
+
+    field = FIELD if field_name == "persia2003" else FieldGeometry(load_field(field_name))
+    team = 0 if d > 0 else 1
+    rng = np.random.default_rng(11)
+    fast = BehaviourRunner(field, OMNI3, 2, team, d)
+    wide = 0
+    for k in range(300):
+        hx, hy = field.half_length, field.half_width
+        mates = np.column_stack(
+            [rng.uniform(-hx, hx, 4), rng.uniform(-hy, hy, 4), rng.uniform(-3, 3, 4)]
+        )
+        opps = np.column_stack([rng.uniform(-hx, hx, 4), rng.uniform(-hy, hy, 4)])
+        ball = rng.uniform(-hx, hx), rng.uniform(-hy, hy)
+        w = world(team, 0.1 * k, ball, mates, opps, ball_vel=tuple(rng.normal(0, 1, 2)))
+        target = np.array([rng.uniform(-1.2 * hx, 1.2 * hx), rng.uniform(-1.2 * hy, 1.2 * hy), 0.5])
+        wide += abs(target[0]) > hx or abs(target[1]) > hy
+        a = Assignment(robot=2, t=w.t, role="supporter", behaviour=behaviour, target_fcs=target)
+        pose = mates[2] + rng.normal(0, 0.05, 3)
+        g = game(w.t)
+        escape = EscapeState(fast.escape.side.copy())
+        got = fast.step(a, pose, w, g)
+        intent, sit = fast.intent(a, pose, w, g)
+        p = to_attack(pose, d)
+        (tg, tw) = run_batch(
+            [intent], p[None], [sit], [2], [OMNI3.radius], fast.params, escape, fast.runoff
+        )[0]
+        assert got.target.tolist() == from_attack(tg, d).tolist()
+        assert got.target_twist.tolist() == (tw * np.array([d, d, 1.0])).tolist()
+        assert got.kick == intent.kick
+        assert fast.escape.side.tolist() == escape.side.tolist()
+    assert wide > 30

@@ -86,6 +86,9 @@ class BehaviourRunner:
         self.behaviour_params = behaviour_params or BehaviourParams()
         self.escape = EscapeState.zeros(1)
         self._radius = np.array([robot_config.radius], float)  # (1,) m, as the planner takes it
+        #: (obstacles, own row, avoids the ball) -> the planner's (1, k) ignore row; read by
+        #: the kernel, never written.
+        self._ignore: dict[tuple[int, int, bool], NDArray[np.bool_]] = {}
         # Today's rules: a target beyond a line (a taker behind a ball on it) may use the
         # field's run-off; the classic rules keep every robot within ``params.limit``.
         today = field.config.rules.restarts == "today"
@@ -156,19 +159,56 @@ class BehaviourRunner:
         """Target, feed-forward and kick for this control cycle (all FCS)."""
         p = to_attack(np.asarray(pose, float), self.d)
         intent, sit = self._intent(assignment, p, world, game, engaged, None)
-        target, twist = run_batch(
-            [intent],
-            p[None],
-            [sit],
-            [self.robot],
-            self._radius,
-            self.params,
-            self.escape,
-            self.runoff,
-        )[0]
+        target, twist = self._plan(intent, p, sit)
         if self.d > 0:  # the attack frame is the FCS: the planner's fresh rows serve
             return MotionCommand(target, twist, intent.kick)
         return MotionCommand(from_attack(target, self.d), twist * _FLIP_XY, intent.kick)
+
+    def _plan(
+        self, intent: Intent, p: NDArray[np.float64], sit: Situation
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """:func:`run_batch` of this robot alone at ``p`` (3,): its target (3,) and target
+        twist (3,) (attack frame). A robot in play with its target inside the lines (the
+        usual case) is planned in one kernel call on arrays it keeps or builds at once."""
+        t = intent.target
+        if intent.leave or (
+            self.runoff > self.params.limit and (abs(t[0]) > sit.hx or abs(t[1]) > sit.hy)
+        ):
+            batch = run_batch(
+                [intent],
+                p[None],
+                [sit],
+                [self.robot],
+                self._radius,
+                self.params,
+                self.escape,
+                self.runoff,
+            )
+            return batch[0]
+        obs, vel, rad = sit.memo(_obstacles)
+        key = (len(rad), sit.mate_rows.get(self.robot, -1), intent.avoid_ball)
+        ignore = self._ignore.get(key)
+        if ignore is None:  # (1, k): itself and, unless it walks round it, the ball
+            ignore = self._ignore[key] = np.zeros((1, key[0]), np.bool_)
+            if key[1] >= 0:
+                ignore[0, key[1]] = True
+            ignore[0, -1] = not intent.avoid_ball
+        rows = np.empty((3, 3))  # pose, goal, goal velocity: the kernel's (1, 3) inputs
+        rows[0], rows[1], rows[2] = p, t, intent.target_vel
+        res = plan_arrays(
+            rows[:1],
+            rows[1:2],
+            rows[2:],
+            obs,
+            vel,
+            rad,
+            self._radius,
+            ignore,
+            (sit.hx, sit.hy),
+            self.params,
+            self.escape,
+        )
+        return res.target[0], res.target_twist[0]
 
 
 #: Behaviours that choose their own aim and kick speed (the station's are not passed on).
