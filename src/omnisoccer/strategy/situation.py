@@ -132,8 +132,9 @@ def _field_facts(field: FieldGeometry) -> tuple[float, ...]:
 #: alive here, so no identity is reused while its entry lasts.
 _RECENT: deque[tuple[tuple[object, ...], tuple[object, ...], float, Situation]] = deque(maxlen=8)
 #: The attack-frame tables (:func:`_tables`) built last, by the model's teammates and
-#: opponents tables, the game state and the field (by identity), team and direction.
-_TABLES: deque[tuple[tuple[object, ...], dict[str, object]]] = deque(maxlen=4)
+#: opponents tables, the game state and the field (by identity), team and direction; with
+#: each, its teammates' and then opponents' positions in one (n + m, 2) array (m).
+_TABLES: deque[tuple[tuple[object, ...], dict[str, object], NDArray[np.float64]]] = deque(maxlen=4)
 
 
 def _same(a: tuple[object, ...], b: tuple[object, ...]) -> bool:
@@ -294,19 +295,35 @@ class Situation:
                 and _same(k, key)
             ):
                 return sit
-        part = next((p for k, p in tuple(_TABLES) if _same(k, key)), None)
-        if part is None:
+        got = None
+        for entry in tuple(_TABLES):
+            if _same(entry[0], key):
+                got = entry
+                break
+        if got is None:
             part = _tables(field, mates, opps, game, team, d)
-            _TABLES.append((key, part))
-        sit = cls._with_ball(part, world, game, team, d)
+            xy = np.concatenate((part["mate_pose"][:, :2], part["opp_pos"]))  # type: ignore[index]
+            got = (key, part, xy)
+            _TABLES.append(got)
+        _, part, xy = got
+        sit = cls._with_ball(part, xy, world, game, team, d)
         _RECENT.append((key, ball, conf, sit))
         return sit
 
     @classmethod
     def _with_ball(
-        cls, part: dict[str, object], world: WorldModel, game: GameState, team: int, d: int
+        cls,
+        part: dict[str, object],
+        xy: NDArray[np.float64],
+        world: WorldModel,
+        game: GameState,
+        team: int,
+        d: int,
     ) -> Situation:
-        """A new situation of the tables ``part`` (:func:`_tables`) and ``world``'s ball."""
+        """A new situation of the tables ``part`` (:func:`_tables`) and ``world``'s ball;
+        ``xy`` (n + m, 2) the tables' teammates' and then opponents' positions (m), whose
+        distances to the ball are worked out in one pass (the values of :func:`_distances`
+        on each table)."""
         ball, ball_vel = world.ball_pos_fcs, world.ball_vel_fcs
         if d < 0:  # for d = +1 the attack frame is the FCS: the (frozen) message arrays serve
             ball, ball_vel = _point_to_attack(ball), -ball_vel
@@ -314,8 +331,10 @@ class Situation:
             ball_vel.setflags(write=False)
         owner = 0 if world.ball_owner < 0 else (1 if world.ball_owner == team else -1)
         ball_xy = tuple(ball.tolist())
-        mate_d = _distances(part["mate_pose"], ball_xy)  # type: ignore[arg-type]
-        opp_d = _distances(part["opp_pos"], ball_xy)  # type: ignore[arg-type]
+        both = _distances(xy, ball_xy)
+        n_m = len(part["mate_ids"])  # type: ignore[arg-type]
+        mate_d, opp_d = both[:n_m], both[n_m:]  # read-only views
+        near = both.tolist()
         # The frozen dataclass's constructor sets each field through object.__setattr__;
         # the instance's dict directly is the same object at a fraction of the cost.
         sit = object.__new__(cls)
@@ -332,8 +351,8 @@ class Situation:
             ball_vel_xy=tuple(ball_vel.tolist()),
             mate_ball_distance=mate_d,
             opp_ball_distance=opp_d,
-            nearest_mate=_nearest(mate_d),
-            nearest_opponent=_nearest(opp_d),
+            nearest_mate=min(near[:n_m], default=9.0),  # _nearest's values
+            nearest_opponent=min(near[n_m:], default=9.0),
             _memo={},
         )
         return sit
