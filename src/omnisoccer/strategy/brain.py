@@ -54,7 +54,7 @@ from omnisoccer.strategy.runner import (  # re-exported: the robot side lives in
     _check_direction,
     run_batch,
 )
-from omnisoccer.strategy.situation import Situation, from_attack
+from omnisoccer.strategy.situation import Situation, from_attack, mate_vel_xy
 
 SET_PIECES = ("KICKOFF", "FREEKICK", "GOALKICK", "THROWIN", "CORNER", "PENALTY")
 
@@ -220,11 +220,11 @@ class TeamBrain:
         self.role_of = roles
         out = [self._leave(sit, r) for r in leaving]
         cycle = _Cycle(sit, roles)
-        vel = sit.mate_vel[:, :2].tolist()
+        vel = sit.memo(mate_vel_xy)
         for r in sorted(ids):
             i = sit.mate_index(r)
             pose = sit.mate_pose[i]
-            name, args = self._choose(sit, r, pose, cycle.engaged[i], cycle, tuple(vel[i]))
+            name, args = self._choose(sit, r, pose, cycle.engaged[i], cycle, vel[i])
             intent = BEHAVIOURS[name](sit, pose, self.kickers[r], args)
             kk, ks = intent.kick if intent.kick is not None else (-1, 0.0)
             # The ball carrier may kick: when lined up (shoot, pass) and from any mouth when

@@ -23,7 +23,7 @@ from omnisoccer.net.messages import Assignment, GameState, WorldModel
 from omnisoccer.robot.kickers import KickerLayout
 from omnisoccer.strategy.behaviours import BEHAVIOURS, BehaviourArgs, BehaviourParams, Intent
 from omnisoccer.strategy.potential import EscapeState, FieldParams, plan_arrays
-from omnisoccer.strategy.situation import Situation, from_attack, to_attack
+from omnisoccer.strategy.situation import Situation, from_attack, mate_vel_xy, to_attack
 
 _OBSTACLE_RADIUS = 0.25  # m: other robots, when their size is not known
 # Behaviours that may kick a ball landing in a kicker without the station's permission for this
@@ -123,8 +123,8 @@ class BehaviourRunner:
         if sit is None:
             g = game or GameState(t=world.t, command="START")
             sit = Situation.build(self.field, world, g, self.team, self.d)
-        row = sit.mate_index(self.robot)
-        vx, vy = sit.mate_vel[row, :2].tolist() if row >= 0 else (0.0, 0.0)
+        row = sit.mate_rows.get(self.robot, -1)
+        vel = sit.memo(mate_vel_xy)[row] if row >= 0 else (0.0, 0.0)
         behaviour = assignment.behaviour
         fn = BEHAVIOURS.get(behaviour)
         if fn is None:
@@ -136,15 +136,15 @@ class BehaviourRunner:
             kick_speed = 0.0
         else:
             aim, kick_speed = _message_to_attack(assignment.aim_fcs, d), assignment.kick_speed
-        args = BehaviourArgs(
-            aim=aim,
-            target=_message_to_attack(assignment.target_fcs, d),
-            mark=assignment.mark,
-            engaged=engaged,
-            kick_speed=kick_speed,
-            kick_allowed=assignment.kick_kicker >= 0 or behaviour in FIRST_TOUCH,
-            vel=(vx, vy),
-            params=self.behaviour_params,
+        args = BehaviourArgs(  # aim, target, mark, engaged, kick speed, permission, vel, params
+            aim,
+            _message_to_attack(assignment.target_fcs, d),
+            assignment.mark,
+            engaged,
+            kick_speed,
+            assignment.kick_kicker >= 0 or behaviour in FIRST_TOUCH,
+            vel,
+            self.behaviour_params,
         )
         return fn(sit, p, self.kickers, args), sit
 
@@ -221,7 +221,7 @@ _FLIP_XY.setflags(write=False)
 def _message_to_attack(a: NDArray[np.float64], d: int) -> NDArray[np.float64]:
     """:func:`to_attack` of a message's point or pose ``a``: for ``d = +1`` a read-only
     float64 array (a message's) is its own attack-frame value, shared instead of copied."""
-    if d > 0 and type(a) is np.ndarray and a.dtype == np.float64 and not a.flags.writeable:
+    if d > 0 and type(a) is np.ndarray and not a.flags.writeable and a.dtype == np.float64:
         return a
     return to_attack(a, d)
 

@@ -66,6 +66,13 @@ def _distances(xy: NDArray[np.float64], p: tuple[float, float]) -> NDArray[np.fl
     return d
 
 
+def mate_vel_xy(sit: Situation) -> tuple[tuple[float, float], ...]:
+    """Per teammate row of ``sit``: its velocity ``(vx, vy)`` (m/s, attack frame) as floats
+    (a :meth:`Situation.memo` fact: the station's choices and every robot's behaviour read
+    their own)."""
+    return tuple((vx, vy) for vx, vy, _ in sit.mate_vel.tolist())
+
+
 def _nearest(d: NDArray[np.float64]) -> float:
     """The smallest of the distances ``d`` (m), 9 m if there are none (a Python ``min`` of
     the few values: a third of a NumPy reduction's call cost, the same number)."""
