@@ -160,3 +160,52 @@ def test_runner_step_plans_as_the_batch_of_one(field_name, d, behaviour):
         assert got.kick == intent.kick
         assert fast.escape.side.tolist() == escape.side.tolist()
     assert wide > 30
+
+
+def _pass_target_by_masks(brain, sit, r):
+    """The pass receiver by the plain mask formula (receivers, not ``r``, not the keeper, none
+    out of play, lanes clear; the furthest up)."""
+    from omnisoccer.strategy.brain import _line_clearance, _receivers
+
+    ids = sit.mate_ids
+    ok = _receivers(sit) & (ids != r) & (ids != brain.goalkeeper)
+    if brain.out_of_play:
+        ok &= ~np.isin(ids, [*brain.out_of_play, brain.role_keeper])
+    m = sit.mate_pose[:, :2]
+    if len(sit.opp_pos) and ok.any():
+        ok[ok] = (
+            _line_clearance(sit.ball, m[ok], sit.opp_pos) >= brain.behaviour_params.pass_clear_m
+        )
+    if not ok.any():
+        return None
+    return m[int(np.argmax(np.where(ok, m[:, 0], -np.inf)))]
+
+
+@pytest.mark.parametrize("out", [{}, {3: "repair"}], ids=["all_in_play", "one_out"])
+def test_pass_target_is_the_mask_formula(out):
+    """The brain's pass receiver (plain floats over the rows) is the mask formula's, ties
+    (robots level on x) included."""
+    from omnisoccer.strategy.brain import TeamBrain
+
+    brain = TeamBrain(FIELD, {i: OMNI3 for i in range(5)}, 0)
+    brain.out_of_play = dict(out)
+    rng = np.random.default_rng(12)
+    found = 0
+    for k in range(400):
+        mates = np.column_stack(
+            [rng.uniform(-6, 6, 5), rng.uniform(-4, 4, 5), rng.uniform(-3, 3, 5)]
+        )
+        if k % 4 == 0:
+            mates[1:, 0] = np.round(mates[1:, 0])  # level robots: the first row wins
+        opps = np.column_stack([rng.uniform(-6, 6, k % 5), rng.uniform(-4, 4, k % 5)])
+        sit = Situation.build(
+            FIELD, world(0, 0.1 * k, rng.uniform(-5, 5, 2), mates, opps), game(0.1 * k), 0, 1
+        )
+        r = int(rng.integers(0, 5))
+        got = brain._pass_target(sit, r, sit.mate_pose[r])
+        want = _pass_target_by_masks(brain, sit, r)
+        assert (got is None) == (want is None)
+        if got is not None:
+            assert got.tolist() == want.tolist()
+            found += 1
+    assert found > 50

@@ -404,18 +404,25 @@ class TeamBrain:
     ) -> NDArray[np.float64] | None:
         """The free teammate furthest up the field, ahead of the ball or beside it, its lane
         ``pass_clear_m`` (the behaviours' tuning) from every opponent."""
-        ids = sit.mate_ids
-        ok = sit.memo(_receivers) & (ids != r) & (ids != self.goalkeeper)
+        # Plain floats over the few rows; the lanes' clearance of the candidates in one
+        # NumPy call (the rows ``m[ok]`` of the mask they stand for, in the same order).
+        skip = {r, self.goalkeeper}
         if self.out_of_play:  # never pass to a robot leaving the field (nor its new keeper)
-            ok &= ~np.isin(ids, [*self.out_of_play, self.role_keeper])
-        m = sit.mate_pose[:, :2]
-        if len(sit.opp_pos) and ok.any():
+            skip.update(self.out_of_play)
+            skip.add(self.role_keeper)
+        ids = sit.mate_ids.tolist()
+        rows = [
+            i for i, ok in enumerate(sit.memo(_receivers).tolist()) if ok and ids[i] not in skip
+        ]
+        if rows and len(sit.opp_pos):
             clear = self.behaviour_params.pass_clear_m
-            ok[ok] = _line_clearance(sit.ball, m[ok], sit.opp_pos) >= clear
-        if not ok.any():
+            lanes = _line_clearance(sit.ball, sit.mate_pose[rows, :2], sit.opp_pos).tolist()
+            rows = [i for i, c in zip(rows, lanes, strict=True) if c >= clear]
+        if not rows:
             return None
-        x = np.where(ok, m[:, 0], -np.inf)
-        return m[int(np.argmax(x))].copy()
+        xs = sit.mate_pose[:, 0].tolist()
+        best = max(rows, key=xs.__getitem__)  # the first of the furthest up: np.argmax's row
+        return sit.mate_pose[best, :2].copy()
 
     def _freest_mate(self, sit: Situation, r: int) -> NDArray[np.float64] | None:
         """Our set piece's receiver when :meth:`_pass_target` has none: the field player
