@@ -209,3 +209,25 @@ def test_pass_target_is_the_mask_formula(out):
             assert got.tolist() == want.tolist()
             found += 1
     assert found > 50
+
+
+def test_play_state_centroid_is_the_four_set_formula():
+    """The AI Core's centroid (only the fired output sets clipped and joined) is the one of
+    all four sets clipped at their strengths, to the bit, saturated and mixed inputs alike."""
+    from omnisoccer.strategy.playstate import _OWNERSHIP, _REGION, _RULES, AiCore, _trap
+
+    core = AiCore()
+    rng = np.random.default_rng(13)
+    inputs = rng.uniform(-1.2, 1.2, (3000, 2))
+    inputs[::5] = np.round(inputs[::5], 1)  # on the sets' corners
+    for region, owner in inputs.tolist():
+        mr = [_trap(min(1.0, max(-1.0, region)), *s) for s in _REGION]
+        mo = [_trap(min(1.0, max(-1.0, owner)), *s) for s in _OWNERSHIP]
+        strength = [0.0] * 4
+        for r, o, out in _RULES:
+            strength[out] = max(strength[out], min(mr[r], mo[o]))
+        agg = np.minimum(np.array(strength)[:, None], core._out).max(axis=0)
+        total = float(agg.sum())
+        want = float(agg @ core._u / total) if total > 0 else 0.5
+        core._centroids.clear()
+        assert core.infer(min(1.0, max(-1.0, region)), min(1.0, max(-1.0, owner))) == want

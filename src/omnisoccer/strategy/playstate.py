@@ -124,6 +124,7 @@ class AiCore:
                 skfuzzy.trimf(u, [2 / 3, 1.0, 1.0]),
             ]
         )
+        self._rows = list(self._out)  # the four output sets (resolution,), as row views
         #: rule strengths (4,) -> their defuzzified centroid (:meth:`infer`)
         self._centroids: dict[tuple[float, ...], float] = {}
         self.reset()
@@ -147,8 +148,17 @@ class AiCore:
         key = tuple(strength)
         value = self._centroids.get(key)
         if value is None:
-            agg = np.minimum(np.array(strength)[:, None], self._out).max(axis=0)
-            total = float(agg.sum())
+            # Max aggregation of the output sets, each clipped at its rule's strength. A set
+            # of strength 0 adds only zeros (memberships are >= 0), so the fired sets alone
+            # are clipped and joined: min and max are exact, the array is that of all four.
+            agg = None
+            for row, w in zip(self._rows, strength, strict=True):
+                if w > 0.0:
+                    if agg is None:
+                        agg = np.minimum(row, w)
+                    else:
+                        np.maximum(agg, np.minimum(row, w), out=agg)
+            total = 0.0 if agg is None else float(agg.sum())
             value = float(agg @ self._u / total) if total > 0 else 0.5
             if len(self._centroids) >= _CENTROIDS_MAX:
                 self._centroids.clear()
