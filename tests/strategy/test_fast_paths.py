@@ -107,3 +107,127 @@ def test_goal_aim_is_the_far_half_from_their_keeper():
     assert aim.tolist() == [FIELD.half_length, -0.6 * FIELD.config.goal.inner_width / 2]
     assert goal_aim(sit) is aim and not aim.flags.writeable
     assert goal_aim(_sit(opps=((0.0, 0.0),))).tolist() == [FIELD.half_length, 0.0]
+
+
+@pytest.mark.parametrize(
+    ("field_name", "d", "behaviour"),
+    [
+        ("persia2003", 1, "take_position"),
+        ("persia2003", -1, "go_to_ball"),
+        ("persia2003", 1, "leave_field"),
+        ("msl2024", -1, "set_piece"),  # today's rules: targets beyond a line use the run-off
+        ("msl2024", 1, "block"),
+    ],
+)
+def test_runner_step_plans_as_the_batch_of_one(field_name, d, behaviour):
+    """A robot's :meth:`BehaviourRunner.step` (its own one-robot planning call) gives the
+    target, feed-forward and kick of :func:`run_batch` on the same intent, to the bit, and
+    leaves the same escape memory; targets off the field (leaving, a run-off) included."""
+    from omnisoccer.core.config import load_field
+    from omnisoccer.core.field import FieldGeometry
+    from omnisoccer.net.messages import Assignment
+    from omnisoccer.strategy.potential import EscapeState
+    from omnisoccer.strategy.runner import BehaviourRunner, run_batch
+    from omnisoccer.strategy.situation import from_attack, to_attack
+
+    field = FIELD if field_name == "persia2003" else FieldGeometry(load_field(field_name))
+    team = 0 if d > 0 else 1
+    rng = np.random.default_rng(11)
+    fast = BehaviourRunner(field, OMNI3, 2, team, d)
+    wide = 0
+    for k in range(300):
+        hx, hy = field.half_length, field.half_width
+        mates = np.column_stack(
+            [rng.uniform(-hx, hx, 4), rng.uniform(-hy, hy, 4), rng.uniform(-3, 3, 4)]
+        )
+        opps = np.column_stack([rng.uniform(-hx, hx, 4), rng.uniform(-hy, hy, 4)])
+        ball = rng.uniform(-hx, hx), rng.uniform(-hy, hy)
+        w = world(team, 0.1 * k, ball, mates, opps, ball_vel=tuple(rng.normal(0, 1, 2)))
+        target = np.array([rng.uniform(-1.2 * hx, 1.2 * hx), rng.uniform(-1.2 * hy, 1.2 * hy), 0.5])
+        wide += abs(target[0]) > hx or abs(target[1]) > hy
+        a = Assignment(robot=2, t=w.t, role="supporter", behaviour=behaviour, target_fcs=target)
+        pose = mates[2] + rng.normal(0, 0.05, 3)
+        g = game(w.t)
+        escape = EscapeState(fast.escape.side.copy())
+        got = fast.step(a, pose, w, g)
+        intent, sit = fast.intent(a, pose, w, g)
+        p = to_attack(pose, d)
+        (tg, tw) = run_batch(
+            [intent], p[None], [sit], [2], [OMNI3.radius], fast.params, escape, fast.runoff
+        )[0]
+        assert got.target.tolist() == from_attack(tg, d).tolist()
+        assert got.target_twist.tolist() == (tw * np.array([d, d, 1.0])).tolist()
+        assert got.kick == intent.kick
+        assert fast.escape.side.tolist() == escape.side.tolist()
+    assert wide > 30
+
+
+def _pass_target_by_masks(brain, sit, r):
+    """The pass receiver by the plain mask formula (receivers, not ``r``, not the keeper, none
+    out of play, lanes clear; the furthest up)."""
+    from omnisoccer.strategy.brain import _line_clearance, _receivers
+
+    ids = sit.mate_ids
+    ok = _receivers(sit) & (ids != r) & (ids != brain.goalkeeper)
+    if brain.out_of_play:
+        ok &= ~np.isin(ids, [*brain.out_of_play, brain.role_keeper])
+    m = sit.mate_pose[:, :2]
+    if len(sit.opp_pos) and ok.any():
+        ok[ok] = (
+            _line_clearance(sit.ball, m[ok], sit.opp_pos) >= brain.behaviour_params.pass_clear_m
+        )
+    if not ok.any():
+        return None
+    return m[int(np.argmax(np.where(ok, m[:, 0], -np.inf)))]
+
+
+@pytest.mark.parametrize("out", [{}, {3: "repair"}], ids=["all_in_play", "one_out"])
+def test_pass_target_is_the_mask_formula(out):
+    """The brain's pass receiver (plain floats over the rows) is the mask formula's, ties
+    (robots level on x) included."""
+    from omnisoccer.strategy.brain import TeamBrain
+
+    brain = TeamBrain(FIELD, {i: OMNI3 for i in range(5)}, 0)
+    brain.out_of_play = dict(out)
+    rng = np.random.default_rng(12)
+    found = 0
+    for k in range(400):
+        mates = np.column_stack(
+            [rng.uniform(-6, 6, 5), rng.uniform(-4, 4, 5), rng.uniform(-3, 3, 5)]
+        )
+        if k % 4 == 0:
+            mates[1:, 0] = np.round(mates[1:, 0])  # level robots: the first row wins
+        opps = np.column_stack([rng.uniform(-6, 6, k % 5), rng.uniform(-4, 4, k % 5)])
+        sit = Situation.build(
+            FIELD, world(0, 0.1 * k, rng.uniform(-5, 5, 2), mates, opps), game(0.1 * k), 0, 1
+        )
+        r = int(rng.integers(0, 5))
+        got = brain._pass_target(sit, r, sit.mate_pose[r])
+        want = _pass_target_by_masks(brain, sit, r)
+        assert (got is None) == (want is None)
+        if got is not None:
+            assert got.tolist() == want.tolist()
+            found += 1
+    assert found > 50
+
+
+def test_play_state_centroid_is_the_four_set_formula():
+    """The AI Core's centroid (only the fired output sets clipped and joined) is the one of
+    all four sets clipped at their strengths, to the bit, saturated and mixed inputs alike."""
+    from omnisoccer.strategy.playstate import _OWNERSHIP, _REGION, _RULES, AiCore, _trap
+
+    core = AiCore()
+    rng = np.random.default_rng(13)
+    inputs = rng.uniform(-1.2, 1.2, (3000, 2))
+    inputs[::5] = np.round(inputs[::5], 1)  # on the sets' corners
+    for region, owner in inputs.tolist():
+        mr = [_trap(min(1.0, max(-1.0, region)), *s) for s in _REGION]
+        mo = [_trap(min(1.0, max(-1.0, owner)), *s) for s in _OWNERSHIP]
+        strength = [0.0] * 4
+        for r, o, out in _RULES:
+            strength[out] = max(strength[out], min(mr[r], mo[o]))
+        agg = np.minimum(np.array(strength)[:, None], core._out).max(axis=0)
+        total = float(agg.sum())
+        want = float(agg @ core._u / total) if total > 0 else 0.5
+        core._centroids.clear()
+        assert core.infer(min(1.0, max(-1.0, region)), min(1.0, max(-1.0, owner))) == want
