@@ -35,6 +35,7 @@ def test_track_frames_equals_its_twin():
     from omnisoccer.net.messages import OBSTACLE_COLUMNS
     from omnisoccer.worldmodel.fusion import _track_frames
     from omnisoccer.worldmodel.fusion_reference import track_frames_reference
+    from omnisoccer.worldmodel.tracks import _report
     from tests.worldmodel.test_frames_reference import _batch
     from tests.worldmodel.test_local_reference import TRACK_RULES
     from tests.worldmodel.test_tracks_reference import _assert_live_rows, _buffers, _tracks
@@ -65,10 +66,14 @@ def test_track_frames_equals_its_twin():
         args = (obstacles, first, info, 8.0, 0.3, 6.5, 4.5, 0.0, rows, 1.15, q > 0, 0.35)
         want = track_frames_reference(*args, tr, 60, t_now, *TRACK_RULES)
         buf = _buffers(tr, len(obstacles))
-        got = _track_frames(*args, buf, n, 60, t_now, TRACK_RULES)
+        got = _track_frames(*args, buf, n, 60, t_now, TRACK_RULES, 0.2)
         assert want is not None
         want_tracks, want_next, want_t = want
         _assert_live_rows(buf, got[0], want_tracks)
-        assert got[1:] == (want_next, want_t)
+        assert got[1:3] == (want_next, want_t)
+        # the report: the tracks as ObstacleTracker.objects(t) then gives them
+        dt = 0.0 if math.isnan(want_t) else max(0.0, 1.15 - want_t)
+        for a, b in zip(got[3], _report(buf, got[0], 1.15, dt, TRACK_RULES, 0.2), strict=True):
+            assert a.shape == b.shape and np.array_equal(a, b)
         seen += got[0]
     assert seen > 30

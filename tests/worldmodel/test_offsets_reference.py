@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from omnisoccer.worldmodel.offsets import _correct, _predict
+from omnisoccer.worldmodel.offsets import _correct, _predict, _predict_correct
 from omnisoccer.worldmodel.offsets_reference import correct_reference, predict_reference
 
 TIGHT = {"rtol": 1e-10, "atol": 1e-12}
@@ -47,3 +47,41 @@ def test_correct_equals_its_twin_accepted_and_gated():
         np.testing.assert_allclose(x, want_x, **TIGHT)
         np.testing.assert_allclose(P, want_P, **TIGHT)
     assert 0 < gated < 40
+
+
+def test_predict_correct_is_predict_then_correct_bit_for_bit():
+    """The update's one call does what the two kernels do, to the bit (with and without
+    the prediction)."""
+    rng = np.random.default_rng(45)
+    for trial in range(20):
+        robots = 1 + trial % 3
+        x, P, var = _random_filter(rng, robots)
+        j = 5 + 2 * int(rng.integers(0, robots))
+        z, u = x[:2] + rng.normal(0, 0.5, 2), rng.normal(0, 1, 2)
+        ahead, dt = trial % 2 == 0, 0.03 * (trial % 2 == 0)
+        phi = math.exp(-dt / 0.5)
+        want_x, want_P = x.copy(), P.copy()
+        if ahead:
+            _predict(want_x, want_P, var, dt, 0.04, phi, 1e-7)
+        want = _correct(want_x, want_P, j, z[0], z[1], u[0], u[1], 0.01, 0.002, 0.02, 9.0)
+        got = _predict_correct(
+            ahead,
+            x,
+            P,
+            var,
+            dt,
+            0.04,
+            phi,
+            1e-7,
+            j,
+            z[0],
+            z[1],
+            u[0],
+            u[1],
+            0.01,
+            0.002,
+            0.02,
+            9.0,
+        )
+        assert got == want
+        assert np.array_equal(x, want_x) and np.array_equal(P, want_P)

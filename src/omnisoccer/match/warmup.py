@@ -46,8 +46,7 @@ KERNELS = (
     "omnisoccer.worldmodel.frames._ball_sightings",
     "omnisoccer.worldmodel.fusion._track_frames",
     "omnisoccer.worldmodel.local._observe_frame",
-    "omnisoccer.worldmodel.offsets._correct",
-    "omnisoccer.worldmodel.offsets._predict",
+    "omnisoccer.worldmodel.offsets._predict_correct",
     "omnisoccer.worldmodel.sightings._sighting_rows",
     "omnisoccer.worldmodel.tracks._report",
 )

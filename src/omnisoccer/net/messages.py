@@ -129,26 +129,6 @@ _F64 = np.dtype(np.float64)
 _NRT = "numba.core.runtime._nrt_python"  # numba's runtime: the type of its memory records
 
 
-def _kernel_fresh(a: np.ndarray) -> bool:
-    """Whether ``a`` (whose base is not None) is memory a compiled (numba) kernel allocated
-    and handed over to ``a`` alone: its base is numba's memory record, with no parent Python
-    object (not a view of an array passed into the kernel), held once (NRT reference count 1:
-    no other array the kernel returned or kept shares it) and referenced from Python by
-    ``a`` only. Looked up in ``sys.modules``: without numba loaded, no such array exists."""
-    # A numba without this record type (another version) keeps every such array copied.
-    memory = _memory_type()
-    if memory is None:
-        return False
-    # ``a.base`` each time, never held in a local: the count below is then a's reference and
-    # the attribute's fresh one, whatever the interpreter borrows for a local.
-    return (
-        type(a.base) is memory
-        and a.base.parent is None
-        and a.base.refcount == 1
-        and sys.getrefcount(a.base) == 2
-    )
-
-
 def _memory_type() -> type | None:
     """numba's memory record type, once its runtime is loaded (None before, or if this numba
     has none); looked up once."""
@@ -365,6 +345,10 @@ class _Plan(NamedTuple):
         columns: a table's columns (:class:`_Table`): the init fields but its ``_HEADER``
             ones; empty for any other message.
         tuples: the columns that are tuples (not arrays).
+        shapes: ``(name, ndim, skip, tail)`` of each array field, in declaration order,
+            for :meth:`_Message.owned`'s shape test: an array ``a`` has the field's shape iff
+            ``a.ndim == ndim and a.shape[skip:] == tail`` (``skip`` 1 with any number of
+            rows, ``tail`` then the shape after them; else 0 and the whole shape).
     """
 
     names: tuple[str, ...]
@@ -372,6 +356,7 @@ class _Plan(NamedTuple):
     arrays: tuple[tuple[int, str, tuple[int, ...]], ...]
     columns: tuple[str, ...]
     tuples: tuple[str, ...]
+    shapes: tuple[tuple[str, int, int, tuple[int, ...]], ...]
 
 
 @functools.cache
@@ -380,12 +365,14 @@ def _plan(cls: type[_Message]) -> _Plan:
     shapes = cls._ARRAYS
     header = getattr(cls, "_HEADER", None)
     columns = () if header is None else tuple(n for n in names if n not in header)
+    arrays = tuple((i, n, shapes[n]) for i, n in enumerate(names) if n in shapes)
     return _Plan(
         names,
         frozenset(names),
-        tuple((i, n, shapes[n]) for i, n in enumerate(names) if n in shapes),
+        arrays,
         columns,
         tuple(n for n in columns if n not in shapes),
+        tuple((n, len(s), int(s[0] == -1), s[s[0] == -1 :]) for _, n, s in arrays),
     )
 
 
@@ -474,20 +461,38 @@ class _Message:
             v = out[name]
             if type(v) is not tuple:
                 out[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
+        memory = _memory_type()  # None: numba not loaded (or without it): such arrays copied
         arrays: list[NDArray[np.float64]] = []
         try:
-            for _, name, shape in plan.arrays:
+            for name, ndim, skip, tail in plan.shapes:  # in declaration order
                 a = out[name]
+                # Ours to keep: an array of the field's shape, native float64 (a compiled
+                # kernel's descriptor too), C-contiguous, and its memory its own (no base),
+                # or a compiled kernel's fresh memory (see the docstring): its base numba's
+                # record, with no parent Python object (not a view of an array passed into
+                # the kernel), held once (NRT count 1: no other array the kernel returned
+                # or kept shares it) and from Python by ``a`` only. ``a.base`` each time,
+                # never held in a local: the count is then a's reference and the
+                # attribute's fresh one.
                 if (
                     type(a) is np.ndarray
-                    and (a.base is None or _kernel_fresh(a))  # its memory its own
+                    and a.dtype == _F64
+                    and a.ndim == ndim
+                    and a.shape[skip:] == tail
                     and a.flags.c_contiguous
-                    and a.dtype == _F64  # native float64 (a compiled kernel's descriptor too)
+                    and (
+                        a.base is None
+                        or (
+                            type(a.base) is memory
+                            and a.base.parent is None
+                            and a.base.refcount == 1
+                            and sys.getrefcount(a.base) == 2
+                        )
+                    )
                 ):
-                    _check_shape(a, shape, owner, name)
                     a.setflags(write=False)
-                else:  # the constructor's way
-                    out[name] = a = _arr(a, shape, owner, name)
+                else:  # the constructor's way (its shape error, if any, sends us there)
+                    out[name] = a = _arr(a, cls._ARRAYS[name], owner, name)
                     if not a.flags.c_contiguous:
                         a = np.ascontiguousarray(a)  # for the sum's bytes only
                 arrays.append(a)

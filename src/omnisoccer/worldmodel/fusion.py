@@ -71,11 +71,14 @@ from omnisoccer.worldmodel.frames import (
 from omnisoccer.worldmodel.kalman import BallTracker, CvParams, TrackerError
 from omnisoccer.worldmodel.offsets import OffsetBallFilter
 from omnisoccer.worldmodel.tracks import (
+    REPORT_CONFIDENCE,
     ObstacleTracker,
     TrackParams,
     _exclude,
     _prune,
+    _report,
     _update_frames,
+    opponents_table,
 )
 
 #: The station's ball filter. Its sightings carry their true spread (white vision noise of
@@ -271,6 +274,7 @@ def _track_frames(
     next_id,
     t_now,
     rules,
+    report_confidence,
 ):  # pragma: no cover - compiled
     """A station cycle's obstacle steps at ``t`` (s), the tracks (``bufs``, ``n``, ``next_id``,
     ``t_now``, ``rules``: ``ObstacleTracker.buffers``, its state and ``.rules``) updated in
@@ -279,9 +283,10 @@ def _track_frames(
     to the other teammates (``known_rows``, ``_known_at``) and the tracks
     (``tracks._update_frames``); then, if ``exclude_mates``, the tracks within ``radius``
     (m) of a teammate at ``t`` dropped (``tracks._exclude``), and the tracks pruned
-    (``tracks._prune``). Returns ``(track count, next id, tracker time)``, a count of -1
-    for non-finite sightings (then the tracks are as they were, nothing excluded or
-    pruned)."""
+    (``tracks._prune``). Returns ``(track count, next id, tracker time, report)``, a count
+    of -1 for non-finite sightings (then the tracks are as they were, nothing excluded or
+    pruned, and the report empty); ``report``: the tracks then as
+    ``ObstacleTracker.objects(t, report_confidence)`` reports them (``tracks._report``)."""
     z, sigma, mk, first = _admissible_obstacles(
         obstacles, obstacle_first, info, range_max, min_conf, hx, hy, team
     )
@@ -292,7 +297,7 @@ def _track_frames(
         bufs, n, next_id, t_now, tf, first, z, sigma, mk, known, kvar, kfirst, rules, out
     )
     if n < 0:
-        return n, next_id, t_now
+        return n, next_id, t_now, _report(bufs, 0, t, 0.0, rules, report_confidence)
     if exclude_mates:
         at = np.empty(1)
         at[0] = t
@@ -302,7 +307,8 @@ def _track_frames(
         if n and pts.shape[0]:
             n = _exclude(bufs, n, pts, radius)
     n = _prune(bufs, n, t, rules)
-    return n, next_id, t_now
+    dt = 0.0 if math.isnan(t_now) else max(0.0, t - t_now)  # as ObstacleTracker.objects
+    return n, next_id, t_now, _report(bufs, n, t, dt, rules, report_confidence)
 
 
 class StationFusion:
@@ -341,6 +347,8 @@ class StationFusion:
             else ball
         )
         self.opponents = ObstacleTracker(params.tracks)
+        self._box = _field_box(params)  # the field plus its margin (m), for the kernels
+        self._team_f = float(team)
         self.mates: dict[int, _Mate] = {}
         self._pending: list[Observation] = []
         self.known = KnownRobots.build([])  # the teammates the obstacle sightings may be
@@ -372,18 +380,19 @@ class StationFusion:
         self.known = self.known_from_mates()
         if frames is not None:
             self._fuse_ball(frames)
-        self._track_cycle(frames, t)
+        opps = self._track_cycle(frames, t)
         # The filters stay at their last measurement's time: observations still in flight
         # (camera latency) are older than t and must not arrive "out of sequence". The model
         # is extrapolated to t only for output (world()).
-        return self.world(t)
+        return self.world(t, opps)
 
     # ------------------------------------------------------------ output
-    def world(self, t: float) -> WorldModel:
-        """The current model at ``t`` (s) without folding in anything new."""
+    def world(self, t: float, opponents: Opponents | None = None) -> WorldModel:
+        """The current model at ``t`` (s) without folding in anything new (``opponents``:
+        the tracks' table at ``t`` if made already, ``self.opponents.objects(t)``)."""
         p = self.params
         mates = self.teammates(t)
-        opps = self.opponents.objects(t)
+        opps = self.opponents.objects(t) if opponents is None else opponents
         if self.ball.initialised and self.ball.age(t) <= p.ball_timeout_s:
             bpos = np.array(self.ball.position_at(t))  # the filter's prediction to t
             bvel = np.array(self.ball.vel_smooth)
@@ -488,26 +497,29 @@ class StationFusion:
             else:
                 self.ball_gated += 1
 
-    def _track_cycle(self, frames: FrameBatch | None, t: float) -> None:
+    def _track_cycle(self, frames: FrameBatch | None, t: float) -> Opponents:
         """Every frame's admissible obstacle sightings, frame by frame assigned jointly to
         the other teammates (``self.known``: consumed) and to the opponent tracks (updated,
         or new tracks; a frame without any only moves the tracks on to its time), then the
         tracks on a teammate dropped and the tracks pruned at ``t`` (s): one compiled call
-        (``_track_frames``); without frames only the last two."""
+        (``_track_frames``); without frames only the last two. Returns the tracks' table at
+        ``t`` (``ObstacleTracker.objects``), which the same call reports."""
         p, tracker = self.params, self.opponents
         if frames is None:
             rows, first, info = _NO_FRAMES
         else:
             rows, first, info = frames.obstacles, frames.obstacle_first, frames.info
         tracker.reserve(len(rows))
-        n, next_id, t_now = _track_frames(
+        hx, hy = self._box
+        n, next_id, t_now, report = _track_frames(
             rows,
             first,
             info,
             p.obstacle_range_max_m,
             p.min_confidence,
-            *_field_box(p),
-            float(self.team),
+            hx,
+            hy,
+            self._team_f,
             self.known.rows,
             float(t),
             bool(self.mates),
@@ -517,10 +529,12 @@ class StationFusion:
             tracker.next_id,
             math.nan if tracker.t is None else tracker.t,
             tracker.rules,
+            REPORT_CONFIDENCE,
         )
         if n < 0:
             raise TrackerError("ObstacleTracker.update: non-finite positions or sigma <= 0")
         tracker.set_state(n, next_id, t_now)
+        return opponents_table(report)
 
 
 def ball_owner(

@@ -186,9 +186,33 @@ class OffsetBallFilter:
         if self.t is None:
             self._reset(t, z, math.sqrt(sigma * sigma + var))
             return True
-        self.predict(t)
+        # predict(t) and the correction in one compiled call
+        ahead = not t <= self.t  # as predict(t): earlier times are not predicted to
+        dt = t - self.t if ahead else 0.0
+        phi = math.exp(-dt / self.tau) if ahead else 0.0
+        if ahead:
+            self.t = t
         zx, zy = float(z[0]), float(z[1])
-        m2 = _correct(self.x, self.P, j, zx, zy, ux, uy, r00, r01, r11, self.params.gate)
+        p = self.params
+        m2 = _predict_correct(
+            ahead,
+            self.x,
+            self.P,
+            self._var,
+            dt,
+            p.accel_sigma**2,
+            phi,
+            self.lag_drift,
+            j,
+            zx,
+            zy,
+            ux,
+            uy,
+            r00,
+            r01,
+            r11,
+            p.gate,
+        )
         if m2 > self.params.gate:
             # the outlier without this robot's offset and time-stamp error, for a re-start
             lam = float(self.x[_LAM])
@@ -289,6 +313,18 @@ def _predict(x, P, var, dt, q, phi, q_lam):  # pragma: no cover - compiled
     P[4, 4] += q_lam * dt
     for i in range(5, n):
         P[i, i] += (1.0 - phi * phi) * var[i]
+
+
+@njit(cache=True)
+def _predict_correct(
+    ahead, x, P, var, dt, q, phi, q_lam, j, zx, zy, ux, uy, r00, r01, r11, gate
+):  # pragma: no cover - compiled
+    """``_predict`` over ``dt`` (s) if ``ahead``, then ``_correct``, in place; returns
+    ``_correct``'s squared Mahalanobis distance (what ``OffsetBallFilter.update`` did in
+    two calls, in one)."""
+    if ahead:
+        _predict(x, P, var, dt, q, phi, q_lam)
+    return _correct(x, P, j, zx, zy, ux, uy, r00, r01, r11, gate)
 
 
 @njit(cache=True)

@@ -95,6 +95,10 @@ def track_rules(params: TrackParams) -> tuple:
 _BIG = 1e6  # cost of a gated-out pair (finite: the assignment needs finite costs)
 
 
+#: The confidence a track needs to be reported (``ObstacleTracker.objects``).
+REPORT_CONFIDENCE = 0.2
+
+
 class ObstacleTracker:
     """Tracks of point obstacles in the field frame.
 
@@ -316,14 +320,13 @@ class ObstacleTracker:
         if self._n and len(pts):
             self._n = _exclude(self.buffers(), self._n, pts, float(radius))
 
-    def objects(self, t: float, min_confidence: float = 0.2) -> Opponents:
-        """Confirmed tracks predicted to ``t`` (s) as a table, most confident first."""
+    def objects(self, t: float, min_confidence: float = REPORT_CONFIDENCE) -> Opponents:
+        """Confirmed tracks at least ``min_confidence`` confident, predicted to ``t`` (s), as
+        a table, most confident first."""
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
-        ids, pos, vel, sigma, conf = _report(
-            self.buffers(), self._n, float(t), dt, self.rules, min_confidence
+        return opponents_table(
+            _report(self.buffers(), self._n, float(t), dt, self.rules, min_confidence)
         )
-        # The kernel's fresh arrays: the table keeps them (the constructor's checks, no copies).
-        return Opponents.owned(track=ids, pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf)
 
     # ------------------------------------------------------------ internals
     def _alloc(self, cap: int) -> None:
@@ -467,6 +470,13 @@ def _confidence(hits, t_seen, t, confirm_hits, tau):  # pragma: no cover - compi
     with ``age = max(0, t - t_seen)`` (s): it grows with the sightings and decays with the time
     since the last one."""
     return min(1.0, hits / (2.0 * confirm_hits)) * math.exp(-max(0.0, t - t_seen) / tau)
+
+
+def opponents_table(report: tuple[NDArray, ...]) -> Opponents:
+    """The table of a report ``(ids, pos, vel, sigma, conf)`` that ``_report`` just made."""
+    ids, pos, vel, sigma, conf = report
+    # The kernel's fresh arrays: the table keeps them (the constructor's checks, no copies).
+    return Opponents.owned(track=ids, pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf)
 
 
 @njit(cache=True)
