@@ -48,7 +48,6 @@ KERNELS = (
     "omnisoccer.worldmodel.local._observe_frame",
     "omnisoccer.worldmodel.offsets._predict_correct",
     "omnisoccer.worldmodel.sightings._sighting_rows",
-    "omnisoccer.worldmodel.tracks._report",
 )
 
 

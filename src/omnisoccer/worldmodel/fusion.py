@@ -55,12 +55,10 @@ from omnisoccer.net.messages import OBSTACLE_COLUMNS, Observation, Opponents, Te
 from omnisoccer.worldmodel.frames import (
     INFO_ROBOT,
     INFO_T,
-    INFO_THETA,
     INFO_VAR_X,
     INFO_VAR_Y,
     INFO_VX,
     INFO_VY,
-    INFO_W,
     INFO_X,
     INFO_Y,
     FrameBatch,
@@ -349,6 +347,7 @@ class StationFusion:
         self.opponents = ObstacleTracker(params.tracks)
         self._box = _field_box(params)  # the field plus its margin (m), for the kernels
         self._team_f = float(team)
+        self._gate2 = params.teammate_gate_m**2  # m^2, added to a teammate's variance
         self.mates: dict[int, _Mate] = {}
         self._pending: list[Observation] = []
         self.known = KnownRobots.build([])  # the teammates the obstacle sightings may be
@@ -420,28 +419,32 @@ class StationFusion:
 
     def teammates(self, t: float) -> Teammates:
         """Teammates predicted to ``t`` (s), by robot id."""
-        mates = [self.mates[rid] for rid in sorted(self.mates)]
-        poses, vels, conf = [], [], []  # flat lists: NumPy converts them faster than nested
+        robots = sorted(self.mates)
+        poses: list[float] = []  # flat lists: NumPy converts them faster than nested
+        vels: list[float] = []
+        conf, engaged, roles = [], [], []
         tau = self.params.teammate_tau_s
-        for m in mates:
-            r = m.info
-            age = max(0.0, t - r[INFO_T])
+        for rid in robots:
+            m = self.mates[rid]
+            t0, _, _, _, _, _, vx, vy, w, x, y, theta = m.info  # columns INFO_*
+            age = max(0.0, t - t0)
             lag = min(age, 0.3)
-            vx, vy = r[INFO_VX], r[INFO_VY]
-            poses += (r[INFO_X] + vx * lag, r[INFO_Y] + vy * lag, r[INFO_THETA])
-            vels += (vx, vy, r[INFO_W])
-            conf.append(min(1.0, m.obs.pose_confidence * math.exp(-age / tau)))
+            poses += (x + vx * lag, y + vy * lag, theta)
+            vels += (vx, vy, w)
+            obs = m.obs
+            conf.append(min(1.0, obs.pose_confidence * math.exp(-age / tau)))
+            engaged.append(obs.ball_engaged)
+            roles.append(m.role)
         pose, vel = np.array(poses, float), np.array(vels, float)
-        pose.shape = vel.shape = (len(mates), 3)  # in place: each array stays its own base
-        confidence = np.array(conf, float)
+        pose.shape = vel.shape = (len(robots), 3)  # in place: each array stays its own base
         # Fresh arrays of ours: the table keeps them (the constructor's checks, no copies).
         return Teammates.owned(
-            robot=tuple(m.obs.robot for m in mates),
+            robot=tuple(robots),
             pose_fcs=pose,
             vel_fcs=vel,
-            confidence=confidence,
-            ball_engaged=tuple(m.obs.ball_engaged for m in mates),
-            role=tuple(m.role for m in mates),
+            confidence=np.array(conf, float),
+            ball_engaged=tuple(engaged),
+            role=tuple(roles),
         )
 
     # ------------------------------------------------------------ steps
@@ -458,9 +461,12 @@ class StationFusion:
         this is its newest report."""
         old = self.mates.get(obs.robot)
         if old is None or obs.t >= old.obs.t:
-            var = max(0.5 * (r[INFO_VAR_X] + r[INFO_VAR_Y]), 0.0) + self.params.teammate_gate_m**2
+            var = max(0.5 * (r[INFO_VAR_X] + r[INFO_VAR_Y]), 0.0) + self._gate2
             known = (obs.robot, obs.t, r[INFO_X], r[INFO_Y], r[INFO_VX], r[INFO_VY], var)
-            self.mates[obs.robot] = _Mate(obs, r, known)
+            if old is None:
+                self.mates[obs.robot] = _Mate(obs, r, known)
+            else:  # the robot's record renewed in place (a fresh one's role: unknown)
+                old.obs, old.info, old.known, old.role = obs, r, known, ""
 
     def _drop_silent(self, t: float, roles: dict[int, str]) -> None:
         """Teammates silent for longer than ``teammate_timeout_s`` at ``t`` (s) dropped,
