@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from operator import attrgetter
 
 import numpy as np
 from numba import njit
@@ -309,6 +310,9 @@ def _track_frames(
     return n, next_id, t_now, _report(bufs, n, t, dt, rules, report_confidence)
 
 
+_TIME_ROBOT = attrgetter("t", "robot")  # an observation's order in a cycle: (time, robot)
+
+
 class StationFusion:
     """The ground station's world model for one team.
 
@@ -371,7 +375,7 @@ class StationFusion:
             t: station time (s); observations newer than ``t`` are kept for later.
             roles: current role per robot id, copied into the teammates' states.
         """
-        ready = sorted((o for o in self._pending if o.t <= t), key=lambda o: (o.t, o.robot))
+        ready = sorted((o for o in self._pending if o.t <= t), key=_TIME_ROBOT)
         self._pending = [o for o in self._pending if o.t > t]
         self.t = t
         frames = FrameBatch.of(ready) if ready else None

@@ -187,25 +187,23 @@ class BallTracker:
             sigma = math.hypot(sigma, math.hypot(*self.vel) * (self.t - t))
         else:
             self.predict(t)
-        if self.mahalanobis2(z, sigma) > self.params.gate:
+        p = self.params
+        (px, py), (vx, vy) = self.pos, self.vel
+        p00, p01, p11 = self.p00, self.p01, self.p11
+        dx, dy = z[0] - px, z[1] - py
+        # S = H P H' + R;  K = P H' / S   (H = [1, 0] per axis); the gate: mahalanobis2
+        s = p00 + sigma * sigma
+        if (dx * dx + dy * dy) / s > p.gate:
             return self._outlier(t, z, sigma, source)
         self._outliers.clear()
-        r = sigma * sigma
-        # S = H P H' + R;  K = P H' / S   (H = [1, 0] per axis)
-        s = self.p00 + r
-        k0, k1 = self.p00 / s, self.p01 / s
-        dx, dy = z[0] - self.pos[0], z[1] - self.pos[1]
-        self.pos = [self.pos[0] + k0 * dx, self.pos[1] + k0 * dy]
-        self.vel = list(
-            _clip_speed(self.vel[0] + k1 * dx, self.vel[1] + k1 * dy, self.params.speed_max)
-        )
-        a = self.params.velocity_lowpass  # low-pass of the reported velocity
-        self.vel_smooth = [
-            (1 - a) * self.vel_smooth[0] + a * self.vel[0],
-            (1 - a) * self.vel_smooth[1] + a * self.vel[1],
-        ]
+        k0, k1 = p00 / s, p01 / s
+        self.pos = [px + k0 * dx, py + k0 * dy]
+        vx, vy = _clip_speed(vx + k1 * dx, vy + k1 * dy, p.speed_max)
+        self.vel = [vx, vy]
+        a = p.velocity_lowpass  # low-pass of the reported velocity
+        sx, sy = self.vel_smooth
+        self.vel_smooth = [(1 - a) * sx + a * vx, (1 - a) * sy + a * vy]
         # P = (I - K H) P
-        p00, p01, p11 = self.p00, self.p01, self.p11
         self.p00, self.p01, self.p11 = (1 - k0) * p00, (1 - k0) * p01, p11 - k1 * p01
         self.t_update = max(self.t_update, t)
         self._keep("post")
