@@ -202,8 +202,8 @@ def ball_sightings(frames: FrameBatch, params: FusionParams) -> NDArray[np.float
     hx, hy = _field_box(params)
     # (pose_sigma_scale x scale)^2 with Python's float power, as the per-sighting model had
     # it (libm's pow and x * x differ in the last bit for ~0.1% of values)
-    scale = frames.info[:, INFO_SCALE].tolist()
-    k2 = np.array([(params.pose_sigma_scale * s) ** 2 for s in scale])
+    pss = params.pose_sigma_scale
+    k2 = np.array([(pss * r[INFO_SCALE]) ** 2 for r in frames.rows])  # info's, as floats
     return _ball_sightings(
         frames.balls,
         frames.ball_first,
