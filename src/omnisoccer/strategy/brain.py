@@ -54,7 +54,7 @@ from omnisoccer.strategy.runner import (  # re-exported: the robot side lives in
     _check_direction,
     run_batch,
 )
-from omnisoccer.strategy.situation import Situation, from_attack
+from omnisoccer.strategy.situation import Situation, from_attack, mate_vel_xy
 
 SET_PIECES = ("KICKOFF", "FREEKICK", "GOALKICK", "THROWIN", "CORNER", "PENALTY")
 
@@ -220,11 +220,11 @@ class TeamBrain:
         self.role_of = roles
         out = [self._leave(sit, r) for r in leaving]
         cycle = _Cycle(sit, roles)
-        vel = sit.mate_vel[:, :2].tolist()
+        vel = sit.memo(mate_vel_xy)
         for r in sorted(ids):
             i = sit.mate_index(r)
             pose = sit.mate_pose[i]
-            name, args = self._choose(sit, r, pose, cycle.engaged[i], cycle, tuple(vel[i]))
+            name, args = self._choose(sit, r, pose, cycle.engaged[i], cycle, vel[i])
             intent = BEHAVIOURS[name](sit, pose, self.kickers[r], args)
             kk, ks = intent.kick if intent.kick is not None else (-1, 0.0)
             # The ball carrier may kick: when lined up (shoot, pass) and from any mouth when
@@ -404,18 +404,25 @@ class TeamBrain:
     ) -> NDArray[np.float64] | None:
         """The free teammate furthest up the field, ahead of the ball or beside it, its lane
         ``pass_clear_m`` (the behaviours' tuning) from every opponent."""
-        ids = sit.mate_ids
-        ok = sit.memo(_receivers) & (ids != r) & (ids != self.goalkeeper)
+        # Plain floats over the few rows; the lanes' clearance of the candidates in one
+        # NumPy call (the rows ``m[ok]`` of the mask they stand for, in the same order).
+        skip = {r, self.goalkeeper}
         if self.out_of_play:  # never pass to a robot leaving the field (nor its new keeper)
-            ok &= ~np.isin(ids, [*self.out_of_play, self.role_keeper])
-        m = sit.mate_pose[:, :2]
-        if len(sit.opp_pos) and ok.any():
+            skip.update(self.out_of_play)
+            skip.add(self.role_keeper)
+        ids = sit.mate_ids.tolist()
+        rows = [
+            i for i, ok in enumerate(sit.memo(_receivers).tolist()) if ok and ids[i] not in skip
+        ]
+        if rows and len(sit.opp_pos):
             clear = self.behaviour_params.pass_clear_m
-            ok[ok] = _line_clearance(sit.ball, m[ok], sit.opp_pos) >= clear
-        if not ok.any():
+            lanes = _line_clearance(sit.ball, sit.mate_pose[rows, :2], sit.opp_pos).tolist()
+            rows = [i for i, c in zip(rows, lanes, strict=True) if c >= clear]
+        if not rows:
             return None
-        x = np.where(ok, m[:, 0], -np.inf)
-        return m[int(np.argmax(x))].copy()
+        xs = sit.mate_pose[:, 0].tolist()
+        best = max(rows, key=xs.__getitem__)  # the first of the furthest up: np.argmax's row
+        return sit.mate_pose[best, :2].copy()
 
     def _freest_mate(self, sit: Situation, r: int) -> NDArray[np.float64] | None:
         """Our set piece's receiver when :meth:`_pass_target` has none: the field player

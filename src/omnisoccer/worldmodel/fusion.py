@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from operator import attrgetter
 
 import numpy as np
 from numba import njit
@@ -55,12 +56,10 @@ from omnisoccer.net.messages import OBSTACLE_COLUMNS, Observation, Opponents, Te
 from omnisoccer.worldmodel.frames import (
     INFO_ROBOT,
     INFO_T,
-    INFO_THETA,
     INFO_VAR_X,
     INFO_VAR_Y,
     INFO_VX,
     INFO_VY,
-    INFO_W,
     INFO_X,
     INFO_Y,
     FrameBatch,
@@ -71,11 +70,14 @@ from omnisoccer.worldmodel.frames import (
 from omnisoccer.worldmodel.kalman import BallTracker, CvParams, TrackerError
 from omnisoccer.worldmodel.offsets import OffsetBallFilter
 from omnisoccer.worldmodel.tracks import (
+    REPORT_CONFIDENCE,
     ObstacleTracker,
     TrackParams,
     _exclude,
     _prune,
+    _report,
     _update_frames,
+    opponents_table,
 )
 
 #: The station's ball filter. Its sightings carry their true spread (white vision noise of
@@ -271,6 +273,7 @@ def _track_frames(
     next_id,
     t_now,
     rules,
+    report_confidence,
 ):  # pragma: no cover - compiled
     """A station cycle's obstacle steps at ``t`` (s), the tracks (``bufs``, ``n``, ``next_id``,
     ``t_now``, ``rules``: ``ObstacleTracker.buffers``, its state and ``.rules``) updated in
@@ -279,9 +282,10 @@ def _track_frames(
     to the other teammates (``known_rows``, ``_known_at``) and the tracks
     (``tracks._update_frames``); then, if ``exclude_mates``, the tracks within ``radius``
     (m) of a teammate at ``t`` dropped (``tracks._exclude``), and the tracks pruned
-    (``tracks._prune``). Returns ``(track count, next id, tracker time)``, a count of -1
-    for non-finite sightings (then the tracks are as they were, nothing excluded or
-    pruned)."""
+    (``tracks._prune``). Returns ``(track count, next id, tracker time, report)``, a count
+    of -1 for non-finite sightings (then the tracks are as they were, nothing excluded or
+    pruned, and the report empty); ``report``: the tracks then as
+    ``ObstacleTracker.objects(t, report_confidence)`` reports them (``tracks._report``)."""
     z, sigma, mk, first = _admissible_obstacles(
         obstacles, obstacle_first, info, range_max, min_conf, hx, hy, team
     )
@@ -292,7 +296,7 @@ def _track_frames(
         bufs, n, next_id, t_now, tf, first, z, sigma, mk, known, kvar, kfirst, rules, out
     )
     if n < 0:
-        return n, next_id, t_now
+        return n, next_id, t_now, _report(bufs, 0, t, 0.0, rules, report_confidence)
     if exclude_mates:
         at = np.empty(1)
         at[0] = t
@@ -302,7 +306,11 @@ def _track_frames(
         if n and pts.shape[0]:
             n = _exclude(bufs, n, pts, radius)
     n = _prune(bufs, n, t, rules)
-    return n, next_id, t_now
+    dt = 0.0 if math.isnan(t_now) else max(0.0, t - t_now)  # as ObstacleTracker.objects
+    return n, next_id, t_now, _report(bufs, n, t, dt, rules, report_confidence)
+
+
+_TIME_ROBOT = attrgetter("t", "robot")  # an observation's order in a cycle: (time, robot)
 
 
 class StationFusion:
@@ -341,6 +349,9 @@ class StationFusion:
             else ball
         )
         self.opponents = ObstacleTracker(params.tracks)
+        self._box = _field_box(params)  # the field plus its margin (m), for the kernels
+        self._team_f = float(team)
+        self._gate2 = params.teammate_gate_m**2  # m^2, added to a teammate's variance
         self.mates: dict[int, _Mate] = {}
         self._pending: list[Observation] = []
         self.known = KnownRobots.build([])  # the teammates the obstacle sightings may be
@@ -364,7 +375,7 @@ class StationFusion:
             t: station time (s); observations newer than ``t`` are kept for later.
             roles: current role per robot id, copied into the teammates' states.
         """
-        ready = sorted((o for o in self._pending if o.t <= t), key=lambda o: (o.t, o.robot))
+        ready = sorted((o for o in self._pending if o.t <= t), key=_TIME_ROBOT)
         self._pending = [o for o in self._pending if o.t > t]
         self.t = t
         frames = FrameBatch.of(ready) if ready else None
@@ -372,18 +383,19 @@ class StationFusion:
         self.known = self.known_from_mates()
         if frames is not None:
             self._fuse_ball(frames)
-        self._track_cycle(frames, t)
+        opps = self._track_cycle(frames, t)
         # The filters stay at their last measurement's time: observations still in flight
         # (camera latency) are older than t and must not arrive "out of sequence". The model
         # is extrapolated to t only for output (world()).
-        return self.world(t)
+        return self.world(t, opps)
 
     # ------------------------------------------------------------ output
-    def world(self, t: float) -> WorldModel:
-        """The current model at ``t`` (s) without folding in anything new."""
+    def world(self, t: float, opponents: Opponents | None = None) -> WorldModel:
+        """The current model at ``t`` (s) without folding in anything new (``opponents``:
+        the tracks' table at ``t`` if made already, ``self.opponents.objects(t)``)."""
         p = self.params
         mates = self.teammates(t)
-        opps = self.opponents.objects(t)
+        opps = self.opponents.objects(t) if opponents is None else opponents
         if self.ball.initialised and self.ball.age(t) <= p.ball_timeout_s:
             bpos = np.array(self.ball.position_at(t))  # the filter's prediction to t
             bvel = np.array(self.ball.vel_smooth)
@@ -411,28 +423,32 @@ class StationFusion:
 
     def teammates(self, t: float) -> Teammates:
         """Teammates predicted to ``t`` (s), by robot id."""
-        mates = [self.mates[rid] for rid in sorted(self.mates)]
-        poses, vels, conf = [], [], []  # flat lists: NumPy converts them faster than nested
+        robots = sorted(self.mates)
+        poses: list[float] = []  # flat lists: NumPy converts them faster than nested
+        vels: list[float] = []
+        conf, engaged, roles = [], [], []
         tau = self.params.teammate_tau_s
-        for m in mates:
-            r = m.info
-            age = max(0.0, t - r[INFO_T])
+        for rid in robots:
+            m = self.mates[rid]
+            t0, _, _, _, _, _, vx, vy, w, x, y, theta = m.info  # columns INFO_*
+            age = max(0.0, t - t0)
             lag = min(age, 0.3)
-            vx, vy = r[INFO_VX], r[INFO_VY]
-            poses += (r[INFO_X] + vx * lag, r[INFO_Y] + vy * lag, r[INFO_THETA])
-            vels += (vx, vy, r[INFO_W])
-            conf.append(min(1.0, m.obs.pose_confidence * math.exp(-age / tau)))
+            poses += (x + vx * lag, y + vy * lag, theta)
+            vels += (vx, vy, w)
+            obs = m.obs
+            conf.append(min(1.0, obs.pose_confidence * math.exp(-age / tau)))
+            engaged.append(obs.ball_engaged)
+            roles.append(m.role)
         pose, vel = np.array(poses, float), np.array(vels, float)
-        pose.shape = vel.shape = (len(mates), 3)  # in place: each array stays its own base
-        confidence = np.array(conf, float)
+        pose.shape = vel.shape = (len(robots), 3)  # in place: each array stays its own base
         # Fresh arrays of ours: the table keeps them (the constructor's checks, no copies).
         return Teammates.owned(
-            robot=tuple(m.obs.robot for m in mates),
+            robot=tuple(robots),
             pose_fcs=pose,
             vel_fcs=vel,
-            confidence=confidence,
-            ball_engaged=tuple(m.obs.ball_engaged for m in mates),
-            role=tuple(m.role for m in mates),
+            confidence=np.array(conf, float),
+            ball_engaged=tuple(engaged),
+            role=tuple(roles),
         )
 
     # ------------------------------------------------------------ steps
@@ -449,9 +465,12 @@ class StationFusion:
         this is its newest report."""
         old = self.mates.get(obs.robot)
         if old is None or obs.t >= old.obs.t:
-            var = max(0.5 * (r[INFO_VAR_X] + r[INFO_VAR_Y]), 0.0) + self.params.teammate_gate_m**2
+            var = max(0.5 * (r[INFO_VAR_X] + r[INFO_VAR_Y]), 0.0) + self._gate2
             known = (obs.robot, obs.t, r[INFO_X], r[INFO_Y], r[INFO_VX], r[INFO_VY], var)
-            self.mates[obs.robot] = _Mate(obs, r, known)
+            if old is None:
+                self.mates[obs.robot] = _Mate(obs, r, known)
+            else:  # the robot's record renewed in place (a fresh one's role: unknown)
+                old.obs, old.info, old.known, old.role = obs, r, known, ""
 
     def _drop_silent(self, t: float, roles: dict[int, str]) -> None:
         """Teammates silent for longer than ``teammate_timeout_s`` at ``t`` (s) dropped,
@@ -488,26 +507,29 @@ class StationFusion:
             else:
                 self.ball_gated += 1
 
-    def _track_cycle(self, frames: FrameBatch | None, t: float) -> None:
+    def _track_cycle(self, frames: FrameBatch | None, t: float) -> Opponents:
         """Every frame's admissible obstacle sightings, frame by frame assigned jointly to
         the other teammates (``self.known``: consumed) and to the opponent tracks (updated,
         or new tracks; a frame without any only moves the tracks on to its time), then the
         tracks on a teammate dropped and the tracks pruned at ``t`` (s): one compiled call
-        (``_track_frames``); without frames only the last two."""
+        (``_track_frames``); without frames only the last two. Returns the tracks' table at
+        ``t`` (``ObstacleTracker.objects``), which the same call reports."""
         p, tracker = self.params, self.opponents
         if frames is None:
             rows, first, info = _NO_FRAMES
         else:
             rows, first, info = frames.obstacles, frames.obstacle_first, frames.info
         tracker.reserve(len(rows))
-        n, next_id, t_now = _track_frames(
+        hx, hy = self._box
+        n, next_id, t_now, report = _track_frames(
             rows,
             first,
             info,
             p.obstacle_range_max_m,
             p.min_confidence,
-            *_field_box(p),
-            float(self.team),
+            hx,
+            hy,
+            self._team_f,
             self.known.rows,
             float(t),
             bool(self.mates),
@@ -517,10 +539,12 @@ class StationFusion:
             tracker.next_id,
             math.nan if tracker.t is None else tracker.t,
             tracker.rules,
+            REPORT_CONFIDENCE,
         )
         if n < 0:
             raise TrackerError("ObstacleTracker.update: non-finite positions or sigma <= 0")
         tracker.set_state(n, next_id, t_now)
+        return opponents_table(report)
 
 
 def ball_owner(
