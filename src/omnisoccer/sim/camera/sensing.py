@@ -196,7 +196,7 @@ def _grow(a: NDArray[np.float64], need: int) -> NDArray[np.float64]:
 @numba.njit(cache=True, nogil=True)
 def _radial(bearing: float, dist: float, t0: float, t1: float, height: float) -> float:
     """A floor distance (m) read through a mirror tilted by ``(t0, t1)`` (rad); NaN where
-    the point leaves the floor (``CameraDistortion._radial``)."""
+    the point leaves the floor (the formula: ``CameraDistortion._radial``)."""
     tau_r = t0 * np.cos(bearing) + t1 * np.sin(bearing)
     alpha = np.arctan2(height, dist) + tau_r
     if alpha > _MIN_ELEVATION:
