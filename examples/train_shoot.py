@@ -119,6 +119,18 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=Path("out/train_shoot"))
     ap.add_argument("--evaluate", type=Path, help="only score the checkpoint in this directory")
+    ap.add_argument(
+        "--hand-over",
+        action="store_true",
+        help="also score the scripted striker with the policy as its finisher inside the "
+        "skill gate (omnisoccer.envs.skill)",
+    )
+    ap.add_argument(
+        "--export",
+        type=Path,
+        help="write the checkpoint of --evaluate as a NumPy policy with the skill gate (.npz, "
+        "omnisoccer.envs.mlp) to this file, and stop",
+    )
     args = ap.parse_args()
     # With --evaluate, --obs, --stack and --realism given override the checkpoint's own.
     chosen = {k: getattr(args, k) for k in ("obs", "stack", "realism") if getattr(args, k)}
@@ -132,11 +144,16 @@ def main() -> None:
         "aim_weight": args.aim,
         "kick_margin": args.kick_margin,
     }
+    if args.export is not None and args.evaluate is None:
+        raise SystemExit("--export: give the checkpoint's directory with --evaluate")
     if args.evaluate is not None:
         saved = args.evaluate / "curve.json"
         if saved.exists():  # the checkpoint's own environment and decision period
             meta = json.loads(saved.read_text())
             env_kwargs, args.repeat = {**meta["env"], **chosen}, int(meta["args"]["repeat"])
+        if args.export is not None:
+            export(args.evaluate, env_kwargs, args.export)
+            return
         result = evaluate_all(args.evaluate, env_kwargs, args)
         name = "result.json"
         if chosen:
@@ -178,7 +195,7 @@ def evaluate_all(ckpt: Path, env_kwargs: dict, args) -> dict:
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max(1, min(args.envs, len(plan))), mp_context=ctx) as pool:
         jobs = [
-            pool.submit(evaluate, ckpt, env_kwargs, k, limit, n, args.repeat)
+            pool.submit(evaluate, ckpt, env_kwargs, k, limit, n, args.repeat, args.hand_over)
             for k, limit, n in plan
         ]
         return {"env": env_kwargs, "results": [j.result() for j in jobs]}
@@ -380,12 +397,8 @@ def train(args, env_kwargs: dict) -> None:
     print(json.dumps(result), flush=True)
 
 
-def evaluate(
-    ckpt: Path, env_kwargs: dict, start: str, limit: float | None, episodes: int, repeat: int
-) -> dict:
-    """The checkpoint's deterministic policy and the scripted striker from the same
-    ``episodes`` starts of kind ``start`` (seeds 10000 on), episodes of ``limit`` s (None: the
-    environment's): their goals, success rates and 95 % Wilson intervals."""
+def load_checkpoint(ckpt: Path, env_kwargs: dict):
+    """(the PPO model, its observation normalization) of checkpoint directory ``ckpt``."""
     import gymnasium as gym
     import torch
     from stable_baselines3 import PPO
@@ -398,46 +411,146 @@ def evaluate(
     dummy = DummyVecEnv([lambda: gym.make("omnisoccer/Shoot-v0", **env_kwargs)])
     norm = VecNormalize.load(str(ckpt / "vecnormalize.pkl"), dummy)
     norm.training = False
+    return model, norm
+
+
+def export(ckpt: Path, env_kwargs: dict, path: Path, checks: int = 64) -> None:
+    """Write checkpoint ``ckpt`` as an ``envs.mlp.MlpPolicy`` file with the default skill
+    gate, and ``checks`` belief observations (from ``"spot"`` and ``"mouth"`` episodes played
+    by the policy) with the library's own actions for them; fails if the NumPy policy's
+    actions differ from the library's by more than 1e-5."""
+    import gymnasium as gym
+
+    from omnisoccer.envs.mlp import MlpPolicy
+    from omnisoccer.envs.skill import SkillGate
+
+    model, norm = load_checkpoint(ckpt, env_kwargs)
+    state = {k: v.detach().numpy().astype(float) for k, v in model.policy.state_dict().items()}
+    hidden = sorted(
+        int(k.split(".")[2]) for k in state if k.startswith("mlp_extractor.policy_net.")
+    )
+    layers = [f"mlp_extractor.policy_net.{i}" for i in sorted(set(hidden))] + ["action_net"]
+    rms = norm.obs_rms
+    observed, actions = [], []
+    for kind in ("spot", "mouth"):
+        env = gym.make("omnisoccer/Shoot-v0", start=kind, **env_kwargs).unwrapped
+        for seed in range(20_000, 20_000 + checks):
+            obs, _ = env.reset(seed=seed)
+            done = False
+            while not done and len(observed) < checks * (1 + (kind == "mouth")):
+                act = model.predict(norm.normalize_obs(obs[None]), deterministic=True)[0][0]
+                observed.append(obs)
+                actions.append(act)
+                obs, _, term, trunc, _ = env.step(act)
+                done = term or trunc
+            if len(observed) >= checks * (1 + (kind == "mouth")):
+                break
+    pick = np.linspace(0, len(observed) - 1, checks).astype(int)  # spread over the episodes
+    policy = MlpPolicy(
+        tuple(state[f"{name}.weight"] for name in layers),
+        tuple(state[f"{name}.bias"] for name in layers),
+        np.asarray(rms.mean, float),
+        np.asarray(rms.var, float),
+        float(norm.clip_obs),
+        float(norm.epsilon),
+        float(env_kwargs.get("kick_margin", 0.0)),
+        SkillGate(),
+        np.asarray(observed, np.float32)[pick],
+        np.asarray(actions, np.float32)[pick],
+    )
+    worst = max(
+        float(np.max(np.abs(policy(o) - a)))
+        for o, a in zip(policy.check_obs, policy.check_actions, strict=True)
+    )
+    if worst > 1e-5:
+        raise SystemExit(f"export: the NumPy policy differs from the library's by {worst}")
+    policy.save(path)
+    print(json.dumps({"export": str(path), "checks": checks, "max_abs_diff": worst}))
+
+
+def evaluate(
+    ckpt: Path,
+    env_kwargs: dict,
+    start: str,
+    limit: float | None,
+    episodes: int,
+    repeat: int,
+    hand_over: bool = False,
+) -> dict:
+    """The checkpoint's deterministic policy and the scripted striker from the same
+    ``episodes`` starts of kind ``start`` (seeds 10000 on), episodes of ``limit`` s (None: the
+    environment's): their goals, success rates and 95 % Wilson intervals. With
+    ``hand_over`` also the scripted striker with the policy as its finisher: the policy plays
+    each cycle the skill gate (``envs.skill``, default region) holds on the observation."""
+    import gymnasium as gym
+
+    from omnisoccer.envs.skill import Handover, SkillGate
+
+    model, norm = load_checkpoint(ckpt, env_kwargs)
+
+    def act(obs):
+        return model.predict(norm.normalize_obs(obs[None]), deterministic=True)[0][0]
+
     timed = {} if limit is None else {"time_limit_s": limit}
     env = gym.make("omnisoccer/Shoot-v0", start=start, **timed, **env_kwargs).unwrapped
-    scored = baseline = 0
-    t_ppo, t_scripted = [], []
+    goals = {"ppo": [], "scripted": [], "skill": []}  # goal times (s) per arm
+    handovers = []
     t0 = time.time()
     for k in range(episodes):
         obs, _ = env.reset(seed=10_000 + k)
         term = trunc = False
         while not (term or trunc):
-            action = model.predict(norm.normalize_obs(obs[None]), deterministic=True)[0][0]
+            action = act(obs)
             for _ in range(repeat):
                 obs, _, term, trunc, info = env.step(action)
                 if term or trunc:
                     break
-        scored += info["is_success"]
         if info["is_success"]:
-            t_ppo.append(info["t"])
+            goals["ppo"].append(info["t"])
         env.reset(seed=10_000 + k)  # the same start, the team's scripted striker
         while True:
             _, _, term, trunc, info = env.step_scripted()
             if term or trunc:
                 break
-        baseline += info["is_success"]
         if info["is_success"]:
-            t_scripted.append(info["t"])
-    return {
+            goals["scripted"].append(info["t"])
+        if not hand_over:
+            continue
+        obs, _ = env.reset(seed=10_000 + k)  # the same start, striker and finisher
+        gate = Handover(SkillGate(), env.episode.stack.agents[0].config.kickers.angles_deg)
+        while True:
+            if gate.update(obs):
+                obs, _, term, trunc, info = env.step(act(obs))
+            else:
+                obs, _, term, trunc, info = env.step_scripted()
+            if term or trunc:
+                break
+        handovers.append(gate.handovers)
+        if info["is_success"]:
+            goals["skill"].append(info["t"])
+    out = {
         "eval_start": start,
         "time_limit_s": env.options.time_limit_s,
         "episodes": episodes,
         "seeds": [10_000, 10_000 + episodes - 1],
-        "ppo_goals": int(scored),
-        "ppo_success": scored / episodes,
-        "ppo_wilson95": wilson(int(scored), episodes),
-        "ppo_median_goal_s": float(np.median(t_ppo)) if t_ppo else None,
-        "scripted_goals": int(baseline),
-        "scripted_success": baseline / episodes,
-        "scripted_wilson95": wilson(int(baseline), episodes),
-        "scripted_median_goal_s": float(np.median(t_scripted)) if t_scripted else None,
-        "eval_wall_s": round(time.time() - t0, 1),
     }
+    for arm, times in goals.items():
+        if arm == "skill" and not hand_over:
+            continue
+        n = len(times)
+        out.update(
+            {
+                f"{arm}_goals": n,
+                f"{arm}_success": n / episodes,
+                f"{arm}_wilson95": wilson(n, episodes),
+                f"{arm}_median_goal_s": float(np.median(times)) if times else None,
+            }
+        )
+    if hand_over:
+        out["skill_episodes_handed_over"] = int(sum(h > 0 for h in handovers))
+        out["skill_handovers"] = int(sum(handovers))
+    out["eval_wall_s"] = round(time.time() - t0, 1)
+    return out
 
 
 def plot(

@@ -11,6 +11,12 @@ is counted (``errors``, ``last_error``) and the robot holds still for that cycle
 not crash on a bad policy. A policy trained with a ``kick_margin`` (``envs.core``) is decoded
 with the same margin: the runner's argument, or else the callable's own ``kick_margin``
 attribute (how a ``ROBOT=module:callable`` policy of ``omnisoccer match --policy`` brings it).
+
+A policy with a :class:`~omnisoccer.envs.skill.SkillGate` (the runner's ``gate``, or else the
+callable's own ``gate`` attribute, as an exported ``.npz`` policy brings it: ``envs.mlp``) is
+a skill: it plays only inside the region it was trained in, and the robot's own Behaviour
+Engine plays everywhere else (``envs.skill.Handover``). ``omnisoccer match --policy
+3=file.npz`` loads such a file.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ import numpy as np
 from omnisoccer.agent.agent import RobotAgent
 from omnisoccer.envs.observation import Observer
 from omnisoccer.envs.pilot import ActionCodec, Command, motion_from
+from omnisoccer.envs.skill import Handover, SkillGate
 from omnisoccer.strategy.brain import MotionCommand
 
 Policy = Callable[[np.ndarray], object]
@@ -38,6 +45,9 @@ class PolicyRunner:
         episode_s: the ``time_left`` entry counts down over this (s; the match's length).
         kick_margin: the environments' ``kick_margin`` the policy was trained with (None: the
             policy's ``kick_margin`` attribute, 0 without one).
+        gate: where the policy plays (None: the policy's ``gate`` attribute; without one,
+            everywhere); the robot's behaviours (``agent.runner`` when the runner is made)
+            play outside it.
     """
 
     def __init__(
@@ -48,6 +58,7 @@ class PolicyRunner:
         station_hz: float = 30.0,
         episode_s: float = 600.0,
         kick_margin: float | None = None,
+        gate: SkillGate | None = None,
     ) -> None:
         self.agent, self.policy = agent, policy
         self.observer = Observer(agent, agent.field.half_length, attack_direction, "belief")
@@ -59,11 +70,18 @@ class PolicyRunner:
         self.lead_s, self.episode_s = 0.5 / station_hz, episode_s
         self.errors = 0
         self.last_error = ""
+        if gate is None:
+            gate = getattr(policy, "gate", None)
+        self.behaviours = agent.runner
+        self.handover = None if gate is None else Handover(gate, agent.config.kickers.angles_deg)
 
     def step(self, assignment, pose, world, game, engaged) -> MotionCommand:
-        """The planning cycle (``BehaviourRunner.step``'s signature): the policy's command."""
+        """The planning cycle (``BehaviourRunner.step``'s signature): the policy's command, or
+        with a gate outside its region the robot's behaviours'."""
         t = world.t
         obs = self.observer.observe(t, 1.0 - t / self.episode_s)
+        if self.handover is not None and not self.handover.update(obs):
+            return self.behaviours.step(assignment, pose, world, game, engaged)
         try:
             command = self.codec.decode(self.policy(obs))
         except Exception as err:  # a bad policy must not stop the robot: count, hold still
@@ -74,11 +92,15 @@ class PolicyRunner:
 
 
 def attach_policy(
-    match, robot: int, policy: Policy, kick_margin: float | None = None
+    match,
+    robot: int,
+    policy: Policy,
+    kick_margin: float | None = None,
+    gate: SkillGate | None = None,
 ) -> PolicyRunner:
     """Let ``policy`` play robot ``robot`` (match-wide id) of an in-process ``match``
-    (``match.Match``) from now on (``kick_margin``: :class:`PolicyRunner`'s); returns its
-    runner."""
+    (``match.Match``) from now on (``kick_margin``, ``gate``: :class:`PolicyRunner`'s);
+    returns its runner."""
     agent = match.agents[robot]
     runner = PolicyRunner(
         agent,
@@ -87,25 +109,32 @@ def attach_policy(
         match.config.station_hz,
         2 * match.referee.rules.half_seconds,
         kick_margin,
+        gate,
     )
     agent.runner = runner
     return runner
 
 
 class PolicySpecError(ValueError):
-    """A ``ROBOT=module:callable`` policy spec that does not parse or import."""
+    """A ``ROBOT=module:callable`` or ``ROBOT=file.npz`` policy spec that does not parse or
+    load."""
+
+
+def _is_file_target(target: str) -> bool:
+    return target.endswith(".npz")
 
 
 def parse_policy_spec(spec: str, n_robots: int) -> tuple[int, str]:
-    """``"3=package.module:name"`` -> (robot 3, ``"package.module:name"``), without importing.
+    """``"3=package.module:name"`` -> (robot 3, ``"package.module:name"``), without importing;
+    ``"3=policy.npz"`` -> (robot 3, ``"policy.npz"``), without reading.
 
     Raises:
-        PolicySpecError: not of that form, or a robot outside ``0 .. n_robots - 1``.
+        PolicySpecError: not of either form, or a robot outside ``0 .. n_robots - 1``.
     """
     robot_text, sep, target = spec.partition("=")
     module_name, colon, attr = target.partition(":")
-    if not sep or not colon or not module_name or not attr:
-        raise PolicySpecError(f"policy {spec!r}: expected ROBOT=module:callable")
+    if not sep or not (_is_file_target(target) or (colon and module_name and attr)):
+        raise PolicySpecError(f"policy {spec!r}: expected ROBOT=module:callable or ROBOT=file.npz")
     try:
         robot = int(robot_text)
     except ValueError:
@@ -116,14 +145,22 @@ def parse_policy_spec(spec: str, n_robots: int) -> tuple[int, str]:
 
 
 def load_policy(target: str) -> Policy:
-    """``"package.module:name"`` -> the callable ``name`` of that module.
+    """``"package.module:name"`` -> the callable ``name`` of that module; ``"file.npz"`` -> the
+    exported policy in that file (``envs.mlp.MlpPolicy``, with its gate if it has one).
 
     Raises:
-        PolicySpecError: not of that form, a module or name that does not import, or a name
-            that is not callable.
+        PolicySpecError: not of either form, a module or name that does not import, a name
+            that is not callable, or a file that does not load.
     """
     import importlib
 
+    if _is_file_target(target):
+        from omnisoccer.envs.mlp import MlpPolicy, PolicyFileError
+
+        try:
+            return MlpPolicy.load(target)
+        except PolicyFileError as err:
+            raise PolicySpecError(str(err)) from None
     module_name, colon, attr = target.partition(":")
     if not colon or not module_name or not attr:
         raise PolicySpecError(f"policy {target!r}: expected module:callable")

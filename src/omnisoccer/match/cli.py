@@ -48,10 +48,12 @@ def match(
         "--realism",
         help="realism profile of the world (realistic, ideal, harsh, or a TOML file)",
     ),
-    policy: str | None = typer.Option(
-        None,
-        help="ROBOT=module:callable: a trained policy (observation -> action of "
-        "omnisoccer.envs) plays that robot instead of its behaviours",
+    policy: list[str] = typer.Option(
+        [],
+        help="ROBOT=module:callable or ROBOT=file.npz (repeatable): a trained policy "
+        "(observation -> action of omnisoccer.envs) plays that robot instead of its "
+        "behaviours; an exported policy with a skill gate only inside the region it was "
+        "trained in",
     ),
     foxglove: bool = typer.Option(
         False, help="show the match live in the Foxglove app (paced to --speed)"
@@ -91,12 +93,13 @@ def match(
     except ValueError as err:
         raise typer.BadParameter(str(err), param_hint="--half-minutes") from None
 
-    pilot = None
-    if policy is not None:
+    pilots = []
+    if policy:
         from omnisoccer.envs.policy import PolicySpecError, attach_policy, load_policy_spec
 
         try:
-            pilot = load_policy_spec(policy, 2 * load_field(preset).robots_per_team)
+            n_robots = 2 * load_field(preset).robots_per_team
+            pilots = [load_policy_spec(spec, n_robots) for spec in policy]
         except PolicySpecError as err:
             raise typer.BadParameter(str(err), param_hint="--policy") from None
 
@@ -111,7 +114,7 @@ def match(
             camera_source=camera,
             realism=realism,
         )
-        if pilot is not None:
+        for pilot in pilots:
             attach_policy(m, *pilot)
         return m
 

@@ -173,8 +173,9 @@ def robot(
     tuning: str = _TUNING,
     policy: str | None = typer.Option(
         None,
-        help="module:callable: a trained policy (observation -> action of the environments)"
-        " plays this robot in place of its Behaviour Engine",
+        help="module:callable or file.npz: a trained policy (observation -> action of the"
+        " environments) plays this robot in place of its Behaviour Engine (an exported policy"
+        " with a skill gate: inside its region only)",
     ),
     match_minutes: float = typer.Option(
         20.0, help="the match's length (min), for a policy's time_left"
@@ -247,8 +248,8 @@ def up(
     realism: str = _REALISM,
     policy: list[str] = typer.Option(
         [],
-        help="ROBOT=module:callable (repeatable): a trained policy (observation -> action of"
-        " the environments) plays that robot in its process",
+        help="ROBOT=module:callable or ROBOT=file.npz (repeatable): a trained policy"
+        " (observation -> action of the environments) plays that robot in its process",
     ),
     foxglove: bool = typer.Option(
         False, help="show the match live in the Foxglove app (truth: field, robots, ball)"

@@ -1,0 +1,238 @@
+"""A trained skill plays inside the region it was trained in and hands the robot back to its
+behaviours outside it (``envs.skill``); an exported policy runs in NumPy (``envs.mlp``)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("gymnasium")
+
+from omnisoccer.envs.mlp import MlpPolicy, PolicyFileError
+from omnisoccer.envs.observation import feature_names
+from omnisoccer.envs.skill import Handover, SkillGate
+
+NAMES = feature_names(3)
+AXES = (0.0, 120.0, 240.0)
+
+
+def observation(ball=(0.45, 0.0), goal=(3.45, 0.0), ball_vel=(0.0, 0.0), role="attacker"):
+    """An observation with the ball and the goal's centre at these robot-frame points (m)."""
+    obs = np.zeros(len(NAMES), np.float32)
+    values = {
+        "ball_x": ball[0],
+        "ball_y": ball[1],
+        "goal_x": goal[0],
+        "goal_y": goal[1],
+        "ball_vx": ball_vel[0],
+        "ball_vy": ball_vel[1],
+        "ball_confidence": 0.9,
+        "running": 1.0,
+        f"role_{role}": 1.0,
+    }
+    for name, v in values.items():
+        obs[NAMES.index(name)] = v
+    return obs
+
+
+def test_the_gate_holds_the_training_region_and_nothing_else():
+    gate = SkillGate()
+    assert gate.enters(observation(), [math.radians(a) for a in AXES])
+    axes = [math.radians(a) for a in AXES]
+    # behind the ball on the line to the goal, the ball in front of kicker 1 (120 deg)
+    c, s = math.cos(math.radians(120)), math.sin(math.radians(120))
+    assert gate.enters(observation(ball=(0.4 * c, 0.4 * s), goal=(3.4 * c, 3.4 * s)), axes)
+    refused = {
+        "ball 0.8 m away": observation(ball=(0.8, 0.0), goal=(3.8, 0.0)),
+        "ball behind the robot": observation(ball=(-0.45, 0.0), goal=(3.0, 0.0)),
+        "50 deg off the line": observation(
+            ball=(0.45, 0.0), goal=(0.45 + 3 * math.cos(0.87), 3 * math.sin(0.87))
+        ),
+        "ball between kickers (60 deg)": observation(
+            ball=(0.45 * math.cos(1.05), 0.45 * math.sin(1.05)),
+            goal=(3.45 * math.cos(1.05), 3.45 * math.sin(1.05)),
+        ),
+        "ball rolling at 1.5 m/s": observation(ball_vel=(1.5, 0.0)),
+        "the supporter": observation(role="supporter"),
+        "ball 7 m from the goal": observation(goal=(7.45, 0.0)),
+        "ball 1 m from the goal": observation(goal=(1.45, 0.0)),
+    }
+    for why, obs in refused.items():
+        assert not gate.enters(obs, axes), why
+    not_running = observation()
+    not_running[NAMES.index("running")] = 0.0
+    assert not gate.enters(not_running, axes)
+
+
+def test_the_hand_over_has_a_hysteresis():
+    h = Handover(SkillGate(), AXES)
+    assert not h.update(observation(ball=(0.8, 0.0), goal=(3.8, 0.0)))  # too far to enter
+    assert h.update(observation())  # enters at 0.45 m
+    assert h.update(observation(ball=(0.8, 0.0), goal=(3.8, 0.0)))  # stays up to 1.0 m
+    assert h.update(observation(ball=(0.9, 0.2), goal=(3.0, 0.0), ball_vel=(4.0, 0.0)))
+    assert not h.update(observation(ball=(1.2, 0.0), goal=(3.0, 0.0)))  # kicked away: leaves
+    assert not h.update(observation(ball=(0.8, 0.0), goal=(3.8, 0.0)))  # and stays out
+    assert h.update(observation())
+    assert not h.update(observation(role="supporter"))  # the station changed its role
+    assert h.handovers == 2 and h.cycles == 4
+
+
+def test_gate_values_are_checked_and_round_trip():
+    gate = SkillGate(reach_m=0.5, attacker_only=False)
+    assert SkillGate.from_dict(gate.as_dict()) == gate
+    with pytest.raises(ValueError, match="reach_m"):
+        SkillGate(reach_m=1.2, leave_reach_m=1.0)
+    with pytest.raises(ValueError, match="goal_min_m"):
+        SkillGate(goal_min_m=6.0)
+    with pytest.raises(ValueError, match=r"unknown entries \['reach'\]"):
+        SkillGate.from_dict({"reach": 0.5})
+
+
+@pytest.mark.parametrize("start", ["spot", "mouth"])
+def test_the_gate_opens_at_every_training_start_and_at_no_loose_ball(start):
+    """The default gate covers the starts the shooting skill is trained from: on truth at the
+    first decision, on the robot's belief once it has seen the ball (within a third of a
+    second, the robot holding still); and none of the ``"far"`` starts."""
+    import gymnasium as gym
+
+    hold = np.array([0.0, 0.0, 0.0, 1.0, -1.0, -1.0, -1.0], np.float32)
+    opened = {}
+    for obs_source, stack in (("truth", "truth"), ("belief", "full")):
+        env = gym.make("omnisoccer/Shoot-v0", start=start, obs=obs_source, stack=stack).unwrapped
+        first = []
+        for seed in range(12):
+            obs, _ = env.reset(seed=seed)
+            axes = [math.radians(a) for a in env.episode.stack.agents[0].config.kickers.angles_deg]
+            for k in range(10):
+                if SkillGate().enters(obs, axes):
+                    first.append(k)
+                    break
+                obs, *_ = env.step(hold)
+        opened[obs_source] = first
+        env.close()
+    assert opened["truth"] == [0] * 12, opened
+    assert len(opened["belief"]) == 12, opened
+    env = gym.make("omnisoccer/Shoot-v0", start="far", obs="truth", stack="truth").unwrapped
+    far = 0
+    for seed in range(12):
+        obs, _ = env.reset(seed=seed)
+        far += SkillGate().enters(obs, axes)
+    assert far <= 1
+
+
+def tiny_policy(rng, sizes=(39, 5, 4, 7)) -> MlpPolicy:
+    w = tuple(rng.normal(size=(o, i)) for i, o in itertools.pairwise(sizes))
+    b = tuple(rng.normal(size=o) for o in sizes[1:])
+    return MlpPolicy(w, b, rng.normal(size=sizes[0]), rng.uniform(0.5, 2.0, sizes[0]), 3.0)
+
+
+def test_the_numpy_policy_is_the_formula_and_saves_and_loads(tmp_path):
+    rng = np.random.default_rng(4)
+    p = tiny_policy(rng)
+    obs = rng.normal(scale=3.0, size=39)
+    z = [
+        min(max((o - m) / math.sqrt(v + 1e-8), -3.0), 3.0)
+        for o, m, v in zip(obs, p.obs_mean, p.obs_var, strict=True)
+    ]
+    for k, (w, b) in enumerate(zip(p.weights, p.biases, strict=True)):
+        z = [
+            sum(wij * zj for wij, zj in zip(row, z, strict=True)) + bi
+            for row, bi in zip(w, b, strict=True)
+        ]
+        if k < 2:
+            z = [math.tanh(v) for v in z]
+    expected = np.clip(z, -1.0, 1.0)
+    assert np.allclose(p(obs), expected, atol=1e-6)
+    gated = MlpPolicy(p.weights, p.biases, p.obs_mean, p.obs_var, 3.0, 1e-8, 1.0, SkillGate())
+    gated.save(tmp_path / "p.npz")
+    back = MlpPolicy.load(tmp_path / "p.npz")
+    assert back.gate == SkillGate() and back.kick_margin == 1.0
+    assert np.array_equal(back(obs), p(obs))
+    with pytest.raises(ValueError, match=r"shape \(38,\)"):
+        p(obs[:-1])
+
+
+def test_a_bad_policy_file_is_refused_with_what_is_wrong(tmp_path):
+    from omnisoccer.envs.policy import PolicySpecError, load_policy_spec
+
+    with pytest.raises(PolicySpecError, match=r"no_such\.npz"):
+        load_policy_spec(f"3={tmp_path / 'no_such.npz'}", 8)
+    rng = np.random.default_rng(5)
+    p = tiny_policy(rng)
+    entries = {"obs_mean": p.obs_mean, "obs_var": p.obs_var, "obs_clip": 3.0, "epsilon": 1e-8}
+    np.savez(
+        tmp_path / "a.npz",
+        **entries,
+        kick_margin=0.0,
+        w0=p.weights[0],
+        b0=p.biases[0],
+        w1=p.weights[2],
+        b1=p.biases[2],
+    )
+    with pytest.raises(PolicyFileError, match="layer 1 has weights"):
+        MlpPolicy.load(tmp_path / "a.npz")
+    np.savez(tmp_path / "b.npz", **entries, w0=p.weights[0], b0=p.biases[0])
+    with pytest.raises(PolicyFileError, match="no entry 'kick_margin'"):
+        MlpPolicy.load(tmp_path / "b.npz")
+    (tmp_path / "c.npz").write_text("not a zip")
+    with pytest.raises(PolicyFileError, match=r"c\.npz"):
+        MlpPolicy.load(tmp_path / "c.npz")
+
+
+def test_a_gated_policy_leaves_the_robot_to_its_behaviours_outside_its_region():
+    """Outside the gate the robot plays exactly as without the policy; inside it the policy
+    plays, and only there."""
+    from omnisoccer.envs.policy import attach_policy
+    from omnisoccer.match import load_match
+
+    def poses(gate):
+        match = load_match(seed=2, half_minutes=1.0, robots_per_team=2)
+        calls = []
+
+        def policy(obs):
+            calls.append(obs)
+            return np.array([1 / 3, 0.0, 0.0, 1.0, -1.0, -1.0, -1.0], np.float32)
+
+        runner = attach_policy(match, 0, policy, gate=gate) if gate else None
+        match.run(seconds=9.0)  # the kick-off: play runs from 6 s on
+        return match.sim.truth().robot_poses.copy(), runner, calls
+
+    plain, _, _ = poses(None)
+    never = SkillGate(goal_min_m=50.0, goal_max_m=60.0, leave_goal_m=60.0)
+    shut, runner, calls = poses(never)
+    assert np.array_equal(shut, plain) and calls == [] and runner.handover.cycles == 0
+    anywhere = SkillGate(
+        reach_m=30.0,
+        leave_reach_m=30.0,
+        goal_min_m=0.0,
+        goal_max_m=40.0,
+        leave_goal_m=40.0,
+        line_deg=180.0,
+        kicker_deg=180.0,
+        ball_speed_max=50.0,
+        attacker_only=False,
+    )
+    moved, runner, calls = poses(anywhere)
+    assert runner.handover.handovers >= 1 and len(calls) == runner.handover.cycles >= 30
+    assert not np.allclose(moved[0], plain[0], atol=0.05)
+
+
+def test_an_exported_policy_file_plays_a_robot_process_as_a_gated_skill(tmp_path):
+    from typer.testing import CliRunner
+
+    from omnisoccer.cli import app
+    from omnisoccer.runtime.robot_service import RobotService, RobotSettings
+
+    p = tiny_policy(np.random.default_rng(6))
+    MlpPolicy(p.weights, p.biases, p.obs_mean, p.obs_var, gate=SkillGate()).save(tmp_path / "p.npz")
+    s = RobotSettings(robot=1, sim_port=1, station_port=1, policy=str(tmp_path / "p.npz"))
+    svc = RobotService(s, bytes(32), bytes(32), None)
+    assert svc.policy.handover is not None and svc.policy.handover.gate == SkillGate()
+    svc.agent.plan(0.1)  # no ball seen, play not running: its behaviours plan
+    assert svc.policy.handover.cycles == 0 and svc.policy.errors == 0
+    for command in ("match", "up"):
+        res = CliRunner().invoke(app, [command, "--policy", f"3={tmp_path / 'none.npz'}"])
+        assert res.exit_code != 0 and "none.npz" in res.output, command
