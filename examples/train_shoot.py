@@ -51,6 +51,7 @@ import itertools
 import json
 import math
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -121,9 +122,11 @@ def main() -> None:
     ap.add_argument("--evaluate", type=Path, help="only score the checkpoint in this directory")
     ap.add_argument(
         "--hand-over",
-        action="store_true",
+        nargs="?",
+        const="45",
         help="also score the scripted striker with the policy as its finisher inside the "
-        "skill gate (omnisoccer.envs.skill)",
+        "skill gate (omnisoccer.envs.skill), one arm per gate's line_deg (comma separated; "
+        "45: the default gate)",
     )
     ap.add_argument(
         "--export",
@@ -192,10 +195,11 @@ def evaluate_all(ckpt: Path, env_kwargs: dict, args) -> dict:
     from concurrent.futures import ProcessPoolExecutor
 
     plan = eval_plan(args)
+    lines = [float(x) for x in args.hand_over.split(",")] if args.hand_over else []
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max(1, min(args.envs, len(plan))), mp_context=ctx) as pool:
         jobs = [
-            pool.submit(evaluate, ckpt, env_kwargs, k, limit, n, args.repeat, args.hand_over)
+            pool.submit(evaluate, ckpt, env_kwargs, k, limit, n, args.repeat, lines)
             for k, limit, n in plan
         ]
         return {"env": env_kwargs, "results": [j.result() for j in jobs]}
@@ -475,13 +479,14 @@ def evaluate(
     limit: float | None,
     episodes: int,
     repeat: int,
-    hand_over: bool = False,
+    hand_over: Sequence[float] = (),
 ) -> dict:
     """The checkpoint's deterministic policy and the scripted striker from the same
     ``episodes`` starts of kind ``start`` (seeds 10000 on), episodes of ``limit`` s (None: the
-    environment's): their goals, success rates and 95 % Wilson intervals. With
-    ``hand_over`` also the scripted striker with the policy as its finisher: the policy plays
-    each cycle the skill gate (``envs.skill``, default region) holds on the observation."""
+    environment's): their goals, success rates and 95 % Wilson intervals. Per entry of
+    ``hand_over`` also the scripted striker with the policy as its finisher (arm
+    ``skill<deg>``): the policy plays each cycle the skill gate (``envs.skill``, the default
+    one with that ``line_deg``) holds on the observation."""
     import gymnasium as gym
 
     from omnisoccer.envs.skill import Handover, SkillGate
@@ -493,8 +498,9 @@ def evaluate(
 
     timed = {} if limit is None else {"time_limit_s": limit}
     env = gym.make("omnisoccer/Shoot-v0", start=start, **timed, **env_kwargs).unwrapped
-    goals = {"ppo": [], "scripted": [], "skill": []}  # goal times (s) per arm
-    handovers = []
+    gates = {f"skill{deg:g}": SkillGate(line_deg=deg) for deg in hand_over}
+    goals: dict[str, list[float]] = {"ppo": [], "scripted": [], **{a: [] for a in gates}}
+    handovers: dict[str, list[int]] = {arm: [] for arm in gates}  # per episode
     t0 = time.time()
     for k in range(episodes):
         obs, _ = env.reset(seed=10_000 + k)
@@ -514,20 +520,19 @@ def evaluate(
                 break
         if info["is_success"]:
             goals["scripted"].append(info["t"])
-        if not hand_over:
-            continue
-        obs, _ = env.reset(seed=10_000 + k)  # the same start, striker and finisher
-        gate = Handover(SkillGate(), env.episode.stack.agents[0].config.kickers.angles_deg)
-        while True:
-            if gate.update(obs):
-                obs, _, term, trunc, info = env.step(act(obs))
-            else:
-                obs, _, term, trunc, info = env.step_scripted()
-            if term or trunc:
-                break
-        handovers.append(gate.handovers)
-        if info["is_success"]:
-            goals["skill"].append(info["t"])
+        for arm, skill_gate in gates.items():
+            obs, _ = env.reset(seed=10_000 + k)  # the same start, striker and finisher
+            gate = Handover(skill_gate, env.episode.stack.agents[0].config.kickers.angles_deg)
+            while True:
+                if gate.update(obs):
+                    obs, _, term, trunc, info = env.step(act(obs))
+                else:
+                    obs, _, term, trunc, info = env.step_scripted()
+                if term or trunc:
+                    break
+            handovers[arm].append(gate.handovers)
+            if info["is_success"]:
+                goals[arm].append(info["t"])
     out = {
         "eval_start": start,
         "time_limit_s": env.options.time_limit_s,
@@ -535,8 +540,6 @@ def evaluate(
         "seeds": [10_000, 10_000 + episodes - 1],
     }
     for arm, times in goals.items():
-        if arm == "skill" and not hand_over:
-            continue
         n = len(times)
         out.update(
             {
@@ -546,9 +549,9 @@ def evaluate(
                 f"{arm}_median_goal_s": float(np.median(times)) if times else None,
             }
         )
-    if hand_over:
-        out["skill_episodes_handed_over"] = int(sum(h > 0 for h in handovers))
-        out["skill_handovers"] = int(sum(handovers))
+    for arm, counts in handovers.items():
+        out[f"{arm}_episodes_handed_over"] = int(sum(h > 0 for h in counts))
+        out[f"{arm}_handovers"] = int(sum(counts))
     out["eval_wall_s"] = round(time.time() - t0, 1)
     return out
 

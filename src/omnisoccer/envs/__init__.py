@@ -10,7 +10,9 @@ base ``SoccerEnv``, ``SoccerParallelEnv``); the learner's action and observation
 (``ActionCodec``, ``ActionError``, ``Command``, ``motion_from``, ``Observer``,
 ``feature_names``, ``observation_size``); the stack underneath (``EnvMatch``, ``EnvOptions``,
 ``Episode``, ``PilotedAgent``, ``StepEvents``); a trained policy in a match
-(``PolicyRunner``, ``attach_policy``); pictures (``TopView``, ``RobotCamera``).
+(``PolicyRunner``, ``attach_policy``), as a skill inside the region it was trained in
+(``SkillGate``, ``Handover``) and as a NumPy policy file (``MlpPolicy``); pictures
+(``TopView``, ``RobotCamera``).
 """
 
 from __future__ import annotations
@@ -46,7 +48,10 @@ _WHERE = {
     "Command": "pilot",
     "PilotedAgent": "pilot",
     "motion_from": "pilot",
+    "MlpPolicy": "mlp",
     "PolicyRunner": "policy",
+    "Handover": "skill",
+    "SkillGate": "skill",
     "attach_policy": "policy",
     "RobotCamera": "render",
     "TopView": "render",
