@@ -41,7 +41,12 @@ Needs the ``rl`` extra (``pip install -e '.[rl]'``: Stable-Baselines3 and torch)
   checkpoint without training (with the environment and ``--repeat`` of its ``curve.json``;
   ``--obs``, ``--stack`` or ``--realism`` given change that environment, e.g. a policy trained
   on truth scored on belief observations through the full stack, into
-  ``result_<obs>_<stack>_<realism>.json``).
+  ``result_<obs>_<stack>_<realism>.json``). ``--hand-over 45,15`` adds per value an arm
+  ``skill<deg>``: the scripted striker with the policy as its finisher, playing each cycle the
+  skill gate (``omnisoccer.envs.skill.SkillGate`` with that ``line_deg``) holds.
+- **Export** (``--evaluate DIR --export FILE.npz``): the checkpoint as a NumPy policy with the
+  default skill gate (``omnisoccer.envs.mlp``), checked against the library's actions; it plays
+  in a match with ``omnisoccer match --policy ROBOT=FILE.npz``.
 """
 
 from __future__ import annotations
