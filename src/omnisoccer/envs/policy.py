@@ -75,6 +75,18 @@ class PolicyRunner:
         self.behaviours = agent.runner
         self.handover = None if gate is None else Handover(gate, agent.config.kickers.angles_deg)
 
+    def stats(self) -> dict[str, int | str]:
+        """``policy_errors``, ``policy_last_error`` and, with a gate, ``policy_handovers`` (times
+        the skill took over) and ``policy_skill_cycles`` (planning cycles it played)."""
+        out: dict[str, int | str] = {
+            "policy_errors": self.errors,
+            "policy_last_error": self.last_error,
+        }
+        if self.handover is not None:
+            out["policy_handovers"] = self.handover.handovers
+            out["policy_skill_cycles"] = self.handover.cycles
+        return out
+
     def step(self, assignment, pose, world, game, engaged) -> MotionCommand:
         """The planning cycle (``BehaviourRunner.step``'s signature): the policy's command, or
         with a gate outside its region the robot's behaviours'."""

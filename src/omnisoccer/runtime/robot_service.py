@@ -467,11 +467,7 @@ class RobotService:
             "hal_dropped": dict(hal.dropped),
             **({"camera": self.camera.stats()} if self.camera is not None else {}),
             **({"vision": dataclasses.asdict(vision.stats)} if vision is not None else {}),
-            **(
-                {"policy_errors": self.policy.errors, "policy_last_error": self.policy.last_error}
-                if self.policy is not None
-                else {}
-            ),
+            **(self.policy.stats() if self.policy is not None else {}),
             # kernels the warm-up missed, compiled (or loaded) while playing: each one stalls
             # the robot for seconds on a fresh install
             "kernels_compiled_in_play": new_variants(variants, kernel_variants()),
