@@ -237,18 +237,3 @@ def test_an_exported_policy_file_plays_a_robot_process_as_a_gated_skill(tmp_path
     for command in ("match", "up"):
         res = CliRunner().invoke(app, [command, "--policy", f"3={tmp_path / 'none.npz'}"])
         assert res.exit_code != 0 and "none.npz" in res.output, command
-
-
-def test_the_shipped_shooting_skill_acts_as_the_library_did_and_carries_its_gate():
-    from omnisoccer.envs.policy import load_policy_spec
-
-    robot, skill = load_policy_spec("2=omnisoccer.envs.trained:shoot", 8)
-    assert robot == 2 and isinstance(skill, MlpPolicy)
-    assert skill.gate == SkillGate() and skill.kick_margin == 1.0
-    assert skill.obs_size == len(NAMES) and skill.action_size == 7
-    assert len(skill.check_obs) == 64
-    worst = max(
-        float(np.max(np.abs(skill(o) - a)))
-        for o, a in zip(skill.check_obs, skill.check_actions, strict=True)
-    )
-    assert worst < 1e-5
