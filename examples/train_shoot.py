@@ -210,6 +210,19 @@ def evaluate_all(ckpt: Path, env_kwargs: dict, args) -> dict:
         return {"env": env_kwargs, "results": [j.result() for j in jobs]}
 
 
+def paired(arm: list, baseline: list) -> dict:
+    """Two arms' outcomes from the same starts (per episode: a goal's time or None): the
+    starts only ``arm`` scores from, those only ``baseline`` scores from, and the exact
+    McNemar test's two-sided p-value (a binomial test of the discordant starts at 1/2)."""
+    from scipy import stats
+
+    only_arm = sum(a is not None and b is None for a, b in zip(arm, baseline, strict=True))
+    only_base = sum(a is None and b is not None for a, b in zip(arm, baseline, strict=True))
+    n = only_arm + only_base
+    p = float(stats.binomtest(only_arm, n, 0.5).pvalue) if n else 1.0
+    return {"only_arm": only_arm, "only_scripted": only_base, "mcnemar_p": round(p, 4)}
+
+
 def wilson(k: int, n: int, z: float = 1.96) -> list[float]:
     """The Wilson score interval (95 % for ``z`` 1.96) of ``k`` successes in ``n``."""
     if n == 0:
@@ -504,7 +517,8 @@ def evaluate(
     timed = {} if limit is None else {"time_limit_s": limit}
     env = gym.make("omnisoccer/Shoot-v0", start=start, **timed, **env_kwargs).unwrapped
     gates = {f"skill{deg:g}": SkillGate(line_deg=deg) for deg in hand_over}
-    goals: dict[str, list[float]] = {"ppo": [], "scripted": [], **{a: [] for a in gates}}
+    # per arm and episode: the goal's time (s), or None
+    goals: dict[str, list[float | None]] = {"ppo": [], "scripted": [], **{a: [] for a in gates}}
     handovers: dict[str, list[int]] = {arm: [] for arm in gates}  # per episode
     t0 = time.time()
     for k in range(episodes):
@@ -516,15 +530,13 @@ def evaluate(
                 obs, _, term, trunc, info = env.step(action)
                 if term or trunc:
                     break
-        if info["is_success"]:
-            goals["ppo"].append(info["t"])
+        goals["ppo"].append(info["t"] if info["is_success"] else None)
         env.reset(seed=10_000 + k)  # the same start, the team's scripted striker
         while True:
             _, _, term, trunc, info = env.step_scripted()
             if term or trunc:
                 break
-        if info["is_success"]:
-            goals["scripted"].append(info["t"])
+        goals["scripted"].append(info["t"] if info["is_success"] else None)
         for arm, skill_gate in gates.items():
             obs, _ = env.reset(seed=10_000 + k)  # the same start, striker and finisher
             gate = Handover(skill_gate, env.episode.stack.agents[0].config.kickers.angles_deg)
@@ -536,15 +548,15 @@ def evaluate(
                 if term or trunc:
                     break
             handovers[arm].append(gate.handovers)
-            if info["is_success"]:
-                goals[arm].append(info["t"])
+            goals[arm].append(info["t"] if info["is_success"] else None)
     out = {
         "eval_start": start,
         "time_limit_s": env.options.time_limit_s,
         "episodes": episodes,
         "seeds": [10_000, 10_000 + episodes - 1],
     }
-    for arm, times in goals.items():
+    for arm, per_episode in goals.items():
+        times = [t for t in per_episode if t is not None]
         n = len(times)
         out.update(
             {
@@ -554,6 +566,8 @@ def evaluate(
                 f"{arm}_median_goal_s": float(np.median(times)) if times else None,
             }
         )
+        if arm != "scripted":
+            out[f"{arm}_vs_scripted"] = paired(per_episode, goals["scripted"])
     for arm, counts in handovers.items():
         out[f"{arm}_episodes_handed_over"] = int(sum(h > 0 for h in counts))
         out[f"{arm}_handovers"] = int(sum(counts))
