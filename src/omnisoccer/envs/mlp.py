@@ -70,8 +70,8 @@ class MlpPolicy:
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             if w.ndim != 2 or w.shape[1] != width or b.shape != (w.shape[0],):
                 raise PolicyFileError(
-                    f"policy: layer {i} has weights {w.shape} and bias {b.shape}, "
-                    f"expected ({b.shape[0] if b.ndim else '?'}, {width}) and (out,)"
+                    f"policy: layer {i} has weights {w.shape} and bias {b.shape}; "
+                    f"it takes {width} inputs, so expected (out, {width}) and (out,)"
                 )
             width = w.shape[0]
         self._scale()  # a negative variance fails here, not at the first step
