@@ -168,6 +168,7 @@ def main() -> None:
             e = env_kwargs
             name = f"result_{e['obs']}_{e['stack']}_{Path(e['realism']).stem}.json"
         (args.evaluate / name).write_text(json.dumps(result, indent=2))
+        plot_result(result, (args.evaluate / name).with_suffix(".png"))
         print(json.dumps(result))
         return
     eval_plan(args)  # a bad --eval-starts, --eval-limits or --episodes fails before training
@@ -416,6 +417,7 @@ def train(args, env_kwargs: dict) -> None:
     scripted = {r["eval_start"]: r["scripted_success"] for r in result["results"]}
     plot(cb.rows, kinds, out / "learning_curve.png", scripted=scripted)
     (out / "result.json").write_text(json.dumps(result, indent=2))
+    plot_result(result, out / "result.png")
     print(json.dumps(result), flush=True)
 
 
@@ -573,6 +575,40 @@ def evaluate(
         out[f"{arm}_handovers"] = int(sum(counts))
     out["eval_wall_s"] = round(time.time() - t0, 1)
     return out
+
+
+def plot_result(result: dict, path: Path) -> None:
+    """The evaluation's success rates: per start kind a bar per arm (PPO, the scripted
+    striker, each finisher arm) with its 95 % Wilson interval."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = result["results"]
+    arms = [k[: -len("_goals")] for k in rows[0] if k.endswith("_goals")]
+    labels = {"ppo": "PPO alone", "scripted": "scripted striker"}
+    width = 0.8 / len(arms)
+    fig, ax = plt.subplots(figsize=(1.8 + 1.6 * len(rows), 3.6))
+    for j, arm in enumerate(arms):
+        x = np.arange(len(rows)) + (j - (len(arms) - 1) / 2) * width
+        rate = np.array([r[f"{arm}_success"] for r in rows])
+        lo, hi = np.array([r[f"{arm}_wilson95"] for r in rows]).T
+        name = labels.get(arm, f"striker + PPO finisher (line {arm[5:]} deg)")
+        ax.bar(x, rate, width, yerr=[rate - lo, hi - rate], capsize=3, label=name)
+    ax.set_xticks(np.arange(len(rows)))
+    ax.set_xticklabels(
+        [f'"{r["eval_start"]}" ({r["episodes"]}, {r["time_limit_s"]:g} s)' for r in rows]
+    )
+    ax.set_ylabel("goals / starts (95 % interval)")
+    ax.set_ylim(0, 1.25)  # room for the legend above the bars
+    ax.set_yticks(np.linspace(0, 1, 6))
+    ax.legend(fontsize=8, ncol=2, loc="upper center")
+    e = result["env"]
+    ax.set_title(f"Shoot-v0 from the same starts: obs {e['obs']}, stack {e['stack']}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def plot(
