@@ -543,8 +543,8 @@ def evaluate(
             obs, _ = env.reset(seed=10_000 + k)  # the same start, striker and finisher
             gate = Handover(skill_gate, env.episode.stack.agents[0].config.kickers.angles_deg)
             while True:
-                if gate.update(obs):
-                    obs, _, term, trunc, info = env.step(act(obs))
+                if gate.update(obs, env.episode.t):
+                    obs, _, term, trunc, info = env.step(act(gate.skill_obs(obs, env.episode.t)))
                 else:
                     obs, _, term, trunc, info = env.step_scripted()
                 if term or trunc:

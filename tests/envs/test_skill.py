@@ -69,15 +69,30 @@ def test_the_gate_holds_the_training_region_and_nothing_else():
 
 def test_the_hand_over_has_a_hysteresis():
     h = Handover(SkillGate(), AXES)
-    assert not h.update(observation(ball=(0.8, 0.0), goal=(3.8, 0.0)))  # too far to enter
-    assert h.update(observation())  # enters at 0.45 m
-    assert h.update(observation(ball=(0.8, 0.0), goal=(3.8, 0.0)))  # stays up to 1.0 m
-    assert h.update(observation(ball=(0.9, 0.2), goal=(3.0, 0.0), ball_vel=(4.0, 0.0)))
-    assert not h.update(observation(ball=(1.2, 0.0), goal=(3.0, 0.0)))  # kicked away: leaves
-    assert not h.update(observation(ball=(0.8, 0.0), goal=(3.8, 0.0)))  # and stays out
-    assert h.update(observation())
-    assert not h.update(observation(role="supporter"))  # the station changed its role
+    cycle = iter(np.arange(100) / 30.0)  # the planning cycles' times (s)
+    assert not h.update(observation(ball=(0.8, 0.0), goal=(3.8, 0.0)), next(cycle))  # too far
+    assert h.update(observation(), next(cycle))  # enters at 0.45 m
+    assert h.update(observation(ball=(0.8, 0.0), goal=(3.8, 0.0)), next(cycle))  # stays to 1 m
+    assert h.update(observation(ball=(0.9, 0.2), goal=(3.0, 0.0), ball_vel=(4.0, 0.0)), next(cycle))
+    assert not h.update(observation(ball=(1.2, 0.0), goal=(3.0, 0.0)), next(cycle))  # kicked
+    assert not h.update(observation(ball=(0.8, 0.0), goal=(3.8, 0.0)), next(cycle))  # stays out
+    assert h.update(observation(), next(cycle))
+    assert not h.update(observation(role="supporter"), next(cycle))  # the station's new role
     assert h.handovers == 2 and h.cycles == 4
+
+
+def test_the_skill_plays_on_its_training_clock_for_its_horizon():
+    """The skill's ``time_left`` runs from 1 at the hand-over to 0 after ``horizon_s`` (3 s, its
+    training episodes'), whatever the match's clock; after it the behaviours play."""
+    h = Handover(SkillGate(horizon_s=3.0), AXES)
+    obs = observation()
+    obs[NAMES.index("time_left")] = 0.4  # the match's clock: 40 % of the match left
+    assert h.update(obs, 100.0)
+    seen = [h.skill_obs(obs, 100.0 + dt)[NAMES.index("time_left")] for dt in (0.0, 1.5, 3.0)]
+    assert seen == pytest.approx([1.0, 0.5, 0.0])
+    assert h.update(obs, 103.0) and not h.update(obs, 103.04)  # its horizon is over
+    assert h.update(obs, 103.07) and h.handovers == 2  # still inside: a fresh hand-over
+    assert obs[NAMES.index("time_left")] == pytest.approx(0.4)  # the robot's own is unchanged
 
 
 def test_gate_values_are_checked_and_round_trip():
@@ -87,6 +102,8 @@ def test_gate_values_are_checked_and_round_trip():
         SkillGate(reach_m=1.2, leave_reach_m=1.0)
     with pytest.raises(ValueError, match="goal_min_m"):
         SkillGate(goal_min_m=6.0)
+    with pytest.raises(ValueError, match="horizon_s"):
+        SkillGate(horizon_s=0.0)
     with pytest.raises(ValueError, match=r"unknown entries \['reach'\]"):
         SkillGate.from_dict({"reach": 0.5})
 

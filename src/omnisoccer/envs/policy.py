@@ -92,8 +92,10 @@ class PolicyRunner:
         with a gate outside its region the robot's behaviours'."""
         t = world.t
         obs = self.observer.observe(t, 1.0 - t / self.episode_s)
-        if self.handover is not None and not self.handover.update(obs):
-            return self.behaviours.step(assignment, pose, world, game, engaged)
+        if self.handover is not None:
+            if not self.handover.update(obs, t):
+                return self.behaviours.step(assignment, pose, world, game, engaged)
+            obs = self.handover.skill_obs(obs, t)
         try:
             command = self.codec.decode(self.policy(obs))
         except Exception as err:  # a bad policy must not stop the robot: count, hold still

@@ -15,7 +15,12 @@ as the Role Engine does, so that the robot does not bounce between the two at th
   centre (the robot stands behind the ball) and within ``kicker_deg`` of a kicker's axis;
 - **leave** when any holds: play stops; the robot is no longer the attacker; the ball is
   farther than ``leave_reach_m`` from the robot (kicked, lost) or farther than
-  ``leave_goal_m`` from the goal's centre.
+  ``leave_goal_m`` from the goal's centre; the skill has played ``horizon_s``, its training
+  episodes' length.
+
+While the skill plays it sees the clock it was trained with: the observation's ``time_left``
+counts down from 1 at the hand-over to 0 after ``horizon_s`` (:meth:`Handover.skill_obs`),
+not over the match's length, which its training never showed it.
 
 The defaults cover the ``"spot"`` starts (the robot 0.45 m behind the ball on the line to the
 goal's centre, kicker 0 up to 30 deg off it, the ball 2-4 m from the goal line) and the
@@ -35,6 +40,7 @@ from omnisoccer.envs.observation import feature_names
 _NAMES = feature_names(0)
 _I = {name: i for i, name in enumerate(_NAMES)}
 _ATTACKER = _I["role_attacker"]
+_TIME_LEFT = _I["time_left"]
 
 
 def _off(a: float, b: float) -> float:
@@ -56,6 +62,7 @@ class SkillGate:
     ball_speed_max: float = 1.0
     confidence_min: float = 0.3
     attacker_only: bool = True
+    horizon_s: float = 3.0
 
     def __post_init__(self) -> None:
         if not (0.0 < self.reach_m <= self.leave_reach_m):
@@ -71,6 +78,8 @@ class SkillGate:
         for name in ("line_deg", "kicker_deg", "ball_speed_max", "confidence_min"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"skill gate: {name} = {getattr(self, name)} must be >= 0")
+        if not self.horizon_s > 0.0:
+            raise ValueError(f"skill gate: horizon_s = {self.horizon_s} must be > 0")
 
     def as_dict(self) -> dict[str, float]:
         """Its fields as floats (a policy file's ``gate_*`` entries)."""
@@ -136,15 +145,23 @@ class Handover:
         self.gate = gate
         self.axes = [math.radians(a) for a in kicker_axes_deg]
         self.active = False
+        self.since = 0.0  # when the skill took over (s)
         self.handovers = 0  # times the skill took over
         self.cycles = 0  # planning cycles the skill played
 
-    def update(self, obs: np.ndarray) -> bool:
-        """Whether the skill plays this cycle, given the robot's observation ``obs``."""
+    def update(self, obs: np.ndarray, t: float) -> bool:
+        """Whether the skill plays this cycle, given the robot's observation ``obs`` at ``t``
+        (s)."""
         if self.active:
-            self.active = self.gate.stays(obs)
+            self.active = self.gate.stays(obs) and t - self.since <= self.gate.horizon_s
         elif self.gate.enters(obs, self.axes):
-            self.active = True
+            self.active, self.since = True, t
             self.handovers += 1
         self.cycles += self.active
         return self.active
+
+    def skill_obs(self, obs: np.ndarray, t: float) -> np.ndarray:
+        """``obs`` as the skill sees it at ``t`` (s): ``time_left`` on its own clock."""
+        out = obs.copy()
+        out[_TIME_LEFT] = min(max(1.0 - (t - self.since) / self.gate.horizon_s, 0.0), 1.0)
+        return out
