@@ -156,11 +156,13 @@ def main() -> None:
         raise SystemExit("--export: give the checkpoint's directory with --evaluate")
     if args.evaluate is not None:
         saved = args.evaluate / "curve.json"
-        if saved.exists():  # the checkpoint's own environment and decision period
+        if saved.exists():  # the checkpoint's own environment, decision period, episodes
             meta = json.loads(saved.read_text())
             env_kwargs, args.repeat = {**meta["env"], **chosen}, int(meta["args"]["repeat"])
+            args.limits = meta["args"]["limits"]
         if args.export is not None:
-            export(args.evaluate, env_kwargs, args.export)
+            horizon = max(float(x) for x in args.limits.split(","))
+            export(args.evaluate, env_kwargs, args.export, horizon)
             return
         result = evaluate_all(args.evaluate, env_kwargs, args)
         name = "result.json"
@@ -438,11 +440,12 @@ def load_checkpoint(ckpt: Path, env_kwargs: dict):
     return model, norm
 
 
-def export(ckpt: Path, env_kwargs: dict, path: Path, checks: int = 64) -> None:
+def export(ckpt: Path, env_kwargs: dict, path: Path, horizon_s: float, checks: int = 64) -> None:
     """Write checkpoint ``ckpt`` as an ``envs.mlp.MlpPolicy`` file with the default skill
-    gate, and ``checks`` belief observations (from ``"spot"`` and ``"mouth"`` episodes played
-    by the policy) with the library's own actions for them; fails if the NumPy policy's
-    actions differ from the library's by more than 1e-5."""
+    gate over ``horizon_s`` (its training episodes' longest, s), and ``checks``
+    observations (from ``"spot"`` and ``"mouth"`` episodes played by the policy) with the
+    library's own actions for them; fails if the NumPy policy's actions differ from the
+    library's by more than 1e-5."""
     import gymnasium as gym
 
     from omnisoccer.envs.mlp import MlpPolicy
@@ -478,7 +481,7 @@ def export(ckpt: Path, env_kwargs: dict, path: Path, checks: int = 64) -> None:
         float(norm.clip_obs),
         float(norm.epsilon),
         float(env_kwargs.get("kick_margin", 0.0)),
-        SkillGate(),
+        SkillGate(horizon_s=horizon_s),
         np.asarray(observed, np.float32)[pick],
         np.asarray(actions, np.float32)[pick],
     )
