@@ -4,6 +4,7 @@ behaviours outside it (``envs.skill``); an exported policy runs in NumPy (``envs
 from __future__ import annotations
 
 import itertools
+import json
 import math
 
 import numpy as np
@@ -254,3 +255,15 @@ def test_an_exported_policy_file_plays_a_robot_process_as_a_gated_skill(tmp_path
     for command in ("match", "up"):
         res = CliRunner().invoke(app, [command, "--policy", f"3={tmp_path / 'none.npz'}"])
         assert res.exit_code != 0 and "none.npz" in res.output, command
+    spec = f"1={tmp_path / 'p.npz'}"
+    res = CliRunner().invoke(app, ["match", "--minutes", "0.1", "--json", "--policy", spec])
+    assert res.exit_code == 0, res.output
+    policies = json.loads(res.output.strip().splitlines()[-1])["policies"]
+    assert policies == {
+        "1": {
+            "policy_errors": 0,
+            "policy_last_error": "",
+            "policy_handovers": 0,  # 6 s: the kick-off is not taken yet
+            "policy_skill_cycles": 0,
+        }
+    }

@@ -157,6 +157,12 @@ def match(
         if live is not None:
             live.stop()
     out = m.summary()
+    if pilots:  # what each policy did: its failed plans and, for a skill, its hand-overs
+        from omnisoccer.envs.policy import PolicyRunner
+
+        out["policies"] = {
+            str(a.robot): a.runner.stats() for a in m.agents if isinstance(a.runner, PolicyRunner)
+        }
     if as_json:
         typer.echo(json.dumps(out))
         return
@@ -267,3 +273,10 @@ def _print(console, out: dict) -> None:
             f"{cam['frames']} frames through the pipelines ({cam['refused']} refused); "
             f"render {cam['render_ms']} ms, pipeline {cam['pipeline_ms']} ms per frame"
         )
+    for robot, p in out.get("policies", {}).items():
+        skill = (
+            f", {p['policy_handovers']} hand-overs, {p['policy_skill_cycles']} cycles played"
+            if "policy_handovers" in p
+            else ""
+        )
+        console.print(f"policy on robot {robot}: {p['policy_errors']} failed plans{skill}")
