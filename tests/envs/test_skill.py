@@ -238,7 +238,7 @@ def test_a_gated_policy_leaves_the_robot_to_its_behaviours_outside_its_region():
     assert not np.allclose(moved[0], plain[0], atol=0.05)
 
 
-def test_an_exported_policy_file_plays_a_robot_process_as_a_gated_skill(tmp_path):
+def test_an_exported_policy_file_plays_a_robot_process_as_a_gated_skill(tmp_path, monkeypatch):
     from typer.testing import CliRunner
 
     from omnisoccer.cli import app
@@ -252,10 +252,11 @@ def test_an_exported_policy_file_plays_a_robot_process_as_a_gated_skill(tmp_path
     svc.agent.plan(0.1)  # no ball seen, play not running: its behaviours plan
     assert svc.policy.handover.cycles == 0 and svc.policy.errors == 0
     assert svc.policy.stats()["policy_handovers"] == 0 == svc.policy.stats()["policy_skill_cycles"]
+    monkeypatch.chdir(tmp_path)  # short paths: the error box does not wrap them
     for command in ("match", "up"):
-        res = CliRunner().invoke(app, [command, "--policy", f"3={tmp_path / 'none.npz'}"])
-        assert res.exit_code != 0 and "none.npz" in res.output, command
-    spec = f"1={tmp_path / 'p.npz'}"
+        res = CliRunner().invoke(app, [command, "--policy", "3=none.npz"])
+        assert res.exit_code != 0 and "'none.npz'" in res.output, command
+    spec = "1=p.npz"
     res = CliRunner().invoke(app, ["match", "--minutes", "0.1", "--json", "--policy", spec])
     assert res.exit_code == 0, res.output
     policies = json.loads(res.output.strip().splitlines()[-1])["policies"]
