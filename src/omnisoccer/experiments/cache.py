@@ -28,7 +28,8 @@ import omnisoccer
 
 #: Libraries whose version can change a seeded result (physics, arrays, kernels, assignment).
 LIBRARIES = ("mujoco", "numpy", "numba", "scipy")
-_RESULT_FILES = (".py", ".toml", ".json")  # code, presets, schemas: what a result depends on
+# code, presets, schemas, data (the colour table, trained policies): what a result depends on
+_RESULT_FILES = (".py", ".toml", ".json", ".npz")
 
 
 @functools.cache
