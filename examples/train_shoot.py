@@ -126,6 +126,12 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("out/train_shoot"))
     ap.add_argument("--evaluate", type=Path, help="only score the checkpoint in this directory")
     ap.add_argument(
+        "--gate",
+        default="",
+        help="the finisher arms' skill gate fields other than line_deg (e.g. "
+        "'robot_speed_max=1e9,turn_rate_max=1e9'; default: the gate's defaults)",
+    )
+    ap.add_argument(
         "--hand-over",
         nargs="?",
         const="45",
@@ -204,10 +210,11 @@ def evaluate_all(ckpt: Path, env_kwargs: dict, args) -> dict:
 
     plan = eval_plan(args)
     lines = [float(x) for x in args.hand_over.split(",")] if args.hand_over else []
+    gate = {k: float(v) for k, v in (kv.split("=") for kv in args.gate.split(",") if kv)}
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max(1, min(args.envs, len(plan))), mp_context=ctx) as pool:
         jobs = [
-            pool.submit(evaluate, ckpt, env_kwargs, k, limit, n, args.repeat, lines)
+            pool.submit(evaluate, ckpt, env_kwargs, k, limit, n, args.repeat, lines, gate)
             for k, limit, n in plan
         ]
         return {"env": env_kwargs, "results": [j.result() for j in jobs]}
@@ -503,13 +510,14 @@ def evaluate(
     episodes: int,
     repeat: int,
     hand_over: Sequence[float] = (),
+    gate_fields: dict | None = None,
 ) -> dict:
     """The checkpoint's deterministic policy and the scripted striker from the same
     ``episodes`` starts of kind ``start`` (seeds 10000 on), episodes of ``limit`` s (None: the
     environment's): their goals, success rates and 95 % Wilson intervals. Per entry of
     ``hand_over`` also the scripted striker with the policy as its finisher (arm
     ``skill<deg>``): the policy plays each cycle the skill gate (``envs.skill``, the default
-    one with that ``line_deg``) holds on the observation."""
+    one with that ``line_deg`` and ``gate_fields``) holds on the observation."""
     import gymnasium as gym
 
     from omnisoccer.envs.skill import Handover, SkillGate
@@ -521,7 +529,8 @@ def evaluate(
 
     timed = {} if limit is None else {"time_limit_s": limit}
     env = gym.make("omnisoccer/Shoot-v0", start=start, **timed, **env_kwargs).unwrapped
-    gates = {f"skill{deg:g}": SkillGate(line_deg=deg) for deg in hand_over}
+    fields = gate_fields or {}
+    gates = {f"skill{deg:g}": SkillGate(**{**fields, "line_deg": deg}) for deg in hand_over}
     # per arm and episode: the goal's time (s), or None
     goals: dict[str, list[float | None]] = {"ppo": [], "scripted": [], **{a: [] for a in gates}}
     handovers: dict[str, list[int]] = {arm: [] for arm in gates}  # per episode
@@ -559,6 +568,7 @@ def evaluate(
         "time_limit_s": env.options.time_limit_s,
         "episodes": episodes,
         "seeds": [10_000, 10_000 + episodes - 1],
+        "gates": {arm: g.as_dict() for arm, g in gates.items()},
     }
     for arm, per_episode in goals.items():
         times = [t for t in per_episode if t is not None]

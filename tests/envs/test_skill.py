@@ -20,9 +20,13 @@ NAMES = feature_names(3)
 AXES = (0.0, 120.0, 240.0)
 
 
-def observation(ball=(0.45, 0.0), goal=(3.45, 0.0), ball_vel=(0.0, 0.0), role="attacker"):
-    """An observation with the ball and the goal's centre at these robot-frame points (m)."""
+def observation(
+    ball=(0.45, 0.0), goal=(3.45, 0.0), ball_vel=(0.0, 0.0), role="attacker", robot_vel=(0.0,)
+):
+    """An observation with the ball and the goal's centre at these robot-frame points (m),
+    the ball's and the robot's velocities (m/s; the robot's ``vx, vy, omega``)."""
     obs = np.zeros(len(NAMES), np.float32)
+    obs[NAMES.index("vx") : NAMES.index("vx") + len(robot_vel)] = robot_vel
     values = {
         "ball_x": ball[0],
         "ball_y": ball[1],
@@ -56,13 +60,21 @@ def test_the_gate_holds_the_training_region_and_nothing_else():
             ball=(0.45 * math.cos(1.05), 0.45 * math.sin(1.05)),
             goal=(3.45 * math.cos(1.05), 3.45 * math.sin(1.05)),
         ),
+        "20 deg off the line": observation(
+            ball=(0.45, 0.0), goal=(0.45 + 3 * math.cos(0.35), 3 * math.sin(0.35))
+        ),
         "ball rolling at 1.5 m/s": observation(ball_vel=(1.5, 0.0)),
+        "robot driving at 0.5 m/s": observation(robot_vel=(0.4, 0.3)),
+        "robot turning at 2 rad/s": observation(robot_vel=(0.0, 0.0, 2.0)),
         "the supporter": observation(role="supporter"),
         "ball 7 m from the goal": observation(goal=(7.45, 0.0)),
         "ball 1 m from the goal": observation(goal=(1.45, 0.0)),
     }
     for why, obs in refused.items():
         assert not gate.enters(obs, axes), why
+    wide = SkillGate(line_deg=45.0)  # the training region of the "mouth" starts
+    assert wide.enters(refused["20 deg off the line"], axes)
+    assert not wide.enters(refused["50 deg off the line"], axes)
     not_running = observation()
     not_running[NAMES.index("running")] = 0.0
     assert not gate.enters(not_running, axes)
@@ -110,22 +122,27 @@ def test_gate_values_are_checked_and_round_trip():
 
 
 @pytest.mark.parametrize("start", ["spot", "mouth"])
-def test_the_gate_opens_at_every_training_start_and_at_no_loose_ball(start):
-    """The default gate covers the starts the shooting skill is trained from: on truth at the
-    first decision, on the robot's belief once it has seen the ball (within a third of a
-    second, the robot holding still); and none of the ``"far"`` starts."""
+def test_the_gate_opens_at_the_training_starts_and_at_no_loose_ball(start):
+    """The training region (``line_deg`` 45) covers every start the shooting skill is trained
+    from: on truth at the first decision, on the robot's belief once it has seen the ball
+    (within a third of a second, the robot holding still). The default gate (15 deg) covers
+    every ``"spot"`` start and the ``"mouth"`` starts lined up within 15 deg (a third of them,
+    the kicker's angle being uniform over +-45 deg); neither covers a ``"far"`` start."""
     import gymnasium as gym
 
     hold = np.array([0.0, 0.0, 0.0, 1.0, -1.0, -1.0, -1.0], np.float32)
-    opened = {}
+    wide, default = SkillGate(line_deg=45.0), SkillGate()
+    opened, lined_up = {}, 0
     for obs_source, stack in (("truth", "truth"), ("belief", "full")):
         env = gym.make("omnisoccer/Shoot-v0", start=start, obs=obs_source, stack=stack).unwrapped
         first = []
         for seed in range(12):
             obs, _ = env.reset(seed=seed)
             axes = [math.radians(a) for a in env.episode.stack.agents[0].config.kickers.angles_deg]
+            if obs_source == "truth":
+                lined_up += default.enters(obs, axes)
             for k in range(10):
-                if SkillGate().enters(obs, axes):
+                if wide.enters(obs, axes):
                     first.append(k)
                     break
                 obs, *_ = env.step(hold)
@@ -133,11 +150,15 @@ def test_the_gate_opens_at_every_training_start_and_at_no_loose_ball(start):
         env.close()
     assert opened["truth"] == [0] * 12, opened
     assert len(opened["belief"]) == 12, opened
+    if start == "spot":
+        assert lined_up == 12
+    else:
+        assert 1 <= lined_up <= 8  # binomial(12, 1/3): 1-8 in 99 % of draws
     env = gym.make("omnisoccer/Shoot-v0", start="far", obs="truth", stack="truth").unwrapped
     far = 0
     for seed in range(12):
         obs, _ = env.reset(seed=seed)
-        far += SkillGate().enters(obs, axes)
+        far += wide.enters(obs, axes)
     assert far <= 1
 
 

@@ -9,7 +9,9 @@ as the Role Engine does, so that the robot does not bounce between the two at th
 
 - **enter** when all hold: play runs; the station made the robot the attacker
   (``attacker_only``); the ball is seen (confidence at least ``confidence_min``), at most
-  ``reach_m`` from the robot's centre, slower than ``ball_speed_max``; the ball is
+  ``reach_m`` from the robot's centre, slower than ``ball_speed_max``; the robot slower than
+  ``robot_speed_max`` and turning slower than ``turn_rate_max`` (a training start stands
+  still); the ball is
   ``goal_min_m`` to ``goal_max_m`` from the centre of the goal attacked; the direction from
   the robot to the ball is within ``line_deg`` of the direction from the ball to the goal's
   centre (the robot stands behind the ball) and within ``kicker_deg`` of a kicker's axis;
@@ -22,9 +24,15 @@ While the skill plays it sees the clock it was trained with: the observation's `
 counts down from 1 at the hand-over to 0 after ``horizon_s`` (:meth:`Handover.skill_obs`),
 not over the match's length, which its training never showed it.
 
-The defaults cover the ``"spot"`` starts (the robot 0.45 m behind the ball on the line to the
-goal's centre, kicker 0 up to 30 deg off it, the ball 2-4 m from the goal line) and the
-``"mouth"`` starts (the ball 0.38 m out along a kicker up to 45 deg off that line, 2-5 m).
+The defaults are where the shipped shooting skill (``envs.trained``) plays at least as well as
+the team's scripted striker, measured from the same starts (``docs/envs.md``): the ``"spot"``
+starts (the robot still, 0.45 m behind a still ball on the line to the goal's centre, kicker
+0 up to 30 deg off it, the ball 2-4 m from the goal line), and those ``"mouth"`` starts (the
+ball 0.38 m out along a kicker, 2-5 m from the goal line) whose ball lies within
+``line_deg`` = 15 deg of that line. Its training region, all ``"mouth"`` starts (up to 45 deg
+off), is ``SkillGate(line_deg=45)``; there the skill kicks at once where the scripted striker
+first lines the ball up, and scores less. A robot on the move is outside the region: handed
+over from the scripted approach while moving, the skill lost most of the balls it was given.
 """
 
 from __future__ import annotations
@@ -57,9 +65,11 @@ class SkillGate:
     goal_min_m: float = 1.8
     goal_max_m: float = 5.5
     leave_goal_m: float = 6.0
-    line_deg: float = 45.0
+    line_deg: float = 15.0
     kicker_deg: float = 45.0
     ball_speed_max: float = 1.0
+    robot_speed_max: float = 0.3
+    turn_rate_max: float = 1.0
     confidence_min: float = 0.3
     attacker_only: bool = True
     horizon_s: float = 3.0
@@ -75,7 +85,14 @@ class SkillGate:
                 f"skill gate: need 0 <= goal_min_m ({self.goal_min_m}) < goal_max_m "
                 f"({self.goal_max_m}) <= leave_goal_m ({self.leave_goal_m})"
             )
-        for name in ("line_deg", "kicker_deg", "ball_speed_max", "confidence_min"):
+        for name in (
+            "line_deg",
+            "kicker_deg",
+            "ball_speed_max",
+            "robot_speed_max",
+            "turn_rate_max",
+            "confidence_min",
+        ):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"skill gate: {name} = {getattr(self, name)} must be >= 0")
         if not self.horizon_s > 0.0:
@@ -116,6 +133,10 @@ class SkillGate:
         if self.attacker_only and obs[_ATTACKER] < 0.5:
             return False
         if math.hypot(obs[_I["ball_vx"]], obs[_I["ball_vy"]]) > self.ball_speed_max:
+            return False
+        if math.hypot(obs[_I["vx"]], obs[_I["vy"]]) > self.robot_speed_max:
+            return False
+        if abs(obs[_I["omega"]]) > self.turn_rate_max:
             return False
         reach, to_goal, ball_dir, goal_dir = self._geometry(obs)
         if reach > self.reach_m or not (self.goal_min_m <= to_goal <= self.goal_max_m):
