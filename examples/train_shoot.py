@@ -126,6 +126,12 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("out/train_shoot"))
     ap.add_argument("--evaluate", type=Path, help="only score the checkpoint in this directory")
     ap.add_argument(
+        "--late",
+        default="",
+        help="also score the policy alone after holding still for this many decisions from "
+        "the start, one arm per value (comma separated; arm ppo_late<n>)",
+    )
+    ap.add_argument(
         "--gate",
         default="",
         help="the finisher arms' skill gate fields other than line_deg (e.g. "
@@ -211,10 +217,11 @@ def evaluate_all(ckpt: Path, env_kwargs: dict, args) -> dict:
     plan = eval_plan(args)
     lines = [float(x) for x in args.hand_over.split(",")] if args.hand_over else []
     gate = {k: float(v) for k, v in (kv.split("=") for kv in args.gate.split(",") if kv)}
+    late = [int(x) for x in args.late.split(",") if x]
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max(1, min(args.envs, len(plan))), mp_context=ctx) as pool:
         jobs = [
-            pool.submit(evaluate, ckpt, env_kwargs, k, limit, n, args.repeat, lines, gate)
+            pool.submit(evaluate, ckpt, env_kwargs, k, limit, n, args.repeat, lines, gate, late)
             for k, limit, n in plan
         ]
         return {"env": env_kwargs, "results": [j.result() for j in jobs]}
@@ -511,13 +518,16 @@ def evaluate(
     repeat: int,
     hand_over: Sequence[float] = (),
     gate_fields: dict | None = None,
+    late: Sequence[int] = (),
 ) -> dict:
     """The checkpoint's deterministic policy and the scripted striker from the same
     ``episodes`` starts of kind ``start`` (seeds 10000 on), episodes of ``limit`` s (None: the
     environment's): their goals, success rates and 95 % Wilson intervals. Per entry of
     ``hand_over`` also the scripted striker with the policy as its finisher (arm
     ``skill<deg>``): the policy plays each cycle the skill gate (``envs.skill``, the default
-    one with that ``line_deg`` and ``gate_fields``) holds on the observation."""
+    one with that ``line_deg`` and ``gate_fields``) holds on the observation. Per entry ``n``
+    of ``late`` also the policy alone from its ``n``-th decision, the robot held still before
+    (arm ``ppo_late<n>``)."""
     import gymnasium as gym
 
     from omnisoccer.envs.skill import Handover, SkillGate
@@ -533,6 +543,10 @@ def evaluate(
     gates = {f"skill{deg:g}": SkillGate(**{**fields, "line_deg": deg}) for deg in hand_over}
     # per arm and episode: the goal's time (s), or None
     goals: dict[str, list[float | None]] = {"ppo": [], "scripted": [], **{a: [] for a in gates}}
+    goals.update({f"ppo_late{n}": [] for n in late})
+    hold = np.zeros(len(env.action_space.low), np.float32)
+    hold[3:] = -1.0
+    hold[3] = 1.0  # the "none" kick score wins
     handovers: dict[str, list[int]] = {arm: [] for arm in gates}  # per episode
     t0 = time.time()
     for k in range(episodes):
@@ -551,6 +565,13 @@ def evaluate(
             if term or trunc:
                 break
         goals["scripted"].append(info["t"] if info["is_success"] else None)
+        for n in late:
+            obs, _ = env.reset(seed=10_000 + k)  # the same start, the policy from decision n
+            for i in itertools.count():
+                obs, _, term, trunc, info = env.step(hold if i < n else act(obs))
+                if term or trunc:
+                    break
+            goals[f"ppo_late{n}"].append(info["t"] if info["is_success"] else None)
         for arm, skill_gate in gates.items():
             obs, _ = env.reset(seed=10_000 + k)  # the same start, striker and finisher
             gate = Handover(skill_gate, env.episode.stack.agents[0].config.kickers.angles_deg)
@@ -592,7 +613,7 @@ def evaluate(
 
 def plot_result(result: dict, path: Path) -> None:
     """The evaluation's success rates: per start kind a bar per arm (PPO, the scripted
-    striker, each finisher arm) with its 95 % Wilson interval."""
+    striker, each late and finisher arm) with its 95 % Wilson interval."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -607,7 +628,11 @@ def plot_result(result: dict, path: Path) -> None:
         x = np.arange(len(rows)) + (j - (len(arms) - 1) / 2) * width
         rate = np.array([r[f"{arm}_success"] for r in rows])
         lo, hi = np.array([r[f"{arm}_wilson95"] for r in rows]).T
-        name = labels.get(arm, f"striker + PPO finisher (line {arm[5:]} deg)")
+        name = labels.get(arm) or (
+            f"PPO alone from decision {arm[8:]}"
+            if arm.startswith("ppo_late")
+            else f"striker + PPO finisher (line {arm[5:]} deg)"
+        )
         ax.bar(x, rate, width, yerr=[rate - lo, hi - rate], capsize=3, label=name)
     ax.set_xticks(np.arange(len(rows)))
     ax.set_xticklabels(

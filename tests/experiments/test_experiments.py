@@ -275,3 +275,25 @@ def test_the_half_experiment_runs_from_the_command_line(tmp_path):
     assert correct["resolved"] == 3 and correct["flips"] == 0  # a right estimate never mirrored
     assert figures["starts"]["unknown"]["wrong_half_at_end"] == 0
     assert (tmp_path / "half.png").stat().st_size > 10_000
+
+
+def test_the_skill_experiment_plays_each_seed_with_and_without_the_skill(tmp_path):
+    """Reduced form: one seed, half a minute each. The plain arm is the ordinary seeded
+    match; the skilled arm's skill never fails a plan."""
+    from omnisoccer.experiments import skill
+    from omnisoccer.experiments.runner import MatchJob
+
+    jobs = skill.jobs(seeds=1, minutes=0.5)
+    assert [(j.seed, j.skilled) for j in jobs] == [(300, True), (300, False)]
+    results = run_jobs(skill.play_skill, jobs, "skill", workers=1)
+    plain = play(MatchJob("persia2003", "omni3", "omni3", 300, 0.5, "realistic"))
+    assert results[1]["score"] == plain["score"] and results[1]["skill"]["handovers"] == 0
+    figures = skill.summarise(results)
+    arm = figures["arms"]["skilled"]
+    assert arm["matches"] == 1 and arm["policy_errors"] == 0
+    assert 0.0 <= arm["skill_seconds_per_minute"] <= 4 * 60.0  # four robots at most
+    assert figures["arms"]["plain"]["skill_seconds_per_minute"] == 0.0
+    row = figures["per_match"][1]
+    assert row["goal_difference"] == row["goals_for"] - row["goals_against"]
+    skill.plot(figures, tmp_path / "skill.png")
+    assert (tmp_path / "skill.png").stat().st_size > 10_000

@@ -10,8 +10,8 @@ base ``SoccerEnv``, ``SoccerParallelEnv``); the learner's action and observation
 (``ActionCodec``, ``ActionError``, ``Command``, ``motion_from``, ``Observer``,
 ``feature_names``, ``observation_size``); the stack underneath (``EnvMatch``, ``EnvOptions``,
 ``Episode``, ``PilotedAgent``, ``StepEvents``); a trained policy in a match
-(``PolicyRunner``, ``attach_policy``), as a skill inside the region it was trained in
-(``SkillGate``, ``Handover``) and as a NumPy policy file (``MlpPolicy``); pictures
+(``PolicyRunner``, ``attach_policy``), as a skill inside its gate, a part of its training
+region (``SkillGate``, ``Handover``), and as a NumPy policy file (``MlpPolicy``); pictures
 (``TopView``, ``RobotCamera``).
 """
 

@@ -14,9 +14,9 @@ attribute (how a ``ROBOT=module:callable`` policy of ``omnisoccer match --policy
 
 A policy with a :class:`~omnisoccer.envs.skill.SkillGate` (the runner's ``gate``, or else the
 callable's own ``gate`` attribute, as an exported ``.npz`` policy brings it: ``envs.mlp``) is
-a skill: it plays only inside the region it was trained in, and the robot's own Behaviour
-Engine plays everywhere else (``envs.skill.Handover``). ``omnisoccer match --policy
-3=file.npz`` loads such a file.
+a skill: it plays only inside its gate (a part of its training region), and the robot's own
+Behaviour Engine plays everywhere else (``envs.skill.Handover``). ``omnisoccer match
+--policy 3=file.npz`` loads such a file.
 """
 
 from __future__ import annotations

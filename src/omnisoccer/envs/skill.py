@@ -24,15 +24,16 @@ While the skill plays it sees the clock it was trained with: the observation's `
 counts down from 1 at the hand-over to 0 after ``horizon_s`` (:meth:`Handover.skill_obs`),
 not over the match's length, which its training never showed it.
 
-The defaults are where the shipped shooting skill (``envs.trained``) plays at least as well as
-the team's scripted striker, measured from the same starts (``docs/envs.md``): the ``"spot"``
-starts (the robot still, 0.45 m behind a still ball on the line to the goal's centre, kicker
-0 up to 30 deg off it, the ball 2-4 m from the goal line), and those ``"mouth"`` starts (the
-ball 0.38 m out along a kicker, 2-5 m from the goal line) whose ball lies within
-``line_deg`` = 15 deg of that line. Its training region, all ``"mouth"`` starts (up to 45 deg
-off), is ``SkillGate(line_deg=45)``; there the skill kicks at once where the scripted striker
-first lines the ball up, and scores less. A robot on the move is outside the region: handed
-over from the scripted approach while moving, the skill lost most of the balls it was given.
+The defaults are where the shipped shooting skill (``envs.trained``) was measured to cost the
+team least against its scripted striker from the same starts (``docs/envs.md``): the
+``"spot"`` starts (the robot still, 0.45 m behind a still ball on the line to the goal's
+centre, kicker 0 up to 30 deg off it, the ball 2-4 m from the goal line), and those
+``"mouth"`` starts (the ball 0.38 m out along a kicker, 2-5 m from the goal line) whose ball
+lies within ``line_deg`` = 15 deg of that line. Its training region, all ``"mouth"`` starts (up
+to 45 deg off), is ``SkillGate(line_deg=45)``; there the skill kicks at once where the
+scripted striker first lines the ball up, and scores less. A robot on the move is outside the
+region: handed over from the scripted approach while moving, the skill lost most of the balls
+it was given.
 """
 
 from __future__ import annotations

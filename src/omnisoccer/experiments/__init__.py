@@ -1,7 +1,7 @@
 """Reproductions of the paper's measurements, each writing JSON figures and PNG plots.
 
 Experiments (each a module with ``run(out_dir, quick, workers, realism) -> figures``)
-    rotation, odometry, localization, worldmodel, team, heads, drill
+    rotation, odometry, localization, worldmodel, team, heads, drill, half, skill
 Running and reporting
     MatchJob, play, run_jobs, JobsFailedError, write_result, build_report
 Engines (a local process pool, or Ray on this machine or a cluster)

@@ -22,6 +22,7 @@ EXPERIMENTS = (
     "heads",
     "drill",
     "half",
+    "skill",
 )
 
 

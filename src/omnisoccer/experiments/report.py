@@ -51,6 +51,12 @@ SECTIONS = {
         "mirrored, right or lost: how many reach the right half within 3 s and how soon, "
         "mirrorings of a right estimate, runs ending in the wrong half.",
     ),
+    "skill": (
+        "A trained skill in matches",
+        "omni3 against omni3, each seed with the shipped shooting skill (PPO, its gate: the "
+        "finish of an attack) on every robot of one side and without it: per arm the goal "
+        "difference (95 % CI), the paired difference, the skill's hand-overs per minute.",
+    ),
     "bench": ("Benchmarks", "Every benchmark's JSON (`make bench`)."),
 }
 

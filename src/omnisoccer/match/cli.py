@@ -52,8 +52,7 @@ def match(
         [],
         help="ROBOT=module:callable or ROBOT=file.npz (repeatable): a trained policy "
         "(observation -> action of omnisoccer.envs) plays that robot instead of its "
-        "behaviours; an exported policy with a skill gate only inside the region it was "
-        "trained in",
+        "behaviours; an exported policy with a skill gate plays only inside that gate",
     ),
     foxglove: bool = typer.Option(
         False, help="show the match live in the Foxglove app (paced to --speed)"
