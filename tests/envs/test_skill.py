@@ -239,6 +239,8 @@ def test_a_gated_policy_leaves_the_robot_to_its_behaviours_outside_its_region():
         match.run(seconds=9.0)  # the kick-off: play runs from 6 s on
         return match.sim.truth().robot_poses.copy(), runner, calls
 
+    with pytest.raises(TypeError, match="SkillGate or None, not bool"):
+        attach_policy(load_match(seed=2, robots_per_team=2), 0, lambda obs: obs, gate=True)
     plain, _, _ = poses(None)
     never = SkillGate(goal_min_m=50.0, goal_max_m=60.0, leave_goal_m=60.0)
     shut, runner, calls = poses(never)

@@ -34,7 +34,7 @@ class PolicyFileError(ValueError):
     """A policy file that does not load (missing entries, shapes that do not chain)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays: compare policies by their actions, not by ==
 class MlpPolicy:
     """The deterministic policy of the module's formula.
 

@@ -72,6 +72,8 @@ class PolicyRunner:
         self.last_error = ""
         if gate is None:
             gate = getattr(policy, "gate", None)
+        if gate is not None and not isinstance(gate, SkillGate):
+            raise TypeError(f"policy gate: a SkillGate or None, not {type(gate).__name__}")
         self.behaviours = agent.runner
         self.handover = None if gate is None else Handover(gate, agent.config.kickers.angles_deg)
 
