@@ -74,6 +74,12 @@ def main() -> None:
     ap.add_argument("--stack", choices=("truth", "full"), help="perception (default truth)")
     ap.add_argument("--realism", help="realism profile (default realistic)")
     ap.add_argument(
+        "--start-seen",
+        action="store_true",
+        help="episodes start once the robot's belief has the ball, the robot held still before "
+        "(the environments' start_seen: where a hand-over starts)",
+    )
+    ap.add_argument(
         "--curriculum", default="mouth,spot", help="start kinds in order (comma separated)"
     )
     ap.add_argument("--limits", default="3,3", help="episode time limit per --curriculum kind (s)")
@@ -163,6 +169,7 @@ def main() -> None:
         "robot_to_ball_weight": args.robot_to_ball,
         "aim_weight": args.aim,
         "kick_margin": args.kick_margin,
+        **({"start_seen": True} if args.start_seen else {}),
     }
     if args.export is not None and args.evaluate is None:
         raise SystemExit("--export: give the checkpoint's directory with --evaluate")

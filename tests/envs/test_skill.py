@@ -162,6 +162,31 @@ def test_the_gate_opens_at_the_training_starts_and_at_no_loose_ball(start):
     assert far <= 1
 
 
+def test_start_seen_starts_an_episode_where_a_hand_over_starts():
+    """With ``start_seen`` the reset holds the robot still until its belief has the ball (3
+    planning cycles, 70 ms, from the ``"spot"`` starts) and the episode's clock starts there:
+    the first observation is one the default gate opens at. On truth it changes nothing."""
+    import gymnasium as gym
+
+    env = gym.make("omnisoccer/Shoot-v0", start="spot", start_seen=True).unwrapped
+    axes = [math.radians(a) for a in AXES]
+    for seed in range(6):
+        obs, info = env.reset(seed=seed)
+        assert obs[NAMES.index("ball_confidence")] > 0.3 and info["t"] == 0.0
+        assert obs[NAMES.index("time_left")] == 1.0
+        assert 0.03 < env.episode.t0 < 0.2 and SkillGate().enters(obs, axes)
+        again, _ = env.reset(seed=seed)
+        assert np.array_equal(again, obs)
+    env.close()
+    plain = gym.make("omnisoccer/Shoot-v0", start="spot", obs="truth", stack="truth").unwrapped
+    seen = gym.make(
+        "omnisoccer/Shoot-v0", start="spot", obs="truth", stack="truth", start_seen=True
+    ).unwrapped
+    a, _ = plain.reset(seed=3)
+    b, _ = seen.reset(seed=3)
+    assert np.array_equal(a, b) and seen.episode.t0 == 0.0
+
+
 def tiny_policy(rng, sizes=(39, 5, 4, 7)) -> MlpPolicy:
     w = tuple(rng.normal(size=(o, i)) for i, o in itertools.pairwise(sizes))
     b = tuple(rng.normal(size=o) for o in sizes[1:])

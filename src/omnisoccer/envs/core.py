@@ -24,6 +24,13 @@ Options (keyword arguments of every environment):
 | ``render_view`` | ``"top"`` | ``"top"`` (the field from above), ``"camera"`` (the learner's) |
 | ``stack`` | ``"full"`` | ``"full"`` (cameras, localization, fusion) or ``"truth"`` (perception
   from the simulator, ``envs.truth``: a cheaper ablation) |
+| ``start_seen`` | False | skill environments: ``reset`` holds the learner still until its world
+  model has the ball (at most :data:`SEEN_WAIT_S`); the episode's clock starts when it lets go |
+
+With ``obs="belief"`` a robot put down at a start sees the ball only after a few camera
+frames (about 70 ms): a policy's first decisions are then blind, and a policy can learn a
+motion to start blind from a start's fixed geometry. ``start_seen`` starts the episode where
+a skill handed over in play starts (``envs.skill``): the robot still, the ball in its belief.
 
 The learner's *aim* is the angle at the learner (rad, 0 to pi) between its directions to the
 ball and to the centre of the goal it attacks: 0 when the ball lies on the robot's line to the
@@ -55,6 +62,7 @@ from omnisoccer.match.runner import MatchConfig
 
 RENDER_VIEWS = ("top", "camera")
 DEFAULT_REALISM = "realistic"
+SEEN_WAIT_S = 1.0  # ``start_seen``: the longest a reset waits for the learner to see the ball
 
 
 @dataclass(frozen=True)
@@ -79,6 +87,7 @@ class EnvOptions:
     render_mode: str | None = None
     render_view: str = "top"
     stack: str = "full"
+    start_seen: bool = False
 
     def __post_init__(self) -> None:
         if self.stack not in STACKS:
@@ -146,13 +155,15 @@ class Episode:
         self._camera: RobotCamera | None = None
         self._top: TopView | None = None
         self._progress = [self._potentials(i) for i in pilots]
+        self.t0 = 0.0  # when the episode's clock started (s of simulation; ``start_seen``)
 
     @property
     def t(self) -> float:
-        return self.sim.t
+        """The episode's time (s): from its start on."""
+        return self.sim.t - self.t0
 
     def time_left(self) -> float:
-        return 1.0 - self.sim.t / self.options.time_limit_s
+        return 1.0 - self.t / self.options.time_limit_s
 
     def observations(self) -> list[NDArray[np.float32]]:
         """Every learner's observation now."""

@@ -28,7 +28,8 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from omnisoccer.envs.core import EnvOptions, Episode
+from omnisoccer.envs.core import SEEN_WAIT_S, EnvOptions, Episode
+from omnisoccer.envs.observation import SEEN_CONFIDENCE, feature_names
 from omnisoccer.envs.stack import StepEvents
 from omnisoccer.experiments.drill import STARTS
 from omnisoccer.experiments.drill import starts as drill_starts
@@ -99,8 +100,26 @@ class SoccerEnv(gym.Env):
             ep.stack.place(poses, ball)
             ep.stack.play_on()
         ep.stack.advance(self.stop_on_call)  # the first planning cycle: a world model exists
+        if self.options.start_seen and not self.kickoff:
+            self._wait_until_seen(ep)
         ep.shaping(0)
         return ep.observations()[0], self._info(ep, False, ())
+
+    def _wait_until_seen(self, ep: Episode) -> None:
+        """Hold the learner still, planning cycle by planning cycle, until its world model
+        has the ball (confidence above the observation's ``SEEN_CONFIDENCE``) or
+        ``SEEN_WAIT_S`` has passed (or the referee calls); if it held, the episode's clock
+        starts then."""
+        conf = feature_names(0).index("ball_confidence")
+        hold = self.codec.encode()
+        held = False
+        while ep.t < SEEN_WAIT_S and ep.observations()[0][conf] <= SEEN_CONFIDENCE:
+            ep.act(0, hold)
+            held = True
+            if ep.stack.advance(self.stop_on_call).calls:
+                break
+        if held:
+            ep.t0 = ep.sim.t
 
     def step(self, action):
         ep = self.episode
