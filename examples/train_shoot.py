@@ -533,8 +533,8 @@ def evaluate(
     ``hand_over`` also the scripted striker with the policy as its finisher (arm
     ``skill<deg>``): the policy plays each cycle the skill gate (``envs.skill``, the default
     one with that ``line_deg`` and ``gate_fields``) holds on the observation. Per entry ``n``
-    of ``late`` also the policy alone from its ``n``-th decision, the robot held still before
-    (arm ``ppo_late<n>``)."""
+    of ``late`` also the policy alone from step ``n`` on, the robot held still before (arm
+    ``ppo_late<n>``)."""
     import gymnasium as gym
 
     from omnisoccer.envs.skill import Handover, SkillGate
@@ -551,9 +551,7 @@ def evaluate(
     # per arm and episode: the goal's time (s), or None
     goals: dict[str, list[float | None]] = {"ppo": [], "scripted": [], **{a: [] for a in gates}}
     goals.update({f"ppo_late{n}": [] for n in late})
-    hold = np.zeros(len(env.action_space.low), np.float32)
-    hold[3:] = -1.0
-    hold[3] = 1.0  # the "none" kick score wins
+    hold = env.codec.encode()  # standing still, no kick
     handovers: dict[str, list[int]] = {arm: [] for arm in gates}  # per episode
     t0 = time.time()
     for k in range(episodes):
