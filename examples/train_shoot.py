@@ -160,6 +160,8 @@ def main() -> None:
     args = ap.parse_args()
     # With --evaluate, --obs, --stack and --realism given override the checkpoint's own.
     chosen = {k: getattr(args, k) for k in ("obs", "stack", "realism") if getattr(args, k)}
+    if args.start_seen:
+        chosen["start_seen"] = True
     env_kwargs = {
         "obs": "truth",
         "stack": "truth",
@@ -169,7 +171,6 @@ def main() -> None:
         "robot_to_ball_weight": args.robot_to_ball,
         "aim_weight": args.aim,
         "kick_margin": args.kick_margin,
-        **({"start_seen": True} if args.start_seen else {}),
     }
     if args.export is not None and args.evaluate is None:
         raise SystemExit("--export: give the checkpoint's directory with --evaluate")
@@ -187,7 +188,8 @@ def main() -> None:
         name = "result.json"
         if chosen:
             e = env_kwargs
-            name = f"result_{e['obs']}_{e['stack']}_{Path(e['realism']).stem}.json"
+            seen = "_seen" if e.get("start_seen") else ""
+            name = f"result_{e['obs']}_{e['stack']}_{Path(e['realism']).stem}{seen}.json"
         (args.evaluate / name).write_text(json.dumps(result, indent=2))
         plot_result(result, (args.evaluate / name).with_suffix(".png"))
         print(json.dumps(result))

@@ -32,8 +32,8 @@ centre, kicker 0 up to 30 deg off it, the ball 2-4 m from the goal line), and th
 lies within ``line_deg`` = 15 deg of that line. Its training region, all ``"mouth"`` starts (up
 to 45 deg off), is ``SkillGate(line_deg=45)``; there the skill kicks at once where the
 scripted striker first lines the ball up, and scores less. A robot on the move is outside the
-region: handed over from the scripted approach while moving, the skill lost most of the balls
-it was given.
+region: handed over from the scripted approach while moving, a skill trained from still starts
+lost most of the balls it was given.
 """
 
 from __future__ import annotations

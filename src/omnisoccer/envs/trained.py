@@ -2,13 +2,13 @@
 ``omnisoccer match --policy ROBOT=omnisoccer.envs.trained:shoot`` (and ``up``, ``robot``).
 
 - ``shoot`` (``envs/shoot.npz``): the finish of an attack. PPO on ``Shoot-v0`` from the
-  ``"spot"`` and ``"mouth"`` starts, on the robot's belief through the full stack, in the
-  realistic world; its gate (``envs.skill``, the default) keeps it to a part of those
-  starts, and the robot's behaviours play the rest of the game. Alone from a ``"spot"``
-  start it beats the scripted striker (86 of 100 against 67), but only from the episode's
-  first decision; handed over from the striker it scores as the striker does there and less
-  from ``"mouth"`` starts (``docs/envs.md``). It is the example's policy and the test of the
-  policy-file path, not a stronger striker.
+  ``"spot"`` and ``"mouth"`` starts with ``start_seen`` (each episode starts once the robot's
+  belief has the ball, as a hand-over does), on belief through the full stack, in the
+  realistic world; its gate (``envs.skill``, the default) keeps it to a part of those starts,
+  and the robot's behaviours play the rest of the game. Handed over from the scripted
+  striker it scores as the striker does (72 of 100 ``"spot"`` starts against 75, 77 of 100
+  ``"mouth"`` starts against 79: ``docs/envs.md``). It is the example's policy and the test
+  of the policy-file path, not a stronger striker.
 
 Each is an :class:`~omnisoccer.envs.mlp.MlpPolicy`, loaded on first use.
 """
