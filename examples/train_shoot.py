@@ -477,23 +477,24 @@ def export(ckpt: Path, env_kwargs: dict, path: Path, horizon_s: float, checks: i
     model, norm = load_checkpoint(ckpt, env_kwargs)
     state = {k: v.detach().numpy().astype(float) for k, v in model.policy.state_dict().items()}
     hidden = sorted(
-        int(k.split(".")[2]) for k in state if k.startswith("mlp_extractor.policy_net.")
+        {int(k.split(".")[2]) for k in state if k.startswith("mlp_extractor.policy_net.")}
     )
-    layers = [f"mlp_extractor.policy_net.{i}" for i in sorted(set(hidden))] + ["action_net"]
+    layers = [f"mlp_extractor.policy_net.{i}" for i in hidden] + ["action_net"]
     rms = norm.obs_rms
     observed, actions = [], []
-    for kind in ("spot", "mouth"):
+    for kind in ("spot", "mouth"):  # ``checks`` of each, from whole episodes in turn
         env = gym.make("omnisoccer/Shoot-v0", start=kind, **env_kwargs).unwrapped
-        for seed in range(20_000, 20_000 + checks):
+        target = len(observed) + checks
+        for seed in itertools.count(20_000):
             obs, _ = env.reset(seed=seed)
             done = False
-            while not done and len(observed) < checks * (1 + (kind == "mouth")):
+            while not done and len(observed) < target:
                 act = model.predict(norm.normalize_obs(obs[None]), deterministic=True)[0][0]
                 observed.append(obs)
                 actions.append(act)
                 obs, _, term, trunc, _ = env.step(act)
                 done = term or trunc
-            if len(observed) >= checks * (1 + (kind == "mouth")):
+            if len(observed) >= target:
                 break
     pick = np.linspace(0, len(observed) - 1, checks).astype(int)  # spread over the episodes
     policy = MlpPolicy(

@@ -74,7 +74,10 @@ class MlpPolicy:
                     f"it takes {width} inputs, so expected (out, {width}) and (out,)"
                 )
             width = w.shape[0]
-        self._scale()  # a negative variance fails here, not at the first step
+        if not np.all(self.obs_var >= 0.0):  # fails here, not at the first step
+            raise PolicyFileError("policy: obs_var has negative or NaN entries")
+        # 1 / sqrt(var + eps), once: the policy runs every planning cycle of every robot
+        object.__setattr__(self, "_inv_std", 1.0 / np.sqrt(self.obs_var + self.epsilon))
 
     @property
     def obs_size(self) -> int:
@@ -86,11 +89,6 @@ class MlpPolicy:
         """Length of the action it returns."""
         return self.weights[-1].shape[0]
 
-    def _scale(self) -> NDArray[np.float64]:
-        if not np.all(self.obs_var >= 0.0):
-            raise PolicyFileError("policy: obs_var has negative or NaN entries")
-        return 1.0 / np.sqrt(self.obs_var + self.epsilon)
-
     def __call__(self, obs: object) -> NDArray[np.float32]:
         """The action (action size,) for ``obs`` (observation size,); see the module docs.
 
@@ -100,7 +98,7 @@ class MlpPolicy:
         o = np.asarray(obs, dtype=np.float64)
         if o.shape != (self.obs_size,):
             raise ValueError(f"policy: observation of shape {o.shape}, expected ({self.obs_size},)")
-        h = np.clip((o - self.obs_mean) * self._scale(), -self.obs_clip, self.obs_clip)
+        h = np.clip((o - self.obs_mean) * self._inv_std, -self.obs_clip, self.obs_clip)
         last = len(self.weights) - 1
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             h = w @ h + b
