@@ -28,7 +28,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from omnisoccer.experiments.runner import run_jobs, save_figure, write_result
 
@@ -150,6 +149,8 @@ def _mean_ci(d: np.ndarray) -> tuple[float | None, list[float] | None]:
     mean = float(d.mean())
     if len(d) < 2:
         return round(mean, 3), None
+    from scipy import stats  # here: the environments import this module for its starts
+
     half = float(stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / np.sqrt(len(d)))
     return round(mean, 3), [round(mean - half, 3), round(mean + half, 3)]
 

@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import solve_ivp
 
 from omnisoccer.core.config import RobotConfig
 from omnisoccer.robot.kinematics import WheelGeometry
@@ -115,6 +114,10 @@ class Trajectory:
 
 def simulate(model: BodyModel, x0: ArrayLike, voltages: ArrayLike, t_eval: ArrayLike) -> Trajectory:
     """Integrate the model under constant ``voltages`` (n,) from ``x0`` (6,) over ``t_eval`` (s)."""
+    # Imported here: scipy.integrate is a third of the package's import time, and only this
+    # offline check of the model integrates it.
+    from scipy.integrate import solve_ivp
+
     t_eval = np.asarray(t_eval, float)
     sol = solve_ivp(
         derivatives,
