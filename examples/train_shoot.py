@@ -44,6 +44,8 @@ Needs the ``rl`` extra (``pip install -e '.[rl]'``: Stable-Baselines3 and torch)
   ``result_<obs>_<stack>_<realism>.json``). ``--hand-over 45,15`` adds per value an arm
   ``skill<deg>``: the scripted striker with the policy as its finisher, playing each cycle the
   skill gate (``omnisoccer.envs.skill.SkillGate`` with that ``line_deg``) holds.
+- **Training on** (``--resume DIR``): from a checkpoint, with its environment, starts, decision
+  period, observation statistics and learning curve, ``--steps`` decisions more, into ``--out``.
 - **Export** (``--evaluate DIR --export FILE.npz``): the checkpoint as a NumPy policy with the
   default skill gate (``omnisoccer.envs.mlp``), checked against the library's actions; it plays
   in a match with ``omnisoccer match --policy ROBOT=FILE.npz``.
@@ -132,6 +134,12 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("out/train_shoot"))
     ap.add_argument("--evaluate", type=Path, help="only score the checkpoint in this directory")
     ap.add_argument(
+        "--resume",
+        type=Path,
+        help="train on from the checkpoint in this directory (its environment, starts, "
+        "decision period and learning curve) for --steps more decisions, into --out",
+    )
+    ap.add_argument(
         "--late",
         default="",
         help="also score the policy alone after holding still for this many decisions from "
@@ -195,7 +203,14 @@ def main() -> None:
         print(json.dumps(result))
         return
     eval_plan(args)  # a bad --eval-starts, --eval-limits or --episodes fails before training
-    train(args, env_kwargs)
+    rows: list[dict] = []
+    if args.resume is not None:
+        meta = json.loads((args.resume / "curve.json").read_text())
+        env_kwargs, rows = meta["env"], meta["rows"]
+        for key in ("curriculum", "limits", "weights", "advance", "stage_share", "gamma"):
+            setattr(args, key, meta["args"][key])
+        args.gamma, args.repeat = float(args.gamma), int(meta["args"]["repeat"])
+    train(args, env_kwargs, rows)
 
 
 def eval_plan(args) -> list[tuple[str, float | None, int]]:
@@ -317,7 +332,9 @@ def stage_weights(stage: int, n: int) -> list[float]:
     return w.tolist()
 
 
-def train(args, env_kwargs: dict) -> None:
+def train(args, env_kwargs: dict, rows: list[dict]) -> None:
+    """PPO for ``--steps`` decisions, checkpoints as it goes, then the evaluation; from
+    ``--resume``'s checkpoint (``rows``: its learning curve so far) when given."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -348,36 +365,45 @@ def train(args, env_kwargs: dict) -> None:
         return make
 
     envs = SubprocVecEnv([factory(r) for r in range(args.envs)])
-    envs = VecNormalize(envs, gamma=args.gamma, clip_obs=10.0)
-    net = [int(x) for x in args.net.split(",")]
-    model = PPO(
-        "MlpPolicy",
-        envs,
-        n_steps=args.n_steps,
-        batch_size=args.batch,
-        learning_rate=args.lr,
-        gamma=args.gamma,
-        gae_lambda=0.95,
-        ent_coef=args.ent,
-        policy_kwargs={"net_arch": {"pi": net, "vf": net}, "log_std_init": args.log_std_init},
-        verbose=0,
-        seed=args.seed,
-    )
+    if args.resume is not None:  # its observation statistics, still learning
+        envs = VecNormalize.load(str(args.resume / "vecnormalize.pkl"), envs)
+        model = PPO.load(args.resume / "ppo_shoot.zip", env=envs, device="cpu")
+    else:
+        envs = VecNormalize(envs, gamma=args.gamma, clip_obs=10.0)
+        net = [int(x) for x in args.net.split(",")]
+        model = PPO(
+            "MlpPolicy",
+            envs,
+            n_steps=args.n_steps,
+            batch_size=args.batch,
+            learning_rate=args.lr,
+            gamma=args.gamma,
+            gae_lambda=0.95,
+            ent_coef=args.ent,
+            policy_kwargs={
+                "net_arch": {"pi": net, "vf": net},
+                "log_std_init": args.log_std_init,
+            },
+            verbose=0,
+            seed=args.seed,
+        )
 
     class Curriculum(BaseCallback):
         """The learning curve per rollout, the curriculum's stage, and the checkpoints."""
 
         def __init__(self) -> None:
             super().__init__()
-            self.stage = 0
-            self.rows: list[dict] = []
+            self.stage = rows[-1]["stage"] if rows else 0
+            self.rows: list[dict] = list(rows)
             self.recent: dict[str, list[float]] = {k: [] for k in kinds}
             self._eps: list[tuple[str, float, float]] = []
-            self._saved = 0
+            self._saved = model.num_timesteps
             self._t0 = time.time()
+            self._wall0 = rows[-1]["wall_s"] if rows else 0.0  # the resumed run's time
 
         def _on_training_start(self) -> None:
-            self.training_env.env_method("set_weights", fixed or stage_weights(0, len(kinds)))
+            weights = fixed or stage_weights(self.stage, len(kinds))
+            self.training_env.env_method("set_weights", weights)
 
         def _on_step(self) -> bool:
             for info in self.locals["infos"]:
@@ -393,7 +419,7 @@ def train(args, env_kwargs: dict) -> None:
         def _on_rollout_end(self) -> None:
             row = {
                 "steps": self.num_timesteps,
-                "wall_s": round(time.time() - self._t0, 1),
+                "wall_s": round(self._wall0 + time.time() - self._t0, 1),
                 "stage": self.stage,
                 "episodes": len(self._eps),
             }
@@ -433,7 +459,7 @@ def train(args, env_kwargs: dict) -> None:
 
     cb = Curriculum()
     t0 = time.time()
-    model.learn(total_timesteps=args.steps, callback=cb)
+    model.learn(total_timesteps=args.steps, callback=cb, reset_num_timesteps=args.resume is None)
     cb.save()
     wall = time.time() - t0
     envs.close()
