@@ -44,8 +44,10 @@ Needs the ``rl`` extra (``pip install -e '.[rl]'``: Stable-Baselines3 and torch)
   ``result_<obs>_<stack>_<realism>.json``). ``--hand-over 45,15`` adds per value an arm
   ``skill<deg>``: the scripted striker with the policy as its finisher, playing each cycle the
   skill gate (``omnisoccer.envs.skill.SkillGate`` with that ``line_deg``) holds.
-- **Training on** (``--resume DIR``): from a checkpoint, with its environment, starts, decision
-  period, observation statistics and learning curve, ``--steps`` decisions more, into ``--out``.
+- **Training on** (``--resume DIR``): from a checkpoint, with its environment, decision period,
+  observation statistics and learning curve, ``--steps`` decisions more, into ``--out``; from
+  its starts too unless ``--curriculum``, ``--limits`` or ``--weights`` name others (e.g. the
+  ``"handover"`` starts: where the scripted striker's approach enters a skill gate).
 - **Export** (``--evaluate DIR --export FILE.npz``): the checkpoint as a NumPy policy with the
   default skill gate (``omnisoccer.envs.mlp``), checked against the library's actions; it plays
   in a match with ``omnisoccer match --policy ROBOT=FILE.npz``.
@@ -63,7 +65,7 @@ from pathlib import Path
 
 import numpy as np
 
-KINDS = ("mouth", "spot", "near", "far")
+KINDS = ("mouth", "spot", "near", "far", "handover")
 
 
 def main() -> None:
@@ -136,8 +138,9 @@ def main() -> None:
     ap.add_argument(
         "--resume",
         type=Path,
-        help="train on from the checkpoint in this directory (its environment, starts, "
-        "decision period and learning curve) for --steps more decisions, into --out",
+        help="train on from the checkpoint in this directory (its environment, decision "
+        "period, learning curve, and the starts unless --curriculum, --limits, --weights "
+        "are given) for --steps more decisions, into --out",
     )
     ap.add_argument(
         "--late",
@@ -207,9 +210,10 @@ def main() -> None:
     if args.resume is not None:
         meta = json.loads((args.resume / "curve.json").read_text())
         env_kwargs, rows = meta["env"], meta["rows"]
-        for key in ("curriculum", "limits", "weights", "advance", "stage_share", "gamma"):
-            setattr(args, key, meta["args"][key])
-        args.gamma, args.repeat = float(args.gamma), int(meta["args"]["repeat"])
+        for key in ("curriculum", "limits", "weights", "advance", "stage_share"):
+            if getattr(args, key) == ap.get_default(key):  # not given: the checkpoint's
+                setattr(args, key, meta["args"][key])
+        args.gamma, args.repeat = float(meta["args"]["gamma"]), int(meta["args"]["repeat"])
     train(args, env_kwargs, rows)
 
 

@@ -109,3 +109,37 @@ def test_a_kicked_ball_keeps_the_aim():
     after = ep._potentials(0)
     assert float(np.hypot(*(sim.truth().ball_pos[:2] - ball0))) > 0.5  # the ball flew off
     assert after[2] == pytest.approx(before[2], abs=0.02)  # along the line the aim measures
+
+
+def test_handover_starts_begin_where_the_scripted_approach_enters_the_gate():
+    """From ``"handover"`` starts the episode begins on the learner's own belief inside the
+    gate, its clock at zero, the robot often still moving, the same start for the same seed;
+    the scripted striker played until then (the ball was reached)."""
+    from omnisoccer.envs.skill import SkillGate
+    from omnisoccer.envs.skills import HANDOVER_GATE
+
+    env = ShootEnv(start="handover", time_limit_s=1.0)
+    axes = [math.radians(a) for a in (0.0, 120.0, 240.0)]
+    speeds, waits = [], []
+    for seed in range(8):
+        obs, info = env.reset(seed=seed)
+        assert HANDOVER_GATE.enters(obs, axes), f"seed {seed}: the start is outside the gate"
+        assert info["t"] == 0.0 and obs[24] == 1.0  # the episode's clock starts here
+        ep = env.episode
+        waits.append(ep.t0)
+        speeds.append(math.hypot(obs[4], obs[5]))
+        truth = ep.sim.truth()
+        reach = np.hypot(*(truth.ball_pos[:2] - truth.robot_poses[0, :2]))
+        assert reach < HANDOVER_GATE.reach_m + 0.25, f"seed {seed}: ball {reach:.2f} m away"
+    assert max(speeds) > 0.5, f"the robot never moves at the hand-over: {speeds}"
+    assert max(waits) > 0.3  # the scripted approach played first
+    again, _ = env.reset(seed=5)
+    first, _ = ShootEnv(start="handover", time_limit_s=1.0).reset(seed=5)
+    np.testing.assert_array_equal(again, first)
+    with pytest.raises(TypeError, match="SkillGate"):
+        ShootEnv(start="handover", gate={"line_deg": 45})
+    tight = SkillGate(reach_m=0.45, line_deg=20.0, robot_speed_max=math.inf, turn_rate_max=math.inf)
+    env = ShootEnv(start="handover", gate=tight, time_limit_s=1.0)
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        assert tight.enters(obs, axes), f"seed {seed}: outside the gate given"

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from omnisoccer.envs.core import SEEN_WAIT_S, EnvOptions, Episode
 from omnisoccer.envs.observation import SEEN_CONFIDENCE, feature_names
+from omnisoccer.envs.skill import SkillGate
 from omnisoccer.envs.stack import StepEvents
 from omnisoccer.experiments.drill import STARTS
 from omnisoccer.experiments.drill import starts as drill_starts
@@ -39,6 +40,15 @@ KEEPER_DEPTH_M = 0.35  # a keeper stands this far in front of its goal line (as 
 #: omni3 mouth holds the ball's centre 0.34-0.42 m out (body radius + ball radius, -0.02 to
 #: +mouth_depth), so the ball rests in the middle of it.
 MOUTH_GAP_M = 0.38
+#: Shoot-v0's ``"handover"`` starts: the region in which the learner takes over from the
+#: scripted striker's approach (the robot and the ball may move; lined up within 45 deg).
+HANDOVER_GATE = SkillGate(
+    line_deg=45.0, ball_speed_max=2.0, robot_speed_max=math.inf, turn_rate_max=math.inf
+)
+#: ... the longest the scripted striker plays before the start is drawn again (s), and how
+#: many starts are drawn before the last one is taken as it is.
+HANDOVER_WAIT_S = 4.0
+HANDOVER_TRIES = 8
 
 
 class SoccerEnv(gym.Env):
@@ -177,20 +187,60 @@ class ShootEnv(SoccerEnv):
             or ``"mouth"``: the ball at rest in the mouth of one of the robot's kickers (drawn
             uniformly), :data:`MOUTH_GAP_M` from the robot's centre along that kicker's axis,
             the ball 2-5 m from the goal line (within 1.5 m of the middle), that kicker
-            pointing up to 45 deg off the line from the ball to the goal's centre.
+            pointing up to 45 deg off the line from the ball to the goal's centre;
+            or ``"handover"``: from a ``"near"`` start the learner's own stack (the scripted
+            striker) plays its robot until its observation enters ``gate``, and the episode
+            starts there, the robot and the ball as the approach left them: where a skill
+            with that gate takes over in play (a start whose approach ends in a call or
+            takes longer than :data:`HANDOVER_WAIT_S` is drawn again, at most
+            :data:`HANDOVER_TRIES` times).
+        gate: the ``"handover"`` starts' region (default :data:`HANDOVER_GATE`).
         **options: as :class:`SoccerEnv`.
     """
 
     env_id = "omnisoccer/Shoot-v0"
     keeperless = (0,)  # the learner's team: a striker, no keeper (its scripted role: attacker)
 
-    starts = (*STARTS, "spot", "mouth")
+    starts = (*STARTS, "spot", "mouth", "handover")
 
-    def __init__(self, start: str = "far", **options) -> None:
+    def __init__(self, start: str = "far", gate: SkillGate | None = None, **options) -> None:
         if start not in self.starts:
             raise ValueError(f"Shoot-v0 start={start!r}: choose from {self.starts}")
+        if gate is not None and not isinstance(gate, SkillGate):
+            raise TypeError(f"Shoot-v0 gate: want an envs.skill.SkillGate, got {gate!r}")
         self.start = start
+        self.gate = gate or HANDOVER_GATE
         super().__init__(**options)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = super().reset(seed=seed, options=options)
+        if self.start != "handover":
+            return obs, info
+        for _ in range(HANDOVER_TRIES - 1):
+            if self._scripted_until_gate(self.episode):
+                break
+            super().reset()  # the next start from the environment's stream: still seeded
+        else:
+            self._scripted_until_gate(self.episode)
+        ep = self.episode
+        ep.t0 = ep.sim.t  # the episode's clock starts at the hand-over
+        ep.shaping(0)
+        return ep.observations()[0], self._info(ep, False, ())
+
+    def _scripted_until_gate(self, ep: Episode) -> bool:
+        """Play the learner's robot by its own stack (the scripted striker) from a ``"near"``
+        start, planning cycle by planning cycle, until its observation enters :attr:`gate`:
+        True then; False when play stops or ``HANDOVER_WAIT_S`` passes first."""
+        axes = [math.radians(a) for a in ep.sim.robot_configs[self.learner].kickers.angles_deg]
+        t_end = ep.sim.t + HANDOVER_WAIT_S
+        while ep.sim.t < t_end:
+            if self.gate.enters(ep.observations()[0], axes):
+                return True
+            ep.stack.agents[0].pilot(None)
+            events = ep.stack.advance(self.stop_on_call)
+            if events.calls or any(events.goals) or ep.stack.referee.ended:
+                return False
+        return False
 
     def _starts(self, rng, ep):
         hx = ep.sim.field.half_length
@@ -207,8 +257,9 @@ class ShootEnv(SoccerEnv):
             aim = line + rng.uniform(-math.pi / 4, math.pi / 4)  # the kicker's direction (FCS)
             x, y = ball - MOUTH_GAP_M * np.array([math.cos(aim), math.sin(aim)])
             pose = np.array([x, y, aim - axis])
-        else:
-            pose, ball = drill_starts(self.start, int(rng.integers(2**31 - 1)), 1)[0]
+        else:  # the drill's; "handover" starts as "near" does
+            kind = "near" if self.start == "handover" else self.start
+            pose, ball = drill_starts(kind, int(rng.integers(2**31 - 1)), 1)[0]
         return np.array([pose, [hx - KEEPER_DEPTH_M, 0.0, math.pi]]), ball
 
     def _judge(self, ep, events):
