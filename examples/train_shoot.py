@@ -49,7 +49,8 @@ Needs the ``rl`` extra (``pip install -e '.[rl]'``: Stable-Baselines3 and torch)
   its starts too unless ``--curriculum``, ``--limits`` or ``--weights`` name others (e.g. the
   ``"handover"`` starts: where the scripted striker's approach enters a skill gate).
 - **Export** (``--evaluate DIR --export FILE.npz``): the checkpoint as a NumPy policy with the
-  default skill gate (``omnisoccer.envs.mlp``), checked against the library's actions; it plays
+  skill gate (``omnisoccer.envs.mlp``; the defaults, or ``--hand-over``'s first line and
+  ``--gate``'s fields), checked against the library's actions; it plays
   in a match with ``omnisoccer match --policy ROBOT=FILE.npz``.
 """
 
@@ -151,7 +152,7 @@ def main() -> None:
     ap.add_argument(
         "--gate",
         default="",
-        help="the finisher arms' skill gate fields other than line_deg (e.g. "
+        help="the finisher arms' and --export's skill gate fields other than line_deg (e.g. "
         "'robot_speed_max=1e9,turn_rate_max=1e9'; default: the gate's defaults)",
     )
     ap.add_argument(
@@ -193,7 +194,10 @@ def main() -> None:
             args.limits = meta["args"]["limits"]
         if args.export is not None:
             horizon = max(float(x) for x in args.limits.split(","))
-            export(args.evaluate, env_kwargs, args.export, horizon)
+            gate = gate_fields(args)
+            if args.hand_over:  # its first line_deg
+                gate["line_deg"] = float(args.hand_over.split(",")[0])
+            export(args.evaluate, env_kwargs, args.export, {**gate, "horizon_s": horizon})
             return
         result = evaluate_all(args.evaluate, env_kwargs, args)
         name = "result.json"
@@ -244,7 +248,7 @@ def evaluate_all(ckpt: Path, env_kwargs: dict, args) -> dict:
 
     plan = eval_plan(args)
     lines = [float(x) for x in args.hand_over.split(",")] if args.hand_over else []
-    gate = {k: float(v) for k, v in (kv.split("=") for kv in args.gate.split(",") if kv)}
+    gate = gate_fields(args)
     late = [int(x) for x in args.late.split(",") if x]
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max(1, min(args.envs, len(plan))), mp_context=ctx) as pool:
@@ -253,6 +257,11 @@ def evaluate_all(ckpt: Path, env_kwargs: dict, args) -> dict:
             for k, limit, n in plan
         ]
         return {"env": env_kwargs, "results": [j.result() for j in jobs]}
+
+
+def gate_fields(args) -> dict[str, float]:
+    """The skill gate's fields that ``--gate`` sets (``name=value`` pairs)."""
+    return {k: float(v) for k, v in (kv.split("=") for kv in args.gate.split(",") if kv)}
 
 
 def paired(arm: list, baseline: list) -> dict:
@@ -493,9 +502,10 @@ def load_checkpoint(ckpt: Path, env_kwargs: dict):
     return model, norm
 
 
-def export(ckpt: Path, env_kwargs: dict, path: Path, horizon_s: float, checks: int = 64) -> None:
-    """Write checkpoint ``ckpt`` as an ``envs.mlp.MlpPolicy`` file with the default skill
-    gate over ``horizon_s`` (its training episodes' longest, s), and ``checks``
+def export(ckpt: Path, env_kwargs: dict, path: Path, gate: dict, checks: int = 64) -> None:
+    """Write checkpoint ``ckpt`` as an ``envs.mlp.MlpPolicy`` file with the skill gate of
+    fields ``gate`` (the others the defaults; ``horizon_s``: its training episodes' longest,
+    s), and ``checks``
     observations (from ``"spot"`` and ``"mouth"`` episodes played by the policy) with the
     library's own actions for them; fails if the NumPy policy's actions differ from the
     library's by more than 1e-5."""
@@ -535,7 +545,7 @@ def export(ckpt: Path, env_kwargs: dict, path: Path, horizon_s: float, checks: i
         float(norm.clip_obs),
         float(norm.epsilon),
         float(env_kwargs.get("kick_margin", 0.0)),
-        SkillGate(horizon_s=horizon_s),
+        SkillGate(**gate),
         np.asarray(observed, np.float32)[pick],
         np.asarray(actions, np.float32)[pick],
     )
