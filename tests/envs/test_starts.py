@@ -143,3 +143,14 @@ def test_handover_starts_begin_where_the_scripted_approach_enters_the_gate():
     for seed in range(3):
         obs, _ = env.reset(seed=seed)
         assert tight.enters(obs, axes), f"seed {seed}: outside the gate given"
+
+
+def test_a_handover_start_whose_approaches_all_fail_is_a_plain_near_one(monkeypatch):
+    from omnisoccer.envs import skills
+
+    monkeypatch.setattr(skills, "HANDOVER_WAIT_S", 0.0)  # no approach can reach the gate
+    env = ShootEnv(start="handover", time_limit_s=1.0)
+    obs, info = env.reset(seed=2)
+    assert info["t"] == 0.0 and obs[24] == 1.0
+    assert env.episode.t0 < 0.1  # one planning cycle after the placement: nobody played it
+    assert math.hypot(obs[4], obs[5]) < 0.1

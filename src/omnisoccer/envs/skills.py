@@ -46,7 +46,7 @@ HANDOVER_GATE = SkillGate(
     line_deg=45.0, ball_speed_max=2.0, robot_speed_max=math.inf, turn_rate_max=math.inf
 )
 #: ... the longest the scripted striker plays before the start is drawn again (s), and how
-#: many starts are drawn before the last one is taken as it is.
+#: many approaches may fail before a plain ``"near"`` start is taken.
 HANDOVER_WAIT_S = 4.0
 HANDOVER_TRIES = 8
 
@@ -192,8 +192,8 @@ class ShootEnv(SoccerEnv):
             striker) plays its robot until its observation enters ``gate``, and the episode
             starts there, the robot and the ball as the approach left them: where a skill
             with that gate takes over in play (a start whose approach ends in a call or
-            takes longer than :data:`HANDOVER_WAIT_S` is drawn again, at most
-            :data:`HANDOVER_TRIES` times).
+            takes longer than :data:`HANDOVER_WAIT_S` is drawn again; after
+            :data:`HANDOVER_TRIES` such approaches the next start is a plain ``"near"`` one).
         gate: the ``"handover"`` starts' region (default :data:`HANDOVER_GATE`).
         **options: as :class:`SoccerEnv`.
     """
@@ -216,12 +216,12 @@ class ShootEnv(SoccerEnv):
         obs, info = super().reset(seed=seed, options=options)
         if self.start != "handover":
             return obs, info
-        for _ in range(HANDOVER_TRIES - 1):
+        for _ in range(HANDOVER_TRIES):
             if self._scripted_until_gate(self.episode):
                 break
-            super().reset()  # the next start from the environment's stream: still seeded
-        else:
-            self._scripted_until_gate(self.episode)
+            # The next start from the environment's stream (still seeded); after the last
+            # failed approach this one, a plain "near" start, is taken as it is placed.
+            super().reset()
         ep = self.episode
         ep.t0 = ep.sim.t  # the episode's clock starts at the hand-over
         ep.shaping(0)
