@@ -233,10 +233,10 @@ class ShootEnv(SoccerEnv):
         True then; False when play stops or ``HANDOVER_WAIT_S`` passes first."""
         axes = [math.radians(a) for a in ep.sim.robot_configs[self.learner].kickers.angles_deg]
         t_end = ep.sim.t + HANDOVER_WAIT_S
+        ep.stack.agents[0].pilot(None)
         while ep.sim.t < t_end:
             if self.gate.enters(ep.observations()[0], axes):
                 return True
-            ep.stack.agents[0].pilot(None)
             events = ep.stack.advance(self.stop_on_call)
             if events.calls or any(events.goals) or ep.stack.referee.ended:
                 return False
