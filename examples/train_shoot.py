@@ -217,7 +217,7 @@ def main() -> None:
         for key in ("curriculum", "limits", "weights", "advance", "stage_share"):
             if getattr(args, key) == ap.get_default(key):  # not given: the checkpoint's
                 setattr(args, key, meta["args"][key])
-        args.gamma, args.repeat = float(meta["args"]["gamma"]), int(meta["args"]["repeat"])
+        args.repeat = int(meta["args"]["repeat"])  # the rest lives in the checkpoint
     train(args, env_kwargs, rows)
 
 
