@@ -1,10 +1,12 @@
 """The compiled sighting rows against their readable twin, to the bit: the outside-field
 rejection, the nearest rows of a crowded frame, the sigma look-ups (with and without
-tangential tables, a partly hidden ball), the bearing's wrap; and the frames it declines."""
+tangential tables, a partly hidden ball), the bearing's wrap; the whole message against
+``observation_python``; the row check against the message's; and the frames it declines."""
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 
 import numpy as np
@@ -13,11 +15,16 @@ import pytest
 from omnisoccer.core.config import load_field
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection, with_arrays
-from omnisoccer.vision.filters import PoseError, reject_outside_field
+from omnisoccer.net.messages import MAX_BALLS, MAX_OBSTACLES, MessageError, _check_rows
+from omnisoccer.vision.filters import PoseError, field_box, reject_outside_field
+from omnisoccer.worldmodel import sightings
 from omnisoccer.worldmodel.sensor import SensorModel
 from omnisoccer.worldmodel.sightings import (
+    _FIELD_MARGIN_M,
     _remainder,
+    _rows_valid,
     observation_from_detections,
+    observation_python,
     sighting_rows_python,
 )
 
@@ -142,3 +149,101 @@ def test_detections_arrays() -> None:
     assert seeded.ball_array is rows and not rows.flags.writeable
     # A changed copy builds its own arrays from its objects.
     assert dataclasses.replace(seeded, balls=()).ball_array.shape == (0, 3)
+
+
+def _fields_of(obs) -> list:
+    """Every field of ``obs``, arrays as (shape, bytes, writeable)."""
+    out = []
+    for f in dataclasses.fields(obs):
+        v = getattr(obs, f.name)
+        if isinstance(v, np.ndarray):
+            v = (v.shape, v.tobytes(), v.flags.writeable, v.flags.c_contiguous)
+        out.append((f.name, v))
+    return out
+
+
+@pytest.mark.parametrize("model", _models())
+def test_compiled_observation_is_the_twins(model: SensorModel, monkeypatch) -> None:
+    """The whole message, field by field to the bit, against ``observation_python``: with
+    and without a field and a pose time, read-only and writable covariances, headings
+    that wrap, a robot on the line (every one of them built by the compiled path)."""
+    declined: list[int] = []
+    monkeypatch.setattr(
+        sightings, "observation_python", lambda *a: declined.append(1) or observation_python(*a)
+    )
+    rng = np.random.default_rng(11)
+    field = FieldGeometry(load_field("persia2003"))
+    for k in range(80):
+        det = _frame(rng, int(rng.integers(0, 20)), int(rng.integers(0, 40)), t=2.0)
+        pose = np.array([rng.uniform(-7, 7), rng.uniform(-5, 5), rng.uniform(-7, 7)])
+        if k % 7 == 0:
+            pose[0] = field.half_length  # on the end line
+        pose.setflags(write=bool(k % 2))
+        cov = np.diag(rng.uniform(-1e-5, 2e-3, 3)) + 1e-5
+        cov.setflags(write=bool(k % 3))
+        vel = np.array([rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(-4, 4)])
+        pose_t = (None, 2.0, 2.04, 1.97)[k % 4]
+        given = field if k % 5 else None
+        args = (3, 1, det, pose, cov, 0.7, vel, 2, (1, 0, True), COLOURS, pose_t, model, given)
+        fast = observation_from_detections(*args)
+        twin = observation_python(*args)
+        assert _fields_of(fast) == _fields_of(twin)
+        assert fast.pose_fcs is not pose and fast.velocity_fcs is not vel
+        assert (fast.pose_cov is cov) == (not cov.flags.writeable)  # read-only: kept
+    assert not declined
+
+
+def test_compiled_rows_check_is_the_messages() -> None:
+    """``_rows_valid`` accepts the rows ``_check_rows`` accepts, boundary values and all."""
+    rng = np.random.default_rng(5)
+    edges = [0.0, -0.0, 1.0, -1.0, 2.0, 0.5, math.pi, -math.pi, 1e-300, -1e-300]
+    edges += [math.nextafter(math.pi, 4.0), math.nextafter(1.0, 2.0), math.inf, math.nan]
+    for columns, n_max in ((8, MAX_BALLS), (10, MAX_OBSTACLES)):
+        for _ in range(3000):
+            k = int(rng.integers(0, 4)) if rng.uniform() < 0.98 else n_max + 1
+            rows = np.abs(rng.uniform(0.1, 0.9, (k, columns)))
+            if columns == 10:
+                rows[:, 9] = rng.choice([-1.0, 0.0, 1.0], k)
+            for _ in range(int(rng.integers(0, 3))):
+                if k:
+                    rows[rng.integers(0, k), rng.integers(0, columns)] = rng.choice(edges)
+            try:
+                _check_rows(rows, n_max, "rows")
+                valid = bool(np.isfinite(rows).all())
+            except MessageError:
+                valid = False
+            assert _rows_valid(rows, n_max) == valid, rows
+
+
+def test_the_compiled_fields_margin_is_field_boxs() -> None:
+    default = inspect.signature(field_box).parameters["margin"].default
+    assert default == _FIELD_MARGIN_M
+    assert inspect.signature(reject_outside_field).parameters["margin"].default == default
+
+
+def test_observations_the_compiled_path_declines_get_the_twins_errors() -> None:
+    """Not finite, out of range, or not the plain types: the twin's steps and the message's
+    checks speak, as the constructor would."""
+    det = Detections(0.5, balls=(BallDetection(0.0, 1.0),))
+    with pytest.raises(MessageError, match=r"Observation.team = 2: must be 0 or 1"):
+        observation_from_detections(0, 2, det, [0, 0, 0], np.eye(3) * 1e-4)
+    with pytest.raises(MessageError, match=r"pose_confidence = nan"):
+        observation_from_detections(0, 0, det, [0, 0, 0], np.eye(3) * 1e-4, math.nan)
+    with pytest.raises(MessageError, match=r"Observation.velocity_fcs: not finite"):
+        observation_from_detections(0, 0, det, [0, 0, 0], np.eye(3), 1.0, [0, math.inf, 0])
+    with pytest.raises(MessageError, match=r"Observation.pose_cov: not finite"):
+        observation_from_detections(0, 0, det, [0, 0, 0], np.eye(3) * math.nan)
+    with pytest.raises(MessageError, match=r"pose_fcs: shape \(4,\), expected \(3,\)"):
+        observation_from_detections(0, 0, Detections(0.5), [0, 0, 0, 0], np.eye(3))
+    with pytest.raises(ValueError, match="math domain"):  # the heading's wrap
+        observation_from_detections(0, 0, det, [0, 0, math.inf], np.eye(3), pose_t=1.0)
+    three = ("cyan", "magenta", "green")  # a third colour's index is no team
+    seen = Detections(0.5, obstacles=(ObstacleDetection(0.0, 1.0, 0.4, 1.0, "green"),))
+    with pytest.raises(MessageError, match=r"Observation.obstacles\[0\]"):
+        observation_from_detections(0, 0, seen, [0, 0, 0], np.eye(3), team_colours=three)
+    # A read-only view of writable memory is copied, as the constructor copies it.
+    producer = np.eye(3) * 1e-4
+    view = producer[:]
+    view.setflags(write=False)
+    obs = observation_from_detections(0, 0, det, [0, 0, 0], view)
+    assert obs.pose_cov is not view and obs.pose_cov.tobytes() == producer.tobytes()

@@ -577,11 +577,65 @@ class Observation(_Message):
     }
 
     def _check(self) -> None:
+        self._check_scalars()
+        _check_rows(self.balls, MAX_BALLS, "Observation.balls")
+        _check_rows(self.obstacles, MAX_OBSTACLES, "Observation.obstacles")
+
+    def _check_scalars(self) -> None:
         _unit(self, "pose_confidence")
         if self.team not in (0, 1):
             raise MessageError(f"Observation.team = {self.team}: must be 0 or 1")
-        _check_rows(self.balls, MAX_BALLS, "Observation.balls")
-        _check_rows(self.obstacles, MAX_OBSTACLES, "Observation.obstacles")
+
+    @classmethod
+    def _sealed(
+        cls,
+        robot: int,
+        team: int,
+        t: float,
+        pose_fcs: NDArray[np.float64],
+        pose_cov: NDArray[np.float64],
+        pose_confidence: float,
+        velocity_fcs: NDArray[np.float64],
+        balls: NDArray[np.float64],
+        obstacles: NDArray[np.float64],
+        ball_engaged: int,
+        kicker_ready: tuple[bool, ...],
+    ) -> Observation:
+        """The observation of these fields, whose arrays its producer made and checked itself:
+        each a C-contiguous native float64 array of its declared shape that nobody else can
+        write (fresh, or read-only and its own memory), every value finite, and the sighting
+        rows within the counts and ranges :func:`_check_rows` states. Only the other
+        invariants are checked here (a field that breaks one sends the whole to the
+        constructor, for its error word for word); the arrays are frozen and kept.
+
+        For a compiled producer that checks what it makes in the same pass: the robot's
+        sightings (``worldmodel.sightings``, whose row check is tested against
+        :func:`_check_rows`), one message per camera frame. Anyone else: :meth:`owned`.
+        """
+        obj = object.__new__(cls)
+        obj.__dict__.update(
+            robot=robot,
+            team=team,
+            t=t,
+            pose_fcs=pose_fcs,
+            pose_cov=pose_cov,
+            pose_confidence=pose_confidence,
+            velocity_fcs=velocity_fcs,
+            balls=balls,
+            obstacles=obstacles,
+            ball_engaged=ball_engaged,
+            kicker_ready=kicker_ready,
+        )
+        try:
+            obj._check_scalars()
+        except MessageError:
+            return cls(**obj.__dict__)  # raises the constructor's error
+        pose_fcs.setflags(write=False)
+        pose_cov.setflags(write=False)
+        velocity_fcs.setflags(write=False)
+        balls.setflags(write=False)
+        obstacles.setflags(write=False)
+        return obj
 
     @property
     def pose_sigma_xy(self) -> float:

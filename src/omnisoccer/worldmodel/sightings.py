@@ -45,8 +45,10 @@ from omnisoccer.net.messages import (
 from omnisoccer.vision.filters import field_box, reject_outside_field
 from omnisoccer.worldmodel.sensor import MIN_SIGMA_M, OCCLUDED_CONFIDENCE, SensorModel
 
-#: No field to test against (the first number 0: keep every detection).
-_NO_BOX = (0.0,) * 8
+#: How far beyond the outer lines (m) a sighting may lie: the margin ``field_box`` and
+#: ``reject_outside_field`` take by default.
+_FIELD_MARGIN_M = 0.25
+_F64 = np.dtype(np.float64)
 
 
 def sighting_sigma(
@@ -120,7 +122,106 @@ def observation_from_detections(
     Raises:
         PoseError: ``field`` given and ``pose_fcs`` not a finite (3,).
     """
-    box = _NO_BOX if field is None else (1.0, *field_box(pose_fcs, field))
+    model = SensorModel.shipped() if sensor is None else sensor
+    move = pose_t is not None and pose_t != detections.t
+    lag = float(pose_t - detections.t) if move else 0.0  # type: ignore[operator]
+    pose, vel = _kernel_array(pose_fcs, (3,)), _kernel_array(velocity_fcs, (3,))
+    cov = pose_cov  # kept if read-only and its own memory, else the message's own copy
+    if type(cov) is np.ndarray and cov.dtype == _F64 and not cov.flags.writeable:
+        if not (cov.base is None and cov.flags.c_contiguous):
+            cov = None  # a read-only view: the twin's way (Observation.owned's)
+    elif isinstance(cov, np.ndarray) and not cov.flags.c_contiguous:
+        cov = None  # its copy would keep its layout: the twin's way
+    else:
+        try:
+            cov = np.array(cov, dtype=np.float64, order="C")
+        except (TypeError, ValueError):
+            cov = None
+    if pose is not None and vel is not None and cov is not None and cov.shape == (3, 3):
+        try:
+            ball_array, obstacle_array = detections.ball_array, detections.obstacle_array
+            code = _team_codes(team_colours).get
+            teams = np.array([code(o.team, -1.0) for o in detections.obstacles], np.float64)
+        except (TypeError, ValueError):  # not numbers: the twin's own error, below
+            pass
+        else:
+            box = (0.0, 0.0, 0.0)
+            if field is not None:
+                box = (1.0, field.half_length + _FIELD_MARGIN_M, field.half_width + _FIELD_MARGIN_M)
+            tables, scalars = model.tables
+            ok, pose, vel, balls, obstacles = _sighting_rows(
+                ball_array,
+                obstacle_array,
+                teams,
+                pose,
+                vel,
+                move,
+                lag,
+                cov,
+                box,
+                tables,
+                scalars,
+                MAX_BALLS,
+                MAX_OBSTACLES,
+            )
+            if ok:  # every array fresh (cov: read-only and its own) and checked
+                return Observation._sealed(
+                    robot,
+                    team,
+                    detections.t,
+                    pose,
+                    cov,
+                    _unit(pose_confidence),
+                    vel,
+                    balls,
+                    obstacles,
+                    ball_engaged,
+                    tuple(map(bool, kicker_ready)),
+                )
+    return observation_python(
+        robot,
+        team,
+        detections,
+        pose_fcs,
+        pose_cov,
+        pose_confidence,
+        velocity_fcs,
+        ball_engaged,
+        kicker_ready,
+        team_colours,
+        pose_t,
+        model,
+        field,
+    )
+
+
+def observation_python(
+    robot: int,
+    team: int,
+    detections: Detections,
+    pose_fcs: ArrayLike,
+    pose_cov: ArrayLike,
+    pose_confidence: float,
+    velocity_fcs: ArrayLike,
+    ball_engaged: int,
+    kicker_ready: tuple[bool, ...],
+    team_colours: tuple[str, str],
+    pose_t: float | None,
+    model: SensorModel,
+    field: FieldGeometry | None,
+) -> Observation:
+    """The readable twin of :func:`observation_from_detections`' compiled path (the same
+    arguments, ``model`` given), in plain Python and NumPy; it builds the observations the
+    compiled path declines (a number not finite, a sighting row out of its range, arguments
+    not of the plain types), so their errors are these steps' and the message's own.
+
+    The steps: the field test's numbers from the pose as given (``field_box``, which refuses
+    a pose that is not finite); the pose moved back to the capture time by the velocity,
+    its heading wrapped; the detections outside the field dropped; the rows
+    (:func:`sighting_rows_python`); the message (:meth:`Observation.owned`, its checks).
+    """
+    if field is not None:
+        field_box(pose_fcs, field)  # a pose that is not a finite (3,): PoseError
     pose = np.array(pose_fcs, dtype=float)
     vel = np.array(velocity_fcs, dtype=float)  # the message's own copy
     if pose_t is not None and pose_t != detections.t:
@@ -135,43 +236,14 @@ def observation_from_detections(
         cov = np.asarray(pose_cov, float)
     var_xy, var_th = 0.5 * (float(cov[0, 0]) + float(cov[1, 1])), float(cov[2, 2])
     var_xy, var_th = max(var_xy, 0.0), max(var_th, 0.0)
-
-    model = SensorModel.shipped() if sensor is None else sensor
-    status = -1
-    try:
-        ball_array, obstacle_array = detections.ball_array, detections.obstacle_array
-        code = _team_codes(team_colours).get
-        teams = np.array([code(o.team, -1.0) for o in detections.obstacles], dtype=np.float64)
-    except (TypeError, ValueError):  # not numbers: the twin's own error, below
-        pass
-    else:
-        tables, scalars = model.tables
-        status, balls, obstacles = _sighting_rows(
-            ball_array,
-            obstacle_array,
-            teams,
-            x0,
-            y0,
-            th,
-            var_xy,
-            var_th,
-            box,
-            tables,
-            scalars,
-            MAX_BALLS,
-            MAX_OBSTACLES,
-        )
-    if status < 0:  # declined (a non-finite number): the readable twin
-        kept = (
-            detections
-            if field is None
-            else reject_outside_field(detections, pose_fcs, field, lines=False)
-        )
-        balls, obstacles = sighting_rows_python(
-            kept, x0, y0, th, var_xy, var_th, model, team_colours
-        )
-    # Arrays made here for the message (the kernel's are its fresh memory): it keeps them as
-    # they are (Observation.owned checks them as the constructor does, without copying them).
+    kept = (
+        detections
+        if field is None
+        else reject_outside_field(detections, pose_fcs, field, lines=False)
+    )
+    balls, obstacles = sighting_rows_python(kept, x0, y0, th, var_xy, var_th, model, team_colours)
+    # Arrays made here for the message: it keeps them as they are (Observation.owned checks
+    # them as the constructor does, without copying them).
     return Observation.owned(
         robot=robot,
         team=team,
@@ -185,6 +257,18 @@ def observation_from_detections(
         ball_engaged=ball_engaged,
         kicker_ready=tuple(bool(k) for k in kicker_ready),
     )
+
+
+def _kernel_array(x: object, shape: tuple[int, ...]) -> NDArray[np.float64] | None:
+    """``x`` as a C-contiguous native float64 array of ``shape`` for the compiled path:
+    ``x`` itself if it is one, else a converted copy; None if it has another shape or is
+    not numbers (the twin's way then)."""
+    if not (type(x) is np.ndarray and x.dtype == _F64 and x.flags.c_contiguous):
+        try:
+            x = np.ascontiguousarray(x, dtype=np.float64)
+        except (TypeError, ValueError):
+            return None
+    return x if x.shape == shape else None  # type: ignore[union-attr]
 
 
 @functools.cache
@@ -257,34 +341,61 @@ def _sighting_rows(
     balls,
     obstacles,
     teams,
-    x0,
-    y0,
-    th,
-    var_xy,
-    var_th,
+    pose,
+    vel,
+    move,
+    lag,
+    cov,
     box,
     tables,
     scalars,
     max_balls,
     max_obstacles,
 ):  # pragma: no cover - compiled
-    """:func:`sighting_rows_python`'s rows from ``balls`` (kb, 3) ``[bearing, distance,
-    confidence]`` and ``obstacles`` (ko, 4) ``[bearing, distance, width, confidence]`` (RCS,
-    ``Detections.ball_array`` / ``.obstacle_array``) with ``teams`` (ko,) the obstacles' team
-    indices (-1 unknown), after the rejection by ``box`` (``(1, *field_box(...))``, or a
-    first number 0 for none), with the sensor model's ``tables`` and ``scalars``
+    """:func:`observation_python`'s arrays in one compiled pass: from ``balls`` (kb, 3)
+    ``[bearing, distance, confidence]`` and ``obstacles`` (ko, 4) ``[bearing, distance,
+    width, confidence]`` (RCS, ``Detections.ball_array`` / ``.obstacle_array``) with
+    ``teams`` (ko,) the obstacles' team indices (-1 unknown), seen from ``pose`` (3,) (m,
+    rad, FCS) moving at ``vel`` (3,) (m/s, rad/s), moved back by ``vel * lag`` (``lag`` in
+    s) and its heading wrapped if ``move``, with covariance ``cov`` (3, 3); the detections
+    outside the field dropped first if ``box`` ``(1, lx, ly)`` (the field's half length
+    and half width plus the margin (m); a first number 0: no field) with ``field_box``'s
+    numbers from ``pose`` as given; the sensor model's ``tables`` and ``scalars``
     (``SensorModel.tables``): the same operations in the same order (Python's ``max``,
-    ``min``, ``bisect_right`` and ``math.remainder`` exactly). Returns ``(0, ball rows,
-    obstacle rows)``, or ``(-1, empty, empty)`` if any number is not finite."""
+    ``min``, ``bisect_right`` and ``math.remainder`` exactly).
+
+    Returns ``(ok, pose, velocity, ball rows, obstacle rows)``, the arrays fresh; ``ok``
+    only if every input number used and every output is finite and the rows hold the
+    message's rules (``_rows_valid``); else the twin's way.
+    """
     empty_b, empty_o = np.empty((0, 8)), np.empty((0, 10))
+    x, y, th = pose[0], pose[1], pose[2]
+    p, v = np.empty(3), np.empty(3)
+    for i in range(3):
+        v[i] = vel[i]
+        p[i] = pose[i] - vel[i] * lag if move else pose[i]
+    tau = 2.0 * math.pi
+    if not (math.isfinite(x + y + th) and math.isfinite(p[2]) and _finite(cov)):
+        return False, p, v, empty_b, empty_o
+    if move:
+        p[2] = _remainder(p[2], tau)
+    # field_box's numbers (an object nearer than ``near`` lies inside whatever its bearing)
+    on, lx, ly = box
+    near = _min(lx / (1.0 + 1e-9) - abs(x), ly / (1.0 + 1e-9) - abs(y))
+    kbox = (on, x, y, math.cos(th), math.sin(th), lx, ly, near)
+    x0, y0, t0 = p[0], p[1], p[2]
+    var_xy = _max(0.5 * (cov[0, 0] + cov[1, 1]), 0.0)
+    var_th = _max(cov[2, 2], 0.0)
     if not (
-        math.isfinite(x0 + y0 + th + var_xy + var_th) and _finite(balls) and _finite(obstacles)
+        math.isfinite(x0 + y0 + t0 + var_xy + var_th)
+        and _finite(balls)
+        and _finite(obstacles)
+        and math.isfinite(v[0] + v[1] + v[2])
     ):
-        return -1, empty_b, empty_o
+        return False, p, v, empty_b, empty_o
     bxs, brad, bslope, btan, btslope, oxs, orad, oslope, otan, otslope = tables
     bearing_sigma, occluded_rel, obstacle_bearing_sigma = scalars
-    tau = 2.0 * math.pi
-    kb = _kept(balls, box, max_balls)
+    kb = _kept(balls, kbox, max_balls)
     out_b = np.empty((kb.shape[0], 8))
     for r in range(kb.shape[0]):
         i = kb[r]
@@ -297,8 +408,8 @@ def _sighting_rows(
             sr = _max(_at(bxs, brad, bslope, d, j), 1e-3)
             st = _at(bxs, btan, btslope, d, j) if btan.shape[0] else d * bearing_sigma
             sr, st = _max(sr, MIN_SIGMA_M), _max(st, MIN_SIGMA_M)
-        _fill(out_b, r, x0, y0, th + balls[i, 0], d, c, sr, st, var_xy, var_th, tau)
-    ko = _kept(obstacles, box, max_obstacles)
+        _fill(out_b, r, x0, y0, t0 + balls[i, 0], d, c, sr, st, var_xy, var_th, tau)
+    ko = _kept(obstacles, kbox, max_obstacles)
     out_o = np.empty((ko.shape[0], 10))
     for r in range(ko.shape[0]):
         i = ko[r]
@@ -308,11 +419,34 @@ def _sighting_rows(
         st = _at(oxs, otan, otslope, d, j) if otan.shape[0] else d * obstacle_bearing_sigma
         sr, st = _max(sr, MIN_SIGMA_M), _max(st, MIN_SIGMA_M)
         _fill(
-            out_o, r, x0, y0, th + obstacles[i, 0], d, obstacles[i, 3], sr, st, var_xy, var_th, tau
+            out_o, r, x0, y0, t0 + obstacles[i, 0], d, obstacles[i, 3], sr, st, var_xy, var_th, tau
         )
         out_o[r, 8] = _max(obstacles[i, 2] / 2, 0.05)
         out_o[r, 9] = teams[i]
-    return 0, out_b, out_o
+    ok = _rows_valid(out_b, max_balls) and _rows_valid(out_o, max_obstacles)
+    return ok, p, v, out_b, out_o
+
+
+@njit(cache=True)
+def _rows_valid(rows, n_max):  # pragma: no cover - compiled
+    """Whether the sighting rows ``rows`` (k, 8) or (k, 10) hold what the message checks
+    (``net.messages._check_rows``, and every value finite): at most ``n_max`` rows,
+    distance >= 0, sigma > 0, confidence in [0, 1], bearing in [-pi, pi], radial and
+    tangential sigma > 0; an obstacle's radius > 0 and team -1, 0 or 1."""
+    if rows.shape[0] > n_max or not _finite(rows):
+        return False
+    pi = math.pi
+    for i in range(rows.shape[0]):
+        d, s, c, b, sr, st = rows[i, 2], rows[i, 3], rows[i, 4], rows[i, 5], rows[i, 6], rows[i, 7]
+        if not (
+            d >= 0.0 and s > 0.0 and 0.0 <= c <= 1.0 and -pi <= b <= pi and sr > 0.0 and st > 0.0
+        ):
+            return False
+        if rows.shape[1] > 8:
+            r, team = rows[i, 8], rows[i, 9]
+            if not (r > 0.0 and (team == -1.0 or team == 0.0 or team == 1.0)):
+                return False
+    return True
 
 
 @njit(cache=True)
