@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -14,6 +16,7 @@ from omnisoccer.net.messages import (
     obstacle_rows,
 )
 from omnisoccer.worldmodel import BallTracker, FusionError, FusionParams, StationFusion
+from omnisoccer.worldmodel.fusion import _nearest_distance
 from tests.worldmodel.synthetic import make_scene, observe
 
 WARMUP = 15  # cycles (0.5 s) before scoring
@@ -198,3 +201,17 @@ def test_slow_ball_predicted_to_the_cycle_time():
     # metres; without the prediction 0.2 * 0.067 * 1.1 = 1.5 cm. The velocity (0.22 m/s, its
     # sigma 4 cm/s) is moved on shrunk by its significance: 4.0 mm, 3.7 mm in full.
     assert np.median(errs) < 0.0045
+
+
+def test_nearest_distance_is_pythons_min() -> None:
+    """The owner test's nearest robot: ``min`` of the distances to the bit, NaN first or
+    later, no rows (inf)."""
+    rng = np.random.default_rng(3)
+    for k in range(500):
+        rows = rng.uniform(-5, 5, (int(rng.integers(0, 6)), 3)).tolist()
+        bx, by = (math.nan, 0.0) if k % 25 == 0 else rng.uniform(-5, 5, 2).tolist()
+        if rows and k % 7 == 0:
+            rows[int(rng.integers(0, len(rows)))][0] = math.nan
+        want = min((math.hypot(x - bx, y - by) for x, y, _ in rows), default=math.inf)
+        got = _nearest_distance(rows, bx, by)
+        assert got == want or (math.isnan(got) and math.isnan(want))

@@ -558,8 +558,21 @@ def ball_owner(
     if max(mates.ball_engaged, default=-1) >= 0:
         return team
     bx, by = float(ball[0]), float(ball[1])
-    dm = min((math.hypot(x - bx, y - by) for x, y, _ in mates.pose_fcs.tolist()), default=math.inf)
-    do = min((math.hypot(x - bx, y - by) for x, y in opponents.pos_fcs.tolist()), default=math.inf)
+    dm = _nearest_distance(mates.pose_fcs.tolist(), bx, by)
+    do = _nearest_distance(opponents.pos_fcs.tolist(), bx, by)
     if min(dm, do) > owner_distance:
         return -1
     return team if dm <= do else 1 - team
+
+
+def _nearest_distance(rows: list[list[float]], bx: float, by: float) -> float:
+    """The smallest distance (m) from ``(bx, by)`` of the rows' first two numbers (inf if
+    none), as Python's ``min`` of them takes it: the first, replaced by any smaller one.
+    A plain loop: a generator and ``min`` cost more than the few rows' arithmetic."""
+    hypot = math.hypot
+    best = math.inf
+    for i, row in enumerate(rows):
+        d = hypot(row[0] - bx, row[1] - by)
+        if i == 0 or d < best:
+            best = d
+    return best
