@@ -15,12 +15,17 @@ A frame with more sightings of a kind than a message carries (``MAX_BALLS``,
 lie outside it are dropped first (:func:`~omnisoccer.vision.filters.reject_outside_field`'s
 test, with the pose as given).
 
-The rows are one compiled pass over the detections' arrays (``Detections.ball_array``,
-``.obstacle_array``): a frame has a handful of sightings, and per object Python (attribute
-reads, the sigma look-ups, the list of values) cost more than the arithmetic. Its readable
-twin, :func:`sighting_rows_python` (the rejection, then scalar arithmetic per object), states
-the maths, is tested equal to it, and builds the rows of a frame the kernel declines (any
-non-finite number: the twin's errors and the message's checks then speak).
+The message's arrays are one compiled pass over the detections' arrays
+(``Detections.ball_array``, ``.obstacle_array``) and the pose, velocity and covariance: the
+field test's numbers, the pose moved to the capture time, the rows, and the message's own
+checks of what it made (``Observation._sealed`` then keeps the arrays as they are). A frame
+has a handful of sightings, and per object Python (attribute reads, the sigma look-ups, the
+list of values) and per message checks cost more than the arithmetic. Its readable twin,
+:func:`observation_python` (``field_box``, the pose's move, the rejection, then scalar
+arithmetic per object in :func:`sighting_rows_python`, then ``Observation.owned``), states
+the maths, is tested equal to it, and builds the message of a frame the kernel declines (a
+number not finite, a row out of its range, arguments not plain arrays: the twin's errors and
+the message's checks then speak).
 """
 
 from __future__ import annotations
@@ -28,6 +33,8 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
+from itertools import repeat
+from operator import attrgetter
 
 import numpy as np
 from numba import njit
@@ -49,6 +56,7 @@ from omnisoccer.worldmodel.sensor import MIN_SIGMA_M, OCCLUDED_CONFIDENCE, Senso
 #: ``reject_outside_field`` take by default.
 _FIELD_MARGIN_M = 0.25
 _F64 = np.dtype(np.float64)
+_TEAM = attrgetter("team")
 
 
 def sighting_sigma(
@@ -123,9 +131,12 @@ def observation_from_detections(
         PoseError: ``field`` given and ``pose_fcs`` not a finite (3,).
     """
     model = SensorModel.shipped() if sensor is None else sensor
-    move = pose_t is not None and pose_t != detections.t
-    lag = float(pose_t - detections.t) if move else 0.0  # type: ignore[operator]
     pose, vel = _kernel_array(pose_fcs, (3,)), _kernel_array(velocity_fcs, (3,))
+    try:
+        move = pose_t is not None and pose_t != detections.t
+        lag = float(pose_t - detections.t) if move else 0.0  # type: ignore[operator]
+    except (TypeError, ValueError, ArithmeticError):  # not a time: the twin's own error
+        move, lag, pose = False, 0.0, None
     cov = pose_cov  # kept if read-only and its own memory, else the message's own copy
     if type(cov) is np.ndarray and cov.dtype == _F64 and not cov.flags.writeable:
         if not (cov.base is None and cov.flags.c_contiguous):
@@ -140,8 +151,9 @@ def observation_from_detections(
     if pose is not None and vel is not None and cov is not None and cov.shape == (3, 3):
         try:
             ball_array, obstacle_array = detections.ball_array, detections.obstacle_array
-            code = _team_codes(team_colours).get
-            teams = np.array([code(o.team, -1.0) for o in detections.obstacles], np.float64)
+            seen = detections.obstacles  # each one's team index, -1 unknown:
+            found = map(_team_codes(team_colours).get, map(_TEAM, seen), repeat(-1.0))
+            teams = np.fromiter(found, np.float64, len(seen))
         except (TypeError, ValueError):  # not numbers: the twin's own error, below
             pass
         else:
