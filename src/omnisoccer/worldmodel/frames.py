@@ -91,33 +91,23 @@ class FrameBatch:
     def of(cls, obs: Sequence[Observation]) -> FrameBatch:
         """The batch of ``obs`` (at least one), in the given order."""
         rows, flat, nb, no = [], [], [0], [0]
-        kb = ko = 0
         for o in obs:
             row = frame_row(o)
             rows.append(row)
             flat += row  # NumPy converts a flat list of floats twice as fast as nested ones
-            kb += len(o.balls)
-            ko += len(o.obstacles)
-            nb.append(kb)
-            no.append(ko)
+            nb.append(nb[-1] + len(o.balls))
+            no.append(no[-1] + len(o.obstacles))
         # Always fresh (writeable) arrays, even for one frame: the compiled kernels then see
         # one array type, and no cycle of a single robot compiles a variant while playing.
-        info = np.array(flat, float)
-        info.shape = (len(obs), 12)  # in place: the array stays its own base
-        first = np.array((nb, no))  # both kinds' (m + 1,) row starts, one contiguous row each
-        # The instance's dict directly (a frozen dataclass's constructor sets each field
-        # through object.__setattr__, several times the cost); a station builds one a cycle.
-        batch = object.__new__(cls)
-        batch.__dict__.update(
-            obs=obs,
-            rows=rows,
-            info=info,
-            balls=np.concatenate([o.balls for o in obs]),
-            ball_first=first[0],
-            obstacles=np.concatenate([o.obstacles for o in obs]),
-            obstacle_first=first[1],
+        return cls(
+            obs,
+            rows,
+            np.array(flat, float).reshape(len(obs), 12),
+            np.concatenate([o.balls for o in obs]),
+            np.array(nb),
+            np.concatenate([o.obstacles for o in obs]),
+            np.array(no),
         )
-        return batch
 
     @property
     def t(self) -> NDArray[np.float64]:
