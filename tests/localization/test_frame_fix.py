@@ -107,7 +107,9 @@ def test_the_fixes_of_a_frame_are_update_all_and_its_twin(n_fix):
         )
         status, d2s, x_prior, p_prior, x_post, p_post, changed, x, p = out
         newest = (x, p) if changed else None
-        got = ekf.commit(t_z, status, d2s, (x_prior, p_prior), (x_post, p_post), newest)
+        got = ekf.commit(
+            t_z, status.tolist(), d2s.tolist(), (x_prior, p_prior), (x_post, p_post), newest
+        )
         for g, w in zip(got, want, strict=True):
             assert (g.accepted, g.reason, g.lag_s) == (w.accepted, w.reason, w.lag_s)
             assert g.d2 == w.d2 or (math.isnan(g.d2) and math.isnan(w.d2))

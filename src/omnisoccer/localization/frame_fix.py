@@ -77,8 +77,22 @@ F_MAX_TILT = 24  # the fixed tilt's largest norm (rad)
 F_SIZE = 25
 
 
+# The kernel's array outputs, one (6, 4, 3) float buffer the caller allocates (the fields of
+# FrameFix are views of it): block b holds a state or fix (3,) in row 0 and its covariance
+# (3, 3) in rows 1-3. Returned as one buffer, not as 14 arrays, since numba boxes every array
+# it returns (about 1 us each).
+B_X_REF = 0  # the filter's state at the capture time (row 0)
+B_LINES = 1  # the line fix and its covariance
+B_PRIOR = 2  # the filter's state before the last finite fix
+B_POST = 3  # ... after the last accepted one
+B_NEWEST = 4  # ... the newest, after the replay
+B_TILT = 5  # row 0 [:2]: the new fixed tilt (rad); rows 1-2 [:2]: A (2, 2); row 3 [:2]: b (2,)
+B_SHAPE = (6, 4, 3)
+
+
 class FrameFix(NamedTuple):
-    """What :meth:`FrameFixer.fix` did with one frame (a named tuple: made every frame).
+    """What :meth:`FrameFixer.fix` did with one frame (a named tuple: made every frame; its
+    arrays are views of one buffer made for the frame, never written again).
 
     Attributes:
         x_ref: (3,) the filter's state at the capture time, the fit's start (m, rad, FCS).
@@ -92,7 +106,8 @@ class FrameFix(NamedTuple):
             the caller finishes the frame (``localizer.observable_part``,
             :meth:`PoseEkf.update_all`).
         status, d2: per fix sent to the filter (the goals' first, if any, then the lines'):
-            0 not finite, 1 outlier, 2 accepted, and its Mahalanobis distance squared.
+            0 not finite, 1 outlier, 2 accepted, and its Mahalanobis distance squared (NaN if
+            not finite); tuples of Python numbers.
         prior, post, newest: the filter's states for :meth:`PoseEkf.commit` (newest None: no
             fix accepted).
         tilt: the calibration's new fixed tilt (2,) (rad) if the frame taught it, else None
@@ -106,8 +121,8 @@ class FrameFix(NamedTuple):
     info: tuple[NDArray[np.float64], NDArray[np.float64]] | None
     lines: bool
     pending: bool
-    status: NDArray[np.int64]
-    d2: NDArray[np.float64]
+    status: tuple[int, ...]
+    d2: tuple[float, ...]
     prior: tuple[NDArray[np.float64], NDArray[np.float64]]
     post: tuple[NDArray[np.float64], NDArray[np.float64]]
     newest: tuple[NDArray[np.float64], NDArray[np.float64]] | None
@@ -202,7 +217,8 @@ class FrameFixer:
         n_recent = len(recent)
         first = recent[0] if n_recent else False
         second = recent[1] if n_recent > 1 else False
-        out = _frame_fix(
+        buf = np.empty(B_SHAPE)
+        inl, have_info, lines, pending, n, st0, st1, d0, d1, changed, learnt = _frame_fix(
             dmap.grid,
             dmap.x0,
             dmap.y0,
@@ -234,23 +250,25 @@ class FrameFixer:
             cal._info,
             cal._vec,
             cal._prior,
+            buf,
         )
-        (x_ref, pose, cov, inl, have_info, a, b, lines, pending, status, d2s) = out[:11]
-        x_prior, p_prior, x_post, p_post, changed, x, p, learnt, tilt = out[11:]
+        info = None
+        if have_info:  # copies: the (2, 2) block of the buffer is not contiguous
+            info = (buf[B_TILT, 1:3, :2].copy(), buf[B_TILT, 3, :2].copy())
         return FrameFix(
-            x_ref,
-            pose,
-            cov,
+            buf[B_X_REF, 0],
+            buf[B_LINES, 0],
+            buf[B_LINES, 1:],
             inl,
-            (a, b) if have_info else None,
+            info,
             lines,
             pending,
-            status,
-            d2s,
-            (x_prior, p_prior),
-            (x_post, p_post),
-            (x, p) if changed else None,
-            tilt if learnt else None,
+            (st0, st1)[:n],
+            (d0, d1)[:n],
+            (buf[B_PRIOR, 0], buf[B_PRIOR, 1:]),
+            (buf[B_POST, 0], buf[B_POST, 1:]),
+            (buf[B_NEWEST, 0], buf[B_NEWEST, 1:]) if changed else None,
+            buf[B_TILT, 0, :2] if learnt else None,
         )
 
 
@@ -291,6 +309,7 @@ def _frame_fix(
     info,
     vec,
     prior,
+    out,
 ):  # pragma: no cover - compiled
     """:meth:`FrameFixer.fix`'s one call (readable twin: ``frame_fix_reference
     .frame_fix_reference``): at history row ``k``, the points corrected by ``tilt`` (2,) if
@@ -298,9 +317,11 @@ def _frame_fix(
     row's state; with at least ``min_inliers`` and an observable part the bound settles, the
     goals' fix (if ``has_goal``) and the line fix through ``_fixes_at``.
 
-    Returns (x_ref, pose, cov, inlier share, have info, A, b, lines, pending, status, d2,
-    x_prior, P_prior, x_post, P_post, any accepted, x, P, the calibration taught, its new
-    tilt (2,)).
+    Writes the arrays into ``out`` (``B_SHAPE``, laid out by the ``B_*`` blocks: x_ref; the
+    line fix and its covariance; the filter's prior, posterior and newest states; the new
+    fixed tilt and the frame's tilt information A, b) and returns the scalars (inlier share,
+    have info, lines, pending, the number n of fixes sent to the filter, the first two
+    fixes' status and d2 (0 and NaN past n), any accepted, the calibration taught).
     """
     x_ref = hv[k, 1].copy()
     h, min_elev = fc[F_HEIGHT], fc[F_MIN_ELEV]
@@ -392,25 +413,21 @@ def _frame_fix(
                 info, vec, tilt, a, b, fc[F_FRAME_VAR], prior, fc[F_FORGETTING], fc[F_MAX_TILT]
             )
             learnt = True
-    return (
-        x_ref,
-        pose,
-        cov,
-        inl,
-        have_info,
-        a,
-        b,
-        lines,
-        pending,
-        status,
-        d2s,
-        x_prior,
-        p_prior,
-        x_post,
-        p_post,
-        changed,
-        x,
-        p,
-        learnt,
-        tilt_new,
-    )
+    out[B_X_REF, 0] = x_ref
+    out[B_LINES, 0] = pose
+    out[B_LINES, 1:] = cov
+    out[B_PRIOR, 0] = x_prior
+    out[B_PRIOR, 1:] = p_prior
+    out[B_POST, 0] = x_post
+    out[B_POST, 1:] = p_post
+    out[B_NEWEST, 0] = x
+    out[B_NEWEST, 1:] = p
+    out[B_TILT, 0, :2] = tilt_new
+    out[B_TILT, 1:3, :2] = a
+    out[B_TILT, 3, :2] = b
+    st0, st1, d0, d1 = 0, 0, np.nan, np.nan
+    if n > 0:
+        st0, d0 = status[0], d2s[0]
+    if n > 1:
+        st1, d1 = status[1], d2s[1]
+    return inl, have_info, lines, pending, n, st0, st1, d0, d1, changed, learnt

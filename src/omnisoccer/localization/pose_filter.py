@@ -566,8 +566,8 @@ class PoseEkf:
     def commit(
         self,
         t_z: float,
-        status: NDArray[np.int64],
-        d2s: NDArray[np.float64],
+        status: Sequence[int],
+        d2s: Sequence[float],
         prior: tuple[NDArray[np.float64], NDArray[np.float64]],
         post: tuple[NDArray[np.float64], NDArray[np.float64]],
         newest: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
@@ -576,12 +576,13 @@ class PoseEkf:
         into the filter as :meth:`update_all` takes its own: the gate decisions recorded, the
         prior and posterior states (``(x, P)`` before the last finite fix, after the last
         accepted one) and the ``newest`` state (None: no fix accepted, the state stays) kept;
-        the history was replayed in place by the kernel. Returns the results per fix."""
+        the history was replayed in place by the kernel. ``status`` and ``d2s`` are per fix
+        (Python numbers: 0 not finite, 1 outlier, 2 accepted; the Mahalanobis distance squared).
+        Returns the results per fix."""
         out = []
         gate_chi2 = self.params.gate_chi2
         lag = self.t - t_z
-        states = status.tolist()
-        for st, d2 in zip(states, d2s.tolist(), strict=True):
+        for st, d2 in zip(status, d2s, strict=True):
             if st == 0:
                 msg = f"vision fix at t={t_z}: NaN or inf in z or R"
                 out.append(UpdateResult(False, np.nan, msg, 0.0))
@@ -593,7 +594,7 @@ class PoseEkf:
             else:
                 self._record(True)
                 out.append(UpdateResult(True, d2, "", lag))
-        if any(states):  # a finite fix
+        if any(status):  # a finite fix
             self.x_prior, self.P_prior = prior
         if newest is not None:
             self.x_post, self.P_post = post
