@@ -479,7 +479,8 @@ class Localizer:
         if fixes:
             results = dict(zip(fixes, self.ekf.update_all(list(fixes.values()), t), strict=True))
         tried = bool(fixes) or (lm is not None)
-        return self._decide(x_ref, fixes, results, tried, frame_info, vision_pose)
+        accepted = any(r.accepted for r in results.values())
+        return self._decide(x_ref, fixes, results, accepted, tried, frame_info, vision_pose)
 
     def _track(self, det: Detections, pts: NDArray, t: float, k: int) -> VisionReport:
         """:meth:`on_detections` while tracking with enough line points, the filter's history
@@ -489,8 +490,8 @@ class Localizer:
         ekf = self.ekf
         tri = None
         if p.use_goals and det.goals:
-            x_ref = ekf._hv[k, 1].copy()  # the state at t, as state_at gives it
-            tris = goal_hypotheses(det.goals, self.field, x_ref, p.sigma_bearing)
+            # The state at t, as state_at gives it (read before the fix replays the history).
+            tris = goal_hypotheses(det.goals, self.field, ekf._hv[k, 1], p.sigma_bearing)
             tris = [f for f in tris if f.residual_rad <= p.max_triangulation_residual_rad]
             tri = tris[0] if tris else None
         goal = None if tri is None else (tri.pose, tri.cov)
@@ -507,34 +508,36 @@ class Localizer:
             fixes["lines"] = (z, ff.cov)
             if tri is None:
                 vision_pose = ff.pose
-        results: dict[str, UpdateResult] = {}
+        if not fixes:
+            return self._decide(ff.x_ref, fixes, {}, False, True, ff.info, vision_pose)
         info = ff.info
-        if fixes:
-            if ff.pending:  # the kernel left the filter untouched
-                got = ekf.update_all(list(fixes.values()), t)
-            else:
-                got = ekf.commit(t, ff.status, ff.d2, ff.prior, ff.post, ff.newest)
-                info = None  # the kernel taught the calibration, if the frame could
-                if ff.tilt is not None:
-                    self.calibration.tilt = ff.tilt
-                    self.calibration.frames_used += 1
-            results = dict(zip(fixes, got, strict=True))
-        return self._decide(ff.x_ref, fixes, results, True, info, vision_pose)
+        if ff.pending:  # the kernel left the filter untouched
+            got = ekf.update_all(list(fixes.values()), t)
+            accepted = any(r.accepted for r in got)
+        else:
+            got = ekf.commit(t, ff.status, ff.d2, ff.prior, ff.post, ff.newest)
+            accepted = ff.newest is not None
+            info = None  # the kernel taught the calibration, if the frame could
+            if ff.tilt is not None:
+                self.calibration.tilt = ff.tilt
+                self.calibration.frames_used += 1
+        results = dict(zip(fixes, got, strict=True))
+        return self._decide(ff.x_ref, fixes, results, accepted, True, info, vision_pose)
 
     def _decide(
         self,
         x_ref: NDArray,
         fixes: dict[str, tuple[NDArray, NDArray]],
         results: dict[str, UpdateResult],
+        accepted: bool,
         tried: bool,
         frame_info: tuple[NDArray, NDArray] | None,
         vision_pose: NDArray | None,
     ) -> VisionReport:
-        """The end of a tracking frame: what the filter made of its ``fixes`` (``results``)
-        teaches the calibration, clears the misses, or counts one more miss (covariance
-        inflated, robot lost)."""
+        """The end of a tracking frame: what the filter made of its ``fixes`` (``results``,
+        ``accepted`` if any of them was) teaches the calibration, clears the misses, or counts
+        one more miss (covariance inflated, robot lost)."""
         p = self.params
-        accepted = any(r.accepted for r in results.values())
         if accepted:
             if (
                 frame_info is not None
@@ -545,8 +548,9 @@ class Localizer:
             ):
                 self.calibration.learn(frame_info)
             self._misses = 0
-            self._rejected_innovations.clear()
-            self._rejected_covs.clear()
+            if self._rejected_innovations:
+                self._rejected_innovations.clear()
+                self._rejected_covs.clear()
         elif tried:
             self._misses += 1
             if fixes:
@@ -740,7 +744,7 @@ def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[b
     None (the frame failed the speed check: nothing changed, for its own path to reject)."""
     states = [loc.odometry.state for loc in locs]
     wheels = [loc.odometry.wheels for loc in locs]
-    q = np.array([[w.metres_per_tick] for w in wheels])
+    q, inv, rel_noise, q_tick = _wheel_rows(wheels)
     rim = counts.astype(np.float64) * q  # (k, n) rim distances (m), as rim_distances
     dts = [t - st.t for st in states]
     poses, deltas, covs, speeds = _direct_rows(
@@ -749,9 +753,9 @@ def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[b
         np.array([st.rim0 for st in states]),
         np.array([st.theta0 for st in states]),
         np.array([st.pose for st in states]),
-        np.array([w.geometry.inverse for w in wheels]),
-        np.array([w.rel_noise for w in wheels]),
-        q[:, 0].copy(),
+        inv,
+        rel_noise,
+        q_tick,
         np.array(dts),
     )
     out: list[bool | None] = []
@@ -762,8 +766,8 @@ def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[b
             out.append(None)
             continue
         loc.odometry.state = OdometryState(t, poses[j], rim[j], st.rim0, st.theta0)
-        try:
-            loc.ekf.predict(t, deltas[j], covs[j], dt=dts[j])
+        try:  # t is checked (_plain_step), deltas and covs are float rows
+            loc.ekf._push(t, deltas[j], covs[j], dts[j])
         except LocalizationInputError as err:
             loc.rejected_sensor_frames += 1
             loc.last_rejection = str(err)
@@ -771,3 +775,35 @@ def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[b
             continue
         out.append(True)
     return out
+
+
+def _wheel_rows(
+    wheels: Sequence[EncoderWheels],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The constant rows :func:`_direct_rows` takes for the encoder sets ``wheels`` (k): tick
+    lengths (k, 1) (m), ``W+`` (k, 3, n), noises (k,) and tick lengths (k,) (m); stacked once
+    per sequence of sets (looked up by identity: the same localizers step every frame)."""
+    key = tuple(map(id, wheels))
+    hit = _WHEEL_ROWS.get(key)
+    if hit is None or any(a is not b for a, b in zip(hit[0], wheels, strict=True)):
+        if len(_WHEEL_ROWS) > 64:
+            _WHEEL_ROWS.clear()
+        q = np.array([[w.metres_per_tick] for w in wheels])
+        rows = (
+            q,
+            np.array([w.geometry.inverse for w in wheels]),
+            np.array([w.rel_noise for w in wheels]),
+            q[:, 0].copy(),
+        )
+        hit = (tuple(wheels), rows)
+        _WHEEL_ROWS[key] = hit
+    return hit[1]
+
+
+_WHEEL_ROWS: dict[
+    tuple[int, ...],
+    tuple[
+        tuple[EncoderWheels, ...],
+        tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    ],
+] = {}

@@ -449,29 +449,41 @@ class PoseEkf:
         t = check_time(t, "odometry increment", after=self.t)
         u = np.asarray(u, dtype=float)
         q = np.asarray(q, dtype=float)
-        step = t - self.t if dt is None else float(dt)
+        if u.shape != (3,) or q.shape != (3, 3):
+            raise LocalizationInputError(
+                f"odometry increment at t={t}: need finite u (3,), Q (3, 3)"
+            )
+        self._push(t, u, q, t - self.t if dt is None else float(dt))
+
+    def _push(self, t: float, u: NDArray, q: NDArray, dt: float) -> None:
+        """:meth:`predict` after its checks: ``t`` (s) a float after the last prediction,
+        ``u`` (3,) and ``q`` (3, 3) float arrays, ``dt`` (s) a float. For a caller that has
+        checked these already (the localizers' batched odometry step).
+
+        Raises:
+            LocalizationInputError: ``u`` or ``q`` not finite (nothing changed).
+        """
         if self._hi == len(self._hs):
             self._make_room()
-        ok = u.shape == (3,) and q.shape == (3, 3)
-        if ok:
-            ok, self.x, self.P, self._lo = _predict_push(
-                self.x,
-                self.P,
-                u,
-                q,
-                step,
-                t,
-                self._consts,
-                self._hs,
-                self._hv,
-                self._hm,
-                self._lo,
-                self._hi,
-            )
+        ok, x, p, lo = _predict_push(
+            self.x,
+            self.P,
+            u,
+            q,
+            dt,
+            t,
+            self._consts,
+            self._hs,
+            self._hv,
+            self._hm,
+            self._lo,
+            self._hi,
+        )
         if not ok:
             raise LocalizationInputError(
                 f"odometry increment at t={t}: need finite u (3,), Q (3, 3)"
             )
+        self.x, self.P, self._lo = x, p, lo
         self._hi += 1
         self.t = t
         self.revision += 1
@@ -580,21 +592,23 @@ class PoseEkf:
         (Python numbers: 0 not finite, 1 outlier, 2 accepted; the Mahalanobis distance squared).
         Returns the results per fix."""
         out = []
-        gate_chi2 = self.params.gate_chi2
         lag = self.t - t_z
+        finite = False
         for st, d2 in zip(status, d2s, strict=True):
             if st == 0:
                 msg = f"vision fix at t={t_z}: NaN or inf in z or R"
                 out.append(UpdateResult(False, np.nan, msg, 0.0))
                 continue
+            finite = True
             self.revision += 1
-            if st == 1:
-                self._record(False)
-                out.append(UpdateResult(False, d2, f"outlier: d2={d2:.1f} > {gate_chi2}", lag))
-            else:
-                self._record(True)
+            accepted = st == 2
+            self._record(accepted)
+            if accepted:
                 out.append(UpdateResult(True, d2, "", lag))
-        if any(status):  # a finite fix
+            else:
+                msg = f"outlier: d2={d2:.1f} > {self.params.gate_chi2}"
+                out.append(UpdateResult(False, d2, msg, lag))
+        if finite:
             self.x_prior, self.P_prior = prior
         if newest is not None:
             self.x_post, self.P_post = post
