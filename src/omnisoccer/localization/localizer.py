@@ -45,6 +45,7 @@ import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -217,10 +218,10 @@ class LocalizationEstimate:
     ambiguous: bool = False
 
 
-@dataclass(frozen=True)
-class VisionReport:
-    """What one camera frame did: the ``vision_pose`` (3,) or None, the filter's results per fix
-    (``"goals"``, ``"lines"``), and ``rejected`` with a reason for a malformed frame."""
+class VisionReport(NamedTuple):
+    """What one camera frame did: the ``vision_pose`` (3,) (m, rad, FCS) or None, the filter's
+    results per fix (``"goals"``, ``"lines"``), ``rejected`` with a reason for a malformed
+    frame, and whether it ``relocalized`` the robot. A named tuple: one is made every frame."""
 
     vision_pose: NDArray[np.float64] | None
     results: dict[str, UpdateResult]

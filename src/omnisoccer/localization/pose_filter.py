@@ -47,6 +47,7 @@ import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -80,10 +81,10 @@ class EkfParams:
     confidence_ref_m: float = 0.15
 
 
-@dataclass(frozen=True)
-class UpdateResult:
+class UpdateResult(NamedTuple):
     """What happened to one fix: ``accepted``, the Mahalanobis distance squared ``d2`` (NaN if
-    not computed), the ``reason`` for a rejection (``""`` if accepted) and the replay ``lag_s``."""
+    not computed), the ``reason`` for a rejection (``""`` if accepted) and the replay ``lag_s``
+    (s). A named tuple: one or two are made every camera frame."""
 
     accepted: bool
     d2: float
