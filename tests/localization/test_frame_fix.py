@@ -328,6 +328,43 @@ def test_the_frame_kernel_equals_its_twin():
     assert any(kind.startswith("pending") for kind in kinds)
 
 
+def test_each_frames_fix_has_arrays_of_its_own():
+    """The arrays of a FrameFix (views of one buffer per frame) keep their values when the
+    next frame is fixed, and the filter's state taken from one frame is not moved by the
+    next: two accepted frames in a row, the first's figures copied before the second."""
+    geo = FieldGeometry(load_field("msl2024"))
+    params = LocalizerParams()
+    ekf = _filter_with_history(np.random.default_rng(7))
+    ekf.reset(np.array([1.0, 0.5, 0.2]), np.diag([0.01, 0.01, 0.001]), 0.5)
+    for j in range(1, 14):
+        ekf.predict(0.5 + 0.01 * j, np.zeros(3), np.eye(3) * 1e-6)
+    cal = MirrorCalibration(params.calibration)
+    fixer = ff.FrameFixer(
+        distance_map_for(geo.config),
+        params.lines,
+        cal,
+        params.min_inliers,
+        params.unobservable_std_m,
+        11.34,
+        0.15,
+    )
+    cam = SyntheticDetector(geo, np.random.default_rng(8))
+    seen = []
+    for t_z in (0.58, 0.6):
+        k = ekf.fix_row(t_z)
+        pts = cam.detect([1.02, 0.49, 0.21], t_z).line_points_rcs
+        got = fixer.fix(ekf, pts, t_z, k, None, False)
+        assert got.lines and not got.pending and got.status == (2,)
+        ekf.commit(t_z, got.status, got.d2, got.prior, got.post, got.newest)
+        seen.append((got, [np.array(a) for a in (got.x_ref, got.pose, got.cov, *got.newest)]))
+    first, copies = seen[0]
+    for a, c in zip((first.x_ref, first.pose, first.cov, *first.newest), copies, strict=True):
+        assert np.array_equal(a, c)
+    assert not np.shares_memory(first.pose, seen[1][0].pose)
+    assert np.array_equal(ekf.x, seen[1][0].newest[0])
+    assert not np.array_equal(copies[3], ekf.x)  # the second frame moved the estimate
+
+
 def test_warm_up_compiles_the_frame_kernel_once():
     """The warm-up reaches the one-call frame in its one variant, read-only points included."""
     from omnisoccer.runtime.warm import warm_up_localizer
