@@ -47,6 +47,7 @@ import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -80,10 +81,10 @@ class EkfParams:
     confidence_ref_m: float = 0.15
 
 
-@dataclass(frozen=True)
-class UpdateResult:
+class UpdateResult(NamedTuple):
     """What happened to one fix: ``accepted``, the Mahalanobis distance squared ``d2`` (NaN if
-    not computed), the ``reason`` for a rejection (``""`` if accepted) and the replay ``lag_s``."""
+    not computed), the ``reason`` for a rejection (``""`` if accepted) and the replay ``lag_s``
+    (s). A named tuple: one or two are made every camera frame."""
 
     accepted: bool
     d2: float
@@ -449,29 +450,41 @@ class PoseEkf:
         t = check_time(t, "odometry increment", after=self.t)
         u = np.asarray(u, dtype=float)
         q = np.asarray(q, dtype=float)
-        step = t - self.t if dt is None else float(dt)
+        if u.shape != (3,) or q.shape != (3, 3):
+            raise LocalizationInputError(
+                f"odometry increment at t={t}: need finite u (3,), Q (3, 3)"
+            )
+        self._push(t, u, q, t - self.t if dt is None else float(dt))
+
+    def _push(self, t: float, u: NDArray, q: NDArray, dt: float) -> None:
+        """:meth:`predict` after its checks: ``t`` (s) a float after the last prediction,
+        ``u`` (3,) and ``q`` (3, 3) float arrays, ``dt`` (s) a float. For a caller that has
+        checked these already (the localizers' batched odometry step).
+
+        Raises:
+            LocalizationInputError: ``u`` or ``q`` not finite (nothing changed).
+        """
         if self._hi == len(self._hs):
             self._make_room()
-        ok = u.shape == (3,) and q.shape == (3, 3)
-        if ok:
-            ok, self.x, self.P, self._lo = _predict_push(
-                self.x,
-                self.P,
-                u,
-                q,
-                step,
-                t,
-                self._consts,
-                self._hs,
-                self._hv,
-                self._hm,
-                self._lo,
-                self._hi,
-            )
+        ok, x, p, lo = _predict_push(
+            self.x,
+            self.P,
+            u,
+            q,
+            dt,
+            t,
+            self._consts,
+            self._hs,
+            self._hv,
+            self._hm,
+            self._lo,
+            self._hi,
+        )
         if not ok:
             raise LocalizationInputError(
                 f"odometry increment at t={t}: need finite u (3,), Q (3, 3)"
             )
+        self.x, self.P, self._lo = x, p, lo
         self._hi += 1
         self.t = t
         self.revision += 1
@@ -566,8 +579,8 @@ class PoseEkf:
     def commit(
         self,
         t_z: float,
-        status: NDArray[np.int64],
-        d2s: NDArray[np.float64],
+        status: Sequence[int],
+        d2s: Sequence[float],
         prior: tuple[NDArray[np.float64], NDArray[np.float64]],
         post: tuple[NDArray[np.float64], NDArray[np.float64]],
         newest: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
@@ -576,24 +589,27 @@ class PoseEkf:
         into the filter as :meth:`update_all` takes its own: the gate decisions recorded, the
         prior and posterior states (``(x, P)`` before the last finite fix, after the last
         accepted one) and the ``newest`` state (None: no fix accepted, the state stays) kept;
-        the history was replayed in place by the kernel. Returns the results per fix."""
+        the history was replayed in place by the kernel. ``status`` and ``d2s`` are per fix
+        (Python numbers: 0 not finite, 1 outlier, 2 accepted; the Mahalanobis distance squared).
+        Returns the results per fix."""
         out = []
-        gate_chi2 = self.params.gate_chi2
         lag = self.t - t_z
-        states = status.tolist()
-        for st, d2 in zip(states, d2s.tolist(), strict=True):
+        finite = False
+        for st, d2 in zip(status, d2s, strict=True):
             if st == 0:
                 msg = f"vision fix at t={t_z}: NaN or inf in z or R"
                 out.append(UpdateResult(False, np.nan, msg, 0.0))
                 continue
+            finite = True
             self.revision += 1
-            if st == 1:
-                self._record(False)
-                out.append(UpdateResult(False, d2, f"outlier: d2={d2:.1f} > {gate_chi2}", lag))
-            else:
-                self._record(True)
+            accepted = st == 2
+            self._record(accepted)
+            if accepted:
                 out.append(UpdateResult(True, d2, "", lag))
-        if any(states):  # a finite fix
+            else:
+                msg = f"outlier: d2={d2:.1f} > {self.params.gate_chi2}"
+                out.append(UpdateResult(False, d2, msg, lag))
+        if finite:
             self.x_prior, self.P_prior = prior
         if newest is not None:
             self.x_post, self.P_post = post
