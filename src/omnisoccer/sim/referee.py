@@ -255,14 +255,17 @@ class Referee:
                 self._pending = None
                 self._call("START")
             return
-        ball, ball_vel = self.sim.ball_truth()
+        # Plain floats: a handful of scalar tests per tick, most of them far from their
+        # thresholds (``_farther``).
+        ball, ball_vel = self.sim.ball_floats()
         if self._check_goal_or_out(ball):
             self._note_untaken()
             return
+        bx, by = ball[0], ball[1]
         # A set piece not taken in time becomes a dropped ball.
-        if np.isfinite(self._taken_by_deadline):
-            moved = np.hypot(*(ball[:2] - self._spot)) > self.rules.taken_distance
-            if moved:
+        if self._taken_by_deadline != np.inf:
+            spot_x, spot_y = self._spot.tolist()
+            if _farther(bx - spot_x, by - spot_y, self.rules.taken_distance):
                 self._taken_by_deadline = np.inf
                 if self._piece_started is not None:
                     piece, team, t0 = self._piece_started
@@ -274,7 +277,7 @@ class Referee:
                 self._announce("DROP_BALL", -1, self._inside(ball[:2]))
                 return
         rules, stats = self.rules, self.stats
-        if np.hypot(*ball_vel[:2]) > rules.stall_speed:
+        if _farther(ball_vel[0], ball_vel[1], rules.stall_speed):
             self._still_since = t
         elif t - self._still_since > rules.stall_s:
             stats.longest_still_s = max(stats.longest_still_s, t - self._still_since)
@@ -283,8 +286,9 @@ class Referee:
         stats.longest_still_s = max(stats.longest_still_s, t - self._still_since)
         if not rules.today:
             return
-        if np.hypot(*(ball[:2] - self._stuck_at)) > rules.stall_radius:
-            self._stuck_at, self._stuck_since = ball[:2].copy(), t
+        stuck_x, stuck_y = self._stuck_at.tolist()
+        if _farther(bx - stuck_x, by - stuck_y, rules.stall_radius):
+            self._stuck_at, self._stuck_since = np.array([bx, by]), t
         stuck = t - self._stuck_since
         stats.longest_stuck_s = max(stats.longest_stuck_s, stuck)
         if stuck > rules.stall_s:
@@ -300,7 +304,7 @@ class Referee:
             self._piece_started = None
 
     # ------------------------------------------------------------ fouls (today's rules)
-    def _check_foul(self, ball: np.ndarray) -> None:
+    def _check_foul(self, ball: list[float]) -> None:
         """Whistle a charge into a robot holding the ball: a free kick for the fouled team
         where the ball is, or a penalty if the ball is in the fouling team's penalty area."""
         rules, sim = self.rules, self.sim
@@ -353,10 +357,13 @@ class Referee:
         hx, hy = self.field.half_length - margin, self.field.half_width - margin
         return np.array([np.clip(xy[0], -hx, hx), np.clip(xy[1], -hy, hy)])
 
-    def _check_goal_or_out(self, ball: np.ndarray) -> bool:
+    def _check_goal_or_out(self, ball: list[float]) -> bool:
+        """Call a goal or the ball out if the ball ``[x, y, z]`` (m, FCS) is past a line."""
         f, r = self.field, self.sim.ball_radius
         hx, hy = f.half_length, f.half_width
         x, y, z = ball
+        if abs(x) <= hx + r and abs(y) <= hy + r:
+            return False  # in the field: the usual case
         last = self.sim.last_touch
         last_team = int(self.sim.team_of[last]) if last >= 0 else -1
         if abs(x) > hx + r:
@@ -465,3 +472,15 @@ class Referee:
                 p[:2] = q
                 moved = True
         return moved
+
+
+def _farther(dx: float, dy: float, r: float) -> bool:
+    """``np.hypot(dx, dy) > r`` (m), the same answer, decided without the hypot when the
+    larger leg alone says it: the hypot is at least the larger leg and at most sqrt(2) times
+    it."""
+    m = max(abs(dx), abs(dy))
+    if m > r:
+        return True
+    if m * 1.4143 < r:
+        return False
+    return bool(np.hypot(dx, dy) > r)

@@ -187,8 +187,9 @@ class Simulator:
         # cpr / (2 pi) computed per call).
         self._counts_per_rad_drive = (self._cpr_drive / (2 * np.pi))[:, None]
         self._counts_per_rad_free = (self._cpr_free / (2 * np.pi))[:, None]
+        # (N, 1) each robot's relative rolling noise of its free wheels (0: none).
         self._free_sigma = np.array(
-            [r.free_wheels.noise if r.free_wheels else 0.0 for r in self.robot_configs]
+            [[r.free_wheels.noise if r.free_wheels else 0.0] for r in self.robot_configs]
         )
         # Which robot each geom belongs to (-1: none), to see who touches the ball.
         self._geom_robot = [-1] * self.model.ngeom
@@ -520,8 +521,11 @@ class Simulator:
         if self.bumps is not None:
             self.bumps.update(self.t, self.wheels)
         self._fire_kicks()
-        w = self.wheels
-        w.free_noise[:] = self.rng.normal(size=w.free_noise.shape) * self._free_sigma[:, None]
+        # The draws of ``rng.normal(size=...)`` in place (a unit normal is a standard one),
+        # scaled by each robot's noise.
+        noise = self.wheels.free_noise
+        self.rng.standard_normal(out=noise)
+        noise *= self._free_sigma
         self.step_physics(self.steps_per_control)
         self._track_touch()
 
@@ -594,6 +598,12 @@ class Simulator:
         :meth:`truth` says of it, without the robots (the referee looks every tick)."""
         q, d = self._ball_q, self._ball_d
         return self._qpos[q : q + 3].copy(), self._qvel[d : d + 3].copy()
+
+    def ball_floats(self) -> tuple[list[float], list[float]]:
+        """:meth:`ball_truth` as plain floats: ``[x, y, z]`` (m, FCS) and ``[vx, vy, vz]``
+        (m/s), for the referee's per-tick scalar tests."""
+        q, d = self._ball_q, self._ball_d
+        return self._qpos[q : q + 3].tolist(), self._qvel[d : d + 3].tolist()
 
     def truth(self) -> Truth:
         """Ground truth now (for the referee, the monitor and tests; never for the robots)."""
