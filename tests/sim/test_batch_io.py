@@ -15,6 +15,7 @@ from omnisoccer.sim.batch_io import (
     _put_commands,
     _release_commands,
     encoder_counts_reference,
+    physics_steps_reference,
     put_commands_reference,
     release_commands_reference,
 )
@@ -126,3 +127,29 @@ def test_kernels_equal_their_numpy_twins():
         assert got == want
         for a, b in zip(*states, strict=True):
             assert np.array_equal(a, b, equal_nan=True)
+
+
+def test_compiled_physics_steps_equal_the_python_loop():
+    """``Simulator.step_physics`` (traction and ``mj_step`` in one compiled call) moves the
+    robots, the ball and the wheels exactly as the Python loop of the two calls does, through
+    contacts (the ball thrown at the robots) and mixed presets."""
+    compiled, loop = _sim(), _sim()
+    rng = np.random.default_rng(7)
+    for k in range(400):
+        volts = rng.uniform(-12.0, 12.0, size=compiled.wheels.voltage.shape)
+        compiled.wheels.voltage[:] = volts
+        loop.wheels.voltage[:] = volts
+        if k % 40 == 0:
+            xy, vel = rng.uniform(-1.5, 1.5, 2), rng.uniform(-4.0, 4.0, 2)
+            compiled.place_ball(xy, vel)
+            loop.place_ball(xy, vel)
+        compiled.step_physics(3)
+        physics_steps_reference(
+            3, loop.model, loop.data, loop._qadr, loop._dadr, loop.dt, loop.wheels
+        )
+    assert compiled.t == loop.t == pytest.approx(400 * 3 * compiled.dt)
+    np.testing.assert_array_equal(compiled.data.qpos, loop.data.qpos)
+    np.testing.assert_array_equal(compiled.data.qvel, loop.data.qvel)
+    for a, b in zip(compiled.wheels, loop.wheels, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.abs(compiled.data.qpos[compiled._qadr]).max() > 0.1  # the robots did move

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from omnisoccer.sim import Simulator
-from omnisoccer.sim.referee import Referee, RefereeRules
+from omnisoccer.sim.referee import Referee, RefereeRules, _farther
 
 
 def _match(rules=None):
@@ -112,3 +112,18 @@ def test_halves_and_the_end():
     assert ref.phase == "second_half" and ("KICKOFF", 1) in _names(ref)
     _run(ref, 10.0)
     assert ref.ended and _names(ref)[-1] == ("END_GAME", -1)
+
+
+def test_farther_is_the_hypot_test():
+    """The referee's scalar test answers as ``np.hypot(dx, dy) > r`` does, on both sides of
+    the threshold, near it and exactly at it."""
+    rng = np.random.default_rng(0)
+    r = 0.1
+    legs = [(0.0, 0.0), (0.1, 0.0), (0.0, -0.1), (0.06, 0.08), (0.3, 0.0), (-0.05, 0.05)]
+    legs += [tuple(v) for v in rng.uniform(-0.15, 0.15, (2000, 2))]
+    angle = rng.uniform(0.0, 2 * np.pi, 500)
+    near = r * (1.0 + rng.uniform(-1e-15, 1e-15, 500))  # within an ulp or so of r
+    legs += list(zip((near * np.cos(angle)).tolist(), (near * np.sin(angle)).tolist(), strict=True))
+    got = [_farther(dx, dy, r) for dx, dy in legs]
+    assert got == [bool(np.hypot(dx, dy) > r) for dx, dy in legs]
+    assert 0 < sum(got) < len(got)

@@ -9,7 +9,11 @@ Kernels and their readable NumPy twins (tested equal in ``tests/sim/test_batch_i
   held now (no actuation delay) or put on the delay ring at slot
   ``(tick + delay_i) % size``;
 - :func:`_release_commands` (:func:`release_commands_reference`): the ring's slot
-  ``tick % size`` handed to the wheels and emptied.
+  ``tick % size`` handed to the wheels and emptied;
+- :func:`_physics_steps` (:func:`physics_steps_reference`): a control period's physics steps,
+  each the wheels' forces (:func:`~omnisoccer.sim.traction.traction_step`) then MuJoCo's
+  ``mj_step``, called from the kernel through its C address (:func:`mj_step_address`) on the
+  model's and data's C structs: one call per tick instead of two per physics step.
 
 Arrays: ``N`` robots, ``W`` the most wheels of any robot (robot ``i``'s are its first ``n_i``
 columns, the others are never read or written), ``S`` the ring's slots (the longest delay + 1,
@@ -18,11 +22,20 @@ control ticks).
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import math
+from pathlib import Path
 
+import mujoco
 import numba
 import numpy as np
+from llvmlite import ir
+from numba.core import types
+from numba.extending import intrinsic
 from numpy.typing import NDArray
+
+from omnisoccer.sim.traction import TractionState, traction_step
 
 
 def encoder_counts_reference(
@@ -153,3 +166,59 @@ def _release_commands(tick, n_wheels, voltage, ring_volts, ring_due):  # pragma:
                 voltage[i, j] = ring_volts[slot, i, j]
             ring_due[slot, i] = False
     return any_due
+
+
+@functools.cache
+def mj_step_address() -> int:
+    """The C address of ``mj_step`` in the MuJoCo library the ``mujoco`` package loaded
+    (opening it again returns the loaded copy)."""
+    lib = next(Path(mujoco.__file__).parent.glob("libmujoco.so*"))
+    return ctypes.cast(ctypes.CDLL(str(lib)).mj_step, ctypes.c_void_p).value
+
+
+def physics_steps_reference(
+    n: int,
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    qadr: NDArray[np.int64],
+    dadr: NDArray[np.int64],
+    dt: float,
+    state: TractionState,
+) -> None:
+    """``n`` physics steps of ``dt`` (s) with the commands held: each the wheels' forces on
+    the robots' joints (``qadr``/``dadr`` (N,): their qpos/qvel addresses) written into
+    ``data.qfrc_applied``, then ``mujoco.mj_step``."""
+    for _ in range(n):
+        traction_step(data.qpos, data.qvel, data.qfrc_applied, qadr, dadr, dt, *state)
+        mujoco.mj_step(model, data)
+
+
+@intrinsic
+def _call_void_pp(typingctx, fn, a, b):  # pragma: no cover - compiled
+    """Call the C function ``void fn(void *a, void *b)`` at address ``fn`` (all intp)."""
+    sig = types.void(types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        ptr = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [ptr, ptr])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(f, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@numba.njit(cache=True)
+def _physics_steps(
+    n, mj_step, model, data, qpos, qvel, qfrc, qadr, dadr, dt, *state
+):  # pragma: no cover - compiled
+    """:func:`physics_steps_reference` in one call: ``mj_step`` (its C address) on the
+    model's and data's C structs (their addresses), ``state`` the :class:`TractionState`
+    arrays in order; ``qpos``, ``qvel``, ``qfrc`` the data's own buffers.
+
+    MuJoCo's warnings are counted in the data as ever; a MuJoCo *error* in a step (where the
+    binding would raise ``mujoco.FatalError``) ends the process.
+    """
+    for _ in range(n):
+        traction_step(qpos, qvel, qfrc, qadr, dadr, dt, *state)
+        _call_void_pp(mj_step, model, data)

@@ -25,14 +25,19 @@ from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.core.seeding import make_rng
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame, SensorFrames
 from omnisoccer.robot.kickers import KickerLayout
-from omnisoccer.sim.batch_io import _encoder_counts, _put_commands, _release_commands
+from omnisoccer.sim.batch_io import (
+    _encoder_counts,
+    _physics_steps,
+    _put_commands,
+    _release_commands,
+    mj_step_address,
+)
 from omnisoccer.sim.traction import (
     P_R_FREE,
     P_R_WHEEL,
     Carpet,
     TractionState,
     WheelBumps,
-    traction_step,
 )
 from omnisoccer.sim.world import build_mjcf
 
@@ -160,6 +165,9 @@ class Simulator:
         self.ball_radius = field.ball.diameter / 2
         # Views into MuJoCo's buffers, fetched once: the arrays do not move.
         self._qpos, self._qvel, self._qfrc = self.data.qpos, self.data.qvel, self.data.qfrc_applied
+        # For the compiled physics steps (sim.batch_io): mj_step's C address, the C structs'.
+        self._mj_step = mj_step_address()
+        self._model_ptr, self._data_ptr = self.model._address, self.data._address
 
         self.wheels = TractionState.from_robots(self.robot_configs)
         self.kickers = [KickerLayout.from_config(r) for r in self.robot_configs]
@@ -545,14 +553,22 @@ class Simulator:
 
     def step_physics(self, n: int = 1) -> None:
         """``n`` physics steps with the current commands."""
-        w, m, d = self.wheels, self.model, self.data
-        qpos, qvel, qfrc = self._qpos, self._qvel, self._qfrc
-        qadr, dadr, dt = self._qadr, self._dadr, self.dt
-        for _ in range(n):
-            # MuJoCo's buffers and the robots' joint addresses, then the wheel arrays
-            # (TractionState is a tuple in the kernel's order).
-            traction_step(qpos, qvel, qfrc, qadr, dadr, dt, *w)
-            mujoco.mj_step(m, d)
+        # One compiled call: mj_step at its C address on the model's and data's structs,
+        # MuJoCo's buffers and the robots' joint addresses, then the wheel arrays
+        # (TractionState is a tuple in the kernel's order).
+        _physics_steps(
+            n,
+            self._mj_step,
+            self._model_ptr,
+            self._data_ptr,
+            self._qpos,
+            self._qvel,
+            self._qfrc,
+            self._qadr,
+            self._dadr,
+            self.dt,
+            *self.wheels,
+        )
 
     def _fire_kicks(self) -> None:
         for i, (k, speed) in enumerate(self._pending_kick):
