@@ -52,3 +52,24 @@ def test_a_robot_sets_its_camera_through_its_hal(hal: SimHal) -> None:
     with pytest.raises(TypeError, match="CameraSettings"):
         hal[1].set_camera(0.02)  # type: ignore[arg-type]
     hal[1].set_camera(DEFAULT_SETTINGS)
+
+
+def test_waiting_names_the_robots_a_read_hands_something() -> None:
+    sim = Simulator.from_presets("persia2003", teams=(("omni3", 2), ("omni3", 1)), seed=0)
+    hal = SimHal(sim)
+    assert hal.waiting() == []
+    hal.sample()
+    assert hal.waiting() == [0, 1, 2]  # every robot's frame
+    assert hal.take_frames() is not None
+    assert hal.waiting() == []
+    det = Detections(t=0.05)
+    hal.deliver(2, det)
+    hal.deliver(0, det)
+    assert hal.waiting() == [0, 2]
+    assert hal[2].read().detections == (det,)
+    assert hal.waiting() == [0]
+    hal.sample()
+    assert hal.waiting() == [0, 1, 2]
+    for i in range(3):
+        hal[i].read()
+    assert hal.waiting() == [] and all(h.read() is NOTHING for h in hal)

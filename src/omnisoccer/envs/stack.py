@@ -118,16 +118,17 @@ class EnvMatch:
         """Run control ticks up to and including the learners' next planning cycle (or, with
         ``stop_on_call``, the first tick on which the referee makes a call: a goal, the ball
         out), at most :data:`MAX_TICKS_PER_STEP`."""
-        m, ref = self.match, self.referee
-        plans0 = [a.plans for a in self.agents]
-        calls0, goals0 = len(ref.calls), list(ref.stats.goals)
+        m, ref, calls = self.match, self.referee, self.referee.calls
+        agents = self.agents
+        plans0 = [a.plans for a in agents]
+        calls0, goals0 = len(calls), list(ref.stats.goals)
         ticks = 0
         while ticks < MAX_TICKS_PER_STEP and not ref.ended:
             m.step()
             ticks += 1
-            if stop_on_call and len(ref.calls) != calls0:
+            if stop_on_call and len(calls) != calls0:
                 break
-            if any(a.plans != p for a, p in zip(self.agents, plans0, strict=True)):
+            if [a.plans for a in agents] != plans0:
                 break
         goals = ref.stats.goals
         return StepEvents(

@@ -254,8 +254,14 @@ class Match:
         frames = self.hal.take_frames() if direct and self.control.agents == self.agents else None
         if frames is not None:
             self.control.on_sensor_frames(frames)
-        for i, (agent, hal) in enumerate(zip(self.agents, views, strict=True)):
-            inp = hal.read()
+        # Every robot reads its HAL; on the fast path, of the robots without images (and so
+        # without a vision pipeline to run) only those a read hands something: on most ticks
+        # none, between the camera frames.
+        readers = range(len(views)) if frames is None or self.image_robots else self.hal.waiting()
+        agents = self.agents
+        for i in readers:
+            agent = agents[i]
+            inp = views[i].read()
             if inp is NOTHING and agent.vision is None:
                 continue  # nothing arrived, nothing to do
             wm0 = agent.world_model_seconds
@@ -263,7 +269,7 @@ class Match:
             seen = agent.on_hal_input(inp, now=t)
             if agent.vision is not None:
                 vis += agent.vision.stats.seconds - vis0
-                agent.vision.send_camera_settings(hal)
+                agent.vision.send_camera_settings(views[i])
             if seen:
                 wm += agent.world_model_seconds - wm0
                 station = self.stations[self._team_list[i]]

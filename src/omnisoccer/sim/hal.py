@@ -60,6 +60,7 @@ class SimHal:
         self._unread = [False] * n  # whose frame of it no read has handed out yet
         self._detections: list[list[Detections]] = [[] for _ in range(n)]
         self._images: list[list[CameraFrame]] = [[] for _ in range(n)]
+        self._delivered: set[int] = set()  # who has detections or images its read hands out
         self.camera_settings: list[CameraSettings] = [DEFAULT_SETTINGS] * n
         self.robots = tuple(SimRobotHal(self, i) for i in range(n))
 
@@ -85,6 +86,15 @@ class SimHal:
         self._unread = [False] * len(self._unread)
         return self._sampled
 
+    def waiting(self) -> list[int]:
+        """The robots whose next read hands out something (a frame, detections or images),
+        in robot order; usually none between the camera frames once :meth:`take_frames` took
+        the frames."""
+        if not any(self._unread):
+            return sorted(self._delivered)
+        unread, delivered = self._unread, self._delivered
+        return [i for i, fresh in enumerate(unread) if fresh or i in delivered]
+
     def write_all(self, voltages: ArrayLike, kick: ArrayLike, kick_speed: ArrayLike) -> None:
         """Every robot's write at once: :meth:`Simulator.apply_all
         <omnisoccer.sim.simulator.Simulator.apply_all>` (voltages (N, W), V; kick (N,);
@@ -98,6 +108,7 @@ class SimHal:
     def deliver(self, robot: int, det: Detections) -> None:
         """Hand one camera frame's detections to ``robot``; its next read returns them."""
         self._detections[robot].append(det)
+        self._delivered.add(robot)
 
     def deliver_image(self, robot: int, frame: CameraFrame) -> None:
         """Hand one camera image to ``robot``; its next read returns it (in ``images``).
@@ -110,6 +121,7 @@ class SimHal:
         if frame.robot != robot:
             raise ValueError(f"deliver_image: frame of robot {frame.robot} sent to robot {robot}")
         self._images[robot].append(frame)
+        self._delivered.add(robot)
 
 
 class SimRobotHal:
@@ -134,6 +146,7 @@ class SimRobotHal:
         fresh, pending, images = hal._unread[i], hal._detections[i], hal._images[i]
         if not fresh and not pending and not images:
             return NOTHING
+        hal._delivered.discard(i)
         frame = None
         if fresh:
             hal._unread[i] = False
