@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from omnisoccer.net.messages import GameState
 from omnisoccer.sim import Simulator
 from omnisoccer.sim.referee import Referee, RefereeRules, _farther
 
@@ -127,3 +128,45 @@ def test_farther_is_the_hypot_test():
     got = [_farther(dx, dy, r) for dx, dy in legs]
     assert got == [bool(np.hypot(dx, dy) > r) for dx, dy in legs]
     assert 0 < sum(got) < len(got)
+
+
+def _fresh_state(ref):
+    """The game state as built from the referee's fields, every time."""
+    t = ref.sim.t
+    return GameState(
+        t=t,
+        command=ref.command,
+        target_team=ref.target_team,
+        phase=ref.phase,
+        score_home=ref.stats.goals[0],
+        score_away=ref.stats.goals[1],
+        time_remaining=max(0.0, ref.rules.half_seconds - (t - ref.half_start)),
+        command_t=ref.command_t,
+        ball_pos_fcs=ref._spot,
+    )
+
+
+def _same_state(a, b):
+    return all(
+        np.array_equal(getattr(a, f), getattr(b, f)) if f == "ball_pos_fcs" else
+        getattr(a, f) == getattr(b, f)
+        for f in ("t", "command", "target_team", "phase", "score_home", "score_away",
+                  "time_remaining", "command_t", "ball_pos_fcs")
+    )  # fmt: skip
+
+
+def test_game_state_with_only_the_clock_moved_is_the_one_built_anew():
+    sim, ref = _match()
+    first = ref.game_state()
+    _run(ref, 0.5)
+    later = ref.game_state()
+    assert later.t == pytest.approx(first.t + 0.5) and later.time_remaining < first.time_remaining
+    assert _same_state(later, _fresh_state(ref))
+    _roll(sim, (sim.field.half_length - 0.3, 0.0), (3.0, 0.0))  # a goal for the home team
+    _run(ref, 0.5)
+    scored = ref.game_state()
+    assert (scored.score_home, scored.command) == (1, "KICKOFF")
+    assert _same_state(scored, _fresh_state(ref))
+    ref.award("FREEKICK", 1, spot=(1.0, -2.0))
+    moved = ref.game_state()
+    assert moved.ball_pos_fcs.tolist() == [1.0, -2.0] and _same_state(moved, _fresh_state(ref))

@@ -153,23 +153,35 @@ class Referee:
         self._stuck_at = np.zeros(2)  # today's rules: where the ball has stayed since...
         self._stuck_since = 0.0  # ...this time (s)
         self._radii = np.array([c.radius for c in sim.robot_configs])
+        self._state: GameState | None = None  # the last game state built in full...
+        self._state_key: tuple = ()  # ...and what it said besides the clock
 
     # ------------------------------------------------------------ state out
     def game_state(self) -> GameState:
         """The referee's view as the message the team brains read."""
         t = self.sim.t
         remaining = max(0.0, self.rules.half_seconds - (t - self.half_start))
-        return GameState(
+        remaining = remaining if self.phase in ("first_half", "second_half") else 0.0
+        goals = self.stats.goals
+        key = (self.command, self.target_team, self.phase, *goals, self.command_t)
+        key += tuple(self._spot.tolist())
+        if self._state is not None and key == self._state_key:
+            # Only the clock moved since the last one (most station cycles): that message
+            # with the new time, not a message built and checked anew.
+            return self._state.replace(t=t, time_remaining=remaining)
+        self._state_key = key
+        self._state = GameState(
             t=t,
             command=self.command,
             target_team=self.target_team,
             phase=self.phase,
-            score_home=self.stats.goals[0],
-            score_away=self.stats.goals[1],
-            time_remaining=remaining if self.phase in ("first_half", "second_half") else 0.0,
+            score_home=goals[0],
+            score_away=goals[1],
+            time_remaining=remaining,
             command_t=self.command_t,
             ball_pos_fcs=self._spot,
         )
+        return self._state
 
     @property
     def running(self) -> bool:
