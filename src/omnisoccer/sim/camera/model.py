@@ -289,6 +289,7 @@ class DetectionModel:
         team_of = np.ascontiguousarray(team_of, dtype=np.int64)
         radius = np.ascontiguousarray(radius, dtype=float)
         observers = np.ascontiguousarray(observers, dtype=np.int64)
+        seeing = observers.tolist() if observers.ndim == 1 else []  # a handful: plain ints
         if distortion is None:
             dis, drng, accel = _NO_DISTORTION, rng, _NO_ACCEL
         else:
@@ -300,7 +301,7 @@ class DetectionModel:
             or team_of.shape != (n,)
             or radius.shape != (n,)
             or observers.ndim != 1
-            or (len(observers) and not 0 <= observers.min() <= observers.max() < n)
+            or (seeing and not 0 <= min(seeing) <= max(seeing) < n)
             or (distortion is not None and (accel.shape != (n, 2) or len(dis.tilt) < n))
         ):
             raise SceneError(
