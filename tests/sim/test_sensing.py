@@ -323,3 +323,36 @@ def test_line_boxes_bound_each_run_of_points() -> None:
             want = [run[:, 0].min(), run[:, 0].max(), run[:, 1].min(), run[:, 1].max()]
             assert boxes[b].tolist() == want
     assert line_boxes(np.empty((0, 2))).shape == (0, 4)
+
+
+def test_unpacked_detections_are_what_their_constructors_make() -> None:
+    """The model's frames hold detections made without their constructors: each one's
+    fields (names, values, types) and the frame's arrays are the constructors'."""
+    import dataclasses
+
+    from omnisoccer.hal.detections import BallDetection, GoalDetection, ObstacleDetection
+
+    _, _, model, n = _world("persia2003", "realistic")
+    rng = np.random.default_rng(3)
+    kinds = {"balls": BallDetection, "goals": GoalDetection, "obstacles": ObstacleDetection}
+    counts = dict.fromkeys(kinds, 0)
+    for trial in range(10):
+        truth = _truth(rng, model.geometry, n, 0.5, cluster=trial % 2 == 0)
+        frames, _ = model.detect_many(
+            0.5, truth.robot_poses, truth.ball_pos, np.arange(n), np.arange(n) % 2,
+            np.full(n, 0.25), 0.11, rng,
+        )  # fmt: skip
+        for det in frames:
+            for name, cls in kinds.items():
+                for obj in getattr(det, name):
+                    counts[name] += 1
+                    built = cls(**{f.name: getattr(obj, f.name) for f in dataclasses.fields(cls)})
+                    assert vars(obj) == vars(built)
+                    assert [type(v) for v in vars(obj).values()] == [
+                        type(v) for v in vars(built).values()
+                    ]
+            rebuilt = Detections(det.t, det.balls, det.goals, det.obstacles, det.line_points_rcs)
+            for a in ("ball_array", "obstacle_array"):
+                assert np.array_equal(getattr(det, a), getattr(rebuilt, a))
+                assert not getattr(det, a).flags.writeable
+    assert min(counts.values()) > 0

@@ -360,7 +360,12 @@ class DetectionModel:
 def _unpack(t: float, out: SensedFrames) -> list[Detections]:
     """Each observer's :class:`Detections` (captured at ``t``, s) from the rows of ``out``,
     which also hand over their ball and obstacle rows as arrays (``with_arrays``: views of
-    the rows, the obstacles' without the marker column)."""
+    the rows, the obstacles' without the marker column).
+
+    The detections (frozen dataclasses without a ``__post_init__``) are made with their
+    fields put in their dict (:func:`_made`), what their constructors make: the
+    constructors' per-field ``object.__setattr__`` cost more than the rest of a frame's
+    unpacking, dozens of objects a frame for eight robots."""
     balls, goals, obstacles = out.balls.tolist(), out.goals.tolist(), out.obstacles.tolist()
     lines = out.lines
     ball_rows, obstacle_rows = out.balls, np.ascontiguousarray(out.obstacles[:, :4])
@@ -373,33 +378,57 @@ def _unpack(t: float, out: SensedFrames) -> list[Detections]:
         out.line_count.tolist(),
         strict=True,
     ):
+        seen = {
+            "t": t,
+            "balls": tuple(
+                [
+                    _made(BallDetection, {"bearing": r[0], "distance": r[1], "confidence": r[2]})
+                    for r in balls[b : b + nb]
+                ]
+            ),
+            "goals": tuple(
+                [
+                    _made(
+                        GoalDetection,
+                        {
+                            "colour": GOAL_COLOURS[int(r[0])],
+                            "left_bearing": r[1],
+                            "right_bearing": r[2],
+                            "confidence": r[3],
+                            "left_occluded": r[4] > 0.5,
+                            "right_occluded": r[5] > 0.5,
+                        },
+                    )
+                    for r in goals[g : g + ng]
+                ]
+            ),
+            "obstacles": tuple(
+                [
+                    _made(
+                        ObstacleDetection,
+                        {
+                            "bearing": r[0],
+                            "distance": r[1],
+                            "width": r[2],
+                            "confidence": r[3],
+                            "team": TEAM_MARKERS[int(r[4])] if r[4] >= 0 else None,
+                        },
+                    )
+                    for r in obstacles[o : o + no]
+                ]
+            ),
+            "line_points_rcs": lines[n : n + nl],
+        }
         frames.append(
-            with_arrays(
-                Detections(
-                    t=t,
-                    balls=tuple(BallDetection(r[0], r[1], r[2]) for r in balls[b : b + nb]),
-                    goals=tuple(
-                        GoalDetection(
-                            GOAL_COLOURS[int(r[0])],
-                            r[1],
-                            r[2],
-                            r[3],
-                            left_occluded=r[4] > 0.5,
-                            right_occluded=r[5] > 0.5,
-                        )
-                        for r in goals[g : g + ng]
-                    ),
-                    obstacles=tuple(
-                        ObstacleDetection(
-                            r[0], r[1], r[2], r[3], TEAM_MARKERS[int(r[4])] if r[4] >= 0 else None
-                        )
-                        for r in obstacles[o : o + no]
-                    ),
-                    line_points_rcs=lines[n : n + nl],
-                ),
-                ball_rows[b : b + nb],
-                obstacle_rows[o : o + no],
-            )
+            with_arrays(_made(Detections, seen), ball_rows[b : b + nb], obstacle_rows[o : o + no])
         )
         b, g, o, n = b + nb, g + ng, o + no, n + nl
     return frames
+
+
+def _made(cls: type, fields: dict[str, Any]) -> Any:
+    """An instance of the frozen dataclass ``cls`` (without ``__post_init__``) holding
+    ``fields`` (every field by name, in declaration order): the constructor's result."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(fields)
+    return obj
