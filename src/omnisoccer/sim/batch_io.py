@@ -208,7 +208,7 @@ def _call_void_pp(typingctx, fn, a, b):  # pragma: no cover - compiled
     return sig, codegen
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)  # as the binding's mj_step, without the GIL
 def _physics_steps(
     n, mj_step, model, data, qpos, qvel, qfrc, qadr, dadr, dt, *state
 ):  # pragma: no cover - compiled
