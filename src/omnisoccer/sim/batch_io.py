@@ -171,8 +171,12 @@ def _release_commands(tick, n_wheels, voltage, ring_volts, ring_due):  # pragma:
 @functools.cache
 def mj_step_address() -> int:
     """The C address of ``mj_step`` in the MuJoCo library the ``mujoco`` package loaded
-    (opening it again returns the loaded copy)."""
-    lib = next(Path(mujoco.__file__).parent.glob("libmujoco.so*"))
+    (opening it again returns the loaded copy), the one its binding calls."""
+    here = Path(mujoco.__file__).parent
+    libs = [
+        p for name in ("libmujoco.so*", "libmujoco*.dylib", "mujoco*.dll") for p in here.glob(name)
+    ]
+    lib = libs[0]
     return ctypes.cast(ctypes.CDLL(str(lib)).mj_step, ctypes.c_void_p).value
 
 
