@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
+from omnisoccer.net.messages import GameState
 from omnisoccer.sim import Simulator
-from omnisoccer.sim.referee import Referee, RefereeRules
+from omnisoccer.sim.referee import Referee, RefereeRules, _farther
 
 
 def _match(rules=None):
@@ -112,3 +113,60 @@ def test_halves_and_the_end():
     assert ref.phase == "second_half" and ("KICKOFF", 1) in _names(ref)
     _run(ref, 10.0)
     assert ref.ended and _names(ref)[-1] == ("END_GAME", -1)
+
+
+def test_farther_is_the_hypot_test():
+    """The referee's scalar test answers as ``np.hypot(dx, dy) > r`` does, on both sides of
+    the threshold, near it and exactly at it."""
+    rng = np.random.default_rng(0)
+    r = 0.1
+    legs = [(0.0, 0.0), (0.1, 0.0), (0.0, -0.1), (0.06, 0.08), (0.3, 0.0), (-0.05, 0.05)]
+    legs += [tuple(v) for v in rng.uniform(-0.15, 0.15, (2000, 2))]
+    angle = rng.uniform(0.0, 2 * np.pi, 500)
+    near = r * (1.0 + rng.uniform(-1e-15, 1e-15, 500))  # within an ulp or so of r
+    legs += list(zip((near * np.cos(angle)).tolist(), (near * np.sin(angle)).tolist(), strict=True))
+    got = [_farther(dx, dy, r) for dx, dy in legs]
+    assert got == [bool(np.hypot(dx, dy) > r) for dx, dy in legs]
+    assert 0 < sum(got) < len(got)
+
+
+def _fresh_state(ref):
+    """The game state as built from the referee's fields, every time."""
+    t = ref.sim.t
+    return GameState(
+        t=t,
+        command=ref.command,
+        target_team=ref.target_team,
+        phase=ref.phase,
+        score_home=ref.stats.goals[0],
+        score_away=ref.stats.goals[1],
+        time_remaining=max(0.0, ref.rules.half_seconds - (t - ref.half_start)),
+        command_t=ref.command_t,
+        ball_pos_fcs=ref._spot,
+    )
+
+
+def _same_state(a, b):
+    return all(
+        np.array_equal(getattr(a, f), getattr(b, f)) if f == "ball_pos_fcs" else
+        getattr(a, f) == getattr(b, f)
+        for f in ("t", "command", "target_team", "phase", "score_home", "score_away",
+                  "time_remaining", "command_t", "ball_pos_fcs")
+    )  # fmt: skip
+
+
+def test_game_state_with_only_the_clock_moved_is_the_one_built_anew():
+    sim, ref = _match()
+    first = ref.game_state()
+    _run(ref, 0.5)
+    later = ref.game_state()
+    assert later.t == pytest.approx(first.t + 0.5) and later.time_remaining < first.time_remaining
+    assert _same_state(later, _fresh_state(ref))
+    _roll(sim, (sim.field.half_length - 0.3, 0.0), (3.0, 0.0))  # a goal for the home team
+    _run(ref, 0.5)
+    scored = ref.game_state()
+    assert (scored.score_home, scored.command) == (1, "KICKOFF")
+    assert _same_state(scored, _fresh_state(ref))
+    ref.award("FREEKICK", 1, spot=(1.0, -2.0))
+    moved = ref.game_state()
+    assert moved.ball_pos_fcs.tolist() == [1.0, -2.0] and _same_state(moved, _fresh_state(ref))

@@ -25,14 +25,19 @@ from omnisoccer.core.geometry import wrap_pi
 from omnisoccer.core.seeding import make_rng
 from omnisoccer.hal.frames import ActuatorCommand, SensorFrame, SensorFrames
 from omnisoccer.robot.kickers import KickerLayout
-from omnisoccer.sim.batch_io import _encoder_counts, _put_commands, _release_commands
+from omnisoccer.sim.batch_io import (
+    _encoder_counts,
+    _physics_steps,
+    _put_commands,
+    _release_commands,
+    mj_step_address,
+)
 from omnisoccer.sim.traction import (
     P_R_FREE,
     P_R_WHEEL,
     Carpet,
     TractionState,
     WheelBumps,
-    traction_step,
 )
 from omnisoccer.sim.world import build_mjcf
 
@@ -160,6 +165,9 @@ class Simulator:
         self.ball_radius = field.ball.diameter / 2
         # Views into MuJoCo's buffers, fetched once: the arrays do not move.
         self._qpos, self._qvel, self._qfrc = self.data.qpos, self.data.qvel, self.data.qfrc_applied
+        # For the compiled physics steps (sim.batch_io): mj_step's C address, the C structs'.
+        self._mj_step = mj_step_address()
+        self._model_ptr, self._data_ptr = self.model._address, self.data._address
 
         self.wheels = TractionState.from_robots(self.robot_configs)
         self.kickers = [KickerLayout.from_config(r) for r in self.robot_configs]
@@ -187,8 +195,9 @@ class Simulator:
         # cpr / (2 pi) computed per call).
         self._counts_per_rad_drive = (self._cpr_drive / (2 * np.pi))[:, None]
         self._counts_per_rad_free = (self._cpr_free / (2 * np.pi))[:, None]
+        # (N, 1) each robot's relative rolling noise of its free wheels (0: none).
         self._free_sigma = np.array(
-            [r.free_wheels.noise if r.free_wheels else 0.0 for r in self.robot_configs]
+            [[r.free_wheels.noise if r.free_wheels else 0.0] for r in self.robot_configs]
         )
         # Which robot each geom belongs to (-1: none), to see who touches the ball.
         self._geom_robot = [-1] * self.model.ngeom
@@ -520,8 +529,11 @@ class Simulator:
         if self.bumps is not None:
             self.bumps.update(self.t, self.wheels)
         self._fire_kicks()
-        w = self.wheels
-        w.free_noise[:] = self.rng.normal(size=w.free_noise.shape) * self._free_sigma[:, None]
+        # The draws of ``rng.normal(size=...)`` in place (a unit normal is a standard one),
+        # scaled by each robot's noise.
+        noise = self.wheels.free_noise
+        self.rng.standard_normal(out=noise)
+        noise *= self._free_sigma
         self.step_physics(self.steps_per_control)
         self._track_touch()
 
@@ -541,14 +553,22 @@ class Simulator:
 
     def step_physics(self, n: int = 1) -> None:
         """``n`` physics steps with the current commands."""
-        w, m, d = self.wheels, self.model, self.data
-        qpos, qvel, qfrc = self._qpos, self._qvel, self._qfrc
-        qadr, dadr, dt = self._qadr, self._dadr, self.dt
-        for _ in range(n):
-            # MuJoCo's buffers and the robots' joint addresses, then the wheel arrays
-            # (TractionState is a tuple in the kernel's order).
-            traction_step(qpos, qvel, qfrc, qadr, dadr, dt, *w)
-            mujoco.mj_step(m, d)
+        # One compiled call: mj_step at its C address on the model's and data's structs,
+        # MuJoCo's buffers and the robots' joint addresses, then the wheel arrays
+        # (TractionState is a tuple in the kernel's order).
+        _physics_steps(
+            n,
+            self._mj_step,
+            self._model_ptr,
+            self._data_ptr,
+            self._qpos,
+            self._qvel,
+            self._qfrc,
+            self._qadr,
+            self._dadr,
+            self.dt,
+            *self.wheels,
+        )
 
     def _fire_kicks(self) -> None:
         for i, (k, speed) in enumerate(self._pending_kick):
@@ -594,6 +614,12 @@ class Simulator:
         :meth:`truth` says of it, without the robots (the referee looks every tick)."""
         q, d = self._ball_q, self._ball_d
         return self._qpos[q : q + 3].copy(), self._qvel[d : d + 3].copy()
+
+    def ball_floats(self) -> tuple[list[float], list[float]]:
+        """:meth:`ball_truth` as plain floats: ``[x, y, z]`` (m, FCS) and ``[vx, vy, vz]``
+        (m/s), for the referee's per-tick scalar tests."""
+        q, d = self._ball_q, self._ball_d
+        return self._qpos[q : q + 3].tolist(), self._qvel[d : d + 3].tolist()
 
     def truth(self) -> Truth:
         """Ground truth now (for the referee, the monitor and tests; never for the robots)."""
