@@ -134,6 +134,7 @@ def test_compiled_physics_steps_equal_the_python_loop():
     robots, the ball and the wheels exactly as the Python loop of the two calls does, through
     contacts (the ball thrown at the robots) and mixed presets."""
     compiled, loop = _sim(), _sim()
+    assert compiled._direct_step  # this platform's MuJoCo: the compiled path, not the loop
     rng = np.random.default_rng(7)
     for k in range(400):
         volts = rng.uniform(-12.0, 12.0, size=compiled.wheels.voltage.shape)
@@ -153,3 +154,21 @@ def test_compiled_physics_steps_equal_the_python_loop():
     for a, b in zip(compiled.wheels, loop.wheels, strict=True):
         np.testing.assert_array_equal(a, b)
     assert np.abs(compiled.data.qpos[compiled._qadr]).max() > 0.1  # the robots did move
+
+
+def test_physics_steps_without_the_c_address_take_the_binding(monkeypatch):
+    """Where MuJoCo's library file is not found (``mj_step_address`` None: another package
+    layout), the simulator steps through the binding's loop, to the same state."""
+    import omnisoccer.sim.simulator as simulator
+
+    direct = _sim()
+    monkeypatch.setattr(simulator, "mj_step_address", lambda: None)
+    fallback = _sim()
+    assert direct._direct_step and not fallback._direct_step
+    for sim in (direct, fallback):
+        sim.wheels.voltage[:] = 6.0
+        sim.place_ball(np.array([0.3, 0.0]), np.array([-2.0, 0.0]))
+        for _ in range(50):
+            sim.step_physics(3)
+    np.testing.assert_array_equal(direct.data.qpos, fallback.data.qpos)
+    np.testing.assert_array_equal(direct.data.qvel, fallback.data.qvel)

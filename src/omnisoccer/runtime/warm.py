@@ -49,7 +49,7 @@ def warm_up_match(
         SimulatorSettings(**match, camera_source=camera_source), bytes(32), quiet
     )
     sim.warm_up()  # with images: one render
-    sim.sim.step_physics(sim.sim.steps_per_control)  # the traction kernel (a throw-away sim)
+    sim.sim.step_physics(sim.sim.steps_per_control)  # the physics-steps kernel (a throw-away sim)
     t1 = time.monotonic()
     for robot in (0, n):  # one of each team: the two presets may differ
         warm_up(RobotSettings(robot=robot, sim_port=1, station_port=1, **match))  # never opened

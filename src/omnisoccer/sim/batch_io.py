@@ -169,15 +169,19 @@ def _release_commands(tick, n_wheels, voltage, ring_volts, ring_due):  # pragma:
 
 
 @functools.cache
-def mj_step_address() -> int:
+def mj_step_address() -> int | None:
     """The C address of ``mj_step`` in the MuJoCo library the ``mujoco`` package loaded
-    (opening it again returns the loaded copy), the one its binding calls."""
+    (opening it again returns the loaded copy), the one its binding calls; None where no
+    such library file lies beside the package (a framework build, another layout): the
+    simulator then steps through the binding."""
     here = Path(mujoco.__file__).parent
-    libs = [
-        p for name in ("libmujoco.so*", "libmujoco*.dylib", "mujoco*.dll") for p in here.glob(name)
-    ]
-    lib = libs[0]
-    return ctypes.cast(ctypes.CDLL(str(lib)).mj_step, ctypes.c_void_p).value
+    for name in ("libmujoco.so*", "libmujoco*.dylib", "mujoco*.dll"):
+        for lib in sorted(here.glob(name)):
+            try:
+                return ctypes.cast(ctypes.CDLL(str(lib)).mj_step, ctypes.c_void_p).value
+            except (OSError, AttributeError):  # not loadable, or no such symbol
+                continue
+    return None
 
 
 def physics_steps_reference(

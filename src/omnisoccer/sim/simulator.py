@@ -31,6 +31,7 @@ from omnisoccer.sim.batch_io import (
     _put_commands,
     _release_commands,
     mj_step_address,
+    physics_steps_reference,
 )
 from omnisoccer.sim.traction import (
     P_R_FREE,
@@ -166,8 +167,14 @@ class Simulator:
         # Views into MuJoCo's buffers, fetched once: the arrays do not move.
         self._qpos, self._qvel, self._qfrc = self.data.qpos, self.data.qvel, self.data.qfrc_applied
         # For the compiled physics steps (sim.batch_io): mj_step's C address, the C structs'.
-        self._mj_step = mj_step_address()
-        self._model_ptr, self._data_ptr = self.model._address, self.data._address
+        # None where either is unknown (see mj_step_address): the binding's loop instead.
+        address, model_ptr, data_ptr = (
+            mj_step_address(),
+            getattr(self.model, "_address", None),
+            getattr(self.data, "_address", None),
+        )
+        self._direct_step = None not in (address, model_ptr, data_ptr)
+        self._mj_step, self._model_ptr, self._data_ptr = address, model_ptr, data_ptr
 
         self.wheels = TractionState.from_robots(self.robot_configs)
         self.kickers = [KickerLayout.from_config(r) for r in self.robot_configs]
@@ -553,6 +560,11 @@ class Simulator:
 
     def step_physics(self, n: int = 1) -> None:
         """``n`` physics steps with the current commands."""
+        if not self._direct_step:
+            physics_steps_reference(
+                n, self.model, self.data, self._qadr, self._dadr, self.dt, self.wheels
+            )
+            return
         # One compiled call: mj_step at its C address on the model's and data's structs,
         # MuJoCo's buffers and the robots' joint addresses, then the wheel arrays
         # (TractionState is a tuple in the kernel's order).
