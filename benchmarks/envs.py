@@ -6,7 +6,9 @@ referee, cameras, every robot's agent, the ground stations). Per environment: ``
 PettingZoo ``omnisoccer_v0`` (4 agents), all in the default realistic world with the fast
 camera model, plus ``Shoot-v0`` in the ideal world and with the cheaper fidelity option
 ``stack="truth"`` (perception from the simulator; ``shoot_stack_truth``, not a default). Resets
-(a new match per episode) are counted in the rate and timed apart.
+(a new match per episode) are counted in the rate and timed apart. Each environment first
+takes ``WARMUP_STEPS`` random steps, untimed: the first environment's are where the process
+loads its compiled kernels from their cache (``warmup_s``: those steps' wall time).
 
 Prints one JSON object as its last line: ``<env>_steps_per_s`` (wall), ``<env>_steps_per_s_cpu``
 (this process's CPU time: on a shared machine, what one core of it gives),
@@ -38,6 +40,9 @@ from pathlib import Path
 import numpy as np
 
 from _revision import add_arguments, alternate, export, ratios
+
+#: Random steps each environment takes, untimed, before it is measured.
+WARMUP_STEPS = 100
 
 
 def _measure(env, steps: int, seed: int, parallel: bool = False) -> dict:
@@ -142,6 +147,12 @@ def main() -> None:
     out: dict = {"steps": steps, "load_average_start": round(os.getloadavg()[0], 2)}
     for name, (make, parallel) in cases().items():
         env = make()
+        # Untimed first steps (as the lock step's worker takes): the process's first calls
+        # load the compiled kernels from their cache, once per process, not per step.
+        t0 = time.perf_counter()
+        _measure(env, WARMUP_STEPS, 1, parallel)
+        if "warmup_s" not in out:
+            out["warmup_s"] = round(time.perf_counter() - t0, 2)
         r = _measure(env, steps if name != "keep" else steps // 3, 0, parallel)
         for k, v in r.items():
             if k != "reset_ms_median" or name == "shoot":
