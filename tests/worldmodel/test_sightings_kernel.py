@@ -16,11 +16,10 @@ from omnisoccer.core.config import load_field
 from omnisoccer.core.field import FieldGeometry
 from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection, with_arrays
 from omnisoccer.net.messages import MAX_BALLS, MAX_OBSTACLES, MessageError, _check_rows
-from omnisoccer.vision.filters import PoseError, field_box, reject_outside_field
+from omnisoccer.vision.filters import FIELD_MARGIN_M, PoseError, field_box, reject_outside_field
 from omnisoccer.worldmodel import sightings
 from omnisoccer.worldmodel.sensor import SensorModel
 from omnisoccer.worldmodel.sightings import (
-    _FIELD_MARGIN_M,
     _remainder,
     _rows_valid,
     observation_from_detections,
@@ -217,7 +216,7 @@ def test_compiled_rows_check_is_the_messages() -> None:
 
 def test_the_compiled_fields_margin_is_field_boxs() -> None:
     default = inspect.signature(field_box).parameters["margin"].default
-    assert default == _FIELD_MARGIN_M
+    assert default == FIELD_MARGIN_M
     assert inspect.signature(reject_outside_field).parameters["margin"].default == default
 
 

@@ -17,13 +17,16 @@ from omnisoccer.core.kernel_args import kernel_array
 from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.vision.kernels import points_in_field_rcs
 
+#: How far beyond the outer lines (m) a detection may lie and still be kept, by default.
+FIELD_MARGIN_M = 0.25
+
 
 class PoseError(ValueError):
     """A pose that is not a finite (3,) ``[x, y, theta]`` (m, rad, FCS)."""
 
 
 def field_box(
-    pose: ArrayLike, geometry: FieldGeometry, margin: float = 0.25
+    pose: ArrayLike, geometry: FieldGeometry, margin: float = FIELD_MARGIN_M
 ) -> tuple[float, float, float, float, float, float, float]:
     """The numbers :func:`reject_outside_field` tests a detection with: a point ``d (cos b,
     sin b)`` (m, RCS) stays when ``|d| <= near``, or else when ``|x + c u - s v| <= lx`` and
@@ -61,7 +64,7 @@ def reject_outside_field(
     detections: Detections,
     pose: ArrayLike,
     geometry: FieldGeometry,
-    margin: float = 0.25,
+    margin: float = FIELD_MARGIN_M,
     lines: bool = True,
 ) -> Detections:
     """Drop balls, obstacles and line points that would lie outside the field.

@@ -49,12 +49,9 @@ from omnisoccer.net.messages import (
     OBSTACLE_COLUMNS,
     Observation,
 )
-from omnisoccer.vision.filters import field_box, reject_outside_field
+from omnisoccer.vision.filters import FIELD_MARGIN_M, field_box, reject_outside_field
 from omnisoccer.worldmodel.sensor import MIN_SIGMA_M, OCCLUDED_CONFIDENCE, SensorModel
 
-#: How far beyond the outer lines (m) a sighting may lie: the margin ``field_box`` and
-#: ``reject_outside_field`` take by default.
-_FIELD_MARGIN_M = 0.25
 _F64 = np.dtype(np.float64)
 _TEAM = attrgetter("team")
 
@@ -159,7 +156,7 @@ def observation_from_detections(
         else:
             box = (0.0, 0.0, 0.0)
             if field is not None:
-                box = (1.0, field.half_length + _FIELD_MARGIN_M, field.half_width + _FIELD_MARGIN_M)
+                box = (1.0, field.half_length + FIELD_MARGIN_M, field.half_width + FIELD_MARGIN_M)
             tables, scalars = model.tables
             ok, pose, vel, balls, obstacles = _sighting_rows(
                 ball_array,
