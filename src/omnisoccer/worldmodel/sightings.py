@@ -41,6 +41,7 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
+from omnisoccer.core.kernel_args import kernel_array
 from omnisoccer.hal.detections import BallDetection, Detections, ObstacleDetection
 from omnisoccer.net.messages import (
     BALL_COLUMNS,
@@ -166,7 +167,7 @@ def observation_from_detections(
                 vel,
                 move,
                 lag,
-                cov,
+                kernel_array(cov),  # the kernel reads it; the message keeps ``cov`` itself
                 box,
                 tables,
                 scalars,
@@ -269,15 +270,14 @@ def observation_python(
 
 
 def _kernel_array(x: object, shape: tuple[int, ...]) -> NDArray[np.float64] | None:
-    """``x`` as a C-contiguous native float64 array of ``shape`` for the compiled path:
-    ``x`` itself if it is one, else a converted copy; None if it has another shape or is
-    not numbers (the twin's way then)."""
-    if not (type(x) is np.ndarray and x.dtype == _F64 and x.flags.c_contiguous):
-        try:
-            x = np.ascontiguousarray(x, dtype=np.float64)
-        except (TypeError, ValueError):
-            return None
-    return x if x.shape == shape else None  # type: ignore[union-attr]
+    """``x`` as the compiled path takes it (:func:`~omnisoccer.core.kernel_args.kernel_array`:
+    C-contiguous, writable float64, so the kernel has one variant whoever calls), or None if
+    it has another shape or is not numbers (the twin's way then)."""
+    try:
+        x = kernel_array(x)
+    except (TypeError, ValueError):
+        return None
+    return x if x.shape == shape else None
 
 
 @functools.cache
