@@ -13,6 +13,7 @@ from omnisoccer.net.messages import (
     MessageError,
     Observation,
     Teammates,
+    WorldModel,
     ball_rows,
     obstacle_rows,
 )
@@ -139,6 +140,37 @@ def test_owned_table_columns_as_the_constructor() -> None:
     assert _error(Teammates.owned, **(cols | {"confidence": np.array([2.0, 0.0])})) == _error(
         Teammates, **(cols | {"confidence": np.array([2.0, 0.0])})
     )
+
+
+def test_sealed_arrays_keeps_them_and_checks_the_rest_as_the_constructor() -> None:
+    def cols(**changes) -> dict:
+        base = {
+            "robot": [1, 2],
+            "pose_fcs": np.arange(6.0).reshape(2, 3),
+            "vel_fcs": np.zeros((2, 3)),
+            "confidence": np.array([0.5, 1.0]),
+            "ball_engaged": np.array([-1, 0]),
+            "role": ["attacker", ""],
+        }
+        return base | changes
+
+    given = cols()
+    a, b = Teammates._sealed_arrays(**given), Teammates(**cols())
+    assert a.robot == b.robot == (1, 2) and a.ball_engaged == b.ball_engaged == (-1, 0)
+    assert a.role == b.role == ("attacker", "")
+    for name in ("pose_fcs", "vel_fcs", "confidence"):
+        kept = getattr(a, name)
+        assert kept is given[name] and not kept.flags.writeable
+        assert np.array_equal(kept, getattr(b, name))
+    for bad in (
+        {"confidence": np.array([2.0, 0.0])},  # out of [0, 1]
+        {"robot": [1, 2, 3]},  # columns of two lengths
+    ):
+        assert _error(Teammates._sealed_arrays, **cols(**bad)) == _error(Teammates, **cols(**bad))
+    world = {"team": 0, "t": 1.0, "ball_pos_fcs": np.array([1.0, 2.0])}
+    world |= {"ball_vel_fcs": np.zeros(2), "ball_sigma": 0.1, "ball_confidence": 1.5}
+    assert "ball_confidence = 1.5" in _error(WorldModel._sealed_arrays, **world)
+    assert _error(WorldModel._sealed_arrays, **world) == _error(WorldModel, **world)
 
 
 def test_assignment_rows_are_the_constructed_ones() -> None:

@@ -73,7 +73,9 @@ def test_track_frames_equals_its_twin():
         assert got[1:3] == (want_next, want_t)
         # the report: the tracks as ObstacleTracker.objects(t) then gives them
         dt = 0.0 if math.isnan(want_t) else max(0.0, 1.15 - want_t)
-        for a, b in zip(got[3], _report(buf, got[0], 1.15, dt, TRACK_RULES, 0.2), strict=True):
+        report = _report(buf, got[0], 1.15, dt, TRACK_RULES, 0.2)
+        for a, b in zip(got[3][:5], report[:5], strict=True):
             assert a.shape == b.shape and np.array_equal(a, b)
+        assert got[3][5] is report[5] is True
         seen += got[0]
     assert seen > 30

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from omnisoccer.net.messages import MessageError, Opponents
 from omnisoccer.worldmodel.tracks import (
     _confidence,
     _exclude,
@@ -13,6 +14,7 @@ from omnisoccer.worldmodel.tracks import (
     _prune,
     _report,
     _update_frames,
+    opponents_table,
 )
 from omnisoccer.worldmodel.tracks_reference import (
     TrackRows,
@@ -134,8 +136,40 @@ def test_confidence_and_report_equal_their_twins():
             assert _confidence(h, s, 1.0, 3, 2.0) == confidence_reference(h, s, 1.0, 3, 2.0)
         got = _report(tuple(tr), len(tr.ids), 1.0, 0.1, _rules(), 0.2)
         want = report_reference(tr, 1.0, 0.1, 3, 2.0, 0.2)
-        for g, w in zip(got, want, strict=True):
+        for g, w in zip(got[:5], want[:5], strict=True):
             np.testing.assert_allclose(g, w, **TIGHT)
+        assert got[5] is want[5] is True
+
+
+def test_report_says_whether_it_is_finite_as_its_twin():
+    rng = np.random.default_rng(55)
+    tr = _tracks(rng, 6)
+    tr.hits[:] = 6  # all confirmed and seen recently: every track reported
+    tr.t_seen[:] = 1.0
+    tr.vel[2, 1] = np.inf  # its predicted position: not finite
+    got = _report(tuple(tr), len(tr.ids), 1.0, 0.1, _rules(), 0.2)
+    want = report_reference(tr, 1.0, 0.1, 3, 2.0, 0.2)
+    assert len(got[0]) == 6 and got[5] is want[5] is False
+    # its table: the constructor's error for the constructor's arrays
+    with pytest.raises(MessageError) as seen:
+        opponents_table(got)
+    with pytest.raises(MessageError) as constructed:
+        Opponents(tuple(got[0].tolist()), *(a.copy() for a in got[1:5]))
+    assert str(seen.value) == str(constructed.value)
+
+
+def test_a_finite_reports_table_is_the_constructed_one_and_keeps_its_arrays():
+    rng = np.random.default_rng(56)
+    tr = _tracks(rng, 6)
+    tr.hits[:] = 6
+    report = _report(tuple(tr), len(tr.ids), 1.0, 0.1, _rules(), 0.2)
+    table = opponents_table(report)
+    want = Opponents(tuple(report[0].tolist()), *(a.copy() for a in report[1:5]))
+    assert table.track == want.track
+    for name, kept in zip(("pos_fcs", "vel_fcs", "sigma", "confidence"), report[1:5], strict=True):
+        got = getattr(table, name)
+        assert got is kept and not got.flags.writeable
+        assert np.array_equal(got, getattr(want, name))
 
 
 @pytest.mark.parametrize("max_tracks", [2, 8], ids=["over_max", "within_max"])

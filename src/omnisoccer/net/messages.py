@@ -57,8 +57,9 @@ import dataclasses
 import functools
 import math
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
+from operator import itemgetter
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
@@ -345,6 +346,8 @@ class _Plan(NamedTuple):
         columns: a table's columns (:class:`_Table`): the init fields but its ``_HEADER``
             ones; empty for any other message.
         tuples: the columns that are tuples (not arrays).
+        column_values: a table's column values from its fields' dict, one tuple in
+            ``columns``' order (None for any other message).
         shapes: ``(name, ndim, skip, tail)`` of each array field, in declaration order,
             for :meth:`_Message.owned`'s shape test: an array ``a`` has the field's shape iff
             ``a.ndim == ndim and a.shape[skip:] == tail`` (``skip`` 1 with any number of
@@ -356,6 +359,7 @@ class _Plan(NamedTuple):
     arrays: tuple[tuple[int, str, tuple[int, ...]], ...]
     columns: tuple[str, ...]
     tuples: tuple[str, ...]
+    column_values: Callable[[dict[str, Any]], tuple[Any, ...]] | None
     shapes: tuple[tuple[str, int, int, tuple[int, ...]], ...]
 
 
@@ -372,8 +376,17 @@ def _plan(cls: type[_Message]) -> _Plan:
         arrays,
         columns,
         tuple(n for n in columns if n not in shapes),
+        _values_of(columns) if columns else None,
         tuple((n, len(s), int(s[0] == -1), s[s[0] == -1 :]) for _, n, s in arrays),
     )
+
+
+def _values_of(names: tuple[str, ...]) -> Callable[[dict[str, Any]], tuple[Any, ...]]:
+    """A function of a dict that gives its values of ``names`` as one tuple, in order."""
+    if len(names) == 1:
+        (name,) = names
+        return lambda d: (d[name],)
+    return itemgetter(*names)
 
 
 class _Message:
@@ -450,13 +463,17 @@ class _Message:
             TypeError: a field missing or unknown.
         """
         plan, owner = _plan(cls), cls.__name__
-        if fields.keys() != plan.keys:
+        # In declaration order: the keywords' own dict when they came so (it is this call's;
+        # every field then, none unknown).
+        if tuple(fields) == plan.names:
+            out = fields
+        elif fields.keys() != plan.keys:
             raise TypeError(
                 f"{owner}.owned: needs every field; missing {set(plan.keys - fields.keys())}, "
                 f"unknown {set(fields.keys() - plan.keys)}"
             )
-        # In declaration order: the keywords' own dict when they came so (it is this call's).
-        out = fields if tuple(fields) == plan.names else {n: fields[n] for n in plan.names}
+        else:
+            out = {n: fields[n] for n in plan.names}
         for name in plan.tuples:  # a table's tuple columns, as the constructor
             v = out[name]
             if type(v) is not tuple:
@@ -503,6 +520,33 @@ class _Message:
             obj._check()
         except MessageError:
             return cls(**fields)  # raises the constructor's error (or, on overflow, builds)
+        return obj
+
+    @classmethod
+    def _sealed_arrays(cls, **fields: Any) -> Any:
+        """The message of ``fields`` (every init field by name, in declaration order) whose
+        arrays its producer made and checked itself: each a fresh C-contiguous native float64
+        array of its declared shape that nobody else holds (as :meth:`owned` keeps them),
+        every value finite. Only the other invariants are checked here (a table's tuple
+        columns become tuples, then ``_check``; a field that breaks one sends the whole to
+        the constructor, for its error word for word); the arrays are frozen and kept.
+
+        For a compiled producer that checks the finiteness of what it makes in the same pass
+        (the opponent tracks' report, ``worldmodel.tracks``). Anyone else: :meth:`owned`.
+        """
+        plan = _plan(cls)
+        for name in plan.tuples:  # a table's tuple columns, as the constructor
+            v = fields[name]
+            if type(v) is not tuple:
+                fields[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
+        obj = object.__new__(cls)
+        obj.__dict__.update(fields)
+        try:
+            obj._check()
+        except MessageError:
+            return cls(**fields)  # raises the constructor's error
+        for _, name, _ in plan.arrays:
+            fields[name].setflags(write=False)
         return obj
 
     def replace(self, **changes: Any) -> Any:
@@ -676,9 +720,9 @@ class _Table(_Message):
         return len(self.__dict__[_plan(type(self)).columns[0]])
 
     def _check(self) -> None:
-        columns, fields = _plan(type(self)).columns, self.__dict__
-        lengths = [len(fields[k]) for k in columns]
-        n = lengths[0]
+        plan, fields = _plan(type(self)), self.__dict__
+        lengths = list(map(len, plan.column_values(fields)))  # type: ignore[misc]
+        n, columns = lengths[0], plan.columns
         if n > MAX_ROWS or lengths.count(n) != len(lengths):
             raise MessageError(
                 f"{type(self).__name__}: columns of lengths "

@@ -472,18 +472,22 @@ def _confidence(hits, t_seen, t, confirm_hits, tau):  # pragma: no cover - compi
     return min(1.0, hits / (2.0 * confirm_hits)) * math.exp(-max(0.0, t - t_seen) / tau)
 
 
-def opponents_table(report: tuple[NDArray, ...]) -> Opponents:
-    """The table of a report ``(ids, pos, vel, sigma, conf)`` that ``_report`` just made."""
-    ids, pos, vel, sigma, conf = report
-    # The kernel's fresh arrays: the table keeps them (the constructor's checks, no copies).
-    return Opponents.owned(track=ids, pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf)
+def opponents_table(report: tuple) -> Opponents:
+    """The table of a report ``(ids, pos, vel, sigma, conf, finite)`` that ``_report`` just
+    made."""
+    ids, pos, vel, sigma, conf, finite = report
+    # The kernel's fresh arrays: the table keeps them. Checked finite in the kernel: only the
+    # table's other rules are checked here; else the constructor's checks (Opponents.owned).
+    table = Opponents._sealed_arrays if finite else Opponents.owned
+    return table(track=ids, pos_fcs=pos, vel_fcs=vel, sigma=sigma, confidence=conf)
 
 
 @njit(cache=True)
 def _report(bufs, n, t, dt, rules, min_confidence):  # pragma: no cover - compiled
     """The confirmed tracks at least ``min_confidence`` confident at ``t`` (s), most confident
     first (ties by row): their ids, positions predicted ``dt`` (s) on, low-passed
-    velocities, sigmas and confidences (at most 1)."""
+    velocities, sigmas and confidences (at most 1), the arrays fresh, and whether every
+    value of those four float arrays is finite."""
     ids, pos, vel, vel_smooth, p, hits, t_seen = bufs
     _, _, _, _, _, _, _, confirm_hits, _, tau = rules
     rows = np.empty(n, np.int64)
@@ -505,7 +509,11 @@ def _report(bufs, n, t, dt, rules, min_confidence):  # pragma: no cover - compil
         out_pos[r, 1] = pos[i, 1] + dt * vel[i, 1]
         out_vel[r, 0], out_vel[r, 1] = vel_smooth[i, 0], vel_smooth[i, 1]
         sigma[r] = math.sqrt(p[i, 0])
-    return ids[rows], out_pos, out_vel, sigma, conf
+    total = 0.0  # finite iff every value is (barring overflow: then the table's own checks)
+    for r in range(m):
+        total += out_pos[r, 0] + out_pos[r, 1] + out_vel[r, 0] + out_vel[r, 1]
+        total += sigma[r] + conf[r]
+    return ids[rows], out_pos, out_vel, sigma, conf, math.isfinite(total)
 
 
 @njit(cache=True)

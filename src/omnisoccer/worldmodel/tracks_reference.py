@@ -218,21 +218,22 @@ def _confidences(tracks: TrackRows, t: float, confirm_hits: int, tau: float) -> 
 
 def report_reference(
     tracks: TrackRows, t: float, dt: float, confirm_hits: int, tau: float, min_confidence: float
-) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray]:
+) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray, bool]:
     """The tracks with at least ``confirm_hits`` hits and confidence at least
     ``min_confidence`` at ``t``, most confident first (equal ones by row): ids, positions
     predicted ``dt`` (s) on ``pos + dt vel``, low-passed velocities, sigmas ``sqrt(p00)`` and
-    confidences (capped at 1)."""
+    confidences (capped at 1); and whether the last four are finite everywhere."""
     conf = _confidences(tracks, t, confirm_hits, tau)
     rows = np.flatnonzero((tracks.hits >= confirm_hits) & (conf >= min_confidence))
     rows = rows[np.argsort(-conf[rows], kind="stable")]
-    return (
-        tracks.ids[rows],
+    floats = (
         tracks.pos[rows] + dt * tracks.vel[rows],
         tracks.vel_smooth[rows],
         np.sqrt(tracks.p[rows, 0]),
         np.minimum(1.0, conf[rows]),
     )
+    finite = all(bool(np.isfinite(a).all()) for a in floats)
+    return (tracks.ids[rows], *floats, finite)
 
 
 def prune_reference(
