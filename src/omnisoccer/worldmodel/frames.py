@@ -99,15 +99,19 @@ class FrameBatch:
             no.append(no[-1] + len(o.obstacles))
         # Always fresh (writeable) arrays, even for one frame: the compiled kernels then see
         # one array type, and no cycle of a single robot compiles a variant while playing.
-        return cls(
-            obs,
-            rows,
-            np.array(flat, float).reshape(len(obs), 12),
-            np.concatenate([o.balls for o in obs]),
-            np.array(nb),
-            np.concatenate([o.obstacles for o in obs]),
-            np.array(no),
+        # The instance's dict filled directly: the frozen constructor sets each field through
+        # object.__setattr__, several times the cost (a station builds one batch a cycle).
+        batch = object.__new__(cls)
+        batch.__dict__.update(
+            obs=obs,
+            rows=rows,
+            info=np.array(flat, float).reshape(len(obs), 12),
+            balls=np.concatenate([o.balls for o in obs]),
+            ball_first=np.array(nb),
+            obstacles=np.concatenate([o.obstacles for o in obs]),
+            obstacle_first=np.array(no),
         )
+        return batch
 
     @property
     def t(self) -> NDArray[np.float64]:

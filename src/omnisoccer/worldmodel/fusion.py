@@ -310,6 +310,9 @@ def _track_frames(
     return n, next_id, t_now, _report(bufs, n, t, dt, rules, report_confidence)
 
 
+#: A ball at rest, or none: zero (m, m/s) on both axes.
+_STILL = (0.0, 0.0)
+
 _TIME_ROBOT = attrgetter("t", "robot")  # an observation's order in a cycle: (time, robot)
 
 
@@ -396,18 +399,21 @@ class StationFusion:
         p = self.params
         mates = self.teammates(t)
         opps = self.opponents.objects(t) if opponents is None else opponents
-        if self.ball.initialised and self.ball.age(t) <= p.ball_timeout_s:
-            bpos = np.array(self.ball.position_at(t))  # the filter's prediction to t
-            bvel = np.array(self.ball.vel_smooth)
-            bconf = math.exp(-max(0.0, self.ball.age(t)) / p.ball_tau_s)
-            bsig = self.ball.sigma
-        elif self.ball.initialised:  # lost: its last estimate, with zero confidence
-            bpos, bvel, bconf, bsig = np.array(self.ball.pos), np.zeros(2), 0.0, 10.0
+        ball = self.ball
+        age = ball.age(t)
+        if ball.initialised and age <= p.ball_timeout_s:
+            pos, vel = ball.position_at(t), ball.vel_smooth  # the filter's prediction to t
+            bconf = math.exp(-max(0.0, age) / p.ball_tau_s)
+            bsig = ball.sigma
+        elif ball.initialised:  # lost: its last estimate, with zero confidence
+            pos, vel, bconf, bsig = ball.pos, _STILL, 0.0, 10.0
         else:
-            bpos, bvel, bconf, bsig = np.zeros(2), np.zeros(2), 0.0, 10.0
+            pos, vel, bconf, bsig = _STILL, _STILL, 0.0, 10.0
+        bpos, bvel = np.array(pos, float), np.array(vel, float)
         owner = ball_owner(bpos, mates, opps, self.team, p.owner_distance_m) if bconf > 0 else -1
-        # Fresh arrays of ours: the model keeps them (the constructor's checks, no copies).
-        return WorldModel.owned(
+        # Fresh arrays of ours: the model keeps them, finite (else the constructor's checks).
+        finite = math.isfinite(pos[0] + pos[1] + vel[0] + vel[1])
+        return (WorldModel._sealed_arrays if finite else WorldModel.owned)(
             team=self.team,
             t=t,
             ball_pos_fcs=bpos,
@@ -441,8 +447,9 @@ class StationFusion:
             roles.append(m.role)
         pose, vel = np.array(poses, float), np.array(vels, float)
         pose.shape = vel.shape = (len(robots), 3)  # in place: each array stays its own base
-        # Fresh arrays of ours: the table keeps them (the constructor's checks, no copies).
-        return Teammates.owned(
+        # Fresh arrays of ours: the table keeps them, finite (else the constructor's checks).
+        finite = math.isfinite(sum(poses) + sum(vels) + sum(conf))
+        return (Teammates._sealed_arrays if finite else Teammates.owned)(
             robot=tuple(robots),
             pose_fcs=pose,
             vel_fcs=vel,

@@ -194,12 +194,16 @@ class LocalWorldModel:
             if own_ball:
                 b = self._own.ball
                 pos = np.array(b.extrapolate(t, self.params.extrapolate_min_speed_mps))
+                vel = np.array(b.vel_smooth)
+                # Fresh and ours: frozen, the model keeps them (checked, not copied).
+                pos.setflags(write=False)
+                vel.setflags(write=False)
                 owner = ball_owner(
                     pos, w.teammates, w.opponents, self.team, self._own.params.owner_distance_m
                 )
                 w = w.replace(
                     ball_pos_fcs=pos,
-                    ball_vel_fcs=np.array(b.vel_smooth),
+                    ball_vel_fcs=vel,
                     ball_sigma=b.sigma,
                     ball_confidence=1.0,
                     ball_owner=owner,

@@ -127,12 +127,12 @@ class OffsetBallFilter:
         """Predicted ball position (m) at ``t`` (s) without changing the filter; the velocity
         shrunk by its significance (``vel_significance``)."""
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
-        vx, vy = float(self.x[2]), float(self.x[3])
+        px, py, vx, vy = self.x[:4].tolist()
         if self.vel_significance > 0:
             v2 = vx * vx + vy * vy
-            noise = self.vel_significance * 0.5 * float(self.P[2, 2] + self.P[3, 3])
+            noise = self.vel_significance * 0.5 * (self.P.item(2, 2) + self.P.item(3, 3))
             dt *= v2 / (v2 + noise) if v2 + noise > 0 else 1.0
-        return float(self.x[0] + dt * vx), float(self.x[1] + dt * vy)
+        return px + dt * vx, py + dt * vy
 
     # ------------------------------------------------------------ verbs
     def predict(self, t: float) -> None:
