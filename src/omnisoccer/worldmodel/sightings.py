@@ -159,7 +159,10 @@ def observation_from_detections(
             if field is not None:
                 box = (1.0, field.half_length + FIELD_MARGIN_M, field.half_width + FIELD_MARGIN_M)
             tables, scalars = model.tables
-            ok, pose, vel, balls, obstacles = _sighting_rows(
+            # The message's pose and velocity, filled by the kernel: arrays made here cost
+            # less than a kernel's returned ones (numba boxes each it returns).
+            pose_out, vel_out = np.empty(3), np.empty(3)
+            ok, balls, obstacles = _sighting_rows(
                 ball_array,
                 obstacle_array,
                 teams,
@@ -173,16 +176,18 @@ def observation_from_detections(
                 scalars,
                 MAX_BALLS,
                 MAX_OBSTACLES,
+                pose_out,
+                vel_out,
             )
             if ok:  # every array fresh (cov: read-only and its own) and checked
                 return Observation._sealed(
                     robot,
                     team,
                     detections.t,
-                    pose,
+                    pose_out,
                     cov,
                     _unit(pose_confidence),
-                    vel,
+                    vel_out,
                     balls,
                     obstacles,
                     ball_engaged,
@@ -360,6 +365,8 @@ def _sighting_rows(
     scalars,
     max_balls,
     max_obstacles,
+    p,
+    v,
 ):  # pragma: no cover - compiled
     """:func:`observation_python`'s arrays in one compiled pass: from ``balls`` (kb, 3)
     ``[bearing, distance, confidence]`` and ``obstacles`` (ko, 4) ``[bearing, distance,
@@ -373,19 +380,19 @@ def _sighting_rows(
     (``SensorModel.tables``): the same operations in the same order (Python's ``max``,
     ``min``, ``bisect_right`` and ``math.remainder`` exactly).
 
-    Returns ``(ok, pose, velocity, ball rows, obstacle rows)``, the arrays fresh; ``ok``
-    only if every input number used and every output is finite and the rows hold the
-    message's rules (``_rows_valid``); else the twin's way.
+    Fills ``p`` (3,) with the pose (moved) and ``v`` (3,) with the velocity; returns ``(ok,
+    ball rows, obstacle rows)``, the arrays fresh; ``ok`` only if every input number used
+    and every output is finite and the rows hold the message's rules (``_rows_valid``); else
+    the twin's way.
     """
     empty_b, empty_o = np.empty((0, 8)), np.empty((0, 10))
     x, y, th = pose[0], pose[1], pose[2]
-    p, v = np.empty(3), np.empty(3)
     for i in range(3):
         v[i] = vel[i]
         p[i] = pose[i] - vel[i] * lag if move else pose[i]
     tau = 2.0 * math.pi
     if not (math.isfinite(x + y + th) and math.isfinite(p[2]) and _finite(cov)):
-        return False, p, v, empty_b, empty_o
+        return False, empty_b, empty_o
     if move:
         p[2] = _remainder(p[2], tau)
     # field_box's numbers (an object nearer than ``near`` lies inside whatever its bearing)
@@ -401,7 +408,7 @@ def _sighting_rows(
         and _finite(obstacles)
         and math.isfinite(v[0] + v[1] + v[2])
     ):
-        return False, p, v, empty_b, empty_o
+        return False, empty_b, empty_o
     bxs, brad, bslope, btan, btslope, oxs, orad, oslope, otan, otslope = tables
     bearing_sigma, occluded_rel, obstacle_bearing_sigma = scalars
     kb = _kept(balls, kbox, max_balls)
@@ -433,7 +440,7 @@ def _sighting_rows(
         out_o[r, 8] = _max(obstacles[i, 2] / 2, 0.05)
         out_o[r, 9] = teams[i]
     ok = _rows_valid(out_b, max_balls) and _rows_valid(out_o, max_obstacles)
-    return ok, p, v, out_b, out_o
+    return ok, out_b, out_o
 
 
 @njit(cache=True)
