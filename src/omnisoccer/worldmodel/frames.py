@@ -101,14 +101,19 @@ class FrameBatch:
         # one array type, and no cycle of a single robot compiles a variant while playing.
         # The instance's dict filled directly: the frozen constructor sets each field through
         # object.__setattr__, several times the cost (a station builds one batch a cycle).
+        if len(obs) == 1:  # one frame (a cycle of a one-robot team): its rows' copies
+            balls, obstacles = obs[0].balls.copy(), obs[0].obstacles.copy()
+        else:
+            balls = np.concatenate([o.balls for o in obs])
+            obstacles = np.concatenate([o.obstacles for o in obs])
         batch = object.__new__(cls)
         batch.__dict__.update(
             obs=obs,
             rows=rows,
             info=np.array(flat, float).reshape(len(obs), 12),
-            balls=np.concatenate([o.balls for o in obs]),
+            balls=balls,
             ball_first=np.array(nb),
-            obstacles=np.concatenate([o.obstacles for o in obs]),
+            obstacles=obstacles,
             obstacle_first=np.array(no),
         )
         return batch
