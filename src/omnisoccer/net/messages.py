@@ -531,8 +531,10 @@ class _Message:
         columns become tuples, then ``_check``; a field that breaks one sends the whole to
         the constructor, for its error word for word); the arrays are frozen and kept.
 
-        For a compiled producer that checks the finiteness of what it makes in the same pass
-        (the opponent tracks' report, ``worldmodel.tracks``). Anyone else: :meth:`owned`.
+        For a producer that checks the finiteness of what it makes itself: the opponent
+        tracks' report in the kernel that makes it (``worldmodel.tracks``), the station's
+        ball and teammates as the Python floats it builds them from (``worldmodel.fusion``).
+        Anyone else: :meth:`owned`.
         """
         plan = _plan(cls)
         for name in plan.tuples:  # a table's tuple columns, as the constructor
