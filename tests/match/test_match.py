@@ -207,3 +207,49 @@ def test_four_minute_matches_in_the_realistic_world():
         assert r["opponents_right_fraction_when_seen"] >= 0.9
         assert r["role_changes_per_robot_per_minute"] <= 3.0
     assert all(sum(r["score"][side] for r in results) > 0 for side in ("home", "away"))
+
+
+def _on_tick_arrays_reference(stats, dt, poses, ball):
+    """The statistics' per-tick step on arrays: NumPy's hypot of every robot."""
+    import math
+
+    from omnisoccer.match.stats import POSSESSION_RADIUS_M, ROTATION_DEADBAND_RAD
+
+    stats.seconds += dt
+    headings = poses[:, 2].tolist()
+    if stats._anchor is None:
+        stats._anchor = list(headings)
+    for i, h in enumerate(headings):
+        d = math.pi - (math.pi - (h - stats._anchor[i])) % (2 * math.pi)
+        if abs(d) >= ROTATION_DEADBAND_RAD:
+            stats.rotation_rad[i] += abs(d)
+            stats._anchor[i] = h
+    dist = np.hypot(poses[:, 0] - ball[0], poses[:, 1] - ball[1])
+    i = int(dist.argmin())
+    if dist[i] < POSSESSION_RADIUS_M:
+        stats.possession_s[stats.team_of[i]] += dt
+
+
+def test_the_per_tick_statistics_on_floats_equal_the_array_version():
+    # Random walks with the ball passing near robots, some right at the possession radius.
+    from omnisoccer.match.stats import MatchStats
+
+    rng = np.random.default_rng(5)
+    team_of = np.array([0, 0, 1, 1])
+    fast, ref = (MatchStats(4, team_of, ["omni3"] * 4) for _ in range(2))
+    poses = rng.uniform(-2, 2, (4, 3))
+    near = 0
+    for k in range(3000):
+        poses[:, :2] += rng.normal(0, 0.05, (4, 2))
+        poses[:, 2] = np.pi - np.mod(np.pi - (poses[:, 2] + rng.normal(0, 0.1, 4)), 2 * np.pi)
+        ball = np.r_[poses[k % 4, :2] + rng.normal(0, 0.3, 2), 0.11]
+        if k % 7 == 0:  # exactly on the radius
+            a = rng.uniform(-np.pi, np.pi)
+            ball[:2] = poses[k % 4, :2] + 0.5 * np.array([np.cos(a), np.sin(a)])
+        near += np.hypot(*(poses[:, :2] - ball[:2]).T).min() < 0.5
+        fast.on_tick(0.0, 0.005, poses, ball)
+        _on_tick_arrays_reference(ref, 0.005, poses, ball)
+    assert 300 < near < 2700  # both branches taken
+    assert fast.possession_s.tolist() == ref.possession_s.tolist()
+    assert fast.rotation_rad.tolist() == ref.rotation_rad.tolist()
+    assert fast.summary((0, 0)) == ref.summary((0, 0))

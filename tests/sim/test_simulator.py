@@ -236,3 +236,18 @@ def test_sensor_frames_equal_the_per_robot_frames():
         assert np.array_equal(f.kicker_ready, one.kicker_ready)
     assert np.abs(frames[0].drive_ticks).max() > 100  # the wheels really turned
     assert len(frames[0].drive_ticks) == 3 and len(frames[2].drive_ticks) == 2
+
+
+def test_planar_floats_are_the_truths_poses_and_ball():
+    sim = Simulator.from_presets(seed=2)
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        poses = np.c_[rng.uniform(-4, 4, (sim.n_robots, 2)), rng.uniform(-9, 9, sim.n_robots)]
+        sim.reset(poses=poses, ball=rng.uniform(-3, 3, 2))
+        for _ in range(3):
+            sim.step_control()
+        sim._qpos[sim._qadr + 2] += rng.uniform(-20, 20, sim.n_robots)  # unwrapped headings
+        tr = sim.truth()
+        xs, ys, headings, bx, by = sim.planar_floats()
+        assert [xs, ys, headings] == tr.robot_poses.T.tolist()
+        assert [bx, by] == tr.ball_pos[:2].tolist()

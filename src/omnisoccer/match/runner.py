@@ -230,7 +230,9 @@ class Match:
         station_due = t >= self._next_station
         game = self._game_state(station_due)
         scoring = self.scoring
-        truth = sim.truth() if scoring or self.cameras.due(t) else None
+        # Ground truth, taken once when a stage of this tick first needs it: the cameras' frames
+        # and the statistics' scoring (most ticks need only the plain floats at the end).
+        truth = sim.truth() if self.cameras.due(t) else None
         self.hal.sample()
         self.cameras.capture(t, truth, self.hal.camera_settings)
         for i, frame in self.cameras.arrived(t):
@@ -275,6 +277,8 @@ class Match:
                 station = self.stations[self._team_list[i]]
                 for obs in seen:
                     if scoring:
+                        if truth is None:
+                            truth = sim.truth()
                         self._score_observation(i, obs, truth)
                     if obs is not None:
                         station.on_observation(obs)
@@ -285,6 +289,8 @@ class Match:
             tm["vision"] += vis
         if station_due:
             self._next_station += 1.0 / self.config.station_hz
+            if scoring and truth is None:
+                truth = sim.truth()
             self._station_cycle(t, game, truth)
             t5 = clock()
             for agent in self.agents:
@@ -299,7 +305,7 @@ class Match:
         t7 = clock()
         tm["control"] += t7 - t6
         if scoring:
-            self.stats.on_tick(t, sim.control_dt, truth.robot_poses, truth.ball_pos)
+            self.stats.on_tick_floats(sim.control_dt, *sim.planar_floats())
             self._note_kicks(truth)
         for listener in self.listeners:
             listener(self)
@@ -382,9 +388,13 @@ class Match:
                     self._saw_all_at[i] = truth.t
 
     def _note_kicks(self, truth) -> None:
+        """Score the kicks that hit the ball this tick (``truth``: this tick's, None: not
+        taken yet)."""
         hit = self.sim.kicks_hit.tolist()  # eight counters: a list compare, no array ops
         if hit == self._kicks_hit:
             return
+        if truth is None:
+            truth = self.sim.truth()
         for i, (now, before) in enumerate(zip(hit, self._kicks_hit, strict=True)):
             if now == before:
                 continue

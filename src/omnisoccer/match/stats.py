@@ -37,6 +37,13 @@ from numpy.typing import NDArray
 POSSESSION_RADIUS_M = 0.5
 ROTATION_DEADBAND_RAD = math.radians(5.0)
 PLACEMENT_GRACE_S = 2.0
+# A squared distance (m^2) above this is a distance of at least POSSESSION_RADIUS_M whatever
+# the rounding of either (a relative margin of 1e-9 against errors of a few 1e-16).
+_POSSESSION_SQ_CLEAR = POSSESSION_RADIUS_M**2 * (1.0 + 1e-9)
+
+
+def _square_sum(dx: float, dy: float) -> float:
+    return dx * dx + dy * dy
 
 
 @dataclass
@@ -83,9 +90,25 @@ class MatchStats:
     def on_tick(
         self, t: float, dt: float, poses: NDArray[np.float64], ball: NDArray[np.float64]
     ) -> None:
-        """Per control tick: rotation and possession."""
+        """Per control tick: rotation and possession, from the robots' true poses (N, 3)
+        (m, rad, FCS, headings wrapped to (-pi, pi]) and the ball's centre (>= 2,) (m)."""
+        bx, by = ball[:2].tolist()
+        xs, ys, headings = poses.T.tolist()
+        self.on_tick_floats(dt, xs, ys, headings, bx, by)
+
+    def on_tick_floats(
+        self,
+        dt: float,
+        xs: list[float],
+        ys: list[float],
+        headings: list[float],
+        bx: float,
+        by: float,
+    ) -> None:
+        """:meth:`on_tick` on plain floats: every robot's true ``x``, ``y`` (m) and heading
+        (rad, wrapped to (-pi, pi]), the ball's ``bx``, ``by`` (m), FCS (the simulator's
+        ``Simulator.planar_floats``)."""
         self.seconds += dt
-        headings = poses[:, 2].tolist()
         if self._anchor is None:
             self._anchor = list(headings)
         # Eight robots: plain floats (the same wrap as wrap_pi) beat a dozen array operations.
@@ -95,7 +118,13 @@ class MatchStats:
             if abs(d) >= ROTATION_DEADBAND_RAD:
                 rotation[i] += abs(d)
                 anchor[i] = h
-        dist = np.hypot(poses[:, 0] - ball[0], poses[:, 1] - ball[1])
+        dxs = [x - bx for x in xs]
+        dys = [y - by for y in ys]
+        # Nobody near the ball (squared distances, with a margin far above their rounding):
+        # no possession, and no hypot to take. Otherwise the nearest by NumPy's hypot.
+        if min(map(_square_sum, dxs, dys)) > _POSSESSION_SQ_CLEAR:
+            return
+        dist = np.hypot(dxs, dys)
         i = int(dist.argmin())
         if dist[i] < POSSESSION_RADIUS_M:
             self.possession_s[self.team_of[i]] += dt

@@ -633,6 +633,22 @@ class Simulator:
         q, d = self._ball_q, self._ball_d
         return self._qpos[q : q + 3].tolist(), self._qvel[d : d + 3].tolist()
 
+    def planar_floats(self) -> tuple[list[float], list[float], list[float], float, float]:
+        """Every robot's true ``x``, ``y`` (m) and heading (rad, wrapped to (-pi, pi]) and the
+        ball's ``x``, ``y`` (m), FCS, as plain floats: :meth:`truth`'s ``robot_poses`` columns
+        and ``ball_pos[:2]``, the same floats (the wrap is ``wrap_pi``'s), without the arrays
+        (the match's statistics look every tick)."""
+        q = self._qpos.tolist()
+        b, pi, tau = self._ball_q, math.pi, math.tau
+        adr = self._qadr_list
+        return (
+            [q[a] for a in adr],
+            [q[a + 1] for a in adr],
+            [pi - (pi - q[a + 2]) % tau for a in adr],
+            q[b],
+            q[b + 1],
+        )
+
     def truth(self) -> Truth:
         """Ground truth now (for the referee, the monitor and tests; never for the robots)."""
         poses = self._qpos[self._pose_idx]
