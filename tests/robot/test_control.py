@@ -177,3 +177,22 @@ def test_controllers_sharing_a_batch_step_as_each_alone():
         pose = pose + 0.005 * twist
     with pytest.raises(ValueError, match="differ"):
         PoseController.sharing([alone[0], PoseController(cfg, n_robots=1, dt=0.01)])
+
+
+def test_voltages_rows_is_step_rows_voltages():
+    """The per-tick call that reads only the voltages steps as step_rows does: the same
+    voltages and the same memory afterwards, tick after tick."""
+    import copy
+
+    cfg = load_robot("omni3")
+    rng = np.random.default_rng(4)
+    a = PoseController(cfg, n_robots=3, dt=0.005)
+    b = copy.deepcopy(a)
+    for _ in range(20):
+        rows = rng.normal(0, 1, (3, 12))
+        full = a.step_rows(rows)
+        volts = b.voltages_rows(rows)
+        assert volts.shape == full.voltages.shape == (3, 3)
+        assert volts.tolist() == full.voltages.tolist()
+        assert b.state.integral_xy.tolist() == a.state.integral_xy.tolist()
+        assert b.state.command_omega.tolist() == a.state.command_omega.tolist()

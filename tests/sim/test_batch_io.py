@@ -104,11 +104,9 @@ def test_kernels_equal_their_numpy_twins():
     for k in range(40):
         angle, free = rng.normal(0.0, 50.0, (n, w)), rng.normal(0.0, 50.0, (n, 3))
         cpr_d, cpr_f = rng.uniform(100, 5000, (n, 1)), rng.uniform(100, 5000, (n, 1))
-        for g, want in zip(
-            _encoder_counts(angle, cpr_d, free, cpr_f),
-            encoder_counts_reference(angle, cpr_d, free, cpr_f),
-            strict=True,
-        ):
+        got = np.full((n, w), -7, np.int64), np.full((n, 3), -7, np.int64)
+        _encoder_counts(angle, cpr_d, free, cpr_f, *got)
+        for g, want in zip(got, encoder_counts_reference(angle, cpr_d, free, cpr_f), strict=True):
             assert g.dtype == want.dtype and np.array_equal(g, want)
         volts = rng.uniform(-12.0, 12.0, (n, w))
         volts[2, 3] = np.nan  # not robot 2's wheel: never read

@@ -425,7 +425,7 @@ class AgentControl:
                 pose, twist, target, ff = a._control_inputs()
                 parts += (pose, twist, target, _NO_FEED_FORWARD if ff is None else ff)
             rows = np.concatenate(parts, dtype=float).reshape(len(idx), 12)
-            return ctrl.step_rows(rows).voltages
+            return ctrl.voltages_rows(rows)
         out = np.zeros((len(self.agents), self._n_volts))
         for idx, ctrl in self._groups:
             # Robot after robot, its pose, twist, target and feed-forward: joined, they are the
@@ -435,7 +435,7 @@ class AgentControl:
                 pose, twist, target, ff = self.agents[i]._control_inputs()
                 parts += (pose, twist, target, _NO_FEED_FORWARD if ff is None else ff)
             rows = np.concatenate(parts, dtype=float).reshape(len(idx), 12)
-            volts = ctrl.step_rows(rows).voltages
+            volts = ctrl.voltages_rows(rows)
             out[idx, : volts.shape[1]] = volts
         return out
 

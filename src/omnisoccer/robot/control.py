@@ -440,9 +440,20 @@ class PoseController:
         """:meth:`step` with the inputs packed as the kernel takes them: ``inputs`` (r, 12),
         float64, C order, row ``k`` = robot ``k``'s pose, twist, target and feed-forward twist
         (3 each, as in :meth:`step`). Not checked: for callers that pack their own arrays."""
-        r, n = self.n_robots, self.wheels.n
+        n = self.wheels.n
+        out = self._step_packed(inputs)
+        return ControlOutput(out[:, :n], out[:, n : n + 2], out[:, n + 2], out[:, n + 3])
+
+    def voltages_rows(self, inputs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`step_rows`' ``voltages`` (r, n) (V) alone, the same step: for the per-tick
+        caller that reads nothing else (no result object, no views it would not read)."""
+        return self._step_packed(inputs)[:, : self.wheels.n]
+
+    def _step_packed(self, inputs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """One kernel step on the packed ``inputs`` (r, 12): a new (r, n + 4) array of the
+        voltages (n), ``command_xy`` (2), ``command_omega`` and ``scale``."""
         st = self.state
-        out = np.empty((r, n + 4))
+        out = np.empty((self.n_robots, self.wheels.n + 4))
         _control_kernel(
             inputs,
             self._gains,
@@ -453,4 +464,4 @@ class PoseController:
             st.command_omega,
             out,
         )
-        return ControlOutput(out[:, :n], out[:, n : n + 2], out[:, n + 2], out[:, n + 3])
+        return out

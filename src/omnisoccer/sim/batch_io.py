@@ -3,7 +3,8 @@
 Kernels and their readable NumPy twins (tested equal in ``tests/sim/test_batch_io.py``):
 
 - :func:`_encoder_counts` (:func:`encoder_counts_reference`): every robot's quantised
-  cumulative encoder counts, ``floor(angle * counts_per_rad)`` (drive and free wheels);
+  cumulative encoder counts, ``floor(angle * counts_per_rad)`` (drive and free wheels), into
+  the caller's arrays;
 - :func:`_put_commands` (:func:`put_commands_reference`): every robot's voltages checked
   (the sum of a robot's own ``n_i`` voltages finite, as one robot's command is checked) and
   held now (no actuation delay) or put on the delay ring at slot
@@ -62,20 +63,19 @@ def encoder_counts_reference(
 
 @numba.njit(cache=True)
 def _encoder_counts(
-    wheel_angle, counts_per_rad_drive, free_angle, counts_per_rad_free
+    wheel_angle, counts_per_rad_drive, free_angle, counts_per_rad_free, drive, free
 ):  # pragma: no cover - compiled
-    """:func:`encoder_counts_reference` in one pass (the same floats: one product, floored)."""
+    """:func:`encoder_counts_reference` in one pass (the same floats: one product, floored),
+    written into the caller's new ``drive`` (N, W) and ``free`` (N, F) int64 arrays: a
+    compiled call boxes every array it returns, which costs more than making them outside."""
     n, w = wheel_angle.shape
     f = free_angle.shape[1]
-    drive = np.empty((n, w), np.int64)
-    free = np.empty((n, f), np.int64)
     for i in range(n):
         cd, cf = counts_per_rad_drive[i, 0], counts_per_rad_free[i, 0]
         for j in range(w):
             drive[i, j] = np.int64(math.floor(wheel_angle[i, j] * cd))
         for j in range(f):
             free[i, j] = np.int64(math.floor(free_angle[i, j] * cf))
-    return drive, free
 
 
 def put_commands_reference(

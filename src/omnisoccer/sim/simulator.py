@@ -467,8 +467,16 @@ class Simulator:
             ready = [f.kicker_ready for f in frames]
             mouths = [f.ball_in_mouth for f in frames]
         else:
-            drive, free = _encoder_counts(
-                w.wheel_angle, self._counts_per_rad_drive, w.free_angle, self._counts_per_rad_free
+            # New arrays every tick: the frames handed out keep theirs (a held frame, a read).
+            drive = np.empty(w.wheel_angle.shape, np.int64)
+            free = np.empty(w.free_angle.shape, np.int64)
+            _encoder_counts(
+                w.wheel_angle,
+                self._counts_per_rad_drive,
+                w.free_angle,
+                self._counts_per_rad_free,
+                drive,
+                free,
             )
             mouths = self._balls_in_mouths()
             ready = self._kickers_ready(t)
