@@ -195,9 +195,9 @@ def observable_part(
     return out
 
 
-@dataclass(frozen=True)
-class LocalizationEstimate:
-    """The output the world model uses.
+class LocalizationEstimate(NamedTuple):
+    """The output the world model uses. A named tuple: one is made at every change of the
+    filter (several a control tick in a match).
 
     Attributes:
         t: time of the estimate (s).

@@ -39,7 +39,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numba
 import numpy as np
@@ -122,9 +122,9 @@ class EncoderWheels:
         return a * self.metres_per_tick
 
 
-@dataclass(frozen=True)
-class OdometryState:
-    """Odometry memory (explicit, so a run can be replayed).
+class OdometryState(NamedTuple):
+    """Odometry memory (explicit, so a run can be replayed). A named tuple: one is made per
+    robot at every odometry step.
 
     Attributes:
         t: stamp of the last accepted frame (s), or NaN before the first.

@@ -202,9 +202,11 @@ class Simulator:
         # cpr / (2 pi) computed per call).
         self._counts_per_rad_drive = (self._cpr_drive / (2 * np.pi))[:, None]
         self._counts_per_rad_free = (self._cpr_free / (2 * np.pi))[:, None]
-        # (N, 1) each robot's relative rolling noise of its free wheels (0: none).
-        self._free_sigma = np.array(
-            [[r.free_wheels.noise if r.free_wheels else 0.0] for r in self.robot_configs]
+        # (N, F) each robot's relative rolling noise of its free wheels (0: none), one per
+        # wheel: an in-place product of equal shapes costs half a broadcast one.
+        sigma = [[r.free_wheels.noise if r.free_wheels else 0.0] for r in self.robot_configs]
+        self._free_sigma = np.ascontiguousarray(
+            np.broadcast_to(np.array(sigma), self.wheels.free_noise.shape)
         )
         # Which robot each geom belongs to (-1: none), to see who touches the ball.
         self._geom_robot = [-1] * self.model.ngeom
