@@ -55,7 +55,8 @@ def test_direct_rows_equal_direct_per_robot_and_their_twin():
             np.full(k, 1e-4),
             np.full(k, 0.005),
         )
-        got = _direct_rows(*args)
+        got = np.empty((k, 3)), np.empty((k, 3)), np.empty((k, 3, 3)), np.empty(k)
+        _direct_rows(*args, *got)
         for r in range(k):
             one = _direct(*(a[r] for a in args))
             for g, w in zip(got, one, strict=True):

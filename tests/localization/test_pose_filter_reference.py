@@ -64,7 +64,8 @@ def test_history_kernels_equal_their_twins():
             x, P, u, Q, 0.01, 0.6, Q_T, P_MAX, 0.05, hs, hv, hm, lo, hi
         )
         hs2, hv2, hm2 = hs.copy(), hv.copy(), hm.copy()
-        ok, x2, P2, lo2 = kf._predict_push(x, P, u, Q, 0.01, 0.6, consts, hs2, hv2, hm2, lo, hi)
+        x2, P2 = np.empty(3), np.empty((3, 3))
+        ok, lo2 = kf._predict_push(x, P, u, Q, 0.01, 0.6, consts, hs2, hv2, hm2, lo, hi, x2, P2)
         assert (ok, lo2) == (want[0], want[3])
         np.testing.assert_allclose(x2, want[1], **TIGHT)
         np.testing.assert_allclose(P2, want[2], **TIGHT)
@@ -100,10 +101,12 @@ def test_predict_push_refuses_non_finite_steps_as_its_twin():
     hs, hv, hm = _history(rng)
     consts = kf.pack_consts(kf.EkfParams(history_s=0.05, q_per_s=(*Q_T,), p_max=(*P_MAX,)))
     u = np.array([0.0, np.inf, 0.0])
+    x_out, p_out = np.full(3, 7.0), np.full((3, 3), 7.0)
     got = kf._predict_push(
-        np.zeros(3), np.eye(3), u, np.eye(3), 0.01, 0.6, consts, hs, hv, hm, 2, 9
+        np.zeros(3), np.eye(3), u, np.eye(3), 0.01, 0.6, consts, hs, hv, hm, 2, 9, x_out, p_out
     )
     want = ref.predict_push_reference(
         np.zeros(3), np.eye(3), u, np.eye(3), 0.01, 0.6, Q_T, P_MAX, 0.05, hs, hv, hm, 2, 9
     )
-    assert got[0] is False and want[0] is False and got[3] == want[3] == 2
+    assert got[0] is False and want[0] is False and got[1] == want[3] == 2
+    assert (x_out == 7.0).all() and (p_out == 7.0).all()  # nothing written

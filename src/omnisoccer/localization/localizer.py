@@ -748,7 +748,14 @@ def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[b
     q, inv, rel_noise, q_tick = _wheel_rows(wheels)
     rim = counts.astype(np.float64) * q  # (k, n) rim distances (m), as rim_distances
     dts = [t - st.t for st in states]
-    poses, deltas, covs, speeds = _direct_rows(
+    k = len(locs)
+    poses, deltas, covs, speeds = (
+        np.empty((k, 3)),
+        np.empty((k, 3)),
+        np.empty((k, 3, 3)),
+        np.empty(k),
+    )
+    _direct_rows(
         rim,
         np.array([st.rim for st in states]),
         np.array([st.rim0 for st in states]),
@@ -758,6 +765,10 @@ def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[b
         rel_noise,
         q_tick,
         np.array(dts),
+        poses,
+        deltas,
+        covs,
+        speeds,
     )
     out: list[bool | None] = []
     for j, (loc, st, w, speed) in enumerate(

@@ -236,21 +236,20 @@ def _direct(rim, prev_rim, rim0, theta0, pose, inv, rel_noise, q_tick, dt):  # p
 
 
 @numba.njit(cache=True)
-def _direct_rows(rim, prev_rim, rim0, theta0, pose, inv, rel_noise, q_tick, dt):  # pragma: no cover
+def _direct_rows(
+    rim, prev_rim, rim0, theta0, pose, inv, rel_noise, q_tick, dt, poses, deltas, covs, speeds
+):  # pragma: no cover - compiled
     """:func:`_direct` for ``k`` robots in one call: row ``r`` of every argument is robot
     ``r``'s (rim distances (k, n) (m), headings (k,), poses (k, 3), ``W+`` (k, 3, n), noise,
-    tick length and interval (k,)); returns their new poses (k, 3), increments (k, 3),
-    covariances (k, 3, 3) and fastest rim speeds (k,) (m/s), each row what :func:`_direct`
-    gives that robot."""
-    k = rim.shape[0]
-    poses, deltas = np.empty((k, 3)), np.empty((k, 3))
-    covs, speeds = np.empty((k, 3, 3)), np.empty(k)
-    for r in range(k):
+    tick length and interval (k,)); writes their new poses (k, 3), increments (k, 3),
+    covariances (k, 3, 3) and fastest rim speeds (k,) (m/s) into ``poses``, ``deltas``,
+    ``covs``, ``speeds`` (the caller's new arrays: a compiled call boxes every array it
+    returns), each row what :func:`_direct` gives that robot."""
+    for r in range(rim.shape[0]):
         p, d, c, v = _direct(
             rim[r], prev_rim[r], rim0[r], theta0[r], pose[r], inv[r], rel_noise[r], q_tick[r], dt[r]
         )
         poses[r], deltas[r], covs[r], speeds[r] = p, d, c, v
-    return poses, deltas, covs, speeds
 
 
 def _check(

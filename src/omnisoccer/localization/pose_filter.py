@@ -226,24 +226,30 @@ def pack_consts(params: EkfParams) -> NDArray[np.float64]:
 
 
 @numba.njit(cache=True)
-def _predict_push(x, p, u, q, dt, t, consts, hs, hv, hm, lo, hi):  # pragma: no cover
+def _predict_push(
+    x, p, u, q, dt, t, consts, hs, hv, hm, lo, hi, x_out, p_out
+):  # pragma: no cover - compiled
     """:func:`_predict` stored in history row ``hi``; the rows older than ``history_s`` are
-    dropped (the last dropped becomes the base). ``consts``: :func:`pack_consts`. Returns
-    (ok, x', P', new ``lo``); not ok, and nothing written, if ``u`` or ``q`` is not finite."""
+    dropped (the last dropped becomes the base). ``consts``: :func:`pack_consts`. Writes x'
+    into ``x_out`` (3,) and P' into ``p_out`` (3, 3) (the caller's new arrays: a compiled
+    call boxes every array it returns) and returns (ok, new ``lo``); not ok, and nothing
+    written, if ``u`` or ``q`` is not finite."""
     for v in u:
         if not np.isfinite(v):
-            return False, x, p, lo
+            return False, lo
     for v in q.flat:
         if not np.isfinite(v):
-            return False, x, p, lo
+            return False, lo
     q_t, p_max = consts[C_Q_T : C_Q_T + 3], consts[C_P_MAX : C_P_MAX + 3]
     x_new, p_new = _predict(x, p, u, q, dt, q_t, p_max)
     hs[hi, 0], hs[hi, 1] = t, dt
     hv[hi, 0], hv[hi, 1], hm[hi, 0], hm[hi, 1] = u, x_new, q, p_new
+    x_out[:] = x_new
+    p_out[:, :] = p_new
     cutoff = t - consts[C_HISTORY_S]
     while lo <= hi and hs[lo, 0] < cutoff:
         lo += 1
-    return True, x_new, p_new, lo
+    return True, lo
 
 
 @numba.njit(cache=True)
@@ -466,7 +472,8 @@ class PoseEkf:
         """
         if self._hi == len(self._hs):
             self._make_room()
-        ok, x, p, lo = _predict_push(
+        x, p = np.empty(3), np.empty((3, 3))
+        ok, lo = _predict_push(
             self.x,
             self.P,
             u,
@@ -479,6 +486,8 @@ class PoseEkf:
             self._hm,
             self._lo,
             self._hi,
+            x,
+            p,
         )
         if not ok:
             raise LocalizationInputError(
