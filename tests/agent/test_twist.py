@@ -151,7 +151,8 @@ def test_kernel_equals_its_numpy_twin():
         rows = np.arange(n, dtype=np.int64)
         heading = rng.uniform(-np.pi, np.pi, n)
         tl, rl = t_last.copy(), rim_last.copy()
-        got = _twist_rows(t, ticks, robots, rows, heading, twists, tl, rl, q, inv, tau)
+        got = np.full((n, 3), np.nan)
+        _twist_rows(t, ticks, robots, rows, heading, twists, tl, rl, q, inv, tau, got)
         rim = ticks[robots, :m] * q[:, None]
         go = np.flatnonzero(t - t_last > 1e-6)
         want = twists.copy()

@@ -70,7 +70,7 @@ def twist_step(
 
 @numba.njit(cache=True)
 def _twist_rows(
-    t, ticks, robots, rows, heading, twists, t_last, rim_last, q, inverse, tau
+    t, ticks, robots, rows, heading, twists, t_last, rim_last, q, inverse, tau, out
 ):  # pragma: no cover - compiled
     """:func:`twist_step` of the rows ``rows`` in one call, with their bookkeeping.
 
@@ -78,11 +78,12 @@ def _twist_rows(
     heading ``heading[k]`` (rad, FCS): its rim distances ``counts * q[row]`` (m); if ``t`` is
     more than :data:`MIN_DT_S` after its last frame ``t_last[row]`` (never for NaN: no frame
     yet), its twist takes one low-pass step with the rim distances since then. ``t_last`` and
-    ``rim_last`` (n, m) are updated in place; the twists come back as a new (n, 3) array (the
-    other rows copied). ``inverse`` (n, 3, m) is every row's ``W^+``, ``tau`` (s) the low-pass
-    time constant.
+    ``rim_last`` (n, m) are updated in place; the twists are written into ``out`` (n, 3), the
+    caller's new array (the other rows copied; a compiled call boxes every array it
+    returns). ``inverse`` (n, 3, m) is every row's ``W^+``, ``tau`` (s) the low-pass time
+    constant.
     """
-    out = twists.copy()
+    out[:, :] = twists
     m = rim_last.shape[1]
     rim = np.empty(m)
     rates = np.empty(m)
@@ -105,7 +106,6 @@ def _twist_rows(
         t_last[r] = t
         for j in range(m):
             rim_last[r, j] = rim[j]
-    return out
 
 
 # Row 0 / counts row 0: a single robot's update. (Writable, as the batch's index arrays are, so
@@ -166,7 +166,8 @@ class TwistEstimator:
     def _update_row(self, frame: SensorFrame, heading: float, row: NDArray[np.int64]) -> None:
         """Fold ``frame`` into the one row ``row`` (1,)."""
         ticks = frame.free_ticks if self.free[int(row[0])] else frame.drive_ticks
-        self.twists_fcs = _twist_rows(
+        out = np.empty_like(self.twists_fcs)
+        _twist_rows(
             float(frame.t),
             np.asarray(ticks)[None, :],
             _ROW0,
@@ -178,7 +179,9 @@ class TwistEstimator:
             self._metres_per_tick,
             self._inverse,
             self.tau,
+            out,
         )
+        self.twists_fcs = out
 
     def update_rows(
         self,
@@ -202,7 +205,8 @@ class TwistEstimator:
         """
         sel = self._all_rows if rows is None else np.asarray(rows, dtype=np.int64)
         src = np.arange(len(sel), dtype=np.int64) if robots is None else robots
-        self.twists_fcs = _twist_rows(
+        out = np.empty_like(self.twists_fcs)
+        _twist_rows(
             float(t),
             np.asarray(ticks),
             np.asarray(src, dtype=np.int64),
@@ -214,7 +218,9 @@ class TwistEstimator:
             self._metres_per_tick,
             self._inverse,
             self.tau,
+            out,
         )
+        self.twists_fcs = out
 
     @classmethod
     def sharing(cls, estimators: Sequence[TwistEstimator | TwistRow]) -> TwistEstimator:
