@@ -231,7 +231,8 @@ def _on_tick_arrays_reference(stats, dt, poses, ball):
 
 
 def test_the_per_tick_statistics_on_floats_equal_the_array_version():
-    # Random walks with the ball passing near robots, some right at the possession radius.
+    # Random walks with the ball passing near robots, some right at the possession radius,
+    # some with two robots at the same distance.
     from omnisoccer.match.stats import MatchStats
 
     rng = np.random.default_rng(5)
@@ -246,6 +247,8 @@ def test_the_per_tick_statistics_on_floats_equal_the_array_version():
         if k % 7 == 0:  # exactly on the radius
             a = rng.uniform(-np.pi, np.pi)
             ball[:2] = poses[k % 4, :2] + 0.5 * np.array([np.cos(a), np.sin(a)])
+        if k % 11 == 0:  # two robots at the same distance: the first is the nearest
+            poses[(k + 1) % 4, :2] = 2 * ball[:2] - poses[k % 4, :2]
         near += np.hypot(*(poses[:, :2] - ball[:2]).T).min() < 0.5
         fast.on_tick(0.0, 0.005, poses, ball)
         _on_tick_arrays_reference(ref, 0.005, poses, ball)

@@ -37,13 +37,11 @@ from numpy.typing import NDArray
 POSSESSION_RADIUS_M = 0.5
 ROTATION_DEADBAND_RAD = math.radians(5.0)
 PLACEMENT_GRACE_S = 2.0
-# A squared distance (m^2) above this is a distance of at least POSSESSION_RADIUS_M whatever
-# the rounding of either (a relative margin of 1e-9 against errors of a few 1e-16).
-_POSSESSION_SQ_CLEAR = POSSESSION_RADIUS_M**2 * (1.0 + 1e-9)
-
-
-def _square_sum(dx: float, dy: float) -> float:
-    return dx * dx + dy * dy
+# Squared distances within this relative margin may be in either order as distances (their
+# rounding errors are a few 1e-16); beyond it they are not.
+_ROUNDING_MARGIN = 1e-9
+# A squared distance (m^2) above this is a distance of at least POSSESSION_RADIUS_M.
+_POSSESSION_SQ_CLEAR = POSSESSION_RADIUS_M**2 * (1.0 + _ROUNDING_MARGIN)
 
 
 @dataclass
@@ -118,16 +116,23 @@ class MatchStats:
             if abs(d) >= ROTATION_DEADBAND_RAD:
                 rotation[i] += abs(d)
                 anchor[i] = h
-        dxs = [x - bx for x in xs]
-        dys = [y - by for y in ys]
-        # Nobody near the ball (squared distances, with a margin far above their rounding):
-        # no possession, and no hypot to take. Otherwise the nearest by NumPy's hypot.
-        if min(map(_square_sum, dxs, dys)) > _POSSESSION_SQ_CLEAR:
+        # Possession: the nearest robot by NumPy's hypot (an array's elements are the same
+        # floats one by one), taken only for the robots whose squared distance is within
+        # rounding of the least (no other can be nearest), and none when even the least is
+        # clearly beyond the radius.
+        sq = [(x - bx) * (x - bx) + (y - by) * (y - by) for x, y in zip(xs, ys, strict=True)]
+        least = min(sq)
+        if least > _POSSESSION_SQ_CLEAR:
             return
-        dist = np.hypot(dxs, dys)
-        i = int(dist.argmin())
-        if dist[i] < POSSESSION_RADIUS_M:
-            self.possession_s[self.team_of[i]] += dt
+        cut = least * (1.0 + _ROUNDING_MARGIN)
+        nearest, dist = -1, math.inf
+        for i, d2 in enumerate(sq):
+            if d2 <= cut:
+                d = float(np.hypot(xs[i] - bx, ys[i] - by))
+                if d < dist:  # the first of equals, as argmin
+                    nearest, dist = i, d
+        if dist < POSSESSION_RADIUS_M:
+            self.possession_s[self.team_of[nearest]] += dt
 
     def on_kick(
         self,
