@@ -138,6 +138,19 @@ def test_the_batched_control_tick_gives_every_agent_its_own_command():
             m.sim.step_control()
 
 
+def test_the_kept_control_rows_are_the_joined_inputs_tick_after_tick():
+    """The one controller group's kept input rows, refilled where a pose or motion changed,
+    are every agent's inputs joined anew, through odometry steps, camera fixes and plans."""
+    m = load_match(seed=4, half_minutes=1.0)
+    m.start()
+    assert m.control._rows is not None  # the kept rows are what the match uses
+    n = len(m.agents)
+    for _ in range(300):
+        m.step()
+        kept = m.control._kept_rows().copy()
+        np.testing.assert_array_equal(kept, m.control._joined_rows(range(n)))
+
+
 def test_the_match_drives_every_agent_through_its_hal():
     """Each agent's inputs come from its HAL's read and its command goes out through its
     HAL's write: a spy in front of every robot's HAL sees one frame per tick, the detections

@@ -371,6 +371,22 @@ class AgentControl:
                 self.agents[i].twist = shared.row(r)
             robots = np.array([self.agents[i].robot for i in idx], np.int64)
             self._twists.append((idx, free, robots, shared))
+        # The one group's kernel input rows, kept and refilled where an input changed
+        # (_kept_rows), when every agent takes the plain inputs and all twists are the rows
+        # of one shared estimator in agent order; None: joined anew every tick.
+        self._rows: NDArray[np.float64] | None = None
+        plain_inputs = all(
+            type(a)._control_inputs is RobotAgent._control_inputs for a in self.agents
+        )
+        if (
+            self._one_group
+            and plain_inputs
+            and len(self._twists) == 1
+            and self._twists[0][0] == list(range(len(self.agents)))
+        ):
+            self._rows = np.zeros((len(self.agents), 12))
+            self._row_twists = [a.twist for a in self.agents]
+            self._row_keys: list[tuple | None] = [None] * len(self.agents)
 
     def on_sensor_frames(self, frames: SensorFrames) -> None:
         """Every agent's sensor frame of one instant (``frames.frame(agent.robot)``): what
@@ -419,25 +435,49 @@ class AgentControl:
         """(n, W) every agent's controller voltages of this tick (V), in agent order; agent
         ``k``'s first ``n_k`` columns (its wheels)."""
         if self._one_group:  # every agent in one group, in order: the kernel's rows are ours
-            idx, ctrl = self._groups[0]
-            parts = []
-            for a in self.agents:
-                pose, twist, target, ff = a._control_inputs()
-                parts += (pose, twist, target, _NO_FEED_FORWARD if ff is None else ff)
-            rows = np.concatenate(parts, dtype=float).reshape(len(idx), 12)
-            return ctrl.voltages_rows(rows)
+            rows = self._kept_rows() if self._rows is not None else None
+            if rows is None:
+                rows = self._joined_rows(range(len(self.agents)))
+            return self._groups[0][1].voltages_rows(rows)
         out = np.zeros((len(self.agents), self._n_volts))
         for idx, ctrl in self._groups:
-            # Robot after robot, its pose, twist, target and feed-forward: joined, they are the
-            # kernel's (r, 12) input rows (one NumPy call, not a conversion per input).
-            parts = []
-            for i in idx:
-                pose, twist, target, ff = self.agents[i]._control_inputs()
-                parts += (pose, twist, target, _NO_FEED_FORWARD if ff is None else ff)
-            rows = np.concatenate(parts, dtype=float).reshape(len(idx), 12)
-            volts = ctrl.voltages_rows(rows)
+            volts = ctrl.voltages_rows(self._joined_rows(idx))
             out[idx, : volts.shape[1]] = volts
         return out
+
+    def _joined_rows(self, idx: Sequence[int]) -> NDArray[np.float64]:
+        """(len(idx), 12) the kernel input rows of the agents ``idx``: robot after robot, its
+        pose, twist, target and feed-forward (:meth:`RobotAgent._control_inputs`), joined in
+        one NumPy call, not a conversion per input."""
+        parts = []
+        for i in idx:
+            pose, twist, target, ff = self.agents[i]._control_inputs()
+            parts += (pose, twist, target, _NO_FEED_FORWARD if ff is None else ff)
+        return np.concatenate(parts, dtype=float).reshape(len(idx), 12)
+
+    def _kept_rows(self) -> NDArray[np.float64] | None:
+        """The one group's kept (n, 12) kernel input rows, refilled with what
+        :meth:`_joined_rows` would join now, only where an input changed: a read-only pose
+        (the estimate's, made anew at every change of the filter) or a motion (a planning
+        cycle makes a new one, with new arrays) not seen last tick; the twists every tick,
+        from the shared estimator in one copy. None (and never kept again) once an agent's
+        twist is no longer its row of that estimator."""
+        rows, keys, twists = self._rows, self._row_keys, self._row_twists
+        for k, a in enumerate(self.agents):
+            if a.twist is not twists[k]:
+                self._rows = None
+                return None
+            pose, motion = a.localizer.estimate().pose, a.motion
+            key = keys[k]
+            if key is None or key[0] is not pose or pose.flags.writeable:
+                rows[k, 0:3] = pose
+            if key is None or key[1] is not motion:
+                ff = motion.target_twist
+                rows[k, 6:9] = motion.target
+                rows[k, 9:12] = _NO_FEED_FORWARD if ff is None else ff
+            keys[k] = (pose, motion)
+        rows[:, 3:6] = self._twists[0][3].twists_fcs
+        return rows
 
     def commands(self) -> list[ActuatorCommand]:
         """Every agent's command for this control tick, in agent order."""

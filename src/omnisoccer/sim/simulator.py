@@ -192,6 +192,7 @@ class Simulator:
         self._qadr_list = self._qadr.tolist()
         self._n_wheels, self._n_free = self.wheels.n_wheels.tolist(), self.wheels.n_free.tolist()
         self._pending_kick: list[tuple[int, float]] = [(-1, 0.0)] * self.n_robots
+        self._no_kicks = list(self._pending_kick)  # what _pending_kick is when nobody kicks
         self.kicks_fired = np.zeros(self.n_robots, dtype=np.int64)
         self.kicks_hit = np.zeros(self.n_robots, dtype=np.int64)
         self._cpr_drive = np.array([r.wheels.encoder_cpr for r in self.robot_configs], float)
@@ -593,6 +594,8 @@ class Simulator:
         )
 
     def _fire_kicks(self) -> None:
+        if self._pending_kick == self._no_kicks:  # nobody kicks (the usual tick): one compare
+            return
         for i, (k, speed) in enumerate(self._pending_kick):
             if k < 0:
                 continue
