@@ -352,6 +352,11 @@ class AgentControl:
         self._own_rows = [k for k, own in enumerate(self._own_command) if own]
         self._plain_rows = [k for k, own in enumerate(self._own_command) if not own]
         self._wheel_counts = [a.controller.wheels.n for a in self.agents]
+        # Whether every agent takes a frame's kicker state as RobotAgent does (on_sensor_frames
+        # then sets only the mouth while the readiness array is the one already read).
+        self._plain_kickers = all(
+            type(a)._take_kickers is RobotAgent._take_kickers for a in self.agents
+        )
         # command_arrays' kicks when nobody kicks: no kicker (-1), no speed (m/s); read-only.
         self._no_kick = np.full(len(self.agents), -1, np.int64)
         self._no_speed = np.zeros(len(self.agents))
@@ -427,9 +432,14 @@ class AgentControl:
                 frames.t, ticks, [headings[idx[r]] for r in rows], rows, robots[rows]
             )
         mouths, ready = frames.ball_in_mouth, frames.kicker_ready
+        plain = self._plain_kickers
         for a, ok in zip(agents, took, strict=True):
             if ok:
-                a._take_kickers(mouths[a.robot], ready[a.robot])
+                r = a.robot
+                if plain and ready[r] is a._kicker_ready_of:  # readiness as read: the mouth
+                    a.ball_in_mouth = mouths[r]
+                else:
+                    a._take_kickers(mouths[r], ready[r])
 
     def _voltages(self) -> NDArray[np.float64]:
         """(n, W) every agent's controller voltages of this tick (V), in agent order; agent
