@@ -202,7 +202,7 @@ class Match:
         self._game_calls = -1  # the referee's call count when it was made
         self._kicks_hit = self.sim.kicks_hit.tolist()
         # When each robot's last camera frame showed every opponent (s; for the statistics).
-        self._saw_all_at = [-math.inf] * sim.n_robots
+        self._saw_all_at = np.full(sim.n_robots, -np.inf)
         self._team_list = sim.team_of.tolist()
         self._robots_of = [np.flatnonzero(sim.team_of == t).tolist() for t in (0, 1)]
         self._opponents_of = [sim.team_of != t for t in (0, 1)]  # (N,) masks, for the truth
@@ -356,9 +356,8 @@ class Match:
             opp = world.opponents.pos_fcs[world.opponents.confidence > 0.3]
             true_opp = truth.robot_poses[self._opponents_of[team], :2]
             self.stats.opponents_right.append(len(opp) == len(true_opp))
-            saw = self._saw_all_at
-            watching = sum(t - saw[i] <= SAW_ALL_WINDOW_S for i in self._robots_of[team])
-            if watching >= 2:  # several robots see all of them: the condition
+            watching = (self.sim.team_of == team) & (t - self._saw_all_at <= SAW_ALL_WINDOW_S)
+            if watching.sum() >= 2:  # several robots see all of them: the condition
                 self.stats.opponents_right_seen.append(len(opp) == len(true_opp))
             self.stats.opp_fused_err += _nearest_errors(opp, true_opp)
 
