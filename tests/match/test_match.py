@@ -138,6 +138,19 @@ def test_the_batched_control_tick_gives_every_agent_its_own_command():
             m.sim.step_control()
 
 
+def test_the_kept_control_rows_are_the_joined_inputs_tick_after_tick():
+    """The one controller group's kept input rows, refilled where a pose or motion changed,
+    are every agent's inputs joined anew, through odometry steps, camera fixes and plans."""
+    m = load_match(seed=4, half_minutes=1.0)
+    m.start()
+    assert m.control._rows is not None  # the kept rows are what the match uses
+    n = len(m.agents)
+    for _ in range(300):
+        m.step()
+        kept = m.control._kept_rows().copy()
+        np.testing.assert_array_equal(kept, m.control._joined_rows(range(n)))
+
+
 def test_the_match_drives_every_agent_through_its_hal():
     """Each agent's inputs come from its HAL's read and its command goes out through its
     HAL's write: a spy in front of every robot's HAL sees one frame per tick, the detections
@@ -207,3 +220,52 @@ def test_four_minute_matches_in_the_realistic_world():
         assert r["opponents_right_fraction_when_seen"] >= 0.9
         assert r["role_changes_per_robot_per_minute"] <= 3.0
     assert all(sum(r["score"][side] for r in results) > 0 for side in ("home", "away"))
+
+
+def _on_tick_arrays_reference(stats, dt, poses, ball):
+    """The statistics' per-tick step on arrays: NumPy's hypot of every robot."""
+    import math
+
+    from omnisoccer.match.stats import POSSESSION_RADIUS_M, ROTATION_DEADBAND_RAD
+
+    stats.seconds += dt
+    headings = poses[:, 2].tolist()
+    if stats._anchor is None:
+        stats._anchor = list(headings)
+    for i, h in enumerate(headings):
+        d = math.pi - (math.pi - (h - stats._anchor[i])) % (2 * math.pi)
+        if abs(d) >= ROTATION_DEADBAND_RAD:
+            stats.rotation_rad[i] += abs(d)
+            stats._anchor[i] = h
+    dist = np.hypot(poses[:, 0] - ball[0], poses[:, 1] - ball[1])
+    i = int(dist.argmin())
+    if dist[i] < POSSESSION_RADIUS_M:
+        stats.possession_s[stats.team_of[i]] += dt
+
+
+def test_the_per_tick_statistics_on_floats_equal_the_array_version():
+    # Random walks with the ball passing near robots, some right at the possession radius,
+    # some with two robots at the same distance.
+    from omnisoccer.match.stats import MatchStats
+
+    rng = np.random.default_rng(5)
+    team_of = np.array([0, 0, 1, 1])
+    fast, ref = (MatchStats(4, team_of, ["omni3"] * 4) for _ in range(2))
+    poses = rng.uniform(-2, 2, (4, 3))
+    near = 0
+    for k in range(3000):
+        poses[:, :2] += rng.normal(0, 0.05, (4, 2))
+        poses[:, 2] = np.pi - np.mod(np.pi - (poses[:, 2] + rng.normal(0, 0.1, 4)), 2 * np.pi)
+        ball = np.r_[poses[k % 4, :2] + rng.normal(0, 0.3, 2), 0.11]
+        if k % 7 == 0:  # exactly on the radius
+            a = rng.uniform(-np.pi, np.pi)
+            ball[:2] = poses[k % 4, :2] + 0.5 * np.array([np.cos(a), np.sin(a)])
+        if k % 11 == 0:  # two robots at the same distance: the first is the nearest
+            poses[(k + 1) % 4, :2] = 2 * ball[:2] - poses[k % 4, :2]
+        near += np.hypot(*(poses[:, :2] - ball[:2]).T).min() < 0.5
+        fast.on_tick(0.0, 0.005, poses, ball)
+        _on_tick_arrays_reference(ref, 0.005, poses, ball)
+    assert 300 < near < 2700  # both branches taken
+    assert fast.possession_s.tolist() == ref.possession_s.tolist()
+    assert fast.rotation_rad.tolist() == ref.rotation_rad.tolist()
+    assert fast.summary((0, 0)) == ref.summary((0, 0))

@@ -352,6 +352,11 @@ class AgentControl:
         self._own_rows = [k for k, own in enumerate(self._own_command) if own]
         self._plain_rows = [k for k, own in enumerate(self._own_command) if not own]
         self._wheel_counts = [a.controller.wheels.n for a in self.agents]
+        # Whether every agent takes a frame's kicker state as RobotAgent does (on_sensor_frames
+        # then sets only the mouth while the readiness array is the one already read).
+        self._plain_kickers = all(
+            type(a)._take_kickers is RobotAgent._take_kickers for a in self.agents
+        )
         # command_arrays' kicks when nobody kicks: no kicker (-1), no speed (m/s); read-only.
         self._no_kick = np.full(len(self.agents), -1, np.int64)
         self._no_speed = np.zeros(len(self.agents))
@@ -371,6 +376,22 @@ class AgentControl:
                 self.agents[i].twist = shared.row(r)
             robots = np.array([self.agents[i].robot for i in idx], np.int64)
             self._twists.append((idx, free, robots, shared))
+        # The one group's kernel input rows, kept and refilled where an input changed
+        # (_kept_rows), when every agent takes the plain inputs and all twists are the rows
+        # of one shared estimator in agent order; None: joined anew every tick.
+        self._rows: NDArray[np.float64] | None = None
+        plain_inputs = all(
+            type(a)._control_inputs is RobotAgent._control_inputs for a in self.agents
+        )
+        if (
+            self._one_group
+            and plain_inputs
+            and len(self._twists) == 1
+            and self._twists[0][0] == list(range(len(self.agents)))
+        ):
+            self._rows = np.zeros((len(self.agents), 12))
+            self._row_twists = [a.twist for a in self.agents]
+            self._row_keys: list[tuple | None] = [None] * len(self.agents)
 
     def on_sensor_frames(self, frames: SensorFrames) -> None:
         """Every agent's sensor frame of one instant (``frames.frame(agent.robot)``): what
@@ -411,33 +432,62 @@ class AgentControl:
                 frames.t, ticks, [headings[idx[r]] for r in rows], rows, robots[rows]
             )
         mouths, ready = frames.ball_in_mouth, frames.kicker_ready
+        plain = self._plain_kickers
         for a, ok in zip(agents, took, strict=True):
             if ok:
-                a._take_kickers(mouths[a.robot], ready[a.robot])
+                r = a.robot
+                if plain and ready[r] is a._kicker_ready_of:  # readiness as read: the mouth
+                    a.ball_in_mouth = mouths[r]
+                else:
+                    a._take_kickers(mouths[r], ready[r])
 
     def _voltages(self) -> NDArray[np.float64]:
         """(n, W) every agent's controller voltages of this tick (V), in agent order; agent
         ``k``'s first ``n_k`` columns (its wheels)."""
         if self._one_group:  # every agent in one group, in order: the kernel's rows are ours
-            idx, ctrl = self._groups[0]
-            parts = []
-            for a in self.agents:
-                pose, twist, target, ff = a._control_inputs()
-                parts += (pose, twist, target, _NO_FEED_FORWARD if ff is None else ff)
-            rows = np.concatenate(parts, dtype=float).reshape(len(idx), 12)
-            return ctrl.step_rows(rows).voltages
+            rows = self._kept_rows() if self._rows is not None else None
+            if rows is None:
+                rows = self._joined_rows(range(len(self.agents)))
+            return self._groups[0][1].voltages_rows(rows)
         out = np.zeros((len(self.agents), self._n_volts))
         for idx, ctrl in self._groups:
-            # Robot after robot, its pose, twist, target and feed-forward: joined, they are the
-            # kernel's (r, 12) input rows (one NumPy call, not a conversion per input).
-            parts = []
-            for i in idx:
-                pose, twist, target, ff = self.agents[i]._control_inputs()
-                parts += (pose, twist, target, _NO_FEED_FORWARD if ff is None else ff)
-            rows = np.concatenate(parts, dtype=float).reshape(len(idx), 12)
-            volts = ctrl.step_rows(rows).voltages
+            volts = ctrl.voltages_rows(self._joined_rows(idx))
             out[idx, : volts.shape[1]] = volts
         return out
+
+    def _joined_rows(self, idx: Sequence[int]) -> NDArray[np.float64]:
+        """(len(idx), 12) the kernel input rows of the agents ``idx``: robot after robot, its
+        pose, twist, target and feed-forward (:meth:`RobotAgent._control_inputs`), joined in
+        one NumPy call, not a conversion per input."""
+        parts = []
+        for i in idx:
+            pose, twist, target, ff = self.agents[i]._control_inputs()
+            parts += (pose, twist, target, _NO_FEED_FORWARD if ff is None else ff)
+        return np.concatenate(parts, dtype=float).reshape(len(idx), 12)
+
+    def _kept_rows(self) -> NDArray[np.float64] | None:
+        """The one group's kept (n, 12) kernel input rows, refilled with what
+        :meth:`_joined_rows` would join now, only where an input changed: a read-only pose
+        (the estimate's, made anew at every change of the filter) or a motion (a planning
+        cycle makes a new one, with new arrays) not seen last tick; the twists every tick,
+        from the shared estimator in one copy. None (and never kept again) once an agent's
+        twist is no longer its row of that estimator."""
+        rows, keys, twists = self._rows, self._row_keys, self._row_twists
+        for k, a in enumerate(self.agents):
+            if a.twist is not twists[k]:
+                self._rows = None
+                return None
+            pose, motion = a.localizer.estimate().pose, a.motion
+            key = keys[k]
+            if key is None or key[0] is not pose or pose.flags.writeable:
+                rows[k, 0:3] = pose
+            if key is None or key[1] is not motion:
+                ff = motion.target_twist
+                rows[k, 6:9] = motion.target
+                rows[k, 9:12] = _NO_FEED_FORWARD if ff is None else ff
+            keys[k] = (pose, motion)
+        rows[:, 3:6] = self._twists[0][3].twists_fcs
+        return rows
 
     def commands(self) -> list[ActuatorCommand]:
         """Every agent's command for this control tick, in agent order."""

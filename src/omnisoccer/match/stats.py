@@ -37,6 +37,11 @@ from numpy.typing import NDArray
 POSSESSION_RADIUS_M = 0.5
 ROTATION_DEADBAND_RAD = math.radians(5.0)
 PLACEMENT_GRACE_S = 2.0
+# Squared distances within this relative margin may be in either order as distances (their
+# rounding errors are a few 1e-16); beyond it they are not.
+_ROUNDING_MARGIN = 1e-9
+# A squared distance (m^2) above this is a distance of at least POSSESSION_RADIUS_M.
+_POSSESSION_SQ_CLEAR = POSSESSION_RADIUS_M**2 * (1.0 + _ROUNDING_MARGIN)
 
 
 @dataclass
@@ -83,9 +88,25 @@ class MatchStats:
     def on_tick(
         self, t: float, dt: float, poses: NDArray[np.float64], ball: NDArray[np.float64]
     ) -> None:
-        """Per control tick: rotation and possession."""
+        """Per control tick: rotation and possession, from the robots' true poses (N, 3)
+        (m, rad, FCS, headings wrapped to (-pi, pi]) and the ball's centre (>= 2,) (m)."""
+        bx, by = ball[:2].tolist()
+        xs, ys, headings = poses.T.tolist()
+        self.on_tick_floats(dt, xs, ys, headings, bx, by)
+
+    def on_tick_floats(
+        self,
+        dt: float,
+        xs: list[float],
+        ys: list[float],
+        headings: list[float],
+        bx: float,
+        by: float,
+    ) -> None:
+        """:meth:`on_tick` on plain floats: every robot's true ``x``, ``y`` (m) and heading
+        (rad, wrapped to (-pi, pi]), the ball's ``bx``, ``by`` (m), FCS (the simulator's
+        ``Simulator.planar_floats``)."""
         self.seconds += dt
-        headings = poses[:, 2].tolist()
         if self._anchor is None:
             self._anchor = list(headings)
         # Eight robots: plain floats (the same wrap as wrap_pi) beat a dozen array operations.
@@ -95,10 +116,23 @@ class MatchStats:
             if abs(d) >= ROTATION_DEADBAND_RAD:
                 rotation[i] += abs(d)
                 anchor[i] = h
-        dist = np.hypot(poses[:, 0] - ball[0], poses[:, 1] - ball[1])
-        i = int(dist.argmin())
-        if dist[i] < POSSESSION_RADIUS_M:
-            self.possession_s[self.team_of[i]] += dt
+        # Possession: the nearest robot by NumPy's hypot (an array's elements are the same
+        # floats one by one), taken only for the robots whose squared distance is within
+        # rounding of the least (no other can be nearest), and none when even the least is
+        # clearly beyond the radius.
+        sq = [(x - bx) * (x - bx) + (y - by) * (y - by) for x, y in zip(xs, ys, strict=True)]
+        least = min(sq)
+        if least > _POSSESSION_SQ_CLEAR:
+            return
+        cut = least * (1.0 + _ROUNDING_MARGIN)
+        nearest, dist = -1, math.inf
+        for i, d2 in enumerate(sq):
+            if d2 <= cut:
+                d = float(np.hypot(xs[i] - bx, ys[i] - by))
+                if d < dist:  # the first of equals, as argmin
+                    nearest, dist = i, d
+        if dist < POSSESSION_RADIUS_M:
+            self.possession_s[self.team_of[nearest]] += dt
 
     def on_kick(
         self,

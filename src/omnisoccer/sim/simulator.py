@@ -192,6 +192,7 @@ class Simulator:
         self._qadr_list = self._qadr.tolist()
         self._n_wheels, self._n_free = self.wheels.n_wheels.tolist(), self.wheels.n_free.tolist()
         self._pending_kick: list[tuple[int, float]] = [(-1, 0.0)] * self.n_robots
+        self._no_kicks = list(self._pending_kick)  # what _pending_kick is when nobody kicks
         self.kicks_fired = np.zeros(self.n_robots, dtype=np.int64)
         self.kicks_hit = np.zeros(self.n_robots, dtype=np.int64)
         self._cpr_drive = np.array([r.wheels.encoder_cpr for r in self.robot_configs], float)
@@ -202,9 +203,11 @@ class Simulator:
         # cpr / (2 pi) computed per call).
         self._counts_per_rad_drive = (self._cpr_drive / (2 * np.pi))[:, None]
         self._counts_per_rad_free = (self._cpr_free / (2 * np.pi))[:, None]
-        # (N, 1) each robot's relative rolling noise of its free wheels (0: none).
-        self._free_sigma = np.array(
-            [[r.free_wheels.noise if r.free_wheels else 0.0] for r in self.robot_configs]
+        # (N, F) each robot's relative rolling noise of its free wheels (0: none), one per
+        # wheel: an in-place product of equal shapes costs half a broadcast one.
+        sigma = [[r.free_wheels.noise if r.free_wheels else 0.0] for r in self.robot_configs]
+        self._free_sigma = np.ascontiguousarray(
+            np.broadcast_to(np.array(sigma), self.wheels.free_noise.shape)
         )
         # Which robot each geom belongs to (-1: none), to see who touches the ball.
         self._geom_robot = [-1] * self.model.ngeom
@@ -467,8 +470,16 @@ class Simulator:
             ready = [f.kicker_ready for f in frames]
             mouths = [f.ball_in_mouth for f in frames]
         else:
-            drive, free = _encoder_counts(
-                w.wheel_angle, self._counts_per_rad_drive, w.free_angle, self._counts_per_rad_free
+            # New arrays every tick: the frames handed out keep theirs (a held frame, a read).
+            drive = np.empty(w.wheel_angle.shape, np.int64)
+            free = np.empty(w.free_angle.shape, np.int64)
+            _encoder_counts(
+                w.wheel_angle,
+                self._counts_per_rad_drive,
+                w.free_angle,
+                self._counts_per_rad_free,
+                drive,
+                free,
             )
             mouths = self._balls_in_mouths()
             ready = self._kickers_ready(t)
@@ -583,6 +594,8 @@ class Simulator:
         )
 
     def _fire_kicks(self) -> None:
+        if self._pending_kick == self._no_kicks:  # nobody kicks (the usual tick): one compare
+            return
         for i, (k, speed) in enumerate(self._pending_kick):
             if k < 0:
                 continue
@@ -632,6 +645,22 @@ class Simulator:
         (m/s), for the referee's per-tick scalar tests."""
         q, d = self._ball_q, self._ball_d
         return self._qpos[q : q + 3].tolist(), self._qvel[d : d + 3].tolist()
+
+    def planar_floats(self) -> tuple[list[float], list[float], list[float], float, float]:
+        """Every robot's true ``x``, ``y`` (m) and heading (rad, wrapped to (-pi, pi]) and the
+        ball's ``x``, ``y`` (m), FCS, as plain floats: :meth:`truth`'s ``robot_poses`` columns
+        and ``ball_pos[:2]``, the same floats (the wrap is ``wrap_pi``'s), without the arrays
+        (the match's statistics look every tick)."""
+        q = self._qpos.tolist()
+        b, pi, tau = self._ball_q, math.pi, math.tau
+        adr = self._qadr_list
+        return (
+            [q[a] for a in adr],
+            [q[a + 1] for a in adr],
+            [pi - (pi - q[a + 2]) % tau for a in adr],
+            q[b],
+            q[b + 1],
+        )
 
     def truth(self) -> Truth:
         """Ground truth now (for the referee, the monitor and tests; never for the robots)."""
