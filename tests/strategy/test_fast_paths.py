@@ -211,10 +211,33 @@ def test_pass_target_is_the_mask_formula(out):
     assert found > 50
 
 
+def _trap(x: float, a: float, b: float, c: float, d: float) -> float:
+    """Trapezoid membership of scalar ``x`` (a <= b <= c <= d), written out per case."""
+    if x < a or x > d:
+        return 0.0
+    if x < b:
+        return (x - a) / (b - a)
+    if x <= c:
+        return 1.0
+    return (d - x) / (d - c)
+
+
+def test_memberships_are_the_trapezoids():
+    """The AI Core's memberships of an input in its three sets are the trapezoid's, on
+    the sets' corners and between them (-1 .. 1 in steps of 0.05, and random inputs)."""
+    from omnisoccer.strategy.playstate import _OWNERSHIP, _REGION, _memberships
+
+    xs = [k / 20 for k in range(-24, 25)] + np.random.default_rng(2).uniform(-2, 2, 500).tolist()
+    for sets in (_REGION, _OWNERSHIP):
+        for x in xs:
+            assert _memberships(x, sets) == [_trap(x, *s) for s in sets]
+    assert _memberships(-0.3, _REGION) == [0.5, 0.5, 0.0]
+
+
 def test_play_state_centroid_is_the_four_set_formula():
     """The AI Core's centroid (only the fired output sets clipped and joined) is the one of
     all four sets clipped at their strengths, to the bit, saturated and mixed inputs alike."""
-    from omnisoccer.strategy.playstate import _OWNERSHIP, _REGION, _RULES, AiCore, _trap
+    from omnisoccer.strategy.playstate import _OWNERSHIP, _REGION, _RULES, AiCore
 
     core = AiCore()
     rng = np.random.default_rng(13)
@@ -231,3 +254,40 @@ def test_play_state_centroid_is_the_four_set_formula():
         want = float(agg @ core._u / total) if total > 0 else 0.5
         core._centroids.clear()
         assert core.infer(min(1.0, max(-1.0, region)), min(1.0, max(-1.0, owner))) == want
+
+
+def test_one_field_player_takes_the_hungarian_answer():
+    """A Role Engine with one field player skips the assignment: its role, every cycle of a
+    random walk through the play states, is the one :meth:`RoleEngine.propose` gives; a
+    non-finite position still raises as the assignment does."""
+    from omnisoccer.strategy.roles import RoleEngine, field_roles, role_positions
+
+    rng = np.random.default_rng(21)
+    eng, ref = RoleEngine(), RoleEngine()
+    states = ("defend", "contain", "build", "attack")
+    hx, hy, depth = FIELD.half_length, FIELD.half_width, FIELD.config.penalty_area.depth
+    for k in range(400):
+        xy = rng.uniform(-6, 6, (1, 2))
+        ball = rng.uniform(-6, 6, 2)
+        state = states[(k // 40) % 4]
+        got = eng.tick(0.033 * k, np.array([4]), xy, state, ball, hx, hy, depth)
+        roles = field_roles(eng.table_state, 1)
+        ref.current = dict(eng.current)
+        want = ref.propose(
+            np.array([4]), xy, roles, role_positions(roles, ball, hx, hy, depth), ball
+        )
+        assert got == {4: eng.current[4]} and want == {4: roles[0]}
+        assert eng.queues[4][-1] == want[4]
+    with pytest.raises(ValueError):
+        eng.tick(20.0, np.array([4]), np.array([[np.nan, 0.0]]), "defend", ball, hx, hy, depth)
+
+
+def test_int_columns_are_shared_read_only_arrays():
+    """A message's int column becomes a read-only int array equal to ``np.array(column,
+    int)``, one array per tuple."""
+    from omnisoccer.strategy.situation import _ints
+
+    for column in [(), (1,), (0, 1, 2, 3), (-1, 2, -1), (7, 3)]:
+        a = _ints(column)
+        assert a.dtype == np.array(column, int).dtype and a.tolist() == list(column)
+        assert not a.flags.writeable and _ints(tuple(column)) is a

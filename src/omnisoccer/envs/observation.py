@@ -221,4 +221,5 @@ class Observer:
             *(1.0 if a.ball_in_mouth == k else 0.0 for k in range(self.k)),
             *(1.0 if k < len(a.kicker_ready) and a.kicker_ready[k] else 0.0 for k in range(self.k)),
         ]
-        return np.clip(np.array(out, dtype=np.float32), self.low, self.high)
+        ob = np.array(out, dtype=np.float32)
+        return ob.clip(self.low, self.high, out=ob)  # np.clip's values, without its wrapper

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import skfuzzy
@@ -46,15 +46,21 @@ _RULES: tuple[tuple[int, int, int], ...] = (
 )
 
 
-def _trap(x: float, a: float, b: float, c: float, d: float) -> float:
-    """Trapezoid membership of scalar ``x`` (a <= b <= c <= d; a == b or c == d allowed)."""
-    if x < a or x > d:
-        return 0.0
-    if x < b:
-        return (x - a) / (b - a)
-    if x <= c:
-        return 1.0
-    return (d - x) / (d - c)
+def _memberships(x: float, sets: tuple[tuple[float, float, float, float], ...]) -> list[float]:
+    """Trapezoid memberships of scalar ``x`` in each set ``(a, b, c, d)`` of ``sets``
+    (a <= b <= c <= d; a == b or c == d allowed): 0 outside [a, d], rising on [a, b), 1 on
+    [b, c], falling on (c, d]. One call for an input's three sets."""
+    out = []
+    for a, b, c, d in sets:
+        if x < a or x > d:
+            out.append(0.0)
+        elif x < b:
+            out.append((x - a) / (b - a))
+        elif x <= c:
+            out.append(1.0)
+        else:
+            out.append((d - x) / (d - c))
+    return out
 
 
 _REGION = ((-2.0, -2.0, -0.6, 0.0), (-0.6, 0.0, 0.0, 0.6), (0.0, 0.6, 2.0, 2.0))
@@ -79,10 +85,9 @@ class AiCoreParams:
     resolution: int = Field(default=101, ge=11, le=100_001)
 
 
-@dataclass(frozen=True)
-class PlayStateResult:
+class PlayStateResult(NamedTuple):
     """One AI Core tick: ``state`` (name), ``index`` into PLAY_STATES, smoothed ``value`` and
-    raw defuzzified ``raw`` aggression in [0, 1]."""
+    raw defuzzified ``raw`` aggression in [0, 1] (a named tuple: one is made every cycle)."""
 
     state: str
     index: int
@@ -149,8 +154,7 @@ class AiCore:
 
     def infer(self, region: float, owner: float) -> float:
         """The crisp aggression in [0, 1] for ``region`` and ``owner`` in [-1, 1] (no memory)."""
-        mr = [_trap(region, *s) for s in _REGION]
-        mo = [_trap(owner, *s) for s in _OWNERSHIP]
+        mr, mo = _memberships(region, _REGION), _memberships(owner, _OWNERSHIP)
         strength = [0.0] * 4  # plain floats: nine rules on four numbers
         for r, o, out in _RULES:
             strength[out] = max(strength[out], min(mr[r], mo[o]))

@@ -24,10 +24,11 @@ The tuning is :class:`RoleParams` (a team preset's ``[roles]`` table).
 from __future__ import annotations
 
 import functools
+import math
 from collections import Counter, deque
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from pydantic import Field
 from pydantic.dataclasses import dataclass
 from scipy.optimize import linear_sum_assignment
@@ -117,6 +118,14 @@ def role_places(
     return out
 
 
+def _finite(xy: NDArray[np.float64], ball: ArrayLike) -> bool:
+    """Whether one robot's position ``xy`` (1, 2) and the ``ball`` (2,) are finite (m): its
+    only slot's cost is then finite too (a non-finite one makes :meth:`RoleEngine.propose`
+    raise, as it should)."""
+    x, y = xy.tolist()[0]
+    return math.isfinite(x + y + float(ball[0]) + float(ball[1]))
+
+
 @functools.lru_cache(maxsize=32)
 def _slot_weights(roles: tuple[str, ...], attacker_weight: float) -> NDArray[np.float64]:
     """(k,) per slot of ``roles``: its cost weight (the attacker's ``attacker_weight``, 1 for
@@ -202,8 +211,12 @@ class RoleEngine:
         if not ids:
             return {}
         roles = field_roles(self._table(t, play_state), len(ids))
-        slots = role_positions(roles, ball, hx, hy, penalty_depth)
-        proposal = self.propose(robots, xy, roles, slots, ball)
+        if len(ids) == 1 and _finite(xy, ball):
+            # One robot, one slot: the assignment of a finite 1 x 1 cost is that pair.
+            proposal = {ids[0]: roles[0]}
+        else:
+            slots = role_positions(roles, ball, hx, hy, penalty_depth)
+            proposal = self.propose(robots, xy, roles, slots, ball)
         p = self.params
         need = p.queue_share * p.queue_len  # proposals a new role must win in the queue
         wanted: dict[int, str] = {}

@@ -144,6 +144,22 @@ _RECENT: deque[tuple[tuple[object, ...], tuple[object, ...], float, Situation]] 
 _TABLES: deque[tuple[tuple[object, ...], dict[str, object], NDArray[np.float64]]] = deque(maxlen=4)
 
 
+#: A message's tuple column of ints -> it as a read-only int array (:func:`_ints`).
+_INTS: dict[tuple[int, ...], NDArray[np.int64]] = {}
+
+
+def _ints(column: tuple[int, ...]) -> NDArray[np.int64]:
+    """``np.array(column, int)``, read-only: the robot ids, kickers holding the ball and
+    track ids repeat from cycle to cycle, so each tuple's array is made once and shared."""
+    got = _INTS.get(column)
+    if got is None:
+        if len(_INTS) >= 512:  # track ids grow over a match: start afresh now and then
+            _INTS.clear()
+        got = _INTS[column] = np.array(column, int)
+        got.setflags(write=False)
+    return got
+
+
 def _same(a: tuple[object, ...], b: tuple[object, ...]) -> bool:
     """Whether keys ``a`` and ``b`` (mates, opponents, game, field, team, d) agree: the
     same objects, the same team and direction."""
@@ -168,14 +184,10 @@ def _tables(
     if d < 0:  # for d = +1 the attack frame is the FCS: the (frozen) message arrays serve
         mp, op, spot = _poses_to_attack(mp), _points_to_attack(op), _point_to_attack(spot)
         mv, ov = mv * _FLIP_XY, -ov
+        for a in (mp, mv, op, ov, spot):
+            a.setflags(write=False)
     robot = mates.robot
-    ids, engaged, tracks = (
-        np.array(robot, int),
-        np.array(mates.ball_engaged, int),
-        np.array(opps.track, int),
-    )
-    for a in (mp, mv, op, ov, spot, ids, engaged, tracks):
-        a.setflags(write=False)
+    ids, engaged, tracks = _ints(robot), _ints(mates.ball_engaged), _ints(opps.track)
     hx, hy, goal_half, penalty_depth, penalty_half, ball_radius = _field_facts(field)
     return {
         "hx": hx,
