@@ -141,6 +141,7 @@ class AiCore:
         self.params = params = params or AiCoreParams()
         self._u, self._out = _output_sets(params.resolution)
         self._rows = list(self._out)  # the four output sets (resolution,), as row views
+        self._agg, self._clipped = np.empty(params.resolution), np.empty(params.resolution)
         #: rule strengths (4,) -> their defuzzified centroid (:meth:`infer`)
         self._centroids: dict[tuple[float, ...], float] = {}
         self.reset()
@@ -166,14 +167,16 @@ class AiCore:
             # Max aggregation of the output sets, each clipped at its rule's strength. A set
             # of strength 0 adds only zeros (memberships are >= 0), so the fired sets alone
             # are clipped and joined: min and max are exact, the array is that of all four.
-            agg = None
+            # ``np.add.reduce`` is ``ndarray.sum`` without its Python wrapper; the clipped
+            # sets go into the core's own buffers (the centroid is worked out most cycles).
+            agg, clipped = None, self._clipped
             for row, w in zip(self._rows, strength, strict=True):
                 if w > 0.0:
                     if agg is None:
-                        agg = np.minimum(row, w)
+                        agg = np.minimum(row, w, out=self._agg)
                     else:
-                        np.maximum(agg, np.minimum(row, w), out=agg)
-            total = 0.0 if agg is None else float(agg.sum())
+                        np.maximum(agg, np.minimum(row, w, out=clipped), out=agg)
+            total = 0.0 if agg is None else float(np.add.reduce(agg))
             value = float(agg @ self._u / total) if total > 0 else 0.5
             if len(self._centroids) >= _CENTROIDS_MAX:
                 self._centroids.clear()

@@ -316,7 +316,7 @@ class Situation:
                 return sit
         got = None
         for entry in tuple(_TABLES):
-            if _same(entry[0], key):
+            if entry[0][0] is mates and _same(entry[0], key):  # the teammates first: as above
                 got = entry
                 break
         if got is None:
