@@ -291,3 +291,29 @@ def test_int_columns_are_shared_read_only_arrays():
         a = _ints(column)
         assert a.dtype == np.array(column, int).dtype and a.tolist() == list(column)
         assert not a.flags.writeable and _ints(tuple(column)) is a
+
+
+def test_obstacles_share_the_tables_rows():
+    """The planner's obstacles of situations built from one model's tables with different
+    balls: each the plain stack of teammates, opponents and its own ball (velocity 0,
+    radii 0.25 m and the ball's), the velocities and radii one pair of arrays."""
+    from omnisoccer.strategy.runner import _OBSTACLE_RADIUS, _obstacles
+
+    mates = [[-5.5, 0.0, 0.0], [0.5, 0.3, 2.0], [2.0, -1.5, 1.0]]
+    opps = [(3.0, 0.4), (5.7, 0.2)]
+    base = world(0, 1.0, (1.0, 0.5), mates, opps, opp_vel=[(0.3, -0.1), (0.0, 0.2)])
+    g = game(1.0)
+    got = []
+    for ball in [(1.0, 0.5), (-2.0, 3.0), (4.5, -1.25)]:
+        w = base.replace(ball_pos_fcs=np.array(ball))
+        for d, team in ((1, 0), (-1, 0)):
+            sit = Situation.build(FIELD, w, g, team, d)
+            obs, vel, rad = sit.memo(_obstacles)
+            want = np.vstack([sit.mate_pose[:, :2], sit.opp_pos, sit.ball])
+            assert obs.tolist() == want.tolist()
+            assert vel.tolist() == np.vstack([sit.mate_vel[:, :2], sit.opp_vel, [0, 0]]).tolist()
+            assert rad.tolist() == [_OBSTACLE_RADIUS] * 5 + [sit.ball_radius]
+            got.append((d, obs, vel, rad))
+    same_d = [g for g in got if g[0] == 1]
+    assert all(g[2] is same_d[0][2] and g[3] is same_d[0][3] for g in same_d)
+    assert len({id(g[1]) for g in got}) == len(got)  # every situation its own centres

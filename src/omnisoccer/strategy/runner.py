@@ -11,6 +11,7 @@ next target and feed-forward velocity. Everything is computed in the attack fram
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -365,22 +366,55 @@ def _obstacles(
     sit: Situation,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The planner's obstacles in ``sit`` (attack frame): centres (k, 2) (m), velocities
-    (k, 2) (m/s) and radii (k,) (m) of the teammates, the opponents and, last, the ball.
-    Worked out once per situation (``Situation.memo``: the robots that act on one plan among
-    the same obstacles). Writable, as the planner's kernel takes its arrays (a read-only
-    array would be another compiled variant of it), and never written."""
+    (k, 2) (m/s) and radii (k,) (m) of the teammates, the opponents and, last, the ball
+    (its velocity 0). Worked out once per situation (``Situation.memo``: the robots that act
+    on one plan among the same obstacles); only the centres depend on the ball, so the
+    situations of one cycle's tables share the rest (:func:`_table_obstacles`). Writable,
+    as the planner's kernel takes its arrays (a read-only array would be another compiled
+    variant of it), and never written."""
+    rows, vel, rad = _table_obstacles(sit)
+    obs = rows.copy()
+    obs[-1] = sit.ball
+    return obs, vel, rad
+
+
+#: The tables' part of the planner's obstacles built last (:func:`_table_obstacles`), by
+#: the situation's teammate poses and velocities and opponent positions and velocities (by
+#: identity: situations built from one model's tables share these arrays), each kept alive
+#: here, so no identity is reused while its entry lasts.
+_TABLE_OBSTACLES: deque[tuple[tuple[object, ...], float, tuple[NDArray[np.float64], ...]]] = deque(
+    maxlen=8
+)
+
+
+def _table_obstacles(
+    sit: Situation,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`_obstacles` without the ball's centre: the centres (k, 2) with the last row
+    (the ball's) 0, the velocities (k, 2) and the radii (k,), of the situation's tables."""
+    key = (sit.mate_pose, sit.mate_vel, sit.opp_pos, sit.opp_vel)
+    for k, ball_radius, got in tuple(_TABLE_OBSTACLES):  # a copy: another thread may append
+        if (
+            k[0] is key[0]
+            and k[1] is key[1]
+            and k[2] is key[2]
+            and k[3] is key[3]
+            and ball_radius == sit.ball_radius
+        ):
+            return got  # type: ignore[return-value]
     n_m, n_o = len(sit.mate_ids), len(sit.opp_ids)
     k = n_m + n_o + 1
-    obs = np.empty((k, 2))
-    obs[:n_m] = sit.mate_pose[:, :2]
-    obs[n_m:-1] = sit.opp_pos
-    obs[-1] = sit.ball
+    rows = np.zeros((k, 2))
+    rows[:n_m] = sit.mate_pose[:, :2]
+    rows[n_m:-1] = sit.opp_pos
     vel = np.zeros((k, 2))
     vel[:n_m] = sit.mate_vel[:, :2]
     vel[n_m:-1] = sit.opp_vel
     rad = np.full(k, _OBSTACLE_RADIUS)
     rad[-1] = sit.ball_radius
-    return obs, vel, rad
+    got = (rows, vel, rad)
+    _TABLE_OBSTACLES.append((key, sit.ball_radius, got))
+    return got
 
 
 #: How much further out (m) the planner's walls stand for a robot leaving the field: beyond
