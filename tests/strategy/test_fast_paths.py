@@ -317,3 +317,18 @@ def test_obstacles_share_the_tables_rows():
     same_d = [g for g in got if g[0] == 1]
     assert all(g[2] is same_d[0][2] and g[3] is same_d[0][3] for g in same_d)
     assert len({id(g[1]) for g in got}) == len(got)  # every situation its own centres
+
+
+def test_obstacles_of_writable_tables_are_not_kept():
+    """A situation made directly from arrays that can be written plans among their values
+    now: one changed in place between two situations gives new obstacles."""
+    from omnisoccer.strategy.runner import _obstacles
+
+    sit = _sit()
+    mp = np.array(sit.mate_pose)  # writable
+    a = dataclasses.replace(sit, mate_pose=mp)
+    first = a.memo(_obstacles)[0].tolist()
+    mp[0, 0] = -3.0
+    b = dataclasses.replace(sit, mate_pose=mp)
+    assert b.memo(_obstacles)[0].tolist() != first
+    assert b.memo(_obstacles)[0][0, 0] == -3.0

@@ -391,9 +391,18 @@ def _table_obstacles(
     sit: Situation,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """:func:`_obstacles` without the ball's centre: the centres (k, 2) with the last row
-    (the ball's) 0, the velocities (k, 2) and the radii (k,), of the situation's tables."""
+    (the ball's) 0, the velocities (k, 2) and the radii (k,), of the situation's tables.
+    Kept only for read-only tables (a built situation's): arrays that can be written could
+    change under the same identity."""
     key = (sit.mate_pose, sit.mate_vel, sit.opp_pos, sit.opp_vel)
-    for k, ball_radius, got in tuple(_TABLE_OBSTACLES):  # a copy: another thread may append
+    frozen = not (
+        key[0].flags.writeable
+        or key[1].flags.writeable
+        or key[2].flags.writeable
+        or key[3].flags.writeable
+    )
+    recent = tuple(_TABLE_OBSTACLES) if frozen else ()  # a copy: another thread may append
+    for k, ball_radius, got in recent:
         if (
             k[0] is key[0]
             and k[1] is key[1]
@@ -413,7 +422,8 @@ def _table_obstacles(
     rad = np.full(k, _OBSTACLE_RADIUS)
     rad[-1] = sit.ball_radius
     got = (rows, vel, rad)
-    _TABLE_OBSTACLES.append((key, sit.ball_radius, got))
+    if frozen:
+        _TABLE_OBSTACLES.append((key, sit.ball_radius, got))
     return got
 
 
