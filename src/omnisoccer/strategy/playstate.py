@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import skfuzzy
@@ -46,15 +46,21 @@ _RULES: tuple[tuple[int, int, int], ...] = (
 )
 
 
-def _trap(x: float, a: float, b: float, c: float, d: float) -> float:
-    """Trapezoid membership of scalar ``x`` (a <= b <= c <= d; a == b or c == d allowed)."""
-    if x < a or x > d:
-        return 0.0
-    if x < b:
-        return (x - a) / (b - a)
-    if x <= c:
-        return 1.0
-    return (d - x) / (d - c)
+def _memberships(x: float, sets: tuple[tuple[float, float, float, float], ...]) -> list[float]:
+    """Trapezoid memberships of scalar ``x`` in each set ``(a, b, c, d)`` of ``sets``
+    (a <= b <= c <= d; a == b or c == d allowed): 0 outside [a, d], rising on [a, b), 1 on
+    [b, c], falling on (c, d]. One call for an input's three sets."""
+    out = []
+    for a, b, c, d in sets:
+        if x < a or x > d:
+            out.append(0.0)
+        elif x < b:
+            out.append((x - a) / (b - a))
+        elif x <= c:
+            out.append(1.0)
+        else:
+            out.append((d - x) / (d - c))
+    return out
 
 
 _REGION = ((-2.0, -2.0, -0.6, 0.0), (-0.6, 0.0, 0.0, 0.6), (0.0, 0.6, 2.0, 2.0))
@@ -79,10 +85,9 @@ class AiCoreParams:
     resolution: int = Field(default=101, ge=11, le=100_001)
 
 
-@dataclass(frozen=True)
-class PlayStateResult:
+class PlayStateResult(NamedTuple):
     """One AI Core tick: ``state`` (name), ``index`` into PLAY_STATES, smoothed ``value`` and
-    raw defuzzified ``raw`` aggression in [0, 1]."""
+    raw defuzzified ``raw`` aggression in [0, 1] (a named tuple: one is made every cycle)."""
 
     state: str
     index: int
@@ -136,6 +141,7 @@ class AiCore:
         self.params = params = params or AiCoreParams()
         self._u, self._out = _output_sets(params.resolution)
         self._rows = list(self._out)  # the four output sets (resolution,), as row views
+        self._agg, self._clipped = np.empty(params.resolution), np.empty(params.resolution)
         #: rule strengths (4,) -> their defuzzified centroid (:meth:`infer`)
         self._centroids: dict[tuple[float, ...], float] = {}
         self.reset()
@@ -149,8 +155,7 @@ class AiCore:
 
     def infer(self, region: float, owner: float) -> float:
         """The crisp aggression in [0, 1] for ``region`` and ``owner`` in [-1, 1] (no memory)."""
-        mr = [_trap(region, *s) for s in _REGION]
-        mo = [_trap(owner, *s) for s in _OWNERSHIP]
+        mr, mo = _memberships(region, _REGION), _memberships(owner, _OWNERSHIP)
         strength = [0.0] * 4  # plain floats: nine rules on four numbers
         for r, o, out in _RULES:
             strength[out] = max(strength[out], min(mr[r], mo[o]))
@@ -162,14 +167,16 @@ class AiCore:
             # Max aggregation of the output sets, each clipped at its rule's strength. A set
             # of strength 0 adds only zeros (memberships are >= 0), so the fired sets alone
             # are clipped and joined: min and max are exact, the array is that of all four.
-            agg = None
+            # ``np.add.reduce`` is ``ndarray.sum`` without its Python wrapper; the clipped
+            # sets go into the core's own buffers (the centroid is worked out most cycles).
+            agg, clipped = None, self._clipped
             for row, w in zip(self._rows, strength, strict=True):
                 if w > 0.0:
                     if agg is None:
-                        agg = np.minimum(row, w)
+                        agg = np.minimum(row, w, out=self._agg)
                     else:
-                        np.maximum(agg, np.minimum(row, w), out=agg)
-            total = 0.0 if agg is None else float(agg.sum())
+                        np.maximum(agg, np.minimum(row, w, out=clipped), out=agg)
+            total = 0.0 if agg is None else float(np.add.reduce(agg))
             value = float(agg @ self._u / total) if total > 0 else 0.5
             if len(self._centroids) >= _CENTROIDS_MAX:
                 self._centroids.clear()
