@@ -39,7 +39,9 @@ class StrategyError(ValueError):
 @dataclass(frozen=True)
 class MotionCommand:
     """What a robot's controller gets: ``target`` (3,) and ``target_twist`` (3,) in FCS
-    (m, rad, m/s, rad/s) and ``kick`` = (kicker index, ball speed m/s) or None."""
+    (m, rad, m/s, rad/s) and ``kick`` = (kicker index, ball speed m/s) or None. Its arrays
+    are not changed once it is made: the agents' controllers keep their numbers until a new
+    command comes (``AgentControl``)."""
 
     target: NDArray[np.float64]
     target_twist: NDArray[np.float64]
