@@ -389,6 +389,15 @@ def _values_of(names: tuple[str, ...]) -> Callable[[dict[str, Any]], tuple[Any, 
     return itemgetter(*names)
 
 
+def _tuple_columns(fields: dict[str, Any], names: tuple[str, ...]) -> None:
+    """Each of the fields ``names`` (a table's tuple columns) made a tuple in place: an
+    array by its ``tolist()``, any other iterable as it is; a tuple is kept."""
+    for name in names:
+        v = fields[name]
+        if type(v) is not tuple:
+            fields[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
+
+
 class _Message:
     """What every message type shares: its arrays (``_ARRAYS``: field -> shape, ``-1`` for
     any number of rows) are frozen float64 arrays of that shape, finite, and ``_check`` holds
@@ -413,10 +422,7 @@ class _Message:
         # The instance's dict directly, as the builders below (a station builds three tables
         # a cycle). A table's tuple columns given as lists or arrays become tuples.
         plan, fields, owner = _plan(type(self)), self.__dict__, type(self).__name__
-        for name in plan.tuples:
-            v = fields[name]
-            if type(v) is not tuple:
-                fields[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
+        _tuple_columns(fields, plan.tuples)
         for _, name, shape in plan.arrays:
             fields[name] = _arr(fields[name], shape, owner, name)
         self._check()
@@ -474,10 +480,7 @@ class _Message:
             )
         else:
             out = {n: fields[n] for n in plan.names}
-        for name in plan.tuples:  # a table's tuple columns, as the constructor
-            v = out[name]
-            if type(v) is not tuple:
-                out[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
+        _tuple_columns(out, plan.tuples)  # a table's tuple columns, as the constructor
         memory = _memory_type()  # None: numba not loaded (or without it): such arrays copied
         arrays: list[NDArray[np.float64]] = []
         try:
@@ -537,10 +540,7 @@ class _Message:
         Anyone else: :meth:`owned`.
         """
         plan = _plan(cls)
-        for name in plan.tuples:  # a table's tuple columns, as the constructor
-            v = fields[name]
-            if type(v) is not tuple:
-                fields[name] = tuple(v.tolist() if isinstance(v, np.ndarray) else v)
+        _tuple_columns(fields, plan.tuples)  # a table's tuple columns, as the constructor
         obj = object.__new__(cls)
         obj.__dict__.update(fields)
         try:
