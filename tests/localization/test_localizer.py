@@ -201,7 +201,7 @@ def test_warm_up_loads_each_kernel_of_play_in_its_one_variant():
     warm_up_localizer(geo, ROBOT)
     kernels = [
         *(pose_filter._correct, pose_filter._replay, pose_filter._inflate, pose_filter._motion),
-        *(triangulation._triangulate, line_matching._fit, line_matching.batch_errors),
+        *(triangulation._triangulate_fix, line_matching._fit, line_matching.batch_errors),
     ]
     assert [len(k.signatures) for k in kernels] == [1] * len(kernels)
     pts = SyntheticDetector(geo, np.random.default_rng(1)).detect([1.0, 0.5, 0.2], 0.0)

@@ -486,44 +486,59 @@ class Localizer:
     def _track(self, det: Detections, pts: NDArray, t: float, k: int) -> VisionReport:
         """:meth:`on_detections` while tracking with enough line points, the filter's history
         reaching back to the capture time ``t`` (row ``k``): the same steps, the line fix and
-        the filter's update in one compiled call (:mod:`.frame_fix`)."""
+        the filter's update in one compiled call (:mod:`.frame_fix`). A frame whose fixes the
+        kernel settled and the filter accepted ends here (what :meth:`_decide` does with it:
+        the misses cleared); the others go on to :meth:`_decide`."""
         p = self.params
         ekf = self.ekf
         tri = None
         if p.use_goals and det.goals:
             # The state at t, as state_at gives it (read before the fix replays the history).
-            tris = goal_hypotheses(det.goals, self.field, ekf._hv[k, 1], p.sigma_bearing)
-            tris = [f for f in tris if f.residual_rad <= p.max_triangulation_residual_rad]
-            tri = tris[0] if tris else None
+            # Tracking takes the first hypothesis within the residual bound.
+            max_res = p.max_triangulation_residual_rad
+            for f in goal_hypotheses(det.goals, self.field, ekf._hv[k, 1], p.sigma_bearing):
+                if f.residual_rad <= max_res:
+                    tri = f
+                    break
         goal = None if tri is None else (tri.pose, tri.cov)
         ff = self._fixer.fix(ekf, pts, t, k, goal, not self.ambiguous)
-        fixes: dict[str, tuple[NDArray, NDArray]] = {}
-        vision_pose = None
-        if goal is not None:
-            fixes["goals"] = goal
-            vision_pose = tri.pose
-        if ff.lines:
-            z = ff.pose
-            if ff.pending:  # the fit may leave a direction unconstrained: eigh decides
-                z = observable_part(ff.pose, ff.cov, ff.x_ref, p.unobservable_std_m)
-            fixes["lines"] = (z, ff.cov)
-            if tri is None:
-                vision_pose = ff.pose
-        if not fixes:
-            return self._decide(ff.x_ref, fixes, {}, False, True, ff.info, vision_pose)
-        info = ff.info
-        if ff.pending:  # the kernel left the filter untouched
-            got = ekf.update_all(list(fixes.values()), t)
-            accepted = any(r.accepted for r in got)
-        else:
+        vision_pose = ff.pose if tri is None else tri.pose
+        if not ff.lines and goal is None:  # no fix: one more miss
+            return self._decide(ff.x_ref, {}, {}, False, True, ff.info, None)
+        if not ff.pending:  # the kernel gated the fixes (and taught the calibration, if it could)
             got = ekf.commit(t, ff.status, ff.d2, ff.prior, ff.post, ff.newest)
-            accepted = ff.newest is not None
-            info = None  # the kernel taught the calibration, if the frame could
             if ff.tilt is not None:
                 self.calibration.tilt = ff.tilt
                 self.calibration.frames_used += 1
+            if goal is None:
+                results = {"lines": got[0]}
+            elif ff.lines:
+                results = {"goals": got[0], "lines": got[1]}
+            else:
+                results = {"goals": got[0]}
+            if ff.newest is not None:  # accepted: _decide's first branch, without its lesson
+                self._misses = 0
+                if self._rejected_innovations:
+                    self._rejected_innovations.clear()
+                    self._rejected_covs.clear()
+                return VisionReport(vision_pose, results)
+            fixes: dict[str, tuple[NDArray, NDArray]] = {}
+            if goal is not None:
+                fixes["goals"] = goal
+            if ff.lines:
+                fixes["lines"] = (ff.pose, ff.cov)
+            return self._decide(ff.x_ref, fixes, results, False, True, None, vision_pose)
+        # The fit may leave a direction unconstrained: eigh decides, the filter in NumPy.
+        fixes = {}
+        if goal is not None:
+            fixes["goals"] = goal
+        if ff.lines:
+            z = observable_part(ff.pose, ff.cov, ff.x_ref, p.unobservable_std_m)
+            fixes["lines"] = (z, ff.cov)
+        got = ekf.update_all(list(fixes.values()), t)
+        accepted = any(r.accepted for r in got)
         results = dict(zip(fixes, got, strict=True))
-        return self._decide(ff.x_ref, fixes, results, accepted, True, info, vision_pose)
+        return self._decide(ff.x_ref, fixes, results, accepted, True, ff.info, vision_pose)
 
     def _decide(
         self,

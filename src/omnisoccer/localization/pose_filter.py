@@ -605,19 +605,20 @@ class PoseEkf:
         lag = self.t - t_z
         finite = False
         for st, d2 in zip(status, d2s, strict=True):
-            if st == 0:
-                msg = f"vision fix at t={t_z}: NaN or inf in z or R"
-                out.append(UpdateResult(False, np.nan, msg, 0.0))
-                continue
-            finite = True
-            self.revision += 1
-            accepted = st == 2
-            self._record(accepted)
-            if accepted:
+            if st == 2:  # accepted (the common case first)
+                finite = True
+                self.revision += 1
+                self._record(True)
                 out.append(UpdateResult(True, d2, "", lag))
-            else:
+            elif st == 1:
+                finite = True
+                self.revision += 1
+                self._record(False)
                 msg = f"outlier: d2={d2:.1f} > {self.params.gate_chi2}"
                 out.append(UpdateResult(False, d2, msg, lag))
+            else:
+                msg = f"vision fix at t={t_z}: NaN or inf in z or R"
+                out.append(UpdateResult(False, np.nan, msg, 0.0))
         if finite:
             self.x_prior, self.P_prior = prior
         if newest is not None:

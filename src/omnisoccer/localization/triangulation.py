@@ -177,6 +177,26 @@ def _triangulate(b, posts, prior, has_prior):  # pragma: no cover - compiled
     return pose, np.linalg.inv(jtj), res[best], ambiguous
 
 
+@numba.njit(cache=True)
+def _triangulate_fix(b, posts, prior, has_prior, var_b, floor, out):  # pragma: no cover
+    """:func:`triangulate` in one compiled call: :func:`_triangulate`, then the covariance
+    ``C = var_b (J^T J)^-1 + floor``, symmetrised ``(C + C^T) / 2`` (``var_b`` the bearing
+    variance, rad^2; ``floor`` (3, 3)), each entry the same two IEEE operations as NumPy's
+    element-wise arrays. Writes the pose into ``out[0]`` and the covariance into ``out[1:]``
+    (``out`` (4, 3), the caller's: a compiled call boxes every array it returns) and returns
+    (RMS residual (rad), ambiguous)."""
+    pose, inv_jtj, res, ambiguous = _triangulate(b, posts, prior, has_prior)
+    cov = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            cov[i, j] = var_b * inv_jtj[i, j] + floor[i, j]
+    out[0] = pose
+    for i in range(3):
+        for j in range(3):
+            out[1 + i, j] = 0.5 * (cov[i, j] + cov[j, i])
+    return res, ambiguous
+
+
 def _goals_of(field: FieldGeometry) -> tuple[NDArray[np.float64], str, str]:
     """:func:`goal_posts_seen` (read-only) and the two goal colours of ``field``, made once per
     field object (looked up by identity: hashing the field's configuration costs ~6 us)."""
@@ -214,10 +234,12 @@ def triangulate(
     """
     b = kernel_array(bearings)
     pr = _NO_PRIOR if prior is None else kernel_array(prior)
-    pose, inv_jtj, res, ambiguous = _triangulate(b, _goals_of(field)[0], pr, prior is not None)
     # Gauss-Newton covariance: sigma_b^2 (J^T J)^-1, large where the geometry is ill-conditioned.
-    cov = sigma_bearing**2 * inv_jtj + _COV_FLOOR
-    return TriangulationFix(pose, 0.5 * (cov + cov.T), float(res), bool(ambiguous))
+    out = np.empty((4, 3))  # the pose in row 0, the covariance in rows 1-3
+    res, ambiguous = _triangulate_fix(
+        b, _goals_of(field)[0], pr, prior is not None, sigma_bearing**2, _COV_FLOOR, out
+    )
+    return TriangulationFix(out[0], out[1:], float(res), bool(ambiguous))
 
 
 _NO_PRIOR = np.zeros(3)

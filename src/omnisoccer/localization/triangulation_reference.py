@@ -4,7 +4,8 @@ Each function here computes what its kernel computes, with vectors and matrices,
 can check the geometry of the module doc; the kernels stay the ones that run.
 ``tests/localization/test_triangulation_reference.py`` checks that both agree.
 
-Twins: ``_refine`` :func:`refine_reference`; ``_triangulate`` :func:`triangulate_reference`.
+Twins: ``_refine`` :func:`refine_reference`; ``_triangulate`` :func:`triangulate_reference`;
+``_triangulate_fix`` :func:`triangulate_fix_reference`.
 """
 
 from __future__ import annotations
@@ -113,3 +114,23 @@ def triangulate_reference(
     jac = _bearing_jacobian(poses[best], posts)
     cov = np.linalg.inv(jac.T @ jac + 1e-8 * np.eye(3))
     return poses[best], cov, res[best], ambiguous
+
+
+def triangulate_fix_reference(
+    b: NDArray[np.float64],
+    posts: NDArray[np.float64],
+    prior: NDArray[np.float64],
+    has_prior: bool,
+    var_b: float,
+    floor: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float, bool]:
+    """:func:`triangulate_reference` with the fix's covariance: ``C = var_b (J'J + 1e-8 I)^-1
+    + floor`` (``var_b`` the bearing variance, rad^2; ``floor`` (3, 3)), symmetrised
+    ``(C + C^T) / 2``.
+
+    Returns:
+        (pose (3,), covariance (3, 3), RMS residual (rad), ambiguous).
+    """
+    pose, inv_jtj, res, ambiguous = triangulate_reference(b, posts, prior, has_prior)
+    cov = var_b * inv_jtj + floor
+    return pose, 0.5 * (cov + cov.T), res, ambiguous

@@ -34,7 +34,7 @@ KERNELS = (
     "omnisoccer.localization.pose_filter._motion",
     "omnisoccer.localization.pose_filter._nearest",
     "omnisoccer.localization.pose_filter._predict_push",
-    "omnisoccer.localization.triangulation._triangulate",
+    "omnisoccer.localization.triangulation._triangulate_fix",
     "omnisoccer.localization.validation.all_finite",
     "omnisoccer.robot.control._control_kernel",
     "omnisoccer.sim.batch_io._encoder_counts",
