@@ -4,6 +4,8 @@ and rejections, to the bit."""
 
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 
 from omnisoccer.core import load_field, load_robot
@@ -61,3 +63,32 @@ def test_batch_equals_each_robot_alone_with_rejections():
     assert [loc.rejected_sensor_frames for loc in alone] == [1, 2, 1, 1]
     moved = [np.hypot(*(loc.ekf.x[:2] - (i - 1.5, 0.5 * i))) for i, loc in enumerate(alone)]
     assert min(moved) > 0.1, moved
+
+
+def test_kept_rows_feed_the_next_step_and_a_state_set_elsewhere_restacks():
+    """A step leaves its stacked rows on the first localizer of the encoder set (robots 0, 1
+    and 3 share one) and the next step reads them; a state replaced in between (a copy with
+    its own arrays, its pose nudged) is stacked anew: the same numbers as each robot alone
+    throughout, the future-stamped frames at k = 7 included."""
+    alone, batch = _localizers(), _localizers()
+    rng_a, rng_b = np.random.default_rng(5), np.random.default_rng(5)
+    hits = []
+    for k in range(20):
+        fa, fb = _frames(k, rng_a, False), _frames(k, rng_b, False)
+        now = fa.t if k != 7 else fa.t - 0.1
+        if k == 9:
+            for locs in (alone, batch):
+                st = locs[1].odometry.state
+                locs[1].odometry.state = st._replace(pose=st.pose + np.array([0.01, -0.02, 0.0]))
+        kept = batch[0]._odometry_rows
+        states = [batch[r].odometry.state for r in (0, 1, 3)]
+        hits.append(kept is not None and all(map(operator.is_, kept.states, states)))
+        want = [loc.on_sensor_frame(fa.frame(r), now=now) for r, loc in enumerate(alone)]
+        got = Localizer.on_sensor_frames(batch, fb, range(4), now=now)
+        assert got == want
+        for a, b in zip(alone, batch, strict=True):
+            np.testing.assert_array_equal(b.odometry.state.pose, a.odometry.state.pose)
+            np.testing.assert_array_equal(b.ekf.x, a.ekf.x)
+            np.testing.assert_array_equal(b.ekf.P, a.ekf.P)
+    # k = 0 starts each robot, k = 1 is the first batched step; k = 9 replaced a state.
+    assert hits == [k >= 2 and k != 9 for k in range(20)]

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -300,6 +301,9 @@ class Localizer:
         self.relocalizations = 0
         self._estimate: LocalizationEstimate | None = None  # see estimate()
         self._estimate_revision = -1
+        # The stacked odometry rows of the localizers this one leads in _step_direct (None:
+        # none kept): the states made there and the rows they are views of.
+        self._odometry_rows: _OdometryRows | None = None
 
     # ------------------------------------------------------------ odometry
     def on_sensor_frame(self, frame: SensorFrame, now: float | None = None) -> bool:
@@ -752,18 +756,43 @@ class Localizer:
         return est
 
 
+class _OdometryRows(NamedTuple):
+    """What one :func:`_step_direct` call left for the next: the states it made, one per
+    localizer, and the stacked rows they hold (rim distances (k, n) and poses (k, 3), their
+    rows the states' arrays; the direct method's reference rim distances (k, n) and headings
+    (k,), as the states hold them)."""
+
+    states: list[OdometryState]
+    rim: NDArray[np.float64]
+    poses: NDArray[np.float64]
+    rim0: NDArray[np.float64]
+    theta0: NDArray[np.float64]
+
+
 def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[bool | None]:
     """One plain direct-method step of each of ``locs`` (one encoder set; see
     :meth:`Localizer._plain_step`) with its encoder counts ``counts`` (k, n) at ``t`` (s): the
     odometry of all in one compiled call, then each filter's prediction. Per localizer: True
     (taken), False (the filter rejected the increment, counted as its own path counts it) or
-    None (the frame failed the speed check: nothing changed, for its own path to reject)."""
+    None (the frame failed the speed check: nothing changed, for its own path to reject).
+
+    The same localizers step together every frame: when each still holds the state the last
+    call made, that call's stacked rows are this one's inputs (kept on ``locs[0]``), not
+    stacked again from the states (the same floats)."""
     states = [loc.odometry.state for loc in locs]
     wheels = [loc.odometry.wheels for loc in locs]
     q, inv, rel_noise, q_tick = _wheel_rows(wheels)
     rim = counts.astype(np.float64) * q  # (k, n) rim distances (m), as rim_distances
     dts = [t - st.t for st in states]
     k = len(locs)
+    kept = locs[0]._odometry_rows
+    if kept is not None and len(kept.states) == k and all(map(operator.is_, kept.states, states)):
+        prev_rim, rim0, theta0, pose = kept.rim, kept.rim0, kept.theta0, kept.poses
+    else:
+        prev_rim = np.array([st.rim for st in states])
+        rim0 = np.array([st.rim0 for st in states])
+        theta0 = np.array([st.theta0 for st in states])
+        pose = np.array([st.pose for st in states])
     poses, deltas, covs, speeds = (
         np.empty((k, 3)),
         np.empty((k, 3)),
@@ -772,10 +801,10 @@ def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[b
     )
     _direct_rows(
         rim,
-        np.array([st.rim for st in states]),
-        np.array([st.rim0 for st in states]),
-        np.array([st.theta0 for st in states]),
-        np.array([st.pose for st in states]),
+        prev_rim,
+        rim0,
+        theta0,
+        pose,
         inv,
         rel_noise,
         q_tick,
@@ -786,13 +815,16 @@ def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[b
         speeds,
     )
     out: list[bool | None] = []
+    made: list[OdometryState] = []
     for j, (loc, st, w, speed) in enumerate(
         zip(locs, states, wheels, speeds.tolist(), strict=True)
     ):
         if speed > w.max_rim_speed:
             out.append(None)
             continue
-        loc.odometry.state = OdometryState(t, poses[j], rim[j], st.rim0, st.theta0)
+        new = OdometryState(t, poses[j], rim[j], st.rim0, st.theta0)
+        loc.odometry.state = new
+        made.append(new)
         try:  # t is checked (_plain_step), deltas and covs are float rows
             loc.ekf._push(t, deltas[j], covs[j], dts[j])
         except LocalizationInputError as err:
@@ -801,6 +833,10 @@ def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[b
             out.append(False)
             continue
         out.append(True)
+    # Kept only if every localizer took its row (a skipped one holds its old state).
+    locs[0]._odometry_rows = (
+        _OdometryRows(made, rim, poses, rim0, theta0) if len(made) == k else None
+    )
     return out
 
 
