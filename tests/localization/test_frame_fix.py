@@ -196,6 +196,7 @@ def test_the_one_call_frame_is_the_step_by_step_frame(preset, params):
     slow = Localizer(geo, ROBOT, np.random.default_rng(5), start, params=params)
     slow.ekf.fix_row = lambda t_z: None  # every frame takes the path written out
     kinds = set()
+    misses = 0
     for kind, item, now in _stream(geo, 8.0, seed=3):
         if kind == "frame":
             assert fast.on_sensor_frame(item, now=now) == slow.on_sensor_frame(item, now=now)
@@ -219,7 +220,12 @@ def test_the_one_call_frame_is_the_step_by_step_frame(preset, params):
         assert np.array_equal(fast.calibration.tilt, slow.calibration.tilt)
         assert fast.calibration.frames_used == slow.calibration.frames_used
         assert (fast._misses, fast.lost) == (slow._misses, slow.lost)
+        for name in ("_rejected_innovations", "_rejected_covs"):  # what a miss remembers
+            got, want = getattr(fast, name), getattr(slow, name)
+            assert [y.tolist() for y in got] == [y.tolist() for y in want], name
+        misses = max(misses, len(fast._rejected_innovations))
     assert {("lines", True), ("lines", False), ("goals", True)} <= kinds
+    assert misses > 0
     if params.calibration.enabled:
         assert fast.calibration.frames_used > 100
         assert abs(fast.calibration.tilt[0]) > 0.001
