@@ -212,7 +212,10 @@ class FrameFixer:
                 running sums change in place; the new tilt comes back in ``tilt``).
         """
         dmap, cal = self.dmap, self.calibration
-        zg, rg = (_NO_GOAL_Z, _NO_GOAL_R) if goal is None else goal
+        if goal is None:  # the kernel's own placeholders, C arrays already
+            zg, rg = _NO_GOAL_Z, _NO_GOAL_R
+        else:
+            zg, rg = kernel_array(goal[0]), kernel_array(goal[1])
         recent = ekf._recent  # the gate decisions the confidence counts, oldest first
         n_recent = len(recent)
         first = recent[0] if n_recent else False
@@ -232,8 +235,8 @@ class FrameFixer:
             self.scale,
             cal._frame_inv,
             goal is not None,
-            kernel_array(zg),
-            kernel_array(rg),
+            zg,
+            rg,
             ekf._hs,
             ekf._hv,
             ekf._hm,
