@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -300,6 +301,9 @@ class Localizer:
         self.relocalizations = 0
         self._estimate: LocalizationEstimate | None = None  # see estimate()
         self._estimate_revision = -1
+        # The stacked odometry rows of the localizers this one leads in _step_direct (None:
+        # none kept): the states made there and the rows they are views of.
+        self._odometry_rows: _OdometryRows | None = None
 
     # ------------------------------------------------------------ odometry
     def on_sensor_frame(self, frame: SensorFrame, now: float | None = None) -> bool:
@@ -486,44 +490,59 @@ class Localizer:
     def _track(self, det: Detections, pts: NDArray, t: float, k: int) -> VisionReport:
         """:meth:`on_detections` while tracking with enough line points, the filter's history
         reaching back to the capture time ``t`` (row ``k``): the same steps, the line fix and
-        the filter's update in one compiled call (:mod:`.frame_fix`)."""
+        the filter's update in one compiled call (:mod:`.frame_fix`). A frame whose fixes the
+        kernel settled and the filter accepted ends here (what :meth:`_decide` does with it:
+        the misses cleared); the others go on to :meth:`_decide`."""
         p = self.params
         ekf = self.ekf
         tri = None
         if p.use_goals and det.goals:
             # The state at t, as state_at gives it (read before the fix replays the history).
-            tris = goal_hypotheses(det.goals, self.field, ekf._hv[k, 1], p.sigma_bearing)
-            tris = [f for f in tris if f.residual_rad <= p.max_triangulation_residual_rad]
-            tri = tris[0] if tris else None
+            # Tracking takes the first hypothesis within the residual bound.
+            max_res = p.max_triangulation_residual_rad
+            for f in goal_hypotheses(det.goals, self.field, ekf._hv[k, 1], p.sigma_bearing):
+                if f.residual_rad <= max_res:
+                    tri = f
+                    break
         goal = None if tri is None else (tri.pose, tri.cov)
         ff = self._fixer.fix(ekf, pts, t, k, goal, not self.ambiguous)
-        fixes: dict[str, tuple[NDArray, NDArray]] = {}
-        vision_pose = None
-        if goal is not None:
-            fixes["goals"] = goal
-            vision_pose = tri.pose
-        if ff.lines:
-            z = ff.pose
-            if ff.pending:  # the fit may leave a direction unconstrained: eigh decides
-                z = observable_part(ff.pose, ff.cov, ff.x_ref, p.unobservable_std_m)
-            fixes["lines"] = (z, ff.cov)
-            if tri is None:
-                vision_pose = ff.pose
-        if not fixes:
-            return self._decide(ff.x_ref, fixes, {}, False, True, ff.info, vision_pose)
-        info = ff.info
-        if ff.pending:  # the kernel left the filter untouched
-            got = ekf.update_all(list(fixes.values()), t)
-            accepted = any(r.accepted for r in got)
-        else:
+        vision_pose = ff.pose if tri is None else tri.pose
+        if not ff.lines and goal is None:  # no fix: one more miss
+            return self._decide(ff.x_ref, {}, {}, False, True, ff.info, None)
+        if not ff.pending:  # the kernel gated the fixes (and taught the calibration, if it could)
             got = ekf.commit(t, ff.status, ff.d2, ff.prior, ff.post, ff.newest)
-            accepted = ff.newest is not None
-            info = None  # the kernel taught the calibration, if the frame could
             if ff.tilt is not None:
                 self.calibration.tilt = ff.tilt
                 self.calibration.frames_used += 1
+            if goal is None:
+                results = {"lines": got[0]}
+            elif ff.lines:
+                results = {"goals": got[0], "lines": got[1]}
+            else:
+                results = {"goals": got[0]}
+            if ff.newest is not None:  # accepted: _decide's first branch, without its lesson
+                self._misses = 0
+                if self._rejected_innovations:
+                    self._rejected_innovations.clear()
+                    self._rejected_covs.clear()
+                return VisionReport(vision_pose, results)
+            fixes: dict[str, tuple[NDArray, NDArray]] = {}
+            if goal is not None:
+                fixes["goals"] = goal
+            if ff.lines:
+                fixes["lines"] = (ff.pose, ff.cov)
+            return self._decide(ff.x_ref, fixes, results, False, True, None, vision_pose)
+        # The fit may leave a direction unconstrained: eigh decides, the filter in NumPy.
+        fixes = {}
+        if goal is not None:
+            fixes["goals"] = goal
+        if ff.lines:
+            z = observable_part(ff.pose, ff.cov, ff.x_ref, p.unobservable_std_m)
+            fixes["lines"] = (z, ff.cov)
+        got = ekf.update_all(list(fixes.values()), t)
+        accepted = any(r.accepted for r in got)
         results = dict(zip(fixes, got, strict=True))
-        return self._decide(ff.x_ref, fixes, results, accepted, True, info, vision_pose)
+        return self._decide(ff.x_ref, fixes, results, accepted, True, ff.info, vision_pose)
 
     def _decide(
         self,
@@ -737,18 +756,43 @@ class Localizer:
         return est
 
 
+class _OdometryRows(NamedTuple):
+    """What one :func:`_step_direct` call left for the next: the states it made, one per
+    localizer, and the stacked rows they hold (rim distances (k, n) and poses (k, 3), their
+    rows the states' arrays; the direct method's reference rim distances (k, n) and headings
+    (k,), as the states hold them)."""
+
+    states: list[OdometryState]
+    rim: NDArray[np.float64]
+    poses: NDArray[np.float64]
+    rim0: NDArray[np.float64]
+    theta0: NDArray[np.float64]
+
+
 def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[bool | None]:
     """One plain direct-method step of each of ``locs`` (one encoder set; see
     :meth:`Localizer._plain_step`) with its encoder counts ``counts`` (k, n) at ``t`` (s): the
     odometry of all in one compiled call, then each filter's prediction. Per localizer: True
     (taken), False (the filter rejected the increment, counted as its own path counts it) or
-    None (the frame failed the speed check: nothing changed, for its own path to reject)."""
+    None (the frame failed the speed check: nothing changed, for its own path to reject).
+
+    The same localizers step together every frame: when each still holds the state the last
+    call made, that call's stacked rows are this one's inputs (kept on ``locs[0]``), not
+    stacked again from the states (the same floats)."""
     states = [loc.odometry.state for loc in locs]
     wheels = [loc.odometry.wheels for loc in locs]
     q, inv, rel_noise, q_tick = _wheel_rows(wheels)
     rim = counts.astype(np.float64) * q  # (k, n) rim distances (m), as rim_distances
     dts = [t - st.t for st in states]
     k = len(locs)
+    kept = locs[0]._odometry_rows
+    if kept is not None and len(kept.states) == k and all(map(operator.is_, kept.states, states)):
+        prev_rim, rim0, theta0, pose = kept.rim, kept.rim0, kept.theta0, kept.poses
+    else:
+        prev_rim = np.array([st.rim for st in states])
+        rim0 = np.array([st.rim0 for st in states])
+        theta0 = np.array([st.theta0 for st in states])
+        pose = np.array([st.pose for st in states])
     poses, deltas, covs, speeds = (
         np.empty((k, 3)),
         np.empty((k, 3)),
@@ -757,10 +801,10 @@ def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[b
     )
     _direct_rows(
         rim,
-        np.array([st.rim for st in states]),
-        np.array([st.rim0 for st in states]),
-        np.array([st.theta0 for st in states]),
-        np.array([st.pose for st in states]),
+        prev_rim,
+        rim0,
+        theta0,
+        pose,
         inv,
         rel_noise,
         q_tick,
@@ -771,13 +815,16 @@ def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[b
         speeds,
     )
     out: list[bool | None] = []
+    made: list[OdometryState] = []
     for j, (loc, st, w, speed) in enumerate(
         zip(locs, states, wheels, speeds.tolist(), strict=True)
     ):
         if speed > w.max_rim_speed:
             out.append(None)
             continue
-        loc.odometry.state = OdometryState(t, poses[j], rim[j], st.rim0, st.theta0)
+        new = OdometryState(t, poses[j], rim[j], st.rim0, st.theta0)
+        loc.odometry.state = new
+        made.append(new)
         try:  # t is checked (_plain_step), deltas and covs are float rows
             loc.ekf._push(t, deltas[j], covs[j], dts[j])
         except LocalizationInputError as err:
@@ -786,6 +833,10 @@ def _step_direct(locs: Sequence[Localizer], t: float, counts: NDArray) -> list[b
             out.append(False)
             continue
         out.append(True)
+    # Kept only if every localizer took its row (a skipped one holds its old state).
+    locs[0]._odometry_rows = (
+        _OdometryRows(made, rim, poses, rim0, theta0) if len(made) == k else None
+    )
     return out
 
 
