@@ -331,6 +331,7 @@ def test_unpacked_detections_are_what_their_constructors_make() -> None:
     import dataclasses
 
     from omnisoccer.hal.detections import BallDetection, GoalDetection, ObstacleDetection
+    from omnisoccer.vision.colour import TEAM_MARKERS
 
     _, _, model, n = _world("persia2003", "realistic")
     rng = np.random.default_rng(3)
@@ -355,4 +356,9 @@ def test_unpacked_detections_are_what_their_constructors_make() -> None:
             for a in ("ball_array", "obstacle_array"):
                 assert np.array_equal(getattr(det, a), getattr(rebuilt, a))
                 assert not getattr(det, a).flags.writeable
+            # The team codes handed over are those the objects' markers give.
+            for colours in (TEAM_MARKERS, ("cyan",), ("cyan", "magenta")):
+                codes = det.team_codes(colours)
+                assert codes.tolist() == rebuilt.team_codes(colours).tolist()
+                assert codes.dtype == np.float64 and not codes.flags.writeable
     assert min(counts.values()) > 0

@@ -141,11 +141,26 @@ def test_detections_arrays() -> None:
     assert not det.ball_array.flags.writeable and not det.obstacle_array.flags.writeable
     assert Detections(1.0).ball_array.shape == (0, 3)
     assert Detections(1.0).obstacle_array.shape == (0, 4)
+    # Team codes: each obstacle's marker's first place in the colours, -1.0 none or other.
+    assert det.team_codes(("magenta", "cyan")).tolist() == [1.0, -1.0]
+    assert det.team_codes(("cyan", "cyan")).tolist() == [0.0, -1.0]
+    assert det.team_codes(("magenta",)).tolist() == [-1.0, -1.0]
+    assert not det.team_codes(("cyan",)).flags.writeable
+    assert Detections(1.0).team_codes(("cyan",)).shape == (0,)
     rows = np.array([[0.5, 2.0, 0.45]])
     seeded = with_arrays(
         Detections(0.0, balls=(BallDetection(0.5, 2.0, 0.45),)), rows, np.zeros((0, 4))
     )
     assert seeded.ball_array is rows and not rows.flags.writeable
+    codes = np.array([0.0])
+    handed = with_arrays(
+        Detections(0.0, obstacles=(ObstacleDetection(0.0, 1.0, 0.5, team="cyan"),)),
+        np.zeros((0, 3)),
+        np.array([[0.0, 1.0, 0.5, 1.0]]),
+        (("cyan", "magenta"), codes),
+    )
+    assert handed.team_codes(("cyan", "magenta")) is codes and not codes.flags.writeable
+    assert handed.team_codes(("magenta", "cyan")).tolist() == [1.0]  # other colours: built
     # A changed copy builds its own arrays from its objects.
     assert dataclasses.replace(seeded, balls=()).ball_array.shape == (0, 3)
 

@@ -5,7 +5,8 @@ All bearings are in rad in the robot frame (RCS: 0 along kicker 0, counter-clock
 distances are ground distances in m from the robot's centre (the mirror's axis).
 
 A :class:`Detections` also gives its balls and obstacles as rows of numbers
-(:attr:`Detections.ball_array`, :attr:`Detections.obstacle_array`), for compiled consumers
+(:attr:`Detections.ball_array`, :attr:`Detections.obstacle_array`, and the obstacles' teams as
+indices into a list of marker colours, :meth:`Detections.team_codes`), for compiled consumers
 (the world model's sightings): built from the objects on first use, or handed over by a
 producer that had them as arrays already (:func:`with_arrays`, the fast detection model).
 """
@@ -95,18 +96,43 @@ class Detections:
             [(o.bearing, o.distance, o.width, o.confidence) for o in self.obstacles], 4
         )
 
+    def team_codes(self, colours: tuple[str, ...]) -> NDArray[np.float64]:
+        """(k,) read-only, each obstacle's team as the index (a float) of its marker colour's
+        first place in ``colours``; -1.0 for no marker or a colour not in ``colours``."""
+        held = self.__dict__.get("_team_codes")
+        if held is not None and (held[0] is colours or held[0] == colours):
+            return held[1]
+        index = _colour_index(colours)
+        codes = np.array([index.get(o.team, -1.0) for o in self.obstacles], np.float64)
+        codes.setflags(write=False)
+        self.__dict__["_team_codes"] = (colours, codes)
+        return codes
+
 
 def with_arrays(
-    detections: Detections, ball_array: NDArray[np.float64], obstacle_array: NDArray[np.float64]
+    detections: Detections,
+    ball_array: NDArray[np.float64],
+    obstacle_array: NDArray[np.float64],
+    team_codes: tuple[tuple[str, ...], NDArray[np.float64]] | None = None,
 ) -> Detections:
     """``detections`` with its :attr:`~Detections.ball_array` and
     :attr:`~Detections.obstacle_array` set to the given rows, which must be the values of its
     objects in their order (a producer that built the objects from these arrays), as C-ordered
-    float64 arrays; they are made read-only."""
+    float64 arrays, and (``team_codes``: ``(colours, codes)``) what its
+    :meth:`~Detections.team_codes` of ``colours`` is, (k,) float64; they are made read-only."""
     ball_array.setflags(write=False)
     obstacle_array.setflags(write=False)
     detections.__dict__.update(ball_array=ball_array, obstacle_array=obstacle_array)
+    if team_codes is not None:
+        team_codes[1].setflags(write=False)
+        detections.__dict__["_team_codes"] = team_codes
     return detections
+
+
+@functools.cache
+def _colour_index(colours: tuple[str, ...]) -> dict[str, float]:
+    """Each colour's first index in ``colours``, as a float."""
+    return {c: float(colours.index(c)) for c in colours}
 
 
 def _frozen_rows(rows: list[tuple[float, ...]], columns: int) -> NDArray[np.float64]:

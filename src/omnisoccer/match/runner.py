@@ -232,8 +232,11 @@ class Match:
         game = self._game_state(station_due)
         scoring = self.scoring
         # Ground truth, taken once when a stage of this tick first needs it: the cameras' frames
-        # and the statistics' scoring (most ticks need only the plain floats at the end).
+        # and the station cycle's scoring. The observations' scoring and the per-tick
+        # statistics read the plain floats (``Simulator.planar_floats``: the same floats),
+        # taken once a tick; nothing moves the world between them (only ``step_control``).
         truth = sim.truth() if self.cameras.due(t) else None
+        floats = None
         self.hal.sample()
         self.cameras.capture(t, truth, self.hal.camera_settings)
         for i, frame in self.cameras.arrived(t):
@@ -278,9 +281,9 @@ class Match:
                 station = self.stations[self._team_list[i]]
                 for obs in seen:
                     if scoring:
-                        if truth is None:
-                            truth = sim.truth()
-                        self._score_observation(i, obs, truth)
+                        if floats is None:
+                            floats = sim.planar_floats()
+                        self._score_observation(i, obs, t, floats[0], floats[1])
                     if obs is not None:
                         station.on_observation(obs)
         t4 = clock()
@@ -306,7 +309,7 @@ class Match:
         t7 = clock()
         tm["control"] += t7 - t6
         if scoring:
-            self.stats.on_tick_floats(sim.control_dt, *sim.planar_floats())
+            self.stats.on_tick_floats(sim.control_dt, *(floats or sim.planar_floats()))
             self._note_kicks(truth)
         for listener in self.listeners:
             listener(self)
@@ -361,11 +364,14 @@ class Match:
                 self.stats.opponents_right_seen.append(len(opp) == len(true_opp))
             self.stats.opp_fused_err += _nearest_errors(opp, true_opp)
 
-    def _score_observation(self, i: int, obs, truth) -> None:
+    def _score_observation(self, i: int, obs, t: float, xs: list[float], ys: list[float]) -> None:
+        """Score robot ``i``'s observation ``obs`` (None: its frame was rejected) at ``t`` (s)
+        against every robot's true ``xs``, ``ys`` (m, FCS; ``Simulator.planar_floats``): its
+        pose error and, for its sightings of opponents, each one's distance to the nearest
+        opponent and whether it saw them all."""
         ex, ey = self.agents[i].localizer.estimate().pose[:2].tolist()
-        tx, ty = truth.robot_poses[i, :2].tolist()
-        err = math.hypot(ex - tx, ey - ty)
-        if truth.t - self.sim.placed_at[i] < PLACEMENT_GRACE_S:
+        err = math.hypot(ex - xs[i], ey - ys[i])
+        if t - self.sim.placed_at[i] < PLACEMENT_GRACE_S:
             self.stats.loc_err_placed.append(err)
         else:
             self.stats.loc_err[i].append(err)
@@ -374,19 +380,18 @@ class Match:
             # floats as the array version) for the distances.
             mark = 1 - self._team_list[i]
             seen = [(r[COL_X], r[COL_Y]) for r in obs.obstacles.tolist() if r[COL_TEAM] == mark]
-            poses = truth.robot_poses.tolist()
-            opp = [poses[j] for j in self._robots_of[mark]]
+            opp = [(xs[j], ys[j]) for j in self._robots_of[mark]]
             if seen and opp:
                 m = len(opp)
                 d = np.hypot(
-                    [sx - p[0] for sx, _ in seen for p in opp],
-                    [sy - p[1] for _, sy in seen for p in opp],
+                    [sx - px for sx, _ in seen for px, _ in opp],
+                    [sy - py for _, sy in seen for _, py in opp],
                 ).tolist()  # row k: sighting k against every opponent
                 self.stats.opp_single_err[i] += [min(d[k : k + m]) for k in range(0, len(d), m)]
                 # every opponent near some sighting (cheap), and each near one of its own
                 near = max(min(d[j::m]) for j in range(m)) < SAW_ALL_RADIUS_M
                 if near and sees_each(np.reshape(d, (-1, m)), SAW_ALL_RADIUS_M):
-                    self._saw_all_at[i] = truth.t
+                    self._saw_all_at[i] = t
 
     def _note_kicks(self, truth) -> None:
         """Score the kicks that hit the ball this tick (``truth``: this tick's, None: not

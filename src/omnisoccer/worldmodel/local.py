@@ -103,6 +103,7 @@ class LocalWorldModel:
             float(team),
         )
         self._mate_var = _MATE_VAR + fp.teammate_gate_m**2
+        self._timeout = self._own.params.teammate_timeout_s  # (s) its _drop_silent's
 
     def receive(self, world: WorldModel) -> None:
         """Store a fused model from the ground station (newer ones only)."""
@@ -119,7 +120,11 @@ class LocalWorldModel:
         f = self._own
         row = frame_row(obs)
         f._take_report(obs, row)
-        f._drop_silent(obs.t, {})
+        # ``f._drop_silent(obs.t, {})``: this robot is the only teammate ``f`` ever hears
+        # of, and no roles come with its reports, so that is its own timeout test alone.
+        mine = f.mates.get(self.robot)
+        if mine is not None and obs.t - mine.obs.t > self._timeout:
+            del f.mates[self.robot]
         # The fused model's teammates but this robot, for telling them from opponents in its
         # own sightings (the fused pose carries a confidence, not a covariance: _MATE_VAR).
         w = self.fused

@@ -16,9 +16,9 @@ lie outside it are dropped first (:func:`~omnisoccer.vision.filters.reject_outsi
 test, with the pose as given).
 
 The message's arrays are one compiled pass over the detections' arrays
-(``Detections.ball_array``, ``.obstacle_array``) and the pose, velocity and covariance: the
-field test's numbers, the pose moved to the capture time, the rows, and the message's own
-checks of what it made (``Observation._sealed`` then keeps the arrays as they are). A frame
+(``Detections.ball_array``, ``.obstacle_array``, ``.team_codes``) and the pose, velocity and
+covariance: the field test's numbers, the pose moved to the capture time, the rows, and the
+message's own checks of what it made (``Observation._sealed`` then keeps the arrays as they are). A frame
 has a handful of sightings, and per object Python (attribute reads, the sigma look-ups, the
 list of values) and per message checks cost more than the arithmetic. Its readable twin,
 :func:`observation_python` (``field_box``, the pose's move, the rejection, then scalar
@@ -30,11 +30,8 @@ the message's checks then speak).
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
-from itertools import repeat
-from operator import attrgetter
 
 import numpy as np
 from numba import njit
@@ -54,7 +51,6 @@ from omnisoccer.vision.filters import FIELD_MARGIN_M, field_box, reject_outside_
 from omnisoccer.worldmodel.sensor import MIN_SIGMA_M, OCCLUDED_CONFIDENCE, SensorModel
 
 _F64 = np.dtype(np.float64)
-_TEAM = attrgetter("team")
 
 
 def sighting_sigma(
@@ -149,9 +145,7 @@ def observation_from_detections(
     if pose is not None and vel is not None and cov is not None and cov.shape == (3, 3):
         try:
             ball_array, obstacle_array = detections.ball_array, detections.obstacle_array
-            seen = detections.obstacles  # each one's team index, -1 unknown:
-            found = map(_team_codes(team_colours).get, map(_TEAM, seen), repeat(-1.0))
-            teams = np.fromiter(found, np.float64, len(seen))
+            teams = detections.team_codes(team_colours)  # each one's team index, -1 unknown
         except (TypeError, ValueError):  # not numbers: the twin's own error, below
             pass
         else:
@@ -283,12 +277,6 @@ def _kernel_array(x: object, shape: tuple[int, ...]) -> NDArray[np.float64] | No
     except (TypeError, ValueError):
         return None
     return x if x.shape == shape else None
-
-
-@functools.cache
-def _team_codes(team_colours: tuple[str, ...]) -> dict[str, float]:
-    """Each colour's team index (``team_colours.index``: its first place), as a float."""
-    return {c: float(team_colours.index(c)) for c in team_colours}
 
 
 def sighting_rows_python(

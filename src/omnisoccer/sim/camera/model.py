@@ -359,16 +359,49 @@ class DetectionModel:
 
 def _unpack(t: float, out: SensedFrames) -> list[Detections]:
     """Each observer's :class:`Detections` (captured at ``t``, s) from the rows of ``out``,
-    which also hand over their ball and obstacle rows as arrays (``with_arrays``: views of
-    the rows, the obstacles' without the marker column).
+    which also hand over their ball and obstacle rows as arrays and their obstacles' team
+    codes of ``TEAM_MARKERS`` (``with_arrays``: views of the rows, the obstacles' without the
+    marker column).
 
     The detections (frozen dataclasses without a ``__post_init__``) are made with their
     fields put in their dict (:func:`_made`), what their constructors make: the
     constructors' per-field ``object.__setattr__`` cost more than the rest of a frame's
-    unpacking, dozens of objects a frame for eight robots."""
-    balls, goals, obstacles = out.balls.tolist(), out.goals.tolist(), out.obstacles.tolist()
+    unpacking, dozens of objects a frame for eight robots. Every row's object is made in one
+    pass over its kind, and each frame takes its slices."""
     lines = out.lines
     ball_rows, obstacle_rows = out.balls, np.ascontiguousarray(out.obstacles[:, :4])
+    codes = _MARKER_CODES[out.obstacles[:, 4].astype(np.int64)]  # marker -1: last, -1.0
+    balls = [
+        _made(BallDetection, {"bearing": b, "distance": d, "confidence": conf})
+        for b, d, conf in out.balls.tolist()
+    ]
+    goals = [
+        _made(
+            GoalDetection,
+            {
+                "colour": GOAL_COLOURS[int(c)],
+                "left_bearing": lb,
+                "right_bearing": rb,
+                "confidence": conf,
+                "left_occluded": lo > 0.5,
+                "right_occluded": ro > 0.5,
+            },
+        )
+        for c, lb, rb, conf, lo, ro in out.goals.tolist()
+    ]
+    obstacles = [
+        _made(
+            ObstacleDetection,
+            {
+                "bearing": b,
+                "distance": d,
+                "width": w,
+                "confidence": conf,
+                "team": _MARKER_TEAMS[int(team)],
+            },
+        )
+        for b, d, w, conf, team in out.obstacles.tolist()
+    ]
     frames = []
     b = g = o = n = 0
     for nb, ng, no, nl in zip(
@@ -378,52 +411,30 @@ def _unpack(t: float, out: SensedFrames) -> list[Detections]:
         out.line_count.tolist(),
         strict=True,
     ):
+        b1, g1, o1, n1 = b + nb, g + ng, o + no, n + nl
         seen = {
             "t": t,
-            "balls": tuple(
-                [
-                    _made(BallDetection, {"bearing": r[0], "distance": r[1], "confidence": r[2]})
-                    for r in balls[b : b + nb]
-                ]
-            ),
-            "goals": tuple(
-                [
-                    _made(
-                        GoalDetection,
-                        {
-                            "colour": GOAL_COLOURS[int(r[0])],
-                            "left_bearing": r[1],
-                            "right_bearing": r[2],
-                            "confidence": r[3],
-                            "left_occluded": r[4] > 0.5,
-                            "right_occluded": r[5] > 0.5,
-                        },
-                    )
-                    for r in goals[g : g + ng]
-                ]
-            ),
-            "obstacles": tuple(
-                [
-                    _made(
-                        ObstacleDetection,
-                        {
-                            "bearing": r[0],
-                            "distance": r[1],
-                            "width": r[2],
-                            "confidence": r[3],
-                            "team": TEAM_MARKERS[int(r[4])] if r[4] >= 0 else None,
-                        },
-                    )
-                    for r in obstacles[o : o + no]
-                ]
-            ),
-            "line_points_rcs": lines[n : n + nl],
+            "balls": tuple(balls[b:b1]),
+            "goals": tuple(goals[g:g1]),
+            "obstacles": tuple(obstacles[o:o1]),
+            "line_points_rcs": lines[n:n1],
         }
         frames.append(
-            with_arrays(_made(Detections, seen), ball_rows[b : b + nb], obstacle_rows[o : o + no])
+            with_arrays(
+                _made(Detections, seen),
+                ball_rows[b:b1],
+                obstacle_rows[o:o1],
+                (TEAM_MARKERS, codes[o:o1]),
+            )
         )
-        b, g, o, n = b + nb, g + ng, o + no, n + nl
+        b, g, o, n = b1, g1, o1, n1
     return frames
+
+
+# An obstacle row's marker column (0, 1; -1: none) as its team's colour and as the team code
+# of ``Detections.team_codes(TEAM_MARKERS)`` (index -1: the last entry).
+_MARKER_TEAMS = (*TEAM_MARKERS, None)
+_MARKER_CODES = np.array([*(TEAM_MARKERS.index(c) for c in TEAM_MARKERS), -1], np.float64)
 
 
 def _made(cls: type, fields: dict[str, Any]) -> Any:
