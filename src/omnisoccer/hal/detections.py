@@ -8,13 +8,18 @@ A :class:`Detections` also gives its balls and obstacles as rows of numbers
 (:attr:`Detections.ball_array`, :attr:`Detections.obstacle_array`, and the obstacles' teams as
 indices into a list of marker colours, :meth:`Detections.team_codes`), for compiled consumers
 (the world model's sightings): built from the objects on first use, or handed over by a
-producer that had them as arrays already (:func:`with_arrays`, the fast detection model).
+producer that had them as arrays already (:func:`with_arrays`). A producer that has only the
+rows (the fast detection model) makes its frames with :func:`from_rows`: their ball and
+obstacle objects are then made from the rows when first read, the same objects the
+constructors make; on most frames nobody reads them (the sightings read the rows).
 """
 
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -127,6 +132,102 @@ def with_arrays(
         team_codes[1].setflags(write=False)
         detections.__dict__["_team_codes"] = team_codes
     return detections
+
+
+def from_rows(
+    t: float,
+    goals: tuple[GoalDetection, ...],
+    line_points_rcs: NDArray[np.float64],
+    ball_array: NDArray[np.float64],
+    obstacle_array: NDArray[np.float64],
+    team_codes: NDArray[np.float64],
+    colours: tuple[str, ...],
+) -> Detections:
+    """The :class:`Detections` captured at ``t`` (s) with ``goals`` and ``line_points_rcs``,
+    whose balls are the rows of ``ball_array`` (k, 3) and whose obstacles are those of
+    ``obstacle_array`` (k, 4) (:attr:`~Detections.ball_array`, :attr:`~Detections.obstacle_array`
+    columns, C-ordered float64), each obstacle's team ``team_codes`` (k,) as
+    :meth:`~Detections.team_codes` of ``colours`` gives it (its colour's first index in
+    ``colours``; -1.0: none). The arrays become the frame's own, read-only; its ball and
+    obstacle objects are made from them when first read (:class:`_FromRows`), and are then
+    what the constructors make of the rows' values."""
+    ball_array.setflags(write=False)
+    obstacle_array.setflags(write=False)
+    team_codes.setflags(write=False)
+    return made_frozen(  # its balls and obstacles left out: made when read
+        Detections,
+        {
+            "t": t,
+            "goals": goals,
+            "line_points_rcs": line_points_rcs,
+            "ball_array": ball_array,
+            "obstacle_array": obstacle_array,
+            "_team_codes": (colours, team_codes),
+        },
+    )
+
+
+class _FromRows:
+    """The ``balls`` or ``obstacles`` field of a :func:`from_rows` frame: ``make`` of the
+    frame's dict (its rows) on first read, then kept in that dict. A frame made by the
+    constructor holds its own in its dict, which is read first (this descriptor has no
+    ``__set__``); on the class it is the field's default, ``()``."""
+
+    def __init__(self, name: str, make: Callable[[dict[str, Any]], tuple]) -> None:
+        self.name, self.make = name, make
+
+    def __get__(self, obj: Detections | None, owner: type | None = None) -> tuple:
+        if obj is None:
+            return ()
+        made = obj.__dict__[self.name] = self.make(obj.__dict__)
+        return made
+
+
+def _balls_of_rows(held: dict[str, Any]) -> tuple[BallDetection, ...]:
+    """The balls of a :func:`from_rows` frame (``held``: its dict), one per row."""
+    return tuple(
+        [
+            made_frozen(BallDetection, {"bearing": b, "distance": d, "confidence": c})
+            for b, d, c in held["ball_array"].tolist()
+        ]
+    )
+
+
+def _obstacles_of_rows(held: dict[str, Any]) -> tuple[ObstacleDetection, ...]:
+    """The obstacles of a :func:`from_rows` frame (``held``: its dict), one per row, each
+    one's team the colour its team code names (-1: none)."""
+    colours, codes = held["_team_codes"]
+    rows = zip(held["obstacle_array"].tolist(), codes.tolist(), strict=True)
+    return tuple(
+        [
+            made_frozen(
+                ObstacleDetection,
+                {
+                    "bearing": b,
+                    "distance": d,
+                    "width": w,
+                    "confidence": c,
+                    "team": colours[int(k)] if k >= 0 else None,
+                },
+            )
+            for (b, d, w, c), k in rows
+        ]
+    )
+
+
+Detections.balls = _FromRows("balls", _balls_of_rows)  # type: ignore[assignment]
+Detections.obstacles = _FromRows("obstacles", _obstacles_of_rows)  # type: ignore[assignment]
+
+
+def made_frozen(cls: type, fields: dict[str, Any]) -> Any:
+    """An instance of the frozen dataclass ``cls`` (one without ``__post_init__``) holding
+    ``fields`` in its dict: its fields by name (every one, but those a :func:`from_rows`
+    frame makes when read), and any values cached beside them. That is what its constructor
+    makes, without the constructor's per-field ``object.__setattr__``, which costs more than
+    the rest of unpacking a frame's detections."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(fields)
+    return obj
 
 
 @functools.cache

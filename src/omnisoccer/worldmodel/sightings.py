@@ -18,14 +18,14 @@ test, with the pose as given).
 The message's arrays are one compiled pass over the detections' arrays
 (``Detections.ball_array``, ``.obstacle_array``, ``.team_codes``) and the pose, velocity and
 covariance: the field test's numbers, the pose moved to the capture time, the rows, and the
-message's own checks of what it made (``Observation._sealed`` then keeps the arrays as they are). A frame
-has a handful of sightings, and per object Python (attribute reads, the sigma look-ups, the
-list of values) and per message checks cost more than the arithmetic. Its readable twin,
-:func:`observation_python` (``field_box``, the pose's move, the rejection, then scalar
-arithmetic per object in :func:`sighting_rows_python`, then ``Observation.owned``), states
-the maths, is tested equal to it, and builds the message of a frame the kernel declines (a
-number not finite, a row out of its range, arguments not plain arrays: the twin's errors and
-the message's checks then speak).
+message's own checks of what it made (``Observation._sealed`` then keeps the arrays as they
+are). A frame has a handful of sightings, and per object Python (attribute reads, the sigma
+look-ups, the list of values) and per message checks cost more than the arithmetic. Its
+readable twin, :func:`observation_python` (``field_box``, the pose's move, the rejection, then
+scalar arithmetic per object in :func:`sighting_rows_python`, then ``Observation.owned``),
+states the maths, is tested equal to it, and builds the message of a frame the kernel
+declines (a number not finite, a row out of its range, arguments not plain arrays: the
+twin's errors and the message's checks then speak).
 """
 
 from __future__ import annotations

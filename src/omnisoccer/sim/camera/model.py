@@ -34,13 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.hal.detections import (
-    BallDetection,
-    Detections,
-    GoalDetection,
-    ObstacleDetection,
-    with_arrays,
-)
+from omnisoccer.hal.detections import Detections, GoalDetection, from_rows, made_frozen
 from omnisoccer.sim.camera.evaluation import OCCLUSION_MARGIN, _posts
 from omnisoccer.sim.camera.kernels import visible_floor_points
 from omnisoccer.sim.camera.scene import Scene, SceneError
@@ -358,25 +352,18 @@ class DetectionModel:
 
 
 def _unpack(t: float, out: SensedFrames) -> list[Detections]:
-    """Each observer's :class:`Detections` (captured at ``t``, s) from the rows of ``out``,
-    which also hand over their ball and obstacle rows as arrays and their obstacles' team
-    codes of ``TEAM_MARKERS`` (``with_arrays``: views of the rows, the obstacles' without the
-    marker column).
+    """Each observer's :class:`Detections` (captured at ``t``, s) from the rows of ``out``:
+    its goals made here, its balls and obstacles left to be made from their rows when read
+    (``hal.detections.from_rows``: views of the rows, the obstacles' without the marker
+    column, their teams as ``team_codes`` of ``TEAM_MARKERS``).
 
-    The detections (frozen dataclasses without a ``__post_init__``) are made with their
-    fields put in their dict (:func:`_made`), what their constructors make: the
-    constructors' per-field ``object.__setattr__`` cost more than the rest of a frame's
-    unpacking, dozens of objects a frame for eight robots. Every row's object is made in one
-    pass over its kind, and each frame takes its slices."""
+    The goals (frozen dataclasses without a ``__post_init__``) are made with their fields
+    put in their dict (``made_frozen``), what their constructors make, in one pass."""
     lines = out.lines
     ball_rows, obstacle_rows = out.balls, np.ascontiguousarray(out.obstacles[:, :4])
     codes = _MARKER_CODES[out.obstacles[:, 4].astype(np.int64)]  # marker -1: last, -1.0
-    balls = [
-        _made(BallDetection, {"bearing": b, "distance": d, "confidence": conf})
-        for b, d, conf in out.balls.tolist()
-    ]
     goals = [
-        _made(
+        made_frozen(
             GoalDetection,
             {
                 "colour": GOAL_COLOURS[int(c)],
@@ -389,19 +376,6 @@ def _unpack(t: float, out: SensedFrames) -> list[Detections]:
         )
         for c, lb, rb, conf, lo, ro in out.goals.tolist()
     ]
-    obstacles = [
-        _made(
-            ObstacleDetection,
-            {
-                "bearing": b,
-                "distance": d,
-                "width": w,
-                "confidence": conf,
-                "team": _MARKER_TEAMS[int(team)],
-            },
-        )
-        for b, d, w, conf, team in out.obstacles.tolist()
-    ]
     frames = []
     b = g = o = n = 0
     for nb, ng, no, nl in zip(
@@ -412,34 +386,21 @@ def _unpack(t: float, out: SensedFrames) -> list[Detections]:
         strict=True,
     ):
         b1, g1, o1, n1 = b + nb, g + ng, o + no, n + nl
-        seen = {
-            "t": t,
-            "balls": tuple(balls[b:b1]),
-            "goals": tuple(goals[g:g1]),
-            "obstacles": tuple(obstacles[o:o1]),
-            "line_points_rcs": lines[n:n1],
-        }
         frames.append(
-            with_arrays(
-                _made(Detections, seen),
+            from_rows(
+                t,
+                tuple(goals[g:g1]),
+                lines[n:n1],
                 ball_rows[b:b1],
                 obstacle_rows[o:o1],
-                (TEAM_MARKERS, codes[o:o1]),
+                codes[o:o1],
+                TEAM_MARKERS,
             )
         )
         b, g, o, n = b1, g1, o1, n1
     return frames
 
 
-# An obstacle row's marker column (0, 1; -1: none) as its team's colour and as the team code
-# of ``Detections.team_codes(TEAM_MARKERS)`` (index -1: the last entry).
-_MARKER_TEAMS = (*TEAM_MARKERS, None)
+# An obstacle row's marker column (0, 1; -1: none) as its team code of
+# ``Detections.team_codes(TEAM_MARKERS)`` (index -1: the last entry).
 _MARKER_CODES = np.array([*(TEAM_MARKERS.index(c) for c in TEAM_MARKERS), -1], np.float64)
-
-
-def _made(cls: type, fields: dict[str, Any]) -> Any:
-    """An instance of the frozen dataclass ``cls`` (without ``__post_init__``) holding
-    ``fields`` (every field by name, in declaration order): the constructor's result."""
-    obj = object.__new__(cls)
-    obj.__dict__.update(fields)
-    return obj
