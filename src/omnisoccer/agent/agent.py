@@ -391,7 +391,9 @@ class AgentControl:
         ):
             self._rows = np.zeros((len(self.agents), 12))
             self._row_twists = [a.twist for a in self.agents]
-            self._row_keys: list[tuple | None] = [None] * len(self.agents)
+            # The pose array and the motion each agent's row was last filled from.
+            self._row_poses: list[NDArray | None] = [None] * len(self.agents)
+            self._row_motions: list[MotionCommand | None] = [None] * len(self.agents)
 
     def on_sensor_frames(self, frames: SensorFrames) -> None:
         """Every agent's sensor frame of one instant (``frames.frame(agent.robot)``): what
@@ -472,20 +474,21 @@ class AgentControl:
         cycle makes a new one, with new arrays) not seen last tick; the twists every tick,
         from the shared estimator in one copy. None (and never kept again) once an agent's
         twist is no longer its row of that estimator."""
-        rows, keys, twists = self._rows, self._row_keys, self._row_twists
+        rows, twists = self._rows, self._row_twists
+        poses, motions = self._row_poses, self._row_motions
         for k, a in enumerate(self.agents):
             if a.twist is not twists[k]:
                 self._rows = None
                 return None
             pose, motion = a.localizer.estimate().pose, a.motion
-            key = keys[k]
-            if key is None or key[0] is not pose or pose.flags.writeable:
+            if pose is not poses[k] or pose.flags.writeable:
                 rows[k, 0:3] = pose
-            if key is None or key[1] is not motion:
+                poses[k] = pose
+            if motion is not motions[k]:
                 ff = motion.target_twist
                 rows[k, 6:9] = motion.target
                 rows[k, 9:12] = _NO_FEED_FORWARD if ff is None else ff
-            keys[k] = (pose, motion)
+                motions[k] = motion
         rows[:, 3:6] = self._twists[0][3].twists_fcs
         return rows
 

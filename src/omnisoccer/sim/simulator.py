@@ -512,7 +512,7 @@ class Simulator:
         out = []
         for i, (a, reach_sq) in enumerate(zip(self._qadr_list, self._reach_sq_list, strict=True)):
             dx, dy = bx - qpos[a], by - qpos[a + 1]
-            out.append(-1 if dx * dx + dy * dy > reach_sq else self.ball_in_mouth(i))
+            out.append(-1 if dx * dx + dy * dy > reach_sq else self._mouth(i, dx, dy, qpos[a + 2]))
         return out
 
     def _free_wheel_rates(self, i: int) -> NDArray[np.float64]:
@@ -535,6 +535,11 @@ class Simulator:
         dx, dy = bx - x, by - y
         if dx * dx + dy * dy > self._mouth_reach_sq[i]:  # far away: the usual case
             return -1
+        return self._mouth(i, dx, dy, th)
+
+    def _mouth(self, i: int, dx: float, dy: float, th: float) -> int:
+        """:meth:`ball_in_mouth` of robot ``i`` (heading ``th``, rad) with the ball ``dx``,
+        ``dy`` (m, FCS) from its centre."""
         c, s = math.cos(th), math.sin(th)
         return self.kickers[i].ball_in_mouth((c * dx + s * dy, -s * dx + c * dy), self.ball_radius)
 
