@@ -34,13 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omnisoccer.core.field import FieldGeometry
-from omnisoccer.hal.detections import (
-    BallDetection,
-    Detections,
-    GoalDetection,
-    ObstacleDetection,
-    with_arrays,
-)
+from omnisoccer.hal.detections import Detections, GoalDetection, from_rows, made_frozen
 from omnisoccer.sim.camera.evaluation import OCCLUSION_MARGIN, _posts
 from omnisoccer.sim.camera.kernels import visible_floor_points
 from omnisoccer.sim.camera.scene import Scene, SceneError
@@ -358,17 +352,30 @@ class DetectionModel:
 
 
 def _unpack(t: float, out: SensedFrames) -> list[Detections]:
-    """Each observer's :class:`Detections` (captured at ``t``, s) from the rows of ``out``,
-    which also hand over their ball and obstacle rows as arrays (``with_arrays``: views of
-    the rows, the obstacles' without the marker column).
+    """Each observer's :class:`Detections` (captured at ``t``, s) from the rows of ``out``:
+    its goals made here, its balls and obstacles left to be made from their rows when read
+    (``hal.detections.from_rows``: views of the rows, the obstacles' without the marker
+    column, their teams as ``team_codes`` of ``TEAM_MARKERS``).
 
-    The detections (frozen dataclasses without a ``__post_init__``) are made with their
-    fields put in their dict (:func:`_made`), what their constructors make: the
-    constructors' per-field ``object.__setattr__`` cost more than the rest of a frame's
-    unpacking, dozens of objects a frame for eight robots."""
-    balls, goals, obstacles = out.balls.tolist(), out.goals.tolist(), out.obstacles.tolist()
+    The goals (frozen dataclasses without a ``__post_init__``) are made with their fields
+    put in their dict (``made_frozen``), what their constructors make, in one pass."""
     lines = out.lines
     ball_rows, obstacle_rows = out.balls, np.ascontiguousarray(out.obstacles[:, :4])
+    codes = _MARKER_CODES[out.obstacles[:, 4].astype(np.int64)]  # marker -1: last, -1.0
+    goals = [
+        made_frozen(
+            GoalDetection,
+            {
+                "colour": GOAL_COLOURS[int(c)],
+                "left_bearing": lb,
+                "right_bearing": rb,
+                "confidence": conf,
+                "left_occluded": lo > 0.5,
+                "right_occluded": ro > 0.5,
+            },
+        )
+        for c, lb, rb, conf, lo, ro in out.goals.tolist()
+    ]
     frames = []
     b = g = o = n = 0
     for nb, ng, no, nl in zip(
@@ -378,57 +385,22 @@ def _unpack(t: float, out: SensedFrames) -> list[Detections]:
         out.line_count.tolist(),
         strict=True,
     ):
-        seen = {
-            "t": t,
-            "balls": tuple(
-                [
-                    _made(BallDetection, {"bearing": r[0], "distance": r[1], "confidence": r[2]})
-                    for r in balls[b : b + nb]
-                ]
-            ),
-            "goals": tuple(
-                [
-                    _made(
-                        GoalDetection,
-                        {
-                            "colour": GOAL_COLOURS[int(r[0])],
-                            "left_bearing": r[1],
-                            "right_bearing": r[2],
-                            "confidence": r[3],
-                            "left_occluded": r[4] > 0.5,
-                            "right_occluded": r[5] > 0.5,
-                        },
-                    )
-                    for r in goals[g : g + ng]
-                ]
-            ),
-            "obstacles": tuple(
-                [
-                    _made(
-                        ObstacleDetection,
-                        {
-                            "bearing": r[0],
-                            "distance": r[1],
-                            "width": r[2],
-                            "confidence": r[3],
-                            "team": TEAM_MARKERS[int(r[4])] if r[4] >= 0 else None,
-                        },
-                    )
-                    for r in obstacles[o : o + no]
-                ]
-            ),
-            "line_points_rcs": lines[n : n + nl],
-        }
+        b1, g1, o1, n1 = b + nb, g + ng, o + no, n + nl
         frames.append(
-            with_arrays(_made(Detections, seen), ball_rows[b : b + nb], obstacle_rows[o : o + no])
+            from_rows(
+                t,
+                tuple(goals[g:g1]),
+                lines[n:n1],
+                ball_rows[b:b1],
+                obstacle_rows[o:o1],
+                codes[o:o1],
+                TEAM_MARKERS,
+            )
         )
-        b, g, o, n = b + nb, g + ng, o + no, n + nl
+        b, g, o, n = b1, g1, o1, n1
     return frames
 
 
-def _made(cls: type, fields: dict[str, Any]) -> Any:
-    """An instance of the frozen dataclass ``cls`` (without ``__post_init__``) holding
-    ``fields`` (every field by name, in declaration order): the constructor's result."""
-    obj = object.__new__(cls)
-    obj.__dict__.update(fields)
-    return obj
+# An obstacle row's marker column (0, 1; -1: none) as its team code of
+# ``Detections.team_codes(TEAM_MARKERS)`` (index -1: the last entry).
+_MARKER_CODES = np.array([*(TEAM_MARKERS.index(c) for c in TEAM_MARKERS), -1], np.float64)
