@@ -220,7 +220,7 @@ class TeamBrain:
         self.role_of = roles
         out = [self._leave(sit, r) for r in leaving]
         cycle = _Cycle(sit, roles)
-        vel = sit.memo(mate_vel_xy)
+        vel = sit.table_memo(mate_vel_xy)
         for r in sorted(ids):
             i = sit.mate_index(r)
             pose = sit.mate_pose[i]

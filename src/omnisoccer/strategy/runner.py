@@ -11,7 +11,6 @@ next target and feed-forward velocity. Everything is computed in the attack fram
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -127,7 +126,7 @@ class BehaviourRunner:
             g = game or GameState(t=world.t, command="START")
             sit = Situation.build(self.field, world, g, self.team, self.d)
         row = sit.mate_rows.get(self.robot, -1)
-        vel = sit.memo(mate_vel_xy)[row] if row >= 0 else (0.0, 0.0)
+        vel = sit.table_memo(mate_vel_xy)[row] if row >= 0 else (0.0, 0.0)
         behaviour = assignment.behaviour
         fn = BEHAVIOURS.get(behaviour)
         if fn is None:
@@ -188,7 +187,7 @@ class BehaviourRunner:
                 self.runoff,
             )
             return batch[0]
-        obs, vel, rad = sit.memo(_obstacles)
+        obs, vel, rad = _obstacles(sit)  # a robot's own situation: planned once, not kept
         key = (len(rad), sit.mate_rows.get(self.robot, -1), intent.avoid_ball)
         ignore = self._ignore.get(key)
         if ignore is None:  # (1, k): itself and, unless it walks round it, the ball
@@ -369,50 +368,22 @@ def _obstacles(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The planner's obstacles in ``sit`` (attack frame): centres (k, 2) (m), velocities
     (k, 2) (m/s) and radii (k,) (m) of the teammates, the opponents and, last, the ball
-    (its velocity 0). Worked out once per situation (``Situation.memo``: the robots that act
-    on one plan among the same obstacles); only the centres depend on the ball, so the
-    situations of one cycle's tables share the rest (:func:`_table_obstacles`). Writable,
-    as the planner's kernel takes its arrays (a read-only array would be another compiled
-    variant of it), and never written."""
-    rows, vel, rad = _table_obstacles(sit)
+    (its velocity 0). Only the centres depend on the ball, so the situations of one
+    model's tables share the rest (:func:`_table_obstacles`); the centres are a fresh
+    array. Writable, as the planner's kernel takes its arrays (a read-only array would be
+    another compiled variant of it), and never written."""
+    rows, vel, rad = sit.table_memo(_table_obstacles)
     obs = rows.copy()
     obs[-1] = sit.ball
     return obs, vel, rad
-
-
-#: The tables' part of the planner's obstacles built last (:func:`_table_obstacles`), by
-#: the situation's teammate poses and velocities and opponent positions and velocities (by
-#: identity: situations built from one model's tables share these arrays), each kept alive
-#: here, so no identity is reused while its entry lasts.
-_TABLE_OBSTACLES: deque[tuple[tuple[object, ...], float, tuple[NDArray[np.float64], ...]]] = deque(
-    maxlen=8
-)
 
 
 def _table_obstacles(
     sit: Situation,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """:func:`_obstacles` without the ball's centre: the centres (k, 2) with the last row
-    (the ball's) 0, the velocities (k, 2) and the radii (k,), of the situation's tables.
-    Kept only for read-only tables (a built situation's): arrays that can be written could
-    change under the same identity."""
-    key = (sit.mate_pose, sit.mate_vel, sit.opp_pos, sit.opp_vel)
-    frozen = not (
-        key[0].flags.writeable
-        or key[1].flags.writeable
-        or key[2].flags.writeable
-        or key[3].flags.writeable
-    )
-    recent = tuple(_TABLE_OBSTACLES) if frozen else ()  # a copy: another thread may append
-    for k, ball_radius, got in recent:
-        if (
-            k[0] is key[0]
-            and k[1] is key[1]
-            and k[2] is key[2]
-            and k[3] is key[3]
-            and ball_radius == sit.ball_radius
-        ):
-            return got  # type: ignore[return-value]
+    (the ball's) 0, the velocities (k, 2) and the radii (k,), of the situation's tables (a
+    :meth:`Situation.table_memo` fact)."""
     n_m, n_o = len(sit.mate_ids), len(sit.opp_ids)
     k = n_m + n_o + 1
     rows = np.zeros((k, 2))
@@ -423,10 +394,7 @@ def _table_obstacles(
     vel[n_m:-1] = sit.opp_vel
     rad = np.full(k, _OBSTACLE_RADIUS)
     rad[-1] = sit.ball_radius
-    got = (rows, vel, rad)
-    if frozen:
-        _TABLE_OBSTACLES.append((key, sit.ball_radius, got))
-    return got
+    return rows, vel, rad
 
 
 #: How much further out (m) the planner's walls stand for a robot leaving the field: beyond

@@ -68,8 +68,8 @@ def _distances(xy: NDArray[np.float64], p: tuple[float, float]) -> NDArray[np.fl
 
 def mate_vel_xy(sit: Situation) -> tuple[tuple[float, float], ...]:
     """Per teammate row of ``sit``: its velocity ``(vx, vy)`` (m/s, attack frame) as floats
-    (a :meth:`Situation.memo` fact: the station's choices and every robot's behaviour read
-    their own)."""
+    (a :meth:`Situation.table_memo` fact: the station's choices and every robot's behaviour
+    read their own)."""
     return tuple((vx, vy) for vx, vy, _ in sit.mate_vel.tolist())
 
 
@@ -207,6 +207,7 @@ def _tables(
         "ours": game.target_team in (team, -1) and game.command != "STOP",
         "spot": spot,
         "mate_rows": {r: i for i, r in enumerate(robot)},
+        "_table_memo": {},  # shared by every situation of these tables (Situation.table_memo)
     }
 
 
@@ -240,7 +241,11 @@ class Situation:
     ``dataclasses.replace`` copy computes its own). Its float arrays are read-only, so a
     decision may hand them on (an intent's aim, a message's field) without a copy. Facts that
     several robots' decisions share within a cycle (the goal aim, ...) are computed once per
-    situation and kept with it (:meth:`memo`); a changed copy starts with none.
+    situation and kept with it (:meth:`memo`); a changed copy starts with none. Facts of the
+    tables alone (the teammates, the opponents, the game state and the field: not the ball,
+    not the time) are kept with the tables (:meth:`table_memo`), shared by the situations
+    :meth:`build` makes of one model's tables with different balls (a team's robots, each
+    acting on its own ball).
     """
 
     t: float
@@ -273,6 +278,9 @@ class Situation:
     nearest_mate: float = field(init=False, repr=False, compare=False)
     nearest_opponent: float = field(init=False, repr=False, compare=False)
     _memo: dict[Callable[[Situation], object], object] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+    _table_memo: dict[Callable[[Situation], object], object] = field(
         default_factory=dict, init=False, repr=False, compare=False
     )
 
@@ -393,6 +401,18 @@ class Situation:
         value = self._memo.get(fact, _UNKNOWN)
         if value is _UNKNOWN:
             value = self._memo[fact] = fact(self)
+        return value  # type: ignore[return-value]
+
+    def table_memo(self, fact: Callable[[Situation], _T]) -> _T:
+        """:meth:`memo` for a ``fact`` that depends on the situation's tables alone (the
+        teammates, the opponents, the game state's command, side and spot, the field's
+        numbers; never the ball, ``t`` or ``command_age``): kept with the tables, so every
+        situation :meth:`build` makes of them shares it. A situation made otherwise (the
+        constructor, ``dataclasses.replace``) keeps its own."""
+        memo = self._table_memo
+        value = memo.get(fact, _UNKNOWN)
+        if value is _UNKNOWN:
+            value = memo[fact] = fact(self)
         return value  # type: ignore[return-value]
 
     def mate_index(self, robot: int) -> int:
