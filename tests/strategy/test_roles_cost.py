@@ -37,3 +37,26 @@ def test_propose_minimises_the_written_out_cost(seed: int) -> None:
     current = [engine.current.get(int(r), "") for r in ids]
     rows, cols = linear_sum_assignment(_reference(xy, slots, roles, current, params))
     assert got == {int(ids[r]): roles[c] for r, c in zip(rows, cols, strict=True)}
+
+
+def test_plain_float_costs_are_the_array_formula() -> None:
+    """The Role Engine's cost in plain floats (``roles._costs``) is the array expression's
+    (``roles._cost_reference``) to the bit: random robots and slots, on a slot, far apart,
+    tiny and huge offsets, both change costs."""
+    from omnisoccer.strategy.roles import _change_cost, _cost_reference, _costs, _slot_weights
+
+    rng = np.random.default_rng(8)
+    states = ("defend", "contain", "build", "attack")
+    for k in range(2000):
+        n = int(rng.integers(1, 6))
+        roles = field_roles(states[k % 4], n)
+        ball = rng.uniform(-6, 6, 2)
+        slots = role_positions(roles, ball, 6.0, 4.0, 1.0)
+        scale = (1e-9, 1e-3, 1.0, 5.0, 1e6)[k % 5]
+        xy = slots[rng.integers(0, n, n)] + rng.normal(0, scale, (n, 2))
+        current = tuple(str(rng.choice(("", *ROLES[1:]))) for _ in range(n))
+        w = _slot_weights(roles, float(rng.choice([1.0, 3.0, 2.7])))
+        change = _change_cost(roles, current, float(rng.choice([0.0, 2.0, 1.3])))
+        got = np.array(_costs(xy.tolist(), slots.reshape(-1).tolist(), w, change))
+        want = _cost_reference(xy, slots, np.array(w), np.array(change))
+        assert got.tobytes() == want.tobytes(), k

@@ -118,6 +118,43 @@ def role_places(
     return out
 
 
+def _costs(
+    xy: list[list[float]],
+    slots: list[float],
+    weights: tuple[float, ...],
+    change: tuple[tuple[float, ...], ...],
+) -> list[list[float]]:
+    """The Role Engine's cost (n rows of k) of robots at ``xy`` (rows ``[x, y]``, m) for the
+    slots ``slots`` (flat ``[x0, y0, ...]``, m) with weights ``weights`` (k,) and change
+    costs ``change`` (n rows of k, m): ``sqrt(dx^2 + dy^2) * w_j + change_ij``. Plain floats
+    for the few robots and slots, per entry the IEEE operations of the array expression
+    :func:`_cost_reference`, so its numbers to the bit."""
+    sqrt = math.sqrt
+    spots = list(zip(slots[0::2], slots[1::2], weights, strict=True))
+    cost = []
+    for (x, y), extra in zip(xy, change, strict=True):
+        row = []
+        for (sx, sy, w), c in zip(spots, extra, strict=True):
+            dx, dy = x - sx, y - sy
+            row.append(sqrt(dx * dx + dy * dy) * w + c)
+        cost.append(row)
+    return cost
+
+
+def _cost_reference(
+    xy: NDArray[np.float64],
+    slots: NDArray[np.float64],
+    weights: NDArray[np.float64],
+    change: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """The Role Engine's cost (n, k) of robots at ``xy`` (n, 2) for ``slots`` (k, 2) (m):
+    ``w_j |xy_i - slot_j| + change_ij`` as array operations (weights (k,), change (n, k)):
+    the readable twin of :func:`_costs`."""
+    diff = xy[:, None] - slots
+    sq = diff * diff
+    return np.sqrt(sq[..., 0] + sq[..., 1]) * weights + change
+
+
 def _finite(xy: NDArray[np.float64], ball: ArrayLike) -> bool:
     """Whether one robot's position ``xy`` (1, 2) and the ``ball`` (2,) are finite (m): its
     only slot's cost is then finite too (a non-finite one makes :meth:`RoleEngine.propose`
@@ -127,24 +164,20 @@ def _finite(xy: NDArray[np.float64], ball: ArrayLike) -> bool:
 
 
 @functools.lru_cache(maxsize=32)
-def _slot_weights(roles: tuple[str, ...], attacker_weight: float) -> NDArray[np.float64]:
-    """(k,) per slot of ``roles``: its cost weight (the attacker's ``attacker_weight``, 1 for
-    the others); read-only, one per role table."""
-    w = np.array([float(attacker_weight) if r == "attacker" else 1.0 for r in roles])
-    w.setflags(write=False)
-    return w
+def _slot_weights(roles: tuple[str, ...], attacker_weight: float) -> tuple[float, ...]:
+    """Per slot of ``roles``: its cost weight (the attacker's ``attacker_weight``, 1 for the
+    others), one tuple per role table."""
+    return tuple(float(attacker_weight) if r == "attacker" else 1.0 for r in roles)
 
 
 @functools.lru_cache(maxsize=256)
 def _change_cost(
     roles: tuple[str, ...], current: tuple[str, ...], change_cost: float
-) -> NDArray[np.float64]:
+) -> tuple[tuple[float, ...], ...]:
     """(n, k) ``change_cost`` where slot ``j``'s role differs from robot ``i``'s ``current``
-    one, else 0; read-only. The robots' roles change a few times a match, so each team keeps
-    reusing a handful of these."""
-    cost = np.array([[change_cost * (r != now) for r in roles] for now in current])
-    cost.setflags(write=False)
-    return cost
+    one, else 0, as rows of floats. The robots' roles change a few times a match, so each
+    team keeps reusing a handful of these."""
+    return tuple(tuple(change_cost * (r != now) for r in roles) for now in current)
 
 
 class RoleEngine:
@@ -173,15 +206,23 @@ class RoleEngine:
         ball: NDArray[np.float64],
     ) -> dict[int, str]:
         """The cost-optimal role per robot (no hysteresis)."""
-        diff = xy[:, None] - slots
-        sq = diff * diff
-        d = np.sqrt(sq[..., 0] + sq[..., 1])
-        ids = robots.tolist()
+        flat = np.asarray(slots, float).reshape(-1).tolist()
+        return self._proposal(robots.tolist(), xy.tolist(), roles, flat)
+
+    def _proposal(
+        self,
+        ids: list[int],
+        xy: list[list[float]],
+        roles: tuple[str, ...],
+        slots: list[float],
+    ) -> dict[int, str]:
+        """:meth:`propose` of robots ``ids`` at ``xy`` (rows ``[x, y]``, m) for the slots
+        ``slots`` (flat ``[x0, y0, x1, y1, ...]``, m, as :func:`role_places` gives them)."""
         p = self.params
         current = tuple(self.current.get(r, "") for r in ids)
-        w = _slot_weights(roles, p.attacker_weight)
-        cost = d * w + _change_cost(roles, current, p.change_cost_m)
-        rows, cols = linear_sum_assignment(cost)
+        weights = _slot_weights(roles, p.attacker_weight)
+        cost = _costs(xy, slots, weights, _change_cost(roles, current, p.change_cost_m))
+        rows, cols = linear_sum_assignment(np.array(cost, float).reshape(len(ids), len(roles)))
         return {ids[r]: roles[c] for r, c in zip(rows.tolist(), cols.tolist(), strict=True)}
 
     def tick(
@@ -215,8 +256,8 @@ class RoleEngine:
             # One robot, one slot: the assignment of a finite 1 x 1 cost is that pair.
             proposal = {ids[0]: roles[0]}
         else:
-            slots = role_positions(roles, ball, hx, hy, penalty_depth)
-            proposal = self.propose(robots, xy, roles, slots, ball)
+            slots = role_places(roles, ball, hx, hy, penalty_depth)
+            proposal = self._proposal(ids, xy.tolist(), roles, slots)
         p = self.params
         need = p.queue_share * p.queue_len  # proposals a new role must win in the queue
         wanted: dict[int, str] = {}
