@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -80,10 +81,9 @@ class EscapeState:
         return cls(np.zeros(n))
 
 
-@dataclass(frozen=True)
-class PlanOutput:
+class PlanOutput(NamedTuple):
     """Planned ``target`` (r, 3) poses and ``target_twist`` (r, 3) feed-forward velocities,
-    and the ``force`` (r, 2) behind them."""
+    and the ``force`` (r, 2) behind them (a named tuple: every robot's plan makes one)."""
 
     target: NDArray[np.float64]
     target_twist: NDArray[np.float64]

@@ -384,18 +384,16 @@ def _table_obstacles(
     """:func:`_obstacles` without the ball's centre: the centres (k, 2) with the last row
     (the ball's) 0, the velocities (k, 2) and the radii (k,), of the situation's tables (a
     :meth:`Situation.table_memo` fact)."""
-    n_m, n_o = len(sit.mate_ids), len(sit.opp_ids)
-    k = n_m + n_o + 1
-    rows = np.zeros((k, 2))
-    rows[:n_m] = sit.mate_pose[:, :2]
-    rows[n_m:-1] = sit.opp_pos
-    vel = np.zeros((k, 2))
-    vel[:n_m] = sit.mate_vel[:, :2]
-    vel[n_m:-1] = sit.opp_vel
-    rad = np.full(k, _OBSTACLE_RADIUS)
+    # one concatenation per array: the tables' rows copied, then the ball's (0 for now)
+    rows = np.concatenate((sit.mate_pose[:, :2], sit.opp_pos, _NO_ROW))
+    vel = np.concatenate((sit.mate_vel[:, :2], sit.opp_vel, _NO_ROW))
+    rad = np.full(len(rows), _OBSTACLE_RADIUS)
     rad[-1] = sit.ball_radius
     return rows, vel, rad
 
+
+_NO_ROW = np.zeros((1, 2))  # the ball's row of the obstacle tables (m, m/s), never written
+_NO_ROW.setflags(write=False)
 
 #: How much further out (m) the planner's walls stand for a robot leaving the field: beyond
 #: the field's border, so they never hold it in.
