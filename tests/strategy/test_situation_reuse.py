@@ -74,10 +74,14 @@ def _bits(v: object) -> object:
     return v
 
 
+#: The situation's facts derived on first use (not dataclass fields).
+_DERIVED = ["mate_ball_distance", "opp_ball_distance", "nearest_mate", "nearest_opponent"]
+
+
 def _assert_same(got: Situation, want: Situation) -> None:
-    for f in dataclasses.fields(Situation):
-        if f.name != "_memo":
-            assert _bits(getattr(got, f.name)) == _bits(getattr(want, f.name)), f.name
+    names = [f.name for f in dataclasses.fields(Situation) if not f.name.startswith("_")]
+    for name in names + _DERIVED:
+        assert _bits(getattr(got, name)) == _bits(getattr(want, name)), name
     for f in ("ball", "ball_vel", "mate_pose", "mate_vel", "opp_pos", "opp_vel", "spot"):
         assert not getattr(got, f).flags.writeable, f
 

@@ -233,12 +233,13 @@ class Situation:
         mate_rows: robot id -> row in the mate arrays.
         ball_xy, ball_vel_xy: ``ball`` and ``ball_vel`` as floats (derived).
         mate_ball_distance, opp_ball_distance: (n,), (m,) distance (m) from each teammate's
-            centre and each opponent to the ball (derived).
+            centre and each opponent to the ball (derived, on first use).
         nearest_mate, nearest_opponent: the smallest of those (m), 9 m if there is none
-            (derived).
+            (derived, on first use).
 
-    The derived attributes are computed from the others at construction (a
-    ``dataclasses.replace`` copy computes its own). Its float arrays are read-only, so a
+    The derived attributes are computed from the others, the ball's floats at construction,
+    the ball distances when first asked for (most robots' behaviours never ask); a
+    ``dataclasses.replace`` copy computes its own. Its float arrays are read-only, so a
     decision may hand them on (an intent's aim, a message's field) without a copy. Facts that
     several robots' decisions share within a cycle (the goal aim, ...) are computed once per
     situation and kept with it (:meth:`memo`); a changed copy starts with none. Facts of the
@@ -273,10 +274,6 @@ class Situation:
     mate_rows: dict[int, int]
     ball_xy: tuple[float, float] = field(init=False, repr=False, compare=False)
     ball_vel_xy: tuple[float, float] = field(init=False, repr=False, compare=False)
-    mate_ball_distance: NDArray[np.float64] = field(init=False, repr=False, compare=False)
-    opp_ball_distance: NDArray[np.float64] = field(init=False, repr=False, compare=False)
-    nearest_mate: float = field(init=False, repr=False, compare=False)
-    nearest_opponent: float = field(init=False, repr=False, compare=False)
     _memo: dict[Callable[[Situation], object], object] = field(
         default_factory=dict, init=False, repr=False, compare=False
     )
@@ -289,10 +286,60 @@ class Situation:
         ball_xy = tuple(self.ball.tolist())
         derive("ball_xy", ball_xy)
         derive("ball_vel_xy", tuple(self.ball_vel.tolist()))
-        derive("mate_ball_distance", _distances(self.mate_pose, ball_xy))
-        derive("opp_ball_distance", _distances(self.opp_pos, ball_xy))
-        derive("nearest_mate", _nearest(self.mate_ball_distance))
-        derive("nearest_opponent", _nearest(self.opp_ball_distance))
+
+    def _ball_distances(self) -> None:
+        """Work out the four ball-distance facts (:attr:`mate_ball_distance`,
+        :attr:`opp_ball_distance`, :attr:`nearest_mate`, :attr:`nearest_opponent`) at once
+        and keep them in the instance's dict (frozen: set once, here). A situation
+        :meth:`build` made takes both tables' distances in one pass over its tables'
+        positions (``_xy``: the teammates' and then the opponents', (n + m, 2)); the values
+        are those of :func:`_distances` on each table."""
+        facts = self.__dict__
+        xy = facts.get("_xy")
+        if xy is None:
+            mate_d = _distances(self.mate_pose, self.ball_xy)
+            opp_d = _distances(self.opp_pos, self.ball_xy)
+            near_m, near_o = _nearest(mate_d), _nearest(opp_d)
+        else:
+            both = _distances(xy, self.ball_xy)
+            n_m = len(self.mate_ids)
+            mate_d, opp_d = both[:n_m], both[n_m:]  # read-only views
+            near = both.tolist()
+            near_m = min(near[:n_m], default=9.0)  # _nearest's values
+            near_o = min(near[n_m:], default=9.0)
+        facts.update(
+            mate_ball_distance=mate_d,
+            opp_ball_distance=opp_d,
+            nearest_mate=near_m,
+            nearest_opponent=near_o,
+        )
+
+    @functools.cached_property
+    def mate_ball_distance(self) -> NDArray[np.float64]:
+        """(n,) distance (m) from each teammate's centre to the ball, read-only (derived on
+        first use: most robots' behaviours never ask)."""
+        self._ball_distances()
+        return self.__dict__["mate_ball_distance"]
+
+    @functools.cached_property
+    def opp_ball_distance(self) -> NDArray[np.float64]:
+        """(m,) distance (m) from each opponent to the ball, read-only (derived on first use)."""
+        self._ball_distances()
+        return self.__dict__["opp_ball_distance"]
+
+    @functools.cached_property
+    def nearest_mate(self) -> float:
+        """The smallest :attr:`mate_ball_distance` (m), 9 m if there is none (derived on
+        first use)."""
+        self._ball_distances()
+        return self.__dict__["nearest_mate"]
+
+    @functools.cached_property
+    def nearest_opponent(self) -> float:
+        """The smallest :attr:`opp_ball_distance` (m), 9 m if there is none (derived on
+        first use)."""
+        self._ball_distances()
+        return self.__dict__["nearest_opponent"]
 
     @classmethod
     def build(
@@ -349,19 +396,14 @@ class Situation:
     ) -> Situation:
         """A new situation of the tables ``part`` (:func:`_tables`) and ``world``'s ball;
         ``xy`` (n + m, 2) the tables' teammates' and then opponents' positions (m), whose
-        distances to the ball are worked out in one pass (the values of :func:`_distances`
-        on each table)."""
+        distances to the ball are worked out in one pass when first asked for
+        (:meth:`_ball_distances`)."""
         ball, ball_vel = world.ball_pos_fcs, world.ball_vel_fcs
         if d < 0:  # for d = +1 the attack frame is the FCS: the (frozen) message arrays serve
             ball, ball_vel = _point_to_attack(ball), -ball_vel
             ball.setflags(write=False)
             ball_vel.setflags(write=False)
         owner = 0 if world.ball_owner < 0 else (1 if world.ball_owner == team else -1)
-        ball_xy = tuple(ball.tolist())
-        both = _distances(xy, ball_xy)
-        n_m = len(part["mate_ids"])  # type: ignore[arg-type]
-        mate_d, opp_d = both[:n_m], both[n_m:]  # read-only views
-        near = both.tolist()
         # The frozen dataclass's constructor sets each field through object.__setattr__;
         # the instance's dict directly is the same object at a fraction of the cost.
         sit = object.__new__(cls)
@@ -374,12 +416,9 @@ class Situation:
             ball_conf=world.ball_confidence,
             owner=owner,
             command_age=max(0.0, world.t - game.command_t),
-            ball_xy=ball_xy,
+            ball_xy=tuple(ball.tolist()),
             ball_vel_xy=tuple(ball_vel.tolist()),
-            mate_ball_distance=mate_d,
-            opp_ball_distance=opp_d,
-            nearest_mate=min(near[:n_m], default=9.0),  # _nearest's values
-            nearest_opponent=min(near[n_m:], default=9.0),
+            _xy=xy,  # for the ball distances, when first asked (_ball_distances)
             _memo={},
         )
         return sit
