@@ -461,10 +461,17 @@ class StationFusion:
     # ------------------------------------------------------------ steps
     def _update_teammates(self, frames: FrameBatch | None, t: float, roles: dict[int, str]) -> None:
         """Each frame's robot as reported (its newest report), teammates silent too long
-        dropped, roles updated."""
+        dropped, roles updated. The frames come in time order, so a robot's last frame is
+        its newest: only that one is offered to :meth:`_take_report` (the record the
+        frames one by one would leave: each later report of a robot renews what an earlier
+        one set, and one older than the record renews nothing, so neither does any before
+        it)."""
         if frames is not None:
-            for obs, r in zip(frames.obs, frames.rows, strict=True):
-                self._take_report(obs, r)
+            seen: set[int] = set()
+            for obs, r in zip(reversed(frames.obs), reversed(frames.rows), strict=True):
+                if obs.robot not in seen:
+                    seen.add(obs.robot)
+                    self._take_report(obs, r)
         self._drop_silent(t, roles)
 
     def _take_report(self, obs: Observation, r: tuple[float, ...]) -> None:
