@@ -215,3 +215,36 @@ def test_nearest_distance_is_pythons_min() -> None:
         want = min((math.hypot(x - bx, y - by) for x, y, _ in rows), default=math.inf)
         got = _nearest_distance(rows, bx, by)
         assert got == want or (math.isnan(got) and math.isnan(want))
+
+
+def test_newest_report_per_robot_is_the_one_by_one_record() -> None:
+    """The teammates' records after a cycle of several reports per robot (the newest of a
+    robot offered alone) are those that offering every report in time order leaves: the
+    same observation, frame row and matching row per robot, over cycles with reports late,
+    repeated at one time, and older than the record."""
+    from omnisoccer.worldmodel.frames import FrameBatch
+    from omnisoccer.worldmodel.fusion import _TIME_ROBOT
+
+    rng = np.random.default_rng(17)
+    fusion = StationFusion(0, FusionParams.for_field(6.0, 4.0, 4))
+    ref = StationFusion(0, FusionParams.for_field(6.0, 4.0, 4))
+    t = 0.0
+    for cycle in range(200):
+        t += 1 / 30
+        obs = []
+        for _ in range(int(rng.integers(0, 9))):
+            robot = int(rng.integers(0, 4))
+            at = t - float(rng.choice([0.0, 0.0, 0.033, 0.1, 0.5]))  # late, repeated, old
+            pose = np.array([*rng.uniform(-5, 5, 2), rng.uniform(-3, 3)])
+            obs.append(Observation(robot=robot, team=0, t=at, pose_fcs=pose))
+        ready = sorted(obs, key=_TIME_ROBOT)
+        frames = FrameBatch.of(ready) if ready else None
+        fusion._update_teammates(frames, t, {})
+        if frames is not None:
+            for o, r in zip(frames.obs, frames.rows, strict=True):
+                ref._take_report(o, r)
+        ref._drop_silent(t, {})
+        assert fusion.mates.keys() == ref.mates.keys(), cycle
+        for rid, m in ref.mates.items():
+            got = fusion.mates[rid]
+            assert got.obs is m.obs and (got.info, got.known, got.role) == (m.info, m.known, m.role)
