@@ -521,28 +521,24 @@ class Localizer:
             else:
                 results = {"goals": got[0]}
             if ff.newest is not None:  # accepted: _decide's first branch, without its lesson
-                self._misses = 0
-                if self._rejected_innovations:
-                    self._rejected_innovations.clear()
-                    self._rejected_covs.clear()
+                self._clear_misses()
                 return VisionReport(vision_pose, results)
-            fixes: dict[str, tuple[NDArray, NDArray]] = {}
-            if goal is not None:
-                fixes["goals"] = goal
-            if ff.lines:
-                fixes["lines"] = (ff.pose, ff.cov)
+            fixes = _fixes(goal, (ff.pose, ff.cov) if ff.lines else None)
             return self._decide(ff.x_ref, fixes, results, False, True, None, vision_pose)
         # The fit may leave a direction unconstrained: eigh decides, the filter in NumPy.
-        fixes = {}
-        if goal is not None:
-            fixes["goals"] = goal
-        if ff.lines:
-            z = observable_part(ff.pose, ff.cov, ff.x_ref, p.unobservable_std_m)
-            fixes["lines"] = (z, ff.cov)
+        z = observable_part(ff.pose, ff.cov, ff.x_ref, p.unobservable_std_m) if ff.lines else None
+        fixes = _fixes(goal, None if z is None else (z, ff.cov))
         got = ekf.update_all(list(fixes.values()), t)
         accepted = any(r.accepted for r in got)
         results = dict(zip(fixes, got, strict=True))
         return self._decide(ff.x_ref, fixes, results, accepted, True, ff.info, vision_pose)
+
+    def _clear_misses(self) -> None:
+        """An accepted fix: the misses and the rejected innovations start again."""
+        self._misses = 0
+        if self._rejected_innovations:
+            self._rejected_innovations.clear()
+            self._rejected_covs.clear()
 
     def _decide(
         self,
@@ -567,10 +563,7 @@ class Localizer:
                 and self.ekf.confidence >= p.calibration.min_confidence
             ):
                 self.calibration.learn(frame_info)
-            self._misses = 0
-            if self._rejected_innovations:
-                self._rejected_innovations.clear()
-                self._rejected_covs.clear()
+            self._clear_misses()
         elif tried:
             self._misses += 1
             if fixes:
@@ -754,6 +747,19 @@ class Localizer:
             est = LocalizationEstimate(ekf.t, pose, cov, conf, self.lost, self.ambiguous)
             self._estimate, self._estimate_revision = est, ekf.revision
         return est
+
+
+def _fixes(
+    goal: tuple[NDArray, NDArray] | None, lines: tuple[NDArray, NDArray] | None
+) -> dict[str, tuple[NDArray, NDArray]]:
+    """A frame's fixes by kind, each ``(pose, cov)`` (FCS; m, rad), the goals' first; the
+    kinds the frame has none of left out."""
+    fixes = {}
+    if goal is not None:
+        fixes["goals"] = goal
+    if lines is not None:
+        fixes["lines"] = lines
+    return fixes
 
 
 class _OdometryRows(NamedTuple):
