@@ -5,8 +5,8 @@ rectangular (nr, nc) cost matrix, pairing ``min(nr, nc)`` of them, as
 ``scipy.optimize.linear_sum_assignment`` does. It is the same shortest-augmenting-path method
 (Crouse 2016, "On implementing 2D rectangular assignment algorithms", which scipy implements),
 compiled with numba so that the obstacle tracker can call it from its own compiled update
-without a round trip through Python (scipy's wrapper costs ~15 us per call; the matrices here
-are at most ~20 x 10). Costs must be finite: gate with a large finite cost, not ``inf``.
+without a round trip through Python (the matrices here are at most ~20 x 10). Costs must be
+finite: gate with a large finite cost, not ``inf``.
 
 Each compiled kernel has a plain NumPy twin that states its maths, tested to agree with
 it, in ``omnisoccer.worldmodel.assignment_reference``.
