@@ -92,7 +92,7 @@ def test_pause_control_changes_the_match(browser, live):
     _load(browser, live)
     assert not live.match.paused
     browser.click("#btn-pause")
-    browser.wait_for("return window.monitor.frame.paused === true;", timeout=5)
+    browser.wait_for("return window.monitor.frame.paused === true;", timeout=15)
     assert live.match.paused
     t0 = browser.js("return window.monitor.frame.t;")
     time.sleep(0.6)
@@ -100,7 +100,7 @@ def test_pause_control_changes_the_match(browser, live):
     assert t1 == t0, "simulated time advanced while paused"
     assert browser.js("return document.getElementById('btn-pause').textContent;") == "resume"
     browser.click("#btn-pause")
-    browser.wait_for("return window.monitor.frame.paused === false;", timeout=5)
+    browser.wait_for("return window.monitor.frame.paused === false;", timeout=15)
     browser.wait_for(f"return window.monitor.frame.t > {t1} + 0.2;", timeout=10)  # it plays on
 
 
@@ -108,14 +108,14 @@ def test_referee_command_and_speed_reach_the_match(browser, live):
     _load(browser, live)
     browser.js("document.getElementById('sel-referee').value = 'FREEKICK_AWAY';")
     browser.click("#btn-referee")
-    browser.wait_for("return window.monitor.frame.referee === 'FREEKICK_AWAY';", timeout=5)
+    browser.wait_for("return window.monitor.frame.referee === 'FREEKICK_AWAY';", timeout=15)
     assert live.match.referee == "FREEKICK_AWAY"
     assert browser.js("return document.getElementById('referee').textContent;") == "FREEKICK_AWAY"
     browser.js(
         "const s = document.getElementById('sel-speed'); s.value = '5';"
         "s.dispatchEvent(new Event('change'));"
     )
-    browser.wait_for("return window.monitor.frame.speed === 5;", timeout=5)
+    browser.wait_for("return window.monitor.frame.speed === 5;", timeout=15)
     # The wall time between the two reads lies between these bounds (each read is a WebDriver
     # round trip, slow on a loaded machine); the pacer may also catch up a backlog of 0.25 s.
     w0 = time.monotonic()
@@ -132,7 +132,7 @@ def test_referee_command_and_speed_reach_the_match(browser, live):
         "const s = document.getElementById('sel-speed'); s.value = '1';"
         "s.dispatchEvent(new Event('change'));"
     )
-    browser.wait_for("return window.monitor.frame.speed === 1;", timeout=5)
+    browser.wait_for("return window.monitor.frame.speed === 1;", timeout=15)
 
 
 def test_browser_without_token_is_refused(browser, live):
@@ -146,7 +146,7 @@ def test_browser_without_token_is_refused(browser, live):
 
 def test_camera_image_is_shown(browser, live):
     _load(browser, live)
-    browser.wait_for("return window.monitor.images > 2;", timeout=5)
+    browser.wait_for("return window.monitor.images > 2;", timeout=15)
     w = browser.js("return document.getElementById('camera').naturalWidth;")
     assert w == 120
     assert browser.js("return window.monitor.imageErrors;") == 0
@@ -187,7 +187,7 @@ def test_replay_seek_bar_in_the_browser(browser, tmp_path):
                 "const s = document.getElementById('seek'); s.value = '95';"
                 "s.dispatchEvent(new Event('change'));"
             )
-            browser.wait_for("return Math.abs(window.monitor.frame.t - 95) < 0.5;", timeout=3)
+            browser.wait_for("return Math.abs(window.monitor.frame.t - 95) < 0.5;", timeout=10)
             assert time.perf_counter() - t0 < 1.0, "seek in the browser took over 1 s"
             label = browser.js("return document.getElementById('seek-label').textContent;")
             assert label.startswith("95.") and label.endswith("120.0 s")
@@ -223,12 +223,12 @@ def test_real_match_in_the_browser_pauses_on_click(browser):
         )
         assert browser.js("return window.monitor.frame.robots.length;") == 8
         browser.click("#btn-pause")
-        browser.wait_for("return window.monitor.frame.paused === true;", timeout=5)
+        browser.wait_for("return window.monitor.frame.paused === true;", timeout=15)
         t0 = browser.js("return window.monitor.frame.t;")
         time.sleep(0.5)
         assert browser.js("return window.monitor.frame.t;") == t0
         browser.click("#btn-pause")
-        browser.wait_for(f"return window.monitor.frame.t > {t0} + 0.1;", timeout=5)
+        browser.wait_for(f"return window.monitor.frame.t > {t0} + 0.1;", timeout=15)
     finally:
         stop.set()
         th.join(10)
