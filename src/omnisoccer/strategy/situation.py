@@ -73,12 +73,6 @@ def mate_vel_xy(sit: Situation) -> tuple[tuple[float, float], ...]:
     return tuple((vx, vy) for vx, vy, _ in sit.mate_vel.tolist())
 
 
-def _nearest(d: NDArray[np.float64]) -> float:
-    """The smallest of the distances ``d`` (m), 9 m if there are none (a Python ``min`` of
-    the few values: a third of a NumPy reduction's call cost, the same number)."""
-    return min(d.tolist(), default=9.0)
-
-
 def _wrap(a: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
@@ -290,23 +284,20 @@ class Situation:
     def _ball_distances(self) -> None:
         """Work out the four ball-distance facts (:attr:`mate_ball_distance`,
         :attr:`opp_ball_distance`, :attr:`nearest_mate`, :attr:`nearest_opponent`) at once
-        and keep them in the instance's dict (frozen: set once, here). A situation
-        :meth:`build` made takes both tables' distances in one pass over its tables'
-        positions (``_xy``: the teammates' and then the opponents', (n + m, 2)); the values
-        are those of :func:`_distances` on each table."""
+        and keep them in the instance's dict (frozen: set once, here): both tables'
+        distances in one pass over their positions (the teammates' and then the opponents',
+        (n + m, 2); a situation :meth:`build` made hands them over as ``_xy``), 9 m the
+        nearest of none."""
         facts = self.__dict__
         xy = facts.get("_xy")
         if xy is None:
-            mate_d = _distances(self.mate_pose, self.ball_xy)
-            opp_d = _distances(self.opp_pos, self.ball_xy)
-            near_m, near_o = _nearest(mate_d), _nearest(opp_d)
-        else:
-            both = _distances(xy, self.ball_xy)
-            n_m = len(self.mate_ids)
-            mate_d, opp_d = both[:n_m], both[n_m:]  # read-only views
-            near = both.tolist()
-            near_m = min(near[:n_m], default=9.0)  # _nearest's values
-            near_o = min(near[n_m:], default=9.0)
+            xy = np.concatenate((self.mate_pose[:, :2], self.opp_pos[:, :2]))
+        both = _distances(xy, self.ball_xy)
+        n_m = len(self.mate_pose)
+        mate_d, opp_d = both[:n_m], both[n_m:]  # read-only views
+        near = both.tolist()  # a Python min of the few values: cheaper than NumPy's
+        near_m = min(near[:n_m], default=9.0)
+        near_o = min(near[n_m:], default=9.0)
         facts.update(
             mate_ball_distance=mate_d,
             opp_ball_distance=opp_d,
