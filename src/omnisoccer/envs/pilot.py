@@ -197,6 +197,28 @@ class PilotedAgent(RobotAgent):
         self._apply_command()
         return self.motion
 
+    def commanded(self, codec: ActionCodec) -> NDArray[np.float32]:
+        """The action (``codec``'s, twist mode) that asks for what the robot's controller
+        commands now: its reference velocity (field frame, after the speed, braking and slew
+        limits) turned into the robot frame by the estimated heading, as :func:`motion_from`
+        turns an action's twist the other way, and the planned kick's kicker (none when no
+        kick is planned), clipped to the space. After a step played by the robot's own
+        behaviours (``pilot(None)``), the label of that step for imitation: the twist a
+        piloted robot's controller settles at is the one it is given (module docs).
+
+        Raises:
+            ValueError: ``codec`` drives the wheel voltages, not a twist.
+        """
+        if codec.mode != "twist":
+            raise ValueError(f"commanded: an action of mode {codec.mode!r}, need 'twist'")
+        st = self.controller.state
+        vx, vy = st.command_xy[0].tolist()
+        th = float(self.localizer.estimate().pose[2])
+        c, s = math.cos(th), math.sin(th)
+        twist = (c * vx + s * vy, -s * vx + c * vy, float(st.command_omega[0]))
+        kick = self.motion.kick
+        return codec.encode(twist, -1 if kick is None else int(kick[0]))
+
     def _apply_command(self) -> None:
         self.motion = motion_from(self.command, self.localizer.estimate().pose, self.lead_s)
 

@@ -148,6 +148,16 @@ class SoccerEnv(gym.Env):
         ep.stack.agents[0].pilot(None)
         return self._advance(ep)
 
+    def scripted_action(self) -> NDArray[np.float32]:
+        """The action that asks for what the learner's controller commands now
+        (:meth:`PilotedAgent.commanded <omnisoccer.envs.pilot.PilotedAgent.commanded>`):
+        after :meth:`step_scripted`, that step's label for imitation learning (the
+        observation before it, this action). Twist actions only."""
+        ep = self.episode
+        if ep is None:
+            raise RuntimeError(f"{self.env_id}: call reset() before scripted_action()")
+        return ep.stack.agents[0].commanded(self.codec)
+
     def _advance(self, ep: Episode):
         events = ep.stack.advance(self.stop_on_call)
         reward, terminated, success = self._judge(ep, events)
