@@ -28,6 +28,14 @@ Needs the ``rl`` extra (``pip install -e '.[rl]'``: Stable-Baselines3 and torch)
 - **The environment**: truth observations, ``stack="truth"`` (perception from the simulator:
   about twice the steps per second; the stations, the keeper's behaviour, the controllers,
   the physics and the referee run as in the full stack), the realistic world.
+- **Kickstart** (``--kickstart N``, off by default): before PPO, the scripted striker plays
+  ``N`` episodes from each start kind (seeds 50000 on); the observation statistics come from
+  them, the policy's mean action is fitted to their labels (``ShootEnv.scripted_action``: the
+  twist the striker's controller commands, in the robot frame, and its planned kick; the
+  kick cycles weighted ``--bc-kick-weight``) and the value net to their returns,
+  ``--bc-epochs`` passes; PPO trains on from there. The demonstrations are saved as
+  ``demos.npz`` (``--demos FILE`` takes them from a file instead of playing them), the clone
+  alone in ``clone/`` beside the checkpoint (score it with ``--evaluate DIR/clone``).
 - **Checkpoints as it goes**: every ``--save-every`` steps ``ppo_shoot.zip`` (the policy),
   ``vecnormalize.pkl`` (the observation statistics), ``curve.json`` and
   ``learning_curve.png`` (per rollout: the success rate and the mean return of its episodes,
@@ -110,6 +118,24 @@ def main() -> None:
     ap.add_argument("--aim", type=float, default=0.0, help="aim shaping (reward per rad)")
     ap.add_argument(
         "--kick-margin", type=float, default=0.0, help="a kick fires only above this margin"
+    )
+    ap.add_argument(
+        "--kickstart",
+        type=int,
+        default=0,
+        help="scripted episodes per --curriculum kind the policy imitates before PPO (0: none)",
+    )
+    ap.add_argument(
+        "--demos",
+        type=Path,
+        help="--kickstart's demonstrations from this file (a run's demos.npz), not played anew",
+    )
+    ap.add_argument("--bc-epochs", type=int, default=30, help="--kickstart's passes over them")
+    ap.add_argument(
+        "--bc-kick-weight",
+        type=float,
+        default=10.0,
+        help="--kickstart's weight of a kick's scores in the imitation loss (kicks are rare)",
     )
     ap.add_argument("--log-std-init", type=float, default=-0.5, help="the policy's initial log std")
     ap.add_argument("--n-steps", type=int, default=1024, help="PPO rollout per environment")
@@ -210,6 +236,8 @@ def main() -> None:
         print(json.dumps(result))
         return
     eval_plan(args)  # a bad --eval-starts, --eval-limits or --episodes fails before training
+    if args.kickstart and (args.repeat != 1 or args.resume is not None):
+        raise SystemExit("--kickstart: the labels are per control cycle (--repeat 1), no --resume")
     rows: list[dict] = []
     if args.resume is not None:
         meta = json.loads((args.resume / "curve.json").read_text())
@@ -401,6 +429,19 @@ def train(args, env_kwargs: dict, rows: list[dict]) -> None:
             seed=args.seed,
         )
 
+    if args.kickstart:
+        if args.demos is not None:
+            demos = dict(np.load(args.demos))
+        else:
+            demos = demonstrations(kinds, limits, env_kwargs, args)
+            np.savez(out / "demos.npz", **demos)
+        kickstart(model, envs, demos, args)
+        (out / "clone").mkdir(exist_ok=True)
+        model.save(out / "clone" / "ppo_shoot.zip")  # the clone alone, for --evaluate
+        envs.save(str(out / "clone" / "vecnormalize.pkl"))
+        meta = {"args": {k: str(v) for k, v in vars(args).items()}, "env": env_kwargs}
+        (out / "clone" / "curve.json").write_text(json.dumps({**meta, "rows": []}, indent=1))
+
     class Curriculum(BaseCallback):
         """The learning curve per rollout, the curriculum's stage, and the checkpoints."""
 
@@ -483,6 +524,117 @@ def train(args, env_kwargs: dict, rows: list[dict]) -> None:
     (out / "result.json").write_text(json.dumps(result, indent=2))
     plot_result(result, out / "result.png")
     print(json.dumps(result), flush=True)
+
+
+def demonstrate(kind: str, limit: float, episodes: int, seed: int, env_kwargs: dict) -> dict:
+    """The scripted striker's ``episodes`` episodes from ``kind`` starts (seeds ``seed`` on,
+    ``limit`` s): per control cycle the observation before it, its label
+    (``ShootEnv.scripted_action``), its reward and whether the episode ended there; and the
+    striker's goals."""
+    from omnisoccer.envs import ShootEnv
+
+    env = ShootEnv(start=kind, time_limit_s=limit, **env_kwargs)
+    obs_l, act_l, rew_l, end_l, goals = [], [], [], [], 0
+    for k in range(episodes):
+        obs, _ = env.reset(seed=seed + k)
+        while True:
+            obs_l.append(obs)
+            obs, r, term, trunc, info = env.step_scripted()
+            act_l.append(env.scripted_action())
+            rew_l.append(r)
+            end_l.append(term or trunc)
+            if term or trunc:
+                goals += info["is_success"]
+                break
+    return {
+        "obs": np.asarray(obs_l, np.float64),
+        "act": np.asarray(act_l, np.float32),
+        "rew": np.asarray(rew_l, np.float64),
+        "end": np.asarray(end_l, bool),
+        "goals": goals,
+        "episodes": episodes,
+    }
+
+
+def demonstrations(kinds: Sequence[str], limits: Sequence[float], env_kwargs: dict, args):
+    """:func:`demonstrate` ``--kickstart`` episodes per start kind (seeds 50000 on, clear of
+    the evaluation's and the export's), the kinds in ``--envs`` processes, joined."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max(1, min(args.envs, len(kinds))), mp_context=ctx) as pool:
+        jobs = [
+            pool.submit(demonstrate, k, t, args.kickstart, 50_000, env_kwargs)
+            for k, t in zip(kinds, limits, strict=True)
+        ]
+        parts = [j.result() for j in jobs]
+    for k, part in zip(kinds, parts, strict=True):
+        print(
+            json.dumps(
+                {
+                    "demonstrations": k,
+                    "episodes": part["episodes"],
+                    "scripted_goals": part["goals"],
+                    "cycles": len(part["obs"]),
+                }
+            ),
+            flush=True,
+        )
+    return {key: np.concatenate([p[key] for p in parts]) for key in ("obs", "act", "rew", "end")}
+
+
+def kickstart(model, envs, demos: dict, args, batch: int = 256) -> None:
+    """Start PPO from the scripted striker: the observation statistics of ``envs``
+    (``VecNormalize``) from the demonstrations, the policy's mean action fitted to their
+    labels and the value net to their returns, ``--bc-epochs`` passes.
+
+    The loss per cycle: the squared error of the three twist entries, plus that of the kick
+    scores times ``--bc-kick-weight`` on the cycles that kick (a few in a hundred: unweighted,
+    the clone seldom kicks), plus the value's squared error against the discounted return of
+    the rewards as ``VecNormalize`` scales them (its return statistics taken from the same
+    episodes, so PPO's first rollouts see the scale the value learnt)."""
+    import torch
+
+    obs, act, rew, end = demos["obs"], demos["act"], demos["rew"], demos["end"]
+    rms = envs.obs_rms
+    rms.mean, rms.var, rms.count = obs.mean(axis=0), obs.var(axis=0), float(len(obs))
+    running, seen = 0.0, []  # VecNormalize's discounted return, per cycle
+    for r, e in zip(rew, end, strict=True):
+        running = running * args.gamma + r
+        seen.append(running)
+        running = 0.0 if e else running
+    ret = envs.ret_rms
+    ret.mean, ret.var, ret.count = float(np.mean(seen)), float(np.var(seen)), float(len(seen))
+    scaled = np.clip(rew / np.sqrt(ret.var + envs.epsilon), -envs.clip_reward, envs.clip_reward)
+    value = np.empty(len(rew))
+    later = 0.0
+    for i in range(len(rew) - 1, -1, -1):  # the episodes' returns to go, none past an end
+        later = scaled[i] + (0.0 if end[i] else args.gamma * later)
+        value[i] = later
+    policy = model.policy
+    x = torch.as_tensor(envs.normalize_obs(obs), dtype=torch.float32)
+    y = torch.as_tensor(act)
+    v = torch.as_tensor(value, dtype=torch.float32)
+    kicks = torch.as_tensor(np.argmax(act[:, 3:], axis=1) > 0)
+    w = torch.where(kicks, args.bc_kick_weight, 1.0)
+    opt = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    gen = torch.Generator().manual_seed(args.seed)
+    for epoch in range(args.bc_epochs):
+        order = torch.randperm(len(x), generator=gen)
+        total = 0.0
+        for i in range(0, len(x), batch):
+            b = order[i : i + batch]
+            features = policy.extract_features(x[b])
+            pi, vf = policy.mlp_extractor(features)
+            err = (policy.action_net(pi) - y[b]) ** 2
+            loss = (err[:, :3].mean(dim=1) + w[b] * err[:, 3:].mean(dim=1)).mean()
+            loss = loss + ((policy.value_net(vf)[:, 0] - v[b]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += loss.item() * len(b)
+        print(json.dumps({"kickstart_epoch": epoch, "loss": round(total / len(x), 5)}), flush=True)
 
 
 def load_checkpoint(ckpt: Path, env_kwargs: dict):
