@@ -33,9 +33,11 @@ Needs the ``rl`` extra (``pip install -e '.[rl]'``: Stable-Baselines3 and torch)
   them, the policy's mean action is fitted to their labels (``ShootEnv.scripted_action``: the
   twist the striker's controller commands, in the robot frame, and its planned kick; the
   kick cycles weighted ``--bc-kick-weight``) and the value net to their returns,
-  ``--bc-epochs`` passes; PPO trains on from there. The demonstrations are saved as
-  ``demos.npz`` (``--demos FILE`` takes them from a file instead of playing them), the clone
-  alone in ``clone/`` beside the checkpoint (score it with ``--evaluate DIR/clone``).
+  ``--bc-epochs`` passes; PPO trains on from there (with ``--bc-anchor K``, ``K`` steps
+  of the imitation loss after each rollout hold the policy near the demonstrations). The
+  demonstrations are saved as ``demos.npz`` (``--demos FILE`` takes them from a file instead
+  of playing them), the clone alone in ``clone/`` beside the checkpoint (score it with
+  ``--evaluate DIR/clone``).
 - **Checkpoints as it goes**: every ``--save-every`` steps ``ppo_shoot.zip`` (the policy),
   ``vecnormalize.pkl`` (the observation statistics), ``curve.json`` and
   ``learning_curve.png`` (per rollout: the success rate and the mean return of its episodes,
@@ -137,6 +139,12 @@ def main() -> None:
         default=10.0,
         help="--kickstart's weight of a kick's scores in the imitation loss (kicks are rare)",
     )
+    ap.add_argument(
+        "--bc-anchor",
+        type=int,
+        default=0,
+        help="with --kickstart: imitation steps (batches of 256 cycles) after each rollout",
+    )
     ap.add_argument("--log-std-init", type=float, default=-0.5, help="the policy's initial log std")
     ap.add_argument("--n-steps", type=int, default=1024, help="PPO rollout per environment")
     ap.add_argument("--batch", type=int, default=128)
@@ -236,6 +244,8 @@ def main() -> None:
         print(json.dumps(result))
         return
     eval_plan(args)  # a bad --eval-starts, --eval-limits or --episodes fails before training
+    if args.bc_anchor and not args.kickstart:
+        raise SystemExit("--bc-anchor: the demonstrations come from --kickstart")
     if args.kickstart and (args.repeat != 1 or args.resume is not None):
         raise SystemExit("--kickstart: the labels are per control cycle (--repeat 1), no --resume")
     rows: list[dict] = []
@@ -435,7 +445,7 @@ def train(args, env_kwargs: dict, rows: list[dict]) -> None:
         else:
             demos = demonstrations(kinds, limits, env_kwargs, args)
             np.savez(out / "demos.npz", **demos)
-        kickstart(model, envs, demos, args)
+        imitation = kickstart(model, envs, demos, args)
         (out / "clone").mkdir(exist_ok=True)
         model.save(out / "clone" / "ppo_shoot.zip")  # the clone alone, for --evaluate
         envs.save(str(out / "clone" / "vecnormalize.pkl"))
@@ -485,6 +495,8 @@ def train(args, env_kwargs: dict, rows: list[dict]) -> None:
                     row[f"episodes_{k}"] = len(mine)
             self.rows.append(row)
             self._eps = []
+            if args.bc_anchor:  # the policy held near the demonstrations
+                row["imitation_loss"] = round(imitation.steps(args.bc_anchor, False), 5)
             print(json.dumps(row), flush=True)
             self._maybe_advance()
             if self.num_timesteps - self._saved >= args.save_every:
@@ -584,16 +596,56 @@ def demonstrations(kinds: Sequence[str], limits: Sequence[float], env_kwargs: di
     return {key: np.concatenate([p[key] for p in parts]) for key in ("obs", "act", "rew", "end")}
 
 
-def kickstart(model, envs, demos: dict, args, batch: int = 256) -> None:
-    """Start PPO from the scripted striker: the observation statistics of ``envs``
-    (``VecNormalize``) from the demonstrations, the policy's mean action fitted to their
-    labels and the value net to their returns, ``--bc-epochs`` passes.
+class Imitation:
+    """The imitation loss over demonstrations, in batches of ``batch`` cycles.
 
-    The loss per cycle: the squared error of the three twist entries, plus that of the kick
-    scores times ``--bc-kick-weight`` on the cycles that kick (a few in a hundred: unweighted,
-    the clone seldom kicks), plus the value's squared error against the discounted return of
-    the rewards as ``VecNormalize`` scales them (its return statistics taken from the same
-    episodes, so PPO's first rollouts see the scale the value learnt)."""
+    Per cycle: the squared error of the policy's mean twist (three entries), plus that of its
+    kick scores times ``kick_weight`` on the cycles that kick (a few in a hundred: unweighted,
+    the clone seldom kicks), plus (``with_value``) the value's squared error against
+    ``value``. ``x`` are the normalized observations, ``y`` the labels.
+    """
+
+    def __init__(self, policy, x, y, value, kick_weight: float, seed: int, lr: float) -> None:
+        import torch
+
+        self.policy, self.x, self.y = policy, x, y
+        self.v = torch.as_tensor(value, dtype=torch.float32)
+        kicks = torch.as_tensor(np.argmax(y.numpy()[:, 3:], axis=1) > 0)
+        self.w = torch.where(kicks, kick_weight, 1.0)
+        self.opt = torch.optim.Adam(policy.parameters(), lr=lr)
+        self.gen = torch.Generator().manual_seed(seed)
+
+    def steps(self, n: int | None, with_value: bool, batch: int = 256) -> float:
+        """``n`` gradient steps on random batches (None: one pass over every cycle); the mean
+        loss."""
+        import torch
+
+        order = torch.randperm(len(self.x), generator=self.gen)
+        starts = range(0, len(self.x), batch)
+        if n is not None:
+            starts = [int(i) * batch % len(self.x) for i in range(n)]
+        total = 0.0
+        p = self.policy
+        for i in starts:
+            b = order[i : i + batch]
+            pi, vf = p.mlp_extractor(p.extract_features(self.x[b]))
+            err = (p.action_net(pi) - self.y[b]) ** 2
+            loss = (err[:, :3].mean(dim=1) + self.w[b] * err[:, 3:].mean(dim=1)).mean()
+            if with_value:
+                loss = loss + ((p.value_net(vf)[:, 0] - self.v[b]) ** 2).mean()
+            self.opt.zero_grad()
+            loss.backward()
+            self.opt.step()
+            total += loss.item()
+        return total / len(starts)
+
+
+def kickstart(model, envs, demos: dict, args) -> Imitation:
+    """Start PPO from the scripted striker: the observation statistics of ``envs``
+    (``VecNormalize``) from the demonstrations, then ``--bc-epochs`` passes of the
+    :class:`Imitation` loss with the value against the discounted return of the rewards as
+    ``VecNormalize`` scales them (its return statistics taken from the same episodes, so PPO's
+    first rollouts see the scale the value learnt). Returns the loss, for ``--bc-anchor``."""
     import torch
 
     obs, act, rew, end = demos["obs"], demos["act"], demos["rew"], demos["end"]
@@ -612,29 +664,16 @@ def kickstart(model, envs, demos: dict, args, batch: int = 256) -> None:
     for i in range(len(rew) - 1, -1, -1):  # the episodes' returns to go, none past an end
         later = scaled[i] + (0.0 if end[i] else args.gamma * later)
         value[i] = later
-    policy = model.policy
     x = torch.as_tensor(envs.normalize_obs(obs), dtype=torch.float32)
-    y = torch.as_tensor(act)
-    v = torch.as_tensor(value, dtype=torch.float32)
-    kicks = torch.as_tensor(np.argmax(act[:, 3:], axis=1) > 0)
-    w = torch.where(kicks, args.bc_kick_weight, 1.0)
-    opt = torch.optim.Adam(policy.parameters(), lr=1e-3)
-    gen = torch.Generator().manual_seed(args.seed)
+    imitation = Imitation(
+        model.policy, x, torch.as_tensor(act), value, args.bc_kick_weight, args.seed, 1e-3
+    )
     for epoch in range(args.bc_epochs):
-        order = torch.randperm(len(x), generator=gen)
-        total = 0.0
-        for i in range(0, len(x), batch):
-            b = order[i : i + batch]
-            features = policy.extract_features(x[b])
-            pi, vf = policy.mlp_extractor(features)
-            err = (policy.action_net(pi) - y[b]) ** 2
-            loss = (err[:, :3].mean(dim=1) + w[b] * err[:, 3:].mean(dim=1)).mean()
-            loss = loss + ((policy.value_net(vf)[:, 0] - v[b]) ** 2).mean()
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            total += loss.item() * len(b)
-        print(json.dumps({"kickstart_epoch": epoch, "loss": round(total / len(x), 5)}), flush=True)
+        loss = imitation.steps(None, with_value=True)
+        print(json.dumps({"kickstart_epoch": epoch, "loss": round(loss, 5)}), flush=True)
+    for group in imitation.opt.param_groups:  # the anchor's steps go at PPO's pace
+        group["lr"] = args.lr
+    return imitation
 
 
 def load_checkpoint(ckpt: Path, env_kwargs: dict):
