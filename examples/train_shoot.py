@@ -145,6 +145,13 @@ def main() -> None:
         default=0,
         help="with --kickstart: imitation steps (batches of 256 cycles) after each rollout",
     )
+    ap.add_argument(
+        "--sde",
+        type=int,
+        default=0,
+        help="state-dependent exploration (SB3's use_sde), its noise redrawn every this many "
+        "decisions (0: off, independent noise each decision)",
+    )
     ap.add_argument("--log-std-init", type=float, default=-0.5, help="the policy's initial log std")
     ap.add_argument("--n-steps", type=int, default=1024, help="PPO rollout per environment")
     ap.add_argument("--batch", type=int, default=128)
@@ -431,6 +438,8 @@ def train(args, env_kwargs: dict, rows: list[dict]) -> None:
             gamma=args.gamma,
             gae_lambda=0.95,
             ent_coef=args.ent,
+            use_sde=args.sde > 0,
+            sde_sample_freq=args.sde,
             policy_kwargs={
                 "net_arch": {"pi": net, "vf": net},
                 "log_std_init": args.log_std_init,
