@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from omnisoccer.agent.agent import RobotAgent
 from omnisoccer.core.config import RobotConfig
+from omnisoccer.robot.kinematics import twist_fcs_to_rcs
 from omnisoccer.strategy.brain import MotionCommand
 
 MODES = ("twist", "voltages")
@@ -212,10 +213,8 @@ class PilotedAgent(RobotAgent):
         if codec.mode != "twist":
             raise ValueError(f"commanded: an action of mode {codec.mode!r}, need 'twist'")
         st = self.controller.state
-        vx, vy = st.command_xy[0].tolist()
-        th = float(self.localizer.estimate().pose[2])
-        c, s = math.cos(th), math.sin(th)
-        twist = (c * vx + s * vy, -s * vx + c * vy, float(st.command_omega[0]))
+        field = (*st.command_xy[0].tolist(), float(st.command_omega[0]))
+        twist = twist_fcs_to_rcs(field, float(self.localizer.estimate().pose[2]))
         kick = self.motion.kick
         return codec.encode(twist, -1 if kick is None else int(kick[0]))
 
