@@ -288,20 +288,27 @@ def eval_plan(args) -> list[tuple[str, float | None, int]]:
 def evaluate_all(ckpt: Path, env_kwargs: dict, args) -> dict:
     """:func:`evaluate` from every start kind of ``--eval-starts``, in ``--envs`` processes
     (the kinds in their order: give the longest first)."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
     plan = eval_plan(args)
     lines = [float(x) for x in args.hand_over.split(",")] if args.hand_over else []
     gate = gate_fields(args)
     late = [int(x) for x in args.late.split(",") if x]
+    calls = [
+        (evaluate, ckpt, env_kwargs, k, limit, n, args.repeat, lines, gate, late)
+        for k, limit, n in plan
+    ]
+    return {"env": env_kwargs, "results": in_processes(calls, args.envs)}
+
+
+def in_processes(calls: Sequence[tuple], processes: int) -> list:
+    """The results of ``calls`` (each ``(function, *arguments)``), in their order, run in at
+    most ``processes`` spawned processes (each imports the library afresh)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max(1, min(args.envs, len(plan))), mp_context=ctx) as pool:
-        jobs = [
-            pool.submit(evaluate, ckpt, env_kwargs, k, limit, n, args.repeat, lines, gate, late)
-            for k, limit, n in plan
-        ]
-        return {"env": env_kwargs, "results": [j.result() for j in jobs]}
+    with ProcessPoolExecutor(max(1, min(processes, len(calls))), mp_context=ctx) as pool:
+        jobs = [pool.submit(*call) for call in calls]
+        return [j.result() for j in jobs]
 
 
 def gate_fields(args) -> dict[str, float]:
@@ -580,16 +587,11 @@ def demonstrate(kind: str, limit: float, episodes: int, seed: int, env_kwargs: d
 def demonstrations(kinds: Sequence[str], limits: Sequence[float], env_kwargs: dict, args):
     """:func:`demonstrate` ``--kickstart`` episodes per start kind (seeds 50000 on, clear of
     the evaluation's and the export's), the kinds in ``--envs`` processes, joined."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max(1, min(args.envs, len(kinds))), mp_context=ctx) as pool:
-        jobs = [
-            pool.submit(demonstrate, k, t, args.kickstart, 50_000, env_kwargs)
-            for k, t in zip(kinds, limits, strict=True)
-        ]
-        parts = [j.result() for j in jobs]
+    calls = [
+        (demonstrate, k, t, args.kickstart, 50_000, env_kwargs)
+        for k, t in zip(kinds, limits, strict=True)
+    ]
+    parts = in_processes(calls, args.envs)
     for k, part in zip(kinds, parts, strict=True):
         print(
             json.dumps(
