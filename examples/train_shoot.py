@@ -37,7 +37,12 @@ Needs the ``rl`` extra (``pip install -e '.[rl]'``: Stable-Baselines3 and torch)
   of the imitation loss after each rollout hold the policy near the demonstrations). The
   demonstrations are saved as ``demos.npz`` (``--demos FILE`` takes them from a file instead
   of playing them), the clone alone in ``clone/`` beside the checkpoint (score it with
-  ``--evaluate DIR/clone``).
+  ``--evaluate DIR/clone``). With ``--recover R`` the clone is trained on for ``R`` rounds
+  in DAgger's manner (Ross, Gordon and Bagnell 2011): each round the clone plays the first
+  part of ``--recover-episodes`` episodes per start kind (a time drawn uniformly over the
+  episode's) and the scripted striker takes over; its cycles from the states the clone led
+  to join the demonstrations, ``--recover-epochs`` passes over them all follow, and each
+  round's clone is saved (``clone_<r>/``) and scored (its ``result.json``).
 - **Checkpoints as it goes**: every ``--save-every`` steps ``ppo_shoot.zip`` (the policy),
   ``vecnormalize.pkl`` (the observation statistics), ``curve.json`` and
   ``learning_curve.png`` (per rollout: the success rate and the mean return of its episodes,
@@ -146,6 +151,22 @@ def main() -> None:
         help="with --kickstart: imitation steps (batches of 256 cycles) after each rollout",
     )
     ap.add_argument(
+        "--recover",
+        type=int,
+        default=0,
+        help="with --kickstart: rounds in which the clone plays each episode's first cycles "
+        "and the scripted striker takes over, its cycles added to the demonstrations",
+    )
+    ap.add_argument(
+        "--recover-episodes",
+        type=int,
+        default=500,
+        help="--recover's episodes per --curriculum kind and round",
+    )
+    ap.add_argument(
+        "--recover-epochs", type=int, default=30, help="--recover's passes after each round"
+    )
+    ap.add_argument(
         "--sde",
         type=int,
         default=0,
@@ -251,8 +272,8 @@ def main() -> None:
         print(json.dumps(result))
         return
     eval_plan(args)  # a bad --eval-starts, --eval-limits or --episodes fails before training
-    if args.bc_anchor and not args.kickstart:
-        raise SystemExit("--bc-anchor: the demonstrations come from --kickstart")
+    if (args.bc_anchor or args.recover) and not args.kickstart:
+        raise SystemExit("--bc-anchor, --recover: the demonstrations come from --kickstart")
     if args.kickstart and (args.repeat != 1 or args.resume is not None):
         raise SystemExit("--kickstart: the labels are per control cycle (--repeat 1), no --resume")
     rows: list[dict] = []
@@ -297,6 +318,19 @@ def evaluate_all(ckpt: Path, env_kwargs: dict, args) -> dict:
         for k, limit, n in plan
     ]
     return {"env": env_kwargs, "results": in_processes(calls, args.envs)}
+
+
+def score_clone(clone: Path, env_kwargs: dict, args, round_: int) -> None:
+    """:func:`evaluate_all` of a ``--recover`` round's clone into its ``result.json``, and a
+    line of its goals per start kind."""
+    result = evaluate_all(clone, env_kwargs, args)
+    (clone / "result.json").write_text(json.dumps(result, indent=2))
+    row: dict = {"recover_round": round_}
+    for res in result["results"]:
+        k = res["eval_start"]
+        row[f"clone_goals_{k}"] = res["ppo_goals"]
+        row[f"scripted_goals_{k}"] = res["scripted_goals"]
+    print(json.dumps(row), flush=True)
 
 
 def in_processes(calls: Sequence[tuple], processes: int) -> list:
@@ -462,11 +496,27 @@ def train(args, env_kwargs: dict, rows: list[dict]) -> None:
             demos = demonstrations(kinds, limits, env_kwargs, args)
             np.savez(out / "demos.npz", **demos)
         imitation = kickstart(model, envs, demos, args)
-        (out / "clone").mkdir(exist_ok=True)
-        model.save(out / "clone" / "ppo_shoot.zip")  # the clone alone, for --evaluate
-        envs.save(str(out / "clone" / "vecnormalize.pkl"))
         meta = {"args": {k: str(v) for k, v in vars(args).items()}, "env": env_kwargs}
-        (out / "clone" / "curve.json").write_text(json.dumps({**meta, "rows": []}, indent=1))
+
+        def save_clone(name: str) -> Path:
+            """The policy as it stands, a checkpoint of its own in ``out / name``."""
+            (out / name).mkdir(exist_ok=True)
+            model.save(out / name / "ppo_shoot.zip")
+            envs.save(str(out / name / "vecnormalize.pkl"))
+            (out / name / "curve.json").write_text(json.dumps({**meta, "rows": []}, indent=1))
+            return out / name
+
+        clone = save_clone("clone")  # the clone alone, for --evaluate
+        for r in range(1, args.recover + 1):
+            if r == 1:
+                score_clone(clone, env_kwargs, args, 0)
+            seed = 100_000 * r  # clear of the first demonstrations' and of each other's
+            more = demonstrations(kinds, limits, env_kwargs, args, seed, clone)
+            demos = {key: np.concatenate([demos[key], more[key]]) for key in DEMO_KEYS}
+            np.savez(out / "demos.npz", **demos)
+            imitation = imitate(model, envs, demos, args, args.recover_epochs)
+            clone = save_clone(f"clone_{r}")
+            score_clone(clone, env_kwargs, args, r)
 
     class Curriculum(BaseCallback):
         """The learning curve per rollout, the curriculum's stage, and the checkpoints."""
@@ -554,57 +604,80 @@ def train(args, env_kwargs: dict, rows: list[dict]) -> None:
     print(json.dumps(result), flush=True)
 
 
-def demonstrate(kind: str, limit: float, episodes: int, seed: int, env_kwargs: dict) -> dict:
+def demonstrate(
+    kind: str,
+    limit: float,
+    episodes: int,
+    seed: int,
+    env_kwargs: dict,
+    clone: Path | None = None,
+) -> dict:
     """The scripted striker's ``episodes`` episodes from ``kind`` starts (seeds ``seed`` on,
     ``limit`` s): per control cycle the observation before it, its label
-    (``ShootEnv.scripted_action``), its reward and whether the episode ended there; and the
-    striker's goals."""
+    (``ShootEnv.scripted_action``), its reward and whether the episode ended there; the
+    episodes it played and its goals.
+
+    With ``clone`` (a checkpoint directory) the striker takes over from that deterministic
+    policy, which plays each episode first for a time drawn uniformly from [0, ``limit``) s
+    (the draws seeded by ``seed``): the striker's cycles from the states the policy leads to,
+    as DAgger (Ross et al. 2011) labels them. An episode the policy ends first gives none.
+    """
     from omnisoccer.envs import ShootEnv
 
     env = ShootEnv(start=kind, time_limit_s=limit, **env_kwargs)
-    obs_l, act_l, rew_l, end_l, goals = [], [], [], [], 0
+    act = None if clone is None else deterministic(clone, env_kwargs)
+    hand_over = np.random.default_rng(seed).uniform(0.0, limit, episodes)
+    obs_l, act_l, rew_l, end_l, played, goals = [], [], [], [], 0, 0
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)
-        while True:
+        term = trunc = False
+        while act is not None and not (term or trunc) and env.episode.t < hand_over[k]:
+            obs, _, term, trunc, _ = env.step(act(obs))
+        played += not (term or trunc)
+        while not (term or trunc):
             obs_l.append(obs)
             obs, r, term, trunc, info = env.step_scripted()
             act_l.append(env.scripted_action())
             rew_l.append(r)
             end_l.append(term or trunc)
-            if term or trunc:
-                goals += info["is_success"]
-                break
+            goals += bool(info["is_success"])
     return {
-        "obs": np.asarray(obs_l, np.float64),
-        "act": np.asarray(act_l, np.float32),
+        "obs": np.asarray(obs_l, np.float64).reshape(-1, env.observation_space.shape[0]),
+        "act": np.asarray(act_l, np.float32).reshape(-1, env.action_space.shape[0]),
         "rew": np.asarray(rew_l, np.float64),
         "end": np.asarray(end_l, bool),
+        "played": played,
         "goals": goals,
         "episodes": episodes,
     }
 
 
-def demonstrations(kinds: Sequence[str], limits: Sequence[float], env_kwargs: dict, args):
-    """:func:`demonstrate` ``--kickstart`` episodes per start kind (seeds 50000 on, clear of
-    the evaluation's and the export's), the kinds in ``--envs`` processes, joined."""
+def demonstrations(
+    kinds: Sequence[str],
+    limits: Sequence[float],
+    env_kwargs: dict,
+    args,
+    seed: int = 50_000,
+    clone: Path | None = None,
+) -> dict:
+    """:func:`demonstrate` (``clone`` taken over from, if given) per start kind, seeds ``seed``
+    on (clear of the evaluation's and the export's): ``--kickstart`` episodes, or with
+    ``clone`` ``--recover-episodes``; the kinds in ``--envs`` processes, joined."""
+    n = args.kickstart if clone is None else args.recover_episodes
     calls = [
-        (demonstrate, k, t, args.kickstart, 50_000, env_kwargs)
-        for k, t in zip(kinds, limits, strict=True)
+        (demonstrate, k, t, n, seed, env_kwargs, clone) for k, t in zip(kinds, limits, strict=True)
     ]
     parts = in_processes(calls, args.envs)
     for k, part in zip(kinds, parts, strict=True):
-        print(
-            json.dumps(
-                {
-                    "demonstrations": k,
-                    "episodes": part["episodes"],
-                    "scripted_goals": part["goals"],
-                    "cycles": len(part["obs"]),
-                }
-            ),
-            flush=True,
-        )
-    return {key: np.concatenate([p[key] for p in parts]) for key in ("obs", "act", "rew", "end")}
+        row = {"demonstrations": k, "episodes": part["episodes"]}
+        if clone is not None:
+            row.update({"taken_over_from": str(clone), "taken_over": part["played"]})
+        row.update({"scripted_goals": part["goals"], "cycles": len(part["obs"])})
+        print(json.dumps(row), flush=True)
+    return {key: np.concatenate([p[key] for p in parts]) for key in DEMO_KEYS}
+
+
+DEMO_KEYS = ("obs", "act", "rew", "end")  # a demonstration's arrays, per control cycle
 
 
 class Imitation:
@@ -653,13 +726,10 @@ class Imitation:
 
 def kickstart(model, envs, demos: dict, args) -> Imitation:
     """Start PPO from the scripted striker: the observation statistics of ``envs``
-    (``VecNormalize``) from the demonstrations, then ``--bc-epochs`` passes of the
-    :class:`Imitation` loss with the value against the discounted return of the rewards as
-    ``VecNormalize`` scales them (its return statistics taken from the same episodes, so PPO's
-    first rollouts see the scale the value learnt). Returns the loss, for ``--bc-anchor``."""
-    import torch
-
-    obs, act, rew, end = demos["obs"], demos["act"], demos["rew"], demos["end"]
+    (``VecNormalize``) from the demonstrations, and the return statistics from the same
+    episodes' discounted returns (so PPO's first rollouts see the scale the value learnt),
+    then ``--bc-epochs`` passes of :func:`imitate`. Returns its loss, for ``--bc-anchor``."""
+    obs, rew, end = demos["obs"], demos["rew"], demos["end"]
     rms = envs.obs_rms
     rms.mean, rms.var, rms.count = obs.mean(axis=0), obs.var(axis=0), float(len(obs))
     running, seen = 0.0, []  # VecNormalize's discounted return, per cycle
@@ -669,19 +739,31 @@ def kickstart(model, envs, demos: dict, args) -> Imitation:
         running = 0.0 if e else running
     ret = envs.ret_rms
     ret.mean, ret.var, ret.count = float(np.mean(seen)), float(np.var(seen)), float(len(seen))
+    return imitate(model, envs, demos, args, args.bc_epochs)
+
+
+def imitate(model, envs, demos: dict, args, epochs: int) -> Imitation:
+    """``epochs`` passes of the :class:`Imitation` loss over ``demos``, the observations and
+    rewards scaled by ``envs``' statistics as they stand: the policy's mean action against the
+    labels, the value against the demonstrations' returns to go of the scaled rewards (none
+    past an episode's end). Returns the loss, its steps then at PPO's learning rate."""
+    import torch
+
+    obs, act, rew, end = demos["obs"], demos["act"], demos["rew"], demos["end"]
+    ret = envs.ret_rms
     scaled = np.clip(rew / np.sqrt(ret.var + envs.epsilon), -envs.clip_reward, envs.clip_reward)
     value = np.empty(len(rew))
     later = 0.0
-    for i in range(len(rew) - 1, -1, -1):  # the episodes' returns to go, none past an end
+    for i in range(len(rew) - 1, -1, -1):
         later = scaled[i] + (0.0 if end[i] else args.gamma * later)
         value[i] = later
     x = torch.as_tensor(envs.normalize_obs(obs), dtype=torch.float32)
     imitation = Imitation(
         model.policy, x, torch.as_tensor(act), value, args.bc_kick_weight, args.seed, 1e-3
     )
-    for epoch in range(args.bc_epochs):
+    for epoch in range(epochs):
         loss = imitation.steps(None, with_value=True)
-        print(json.dumps({"kickstart_epoch": epoch, "loss": round(loss, 5)}), flush=True)
+        print(json.dumps({"imitation_epoch": epoch, "loss": round(loss, 5)}), flush=True)
     for group in imitation.opt.param_groups:  # the anchor's steps go at PPO's pace
         group["lr"] = args.lr
     return imitation
@@ -702,6 +784,16 @@ def load_checkpoint(ckpt: Path, env_kwargs: dict):
     norm = VecNormalize.load(str(ckpt / "vecnormalize.pkl"), dummy)
     norm.training = False
     return model, norm
+
+
+def deterministic(ckpt: Path, env_kwargs: dict):
+    """The deterministic policy of checkpoint directory ``ckpt``: observation -> action."""
+    model, norm = load_checkpoint(ckpt, env_kwargs)
+
+    def act(obs):
+        return model.predict(norm.normalize_obs(obs[None]), deterministic=True)[0][0]
+
+    return act
 
 
 def export(ckpt: Path, env_kwargs: dict, path: Path, gate: dict, checks: int = 64) -> None:
@@ -784,11 +876,7 @@ def evaluate(
 
     from omnisoccer.envs.skill import Handover, SkillGate
 
-    model, norm = load_checkpoint(ckpt, env_kwargs)
-
-    def act(obs):
-        return model.predict(norm.normalize_obs(obs[None]), deterministic=True)[0][0]
-
+    act = deterministic(ckpt, env_kwargs)
     timed = {} if limit is None else {"time_limit_s": limit}
     env = gym.make("omnisoccer/Shoot-v0", start=start, **timed, **env_kwargs).unwrapped
     fields = gate_fields or {}
