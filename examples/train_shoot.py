@@ -38,11 +38,11 @@ Needs the ``rl`` extra (``pip install -e '.[rl]'``: Stable-Baselines3 and torch)
   demonstrations are saved as ``demos.npz`` (``--demos FILE`` takes them from a file instead
   of playing them), the clone alone in ``clone/`` beside the checkpoint (score it with
   ``--evaluate DIR/clone``). With ``--recover R`` the clone is trained on for ``R`` rounds
-  in DAgger's manner (Ross, Gordon and Bagnell 2011): each round the clone plays the first
-  part of ``--recover-episodes`` episodes per start kind (a time drawn uniformly over the
-  episode's) and the scripted striker takes over; its cycles from the states the clone led
-  to join the demonstrations, ``--recover-epochs`` passes over them all follow, and each
-  round's clone is saved (``clone_<r>/``) and scored (its ``result.json``).
+  of data aggregated as in DAgger (Ross, Gordon and Bagnell 2011): each round the clone
+  plays the first part of ``--recover-episodes`` episodes per start kind (a time drawn
+  uniformly over the episode's) and the scripted striker takes over; its cycles from the
+  states the clone led to join the demonstrations, ``--recover-epochs`` passes over them all
+  follow, and each round's clone is saved (``clone_<r>/``) and scored (its ``result.json``).
 - **Checkpoints as it goes**: every ``--save-every`` steps ``ppo_shoot.zip`` (the policy),
   ``vecnormalize.pkl`` (the observation statistics), ``curve.json`` and
   ``learning_curve.png`` (per rollout: the success rate and the mean return of its episodes,
@@ -619,8 +619,9 @@ def demonstrate(
 
     With ``clone`` (a checkpoint directory) the striker takes over from that deterministic
     policy, which plays each episode first for a time drawn uniformly from [0, ``limit``) s
-    (the draws seeded by ``seed``): the striker's cycles from the states the policy leads to,
-    as DAgger (Ross et al. 2011) labels them. An episode the policy ends first gives none.
+    (the draws seeded by ``seed``): the striker's cycles on from the states the policy leads
+    to (DAgger, Ross et al. 2011, labels the policy's own states; here the first state after
+    the take-over is one). An episode the policy ends first gives none.
     """
     from omnisoccer.envs import ShootEnv
 
