@@ -34,7 +34,8 @@ Needs the ``rl`` extra (``pip install -e '.[rl]'``: Stable-Baselines3 and torch)
   twist the striker's controller commands, in the robot frame, and its planned kick; the
   kick cycles weighted ``--bc-kick-weight``) and the value net to their returns,
   ``--bc-epochs`` passes; PPO trains on from there (with ``--bc-anchor K``, ``K`` steps
-  of the imitation loss after each rollout hold the policy near the demonstrations). The
+  of the imitation loss after each rollout hold the policy near the demonstrations;
+  ``--twist-log-std`` starts the twist's exploration noise apart from the kick scores'). The
   demonstrations are saved as ``demos.npz`` (``--demos FILE`` takes them from a file instead
   of playing them), the clone alone in ``clone/`` beside the checkpoint (score it with
   ``--evaluate DIR/clone``). With ``--recover R`` the clone is trained on for ``R`` rounds
@@ -59,6 +60,8 @@ Needs the ``rl`` extra (``pip install -e '.[rl]'``: Stable-Baselines3 and torch)
   ``result_<obs>_<stack>_<realism>.json``). ``--hand-over 45,15`` adds per value an arm
   ``skill<deg>``: the scripted striker with the policy as its finisher, playing each cycle the
   skill gate (``omnisoccer.envs.skill.SkillGate`` with that ``line_deg``) holds.
+  ``--twist-noise -3,-1.5`` adds per value an arm ``ppo_twist<x>``: the policy with Gaussian
+  noise of log std ``x`` on its twist each decision, as PPO explores.
 - **Training on** (``--resume DIR``): from a checkpoint, with its environment, decision period,
   observation statistics and learning curve, ``--steps`` decisions more, into ``--out``; from
   its starts too unless ``--curriculum``, ``--limits`` or ``--weights`` name others (e.g. the
@@ -174,6 +177,12 @@ def main() -> None:
         "decisions (0: off, independent noise each decision)",
     )
     ap.add_argument("--log-std-init", type=float, default=-0.5, help="the policy's initial log std")
+    ap.add_argument(
+        "--twist-log-std",
+        type=float,
+        help="the initial log std of the twist's three entries alone (default --log-std-init; "
+        "the kick scores keep --log-std-init)",
+    )
     ap.add_argument("--n-steps", type=int, default=1024, help="PPO rollout per environment")
     ap.add_argument("--batch", type=int, default=128)
     ap.add_argument("--lr", type=float, default=3e-4)
@@ -210,6 +219,13 @@ def main() -> None:
         default="",
         help="also score the policy alone after holding still for this many decisions from "
         "the start, one arm per value (comma separated; arm ppo_late<n>)",
+    )
+    ap.add_argument(
+        "--twist-noise",
+        default="",
+        help="also score the policy with Gaussian noise of this log std added to its twist "
+        "entries each decision (as PPO explores), one arm per value (comma separated; arm "
+        "ppo_twist<x>)",
     )
     ap.add_argument(
         "--gate",
@@ -274,6 +290,10 @@ def main() -> None:
     eval_plan(args)  # a bad --eval-starts, --eval-limits or --episodes fails before training
     if (args.bc_anchor or args.recover) and not args.kickstart:
         raise SystemExit("--bc-anchor, --recover: the demonstrations come from --kickstart")
+    if args.twist_log_std is not None and (args.sde or args.resume is not None):
+        raise SystemExit(
+            "--twist-log-std: not with --sde (its noise has no such entries), --resume"
+        )
     if args.kickstart and (args.repeat != 1 or args.resume is not None):
         raise SystemExit("--kickstart: the labels are per control cycle (--repeat 1), no --resume")
     rows: list[dict] = []
@@ -313,8 +333,9 @@ def evaluate_all(ckpt: Path, env_kwargs: dict, args) -> dict:
     lines = [float(x) for x in args.hand_over.split(",")] if args.hand_over else []
     gate = gate_fields(args)
     late = [int(x) for x in args.late.split(",") if x]
+    noise = [float(x) for x in args.twist_noise.split(",") if x]
     calls = [
-        (evaluate, ckpt, env_kwargs, k, limit, n, args.repeat, lines, gate, late)
+        (evaluate, ckpt, env_kwargs, k, limit, n, args.repeat, lines, gate, late, noise)
         for k, limit, n in plan
     ]
     return {"env": env_kwargs, "results": in_processes(calls, args.envs)}
@@ -488,6 +509,9 @@ def train(args, env_kwargs: dict, rows: list[dict]) -> None:
             verbose=0,
             seed=args.seed,
         )
+        if args.twist_log_std is not None:
+            with torch.no_grad():  # the twist leads the action (omnisoccer.envs.pilot)
+                model.policy.log_std[:3] = args.twist_log_std
 
     if args.kickstart:
         if args.demos is not None:
@@ -864,6 +888,7 @@ def evaluate(
     hand_over: Sequence[float] = (),
     gate_fields: dict | None = None,
     late: Sequence[int] = (),
+    twist_noise: Sequence[float] = (),
 ) -> dict:
     """The checkpoint's deterministic policy and the scripted striker from the same
     ``episodes`` starts of kind ``start`` (seeds 10000 on), episodes of ``limit`` s (None: the
@@ -872,7 +897,10 @@ def evaluate(
     ``skill<deg>``): the policy plays each cycle the skill gate (``envs.skill``, the default
     one with that ``line_deg`` and ``gate_fields``) holds on the observation. Per entry ``n``
     of ``late`` also the policy alone from step ``n`` on, the robot held still before (arm
-    ``ppo_late<n>``)."""
+    ``ppo_late<n>``). Per entry ``x`` of ``twist_noise`` also the policy with independent
+    Gaussian noise of standard deviation ``exp(x)`` added to its twist entries each decision
+    and clipped to the space, as PPO's exploration does (arm ``ppo_twist<x>``; the draws
+    seeded by the start's seed)."""
     import gymnasium as gym
 
     from omnisoccer.envs.skill import Handover, SkillGate
@@ -885,6 +913,7 @@ def evaluate(
     # per arm and episode: the goal's time (s), or None
     goals: dict[str, list[float | None]] = {"ppo": [], "scripted": [], **{a: [] for a in gates}}
     goals.update({f"ppo_late{n}": [] for n in late})
+    goals.update({f"ppo_twist{x:g}": [] for x in twist_noise})
     hold = env.codec.encode()  # standing still, no kick
     handovers: dict[str, list[int]] = {arm: [] for arm in gates}  # per episode
     t0 = time.time()
@@ -911,6 +940,16 @@ def evaluate(
                 if term or trunc:
                     break
             goals[f"ppo_late{n}"].append(info["t"] if info["is_success"] else None)
+        for x in twist_noise:
+            obs, _ = env.reset(seed=10_000 + k)  # the same start, the policy shaken
+            draws, std = np.random.default_rng(10_000 + k), math.exp(x)
+            while True:
+                action = act(obs).copy()
+                action[:3] = np.clip(action[:3] + std * draws.standard_normal(3), -1.0, 1.0)
+                obs, _, term, trunc, info = env.step(action)
+                if term or trunc:
+                    break
+            goals[f"ppo_twist{x:g}"].append(info["t"] if info["is_success"] else None)
         for arm, skill_gate in gates.items():
             obs, _ = env.reset(seed=10_000 + k)  # the same start, striker and finisher
             gate = Handover(skill_gate, env.episode.stack.agents[0].config.kickers.angles_deg)
@@ -952,7 +991,7 @@ def evaluate(
 
 def plot_result(result: dict, path: Path) -> None:
     """The evaluation's success rates: per start kind a bar per arm (PPO, the scripted
-    striker, each late and finisher arm) with its 95 % Wilson interval."""
+    striker, each late, noise and finisher arm) with its 95 % Wilson interval."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -967,11 +1006,13 @@ def plot_result(result: dict, path: Path) -> None:
         x = np.arange(len(rows)) + (j - (len(arms) - 1) / 2) * width
         rate = np.array([r[f"{arm}_success"] for r in rows])
         lo, hi = np.array([r[f"{arm}_wilson95"] for r in rows]).T
-        name = labels.get(arm) or (
-            f"PPO alone from decision {arm[8:]}"
-            if arm.startswith("ppo_late")
-            else f"striker + PPO finisher (line {arm[5:]} deg)"
-        )
+        name = labels.get(arm)
+        if name is None and arm.startswith("ppo_late"):
+            name = f"PPO alone from decision {arm[8:]}"
+        elif name is None and arm.startswith("ppo_twist"):
+            name = f"PPO, twist noise log std {arm[9:]}"
+        elif name is None:
+            name = f"striker + PPO finisher (line {arm[5:]} deg)"
         ax.bar(x, rate, width, yerr=[rate - lo, hi - rate], capsize=3, label=name)
     ax.set_xticks(np.arange(len(rows)))
     ax.set_xticklabels(
