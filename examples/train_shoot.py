@@ -60,7 +60,7 @@ Needs the ``rl`` extra (``pip install -e '.[rl]'``: Stable-Baselines3 and torch)
   ``result_<obs>_<stack>_<realism>.json``). ``--hand-over 45,15`` adds per value an arm
   ``skill<deg>``: the scripted striker with the policy as its finisher, playing each cycle the
   skill gate (``omnisoccer.envs.skill.SkillGate`` with that ``line_deg``) holds.
-  ``--twist-noise -3,-1.5`` adds per value an arm ``ppo_twist<x>``: the policy with Gaussian
+  ``--twist-noise=-3,-1.5`` adds per value an arm ``ppo_twist<x>``: the policy with Gaussian
   noise of log std ``x`` on its twist each decision, as PPO explores.
 - **Training on** (``--resume DIR``): from a checkpoint, with its environment, decision period,
   observation statistics and learning curve, ``--steps`` decisions more, into ``--out``; from
