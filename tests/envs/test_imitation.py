@@ -61,9 +61,9 @@ def test_the_label_needs_twist_actions():
 @pytest.mark.parametrize("twist", [(0.0, 0.0, 2.0), (-0.5, 0.0, 0.0)], ids=["turn", "back"])
 def test_the_striker_takes_over_where_a_policy_left_the_robot(twist):
     # DAgger's labels (examples/train_shoot.py --recover): a policy plays the first cycles,
-    # the robot's own stack plays on from there. A third of a second of turning away at
-    # 2 rad/s (the ball rolls off the kicker) or of backing off at 0.5 m/s first: the striker
-    # scored from 8 and 14 of these 20 starts (from 11 with no detour).
+    # the robot's own stack plays on from there. After a third of a second of turning at
+    # 2 rad/s or of backing off at 0.5 m/s the striker scored from 8 and 14 of these 20
+    # starts (from 11 with no detour).
     env = ShootEnv(start="mouth", time_limit_s=3.0, obs="truth", stack="truth")
     detour = env.codec.encode(twist)
     goals = 0
