@@ -531,9 +531,9 @@ def train(args, env_kwargs: dict, rows: list[dict]) -> None:
             return out / name
 
         clone = save_clone("clone")  # the clone alone, for --evaluate
+        if args.recover:  # the rounds' starting point, scored as they are
+            score_clone(clone, env_kwargs, args, 0)
         for r in range(1, args.recover + 1):
-            if r == 1:
-                score_clone(clone, env_kwargs, args, 0)
             seed = 100_000 * r  # clear of the first demonstrations' and of each other's
             more = demonstrations(kinds, limits, env_kwargs, args, seed, clone)
             demos = {key: np.concatenate([demos[key], more[key]]) for key in DEMO_KEYS}
